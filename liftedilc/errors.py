@@ -1,0 +1,92 @@
+"""Exceptions and warnings of liftedilc.
+
+Every error subclasses :class:`LiftedILCError` and a builtin (``ValueError`` or
+``TypeError``) so that callers can catch either. Messages name the offending
+argument and its value.
+"""
+
+from __future__ import annotations
+
+
+class LiftedILCError(Exception):
+    """Base class of all liftedilc errors."""
+
+
+class DimensionError(LiftedILCError, ValueError):
+    """A signal, matrix or trial length has the wrong shape."""
+
+
+class NonFiniteError(LiftedILCError, ValueError):
+    """A signal or parameter contains NaN or infinity."""
+
+
+class SampleTimeError(LiftedILCError, ValueError):
+    """A continuous system without a sample time, or inconsistent sample times."""
+
+
+class NotSISOError(LiftedILCError, ValueError):
+    """A multi-input or multi-output system where a single channel is required."""
+
+
+class InvalidChoiceError(LiftedILCError, ValueError):
+    """A method or option name that is not one of the valid choices."""
+
+
+class SystemTypeError(LiftedILCError, TypeError):
+    """An object that is not a python-control system (or array) where one is expected."""
+
+
+class SingularMarkovError(LiftedILCError, ValueError):
+    """The first Markov parameter (diagonal of a lifted operator) is zero."""
+
+
+class UnstableLoopError(LiftedILCError, ValueError):
+    """A feedback loop that must be stable is not."""
+
+
+class ObserverError(LiftedILCError, ValueError):
+    """An observer gain that is not stabilizing, or an unobservable pair."""
+
+
+class SolverFailedError(LiftedILCError, ValueError):
+    """A convex solver returned no usable solution."""
+
+
+class ScenarioError(LiftedILCError, ValueError):
+    """A malformed scenario file or scenario dictionary."""
+
+
+class CertificateError(LiftedILCError, ValueError):
+    """A certificate file that is malformed, corrupted or does not verify."""
+
+
+class OutputExistsError(LiftedILCError, FileExistsError):
+    """An output file already exists and ``force`` was not given."""
+
+
+class InverseGrowthWarning(UserWarning):
+    """An inverse lifted operator has entries that grow without bound (non-minimum phase)."""
+
+
+class InaccurateSolutionWarning(UserWarning):
+    """The solver reported an inaccurate solution; it is recorded in the certificate."""
+
+
+__all__ = [
+    "LiftedILCError",
+    "DimensionError",
+    "NonFiniteError",
+    "SampleTimeError",
+    "NotSISOError",
+    "SystemTypeError",
+    "InvalidChoiceError",
+    "SingularMarkovError",
+    "UnstableLoopError",
+    "ObserverError",
+    "SolverFailedError",
+    "ScenarioError",
+    "CertificateError",
+    "OutputExistsError",
+    "InverseGrowthWarning",
+    "InaccurateSolutionWarning",
+]

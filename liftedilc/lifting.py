@@ -1,0 +1,292 @@
+"""Lifting python-control systems to trial operators.
+
+Convention (one, everywhere): a trial has input samples ``u(0..N-1)`` and output samples
+``y(r..N-1+r)``, where ``r`` is the relative-degree shift, the index of the first nonzero
+Markov parameter ``h_r``. The lifted operator is lower-triangular Toeplitz,
+``G[i, j] = h_{r+i-j}``. A zero-order-hold discretization of a strictly proper plant has
+``h_0 = D = 0`` and ``h_1 = C B != 0``, so ``r = 1``: ``u(0..N-1) -> y(1..N)``.
+
+How ``r`` is detected: the Markov parameters ``h_0 .. h_{2n+1}`` (``n`` the state
+dimension) are computed from the balanced state-space model; ``h_k`` counts as zero when
+``|h_k| <= markov_rtol * max_j |h_j|`` (default :data:`MARKOV_RTOL` = 1e-8). Because
+``h_1 = ... = h_n = 0`` implies ``h_k = 0`` for all ``k`` (Cayley-Hamilton), the first
+``n + 1`` samples decide. Pass ``shift=`` to impose a shift (e.g. the same ``r`` for a
+disturbance channel as for the input channel, so that both predict the same samples).
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import control as ct
+import numpy as np
+
+from ._validate import as_int, as_positive, check_choice
+from .errors import DimensionError, NotSISOError, SampleTimeError, SingularMarkovError, \
+    SystemTypeError
+from .statespace import Realization, markov_parameters, realization, shifted
+from .toeplitz import CausalToeplitz
+
+#: Relative tolerance below which a Markov parameter counts as zero (see module docs).
+MARKOV_RTOL = 1e-8
+
+DISCRETIZATION_METHODS = ("zoh", "foh", "bilinear", "tustin", "euler", "backward_diff")
+
+
+def _as_statespace(system, name: str) -> ct.StateSpace:
+    if isinstance(system, ct.TransferFunction):
+        # Convert before sampling: discretizing in state space keeps the Markov parameters
+        # accurate (a transfer-function round trip loses digits for fast sampling).
+        return ct.ss(system)
+    if isinstance(system, ct.StateSpace):
+        return system
+    raise SystemTypeError(
+        f"{name} must be a control.StateSpace or control.TransferFunction, got "
+        f"{type(system).__name__}")
+
+
+def discretize(system, dt: float | None = None, method: str = "zoh") -> ct.StateSpace:
+    """Return a discrete-time ``control.StateSpace`` for ``system``.
+
+    Continuous systems are sampled with :func:`control.sample_system` (``method``, ZOH by
+    default) and need ``dt``. Discrete systems keep their own ``dt``; a given ``dt`` must
+    match it (or sets it when the system's sample time is unspecified, ``dt=True``).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc import discretize
+    >>> discretize(ct.tf([1], [1, 1]), dt=0.1).dt
+    0.1
+    """
+    sys = _as_statespace(system, "system")
+    method = check_choice(method, "method", DISCRETIZATION_METHODS)
+    if dt is not None:
+        dt = as_positive(dt, "dt")
+    if ct.isctime(sys, strict=True) or sys.dt is None:
+        if dt is None:
+            raise SampleTimeError(
+                "system is continuous-time (dt=0); pass a sample time dt= to discretize it")
+        return ct.sample_system(sys, dt, method=method)
+    if sys.dt is True:
+        if dt is None:
+            raise SampleTimeError(
+                "system is discrete with unspecified sample time (dt=True); pass dt=")
+        return ct.ss(sys.A, sys.B, sys.C, sys.D, dt)
+    if dt is not None and not np.isclose(dt, sys.dt, rtol=1e-12, atol=0):
+        raise SampleTimeError(
+            f"dt={dt} disagrees with the discrete system's own sample time {sys.dt}")
+    return sys
+
+
+def siso_channel(sys: ct.StateSpace, input: int | None = None,
+                 output: int | None = None) -> ct.StateSpace:
+    """The SISO subsystem from ``input`` to ``output`` (required for MIMO systems)."""
+    if input is None:
+        if sys.ninputs != 1:
+            raise NotSISOError(
+                f"system has {sys.ninputs} inputs; choose one with input= (0..{sys.ninputs - 1})")
+        input = 0
+    if output is None:
+        if sys.noutputs != 1:
+            raise NotSISOError(
+                f"system has {sys.noutputs} outputs; choose one with output= "
+                f"(0..{sys.noutputs - 1})")
+        output = 0
+    input = as_int(input, "input", minimum=0)
+    output = as_int(output, "output", minimum=0)
+    if input >= sys.ninputs:
+        raise DimensionError(f"input={input} out of range: system has {sys.ninputs} inputs")
+    if output >= sys.noutputs:
+        raise DimensionError(f"output={output} out of range: system has {sys.noutputs} outputs")
+    return ct.ss(sys.A, sys.B[:, [input]], sys.C[[output], :], sys.D[output, input], sys.dt)
+
+
+def _realization(sysd: ct.StateSpace) -> Realization:
+    for name, mat in (("A", sysd.A), ("B", sysd.B), ("C", sysd.C), ("D", sysd.D)):
+        if not np.all(np.isfinite(mat)):
+            raise SystemTypeError(f"system matrix {name} contains non-finite values")
+    return realization(sysd.A, sysd.B, sysd.C, sysd.D)
+
+
+def markov(system, n: int, *, dt: float | None = None, method: str = "zoh",
+           input: int | None = None, output: int | None = None) -> np.ndarray:
+    """First ``n`` Markov parameters ``[h_0, h_1, ...]`` (``h_0 = D``) of the sampled system.
+
+    Computed from the balanced state-space model (see :mod:`liftedilc.statespace`).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc import markov
+    >>> markov(ct.ss(0.5, 1, 1, 0, 1.0), 4)
+    array([0.   , 1.   , 0.5  , 0.25])
+    """
+    n = as_int(n, "n", minimum=1)
+    sysd = siso_channel(discretize(system, dt, method), input, output)
+    return _realization(sysd).markov(n)
+
+
+def _detect_shift(h: np.ndarray, order: int, markov_rtol: float) -> int:
+    scale = float(np.max(np.abs(h)))
+    if scale == 0.0:
+        raise SingularMarkovError("the system's impulse response is identically zero")
+    nz = np.flatnonzero(np.abs(h[: order + 1]) > markov_rtol * scale)
+    if nz.size == 0:
+        raise SingularMarkovError(
+            f"all Markov parameters h_0..h_{order} are below markov_rtol={markov_rtol:g} times "
+            f"their maximum {scale:.3e}; the system is numerically zero")
+    return int(nz[0])
+
+
+def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
+                    input: int | None = None, output: int | None = None,
+                    markov_rtol: float = MARKOV_RTOL) -> int:
+    """Discrete relative degree ``r``: index of the first nonzero Markov parameter.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc import relative_degree
+    >>> relative_degree(ct.tf([1], [1, 2, 1]), dt=0.01)  # ZOH: r = 1 for any strictly proper plant
+    1
+    """
+    sysd = siso_channel(discretize(system, dt, method), input, output)
+    real = _realization(sysd)
+    h = real.markov(2 * real.order + 2)
+    return _detect_shift(h, real.order, as_positive(markov_rtol, "markov_rtol"))
+
+
+def continuous_relative_degree(system, *, input: int | None = None,
+                               output: int | None = None, rtol: float = 1e-10) -> int:
+    """Relative degree of a continuous system: the first ``k`` with ``C A^(k-1) B != 0``."""
+    sys = _as_statespace(system, "system")
+    if not ct.isctime(sys, strict=True):
+        raise SampleTimeError(f"system must be continuous-time, got dt={sys.dt}")
+    sys = siso_channel(sys, input, output)
+    if float(np.abs(sys.D).max()) > 0:
+        return 0
+    A, B, C = sys.A, sys.B, sys.C
+    vals = []
+    x = B
+    for _ in range(A.shape[0]):
+        vals.append(float((C @ x).item()))
+        x = A @ x
+    # Normalize each C A^k B by ||C|| ||A||^k ||B|| so that units and scaling cancel.
+    na = max(np.linalg.norm(A, 2), 1e-300)
+    ref = np.linalg.norm(C) * np.linalg.norm(B)
+    for k, v in enumerate(vals):
+        if abs(v) > rtol * ref * na**k:
+            return k + 1
+    raise SingularMarkovError("the continuous system has zero transfer function")
+
+
+def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
+                   input: int | None = None, output: int | None = None) -> np.ndarray:
+    """Finite zeros of the sampled SISO system, sorted by real part (most negative first).
+
+    For a ZOH-sampled plant of relative degree 3 they include the sampling zeros near
+    ``-3.73`` and ``-0.27`` (the roots of ``z^2 + 4 z + 1``) as ``dt -> 0``.
+    """
+    from .statespace import invariant_zeros
+
+    sysd = siso_channel(discretize(system, dt, method), input, output)
+    z = invariant_zeros(_realization(sysd))
+    return z[np.argsort(z.real)]
+
+
+class LiftedSystem(CausalToeplitz):
+    """A lifted SISO system: causal Toeplitz operator plus where it came from.
+
+    Attributes
+    ----------
+    system : control.StateSpace
+        The discrete SISO model (before the shift).
+    dt : float
+        Sample time.
+    shift : int
+        Relative-degree shift ``r``: the operator maps ``u(0..N-1)`` to ``y(r..N-1+r)``.
+    """
+
+    def __init__(self, column, *, realization: Realization, system: ct.StateSpace, shift: int):
+        super().__init__(column, realization=realization)
+        self.system = system
+        self.dt = float(system.dt)
+        self.shift = int(shift)
+
+    def __repr__(self) -> str:
+        return (f"LiftedSystem(N={self.N}, dt={self.dt:g}, shift={self.shift}, "
+                f"h_r={self.t0:.4e}, order={self.realization.order})")
+
+    def input_times(self) -> np.ndarray:
+        """Sample instants of ``u(0..N-1)``."""
+        return self.dt * np.arange(self.N)
+
+    def output_times(self) -> np.ndarray:
+        """Sample instants of ``y(r..N-1+r)``."""
+        return self.dt * (self.shift + np.arange(self.N))
+
+    def as_causal(self) -> CausalToeplitz:
+        """The plain operator (drops the system metadata)."""
+        return CausalToeplitz(self.column, realization=self.realization)
+
+
+def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
+         input: int | None = None, output: int | None = None, shift: int | None = None,
+         markov_rtol: float = MARKOV_RTOL) -> LiftedSystem:
+    """Lift one channel of a system to the N x N causal Toeplitz trial operator.
+
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        Continuous (then ``dt`` is required) or discrete (its own ``dt`` is used).
+    N : int
+        Trial length in samples.
+    dt : float, optional
+        Sample time for continuous systems.
+    method : str
+        Discretization method, one of :data:`DISCRETIZATION_METHODS` (ZOH by default).
+    input, output : int, optional
+        Channel of a MIMO system; required when the system has several.
+    shift : int, optional
+        Relative-degree shift; detected (see module docs) when omitted. A shift larger
+        than the detected one would drop nonzero Markov parameters and is refused.
+    markov_rtol : float
+        Tolerance of the shift detection.
+
+    Returns
+    -------
+    LiftedSystem
+        ``G[i, j] = h_{shift+i-j}``; ``.to_dense()`` gives the N x N array.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc import lift
+    >>> G = lift(ct.tf([1], [1, 1]), 3, dt=0.1)
+    >>> G.shift, G.N
+    (1, 3)
+    >>> G.to_dense().round(5)
+    array([[0.09516, 0.     , 0.     ],
+           [0.0861 , 0.09516, 0.     ],
+           [0.07791, 0.0861 , 0.09516]])
+    """
+    N = as_int(N, "N", minimum=1)
+    markov_rtol = as_positive(markov_rtol, "markov_rtol")
+    sysd = siso_channel(discretize(system, dt, method), input, output)
+    base = _realization(sysd)
+    h = base.markov(2 * base.order + 2)
+    if shift is None:
+        shift = _detect_shift(h, base.order, markov_rtol)
+    else:
+        if isinstance(shift, bool) or not isinstance(shift, numbers.Integral) or shift < 0:
+            raise DimensionError(f"shift must be a non-negative integer, got {shift!r}")
+        detected = _detect_shift(h, base.order, markov_rtol) if np.any(h) else 0
+        if shift > detected:
+            raise DimensionError(
+                f"shift={shift} exceeds the detected relative degree {detected}: Markov "
+                f"parameters h_{detected}..h_{shift - 1} (h_{detected}={h[detected]:.3e}) "
+                "would be dropped")
+    real = shifted(base, int(shift))
+    column = markov_parameters(real.A, real.B, real.C, real.D, N)
+    return LiftedSystem(column, realization=real, system=sysd, shift=int(shift))

@@ -1,0 +1,464 @@
+"""Toeplitz operators on one trial of N samples.
+
+Causal LTI operators on a trial are lower-triangular Toeplitz matrices
+``T[i, j] = c[i - j]`` (``i >= j``), fixed by their first column ``c``. They form a
+commutative algebra: sums, products (truncated convolution) and inverses (truncated power
+series) are again lower-triangular Toeplitz, so :class:`CausalToeplitz` implements them
+exactly on first columns in O(N log N), and its only eigenvalue is the diagonal ``c[0]``.
+
+Non-causal filters (zero-phase Q-filters, lead taps, ``G^T``) leave that algebra. A
+two-sided :class:`Toeplitz` operator holds a band of taps; compositions that are no longer
+Toeplitz stay lazy as :class:`scipy.sparse.linalg.LinearOperator` objects (see
+:func:`aslinearoperator`). Every operator has ``to_dense()``, the reference that every
+structured path is tested against.
+
+Numerics:
+
+* Products and matvecs use direct convolution for short trials and FFT convolution
+  otherwise (:func:`scipy.signal.convolve`, ``method="auto"``); the FFT error is relative to
+  ``||c|| ||x||``, not entrywise.
+* When a causal operator carries a low-order state-space :class:`~liftedilc.statespace.Realization`,
+  matvecs for ``N >= RECURSION_MIN_N`` run a verified second-order-section recursion,
+  O(N) and much faster than FFT at large N.
+* Inverses of non-minimum-phase operators grow geometrically (a sampling zero at -3.73
+  gives entries ~3.73^k); :meth:`CausalToeplitz.inverse` warns with
+  :class:`~liftedilc.errors.InverseGrowthWarning` past ``INVERSE_GROWTH_THRESHOLD``.
+"""
+
+from __future__ import annotations
+
+import numbers
+import warnings
+
+import numpy as np
+import scipy.signal as sig
+from scipy.sparse.linalg import LinearOperator
+from scipy.sparse.linalg import aslinearoperator as _sp_aslinearoperator
+
+from ._validate import as_int, as_signal, as_vector, check_choice, check_finite
+from .errors import DimensionError, InverseGrowthWarning, SingularMarkovError, SystemTypeError
+from .statespace import Realization, sos_filter
+
+#: Growth factor ``max|inv| * |c[0]|`` past which :meth:`CausalToeplitz.inverse` warns.
+INVERSE_GROWTH_THRESHOLD = 1e8
+
+#: Trial length from which a realized operator uses its state-space recursion for matvecs.
+RECURSION_MIN_N = 4096
+
+MATVEC_METHODS = ("auto", "convolution", "recursion", "dense")
+
+
+def _conv_trunc(a: np.ndarray, x: np.ndarray, n: int) -> np.ndarray:
+    """First ``n`` samples of the convolution of ``a`` (1-D) with ``x`` along axis 0."""
+    a = a[:n]
+    x = x[:n]
+    if x.ndim == 1:
+        return sig.convolve(a, x, method="auto")[:n]
+    if x.shape[1] == 0:
+        return np.zeros((n, 0))
+    return sig.fftconvolve(a[:, None], x, axes=0)[:n]
+
+
+class CausalToeplitz:
+    """Lower-triangular Toeplitz operator ``T[i, j] = column[i - j]`` on N samples.
+
+    Parameters
+    ----------
+    column : array_like, shape (N,)
+        First column: the impulse response of the causal filter, ``column[0]`` on the
+        diagonal.
+    realization : Realization, optional
+        A discrete state-space model whose impulse response equals ``column``; enables the
+        O(N) recursion matvec and is carried through sums, products and inverses.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc import CausalToeplitz
+    >>> G = CausalToeplitz([1.0, 0.5, 0.25])
+    >>> (G @ G.inverse()).column
+    array([1., 0., 0.])
+    >>> G.to_dense()
+    array([[1.  , 0.  , 0.  ],
+           [0.5 , 1.  , 0.  ],
+           [0.25, 0.5 , 1.  ]])
+    """
+
+    __array_priority__ = 1000  # so that ndarray @ op defers to op.__rmatmul__
+
+    def __init__(self, column, *, realization: Realization | None = None):
+        self.column = as_vector(column, "column")
+        self.column.setflags(write=False)
+        if realization is not None and not isinstance(realization, Realization):
+            raise SystemTypeError(
+                f"realization must be a liftedilc Realization, got {type(realization).__name__}")
+        self.realization = realization
+        self._sos: np.ndarray | None | bool = False  # False: not yet built
+
+    # -- basic properties --------------------------------------------------------------
+    @property
+    def N(self) -> int:
+        return int(self.column.shape[0])
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.N, self.N)
+
+    @property
+    def dtype(self):
+        return self.column.dtype
+
+    @property
+    def t0(self) -> float:
+        """The diagonal entry, the only eigenvalue."""
+        return float(self.column[0])
+
+    def spectral_radius(self) -> float:
+        """Spectral radius: ``|column[0]|`` exactly (triangular with constant diagonal)."""
+        return abs(self.t0)
+
+    @classmethod
+    def identity(cls, N: int) -> CausalToeplitz:
+        N = as_int(N, "N", minimum=1)
+        col = np.zeros(N)
+        col[0] = 1.0
+        return cls(col, realization=Realization(np.zeros((0, 0)), np.zeros((0, 1)),
+                                                np.zeros((1, 0)), 1.0))
+
+    def __repr__(self) -> str:
+        head = np.array2string(self.column[:4], precision=4)
+        real = f", order-{self.realization.order} realization" if self.realization else ""
+        return f"CausalToeplitz(N={self.N}, column={head}{'...' if self.N > 4 else ''}{real})"
+
+    # -- algebra -----------------------------------------------------------------------
+    def _check_same_N(self, other: CausalToeplitz, what: str) -> None:
+        if other.N != self.N:
+            raise DimensionError(f"cannot {what} operators of sizes N={self.N} and N={other.N}")
+
+    def __add__(self, other):
+        if isinstance(other, numbers.Real):
+            return self + CausalToeplitz.identity(self.N) * float(other)
+        if isinstance(other, CausalToeplitz):
+            self._check_same_N(other, "add")
+            real = None
+            if self.realization is not None and other.realization is not None:
+                real = self.realization + other.realization
+            return CausalToeplitz(self.column + other.column, realization=real)
+        if isinstance(other, (Toeplitz, LinearOperator)):
+            return aslinearoperator(self) + aslinearoperator(other)
+        return NotImplemented
+
+    __radd__ = __add__
+
+    def __neg__(self) -> CausalToeplitz:
+        return self * -1.0
+
+    def __sub__(self, other):
+        if isinstance(other, numbers.Real):
+            return self + (-float(other))
+        if isinstance(other, CausalToeplitz):
+            return self + (-other)
+        if isinstance(other, (Toeplitz, LinearOperator)):
+            return aslinearoperator(self) - aslinearoperator(other)
+        return NotImplemented
+
+    def __rsub__(self, other):
+        return (-self) + other
+
+    def __mul__(self, alpha):
+        if isinstance(alpha, numbers.Real) and not isinstance(alpha, bool):
+            alpha = float(alpha)
+            if not np.isfinite(alpha):
+                raise DimensionError(f"scalar factor must be finite, got {alpha}")
+            real = self.realization.scaled(alpha) if self.realization is not None else None
+            return CausalToeplitz(alpha * self.column, realization=real)
+        return NotImplemented
+
+    __rmul__ = __mul__
+
+    def __matmul__(self, other):
+        if isinstance(other, CausalToeplitz):
+            self._check_same_N(other, "multiply")
+            real = None
+            if self.realization is not None and other.realization is not None:
+                real = self.realization @ other.realization
+            return CausalToeplitz(_conv_trunc(self.column, other.column, self.N),
+                                  realization=real)
+        if isinstance(other, (Toeplitz, LinearOperator)):
+            return aslinearoperator(self) @ aslinearoperator(other)
+        if isinstance(other, np.ndarray) or isinstance(other, (list, tuple)):
+            return self.matvec(other)
+        return NotImplemented
+
+    def __rmatmul__(self, other):
+        if isinstance(other, np.ndarray):
+            other = np.asarray(other, dtype=float)
+            if other.ndim == 1:
+                return self.rmatvec(other)
+            return self.rmatvec(other.T).T
+        return NotImplemented
+
+    def inverse(self, *, growth_threshold: float = INVERSE_GROWTH_THRESHOLD) -> CausalToeplitz:
+        """Exact inverse, again causal Toeplitz (truncated power series of ``1/c(z)``).
+
+        Raises
+        ------
+        SingularMarkovError
+            If the diagonal ``column[0]`` is zero: the operator is singular.
+
+        Warns
+        -----
+        InverseGrowthWarning
+            If ``max|inverse column| * |column[0]|`` exceeds ``growth_threshold``: the
+            filter has zeros outside the unit circle (non-minimum phase, e.g. sampling
+            zeros) and its inverse amplifies like a geometric series.
+        """
+        c0 = self.t0
+        if c0 == 0.0:
+            raise SingularMarkovError(
+                "cannot invert a lifted operator with zero diagonal (first Markov parameter "
+                "column[0] = 0); lift with the relative-degree shift so that the first "
+                "nonzero Markov parameter is on the diagonal")
+        N = self.N
+        inv = np.array([1.0 / c0])
+        # Newton iteration on power series: inv <- inv (2 - c inv), doubling the number
+        # of correct coefficients per step. Overflow (non-minimum phase over a long trial)
+        # is detected below; silence the intermediate floating-point warnings.
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            inv = self._newton_inverse(inv)
+        if len(inv) < N or not np.all(np.isfinite(inv)) or np.max(np.abs(inv)) > 1e300:
+            raise SingularMarkovError(
+                f"the inverse overflows (diagonal {c0:.3e}); the operator is numerically "
+                "singular, typically a non-minimum-phase plant over a long trial")
+        growth = float(np.max(np.abs(inv)) * abs(c0))
+        if growth > growth_threshold:
+            warnings.warn(
+                f"inverse lifted operator grows by {growth:.3e} over N={N} samples "
+                f"(threshold {growth_threshold:.1e}): the filter is non-minimum phase "
+                "(zeros outside the unit circle, e.g. sampling zeros); do not use plant "
+                "inversion as a learning filter", InverseGrowthWarning, stacklevel=2)
+        real = None
+        if self.realization is not None:
+            real = self.realization.inverse()
+        return CausalToeplitz(inv, realization=real)
+
+    def _newton_inverse(self, inv: np.ndarray) -> np.ndarray:
+        col, N, k = self.column, self.N, 1
+        while k < N:
+            if not np.all(np.isfinite(inv)) or np.max(np.abs(inv)) > 1e300:
+                break
+            k2 = min(2 * k, N)
+            e = _conv_trunc(col, np.concatenate([inv, np.zeros(k2 - k)]), k2)
+            e[0] -= 1.0
+            inv = np.concatenate([inv, np.zeros(k2 - k)]) - _conv_trunc(inv, e, k2)
+            k = k2
+        # Two extra correction steps at full length restore accuracy lost to
+        # cancellation in the doubling steps.
+        for _ in range(2 if len(inv) == N and np.all(np.isfinite(inv)) else 0):
+            e = _conv_trunc(col, inv, N)
+            e[0] -= 1.0
+            inv = inv - _conv_trunc(inv, e, N)
+        return inv
+
+    # -- application -------------------------------------------------------------------
+    def _recursion_sos(self) -> np.ndarray | None:
+        if self._sos is False:
+            self._sos = sos_filter(self.realization) if self.realization else None
+        return self._sos
+
+    def matvec(self, x, *, method: str = "auto") -> np.ndarray:
+        """``T @ x`` for ``x`` of shape ``(N,)`` or ``(N, k)``.
+
+        ``method``: ``"auto"`` (recursion for realized operators with ``N >=
+        RECURSION_MIN_N``, else convolution), ``"convolution"``, ``"recursion"`` (raises
+        if no verified recursion exists) or ``"dense"`` (the reference).
+        """
+        x = as_signal(x, "x", self.N)
+        check_choice(method, "method", MATVEC_METHODS)
+        if method == "dense":
+            return self.to_dense() @ x
+        use_rec = method == "recursion" or (
+            method == "auto" and self.N >= RECURSION_MIN_N and self.realization is not None)
+        if use_rec:
+            sos = self._recursion_sos()
+            if sos is not None:
+                return sig.sosfilt(sos, x, axis=0)
+            if method == "recursion":
+                raise DimensionError(
+                    "no verified state-space recursion for this operator "
+                    f"(realization={'none' if self.realization is None else 'unverified'}); "
+                    "use method='convolution'")
+        return _conv_trunc(self.column, x, self.N)
+
+    def rmatvec(self, x, *, method: str = "auto") -> np.ndarray:
+        """``T.T @ x``: for Toeplitz ``T``, ``T^T = J T J`` with ``J`` the flip."""
+        x = as_signal(x, "x", self.N)
+        return self.matvec(x[::-1], method=method)[::-1]
+
+    def transpose(self) -> Toeplitz:
+        """``T^T``, an anti-causal (upper-triangular) two-sided Toeplitz operator."""
+        return Toeplitz.from_taps(self.column[::-1], lead=self.N - 1, N=self.N)
+
+    @property
+    def T(self) -> Toeplitz:
+        return self.transpose()
+
+    def to_dense(self) -> np.ndarray:
+        """The N x N lower-triangular matrix."""
+        N = self.N
+        idx = np.arange(N)
+        diff = idx[:, None] - idx[None, :]
+        out = np.where(diff >= 0, self.column[np.clip(diff, 0, N - 1)], 0.0)
+        return out
+
+    def aslinearoperator(self) -> LinearOperator:
+        return aslinearoperator(self)
+
+
+class Toeplitz:
+    """Two-sided banded Toeplitz operator ``T[i, j] = f[i - j]`` on N samples.
+
+    The filter ``y[i] = sum_k f[k] u[i - k]`` has taps ``f[-lead], ..., f[lag]``;
+    ``lead`` taps act on future samples (non-causal), so near the end of a trial they are
+    truncated by the trial boundary exactly as the matrix shows.
+
+    Parameters
+    ----------
+    taps : array_like
+        ``taps[j] = f[j - lead]``, from the most anti-causal tap to the most causal one.
+    lead : int
+        Number of non-causal taps (offsets ``-lead .. -1``).
+    N : int
+        Trial length.
+
+    Examples
+    --------
+    >>> from liftedilc import Toeplitz
+    >>> Q = Toeplitz.from_taps([0.25, 0.5, 0.25], lead=1, N=4)  # zero-phase smoother
+    >>> Q.to_dense()
+    array([[0.5 , 0.25, 0.  , 0.  ],
+           [0.25, 0.5 , 0.25, 0.  ],
+           [0.  , 0.25, 0.5 , 0.25],
+           [0.  , 0.  , 0.25, 0.5 ]])
+    """
+
+    __array_priority__ = 1000
+
+    def __init__(self, taps, lead: int, N: int):
+        self.taps = as_vector(taps, "taps")
+        self.taps.setflags(write=False)
+        self.lead = as_int(lead, "lead", minimum=0)
+        self._N = as_int(N, "N", minimum=1)
+
+    @classmethod
+    def from_taps(cls, taps, lead: int, N: int) -> Toeplitz:
+        return cls(taps, lead, N)
+
+    @classmethod
+    def from_causal(cls, op: CausalToeplitz) -> Toeplitz:
+        return cls(op.column, 0, op.N)
+
+    @property
+    def N(self) -> int:
+        return self._N
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self._N, self._N)
+
+    @property
+    def dtype(self):
+        return self.taps.dtype
+
+    @property
+    def lag(self) -> int:
+        return len(self.taps) - 1 - self.lead
+
+    def tap(self, k: int) -> float:
+        """Coefficient ``f[k]`` (zero outside the band)."""
+        j = k + self.lead
+        return float(self.taps[j]) if 0 <= j < len(self.taps) else 0.0
+
+    def __repr__(self) -> str:
+        return f"Toeplitz(N={self.N}, lead={self.lead}, lag={self.lag})"
+
+    def matvec(self, x) -> np.ndarray:
+        x = as_signal(x, "x", self.N)
+        if x.ndim == 1:
+            full = sig.convolve(self.taps, x, method="auto")
+        else:
+            full = sig.fftconvolve(self.taps[:, None], x, axes=0)
+        # full[n] = sum_j taps[n - j] x[j] and taps index = (i - j) + lead.
+        out = full[self.lead:self.lead + self.N]
+        if out.shape[0] < self.N:  # band shorter than the trial on the causal side
+            pad = np.zeros((self.N - out.shape[0],) + out.shape[1:])
+            out = np.concatenate([out, pad])
+        return out
+
+    def rmatvec(self, x) -> np.ndarray:
+        return self.transpose().matvec(x)
+
+    def transpose(self) -> Toeplitz:
+        return Toeplitz(self.taps[::-1], self.lag, self.N)
+
+    @property
+    def T(self) -> Toeplitz:
+        return self.transpose()
+
+    def __matmul__(self, other):
+        if isinstance(other, (np.ndarray, list, tuple)):
+            return self.matvec(other)
+        if isinstance(other, (CausalToeplitz, Toeplitz, LinearOperator)):
+            return aslinearoperator(self) @ aslinearoperator(other)
+        return NotImplemented
+
+    def __add__(self, other):
+        if isinstance(other, (CausalToeplitz, Toeplitz, LinearOperator)):
+            return aslinearoperator(self) + aslinearoperator(other)
+        return NotImplemented
+
+    def __sub__(self, other):
+        if isinstance(other, (CausalToeplitz, Toeplitz, LinearOperator)):
+            return aslinearoperator(self) - aslinearoperator(other)
+        return NotImplemented
+
+    def to_dense(self) -> np.ndarray:
+        N = self.N
+        idx = np.arange(N)
+        diff = idx[:, None] - idx[None, :] + self.lead
+        ok = (diff >= 0) & (diff < len(self.taps))
+        return np.where(ok, self.taps[np.clip(diff, 0, len(self.taps) - 1)], 0.0)
+
+    def aslinearoperator(self) -> LinearOperator:
+        return aslinearoperator(self)
+
+
+def aslinearoperator(op) -> LinearOperator:
+    """Wrap a liftedilc operator, a dense array or a LinearOperator as a LinearOperator.
+
+    Compositions (``@``, ``+``, scalar ``*``) of the results stay lazy: each matvec runs
+    the structured matvecs of the pieces.
+    """
+    if isinstance(op, LinearOperator):
+        return op
+    if isinstance(op, (CausalToeplitz, Toeplitz)):
+        N = op.N
+        return LinearOperator((N, N), matvec=op.matvec, rmatvec=op.rmatvec,
+                              matmat=op.matvec, rmatmat=op.rmatvec, dtype=float)
+    if isinstance(op, np.ndarray):
+        check_finite(op, "operator")
+        return _sp_aslinearoperator(op)
+    raise SystemTypeError(
+        f"expected a CausalToeplitz, Toeplitz, ndarray or LinearOperator, got "
+        f"{type(op).__name__}")
+
+
+def to_dense(op) -> np.ndarray:
+    """Dense matrix of any operator accepted by :func:`aslinearoperator`."""
+    if isinstance(op, np.ndarray):
+        return np.asarray(op, dtype=float)
+    if isinstance(op, (CausalToeplitz, Toeplitz)):
+        return op.to_dense()
+    lin = aslinearoperator(op)
+    return np.asarray(lin.matmat(np.eye(lin.shape[1])), dtype=float)
