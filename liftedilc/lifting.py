@@ -268,8 +268,8 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     (1, 3)
     >>> G.to_dense().round(5)
     array([[0.09516, 0.     , 0.     ],
-           [0.0861 , 0.09516, 0.     ],
-           [0.07791, 0.0861 , 0.09516]])
+           [0.08611, 0.09516, 0.     ],
+           [0.07791, 0.08611, 0.09516]])
     """
     N = as_int(N, "N", minimum=1)
     markov_rtol = as_positive(markov_rtol, "markov_rtol")
