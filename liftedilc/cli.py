@@ -19,7 +19,7 @@ def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
     G = lift(sys_, N, dt=dt, input=0)
     lines = [
         "Lifted AMB, default preset (TU Darmstadt AMrotor parameters)",
-        f"  open-loop poles [1/s]: "
+        "  open-loop poles [1/s]: "
         + ", ".join(f"{p:.4g}" for p in np.sort_complex(sys_.poles())),
         f"  relative degree: voltage {continuous_relative_degree(sys_, input=0)}, "
         f"force {continuous_relative_degree(sys_, input=1)} (continuous)",

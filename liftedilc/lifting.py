@@ -22,8 +22,13 @@ import control as ct
 import numpy as np
 
 from ._validate import as_int, as_positive, check_choice
-from .errors import DimensionError, NotSISOError, SampleTimeError, SingularMarkovError, \
-    SystemTypeError
+from .errors import (
+    DimensionError,
+    NotSISOError,
+    SampleTimeError,
+    SingularMarkovError,
+    SystemTypeError,
+)
 from .statespace import Realization, markov_parameters, realization, shifted
 from .toeplitz import CausalToeplitz
 
