@@ -23,6 +23,9 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
 
+from ._validate import check_finite
+from .errors import DimensionError, NotSISOError, SystemTypeError
+
 #: Relative tolerance of the check that a second-order-section filter reproduces the
 #: Markov parameters of its state-space model. A cascade recursion with poles clustered
 #: near ``z = 1`` (fast sampling: the AMB at Ts = 1e-5 has poles 1 - 1.5e-3) loses about
@@ -89,14 +92,33 @@ class Realization:
 
 
 def realization(A, B, C, D) -> Realization:
-    """Build a :class:`Realization` from array-likes, as float matrices of SISO shape."""
-    A = np.atleast_2d(np.asarray(A, dtype=float))
+    """Build a :class:`Realization` from array-likes, as float matrices of SISO shape.
+
+    Examples
+    --------
+    >>> from liftedilc import realization
+    >>> realization([[0.5]], [[1.0]], [[2.0]], 0.0).markov(4)
+    array([0. , 2. , 1. , 0.5])
+    """
+    try:
+        A = np.atleast_2d(np.asarray(A, dtype=float))
+        Bv = np.asarray(B, dtype=float)
+        Cv = np.asarray(C, dtype=float)
+        Dv = np.asarray(D, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SystemTypeError(f"realization matrices must be numeric: {exc}") from exc
     if A.size == 0:
         A = np.zeros((0, 0))
     n = A.shape[0]
-    B = np.asarray(B, dtype=float).reshape(n, 1)
-    C = np.asarray(C, dtype=float).reshape(1, n)
-    return Realization(A, B, C, float(np.asarray(D, dtype=float).reshape(-1)[0]))
+    if A.ndim != 2 or A.shape != (n, n):
+        raise DimensionError(f"A must be square, got shape {A.shape}")
+    if Bv.size != n or Cv.size != n or Dv.size != 1:
+        raise NotSISOError(
+            f"a SISO realization needs B of {n} entries, C of {n} and scalar D; got B "
+            f"{Bv.shape}, C {Cv.shape}, D {Dv.shape}")
+    for name, mat in (("A", A), ("B", Bv), ("C", Cv), ("D", Dv)):
+        check_finite(mat, name)
+    return Realization(A, Bv.reshape(n, 1), Cv.reshape(1, n), float(Dv.reshape(-1)[0]))
 
 
 def shifted(real: Realization, r: int) -> Realization:

@@ -195,3 +195,16 @@ def test_bad_operands():
         Toeplitz([1.0], -1, 3)
     with pytest.raises(SystemTypeError, match="CausalToeplitz, Toeplitz"):
         aslinearoperator("not an operator")
+
+
+def test_bad_realizations():
+    from liftedilc import NotSISOError
+
+    with pytest.raises(DimensionError, match="A must be square"):
+        realization(np.ones((2, 3)), [1, 1], [1, 1], 0)
+    with pytest.raises(NotSISOError, match="SISO realization"):
+        realization(np.eye(2), np.ones((2, 2)), [1, 1], 0)
+    with pytest.raises(NonFiniteError, match="C contains non-finite"):
+        realization(np.eye(1), [1], [np.nan], 0)
+    with pytest.raises(SystemTypeError, match="realization must be a liftedilc Realization"):
+        CausalToeplitz([1.0, 2.0], realization="ss")
