@@ -37,4 +37,61 @@ from .toeplitz import (
     to_dense,
 )
 
+# -- loops, learning laws, observer, trial maps, simulation (issue 3) --
+from .laws import (
+    NORM_OPTIMAL_DENSE_MAX_N,
+    CurrentIterationLaw,
+    NormOptimalILC,
+    current_iteration_law,
+    d_type,
+    delay_operator,
+    lti_filter,
+    p_type,
+    pd_type,
+    pi_filter,
+    pi_system,
+    q_filter,
+    riccati_sweep,
+)
+from .loops import (
+    STABILITY_TOL,
+    ClosedLoopMaps,
+    FeedbackDesign,
+    InnerLoop,
+    amb_feedback,
+    check_stable,
+    inner_loop,
+    place_feedback,
+)
+from .observers import (
+    ESO,
+    AugmentedPlant,
+    LiftedObserver,
+    amb_eso_poles,
+    augmented_plant,
+    check_observable,
+    design_eso,
+    eso_from_gain,
+    validate_gain,
+)
+from .simulate import (
+    PaperDisturbance,
+    TrialHistory,
+    controller_system,
+    harmonic_reference,
+    realtime_loop,
+    simulate_lifted,
+    simulate_time_domain,
+    step_reference,
+)
+from .trialmap import (
+    Compensation,
+    EffectiveMaps,
+    ILCScheme,
+    TrialMap,
+    amb_scheme,
+    compensation_gain,
+    trial_map,
+)
+
 __version__ = "0.1.0"

@@ -1,0 +1,404 @@
+"""Inner feedback loop: design, closed-loop stability, closed-loop lifted maps.
+
+The AMB is open-loop unstable (a pole at about +201.6 1/s for the default preset), so ILC
+runs on a *stabilized* plant: an inner feedback ``v = K (rho - y) + w`` with ``rho`` the
+setpoint (reference plus, in the physical preset, the ILC correction) and ``w`` an added
+voltage (ILC or disturbance compensation).
+
+Design (:func:`place_feedback`): for a strictly proper plant of order ``n`` a proper
+controller of order ``n - 1``, ``K(s) = (q_{n-1} s^{n-1} + ... + q_0) / (s^{n-1} + p_{n-2}
+s^{n-2} + ... + p_0)``, places all ``2n - 1`` closed-loop poles (a Diophantine/Sylvester
+equation). For the AMB (n = 3) and all five poles at ``-wc``: ``q = [q2, q1, q0]``,
+``p = [p1, p0]``. The equation is solved in frequency normalized by ``wc`` (coefficients
+otherwise span 1e0 .. 1e19). The plant's numerator comes from its Markov parameters
+``C A^k B`` (exact zeros stay zero), not from a transfer-function conversion.
+
+A 5-fold pole is extremely sensitive: a relative perturbation ``eps`` of the coefficients
+moves it by about ``eps^(1/5)``. Rounding the coefficients to 5 digits already moves the
+continuous poles to between -1806 and -2147; the Tustin/ZOH discretization at Ts = 1e-5
+(``wc Ts = 0.02``) moves the discrete closed-loop poles (mapped back by ``log(z)/Ts``) to
+roughly -1250 ... -3700 1/s. The loop stays well damped; the poles are *reported*, and
+stability is always checked on the discrete loop that is actually simulated.
+
+Discrete loop (what runs and what is lifted): plant sampled by ZOH, controller by Tustin
+(or another :data:`~liftedilc.lifting.DISCRETIZATION_METHODS`), the controller acting on
+the sampled error ``e(n) = rho(n) - y(n)`` with direct feedthrough (well posed because the
+plant has ``D = 0``). Lifted windows (SPEC section 1): inputs ``rho, w, d`` at samples
+``0..N-1``; displacement at ``1..N`` (shift 1); applied voltage at ``0..N-1`` (shift 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from ._validate import as_int, as_positive, check_choice
+from .amb import AMB_DEFAULT, AMBParameters, amb_linear_model
+from .errors import (
+    DimensionError,
+    NotSISOError,
+    SampleTimeError,
+    SystemTypeError,
+    UnstableLoopError,
+)
+from .lifting import DISCRETIZATION_METHODS, discretize, lift
+from .statespace import markov_parameters
+from .toeplitz import CausalToeplitz
+
+#: A discrete loop counts as unstable when a closed-loop pole has ``|z| >= 1 - STABILITY_TOL``
+#: (marginal poles are unstable for our purpose: a trial response must stay bounded in N).
+STABILITY_TOL = 1e-12
+
+
+def _poly_from_statespace(sys: ct.StateSpace, scale: float = 1.0):
+    """Numerator and denominator of a continuous SISO system with ``s = scale * sigma``.
+
+    Denominator: characteristic polynomial of ``A / scale``; numerator from the Markov
+    parameters ``h_0 = D``, ``h_k = C (A/scale)^(k-1) B / scale``: ``num_j = sum_i a_i
+    h_{j-i}``. Structural zeros (``C B = 0``) stay exactly zero.
+    """
+    A = np.asarray(sys.A, dtype=float) / scale
+    B = np.asarray(sys.B, dtype=float) / scale
+    C = np.asarray(sys.C, dtype=float)
+    D = float(np.asarray(sys.D, dtype=float).item())
+    n = A.shape[0]
+    den = np.real(np.poly(A)) if n else np.ones(1)
+    h = np.empty(n + 1)
+    h[0] = D
+    x = B
+    for k in range(1, n + 1):
+        h[k] = float((C @ x).item())
+        x = A @ x
+    num = np.array([sum(den[i] * h[j - i] for i in range(j + 1)) for j in range(n + 1)])
+    return num, den
+
+
+@dataclass(frozen=True)
+class FeedbackDesign:
+    """A pole-placement feedback controller and its discrete implementation.
+
+    Attributes
+    ----------
+    controller : control.TransferFunction
+        Continuous ``K(s) = num(s) / den(s)``.
+    discrete : control.StateSpace
+        ``K`` discretized at ``dt`` with ``method`` (Tustin by default).
+    q : ndarray
+        Numerator coefficients, highest power first (``[q2, q1, q0]`` for the AMB).
+    p : ndarray
+        Denominator coefficients after the leading 1 (``[p1, p0]`` for the AMB).
+    target_poles : ndarray
+        The continuous closed-loop poles asked for.
+    continuous_poles : ndarray
+        Continuous closed-loop poles actually obtained (floating point).
+    discrete_poles : ndarray
+        Poles ``z`` of the discrete loop (ZOH plant, discretized controller).
+    dt : float
+    method : str
+    """
+
+    controller: ct.TransferFunction
+    discrete: ct.StateSpace
+    q: np.ndarray
+    p: np.ndarray
+    target_poles: np.ndarray
+    continuous_poles: np.ndarray
+    discrete_poles: np.ndarray
+    dt: float
+    method: str
+
+    @property
+    def discrete_poles_s(self) -> np.ndarray:
+        """Discrete closed-loop poles mapped to 1/s by ``log(z) / dt``."""
+        return np.log(self.discrete_poles.astype(complex)) / self.dt
+
+
+def _continuous_siso(plant, name: str) -> ct.StateSpace:
+    if isinstance(plant, ct.TransferFunction):
+        plant = ct.ss(plant)
+    if not isinstance(plant, ct.StateSpace):
+        raise SystemTypeError(
+            f"{name} must be a control.StateSpace or TransferFunction, got {type(plant).__name__}")
+    if not ct.isctime(plant, strict=True):
+        raise SampleTimeError(f"{name} must be continuous-time for pole placement, got "
+                              f"dt={plant.dt}")
+    if plant.ninputs != 1 or plant.noutputs != 1:
+        raise NotSISOError(f"{name} must be SISO (voltage to displacement), got "
+                           f"{plant.ninputs} inputs and {plant.noutputs} outputs")
+    return plant
+
+
+def place_feedback(plant, dt: float, *, poles=None, wc: float | None = None,
+                   method: str = "tustin") -> FeedbackDesign:
+    """Design ``K(s)`` of order ``n - 1`` placing all ``2n - 1`` closed-loop poles.
+
+    Parameters
+    ----------
+    plant : control.StateSpace or control.TransferFunction
+        Continuous, SISO, strictly proper, of order ``n`` (controllable and observable).
+    dt : float
+        Sample time of the discrete implementation.
+    poles : array_like, optional
+        The ``2n - 1`` continuous closed-loop poles (conjugate pairs complete).
+    wc : float, optional
+        Put all poles at ``-wc`` (used when ``poles`` is omitted).
+    method : str
+        Discretization of the controller (Tustin by default).
+
+    Raises
+    ------
+    UnstableLoopError
+        If the *discrete* loop (ZOH plant, discretized controller) is unstable.
+
+    Examples
+    --------
+    >>> from liftedilc import amb_linear_model, place_feedback
+    >>> fb = place_feedback(amb_linear_model()[0, 0], 1e-5, wc=2000.0)
+    >>> [float(f"{c:.4e}") for c in fb.q], [float(f"{c:.4e}") for c in fb.p]
+    ([19368000.0, 20461000000.0, 8296700000000.0], [9892.9, 38941000.0])
+    """
+    sys = _continuous_siso(plant, "plant")
+    dt = as_positive(dt, "dt")
+    method = check_choice(method, "method", DISCRETIZATION_METHODS)
+    n = sys.nstates
+    if n < 1:
+        raise DimensionError("plant must have at least one state")
+    if float(np.abs(sys.D).max()) != 0.0:
+        raise DimensionError("plant must be strictly proper (D = 0) for this design")
+    npoles = 2 * n - 1
+    if poles is None:
+        if wc is None:
+            raise DimensionError("give poles= or wc=")
+        wc = as_positive(wc, "wc")
+        target = -wc * np.ones(npoles)
+    else:
+        target = np.asarray(poles, dtype=complex).ravel()
+        if target.size != npoles:
+            raise DimensionError(f"poles must have {npoles} entries for a plant of order {n}, "
+                                 f"got {target.size}")
+        if not np.all(np.isfinite(target)):
+            raise DimensionError(f"poles must be finite, got {target}")
+    scale = float(np.max(np.abs(target))) or 1.0
+    num, den = _poly_from_statespace(sys, scale)
+    if np.all(num == 0):
+        raise DimensionError("plant has zero transfer function")
+    want = np.real_if_close(np.poly(target / scale), tol=1e6)
+    if np.iscomplexobj(want):
+        raise DimensionError("poles must come in complex-conjugate pairs")
+    m = n - 1  # controller order
+    # Unknowns x = [p_{m-1}..p_0, q_m..q_0]; equation den*(s^m + p..) + num*(q..) = want.
+    size = 2 * n  # polynomial length of degree 2n-1
+    M = np.zeros((size, 2 * m + 1))
+    for j in range(m):  # p_{m-1-j} multiplies s^(m-1-j)
+        col = np.polymul(den, np.eye(m + 1)[j + 1])
+        M[size - len(col):, j] = col
+    for j in range(m + 1):  # q_{m-j}
+        col = np.polymul(num, np.eye(m + 1)[j])
+        M[size - len(col):, m + j] = col
+    rhs = want - np.pad(np.polymul(den, np.eye(m + 1)[0]), (size - (n + m + 1), 0))
+    x, *_ = np.linalg.lstsq(M[1:], rhs[1:], rcond=None)
+    p_n = x[:m] * scale ** np.arange(1, m + 1)
+    q_n = x[m:] * scale ** np.arange(0, m + 1)
+    # Back from sigma = s / scale: the coefficient of s^j gains scale^(m - j).
+    q, p = q_n, p_n
+    K = ct.tf(q, np.concatenate([[1.0], p]))
+    # Closed-loop continuous poles, on the state-space interconnection.
+    Kss = ct.ss(K) if m > 0 else ct.ss([], [], [], q[-1])
+    cont_poles = ct.feedback(sys * Kss).poles()
+    Kd = ct.c2d(Kss, dt, method) if m > 0 else ct.ss([], [], [], q[-1], dt)
+    disc_poles = _discrete_loop_poles(discretize(sys, dt), Kd)
+    design = FeedbackDesign(controller=K, discrete=Kd, q=q, p=p, target_poles=target,
+                            continuous_poles=np.sort_complex(cont_poles),
+                            discrete_poles=np.sort_complex(disc_poles), dt=dt, method=method)
+    check_stable(disc_poles, dt, "discrete inner loop (ZOH plant, "
+                 f"{method} controller)")
+    return design
+
+
+def amb_feedback(params: AMBParameters = AMB_DEFAULT, dt: float = 1e-5, *,
+                 wc: float = 2000.0, method: str = "tustin") -> FeedbackDesign:
+    """Inner feedback for the AMB with all five closed-loop poles at ``-wc``."""
+    return place_feedback(amb_linear_model(params)[0, 0], dt, wc=wc, method=method)
+
+
+def _discrete_loop_poles(plant_d: ct.StateSpace, Kd: ct.StateSpace) -> np.ndarray:
+    Acl, *_ = _closed_loop_matrices(plant_d.A, plant_d.B[:, :1], plant_d.B[:, :0], plant_d.C,
+                                    Kd)
+    return np.linalg.eigvals(Acl) if Acl.size else np.zeros(0)
+
+
+def _markov(sub: ct.StateSpace, n: int) -> np.ndarray:
+    return markov_parameters(sub.A, sub.B, sub.C, float(sub.D.item()), n)
+
+
+def check_stable(poles, dt: float, what: str, *, tol: float = STABILITY_TOL) -> None:
+    """Raise :class:`UnstableLoopError` if a discrete pole has ``|z| >= 1 - tol``."""
+    poles = np.asarray(poles, dtype=complex)
+    bad = poles[np.abs(poles) >= 1 - tol]
+    if bad.size:
+        s = np.log(bad) / dt
+        raise UnstableLoopError(
+            f"{what} is unstable: poles z = "
+            + ", ".join(f"{z:.6g}" for z in np.sort_complex(bad))
+            + " (|z| >= 1), i.e. s = log(z)/dt = "
+            + ", ".join(f"{v:.4g}" for v in np.sort_complex(s)) + " 1/s")
+
+
+def _closed_loop_matrices(Ap, Bu, Bd, Cp, Kd: ct.StateSpace | None):
+    """Matrices of the discrete loop with inputs [rho, w, d] and outputs [y, v].
+
+    ``v = w + K(rho - y)``; plant ``x+ = Ap x + Bu v + Bd d``, ``y = Cp x``.
+    """
+    n = Ap.shape[0]
+    nd = Bd.shape[1]
+    if Kd is None or (Kd.nstates == 0 and float(np.abs(Kd.D).max()) == 0.0):
+        A = Ap
+        B = np.hstack([np.zeros((n, 1)), Bu, Bd])
+        C = np.vstack([Cp, np.zeros((1, n))])
+        D = np.zeros((2, 2 + nd))
+        D[1, 1] = 1.0
+        return A, B, C, D
+    Ak, Bk, Ck, Dk = (np.asarray(M, dtype=float) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
+    nk = Ak.shape[0]
+    dk = float(Dk.item())
+    A = np.block([[Ap - dk * Bu @ Cp, Bu @ Ck], [-Bk @ Cp, Ak]])
+    B = np.block([[dk * Bu, Bu, Bd], [Bk, np.zeros((nk, 1)), np.zeros((nk, nd))]])
+    C = np.block([[Cp, np.zeros((1, nk))], [-dk * Cp, Ck]])
+    D = np.zeros((2, 2 + nd))
+    D[1, 0] = dk
+    D[1, 1] = 1.0
+    return A, B, C, D
+
+
+@dataclass(frozen=True)
+class ClosedLoopMaps:
+    """Lifted closed-loop maps of one trial (all :class:`~liftedilc.lifting.LiftedSystem`).
+
+    ``y_*`` map samples ``0..N-1`` of the input to displacement samples ``1..N`` (shift 1);
+    ``u_*`` map them to the applied voltage at samples ``0..N-1`` (shift 0); a channel that
+    is identically zero (the setpoint without feedback) is a zero ``CausalToeplitz``. Inputs:
+    ``setpoint`` (``rho``, what the feedback compares ``y`` with), ``input`` (voltage ``w``
+    added after the controller: ILC or compensation), ``disturbance`` (force ``d``).
+    """
+
+    y_setpoint: CausalToeplitz
+    y_input: CausalToeplitz
+    y_disturbance: CausalToeplitz
+    u_setpoint: CausalToeplitz
+    u_input: CausalToeplitz
+    u_disturbance: CausalToeplitz
+
+
+@dataclass(frozen=True)
+class InnerLoop:
+    """A plant (inputs ``[u, d]``) in discrete feedback ``v = K(rho - y) + w``.
+
+    Build with :func:`inner_loop`. ``system`` is the discrete closed loop, inputs
+    ``[rho, w, d]``, outputs ``[y, v]``.
+    """
+
+    plant: ct.StateSpace
+    controller: ct.StateSpace | None
+    system: ct.StateSpace
+    dt: float
+
+    @property
+    def poles(self) -> np.ndarray:
+        return np.sort_complex(self.system.poles())
+
+    def maps(self, N: int) -> ClosedLoopMaps:
+        """The six lifted closed-loop maps over a trial of ``N`` samples."""
+        N = as_int(N, "N", minimum=1)
+        s = self.system
+
+        def channel(i, o, shift):
+            sub = s[o, i]
+            if not np.any(sub.D) and not np.any(sub.C @ sub.B) and (
+                    sub.nstates == 0 or not np.any(np.abs(_markov(sub, 2 * sub.nstates + 2)))):
+                return CausalToeplitz(np.zeros(N))  # structurally absent channel
+            return lift(s, N, input=i, output=o, shift=shift)
+        return ClosedLoopMaps(
+            y_setpoint=channel(0, 0, 1), y_input=channel(1, 0, 1),
+            y_disturbance=channel(2, 0, 1), u_setpoint=channel(0, 1, 0),
+            u_input=channel(1, 1, 0), u_disturbance=channel(2, 1, 0))
+
+
+def inner_loop(plant, controller=None, dt: float | None = None, *,
+               check: bool = True) -> InnerLoop:
+    """Close the discrete loop ``v = K(rho - y) + w`` around ``plant``.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Inputs ``[u, d]`` (voltage, disturbance force), one output; continuous (then ``dt``
+        is required, ZOH) or discrete.
+    controller : control.StateSpace, control.TransferFunction, FeedbackDesign or None
+        Discrete controller (or continuous, then Tustin at ``dt``); ``None``: no feedback.
+    dt : float, optional
+        Sample time.
+    check : bool
+        Raise :class:`UnstableLoopError` (naming the poles) if the loop is unstable.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc import amb_feedback, amb_linear_model, inner_loop
+    >>> loop = inner_loop(amb_linear_model(), amb_feedback(), 1e-5)
+    >>> bool(np.max(np.abs(loop.poles)) < 1)
+    True
+    """
+    if isinstance(plant, ct.TransferFunction):
+        plant = ct.ss(plant)
+    if not isinstance(plant, ct.StateSpace):
+        raise SystemTypeError(f"plant must be a control.StateSpace, got {type(plant).__name__}")
+    if plant.noutputs != 1:
+        raise NotSISOError(f"plant must have one output, got {plant.noutputs}")
+    if plant.ninputs not in (1, 2):
+        raise NotSISOError(f"plant must have inputs [u] or [u, d], got {plant.ninputs} inputs")
+    pd = discretize(plant, dt)
+    dt = float(pd.dt)
+    Kd = _controller_discrete(controller, dt)
+    Ap, Cp = np.asarray(pd.A, float), np.asarray(pd.C, float)
+    Bu = np.asarray(pd.B, float)[:, :1]
+    Bd = np.asarray(pd.B, float)[:, 1:2] if pd.ninputs == 2 else np.zeros((pd.nstates, 1))
+    if float(np.abs(pd.D).max()) != 0.0:
+        raise DimensionError("plant must be strictly proper (D = 0)")
+    A, B, C, D = _closed_loop_matrices(Ap, Bu, Bd, Cp, Kd)
+    sys = ct.ss(A, B, C, D, dt, inputs=["rho", "w", "d"], outputs=["y", "v"])
+    if check:
+        check_stable(np.linalg.eigvals(A), dt, "inner loop")
+    return InnerLoop(plant=pd, controller=Kd, system=sys, dt=dt)
+
+
+def _controller_discrete(controller, dt: float) -> ct.StateSpace | None:
+    if controller is None:
+        return None
+    if isinstance(controller, FeedbackDesign):
+        if not np.isclose(controller.dt, dt, rtol=1e-12, atol=0):
+            raise SampleTimeError(f"controller was discretized at dt={controller.dt}, "
+                                  f"the loop runs at dt={dt}")
+        return controller.discrete
+    if isinstance(controller, (int, float)) and not isinstance(controller, bool):
+        return ct.ss([], [], [], float(controller), dt)
+    if isinstance(controller, ct.TransferFunction):
+        controller = ct.ss(controller)
+    if not isinstance(controller, ct.StateSpace):
+        raise SystemTypeError("controller must be a control.StateSpace, TransferFunction, "
+                              f"FeedbackDesign, a number or None; got {type(controller).__name__}")
+    if controller.ninputs != 1 or controller.noutputs != 1:
+        raise NotSISOError("controller must be SISO")
+    if ct.isctime(controller, strict=True):
+        return ct.c2d(controller, dt, "tustin")
+    return discretize(controller, dt)
+
+
+def closed_loop_poles_s(loop: InnerLoop) -> np.ndarray:
+    """Closed-loop poles of the discrete loop mapped to 1/s."""
+    return np.log(loop.poles.astype(complex)) / loop.dt
+
+
+__all__ = ["STABILITY_TOL", "FeedbackDesign", "place_feedback", "amb_feedback",
+           "check_stable", "ClosedLoopMaps", "InnerLoop", "inner_loop",
+           "closed_loop_poles_s"]

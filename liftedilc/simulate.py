@@ -1,0 +1,299 @@
+"""Trial simulation: lifted (trial map) and time domain (sample by sample).
+
+Two independent computations of the same K trials:
+
+* :func:`simulate_lifted` iterates the lifted recursion of :mod:`liftedilc.trialmap`
+  (``e_k = T e_{k-1} + F_d (d_k - d_{k-1}) + c``), built from Toeplitz algebra.
+* :func:`simulate_time_domain` runs the real-time loop sample by sample: the plant (ZOH
+  state-space update, or the nonlinear force law of Eq. 3 integrated by RK4), and the
+  discrete "controller" (inner feedback, current-trial ``P``, ESO, compensation) assembled
+  by :func:`control.interconnect` from its blocks. Between trials the ILC memory is updated
+  with ``u_{k-1} + Q e_{k-1}``.
+
+For the linear model both agree to rounding (tested to 1e-9 relative over 30 trials).
+The disturbance is sampled at ``t_n = n dt`` and held over each sample (ZOH), which is
+the assumption under which the ESO's sampled model is exact.
+
+Signals of the paper (Sec. 6): :func:`step_reference` (0.5 mm: **64 % of the 0.78 mm air
+gap**, far outside the linear range; the nonlinear model shows it), :func:`harmonic_reference`
+``r = 0.5e-3 (1 - exp(-1200 t)) sin(3000 t)``, and :class:`PaperDisturbance`
+``d_k(t) = A (0.01 k + 0.001 k exp(-2t - 1.4k) sin(2t - k))`` N with amplitude ``A``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from ._validate import as_int, as_positive, as_vector, check_choice
+from .amb import AMB_DEFAULT, AMBParameters
+from .errors import DimensionError, SystemTypeError
+from .lifting import discretize
+from .trialmap import ILCScheme, TrialMap, trial_map
+
+SIMULATION_MODELS = ("linear", "nonlinear")
+
+#: RK4 substeps per sample for the nonlinear plant.
+NONLINEAR_SUBSTEPS = 4
+
+
+def step_reference(N: int, dt: float, amplitude: float = 0.5e-3) -> np.ndarray:
+    """Step reference sampled at ``0..N`` (``N + 1`` samples)."""
+    N = as_int(N, "N", minimum=1)
+    as_positive(dt, "dt")
+    return np.full(N + 1, float(amplitude))
+
+
+def harmonic_reference(N: int, dt: float, amplitude: float = 0.5e-3, rate: float = 1200.0,
+                       omega: float = 3000.0) -> np.ndarray:
+    """``amplitude (1 - exp(-rate t)) sin(omega t)`` sampled at ``0..N``.
+
+    Examples
+    --------
+    >>> from liftedilc import harmonic_reference
+    >>> harmonic_reference(1000, 1e-5).shape
+    (1001,)
+    """
+    N = as_int(N, "N", minimum=1)
+    dt = as_positive(dt, "dt")
+    t = dt * np.arange(N + 1)
+    return amplitude * (1 - np.exp(-rate * t)) * np.sin(omega * t)
+
+
+@dataclass(frozen=True)
+class PaperDisturbance:
+    """``d_k(t) = amplitude (0.01 k + 0.001 k exp(-2t - 1.4k) sin(2t - k))`` [N].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc import PaperDisturbance
+    >>> round(float(PaperDisturbance()(3, np.zeros(1))[0]), 6)
+    0.029994
+    """
+
+    amplitude: float = 1.0
+
+    def __call__(self, k: int, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return self.amplitude * (0.01 * k + 0.001 * k * np.exp(-2 * t - 1.4 * k)
+                                 * np.sin(2 * t - k))
+
+
+@dataclass(frozen=True)
+class TrialHistory:
+    """Errors (and, in the time domain, signals) of trials ``0..K``.
+
+    Attributes
+    ----------
+    errors : ndarray, shape (K+1, N)
+        Lifted errors ``e_k = r(1..N) - y_k(1..N)``.
+    method : str
+        ``"lifted"``, ``"time-linear"`` or ``"time-nonlinear"``.
+    voltage, ilc, d_hat : ndarray or None, shape (K+1, N)
+        Applied voltage, ILC signal and disturbance estimate at samples ``0..N-1``
+        (time domain only).
+    """
+
+    errors: np.ndarray
+    method: str
+    voltage: np.ndarray | None = None
+    ilc: np.ndarray | None = None
+    d_hat: np.ndarray | None = None
+
+    def norms(self) -> np.ndarray:
+        """``||e_k||_2`` per trial."""
+        return np.linalg.norm(self.errors, axis=1)
+
+    def max_abs(self) -> np.ndarray:
+        """``max |e_k|`` per trial."""
+        return np.max(np.abs(self.errors), axis=1)
+
+
+def _disturbance(disturbance, N: int, dt: float):
+    t = dt * np.arange(N)
+    if disturbance is None:
+        return lambda k: np.zeros(N)
+    if not callable(disturbance):
+        raise SystemTypeError("disturbance must be a callable d(k, t) or None, got "
+                              f"{type(disturbance).__name__}")
+
+    def d(k):
+        return as_vector(disturbance(k, t), f"disturbance({k}, t)", length=N)
+    return d
+
+
+def simulate_lifted(scheme: ILCScheme | TrialMap, r, disturbance=None, trials: int = 30
+                    ) -> TrialHistory:
+    """Trials ``0..trials`` by the lifted recursion.
+
+    Parameters
+    ----------
+    scheme : ILCScheme or TrialMap
+    r : array_like, shape (N+1,)
+        Reference sampled at ``0..N``.
+    disturbance : callable ``d(k, t)`` or None
+    trials : int
+        Number of learning trials ``K`` (trials ``0..K`` are returned).
+    """
+    tm = scheme if isinstance(scheme, TrialMap) else trial_map(scheme)
+    N, dt = tm.N, tm.scheme.dt
+    K = as_int(trials, "trials", minimum=0)
+    r = as_vector(r, "r", length=N + 1)
+    d = _disturbance(disturbance, N, dt)
+    c = tm.constant(r)
+    E = np.empty((K + 1, N))
+    d_prev = d(0)
+    E[0] = tm.initial_error(r, d_prev)
+    for k in range(1, K + 1):
+        dk = d(k)
+        E[k] = tm.step(E[k - 1], dk, d_prev) + c
+        d_prev = dk
+    return TrialHistory(errors=E, method="lifted")
+
+
+def _static(name_in, name_out, gain: float, dt: float) -> ct.StateSpace:
+    return ct.ss([], [], [], [[gain]], dt, inputs=[name_in], outputs=[name_out])
+
+
+def _named(sys: ct.StateSpace, inputs, outputs, dt: float) -> ct.StateSpace:
+    return ct.ss(sys.A, sys.B, sys.C, sys.D, dt, inputs=inputs, outputs=outputs)
+
+
+def controller_system(scheme: ILCScheme) -> ct.StateSpace:
+    """The discrete real-time controller: inputs ``[r, ff, y]``, outputs ``[v, u_ilc, d_hat]``.
+
+    ``ff`` is the stored ILC signal ``u_{k-1} + Q e_{k-1}``; ``u_ilc = ff + P (r - y)``.
+    """
+    dt = scheme.dt
+    blocks = [ct.summing_junction(["r", "-y"], "e", dt=dt),
+              ct.summing_junction(["ff", "uP"], "u_ilc", dt=dt)]
+    if scheme.law.P is not None:
+        blocks.append(_named(scheme.law.P, ["e"], ["uP"], dt))
+    else:
+        blocks.append(_static("e", "uP", 0.0, dt))
+    if scheme.feedback is not None:
+        if scheme.ilc_input == "setpoint":
+            blocks.append(ct.summing_junction(["r", "u_ilc", "-y"], "eK", dt=dt))
+            blocks.append(ct.summing_junction(["uK", "ucomp"], "v", dt=dt))
+        else:
+            blocks.append(ct.summing_junction(["r", "-y"], "eK", dt=dt))
+            blocks.append(ct.summing_junction(["uK", "u_ilc", "ucomp"], "v", dt=dt))
+        blocks.append(_named(discretize(scheme.feedback, dt), ["eK"], ["uK"], dt))
+    else:
+        blocks.append(ct.summing_junction(["u_ilc", "ucomp"], "v", dt=dt))
+    if scheme.composite:
+        comp = scheme.compensation
+        if comp.discrete is None:
+            raise DimensionError(f"compensation kind {comp.kind!r} has no causal real-time "
+                                 "implementation (the exact gain is improper)")
+        blocks.append(_named(scheme.observer.system(), ["v", "y"], ["d_hat"], dt))
+        blocks.append(_named(comp.discrete, ["d_hat"], ["ucomp"], dt))
+    else:
+        blocks.append(_static("y", "d_hat", 0.0, dt))
+        blocks.append(_static("d_hat", "ucomp", 0.0, dt))
+    return ct.interconnect(blocks, inputs=["r", "ff", "y"], outputs=["v", "u_ilc", "d_hat"],
+                           dt=dt, check_unused=False)
+
+
+def realtime_loop(scheme: ILCScheme) -> ct.StateSpace:
+    """Controller and ZOH plant closed: inputs ``[r, ff, d]``, outputs ``[y, v, u_ilc, d_hat]``."""
+    dt = scheme.dt
+    ctrl = controller_system(scheme)
+    pd = discretize(scheme.plant, dt)
+    plant = ct.ss(pd.A, pd.B, pd.C, pd.D, dt, inputs=["v", "d"], outputs=["y"])
+    return ct.interconnect([ctrl, plant], inputs=["r", "ff", "d"],
+                           outputs=["y", "v", "u_ilc", "d_hat"], dt=dt)
+
+
+def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 30, *,
+                         model: str = "linear", params: AMBParameters | None = None,
+                         substeps: int = NONLINEAR_SUBSTEPS) -> TrialHistory:
+    """Trials ``0..trials`` sample by sample in the time domain.
+
+    ``model="linear"``: the ZOH-sampled plant of ``scheme``. ``model="nonlinear"``: the AMB
+    with the force law of Eq. 3 (:func:`~liftedilc.amb.magnetic_force`, corrected sign),
+    integrated by RK4 with ``substeps`` steps per sample under the held voltage and force;
+    raises :class:`~liftedilc.errors.DimensionError` if the rotor reaches the magnet.
+    """
+    check_choice(model, "model", SIMULATION_MODELS)
+    N, dt = scheme.N, scheme.dt
+    K = as_int(trials, "trials", minimum=0)
+    r = as_vector(r, "r", length=N + 1)
+    d = _disturbance(disturbance, N, dt)
+    ctrl = controller_system(scheme)
+    Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
+    if model == "linear":
+        pd = discretize(scheme.plant, dt)
+        Ap, Bp, Cp = (np.asarray(M, float) for M in (pd.A, pd.B, pd.C))
+        Cp = Cp.ravel()
+
+        def plant_step(x, v, dn):
+            return Ap @ x + Bp[:, 0] * v + Bp[:, 1] * dn
+        nx = Ap.shape[0]
+    else:
+        p = params if params is not None else AMB_DEFAULT
+        Cp = np.array([1.0, 0.0, 0.0])
+        nx = 3
+        plant_step = _nonlinear_stepper(p, dt, as_int(substeps, "substeps", minimum=1))
+    E = np.empty((K + 1, N))
+    V = np.empty((K + 1, N))
+    U = np.empty((K + 1, N))
+    DH = np.empty((K + 1, N))
+    ff = np.zeros(N + 1)
+    for k in range(K + 1):
+        dk = np.concatenate([d(k), [0.0]])
+        xp = np.zeros(nx)
+        xc = np.zeros(Ac.shape[0])
+        y = np.empty(N + 1)
+        u_ilc = np.empty(N + 1)
+        for n in range(N + 1):
+            y[n] = Cp @ xp
+            inp = np.array([r[n], ff[n], y[n]])
+            out = Cc @ xc + Dc @ inp
+            xc = Ac @ xc + Bc @ inp
+            u_ilc[n] = out[1]
+            if n < N:
+                V[k, n], DH[k, n] = out[0], out[2]
+                xp = plant_step(xp, out[0], dk[n])
+        E[k] = r[1:] - y[1:]
+        U[k] = u_ilc[:N]
+        ff = np.concatenate([U[k] + scheme.law.learn(E[k]), [0.0]])
+    return TrialHistory(errors=E, method=f"time-{model}", voltage=V, ilc=U, d_hat=DH)
+
+
+def _nonlinear_stepper(p: AMBParameters, dt: float, substeps: int):
+    K4, i0, x0, m = p.K / 4, p.i0, p.x0, p.mass
+    R, Ls, ke = p.R, p.Ls, p.ke
+    h = dt / substeps
+
+    def rhs(x, v, i, u, f):
+        if abs(x) >= x0:
+            raise DimensionError(f"displacement |x| = {abs(x):.4g} m reaches the air gap "
+                                 f"x0 = {x0:.4g} m: the rotor touches the magnet")
+        force = K4 * (((i0 + i) / (x0 - x)) ** 2 - ((i0 - i) / (x0 + x)) ** 2)
+        return v, (force + f) / m, (u - R * i - ke * v) / Ls
+
+    def step(state, u, f):
+        x, v, i = (float(s) for s in state)
+        for _ in range(substeps):
+            a1 = rhs(x, v, i, u, f)
+            a2 = rhs(x + h / 2 * a1[0], v + h / 2 * a1[1], i + h / 2 * a1[2], u, f)
+            a3 = rhs(x + h / 2 * a2[0], v + h / 2 * a2[1], i + h / 2 * a2[2], u, f)
+            a4 = rhs(x + h * a3[0], v + h * a3[1], i + h * a3[2], u, f)
+            x += h / 6 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
+            v += h / 6 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
+            i += h / 6 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
+        if not (math.isfinite(x) and math.isfinite(v) and math.isfinite(i)):
+            raise DimensionError("nonlinear simulation diverged (non-finite state)")
+        return np.array([x, v, i])
+    return step
+
+
+__all__ = ["SIMULATION_MODELS", "NONLINEAR_SUBSTEPS", "step_reference", "harmonic_reference",
+           "PaperDisturbance", "TrialHistory", "simulate_lifted", "controller_system",
+           "realtime_loop", "simulate_time_domain"]
+

@@ -1,0 +1,404 @@
+r"""Composite ESO-ILC and classical ILC as lifted trial-to-trial maps.
+
+Signals of trial ``k`` (SISO; lifted windows of SPEC section 1): reference ``r`` sampled at
+``0..N``; ``r_in = r(0..N-1)`` is what the real-time loop sees, ``r_out = r(1..N)`` what the
+lifted output ``y = y(1..N)`` is compared with, ``e_k = r_out - y_k``. Inputs (voltage
+``v``, disturbance ``d``, setpoint ``rho``, compensation) live at samples ``0..N-1``.
+``Z`` is the one-sample delay. The sampled error seen in real time is
+``e_time = Z e + r(0) delta_0`` (``y(0) = 0``: zero initial state, Assumption 3).
+
+**Plant** (ZOH): ``y = G v + G_d d`` (both shift 1).
+
+**ESO and compensation** (:mod:`liftedilc.observers`): ``dh = F_u v + F_y y``, ``v = u_c +
+T_f dh`` with ``u_c`` the voltage commanded by the loop. Eliminating ``v`` with
+``S = (I - T_f F_u)^-1``::
+
+    y = Geff u_c + Gdeff d,   Geff = (I - G S T_f F_y)^-1 G S,  Gdeff = (I - G S T_f F_y)^-1 G_d
+
+``F_u`` and ``F_y`` are strictly causal, so every inverse has unit diagonal and exists for
+any N. The observer is exact without disturbance (``F_u + F_y G = 0``), hence ``Geff = G``
+and ``Gdeff = (I + G T_f F_y) G_d``: **the composite scheme changes the disturbance map,
+not the input map.** Without observer ``Geff = G``, ``Gdeff = G_d`` (classical ILC).
+
+**Inner loop** ``u_c = K(rho - y_time) [+ w]`` (``K`` the lifted controller, shift 0)::
+
+    Den = I + Geff K Z,  H_rho = Den^-1 Geff K,  H_w = Den^-1 Geff,  H_d = Den^-1 Gdeff
+
+The ILC signal enters as setpoint correction (``ilc_input="setpoint"``: ``H = H_rho``, the
+physical preset) or as added voltage (``"voltage"``: ``H = H_w``, the paper). The
+reference always enters as setpoint: ``y = H u_ilc + H_rho r_in + H_d d`` (without
+feedback ``H_rho = 0``).
+
+**ILC law** (paper Eq. 17) ``u_k = u_{k-1} + P e_time,k + Q e_{k-1}``. Subtracting
+consecutive trials, ``e_k - e_{k-1} = -H (P Z e_k + P delta_0 r(0) + Q e_{k-1}) - H_d
+(d_k - d_{k-1})``, so::
+
+    e_k = T e_{k-1} + F_d (d_k - d_{k-1}) + c,
+    T   = (I + H P Z)^-1 (I - H Q),    F_d = -(I + H P Z)^-1 H_d,
+    c   = -(I + H P Z)^-1 H P delta_0 r(0)
+
+and the first trial (``u_{-1} = 0``, ``e_{-1} = 0``) gives
+``e_0 = (I + H P Z)^-1 (r_out - H_rho r_in - H P delta_0 r(0) - H_d d_0)``.
+This is SPEC's ``e_k = T e_{k-1} - (I + G P)^-1 G_d (d_k - d_{k-1})`` with the
+real-time delay ``Z`` made explicit (and ``c = 0`` when ``r(0) = 0``). The composite and
+classical schemes share ``T``; only ``F_d`` differs.
+
+Compensation gain (:func:`compensation_gain`): the paper's Eq. 33 ``T = Theta1^-1 Theta2``
+is improper (``Theta1^-1 Theta2 = (Ls s + R)/ki`` for the AMB) and has the wrong sign; the
+correct exact gain is ``-(Ls s + R)/ki``, lifted as ``-G^-1 G_d``, which explodes (the
+sampling zero near -3.73 of ``G`` becomes a pole): ``"exact"`` warns. ``"filtered"``:
+``T_f(s) = -(R + Ls s/(tau s + 1))/ki`` (Tustin); ``"static"``: ``-R/ki``.
+"""
+
+from __future__ import annotations
+
+import numbers
+import warnings
+from dataclasses import dataclass, replace
+
+import control as ct
+import numpy as np
+
+from ._validate import as_int, as_positive, as_vector, check_choice
+from .amb import AMB_DEFAULT, AMBParameters, amb_linear_model
+from .errors import (
+    DimensionError,
+    InverseGrowthWarning,
+    NotSISOError,
+    SampleTimeError,
+    SingularMarkovError,
+    SystemTypeError,
+)
+from .laws import CurrentIterationLaw, delay_operator
+from .lifting import discretize, lift
+from .loops import check_stable
+from .observers import ESO
+from .toeplitz import CausalToeplitz, Toeplitz, aslinearoperator
+
+COMPENSATION_KINDS = ("none", "static", "filtered", "exact", "custom")
+ILC_INPUTS = ("setpoint", "voltage")
+
+#: Default time constant of the filtered compensation (s): ``1/tau = 20000 rad/s`` lies
+#: above the ESO poles (4000..6000 rad/s), so the filter does not slow the compensation.
+DEFAULT_TAU = 5e-5
+
+
+@dataclass(frozen=True)
+class Compensation:
+    """Disturbance compensation ``v = u_c + T_f dh``.
+
+    Attributes
+    ----------
+    kind : str
+        One of :data:`COMPENSATION_KINDS`.
+    system : control.TransferFunction or None
+        Continuous ``T_f(s)`` (``None`` for ``"none"`` and ``"exact"``, which is improper).
+    discrete : control.StateSpace or None
+        The implemented discrete filter (Tustin); ``None`` for ``"exact"``/``"none"``.
+    tau : float or None
+    dt : float
+    """
+
+    kind: str
+    system: ct.TransferFunction | None
+    discrete: ct.StateSpace | None
+    tau: float | None
+    dt: float
+
+    def operator(self, N: int, G: CausalToeplitz | None = None,
+                 Gd: CausalToeplitz | None = None) -> CausalToeplitz:
+        """Lifted ``T_f`` (shift 0). ``"exact"`` needs the lifted ``G`` and ``G_d``."""
+        N = as_int(N, "N", minimum=1)
+        if self.kind == "none":
+            return CausalToeplitz(np.zeros(N))
+        if self.kind == "exact":
+            if G is None or Gd is None:
+                raise DimensionError("the exact compensation needs the lifted G and G_d")
+            warnings.warn(
+                "exact compensation -Theta1^-1 Theta2 is improper (a derivative of the "
+                "disturbance estimate); its lifted form -G^-1 G_d inverts G, whose sampling "
+                "zero near -3.73 makes the inverse grow like 3.73^n: it explodes",
+                InverseGrowthWarning, stacklevel=2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", InverseGrowthWarning)
+                try:
+                    Ginv = CausalToeplitz(G.column).inverse()
+                except SingularMarkovError as exc:
+                    raise SingularMarkovError(
+                        f"exact compensation -G^-1 G_d explodes over N={N} samples: {exc}"
+                    ) from exc
+            return -(Ginv @ CausalToeplitz(Gd.column))
+        return lift(self.discrete, N, shift=0).as_causal()
+
+
+def compensation_gain(kind: str = "filtered", params: AMBParameters = AMB_DEFAULT,
+                      dt: float = 1e-5, *, tau: float = DEFAULT_TAU, system=None,
+                      method: str = "tustin") -> Compensation:
+    """Compensation gain ``T_f`` for the AMB (or a custom filter).
+
+    Examples
+    --------
+    >>> from liftedilc import compensation_gain
+    >>> c = compensation_gain("static")
+    >>> round(float(c.discrete.D[0, 0]), 5)   # -R/ki
+    -0.01671
+    """
+    check_choice(kind, "kind", COMPENSATION_KINDS)
+    dt = as_positive(dt, "dt")
+    R, Ls, ki = params.R, params.Ls, params.ki
+    if kind == "none":
+        return Compensation(kind, None, None, None, dt)
+    if kind == "exact":
+        return Compensation(kind, None, None, None, dt)
+    if kind == "static":
+        tf = ct.tf([-R / ki], [1.0])
+        return Compensation(kind, tf, ct.ss([], [], [], -R / ki, dt), None, dt)
+    if kind == "filtered":
+        tau = as_positive(tau, "tau")
+        # -(R + Ls s/(tau s + 1))/ki = -((R tau + Ls) s + R) / (ki (tau s + 1))
+        tf = ct.tf([-(R * tau + Ls) / ki, -R / ki], [tau, 1.0])
+        return Compensation(kind, tf, ct.c2d(ct.ss(tf), dt, method), tau, dt)
+    if system is None:
+        raise DimensionError("kind='custom' needs system=")
+    if isinstance(system, numbers.Real) and not isinstance(system, bool):
+        return Compensation(kind, ct.tf([float(system)], [1.0]),
+                            ct.ss([], [], [], float(system), dt), None, dt)
+    if not isinstance(system, (ct.StateSpace, ct.TransferFunction)):
+        raise SystemTypeError(f"system must be a control system, got {type(system).__name__}")
+    if isinstance(system, ct.TransferFunction) and ct.isctime(system, strict=True):
+        sysd = ct.c2d(ct.ss(system), dt, method)
+        return Compensation(kind, system, sysd, None, dt)
+    return Compensation(kind, None, discretize(system, dt, method), None, dt)
+
+
+@dataclass(frozen=True)
+class ILCScheme:
+    """Everything that defines one ILC scheme on one plant.
+
+    Attributes
+    ----------
+    plant : control.StateSpace
+        Continuous plant, inputs ``[u, d]`` (voltage, force), output ``y``; sampled by ZOH.
+    dt : float
+    N : int
+    law : CurrentIterationLaw
+    feedback : control.StateSpace or None
+        Discrete inner controller acting on ``rho - y`` (``None``: no inner loop).
+    observer : ESO or None
+    compensation : Compensation or None
+    ilc_input : str
+        ``"setpoint"`` (ILC corrects the inner loop's setpoint) or ``"voltage"`` (adds to
+        the voltage, the paper's arrangement).
+    name : str
+    """
+
+    plant: ct.StateSpace
+    dt: float
+    N: int
+    law: CurrentIterationLaw
+    feedback: ct.StateSpace | None = None
+    observer: ESO | None = None
+    compensation: Compensation | None = None
+    ilc_input: str = "setpoint"
+    name: str = ""
+
+    def __post_init__(self):
+        check_choice(self.ilc_input, "ilc_input", ILC_INPUTS)
+        if not isinstance(self.plant, ct.StateSpace) or self.plant.ninputs != 2 \
+                or self.plant.noutputs != 1:
+            raise NotSISOError("plant must be a control.StateSpace with inputs [u, d] and one "
+                               "output")
+        if not isinstance(self.law, CurrentIterationLaw):
+            raise SystemTypeError(f"law must be a CurrentIterationLaw, got "
+                                  f"{type(self.law).__name__}")
+        if self.law.N != self.N:
+            raise DimensionError(f"law is for N={self.law.N}, scheme has N={self.N}")
+        if self.observer is not None and not np.isclose(self.observer.dt, self.dt):
+            raise SampleTimeError(f"observer dt={self.observer.dt} differs from dt={self.dt}")
+
+    @property
+    def composite(self) -> bool:
+        return self.observer is not None and self.compensation is not None \
+            and self.compensation.kind != "none"
+
+    def classical(self) -> ILCScheme:
+        """The same scheme without observer and compensation."""
+        return replace(self, observer=None, compensation=None,
+                       name=(self.name + " (classical)") if self.name else "classical")
+
+    def trial_map(self, *, check: bool = True) -> TrialMap:
+        return trial_map(self, check=check)
+
+
+@dataclass(frozen=True)
+class EffectiveMaps:
+    """Lifted maps with observer and inner loop closed (all causal Toeplitz).
+
+    ``G_eff``/``Gd_eff``: commanded voltage / disturbance to ``y`` with the observer loop
+    closed; ``H``: ILC signal to ``y``; ``H_rho``: setpoint to ``y``; ``H_d``: disturbance
+    to ``y`` with everything closed; ``sensitivity``: ``(I + H P Z)^-1``.
+    """
+
+    G: CausalToeplitz
+    Gd: CausalToeplitz
+    G_eff: CausalToeplitz
+    Gd_eff: CausalToeplitz
+    H: CausalToeplitz
+    H_rho: CausalToeplitz
+    H_d: CausalToeplitz
+    sensitivity: CausalToeplitz
+    P: CausalToeplitz | None
+
+
+@dataclass(frozen=True)
+class TrialMap:
+    """``e_k = T e_{k-1} + F_d (d_k - d_{k-1}) + c(r)`` (see module docs).
+
+    Attributes
+    ----------
+    T : CausalToeplitz, ndarray or LinearOperator
+        The trial-to-trial error map (causal Toeplitz when ``Q`` is; dense when ``Q`` is an
+        array; lazy otherwise). Accepted by ``certify``.
+    F_d : CausalToeplitz
+        Forcing operator applied to ``d_k - d_{k-1}``.
+    maps : EffectiveMaps
+    scheme : ILCScheme
+    """
+
+    T: object
+    F_d: CausalToeplitz
+    maps: EffectiveMaps
+    scheme: ILCScheme
+
+    @property
+    def N(self) -> int:
+        return self.scheme.N
+
+    def _r(self, r):
+        r = as_vector(r, "r", length=self.N + 1)
+        return r[:-1], r[1:]
+
+    def constant(self, r) -> np.ndarray:
+        """The trial-invariant forcing ``c = -(I + H P Z)^-1 H P delta_0 r(0)``."""
+        r = as_vector(r, "r", length=self.N + 1)
+        m = self.maps
+        if m.P is None or r[0] == 0.0:
+            return np.zeros(self.N)
+        delta = np.zeros(self.N)
+        delta[0] = r[0]
+        return -m.sensitivity.matvec(m.H.matvec(m.P.matvec(delta)))
+
+    def forcing(self, d_k, d_prev) -> np.ndarray:
+        """``F_d (d_k - d_{k-1})`` for disturbances sampled at ``0..N-1``."""
+        d_k = as_vector(d_k, "d_k", length=self.N)
+        d_prev = as_vector(d_prev, "d_prev", length=self.N)
+        return self.F_d.matvec(d_k - d_prev)
+
+    def initial_error(self, r, d0) -> np.ndarray:
+        """Error of trial 0 (``u_{-1} = 0``, ``e_{-1} = 0``)."""
+        r_in, r_out = self._r(r)
+        d0 = as_vector(d0, "d0", length=self.N)
+        m = self.maps
+        rhs = r_out - m.H_rho.matvec(r_in) - m.H_d.matvec(d0)
+        return m.sensitivity.matvec(rhs) + self.constant(r)
+
+    def step(self, e_prev, d_k, d_prev, r=None) -> np.ndarray:
+        """One trial: ``T e_{k-1} + F_d (d_k - d_{k-1}) + c``."""
+        e_prev = as_vector(e_prev, "e_prev", length=self.N)
+        out = _apply(self.T, e_prev) + self.forcing(d_k, d_prev)
+        if r is not None:
+            out = out + self.constant(r)
+        return out
+
+
+def _apply(op, x) -> np.ndarray:
+    if isinstance(op, np.ndarray):
+        return op @ x
+    if isinstance(op, (CausalToeplitz, Toeplitz)):
+        return op.matvec(x)
+    return np.asarray(op.matvec(x)).ravel()
+
+
+def _discrete_ops(scheme: ILCScheme):
+    N = scheme.N
+    plant_d = discretize(scheme.plant, scheme.dt)
+    G = lift(plant_d, N, input=0, shift=1).as_causal()
+    Gd = lift(plant_d, N, input=1, shift=1).as_causal()
+    return plant_d, G, Gd
+
+
+def trial_map(scheme: ILCScheme, *, check: bool = True) -> TrialMap:
+    """The lifted trial map of ``scheme`` (module docs give the derivation).
+
+    With ``check=True`` the real-time loop (plant, inner feedback, current-trial ``P``,
+    observer, compensation) must be stable, else :class:`~liftedilc.errors.UnstableLoopError`
+    names the poles (checked on the discrete state-space interconnection).
+    """
+    if not isinstance(scheme, ILCScheme):
+        raise SystemTypeError(f"scheme must be an ILCScheme, got {type(scheme).__name__}")
+    N = scheme.N
+    if check:
+        from .simulate import realtime_loop  # the time-domain interconnection
+        loop = realtime_loop(scheme)
+        check_stable(np.linalg.eigvals(loop.A) if loop.nstates else [], scheme.dt,
+                     f"real-time loop of scheme {scheme.name or 'unnamed'!r}")
+    plant_d, G, Gd = _discrete_ops(scheme)
+    Z = delay_operator(N)
+    I = CausalToeplitz.identity(N)
+    if scheme.composite:
+        Fu, Fy = scheme.observer.lifted(N)
+        Tf = scheme.compensation.operator(N, G, Gd)
+        S = (I - Tf @ Fu).inverse()
+        GS = G @ S
+        W = (I - GS @ Tf @ Fy).inverse()
+        G_eff = W @ GS
+        Gd_eff = W @ Gd
+    else:
+        G_eff, Gd_eff = G, Gd
+    if scheme.feedback is not None:
+        K = lift(scheme.feedback, N, shift=0).as_causal()
+        Den = (I + G_eff @ K @ Z).inverse()
+        H_rho = Den @ G_eff @ K
+        H_w = Den @ G_eff
+        H_d = Den @ Gd_eff
+    else:
+        H_rho = CausalToeplitz(np.zeros(N))
+        H_w, H_d = G_eff, Gd_eff
+    if scheme.ilc_input == "setpoint" and scheme.feedback is None:
+        raise DimensionError("ilc_input='setpoint' needs an inner feedback (feedback=None)")
+    H = H_rho if scheme.ilc_input == "setpoint" else H_w
+    P = scheme.law.P_operator()
+    sens = I if P is None else (I + H @ P @ Z).inverse()
+    Q = scheme.law.Q
+    if isinstance(Q, CausalToeplitz):
+        T = sens @ (I - H @ Q)
+    elif isinstance(Q, np.ndarray):
+        Hd = H.to_dense()
+        T = np.eye(N) - Hd @ Q
+        if P is not None:
+            T = sens.to_dense() @ T
+    else:
+        T = aslinearoperator(sens) @ (aslinearoperator(I) - aslinearoperator(H)
+                                      @ aslinearoperator(Q))
+    F_d = -(sens @ H_d)
+    maps = EffectiveMaps(G=G, Gd=Gd, G_eff=G_eff, Gd_eff=Gd_eff, H=H, H_rho=H_rho, H_d=H_d,
+                         sensitivity=sens, P=P)
+    return TrialMap(T=T, F_d=F_d, maps=maps, scheme=scheme)
+
+
+def amb_scheme(law: CurrentIterationLaw, *, params: AMBParameters = AMB_DEFAULT,
+               dt: float = 1e-5, feedback=None, observer: ESO | None = None,
+               compensation: Compensation | None = None, ilc_input: str = "setpoint",
+               name: str = "") -> ILCScheme:
+    """An :class:`ILCScheme` on the linear AMB of ``params``."""
+    fb = feedback.discrete if hasattr(feedback, "discrete") and not isinstance(
+        feedback, ct.StateSpace) else feedback
+    return ILCScheme(plant=amb_linear_model(params), dt=as_positive(dt, "dt"), N=law.N,
+                     law=law, feedback=fb, observer=observer, compensation=compensation,
+                     ilc_input=ilc_input, name=name)
+
+
+__all__ = ["COMPENSATION_KINDS", "ILC_INPUTS", "DEFAULT_TAU", "Compensation",
+           "compensation_gain", "ILCScheme", "EffectiveMaps", "TrialMap", "trial_map",
+           "amb_scheme"]
+
