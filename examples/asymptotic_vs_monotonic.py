@@ -9,6 +9,9 @@ What a student should see:
    before it decays; the transient is worse for longer trials, although rho(T) is the same.
 3. ``||T_N||_2`` approaches ``sup_w |T(e^jw)|`` from below as N grows (the N-independent
    bound); a small gain with ``sup_w |T(e^jw)| < 1`` converges monotonically, if slowly.
+4. At a long trial the 2-norm is bracketed without a dense matrix: a windowed sinusoid at
+   the peak frequency is a witness (lower bound), the truncated symbol on a grid with
+   Bernstein's correction plus the l1 norm of the tail a rigorous upper bound.
 
 Run: ``python examples/asymptotic_vs_monotonic.py [OUTPUT_DIR]`` (or set
 ``LIFTEDILC_EXAMPLES_OUT``; default ``./examples-out``).
@@ -48,6 +51,30 @@ def symbol_sup(T: li.CausalToeplitz, n_grid: int = 4096) -> float:
     w = np.linspace(0, np.pi, n_grid)
     z = np.exp(-1j * np.outer(w, np.arange(T.N)))
     return float(np.max(np.abs(z @ T.column)))
+
+
+def bernstein_upper_bound(T: li.CausalToeplitz, n_taps: int, n_grid: int) -> float:
+    """Rigorous upper bound on ``||T_N||_2`` from the symbol of a section ``T_N``.
+
+    Split the column into its first ``n_taps`` taps and the tail. The tail's section has
+    2-norm at most the tail's l1 norm. The head's symbol is a trigonometric polynomial of
+    degree ``d = n_taps - 1``; Bernstein's inequality ``|p'| <= d sup|p|`` bounds the
+    variation between grid points spaced ``2 pi / M``: ``sup|p| <= max_grid |p| / (1 - d pi
+    / M)`` for ``M > d pi``. And ``||T_N^head||_2 <= sup|p|``.
+    """
+    d = n_taps - 1
+    if n_grid <= d * np.pi:
+        raise ValueError(f"n_grid={n_grid} must exceed (n_taps - 1) pi = {d * np.pi:.0f}")
+    grid_max = np.max(np.abs(np.fft.fft(T.column[:n_taps], n_grid)))
+    tail = float(np.sum(np.abs(T.column[n_taps:])))
+    return float(grid_max / (1 - d * np.pi / n_grid)) + tail
+
+
+def windowed_sine_witness(T: li.CausalToeplitz, omega: float) -> float:
+    """``||T v|| / ||v||`` for a Hann-windowed sinusoid ``v`` at ``omega``: a lower bound."""
+    n = np.arange(T.N)
+    v = np.hanning(T.N) * np.cos(omega * n)
+    return float(np.linalg.norm(T @ v) / np.linalg.norm(v))
 
 
 def error_norms(T: li.CausalToeplitz, e0: np.ndarray, trials: int) -> np.ndarray:
@@ -93,6 +120,19 @@ def main() -> None:
     print(f"  ||T_N||_2 for N = {Ns.tolist()}: "
           + ", ".join(f"{v:.3f}" for v in norms_N)
           + f"  -> max_w |T(e^jw)| ~ {sup_big:.3f}; rho(T) = 0.5 for every N")
+    # A certified bracket at a long trial, without forming the matrix.
+    N_long, n_taps, grid = 4000, 512, 2**18
+    for gh in (0.5, 0.05):
+        T = trial_map(plant, N_long, dt, gh)
+        spectrum = np.abs(np.fft.fft(T.column, grid))
+        w_peak = 2 * np.pi * int(np.argmax(spectrum[: grid // 2 + 1])) / grid
+        low = windowed_sine_witness(T, w_peak)
+        up = bernstein_upper_bound(T, n_taps, grid)
+        verdict = ("monotonic (upper bound < 1)" if up < 1 else
+                   "not monotonic (witness > 1)" if low > 1 else "inconclusive")
+        print(f"  N = {N_long}, gamma h1 = {gh}: witness {low:.4f} <= ||T||_2 <= {up:.4f} "
+              f"(Bernstein: {n_taps} taps + l1 tail, {grid} points; peak at w = "
+              f"{w_peak:.4f}): {verdict}")
     axes[1].semilogx(Ns, norms_N, "o-", label=r"$\|T_N\|_2$ (dense SVD)")
     axes[1].axhline(sup_big, color="C3", ls="--", label=r"$\sup_\omega |T(e^{j\omega})|$ (grid)")
     axes[1].axhline(0.5, color="0.5", ls=":", label=r"$\rho(T) = |t_0|$")

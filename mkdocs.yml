@@ -1,0 +1,61 @@
+site_name: liftedilc
+site_description: Lifted-system (supervector) iterative learning control in Python
+repo_url: https://github.com/liftedilc/liftedilc
+edit_uri: ""
+docs_dir: docs
+strict: true
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+  palette:
+    - scheme: default
+      primary: indigo
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Theory:
+      - Lifting: theory/lifting.md
+      - Causal Toeplitz operators: theory/toeplitz.md
+      - Convergence and certificates: theory/convergence.md
+      - Sampling zeros: theory/sampling-zeros.md
+      - Composite ESO-ILC: theory/composite-eso-ilc.md
+  - The paper, corrected: paper-corrections.md
+  - AMB model: amb-model.md
+  - Examples: examples.md
+  - API reference: api.md
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+  - pymdownx.details
+
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: false
+            members_order: source
+            heading_level: 2
+            filters: ["!^_"]

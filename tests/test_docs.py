@@ -1,0 +1,51 @@
+"""The documentation site builds cleanly and its getting-started page tells the truth."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
+
+
+def _blocks(text: str, lang: str) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
+
+
+def test_docs_build_strict(tmp_path: Path):
+    pytest.importorskip("mkdocs")
+    proc = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(ROOT / "mkdocs.yml"),
+         "-d", str(tmp_path / "site")],
+        capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, f"mkdocs build --strict failed:\n{proc.stdout}\n{proc.stderr}"
+    assert (tmp_path / "site" / "index.html").is_file()
+    api = (tmp_path / "site" / "api" / "index.html").read_text(encoding="utf-8")
+    assert "CausalToeplitz" in api, "the API page did not render the docstrings"
+
+
+def test_getting_started_has_the_readme_commands():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    page = (DOCS / "getting-started.md").read_text(encoding="utf-8")
+    commands = _blocks(readme, "bash")
+    assert len(commands) >= 2
+    for cmd in commands:
+        assert cmd in page, f"README command missing from docs/getting-started.md:\n{cmd}"
+
+
+def test_getting_started_outputs_are_what_the_code_prints():
+    """Run the page's python blocks in order; the printed text must equal its text blocks."""
+    page = (DOCS / "getting-started.md").read_text(encoding="utf-8")
+    code = "\n".join(_blocks(page, "python"))
+    expected = "".join(_blocks(page, "text"))
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "getting-started.md", "exec"), {"__name__": "__docs__"})
+    assert out.getvalue() == expected
