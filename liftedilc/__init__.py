@@ -94,4 +94,22 @@ from .trialmap import (
     trial_map,
 )
 
+# -- convex synthesis of learning filters and compensation gains (issue 5) --
+from .synthesis import (
+    MAX_LIFTED_N,
+    CausalLimit,
+    CompensationDesign,
+    DesignCertificate,
+    LearningFilterDesign,
+    SolverStats,
+    causal_limit,
+    certify_design,
+    design_trial_map,
+    fir_frequency_response,
+    inverse_model_filter,
+    learning_update,
+    synthesize_compensation_gain,
+    synthesize_learning_filter,
+)
+
 __version__ = "0.1.0"

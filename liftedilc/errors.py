@@ -72,6 +72,10 @@ class InaccurateSolutionWarning(UserWarning):
     """The solver reported an inaccurate solution; it is recorded in the certificate."""
 
 
+class CausalLimitWarning(UserWarning):
+    """No causal learning filter can converge monotonically (a plant zero outside |z| = 1)."""
+
+
 __all__ = [
     "LiftedILCError",
     "DimensionError",
@@ -89,4 +93,5 @@ __all__ = [
     "OutputExistsError",
     "InverseGrowthWarning",
     "InaccurateSolutionWarning",
+    "CausalLimitWarning",
 ]
