@@ -1,0 +1,85 @@
+"""Benchmark of liftedilc.certify: certification against the dense SVD, and the bracket.
+
+Trial map: ``T = Q (I - G L)`` with ``G`` the ZOH lift (dt = 1 ms) of the stable plant
+``1/(0.01 s + 1)``, the learning gain ``L = 1`` (``T(1) = 0``) and the causal low-pass
+``Q(z) = (1 - b)/(1 - b z^-1)``, ``b = 0.9``; ``||T||_2 < 1`` with an interior peak.
+
+* N = 1000 and 4000: ``certify(T, dense=False)`` (frequency bound + sinusoid witness +
+  Lanczos on ``J T``) against ``scipy.linalg.svdvals`` (time ratio; agreement of the
+  certified lower bound and of the upper bound with the dense value).
+* N = 1e5 and 1e6: the bracket ``certify(T, dense=False, lanczos=False)`` (time, relative
+  width ``(upper - lower) / lower``).
+
+Targets (issue 4): width <= 1e-6 at N = 1e6 in <= 2 s; at N = 4000 at least 100x faster
+than the dense SVD, agreeing to 1e-9 relative. Run: ``python benchmarks/bench_certify.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+
+from liftedilc import CausalToeplitz, lift
+from liftedilc.certify import certify
+from liftedilc.statespace import realization
+
+
+def benchmark_map(N: int) -> CausalToeplitz:
+    G = lift(ct.tf([1.0], [0.01, 1.0]), N, dt=1e-3)
+    b = 0.9
+    Q = CausalToeplitz((1 - b) * b ** np.arange(N),
+                       realization=realization(b, 1.0, (1 - b) * b, 1 - b))
+    return Q @ (CausalToeplitz.identity(N) - G.as_causal())
+
+
+def _best_time(fn, repeat: int):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dense-sizes", type=int, nargs="*", default=[1000, 4000])
+    ap.add_argument("--bracket-sizes", type=int, nargs="*", default=[100_000, 1_000_000])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    results: dict = {"dense": [], "bracket": []}
+    print("certification vs dense SVD")
+    print(f"{'N':>8} {'dense [s]':>10} {'certify [s]':>12} {'ratio':>8} {'lower-dense':>13} "
+          f"{'upper-dense':>13} {'verdict':>10}")
+    for N in args.dense_sizes:
+        T = benchmark_map(N)
+        A = T.to_dense()
+        td, s = _best_time(lambda A=A: sla.svdvals(A), 1)
+        tc, cert = _best_time(lambda T=T: certify(T, dense=False), args.repeat)
+        sd = float(s[0])
+        lo, up = (cert.lower - sd) / sd, (cert.upper - sd) / sd
+        results["dense"].append({"N": N, "dense_s": td, "certify_s": tc, "ratio": td / tc,
+                                 "lower_rel": lo, "upper_rel": up, "verdict": cert.verdict})
+        print(f"{N:>8} {td:>10.3f} {tc:>12.4f} {td / tc:>8.1f} {lo:>13.2e} {up:>13.2e} "
+              f"{cert.verdict:>10}")
+    print("\nbracket (rigorous upper bound, witness lower bound)")
+    print(f"{'N':>8} {'time [s]':>10} {'lower':>20} {'upper':>20} {'rel. width':>11} "
+          f"{'sup (all N)':>20}")
+    for N in args.bracket_sizes:
+        T = benchmark_map(N)
+        tc, cert = _best_time(lambda T=T: certify(T, dense=False, lanczos=False), args.repeat)
+        width = (cert.upper - cert.lower) / cert.lower
+        results["bracket"].append({"N": N, "time_s": tc, "lower": cert.lower,
+                                   "upper": cert.upper, "rel_width": width, "sup": cert.sup,
+                                   "verdict": cert.verdict, "timings": cert.timings})
+        print(f"{N:>8} {tc:>10.3f} {cert.lower:>20.15f} {cert.upper:>20.15f} {width:>11.2e} "
+              f"{cert.sup:>20.15f}")
+    return results
+
+
+if __name__ == "__main__":
+    main()

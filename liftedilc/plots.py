@@ -1,0 +1,261 @@
+"""Figures of certificates and trial histories (matplotlib, Agg, never blocking).
+
+Every function builds a :class:`matplotlib.figure.Figure` attached to an Agg canvas
+directly, without :mod:`matplotlib.pyplot`: no window opens, nothing blocks, and the
+user's pyplot state and backend are left alone. Functions return the Figure; save it with
+:func:`save_figure` (atomic, refuses to overwrite without ``force``) or get PNG bytes
+with :func:`figure_png` (for embedding in an HTML report).
+
+* :func:`plot_frequency_response` -- ``|T(e^{jw})|`` against 1 and the certified bound;
+* :func:`plot_singular_values` -- singular values of the lifted ``T_N`` against 1;
+* :func:`plot_error_norms` -- ``||e_k||`` per trial against the predicted (ultimate) bound;
+* :func:`plot_bode` -- Bode plots of learning filters (columns, operators or systems).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from ._validate import as_int, as_vector
+from .errors import DimensionError, SystemTypeError
+from .toeplitz import CausalToeplitz, Toeplitz, to_dense
+
+#: Largest N for which :func:`plot_singular_values` computes a dense SVD itself.
+SVD_PLOT_MAX_N = 2000
+
+
+def _figure(nrows: int = 1, ncols: int = 1, figsize=(6.4, 4.0), sharex: bool = False):
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
+    return fig, axes
+
+
+def figure_png(fig: Figure, *, dpi: int = 110) -> bytes:
+    """PNG bytes of a figure."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def save_figure(fig: Figure, path: str | os.PathLike, *, force: bool = False,
+                dpi: int = 110) -> Path:
+    """Write a figure as PNG atomically; refuse to overwrite unless ``force``.
+
+    Raises
+    ------
+    OutputExistsError
+        If ``path`` exists and ``force`` is False.
+    """
+    from .outputs import atomic_write
+
+    return atomic_write(path, figure_png(fig, dpi=dpi), force=force)
+
+
+def _taps(T) -> tuple[np.ndarray, int]:
+    """Filter taps and lead of an operator or an array of taps."""
+    if isinstance(T, CausalToeplitz):
+        return np.asarray(T.column, dtype=float), 0
+    if isinstance(T, Toeplitz):
+        return np.asarray(T.taps, dtype=float), int(T.lead)
+    return as_vector(T, "T"), 0
+
+
+def frequency_response(T, n_points: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+    """``(w, T(e^{jw}))`` on ``n_points`` frequencies in ``[0, pi]`` (rad/sample).
+
+    ``T`` is a Toeplitz operator (its taps) or a 1-D array of causal taps.
+
+    Examples
+    --------
+    >>> from liftedilc.plots import frequency_response
+    >>> w, H = frequency_response([1.0, 0.5], 3)
+    >>> abs(H).round(3).tolist()
+    [1.5, 1.118, 0.5]
+    """
+    c, lead = _taps(T)
+    n_points = as_int(n_points, "n_points", minimum=2)
+    w = np.linspace(0.0, np.pi, n_points)
+    M = 2 * (n_points - 1)
+    if M >= len(c):
+        H = np.fft.rfft(c, M)
+    else:  # fewer points than taps: evaluate directly (no aliasing)
+        H = np.exp(-1j * np.outer(w, np.arange(len(c)))) @ c
+    return w, H * np.exp(1j * w * lead)
+
+
+def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
+                            dt: float | None = None, title: str = "") -> Figure:
+    """``|T(e^{jw})|`` against 1 (and the certified bounds, when given).
+
+    Parameters
+    ----------
+    T : CausalToeplitz, Toeplitz or array of taps
+    certificate : Certificate, optional
+        Draws the rigorous upper bound (and the N-independent bound) as dashed lines.
+    dt : float, optional
+        Sample time; the axis is then in Hz instead of rad/sample.
+
+    Examples
+    --------
+    >>> from liftedilc import CausalToeplitz
+    >>> from liftedilc.plots import plot_frequency_response
+    >>> fig = plot_frequency_response(CausalToeplitz([0.5, 0.3, 0.1]))
+    >>> len(fig.axes)
+    1
+    """
+    w, H = frequency_response(T, n_points)
+    fig, ax = _figure()
+    ax = ax[0, 0]
+    x = w / (2 * np.pi * dt) if dt else w
+    ax.plot(x, np.abs(H), label="|T(e^jw)|")
+    ax.axhline(1.0, color="k", lw=0.8, ls=":", label="1 (monotonic threshold)")
+    if certificate is not None:
+        ax.axhline(certificate.upper, color="C3", ls="--",
+                   label=f"certified ||T||_2 <= {certificate.upper:.6g}")
+        if certificate.sup is not None:
+            ax.axhline(certificate.sup, color="C2", ls="-.",
+                       label=f"sup over all N <= {certificate.sup:.6g}")
+    ax.set_xlabel("frequency [Hz]" if dt else "frequency [rad/sample]")
+    ax.set_ylabel("|T(e^jw)|")
+    ax.set_xlim(x[0], x[-1])
+    ax.set_title(title or "Trial map frequency response")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_singular_values(T, *, title: str = "") -> Figure:
+    """Singular values of the lifted trial map ``T_N`` (descending) against 1.
+
+    ``T`` is any operator (dense SVD up to :data:`SVD_PLOT_MAX_N`) or an array of singular
+    values.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.plots import plot_singular_values
+    >>> fig = plot_singular_values(np.array([2.0, 1.0, 0.5]))
+    >>> fig.axes[0].get_yscale()
+    'log'
+    """
+    if isinstance(T, np.ndarray) and T.ndim == 1:
+        s = np.sort(as_vector(T, "singular values"))[::-1]
+    else:
+        N = T.shape[0]
+        if N > SVD_PLOT_MAX_N:
+            raise DimensionError(
+                f"N = {N} > SVD_PLOT_MAX_N = {SVD_PLOT_MAX_N}: pass the singular values "
+                "(e.g. certificate.norm['dense']['singular_values']) instead")
+        s = np.linalg.svd(to_dense(T), compute_uv=False)
+    fig, ax = _figure()
+    ax = ax[0, 0]
+    ax.semilogy(np.arange(1, len(s) + 1), np.maximum(s, 1e-300), ".", ms=3, label="sigma_i(T)")
+    ax.axhline(1.0, color="k", lw=0.8, ls=":", label="1")
+    ax.set_xlabel("index i")
+    ax.set_ylabel("singular value")
+    ax.set_title(title or f"Singular values of T (N = {len(s)}), max {s[0]:.6g}")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_k||_2") -> Figure:
+    """Error norm per trial against the predicted bound (log scale).
+
+    Parameters
+    ----------
+    norms : array_like or dict of name -> array_like
+        ``||e_k||`` for ``k = 0..K`` (several series, e.g. classical and composite ILC).
+    bounds : array_like or dict of name -> array_like, optional
+        Predicted bounds (e.g. :func:`liftedilc.certify.ultimate_bound`), dashed.
+
+    Examples
+    --------
+    >>> from liftedilc.plots import plot_error_norms
+    >>> fig = plot_error_norms([1.0, 0.5, 0.25], bounds=[1.0, 0.6, 0.4])
+    >>> len(fig.axes[0].lines)
+    2
+    """
+    series = norms if isinstance(norms, dict) else {"||e_k||": norms}
+    bser = {} if bounds is None else (bounds if isinstance(bounds, dict)
+                                      else {"predicted bound": bounds})
+    fig, ax = _figure()
+    ax = ax[0, 0]
+    for i, (name, vals) in enumerate(series.items()):
+        v = as_vector(vals, f"norms[{name!r}]")
+        ax.semilogy(np.arange(len(v)), np.maximum(v, 1e-300), "o-", ms=3, color=f"C{i}",
+                    label=name)
+    for i, (name, vals) in enumerate(bser.items()):
+        v = as_vector(vals, f"bounds[{name!r}]")
+        ax.semilogy(np.arange(len(v)), np.maximum(v, 1e-300), "--", color=f"C{i}",
+                    label=name)
+    ax.set_xlabel("trial k")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title or "Error norm per trial")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def _filter_response(f, w: np.ndarray) -> np.ndarray:
+    import control as ct
+
+    if isinstance(f, (ct.TransferFunction, ct.StateSpace)):
+        if ct.isctime(f, strict=True):
+            raise SystemTypeError("plot_bode needs discrete filters (or taps); sample the "
+                                  "system first (liftedilc.discretize)")
+        H = ct.frequency_response(f, w / f.dt if f.dt not in (None, True) else w)
+        return np.asarray(H.complex).reshape(-1)
+    c, lead = _taps(f)
+    return (np.exp(-1j * np.outer(w, np.arange(len(c)) - lead)) @ c)
+
+
+def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
+              title: str = "") -> Figure:
+    """Bode plots (magnitude in dB, phase in degrees) of learning filters.
+
+    Parameters
+    ----------
+    filters : dict of name -> filter
+        Each a CausalToeplitz / Toeplitz operator, an array of causal taps, or a discrete
+        python-control system.
+    dt : float, optional
+        Sample time: frequency axis in Hz (log scale) instead of rad/sample.
+
+    Examples
+    --------
+    >>> from liftedilc.plots import plot_bode
+    >>> fig = plot_bode({"L": [0.5, 0.5]})
+    >>> len(fig.axes)
+    2
+    """
+    if not isinstance(filters, dict) or not filters:
+        raise SystemTypeError("filters must be a non-empty dict of name -> filter")
+    w = np.linspace(np.pi / n_points, np.pi, n_points)
+    fig, axes = _figure(2, 1, figsize=(6.4, 5.2), sharex=True)
+    x = w / (2 * np.pi * dt) if dt else w
+    for name, f in filters.items():
+        H = _filter_response(f, w)
+        with np.errstate(divide="ignore"):
+            axes[0, 0].plot(x, 20 * np.log10(np.abs(H)), label=name)
+        axes[1, 0].plot(x, np.degrees(np.unwrap(np.angle(H))), label=name)
+    for a in axes[:, 0]:
+        a.set_xscale("log")
+        a.grid(True, which="both", alpha=0.3)
+    axes[0, 0].set_ylabel("magnitude [dB]")
+    axes[1, 0].set_ylabel("phase [deg]")
+    axes[1, 0].set_xlabel("frequency [Hz]" if dt else "frequency [rad/sample]")
+    axes[0, 0].set_title(title or "Learning filters")
+    axes[0, 0].legend(loc="best", fontsize="small")
+    return fig
+
+
+__all__ = ["figure_png", "save_figure", "frequency_response", "plot_frequency_response",
+           "plot_singular_values", "plot_error_norms", "plot_bode", "SVD_PLOT_MAX_N"]

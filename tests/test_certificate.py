@@ -1,0 +1,133 @@
+"""Tests of liftedilc.certificate: JSON schema, hashes, verification, atomic writes."""
+
+import json
+
+import control as ct
+import numpy as np
+import pytest
+
+from liftedilc import CausalToeplitz, Toeplitz, lift
+from liftedilc.certificate import Certificate, operator_from_record, verify_certificate
+from liftedilc.certify import certify
+from liftedilc.errors import CertificateError, OutputExistsError
+
+
+def _trial_map(N=200):
+    G = lift(ct.tf([1.0], [0.02, 1.0]), N, dt=1e-3)
+    return CausalToeplitz.identity(N) - G.as_causal() * (0.5 / float(np.sum(np.abs(G.column))))
+
+
+@pytest.fixture(scope="module")
+def cert():
+    return certify(_trial_map(), label="first-order plant, P-type")
+
+
+def test_round_trip_and_verify(tmp_path, cert):
+    path = cert.save(tmp_path / "certificate.json")
+    again = Certificate.load(path)
+    assert again.verdict == cert.verdict == "monotonic"
+    assert again.upper == cert.upper and again.lower == cert.lower
+    assert again.to_dict()["certificate_sha256"] == cert.to_dict()["certificate_sha256"]
+    doc = json.loads(path.read_text())
+    assert doc["schema"] == "liftedilc.certificate/1"
+    assert set(doc["versions"]) >= {"numpy", "scipy", "control", "cvxpy", "liftedilc"}
+    assert doc["operator"]["sha256"] and doc["operator"]["stored"]
+    res = verify_certificate(path)
+    assert res.ok, res.report()
+    assert "norm.upper" in res.checked and "witness" in res.checked
+    # The stored operator is rebuilt exactly (with its realization).
+    T = operator_from_record(again.operator)
+    np.testing.assert_array_equal(T.column, _trial_map().column)
+    assert T.realization is not None
+
+
+def test_atomic_write_refuses_overwrite(tmp_path, cert):
+    p = cert.save(tmp_path / "c.json")
+    before = p.read_bytes()
+    with pytest.raises(OutputExistsError, match="force"):
+        cert.save(p)
+    assert p.read_bytes() == before
+    cert.save(p, force=True)
+    assert not [f for f in tmp_path.iterdir() if f.name.endswith(".tmp")]
+
+
+def test_tampered_number_is_named(cert):
+    d = cert.to_dict()
+    d["norm"]["upper"] = 0.5 * d["norm"]["upper"]
+    res = verify_certificate(d)
+    names = [m[0] for m in res.mismatches]
+    assert not res.ok and "certificate_sha256" in names and "norm.upper" in names
+    # Rehashing after the edit does not help: the recomputation disagrees.
+    from liftedilc.certificate import content_hash
+    d["certificate_sha256"] = content_hash(d)
+    names = [m[0] for m in verify_certificate(d).mismatches]
+    assert names == ["norm.upper"]
+
+
+def test_tampered_verdict_and_input(cert):
+    d = cert.to_dict()
+    d["verdict"] = "not monotonic"
+    names = [m[0] for m in verify_certificate(d).mismatches]
+    assert "verdict" in names and "verdict (from the stored numbers)" in names
+    # Change one tap of the stored input: the operator hash and the numbers disagree.
+    d = cert.to_dict()
+    col = operator_from_record(Certificate.from_dict(d).operator).column.copy()
+    col[5] += 1e-3
+    from liftedilc.certificate import _encode
+    d["operator"]["data"]["column"] = _encode(col)
+    names = [m[0] for m in verify_certificate(d).mismatches]
+    assert "operator.sha256" in names
+
+
+def test_corrupted_files(tmp_path, cert):
+    good = cert.to_json()
+    bad = tmp_path / "truncated.json"
+    bad.write_text(good[: len(good) // 2])
+    with pytest.raises(CertificateError, match="not valid JSON"):
+        verify_certificate(bad)
+    with pytest.raises(CertificateError, match="does not exist"):
+        verify_certificate(tmp_path / "missing.json")
+    d = json.loads(good)
+    d["schema"] = "something/9"
+    with pytest.raises(CertificateError, match="unsupported certificate schema"):
+        verify_certificate(d)
+    d = json.loads(good)
+    del d["norm"]
+    with pytest.raises(CertificateError, match="missing field"):
+        verify_certificate(d)
+    d = json.loads(good)
+    d["operator"]["data"]["column"]["data"] = "%%% not base64 %%%"
+    with pytest.raises(CertificateError, match="corrupted array"):
+        verify_certificate(d)
+
+
+def test_sinusoid_witness_rebuilt_from_generator():
+    # Long trial: the witness is stored as its generator (frequency, phase, window, N).
+    N = 50_000
+    c = np.zeros(N)
+    c[:2] = [0.5, 10.0]
+    cert = certify(CausalToeplitz(c))
+    assert cert.witness["generator"]["kind"] == "sinusoid"
+    assert "vector" not in cert.witness
+    res = verify_certificate(cert.to_json())
+    assert res.ok, res.report()
+    d = cert.to_dict()
+    d["witness"]["generator"]["omega"] += 0.5
+    names = [m[0] for m in verify_certificate(d).mismatches]
+    assert "witness.lower" in names
+
+
+def test_other_operator_kinds():
+    T = Toeplitz([0.2, 0.5, 0.2], 1, 40)
+    res = verify_certificate(certify(T).to_json())
+    assert res.ok, res.report()
+    A = np.array([[0.5, 0.0], [10.0, 0.5]])
+    c = certify(A)
+    assert c.verdict == "asymptotic only"
+    assert verify_certificate(c.to_dict()).ok
+    from scipy.sparse.linalg import aslinearoperator
+    c = certify(aslinearoperator(A))
+    assert not c.operator["stored"]
+    with pytest.raises(CertificateError, match="pass operator="):
+        verify_certificate(c.to_dict())
+    assert verify_certificate(c.to_dict(), operator=aslinearoperator(A)).ok

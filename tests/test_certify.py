@@ -1,0 +1,304 @@
+"""Tests of liftedilc.certify: bounds, witnesses, verdicts, ultimate bounds."""
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+from scipy.sparse.linalg import aslinearoperator as sp_aslinop
+
+import liftedilc
+from liftedilc import CausalToeplitz, Toeplitz, lift
+from liftedilc.certify import (
+    bernstein_grid_bound,
+    certify,
+    compare_ultimate_bounds,
+    decide,
+    forcing_bound,
+    frequency_bound,
+    norm_dense,
+    norm_lanczos,
+    polynomial_sup_bound,
+    realization_tail_bound,
+    sinusoid_witness,
+    spectral_radius,
+    sup_bound,
+    ultimate_bound,
+    witness_from_vector,
+)
+from liftedilc.errors import DimensionError, SystemTypeError, UnstableLoopError
+from liftedilc.statespace import realization
+
+
+def fine_sup(c, M=2**18, around=None):
+    """Brute-force max of |sum c_k e^{-jkw}| on a fine FFT grid (a lower estimate of the
+    sup), refined by direct evaluation on 401 points within one grid step of ``around``."""
+    M = max(M, 1 << int(np.ceil(np.log2(8 * len(c)))))
+    best = float(np.max(np.abs(np.fft.rfft(c, M))))
+    if around is not None:
+        w = around + np.linspace(-2 * np.pi / M, 2 * np.pi / M, 401)
+        vals = np.abs(np.exp(-1j * np.outer(w, np.arange(len(c)))) @ c)
+        best = max(best, float(vals.max()))
+    return best
+
+
+# -- plants ------------------------------------------------------------------------------
+def _plants(N):
+    dt = 1e-3
+    stable = lift(ct.tf([1.0], [0.02, 1.0]), N, dt=dt)
+    light = lift(ct.tf([4e4], [1.0, 2 * 0.05 * 200.0, 4e4]), N, dt=dt)   # zeta = 0.05
+    # Unstable plant 1/(s^2 - 25) closed with a PD controller (discrete, stable loop).
+    P = ct.tf([1.0], [1.0, 0.0, -25.0])
+    K = ct.tf([30.0, 400.0], [0.001, 1.0])
+    loop = ct.feedback(ct.ss(P * K), 1)
+    assert np.all(np.real(ct.poles(loop)) < 0)
+    closed = lift(loop, N, dt=dt)
+    return {"stable": stable, "lightly damped": light, "unstable plant in a loop": closed}
+
+
+@pytest.mark.parametrize("name", ["stable", "lightly damped", "unstable plant in a loop"])
+def test_bounds_against_dense_on_lifted_plants(name):
+    N = 300
+    G = _plants(N)[name]
+    gamma = 0.5 / float(np.sum(np.abs(G.column)))
+    T = CausalToeplitz.identity(N) - G.as_causal() * (gamma * 3.0)
+    d = norm_dense(T)
+    sigma = sla.svdvals(T.to_dense())[0]
+    assert_allclose(d.value, sigma, rtol=1e-13)
+    fb = frequency_bound(T)
+    sb = sup_bound(T)
+    w = sinusoid_witness(T)
+    assert fb.upper >= d.value
+    assert sb.upper >= d.value and sb.all_N
+    assert w.lower <= d.value
+    # The frequency bound is tight: against a brute-force sup of the full N-tap symbol.
+    sup_fine = fine_sup(np.asarray(T.column), around=fb.omega_peak)
+    assert sup_fine <= fb.upper <= sup_fine * (1 + 1e-8) + fb.tail
+    # The N-independent bound is at least the sup of the (practically) infinite response.
+    c_inf = T.realization.markov(sb.n_taps)
+    sup_inf = fine_sup(c_inf, around=sb.omega_peak)
+    assert sup_inf <= sb.upper <= sup_inf * (1 + 1e-7)
+    # Lanczos agrees with the dense SVD.
+    assert_allclose(norm_lanczos(T).value, d.value, rtol=1e-10)
+    # And the certificate uses the best of them.
+    cert = certify(T)
+    assert cert.lower <= d.value <= cert.upper
+
+
+def test_sup_bound_approached_as_N_grows():
+    gaps = []
+    for N in (100, 400, 1600):
+        G = _plants(N)["lightly damped"]
+        T = CausalToeplitz.identity(N) - G.as_causal() * (1.0 / float(np.sum(np.abs(G.column))))
+        sb = sup_bound(T)
+        w = sinusoid_witness(T)
+        gaps.append((sb.upper - w.lower) / sb.upper)
+    assert gaps[0] > gaps[1] > gaps[2] >= 0
+    assert gaps[2] < gaps[0] / 10
+
+
+# -- soundness over random stable filters (hypothesis) ---------------------------------
+@st.composite
+def stable_filters(draw):
+    order = draw(st.integers(1, 3))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    radii = rng.uniform(0.0, 0.97, size=order)
+    angles = rng.uniform(0.0, np.pi, size=order)
+    A = np.diag(radii * np.cos(angles))
+    if order >= 2:
+        A[0, 1] = radii[0] * np.sin(angles[0])
+        A[1, 0] = -radii[0] * np.sin(angles[0])
+    B = rng.standard_normal(order)
+    C = rng.standard_normal(order)
+    D = float(rng.standard_normal())
+    N = draw(st.integers(2, 500))
+    return realization(A, B, C, D), N
+
+
+@settings(max_examples=25, deadline=None)
+@given(stable_filters())
+def test_soundness_random_stable_filters(case):
+    real, N = case
+    if np.max(np.abs(np.linalg.eigvals(real.A))) >= 1:
+        return
+    T = CausalToeplitz(real.markov(N), realization=real)
+    dense = norm_dense(T).value
+    fb = frequency_bound(T)
+    sb = sup_bound(T)
+    w = sinusoid_witness(T)
+    assert fb.upper >= dense >= w.lower
+    assert sb.upper >= dense
+    cert = certify(T, dense=False, lanczos=N <= 200)
+    assert cert.upper >= dense >= cert.lower
+    if dense >= 1.0:
+        assert cert.verdict != "monotonic"
+    if cert.verdict == "monotonic":
+        assert dense < 1.0
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-3, 3), min_size=2, max_size=60), st.integers(0, 5))
+def test_polynomial_bound_is_an_upper_bound(coeffs, lead):
+    c = np.array(coeffs)
+    if not np.any(c):
+        return
+    b = polynomial_sup_bound(c)
+    s = fine_sup(c)
+    assert b.upper >= s
+    assert b.upper <= s * (1 + 1e-7) + 1e-12
+    # The first-order Bernstein correction is also a valid (looser) bound.
+    M = 64 * len(c)
+    grid = float(np.max(np.abs(np.fft.fft(c, M))))
+    assert bernstein_grid_bound(grid, len(c) - 1, M) >= s * (1 - 1e-12)
+    # Two-sided Toeplitz: the lead does not change the symbol magnitude.
+    T = Toeplitz(c, min(lead, len(c) - 1), 80)
+    assert frequency_bound(T).upper >= norm_dense(T).value
+
+
+def test_never_monotonic_when_norm_at_least_one():
+    # sup |T| slightly above 1 only near one frequency: the grid must not miss it.
+    N = 400
+    c = np.zeros(N)
+    c[:3] = [0.5, 0.0, 0.5 + 1e-4]      # |T(e^jw)| = |0.5 + (0.5+1e-4) e^{-2jw}|, sup 1+1e-4
+    T = CausalToeplitz(c)
+    cert = certify(T, dense=False, lanczos=False)
+    assert cert.upper >= 1.0
+    assert cert.verdict != "monotonic"
+    assert norm_dense(T).value < 1 + 1e-4
+
+
+# -- teaching case and verdicts ------------------------------------------------------------
+def test_teaching_case_asymptotic_only():
+    for N in (10, 200, 5000):
+        c = np.zeros(N)
+        c[:2] = [0.5, 10.0]
+        cert = certify(CausalToeplitz(c))
+        assert cert.rho == 0.5
+        assert cert.verdict == "asymptotic only"
+        assert cert.lower > 10.0
+        assert cert.upper <= 10.5 * (1 + 1e-8)
+    # Same matrix as a dense array: rho from the diagonal (triangular), exact.
+    cert = certify(CausalToeplitz(c[:50]).to_dense())
+    assert cert.spectral_radius["exact"] and cert.verdict == "asymptotic only"
+
+
+def test_verdicts():
+    N = 64
+    assert certify(CausalToeplitz(0.3 * 0.5 ** np.arange(N))).verdict == "monotonic"
+    div = certify(CausalToeplitz(np.r_[1.2, np.zeros(N - 1)]))
+    assert div.verdict == "divergent"
+    # Non-triangular dense with rho >= 1 proven by eigenvalues (symmetric: kappa(V) = 1).
+    assert certify(np.diag([1.5, 0.2])).verdict == "divergent"
+    # Opaque LinearOperator beyond the dense limit: no upper bound -> inconclusive unless
+    # a witness proves ||T|| > 1.
+    cert = certify(sp_aslinop(np.diag(np.full(30, 0.5))), dense=False)
+    assert cert.verdict == "inconclusive" and math.isinf(cert.upper) and cert.rho == 0.5
+    import scipy.sparse as sp
+    big = sp_aslinop(sp.diags(np.r_[2.0, np.full(4999, 0.5)]))   # N > dense limit of rho
+    cert = certify(big, dense=False)
+    assert cert.verdict == "not monotonic" and cert.lower > 1.9
+    assert math.isnan(cert.rho)
+    assert decide(None, None, 0.9, 1.1)[0] == "inconclusive"
+    assert decide(0.2, 0.3, 1.0, 1.2)[0] == "inconclusive"   # lower = 1 is not > 1
+
+
+def test_spectral_radius_methods():
+    A = np.array([[0.5, 2.0], [0.0, 0.25]])
+    r = spectral_radius(A)
+    assert r.exact and r.value == 0.5
+    r = spectral_radius(np.array([[0.0, 0.5], [0.5, 0.0]]))
+    assert not r.exact and r.lower <= 0.5 <= r.upper and r.upper - r.lower < 1e-12
+    assert spectral_radius(Toeplitz([0.25, 0.5, 0.25], 1, 20)).value == pytest.approx(
+        max(abs(np.linalg.eigvals(Toeplitz([0.25, 0.5, 0.25], 1, 20).to_dense()))))
+
+
+def test_callable_module_entry_point():
+    T = CausalToeplitz([0.5, 0.1])
+    assert liftedilc.certify(T).verdict == "monotonic"
+
+
+# -- witnesses ----------------------------------------------------------------------------
+def test_witness_is_recomputable_lower_bound():
+    N = 256
+    G = _plants(N)["lightly damped"]
+    T = CausalToeplitz.identity(N) - G.as_causal() * 0.05
+    w = sinusoid_witness(T)
+    v = w.generator
+    from liftedilc.certify import rebuild_witness
+    w2 = rebuild_witness(T, v)
+    assert w2.lower == w.lower
+    # The ratio is ||T v|| / ||v|| by the dense reference.
+    x = w2.vector if w2.vector is not None else None
+    dense_top = sla.svd(T.to_dense())[2][0]
+    wd = witness_from_vector(T.to_dense(), dense_top)
+    assert wd.lower <= norm_dense(T).value <= wd.ratio + 1e-12
+    assert x is None or x.shape == (N,)
+
+
+def test_witness_at_large_N_is_tight():
+    N = 200_000
+    a = 0.9
+    c = (1 - a) * a ** np.arange(N)         # low-pass, sup = 1 at w = 0
+    T = CausalToeplitz(1.5 * c, realization=realization(a, 1.0, 1.5 * (1 - a) * a,
+                                                        1.5 * (1 - a)))
+    cert = certify(T)
+    assert cert.verdict == "asymptotic only"       # t0 = 0.15, sup = 1.5
+    assert (cert.upper - cert.lower) / cert.upper < 1e-6
+    assert cert.upper >= 1.5 * (1 - 1e-12)
+
+
+# -- ultimate bound -----------------------------------------------------------------------
+def test_ultimate_bound_dominates_the_recursion():
+    N, K = 120, 25
+    rng = np.random.default_rng(3)
+    G = _plants(N)["stable"]
+    T = CausalToeplitz.identity(N) - G.as_causal() * (0.5 / float(np.sum(np.abs(G.column))))
+    cert = certify(T)
+    assert cert.verdict == "monotonic"
+    F = G.as_causal()
+    t = np.arange(N) * 1e-3
+    d = np.array([0.01 * k + 0.001 * k * np.exp(-2 * t - 1.4 * k) * np.sin(2 * t - k)
+                  for k in range(K + 1)])
+    S = forcing_bound(F, d)
+    S_norm = forcing_bound(F, d, method="norm")
+    assert S_norm >= S
+    e = rng.standard_normal(N)
+    bound = ultimate_bound(cert.upper, S, float(np.linalg.norm(e)), K)
+    norms = [np.linalg.norm(e)]
+    Fd = F.to_dense()
+    for k in range(1, K + 1):
+        e = T.matvec(e) + Fd @ (d[k] - d[k - 1])
+        norms.append(np.linalg.norm(e))
+    assert np.all(np.array(norms) <= bound * (1 + 1e-12))
+    side = compare_ultimate_bounds(cert.upper, {"classical": S, "composite": S / 100}, 1.0, K)
+    assert side.limits["composite"] == pytest.approx(side.limits["classical"] / 100)
+    assert_allclose(ultimate_bound(1.0, 0.5, 2.0, 3), [2.0, 2.5, 3.0, 3.5])
+
+
+# -- bad input ----------------------------------------------------------------------------
+def test_bad_input():
+    with pytest.raises(SystemTypeError, match="T must be"):
+        certify("not an operator")
+    with pytest.raises(DimensionError, match="square"):
+        certify(np.ones((2, 3)))
+    with pytest.raises(DimensionError, match="dense must be"):
+        certify(CausalToeplitz([0.5]), dense="yes")
+    with pytest.raises(UnstableLoopError, match="not stable"):
+        realization_tail_bound(realization(1.1, 1.0, 1.0, 0.0), 10)
+    with pytest.raises(UnstableLoopError):
+        certify(CausalToeplitz(1.1 ** np.arange(5), realization=realization(1.1, 1, 1.1, 1)),
+                sup=True)
+    with pytest.raises(DimensionError, match="disturbances"):
+        forcing_bound(np.eye(3), np.ones((1, 3)))
+    with pytest.raises(SystemTypeError, match="realization"):
+        sup_bound(CausalToeplitz([1.0, 0.5]))
+    with pytest.raises(liftedilc.NonFiniteError):
+        certify(np.array([[np.nan]]))
+    # Unstable realization: the certificate notes that no N-independent bound exists.
+    cert = certify(CausalToeplitz(0.5 * 1.1 ** np.arange(8),
+                                  realization=realization(1.1, 1, 0.55, 0.5)))
+    assert cert.sup is None and any("no N-independent bound" in n for n in cert.notes)

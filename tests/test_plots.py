@@ -1,0 +1,99 @@
+"""Tests of liftedilc.plots: figures carry the right data, save atomically, never block."""
+
+import control as ct
+import matplotlib
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from liftedilc import CausalToeplitz, Toeplitz
+from liftedilc.certify import certify, ultimate_bound
+from liftedilc.errors import DimensionError, OutputExistsError, SystemTypeError
+from liftedilc.plots import (
+    figure_png,
+    frequency_response,
+    plot_bode,
+    plot_error_norms,
+    plot_frequency_response,
+    plot_singular_values,
+    save_figure,
+)
+from liftedilc.statespace import realization
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _T(N=120):
+    a = 0.8
+    return CausalToeplitz(0.9 * (1 - a) * a ** np.arange(N),
+                          realization=realization(a, 1.0, 0.9 * (1 - a) * a, 0.9 * (1 - a)))
+
+
+def test_frequency_response_against_direct_evaluation():
+    T = _T()
+    w, H = frequency_response(T, 257)
+    direct = np.exp(-1j * np.outer(w, np.arange(T.N))) @ T.column
+    assert_allclose(H, direct, atol=1e-13)
+    # Two-sided Toeplitz: the lead taps are non-causal offsets.
+    Q = Toeplitz([0.25, 0.5, 0.25], 1, 10)
+    w, H = frequency_response(Q, 9)
+    assert_allclose(H, 0.5 + 0.5 * np.cos(w), atol=1e-14)
+
+
+def test_frequency_plot_draws_response_and_bounds(tmp_path):
+    T = _T()
+    cert = certify(T)
+    fig = plot_frequency_response(T, certificate=cert, dt=1e-3)
+    ax = fig.axes[0]
+    ydata = ax.lines[0].get_ydata()
+    w, H = frequency_response(T, len(ydata))
+    assert_allclose(ydata, np.abs(H))
+    levels = {round(float(line.get_ydata()[0]), 12) for line in ax.lines[1:]}
+    assert round(cert.upper, 12) in levels and 1.0 in levels
+    assert ax.get_xlabel() == "frequency [Hz]"
+    p = save_figure(fig, tmp_path / "freq.png")
+    assert p.read_bytes()[:8] == PNG_MAGIC
+    with pytest.raises(OutputExistsError):
+        save_figure(fig, p)
+    save_figure(fig, p, force=True)
+    # No pyplot figure was created (never blocks, leaves the user's state alone).
+    import matplotlib.pyplot as plt
+    assert plt.get_fignums() == []
+    assert matplotlib.get_backend()  # untouched, whatever it is
+
+
+def test_singular_values_plot():
+    T = _T(60)
+    fig = plot_singular_values(T)
+    y = fig.axes[0].lines[0].get_ydata()
+    assert_allclose(y, np.linalg.svd(T.to_dense(), compute_uv=False), rtol=1e-12)
+    fig = plot_singular_values(np.array([0.5, 2.0, 1.0]))
+    assert_allclose(fig.axes[0].lines[0].get_ydata(), [2.0, 1.0, 0.5])
+    with pytest.raises(DimensionError, match="SVD_PLOT_MAX_N"):
+        plot_singular_values(CausalToeplitz(np.ones(3000)))
+
+
+def test_error_norms_plot():
+    b = ultimate_bound(0.5, 0.1, 1.0, 5)
+    fig = plot_error_norms({"classical": b * 0.9, "composite": b * 0.5},
+                           bounds={"classical bound": b})
+    lines = fig.axes[0].lines
+    assert len(lines) == 3
+    assert_allclose(lines[2].get_ydata(), b)
+    assert figure_png(fig)[:8] == PNG_MAGIC
+
+
+def test_bode_plot():
+    dt = 1e-3
+    sys = ct.sample_system(ct.tf([1.0], [0.01, 1.0]), dt)
+    fig = plot_bode({"system": sys, "taps": [0.5, 0.5]}, dt=dt, n_points=64)
+    mag_sys = fig.axes[0].lines[0].get_ydata()
+    w = np.linspace(np.pi / 64, np.pi, 64)
+    ref = ct.frequency_response(sys, w / dt).complex.reshape(-1)
+    assert_allclose(mag_sys, 20 * np.log10(np.abs(ref)), atol=1e-9)
+    mag_taps = fig.axes[0].lines[1].get_ydata()
+    assert_allclose(mag_taps, 20 * np.log10(np.abs(np.cos(w / 2))), atol=1e-9)
+    with pytest.raises(SystemTypeError, match="discrete"):
+        plot_bode({"c": ct.tf([1.0], [1.0, 1.0])})
+    with pytest.raises(SystemTypeError, match="non-empty dict"):
+        plot_bode([1.0])
