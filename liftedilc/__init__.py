@@ -93,20 +93,15 @@ from .trialmap import (
     compensation_gain,
     trial_map,
 )
-
-# -- convergence certificates (issue 4) --
-from .certificate import Certificate, Verification, verify_certificate
-from .certify import (
-    VERDICTS,
-    certify,
-    compare_ultimate_bounds,
-    forcing_bound,
-    frequency_bound,
-    norm_dense,
-    norm_lanczos,
-    spectral_radius,
-    sup_bound,
-    ultimate_bound,
+from .scenarios import (
+    PRESET_NAMES,
+    PhysicalResults,
+    PublishedAudit,
+    Scenario,
+    audit_published,
+    load_preset,
+    physical_results,
+    reproduce_report_text,
 )
 
 # -- convex synthesis of learning filters and compensation gains (issue 5) --

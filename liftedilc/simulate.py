@@ -258,7 +258,11 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
             u_ilc[n] = out[1]
             if n < N:
                 V[k, n], DH[k, n] = out[0], out[2]
-                xp = plant_step(xp, out[0], dk[n])
+                try:
+                    xp = plant_step(xp, out[0], dk[n])
+                except DimensionError as exc:
+                    raise DimensionError(f"trial {k}, t = {n * dt:.6g} s (sample {n}): {exc}"
+                                         ) from exc
         E[k] = r[1:] - y[1:]
         U[k] = u_ilc[:N]
         ff = np.concatenate([U[k] + scheme.law.learn(E[k]), [0.0]])

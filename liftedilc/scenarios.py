@@ -1,0 +1,529 @@
+"""The paper scenario presets: as published, and a working physical design.
+
+Two presets (:func:`load_preset`), both on the AMB default parameters
+(:data:`~liftedilc.amb.AMB_DEFAULT`, Ts = 1e-5 s, N = 1000, t in [0, 0.01] s):
+
+``tang2019-published``
+    The paper's numbers as printed (Sec. 6): current-iteration law with
+    ``P(s) = 1.5 + 2.5/s`` (the only feedback) and ``Q(s) = 0.5 + 1/s``, both discretized by
+    Tustin, the ILC on the voltage; ESO gain ``L = [-547.2, -340, -40, -60]^T`` for the
+    continuous observer (Eq. 14); compensation ``T = Theta1^-1 Theta2`` (Eq. 33). None of it
+    works on a physical bearing: :func:`audit_published` measures why (unstable loop,
+    non-Hurwitz observer, unattainable ``R < 1``, a trial map with ``rho(T) = 1 - 3e-13``).
+    ``Scenario.observer`` is ``None`` (the gain is rejected) and ``scheme("composite")``
+    raises :class:`~liftedilc.errors.ObserverError`; ``trial_map("classical", check=False)``
+    gives the lifted map of the paper's P, Q on the raw plant.
+
+``tang2019-physical``
+    A working design (SPEC 2.4): inner loop with all five closed-loop poles at -2000 1/s
+    (:func:`~liftedilc.loops.amb_feedback`, Tustin), ILC on the closed loop's setpoint with
+    ``Q_L = (G_c^T G_c + beta I)^-1 G_c^T``, ``beta = 1e-4``, ``P = 0`` (norm-optimal ILC with
+    ``we = 1``, ``wdu = beta``; dense at N = 1000, it is non-causal); the trial map
+    ``T = I - G_c Q_L = beta (G_c G_c^T + beta I)^-1`` has ``||T||_2 <= 1``. ESO with discrete
+    poles ``exp(-Ts {R/Ls, 4000, 5000, 6000})`` (predictor form, filtered estimate),
+    compensation ``T_f(s) = -(R + Ls s/(tau s + 1))/ki`` with ``tau = 5e-5`` s.
+
+A :class:`Scenario` holds everything (plant parameters, ``dt``, ``N``, feedback, law,
+observer, compensation, references, disturbance) and builds the two schemes:
+``scenario.scheme("classical" | "composite")`` and ``scenario.trial_map(...)`` (a
+:class:`~liftedilc.trialmap.TrialMap` exposing ``T`` and ``F_d``).
+
+:func:`reproduce_report_text` is the text of ``liftedilc reproduce``.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+
+from ._validate import check_choice
+from .amb import AMB_DEFAULT, AMBParameters, amb_linear_model, amb_matrices
+from .errors import DimensionError, ObserverError, ScenarioError, UnstableLoopError
+from .laws import CurrentIterationLaw, NormOptimalILC, current_iteration_law
+from .lifting import sampling_zeros
+from .loops import FeedbackDesign, amb_feedback, inner_loop
+from .observers import ESO, augmented_plant, design_eso, validate_gain
+from .simulate import (
+    PaperDisturbance,
+    TrialHistory,
+    harmonic_reference,
+    simulate_lifted,
+    simulate_time_domain,
+    step_reference,
+)
+from .toeplitz import to_dense
+from .trialmap import DEFAULT_TAU, Compensation, ILCScheme, TrialMap, compensation_gain
+
+PRESET_NAMES = ("tang2019-published", "tang2019-physical")
+SCHEMES = ("classical", "composite")
+
+#: The paper's printed values (Sec. 6).
+PAPER_P = (1.5, 2.5)          # P(s) = 1.5 + 2.5/s
+PAPER_Q = (0.5, 1.0)          # Q(s) = 0.5 + 1/s
+PAPER_L = (-547.2, -340.0, -40.0, -60.0)
+
+#: Trials reported by the paper's figures.
+REPORT_TRIALS = (2, 5, 10, 30)
+
+#: Regularization of the physical preset's learning filter.
+PHYSICAL_BETA = 1e-4
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """One paper scenario: plant, loop, law, observer, compensation and signals.
+
+    Attributes
+    ----------
+    name, description : str
+    params : AMBParameters
+        Bearing parameters (the plant is :func:`~liftedilc.amb.amb_linear_model` of them).
+    dt : float
+        Sample time [s].
+    N : int
+        Samples per trial (``t = dt * (0..N)``).
+    trials : int
+        Number of learning trials simulated by default (30, as in the paper).
+    feedback : FeedbackDesign or None
+        Inner feedback (``None``: the paper's P is the only feedback).
+    law : CurrentIterationLaw
+        ``u_k = u_{k-1} + P e_k + Q e_{k-1}``.
+    ilc_input : str
+        ``"setpoint"`` (ILC corrects the inner loop's setpoint) or ``"voltage"``.
+    observer : ESO or None
+        The ESO, or ``None`` when the given gain is rejected (published preset).
+    observer_gain : tuple or None
+        The gain as given, when not designed by the toolkit (published: the paper's L).
+    observer_error : str or None
+        Why the observer is unavailable (the :class:`ObserverError` message).
+    compensation : Compensation
+    references : mapping of str to ndarray
+        ``"step"`` and ``"harmonic"``, sampled at ``0..N`` (read-only arrays).
+    disturbance : PaperDisturbance
+    published : bool
+        True for the paper's numbers as printed.
+    notes : tuple of str
+        Provenance and caveats.
+    """
+
+    name: str
+    description: str
+    params: AMBParameters
+    dt: float
+    N: int
+    trials: int
+    feedback: FeedbackDesign | None
+    law: CurrentIterationLaw
+    ilc_input: str
+    observer: ESO | None
+    observer_gain: tuple | None
+    observer_error: str | None
+    compensation: Compensation
+    references: MappingProxyType
+    disturbance: PaperDisturbance
+    published: bool
+    notes: tuple = field(default_factory=tuple)
+
+    def plant(self) -> ct.StateSpace:
+        """The continuous linear AMB (inputs ``[u, F_s]``, output ``x``)."""
+        return amb_linear_model(self.params)
+
+    def times(self) -> np.ndarray:
+        """Sample instants ``0..N`` (the reference grid)."""
+        return self.dt * np.arange(self.N + 1)
+
+    def reference(self, name: str) -> np.ndarray:
+        check_choice(name, "reference", tuple(self.references))
+        return self.references[name]
+
+    def scheme(self, kind: str = "composite") -> ILCScheme:
+        """The classical or composite :class:`~liftedilc.trialmap.ILCScheme`."""
+        check_choice(kind, "kind", SCHEMES)
+        obs = comp = None
+        if kind == "composite":
+            if self.observer is None:
+                raise ObserverError(f"preset {self.name!r} has no working observer: "
+                                    f"{self.observer_error}")
+            if self.compensation.kind == "exact":
+                raise DimensionError(
+                    f"preset {self.name!r}: the compensation of Eq. 33 is improper and cannot "
+                    "run in real time")
+            obs, comp = self.observer, self.compensation
+        fb = self.feedback.discrete if self.feedback is not None else None
+        return ILCScheme(plant=self.plant(), dt=self.dt, N=self.N, law=self.law, feedback=fb,
+                         observer=obs, compensation=comp, ilc_input=self.ilc_input,
+                         name=f"{self.name} {kind}")
+
+    def trial_map(self, kind: str = "composite", *, check: bool = True) -> TrialMap:
+        """The lifted trial map of ``scheme(kind)`` (``check=False`` skips the stability test)."""
+        return self.scheme(kind).trial_map(check=check)
+
+    def simulate(self, kind: str, reference: str, *, method: str = "lifted",
+                 trials: int | None = None, disturbance: bool = True,
+                 model: str = "linear") -> TrialHistory:
+        """Run the trials of one scheme on one reference (lifted or time domain)."""
+        check_choice(method, "method", ("lifted", "time"))
+        r = self.reference(reference)
+        d = self.disturbance if disturbance else None
+        K = self.trials if trials is None else trials
+        if method == "lifted":
+            return simulate_lifted(_cached_map(self, kind), r, d, K)
+        return simulate_time_domain(self.scheme(kind), r, d, K, model=model,
+                                    params=self.params)
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_map(scenario: Scenario, kind: str) -> TrialMap:
+    return scenario.trial_map(kind)
+
+
+def _references(N: int, dt: float) -> MappingProxyType:
+    refs = {"step": step_reference(N, dt), "harmonic": harmonic_reference(N, dt)}
+    for v in refs.values():
+        v.setflags(write=False)
+    return MappingProxyType(refs)
+
+
+def _published(params: AMBParameters, dt: float, N: int) -> Scenario:
+    P = ct.tf([PAPER_P[0], PAPER_P[1]], [1.0, 0.0])
+    Q = ct.tf([PAPER_Q[0], PAPER_Q[1]], [1.0, 0.0])
+    law = current_iteration_law(P, Q, N, dt, method="tustin")
+    aug = augmented_plant(amb_linear_model(params))
+    try:
+        validate_gain(aug.A, aug.C, PAPER_L, domain="continuous")
+        err = None
+    except ObserverError as exc:
+        err = str(exc)
+    return Scenario(
+        name="tang2019-published",
+        description="Tang et al. (2019) Sec. 6 as printed: P(s) = 1.5 + 2.5/s, "
+                    "Q(s) = 0.5 + 1/s (Tustin), L = [-547.2, -340, -40, -60]^T, "
+                    "T = Theta1^-1 Theta2 (Eq. 33); no other feedback",
+        params=params, dt=dt, N=N, trials=30, feedback=None, law=law, ilc_input="voltage",
+        observer=None, observer_gain=PAPER_L, observer_error=err,
+        compensation=compensation_gain("exact", params, dt),
+        references=_references(N, dt), disturbance=PaperDisturbance(1.0), published=True,
+        notes=("The paper gives no bearing parameters; the AMrotor default preset is used.",
+               "P is the only real-time feedback and does not stabilize the bearing.",
+               "The observer gain is for the continuous observer (Eq. 14) and is rejected.",
+               "Eq. 33 is improper and has the wrong sign; it has no real-time form."))
+
+
+def _physical(params: AMBParameters, dt: float, N: int, *, wc: float = 2000.0,
+              beta: float = PHYSICAL_BETA, tau: float = DEFAULT_TAU) -> Scenario:
+    fb = amb_feedback(params, dt, wc=wc)
+    loop = inner_loop(amb_linear_model(params), fb, dt)
+    Gc = loop.maps(N).y_setpoint
+    QL = NormOptimalILC(we=1.0, wdu=beta).learning_matrix(Gc)
+    QL.setflags(write=False)
+    law = CurrentIterationLaw(P=None, Q=QL)
+    eso = design_eso(amb_linear_model(params), dt, params=params)
+    return Scenario(
+        name="tang2019-physical",
+        description=f"working design: inner loop with all poles at -{wc:g} 1/s (Tustin), "
+                    f"ILC on the setpoint with Q_L = (Gc^T Gc + {beta:g} I)^-1 Gc^T, P = 0; "
+                    "ESO poles exp(-Ts {R/Ls, 4000, 5000, 6000}); "
+                    f"T_f(s) = -(R + Ls s/({tau:g} s + 1))/ki",
+        params=params, dt=dt, N=N, trials=30, feedback=fb, law=law, ilc_input="setpoint",
+        observer=eso, observer_gain=None, observer_error=None,
+        compensation=compensation_gain("filtered", params, dt, tau=tau),
+        references=_references(N, dt), disturbance=PaperDisturbance(1.0), published=False,
+        notes=("Bearing parameters: AMrotor default preset (R = 1 ohm assumed).",
+               "The 0.5 mm step is 64 % of the 0.78 mm air gap: far outside the linear range.",
+               "The paper's disturbance is tiny for this bearing: its effect is nanometres."))
+
+
+@functools.lru_cache(maxsize=4)
+def _load(name: str) -> Scenario:
+    dt, N = 1e-5, 1000
+    if name == "tang2019-published":
+        return _published(AMB_DEFAULT, dt, N)
+    return _physical(AMB_DEFAULT, dt, N)
+
+
+def load_preset(name: str) -> Scenario:
+    """One of :data:`PRESET_NAMES` as a :class:`Scenario` (built once, then cached).
+
+    Examples
+    --------
+    >>> from liftedilc import load_preset
+    >>> sc = load_preset("tang2019-physical")
+    >>> sc.N, sc.dt, sc.ilc_input, sc.compensation.kind
+    (1000, 1e-05, 'setpoint', 'filtered')
+    >>> load_preset("tang2019-published").observer is None
+    True
+    """
+    if not isinstance(name, str) or name not in PRESET_NAMES:
+        raise ScenarioError(f"unknown preset {name!r}; choose one of "
+                            + ", ".join(repr(n) for n in PRESET_NAMES))
+    return _load(name)
+
+
+# -- the published preset's failures, measured -----------------------------------------
+
+
+def norm2(T) -> float:
+    """``||T||_2`` of a dense-able operator: ``sqrt(lambda_max(T^T T))`` (symmetric eigensolver).
+
+    Only the largest eigenvalue is computed; it is accurate to rounding relative to
+    ``||T||^2``. (A full SVD costs several times more, and much more when OpenBLAS threads
+    compete for few cores.)
+    """
+    Td = to_dense(T)
+    n = Td.shape[0]
+    lam = sla.eigh(Td.T @ Td, eigvals_only=True, subset_by_index=[n - 1, n - 1])
+    return float(np.sqrt(max(lam[0], 0.0)))
+
+
+
+@dataclass(frozen=True)
+class PublishedAudit:
+    """What fails in the published preset, with numbers.
+
+    Attributes
+    ----------
+    loop_poles_z, loop_poles_s : ndarray
+        Poles of the discrete loop with ``P`` as the only feedback (``z``; ``log(z)/dt``).
+    loop_error : str
+        The :class:`UnstableLoopError` message.
+    observer_eigenvalues : ndarray
+        ``eig(A~ - L C~)`` for the paper's ``L``.
+    observer_error : str
+    R_grid : ndarray, shape (m, 2)
+        ``[omega, |(1 + Theta1 P)^-1 (1 - Theta1 Q)|(j omega)]`` on a log grid.
+    R_sup : float
+        Maximum of the grid values (the paper needs ``R < 1``).
+    h1 : float
+        First Markov parameter of the ZOH plant [m/V].
+    q0 : float
+        Diagonal of the discretized ``Q``.
+    rho_T, norm_T : float
+        Spectral radius and 2-norm (dense SVD) of the lifted ``T`` on the raw plant.
+    sampling_zeros : ndarray
+    """
+
+    loop_poles_z: np.ndarray
+    loop_poles_s: np.ndarray
+    loop_error: str
+    observer_eigenvalues: np.ndarray
+    observer_error: str
+    R_grid: np.ndarray
+    R_sup: float
+    h1: float
+    q0: float
+    rho_T: float
+    norm_T: float
+    sampling_zeros: np.ndarray
+
+
+def audit_published(scenario: Scenario | None = None) -> PublishedAudit:
+    """Measure the failures of the published preset (see :class:`PublishedAudit`)."""
+    sc = scenario if scenario is not None else load_preset("tang2019-published")
+    plant = sc.plant()
+    loop = inner_loop(plant, sc.law.P, sc.dt, check=False)
+    try:
+        inner_loop(plant, sc.law.P, sc.dt)
+        loop_error = "stable"
+    except UnstableLoopError as exc:
+        loop_error = str(exc)
+    zp = loop.poles
+    aug = augmented_plant(plant)
+    L = np.asarray(PAPER_L if sc.observer_gain is None else sc.observer_gain, float)
+    eig = np.linalg.eigvals(aug.A - L[:, None] @ aug.C)
+    eig = eig[np.lexsort((eig.imag, -eig.real))]
+    try:
+        validate_gain(aug.A, aug.C, L)
+        obs_err = "Hurwitz"
+    except ObserverError as exc:
+        obs_err = str(exc)
+    A, Bu, _, C = amb_matrices(sc.params)
+    w = np.logspace(-1, 8, 91)
+    th1 = np.array([(C @ np.linalg.solve(1j * wi * np.eye(3) - A, Bu)).item() for wi in w])
+    Pw = PAPER_P[0] + PAPER_P[1] / (1j * w)
+    Qw = PAPER_Q[0] + PAPER_Q[1] / (1j * w)
+    Rw = np.abs((1 - th1 * Qw) / (1 + th1 * Pw))
+    tm = sc.trial_map("classical", check=False)
+    T = tm.T
+    return PublishedAudit(
+        loop_poles_z=zp, loop_poles_s=np.log(zp.astype(complex)) / sc.dt,
+        loop_error=loop_error, observer_eigenvalues=eig, observer_error=obs_err,
+        R_grid=np.column_stack([w, Rw]), R_sup=float(Rw.max()), h1=float(tm.maps.G.t0),
+        q0=float(sc.law.Q.column[0]), rho_T=float(T.spectral_radius()),
+        norm_T=norm2(T),
+        sampling_zeros=sampling_zeros(plant, sc.dt, input=0))
+
+
+# -- reproduce ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PhysicalResults:
+    """Measured results of the physical preset (see :func:`physical_results`).
+
+    ``histories[(reference, scheme)]`` are the lifted trial histories with the paper's
+    disturbance; ``disturbance_part[scheme]`` the error of trial ``trials`` driven by the
+    disturbance alone (``r = 0``); ``time_domain_rel_diff[(reference, scheme)]`` the
+    largest difference between the lifted and the sample-by-sample run relative to the
+    largest error (``None`` if not computed); ``norm_T`` is ``||T||_2`` (with ``norm=True``,
+    a dense O(N^3) eigenvalue problem; else ``None``).
+    """
+
+    histories: dict
+    disturbance_part: dict
+    time_domain_rel_diff: dict
+    norm_T: float | None
+    nonlinear: dict
+
+
+def physical_results(scenario: Scenario | None = None, *, time_domain: bool = True,
+                     nonlinear: bool = True, norm: bool = False) -> PhysicalResults:
+    """Run the physical preset: both references, both schemes, lifted (and time domain)."""
+    sc = scenario if scenario is not None else load_preset("tang2019-physical")
+    hist, diff, dpart, nonlin = {}, {}, {}, {}
+    for ref in ("step", "harmonic"):
+        for kind in SCHEMES:
+            h = sc.simulate(kind, ref)
+            hist[(ref, kind)] = h
+            if time_domain:
+                ht = sc.simulate(kind, ref, method="time")
+                diff[(ref, kind)] = float(np.abs(ht.errors - h.errors).max()
+                                          / np.abs(h.errors).max())
+    zero = np.zeros(sc.N + 1)
+    for kind in SCHEMES:
+        dpart[kind] = simulate_lifted(_cached_map(sc, kind), zero, sc.disturbance,
+                                      sc.trials).errors[-1]
+    if nonlinear:
+        for ref in ("step", "harmonic"):
+            try:
+                h = sc.simulate("classical", ref, method="time", trials=1, model="nonlinear")
+                nonlin[ref] = f"ran: ||e_1||_2 = {h.norms()[-1]:.3e} m"
+            except DimensionError as exc:
+                nonlin[ref] = str(exc)
+    norm_T = norm2(_cached_map(sc, "classical").T) if norm else None
+    return PhysicalResults(hist, dpart, diff, norm_T, nonlin)
+
+
+def _fmt_c(v: complex) -> str:
+    if abs(v.imag) <= 1e-9 * max(1.0, abs(v)):
+        return f"{v.real:.4g}"
+    return f"{v.real:.4g}{v.imag:+.4g}j"
+
+
+def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -> str:
+    """The full text printed by ``liftedilc reproduce`` (a few seconds).
+
+    Examples
+    --------
+    >>> from liftedilc import reproduce_report_text
+    >>> text = reproduce_report_text(time_domain=False, nonlinear=False)
+    >>> "tang2019-published" in text and "tang2019-physical" in text
+    True
+    """
+    t_start = time.perf_counter()
+    pub = load_preset("tang2019-published")
+    phy = load_preset("tang2019-physical")
+    a = audit_published(pub)
+    p = pub.params
+    out = []
+    w = out.append
+    w("liftedilc reproduce: Tang, Yu, Li, Ding (2019), FITEE 20(1):131-140")
+    w(f"AMB default preset (AMrotor): m = {p.mass} kg, x0 = {p.x0 * 1e3:g} mm, "
+      f"i0 = {p.i0} A, R = {p.R} ohm (assumed), Ls = {p.Ls:.4g} H, ki = {p.ki:.4g} N/A")
+    w(f"Ts = {pub.dt:g} s, N = {pub.N} samples (t in [0, {pub.N * pub.dt:g}] s), "
+      f"h1 = {a.h1:.3e} m/V, sampling zeros "
+      + ", ".join(f"{z.real:.3f}" for z in a.sampling_zeros)
+      + " (never invert G)")
+    w("")
+    w("== tang2019-published: the paper's numbers as printed. What fails, and why ==")
+    unstable = [z for z in a.loop_poles_z if abs(z) >= 1]
+    w("1. Non-stabilizing P: with P(s) = 1.5 + 2.5/s (Tustin) as the only feedback the loop "
+      "has poles")
+    w("   z = " + ", ".join(f"{abs(z):.8f}" for z in unstable) + " (|z| >= 1), s = "
+      + ", ".join(_fmt_c(np.log(complex(z)) / pub.dt) for z in unstable) + " 1/s: the bearing "
+      "falls (it needs ~1e5 V/m of stiffness, P gives 1.5 V/m).")
+    w(f"2. Non-Hurwitz L: L = {list(PAPER_L)} gives eig(A~ - L C~) = "
+      + ", ".join(_fmt_c(v) for v in a.observer_eigenvalues) + ";")
+    w("   one eigenvalue is unstable and one sits at the origin: the ESO diverges.")
+    Rg = a.R_grid
+    pick = [0, int(np.argmax(Rg[:, 1])), len(Rg) // 2, len(Rg) - 1]
+    w("3. R < 1 is unattainable: |(1 + Theta1 P)^-1 (1 - Theta1 Q)|(jw) = "
+      + ", ".join(f"{Rg[i, 1]:.6f} at w = {Rg[i, 0]:.3g}" for i in sorted(set(pick))) + ";")
+    i3 = int(np.argmin(np.abs(Rg[:, 0] - 1e3)))
+    i5 = int(np.argmin(np.abs(Rg[:, 0] - 1e5)))
+    w(f"   sup over w in [{Rg[0, 0]:g}, {Rg[-1, 0]:g}] rad/s = {a.R_sup:.6f} >= 1, and "
+      f"|T(jw)| -> 1 as w -> infinity (|T| - 1 = {Rg[i3, 1] - 1:.1e} at {Rg[i3, 0]:.0e}, "
+      f"{Rg[i5, 1] - 1:.1e} at {Rg[i5, 0]:.0e} rad/s)")
+    w("   for every strictly proper Theta1 and proper P, Q: the paper's condition cannot hold.")
+    w(f"4. Lifted on the raw plant: rho(T) = 1 - {1 - a.rho_T:.3e} (t0 = (1 - h1 q0), "
+      f"h1 q0 = {a.h1 * a.q0:.3e}), ||T||_2 = {a.norm_T:.6f} (dense SVD, N = {pub.N}):")
+    w("   nothing is learned (rho ~ 1) and the error is not even monotonically bounded "
+      "(||T||_2 > 1).")
+    w("5. Compensation T = Theta1^-1 Theta2 (Eq. 33) = (Ls s + R)/ki is improper and has the "
+      "wrong sign")
+    w("   (exact rejection needs -(Ls s + R)/ki); lifted as -G^-1 G_d it explodes (the "
+      "sampling zero near -3.73).")
+    w("")
+    fb = phy.feedback
+    eso = phy.observer
+    w("== tang2019-physical: a working design ==")
+    w("inner loop K(s) = (q2 s^2 + q1 s + q0)/(s^2 + p1 s + p0), all 5 poles at -2000 1/s: "
+      f"q = [{', '.join(f'{v:.5g}' for v in fb.q)}], p = [{', '.join(f'{v:.5g}' for v in fb.p)}]")
+    w("  discrete loop (ZOH plant, Tustin K) poles s = "
+      + ", ".join(_fmt_c(v) for v in fb.discrete_poles_s)
+      + " 1/s (a 5-fold pole is that sensitive)")
+    w(f"ESO (predictor form, filtered estimate): L_d = [{', '.join(f'{v:.5g}' for v in eso.L)}], "
+      "poles exp(-Ts {R/Ls, 4000, 5000, 6000})")
+    w(f"compensation: T_f(s) = -(R + Ls s/(tau s + 1))/ki, tau = {phy.compensation.tau:g} s; "
+      f"ILC: Q_L = (Gc^T Gc + {PHYSICAL_BETA:g} I)^-1 Gc^T on the setpoint, P = 0")
+    res = physical_results(phy, time_domain=time_domain, nonlinear=nonlinear)
+    w("trial map (both schemes share it): T = I - Gc Q_L = beta (Gc Gc^T + beta I)^-1, "
+      "symmetric with eigenvalues beta/(beta + sigma_i(Gc)^2):")
+    w("  ||T||_2 = beta/(beta + sigma_min(Gc)^2) <= 1; sigma_min(Gc) ~ 0 (sampling zeros), so "
+      "||T||_2 ~ 1: monotonic, not strictly contractive")
+    w("disturbance: the paper's d_k(t) = 0.01k + 0.001k exp(-2t-1.4k) sin(2t-k) N "
+      "(amplitude 1)")
+    w("")
+    head = f"{'reference':<9} {'k':>3}  {'classical ||e||_2':>17} {'max|e|':>10}   " \
+           f"{'composite ||e||_2':>17} {'max|e|':>10}   [m]"
+    w(head)
+    for ref in ("step", "harmonic"):
+        hc, hk = res.histories[(ref, "classical")], res.histories[(ref, "composite")]
+        for k in REPORT_TRIALS:
+            w(f"{ref:<9} {k:>3}  {hc.norms()[k]:>17.4e} {hc.max_abs()[k]:>10.3e}   "
+              f"{hk.norms()[k]:>17.4e} {hk.max_abs()[k]:>10.3e}")
+    w("(step: r(1) = 0.5 mm while y(1) ~ h1 u(0): a relative-degree-3 plant cannot follow a "
+      "step at t = 0+, so max|e| stays ~0.5 mm)")
+    w("")
+    ec, ek = res.disturbance_part["classical"], res.disturbance_part["composite"]
+    tail = slice(int(0.9 * phy.N), None)
+    w(f"disturbance-induced error (r = 0) at trial {phy.trials}: classical vs composite")
+    for label, f in (("||e||_2", np.linalg.norm), ("max|e|", lambda e: np.abs(e).max()),
+                     ("max|e| last 10% of trial", lambda e: np.abs(e[tail]).max()),
+                     ("|e| at t = N Ts", lambda e: abs(e[-1]))):
+        vc, vk = f(ec), f(ek)
+        w(f"  {label:<26} {vc:.3e} m vs {vk:.3e} m: ratio {vc / vk:.3g}")
+    w("  (the composite scheme removes the steady part; the transient while the ESO converges")
+    w("   after the disturbance step at t = 0 of every trial remains and dominates the 2-norm)")
+    if time_domain:
+        worst = max(res.time_domain_rel_diff.values())
+        w(f"lifted vs sample-by-sample time domain, {phy.trials} trials, both schemes and "
+          f"references: max relative difference {worst:.1e}")
+    if nonlinear:
+        w("nonlinear force law (Eq. 3), classical scheme, trial 0..1:")
+        for ref, msg in res.nonlinear.items():
+            w(f"  {ref}: {msg}")
+        w("  (the 0.5 mm references are 64% of the air gap: the linear model does not apply)")
+    w(f"[{time.perf_counter() - t_start:.1f} s]")
+    return "\n".join(out)
+
+
+__all__ = ["PRESET_NAMES", "SCHEMES", "PAPER_P", "PAPER_Q", "PAPER_L", "REPORT_TRIALS",
+           "PHYSICAL_BETA", "Scenario", "load_preset", "PublishedAudit", "audit_published",
+           "PhysicalResults", "physical_results", "norm2", "reproduce_report_text"]
+

@@ -1,0 +1,156 @@
+"""Tests of liftedilc.laws: Arimoto laws, LTI filters, Q-filters, norm-optimal ILC."""
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.signal as sig
+from numpy.testing import assert_allclose
+
+from liftedilc import (
+    CausalToeplitz,
+    DimensionError,
+    NormOptimalILC,
+    SampleTimeError,
+    Toeplitz,
+    amb_linear_model,
+    current_iteration_law,
+    d_type,
+    lift,
+    lti_filter,
+    p_type,
+    pd_type,
+    pi_filter,
+    q_filter,
+    riccati_sweep,
+)
+
+
+def _section(M_ext, N, lead):
+    """Rows ``lead..lead+N-1`` of an extended-window matrix, columns of the trial."""
+    return M_ext[lead:lead + N, :N]
+
+
+@pytest.mark.parametrize("lead", [0, 2])
+def test_arimoto_laws_against_explicit_matrices(lead):
+    N, dt, kp, kd = 12, 0.01, 0.7, 0.03
+    n = N + lead
+    Dm = (np.eye(n) - np.eye(n, k=-1)) / dt         # backward difference, extended window
+    assert_allclose(p_type(kp, N, lead=lead).to_dense(), _section(kp * np.eye(n), N, lead),
+                    atol=1e-15)
+    assert_allclose(d_type(kd, N, dt, lead=lead).to_dense(), _section(kd * Dm, N, lead),
+                    atol=1e-12)
+    got = pd_type(kp, kd, N, dt, lead=lead)
+    assert_allclose(got.to_dense(), _section(kp * np.eye(n) + kd * Dm, N, lead), atol=1e-12)
+    assert isinstance(got, CausalToeplitz if lead == 0 else Toeplitz)
+    # Sample by sample: kp e(m) + kd (e(m) - e(m-1))/dt at m = n + lead, samples outside the
+    # trial window (m >= N, m < 0) are not available and count as zero.
+    x = np.random.default_rng(0).standard_normal(N)
+
+    def at(m):
+        return x[m] if 0 <= m < N else 0.0
+    want = [kp * at(i + lead) + kd * (at(i + lead) - at(i + lead - 1)) / dt for i in range(N)]
+    assert_allclose(got.matvec(x), want, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("system, dt", [
+    (ct.tf([0.5, 1.0], [1.0, 0.0]), 1e-3),             # the paper's Q(s), integrator
+    (ct.tf([2.0], [1.0, -1.0]), 0.01),                  # unstable first order
+    (ct.tf([1.0, 3.0], [1.0, 2.0, 5.0]), 0.05),         # lightly damped, with zero
+])
+def test_lti_filter_matches_time_domain(system, dt):
+    N = 150
+    F = lti_filter(system, N, dt)
+    x = np.random.default_rng(1).standard_normal(N)
+    ref = ct.forced_response(ct.c2d(ct.ss(system), dt, "tustin"), T=dt * np.arange(N), U=x)
+    y = np.ravel(ref.outputs)
+    assert_allclose(F @ x, y, rtol=0, atol=1e-10 * np.abs(y).max())
+
+
+def test_pi_filter_is_tustin_of_pi():
+    dt = 1e-3
+    F = pi_filter(0.5, 1.0, 4, dt)
+    assert_allclose(F.column, [0.5 + dt / 2, dt, dt, dt], rtol=1e-12)
+
+
+def test_q_filters_causal_and_zero_phase():
+    N, dt = 300, 1e-4
+    b, a = sig.butter(2, 200.0, fs=1 / dt)
+    x = np.random.default_rng(2).standard_normal(N)
+    F = q_filter((2, 200.0), N, dt)
+    assert_allclose(F @ x, sig.lfilter(b, a, x), rtol=0, atol=1e-10)
+    Q = q_filter((2, 200.0), N, dt, zero_phase=True)
+    Qd = Q.to_dense()
+    assert_allclose(Qd, Qd.T, atol=1e-15)
+    Fd = F.to_dense()
+    # Away from the trial end the zero-phase Toeplitz equals F^T F (forward-backward).
+    assert_allclose(Qd[:100, :100], (Fd.T @ Fd)[:100, :100], atol=1e-10)
+    with pytest.raises(DimensionError, match="Nyquist"):
+        q_filter((2, 6000.0), N, dt)
+    with pytest.raises(SampleTimeError):
+        q_filter((2, 100.0), N)
+
+
+PLANTS = [
+    (ct.tf([1.0], [1.0, 1.0]), 0.1, (1.0, 1e-2, 0.0)),
+    (ct.tf([1.0], [1.0, -2.0]), 0.01, (1.0, 1e-3, 1e-4)),       # unstable
+    (amb_linear_model()[0, 0], 1e-5, (1e12, 1.0, 0.0)),          # AMB, relative degree 3
+    (amb_linear_model()[0, 0], 1e-5, (1e12, 0.5, 0.5)),
+]
+
+
+@pytest.mark.parametrize("plant, dt, weights", PLANTS)
+def test_norm_optimal_closed_form_and_riccati_agree(plant, dt, weights):
+    N = 250
+    G = lift(plant, N, dt=dt)
+    we, wdu, wu = weights
+    law = NormOptimalILC(we, wdu, wu)
+    rng = np.random.default_rng(4)
+    e = rng.standard_normal(N) * 1e-3
+    u = rng.standard_normal(N)
+    dense = law.update(G, u, e, method="dense")
+    ricc = law.update(G, u, e, method="riccati")
+    assert_allclose(ricc, dense, rtol=0, atol=1e-9 * np.abs(dense - u).max())
+    # Independent dense reference: the stacked least-squares problem.
+    Gd = G.to_dense()
+    A = np.vstack([np.sqrt(we) * Gd, np.sqrt(wdu) * np.eye(N), np.sqrt(wu) * np.eye(N)])
+    rhs = np.concatenate([np.sqrt(we) * e, np.zeros(N), -np.sqrt(wu) * u])
+    du = np.linalg.lstsq(A, rhs, rcond=None)[0]
+    assert_allclose(dense - u, du, rtol=0, atol=1e-9 * np.abs(du).max())
+
+
+def test_norm_optimal_learning_matrix_and_trial_operator():
+    N = 60
+    G = lift(ct.tf([1.0], [1.0, 1.0]), N, dt=0.1)
+    beta = 1e-2
+    law = NormOptimalILC(1.0, beta)
+    Gd = G.to_dense()
+    L = law.learning_matrix(G)
+    assert_allclose(L, np.linalg.solve(Gd.T @ Gd + beta * np.eye(N), Gd.T), atol=1e-12)
+    T = np.eye(N) - Gd @ L
+    assert_allclose(T, beta * np.linalg.inv(Gd @ Gd.T + beta * np.eye(N)), atol=1e-10)
+    assert np.linalg.norm(T, 2) <= 1.0
+    Tu = law.trial_operator_u(G)
+    assert_allclose(Tu, beta * np.linalg.inv(Gd.T @ Gd + beta * np.eye(N)), atol=1e-10)
+
+
+def test_norm_optimal_bad_input():
+    with pytest.raises(DimensionError, match="plant inversion"):
+        NormOptimalILC(1.0, 0.0, 0.0)
+    with pytest.raises(DimensionError):
+        NormOptimalILC(-1.0, 1.0)
+    G = CausalToeplitz([1.0, 0.5, 0.25])
+    with pytest.raises(TypeError, match="realization"):
+        riccati_sweep(G, np.ones(3), np.zeros(3), wdu=1.0)
+
+
+def test_current_iteration_law_pieces():
+    N, dt = 40, 1e-3
+    law = current_iteration_law(ct.tf([1.5, 2.5], [1, 0]), ct.tf([0.5, 1], [1, 0]), N, dt)
+    assert law.N == N
+    assert_allclose(law.P_operator().column, pi_filter(1.5, 2.5, N, dt).column, rtol=1e-12)
+    e = np.linspace(0, 1, N)
+    assert_allclose(law.learn(e), pi_filter(0.5, 1.0, N, dt) @ e, rtol=1e-12)
+    none = current_iteration_law(None, np.eye(N), N, dt)
+    assert none.P is None and none.P_operator() is None
+    with pytest.raises(DimensionError):
+        current_iteration_law(None, np.eye(N + 1), N, dt)

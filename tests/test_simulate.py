@@ -1,0 +1,72 @@
+"""Tests of liftedilc.simulate: lifted vs sample-by-sample trials, signals, nonlinear model."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from liftedilc import (
+    DimensionError,
+    PaperDisturbance,
+    SystemTypeError,
+    harmonic_reference,
+    load_preset,
+    simulate_lifted,
+    simulate_time_domain,
+    step_reference,
+)
+
+
+@pytest.fixture(scope="module")
+def physical():
+    return load_preset("tang2019-physical")
+
+
+@pytest.mark.parametrize("reference", ["step", "harmonic"])
+@pytest.mark.parametrize("kind", ["classical", "composite"])
+def test_lifted_and_time_domain_agree_over_30_trials(physical, reference, kind):
+    lifted = physical.simulate(kind, reference, method="lifted")
+    timed = physical.simulate(kind, reference, method="time")
+    assert lifted.errors.shape == (31, physical.N)
+    scale = np.abs(lifted.errors).max()
+    assert_allclose(timed.errors, lifted.errors, rtol=0, atol=1e-9 * scale)
+
+
+def test_disturbance_estimate_in_time_domain(physical):
+    h = physical.simulate("composite", "harmonic", method="time", trials=3)
+    d = physical.disturbance(3, physical.dt * np.arange(physical.N))
+    # After the observer transient the estimate follows the (iteration-varying) force.
+    assert_allclose(h.d_hat[3, -100:], d[-100:], rtol=1e-3)
+
+
+def test_signals():
+    N, dt = 1000, 1e-5
+    r = harmonic_reference(N, dt)
+    t = dt * np.arange(N + 1)
+    assert_allclose(r, 0.5e-3 * (1 - np.exp(-1200 * t)) * np.sin(3000 * t))
+    assert_allclose(step_reference(N, dt), 0.5e-3)
+    d1, d2 = PaperDisturbance(1.0), PaperDisturbance(2.5)
+    assert_allclose(d2(4, t), 2.5 * d1(4, t), rtol=1e-15)
+    assert_allclose(d1(0, t), 0.0)
+    assert_allclose(d1(2, t[:1]), 0.02 + 0.002 * np.exp(-2.8) * np.sin(-2.0))
+
+
+def test_nonlinear_model_small_and_large_amplitude(physical):
+    scheme = physical.scheme("classical")
+    r = harmonic_reference(physical.N, physical.dt, amplitude=1e-6)
+    lin = simulate_time_domain(scheme, r, None, 1)
+    nl = simulate_time_domain(scheme, r, None, 1, model="nonlinear")
+    # At 1 um (0.1 % of the gap) the linearization holds to about that order.
+    rel = np.abs(nl.errors - lin.errors).max() / np.abs(lin.errors).max()
+    assert 0 < rel < 2e-2
+    with pytest.raises(DimensionError, match="touches the magnet"):
+        simulate_time_domain(scheme, physical.reference("step"), None, 1, model="nonlinear")
+
+
+def test_bad_input(physical):
+    scheme = physical.scheme("classical")
+    with pytest.raises(DimensionError):
+        simulate_lifted(scheme, np.zeros(physical.N), None, 1)
+    with pytest.raises(SystemTypeError):
+        simulate_time_domain(scheme, np.zeros(physical.N + 1), 3.0, 1)
+    with pytest.raises(DimensionError):
+        simulate_time_domain(scheme, np.zeros(physical.N + 1), lambda k, t: t[:-1], 1)
