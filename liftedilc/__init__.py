@@ -104,6 +104,21 @@ from .scenarios import (
     reproduce_report_text,
 )
 
+# -- convergence certificates (issue 4) --
+from .certificate import Certificate, Verification, verify_certificate
+from .certify import (
+    VERDICTS,
+    certify,
+    compare_ultimate_bounds,
+    forcing_bound,
+    frequency_bound,
+    norm_dense,
+    norm_lanczos,
+    spectral_radius,
+    sup_bound,
+    ultimate_bound,
+)
+
 # -- convex synthesis of learning filters and compensation gains (issue 5) --
 from .synthesis import (
     MAX_LIFTED_N,
