@@ -199,6 +199,37 @@ def test_socp_vs_sdp_small_N():
     assert certify_design(sdp, 200).upper <= sdp.offgrid.worst * (1 + 1e-6)
 
 
+def test_lifted_sdp_hankel_form_matches_generic_lmi():
+    # The Toeplitz path (two N x N LMIs on X J) and the generic 2N LMI give one optimum.
+    from liftedilc.synthesis import _sdp, _shift_sections, _StatsAccumulator
+
+    N, lead, n = 12, 3, 7
+    g = lift(third_order(), N + lead, dt=DT).column
+    Ms = _shift_sections(g, n, lead, N, "pre-actuated") / np.abs(g).sum()
+    blocks = [(np.eye(N), Ms)]
+    xh, th = _sdp(blocks, None, None, None, {}, _StatsAccumulator(), toeplitz=True)
+    xg, tg = _sdp(blocks, None, None, None, {}, _StatsAccumulator(), toeplitz=False)
+    sh = np.linalg.norm(np.eye(N) - np.tensordot(xh, Ms, 1), 2)
+    sg = np.linalg.norm(np.eye(N) - np.tensordot(xg, Ms, 1), 2)
+    assert_allclose(sh, sg, rtol=1e-5)
+    assert_allclose(th, sh, rtol=1e-5)
+
+
+def test_lifted_sdp_truncated_window_is_designed_for_its_own_map():
+    plant, N = third_order(), 14
+    trunc = synthesize_learning_filter(plant, 6, 3, dt=DT, method="lifted", N=N,
+                                       window="truncated")
+    pre = synthesize_learning_filter(plant, 6, 3, dt=DT, method="lifted", N=N)
+    assert not trunc.exact_toeplitz and pre.exact_toeplitz
+    assert any("truncated" in m for m in trunc.messages)
+    T = design_trial_map(trunc, N)
+    assert isinstance(T, np.ndarray)
+    assert_allclose(trunc.objective, np.linalg.norm(T, 2), rtol=1e-10)
+    # Optimal for the truncated map: no worse there than the pre-actuated optimum's taps.
+    other = np.linalg.norm(design_trial_map(pre, N, window="truncated"), 2)
+    assert trunc.objective <= other * (1 + 1e-5)
+
+
 def test_exchange_matches_full_socp():
     plant = third_order(zeta=0.05)
     full = synthesize_learning_filter(plant, 10, 4, dt=DT, grid=400, exchange=False)
