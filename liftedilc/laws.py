@@ -31,7 +31,11 @@ already contains the one-sample lead of the relative-degree shift.
   state-space model of ``G`` (backward Riccati recursion, forward rollout); they agree to
   rounding. The closed form never inverts ``G`` (``cond(G)`` grows like ``3.7^N`` for the
   AMB because of the sampling zero near -3.73): ``we G^T G + (wdu + wu) I`` is positive
-  definite with condition number at most ``1 + we |G|^2 / (wdu + wu)``.
+  definite with condition number at most ``1 + we |G|^2 / (wdu + wu)``. On an *open-loop
+  unstable* plant the lifted ``G`` grows like ``exp(201.6 t)`` (AMB) over the trial: at
+  N = 6000 (60 ms) both the closed form and the sweep lose digits (optimality residual
+  ~1e-2 measured). Apply norm-optimal ILC to the stabilized loop (``G_c``), where the sweep
+  satisfies the optimality condition to ~4e-11 at N = 6000 in 0.3 s.
 """
 
 from __future__ import annotations

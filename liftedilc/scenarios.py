@@ -430,6 +430,7 @@ def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -
     phy = load_preset("tang2019-physical")
     a = audit_published(pub)
     p = pub.params
+    phy_dc = float(phy.feedback.q[-1] / phy.feedback.p[-1])
     out = []
     w = out.append
     w("liftedilc reproduce: Tang, Yu, Li, Ding (2019), FITEE 20(1):131-140")
@@ -446,7 +447,10 @@ def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -
       "has poles")
     w("   z = " + ", ".join(f"{abs(z):.8f}" for z in unstable) + " (|z| >= 1), s = "
       + ", ".join(_fmt_c(np.log(complex(z)) / pub.dt) for z in unstable) + " 1/s: the bearing "
-      "falls (it needs ~1e5 V/m of stiffness, P gives 1.5 V/m).")
+      "falls.")
+    w(f"   A static feedback needs (at DC) a gain above kx R / ki = {p.kx * p.R / p.ki:.4g} V/m to "
+      f"beat the negative stiffness; P has {PAPER_P[0]:g} V/m (the working design: "
+      f"K(0) = {phy_dc:.3g} V/m).")
     w(f"2. Non-Hurwitz L: L = {list(PAPER_L)} gives eig(A~ - L C~) = "
       + ", ".join(_fmt_c(v) for v in a.observer_eigenvalues) + ";")
     w("   one eigenvalue is unstable and one sits at the origin: the ESO diverges.")

@@ -154,3 +154,19 @@ def test_current_iteration_law_pieces():
     assert none.P is None and none.P_operator() is None
     with pytest.raises(DimensionError):
         current_iteration_law(None, np.eye(N + 1), N, dt)
+
+
+def test_riccati_sweep_is_optimal_at_large_N():
+    # No dense reference at this N: check the optimality condition with FFT matvecs,
+    # we G^T (e - G du) = (wdu + wu) du + wu u, on the stabilized AMB loop (an open-loop
+    # unstable plant over 60 ms grows like exp(201.6 t) and is ill-posed for any method).
+    from liftedilc import amb_feedback, inner_loop
+    N = 6000
+    G = inner_loop(amb_linear_model(), amb_feedback(), 1e-5).maps(N).y_setpoint
+    we, wdu, wu = 1.0, 1e-4, 1e-5
+    rng = np.random.default_rng(7)
+    e, u = rng.standard_normal(N) * 1e-3, rng.standard_normal(N) * 1e-3
+    du = NormOptimalILC(we, wdu, wu).update(G, u, e) - u        # auto: Riccati above 1500
+    lhs = we * G.rmatvec(e - G.matvec(du, method="convolution"), method="convolution")
+    rhs = (wdu + wu) * du + wu * u
+    assert_allclose(lhs, rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())

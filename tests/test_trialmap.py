@@ -151,3 +151,23 @@ def test_scheme_validation():
         amb_scheme(law).trial_map(check=False)
     with pytest.raises(DimensionError, match="N=10"):
         ILCScheme(plant=MSD, dt=0.01, N=11, law=law)
+
+
+def test_zero_phase_q_gives_lazy_T_matching_dense_and_time_domain():
+    from liftedilc import CurrentIterationLaw, q_filter, to_dense
+    N, dt = 150, 0.01
+    Q = q_filter((2, 5.0), N, dt, zero_phase=True)
+    law = CurrentIterationLaw(P=current_iteration_law(ct.tf([5.0, 2.0], [1.0, 0.0]), 0, N,
+                                                      dt).P, Q=Q)
+    scheme = ILCScheme(plant=MSD, dt=dt, N=N, law=law, ilc_input="voltage")
+    tm = scheme.trial_map()
+    pd = ct.c2d(MSD, dt)
+    G = lift(pd, N, input=0, shift=1).to_dense()
+    P = law.P_operator().to_dense()
+    Z = delay_operator(N).to_dense()
+    ref = np.linalg.solve(np.eye(N) + G @ P @ Z, np.eye(N) - G @ Q.to_dense())
+    assert_allclose(to_dense(tm.T), ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+    r = np.cos(np.linspace(0, 2, N + 1))
+    a = simulate_lifted(tm, r, None, 5)
+    b = simulate_time_domain(scheme, r, None, 5)
+    assert_allclose(a.errors, b.errors, rtol=0, atol=1e-9 * np.abs(b.errors).max())
