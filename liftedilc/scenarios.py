@@ -71,6 +71,9 @@ PAPER_L = (-547.2, -340.0, -40.0, -60.0)
 #: Trials reported by the paper's figures.
 REPORT_TRIALS = (2, 5, 10, 30)
 
+#: Reference amplitudes [m] at which the nonlinear force law is compared with the linear model.
+NONLINEAR_AMPLITUDES = (1e-6, 1e-5, 3e-5, 0.5e-3)
+
 #: Regularization of the physical preset's learning filter.
 PHYSICAL_BETA = 1e-4
 
@@ -371,7 +374,9 @@ class PhysicalResults:
     disturbance alone (``r = 0``); ``time_domain_rel_diff[(reference, scheme)]`` the
     largest difference between the lifted and the sample-by-sample run relative to the
     largest error (``None`` if not computed); ``norm_T`` is ``||T||_2`` (with ``norm=True``,
-    a dense O(N^3) eigenvalue problem; else ``None``).
+    a dense O(N^3) eigenvalue problem; else ``None``); ``nonlinear[(reference, amplitude)]``
+    is ``(message, peak voltage)`` of trial 0 with the nonlinear force law;
+    ``peak_voltage[(reference, scheme)]`` the largest applied voltage over all trials.
     """
 
     histories: dict
@@ -379,13 +384,14 @@ class PhysicalResults:
     time_domain_rel_diff: dict
     norm_T: float | None
     nonlinear: dict
+    peak_voltage: dict
 
 
 def physical_results(scenario: Scenario | None = None, *, time_domain: bool = True,
                      nonlinear: bool = True, norm: bool = False) -> PhysicalResults:
     """Run the physical preset: both references, both schemes, lifted (and time domain)."""
     sc = scenario if scenario is not None else load_preset("tang2019-physical")
-    hist, diff, dpart, nonlin = {}, {}, {}, {}
+    hist, diff, dpart, nonlin, vpeak = {}, {}, {}, {}, {}
     for ref in ("step", "harmonic"):
         for kind in SCHEMES:
             h = sc.simulate(kind, ref)
@@ -394,19 +400,27 @@ def physical_results(scenario: Scenario | None = None, *, time_domain: bool = Tr
                 ht = sc.simulate(kind, ref, method="time")
                 diff[(ref, kind)] = float(np.abs(ht.errors - h.errors).max()
                                           / np.abs(h.errors).max())
+                vpeak[(ref, kind)] = float(np.abs(ht.voltage).max())
     zero = np.zeros(sc.N + 1)
     for kind in SCHEMES:
         dpart[kind] = simulate_lifted(_cached_map(sc, kind), zero, sc.disturbance,
                                       sc.trials).errors[-1]
     if nonlinear:
+        scheme = sc.scheme("classical")
         for ref in ("step", "harmonic"):
-            try:
-                h = sc.simulate("classical", ref, method="time", trials=1, model="nonlinear")
-                nonlin[ref] = f"ran: ||e_1||_2 = {h.norms()[-1]:.3e} m"
-            except DimensionError as exc:
-                nonlin[ref] = str(exc)
+            for amp in NONLINEAR_AMPLITUDES:
+                r = sc.reference(ref) * (amp / 0.5e-3)
+                lin = simulate_time_domain(scheme, r, None, 0)
+                try:
+                    nl = simulate_time_domain(scheme, r, None, 0, model="nonlinear",
+                                              params=sc.params)
+                    msg = (f"max|e_nl - e_lin| / max|e_lin| = "
+                           f"{np.abs(nl.errors - lin.errors).max() / np.abs(lin.errors).max():.2g}")
+                except DimensionError as exc:
+                    msg = str(exc).split(": ", 1)[0] + ": the rotor touches the magnet"
+                nonlin[(ref, amp)] = (msg, float(np.abs(lin.voltage).max()))
     norm_T = norm2(_cached_map(sc, "classical").T) if norm else None
-    return PhysicalResults(hist, dpart, diff, norm_T, nonlin)
+    return PhysicalResults(hist, dpart, diff, norm_T, nonlin, vpeak)
 
 
 def _fmt_c(v: complex) -> str:
@@ -518,11 +532,17 @@ def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -
         worst = max(res.time_domain_rel_diff.values())
         w(f"lifted vs sample-by-sample time domain, {phy.trials} trials, both schemes and "
           f"references: max relative difference {worst:.1e}")
+        w("peak applied voltage over the trials (linear model, no amplifier limit modelled): "
+          + ", ".join(f"{ref} {res.peak_voltage[(ref, 'composite')]:.3g} V"
+                      for ref in ("step", "harmonic")))
     if nonlinear:
-        w("nonlinear force law (Eq. 3), classical scheme, trial 0..1:")
-        for ref, msg in res.nonlinear.items():
-            w(f"  {ref}: {msg}")
-        w("  (the 0.5 mm references are 64% of the air gap: the linear model does not apply)")
+        w("nonlinear force law (Eq. 3) vs the linear model, trial 0 (inner loop only), "
+          "reference scaled to amplitude A:")
+        for (ref, amp), (msg, vmax) in res.nonlinear.items():
+            w(f"  {ref:<8} A = {amp * 1e6:>5.0f} um ({amp / phy.params.x0:>5.1%} of x0): {msg}"
+              f"  [peak voltage {vmax:.3g} V]")
+        w("  (the paper's 0.5 mm is 64% of the 0.78 mm air gap: the linearization does not "
+          "apply there)")
     w(f"[{time.perf_counter() - t_start:.1f} s]")
     return "\n".join(out)
 
