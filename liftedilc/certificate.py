@@ -270,6 +270,17 @@ class Certificate:
         return (f"Certificate(verdict={self.verdict!r}, N={self.N}, kind={self.kind!r}, "
                 f"||T||_2 in [{self.lower:.10g}, {self.upper:.10g}], rho={self.rho:.6g})")
 
+    def plot(self, *, operator=None, dt: float | None = None):
+        """``|T(e^{jw})|`` against 1 and the certified bounds (Toeplitz operators).
+
+        Uses the stored operator unless ``operator`` is given; returns a Figure.
+        """
+        from .plots import plot_frequency_response
+
+        T = operator if operator is not None else operator_from_record(self.operator)
+        return plot_frequency_response(T, certificate=self, dt=dt,
+                                       title=f"{self.label or 'Trial map'}: {self.verdict}")
+
     def summary(self) -> str:
         """A few human-readable lines."""
         lines = [f"verdict: {self.verdict} ({self.reason})",

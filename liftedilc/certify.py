@@ -124,11 +124,12 @@ DENSE_AUTO_MAX_N = 1000
 #: ``lanczos="auto"`` runs Lanczos on ``T^T T`` up to this N.
 LANCZOS_AUTO_MAX_N = 20000
 
-#: Lanczos stops when the top Ritz value changes by less than this relative amount.
+#: Lanczos stops when the top Ritz value changes by less than this relative amount over
+#: 10 steps (the error is then a few times smaller than ``rtol``, measured).
 LANCZOS_RTOL = 1e-12
 
 #: Maximum Lanczos steps.
-LANCZOS_MAXITER = 300
+LANCZOS_MAXITER = 600
 
 #: Power iterations applied to the windowed-sinusoid witness.
 POWER_ITERATIONS = 2
@@ -358,51 +359,73 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
 
 def _lanczos_extreme(apply, v0: np.ndarray, *, rtol: float, maxiter: int,
                      symmetric_indefinite: bool):
-    """Extreme eigenpair of a symmetric operator by Lanczos with full reorthogonalization.
+    """Extreme eigenpair of a symmetric operator by the plain three-term Lanczos recurrence.
 
-    ``symmetric_indefinite``: return the eigenvalue of largest modulus (either end of the
-    spectrum), else the largest one. The Ritz value is checked every 5 steps and the
-    iteration stops when it changes by less than ``rtol`` (relative).
+    ``symmetric_indefinite``: the eigenvalue of largest modulus (either end of the
+    spectrum), else the largest one. No reorthogonalization: the cost is O(N) per step
+    besides the matvec. Loss of orthogonality only duplicates converged Ritz values
+    ("ghosts"), and converged Ritz vectors stay accurate (Paige 1976); in any case the
+    vector is used only through the recomputed ``||T v|| / ||v||``, which is a valid lower
+    bound for every vector. The Ritz value is checked every 10 steps; the iteration stops
+    when it changes by less than ``rtol`` (relative) over 10 steps.
     """
     N = v0.shape[0]
     m = min(maxiter, N)
-    Q = np.zeros((N, m + 1))
+    Q = np.zeros((m + 1, N))  # rows: contiguous basis vectors
     alpha = np.zeros(m)
     beta = np.zeros(m)
-    Q[:, 0] = v0 / np.linalg.norm(v0)
+    Q[0] = v0 / np.linalg.norm(v0)
     old = None
     steps = 0
 
-    def top(ev):
-        return max(ev[-1], -ev[0]) if symmetric_indefinite else ev[-1]
+    def top(k):
+        # Only the extreme eigenvalues, by bisection (O(k)); the full spectrum of the
+        # tridiagonal matrix costs as much as the matvecs.
+        a, b = alpha[:k], beta[: k - 1]
+        hi = sla.eigvalsh_tridiagonal(a, b, select="i", select_range=(k - 1, k - 1))[0]
+        if not symmetric_indefinite:
+            return hi
+        lo = sla.eigvalsh_tridiagonal(a, b, select="i", select_range=(0, 0))[0]
+        return max(hi, -lo)
 
     for j in range(m):
-        w = apply(Q[:, j])
-        alpha[j] = Q[:, j] @ w
-        # Two passes of classical Gram-Schmidt: orthogonality to working precision.
-        for _ in range(2):
-            w = w - Q[:, : j + 1] @ (Q[:, : j + 1].T @ w)
-        b = float(np.linalg.norm(w))
+        w = apply(Q[j])
+        if j:
+            w = w - beta[j - 1] * Q[j - 1]
+        # einsum, not BLAS: threaded BLAS level-1 calls on short vectors are slow on a
+        # busy machine (measured 3x on 2 cores) and these are the only vector products.
+        alpha[j] = np.einsum("i,i->", Q[j], w)
+        w = w - alpha[j] * Q[j]
+        b = math.sqrt(float(np.einsum("i,i->", w, w)))
         steps = j + 1
-        if j % 5 == 4 or b == 0.0 or j == m - 1:
-            th = float(top(sla.eigvalsh_tridiagonal(alpha[:steps], beta[: steps - 1])))
+        if j % 10 == 9 or b == 0.0 or j == m - 1:
+            th = float(top(steps))
             if b == 0.0 or (old is not None and abs(th - old) <= rtol * abs(th)):
                 break
             old = th
         beta[j] = b
-        Q[:, j + 1] = w / b
-    ev, evec = sla.eigh_tridiagonal(alpha[:steps], beta[: steps - 1])
-    i = 0 if symmetric_indefinite and -ev[0] > ev[-1] else -1
-    return float(ev[i]), Q[:, :steps] @ evec[:, i], steps
+        Q[j + 1] = w / b
+    a, b = alpha[:steps], beta[: steps - 1]
+    ev, evec = sla.eigh_tridiagonal(a, b, select="i", select_range=(steps - 1, steps - 1))
+    if symmetric_indefinite:
+        ev0, evec0 = sla.eigh_tridiagonal(a, b, select="i", select_range=(0, 0))
+        if -ev0[0] > ev[0]:
+            ev, evec = ev0, evec0
+    return float(ev[0]), evec[:, 0] @ Q[:steps], steps
 
 
 class _FFTToeplitz:
     """Cached-FFT matvecs of a (causal or two-sided) Toeplitz operator, for Lanczos."""
 
-    def __init__(self, T, kind: str):
+    def __init__(self, T, kind: str, tail_rtol: float = 0.0):
         N = T.shape[0]
         if kind == "causal_toeplitz":
             taps, lead = np.asarray(T.column, dtype=float), 0
+            if tail_rtol > 0:
+                # Drop a negligible tail: a shorter FFT. Only the search uses it; the
+                # bound is recomputed with the exact operator.
+                n, _ = _choose_taps(taps, tail_rtol, N)
+                taps = taps[:n]
         else:
             taps, lead = np.asarray(T.taps, dtype=float), int(T.lead)
         self.N, self.lead = N, lead
@@ -421,10 +444,13 @@ def norm_lanczos(T, *, v0=None, rtol: float = LANCZOS_RTOL,
     For Toeplitz operators ``J T`` (``J`` the flip) is symmetric (a Hankel matrix) and
     ``||T||_2 = max |eig(J T)|``: Lanczos runs on ``J T`` with one cached-FFT matvec per
     step. The two top singular values of a Toeplitz section come in a nearly degenerate
-    pair (the two phases of the peak sinusoid, relative gap ~1e-7 at N = 4000 measured),
-    which Lanczos on ``T^T T`` cannot separate cheaply; in ``J T`` they are eigenvalues of
-    opposite sign, far apart. Other operators: Lanczos on ``T^T T``. :func:`certify` turns
-    the Ritz vector into a rigorous lower bound by recomputing ``||T v||``.
+    pair (the two phases of the peak sinusoid; relative gap 1.3e-5 at N = 1000 and 2.2e-6
+    at N = 2000 on the benchmark map, measured), which Lanczos on ``T^T T`` cannot separate
+    cheaply; in ``J T`` they are eigenvalues of opposite sign, far apart. The default start
+    for Toeplitz operators is :func:`peak_start_vector` at the peak of
+    :func:`frequency_bound`. Other operators: Lanczos on ``T^T T`` from a random start
+    (``seed``). :func:`certify` turns the Ritz vector into a rigorous lower bound by
+    recomputing ``||T v||``.
 
     Examples
     --------
@@ -438,13 +464,15 @@ def norm_lanczos(T, *, v0=None, rtol: float = LANCZOS_RTOL,
     T, kind, N = _as_operator(T)
     rtol = as_positive(rtol, "rtol")
     maxiter = as_int(maxiter, "maxiter", minimum=1)
-    if v0 is None:
+    if v0 is None and kind in ("causal_toeplitz", "toeplitz"):
+        v0 = peak_start_vector(T, frequency_bound(T).omega_peak)
+    elif v0 is None:
         v0 = np.random.default_rng(seed).standard_normal(N)
     v0 = as_vector(v0, "v0", length=N)
     if not np.any(v0):
         raise DimensionError("v0 must not be the zero vector")
     if kind in ("causal_toeplitz", "toeplitz"):
-        op = _FFTToeplitz(T, kind)
+        op = _FFTToeplitz(T, kind, TAIL_RTOL)
         theta, vec, steps = _lanczos_extreme(lambda x: op.matvec(x)[::-1], v0, rtol=rtol,
                                              maxiter=maxiter, symmetric_indefinite=True)
         value = abs(theta)
@@ -826,9 +854,21 @@ class _TruncatedCausal:
 
     def allowance(self, ratio: float) -> float:
         # FFT convolution rounding (module notes) plus the dropped tail ||T_N - T_n||.
-        L = math.log2(2 * self.N + 2)
-        fft = FFT_ROUNDING_FACTOR * L * EPS * (self.l1 + math.sqrt(self.N) * self.l2)
-        return fft + self.tail
+        return _conv_allowance(self.l1, self.l2, len(self.c), self.N) + self.tail
+
+
+def _conv_allowance(l1: float, l2: float, n_taps: int, N: int) -> float:
+    """Rounding allowance of ``||fl(c * v) - c * v||_2`` per unit ``||v||_2``.
+
+    Covers both ways scipy convolves: direct sums (``|err| <= gamma_n |c| * |v|``, so
+    ``||err||_2 <= n u ||c||_1 ||v||_2`` by Young's inequality, ``n`` the number of taps)
+    and FFT convolution (Higham's FFT bound through the transforms of ``c`` and ``v``:
+    ``~ log2(L) eps (||c||_1 + sqrt(N) ||c||_2) ||v||_2``, times ``FFT_ROUNDING_FACTOR``).
+    """
+    L = math.log2(2 * N + 2)
+    fft = FFT_ROUNDING_FACTOR * L * EPS * (l1 + math.sqrt(N) * l2)
+    direct = 1.01 * n_taps * UNIT_ROUNDOFF * l1
+    return fft + direct
 
 
 def _ratio_and_allowance(T, kind: str, v: np.ndarray) -> tuple[float, float]:
@@ -837,15 +877,9 @@ def _ratio_and_allowance(T, kind: str, v: np.ndarray) -> tuple[float, float]:
     y = _matvec(T, kind, v)
     ratio = float(np.linalg.norm(y)) / nv
     N = v.shape[0]
-    L = math.log2(2 * N + 2)
-    if kind == "causal_toeplitz":
-        c = T.column
-        allow = FFT_ROUNDING_FACTOR * L * EPS * (float(np.sum(np.abs(c))) +
-                                                 math.sqrt(N) * float(np.linalg.norm(c)))
-    elif kind == "toeplitz":
-        t = T.taps
-        allow = FFT_ROUNDING_FACTOR * L * EPS * (float(np.sum(np.abs(t))) +
-                                                 math.sqrt(N) * float(np.linalg.norm(t)))
+    if kind in ("causal_toeplitz", "toeplitz"):
+        c = T.column if kind == "causal_toeplitz" else T.taps
+        allow = _conv_allowance(float(np.sum(np.abs(c))), float(np.linalg.norm(c)), len(c), N)
     elif kind == "dense":
         # |fl(Tv) - Tv| <= gamma_N |T||v|  =>  ||.||_2 <= gamma_N ||T||_F ||v||_2.
         gN = N * UNIT_ROUNDOFF / (1 - N * UNIT_ROUNDOFF)

@@ -71,7 +71,7 @@ from .errors import (
 )
 from .laws import CurrentIterationLaw, delay_operator
 from .lifting import discretize, lift
-from .loops import check_stable
+from .loops import FeedbackDesign, check_stable
 from .observers import ESO
 from .toeplitz import CausalToeplitz, Toeplitz, aslinearoperator
 
@@ -183,7 +183,9 @@ class ILCScheme:
     N : int
     law : CurrentIterationLaw
     feedback : control.StateSpace or None
-        Discrete inner controller acting on ``rho - y`` (``None``: no inner loop).
+        Discrete inner controller acting on ``rho - y`` (``None``: no inner loop). A
+        :class:`~liftedilc.loops.FeedbackDesign` or a continuous controller (Tustin at ``dt``)
+        is converted on construction.
     observer : ESO or None
     compensation : Compensation or None
     ilc_input : str
@@ -204,6 +206,17 @@ class ILCScheme:
 
     def __post_init__(self):
         check_choice(self.ilc_input, "ilc_input", ILC_INPUTS)
+        fb = self.feedback
+        if isinstance(fb, FeedbackDesign):
+            object.__setattr__(self, "feedback", fb.discrete)
+        elif isinstance(fb, (ct.StateSpace, ct.TransferFunction)):
+            if ct.isctime(fb, strict=True):  # a continuous controller runs discretized (Tustin)
+                object.__setattr__(self, "feedback", ct.c2d(ct.ss(fb), self.dt, "tustin"))
+            else:
+                object.__setattr__(self, "feedback", discretize(fb, self.dt))
+        elif fb is not None:
+            raise SystemTypeError("feedback must be a control system, a FeedbackDesign or None, "
+                                  f"got {type(fb).__name__}")
         if not isinstance(self.plant, ct.StateSpace) or self.plant.ninputs != 2 \
                 or self.plant.noutputs != 1:
             raise NotSISOError("plant must be a control.StateSpace with inputs [u, d] and one "
@@ -333,6 +346,18 @@ def trial_map(scheme: ILCScheme, *, check: bool = True) -> TrialMap:
     With ``check=True`` the real-time loop (plant, inner feedback, current-trial ``P``,
     observer, compensation) must be stable, else :class:`~liftedilc.errors.UnstableLoopError`
     names the poles (checked on the discrete state-space interconnection).
+
+    Examples
+    --------
+    A P-type law on a stable mass-spring-damper (inputs ``[u, d]``), no inner loop:
+
+    >>> import control as ct
+    >>> from liftedilc import ILCScheme, current_iteration_law, trial_map
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> tm = trial_map(ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage"))
+    >>> round(tm.T.t0, 6)          # 1 - 50 h1, h1 = C B (ZOH) ~ dt^2 / 2
+    0.997503
     """
     if not isinstance(scheme, ILCScheme):
         raise SystemTypeError(f"scheme must be an ILCScheme, got {type(scheme).__name__}")
@@ -391,10 +416,8 @@ def amb_scheme(law: CurrentIterationLaw, *, params: AMBParameters = AMB_DEFAULT,
                compensation: Compensation | None = None, ilc_input: str = "setpoint",
                name: str = "") -> ILCScheme:
     """An :class:`ILCScheme` on the linear AMB of ``params``."""
-    fb = feedback.discrete if hasattr(feedback, "discrete") and not isinstance(
-        feedback, ct.StateSpace) else feedback
     return ILCScheme(plant=amb_linear_model(params), dt=as_positive(dt, "dt"), N=law.N,
-                     law=law, feedback=fb, observer=observer, compensation=compensation,
+                     law=law, feedback=feedback, observer=observer, compensation=compensation,
                      ilc_input=ilc_input, name=name)
 
 

@@ -97,3 +97,9 @@ def test_bode_plot():
         plot_bode({"c": ct.tf([1.0], [1.0, 1.0])})
     with pytest.raises(SystemTypeError, match="non-empty dict"):
         plot_bode([1.0])
+
+
+def test_certificate_plot():
+    cert = certify(_T())
+    fig = cert.plot()
+    assert "monotonic" in fig.axes[0].get_title()

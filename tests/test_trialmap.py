@@ -171,3 +171,16 @@ def test_zero_phase_q_gives_lazy_T_matching_dense_and_time_domain():
     a = simulate_lifted(tm, r, None, 5)
     b = simulate_time_domain(scheme, r, None, 5)
     assert_allclose(a.errors, b.errors, rtol=0, atol=1e-9 * np.abs(b.errors).max())
+
+
+def test_scheme_accepts_feedback_designs_and_continuous_controllers():
+    N = 50
+    law = current_iteration_law(None, 0.5, N, DT)
+    fb = amb_feedback()
+    a = amb_scheme(law, feedback=fb)
+    b = amb_scheme(law, feedback=fb.controller)          # continuous: Tustin at dt
+    assert a.feedback is fb.discrete
+    assert_allclose(lift(b.feedback, N, shift=0).column, lift(a.feedback, N, shift=0).column,
+                    rtol=1e-9)
+    with pytest.raises(TypeError, match="feedback must be"):
+        amb_scheme(law, feedback="pid")
