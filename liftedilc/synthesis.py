@@ -77,8 +77,10 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
+from scipy.sparse.linalg import LinearOperator
 
 from ._validate import as_int, as_positive, as_vector, check_choice
+from .certify import certify
 from .errors import (
     CausalLimitWarning,
     DimensionError,
@@ -112,7 +114,8 @@ EXCHANGE_TOL = 1e-6
 #: Rounds after which the exchange method gives up and solves the full grid at once.
 EXCHANGE_MAX_ROUNDS = 40
 
-#: Trial length up to which :func:`certify_design` uses a dense SVD.
+#: Largest N for which :func:`certify_design` hands a non-Toeplitz map over as a dense
+#: matrix (dense SVD; beyond it a matrix-free operator with witnesses only).
 DENSE_CERTIFY_MAX_N = 2000
 
 #: A zero counts as outside the unit circle when ``|z| > 1 + ZERO_TOL``.
@@ -120,15 +123,6 @@ ZERO_TOL = 1e-9
 
 #: A plant is stable for the frequency design when all poles have ``|p| < 1 - POLE_TOL``.
 POLE_TOL = 1e-12
-
-#: Relative rounding allowance added to a dense SVD norm to make it an upper bound.
-SVD_RTOL = 1e-12
-
-#: Relative l1 tail (of the trial-map taps) below which the frequency bound truncates.
-TAIL_RTOL = 1e-12
-
-#: Grid oversampling of the Bernstein bound: ``M >= BERNSTEIN_OVERSAMPLING * degree``.
-BERNSTEIN_OVERSAMPLING = 256
 
 METHODS = ("frequency", "lifted")
 WINDOWS = ("pre-actuated", "truncated")
@@ -399,35 +393,6 @@ class CompensationDesign:
 
 
 @dataclass(frozen=True)
-class TrialMapBound:
-    """A norm bracket for one lifted trial map (the built-in check of :func:`certify_design`).
-
-    Attributes
-    ----------
-    verdict : str
-        ``"monotonic"`` (upper < 1), ``"not monotonic"`` (lower >= 1 and spectral radius
-        < 1), ``"divergent"`` (spectral radius >= 1), ``"asymptotic only"`` (lower >= 1
-        is not proven but upper >= 1 and the spectral radius < 1 is known... see
-        :func:`certify_design`), ``"inconclusive"`` (bounds straddle 1).
-    upper, lower : float
-        Proven bounds ``lower <= ||T||_2 <= upper``.
-    spectral_radius : float or None
-        ``rho(T)`` when computed (dense, or exactly for lower-triangular Toeplitz maps).
-    method : str
-        How the bounds were obtained.
-    N : int
-        Trial length.
-    """
-
-    verdict: str
-    upper: float
-    lower: float
-    spectral_radius: float | None
-    method: str
-    N: int
-
-
-@dataclass(frozen=True)
 class DesignCertificate:
     """Certificate of a synthesized learning filter at trial length N (all plants).
 
@@ -441,8 +406,8 @@ class DesignCertificate:
     lower : float
         Largest proven lower bound.
     per_plant : tuple
-        One certificate per plant (from :mod:`liftedilc.certify`, or
-        :class:`TrialMapBound`).
+        One :class:`~liftedilc.certificate.Certificate` per plant (JSON-serializable,
+        re-checkable with :func:`~liftedilc.certificate.verify_certificate`).
     N : int
         Trial length.
     window : str
@@ -1599,26 +1564,60 @@ _VERDICT_ORDER = ("divergent", "not monotonic", "asymptotic only", "inconclusive
 
 def certify_design(design: LearningFilterDesign, N: int, *, plants=None,
                    dt: float | None = None, window: str | None = None,
-                   dense_max_n: int = DENSE_CERTIFY_MAX_N) -> DesignCertificate:
+                   dense_max_n: int = DENSE_CERTIFY_MAX_N, store_inputs: bool = True,
+                   **certify_options) -> DesignCertificate:
     """Certify a synthesized learning filter's trial map at trial length ``N``.
 
-    The map ``T_p = Q_N (I - G_p L)_N`` is checked for every design plant (or for the
-    given ``plants``). The per-plant certificates come from the built-in bracket
-    :func:`_bound_trial_map`: a dense SVD for ``N <= DENSE_CERTIFY_MAX_N``; otherwise, for
-    an exact Toeplitz section, a rigorous frequency bound (the finite trigonometric
-    polynomial of the section's taps, truncated where its l1 tail is negligible, the tail
-    added, and the grid corrected by Bernstein's inequality) with a windowed-sinusoid
-    witness as lower bound; for a truncated window the exact-section bound plus the norm
-    of the boundary correction, with a power-iteration witness.
+    The map ``T_p = Q_N (I - G_p L)_N`` of every design plant (or of the given
+    ``plants``) is certified by :func:`liftedilc.certify.certify`, which brackets
+    ``||T_p||_2`` between a rigorous upper bound and a witness lower bound and gives the
+    verdict. What it is handed:
+
+    * pre-actuated window without ``Q`` (or a causal filter): the exact two-sided
+      :class:`~liftedilc.toeplitz.Toeplitz` section (frequency bound of its N-tap symbol,
+      sinusoid witness, dense SVD for small N);
+    * truncated window or a ``Q`` weight: the dense matrix for ``N <= dense_max_n``, else
+      (truncated, no ``Q``) a matrix-free operator: then only a witness is available and a
+      map that is in fact monotonic gets ``"inconclusive"``.
+
+    Parameters
+    ----------
+    design : LearningFilterDesign
+        The synthesized filter.
+    N : int
+        Trial length to certify.
+    plants : system or sequence, optional
+        Plants to certify instead of the design plants (e.g. a denser set).
+    dt : float, optional
+        Sample time for continuous ``plants``.
+    window : str, optional
+        Override the design's window (e.g. to show what truncation does).
+    dense_max_n : int
+        Largest N handed over as a dense matrix when the map is not Toeplitz.
+    store_inputs : bool
+        Store the operators in the certificates (needed to re-check them stand-alone).
+    **certify_options
+        Passed on to :func:`liftedilc.certify.certify` (tolerances, ``dense=``, ...).
 
     Returns
     -------
     DesignCertificate
-        The worst verdict over the plants, the bounds, and the design's off-grid and
-        plant-set checks; ``exact_toeplitz=False`` flags the truncated window.
+        The worst verdict over the plants, the bounds, one certificate per plant and the
+        design's off-grid and plant-set checks; ``exact_toeplitz=False`` flags the
+        truncated window.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.synthesis import certify_design, synthesize_learning_filter
+    >>> d = synthesize_learning_filter(ct.tf([1.0], [1, -0.5], 1.0), 2, grid=64)
+    >>> cert = certify_design(d, 50)
+    >>> cert.verdict, bool(cert.upper <= d.offgrid.worst * (1 + 1e-9))
+    ('monotonic', True)
     """
     N = as_int(N, "N", minimum=1)
     window = design.window if window is None else check_choice(window, "window", WINDOWS)
+    dense_max_n = as_int(dense_max_n, "dense_max_n", minimum=0)
     if plants is None:
         pl = [_Plant(s, r, lift(s, 1, shift=r).realization, design.dt)
               for s, r in zip(design.systems, design.shifts, strict=True)]
@@ -1629,135 +1628,43 @@ def certify_design(design: LearningFilterDesign, N: int, *, plants=None,
                 raise SampleTimeError(f"plants[{i}] has sample time {p.dt}, the design "
                                       f"{design.dt}")
     weight = None if design.Q is None else _Weight(design.Q, design.dt)
-    dense_max_n = as_int(dense_max_n, "dense_max_n", minimum=0)
-    certs = tuple(_bound_trial_map(p, design.taps, design.lead, N, window, weight, dense_max_n)
-                  for p in pl)
+    certs = []
+    for i, p in enumerate(pl):
+        T = _certify_operator(p, design.taps, design.lead, N, window, weight, dense_max_n)
+        label = (f"{design.method} learning filter ({design.lead} lead, "
+                 f"{design.causal_taps} causal taps), plant {i}, N={N}, window={window}")
+        certs.append(certify(T, store_inputs=store_inputs, label=label, **certify_options))
     verdict = min((c.verdict for c in certs), key=_VERDICT_ORDER.index)
     exact = (design.lead == 0 and (weight is None or weight.causal)) or (
         window == "pre-actuated" and weight is None)
     return DesignCertificate(
         verdict=verdict, upper=float(max(c.upper for c in certs)),
-        lower=float(max(c.lower for c in certs)), per_plant=certs, N=N, window=window,
+        lower=float(max(c.lower for c in certs)), per_plant=tuple(certs), N=N, window=window,
         exact_toeplitz=bool(exact), inaccurate_solution=design.solver.inaccurate,
         offgrid=design.offgrid, plant_check=design.plant_check)
 
 
-def _verdict(upper: float, lower: float, rho: float | None) -> str:
-    if rho is not None and rho >= 1:
-        return "divergent"
-    if upper < 1:
-        return "monotonic"
-    if lower >= 1:
-        return "not monotonic" if rho is None else "asymptotic only"
-    return "inconclusive"
-
-
-def _bound_trial_map(p: _Plant, taps, lead, N, window, weight,
-                     dense_max_n: int) -> TrialMapBound:
-    causal = lead == 0 and (weight is None or weight.causal)
-    if N <= dense_max_n:
-        T = _trial_map(p, taps, lead, N, window, weight)
-        Td = T.to_dense() if isinstance(T, Toeplitz) else T
-        s = float(np.linalg.norm(Td, 2))
-        # Lower-triangular Toeplitz: one eigenvalue, exactly the diagonal. Otherwise no
-        # claim: computed eigenvalues of a non-normal matrix are no proof.
-        rho = abs(float(Td[0, 0])) if causal else None
-        upper, lower = s * (1 + SVD_RTOL * N), s * (1 - SVD_RTOL * N)
-        return TrialMapBound(_verdict(upper, lower, rho), upper, lower, rho,
-                             "dense SVD", N)
+def _certify_operator(p: _Plant, taps, lead, N, window, weight, dense_max_n):
+    """The trial map in the form :func:`certify` handles best (see :func:`certify_design`)."""
+    exact = window == "pre-actuated" or lead == 0
+    if (weight is None and exact) or N <= dense_max_n:
+        return _trial_map(p, taps, lead, N, window, weight)
     if weight is not None:
         raise DimensionError(
             f"certify_design with a Q weight is dense-only: N={N} exceeds "
             f"dense_max_n={dense_max_n}")
     g = _markov(p, N + lead)
-    c = _map_taps(g, taps, lead, N)
-    upper, w_peak = _toeplitz_upper_bound(c, lead, N)
-    rho = abs(float(c[lead])) if causal else None
-    if window == "pre-actuated" or lead == 0:
-        lower = _sinusoid_witness(Toeplitz(c, lead, N).matvec, N, w_peak)
-        method = "Bernstein-corrected trigonometric-polynomial bound; sinusoid witness"
-    else:
-        E = _boundary_correction(g, taps, lead, N)
-        upper = upper + float(np.linalg.norm(E, 2))
-        G = CausalToeplitz(g[:N])
-        Lt = Toeplitz(taps, lead, N)
+    G = CausalToeplitz(g[:N])
+    Lt = Toeplitz(taps, lead, N)
 
-        def mv(v):
-            return v - G.matvec(Lt.matvec(v))
+    def mv(v):
+        return v - G.matvec(Lt.matvec(v), method="convolution")
 
-        def rmv(v):
-            return v - Lt.rmatvec(G.rmatvec(v))
+    def rmv(v):
+        return v - Lt.rmatvec(G.rmatvec(v, method="convolution"))
 
-        lower = max(_sinusoid_witness(mv, N, w_peak), _power_witness(mv, rmv, N),
-                    _column_witness(mv, N, lead))
-        method = ("exact-section frequency bound + boundary-correction norm; sinusoid and "
-                  "power-iteration witnesses")
-    return TrialMapBound(_verdict(upper, lower, rho), float(upper), float(lower), rho,
-                         method, N)
-
-
-def _toeplitz_upper_bound(c: np.ndarray, lead: int, N: int) -> tuple[float, float]:
-    """Rigorous ``sup_w |sum_d c_d e^{-jwd}|`` over the section's taps (offsets -lead..N-1).
-
-    The N x N section only sees offsets ``-(N-1) .. N-1``, all contained in ``c``; its norm
-    is at most the sup of this finite trigonometric polynomial.
-    """
-    absc = np.abs(c)
-    total = float(np.sum(absc))
-    # Keep the taps around the center of mass of |c|; the rest is an l1 tail.
-    tail_from_end = np.cumsum(absc[::-1])[::-1]
-    keep = np.flatnonzero(tail_from_end > TAIL_RTOL * total)
-    last = int(keep[-1]) + 1 if keep.size else 1
-    last = max(last, lead + 1)
-    tail = float(np.sum(absc[last:]))
-    core = c[:last]
-    deg = core.size - 1
-    M = 1 << int(np.ceil(np.log2(max(BERNSTEIN_OVERSAMPLING * max(deg, 1), 64))))
-    vals = np.abs(np.fft.fft(core, M))
-    k = int(np.argmax(vals))
-    # Bernstein on the centred polynomial: degree deg/2 each side, grid spacing 2 pi / M.
-    factor = 1.0 - np.pi * (deg / 2.0) / M
-    bound = float(vals[k]) / factor + tail
-    w_peak = 2 * np.pi * k / M
-    return bound, float(min(w_peak, 2 * np.pi - w_peak))
-
-
-def _sinusoid_witness(matvec, N: int, w: float) -> float:
-    n = np.arange(N)
-    win = np.sin(np.pi * (n + 0.5) / N) ** 2
-    best = 0.0
-    for phase in (0.0, np.pi / 2):
-        v = win * np.cos(w * n + phase)
-        nv = np.linalg.norm(v)
-        if nv > 0:
-            best = max(best, float(np.linalg.norm(matvec(v)) / nv))
-    return best
-
-
-def _power_witness(matvec, rmatvec, N: int, iters: int = 30) -> float:
-    rng = np.random.default_rng(0)
-    v = rng.standard_normal(N)
-    v /= np.linalg.norm(v)
-    best = 0.0
-    for _ in range(iters):
-        w = matvec(v)
-        best = max(best, float(np.linalg.norm(w)))
-        v = rmatvec(w)
-        nv = np.linalg.norm(v)
-        if nv == 0:
-            break
-        v /= nv
-    return best
-
-
-def _column_witness(matvec, N: int, lead: int) -> float:
-    """Largest column norm among the first ``lead`` columns (where the truncation acts)."""
-    best = 0.0
-    for j in range(min(lead, N)):
-        e = np.zeros(N)
-        e[j] = 1.0
-        best = max(best, float(np.linalg.norm(matvec(e))))
-    return best
+    return LinearOperator((N, N), matvec=mv, rmatvec=rmv, matmat=mv, rmatmat=rmv,
+                          dtype=float)
 
 
 def _boundary_correction(g, taps, lead, N) -> np.ndarray:

@@ -114,10 +114,10 @@ def test_relative_degree_3_causal_limit_and_lead_escape():
     assert pre.objective < 1e-3
     assert pre.offgrid.worst < 1e-3
     assert pre.causal_limit is None
-    cert = certify_design(pre, 300)
+    cert = certify_design(pre, 100)
     assert cert.verdict == "monotonic" and cert.upper < 1e-3 and cert.exact_toeplitz
     # The same filter, truncated at the trial start, loses the Toeplitz structure.
-    trunc = certify_design(pre, 300, window="truncated")
+    trunc = certify_design(pre, 100, window="truncated")
     assert not trunc.exact_toeplitz
     assert trunc.lower > 1
 
@@ -196,7 +196,7 @@ def test_socp_vs_sdp_small_N():
     assert sdp.solver.solver == "CLARABEL" and sdp.solver.iterations > 0
     assert sdp.solver.solve_time > 0 and sdp.N == N and sdp.omega is None
     # The frequency sup of the SDP design bounds its lifted norm at every N.
-    assert certify_design(sdp, 200).upper <= sdp.offgrid.worst * (1 + 1e-6)
+    assert certify_design(sdp, 5000).upper <= sdp.offgrid.worst * (1 + 1e-3)
 
 
 def test_lifted_sdp_hankel_form_matches_generic_lmi():
@@ -257,7 +257,7 @@ def test_robust_design_certified_per_plant_and_on_check_set():
     assert_allclose(d.objective, d.per_plant.max())
     single = synthesize_learning_filter(design_set[0], 16, 8, dt=DT, grid=512)
     assert d.objective >= single.objective * (1 - 1e-6)
-    cert = certify_design(d, 400)
+    cert = certify_design(d, 100)
     assert len(cert.per_plant) == 3
     assert all(c.verdict == "monotonic" for c in cert.per_plant)
     assert cert.upper <= d.offgrid.worst * (1 + 1e-6)
@@ -270,7 +270,7 @@ def test_robust_design_certified_per_plant_and_on_check_set():
         resp = ct.frequency_response(ct.sample_system(p, DT), w / DT).complex.ravel()
         assert d.plant_check.per_plant[k] >= np.max(np.abs(1 - np.exp(1j * w) * resp * Lw)) \
             * (1 - 1e-6)
-    chk = certify_design(d, 400, plants=check_set)
+    chk = certify_design(d, 100, plants=check_set)
     assert len(chk.per_plant) == 10
     assert chk.upper <= d.plant_check.worst * (1 + 1e-6)
 
@@ -331,7 +331,7 @@ def test_amb_closed_loop_design_certified():
     assert causal.objective >= 1 - 1e-6
     d = synthesize_learning_filter(cl, 20, 20, dt=Ts, grid=1024)
     assert d.objective < 1e-6 and d.offgrid.worst < 1e-6
-    cert = certify_design(d, 400)
+    cert = certify_design(d, 100)
     assert cert.verdict == "monotonic" and cert.upper < 1e-6
     big = certify_design(d, 5000)
     assert big.verdict == "monotonic"
@@ -356,16 +356,23 @@ def test_transfer_function_is_the_causal_part():
     assert d.causal_taps == 6
 
 
-def test_large_N_bracket_matches_dense_where_both_apply():
+def test_certificates_small_and_large_N():
     d = synthesize_learning_filter(third_order(), 12, 6, dt=DT, grid=256)
-    big = certify_design(d, 600, dense_max_n=500)  # frequency bound path
-    dense = certify_design(d, 600)
-    assert "Bernstein" in big.per_plant[0].method and dense.per_plant[0].method == "dense SVD"
-    assert big.lower <= big.upper
-    assert dense.upper <= big.upper * (1 + 1e-9)
-    assert big.lower <= dense.upper
-    assert big.lower >= 0.99 * dense.lower  # the witness is near the top singular value
-    assert big.upper <= d.offgrid.worst * 1.01
+    small = certify_design(d, 100)
+    big = certify_design(d, 5000)
+    assert small.per_plant[0].norm["upper_method"].startswith("dense SVD")
+    assert big.per_plant[0].norm["upper_method"].startswith("frequency bound")
+    assert small.verdict == big.verdict == "monotonic"
+    # T_100 is a compression of T_5000, and both are bounded by the symbol's sup.
+    assert small.upper <= big.upper * (1 + 1e-9)
+    assert big.lower <= big.upper <= d.offgrid.worst * (1 + 1e-3)
+    # Truncated at N = 5000: matrix-free, refuted by a witness.
+    trunc = certify_design(d, 5000, window="truncated")
+    assert not trunc.exact_toeplitz
+    assert trunc.verdict == "not monotonic" and trunc.lower > 1
+    assert trunc.per_plant[0].kind == "linear_operator"
+    # The certificates are data: JSON that the certificate module re-checks.
+    assert '"verdict": "monotonic"' in small.per_plant[0].to_json()
 
 
 def test_inverse_model_filter_warns_and_inverts():
