@@ -45,23 +45,23 @@ def main() -> None:
         G = lift(plant, N, dt=1e-3)
         L = lift(ct.tf([1.0, 0.5], [1.0, 2.0]), N, dt=1e-3)
         x = rng.standard_normal(N)
-        t_prod = _best(lambda: G @ L)
-        t_conv = _best(lambda: G.matvec(x, method="convolution"))
-        t_rec = _best(lambda: G.matvec(x, method="recursion"))
+        t_prod = _best(lambda G=G, L=L: G @ L)
+        t_conv = _best(lambda G=G, x=x: G.matvec(x, method="convolution"))
+        t_rec = _best(lambda G=G, x=x: G.matvec(x, method="recursion"))
         rows = [("product G@L", t_prod, None, None),
                 ("matvec (FFT)", t_conv, None, None),
                 ("matvec (recursion)", t_rec, None, None)]
         if N <= args.max_dense:
             Gd = G.to_dense()
             y_ref = Gd @ x
-            t_dmv = _best(lambda: Gd @ x)
+            t_dmv = _best(lambda Gd=Gd, x=x: Gd @ x)
             rows[1] = rows[1][:2] + (t_dmv, np.linalg.norm(G.matvec(x, method="convolution")
                                                           - y_ref) / np.linalg.norm(y_ref))
             rows[2] = rows[2][:2] + (t_dmv, np.linalg.norm(G.matvec(x, method="recursion")
                                                           - y_ref) / np.linalg.norm(y_ref))
             if N <= args.max_dense_product:
                 Ld = L.to_dense()
-                t_dp = _best(lambda: Gd @ Ld, repeat=1)
+                t_dp = _best(lambda Gd=Gd, Ld=Ld: Gd @ Ld, repeat=1)
                 P = Gd @ Ld
                 rows[0] = rows[0][:2] + (t_dp, np.linalg.norm((G @ L).to_dense() - P)
                                          / np.linalg.norm(P))

@@ -1,4 +1,18 @@
-"""Command line interface: ``liftedilc reproduce | certify | synthesize | verify | report``."""
+"""The ``liftedilc`` command.
+
+Subcommands::
+
+    liftedilc reproduce [--out DIR] [--force]        the paper scenario, embedded default
+    liftedilc certify SCENARIO.toml --out DIR        certificate, report and figures
+    liftedilc synthesize SCENARIO.toml --out DIR     learning filter, certificate, report
+    liftedilc verify CERTIFICATE.json                recompute and confirm, or name the mismatch
+    liftedilc report CERTIFICATE.json --out DIR      HTML report of a stored certificate
+    liftedilc summary                                the lifted AMB default preset in numbers
+
+Exit status: 0 on success (``verify``: the certificate is confirmed), 1 when ``verify``
+finds a disagreement, 2 on bad input (the message names the problem and the value).
+Nothing is overwritten without ``--force``; files are written atomically.
+"""
 
 from __future__ import annotations
 
@@ -33,17 +47,105 @@ def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
     return "\n".join(lines)
 
 
-def _cmd_reproduce(args) -> int:
+def _progress(args):
+    from .workflows import Progress
+
+    return Progress(quiet=getattr(args, "quiet", False))
+
+
+def _cmd_summary(args) -> int:
     print(amb_summary())
     return 0
 
 
+def _cmd_reproduce(args) -> int:
+    from .workflows import reproduce
+
+    print(amb_summary())
+    print()
+    text, files = reproduce(args.out, force=args.force, time_domain=not args.fast,
+                            progress=_progress(args))
+    print(text)
+    print(f"\nwrote {len(files)} files to {args.out}: "
+          + ", ".join(p.name for p in files if not p.name.endswith(".png"))
+          + f" and {sum(p.name.endswith('.png') for p in files)} PNG figures")
+    return 0
+
+
+def _cmd_certify(args) -> int:
+    from .workflows import certify_scenario_file
+
+    files = certify_scenario_file(args.scenario, args.out, force=args.force,
+                                  progress=_progress(args))
+    _print_written(files, args.out)
+    return 0
+
+
+def _cmd_synthesize(args) -> int:
+    from .workflows import synthesize_scenario_file
+
+    files = synthesize_scenario_file(args.scenario, args.out, force=args.force,
+                                     progress=_progress(args))
+    _print_written(files, args.out)
+    return 0
+
+
+def _cmd_verify(args) -> int:
+    from .workflows import verify_file
+
+    result = verify_file(args.certificate)
+    print(result.report())
+    return 0 if result else 1
+
+
+def _cmd_report(args) -> int:
+    from .workflows import report_from_certificate
+
+    files = report_from_certificate(args.certificate, args.out, force=args.force)
+    _print_written(files, args.out)
+    return 0
+
+
+def _print_written(files, out) -> None:
+    print(f"wrote {len(files)} files to {out}:")
+    for p in files:
+        print(f"  {p}")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="liftedilc", description=__doc__)
+    p = argparse.ArgumentParser(prog="liftedilc", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"liftedilc {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
+
+    def outputs(sp, default=None):
+        sp.add_argument("--out", default=default, required=default is None,
+                        help="output folder" + (f" (default {default})" if default else ""))
+        sp.add_argument("--force", action="store_true", help="replace existing results")
+        sp.add_argument("--quiet", action="store_true", help="no progress messages")
+
     r = sub.add_parser("reproduce", help="the paper scenario on the embedded AMB default")
+    outputs(r, "liftedilc-out")
+    r.add_argument("--fast", action="store_true",
+                   help="skip the time-domain cross-check and the nonlinear runs")
     r.set_defaults(func=_cmd_reproduce)
+    c = sub.add_parser("certify", help="certify the trial maps of a scenario file")
+    c.add_argument("scenario", help="scenario file (TOML)")
+    outputs(c)
+    c.set_defaults(func=_cmd_certify)
+    s = sub.add_parser("synthesize", help="synthesize a learning filter for a scenario file")
+    s.add_argument("scenario", help="scenario file (TOML)")
+    outputs(s)
+    s.set_defaults(func=_cmd_synthesize)
+    v = sub.add_parser("verify", help="re-check a certificate without trusting its writer")
+    v.add_argument("certificate", help="certificate file (JSON)")
+    v.set_defaults(func=_cmd_verify)
+    rp = sub.add_parser("report", help="HTML report of a stored certificate")
+    rp.add_argument("certificate", help="certificate file (JSON)")
+    outputs(rp)
+    rp.set_defaults(func=_cmd_report)
+    sm = sub.add_parser("summary", help="the lifted AMB default preset in numbers")
+    sm.set_defaults(func=_cmd_summary)
     return p
 
 
@@ -52,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except LiftedILCError as exc:
+    except (LiftedILCError, FileExistsError) as exc:
         print(f"liftedilc: error: {exc}", file=sys.stderr)
         return 2
 

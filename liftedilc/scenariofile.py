@@ -1,0 +1,238 @@
+"""Scenario files (TOML): what ``liftedilc certify`` and ``liftedilc synthesize`` read.
+
+A scenario file starts from one of the presets of :mod:`liftedilc.scenarios` and
+overrides what the user wants to change. Every table is optional except ``preset``; unknown
+keys are errors (a typo must not silently fall back to a default). The format, with
+defaults (see ``examples/scenario.toml`` for a commented copy)::
+
+    schema = 1
+    preset = "tang2019-physical"        # or "tang2019-published"
+    name = "my-bearing"                 # label in the report
+
+    [plant]                             # AMBParameters fields, SI units
+    mass = 1.637                        # kg; also turns, area, pole_angle_deg, x0, i0,
+    resistance = 1.0                    # resistance, inductance
+
+    [trial]
+    dt = 1e-5                           # s
+    N = 1000                            # samples per trial
+    trials = 30                         # simulated trials
+
+    [design]                            # physical preset only
+    wc = 2000.0                         # inner-loop poles at -wc [1/s]
+    beta = 1e-4                         # Q_L = (Gc^T Gc + beta I)^-1 Gc^T
+    tau = 5e-5                          # T_f(s) = -(R + Ls s/(tau s + 1))/ki
+
+    [disturbance]
+    amplitude = 1.0                     # multiplies the paper's d_k(t)
+
+    [report]
+    trials = [2, 5, 10, 30]             # trajectories shown
+    references = ["step", "harmonic"]
+
+    [synthesis]                         # liftedilc synthesize (physical preset)
+    causal_taps = 40
+    lead = 40                           # non-causal taps, pre-actuated window
+    grid = 2048                         # design frequencies on [0, pi]
+    gain_bound = 1e9                    # max |L(e^jw)| (noise amplification); omit: none
+    certify_N = 10000                   # trial length of the certificate
+    robust_mass = [0.9, 1.1]            # relative mass range of the plant set; omit: nominal
+    robust_resistance = [0.8, 1.25]     # relative resistance range
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from .amb import AMB_DEFAULT
+from .errors import LiftedILCError, ScenarioError
+from .scenarios import PRESET_NAMES, Scenario, _physical, _published
+from .simulate import PaperDisturbance
+
+SCHEMA_VERSION = 1
+
+_TABLES = {
+    "plant": {f.name for f in dataclasses.fields(AMB_DEFAULT) if f.name != "provenance"},
+    "trial": {"dt", "N", "trials"},
+    "design": {"wc", "beta", "tau"},
+    "disturbance": {"amplitude"},
+    "report": {"trials", "references"},
+    "synthesis": {"causal_taps", "lead", "grid", "gain_bound", "certify_N", "robust_mass",
+                  "robust_resistance"},
+}
+_TOP = {"schema", "preset", "name"}
+
+
+@dataclass(frozen=True)
+class SynthesisOptions:
+    """The ``[synthesis]`` table (defaults documented in the module docstring)."""
+
+    causal_taps: int = 40
+    lead: int = 40
+    grid: int = 2048
+    gain_bound: float | None = None
+    certify_N: int = 10_000
+    robust_mass: tuple[float, float] | None = None
+    robust_resistance: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class ScenarioFile:
+    """A parsed scenario file: the built :class:`~liftedilc.scenarios.Scenario` and options."""
+
+    scenario: Scenario
+    name: str
+    report_trials: tuple[int, ...]
+    references: tuple[str, ...]
+    synthesis: SynthesisOptions
+    source: str
+    raw: dict
+
+
+def build_scenario(preset: str, *, params=AMB_DEFAULT, dt: float = 1e-5, N: int = 1000,
+                   trials: int = 30, disturbance_amplitude: float = 1.0,
+                   **design) -> Scenario:
+    """A preset rebuilt with other parameters, trial length, design knobs and disturbance."""
+    if preset == "tang2019-published":
+        sc = _published(params, dt, N)
+    else:
+        sc = _physical(params, dt, N, **design)
+    return dataclasses.replace(sc, trials=trials,
+                               disturbance=PaperDisturbance(disturbance_amplitude))
+
+
+def _number(value, where: str, *, integer: bool = False, positive: bool = True):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{where} must be a number, got {value!r}")
+    if integer and not (isinstance(value, int) or float(value).is_integer()):
+        raise ScenarioError(f"{where} must be an integer, got {value!r}")
+    if not math.isfinite(value):
+        raise ScenarioError(f"{where} must be finite, got {value!r}")
+    if positive and value <= 0:
+        raise ScenarioError(f"{where} must be > 0, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+def _range(value, where: str) -> tuple[float, float]:
+    if (not isinstance(value, list) or len(value) != 2):
+        raise ScenarioError(f"{where} must be a list [low, high] of relative factors, got "
+                            f"{value!r}")
+    lo, hi = (_number(v, where) for v in value)
+    if not lo <= 1.0 <= hi:
+        raise ScenarioError(f"{where} must bracket the nominal value 1.0, got {value!r}")
+    return lo, hi
+
+
+def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
+    """Build a :class:`ScenarioFile` from the TOML content (a dict).
+
+    Examples
+    --------
+    >>> from liftedilc.scenariofile import parse_scenario
+    >>> sf = parse_scenario({"preset": "tang2019-physical", "trial": {"N": 200}})
+    >>> sf.scenario.N, sf.scenario.dt
+    (200, 1e-05)
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: a scenario must be a TOML table, got {type(data)}")
+    for key in data:
+        if key not in _TOP and key not in _TABLES:
+            raise ScenarioError(
+                f"{source}: unknown key {key!r}; valid: "
+                + ", ".join(sorted(_TOP | set(_TABLES))))
+    schema = data.get("schema", SCHEMA_VERSION)
+    if schema != SCHEMA_VERSION:
+        raise ScenarioError(f"{source}: schema = {schema!r} is not supported (this version "
+                            f"reads schema = {SCHEMA_VERSION})")
+    preset = data.get("preset")
+    if preset not in PRESET_NAMES:
+        raise ScenarioError(f"{source}: preset must be one of "
+                            + ", ".join(repr(n) for n in PRESET_NAMES) + f"; got {preset!r}")
+    tables = {}
+    for tname, allowed in _TABLES.items():
+        t = data.get(tname, {})
+        if not isinstance(t, dict):
+            raise ScenarioError(f"{source}: [{tname}] must be a table, got {t!r}")
+        for key in t:
+            if key not in allowed:
+                raise ScenarioError(f"{source}: unknown key {key!r} in [{tname}]; valid: "
+                                    + ", ".join(sorted(allowed)))
+        tables[tname] = t
+    name = data.get("name", preset)
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(f"{source}: name must be a non-empty string, got {name!r}")
+
+    plant = {}
+    for key, val in tables["plant"].items():
+        if key == "pole_angle_deg":
+            plant[key] = _number(val, f"[plant] {key}", positive=False)
+        else:
+            plant[key] = _number(val, f"[plant] {key}")
+    trial = tables["trial"]
+    dt = _number(trial.get("dt", 1e-5), "[trial] dt")
+    N = _number(trial.get("N", 1000), "[trial] N", integer=True)
+    trials = _number(trial.get("trials", 30), "[trial] trials", integer=True)
+    design = {k: _number(v, f"[design] {k}") for k, v in tables["design"].items()}
+    if design and preset != "tang2019-physical":
+        raise ScenarioError(f"{source}: [design] applies to the physical preset only "
+                            f"(preset = {preset!r})")
+    amplitude = _number(tables["disturbance"].get("amplitude", 1.0),
+                        "[disturbance] amplitude", positive=False)
+    rep = tables["report"]
+    rtrials = rep.get("trials", [2, 5, 10, 30])
+    if not isinstance(rtrials, list) or not rtrials:
+        raise ScenarioError(f"{source}: [report] trials must be a non-empty list, got "
+                            f"{rtrials!r}")
+    rtrials = tuple(_number(k, "[report] trials", integer=True) for k in rtrials)
+    if max(rtrials) > trials:
+        raise ScenarioError(f"{source}: [report] trials {max(rtrials)} exceeds [trial] trials "
+                            f"= {trials}")
+    refs = rep.get("references", ["step", "harmonic"])
+    if (not isinstance(refs, list) or not refs
+            or any(r not in ("step", "harmonic") for r in refs)):
+        raise ScenarioError(f"{source}: [report] references must be a list of 'step', "
+                            f"'harmonic'; got {refs!r}")
+    syn = tables["synthesis"]
+    so = SynthesisOptions(
+        causal_taps=_number(syn.get("causal_taps", 40), "[synthesis] causal_taps", integer=True),
+        lead=_number(syn.get("lead", 40), "[synthesis] lead", integer=True, positive=False),
+        grid=_number(syn.get("grid", 2048), "[synthesis] grid", integer=True),
+        gain_bound=(None if "gain_bound" not in syn
+                    else _number(syn["gain_bound"], "[synthesis] gain_bound")),
+        certify_N=_number(syn.get("certify_N", 10_000), "[synthesis] certify_N", integer=True),
+        robust_mass=(None if "robust_mass" not in syn
+                     else _range(syn["robust_mass"], "[synthesis] robust_mass")),
+        robust_resistance=(None if "robust_resistance" not in syn
+                           else _range(syn["robust_resistance"],
+                                       "[synthesis] robust_resistance")))
+    try:
+        params = dataclasses.replace(AMB_DEFAULT, **plant)
+        scenario = build_scenario(preset, params=params, dt=dt, N=N, trials=trials,
+                                  disturbance_amplitude=amplitude, **design)
+    except ScenarioError:
+        raise
+    except LiftedILCError as exc:
+        raise ScenarioError(f"{source}: the scenario cannot be built: {exc}") from exc
+    return ScenarioFile(scenario=scenario, name=name, report_trials=rtrials,
+                        references=tuple(refs), synthesis=so, source=source, raw=data)
+
+
+def load_scenario(path: str | os.PathLike) -> ScenarioFile:
+    """Read and build a scenario file; :class:`ScenarioError` names what is wrong."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise ScenarioError(f"scenario file {path} does not exist") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"scenario file {path} cannot be read: {exc}") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario file {path} is not valid TOML: {exc}") from exc
+    return parse_scenario(data, source=str(path))

@@ -1,0 +1,119 @@
+"""The command line: certify, verify, report, reproduce, and bad input."""
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from liftedilc.cli import main
+from liftedilc.errors import ScenarioError
+from liftedilc.scenariofile import load_scenario, parse_scenario
+
+SMALL = """
+schema = 1
+preset = "tang2019-physical"
+name = "small"
+[trial]
+N = 150
+trials = 5
+[report]
+trials = [2, 5]
+references = ["harmonic"]
+"""
+
+
+@pytest.fixture(scope="module")
+def certified(tmp_path_factory):
+    base = tmp_path_factory.mktemp("cli")
+    scen = base / "small.toml"
+    scen.write_text(SMALL)
+    out = base / "out"
+    assert main(["certify", str(scen), "--out", str(out), "--quiet"]) == 0
+    return scen, out
+
+
+def test_certify_writes_report_certificate_and_figures(certified):
+    _, out = certified
+    names = {p.name for p in out.iterdir()}
+    assert {"report.html", "certificate.json"} <= names
+    assert {"error_norms_harmonic.png", "singular_values.png", "trajectories_harmonic.png",
+            "bode.png"} <= names
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") >= 4
+    cert = json.loads((out / "certificate.json").read_text())
+    assert cert["verdict"] in ("monotonic", "inconclusive", "not monotonic",
+                               "asymptotic only", "divergent")
+
+
+def test_existing_results_are_not_overwritten(certified, capsys):
+    scen, out = certified
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    assert main(["certify", str(scen), "--out", str(out), "--quiet"]) == 2
+    assert "nothing was written" in capsys.readouterr().err
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+
+
+def test_verify_confirms_and_rejects_tampering(certified, tmp_path, capsys):
+    _, out = certified
+    assert main(["verify", str(out / "certificate.json")]) == 0
+    assert "verified" in capsys.readouterr().out.lower()
+    cert = json.loads((out / "certificate.json").read_text())
+    cert["norm"]["upper"] = 0.5 * float(cert["norm"]["upper"])
+    bad = tmp_path / "tampered.json"
+    bad.write_text(json.dumps(cert))
+    assert main(["verify", str(bad)]) != 0
+    captured = capsys.readouterr()
+    assert "upper" in (captured.out + captured.err)
+
+
+def test_report_from_certificate(certified, tmp_path):
+    _, out = certified
+    assert main(["report", str(out / "certificate.json"), "--out", str(tmp_path / "r"),
+                 "--quiet"]) == 0
+    assert (tmp_path / "r" / "report.html").exists()
+
+
+def test_malformed_scenarios(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("preset = [unclosed")
+    assert main(["certify", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "not valid TOML" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+    with pytest.raises(ScenarioError, match="unknown key 'masss' in \\[plant\\]"):
+        parse_scenario({"preset": "tang2019-physical", "plant": {"masss": 1.0}})
+    with pytest.raises(ScenarioError, match="preset must be one of"):
+        parse_scenario({"preset": "tang2020"})
+    with pytest.raises(ScenarioError, match=r"\[trial\] N must be an integer, got 10.5"):
+        parse_scenario({"preset": "tang2019-physical", "trial": {"N": 10.5}})
+    with pytest.raises(ScenarioError, match=r"\[plant\] mass must be > 0, got -1"):
+        parse_scenario({"preset": "tang2019-physical", "plant": {"mass": -1}})
+    with pytest.raises(ScenarioError, match="does not exist"):
+        load_scenario(tmp_path / "missing.toml")
+    with pytest.raises(ScenarioError, match="exceeds"):
+        parse_scenario({"preset": "tang2019-physical", "trial": {"trials": 3}})
+
+
+def test_corrupted_certificate_is_one_clear_error(tmp_path, capsys):
+    p = tmp_path / "c.json"
+    p.write_text("{not json")
+    assert main(["verify", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert "liftedilc: error:" in err and "c.json" in err
+
+
+def test_example_scenario_file_parses():
+    sf = load_scenario(Path(__file__).resolve().parent.parent / "examples" / "scenario.toml")
+    assert sf.scenario.N == 1000 and sf.synthesis.robust_mass == (0.9, 1.1)
+
+
+def test_reproduce_writes_both_presets(tmp_path, capsys):
+    out = tmp_path / "repro"
+    assert main(["reproduce", "--out", str(out), "--fast", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "tang2019-published" in text and "tang2019-physical" in text
+    names = {p.name for p in out.iterdir()}
+    assert {"report.html", "certificate-tang2019-published.json",
+            "certificate-tang2019-physical.json"} <= names
+    assert main(["reproduce", "--out", str(out), "--fast", "--quiet"]) == 2
+    shutil.rmtree(out)
