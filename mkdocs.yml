@@ -17,6 +17,7 @@ theme:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - 'Tutorial: your own certified design': tutorial.md
   - Theory:
       - Lifting: theory/lifting.md
       - Causal Toeplitz operators: theory/toeplitz.md

@@ -1,4 +1,4 @@
-"""The documentation site builds cleanly and its getting-started page tells the truth."""
+"""The documentation site builds cleanly, and its pages print what the code prints."""
 
 from __future__ import annotations
 
@@ -40,12 +40,15 @@ def test_getting_started_has_the_readme_commands():
         assert cmd in page, f"README command missing from docs/getting-started.md:\n{cmd}"
 
 
-def test_getting_started_outputs_are_what_the_code_prints():
-    """Run the page's python blocks in order; the printed text must equal its text blocks."""
-    page = (DOCS / "getting-started.md").read_text(encoding="utf-8")
-    code = "\n".join(_blocks(page, "python"))
-    expected = "".join(_blocks(page, "text"))
+@pytest.mark.parametrize("page", ["getting-started.md", "tutorial.md"])
+def test_page_outputs_are_what_the_code_prints(page: str, tmp_path: Path, monkeypatch):
+    """Run a page's python blocks in order; the printed text must equal its text blocks."""
+    text = (DOCS / page).read_text(encoding="utf-8")
+    code = "\n".join(_blocks(text, "python"))
+    expected = "".join(_blocks(text, "text"))
+    assert code and expected
+    monkeypatch.chdir(tmp_path)  # the tutorial writes a certificate file
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(code, "getting-started.md", "exec"), {"__name__": "__docs__"})
+        exec(compile(code, page, "exec"), {"__name__": "__docs__"})
     assert out.getvalue() == expected
