@@ -27,6 +27,7 @@ nav:
   - The paper, corrected: paper-corrections.md
   - AMB model: amb-model.md
   - Examples: examples.md
+  - Command line: command-line.md
   - API reference: api.md
 
 markdown_extensions:
@@ -40,6 +41,9 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.highlight
   - pymdownx.details
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
 
 extra_javascript:
   - javascripts/mathjax.js
