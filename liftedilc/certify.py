@@ -20,10 +20,10 @@ How the bounds are obtained
 ---------------------------
 *Dense* (the reference): ``scipy.linalg.svd``. The computed largest singular value
 ``s`` of a backward-stable SVD is the exact one of ``T + E`` with ``||E||_2 <= p(N) eps
-||T||``; by Weyl's inequality ``|s - sigma_max| <= ||E||_2``. We take
-``p(N) ||T|| <= DENSE_SVD_FACTOR * N * eps * ||T||_F`` (documented allowance,
-``dense_factor``), so ``s + allowance`` is an upper bound and the top right singular
-vector a witness.
+||T||_2`` (LAPACK Users' Guide, Sec. 4.9: ``p(N)`` a modestly growing function of N); by
+Weyl's inequality ``|s - sigma_max| <= ||E||_2``. We take ``p(N) = DENSE_SVD_FACTOR * N``
+(``dense_factor``), and since ``||T||_2 <= s + ||E||_2`` the allowance is ``p eps s / (1 -
+p eps)``: ``s + allowance`` is an upper bound and the top right singular vector a witness.
 
 *Frequency bound* (causal Toeplitz, O(N + M log M)): ``||T_N||_2 <= sup_w |p_N(w)|``,
 ``p_N(w) = sum_{k<N} c_k e^{-jkw}`` (``T_N`` is a finite section of the Laurent operator
@@ -93,7 +93,7 @@ UNIT_ROUNDOFF = EPS / 2
 #: Verdict names.
 VERDICTS = ("monotonic", "not monotonic", "asymptotic only", "divergent", "inconclusive")
 
-#: Allowance factor of the dense SVD: ``|s_computed - sigma_max| <= factor * N * eps * ||T||_F``.
+#: Allowance factor of the dense SVD: ``|s_computed - sigma_max| <= factor * N * eps * ||T||_2``.
 DENSE_SVD_FACTOR = 10.0
 
 #: Safety factor on Higham's FFT error bound (pocketfft mixes radices; Thm. 24.2 is radix 2).
@@ -117,6 +117,10 @@ MAX_GRID = 2**22
 
 #: Largest number of taps kept by the frequency bound (longer columns: the tail is added).
 MAX_TAPS = 2**20
+
+#: Arrays with ``||A - A^T||_F <= NEAR_SYMMETRIC_RTOL ||A||_F`` get their spectral radius
+#: from the symmetric part (see :func:`spectral_radius`).
+NEAR_SYMMETRIC_RTOL = 1e-10
 
 #: ``dense="auto"`` computes the dense SVD up to this N.
 DENSE_AUTO_MAX_N = 1000
@@ -298,6 +302,8 @@ def spectral_radius(T, *, dense_max_n: int = 4000,
     * causal Toeplitz: ``|t0|`` exactly (triangular, constant diagonal);
     * dense triangular arrays: ``max |diag|`` exactly (no eigenvalue solver: the computed
       eigenvalues of a non-normal triangular matrix can be wrong by orders of magnitude);
+    * (nearly) symmetric arrays: ``eigvalsh`` of the symmetric part, Weyl radius
+      ``dense_factor N eps rho`` plus ``||A - A^T||_F / 2``;
     * other dense arrays (and Toeplitz / LinearOperator up to ``dense_max_n``):
       ``numpy.linalg.eig`` with a first-order Bauer-Fike radius ``kappa(V) ||E||``,
       ``||E|| = dense_factor N eps ||T||_F``; ``lower``/``upper`` are ``None`` when the
@@ -323,6 +329,23 @@ def spectral_radius(T, *, dense_max_n: int = 4000,
     if np.array_equal(A, np.tril(A)) or np.array_equal(A, np.triu(A)):
         r = float(np.max(np.abs(np.diag(A))))
         return SpectralRadius(r, r, r, "diagonal of a triangular matrix", True)
+    K = (A - A.T) / 2
+    nK = float(np.linalg.norm(K))
+    if nK <= NEAR_SYMMETRIC_RTOL * float(np.linalg.norm(A)):
+        # Symmetric part S: eigvalsh is backward stable and Weyl's inequality bounds its
+        # error by dense_factor N eps ||S||_2. The skew part K moves every eigenvalue of
+        # A = S + K by at most ||K||_2 <= ||K||_F (Bauer-Fike, S orthogonally
+        # diagonalizable); the lower end is then not proven (None) unless K = 0.
+        w = np.linalg.eigvalsh((A + A.T) / 2)
+        r = float(np.max(np.abs(w)))
+        err = dense_factor * N * EPS * r / (1 - dense_factor * N * EPS)
+        if nK == 0.0:
+            return SpectralRadius(r, max(r - err, 0.0), r + err,
+                                  f"symmetric eigenvalues (eigvalsh), Weyl radius {err:.2e}",
+                                  False)
+        return SpectralRadius(r, None, r + err + nK,
+                              f"nearly symmetric (||A - A^T||_F/2 = {nK:.2e}): eigenvalues of "
+                              f"the symmetric part, radius {err + nK:.2e}", False)
     w, V = np.linalg.eig(A)
     r = float(np.max(np.abs(w)))
     with np.errstate(all="ignore"):
@@ -340,7 +363,7 @@ def spectral_radius(T, *, dense_max_n: int = 4000,
 # norms
 # -----------------------------------------------------------------------------------------
 def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
-    """``||T||_2`` by dense SVD (the reference) with its rigorous rounding allowance.
+    """``||T||_2`` by dense SVD (the reference) with its rounding allowance (module notes).
 
     Examples
     --------
@@ -353,7 +376,9 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
     T, kind, N = _as_operator(T)
     A = T if kind == "dense" else to_dense(T)
     _, s, vt = sla.svd(A, lapack_driver="gesdd")
-    tol = dense_factor * N * EPS * float(np.linalg.norm(A))
+    # ||E||_2 <= p eps ||A||_2 and ||A||_2 <= s_1 + ||E||_2  =>  ||E||_2 <= p eps s_1/(1 - p eps)
+    pe = dense_factor * N * EPS
+    tol = pe * float(s[0]) / (1 - pe)
     return DenseNorm(float(s[0]), float(s[0]) + tol, tol, vt[0].copy(), s)
 
 
@@ -1084,15 +1109,15 @@ def decide(rho_lower: float | None, rho_upper: float | None, lower: float,
     'asymptotic only'
     """
     if upper < 1.0:
-        return "monotonic", f"upper bound {upper:.12g} < 1"
+        return "monotonic", f"upper bound {upper!r} < 1"
     if rho_lower is not None and rho_lower >= 1.0:
-        return "divergent", f"spectral radius >= {rho_lower:.12g} >= 1"
+        return "divergent", f"spectral radius >= {rho_lower!r} >= 1"
     if lower > 1.0:
         if rho_upper is not None and rho_upper < 1.0:
-            return "asymptotic only", (f"spectral radius <= {rho_upper:.12g} < 1 but witness "
-                                       f"lower bound {lower:.12g} > 1")
-        return "not monotonic", f"witness lower bound {lower:.12g} > 1"
-    return "inconclusive", f"bounds [{lower:.12g}, {upper:.12g}] straddle 1"
+            return "asymptotic only", (f"spectral radius <= {rho_upper!r} < 1 but witness "
+                                       f"lower bound {lower!r} > 1")
+        return "not monotonic", f"witness lower bound {lower!r} > 1"
+    return "inconclusive", f"bounds [{lower!r}, {upper!r}] straddle 1"
 
 
 def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",

@@ -212,6 +212,18 @@ def test_spectral_radius_methods():
     assert r.exact and r.value == 0.5
     r = spectral_radius(np.array([[0.0, 0.5], [0.5, 0.0]]))
     assert not r.exact and r.lower <= 0.5 <= r.upper and r.upper - r.lower < 1e-12
+    # Nearly symmetric: from the symmetric part, the skew part added to the radius.
+    rng = np.random.default_rng(0)
+    S = rng.standard_normal((30, 30))
+    S = S + S.T
+    K = 1e-12 * rng.standard_normal((30, 30))
+    r = spectral_radius(S + K - K.T)
+    assert r.lower is None and r.upper >= max(abs(np.linalg.eigvals(S + K - K.T)))
+    # Non-normal: eigenvalues with a Bauer-Fike radius.
+    A = np.array([[0.5, 3.0], [0.01, 0.2]])
+    r = spectral_radius(A)
+    true = max(abs(np.linalg.eigvals(A)))
+    assert r.lower <= true <= r.upper
     assert spectral_radius(Toeplitz([0.25, 0.5, 0.25], 1, 20)).value == pytest.approx(
         max(abs(np.linalg.eigvals(Toeplitz([0.25, 0.5, 0.25], 1, 20).to_dense()))))
 
