@@ -4,6 +4,10 @@ repo_url: https://github.com/liftedilc/liftedilc
 edit_uri: ""
 docs_dir: docs
 strict: true
+exclude_docs: |
+  hooks/
+hooks:
+  - docs/hooks/tolerances.py
 
 theme:
   name: material
@@ -26,6 +30,7 @@ nav:
       - Composite ESO-ILC: theory/composite-eso-ilc.md
   - The paper, corrected: paper-corrections.md
   - AMB model: amb-model.md
+  - Tolerances and limits: tolerances.md
   - Examples: examples.md
   - Command line: command-line.md
   - API reference: api.md

@@ -29,6 +29,9 @@ def test_docs_build_strict(tmp_path: Path):
     assert (tmp_path / "site" / "index.html").is_file()
     api = (tmp_path / "site" / "api" / "index.html").read_text(encoding="utf-8")
     assert "CausalToeplitz" in api, "the API page did not render the docstrings"
+    tol = (tmp_path / "site" / "tolerances" / "index.html").read_text(encoding="utf-8")
+    assert "<code>MARKOV_RTOL</code>" in tol, "the tolerance table was not generated"
+    assert "tolerances-table" not in tol
 
 
 def test_getting_started_has_the_readme_commands():
