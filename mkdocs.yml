@@ -6,6 +6,8 @@ docs_dir: docs
 strict: true
 exclude_docs: |
   hooks/
+  _tools/
+  outputs/
 hooks:
   - docs/hooks/tolerances.py
 
