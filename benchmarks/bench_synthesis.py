@@ -7,6 +7,9 @@
 2. Certification at N = 1e4 for the five design plants and a denser 5 x 5 check set
    (box corners included), compared with a dense SVD at N = 2000 (the dense cost grows
    like N^3: N = 1e4 would take ~125 times longer).
+
+Numbers depend on load: OpenBLAS threads on a busy 2-core machine slow small dense
+eigen/SVD problems by 40x or more; ``OPENBLAS_NUM_THREADS=1`` avoids that.
 3. Lifted SDP at N = 50: target <= 15 s, with the growth over N = 20 .. 50.
 
 Run: ``python benchmarks/bench_synthesis.py`` (``--quick`` skips the naive full SOCP).
@@ -94,7 +97,8 @@ def main() -> None:
     cert, t_cert, _ = timed(certify_design, d, 10_000)
     print(f"5 design plants: {t_cert:.2f} s; verdict {cert.verdict}; bracket "
           f"[{cert.lower:.6g}, {cert.upper:.6g}]")
-    print(f"  method: {cert.per_plant[0].method}")
+    c0 = cert.per_plant[0]
+    print(f"  upper: {c0.norm['upper_method']}; lower: {c0.norm['lower_method']}")
     cchk, t_chk, _ = timed(certify_design, d, 10_000, plants=check)
     verdicts = [c.verdict for c in cchk.per_plant]
     print(f"{len(check)} check plants: {t_chk:.2f} s; verdict {cchk.verdict}; "
@@ -103,11 +107,10 @@ def main() -> None:
     T = design_trial_map(d, 2000).to_dense()
     sigma = np.linalg.norm(T, 2)
     t_dense = time.perf_counter() - t
-    c2k, t_b2k, _ = timed(certify_design, d, 2000, plants=[nominal], dense_max_n=0)
-    print(f"dense SVD at N = 2000 (one plant): {t_dense:.2f} s, sigma = {sigma:.6g}; bracket "
-          f"at N = 2000: {t_b2k:.3f} s, [{c2k.lower:.6g}, {c2k.upper:.6g}]; ratio "
-          f"dense/bracket {t_dense / t_b2k:.0f}x (N = 1e4 dense would be ~125x the N = 2000 "
-          "time by N^3)")
+    per_plant = t_cert / len(design)
+    print(f"naive dense SVD at N = 2000 (one plant): {t_dense:.2f} s, sigma = {sigma:.6g}; "
+          f"certificate at N = 1e4: {per_plant:.2f} s per plant; dense SVD at N = 1e4 would "
+          f"take ~125x the N = 2000 time (N^3): ratio ~{125 * t_dense / per_plant:.0f}x")
 
     print("\n== 3. lifted SDP (10 lead + 20 causal taps, nominal plant) ==")
     for N in (20, 30, 40, 50):

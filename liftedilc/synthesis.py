@@ -32,18 +32,22 @@ Objectives
 ``method="frequency"`` (an SOCP)
     ``min_l max_{p, w in grid} |Q(e^jw) (1 - G_p(e^jw) L(e^jw))|``, complex-free: each
     grid point is a second-order cone on the stacked real and imaginary parts. A full
-    4096-point, five-plant, 100-tap SOCP takes about 30 s in Clarabel on this machine
-    (the KKT factorization cost grows with points x taps^2), so by default the grid is
-    solved by an *exchange method*: solve on a subset, add the grid points that violate
+    4096-point, five-plant, 100-tap SOCP takes 36-58 s in Clarabel on this (loaded,
+    2-core) machine (the KKT factorization cost grows with points x taps^2), so by default
+    the grid is solved by an *exchange method* (9-17 s for the same problem, measured in
+    ``benchmarks/bench_synthesis.py``): solve on a subset, add the grid points that violate
     the bound (local maxima of the residual), repeat until no design-grid point exceeds
     the subset optimum by more than ``exchange_tol`` (relative). The result is then
     optimal for the whole design grid within that gap, which is reported.
 ``method="lifted"`` (an SDP)
-    ``min_l max_p sigma_max(Q_N (I - G_p L)_N)`` on a trial of N samples, via
-    ``cvxpy.sigma_max`` (an LMI of size 2N). Clarabel's cost grows fast with N (the PSD
-    cone has 2N(2N+1)/2 entries and its dense scaling block is factorized each
-    iteration): measured on this machine 3.5 s at N = 30, 7 s at N = 40, 13 s at N = 50;
-    N = 100 takes minutes and gigabytes. Hence the default cap :data:`MAX_LIFTED_N`.
+    ``min_l max_p sigma_max(Q_N (I - G_p L)_N)`` on a trial of N samples. For a Toeplitz
+    map (pre-actuated window, or causal) ``X J`` is a symmetric Hankel matrix with the
+    same singular values, so the bound is two N x N LMIs ``-t I <= X J <= t I``; otherwise
+    ``cvxpy.sigma_max`` (one LMI of size 2N). Clarabel's cost grows fast with N (a PSD
+    cone of N(N+1)/2 entries whose dense scaling block is factorized every iteration):
+    measured on this machine for the AMB closed loop with 30 taps, 1.1 s at N = 30, 2.8 s
+    at N = 40, 7-10 s at N = 50, 21 s and 430 MB at N = 60 (the 2N form: 13 s at N = 50);
+    N = 100 takes minutes. Hence the default cap :data:`MAX_LIFTED_N`.
 
 Both are approximations (a grid; a short trial). The numbers that count are recomputed
 by us from the taps (never the solver's objective), checked off the design grid
@@ -133,6 +137,32 @@ _FREQ_CHUNK = 8192
 # ----------------------------------------------------------------------------------------
 # result objects
 # ----------------------------------------------------------------------------------------
+def _jsonable(value):
+    """Numbers, arrays and nested containers as plain JSON types (complex as [re, im])."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (complex, np.complexfloating)):
+        return [float(value.real), float(value.imag)]
+    if isinstance(value, (np.floating, float)):
+        return float(value)
+    if isinstance(value, (np.integer, np.bool_)):
+        return value.item()
+    return value
+
+
+def _summary(check) -> dict | None:
+    if check is None:
+        return None
+    out = {k: getattr(check, k) for k in check.__dataclass_fields__ if k != "omega"}
+    if hasattr(check, "omega"):
+        out["n_points"] = int(check.omega.size)
+    return _jsonable(out)
+
+
 @dataclass(frozen=True)
 class SolverStats:
     """What the solver reported, plus our own timings.
@@ -339,6 +369,32 @@ class LearningFilterDesign:
     def causal_taps(self) -> int:
         return int(self.taps.shape[0] - self.lead)
 
+    def to_dict(self) -> dict:
+        """JSON-ready record: taps, lead, the causal-part transfer function, every check."""
+        lim = self.causal_limit
+        return _jsonable({
+            "kind": "learning_filter", "taps": self.taps, "lead": self.lead,
+            "causal_taps": self.causal_taps, "dt": self.dt,
+            "transfer_function": {
+                "num": self.taps, "den": [1.0] + [0.0] * (self.taps.size - 1), "dt": self.dt,
+                "note": "causal part z^-lead L(z); the filter is z^lead times this"},
+            "method": self.method, "window": self.window,
+            "exact_toeplitz": self.exact_toeplitz, "N": self.N,
+            "objective": self.objective, "per_plant": self.per_plant,
+            "solver_objective": self.solver_objective, "lower_bound": self.lower_bound,
+            "design_grid_points": None if self.omega is None else int(self.omega.size),
+            "offgrid": _summary(self.offgrid), "plant_check": _summary(self.plant_check),
+            "solver": {k: getattr(self.solver, k) for k in self.solver.__dataclass_fields__},
+            "causal_limit": None if lim is None else {
+                "zero": lim.zero, "plant_index": lim.plant_index, "bound": lim.bound,
+                "message": lim.message},
+            "messages": list(self.messages), "gain_bound": self.gain_bound,
+            "tap_bounds": None if self.tap_bounds is None else [
+                [None if not np.isfinite(v) else float(v) for v in side]
+                for side in self.tap_bounds],
+            "n_plants": len(self.systems), "shifts": list(self.shifts),
+        })
+
     def frequency_response(self, omega) -> np.ndarray:
         """``L(e^{jw})`` (including the lead) at ``omega`` in rad/sample."""
         return fir_frequency_response(self.taps, self.lead, omega)
@@ -391,6 +447,17 @@ class CompensationDesign:
     def __iter__(self):
         return iter((self.taps, self.lead, self.objective))
 
+    def to_dict(self) -> dict:
+        """JSON-ready record of the compensation design."""
+        return _jsonable({
+            "kind": "compensation_gain", "taps": self.taps, "lead": self.lead,
+            "objective": self.objective, "per_plant": self.per_plant,
+            "baseline": self.baseline, "solver_objective": self.solver_objective,
+            "lower_bound": self.lower_bound, "method": self.method,
+            "offgrid": _summary(self.offgrid),
+            "solver": {k: getattr(self.solver, k) for k in self.solver.__dataclass_fields__},
+        })
+
 
 @dataclass(frozen=True)
 class DesignCertificate:
@@ -432,6 +499,16 @@ class DesignCertificate:
     inaccurate_solution: bool
     offgrid: FrequencyCheck
     plant_check: PlantSetCheck | None
+
+    def to_dict(self) -> dict:
+        """JSON-ready record; each plant's full certificate via its own ``to_dict()``."""
+        return _jsonable({
+            "verdict": self.verdict, "upper": self.upper, "lower": self.lower, "N": self.N,
+            "window": self.window, "exact_toeplitz": self.exact_toeplitz,
+            "inaccurate_solution": self.inaccurate_solution,
+            "offgrid": _summary(self.offgrid), "plant_check": _summary(self.plant_check),
+            "per_plant": [c.to_dict() for c in self.per_plant],
+        })
 
 
 # ----------------------------------------------------------------------------------------
@@ -1189,9 +1266,9 @@ def synthesize_learning_filter(
         if N > max_lifted_N:
             raise DimensionError(
                 f"N={N} exceeds max_lifted_N={max_lifted_N} for the lifted SDP: Clarabel's "
-                "cost grows fast with N (an LMI of size 2N; measured ~13 s at N = 50, minutes "
-                "and gigabytes at N = 100). Use method='frequency' and certify at your N with "
-                "certify_design, or raise max_lifted_N deliberately")
+                "cost grows like N^5-N^6 (PSD cones of N(N+1)/2 entries; measured 7-10 s at "
+                "N = 50, 21 s at N = 60, minutes at N = 100). Use method='frequency' and "
+                "certify at your N with certify_design, or raise max_lifted_N deliberately")
         omega = _grid(grid)
 
     messages: list[str] = []
@@ -1522,7 +1599,7 @@ def _compensation_lifted(disturbance, input, estimate, n_taps, lead, dt, bounds,
     if N > max_N:
         raise DimensionError(
             f"N={N} exceeds max_lifted_N={max_N} for the lifted SDP (an LMI of size 2N; "
-            "measured ~13 s at N = 50); use method='frequency' or raise max_lifted_N")
+            "measured 13 s at N = 50); use method='frequency' or raise max_lifted_N")
     try:
         Gd, G, F = np.broadcast_arrays(Gd, G, F)
     except ValueError as exc:

@@ -1,6 +1,7 @@
 """Learning-filter and compensation-gain synthesis: known optima, dense references,
 time-domain simulation, solver paths and bad input."""
 
+import json
 import warnings
 
 import control as ct
@@ -354,6 +355,14 @@ def test_transfer_function_is_the_causal_part():
     taps, lead, obj = d
     assert lead == 3 and taps.shape == (9,) and obj == d.objective
     assert d.causal_taps == 6
+    rec = json.loads(json.dumps(d.to_dict()))
+    assert_allclose(rec["taps"], d.taps, rtol=0, atol=0)
+    assert rec["lead"] == 3 and rec["solver"]["solver"] == "CLARABEL"
+    assert rec["offgrid"]["worst"] == d.offgrid.worst
+    tf = ct.tf(rec["transfer_function"]["num"], rec["transfer_function"]["den"], DT)
+    assert_allclose(tf(np.exp(1j * w)), causal_part, rtol=1e-12)
+    cert = json.loads(json.dumps(certify_design(d, 60).to_dict()))
+    assert cert["verdict"] == cert["per_plant"][0]["verdict"]
 
 
 def test_certificates_small_and_large_N():
@@ -410,6 +419,8 @@ def test_compensation_one_tap_analytic_optimum_systems(a):
     assert_allclose(d.objective, abs(a), rtol=1e-6)
     assert d.offgrid is not None and d.offgrid.worst == pytest.approx(abs(a), rel=1e-6)
     assert isinstance(d.filter, ct.TransferFunction)
+    rec = json.loads(json.dumps(d.to_dict()))
+    assert rec["kind"] == "compensation_gain" and rec["baseline"] == d.baseline
 
 
 def test_compensation_robust_and_lifted():
