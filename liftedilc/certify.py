@@ -54,8 +54,8 @@ depend on it).
 
 *Witness* (lower bound): the dense top singular vector (small ``N``), a Lanczos Ritz
 vector of ``T^T T`` (moderate ``N``), or, for long trials, a sine-windowed sinusoid at the
-peak frequency ``v_t = sin(pi (t+1)/(N+1)) cos(w t + phi)`` refined by a few power
-iterations. Lanczos slows down as ``N`` grows (the top singular values cluster), so large
+peak frequency ``v_t = sin(pi (t+1)/(N+1)) cos(w t + phi)`` (optionally refined by power
+iterations). Lanczos slows down as ``N`` grows (the top singular values cluster), so large
 ``N`` is certified by the bracket (rigorous upper bound, witness lower bound), not by
 iterating to convergence. The lower bound is the recomputed ``||T v|| / ||v||`` minus a
 rounding allowance; for causal Toeplitz operators the matvec uses the first ``n`` taps and
@@ -135,8 +135,10 @@ LANCZOS_RTOL = 1e-12
 #: Maximum Lanczos steps.
 LANCZOS_MAXITER = 600
 
-#: Power iterations applied to the windowed-sinusoid witness.
-POWER_ITERATIONS = 2
+#: Power iterations applied to the windowed-sinusoid witness. Default 0: each costs two
+#: matvecs and gains little, because the top singular values of a long Toeplitz section
+#: cluster (measured at N = 1e6: 1.1927372e-09 -> 1.1927329e-09 relative gap after 2).
+POWER_ITERATIONS = 0
 
 #: Relative accuracy assumed for the matvec of an opaque LinearOperator (its witness
 #: lower bound is rigorous only if the operator is at least that accurate).
@@ -1098,6 +1100,27 @@ def compare_ultimate_bounds(R: float, forcing: dict[str, float], e0: float,
 # -----------------------------------------------------------------------------------------
 # verdicts and the entry point
 # -----------------------------------------------------------------------------------------
+def _finite_from_sup(T: CausalToeplitz, real: Realization,
+                     supb: FrequencyBound) -> FrequencyBound | None:
+    """Finite-N bound reusing the polynomial of :func:`sup_bound` (no second FFT).
+
+    Valid when the stored column starts with exactly the ``m`` Markov parameters the
+    N-independent bound used: then ``||T_N|| <= sup |p_m| + sum_{k>=m} |c_k|`` with the
+    stored tail. Returns ``None`` otherwise.
+    """
+    m = supb.n_taps
+    c = np.asarray(T.column, dtype=float)
+    if len(c) < m or not np.array_equal(c[:m], real.markov(m)):
+        return None
+    tail = float(_tail_sums(c)[m])
+    return FrequencyBound(supb.poly_upper + tail, supb.poly_upper, supb.grid_max,
+                          supb.omega_peak, m, supb.grid_size, tail, supb.remainder,
+                          supb.rounding, False,
+                          f"N-tap polynomial, {m} taps (shared with the N-independent bound), "
+                          "stored tail l1 added; FFT grid, second-order Taylor cells, cubic "
+                          "remainder")
+
+
 def decide(rho_lower: float | None, rho_upper: float | None, lower: float,
            upper: float) -> tuple[str, str]:
     """Verdict from proven enclosures: returns ``(verdict, reason)``.
@@ -1202,13 +1225,6 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
                                              method="top right singular vector (dense SVD)",
                                              generator={"kind": "singular_vector"}))
 
-    freq = None
-    if kind in ("causal_toeplitz", "toeplitz"):
-        t = time.perf_counter()
-        freq = frequency_bound(T, tail_rtol=tail_rtol, grid_rtol=grid_rtol, max_grid=max_grid)
-        timings["frequency_bound"] = time.perf_counter() - t
-        uppers.append((freq.upper, "frequency bound (N-tap symbol)"))
-
     supb = None
     real = getattr(T, "realization", None) if kind == "causal_toeplitz" else None
     if sup is True and real is None:
@@ -1222,6 +1238,16 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
                 raise
             notes.append(f"no N-independent bound: {exc}")
         timings["sup_bound"] = time.perf_counter() - t
+
+    freq = None
+    if kind in ("causal_toeplitz", "toeplitz"):
+        t = time.perf_counter()
+        freq = _finite_from_sup(T, real, supb) if supb is not None else None
+        if freq is None:
+            freq = frequency_bound(T, tail_rtol=tail_rtol, grid_rtol=grid_rtol,
+                                   max_grid=max_grid)
+        timings["frequency_bound"] = time.perf_counter() - t
+        uppers.append((freq.upper, "frequency bound (N-tap symbol)"))
 
     lanczos_res = None
     use_lanczos = lanczos is True or (lanczos == "auto" and not use_dense
