@@ -102,7 +102,8 @@ def main() -> None:
           f"(InverseGrowthWarning: {grew}); filtered T_f: "
           f"{np.max(np.abs(filtered.column)):.3e} V/N")
 
-    cert = li.certify(tm.T, label="tang2019-physical, classical")
+    # The dense SVD (N = 1000) gives both bounds; Lanczos would only repeat its witness.
+    cert = li.certify(tm.T, lanczos=False, witness=False, label="tang2019-physical, classical")
     print(f"4. physical preset, N = {N}: verdict {cert.verdict!r}, "
           f"{cert.lower:.12f} <= ||T||_2 <= {cert.upper:.12f}")
     print("   T = beta (Gc Gc^T + beta I)^-1 is symmetric with eigenvalues in (0, 1]: the error "
