@@ -24,6 +24,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - 'Tutorial: your own certified design': tutorial.md
+  - Notation: notation.md
   - Theory:
       - Lifting: theory/lifting.md
       - Causal Toeplitz operators: theory/toeplitz.md
