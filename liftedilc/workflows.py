@@ -324,3 +324,196 @@ def report_from_certificate(path, out, *, force: bool = False) -> list[Path]:
     else:
         rep.text("The certificate does not store its operator; no figures.")
     return rep.write(out, force=force)
+
+
+def _closed_loop_plants(sc: Scenario, opts) -> tuple[list, list, list[str]]:
+    """Design and check plant sets: the nominal controller on perturbed bearings.
+
+    Design: the nominal plant and the corners of the (mass, resistance) box; check: a 5 x 5
+    grid of the box (corners are no guarantee for the interior, nor the reverse).
+    """
+    import dataclasses
+    import itertools
+
+    from .amb import amb_linear_model
+    from .loops import inner_loop
+
+    def loop(mass_f: float, res_f: float):
+        p = dataclasses.replace(sc.params, mass=sc.params.mass * mass_f,
+                                resistance=sc.params.resistance * res_f)
+        return inner_loop(amb_linear_model(p), sc.feedback, sc.dt).system[0, 0]
+
+    mr = opts.robust_mass or (1.0, 1.0)
+    rr = opts.robust_resistance or (1.0, 1.0)
+    corners = sorted({(m, r) for m in mr for r in rr} - {(1.0, 1.0)})
+    design_pts = [(1.0, 1.0)] + corners
+    design = [loop(m, r) for m, r in design_pts]
+    labels = [f"mass x{m:g}, R x{r:g}" for m, r in design_pts]
+    check = []
+    if opts.robust_mass or opts.robust_resistance:
+        grid = itertools.product(np.linspace(*mr, 5), np.linspace(*rr, 5))
+        check = [loop(m, r) for m, r in grid]
+    return design, check, labels
+
+
+def compare_laws(sc: Scenario, design, *, reference: str = "harmonic",
+                 progress: Callable[[str], None] = _silent) -> dict:
+    """Synthesized FIR filter vs norm-optimal ILC vs the paper's PI law on the closed loop.
+
+    Each law runs as ILC on the setpoint of the physical preset's inner loop, without
+    disturbance (the comparison is about learning). Reported per law: the certificate of
+    its trial map at the scenario's N, ``||e_k||_2`` per trial from the same initial error,
+    and the noise gain ``||L_N||_2`` (how much an error vector, e.g. measurement noise, is
+    amplified into the input update).
+    """
+    import control as ct
+
+    from .certify import norm_dense
+    from .laws import current_iteration_law
+    from .scenarios import PAPER_P, PAPER_Q
+    from .synthesis import design_trial_map
+    from .toeplitz import to_dense
+    from .trialmap import ILCScheme
+
+    N, K = sc.N, sc.trials
+    tm_no = sc.trial_map("classical")
+    r = sc.reference(reference)
+    e0 = tm_no.initial_error(r, np.zeros(N))
+    laws = {}
+    progress("comparison: norm-optimal ILC (the physical preset's law)")
+    laws["norm-optimal ILC (Q_L, beta = 1e-4)"] = (tm_no.T, to_dense(sc.law.Q))
+    progress("comparison: synthesized FIR filter")
+    T_syn = design_trial_map(design, N)
+    L_syn = Toeplitz(design.taps, design.lead, N)
+    laws[f"synthesized FIR ({len(design.taps)} taps, lead {design.lead})"] = (T_syn, L_syn)
+    progress("comparison: the paper's PI law on the closed loop")
+    P = ct.tf([PAPER_P[0], PAPER_P[1]], [1.0, 0.0])
+    Q = ct.tf([PAPER_Q[0], PAPER_Q[1]], [1.0, 0.0])
+    law = current_iteration_law(P, Q, N, sc.dt, method="tustin")
+    scheme = ILCScheme(plant=sc.plant(), dt=sc.dt, N=N, law=law, feedback=sc.feedback.discrete,
+                       observer=None, compensation=None, ilc_input="setpoint",
+                       name="paper PI law on the physical loop")
+    tm_pi = scheme.trial_map()
+    laws["paper's P, Q (PI, Tustin) on the closed loop"] = (tm_pi.T, law.Q)
+    out = {}
+    for name, (T, L) in laws.items():
+        progress(f"comparison: certifying {name}")
+        cert = certify(T, label=f"comparison: {name}")
+        norms = [float(np.linalg.norm(e0))]
+        e = e0
+        for _ in range(K):
+            e = np.asarray(T @ e).ravel()
+            norms.append(float(np.linalg.norm(e)))
+        out[name] = {"certificate": cert, "norms": np.array(norms),
+                     "noise_gain": norm_dense(L).upper}
+    return out
+
+
+def synthesize_scenario_file(path, out, *, force: bool = False,
+                             progress: Callable[[str], None] = _silent) -> list[Path]:
+    """``liftedilc synthesize SCENARIO.toml --out DIR``: filter, certificate and report."""
+    import pickle
+
+    from . import plots
+    from .errors import ScenarioError
+    from .outputs import OutputFolder
+    from .scenariofile import load_scenario
+    from .synthesis import certify_design, design_trial_map, synthesize_learning_filter
+
+    progress(f"reading {path}")
+    sf = load_scenario(path)
+    sc, opts = sf.scenario, sf.synthesis
+    if sc.feedback is None:
+        raise ScenarioError(
+            f"{sf.source}: synthesis needs a stabilized loop, and preset {sc.name!r} has no "
+            "inner feedback (the paper's P does not stabilize the bearing); use "
+            "preset = 'tang2019-physical'")
+    OutputFolder(out, force=force)
+    progress("plant set: nominal controller on the perturbed bearings")
+    design_plants, check_plants, labels = _closed_loop_plants(sc, opts)
+    progress(f"synthesizing: {len(design_plants)} design plants, {opts.causal_taps} causal + "
+             f"{opts.lead} lead taps, {opts.grid} grid points (SOCP, Clarabel)")
+    design = synthesize_learning_filter(
+        design_plants, opts.causal_taps, opts.lead, dt=sc.dt, grid=opts.grid,
+        gain_bound=opts.gain_bound, check_plants=check_plants or None)
+    progress(f"certifying the design at N = {opts.certify_N} on the design plants")
+    dcert = certify_design(design, opts.certify_N)
+    ccert = None
+    if check_plants:
+        progress(f"certifying the design at N = {opts.certify_N} on {len(check_plants)} "
+                 "check plants")
+        ccert = certify_design(design, opts.certify_N, plants=check_plants)
+    comparison = compare_laws(sc, design, progress=progress)
+
+    report = Report(f"liftedilc synthesis report: {sf.name}")
+    report.text(f"Scenario file: {sf.source}. Learning filter for ILC on the setpoint of the "
+                f"stabilized loop ({sc.description}).")
+    report.heading("Design")
+    s = design.solver
+    report.table(["quantity", "value"], [
+        ["taps (causal + lead)", f"{opts.causal_taps} + {design.lead}"],
+        ["window", design.window + (" (exact Toeplitz section: the frequency bound holds for "
+                                    "every N)" if design.exact_toeplitz else
+                                    " (NOT an exact Toeplitz section)")],
+        ["design plants", "; ".join(labels)],
+        ["objective max_w,p |1 - G_p L| (recomputed)", f"{design.objective:.6g}"],
+        ["solver claimed", f"{design.solver_objective:.6g}"],
+        ["grid optimum lies in", f"[{design.lower_bound:.6g}, {design.objective:.6g}]"],
+        [f"off-grid check ({design.offgrid.factor}x denser)", f"{design.offgrid.worst:.6g} at "
+         f"w = {design.offgrid.worst_omega:.4g} rad/sample"],
+        ["noise gain max_w |L(e^jw)|", f"{design.offgrid.gain_max:.4g}"],
+        ["check plants (denser set)", "-" if design.plant_check is None else
+         f"worst {design.plant_check.worst:.6g} over {design.plant_check.n_plants} plants"],
+        ["solver", f"{s.solver}, status {s.status}, {s.rounds} solves, {s.iterations} "
+         f"iterations, {s.solve_time:.2f} s solve, {s.wall_time:.2f} s total"],
+    ])
+    for msg in design.messages:
+        report.text(msg, css_class="verdict-bad")
+    report.heading(f"Certificates at N = {opts.certify_N}")
+    rows = []
+    for what, dc in (("design plants", dcert), ("check plants", ccert)):
+        if dc is None:
+            continue
+        for i, c in enumerate(dc.per_plant):
+            label = labels[i] if what == "design plants" else f"check plant {i}"
+            rows.append([what, label, c.verdict, f"{c.lower:.9g}", f"{c.upper:.9g}"])
+    report.table(["set", "plant", "verdict", "lower bound ||T||_2", "upper bound ||T||_2"],
+                 rows)
+    worst = max(dcert.per_plant, key=lambda c: c.upper)
+    report.preformatted(worst.summary())
+    T_nom = design_trial_map(design, min(opts.certify_N, 4096))
+    report.figure("frequency_response", plots.plot_frequency_response(T_nom, certificate=worst),
+                  "|1 - G L| of the synthesized filter on the nominal plant, against 1.")
+    report.figure("bode", plots.plot_bode({"L (causal part z^-lead L)": design.taps},
+                                          dt=sc.dt),
+                  "The synthesized learning filter (its causal part; the lead is realized by "
+                  "pre-actuation).")
+    report.heading(f"Comparison on {sc.name} (N = {sc.N}, harmonic reference, no disturbance)")
+    report.table(["law", "verdict", "||T||_2 upper", "||e_30||/||e_0||", "noise gain ||L||_2"],
+                 [[n, v["certificate"].verdict, f"{v['certificate'].upper:.6g}",
+                   f"{v['norms'][-1] / v['norms'][0]:.3e}", f"{v['noise_gain']:.4g}"]
+                  for n, v in comparison.items()])
+    report.figure("comparison_error_norms",
+                  plots.plot_error_norms({n: v["norms"] for n, v in comparison.items()},
+                                         title="||e_k||_2 per trial, three learning laws"),
+                  "Error norm per trial of the three learning laws from the same initial "
+                  "error.")
+    filt = design.filter
+    filter_json = json.dumps({
+        "kind": "fir_learning_filter", "taps": [float(t) for t in design.taps],
+        "lead": int(design.lead), "dt": float(design.dt), "window": design.window,
+        "convention": "taps[j] = l_(j - lead); L(z) = z^lead * causal_part(z)",
+        "causal_part_tf": {"num": [float(v) for v in np.ravel(filt.num[0][0])],
+                           "den": [float(v) for v in np.ravel(filt.den[0][0])],
+                           "dt": float(filt.dt)},
+        "objective": float(design.objective), "offgrid_worst": float(design.offgrid.worst),
+        "noise_gain": float(design.offgrid.gain_max),
+        "solver": {"name": s.solver, "status": s.status, "iterations": int(s.iterations),
+                   "solve_time": float(s.solve_time), "wall_time": float(s.wall_time)},
+        "certificate": {"N": opts.certify_N, "verdict": dcert.verdict,
+                        "upper": float(dcert.upper), "lower": float(dcert.lower)},
+    }, indent=1)
+    files = {"filter.json": filter_json, "filter.pkl": pickle.dumps(filt),
+             "certificate.json": worst.to_json()}
+    progress(f"writing {out}")
+    return report.write(out, force=force, extra_files=files)

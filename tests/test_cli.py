@@ -117,3 +117,48 @@ def test_reproduce_writes_both_presets(tmp_path, capsys):
             "certificate-tang2019-physical.json"} <= names
     assert main(["reproduce", "--out", str(out), "--fast", "--quiet"]) == 2
     shutil.rmtree(out)
+
+
+SYNTH = """
+preset = "tang2019-physical"
+[trial]
+N = 120
+trials = 5
+[report]
+trials = [2, 5]
+[synthesis]
+causal_taps = 12
+lead = 12
+grid = 256
+certify_N = 5000
+robust_mass = [0.95, 1.05]
+"""
+
+
+def test_synthesize_writes_certified_filter(tmp_path):
+    scen = tmp_path / "s.toml"
+    scen.write_text(SYNTH)
+    out = tmp_path / "out"
+    assert main(["synthesize", str(scen), "--out", str(out), "--quiet"]) == 0
+    filt = json.loads((out / "filter.json").read_text())
+    assert filt["lead"] == 12 and len(filt["taps"]) == 24
+    cert = json.loads((out / "certificate.json").read_text())
+    # The pre-actuated design on the stabilized AMB loop is certified monotonic at N = 5000.
+    assert cert["verdict"] == "monotonic" and cert["N"] == 5000
+    assert filt["certificate"]["upper"] < 1
+    assert main(["verify", str(out / "certificate.json")]) == 0
+    import pickle
+
+    import control as ct
+
+    tf = pickle.loads((out / "filter.pkl").read_bytes())
+    assert isinstance(tf, ct.TransferFunction) and tf.dt == 1e-5
+    page = (out / "report.html").read_text()
+    assert "norm-optimal ILC" in page and "paper&#x27;s P, Q" in page
+
+
+def test_synthesize_refuses_the_published_preset(tmp_path, capsys):
+    scen = tmp_path / "p.toml"
+    scen.write_text('preset = "tang2019-published"\n[trial]\nN = 100\ntrials = 30\n')
+    assert main(["synthesize", str(scen), "--out", str(tmp_path / "o")]) == 2
+    assert "needs a stabilized loop" in capsys.readouterr().err
