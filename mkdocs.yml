@@ -1,7 +1,5 @@
 site_name: liftedilc
 site_description: Lifted-system (supervector) iterative learning control in Python
-repo_url: https://github.com/liftedilc/liftedilc
-edit_uri: ""
 docs_dir: docs
 strict: true
 exclude_docs: |
