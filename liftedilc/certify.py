@@ -1157,12 +1157,12 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     T : CausalToeplitz, Toeplitz, ndarray or LinearOperator
         The trial map on one trial of N samples.
     dense : bool or "auto"
-        Dense SVD (reference, with rounding allowance ``dense_factor N eps ||T||_F``);
+        Dense SVD (reference, with rounding allowance ``dense_factor N eps s_1``);
         ``"auto"``: for dense arrays, and for other operators with ``N <=
         DENSE_AUTO_MAX_N``.
     lanczos : bool or "auto"
-        Lanczos Ritz vector of ``T^T T`` as a witness (``"auto"``: ``N <=
-        LANCZOS_AUTO_MAX_N`` when no dense SVD is computed).
+        Lanczos Ritz vector (of ``J T`` for Toeplitz operators, of ``T^T T`` otherwise) as a
+        witness (``"auto"``: ``N <= LANCZOS_AUTO_MAX_N`` when no dense SVD is computed).
     witness : bool
         Windowed-sinusoid witness (Toeplitz operators).
     sup : bool or "auto"
@@ -1179,6 +1179,14 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     -------
     Certificate
         ``.verdict``, ``.upper``, ``.lower``, ``.rho``; ``.to_json()``, ``.save(path)``.
+
+    Notes
+    -----
+    The rigorous upper bound is the smallest of those computed (dense SVD plus allowance;
+    the N-tap symbol bound for Toeplitz operators), the lower bound the largest witness.
+    For a causal Toeplitz map the spectral radius ``|t0|`` is exact but nearly useless:
+    ``t0 = 1 - h1 l0`` with ``h1 ~ Ts^3`` for the relative-degree-3 AMB, so ``rho`` is
+    ``1 - 3e-13`` while ``||T||_2`` decides what the error does for thousands of trials.
 
     Examples
     --------

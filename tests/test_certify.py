@@ -251,6 +251,23 @@ def test_witness_is_recomputable_lower_bound():
     assert x is None or x.shape == (N,)
 
 
+def test_witness_ratio_against_time_domain_simulation():
+    # The witness ratio ||T v|| / ||v|| equals the response of T's state-space model to v,
+    # simulated sample by sample by python-control (a reference outside the Toeplitz code).
+    N = 400
+    G = _plants(N)["unstable plant in a loop"]
+    T = CausalToeplitz.identity(N) - G.as_causal() * 0.5
+    cert = certify(T, dense=False, lanczos=False)
+    gen = cert.witness["generator"]
+    from liftedilc.certify import sinusoid
+    v = sinusoid(N, gen["omega"], gen["phase"])
+    r = T.realization
+    sys = ct.ss(r.A, r.B, r.C, r.D, G.dt)
+    y = ct.forced_response(sys, T=G.dt * np.arange(N), U=v).outputs
+    assert_allclose(np.linalg.norm(y), cert.witness["ratio"], rtol=1e-9)
+    assert cert.lower <= cert.witness["ratio"]
+
+
 def test_witness_at_large_N_is_tight():
     N = 200_000
     a = 0.9
