@@ -1528,14 +1528,20 @@ def synthesize_compensation_gain(
     scale = float(np.max(np.abs(a)))
     if scale == 0.0:
         raise DimensionError("the compensation path W G F is zero on the whole grid")
-    A = (a[:, :, None] * Phi[None]).reshape(-1, n_taps) / scale
+    # Normalize the residual by the uncompensated one (disturbance maps of a bearing are
+    # ~1e-12 m/N: the solver's absolute tolerances would swamp them) and the taps by the
+    # compensation path; the gain rows by the bound.
+    bscale = float(np.max(np.abs(b))) or 1.0
+    A = (a[:, :, None] * Phi[None]).reshape(-1, n_taps) / (scale * bscale)
     P, M = Gd.shape
     segments = [(k * M, (k + 1) * M) for k in range(P)]
     sb = None if bounds is None else (bounds[0] * scale, bounds[1] * scale)
-    gain_rows = None if gain_bound is None else Phi / scale
-    x, t_low = _minimax_socp(np.ascontiguousarray(b).reshape(-1), A, gain_rows, gain_bound, sb,
-                             options, stats, segments=segments, exchange=exchange,
-                             exchange_tol=exchange_tol, init_points=None)
+    gain_rows = None if gain_bound is None else Phi / (gain_bound * scale)
+    x, t_low = _minimax_socp(np.ascontiguousarray(b).reshape(-1) / bscale, A, gain_rows,
+                             None if gain_bound is None else 1.0, sb, options, stats,
+                             segments=segments, exchange=exchange, exchange_tol=exchange_tol,
+                             init_points=None)
+    t_low *= bscale
     taps = x / scale
     Tw = Phi @ taps
     per_plant = np.max(np.abs(W * (Gd + G * Tw * F)), axis=1)
@@ -1612,20 +1618,22 @@ def _compensation_lifted(disturbance, input, estimate, n_taps, lead, dt, bounds,
     scale = max(float(np.linalg.norm(G[p] @ F[p], 2)) for p in range(G.shape[0]))
     if scale == 0.0:
         raise DimensionError("the compensation path G F is zero")
+    baseline = float(max(np.linalg.norm(Gd[p], 2) for p in range(Gd.shape[0])))
+    bscale = baseline or 1.0  # residual relative to the uncompensated map (see frequency)
     for p in range(Gd.shape[0]):
-        As = -np.einsum("ik,jkl,lm->jim", G[p], S, F[p]) / scale
-        blocks.append((Gd[p], As))
+        As = -np.einsum("ik,jkl,lm->jim", G[p], S, F[p]) / (scale * bscale)
+        blocks.append((Gd[p] / bscale, As))
     omega = np.linspace(0.0, np.pi, DEFAULT_GRID)
     Phi = _fir_matrix(n_taps, lead, omega)
-    gain_rows = None if gain_bound is None else Phi / scale
+    gain_rows = None if gain_bound is None else Phi / (gain_bound * scale)
     sb = None if bounds is None else (bounds[0] * scale, bounds[1] * scale)
-    x, t_low = _sdp(blocks, gain_rows, gain_bound, sb, options, stats)
+    x, t_low = _sdp(blocks, gain_rows, None if gain_bound is None else 1.0, sb, options, stats)
+    t_low *= bscale
     taps = x / scale
-    per_plant = np.array([np.linalg.norm(B - np.tensordot(x, As, axes=1), 2)
-                          for B, As in blocks])
+    per_plant = bscale * np.array([np.linalg.norm(B - np.tensordot(x, As, axes=1), 2)
+                                   for B, As in blocks])
     objective = float(np.max(per_plant))
     _warn_inaccurate(stats, objective, t_low)
-    baseline = float(max(np.linalg.norm(B, 2) for B, _ in blocks))
     return CompensationDesign(
         taps=taps, lead=lead, filter=_transfer_function(taps, dt), objective=objective,
         per_plant=per_plant, baseline=baseline, solver_objective=t_low, lower_bound=t_low,

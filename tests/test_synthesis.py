@@ -441,6 +441,37 @@ def test_compensation_robust_and_lifted():
         synthesize_compensation_gain(np.eye(70), np.eye(70), np.eye(70), method="lifted")
 
 
+def test_compensation_is_scale_invariant():
+    # Bearing disturbance maps are ~1e-12 m/N: the design must not depend on the units.
+    w = np.linspace(0, np.pi, 128)
+    G = 1 / (1 - 0.9 * np.exp(-1j * w))
+    Gd = 0.5 / (1 - 0.7 * np.exp(-1j * w))
+    F = 0.8 + 0.1 * np.exp(-1j * w)
+    ref = synthesize_compensation_gain(Gd, G, F, n_taps=4, omega=w)
+    tiny = synthesize_compensation_gain(1e-12 * Gd, 1e-6 * G, F, n_taps=4, omega=w)
+    assert_allclose(tiny.taps, ref.taps * 1e-6, rtol=1e-4)
+    assert_allclose(tiny.objective, ref.objective * 1e-12, rtol=1e-5)
+    assert ref.objective < 0.5 * ref.baseline
+
+
+def test_compensation_on_the_lifted_amb_composite_maps():
+    # Composite scheme, exact observer: the disturbance reaches y through
+    # (I + G T_f F_y) G_d, i.e. G_d + G T_f F with the estimate path F = F_y G_d.
+    from liftedilc import design_eso
+
+    N, Ts = 40, 1e-5
+    amb = amb_linear_model()
+    G = lift(amb, N, dt=Ts, input=0).to_dense()
+    Gd = lift(amb, N, dt=Ts, input=1, shift=1).to_dense()
+    obs = design_eso(dt=Ts).lifted(N)
+    F = obs.F_y.to_dense() @ Gd
+    d = synthesize_compensation_gain(Gd, G, F, n_taps=3, method="lifted")
+    Tf = CausalToeplitz(np.concatenate([d.taps, np.zeros(N - 3)])).to_dense()
+    assert_allclose(d.objective, np.linalg.norm(Gd + G @ Tf @ F, 2), rtol=1e-9)
+    assert_allclose(d.baseline, np.linalg.norm(Gd, 2), rtol=1e-12)
+    assert d.objective < 0.5 * d.baseline  # measured: 2.4e-9 against 2.8e-8 m/N
+
+
 # ------------------------------------------------------------------ bad input
 def test_lifted_cap_explains_why():
     with pytest.raises(DimensionError, match="max_lifted_N=60.*Clarabel"):
