@@ -38,6 +38,7 @@ defaults (see ``examples/scenario.toml`` for a commented copy)::
     certify_N = 10000                   # trial length of the certificate
     robust_mass = [0.9, 1.1]            # relative mass range of the plant set; omit: nominal
     robust_resistance = [0.8, 1.25]     # relative resistance range
+    compensation_taps = 16              # causal FIR taps of the synthesized T_f; 0: skip
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ _TABLES = {
     "disturbance": {"amplitude"},
     "report": {"trials", "references"},
     "synthesis": {"causal_taps", "lead", "grid", "gain_bound", "certify_N", "robust_mass",
-                  "robust_resistance"},
+                  "robust_resistance", "compensation_taps"},
 }
 _TOP = {"schema", "preset", "name"}
 
@@ -79,6 +80,7 @@ class SynthesisOptions:
     certify_N: int = 10_000
     robust_mass: tuple[float, float] | None = None
     robust_resistance: tuple[float, float] | None = None
+    compensation_taps: int = 16
 
 
 @dataclass(frozen=True)
@@ -209,7 +211,10 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
                      else _range(syn["robust_mass"], "[synthesis] robust_mass")),
         robust_resistance=(None if "robust_resistance" not in syn
                            else _range(syn["robust_resistance"],
-                                       "[synthesis] robust_resistance")))
+                                       "[synthesis] robust_resistance")),
+        compensation_taps=_number(syn.get("compensation_taps", 16),
+                                  "[synthesis] compensation_taps", integer=True,
+                                  positive=False))
     try:
         params = dataclasses.replace(AMB_DEFAULT, **plant)
         scenario = build_scenario(preset, params=params, dt=dt, N=N, trials=trials,

@@ -409,6 +409,61 @@ def compare_laws(sc: Scenario, design, *, reference: str = "harmonic",
     return out
 
 
+def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
+                            progress: Callable[[str], None] = _silent) -> dict:
+    """Synthesize a causal FIR compensation gain and compare it with the filtered ``T_f``.
+
+    The disturbance reaches ``y`` through ``Y_d + Y_w T_f F``: the closed loop's direct path
+    ``Y_d`` (force to displacement), the compensation input path ``Y_w`` (voltage added after
+    the controller) and the estimate ``d_hat = F d``. ``F`` does not depend on ``T_f``
+    because the ESO is fed the applied voltage, so its estimation error sees the disturbance
+    only. ``T_f`` must be causal (it acts within the trial). Both maps are scaled by
+    ``1 / max|Y_d|`` before the SOCP (the taps do not change; the solver sees O(1) data).
+    The result is checked by running 30 composite trials with each gain (lifted, r = 0).
+    """
+    import dataclasses
+
+    import control as ct
+
+    from .amb import amb_linear_model
+    from .loops import inner_loop
+    from .synthesis import synthesize_compensation_gain
+    from .trialmap import compensation_gain
+
+    loop = inner_loop(amb_linear_model(sc.params), sc.feedback, sc.dt)
+    s = loop.system
+    w = np.linspace(np.pi / grid, np.pi, grid)
+
+    def fr(sys):
+        return np.asarray(ct.frequency_response(sys, w / sc.dt).complex).reshape(-1)
+
+    Yd, Yw, Vd = fr(s[0, 2]), fr(s[0, 1]), fr(s[1, 2])
+    eso = sc.observer.system()
+    F = fr(eso[0, 0]) * Vd + fr(eso[0, 1]) * Yd
+    scale = 1.0 / float(np.max(np.abs(Yd)))
+    progress(f"compensation gain: {n_taps} causal taps on {grid} frequencies (SOCP)")
+    design = synthesize_compensation_gain(scale * Yd, scale * Yw, F, n_taps=n_taps, omega=w,
+                                          dt=sc.dt)
+    tf = ct.tf(design.taps, np.r_[1.0, np.zeros(n_taps - 1)], sc.dt)
+    gains = {"filtered T_f (analytic)": sc.compensation,
+             f"synthesized FIR ({n_taps} taps)": compensation_gain(
+                 "custom", sc.params, sc.dt, system=tf)}
+    out = {"design": design, "none": float(np.max(np.abs(Yd))), "rows": {}}
+    r0 = np.zeros(sc.N + 1)
+    for name, comp in gains.items():
+        Tf = fr(comp.discrete)
+        progress(f"compensation gain: 30 composite trials with the {name}")
+        tm = dataclasses.replace(sc, compensation=comp).trial_map("composite")
+        e = simulate_lifted(tm, r0, sc.disturbance, sc.trials).errors[-1]
+        tail = max(1, sc.N // 10)
+        out["rows"][name] = {
+            "residual": float(np.max(np.abs(Yd + Yw * Tf * F))),
+            "gain": float(np.max(np.abs(Tf))),
+            "e_norm": float(np.linalg.norm(e)), "e_max": float(np.max(np.abs(e))),
+            "e_tail": float(np.max(np.abs(e[-tail:])))}
+    return out
+
+
 def synthesize_scenario_file(path, out, *, force: bool = False,
                              progress: Callable[[str], None] = _silent) -> list[Path]:
     """``liftedilc synthesize SCENARIO.toml --out DIR``: filter, certificate and report."""
@@ -444,6 +499,8 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
                  "check plants")
         ccert = certify_design(design, opts.certify_N, plants=check_plants)
     comparison = compare_laws(sc, design, progress=progress)
+    comp = (compensation_comparison(sc, opts.compensation_taps, opts.grid, progress=progress)
+            if opts.compensation_taps else None)
 
     report = Report(f"liftedilc synthesis report: {sf.name}")
     report.text(f"Scenario file: {sf.source}. Learning filter for ILC on the setpoint of the "
@@ -498,6 +555,24 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
                                          title="||e_k||_2 per trial, three learning laws"),
                   "Error norm per trial of the three learning laws from the same initial "
                   "error.")
+    if comp is not None:
+        report.heading("Compensation gain T_f (second synthesis problem)")
+        report.text(
+            "Minimize max_w |Y_d + Y_w T_f F| over causal FIR T_f: Y_d is the closed loop's "
+            "force-to-displacement map, Y_w the compensation-input map and F the ESO's "
+            f"disturbance-to-estimate map. Without compensation the peak is "
+            f"{comp['none']:.4g} m/N. Each gain is then run for {sc.trials} composite trials "
+            "(lifted, r = 0, the paper's disturbance); the error of the last trial:")
+        report.table(["gain", "max_w |residual| [m/N]", "max_w |T_f| [V/N]",
+                      "||e||_2 [m]", "max|e| [m]", "max|e|, last 10% [m]"],
+                     [[n, f"{v['residual']:.4g}", f"{v['gain']:.4g}", f"{v['e_norm']:.4g}",
+                       f"{v['e_max']:.4g}", f"{v['e_tail']:.4g}"]
+                      for n, v in comp["rows"].items()])
+        cs = comp["design"].solver
+        report.text(f"Solver: {cs.solver}, status {cs.status}, {cs.iterations} iterations, "
+                    f"{cs.wall_time:.2f} s. The minimax gain trades the steady-state residual "
+                    "for the transient and needs a large gain on the estimate: bound it "
+                    "(gain_bound) where estimate noise matters.", css_class="note")
     filt = design.filter
     filter_json = json.dumps({
         "kind": "fir_learning_filter", "taps": [float(t) for t in design.taps],
@@ -513,7 +588,11 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
         "certificate": {"N": opts.certify_N, "verdict": dcert.verdict,
                         "upper": float(dcert.upper), "lower": float(dcert.lower)},
     }, indent=1)
-    files = {"filter.json": filter_json, "filter.pkl": pickle.dumps(filt),
+    if comp is not None:
+        files_comp = {"compensation.json": json.dumps(comp["design"].to_dict(), indent=1)}
+    else:
+        files_comp = {}
+    files = {**files_comp, "filter.json": filter_json, "filter.pkl": pickle.dumps(filt),
              "certificate.json": worst.to_json()}
     progress(f"writing {out}")
     return report.write(out, force=force, extra_files=files)

@@ -132,6 +132,7 @@ lead = 12
 grid = 256
 certify_N = 5000
 robust_mass = [0.95, 1.05]
+compensation_taps = 4
 """
 
 
@@ -162,3 +163,21 @@ def test_synthesize_refuses_the_published_preset(tmp_path, capsys):
     scen.write_text('preset = "tang2019-published"\n[trial]\nN = 100\ntrials = 30\n')
     assert main(["synthesize", str(scen), "--out", str(tmp_path / "o")]) == 2
     assert "needs a stabilized loop" in capsys.readouterr().err
+
+
+def test_compensation_gain_synthesis_beats_no_compensation():
+    from liftedilc import load_preset
+    from liftedilc.workflows import compensation_comparison
+
+    out = compensation_comparison(load_preset("tang2019-physical"), n_taps=8, grid=512)
+    rows = out["rows"]
+    synth = next(v for k, v in rows.items() if k.startswith("synthesized"))
+    analytic = rows["filtered T_f (analytic)"]
+    # The synthesized gain minimizes the residual peak: below no compensation and below the
+    # analytic filtered gain on the same grid (recomputed from the taps, not the solver).
+    assert synth["residual"] < analytic["residual"] < out["none"]
+    # The design ran on maps scaled by 1/max|Y_d| = 1/out["none"]: undo it.
+    assert abs(synth["residual"] - out["design"].objective * out["none"]) <= (
+        2e-3 * synth["residual"])
+    # The lifted 30-trial check: the 2-norm of the disturbance-induced error improves.
+    assert synth["e_norm"] < analytic["e_norm"]
