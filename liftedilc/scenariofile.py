@@ -52,8 +52,7 @@ from pathlib import Path
 
 from .amb import AMB_DEFAULT
 from .errors import LiftedILCError, ScenarioError
-from .scenarios import PRESET_NAMES, Scenario, _physical, _published
-from .simulate import PaperDisturbance
+from .scenarios import PRESET_NAMES, Scenario, build_scenario
 
 SCHEMA_VERSION = 1
 
@@ -94,18 +93,6 @@ class ScenarioFile:
     synthesis: SynthesisOptions
     source: str
     raw: dict
-
-
-def build_scenario(preset: str, *, params=AMB_DEFAULT, dt: float = 1e-5, N: int = 1000,
-                   trials: int = 30, disturbance_amplitude: float = 1.0,
-                   **design) -> Scenario:
-    """A preset rebuilt with other parameters, trial length, design knobs and disturbance."""
-    if preset == "tang2019-published":
-        sc = _published(params, dt, N)
-    else:
-        sc = _physical(params, dt, N, **design)
-    return dataclasses.replace(sc, trials=trials,
-                               disturbance=PaperDisturbance(disturbance_amplitude))
 
 
 def _number(value, where: str, *, integer: bool = False, positive: bool = True):

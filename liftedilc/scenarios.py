@@ -33,6 +33,7 @@ observer, compensation, references, disturbance) and builds the two schemes:
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from dataclasses import dataclass, field
@@ -240,6 +241,35 @@ def _physical(params: AMBParameters, dt: float, N: int, *, wc: float = 2000.0,
         notes=("Bearing parameters: AMrotor default preset (R = 1 ohm assumed).",
                "The 0.5 mm step is 64 % of the 0.78 mm air gap: far outside the linear range.",
                "The paper's disturbance is tiny for this bearing: its effect is nanometres."))
+
+
+def build_scenario(preset: str, *, params: AMBParameters = AMB_DEFAULT, dt: float = 1e-5,
+                   N: int = 1000, trials: int = 30, disturbance_amplitude: float = 1.0,
+                   **design) -> Scenario:
+    """A preset rebuilt with other bearing parameters, trial, design knobs and disturbance.
+
+    ``design`` (physical preset only): ``wc`` (inner-loop poles at ``-wc``), ``beta``
+    (regularization of ``Q_L``), ``tau`` (time constant of ``T_f``).
+
+    Examples
+    --------
+    >>> from liftedilc.scenarios import build_scenario
+    >>> sc = build_scenario("tang2019-physical", N=200, wc=2500.0)
+    >>> sc.N, float(sc.feedback.target_poles[0].real)
+    (200, -2500.0)
+    """
+    if not isinstance(preset, str) or preset not in PRESET_NAMES:
+        raise ScenarioError(f"unknown preset {preset!r}; choose one of "
+                            + ", ".join(repr(n) for n in PRESET_NAMES))
+    if preset == "tang2019-published":
+        if design:
+            raise ScenarioError("design knobs (wc, beta, tau) apply to the physical preset "
+                                f"only, got {sorted(design)}")
+        sc = _published(params, dt, N)
+    else:
+        sc = _physical(params, dt, N, **design)
+    return dataclasses.replace(sc, trials=trials,
+                               disturbance=PaperDisturbance(disturbance_amplitude))
 
 
 @functools.lru_cache(maxsize=4)
