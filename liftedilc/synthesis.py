@@ -1298,11 +1298,14 @@ def synthesize_learning_filter(
         A = A.reshape(-1, n_taps) / scale
         b = np.ascontiguousarray(b).reshape(-1)
         if gain_bound is not None:
-            gain_rows = Phi / scale
+            # |L| = |Phi x| / scale <= gain_bound, normalized to a unit bound: the plant's
+            # scale (|G| ~ 1e-6 for the AMB) would otherwise make the rows badly scaled.
+            gain_rows = Phi / (gain_bound * scale)
         M = omega.size
         segments = [(k * M, (k + 1) * M) for k in range(len(plants))]
         sb = None if bounds is None else (bounds[0] * scale, bounds[1] * scale)
-        x, t_low = _minimax_socp(b, A, gain_rows, gain_bound, sb, options, stats,
+        x, t_low = _minimax_socp(b, A, gain_rows, None if gain_bound is None else 1.0, sb,
+                                 options, stats,
                                  segments=segments, exchange=exchange,
                                  exchange_tol=exchange_tol, init_points=None)
         taps = x / scale
@@ -1323,11 +1326,12 @@ def synthesize_learning_filter(
                 B = Qn
             blocks.append((B, Ms))
         if gain_bound is not None:
-            gain_rows = Phi / scale
+            gain_rows = Phi / (gain_bound * scale)
         sb = None if bounds is None else (bounds[0] * scale, bounds[1] * scale)
         toeplitz = (weight is None and (window == "pre-actuated" or lead == 0)) or (
             lead == 0 and weight.causal)
-        x, t_low = _sdp(blocks, gain_rows, gain_bound, sb, options, stats, toeplitz=toeplitz)
+        x, t_low = _sdp(blocks, gain_rows, None if gain_bound is None else 1.0, sb, options,
+                        stats, toeplitz=toeplitz)
         taps = x / scale
         per_plant = np.array([np.linalg.norm(B - np.tensordot(x, Ms, axes=1), 2)
                               for B, Ms in blocks])

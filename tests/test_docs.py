@@ -15,6 +15,31 @@ ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 
 
+#: Relative tolerance on numbers when a page's recorded output is compared with a new run:
+#: solver iterates (Clarabel) and BLAS threading move the last printed digit; a material
+#: change (a different verdict, a factor in a norm) still fails.
+NUMBER_RTOL = 2e-2
+
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def _same_output(got: str, expected: str) -> bool:
+    if _NUMBER.sub("#", got) != _NUMBER.sub("#", expected):
+        return False
+    for a, b in zip(_NUMBER.findall(got), _NUMBER.findall(expected), strict=True):
+        x, y = float(a), float(b)
+        if abs(x - y) > NUMBER_RTOL * max(abs(x), abs(y)):
+            return False
+    return True
+
+
+def test_output_comparison_is_strict_on_text_and_tolerant_on_digits():
+    assert _same_output("norm 1.113e-08, verdict monotonic", "norm 1.11e-08, verdict monotonic")
+    assert not _same_output("norm 1.5e-08, verdict monotonic", "norm 1.11e-08, verdict monotonic")
+    assert not _same_output("norm 1.11e-08, verdict inconclusive",
+                            "norm 1.11e-08, verdict monotonic")
+
+
 def _blocks(text: str, lang: str) -> list[str]:
     return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
 
@@ -54,4 +79,6 @@ def test_page_outputs_are_what_the_code_prints(page: str, tmp_path: Path, monkey
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         exec(compile(code, page, "exec"), {"__name__": "__docs__"})
-    assert out.getvalue() == expected
+    assert _same_output(out.getvalue(), expected), (
+        f"{page} prints something else now:\n--- printed ---\n{out.getvalue()}"
+        f"--- recorded ---\n{expected}")

@@ -339,6 +339,14 @@ def test_amb_closed_loop_design_certified():
     # At 1e-8 the map taps c = delta - g * l are at the rounding floor of the cancellation
     # (|taps| ~ 1e12, |g| ~ 1e-7); only the bracket's consistency is asserted here.
     assert big.lower <= big.upper < 1e-7
+    # A gain bound on a plant with |G| ~ 1e-6 (row scaling matters): solvable, respected,
+    # and it shows the trade-off: |G(e^jpi)| ~ 1e-13, so |L| <= 1e12 leaves sup |1 - G L|
+    # near 1 - 1e12 |G|, far above the unbounded design (max |L| ~ 6e12).
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InaccurateSolutionWarning)
+        g = synthesize_learning_filter(cl, 20, 20, dt=Ts, grid=512, gain_bound=1e12)
+    assert np.max(np.abs(g.frequency_response(g.omega))) <= 1e12 * (1 + 1e-6)
+    assert d.objective < g.objective < 0.99
     with pytest.raises(UnstableLoopError, match="pole"):
         raw = amb_linear_model()
         synthesize_learning_filter(ct.ss(raw.A, raw.B[:, [0]], raw.C, 0), 4, 2, dt=Ts)
