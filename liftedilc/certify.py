@@ -122,6 +122,10 @@ MAX_TAPS = 2**20
 #: from the symmetric part (see :func:`spectral_radius`).
 NEAR_SYMMETRIC_RTOL = 1e-10
 
+#: An inconclusive bracket narrower than this (relative) gets a note: ``||T||_2`` is 1 to
+#: within rounding.
+BORDERLINE_RTOL = 1e-9
+
 #: ``dense="auto"`` computes the dense SVD up to this N.
 DENSE_AUTO_MAX_N = 1000
 
@@ -1284,6 +1288,12 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     best = max(witnesses, key=lambda w: w.lower) if witnesses else None
     lower = best.lower if best is not None else 0.0
     verdict, reason = decide(rho.lower, rho.upper, lower, upper)
+    if verdict == "inconclusive" and upper - lower <= BORDERLINE_RTOL * max(upper, 1.0):
+        notes.append(
+            f"||T||_2 is 1 to within the rounding allowances [{lower!r}, {upper!r}]: "
+            "monotonic convergence can be neither proven nor refuted in floating point "
+            "(e.g. T = beta (G G^T + beta I)^-1 when sigma_min(G)^2 is below eps * beta; "
+            "such a T is non-expansive by construction, not by this certificate)")
     timings["total"] = time.perf_counter() - t_start
     if kind == "causal_toeplitz":
         notes.append(

@@ -206,6 +206,18 @@ def test_verdicts():
     assert decide(0.2, 0.3, 1.0, 1.2)[0] == "inconclusive"   # lower = 1 is not > 1
 
 
+def test_borderline_norm_one_is_inconclusive_with_note():
+    # T = beta (G G^T + beta I)^-1 with an ill-conditioned G: ||T||_2 = 1 to rounding.
+    N = 120
+    G = lift(ct.tf([1.0], [1.0, 2.0, 2.0, 1.0]), N, dt=0.01).to_dense()   # relative degree 3
+    beta = 1e-4
+    T = beta * np.linalg.inv(G @ G.T + beta * np.eye(N))
+    cert = certify(T)
+    assert cert.verdict == "inconclusive"
+    assert cert.lower <= 1.0 <= cert.upper
+    assert any("to within the rounding" in n for n in cert.notes)
+
+
 def test_spectral_radius_methods():
     A = np.array([[0.5, 2.0], [0.0, 0.25]])
     r = spectral_radius(A)
