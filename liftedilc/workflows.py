@@ -154,7 +154,9 @@ def add_scenario_to_report(report: Report, analysis: ScenarioAnalysis, *,
                   "upper bound on ||T||_2", "methods (upper; lower)"],
                  _cert_rows(analysis))
     for kind, sa in analysis.schemes.items():
-        report.preformatted(f"[{kind}] " + sa.certificate.summary())
+        c = sa.certificate
+        report.preformatted(f"[{kind}] " + c.summary()
+                            + "".join(f"\nnote: {n}" for n in c.notes))
     for kind, why in analysis.unavailable.items():
         report.text(f"{kind}: not available: {why}", css_class="verdict-bad")
 
