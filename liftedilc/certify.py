@@ -1220,10 +1220,6 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     timings: dict[str, float] = {}
     notes: list[str] = []
 
-    t = time.perf_counter()
-    rho = spectral_radius(T, dense_factor=dense_factor)
-    timings["spectral_radius"] = time.perf_counter() - t
-
     use_dense = dense is True or (dense == "auto" and (kind == "dense" or N <= DENSE_AUTO_MAX_N))
     dense_res = None
     uppers: list[tuple[float, str]] = []
@@ -1287,6 +1283,15 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
         notes.append("no rigorous upper bound: pass dense=True (or a Toeplitz operator)")
     best = max(witnesses, key=lambda w: w.lower) if witnesses else None
     lower = best.lower if best is not None else 0.0
+    t = time.perf_counter()
+    if upper < 1.0 and kind != "causal_toeplitz":
+        # rho <= ||T||_2 < 1 is already proven; a dense eigenvalue problem (O(N^3), with
+        # eigenvectors for the Bauer-Fike radius) would add nothing to the verdict.
+        rho = SpectralRadius(float("nan"), None, upper,
+                             "not computed: rho <= ||T||_2 <= upper bound < 1", False)
+    else:
+        rho = spectral_radius(T, dense_factor=dense_factor)
+    timings["spectral_radius"] = time.perf_counter() - t
     verdict, reason = decide(rho.lower, rho.upper, lower, upper)
     if verdict == "inconclusive" and upper - lower <= BORDERLINE_RTOL * max(upper, 1.0):
         notes.append(

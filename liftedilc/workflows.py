@@ -126,7 +126,9 @@ def _cert_rows(analysis: ScenarioAnalysis) -> list[list[object]]:
     rows = []
     for kind, sa in analysis.schemes.items():
         c = sa.certificate
-        rows.append([kind, c.verdict, f"{c.rho:.15g}", f"{c.lower:.9g}", f"{c.upper:.9g}",
+        rho = (f"{c.rho:.15g}" if np.isfinite(c.rho)
+               else f"<= {c.spectral_radius['upper']:.9g}")
+        rows.append([kind, c.verdict, rho, f"{c.lower:.9g}", f"{c.upper:.9g}",
                      f"{c.norm['upper_method']}; {c.norm['lower_method']}"])
     for kind, why in analysis.unavailable.items():
         rows.append([kind, "not available", "", "", "", why[:160]])

@@ -343,3 +343,20 @@ def test_bad_input():
     cert = certify(CausalToeplitz(0.5 * 1.1 ** np.arange(8),
                                   realization=realization(1.1, 1, 0.55, 0.5)))
     assert cert.sup is None and any("no N-independent bound" in n for n in cert.notes)
+
+
+def test_proven_norm_bound_settles_rho_without_an_eigenvalue_solver():
+    # A contractive two-sided (zero-phase) map: ||T||_2 < 1 proves rho < 1, so no O(N^3)
+    # eigenvalue problem is solved; the enclosure is the norm bound itself.
+    from liftedilc import certify
+    from liftedilc.certificate import verify_certificate
+
+    T = Toeplitz([0.1, 0.3, 0.1], lead=1, N=1500)
+    cert = certify(T)
+    assert cert.verdict == "monotonic"
+    assert cert.spectral_radius["upper"] == cert.upper < 1
+    assert "not computed" in cert.spectral_radius["method"]
+    # Tridiagonal Toeplitz (a, b, b): eigenvalues a + 2 b cos(k pi / (N + 1)), k = 1..N.
+    rho = 0.3 + 0.2 * np.cos(np.pi / 1501)
+    assert rho <= cert.spectral_radius["upper"]
+    assert verify_certificate(cert.to_dict())
