@@ -112,6 +112,18 @@ class TrialHistory:
         """``max |e_k|`` per trial."""
         return np.max(np.abs(self.errors), axis=1)
 
+    def plot(self, *, bound=None, title: str = ""):
+        """``||e_k||_2`` per trial (log scale), optionally against a predicted bound.
+
+        ``bound``: e.g. :func:`liftedilc.certify.ultimate_bound` of the certified norm.
+        Returns a matplotlib Figure (never shown; save it or embed it in a report).
+        """
+        from .plots import plot_error_norms
+
+        return plot_error_norms({f"||e_k||_2 ({self.method})": self.norms()},
+                                bounds=None if bound is None else {"predicted bound": bound},
+                                title=title)
+
 
 def _disturbance(disturbance, N: int, dt: float):
     t = dt * np.arange(N)

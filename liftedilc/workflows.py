@@ -577,18 +577,10 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
                     f"{cs.wall_time:.2f} s. The minimax gain trades the steady-state residual "
                     "for the transient and needs a large gain on the estimate: bound it "
                     "(gain_bound) where estimate noise matters.", css_class="note")
-    filt = design.filter
     filter_json = json.dumps({
-        "kind": "fir_learning_filter", "taps": [float(t) for t in design.taps],
-        "lead": int(design.lead), "dt": float(design.dt), "window": design.window,
-        "convention": "taps[j] = l_(j - lead); L(z) = z^lead * causal_part(z)",
-        "causal_part_tf": {"num": [float(v) for v in np.ravel(filt.num[0][0])],
-                           "den": [float(v) for v in np.ravel(filt.den[0][0])],
-                           "dt": float(filt.dt)},
-        "objective": float(design.objective), "offgrid_worst": float(design.offgrid.worst),
-        "noise_gain": float(design.offgrid.gain_max),
-        "solver": {"name": s.solver, "status": s.status, "iterations": int(s.iterations),
-                   "solve_time": float(s.solve_time), "wall_time": float(s.wall_time)},
+        **design.to_dict(),
+        "convention": "taps[j] = l_(j - lead); L(z) = z^lead * causal_part(z); with the "
+                      "pre-actuated window the input starts lead samples before the error",
         "certificate": {"N": opts.certify_N, "verdict": dcert.verdict,
                         "upper": float(dcert.upper), "lower": float(dcert.lower)},
     }, indent=1)
@@ -596,7 +588,7 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
         files_comp = {"compensation.json": json.dumps(comp["design"].to_dict(), indent=1)}
     else:
         files_comp = {}
-    files = {**files_comp, "filter.json": filter_json, "filter.pkl": pickle.dumps(filt),
+    files = {**files_comp, "filter.json": filter_json, "filter.pkl": pickle.dumps(design.filter),
              "certificate.json": worst.to_json()}
     progress(f"writing {out}")
     return report.write(out, force=force, extra_files=files)

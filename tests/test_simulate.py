@@ -70,3 +70,13 @@ def test_bad_input(physical):
         simulate_time_domain(scheme, np.zeros(physical.N + 1), 3.0, 1)
     with pytest.raises(DimensionError):
         simulate_time_domain(scheme, np.zeros(physical.N + 1), lambda k, t: t[:-1], 1)
+
+
+def test_trial_history_plot_draws_norms_and_bound():
+    from liftedilc.simulate import TrialHistory
+
+    h = TrialHistory(errors=np.array([[1.0, 0.0], [0.5, 0.0], [0.25, 0.0]]), method="lifted")
+    fig = h.plot(bound=[1.0, 0.6, 0.4])
+    ys = [line.get_ydata() for line in fig.axes[0].lines]
+    np.testing.assert_allclose(ys[0], [1.0, 0.5, 0.25])
+    np.testing.assert_allclose(ys[1], [1.0, 0.6, 0.4])
