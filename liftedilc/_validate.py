@@ -13,6 +13,13 @@ import numpy as np
 from .errors import DimensionError, InvalidChoiceError, NonFiniteError, SystemTypeError
 
 
+def _reject_complex(value: object, name: str) -> None:
+    # numpy would drop the imaginary part with only a ComplexWarning: a wrong operator.
+    if np.iscomplexobj(value):
+        raise SystemTypeError(f"{name} must be real, got complex values (dtype "
+                              f"{np.asarray(value).dtype})")
+
+
 def _short(value: object, limit: int = 60) -> str:
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
@@ -21,6 +28,7 @@ def _short(value: object, limit: int = 60) -> str:
 def as_vector(value: object, name: str, *, length: int | None = None,
               allow_empty: bool = False) -> np.ndarray:
     """Return ``value`` as a finite 1-D float array, or raise naming ``name``."""
+    _reject_complex(value, name)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -37,6 +45,7 @@ def as_vector(value: object, name: str, *, length: int | None = None,
 
 def as_signal(value: object, name: str, length: int) -> np.ndarray:
     """Return a trial signal (shape ``(N,)`` or ``(N, k)``) as a finite float array."""
+    _reject_complex(value, name)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -49,6 +58,7 @@ def as_signal(value: object, name: str, length: int) -> np.ndarray:
 
 
 def as_matrix(value: object, name: str, *, square: bool = False) -> np.ndarray:
+    _reject_complex(value, name)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

@@ -456,10 +456,8 @@ def verify_certificate(source, *, operator=None, rtol: float = VERIFY_RTOL) -> V
     True
     >>> d = cert.to_dict(); d["norm"]["upper"] = 0.5
     >>> [m[0] for m in verify_certificate(d).mismatches]
-    ['certificate_sha256', 'norm.upper']
+    ['certificate_sha256', 'norm.lower <= norm.upper', 'norm.upper']
     """
-    from .certify import certify, decide, rebuild_witness
-
     if isinstance(source, Certificate):
         enc = source.to_dict()
     elif isinstance(source, dict):
@@ -472,6 +470,28 @@ def verify_certificate(source, *, operator=None, rtol: float = VERIFY_RTOL) -> V
         raise CertificateError(f"cannot verify a {type(source).__name__}; give a path, a JSON "
                                "string, a dict or a Certificate")
     _check_structure(enc)
+    try:
+        return _verify(enc, operator, rtol)
+    except CertificateError:
+        raise
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        # A field of the wrong type or a missing entry: the file is corrupted, not a
+        # certificate that disagrees; say which.
+        raise CertificateError(
+            f"corrupted certificate: {type(exc).__name__}: {exc}") from exc
+
+
+def _verify(enc: dict, operator, rtol: float) -> Verification:
+    from .certify import (
+        DENSE_SVD_FACTOR,
+        FFT_ROUNDING_FACTOR,
+        MARKOV_ROUNDING_FACTOR,
+        TAIL_SAFETY,
+        certify,
+        decide,
+        rebuild_witness,
+    )
+
     cert = Certificate.from_dict(enc)
     mism: list = []
     checked: list = []
@@ -499,11 +519,24 @@ def verify_certificate(source, *, operator=None, rtol: float = VERIFY_RTOL) -> V
     if v_logic != cert.verdict:
         mism.append(("verdict (from the stored numbers)", cert.verdict, v_logic))
 
+    checked.append("bounds ordered")
+    if not cert.lower <= cert.upper:
+        mism.append(("norm.lower <= norm.upper", cert.lower, cert.upper))
+
     opts = dict(cert.options)
     tol = cert.tolerances
+    # Safety factors are what make the bounds rigorous: a certificate may not weaken them
+    # below the library's, and the recomputation uses the library's at least.
+    checked.append("safety factors")
+    floors = {"dense_factor": DENSE_SVD_FACTOR, "fft_rounding_factor": FFT_ROUNDING_FACTOR,
+              "tail_safety": TAIL_SAFETY, "markov_rounding_factor": MARKOV_ROUNDING_FACTOR}
+    for key, floor in floors.items():
+        if key in tol and not float(tol[key]) >= floor:
+            mism.append((f"tolerances.{key} (below the library's {floor:g})", tol[key], floor))
+    dense_factor = max(float(tol["dense_factor"]), floors["dense_factor"])
     new = certify(T, dense=opts.get("dense", "auto"), lanczos=opts.get("lanczos", "auto"),
                   witness=opts.get("witness", True), sup=opts.get("sup", "auto"),
-                  dense_factor=tol["dense_factor"], tail_rtol=tol["tail_rtol"],
+                  dense_factor=dense_factor, tail_rtol=tol["tail_rtol"],
                   grid_rtol=tol["grid_rtol"], max_grid=int(tol["max_grid"]),
                   lanczos_rtol=tol["lanczos_rtol"], lanczos_maxiter=int(tol["lanczos_maxiter"]),
                   power_iterations=int(tol["power_iterations"]), store_inputs=False,

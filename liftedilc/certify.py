@@ -277,8 +277,12 @@ def _as_operator(T):
     if kind == "dense":
         from ._validate import as_matrix
         T = as_matrix(T, "T", square=True)
+    if kind == "linear_operator" and np.issubdtype(np.dtype(T.dtype), np.complexfloating):
+        raise SystemTypeError(f"T must be a real operator, got dtype {T.dtype}")
     if T.shape[0] != T.shape[1]:
         raise DimensionError(f"T must be square, got shape {T.shape}")
+    if T.shape[0] == 0:
+        raise DimensionError("T must have at least one row (N >= 1), got shape (0, 0)")
     return T, kind, int(T.shape[0])
 
 
@@ -361,8 +365,11 @@ def spectral_radius(T, *, dense_max_n: int = 4000,
         return SpectralRadius(r, None, None,
                               f"eigenvalues (numpy.linalg.eig), Bauer-Fike radius {err:.2e} "
                               "too large: estimate only", False)
-    return SpectralRadius(r, max(r - err, 0.0), r + err,
-                          f"eigenvalues with Bauer-Fike radius kappa(V)*||E|| = {err:.2e}", False)
+    # kappa(V) ||E|| is a first-order (Bauer-Fike) radius: computed V are not exact
+    # eigenvectors of A, so it is no proof, and verdicts do not rest on it.
+    return SpectralRadius(r, None, None,
+                          f"eigenvalues (numpy.linalg.eig), first-order Bauer-Fike radius "
+                          f"kappa(V)*||E|| = {err:.2e}: an estimate, not an enclosure", False)
 
 
 # -----------------------------------------------------------------------------------------
@@ -460,7 +467,9 @@ class _FFTToeplitz:
         else:
             taps, lead = np.asarray(T.taps, dtype=float), int(T.lead)
         self.N, self.lead = N, lead
-        self.L = scipy.fft.next_fast_len(N + len(taps), real=True)
+        # Output samples lead .. lead + N - 1 of the full convolution: the FFT must hold
+        # N + len(taps) - 1 samples and reach index lead + N - 1 (lead may exceed len(taps)).
+        self.L = scipy.fft.next_fast_len(max(N + len(taps), lead + N), real=True)
         self.F = scipy.fft.rfft(taps, self.L)
 
     def matvec(self, x: np.ndarray) -> np.ndarray:
@@ -1211,6 +1220,16 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     for name, val in (("dense", dense), ("lanczos", lanczos), ("sup", sup)):
         if val not in (True, False, "auto"):
             raise DimensionError(f"{name} must be True, False or 'auto', got {val!r}")
+    # A rounding allowance below 1 would turn the dense SVD into an estimate, not a bound.
+    if not (isinstance(dense_factor, (int, float)) and math.isfinite(dense_factor)
+            and dense_factor >= 1.0):
+        raise DimensionError(f"dense_factor must be a finite number >= 1, got {dense_factor!r}")
+    for name, val in (("tail_rtol", tail_rtol), ("grid_rtol", grid_rtol),
+                      ("lanczos_rtol", lanczos_rtol)):
+        as_positive(val, name)
+    as_int(max_grid, "max_grid", minimum=16)
+    as_int(lanczos_maxiter, "lanczos_maxiter", minimum=1)
+    as_int(power_iterations, "power_iterations", minimum=0)
     tol = {"dense_factor": float(dense_factor), "tail_rtol": float(tail_rtol),
            "grid_rtol": float(grid_rtol), "max_grid": int(max_grid),
            "lanczos_rtol": float(lanczos_rtol), "lanczos_maxiter": int(lanczos_maxiter),
@@ -1260,6 +1279,15 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     lanczos_res = None
     use_lanczos = lanczos is True or (lanczos == "auto" and not use_dense
                                       and N <= LANCZOS_AUTO_MAX_N)
+    if use_lanczos and N < 2:
+        # A Krylov space of a 1 x 1 operator is the operator itself: the dense SVD decides.
+        use_lanczos = False
+        if dense_res is None:
+            dense_res = norm_dense(T, dense_factor=dense_factor)
+            uppers.append((dense_res.upper, "dense SVD + rounding allowance"))
+            witnesses.append(witness_from_vector(T, dense_res.vector,
+                                                 method="top right singular vector (dense SVD)",
+                                                 generator={"kind": "singular_vector"}))
     if witness and kind in ("causal_toeplitz", "toeplitz") and freq is not None:
         t = time.perf_counter()
         witnesses.append(sinusoid_witness(T, freq.omega_peak, power_iterations=power_iterations,

@@ -86,12 +86,18 @@ class CausalToeplitz:
 
     __array_priority__ = 1000  # so that ndarray @ op defers to op.__rmatmul__
 
-    def __init__(self, column, *, realization: Realization | None = None):
+    def __init__(self, column, *, realization: Realization | None = None,
+                 _trusted: bool = False):
         self.column = as_vector(column, "column")
         self.column.setflags(write=False)
         if realization is not None and not isinstance(realization, Realization):
             raise SystemTypeError(
                 f"realization must be a liftedilc Realization, got {type(realization).__name__}")
+        # The algebra below builds realizations that are exact by construction (their
+        # columns may cancel to rounding level, where a relative check means nothing);
+        # a realization from outside must reproduce the column.
+        if realization is not None and not _trusted:
+            _check_realization(self.column, realization)
         self.realization = realization
         self._sos: np.ndarray | None | bool = False  # False: not yet built
 
@@ -143,7 +149,7 @@ class CausalToeplitz:
             real = None
             if self.realization is not None and other.realization is not None:
                 real = self.realization + other.realization
-            return CausalToeplitz(self.column + other.column, realization=real)
+            return CausalToeplitz(self.column + other.column, realization=real, _trusted=True)
         if isinstance(other, (Toeplitz, LinearOperator)):
             return aslinearoperator(self) + aslinearoperator(other)
         return NotImplemented
@@ -171,7 +177,7 @@ class CausalToeplitz:
             if not np.isfinite(alpha):
                 raise DimensionError(f"scalar factor must be finite, got {alpha}")
             real = self.realization.scaled(alpha) if self.realization is not None else None
-            return CausalToeplitz(alpha * self.column, realization=real)
+            return CausalToeplitz(alpha * self.column, realization=real, _trusted=True)
         return NotImplemented
 
     __rmul__ = __mul__
@@ -183,7 +189,7 @@ class CausalToeplitz:
             if self.realization is not None and other.realization is not None:
                 real = self.realization @ other.realization
             return CausalToeplitz(_conv_trunc(self.column, other.column, self.N),
-                                  realization=real)
+                                  realization=real, _trusted=True)
         if isinstance(other, (Toeplitz, LinearOperator)):
             return aslinearoperator(self) @ aslinearoperator(other)
         if isinstance(other, np.ndarray) or isinstance(other, (list, tuple)):
@@ -241,7 +247,7 @@ class CausalToeplitz:
         real = None
         if self.realization is not None:
             real = self.realization.inverse()
-        return CausalToeplitz(inv, realization=real)
+        return CausalToeplitz(inv, realization=real, _trusted=True)
 
     def _newton_inverse(self, inv: np.ndarray) -> np.ndarray:
         col, N, k = self.column, self.N, 1
@@ -262,17 +268,32 @@ class CausalToeplitz:
         return inv
 
     # -- application -------------------------------------------------------------------
+    def _why_no_recursion(self) -> str:
+        real = self.realization
+        if real is None:
+            return "none"
+        if real.order and float(np.max(np.abs(real.poles()))) >= 1.0:
+            return f"not Schur stable, max |pole| = {float(np.max(np.abs(real.poles()))):.6g}"
+        return "its second-order sections did not reproduce the Markov parameters"
+
     def _recursion_sos(self) -> np.ndarray | None:
         if self._sos is False:
-            self._sos = sos_filter(self.realization) if self.realization else None
+            real = self.realization
+            # A recursion on a realization with a pole on or outside the unit circle
+            # amplifies its own rounding like the growing mode (measured on the open-loop
+            # AMB: 3e-9 relative at N = 5000, 5e-8 at 5e4); convolution stays at ~1e-13.
+            stable = real is not None and (real.order == 0 or float(
+                np.max(np.abs(real.poles()))) < 1.0)
+            self._sos = sos_filter(real) if stable else None
         return self._sos
 
     def matvec(self, x, *, method: str = "auto") -> np.ndarray:
         """``T @ x`` for ``x`` of shape ``(N,)`` or ``(N, k)``.
 
-        ``method``: ``"auto"`` (recursion for realized operators with ``N >=
-        RECURSION_MIN_N``, else convolution), ``"convolution"``, ``"recursion"`` (raises
-        if no verified recursion exists) or ``"dense"`` (the reference).
+        ``method``: ``"auto"`` (recursion for operators with a Schur-stable realization and
+        ``N >= RECURSION_MIN_N``, else convolution), ``"convolution"``, ``"recursion"``
+        (raises if no verified recursion exists, e.g. for an unstable realization) or
+        ``"dense"`` (the reference).
         """
         x = as_signal(x, "x", self.N)
         check_choice(method, "method", MATVEC_METHODS)
@@ -287,8 +308,7 @@ class CausalToeplitz:
             if method == "recursion":
                 raise DimensionError(
                     "no verified state-space recursion for this operator "
-                    f"(realization={'none' if self.realization is None else 'unverified'}); "
-                    "use method='convolution'")
+                    f"(realization: {self._why_no_recursion()}); use method='convolution'")
         return _conv_trunc(self.column, x, self.N)
 
     def rmatvec(self, x, *, method: str = "auto") -> np.ndarray:
@@ -314,6 +334,24 @@ class CausalToeplitz:
 
     def aslinearoperator(self) -> LinearOperator:
         return aslinearoperator(self)
+
+
+#: Relative tolerance of the check that a realization reproduces the first column it is
+#: attached to (over its first ``2 n + 2`` samples, relative to their maximum).
+REALIZATION_RTOL = 1e-8
+
+
+def _check_realization(column: np.ndarray, real: Realization) -> None:
+    n = min(column.shape[0], 2 * real.order + 2)
+    ref = column[:n]
+    got = real.markov(n)
+    scale = max(float(np.max(np.abs(ref))), float(np.max(np.abs(got))), 1e-300)
+    err = float(np.max(np.abs(got - ref)))
+    if not err <= REALIZATION_RTOL * scale:
+        raise DimensionError(
+            f"the realization does not reproduce the column: impulse responses differ by "
+            f"{err / scale:.3e} (relative) over the first {n} samples (tolerance "
+            f"{REALIZATION_RTOL:g})")
 
 
 class Toeplitz:

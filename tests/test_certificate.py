@@ -9,7 +9,7 @@ import pytest
 from liftedilc import CausalToeplitz, Toeplitz, lift
 from liftedilc.certificate import Certificate, operator_from_record, verify_certificate
 from liftedilc.certify import certify
-from liftedilc.errors import CertificateError, OutputExistsError
+from liftedilc.errors import CertificateError, DimensionError, OutputExistsError
 
 
 def _trial_map(N=200):
@@ -61,7 +61,40 @@ def test_tampered_number_is_named(cert):
     from liftedilc.certificate import content_hash
     d["certificate_sha256"] = content_hash(d)
     names = [m[0] for m in verify_certificate(d).mismatches]
-    assert names == ["norm.upper"]
+    # Halving the upper bound puts it below the witness: the stored bounds contradict
+    # each other, and the recomputed upper bound disagrees.
+    assert names == ["norm.lower <= norm.upper", "norm.upper"]
+
+
+def test_weakened_safety_factor_is_rejected():
+    # A forged monotonic verdict with a negative rounding allowance, hash recomputed: the
+    # safety factor is below the library's, and the recomputation (with the library's
+    # factor) disagrees with the stored verdict and bound.
+    from liftedilc.certificate import content_hash
+
+    cert = certify(np.eye(4))
+    d = cert.to_dict()
+    assert d["verdict"] == "divergent"
+    d["tolerances"]["dense_factor"] = -1e3
+    d["verdict"] = "monotonic"
+    d["norm"]["upper"] = 0.99
+    d["certificate_sha256"] = content_hash(d)
+    names = [m[0] for m in verify_certificate(d).mismatches]
+    assert any(n.startswith("tolerances.dense_factor") for n in names)
+    assert "verdict" in names and "norm.upper" in names
+    with pytest.raises(DimensionError, match="dense_factor must be a finite number >= 1"):
+        certify(np.eye(4), dense_factor=-1.0)
+
+
+def test_corrupted_field_types_are_one_clear_error():
+    d = certify(np.eye(3)).to_dict()
+    d["tolerances"]["max_grid"] = "x"
+    with pytest.raises(CertificateError, match="corrupted certificate"):
+        verify_certificate(d)
+    d = certify(np.eye(3)).to_dict()
+    del d["norm"]["upper"]
+    with pytest.raises(CertificateError, match="corrupted certificate"):
+        verify_certificate(d)
 
 
 def test_tampered_verdict_and_input(cert):

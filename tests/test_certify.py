@@ -231,11 +231,14 @@ def test_spectral_radius_methods():
     K = 1e-12 * rng.standard_normal((30, 30))
     r = spectral_radius(S + K - K.T)
     assert r.lower is None and r.upper >= max(abs(np.linalg.eigvals(S + K - K.T)))
-    # Non-normal: eigenvalues with a Bauer-Fike radius.
+    # Non-normal: eigenvalues with a first-order Bauer-Fike radius: an estimate, reported
+    # but not an enclosure, so no verdict rests on it.
     A = np.array([[0.5, 3.0], [0.01, 0.2]])
     r = spectral_radius(A)
-    true = max(abs(np.linalg.eigvals(A)))
-    assert r.lower <= true <= r.upper
+    # Characteristic polynomial z^2 - 0.7 z + (0.1 - 0.03): the larger root, by hand.
+    true = (0.7 + np.sqrt(0.49 - 4 * 0.07)) / 2
+    assert r.value == pytest.approx(true, rel=1e-12)
+    assert r.lower is None and r.upper is None and "estimate" in r.method
     assert spectral_radius(Toeplitz([0.25, 0.5, 0.25], 1, 20)).value == pytest.approx(
         max(abs(np.linalg.eigvals(Toeplitz([0.25, 0.5, 0.25], 1, 20).to_dense()))))
 
@@ -360,3 +363,28 @@ def test_proven_norm_bound_settles_rho_without_an_eigenvalue_solver():
     rho = 0.3 + 0.2 * np.cos(np.pi / 1501)
     assert rho <= cert.spectral_radius["upper"]
     assert verify_certificate(cert.to_dict())
+
+
+def test_operators_that_used_to_crash_the_certifier():
+    # lead beyond the taps (a pure advance), Lanczos requested: FFT long enough for the lead.
+    T = Toeplitz([0.5, 0.25, 0.1], lead=5, N=12)
+    cert = certify(T, dense=False, lanczos=True)
+    dense = np.linalg.norm(T.to_dense(), 2)
+    assert cert.lower <= dense * (1 + 1e-12) and dense <= cert.upper
+    one = certify(np.array([[0.5]]), lanczos=True)
+    assert one.verdict == "monotonic" and one.lower <= 0.5 <= one.upper
+
+
+def test_bad_operators_are_one_clear_error():
+    from scipy.sparse.linalg import aslinearoperator
+
+    from liftedilc.errors import DimensionError, SystemTypeError
+
+    with pytest.raises(SystemTypeError, match="must be real, got complex"):
+        certify(np.eye(3) * 1j)
+    with pytest.raises(SystemTypeError, match="real operator"):
+        certify(aslinearoperator(np.diag([2j, 0.1])))
+    with pytest.raises(DimensionError, match="at least one row"):
+        certify(np.ones((0, 0)))
+    with pytest.raises(DimensionError, match="grid_rtol must be > 0"):
+        certify(np.eye(2), grid_rtol=-1.0)

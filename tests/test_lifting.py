@@ -65,9 +65,19 @@ def test_zoh_lifting_equals_continuous_simulation(name, system, dt, shift):
 
 
 def test_recursion_matvec_on_lifted_plants():
-    for _, system, dt, _ in PLANTS:
+    for name, system, dt, _ in PLANTS:
         G = lift(system, 6000, dt=dt)
         u = np.random.default_rng(0).standard_normal(6000)
+        if name == "amb-unstable":
+            # The recursion would amplify its rounding like the growing mode: refused, and
+            # the default (auto) matvec falls back to convolution.
+            with pytest.raises(DimensionError, match="not Schur stable"):
+                G.matvec(u, method="recursion")
+            sysd = discretize(system, dt)
+            t = np.arange(6001) * dt
+            y = np.squeeze(ct.forced_response(sysd, T=t, U=np.r_[u, 0.0]).outputs)[1:]
+            assert _rel(G @ u, y) < 1e-10
+            continue
         assert _rel(G.matvec(u, method="recursion"), G.matvec(u, method="convolution")) < 1e-7
 
 

@@ -208,3 +208,17 @@ def test_bad_realizations():
         realization(np.eye(1), [1], [np.nan], 0)
     with pytest.raises(SystemTypeError, match="realization must be a liftedilc Realization"):
         CausalToeplitz([1.0, 2.0], realization="ss")
+
+
+def test_realization_must_match_its_column():
+    r = realization([[0.99]], [[1.0]], [[1.0]], 0.5)
+    with pytest.raises(DimensionError, match="does not reproduce the column"):
+        CausalToeplitz(0.5 * 0.5 ** np.arange(50), realization=r)
+    CausalToeplitz(r.markov(50), realization=r)  # consistent: accepted
+
+
+def test_complex_input_is_rejected():
+    with pytest.raises(SystemTypeError, match="must be real, got complex"):
+        CausalToeplitz(np.array([1.1j, 0.0]))
+    with pytest.raises(SystemTypeError, match="must be real, got complex"):
+        CausalToeplitz([1.0, 0.5]).matvec(np.array([1j, 0.0]))
