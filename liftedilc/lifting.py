@@ -42,6 +42,13 @@ def _as_statespace(system, name: str) -> ct.StateSpace:
     if isinstance(system, ct.TransferFunction):
         # Convert before sampling: discretizing in state space keeps the Markov parameters
         # accurate (a transfer-function round trip loses digits for fast sampling).
+        num = np.trim_zeros(np.ravel(system.num[0][0]), "f") if system.ninputs == 1 \
+            and system.noutputs == 1 else None
+        if num is not None and len(num) > len(np.trim_zeros(np.ravel(system.den[0][0]), "f")):
+            raise SystemTypeError(
+                f"{name} is improper (numerator degree {len(num) - 1} > denominator degree "
+                f"{len(np.trim_zeros(np.ravel(system.den[0][0]), 'f')) - 1}): it has no "
+                "causal lifted operator")
         return ct.ss(system)
     if isinstance(system, ct.StateSpace):
         return system

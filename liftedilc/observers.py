@@ -347,6 +347,8 @@ def design_eso(plant=None, dt: float = 1e-5, poles=None, *, output: str = "filte
     if poles is None:
         poles = amb_eso_poles(p, dt)
     poles = np.asarray(poles, dtype=complex).ravel()
+    if not np.all(np.isfinite(poles)):
+        raise ObserverError(f"poles must be finite, got {poles}")
     if poles.size != aug.order:
         raise DimensionError(f"poles must have {aug.order} entries, got {poles.size}")
     if np.any(np.abs(poles) >= 1):

@@ -50,6 +50,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .amb import AMB_DEFAULT
 from .errors import LiftedILCError, ScenarioError
 from .scenarios import PRESET_NAMES, Scenario, build_scenario
@@ -208,8 +210,12 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
                                   disturbance_amplitude=amplitude, **design)
     except ScenarioError:
         raise
-    except LiftedILCError as exc:
-        raise ScenarioError(f"{source}: the scenario cannot be built: {exc}") from exc
+    except (LiftedILCError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        # Parameters that pass their own checks can still make a degenerate design (e.g.
+        # x0 = 1e-9 overflows the stiffness): name the tables that were set.
+        given = {k: v for k, v in (("plant", plant), ("design", design)) if v}
+        raise ScenarioError(f"{source}: the scenario cannot be built with {given or 'defaults'}"
+                            f" (trial dt = {dt}, N = {N}): {exc}") from exc
     return ScenarioFile(scenario=scenario, name=name, report_trials=rtrials,
                         references=tuple(refs), synthesis=so, source=source, raw=data)
 

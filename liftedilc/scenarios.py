@@ -530,10 +530,12 @@ def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -
     w(f"compensation: T_f(s) = -(R + Ls s/(tau s + 1))/ki, tau = {phy.compensation.tau:g} s; "
       f"ILC: Q_L = (Gc^T Gc + {PHYSICAL_BETA:g} I)^-1 Gc^T on the setpoint, P = 0")
     res = physical_results(phy, time_domain=time_domain, nonlinear=nonlinear)
-    w("trial map (both schemes share it): T = I - Gc Q_L = beta (Gc Gc^T + beta I)^-1, "
-      "symmetric with eigenvalues beta/(beta + sigma_i(Gc)^2):")
+    w("trial map (both schemes share it, up to rounding): "
+      "T = I - Gc Q_L = beta (Gc Gc^T + beta I)^-1,")
+    w("  symmetric with eigenvalues beta/(beta + sigma_i(Gc)^2):")
     w("  ||T||_2 = beta/(beta + sigma_min(Gc)^2) <= 1; sigma_min(Gc) ~ 0 (sampling zeros), so "
-      "||T||_2 ~ 1: monotonic, not strictly contractive")
+      "||T||_2 ~ 1: non-expansive by construction (the argument above), not strictly "
+      "contractive; the floating-point certificate is 'inconclusive' (||T||_2 = 1 to rounding)")
     w("disturbance: the paper's d_k(t) = 0.01k + 0.001k exp(-2t-1.4k) sin(2t-k) N "
       "(amplitude 1)")
     w("")

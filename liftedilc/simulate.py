@@ -30,7 +30,7 @@ import numpy as np
 
 from ._validate import as_int, as_positive, as_vector, check_choice
 from .amb import AMB_DEFAULT, AMBParameters
-from .errors import DimensionError, SystemTypeError
+from .errors import DimensionError, NonFiniteError, SystemTypeError
 from .lifting import discretize
 from .trialmap import ILCScheme, TrialMap, trial_map
 
@@ -76,6 +76,12 @@ class PaperDisturbance:
     """
 
     amplitude: float = 1.0
+
+    def __post_init__(self):
+        if isinstance(self.amplitude, bool) or not isinstance(self.amplitude, (int, float)) \
+                or not np.isfinite(self.amplitude):
+            raise NonFiniteError(
+                f"disturbance amplitude must be a finite number, got {self.amplitude!r}")
 
     def __call__(self, k: int, t) -> np.ndarray:
         t = np.asarray(t, dtype=float)

@@ -252,6 +252,19 @@ def _cert_files(analysis: ScenarioAnalysis, stem: str) -> dict[str, str]:
     return files
 
 
+def _refuse_existing(out, names, force: bool) -> None:
+    """Fail before any computation when planned outputs exist (nothing is written)."""
+    from .errors import OutputExistsError
+    from .outputs import OutputFolder
+
+    folder = OutputFolder(out, force=force)
+    clash = [n for n in names if (folder.folder / n).exists()]
+    if clash and not force:
+        raise OutputExistsError(
+            f"{folder.folder} already holds {', '.join(clash)}; nothing was written. Use "
+            "--out for another folder or --force to replace them")
+
+
 def certify_scenario_file(path, out, *, force: bool = False,
                           progress: Callable[[str], None] = _silent) -> list[Path]:
     """``liftedilc certify SCENARIO.toml --out DIR``: report, certificate and figures."""
@@ -259,9 +272,7 @@ def certify_scenario_file(path, out, *, force: bool = False,
 
     progress(f"reading {path}")
     sf = load_scenario(path)
-    from .outputs import OutputFolder
-
-    OutputFolder(out, force=force)  # fail early on an unusable output folder
+    _refuse_existing(out, ["report.html", "certificate.json"], force)
     analysis = analyze_scenario(sf.scenario, references=sf.references,
                                 report_trials=sf.report_trials, progress=progress)
     report = Report(f"liftedilc certificate report: {sf.name}")
@@ -275,18 +286,10 @@ def certify_scenario_file(path, out, *, force: bool = False,
 def reproduce(out="liftedilc-out", *, force: bool = False, time_domain: bool = True,
               progress: Callable[[str], None] = _silent) -> tuple[str, list[Path]]:
     """``liftedilc reproduce``: the paper audit text and the report of both presets."""
-    from .outputs import OutputFolder
     from .scenarios import reproduce_report_text
 
-    folder = OutputFolder(out, force=force)
-    names = ["report.html", "certificate-tang2019-published.json",
-             "certificate-tang2019-physical.json"]
-    clash = [n for n in names if (folder.folder / n).exists()]
-    if clash and not force:
-        from .errors import OutputExistsError
-        raise OutputExistsError(
-            f"{folder.folder} already holds {', '.join(clash)}; nothing was written. Use "
-            "--out for another folder or --force to replace them")
+    _refuse_existing(out, ["report.html", "certificate-tang2019-published.json",
+                           "certificate-tang2019-physical.json"], force)
     progress("paper audit: published preset, physical preset, time-domain cross-check")
     text = reproduce_report_text(time_domain=time_domain)
     report = Report("liftedilc reproduce: Tang, Yu, Li, Ding (2019), AMB with ESO-based ILC")
@@ -312,9 +315,22 @@ def report_from_certificate(path, out, *, force: bool = False) -> list[Path]:
     """``liftedilc report CERT.json --out DIR``: an HTML report of a stored certificate."""
     from . import plots
     from .certificate import operator_from_record
+    from .errors import CertificateError
 
     cert = Certificate.load(path)
     rep = Report(f"liftedilc certificate: {Path(path).name}")
+    try:
+        check = verify_certificate(path)
+    except CertificateError as exc:
+        if "does not store" not in str(exc):
+            raise
+        rep.text(f"NOT RE-CHECKED: {exc}", css_class="verdict-bad")
+    else:
+        if not check:
+            raise CertificateError(
+                f"{path} does not verify, no report written: " + "; ".join(
+                    f"{m[0]}: stored {m[1]!r}, recomputed {m[2]!r}" for m in check.mismatches))
+        rep.text(f"Re-checked by liftedilc verify: {check.report()}", css_class="verdict-ok")
     rep.preformatted(cert.summary())
     rec = cert.operator
     if rec.get("data") is not None:
@@ -475,7 +491,6 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
 
     from . import plots
     from .errors import ScenarioError
-    from .outputs import OutputFolder
     from .scenariofile import load_scenario
     from .synthesis import certify_design, design_trial_map, synthesize_learning_filter
 
@@ -487,7 +502,7 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
             f"{sf.source}: synthesis needs a stabilized loop, and preset {sc.name!r} has no "
             "inner feedback (the paper's P does not stabilize the bearing); use "
             "preset = 'tang2019-physical'")
-    OutputFolder(out, force=force)
+    _refuse_existing(out, ["report.html", "certificate.json", "filter.json"], force)
     progress("plant set: nominal controller on the perturbed bearings")
     design_plants, check_plants, labels = _closed_loop_plants(sc, opts)
     progress(f"synthesizing: {len(design_plants)} design plants, {opts.causal_taps} causal + "
@@ -495,6 +510,13 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     design = synthesize_learning_filter(
         design_plants, opts.causal_taps, opts.lead, dt=sc.dt, grid=opts.grid,
         gain_bound=opts.gain_bound, check_plants=check_plants or None)
+    if design.causal_limit is not None and design.objective >= 1.0:
+        raise ScenarioError(
+            f"{sf.source}: no causal learning filter converges monotonically here "
+            f"(best found: max |1 - G L| = {design.objective:.10g}): "
+            f"{design.causal_limit.message} Set [synthesis] lead > 0 (pre-actuation); "
+            "nothing was written")
+    _refuse_existing(out, ["report.html", "certificate.json", "filter.json"], force)
     progress(f"certifying the design at N = {opts.certify_N} on the design plants")
     dcert = certify_design(design, opts.certify_N)
     ccert = None
@@ -588,7 +610,24 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
         files_comp = {"compensation.json": json.dumps(comp["design"].to_dict(), indent=1)}
     else:
         files_comp = {}
-    files = {**files_comp, "filter.json": filter_json, "filter.pkl": pickle.dumps(design.filter),
-             "certificate.json": worst.to_json()}
+    notes = [f"synthesized FIR learning filter, {len(design.taps)} taps (lead {design.lead}, "
+             f"{design.window} window): solver {s.solver} status {s.status}"
+             + (" (INACCURATE: the bounds here are recomputed from the taps, not taken from "
+                "the solver)" if s.inaccurate else ""),
+             f"design objective max_w,p |1 - G_p L| = {design.objective:.9g} on "
+             f"{opts.grid} points; off-grid ({design.offgrid.factor}x) "
+             f"{design.offgrid.worst:.9g}"]
+    if design.plant_check is not None:
+        notes.append(f"check set: worst {design.plant_check.worst:.9g} over "
+                     f"{design.plant_check.n_plants} plants")
+    certs = {}
+    for i, c in enumerate(dcert.per_plant):
+        c.notes.extend(notes + [f"design plant {i}: {labels[i]}"])
+        certs[f"certificate-design-{i}.json"] = c.to_json()
+    for i, c in enumerate(ccert.per_plant if ccert is not None else ()):
+        c.notes.extend(notes + [f"check plant {i} of the denser set"])
+        certs[f"certificate-check-{i}.json"] = c.to_json()
+    files = {**files_comp, **certs, "filter.json": filter_json,
+             "filter.pkl": pickle.dumps(design.filter), "certificate.json": worst.to_json()}
     progress(f"writing {out}")
     return report.write(out, force=force, extra_files=files)

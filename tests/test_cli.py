@@ -181,3 +181,26 @@ def test_compensation_gain_synthesis_beats_no_compensation():
         2e-3 * synth["residual"])
     # The lifted 30-trial check: the 2-norm of the disturbance-induced error improves.
     assert synth["e_norm"] < analytic["e_norm"]
+
+
+def test_degenerate_parameters_and_forged_reports(tmp_path, certified):
+    with pytest.raises(ScenarioError, match="cannot be built"):
+        parse_scenario({"preset": "tang2019-physical", "plant": {"x0": 1e-9},
+                        "trial": {"N": 50, "trials": 30}})
+    # A forged certificate is not turned into a report.
+    _, out = certified
+    cert = json.loads((out / "certificate.json").read_text())
+    cert["verdict"] = "monotonic"
+    forged = tmp_path / "forged.json"
+    forged.write_text(json.dumps(cert))
+    assert main(["report", str(forged), "--out", str(tmp_path / "r")]) == 2
+    assert not (tmp_path / "r").exists()
+
+
+def test_causal_only_synthesis_is_refused_with_the_reason(tmp_path, capsys):
+    scen = tmp_path / "c.toml"
+    scen.write_text(SYNTH.replace("lead = 12", "lead = 0"))
+    assert main(["synthesize", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "no causal learning filter" in err and "lead > 0" in err
+    assert not (tmp_path / "o").exists()

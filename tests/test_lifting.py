@@ -140,3 +140,8 @@ def test_bad_systems():
         lift(ct.tf([1], [1, 1]), 10, dt=0.1, method="rk4")
     with pytest.raises(SingularMarkovError, match="identically zero"):
         lift(ct.ss([[0.5]], [[1.0]], [[0.0]], 0.0, 1.0), 10)
+
+
+def test_improper_transfer_function_is_refused():
+    with pytest.raises(SystemTypeError, match="improper"):
+        lift(ct.tf([1.0, 0.0], [1.0]), 5, dt=0.1)

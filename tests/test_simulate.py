@@ -80,3 +80,13 @@ def test_trial_history_plot_draws_norms_and_bound():
     ys = [line.get_ydata() for line in fig.axes[0].lines]
     np.testing.assert_allclose(ys[0], [1.0, 0.5, 0.25])
     np.testing.assert_allclose(ys[1], [1.0, 0.6, 0.4])
+
+
+def test_disturbance_amplitude_must_be_finite():
+    import pytest
+
+    from liftedilc.errors import NonFiniteError
+    from liftedilc.simulate import PaperDisturbance
+
+    with pytest.raises(NonFiniteError, match="amplitude must be a finite number, got nan"):
+        PaperDisturbance(float("nan"))
