@@ -24,8 +24,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from liftedilc import CausalToeplitz, lift
-from liftedilc.certify import certify
-from liftedilc.statespace import realization
+from liftedilc.certification.certify import certify
+from liftedilc.operators.statespace import realization
 
 
 def benchmark_map(N: int) -> CausalToeplitz:

@@ -24,15 +24,14 @@ from dataclasses import replace
 
 import control as ct
 import numpy as np
-
-from liftedilc import (
-    AMB_DEFAULT,
-    InaccurateSolutionWarning,
-    amb_feedback,
-    amb_linear_model,
-    inner_loop,
+from liftedilc.synthesis.core.core import (
+    certify_design,
+    design_trial_map,
+    synthesize_learning_filter,
 )
-from liftedilc.synthesis import certify_design, design_trial_map, synthesize_learning_filter
+
+from liftedilc import InaccurateSolutionWarning, inner_loop
+from liftedilc.apps.amb import AMB_DEFAULT, amb_feedback, amb_linear_model
 
 TS = 1e-5
 

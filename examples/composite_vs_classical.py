@@ -32,6 +32,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import liftedilc as li  # noqa: E402
+from liftedilc.apps import amb  # noqa: E402
 
 N, DT = 1000, 1e-5          # trial t in [0, 0.01] s
 BETA = 1e-4                 # regularization of the learning filter
@@ -49,14 +50,14 @@ def output_dir() -> Path:
 
 def build_schemes():
     """The physical composite scheme and its classical twin."""
-    feedback = li.amb_feedback(dt=DT)  # all five closed-loop poles near -2000 1/s
-    probe = li.amb_scheme(li.current_iteration_law(None, None, N, DT), dt=DT,
+    feedback = amb.amb_feedback(dt=DT)  # all five closed-loop poles near -2000 1/s
+    probe = amb.amb_scheme(li.current_iteration_law(None, None, N, DT), dt=DT,
                           feedback=feedback, name="probe")
     Gc = probe.trial_map().maps.H.to_dense()  # setpoint -> displacement, loop closed
     Q = np.linalg.solve(Gc.T @ Gc + BETA * np.eye(N), Gc.T)  # never G^-1
     law = li.current_iteration_law(None, Q, N, DT)  # P = 0: no current-trial term
-    composite = li.amb_scheme(law, dt=DT, feedback=feedback, observer=li.design_eso(dt=DT),
-                              compensation=li.compensation_gain("filtered", dt=DT),
+    composite = amb.amb_scheme(law, dt=DT, feedback=feedback, observer=amb.amb_eso(dt=DT),
+                              compensation=amb.amb_compensation_gain("filtered", dt=DT),
                               name="composite ESO-ILC")
     return feedback, composite, composite.classical()
 
@@ -116,7 +117,7 @@ def main() -> None:
     rel = np.max(np.abs(td.errors - lf.errors)) / np.max(np.abs(lf.errors))
     print(f"5. lifted recursion vs time-domain simulation (composite, 3 trials): max "
           f"difference {rel:.1e} relative")
-    step_frac = refs["step"][0] / li.AMB_DEFAULT.x0
+    step_frac = refs["step"][0] / amb.AMB_DEFAULT.x0
     print(f"   note: the 0.5 mm step is {100 * step_frac:.0f} % of the air gap, far outside "
           "the linear model's range (see docs/amb-model.md)")
 

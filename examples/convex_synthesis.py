@@ -56,7 +56,7 @@ def residual(design, system, omega):
     G = li.lift(system, 1, dt=DT)
     Gw = np.array([complex(ct.evalfr(G.system, np.exp(1j * w))) for w in omega])
     Gw = Gw * np.exp(1j * omega * G.shift)  # the lifted (shifted) plant z^r G(z)
-    Lw = sy.fir_frequency_response(design.taps, design.lead, omega)
+    Lw = li.operators.fir_frequency_response(design.taps, design.lead, omega)
     return np.abs(1 - Gw * Lw)
 
 

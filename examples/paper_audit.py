@@ -31,7 +31,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import liftedilc as li  # noqa: E402
-from liftedilc import scenarios  # noqa: E402
+from liftedilc.apps import amb  # noqa: E402
+from liftedilc.apps.amb import presets as scenarios  # noqa: E402
 
 
 def output_dir() -> Path:
@@ -41,7 +42,7 @@ def output_dir() -> Path:
     return out
 
 
-def paper_state_matrix(p: li.AMBParameters) -> np.ndarray:
+def paper_state_matrix(p: amb.AMBParameters) -> np.ndarray:
     """Eq. 6 as printed: ``k_s = -(K/2) i0^2/x0^3``, ``k_i = (K/2) i0/x0^2``."""
     ks = -(p.K / 2) * p.i0**2 / p.x0**3
     ki = (p.K / 2) * p.i0 / p.x0**2
@@ -58,8 +59,8 @@ def fmt(z) -> str:
 
 def main() -> None:
     out = output_dir()
-    p = li.AMB_DEFAULT
-    A, *_ = li.amb_matrices(p)
+    p = amb.AMB_DEFAULT
+    A, *_ = amb.amb_matrices(p)
     print("1. sign of the stiffness (Eqs. 3-6), default AMB parameters:")
     print(f"   as printed: poles {fmt(np.sort_complex(np.linalg.eigvals(paper_state_matrix(p))))}"
           " 1/s -> stable, contradicting the text")
@@ -81,7 +82,7 @@ def main() -> None:
     physical = scenarios.load_preset("tang2019-physical")
     tm = physical.trial_map("classical")
     N = physical.N
-    comp_exact = li.compensation_gain("exact", dt=physical.dt)
+    comp_exact = amb.amb_compensation_gain("exact", dt=physical.dt)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", li.InverseGrowthWarning)
@@ -110,7 +111,7 @@ def main() -> None:
           "never grows, but its norm is 1 to rounding (the sampling-zero direction of Gc is "
           "not learned), so no bound can prove < 1: 'inconclusive' is the honest verdict")
     x = np.linspace(0.0, 0.6e-3, 61)
-    F_nl = li.magnetic_force(x, 0.0 * x, p)
+    F_nl = amb.magnetic_force(x, 0.0 * x, p)
     i_step = np.argmin(np.abs(x - 0.5e-3))
     print(f"   at x = 0.5 mm ({100 * 0.5e-3 / p.x0:.0f} % of the gap): nonlinear force "
           f"{F_nl[i_step]:.1f} N, linear model {p.kx * x[i_step]:.1f} N")

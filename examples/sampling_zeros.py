@@ -33,6 +33,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import liftedilc as li  # noqa: E402
+from liftedilc.apps import amb  # noqa: E402
 
 
 def output_dir() -> Path:
@@ -45,14 +46,14 @@ def output_dir() -> Path:
 def main() -> None:
     out = output_dir()
     plant = ct.tf([1.0], [1.0, 3.0, 3.0, 1.0])  # 1/(s+1)^3: relative degree 3, no zeros
-    amb = li.amb_linear_model()  # voltage -> displacement: relative degree 3, unstable
+    bearing = amb.amb_linear_model()  # voltage -> displacement: relative degree 3, unstable
     limit = np.sort(np.roots([1.0, 4.0, 1.0]))
     print(f"1. roots of z^2 + 4z + 1: {limit[0]:.4f}, {limit[1]:.4f}")
     dts = np.logspace(-4, 0, 9)
     zeros_plant = np.array([li.sampling_zeros(plant, dt).real for dt in dts])
     for dt, z in zip(dts[::2], zeros_plant[::2], strict=True):
         print(f"   1/(s+1)^3, dt = {dt:7.1e} s: sampling zeros {z[0]:.4f}, {z[1]:.4f}")
-    z_amb = li.sampling_zeros(amb, 1e-5, input=0).real
+    z_amb = li.sampling_zeros(bearing, 1e-5, input=0).real
     print(f"   AMB voltage -> x, dt = 1e-5 s: sampling zeros {z_amb[0]:.4f}, {z_amb[1]:.4f}")
 
     # 2. sigma_min(G) and cond(G) against N: dense SVD against the exact Toeplitz inverse.

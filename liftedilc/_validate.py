@@ -10,7 +10,7 @@ import numbers
 
 import numpy as np
 
-from .errors import DimensionError, InvalidChoiceError, NonFiniteError, SystemTypeError
+from liftedilc.errors import DimensionError, InvalidChoiceError, NonFiniteError, SystemTypeError
 
 
 def _reject_complex(value: object, name: str) -> None:

@@ -21,10 +21,10 @@ import sys
 
 import numpy as np
 
-from . import __version__
-from .amb import AMB_DEFAULT, amb_linear_model
-from .errors import LiftedILCError
-from .lifting import continuous_relative_degree, lift, sampling_zeros
+from liftedilc import __version__
+from liftedilc.apps.amb.model import AMB_DEFAULT, amb_linear_model
+from liftedilc.errors import LiftedILCError
+from liftedilc.lifting import continuous_relative_degree, lift, sampling_zeros
 
 
 def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
@@ -48,7 +48,7 @@ def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
 
 
 def _progress(args):
-    from .workflows import Progress
+    from liftedilc.apps.amb.workflows import Progress
 
     return Progress(quiet=getattr(args, "quiet", False))
 
@@ -59,7 +59,7 @@ def _cmd_summary(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from .workflows import reproduce
+    from liftedilc.apps.amb.workflows import reproduce
 
     print(amb_summary())
     print()
@@ -73,7 +73,7 @@ def _cmd_reproduce(args) -> int:
 
 
 def _cmd_certify(args) -> int:
-    from .workflows import certify_scenario_file
+    from liftedilc.apps.amb.workflows import certify_scenario_file
 
     files = certify_scenario_file(args.scenario, args.out, force=args.force,
                                   progress=_progress(args))
@@ -82,7 +82,7 @@ def _cmd_certify(args) -> int:
 
 
 def _cmd_synthesize(args) -> int:
-    from .workflows import synthesize_scenario_file
+    from liftedilc.apps.amb.workflows import synthesize_scenario_file
 
     files = synthesize_scenario_file(args.scenario, args.out, force=args.force,
                                      progress=_progress(args))
@@ -91,7 +91,7 @@ def _cmd_synthesize(args) -> int:
 
 
 def _cmd_verify(args) -> int:
-    from .workflows import verify_file
+    from liftedilc.apps.amb.workflows import verify_file
 
     result = verify_file(args.certificate)
     print(result.report())
@@ -99,7 +99,7 @@ def _cmd_verify(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .workflows import report_from_certificate
+    from liftedilc.apps.amb.workflows import report_from_certificate
 
     files = report_from_certificate(args.certificate, args.out, force=args.force)
     _print_written(files, args.out)

@@ -32,6 +32,18 @@ class InvalidChoiceError(LiftedILCError, ValueError):
     """A method or option name that is not one of the valid choices."""
 
 
+class ParameterError(LiftedILCError, ValueError):
+    """A numeric parameter outside its valid range (a negative weight, an empty set)."""
+
+
+class PhysicalLimitError(LiftedILCError, ValueError):
+    """A simulated machine left its physical range (the rotor touches the magnet)."""
+
+
+class NumericalError(LiftedILCError, ArithmeticError):
+    """A computation lost the accuracy it needs (an ill-conditioned factorization)."""
+
+
 class SystemTypeError(LiftedILCError, TypeError):
     """An object that is not a python-control system (or array) where one is expected."""
 
@@ -84,6 +96,9 @@ __all__ = [
     "NotSISOError",
     "SystemTypeError",
     "InvalidChoiceError",
+    "ParameterError",
+    "PhysicalLimitError",
+    "NumericalError",
     "SingularMarkovError",
     "UnstableLoopError",
     "ObserverError",

@@ -21,16 +21,16 @@ import numbers
 import control as ct
 import numpy as np
 
-from ._validate import as_int, as_positive, check_choice
-from .errors import (
+from liftedilc._validate import as_int, as_positive, check_choice
+from liftedilc.errors import (
     DimensionError,
     NotSISOError,
     SampleTimeError,
     SingularMarkovError,
     SystemTypeError,
 )
-from .statespace import Realization, markov_parameters, realization, shifted
-from .toeplitz import CausalToeplitz
+from liftedilc.operators.statespace import Realization, markov_parameters, realization, shifted
+from liftedilc.operators.toeplitz import CausalToeplitz
 
 #: Relative tolerance below which a Markov parameter counts as zero (see module docs).
 MARKOV_RTOL = 1e-8
@@ -125,7 +125,7 @@ def markov(system, n: int, *, dt: float | None = None, method: str = "zoh",
            input: int | None = None, output: int | None = None) -> np.ndarray:
     """First ``n`` Markov parameters ``[h_0, h_1, ...]`` (``h_0 = D``) of the sampled system.
 
-    Computed from the balanced state-space model (see :mod:`liftedilc.statespace`).
+    Computed from the balanced state-space model (see :mod:`liftedilc.operators.statespace`).
 
     Examples
     --------
@@ -200,7 +200,7 @@ def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
     For a ZOH-sampled plant of relative degree 3 they include the sampling zeros near
     ``-3.73`` and ``-0.27`` (the roots of ``z^2 + 4 z + 1``) as ``dt -> 0``.
     """
-    from .statespace import invariant_zeros
+    from liftedilc.operators.statespace import invariant_zeros
 
     sysd = siso_channel(discretize(system, dt, method), input, output)
     z = invariant_zeros(_realization(sysd))

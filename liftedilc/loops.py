@@ -34,18 +34,17 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from ._validate import as_int, as_positive, check_choice
-from .amb import AMB_DEFAULT, AMBParameters, amb_linear_model
-from .errors import (
+from liftedilc._validate import as_int, as_positive, check_choice
+from liftedilc.errors import (
     DimensionError,
     NotSISOError,
     SampleTimeError,
     SystemTypeError,
     UnstableLoopError,
 )
-from .lifting import DISCRETIZATION_METHODS, discretize, lift
-from .statespace import markov_parameters
-from .toeplitz import CausalToeplitz
+from liftedilc.lifting import DISCRETIZATION_METHODS, discretize, lift
+from liftedilc.operators.statespace import markov_parameters
+from liftedilc.operators.toeplitz import CausalToeplitz
 
 #: A discrete loop counts as unstable when a closed-loop pole has ``|z| >= 1 - STABILITY_TOL``
 #: (marginal poles are unstable for our purpose: a trial response must stay bounded in N).
@@ -154,7 +153,8 @@ def place_feedback(plant, dt: float, *, poles=None, wc: float | None = None,
 
     Examples
     --------
-    >>> from liftedilc import amb_linear_model, place_feedback
+    >>> from liftedilc import place_feedback
+    >>> from liftedilc.apps.amb import amb_linear_model
     >>> fb = place_feedback(amb_linear_model()[0, 0], 1e-5, wc=2000.0)
     >>> [float(f"{c:.4e}") for c in fb.q], [float(f"{c:.4e}") for c in fb.p]
     ([19368000.0, 20461000000.0, 8296700000000.0], [9892.9, 38941000.0])
@@ -215,12 +215,6 @@ def place_feedback(plant, dt: float, *, poles=None, wc: float | None = None,
     check_stable(disc_poles, dt, "discrete inner loop (ZOH plant, "
                  f"{method} controller)")
     return design
-
-
-def amb_feedback(params: AMBParameters = AMB_DEFAULT, dt: float = 1e-5, *,
-                 wc: float = 2000.0, method: str = "tustin") -> FeedbackDesign:
-    """Inner feedback for the AMB with all five closed-loop poles at ``-wc``."""
-    return place_feedback(amb_linear_model(params)[0, 0], dt, wc=wc, method=method)
 
 
 def _discrete_loop_poles(plant_d: ct.StateSpace, Kd: ct.StateSpace) -> np.ndarray:
@@ -344,7 +338,8 @@ def inner_loop(plant, controller=None, dt: float | None = None, *,
     Examples
     --------
     >>> import numpy as np
-    >>> from liftedilc import amb_feedback, amb_linear_model, inner_loop
+    >>> from liftedilc import inner_loop
+    >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
     >>> loop = inner_loop(amb_linear_model(), amb_feedback(), 1e-5)
     >>> bool(np.max(np.abs(loop.poles)) < 1)
     True
@@ -399,6 +394,6 @@ def closed_loop_poles_s(loop: InnerLoop) -> np.ndarray:
     return np.log(loop.poles.astype(complex)) / loop.dt
 
 
-__all__ = ["STABILITY_TOL", "FeedbackDesign", "place_feedback", "amb_feedback",
+__all__ = ["STABILITY_TOL", "FeedbackDesign", "place_feedback",
            "check_stable", "ClosedLoopMaps", "InnerLoop", "inner_loop",
            "closed_loop_poles_s"]

@@ -24,7 +24,8 @@ fresher); ``output="predicted"`` returns ``xh(n)``.
 Pole choice: the poles must be **distinct**. A single-output pole placement with a repeated
 pole is a Jordan block: its eigenvalues move by ``eps^(1/k)`` under rounding (a 4-fold pole
 misplaced by ~1e-4 relative) and the error response overshoots (``t^k`` terms). Place one
-pole at ``R/Ls`` (:func:`amb_eso_poles`): it cancels the slow zero of the disturbance
+pole at ``R/Ls`` (:func:`liftedilc.apps.amb.amb_eso_poles`): it cancels the slow zero of the
+disturbance
 channel seen by the observer, so the estimate does not carry a slow ``exp(-R/Ls t)`` tail.
 
 Lifted form: with ``v`` (applied voltage) at samples ``0..N-1`` and ``y`` at ``1..N``
@@ -43,11 +44,16 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
 
-from ._validate import as_int, as_matrix, as_positive, as_signal, as_vector, check_choice
-from .amb import AMB_DEFAULT, AMBParameters, amb_linear_model
-from .errors import DimensionError, NotSISOError, ObserverError, SampleTimeError, SystemTypeError
-from .statespace import realization
-from .toeplitz import CausalToeplitz
+from liftedilc._validate import as_int, as_matrix, as_positive, as_signal, as_vector, check_choice
+from liftedilc.errors import (
+    DimensionError,
+    NotSISOError,
+    ObserverError,
+    SampleTimeError,
+    SystemTypeError,
+)
+from liftedilc.operators.statespace import realization
+from liftedilc.operators.toeplitz import CausalToeplitz
 
 #: Relative tolerance of the PBH observability test (smallest singular value of
 #: ``[lambda I - A; C]`` on the balanced pair, relative to its largest).
@@ -76,24 +82,22 @@ class AugmentedPlant:
         return int(self.A.shape[0])
 
 
-def augmented_plant(plant=None, *, params: AMBParameters | None = None) -> AugmentedPlant:
+def augmented_plant(plant) -> AugmentedPlant:
     """Augment a plant with inputs ``[u, d]`` by the disturbance state (Eq. 13).
 
     Parameters
     ----------
-    plant : control.StateSpace, optional
-        Continuous, inputs ``[u, d]``, one output. Default: the linear AMB of ``params``.
-    params : AMBParameters, optional
-        AMB parameters when ``plant`` is omitted (default preset).
+    plant : control.StateSpace
+        Continuous, inputs ``[u, d]``, one output.
 
     Examples
     --------
+    >>> import control as ct
     >>> from liftedilc import augmented_plant
-    >>> augmented_plant().A.shape
-    (4, 4)
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> augmented_plant(msd).A.shape
+    (3, 3)
     """
-    if plant is None:
-        plant = amb_linear_model(params if params is not None else AMB_DEFAULT)
     if not isinstance(plant, ct.StateSpace):
         raise SystemTypeError(f"plant must be a control.StateSpace, got {type(plant).__name__}")
     if not ct.isctime(plant, strict=True):
@@ -146,10 +150,11 @@ def validate_gain(A, C, L, *, domain: str = "continuous") -> np.ndarray:
 
     Examples
     --------
-    The paper's gain is rejected:
+    The paper's gain is rejected on the bearing:
 
     >>> from liftedilc import augmented_plant, validate_gain, ObserverError
-    >>> aug = augmented_plant()
+    >>> from liftedilc.apps.amb import amb_linear_model
+    >>> aug = augmented_plant(amb_linear_model())
     >>> try:
     ...     validate_gain(aug.A, aug.C, [-547.2, -340, -40, -60])
     ... except ObserverError as exc:
@@ -182,21 +187,6 @@ def _fmt(v: complex) -> str:
     if abs(v.imag) <= 1e-12 * max(1.0, abs(v)):
         return f"{v.real:.6g}"
     return f"{v.real:.6g}{v.imag:+.6g}j"
-
-
-def amb_eso_poles(params: AMBParameters = AMB_DEFAULT, dt: float = 1e-5,
-                  rates=(4000.0, 5000.0, 6000.0)) -> np.ndarray:
-    """Discrete ESO poles ``exp(-dt {R/Ls, rates...})``: one at the coil pole ``R/Ls``.
-
-    Examples
-    --------
-    >>> from liftedilc import amb_eso_poles
-    >>> amb_eso_poles().round(6)
-    array([0.99893 , 0.960789, 0.951229, 0.941765])
-    """
-    dt = as_positive(dt, "dt")
-    rates = as_vector(rates, "rates")
-    return np.exp(-dt * np.concatenate([[params.R / params.Ls], rates]))
 
 
 def _check_distinct(poles: np.ndarray) -> None:
@@ -317,35 +307,35 @@ def _sampled(aug: AugmentedPlant, dt: float):
     return E[:n, :n], E[:n, n:]
 
 
-def design_eso(plant=None, dt: float = 1e-5, poles=None, *, output: str = "filtered",
-               params: AMBParameters | None = None) -> ESO:
+def design_eso(plant, dt: float, poles, *, output: str = "filtered") -> ESO:
     """Discrete ESO by pole placement (distinct poles) on the ZOH-sampled augmented plant.
 
     Parameters
     ----------
-    plant : control.StateSpace, optional
-        Continuous plant with inputs ``[u, d]`` (default: the AMB of ``params``).
+    plant : control.StateSpace
+        Continuous plant with inputs ``[u, d]``.
     dt : float
         Sample time.
-    poles : array_like, optional
-        Discrete poles of ``Ad - L C~`` (distinct). Default: :func:`amb_eso_poles`.
+    poles : array_like
+        Discrete poles of ``Ad - L C~`` (distinct, inside the unit circle). There is no
+        default: observer poles are a design decision (for the bearing,
+        :func:`liftedilc.apps.amb.amb_eso_poles` places one at the coil pole ``R/Ls``).
     output : str
         ``"filtered"`` or ``"predicted"`` estimate (see module docs).
 
     Examples
     --------
+    >>> import control as ct, numpy as np
     >>> from liftedilc import design_eso
-    >>> eso = design_eso()
-    >>> [float(f"{g:.5g}") for g in eso.L]
-    [0.14622, 698.03, -464.97, 1823000.0]
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> eso = design_eso(msd, 0.01, np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
+    >>> bool(np.abs(eso.eigenvalues).max() < 1)
+    True
     """
     dt = as_positive(dt, "dt")
     check_choice(output, "output", OBSERVER_OUTPUTS)
-    p = params if params is not None else AMB_DEFAULT
-    aug = augmented_plant(plant, params=p)
+    aug = augmented_plant(plant)
     check_observable(aug.A, aug.C)
-    if poles is None:
-        poles = amb_eso_poles(p, dt)
     poles = np.asarray(poles, dtype=complex).ravel()
     if not np.all(np.isfinite(poles)):
         raise ObserverError(f"poles must be finite, got {poles}")
@@ -368,8 +358,8 @@ def design_eso(plant=None, dt: float = 1e-5, poles=None, *, output: str = "filte
                eigenvalues=np.sort_complex(eig), augmented=aug)
 
 
-def eso_from_gain(L, plant=None, dt: float = 1e-5, *, domain: str = "discrete",
-                  output: str = "filtered", params: AMBParameters | None = None) -> ESO:
+def eso_from_gain(L, plant, dt: float, *, domain: str = "discrete",
+                  output: str = "filtered") -> ESO:
     """An ESO with a user-given gain, validated.
 
     ``domain="discrete"``: ``L`` is the predictor gain of the sampled observer.
@@ -385,7 +375,7 @@ def eso_from_gain(L, plant=None, dt: float = 1e-5, *, domain: str = "discrete",
     """
     dt = as_positive(dt, "dt")
     check_choice(output, "output", OBSERVER_OUTPUTS)
-    aug = augmented_plant(plant, params=params if params is not None else AMB_DEFAULT)
+    aug = augmented_plant(plant)
     check_observable(aug.A, aug.C)
     n = aug.order
     Lv = as_vector(np.ravel(np.asarray(L, dtype=float)), "L", length=n)
@@ -407,4 +397,4 @@ def eso_from_gain(L, plant=None, dt: float = 1e-5, *, domain: str = "discrete",
 
 __all__ = ["OBSERVABILITY_RTOL", "DISTINCT_POLE_RTOL", "PLACEMENT_RTOL", "OBSERVER_OUTPUTS",
            "AugmentedPlant", "augmented_plant", "check_observable", "validate_gain",
-           "amb_eso_poles", "ESO", "LiftedObserver", "design_eso", "eso_from_gain"]
+           "ESO", "LiftedObserver", "design_eso", "eso_from_gain"]

@@ -12,7 +12,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .errors import DimensionError, OutputExistsError
+from liftedilc.errors import DimensionError, OutputExistsError
 
 
 def atomic_write(path: str | os.PathLike, data: bytes | str, *, force: bool = False) -> Path:

@@ -22,22 +22,16 @@ gap**, far outside the linear range; the nonlinear model shows it), :func:`harmo
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import control as ct
 import numpy as np
 
-from ._validate import as_int, as_positive, as_vector, check_choice
-from .amb import AMB_DEFAULT, AMBParameters
-from .errors import DimensionError, NonFiniteError, SystemTypeError
-from .lifting import discretize
-from .trialmap import ILCScheme, TrialMap, trial_map
-
-SIMULATION_MODELS = ("linear", "nonlinear")
-
-#: RK4 substeps per sample for the nonlinear plant.
-NONLINEAR_SUBSTEPS = 4
+from liftedilc._validate import as_int, as_positive, as_vector
+from liftedilc.errors import DimensionError, NonFiniteError, PhysicalLimitError, SystemTypeError
+from liftedilc.lifting import discretize
+from liftedilc.trialmap import ILCScheme, TrialMap, trial_map
 
 
 def step_reference(N: int, dt: float, amplitude: float = 0.5e-3) -> np.ndarray:
@@ -121,10 +115,10 @@ class TrialHistory:
     def plot(self, *, bound=None, title: str = ""):
         """``||e_k||_2`` per trial (log scale), optionally against a predicted bound.
 
-        ``bound``: e.g. :func:`liftedilc.certify.ultimate_bound` of the certified norm.
+        ``bound``: e.g. :func:`liftedilc.ultimate_bound` of the certified norm.
         Returns a matplotlib Figure (never shown; save it or embed it in a report).
         """
-        from .plots import plot_error_norms
+        from liftedilc.reporting.plots import plot_error_norms
 
         return plot_error_norms({f"||e_k||_2 ({self.method})": self.norms()},
                                 bounds=None if bound is None else {"predicted bound": bound},
@@ -227,36 +221,53 @@ def realtime_loop(scheme: ILCScheme) -> ct.StateSpace:
                            outputs=["y", "v", "u_ilc", "d_hat"], dt=dt)
 
 
+class PlantModel(Protocol):
+    """A sampled plant for :func:`simulate_time_domain` (e.g. a nonlinear model).
+
+    ``step(x, v, d)`` advances the state over one sample under the held input ``v`` and
+    disturbance ``d`` (raising :class:`~liftedilc.errors.PhysicalLimitError` when the
+    model leaves its valid range); ``output(x)`` is the measured output; ``n_states`` the
+    state dimension; ``name`` labels the run.
+    """
+
+    name: str
+    n_states: int
+
+    def step(self, x: np.ndarray, v: float, d: float) -> np.ndarray: ...
+
+    def output(self, x: np.ndarray) -> float: ...
+
+
 def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 30, *,
-                         model: str = "linear", params: AMBParameters | None = None,
-                         substeps: int = NONLINEAR_SUBSTEPS) -> TrialHistory:
+                         plant_model: PlantModel | None = None) -> TrialHistory:
     """Trials ``0..trials`` sample by sample in the time domain.
 
-    ``model="linear"``: the ZOH-sampled plant of ``scheme``. ``model="nonlinear"``: the AMB
-    with the force law of Eq. 3 (:func:`~liftedilc.amb.magnetic_force`, corrected sign),
-    integrated by RK4 with ``substeps`` steps per sample under the held voltage and force;
-    raises :class:`~liftedilc.errors.DimensionError` if the rotor reaches the magnet.
+    ``plant_model=None``: the ZOH-sampled linear plant of ``scheme``. Otherwise any
+    :class:`PlantModel` (for example the bearing's nonlinear force law,
+    :class:`liftedilc.apps.amb.AMBNonlinearPlant`), sampled at ``scheme.dt``; a
+    :class:`~liftedilc.errors.PhysicalLimitError` it raises is re-raised with the trial and
+    sample where it happened.
     """
-    check_choice(model, "model", SIMULATION_MODELS)
     N, dt = scheme.N, scheme.dt
     K = as_int(trials, "trials", minimum=0)
     r = as_vector(r, "r", length=N + 1)
     d = _disturbance(disturbance, N, dt)
     ctrl = controller_system(scheme)
     Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
-    if model == "linear":
+    if plant_model is None:
         pd = discretize(scheme.plant, dt)
         Ap, Bp, Cp = (np.asarray(M, float) for M in (pd.A, pd.B, pd.C))
         Cp = Cp.ravel()
 
         def plant_step(x, v, dn):
             return Ap @ x + Bp[:, 0] * v + Bp[:, 1] * dn
-        nx = Ap.shape[0]
+
+        def plant_output(x):
+            return Cp @ x
+        nx, model = Ap.shape[0], "linear"
     else:
-        p = params if params is not None else AMB_DEFAULT
-        Cp = np.array([1.0, 0.0, 0.0])
-        nx = 3
-        plant_step = _nonlinear_stepper(p, dt, as_int(substeps, "substeps", minimum=1))
+        plant_step, plant_output = plant_model.step, plant_model.output
+        nx, model = int(plant_model.n_states), str(plant_model.name)
     E = np.empty((K + 1, N))
     V = np.empty((K + 1, N))
     U = np.empty((K + 1, N))
@@ -269,7 +280,7 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
         y = np.empty(N + 1)
         u_ilc = np.empty(N + 1)
         for n in range(N + 1):
-            y[n] = Cp @ xp
+            y[n] = plant_output(xp)
             inp = np.array([r[n], ff[n], y[n]])
             out = Cc @ xc + Dc @ inp
             xc = Ac @ xc + Bc @ inp
@@ -278,44 +289,16 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
                 V[k, n], DH[k, n] = out[0], out[2]
                 try:
                     xp = plant_step(xp, out[0], dk[n])
-                except DimensionError as exc:
-                    raise DimensionError(f"trial {k}, t = {n * dt:.6g} s (sample {n}): {exc}"
-                                         ) from exc
+                except PhysicalLimitError as exc:
+                    raise PhysicalLimitError(
+                        f"trial {k}, t = {n * dt:.6g} s (sample {n}): {exc}") from exc
         E[k] = r[1:] - y[1:]
         U[k] = u_ilc[:N]
         ff = np.concatenate([U[k] + scheme.law.learn(E[k]), [0.0]])
     return TrialHistory(errors=E, method=f"time-{model}", voltage=V, ilc=U, d_hat=DH)
 
 
-def _nonlinear_stepper(p: AMBParameters, dt: float, substeps: int):
-    K4, i0, x0, m = p.K / 4, p.i0, p.x0, p.mass
-    R, Ls, ke = p.R, p.Ls, p.ke
-    h = dt / substeps
-
-    def rhs(x, v, i, u, f):
-        if abs(x) >= x0:
-            raise DimensionError(f"displacement |x| = {abs(x):.4g} m reaches the air gap "
-                                 f"x0 = {x0:.4g} m: the rotor touches the magnet")
-        force = K4 * (((i0 + i) / (x0 - x)) ** 2 - ((i0 - i) / (x0 + x)) ** 2)
-        return v, (force + f) / m, (u - R * i - ke * v) / Ls
-
-    def step(state, u, f):
-        x, v, i = (float(s) for s in state)
-        for _ in range(substeps):
-            a1 = rhs(x, v, i, u, f)
-            a2 = rhs(x + h / 2 * a1[0], v + h / 2 * a1[1], i + h / 2 * a1[2], u, f)
-            a3 = rhs(x + h / 2 * a2[0], v + h / 2 * a2[1], i + h / 2 * a2[2], u, f)
-            a4 = rhs(x + h * a3[0], v + h * a3[1], i + h * a3[2], u, f)
-            x += h / 6 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
-            v += h / 6 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
-            i += h / 6 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
-        if not (math.isfinite(x) and math.isfinite(v) and math.isfinite(i)):
-            raise DimensionError("nonlinear simulation diverged (non-finite state)")
-        return np.array([x, v, i])
-    return step
-
-
-__all__ = ["SIMULATION_MODELS", "NONLINEAR_SUBSTEPS", "step_reference", "harmonic_reference",
+__all__ = ["PlantModel", "step_reference", "harmonic_reference",
            "PaperDisturbance", "TrialHistory", "simulate_lifted", "controller_system",
            "realtime_loop", "simulate_time_domain"]
 

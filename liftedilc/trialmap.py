@@ -59,28 +59,25 @@ from dataclasses import dataclass, replace
 import control as ct
 import numpy as np
 
-from ._validate import as_int, as_positive, as_vector, check_choice
-from .amb import AMB_DEFAULT, AMBParameters, amb_linear_model
-from .errors import (
+from liftedilc._validate import as_int, as_positive, as_vector, check_choice
+from liftedilc.errors import (
     DimensionError,
     InverseGrowthWarning,
     NotSISOError,
     SampleTimeError,
+    ScenarioError,
     SingularMarkovError,
     SystemTypeError,
 )
-from .laws import CurrentIterationLaw, delay_operator
-from .lifting import discretize, lift
-from .loops import FeedbackDesign, check_stable
-from .observers import ESO
-from .toeplitz import CausalToeplitz, Toeplitz, aslinearoperator
+from liftedilc.laws.core import CurrentIterationLaw, delay_operator
+from liftedilc.lifting import discretize, lift
+from liftedilc.loops import FeedbackDesign, check_stable
+from liftedilc.observers import ESO
+from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz, aslinearoperator
 
 COMPENSATION_KINDS = ("none", "static", "filtered", "exact", "custom")
 ILC_INPUTS = ("setpoint", "voltage")
 
-#: Default time constant of the filtered compensation (s): ``1/tau = 20000 rad/s`` lies
-#: above the ESO poles (4000..6000 rad/s), so the filter does not slow the compensation.
-DEFAULT_TAU = 5e-5
 
 
 @dataclass(frozen=True)
@@ -131,43 +128,43 @@ class Compensation:
         return lift(self.discrete, N, shift=0).as_causal()
 
 
-def compensation_gain(kind: str = "filtered", params: AMBParameters = AMB_DEFAULT,
-                      dt: float = 1e-5, *, tau: float = DEFAULT_TAU, system=None,
+def compensation_gain(kind: str, dt: float, *, system=None,
                       method: str = "tustin") -> Compensation:
-    """Compensation gain ``T_f`` for the AMB (or a custom filter).
+    """Compensation gain ``T_f`` of a composite scheme.
+
+    Parameters
+    ----------
+    kind : str
+        ``"none"``; ``"exact"`` (``-G^-1 G_d`` lifted, warns: it explodes on plants with
+        sampling zeros); ``"custom"``, ``"static"`` or ``"filtered"`` with ``system`` given
+        (a number, or a python-control system; continuous systems are discretized by
+        ``method``). The bearing's physical gains are built by
+        :func:`liftedilc.apps.amb.amb_compensation_gain`.
+    dt : float
+        Sample time (s).
 
     Examples
     --------
     >>> from liftedilc import compensation_gain
-    >>> c = compensation_gain("static")
-    >>> round(float(c.discrete.D[0, 0]), 5)   # -R/ki
-    -0.01671
+    >>> c = compensation_gain("custom", 1e-3, system=-0.5)
+    >>> float(c.discrete.D[0, 0])
+    -0.5
     """
     check_choice(kind, "kind", COMPENSATION_KINDS)
     dt = as_positive(dt, "dt")
-    R, Ls, ki = params.R, params.Ls, params.ki
-    if kind == "none":
+    if kind in ("none", "exact"):
         return Compensation(kind, None, None, None, dt)
-    if kind == "exact":
-        return Compensation(kind, None, None, None, dt)
-    if kind == "static":
-        tf = ct.tf([-R / ki], [1.0])
-        return Compensation(kind, tf, ct.ss([], [], [], -R / ki, dt), None, dt)
-    if kind == "filtered":
-        tau = as_positive(tau, "tau")
-        # -(R + Ls s/(tau s + 1))/ki = -((R tau + Ls) s + R) / (ki (tau s + 1))
-        tf = ct.tf([-(R * tau + Ls) / ki, -R / ki], [tau, 1.0])
-        return Compensation(kind, tf, ct.c2d(ct.ss(tf), dt, method), tau, dt)
     if system is None:
-        raise DimensionError("kind='custom' needs system=")
+        raise ScenarioError(f"kind={kind!r} needs system= (the filter T_f)")
     if isinstance(system, numbers.Real) and not isinstance(system, bool):
         return Compensation(kind, ct.tf([float(system)], [1.0]),
                             ct.ss([], [], [], float(system), dt), None, dt)
     if not isinstance(system, (ct.StateSpace, ct.TransferFunction)):
         raise SystemTypeError(f"system must be a control system, got {type(system).__name__}")
-    if isinstance(system, ct.TransferFunction) and ct.isctime(system, strict=True):
+    if ct.isctime(system, strict=True):
         sysd = ct.c2d(ct.ss(system), dt, method)
-        return Compensation(kind, system, sysd, None, dt)
+        tf = system if isinstance(system, ct.TransferFunction) else ct.tf(system)
+        return Compensation(kind, tf, sysd, None, dt)
     return Compensation(kind, None, discretize(system, dt, method), None, dt)
 
 
@@ -363,7 +360,7 @@ def trial_map(scheme: ILCScheme, *, check: bool = True) -> TrialMap:
         raise SystemTypeError(f"scheme must be an ILCScheme, got {type(scheme).__name__}")
     N = scheme.N
     if check:
-        from .simulate import realtime_loop  # the time-domain interconnection
+        from liftedilc.simulate import realtime_loop  # the time-domain interconnection
         loop = realtime_loop(scheme)
         check_stable(np.linalg.eigvals(loop.A) if loop.nstates else [], scheme.dt,
                      f"real-time loop of scheme {scheme.name or 'unnamed'!r}")
@@ -411,17 +408,6 @@ def trial_map(scheme: ILCScheme, *, check: bool = True) -> TrialMap:
     return TrialMap(T=T, F_d=F_d, maps=maps, scheme=scheme)
 
 
-def amb_scheme(law: CurrentIterationLaw, *, params: AMBParameters = AMB_DEFAULT,
-               dt: float = 1e-5, feedback=None, observer: ESO | None = None,
-               compensation: Compensation | None = None, ilc_input: str = "setpoint",
-               name: str = "") -> ILCScheme:
-    """An :class:`ILCScheme` on the linear AMB of ``params``."""
-    return ILCScheme(plant=amb_linear_model(params), dt=as_positive(dt, "dt"), N=law.N,
-                     law=law, feedback=feedback, observer=observer, compensation=compensation,
-                     ilc_input=ilc_input, name=name)
-
-
-__all__ = ["COMPENSATION_KINDS", "ILC_INPUTS", "DEFAULT_TAU", "Compensation",
-           "compensation_gain", "ILCScheme", "EffectiveMaps", "TrialMap", "trial_map",
-           "amb_scheme"]
+__all__ = ["COMPENSATION_KINDS", "ILC_INPUTS", "Compensation",
+           "compensation_gain", "ILCScheme", "EffectiveMaps", "TrialMap", "trial_map"]
 

@@ -7,17 +7,19 @@ import pytest
 from numpy.testing import assert_allclose
 
 from liftedilc import (
-    AMB_DEFAULT,
     DimensionError,
     NonFiniteError,
     SystemTypeError,
+    continuous_relative_degree,
+    sampling_zeros,
+)
+from liftedilc.apps.amb import (
+    AMB_DEFAULT,
     amb_linear_model,
     amb_matrices,
     amb_nonlinear_rhs,
     amb_nonlinear_system,
-    continuous_relative_degree,
     magnetic_force,
-    sampling_zeros,
 )
 
 

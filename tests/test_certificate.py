@@ -1,4 +1,4 @@
-"""Tests of liftedilc.certificate: JSON schema, hashes, verification, atomic writes."""
+"""Tests of the certificate: JSON schema, hashes, verification, atomic writes."""
 
 import json
 
@@ -7,8 +7,12 @@ import numpy as np
 import pytest
 
 from liftedilc import CausalToeplitz, Toeplitz, lift
-from liftedilc.certificate import Certificate, operator_from_record, verify_certificate
-from liftedilc.certify import certify
+from liftedilc.certification.certificate import (
+    Certificate,
+    operator_from_record,
+    verify_certificate,
+)
+from liftedilc.certification.certify import certify
 from liftedilc.errors import CertificateError, DimensionError, OutputExistsError
 
 
@@ -29,7 +33,7 @@ def test_round_trip_and_verify(tmp_path, cert):
     assert again.upper == cert.upper and again.lower == cert.lower
     assert again.to_dict()["certificate_sha256"] == cert.to_dict()["certificate_sha256"]
     doc = json.loads(path.read_text())
-    assert doc["schema"] == "liftedilc.certificate/1"
+    assert doc["schema"] == "liftedilc.certification.certificate/1"
     assert set(doc["versions"]) >= {"numpy", "scipy", "control", "cvxpy", "liftedilc"}
     assert doc["operator"]["sha256"] and doc["operator"]["stored"]
     res = verify_certificate(path)
@@ -58,7 +62,7 @@ def test_tampered_number_is_named(cert):
     names = [m[0] for m in res.mismatches]
     assert not res.ok and "certificate_sha256" in names and "norm.upper" in names
     # Rehashing after the edit does not help: the recomputation disagrees.
-    from liftedilc.certificate import content_hash
+    from liftedilc.certification.certificate import content_hash
     d["certificate_sha256"] = content_hash(d)
     names = [m[0] for m in verify_certificate(d).mismatches]
     # Halving the upper bound puts it below the witness: the stored bounds contradict
@@ -70,7 +74,7 @@ def test_weakened_safety_factor_is_rejected():
     # A forged monotonic verdict with a negative rounding allowance, hash recomputed: the
     # safety factor is below the library's, and the recomputation (with the library's
     # factor) disagrees with the stored verdict and bound.
-    from liftedilc.certificate import content_hash
+    from liftedilc.certification.certificate import content_hash
 
     cert = certify(np.eye(4))
     d = cert.to_dict()
@@ -106,7 +110,7 @@ def test_tampered_verdict_and_input(cert):
     d = cert.to_dict()
     col = operator_from_record(Certificate.from_dict(d).operator).column.copy()
     col[5] += 1e-3
-    from liftedilc.certificate import _encode
+    from liftedilc.certification.certificate import _encode
     d["operator"]["data"]["column"] = _encode(col)
     names = [m[0] for m in verify_certificate(d).mismatches]
     assert "operator.sha256" in names

@@ -13,7 +13,7 @@ from scipy.sparse.linalg import aslinearoperator as sp_aslinop
 
 import liftedilc
 from liftedilc import CausalToeplitz, Toeplitz, lift
-from liftedilc.certify import (
+from liftedilc.certification.certify import (
     bernstein_grid_bound,
     certify,
     compare_ultimate_bounds,
@@ -31,7 +31,7 @@ from liftedilc.certify import (
     witness_from_vector,
 )
 from liftedilc.errors import DimensionError, SystemTypeError, UnstableLoopError
-from liftedilc.statespace import realization
+from liftedilc.operators.statespace import realization
 
 
 def fine_sup(c, M=2**18, around=None):
@@ -255,7 +255,7 @@ def test_witness_is_recomputable_lower_bound():
     T = CausalToeplitz.identity(N) - G.as_causal() * 0.05
     w = sinusoid_witness(T)
     v = w.generator
-    from liftedilc.certify import rebuild_witness
+    from liftedilc.certification.certify import rebuild_witness
     w2 = rebuild_witness(T, v)
     assert w2.lower == w.lower
     # The ratio is ||T v|| / ||v|| by the dense reference.
@@ -274,7 +274,7 @@ def test_witness_ratio_against_time_domain_simulation():
     T = CausalToeplitz.identity(N) - G.as_causal() * 0.5
     cert = certify(T, dense=False, lanczos=False)
     gen = cert.witness["generator"]
-    from liftedilc.certify import sinusoid
+    from liftedilc.certification.certify import sinusoid
     v = sinusoid(N, gen["omega"], gen["phase"])
     r = T.realization
     sys = ct.ss(r.A, r.B, r.C, r.D, G.dt)
@@ -352,7 +352,7 @@ def test_proven_norm_bound_settles_rho_without_an_eigenvalue_solver():
     # A contractive two-sided (zero-phase) map: ||T||_2 < 1 proves rho < 1, so no O(N^3)
     # eigenvalue problem is solved; the enclosure is the norm bound itself.
     from liftedilc import certify
-    from liftedilc.certificate import verify_certificate
+    from liftedilc.certification.certificate import verify_certificate
 
     T = Toeplitz([0.1, 0.3, 0.1], lead=1, N=1500)
     cert = certify(T)

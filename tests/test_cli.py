@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from liftedilc.apps.amb.scenariofile import load_scenario, parse_scenario
 from liftedilc.cli import main
 from liftedilc.errors import ScenarioError
-from liftedilc.scenariofile import load_scenario, parse_scenario
 
 SMALL = """
 schema = 1
@@ -166,8 +166,8 @@ def test_synthesize_refuses_the_published_preset(tmp_path, capsys):
 
 
 def test_compensation_gain_synthesis_beats_no_compensation():
-    from liftedilc import load_preset
-    from liftedilc.workflows import compensation_comparison
+    from liftedilc.apps.amb import load_preset
+    from liftedilc.apps.amb.workflows import compensation_comparison
 
     out = compensation_comparison(load_preset("tang2019-physical"), n_taps=8, grid=512)
     rows = out["rows"]

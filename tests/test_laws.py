@@ -12,7 +12,6 @@ from liftedilc import (
     NormOptimalILC,
     SampleTimeError,
     Toeplitz,
-    amb_linear_model,
     current_iteration_law,
     d_type,
     lift,
@@ -23,6 +22,7 @@ from liftedilc import (
     q_filter,
     riccati_sweep,
 )
+from liftedilc.apps.amb import amb_linear_model
 
 
 def _section(M_ext, N, lead):
@@ -160,7 +160,8 @@ def test_riccati_sweep_is_optimal_at_large_N():
     # No dense reference at this N: check the optimality condition with FFT matvecs,
     # we G^T (e - G du) = (wdu + wu) du + wu u, on the stabilized AMB loop (an open-loop
     # unstable plant over 60 ms grows like exp(201.6 t) and is ill-posed for any method).
-    from liftedilc import amb_feedback, inner_loop
+    from liftedilc import inner_loop
+    from liftedilc.apps.amb import amb_feedback
     N = 6000
     G = inner_loop(amb_linear_model(), amb_feedback(), 1e-5).maps(N).y_setpoint
     we, wdu, wu = 1.0, 1e-4, 1e-5

@@ -13,12 +13,12 @@ from liftedilc import (
     SampleTimeError,
     SingularMarkovError,
     SystemTypeError,
-    amb_linear_model,
     discretize,
     lift,
     markov,
     relative_degree,
 )
+from liftedilc.apps.amb import amb_linear_model
 
 
 def _rel(a, b):
@@ -83,7 +83,7 @@ def test_recursion_matvec_on_lifted_plants():
 
 def test_markov_parameters_match_closed_form():
     # ZOH of the AMB: h1 = ki Ts^3 / (6 m Ls) to leading order in Ts (SPEC section 2).
-    from liftedilc import AMB_DEFAULT as p
+    from liftedilc.apps.amb import AMB_DEFAULT as p
 
     h = markov(amb_linear_model(), 3, dt=1e-5, input=0)
     assert h[0] == 0.0

@@ -6,19 +6,17 @@ import pytest
 from numpy.testing import assert_allclose
 
 from liftedilc import (
-    AMB_DEFAULT,
     CausalToeplitz,
     DimensionError,
     NotSISOError,
     SampleTimeError,
     UnstableLoopError,
-    amb_feedback,
-    amb_linear_model,
     delay_operator,
     inner_loop,
     lift,
     place_feedback,
 )
+from liftedilc.apps.amb import AMB_DEFAULT, amb_feedback, amb_linear_model
 
 DT = 1e-5
 

@@ -7,8 +7,6 @@ from numpy.testing import assert_allclose
 
 from liftedilc import (
     ObserverError,
-    amb_eso_poles,
-    amb_linear_model,
     augmented_plant,
     check_observable,
     design_eso,
@@ -16,6 +14,7 @@ from liftedilc import (
     lift,
     validate_gain,
 )
+from liftedilc.apps.amb import amb_eso, amb_eso_from_gain, amb_eso_poles, amb_linear_model
 
 PAPER_L = [-547.2, -340.0, -40.0, -60.0]
 DT = 1e-5
@@ -24,7 +23,7 @@ MSD = ct.ss([[0.0, 1.0], [-4.0, -0.4]], [[0.0, 0.0], [1.0, 0.5]], [[1.0, 0.0]], 
 
 
 def test_spec_reference_gain_is_predictor_form():
-    eso = design_eso(amb_linear_model(), DT)
+    eso = amb_eso(dt=DT)
     assert_allclose(eso.L, [0.14622, 698.03, -464.97, 1.8230e6], rtol=5e-5)
     # place_poles lands the clustered poles (|z| ~ 0.95) to ~5e-9 absolute.
     assert_allclose(np.sort(eso.eigenvalues.real), np.sort(amb_eso_poles()), rtol=1e-7)
@@ -35,17 +34,17 @@ def test_spec_reference_gain_is_predictor_form():
 
 
 def test_paper_gain_is_rejected_with_eigenvalues():
-    aug = augmented_plant()
+    aug = augmented_plant(amb_linear_model())
     with pytest.raises(ObserverError, match=r"687\.9") as info:
         validate_gain(aug.A, aug.C, PAPER_L)
     assert "-123.9" in str(info.value) and "310.1" in str(info.value)
     with pytest.raises(ObserverError, match="not Hurwitz"):
-        eso_from_gain(PAPER_L, domain="continuous")
+        amb_eso_from_gain(PAPER_L, domain="continuous")
 
 
 def test_valid_user_gain_is_accepted_in_both_domains():
-    eso = design_eso()
-    got = eso_from_gain(eso.L, domain="discrete")
+    eso = amb_eso()
+    got = amb_eso_from_gain(eso.L, domain="discrete")
     assert_allclose(np.sort(np.abs(got.eigenvalues)), np.sort(amb_eso_poles()), rtol=1e-7)
     aug = augmented_plant(MSD)
     import scipy.signal as sig
@@ -58,9 +57,9 @@ def test_valid_user_gain_is_accepted_in_both_domains():
 
 def test_repeated_poles_are_refused():
     with pytest.raises(ObserverError, match="distinct"):
-        design_eso(poles=[0.95, 0.95, 0.96, 0.97])
+        amb_eso(poles=[0.95, 0.95, 0.96, 0.97])
     with pytest.raises(ObserverError, match="inside the unit circle"):
-        design_eso(poles=[0.95, 1.01, 0.96, 0.97])
+        amb_eso(poles=[0.95, 1.01, 0.96, 0.97])
 
 
 def test_unobservable_augmented_pair():
@@ -69,7 +68,8 @@ def test_unobservable_augmented_pair():
                   [[0.0, 0.0]])
     with pytest.raises(ObserverError, match="not observable"):
         design_eso(plant, 0.01, poles=[0.5, 0.6, 0.7])
-    check_observable(augmented_plant().A, augmented_plant().C)  # the AMB pair is fine
+    check_observable(augmented_plant(amb_linear_model()).A,
+                     augmented_plant(amb_linear_model()).C)  # the AMB pair is fine
 
 
 @pytest.mark.parametrize("plant, dt, poles, output", [
@@ -78,7 +78,8 @@ def test_unobservable_augmented_pair():
     (MSD, 0.01, [0.5, 0.6, 0.7], "filtered"),
 ])
 def test_lifted_filter_matches_sample_by_sample_run(plant, dt, poles, output):
-    eso = design_eso(plant, dt, poles, output=output)
+    eso = (amb_eso(dt=dt, output=output) if plant is None
+           else design_eso(plant, dt, poles, output=output))
     N = 400
     rng = np.random.default_rng(3)
     v, y = rng.standard_normal(N), rng.standard_normal(N)

@@ -11,7 +11,7 @@ import pytest  # noqa: E402
 
 from liftedilc.errors import DimensionError, OutputExistsError  # noqa: E402
 from liftedilc.outputs import OutputFolder, atomic_write  # noqa: E402
-from liftedilc.report import Report  # noqa: E402
+from liftedilc.reporting.html import Report  # noqa: E402
 
 
 def test_atomic_write_refuses_overwrite(tmp_path):

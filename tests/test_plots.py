@@ -1,4 +1,4 @@
-"""Tests of liftedilc.plots: figures carry the right data, save atomically, never block."""
+"""Tests of the plots: figures carry the right data, save atomically, never block."""
 
 import control as ct
 import matplotlib
@@ -7,9 +7,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 from liftedilc import CausalToeplitz, Toeplitz
-from liftedilc.certify import certify, ultimate_bound
+from liftedilc.certification.certify import certify, ultimate_bound
 from liftedilc.errors import DimensionError, OutputExistsError, SystemTypeError
-from liftedilc.plots import (
+from liftedilc.operators.statespace import realization
+from liftedilc.reporting.plots import (
     figure_png,
     frequency_response,
     plot_bode,
@@ -18,7 +19,6 @@ from liftedilc.plots import (
     plot_singular_values,
     save_figure,
 )
-from liftedilc.statespace import realization
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

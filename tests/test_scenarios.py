@@ -1,20 +1,12 @@
-"""Tests of liftedilc.scenarios: presets, the published audit, the physical design, reproduce."""
+"""Tests of the bearing presets: the published audit, the physical design, reproduce."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from liftedilc import (
-    ObserverError,
-    ScenarioError,
-    TrialMap,
-    UnstableLoopError,
-    audit_published,
-    load_preset,
-    reproduce_report_text,
-    simulate_lifted,
-)
-from liftedilc.scenarios import PRESET_NAMES
+from liftedilc import ObserverError, ScenarioError, TrialMap, UnstableLoopError, simulate_lifted
+from liftedilc.apps.amb import audit_published, load_preset, reproduce_report_text
+from liftedilc.apps.amb.presets import PRESET_NAMES
 
 
 def test_presets_load_and_expose_their_parts():

@@ -7,13 +7,14 @@ from numpy.testing import assert_allclose
 from liftedilc import (
     DimensionError,
     PaperDisturbance,
+    PhysicalLimitError,
     SystemTypeError,
     harmonic_reference,
-    load_preset,
     simulate_lifted,
     simulate_time_domain,
     step_reference,
 )
+from liftedilc.apps.amb import AMBNonlinearPlant, load_preset
 
 
 @pytest.fixture(scope="module")
@@ -54,12 +55,14 @@ def test_nonlinear_model_small_and_large_amplitude(physical):
     scheme = physical.scheme("classical")
     r = harmonic_reference(physical.N, physical.dt, amplitude=1e-6)
     lin = simulate_time_domain(scheme, r, None, 1)
-    nl = simulate_time_domain(scheme, r, None, 1, model="nonlinear")
+    nl = simulate_time_domain(scheme, r, None, 1,
+                              plant_model=AMBNonlinearPlant(physical.params, physical.dt))
     # At 1 um (0.1 % of the gap) the linearization holds to about that order.
     rel = np.abs(nl.errors - lin.errors).max() / np.abs(lin.errors).max()
     assert 0 < rel < 2e-2
-    with pytest.raises(DimensionError, match="touches the magnet"):
-        simulate_time_domain(scheme, physical.reference("step"), None, 1, model="nonlinear")
+    with pytest.raises(PhysicalLimitError, match="touches the magnet"):
+        simulate_time_domain(scheme, physical.reference("step"), None, 1,
+                             plant_model=AMBNonlinearPlant(physical.params, physical.dt))
 
 
 def test_bad_input(physical):

@@ -22,11 +22,11 @@ from liftedilc import (
     SystemTypeError,
     Toeplitz,
     UnstableLoopError,
-    amb_linear_model,
     lift,
     sampling_zeros,
 )
-from liftedilc.synthesis import (
+from liftedilc.apps.amb import amb_eso, amb_linear_model
+from liftedilc.synthesis.core import (
     causal_limit,
     certify_design,
     design_trial_map,
@@ -202,7 +202,7 @@ def test_socp_vs_sdp_small_N():
 
 def test_lifted_sdp_hankel_form_matches_generic_lmi():
     # The Toeplitz path (two N x N LMIs on X J) and the generic 2N LMI give one optimum.
-    from liftedilc.synthesis import _sdp, _shift_sections, _StatsAccumulator
+    from liftedilc.synthesis.core import _sdp, _shift_sections, _StatsAccumulator
 
     N, lead, n = 12, 3, 7
     g = lift(third_order(), N + lead, dt=DT).column
@@ -465,13 +465,12 @@ def test_compensation_is_scale_invariant():
 def test_compensation_on_the_lifted_amb_composite_maps():
     # Composite scheme, exact observer: the disturbance reaches y through
     # (I + G T_f F_y) G_d, i.e. G_d + G T_f F with the estimate path F = F_y G_d.
-    from liftedilc import design_eso
 
     N, Ts = 40, 1e-5
     amb = amb_linear_model()
     G = lift(amb, N, dt=Ts, input=0).to_dense()
     Gd = lift(amb, N, dt=Ts, input=1, shift=1).to_dense()
-    obs = design_eso(dt=Ts).lifted(N)
+    obs = amb_eso(dt=Ts).lifted(N)
     F = obs.F_y.to_dense() @ Gd
     d = synthesize_compensation_gain(Gd, G, F, n_taps=3, method="lifted")
     Tf = CausalToeplitz(np.concatenate([d.taps, np.zeros(N - 3)])).to_dense()

@@ -13,9 +13,6 @@ from liftedilc import (
     InverseGrowthWarning,
     SingularMarkovError,
     UnstableLoopError,
-    amb_feedback,
-    amb_linear_model,
-    amb_scheme,
     compensation_gain,
     current_iteration_law,
     delay_operator,
@@ -23,6 +20,13 @@ from liftedilc import (
     lift,
     simulate_lifted,
     simulate_time_domain,
+)
+from liftedilc.apps.amb import (
+    amb_compensation_gain,
+    amb_eso,
+    amb_feedback,
+    amb_linear_model,
+    amb_scheme,
 )
 
 DT = 1e-5
@@ -33,8 +37,8 @@ MSD = ct.ss([[0.0, 1.0], [-4.0, -0.4]], [[0.0, 0.0], [1.0, 0.5]], [[1.0, 0.0]], 
 def _amb_scheme(N, composite=True):
     law = current_iteration_law(ct.tf([0.2, 50.0], [1.0, 0.0]), ct.tf([0.3], [1e-4, 1.0]),
                                 N, DT)
-    return amb_scheme(law, feedback=amb_feedback(), observer=design_eso() if composite else None,
-                      compensation=compensation_gain("filtered") if composite else None,
+    return amb_scheme(law, feedback=amb_feedback(), observer=amb_eso() if composite else None,
+                      compensation=amb_compensation_gain("filtered") if composite else None,
                       name="amb-test")
 
 
@@ -109,7 +113,7 @@ def test_lifted_recursion_matches_time_domain_msd(composite):
 
 
 def test_exact_compensation_warns_and_explodes():
-    comp = compensation_gain("exact")
+    comp = amb_compensation_gain("exact")
     plant = amb_linear_model()
 
     def maps(N):
@@ -122,12 +126,12 @@ def test_exact_compensation_warns_and_explodes():
 
 
 def test_filtered_compensation_is_the_spec_filter():
-    from liftedilc import AMB_DEFAULT as p
-    c = compensation_gain("filtered", tau=1e-4)
+    from liftedilc.apps.amb import AMB_DEFAULT as p
+    c = amb_compensation_gain("filtered", tau=1e-4)
     s = 1j * 300.0
     want = -(p.R + p.Ls * s / (1e-4 * s + 1)) / p.ki
     assert_allclose(complex(c.system(s)), want, rtol=1e-12)
-    assert_allclose(float(compensation_gain("static").discrete.D[0, 0]), -p.R / p.ki)
+    assert_allclose(float(amb_compensation_gain("static").discrete.D[0, 0]), -p.R / p.ki)
 
 
 def test_published_gains_are_unstable_and_learn_nothing():

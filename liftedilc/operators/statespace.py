@@ -23,8 +23,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
 
-from ._validate import check_finite
-from .errors import DimensionError, NotSISOError, SystemTypeError
+from liftedilc._validate import check_finite
+from liftedilc.errors import DimensionError, NotSISOError, SystemTypeError
 
 #: Relative tolerance of the check that a second-order-section filter reproduces the
 #: Markov parameters of its state-space model. A cascade recursion with poles clustered

@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .certificate import Certificate, verify_certificate
-from .certify import certify, forcing_bound, ultimate_bound
-from .errors import ObserverError, UnstableLoopError
-from .report import Report
-from .scenarios import SCHEMES, Scenario, load_preset
-from .simulate import simulate_lifted
-from .toeplitz import CausalToeplitz, Toeplitz
+from liftedilc.apps.amb.presets import SCHEMES, Scenario, load_preset
+from liftedilc.certification.certificate import Certificate, verify_certificate
+from liftedilc.certification.certify import certify, forcing_bound, ultimate_bound
+from liftedilc.errors import ObserverError, UnstableLoopError
+from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
+from liftedilc.reporting.html import Report
+from liftedilc.simulate import simulate_lifted
 
 
 class Progress:
@@ -138,7 +138,7 @@ def _cert_rows(analysis: ScenarioAnalysis) -> list[list[object]]:
 def add_scenario_to_report(report: Report, analysis: ScenarioAnalysis, *,
                            prefix: str = "") -> None:
     """Append the sections and figures of one analyzed scenario to ``report``."""
-    from . import plots
+    from liftedilc.reporting import plots
 
     sc = analysis.scenario
     report.heading(f"{sc.name}")
@@ -220,7 +220,7 @@ def scenario_filters(sc: Scenario) -> dict:
 
 def plot_trajectories(analysis: ScenarioAnalysis, reference: str):
     """Displacement ``y_k = r - e_k`` against the reference at the report trials."""
-    from .plots import _figure
+    from liftedilc.reporting.plots import _figure
 
     sc = analysis.scenario
     ks = [k for k in analysis.report_trials if k <= sc.trials]
@@ -254,8 +254,8 @@ def _cert_files(analysis: ScenarioAnalysis, stem: str) -> dict[str, str]:
 
 def _refuse_existing(out, names, force: bool) -> None:
     """Fail before any computation when planned outputs exist (nothing is written)."""
-    from .errors import OutputExistsError
-    from .outputs import OutputFolder
+    from liftedilc.errors import OutputExistsError
+    from liftedilc.outputs import OutputFolder
 
     folder = OutputFolder(out, force=force)
     clash = [n for n in names if (folder.folder / n).exists()]
@@ -268,7 +268,7 @@ def _refuse_existing(out, names, force: bool) -> None:
 def certify_scenario_file(path, out, *, force: bool = False,
                           progress: Callable[[str], None] = _silent) -> list[Path]:
     """``liftedilc certify SCENARIO.toml --out DIR``: report, certificate and figures."""
-    from .scenariofile import load_scenario
+    from liftedilc.apps.amb.scenariofile import load_scenario
 
     progress(f"reading {path}")
     sf = load_scenario(path)
@@ -286,7 +286,7 @@ def certify_scenario_file(path, out, *, force: bool = False,
 def reproduce(out="liftedilc-out", *, force: bool = False, time_domain: bool = True,
               progress: Callable[[str], None] = _silent) -> tuple[str, list[Path]]:
     """``liftedilc reproduce``: the paper audit text and the report of both presets."""
-    from .scenarios import reproduce_report_text
+    from liftedilc.apps.amb.presets import reproduce_report_text
 
     _refuse_existing(out, ["report.html", "certificate-tang2019-published.json",
                            "certificate-tang2019-physical.json"], force)
@@ -313,9 +313,9 @@ def verify_file(path):
 
 def report_from_certificate(path, out, *, force: bool = False) -> list[Path]:
     """``liftedilc report CERT.json --out DIR``: an HTML report of a stored certificate."""
-    from . import plots
-    from .certificate import operator_from_record
-    from .errors import CertificateError
+    from liftedilc.certification.certificate import operator_from_record
+    from liftedilc.errors import CertificateError
+    from liftedilc.reporting import plots
 
     cert = Certificate.load(path)
     rep = Report(f"liftedilc certificate: {Path(path).name}")
@@ -355,8 +355,8 @@ def _closed_loop_plants(sc: Scenario, opts) -> tuple[list, list, list[str]]:
     import dataclasses
     import itertools
 
-    from .amb import amb_linear_model
-    from .loops import inner_loop
+    from liftedilc.apps.amb.model import amb_linear_model
+    from liftedilc.loops import inner_loop
 
     def loop(mass_f: float, res_f: float):
         p = dataclasses.replace(sc.params, mass=sc.params.mass * mass_f,
@@ -388,12 +388,12 @@ def compare_laws(sc: Scenario, design, *, reference: str = "harmonic",
     """
     import control as ct
 
-    from .certify import norm_dense
-    from .laws import current_iteration_law
-    from .scenarios import PAPER_P, PAPER_Q
-    from .synthesis import design_trial_map
-    from .toeplitz import to_dense
-    from .trialmap import ILCScheme
+    from liftedilc.apps.amb.presets import PAPER_P, PAPER_Q
+    from liftedilc.certification.certify import norm_dense
+    from liftedilc.laws.core import current_iteration_law
+    from liftedilc.operators.toeplitz import to_dense
+    from liftedilc.synthesis.core import design_trial_map
+    from liftedilc.trialmap import ILCScheme
 
     N, K = sc.N, sc.trials
     tm_no = sc.trial_map("classical")
@@ -445,10 +445,10 @@ def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
 
     import control as ct
 
-    from .amb import amb_linear_model
-    from .loops import inner_loop
-    from .synthesis import synthesize_compensation_gain
-    from .trialmap import compensation_gain
+    from liftedilc.apps.amb.model import amb_linear_model
+    from liftedilc.loops import inner_loop
+    from liftedilc.synthesis.core import synthesize_compensation_gain
+    from liftedilc.trialmap import compensation_gain
 
     loop = inner_loop(amb_linear_model(sc.params), sc.feedback, sc.dt)
     s = loop.system
@@ -467,7 +467,7 @@ def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
     tf = ct.tf(design.taps, np.r_[1.0, np.zeros(n_taps - 1)], sc.dt)
     gains = {"filtered T_f (analytic)": sc.compensation,
              f"synthesized FIR ({n_taps} taps)": compensation_gain(
-                 "custom", sc.params, sc.dt, system=tf)}
+                 "custom", sc.dt, system=tf)}
     out = {"design": design, "none": float(np.max(np.abs(Yd))), "rows": {}}
     r0 = np.zeros(sc.N + 1)
     for name, comp in gains.items():
@@ -489,10 +489,14 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     """``liftedilc synthesize SCENARIO.toml --out DIR``: filter, certificate and report."""
     import pickle
 
-    from . import plots
-    from .errors import ScenarioError
-    from .scenariofile import load_scenario
-    from .synthesis import certify_design, design_trial_map, synthesize_learning_filter
+    from liftedilc.apps.amb.scenariofile import load_scenario
+    from liftedilc.errors import ScenarioError
+    from liftedilc.reporting import plots
+    from liftedilc.synthesis.core import (
+        certify_design,
+        design_trial_map,
+        synthesize_learning_filter,
+    )
 
     progress(f"reading {path}")
     sf = load_scenario(path)

@@ -70,9 +70,7 @@ straddle 1). A verdict is never given on an estimate alone.
 from __future__ import annotations
 
 import math
-import sys
 import time
-import types
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -81,10 +79,10 @@ import scipy.linalg as sla
 import scipy.signal as sig
 from scipy.sparse.linalg import LinearOperator
 
-from ._validate import as_int, as_positive, as_vector, check_choice
-from .errors import DimensionError, SystemTypeError, UnstableLoopError
-from .statespace import Realization
-from .toeplitz import CausalToeplitz, Toeplitz, to_dense
+from liftedilc._validate import as_int, as_positive, as_vector, check_choice
+from liftedilc.errors import DimensionError, SystemTypeError, UnstableLoopError
+from liftedilc.operators.statespace import Realization
+from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz, to_dense
 
 #: Machine epsilon of float64 and the unit roundoff ``u = eps / 2``.
 EPS = float(np.finfo(float).eps)
@@ -275,7 +273,7 @@ def _as_operator(T):
         T = np.asarray(T, dtype=float)
     kind = _kind(T)
     if kind == "dense":
-        from ._validate import as_matrix
+        from liftedilc._validate import as_matrix
         T = as_matrix(T, "T", square=True)
     if kind == "linear_operator" and np.issubdtype(np.dtype(T.dtype), np.complexfloating):
         raise SystemTypeError(f"T must be a real operator, got dtype {T.dtype}")
@@ -323,7 +321,7 @@ def spectral_radius(T, *, dense_max_n: int = 4000,
     Examples
     --------
     >>> from liftedilc import CausalToeplitz
-    >>> from liftedilc.certify import spectral_radius
+    >>> from liftedilc.certification.certify import spectral_radius
     >>> spectral_radius(CausalToeplitz([0.5, 10.0])).value
     0.5
     """
@@ -381,7 +379,7 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
     Examples
     --------
     >>> import numpy as np
-    >>> from liftedilc.certify import norm_dense
+    >>> from liftedilc.certification.certify import norm_dense
     >>> r = norm_dense(np.diag([3.0, 1.0]))
     >>> round(r.value, 12), r.upper > 3.0
     (3.0, True)
@@ -496,7 +494,7 @@ def norm_lanczos(T, *, v0=None, rtol: float = LANCZOS_RTOL,
     --------
     >>> import numpy as np
     >>> from liftedilc import CausalToeplitz
-    >>> from liftedilc.certify import norm_lanczos, norm_dense
+    >>> from liftedilc.certification.certify import norm_lanczos, norm_dense
     >>> T = CausalToeplitz(0.8 ** np.arange(50))
     >>> abs(norm_lanczos(T).value - norm_dense(T).value) < 1e-10
     True
@@ -559,7 +557,7 @@ def bernstein_grid_bound(grid_max: float, degree: int, M: int) -> float:
 
     Examples
     --------
-    >>> from liftedilc.certify import bernstein_grid_bound
+    >>> from liftedilc.certification.certify import bernstein_grid_bound
     >>> round(bernstein_grid_bound(1.0, 10, 1000), 6)
     1.032435
     """
@@ -640,7 +638,7 @@ def polynomial_sup_bound(c, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX
     Examples
     --------
     >>> import numpy as np
-    >>> from liftedilc.certify import polynomial_sup_bound
+    >>> from liftedilc.certification.certify import polynomial_sup_bound
     >>> b = polynomial_sup_bound([1.0, 0.5])   # sup = 1.5 at w = 0
     >>> bool(1.5 <= b.upper < 1.5 + 1e-8)
     True
@@ -728,7 +726,7 @@ def frequency_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_
     --------
     >>> import numpy as np
     >>> from liftedilc import CausalToeplitz
-    >>> from liftedilc.certify import frequency_bound, norm_dense
+    >>> from liftedilc.certification.certify import frequency_bound, norm_dense
     >>> T = CausalToeplitz(0.5 ** np.arange(40))      # sup |1/(1 - z^-1/2)| = 2
     >>> b = frequency_bound(T)
     >>> bool(norm_dense(T).value <= b.upper <= 2 + 1e-8)
@@ -810,7 +808,7 @@ def sup_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RTOL,
               max_grid: int = MAX_GRID, max_taps: int = MAX_TAPS) -> FrequencyBound:
     """N-independent bound ``sup_w |T(e^{jw})| >= ||T_N||_2`` for every ``N``.
 
-    ``T`` is a :class:`~liftedilc.statespace.Realization` or a causal Toeplitz operator
+    ``T`` is a :class:`~liftedilc.operators.statespace.Realization` or a causal Toeplitz operator
     carrying one (``T.realization``); its impulse response is truncated at ``n`` taps
     (doubling ``n`` until the realization tail bound is below ``tail_rtol * ||c_n||_2``) and
     bounded by :func:`polynomial_sup_bound` plus the tail bound plus the Markov rounding
@@ -818,8 +816,8 @@ def sup_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RTOL,
 
     Examples
     --------
-    >>> from liftedilc.statespace import realization
-    >>> from liftedilc.certify import sup_bound
+    >>> from liftedilc.operators.statespace import realization
+    >>> from liftedilc.certification.certify import sup_bound
     >>> b = sup_bound(realization(0.5, 1.0, 0.5, 1.0))   # 1 + 0.5 z^-1/(1 - 0.5 z^-1)
     >>> bool(2.0 <= b.upper < 2.0 + 1e-8), b.all_N
     (True, True)
@@ -1020,7 +1018,7 @@ def ultimate_bound(R: float, S: float, e0: float, trials: int) -> np.ndarray:
 
     Examples
     --------
-    >>> from liftedilc.certify import ultimate_bound
+    >>> from liftedilc.certification.certify import ultimate_bound
     >>> ultimate_bound(0.5, 1.0, 4.0, 3).tolist()
     [4.0, 3.0, 2.5, 2.25]
     """
@@ -1053,7 +1051,7 @@ def forcing_bound(F, disturbances, *, method: str = "exact",
     Examples
     --------
     >>> import numpy as np
-    >>> from liftedilc.certify import forcing_bound
+    >>> from liftedilc.certification.certify import forcing_bound
     >>> d = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0]])
     >>> forcing_bound(2.0 * np.eye(2), d)
     4.0
@@ -1064,7 +1062,7 @@ def forcing_bound(F, disturbances, *, method: str = "exact",
     if D.ndim != 2 or D.shape[1] != N or D.shape[0] < 2:
         raise DimensionError(
             f"disturbances must have shape (K+1, {N}) with K >= 1, got {D.shape}")
-    from ._validate import check_finite
+    from liftedilc._validate import check_finite
     check_finite(D, "disturbances")
     dD = np.diff(D, axis=0).T  # (N, K)
     if method == "norm":
@@ -1097,7 +1095,7 @@ def compare_ultimate_bounds(R: float, forcing: dict[str, float], e0: float,
 
     Examples
     --------
-    >>> from liftedilc.certify import compare_ultimate_bounds
+    >>> from liftedilc.certification.certify import compare_ultimate_bounds
     >>> u = compare_ultimate_bounds(0.5, {"classical": 1.0, "composite": 0.01}, 1.0, 30)
     >>> round(u.limits["classical"], 6), round(u.limits["composite"], 6)
     (2.0, 0.02)
@@ -1140,7 +1138,7 @@ def decide(rho_lower: float | None, rho_upper: float | None, lower: float,
 
     Examples
     --------
-    >>> from liftedilc.certify import decide
+    >>> from liftedilc.certification.certify import decide
     >>> decide(0.5, 0.5, 10.4, 10.6)[0]
     'asymptotic only'
     """
@@ -1213,7 +1211,7 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     >>> certify(CausalToeplitz(0.5 * 0.5 ** np.arange(30))).verdict
     'monotonic'
     """
-    from .certificate import Certificate, library_versions, operator_record
+    from liftedilc.certification.certificate import Certificate, library_versions, operator_record
 
     t_start = time.perf_counter()
     T, kind, N = _as_operator(T)
@@ -1360,19 +1358,3 @@ __all__ = [
     "sinusoid", "peak_start_vector", "sinusoid_witness", "witness_from_vector", "rebuild_witness",
     "ultimate_bound", "forcing_bound", "compare_ultimate_bounds", "decide", "certify",
 ]
-
-
-
-class _CallableModule(types.ModuleType):
-    """``liftedilc.certify`` is both this module and the entry point :func:`certify`.
-
-    Importing the submodule (e.g. ``import liftedilc.certify``, doctest collection) rebinds
-    the package attribute to the module; making the module callable keeps
-    ``liftedilc.certify(T)`` working either way.
-    """
-
-    def __call__(self, *args, **kwargs):
-        return certify(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule

@@ -22,9 +22,9 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ._validate import as_int, as_vector
-from .errors import DimensionError, SystemTypeError
-from .toeplitz import CausalToeplitz, Toeplitz, to_dense
+from liftedilc._validate import as_int, as_vector
+from liftedilc.errors import DimensionError, SystemTypeError
+from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz, to_dense
 
 #: Largest N for which :func:`plot_singular_values` computes a dense SVD itself.
 SVD_PLOT_MAX_N = 2000
@@ -53,7 +53,7 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, force: bool = False,
     OutputExistsError
         If ``path`` exists and ``force`` is False.
     """
-    from .outputs import atomic_write
+    from liftedilc.outputs import atomic_write
 
     return atomic_write(path, figure_png(fig, dpi=dpi), force=force)
 
@@ -74,7 +74,7 @@ def frequency_response(T, n_points: int = 4096) -> tuple[np.ndarray, np.ndarray]
 
     Examples
     --------
-    >>> from liftedilc.plots import frequency_response
+    >>> from liftedilc.reporting.plots import frequency_response
     >>> w, H = frequency_response([1.0, 0.5], 3)
     >>> abs(H).round(3).tolist()
     [1.5, 1.118, 0.5]
@@ -105,7 +105,7 @@ def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
     Examples
     --------
     >>> from liftedilc import CausalToeplitz
-    >>> from liftedilc.plots import plot_frequency_response
+    >>> from liftedilc.reporting.plots import plot_frequency_response
     >>> fig = plot_frequency_response(CausalToeplitz([0.5, 0.3, 0.1]))
     >>> len(fig.axes)
     1
@@ -140,7 +140,7 @@ def plot_singular_values(T, *, title: str = "") -> Figure:
     Examples
     --------
     >>> import numpy as np
-    >>> from liftedilc.plots import plot_singular_values
+    >>> from liftedilc.reporting.plots import plot_singular_values
     >>> fig = plot_singular_values(np.array([2.0, 1.0, 0.5]))
     >>> fig.axes[0].get_yscale()
     'log'
@@ -174,11 +174,11 @@ def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_
     norms : array_like or dict of name -> array_like
         ``||e_k||`` for ``k = 0..K`` (several series, e.g. classical and composite ILC).
     bounds : array_like or dict of name -> array_like, optional
-        Predicted bounds (e.g. :func:`liftedilc.certify.ultimate_bound`), dashed.
+        Predicted bounds (e.g. :func:`liftedilc.certification.certify.ultimate_bound`), dashed.
 
     Examples
     --------
-    >>> from liftedilc.plots import plot_error_norms
+    >>> from liftedilc.reporting.plots import plot_error_norms
     >>> fig = plot_error_norms([1.0, 0.5, 0.25], bounds=[1.0, 0.6, 0.4])
     >>> len(fig.axes[0].lines)
     2
@@ -231,7 +231,7 @@ def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
 
     Examples
     --------
-    >>> from liftedilc.plots import plot_bode
+    >>> from liftedilc.reporting.plots import plot_bode
     >>> fig = plot_bode({"L": [0.5, 0.5]})
     >>> len(fig.axes)
     2

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-from .outputs import OutputFolder
+from liftedilc.outputs import OutputFolder
 
 _CSS = """
 body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; color: #222;
@@ -38,7 +38,7 @@ class Report:
 
     Examples
     --------
-    >>> from liftedilc.report import Report
+    >>> from liftedilc.reporting.html import Report
     >>> r = Report("demo")
     >>> r.heading("Numbers")
     >>> r.table(["k", "|e_k|"], [[1, "1.0e-3"], [2, "5.0e-4"]])
@@ -89,7 +89,7 @@ class Report:
         return dict(self._figures)
 
     def to_html(self) -> str:
-        from . import __version__
+        from liftedilc import __version__
 
         stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
         return (

@@ -30,8 +30,8 @@ from dataclasses import dataclass, field, fields
 import control as ct
 import numpy as np
 
-from ._validate import as_positive
-from .errors import DimensionError, SystemTypeError
+from liftedilc._validate import as_positive
+from liftedilc.errors import DimensionError, SystemTypeError
 
 MU0 = 4e-7 * math.pi  # vacuum permeability [H/m] (pre-2019 exact value; 2019 SI differs by 1e-10)
 
@@ -75,7 +75,7 @@ class AMBParameters:
 
     Examples
     --------
-    >>> from liftedilc import AMB_DEFAULT
+    >>> from liftedilc.apps.amb import AMB_DEFAULT
     >>> round(AMB_DEFAULT.kx), round(AMB_DEFAULT.ki, 3)
     (191843, 59.855)
     >>> from dataclasses import replace
@@ -166,7 +166,7 @@ def amb_linear_model(params: AMBParameters = AMB_DEFAULT) -> ct.StateSpace:
     Examples
     --------
     >>> import numpy as np
-    >>> from liftedilc import amb_linear_model
+    >>> from liftedilc.apps.amb import amb_linear_model
     >>> sys = amb_linear_model()
     >>> np.sort(sys.poles().real).round(1)
     array([-154.4, -154.4,  201.6])

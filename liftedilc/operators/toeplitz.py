@@ -17,7 +17,7 @@ Numerics:
 * Products and matvecs use direct convolution for short trials and FFT convolution
   otherwise (:func:`scipy.signal.convolve`, ``method="auto"``); the FFT error is relative to
   ``||c|| ||x||``, not entrywise.
-* When a causal operator carries a low-order state-space :class:`~liftedilc.statespace.Realization`,
+* When a causal operator carries a low-order state-space :class:`~liftedilc.operators.Realization`,
   matvecs for ``N >= RECURSION_MIN_N`` run a verified second-order-section recursion,
   O(N) and much faster than FFT at large N.
 * Inverses of non-minimum-phase operators grow geometrically (a sampling zero at -3.73
@@ -35,8 +35,15 @@ import scipy.signal as sig
 from scipy.sparse.linalg import LinearOperator
 from scipy.sparse.linalg import aslinearoperator as _sp_aslinearoperator
 
-from ._validate import as_int, as_signal, as_vector, check_choice, check_finite
-from .errors import DimensionError, InverseGrowthWarning, SingularMarkovError, SystemTypeError
+from liftedilc._validate import as_int, as_signal, as_vector, check_choice, check_finite
+from liftedilc.errors import (
+    DimensionError,
+    InverseGrowthWarning,
+    SingularMarkovError,
+    SystemTypeError,
+)
+
+from .frequency import fir_frequency_response
 from .statespace import Realization, sos_filter
 
 #: Growth factor ``max|inv| * |c[0]|`` past which :meth:`CausalToeplitz.inverse` warns.
@@ -86,6 +93,12 @@ class CausalToeplitz:
 
     __array_priority__ = 1000  # so that ndarray @ op defers to op.__rmatmul__
 
+    # -- the LiftedOperator protocol (liftedilc.operators.base) --------------------------
+    kind = "causal_toeplitz"
+    blocks = (1, 1)
+    is_toeplitz = True
+    is_lower_triangular = True
+
     def __init__(self, column, *, realization: Realization | None = None,
                  _trusted: bool = False):
         self.column = as_vector(column, "column")
@@ -113,6 +126,23 @@ class CausalToeplitz:
     @property
     def dtype(self):
         return self.column.dtype
+
+    def toeplitz_taps(self) -> tuple[np.ndarray, int]:
+        """``(taps, lead)``: the first column, no non-causal taps."""
+        return self.column, 0
+
+    def symbol(self, omega) -> np.ndarray:
+        """``sum_k c_k e^{-jkw}`` of the stored column at ``omega`` (rad/sample)."""
+        return fir_frequency_response(self.column, 0, omega)
+
+    def record_data(self) -> dict:
+        """The column, and the realization when there is one."""
+        data = {"column": np.asarray(self.column, dtype=float)}
+        real = self.realization
+        if real is not None:
+            data.update({"A": np.asarray(real.A, float), "B": np.asarray(real.B, float),
+                         "C": np.asarray(real.C, float), "D": np.asarray([float(real.D)])})
+        return data
 
     @property
     def t0(self) -> float:
@@ -383,6 +413,12 @@ class Toeplitz:
 
     __array_priority__ = 1000
 
+    # -- the LiftedOperator protocol (liftedilc.operators.base) --------------------------
+    kind = "toeplitz"
+    blocks = (1, 1)
+    is_toeplitz = True
+    realization = None
+
     def __init__(self, taps, lead: int, N: int):
         self.taps = as_vector(taps, "taps")
         self.taps.setflags(write=False)
@@ -412,6 +448,21 @@ class Toeplitz:
     @property
     def lag(self) -> int:
         return len(self.taps) - 1 - self.lead
+
+    @property
+    def is_lower_triangular(self) -> bool:
+        return self.lead == 0 or not np.any(self.taps[:self.lead])
+
+    def toeplitz_taps(self) -> tuple[np.ndarray, int]:
+        """``(taps, lead)`` with ``taps[j] = f[j - lead]``."""
+        return self.taps, self.lead
+
+    def symbol(self, omega) -> np.ndarray:
+        """``sum_k f_k e^{-jkw}`` of the band at ``omega`` (rad/sample)."""
+        return fir_frequency_response(self.taps, self.lead, omega)
+
+    def record_data(self) -> dict:
+        return {"taps": np.asarray(self.taps, float), "lead": int(self.lead)}
 
     def tap(self, k: int) -> float:
         """Coefficient ``f[k]`` (zero outside the band)."""

@@ -5,7 +5,7 @@ causal ones,
 
     L(z) = sum_{k=-lead}^{causal_taps-1} l_k z^{-k},     taps[j] = l_{j - lead},
 
-the same tap convention as :class:`~liftedilc.toeplitz.Toeplitz`. With the shifted plant
+the same tap convention as :class:`~liftedilc.operators.toeplitz.Toeplitz`. With the shifted plant
 ``G(z) = sum_k g_k z^{-k}`` (``g_k = h_{r+k}``, the lifted convention of
 :mod:`liftedilc.lifting`) the ILC update ``u_{k+1} = u_k + L e_k`` gives the error map
 ``e_{k+1} = (I - G L) e_k``.
@@ -83,9 +83,9 @@ import scipy.linalg as sla
 import scipy.signal as sig
 from scipy.sparse.linalg import LinearOperator
 
-from ._validate import as_int, as_positive, as_vector, check_choice
-from .certify import certify
-from .errors import (
+from liftedilc._validate import as_int, as_positive, as_vector, check_choice
+from liftedilc.certification.certify import certify
+from liftedilc.errors import (
     CausalLimitWarning,
     DimensionError,
     InaccurateSolutionWarning,
@@ -95,9 +95,9 @@ from .errors import (
     SystemTypeError,
     UnstableLoopError,
 )
-from .lifting import LiftedSystem, lift, sampling_zeros
-from .statespace import Realization, markov_parameters
-from .toeplitz import CausalToeplitz, Toeplitz
+from liftedilc.lifting import LiftedSystem, lift, sampling_zeros
+from liftedilc.operators.statespace import Realization, markov_parameters
+from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
 
 #: The convex solver (always Clarabel, through cvxpy).
 SOLVER = "CLARABEL"
@@ -473,8 +473,8 @@ class DesignCertificate:
     lower : float
         Largest proven lower bound.
     per_plant : tuple
-        One :class:`~liftedilc.certificate.Certificate` per plant (JSON-serializable,
-        re-checkable with :func:`~liftedilc.certificate.verify_certificate`).
+        One :class:`~liftedilc.certification.certificate.Certificate` per plant (JSON-serializable,
+        re-checkable with :func:`~liftedilc.certification.certificate.verify_certificate`).
     N : int
         Trial length.
     window : str
@@ -622,7 +622,7 @@ def fir_frequency_response(taps, lead: int, omega) -> np.ndarray:
 
     Examples
     --------
-    >>> from liftedilc.synthesis import fir_frequency_response
+    >>> from liftedilc.synthesis.core import fir_frequency_response
     >>> H = fir_frequency_response([0.25, 0.5, 0.25], 1, [0.0, 3.141592653589793])
     >>> [round(float(abs(h)), 12) for h in H]  # zero-phase smoother: 1 at DC, 0 at Nyquist
     [1.0, 0.0]
@@ -770,7 +770,7 @@ def causal_limit(plant, *, dt: float | None = None, Q=None) -> CausalLimit | Non
     Examples
     --------
     >>> import control as ct
-    >>> from liftedilc.synthesis import causal_limit
+    >>> from liftedilc.synthesis.core import causal_limit
     >>> lim = causal_limit(ct.tf([1], [1, 3, 3, 1]), dt=0.1)
     >>> round(lim.zero.real, 3), lim.bound
     (-3.463, 1.0)
@@ -828,7 +828,7 @@ def inverse_model_filter(plant, N: int, *, dt: float | None = None) -> CausalToe
     Examples
     --------
     >>> import warnings, control as ct
-    >>> from liftedilc.synthesis import inverse_model_filter
+    >>> from liftedilc.synthesis.core import inverse_model_filter
     >>> with warnings.catch_warnings(record=True) as w:
     ...     warnings.simplefilter("always")
     ...     Ginv = inverse_model_filter(ct.tf([1], [1, 3, 3, 1]), 20, dt=0.1)
@@ -1090,7 +1090,7 @@ def design_trial_map(design: LearningFilterDesign, N: int, *, plant=None, dt=Non
     Returns
     -------
     Toeplitz or ndarray
-        An exact two-sided :class:`~liftedilc.toeplitz.Toeplitz` section (pre-actuated
+        An exact two-sided :class:`~liftedilc.operators.toeplitz.Toeplitz` section (pre-actuated
         window without Q, or causal), else the dense N x N matrix.
     """
     N = as_int(N, "N", minimum=1)
@@ -1130,7 +1130,7 @@ def learning_update(design: LearningFilterDesign, e, *, window: str | None = Non
     Examples
     --------
     >>> import control as ct, numpy as np
-    >>> from liftedilc.synthesis import synthesize_learning_filter, learning_update
+    >>> from liftedilc.synthesis.core import synthesize_learning_filter, learning_update
     >>> d = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0), causal_taps=1, grid=16)
     >>> learning_update(d, np.ones(3)).round(6)
     array([0.5, 0.5, 0.5])
@@ -1224,7 +1224,7 @@ def synthesize_learning_filter(
     A static plant ``G = 2``: the optimum ``L = 1/2`` reaches zero.
 
     >>> import control as ct
-    >>> from liftedilc.synthesis import synthesize_learning_filter
+    >>> from liftedilc.synthesis.core import synthesize_learning_filter
     >>> taps, lead, objective = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0),
     ...                                                    causal_taps=1, grid=16)
     >>> round(float(taps[0]), 6), lead, objective < 1e-6
@@ -1477,7 +1477,7 @@ def synthesize_compensation_gain(
     If ``G_d = -G F`` then ``T_f = 1`` cancels the disturbance completely:
 
     >>> import numpy as np
-    >>> from liftedilc.synthesis import synthesize_compensation_gain
+    >>> from liftedilc.synthesis.core import synthesize_compensation_gain
     >>> w = np.linspace(0, np.pi, 64)
     >>> G = 1 / (1 - 0.5 * np.exp(-1j * w)); F = np.ones(64)
     >>> d = synthesize_compensation_gain(-G * F, G, F, n_taps=2, omega=w)
@@ -1658,12 +1658,12 @@ def certify_design(design: LearningFilterDesign, N: int, *, plants=None,
     """Certify a synthesized learning filter's trial map at trial length ``N``.
 
     The map ``T_p = Q_N (I - G_p L)_N`` of every design plant (or of the given
-    ``plants``) is certified by :func:`liftedilc.certify.certify`, which brackets
+    ``plants``) is certified by :func:`liftedilc.certification.certify.certify`, which brackets
     ``||T_p||_2`` between a rigorous upper bound and a witness lower bound and gives the
     verdict. What it is handed:
 
     * pre-actuated window without ``Q`` (or a causal filter): the exact two-sided
-      :class:`~liftedilc.toeplitz.Toeplitz` section (frequency bound of its N-tap symbol,
+      :class:`~liftedilc.operators.toeplitz.Toeplitz` section (frequency bound of its N-tap symbol,
       sinusoid witness, dense SVD for small N);
     * truncated window or a ``Q`` weight: the dense matrix for ``N <= dense_max_n``, else
       (truncated, no ``Q``) a matrix-free operator: then only a witness is available and a
@@ -1686,7 +1686,7 @@ def certify_design(design: LearningFilterDesign, N: int, *, plants=None,
     store_inputs : bool
         Store the operators in the certificates (needed to re-check them stand-alone).
     **certify_options
-        Passed on to :func:`liftedilc.certify.certify` (tolerances, ``dense=``, ...).
+        Passed on to :func:`liftedilc.certification.certify.certify` (tolerances, ``dense=``, ...).
 
     Returns
     -------
@@ -1698,7 +1698,7 @@ def certify_design(design: LearningFilterDesign, N: int, *, plants=None,
     Examples
     --------
     >>> import control as ct
-    >>> from liftedilc.synthesis import certify_design, synthesize_learning_filter
+    >>> from liftedilc.synthesis.core import certify_design, synthesize_learning_filter
     >>> d = synthesize_learning_filter(ct.tf([1.0], [1, -0.5], 1.0), 2, grid=64)
     >>> cert = certify_design(d, 50)
     >>> cert.verdict, bool(cert.upper <= d.offgrid.worst * (1 + 1e-9))

@@ -1,13 +1,13 @@
 """Certificates as data: a versioned JSON schema that anyone can re-check.
 
-A :class:`Certificate` (returned by :func:`liftedilc.certify`) holds the inputs (the
+A :class:`Certificate` (returned by :func:`liftedilc.certification`) holds the inputs (the
 operator's first column, taps or dense data, and a SHA-256 hash of them), every number,
 the method behind it, the tolerances, the library versions, the verdict and the witness
 (its vector, or its generator: frequency, phase, window, N, power iterations).
 :func:`verify_certificate` recomputes everything from the stored inputs and either
 confirms or names each field that disagrees.
 
-Schema ``liftedilc.certificate/1`` (top-level keys)::
+Schema ``liftedilc.certification.certificate/1`` (top-level keys)::
 
     schema, verdict, reason, N, kind, operator{kind, N, sha256, data{...}},
     spectral_radius{value, lower, upper, method, exact},
@@ -38,12 +38,12 @@ from typing import Any
 import numpy as np
 from scipy.sparse.linalg import LinearOperator
 
-from .errors import CertificateError
-from .statespace import Realization
-from .toeplitz import CausalToeplitz, Toeplitz
+from liftedilc.errors import CertificateError
+from liftedilc.operators.statespace import Realization
+from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
 
 #: Schema identifier written into every certificate.
-SCHEMA = "liftedilc.certificate/1"
+SCHEMA = "liftedilc.certification.certificate/1"
 
 #: Relative tolerance of :func:`verify_certificate` when comparing recomputed numbers
 #: (recomputation on another machine differs by rounding; a changed digit shows up in the
@@ -213,12 +213,12 @@ def operator_from_record(rec: dict):
 # -----------------------------------------------------------------------------------------
 @dataclass
 class Certificate:
-    """The result of :func:`liftedilc.certify`: verdict, bounds, evidence, inputs.
+    """The result of :func:`liftedilc.certification`: verdict, bounds, evidence, inputs.
 
     Attributes
     ----------
     verdict : str
-        One of ``liftedilc.certify.VERDICTS``; ``reason`` names the bound that proves it.
+        One of ``liftedilc.VERDICTS``; ``reason`` names the bound that proves it.
     upper, lower, rho : float
         Rigorous upper and lower bounds on ``||T||_2`` and the spectral radius (properties).
     """
@@ -275,7 +275,7 @@ class Certificate:
 
         Uses the stored operator unless ``operator`` is given; returns a Figure.
         """
-        from .plots import plot_frequency_response
+        from liftedilc.reporting.plots import plot_frequency_response
 
         T = operator if operator is not None else operator_from_record(self.operator)
         return plot_frequency_response(T, certificate=self, dt=dt,
@@ -318,7 +318,7 @@ class Certificate:
         OutputExistsError
             If ``path`` exists and ``force`` is False.
         """
-        from .outputs import atomic_write
+        from liftedilc.outputs import atomic_write
 
         return atomic_write(path, self.to_json() + "\n", force=force)
 
@@ -482,7 +482,7 @@ def verify_certificate(source, *, operator=None, rtol: float = VERIFY_RTOL) -> V
 
 
 def _verify(enc: dict, operator, rtol: float) -> Verification:
-    from .certify import (
+    from liftedilc.certification.certify import (
         DENSE_SVD_FACTOR,
         FFT_ROUNDING_FACTOR,
         MARKOV_ROUNDING_FACTOR,

@@ -1,7 +1,7 @@
 """The paper scenario presets: as published, and a working physical design.
 
 Two presets (:func:`load_preset`), both on the AMB default parameters
-(:data:`~liftedilc.amb.AMB_DEFAULT`, Ts = 1e-5 s, N = 1000, t in [0, 0.01] s):
+(:data:`~liftedilc.apps.amb.model.AMB_DEFAULT`, Ts = 1e-5 s, N = 1000, t in [0, 0.01] s):
 
 ``tang2019-published``
     The paper's numbers as printed (Sec. 6): current-iteration law with
@@ -16,7 +16,7 @@ Two presets (:func:`load_preset`), both on the AMB default parameters
 
 ``tang2019-physical``
     A working design (SPEC 2.4): inner loop with all five closed-loop poles at -2000 1/s
-    (:func:`~liftedilc.loops.amb_feedback`, Tustin), ILC on the closed loop's setpoint with
+    (:func:`~liftedilc.apps.amb.amb_feedback`, Tustin), ILC on the closed loop's setpoint with
     ``Q_L = (G_c^T G_c + beta I)^-1 G_c^T``, ``beta = 1e-4``, ``P = 0`` (norm-optimal ILC with
     ``we = 1``, ``wdu = beta``; dense at N = 1000, it is non-causal); the trial map
     ``T = I - G_c Q_L = beta (G_c G_c^T + beta I)^-1`` has ``||T||_2 <= 1``. ESO with discrete
@@ -43,14 +43,21 @@ import control as ct
 import numpy as np
 import scipy.linalg as sla
 
-from ._validate import check_choice
-from .amb import AMB_DEFAULT, AMBParameters, amb_linear_model, amb_matrices
-from .errors import DimensionError, ObserverError, ScenarioError, UnstableLoopError
-from .laws import CurrentIterationLaw, NormOptimalILC, current_iteration_law
-from .lifting import sampling_zeros
-from .loops import FeedbackDesign, amb_feedback, inner_loop
-from .observers import ESO, augmented_plant, design_eso, validate_gain
-from .simulate import (
+from liftedilc._validate import check_choice
+from liftedilc.apps.amb.model import AMB_DEFAULT, AMBParameters, amb_linear_model, amb_matrices
+from liftedilc.errors import (
+    DimensionError,
+    ObserverError,
+    PhysicalLimitError,
+    ScenarioError,
+    UnstableLoopError,
+)
+from liftedilc.laws.core import CurrentIterationLaw, NormOptimalILC, current_iteration_law
+from liftedilc.lifting import sampling_zeros
+from liftedilc.loops import FeedbackDesign, inner_loop
+from liftedilc.observers import ESO, augmented_plant, validate_gain
+from liftedilc.operators.toeplitz import to_dense
+from liftedilc.simulate import (
     PaperDisturbance,
     TrialHistory,
     harmonic_reference,
@@ -58,8 +65,15 @@ from .simulate import (
     simulate_time_domain,
     step_reference,
 )
-from .toeplitz import to_dense
-from .trialmap import DEFAULT_TAU, Compensation, ILCScheme, TrialMap, compensation_gain
+from liftedilc.trialmap import Compensation, ILCScheme, TrialMap
+
+from .design import (
+    DEFAULT_TAU,
+    AMBNonlinearPlant,
+    amb_compensation_gain,
+    amb_eso,
+    amb_feedback,
+)
 
 PRESET_NAMES = ("tang2019-published", "tang2019-physical")
 SCHEMES = ("classical", "composite")
@@ -87,7 +101,7 @@ class Scenario:
     ----------
     name, description : str
     params : AMBParameters
-        Bearing parameters (the plant is :func:`~liftedilc.amb.amb_linear_model` of them).
+        Bearing parameters (the plant is :func:`~liftedilc.apps.amb.amb_linear_model` of them).
     dt : float
         Sample time [s].
     N : int
@@ -178,8 +192,8 @@ class Scenario:
         K = self.trials if trials is None else trials
         if method == "lifted":
             return simulate_lifted(_cached_map(self, kind), r, d, K)
-        return simulate_time_domain(self.scheme(kind), r, d, K, model=model,
-                                    params=self.params)
+        plant_model = None if model == "linear" else AMBNonlinearPlant(self.params, self.dt)
+        return simulate_time_domain(self.scheme(kind), r, d, K, plant_model=plant_model)
 
 
 @functools.lru_cache(maxsize=8)
@@ -211,7 +225,7 @@ def _published(params: AMBParameters, dt: float, N: int) -> Scenario:
                     "T = Theta1^-1 Theta2 (Eq. 33); no other feedback",
         params=params, dt=dt, N=N, trials=30, feedback=None, law=law, ilc_input="voltage",
         observer=None, observer_gain=PAPER_L, observer_error=err,
-        compensation=compensation_gain("exact", params, dt),
+        compensation=amb_compensation_gain("exact", params, dt),
         references=_references(N, dt), disturbance=PaperDisturbance(1.0), published=True,
         notes=("The paper gives no bearing parameters; the AMrotor default preset is used.",
                "P is the only real-time feedback and does not stabilize the bearing.",
@@ -227,7 +241,7 @@ def _physical(params: AMBParameters, dt: float, N: int, *, wc: float = 2000.0,
     QL = NormOptimalILC(we=1.0, wdu=beta).learning_matrix(Gc)
     QL.setflags(write=False)
     law = CurrentIterationLaw(P=None, Q=QL)
-    eso = design_eso(amb_linear_model(params), dt, params=params)
+    eso = amb_eso(params, dt)
     return Scenario(
         name="tang2019-physical",
         description=f"working design: inner loop with all poles at -{wc:g} 1/s (Tustin), "
@@ -236,7 +250,7 @@ def _physical(params: AMBParameters, dt: float, N: int, *, wc: float = 2000.0,
                     f"T_f(s) = -(R + Ls s/({tau:g} s + 1))/ki",
         params=params, dt=dt, N=N, trials=30, feedback=fb, law=law, ilc_input="setpoint",
         observer=eso, observer_gain=None, observer_error=None,
-        compensation=compensation_gain("filtered", params, dt, tau=tau),
+        compensation=amb_compensation_gain("filtered", params, dt, tau=tau),
         references=_references(N, dt), disturbance=PaperDisturbance(1.0), published=False,
         notes=("Bearing parameters: AMrotor default preset (R = 1 ohm assumed).",
                "The 0.5 mm step is 64 % of the 0.78 mm air gap: far outside the linear range.",
@@ -253,7 +267,7 @@ def build_scenario(preset: str, *, params: AMBParameters = AMB_DEFAULT, dt: floa
 
     Examples
     --------
-    >>> from liftedilc.scenarios import build_scenario
+    >>> from liftedilc.apps.amb.presets import build_scenario
     >>> sc = build_scenario("tang2019-physical", N=200, wc=2500.0)
     >>> sc.N, float(sc.feedback.target_poles[0].real)
     (200, -2500.0)
@@ -285,7 +299,7 @@ def load_preset(name: str) -> Scenario:
 
     Examples
     --------
-    >>> from liftedilc import load_preset
+    >>> from liftedilc.apps.amb import load_preset
     >>> sc = load_preset("tang2019-physical")
     >>> sc.N, sc.dt, sc.ilc_input, sc.compensation.kind
     (1000, 1e-05, 'setpoint', 'filtered')
@@ -442,11 +456,11 @@ def physical_results(scenario: Scenario | None = None, *, time_domain: bool = Tr
                 r = sc.reference(ref) * (amp / 0.5e-3)
                 lin = simulate_time_domain(scheme, r, None, 0)
                 try:
-                    nl = simulate_time_domain(scheme, r, None, 0, model="nonlinear",
-                                              params=sc.params)
+                    nl = simulate_time_domain(scheme, r, None, 0,
+                                              plant_model=AMBNonlinearPlant(sc.params, sc.dt))
                     msg = (f"max|e_nl - e_lin| / max|e_lin| = "
                            f"{np.abs(nl.errors - lin.errors).max() / np.abs(lin.errors).max():.2g}")
-                except DimensionError as exc:
+                except PhysicalLimitError as exc:
                     msg = str(exc).split(": ", 1)[0] + ": the rotor touches the magnet"
                 nonlin[(ref, amp)] = (msg, float(np.abs(lin.voltage).max()))
     norm_T = norm2(_cached_map(sc, "classical").T) if norm else None
@@ -464,7 +478,7 @@ def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -
 
     Examples
     --------
-    >>> from liftedilc import reproduce_report_text
+    >>> from liftedilc.apps.amb import reproduce_report_text
     >>> text = reproduce_report_text(time_domain=False, nonlinear=False)
     >>> "tang2019-published" in text and "tang2019-physical" in text
     True

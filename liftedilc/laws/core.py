@@ -8,7 +8,7 @@ already contains the one-sample lead of the relative-degree shift.
   (I - Z)`` (D-type: backward difference of ``e`` on the lifted window, ``Z`` the one-sample
   delay; the sample before the window is taken as zero), with an optional extra ``lead``
   of ``l`` samples (``L`` multiplied by the advance ``Z^-l``: a non-causal two-sided
-  :class:`~liftedilc.toeplitz.Toeplitz`, truncated at the end of the trial).
+  :class:`~liftedilc.operators.toeplitz.Toeplitz`, truncated at the end of the trial).
 * **LTI filters** (:func:`lti_filter`, :func:`pi_filter`): any python-control system as
   a causal Toeplitz operator (shift 0, feedthrough kept). Continuous filters are discretized
   by **Tustin** by default (the usual choice for controllers; ``method=`` changes it). The
@@ -48,11 +48,11 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
 
-from ._validate import as_int, as_positive, as_signal, check_choice
-from .errors import DimensionError, SampleTimeError, SystemTypeError
-from .lifting import discretize, lift, siso_channel
-from .statespace import realization
-from .toeplitz import CausalToeplitz, Toeplitz, aslinearoperator
+from liftedilc._validate import as_int, as_positive, as_signal, check_choice
+from liftedilc.errors import DimensionError, SampleTimeError, SystemTypeError
+from liftedilc.lifting import discretize, lift, siso_channel
+from liftedilc.operators.statespace import realization
+from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz, aslinearoperator
 
 #: Largest N for which :meth:`NormOptimalILC.update` uses the dense closed form with
 #: ``method="auto"``; above it, the Riccati sweep.
@@ -242,7 +242,7 @@ class CurrentIterationLaw:
         current trial (``None``: no current-trial term).
     Q : operator
         Lifted operator on the previous trial's lifted error ``e(1..N)``:
-        :class:`~liftedilc.toeplitz.CausalToeplitz`, :class:`~liftedilc.toeplitz.Toeplitz`,
+        :class:`~liftedilc.operators.CausalToeplitz`, :class:`~liftedilc.operators.Toeplitz`,
         dense ``ndarray`` or ``LinearOperator``.
     """
 

@@ -1,6 +1,6 @@
 """Scenario files (TOML): what ``liftedilc certify`` and ``liftedilc synthesize`` read.
 
-A scenario file starts from one of the presets of :mod:`liftedilc.scenarios` and
+A scenario file starts from one of the presets of :mod:`liftedilc.apps.amb.presets` and
 overrides what the user wants to change. Every table is optional except ``preset``; unknown
 keys are errors (a typo must not silently fall back to a default). The format, with
 defaults (see ``examples/scenario.toml`` for a commented copy)::
@@ -52,9 +52,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .amb import AMB_DEFAULT
-from .errors import LiftedILCError, ScenarioError
-from .scenarios import PRESET_NAMES, Scenario, build_scenario
+from liftedilc.apps.amb.model import AMB_DEFAULT
+from liftedilc.apps.amb.presets import PRESET_NAMES, Scenario, build_scenario
+from liftedilc.errors import LiftedILCError, ScenarioError
 
 SCHEMA_VERSION = 1
 
@@ -86,7 +86,7 @@ class SynthesisOptions:
 
 @dataclass(frozen=True)
 class ScenarioFile:
-    """A parsed scenario file: the built :class:`~liftedilc.scenarios.Scenario` and options."""
+    """A parsed scenario file: the built :class:`~liftedilc.apps.amb.Scenario` and options."""
 
     scenario: Scenario
     name: str
@@ -124,7 +124,7 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
 
     Examples
     --------
-    >>> from liftedilc.scenariofile import parse_scenario
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
     >>> sf = parse_scenario({"preset": "tang2019-physical", "trial": {"N": 200}})
     >>> sf.scenario.N, sf.scenario.dt
     (200, 1e-05)

@@ -1,0 +1,176 @@
+"""The bearing's design choices on the generic core: inner loop, ESO poles, compensation.
+
+Each function here is a generic core routine called with the bearing's numbers, so that
+the core never defaults to them:
+
+* :func:`amb_feedback`: :func:`liftedilc.loops.place_feedback` with all five closed-loop
+  poles at ``-wc`` (``wc = 2000`` rad/s by default).
+* :func:`amb_eso_poles` and :func:`amb_eso`: :func:`liftedilc.observers.design_eso` with
+  distinct discrete poles ``exp(-dt {R/Ls, 4000, 5000, 6000})``; the pole at the coil pole
+  ``R/Ls`` cancels the slow zero of the disturbance channel seen by the observer.
+* :func:`amb_compensation_gain`: the causal filtered compensation
+  ``T_f(s) = -(R + Ls s/(tau s + 1))/ki`` (the paper's Eq. 33 ``Theta1^-1 Theta2`` is
+  improper and has the wrong sign; ``"static"`` is its DC value ``-R/ki``).
+* :class:`AMBNonlinearPlant`: the force law of Eq. 3 (corrected sign) as a
+  :class:`liftedilc.simulate.PlantModel`, integrated by RK4.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+
+from liftedilc._validate import as_int, as_positive, as_vector, check_choice
+from liftedilc.errors import PhysicalLimitError
+from liftedilc.loops import FeedbackDesign, place_feedback
+from liftedilc.observers import ESO, design_eso, eso_from_gain
+from liftedilc.trialmap import COMPENSATION_KINDS, Compensation, ILCScheme, compensation_gain
+
+from .model import AMB_DEFAULT, AMBParameters, amb_linear_model
+
+#: Sample time of the bearing's presets (s).
+AMB_DT = 1e-5
+
+#: Default time constant of the filtered compensation (s): ``1/tau = 20000 rad/s`` lies
+#: above the ESO poles (4000..6000 rad/s), so the filter does not slow the compensation.
+DEFAULT_TAU = 5e-5
+
+#: RK4 substeps per sample of the nonlinear bearing.
+NONLINEAR_SUBSTEPS = 4
+
+#: Continuous ESO rates (1/s) placed beside the coil pole ``R/Ls``.
+AMB_ESO_RATES = (4000.0, 5000.0, 6000.0)
+
+
+def amb_feedback(params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, *,
+                 wc: float = 2000.0, method: str = "tustin") -> FeedbackDesign:
+    """Inner feedback for the AMB with all five closed-loop poles at ``-wc``."""
+    return place_feedback(amb_linear_model(params)[0, 0], dt, wc=wc, method=method)
+
+
+def amb_eso_poles(params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
+                  rates=AMB_ESO_RATES) -> np.ndarray:
+    """Discrete ESO poles ``exp(-dt {R/Ls, rates...})``: one at the coil pole ``R/Ls``.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb import amb_eso_poles
+    >>> amb_eso_poles().round(6)
+    array([0.99893 , 0.960789, 0.951229, 0.941765])
+    """
+    dt = as_positive(dt, "dt")
+    rates = as_vector(rates, "rates")
+    return np.exp(-dt * np.concatenate([[params.R / params.Ls], rates]))
+
+
+def amb_eso(params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, poles=None, *,
+            output: str = "filtered") -> ESO:
+    """The bearing's ESO: :func:`~liftedilc.observers.design_eso` at :func:`amb_eso_poles`.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb import amb_eso
+    >>> [float(f"{g:.5g}") for g in amb_eso().L]
+    [0.14622, 698.03, -464.97, 1823000.0]
+    """
+    if poles is None:
+        poles = amb_eso_poles(params, dt)
+    return design_eso(amb_linear_model(params), dt, poles, output=output)
+
+
+def amb_eso_from_gain(L, params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, *,
+                      domain: str = "discrete", output: str = "filtered") -> ESO:
+    """An ESO on the bearing with a given gain (e.g. the paper's continuous ``L``), validated."""
+    return eso_from_gain(L, amb_linear_model(params), dt, domain=domain, output=output)
+
+
+def amb_compensation_gain(kind: str = "filtered", params: AMBParameters = AMB_DEFAULT,
+                          dt: float = AMB_DT, *, tau: float = DEFAULT_TAU,
+                          system=None, method: str = "tustin") -> Compensation:
+    """Compensation gain ``T_f`` of the bearing.
+
+    ``"filtered"``: ``-(R + Ls s/(tau s + 1))/ki`` (Tustin); ``"static"``: ``-R/ki``;
+    ``"exact"``, ``"none"`` and ``"custom"`` as in
+    :func:`liftedilc.trialmap.compensation_gain`.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb import amb_compensation_gain
+    >>> c = amb_compensation_gain("static")
+    >>> round(float(c.discrete.D[0, 0]), 5)   # -R/ki
+    -0.01671
+    """
+    check_choice(kind, "kind", COMPENSATION_KINDS)
+    dt = as_positive(dt, "dt")
+    R, Ls, ki = params.R, params.Ls, params.ki
+    if kind == "static":
+        tf = ct.tf([-R / ki], [1.0])
+        return Compensation(kind, tf, ct.ss([], [], [], -R / ki, dt), None, dt)
+    if kind == "filtered":
+        tau = as_positive(tau, "tau")
+        # -(R + Ls s/(tau s + 1))/ki = -((R tau + Ls) s + R) / (ki (tau s + 1))
+        tf = ct.tf([-(R * tau + Ls) / ki, -R / ki], [tau, 1.0])
+        return Compensation(kind, tf, ct.c2d(ct.ss(tf), dt, method), tau, dt)
+    return compensation_gain(kind, dt, system=system, method=method)
+
+
+def amb_scheme(law, *, params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
+               feedback=None, observer: ESO | None = None,
+               compensation: Compensation | None = None, ilc_input: str = "setpoint",
+               name: str = "") -> ILCScheme:
+    """An :class:`~liftedilc.trialmap.ILCScheme` on the linear AMB of ``params``."""
+    return ILCScheme(plant=amb_linear_model(params), dt=as_positive(dt, "dt"), N=law.N,
+                     law=law, feedback=feedback, observer=observer, compensation=compensation,
+                     ilc_input=ilc_input, name=name)
+
+
+class AMBNonlinearPlant:
+    """The bearing with the force law of Eq. 3 (corrected sign), sampled at ``dt``.
+
+    State ``[x, v, i]``; the held voltage and force act over one sample, integrated by RK4
+    with ``substeps`` steps. Raises :class:`~liftedilc.errors.PhysicalLimitError` when the
+    rotor reaches the magnet (``|x| >= x0``).
+    """
+
+    name = "nonlinear"
+    n_states = 3
+
+    def __init__(self, params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, *,
+                 substeps: int = NONLINEAR_SUBSTEPS):
+        self.params = params
+        self.dt = as_positive(dt, "dt")
+        self.substeps = as_int(substeps, "substeps", minimum=1)
+
+    def output(self, x: np.ndarray) -> float:
+        return float(x[0])
+
+    def _rhs(self, x, v, i, u, f):
+        p = self.params
+        if abs(x) >= p.x0:
+            raise PhysicalLimitError(f"displacement |x| = {abs(x):.4g} m reaches the air gap "
+                                     f"x0 = {p.x0:.4g} m: the rotor touches the magnet")
+        force = p.K / 4 * (((p.i0 + i) / (p.x0 - x)) ** 2 - ((p.i0 - i) / (p.x0 + x)) ** 2)
+        return v, (force + f) / p.mass, (u - p.R * i - p.ke * v) / p.Ls
+
+    def step(self, state: np.ndarray, u: float, f: float) -> np.ndarray:
+        x, v, i = (float(s) for s in state)
+        h = self.dt / self.substeps
+        rhs = self._rhs
+        for _ in range(self.substeps):
+            a1 = rhs(x, v, i, u, f)
+            a2 = rhs(x + h / 2 * a1[0], v + h / 2 * a1[1], i + h / 2 * a1[2], u, f)
+            a3 = rhs(x + h / 2 * a2[0], v + h / 2 * a2[1], i + h / 2 * a2[2], u, f)
+            a4 = rhs(x + h * a3[0], v + h * a3[1], i + h * a3[2], u, f)
+            x += h / 6 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
+            v += h / 6 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
+            i += h / 6 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
+        if not (math.isfinite(x) and math.isfinite(v) and math.isfinite(i)):
+            raise PhysicalLimitError("nonlinear simulation diverged (non-finite state)")
+        return np.array([x, v, i])
+
+
+__all__ = ["AMB_DT", "DEFAULT_TAU", "NONLINEAR_SUBSTEPS", "AMB_ESO_RATES", "amb_feedback",
+           "amb_eso_poles", "amb_eso", "amb_eso_from_gain", "amb_compensation_gain",
+           "amb_scheme", "AMBNonlinearPlant"]

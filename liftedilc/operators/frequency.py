@@ -1,0 +1,157 @@
+"""Frequency responses on the unit circle: the one routine every module uses.
+
+Three representations of a discrete LTI block have a response ``H(e^{jw})`` (``w`` in
+rad/sample, ``w = Omega * dt``):
+
+* two-sided FIR taps ``f[-lead], ..., f[lag]`` (``taps[j] = f[j - lead]``): Horner in
+  ``z^-1 = e^{-jw}`` times ``e^{jw lead}``, stable on the unit circle;
+* a discrete :class:`~liftedilc.operators.statespace.Realization`
+  ``D + C (zI - A)^-1 B`` by Laub's Hessenberg method (the balanced ``A`` reduced once, each
+  frequency then an O(n^2) elimination with partial pivoting);
+* a python-control system (discrete; continuous systems need ``dt`` and are evaluated at
+  ``s = j w / dt``), through its state-space form.
+
+Many frequencies of FIR taps on a uniform grid are faster by FFT; :func:`fir_response_grid`
+does that for ``M`` points on ``[0, 2 pi)``.
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+
+from liftedilc._validate import as_int, as_vector
+from liftedilc.errors import NotSISOError, SystemTypeError
+
+from .statespace import Realization, realization
+
+# Frequencies per vectorized Hessenberg solve (bounds the n x n x chunk work array).
+_FREQ_CHUNK = 8192
+
+
+def fir_frequency_response(taps, lead: int, omega) -> np.ndarray:
+    """Frequency response ``sum_j taps[j] e^{-jw(j - lead)}`` of a two-sided FIR filter.
+
+    Examples
+    --------
+    >>> from liftedilc.operators.frequency import fir_frequency_response
+    >>> H = fir_frequency_response([0.25, 0.5, 0.25], 1, [0.0, 3.141592653589793])
+    >>> [round(float(abs(h)), 12) for h in H]  # zero-phase smoother: 1 at DC, 0 at Nyquist
+    [1.0, 0.0]
+    """
+    taps = as_vector(taps, "taps")
+    lead = as_int(lead, "lead", minimum=0)
+    omega = np.asarray(omega, dtype=float)
+    zinv = np.exp(-1j * omega)
+    return np.polyval(taps[::-1], zinv) * np.exp(1j * omega * lead)
+
+
+def fir_response_grid(taps, lead: int, M: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(w, H)`` of FIR taps on the ``M`` points ``w_i = 2 pi i / M`` by FFT.
+
+    Exact up to FFT rounding when ``M >= len(taps)``; otherwise evaluated directly (no
+    aliasing).
+    """
+    taps = as_vector(taps, "taps")
+    M = as_int(M, "M", minimum=1)
+    w = 2 * np.pi * np.arange(M) / M
+    if M >= taps.size:
+        H = np.fft.fft(taps, M)
+    else:
+        H = np.exp(-1j * np.outer(w, np.arange(taps.size))) @ taps
+    return w, H * np.exp(1j * w * int(lead))
+
+
+def realization_frequency_response(real: Realization, omega) -> np.ndarray:
+    """``D + C (zI - A)^-1 B`` at ``z = e^{jw}`` (Laub's Hessenberg method).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators.statespace import Realization
+    >>> from liftedilc.operators.frequency import realization_frequency_response
+    >>> r = Realization(np.array([[0.5]]), np.array([[1.0]]), np.array([[1.0]]), 0.0)
+    >>> complex(realization_frequency_response(r, [0.0])[0])    # 1 / (1 - 0.5)
+    (2+0j)
+    """
+    omega = np.asarray(omega, dtype=float)
+    n = real.order
+    if n == 0:
+        return np.full(omega.shape, real.D, dtype=complex)
+    Ab, T = sla.matrix_balance(real.A, permute=False)
+    d = np.diag(T)
+    H, Qh = sla.hessenberg(Ab, calc_q=True)
+    b = Qh.T @ (real.B[:, 0] / d)
+    c = (real.C[0] * d) @ Qh
+    flat = omega.ravel()
+    out = np.empty(flat.shape, dtype=complex)
+    for start in range(0, flat.size, _FREQ_CHUNK):
+        z = np.exp(1j * flat[start:start + _FREQ_CHUNK])
+        # Layout (row, column, frequency): every operation is on contiguous vectors.
+        W = np.repeat(-H.astype(complex)[:, :, None], z.size, axis=2)
+        W[np.arange(n), np.arange(n)] += z
+        r = np.repeat(b.astype(complex)[:, None], z.size, axis=1)
+        for k in range(n - 1):
+            swap = np.abs(W[k + 1, k]) > np.abs(W[k, k])
+            if np.any(swap):
+                top = np.where(swap, W[k + 1, k:], W[k, k:])
+                W[k + 1, k:] = np.where(swap, W[k, k:], W[k + 1, k:])
+                W[k, k:] = top
+                rtop = np.where(swap, r[k + 1], r[k])
+                r[k + 1] = np.where(swap, r[k], r[k + 1])
+                r[k] = rtop
+            f = W[k + 1, k] / W[k, k]
+            W[k + 1, k:] -= f * W[k, k:]
+            r[k + 1] -= f * r[k]
+        x = np.empty_like(r)
+        for k in range(n - 1, -1, -1):
+            x[k] = (r[k] - np.sum(W[k, k + 1:] * x[k + 1:], axis=0)) / W[k, k]
+        out[start:start + _FREQ_CHUNK] = c @ x + real.D
+    return out.reshape(omega.shape)
+
+
+def frequency_response(system, omega, *, dt: float | None = None, lead: int = 0
+                       ) -> np.ndarray:
+    """``H(e^{jw})`` of FIR taps, a Realization, a lifted operator or a python-control system.
+
+    Parameters
+    ----------
+    system : array_like, Realization, CausalToeplitz, Toeplitz or control system
+        FIR taps (with ``lead`` non-causal taps), a discrete realization, an operator with a
+        ``symbol`` (its symbol is returned), or a SISO python-control system.
+    omega : array_like
+        Frequencies in rad/sample.
+    dt : float, optional
+        Sample time for a continuous python-control system (evaluated at ``s = j w/dt``).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.operators.frequency import frequency_response
+    >>> abs(frequency_response(ct.tf([1], [1, -0.5], 1.0), [0.0])).round(6).tolist()
+    [2.0]
+    """
+    omega = np.asarray(omega, dtype=float)
+    if isinstance(system, Realization):
+        return realization_frequency_response(system, omega)
+    if hasattr(system, "symbol") and callable(system.symbol):
+        return system.symbol(omega)
+    if isinstance(system, (ct.StateSpace, ct.TransferFunction)):
+        if system.ninputs != 1 or system.noutputs != 1:
+            raise NotSISOError(f"system must be SISO, got {system.noutputs} x {system.ninputs}")
+        if ct.isctime(system, strict=True):
+            if dt is None:
+                raise SystemTypeError("a continuous system needs dt to be evaluated at w/dt")
+            return np.asarray(system(1j * omega / dt), dtype=complex).reshape(omega.shape)
+        ss = ct.ss(system)
+        return realization_frequency_response(realization(ss.A, ss.B, ss.C, ss.D), omega)
+    if isinstance(system, (list, tuple, np.ndarray)):
+        return fir_frequency_response(system, lead, omega)
+    raise SystemTypeError(
+        "system must be FIR taps, a Realization, a lifted operator or a python-control "
+        f"system, got {type(system).__name__}")
+
+
+__all__ = ["fir_frequency_response", "fir_response_grid", "realization_frequency_response",
+           "frequency_response"]
