@@ -8,6 +8,7 @@ exclude_docs: |
   outputs/
 hooks:
   - docs/hooks/tolerances.py
+  - docs/hooks/mathml.py
 
 theme:
   name: material
@@ -50,10 +51,6 @@ markdown_extensions:
   - pymdownx.snippets:
       base_path: ["."]
       check_paths: true
-
-extra_javascript:
-  - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
 
 plugins:
   - search

@@ -57,6 +57,25 @@ def test_docs_build_strict(tmp_path: Path):
     tol = (tmp_path / "site" / "tolerances" / "index.html").read_text(encoding="utf-8")
     assert "<code>MARKOV_RTOL</code>" in tol, "the tolerance table was not generated"
     assert "tolerances-table" not in tol
+    _assert_math_rendered(tmp_path / "site")
+
+
+def _assert_math_rendered(site: Path) -> None:
+    """Every formula is MathML in the built HTML: nothing waits for a script or a network."""
+    pages = sorted(site.rglob("*.html"))
+    theory = (site / "theory" / "convergence" / "index.html").read_text(encoding="utf-8")
+    assert theory.count("<math") > 20, "the convergence page lost its rendered formulas"
+    for page in pages:
+        text = page.read_text(encoding="utf-8")
+        assert 'class="arithmatex"' not in text, f"{page}: math left for a script to render"
+        assert "cdn.jsdelivr" not in text and "mathjax" not in text.lower(), (
+            f"{page}: the page loads MathJax from the network")
+        for raw in ("\\[", "\\("):
+            for m in re.finditer(re.escape(raw), text):
+                # Raw TeX may appear only inside code (e.g. a docstring shown verbatim).
+                before = text[:m.start()]
+                assert before.count("<code") > before.count("</code>"), (
+                    f"{page}: raw TeX {text[m.start():m.start() + 40]!r}")
 
 
 def test_getting_started_has_the_readme_commands():

@@ -6,7 +6,7 @@ this protocol and asks it what it *can* do, never what class it is:
 =====================  ===================================================================
 ``shape``              ``(rows, columns)``; ``N`` samples per channel; ``blocks = (p, m)``
                        output and input channels (``(1, 1)`` for SISO; a block operator
-                       has ``shape = (N p, N m)``, time-major: SPEC-style ordering
+                       has ``shape = (N p, N m)``, time-major ordering
                        ``[y(1) all outputs, y(2) all outputs, ...]``).
 ``matvec``/``rmatvec`` ``T x`` and ``T^T x`` on stacked trial vectors.
 ``to_dense()``         the dense matrix, the reference every structured path is tested with.
