@@ -49,7 +49,11 @@ def test_every_operator_satisfies_the_protocol_and_matches_its_dense_form(make):
     assert_allclose(D, E, rtol=1e-14, atol=1e-14)
     assert_allclose(op.matvec(x), D @ x, rtol=1e-13)
     assert_allclose(op.rmatvec(x), D.T @ x, rtol=1e-13)
-    assert op.is_lower_triangular == (not np.any(np.triu(D, 1)))
+    # A claim of triangularity must be true; an opaque operator claims nothing.
+    if op.is_lower_triangular:
+        assert not np.any(np.triu(D, 1))
+    if op.kind != "linear_operator":
+        assert op.is_lower_triangular == (not np.any(np.triu(D, 1)))
 
 
 @settings(max_examples=40, deadline=None)
@@ -94,7 +98,7 @@ def test_missing_adjoint_gets_a_clear_error():
 
 def test_wrong_length_result_and_bad_inputs():
     op = as_operator(LinearOperator((3, 3), matvec=lambda x: np.ones(2), dtype=float))
-    with pytest.raises(DimensionError, match="returned 2 rows"):
+    with pytest.raises(DimensionError, match="matvec"):
         op.matvec(np.ones(3))
     with pytest.raises(SystemTypeError, match="got str"):
         as_operator("T")
@@ -110,11 +114,15 @@ def test_wrong_length_result_and_bad_inputs():
 def test_realization_response_matches_scipy_freqz(system):
     w = np.linspace(0.01, np.pi, 50)
     num, den = (np.ravel(v) for v in ct.tfdata(system)[:2])
+    # freqz takes coefficients of powers of z^-1: pad the numerator to the denominator's
+    # degree, so that (z + 0.3)/(z^2 ...) reads z^-1 (1 + 0.3 z^-1)/(1 ...).
+    num = np.concatenate([np.zeros(den.size - num.size), num])
     _, ref = sig.freqz(num, den, worN=w)
     got = frequency_response(system, w)
-    assert_allclose(got, ref, rtol=1e-10)
+    tol = dict(rtol=1e-10, atol=1e-12 * np.abs(ref).max())   # atol: the zero at z = -1
+    assert_allclose(got, ref, **tol)
     G = lift(system, 4, shift=0)
-    assert_allclose(realization_frequency_response(G.realization, w), ref, rtol=1e-10)
+    assert_allclose(realization_frequency_response(G.realization, w), ref, **tol)
 
 
 def test_continuous_system_needs_dt_and_is_evaluated_at_jw_over_dt():

@@ -187,16 +187,23 @@ class MatrixFreeOperator:
             raise NonFiniteError(f"the operator's {what} returned non-finite values")
         return y
 
+    def _call(self, f, x, what: str):
+        try:
+            return f(x)
+        except ValueError as exc:  # scipy reshapes a wrongly sized result and raises
+            raise DimensionError(f"the operator's {what} failed on a vector of "
+                                 f"{x.shape[0]} samples: {exc}") from exc
+
     def matvec(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=float)
-        y = self.op.matmat(x) if x.ndim == 2 else self.op.matvec(x)
+        y = self._call(self.op.matmat if x.ndim == 2 else self.op.matvec, x, "matvec")
         y = self._checked(y, self.shape[0], "matvec")
         return y.reshape(-1) if x.ndim == 1 else y
 
     def rmatvec(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=float)
         try:
-            y = self.op.rmatmat(x) if x.ndim == 2 else self.op.rmatvec(x)
+            y = self._call(self.op.rmatmat if x.ndim == 2 else self.op.rmatvec, x, "rmatvec")
         except NotImplementedError as exc:
             raise SystemTypeError(
                 "the LinearOperator has no rmatvec (adjoint); give rmatvec=, or a dense "
