@@ -48,7 +48,7 @@ def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
 
 
 def _progress(args):
-    from liftedilc.apps.amb.workflows import Progress
+    from liftedilc.reporting.jobs import Progress
 
     return Progress(quiet=getattr(args, "quiet", False))
 
@@ -82,7 +82,7 @@ def _cmd_certify(args) -> int:
 
 
 def _cmd_synthesize(args) -> int:
-    from liftedilc.apps.amb.workflows import synthesize_scenario_file
+    from liftedilc.apps.amb.synthesize import synthesize_scenario_file
 
     files = synthesize_scenario_file(args.scenario, args.out, force=args.force,
                                      progress=_progress(args))
@@ -91,7 +91,7 @@ def _cmd_synthesize(args) -> int:
 
 
 def _cmd_verify(args) -> int:
-    from liftedilc.apps.amb.workflows import verify_file
+    from liftedilc.reporting.jobs import verify_file
 
     result = verify_file(args.certificate)
     print(result.report())
@@ -99,7 +99,7 @@ def _cmd_verify(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from liftedilc.apps.amb.workflows import report_from_certificate
+    from liftedilc.reporting.jobs import report_from_certificate
 
     files = report_from_certificate(args.certificate, args.out, force=args.force)
     _print_written(files, args.out)

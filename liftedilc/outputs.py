@@ -12,7 +12,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from liftedilc.errors import DimensionError, OutputExistsError
+from liftedilc.errors import InvalidChoiceError, OutputExistsError
 
 
 def atomic_write(path: str | os.PathLike, data: bytes | str, *, force: bool = False) -> Path:
@@ -70,14 +70,24 @@ class OutputFolder:
             raise OutputExistsError(f"output folder {self.folder} exists and is not a folder")
 
     def add(self, name: str, data: bytes | str) -> None:
-        if not name or Path(name).name != name:
-            raise DimensionError(f"output file name must be a plain file name, got {name!r}")
+        """Plan the file ``name`` (a plain file name, no folder) with contents ``data``."""
+        if not isinstance(name, str) or not name or Path(name).name != name:
+            raise InvalidChoiceError(
+                f"output file name must be a plain file name, got {name!r}")
         self._files[name] = data
 
     def conflicts(self) -> list[Path]:
+        """The planned files that exist already."""
         return [self.folder / n for n in self._files if (self.folder / n).exists()]
 
     def write(self) -> list[Path]:
+        """Write every planned file atomically, or none when one exists and not ``force``.
+
+        Raises
+        ------
+        OutputExistsError
+            Naming every planned file that exists (nothing is written).
+        """
         clash = self.conflicts()
         if clash and not self.force:
             names = ", ".join(p.name for p in clash)

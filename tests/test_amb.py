@@ -21,13 +21,15 @@ from liftedilc.apps.amb import (
     amb_nonlinear_system,
     magnetic_force,
 )
+from liftedilc.errors import ParameterError, PhysicalLimitError
 
 
 def test_default_preset_is_open_loop_unstable():
     poles = amb_linear_model().poles()
     real_unstable = poles[(poles.real > 0)]
     assert real_unstable.size == 1
-    # SPEC section 2 reference: +201.6 and -154.4 +- 196.0j 1/s.
+    # Independent prototype (docs/paper-corrections.md, section 1): +201.6 and
+    # -154.4 +- 196.0j 1/s.
     assert_allclose(real_unstable[0].real, 201.6, atol=0.05)
     stable = np.sort_complex(poles[poles.real < 0])
     assert_allclose(stable, [-154.4 - 196.0j, -154.4 + 196.0j], atol=0.05)
@@ -92,7 +94,8 @@ def test_user_parameters_and_provenance():
     ("mass", -1.0, DimensionError, "mass must be > 0, got -1.0"),
     ("x0", float("nan"), NonFiniteError, "x0 must be finite"),
     ("turns", "many", SystemTypeError, "turns must be a real number"),
-    ("pole_angle_deg", 95.0, DimensionError, "pole_angle_deg must be in"),
+    ("pole_angle_deg", 95.0, ParameterError, "pole_angle_deg must be in"),
+    ("pole_angle_deg", "steep", SystemTypeError, "pole_angle_deg must be a real number"),
     ("inductance", 0.0, DimensionError, "inductance must be > 0"),
 ])
 def test_bad_parameters(field, value, exc, match):
@@ -101,7 +104,9 @@ def test_bad_parameters(field, value, exc, match):
 
 
 def test_force_outside_gap_raises():
-    with pytest.raises(DimensionError, match="reaches the air gap"):
+    with pytest.raises(PhysicalLimitError, match="touches the magnet"):
         magnetic_force(AMB_DEFAULT.x0, 0.0)
+    with pytest.raises(PhysicalLimitError, match="reaches the air gap"):
+        magnetic_force([0.0, -1.01 * AMB_DEFAULT.x0], 0.0)
     with pytest.raises(SystemTypeError, match="AMBParameters"):
         amb_matrices({"mass": 1.0})

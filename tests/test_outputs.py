@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
-from liftedilc.errors import DimensionError, OutputExistsError  # noqa: E402
+from liftedilc.errors import InvalidChoiceError, OutputExistsError  # noqa: E402
 from liftedilc.outputs import OutputFolder, atomic_write  # noqa: E402
 from liftedilc.reporting.html import Report  # noqa: E402
 
@@ -54,8 +54,10 @@ def test_failed_write_leaves_old_file(tmp_path, monkeypatch):
 
 def test_bad_names(tmp_path):
     out = OutputFolder(tmp_path)
-    with pytest.raises(DimensionError, match="plain file name"):
+    with pytest.raises(InvalidChoiceError, match="plain file name"):
         out.add("../escape.txt", "x")
+    with pytest.raises(InvalidChoiceError, match="plain file name"):
+        out.add("", "x")
     (tmp_path / "file").write_text("x")
     with pytest.raises(OutputExistsError, match="not a folder"):
         OutputFolder(tmp_path / "file")

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from liftedilc import ObserverError, ScenarioError, TrialMap, UnstableLoopError, simulate_lifted
+from liftedilc import (
+    InvalidChoiceError,
+    ObserverError,
+    TrialMap,
+    UnstableLoopError,
+    simulate_lifted,
+)
 from liftedilc.apps.amb import audit_published, load_preset, reproduce_report_text
 from liftedilc.apps.amb.presets import PRESET_NAMES
 
@@ -17,7 +23,7 @@ def test_presets_load_and_expose_their_parts():
         assert sc.references["step"].shape == (1001,)
         with pytest.raises(ValueError):
             sc.references["step"][0] = 1.0            # read-only
-    with pytest.raises(ScenarioError, match="tang2019-physical"):
+    with pytest.raises(InvalidChoiceError, match="tang2019-physical"):
         load_preset("tang2019")
 
 
@@ -38,19 +44,21 @@ def test_published_preset_fails_loudly():
     assert 1.0 < a.norm_T < 1.01
 
 
-def test_physical_preset_reproduces_spec_and_rejects_disturbance():
+def test_physical_preset_matches_the_prototype_and_rejects_disturbance():
     sc = load_preset("tang2019-physical")
     tm = sc.trial_map("composite")
     assert isinstance(tm, TrialMap) and isinstance(tm.T, np.ndarray)
     assert np.linalg.norm(tm.T, 2) <= 1 + 1e-12
     h = sc.simulate("classical", "harmonic")
-    # SPEC reference values (prototype): 9.2e-6, 5.7e-6, 4.1e-6, 2.5e-6 m.
+    # Independent prototype (docs/paper-corrections.md, section 9): 9.2e-6, 5.7e-6, 4.1e-6,
+    # 2.5e-6 m.
     assert_allclose(h.norms()[[2, 5, 10, 30]], [9.2e-6, 5.7e-6, 4.1e-6, 2.5e-6], rtol=0.03)
     zero = np.zeros(sc.N + 1)
     ec = simulate_lifted(sc.trial_map("classical"), zero, sc.disturbance, 30).errors[-1]
     ek = simulate_lifted(tm, zero, sc.disturbance, 30).errors[-1]
     late = slice(900, None)
-    assert_allclose(np.abs(ec[late]).max(), 8e-10, rtol=0.1)   # SPEC: ~8e-10 m classical
+    # Independent prototype (docs/paper-corrections.md, section 8): ~8e-10 m, classical.
+    assert_allclose(np.abs(ec[late]).max(), 8e-10, rtol=0.1)
     assert np.abs(ec[late]).max() > 100 * np.abs(ek[late]).max()
     assert np.linalg.norm(ek) < np.linalg.norm(ec)
 

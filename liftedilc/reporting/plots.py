@@ -1,10 +1,12 @@
 """Figures of certificates and trial histories (matplotlib, Agg, never blocking).
 
-Every function builds a :class:`matplotlib.figure.Figure` attached to an Agg canvas
-directly, without :mod:`matplotlib.pyplot`: no window opens, nothing blocks, and the
-user's pyplot state and backend are left alone. Functions return the Figure; save it with
-:func:`save_figure` (atomic, refuses to overwrite without ``force``) or get PNG bytes
-with :func:`figure_png` (for embedding in an HTML report).
+Every function takes ``ax=None``: given a matplotlib Axes it draws into it (and returns
+the Axes' figure), so a plot can be one panel of the user's own figure; without one it
+builds a :class:`matplotlib.figure.Figure` attached to an Agg canvas directly, without
+:mod:`matplotlib.pyplot`: no window opens, nothing blocks, and the user's pyplot state and
+backend are left alone. Functions return the Figure; save it with :func:`save_figure`
+(atomic, refuses to overwrite without ``force``) or get PNG bytes with :func:`figure_png`
+(for embedding in an HTML report).
 
 * :func:`plot_frequency_response` -- ``|T(e^{jw})|`` against 1 and the certified bound;
 * :func:`plot_singular_values` -- singular values of the lifted ``T_N`` against 1;
@@ -24,7 +26,7 @@ from matplotlib.figure import Figure
 
 from liftedilc._validate import as_int, as_vector
 from liftedilc.errors import DimensionError, SystemTypeError
-from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz, to_dense
+from liftedilc.operators.base import LiftedOperator, as_operator
 
 #: Largest N for which :func:`plot_singular_values` computes a dense SVD itself.
 SVD_PLOT_MAX_N = 2000
@@ -35,6 +37,38 @@ def _figure(nrows: int = 1, ncols: int = 1, figsize=(6.4, 4.0), sharex: bool = F
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
     return fig, axes
+
+
+def _axes(ax, figsize=(6.4, 4.0)):
+    """``(figure, axes)``: the given Axes and its figure, or a new single-panel figure."""
+    if ax is None:
+        fig, axes = _figure(figsize=figsize)
+        return fig, axes[0, 0]
+    if not hasattr(ax, "plot") or not hasattr(ax, "figure"):
+        raise SystemTypeError(f"ax must be a matplotlib Axes, got {type(ax).__name__}")
+    return ax.figure, ax
+
+
+def axes_column(ax, n: int, figsize=(6.4, 4.0), *, sharex: bool = True) -> tuple[Figure, list]:
+    """``(figure, [n Axes])`` for a plot of ``n`` stacked panels.
+
+    ``ax`` is ``None`` (a new ``n x 1`` figure on an Agg canvas, sharing the x axis) or a
+    sequence of ``n`` matplotlib Axes to draw into; the figure is that of the first.
+
+    Examples
+    --------
+    >>> from liftedilc.reporting.plots import axes_column
+    >>> fig, axes = axes_column(None, 3)
+    >>> len(axes), axes_column(axes, 3)[0] is fig
+    (3, True)
+    """
+    if ax is None:
+        fig, axes = _figure(n, 1, figsize=figsize, sharex=sharex)
+        return fig, list(axes[:, 0])
+    axes = list(np.ravel(np.asarray(ax, dtype=object)))
+    if len(axes) != n or not all(hasattr(a, "plot") for a in axes):
+        raise SystemTypeError(f"ax must be a sequence of {n} matplotlib Axes, got {ax!r}")
+    return axes[0].figure, axes
 
 
 def figure_png(fig: Figure, *, dpi: int = 110) -> bytes:
@@ -59,11 +93,13 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, force: bool = False,
 
 
 def _taps(T) -> tuple[np.ndarray, int]:
-    """Filter taps and lead of an operator or an array of taps."""
-    if isinstance(T, CausalToeplitz):
-        return np.asarray(T.column, dtype=float), 0
-    if isinstance(T, Toeplitz):
-        return np.asarray(T.taps, dtype=float), int(T.lead)
+    """Filter taps and lead of a Toeplitz operator (``is_toeplitz``) or an array of taps."""
+    if isinstance(T, LiftedOperator):
+        if not T.is_toeplitz:
+            raise SystemTypeError(
+                f"a frequency response needs a Toeplitz operator (is_toeplitz), got {T!r}")
+        taps, lead = T.toeplitz_taps()
+        return np.asarray(taps, dtype=float), int(lead)
     return as_vector(T, "T"), 0
 
 
@@ -91,7 +127,7 @@ def frequency_response(T, n_points: int = 4096) -> tuple[np.ndarray, np.ndarray]
 
 
 def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
-                            dt: float | None = None, title: str = "") -> Figure:
+                            dt: float | None = None, title: str = "", ax=None) -> Figure:
     """``|T(e^{jw})|`` against 1 (and the certified bounds, when given).
 
     Parameters
@@ -101,6 +137,13 @@ def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
         Draws the rigorous upper bound (and the N-independent bound) as dashed lines.
     dt : float, optional
         Sample time; the axis is then in Hz instead of rad/sample.
+    ax : matplotlib Axes, optional
+        Draw into this Axes; by default a new figure is made.
+
+    Returns
+    -------
+    Figure
+        The figure drawn into (``ax.figure`` when ``ax`` is given).
 
     Examples
     --------
@@ -111,8 +154,7 @@ def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
     1
     """
     w, H = frequency_response(T, n_points)
-    fig, ax = _figure()
-    ax = ax[0, 0]
+    fig, ax = _axes(ax)
     x = w / (2 * np.pi * dt) if dt else w
     ax.plot(x, np.abs(H), label="|T(e^jw)|")
     ax.axhline(1.0, color="k", lw=0.8, ls=":", label="1 (monotonic threshold)")
@@ -131,11 +173,12 @@ def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
     return fig
 
 
-def plot_singular_values(T, *, title: str = "") -> Figure:
+def plot_singular_values(T, *, title: str = "", ax=None) -> Figure:
     """Singular values of the lifted trial map ``T_N`` (descending) against 1.
 
     ``T`` is any operator (dense SVD up to :data:`SVD_PLOT_MAX_N`) or an array of singular
-    values.
+    values. With ``ax`` (a matplotlib Axes) the plot is drawn into it; the figure drawn
+    into is returned.
 
     Examples
     --------
@@ -153,9 +196,8 @@ def plot_singular_values(T, *, title: str = "") -> Figure:
             raise DimensionError(
                 f"N = {N} > SVD_PLOT_MAX_N = {SVD_PLOT_MAX_N}: pass the singular values "
                 "(e.g. certificate.norm['dense']['singular_values']) instead")
-        s = np.linalg.svd(to_dense(T), compute_uv=False)
-    fig, ax = _figure()
-    ax = ax[0, 0]
+        s = np.linalg.svd(as_operator(T).to_dense(), compute_uv=False)
+    fig, ax = _axes(ax)
     ax.semilogy(np.arange(1, len(s) + 1), np.maximum(s, 1e-300), ".", ms=3, label="sigma_i(T)")
     ax.axhline(1.0, color="k", lw=0.8, ls=":", label="1")
     ax.set_xlabel("index i")
@@ -166,7 +208,8 @@ def plot_singular_values(T, *, title: str = "") -> Figure:
     return fig
 
 
-def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_k||_2") -> Figure:
+def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_k||_2",
+                     ax=None) -> Figure:
     """Error norm per trial against the predicted bound (log scale).
 
     Parameters
@@ -174,7 +217,9 @@ def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_
     norms : array_like or dict of name -> array_like
         ``||e_k||`` for ``k = 0..K`` (several series, e.g. classical and composite ILC).
     bounds : array_like or dict of name -> array_like, optional
-        Predicted bounds (e.g. :func:`liftedilc.certification.certify.ultimate_bound`), dashed.
+        Predicted bounds (e.g. :func:`liftedilc.certification.ultimate_bound`), dashed.
+    ax : matplotlib Axes, optional
+        Draw into this Axes; by default a new figure is made. The figure is returned.
 
     Examples
     --------
@@ -186,8 +231,7 @@ def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_
     series = norms if isinstance(norms, dict) else {"||e_k||": norms}
     bser = {} if bounds is None else (bounds if isinstance(bounds, dict)
                                       else {"predicted bound": bounds})
-    fig, ax = _figure()
-    ax = ax[0, 0]
+    fig, ax = _axes(ax)
     for i, (name, vals) in enumerate(series.items()):
         v = as_vector(vals, f"norms[{name!r}]")
         ax.semilogy(np.arange(len(v)), np.maximum(v, 1e-300), "o-", ms=3, color=f"C{i}",
@@ -218,7 +262,7 @@ def _filter_response(f, w: np.ndarray) -> np.ndarray:
 
 
 def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
-              title: str = "") -> Figure:
+              title: str = "", ax=None) -> Figure:
     """Bode plots (magnitude in dB, phase in degrees) of learning filters.
 
     Parameters
@@ -228,6 +272,13 @@ def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
         python-control system.
     dt : float, optional
         Sample time: frequency axis in Hz (log scale) instead of rad/sample.
+    ax : pair of matplotlib Axes, optional
+        ``(magnitude, phase)`` Axes to draw into; by default a new two-panel figure.
+
+    Returns
+    -------
+    Figure
+        The figure drawn into.
 
     Examples
     --------
@@ -239,23 +290,24 @@ def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
     if not isinstance(filters, dict) or not filters:
         raise SystemTypeError("filters must be a non-empty dict of name -> filter")
     w = np.linspace(np.pi / n_points, np.pi, n_points)
-    fig, axes = _figure(2, 1, figsize=(6.4, 5.2), sharex=True)
+    fig, (mag, phase) = axes_column(ax, 2, (6.4, 5.2))
     x = w / (2 * np.pi * dt) if dt else w
     for name, f in filters.items():
         H = _filter_response(f, w)
         with np.errstate(divide="ignore"):
-            axes[0, 0].plot(x, 20 * np.log10(np.abs(H)), label=name)
-        axes[1, 0].plot(x, np.degrees(np.unwrap(np.angle(H))), label=name)
-    for a in axes[:, 0]:
+            mag.plot(x, 20 * np.log10(np.abs(H)), label=name)
+        phase.plot(x, np.degrees(np.unwrap(np.angle(H))), label=name)
+    for a in (mag, phase):
         a.set_xscale("log")
         a.grid(True, which="both", alpha=0.3)
-    axes[0, 0].set_ylabel("magnitude [dB]")
-    axes[1, 0].set_ylabel("phase [deg]")
-    axes[1, 0].set_xlabel("frequency [Hz]" if dt else "frequency [rad/sample]")
-    axes[0, 0].set_title(title or "Learning filters")
-    axes[0, 0].legend(loc="best", fontsize="small")
+    mag.set_ylabel("magnitude [dB]")
+    phase.set_ylabel("phase [deg]")
+    phase.set_xlabel("frequency [Hz]" if dt else "frequency [rad/sample]")
+    mag.set_title(title or "Learning filters")
+    mag.legend(loc="best", fontsize="small")
     return fig
 
 
-__all__ = ["figure_png", "save_figure", "frequency_response", "plot_frequency_response",
-           "plot_singular_values", "plot_error_norms", "plot_bode", "SVD_PLOT_MAX_N"]
+__all__ = ["axes_column", "figure_png", "save_figure", "frequency_response",
+           "plot_frequency_response", "plot_singular_values", "plot_error_norms", "plot_bode",
+           "SVD_PLOT_MAX_N"]

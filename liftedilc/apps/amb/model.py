@@ -31,7 +31,7 @@ import control as ct
 import numpy as np
 
 from liftedilc._validate import as_positive
-from liftedilc.errors import DimensionError, SystemTypeError
+from liftedilc.errors import ParameterError, PhysicalLimitError, SystemTypeError
 
 MU0 = 4e-7 * math.pi  # vacuum permeability [H/m] (pre-2019 exact value; 2019 SI differs by 1e-10)
 
@@ -102,9 +102,10 @@ class AMBParameters:
         if self.inductance is not None:
             as_positive(self.inductance, "inductance")
         angle = self.pole_angle_deg
-        if isinstance(angle, bool) or not isinstance(angle, (int, float)) or not (
-                -90 < angle < 90):
-            raise DimensionError(f"pole_angle_deg must be in (-90, 90), got {angle!r}")
+        if isinstance(angle, bool) or not isinstance(angle, (int, float)):
+            raise SystemTypeError(f"pole_angle_deg must be a real number, got {angle!r}")
+        if not -90 < angle < 90:
+            raise ParameterError(f"pole_angle_deg must be in (-90, 90), got {angle!r}")
         if not isinstance(self.provenance, dict):
             raise SystemTypeError(
                 f"provenance must be a dict, got {type(self.provenance).__name__}")
@@ -181,12 +182,17 @@ def magnetic_force(x, i, params: AMBParameters = AMB_DEFAULT):
 
     ``F = K/4 [((i0 + i)/(x0 - x))^2 - ((i0 - i)/(x0 + x))^2]`` with ``x`` positive towards
     magnet 1. Valid for ``|x| < x0`` and ``|i| <= i0`` (coil currents non-negative).
+
+    Raises
+    ------
+    PhysicalLimitError
+        When ``|x| >= x0``: the rotor touches the magnet.
     """
     x = np.asarray(x, dtype=float)
     i = np.asarray(i, dtype=float)
     if np.any(np.abs(x) >= params.x0):
         worst = float(np.max(np.abs(x)))
-        raise DimensionError(
+        raise PhysicalLimitError(
             f"displacement |x| = {worst:.4g} m reaches the air gap x0 = {params.x0:.4g} m: "
             "the rotor touches the magnet")
     K, i0, x0 = params.K, params.i0, params.x0

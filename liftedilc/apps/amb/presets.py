@@ -15,13 +15,14 @@ Two presets (:func:`load_preset`), both on the AMB default parameters
     gives the lifted map of the paper's P, Q on the raw plant.
 
 ``tang2019-physical``
-    A working design (SPEC 2.4): inner loop with all five closed-loop poles at -2000 1/s
-    (:func:`~liftedilc.apps.amb.amb_feedback`, Tustin), ILC on the closed loop's setpoint with
-    ``Q_L = (G_c^T G_c + beta I)^-1 G_c^T``, ``beta = 1e-4``, ``P = 0`` (norm-optimal ILC with
-    ``we = 1``, ``wdu = beta``; dense at N = 1000, it is non-causal); the trial map
-    ``T = I - G_c Q_L = beta (G_c G_c^T + beta I)^-1`` has ``||T||_2 <= 1``. ESO with discrete
-    poles ``exp(-Ts {R/Ls, 4000, 5000, 6000})`` (predictor form, filtered estimate),
-    compensation ``T_f(s) = -(R + Ls s/(tau s + 1))/ki`` with ``tau = 5e-5`` s.
+    A working design (``docs/paper-corrections.md``, section 9): inner loop with all five
+    closed-loop poles at -2000 1/s (:func:`~liftedilc.apps.amb.amb_feedback`, Tustin), ILC
+    on the closed loop's setpoint with ``Q_L = (G_c^T G_c + beta I)^-1 G_c^T``,
+    ``beta = 1e-4``, ``P = 0`` (norm-optimal ILC with ``we = 1``, ``wdu = beta``; dense at
+    N = 1000, it is non-causal); the trial map ``T = I - G_c Q_L = beta (G_c G_c^T +
+    beta I)^-1`` has ``||T||_2 <= 1``. ESO with discrete poles
+    ``exp(-Ts {R/Ls, 4000, 5000, 6000})`` (predictor form, filtered estimate), compensation
+    ``T_f(s) = -(R + Ls s/(tau s + 1))/ki`` with ``tau = 5e-5`` s.
 
 A :class:`Scenario` holds everything (plant parameters, ``dt``, ``N``, feedback, law,
 observer, compensation, references, disturbance) and builds the two schemes:
@@ -35,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import time
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -44,17 +46,17 @@ import numpy as np
 import scipy.linalg as sla
 
 from liftedilc._validate import check_choice
-from liftedilc.apps.amb.model import AMB_DEFAULT, AMBParameters, amb_linear_model, amb_matrices
+from liftedilc.apps.amb.model import AMB_DEFAULT, AMBParameters, amb_linear_model
 from liftedilc.errors import (
-    DimensionError,
+    InvalidChoiceError,
     ObserverError,
+    ParameterError,
     PhysicalLimitError,
-    ScenarioError,
     UnstableLoopError,
 )
 from liftedilc.laws.core import CurrentIterationLaw, NormOptimalILC, current_iteration_law
 from liftedilc.lifting import sampling_zeros
-from liftedilc.loops import FeedbackDesign, inner_loop
+from liftedilc.loops import FeedbackDesign, InnerLoop, inner_loop
 from liftedilc.observers import ESO, augmented_plant, validate_gain
 from liftedilc.operators.toeplitz import to_dense
 from liftedilc.simulate import (
@@ -152,6 +154,35 @@ class Scenario:
         """The continuous linear AMB (inputs ``[u, F_s]``, output ``x``)."""
         return amb_linear_model(self.params)
 
+    def plant_variant(self, *, mass: float = 1.0, resistance: float = 1.0) -> ct.StateSpace:
+        """The linear AMB with its mass and coil resistance scaled by these factors.
+
+        The members of a robust synthesis' plant set; ``plant_variant()`` is :meth:`plant`.
+
+        Examples
+        --------
+        >>> from liftedilc.apps.amb import load_preset
+        >>> sc = load_preset("tang2019-physical")
+        >>> heavy = sc.plant_variant(mass=2.0)
+        >>> float(heavy.B[1, 1] / sc.plant().B[1, 1])     # 1/m in the force input
+        0.5
+        """
+        if mass == 1.0 and resistance == 1.0:
+            return self.plant()
+        for name, f in (("mass", mass), ("resistance", resistance)):
+            if isinstance(f, bool) or not isinstance(f, (int, float)) or not 0 < f < math.inf:
+                raise ParameterError(f"{name} factor must be a finite number > 0, got {f!r}")
+        p = dataclasses.replace(self.params, mass=self.params.mass * mass,
+                                resistance=self.params.resistance * resistance)
+        return amb_linear_model(p)
+
+    def inner_loop(self, plant: ct.StateSpace | None = None) -> InnerLoop:
+        """The scenario's inner feedback closed around ``plant`` (default :meth:`plant`).
+
+        Raises :class:`~liftedilc.errors.UnstableLoopError` when that loop is unstable.
+        """
+        return inner_loop(self.plant() if plant is None else plant, self.feedback, self.dt)
+
     def times(self) -> np.ndarray:
         """Sample instants ``0..N`` (the reference grid)."""
         return self.dt * np.arange(self.N + 1)
@@ -169,7 +200,7 @@ class Scenario:
                 raise ObserverError(f"preset {self.name!r} has no working observer: "
                                     f"{self.observer_error}")
             if self.compensation.kind == "exact":
-                raise DimensionError(
+                raise InvalidChoiceError(
                     f"preset {self.name!r}: the compensation of Eq. 33 is improper and cannot "
                     "run in real time")
             obs, comp = self.observer, self.compensation
@@ -265,6 +296,11 @@ def build_scenario(preset: str, *, params: AMBParameters = AMB_DEFAULT, dt: floa
     ``design`` (physical preset only): ``wc`` (inner-loop poles at ``-wc``), ``beta``
     (regularization of ``Q_L``), ``tau`` (time constant of ``T_f``).
 
+    Raises
+    ------
+    InvalidChoiceError
+        For an unknown preset or design knob, or design knobs on the published preset.
+
     Examples
     --------
     >>> from liftedilc.apps.amb.presets import build_scenario
@@ -272,13 +308,15 @@ def build_scenario(preset: str, *, params: AMBParameters = AMB_DEFAULT, dt: floa
     >>> sc.N, float(sc.feedback.target_poles[0].real)
     (200, -2500.0)
     """
-    if not isinstance(preset, str) or preset not in PRESET_NAMES:
-        raise ScenarioError(f"unknown preset {preset!r}; choose one of "
-                            + ", ".join(repr(n) for n in PRESET_NAMES))
+    check_choice(preset, "preset", PRESET_NAMES)
+    unknown = sorted(set(design) - {"wc", "beta", "tau"})
+    if unknown:
+        raise InvalidChoiceError(f"unknown design knob(s) {unknown}; valid: 'wc', 'beta', "
+                                 "'tau'")
     if preset == "tang2019-published":
         if design:
-            raise ScenarioError("design knobs (wc, beta, tau) apply to the physical preset "
-                                f"only, got {sorted(design)}")
+            raise InvalidChoiceError("design knobs (wc, beta, tau) apply to the physical "
+                                     f"preset only, got {sorted(design)}")
         sc = _published(params, dt, N)
     else:
         sc = _physical(params, dt, N, **design)
@@ -297,6 +335,11 @@ def _load(name: str) -> Scenario:
 def load_preset(name: str) -> Scenario:
     """One of :data:`PRESET_NAMES` as a :class:`Scenario` (built once, then cached).
 
+    Raises
+    ------
+    InvalidChoiceError
+        For a name not in :data:`PRESET_NAMES` (the message lists them).
+
     Examples
     --------
     >>> from liftedilc.apps.amb import load_preset
@@ -306,9 +349,7 @@ def load_preset(name: str) -> Scenario:
     >>> load_preset("tang2019-published").observer is None
     True
     """
-    if not isinstance(name, str) or name not in PRESET_NAMES:
-        raise ScenarioError(f"unknown preset {name!r}; choose one of "
-                            + ", ".join(repr(n) for n in PRESET_NAMES))
+    check_choice(name, "preset", PRESET_NAMES)
     return _load(name)
 
 
@@ -389,9 +430,11 @@ def audit_published(scenario: Scenario | None = None) -> PublishedAudit:
         obs_err = "Hurwitz"
     except ObserverError as exc:
         obs_err = str(exc)
-    A, Bu, _, C = amb_matrices(sc.params)
+    # Theta1 is the voltage-to-displacement channel of the scenario's own plant.
+    A, Bu, C = (np.asarray(plant.A), np.asarray(plant.B)[:, :1], np.asarray(plant.C))
+    eye = np.eye(A.shape[0])
     w = np.logspace(-1, 8, 91)
-    th1 = np.array([(C @ np.linalg.solve(1j * wi * np.eye(3) - A, Bu)).item() for wi in w])
+    th1 = np.array([(C @ np.linalg.solve(1j * wi * eye - A, Bu)).item() for wi in w])
     Pw = PAPER_P[0] + PAPER_P[1] / (1j * w)
     Qw = PAPER_Q[0] + PAPER_Q[1] / (1j * w)
     Rw = np.abs((1 - th1 * Qw) / (1 + th1 * Pw))
@@ -473,32 +516,25 @@ def _fmt_c(v: complex) -> str:
     return f"{v.real:.4g}{v.imag:+.4g}j"
 
 
-def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -> str:
-    """The full text printed by ``liftedilc reproduce`` (a few seconds).
+def _preamble_lines(pub: Scenario, a: PublishedAudit) -> list[str]:
+    p = pub.params
+    return [
+        "liftedilc reproduce: Tang, Yu, Li, Ding (2019), FITEE 20(1):131-140",
+        f"AMB default preset (AMrotor): m = {p.mass} kg, x0 = {p.x0 * 1e3:g} mm, "
+        f"i0 = {p.i0} A, R = {p.R} ohm (assumed), Ls = {p.Ls:.4g} H, ki = {p.ki:.4g} N/A",
+        f"Ts = {pub.dt:g} s, N = {pub.N} samples (t in [0, {pub.N * pub.dt:g}] s), "
+        f"h1 = {a.h1:.3e} m/V, sampling zeros "
+        + ", ".join(f"{z.real:.3f}" for z in a.sampling_zeros)
+        + " (never invert G)",
+        ""]
 
-    Examples
-    --------
-    >>> from liftedilc.apps.amb import reproduce_report_text
-    >>> text = reproduce_report_text(time_domain=False, nonlinear=False)
-    >>> "tang2019-published" in text and "tang2019-physical" in text
-    True
-    """
-    t_start = time.perf_counter()
-    pub = load_preset("tang2019-published")
-    phy = load_preset("tang2019-physical")
-    a = audit_published(pub)
+
+def _published_lines(pub: Scenario, phy: Scenario, a: PublishedAudit) -> list[str]:
+    """Items 1-5 of the audit: what fails in the published preset, with its numbers."""
     p = pub.params
     phy_dc = float(phy.feedback.q[-1] / phy.feedback.p[-1])
     out = []
     w = out.append
-    w("liftedilc reproduce: Tang, Yu, Li, Ding (2019), FITEE 20(1):131-140")
-    w(f"AMB default preset (AMrotor): m = {p.mass} kg, x0 = {p.x0 * 1e3:g} mm, "
-      f"i0 = {p.i0} A, R = {p.R} ohm (assumed), Ls = {p.Ls:.4g} H, ki = {p.ki:.4g} N/A")
-    w(f"Ts = {pub.dt:g} s, N = {pub.N} samples (t in [0, {pub.N * pub.dt:g}] s), "
-      f"h1 = {a.h1:.3e} m/V, sampling zeros "
-      + ", ".join(f"{z.real:.3f}" for z in a.sampling_zeros)
-      + " (never invert G)")
-    w("")
     w("== tang2019-published: the paper's numbers as printed. What fails, and why ==")
     unstable = [z for z in a.loop_poles_z if abs(z) >= 1]
     w("1. Non-stabilizing P: with P(s) = 1.5 + 2.5/s (Tustin) as the only feedback the loop "
@@ -531,49 +567,70 @@ def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -
     w("   (exact rejection needs -(Ls s + R)/ki); lifted as -G^-1 G_d it explodes (the "
       "sampling zero near -3.73).")
     w("")
+    return out
+
+
+def _physical_design_lines(phy: Scenario) -> list[str]:
+    """The working design: inner loop, ESO, compensation, learning filter, trial map."""
     fb = phy.feedback
     eso = phy.observer
-    w("== tang2019-physical: a working design ==")
-    w("inner loop K(s) = (q2 s^2 + q1 s + q0)/(s^2 + p1 s + p0), all 5 poles at -2000 1/s: "
-      f"q = [{', '.join(f'{v:.5g}' for v in fb.q)}], p = [{', '.join(f'{v:.5g}' for v in fb.p)}]")
-    w("  discrete loop (ZOH plant, Tustin K) poles s = "
-      + ", ".join(_fmt_c(v) for v in fb.discrete_poles_s)
-      + " 1/s (a 5-fold pole is that sensitive)")
-    w(f"ESO (predictor form, filtered estimate): L_d = [{', '.join(f'{v:.5g}' for v in eso.L)}], "
-      "poles exp(-Ts {R/Ls, 4000, 5000, 6000})")
-    w(f"compensation: T_f(s) = -(R + Ls s/(tau s + 1))/ki, tau = {phy.compensation.tau:g} s; "
-      f"ILC: Q_L = (Gc^T Gc + {PHYSICAL_BETA:g} I)^-1 Gc^T on the setpoint, P = 0")
-    res = physical_results(phy, time_domain=time_domain, nonlinear=nonlinear)
-    w("trial map (both schemes share it, up to rounding): "
-      "T = I - Gc Q_L = beta (Gc Gc^T + beta I)^-1,")
-    w("  symmetric with eigenvalues beta/(beta + sigma_i(Gc)^2):")
-    w("  ||T||_2 = beta/(beta + sigma_min(Gc)^2) <= 1; sigma_min(Gc) ~ 0 (sampling zeros), so "
-      "||T||_2 ~ 1: non-expansive by construction (the argument above), not strictly "
-      "contractive; the floating-point certificate is 'inconclusive' (||T||_2 = 1 to rounding)")
-    w("disturbance: the paper's d_k(t) = 0.01k + 0.001k exp(-2t-1.4k) sin(2t-k) N "
-      "(amplitude 1)")
-    w("")
-    head = f"{'reference':<9} {'k':>3}  {'classical ||e||_2':>17} {'max|e|':>10}   " \
-           f"{'composite ||e||_2':>17} {'max|e|':>10}   [m]"
-    w(head)
+    return [
+        "== tang2019-physical: a working design ==",
+        "inner loop K(s) = (q2 s^2 + q1 s + q0)/(s^2 + p1 s + p0), all 5 poles at -2000 1/s: "
+        f"q = [{', '.join(f'{v:.5g}' for v in fb.q)}], p = [{', '.join(f'{v:.5g}' for v in fb.p)}]",
+        "  discrete loop (ZOH plant, Tustin K) poles s = "
+        + ", ".join(_fmt_c(v) for v in fb.discrete_poles_s)
+        + " 1/s (a 5-fold pole is that sensitive)",
+        f"ESO (predictor form, filtered estimate): L_d = [{', '.join(f'{v:.5g}' for v in eso.L)}], "
+        "poles exp(-Ts {R/Ls, 4000, 5000, 6000})",
+        f"compensation: T_f(s) = -(R + Ls s/(tau s + 1))/ki, tau = {phy.compensation.tau:g} s; "
+        f"ILC: Q_L = (Gc^T Gc + {PHYSICAL_BETA:g} I)^-1 Gc^T on the setpoint, P = 0",
+        "trial map (both schemes share it, up to rounding): "
+        "T = I - Gc Q_L = beta (Gc Gc^T + beta I)^-1,",
+        "  symmetric with eigenvalues beta/(beta + sigma_i(Gc)^2):",
+        "  ||T||_2 = beta/(beta + sigma_min(Gc)^2) <= 1; sigma_min(Gc) ~ 0 (sampling zeros), so "
+        "||T||_2 ~ 1: non-expansive by construction (the argument above), not strictly "
+        "contractive; the floating-point certificate is 'inconclusive' (||T||_2 = 1 to rounding)",
+        "disturbance: the paper's d_k(t) = 0.01k + 0.001k exp(-2t-1.4k) sin(2t-k) N "
+        "(amplitude 1)",
+        ""]
+
+
+def _trial_table_lines(res: PhysicalResults) -> list[str]:
+    out = [f"{'reference':<9} {'k':>3}  {'classical ||e||_2':>17} {'max|e|':>10}   "
+           f"{'composite ||e||_2':>17} {'max|e|':>10}   [m]"]
     for ref in ("step", "harmonic"):
         hc, hk = res.histories[(ref, "classical")], res.histories[(ref, "composite")]
         for k in REPORT_TRIALS:
-            w(f"{ref:<9} {k:>3}  {hc.norms()[k]:>17.4e} {hc.max_abs()[k]:>10.3e}   "
-              f"{hk.norms()[k]:>17.4e} {hk.max_abs()[k]:>10.3e}")
-    w("(step: r(1) = 0.5 mm while y(1) ~ h1 u(0): a relative-degree-3 plant cannot follow a "
-      "step at t = 0+, so max|e| stays ~0.5 mm)")
-    w("")
+            out.append(f"{ref:<9} {k:>3}  {hc.norms()[k]:>17.4e} {hc.max_abs()[k]:>10.3e}   "
+                       f"{hk.norms()[k]:>17.4e} {hk.max_abs()[k]:>10.3e}")
+    out.append("(step: r(1) = 0.5 mm while y(1) ~ h1 u(0): a relative-degree-3 plant cannot "
+               "follow a step at t = 0+, so max|e| stays ~0.5 mm)")
+    out.append("")
+    return out
+
+
+def _disturbance_lines(phy: Scenario, res: PhysicalResults) -> list[str]:
     ec, ek = res.disturbance_part["classical"], res.disturbance_part["composite"]
     tail = slice(int(0.9 * phy.N), None)
-    w(f"disturbance-induced error (r = 0) at trial {phy.trials}: classical vs composite")
+    out = [f"disturbance-induced error (r = 0) at trial {phy.trials}: classical vs composite"]
     for label, f in (("||e||_2", np.linalg.norm), ("max|e|", lambda e: np.abs(e).max()),
                      ("max|e| last 10% of trial", lambda e: np.abs(e[tail]).max()),
                      ("|e| at t = N Ts", lambda e: abs(e[-1]))):
         vc, vk = f(ec), f(ek)
-        w(f"  {label:<26} {vc:.3e} m vs {vk:.3e} m: ratio {vc / vk:.3g}")
-    w("  (the composite scheme removes the steady part; the transient while the ESO converges")
-    w("   after the disturbance step at t = 0 of every trial remains and dominates the 2-norm)")
+        out.append(f"  {label:<26} {vc:.3e} m vs {vk:.3e} m: ratio {vc / vk:.3g}")
+    out.append("  (the composite scheme removes the steady part; the transient while the ESO "
+               "converges")
+    out.append("   after the disturbance step at t = 0 of every trial remains and dominates "
+               "the 2-norm)")
+    return out
+
+
+def _cross_check_lines(phy: Scenario, res: PhysicalResults, *, time_domain: bool,
+                       nonlinear: bool) -> list[str]:
+    """The time-domain cross-check and the nonlinear force law, when they were run."""
+    out = []
+    w = out.append
     if time_domain:
         worst = max(res.time_domain_rel_diff.values())
         w(f"lifted vs sample-by-sample time domain, {phy.trials} trials, both schemes and "
@@ -589,9 +646,30 @@ def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -
               f"  [peak voltage {vmax:.3g} V]")
         w("  (the paper's 0.5 mm is 64% of the 0.78 mm air gap: the linearization does not "
           "apply there)")
-    w(f"[{time.perf_counter() - t_start:.1f} s]")
-    return "\n".join(out)
+    return out
 
+
+def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -> str:
+    """The full text printed by ``liftedilc reproduce`` (a few seconds).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb import reproduce_report_text
+    >>> text = reproduce_report_text(time_domain=False, nonlinear=False)
+    >>> "tang2019-published" in text and "tang2019-physical" in text
+    True
+    """
+    t_start = time.perf_counter()
+    pub = load_preset("tang2019-published")
+    phy = load_preset("tang2019-physical")
+    a = audit_published(pub)
+    res = physical_results(phy, time_domain=time_domain, nonlinear=nonlinear)
+    out = [*_preamble_lines(pub, a), *_published_lines(pub, phy, a),
+           *_physical_design_lines(phy), *_trial_table_lines(res),
+           *_disturbance_lines(phy, res),
+           *_cross_check_lines(phy, res, time_domain=time_domain, nonlinear=nonlinear),
+           f"[{time.perf_counter() - t_start:.1f} s]"]
+    return "\n".join(out)
 
 __all__ = ["PRESET_NAMES", "SCHEMES", "PAPER_P", "PAPER_Q", "PAPER_L", "REPORT_TRIALS",
            "PHYSICAL_BETA", "Scenario", "load_preset", "PublishedAudit", "audit_published",

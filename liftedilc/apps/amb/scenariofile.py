@@ -119,16 +119,7 @@ def _range(value, where: str) -> tuple[float, float]:
     return lo, hi
 
 
-def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
-    """Build a :class:`ScenarioFile` from the TOML content (a dict).
-
-    Examples
-    --------
-    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
-    >>> sf = parse_scenario({"preset": "tang2019-physical", "trial": {"N": 200}})
-    >>> sf.scenario.N, sf.scenario.dt
-    (200, 1e-05)
-    """
+def _check_top(data, source: str) -> None:
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: a scenario must be a TOML table, got {type(data)}")
     for key in data:
@@ -136,14 +127,10 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
             raise ScenarioError(
                 f"{source}: unknown key {key!r}; valid: "
                 + ", ".join(sorted(_TOP | set(_TABLES))))
-    schema = data.get("schema", SCHEMA_VERSION)
-    if schema != SCHEMA_VERSION:
-        raise ScenarioError(f"{source}: schema = {schema!r} is not supported (this version "
-                            f"reads schema = {SCHEMA_VERSION})")
-    preset = data.get("preset")
-    if preset not in PRESET_NAMES:
-        raise ScenarioError(f"{source}: preset must be one of "
-                            + ", ".join(repr(n) for n in PRESET_NAMES) + f"; got {preset!r}")
+
+
+def _tables(data: dict, source: str) -> dict[str, dict]:
+    """The optional tables, each checked for unknown keys (a typo must not pass silently)."""
     tables = {}
     for tname, allowed in _TABLES.items():
         t = data.get(tname, {})
@@ -154,10 +141,96 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
                 raise ScenarioError(f"{source}: unknown key {key!r} in [{tname}]; valid: "
                                     + ", ".join(sorted(allowed)))
         tables[tname] = t
+    return tables
+
+
+def _header(data: dict, source: str) -> tuple[str, str]:
+    """``(preset, name)`` after checking the schema version."""
+    schema = data.get("schema", SCHEMA_VERSION)
+    if schema != SCHEMA_VERSION:
+        raise ScenarioError(f"{source}: schema = {schema!r} is not supported (this version "
+                            f"reads schema = {SCHEMA_VERSION})")
+    preset = data.get("preset")
+    if preset not in PRESET_NAMES:
+        raise ScenarioError(f"{source}: preset must be one of "
+                            + ", ".join(repr(n) for n in PRESET_NAMES) + f"; got {preset!r}")
     name = data.get("name", preset)
     if not isinstance(name, str) or not name:
         raise ScenarioError(f"{source}: name must be a non-empty string, got {name!r}")
+    return preset, name
 
+
+def _report_options(rep: dict, trials: int, source: str) -> tuple[tuple, tuple]:
+    """``(report_trials, references)`` of the ``[report]`` table."""
+    rtrials = rep.get("trials", [2, 5, 10, 30])
+    if not isinstance(rtrials, list) or not rtrials:
+        raise ScenarioError(f"{source}: [report] trials must be a non-empty list, got "
+                            f"{rtrials!r}")
+    rtrials = tuple(_number(k, "[report] trials", integer=True) for k in rtrials)
+    if max(rtrials) > trials:
+        raise ScenarioError(f"{source}: [report] trials {max(rtrials)} exceeds [trial] trials "
+                            f"= {trials}")
+    refs = rep.get("references", ["step", "harmonic"])
+    if (not isinstance(refs, list) or not refs
+            or any(r not in ("step", "harmonic") for r in refs)):
+        raise ScenarioError(f"{source}: [report] references must be a list of 'step', "
+                            f"'harmonic'; got {refs!r}")
+    return rtrials, tuple(refs)
+
+
+def _synthesis_options(syn: dict) -> SynthesisOptions:
+    return SynthesisOptions(
+        causal_taps=_number(syn.get("causal_taps", 40), "[synthesis] causal_taps", integer=True),
+        lead=_number(syn.get("lead", 40), "[synthesis] lead", integer=True, positive=False),
+        grid=_number(syn.get("grid", 2048), "[synthesis] grid", integer=True),
+        gain_bound=(None if "gain_bound" not in syn
+                    else _number(syn["gain_bound"], "[synthesis] gain_bound")),
+        certify_N=_number(syn.get("certify_N", 10_000), "[synthesis] certify_N", integer=True),
+        robust_mass=(None if "robust_mass" not in syn
+                     else _range(syn["robust_mass"], "[synthesis] robust_mass")),
+        robust_resistance=(None if "robust_resistance" not in syn
+                           else _range(syn["robust_resistance"],
+                                       "[synthesis] robust_resistance")),
+        compensation_taps=_number(syn.get("compensation_taps", 16),
+                                  "[synthesis] compensation_taps", integer=True,
+                                  positive=False))
+
+
+def _build(preset: str, plant: dict, design: dict, trial: tuple, amplitude: float,
+           source: str) -> Scenario:
+    dt, N, trials = trial
+    try:
+        params = dataclasses.replace(AMB_DEFAULT, **plant)
+        return build_scenario(preset, params=params, dt=dt, N=N, trials=trials,
+                              disturbance_amplitude=amplitude, **design)
+    except ScenarioError:
+        raise
+    except (LiftedILCError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        # Parameters that pass their own checks can still make a degenerate design (e.g.
+        # x0 = 1e-9 overflows the stiffness): name the tables that were set.
+        given = {k: v for k, v in (("plant", plant), ("design", design)) if v}
+        raise ScenarioError(f"{source}: the scenario cannot be built with {given or 'defaults'}"
+                            f" (trial dt = {dt}, N = {N}): {exc}") from exc
+
+
+def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
+    """Build a :class:`ScenarioFile` from the TOML content (a dict).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the table, key and value that are wrong, or why the scenario cannot be built.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> sf = parse_scenario({"preset": "tang2019-physical", "trial": {"N": 200}})
+    >>> sf.scenario.N, sf.scenario.dt
+    (200, 1e-05)
+    """
+    _check_top(data, source)
+    preset, name = _header(data, source)
+    tables = _tables(data, source)
     plant = {}
     for key, val in tables["plant"].items():
         if key == "pole_angle_deg":
@@ -174,50 +247,11 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
                             f"(preset = {preset!r})")
     amplitude = _number(tables["disturbance"].get("amplitude", 1.0),
                         "[disturbance] amplitude", positive=False)
-    rep = tables["report"]
-    rtrials = rep.get("trials", [2, 5, 10, 30])
-    if not isinstance(rtrials, list) or not rtrials:
-        raise ScenarioError(f"{source}: [report] trials must be a non-empty list, got "
-                            f"{rtrials!r}")
-    rtrials = tuple(_number(k, "[report] trials", integer=True) for k in rtrials)
-    if max(rtrials) > trials:
-        raise ScenarioError(f"{source}: [report] trials {max(rtrials)} exceeds [trial] trials "
-                            f"= {trials}")
-    refs = rep.get("references", ["step", "harmonic"])
-    if (not isinstance(refs, list) or not refs
-            or any(r not in ("step", "harmonic") for r in refs)):
-        raise ScenarioError(f"{source}: [report] references must be a list of 'step', "
-                            f"'harmonic'; got {refs!r}")
-    syn = tables["synthesis"]
-    so = SynthesisOptions(
-        causal_taps=_number(syn.get("causal_taps", 40), "[synthesis] causal_taps", integer=True),
-        lead=_number(syn.get("lead", 40), "[synthesis] lead", integer=True, positive=False),
-        grid=_number(syn.get("grid", 2048), "[synthesis] grid", integer=True),
-        gain_bound=(None if "gain_bound" not in syn
-                    else _number(syn["gain_bound"], "[synthesis] gain_bound")),
-        certify_N=_number(syn.get("certify_N", 10_000), "[synthesis] certify_N", integer=True),
-        robust_mass=(None if "robust_mass" not in syn
-                     else _range(syn["robust_mass"], "[synthesis] robust_mass")),
-        robust_resistance=(None if "robust_resistance" not in syn
-                           else _range(syn["robust_resistance"],
-                                       "[synthesis] robust_resistance")),
-        compensation_taps=_number(syn.get("compensation_taps", 16),
-                                  "[synthesis] compensation_taps", integer=True,
-                                  positive=False))
-    try:
-        params = dataclasses.replace(AMB_DEFAULT, **plant)
-        scenario = build_scenario(preset, params=params, dt=dt, N=N, trials=trials,
-                                  disturbance_amplitude=amplitude, **design)
-    except ScenarioError:
-        raise
-    except (LiftedILCError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
-        # Parameters that pass their own checks can still make a degenerate design (e.g.
-        # x0 = 1e-9 overflows the stiffness): name the tables that were set.
-        given = {k: v for k, v in (("plant", plant), ("design", design)) if v}
-        raise ScenarioError(f"{source}: the scenario cannot be built with {given or 'defaults'}"
-                            f" (trial dt = {dt}, N = {N}): {exc}") from exc
+    rtrials, refs = _report_options(tables["report"], trials, source)
+    so = _synthesis_options(tables["synthesis"])
+    scenario = _build(preset, plant, design, (dt, N, trials), amplitude, source)
     return ScenarioFile(scenario=scenario, name=name, report_trials=rtrials,
-                        references=tuple(refs), synthesis=so, source=source, raw=data)
+                        references=refs, synthesis=so, source=source, raw=data)
 
 
 def load_scenario(path: str | os.PathLike) -> ScenarioFile:

@@ -1,0 +1,253 @@
+"""Analysis of a bearing scenario and its report sections (``liftedilc certify``/``reproduce``).
+
+:func:`analyze_scenario` builds the trial maps of both schemes, certifies them, runs the
+lifted trials and computes the predicted error bounds (paper Eqs. 27 and 35);
+:func:`add_scenario_to_report` renders the result. Every figure and table is drawn from the
+objects the analysis holds (trial maps, certificates, histories): nothing is re-derived
+from the bearing's parameters here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from liftedilc.apps.amb.presets import SCHEMES, Scenario
+from liftedilc.certification import Certificate, certify, forcing_bound, ultimate_bound
+from liftedilc.errors import ObserverError, UnstableLoopError
+from liftedilc.operators.base import as_operator
+from liftedilc.reporting import plots
+from liftedilc.reporting.html import Report
+from liftedilc.reporting.jobs import add_certificate_figures, certificate_files, silent
+from liftedilc.simulate import simulate_lifted
+
+
+@dataclass
+class SchemeAnalysis:
+    """A scheme's trial map, its certificate and simulated trials for each reference."""
+
+    scheme: str
+    trial_map: object
+    certificate: Certificate
+    histories: dict = field(default_factory=dict)   # reference -> TrialHistory
+    bounds: dict = field(default_factory=dict)      # reference -> ultimate bound per trial
+    forcing: dict = field(default_factory=dict)     # reference -> S
+
+
+@dataclass
+class ScenarioAnalysis:
+    """Everything a scenario report shows."""
+
+    scenario: Scenario
+    schemes: dict[str, SchemeAnalysis]
+    unavailable: dict[str, str]
+    references: tuple[str, ...]
+    report_trials: tuple[int, ...]
+    shared_T: bool
+
+
+def _same_operator(a, b) -> bool:
+    """Whether two trial maps are the same matrix exactly (then one certificate covers both)."""
+    if a is b:
+        return True
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, np.ndarray):
+        return a.shape == b.shape and bool(np.array_equal(a, b))
+    A, B = as_operator(a), as_operator(b)
+    if A.is_toeplitz and B.is_toeplitz and A.shape == B.shape:
+        (ta, la), (tb, lb) = A.toeplitz_taps(), B.toeplitz_taps()
+        return la == lb and bool(np.array_equal(ta, tb))
+    return False
+
+
+def _simulate_reference(sa: SchemeAnalysis, scenario: Scenario, ref: str) -> None:
+    """Lifted trials on one reference, the forcing norm ``S`` and the predicted bound."""
+    tm, cert = sa.trial_map, sa.certificate
+    hist = simulate_lifted(tm, scenario.reference(ref), scenario.disturbance, scenario.trials)
+    t = scenario.dt * np.arange(scenario.N)
+    D = np.vstack([scenario.disturbance(k, t) for k in range(scenario.trials + 1)])
+    S = forcing_bound(tm.F_d, D) + float(np.linalg.norm(tm.constant(scenario.reference(ref))))
+    sa.histories[ref] = hist
+    sa.forcing[ref] = S
+    if np.isfinite(cert.upper):
+        sa.bounds[ref] = ultimate_bound(cert.upper, S, float(hist.norms()[0]), scenario.trials)
+
+
+def analyze_scenario(scenario: Scenario, *, references=("step", "harmonic"),
+                     report_trials=(2, 5, 10, 30),
+                     progress: Callable[[str], None] = silent) -> ScenarioAnalysis:
+    """Trial maps, certificates, lifted trials and ultimate bounds of both schemes.
+
+    The published preset's classical map is built without the stability check
+    (``check=False``): its loop is unstable, and the certificate must show what that means
+    for the trial map rather than refuse to look.
+    """
+    schemes: dict[str, SchemeAnalysis] = {}
+    unavailable: dict[str, str] = {}
+    certs: list[tuple[object, Certificate]] = []
+    for kind in SCHEMES:
+        progress(f"{scenario.name}: {kind} trial map")
+        try:
+            tm = scenario.trial_map(kind, check=not scenario.published)
+        except (ObserverError, UnstableLoopError, ValueError) as exc:
+            unavailable[kind] = str(exc)
+            continue
+        cert = next((c for T, c in certs if _same_operator(T, tm.T)), None)
+        if cert is None:
+            progress(f"{scenario.name}: certifying the {kind} trial map (N = {scenario.N})")
+            cert = certify(tm.T, label=f"{scenario.name}: trial map T ({kind})")
+            certs.append((tm.T, cert))
+        sa = SchemeAnalysis(kind, tm, cert)
+        for ref in references:
+            progress(f"{scenario.name}: {kind}, {ref} reference, {scenario.trials} lifted trials")
+            _simulate_reference(sa, scenario, ref)
+        schemes[kind] = sa
+    shared = len(certs) == 1 and len(schemes) > 1
+    return ScenarioAnalysis(scenario, schemes, unavailable, tuple(references),
+                            tuple(report_trials), shared)
+
+
+def _cert_rows(analysis: ScenarioAnalysis) -> list[list[object]]:
+    rows = []
+    for kind, sa in analysis.schemes.items():
+        c = sa.certificate
+        rho = (f"{c.rho:.15g}" if np.isfinite(c.rho)
+               else f"<= {c.spectral_radius['upper']:.9g}")
+        rows.append([kind, c.verdict, rho, f"{c.lower:.9g}", f"{c.upper:.9g}",
+                     f"{c.norm['upper_method']}; {c.norm['lower_method']}"])
+    for kind, why in analysis.unavailable.items():
+        rows.append([kind, "not available", "", "", "", why[:160]])
+    return rows
+
+
+def cert_files(analysis: ScenarioAnalysis, stem: str) -> dict[str, str]:
+    """The certificates of an analysis as files (a shared trial map's certificate once)."""
+    return certificate_files({k: sa.certificate for k, sa in analysis.schemes.items()}, stem)
+
+
+def _add_header(report: Report, sc: Scenario) -> None:
+    report.heading(f"{sc.name}")
+    report.text(sc.description)
+    for note in sc.notes:
+        report.text(note, css_class="note")
+    report.text(
+        f"Trial: N = {sc.N} samples at Ts = {sc.dt:g} s; {sc.trials} learning trials; "
+        f"disturbance amplitude {sc.disturbance.amplitude:g} x the paper's d_k(t).")
+
+
+def _add_certificates(report: Report, analysis: ScenarioAnalysis) -> None:
+    sc = analysis.scenario
+    report.heading(f"{sc.name}: certificates")
+    if analysis.shared_T:
+        report.text("Classical and composite ILC share the same trial map T (the observer "
+                    "changes the forcing term, not T): one certificate covers both.")
+    report.table(["scheme", "verdict", "rho(T)", "lower bound on ||T||_2",
+                  "upper bound on ||T||_2", "methods (upper; lower)"],
+                 _cert_rows(analysis))
+    for kind, sa in analysis.schemes.items():
+        c = sa.certificate
+        report.preformatted(f"[{kind}] " + c.summary()
+                            + "".join(f"\nnote: {n}" for n in c.notes))
+    for kind, why in analysis.unavailable.items():
+        report.text(f"{kind}: not available: {why}", css_class="verdict-bad")
+
+
+def _add_reference(report: Report, analysis: ScenarioAnalysis, ref: str, prefix: str,
+                   rows: list[list[object]]) -> None:
+    """Error norms against the bound, the table rows and the trajectories of one reference."""
+    sc = analysis.scenario
+    norms = {f"{kind}": sa.histories[ref].norms() for kind, sa in analysis.schemes.items()}
+    bounds = {f"{kind} bound": sa.bounds[ref] for kind, sa in analysis.schemes.items()
+              if ref in sa.bounds}
+    report.figure(
+        f"{prefix}error_norms_{ref}",
+        plots.plot_error_norms(norms, bounds=bounds,
+                               title=f"{sc.name}: ||e_k||_2 per trial, {ref} reference"),
+        "Error norm per trial (lifted simulation) against the predicted bound "
+        "R^k ||e_0|| + S (1 - R^k)/(1 - R), R the certified upper bound on ||T||_2 and S "
+        "the largest forcing norm (paper Eqs. 27 and 35).")
+    for kind, sa in analysis.schemes.items():
+        n = sa.histories[ref].norms()
+        m = sa.histories[ref].max_abs()
+        for k in analysis.report_trials:
+            if k < len(n):
+                rows.append([ref, kind, k, f"{n[k]:.4e}", f"{m[k]:.3e}",
+                             f"{sa.bounds[ref][k]:.4e}" if ref in sa.bounds else "-"])
+    report.figure(f"{prefix}trajectories_{ref}", plot_trajectories(analysis, ref),
+                  f"Displacement against the {ref} reference at trials "
+                  + ", ".join(str(k) for k in analysis.report_trials) + ".")
+
+
+def add_scenario_to_report(report: Report, analysis: ScenarioAnalysis, *,
+                           prefix: str = "") -> None:
+    """Append the sections and figures of one analyzed scenario to ``report``."""
+    sc = analysis.scenario
+    _add_header(report, sc)
+    _add_certificates(report, analysis)
+    if not analysis.schemes:
+        return
+    first = next(iter(analysis.schemes.values()))
+    add_certificate_figures(
+        report, first.trial_map.T, first.certificate, prefix=prefix,
+        frequency_caption="|T(e^jw)| of the trial map against 1, with the certified bounds.",
+        svd_caption="Singular values of the lifted trial map T: monotonic convergence in "
+                    "the 2-norm needs all of them below 1.")
+    rows: list[list[object]] = []
+    for ref in analysis.references:
+        _add_reference(report, analysis, ref, prefix, rows)
+    report.table(["reference", "scheme", "k", "||e_k||_2 [m]", "max|e_k| [m]",
+                  "predicted bound [m]"], rows)
+    filters = scenario_filters(sc)
+    if filters:
+        report.figure(f"{prefix}bode", plots.plot_bode(filters, dt=sc.dt),
+                      "Bode plots of the real-time filters of the scheme (discrete).")
+
+
+def scenario_filters(sc: Scenario) -> dict:
+    """Discrete filters of a scenario worth a Bode plot.
+
+    The previous-trial filter ``Q`` is shown when it is a filter (it has a state-space
+    realization), not a dense learning matrix.
+    """
+    out = {}
+    if sc.law.P is not None:
+        out["P (current-trial learning filter)"] = sc.law.P
+    if getattr(sc.law.Q, "realization", None) is not None:
+        out["Q (previous-trial learning filter)"] = sc.law.Q
+    if sc.feedback is not None:
+        out["K (inner feedback)"] = sc.feedback.discrete
+    if sc.compensation.discrete is not None:
+        out["T_f (compensation)"] = sc.compensation.discrete
+    return out
+
+
+def plot_trajectories(analysis: ScenarioAnalysis, reference: str, *, ax=None):
+    """Displacement ``y_k = r - e_k`` against the reference at the report trials.
+
+    One panel per report trial (those not beyond the simulated trials); ``ax`` is a
+    sequence of that many matplotlib Axes to draw into, else a new figure is made. Returns
+    the figure.
+    """
+    sc = analysis.scenario
+    ks = [k for k in analysis.report_trials if k <= sc.trials]
+    fig, axes = plots.axes_column(ax, len(ks), (7.0, 2.1 * len(ks)))
+    r = sc.reference(reference)[1:]
+    t = sc.dt * np.arange(1, sc.N + 1) * 1e3
+    for a, k in zip(axes, ks, strict=True):
+        a.plot(t, r * 1e3, "k--", lw=1.0, label="reference")
+        for i, (kind, sa) in enumerate(analysis.schemes.items()):
+            y = r - sa.histories[reference].errors[k]
+            a.plot(t, y * 1e3, color=f"C{i}", lw=1.0, label=f"{kind} ILC")
+        a.set_ylabel("x [mm]")
+        a.set_title(f"trial k = {k}", fontsize="small")
+        a.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    axes[-1].set_xlabel("t [ms]")
+    return fig
+
+
+__all__ = ["SchemeAnalysis", "ScenarioAnalysis", "analyze_scenario", "add_scenario_to_report",
+           "scenario_filters", "plot_trajectories", "cert_files"]
