@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from liftedilc import CausalToeplitz, Toeplitz
-from liftedilc.certification.certify import certify, ultimate_bound
+from liftedilc.certification import certify, ultimate_bound
 from liftedilc.errors import DimensionError, OutputExistsError, SystemTypeError
 from liftedilc.operators.statespace import realization
 from liftedilc.reporting.plots import (
@@ -103,3 +103,53 @@ def test_certificate_plot():
     cert = certify(_T())
     fig = cert.plot()
     assert "monotonic" in fig.axes[0].get_title()
+
+
+def _panel_figure(n=1):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(n, 1, squeeze=False)[:, 0]
+
+
+def test_every_plot_draws_into_a_given_axes():
+    T = _T(60)
+    fig, (ax,) = _panel_figure()
+    assert plot_frequency_response(T, ax=ax, n_points=33) is fig
+    w = np.linspace(0.0, np.pi, 33)
+    direct = np.exp(-1j * np.outer(w, np.arange(T.N))) @ T.column
+    assert_allclose(ax.lines[0].get_ydata(), np.abs(direct), atol=1e-13)
+    assert len(fig.axes) == 1
+
+    fig, (ax,) = _panel_figure()
+    assert plot_singular_values(T, ax=ax) is fig
+    assert_allclose(ax.lines[0].get_ydata(), np.linalg.svd(T.to_dense(), compute_uv=False),
+                    rtol=1e-12)
+
+    fig, (ax,) = _panel_figure()
+    assert plot_error_norms([1.0, 0.5], bounds=[1.0, 0.7], ax=ax) is fig
+    assert [list(line.get_ydata()) for line in ax.lines] == [[1.0, 0.5], [1.0, 0.7]]
+
+    fig, axes = _panel_figure(2)
+    assert plot_bode({"taps": [0.5, 0.5]}, n_points=16, ax=axes) is fig
+    w = np.linspace(np.pi / 16, np.pi, 16)
+    # 0.5 + 0.5 z^-1 = z^-1/2 cos(w/2): magnitude cos(w/2), phase -w/2 (w = pi is the zero).
+    assert_allclose(axes[0].lines[0].get_ydata()[:-1], 20 * np.log10(np.cos(w[:-1] / 2)),
+                    atol=1e-9)
+    assert_allclose(axes[1].lines[0].get_ydata()[:-1], -np.degrees(w[:-1] / 2), atol=1e-9)
+    assert len(fig.axes) == 2
+
+
+def test_plots_refuse_what_they_cannot_draw_into():
+    fig, axes = _panel_figure(3)
+    with pytest.raises(SystemTypeError, match="sequence of 2 matplotlib Axes"):
+        plot_bode({"taps": [1.0]}, ax=axes)
+    with pytest.raises(SystemTypeError, match="matplotlib Axes"):
+        plot_error_norms([1.0], ax="left")
+    # A dense matrix has no frequency response: the plot says so instead of guessing.
+    from liftedilc.operators import as_operator
+
+    with pytest.raises(SystemTypeError, match="Toeplitz"):
+        plot_frequency_response(as_operator(np.eye(3)))

@@ -1,0 +1,67 @@
+"""The generic job pieces: progress, refusing outputs, certificate files and figures."""
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+from liftedilc import CausalToeplitz
+from liftedilc.certification import certify
+from liftedilc.errors import OutputExistsError
+from liftedilc.reporting.html import Report
+from liftedilc.reporting.jobs import (
+    Progress,
+    add_certificate_figures,
+    certificate_files,
+    refuse_existing,
+    report_from_certificate,
+)
+
+
+def test_progress_prints_unless_quiet():
+    buf = io.StringIO()
+    Progress(stream=buf)("step one")
+    Progress(quiet=True, stream=buf)("hidden")
+    assert "step one" in buf.getvalue() and "hidden" not in buf.getvalue()
+
+
+def test_refuse_existing_names_the_clash_and_writes_nothing(tmp_path):
+    refuse_existing(tmp_path, ["a.json"], force=False)    # nothing there: no error
+    (tmp_path / "a.json").write_text("{}")
+    with pytest.raises(OutputExistsError, match="a.json; nothing was written"):
+        refuse_existing(tmp_path, ["a.json", "b.html"], force=False)
+    refuse_existing(tmp_path, ["a.json"], force=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json"]
+
+
+def test_certificate_files_write_a_shared_certificate_once():
+    T = CausalToeplitz(0.5 ** np.arange(1, 9))
+    shared, other = certify(T, label="shared"), certify(2.0 * np.eye(8), label="other")
+    files = certificate_files({"classical": shared, "composite": shared, "third": other},
+                              "certificate")
+    assert sorted(files) == ["certificate-third.json", "certificate.json"]
+    assert json.loads(files["certificate.json"])["label"] == "shared"
+    assert json.loads(files["certificate-third.json"])["verdict"] == "divergent"
+
+
+def test_certificate_figures_by_capability():
+    T = CausalToeplitz(0.5 ** np.arange(1, 9))
+    rep = Report("t")
+    add_certificate_figures(rep, T, certify(T), prefix="x_")
+    assert sorted(rep.figure_files) == ["x_frequency_response.png", "x_singular_values.png"]
+    rep = Report("t")
+    add_certificate_figures(rep, T.to_dense(), None)  # dense: no frequency response
+    assert sorted(rep.figure_files) == ["singular_values.png"]
+
+
+def test_report_from_certificate_shows_the_verdict(tmp_path):
+    # ||T||_2 of this causal Toeplitz map is below sum |c_k| = 1 - 2^-8 < 1: monotonic.
+    T = CausalToeplitz(0.5 ** np.arange(1, 9))
+    assert np.linalg.norm(T.to_dense(), 2) < 1
+    path = certify(T).save(tmp_path / "c.json")
+    files = report_from_certificate(path, tmp_path / "r")
+    assert sorted(p.name for p in files) == ["frequency_response.png", "report.html",
+                                             "singular_values.png"]
+    page = (tmp_path / "r" / "report.html").read_text()
+    assert "verdict: monotonic" in page and "Re-checked by liftedilc verify" in page
