@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from liftedilc import CausalToeplitz, Toeplitz, lift
+from liftedilc.certification import certify
 from liftedilc.certification.certificate import (
     Certificate,
     operator_from_record,
     verify_certificate,
 )
-from liftedilc.certification.certify import certify
-from liftedilc.errors import CertificateError, DimensionError, OutputExistsError
+from liftedilc.errors import CertificateError, OutputExistsError, ParameterError
 
 
 def _trial_map(N=200):
@@ -86,7 +86,7 @@ def test_weakened_safety_factor_is_rejected():
     names = [m[0] for m in verify_certificate(d).mismatches]
     assert any(n.startswith("tolerances.dense_factor") for n in names)
     assert "verdict" in names and "norm.upper" in names
-    with pytest.raises(DimensionError, match="dense_factor must be a finite number >= 1"):
+    with pytest.raises(ParameterError, match="dense_factor must be a finite number >= 1"):
         certify(np.eye(4), dense_factor=-1.0)
 
 

@@ -1,4 +1,9 @@
-"""Tests of liftedilc.certify: bounds, witnesses, verdicts, ultimate bounds."""
+"""Tests of liftedilc.certification: bounds, witnesses, verdicts, ultimate bounds.
+
+References are independent of the code under test: ``scipy.linalg.svdvals`` of the dense
+matrix, brute-force evaluation of the symbol, closed-form eigenvalues, python-control time
+responses.
+"""
 
 import math
 
@@ -6,14 +11,14 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.sparse.linalg import aslinearoperator as sp_aslinop
 
 import liftedilc
 from liftedilc import CausalToeplitz, Toeplitz, lift
-from liftedilc.certification.certify import (
+from liftedilc.certification import (
     bernstein_grid_bound,
     certify,
     compare_ultimate_bounds,
@@ -30,7 +35,13 @@ from liftedilc.certification.certify import (
     ultimate_bound,
     witness_from_vector,
 )
-from liftedilc.errors import DimensionError, SystemTypeError, UnstableLoopError
+from liftedilc.errors import (
+    DimensionError,
+    InvalidChoiceError,
+    ParameterError,
+    SystemTypeError,
+    UnstableLoopError,
+)
 from liftedilc.operators.statespace import realization
 
 
@@ -72,9 +83,10 @@ def test_bounds_against_dense_on_lifted_plants(name):
     fb = frequency_bound(T)
     sb = sup_bound(T)
     w = sinusoid_witness(T)
-    assert fb.upper >= d.value
-    assert sb.upper >= d.value and sb.all_N
-    assert w.lower <= d.value
+    assert d.upper >= sigma
+    assert fb.upper >= sigma
+    assert sb.upper >= sigma and sb.all_N
+    assert w.lower <= sigma
     # The frequency bound is tight: against a brute-force sup of the full N-tap symbol.
     sup_fine = fine_sup(np.asarray(T.column), around=fb.omega_peak)
     assert sup_fine <= fb.upper <= sup_fine * (1 + 1e-8) + fb.tail
@@ -83,10 +95,10 @@ def test_bounds_against_dense_on_lifted_plants(name):
     sup_inf = fine_sup(c_inf, around=sb.omega_peak)
     assert sup_inf <= sb.upper <= sup_inf * (1 + 1e-7)
     # Lanczos agrees with the dense SVD.
-    assert_allclose(norm_lanczos(T).value, d.value, rtol=1e-10)
+    assert_allclose(norm_lanczos(T).value, sigma, rtol=1e-10)
     # And the certificate uses the best of them.
     cert = certify(T)
-    assert cert.lower <= d.value <= cert.upper
+    assert cert.lower <= sigma <= cert.upper
 
 
 def test_sup_bound_approached_as_N_grows():
@@ -123,10 +135,9 @@ def stable_filters(draw):
 @given(stable_filters())
 def test_soundness_random_stable_filters(case):
     real, N = case
-    if np.max(np.abs(np.linalg.eigvals(real.A))) >= 1:
-        return
+    assume(np.max(np.abs(np.linalg.eigvals(real.A))) < 1)
     T = CausalToeplitz(real.markov(N), realization=real)
-    dense = norm_dense(T).value
+    dense = float(sla.svdvals(T.to_dense())[0])
     fb = frequency_bound(T)
     sb = sup_bound(T)
     w = sinusoid_witness(T)
@@ -144,8 +155,7 @@ def test_soundness_random_stable_filters(case):
 @given(st.lists(st.floats(-3, 3), min_size=2, max_size=60), st.integers(0, 5))
 def test_polynomial_bound_is_an_upper_bound(coeffs, lead):
     c = np.array(coeffs)
-    if not np.any(c):
-        return
+    assume(np.any(c))
     b = polynomial_sup_bound(c)
     s = fine_sup(c)
     assert b.upper >= s
@@ -156,7 +166,7 @@ def test_polynomial_bound_is_an_upper_bound(coeffs, lead):
     assert bernstein_grid_bound(grid, len(c) - 1, M) >= s * (1 - 1e-12)
     # Two-sided Toeplitz: the lead does not change the symbol magnitude.
     T = Toeplitz(c, min(lead, len(c) - 1), 80)
-    assert frequency_bound(T).upper >= norm_dense(T).value
+    assert frequency_bound(T).upper >= sla.svdvals(T.to_dense())[0]
 
 
 def test_never_monotonic_when_norm_at_least_one():
@@ -168,7 +178,7 @@ def test_never_monotonic_when_norm_at_least_one():
     cert = certify(T, dense=False, lanczos=False)
     assert cert.upper >= 1.0
     assert cert.verdict != "monotonic"
-    assert norm_dense(T).value < 1 + 1e-4
+    assert sla.svdvals(T.to_dense())[0] < 1 + 1e-4
 
 
 # -- teaching case and verdicts ------------------------------------------------------------
@@ -239,13 +249,22 @@ def test_spectral_radius_methods():
     true = (0.7 + np.sqrt(0.49 - 4 * 0.07)) / 2
     assert r.value == pytest.approx(true, rel=1e-12)
     assert r.lower is None and r.upper is None and "estimate" in r.method
-    assert spectral_radius(Toeplitz([0.25, 0.5, 0.25], 1, 20)).value == pytest.approx(
-        max(abs(np.linalg.eigvals(Toeplitz([0.25, 0.5, 0.25], 1, 20).to_dense()))))
+    # Tridiagonal Toeplitz (a, b, b): eigenvalues a + 2 b cos(k pi / (N + 1)), k = 1..N.
+    r = spectral_radius(Toeplitz([0.25, 0.5, 0.25], 1, 20))
+    assert r.value == pytest.approx(0.5 + 0.5 * np.cos(np.pi / 21), rel=1e-13)
 
 
-def test_callable_module_entry_point():
+def test_certify_is_a_function_on_every_import_path():
+    # The old import path is a plain re-exporting module; importing it must not replace
+    # the package attribute ``certify`` (the function) by that module.
+    import types
+
+    import liftedilc.certification as pkg
+    from liftedilc.certification.certify import certify as old_path
+    assert isinstance(pkg.certify, types.FunctionType)
+    assert pkg.certify is liftedilc.certify is old_path is certify
     T = CausalToeplitz([0.5, 0.1])
-    assert liftedilc.certify(T).verdict == "monotonic"
+    assert pkg.certify(T).verdict == "monotonic"
 
 
 # -- witnesses ----------------------------------------------------------------------------
@@ -254,16 +273,23 @@ def test_witness_is_recomputable_lower_bound():
     G = _plants(N)["lightly damped"]
     T = CausalToeplitz.identity(N) - G.as_causal() * 0.05
     w = sinusoid_witness(T)
-    v = w.generator
-    from liftedilc.certification.certify import rebuild_witness
-    w2 = rebuild_witness(T, v)
-    assert w2.lower == w.lower
-    # The ratio is ||T v|| / ||v|| by the dense reference.
-    x = w2.vector if w2.vector is not None else None
-    dense_top = sla.svd(T.to_dense())[2][0]
-    wd = witness_from_vector(T.to_dense(), dense_top)
-    assert wd.lower <= norm_dense(T).value <= wd.ratio + 1e-12
-    assert x is None or x.shape == (N,)
+    gen = w.generator
+    from liftedilc.certification import rebuild_witness
+    w2 = rebuild_witness(T, gen)
+    assert w2.lower == w.lower and w2.vector is None   # stored as its generator only
+    # The ratio is ||T v|| / ||v|| for the vector the generator describes, rebuilt here by
+    # hand and applied with the dense matrix.
+    t = np.arange(N)
+    v = np.sin(np.pi * (t + 1) / (N + 1)) * np.cos(gen["omega"] * t + gen["phase"])
+    A = T.to_dense()
+    assert_allclose(w.ratio, np.linalg.norm(A @ v) / np.linalg.norm(v), rtol=1e-12)
+    sigma = sla.svdvals(A)[0]
+    assert 0 < w.lower <= sigma
+    # A witness from the top singular vector (numpy's, not the certifier's) is tight.
+    dense_top = np.linalg.svd(A)[2][0]
+    wd = witness_from_vector(A, dense_top)
+    assert wd.lower <= sigma <= wd.ratio * (1 + 1e-13)
+    assert sigma - wd.lower < 1e-12 * sigma
 
 
 def test_witness_ratio_against_time_domain_simulation():
@@ -274,7 +300,7 @@ def test_witness_ratio_against_time_domain_simulation():
     T = CausalToeplitz.identity(N) - G.as_causal() * 0.5
     cert = certify(T, dense=False, lanczos=False)
     gen = cert.witness["generator"]
-    from liftedilc.certification.certify import sinusoid
+    from liftedilc.certification import sinusoid
     v = sinusoid(N, gen["omega"], gen["phase"])
     r = T.realization
     sys = ct.ss(r.A, r.B, r.C, r.D, G.dt)
@@ -329,7 +355,7 @@ def test_bad_input():
         certify("not an operator")
     with pytest.raises(DimensionError, match="square"):
         certify(np.ones((2, 3)))
-    with pytest.raises(DimensionError, match="dense must be"):
+    with pytest.raises(InvalidChoiceError, match="dense must be"):
         certify(CausalToeplitz([0.5]), dense="yes")
     with pytest.raises(UnstableLoopError, match="not stable"):
         realization_tail_bound(realization(1.1, 1.0, 1.0, 0.0), 10)
@@ -386,5 +412,5 @@ def test_bad_operators_are_one_clear_error():
         certify(aslinearoperator(np.diag([2j, 0.1])))
     with pytest.raises(DimensionError, match="at least one row"):
         certify(np.ones((0, 0)))
-    with pytest.raises(DimensionError, match="grid_rtol must be > 0"):
+    with pytest.raises(ParameterError, match="grid_rtol must be > 0"):
         certify(np.eye(2), grid_rtol=-1.0)

@@ -1,11 +1,13 @@
 """Certificates as data: a versioned JSON schema that anyone can re-check.
 
-A :class:`Certificate` (returned by :func:`liftedilc.certification`) holds the inputs (the
+A :class:`Certificate` (returned by :func:`liftedilc.certification.certify`) holds the inputs (the
 operator's first column, taps or dense data, and a SHA-256 hash of them), every number,
 the method behind it, the tolerances, the library versions, the verdict and the witness
 (its vector, or its generator: frequency, phase, window, N, power iterations).
-:func:`verify_certificate` recomputes everything from the stored inputs and either
-confirms or names each field that disagrees.
+:func:`~liftedilc.certification.verify.verify_certificate` recomputes everything from the
+stored inputs and either confirms or names each field that disagrees. A certificate is
+immutable once issued: its sections are read-only, and :meth:`Certificate.with_notes`
+returns a new certificate.
 
 Schema ``liftedilc.certification.certificate/1`` (top-level keys)::
 
@@ -26,19 +28,21 @@ of everything else; ``operator.sha256`` hashes the operator data alone.
 from __future__ import annotations
 
 import base64
+import dataclasses
 import datetime as _dt
 import hashlib
 import json
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.sparse.linalg import LinearOperator
 
 from liftedilc.errors import CertificateError
+from liftedilc.operators.base import as_operator
 from liftedilc.operators.statespace import Realization
 from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
 
@@ -78,7 +82,7 @@ def _encode(obj: Any) -> Any:
         arr = np.ascontiguousarray(obj, dtype="<f8")
         return {"__ndarray__": "base64", "dtype": "<f8", "shape": list(arr.shape),
                 "data": base64.b64encode(arr.tobytes()).decode("ascii")}
-    if isinstance(obj, dict):
+    if isinstance(obj, Mapping):
         return {str(k): _encode(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [_encode(v) for v in obj]
@@ -147,73 +151,109 @@ def _operator_hash(kind: str, N: int, data: dict) -> str:
     return h.hexdigest()
 
 
-def _operator_data(T) -> tuple[str, int, dict | None]:
-    if isinstance(T, CausalToeplitz):
-        data: dict[str, Any] = {"column": np.asarray(T.column, dtype=float)}
-        real = T.realization
-        if real is not None:
-            data.update({"A": np.asarray(real.A, float), "B": np.asarray(real.B, float),
-                         "C": np.asarray(real.C, float),
-                         "D": np.asarray([float(real.D)])})
-        return "causal_toeplitz", T.N, data
-    if isinstance(T, Toeplitz):
-        return "toeplitz", T.N, {"taps": np.asarray(T.taps, float), "lead": int(T.lead)}
-    if isinstance(T, np.ndarray):
-        return "dense", int(T.shape[0]), {"matrix": np.asarray(T, dtype=float)}
-    if isinstance(T, LinearOperator):
-        return "linear_operator", int(T.shape[0]), None
-    raise CertificateError(f"cannot record an operator of type {type(T).__name__}")
-
-
 def operator_record(T, *, store: bool = True) -> dict:
     """The ``operator`` section: kind, N, SHA-256 of the data, and the data when stored.
 
-    Dense matrices larger than :data:`MAX_STORED_DENSE_N` and LinearOperators are not stored
-    (verification then needs ``operator=``); LinearOperators have no hash.
+    The data is the operator's ``record_data()``; dense matrices larger than
+    :data:`MAX_STORED_DENSE_N` are hashed but not stored, and operators without record
+    data (matrix-free ones) have neither (verification then needs ``operator=``).
     """
-    kind, N, data = _operator_data(T)
+    op = as_operator(T)
+    kind, N, data = op.kind, int(op.N), op.record_data()
     rec: dict[str, Any] = {"kind": kind, "N": N}
     if data is None:
         rec.update({"sha256": None, "data": None, "stored": False})
         return rec
     rec["sha256"] = _operator_hash(kind, N, data)
-    keep = store and not (kind == "dense" and N > MAX_STORED_DENSE_N)
+    keep = store and not ("matrix" in data and N > MAX_STORED_DENSE_N)
     rec["data"] = data if keep else None
     rec["stored"] = bool(keep)
     return rec
 
 
-def operator_from_record(rec: dict):
+def _causal_from_record(rec: Mapping, data: Mapping):
+    real = None
+    if "A" in data:
+        B = np.asarray(data["B"], float).reshape(-1, 1)
+        n = B.shape[0]
+        real = Realization(np.asarray(data["A"], float).reshape(n, n), B,
+                           np.asarray(data["C"], float).reshape(1, n),
+                           float(np.asarray(data["D"]).reshape(-1)[0]))
+    return CausalToeplitz(data["column"], realization=real)
+
+
+def _toeplitz_from_record(rec: Mapping, data: Mapping):
+    return Toeplitz(data["taps"], int(data["lead"]), int(rec["N"]))
+
+
+def _dense_from_record(rec: Mapping, data: Mapping):
+    return np.asarray(data["matrix"], dtype=float)
+
+
+#: Deserialization: the record tag ``kind`` names the constructor (the one place where an
+#: operator kind is looked up; every other consumer asks the operator's capabilities).
+OPERATOR_BUILDERS = {"causal_toeplitz": _causal_from_record,
+                     "toeplitz": _toeplitz_from_record,
+                     "dense": _dense_from_record}
+
+
+def operator_from_record(rec: Mapping):
     """Rebuild the operator of an ``operator`` section (the inverse of :func:`operator_record`)."""
     kind, data = rec.get("kind"), rec.get("data")
     if data is None:
         raise CertificateError(
             f"the certificate does not store its {kind} operator data; pass operator= to verify")
+    build = OPERATOR_BUILDERS.get(kind)
+    if build is None:
+        raise CertificateError(f"unknown operator kind {kind!r} in certificate")
     try:
-        if kind == "causal_toeplitz":
-            real = None
-            if "A" in data:
-                B = np.asarray(data["B"], float).reshape(-1, 1)
-                n = B.shape[0]
-                real = Realization(np.asarray(data["A"], float).reshape(n, n), B,
-                                   np.asarray(data["C"], float).reshape(1, n),
-                                   float(np.asarray(data["D"]).reshape(-1)[0]))
-            return CausalToeplitz(data["column"], realization=real)
-        if kind == "toeplitz":
-            return Toeplitz(data["taps"], int(data["lead"]), int(rec["N"]))
-        if kind == "dense":
-            return np.asarray(data["matrix"], dtype=float)
+        return build(rec, data)
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise CertificateError(f"corrupted operator section ({kind}): {exc}") from exc
-    raise CertificateError(f"unknown operator kind {kind!r} in certificate")
 
 
 # -----------------------------------------------------------------------------------------
 # the certificate object
 # -----------------------------------------------------------------------------------------
-@dataclass
+class _FrozenDict(dict):
+    """A read-only dict (a certificate section): every mutator raises ``TypeError``."""
+
+    def _refuse(self, *args, **kwargs):
+        raise TypeError("a certificate is immutable once issued; use Certificate.with_notes "
+                        "or certify(..., notes=...) to add notes")
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = _refuse
+    __ior__ = _refuse
+
+    def __reduce__(self):
+        return (_FrozenDict, (dict(self),))
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+
+def _freeze(obj: Any) -> Any:
+    """Deep read-only copy of a certificate section (dicts, lists, arrays)."""
+    if isinstance(obj, Mapping):
+        return _FrozenDict({k: _freeze(v) for k, v in obj.items()})
+    if isinstance(obj, (list, tuple)):
+        return tuple(_freeze(v) for v in obj)
+    if isinstance(obj, np.ndarray):
+        view = obj.view()
+        view.setflags(write=False)
+        return view
+    return obj
+
+
+@dataclass(frozen=True)
 class Certificate:
-    """The result of :func:`liftedilc.certification`: verdict, bounds, evidence, inputs.
+    """The result of :func:`~liftedilc.certification.certify`: verdict, bounds, evidence.
+
+    Immutable once issued: the sections are read-only mappings, ``notes`` a tuple;
+    :meth:`with_notes` returns a new certificate.
 
     Attributes
     ----------
@@ -227,22 +267,45 @@ class Certificate:
     reason: str
     N: int
     kind: str
-    operator: dict
-    spectral_radius: dict
-    norm: dict
-    frequency_bound: dict | None
-    sup_bound: dict | None
-    witness: dict | None
-    witnesses: list
-    tolerances: dict
-    versions: dict
-    timings: dict
-    notes: list
+    operator: Mapping
+    spectral_radius: Mapping
+    norm: Mapping
+    frequency_bound: Mapping | None
+    sup_bound: Mapping | None
+    witness: Mapping | None
+    witnesses: tuple
+    tolerances: Mapping
+    versions: Mapping
+    timings: Mapping
+    notes: tuple[str, ...] = ()
     label: str = ""
-    options: dict = field(default_factory=dict)
+    options: Mapping = field(default_factory=dict)
     created: str = field(default_factory=lambda: _dt.datetime.now(_dt.UTC)
                          .isoformat(timespec="seconds"))
     schema: str = SCHEMA
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            val = getattr(self, f.name)
+            if isinstance(val, (Mapping, list, tuple, np.ndarray)):
+                object.__setattr__(self, f.name, _freeze(val))
+        if not all(isinstance(n, str) for n in self.notes):
+            raise CertificateError(f"certificate notes must be strings, got {self.notes!r}")
+
+    def with_notes(self, *notes: str) -> Certificate:
+        """A new certificate: the same content with ``notes`` appended (hash recomputed).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from liftedilc.certification import certify
+        >>> c = certify(np.diag([0.5, 0.25]))
+        >>> c.with_notes("checked by the report stage").notes[-1]
+        'checked by the report stage'
+        >>> len(c.notes) < len(c.with_notes("x").notes)
+        True
+        """
+        return dataclasses.replace(self, notes=(*self.notes, *notes))
 
     # -- convenience -------------------------------------------------------------------
     @property
@@ -385,202 +448,16 @@ def _check_structure(enc: dict) -> None:
         raise CertificateError(f"certificate is missing field(s): {', '.join(missing)}")
 
 
-# -----------------------------------------------------------------------------------------
-# verification
-# -----------------------------------------------------------------------------------------
-@dataclass
-class Verification:
-    """Outcome of :func:`verify_certificate`: ``ok`` and what was checked or disagrees.
 
-    ``mismatches`` lists ``(field, stored, recomputed)``; truthiness is ``ok``.
-    """
+def __getattr__(name: str):
+    # Verification moved to liftedilc.certification.verify; the old import path keeps
+    # working (verify imports this module, so the name is resolved on first use).
+    if name in ("verify_certificate", "Verification"):
+        from . import verify
 
-    ok: bool
-    checked: list = field(default_factory=list)
-    mismatches: list = field(default_factory=list)
-    recomputed: Certificate | None = field(default=None, repr=False)
-
-    def __bool__(self) -> bool:
-        return self.ok
-
-    def report(self) -> str:
-        if self.ok:
-            return f"certificate verified: {len(self.checked)} checks agree"
-        lines = ["certificate does NOT verify:"]
-        for name, stored, new in self.mismatches:
-            lines.append(f"  {name}: stored {stored!r}, recomputed {new!r}")
-        return "\n".join(lines)
+        return getattr(verify, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def _close(a, b, rtol: float) -> bool:
-    if a is None or b is None:
-        return a is None and b is None
-    a, b = float(a), float(b)
-    if math.isnan(a) or math.isnan(b):
-        return math.isnan(a) and math.isnan(b)
-    if math.isinf(a) or math.isinf(b):
-        return a == b
-    return abs(a - b) <= rtol * max(abs(a), abs(b)) + 1e-300
-
-
-def verify_certificate(source, *, operator=None, rtol: float = VERIFY_RTOL) -> Verification:
-    """Re-check a certificate from its stored inputs (or a given ``operator``).
-
-    Checks the content hash, the operator hash, the verdict logic on the stored numbers,
-    and recomputes every bound (same options and tolerances) and the witness from its
-    vector or generator; numbers must agree to ``rtol`` (relative).
-
-    Parameters
-    ----------
-    source : path, JSON string, dict or Certificate
-    operator : optional
-        The operator, when the certificate does not store it (its hash must match).
-
-    Returns
-    -------
-    Verification
-        Truthy when everything agrees; ``.mismatches`` names what does not.
-
-    Raises
-    ------
-    CertificateError
-        If the source cannot be read or parsed (corrupted file, wrong schema, missing
-        fields).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from liftedilc import CausalToeplitz, certify, verify_certificate
-    >>> cert = certify(CausalToeplitz(0.5 * 0.5 ** np.arange(20)))
-    >>> bool(verify_certificate(cert.to_json()))
-    True
-    >>> d = cert.to_dict(); d["norm"]["upper"] = 0.5
-    >>> [m[0] for m in verify_certificate(d).mismatches]
-    ['certificate_sha256', 'norm.lower <= norm.upper', 'norm.upper']
-    """
-    if isinstance(source, Certificate):
-        enc = source.to_dict()
-    elif isinstance(source, dict):
-        enc = source
-    elif isinstance(source, str) and source.lstrip().startswith("{"):
-        enc = _parse(source, "<string>")
-    elif isinstance(source, (str, os.PathLike)):
-        enc = _read(source)
-    else:
-        raise CertificateError(f"cannot verify a {type(source).__name__}; give a path, a JSON "
-                               "string, a dict or a Certificate")
-    _check_structure(enc)
-    try:
-        return _verify(enc, operator, rtol)
-    except CertificateError:
-        raise
-    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
-        # A field of the wrong type or a missing entry: the file is corrupted, not a
-        # certificate that disagrees; say which.
-        raise CertificateError(
-            f"corrupted certificate: {type(exc).__name__}: {exc}") from exc
-
-
-def _verify(enc: dict, operator, rtol: float) -> Verification:
-    from liftedilc.certification.certify import (
-        DENSE_SVD_FACTOR,
-        FFT_ROUNDING_FACTOR,
-        MARKOV_ROUNDING_FACTOR,
-        TAIL_SAFETY,
-        certify,
-        decide,
-        rebuild_witness,
-    )
-
-    cert = Certificate.from_dict(enc)
-    mism: list = []
-    checked: list = []
-
-    stored_hash = enc.get("certificate_sha256")
-    checked.append("certificate_sha256")
-    if content_hash(enc) != stored_hash:
-        mism.append(("certificate_sha256", stored_hash, content_hash(enc)))
-
-    rec = cert.operator
-    if operator is None:
-        T = operator_from_record(rec)
-    else:
-        T = operator
-    kind, N, data = _operator_data(T)
-    checked.append("operator.sha256")
-    if data is not None:
-        h = _operator_hash(kind, N, data)
-        if h != rec.get("sha256"):
-            mism.append(("operator.sha256", rec.get("sha256"), h))
-
-    checked.append("verdict logic")
-    sr = cert.spectral_radius
-    v_logic, _ = decide(sr.get("lower"), sr.get("upper"), cert.lower, cert.upper)
-    if v_logic != cert.verdict:
-        mism.append(("verdict (from the stored numbers)", cert.verdict, v_logic))
-
-    checked.append("bounds ordered")
-    if not cert.lower <= cert.upper:
-        mism.append(("norm.lower <= norm.upper", cert.lower, cert.upper))
-
-    opts = dict(cert.options)
-    tol = cert.tolerances
-    # Safety factors are what make the bounds rigorous: a certificate may not weaken them
-    # below the library's, and the recomputation uses the library's at least.
-    checked.append("safety factors")
-    floors = {"dense_factor": DENSE_SVD_FACTOR, "fft_rounding_factor": FFT_ROUNDING_FACTOR,
-              "tail_safety": TAIL_SAFETY, "markov_rounding_factor": MARKOV_ROUNDING_FACTOR}
-    for key, floor in floors.items():
-        if key in tol and not float(tol[key]) >= floor:
-            mism.append((f"tolerances.{key} (below the library's {floor:g})", tol[key], floor))
-    dense_factor = max(float(tol["dense_factor"]), floors["dense_factor"])
-    new = certify(T, dense=opts.get("dense", "auto"), lanczos=opts.get("lanczos", "auto"),
-                  witness=opts.get("witness", True), sup=opts.get("sup", "auto"),
-                  dense_factor=dense_factor, tail_rtol=tol["tail_rtol"],
-                  grid_rtol=tol["grid_rtol"], max_grid=int(tol["max_grid"]),
-                  lanczos_rtol=tol["lanczos_rtol"], lanczos_maxiter=int(tol["lanczos_maxiter"]),
-                  power_iterations=int(tol["power_iterations"]), store_inputs=False,
-                  label=cert.label)
-    checked.append("verdict")
-    if new.verdict != cert.verdict:
-        mism.append(("verdict", cert.verdict, new.verdict))
-    pairs = [("norm.upper", cert.norm.get("upper"), new.norm.get("upper")),
-             ("norm.lower", cert.norm.get("lower"), new.norm.get("lower")),
-             ("spectral_radius.value", sr.get("value"), new.spectral_radius.get("value")),
-             ("spectral_radius.lower", sr.get("lower"), new.spectral_radius.get("lower")),
-             ("spectral_radius.upper", sr.get("upper"), new.spectral_radius.get("upper"))]
-    for sec in ("frequency_bound", "sup_bound"):
-        a, b = getattr(cert, sec), getattr(new, sec)
-        if (a is None) != (b is None):
-            mism.append((sec, a is not None, b is not None))
-        elif a is not None:
-            pairs += [(f"{sec}.upper", a.get("upper"), b.get("upper")),
-                      (f"{sec}.grid_max", a.get("grid_max"), b.get("grid_max"))]
-    for name, key in (("dense", "value"), ("dense", "upper"), ("lanczos", "value")):
-        a, b = cert.norm.get(name), new.norm.get(name)
-        if (a is None) != (b is None):
-            mism.append((f"norm.{name}", a is not None, b is not None))
-        elif a is not None:
-            pairs.append((f"norm.{name}.{key}", a.get(key), b.get(key)))
-    for name, a, b in pairs:
-        checked.append(name)
-        if not _close(a, b, rtol):
-            mism.append((name, a, b))
-
-    if cert.witness is not None:
-        checked.append("witness")
-        w = cert.witness
-        try:
-            rw = rebuild_witness(T, w["generator"], w.get("vector"))
-        except (KeyError, ValueError, TypeError) as exc:
-            mism.append(("witness", "stored witness", f"cannot rebuild: {exc}"))
-        else:
-            if not _close(w.get("lower"), rw.lower, rtol):
-                mism.append(("witness.lower", w.get("lower"), rw.lower))
-            if not _close(w.get("ratio"), rw.ratio, rtol):
-                mism.append(("witness.ratio", w.get("ratio"), rw.ratio))
-    return Verification(not mism, checked, mism, new)
-
-
-__all__ = ["SCHEMA", "VERIFY_RTOL", "Certificate", "Verification", "verify_certificate",
-           "operator_record", "operator_from_record", "library_versions", "content_hash"]
+__all__ = ["SCHEMA", "VERIFY_RTOL", "MAX_STORED_DENSE_N", "Certificate", "operator_record",
+           "operator_from_record", "library_versions", "content_hash"]

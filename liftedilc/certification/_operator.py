@@ -1,0 +1,134 @@
+"""What the certificates ask of a trial map, through the operator protocol only.
+
+Every routine of :mod:`liftedilc.certification` takes its operator through
+:func:`square_operator` and then asks capabilities (``is_toeplitz``, ``toeplitz_taps()``,
+``is_lower_triangular``, ``realization``), never the class: a new operator that implements
+:class:`~liftedilc.operators.base.LiftedOperator` is certified without changes here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.signal as sig
+
+from liftedilc._validate import as_int, as_positive
+from liftedilc.errors import DimensionError, ParameterError
+from liftedilc.operators.base import LiftedOperator, as_operator
+
+
+def square_operator(T) -> LiftedOperator:
+    """``T`` behind the protocol, checked to be square with at least one row.
+
+    Raises
+    ------
+    SystemTypeError
+        For an object that is no operator, or a complex one.
+    DimensionError
+        For a non-square or empty operator.
+    """
+    shape = getattr(T, "shape", None)
+    if shape is not None and len(shape) == 2 and shape[0] != shape[1]:
+        # Before wrapping: the wrapper would complain about channel blocks instead.
+        raise DimensionError(f"T must be square, got shape {tuple(shape)}")
+    op = as_operator(T)
+    rows, cols = op.shape
+    if rows != cols:
+        raise DimensionError(f"T must be square, got shape {op.shape}")
+    if rows == 0:
+        raise DimensionError("T must have at least one row (N >= 1), got shape (0, 0)")
+    return op
+
+
+def scalar_toeplitz(op) -> bool:
+    """A single-channel Toeplitz operator (the frequency-domain bounds are scalar)."""
+    return bool(op.is_toeplitz) and tuple(op.blocks) == (1, 1)
+
+
+def band(op) -> tuple[np.ndarray, int]:
+    """``(taps, lead)`` of a scalar Toeplitz operator as float arrays."""
+    taps, lead = op.toeplitz_taps()
+    return np.asarray(taps, dtype=float), int(lead)
+
+
+def causal_column(op) -> np.ndarray | None:
+    """First column of a lower-triangular scalar Toeplitz operator (``None`` otherwise).
+
+    The column is the offsets ``0 .. N-1`` of the band: the impulse response of the causal
+    filter on the trial, all that a triangular Toeplitz section depends on.
+    """
+    if not (scalar_toeplitz(op) and op.is_lower_triangular):
+        return None
+    taps, lead = band(op)
+    N = op.shape[0]
+    col = taps[lead:lead + N]
+    if col.shape[0] < N:
+        col = np.concatenate([col, np.zeros(N - col.shape[0])])
+    return col
+
+
+def held_matrix(op) -> np.ndarray | None:
+    """The matrix an operator stores (a wrapped dense array), else ``None``.
+
+    Dense arrays are cheap to densify at any N; other operators are densified only up to
+    a size limit.
+    """
+    matrix = getattr(op, "matrix", None)
+    return matrix if isinstance(matrix, np.ndarray) else None
+
+
+def _convolve_band(taps: np.ndarray, lead: int, N: int, x: np.ndarray) -> np.ndarray:
+    # The rounding allowance of the witnesses (witness._conv_allowance) is derived for
+    # this computation, direct or FFT convolution of the taps, so every Toeplitz matvec
+    # of the certificates runs it (not, e.g., a state-space recursion of the operator).
+    if x.ndim == 1:
+        full = sig.convolve(taps, x, method="auto")
+    else:
+        full = sig.fftconvolve(taps[:, None], x, axes=0)
+    out = full[lead:lead + N]
+    if out.shape[0] < N:
+        out = np.concatenate([out, np.zeros((N - out.shape[0],) + out.shape[1:])])
+    return out
+
+
+def matvec(op, x: np.ndarray) -> np.ndarray:
+    """``T x`` (convolution of the taps for Toeplitz operators)."""
+    x = np.asarray(x, dtype=float)
+    if scalar_toeplitz(op):
+        taps, lead = band(op)
+        return _convolve_band(taps, lead, op.shape[0], x)
+    return np.asarray(op.matvec(x), dtype=float)
+
+
+def rmatvec(op, x: np.ndarray) -> np.ndarray:
+    """``T^T x``; for Toeplitz ``T``, ``T^T = J T J`` with ``J`` the flip."""
+    x = np.asarray(x, dtype=float)
+    if scalar_toeplitz(op):
+        return matvec(op, x[::-1])[::-1]
+    return np.asarray(op.rmatvec(x), dtype=float)
+
+
+# -- number checks by cause (a number out of range is a ParameterError) -------------------
+def positive(value, name: str, *, allow_zero: bool = False) -> float:
+    """``value`` as a finite float ``> 0`` (``>= 0``), else :class:`ParameterError`."""
+    try:
+        return as_positive(value, name, allow_zero=allow_zero)
+    except DimensionError as exc:
+        raise ParameterError(str(exc)) from None
+
+
+def integer(value, name: str, *, minimum: int | None = None) -> int:
+    """``value`` as an int ``>= minimum``, else :class:`ParameterError`."""
+    try:
+        return as_int(value, name, minimum=minimum)
+    except DimensionError as exc:
+        raise ParameterError(str(exc)) from None
+
+
+def factor_at_least_one(value, name: str) -> float:
+    """A safety factor: a finite number ``>= 1`` (below 1 a bound becomes an estimate)."""
+    if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)
+                                       and value >= 1.0):
+        raise ParameterError(f"{name} must be a finite number >= 1, got {value!r}")
+    return float(value)

@@ -1,0 +1,230 @@
+"""``||T||_2`` by dense SVD (the reference, with a rounding allowance) and by Lanczos.
+
+*Dense*: ``scipy.linalg.svd``. The computed largest singular value ``s`` of a
+backward-stable SVD is the exact one of ``T + E`` with ``||E||_2 <= p(N) eps ||T||_2``
+(LAPACK Users' Guide, Sec. 4.9: ``p(N)`` a modestly growing function of N); by Weyl's
+inequality ``|s - sigma_max| <= ||E||_2``. We take ``p(N) = DENSE_SVD_FACTOR * N``
+(``dense_factor``), and since ``||T||_2 <= s + ||E||_2`` the allowance is ``p eps s / (1 -
+p eps)``: ``s + allowance`` is an upper bound and the top right singular vector a witness.
+
+*Lanczos*: an estimate, not a bound; its Ritz vector becomes a witness
+(:mod:`liftedilc.certification.witness`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.fft
+import scipy.linalg as sla
+
+from liftedilc._validate import as_vector
+from liftedilc.errors import ParameterError
+
+from . import _operator as ops
+from .bounds import _choose_taps, frequency_bound
+from .tolerances import DENSE_SVD_FACTOR, EPS, LANCZOS_MAXITER, LANCZOS_RTOL, TAIL_RTOL
+from .witness import sinusoid
+
+
+@dataclass(frozen=True)
+class DenseNorm:
+    """Dense SVD: computed ``value`` and the rigorous ``upper = value + tolerance``."""
+
+    value: float
+    upper: float
+    tolerance: float
+    vector: np.ndarray = field(repr=False, compare=False)
+    singular_values: np.ndarray = field(repr=False, compare=False)
+
+
+@dataclass(frozen=True)
+class LanczosNorm:
+    """Matrix-free estimate of ``||T||_2`` (top Ritz value of ``T^T T``), not a bound."""
+
+    value: float
+    iterations: int
+    vector: np.ndarray = field(repr=False, compare=False)
+
+
+
+def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
+    """``||T||_2`` by dense SVD (the reference) with its rounding allowance (module notes).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import norm_dense
+    >>> r = norm_dense(np.diag([3.0, 1.0]))
+    >>> round(r.value, 12), r.upper > 3.0
+    (3.0, True)
+    """
+    op = ops.square_operator(T)
+    N = op.shape[0]
+    A = op.to_dense()
+    _, s, vt = sla.svd(A, lapack_driver="gesdd")
+    # ||E||_2 <= p eps ||A||_2 and ||A||_2 <= s_1 + ||E||_2  =>  ||E||_2 <= p eps s_1/(1 - p eps)
+    pe = dense_factor * N * EPS
+    tol = pe * float(s[0]) / (1 - pe)
+    return DenseNorm(float(s[0]), float(s[0]) + tol, tol, vt[0].copy(), s)
+
+
+def _lanczos_extreme(apply, v0: np.ndarray, *, rtol: float, maxiter: int,
+                     symmetric_indefinite: bool):
+    """Extreme eigenpair of a symmetric operator by the plain three-term Lanczos recurrence.
+
+    ``symmetric_indefinite``: the eigenvalue of largest modulus (either end of the
+    spectrum), else the largest one. No reorthogonalization: the cost is O(N) per step
+    besides the matvec. Loss of orthogonality only duplicates converged Ritz values
+    ("ghosts"), and converged Ritz vectors stay accurate (Paige 1976); in any case the
+    vector is used only through the recomputed ``||T v|| / ||v||``, which is a valid lower
+    bound for every vector. The Ritz value is checked every 10 steps; the iteration stops
+    when it changes by less than ``rtol`` (relative) over 10 steps.
+    """
+    N = v0.shape[0]
+    m = min(maxiter, N)
+    Q = np.zeros((m + 1, N))  # rows: contiguous basis vectors
+    alpha = np.zeros(m)
+    beta = np.zeros(m)
+    Q[0] = v0 / np.linalg.norm(v0)
+    old = None
+    steps = 0
+
+    def top(k):
+        # Only the extreme eigenvalues, by bisection (O(k)); the full spectrum of the
+        # tridiagonal matrix costs as much as the matvecs.
+        a, b = alpha[:k], beta[: k - 1]
+        hi = sla.eigvalsh_tridiagonal(a, b, select="i", select_range=(k - 1, k - 1))[0]
+        if not symmetric_indefinite:
+            return hi
+        lo = sla.eigvalsh_tridiagonal(a, b, select="i", select_range=(0, 0))[0]
+        return max(hi, -lo)
+
+    for j in range(m):
+        w = apply(Q[j])
+        if j:
+            w = w - beta[j - 1] * Q[j - 1]
+        # einsum, not BLAS: threaded BLAS level-1 calls on short vectors are slow on a
+        # busy machine (measured 3x on 2 cores) and these are the only vector products.
+        alpha[j] = np.einsum("i,i->", Q[j], w)
+        w = w - alpha[j] * Q[j]
+        b = math.sqrt(float(np.einsum("i,i->", w, w)))
+        steps = j + 1
+        if j % 10 == 9 or b == 0.0 or j == m - 1:
+            th = float(top(steps))
+            if b == 0.0 or (old is not None and abs(th - old) <= rtol * abs(th)):
+                break
+            old = th
+        beta[j] = b
+        Q[j + 1] = w / b
+    a, b = alpha[:steps], beta[: steps - 1]
+    ev, evec = sla.eigh_tridiagonal(a, b, select="i", select_range=(steps - 1, steps - 1))
+    if symmetric_indefinite:
+        ev0, evec0 = sla.eigh_tridiagonal(a, b, select="i", select_range=(0, 0))
+        if -ev0[0] > ev[0]:
+            ev, evec = ev0, evec0
+    return float(ev[0]), evec[:, 0] @ Q[:steps], steps
+
+
+class _FFTToeplitz:
+    """Cached-FFT matvecs of a (causal or two-sided) Toeplitz operator, for Lanczos."""
+
+    def __init__(self, op, tail_rtol: float = 0.0):
+        N = op.shape[0]
+        column = ops.causal_column(op)
+        if column is not None:
+            taps, lead = column, 0
+            if tail_rtol > 0:
+                # Drop a negligible tail: a shorter FFT. Only the search uses it; the
+                # bound is recomputed with the exact operator.
+                n, _ = _choose_taps(taps, tail_rtol, N)
+                taps = taps[:n]
+        else:
+            taps, lead = ops.band(op)
+        self.N, self.lead = N, lead
+        # Output samples lead .. lead + N - 1 of the full convolution: the FFT must hold
+        # N + len(taps) - 1 samples and reach index lead + N - 1 (lead may exceed len(taps)).
+        self.L = scipy.fft.next_fast_len(max(N + len(taps), lead + N), real=True)
+        self.F = scipy.fft.rfft(taps, self.L)
+
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        y = scipy.fft.irfft(self.F * scipy.fft.rfft(x, self.L), self.L)
+        return y[self.lead:self.lead + self.N]
+
+
+def norm_lanczos(T, *, v0=None, rtol: float = LANCZOS_RTOL,
+                 maxiter: int = LANCZOS_MAXITER, seed: int = 0) -> LanczosNorm:
+    """Matrix-free ``||T||_2`` estimate by Lanczos (an estimate, not a bound).
+
+    For Toeplitz operators ``J T`` (``J`` the flip) is symmetric (a Hankel matrix) and
+    ``||T||_2 = max |eig(J T)|``: Lanczos runs on ``J T`` with one cached-FFT matvec per
+    step. The two top singular values of a Toeplitz section come in a nearly degenerate
+    pair (the two phases of the peak sinusoid; relative gap 1.3e-5 at N = 1000 and 2.2e-6
+    at N = 2000 on the benchmark map, measured), which Lanczos on ``T^T T`` cannot separate
+    cheaply; in ``J T`` they are eigenvalues of opposite sign, far apart. The default start
+    for Toeplitz operators is :func:`peak_start_vector` at the peak of
+    :func:`frequency_bound`. Other operators: Lanczos on ``T^T T`` from a random start
+    (``seed``). :func:`certify` turns the Ritz vector into a rigorous lower bound by
+    recomputing ``||T v||``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc import CausalToeplitz
+    >>> from liftedilc.certification import norm_lanczos, norm_dense
+    >>> T = CausalToeplitz(0.8 ** np.arange(50))
+    >>> abs(norm_lanczos(T).value - norm_dense(T).value) < 1e-10
+    True
+    """
+    lin = ops.square_operator(T)
+    N = lin.shape[0]
+    rtol = ops.positive(rtol, "rtol")
+    maxiter = ops.integer(maxiter, "maxiter", minimum=1)
+    toeplitz = ops.scalar_toeplitz(lin)
+    if v0 is None and toeplitz:
+        v0 = peak_start_vector(lin, frequency_bound(lin).omega_peak)
+    elif v0 is None:
+        v0 = np.random.default_rng(seed).standard_normal(N)
+    v0 = as_vector(v0, "v0", length=N)
+    if not np.any(v0):
+        raise ParameterError("v0 must not be the zero vector")
+    if toeplitz:
+        op = _FFTToeplitz(lin, TAIL_RTOL)
+        theta, vec, steps = _lanczos_extreme(lambda x: op.matvec(x)[::-1], v0, rtol=rtol,
+                                             maxiter=maxiter, symmetric_indefinite=True)
+        value = abs(theta)
+    else:
+        def ata(x):
+            return ops.rmatvec(lin, ops.matvec(lin, x))
+
+        theta, vec, steps = _lanczos_extreme(ata, v0, rtol=rtol, maxiter=maxiter,
+                                             symmetric_indefinite=False)
+        value = math.sqrt(max(theta, 0.0))
+    return LanczosNorm(value, steps, vec / np.linalg.norm(vec))
+
+
+def peak_start_vector(T, omega: float) -> np.ndarray:
+    """Sine-windowed sinusoid at ``omega`` with the phase that maximizes ``|v^T J T v|``.
+
+    A 2 x 2 Rayleigh-Ritz of ``J T`` on the two phases; a good Lanczos start for
+    Toeplitz operators (about 3e-5 relative below ``||T||`` at N = 4000, measured).
+    """
+    lin = ops.square_operator(T)
+    N = lin.shape[0]
+    V = np.column_stack([sinusoid(N, omega, 0.0), sinusoid(N, omega, math.pi / 2)])
+    Qb, _ = np.linalg.qr(V)
+    if ops.scalar_toeplitz(lin):
+        op = _FFTToeplitz(lin)
+        W = np.column_stack([op.matvec(Qb[:, i]) for i in range(2)])[::-1]
+    else:
+        W = np.column_stack([ops.matvec(lin, Qb[:, i]) for i in range(2)])[::-1]
+    H = Qb.T @ W
+    ev, evec = np.linalg.eigh((H + H.T) / 2)
+    i = 0 if -ev[0] > ev[-1] else -1
+    return Qb @ evec[:, i]
+
+
+
+__all__ = ["DenseNorm", "LanczosNorm", "norm_dense", "norm_lanczos", "peak_start_vector"]

@@ -1,0 +1,79 @@
+"""Named tolerances and safety factors of the certificates (recorded in every certificate).
+
+Each constant is the default of a keyword of :func:`~liftedilc.certification.certify` or a
+safety factor that makes a bound rigorous; the theory behind them is in
+``docs/theory/convergence.md``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Machine epsilon of float64 and the unit roundoff ``u = eps / 2``.
+EPS = float(np.finfo(float).eps)
+UNIT_ROUNDOFF = EPS / 2
+
+#: Verdict names.
+VERDICTS = ("monotonic", "not monotonic", "asymptotic only", "divergent", "inconclusive")
+
+#: Allowance factor of the dense SVD: ``|s_computed - sigma_max| <= factor * N * eps * ||T||_2``.
+DENSE_SVD_FACTOR = 10.0
+
+#: Safety factor on Higham's FFT error bound (pocketfft mixes radices; Thm. 24.2 is radix 2).
+FFT_ROUNDING_FACTOR = 10.0
+
+#: Safety factor on the realization tail bound (covers rounding in the matrix powers).
+TAIL_SAFETY = 2.0
+
+#: Rounding allowance of Markov parameters computed from a realization (per tap and state).
+MARKOV_ROUNDING_FACTOR = 8.0
+
+#: Truncation: taps beyond ``n`` are dropped once their l1 norm is below ``tail_rtol *
+#: ||c||_2`` (``||c||_2 <= sup |p|``, so the tail adds at most this relative amount).
+TAIL_RTOL = 1e-10
+
+#: Target relative size of the grid remainder (relative to ``max |p|^2`` on the grid).
+GRID_RTOL = 1e-9
+
+#: Largest FFT grid of the frequency bound (the bound stays rigorous when capped, only looser).
+MAX_GRID = 2**22
+
+#: Largest number of taps kept by the frequency bound (longer columns: the tail is added).
+MAX_TAPS = 2**20
+
+#: Arrays with ``||A - A^T||_F <= NEAR_SYMMETRIC_RTOL ||A||_F`` get their spectral radius
+#: from the symmetric part (see :func:`~liftedilc.certification.spectral_radius`).
+NEAR_SYMMETRIC_RTOL = 1e-10
+
+#: An inconclusive bracket narrower than this (relative) gets a note: ``||T||_2`` is 1 to
+#: within rounding.
+BORDERLINE_RTOL = 1e-9
+
+#: ``dense="auto"`` computes the dense SVD up to this N.
+DENSE_AUTO_MAX_N = 1000
+
+#: ``lanczos="auto"`` runs Lanczos on ``T^T T`` up to this N.
+LANCZOS_AUTO_MAX_N = 20000
+
+#: Lanczos stops when the top Ritz value changes by less than this relative amount over
+#: 10 steps (the error is then a few times smaller than ``rtol``, measured).
+LANCZOS_RTOL = 1e-12
+
+#: Maximum Lanczos steps.
+LANCZOS_MAXITER = 600
+
+#: Power iterations applied to the windowed-sinusoid witness. Default 0: each costs two
+#: matvecs and gains little, because the top singular values of a long Toeplitz section
+#: cluster (measured at N = 1e6: 1.1927372e-09 -> 1.1927329e-09 relative gap after 2).
+POWER_ITERATIONS = 0
+
+#: Relative accuracy assumed for the matvec of an opaque LinearOperator (its witness
+#: lower bound is rigorous only if the operator is at least that accurate).
+MATVEC_RTOL = 1e-12
+
+__all__ = [
+    "EPS", "UNIT_ROUNDOFF", "VERDICTS", "DENSE_SVD_FACTOR", "FFT_ROUNDING_FACTOR",
+    "TAIL_SAFETY", "MARKOV_ROUNDING_FACTOR", "TAIL_RTOL", "GRID_RTOL", "MAX_GRID", "MAX_TAPS",
+    "NEAR_SYMMETRIC_RTOL", "BORDERLINE_RTOL", "DENSE_AUTO_MAX_N", "LANCZOS_AUTO_MAX_N",
+    "LANCZOS_RTOL", "LANCZOS_MAXITER", "POWER_ITERATIONS", "MATVEC_RTOL",
+]

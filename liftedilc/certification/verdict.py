@@ -1,0 +1,400 @@
+"""Verdicts from proven enclosures, and :func:`certify`, the entry point.
+
+Verdicts (:data:`~liftedilc.certification.tolerances.VERDICTS`): ``monotonic`` (upper bound
+< 1), ``divergent`` (``rho >= 1`` proven), ``asymptotic only`` (``rho < 1`` proven and
+witness lower bound > 1), ``not monotonic`` (witness lower bound > 1, ``rho`` not decided),
+``inconclusive`` (the bounds straddle 1). A verdict is never given on an estimate alone,
+and no certificate is issued whose own numbers contradict each other
+(:func:`check_consistency`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from liftedilc.errors import (
+    CertificateError,
+    InvalidChoiceError,
+    SystemTypeError,
+    UnstableLoopError,
+)
+
+from . import _operator as ops
+from .bounds import FrequencyBound, finite_from_sup, frequency_bound, sup_bound
+from .certificate import Certificate, library_versions, operator_record
+from .norms import DenseNorm, LanczosNorm, norm_dense, norm_lanczos, peak_start_vector
+from .radius import SpectralRadius, spectral_radius
+from .tolerances import (
+    BORDERLINE_RTOL,
+    DENSE_AUTO_MAX_N,
+    DENSE_SVD_FACTOR,
+    FFT_ROUNDING_FACTOR,
+    GRID_RTOL,
+    LANCZOS_AUTO_MAX_N,
+    LANCZOS_MAXITER,
+    LANCZOS_RTOL,
+    MARKOV_ROUNDING_FACTOR,
+    MATVEC_RTOL,
+    MAX_GRID,
+    POWER_ITERATIONS,
+    TAIL_RTOL,
+    TAIL_SAFETY,
+)
+from .witness import Witness, sinusoid_witness, witness_from_vector
+
+
+def decide(rho_lower: float | None, rho_upper: float | None, lower: float,
+           upper: float) -> tuple[str, str]:
+    """Verdict from proven enclosures: returns ``(verdict, reason)``.
+
+    Examples
+    --------
+    >>> from liftedilc.certification import decide
+    >>> decide(0.5, 0.5, 10.4, 10.6)[0]
+    'asymptotic only'
+    """
+    if upper < 1.0:
+        return "monotonic", f"upper bound {upper!r} < 1"
+    if rho_lower is not None and rho_lower >= 1.0:
+        return "divergent", f"spectral radius >= {rho_lower!r} >= 1"
+    if lower > 1.0:
+        if rho_upper is not None and rho_upper < 1.0:
+            return "asymptotic only", (f"spectral radius <= {rho_upper!r} < 1 but witness "
+                                       f"lower bound {lower!r} > 1")
+        return "not monotonic", f"witness lower bound {lower!r} > 1"
+    return "inconclusive", f"bounds [{lower!r}, {upper!r}] straddle 1"
+
+
+def _ordered(lo, hi) -> bool:
+    # NaN compares False: a NaN bound is a contradiction too.
+    return lo is None or hi is None or bool(float(lo) <= float(hi))
+
+
+def consistency_problems(cert: Certificate) -> list[str]:
+    """What in ``cert`` contradicts its own numbers (empty when nothing does).
+
+    Checked: ``lower <= upper`` for the norm and every witness, the spectral-radius
+    enclosure ordered and below the norm's upper bound (``rho <= ||T||_2``), the frequency
+    and N-independent bounds above the witness, and the verdict equal to :func:`decide` on
+    the stored bounds.
+    """
+    norm, sr = cert.norm, cert.spectral_radius
+    lower, upper = norm["lower"], norm["upper"]
+    out = []
+    if not _ordered(lower, upper) or math.isnan(float(upper)):
+        out.append(f"norm lower bound {lower!r} > upper bound {upper!r}")
+    for w in cert.witnesses:
+        if not _ordered(w["lower"], upper):
+            out.append(f"witness lower bound {w['lower']!r} > upper bound {upper!r}")
+    if not _ordered(sr["lower"], sr["upper"]):
+        out.append(f"spectral radius enclosure [{sr['lower']!r}, {sr['upper']!r}] reversed")
+    if not _ordered(sr["lower"], upper):
+        out.append(f"spectral radius >= {sr['lower']!r} above the norm bound {upper!r}")
+    for name in ("frequency_bound", "sup_bound"):
+        sec = getattr(cert, name)
+        if sec is not None and not _ordered(lower, sec["upper"]):
+            out.append(f"{name} {sec['upper']!r} below the witness lower bound {lower!r}")
+    implied, _ = decide(sr["lower"], sr["upper"], lower, upper)
+    if implied != cert.verdict:
+        out.append(f"verdict {cert.verdict!r} is not the one its bounds imply ({implied!r})")
+    return out
+
+
+def check_consistency(cert: Certificate) -> Certificate:
+    """Return ``cert``, or raise if its own numbers contradict each other.
+
+    Raises
+    ------
+    CertificateError
+        Naming each contradiction: a certificate like that is a bug in the bounds.
+    """
+    problems = consistency_problems(cert)
+    if problems:
+        raise CertificateError(
+            "refusing to issue a self-contradictory certificate (a bug in liftedilc, please "
+            "report it with the operator): " + "; ".join(problems))
+    return cert
+
+
+# -----------------------------------------------------------------------------------------
+# certify, step by step
+# -----------------------------------------------------------------------------------------
+@dataclass
+class _Evidence:
+    """What the steps of :func:`certify` have found so far."""
+
+    op: object
+    N: int
+    uppers: list = field(default_factory=list)        # (bound, method)
+    witnesses: list = field(default_factory=list)     # Witness, in the order found
+    notes: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+    dense: DenseNorm | None = None
+    lanczos: LanczosNorm | None = None
+    freq: FrequencyBound | None = None
+    supb: FrequencyBound | None = None
+
+    def timed(self, name: str, fn):
+        t = time.perf_counter()
+        out = fn()
+        self.timings[name] = time.perf_counter() - t
+        return out
+
+
+def _tolerances(dense, lanczos, sup, dense_factor, tail_rtol, grid_rtol, max_grid,
+                lanczos_rtol, lanczos_maxiter, power_iterations) -> dict:
+    """Validate the options; the tolerances recorded in the certificate."""
+    for name, val in (("dense", dense), ("lanczos", lanczos), ("sup", sup)):
+        if val not in (True, False, "auto"):
+            raise InvalidChoiceError(f"{name} must be True, False or 'auto', got {val!r}")
+    # A rounding allowance below 1 would turn the dense SVD into an estimate, not a bound.
+    dense_factor = ops.factor_at_least_one(dense_factor, "dense_factor")
+    for name, val in (("tail_rtol", tail_rtol), ("grid_rtol", grid_rtol),
+                      ("lanczos_rtol", lanczos_rtol)):
+        ops.positive(val, name)
+    return {"dense_factor": dense_factor, "tail_rtol": float(tail_rtol),
+            "grid_rtol": float(grid_rtol),
+            "max_grid": ops.integer(max_grid, "max_grid", minimum=16),
+            "lanczos_rtol": float(lanczos_rtol),
+            "lanczos_maxiter": ops.integer(lanczos_maxiter, "lanczos_maxiter", minimum=1),
+            "power_iterations": ops.integer(power_iterations, "power_iterations", minimum=0),
+            "fft_rounding_factor": FFT_ROUNDING_FACTOR, "tail_safety": TAIL_SAFETY,
+            "markov_rounding_factor": MARKOV_ROUNDING_FACTOR, "matvec_rtol": MATVEC_RTOL}
+
+
+def _add_dense(ev: _Evidence, dense_factor: float) -> None:
+    ev.dense = ev.timed("dense_svd", lambda: norm_dense(ev.op, dense_factor=dense_factor))
+    ev.uppers.append((ev.dense.upper, "dense SVD + rounding allowance"))
+    ev.witnesses.append(witness_from_vector(ev.op, ev.dense.vector,
+                                            method="top right singular vector (dense SVD)",
+                                            generator={"kind": "singular_vector"}))
+
+
+def _add_frequency_bounds(ev: _Evidence, sup, tol: dict) -> None:
+    """The N-independent bound (from a stable realization) and the N-tap symbol bound."""
+    kw = {"tail_rtol": tol["tail_rtol"], "grid_rtol": tol["grid_rtol"],
+          "max_grid": tol["max_grid"]}
+    real = ev.op.realization if ops.causal_column(ev.op) is not None else None
+    if sup is True and real is None:
+        raise SystemTypeError("sup=True needs a causal Toeplitz operator with a realization")
+    if sup in (True, "auto") and real is not None:
+        t = time.perf_counter()
+        try:
+            ev.supb = sup_bound(real, **kw)
+        except UnstableLoopError as exc:
+            if sup is True:
+                raise
+            ev.notes.append(f"no N-independent bound: {exc}")
+        ev.timings["sup_bound"] = time.perf_counter() - t
+    if ops.scalar_toeplitz(ev.op):
+        def freq():
+            shared = finite_from_sup(ev.op, ev.supb) if ev.supb is not None else None
+            return shared if shared is not None else frequency_bound(ev.op, **kw)
+
+        ev.freq = ev.timed("frequency_bound", freq)
+        ev.uppers.append((ev.freq.upper, "frequency bound (N-tap symbol)"))
+
+
+def _add_witnesses(ev: _Evidence, use_lanczos: bool, witness: bool, tol: dict) -> None:
+    """The sinusoid witness (Toeplitz operators) and the Lanczos Ritz vector."""
+    if witness and ev.freq is not None:
+        ev.witnesses.append(ev.timed("sinusoid_witness", lambda: sinusoid_witness(
+            ev.op, ev.freq.omega_peak, power_iterations=tol["power_iterations"],
+            tail_rtol=tol["tail_rtol"])))
+    if not use_lanczos:
+        return
+    t = time.perf_counter()
+    v0 = None if ev.freq is None else peak_start_vector(ev.op, ev.freq.omega_peak)
+    ev.lanczos = norm_lanczos(ev.op, v0=v0, rtol=tol["lanczos_rtol"],
+                              maxiter=tol["lanczos_maxiter"])
+    ev.witnesses.append(witness_from_vector(
+        ev.op, ev.lanczos.vector, method=f"Lanczos Ritz vector ({ev.lanczos.iterations} steps)",
+        generator={"kind": "lanczos"}))
+    ev.timings["lanczos"] = time.perf_counter() - t
+
+
+def _withdraw_refuted_sup(ev: _Evidence, lower: float) -> None:
+    # sup |T(e^jw)| of the realization bounds ||T_N|| only if the realization reproduces
+    # the column (checked only to a relative tolerance on its first samples when the
+    # operator was built); a witness above it proves that it does not.
+    if ev.supb is not None and lower > ev.supb.upper:
+        ev.notes.append(
+            f"no N-independent bound: the realization's sup_w |T(e^jw)| <= "
+            f"{ev.supb.upper!r} is below the witness lower bound {lower!r}, so the "
+            "realization does not describe this operator's column")
+        ev.supb = None
+
+
+def _radius(ev: _Evidence, upper: float, dense_factor: float) -> SpectralRadius:
+    if upper < 1.0 and ops.causal_column(ev.op) is None:
+        # rho <= ||T||_2 < 1 is already proven; a dense eigenvalue problem (O(N^3), with
+        # eigenvectors for the Bauer-Fike radius) would add nothing to the verdict.
+        return SpectralRadius(float("nan"), None, upper,
+                              "not computed: rho <= ||T||_2 <= upper bound < 1", False)
+    return spectral_radius(ev.op, dense_factor=dense_factor)
+
+
+def _norm_section(ev: _Evidence, upper: float, upper_method: str, best: Witness | None) -> dict:
+    return {"upper": upper, "upper_method": upper_method,
+            "lower": best.lower if best is not None else 0.0,
+            "lower_method": best.method if best else "none",
+            "dense": None if ev.dense is None else {
+                "value": ev.dense.value, "upper": ev.dense.upper,
+                "tolerance": ev.dense.tolerance, "singular_values": ev.dense.singular_values},
+            "lanczos": None if ev.lanczos is None else {
+                "value": ev.lanczos.value, "iterations": ev.lanczos.iterations}}
+
+
+def _closing_notes(ev: _Evidence, verdict: str, lower: float, upper: float) -> None:
+    if verdict == "inconclusive" and upper - lower <= BORDERLINE_RTOL * max(upper, 1.0):
+        ev.notes.append(
+            f"||T||_2 is 1 to within the rounding allowances [{lower!r}, {upper!r}]: "
+            "monotonic convergence can be neither proven nor refuted in floating point "
+            "(e.g. T = beta (G G^T + beta I)^-1 when sigma_min(G)^2 is below eps * beta; "
+            "such a T is non-expansive by construction, not by this certificate)")
+
+
+def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
+            witness: bool = True, sup: bool | str = "auto",
+            dense_factor: float = DENSE_SVD_FACTOR, tail_rtol: float = TAIL_RTOL,
+            grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRID,
+            lanczos_rtol: float = LANCZOS_RTOL, lanczos_maxiter: int = LANCZOS_MAXITER,
+            power_iterations: int = POWER_ITERATIONS, store_inputs: bool = True,
+            label: str = "", notes: Sequence[str] = ()) -> Certificate:
+    """Certify (or refute) monotonic convergence of ``e_k = T e_{k-1}``.
+
+    Parameters
+    ----------
+    T : LiftedOperator, ndarray or LinearOperator
+        The trial map on one trial of N samples (anything
+        :func:`~liftedilc.operators.as_operator` accepts).
+    dense : bool or "auto"
+        Dense SVD (reference, with rounding allowance ``dense_factor N eps s_1``);
+        ``"auto"``: for dense arrays, and for other operators with ``N <=
+        DENSE_AUTO_MAX_N``.
+    lanczos : bool or "auto"
+        Lanczos Ritz vector (of ``J T`` for Toeplitz operators, of ``T^T T`` otherwise) as a
+        witness (``"auto"``: ``N <= LANCZOS_AUTO_MAX_N`` when no dense SVD is computed).
+    witness : bool
+        Windowed-sinusoid witness (Toeplitz operators).
+    sup : bool or "auto"
+        N-independent bound from the operator's ``realization`` when it exists and is
+        stable (lower-triangular Toeplitz operators).
+    dense_factor, tail_rtol, grid_rtol, max_grid, lanczos_rtol, lanczos_maxiter,
+    power_iterations :
+        Named tolerances (module constants give the defaults); recorded in the certificate.
+    store_inputs : bool
+        Store the operator data in the certificate (required to re-check it stand-alone).
+    label : str
+        Free text stored with the certificate.
+    notes : sequence of str
+        Extra notes from the caller (e.g. a report stage), stored after the certifier's
+        own; a certificate is immutable once issued.
+
+    Returns
+    -------
+    Certificate
+        ``.verdict``, ``.upper``, ``.lower``, ``.rho``; ``.to_json()``, ``.save(path)``.
+
+    Raises
+    ------
+    InvalidChoiceError
+        For an option that is not True, False or "auto".
+    ParameterError
+        For a tolerance out of range.
+    CertificateError
+        If the computed bounds contradict each other (a bug; never issued).
+
+    Notes
+    -----
+    The rigorous upper bound is the smallest of those computed (dense SVD plus allowance;
+    the N-tap symbol bound for Toeplitz operators), the lower bound the largest witness.
+    For a causal Toeplitz map the spectral radius ``|t0|`` is exact but nearly useless:
+    ``t0 = 1 - h1 l0`` with ``h1 ~ Ts^3`` for the relative-degree-3 AMB, so ``rho`` is
+    ``1 - 3e-13`` while ``||T||_2`` decides what the error does for thousands of trials.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc import CausalToeplitz, certify
+    >>> cert = certify(CausalToeplitz([0.5, 10.0] + [0.0] * 8))   # the teaching case
+    >>> cert.verdict, cert.rho
+    ('asymptotic only', 0.5)
+    >>> bool(cert.lower > 10)
+    True
+    >>> certify(CausalToeplitz(0.5 * 0.5 ** np.arange(30))).verdict
+    'monotonic'
+    """
+    t_start = time.perf_counter()
+    op = ops.square_operator(T)
+    tol = _tolerances(dense, lanczos, sup, dense_factor, tail_rtol, grid_rtol, max_grid,
+                      lanczos_rtol, lanczos_maxiter, power_iterations)
+    extra = _caller_notes(notes)
+    ev = _gather(op, dense, lanczos, witness, sup, tol)
+    options = {"dense": dense, "lanczos": lanczos, "witness": witness, "sup": sup}
+    return check_consistency(_conclude(ev, tol, options, t_start, store_inputs, str(label),
+                                       extra))
+
+
+def _gather(op, dense, lanczos, witness, sup, tol: dict) -> _Evidence:
+    """Every bound and witness the options ask for."""
+    N = op.shape[0]
+    ev = _Evidence(op, N)
+    use_dense = dense is True or (dense == "auto" and (ops.held_matrix(op) is not None
+                                                       or N <= DENSE_AUTO_MAX_N))
+    if use_dense:
+        _add_dense(ev, tol["dense_factor"])
+    _add_frequency_bounds(ev, sup, tol)
+    use_lanczos = lanczos is True or (lanczos == "auto" and not use_dense
+                                      and N <= LANCZOS_AUTO_MAX_N)
+    if use_lanczos and N < 2:
+        # A Krylov space of a 1 x 1 operator is the operator itself: the dense SVD decides.
+        use_lanczos = False
+        if ev.dense is None:
+            _add_dense(ev, tol["dense_factor"])
+    _add_witnesses(ev, use_lanczos, witness, tol)
+    return ev
+
+
+def _conclude(ev: _Evidence, tol: dict, options: dict, t_start: float, store_inputs: bool,
+              label: str, extra: tuple) -> Certificate:
+    """The best bounds, the spectral radius, the verdict: the certificate."""
+    if ev.uppers:
+        upper, upper_method = min(ev.uppers, key=lambda p: p[0])
+    else:
+        upper, upper_method = math.inf, "none (no rigorous upper bound for this operator)"
+        ev.notes.append("no rigorous upper bound: pass dense=True (or a Toeplitz operator)")
+    best = max(ev.witnesses, key=lambda w: w.lower) if ev.witnesses else None
+    lower = best.lower if best is not None else 0.0
+    _withdraw_refuted_sup(ev, lower)
+    rho = ev.timed("spectral_radius", lambda: _radius(ev, upper, tol["dense_factor"]))
+    verdict, reason = decide(rho.lower, rho.upper, lower, upper)
+    _closing_notes(ev, verdict, lower, upper)
+    ev.timings["total"] = time.perf_counter() - t_start
+    if ops.causal_column(ev.op) is not None:
+        ev.notes.append(
+            "rho = |t0| is exact for a causal Toeplitz map but says little: for T = I - G L, "
+            "t0 = 1 - h1 l0 with h1 ~ Ts^r for relative degree r")
+    return Certificate(
+        verdict=verdict, reason=reason, N=ev.N, kind=ev.op.kind,
+        operator=operator_record(ev.op, store=store_inputs), spectral_radius=rho.to_dict(),
+        norm=_norm_section(ev, upper, upper_method, best),
+        frequency_bound=None if ev.freq is None else ev.freq.to_dict(),
+        sup_bound=None if ev.supb is None else ev.supb.to_dict(),
+        witness=None if best is None else best.to_dict(),
+        witnesses=[w.to_dict(include_vector=False) for w in ev.witnesses],
+        tolerances=tol, versions=library_versions(), timings=ev.timings,
+        notes=(*ev.notes, *extra), label=label, options=options)
+
+
+def _caller_notes(notes) -> tuple[str, ...]:
+    # A single string would be split into characters: refuse it.
+    if isinstance(notes, str) or not all(isinstance(n, str) for n in notes):
+        raise SystemTypeError(f"notes must be a sequence of strings, got {notes!r}")
+    return tuple(notes)
+
+
+__all__ = ["decide", "certify", "consistency_problems", "check_consistency"]

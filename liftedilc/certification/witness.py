@@ -1,0 +1,214 @@
+"""Witnesses: rigorous lower bounds ``||T||_2 >= ||T v|| / ||v|| - allowance``.
+
+A witness is a vector ``v``: the dense top singular vector (small ``N``), a Lanczos Ritz
+vector (moderate ``N``), or, for long trials, a sine-windowed sinusoid at the peak
+frequency ``v_t = sin(pi (t+1)/(N+1)) cos(w t + phi)`` (optionally refined by power
+iterations). Lanczos slows down as ``N`` grows (the top singular values cluster), so large
+``N`` is certified by the bracket (rigorous upper bound, witness lower bound), not by
+iterating to convergence. The lower bound is the recomputed ``||T v|| / ||v||`` minus a
+rounding allowance; for causal Toeplitz operators the matvec uses the first ``n`` taps and
+subtracts ``sum_{k>=n} |c_k|`` (``||T_N - T_n||_2`` is at most that).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal as sig
+
+from liftedilc._validate import as_vector
+from liftedilc.errors import ParameterError, SystemTypeError
+
+from . import _operator as ops
+from .bounds import _choose_taps, _tail_sums, frequency_bound
+from .tolerances import (
+    EPS,
+    FFT_ROUNDING_FACTOR,
+    MATVEC_RTOL,
+    MAX_TAPS,
+    POWER_ITERATIONS,
+    TAIL_RTOL,
+    UNIT_ROUNDOFF,
+)
+
+
+@dataclass(frozen=True)
+class Witness:
+    """A vector ``v`` with the rigorous lower bound ``||T|| >= ||T v|| / ||v|| - allowance``.
+
+    ``generator`` rebuilds ``v`` (kind ``"sinusoid"``: frequency, phase, window, power
+    iterations, taps; kinds ``"singular_vector"`` and ``"lanczos"``: the vector is stored).
+    """
+
+    lower: float
+    ratio: float
+    allowance: float
+    method: str
+    generator: dict
+    vector: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def to_dict(self, *, include_vector: bool = True) -> dict:
+        out = {"lower": self.lower, "ratio": self.ratio, "allowance": self.allowance,
+               "method": self.method, "generator": dict(self.generator)}
+        if include_vector and self.vector is not None:
+            out["vector"] = self.vector
+        return out
+
+
+
+def sinusoid(N: int, omega: float, phase: float = 0.0) -> np.ndarray:
+    """Sine-windowed sinusoid ``sin(pi (t+1)/(N+1)) cos(omega t + phase)``, unit 2-norm.
+
+    The sine window is the lowest Dirichlet mode of the trial: among windows vanishing at
+    both ends it has the smallest spectral spread ``int w'^2 / int w^2 = (pi/N)^2``, so the
+    Rayleigh quotient loses ``O((pi/N)^2)`` against ``sup |T|^2``.
+    """
+    t = np.arange(N, dtype=float)
+    v = np.sin(math.pi * (t + 1) / (N + 1)) * np.cos(omega * t + phase)
+    nv = np.linalg.norm(v)
+    if nv == 0.0:
+        v = np.sin(math.pi * (t + 1) / (N + 1))
+        nv = np.linalg.norm(v)
+    return v / nv
+
+
+class _TruncatedCausal:
+    """``T_n`` (first ``n`` taps) applied by overlap-add FFT convolution, plus its tail norm."""
+
+    def __init__(self, c: np.ndarray, n: int):
+        self.N = c.shape[0]
+        self.c = np.asarray(c[:n], dtype=float)
+        self.tail = float(_tail_sums(c)[n])
+        self.l1 = float(np.sum(np.abs(self.c)))
+        self.l2 = float(np.linalg.norm(self.c))
+
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        if x.ndim == 1:
+            return sig.oaconvolve(self.c, x)[: self.N] if len(self.c) > 1 else self.c[0] * x
+        return sig.oaconvolve(self.c[:, None], x, axes=0)[: self.N]
+
+    def rmatvec(self, x: np.ndarray) -> np.ndarray:
+        return self.matvec(x[::-1])[::-1]
+
+    def allowance(self, ratio: float) -> float:
+        # FFT convolution rounding (module notes) plus the dropped tail ||T_N - T_n||.
+        return _conv_allowance(self.l1, self.l2, len(self.c), self.N) + self.tail
+
+
+def _conv_allowance(l1: float, l2: float, n_taps: int, N: int) -> float:
+    """Rounding allowance of ``||fl(c * v) - c * v||_2`` per unit ``||v||_2``.
+
+    Covers both ways scipy convolves: direct sums (``|err| <= gamma_n |c| * |v|``, so
+    ``||err||_2 <= n u ||c||_1 ||v||_2`` by Young's inequality, ``n`` the number of taps)
+    and FFT convolution (Higham's FFT bound through the transforms of ``c`` and ``v``:
+    ``~ log2(L) eps (||c||_1 + sqrt(N) ||c||_2) ||v||_2``, times ``FFT_ROUNDING_FACTOR``).
+    """
+    L = math.log2(2 * N + 2)
+    fft = FFT_ROUNDING_FACTOR * L * EPS * (l1 + math.sqrt(N) * l2)
+    direct = 1.01 * n_taps * UNIT_ROUNDOFF * l1
+    return fft + direct
+
+
+def _ratio_and_allowance(op, v: np.ndarray) -> tuple[float, float]:
+    """``||T v|| / ||v||`` and its rounding allowance (per unit ``||v||``)."""
+    nv = float(np.linalg.norm(v))
+    y = ops.matvec(op, v)
+    ratio = float(np.linalg.norm(y)) / nv
+    N = v.shape[0]
+    matrix = ops.held_matrix(op)
+    if ops.scalar_toeplitz(op):
+        c, _ = ops.band(op)
+        allow = _conv_allowance(float(np.sum(np.abs(c))), float(np.linalg.norm(c)), len(c), N)
+    elif matrix is not None:
+        # |fl(Tv) - Tv| <= gamma_N |T||v|  =>  ||.||_2 <= gamma_N ||T||_F ||v||_2.
+        gN = N * UNIT_ROUNDOFF / (1 - N * UNIT_ROUNDOFF)
+        allow = gN * float(np.linalg.norm(matrix))
+    else:
+        allow = MATVEC_RTOL * ratio
+    # Norm computations and the division: a few more roundings, relative.
+    allow += 4 * N * UNIT_ROUNDOFF * ratio
+    return ratio, allow
+
+
+def witness_from_vector(T, v, *, method: str = "given vector",
+                        generator: dict | None = None) -> Witness:
+    """Rigorous lower bound ``||T|| >= ||T v|| / ||v|| - allowance`` for a given vector."""
+    op = ops.square_operator(T)
+    v = as_vector(v, "v", length=op.shape[0])
+    if not np.any(v):
+        raise ParameterError("witness vector v must not be zero")
+    ratio, allow = _ratio_and_allowance(op, v)
+    gen = generator if generator is not None else {"kind": "vector"}
+    return Witness(max(ratio - allow, 0.0), ratio, allow, method, gen, v / np.linalg.norm(v))
+
+
+def sinusoid_witness(T, omega: float | None = None, *, power_iterations: int = POWER_ITERATIONS,
+                     n_taps: int | None = None, tail_rtol: float = TAIL_RTOL) -> Witness:
+    """Windowed-sinusoid witness at ``omega`` (default: the peak of :func:`frequency_bound`).
+
+    For causal Toeplitz ``T`` the matvecs use the first ``n_taps`` taps by overlap-add FFT
+    (O(N log n)) and the lower bound subtracts the dropped tail. Phases 0 and pi/2 are both
+    tried (they differ near w = 0 and w = pi); then ``power_iterations`` steps ``v <- T^T T
+    v`` raise the Rayleigh quotient. Deterministic: :func:`rebuild_witness` repeats it.
+    """
+    lin = ops.square_operator(T)
+    N = lin.shape[0]
+    power_iterations = ops.integer(power_iterations, "power_iterations", minimum=0)
+    if omega is None:
+        if not ops.scalar_toeplitz(lin):
+            raise SystemTypeError("omega is required for operators without a frequency response")
+        omega = frequency_bound(lin, tail_rtol=tail_rtol).omega_peak
+    omega = float(omega)
+    column = ops.causal_column(lin)
+    if column is not None:
+        if n_taps is None:
+            n_taps, _ = _choose_taps(column, tail_rtol, MAX_TAPS)
+        op = _TruncatedCausal(column, ops.integer(n_taps, "n_taps", minimum=1))
+        mv, rmv = op.matvec, op.rmatvec
+    else:
+        op = None
+
+        def mv(x):
+            return ops.matvec(lin, x)
+
+        def rmv(x):
+            return ops.rmatvec(lin, x)
+    V = np.column_stack([sinusoid(N, omega, 0.0), sinusoid(N, omega, math.pi / 2)])
+    Y = mv(V)
+    ratios = np.linalg.norm(Y, axis=0)
+    j = int(np.argmax(ratios))
+    phase = (0.0, math.pi / 2)[j]
+    v = V[:, j]
+    for _ in range(power_iterations):
+        v = rmv(mv(v))
+        v = v / np.linalg.norm(v)
+    gen = {"kind": "sinusoid", "N": N, "omega": omega, "phase": phase, "window": "sine",
+           "power_iterations": power_iterations,
+           "n_taps": None if op is None else int(len(op.c))}
+    if op is None:
+        ratio, allow = _ratio_and_allowance(lin, v)
+    else:
+        y = op.matvec(v)
+        ratio = float(np.linalg.norm(y)) / float(np.linalg.norm(v))
+        allow = op.allowance(ratio) + 4 * N * UNIT_ROUNDOFF * ratio
+    return Witness(max(ratio - allow, 0.0), ratio, allow,
+                   f"sine-windowed sinusoid at w = {omega:.9g} rad/sample, "
+                   f"{power_iterations} power iterations", gen, None)
+
+
+def rebuild_witness(T, generator: dict, vector=None) -> Witness:
+    """Recompute a witness from its stored generator (used by certificate verification)."""
+    kind = generator.get("kind")
+    if kind == "sinusoid":
+        return sinusoid_witness(T, generator["omega"],
+                                power_iterations=int(generator["power_iterations"]),
+                                n_taps=generator.get("n_taps"))
+    if vector is None:
+        raise ParameterError(f"witness of kind {kind!r} needs its stored vector")
+    return witness_from_vector(T, vector, method=f"{kind} (stored vector)",
+                               generator=generator)
+
+
+__all__ = ["Witness", "sinusoid", "sinusoid_witness", "witness_from_vector", "rebuild_witness"]
