@@ -10,6 +10,7 @@ from liftedilc import (
     CausalToeplitz,
     DimensionError,
     NormOptimalILC,
+    ParameterError,
     SampleTimeError,
     Toeplitz,
     current_iteration_law,
@@ -84,7 +85,7 @@ def test_q_filters_causal_and_zero_phase():
     Fd = F.to_dense()
     # Away from the trial end the zero-phase Toeplitz equals F^T F (forward-backward).
     assert_allclose(Qd[:100, :100], (Fd.T @ Fd)[:100, :100], atol=1e-10)
-    with pytest.raises(DimensionError, match="Nyquist"):
+    with pytest.raises(ParameterError, match="Nyquist"):
         q_filter((2, 6000.0), N, dt)
     with pytest.raises(SampleTimeError):
         q_filter((2, 100.0), N)
@@ -134,7 +135,7 @@ def test_norm_optimal_learning_matrix_and_trial_operator():
 
 
 def test_norm_optimal_bad_input():
-    with pytest.raises(DimensionError, match="plant inversion"):
+    with pytest.raises(ParameterError, match="plant inversion"):
         NormOptimalILC(1.0, 0.0, 0.0)
     with pytest.raises(DimensionError):
         NormOptimalILC(-1.0, 1.0)

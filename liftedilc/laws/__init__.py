@@ -1,7 +1,33 @@
-"""Learning laws: one module per family behind the :class:`LearningLaw` protocol."""
+"""Learning laws: one module per family behind the :class:`LearningLaw` protocol.
 
-from .base import LawMaps, LearningLaw
-from .core import *  # noqa: F403
-from .core import __all__ as _core_all
+==========================  =============================================================
+:mod:`.base`                the protocol, :class:`LawMaps`
+:mod:`.filters`             lifted filters (delay, LTI, PI, Q-filters): operators, not laws
+:mod:`.arimoto`             P/D/PD operators and :class:`ArimotoLaw` (``u + L e``)
+:mod:`.current_iteration`   :class:`CurrentIterationLaw` (real-time ``P``, offline ``Q``)
+:mod:`.norm_optimal`        :class:`NormOptimalILC`, :func:`riccati_sweep`
+:mod:`.fir`                 :class:`FIRLaw` (FIR ``L`` with lead taps, two input windows)
+==========================  =============================================================
 
-__all__ = ["LawMaps", "LearningLaw", *_core_all]
+A new law is one new module here (a class with the protocol's members) and its test.
+"""
+
+from .arimoto import ArimotoLaw, d_type, p_type, pd_type
+from .base import LawMaps, LearningLaw, input_length, is_learning_law, realtime_filter
+from .current_iteration import CurrentIterationLaw, current_iteration_law
+from .filters import Q_FILTER_TAIL_RTOL, delay_operator, lti_filter, pi_filter, pi_system, q_filter
+from .fir import FIR_WINDOWS, FIRLaw
+from .norm_optimal import (
+    NORM_OPTIMAL_DENSE_MAX_N,
+    NORM_OPTIMAL_METHODS,
+    RICCATI_CONVERGED_RTOL,
+    NormOptimalILC,
+    riccati_sweep,
+)
+
+__all__ = ["LawMaps", "LearningLaw", "is_learning_law", "realtime_filter", "input_length",
+           "NORM_OPTIMAL_DENSE_MAX_N", "RICCATI_CONVERGED_RTOL", "Q_FILTER_TAIL_RTOL",
+           "NORM_OPTIMAL_METHODS",
+           "delay_operator", "p_type", "d_type", "pd_type", "lti_filter", "pi_system",
+           "pi_filter", "q_filter", "CurrentIterationLaw", "current_iteration_law",
+           "NormOptimalILC", "riccati_sweep", "ArimotoLaw", "FIRLaw", "FIR_WINDOWS"]

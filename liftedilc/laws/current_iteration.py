@@ -1,0 +1,179 @@
+"""The current-iteration law ``u_k = u_{k-1} + P e_k + Q e_{k-1}`` (paper Eq. 17).
+
+``Q`` (previous trial) is any lifted operator on the lifted error. ``P`` (current trial)
+is a *real-time* causal filter on the sampled error ``e(n) = r(n) - y(n)``; on the lifted
+window it acts as ``P Z`` (the sample ``y(n+1)`` is not measured when ``u(n)`` is applied,
+``Z`` the one-sample delay). With ``e_k = e* - G u_k`` for the lifted map ``G`` from the
+ILC signal to the error window, subtracting consecutive trials gives
+(``docs/theory/composite-eso-ilc.md``, "The ILC law and the trial recursion")::
+
+    T_e = (I + G P Z)^-1 (I - G Q),     T_u = (I + P Z G)^-1 (I - Q G).
+
+The real-time part is :attr:`CurrentIterationLaw.realtime` (run by the real-time loop of
+:mod:`liftedilc.loops`); :meth:`CurrentIterationLaw.update` returns the *offline*
+feedforward ``u + Q e`` that is stored for the next trial, where ``u`` is the ILC signal
+applied in the trial just run (the stored feedforward plus the ``P`` term).
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from liftedilc._validate import as_int, as_positive, as_signal
+from liftedilc.lifting import lift
+from liftedilc.operators.toeplitz import CausalToeplitz
+
+from ._maps import (
+    apply,
+    as_causal,
+    check_square,
+    compose,
+    dense,
+    identity_minus_product,
+    operator_record,
+    shape_of,
+    system_record,
+)
+from .base import LawMaps
+from .filters import delay_operator, discrete_filter, lti_filter
+
+
+@dataclass(frozen=True)
+class CurrentIterationLaw:
+    """``u_k = u_{k-1} + P e_k + Q e_{k-1}`` (paper Eq. 17; see the module docs).
+
+    Attributes
+    ----------
+    P : control.StateSpace or None
+        Discrete real-time filter on the sampled error ``e(n) = r(n) - y(n)`` of the
+        current trial (``None``: no current-trial term).
+    Q : operator
+        Lifted operator on the previous trial's lifted error ``e(1..N)``:
+        :class:`~liftedilc.operators.CausalToeplitz`, :class:`~liftedilc.operators.Toeplitz`,
+        dense ``ndarray`` or ``LinearOperator``.
+    label : str
+        Name in tables and reports (default ``"current-iteration P, Q"``).
+    """
+
+    P: ct.StateSpace | None
+    Q: object
+    label: str = ""
+
+    @property
+    def N(self) -> int:
+        return shape_of(self.Q)[0]
+
+    @property
+    def name(self) -> str:
+        return self.label or "current-iteration P, Q"
+
+    @property
+    def realtime(self) -> ct.StateSpace | None:
+        """The real-time filter ``P`` (run inside the loop), or ``None``."""
+        return self.P
+
+    def P_operator(self) -> CausalToeplitz | None:
+        """Lifted ``P`` on the sampled error (shift 0), or ``None``."""
+        if self.P is None:
+            return None
+        return lift(self.P, self.N, shift=0).as_causal()
+
+    def learn(self, e_prev) -> np.ndarray:
+        """The previous-trial term ``Q e_{k-1}``."""
+        e_prev = as_signal(e_prev, "e_prev", self.N)
+        return apply(self.Q, e_prev)
+
+    def update(self, u, e) -> np.ndarray:
+        """The stored feedforward of the next trial, ``u + Q e`` (offline part only).
+
+        ``u`` is the ILC signal applied in the trial just run (feedforward plus the
+        real-time ``P`` term), ``e`` its lifted error; the next trial adds ``P e`` in real
+        time (:attr:`realtime`).
+        """
+        u = as_signal(u, "u", self.N)
+        return u + self.learn(e)
+
+    def trial_maps(self, G) -> LawMaps:
+        """``T_e = (I + G P Z)^-1 (I - G Q)``, ``T_u = (I + P Z G)^-1 (I - Q G)``.
+
+        ``G`` is the ``N x N`` lifted map from the ILC signal (samples ``0..N-1``) to the
+        output on the error window (samples ``1..N``). ``T_e`` is causal Toeplitz when ``G``
+        and ``Q`` are, dense when ``Q`` is an array, lazy otherwise.
+        """
+        N = self.N
+        check_square(G, N, "the lifted plant G", " (the law's error window)")
+        P = self.P_operator()
+        I = CausalToeplitz.identity(N)
+        if P is None:
+            return LawMaps(error=_times(I, identity_minus_product(G, self.Q), True),
+                           input=lambda: _times(I, identity_minus_product(self.Q, G), True),
+                           exact=True, incremental=True)
+        Z = delay_operator(N)
+        Gc = as_causal(G)
+        if Gc is not None:
+            # Same operation order as the scheme's sensitivity (identical rounding).
+            sens_e = (I + Gc @ P @ Z).inverse()
+
+            def sens_u():
+                return (I + P @ Z @ Gc).inverse()
+        else:
+            Gd, PZ = dense(G), (P @ Z).to_dense()
+            sens_e = np.linalg.inv(np.eye(N) + Gd @ PZ)
+
+            def sens_u():
+                return np.linalg.inv(np.eye(N) + PZ @ Gd)
+        return LawMaps(error=_times(sens_e, identity_minus_product(G, self.Q), False),
+                       input=lambda: _times(sens_u(), identity_minus_product(self.Q, G), False),
+                       exact=True, incremental=True)
+
+    def record(self) -> dict:
+        return {"family": "current_iteration", "name": self.name, "N": self.N,
+                "P": system_record(self.P), "Q": operator_record(self.Q)}
+
+
+def _times(sens, base, no_P: bool):
+    # Without P a dense map is returned as is; structured maps are composed with the
+    # identity, exactly as before the laws were split (the recorded numbers depend on it).
+    if no_P and isinstance(base, np.ndarray):
+        return base
+    return compose(sens, base)
+
+
+def current_iteration_law(P, Q, N: int, dt: float, *, method: str = "tustin"
+                          ) -> CurrentIterationLaw:
+    """Build a :class:`CurrentIterationLaw` from LTI filters (continuous ones by ``method``).
+
+    ``P`` and ``Q`` may be python-control systems, numbers, or ``None``/0 (absent); ``Q``
+    may also be a lifted operator, an ``N x N`` array or a ``LinearOperator`` (used as
+    given).
+
+    Examples
+    --------
+    The paper's PI gains:
+
+    >>> import control as ct
+    >>> from liftedilc import current_iteration_law
+    >>> law = current_iteration_law(ct.tf([1.5, 2.5], [1, 0]), ct.tf([0.5, 1], [1, 0]),
+    ...                             100, 1e-5)
+    >>> round(float(law.P.D[0, 0]), 7), round(float(law.Q.column[0]), 7)
+    (1.5000125, 0.5000050)
+    """
+    N = as_int(N, "N", minimum=1)
+    dt = as_positive(dt, "dt")
+    Pd = None if (P is None or (isinstance(P, numbers.Real) and P == 0)) else \
+        discrete_filter(P, dt, method)
+    if Q is None or (isinstance(Q, numbers.Real) and Q == 0):
+        Qop = CausalToeplitz(np.zeros(N))
+    elif isinstance(Q, (ct.StateSpace, ct.TransferFunction, numbers.Real)):
+        Qop = lti_filter(discrete_filter(Q, dt, method), N)
+    else:  # a lifted operator, array or LinearOperator, used as given
+        Qop = Q
+        check_square(Q, N, "Q")
+    return CurrentIterationLaw(P=Pd, Q=Qop)
+
+
+__all__ = ["CurrentIterationLaw", "current_iteration_law"]
