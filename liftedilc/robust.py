@@ -1,0 +1,474 @@
+r"""Robust monotonic convergence: the frequency condition, bounded rigorously, and margins.
+
+For the Q-filtered law ``u_{k+1} = Q (u_k + L e_k)`` on a plant ``G`` the trial map in input
+space has the symbol ``Q (1 - L G)``. For every plant admitted by an uncertainty model
+(:mod:`liftedilc.uncertainty`) -- each exactly checked member ``G_m`` (delays, parametric
+members) with a multiplicative disk ``G_m (1 + Delta W)``, ``|Delta| <= 1`` -- the condition
+
+.. math::  f_m(\omega) = |Q| \bigl(|1 - G_m L| + |G_m L W|\bigr) < 1 \quad \forall \omega
+
+implies ``sup_w |Q (1 - L G)| < 1`` for every admitted ``G`` (triangle inequality), which
+is the N-independent monotonic convergence condition of the Q-filtered law in the
+frequency domain (Bristow, Tharayil, Alleyne 2006, IEEE CSM 26(3); Norrlöf and Gunnarsson
+2002, Int. J. Control 75(14), Thm. 4 for the lifted input-space form). What it does *not*
+prove: the finite-window map at a given N (check it with :func:`liftedilc.certify` on the
+lifted map of sampled members), members between parametric samples, FRF data between its
+measured frequencies.
+
+How the supremum is bounded (not estimated)
+-------------------------------------------
+Every factor is a two-sided trigonometric polynomial plus an l1 tail: FIR taps exactly,
+a stable realization by its first ``n`` Markov parameters plus the bound on
+``sum_{k>=n} |C A^k B|`` of :func:`liftedilc.certification.realization_tail_bound`.
+Products are convolutions of coefficients (tails combine as
+``t_ab <= t_a (|b|_1 + t_b) + t_b |a|_1``). On ``M`` equispaced frequencies (FFT) each
+polynomial ``p`` obeys, on the cell ``|w - w_i| <= pi/M``,
+``|p(w)| <= |p(w_i)| + (pi/M) |p'(w_i)| + (pi/M)^2/2 sum_k k^2 |p_k|`` (Taylor with the
+second-order remainder; ``p'(w_i)`` by one more FFT), plus the FFT rounding bound of Higham
+(2002), Thm. 24.2, and the tail. The product of these per-cell bounds bounds ``f_m`` on the whole cell, so the maximum
+over cells and members bounds the supremum; the grid is doubled until the bound exceeds
+the grid maximum by at most ``grid_rtol`` (relative) (or ``max_grid`` is reached: still a bound,
+only looser). A weight given as a table is taken as an envelope (the larger neighbour
+between table points).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+import scipy.signal as sig
+
+from liftedilc._validate import as_int, as_vector
+from liftedilc.errors import ParameterError, SystemTypeError, UnstableLoopError
+from liftedilc.lifting import discretize
+from liftedilc.operators.statespace import Realization, realization
+from liftedilc.uncertainty import FRFData, InputDelay, MultiplicativeWeight, ParametricSet
+
+EPS = float(np.finfo(float).eps)
+
+#: Impulse responses of stable factors are truncated once the l1 tail bound is below this
+#: fraction of the l1 norm of the kept taps.
+ROBUST_TAIL_RTOL = 1e-10
+
+#: The grid is doubled until the bound exceeds the grid maximum by at most this fraction.
+ROBUST_GRID_RTOL = 1e-6
+
+#: Largest FFT grid of the robust bound (capped: still a bound, looser).
+ROBUST_MAX_GRID = 2**21
+
+#: Safety factor on the FFT and convolution rounding allowances.
+ROBUST_ROUNDING_FACTOR = 10.0
+
+#: Rounding allowance of Markov parameters from a realization (per tap and state), as for
+#: the certificates' N-independent bound.
+ROBUST_MARKOV_ROUNDING_FACTOR = 8.0
+
+#: Largest delay tried when computing the delay margin (samples).
+DELAY_MARGIN_MAX = 64
+
+
+# -----------------------------------------------------------------------------------------
+# factors: trigonometric polynomials with an l1 tail
+# -----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Factor:
+    """``sum_j c[j] e^{-jw (j - lead)}`` plus an unknown part of l1 norm ``<= tail``."""
+
+    c: np.ndarray
+    lead: int = 0
+    tail: float = 0.0
+
+    @property
+    def l1(self) -> float:
+        return float(np.sum(np.abs(self.c)))
+
+    @property
+    def offsets(self) -> np.ndarray:
+        return np.arange(self.c.size, dtype=float) - self.lead
+
+    @property
+    def moment1(self) -> float:
+        return float(np.sum(np.abs(self.offsets) * np.abs(self.c)))
+
+    @property
+    def moment2(self) -> float:
+        return float(np.sum(self.offsets**2 * np.abs(self.c)))
+
+    def scaled(self, a: float) -> Factor:
+        return Factor(a * self.c, self.lead, abs(a) * self.tail)
+
+    def delayed(self, d: int) -> Factor:
+        """``z^-d`` times the factor (exact)."""
+        if d <= self.lead:
+            return Factor(self.c, self.lead - d, self.tail)
+        return Factor(np.concatenate([np.zeros(d - self.lead), self.c]), 0, self.tail)
+
+    def values(self, M: int, *, derivative: bool = False) -> np.ndarray:
+        """Values (or d/dw) at ``w_i = 2 pi i / M``, ``i = 0..M/2`` (FFT)."""
+        n = self.c.size
+        if n > M:
+            raise ParameterError(f"grid of {M} points is shorter than {n} taps")
+        w = 2 * np.pi * np.arange(M // 2 + 1) / M
+        # p(w) = sum_j c_j e^{-jw(j - lead)}: p'(w) has coefficients -j (j - lead) c_j.
+        c = -1j * self.offsets * self.c if derivative else self.c
+        if derivative:
+            return np.fft.fft(c, M)[: M // 2 + 1] * np.exp(1j * w * self.lead)
+        return np.fft.rfft(c, M) * np.exp(1j * w * self.lead)
+
+    def rounding(self, M: int) -> float:
+        """Bound on the FFT error of any value (Higham 2002, Thm. 24.2)."""
+        u = EPS / 2
+        gamma4 = 4 * u / (1 - 4 * u)
+        eta = EPS + gamma4 * (math.sqrt(2.0) + EPS)
+        r = ROBUST_ROUNDING_FACTOR * math.log2(max(M, 2)) * eta
+        return r / (1 - r) * math.sqrt(M) * float(np.linalg.norm(self.c))
+
+
+def multiply(a: Factor, b: Factor) -> Factor:
+    """The product of two factors (coefficients convolved, tails combined, rounding added)."""
+    c = sig.convolve(a.c, b.c, method="auto")
+    rnd = ROBUST_ROUNDING_FACTOR * (a.c.size + b.c.size) * EPS * a.l1 * b.l1
+    tail = a.tail * (b.l1 + b.tail) + b.tail * a.l1 + rnd
+    return Factor(c, a.lead + b.lead, tail)
+
+
+def one_minus(a: Factor) -> Factor:
+    """``1 - a`` (exact)."""
+    c = -np.array(a.c, dtype=float)
+    if a.lead >= c.size:
+        c = np.concatenate([c, np.zeros(a.lead - c.size + 1)])
+    c[a.lead] += 1.0
+    return Factor(c, a.lead, a.tail)
+
+
+def factor(obj, *, dt: float | None = None, tail_rtol: float = ROBUST_TAIL_RTOL,
+           max_taps: int = 2**20) -> Factor:
+    """A :class:`Factor` from FIR ``(taps, lead)``, a number, a Realization or a system.
+
+    A system or realization must be Schur stable (its frequency response must be bounded);
+    its impulse response is truncated where the realization tail bound falls below
+    ``tail_rtol`` times the kept l1 norm.
+    """
+    if isinstance(obj, Factor):
+        return obj
+    if isinstance(obj, (int, float)) and not isinstance(obj, bool):
+        return Factor(np.array([float(obj)]), 0, 0.0)
+    if isinstance(obj, tuple) and len(obj) == 2:
+        return Factor(as_vector(obj[0], "taps"), as_int(obj[1], "lead", minimum=0), 0.0)
+    if isinstance(obj, (ct.StateSpace, ct.TransferFunction)):
+        s = discretize(obj, dt)
+        if s.ninputs != 1 or s.noutputs != 1:
+            raise SystemTypeError(f"a factor must be SISO, got {s.noutputs} x {s.ninputs}")
+        obj = realization(s.A, s.B, s.C, s.D)
+    if not isinstance(obj, Realization):
+        raise SystemTypeError("a factor is FIR (taps, lead), a number, a Realization or a "
+                              f"python-control system, got {type(obj).__name__}")
+    return _realization_factor(obj, tail_rtol, max_taps)
+
+
+def _realization_factor(real: Realization, tail_rtol: float, max_taps: int) -> Factor:
+    from liftedilc.certification import realization_tail_bound
+
+    if real.order == 0:
+        return Factor(np.array([real.D]), 0, 0.0)
+    n = 256
+    while True:
+        c = real.markov(n)
+        try:
+            tail = realization_tail_bound(real, n)
+        except UnstableLoopError as exc:
+            raise UnstableLoopError(f"robust condition: {exc}") from exc
+        if tail <= tail_rtol * max(float(np.sum(np.abs(c))), 1e-300) or n >= max_taps:
+            break
+        n = min(2 * n, max_taps)
+    # Rounding of the Markov parameters themselves: the same allowance as the certificates'
+    # N-independent bound (see docs/theory/convergence.md).
+    allow = ROBUST_MARKOV_ROUNDING_FACTOR * n * max(real.order, 1) * EPS * float(np.sum(np.abs(c)))
+    return Factor(c, 0, tail + allow)
+
+
+# -----------------------------------------------------------------------------------------
+# the condition on one member
+# -----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MemberBound:
+    """Bound of ``f_m`` for one exactly checked member."""
+
+    label: str
+    upper: float
+    grid_max: float
+    omega_peak: float
+    grid_size: int
+
+
+def _cell_upper(p: Factor, vals: np.ndarray, M: int) -> np.ndarray:
+    """Bound on ``|p|`` over each cell ``|w - w_i| <= h = pi/M``.
+
+    ``p(w_i + t) = p_i + p'_i t + R`` with ``|R| <= t^2/2 max|p''| <= t^2/2 sum k^2 |c_k|``.
+    ``|p_i + p'_i t|^2`` is a convex quadratic in ``t``, so its maximum on ``[-h, h]`` is at
+    an end: ``max(|p_i + h p'_i|, |p_i - h p'_i|)``. At a peak of ``|p|`` (where
+    ``Re(p conj p') = 0``) that exceeds ``|p_i|`` only to second order, even at a lightly
+    damped resonance whose phase turns fast. ``p'_i`` comes from one more FFT, its rounding
+    bounded like the values' (times the largest offset).
+    """
+    h = math.pi / M
+    d = p.values(M, derivative=True)
+    drnd = p.rounding(M) * max(float(np.max(np.abs(p.offsets))), 1.0)
+    ends = np.maximum(np.abs(vals + h * d), np.abs(vals - h * d))
+    return ends + h * drnd + 0.5 * h * h * p.moment2 + p.tail + p.rounding(M)
+
+
+def _member_bound(q: Factor, g: Factor, lf: Factor, w, M: int, label: str) -> MemberBound:
+    gl = multiply(g, lf)
+    p1 = one_minus(gl)
+    Uq = _cell_upper(q, q.values(M), M)
+    v1 = p1.values(M)
+    U1 = _cell_upper(p1, v1, M)
+    vq = q.values(M)
+    if w is None:
+        U2 = 0.0
+        g2 = 0.0
+    elif isinstance(w, Factor):
+        p2 = multiply(gl, w)
+        v2 = p2.values(M)
+        U2 = _cell_upper(p2, v2, M)
+        g2 = np.abs(v2)
+    else:  # a table envelope
+        vgl = gl.values(M)
+        om = 2 * np.pi * np.arange(M // 2 + 1) / M
+        env = w.envelope(om - math.pi / M, om + math.pi / M)
+        U2 = _cell_upper(gl, vgl, M) * env
+        g2 = np.abs(vgl) * w.envelope(om, om)
+    f_up = Uq * (U1 + U2)
+    f_grid = np.abs(vq) * (np.abs(v1) + g2)
+    i = int(np.argmax(f_up))
+    return MemberBound(label, float(f_up.max()), float(f_grid.max()),
+                       float(2 * np.pi * i / M), M)
+
+
+def _grid_for(factors, max_grid: int) -> int:
+    """The starting grid: a power of two, at least 8 points per tap."""
+    n = max(f.c.size for f in factors)
+    return min(1 << max(10, int(math.ceil(math.log2(8 * n)))), max_grid)
+
+
+def _refined_bound(q: Factor, g: Factor, lf: Factor, w, label: str, grid_rtol: float,
+                   max_grid: int) -> MemberBound:
+    """Double the grid until the bound is within ``grid_rtol`` of the grid maximum."""
+    fs = [q, g, lf] + ([w] if isinstance(w, Factor) else [])
+    M = _grid_for(fs, max_grid)
+    while True:
+        b = _member_bound(q, g, lf, w, M, label)
+        if b.upper - b.grid_max <= grid_rtol * max(b.upper, 1e-300) or M >= max_grid:
+            return b
+        M *= 2
+
+
+# -----------------------------------------------------------------------------------------
+# public API
+# -----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RobustCheck:
+    """Result of :func:`robust_condition`.
+
+    ``upper`` bounds ``sup_w max_m f_m(w)`` rigorously (see the module docs); ``holds`` is
+    ``upper < 1``. ``members`` lists each exactly checked member's bound; ``frf`` the values
+    at measured frequencies (no claim between them); ``method`` says how it was obtained.
+    """
+
+    upper: float
+    worst: MemberBound
+    members: tuple
+    frf: dict | None
+    uncertainty: tuple
+    method: str
+    margins: dict = field(default_factory=dict)
+
+    @property
+    def holds(self) -> bool:
+        frf_ok = self.frf is None or self.frf["max"] < 1.0
+        return bool(self.upper < 1.0 and frf_ok)
+
+    def __iter__(self):
+        return iter((self.holds, self.upper, self.worst))
+
+    def to_dict(self) -> dict:
+        return {"holds": self.holds, "upper": self.upper,
+                "worst": {"label": self.worst.label, "upper": self.worst.upper,
+                          "grid_max": self.worst.grid_max,
+                          "omega_peak": self.worst.omega_peak},
+                "members": [{"label": m.label, "upper": m.upper, "grid_max": m.grid_max,
+                             "omega_peak": m.omega_peak, "grid_size": m.grid_size}
+                            for m in self.members],
+                "frf": self.frf, "uncertainty": [u.record() for u in self.uncertainty],
+                "margins": self.margins, "method": self.method}
+
+
+def _members(plant, uncertainty, dt):
+    delays = (0,)
+    weight = None
+    plants = [("nominal", plant)]
+    frf = None
+    for u in uncertainty:
+        if isinstance(u, InputDelay):
+            delays = u.delays
+        elif isinstance(u, MultiplicativeWeight):
+            if weight is not None:
+                raise ParameterError("give one multiplicative weight (combine them into one)")
+            weight = u
+        elif isinstance(u, ParametricSet):
+            plants += list(zip(u.labels, u.plants, strict=True))
+        elif isinstance(u, FRFData):
+            frf = u
+        else:
+            raise SystemTypeError(f"unknown uncertainty model {type(u).__name__}")
+    return plants, delays, weight, frf
+
+
+def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
+                     grid_rtol: float = ROBUST_GRID_RTOL, max_grid: int = ROBUST_MAX_GRID,
+                     margins: bool = True) -> RobustCheck:
+    """Bound ``sup_w |Q| (|1 - G_m L| + |G_m L W|)`` over an uncertainty model.
+
+    Parameters
+    ----------
+    plant : control system or Realization
+        Nominal plant, discrete (or continuous with ``dt``, ZOH), **stable** (apply ILC to a
+        stabilized loop), with the lifted shift already applied, i.e. the map from the input
+        window to the error window (use ``lift(...).realization``).
+    Q : FIR ``(taps, lead)``, number or stable system
+        The Q-filter (``1`` for none).
+    L : FIR ``(taps, lead)``
+        The learning filter.
+    uncertainty : sequence
+        :class:`~liftedilc.uncertainty.InputDelay`,
+        :class:`~liftedilc.uncertainty.MultiplicativeWeight`,
+        :class:`~liftedilc.uncertainty.ParametricSet`, :class:`~liftedilc.uncertainty.FRFData`.
+    margins : bool
+        Also compute the delay margin (samples), the gain margin and the robust margin
+        (nominal plant, no weight; see :func:`margins`).
+
+    Examples
+    --------
+    A P-type law ``L = 0.5`` on ``G(z) = 0.5/(z - 0.5)``: ``|1 - L G|`` peaks at 1.1667
+    (at Nyquist) and, with one sample of unknown delay, at 1.26162 (dense evaluation):
+
+    >>> import control as ct
+    >>> from liftedilc.robust import robust_condition
+    >>> from liftedilc.uncertainty import InputDelay
+    >>> G = ct.tf([0.5], [1, -0.5], 1.0)
+    >>> chk = robust_condition(G, 1.0, ([0.5], 0), [InputDelay(1)], margins=False)
+    >>> chk.holds, round(chk.upper, 4), chk.worst.label
+    (False, 1.2616, 'nominal, delay 1')
+    """
+    if not isinstance(uncertainty, (list, tuple)):
+        uncertainty = (uncertainty,)
+    plants, delays, weight, frf = _members(plant, tuple(uncertainty), dt)
+    qf = factor(Q, dt=dt)
+    lf = factor(L, dt=dt)
+    wf = None
+    if weight is not None:
+        wf = weight if weight.is_table else factor(weight.weight)
+    members = []
+    for label, p in plants:
+        g0 = factor(p, dt=dt)
+        for d in delays:
+            lab = label if len(delays) == 1 else f"{label}, delay {d}"
+            members.append(_refined_bound(qf, g0.delayed(d), lf, wf, lab, grid_rtol,
+                                          max_grid))
+    worst = max(members, key=lambda m: m.upper)
+    frf_res = _frf_values(frf, qf, lf, weight, wf) if frf is not None else None
+    method = (f"rigorous bound on {len(members)} exactly checked member(s) (Taylor cell "
+              "bound on FFT grids, l1 tails of truncated impulse responses, FFT rounding)")
+    if weight is not None:
+        method += ", multiplicative disk " + ("(table envelope)" if weight.is_table
+                                              else "(weight system)")
+    res = RobustCheck(worst.upper, worst, tuple(members), frf_res, tuple(uncertainty), method)
+    if margins:
+        object.__setattr__(res, "margins", compute_margins(plants[0][1], Q, L, dt=dt,
+                                                           grid_rtol=grid_rtol,
+                                                           max_grid=max_grid))
+    return res
+
+
+def _frf_values(frf: FRFData, qf: Factor, lf: Factor, weight, wf) -> dict:
+    om = frf.omega
+    k_q = np.arange(qf.c.size) - qf.lead
+    k_l = np.arange(lf.c.size) - lf.lead
+    qv = np.exp(-1j * np.outer(om, k_q)) @ qf.c
+    lv = np.exp(-1j * np.outer(om, k_l)) @ lf.c
+    if weight is None:
+        wv = np.zeros(om.size)
+    elif weight.is_table:
+        wv = weight.envelope(om, om)
+    else:
+        wv = np.abs(np.exp(-1j * np.outer(om, np.arange(wf.c.size))) @ wf.c) + wf.tail
+    G, r = frf.response, frf.radius
+    f = (np.abs(qv) + qf.tail) * (np.abs(1 - G * lv) + r * np.abs(lv)
+                                  + (np.abs(G) + r) * np.abs(lv) * wv)
+    i = int(np.argmax(f))
+    return {"max": float(f[i]), "omega_peak": float(om[i]), "points": int(om.size),
+            "note": "evaluated at the measured frequencies only"}
+
+
+def compute_margins(plant, Q, L, *, dt: float | None = None,
+                    grid_rtol: float = ROBUST_GRID_RTOL,
+                    max_grid: int = ROBUST_MAX_GRID, max_delay: int = DELAY_MARGIN_MAX) -> dict:
+    """Delay margin (samples), gain margin and robust margin of the nominal condition.
+
+    * ``delay_margin``: the largest ``d`` such that ``sup |Q (1 - G z^-k L)| < 1`` is proven
+      for every ``k = 0..d`` (``-1``: not even the nominal plant; capped at ``max_delay``);
+    * ``gain_margin``: ``[k_lo, k_hi]``, the interval around 1 of plant gains ``k`` for which
+      ``sup |Q (1 - k G L)| < 1`` is proven (bisection to 1e-4 relative; each test rigorous);
+    * ``robust_margin``: ``1 - sup |Q (1 - G L)|`` (upper bound), the distance to the
+      boundary of monotonic convergence.
+    """
+    qf, lf, g = factor(Q, dt=dt), factor(L, dt=dt), factor(plant, dt=dt)
+
+    def sup(gain: float = 1.0, delay: int = 0) -> float:
+        gg = g.delayed(delay).scaled(gain)
+        return _refined_bound(qf, gg, lf, None, "", grid_rtol, max_grid).upper
+
+    nominal = sup()
+    out = {"robust_margin": 1.0 - nominal, "nominal_upper": nominal}
+    d = -1
+    while d < max_delay and sup(delay=d + 1) < 1.0:
+        d += 1
+    out["delay_margin"] = d
+    if nominal >= 1.0:
+        out["gain_margin"] = None
+        return out
+
+    def passes(gain: float) -> bool:
+        return sup(gain=gain) < 1.0
+
+    hi = 2.0
+    while hi < 1e6 and passes(hi):
+        hi *= 2
+    lo = 0.5
+    while lo > 1e-6 and passes(lo):
+        lo /= 2
+    out["gain_margin"] = [0.0 if passes(lo) else _bisect(passes, 1.0, lo),
+                          math.inf if passes(hi) else _bisect(passes, 1.0, hi)]
+    return out
+
+
+def _bisect(passes, good: float, bad: float, rtol: float = 1e-4) -> float:
+    """The passing end of a geometric bisection between ``good`` (passes) and ``bad``."""
+    for _ in range(60):
+        if max(good, bad) / min(good, bad) - 1 < rtol:
+            break
+        mid = math.sqrt(good * bad)
+        if passes(mid):
+            good = mid
+        else:
+            bad = mid
+    return good
+
+
+__all__ = ["ROBUST_TAIL_RTOL", "ROBUST_GRID_RTOL", "ROBUST_MAX_GRID", "ROBUST_ROUNDING_FACTOR",
+           "ROBUST_MARKOV_ROUNDING_FACTOR", "DELAY_MARGIN_MAX", "Factor", "factor", "multiply", "one_minus", "MemberBound",
+           "RobustCheck", "robust_condition", "compute_margins"]

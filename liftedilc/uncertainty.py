@@ -1,0 +1,258 @@
+"""Uncertainty models for robust monotonic convergence.
+
+A learning law is designed on a nominal model ``G_hat``; the machine is some ``G`` near it.
+Each model here says *which* ``G`` are admitted, in a form the robust condition of
+:mod:`liftedilc.robust` can check exactly or bound rigorously:
+
+* :class:`MultiplicativeWeight`: ``G = G_hat (1 + Delta W)`` with ``|Delta(e^{jw})| <= 1``
+  (unmodelled dynamics; a weight rising to 1 where the model is not trusted). ``W`` is a
+  python-control system (then bounded rigorously between grid points) or a table of
+  ``(w, |W|)`` pairs, which is taken as an envelope: between two table points the larger
+  of the two magnitudes is used (the table's author asserts nothing finer).
+* :class:`InputDelay`: an unknown input delay of ``0 .. max_samples`` samples,
+  ``G = G_hat z^-d``. A finite set: each delay is checked exactly.
+* :class:`ParametricSet`: a finite set of plants (for example the corners and samples of a
+  mass/resistance box). Each member is checked exactly; nothing is claimed *between*
+  members.
+* :class:`FRFData`: a measured frequency response with a per-frequency uncertainty radius
+  ``|G - G_meas| <= radius``; evaluated at the measured frequencies only (a measurement
+  says nothing between its points: the result says so).
+
+The robust condition for the Q-filtered law ``u_{k+1} = Q(u_k + L e_k)`` with a
+multiplicative disk around each exactly checked member ``G_m`` is
+
+    sup_w |Q| (|1 - G_m L| + |G_m L W|) < 1,
+
+the standard robust monotonic convergence condition (Bristow, Tharayil and Alleyne 2006,
+IEEE Control Systems Magazine 26(3), Sec. "Robustness"; de Roover and Bosgra 2000 for the
+lifted form).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+
+from liftedilc._validate import as_int, as_vector
+from liftedilc.errors import DimensionError, ParameterError, SampleTimeError, SystemTypeError
+from liftedilc.lifting import discretize
+
+UNCERTAINTY_KINDS = ("multiplicative", "delay", "parametric", "frf")
+
+
+def _discrete(system, dt: float | None, name: str) -> ct.StateSpace:
+    if not isinstance(system, (ct.StateSpace, ct.TransferFunction)):
+        raise SystemTypeError(f"{name} must be a python-control system, got "
+                              f"{type(system).__name__}")
+    if ct.isctime(system, strict=True) and dt is None:
+        raise SampleTimeError(f"{name} is continuous-time: give dt= (it is sampled by ZOH)")
+    sysd = discretize(system, dt) if dt is not None else ct.ss(system)
+    if sysd.ninputs != 1 or sysd.noutputs != 1:
+        raise DimensionError(f"{name} must be SISO, got {sysd.noutputs} x {sysd.ninputs}")
+    return ct.ss(sysd)
+
+
+@dataclass(frozen=True)
+class MultiplicativeWeight:
+    """``G = G_hat (1 + Delta W)``, ``|Delta| <= 1``: a python-control ``W`` or a table.
+
+    Parameters
+    ----------
+    weight : control system, or tuple ``(omega, magnitude)``
+        A discrete (or continuous, with ``dt``) stable system, or a table of frequencies in
+        rad/sample (ascending, covering ``[0, pi]``) and magnitudes ``|W| >= 0``.
+    dt : float, optional
+        Sample time for a continuous ``weight`` (ZOH).
+    name : str
+    """
+
+    weight: object
+    dt: float | None = None
+    name: str = "multiplicative weight"
+    kind: str = field(default="multiplicative", init=False)
+
+    def __post_init__(self):
+        w = self.weight
+        if isinstance(w, tuple):
+            if len(w) != 2:
+                raise DimensionError("a weight table is (omega, magnitude), got a tuple of "
+                                     f"{len(w)}")
+            om = as_vector(w[0], "weight omega")
+            mag = as_vector(w[1], "weight magnitude", length=om.size)
+            if np.any(np.diff(om) <= 0):
+                raise ParameterError("weight table frequencies must be strictly ascending")
+            if om[0] > 0 or om[-1] < np.pi:
+                raise ParameterError(
+                    f"the weight table must cover [0, pi] rad/sample, got [{om[0]:.6g}, "
+                    f"{om[-1]:.6g}]")
+            if np.any(mag < 0):
+                raise ParameterError(f"weight magnitudes must be >= 0, got {mag.min():.6g}")
+            object.__setattr__(self, "weight", (om, mag))
+        else:
+            sysd = _discrete(w, self.dt, "weight")
+            poles = np.linalg.eigvals(np.asarray(sysd.A, float)) if sysd.nstates else []
+            if len(poles) and np.max(np.abs(poles)) >= 1:
+                raise ParameterError(f"the weight must be stable, it has a pole at "
+                                     f"|z| = {np.max(np.abs(poles)):.6g}")
+            object.__setattr__(self, "weight", sysd)
+
+    @property
+    def is_table(self) -> bool:
+        return isinstance(self.weight, tuple)
+
+    def envelope(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """An upper bound on ``|W|`` over each interval ``[lo_i, hi_i]`` (tables only)."""
+        om, mag = self.weight
+        lo = np.clip(lo, 0.0, np.pi)
+        hi = np.clip(hi, 0.0, np.pi)
+        # The table points bracketing each interval, and every table point inside it.
+        i0 = np.clip(np.searchsorted(om, lo, side="right") - 1, 0, om.size - 1)
+        i1 = np.clip(np.searchsorted(om, hi, side="left"), 0, om.size - 1)
+        out = np.maximum(mag[i0], mag[i1])
+        inside = i1 > i0 + 1
+        for k in np.flatnonzero(inside):
+            out[k] = max(out[k], float(mag[i0[k]:i1[k] + 1].max()))
+        return out
+
+    def record(self) -> dict:
+        if self.is_table:
+            om, mag = self.weight
+            return {"kind": self.kind, "name": self.name, "table": {
+                "omega": om.tolist(), "magnitude": mag.tolist()}}
+        s = self.weight
+        return {"kind": self.kind, "name": self.name, "system": {
+            "A": np.asarray(s.A, float).tolist(), "B": np.asarray(s.B, float).tolist(),
+            "C": np.asarray(s.C, float).tolist(), "D": np.asarray(s.D, float).tolist(),
+            "dt": float(s.dt)}}
+
+
+@dataclass(frozen=True)
+class InputDelay:
+    """An unknown input delay of ``0 .. max_samples`` samples (each checked exactly)."""
+
+    max_samples: int
+    name: str = "input delay"
+    kind: str = field(default="delay", init=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "max_samples", as_int(self.max_samples, "max_samples",
+                                                       minimum=0))
+
+    @property
+    def delays(self) -> tuple[int, ...]:
+        return tuple(range(self.max_samples + 1))
+
+    def record(self) -> dict:
+        return {"kind": self.kind, "name": self.name, "max_samples": self.max_samples}
+
+
+@dataclass(frozen=True)
+class ParametricSet:
+    """A finite set of plants, each checked exactly (nothing is claimed between members).
+
+    Parameters
+    ----------
+    plants : sequence of control systems
+        Discrete systems, or continuous ones sampled by ZOH at ``dt``.
+    labels : sequence of str, optional
+        Names of the members (e.g. ``"mass x0.7"``), shown in reports.
+    """
+
+    plants: tuple
+    dt: float | None = None
+    labels: tuple = ()
+    name: str = "parametric set"
+    kind: str = field(default="parametric", init=False)
+
+    def __post_init__(self):
+        plants = tuple(self.plants) if not isinstance(self.plants, (ct.StateSpace,
+                                                                    ct.TransferFunction)) \
+            else (self.plants,)
+        if not plants:
+            raise ParameterError("a parametric set needs at least one plant")
+        disc = tuple(_discrete(p, self.dt, f"plants[{i}]") for i, p in enumerate(plants))
+        labels = tuple(str(s) for s in self.labels) or tuple(f"member {i}"
+                                                              for i in range(len(disc)))
+        if len(labels) != len(disc):
+            raise DimensionError(f"{len(labels)} labels for {len(disc)} plants")
+        object.__setattr__(self, "plants", disc)
+        object.__setattr__(self, "labels", labels)
+
+    def record(self) -> dict:
+        return {"kind": self.kind, "name": self.name, "labels": list(self.labels),
+                "plants": [{"A": np.asarray(s.A, float).tolist(),
+                            "B": np.asarray(s.B, float).tolist(),
+                            "C": np.asarray(s.C, float).tolist(),
+                            "D": np.asarray(s.D, float).tolist(), "dt": float(s.dt)}
+                           for s in self.plants]}
+
+
+@dataclass(frozen=True)
+class FRFData:
+    """A measured frequency response with a per-frequency uncertainty radius.
+
+    Parameters
+    ----------
+    omega : array_like
+        Frequencies in rad/sample, ascending, in ``(0, pi]``.
+    response : array_like of complex
+        Measured ``G(e^{jw})``.
+    radius : array_like or float, optional
+        ``|G - G_meas| <= radius`` at each frequency (default 0: the measurement is exact).
+    """
+
+    omega: np.ndarray
+    response: np.ndarray
+    radius: np.ndarray | float = 0.0
+    name: str = "measured FRF"
+    kind: str = field(default="frf", init=False)
+
+    def __post_init__(self):
+        om = as_vector(self.omega, "omega")
+        if np.any(np.diff(om) <= 0) or om[0] < 0 or om[-1] > np.pi:
+            raise ParameterError("FRF frequencies must be ascending in [0, pi] rad/sample")
+        resp = np.asarray(self.response, dtype=complex).ravel()
+        if resp.size != om.size or not np.all(np.isfinite(resp)):
+            raise DimensionError(f"response must be {om.size} finite complex values, got "
+                                 f"{resp.size}")
+        rad = np.broadcast_to(np.asarray(self.radius, dtype=float), om.shape).copy()
+        if np.any(rad < 0) or not np.all(np.isfinite(rad)):
+            raise ParameterError("the FRF uncertainty radius must be finite and >= 0")
+        object.__setattr__(self, "omega", om)
+        object.__setattr__(self, "response", resp)
+        object.__setattr__(self, "radius", rad)
+
+    def record(self) -> dict:
+        return {"kind": self.kind, "name": self.name, "omega": self.omega.tolist(),
+                "real": self.response.real.tolist(), "imag": self.response.imag.tolist(),
+                "radius": self.radius.tolist()}
+
+
+def uncertainty_from_record(rec: dict):
+    """Rebuild an uncertainty model from its :meth:`record` (for certificate verification)."""
+    kind = rec.get("kind")
+    if kind == "delay":
+        return InputDelay(rec["max_samples"], name=rec.get("name", "input delay"))
+    if kind == "multiplicative":
+        if "table" in rec:
+            t = rec["table"]
+            return MultiplicativeWeight((np.asarray(t["omega"]), np.asarray(t["magnitude"])),
+                                        name=rec.get("name", "multiplicative weight"))
+        s = rec["system"]
+        return MultiplicativeWeight(ct.ss(s["A"], s["B"], s["C"], s["D"], s["dt"]),
+                                    name=rec.get("name", "multiplicative weight"))
+    if kind == "parametric":
+        plants = [ct.ss(p["A"], p["B"], p["C"], p["D"], p["dt"]) for p in rec["plants"]]
+        return ParametricSet(tuple(plants), labels=tuple(rec["labels"]),
+                             name=rec.get("name", "parametric set"))
+    if kind == "frf":
+        return FRFData(np.asarray(rec["omega"]),
+                       np.asarray(rec["real"]) + 1j * np.asarray(rec["imag"]),
+                       np.asarray(rec["radius"]), name=rec.get("name", "measured FRF"))
+    raise ParameterError(f"unknown uncertainty kind {kind!r}; valid: {UNCERTAINTY_KINDS}")
+
+
+__all__ = ["UNCERTAINTY_KINDS", "MultiplicativeWeight", "InputDelay", "ParametricSet",
+           "FRFData", "uncertainty_from_record"]

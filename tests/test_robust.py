@@ -1,0 +1,136 @@
+"""Tests of the robust monotonic convergence condition and margins (liftedilc.robust).
+
+References are independent: python-control evaluates each transfer function at 2e5
+frequencies (``G(z)`` at ``z = e^{jw}``), and the bound must lie above that dense maximum
+and close to it.
+"""
+
+import control as ct
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from liftedilc import ParameterError, SystemTypeError, UnstableLoopError
+from liftedilc.robust import compute_margins, factor, robust_condition
+from liftedilc.uncertainty import (
+    FRFData,
+    InputDelay,
+    MultiplicativeWeight,
+    ParametricSet,
+    uncertainty_from_record,
+)
+
+W_DENSE = np.linspace(0.0, np.pi, 200001)
+Z = np.exp(1j * W_DENSE)
+
+
+def _fir(taps, lead, z):
+    k = np.arange(len(taps)) - lead
+    return sum(t * z ** (-float(kk)) for t, kk in zip(taps, k, strict=True))
+
+
+def _resonant(zeta=0.01, wn=0.3):
+    # A lightly damped pair sampled at dt = 1: the peak is far narrower than a coarse grid.
+    s = ct.tf([wn**2], [1, 2 * zeta * wn, wn**2])
+    return ct.sample_system(s, 1.0, "zoh")
+
+
+PLANTS = {
+    "first order": ct.tf([0.5], [1, -0.5], 1.0),
+    "resonance zeta=0.01": _resonant(),
+    "two poles, one zero": ct.tf([0.2, 0.1], [1, -1.2, 0.45], 1.0),
+}
+
+
+@pytest.mark.parametrize("name", list(PLANTS))
+def test_bound_lies_above_the_dense_maximum_and_close_to_it(name):
+    G = PLANTS[name]
+    L = ([0.05, 0.3, 0.1], 1)
+    Qtaps = ([0.25, 0.5, 0.25], 1)
+    chk = robust_condition(G, Qtaps, L, margins=False)
+    dense = np.max(np.abs(_fir(*Qtaps, Z)) * np.abs(1 - G(Z) * _fir(*L, Z)))
+    assert chk.upper >= dense
+    assert chk.upper - dense <= 1e-4 * dense, (chk.upper, dense)
+
+
+def test_multiplicative_weight_system_and_table():
+    G = PLANTS["two poles, one zero"]
+    L = ([0.3], 0)
+    W = ct.tf([0.5, -0.4], [1, -0.2], 1.0)          # rises towards Nyquist
+    dense = np.max(np.abs(1 - G(Z) * 0.3) + np.abs(G(Z) * 0.3 * W(Z)))
+    chk = robust_condition(G, 1.0, L, [MultiplicativeWeight(W)], margins=False)
+    assert dense <= chk.upper <= dense * (1 + 1e-4)
+    # The same weight as a coarse table: an envelope, so the bound can only be larger.
+    om = np.linspace(0, np.pi, 40)
+    tab = MultiplicativeWeight((om, np.abs(W(np.exp(1j * om)))))
+    chk_t = robust_condition(G, 1.0, L, [tab], margins=False)
+    assert chk_t.upper >= dense
+
+
+def test_delays_and_parametric_members_are_each_checked_exactly():
+    G = PLANTS["first order"]
+    members = ParametricSet((ct.tf([0.6], [1, -0.5], 1.0), ct.tf([0.4], [1, -0.45], 1.0)),
+                            labels=("gain +20 %", "slower pole"))
+    chk = robust_condition(G, 1.0, ([0.5], 0), [InputDelay(2), members], margins=False)
+    assert len(chk.members) == 3 * 3
+    ref = 0.0
+    for P in (G, *members.plants):
+        for d in range(3):
+            ref = max(ref, np.max(np.abs(1 - 0.5 * P(Z) * Z ** (-d))))
+    assert ref <= chk.upper <= ref * (1 + 1e-4)
+    assert "delay" in chk.worst.label
+
+
+def test_margins_match_a_brute_force_search():
+    G = PLANTS["first order"]
+    L = ([0.5, 0.0], 1)                  # 0.5 z: one sample of lead, |1 - G L| <= 0.84
+    m = compute_margins(G, 1.0, L)
+    Lz = _fir(*L, Z)
+
+    def sup(gain=1.0, d=0):
+        return np.max(np.abs(1 - gain * G(Z) * Z ** (-d) * Lz))
+
+    d_ref = -1
+    while sup(d=d_ref + 1) < 1:
+        d_ref += 1
+    assert m["delay_margin"] == d_ref
+    lo, hi = m["gain_margin"]
+    # Any positive gain below the upper edge converges here (1 - k G L is a contraction
+    # for small k > 0 because Re(G L) > 0 everywhere), so the lower edge is 0.
+    assert lo == 0.0 and sup(1e-3) < 1
+    assert sup(hi * 0.999) < 1          # inside: converges
+    assert sup(hi * 1.01) >= 1          # just outside: does not
+    assert_allclose(m["robust_margin"], 1 - sup(), atol=1e-4)
+
+
+def test_frf_data_is_evaluated_only_at_its_points():
+    G = PLANTS["first order"]
+    om = np.linspace(0.05, np.pi, 30)
+    frf = FRFData(om, G(np.exp(1j * om)), radius=0.01)
+    chk = robust_condition(G, 1.0, ([0.5], 0), [frf], margins=False)
+    ref = np.max(np.abs(1 - 0.5 * G(np.exp(1j * om))) + 0.01 * 0.5)
+    assert_allclose(chk.frf["max"], ref, rtol=1e-12)
+    assert "measured frequencies only" in chk.frf["note"]
+
+
+def test_records_round_trip():
+    W = ct.tf([0.5, -0.4], [1, -0.2], 1.0)
+    for u in (InputDelay(3), MultiplicativeWeight(W),
+              MultiplicativeWeight((np.array([0, np.pi]), np.array([0.1, 1.0]))),
+              ParametricSet((PLANTS["first order"],), labels=("p",)),
+              FRFData(np.array([0.1, 1.0]), np.array([1 + 1j, 0.5]), 0.1)):
+        back = uncertainty_from_record(u.record())
+        assert back.record() == u.record()
+
+
+def test_bad_input():
+    with pytest.raises(UnstableLoopError, match="not stable"):
+        factor(ct.tf([1], [1, -1.5], 1.0))
+    with pytest.raises(SystemTypeError, match="factor"):
+        factor("L")
+    with pytest.raises(ParameterError, match="cover"):
+        MultiplicativeWeight((np.array([0.1, 1.0]), np.array([1.0, 1.0])))
+    with pytest.raises(ParameterError, match="stable"):
+        MultiplicativeWeight(ct.tf([1], [1, -2.0], 1.0))
+    with pytest.raises(ParameterError, match="at least one"):
+        ParametricSet(())
