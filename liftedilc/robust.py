@@ -23,13 +23,13 @@ a stable realization by its first ``n`` Markov parameters plus the bound on
 Products are convolutions of coefficients (tails combine as
 ``t_ab <= t_a (|b|_1 + t_b) + t_b |a|_1``). On ``M`` equispaced frequencies (FFT) each
 polynomial ``p`` obeys, on the cell ``|w - w_i| <= pi/M``,
-``|p(w)| <= |p(w_i)| + (pi/M) |p'(w_i)| + (pi/M)^2/2 sum_k k^2 |p_k|`` (Taylor with the
-second-order remainder; ``p'(w_i)`` by one more FFT), plus the FFT rounding bound of Higham
-(2002), Thm. 24.2, and the tail. The product of these per-cell bounds bounds ``f_m`` on the whole cell, so the maximum
-over cells and members bounds the supremum; the grid is doubled until the bound exceeds
-the grid maximum by at most ``grid_rtol`` (relative) (or ``max_grid`` is reached: still a bound,
-only looser). A weight given as a table is taken as an envelope (the larger neighbour
-between table points).
+``|p(w)| <= max_(s=+-1) |p(w_i) + s (pi/M) p'(w_i)| + (pi/M)^2/2 sum_k k^2 |p_k|`` (Taylor
+with the second-order remainder; ``p'(w_i)`` by one more FFT), plus the FFT rounding bound of Higham
+(2002), Thm. 24.2, and the tail. The product of these per-cell bounds bounds ``f_m`` on
+the whole cell, so the maximum over cells and members bounds the supremum; the grid is
+doubled until the bound exceeds the grid maximum by at most ``grid_rtol`` (relative), or
+``max_grid`` is reached (still a bound, only looser). A weight given as a table is taken as
+an envelope (the larger neighbour between table points).
 """
 
 from __future__ import annotations
@@ -470,5 +470,5 @@ def _bisect(passes, good: float, bad: float, rtol: float = 1e-4) -> float:
 
 
 __all__ = ["ROBUST_TAIL_RTOL", "ROBUST_GRID_RTOL", "ROBUST_MAX_GRID", "ROBUST_ROUNDING_FACTOR",
-           "ROBUST_MARKOV_ROUNDING_FACTOR", "DELAY_MARGIN_MAX", "Factor", "factor", "multiply", "one_minus", "MemberBound",
-           "RobustCheck", "robust_condition", "compute_margins"]
+           "ROBUST_MARKOV_ROUNDING_FACTOR", "DELAY_MARGIN_MAX", "Factor", "factor", "multiply",
+           "one_minus", "MemberBound", "RobustCheck", "robust_condition", "compute_margins"]
