@@ -24,14 +24,14 @@ from dataclasses import replace
 
 import control as ct
 import numpy as np
-from liftedilc.synthesis.core.core import (
+
+from liftedilc import InaccurateSolutionWarning, inner_loop
+from liftedilc.apps.amb import AMB_DEFAULT, amb_feedback, amb_linear_model
+from liftedilc.synthesis import (
     certify_design,
     design_trial_map,
     synthesize_learning_filter,
 )
-
-from liftedilc import InaccurateSolutionWarning, inner_loop
-from liftedilc.apps.amb import AMB_DEFAULT, amb_feedback, amb_linear_model
 
 TS = 1e-5
 

@@ -16,7 +16,9 @@ from liftedilc import (
     InaccurateSolutionWarning,
     InvalidChoiceError,
     InverseGrowthWarning,
+    NonFiniteError,
     NotSISOError,
+    ParameterError,
     SampleTimeError,
     SolverFailedError,
     SystemTypeError,
@@ -26,12 +28,13 @@ from liftedilc import (
     sampling_zeros,
 )
 from liftedilc.apps.amb import amb_eso, amb_linear_model
-from liftedilc.synthesis.core import (
+from liftedilc.operators.frequency import fir_frequency_response
+from liftedilc.synthesis import (
     causal_limit,
     certify_design,
     design_trial_map,
-    fir_frequency_response,
     inverse_model_filter,
+    learning_correction,
     learning_update,
     synthesize_compensation_gain,
     synthesize_learning_filter,
@@ -171,15 +174,26 @@ def test_trial_map_dense_reference_and_simulation(plant, dt):
     # Pre-actuated: input window -lead..N-1.
     u0 = rng.standard_normal(N + lead)
     e0 = _simulate_trial(sysd, shift, u0, lead, N, r)
-    u1 = u0 + learning_update(d, e0)
+    u1 = u0 + learning_correction(d, e0)
     e1 = _simulate_trial(sysd, shift, u1, lead, N, r)
     assert_allclose(e1, T.matvec(e0), rtol=0, atol=1e-9 * atol * np.abs(e0).max() / 1e-12)
     # Truncated: input window 0..N-1 only.
     v0 = rng.standard_normal(N)
     f0 = _simulate_trial(sysd, shift, v0, 0, N, r)
-    v1 = v0 + learning_update(d, f0, window="truncated")
+    v1 = v0 + learning_correction(d, f0, window="truncated")
     f1 = _simulate_trial(sysd, shift, v1, 0, N, r)
     assert_allclose(f1, Tt @ f0, rtol=0, atol=1e-9 * atol * np.abs(f0).max() / 1e-12)
+
+
+def test_learning_update_is_the_correction_alias():
+    # learning_update is kept as an alias: it returns Delta u = L e, not u_{k+1}; the
+    # reference is the convolution written out sample by sample.
+    d = synthesize_learning_filter(third_order(), 4, 2, dt=DT, grid=64)
+    e = np.random.default_rng(3).standard_normal(9)
+    ref = np.array([sum(d.taps[k] * e[m + d.lead - k] for k in range(d.taps.size)
+                        if 0 <= m + d.lead - k < e.size) for m in range(-d.lead, e.size)])
+    assert_allclose(learning_correction(d, e), ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+    assert_allclose(learning_update(d, e), ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
 def test_socp_vs_sdp_small_N():
@@ -202,7 +216,8 @@ def test_socp_vs_sdp_small_N():
 
 def test_lifted_sdp_hankel_form_matches_generic_lmi():
     # The Toeplitz path (two N x N LMIs on X J) and the generic 2N LMI give one optimum.
-    from liftedilc.synthesis.core import _sdp, _shift_sections, _StatsAccumulator
+    from liftedilc.synthesis.fir import _shift_sections
+    from liftedilc.synthesis.solve import _sdp, _StatsAccumulator
 
     N, lead, n = 12, 3, 7
     g = lift(third_order(), N + lead, dt=DT).column
@@ -410,7 +425,7 @@ def test_compensation_exact_cancellation_arrays():
     w = np.linspace(0, np.pi, 128)
     G = 1 / (1 - 0.5 * np.exp(-1j * w))
     F = 0.3 + 0.1 * np.exp(-1j * w)
-    d = synthesize_compensation_gain(-G * F * np.exp(-1j * w), G, F, n_taps=3, omega=w)
+    d = synthesize_compensation_gain(-G * F * np.exp(-1j * w), G, F, causal_taps=3, omega=w)
     assert_allclose(d.taps, [0, 1, 0], atol=1e-6)
     assert d.objective < 1e-6 and d.baseline > 0.1
     assert d.offgrid is None and d.filter is None
@@ -422,7 +437,7 @@ def test_compensation_one_tap_analytic_optimum_systems(a):
     Gd = ct.tf([1.0], [1], 1.0)
     G = ct.tf([1.0], [1], 1.0)
     F = ct.tf([1.0, 0], [1, -a], 1.0)
-    d = synthesize_compensation_gain(Gd, G, F, n_taps=1, omega=257, dt=1.0)
+    d = synthesize_compensation_gain(Gd, G, F, causal_taps=1, omega=257, dt=1.0)
     assert_allclose(d.taps, [a**2 - 1], rtol=1e-5)
     assert_allclose(d.objective, abs(a), rtol=1e-6)
     assert d.offgrid is not None and d.offgrid.worst == pytest.approx(abs(a), rel=1e-6)
@@ -435,18 +450,35 @@ def test_compensation_robust_and_lifted():
     w = np.linspace(0, np.pi, 200)
     Gs = np.array([k / (1 - 0.5 * np.exp(-1j * w)) for k in (0.8, 1.0, 1.2)])
     Gd = -1 / (1 - 0.5 * np.exp(-1j * w))
-    d = synthesize_compensation_gain(Gd, Gs, np.ones(200), n_taps=2, omega=w)
+    d = synthesize_compensation_gain(Gd, Gs, np.ones(200), causal_taps=2, omega=w)
     assert d.per_plant.shape == (3,)
     # Symmetric gain spread: the minimax gain is 1/((0.8 + 1.2)/2 ... ) between the extremes.
     assert 0 < d.objective < d.baseline
     # Lifted: G_d = -G F exactly, T_f = one causal tap 1 gives zero.
     N = 10
     Gl = lift(first_order(0.5), N).to_dense()
-    dl = synthesize_compensation_gain(-Gl, Gl, np.eye(N), n_taps=2, method="lifted")
+    dl = synthesize_compensation_gain(-Gl, Gl, np.eye(N), causal_taps=2, method="lifted")
     assert_allclose(dl.taps, [1, 0], atol=1e-6)
     assert dl.objective < 1e-6
-    with pytest.raises(DimensionError, match="max_lifted_N"):
+    with pytest.raises(ParameterError, match="max_lifted_N"):
         synthesize_compensation_gain(np.eye(70), np.eye(70), np.eye(70), method="lifted")
+
+
+def test_compensation_deprecated_total_n_taps():
+    # n_taps was lead + causal taps; it still works, with a DeprecationWarning.
+    w = np.linspace(0, np.pi, 128)
+    G = 1 / (1 - 0.5 * np.exp(-1j * w))
+    F = 0.3 + 0.1 * np.exp(-1j * w)
+    Gd = -G * F * np.exp(-1j * w)
+    with pytest.warns(DeprecationWarning, match="causal_taps"):
+        old = synthesize_compensation_gain(Gd, G, F, n_taps=4, lead=1, omega=w)
+    assert old.lead == 1 and old.causal_taps == 3
+    assert_allclose(old.taps, [0, 0, 1, 0], atol=1e-6)  # the delay z^-1 at offset 1
+    with pytest.raises(ParameterError, match="smaller than n_taps"), \
+            pytest.warns(DeprecationWarning):
+        synthesize_compensation_gain(Gd, G, F, n_taps=2, lead=2, omega=w)
+    with pytest.raises(ParameterError, match="not both"), pytest.warns(DeprecationWarning):
+        synthesize_compensation_gain(Gd, G, F, 3, n_taps=4, omega=w)
 
 
 def test_compensation_is_scale_invariant():
@@ -455,8 +487,8 @@ def test_compensation_is_scale_invariant():
     G = 1 / (1 - 0.9 * np.exp(-1j * w))
     Gd = 0.5 / (1 - 0.7 * np.exp(-1j * w))
     F = 0.8 + 0.1 * np.exp(-1j * w)
-    ref = synthesize_compensation_gain(Gd, G, F, n_taps=4, omega=w)
-    tiny = synthesize_compensation_gain(1e-12 * Gd, 1e-6 * G, F, n_taps=4, omega=w)
+    ref = synthesize_compensation_gain(Gd, G, F, causal_taps=4, omega=w)
+    tiny = synthesize_compensation_gain(1e-12 * Gd, 1e-6 * G, F, causal_taps=4, omega=w)
     assert_allclose(tiny.taps, ref.taps * 1e-6, rtol=1e-4)
     assert_allclose(tiny.objective, ref.objective * 1e-12, rtol=1e-5)
     assert ref.objective < 0.5 * ref.baseline
@@ -472,7 +504,7 @@ def test_compensation_on_the_lifted_amb_composite_maps():
     Gd = lift(amb, N, dt=Ts, input=1, shift=1).to_dense()
     obs = amb_eso(dt=Ts).lifted(N)
     F = obs.F_y.to_dense() @ Gd
-    d = synthesize_compensation_gain(Gd, G, F, n_taps=3, method="lifted")
+    d = synthesize_compensation_gain(Gd, G, F, causal_taps=3, method="lifted")
     Tf = CausalToeplitz(np.concatenate([d.taps, np.zeros(N - 3)])).to_dense()
     assert_allclose(d.objective, np.linalg.norm(Gd + G @ Tf @ F, 2), rtol=1e-9)
     assert_allclose(d.baseline, np.linalg.norm(Gd, 2), rtol=1e-12)
@@ -481,9 +513,9 @@ def test_compensation_on_the_lifted_amb_composite_maps():
 
 # ------------------------------------------------------------------ bad input
 def test_lifted_cap_explains_why():
-    with pytest.raises(DimensionError, match="max_lifted_N=60.*Clarabel"):
+    with pytest.raises(ParameterError, match="max_lifted_N=60.*Clarabel"):
         synthesize_learning_filter(third_order(), 4, 2, dt=DT, method="lifted", N=61)
-    with pytest.raises(DimensionError, match="needs the trial length"):
+    with pytest.raises(ParameterError, match="needs the trial length"):
         synthesize_learning_filter(third_order(), 4, 2, dt=DT, method="lifted")
 
 
@@ -493,11 +525,18 @@ def test_lifted_cap_explains_why():
     ({"lead": 1.5}, SystemTypeError, "lead"),
     ({"method": "bogus"}, InvalidChoiceError, "method"),
     ({"window": "both"}, InvalidChoiceError, "window"),
-    ({"grid": [0.0, 4.0]}, DimensionError, "grid"),
-    ({"tap_bounds": (2.0, 1.0)}, DimensionError, "tap_bounds"),
-    ({"tap_bounds": 3.0}, DimensionError, "tap_bounds"),
-    ({"gain_bound": -1.0}, DimensionError, "gain_bound"),
-    ({"solver_options": {"solver": "SCS"}}, DimensionError, "Clarabel"),
+    ({"grid": [0.0, 4.0]}, ParameterError, "grid"),
+    ({"grid": 1}, DimensionError, "grid"),
+    ({"tap_bounds": (2.0, 1.0)}, ParameterError, "tap_bounds"),
+    ({"tap_bounds": 3.0}, SystemTypeError, "tap_bounds"),
+    ({"tap_bounds": (1.0, 2.0, 3.0)}, DimensionError, "tap_bounds"),
+    ({"tap_bounds": (np.zeros(3), None)}, DimensionError, "length 5"),
+    ({"tap_bounds": (np.nan, None)}, NonFiniteError, "NaN"),
+    ({"gain_bound": -1.0}, ParameterError, "gain_bound"),
+    ({"exchange_tol": 0.0}, ParameterError, "exchange_tol"),
+    ({"offgrid_factor": 0}, ParameterError, "offgrid_factor"),
+    ({"solver_options": {"solver": "SCS"}}, InvalidChoiceError, "CLARABEL"),
+    ({"solver_options": "fast"}, SystemTypeError, "dict"),
 ])
 def test_bad_arguments(kwargs, err, match):
     args = {"causal_taps": 4, "lead": 1, "dt": DT, "grid": 32}
@@ -513,13 +552,13 @@ def test_bad_plants():
         synthesize_learning_filter(third_order(), 4)
     with pytest.raises(NotSISOError, match="inputs"):
         synthesize_learning_filter(amb_linear_model(), 4, dt=1e-5)
-    with pytest.raises(SampleTimeError, match=r"plant\[1\]"):
+    with pytest.raises(SampleTimeError, match=r"plants\[1\]"):
         synthesize_learning_filter([first_order(0.5), ct.tf([1], [1, -0.5], 0.5)], 2)
-    with pytest.raises(DimensionError, match="empty"):
+    with pytest.raises(ParameterError, match="empty"):
         synthesize_learning_filter([], 2)
-    with pytest.raises(UnstableLoopError, match=r"plant\[0\]"):
+    with pytest.raises(UnstableLoopError, match=r"plants\[0\]"):
         synthesize_learning_filter(first_order(1.05), 2, grid=16)
-    with pytest.raises(DimensionError, match="omega"):
+    with pytest.raises(ParameterError, match="omega"):
         synthesize_compensation_gain(np.ones(4), np.ones(4), np.ones(4))
     with pytest.raises(DimensionError, match="frequency points"):
         synthesize_compensation_gain(np.ones(4), np.ones(5), np.ones(4), omega=4)
