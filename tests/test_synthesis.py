@@ -196,6 +196,29 @@ def test_learning_update_is_the_correction_alias():
     assert_allclose(learning_update(d, e), ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
+def _is_toeplitz(T, tol):
+    # Constant diagonals, checked entry by entry against the first row and column.
+    T = np.asarray(T)
+    n = T.shape[0]
+    return all(np.all(np.abs(np.diag(T, k) - np.diag(T, k)[0]) <= tol)
+               for k in range(-n + 1, n))
+
+
+@pytest.mark.parametrize("lead,window,Q", [
+    (0, "pre-actuated", None), (3, "pre-actuated", None), (3, "truncated", None),
+    (0, "truncated", None), (0, "pre-actuated", ct.tf([0.5, 0.5], [1, 0], DT)),
+    (3, "pre-actuated", ct.tf([0.5, 0.5], [1, 0], DT)),
+    (0, "pre-actuated", ([0.25, 0.5, 0.25], 1)),
+])
+def test_exact_toeplitz_flag_matches_the_dense_map(lead, window, Q):
+    d = quiet(synthesize_learning_filter, third_order(), 5, lead, dt=DT, grid=64,
+              window=window, Q=Q)
+    T = design_trial_map(d, 20)
+    dense = T.to_dense() if hasattr(T, "to_dense") else T
+    assert d.exact_toeplitz == _is_toeplitz(dense, 1e-9 * np.abs(dense).max())
+    assert certify_design(d, 20).exact_toeplitz == d.exact_toeplitz
+
+
 def test_socp_vs_sdp_small_N():
     plant, N = third_order(), 16
     socp = synthesize_learning_filter(plant, 8, 4, dt=DT, grid=512)
@@ -479,6 +502,31 @@ def test_compensation_deprecated_total_n_taps():
         synthesize_compensation_gain(Gd, G, F, n_taps=2, lead=2, omega=w)
     with pytest.raises(ParameterError, match="not both"), pytest.warns(DeprecationWarning):
         synthesize_compensation_gain(Gd, G, F, 3, n_taps=4, omega=w)
+
+
+def test_compensation_lifted_takes_operators():
+    # Any lifted operator is densified through the operator protocol; the result is
+    # checked against numpy's spectral norm of the assembled residual map.
+    from scipy.sparse.linalg import aslinearoperator
+
+    N = 12
+    G = lift(first_order(0.5), N)
+    Gd = lift(first_order(0.8, 0.7), N)
+    F = CausalToeplitz(0.5 ** np.arange(N))
+    d = synthesize_compensation_gain(Gd, G.to_dense(), F, causal_taps=3, method="lifted")
+    d2 = synthesize_compensation_gain(aslinearoperator(Gd.to_dense()), G.to_dense(),
+                                      F.to_dense(), causal_taps=3, method="lifted")
+    Tf = CausalToeplitz(np.concatenate([d.taps, np.zeros(N - 3)])).to_dense()
+    resid = Gd.to_dense() + G.to_dense() @ Tf @ F.to_dense()
+    assert_allclose(d.objective, np.linalg.norm(resid, 2), rtol=1e-9)
+    assert_allclose(d2.taps, d.taps, rtol=1e-6, atol=1e-9)
+    with pytest.raises(ParameterError, match="weight"):
+        synthesize_compensation_gain(np.eye(4), np.eye(4), np.eye(4), method="lifted",
+                                     weight=np.ones(4))
+    with pytest.raises(DimensionError, match="disturbance must be an N x N"):
+        synthesize_compensation_gain(np.ones(4), np.eye(4), np.eye(4), method="lifted")
+    with pytest.raises(DimensionError, match="estimate is 5 x 5"):
+        synthesize_compensation_gain(np.eye(4), np.eye(4), np.eye(5), method="lifted")
 
 
 def test_compensation_is_scale_invariant():
