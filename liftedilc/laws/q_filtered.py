@@ -1,0 +1,220 @@
+r"""The Q-filtered law ``u_{k+1} = Q (u_k + L e_k)``, lifted exactly on its windows.
+
+This is the law engineers run: the learning filter ``L`` (FIR, ``lead`` non-causal taps)
+learns, and the Q-filter gives up learning where the model is not trusted (above its
+bandwidth), at the price of a non-zero converged error (Bristow, Tharayil, Alleyne 2006,
+IEEE Control Systems Magazine 26(3), "Q-filter"; Norrlöf and Gunnarsson 2002).
+
+Windows (``docs/theory/lifting.md``): the lifted error ``e(0..N-1)`` holds samples
+``1..N`` of the trial. The feedforward window starts ``lead`` samples earlier,
+``u(-lead .. N-1)``, ``N_u = N + lead`` samples ("pre-actuated", the window on which the
+lead taps act without truncation); ``Q`` acts on the **whole** input window (an
+``N_u x N_u`` operator: a causal filter lifted over ``N_u`` samples, or the zero-phase
+forward-backward filter ``F^T F`` with zero initial conditions, exactly what
+``scipy.signal.filtfilt``-style code without padding computes). ``L`` maps the error
+window into the input window (``N_u x N``), and the plant lifted over ``N_u`` samples has
+the error window as its last ``N`` rows, ``G_e`` (``N x N_u``).
+
+With ``e_k = r_e - G_e u_k`` (``r_e``: reference minus free response on the error window)
+
+.. math::
+
+    u_{k+1} = Q (I - L G_e) u_k + Q L r_e = T_u u_k + Q L r_e,
+
+so the input-space map ``T_u = Q (I - L G_e)`` is the exact trial map. Its fixed point and
+the converged error are
+
+.. math::
+
+    u_\infty = (I - T_u)^{-1} Q L r_e, \qquad
+    e_\infty = \bigl(I - G_e (I - Q (I - L G_e))^{-1} Q L\bigr) r_e .
+
+The error follows ``e_k - e_inf = -G_e T_u^k (u_0 - u_inf)``: with ``||T_u||_2 < 1`` the input
+converges monotonically and the error to ``e_inf`` at the same rate (bounded by
+``||G_e||``). For ``Q = I`` the error recursion closes, ``e_{k+1} = (I - G_e L) e_k`` (the
+:class:`~liftedilc.laws.fir.FIRLaw`); for ``Q != I`` it does not (``G_e Q`` is not a function
+of ``G_e``), so certify ``T_u``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+from scipy.sparse.linalg import LinearOperator
+
+from liftedilc._validate import as_vector
+from liftedilc.errors import DimensionError, NumericalError, SystemTypeError
+from liftedilc.lifting import discretize, lift
+from liftedilc.operators.base import as_operator
+
+from ._maps import linop, shape_of
+from .base import LawMaps
+from .fir import FIRLaw
+
+
+def _q_operator(Q, n_in: int, dt: float | None, zero_phase: bool):
+    """``Q`` on the input window (``n_in`` samples), and a JSON-ready description."""
+    if Q is None:
+        return None, {"kind": "identity"}
+    if isinstance(Q, (ct.StateSpace, ct.TransferFunction)):
+        Qd = discretize(Q, dt) if ct.isctime(Q, strict=True) else ct.ss(Q)
+        F = lift(Qd, n_in, shift=0).as_causal()
+        desc = {"kind": "zero-phase" if zero_phase else "causal",
+                "num": np.ravel(ct.tfdata(ct.tf(Qd))[0][0][0]).tolist(),
+                "den": np.ravel(ct.tfdata(ct.tf(Qd))[1][0][0]).tolist(),
+                "dt": float(Qd.dt)}
+        if not zero_phase:
+            return F, desc
+        # Forward, then backward (time-reversed) filtering, zero initial conditions:
+        # J F J F = F^T F for a Toeplitz F.
+        op = LinearOperator((n_in, n_in), matvec=lambda x: F.rmatvec(F.matvec(np.ravel(x))),
+                            rmatvec=lambda x: F.rmatvec(F.matvec(np.ravel(x))), dtype=float)
+        return op, desc
+    if zero_phase:
+        raise SystemTypeError("zero_phase=True needs Q as a python-control system (the "
+                              "forward filter F of Q = F^T F)")
+    op = Q if isinstance(Q, LinearOperator) else as_operator(Q)
+    if shape_of(op) != (n_in, n_in):
+        raise DimensionError(f"Q must act on the whole input window ({n_in} x {n_in}: N + "
+                             f"lead samples), got {shape_of(op)[0]} x {shape_of(op)[1]}")
+    rec = getattr(op, "record_data", None)
+    desc = {"kind": getattr(op, "kind", "linear_operator")}
+    if callable(rec) and op.is_toeplitz:
+        taps, lead = op.toeplitz_taps()
+        desc.update({"taps": np.asarray(taps, float).tolist(), "lead": int(lead)})
+    return op, desc
+
+
+@dataclass(frozen=True)
+class QFilteredLaw:
+    """``u_{k+1} = Q (u_k + L e_k)`` on the pre-actuated input window (see module docs).
+
+    Parameters
+    ----------
+    taps, lead :
+        The learning filter ``L``: ``taps[j] = l_{j - lead}``.
+    N : int
+        Samples of the error window.
+    Q : python-control system, operator, or None
+        A discrete (or continuous, with ``dt``) filter lifted over the ``N + lead`` input
+        samples; with ``zero_phase=True`` the forward-backward ``F^T F`` of that filter; or
+        an ``(N + lead) x (N + lead)`` operator; ``None`` for no Q-filter.
+    dt : float, optional
+        Sample time for a continuous ``Q``.
+    zero_phase : bool
+    label : str
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> G = lift(ct.tf([0.5], [1, -0.5], 1.0), 11)          # covers N + lead = 11 samples
+    >>> law = QFilteredLaw([1.0, 0.0], lead=1, N=10, Q=ct.tf([0.5], [1, -0.5], 1.0))
+    >>> maps = law.trial_maps(G)
+    >>> bool(np.linalg.norm(maps.input.matmat(np.eye(11)), 2) < 1)
+    True
+    """
+
+    taps: np.ndarray
+    lead: int
+    N: int
+    Q: object = None
+    dt: float | None = None
+    zero_phase: bool = False
+    label: str = ""
+
+    def __post_init__(self):
+        fir = FIRLaw(self.taps, self.lead, self.N, "pre-actuated")
+        object.__setattr__(self, "taps", fir.taps)
+        object.__setattr__(self, "lead", fir.lead)
+        object.__setattr__(self, "N", fir.N)
+        q, desc = _q_operator(self.Q, self.N + fir.lead, self.dt, bool(self.zero_phase))
+        object.__setattr__(self, "_fir", fir)
+        object.__setattr__(self, "_q", q)
+        object.__setattr__(self, "_q_desc", desc)
+
+    realtime = None
+
+    @property
+    def name(self) -> str:
+        q = self._q_desc["kind"]
+        return self.label or (f"Q-filtered FIR L ({self.taps.size} taps, lead {self.lead}), "
+                              f"Q {q}")
+
+    @property
+    def input_length(self) -> int:
+        return self.N + self.lead
+
+    def q_operator(self):
+        """``Q`` on the input window (``None`` for the identity)."""
+        return self._q
+
+    def _apply_q(self, x: np.ndarray) -> np.ndarray:
+        return x if self._q is None else np.asarray(linop(self._q).matvec(x)).ravel()
+
+    def update(self, u, e) -> np.ndarray:
+        """``u_{k+1} = Q (u_k + L e_k)`` on the ``N + lead`` input samples."""
+        u = as_vector(u, "u", length=self.input_length)
+        return self._apply_q(u + self._fir.correction(e))
+
+    def _error_rows(self, G) -> LinearOperator:
+        n_in = self.input_length
+        if shape_of(G) != (n_in, n_in):
+            raise DimensionError(
+                f"the Q-filtered law with N={self.N}, lead={self.lead} needs the plant lifted "
+                f"over N + lead = {n_in} samples (input u(-{self.lead}..{self.N - 1})), e.g. "
+                f"lift(system, {n_in}); got {shape_of(G)[0]} x {shape_of(G)[1]}")
+        Gl, lead, N = linop(G), self.lead, self.N
+        return LinearOperator((N, n_in), matvec=lambda x: Gl.matvec(np.ravel(x))[lead:],
+                              rmatvec=lambda y: Gl.rmatvec(
+                                  np.concatenate([np.zeros(lead), np.ravel(y)])),
+                              dtype=float)
+
+    def trial_maps(self, G) -> LawMaps:
+        """``T_u = Q (I - L G_e)`` (exact); the error map only when ``Q`` is the identity.
+
+        With ``Q != I`` :attr:`LawMaps.error` is ``None``: the error recursion does not
+        close (module docs), and ``incremental`` is False (the fixed point carries an
+        offset, :meth:`fixed_point`).
+        """
+        if self._q is None:
+            return self._fir.trial_maps(G)
+        Ge = self._error_rows(G)
+        L = linop(self._fir.operator())
+        n_in = self.input_length
+        I_in = LinearOperator((n_in, n_in), matvec=lambda x: np.ravel(x),
+                              rmatvec=lambda x: np.ravel(x), dtype=float)
+        Tu = linop(self._q) @ (I_in - L @ Ge)
+        return LawMaps(error=None, input=Tu, exact=True, incremental=False)
+
+    def fixed_point(self, G, r_e) -> tuple[np.ndarray, np.ndarray]:
+        """``(u_inf, e_inf)`` for the error-window reference ``r_e`` (dense solve).
+
+        Raises
+        ------
+        NumericalError
+            When ``I - T_u`` is singular to working precision (``T_u`` has an eigenvalue
+            at 1: no unique fixed point).
+        """
+        r_e = as_vector(r_e, "r_e", length=self.N)
+        Ge = self._error_rows(G)
+        Tu = self.trial_maps(G).input
+        n_in = self.input_length
+        A = np.eye(n_in) - linop(Tu).matmat(np.eye(n_in))
+        b = self._apply_q(self._fir.correction(r_e))
+        cond = np.linalg.cond(A)
+        if not np.isfinite(cond) or cond > 1 / np.finfo(float).eps:
+            raise NumericalError(f"I - T_u is singular to working precision (condition "
+                                 f"number {cond:.3g}): the law has no unique fixed point")
+        u_inf = np.linalg.solve(A, b)
+        return u_inf, r_e - Ge.matvec(u_inf)
+
+    def record(self) -> dict:
+        return {"family": "q-filtered", "name": self.name, "N": self.N, "lead": self.lead,
+                "taps": self.taps.tolist(), "Q": self._q_desc}
+
+
+__all__ = ["QFilteredLaw"]

@@ -1,0 +1,117 @@
+"""The Q-filtered law u_{k+1} = Q(u_k + L e_k): lifted maps against trial-by-trial runs.
+
+The reference runs each trial in the time domain with scipy.signal.dlsim (plant, causal Q,
+forward-backward zero-phase Q) and applies L by numpy convolution, independently of the
+lifted operators under test.
+"""
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.signal as sig
+from numpy.testing import assert_allclose
+
+from liftedilc import DimensionError, SystemTypeError, lift
+from liftedilc.laws.q_filtered import QFilteredLaw
+
+PLANTS = {
+    "stable, relative degree 1": ct.tf([0.4, 0.2], [1, -1.1, 0.3], 1.0),
+    "unstable pole 1.05": ct.tf([0.3], [1, -1.05], 1.0),
+    "lightly damped pair": ct.tf([0.05, 0.05], [1, -1.9, 0.98], 1.0),
+}
+QF = ct.tf([0.2, 0.2], [1, -0.6], 1.0)          # low-pass, unit DC gain
+TAPS, LEAD, N = np.array([0.1, 0.5, 0.3, 0.05]), 2, 30
+
+
+def _dlsim(system, u):
+    num, den = (np.ravel(v) for v in ct.tfdata(ct.tf(system))[:2])
+    _, y = sig.dlsim((num, den, 1.0), u)
+    return np.ravel(y)
+
+
+def _reference_trials(P, zero_phase, trials, r_e, taps=TAPS):
+    """Errors of trials 0..trials-1 from u_0 = 0, all in the time domain."""
+    n_in = N + LEAD
+    shift = 1                                     # these plants have D = 0, CB != 0
+    u = np.zeros(n_in)
+    errors = []
+    for _ in range(trials):
+        y = _dlsim(P, np.concatenate([u, np.zeros(shift)]))   # u at times 0..n_in-1
+        e = r_e - y[shift + LEAD: shift + n_in]               # the error window
+        errors.append(e)
+        corr = np.convolve(taps, e)[: n_in]                   # index m <-> u(m - lead)
+        v = u + np.concatenate([corr, np.zeros(n_in - corr.size)])
+        if zero_phase:
+            v = _dlsim(QF, _dlsim(QF, v)[::-1])[::-1]
+        else:
+            v = _dlsim(QF, v)
+        u = v
+    return np.array(errors), u
+
+
+@pytest.mark.parametrize("zero_phase", [False, True])
+@pytest.mark.parametrize("name", list(PLANTS))
+def test_lifted_recursion_matches_trial_by_trial_simulation(name, zero_phase):
+    P = PLANTS[name]
+    r_e = np.sin(np.linspace(0, 3, N))
+    ref, _ = _reference_trials(P, zero_phase, 8, r_e)
+    G = lift(P, N + LEAD)
+    assert G.shift == 1
+    law = QFilteredLaw(TAPS, LEAD, N, Q=QF, zero_phase=zero_phase)
+    u = np.zeros(N + LEAD)
+    Ge = G.to_dense()[LEAD:]
+    for k in range(8):
+        e = r_e - Ge @ u
+        assert_allclose(e, ref[k], rtol=0, atol=1e-10 * np.abs(ref).max())
+        u = law.update(u, e)
+    # The input-space map reproduces the same recursion: u_{k+1} = T_u u_k + Q L r_e.
+    Tu = law.trial_maps(G).input.matmat(np.eye(N + LEAD))
+    u0 = np.random.default_rng(1).standard_normal(N + LEAD)
+    e0 = r_e - Ge @ u0
+    assert_allclose(law.update(u0, e0), Tu @ u0 + law.update(np.zeros(N + LEAD), r_e),
+                    rtol=1e-12, atol=1e-12)
+
+
+def test_fixed_point_is_the_limit_of_the_iteration():
+    P = PLANTS["stable, relative degree 1"]
+    G = lift(P, N + LEAD)
+    taps = 0.5 * TAPS                     # ||T_u|| = 0.44: a convergent design
+    law = QFilteredLaw(taps, LEAD, N, Q=QF, zero_phase=True)
+    Tu = law.trial_maps(G).input.matmat(np.eye(N + LEAD))
+    rate = np.max(np.abs(np.linalg.eigvals(Tu)))
+    assert rate < 0.9
+    r_e = np.cos(np.linspace(0, 2, N))
+    K = int(np.ceil(np.log(1e-13) / np.log(rate)))
+    errors, _ = _reference_trials(P, True, K, r_e, taps)
+    u_inf, e_inf = law.fixed_point(G, r_e)
+    assert_allclose(errors[-1], e_inf, rtol=0, atol=1e-9 * np.abs(r_e).max())
+    # The textbook closed form e_inf = (I - G_e (I - Q (I - L G_e))^-1 Q L) r_e, built from
+    # dense matrices in the test.
+    Ge = G.to_dense()[LEAD:]
+    n_in = N + LEAD
+    Lm = np.zeros((n_in, N))
+    for i in range(N):
+        Lm[i: i + taps.size, i] = taps[: max(0, min(taps.size, n_in - i))]
+    F = lift(QF, n_in, shift=0).to_dense()
+    Qm = F.T @ F
+    closed = (np.eye(N) - Ge @ np.linalg.solve(np.eye(n_in) - Qm @ (np.eye(n_in) - Lm @ Ge),
+                                               Qm @ Lm)) @ r_e
+    assert_allclose(e_inf, closed, rtol=0, atol=1e-10)
+
+
+def test_without_q_the_error_map_is_the_fir_map():
+    G = lift(PLANTS["unstable pole 1.05"], N + LEAD)
+    maps = QFilteredLaw(TAPS, LEAD, N).trial_maps(G)
+    assert maps.error is not None and maps.incremental
+    maps_q = QFilteredLaw(TAPS, LEAD, N, Q=QF).trial_maps(G)
+    assert maps_q.error is None and not maps_q.incremental
+
+
+def test_bad_input():
+    G = lift(PLANTS["unstable pole 1.05"], N)
+    with pytest.raises(DimensionError, match="N \\+ lead = 32"):
+        QFilteredLaw(TAPS, LEAD, N, Q=QF).trial_maps(G)
+    with pytest.raises(SystemTypeError, match="zero_phase"):
+        QFilteredLaw(TAPS, LEAD, N, Q=np.eye(N + LEAD), zero_phase=True)
+    with pytest.raises(DimensionError, match="whole input window"):
+        QFilteredLaw(TAPS, LEAD, N, Q=np.eye(N))
