@@ -12,6 +12,15 @@ dimension) are computed from the balanced state-space model; ``h_k`` counts as z
 ``h_1 = ... = h_n = 0`` implies ``h_k = 0`` for all ``k`` (Cayley-Hamilton), the first
 ``n + 1`` samples decide. Pass ``shift=`` to impose a shift (e.g. the same ``r`` for a
 disturbance channel as for the input channel, so that both predict the same samples).
+The derivation and the tolerance are in ``docs/theory/lifting.md``.
+
+Channels of a MIMO system are chosen with ``input_indices=`` and ``output_indices=``, the
+keywords of :func:`control.step_response` and :func:`control.impulse_response` (one index
+each here: a lifted operator is one channel). The older ``input=``/``output=`` keywords
+are still accepted.
+
+Sample times are always explicit: a continuous system needs ``dt=``, a discrete one
+carries its own.
 """
 
 from __future__ import annotations
@@ -24,7 +33,9 @@ import numpy as np
 from liftedilc._validate import as_int, as_positive, check_choice
 from liftedilc.errors import (
     DimensionError,
+    InvalidChoiceError,
     NotSISOError,
+    NumericalError,
     SampleTimeError,
     SingularMarkovError,
     SystemTypeError,
@@ -91,27 +102,58 @@ def discretize(system, dt: float | None = None, method: str = "zoh") -> ct.State
     return sys
 
 
-def siso_channel(sys: ct.StateSpace, input: int | None = None,
-                 output: int | None = None) -> ct.StateSpace:
-    """The SISO subsystem from ``input`` to ``output`` (required for MIMO systems)."""
-    if input is None:
+def _channels(input_indices, output_indices, legacy: dict) -> tuple[int | None, int | None]:
+    """Resolve ``input_indices``/``output_indices`` and the legacy ``input``/``output``."""
+    unknown = set(legacy) - {"input", "output"}
+    if unknown:
+        raise InvalidChoiceError(
+            f"unexpected keyword argument(s) {', '.join(sorted(unknown))}; channels are "
+            "chosen with input_indices= and output_indices=")
+    picked = []
+    for new, old in ((input_indices, "input"), (output_indices, "output")):
+        if old in legacy:
+            if new is not None:
+                raise InvalidChoiceError(f"give {old}_indices= or the older {old}=, not both")
+            new = legacy[old]
+        picked.append(_one_index(new, f"{old}_indices"))
+    return picked[0], picked[1]
+
+
+def _one_index(value, name: str) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, (list, tuple, np.ndarray)):
+        if len(value) != 1:
+            raise DimensionError(f"{name} must name one channel (a lifted operator is SISO), "
+                                 f"got {list(value)!r}")
+        value = value[0]
+    return as_int(value, name, minimum=0)
+
+
+def siso_channel(sys: ct.StateSpace, input_indices: int | None = None,
+                 output_indices: int | None = None, **legacy) -> ct.StateSpace:
+    """The SISO subsystem from input ``input_indices`` to output ``output_indices``.
+
+    The indices are required for MIMO systems (``input=``/``output=``: older names).
+    """
+    i_in, i_out = _channels(input_indices, output_indices, legacy)
+    if i_in is None:
         if sys.ninputs != 1:
             raise NotSISOError(
-                f"system has {sys.ninputs} inputs; choose one with input= (0..{sys.ninputs - 1})")
-        input = 0
-    if output is None:
+                f"system has {sys.ninputs} inputs; choose one with input_indices= "
+                f"(0..{sys.ninputs - 1})")
+        i_in = 0
+    if i_out is None:
         if sys.noutputs != 1:
             raise NotSISOError(
-                f"system has {sys.noutputs} outputs; choose one with output= "
+                f"system has {sys.noutputs} outputs; choose one with output_indices= "
                 f"(0..{sys.noutputs - 1})")
-        output = 0
-    input = as_int(input, "input", minimum=0)
-    output = as_int(output, "output", minimum=0)
-    if input >= sys.ninputs:
-        raise DimensionError(f"input={input} out of range: system has {sys.ninputs} inputs")
-    if output >= sys.noutputs:
-        raise DimensionError(f"output={output} out of range: system has {sys.noutputs} outputs")
-    return ct.ss(sys.A, sys.B[:, [input]], sys.C[[output], :], sys.D[output, input], sys.dt)
+        i_out = 0
+    if i_in >= sys.ninputs:
+        raise DimensionError(f"input={i_in} out of range: system has {sys.ninputs} inputs")
+    if i_out >= sys.noutputs:
+        raise DimensionError(f"output={i_out} out of range: system has {sys.noutputs} outputs")
+    return ct.ss(sys.A, sys.B[:, [i_in]], sys.C[[i_out], :], sys.D[i_out, i_in], sys.dt)
 
 
 def _realization(sysd: ct.StateSpace) -> Realization:
@@ -121,22 +163,32 @@ def _realization(sysd: ct.StateSpace) -> Realization:
     return realization(sysd.A, sysd.B, sysd.C, sysd.D)
 
 
-def markov(system, n: int, *, dt: float | None = None, method: str = "zoh",
-           input: int | None = None, output: int | None = None) -> np.ndarray:
+def sampled_markov_parameters(system, n: int, *, dt: float | None = None,
+                              method: str = "zoh", input_indices: int | None = None,
+                              output_indices: int | None = None, **legacy) -> np.ndarray:
     """First ``n`` Markov parameters ``[h_0, h_1, ...]`` (``h_0 = D``) of the sampled system.
 
-    Computed from the balanced state-space model (see :mod:`liftedilc.operators.statespace`).
+    The impulse response of one channel of ``system`` sampled at ``dt`` (continuous) or
+    of the discrete system itself, computed from the balanced state-space model (see
+    :mod:`liftedilc.operators.statespace`, whose ``markov_parameters(A, B, C, D, n)`` takes
+    the matrices). Not :func:`control.markov`, which *estimates* Markov parameters from
+    input/output data. Also available as ``markov`` (the older name).
 
     Examples
     --------
     >>> import control as ct
-    >>> from liftedilc import markov
-    >>> markov(ct.ss(0.5, 1, 1, 0, 1.0), 4)
+    >>> from liftedilc.lifting import sampled_markov_parameters
+    >>> sampled_markov_parameters(ct.ss(0.5, 1, 1, 0, 1.0), 4)
     array([0.   , 1.   , 0.5  , 0.25])
     """
     n = as_int(n, "n", minimum=1)
-    sysd = siso_channel(discretize(system, dt, method), input, output)
+    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices,
+                        **legacy)
     return _realization(sysd).markov(n)
+
+
+#: The older name of :func:`sampled_markov_parameters`.
+markov = sampled_markov_parameters
 
 
 def _detect_shift(h: np.ndarray, order: int, markov_rtol: float) -> int:
@@ -152,8 +204,8 @@ def _detect_shift(h: np.ndarray, order: int, markov_rtol: float) -> int:
 
 
 def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
-                    input: int | None = None, output: int | None = None,
-                    markov_rtol: float = MARKOV_RTOL) -> int:
+                    input_indices: int | None = None, output_indices: int | None = None,
+                    markov_rtol: float = MARKOV_RTOL, **legacy) -> int:
     """Discrete relative degree ``r``: index of the first nonzero Markov parameter.
 
     Examples
@@ -163,19 +215,21 @@ def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
     >>> relative_degree(ct.tf([1], [1, 2, 1]), dt=0.01)  # ZOH: r = 1 for any strictly proper plant
     1
     """
-    sysd = siso_channel(discretize(system, dt, method), input, output)
+    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices,
+                        **legacy)
     real = _realization(sysd)
     h = real.markov(2 * real.order + 2)
     return _detect_shift(h, real.order, as_positive(markov_rtol, "markov_rtol"))
 
 
-def continuous_relative_degree(system, *, input: int | None = None,
-                               output: int | None = None, rtol: float = 1e-10) -> int:
+def continuous_relative_degree(system, *, input_indices: int | None = None,
+                               output_indices: int | None = None, rtol: float = 1e-10,
+                               **legacy) -> int:
     """Relative degree of a continuous system: the first ``k`` with ``C A^(k-1) B != 0``."""
     sys = _as_statespace(system, "system")
     if not ct.isctime(sys, strict=True):
         raise SampleTimeError(f"system must be continuous-time, got dt={sys.dt}")
-    sys = siso_channel(sys, input, output)
+    sys = siso_channel(sys, input_indices, output_indices, **legacy)
     if float(np.abs(sys.D).max()) > 0:
         return 0
     A, B, C = sys.A, sys.B, sys.C
@@ -194,7 +248,8 @@ def continuous_relative_degree(system, *, input: int | None = None,
 
 
 def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
-                   input: int | None = None, output: int | None = None) -> np.ndarray:
+                   input_indices: int | None = None, output_indices: int | None = None,
+                   **legacy) -> np.ndarray:
     """Finite zeros of the sampled SISO system, sorted by real part (most negative first).
 
     For a ZOH-sampled plant of relative degree 3 they include the sampling zeros near
@@ -202,7 +257,8 @@ def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
     """
     from liftedilc.operators.statespace import invariant_zeros
 
-    sysd = siso_channel(discretize(system, dt, method), input, output)
+    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices,
+                        **legacy)
     z = invariant_zeros(_realization(sysd))
     return z[np.argsort(z.real)]
 
@@ -244,8 +300,9 @@ class LiftedSystem(CausalToeplitz):
 
 
 def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
-         input: int | None = None, output: int | None = None, shift: int | None = None,
-         markov_rtol: float = MARKOV_RTOL) -> LiftedSystem:
+         input_indices: int | None = None, output_indices: int | None = None,
+         shift: int | None = None, markov_rtol: float = MARKOV_RTOL,
+         **legacy) -> LiftedSystem:
     """Lift one channel of a system to the N x N causal Toeplitz trial operator.
 
     Parameters
@@ -258,8 +315,9 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
         Sample time for continuous systems.
     method : str
         Discretization method, one of :data:`DISCRETIZATION_METHODS` (ZOH by default).
-    input, output : int, optional
-        Channel of a MIMO system; required when the system has several.
+    input_indices, output_indices : int, optional
+        Channel of a MIMO system; required when the system has several (the keywords of
+        :func:`control.step_response`; ``input=``/``output=`` are accepted as older names).
     shift : int, optional
         Relative-degree shift; detected (see module docs) when omitted. A shift larger
         than the detected one would drop nonzero Markov parameters and is refused.
@@ -285,7 +343,8 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     """
     N = as_int(N, "N", minimum=1)
     markov_rtol = as_positive(markov_rtol, "markov_rtol")
-    sysd = siso_channel(discretize(system, dt, method), input, output)
+    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices,
+                        **legacy)
     base = _realization(sysd)
     h = base.markov(2 * base.order + 2)
     if shift is None:
@@ -300,5 +359,11 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
                 f"parameters h_{detected}..h_{shift - 1} (h_{detected}={h[detected]:.3e}) "
                 "would be dropped")
     real = shifted(base, int(shift))
-    column = markov_parameters(real.A, real.B, real.C, real.D, N)
+    with np.errstate(over="ignore", invalid="ignore"):
+        column = markov_parameters(real.A, real.B, real.C, real.D, N)
+    if not np.all(np.isfinite(column)):
+        first = int(np.flatnonzero(~np.isfinite(column))[0])
+        raise NumericalError(
+            f"the impulse response overflows at sample {first} of N={N}: the system grows "
+            "too fast over the trial (an unstable system); stabilize it or shorten the trial")
     return LiftedSystem(column, realization=real, system=sysd, shift=int(shift))

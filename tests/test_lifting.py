@@ -82,7 +82,8 @@ def test_recursion_matvec_on_lifted_plants():
 
 
 def test_markov_parameters_match_closed_form():
-    # ZOH of the AMB: h1 = ki Ts^3 / (6 m Ls) to leading order in Ts (SPEC section 2).
+    # ZOH of the AMB: h1 = ki Ts^3 / (6 m Ls) to leading order in Ts
+    # (docs/theory/lifting.md, "How small h_r is").
     from liftedilc.apps.amb import AMB_DEFAULT as p
 
     h = markov(amb_linear_model(), 3, dt=1e-5, input=0)
@@ -145,3 +146,39 @@ def test_bad_systems():
 def test_improper_transfer_function_is_refused():
     with pytest.raises(SystemTypeError, match="improper"):
         lift(ct.tf([1.0, 0.0], [1.0]), 5, dt=0.1)
+
+
+def test_overflowing_impulse_response_is_a_numerical_error():
+    import control as ct
+
+    from liftedilc import NumericalError
+
+    with pytest.raises(NumericalError, match="overflows at sample"):
+        lift(ct.tf([1.0], [1.0, -200.0]), 400, dt=0.01)         # grows like exp(2 n)
+
+
+def test_channel_keywords_follow_python_control_and_keep_the_old_names():
+    import control as ct
+
+    from liftedilc import InvalidChoiceError
+    from liftedilc.lifting import sampled_markov_parameters
+
+    sys = amb_linear_model()
+    dt, N = 1e-5, 30
+    new = lift(sys, N, dt=dt, input_indices=1, shift=1)
+    old = lift(sys, N, dt=dt, input=1, shift=1)
+    assert np.array_equal(new.column, old.column)
+    # Independent reference: python-control's impulse response of the ZOH channel (its
+    # discrete impulse is 1/dt at the first sample).
+    resp = ct.impulse_response(ct.c2d(sys, dt), timepts=dt * np.arange(N + 1),
+                               input_indices=1)
+    assert_allclose(new.column, dt * np.ravel(resp.outputs)[1:], rtol=1e-9,
+                    atol=1e-12 * np.abs(new.column).max())
+    assert np.array_equal(markov(sys, 5, dt=dt, input=0),
+                          sampled_markov_parameters(sys, 5, dt=dt, input_indices=[0]))
+    with pytest.raises(InvalidChoiceError, match="not both"):
+        lift(sys, N, dt=dt, input=0, input_indices=0)
+    with pytest.raises(InvalidChoiceError, match="unexpected keyword"):
+        lift(sys, N, dt=dt, inputs=0)
+    with pytest.raises(DimensionError, match="one channel"):
+        lift(sys, N, dt=dt, input_indices=[0, 1])
