@@ -2,8 +2,11 @@
 
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from liftedilc.apps.amb.scenariofile import load_scenario, parse_scenario
@@ -33,17 +36,39 @@ def certified(tmp_path_factory):
     return scen, out
 
 
+def _cert(path: Path) -> dict:
+    return json.loads(path.read_text())
+
+
 def test_certify_writes_report_certificate_and_figures(certified):
     _, out = certified
     names = {p.name for p in out.iterdir()}
-    assert {"report.html", "certificate.json"} <= names
+    assert {"report.html", "certificate.json", "certificate-composite.json"} <= names
     assert {"error_norms_harmonic.png", "singular_values.png", "trajectories_harmonic.png",
             "bode.png"} <= names
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") >= 4
-    cert = json.loads((out / "certificate.json").read_text())
-    assert cert["verdict"] in ("monotonic", "inconclusive", "not monotonic",
-                               "asymptotic only", "divergent")
+    # T = beta (Gc Gc^T + beta I)^-1 has ||T||_2 <= 1 with sigma_min(Gc)^2 far below
+    # eps * beta (docs/paper-corrections.md, section 9): 1 to rounding, which no
+    # floating-point bound can separate from 1. The honest verdict is "inconclusive".
+    for name in ("certificate.json", "certificate-composite.json"):
+        cert = _cert(out / name)
+        assert cert["verdict"] == "inconclusive", name
+        assert cert["norm"]["lower"] <= 1.0 <= cert["norm"]["upper"]
+        assert cert["norm"]["upper"] - cert["norm"]["lower"] < 1e-9
+    assert "<td>classical</td><td>inconclusive</td>" in page
+    assert "<td>composite</td><td>inconclusive</td>" in page
+
+
+def test_certified_bounds_bracket_an_independent_norm(certified):
+    from liftedilc.apps.amb.presets import build_scenario
+
+    sc = build_scenario("tang2019-physical", N=150, trials=5)
+    T = np.asarray(sc.trial_map("classical").T)
+    cert = _cert(certified[1] / "certificate.json")
+    s = np.linalg.svd(T, compute_uv=False)                 # LAPACK, not the certifier
+    assert cert["norm"]["lower"] <= s[0] * (1 + 1e-12)
+    assert s[0] <= cert["norm"]["upper"] * (1 + 1e-12)
 
 
 def test_existing_results_are_not_overwritten(certified, capsys):
@@ -57,21 +82,26 @@ def test_existing_results_are_not_overwritten(certified, capsys):
 def test_verify_confirms_and_rejects_tampering(certified, tmp_path, capsys):
     _, out = certified
     assert main(["verify", str(out / "certificate.json")]) == 0
-    assert "verified" in capsys.readouterr().out.lower()
-    cert = json.loads((out / "certificate.json").read_text())
+    assert capsys.readouterr().out.startswith("certificate verified")
+    cert = _cert(out / "certificate.json")
     cert["norm"]["upper"] = 0.5 * float(cert["norm"]["upper"])
     bad = tmp_path / "tampered.json"
     bad.write_text(json.dumps(cert))
-    assert main(["verify", str(bad)]) != 0
-    captured = capsys.readouterr()
-    assert "upper" in (captured.out + captured.err)
+    assert main(["verify", str(bad)]) == 1
+    text = capsys.readouterr().out
+    assert text.startswith("certificate does NOT verify")
+    # Halving the upper bound would make it "monotonic": verify recomputes and says so.
+    assert "verdict (from the stored numbers): stored 'inconclusive', recomputed " \
+           "'monotonic'" in text
+    assert "norm.upper: stored" in text
 
 
 def test_report_from_certificate(certified, tmp_path):
     _, out = certified
     assert main(["report", str(out / "certificate.json"), "--out", str(tmp_path / "r"),
                  "--quiet"]) == 0
-    assert (tmp_path / "r" / "report.html").exists()
+    page = (tmp_path / "r" / "report.html").read_text()
+    assert "verdict: inconclusive" in page and "Re-checked by liftedilc verify" in page
 
 
 def test_malformed_scenarios(tmp_path, capsys):
@@ -115,6 +145,20 @@ def test_reproduce_writes_both_presets(tmp_path, capsys):
     names = {p.name for p in out.iterdir()}
     assert {"report.html", "certificate-tang2019-published.json",
             "certificate-tang2019-physical.json"} <= names
+    # The paper's map: rho(T) = 1 - 3.3e-13 < 1 but ||T||_2 = 1.00028 > 1
+    # (docs/paper-corrections.md, section 3): it converges, but not monotonically.
+    pub = _cert(out / "certificate-tang2019-published.json")
+    assert pub["verdict"] == "asymptotic only"
+    assert pub["spectral_radius"]["upper"] < 1 < pub["norm"]["lower"]
+    assert abs(pub["norm"]["lower"] - 1.0002787) < 1e-6
+    # The working design's T is non-expansive by construction and 1 to rounding.
+    for name in ("certificate-tang2019-physical.json",
+                 "certificate-tang2019-physical-composite.json"):
+        phy = _cert(out / name)
+        assert phy["verdict"] == "inconclusive", name
+        assert phy["norm"]["lower"] <= 1.0 <= phy["norm"]["upper"]
+    page = (out / "report.html").read_text()
+    assert "SPEC" not in page and "docs/paper-corrections.md" in page
     assert main(["reproduce", "--out", str(out), "--fast", "--quiet"]) == 2
     shutil.rmtree(out)
 
@@ -146,8 +190,21 @@ def test_synthesize_writes_certified_filter(tmp_path):
     cert = json.loads((out / "certificate.json").read_text())
     # The pre-actuated design on the stabilized AMB loop is certified monotonic at N = 5000.
     assert cert["verdict"] == "monotonic" and cert["N"] == 5000
+    assert filt["certificate"]["verdict"] == "monotonic"
     assert filt["certificate"]["upper"] < 1
     assert main(["verify", str(out / "certificate.json")]) == 0
+    # Every per-plant certificate is monotonic and carries the synthesis notes; the
+    # reported certificate.json is the worst design plant's.
+    design = sorted(out.glob("certificate-design-*.json"))
+    check = sorted(out.glob("certificate-check-*.json"))
+    assert len(design) == 3 and len(check) == 25
+    for p in design + check:
+        c = _cert(p)
+        assert c["verdict"] == "monotonic", p.name
+        assert any(n.startswith("synthesized FIR learning filter, 24 taps") for n in c["notes"])
+    worst = max(design, key=lambda p: _cert(p)["norm"]["upper"])
+    assert _cert(worst)["certificate_sha256"] == cert["certificate_sha256"]
+    assert any(n.startswith("design plant") for n in cert["notes"])
     import pickle
 
     import control as ct
@@ -204,3 +261,15 @@ def test_causal_only_synthesis_is_refused_with_the_reason(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no causal learning filter" in err and "lead > 0" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_python_m_liftedilc_help():
+    proc = subprocess.run([sys.executable, "-m", "liftedilc", "--help"], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("usage: liftedilc")
+    for command in ("reproduce", "certify", "synthesize", "verify", "report", "summary"):
+        assert command in proc.stdout
+    proc = subprocess.run([sys.executable, "-m", "liftedilc", "nonsense"], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 2 and "invalid choice" in proc.stderr
