@@ -1,4 +1,4 @@
-"""Inner feedback loop: design, closed-loop stability, closed-loop lifted maps.
+"""Inner feedback loop and the real-time loop: design, stability, lifted maps.
 
 The AMB is open-loop unstable (a pole at about +201.6 1/s for the default preset), so ILC
 runs on a *stabilized* plant: an inner feedback ``v = K (rho - y) + w`` with ``rho`` the
@@ -23,8 +23,15 @@ stability is always checked on the discrete loop that is actually simulated.
 Discrete loop (what runs and what is lifted): plant sampled by ZOH, controller by Tustin
 (or another :data:`~liftedilc.lifting.DISCRETIZATION_METHODS`), the controller acting on
 the sampled error ``e(n) = rho(n) - y(n)`` with direct feedthrough (well posed because the
-plant has ``D = 0``). Lifted windows (SPEC section 1): inputs ``rho, w, d`` at samples
-``0..N-1``; displacement at ``1..N`` (shift 1); applied voltage at ``0..N-1`` (shift 0).
+plant has ``D = 0``). Lifted windows (``docs/theory/lifting.md``): inputs ``rho, w, d`` at
+samples ``0..N-1``; displacement at ``1..N`` (shift 1); applied voltage at ``0..N-1``
+(shift 0).
+
+The real-time loop of an ILC scheme (:func:`realtime_controller`, :func:`realtime_loop`) is
+built here and only here, from its pieces (plant, ``dt``, inner feedback, the learning
+law's real-time filter, observer, compensation, where the ILC signal enters). The trial
+map's stability check (:mod:`liftedilc.trialmap`) and the time-domain simulation
+(:mod:`liftedilc.simulate`) both use it.
 """
 
 from __future__ import annotations
@@ -37,7 +44,10 @@ import numpy as np
 from liftedilc._validate import as_int, as_positive, check_choice
 from liftedilc.errors import (
     DimensionError,
+    InvalidChoiceError,
+    NonFiniteError,
     NotSISOError,
+    ParameterError,
     SampleTimeError,
     SystemTypeError,
     UnstableLoopError,
@@ -166,11 +176,11 @@ def place_feedback(plant, dt: float, *, poles=None, wc: float | None = None,
     if n < 1:
         raise DimensionError("plant must have at least one state")
     if float(np.abs(sys.D).max()) != 0.0:
-        raise DimensionError("plant must be strictly proper (D = 0) for this design")
+        raise ParameterError("plant must be strictly proper (D = 0) for this design")
     npoles = 2 * n - 1
     if poles is None:
         if wc is None:
-            raise DimensionError("give poles= or wc=")
+            raise InvalidChoiceError("give poles= or wc=")
         wc = as_positive(wc, "wc")
         target = -wc * np.ones(npoles)
     else:
@@ -179,14 +189,14 @@ def place_feedback(plant, dt: float, *, poles=None, wc: float | None = None,
             raise DimensionError(f"poles must have {npoles} entries for a plant of order {n}, "
                                  f"got {target.size}")
         if not np.all(np.isfinite(target)):
-            raise DimensionError(f"poles must be finite, got {target}")
+            raise NonFiniteError(f"poles must be finite, got {target}")
     scale = float(np.max(np.abs(target))) or 1.0
     num, den = _poly_from_statespace(sys, scale)
     if np.all(num == 0):
-        raise DimensionError("plant has zero transfer function")
+        raise ParameterError("plant has zero transfer function")
     want = np.real_if_close(np.poly(target / scale), tol=1e6)
     if np.iscomplexobj(want):
-        raise DimensionError("poles must come in complex-conjugate pairs")
+        raise ParameterError("poles must come in complex-conjugate pairs")
     m = n - 1  # controller order
     # Unknowns x = [p_{m-1}..p_0, q_m..q_0]; equation den*(s^m + p..) + num*(q..) = want.
     size = 2 * n  # polynomial length of degree 2n-1
@@ -312,7 +322,7 @@ class InnerLoop:
             if not np.any(sub.D) and not np.any(sub.C @ sub.B) and (
                     sub.nstates == 0 or not np.any(np.abs(_markov(sub, 2 * sub.nstates + 2)))):
                 return CausalToeplitz(np.zeros(N))  # structurally absent channel
-            return lift(s, N, input=i, output=o, shift=shift)
+            return lift(s, N, input_indices=i, output_indices=o, shift=shift)
         return ClosedLoopMaps(
             y_setpoint=channel(0, 0, 1), y_input=channel(1, 0, 1),
             y_disturbance=channel(2, 0, 1), u_setpoint=channel(0, 1, 0),
@@ -359,7 +369,7 @@ def inner_loop(plant, controller=None, dt: float | None = None, *,
     Bu = np.asarray(pd.B, float)[:, :1]
     Bd = np.asarray(pd.B, float)[:, 1:2] if pd.ninputs == 2 else np.zeros((pd.nstates, 1))
     if float(np.abs(pd.D).max()) != 0.0:
-        raise DimensionError("plant must be strictly proper (D = 0)")
+        raise ParameterError("plant must be strictly proper (D = 0)")
     A, B, C, D = _closed_loop_matrices(Ap, Bu, Bd, Cp, Kd)
     sys = ct.ss(A, B, C, D, dt, inputs=["rho", "w", "d"], outputs=["y", "v"])
     if check:
@@ -394,6 +404,112 @@ def closed_loop_poles_s(loop: InnerLoop) -> np.ndarray:
     return np.log(loop.poles.astype(complex)) / loop.dt
 
 
-__all__ = ["STABILITY_TOL", "FeedbackDesign", "place_feedback",
+ILC_INPUTS = ("setpoint", "voltage")
+
+
+def _static(name_in: str, name_out: str, gain: float, dt: float) -> ct.StateSpace:
+    return ct.ss([], [], [], [[gain]], dt, inputs=[name_in], outputs=[name_out])
+
+
+def _named(sys: ct.StateSpace, inputs, outputs, dt: float) -> ct.StateSpace:
+    return ct.ss(sys.A, sys.B, sys.C, sys.D, dt, inputs=inputs, outputs=outputs)
+
+
+def is_composite(observer, compensation) -> bool:
+    """True when an observer feeds a compensation other than ``"none"``."""
+    return observer is not None and compensation is not None \
+        and compensation.kind != "none"
+
+
+def realtime_controller(dt: float, *, feedback=None, learning_filter=None, observer=None,
+                        compensation=None, ilc_input: str = "setpoint") -> ct.StateSpace:
+    """The discrete real-time controller: inputs ``[r, ff, y]``, outputs ``[v, u_ilc, d_hat]``.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time (s); every block runs at it.
+    feedback : control.StateSpace or None
+        Discrete inner controller on ``rho - y`` (``None``: no inner loop).
+    learning_filter : control.StateSpace or None
+        The learning law's real-time filter ``P`` on ``e(n) = r(n) - y(n)``
+        (``law.realtime``); ``None``: a purely offline law.
+    observer : ESO or None
+        An observer with ``system()``: inputs ``[v, y]``, output ``d_hat``.
+    compensation : Compensation or None
+        With ``kind`` and the discrete filter ``discrete`` (``d_hat`` to voltage).
+    ilc_input : str
+        ``"setpoint"`` (``rho = r + u_ilc``) or ``"voltage"`` (``v = K(r - y) + u_ilc``).
+
+    ``ff`` is the stored feedforward of the law (``law.update`` of the previous trial);
+    ``u_ilc = ff + P (r - y)``.
+    """
+    dt = as_positive(dt, "dt")
+    check_choice(ilc_input, "ilc_input", ILC_INPUTS)
+    blocks = [ct.summing_junction(["r", "-y"], "e", dt=dt),
+              ct.summing_junction(["ff", "uP"], "u_ilc", dt=dt)]
+    if learning_filter is not None:
+        blocks.append(_named(learning_filter, ["e"], ["uP"], dt))
+    else:
+        blocks.append(_static("e", "uP", 0.0, dt))
+    if feedback is not None:
+        if ilc_input == "setpoint":
+            blocks.append(ct.summing_junction(["r", "u_ilc", "-y"], "eK", dt=dt))
+            blocks.append(ct.summing_junction(["uK", "ucomp"], "v", dt=dt))
+        else:
+            blocks.append(ct.summing_junction(["r", "-y"], "eK", dt=dt))
+            blocks.append(ct.summing_junction(["uK", "u_ilc", "ucomp"], "v", dt=dt))
+        blocks.append(_named(discretize(feedback, dt), ["eK"], ["uK"], dt))
+    else:
+        blocks.append(ct.summing_junction(["u_ilc", "ucomp"], "v", dt=dt))
+    if is_composite(observer, compensation):
+        if compensation.discrete is None:
+            raise InvalidChoiceError(
+                f"compensation kind {compensation.kind!r} has no causal real-time "
+                "implementation (the exact gain is improper)")
+        blocks.append(_named(observer.system(), ["v", "y"], ["d_hat"], dt))
+        blocks.append(_named(compensation.discrete, ["d_hat"], ["ucomp"], dt))
+    else:
+        blocks.append(_static("y", "d_hat", 0.0, dt))
+        blocks.append(_static("d_hat", "ucomp", 0.0, dt))
+    return ct.interconnect(blocks, inputs=["r", "ff", "y"], outputs=["v", "u_ilc", "d_hat"],
+                           dt=dt, check_unused=False)
+
+
+def plant_matrices(plant, dt: float):
+    """ZOH matrices ``(A, B, C, D)`` of a plant with inputs ``[u]`` or ``[u, d]``.
+
+    ``B`` and ``D`` always have two columns ``[u, d]``: a plant without a disturbance input
+    gets a zero ``d`` column (the disturbance then has no effect).
+    """
+    pd = discretize(plant, dt)
+    if pd.noutputs != 1 or pd.ninputs not in (1, 2):
+        raise NotSISOError(f"plant must have inputs [u] or [u, d] and one output, got "
+                           f"{pd.ninputs} inputs and {pd.noutputs} outputs")
+    A, B, C, D = (np.asarray(M, float) for M in (pd.A, pd.B, pd.C, pd.D))
+    if pd.ninputs == 1:
+        B = np.hstack([B, np.zeros((B.shape[0], 1))])
+        D = np.hstack([D, np.zeros((1, 1))])
+    return A, B, C, D
+
+
+def realtime_loop(plant, dt: float, *, feedback=None, learning_filter=None, observer=None,
+                  compensation=None, ilc_input: str = "setpoint") -> ct.StateSpace:
+    """Controller and ZOH plant closed: inputs ``[r, ff, d]``, outputs ``[y, v, u_ilc, d_hat]``.
+
+    The pieces are those of :func:`realtime_controller`; ``plant`` has inputs ``[u]`` or
+    ``[u, d]`` (continuous: sampled by ZOH at ``dt``).
+    """
+    ctrl = realtime_controller(dt, feedback=feedback, learning_filter=learning_filter,
+                               observer=observer, compensation=compensation,
+                               ilc_input=ilc_input)
+    A, B, C, D = plant_matrices(plant, dt)
+    sysp = ct.ss(A, B, C, D, float(ctrl.dt), inputs=["v", "d"], outputs=["y"])
+    return ct.interconnect([ctrl, sysp], inputs=["r", "ff", "d"],
+                           outputs=["y", "v", "u_ilc", "d_hat"], dt=float(ctrl.dt))
+
+
+__all__ = ["STABILITY_TOL", "ILC_INPUTS", "FeedbackDesign", "place_feedback",
            "check_stable", "ClosedLoopMaps", "InnerLoop", "inner_loop",
-           "closed_loop_poles_s"]
+           "closed_loop_poles_s", "is_composite", "realtime_controller", "plant_matrices",
+           "realtime_loop"]

@@ -5,10 +5,13 @@ Two independent computations of the same K trials:
 * :func:`simulate_lifted` iterates the lifted recursion of :mod:`liftedilc.trialmap`
   (``e_k = T e_{k-1} + F_d (d_k - d_{k-1}) + c``), built from Toeplitz algebra.
 * :func:`simulate_time_domain` runs the real-time loop sample by sample: the plant (ZOH
-  state-space update, or the nonlinear force law of Eq. 3 integrated by RK4), and the
-  discrete "controller" (inner feedback, current-trial ``P``, ESO, compensation) assembled
-  by :func:`control.interconnect` from its blocks. Between trials the ILC memory is updated
-  with ``u_{k-1} + Q e_{k-1}``.
+  state-space update, or any :class:`PlantModel` such as the bearing's nonlinear force
+  law), and the discrete "controller" (inner feedback, the law's real-time filter
+  ``law.realtime``, ESO, compensation) assembled by
+  :func:`liftedilc.loops.realtime_controller`. Between trials the stored feedforward is
+  ``law.update(u_{k-1}, e_{k-1})`` (for the current-iteration law ``u_{k-1} + Q e_{k-1}``).
+
+Both use the learning law only through its interface (:mod:`liftedilc.laws.base`).
 
 For the linear model both agree to rounding (tested to 1e-9 relative over 30 trials).
 The disturbance is sampled at ``t_n = n dt`` and held over each sample (ZOH), which is
@@ -30,7 +33,8 @@ import numpy as np
 
 from liftedilc._validate import as_int, as_positive, as_vector
 from liftedilc.errors import DimensionError, NonFiniteError, PhysicalLimitError, SystemTypeError
-from liftedilc.lifting import discretize
+from liftedilc.laws.base import realtime_filter
+from liftedilc.loops import plant_matrices, realtime_controller
 from liftedilc.trialmap import ILCScheme, TrialMap, trial_map
 
 
@@ -125,13 +129,16 @@ class TrialHistory:
                                 title=title)
 
 
-def _disturbance(disturbance, N: int, dt: float):
+def _disturbance(disturbance, N: int, dt: float, scheme: ILCScheme):
     t = dt * np.arange(N)
     if disturbance is None:
         return lambda k: np.zeros(N)
     if not callable(disturbance):
         raise SystemTypeError("disturbance must be a callable d(k, t) or None, got "
                               f"{type(disturbance).__name__}")
+    if not scheme.has_disturbance_input:
+        raise DimensionError("the scheme's plant has no disturbance input (inputs [u]); "
+                             "give disturbance=None or a plant with inputs [u, d]")
 
     def d(k):
         return as_vector(disturbance(k, t), f"disturbance({k}, t)", length=N)
@@ -155,7 +162,7 @@ def simulate_lifted(scheme: ILCScheme | TrialMap, r, disturbance=None, trials: i
     N, dt = tm.N, tm.scheme.dt
     K = as_int(trials, "trials", minimum=0)
     r = as_vector(r, "r", length=N + 1)
-    d = _disturbance(disturbance, N, dt)
+    d = _disturbance(disturbance, N, dt, tm.scheme)
     c = tm.constant(r)
     E = np.empty((K + 1, N))
     d_prev = d(0)
@@ -167,58 +174,25 @@ def simulate_lifted(scheme: ILCScheme | TrialMap, r, disturbance=None, trials: i
     return TrialHistory(errors=E, method="lifted")
 
 
-def _static(name_in, name_out, gain: float, dt: float) -> ct.StateSpace:
-    return ct.ss([], [], [], [[gain]], dt, inputs=[name_in], outputs=[name_out])
-
-
-def _named(sys: ct.StateSpace, inputs, outputs, dt: float) -> ct.StateSpace:
-    return ct.ss(sys.A, sys.B, sys.C, sys.D, dt, inputs=inputs, outputs=outputs)
-
-
 def controller_system(scheme: ILCScheme) -> ct.StateSpace:
     """The discrete real-time controller: inputs ``[r, ff, y]``, outputs ``[v, u_ilc, d_hat]``.
 
-    ``ff`` is the stored ILC signal ``u_{k-1} + Q e_{k-1}``; ``u_ilc = ff + P (r - y)``.
+    ``ff`` is the stored feedforward ``law.update(u_{k-1}, e_{k-1})``;
+    ``u_ilc = ff + P (r - y)`` with ``P = law.realtime`` (zero without a real-time part).
+    Built by :func:`liftedilc.loops.realtime_controller`.
     """
-    dt = scheme.dt
-    blocks = [ct.summing_junction(["r", "-y"], "e", dt=dt),
-              ct.summing_junction(["ff", "uP"], "u_ilc", dt=dt)]
-    if scheme.law.P is not None:
-        blocks.append(_named(scheme.law.P, ["e"], ["uP"], dt))
-    else:
-        blocks.append(_static("e", "uP", 0.0, dt))
-    if scheme.feedback is not None:
-        if scheme.ilc_input == "setpoint":
-            blocks.append(ct.summing_junction(["r", "u_ilc", "-y"], "eK", dt=dt))
-            blocks.append(ct.summing_junction(["uK", "ucomp"], "v", dt=dt))
-        else:
-            blocks.append(ct.summing_junction(["r", "-y"], "eK", dt=dt))
-            blocks.append(ct.summing_junction(["uK", "u_ilc", "ucomp"], "v", dt=dt))
-        blocks.append(_named(discretize(scheme.feedback, dt), ["eK"], ["uK"], dt))
-    else:
-        blocks.append(ct.summing_junction(["u_ilc", "ucomp"], "v", dt=dt))
-    if scheme.composite:
-        comp = scheme.compensation
-        if comp.discrete is None:
-            raise DimensionError(f"compensation kind {comp.kind!r} has no causal real-time "
-                                 "implementation (the exact gain is improper)")
-        blocks.append(_named(scheme.observer.system(), ["v", "y"], ["d_hat"], dt))
-        blocks.append(_named(comp.discrete, ["d_hat"], ["ucomp"], dt))
-    else:
-        blocks.append(_static("y", "d_hat", 0.0, dt))
-        blocks.append(_static("d_hat", "ucomp", 0.0, dt))
-    return ct.interconnect(blocks, inputs=["r", "ff", "y"], outputs=["v", "u_ilc", "d_hat"],
-                           dt=dt, check_unused=False)
+    return realtime_controller(scheme.dt, feedback=scheme.feedback,
+                               learning_filter=realtime_filter(scheme.law),
+                               observer=scheme.observer, compensation=scheme.compensation,
+                               ilc_input=scheme.ilc_input)
 
 
 def realtime_loop(scheme: ILCScheme) -> ct.StateSpace:
-    """Controller and ZOH plant closed: inputs ``[r, ff, d]``, outputs ``[y, v, u_ilc, d_hat]``."""
-    dt = scheme.dt
-    ctrl = controller_system(scheme)
-    pd = discretize(scheme.plant, dt)
-    plant = ct.ss(pd.A, pd.B, pd.C, pd.D, dt, inputs=["v", "d"], outputs=["y"])
-    return ct.interconnect([ctrl, plant], inputs=["r", "ff", "d"],
-                           outputs=["y", "v", "u_ilc", "d_hat"], dt=dt)
+    """Controller and ZOH plant closed: inputs ``[r, ff, d]``, outputs ``[y, v, u_ilc, d_hat]``.
+
+    Built by :func:`liftedilc.loops.realtime_loop` (the one place the loop is assembled).
+    """
+    return scheme.realtime_loop()
 
 
 class PlantModel(Protocol):
@@ -251,12 +225,11 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
     N, dt = scheme.N, scheme.dt
     K = as_int(trials, "trials", minimum=0)
     r = as_vector(r, "r", length=N + 1)
-    d = _disturbance(disturbance, N, dt)
+    d = _disturbance(disturbance, N, dt, scheme)
     ctrl = controller_system(scheme)
     Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
     if plant_model is None:
-        pd = discretize(scheme.plant, dt)
-        Ap, Bp, Cp = (np.asarray(M, float) for M in (pd.A, pd.B, pd.C))
+        Ap, Bp, Cp, _ = plant_matrices(scheme.plant, dt)
         Cp = Cp.ravel()
 
         def plant_step(x, v, dn):
@@ -294,7 +267,7 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
                         f"trial {k}, t = {n * dt:.6g} s (sample {n}): {exc}") from exc
         E[k] = r[1:] - y[1:]
         U[k] = u_ilc[:N]
-        ff = np.concatenate([U[k] + scheme.law.learn(E[k]), [0.0]])
+        ff = np.concatenate([scheme.law.update(U[k], E[k]), [0.0]])
     return TrialHistory(errors=E, method=f"time-{model}", voltage=V, ilc=U, d_hat=DH)
 
 

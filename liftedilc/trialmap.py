@@ -1,13 +1,16 @@
-r"""Composite ESO-ILC and classical ILC as lifted trial-to-trial maps.
+r"""ILC schemes (composite ESO-ILC and classical ILC) as lifted trial-to-trial maps.
 
-Signals of trial ``k`` (SISO; lifted windows of SPEC section 1): reference ``r`` sampled at
-``0..N``; ``r_in = r(0..N-1)`` is what the real-time loop sees, ``r_out = r(1..N)`` what the
-lifted output ``y = y(1..N)`` is compared with, ``e_k = r_out - y_k``. Inputs (voltage
-``v``, disturbance ``d``, setpoint ``rho``, compensation) live at samples ``0..N-1``.
-``Z`` is the one-sample delay. The sampled error seen in real time is
-``e_time = Z e + r(0) delta_0`` (``y(0) = 0``: zero initial state, Assumption 3).
+The derivation is in ``docs/theory/composite-eso-ilc.md``; the notation in
+``docs/notation.md``. Signals of trial ``k`` (SISO; lifted windows of
+``docs/theory/lifting.md``): reference ``r`` sampled at ``0..N``; ``r_in = r(0..N-1)`` is
+what the real-time loop sees, ``r_out = r(1..N)`` what the lifted output ``y = y(1..N)`` is
+compared with, ``e_k = r_out - y_k``. Inputs (voltage ``v``, disturbance ``d``, setpoint
+``rho``, compensation) live at samples ``0..N-1``. ``Z`` is the one-sample delay. The
+sampled error seen in real time is ``e_time = Z e + r(0) delta_0`` (``y(0) = 0``: zero
+initial state).
 
-**Plant** (ZOH): ``y = G v + G_d d`` (both shift 1).
+**Plant** (ZOH): ``y = G v + G_d d`` (both shift 1). A plant with one input has no
+disturbance channel: ``G_d = 0`` and so ``F_d = 0``.
 
 **ESO and compensation** (:mod:`liftedilc.observers`): ``dh = F_u v + F_y y``, ``v = u_c +
 T_f dh`` with ``u_c`` the voltage commanded by the loop. Eliminating ``v`` with
@@ -29,25 +32,26 @@ physical preset) or as added voltage (``"voltage"``: ``H = H_w``, the paper). Th
 reference always enters as setpoint: ``y = H u_ilc + H_rho r_in + H_d d`` (without
 feedback ``H_rho = 0``).
 
-**ILC law** (paper Eq. 17) ``u_k = u_{k-1} + P e_time,k + Q e_{k-1}``. Subtracting
-consecutive trials, ``e_k - e_{k-1} = -H (P Z e_k + P delta_0 r(0) + Q e_{k-1}) - H_d
-(d_k - d_{k-1})``, so::
+**ILC law**: any :class:`~liftedilc.laws.base.LearningLaw`. Its trial map on ``H`` is
+``T = law.trial_maps(H).error``; a real-time part ``P = law.realtime`` (the current-iteration
+law, paper Eq. 17, ``u_k = u_{k-1} + P e_time,k + Q e_{k-1}``) sees ``e_time``, so with
+the sensitivity ``(I + H P Z)^-1`` (``I`` without a real-time part)::
 
     e_k = T e_{k-1} + F_d (d_k - d_{k-1}) + c,
-    T   = (I + H P Z)^-1 (I - H Q),    F_d = -(I + H P Z)^-1 H_d,
-    c   = -(I + H P Z)^-1 H P delta_0 r(0)
+    T   = (I + H P Z)^-1 (I - H Q)  (current-iteration law),
+    F_d = -(I + H P Z)^-1 H_d,      c = -(I + H P Z)^-1 H P delta_0 r(0)
 
 and the first trial (``u_{-1} = 0``, ``e_{-1} = 0``) gives
-``e_0 = (I + H P Z)^-1 (r_out - H_rho r_in - H P delta_0 r(0) - H_d d_0)``.
-This is SPEC's ``e_k = T e_{k-1} - (I + G P)^-1 G_d (d_k - d_{k-1})`` with the
-real-time delay ``Z`` made explicit (and ``c = 0`` when ``r(0) = 0``). The composite and
-classical schemes share ``T``; only ``F_d`` differs.
+``e_0 = (I + H P Z)^-1 (r_out - H_rho r_in - H P delta_0 r(0) - H_d d_0)``
+(``c = 0`` when ``r(0) = 0``). The composite and classical schemes share ``T``; only
+``F_d`` differs.
 
 Compensation gain (:func:`compensation_gain`): the paper's Eq. 33 ``T = Theta1^-1 Theta2``
 is improper (``Theta1^-1 Theta2 = (Ls s + R)/ki`` for the AMB) and has the wrong sign; the
 correct exact gain is ``-(Ls s + R)/ki``, lifted as ``-G^-1 G_d``, which explodes (the
 sampling zero near -3.73 of ``G`` becomes a pole): ``"exact"`` warns. ``"filtered"``:
-``T_f(s) = -(R + Ls s/(tau s + 1))/ki`` (Tustin); ``"static"``: ``-R/ki``.
+``T_f(s) = -(R + Ls s/(tau s + 1))/ki`` (Tustin); ``"static"``: ``-R/ki``
+(``docs/paper-corrections.md``).
 """
 
 from __future__ import annotations
@@ -62,6 +66,7 @@ import numpy as np
 from liftedilc._validate import as_int, as_positive, as_vector, check_choice
 from liftedilc.errors import (
     DimensionError,
+    InvalidChoiceError,
     InverseGrowthWarning,
     NotSISOError,
     SampleTimeError,
@@ -69,15 +74,15 @@ from liftedilc.errors import (
     SingularMarkovError,
     SystemTypeError,
 )
-from liftedilc.laws.core import CurrentIterationLaw, delay_operator
+from liftedilc.laws import delay_operator
+from liftedilc.laws._maps import apply
+from liftedilc.laws.base import LearningLaw, input_length, is_learning_law, realtime_filter
 from liftedilc.lifting import discretize, lift
-from liftedilc.loops import FeedbackDesign, check_stable
+from liftedilc.loops import ILC_INPUTS, FeedbackDesign, check_stable, is_composite, realtime_loop
 from liftedilc.observers import ESO
-from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz, aslinearoperator
+from liftedilc.operators.toeplitz import CausalToeplitz
 
 COMPENSATION_KINDS = ("none", "static", "filtered", "exact", "custom")
-ILC_INPUTS = ("setpoint", "voltage")
-
 
 
 @dataclass(frozen=True)
@@ -110,7 +115,8 @@ class Compensation:
             return CausalToeplitz(np.zeros(N))
         if self.kind == "exact":
             if G is None or Gd is None:
-                raise DimensionError("the exact compensation needs the lifted G and G_d")
+                raise SystemTypeError("the exact compensation needs the lifted G and G_d "
+                                      "(operator(N, G, Gd))")
             warnings.warn(
                 "exact compensation -Theta1^-1 Theta2 is improper (a derivative of the "
                 "disturbance estimate); its lifted form -G^-1 G_d inverts G, whose sampling "
@@ -174,11 +180,14 @@ class ILCScheme:
 
     Attributes
     ----------
-    plant : control.StateSpace
-        Continuous plant, inputs ``[u, d]`` (voltage, force), output ``y``; sampled by ZOH.
+    plant : control.StateSpace or control.TransferFunction
+        Continuous plant with one output ``y`` and inputs ``[u, d]`` (voltage, force) or
+        just ``[u]`` (no disturbance channel: ``F_d = 0``); sampled by ZOH.
     dt : float
     N : int
-    law : CurrentIterationLaw
+    law : LearningLaw
+        Any learning law (:mod:`liftedilc.laws`) with an ``N``-sample error window and an
+        ``N``-sample input window.
     feedback : control.StateSpace or None
         Discrete inner controller acting on ``rho - y`` (``None``: no inner loop). A
         :class:`~liftedilc.loops.FeedbackDesign` or a continuous controller (Tustin at ``dt``)
@@ -194,7 +203,7 @@ class ILCScheme:
     plant: ct.StateSpace
     dt: float
     N: int
-    law: CurrentIterationLaw
+    law: LearningLaw
     feedback: ct.StateSpace | None = None
     observer: ESO | None = None
     compensation: Compensation | None = None
@@ -214,22 +223,42 @@ class ILCScheme:
         elif fb is not None:
             raise SystemTypeError("feedback must be a control system, a FeedbackDesign or None, "
                                   f"got {type(fb).__name__}")
-        if not isinstance(self.plant, ct.StateSpace) or self.plant.ninputs != 2 \
-                or self.plant.noutputs != 1:
-            raise NotSISOError("plant must be a control.StateSpace with inputs [u, d] and one "
-                               "output")
-        if not isinstance(self.law, CurrentIterationLaw):
-            raise SystemTypeError(f"law must be a CurrentIterationLaw, got "
-                                  f"{type(self.law).__name__}")
+        plant = self.plant
+        if isinstance(plant, ct.TransferFunction) and plant.ninputs == 1:
+            plant = ct.ss(plant)
+            object.__setattr__(self, "plant", plant)
+        if not isinstance(plant, ct.StateSpace) or plant.ninputs not in (1, 2) \
+                or plant.noutputs != 1:
+            raise NotSISOError("plant must be a control.StateSpace with inputs [u, d] or [u] "
+                               "and one output")
+        if not is_learning_law(self.law):
+            raise SystemTypeError("law must be a learning law (N, name, trial_maps, update, "
+                                  f"record), got {type(self.law).__name__}")
         if self.law.N != self.N:
             raise DimensionError(f"law is for N={self.law.N}, scheme has N={self.N}")
+        if input_length(self.law) != self.N:
+            raise DimensionError(
+                f"law's input window has {input_length(self.law)} samples, the scheme's "
+                f"real-time loop runs N={self.N}: use a law whose input window is the trial "
+                "(e.g. an FIR law with window='truncated')")
         if self.observer is not None and not np.isclose(self.observer.dt, self.dt):
             raise SampleTimeError(f"observer dt={self.observer.dt} differs from dt={self.dt}")
 
     @property
     def composite(self) -> bool:
-        return self.observer is not None and self.compensation is not None \
-            and self.compensation.kind != "none"
+        return is_composite(self.observer, self.compensation)
+
+    @property
+    def has_disturbance_input(self) -> bool:
+        """True when the plant has the disturbance input ``d`` (inputs ``[u, d]``)."""
+        return self.plant.ninputs == 2
+
+    def realtime_loop(self) -> ct.StateSpace:
+        """The real-time loop (:func:`liftedilc.loops.realtime_loop`) of this scheme."""
+        return realtime_loop(self.plant, self.dt, feedback=self.feedback,
+                             learning_filter=realtime_filter(self.law),
+                             observer=self.observer, compensation=self.compensation,
+                             ilc_input=self.ilc_input)
 
     def classical(self) -> ILCScheme:
         """The same scheme without observer and compensation."""
@@ -267,8 +296,9 @@ class TrialMap:
     Attributes
     ----------
     T : CausalToeplitz, ndarray or LinearOperator
-        The trial-to-trial error map (causal Toeplitz when ``Q`` is; dense when ``Q`` is an
-        array; lazy otherwise). Accepted by ``certify``.
+        The trial-to-trial error map ``law.trial_maps(H).error`` (for the current-iteration
+        law: causal Toeplitz when ``Q`` is; dense when ``Q`` is an array; lazy otherwise).
+        Accepted by ``certify``.
     F_d : CausalToeplitz
         Forcing operator applied to ``d_k - d_{k-1}``.
     maps : EffectiveMaps
@@ -322,27 +352,59 @@ class TrialMap:
 
 
 def _apply(op, x) -> np.ndarray:
-    if isinstance(op, np.ndarray):
-        return op @ x
-    if isinstance(op, (CausalToeplitz, Toeplitz)):
-        return op.matvec(x)
-    return np.asarray(op.matvec(x)).ravel()
+    return apply(op, x)
 
 
 def _discrete_ops(scheme: ILCScheme):
     N = scheme.N
     plant_d = discretize(scheme.plant, scheme.dt)
-    G = lift(plant_d, N, input=0, shift=1).as_causal()
-    Gd = lift(plant_d, N, input=1, shift=1).as_causal()
+    G = lift(plant_d, N, input_indices=0, shift=1).as_causal()
+    if scheme.has_disturbance_input:
+        Gd = lift(plant_d, N, input_indices=1, shift=1).as_causal()
+    else:
+        Gd = CausalToeplitz(np.zeros(N))
     return plant_d, G, Gd
+
+
+def _closed_loop(scheme: ILCScheme, G: CausalToeplitz, Gd: CausalToeplitz):
+    """``G_eff, Gd_eff, H_rho, H_w, H_d`` (module docs)."""
+    N = scheme.N
+    I = CausalToeplitz.identity(N)
+    if scheme.composite:
+        Fu, Fy = scheme.observer.lifted(N)
+        Tf = scheme.compensation.operator(N, G, Gd)
+        S = (I - Tf @ Fu).inverse()
+        GS = G @ S
+        W = (I - GS @ Tf @ Fy).inverse()
+        G_eff = W @ GS
+        Gd_eff = W @ Gd
+    else:
+        G_eff, Gd_eff = G, Gd
+    if scheme.feedback is not None:
+        K = lift(scheme.feedback, N, shift=0).as_causal()
+        Den = (I + G_eff @ K @ delay_operator(N)).inverse()
+        H_rho = Den @ G_eff @ K
+        H_w = Den @ G_eff
+        H_d = Den @ Gd_eff
+    else:
+        H_rho = CausalToeplitz(np.zeros(N))
+        H_w, H_d = G_eff, Gd_eff
+    return G_eff, Gd_eff, H_rho, H_w, H_d
 
 
 def trial_map(scheme: ILCScheme, *, check: bool = True) -> TrialMap:
     """The lifted trial map of ``scheme`` (module docs give the derivation).
 
-    With ``check=True`` the real-time loop (plant, inner feedback, current-trial ``P``,
-    observer, compensation) must be stable, else :class:`~liftedilc.errors.UnstableLoopError`
-    names the poles (checked on the discrete state-space interconnection).
+    With ``check=True`` the real-time loop (plant, inner feedback, the law's real-time
+    filter, observer, compensation) must be stable, else
+    :class:`~liftedilc.errors.UnstableLoopError` names the poles (checked on the discrete
+    state-space interconnection of :func:`liftedilc.loops.realtime_loop`).
+
+    Raises
+    ------
+    InvalidChoiceError
+        ``ilc_input="setpoint"`` without an inner feedback, or a law that is not
+        incremental (its error recursion has an offset this map does not model).
 
     Examples
     --------
@@ -359,55 +421,30 @@ def trial_map(scheme: ILCScheme, *, check: bool = True) -> TrialMap:
     if not isinstance(scheme, ILCScheme):
         raise SystemTypeError(f"scheme must be an ILCScheme, got {type(scheme).__name__}")
     N = scheme.N
+    if scheme.ilc_input == "setpoint" and scheme.feedback is None:
+        raise InvalidChoiceError("ilc_input='setpoint' needs an inner feedback (feedback=None)")
     if check:
-        from liftedilc.simulate import realtime_loop  # the time-domain interconnection
-        loop = realtime_loop(scheme)
+        loop = scheme.realtime_loop()
         check_stable(np.linalg.eigvals(loop.A) if loop.nstates else [], scheme.dt,
                      f"real-time loop of scheme {scheme.name or 'unnamed'!r}")
     plant_d, G, Gd = _discrete_ops(scheme)
-    Z = delay_operator(N)
-    I = CausalToeplitz.identity(N)
-    if scheme.composite:
-        Fu, Fy = scheme.observer.lifted(N)
-        Tf = scheme.compensation.operator(N, G, Gd)
-        S = (I - Tf @ Fu).inverse()
-        GS = G @ S
-        W = (I - GS @ Tf @ Fy).inverse()
-        G_eff = W @ GS
-        Gd_eff = W @ Gd
-    else:
-        G_eff, Gd_eff = G, Gd
-    if scheme.feedback is not None:
-        K = lift(scheme.feedback, N, shift=0).as_causal()
-        Den = (I + G_eff @ K @ Z).inverse()
-        H_rho = Den @ G_eff @ K
-        H_w = Den @ G_eff
-        H_d = Den @ Gd_eff
-    else:
-        H_rho = CausalToeplitz(np.zeros(N))
-        H_w, H_d = G_eff, Gd_eff
-    if scheme.ilc_input == "setpoint" and scheme.feedback is None:
-        raise DimensionError("ilc_input='setpoint' needs an inner feedback (feedback=None)")
+    G_eff, Gd_eff, H_rho, H_w, H_d = _closed_loop(scheme, G, Gd)
     H = H_rho if scheme.ilc_input == "setpoint" else H_w
-    P = scheme.law.P_operator()
-    sens = I if P is None else (I + H @ P @ Z).inverse()
-    Q = scheme.law.Q
-    if isinstance(Q, CausalToeplitz):
-        T = sens @ (I - H @ Q)
-    elif isinstance(Q, np.ndarray):
-        Hd = H.to_dense()
-        T = np.eye(N) - Hd @ Q
-        if P is not None:
-            T = sens.to_dense() @ T
-    else:
-        T = aslinearoperator(sens) @ (aslinearoperator(I) - aslinearoperator(H)
-                                      @ aslinearoperator(Q))
+    Pd = realtime_filter(scheme.law)
+    P = None if Pd is None else lift(Pd, N, shift=0).as_causal()
+    I = CausalToeplitz.identity(N)
+    sens = I if P is None else (I + H @ P @ delay_operator(N)).inverse()
+    law_maps = scheme.law.trial_maps(H)
+    if not law_maps.incremental:
+        raise InvalidChoiceError(
+            f"law {scheme.law.name!r} is not incremental (u_(k+1) - u_k depends on u_k): its "
+            "error recursion has an offset that TrialMap does not model; use its input-space "
+            "map law.trial_maps(H).input")
     F_d = -(sens @ H_d)
     maps = EffectiveMaps(G=G, Gd=Gd, G_eff=G_eff, Gd_eff=Gd_eff, H=H, H_rho=H_rho, H_d=H_d,
                          sensitivity=sens, P=P)
-    return TrialMap(T=T, F_d=F_d, maps=maps, scheme=scheme)
+    return TrialMap(T=law_maps.error, F_d=F_d, maps=maps, scheme=scheme)
 
 
 __all__ = ["COMPENSATION_KINDS", "ILC_INPUTS", "Compensation",
            "compensation_gain", "ILCScheme", "EffectiveMaps", "TrialMap", "trial_map"]
-

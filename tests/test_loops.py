@@ -8,6 +8,7 @@ from numpy.testing import assert_allclose
 from liftedilc import (
     CausalToeplitz,
     DimensionError,
+    InvalidChoiceError,
     NotSISOError,
     SampleTimeError,
     UnstableLoopError,
@@ -21,9 +22,10 @@ from liftedilc.apps.amb import AMB_DEFAULT, amb_feedback, amb_linear_model
 DT = 1e-5
 
 
-def test_amb_feedback_matches_spec_reference():
+def test_amb_feedback_matches_reference_values():
     fb = amb_feedback(AMB_DEFAULT, DT, wc=2000.0)
-    # SPEC section 2 reference values (rounded to 5 digits there).
+    # Reference values of an independent prototype, rounded to 5 digits
+    # (docs/paper-corrections.md, the inner-loop design).
     assert_allclose(fb.q, [1.9368e7, 2.0461e10, 8.2967e12], rtol=5e-5)
     assert_allclose(fb.p, [9.8929e3, 3.8941e7], rtol=5e-5)
     # A 5-fold pole is sensitive: computed poles are within 1 % of -2000.
@@ -100,7 +102,7 @@ def test_bad_input():
         place_feedback(amb_linear_model(), DT, wc=1.0)
     with pytest.raises(DimensionError, match="poles must have 5"):
         place_feedback(amb_linear_model()[0, 0], DT, poles=[-1.0, -2.0])
-    with pytest.raises(DimensionError, match="give poles= or wc="):
+    with pytest.raises(InvalidChoiceError, match="give poles= or wc="):
         place_feedback(amb_linear_model()[0, 0], DT)
     with pytest.raises(SampleTimeError):
         inner_loop(amb_linear_model(), amb_feedback(dt=2e-5), DT)

@@ -15,9 +15,10 @@ from liftedilc import (
     UnstableLoopError,
     compensation_gain,
     current_iteration_law,
-    delay_operator,
     design_eso,
     lift,
+    p_type,
+    pd_type,
     simulate_lifted,
     simulate_time_domain,
 )
@@ -51,30 +52,61 @@ def _msd_scheme(N, composite=True):
                      ilc_input="voltage", name="msd")
 
 
+def _markov(A, B, C, D, n):
+    """``[D, C B, C A B, ...]`` by explicit state-space powers (``n`` terms)."""
+    A, B, C = (np.atleast_2d(np.asarray(M, float)) for M in (A, B, C))
+    B, C = B.reshape(-1, 1), C.reshape(1, -1)
+    h = np.empty(n)
+    h[0] = float(np.asarray(D, float).item())
+    x = B
+    for k in range(1, n):
+        h[k] = float((C @ x).item())
+        x = A @ x
+    return h
+
+
+def _lower_toeplitz(col):
+    N = col.size
+    i, j = np.indices((N, N))
+    return np.where(i >= j, col[np.clip(i - j, 0, N - 1)], 0.0)
+
+
 def _dense_reference(scheme):
-    """T and F_d from dense matrices, following the derivation in the module docs."""
+    """T and F_d from dense matrices, following the derivation in the module docs.
+
+    Every lifted block is built here from the discrete state-space model that runs in real
+    time (python-control's ZOH of the plant, the observer's and filters' own matrices) by
+    explicit powers ``C A^k B``: independent of ``lift`` and ``ESO.lifted``.
+    """
     N = scheme.N
-    pd = ct.c2d(scheme.plant, scheme.dt)
-    G = lift(pd, N, input=0, shift=1).to_dense()
-    Gd = lift(pd, N, input=1, shift=1).to_dense()
-    I, Z = np.eye(N), delay_operator(N).to_dense()
+    pd = ct.c2d(scheme.plant, scheme.dt)                    # python-control's ZOH
+
+    def shift1(b):                                          # u(0..N-1) -> y(1..N)
+        return _lower_toeplitz(_markov(pd.A, pd.B[:, b], pd.C, 0.0, N + 1)[1:])
+
+    def shift0(sys, b=0):                                   # feedthrough kept
+        sys = ct.ss(sys)
+        return _lower_toeplitz(_markov(sys.A, sys.B[:, b], sys.C, sys.D[0, b], N))
+    G, Gd = shift1(0), shift1(1)
+    I, Z = np.eye(N), np.eye(N, k=-1)                       # Z: one-sample delay
     if scheme.composite:
-        Fu, Fy = (op.to_dense() for op in scheme.observer.lifted(N))
-        Tf = scheme.compensation.operator(N).to_dense()
+        obs = scheme.observer.system()                      # inputs [v, y], output d_hat
+        Fu, Fy = shift0(obs, 0), shift0(obs, 1) @ Z         # y(n) is lifted index n - 1
+        Tf = shift0(scheme.compensation.discrete)
         S = np.linalg.inv(I - Tf @ Fu)
         W = np.linalg.inv(I - G @ S @ Tf @ Fy)
         Ge, Gde = W @ G @ S, W @ Gd
     else:
         Ge, Gde = G, Gd
     if scheme.feedback is not None:
-        K = lift(scheme.feedback, N, shift=0).to_dense()
+        K = shift0(scheme.feedback)
         Den = np.linalg.inv(I + Ge @ K @ Z)
         H_rho, H_w, H_d = Den @ Ge @ K, Den @ Ge, Den @ Gde
     else:
         H_rho, H_w, H_d = np.zeros((N, N)), Ge, Gde
     H = H_rho if scheme.ilc_input == "setpoint" else H_w
-    P = scheme.law.P_operator().to_dense()
-    Q = scheme.law.Q.to_dense()
+    P = shift0(scheme.law.P)
+    Q = scheme.law.Q.to_dense()                             # the law's data, as given
     sens = np.linalg.inv(I + H @ P @ Z)
     return sens @ (I - H @ Q), -sens @ H_d, Ge, G
 
@@ -117,7 +149,8 @@ def test_exact_compensation_warns_and_explodes():
     plant = amb_linear_model()
 
     def maps(N):
-        return (lift(plant, N, dt=DT, input=0), lift(plant, N, dt=DT, input=1, shift=1))
+        return (lift(plant, N, dt=DT, input_indices=0),
+                lift(plant, N, dt=DT, input_indices=1, shift=1))
     with pytest.warns(InverseGrowthWarning, match="improper"):
         op = comp.operator(40, *maps(40))
     assert np.abs(op.column).max() > 1e6 * abs(op.t0)   # 3.73^k growth
@@ -125,7 +158,7 @@ def test_exact_compensation_warns_and_explodes():
         comp.operator(1000, *maps(1000))
 
 
-def test_filtered_compensation_is_the_spec_filter():
+def test_filtered_compensation_is_the_documented_filter():
     from liftedilc.apps.amb import AMB_DEFAULT as p
     c = amb_compensation_gain("filtered", tau=1e-4)
     s = 1j * 300.0
@@ -151,7 +184,7 @@ def test_scheme_validation():
     law = current_iteration_law(None, 0.5, 10, DT)
     with pytest.raises(InvalidChoiceError):
         amb_scheme(law, ilc_input="reference")
-    with pytest.raises(DimensionError, match="needs an inner feedback"):
+    with pytest.raises(InvalidChoiceError, match="needs an inner feedback"):
         amb_scheme(law).trial_map(check=False)
     with pytest.raises(DimensionError, match="N=10"):
         ILCScheme(plant=MSD, dt=0.01, N=11, law=law)
@@ -166,9 +199,9 @@ def test_zero_phase_q_gives_lazy_T_matching_dense_and_time_domain():
     scheme = ILCScheme(plant=MSD, dt=dt, N=N, law=law, ilc_input="voltage")
     tm = scheme.trial_map()
     pd = ct.c2d(MSD, dt)
-    G = lift(pd, N, input=0, shift=1).to_dense()
-    P = law.P_operator().to_dense()
-    Z = delay_operator(N).to_dense()
+    G = _lower_toeplitz(_markov(pd.A, pd.B[:, 0], pd.C, 0.0, N + 1)[1:])
+    P = _lower_toeplitz(_markov(law.P.A, law.P.B, law.P.C, law.P.D, N))
+    Z = np.eye(N, k=-1)
     ref = np.linalg.solve(np.eye(N) + G @ P @ Z, np.eye(N) - G @ Q.to_dense())
     assert_allclose(to_dense(tm.T), ref, rtol=0, atol=1e-10 * np.abs(ref).max())
     r = np.cos(np.linspace(0, 2, N + 1))
@@ -188,3 +221,78 @@ def test_scheme_accepts_feedback_designs_and_continuous_controllers():
                     rtol=1e-9)
     with pytest.raises(TypeError, match="feedback must be"):
         amb_scheme(law, feedback="pid")
+
+
+# -- any learning law, plain SISO plants ------------------------------------------------
+SISO = ct.tf([2.0, 1.0], [1.0, 1.2, 4.0])       # one input: no disturbance channel
+
+
+def _siso_trials(law, r, trials, dt, feedback=None):
+    """Trials of a plain SISO plant by python-control's forced_response (independent).
+
+    Without feedback the ILC signal is the plant input; with a discrete ``feedback`` it
+    corrects the setpoint of the loop ``feedback(P K)``: ``y = T_cl (r_in + u_ilc)``.
+    """
+    N = law.N
+    Pd = ct.c2d(ct.ss(SISO), dt)
+    sys = Pd if feedback is None else ct.feedback(Pd * feedback)
+    t = dt * np.arange(N + 1)
+    ff = np.zeros(N)
+    E = []
+    for _ in range(trials + 1):
+        drive = np.concatenate([ff, [0.0]]) + (0.0 if feedback is None else r)
+        y = np.ravel(ct.forced_response(sys, timepts=t, inputs=drive).outputs)
+        e = r[1:] - y[1:]
+        E.append(e)
+        ff = law.update(ff, e)
+    return np.array(E)
+
+
+@pytest.mark.parametrize("make_law", ["arimoto", "norm-optimal", "fir-truncated"])
+def test_scheme_takes_any_law_on_a_plain_siso_plant(make_law):
+    from liftedilc.laws import ArimotoLaw, FIRLaw, NormOptimalILC
+    N, dt = 80, 0.02
+    G = lift(SISO, N, dt=dt)
+    law = {"arimoto": lambda: ArimotoLaw(pd_type(0.6, 0.005, N, dt, lead=1)),
+           "norm-optimal": lambda: NormOptimalILC(1.0, 1e-2).for_plant(G),
+           "fir-truncated": lambda: FIRLaw([0.3, 0.8, -0.1], 1, N, window="truncated")}[
+        make_law]()
+    scheme = ILCScheme(plant=SISO, dt=dt, N=N, law=law, ilc_input="voltage")
+    tm = scheme.trial_map()
+    assert not np.any(tm.F_d.column)                # no disturbance channel
+    r = np.concatenate([[0.0], np.sin(np.linspace(0.1, 3.0, N))])
+    ref = _siso_trials(law, r, 6, dt)
+    scale = np.abs(ref).max()
+    assert_allclose(simulate_lifted(scheme, r, None, 6).errors, ref, rtol=0, atol=1e-9 * scale)
+    assert_allclose(simulate_time_domain(scheme, r, None, 6).errors, ref, rtol=0,
+                    atol=1e-9 * scale)
+
+
+def test_scheme_with_inner_feedback_on_a_plain_siso_plant():
+    from liftedilc.laws import ArimotoLaw
+    N, dt = 80, 0.02
+    K = ct.c2d(ct.ss(ct.tf([2.0, 3.0], [1.0, 0.0])), dt, "tustin")
+    law = ArimotoLaw(p_type(0.5, N))
+    scheme = ILCScheme(plant=SISO, dt=dt, N=N, law=law, feedback=K, ilc_input="setpoint")
+    r = np.concatenate([[0.0], 1.0 - np.cos(np.linspace(0.1, 3.0, N))])
+    ref = _siso_trials(law, r, 6, dt, feedback=K)
+    assert_allclose(simulate_lifted(scheme, r, None, 6).errors, ref, rtol=0,
+                    atol=1e-9 * np.abs(ref).max())
+    with pytest.raises(DimensionError, match="no disturbance input"):
+        simulate_lifted(scheme, r, lambda k, t: 0 * t, 2)
+
+
+def test_scheme_refuses_laws_it_cannot_iterate():
+    from liftedilc.laws import FIRLaw, NormOptimalILC
+    N, dt = 30, 0.02
+    G = lift(SISO, N, dt=dt)
+    with pytest.raises(DimensionError, match="input window has 32 samples"):
+        ILCScheme(plant=SISO, dt=dt, N=N, law=FIRLaw([0.2, 0.3, 1.0], 2, N),
+                  ilc_input="voltage")
+    with pytest.raises(TypeError, match="for_plant"):
+        ILCScheme(plant=SISO, dt=dt, N=N, law=NormOptimalILC(1.0, 1e-2), ilc_input="voltage")
+    weighted = NormOptimalILC(1.0, 1e-2, 1e-3).for_plant(G)
+    with pytest.raises(InvalidChoiceError, match="not incremental"):
+        ILCScheme(plant=SISO, dt=dt, N=N, law=weighted, ilc_input="voltage").trial_map()
+    with pytest.raises(TypeError, match="learning law"):
+        ILCScheme(plant=SISO, dt=dt, N=N, law=p_type(0.5, N), ilc_input="voltage")
