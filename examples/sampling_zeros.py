@@ -53,7 +53,7 @@ def main() -> None:
     zeros_plant = np.array([li.sampling_zeros(plant, dt).real for dt in dts])
     for dt, z in zip(dts[::2], zeros_plant[::2], strict=True):
         print(f"   1/(s+1)^3, dt = {dt:7.1e} s: sampling zeros {z[0]:.4f}, {z[1]:.4f}")
-    z_amb = li.sampling_zeros(bearing, 1e-5, input=0).real
+    z_amb = li.sampling_zeros(bearing, 1e-5, input_indices=0).real
     print(f"   AMB voltage -> x, dt = 1e-5 s: sampling zeros {z_amb[0]:.4f}, {z_amb[1]:.4f}")
 
     # 2. sigma_min(G) and cond(G) against N: dense SVD against the exact Toeplitz inverse.

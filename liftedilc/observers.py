@@ -5,7 +5,8 @@ Augmented plant (paper Eq. 13): the disturbance ``d`` becomes a state with ``d' 
 
     A~ = [[A, B_d], [0, 0]],   B~_u = [B_u; 0],   C~ = [C, 0],   forcing [0, ..., 0, 1]^T d'
 
-(the paper's Eq. 15 writes ``B~_u d'``; the forcing enters the last state, SPEC 2.5).
+(the paper's Eq. 15 writes ``B~_u d'``; the forcing enters the last state:
+``docs/paper-corrections.md``, section 4).
 The pair ``(A~, C~)`` must be observable (:func:`check_observable`, PBH test on the
 balanced pair, relative tolerance :data:`OBSERVABILITY_RTOL`).
 
@@ -14,8 +15,9 @@ piecewise-constant input *and disturbance*), in **predictor form**::
 
     xh(n+1) = Ad xh(n) + Bd v(n) + L (y(n) - C~ xh(n))        error matrix Ad - L C~
 
-This is the form in which the SPEC reference gain is expressed: discrete poles
-``exp(-dt {R/Ls, 4000, 5000, 6000})`` give ``L ~ [0.14622, 698.03, -464.97, 1.8230e6]``.
+This is the form of the working gain in ``docs/paper-corrections.md`` (section 3):
+discrete poles ``exp(-dt {R/Ls, 4000, 5000, 6000})`` give
+``L ~ [0.14622, 698.03, -464.97, 1.8230e6]``.
 The estimate handed to the compensation is by default the *measurement-updated* one
 (``output="filtered"``), ``xf(n) = xh(n) + M (y(n) - C~ xh(n))`` with ``M = Ad^-1 L``
 (the current-estimator gain of the same observer: identical error eigenvalues, one sample
@@ -29,7 +31,7 @@ disturbance
 channel seen by the observer, so the estimate does not carry a slow ``exp(-R/Ls t)`` tail.
 
 Lifted form: with ``v`` (applied voltage) at samples ``0..N-1`` and ``y`` at ``1..N``
-(SPEC convention), ``dh = F_u v + F_y y`` where ``dh`` is at samples ``0..N-1`` and both
+(``docs/theory/lifting.md``), ``dh = F_u v + F_y y`` where ``dh`` is at samples ``0..N-1`` and both
 ``F_u`` and ``F_y`` are strictly causal (``dh(n)`` uses ``v`` up to ``n-1`` and ``y`` up to
 ``y(n)``, which is lifted index ``n-1``). For the plant without disturbance and zero initial
 states, the observer is exact: ``F_u + F_y G = 0``.
@@ -256,7 +258,7 @@ class ESO:
         return ct.ss(A, B, Cout, D, self.dt, inputs=["v", "y"], outputs=["d_hat"])
 
     def lifted(self, N: int) -> LiftedObserver:
-        """The lifted filter ``(F_u, F_y)`` over ``N`` samples (SPEC windows)."""
+        """The lifted filter ``(F_u, F_y)`` over ``N`` samples (windows of the module docs)."""
         N = as_int(N, "N", minimum=1)
         s = self.system()
         A, B, C, D = (np.asarray(M, float) for M in (s.A, s.B, s.C, s.D))

@@ -22,7 +22,7 @@ DT = 1e-5
 MSD = ct.ss([[0.0, 1.0], [-4.0, -0.4]], [[0.0, 0.0], [1.0, 0.5]], [[1.0, 0.0]], [[0.0, 0.0]])
 
 
-def test_spec_reference_gain_is_predictor_form():
+def test_reference_gain_is_predictor_form():
     eso = amb_eso(dt=DT)
     assert_allclose(eso.L, [0.14622, 698.03, -464.97, 1.8230e6], rtol=5e-5)
     # place_poles lands the clustered poles (|z| ~ 0.95) to ~5e-9 absolute.
