@@ -9,8 +9,7 @@ from numpy.testing import assert_allclose
 
 from liftedilc.apps.amb import load_preset
 from liftedilc.apps.amb.scenariofile import SynthesisOptions
-from liftedilc.apps.amb.synthesize import _with_notes, closed_loop_plants
-from liftedilc.certification import certify
+from liftedilc.apps.amb.synthesize import closed_loop_plants
 from liftedilc.errors import InvalidChoiceError, ParameterError
 
 
@@ -70,15 +69,6 @@ def test_trajectories_draw_into_given_axes():
     y3 = r - analysis.schemes["classical"].histories["harmonic"].errors[3]
     assert_allclose(axes[1].lines[1].get_ydata(), y3 * 1e3)
     assert_allclose(axes[0].lines[0].get_ydata(), r * 1e3)
-
-
-def test_notes_go_into_a_new_certificate():
-    cert = certify(0.5 * np.eye(4))
-    before = list(cert.notes)
-    noted = _with_notes(cert, ["design plant 0"])
-    assert noted is not cert and cert.notes == before
-    assert noted.notes == [*before, "design plant 0"]
-    assert noted.verdict == cert.verdict and noted.upper == cert.upper
 
 
 def test_bad_preset_choices():

@@ -21,7 +21,7 @@ import numpy as np
 
 from liftedilc.apps.amb.presets import PAPER_P, PAPER_Q, Scenario
 from liftedilc.apps.amb.scenariofile import ScenarioFile, SynthesisOptions, load_scenario
-from liftedilc.certification import Certificate, certify, norm_dense
+from liftedilc.certification import certify, norm_dense
 from liftedilc.errors import ScenarioError
 from liftedilc.operators import Toeplitz, to_dense
 from liftedilc.reporting import plots
@@ -301,15 +301,6 @@ def _add_compensation(report: Report, sc: Scenario, comp: dict) -> None:
                 "(gain_bound) where estimate noise matters.", css_class="note")
 
 
-def _with_notes(cert: Certificate, notes: list[str]) -> Certificate:
-    """A new certificate with ``notes`` appended; the issued one is left unchanged."""
-    # Certificate.with_notes is the certification package's way; until every version has
-    # it, an equivalent copy (every other field shared, a new notes list).
-    if hasattr(cert, "with_notes"):
-        return cert.with_notes(*notes)
-    return dataclasses.replace(cert, notes=[*cert.notes, *notes])
-
-
 def _synthesis_notes(design, opts: SynthesisOptions) -> list[str]:
     s = design.solver
     notes = [f"synthesized FIR learning filter, {len(design.taps)} taps (lead {design.lead}, "
@@ -340,12 +331,13 @@ def _synthesis_files(design, dcert, ccert, opts: SynthesisOptions, labels: list[
     if comp is not None:
         files["compensation.json"] = json.dumps(comp["design"].to_dict(), indent=1)
     notes = _synthesis_notes(design, opts)
-    noted = [_with_notes(c, notes + [f"design plant {i}: {labels[i]}"])
+    # Issued certificates are immutable: the notes go into new ones (Certificate.with_notes).
+    noted = [c.with_notes(*notes, f"design plant {i}: {labels[i]}")
              for i, c in enumerate(dcert.per_plant)]
     for i, c in enumerate(noted):
         files[f"certificate-design-{i}.json"] = c.to_json()
     for i, c in enumerate(ccert.per_plant if ccert is not None else ()):
-        c = _with_notes(c, notes + [f"check plant {i} of the denser set"])
+        c = c.with_notes(*notes, f"check plant {i} of the denser set")
         files[f"certificate-check-{i}.json"] = c.to_json()
     files.update({"filter.json": filter_json, "filter.pkl": pickle.dumps(design.filter),
                   "certificate.json": noted[_worst_index(dcert)].to_json()})
