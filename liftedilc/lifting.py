@@ -36,6 +36,7 @@ from liftedilc.errors import (
     InvalidChoiceError,
     NotSISOError,
     NumericalError,
+    ParameterError,
     SampleTimeError,
     SingularMarkovError,
     SystemTypeError,
@@ -351,10 +352,10 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
         shift = _detect_shift(h, base.order, markov_rtol)
     else:
         if isinstance(shift, bool) or not isinstance(shift, numbers.Integral) or shift < 0:
-            raise DimensionError(f"shift must be a non-negative integer, got {shift!r}")
+            raise ParameterError(f"shift must be a non-negative integer, got {shift!r}")
         detected = _detect_shift(h, base.order, markov_rtol) if np.any(h) else 0
         if shift > detected:
-            raise DimensionError(
+            raise ParameterError(
                 f"shift={shift} exceeds the detected relative degree {detected}: Markov "
                 f"parameters h_{detected}..h_{shift - 1} (h_{detected}={h[detected]:.3e}) "
                 "would be dropped")

@@ -137,7 +137,7 @@ def test_norm_optimal_learning_matrix_and_trial_operator():
 def test_norm_optimal_bad_input():
     with pytest.raises(ParameterError, match="plant inversion"):
         NormOptimalILC(1.0, 0.0, 0.0)
-    with pytest.raises(DimensionError):
+    with pytest.raises(ParameterError, match="we must be > 0"):
         NormOptimalILC(-1.0, 1.0)
     G = CausalToeplitz([1.0, 0.5, 0.25])
     with pytest.raises(TypeError, match="realization"):

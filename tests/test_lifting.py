@@ -10,6 +10,7 @@ from liftedilc import (
     DimensionError,
     InvalidChoiceError,
     NotSISOError,
+    ParameterError,
     SampleTimeError,
     SingularMarkovError,
     SystemTypeError,
@@ -101,7 +102,7 @@ def test_biproper_discrete_has_shift_zero_and_imposed_shift():
     assert relative_degree(sysd) == 0
     G = lift(sysd, 5)
     assert_allclose(G.column, [1.0, 1.0, 0.5, 0.25, 0.125])
-    with pytest.raises(DimensionError, match="exceeds the detected relative degree 0"):
+    with pytest.raises(ParameterError, match="exceeds the detected relative degree 0"):
         lift(sysd, 5, shift=1)
     # A smaller shift than detected is allowed (zero diagonal, e.g. a disturbance channel
     # aligned with the input channel).

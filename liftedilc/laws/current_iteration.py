@@ -24,6 +24,7 @@ import control as ct
 import numpy as np
 
 from liftedilc._validate import as_int, as_positive, as_signal
+from liftedilc.errors import NumericalError
 from liftedilc.lifting import lift
 from liftedilc.operators.toeplitz import CausalToeplitz
 
@@ -122,10 +123,10 @@ class CurrentIterationLaw:
                 return (I + P @ Z @ Gc).inverse()
         else:
             Gd, PZ = dense(G), (P @ Z).to_dense()
-            sens_e = np.linalg.inv(np.eye(N) + Gd @ PZ)
+            sens_e = _inv(np.eye(N) + Gd @ PZ, "I + G P Z")
 
             def sens_u():
-                return np.linalg.inv(np.eye(N) + PZ @ Gd)
+                return _inv(np.eye(N) + PZ @ Gd, "I + P Z G")
         return LawMaps(error=_times(sens_e, identity_minus_product(G, self.Q), False),
                        input=lambda: _times(sens_u(), identity_minus_product(self.Q, G), False),
                        exact=True, incremental=True)
@@ -133,6 +134,14 @@ class CurrentIterationLaw:
     def record(self) -> dict:
         return {"family": "current_iteration", "name": self.name, "N": self.N,
                 "P": system_record(self.P), "Q": operator_record(self.Q)}
+
+
+def _inv(M: np.ndarray, what: str) -> np.ndarray:
+    try:
+        return np.linalg.inv(M)
+    except np.linalg.LinAlgError as exc:
+        raise NumericalError(f"{what} is singular to working precision ({exc}): the "
+                             "real-time loop has no trial map") from exc
 
 
 def _times(sens, base, no_P: bool):

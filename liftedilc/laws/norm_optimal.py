@@ -38,7 +38,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from liftedilc._validate import as_positive, as_signal, check_choice
-from liftedilc.errors import NumericalError, ParameterError, SystemTypeError
+from liftedilc.errors import DimensionError, NumericalError, ParameterError, SystemTypeError
 from liftedilc.operators.base import as_operator
 
 from ._maps import check_square, dense, operator_record, shape_of
@@ -86,9 +86,9 @@ class NormOptimalILC:
     plant: object = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
-        as_positive(self.we, "we")
-        as_positive(self.wdu, "wdu", allow_zero=True)
-        as_positive(self.wu, "wu", allow_zero=True)
+        _weight(self.we, "we", allow_zero=False)
+        _weight(self.wdu, "wdu")
+        _weight(self.wu, "wu")
         if self.wdu + self.wu == 0:
             raise ParameterError("wdu + wu must be > 0: without input weights the optimum is "
                                  "plant inversion, which explodes (sampling zeros)")
@@ -209,6 +209,14 @@ class NormOptimalILC:
         if self.plant is None:
             raise SystemTypeError("no plant: pass G, or bind the law with for_plant(G)")
         return self.plant
+
+
+def _weight(value, name: str, *, allow_zero: bool = True) -> float:
+    """A weight is a number: out of range is a :class:`ParameterError`."""
+    try:
+        return as_positive(value, name, allow_zero=allow_zero)
+    except DimensionError as exc:
+        raise ParameterError(str(exc)) from None
 
 
 def _dense(G) -> np.ndarray:
