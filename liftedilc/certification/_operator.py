@@ -132,3 +132,26 @@ def factor_at_least_one(value, name: str) -> float:
                                        and value >= 1.0):
         raise ParameterError(f"{name} must be a finite number >= 1, got {value!r}")
     return float(value)
+
+
+# -- scaling by powers of two (exact) before norms ---------------------------------------
+#: Entries outside ``[2^-SAFE_EXPONENT, 2^SAFE_EXPONENT]`` (in magnitude) are scaled by a
+#: power of two before a 2-norm: their squares would under- or overflow (|x| >~ 1e154).
+SAFE_EXPONENT = 300
+
+
+def pow2_exponent(x: np.ndarray) -> int:
+    """``e`` with ``max |x| 2^-e`` in ``[1/2, 1)`` when ``x`` needs scaling, else 0."""
+    m = float(np.max(np.abs(x))) if np.size(x) else 0.0
+    if m == 0.0 or not math.isfinite(m) or 2.0**-SAFE_EXPONENT < m < 2.0**SAFE_EXPONENT:
+        return 0
+    return math.frexp(m)[1]
+
+
+def norm2(x) -> float:
+    """2-norm (Frobenius norm for a matrix) without overflow or underflow of the squares."""
+    x = np.asarray(x, dtype=float)
+    e = pow2_exponent(x)
+    if e == 0:
+        return float(np.linalg.norm(x))
+    return math.ldexp(float(np.linalg.norm(np.ldexp(x, -e))), e)

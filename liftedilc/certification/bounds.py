@@ -41,7 +41,15 @@ from liftedilc._validate import as_vector
 from liftedilc.errors import SystemTypeError, UnstableLoopError
 from liftedilc.operators.statespace import Realization
 
-from ._operator import band, causal_column, integer, positive, scalar_toeplitz, square_operator
+from ._operator import (
+    band,
+    causal_column,
+    integer,
+    norm2,
+    positive,
+    scalar_toeplitz,
+    square_operator,
+)
 from .tolerances import (
     EPS,
     FFT_ROUNDING_FACTOR,
@@ -254,7 +262,7 @@ def _tail_sums(c: np.ndarray) -> np.ndarray:
 
 def _choose_taps(c: np.ndarray, tail_rtol: float, max_taps: int) -> tuple[int, float]:
     S = _tail_sums(c)
-    scale = float(np.linalg.norm(c))
+    scale = norm2(c)
     ok = np.flatnonzero(S <= tail_rtol * scale)
     n = int(ok[0]) if ok.size else len(c)
     n = max(1, min(n, max_taps, len(c)))

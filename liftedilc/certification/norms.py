@@ -64,7 +64,11 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
     op = ops.square_operator(T)
     N = op.shape[0]
     A = op.to_dense()
-    _, s, vt = sla.svd(A, lapack_driver="gesdd")
+    # Power-of-two scaling is exact; it keeps ||A||^2 inside the float range.
+    e = ops.pow2_exponent(A)
+    _, s, vt = sla.svd(np.ldexp(A, -e) if e else A, lapack_driver="gesdd")
+    if e:
+        s = np.ldexp(s, e)
     # ||E||_2 <= p eps ||A||_2 and ||A||_2 <= s_1 + ||E||_2  =>  ||E||_2 <= p eps s_1/(1 - p eps)
     pe = dense_factor * N * EPS
     tol = pe * float(s[0]) / (1 - pe)
@@ -190,18 +194,25 @@ def norm_lanczos(T, *, v0=None, rtol: float = LANCZOS_RTOL,
     v0 = as_vector(v0, "v0", length=N)
     if not np.any(v0):
         raise ParameterError("v0 must not be the zero vector")
+    # The recurrence runs on 2^-e T (exact scaling): its squared norms must not overflow.
+    e = ops.pow2_exponent(ops.matvec(lin, v0 / ops.norm2(v0)))
+
+    def scaled(y):
+        return np.ldexp(y, -e) if e else y
+
     if toeplitz:
         op = _FFTToeplitz(lin, TAIL_RTOL)
-        theta, vec, steps = _lanczos_extreme(lambda x: op.matvec(x)[::-1], v0, rtol=rtol,
-                                             maxiter=maxiter, symmetric_indefinite=True)
-        value = abs(theta)
+        theta, vec, steps = _lanczos_extreme(lambda x: scaled(op.matvec(x)[::-1]), v0,
+                                             rtol=rtol, maxiter=maxiter,
+                                             symmetric_indefinite=True)
+        value = math.ldexp(abs(theta), e)
     else:
         def ata(x):
-            return ops.rmatvec(lin, ops.matvec(lin, x))
+            return scaled(ops.rmatvec(lin, scaled(ops.matvec(lin, x))))
 
         theta, vec, steps = _lanczos_extreme(ata, v0, rtol=rtol, maxiter=maxiter,
                                              symmetric_indefinite=False)
-        value = math.sqrt(max(theta, 0.0))
+        value = math.ldexp(math.sqrt(max(theta, 0.0)), e)
     return LanczosNorm(value, steps, vec / np.linalg.norm(vec))
 
 

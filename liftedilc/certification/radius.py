@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -64,6 +65,16 @@ def spectral_radius(T, *, dense_max_n: int = 4000,
     if np.array_equal(A, np.tril(A)) or np.array_equal(A, np.triu(A)):
         r = float(np.max(np.abs(np.diag(A))))
         return SpectralRadius(r, r, r, "diagonal of a triangular matrix", True)
+    # Scale by a power of two (exact): ||A||_F and ||A - A^T||_F of tiny or huge entries
+    # would under- or overflow (a 1e-300 rotation would look symmetric, with rho 0).
+    e = ops.pow2_exponent(A)
+    r, lo, hi, method = _dense_radius(np.ldexp(A, -e) if e else A, N, dense_factor,
+                                      math.ldexp(1.0, e))
+    return SpectralRadius(r, lo, hi, method, False)
+
+
+def _dense_radius(A: np.ndarray, N: int, dense_factor: float, sc: float):
+    """``(value, lower, upper, method)`` of ``sc A`` from the scaled matrix ``A``."""
     K = (A - A.T) / 2
     nK = float(np.linalg.norm(K))
     if nK <= NEAR_SYMMETRIC_RTOL * float(np.linalg.norm(A)):
@@ -75,27 +86,25 @@ def spectral_radius(T, *, dense_max_n: int = 4000,
         r = float(np.max(np.abs(w)))
         err = dense_factor * N * EPS * r / (1 - dense_factor * N * EPS)
         if nK == 0.0:
-            return SpectralRadius(r, max(r - err, 0.0), r + err,
-                                  f"symmetric eigenvalues (eigvalsh), Weyl radius {err:.2e}",
-                                  False)
-        return SpectralRadius(r, None, r + err + nK,
-                              f"nearly symmetric (||A - A^T||_F/2 = {nK:.2e}): eigenvalues of "
-                              f"the symmetric part, radius {err + nK:.2e}", False)
+            return (r * sc, max(r - err, 0.0) * sc, (r + err) * sc,
+                    f"symmetric eigenvalues (eigvalsh), Weyl radius {err * sc:.2e}")
+        return (r * sc, None, (r + err + nK) * sc,
+                f"nearly symmetric (||A - A^T||_F/2 = {nK * sc:.2e}): eigenvalues of "
+                f"the symmetric part, radius {(err + nK) * sc:.2e}")
     w, V = np.linalg.eig(A)
     r = float(np.max(np.abs(w)))
     with np.errstate(all="ignore"):
         kappa = float(np.linalg.cond(V))
-    err = kappa * dense_factor * N * EPS * float(np.linalg.norm(A))
+    err = kappa * dense_factor * N * EPS * float(np.linalg.norm(A)) * sc
     if not np.isfinite(err) or err >= 1.0:
-        return SpectralRadius(r, None, None,
-                              f"eigenvalues (numpy.linalg.eig), Bauer-Fike radius {err:.2e} "
-                              "too large: estimate only", False)
+        return (r * sc, None, None,
+                f"eigenvalues (numpy.linalg.eig), Bauer-Fike radius {err:.2e} "
+                "too large: estimate only")
     # kappa(V) ||E|| is a first-order (Bauer-Fike) radius: computed V are not exact
     # eigenvectors of A, so it is no proof, and verdicts do not rest on it.
-    return SpectralRadius(r, None, None,
-                          f"eigenvalues (numpy.linalg.eig), first-order Bauer-Fike radius "
-                          f"kappa(V)*||E|| = {err:.2e}: an estimate, not an enclosure", False)
-
+    return (r * sc, None, None,
+            f"eigenvalues (numpy.linalg.eig), first-order Bauer-Fike radius "
+            f"kappa(V)*||E|| = {err:.2e}: an estimate, not an enclosure")
 
 
 __all__ = ["SpectralRadius", "spectral_radius"]

@@ -15,6 +15,8 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from liftedilc.errors import (
     CertificateError,
     InvalidChoiceError,
@@ -207,6 +209,13 @@ def _add_witnesses(ev: _Evidence, use_lanczos: bool, witness: bool, tol: dict) -
     if not use_lanczos:
         return
     t = time.perf_counter()
+    if not ops.scalar_toeplitz(ev.op) and not _has_adjoint(ev.op):
+        # Lanczos on T^T T needs the adjoint; ||T v|| / ||v|| for any v does not.
+        ev.notes.append("no adjoint (rmatvec): witness from power iterations of T, not "
+                        "Lanczos on T^T T")
+        ev.witnesses.append(_power_witness(ev.op, tol["lanczos_maxiter"]))
+        ev.timings["power_witness"] = time.perf_counter() - t
+        return
     v0 = None if ev.freq is None else peak_start_vector(ev.op, ev.freq.omega_peak)
     ev.lanczos = norm_lanczos(ev.op, v0=v0, rtol=tol["lanczos_rtol"],
                               maxiter=tol["lanczos_maxiter"])
@@ -226,6 +235,30 @@ def _withdraw_refuted_sup(ev: _Evidence, lower: float) -> None:
             f"{ev.supb.upper!r} is below the witness lower bound {lower!r}, so the "
             "realization does not describe this operator's column")
         ev.supb = None
+
+
+def _has_adjoint(op) -> bool:
+    try:
+        op.rmatvec(np.zeros(op.shape[0]))
+    except SystemTypeError:
+        return False
+    return True
+
+
+def _power_witness(op, maxiter: int, seed: int = 0) -> Witness:
+    """The best ``||T v|| / ||v||`` over power iterations ``v <- T v`` (no adjoint needed)."""
+    v = np.random.default_rng(seed).standard_normal(op.shape[0])
+    best, best_ratio = v, -1.0
+    for _ in range(min(maxiter, 100)):
+        y = ops.matvec(op, v)
+        ratio = ops.norm2(y) / ops.norm2(v)
+        if ratio > best_ratio:
+            best, best_ratio = v, ratio
+        if not np.any(y):
+            break
+        v = y / ops.norm2(y)
+    return witness_from_vector(op, best, method="power iterations of T (no adjoint)",
+                               generator={"kind": "power_iteration"})
 
 
 def _radius(ev: _Evidence, upper: float, dense_factor: float) -> SpectralRadius:

@@ -82,7 +82,7 @@ class _TruncatedCausal:
         self.c = np.asarray(c[:n], dtype=float)
         self.tail = float(_tail_sums(c)[n])
         self.l1 = float(np.sum(np.abs(self.c)))
-        self.l2 = float(np.linalg.norm(self.c))
+        self.l2 = ops.norm2(self.c)
 
     def matvec(self, x: np.ndarray) -> np.ndarray:
         if x.ndim == 1:
@@ -113,18 +113,18 @@ def _conv_allowance(l1: float, l2: float, n_taps: int, N: int) -> float:
 
 def _ratio_and_allowance(op, v: np.ndarray) -> tuple[float, float]:
     """``||T v|| / ||v||`` and its rounding allowance (per unit ``||v||``)."""
-    nv = float(np.linalg.norm(v))
+    nv = ops.norm2(v)
     y = ops.matvec(op, v)
-    ratio = float(np.linalg.norm(y)) / nv
+    ratio = ops.norm2(y) / nv
     N = v.shape[0]
     matrix = ops.held_matrix(op)
     if ops.scalar_toeplitz(op):
         c, _ = ops.band(op)
-        allow = _conv_allowance(float(np.sum(np.abs(c))), float(np.linalg.norm(c)), len(c), N)
+        allow = _conv_allowance(float(np.sum(np.abs(c))), ops.norm2(c), len(c), N)
     elif matrix is not None:
         # |fl(Tv) - Tv| <= gamma_N |T||v|  =>  ||.||_2 <= gamma_N ||T||_F ||v||_2.
         gN = N * UNIT_ROUNDOFF / (1 - N * UNIT_ROUNDOFF)
-        allow = gN * float(np.linalg.norm(matrix))
+        allow = gN * ops.norm2(matrix)
     else:
         allow = MATVEC_RTOL * ratio
     # Norm computations and the division: a few more roundings, relative.
@@ -191,7 +191,7 @@ def sinusoid_witness(T, omega: float | None = None, *, power_iterations: int = P
         ratio, allow = _ratio_and_allowance(lin, v)
     else:
         y = op.matvec(v)
-        ratio = float(np.linalg.norm(y)) / float(np.linalg.norm(v))
+        ratio = ops.norm2(y) / ops.norm2(v)
         allow = op.allowance(ratio) + 4 * N * UNIT_ROUNDOFF * ratio
     return Witness(max(ratio - allow, 0.0), ratio, allow,
                    f"sine-windowed sinusoid at w = {omega:.9g} rad/sample, "
