@@ -62,10 +62,8 @@ def build_schemes():
     return feedback, composite, composite.classical()
 
 
-def main() -> None:
-    out = output_dir()
-    feedback, composite, classical = build_schemes()
-    tm_c, tm_k = composite.trial_map(), classical.trial_map()
+def print_design(feedback, composite, tm_c, tm_k) -> None:
+    """Items 1 and 2: the design, and the trial map both schemes share."""
     poles = feedback.discrete_poles_s
     print("1. physical design on the default AMB preset, Ts = 1e-5 s, N = 1000")
     print(f"   inner controller q = {np.array2string(feedback.q, precision=5)}, "
@@ -77,15 +75,14 @@ def main() -> None:
           f"|eigenvalues| <= {np.max(np.abs(eso.eigenvalues)):.6f}")
     print(f"   compensation T_f(s) = -(R + Ls s/(tau s + 1))/ki, tau = "
           f"{composite.compensation.tau:g} s")
-
     T_c, T_k = np.asarray(tm_c.T), np.asarray(tm_k.T)
     norm_T = np.linalg.norm(T_c, 2)
     print(f"2. ||T||_2 = {norm_T:.12f} (dense); composite and classical T differ by "
           f"{np.max(np.abs(T_c - T_k)):.1e} (max entry)")
 
-    t = DT * np.arange(N + 1)
-    refs = {"step": li.step_reference(N, DT), "harmonic": li.harmonic_reference(N, DT)}
-    dist = li.PaperDisturbance(amplitude=DISTURBANCE_AMPLITUDE)
+
+def run_trials(tm_c, tm_k, refs: dict, dist) -> dict:
+    """Item 3: lifted trials of both schemes (and without disturbance) on each reference."""
     hist = {}
     for name, r in refs.items():
         hist[name] = {
@@ -98,6 +95,57 @@ def main() -> None:
         print(f"3. {name} reference: ||e_k||_2 [m] classical / composite")
         for k in SHOW:
             print(f"     k = {k:2d}: {nc[k]:.4e} / {nm[k]:.4e}")
+    return hist
+
+
+def draw_trajectories(out: Path, t: np.ndarray, refs: dict, hist: dict) -> None:
+    for name, r in refs.items():
+        fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+        for ax, k in zip(axes.ravel(), SHOW, strict=True):
+            ax.plot(1e3 * t, 1e3 * r, "k:", lw=1, label="reference")
+            for label, style in (("classical", "C0-"), ("composite", "C3--")):
+                y = r[1:] - hist[name][label].errors[k]
+                ax.plot(1e3 * t[1:], 1e3 * y, style, lw=1.2, label=f"{label} ILC")
+            ax.set_title(f"k = {k}")
+            ax.set_ylabel("x [mm]")
+        for ax in axes[1]:
+            ax.set_xlabel("t [ms]")
+        axes[0, 0].legend(fontsize=8)
+        fig.suptitle(f"{name} reference: rotor position at trials k = 2, 5, 10, 30")
+        fig.tight_layout()
+        fig.savefig(out / f"composite_vs_classical_{name}.png", dpi=110)
+        plt.close(fig)
+
+
+def draw_disturbance(out: Path, t: np.ndarray, h: dict, part_k, part_c) -> None:
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for label, style in (("classical", "C0o-"), ("composite", "C3s--")):
+        axes[0].semilogy(h[label].norms(), style, ms=3, label=f"{label} ILC")
+    axes[0].set_xlabel("trial k")
+    axes[0].set_ylabel(r"$\|e_k\|_2$ [m]")
+    axes[0].set_title("harmonic reference: error norm per trial")
+    axes[0].legend()
+    axes[1].semilogy(1e3 * t[1:], np.abs(part_k) + 1e-18, "C0-", lw=1, label="classical ILC")
+    axes[1].semilogy(1e3 * t[1:], np.abs(part_c) + 1e-18, "C3-", lw=1, label="composite ESO-ILC")
+    axes[1].set_xlabel("t [ms]")
+    axes[1].set_ylabel("|disturbance-induced error| [m]")
+    axes[1].set_title(f"trial k = {TRIALS}")
+    axes[1].legend()
+    fig.tight_layout()
+    fig.savefig(out / "composite_vs_classical_disturbance.png", dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    out = output_dir()
+    feedback, composite, classical = build_schemes()
+    tm_c, tm_k = composite.trial_map(), classical.trial_map()
+    print_design(feedback, composite, tm_c, tm_k)
+
+    t = DT * np.arange(N + 1)
+    refs = {"step": li.step_reference(N, DT), "harmonic": li.harmonic_reference(N, DT)}
+    dist = li.PaperDisturbance(amplitude=DISTURBANCE_AMPLITUDE)
+    hist = run_trials(tm_c, tm_k, refs, dist)
 
     # Disturbance-induced part of the error: with minus without the disturbance.
     h = hist["harmonic"]
@@ -121,39 +169,8 @@ def main() -> None:
     print(f"   note: the 0.5 mm step is {100 * step_frac:.0f} % of the air gap, far outside "
           "the linear model's range (see docs/amb-model.md)")
 
-    for name, r in refs.items():
-        fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-        for ax, k in zip(axes.ravel(), SHOW, strict=True):
-            ax.plot(1e3 * t, 1e3 * r, "k:", lw=1, label="reference")
-            for label, style in (("classical", "C0-"), ("composite", "C3--")):
-                y = r[1:] - hist[name][label].errors[k]
-                ax.plot(1e3 * t[1:], 1e3 * y, style, lw=1.2, label=f"{label} ILC")
-            ax.set_title(f"k = {k}")
-            ax.set_ylabel("x [mm]")
-        for ax in axes[1]:
-            ax.set_xlabel("t [ms]")
-        axes[0, 0].legend(fontsize=8)
-        fig.suptitle(f"{name} reference: rotor position at trials k = 2, 5, 10, 30")
-        fig.tight_layout()
-        fig.savefig(out / f"composite_vs_classical_{name}.png", dpi=110)
-        plt.close(fig)
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for label, style in (("classical", "C0o-"), ("composite", "C3s--")):
-        axes[0].semilogy(h[label].norms(), style, ms=3, label=f"{label} ILC")
-    axes[0].set_xlabel("trial k")
-    axes[0].set_ylabel(r"$\|e_k\|_2$ [m]")
-    axes[0].set_title("harmonic reference: error norm per trial")
-    axes[0].legend()
-    axes[1].semilogy(1e3 * t[1:], np.abs(part_k) + 1e-18, "C0-", lw=1, label="classical ILC")
-    axes[1].semilogy(1e3 * t[1:], np.abs(part_c) + 1e-18, "C3-", lw=1, label="composite ESO-ILC")
-    axes[1].set_xlabel("t [ms]")
-    axes[1].set_ylabel("|disturbance-induced error| [m]")
-    axes[1].set_title(f"trial k = {TRIALS}")
-    axes[1].legend()
-    fig.tight_layout()
-    fig.savefig(out / "composite_vs_classical_disturbance.png", dpi=110)
-    plt.close(fig)
+    draw_trajectories(out, t, refs, hist)
+    draw_disturbance(out, t, h, part_k, part_c)
     print(f"figures written to {out}: composite_vs_classical_step.png, "
           "composite_vs_classical_harmonic.png, composite_vs_classical_disturbance.png")
 

@@ -57,16 +57,17 @@ def fmt(z) -> str:
                      for v in z)
 
 
-def main() -> None:
-    out = output_dir()
-    p = amb.AMB_DEFAULT
+def print_sign(p: amb.AMBParameters) -> None:
+    """Item 1: the printed sign convention makes the unstable bearing stable."""
     A, *_ = amb.amb_matrices(p)
     print("1. sign of the stiffness (Eqs. 3-6), default AMB parameters:")
     print(f"   as printed: poles {fmt(np.sort_complex(np.linalg.eigvals(paper_state_matrix(p))))}"
           " 1/s -> stable, contradicting the text")
     print(f"   corrected:  poles {fmt(np.sort_complex(np.linalg.eigvals(A)))} 1/s -> unstable")
 
-    audit = scenarios.audit_published()
+
+def print_published(audit) -> None:
+    """Item 2: the published gains, measured."""
     print("2. the published preset (P = 1.5 + 2.5/s, Q = 0.5 + 1/s, L = "
           f"{list(scenarios.PAPER_L)}):")
     print(f"   loop with P only: poles {fmt(audit.loop_poles_s)} 1/s")
@@ -79,8 +80,9 @@ def main() -> None:
     print(f"   ESO with the paper's L: eig(A~ - L C~) = {fmt(audit.observer_eigenvalues)}")
     print(f"   -> {audit.observer_error[:90]}...")
 
-    physical = scenarios.load_preset("tang2019-physical")
-    tm = physical.trial_map("classical")
+
+def compensations(physical, tm, n_short: int):
+    """Item 3: the exact compensation, lifted, explodes; the filtered one does not."""
     N = physical.N
     comp_exact = amb.amb_compensation_gain("exact", dt=physical.dt)
     try:
@@ -90,7 +92,6 @@ def main() -> None:
         overflow = "no overflow"
     except li.SingularMarkovError as exc:
         overflow = f"SingularMarkovError: {str(exc)[:70]}..."
-    n_short = 200  # short enough for the exploding inverse to stay finite
     G = li.lift(physical.plant(), n_short, dt=physical.dt, input=0)
     Gd = li.lift(physical.plant(), n_short, dt=physical.dt, input=1, shift=G.shift)
     with warnings.catch_warnings(record=True) as caught:
@@ -102,7 +103,11 @@ def main() -> None:
     print(f"   at N = {n_short}: max |column| = {np.max(np.abs(exact.column)):.3e} V/N "
           f"(InverseGrowthWarning: {grew}); filtered T_f: "
           f"{np.max(np.abs(filtered.column)):.3e} V/N")
+    return exact, filtered
 
+
+def print_physical(tm, N: int, p: amb.AMBParameters, x: np.ndarray, F_nl: np.ndarray) -> None:
+    """Item 4: the physical preset's certificate and the range of the linear model."""
     # The dense SVD (N = 1000) gives both bounds; Lanczos would only repeat its witness.
     cert = li.certify(tm.T, lanczos=False, witness=False, label="tang2019-physical, classical")
     print(f"4. physical preset, N = {N}: verdict {cert.verdict!r}, "
@@ -110,12 +115,13 @@ def main() -> None:
     print("   T = beta (Gc Gc^T + beta I)^-1 is symmetric with eigenvalues in (0, 1]: the error "
           "never grows, but its norm is 1 to rounding (the sampling-zero direction of Gc is "
           "not learned), so no bound can prove < 1: 'inconclusive' is the honest verdict")
-    x = np.linspace(0.0, 0.6e-3, 61)
-    F_nl = amb.magnetic_force(x, 0.0 * x, p)
     i_step = np.argmin(np.abs(x - 0.5e-3))
     print(f"   at x = 0.5 mm ({100 * 0.5e-3 / p.x0:.0f} % of the gap): nonlinear force "
           f"{F_nl[i_step]:.1f} N, linear model {p.kx * x[i_step]:.1f} N")
 
+
+def draw(path: Path, audit, physical, exact, filtered, p, x, F_nl) -> None:
+    """The four panels of the audit figure."""
     fig, axes = plt.subplots(2, 2, figsize=(11, 8))
     ax = axes[0, 0]
     ax.semilogx(audit.R_grid[:, 0], audit.R_grid[:, 1] - 1, "C3")
@@ -134,7 +140,7 @@ def main() -> None:
     ax.set_title("observer error eigenvalues")
     ax.legend(fontsize=8)
     ax = axes[1, 0]
-    k = np.arange(n_short)
+    k = np.arange(len(exact.column))
     ax.semilogy(k, np.abs(exact.column) + 1e-300, label=r"exact $-G^{-1}G_d$")
     ax.semilogy(k, np.abs(filtered.column) + 1e-300, label=r"filtered $T_f$")
     ax.set_xlabel("k (samples)")
@@ -149,9 +155,25 @@ def main() -> None:
     ax.set_title("the 0.5 mm step is outside the linear range")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    path = out / "paper_audit.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def main() -> None:
+    out = output_dir()
+    p = amb.AMB_DEFAULT
+    print_sign(p)
+    audit = scenarios.audit_published()
+    print_published(audit)
+    physical = scenarios.load_preset("tang2019-physical")
+    tm = physical.trial_map("classical")
+    n_short = 200  # short enough for the exploding inverse to stay finite
+    exact, filtered = compensations(physical, tm, n_short)
+    x = np.linspace(0.0, 0.6e-3, 61)
+    F_nl = amb.magnetic_force(x, 0.0 * x, p)
+    print_physical(tm, physical.N, p, x, F_nl)
+    path = out / "paper_audit.png"
+    draw(path, audit, physical, exact, filtered, p, x, F_nl)
     print(f"figure written: {path}")
 
 
