@@ -85,3 +85,13 @@ def test_bad_preset_choices():
                              compensation=load_preset("tang2019-published").compensation)
     with pytest.raises(InvalidChoiceError, match="improper"):
         sc.scheme("composite")
+
+
+def test_comparisons_refuse_the_unstabilized_preset():
+    from liftedilc.apps.amb.synthesize import compare_laws, compensation_comparison
+
+    pub = load_preset("tang2019-published")
+    with pytest.raises(InvalidChoiceError, match="needs an inner feedback"):
+        compare_laws(pub, design=None)
+    with pytest.raises(InvalidChoiceError, match="working observer"):
+        compensation_comparison(pub)

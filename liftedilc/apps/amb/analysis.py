@@ -16,7 +16,7 @@ import numpy as np
 
 from liftedilc.apps.amb.presets import SCHEMES, Scenario
 from liftedilc.certification import Certificate, certify, forcing_bound, ultimate_bound
-from liftedilc.errors import ObserverError, UnstableLoopError
+from liftedilc.errors import ObserverError, ParameterError, UnstableLoopError
 from liftedilc.operators.base import as_operator
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
@@ -233,6 +233,9 @@ def plot_trajectories(analysis: ScenarioAnalysis, reference: str, *, ax=None):
     """
     sc = analysis.scenario
     ks = [k for k in analysis.report_trials if k <= sc.trials]
+    if not ks:
+        raise ParameterError(f"no report trial of {analysis.report_trials} is among the "
+                             f"{sc.trials} simulated trials")
     fig, axes = plots.axes_column(ax, len(ks), (7.0, 2.1 * len(ks)))
     r = sc.reference(reference)[1:]
     t = sc.dt * np.arange(1, sc.N + 1) * 1e3

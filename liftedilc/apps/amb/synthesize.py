@@ -22,7 +22,7 @@ import numpy as np
 from liftedilc.apps.amb.presets import PAPER_P, PAPER_Q, Scenario
 from liftedilc.apps.amb.scenariofile import ScenarioFile, SynthesisOptions, load_scenario
 from liftedilc.certification import certify, norm_dense
-from liftedilc.errors import ScenarioError
+from liftedilc.errors import InvalidChoiceError, ScenarioError
 from liftedilc.operators import Toeplitz, to_dense
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
@@ -59,6 +59,14 @@ def closed_loop_plants(sc: Scenario, opts: SynthesisOptions) -> tuple[list, list
 _closed_loop_plants = closed_loop_plants
 
 
+def _require_loop(sc: Scenario, what: str, *, observer: bool = False) -> None:
+    """The comparisons run on the stabilized loop (and the ESO): refuse a scenario without."""
+    if sc.feedback is None or (observer and sc.observer is None):
+        needs = "an inner feedback and a working observer" if observer else "an inner feedback"
+        raise InvalidChoiceError(f"{what} needs {needs}; preset {sc.name!r} has none (use "
+                                 "'tang2019-physical')")
+
+
 def _paper_pi_trial_map(sc: Scenario):
     """The paper's P, Q (PI, Tustin) as ILC on the setpoint of the scenario's inner loop."""
     import control as ct
@@ -87,6 +95,7 @@ def compare_laws(sc: Scenario, design, *, reference: str = "harmonic",
     """
     from liftedilc.synthesis import design_trial_map
 
+    _require_loop(sc, "compare_laws")
     N, K = sc.N, sc.trials
     tm_no = sc.trial_map("classical")
     e0 = tm_no.initial_error(sc.reference(reference), np.zeros(N))
@@ -131,6 +140,7 @@ def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
     from liftedilc.synthesis import synthesize_compensation_gain
     from liftedilc.trialmap import compensation_gain
 
+    _require_loop(sc, "compensation_comparison", observer=True)
     s = sc.inner_loop().system
     w = np.linspace(np.pi / grid, np.pi, grid)
 
