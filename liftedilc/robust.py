@@ -43,7 +43,7 @@ import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_vector
 from liftedilc.errors import ParameterError, SystemTypeError, UnstableLoopError
-from liftedilc.lifting import discretize
+from liftedilc.lifting import discretize, lift
 from liftedilc.operators.statespace import Realization, realization
 from liftedilc.uncertainty import FRFData, InputDelay, MultiplicativeWeight, ParametricSet
 
@@ -307,10 +307,19 @@ class RobustCheck:
                 "margins": self.margins, "method": self.method}
 
 
+def _shifted(p, shift: int | None, dt):
+    """The plant as the lifted map sees it, ``z^r G(z)`` (``g_k = h_{r+k}``)."""
+    if isinstance(p, Realization):
+        return p, shift
+    lifted = lift(p, 1, dt=dt, shift=shift)
+    return lifted.realization, lifted.shift
+
+
 def _members(plant, uncertainty, dt):
     delays = (0,)
     weight = None
-    plants = [("nominal", plant)]
+    nominal, shift = _shifted(plant, None, dt)
+    plants = [("nominal", nominal)]
     frf = None
     for u in uncertainty:
         if isinstance(u, InputDelay):
@@ -320,12 +329,14 @@ def _members(plant, uncertainty, dt):
                 raise ParameterError("give one multiplicative weight (combine them into one)")
             weight = u
         elif isinstance(u, ParametricSet):
-            plants += list(zip(u.labels, u.plants, strict=True))
+            # Every member with the nominal shift: a member's own extra delay must stay.
+            plants += [(lab, _shifted(p, shift, dt)[0])
+                       for lab, p in zip(u.labels, u.plants, strict=True)]
         elif isinstance(u, FRFData):
             frf = u
         else:
             raise SystemTypeError(f"unknown uncertainty model {type(u).__name__}")
-    return plants, delays, weight, frf
+    return plants, delays, weight, frf, (shift or 0)
 
 
 def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
@@ -337,8 +348,10 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     ----------
     plant : control system or Realization
         Nominal plant, discrete (or continuous with ``dt``, ZOH), **stable** (apply ILC to a
-        stabilized loop), with the lifted shift already applied, i.e. the map from the input
-        window to the error window (use ``lift(...).realization``).
+        stabilized loop). It is shifted by its relative degree ``r`` as :func:`~liftedilc.lift`
+        does (``g_k = h_{r+k}``: the map from the input window to the error window); every
+        parametric member and the FRF data get the same shift, so that a member's extra
+        delay stays. A :class:`~liftedilc.operators.Realization` is taken as already shifted.
     Q : FIR ``(taps, lead)``, number or stable system
         The Q-filter (``1`` for none).
     L : FIR ``(taps, lead)``
@@ -353,8 +366,9 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
 
     Examples
     --------
-    A P-type law ``L = 0.5`` on ``G(z) = 0.5/(z - 0.5)``: ``|1 - L G|`` peaks at 1.1667
-    (at Nyquist) and, with one sample of unknown delay, at 1.26162 (dense evaluation):
+    A P-type law ``L = 0.5`` on ``G(z) = 0.5/(z - 0.5)``, lifted ``g(z) = z G(z) =
+    0.5/(1 - 0.5 z^-1)``: ``|1 - L g|`` stays below 0.834, but one sample of unknown delay
+    makes it ``1 + 0.25/1.5 = 1.1667`` at Nyquist:
 
     >>> import control as ct
     >>> from liftedilc.robust import robust_condition
@@ -362,11 +376,11 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     >>> G = ct.tf([0.5], [1, -0.5], 1.0)
     >>> chk = robust_condition(G, 1.0, ([0.5], 0), [InputDelay(1)], margins=False)
     >>> chk.holds, round(chk.upper, 4), chk.worst.label
-    (False, 1.2616, 'nominal, delay 1')
+    (False, 1.1667, 'nominal, delay 1')
     """
     if not isinstance(uncertainty, (list, tuple)):
         uncertainty = (uncertainty,)
-    plants, delays, weight, frf = _members(plant, tuple(uncertainty), dt)
+    plants, delays, weight, frf, shift = _members(plant, tuple(uncertainty), dt)
     qf = factor(Q, dt=dt)
     lf = factor(L, dt=dt)
     wf = None
@@ -380,7 +394,7 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
             members.append(_refined_bound(qf, g0.delayed(d), lf, wf, lab, grid_rtol,
                                           max_grid))
     worst = max(members, key=lambda m: m.upper)
-    frf_res = _frf_values(frf, qf, lf, weight, wf) if frf is not None else None
+    frf_res = _frf_values(frf, qf, lf, weight, wf, shift) if frf is not None else None
     method = (f"rigorous bound on {len(members)} exactly checked member(s) (Taylor cell "
               "bound on FFT grids, l1 tails of truncated impulse responses, FFT rounding)")
     if weight is not None:
@@ -394,7 +408,7 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     return res
 
 
-def _frf_values(frf: FRFData, qf: Factor, lf: Factor, weight, wf) -> dict:
+def _frf_values(frf: FRFData, qf: Factor, lf: Factor, weight, wf, shift: int) -> dict:
     om = frf.omega
     k_q = np.arange(qf.c.size) - qf.lead
     k_l = np.arange(lf.c.size) - lf.lead
@@ -406,7 +420,7 @@ def _frf_values(frf: FRFData, qf: Factor, lf: Factor, weight, wf) -> dict:
         wv = weight.envelope(om, om)
     else:
         wv = np.abs(np.exp(-1j * np.outer(om, np.arange(wf.c.size))) @ wf.c) + wf.tail
-    G, r = frf.response, frf.radius
+    G, r = frf.response * np.exp(1j * om * shift), frf.radius   # z^r G, as lifted
     f = (np.abs(qv) + qf.tail) * (np.abs(1 - G * lv) + r * np.abs(lv)
                                   + (np.abs(G) + r) * np.abs(lv) * wv)
     i = int(np.argmax(f))
@@ -426,7 +440,8 @@ def compute_margins(plant, Q, L, *, dt: float | None = None,
     * ``robust_margin``: ``1 - sup |Q (1 - G L)|`` (upper bound), the distance to the
       boundary of monotonic convergence.
     """
-    qf, lf, g = factor(Q, dt=dt), factor(L, dt=dt), factor(plant, dt=dt)
+    qf, lf = factor(Q, dt=dt), factor(L, dt=dt)
+    g = factor(_shifted(plant, None, dt)[0])
 
     def sup(gain: float = 1.0, delay: int = 0) -> float:
         gg = g.delayed(delay).scaled(gain)

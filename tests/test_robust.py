@@ -1,8 +1,8 @@
 """Tests of the robust monotonic convergence condition and margins (liftedilc.robust).
 
 References are independent: python-control evaluates each transfer function at 2e5
-frequencies (``G(z)`` at ``z = e^{jw}``), and the bound must lie above that dense maximum
-and close to it.
+frequencies (``G(z)`` at ``z = e^{jw}``, times ``z`` for the lifted shift of these
+relative-degree-1 plants), and the bound must lie above that dense maximum and close to it.
 """
 
 import control as ct
@@ -48,7 +48,7 @@ def test_bound_lies_above_the_dense_maximum_and_close_to_it(name):
     L = ([0.05, 0.3, 0.1], 1)
     Qtaps = ([0.25, 0.5, 0.25], 1)
     chk = robust_condition(G, Qtaps, L, margins=False)
-    dense = np.max(np.abs(_fir(*Qtaps, Z)) * np.abs(1 - G(Z) * _fir(*L, Z)))
+    dense = np.max(np.abs(_fir(*Qtaps, Z)) * np.abs(1 - Z * G(Z) * _fir(*L, Z)))
     assert chk.upper >= dense
     assert chk.upper - dense <= 1e-4 * dense, (chk.upper, dense)
 
@@ -57,7 +57,7 @@ def test_multiplicative_weight_system_and_table():
     G = PLANTS["two poles, one zero"]
     L = ([0.3], 0)
     W = ct.tf([0.5, -0.4], [1, -0.2], 1.0)          # rises towards Nyquist
-    dense = np.max(np.abs(1 - G(Z) * 0.3) + np.abs(G(Z) * 0.3 * W(Z)))
+    dense = np.max(np.abs(1 - Z * G(Z) * 0.3) + np.abs(Z * G(Z) * 0.3 * W(Z)))
     chk = robust_condition(G, 1.0, L, [MultiplicativeWeight(W)], margins=False)
     assert dense <= chk.upper <= dense * (1 + 1e-4)
     # The same weight as a coarse table: an envelope, so the bound can only be larger.
@@ -76,19 +76,19 @@ def test_delays_and_parametric_members_are_each_checked_exactly():
     ref = 0.0
     for P in (G, *members.plants):
         for d in range(3):
-            ref = max(ref, np.max(np.abs(1 - 0.5 * P(Z) * Z ** (-d))))
+            ref = max(ref, np.max(np.abs(1 - 0.5 * Z * P(Z) * Z ** (-d))))
     assert ref <= chk.upper <= ref * (1 + 1e-4)
     assert "delay" in chk.worst.label
 
 
 def test_margins_match_a_brute_force_search():
     G = PLANTS["first order"]
-    L = ([0.5, 0.0], 1)                  # 0.5 z: one sample of lead, |1 - G L| <= 0.84
+    L = ([0.5], 0)                       # lifted plant z G: |1 - 0.5 z G| <= 0.834
     m = compute_margins(G, 1.0, L)
     Lz = _fir(*L, Z)
 
     def sup(gain=1.0, d=0):
-        return np.max(np.abs(1 - gain * G(Z) * Z ** (-d) * Lz))
+        return np.max(np.abs(1 - gain * Z * G(Z) * Z ** (-d) * Lz))
 
     d_ref = -1
     while sup(d=d_ref + 1) < 1:
@@ -108,7 +108,8 @@ def test_frf_data_is_evaluated_only_at_its_points():
     om = np.linspace(0.05, np.pi, 30)
     frf = FRFData(om, G(np.exp(1j * om)), radius=0.01)
     chk = robust_condition(G, 1.0, ([0.5], 0), [frf], margins=False)
-    ref = np.max(np.abs(1 - 0.5 * G(np.exp(1j * om))) + 0.01 * 0.5)
+    zz = np.exp(1j * om)
+    ref = np.max(np.abs(1 - 0.5 * zz * G(zz)) + 0.01 * 0.5)
     assert_allclose(chk.frf["max"], ref, rtol=1e-12)
     assert "measured frequencies only" in chk.frf["note"]
 
