@@ -113,6 +113,7 @@ def _print_written(files, out) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``liftedilc`` argument parser with its subcommands."""
     p = argparse.ArgumentParser(prog="liftedilc", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"liftedilc {__version__}")
@@ -150,6 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command; return the exit status (see the module docs)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

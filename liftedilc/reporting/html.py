@@ -51,17 +51,21 @@ class Report:
     _figures: dict[str, bytes] = field(default_factory=dict)
 
     def heading(self, text: str) -> None:
+        """A section heading."""
         self._blocks.append(f"<h2>{html.escape(text)}</h2>")
 
     def text(self, text: str, *, css_class: str | None = None) -> None:
+        """Paragraphs (split at blank lines), HTML-escaped; ``css_class`` e.g. ``"note"``."""
         cls = f' class="{css_class}"' if css_class else ""
         for para in text.strip().split("\n\n"):
             self._blocks.append(f"<p{cls}>{html.escape(para)}</p>")
 
     def preformatted(self, text: str) -> None:
+        """Text shown as is (monospace), HTML-escaped."""
         self._blocks.append(f"<pre>{html.escape(text)}</pre>")
 
     def table(self, header: list[str], rows: list[list[object]]) -> None:
+        """A table; every cell is converted with ``str`` and HTML-escaped."""
         head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
         body = "".join(
             "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>"
@@ -86,9 +90,11 @@ class Report:
 
     @property
     def figure_files(self) -> dict[str, bytes]:
+        """PNG bytes of every figure by file name (a copy)."""
         return dict(self._figures)
 
     def to_html(self) -> str:
+        """The self-contained page (figures embedded as base64 PNG)."""
         from liftedilc import __version__
 
         stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")

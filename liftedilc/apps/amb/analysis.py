@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from liftedilc.apps.amb.presets import SCHEMES, Scenario
 from liftedilc.certification import Certificate, certify, forcing_bound, ultimate_bound
@@ -224,7 +225,7 @@ def scenario_filters(sc: Scenario) -> dict:
     return out
 
 
-def plot_trajectories(analysis: ScenarioAnalysis, reference: str, *, ax=None):
+def plot_trajectories(analysis: ScenarioAnalysis, reference: str, *, ax=None) -> Figure:
     """Displacement ``y_k = r - e_k`` against the reference at the report trials.
 
     One panel per report trial (those not beyond the simulated trials); ``ax`` is a

@@ -122,6 +122,7 @@ class AMBParameters:
 
     @property
     def R(self) -> float:
+        """Coil resistance [ohm] (the ``resistance`` field)."""
         return self.resistance
 
     @property
@@ -140,6 +141,7 @@ class AMBParameters:
         return self.ki / 2
 
     def to_dict(self) -> dict:
+        """The numeric fields (no provenance), e.g. for a report or a scenario file."""
         return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "provenance"}
 
 
@@ -147,7 +149,8 @@ class AMBParameters:
 AMB_DEFAULT = AMBParameters()
 
 
-def amb_matrices(params: AMBParameters = AMB_DEFAULT):
+def amb_matrices(params: AMBParameters = AMB_DEFAULT,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(A, B_u, B_d, C)`` of the linearized AMB, state ``[x, v, i]``."""
     if not isinstance(params, AMBParameters):
         raise SystemTypeError(f"params must be AMBParameters, got {type(params).__name__}")
@@ -177,7 +180,7 @@ def amb_linear_model(params: AMBParameters = AMB_DEFAULT) -> ct.StateSpace:
                  inputs=["u", "F_s"], outputs=["x"], states=["x", "v", "i"], name="amb")
 
 
-def magnetic_force(x, i, params: AMBParameters = AMB_DEFAULT):
+def magnetic_force(x, i, params: AMBParameters = AMB_DEFAULT) -> float | np.ndarray:
     """Nonlinear bearing force (paper Eq. 3, corrected convention) [N].
 
     ``F = K/4 [((i0 + i)/(x0 - x))^2 - ((i0 - i)/(x0 + x))^2]`` with ``x`` positive towards

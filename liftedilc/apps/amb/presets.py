@@ -188,6 +188,7 @@ class Scenario:
         return self.dt * np.arange(self.N + 1)
 
     def reference(self, name: str) -> np.ndarray:
+        """The reference ``name`` (``"step"`` or ``"harmonic"``) sampled at ``0..N``."""
         check_choice(name, "reference", tuple(self.references))
         return self.references[name]
 
