@@ -1,4 +1,4 @@
-"""Benchmark of liftedilc.certification.certify: certification against the dense SVD, and the bracket.
+"""Benchmark of liftedilc.certification.certify against the dense SVD, and the bracket.
 
 Trial map: ``T = Q (I - G L)`` with ``G`` the ZOH lift (dt = 1 ms) of the stable plant
 ``1/(0.01 s + 1)``, the learning gain ``L = 1`` (``T(1) = 0``) and the causal low-pass

@@ -6,6 +6,8 @@ import math
 import os
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from liftedilc.errors import CertificateError
 from liftedilc.operators.base import as_operator
 
@@ -13,6 +15,7 @@ from .certificate import (
     VERIFY_RTOL,
     Certificate,
     _check_structure,
+    _decode,
     _operator_hash,
     _parse,
     _read,
@@ -68,8 +71,16 @@ def verify_certificate(source, *, operator=None, rtol: float = VERIFY_RTOL) -> V
     """Re-check a certificate from its stored inputs (or a given ``operator``).
 
     Checks the content hash, the operator hash, the verdict logic on the stored numbers,
-    and recomputes every bound (same options and tolerances) and the witness from its
-    vector or generator; numbers must agree to ``rtol`` (relative).
+    and recomputes the certificate (same options and tolerances, the library's safety
+    factors) and the witness from its vector or generator. Every field that carries a
+    meaning must match the recomputation (numbers to ``rtol``, relative; stored upper
+    bounds must be at least, stored lower bounds at most, the recomputed ones); unknown
+    fields are rejected. Only free text (``label``, notes after the certifier's own),
+    timings, versions and the creation time are not checked.
+
+    What it proves: the stored numbers and verdict follow from the stored (or given)
+    operator with this library. What it cannot prove: who wrote the file (the hash has no
+    key, anyone can recompute it), nor that the stored operator is the machine's.
 
     Parameters
     ----------
@@ -178,8 +189,8 @@ def _recompute(cert: Certificate, op, acc: _Checks) -> Certificate:
                    grid_rtol=tol["grid_rtol"], max_grid=int(tol["max_grid"]),
                    lanczos_rtol=tol["lanczos_rtol"],
                    lanczos_maxiter=int(tol["lanczos_maxiter"]),
-                   power_iterations=int(tol["power_iterations"]), store_inputs=False,
-                   label=cert.label)
+                   power_iterations=int(tol["power_iterations"]),
+                   store_inputs=bool(cert.operator.get("stored", False)), label=cert.label)
 
 
 def _compare(cert: Certificate, new: Certificate, acc: _Checks, rtol: float) -> None:
@@ -223,6 +234,80 @@ def _check_witness(cert: Certificate, op, acc: _Checks, rtol: float) -> None:
         acc.mismatches.append(("witness.ratio", w.get("ratio"), rw.ratio))
 
 
+#: Fields that carry no claim: free text, provenance, the hash itself (checked above).
+_UNCHECKED = frozenset({"certificate_sha256", "timings", "versions", "created", "notes",
+                        "label"})
+
+#: Stored bounds compared one-sidedly: an upper bound is accepted only if it is at least
+#: the recomputed (proven) one, a lower bound only if it is at most the recomputed one.
+_UPPER = frozenset({"norm.upper", "frequency_bound.upper", "frequency_bound.poly_upper",
+                    "sup_bound.upper", "sup_bound.poly_upper", "spectral_radius.upper",
+                    "norm.dense.upper"})
+_LOWER = frozenset({"norm.lower", "witness.lower", "spectral_radius.lower"})
+
+
+def _same(path: str, a, b, rtol: float, out: list) -> None:
+    """Every field of the stored (encoded) ``a`` against the recomputed ``b``."""
+    if isinstance(a, dict) and isinstance(b, dict) and "__ndarray__" not in a:
+        for key in sorted(set(a) | set(b)):
+            sub = f"{path}.{key}" if path else key
+            if sub in _UNCHECKED or sub == "witness.vector":
+                continue
+            if key not in b:
+                out.append((sub, a[key], "unknown field"))
+            elif key not in a:
+                out.append((sub, "missing", b[key]))
+            else:
+                _same(sub, a[key], b[key], rtol, out)
+        return
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            out.append((path, f"{len(a)} entries", f"{len(b)} entries"))
+            return
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same(f"{path}[{i}]", x, y, rtol, out)
+        return
+    ok = _field_ok(path, _decode(a), _decode(b), rtol)
+    if not ok:
+        out.append((path, _decode(a), _decode(b)))
+
+
+def _field_ok(path: str, a, b, rtol: float) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        if a.shape != b.shape:
+            return False
+        scale = float(np.max(np.abs(b))) if b.size else 0.0
+        return bool(np.all(np.abs(a - b) <= rtol * scale))
+    if isinstance(a, bool) or isinstance(b, bool) or isinstance(a, str) or a is None \
+            or b is None:
+        return a == b
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        if not _close(a, b, rtol):
+            return False
+        # One-sided and exact: a bound is proven only as far as this recomputation proves
+        # it (rounding on another machine may differ; then the recomputed bound rules).
+        if path in _UPPER:
+            return float(a) >= float(b)
+        if path in _LOWER:
+            return float(a) <= float(b)
+        return True
+    return a == b
+
+
+def _check_every_field(enc: dict, new: Certificate, acc: _Checks, rtol: float) -> None:
+    """Every field with a meaning is recomputed; unknown fields are rejected."""
+    out: list = []
+    _same("", enc, new.to_dict(), rtol, out)
+    stored_notes = list(enc.get("notes") or [])
+    own = list(new.notes)
+    if stored_notes[:len(own)] != own:
+        out.append(("notes (the certifier's own)", stored_notes, own))
+    acc.checked.append("every field")
+    known = {m[0] for m in acc.mismatches}
+    acc.mismatches.extend(m for m in out if m[0] not in known)
+
+
 def _verify(enc: dict, operator, rtol: float) -> Verification:
     cert = Certificate.from_dict(enc)
     op = as_operator(operator_from_record(cert.operator) if operator is None else operator)
@@ -232,6 +317,7 @@ def _verify(enc: dict, operator, rtol: float) -> Verification:
     new = _recompute(cert, op, acc)
     _compare(cert, new, acc, rtol)
     _check_witness(cert, op, acc, rtol)
+    _check_every_field(enc, new, acc, rtol)
     return Verification(not acc.mismatches, acc.checked, acc.mismatches, new)
 
 

@@ -1,0 +1,120 @@
+"""verify_certificate recomputes or rejects every field that carries meaning (issue 10).
+
+Each tampering recomputes the content hash, as a forger would: the hash proves integrity
+against accidents, not authorship, so verification must rest on recomputation.
+"""
+
+import copy
+
+import control as ct
+import numpy as np
+import pytest
+
+from liftedilc import CausalToeplitz, lift
+from liftedilc.certification import certify, content_hash, verify_certificate
+
+
+def _causal_map(N=120):
+    G = lift(ct.tf([1.0], [0.02, 1.0]), N, dt=1e-3)
+    return CausalToeplitz.identity(N) - G.as_causal() * (0.5 / float(np.sum(np.abs(G.column))))
+
+
+@pytest.fixture(scope="module")
+def honest():
+    return {"causal": certify(_causal_map()).to_dict(),
+            "dense": certify(np.array([[0.5, 0.0], [3.0, 0.4]])).to_dict(),
+            "long": certify(CausalToeplitz(np.r_[0.5, 10.0, np.zeros(3000)])).to_dict()}
+
+
+def _set(path):
+    def edit(d):
+        *head, last = path
+        for k in head:
+            d = d[k]
+        d[last] = edit.value(d[last])
+    return edit
+
+
+def _tamper(which, path, value):
+    edit = _set(path)
+    edit.value = value
+    return which, edit
+
+
+def _delete(which, path):
+    def edit(d):
+        *head, last = path
+        for k in head:
+            d = d[k]
+        del d[last]
+    return which, edit
+
+
+def _add(which, path, key, value):
+    def edit(d):
+        for k in path:
+            d = d[k]
+        d[key] = value
+    return which, edit
+
+
+TAMPERINGS = {
+    "top-level N": _tamper("causal", ["N"], lambda v: v + 1),
+    "top-level kind": _tamper("causal", ["kind"], lambda v: "toeplitz"),
+    "operator.N": _tamper("causal", ["operator", "N"], lambda v: v - 1),
+    "frequency_bound.grid_size": _tamper("causal", ["frequency_bound", "grid_size"],
+                                         lambda v: v * 2),
+    "frequency_bound.tail": _tamper("causal", ["frequency_bound", "tail"], lambda v: v + 1e-3),
+    "frequency_bound.n_taps": _tamper("causal", ["frequency_bound", "n_taps"], lambda v: v - 1),
+    "frequency_bound.omega_peak": _tamper("causal", ["frequency_bound", "omega_peak"],
+                                          lambda v: v + 0.1),
+    "sup_bound.all_N": _tamper("causal", ["sup_bound", "all_N"], lambda v: not v),
+    "sup_bound.tail": _tamper("causal", ["sup_bound", "tail"], lambda v: v * 10 + 1e-6),
+    "sup_bound.upper lowered": _tamper("causal", ["sup_bound", "upper"],
+                                       lambda v: v * (1 - 1e-12)),
+    "norm.upper lowered within rtol": _tamper("causal", ["norm", "upper"],
+                                              lambda v: v * (1 - 1e-11)),
+    "dense singular values": _tamper("dense", ["norm", "dense", "singular_values"],
+                                     lambda v: {**v, "data": v["data"][::-1]}),
+    "deleted witness": _tamper("long", ["witness"], lambda v: None),
+    "deleted witness list entry": _tamper("long", ["witnesses"], lambda v: v[:-1]),
+    "unknown top-level field": _add("causal", [], "approved_by", "the lab"),
+    "unknown nested field": _add("causal", ["norm"], "extra_margin", 0.5),
+    "matvec_rtol": _tamper("causal", ["tolerances", "matvec_rtol"], lambda v: 1.0),
+    "fft_rounding_factor": _tamper("causal", ["tolerances", "fft_rounding_factor"],
+                                   lambda v: 1e6),
+    "deleted tolerance": _delete("causal", ["tolerances", "tail_safety"]),
+    "spectral_radius.method": _tamper("dense", ["spectral_radius", "method"],
+                                      lambda v: "proven by inspection"),
+    "norm.upper_method": _tamper("causal", ["norm", "upper_method"], lambda v: "trust me"),
+    "options.witness": _tamper("long", ["options", "witness"], lambda v: False),
+    "reason": _tamper("causal", ["reason"], lambda v: "because"),
+    "certifier's own note dropped": _tamper("causal", ["notes"], lambda v: v[1:]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(TAMPERINGS))
+def test_tampering_with_the_hash_recomputed_is_rejected(honest, name):
+    which, edit = TAMPERINGS[name]
+    d = copy.deepcopy(honest[which])
+    assert verify_certificate(d).ok
+    edit(d)
+    d["certificate_sha256"] = content_hash(d)
+    try:
+        res = verify_certificate(d)
+    except Exception as exc:   # a corrupted field may also be refused outright
+        from liftedilc.errors import CertificateError
+
+        assert isinstance(exc, CertificateError), exc
+        return
+    assert not res.ok, name
+    assert res.mismatches
+
+
+def test_caller_notes_and_label_are_free_text(honest):
+    d = copy.deepcopy(honest["causal"])
+    d["notes"] = [*d["notes"], "checked by the report stage"]
+    d["label"] = "another label"
+    d["certificate_sha256"] = content_hash(d)
+    # Free text carries no claim: appended notes verify, the label is recomputed as given.
+    assert verify_certificate(d).ok
