@@ -58,7 +58,7 @@ from liftedilc.laws.core import CurrentIterationLaw, NormOptimalILC, current_ite
 from liftedilc.lifting import sampling_zeros
 from liftedilc.loops import FeedbackDesign, InnerLoop, inner_loop
 from liftedilc.observers import ESO, augmented_plant, validate_gain
-from liftedilc.operators.toeplitz import to_dense
+from liftedilc.operators import as_operator, to_dense
 from liftedilc.simulate import (
     PaperDisturbance,
     TrialHistory,
@@ -441,11 +441,12 @@ def audit_published(scenario: Scenario | None = None) -> PublishedAudit:
     Rw = np.abs((1 - th1 * Qw) / (1 + th1 * Pw))
     tm = sc.trial_map("classical", check=False)
     T = tm.T
+    q_taps, q_lead = as_operator(sc.law.Q).toeplitz_taps()
     return PublishedAudit(
         loop_poles_z=zp, loop_poles_s=np.log(zp.astype(complex)) / sc.dt,
         loop_error=loop_error, observer_eigenvalues=eig, observer_error=obs_err,
         R_grid=np.column_stack([w, Rw]), R_sup=float(Rw.max()), h1=float(tm.maps.G.t0),
-        q0=float(sc.law.Q.column[0]), rho_T=float(T.spectral_radius()),
+        q0=float(q_taps[q_lead]), rho_T=float(T.spectral_radius()),
         norm_T=norm2(T),
         sampling_zeros=sampling_zeros(plant, sc.dt, input=0))
 
