@@ -425,6 +425,9 @@ def realtime_controller(dt: float, *, feedback=None, learning_filter=None, obser
                         compensation=None, ilc_input: str = "setpoint") -> ct.StateSpace:
     """The discrete real-time controller: inputs ``[r, ff, y]``, outputs ``[v, u_ilc, d_hat]``.
 
+    ``ff`` is the stored feedforward of the law (``law.update`` of the previous trial);
+    ``u_ilc = ff + P (r - y)``.
+
     Parameters
     ----------
     dt : float
@@ -440,9 +443,6 @@ def realtime_controller(dt: float, *, feedback=None, learning_filter=None, obser
         With ``kind`` and the discrete filter ``discrete`` (``d_hat`` to voltage).
     ilc_input : str
         ``"setpoint"`` (``rho = r + u_ilc``) or ``"voltage"`` (``v = K(r - y) + u_ilc``).
-
-    ``ff`` is the stored feedforward of the law (``law.update`` of the previous trial);
-    ``u_ilc = ff + P (r - y)``.
     """
     dt = as_positive(dt, "dt")
     check_choice(ilc_input, "ilc_input", ILC_INPUTS)
