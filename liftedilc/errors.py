@@ -64,6 +64,10 @@ class SolverFailedError(LiftedILCError, ValueError):
     """A convex solver returned no usable solution."""
 
 
+class DesignCheckError(LiftedILCError, ValueError):
+    """A synthesized design fails its own rigorous check (or no candidate passes)."""
+
+
 class ScenarioError(LiftedILCError, ValueError):
     """A malformed scenario file or scenario dictionary."""
 
@@ -103,6 +107,7 @@ __all__ = [
     "UnstableLoopError",
     "ObserverError",
     "SolverFailedError",
+    "DesignCheckError",
     "ScenarioError",
     "CertificateError",
     "OutputExistsError",

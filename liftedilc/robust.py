@@ -53,8 +53,10 @@ EPS = float(np.finfo(float).eps)
 #: fraction of the l1 norm of the kept taps.
 ROBUST_TAIL_RTOL = 1e-10
 
-#: The grid is doubled until the bound exceeds the grid maximum by at most this fraction.
-ROBUST_GRID_RTOL = 1e-6
+#: The grid is doubled until the bound exceeds the grid maximum by at most this fraction
+#: (the reported bound is then within it of the supremum); pass/fail questions (margins,
+#: synthesis checks) stop refining as soon as they are decided.
+ROBUST_GRID_RTOL = 1e-5
 
 #: Largest FFT grid of the robust bound (capped: still a bound, looser).
 ROBUST_MAX_GRID = 2**21
@@ -222,31 +224,47 @@ def _cell_upper(p: Factor, vals: np.ndarray, M: int) -> np.ndarray:
 
 
 def _member_bound(q: Factor, g: Factor, lf: Factor, w, M: int, label: str) -> MemberBound:
-    gl = multiply(g, lf)
-    p1 = one_minus(gl)
-    Uq = _cell_upper(q, q.values(M), M)
+    """``f = |Q (1 - G L)| + |Q G L W|``, each term bounded as *one* polynomial.
+
+    Bounding ``|Q|`` and ``|1 - G L|`` separately would cost a first-order term at the peak
+    of their product (one factor rising while the other falls inside a cell); the product
+    polynomial's own bound is second order there.
+    """
+    qgl = multiply(q, multiply(g, lf))
+    p1 = Factor(np.array(q.c, dtype=float), q.lead, q.tail)
+    # Q (1 - G L) = Q - Q G L, aligned on a common offset.
+    p1 = _subtract(p1, qgl)
     v1 = p1.values(M)
     U1 = _cell_upper(p1, v1, M)
-    vq = q.values(M)
     if w is None:
         U2 = 0.0
         g2 = 0.0
     elif isinstance(w, Factor):
-        p2 = multiply(gl, w)
+        p2 = multiply(qgl, w)
         v2 = p2.values(M)
         U2 = _cell_upper(p2, v2, M)
         g2 = np.abs(v2)
     else:  # a table envelope
-        vgl = gl.values(M)
+        vgl = qgl.values(M)
         om = 2 * np.pi * np.arange(M // 2 + 1) / M
         env = w.envelope(om - math.pi / M, om + math.pi / M)
-        U2 = _cell_upper(gl, vgl, M) * env
+        U2 = _cell_upper(qgl, vgl, M) * env
         g2 = np.abs(vgl) * w.envelope(om, om)
-    f_up = Uq * (U1 + U2)
-    f_grid = np.abs(vq) * (np.abs(v1) + g2)
+    f_up = U1 + U2
+    f_grid = np.abs(v1) + g2
     i = int(np.argmax(f_up))
     return MemberBound(label, float(f_up.max()), float(f_grid.max()),
                        float(2 * np.pi * i / M), M)
+
+
+def _subtract(a: Factor, b: Factor) -> Factor:
+    """``a - b`` (exact): coefficients aligned on the larger lead."""
+    lead = max(a.lead, b.lead)
+    n = max(a.c.size - a.lead, b.c.size - b.lead) + lead
+    c = np.zeros(n)
+    c[lead - a.lead: lead - a.lead + a.c.size] += a.c
+    c[lead - b.lead: lead - b.lead + b.c.size] -= b.c
+    return Factor(c, lead, a.tail + b.tail)
 
 
 def _grid_for(factors, max_grid: int) -> int:
@@ -256,13 +274,20 @@ def _grid_for(factors, max_grid: int) -> int:
 
 
 def _refined_bound(q: Factor, g: Factor, lf: Factor, w, label: str, grid_rtol: float,
-                   max_grid: int) -> MemberBound:
-    """Double the grid until the bound is within ``grid_rtol`` of the grid maximum."""
+                   max_grid: int, *, decide: float | None = None) -> MemberBound:
+    """Double the grid until the bound is within ``grid_rtol`` of the grid maximum.
+
+    With ``decide`` (a level, 1 for monotonic convergence) refinement also stops as soon as
+    the question "is the supremum below ``decide``?" is answered: the bound is below it
+    (proven), or a grid value is at or above it (refuted up to rounding).
+    """
     fs = [q, g, lf] + ([w] if isinstance(w, Factor) else [])
     M = _grid_for(fs, max_grid)
     while True:
         b = _member_bound(q, g, lf, w, M, label)
         if b.upper - b.grid_max <= grid_rtol * max(b.upper, 1e-300) or M >= max_grid:
+            return b
+        if decide is not None and (b.upper < decide or b.grid_max >= decide):
             return b
         M *= 2
 
@@ -341,7 +366,7 @@ def _members(plant, uncertainty, dt):
 
 def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
                      grid_rtol: float = ROBUST_GRID_RTOL, max_grid: int = ROBUST_MAX_GRID,
-                     margins: bool = True) -> RobustCheck:
+                     margins: bool = True, decide: bool = False) -> RobustCheck:
     """Bound ``sup_w |Q| (|1 - G_m L| + |G_m L W|)`` over an uncertainty model.
 
     Parameters
@@ -362,7 +387,10 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
         :class:`~liftedilc.uncertainty.ParametricSet`, :class:`~liftedilc.uncertainty.FRFData`.
     margins : bool
         Also compute the delay margin (samples), the gain margin and the robust margin
-        (nominal plant, no weight; see :func:`margins`).
+        (nominal plant, no weight; see :func:`compute_margins`).
+    decide : bool
+        Stop refining each member's grid as soon as its bound is below 1 (or a grid value
+        reaches 1): the verdict is the same, the bound less tight, the check faster.
 
     Examples
     --------
@@ -392,7 +420,7 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
         for d in delays:
             lab = label if len(delays) == 1 else f"{label}, delay {d}"
             members.append(_refined_bound(qf, g0.delayed(d), lf, wf, lab, grid_rtol,
-                                          max_grid))
+                                          max_grid, decide=1.0 if decide else None))
     worst = max(members, key=lambda m: m.upper)
     frf_res = _frf_values(frf, qf, lf, weight, wf, shift) if frf is not None else None
     method = (f"rigorous bound on {len(members)} exactly checked member(s) (Taylor cell "
@@ -445,7 +473,7 @@ def compute_margins(plant, Q, L, *, dt: float | None = None,
 
     def sup(gain: float = 1.0, delay: int = 0) -> float:
         gg = g.delayed(delay).scaled(gain)
-        return _refined_bound(qf, gg, lf, None, "", grid_rtol, max_grid).upper
+        return _refined_bound(qf, gg, lf, None, "", grid_rtol, max_grid, decide=1.0).upper
 
     nominal = sup()
     out = {"robust_margin": 1.0 - nominal, "nominal_upper": nominal}

@@ -1,0 +1,412 @@
+r"""Joint Q/L synthesis: a learning filter an engineer can run, robust over an uncertainty model.
+
+The law is ``u_{k+1} = Q (u_k + L e_k)`` with a zero-phase Butterworth Q-filter
+``Q = |F|^2`` (forward-backward filtering; ``F`` of order ``q_order`` and cutoff ``f_c``) and
+an FIR learning filter ``L`` with ``lead`` non-causal taps. For each candidate bandwidth
+``f_c`` the taps of ``L`` solve one SOCP (cvxpy + Clarabel):
+
+.. math::
+
+    \min_{l,\,t}\ t \quad\text{s.t.}\quad
+    |Q(1 - \hat G L)| \le t \ \text{on the task band (nominal)},\qquad
+    |Q| \bigl(|1 - G_m L| + |G_m L|\,|W|\bigr) \le \rho_d \ \ \forall m,\ \omega,
+
+with ``G_m`` every exactly checked member of the uncertainty model (delays, parametric
+members), ``W`` its multiplicative weight, ``rho_d < 1`` the design margin, and optionally
+``|L| <= max_gain`` (no plant inversion where ``|G|`` is tiny). The constraints are second
+order cones on the stacked real and imaginary parts; the frequency grid is refined
+automatically: it starts denser near the lightly damped poles and zeros of the members
+(``zeta`` down to 1e-3: points at ``omega_n (1 +- k zeta)``) and, after each solve, the
+design is checked by the **rigorous** bound of :func:`liftedilc.robust.robust_condition`;
+every local maximum of the violation found on a dense evaluation is added and the SOCP is
+solved again. A design that fails its own rigorous check after ``max_refinements`` rounds
+is never returned: :class:`~liftedilc.errors.DesignCheckError` names the frequency and
+value.
+
+The outer loop over ``f_c`` is the convergence/performance trade-off: a wider Q learns more
+of the reference (smaller converged error ``|1 - Q| / |1 - Q (1 - G L)|`` in the band), a
+narrower one is more robust and passes less noise. Each candidate is reported
+(:class:`TradeOffPoint`); the chosen one has the smallest converged-error figure among
+those that pass the robust check and the caller's practical checks (noise, actuator
+limits: ``accept``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import control as ct
+import cvxpy as cp
+import numpy as np
+import scipy.signal as sig
+
+from liftedilc._validate import as_int, as_positive
+from liftedilc.errors import DesignCheckError, ParameterError, SolverFailedError
+from liftedilc.laws.q_filtered import QFilteredLaw
+from liftedilc.operators.frequency import realization_frequency_response
+from liftedilc.operators.statespace import invariant_zeros, realization
+from liftedilc.robust import Factor, RobustCheck, _members, factor, multiply, robust_condition
+
+from .results import SolverStats
+from .solve import _solve, _solver_options, _StatsAccumulator
+
+#: Default design margin ``rho_d`` on the robust condition (the rigorous check must give
+#: an upper bound below 1; the margin leaves room for the grid).
+DESIGN_MARGIN = 0.97
+
+#: Rounds of grid refinement at off-grid violations before giving up.
+MAX_REFINEMENTS = 8
+
+#: Points of the dense evaluation that looks for off-grid violations.
+DENSE_CHECK_POINTS = 2**14
+
+#: Damping ratio down to which lightly damped poles and zeros get extra grid points.
+LIGHT_DAMPING_MIN = 1e-3
+
+
+def zero_phase_butterworth(order: int, cutoff_hz: float, dt: float
+                           ) -> tuple[ct.TransferFunction, Factor]:
+    """The forward filter ``F`` (Butterworth) and the zero-phase ``Q = |F|^2`` as a Factor."""
+    order = as_int(order, "q_order", minimum=1)
+    dt = as_positive(dt, "dt")
+    fc = as_positive(cutoff_hz, "cutoff_hz")
+    if fc >= 0.5 / dt:
+        raise ParameterError(f"cutoff_hz must be below the Nyquist frequency {0.5 / dt:g} Hz, "
+                             f"got {fc:g}")
+    b, a = sig.butter(order, fc, fs=1.0 / dt)
+    F = ct.tf(b, a, dt)
+    f = factor(F)
+    rev = Factor(f.c[::-1].copy(), f.c.size - 1, f.tail)
+    return F, multiply(f, rev)
+
+
+@dataclass(frozen=True)
+class TradeOffPoint:
+    """One candidate bandwidth: what it achieves and why it was (not) chosen."""
+
+    cutoff_hz: float
+    feasible: bool
+    robust_upper: float
+    band_rate: float
+    converged_error: float
+    figures: dict = field(default_factory=dict)
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class RobustDesign:
+    """A Q-filtered learning filter, proven robust monotonic for its uncertainty model.
+
+    ``taps``/``lead``: ``L``; ``q``: the Q-filter (``order``, ``cutoff_hz``, zero-phase);
+    ``check``: the rigorous robust check (:class:`~liftedilc.robust.RobustCheck`, with
+    margins); ``tradeoff``: every candidate bandwidth; ``stats``: the solver's record.
+    Unpacks as ``(taps, lead, Q filter F)``.
+    """
+
+    taps: np.ndarray
+    lead: int
+    dt: float
+    q_order: int
+    q_cutoff_hz: float
+    Q_forward: ct.TransferFunction
+    check: RobustCheck
+    tradeoff: tuple
+    stats: SolverStats
+    figures: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+
+    def __iter__(self):
+        return iter((self.taps, self.lead, self.Q_forward))
+
+    def law(self, N: int, *, label: str = "") -> QFilteredLaw:
+        """The implementable law on a trial of ``N`` samples (``N + lead`` input samples)."""
+        return QFilteredLaw(self.taps, self.lead, N, Q=self.Q_forward, zero_phase=True,
+                            label=label or f"robust Q-filtered L (f_c = {self.q_cutoff_hz:g} Hz)")
+
+    def to_dict(self) -> dict:
+        num, den = (np.ravel(v).tolist() for v in ct.tfdata(self.Q_forward)[:2])
+        return {"kind": "robust_q_filtered", "taps": self.taps.tolist(), "lead": self.lead,
+                "dt": self.dt, "Q": {"order": self.q_order, "cutoff_hz": self.q_cutoff_hz,
+                                     "zero_phase": True, "num": num, "den": den,
+                                     "dt": self.dt},
+                "robust": self.check.to_dict(), "figures": self.figures,
+                "tradeoff": [p.__dict__ for p in self.tradeoff],
+                "solver": {"status": self.stats.status, "solver": self.stats.solver,
+                           "rounds": self.stats.rounds, "wall_time": self.stats.wall_time},
+                "timings": self.timings}
+
+    def plot(self, ax=None):
+        """The trade-off: converged error and convergence rate in the band vs bandwidth."""
+        from liftedilc.reporting.plots import _axes  # reporting sits above synthesis
+
+        fig, ax = _axes(ax)
+        pts = [p for p in self.tradeoff if np.isfinite(p.converged_error)]
+        fc = [p.cutoff_hz for p in pts]
+        ax.loglog(fc, [p.converged_error for p in pts], "o-", label="converged error (band)")
+        ax.loglog(fc, [p.band_rate for p in pts], "s--", label="convergence rate (band)")
+        for p in pts:
+            if not p.feasible:
+                ax.plot(p.cutoff_hz, p.converged_error, "x", color="red", ms=10)
+        ax.axvline(self.q_cutoff_hz, color="k", lw=0.8, label="chosen")
+        ax.set_xlabel("Q-filter cutoff [Hz]")
+        ax.set_ylabel("per-frequency factor (1 = nothing learned) [-]")
+        ax.set_title("learning bandwidth vs converged error (x: not robust or rejected)")
+        ax.legend(fontsize=8)
+        return fig
+
+
+# -----------------------------------------------------------------------------------------
+# grids
+# -----------------------------------------------------------------------------------------
+def _resonance_points(reals, dt: float) -> np.ndarray:
+    """Extra frequencies at lightly damped poles and zeros: ``w_n (1 +- k zeta)``."""
+    pts = []
+    for real in reals:
+        roots = np.concatenate([real.poles(), _zeros(real)])
+        for z in roots:
+            if abs(z) < 1e-12 or abs(abs(z) - 1) > 0.5:
+                continue
+            s = np.log(z) / dt                       # continuous equivalent
+            wn = abs(s)
+            if wn == 0 or s.imag <= 0:
+                continue
+            zeta = max(-s.real / wn, LIGHT_DAMPING_MIN)
+            if zeta >= 0.2:
+                continue
+            w = wn * dt * (1 + zeta * np.array([-3, -1.5, -0.5, 0, 0.5, 1.5, 3]))
+            pts.append(w[(w > 0) & (w < np.pi)])
+    return np.concatenate(pts) if pts else np.zeros(0)
+
+
+def _zeros(real) -> np.ndarray:
+    try:
+        return np.asarray(invariant_zeros(real), dtype=complex)
+    except (ValueError, np.linalg.LinAlgError):  # zeros are only a grid hint
+        return np.zeros(0, dtype=complex)
+
+
+def _q_abs(qf: Factor, omega: np.ndarray) -> np.ndarray:
+    """``|Q(e^{jw})|`` at arbitrary frequencies (direct sum; FFT + interpolation if long)."""
+    if qf.c.size < 4096:
+        return np.abs(np.exp(-1j * np.outer(omega, qf.offsets)) @ qf.c)
+    M = 1 << int(math.ceil(math.log2(16 * qf.c.size)))
+    grid = 2 * np.pi * np.arange(M // 2 + 1) / M
+    return np.interp(omega, grid, np.abs(qf.values(M)))
+
+
+def _initial_grid(grid: int, reals, dt: float, band: tuple[float, float]) -> np.ndarray:
+    w = np.linspace(0.0, np.pi, as_int(grid, "grid", minimum=16))
+    # Logarithmic points resolve the low band where the bearing's loop lives.
+    wlog = np.geomspace(max(band[0] * 2 * np.pi * dt, 1e-6), np.pi, grid // 2)
+    return np.unique(np.concatenate([w, wlog, _resonance_points(reals, dt)]))
+
+
+# -----------------------------------------------------------------------------------------
+# one SOCP for a fixed Q
+# -----------------------------------------------------------------------------------------
+def _responses(members, omega: np.ndarray):
+    """``g_m(w) e^{-jwd}`` for every exactly checked member, stacked (members x points)."""
+    out = []
+    for real, d in members:
+        out.append(realization_frequency_response(real, omega) * np.exp(-1j * omega * d))
+    return np.array(out)
+
+
+def _weight_on(weight, omega: np.ndarray) -> np.ndarray:
+    if weight is None:
+        return np.zeros(omega.size)
+    if weight.is_table:
+        return weight.envelope(omega, omega)
+    s = weight.weight
+    return np.abs(realization_frequency_response(realization(s.A, s.B, s.C, s.D), omega))
+
+
+def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gain,
+                options, stats) -> np.ndarray:
+    E = np.exp(-1j * np.outer(omega, np.arange(n_taps) - lead))     # L(w) = E l
+    l = cp.Variable(n_taps)
+    t = cp.Variable()
+    cons = []
+    keep = q_abs > 1e-12 * q_abs.max()
+    for g in Gm:
+        A = (g[:, None] * E)[keep]                                # G_m L = A l
+        qa = q_abs[keep]
+        # |Q| (|1 - A l| + |W| |A l|) <= margin, as two cones per point.
+        s1 = cp.Variable(A.shape[0])
+        s2 = cp.Variable(A.shape[0])
+        cons += [cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0),
+                 cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0),
+                 cp.multiply(qa, s1 + cp.multiply(Wabs[keep], s2)) <= margin]
+    g0 = Gm[0]
+    Ab = (g0[:, None] * E)[band_mask]
+    qb = q_abs[band_mask]
+    cons.append(cp.SOC(t * np.ones(Ab.shape[0]),
+                       cp.vstack([cp.multiply(qb, 1 - Ab.real @ l),
+                                  cp.multiply(qb, -Ab.imag @ l)]), axis=0))
+    if max_gain is not None:
+        cons.append(cp.SOC(max_gain * np.ones(omega.size),
+                           cp.vstack([E.real @ l, E.imag @ l]), axis=0))
+    prob = cp.Problem(cp.Minimize(t), cons)
+    _solve(prob, stats, options)
+    return np.asarray(l.value, dtype=float)
+
+
+def _dense_violations(q_f: Factor, members, Wf, taps, lead, level: float) -> np.ndarray:
+    """Local maxima of ``f_m`` above ``level`` on a dense uniform grid (all members)."""
+    w = np.linspace(0.0, np.pi, DENSE_CHECK_POINTS)
+    q = _q_abs(q_f, w)
+    Lw = np.exp(-1j * np.outer(w, np.arange(taps.size) - lead)) @ taps
+    Wabs = Wf(w)
+    found = []
+    for g in _responses(members, w):
+        f = q * (np.abs(1 - g * Lw) + Wabs * np.abs(g * Lw))
+        peaks = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
+        peaks = np.concatenate([peaks, [0, w.size - 1]])
+        found.append(w[peaks[f[peaks] > level]])
+    return np.unique(np.concatenate(found)) if found else np.zeros(0)
+
+
+# -----------------------------------------------------------------------------------------
+# public API
+# -----------------------------------------------------------------------------------------
+def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
+                             q_cutoffs_hz: Sequence[float], band_hz: tuple[float, float],
+                             uncertainty=(), q_order: int = 2,
+                             design_margin: float = DESIGN_MARGIN,
+                             max_gain: float | None = None, grid: int = 512,
+                             max_refinements: int = MAX_REFINEMENTS,
+                             accept: Callable | None = None,
+                             solver_options: dict | None = None) -> RobustDesign:
+    """Choose Q (bandwidth) and L together, robust monotonic over ``uncertainty``.
+
+    Parameters
+    ----------
+    plant : control system
+        Nominal plant, discrete or continuous (ZOH at ``dt``), stable (a stabilized loop).
+    dt : float
+        Sample time (s).
+    causal_taps, lead : int
+        Taps of ``L`` (``lead`` non-causal ones, pre-actuated window).
+    q_cutoffs_hz : sequence of float
+        Candidate Q-filter cutoffs (Hz), tried in order.
+    band_hz : (float, float)
+        Task band (Hz) where the reference has its energy: the objective.
+    uncertainty : sequence
+        Models from :mod:`liftedilc.uncertainty` (an FRF model is checked, not designed on).
+    q_order : int
+        Butterworth order of the forward filter ``F`` (``Q = |F|^2``).
+    design_margin : float
+        ``rho_d``: the robust condition is imposed as ``<= rho_d`` on the grid.
+    max_gain : float, optional
+        Bound on ``|L(e^{jw})|`` on the grid.
+    accept : callable, optional
+        ``accept(design) -> (ok, figures, reason)`` for practical checks (noise rms,
+        actuator limits) computed by the caller on a candidate; rejected candidates stay in
+        the trade-off with the reason.
+
+    Raises
+    ------
+    DesignCheckError
+        When no candidate passes (the message lists each candidate's reason), or a design
+        keeps failing its own rigorous check after ``max_refinements`` (frequency, value).
+    """
+    t0 = time.perf_counter()
+    dt = as_positive(dt, "dt")
+    n_taps = as_int(causal_taps, "causal_taps", minimum=1) + as_int(lead, "lead", minimum=0)
+    if not (0 < design_margin < 1):
+        raise ParameterError(f"design_margin must lie in (0, 1), got {design_margin!r}")
+    band = (as_positive(band_hz[0], "band_hz[0]"), as_positive(band_hz[1], "band_hz[1]"))
+    if not list(q_cutoffs_hz):
+        raise ParameterError("q_cutoffs_hz must list at least one candidate cutoff")
+    uncertainty = tuple(uncertainty) if isinstance(uncertainty, (list, tuple)) \
+        else (uncertainty,)
+    plants, delays, weight, _frf, _shift = _members(plant, uncertainty, dt)
+    members = [(real, d) for _, real in plants for d in delays]
+    options = _solver_options(solver_options)
+    stats = _StatsAccumulator()
+    points, best = [], None
+    for fc in q_cutoffs_hz:
+        design, point = _candidate(plant, float(fc), members, plants, weight, uncertainty,
+                                   dt, n_taps, lead, q_order, design_margin, max_gain, grid,
+                                   band, max_refinements, options, stats, accept)
+        points.append(point)
+        if design is not None and (best is None or point.converged_error
+                                   < best[1].converged_error):
+            best = (design, point)
+    if best is None:
+        raise DesignCheckError("no candidate bandwidth passes: " + "; ".join(
+            f"{p.cutoff_hz:g} Hz: {p.reason}" for p in points))
+    design, point = best
+    t_check = time.perf_counter()
+    check = robust_condition(plant, design["q_factor"], (design["taps"], lead), uncertainty,
+                             dt=dt)
+    timings = {"robust_check": time.perf_counter() - t_check,
+               "total": time.perf_counter() - t0}
+    return RobustDesign(design["taps"], int(lead), dt, int(q_order), point.cutoff_hz,
+                        design["F"], check, tuple(points), stats.finish(timings["total"]),
+                        dict(point.figures), timings)
+
+
+def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead, q_order,
+               margin, max_gain, grid, band, max_refinements, options, stats, accept):
+    F, qf = zero_phase_butterworth(q_order, fc, dt)
+    omega = _initial_grid(grid, [r for _, r in plants], dt, band)
+
+    def Wf(w):
+        return _weight_on(weight, w)
+    taps = None
+    for _ in range(max_refinements + 1):
+        q_abs = _q_abs(qf, omega)
+        band_mask = (omega >= 2 * np.pi * band[0] * dt) & (omega <= 2 * np.pi * band[1] * dt)
+        if not band_mask.any():
+            raise ParameterError(f"the task band {band} Hz contains no grid frequency")
+        try:
+            taps = _solve_taps(q_abs, _responses(members, omega), Wf(omega), omega, band_mask,
+                               n_taps, lead, margin, max_gain, options, stats)
+        except SolverFailedError as exc:
+            return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
+                                       reason=f"SOCP: {exc}")
+        chk = robust_condition(plant, qf, (taps, lead), uncertainty, dt=dt, margins=False,
+                               decide=True)
+        if chk.upper < 1.0:
+            break
+        extra = _dense_violations(qf, members, Wf, taps, lead, margin)
+        extra = np.union1d(extra, [chk.worst.omega_peak])
+        omega = np.union1d(omega, extra)
+    else:
+        raise DesignCheckError(
+            f"Q cutoff {fc:g} Hz: the design keeps failing its rigorous robust check after "
+            f"{max_refinements} grid refinements: {chk.worst.label} reaches "
+            f"{chk.worst.upper:.6g} >= 1 near w = {chk.worst.omega_peak:.6g} rad/sample "
+            f"({chk.worst.omega_peak / (2 * np.pi * dt):.6g} Hz)")
+    figures = _band_figures(members[0], qf, taps, lead, band, dt)
+    design = {"taps": taps, "F": F, "q_factor": qf}
+    point = TradeOffPoint(fc, True, chk.upper, figures["band_rate"],
+                          figures["converged_error"], {})
+    if accept is not None:
+        rd = RobustDesign(taps, int(lead), dt, int(q_order), fc, F, chk, (), stats.finish(0.0))
+        ok, figs, reason = accept(rd)
+        point = TradeOffPoint(fc, bool(ok), chk.upper, figures["band_rate"],
+                              figures["converged_error"], dict(figs), "" if ok else reason)
+        if not ok:
+            return None, point
+    return design, point
+
+
+def _band_figures(member, qf: Factor, taps, lead, band, dt) -> dict:
+    real, d = member
+    w = np.geomspace(2 * np.pi * band[0] * dt, 2 * np.pi * band[1] * dt, 400)
+    g = realization_frequency_response(real, w) * np.exp(-1j * w * d)
+    q = _q_abs(qf, w)
+    Lw = np.exp(-1j * np.outer(w, np.arange(taps.size) - lead)) @ taps
+    T = q * (1 - g * Lw)
+    return {"band_rate": float(np.max(np.abs(T))),
+            "converged_error": float(np.max(np.abs(1 - q) / np.abs(1 - T)))}
+
+
+__all__ = ["DESIGN_MARGIN", "MAX_REFINEMENTS", "DENSE_CHECK_POINTS", "LIGHT_DAMPING_MIN",
+           "zero_phase_butterworth", "TradeOffPoint", "RobustDesign",
+           "synthesize_robust_filter"]
