@@ -24,6 +24,7 @@ nav:
   - Getting started: getting-started.md
   - 'Tutorial: your own certified design': tutorial.md
   - Notation: notation.md
+  - Architecture: architecture.md
   - Theory:
       - Lifting: theory/lifting.md
       - Causal Toeplitz operators: theory/toeplitz.md

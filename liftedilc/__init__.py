@@ -39,7 +39,9 @@ from .lifting import (
 )
 from .laws import (
     NORM_OPTIMAL_DENSE_MAX_N,
+    ArimotoLaw,
     CurrentIterationLaw,
+    FIRLaw,
     LawMaps,
     LearningLaw,
     NormOptimalILC,
@@ -54,6 +56,8 @@ from .laws import (
     q_filter,
     riccati_sweep,
 )
+from .laws.q_filtered import QFilteredLaw
+from .uncertainty import FRFData, InputDelay, MultiplicativeWeight, ParametricSet
 from .loops import (
     STABILITY_TOL,
     ClosedLoopMaps,
@@ -92,6 +96,7 @@ from .simulate import (
     simulate_time_domain,
     step_reference,
 )
+from .noise import NoiseResult, stationary_noise
 from .certification import (
     VERDICTS,
     Certificate,
@@ -113,6 +118,7 @@ from .certification import (
     ultimate_bound,
     verify_certificate,
 )
+from .robust import RobustCheck, compute_margins, robust_condition
 from .synthesis import (
     MAX_LIFTED_N,
     CausalLimit,
@@ -124,10 +130,12 @@ from .synthesis import (
     certify_design,
     design_trial_map,
     inverse_model_filter,
+    learning_correction,
     learning_update,
     synthesize_compensation_gain,
     synthesize_learning_filter,
 )
+from .synthesis.robust_design import RobustDesign, TradeOffPoint, synthesize_robust_filter
 from .reporting import (
     Report,
     plot_bode,
@@ -136,7 +144,7 @@ from .reporting import (
     plot_singular_values,
 )
 
-__version__ = "0.1.0"
+from ._version import __version__  # noqa: E402
 
 __all__ = [
     *_errors_all,
@@ -146,8 +154,10 @@ __all__ = [
     "DISCRETIZATION_METHODS", "MARKOV_RTOL", "LiftedSystem", "continuous_relative_degree",
     "discretize", "lift", "markov", "relative_degree", "sampling_zeros", "siso_channel",
     "NORM_OPTIMAL_DENSE_MAX_N", "CurrentIterationLaw", "LawMaps", "LearningLaw",
-    "NormOptimalILC", "current_iteration_law", "d_type", "delay_operator", "lti_filter",
+    "NormOptimalILC", "ArimotoLaw", "FIRLaw", "QFilteredLaw", "current_iteration_law",
+    "d_type", "delay_operator", "lti_filter",
     "p_type", "pd_type", "pi_filter", "pi_system", "q_filter", "riccati_sweep",
+    "FRFData", "InputDelay", "MultiplicativeWeight", "ParametricSet",
     "STABILITY_TOL", "ClosedLoopMaps", "FeedbackDesign", "InnerLoop", "check_stable",
     "inner_loop", "place_feedback",
     "ESO", "AugmentedPlant", "LiftedObserver", "augmented_plant", "check_observable",
@@ -156,15 +166,17 @@ __all__ = [
     "trial_map",
     "PaperDisturbance", "PlantModel", "TrialHistory", "controller_system",
     "harmonic_reference", "realtime_loop", "simulate_lifted", "simulate_time_domain",
-    "step_reference",
+    "step_reference", "NoiseResult", "stationary_noise",
     "VERDICTS", "Certificate", "DenseNorm", "FrequencyBound", "LanczosNorm",
     "SpectralRadius", "UltimateBounds", "Verification", "Witness", "certify",
     "compare_ultimate_bounds", "forcing_bound", "frequency_bound", "norm_dense",
     "norm_lanczos", "spectral_radius", "sup_bound", "ultimate_bound", "verify_certificate",
     "MAX_LIFTED_N", "CausalLimit", "CompensationDesign", "DesignCertificate",
     "LearningFilterDesign", "SolverStats", "causal_limit", "certify_design",
-    "design_trial_map", "inverse_model_filter", "learning_update",
+    "design_trial_map", "inverse_model_filter", "learning_correction", "learning_update",
     "synthesize_compensation_gain", "synthesize_learning_filter",
+    "RobustCheck", "compute_margins", "robust_condition",
+    "RobustDesign", "TradeOffPoint", "synthesize_robust_filter",
     "Report", "plot_bode", "plot_error_norms", "plot_frequency_response",
     "plot_singular_values",
     "__version__",

@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from liftedilc import __version__
+from liftedilc._version import __version__
 from liftedilc.apps.amb.model import AMB_DEFAULT, amb_linear_model
 from liftedilc.errors import LiftedILCError
 from liftedilc.lifting import continuous_relative_degree, lift, sampling_zeros

@@ -95,7 +95,7 @@ class Report:
 
     def to_html(self) -> str:
         """The self-contained page (figures embedded as base64 PNG)."""
-        from liftedilc import __version__
+        from liftedilc._version import __version__
 
         stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
         return (

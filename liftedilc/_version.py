@@ -1,0 +1,3 @@
+"""The package version (one place; imported by the package, reports and the CLI)."""
+
+__version__ = "0.1.0"
