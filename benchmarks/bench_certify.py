@@ -7,6 +7,11 @@ Trial map: ``T = Q (I - G L)`` with ``G`` the ZOH lift (dt = 1 ms) of the stable
 * N = 1000 and 4000: ``certify(T, dense=False)`` (frequency bound + sinusoid witness +
   Lanczos on ``J T``) against ``scipy.linalg.svdvals`` (time ratio; agreement of the
   certified lower bound and of the upper bound with the dense value).
+* N = 1000, 2000 and 4000, two-sided: the error map ``T_e = I - G_e L`` (a banded
+  non-normal :class:`~liftedilc.Toeplitz`) of a pre-actuated FIR law ``L`` with lead 20 on
+  the same plant (lifted over ``N + 20`` samples), gain too high (``||T_e||_2 > 1``):
+  ``certify(T_e, dense=False)`` against ``scipy.linalg.svdvals`` in the same run (the
+  spectral radius is not computed above ``RADIUS_EIG_MAX_N``: issue 10).
 * N = 1e5 and 1e6: the bracket ``certify(T, dense=False, lanczos=False)`` (time, relative
   width ``(upper - lower) / lower``).
 
@@ -23,7 +28,7 @@ import control as ct
 import numpy as np
 import scipy.linalg as sla
 
-from liftedilc import CausalToeplitz, lift
+from liftedilc import CausalToeplitz, FIRLaw, lift
 from liftedilc.certification import certify
 from liftedilc.operators.statespace import realization
 
@@ -34,6 +39,15 @@ def benchmark_map(N: int) -> CausalToeplitz:
     Q = CausalToeplitz((1 - b) * b ** np.arange(N),
                        realization=realization(b, 1.0, (1 - b) * b, 1 - b))
     return Q @ (CausalToeplitz.identity(N) - G.as_causal())
+
+
+def two_sided_map(N: int, lead: int = 20):
+    """Error map of a pre-actuated FIR law with ``lead`` non-causal taps (not monotonic)."""
+    G = lift(ct.tf([1.0], [0.01, 1.0]), N + lead, dt=1e-3).as_causal()
+    k = np.arange(-lead, lead + 1)
+    taps = np.exp(-((k - 2) ** 2) / 20.0)
+    taps *= 1.5 / taps.sum()
+    return FIRLaw(taps, lead=lead, N=N).trial_maps(G).error
 
 
 def _best_time(fn, repeat: int):
@@ -48,10 +62,11 @@ def _best_time(fn, repeat: int):
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dense-sizes", type=int, nargs="*", default=[1000, 4000])
+    ap.add_argument("--two-sided-sizes", type=int, nargs="*", default=[1000, 2000, 4000])
     ap.add_argument("--bracket-sizes", type=int, nargs="*", default=[100_000, 1_000_000])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
-    results: dict = {"dense": [], "bracket": []}
+    results: dict = {"dense": [], "two_sided": [], "bracket": []}
     print("certification vs dense SVD")
     print(f"{'N':>8} {'dense [s]':>10} {'certify [s]':>12} {'ratio':>8} {'lower-dense':>13} "
           f"{'upper-dense':>13} {'verdict':>10}")
@@ -66,6 +81,7 @@ def main(argv=None) -> dict:
                                  "lower_rel": lo, "upper_rel": up, "verdict": cert.verdict})
         print(f"{N:>8} {td:>10.3f} {tc:>12.4f} {td / tc:>8.1f} {lo:>13.2e} {up:>13.2e} "
               f"{cert.verdict:>10}")
+    _two_sided(args.two_sided_sizes, args.repeat, results)
     print("\nbracket (rigorous upper bound, witness lower bound)")
     print(f"{'N':>8} {'time [s]':>10} {'lower':>20} {'upper':>20} {'rel. width':>11} "
           f"{'sup (all N)':>20}")
@@ -79,6 +95,24 @@ def main(argv=None) -> dict:
         print(f"{N:>8} {tc:>10.3f} {cert.lower:>20.15f} {cert.upper:>20.15f} {width:>11.2e} "
               f"{cert.sup:>20.15f}")
     return results
+
+
+def _two_sided(sizes, repeat: int, results: dict) -> None:
+    print("\ntwo-sided map (pre-actuated FIR, lead 20): certify vs dense SVD")
+    print(f"{'N':>8} {'dense [s]':>10} {'certify [s]':>12} {'ratio':>8} {'lower-dense':>13} "
+          f"{'upper-dense':>13} {'verdict':>14}")
+    for N in sizes:
+        T = two_sided_map(N)
+        A = T.to_dense()
+        td, s = _best_time(lambda A=A: sla.svdvals(A), 1)
+        tc, cert = _best_time(lambda T=T: certify(T, dense=False), repeat)
+        sd = float(s[0])
+        lo, up = (cert.lower - sd) / sd, (cert.upper - sd) / sd
+        results["two_sided"].append({"N": N, "dense_s": td, "certify_s": tc,
+                                     "ratio": td / tc, "lower_rel": lo, "upper_rel": up,
+                                     "verdict": cert.verdict})
+        print(f"{N:>8} {td:>10.3f} {tc:>12.4f} {td / tc:>8.1f} {lo:>13.2e} {up:>13.2e} "
+              f"{cert.verdict:>14}")
 
 
 if __name__ == "__main__":

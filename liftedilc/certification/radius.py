@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import _operator as ops
-from .tolerances import DENSE_SVD_FACTOR, EPS, NEAR_SYMMETRIC_RTOL
+from .tolerances import DENSE_SVD_FACTOR, EPS, NEAR_SYMMETRIC_RTOL, RADIUS_EIG_MAX_N
 
 
 @dataclass(frozen=True)
@@ -29,20 +29,25 @@ class SpectralRadius:
 
 
 
-def spectral_radius(T, *, dense_max_n: int = 4000,
-                    dense_factor: float = DENSE_SVD_FACTOR) -> SpectralRadius:
+def spectral_radius(T, *, dense_max_n: int = RADIUS_EIG_MAX_N,
+                    dense_factor: float = DENSE_SVD_FACTOR,
+                    norm_bounds: tuple[float, float] | None = None) -> SpectralRadius:
     """Spectral radius of a trial map, with an enclosure when one can be proven.
 
-    * lower-triangular Toeplitz: ``|t0|`` exactly (triangular, constant diagonal);
+    * lower- or upper-triangular Toeplitz: ``|t0|`` exactly (triangular, constant diagonal);
     * dense triangular arrays: ``max |diag|`` exactly (no eigenvalue solver: the computed
       eigenvalues of a non-normal triangular matrix can be wrong by orders of magnitude);
     * (nearly) symmetric arrays: ``eigvalsh`` of the symmetric part, Weyl radius
       ``dense_factor N eps rho`` plus ``||A - A^T||_F / 2``;
-    * other dense arrays (and Toeplitz / LinearOperator up to ``dense_max_n``):
-      ``numpy.linalg.eig`` with a first-order Bauer-Fike radius ``kappa(V) ||E||``,
-      ``||E|| = dense_factor N eps ||T||_F``; ``lower``/``upper`` are ``None`` when the
-      eigenvector matrix is too ill-conditioned for a useful radius (radius >= 1);
-    * larger operators: ``value = nan``, unknown.
+    * other operators up to ``dense_max_n``: ``numpy.linalg.eig`` with a first-order
+      Bauer-Fike radius ``kappa(V) ||E||``, ``||E|| = dense_factor N eps ||T||_F`` (an
+      estimate: ``lower``/``upper`` are ``None``);
+    * larger non-triangular operators: not computed (``value = nan``): the nonsymmetric
+      eigenproblem costs several dense SVDs and, for banded non-normal Toeplitz matrices,
+      its eigenvalues are exponentially ill-conditioned in N (Reichel & Trefethen 1992,
+      Linear Algebra Appl. 162-164). With ``norm_bounds = (lower, upper)``, proven bounds
+      on ``||T||_2``, the enclosure is ``rho <= upper`` (``rho = ||T||_2`` for a symmetric
+      Toeplitz operator: then ``[lower, upper]``).
 
     Examples
     --------
@@ -57,9 +62,14 @@ def spectral_radius(T, *, dense_max_n: int = 4000,
     if column is not None:
         r = abs(float(column[0]))
         return SpectralRadius(r, r, r, "diagonal of a triangular Toeplitz operator", True)
+    if ops.scalar_toeplitz(op):
+        taps, lead = ops.band(op)
+        if not np.any(taps[lead + 1:]):          # anti-causal: upper triangular
+            r = abs(float(taps[lead])) if lead < len(taps) else 0.0
+            return SpectralRadius(r, r, r, "diagonal of a triangular Toeplitz operator", True)
     A = ops.held_matrix(op)
     if A is None and N > dense_max_n:
-        return SpectralRadius(float("nan"), None, None, "not computed (N > dense_max_n)", False)
+        return _not_computed(op, N, dense_max_n, norm_bounds)
     if A is None:
         A = op.to_dense()
     if np.array_equal(A, np.tril(A)) or np.array_equal(A, np.triu(A)):
@@ -68,13 +78,49 @@ def spectral_radius(T, *, dense_max_n: int = 4000,
     # Scale by a power of two (exact): ||A||_F and ||A - A^T||_F of tiny or huge entries
     # would under- or overflow (a 1e-300 rotation would look symmetric, with rho 0).
     e = ops.pow2_exponent(A)
-    r, lo, hi, method = _dense_radius(np.ldexp(A, -e) if e else A, N, dense_factor,
-                                      math.ldexp(1.0, e))
+    out = _dense_radius(np.ldexp(A, -e) if e else A, N, dense_factor, math.ldexp(1.0, e),
+                        eig=N <= dense_max_n)
+    if out is None:
+        return _not_computed(op, N, dense_max_n, norm_bounds)
+    r, lo, hi, method = out
     return SpectralRadius(r, lo, hi, method, False)
 
 
-def _dense_radius(A: np.ndarray, N: int, dense_factor: float, sc: float):
-    """``(value, lower, upper, method)`` of ``sc A`` from the scaled matrix ``A``."""
+def _symmetric_toeplitz(op) -> bool:
+    """A scalar Toeplitz operator whose band is symmetric about the diagonal (exact test)."""
+    if not ops.scalar_toeplitz(op):
+        return False
+    taps, lead = ops.band(op)
+    N = op.shape[0]
+    # Offsets -k and +k for |k| < N: f[-k] = taps[lead - k], f[k] = taps[lead + k].
+    k = np.arange(N)
+    f_minus = np.where(lead - k >= 0, taps[np.clip(lead - k, 0, len(taps) - 1)], 0.0)
+    f_plus = np.where(lead + k < len(taps), taps[np.clip(lead + k, 0, len(taps) - 1)], 0.0)
+    return bool(np.array_equal(f_minus, f_plus))
+
+
+def _not_computed(op, N: int, limit: int, norm_bounds) -> SpectralRadius:
+    lo, hi = (None, None) if norm_bounds is None else norm_bounds
+    hi = None if hi is None or not math.isfinite(float(hi)) else float(hi)
+    why = (f"not computed (N = {N} > {limit}, not triangular): nonsymmetric eigenvalues "
+           "cost several dense SVDs and are ill-conditioned for non-normal matrices "
+           "(exponentially in N for banded Toeplitz ones: Reichel & Trefethen 1992, Linear "
+           "Algebra Appl. 162-164)")
+    if hi is not None and lo is not None and _symmetric_toeplitz(op):
+        # A symmetric matrix is normal: rho = ||T||_2, enclosed by the norm bounds.
+        return SpectralRadius(float(lo), float(lo), hi,
+                              f"symmetric Toeplitz: rho = ||T||_2 in [{float(lo)!r}, {hi!r}] "
+                              "(the norm bounds)", False)
+    if hi is not None:
+        why += f"; rho <= ||T||_2 <= {hi!r}"
+    return SpectralRadius(float("nan"), None, hi, why, False)
+
+
+def _dense_radius(A: np.ndarray, N: int, dense_factor: float, sc: float, *, eig: bool = True):
+    """``(value, lower, upper, method)`` of ``sc A`` from the scaled matrix ``A``.
+
+    ``None`` when ``A`` is not (nearly) symmetric and ``eig`` is False (no eigensolver).
+    """
     K = (A - A.T) / 2
     nK = float(np.linalg.norm(K))
     if nK <= NEAR_SYMMETRIC_RTOL * float(np.linalg.norm(A)):
@@ -91,6 +137,8 @@ def _dense_radius(A: np.ndarray, N: int, dense_factor: float, sc: float):
         return (r * sc, None, (r + err + nK) * sc,
                 f"nearly symmetric (||A - A^T||_F/2 = {nK * sc:.2e}): eigenvalues of "
                 f"the symmetric part, radius {(err + nK) * sc:.2e}")
+    if not eig:
+        return None
     w, V = np.linalg.eig(A)
     r = float(np.max(np.abs(w)))
     with np.errstate(all="ignore"):

@@ -45,6 +45,14 @@ MAX_TAPS = 2**20
 #: from the symmetric part (see :func:`~liftedilc.certification.spectral_radius`).
 NEAR_SYMMETRIC_RTOL = 1e-10
 
+#: Non-triangular, non-symmetric operators get their spectral radius from an eigenvalue
+#: solver only up to this N. Above it the eigenvalues are not computed: the dense
+#: nonsymmetric eigenproblem costs several dense SVDs, and for banded non-normal Toeplitz
+#: matrices its result is not trustworthy either (the eigenvalues are exponentially
+#: ill-conditioned in N: Reichel & Trefethen 1992, Linear Algebra Appl. 162-164); the
+#: verdicts rest on ``rho <= ||T||_2`` instead.
+RADIUS_EIG_MAX_N = 200
+
 #: An inconclusive bracket narrower than this (relative) gets a note: ``||T||_2`` is 1 to
 #: within rounding.
 BORDERLINE_RTOL = 1e-9
@@ -74,6 +82,6 @@ MATVEC_RTOL = 1e-12
 __all__ = [
     "EPS", "UNIT_ROUNDOFF", "VERDICTS", "DENSE_SVD_FACTOR", "FFT_ROUNDING_FACTOR",
     "TAIL_SAFETY", "MARKOV_ROUNDING_FACTOR", "TAIL_RTOL", "GRID_RTOL", "MAX_GRID", "MAX_TAPS",
-    "NEAR_SYMMETRIC_RTOL", "BORDERLINE_RTOL", "DENSE_AUTO_MAX_N", "LANCZOS_AUTO_MAX_N",
-    "LANCZOS_RTOL", "LANCZOS_MAXITER", "POWER_ITERATIONS", "MATVEC_RTOL",
+    "NEAR_SYMMETRIC_RTOL", "RADIUS_EIG_MAX_N", "BORDERLINE_RTOL", "DENSE_AUTO_MAX_N",
+    "LANCZOS_AUTO_MAX_N", "LANCZOS_RTOL", "LANCZOS_MAXITER", "POWER_ITERATIONS", "MATVEC_RTOL",
 ]

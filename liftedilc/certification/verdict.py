@@ -261,13 +261,14 @@ def _power_witness(op, maxiter: int, seed: int = 0) -> Witness:
                                generator={"kind": "power_iteration"})
 
 
-def _radius(ev: _Evidence, upper: float, dense_factor: float) -> SpectralRadius:
+def _radius(ev: _Evidence, lower: float, upper: float, dense_factor: float) -> SpectralRadius:
     if upper < 1.0 and ops.causal_column(ev.op) is None:
         # rho <= ||T||_2 < 1 is already proven; a dense eigenvalue problem (O(N^3), with
         # eigenvectors for the Bauer-Fike radius) would add nothing to the verdict.
         return SpectralRadius(float("nan"), None, upper,
                               "not computed: rho <= ||T||_2 <= upper bound < 1", False)
-    return spectral_radius(ev.op, dense_factor=dense_factor)
+    # Above the eigensolver's size limit the norm bounds are what is proven about rho.
+    return spectral_radius(ev.op, dense_factor=dense_factor, norm_bounds=(lower, upper))
 
 
 def _norm_section(ev: _Evidence, upper: float, upper_method: str, best: Witness | None) -> dict:
@@ -403,7 +404,7 @@ def _conclude(ev: _Evidence, tol: dict, options: dict, t_start: float, store_inp
     best = max(ev.witnesses, key=lambda w: w.lower) if ev.witnesses else None
     lower = best.lower if best is not None else 0.0
     _withdraw_refuted_sup(ev, lower)
-    rho = ev.timed("spectral_radius", lambda: _radius(ev, upper, tol["dense_factor"]))
+    rho = ev.timed("spectral_radius", lambda: _radius(ev, lower, upper, tol["dense_factor"]))
     verdict, reason = decide(rho.lower, rho.upper, lower, upper)
     _closing_notes(ev, verdict, lower, upper)
     ev.timings["total"] = time.perf_counter() - t_start
