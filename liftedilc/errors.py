@@ -88,6 +88,10 @@ class InaccurateSolutionWarning(UserWarning):
     """The solver reported an inaccurate solution; it is recorded in the certificate."""
 
 
+class MarkovTruncationWarning(UserWarning):
+    """Relative-degree detection dropped a nonzero (but tiny) leading Markov parameter."""
+
+
 class CausalLimitWarning(UserWarning):
     """No causal learning filter can converge monotonically (a plant zero outside |z| = 1)."""
 
@@ -113,5 +117,6 @@ __all__ = [
     "OutputExistsError",
     "InverseGrowthWarning",
     "InaccurateSolutionWarning",
+    "MarkovTruncationWarning",
     "CausalLimitWarning",
 ]

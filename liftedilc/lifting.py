@@ -26,14 +26,17 @@ carries its own.
 from __future__ import annotations
 
 import numbers
+import warnings
 
 import control as ct
 import numpy as np
+import scipy.linalg as sla
 
 from liftedilc._validate import as_int, as_positive, check_choice
 from liftedilc.errors import (
     DimensionError,
     InvalidChoiceError,
+    MarkovTruncationWarning,
     NotSISOError,
     NumericalError,
     ParameterError,
@@ -201,7 +204,16 @@ def _detect_shift(h: np.ndarray, order: int, markov_rtol: float) -> int:
         raise SingularMarkovError(
             f"all Markov parameters h_0..h_{order} are below markov_rtol={markov_rtol:g} times "
             f"their maximum {scale:.3e}; the system is numerically zero")
-    return int(nz[0])
+    shift = int(nz[0])
+    dropped = np.flatnonzero(h[:shift] != 0.0)
+    if dropped.size:
+        k = int(dropped[0])
+        warnings.warn(
+            f"relative-degree detection drops h_{k} = {h[k]:.3e} (below markov_rtol="
+            f"{markov_rtol:g} times the largest, {scale:.3e}) and uses shift={shift}; pass "
+            f"shift={k} to keep it, or a smaller markov_rtol", MarkovTruncationWarning,
+            stacklevel=3)
+    return shift
 
 
 def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
@@ -233,19 +245,22 @@ def continuous_relative_degree(system, *, input_indices: int | None = None,
     sys = siso_channel(sys, input_indices, output_indices, **legacy)
     if float(np.abs(sys.D).max()) > 0:
         return 0
-    A, B, C = sys.A, sys.B, sys.C
-    vals = []
-    x = B
-    for _ in range(A.shape[0]):
-        vals.append(float((C @ x).item()))
-        x = A @ x
-    # Normalize each C A^k B by ||C|| ||A||^k ||B|| so that units and scaling cancel.
-    na = max(np.linalg.norm(A, 2), 1e-300)
-    ref = np.linalg.norm(C) * np.linalg.norm(B)
-    for k, v in enumerate(vals):
-        if abs(v) > rtol * ref * na**k:
+    # Diagonal balancing (an exact similarity by powers of two) keeps the powers of A
+    # well scaled (1/(s+100)^3 in companion form has ||A|| ~ 1e6).
+    A, T = sla.matrix_balance(np.asarray(sys.A, float), permute=False)
+    t = np.diag(T)
+    B = np.asarray(sys.B, float).ravel() / t
+    row = np.asarray(sys.C, float).ravel() * t
+    nb = float(np.linalg.norm(B))
+    # C A^k B is structurally zero when the row C A^k is orthogonal to B: compare it with
+    # ||C A^k|| ||B|| (the cosine of their angle), which no scaling of A, B or C can fool.
+    for k in range(A.shape[0]):
+        v = float(row @ B)
+        if abs(v) > rtol * float(np.linalg.norm(row)) * nb:
             return k + 1
-    raise SingularMarkovError("the continuous system has zero transfer function")
+        row = row @ A
+    raise SingularMarkovError("the continuous system has zero transfer function "
+                              f"(C A^k B = 0 for k = 0..{A.shape[0] - 1})")
 
 
 def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
@@ -353,7 +368,10 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     else:
         if isinstance(shift, bool) or not isinstance(shift, numbers.Integral) or shift < 0:
             raise ParameterError(f"shift must be a non-negative integer, got {shift!r}")
-        detected = _detect_shift(h, base.order, markov_rtol) if np.any(h) else 0
+        with warnings.catch_warnings():
+            # The user chose the shift: a tiny leading parameter is kept, not dropped.
+            warnings.simplefilter("ignore", MarkovTruncationWarning)
+            detected = _detect_shift(h, base.order, markov_rtol) if np.any(h) else 0
         if shift > detected:
             raise ParameterError(
                 f"shift={shift} exceeds the detected relative degree {detected}: Markov "

@@ -114,7 +114,9 @@ def test_markov_rtol_detection_is_relative():
     # h_1 = 1e-12 relative to h_2 = 1: below markov_rtol=1e-8 it counts as zero.
     A = np.array([[0.0, 0.0], [1.0, 0.0]])
     sysd = ct.ss(A, [[1.0], [0.0]], [[1e-12, 1.0]], 0.0, 1.0)
-    assert relative_degree(sysd) == 2
+    from liftedilc import MarkovTruncationWarning
+    with pytest.warns(MarkovTruncationWarning, match="drops h_1"):
+        assert relative_degree(sysd) == 2
     assert relative_degree(sysd, markov_rtol=1e-14) == 1
 
 
@@ -183,3 +185,26 @@ def test_channel_keywords_follow_python_control_and_keep_the_old_names():
         lift(sys, N, dt=dt, inputs=0)
     with pytest.raises(DimensionError, match="one channel"):
         lift(sys, N, dt=dt, input_indices=[0, 1])
+
+
+def test_continuous_relative_degree_of_an_ill_scaled_companion_form():
+    # 1/(s+100)^3: ||A|| ~ 1e6 in companion form, relative degree 3 (issue: it raised
+    # "zero transfer function" when C A^k B was compared with ||A||^k).
+    from liftedilc import continuous_relative_degree
+    assert continuous_relative_degree(ct.tf([1.0], [1, 300, 3e4, 1e6])) == 3
+    assert continuous_relative_degree(ct.tf([1.0, 5.0], [1, 300, 3e4, 1e6])) == 2
+    assert continuous_relative_degree(ct.tf([2.0, 0, 0], [1, 300, 3e4, 1e6])) == 1
+
+
+def test_a_dropped_tiny_markov_parameter_warns_and_the_shift_can_be_forced():
+    import warnings as _w
+
+    from liftedilc import MarkovTruncationWarning
+    sys_ = ct.tf([1e-9, 1], [1, 0, 0], 1)          # h1 = 1e-9, h2 = 1
+    with pytest.warns(MarkovTruncationWarning, match="h_1 = 1.000e-09"):
+        G = lift(sys_, 6)
+    assert G.shift == 2
+    with _w.catch_warnings():
+        _w.simplefilter("error")
+        G1 = lift(sys_, 6, shift=1)                   # forced: h1 is kept
+    assert G1.shift == 1 and G1.column[0] == pytest.approx(1e-9)
