@@ -34,6 +34,7 @@ from .lifting import (
     lift,
     markov,
     relative_degree,
+    sampled_markov_parameters,
     sampling_zeros,
     siso_channel,
 )
@@ -45,6 +46,7 @@ from .laws import (
     LawMaps,
     LearningLaw,
     NormOptimalILC,
+    QFilteredLaw,
     current_iteration_law,
     d_type,
     delay_operator,
@@ -56,7 +58,6 @@ from .laws import (
     q_filter,
     riccati_sweep,
 )
-from .laws.q_filtered import QFilteredLaw
 from .uncertainty import FRFData, InputDelay, MultiplicativeWeight, ParametricSet
 from .loops import (
     STABILITY_TOL,
@@ -152,7 +153,8 @@ __all__ = [
     "LiftedOperator", "MatrixFreeOperator", "Realization", "Toeplitz", "as_operator",
     "aslinearoperator", "frequency_response", "realization", "to_dense",
     "DISCRETIZATION_METHODS", "MARKOV_RTOL", "LiftedSystem", "continuous_relative_degree",
-    "discretize", "lift", "markov", "relative_degree", "sampling_zeros", "siso_channel",
+    "discretize", "lift", "markov", "relative_degree", "sampled_markov_parameters",
+    "sampling_zeros", "siso_channel",
     "NORM_OPTIMAL_DENSE_MAX_N", "CurrentIterationLaw", "LawMaps", "LearningLaw",
     "NormOptimalILC", "ArimotoLaw", "FIRLaw", "QFilteredLaw", "current_iteration_law",
     "d_type", "delay_operator", "lti_filter",

@@ -72,7 +72,7 @@ def test_closed_loop_maps_against_time_domain_and_dense(case):
     assert_allclose(y_lift, y[1:], rtol=0, atol=1e-10 * np.abs(y).max())
     assert_allclose(v_lift, v[:N], rtol=0, atol=1e-10 * np.abs(v).max())
     # Dense lifted algebra: y_input = (I + G K Z)^-1 G with K on the sampled error.
-    G = lift(loop.plant, N, input=0, shift=1).to_dense()
+    G = lift(loop.plant, N, input_indices=0, shift=1).to_dense()
     K = lift(loop.controller, N, shift=0).to_dense()
     Z = delay_operator(N).to_dense()
     ref = np.linalg.solve(np.eye(N) + G @ K @ Z, G)
@@ -90,7 +90,7 @@ def test_paper_P_does_not_stabilize_the_amb():
 def test_without_feedback_the_maps_are_the_plant():
     N = 50
     loop = inner_loop(amb_linear_model(), None, DT, check=False)
-    G = lift(amb_linear_model(), N, dt=DT, input=0)
+    G = lift(amb_linear_model(), N, dt=DT, input_indices=0)
     assert_allclose(loop.maps(N).y_input.column, G.column, rtol=1e-12)
     assert isinstance(loop.maps(N).u_input, CausalToeplitz)
 

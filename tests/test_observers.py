@@ -90,7 +90,7 @@ def test_lifted_filter_matches_sample_by_sample_run(plant, dt, poles, output):
     assert_allclose(got, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
     assert Fu.t0 == 0.0 and Fy.t0 == 0.0              # strictly causal
     # Without disturbance the estimate is exactly zero: F_u + F_y G = 0.
-    G = lift(amb_linear_model() if plant is None else plant, N, dt=dt, input=0, shift=1)
+    G = lift(amb_linear_model() if plant is None else plant, N, dt=dt, input_indices=0, shift=1)
     assert np.abs((Fu + Fy @ G).column).max() <= 1e-9 * np.abs(Fu.column).max()
 
 

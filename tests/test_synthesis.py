@@ -548,8 +548,8 @@ def test_compensation_on_the_lifted_amb_composite_maps():
 
     N, Ts = 40, 1e-5
     amb = amb_linear_model()
-    G = lift(amb, N, dt=Ts, input=0).to_dense()
-    Gd = lift(amb, N, dt=Ts, input=1, shift=1).to_dense()
+    G = lift(amb, N, dt=Ts, input_indices=0).to_dense()
+    Gd = lift(amb, N, dt=Ts, input_indices=1, shift=1).to_dense()
     obs = amb_eso(dt=Ts).lifted(N)
     F = obs.F_y.to_dense() @ Gd
     d = synthesize_compensation_gain(Gd, G, F, causal_taps=3, method="lifted")

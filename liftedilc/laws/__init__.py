@@ -7,6 +7,7 @@
 :mod:`.current_iteration`   :class:`CurrentIterationLaw` (real-time ``P``, offline ``Q``)
 :mod:`.norm_optimal`        :class:`NormOptimalILC`, :func:`riccati_sweep`
 :mod:`.fir`                 :class:`FIRLaw` (FIR ``L`` with lead taps, two input windows)
+:mod:`.q_filtered`          :class:`QFilteredLaw` (``Q (u + L e)`` on the pre-actuated window)
 ==========================  =============================================================
 
 A new law is one new module here (a class with the protocol's members) and its test.
@@ -24,10 +25,12 @@ from .norm_optimal import (
     NormOptimalILC,
     riccati_sweep,
 )
+from .q_filtered import QFilteredLaw
 
 __all__ = ["LawMaps", "LearningLaw", "is_learning_law", "realtime_filter", "input_length",
            "NORM_OPTIMAL_DENSE_MAX_N", "RICCATI_CONVERGED_RTOL", "Q_FILTER_TAIL_RTOL",
            "NORM_OPTIMAL_METHODS",
            "delay_operator", "p_type", "d_type", "pd_type", "lti_filter", "pi_system",
            "pi_filter", "q_filter", "CurrentIterationLaw", "current_iteration_law",
-           "NormOptimalILC", "riccati_sweep", "ArimotoLaw", "FIRLaw", "FIR_WINDOWS"]
+           "NormOptimalILC", "riccati_sweep", "ArimotoLaw", "FIRLaw", "FIR_WINDOWS",
+           "QFilteredLaw"]
