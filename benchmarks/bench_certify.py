@@ -12,6 +12,9 @@ Trial map: ``T = Q (I - G L)`` with ``G`` the ZOH lift (dt = 1 ms) of the stable
   the same plant (lifted over ``N + 20`` samples), gain too high (``||T_e||_2 > 1``):
   ``certify(T_e, dense=False)`` against ``scipy.linalg.svdvals`` in the same run (the
   spectral radius is not computed above ``RADIUS_EIG_MAX_N``: issue 10).
+* N = 1e6, lightly damped: the bracket of ``T = Q (I - 0.1 G_r)``, ``G_r`` a ``zeta =
+  0.01`` resonance at 50 Hz (dt = 1 ms), width and time (target: <= 1e-6 in <= 2 s;
+  the grid is refined at the resonance and the witness frequency at the peak).
 * N = 1e5 and 1e6: the bracket ``certify(T, dense=False, lanczos=False)`` (time, relative
   width ``(upper - lower) / lower``).
 
@@ -50,6 +53,16 @@ def two_sided_map(N: int, lead: int = 20):
     return FIRLaw(taps, lead=lead, N=N).trial_maps(G).error
 
 
+def resonant_map(N: int) -> CausalToeplitz:
+    """``Q (I - 0.1 G_r)`` with a zeta = 0.01 resonance at 50 Hz (peak at the resonance)."""
+    wn, zeta = 2 * np.pi * 50, 0.01
+    G = lift(ct.tf([wn**2], [1, 2 * zeta * wn, wn**2]), N, dt=1e-3).as_causal()
+    b = 0.9
+    Q = CausalToeplitz((1 - b) * b ** np.arange(N),
+                       realization=realization(b, 1.0, (1 - b) * b, 1 - b))
+    return Q @ (CausalToeplitz.identity(N) - 0.1 * G)
+
+
 def _best_time(fn, repeat: int):
     best, out = np.inf, None
     for _ in range(repeat):
@@ -63,10 +76,11 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dense-sizes", type=int, nargs="*", default=[1000, 4000])
     ap.add_argument("--two-sided-sizes", type=int, nargs="*", default=[1000, 2000, 4000])
+    ap.add_argument("--resonance-sizes", type=int, nargs="*", default=[1_000_000])
     ap.add_argument("--bracket-sizes", type=int, nargs="*", default=[100_000, 1_000_000])
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
-    results: dict = {"dense": [], "two_sided": [], "bracket": []}
+    results: dict = {"dense": [], "two_sided": [], "resonance": [], "bracket": []}
     print("certification vs dense SVD")
     print(f"{'N':>8} {'dense [s]':>10} {'certify [s]':>12} {'ratio':>8} {'lower-dense':>13} "
           f"{'upper-dense':>13} {'verdict':>10}")
@@ -82,6 +96,7 @@ def main(argv=None) -> dict:
         print(f"{N:>8} {td:>10.3f} {tc:>12.4f} {td / tc:>8.1f} {lo:>13.2e} {up:>13.2e} "
               f"{cert.verdict:>10}")
     _two_sided(args.two_sided_sizes, args.repeat, results)
+    _resonance(args.resonance_sizes, args.repeat, results)
     print("\nbracket (rigorous upper bound, witness lower bound)")
     print(f"{'N':>8} {'time [s]':>10} {'lower':>20} {'upper':>20} {'rel. width':>11} "
           f"{'sup (all N)':>20}")
@@ -113,6 +128,18 @@ def _two_sided(sizes, repeat: int, results: dict) -> None:
                                      "verdict": cert.verdict})
         print(f"{N:>8} {td:>10.3f} {tc:>12.4f} {td / tc:>8.1f} {lo:>13.2e} {up:>13.2e} "
               f"{cert.verdict:>14}")
+
+
+def _resonance(sizes, repeat: int, results: dict) -> None:
+    print("\nlightly damped plant (zeta = 0.01): bracket width and time")
+    print(f"{'N':>8} {'time [s]':>10} {'lower':>20} {'upper':>20} {'rel. width':>11}")
+    for N in sizes:
+        T = resonant_map(N)
+        tc, cert = _best_time(lambda T=T: certify(T, dense=False, lanczos=False), repeat)
+        width = (cert.upper - cert.lower) / cert.lower
+        results["resonance"].append({"N": N, "time_s": tc, "lower": cert.lower,
+                                     "upper": cert.upper, "rel_width": width})
+        print(f"{N:>8} {tc:>10.3f} {cert.lower:>20.15f} {cert.upper:>20.15f} {width:>11.2e}")
 
 
 if __name__ == "__main__":

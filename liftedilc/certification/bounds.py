@@ -54,6 +54,8 @@ from .tolerances import (
     EPS,
     FFT_ROUNDING_FACTOR,
     GRID_RTOL,
+    LOCAL_BUDGET,
+    LOCAL_GRID,
     MARKOV_ROUNDING_FACTOR,
     MAX_GRID,
     MAX_TAPS,
@@ -139,29 +141,20 @@ def _next_pow2(x: float) -> int:
     return 1 << max(0, int(math.ceil(math.log2(max(x, 1.0)))))
 
 
-def _cell_bounds(c: np.ndarray, M: int, B0: float):
-    """Per-cell bounds on ``|p|^2`` over ``[w_i - pi/M, w_i + pi/M]``, ``w_i = 2 pi i / M``."""
-    n = c.shape[0]
-    d = n - 1
+def _taylor_cells(P0, P1, P2, errors, B, r: float):
+    """Cell maxima of the second-order Taylor model of ``f = |p|^2`` (cells of radius ``r``).
+
+    ``P0, P1, P2``: ``p, p', p''`` at the cell centres, each with the absolute error bound
+    in ``errors``; ``B``: bounds on ``||p^(m)||_inf``. Returns ``f``, the per-cell maxima
+    ``q``, the offsets ``delta`` of interior maxima, the mask ``inside`` and the rounding
+    term (in ``|p|^2`` units) that covers the errors of ``f, f', f''``.
+    """
     u = UNIT_ROUNDOFF
-    k = np.arange(n, dtype=float)
-    ac = np.abs(c)
-    infl = 1.0 + 2.0 * (n + 1) * u  # summation rounding of nonnegative terms
-    mom = [float(np.sum(ac * k**m)) * infl for m in range(4)]
-    B = [min(mom[m], float(d) ** m * B0) for m in range(4)]
-    r = math.pi / M
-    F3 = 2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1])
-    x1 = k * c
-    x2 = k * k * c
-    workers = 2
-    P0 = scipy.fft.rfft(c, M, workers=workers)
-    P1 = -1j * scipy.fft.rfft(x1, M, workers=workers)
-    P2 = -scipy.fft.rfft(x2, M, workers=workers)
-    e0, e1, e2 = _fft_error(c, M), _fft_error(x1, M), _fft_error(x2, M)
+    e0, e1, e2 = errors
     f = P0.real**2 + P0.imag**2
     f1 = 2.0 * (P0.real * P1.real + P0.imag * P1.imag)
     f2 = 2.0 * (P1.real**2 + P1.imag**2 + P0.real * P2.real + P0.imag * P2.imag)
-    # Errors of f, f', f'' from the FFT errors of p, p', p'' and the few flops above.
+    # Errors of f, f', f'' from the errors of p, p', p'' and the few flops above.
     ef = 2 * B[0] * e0 + e0 * e0 + 4 * u * B[0] ** 2
     ef1 = 2 * (B[0] * e1 + B[1] * e0 + e0 * e1) + 8 * u * B[0] * B[1]
     ef2 = 2 * (2 * B[1] * e1 + e1 * e1 + B[0] * e2 + B[2] * e0 + e0 * e2) \
@@ -172,15 +165,146 @@ def _cell_bounds(c: np.ndarray, M: int, B0: float):
     inside = np.abs(delta) <= r
     qv = np.where(inside, f - f1 * f1 / np.where(f2 < 0, 2 * f2, -1.0), -np.inf)
     q = np.maximum(q, qv)
-    remainder = r**3 / 6.0 * F3
     rounding = ef + ef1 * r + ef2 * r * r / 2
+    return f, q, delta, inside, rounding
+
+
+def _derivative_bounds(c: np.ndarray, B0: float) -> list[float]:
+    """Bounds on ``||p^(m)||_inf``, ``m = 0..3``: coefficient moments or Bernstein."""
+    n = c.shape[0]
+    k = np.arange(n, dtype=float)
+    ac = np.abs(c)
+    infl = 1.0 + 2.0 * (n + 1) * UNIT_ROUNDOFF  # summation rounding of nonnegative terms
+    mom = [float(np.sum(ac * k**m)) * infl for m in range(4)]
+    return [min(mom[m], float(n - 1) ** m * B0) for m in range(4)]
+
+
+def _cell_bounds(c: np.ndarray, M: int, B0: float):
+    """Per-cell bounds on ``|p|^2`` over ``[w_i - pi/M, w_i + pi/M]``, ``w_i = 2 pi i / M``."""
+    n = c.shape[0]
+    u = UNIT_ROUNDOFF
+    k = np.arange(n, dtype=float)
+    B = _derivative_bounds(c, B0)
+    r = math.pi / M
+    F3 = 2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1])
+    x1 = k * c
+    x2 = k * k * c
+    workers = 2
+    P0 = scipy.fft.rfft(c, M, workers=workers)
+    P1 = -1j * scipy.fft.rfft(x1, M, workers=workers)
+    P2 = -scipy.fft.rfft(x2, M, workers=workers)
+    errors = (_fft_error(c, M), _fft_error(x1, M), _fft_error(x2, M))
+    f, q, delta, inside, rounding = _taylor_cells(P0, P1, P2, errors, B, r)
+    remainder = r**3 / 6.0 * F3
     qmax_i = int(np.argmax(q))
     # The cell maximum is computed with a few more flops: relative 8u.
     qmax = float(q[qmax_i]) * (1 + 8 * u) + remainder + rounding
     off = float(delta[qmax_i]) if inside[qmax_i] else 0.0
     omega = 2 * math.pi * qmax_i / M + off
     return {"qmax": qmax, "grid_max": math.sqrt(float(np.max(f))), "omega": abs(omega),
-            "remainder": remainder, "rounding": rounding, "F3": F3, "r": r}
+            "remainder": remainder, "rounding": rounding, "F3": F3, "r": r, "q": q, "f": f}
+
+
+#: Direct evaluations per chunk (points x taps) in the local refinement.
+_CHUNK = 2**21
+
+
+def _direct_eval(c: np.ndarray, omega: np.ndarray):
+    """``p, p', p''`` at ``omega`` by direct summation, with absolute error bounds.
+
+    ``|fl(k w) - k w| <= u k |w|``, the cosines and sines within 4 ulp (``8u``) each,
+    and the sums of ``n`` products within ``gamma_{n+1}``: for coefficients ``x``,
+    ``|err| <= u (pi sum k |x_k| + (12 + 1.5 (n + 1)) sum |x_k|)``, times
+    ``FFT_ROUNDING_FACTOR`` as a safety factor (libm accuracy is not proven here).
+    """
+    n = c.shape[0]
+    k = np.arange(n, dtype=float)
+    xs = np.stack([c, k * c, k * k * c], axis=1)            # (n, 3)
+    out = np.empty((omega.shape[0], 3), dtype=complex)
+    step = max(1, _CHUNK // n)
+    for i in range(0, omega.shape[0], step):
+        th = np.outer(omega[i:i + step], k)
+        out[i:i + step] = np.cos(th) @ xs - 1j * (np.sin(th) @ xs)
+    infl = 1.0 + 2.0 * (n + 1) * UNIT_ROUNDOFF
+    ax = np.abs(xs)
+    errs = [FFT_ROUNDING_FACTOR * UNIT_ROUNDOFF * infl
+            * (math.pi * float(k @ ax[:, m]) + (12 + 1.5 * (n + 1)) * float(np.sum(ax[:, m])))
+            for m in range(3)]
+    return out[:, 0], -1j * out[:, 1], -out[:, 2], tuple(errs)
+
+
+def _refine_hot_cells(c: np.ndarray, res: dict, M: int, B0: float, r_target: float,
+                      grid_rtol: float, budget: float) -> dict | None:
+    """Refine the cells of a coarse grid whose bound exceeds the grid maximum.
+
+    A lightly damped resonance makes ``|p|^2`` sharp: the uniform grid that brings the cubic
+    remainder below ``grid_rtol`` everywhere is large (2^21 points at zeta = 0.01), though
+    only the few cells at the peak can exceed the grid maximum. Those cells ("hot": coarse
+    bound above ``max f (1 + grid_rtol)``) are split into ``K`` sub-cells of radius about
+    ``r_target``, evaluated directly (:func:`_direct_eval`); every other cell keeps its
+    coarse bound. ``None`` when the direct evaluations would cost more than ``budget``
+    (points x taps) than the uniform grid.
+    """
+    u = UNIT_ROUNDOFF
+    n = c.shape[0]
+    B = _derivative_bounds(c, B0)
+    F3 = 2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1])
+    rc = math.pi / M
+    bounds = res["q"] * (1 + 8 * u) + rc**3 / 6.0 * F3 + res["rounding"]
+    fmax = float(np.max(res["f"]))
+    hot = np.flatnonzero(bounds > fmax * (1 + grid_rtol))
+    K = _next_pow2(rc / r_target)
+    if K < 2 or hot.size * K * n > budget:
+        return None
+    rs = rc / K
+    centres = (2 * math.pi * hot / M)[:, None] - rc + (2 * np.arange(K) + 1)[None, :] * rs
+    centres = centres.ravel()
+    # The centres are rounded (a few u pi): widen the sub-cells so that they cover.
+    rs_cover = rs + 8 * u * math.pi
+    P0, P1, P2, errors = _direct_eval(c, centres)
+    f, q, delta, inside, rounding = _taylor_cells(P0, P1, P2, errors, B, rs_cover)
+    sub = q * (1 + 8 * u) + rs_cover**3 / 6.0 * F3 + rounding
+    cold = np.delete(bounds, hot)
+    j = int(np.argmax(sub))
+    if cold.size and float(np.max(cold)) > float(sub[j]):
+        i = int(np.argmax(np.where(np.isin(np.arange(bounds.size), hot), -np.inf, bounds)))
+        qmax, omega = float(bounds[i]), 2 * math.pi * i / M
+    else:
+        qmax = float(sub[j])
+        omega = float(centres[j]) + (float(delta[j]) if inside[j] else 0.0)
+    return {"qmax": qmax, "grid_max": math.sqrt(max(fmax, float(np.max(f)))),
+            "omega": abs(omega), "remainder": rs_cover**3 / 6.0 * F3,
+            "rounding": max(res["rounding"], rounding), "r": rs_cover,
+            "method": f"FFT grid of {M}, {hot.size} cells at the peak refined {K}-fold by "
+                      "direct evaluation, second-order Taylor cells, cubic remainder"}
+
+
+def refine_peak(c, omega: float, radius: float) -> float:
+    """The frequency of ``max |p(w)|`` near ``omega`` (bounded golden-section search).
+
+    An estimate (it only places the witness): the grid peak is within a cell of the true
+    one, and at a resonance a cell of frequency error costs ``(dw / (zeta w_n T_s))^2`` of
+    the witness; 40 evaluations of ``|p|^2`` by direct summation remove it.
+    """
+    from scipy.optimize import minimize_scalar
+
+    c = np.asarray(c, dtype=float)
+    cmax = float(np.max(np.abs(c)))
+    if not 0.0 < cmax < math.inf:
+        return float(omega)
+    c = c / cmax            # the peak's place does not depend on the scale; no overflow
+    k = np.arange(c.shape[0], dtype=float)
+
+    def neg(w):
+        th = w * k
+        return -(float(np.cos(th) @ c) ** 2 + float(np.sin(th) @ c) ** 2)
+
+    lo, hi = max(omega - radius, 0.0), min(omega + radius, math.pi)
+    if not hi > lo:
+        return float(omega)
+    best = minimize_scalar(neg, bounds=(lo, hi), method="bounded",
+                           options={"xatol": radius * 1e-7, "maxiter": 60})
+    return float(best.x) if best.fun <= neg(omega) else float(omega)
 
 
 def polynomial_sup_bound(c, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRID,
@@ -230,7 +354,11 @@ def polynomial_sup_bound(c, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX
         F3 = _cell_F3(c, B0)
         g2 = max(res["grid_max"] ** 2, 1e-300)
         r_needed = (6.0 * grid_rtol * g2 / max(F3, 1e-300)) ** (1.0 / 3.0)
-        M = min(max(M0, _next_pow2(math.pi / r_needed)), max(max_grid, M0))
+        M_want = _next_pow2(math.pi / r_needed)
+        M = min(max(M0, M_want), max(max_grid, M0))
+        local = _local_bound(c, M0, M, M_want, B0, l1, r_needed, grid_rtol, max_grid)
+        if local is not None:
+            return local
         res = _cell_bounds(c, M, B0)
     B0 = min(l1, math.sqrt(res["qmax"]))
     # One more pass of the remainder with the improved ||p|| bound (no new FFT needed).
@@ -242,14 +370,27 @@ def polynomial_sup_bound(c, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX
                           "FFT grid, second-order Taylor cells, cubic remainder")
 
 
+def _local_bound(c, M0: int, M: int, M_want: int, B0: float, l1: float, r_needed: float,
+                 grid_rtol: float, max_grid: int) -> FrequencyBound | None:
+    """The bound from a coarse grid refined at the peak, when it beats the uniform grid."""
+    Mc = max(M0, min(LOCAL_GRID, max_grid))
+    if M_want <= Mc:
+        return None
+    res = _cell_bounds(c, Mc, B0)
+    B0 = min(l1, math.sqrt(res["qmax"]))
+    # Direct evaluation costs about as much per (point, tap) as an FFT per (point, level):
+    # refine locally while that is cheaper than the uniform grid (or the grid is capped).
+    budget = M * math.log2(M) / 2 if M > Mc else float(LOCAL_BUDGET)
+    ref = _refine_hot_cells(c, res, Mc, B0, r_needed, grid_rtol, budget)
+    if ref is None:
+        return None
+    poly = min(l1, math.sqrt(ref["qmax"]) * (1 + 2 * UNIT_ROUNDOFF))
+    return FrequencyBound(poly, poly, ref["grid_max"], ref["omega"], c.shape[0], Mc, 0.0,
+                          ref["remainder"], ref["rounding"], False, ref["method"])
+
+
 def _cell_F3(c: np.ndarray, B0: float) -> float:
-    n = c.shape[0]
-    d = n - 1
-    k = np.arange(n, dtype=float)
-    ac = np.abs(c)
-    infl = 1.0 + 2.0 * (n + 1) * UNIT_ROUNDOFF
-    mom = [float(np.sum(ac * k**m)) * infl for m in range(4)]
-    B = [min(mom[m], float(d) ** m * B0) for m in range(4)]
+    B = _derivative_bounds(c, B0)
     return 2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1])
 
 

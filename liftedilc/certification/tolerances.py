@@ -38,6 +38,14 @@ GRID_RTOL = 1e-9
 #: Largest FFT grid of the frequency bound (the bound stays rigorous when capped, only looser).
 MAX_GRID = 2**22
 
+#: Coarse FFT grid of the local refinement: when the uniform grid would be larger, only
+#: the cells at the peak are refined (lightly damped resonances: 2^21 points otherwise).
+LOCAL_GRID = 2**16
+
+#: Most direct evaluations (points x taps) of a local refinement when the uniform grid is
+#: capped by ``max_grid`` (otherwise the uniform grid's cost is the limit).
+LOCAL_BUDGET = 2**26
+
 #: Largest number of taps kept by the frequency bound (longer columns: the tail is added).
 MAX_TAPS = 2**20
 
@@ -81,7 +89,8 @@ MATVEC_RTOL = 1e-12
 
 __all__ = [
     "EPS", "UNIT_ROUNDOFF", "VERDICTS", "DENSE_SVD_FACTOR", "FFT_ROUNDING_FACTOR",
-    "TAIL_SAFETY", "MARKOV_ROUNDING_FACTOR", "TAIL_RTOL", "GRID_RTOL", "MAX_GRID", "MAX_TAPS",
+    "TAIL_SAFETY", "MARKOV_ROUNDING_FACTOR", "TAIL_RTOL", "GRID_RTOL", "MAX_GRID", "LOCAL_GRID",
+    "LOCAL_BUDGET", "MAX_TAPS",
     "NEAR_SYMMETRIC_RTOL", "RADIUS_EIG_MAX_N", "BORDERLINE_RTOL", "DENSE_AUTO_MAX_N",
     "LANCZOS_AUTO_MAX_N", "LANCZOS_RTOL", "LANCZOS_MAXITER", "POWER_ITERATIONS", "MATVEC_RTOL",
 ]

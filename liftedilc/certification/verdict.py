@@ -25,7 +25,7 @@ from liftedilc.errors import (
 )
 
 from . import _operator as ops
-from .bounds import FrequencyBound, finite_from_sup, frequency_bound, sup_bound
+from .bounds import FrequencyBound, finite_from_sup, frequency_bound, refine_peak, sup_bound
 from .certificate import Certificate, library_versions, operator_record
 from .norms import DenseNorm, LanczosNorm, norm_dense, norm_lanczos, peak_start_vector
 from .radius import SpectralRadius, spectral_radius
@@ -204,7 +204,7 @@ def _add_witnesses(ev: _Evidence, use_lanczos: bool, witness: bool, tol: dict) -
     """The sinusoid witness (Toeplitz operators) and the Lanczos Ritz vector."""
     if witness and ev.freq is not None:
         ev.witnesses.append(ev.timed("sinusoid_witness", lambda: sinusoid_witness(
-            ev.op, ev.freq.omega_peak, power_iterations=tol["power_iterations"],
+            ev.op, _peak_frequency(ev), power_iterations=tol["power_iterations"],
             tail_rtol=tol["tail_rtol"])))
     if not use_lanczos:
         return
@@ -223,6 +223,28 @@ def _add_witnesses(ev: _Evidence, use_lanczos: bool, witness: bool, tol: dict) -
         ev.op, ev.lanczos.vector, method=f"Lanczos Ritz vector ({ev.lanczos.iterations} steps)",
         generator={"kind": "lanczos"}))
     ev.timings["lanczos"] = time.perf_counter() - t
+
+
+#: Largest number of taps for which the witness frequency is refined (40 direct
+#: evaluations of the symbol, O(taps) each).
+REFINE_PEAK_MAX_TAPS = 2**17
+
+
+def _peak_frequency(ev: _Evidence) -> float:
+    """The grid peak of the frequency bound, refined by a golden-section search."""
+    omega = ev.freq.omega_peak
+    taps = _symbol_taps(ev.op, ev.freq.n_taps)
+    if taps.shape[0] < 2 or taps.shape[0] > REFINE_PEAK_MAX_TAPS:
+        return omega
+    return refine_peak(taps, omega, 2 * math.pi / ev.freq.grid_size)
+
+
+def _symbol_taps(op, n_taps: int):
+    column = ops.causal_column(op)
+    if column is not None:
+        return column[:n_taps]
+    taps, _ = ops.band(op)
+    return taps
 
 
 def _withdraw_refuted_sup(ev: _Evidence, lower: float) -> None:
