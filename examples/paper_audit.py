@@ -92,8 +92,8 @@ def compensations(physical, tm, n_short: int):
         overflow = "no overflow"
     except li.SingularMarkovError as exc:
         overflow = f"SingularMarkovError: {str(exc)[:70]}..."
-    G = li.lift(physical.plant(), n_short, dt=physical.dt, input=0)
-    Gd = li.lift(physical.plant(), n_short, dt=physical.dt, input=1, shift=G.shift)
+    G = li.lift(physical.plant(), n_short, dt=physical.dt, input_indices=0)
+    Gd = li.lift(physical.plant(), n_short, dt=physical.dt, input_indices=1, shift=G.shift)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", li.InverseGrowthWarning)
         exact = comp_exact.operator(n_short, G, Gd)

@@ -10,7 +10,13 @@ import numbers
 
 import numpy as np
 
-from liftedilc.errors import DimensionError, InvalidChoiceError, NonFiniteError, SystemTypeError
+from liftedilc.errors import (
+    DimensionError,
+    InvalidChoiceError,
+    NonFiniteError,
+    ParameterError,
+    SystemTypeError,
+)
 
 
 def _reject_complex(value: object, name: str) -> None:
@@ -87,7 +93,7 @@ def as_int(value: object, name: str, *, minimum: int | None = None) -> int:
             raise SystemTypeError(f"{name} must be an integer, got {_short(value)}")
     value = int(value)
     if minimum is not None and value < minimum:
-        raise DimensionError(f"{name} must be >= {minimum}, got {value}")
+        raise ParameterError(f"{name} must be >= {minimum}, got {value}")
     return value
 
 
@@ -98,7 +104,7 @@ def as_positive(value: object, name: str, *, allow_zero: bool = False) -> float:
     if not np.isfinite(value):
         raise NonFiniteError(f"{name} must be finite, got {value}")
     if value < 0 or (value == 0 and not allow_zero):
-        raise DimensionError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value}")
+        raise ParameterError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value}")
     return value
 
 

@@ -30,19 +30,19 @@ from liftedilc.lifting import continuous_relative_degree, lift, sampling_zeros
 def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
     """Text summary of the lifted AMB default preset."""
     sys_ = amb_linear_model(AMB_DEFAULT)
-    G = lift(sys_, N, dt=dt, input=0)
+    G = lift(sys_, N, dt=dt, input_indices=0)
     lines = [
         "Lifted AMB, default preset (TU Darmstadt AMrotor parameters)",
         "  open-loop poles [1/s]: "
         + ", ".join(f"{p:.4g}" for p in np.sort_complex(sys_.poles())),
-        f"  relative degree: voltage {continuous_relative_degree(sys_, input=0)}, "
-        f"force {continuous_relative_degree(sys_, input=1)} (continuous)",
+        f"  relative degree: voltage {continuous_relative_degree(sys_, input_indices=0)}, "
+        f"force {continuous_relative_degree(sys_, input_indices=1)} (continuous)",
         f"  sampled at Ts = {dt:g} s (ZOH): shift r = {G.shift}, sampling zeros "
-        + ", ".join(f"{z.real:.4f}" for z in sampling_zeros(sys_, dt, input=0)),
+        + ", ".join(f"{z.real:.4f}" for z in sampling_zeros(sys_, dt, input_indices=0)),
         "  first Markov parameters [m/V]: " + ", ".join(f"{h:.4e}" for h in G.column[:4]),
     ]
     n_small = min(N, 60)
-    cond = np.linalg.cond(lift(sys_, n_small, dt=dt, input=0).to_dense())
+    cond = np.linalg.cond(lift(sys_, n_small, dt=dt, input_indices=0).to_dense())
     lines.append(f"  cond(G) at N = {n_small}: {cond:.3e} (grows like 3.73^N: never invert G)")
     return "\n".join(lines)
 

@@ -7,7 +7,6 @@ import pytest
 from numpy.testing import assert_allclose
 
 from liftedilc import (
-    DimensionError,
     NonFiniteError,
     SystemTypeError,
     continuous_relative_degree,
@@ -37,8 +36,8 @@ def test_default_preset_is_open_loop_unstable():
 
 def test_relative_degrees():
     sys = amb_linear_model()
-    assert continuous_relative_degree(sys, input=0) == 3
-    assert continuous_relative_degree(sys, input=1) == 2
+    assert continuous_relative_degree(sys, input_indices=0) == 3
+    assert continuous_relative_degree(sys, input_indices=1) == 2
 
 
 def test_linearization_matches_finite_difference_jacobian():
@@ -70,7 +69,7 @@ def test_negative_stiffness_sign():
 
 
 def test_sampling_zeros_at_fast_sampling():
-    z = sampling_zeros(amb_linear_model(), 1e-5, input=0)
+    z = sampling_zeros(amb_linear_model(), 1e-5, input_indices=0)
     # Roots of z^2 + 4 z + 1 (ZOH of a relative-degree-3 plant as Ts -> 0).
     assert_allclose(np.sort(z.real), [-2 - np.sqrt(3), -2 + np.sqrt(3)], atol=5e-3)
     assert np.all(np.abs(z.imag) < 1e-9)
@@ -91,12 +90,12 @@ def test_user_parameters_and_provenance():
 
 
 @pytest.mark.parametrize("field, value, exc, match", [
-    ("mass", -1.0, DimensionError, "mass must be > 0, got -1.0"),
+    ("mass", -1.0, ParameterError, "mass must be > 0, got -1.0"),
     ("x0", float("nan"), NonFiniteError, "x0 must be finite"),
     ("turns", "many", SystemTypeError, "turns must be a real number"),
     ("pole_angle_deg", 95.0, ParameterError, "pole_angle_deg must be in"),
     ("pole_angle_deg", "steep", SystemTypeError, "pole_angle_deg must be a real number"),
-    ("inductance", 0.0, DimensionError, "inductance must be > 0"),
+    ("inductance", 0.0, ParameterError, "inductance must be > 0"),
 ])
 def test_bad_parameters(field, value, exc, match):
     with pytest.raises(exc, match=match):

@@ -134,11 +134,11 @@ def test_bad_systems():
         lift(amb_linear_model(), 10, dt=1e-5, input=2)
     with pytest.raises(SystemTypeError, match="control.StateSpace or control.TransferFunction"):
         lift(np.eye(2), 10, dt=0.1)
-    with pytest.raises(DimensionError, match="N must be >= 1, got 0"):
+    with pytest.raises(ParameterError, match="N must be >= 1, got 0"):
         lift(ct.tf([1], [1, 1]), 0, dt=0.1)
     with pytest.raises(SystemTypeError, match="N must be an integer"):
         lift(ct.tf([1], [1, 1]), 2.5, dt=0.1)
-    with pytest.raises(DimensionError, match="dt must be > 0, got -1"):
+    with pytest.raises(ParameterError, match="dt must be > 0, got -1"):
         lift(ct.tf([1], [1, 1]), 10, dt=-1.0)
     with pytest.raises(InvalidChoiceError, match="'zoh'"):
         lift(ct.tf([1], [1, 1]), 10, dt=0.1, method="rk4")

@@ -568,13 +568,13 @@ def test_lifted_cap_explains_why():
 
 
 @pytest.mark.parametrize("kwargs,err,match", [
-    ({"causal_taps": 0}, DimensionError, "causal_taps"),
-    ({"lead": -1}, DimensionError, "lead"),
+    ({"causal_taps": 0}, ParameterError, "causal_taps"),
+    ({"lead": -1}, ParameterError, "lead"),
     ({"lead": 1.5}, SystemTypeError, "lead"),
     ({"method": "bogus"}, InvalidChoiceError, "method"),
     ({"window": "both"}, InvalidChoiceError, "window"),
     ({"grid": [0.0, 4.0]}, ParameterError, "grid"),
-    ({"grid": 1}, DimensionError, "grid"),
+    ({"grid": 1}, ParameterError, "grid"),
     ({"tap_bounds": (2.0, 1.0)}, ParameterError, "tap_bounds"),
     ({"tap_bounds": 3.0}, SystemTypeError, "tap_bounds"),
     ({"tap_bounds": (1.0, 2.0, 3.0)}, DimensionError, "tap_bounds"),

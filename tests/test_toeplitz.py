@@ -21,7 +21,7 @@ from liftedilc import (
     realization,
     to_dense,
 )
-from liftedilc.errors import InvalidChoiceError
+from liftedilc.errors import InvalidChoiceError, ParameterError
 
 RTOL = 1e-12
 
@@ -191,7 +191,7 @@ def test_bad_operands():
         A.matvec(np.ones(3), method="magic")
     with pytest.raises(DimensionError, match="no verified state-space recursion"):
         A.matvec(np.ones(3), method="recursion")
-    with pytest.raises(DimensionError, match="lead must be >= 0"):
+    with pytest.raises(ParameterError, match="lead must be >= 0"):
         Toeplitz([1.0], -1, 3)
     with pytest.raises(SystemTypeError, match="CausalToeplitz, Toeplitz"):
         aslinearoperator("not an operator")

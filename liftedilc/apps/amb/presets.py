@@ -54,7 +54,7 @@ from liftedilc.errors import (
     PhysicalLimitError,
     UnstableLoopError,
 )
-from liftedilc.laws.core import CurrentIterationLaw, NormOptimalILC, current_iteration_law
+from liftedilc.laws import CurrentIterationLaw, NormOptimalILC, current_iteration_law
 from liftedilc.lifting import sampling_zeros
 from liftedilc.loops import FeedbackDesign, InnerLoop, inner_loop
 from liftedilc.observers import ESO, augmented_plant, validate_gain
@@ -448,7 +448,7 @@ def audit_published(scenario: Scenario | None = None) -> PublishedAudit:
         R_grid=np.column_stack([w, Rw]), R_sup=float(Rw.max()), h1=float(tm.maps.G.t0),
         q0=float(q_taps[q_lead]), rho_T=float(T.spectral_radius()),
         norm_T=norm2(T),
-        sampling_zeros=sampling_zeros(plant, sc.dt, input=0))
+        sampling_zeros=sampling_zeros(plant, sc.dt, input_indices=0))
 
 
 # -- reproduce ------------------------------------------------------------------------

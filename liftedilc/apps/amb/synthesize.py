@@ -152,7 +152,7 @@ def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
     F = fr(eso[0, 0]) * Vd + fr(eso[0, 1]) * Yd
     scale = 1.0 / float(np.max(np.abs(Yd)))
     progress(f"compensation gain: {n_taps} causal taps on {grid} frequencies (SOCP)")
-    design = synthesize_compensation_gain(scale * Yd, scale * Yw, F, n_taps=n_taps, omega=w,
+    design = synthesize_compensation_gain(scale * Yd, scale * Yw, F, causal_taps=n_taps, omega=w,
                                           dt=sc.dt)
     tf = ct.tf(design.taps, np.r_[1.0, np.zeros(n_taps - 1)], sc.dt)
     gains = {"filtered T_f (analytic)": sc.compensation,
