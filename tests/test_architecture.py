@@ -28,6 +28,7 @@ LAYERS = {
     "robust": 8,
     "synthesis": 9,
     "reporting": 10,
+    "scenario": 10.5,
     "apps": 11,
     "cli": 12, "__main__": 12, "__init__": 12,
 }
