@@ -1,0 +1,579 @@
+"""Block lower-triangular Toeplitz operators: lifted MIMO systems on one trial.
+
+A causal LTI system with ``m`` inputs and ``p`` outputs maps a trial of ``N`` samples per
+channel to ``N`` samples per channel. Stacked time-major (rows
+``[y(1) all outputs, y(2) all outputs, ...]``, columns likewise), it is the ``N p x N m``
+block lower-triangular Toeplitz matrix whose block ``(i, j)`` is the ``p x m`` Markov
+parameter ``H[i - j]`` (``i >= j``), fixed by its first block column
+``H[0], ..., H[N-1]`` (``docs/theory/mimo.md``).
+
+These operators form an algebra, like the SISO ones of
+:mod:`liftedilc.operators.toeplitz`, but a non-commutative one: sums, products
+(``p x m`` times ``m x q``: a truncated block convolution) and inverses (square, with an
+invertible leading block: a truncated matrix power series) are again block lower-triangular
+Toeplitz. :class:`CausalBlockToeplitz` implements them on first block columns in
+O(N log N) by FFT; its eigenvalues are those of the leading block ``H[0]``.
+
+Numerics:
+
+* Products and matvecs use FFT convolution (one real FFT per channel and per operand
+  column, the channel coupling a small matrix product per frequency) from
+  :data:`DIRECT_MAX_N` samples on, a direct block convolution below; the FFT error is
+  relative to ``||H|| ||x||``, not entrywise.
+* With a Schur-stable :class:`~liftedilc.operators.blockstatespace.BlockRealization`,
+  matvecs for ``N >= RECURSION_MIN_N`` run one verified second-order-section recursion per
+  channel pair, O(N).
+* The inverse is a Newton iteration on the matrix power series (as
+  :meth:`CausalToeplitz.inverse <liftedilc.operators.toeplitz.CausalToeplitz.inverse>`)
+  and warns with :class:`~liftedilc.errors.InverseGrowthWarning` when it grows.
+"""
+
+from __future__ import annotations
+
+import numbers
+import warnings
+
+import numpy as np
+import scipy.fft as sfft
+from scipy.sparse.linalg import LinearOperator
+
+from liftedilc._validate import as_int, as_signal, check_choice, check_finite
+from liftedilc.errors import (
+    DimensionError,
+    InverseGrowthWarning,
+    ParameterError,
+    SingularMarkovError,
+    SystemTypeError,
+)
+
+from .blockstatespace import (
+    BlockRealization,
+    channel_filters,
+    check_block_realization,
+    run_filters,
+)
+from .frequency import fir_frequency_response
+from .statespace import Realization
+from .toeplitz import INVERSE_GROWTH_THRESHOLD, MATVEC_METHODS, RECURSION_MIN_N, CausalToeplitz
+
+#: Below this many samples products and matvecs use the direct block convolution.
+DIRECT_MAX_N = 64
+
+#: A leading block whose smallest singular value is below this times ``max(p, m)`` times
+#: its largest counts as singular (the inverse would amplify by more than ~1/eps).
+SINGULAR_RTOL = np.finfo(float).eps
+
+
+def block_convolve(H: np.ndarray, X: np.ndarray, n: int) -> np.ndarray:
+    """First ``n`` samples of ``Y[i] = sum_{j <= i} H[i - j] X[j]``.
+
+    ``H`` has shape ``(>= n, p, m)``, ``X`` shape ``(>= n, m, ...)``; the result
+    ``(n, p, ...)``. With ``X`` of shape ``(n, m, q)`` (the first block column of another
+    operator) this is the product of two block Toeplitz operators.
+    """
+    H = H[:n]
+    X = X[:n]
+    p, m = H.shape[1:]
+    rest = X.shape[2:]
+    Xf = X.reshape(n, m, -1)
+    if n <= DIRECT_MAX_N:
+        Y = np.zeros((n, p, Xf.shape[2]))
+        for k in range(n):
+            # Y[k:] += H[k] X[:n-k]: one small matrix product per lag.
+            Y[k:] += np.einsum("ab,tbc->tac", H[k], Xf[:n - k])
+        return Y.reshape((n, p) + rest)
+    L = sfft.next_fast_len(2 * n - 1, real=True)
+    Hw = sfft.rfft(H, L, axis=0)
+    Xw = sfft.rfft(Xf, L, axis=0)
+    Y = sfft.irfft(Hw @ Xw, L, axis=0)[:n]
+    return Y.reshape((n, p) + rest)
+
+
+def _index_list(idx, size: int, name: str) -> tuple[np.ndarray, bool]:
+    """``(indices, scalar)`` of one channel index (int, slice or sequence of ints)."""
+    if isinstance(idx, numbers.Integral) and not isinstance(idx, bool):
+        i = int(idx)
+        if not -size <= i < size:
+            raise DimensionError(f"{name} index {i} out of range for {size} {name}s")
+        return np.array([i % size]), True
+    try:
+        sel = np.arange(size)[idx]
+    except (IndexError, TypeError) as exc:
+        raise DimensionError(f"bad {name} index {idx!r} for {size} {name}s: {exc}") from exc
+    sel = np.atleast_1d(sel)
+    if sel.size == 0:
+        raise DimensionError(f"{name} index {idx!r} selects no channel")
+    return sel, False
+
+
+class CausalBlockToeplitz:
+    """Block lower-triangular Toeplitz operator: block ``(i, j)`` is ``markov[i - j]``.
+
+    Parameters
+    ----------
+    markov : array_like, shape (N, p, m)
+        First block column: the ``p x m`` Markov parameters ``H[0], ..., H[N-1]`` (``H[0]``
+        on the block diagonal). A 1-D array is one channel (``p = m = 1``).
+    realization : BlockRealization, optional
+        A discrete state-space model whose Markov parameters equal ``markov`` (checked over
+        the first ``2 n + 2`` samples); enables the O(N) recursion matvec and is carried
+        through sums, products and inverses.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import CausalBlockToeplitz
+    >>> H = np.array([[[1.0, 0.0], [0.5, 2.0]], [[0.1, 0.2], [0.0, 0.3]]])  # N=2, 2x2
+    >>> G = CausalBlockToeplitz(H)
+    >>> G.shape, G.blocks
+    ((4, 4), (2, 2))
+    >>> G.to_dense()
+    array([[1. , 0. , 0. , 0. ],
+           [0.5, 2. , 0. , 0. ],
+           [0.1, 0.2, 1. , 0. ],
+           [0. , 0.3, 0.5, 2. ]])
+    >>> np.allclose((G @ G.inverse()).to_dense(), np.eye(4))
+    True
+    >>> G[1, 0].column  # channel (output 1, input 0), like python-control's sys[1, 0]
+    array([0.5, 0. ])
+    """
+
+    __array_priority__ = 1000  # so that ndarray @ op defers to op.__rmatmul__
+
+    # -- the LiftedOperator protocol (liftedilc.operators.base) --------------------------
+    kind = "causal_block_toeplitz"
+    is_toeplitz = True
+    is_lower_triangular = True  # block lower triangular: eigenvalues are those of H[0]
+
+    def __init__(self, markov, *, realization: BlockRealization | None = None,
+                 _trusted: bool = False, _channels=None):
+        H = self._as_markov(markov)
+        H.setflags(write=False)
+        self.markov = H
+        if realization is not None and not isinstance(realization, BlockRealization):
+            raise SystemTypeError("realization must be a liftedilc BlockRealization, got "
+                                  f"{type(realization).__name__}")
+        if realization is not None and not _trusted:
+            check_block_realization(H, realization)
+        self.realization = realization
+        # SISO channel realizations for the recursion (lift() passes its exact shifted
+        # channels); derived from the block realization otherwise.
+        self._channels = _channels
+        self._filters: list | None | bool = False  # False: not yet built
+
+    @staticmethod
+    def _as_markov(markov) -> np.ndarray:
+        if np.iscomplexobj(markov):
+            raise SystemTypeError("markov must be real, got complex values")
+        try:
+            H = np.array(markov, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise SystemTypeError(f"markov must be a real numeric array: {exc}") from exc
+        if H.ndim == 1:
+            H = H[:, None, None]
+        if H.ndim != 3 or min(H.shape) < 1:
+            raise DimensionError("markov must have shape (N, p, m) with N, p, m >= 1, got "
+                                 f"{H.shape}")
+        check_finite(H, "markov")
+        return H
+
+    # -- basic properties --------------------------------------------------------------
+    @property
+    def N(self) -> int:
+        return int(self.markov.shape[0])
+
+    @property
+    def blocks(self) -> tuple[int, int]:
+        return (int(self.markov.shape[1]), int(self.markov.shape[2]))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        p, m = self.blocks
+        return (self.N * p, self.N * m)
+
+    @property
+    def dtype(self):
+        return self.markov.dtype
+
+    def toeplitz_taps(self) -> tuple[np.ndarray, int]:
+        """``(taps, lead)``: the ``(N, p, m)`` first block column, no non-causal taps."""
+        return self.markov, 0
+
+    def symbol(self, omega) -> np.ndarray:
+        """``sum_k H[k] e^{-jkw}`` at ``omega`` (rad/sample): shape ``omega.shape + (p, m)``."""
+        omega = np.asarray(omega, dtype=float)
+        p, m = self.blocks
+        out = np.empty(omega.shape + (p, m), dtype=complex)
+        for i in range(p):
+            for j in range(m):
+                out[..., i, j] = fir_frequency_response(self.markov[:, i, j], 0, omega)
+        return out
+
+    def record_data(self) -> dict:
+        """The Markov parameters, and the realization when there is one."""
+        data = {"markov": np.asarray(self.markov, dtype=float)}
+        real = self.realization
+        if real is not None:
+            data.update({"A": np.asarray(real.A, float), "B": np.asarray(real.B, float),
+                         "C": np.asarray(real.C, float), "D": np.asarray(real.D, float)})
+        return data
+
+    @property
+    def t0(self) -> np.ndarray:
+        """The leading block ``H[0]``: its eigenvalues are the operator's."""
+        return np.array(self.markov[0])
+
+    def spectral_radius(self) -> float:
+        """Spectral radius: that of the leading block (block triangular, constant diagonal)."""
+        return float(np.max(np.abs(np.linalg.eigvals(self.markov[0])))) \
+            if self.blocks[0] == self.blocks[1] else float("nan")
+
+    def __repr__(self) -> str:
+        p, m = self.blocks
+        real = f", order-{self.realization.order} realization" if self.realization else ""
+        return f"CausalBlockToeplitz(N={self.N}, blocks=({p}, {m}){real})"
+
+    # -- construction ------------------------------------------------------------------
+    @classmethod
+    def identity(cls, N: int, p: int) -> CausalBlockToeplitz:
+        """The ``N p x N p`` identity (``p`` channels)."""
+        N = as_int(N, "N", minimum=1)
+        p = as_int(p, "p", minimum=1)
+        H = np.zeros((N, p, p))
+        H[0] = np.eye(p)
+        real = BlockRealization(np.zeros((0, 0)), np.zeros((0, p)), np.zeros((p, 0)), np.eye(p))
+        return cls(H, realization=real, _trusted=True)
+
+    @classmethod
+    def from_channels(cls, channels) -> CausalBlockToeplitz:
+        """The block operator of a ``p x m`` nested list of SISO causal operators.
+
+        Entries are :class:`~liftedilc.operators.toeplitz.CausalToeplitz` (or anything
+        whose ``toeplitz_taps()`` is causal, such as a lifted channel), or ``None``/``0``
+        for a zero channel. The result carries no realization.
+        """
+        rows = [list(r) for r in channels]
+        if not rows or not rows[0] or any(len(r) != len(rows[0]) for r in rows):
+            raise DimensionError("channels must be a non-empty p x m nested list")
+        ops = [c for r in rows for c in r if c is not None and not _is_zero(c)]
+        if not ops:
+            raise DimensionError("channels must contain at least one operator")
+        N = ops[0].N
+        H = np.zeros((N, len(rows), len(rows[0])))
+        for i, r in enumerate(rows):
+            for j, c in enumerate(r):
+                if c is None or _is_zero(c):
+                    continue
+                if tuple(c.blocks) != (1, 1) or not (c.is_toeplitz and c.is_lower_triangular):
+                    raise SystemTypeError(f"channels[{i}][{j}] is not a causal SISO Toeplitz "
+                                          "operator")
+                if c.N != N:
+                    raise DimensionError(f"channels[{i}][{j}] has N={c.N}, channels[0] N={N}")
+                taps, lead = c.toeplitz_taps()
+                col = np.asarray(taps, float)[lead:lead + N]
+                H[: col.size, i, j] = col
+        return cls(H)
+
+    @classmethod
+    def from_siso(cls, op: CausalToeplitz) -> CausalBlockToeplitz:
+        """A SISO causal Toeplitz operator as a ``1 x 1`` block operator."""
+        real = None
+        if op.realization is not None:
+            r = op.realization
+            real = BlockRealization(r.A, r.B, r.C, np.array([[float(r.D)]]))
+        return cls(np.asarray(op.column)[:, None, None], realization=real, _trusted=True,
+                   _channels=None if op.realization is None else [[op.realization]])
+
+    # -- channel indexing (python-control's sys[i, j]) ---------------------------------
+    def __getitem__(self, key):
+        if not (isinstance(key, tuple) and len(key) == 2):
+            raise DimensionError("index a block operator by (output, input), like "
+                                 f"python-control's sys[i, j]; got {key!r}")
+        p, m = self.blocks
+        rows, r_scalar = _index_list(key[0], p, "output")
+        cols, c_scalar = _index_list(key[1], m, "input")
+        if r_scalar and c_scalar:
+            return self._channel(int(rows[0]), int(cols[0]))
+        real = self.realization.select(rows, cols) if self.realization is not None else None
+        chans = None
+        if self._channels is not None:
+            chans = [[self._channels[i][j] for j in cols] for i in rows]
+        return CausalBlockToeplitz(self.markov[:, rows][:, :, cols], realization=real,
+                                   _trusted=True, _channels=chans)
+
+    def _channel(self, i: int, j: int) -> CausalToeplitz:
+        real = self._channel_realization(i, j)
+        # Trusted: the block realization was checked against the whole block column (a
+        # per-channel relative check means nothing for a channel that is zero).
+        return CausalToeplitz(self.markov[:, i, j], realization=real, _trusted=True)
+
+    def _channel_realization(self, i: int, j: int) -> Realization | None:
+        if self._channels is not None:
+            return self._channels[i][j]
+        if self.realization is not None:
+            return self.realization.channel(i, j)
+        return None
+
+    # -- algebra -----------------------------------------------------------------------
+    def _coerce(self, other):
+        """``other`` as a block operator when it is one (or a SISO causal Toeplitz)."""
+        if isinstance(other, CausalBlockToeplitz):
+            return other
+        if isinstance(other, CausalToeplitz):
+            return CausalBlockToeplitz.from_siso(other)
+        return None
+
+    def _check_N(self, other: CausalBlockToeplitz, what: str) -> None:
+        if other.N != self.N:
+            raise DimensionError(f"cannot {what} block operators of N={self.N} and "
+                                 f"N={other.N} samples")
+
+    def __add__(self, other):
+        if isinstance(other, numbers.Real) and not isinstance(other, bool):
+            p, m = self.blocks
+            if p != m:
+                raise DimensionError(f"adding a scalar (times the identity) needs a square "
+                                     f"block operator, got {p} x {m} blocks")
+            return self + CausalBlockToeplitz.identity(self.N, p) * float(other)
+        o = self._coerce(other)
+        if o is None:
+            if isinstance(other, LinearOperator):
+                return self.aslinearoperator() + other
+            return NotImplemented
+        self._check_N(o, "add")
+        if o.blocks != self.blocks:
+            raise DimensionError(f"cannot add block operators of {self.blocks[0]} x "
+                                 f"{self.blocks[1]} and {o.blocks[0]} x {o.blocks[1]} blocks")
+        real = None
+        if self.realization is not None and o.realization is not None:
+            real = self.realization + o.realization
+        return CausalBlockToeplitz(self.markov + o.markov, realization=real, _trusted=True)
+
+    __radd__ = __add__
+
+    def __neg__(self) -> CausalBlockToeplitz:
+        return self * -1.0
+
+    def __sub__(self, other):
+        if isinstance(other, numbers.Real) and not isinstance(other, bool):
+            return self + (-float(other))
+        o = self._coerce(other)
+        if o is None:
+            if isinstance(other, LinearOperator):
+                return self.aslinearoperator() - other
+            return NotImplemented
+        return self + (-o)
+
+    def __rsub__(self, other):
+        return (-self) + other
+
+    def __mul__(self, alpha):
+        if isinstance(alpha, numbers.Real) and not isinstance(alpha, bool):
+            alpha = float(alpha)
+            if not np.isfinite(alpha):
+                raise ParameterError(f"scalar factor must be finite, got {alpha}")
+            real = self.realization.scaled(alpha) if self.realization is not None else None
+            return CausalBlockToeplitz(alpha * self.markov, realization=real, _trusted=True)
+        return NotImplemented
+
+    __rmul__ = __mul__
+
+    def _product(self, o: CausalBlockToeplitz) -> CausalBlockToeplitz:
+        self._check_N(o, "multiply")
+        (p, m), (m2, q) = self.blocks, o.blocks
+        if m != m2:
+            raise DimensionError(f"cannot multiply a {p} x {m} block operator by a {m2} x {q} "
+                                 f"one: the inner channel counts {m} and {m2} differ")
+        real = None
+        if self.realization is not None and o.realization is not None:
+            real = self.realization @ o.realization
+        return CausalBlockToeplitz(block_convolve(self.markov, o.markov, self.N),
+                                   realization=real, _trusted=True)
+
+    def __matmul__(self, other):
+        o = self._coerce(other)
+        if o is not None:
+            return self._product(o)
+        if isinstance(other, (np.ndarray, list, tuple)):
+            return self.matvec(other)
+        if isinstance(other, LinearOperator):
+            return self.aslinearoperator() @ other
+        return NotImplemented
+
+    def __rmatmul__(self, other):
+        o = self._coerce(other)
+        if o is not None:
+            return o._product(self)
+        if isinstance(other, np.ndarray):
+            other = np.asarray(other, dtype=float)
+            if other.ndim == 1:
+                return self.rmatvec(other)
+            return self.rmatvec(other.T).T
+        return NotImplemented
+
+    def inverse(self, *, growth_threshold: float = INVERSE_GROWTH_THRESHOLD
+                ) -> CausalBlockToeplitz:
+        """Exact inverse, again block causal Toeplitz (truncated power series of ``S(z)^-1``).
+
+        Raises
+        ------
+        DimensionError
+            If the operator is not square in channels (``p != m``).
+        SingularMarkovError
+            If the leading block ``H[0]`` is (numerically) singular: then the operator is
+            singular, typically because channels have different relative degrees
+            (``docs/theory/mimo.md``).
+
+        Warns
+        -----
+        InverseGrowthWarning
+            If ``max_k ||inverse block k||_2 * ||H[0]||_2`` exceeds ``growth_threshold``:
+            the system has transmission zeros outside the unit circle (non-minimum phase)
+            and its inverse amplifies like a geometric series.
+        """
+        p, m = self.blocks
+        if p != m:
+            raise DimensionError(f"only a square block operator has an inverse, got {p} "
+                                 f"outputs x {m} inputs per block")
+        H0 = self.markov[0]
+        s = np.linalg.svd(H0, compute_uv=False)
+        if s[0] == 0.0 or s[-1] <= SINGULAR_RTOL * p * s[0]:
+            raise SingularMarkovError(
+                f"cannot invert a block operator whose leading block H[0] is singular "
+                f"(singular values {s[0]:.3e} .. {s[-1]:.3e}); with a common relative-degree "
+                "shift this happens when channels have different relative degrees "
+                "(docs/theory/mimo.md): the lifted map itself is then singular")
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            inv = self._newton_inverse(np.linalg.inv(H0)[None])
+        if inv.shape[0] < self.N or not np.all(np.isfinite(inv)) \
+                or np.max(np.abs(inv)) > 1e300:
+            raise SingularMarkovError(
+                f"the inverse overflows (leading block singular values {s[0]:.3e} .. "
+                f"{s[-1]:.3e}); the operator is numerically singular, typically a "
+                "non-minimum-phase system over a long trial")
+        growth = float(np.max(np.linalg.norm(inv, 2, axis=(1, 2))) * s[0])
+        if growth > growth_threshold:
+            warnings.warn(
+                f"inverse lifted block operator grows by {growth:.3e} over N={self.N} samples "
+                f"(threshold {growth_threshold:.1e}): the system is non-minimum phase "
+                "(transmission zeros outside the unit circle); do not use plant inversion "
+                "as a learning filter", InverseGrowthWarning, stacklevel=2)
+        real = None
+        if self.realization is not None:
+            real = self.realization.inverse()
+        return CausalBlockToeplitz(inv, realization=real, _trusted=True)
+
+    def _newton_inverse(self, inv: np.ndarray) -> np.ndarray:
+        # Newton on matrix power series: X <- X - X (H X - I), doubling the number of
+        # correct blocks per step; valid without commutativity since the series' left and
+        # right inverses coincide.
+        H, N, k = self.markov, self.N, 1
+        eye = np.eye(self.blocks[0])
+        while k < N:
+            if not np.all(np.isfinite(inv)) or np.max(np.abs(inv)) > 1e300:
+                break
+            k2 = min(2 * k, N)
+            inv = np.concatenate([inv, np.zeros((k2 - k,) + inv.shape[1:])])
+            e = block_convolve(H, inv, k2)
+            e[0] -= eye
+            inv = inv - block_convolve(inv, e, k2)
+            k = k2
+        # Two extra correction steps at full length restore accuracy lost to
+        # cancellation in the doubling steps (as for the SISO inverse).
+        for _ in range(2 if inv.shape[0] == N and np.all(np.isfinite(inv)) else 0):
+            e = block_convolve(H, inv, N)
+            e[0] -= eye
+            inv = inv - block_convolve(inv, e, N)
+        return inv
+
+    # -- application -------------------------------------------------------------------
+    def _recursion_filters(self):
+        if self._filters is False:
+            real = self.realization
+            filters = None
+            if real is not None and real.is_schur_stable():
+                p, m = self.blocks
+                chans = [[self._channel_realization(i, j) for j in range(m)] for i in range(p)]
+                scale = float(np.max(np.abs(self.markov)))
+                filters = channel_filters(chans, scale) if scale > 0 else None
+            self._filters = filters
+        return self._filters
+
+    def _why_no_recursion(self) -> str:
+        real = self.realization
+        if real is None:
+            return "none"
+        if not real.is_schur_stable():
+            return f"not Schur stable, max |pole| = {float(np.max(np.abs(real.poles()))):.6g}"
+        return "a channel's second-order sections did not reproduce its Markov parameters"
+
+    def _stacked(self, x, cols: int, name: str = "x") -> np.ndarray:
+        """``x`` (``(N cols,)`` or ``(N cols, k)``) as ``(N, cols[, k])``, time-major."""
+        x = as_signal(x, name, self.N * cols)
+        return x.reshape((self.N, cols) + x.shape[1:])
+
+    def matvec(self, x, *, method: str = "auto") -> np.ndarray:
+        """``T @ x`` for a stacked input ``x`` of shape ``(N m,)`` or ``(N m, k)``.
+
+        ``x`` is time-major: ``x[t m + j]`` is input ``j`` at sample ``t``. ``method``:
+        ``"auto"`` (recursion for an operator with a Schur-stable realization and
+        ``N >= RECURSION_MIN_N``, else convolution), ``"convolution"``, ``"recursion"``
+        (raises if no verified recursion exists) or ``"dense"`` (the reference).
+        """
+        p, m = self.blocks
+        X = self._stacked(x, m)
+        check_choice(method, "method", MATVEC_METHODS)
+        if method == "dense":
+            return self.to_dense() @ X.reshape((self.N * m,) + X.shape[2:])
+        use_rec = method == "recursion" or (
+            method == "auto" and self.N >= RECURSION_MIN_N and self.realization is not None)
+        Y = None
+        if use_rec:
+            filters = self._recursion_filters()
+            if filters is not None:
+                Y = run_filters(filters, X)
+            elif method == "recursion":
+                raise DimensionError(
+                    "no verified state-space recursion for this operator "
+                    f"(realization: {self._why_no_recursion()}); use method='convolution'")
+        if Y is None:
+            Y = block_convolve(self.markov, X, self.N)
+        return Y.reshape((self.N * p,) + X.shape[2:])
+
+    def rmatvec(self, x, *, method: str = "auto") -> np.ndarray:
+        """``T.T @ x`` for a stacked output-space ``x`` of shape ``(N p,)`` or ``(N p, k)``.
+
+        ``T^T = J T' J`` with ``J`` the time flip and ``T'`` the block operator of the
+        transposed Markov parameters; ``method`` as in :meth:`matvec` (the recursion is
+        not transposed: ``"recursion"`` falls back to convolution).
+        """
+        p, m = self.blocks
+        Y = self._stacked(x, p)
+        check_choice(method, "method", MATVEC_METHODS)
+        if method == "dense":
+            return self.to_dense().T @ Y.reshape((self.N * p,) + Y.shape[2:])
+        Ht = np.swapaxes(self.markov, 1, 2)
+        X = block_convolve(Ht, Y[::-1], self.N)[::-1]
+        return np.ascontiguousarray(X).reshape((self.N * m,) + Y.shape[2:])
+
+    def to_dense(self) -> np.ndarray:
+        """The ``N p x N m`` block lower-triangular matrix (time-major)."""
+        N = self.N
+        p, m = self.blocks
+        idx = np.arange(N)
+        diff = idx[:, None] - idx[None, :]
+        out = np.where((diff >= 0)[:, :, None, None], self.markov[np.clip(diff, 0, N - 1)], 0.0)
+        return out.transpose(0, 2, 1, 3).reshape(N * p, N * m)
+
+    def aslinearoperator(self) -> LinearOperator:
+        """A scipy ``LinearOperator`` running the structured matvecs."""
+        return LinearOperator(self.shape, matvec=self.matvec, rmatvec=self.rmatvec,
+                              matmat=self.matvec, rmatmat=self.rmatvec, dtype=float)
+
+
+def _is_zero(c) -> bool:
+    return isinstance(c, numbers.Number) and not isinstance(c, bool) and c == 0
+
+
+__all__ = ["CausalBlockToeplitz", "block_convolve", "DIRECT_MAX_N", "SINGULAR_RTOL"]
