@@ -9,15 +9,18 @@ Subcommands::
     liftedilc report CERTIFICATE.json --out DIR      HTML report of a stored certificate
     liftedilc summary                                the lifted AMB default preset in numbers
 
-Exit status: 0 on success (``verify``: the certificate is confirmed), 1 when ``verify``
-finds a disagreement, 2 on bad input (the message names the problem and the value).
-Nothing is overwritten without ``--force``; files are written atomically.
+Exit status (``docs/command-line.md``): 0 on success -- for ``certify`` and ``synthesize``
+only when *every* certified trial map is proven monotonic, for ``verify`` when the
+certificate is confirmed; 1 when a certified map is not proven monotonic (refuted or
+inconclusive) or when ``verify`` finds a disagreement; 2 on bad input (the one-line message
+names the problem and the value). Nothing is overwritten without ``--force``.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -25,6 +28,18 @@ from liftedilc._version import __version__
 from liftedilc.apps.amb.model import AMB_DEFAULT, amb_linear_model
 from liftedilc.errors import LiftedILCError
 from liftedilc.lifting import continuous_relative_degree, lift, sampling_zeros
+
+#: Exit status: success (every certified map monotonic; a certificate confirmed).
+EXIT_OK = 0
+#: Exit status: a certified map is not proven monotonic, or a certificate does not verify.
+EXIT_NOT_PROVEN = 1
+#: Exit status: bad input (scenario, data file, certificate, output folder).
+EXIT_BAD_INPUT = 2
+
+_EXIT_TEXT = """exit status:
+  0  every certified trial map is proven monotonic (||T||_2 < 1)
+  1  a certified map is not proven monotonic (refuted or inconclusive)
+  2  bad input: the scenario, a data file or the output folder (one-line message)"""
 
 
 def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
@@ -55,7 +70,7 @@ def _progress(args):
 
 def _cmd_summary(args) -> int:
     print(amb_summary())
-    return 0
+    return EXIT_OK
 
 
 def _cmd_reproduce(args) -> int:
@@ -69,7 +84,40 @@ def _cmd_reproduce(args) -> int:
     print(f"\nwrote {len(files)} files to {args.out}: "
           + ", ".join(p.name for p in files if not p.name.endswith(".png"))
           + f" and {sum(p.name.endswith('.png') for p in files)} PNG figures")
-    return 0
+    return EXIT_OK
+
+
+def verdict_lines(files) -> tuple[list[str], bool]:
+    """One line per written certificate (verdict and proving bound); all monotonic?
+
+    The certificates are read back from the files just written, so that what is printed is
+    what a colleague will find in the folder.
+    """
+    from liftedilc.certification import Certificate
+
+    lines, ok, n = [], True, 0
+    for p in files:
+        p = Path(p)
+        if not (p.name.startswith("certificate") and p.suffix == ".json"):
+            continue
+        cert = Certificate.load(p)
+        n += 1
+        ok = ok and cert.monotonic
+        lines.append(f"  {p.name}: {cert.verdict} -- ||T||_2 <= {cert.upper:.6g} "
+                     f"[{cert.norm['upper_method']}], >= {cert.lower:.6g}; {cert.reason}")
+    if n == 0:
+        return ["  no certificate was written"], False
+    head = ("verdict: MONOTONIC -- every certified trial map has ||T||_2 < 1"
+            if ok else "verdict: NOT PROVEN MONOTONIC -- at least one certified trial map "
+                       "is not proven to have ||T||_2 < 1")
+    return [head, *lines], ok
+
+
+def _print_verdicts(files, out) -> int:
+    _print_written(files, out)
+    lines, ok = verdict_lines(files)
+    print("\n".join(lines))
+    return EXIT_OK if ok else EXIT_NOT_PROVEN
 
 
 def _cmd_certify(args) -> int:
@@ -77,8 +125,7 @@ def _cmd_certify(args) -> int:
 
     files = certify_scenario_file(args.scenario, args.out, force=args.force,
                                   progress=_progress(args))
-    _print_written(files, args.out)
-    return 0
+    return _print_verdicts(files, args.out)
 
 
 def _cmd_synthesize(args) -> int:
@@ -86,8 +133,7 @@ def _cmd_synthesize(args) -> int:
 
     files = synthesize_scenario_file(args.scenario, args.out, force=args.force,
                                      progress=_progress(args))
-    _print_written(files, args.out)
-    return 0
+    return _print_verdicts(files, args.out)
 
 
 def _cmd_verify(args) -> int:
@@ -95,7 +141,7 @@ def _cmd_verify(args) -> int:
 
     result = verify_file(args.certificate)
     print(result.report())
-    return 0 if result else 1
+    return EXIT_OK if result else EXIT_NOT_PROVEN
 
 
 def _cmd_report(args) -> int:
@@ -103,7 +149,7 @@ def _cmd_report(args) -> int:
 
     files = report_from_certificate(args.certificate, args.out, force=args.force)
     _print_written(files, args.out)
-    return 0
+    return EXIT_OK
 
 
 def _print_written(files, out) -> None:
@@ -112,42 +158,87 @@ def _print_written(files, out) -> None:
         print(f"  {p}")
 
 
+def _sub(sub, name: str, help_: str, description: str, example: str, exits: str):
+    """A subcommand whose ``--help`` has a description, an example and the exit codes."""
+    return sub.add_parser(name, help=help_, description=description,
+                          epilog=f"example:\n  {example}\n\n{exits}",
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def _outputs(sp, default=None):
+    sp.add_argument("--out", default=default, required=default is None,
+                    help="output folder" + (f" (default {default})" if default else ""))
+    sp.add_argument("--force", action="store_true", help="replace existing results")
+    sp.add_argument("--quiet", action="store_true", help="no progress messages")
+
+
+_SIMPLE_EXITS = """exit status:
+  0  success
+  2  bad input (one-line message)"""
+
+_VERIFY_EXITS = """exit status:
+  0  the certificate is confirmed: every stored number recomputed and agrees
+  1  the certificate does not verify (each disagreeing field is named)
+  2  bad input: not a certificate file (one-line message)"""
+
+
+def _add_scenario_commands(sub) -> None:
+    c = _sub(sub, "certify", "certify the trial maps of a scenario file",
+             "Certify (or refute) monotonic convergence of the trial maps of a scenario "
+             "file;\nprint each verdict with its proving bound and write the certificates, "
+             "report\nand figures to --out.",
+             "liftedilc certify examples/scenario.toml --out my-run", _EXIT_TEXT)
+    c.add_argument("scenario", help="scenario file (TOML)")
+    _outputs(c)
+    c.set_defaults(func=_cmd_certify)
+    s = _sub(sub, "synthesize", "synthesize a learning filter for a scenario file",
+             "Design an FIR learning filter for the scenario's closed loop (convex, "
+             "Clarabel),\ncertify it on every design and check plant, print the verdicts "
+             "and write\nthe filter, certificates and report to --out.",
+             "liftedilc synthesize examples/scenario.toml --out my-filter", _EXIT_TEXT)
+    s.add_argument("scenario", help="scenario file (TOML)")
+    _outputs(s)
+    s.set_defaults(func=_cmd_synthesize)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``liftedilc`` argument parser with its subcommands."""
     p = argparse.ArgumentParser(prog="liftedilc", description=__doc__.split("\n\n")[0],
+                                epilog=_EXIT_TEXT.replace("exit status:", "exit status of "
+                                                          "certify and synthesize:"),
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"liftedilc {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
-
-    def outputs(sp, default=None):
-        sp.add_argument("--out", default=default, required=default is None,
-                        help="output folder" + (f" (default {default})" if default else ""))
-        sp.add_argument("--force", action="store_true", help="replace existing results")
-        sp.add_argument("--quiet", action="store_true", help="no progress messages")
-
-    r = sub.add_parser("reproduce", help="the paper scenario on the embedded AMB default")
-    outputs(r, "liftedilc-out")
+    r = _sub(sub, "reproduce", "the paper scenario on the embedded AMB default",
+             "The paper audit (Tang et al. 2019) on the embedded AMB default: both presets,"
+             "\nboth references, both schemes; report, certificates and figures in --out.",
+             "liftedilc reproduce --out liftedilc-out", _SIMPLE_EXITS)
+    _outputs(r, "liftedilc-out")
     r.add_argument("--fast", action="store_true",
                    help="skip the time-domain cross-check and the nonlinear runs")
     r.set_defaults(func=_cmd_reproduce)
-    c = sub.add_parser("certify", help="certify the trial maps of a scenario file")
-    c.add_argument("scenario", help="scenario file (TOML)")
-    outputs(c)
-    c.set_defaults(func=_cmd_certify)
-    s = sub.add_parser("synthesize", help="synthesize a learning filter for a scenario file")
-    s.add_argument("scenario", help="scenario file (TOML)")
-    outputs(s)
-    s.set_defaults(func=_cmd_synthesize)
-    v = sub.add_parser("verify", help="re-check a certificate without trusting its writer")
+    _add_scenario_commands(sub)
+    v = _sub(sub, "verify", "re-check a certificate without trusting its writer",
+             "Recompute every number of a certificate from its stored inputs; confirm it "
+             "or\nname each field that disagrees.",
+             "liftedilc verify my-run/certificate.json", _VERIFY_EXITS)
     v.add_argument("certificate", help="certificate file (JSON)")
     v.set_defaults(func=_cmd_verify)
-    rp = sub.add_parser("report", help="HTML report of a stored certificate")
+    rp = _sub(sub, "report", "HTML report of a stored certificate",
+              "Re-check a stored certificate and write its HTML report and figures.",
+              "liftedilc report my-run/certificate.json --out my-report", _SIMPLE_EXITS)
     rp.add_argument("certificate", help="certificate file (JSON)")
-    outputs(rp)
+    _outputs(rp)
     rp.set_defaults(func=_cmd_report)
-    sm = sub.add_parser("summary", help="the lifted AMB default preset in numbers")
+    sm = _sub(sub, "summary", "the lifted AMB default preset in numbers",
+              "The lifted AMB default preset in numbers (poles, relative degree, sampling "
+              "zeros).", "liftedilc summary", _SIMPLE_EXITS)
     sm.set_defaults(func=_cmd_summary)
     return p
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -156,9 +247,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (LiftedILCError, FileExistsError) as exc:
-        print(f"liftedilc: error: {exc}", file=sys.stderr)
-        return 2
+    except (LiftedILCError, OSError) as exc:
+        # Bad input (a malformed scenario or data file, an unwritable or occupied output
+        # folder) is the user's to fix: one line naming it, never a traceback.
+        print(f"liftedilc: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -32,7 +32,14 @@ def certified(tmp_path_factory):
     scen = base / "small.toml"
     scen.write_text(SMALL)
     out = base / "out"
-    assert main(["certify", str(scen), "--out", str(out), "--quiet"]) == 0
+    # Both maps are "inconclusive" (see below): not proven monotonic, exit status 1.
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["certify", str(scen), "--out", str(out), "--quiet"]) == 1
+    (base / "stdout.txt").write_text(buf.getvalue())
     return scen, out
 
 
@@ -58,6 +65,16 @@ def test_certify_writes_report_certificate_and_figures(certified):
         assert cert["norm"]["upper"] - cert["norm"]["lower"] < 1e-9
     assert "<td>classical</td><td>inconclusive</td>" in page
     assert "<td>composite</td><td>inconclusive</td>" in page
+
+
+def test_certify_prints_the_verdicts_and_bounds(certified):
+    _, out = certified
+    text = (out.parent / "stdout.txt").read_text()
+    assert "verdict: NOT PROVEN MONOTONIC" in text
+    for name in ("certificate.json", "certificate-composite.json"):
+        cert = _cert(out / name)
+        line = next(ln for ln in text.splitlines() if ln.strip().startswith(name + ":"))
+        assert "inconclusive" in line and f"||T||_2 <= {cert['norm']['upper']:.6g}" in line
 
 
 def test_certified_bounds_bracket_an_independent_norm(certified):
@@ -180,11 +197,13 @@ compensation_taps = 4
 """
 
 
-def test_synthesize_writes_certified_filter(tmp_path):
+def test_synthesize_writes_certified_filter(tmp_path, capsys):
     scen = tmp_path / "s.toml"
     scen.write_text(SYNTH)
     out = tmp_path / "out"
     assert main(["synthesize", str(scen), "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "verdict: MONOTONIC" in printed
     filt = json.loads((out / "filter.json").read_text())
     assert filt["lead"] == 12 and len(filt["taps"]) == 24
     cert = json.loads((out / "certificate.json").read_text())
@@ -204,6 +223,9 @@ def test_synthesize_writes_certified_filter(tmp_path):
         assert any(n.startswith("synthesized FIR learning filter, 24 taps") for n in c["notes"])
     worst = max(design, key=lambda p: _cert(p)["norm"]["upper"])
     assert _cert(worst)["certificate_sha256"] == cert["certificate_sha256"]
+    line = next(ln for ln in printed.splitlines() if ln.strip().startswith("certificate.json:"))
+    assert f"monotonic -- ||T||_2 <= {cert['norm']['upper']:.6g}" in line
+    assert printed.count(": monotonic -- ") == 1 + len(design) + len(check)
     assert any(n.startswith("design plant") for n in cert["notes"])
     import pickle
 
@@ -273,3 +295,50 @@ def test_python_m_liftedilc_help():
     proc = subprocess.run([sys.executable, "-m", "liftedilc", "nonsense"], capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 2 and "invalid choice" in proc.stderr
+
+
+@pytest.mark.parametrize("command", ["reproduce", "certify", "synthesize", "verify", "report",
+                                     "summary"])
+def test_every_help_has_a_description_an_example_and_exit_codes(command, capsys):
+    with pytest.raises(SystemExit) as stop:
+        main([command, "--help"])
+    assert stop.value.code == 0
+    text = capsys.readouterr().out
+    assert f"liftedilc {command}" in text.split("example:")[1]
+    assert "exit status:" in text and "  2  bad input" in text
+    if command in ("certify", "synthesize"):
+        assert "  0  every certified trial map is proven monotonic" in text
+        assert "  1  a certified map is not proven monotonic" in text
+
+
+def test_bad_input_is_exit_2_with_one_line(tmp_path, capsys):
+    # An output "folder" under a regular file: refused, one line, no traceback.
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    scen = tmp_path / "s.toml"
+    scen.write_text(SMALL)
+    assert main(["certify", str(scen), "--out", str(blocker / "sub"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("liftedilc: error:") and err.count("\n") == 1
+    assert "Traceback" not in err
+    # A scenario error with a multi-line message is printed on one line.
+    bad = tmp_path / "bad.toml"
+    bad.write_text('preset = "tang2019-physical"\n[trial]\nN = "many"\n')
+    assert main(["certify", str(bad), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "[trial] N" in err and "'many'" in err
+    assert str(bad) in err                                   # the file is named too
+
+
+def test_verdict_lines_read_the_written_certificates(tmp_path):
+    from liftedilc import CausalToeplitz, certify
+    from liftedilc.cli import verdict_lines
+
+    good = certify(CausalToeplitz(0.5 * 0.5 ** np.arange(30))).save(tmp_path / "certificate.json")
+    bad = certify(CausalToeplitz([0.5, 10.0] + [0.0] * 8)).save(tmp_path / "certificate-b.json")
+    lines, ok = verdict_lines([good])
+    assert ok and lines[0].startswith("verdict: MONOTONIC")
+    lines, ok = verdict_lines([good, bad, tmp_path / "report.html"])
+    assert not ok and lines[0].startswith("verdict: NOT PROVEN MONOTONIC")
+    assert "asymptotic only" in lines[2] and len(lines) == 3
+    assert verdict_lines([tmp_path / "report.html"])[1] is False

@@ -267,4 +267,10 @@ def load_scenario(path: str | os.PathLike) -> ScenarioFile:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"scenario file {path} is not valid TOML: {exc}") from exc
-    return parse_scenario(data, source=str(path))
+    try:
+        return parse_scenario(data, source=str(path))
+    except ScenarioError as exc:
+        if str(path) in str(exc):
+            raise
+        # Value checks name the key and the value; the user also needs the file.
+        raise ScenarioError(f"{path}: {exc}") from exc
