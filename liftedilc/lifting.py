@@ -16,8 +16,19 @@ The derivation and the tolerance are in ``docs/theory/lifting.md``.
 
 Channels of a MIMO system are chosen with ``input_indices=`` and ``output_indices=``, the
 keywords of :func:`control.step_response` and :func:`control.impulse_response` (one index
-each here: a lifted operator is one channel). The older ``input=``/``output=`` keywords
+each: the result is the SISO lifted channel). The older ``input=``/``output=`` keywords
 are still accepted.
+
+MIMO: a system with ``p`` outputs and ``m`` inputs and no channel chosen is lifted to the
+``N p x N m`` block lower-triangular Toeplitz operator :class:`LiftedBlockSystem`, block
+``(i, j)`` the ``p x m`` Markov parameter ``h_{r+i-j}``, stacked time-major (rows
+``[y(r) all outputs, y(r+1) all outputs, ...]``, columns ``[u(0) all inputs, ...]``). The
+shift ``r`` is one for all channels and follows the SISO rule on the block sequence: the
+first ``k`` at which some entry of ``h_k`` exceeds ``markov_rtol`` times the largest entry
+of all ``h_j``, the smallest relative degree over the channels, so that no nonzero Markov
+parameter is dropped. Channels of larger relative degree start with zeros, and ``h_r`` may
+be singular (for a square system the lifted map is then singular: no inverse, no plant
+inversion; per-output shifts would be needed). See ``docs/theory/mimo.md``.
 
 Sample times are always explicit: a continuous system needs ``dt=``, a discrete one
 carries its own.
@@ -44,6 +55,8 @@ from liftedilc.errors import (
     SingularMarkovError,
     SystemTypeError,
 )
+from liftedilc.operators.block import CausalBlockToeplitz
+from liftedilc.operators.blockstatespace import BlockRealization, block_realization, shifted_block
 from liftedilc.operators.statespace import Realization, markov_parameters, realization, shifted
 from liftedilc.operators.toeplitz import CausalToeplitz
 
@@ -54,6 +67,8 @@ DISCRETIZATION_METHODS = ("zoh", "foh", "bilinear", "tustin", "euler", "backward
 
 
 def _as_statespace(system, name: str) -> ct.StateSpace:
+    if isinstance(system, ct.TransferFunction) and (system.ninputs > 1 or system.noutputs > 1):
+        return _mimo_tf_to_ss(system, name)
     if isinstance(system, ct.TransferFunction):
         # Convert before sampling: discretizing in state space keeps the Markov parameters
         # accurate (a transfer-function round trip loses digits for fast sampling).
@@ -70,6 +85,36 @@ def _as_statespace(system, name: str) -> ct.StateSpace:
     raise SystemTypeError(
         f"{name} must be a control.StateSpace or control.TransferFunction, got "
         f"{type(system).__name__}")
+
+
+def _mimo_tf_to_ss(system: ct.TransferFunction, name: str) -> ct.StateSpace:
+    """A MIMO transfer function in state space, by python-control when it can.
+
+    Without slycot python-control cannot convert MIMO transfer functions; then each
+    channel is realized on its own and the channels are stacked (block-diagonal ``A``): a
+    non-minimal but exact realization, whose Markov parameters are the channels' own.
+    """
+    p, m = system.noutputs, system.ninputs
+    chans = []
+    for i in range(p):
+        for j in range(m):
+            sub = ct.tf(system.num[i][j], system.den[i][j], system.dt)
+            chans.append((i, j, _as_statespace(sub, f"{name}[{i}, {j}]")))
+    try:
+        return ct.ss(system)
+    except ct.ControlMIMONotImplemented:
+        pass
+    n = sum(s.nstates for _, _, s in chans)
+    A, B, C, D = np.zeros((n, n)), np.zeros((n, m)), np.zeros((p, n)), np.zeros((p, m))
+    pos = 0
+    for i, j, s in chans:
+        k = s.nstates
+        A[pos:pos + k, pos:pos + k] = s.A
+        B[pos:pos + k, j] = np.ravel(s.B)
+        C[i, pos:pos + k] = np.ravel(s.C)
+        D[i, j] = float(np.ravel(s.D)[0])
+        pos += k
+    return ct.ss(A, B, C, D, system.dt)
 
 
 def discretize(system, dt: float | None = None, method: str = "zoh") -> ct.StateSpace:
@@ -318,8 +363,13 @@ class LiftedSystem(CausalToeplitz):
 def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
          input_indices: int | None = None, output_indices: int | None = None,
          shift: int | None = None, markov_rtol: float = MARKOV_RTOL,
-         **legacy) -> LiftedSystem:
-    """Lift one channel of a system to the N x N causal Toeplitz trial operator.
+         **legacy) -> LiftedSystem | LiftedBlockSystem:
+    """Lift a system (or one channel of it) to its causal (block) Toeplitz trial operator.
+
+    A SISO system, or one channel chosen with ``input_indices=``/``output_indices=``, gives
+    the N x N :class:`LiftedSystem`. A system with several inputs or outputs and no channel
+    chosen gives the ``N p x N m`` :class:`LiftedBlockSystem` (time-major blocks, one
+    common relative-degree shift for all channels: see the module docs).
 
     Parameters
     ----------
@@ -342,8 +392,9 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
 
     Returns
     -------
-    LiftedSystem
-        ``G[i, j] = h_{shift+i-j}``; ``.to_dense()`` gives the N x N array.
+    LiftedSystem or LiftedBlockSystem
+        ``G[i, j] = h_{shift+i-j}`` (a ``p x m`` block for MIMO); ``.to_dense()`` gives
+        the N x N (``N p x N m``) array.
 
     Examples
     --------
@@ -359,8 +410,11 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     """
     N = as_int(N, "N", minimum=1)
     markov_rtol = as_positive(markov_rtol, "markov_rtol")
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices,
-                        **legacy)
+    sysd = discretize(system, dt, method)
+    if (sysd.ninputs > 1 or sysd.noutputs > 1) and input_indices is None \
+            and output_indices is None and not legacy:
+        return lift_block(sysd, N, shift=shift, markov_rtol=markov_rtol)
+    sysd = siso_channel(sysd, input_indices, output_indices, **legacy)
     base = _realization(sysd)
     h = base.markov(2 * base.order + 2)
     if shift is None:
@@ -386,3 +440,180 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
             f"the impulse response overflows at sample {first} of N={N}: the system grows "
             "too fast over the trial (an unstable system); stabilize it or shorten the trial")
     return LiftedSystem(column, realization=real, system=sysd, shift=int(shift))
+
+
+class LiftedBlockSystem(CausalBlockToeplitz):
+    """A lifted MIMO system: block causal Toeplitz operator plus where it came from.
+
+    Block ``(i, j)`` is the ``p x m`` Markov parameter ``h_{shift+i-j}``; rows are
+    ``[y(shift) all outputs, y(shift+1) all outputs, ...]``, columns
+    ``[u(0) all inputs, u(1) all inputs, ...]``. ``G[i, j]`` is the :class:`LiftedSystem`
+    of channel (output ``i``, input ``j``) with the same common shift, equal to
+    ``lift(system, N, input_indices=j, output_indices=i, shift=G.shift)``.
+
+    Attributes
+    ----------
+    system : control.StateSpace
+        The discrete MIMO model (before the shift).
+    dt : float
+        Sample time.
+    shift : int
+        The common relative-degree shift (the smallest over all channels).
+    channel_shifts : numpy.ndarray of int, shape (p, m)
+        Each channel's relative degree under the same rule as the common shift (the first
+        ``k`` where the channel's ``|h_k|`` exceeds ``markov_rtol`` times the largest
+        Markov parameter of the whole system); ``-1`` for a channel that is zero at that
+        tolerance.
+    """
+
+    def __init__(self, markov, *, realization: BlockRealization, channels,
+                 system: ct.StateSpace, shift: int, channel_shifts: np.ndarray):
+        super().__init__(markov, realization=realization, _channels=channels)
+        self.system = system
+        self.dt = float(system.dt)
+        self.shift = int(shift)
+        self.channel_shifts = np.array(channel_shifts, dtype=int)
+        self.channel_shifts.setflags(write=False)
+
+    def __repr__(self) -> str:
+        p, m = self.blocks
+        return (f"LiftedBlockSystem(N={self.N}, blocks=({p}, {m}), dt={self.dt:g}, "
+                f"shift={self.shift}, order={self.realization.order})")
+
+    def _channel(self, i: int, j: int) -> LiftedSystem:
+        return LiftedSystem(self.markov[:, i, j], realization=self._channels[i][j],
+                            system=siso_channel(self.system, j, i), shift=self.shift)
+
+    def input_times(self) -> np.ndarray:
+        """Sample instants of ``u(0..N-1)`` (every input channel)."""
+        return self.dt * np.arange(self.N)
+
+    def output_times(self) -> np.ndarray:
+        """Sample instants of ``y(r..N-1+r)`` (every output channel)."""
+        return self.dt * (self.shift + np.arange(self.N))
+
+    def as_block(self) -> CausalBlockToeplitz:
+        """The plain block operator (drops the system metadata)."""
+        return CausalBlockToeplitz(self.markov, realization=self.realization, _trusted=True,
+                                   _channels=self._channels)
+
+
+def _detect_block_shift(h: np.ndarray, order: int, markov_rtol: float,
+                        warn: bool) -> tuple[int, np.ndarray]:
+    """Common shift and per-channel shifts of block Markov parameters ``h`` (k, p, m)."""
+    scale = float(np.max(np.abs(h)))
+    if scale == 0.0:
+        raise SingularMarkovError("the system's impulse response is identically zero "
+                                  "(every channel)")
+    big = np.abs(h[: order + 1]) > markov_rtol * scale
+    channel_shifts = np.where(big.any(axis=0), big.argmax(axis=0), -1)
+    nz = np.flatnonzero(big.any(axis=(1, 2)))
+    if nz.size == 0:
+        raise SingularMarkovError(
+            f"all Markov parameters h_0..h_{order} are below markov_rtol={markov_rtol:g} times "
+            f"their maximum {scale:.3e}; the system is numerically zero")
+    shift = int(nz[0])
+    dropped = np.abs(h[:shift])
+    if warn and np.any(dropped):
+        k, i, j = np.unravel_index(int(np.argmax(dropped)), dropped.shape)
+        warnings.warn(
+            f"relative-degree detection drops h_{k}[{i}, {j}] = {h[k, i, j]:.3e} (below "
+            f"markov_rtol={markov_rtol:g} times the largest, {scale:.3e}) and uses shift="
+            f"{shift}; pass shift={int(np.flatnonzero(dropped.any(axis=(1, 2)))[0])} to keep "
+            "it, or a smaller markov_rtol", MarkovTruncationWarning, stacklevel=4)
+    return shift, channel_shifts
+
+
+def lift_block(system, N: int, *, dt: float | None = None, method: str = "zoh",
+               shift: int | None = None, markov_rtol: float = MARKOV_RTOL
+               ) -> LiftedBlockSystem:
+    """Lift a p x m system to its ``N p x N m`` block causal Toeplitz trial operator.
+
+    What :func:`lift` does for a system with several inputs or outputs when no channel is
+    chosen (and also accepts a SISO system, as a ``1 x 1`` block operator). The shift is
+    one for all channels: the first ``k`` at which some channel's Markov parameter
+    exceeds ``markov_rtol`` times the largest Markov parameter of the whole system, i.e.
+    the smallest relative degree over the channels, so that no nonzero Markov parameter
+    is dropped. Channels of larger relative degree then have zero leading entries, and the
+    leading block ``h_shift`` may be singular (then the lifted map is singular and has no
+    inverse; ``docs/theory/mimo.md``).
+
+    Each channel's column is computed exactly as the SISO :func:`lift` computes it with
+    the same shift, so ``G[i, j]`` equals ``lift(system, N, input_indices=j,
+    output_indices=i, shift=G.shift)``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from liftedilc.lifting import lift
+    >>> sys = ct.ss([[0.5, 0.0], [0.0, 0.2]], np.eye(2), [[1.0, 1.0], [0.0, 1.0]],
+    ...             np.zeros((2, 2)), 1.0)
+    >>> G = lift(sys, 3)
+    >>> G.shape, G.blocks, G.shift
+    ((6, 6), (2, 2), 1)
+    >>> G.markov[1]                                  # h_2 = C A B
+    array([[0.5, 0.2],
+           [0. , 0.2]])
+    """
+    N = as_int(N, "N", minimum=1)
+    markov_rtol = as_positive(markov_rtol, "markov_rtol")
+    sysd = discretize(system, dt, method)
+    p, m = sysd.noutputs, sysd.ninputs
+    base = [[_realization(siso_channel(sysd, j, i)) for j in range(m)] for i in range(p)]
+    order = int(sysd.nstates)
+    h = np.stack([np.stack([c.markov(2 * order + 2) for c in row], axis=-1) for row in base],
+                 axis=1)
+    if shift is None:
+        shift, channel_shifts = _detect_block_shift(h, order, markov_rtol, warn=True)
+    else:
+        if isinstance(shift, bool) or not isinstance(shift, numbers.Integral) or shift < 0:
+            raise ParameterError(f"shift must be a non-negative integer, got {shift!r}")
+        detected, channel_shifts = _detect_block_shift(h, order, markov_rtol, warn=False) \
+            if np.any(h) else (0, np.zeros((p, m), dtype=int))
+        if shift > detected:
+            raise ParameterError(
+                f"shift={shift} exceeds the detected common relative degree {detected} "
+                f"(the smallest over the channels): Markov parameters h_{detected}.."
+                f"h_{shift - 1} would be dropped")
+    shift = int(shift)
+    chans = [[shifted(c, shift) for c in row] for row in base]
+    with np.errstate(over="ignore", invalid="ignore"):
+        H = np.stack([np.stack([markov_parameters(c.A, c.B, c.C, c.D, N) for c in row],
+                               axis=-1) for row in chans], axis=1)
+    if not np.all(np.isfinite(H)):
+        first = int(np.flatnonzero(~np.all(np.isfinite(H), axis=(1, 2)))[0])
+        raise NumericalError(
+            f"the impulse response overflows at sample {first} of N={N}: the system grows "
+            "too fast over the trial (an unstable system); stabilize it or shorten the trial")
+    real = shifted_block(block_realization(sysd.A, sysd.B, sysd.C, sysd.D), shift)
+    return LiftedBlockSystem(H, realization=real, channels=chans, system=sysd, shift=shift,
+                             channel_shifts=channel_shifts)
+
+
+def lift_siso(system, N: int, *, dt: float | None = None, method: str = "zoh",
+              input_indices: int | None = None, output_indices: int | None = None,
+              **kwargs) -> LiftedSystem:
+    """:func:`lift` for consumers that need one channel: never a block operator.
+
+    A system with several inputs or outputs and no channel chosen raises
+    :class:`~liftedilc.errors.NotSISOError` (what :func:`lift` did before MIMO lifting);
+    everything else is :func:`lift` with the same arguments and numbers.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from liftedilc.lifting import lift_siso
+    >>> lift_siso(ct.ss(np.eye(2) * 0.5, np.eye(2), np.eye(2), 0, 1.0), 4)
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.NotSISOError: system has 2 inputs; choose one with input_indices= (0..1)
+    """
+    if input_indices is None and output_indices is None \
+            and not ({"input", "output"} & set(kwargs)):
+        sysd = discretize(system, dt, method)
+        if sysd.ninputs > 1 or sysd.noutputs > 1:
+            siso_channel(sysd)  # raises NotSISOError naming the missing channel
+    return lift(system, N, dt=dt, method=method, input_indices=input_indices,
+                output_indices=output_indices, **kwargs)
