@@ -561,10 +561,12 @@ class CausalBlockToeplitz:
         """The ``N p x N m`` block lower-triangular matrix (time-major)."""
         N = self.N
         p, m = self.blocks
+        out = np.zeros((N, p, N, m))
         idx = np.arange(N)
-        diff = idx[:, None] - idx[None, :]
-        out = np.where((diff >= 0)[:, :, None, None], self.markov[np.clip(diff, 0, N - 1)], 0.0)
-        return out.transpose(0, 2, 1, 3).reshape(N * p, N * m)
+        # One block diagonal per lag: no N x N x p x m temporary besides the result.
+        for k in range(N):
+            out[idx[k:], :, idx[:N - k], :] = self.markov[k]
+        return out.reshape(N * p, N * m)
 
     def aslinearoperator(self) -> LinearOperator:
         """A scipy ``LinearOperator`` running the structured matvecs."""
