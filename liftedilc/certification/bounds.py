@@ -24,8 +24,13 @@ squaring of the diagonally balanced ``A``, an exact similarity), writing ``k - n
 r``: ``sum_{k>=n} |C A^{k-1} B| <= (sum_{r<k0} ||C A^r||_2) ||A^{n-1} B||_2 / (1 - q)``. A
 safety factor ``TAIL_SAFETY`` covers the rounding of the matrix powers, and the rounding of
 the ``n`` Markov parameters is covered by the allowance ``MARKOV_ROUNDING_FACTOR * n *
-order * eps * sum |c_k|`` (an allowance, not a proof; the finite-N bound above does not
-depend on it).
+order * eps * sum |c_k|`` or, when larger, by twice their l1 discrepancy to a recomputation
+in long double by another rounding path (an ill-conditioned realization, e.g. nearly
+repeated poles with large opposite residues, loses 1e-8 relative in float64); without
+extended precision a disagreement of two float64 paths withdraws the claim (an a-posteriori
+estimate, not a proof; the finite-N bound above does not depend on it). The column of a
+causal operator may differ from its realization's impulse response (it is checked on its
+first samples only): :func:`~liftedilc.certification.certify` adds that l1 difference.
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ import scipy.fft
 import scipy.linalg as sla
 
 from liftedilc._validate import as_vector
-from liftedilc.errors import SystemTypeError, UnstableLoopError
+from liftedilc.errors import NumericalError, SystemTypeError, UnstableLoopError
 from liftedilc.operators.statespace import Realization
 
 from ._operator import (
@@ -545,12 +550,71 @@ def sup_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RTOL,
     b = polynomial_sup_bound(c, grid_rtol=grid_rtol, max_grid=max_grid)
     markov_allow = MARKOV_ROUNDING_FACTOR * n * max(real.order, 1) * EPS * float(
         np.sum(np.abs(c)))
+    # The allowance assumes a well-conditioned realization; nearly repeated poles with
+    # large opposite residues lose far more (1e-8 relative, measured). The discrepancy to
+    # an extended-precision recomputation, doubled, replaces it when larger.
+    markov_allow = max(markov_allow, _markov_check(real, c, markov_allow))
     upper = b.poly_upper + tail_total + markov_allow
     return FrequencyBound(upper, b.poly_upper, b.grid_max, b.omega_peak, m, b.grid_size,
                           tail_total + markov_allow, b.remainder, b.rounding, True,
                           f"realization: {m} Markov parameters, l1 tail bound from "
                           f"||A^k0|| < 1 (x{TAIL_SAFETY:g} safety), Markov rounding "
-                          "allowance; " + b.method)
+                          "allowance (checked in extended precision); " + b.method)
+
+
+#: Most scalar multiply-adds (taps x order^2) of the extended-precision Markov check;
+#: longer impulse responses are checked on their first taps and the discrepancy scaled.
+MARKOV_CHECK_MAX_OPS = 2**27
+
+
+def _markov_doubling(real: Realization, n: int, dtype) -> np.ndarray:
+    """``[D, CB, CAB, ...]`` by doubling, ``[X, A^(2^j) X]``: another rounding path."""
+    order = real.order
+    A = np.asarray(real.A, dtype=float).astype(dtype)
+    X = np.asarray(real.B, dtype=float).reshape(order, 1).astype(dtype)
+    C = np.asarray(real.C, dtype=float).reshape(1, order).astype(dtype)
+    P = A
+    while X.shape[1] < n - 1:
+        X = np.concatenate([X, P @ X], axis=1)
+        P = P @ P
+    h = np.empty(n, dtype=dtype)
+    h[0] = float(real.D)
+    h[1:] = (C @ X[:, :n - 1]).ravel()
+    return h
+
+
+def _markov_check(real: Realization, c: np.ndarray, allowance: float) -> float:
+    """Twice the l1 discrepancy of ``c`` to the Markov parameters in extended precision.
+
+    An a-posteriori estimate of the rounding of ``c``: the long-double computation
+    (64-bit mantissa) follows another rounding path and errs about 2^-11 times less, so
+    twice the discrepancy covers the error of ``c``. Without extended precision the two
+    float paths are compared and an "every N" claim is withdrawn when they differ by
+    more than the allowance (no estimate of which one is right).
+
+    Raises
+    ------
+    NumericalError
+        Without extended precision, when the two float64 paths disagree.
+    """
+    n = c.shape[0]
+    if real.order == 0 or n < 2:
+        return 0.0
+    m = int(min(n, max(2, MARKOV_CHECK_MAX_OPS // real.order**2)))
+    extended = np.finfo(np.longdouble).eps < EPS
+    with np.errstate(all="ignore"):
+        h = _markov_doubling(real, m, np.longdouble if extended else float)
+        d = float(np.sum(np.abs(c[:m].astype(h.dtype) - h))) * (1 + 2 * (m + 1) * EPS)
+    if not math.isfinite(d):
+        raise NumericalError("the Markov parameters overflow in the extended-precision check")
+    d *= n / m
+    if not extended and 2 * d > allowance:
+        raise NumericalError(
+            f"the Markov parameters computed two ways differ by {d:.3e} (l1), more than "
+            f"their rounding allowance {allowance:.3e}: the realization is ill-conditioned "
+            "(nearly repeated poles with large opposite residues?) and no extended precision "
+            "is available to bound the rounding")
+    return 2.0 * d
 
 
 def finite_from_sup(T, supb: FrequencyBound) -> FrequencyBound | None:

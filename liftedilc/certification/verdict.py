@@ -10,6 +10,7 @@ and no certificate is issued whose own numbers contradict each other
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -20,9 +21,11 @@ import numpy as np
 from liftedilc.errors import (
     CertificateError,
     InvalidChoiceError,
+    NumericalError,
     SystemTypeError,
     UnstableLoopError,
 )
+from liftedilc.operators.toeplitz import REALIZATION_RTOL
 
 from . import _operator as ops
 from .bounds import FrequencyBound, finite_from_sup, frequency_bound, refine_peak, sup_bound
@@ -44,6 +47,7 @@ from .tolerances import (
     POWER_ITERATIONS,
     TAIL_RTOL,
     TAIL_SAFETY,
+    UNIT_ROUNDOFF,
 )
 from .witness import Witness, sinusoid_witness, witness_from_vector
 
@@ -185,8 +189,8 @@ def _add_frequency_bounds(ev: _Evidence, sup, tol: dict) -> None:
     if sup in (True, "auto") and real is not None:
         t = time.perf_counter()
         try:
-            ev.supb = sup_bound(real, **kw)
-        except UnstableLoopError as exc:
+            ev.supb = _with_column_mismatch(ev, sup_bound(real, **kw), real)
+        except (UnstableLoopError, NumericalError) as exc:
             if sup is True:
                 raise
             ev.notes.append(f"no N-independent bound: {exc}")
@@ -198,6 +202,39 @@ def _add_frequency_bounds(ev: _Evidence, sup, tol: dict) -> None:
 
         ev.freq = ev.timed("frequency_bound", freq)
         ev.uppers.append((ev.freq.upper, "frequency bound (N-tap symbol)"))
+
+
+def _with_column_mismatch(ev: _Evidence, supb: FrequencyBound, real) -> FrequencyBound:
+    """``supb`` valid for this operator too: plus ``sum_k |c_k - h_k|`` over its column.
+
+    The realization is checked against the column only to a relative tolerance
+    (``REALIZATION_RTOL``) on its first samples when the operator is built;
+    ``||T_N(c)|| <= ||T_N(h)|| + ||c - h||_1`` makes the N-independent bound hold for the
+    stored column as well. A column that departs from ``h`` by more than that tolerance
+    anywhere is not described by the realization: the claim is withdrawn (NumericalError).
+    """
+    column = ops.causal_column(ev.op)
+    with np.errstate(all="ignore"):
+        diff = np.abs(column - real.markov(ev.N))
+    mismatch = float(np.sum(diff)) * (1 + 2 * (ev.N + 1) * UNIT_ROUNDOFF)
+    if not math.isfinite(mismatch):
+        raise NumericalError("the realization's impulse response overflows over the trial")
+    if mismatch == 0.0:
+        return supb
+    worst = float(np.max(diff))
+    scale = float(np.max(np.abs(column)))
+    if worst > REALIZATION_RTOL * scale:
+        raise NumericalError(
+            f"the realization does not describe this operator's column: they differ by "
+            f"{worst / scale:.3e} (relative) at sample {int(np.argmax(diff))}, beyond the "
+            f"construction tolerance {REALIZATION_RTOL:g}")
+    if mismatch > BORDERLINE_RTOL * supb.upper:
+        ev.notes.append(
+            f"the column differs from the realization's impulse response by {mismatch:.3e} "
+            "(l1): added to the N-independent bound")
+    return dataclasses.replace(
+        supb, upper=supb.upper + mismatch, tail=supb.tail + mismatch,
+        method=supb.method + "; column/realization l1 mismatch added")
 
 
 def _add_witnesses(ev: _Evidence, use_lanczos: bool, witness: bool, tol: dict) -> None:
