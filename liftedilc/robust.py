@@ -172,11 +172,39 @@ def factor(obj, *, dt: float | None = None, tail_rtol: float = ROBUST_TAIL_RTOL,
 
 
 def _realization_factor(real: Realization, tail_rtol: float, max_taps: int) -> Factor:
-    from liftedilc.certification import realization_tail_bound
-
     if real.order == 0:
         return Factor(np.array([real.D]), 0, 0.0)
-    n = 256
+    key = (tuple(np.asarray(m, float).tobytes() for m in (real.A, real.B, real.C)),
+           float(real.D), float(tail_rtol), int(max_taps))
+    hit = _FACTOR_CACHE.get(key)
+    if hit is None:
+        hit = _compute_realization_factor(real, tail_rtol, max_taps)
+        if len(_FACTOR_CACHE) >= _FACTOR_CACHE_SIZE:
+            _FACTOR_CACHE.pop(next(iter(_FACTOR_CACHE)))
+        _FACTOR_CACHE[key] = hit
+    return hit
+
+
+#: Factors of realizations already expanded (the same matrices give the same factor): a
+#: synthesis checks the same members in every round.
+_FACTOR_CACHE: dict = {}
+_FACTOR_CACHE_SIZE = 256
+
+
+def _start_taps(real: Realization, tail_rtol: float, max_taps: int) -> int:
+    """A first guess of the taps needed, from the spectral radius (saves tail bounds)."""
+    rho = float(np.max(np.abs(real.poles()))) if real.order else 0.0
+    if not 0.0 < rho < 1.0:
+        return 256
+    # Non-normal transients: aim two decades below the tolerance.
+    n = math.log(max(tail_rtol, 1e-300) * 1e-2) / math.log(rho)
+    return int(min(max(256, 1 << int(math.ceil(math.log2(max(n, 1.0))))), max_taps))
+
+
+def _compute_realization_factor(real: Realization, tail_rtol: float, max_taps: int) -> Factor:
+    from liftedilc.certification import realization_tail_bound
+
+    n = _start_taps(real, tail_rtol, max_taps)
     while True:
         c = real.markov(n)
         try:
@@ -223,38 +251,59 @@ def _cell_upper(p: Factor, vals: np.ndarray, M: int) -> np.ndarray:
     return ends + h * drnd + 0.5 * h * h * p.moment2 + p.tail + p.rounding(M)
 
 
-def _member_bound(q: Factor, g: Factor, lf: Factor, w, M: int, label: str) -> MemberBound:
-    """``f = |Q (1 - G L)| + |Q G L W|``, each term bounded as *one* polynomial.
+class _Grid:
+    """``Q`` and ``P = Q G L`` (and ``P W``) on one FFT grid, shared by every gain and delay.
 
-    Bounding ``|Q|`` and ``|1 - G L|`` separately would cost a first-order term at the peak
-    of their product (one factor rising while the other falls inside a cell); the product
-    polynomial's own bound is second order there.
+    ``Q (1 - k z^-d G L) = Q - k z^-d P``: its values and derivative on the grid are
+    ``v_Q - k e^{-jwd} v_P`` and ``v_Q' - k e^{-jwd} (v_P' - j d v_P)``, so one pair of FFTs
+    per factor serves every delay ``d`` and plant gain ``k``. The cell bound of
+    :func:`_cell_upper` then uses, by the triangle inequality, the sum of the two terms'
+    second moments, tails and FFT rounding bounds, plus the rounding of the phase factor.
     """
-    qgl = multiply(q, multiply(g, lf))
-    p1 = Factor(np.array(q.c, dtype=float), q.lead, q.tail)
-    # Q (1 - G L) = Q - Q G L, aligned on a common offset.
-    p1 = _subtract(p1, qgl)
-    v1 = p1.values(M)
-    U1 = _cell_upper(p1, v1, M)
-    if w is None:
-        U2 = 0.0
-        g2 = 0.0
-    elif isinstance(w, Factor):
-        p2 = multiply(qgl, w)
-        v2 = p2.values(M)
-        U2 = _cell_upper(p2, v2, M)
-        g2 = np.abs(v2)
-    else:  # a table envelope
-        vgl = qgl.values(M)
-        om = 2 * np.pi * np.arange(M // 2 + 1) / M
-        env = w.envelope(om - math.pi / M, om + math.pi / M)
-        U2 = _cell_upper(qgl, vgl, M) * env
-        g2 = np.abs(vgl) * w.envelope(om, om)
-    f_up = U1 + U2
-    f_grid = np.abs(v1) + g2
-    i = int(np.argmax(f_up))
-    return MemberBound(label, float(f_up.max()), float(f_grid.max()),
-                       float(2 * np.pi * i / M), M)
+
+    def __init__(self, q: Factor, P: Factor, w, M: int):
+        self.M, self.q, self.P, self.w = M, q, P, w
+        self.om = 2 * np.pi * np.arange(M // 2 + 1) / M
+        self.vq, self.dq = q.values(M), q.values(M, derivative=True)
+        self.vp, self.dp = P.values(M), P.values(M, derivative=True)
+        self.rq, self.rp = q.rounding(M), P.rounding(M)
+        self.offq = max(float(np.max(np.abs(q.offsets))), 1.0)
+        self.m2q = q.moment2
+        absp = np.abs(P.c)
+        self.p_l1, self.p_m1, self.p_m2 = (float(np.sum(absp)),
+                                           float(np.sum(P.offsets * absp)), P.moment2)
+        self.p_offmin, self.p_offmax = float(P.offsets[0]), float(P.offsets[-1])
+        h = math.pi / M
+        if w is None:
+            self.u2, self.g2 = 0.0, 0.0
+        elif isinstance(w, Factor):
+            p2 = multiply(P, w)
+            v2 = p2.values(M)
+            self.u2, self.g2 = _cell_upper(p2, v2, M), np.abs(v2)
+        else:  # a table envelope
+            env = w.envelope(self.om - h, self.om + h)
+            self.u2 = _cell_upper(P, self.vp, M) * env
+            self.g2 = np.abs(self.vp) * w.envelope(self.om, self.om)
+
+    def bound(self, gain: float, delay: int) -> tuple[float, float, float]:
+        """``(upper, grid max, w at the upper)`` of ``f`` for plant gain and extra delay."""
+        h, k, d = math.pi / self.M, abs(gain), delay
+        ph = np.exp(-1j * self.om * d)
+        v1 = self.vq - gain * ph * self.vp
+        d1 = self.dq - gain * ph * (self.dp - 1j * d * self.vp)
+        # Rounding of the computed phase factor (argument w d to eps relative).
+        eph = (math.pi * d + 4.0) * EPS
+        rnd = self.rq + k * self.rp + k * eph * np.abs(self.vp)
+        offp = max(abs(self.p_offmin + d), abs(self.p_offmax + d), 1.0)
+        drnd = self.rq * self.offq + k * self.rp * (offp + d) + k * eph * (
+            np.abs(self.dp) + d * np.abs(self.vp))
+        m2 = self.m2q + k * (self.p_m2 + 2 * d * self.p_m1 + d * d * self.p_l1)
+        ends = np.maximum(np.abs(v1 + h * d1), np.abs(v1 - h * d1))
+        u1 = ends + h * drnd + 0.5 * h * h * m2 + self.q.tail + k * self.P.tail + rnd
+        f_up = u1 + k * self.u2
+        f_grid = np.abs(v1) + k * self.g2
+        i = int(np.argmax(f_up))
+        return float(f_up[i]), float(f_grid.max()), float(self.om[i])
 
 
 def _subtract(a: Factor, b: Factor) -> Factor:
@@ -268,28 +317,49 @@ def _subtract(a: Factor, b: Factor) -> Factor:
 
 
 def _grid_for(factors, max_grid: int) -> int:
-    """The starting grid: a power of two, at least 8 points per tap."""
+    """The starting grid: a power of two, at least 2 points per tap (refined if needed)."""
     n = max(f.c.size for f in factors)
-    return min(1 << max(10, int(math.ceil(math.log2(8 * n)))), max_grid)
+    return min(1 << max(10, int(math.ceil(math.log2(2 * n)))), max_grid)
 
 
-def _refined_bound(q: Factor, g: Factor, lf: Factor, w, label: str, grid_rtol: float,
-                   max_grid: int, *, decide: float | None = None) -> MemberBound:
-    """Double the grid until the bound is within ``grid_rtol`` of the grid maximum.
+class _Refiner:
+    """Bounds of ``f`` for any (gain, delay) of one member, grids doubled on demand."""
 
-    With ``decide`` (a level, 1 for monotonic convergence) refinement also stops as soon as
-    the question "is the supremum below ``decide``?" is answered: the bound is below it
-    (proven), or a grid value is at or above it (refuted up to rounding).
-    """
-    fs = [q, g, lf] + ([w] if isinstance(w, Factor) else [])
-    M = _grid_for(fs, max_grid)
-    while True:
-        b = _member_bound(q, g, lf, w, M, label)
-        if b.upper - b.grid_max <= grid_rtol * max(b.upper, 1e-300) or M >= max_grid:
-            return b
-        if decide is not None and (b.upper < decide or b.grid_max >= decide):
-            return b
-        M *= 2
+    def __init__(self, q: Factor, g: Factor, lf: Factor, w, grid_rtol: float, max_grid: int):
+        self.q, self.w, self.rtol = q, w, grid_rtol
+        self.P = multiply(q, multiply(g, lf))
+        self.M0 = _grid_for([q, self.P] + ([w] if isinstance(w, Factor) else []), max_grid)
+        if isinstance(w, MultiplicativeWeight):
+            # A table asserts nothing finer than its points (the envelope steps there):
+            # beyond 16 cells per table point the bound cannot approach the grid maximum.
+            max_grid = min(max_grid, max(self.M0, 1 << int(math.ceil(
+                math.log2(16 * w.weight[0].size)))))
+        self.max_grid = max_grid
+        self.grids: dict = {}
+
+    def _grid(self, M: int, delay: int) -> _Grid:
+        if M not in self.grids:
+            self.grids[M] = _Grid(self.q, self.P, self.w, M)
+        return self.grids[M]
+
+    def bound(self, label: str, gain: float = 1.0, delay: int = 0, *,
+              decide: float | None = None) -> MemberBound:
+        """Double the grid until the bound is within ``grid_rtol`` of the grid maximum.
+
+        With ``decide`` (a level, 1 for monotonic convergence) refinement also stops as soon
+        as the question "is the supremum below ``decide``?" is answered: the bound is below
+        it (proven), or a grid value is at or above it (refuted up to rounding).
+        """
+        M = self.M0
+        while True:
+            grid = self._grid(M, delay)
+            M = grid.M
+            up, gmax, wpk = grid.bound(gain, delay)
+            if up - gmax <= self.rtol * max(up, 1e-300) or M >= self.max_grid:
+                return MemberBound(label, up, gmax, wpk, M)
+            if decide is not None and (up < decide or gmax >= decide):
+                return MemberBound(label, up, gmax, wpk, M)
+            M *= 2
 
 
 # -----------------------------------------------------------------------------------------
@@ -416,11 +486,10 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
         wf = weight if weight.is_table else factor(weight.weight)
     members = []
     for label, p in plants:
-        g0 = factor(p, dt=dt)
+        ref = _Refiner(qf, factor(p, dt=dt), lf, wf, grid_rtol, max_grid)
         for d in delays:
             lab = label if len(delays) == 1 else f"{label}, delay {d}"
-            members.append(_refined_bound(qf, g0.delayed(d), lf, wf, lab, grid_rtol,
-                                          max_grid, decide=1.0 if decide else None))
+            members.append(ref.bound(lab, 1.0, d, decide=1.0 if decide else None))
     worst = max(members, key=lambda m: m.upper)
     frf_res = _frf_values(frf, qf, lf, weight, wf, shift) if frf is not None else None
     method = (f"rigorous bound on {len(members)} exactly checked member(s) (Taylor cell "
@@ -470,10 +539,10 @@ def compute_margins(plant, Q, L, *, dt: float | None = None,
     """
     qf, lf = factor(Q, dt=dt), factor(L, dt=dt)
     g = factor(_shifted(plant, None, dt)[0])
+    ref = _Refiner(qf, g, lf, None, grid_rtol, max_grid)
 
     def sup(gain: float = 1.0, delay: int = 0) -> float:
-        gg = g.delayed(delay).scaled(gain)
-        return _refined_bound(qf, gg, lf, None, "", grid_rtol, max_grid, decide=1.0).upper
+        return ref.bound("", gain, delay, decide=1.0).upper
 
     nominal = sup()
     out = {"robust_margin": 1.0 - nominal, "nominal_upper": nominal}

@@ -103,17 +103,28 @@ class MultiplicativeWeight:
         return isinstance(self.weight, tuple)
 
     def envelope(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """An upper bound on ``|W|`` over each interval ``[lo_i, hi_i]`` (tables only)."""
+        """An upper bound on ``|W|`` over each interval ``[lo_i, hi_i]`` (tables only).
+
+        The maximum of the table points bracketing the interval and of every table point
+        inside it (a sparse table of running maxima: no loop over intervals).
+        """
         om, mag = self.weight
-        lo = np.clip(lo, 0.0, np.pi)
-        hi = np.clip(hi, 0.0, np.pi)
-        # The table points bracketing each interval, and every table point inside it.
+        lo = np.clip(np.asarray(lo, dtype=float), 0.0, np.pi)
+        hi = np.clip(np.asarray(hi, dtype=float), 0.0, np.pi)
         i0 = np.clip(np.searchsorted(om, lo, side="right") - 1, 0, om.size - 1)
         i1 = np.clip(np.searchsorted(om, hi, side="left"), 0, om.size - 1)
-        out = np.maximum(mag[i0], mag[i1])
-        inside = i1 > i0 + 1
-        for k in np.flatnonzero(inside):
-            out[k] = max(out[k], float(mag[i0[k]:i1[k] + 1].max()))
+        i1 = np.maximum(i1, i0)
+        levels = [mag]
+        while 2 ** len(levels) <= om.size:
+            prev, h = levels[-1], 2 ** (len(levels) - 1)
+            levels.append(np.maximum(prev[:-h], prev[h:]))
+        span = i1 - i0 + 1
+        j = np.floor(np.log2(span)).astype(int)
+        out = np.empty(i0.shape)
+        for lev in np.unique(j):
+            k = j == lev
+            t = levels[lev]
+            out[k] = np.maximum(t[i0[k]], t[i1[k] - 2**lev + 1])
         return out
 
     def record(self) -> dict:

@@ -63,6 +63,9 @@ MAX_REFINEMENTS = 8
 #: Points of the dense evaluation that looks for off-grid violations.
 DENSE_CHECK_POINTS = 2**14
 
+#: Members added to the SOCP per exchange round (the worst violators first).
+MEMBERS_PER_ROUND = 3
+
 #: Damping ratio down to which lightly damped poles and zeros get extra grid points.
 LIGHT_DAMPING_MIN = 1e-3
 
@@ -188,13 +191,11 @@ def _zeros(real) -> np.ndarray:
         return np.zeros(0, dtype=complex)
 
 
-def _q_abs(qf: Factor, omega: np.ndarray) -> np.ndarray:
-    """``|Q(e^{jw})|`` at arbitrary frequencies (direct sum; FFT + interpolation if long)."""
-    if qf.c.size < 4096:
-        return np.abs(np.exp(-1j * np.outer(omega, qf.offsets)) @ qf.c)
-    M = 1 << int(math.ceil(math.log2(16 * qf.c.size)))
-    grid = 2 * np.pi * np.arange(M // 2 + 1) / M
-    return np.interp(omega, grid, np.abs(qf.values(M)))
+def _q_abs(F: ct.TransferFunction, omega: np.ndarray) -> np.ndarray:
+    """``|Q(e^{jw})| = |F(e^{jw})|^2`` of the zero-phase filter, exactly (not truncated)."""
+    num, den = (np.ravel(v) for v in ct.tfdata(F)[:2])
+    _, h = sig.freqz(num, den, worN=np.asarray(omega, dtype=float))
+    return np.abs(h) ** 2
 
 
 def _initial_grid(grid: int, reals, dt: float, band: tuple[float, float]) -> np.ndarray:
@@ -230,10 +231,21 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
     l = cp.Variable(n_taps)
     t = cp.Variable()
     cons = []
-    keep = q_abs > 1e-12 * q_abs.max()
     for g in Gm:
+        keep = q_abs > 1e-12 * q_abs.max()
+        if max_gain is not None:
+            # Where |Q| (1 + |G_m| max_gain (1 + |W|)) <= margin the robust constraint is
+            # implied by |L| <= max_gain (imposed at every grid point below): drop it.
+            keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wabs)) > margin
+        if not keep.any():
+            continue
         A = (g[:, None] * E)[keep]                                # G_m L = A l
         qa = q_abs[keep]
+        if not np.any(Wabs[keep]):
+            # No disk: |1 - A l| <= margin / |Q|, one cone per point and no slacks.
+            cons.append(cp.SOC(margin / qa, cp.vstack([1 - A.real @ l, -A.imag @ l]),
+                               axis=0))
+            continue
         # |Q| (|1 - A l| + |W| |A l|) <= margin, as two cones per point.
         s1 = cp.Variable(A.shape[0])
         s2 = cp.Variable(A.shape[0])
@@ -254,19 +266,25 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
     return np.asarray(l.value, dtype=float)
 
 
-def _dense_violations(q_f: Factor, members, Wf, taps, lead, level: float) -> np.ndarray:
-    """Local maxima of ``f_m`` above ``level`` on a dense uniform grid (all members)."""
-    w = np.linspace(0.0, np.pi, DENSE_CHECK_POINTS)
-    q = _q_abs(q_f, w)
+def _dense_screen(F, dense, Wabs, taps, lead, level: float):
+    """Per member, the largest ``f_m`` on a dense uniform grid, and where it exceeds ``level``.
+
+    ``dense = (w, responses)`` with the members' responses on the grid (computed once per
+    synthesis). Returns ``(peaks, frequencies)``: the grid maximum of ``f_m`` for every
+    member, and the frequencies of all local maxima above ``level`` (any member). A cheap
+    screen only; the proof is :func:`~liftedilc.robust.robust_condition`.
+    """
+    w, resp = dense
+    q = _q_abs(F, w)
     Lw = np.exp(-1j * np.outer(w, np.arange(taps.size) - lead)) @ taps
-    Wabs = Wf(w)
-    found = []
-    for g in _responses(members, w):
+    peaks, found = [], []
+    for g in resp:
         f = q * (np.abs(1 - g * Lw) + Wabs * np.abs(g * Lw))
-        peaks = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
-        peaks = np.concatenate([peaks, [0, w.size - 1]])
-        found.append(w[peaks[f[peaks] > level]])
-    return np.unique(np.concatenate(found)) if found else np.zeros(0)
+        loc = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
+        loc = np.concatenate([loc, [0, w.size - 1]])
+        peaks.append(float(f.max()))
+        found.append(w[loc[f[loc] > level]])
+    return np.array(peaks), (np.unique(np.concatenate(found)) if found else np.zeros(0))
 
 
 # -----------------------------------------------------------------------------------------
@@ -328,10 +346,12 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     options = _solver_options(solver_options)
     stats = _StatsAccumulator()
     points, best = [], None
+    w_dense = np.linspace(0.0, np.pi, DENSE_CHECK_POINTS)
+    dense = (w_dense, _responses(members, w_dense))
     for fc in q_cutoffs_hz:
         design, point = _candidate(plant, float(fc), members, plants, weight, uncertainty,
                                    dt, n_taps, lead, q_order, design_margin, max_gain, grid,
-                                   band, max_refinements, options, stats, accept)
+                                   band, max_refinements, options, stats, accept, dense)
         points.append(point)
         if design is not None and (best is None or point.converged_error
                                    < best[1].converged_error):
@@ -341,8 +361,10 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
             f"{p.cutoff_hz:g} Hz: {p.reason}" for p in points))
     design, point = best
     t_check = time.perf_counter()
+    # The returned check decides the claim (bound < 1, proven) without refining each
+    # member's grid to the last digit; robust_condition(..., decide=False) tightens it.
     check = robust_condition(plant, design["q_factor"], (design["taps"], lead), uncertainty,
-                             dt=dt)
+                             dt=dt, decide=True)
     timings = {"robust_check": time.perf_counter() - t_check,
                "total": time.perf_counter() - t0}
     return RobustDesign(design["taps"], int(lead), dt, int(q_order), point.cutoff_hz,
@@ -351,62 +373,80 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
 
 
 def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead, q_order,
-               margin, max_gain, grid, band, max_refinements, options, stats, accept):
+               margin, max_gain, grid, band, max_refinements, options, stats, accept, dense):
     F, qf = zero_phase_butterworth(q_order, fc, dt)
     omega = _initial_grid(grid, [r for _, r in plants], dt, band)
 
     def Wf(w):
         return _weight_on(weight, w)
-    taps = None
+    dense_w = Wf(dense[0])
+    # Exchange over members as over frequencies: the SOCP starts on the nominal plant (all
+    # its delays) and gains the members that the dense screen or the rigorous check finds
+    # violating; the proof always covers every member.
+    n_delay = len(members) // len(plants)
+    active = list(range(n_delay))
+    screen = 0.5 * (1.0 + margin)
+    taps, chk = None, None
     for _ in range(max_refinements + 1):
-        q_abs = _q_abs(qf, omega)
+        q_abs = _q_abs(F, omega)
         band_mask = (omega >= 2 * np.pi * band[0] * dt) & (omega <= 2 * np.pi * band[1] * dt)
         if not band_mask.any():
             raise ParameterError(f"the task band {band} Hz contains no grid frequency")
         try:
-            taps = _solve_taps(q_abs, _responses(members, omega), Wf(omega), omega, band_mask,
-                               n_taps, lead, margin, max_gain, options, stats)
+            taps = _solve_taps(q_abs, _responses([members[i] for i in active], omega),
+                               Wf(omega), omega, band_mask, n_taps, lead, margin, max_gain,
+                               options, stats)
         except SolverFailedError as exc:
             return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
                                        reason=f"SOCP: {exc}")
-        chk = robust_condition(plant, qf, (taps, lead), uncertainty, dt=dt, margins=False,
-                               decide=True)
-        if chk.upper < 1.0:
-            break
-        extra = _dense_violations(qf, members, Wf, taps, lead, margin)
-        extra = np.union1d(extra, [chk.worst.omega_peak])
+        peaks, extra = _dense_screen(F, dense, dense_w, taps, lead, screen)
+        new = [i for i in np.argsort(-peaks) if peaks[i] > screen and i not in active]
+        if not new and extra.size == 0:
+            chk = robust_condition(plant, qf, (taps, lead), uncertainty, dt=dt,
+                                   margins=False, decide=True)
+            if chk.upper < 1.0:
+                break
+            new = [i for i in np.argsort([-m.upper for m in chk.members])
+                   if chk.members[i].upper >= 1.0 and i not in active]
+            extra = np.array([chk.worst.omega_peak])
+        active += [int(i) for i in new[:MEMBERS_PER_ROUND]]
         omega = np.union1d(omega, extra)
     else:
+        worst = (f"{chk.worst.label} reaches {chk.worst.upper:.6g} >= 1 near w = "
+                 f"{chk.worst.omega_peak:.6g} rad/sample "
+                 f"({chk.worst.omega_peak / (2 * np.pi * dt):.6g} Hz)" if chk is not None
+                 else f"the dense screen still finds f_m up to {peaks.max():.6g}")
         raise DesignCheckError(
-            f"Q cutoff {fc:g} Hz: the design keeps failing its rigorous robust check after "
-            f"{max_refinements} grid refinements: {chk.worst.label} reaches "
-            f"{chk.worst.upper:.6g} >= 1 near w = {chk.worst.omega_peak:.6g} rad/sample "
-            f"({chk.worst.omega_peak / (2 * np.pi * dt):.6g} Hz)")
-    figures = _band_figures(members[0], qf, taps, lead, band, dt)
+            f"Q cutoff {fc:g} Hz: the design keeps failing its robust check after "
+            f"{max_refinements} grid refinements: {worst}")
+    figures = _band_figures(members[0], F, taps, lead, band, dt)
     design = {"taps": taps, "F": F, "q_factor": qf}
     point = TradeOffPoint(fc, True, chk.upper, figures["band_rate"],
-                          figures["converged_error"], {})
+                          figures["converged_error"], {"design_members": len(active)})
     if accept is not None:
         rd = RobustDesign(taps, int(lead), dt, int(q_order), fc, F, chk, (), stats.finish(0.0))
         ok, figs, reason = accept(rd)
         point = TradeOffPoint(fc, bool(ok), chk.upper, figures["band_rate"],
-                              figures["converged_error"], dict(figs), "" if ok else reason)
+                              figures["converged_error"],
+                              {"design_members": len(active), **dict(figs)},
+                              "" if ok else reason)
         if not ok:
             return None, point
     return design, point
 
 
-def _band_figures(member, qf: Factor, taps, lead, band, dt) -> dict:
+def _band_figures(member, F, taps, lead, band, dt) -> dict:
     real, d = member
     w = np.geomspace(2 * np.pi * band[0] * dt, 2 * np.pi * band[1] * dt, 400)
     g = realization_frequency_response(real, w) * np.exp(-1j * w * d)
-    q = _q_abs(qf, w)
+    q = _q_abs(F, w)
     Lw = np.exp(-1j * np.outer(w, np.arange(taps.size) - lead)) @ taps
     T = q * (1 - g * Lw)
     return {"band_rate": float(np.max(np.abs(T))),
             "converged_error": float(np.max(np.abs(1 - q) / np.abs(1 - T)))}
 
 
-__all__ = ["DESIGN_MARGIN", "MAX_REFINEMENTS", "DENSE_CHECK_POINTS", "LIGHT_DAMPING_MIN",
+__all__ = ["DESIGN_MARGIN", "MAX_REFINEMENTS", "DENSE_CHECK_POINTS", "MEMBERS_PER_ROUND",
+           "LIGHT_DAMPING_MIN",
            "zero_phase_butterworth", "TradeOffPoint", "RobustDesign",
            "synthesize_robust_filter"]

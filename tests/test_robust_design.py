@@ -1,0 +1,89 @@
+"""Joint Q/L synthesis (synthesize_robust_filter) on a small plant, checked independently.
+
+* the robust condition of the returned design is re-evaluated with python-control on
+  2e5 frequencies for every member (delays x parametric members, lifted shift z^r) with
+  the zero-phase Q = |F|^2 evaluated from the Butterworth filter: the dense maximum must
+  lie below 1 and below the design's rigorous bound;
+* the law is run trial by trial in the time domain (scipy.signal.dlsim for the plant with
+  one sample of delay, forward-backward lfilter for Q, numpy convolution for L), and its
+  error must converge to the fixed point of the lifted law.
+"""
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.signal as sig
+
+from liftedilc import DesignCheckError, lift
+from liftedilc.synthesis.robust_design import synthesize_robust_filter
+from liftedilc.uncertainty import InputDelay, ParametricSet
+
+DT = 1.0
+PLANT = ct.tf([0.1, 0.08], [1, -1.5, 0.6], DT)               # stable, relative degree 1
+MEMBERS = (ct.tf([0.07, 0.056], [1, -1.5, 0.6], DT),           # gain x0.7
+           ct.tf([0.13, 0.104], [1, -1.5, 0.6], DT))           # gain x1.3
+UNC = (InputDelay(1), ParametricSet(MEMBERS, labels=("x0.7", "x1.3")))
+W = np.linspace(0.0, np.pi, 200001)
+Z = np.exp(1j * W)
+
+
+@pytest.fixture(scope="module")
+def design():
+    return synthesize_robust_filter(PLANT, dt=DT, causal_taps=8, lead=3,
+                                    q_cutoffs_hz=(0.03, 0.08, 0.2), band_hz=(0.002, 0.02),
+                                    uncertainty=UNC, max_gain=20.0)
+
+
+def _fir(taps, lead, z):
+    return sum(t * z ** (-(j - lead)) for j, t in enumerate(taps))
+
+
+def test_dense_python_control_evaluation_stays_below_the_rigorous_bound(design):
+    num, den = (np.ravel(v) for v in ct.tfdata(design.Q_forward)[:2])
+    q = np.abs(sig.freqz(num, den, worN=W)[1]) ** 2
+    Lz = _fir(design.taps, design.lead, Z)
+    worst = 0.0
+    for G in (PLANT, *MEMBERS):
+        g = Z * G(Z)                                  # lifted: shift by the relative degree
+        for d in (0, 1):
+            f = q * np.abs(1 - Z ** (-d) * g * Lz)
+            worst = max(worst, float(f.max()))
+    assert design.check.holds
+    assert worst < 1.0
+    assert worst <= design.check.upper + 1e-12, (worst, design.check.upper)
+    # The bound is a bound, not a wild overestimate.
+    assert design.check.upper - worst < 0.05
+
+
+def test_tradeoff_records_every_candidate_and_the_chosen_one_is_best(design):
+    fcs = [p.cutoff_hz for p in design.tradeoff]
+    assert fcs == [0.03, 0.08, 0.2]
+    ok = [p for p in design.tradeoff if p.feasible]
+    assert design.q_cutoff_hz == min(ok, key=lambda p: p.converged_error).cutoff_hz
+    assert design.check.margins["delay_margin"] >= 1
+    assert design.to_dict()["Q"]["zero_phase"] is True
+
+
+def test_law_run_trial_by_trial_converges_to_the_lifted_fixed_point(design):
+    N, lead = 80, design.lead
+    nu = N + lead
+    r_e = np.sin(np.linspace(0, 2 * np.pi, N)) * np.hanning(N)
+    plant = ct.tf(MEMBERS[1]) * ct.tf([1], [1, 0], DT)           # x1.3 and one delay
+    num, den = (np.ravel(v) for v in ct.tfdata(plant)[:2])
+    qn, qd = (np.ravel(v) for v in ct.tfdata(design.Q_forward)[:2])
+    u = np.zeros(nu)
+    for _ in range(150):
+        y = np.ravel(sig.dlsim((num, den, DT), np.concatenate([u, [0.0]]))[1])
+        e = r_e - y[1 + lead: 1 + nu]
+        v = u + np.convolve(design.taps, e)[:nu]
+        u = sig.lfilter(qn, qd, sig.lfilter(qn, qd, v)[::-1])[::-1]
+    G = lift(plant, nu, shift=1)
+    _, e_inf = design.law(N).fixed_point(G, r_e)
+    assert np.linalg.norm(e - e_inf) <= 1e-8 * np.linalg.norm(r_e)
+
+
+def test_rejecting_every_candidate_raises_with_the_reasons():
+    with pytest.raises(DesignCheckError, match="too noisy"):
+        synthesize_robust_filter(PLANT, dt=DT, causal_taps=4, lead=1, q_cutoffs_hz=(0.05,),
+                                 band_hz=(0.002, 0.02), max_gain=20.0,
+                                 accept=lambda d: (False, {}, "too noisy"))
