@@ -154,7 +154,9 @@ def _operator_hash(kind: str, N: int, data: dict) -> str:
 def operator_record(T, *, store: bool = True) -> dict:
     """The ``operator`` section: kind, N, SHA-256 of the data, and the data when stored.
 
-    The data is the operator's ``record_data()``; dense matrices larger than
+    The data is the operator's ``record_data()``; a dense matrix with constant diagonals
+    is stored by its taps (``toeplitz_taps``, ``lead``: 16 kB instead of 8 MB at N = 1000;
+    the hash stays that of the dense data), other dense matrices larger than
     :data:`MAX_STORED_DENSE_N` are hashed but not stored, and operators without record
     data (matrix-free ones) have neither (verification then needs ``operator=``).
     """
@@ -165,10 +167,34 @@ def operator_record(T, *, store: bool = True) -> dict:
         rec.update({"sha256": None, "data": None, "stored": False})
         return rec
     rec["sha256"] = _operator_hash(kind, N, data)
+    if store and "matrix" in data:
+        generator = _toeplitz_generator(data["matrix"])
+        if generator is not None:
+            # What regenerates the matrix bit for bit (the hash is of the dense data).
+            rec.update({"data": generator, "stored": True})
+            return rec
     keep = store and not ("matrix" in data and N > MAX_STORED_DENSE_N)
     rec["data"] = data if keep else None
     rec["stored"] = bool(keep)
     return rec
+
+
+def _toeplitz_generator(A: np.ndarray) -> dict | None:
+    """``{"toeplitz_taps", "lead"}`` of a square matrix with constant diagonals, else None.
+
+    Exact comparison: the taps regenerate every entry bit for bit (the operator hash,
+    taken of the dense data, checks it on verification).
+    """
+    A = np.asarray(A, dtype=float)
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] < 2 \
+            or not np.array_equal(A[1:, 1:], A[:-1, :-1]):
+        return None
+    row, col = A[0, 1:], A[:, 0]           # offsets -1, -2, ... and 0, 1, ...
+    nz = np.flatnonzero(row)
+    lead = int(nz[-1]) + 1 if nz.size else 0
+    nzc = np.flatnonzero(col)
+    m = int(nzc[-1]) + 1 if nzc.size else 1
+    return {"toeplitz_taps": np.concatenate([row[:lead][::-1], col[:m]]), "lead": lead}
 
 
 def _causal_from_record(rec: Mapping, data: Mapping):
@@ -187,6 +213,8 @@ def _toeplitz_from_record(rec: Mapping, data: Mapping):
 
 
 def _dense_from_record(rec: Mapping, data: Mapping):
+    if "toeplitz_taps" in data:
+        return Toeplitz(data["toeplitz_taps"], int(data["lead"]), int(rec["N"])).to_dense()
     return np.asarray(data["matrix"], dtype=float)
 
 
