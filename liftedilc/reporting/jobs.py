@@ -29,9 +29,9 @@ from liftedilc.certification import (
     operator_from_record,
     verify_certificate,
 )
-from liftedilc.errors import CertificateError, OutputExistsError
+from liftedilc.errors import CertificateError
 from liftedilc.operators.base import as_operator
-from liftedilc.outputs import OutputFolder
+from liftedilc.outputs import check_output_folder
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
 
@@ -71,19 +71,16 @@ def silent(message: str) -> None:
 
 
 def refuse_existing(out: str | os.PathLike, names: Iterable[str], force: bool) -> None:
-    """Fail before any computation when planned outputs exist (nothing is written).
+    """Fail before any computation when the outputs cannot be written (nothing is written).
 
     Raises
     ------
+    OutputFolderError
+        When ``out`` cannot be created or written (under a regular file, read-only).
     OutputExistsError
         When one of ``names`` exists in ``out`` and ``force`` is False.
     """
-    folder = OutputFolder(out, force=force)
-    clash = [n for n in names if (folder.folder / n).exists()]
-    if clash and not force:
-        raise OutputExistsError(
-            f"{folder.folder} already holds {', '.join(clash)}; nothing was written. Use "
-            "--out for another folder or --force to replace them")
+    check_output_folder(out, force=force, names=list(names))
 
 
 def certificate_files(certificates: Mapping[str, Certificate], stem: str) -> dict[str, str]:
