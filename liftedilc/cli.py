@@ -98,6 +98,10 @@ def verdict_lines(files) -> tuple[list[str], bool]:
     lines, ok, n = [], True, 0
     for p in files:
         p = Path(p)
+        if p.name.startswith("robust-check") and p.suffix == ".json":
+            ok, line = _robust_line(p, ok)
+            lines.append(line)
+            continue
         if not (p.name.startswith("certificate") and p.suffix == ".json"):
             continue
         cert = Certificate.load(p)
@@ -111,6 +115,20 @@ def verdict_lines(files) -> tuple[list[str], bool]:
             if ok else "verdict: NOT PROVEN MONOTONIC -- at least one certified trial map "
                        "is not proven to have ||T||_2 < 1")
     return [head, *lines], ok
+
+
+def _robust_line(path: Path, ok: bool) -> tuple[bool, str]:
+    """The verdict line of a frequency (robust / measured-FRF) check file."""
+    import json
+
+    rec = json.loads(path.read_text(encoding="utf-8"))
+    frf = rec.get("frf")
+    text = (f"  {path.name}: {'holds' if rec['holds'] else 'FAILS'} -- sup_w |Q|(|1 - G L| "
+            f"+ ...) <= {rec['upper']:.6g} over {len(rec['members'])} member(s)")
+    if frf:
+        text += (f"; measured FRF max {frf['max']:.6g} at {frf['points']} frequencies "
+                 "(no claim between them)")
+    return ok and bool(rec["holds"]), text
 
 
 def _print_verdicts(files, out) -> int:
@@ -130,6 +148,13 @@ def _cmd_certify(args) -> int:
 
 def _cmd_synthesize(args) -> int:
     from liftedilc.apps.amb.synthesize import synthesize_scenario_file
+    from liftedilc.errors import ScenarioError
+    from liftedilc.scenario.schema import is_generic, read_toml
+
+    if is_generic(read_toml(args.scenario)):
+        raise ScenarioError(f"{args.scenario}: synthesize designs filters for the bearing's "
+                            "presets (preset = ...); for a generic scenario use certify, or "
+                            "init and learn")
 
     files = synthesize_scenario_file(args.scenario, args.out, force=args.force,
                                      progress=_progress(args))

@@ -1,6 +1,8 @@
 """The bearing's end-to-end jobs behind the command line.
 
-* :func:`certify_scenario_file` -- ``liftedilc certify SCENARIO.toml``;
+* :func:`certify_scenario_file` -- ``liftedilc certify SCENARIO.toml``: a bearing file
+  (``preset = ...``) here, a generic scenario (no ``preset``) by
+  :func:`liftedilc.scenario.jobs.certify_generic_file`;
 * :func:`reproduce` -- ``liftedilc reproduce``: the paper audit and both presets;
 * :func:`~liftedilc.apps.amb.synthesize.synthesize_scenario_file` -- ``liftedilc
   synthesize`` (in :mod:`liftedilc.apps.amb.synthesize`).
@@ -43,6 +45,8 @@ from liftedilc.reporting.jobs import (
     silent,
     verify_file,
 )
+from liftedilc.scenario.jobs import certify_generic_file
+from liftedilc.scenario.schema import is_generic, read_toml
 
 # Former private names of this module, kept for existing callers.
 _silent = silent
@@ -58,6 +62,10 @@ def certify_scenario_file(path, out, *, force: bool = False,
                           progress: Callable[[str], None] = silent) -> list[Path]:
     """``liftedilc certify SCENARIO.toml --out DIR``: report, certificate and figures.
 
+    The file's content decides: ``preset = ...`` is a bearing scenario
+    (:mod:`liftedilc.apps.amb.scenariofile`), anything else a generic one
+    (:mod:`liftedilc.scenario`).
+
     Raises
     ------
     ScenarioError
@@ -65,6 +73,8 @@ def certify_scenario_file(path, out, *, force: bool = False,
     OutputExistsError
         When ``out`` holds ``report.html`` or ``certificate.json`` and ``force`` is False.
     """
+    if is_generic(read_toml(path)):
+        return certify_generic_file(path, out, force=force, progress=progress)
     progress(f"reading {path}")
     sf = load_scenario(path)
     refuse_existing(out, ["report.html", "certificate.json"], force)

@@ -1,0 +1,289 @@
+"""From a checked generic scenario to lifted operators, a learning law and its certificate.
+
+The map the learning law acts on is the plant itself (no ``[loop]``) or the inner closed
+loop from the setpoint to the output (:func:`liftedilc.loops.inner_loop`: the ILC input is
+added to the setpoint). It is lifted over the law's input window
+(:func:`liftedilc.lifting.lift`, relative-degree shift detected, or the Markov parameters of
+a measured impulse response used directly), the law gives its trial map through the
+:class:`~liftedilc.laws.LearningLaw` interface, and :func:`liftedilc.certify` decides.
+A measured FRF and the ``[uncertainty]`` table feed :func:`liftedilc.robust.robust_condition`
+(at the measured frequencies only: no claim between them, ``docs/theory``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+from scipy import signal
+
+from liftedilc.certification import Certificate, certify
+from liftedilc.errors import LiftedILCError, ScenarioError
+from liftedilc.laws import (
+    ArimotoLaw,
+    FIRLaw,
+    NormOptimalILC,
+    QFilteredLaw,
+    current_iteration_law,
+    input_length,
+    p_type,
+    pd_type,
+)
+from liftedilc.lifting import lift
+from liftedilc.loops import inner_loop
+from liftedilc.operators import CausalToeplitz, as_operator
+from liftedilc.scenario.data import read_frf, read_impulse, read_signal
+from liftedilc.scenario.schema import GenericScenario, SystemSpec
+from liftedilc.uncertainty import FRFData, InputDelay, MultiplicativeWeight, ParametricSet
+
+
+def system(spec: SystemSpec, dt_default: float | None = None):
+    """The python-control system of a ``tf`` / ``zpk`` / ``ss`` spec (its own ``dt`` or none).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import SystemSpec
+    >>> from liftedilc.scenario.build import system
+    >>> float(system(SystemSpec("zpk", {"zeros": [], "poles": [-1.0], "gain": 2.0})).dcgain())
+    2.0
+    """
+    d = spec.data
+    dt = spec.dt if spec.dt is not None else dt_default
+    dt = 0 if dt is None else dt
+    if spec.form == "tf":
+        return ct.tf(d["num"], d["den"], dt)
+    if spec.form == "zpk":
+        return ct.zpk(d["zeros"], d["poles"], d["gain"], dt=dt)
+    return ct.ss(d["A"], d["B"], d["C"], d["D"], dt)
+
+
+@dataclass
+class ScenarioModel:
+    """Everything a generic scenario builds (see the module docs).
+
+    Attributes
+    ----------
+    G : operator
+        The lifted map the law acts on, over the law's input window.
+    discrete : control.StateSpace or None
+        The discrete system behind ``G`` (``None`` for a measured impulse response).
+    law : LearningLaw
+    T : operator
+        The certified trial map: ``T_e`` (error space) for an incremental law, ``T_u``
+        (input space, ``u_{k+1} - u_inf = T_u (u_k - u_inf)``) for one that is not (a
+        Q-filtered law, norm-optimal ILC with ``wu > 0``).
+    space : str
+        ``"error"`` or ``"input"``: which map ``T`` is.
+    shift : int
+        Samples from the input window to the error window (relative degree).
+    reference : ndarray
+        The reference on the error window (``N`` samples, output unit).
+    """
+
+    scenario: GenericScenario
+    G: object
+    discrete: object
+    law: object
+    T: object
+    space: str
+    shift: int
+    reference: np.ndarray
+    notes: tuple[str, ...]
+
+    @property
+    def n_in(self) -> int:
+        return input_length(self.law)
+
+
+def _wrap(sc: GenericScenario, what: str, exc: Exception) -> ScenarioError:
+    return ScenarioError(f"{sc.source}: {what}: {' '.join(str(exc).split())}")
+
+
+def _discrete_map(sc: GenericScenario):
+    """The discrete map the ILC acts on (plant, or closed loop setpoint -> output)."""
+    plant = system(sc.plant)
+    if plant.dt not in (0, None) and abs(plant.dt - sc.dt) > 1e-12 * sc.dt:
+        raise ScenarioError(f"{sc.source}: [plant] dt = {plant.dt!r} differs from [trial] dt "
+                            f"= {sc.dt!r}")
+    if plant.ninputs != 1 or plant.noutputs != 1:
+        raise ScenarioError(f"{sc.source}: [plant] must be SISO (one input, one output), got "
+                            f"{plant.ninputs} inputs and {plant.noutputs} outputs")
+    if sc.loop is None:
+        return ct.c2d(ct.ss(plant), sc.dt, "zoh") if plant.dt == 0 else ct.ss(plant)
+    ctrl = system(sc.loop)
+    loop = inner_loop(ct.ss(plant), ctrl, sc.dt)
+    return loop.system[0, 0]
+
+
+def _law(sc: GenericScenario):
+    """The law of ``[law]`` (a norm-optimal law is bound to its plant later)."""
+    L, N, dt = sc.law, sc.N, sc.dt
+    kind = L["type"]
+    if kind == "p":
+        return ArimotoLaw(p_type(L["kp"], N, lead=L.get("lead", 0)), label="P-type")
+    if kind == "pd":
+        return ArimotoLaw(pd_type(L["kp"], L["kd"], N, dt, lead=L.get("lead", 0)),
+                          label="PD-type")
+    if kind == "current-iteration":
+        return current_iteration_law(L.get("P"), L["Q"], N, dt)
+    if kind == "fir":
+        return FIRLaw(L["taps"], L.get("lead", 0), N, L.get("window", "pre-actuated"))
+    if kind == "q-filtered":
+        return QFilteredLaw(L["taps"], L.get("lead", 0), N, Q=q_system(sc),
+                            zero_phase=L.get("zero_phase", False), label="Q-filtered")
+    return NormOptimalILC(we=L.get("we", 1.0), wdu=L.get("wdu", 1e-3), wu=L.get("wu", 0.0))
+
+
+def q_system(sc: GenericScenario):
+    """The Q-filter of a q-filtered law: a Butterworth low-pass at ``q_cutoff`` Hz."""
+    fc, order = sc.law["q_cutoff"], sc.law.get("q_order", 1)
+    if not fc < 0.5 / sc.dt:
+        raise ScenarioError(f"{sc.source}: [law] q_cutoff = {fc!r} Hz must be below the "
+                            f"Nyquist frequency {0.5 / sc.dt:g} Hz")
+    b, a = signal.butter(order, fc, fs=1.0 / sc.dt)
+    return ct.tf(b, a, sc.dt)
+
+
+def _impulse_operator(sc: GenericScenario, n_in: int):
+    h, dt = read_impulse(sc.impulse, sc.units[1] + "/" + sc.units[0]
+                         if sc.units != ("1", "1") else "1")
+    if abs(dt - sc.dt) > 1e-6 * sc.dt:
+        raise ScenarioError(f"impulse response file {sc.impulse}: sample time {dt:.9g} s, "
+                            f"[trial] dt = {sc.dt:.9g} s")
+    shift = sc.shift
+    if shift is None:
+        nz = np.flatnonzero(h)
+        if nz.size == 0:
+            raise ScenarioError(f"impulse response file {sc.impulse}: all samples are zero")
+        shift = int(nz[0])
+    if h.size < shift + n_in:
+        raise ScenarioError(f"impulse response file {sc.impulse}: {h.size} samples, the trial "
+                            f"needs shift + samples = {shift} + {n_in}")
+    return CausalToeplitz(h[shift:shift + n_in]), shift
+
+
+def reference(sc: GenericScenario, shift: int) -> np.ndarray:
+    """The reference on the error window, samples ``shift .. shift + N - 1``."""
+    ref = sc.reference
+    t = sc.dt * (shift + np.arange(sc.N))
+    if ref["type"] == "csv":
+        return read_signal(ref["file"], N=sc.N, dt=sc.dt, unit=sc.units[1], what="reference")
+    if ref["type"] == "harmonic":
+        return ref["amplitude"] * np.sin(2 * np.pi * ref["frequency"] * t)
+    return ref["amplitude"] * (t >= ref["start"]).astype(float)
+
+
+def build_model(sc: GenericScenario) -> ScenarioModel:
+    """Lift, build the law, take its trial map (see the module docs).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file and what cannot be built (an unstable loop, a wrong dimension ...).
+    """
+    if sc.impulse is not None and sc.loop is not None:
+        raise ScenarioError(f"{sc.source}: [loop] needs a model plant (num/den, zeros/poles/"
+                            "gain or A/B/C/D); a measured impulse response is already the map "
+                            "the ILC acts on")
+    try:
+        law = _law(sc)
+        n_in = input_length(law) if not isinstance(law, NormOptimalILC) else sc.N
+        if sc.impulse is not None:
+            G, shift = _impulse_operator(sc, n_in)
+            disc = None
+        else:
+            disc = _discrete_map(sc)
+            G = lift(disc, n_in, shift=sc.shift)
+            shift = int(G.shift)
+        if isinstance(law, NormOptimalILC):
+            law = law.for_plant(G)
+        maps = law.trial_maps(G)
+        space = "error" if maps.incremental and maps.error is not None else "input"
+        T = maps.error if space == "error" else maps.input
+        notes = (f"plant lifted over {n_in} samples, shift {shift}",
+                 f"certified map: {space} space ("
+                 + ("e_k+1 = T e_k" if space == "error" else "u_k+1 - u_inf = T (u_k - u_inf)")
+                 + ")")
+        return ScenarioModel(sc, G, disc, law, T, space, shift, reference(sc, shift), notes)
+    except ScenarioError:
+        raise
+    except (LiftedILCError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise _wrap(sc, "the scenario cannot be built", exc) from exc
+
+
+#: Largest matrix-free trial map that is made dense so that its certificate stores it.
+STORE_DENSE_MAX_N = 1000
+
+
+def certify_model(model: ScenarioModel) -> Certificate:
+    """:func:`liftedilc.certify` on the model's trial map, labelled with the scenario.
+
+    A matrix-free map (a Q-filtered law) that fits :data:`STORE_DENSE_MAX_N` is made
+    dense first, so that the certificate stores it and ``liftedilc verify`` can re-check
+    it without the scenario.
+    """
+    sc = model.scenario
+    op = as_operator(model.T)
+    T, notes = model.T, list(model.notes)
+    if op.record_data() is None and op.shape[0] <= STORE_DENSE_MAX_N:
+        T = op.to_dense()
+        notes.append("matrix-free trial map made dense (stored for liftedilc verify)")
+    return certify(T, label=f"{sc.name}: {model.law.name}",
+                   notes=(f"scenario {sc.source}", *notes))
+
+
+def _fir_of(model: ScenarioModel):
+    """``(Q, L)`` of the law for the frequency-domain check, or the reason there is none."""
+    law, sc = model.law, model.scenario
+    if isinstance(law, ArimotoLaw) and law.L.is_toeplitz:
+        return 1.0, law.L.toeplitz_taps()
+    if isinstance(law, FIRLaw):
+        return 1.0, (list(law.taps), law.lead)
+    if isinstance(law, QFilteredLaw):
+        q = q_system(sc)
+        return (q * q if sc.law.get("zero_phase") else q), (list(law.taps), law.lead)
+    return None, f"the {law.name} law is not an FIR filter (frequency check not defined)"
+
+
+def uncertainty_models(model: ScenarioModel) -> list:
+    """The ``[uncertainty]`` table and the measured FRF as :mod:`liftedilc.uncertainty`."""
+    sc, out = model.scenario, []
+    u = sc.uncertainty
+    if u.get("delay"):
+        out.append(InputDelay(u["delay"]))
+    if "weight" in u:
+        out.append(MultiplicativeWeight(system(u["weight"]), dt=sc.dt))
+    if "members" in u:
+        out.append(ParametricSet([system(m) for m in u["members"]], dt=sc.dt))
+    if sc.frf is not None:
+        unit = "1" if sc.units == ("1", "1") else f"{sc.units[1]}/{sc.units[0]}"
+        om, resp, rad = read_frf(sc.frf, sc.dt, unit, u.get("frf_radius"))
+        out.append(FRFData(om, resp, rad, name=f"measured FRF {sc.frf.name}"))
+    return out
+
+
+def frequency_check(model: ScenarioModel):
+    """``robust_condition`` over the uncertainty and the FRF, ``None`` if nothing to check.
+
+    Returns ``(check, reason)``: the :class:`~liftedilc.robust.RobustCheck` (or ``None``)
+    and why it was not run.
+    """
+    from liftedilc.robust import robust_condition
+
+    unc = uncertainty_models(model)
+    if not unc:
+        return None, "no [uncertainty] and no measured FRF"
+    if model.discrete is None:
+        return None, "the frequency check needs a model plant (not an impulse response)"
+    Q, L = _fir_of(model)
+    if Q is None:
+        return None, L
+    try:
+        return robust_condition(model.discrete, Q, L, unc, margins=False), ""
+    except (LiftedILCError, ValueError, ArithmeticError) as exc:
+        raise _wrap(model.scenario, "the frequency check cannot be computed", exc) from exc
+
+
+__all__ = ["system", "ScenarioModel", "build_model", "certify_model", "reference",
+           "q_system", "uncertainty_models", "frequency_check"]

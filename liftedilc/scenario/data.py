@@ -1,0 +1,186 @@
+"""Measured data in CSV files: FRFs, impulse responses, references and trial signals.
+
+Every file is plain comma-separated text: lines starting with ``#`` are comments, an
+optional first line is a header whose column names may carry a unit in brackets
+(``e [m]``), then one row per sample or frequency. The readers check the column count,
+that every value is finite, the sample time (from the time column) and, when the header
+states a unit, that it is the unit the scenario declares. Each problem raises one
+:class:`~liftedilc.errors.ScenarioError` naming the file, the row and the value.
+
+=====================  ==========================================================
+FRF                    ``frequency [Hz], real, imaginary[, radius]``
+impulse response       ``time [s], h``: the response to a unit input held for one
+                       sample (ZOH pulse), so ``h_k`` are the Markov parameters
+reference, trial data  ``time [s], value``
+=====================  ==========================================================
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from liftedilc.errors import ScenarioError
+
+#: Relative tolerance on the sample spacing of a time column.
+DT_RTOL = 1e-6
+
+_UNIT = re.compile(r"\[([^\]]*)\]")
+
+
+@dataclass(frozen=True)
+class Table:
+    """The numbers of a CSV file, its header (may be empty) and the units in it."""
+
+    values: np.ndarray
+    header: tuple[str, ...]
+    path: Path
+
+    def unit(self, column: int) -> str | None:
+        """The unit in brackets of a header column, ``None`` when not stated."""
+        if column >= len(self.header):
+            return None
+        m = _UNIT.search(self.header[column])
+        return m.group(1).strip() if m else None
+
+
+def read_table(path: str | os.PathLike, columns: tuple[int, ...], what: str) -> Table:
+    """Read a numeric CSV with one of the allowed column counts.
+
+    Raises
+    ------
+    ScenarioError
+        When the file is missing or unreadable, a row has a wrong column count, or a value
+        is not a finite number (the message names the file, the row and the value).
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except FileNotFoundError as exc:
+        raise ScenarioError(f"{what} file {path} does not exist") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{what} file {path} cannot be read: {exc}") from exc
+    header: tuple[str, ...] = ()
+    rows = []
+    for lineno, line in enumerate(lines, start=1):
+        text = line.strip()
+        if not text or text.startswith("#"):
+            continue
+        cells = [c.strip() for c in text.split(",")]
+        try:
+            vals = [float(c) for c in cells]
+        except ValueError:
+            if not rows and not header:
+                header = tuple(cells)
+                continue
+            raise ScenarioError(f"{what} file {path}, line {lineno}: {text!r} is not a row of "
+                                "numbers") from None
+        if len(vals) not in columns:
+            raise ScenarioError(f"{what} file {path}, line {lineno}: {len(vals)} columns, "
+                                f"expected {' or '.join(map(str, columns))}")
+        if not np.all(np.isfinite(vals)):
+            raise ScenarioError(f"{what} file {path}, line {lineno}: {text!r} is not finite")
+        rows.append(vals)
+    if not rows:
+        raise ScenarioError(f"{what} file {path} holds no data rows")
+    if len({len(r) for r in rows}) > 1:
+        raise ScenarioError(f"{what} file {path}: rows have different column counts")
+    return Table(values=np.asarray(rows, dtype=float), header=header, path=path)
+
+
+def check_unit(table: Table, column: int, expected: str, what: str) -> None:
+    """A unit stated in the header must be the one the scenario declares."""
+    unit = table.unit(column)
+    if unit is not None and unit != expected:
+        raise ScenarioError(f"{what} file {table.path}: column {table.header[column]!r} is in "
+                            f"{unit!r}, the scenario's unit is {expected!r}")
+
+
+def sample_time(t: np.ndarray, path: Path, what: str) -> float:
+    """The uniform spacing of a time column (checked to ``DT_RTOL``)."""
+    if t.size < 2:
+        raise ScenarioError(f"{what} file {path}: needs at least two rows for a sample time")
+    d = np.diff(t)
+    dt = float(np.mean(d))
+    if dt <= 0 or np.max(np.abs(d - dt)) > DT_RTOL * dt:
+        raise ScenarioError(f"{what} file {path}: the time column is not uniformly spaced "
+                            f"(steps from {d.min():.9g} to {d.max():.9g} s)")
+    return dt
+
+
+def read_signal(path: str | os.PathLike, *, N: int, dt: float, unit: str,
+                what: str) -> np.ndarray:
+    """A sampled signal ``time [s], value``: length ``N``, sample time ``dt``, its unit.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from liftedilc.scenario.data import read_signal
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "e.csv"
+    >>> _ = p.write_text("time [s], e [m]\\n0.0, 1e-3\\n0.01, 2e-3\\n0.02, 0.0\\n")
+    >>> read_signal(p, N=3, dt=0.01, unit="m", what="error").tolist()
+    [0.001, 0.002, 0.0]
+    """
+    tab = read_table(path, (2,), what)
+    v = tab.values
+    if v.shape[0] != N:
+        raise ScenarioError(f"{what} file {tab.path}: {v.shape[0]} samples, the trial has "
+                            f"N = {N}")
+    got = sample_time(v[:, 0], tab.path, what)
+    if abs(got - dt) > DT_RTOL * dt:
+        raise ScenarioError(f"{what} file {tab.path}: sample time {got:.9g} s, the scenario's "
+                            f"is {dt:.9g} s")
+    check_unit(tab, 1, unit, what)
+    return v[:, 1].copy()
+
+
+def write_signal(t0: float, dt: float, values: np.ndarray, name: str, unit: str) -> str:
+    """The CSV text of a sampled signal (the format :func:`read_signal` reads)."""
+    lines = [f"time [s], {name} [{unit}]"]
+    lines += [f"{t0 + k * dt!r}, {float(x)!r}" for k, x in enumerate(values)]
+    return "\n".join(lines) + "\n"
+
+
+def read_impulse(path: str | os.PathLike, unit: str) -> tuple[np.ndarray, float]:
+    """Markov parameters ``h_0, h_1, ...`` and their sample time from ``time [s], h``."""
+    tab = read_table(path, (2,), "impulse response")
+    dt = sample_time(tab.values[:, 0], tab.path, "impulse response")
+    if abs(tab.values[0, 0]) > DT_RTOL * dt:
+        raise ScenarioError(f"impulse response file {tab.path}: the first sample must be at "
+                            f"t = 0 (h_0), got t = {tab.values[0, 0]!r}")
+    check_unit(tab, 1, unit, "impulse response")
+    return tab.values[:, 1].copy(), dt
+
+
+def read_frf(path: str | os.PathLike, dt: float, unit: str,
+             radius: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(omega [rad/sample], response, radius)`` of a measured FRF.
+
+    The frequencies (Hz) must be ascending in ``(0, 1/(2 dt)]``; ``radius`` (when given)
+    overrides the file's fourth column (default 0: the measurement taken as exact).
+    """
+    tab = read_table(path, (3, 4), "FRF")
+    v = tab.values
+    f = v[:, 0]
+    nyq = 0.5 / dt
+    if np.any(np.diff(f) <= 0) or f[0] <= 0 or f[-1] > nyq * (1 + DT_RTOL):
+        raise ScenarioError(f"FRF file {tab.path}: frequencies must be ascending in (0, "
+                            f"{nyq:g}] Hz (the Nyquist frequency of dt = {dt:g} s); got "
+                            f"{f[0]:g} .. {f[-1]:g} Hz")
+    for col in (1, 2):
+        check_unit(tab, col, unit, "FRF")
+    rad = v[:, 3] if v.shape[1] == 4 else np.zeros(f.size)
+    if radius is not None:
+        rad = np.full(f.size, float(radius))
+    if np.any(rad < 0):
+        raise ScenarioError(f"FRF file {tab.path}: the uncertainty radius must be >= 0")
+    omega = np.minimum(2 * np.pi * f * dt, np.pi)
+    return omega, v[:, 1] + 1j * v[:, 2], rad
+
+
+__all__ = ["DT_RTOL", "Table", "read_table", "check_unit", "sample_time", "read_signal",
+           "write_signal", "read_impulse", "read_frf"]

@@ -1,0 +1,118 @@
+"""``liftedilc certify`` on a generic scenario: certificate, frequency check, report.
+
+The job builds everything in memory first and writes the output folder last through the
+report (:class:`~liftedilc.reporting.html.Report`, :class:`~liftedilc.outputs.OutputFolder`):
+``certificate.json`` (the trial map, re-checkable with ``liftedilc verify``),
+``robust-check.json`` when an ``[uncertainty]`` table or a measured FRF is given,
+``report.html`` and its figures.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from liftedilc.certification import Certificate
+from liftedilc.reporting import plots
+from liftedilc.reporting.html import Report
+from liftedilc.reporting.jobs import add_certificate_figures, refuse_existing, silent
+from liftedilc.scenario.build import (
+    ScenarioModel,
+    build_model,
+    certify_model,
+    frequency_check,
+)
+from liftedilc.scenario.schema import load_generic
+
+#: Files every generic certification writes (refused up front when they exist).
+CERTIFY_OUTPUTS = ("report.html", "certificate.json")
+
+
+def error_window(model: ScenarioModel, u: np.ndarray) -> np.ndarray:
+    """The model's output on the error window for the input ``u`` (``input_length`` samples).
+
+    A pre-actuated input window starts ``n_in - N`` samples before the error window, so the
+    error window is the last ``N`` rows of the lifted plant.
+    """
+    y = np.asarray(model.G @ np.asarray(u, float)).ravel()
+    return y[y.size - model.scenario.N:]
+
+
+def nominal_trials(model: ScenarioModel, trials: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(||e_k||, ||u_k||)`` for ``k = 0..trials`` on the design model (``u_0 = 0``)."""
+    u = np.zeros(model.n_in)
+    en, un = [], []
+    for _ in range(trials + 1):
+        e = model.reference - error_window(model, u)
+        en.append(float(np.linalg.norm(e)))
+        un.append(float(np.linalg.norm(u)))
+        u = np.asarray(model.law.update(u, e), float)
+    return np.asarray(en), np.asarray(un)
+
+
+def _report(model: ScenarioModel, cert: Certificate, check, why: str) -> Report:
+    sc = model.scenario
+    out_u, in_u = sc.units[1], sc.units[0]
+    rep = Report(f"liftedilc certificate report: {sc.name}")
+    space = ("error space, e_k+1 = T e_k" if model.space == "error"
+             else "input space, u_k+1 - u_inf = T (u_k - u_inf)")
+    rep.text(f"Scenario file: {sc.source}. Law: {model.law.name}; trial map in the {space}; "
+             f"N = {sc.N} samples at dt = {sc.dt:g} s; shift {model.shift} samples.")
+    css = "verdict-ok" if cert.monotonic else "verdict-bad"
+    rep.text(f"Verdict: {cert.verdict} ({cert.reason}).", css_class=css)
+    rep.preformatted(cert.summary())
+    if check is not None:
+        rep.text(("Frequency check holds" if check.holds else "Frequency check FAILS")
+                 + f": sup_w |Q|(|1 - G L| + ...) <= {check.upper:.6g} over "
+                 f"{len(check.members)} member(s)"
+                 + ("" if check.frf is None else
+                    f"; at the {check.frf['points']} measured FRF frequencies (no claim "
+                    f"between them) max = {check.frf['max']:.6g}"),
+                 css_class="verdict-ok" if check.holds else "verdict-bad")
+    else:
+        rep.text(f"No frequency check: {why}.")
+    add_certificate_figures(rep, model.T, cert)
+    en, un = nominal_trials(model, sc.trials)
+    bound = None
+    if model.space == "error" and np.isfinite(cert.upper):
+        bound = {"||T||^k ||e_0||": en[0] * cert.upper ** np.arange(en.size)}
+    rep.figure("error_norms", plots.plot_error_norms(
+        {"design model": en}, bounds=bound, title=f"{sc.name}: nominal trials",
+        ylabel=f"||e_k||_2 [{out_u}]"),
+        f"Error norm per trial on the design model (u_0 = 0, input in {in_u}).")
+    rep.preformatted(json.dumps(sc.raw, indent=1, default=str))
+    return rep
+
+
+def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
+                         force: bool = False,
+                         progress: Callable[[str], None] = silent) -> list[Path]:
+    """``liftedilc certify SCENARIO.toml --out DIR`` for a generic scenario.
+
+    Raises
+    ------
+    ScenarioError
+        For a malformed scenario or data file (nothing is written).
+    OutputExistsError
+        When ``out`` holds ``report.html`` or ``certificate.json`` and ``force`` is False.
+    """
+    progress(f"reading {path}")
+    sc = load_generic(path)
+    refuse_existing(out, list(CERTIFY_OUTPUTS), force)
+    progress(f"lifting the plant and building the {sc.law['type']} law (N = {sc.N})")
+    model = build_model(sc)
+    progress("certifying the trial map")
+    cert = certify_model(model)
+    check, why = frequency_check(model)
+    files = {"certificate.json": cert.to_json() + "\n"}
+    if check is not None:
+        files["robust-check.json"] = json.dumps(check.to_dict(), indent=1, default=float) + "\n"
+    progress(f"writing {out}")
+    return _report(model, cert, check, why).write(out, force=force, extra_files=files)
+
+
+__all__ = ["CERTIFY_OUTPUTS", "certify_generic_file", "error_window", "nominal_trials"]

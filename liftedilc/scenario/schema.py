@@ -1,0 +1,387 @@
+"""The generic scenario file (TOML): every key, its unit, its default and its check.
+
+A generic scenario describes *your* plant: a model (``tf``, ``zpk`` or ``ss``), or a measured
+impulse response, optionally a measured FRF, an inner feedback loop, a learning law, an
+uncertainty model, limits, noise, a reference and the trial. The schema with units and
+defaults is documented in ``docs/command-line.md`` (section "Generic scenario files").
+Every table is checked for unknown keys (a typo must not fall back to a default) and every
+malformed value raises one :class:`~liftedilc.errors.ScenarioError` naming the file, the
+key and the value. Paths are relative to the scenario file.
+
+Parsing here only checks and converts values; :mod:`liftedilc.scenario.build` turns them
+into systems, lifted operators and laws.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from liftedilc.errors import ScenarioError
+
+SCHEMA_VERSION = 1
+
+#: The law families a scenario can name (``[law] type``).
+LAW_TYPES = ("p", "pd", "current-iteration", "q-filtered", "norm-optimal", "fir")
+
+#: Reference shapes (``[reference] type``).
+REFERENCE_TYPES = ("step", "harmonic", "csv")
+
+_SYSTEM_KEYS = {"num", "den", "zeros", "poles", "gain", "A", "B", "C", "D", "dt"}
+_TABLES = {
+    "plant": _SYSTEM_KEYS | {"impulse", "frf", "shift", "input_unit", "output_unit"},
+    "loop": _SYSTEM_KEYS,
+    "law": {"type", "kp", "kd", "lead", "P", "Q", "taps", "q_cutoff", "q_order", "zero_phase",
+            "we",
+            "wdu", "wu", "window"},
+    "uncertainty": {"delay", "weight", "members", "frf_radius"},
+    "limits": {"u_max"},
+    "noise": {"sigma"},
+    "reference": {"type", "amplitude", "frequency", "start", "file"},
+    "trial": {"N", "dt", "trials"},
+    "learn": {"tolerance"},
+}
+_TOP = {"schema", "name"}
+
+
+@dataclass(frozen=True)
+class SystemSpec:
+    """A linear system as written in the file: ``form`` is ``"tf"``, ``"zpk"`` or ``"ss"``.
+
+    ``dt`` is the system's own sample time (discrete) or ``None`` (continuous, sampled at
+    the trial's ``dt``: ZOH for a plant, Tustin for a controller).
+    """
+
+    form: str
+    data: dict
+    dt: float | None = None
+
+
+@dataclass(frozen=True)
+class GenericScenario:
+    """A parsed generic scenario (values checked, files not yet read).
+
+    Attributes mirror the tables of the file; ``base`` is the folder that relative paths
+    are resolved against; ``source`` names the file in messages.
+    """
+
+    name: str
+    N: int
+    dt: float
+    trials: int
+    plant: SystemSpec | None
+    impulse: Path | None
+    frf: Path | None
+    shift: int | None
+    units: tuple[str, str]
+    loop: SystemSpec | None
+    law: dict
+    uncertainty: dict
+    u_max: float | None
+    sigma: float
+    reference: dict
+    tolerance: float
+    source: str
+    base: Path
+    raw: dict = field(repr=False, default_factory=dict)
+
+
+def fail(source: str, where: str, value, why: str) -> ScenarioError:
+    """The one error of a malformed value: file, key, value and what is wrong."""
+    return ScenarioError(f"{source}: {where} = {value!r}: {why}")
+
+
+def number(value, where: str, source: str, *, integer: bool = False,
+           positive: bool = True, allow_zero: bool = False) -> float | int:
+    """A finite real number (optionally an integer, positive or non-negative)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise fail(source, where, value, "must be a number")
+    if not math.isfinite(value):
+        raise fail(source, where, value, "must be finite")
+    if integer and not float(value).is_integer():
+        raise fail(source, where, value, "must be an integer")
+    if positive and (value < 0 or (value == 0 and not allow_zero)):
+        raise fail(source, where, value, "must be >= 0" if allow_zero else "must be > 0")
+    return int(value) if integer else float(value)
+
+
+def number_list(value, where: str, source: str, *, allow_empty: bool = False,
+                complex_ok: bool = False) -> list:
+    """A list of finite numbers (``complex_ok``: ``[re, im]`` pairs allowed for roots)."""
+    if not isinstance(value, list) or (not value and not allow_empty):
+        raise fail(source, where, value, "must be a " + ("" if allow_empty else "non-empty ")
+                   + "list of numbers")
+    out = []
+    for v in value:
+        if complex_ok and isinstance(v, list) and len(v) == 2:
+            re_, im = (number(x, where, source, positive=False) for x in v)
+            out.append(complex(re_, im))
+        else:
+            out.append(number(v, where, source, positive=False))
+    return out
+
+
+def matrix(value, where: str, source: str) -> list[list[float]]:
+    """A rectangular list of lists of finite numbers (an empty ``[]`` is a 0 x 0 matrix)."""
+    if not isinstance(value, list):
+        raise fail(source, where, value, "must be a list of rows")
+    rows = [number_list(r, where, source, allow_empty=True) if isinstance(r, list)
+            else [number(r, where, source, positive=False)] for r in value]
+    if len({len(r) for r in rows}) > 1:
+        raise fail(source, where, value, "rows must have the same length")
+    return rows
+
+
+def system_spec(t: dict, table: str, source: str, *, required: bool) -> SystemSpec | None:
+    """The ``tf`` / ``zpk`` / ``ss`` model in a table (exactly one form)."""
+    forms = {"tf": ("num", "den"), "zpk": ("zeros", "poles", "gain"),
+             "ss": ("A", "B", "C", "D")}
+    given = [f for f, keys in forms.items() if any(k in t for k in keys)]
+    if len(given) > 1:
+        raise ScenarioError(f"{source}: [{table}] mixes the forms {' and '.join(given)}; give "
+                            "num/den (tf), zeros/poles/gain (zpk) or A/B/C/D (ss)")
+    if not given:
+        if required:
+            raise ScenarioError(f"{source}: [{table}] needs a model: num/den (tf), "
+                                "zeros/poles/gain (zpk), A/B/C/D (ss) or impulse = 'file.csv'")
+        return None
+    form = given[0]
+    missing = [k for k in forms[form] if k not in t and not (form == "ss" and k == "D")]
+    if missing:
+        raise ScenarioError(f"{source}: [{table}] {form} model is missing "
+                            + ", ".join(missing))
+    if form == "tf":
+        data = {"num": number_list(t["num"], f"[{table}] num", source),
+                "den": number_list(t["den"], f"[{table}] den", source)}
+        if all(c == 0 for c in data["den"]):
+            raise fail(source, f"[{table}] den", t["den"], "must not be all zero")
+    elif form == "zpk":
+        data = {"zeros": number_list(t["zeros"], f"[{table}] zeros", source, allow_empty=True,
+                                     complex_ok=True),
+                "poles": number_list(t["poles"], f"[{table}] poles", source, complex_ok=True),
+                "gain": number(t["gain"], f"[{table}] gain", source, positive=False)}
+    else:
+        data = {k: matrix(t[k], f"[{table}] {k}", source) for k in ("A", "B", "C")}
+        data["D"] = matrix(t.get("D", [[0.0]]), f"[{table}] D", source)
+    dt = None if "dt" not in t else number(t["dt"], f"[{table}] dt", source)
+    return SystemSpec(form=form, data=data, dt=dt)
+
+
+def _check_tables(data: dict, source: str) -> dict[str, dict]:
+    for key in data:
+        if key not in _TOP and key not in _TABLES:
+            raise ScenarioError(f"{source}: unknown key {key!r}; valid: "
+                                + ", ".join(sorted(_TOP | set(_TABLES))))
+    tables = {}
+    for tname, allowed in _TABLES.items():
+        t = data.get(tname, {})
+        if not isinstance(t, dict):
+            raise fail(source, f"[{tname}]", t, "must be a table")
+        for key in t:
+            if key not in allowed:
+                raise ScenarioError(f"{source}: unknown key {key!r} in [{tname}]; valid: "
+                                    + ", ".join(sorted(allowed)))
+        tables[tname] = t
+    return tables
+
+
+def _path(value, where: str, source: str, base: Path) -> Path:
+    if not isinstance(value, str) or not value:
+        raise fail(source, where, value, "must be a file name (a string)")
+    return (base / value) if not Path(value).is_absolute() else Path(value)
+
+
+def _law(t: dict, source: str) -> dict:
+    kind = t.get("type", "p")
+    if kind not in LAW_TYPES:
+        raise fail(source, "[law] type", kind, "must be one of " + ", ".join(LAW_TYPES))
+    allowed = {"p": {"kp", "lead"}, "pd": {"kp", "kd", "lead"},
+               "current-iteration": {"P", "Q"}, "q-filtered": {"taps", "lead", "q_cutoff",
+                                                                "q_order", "zero_phase"},
+               "norm-optimal": {"we", "wdu", "wu"}, "fir": {"taps", "lead", "window"}}[kind]
+    extra = sorted(set(t) - allowed - {"type"})
+    if extra:
+        raise ScenarioError(f"{source}: [law] type = {kind!r} takes " + ", ".join(sorted(allowed))
+                            + f"; got also {', '.join(extra)}")
+    law: dict = {"type": kind}
+    for k in ("kp", "kd", "P", "Q", "we", "wdu", "wu"):
+        if k in t:
+            law[k] = number(t[k], f"[law] {k}", source, positive=k in ("we", "wdu", "wu"),
+                            allow_zero=k in ("wdu", "wu"))
+    if "lead" in t:
+        law["lead"] = number(t["lead"], "[law] lead", source, integer=True, allow_zero=True)
+    if "taps" in t:
+        law["taps"] = number_list(t["taps"], "[law] taps", source)
+    if "q_cutoff" in t:
+        law["q_cutoff"] = number(t["q_cutoff"], "[law] q_cutoff", source)
+    if "q_order" in t:
+        law["q_order"] = number(t["q_order"], "[law] q_order", source, integer=True)
+    if "zero_phase" in t:
+        if not isinstance(t["zero_phase"], bool):
+            raise fail(source, "[law] zero_phase", t["zero_phase"], "must be true or false")
+        law["zero_phase"] = t["zero_phase"]
+    if "window" in t:
+        if t["window"] not in ("pre-actuated", "truncated"):
+            raise fail(source, "[law] window", t["window"],
+                       "must be 'pre-actuated' or 'truncated'")
+        law["window"] = t["window"]
+    need = {"p": ["kp"], "pd": ["kp", "kd"], "current-iteration": ["Q"],
+            "q-filtered": ["taps", "q_cutoff"], "norm-optimal": [], "fir": ["taps"]}[kind]
+    missing = [k for k in need if k not in law]
+    if missing:
+        raise ScenarioError(f"{source}: [law] type = {kind!r} needs " + ", ".join(missing))
+    return law
+
+
+def _uncertainty(t: dict, source: str) -> dict:
+    out: dict = {}
+    if "delay" in t:
+        out["delay"] = number(t["delay"], "[uncertainty] delay", source, integer=True,
+                              allow_zero=True)
+    if "frf_radius" in t:
+        out["frf_radius"] = number(t["frf_radius"], "[uncertainty] frf_radius", source,
+                                   allow_zero=True)
+    if "weight" in t:
+        w = t["weight"]
+        if not isinstance(w, dict):
+            raise fail(source, "[uncertainty] weight", w, "must be a table {num, den[, dt]}")
+        out["weight"] = system_spec(w, "uncertainty.weight", source, required=True)
+    if "members" in t:
+        m = t["members"]
+        if not isinstance(m, list) or not m or not all(isinstance(x, dict) for x in m):
+            raise fail(source, "[uncertainty] members", m,
+                       "must be a non-empty list of model tables {num, den} / {zeros, ...}")
+        out["members"] = [system_spec(x, f"uncertainty.members[{i}]", source, required=True)
+                          for i, x in enumerate(m)]
+    return out
+
+
+def _reference(t: dict, source: str, base: Path) -> dict:
+    kind = t.get("type", "step")
+    if kind not in REFERENCE_TYPES:
+        raise fail(source, "[reference] type", kind,
+                   "must be one of " + ", ".join(REFERENCE_TYPES))
+    ref: dict = {"type": kind}
+    if kind == "csv":
+        if "file" not in t:
+            raise ScenarioError(f"{source}: [reference] type = 'csv' needs file")
+        ref["file"] = _path(t["file"], "[reference] file", source, base)
+        return ref
+    ref["amplitude"] = number(t.get("amplitude", 1.0), "[reference] amplitude", source,
+                              positive=False)
+    if kind == "harmonic":
+        if "frequency" not in t:
+            raise ScenarioError(f"{source}: [reference] type = 'harmonic' needs frequency "
+                                "[Hz]")
+        ref["frequency"] = number(t["frequency"], "[reference] frequency", source)
+    else:
+        ref["start"] = number(t.get("start", 0.0), "[reference] start", source,
+                              allow_zero=True)
+    return ref
+
+
+def _units(t: dict, source: str) -> tuple[str, str]:
+    out = []
+    for key, default in (("input_unit", "1"), ("output_unit", "1")):
+        u = t.get(key, default)
+        if not isinstance(u, str) or not u.strip():
+            raise fail(source, f"[plant] {key}", u, "must be a non-empty string")
+        out.append(u.strip())
+    return out[0], out[1]
+
+
+def parse_generic(data: dict, *, source: str = "<dict>", base: str | os.PathLike = ".",
+                  ) -> GenericScenario:
+    """Check a generic scenario (the TOML content as a dict).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, the key and the value that are wrong.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, 1.0]},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01}})
+    >>> sc.plant.form, sc.N, sc.law
+    ('tf', 50, {'type': 'p', 'kp': 0.5})
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: a scenario must be a TOML table, got {type(data)}")
+    base = Path(base)
+    tables = _check_tables(data, source)
+    schema = data.get("schema", SCHEMA_VERSION)
+    if schema != SCHEMA_VERSION:
+        raise fail(source, "schema", schema, f"this version reads schema = {SCHEMA_VERSION}")
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str) or not name:
+        raise fail(source, "name", name, "must be a non-empty string")
+    p, tr = tables["plant"], tables["trial"]
+    for key in ("N", "dt"):
+        if key not in tr:
+            raise ScenarioError(f"{source}: [trial] {key} is required")
+    impulse = _path(p["impulse"], "[plant] impulse", source, base) if "impulse" in p else None
+    plant = system_spec(p, "plant", source, required=impulse is None)
+    if plant is not None and impulse is not None:
+        raise ScenarioError(f"{source}: [plant] has both a model and impulse = "
+                            f"{p['impulse']!r}; give one")
+    if impulse is not None and "dt" in p:
+        raise ScenarioError(f"{source}: [plant] dt: an impulse response takes its sample time "
+                            "from its time column")
+    loop = system_spec(tables["loop"], "loop", source, required=False)
+    if tables["loop"] and loop is None:
+        raise ScenarioError(f"{source}: [loop] needs a controller model (num/den, "
+                            "zeros/poles/gain or A/B/C/D); omit the table for no loop")
+    return GenericScenario(
+        name=name,
+        N=number(tr["N"], "[trial] N", source, integer=True),
+        dt=number(tr["dt"], "[trial] dt", source),
+        trials=number(tr.get("trials", 30), "[trial] trials", source, integer=True),
+        plant=plant, impulse=impulse,
+        frf=_path(p["frf"], "[plant] frf", source, base) if "frf" in p else None,
+        shift=(None if "shift" not in p else number(p["shift"], "[plant] shift", source,
+                                                     integer=True, allow_zero=True)),
+        units=_units(p, source), loop=loop, law=_law(tables["law"], source),
+        uncertainty=_uncertainty(tables["uncertainty"], source),
+        u_max=(None if "u_max" not in tables["limits"]
+               else number(tables["limits"]["u_max"], "[limits] u_max", source)),
+        sigma=number(tables["noise"].get("sigma", 0.0), "[noise] sigma", source,
+                     allow_zero=True),
+        reference=_reference(tables["reference"], source, base),
+        tolerance=number(tables["learn"].get("tolerance", 0.05), "[learn] tolerance", source,
+                         allow_zero=True),
+        source=source, base=base, raw=data)
+
+
+def read_toml(path: str | os.PathLike) -> dict:
+    """The content of a TOML file; :class:`ScenarioError` when it cannot be read."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise ScenarioError(f"scenario file {path} does not exist") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"scenario file {path} cannot be read: {exc}") from exc
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario file {path} is not valid TOML: {exc}") from exc
+
+
+def is_generic(data: dict) -> bool:
+    """True for a generic scenario (no ``preset``: the bearing's files name one)."""
+    return isinstance(data, dict) and "preset" not in data
+
+
+def load_generic(path: str | os.PathLike) -> GenericScenario:
+    """Read and check a generic scenario file (paths relative to its folder)."""
+    path = Path(path)
+    return parse_generic(read_toml(path), source=str(path), base=path.resolve().parent)
+
+
+__all__ = ["SCHEMA_VERSION", "LAW_TYPES", "REFERENCE_TYPES", "SystemSpec", "GenericScenario",
+           "parse_generic", "load_generic", "read_toml", "is_generic", "number", "fail"]
