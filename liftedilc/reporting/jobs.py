@@ -2,16 +2,19 @@
 
 An application's jobs (e.g. :mod:`liftedilc.apps.amb.workflows`) build everything in
 memory first and write their output folder last, through
-:class:`~liftedilc.outputs.OutputFolder`: either all files are written (atomically, one by
-one) or, when a file exists and ``force`` is not given, none is. This module holds what
+:class:`~liftedilc.outputs.OutputFolder`: the folder appears complete or not at all, and
+when a file exists and ``force`` is not given, nothing is written. This module holds what
 does not depend on the application:
 
 * :class:`Progress` -- step-by-step messages on stderr;
-* :func:`refuse_existing` -- fail before any computation when planned outputs exist;
+* :func:`refuse_existing` -- fail before any computation when the output folder cannot be
+  written or planned outputs exist;
 * :func:`certificate_files` -- certificates as named JSON files, each written once;
 * :func:`add_certificate_figures` -- the figures of a certified operator in a report;
 * :func:`verify_file` and :func:`report_from_certificate` -- ``liftedilc verify`` and
-  ``liftedilc report``, which need nothing but the certificate file.
+  ``liftedilc report``, which need nothing but the certificate file;
+* :func:`report` -- the same report from Python, for a :class:`Certificate` in memory;
+* :func:`proven_text` -- one paragraph: what a certificate proves and what it does not.
 """
 
 from __future__ import annotations
@@ -115,16 +118,18 @@ def add_certificate_figures(report: Report, T, certificate: Certificate | None =
                             prefix: str = "",
                             frequency_caption: str = "|T(e^jw)| against 1 with the certified "
                                                      "bounds.",
-                            svd_caption: str = "Singular values of the trial map.") -> None:
+                            svd_caption: str = "Singular values of the trial map.",
+                            dt: float | None = None) -> None:
     """Add the figures of a (certified) trial map: frequency response and singular values.
 
-    The frequency response needs a Toeplitz operator (``is_toeplitz``); the singular values
-    a dense SVD, drawn up to :data:`~liftedilc.reporting.plots.SVD_PLOT_MAX_N`.
+    The frequency response needs a Toeplitz operator (``is_toeplitz``); its axis is in Hz
+    when the sample time ``dt`` [s] is given. The singular values need a dense SVD, drawn
+    up to :data:`~liftedilc.reporting.plots.SVD_PLOT_MAX_N`.
     """
     op = as_operator(T)
     if op.is_toeplitz:
         report.figure(f"{prefix}frequency_response",
-                      plots.plot_frequency_response(op, certificate=certificate),
+                      plots.plot_frequency_response(op, certificate=certificate, dt=dt),
                       frequency_caption)
     if op.shape[0] <= plots.SVD_PLOT_MAX_N:
         report.figure(f"{prefix}singular_values", plots.plot_singular_values(T), svd_caption)
@@ -135,25 +140,176 @@ def verify_file(path: str | os.PathLike) -> Verification:
     return verify_certificate(path)
 
 
-def _recheck_text(path: str | os.PathLike, report: Report) -> None:
+def _bound(x: float | None) -> str:
+    """A bound to 9 digits, or to all 17 when 9 would round it onto 1 (1 is the threshold)."""
+    if x is None:
+        return "not computed"
+    text = f"{x:.9g}"
+    return f"{x:.17g}" if float(text) == 1.0 and x != 1.0 else text
+
+
+def proven_text(certificate: Certificate) -> str:
+    """One paragraph: what the certificate proves about the trial map, and what it does not.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import certify
+    >>> from liftedilc.reporting.jobs import proven_text
+    >>> proven_text(certify(np.diag([0.5, 0.25]))).split(":")[0]
+    'Proven (N = 2)'
+    """
+    c = certificate
+    lo, up, N = _bound(c.lower), _bound(c.upper), c.N
+    rho_up = c.spectral_radius.get("upper")
+    sup = c.sup
+    text = {
+        "monotonic": f"Proven (N = {N}): ||T||_2 <= {up} < 1, so the error's 2-norm shrinks "
+                     "by at least that factor from every trial to the next (monotonic "
+                     "convergence).",
+        "not monotonic": f"Proven (N = {N}): ||T||_2 >= {lo} > 1, so some error grows from "
+                         "one trial to the next: the convergence is not monotonic.",
+        "asymptotic only": f"Proven (N = {N}): the spectral radius is at most "
+                           f"{_bound(rho_up)} < 1, so the error converges as the trials go "
+                           f"on, but ||T||_2 >= {lo} > 1: not monotonically (it can grow "
+                           "first, possibly by a large factor).",
+        "divergent": f"Proven (N = {N}): the spectral radius exceeds 1 (||T||_2 >= {lo}): "
+                     "the error grows without bound from trial to trial.",
+        "inconclusive": f"Not proven either way (N = {N}): {lo} <= ||T||_2 <= {up} straddle "
+                        "1, so monotonic convergence can be neither proven nor refuted in "
+                        "floating point.",
+    }.get(c.verdict, f"Verdict {c.verdict!r}: {c.reason}.")
+    if sup is not None and sup < 1:
+        text += f" sup_w |T(e^jw)| <= {_bound(sup)} < 1 holds for every trial length N."
+    elif c.verdict == "monotonic":
+        text += " Not proven: other trial lengths (no N-independent bound below 1)."
+    return (text + " Not covered: a machine that differs from the model this trial map was "
+            "built from, nonlinearity, noise and actuator limits.")
+
+
+def _recheck(source, report: Report, operator=None) -> None:
     """Re-check the certificate before rendering it; a forged one raises, nothing is written."""
     try:
-        check = verify_certificate(path)
+        check = verify_certificate(source, operator=operator)
     except CertificateError as exc:
         if "does not store" not in str(exc):
             raise
-        report.text(f"NOT RE-CHECKED: {exc}", css_class="verdict-bad")
+        report.message(f"NOT RE-CHECKED: {exc}", "warning")
         return
     if not check:
+        where = source if isinstance(source, (str, os.PathLike)) else "the certificate"
         raise CertificateError(
-            f"{path} does not verify, no report written: " + "; ".join(
+            f"{where} does not verify, no report written: " + "; ".join(
                 f"{m[0]}: stored {m[1]!r}, recomputed {m[2]!r}" for m in check.mismatches))
-    report.text(f"Re-checked by liftedilc verify: {check.report()}", css_class="verdict-ok")
+    report.message(f"Re-checked by liftedilc verify: {check.report()}", "ok")
+
+
+def _recheck_text(path: str | os.PathLike, report: Report) -> None:
+    """Former name of :func:`_recheck` (a path only)."""
+    _recheck(path, report)
+
+
+def _note_grade(note: str) -> str:
+    """Certificate notes are explanations, except those that say a bound is missing."""
+    return "warning" if note.startswith(("no N-independent bound", "NOT", "WARNING")) else "note"
+
+
+def certificate_rows(certificate: Certificate) -> list[list[str]]:
+    """The certificate's numbers as ``[quantity, value, method]`` rows (nothing as nan)."""
+    c = certificate
+    sr = c.spectral_radius
+    rho = (_bound(c.rho) if sr.get("exact") else
+           f"<= {_bound(sr.get('upper'))}" + (f", >= {_bound(sr['lower'])}"
+                                              if sr.get("lower") is not None else ""))
+    fb = c.frequency_bound
+    return [
+        ["verdict", c.verdict, c.reason],
+        ["trial length N", str(c.N), f"operator: {c.kind}"],
+        ["upper bound on ||T||_2", _bound(c.upper), c.norm.get("upper_method", "")],
+        ["lower bound on ||T||_2", _bound(c.lower), c.norm.get("lower_method", "")],
+        ["spectral radius rho(T)", rho, sr.get("method", "")],
+        ["sup_w |T(e^jw)| (every N)",
+         _bound(c.sup) if c.sup is not None else "not computed",
+         "" if c.sup is not None else "no stable realization of T (see the notes)"],
+        ["frequency bound on ||T||_2", _bound(fb["upper"]) if fb else "not computed",
+         fb.get("method", "") if fb else "not a Toeplitz operator, or not needed"],
+    ]
+
+
+def report(certificate, out: str | os.PathLike, *, force: bool = False,
+           title: str | None = None, operator=None, dt: float | None = None,
+           recheck: bool = True) -> list[Path]:
+    """An HTML report of a certificate, from Python (``liftedilc report`` on the CLI).
+
+    Parameters
+    ----------
+    certificate : Certificate or path
+        The certificate, or its JSON file.
+    out : path
+        Output folder: ``report.html`` and the figures (appears complete or not at all).
+    force : bool
+        Replace the files of an earlier report.
+    title : str, optional
+        Default: the certificate's label (the user's name for the trial map).
+    operator : optional
+        The trial map, when the certificate does not store it (its hash must match).
+    dt : float, optional
+        Sample time [s]: the frequency axis in Hz.
+    recheck : bool
+        Re-check the certificate (:func:`~liftedilc.certification.verify_certificate`)
+        first; one that does not verify is refused.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    CertificateError
+        When the certificate does not verify (no report is written).
+    OutputFolderError, OutputExistsError
+        When ``out`` cannot be written, or holds a file of the report and not ``force``
+        (checked before anything is computed).
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile
+    >>> from liftedilc.certification import certify
+    >>> from liftedilc.reporting import report
+    >>> files = report(certify(np.diag([0.5, 0.25]), label="my map"), tempfile.mkdtemp())
+    >>> [p.name for p in files]
+    ['singular_values.png', 'report.html']
+    """
+    check_output_folder(out, force=force, names=["report.html"])
+    source = certificate
+    cert = (certificate if isinstance(certificate, Certificate)
+            else Certificate.load(certificate))
+    name = cert.label or (Path(certificate).name if not isinstance(certificate, Certificate)
+                          else "trial map")
+    rep = Report(title or f"{name}: certificate report ({cert.verdict})")
+    rep.summary(proven_text(cert))
+    if recheck:
+        _recheck(source, rep, operator)
+    rep.heading("Certificate")
+    rep.table(["quantity", "value", "method / why"], certificate_rows(cert))
+    for note in cert.notes:
+        rep.message(note, _note_grade(note))
+    rep.preformatted(cert.summary())
+    T = operator
+    if T is None and cert.operator.get("data") is not None:
+        T = operator_from_record(cert.operator)
+    if T is not None:
+        add_certificate_figures(rep, T, cert, dt=dt)
+    else:
+        rep.message("The certificate does not store its operator: no figures (pass "
+                    "operator= to draw them).", "note")
+    return rep.write(out, force=force)
 
 
 def report_from_certificate(path: str | os.PathLike, out: str | os.PathLike, *,
                             force: bool = False) -> list[Path]:
-    """``liftedilc report CERT.json --out DIR``: an HTML report of a stored certificate.
+    """``liftedilc report CERT.json --out DIR``: :func:`report` of a stored certificate.
 
     Raises
     ------
@@ -162,17 +318,9 @@ def report_from_certificate(path: str | os.PathLike, out: str | os.PathLike, *,
     OutputExistsError
         When ``out`` holds a file of the report and ``force`` is False.
     """
-    cert = Certificate.load(path)
-    rep = Report(f"liftedilc certificate: {Path(path).name}")
-    _recheck_text(path, rep)
-    rep.preformatted(cert.summary())
-    rec = cert.operator
-    if rec.get("data") is not None:
-        add_certificate_figures(rep, operator_from_record(rec), cert)
-    else:
-        rep.text("The certificate does not store its operator; no figures.")
-    return rep.write(out, force=force)
+    return report(path, out, force=force)
 
 
 __all__ = ["ProgressCallback", "Progress", "silent", "refuse_existing", "certificate_files",
-           "add_certificate_figures", "verify_file", "report_from_certificate"]
+           "add_certificate_figures", "verify_file", "proven_text", "certificate_rows",
+           "report", "report_from_certificate"]

@@ -31,6 +31,15 @@ from liftedilc.operators.base import LiftedOperator, as_operator
 #: Largest N for which :func:`plot_singular_values` computes a dense SVD itself.
 SVD_PLOT_MAX_N = 2000
 
+#: Largest ratio max/min of singular values drawn on a linear axis (else logarithmic).
+NARROW_RANGE = 1.5
+
+
+def _near_one(x: float) -> str:
+    """``x`` to 6 digits, or to 17 when 6 would round it onto the threshold 1."""
+    text = f"{x:.6g}"
+    return f"{x:.17g}" if float(text) == 1.0 and x != 1.0 else text
+
 
 def _figure(nrows: int = 1, ncols: int = 1, figsize=(6.4, 4.0), sharex: bool = False):
     fig = Figure(figsize=figsize, layout="constrained")
@@ -127,7 +136,9 @@ def frequency_response(T, n_points: int = 4096) -> tuple[np.ndarray, np.ndarray]
 
 
 def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
-                            dt: float | None = None, title: str = "", ax=None) -> Figure:
+                            dt: float | None = None, title: str = "",
+                            ylabel: str = "|T(e^jw)| [error to error, unitless]",
+                            ax=None) -> Figure:
     """``|T(e^{jw})|`` against 1 (and the certified bounds, when given).
 
     Parameters
@@ -137,6 +148,8 @@ def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
         Draws the rigorous upper bound (and the N-independent bound) as dashed lines.
     dt : float, optional
         Sample time; the axis is then in Hz instead of rad/sample.
+    ylabel : str
+        The magnitude axis (a trial map takes an error to an error: unitless).
     ax : matplotlib Axes, optional
         Draw into this Axes; by default a new figure is made.
 
@@ -160,12 +173,12 @@ def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
     ax.axhline(1.0, color="k", lw=0.8, ls=":", label="1 (monotonic threshold)")
     if certificate is not None:
         ax.axhline(certificate.upper, color="C3", ls="--",
-                   label=f"certified ||T||_2 <= {certificate.upper:.6g}")
+                   label=f"certified ||T||_2 <= {_near_one(certificate.upper)}")
         if certificate.sup is not None:
             ax.axhline(certificate.sup, color="C2", ls="-.",
-                       label=f"sup over all N <= {certificate.sup:.6g}")
+                       label=f"sup over all N <= {_near_one(certificate.sup)}")
     ax.set_xlabel("frequency [Hz]" if dt else "frequency [rad/sample]")
-    ax.set_ylabel("|T(e^jw)|")
+    ax.set_ylabel(ylabel)
     ax.set_xlim(x[0], x[-1])
     ax.set_title(title or "Trial map frequency response")
     ax.legend(loc="best", fontsize="small")
@@ -177,8 +190,9 @@ def plot_singular_values(T, *, title: str = "", ax=None) -> Figure:
     """Singular values of the lifted trial map ``T_N`` (descending) against 1.
 
     ``T`` is any operator (dense SVD up to :data:`SVD_PLOT_MAX_N`) or an array of singular
-    values. With ``ax`` (a matplotlib Axes) the plot is drawn into it; the figure drawn
-    into is returned.
+    values. The axis is logarithmic unless all of them lie within a factor
+    :data:`NARROW_RANGE` (then linear, readable to the digit). With ``ax`` (a matplotlib
+    Axes) the plot is drawn into it; the figure drawn into is returned.
 
     Examples
     --------
@@ -198,18 +212,23 @@ def plot_singular_values(T, *, title: str = "", ax=None) -> Figure:
                 "(e.g. certificate.norm['dense']['singular_values']) instead")
         s = np.linalg.svd(as_operator(T).to_dense(), compute_uv=False)
     fig, ax = _axes(ax)
-    ax.semilogy(np.arange(1, len(s) + 1), np.maximum(s, 1e-300), ".", ms=3, label="sigma_i(T)")
+    ax.plot(np.arange(1, len(s) + 1), np.maximum(s, 1e-300), ".", ms=3, label="sigma_i(T)")
+    # A log axis makes a spread like [0.9997, 1.0003] unreadable (1.0003 x 10^0 ticks).
+    if s[-1] <= 0 or s[0] / s[-1] > NARROW_RANGE:
+        ax.set_yscale("log")
+    else:
+        ax.ticklabel_format(axis="y", useOffset=False, style="plain")
     ax.axhline(1.0, color="k", lw=0.8, ls=":", label="1")
     ax.set_xlabel("index i")
-    ax.set_ylabel("singular value")
-    ax.set_title(title or f"Singular values of T (N = {len(s)}), max {s[0]:.6g}")
+    ax.set_ylabel("singular value sigma_i(T) [unitless]")
+    ax.set_title(title or f"Singular values of T (N = {len(s)}), max {_near_one(s[0])}")
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, which="both", alpha=0.3)
     return fig
 
 
 def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_k||_2",
-                     ax=None) -> Figure:
+                     unit: str | None = None, ax=None) -> Figure:
     """Error norm per trial against the predicted bound (log scale).
 
     Parameters
@@ -218,6 +237,8 @@ def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_
         ``||e_k||`` for ``k = 0..K`` (several series, e.g. classical and composite ILC).
     bounds : array_like or dict of name -> array_like, optional
         Predicted bounds (e.g. :func:`liftedilc.certification.ultimate_bound`), dashed.
+    ylabel, unit : str, optional
+        The axis label and the error's unit (``"m"``: the label reads ``||e_k||_2 [m]``).
     ax : matplotlib Axes, optional
         Draw into this Axes; by default a new figure is made. The figure is returned.
 
@@ -240,8 +261,11 @@ def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_
         v = as_vector(vals, f"bounds[{name!r}]")
         ax.semilogy(np.arange(len(v)), np.maximum(v, 1e-300), "--", color=f"C{i}",
                     label=name)
+    drawn = np.concatenate([np.ravel(ln.get_ydata()) for ln in ax.lines]) if ax.lines else []
+    if len(drawn) and np.min(drawn) > 0 and np.max(drawn) / np.min(drawn) <= NARROW_RANGE:
+        ax.set_yscale("linear")     # a few percent on a log axis: unreadable 10^-2 ticks
     ax.set_xlabel("trial k")
-    ax.set_ylabel(ylabel)
+    ax.set_ylabel(f"{ylabel} [{unit}]" if unit else ylabel)
     ax.set_title(title or "Error norm per trial")
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, which="both", alpha=0.3)
@@ -262,7 +286,7 @@ def _filter_response(f, w: np.ndarray) -> np.ndarray:
 
 
 def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
-              title: str = "", ax=None) -> Figure:
+              title: str = "", units=None, ax=None) -> Figure:
     """Bode plots (magnitude in dB, phase in degrees) of learning filters.
 
     Parameters
@@ -272,6 +296,10 @@ def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
         python-control system.
     dt : float, optional
         Sample time: frequency axis in Hz (log scale) instead of rad/sample.
+    units : str or dict of name -> str, optional
+        Each filter's unit (output per input, e.g. ``"V/m"``): the magnitude is in dB
+        relative to 1 of that unit. One unit for all goes on the axis; different units go
+        into the legend.
     ax : pair of matplotlib Axes, optional
         ``(magnitude, phase)`` Axes to draw into; by default a new two-panel figure.
 
@@ -292,15 +320,21 @@ def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
     w = np.linspace(np.pi / n_points, np.pi, n_points)
     fig, (mag, phase) = axes_column(ax, 2, (6.4, 5.2))
     x = w / (2 * np.pi * dt) if dt else w
+    unit_of = (dict.fromkeys(filters, units) if isinstance(units, str) or units is None
+               else {n: units.get(n) for n in filters})
+    shared = set(unit_of.values())
+    shared = shared.pop() if len(shared) == 1 else None
     for name, f in filters.items():
         H = _filter_response(f, w)
+        label = name if shared or not unit_of[name] else f"{name} [dB re 1 {unit_of[name]}]"
         with np.errstate(divide="ignore"):
-            mag.plot(x, 20 * np.log10(np.abs(H)), label=name)
+            mag.plot(x, 20 * np.log10(np.abs(H)), label=label)
         phase.plot(x, np.degrees(np.unwrap(np.angle(H))), label=name)
     for a in (mag, phase):
         a.set_xscale("log")
         a.grid(True, which="both", alpha=0.3)
-    mag.set_ylabel("magnitude [dB]")
+    mag.set_ylabel(f"magnitude [dB re 1 {shared}]" if shared else
+                   "magnitude [dB]" if units is None else "magnitude [dB, see legend]")
     phase.set_ylabel("phase [deg]")
     phase.set_xlabel("frequency [Hz]" if dt else "frequency [rad/sample]")
     mag.set_title(title or "Learning filters")
@@ -310,4 +344,4 @@ def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
 
 __all__ = ["axes_column", "figure_png", "save_figure", "frequency_response",
            "plot_frequency_response", "plot_singular_values", "plot_error_norms", "plot_bode",
-           "SVD_PLOT_MAX_N"]
+           "SVD_PLOT_MAX_N", "NARROW_RANGE"]

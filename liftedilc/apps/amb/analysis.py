@@ -21,7 +21,14 @@ from liftedilc.errors import ObserverError, ParameterError, UnstableLoopError
 from liftedilc.operators.base import as_operator
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
-from liftedilc.reporting.jobs import add_certificate_figures, certificate_files, silent
+from liftedilc.reporting.jobs import (
+    _bound,
+    _note_grade,
+    add_certificate_figures,
+    certificate_files,
+    proven_text,
+    silent,
+)
 from liftedilc.simulate import simulate_lifted
 
 
@@ -111,17 +118,41 @@ def analyze_scenario(scenario: Scenario, *, references=("step", "harmonic"),
                             tuple(report_trials), shared)
 
 
+def _rho(c: Certificate) -> str:
+    sr = c.spectral_radius
+    if sr.get("exact") and np.isfinite(c.rho):
+        return f"{c.rho:.15g}"
+    if sr.get("upper") is not None:
+        return f"<= {_bound(sr['upper'])}"
+    return "not computed (no spectral-radius bound)"
+
+
 def _cert_rows(analysis: ScenarioAnalysis) -> list[list[object]]:
     rows = []
     for kind, sa in analysis.schemes.items():
         c = sa.certificate
-        rho = (f"{c.rho:.15g}" if np.isfinite(c.rho)
-               else f"<= {c.spectral_radius['upper']:.9g}")
-        rows.append([kind, c.verdict, rho, f"{c.lower:.9g}", f"{c.upper:.9g}",
+        rows.append([kind, c.verdict, _rho(c), _bound(c.lower), _bound(c.upper),
                      f"{c.norm['upper_method']}; {c.norm['lower_method']}"])
-    for kind, why in analysis.unavailable.items():
-        rows.append([kind, "not available", "", "", "", why[:160]])
+    for kind in analysis.unavailable:
+        rows.append([kind, "not available", "not computed", "not computed", "not computed",
+                     "no trial map (see below)"])
     return rows
+
+
+def scenario_summary(analysis: ScenarioAnalysis) -> str:
+    """One paragraph: what the certificates of a scenario prove, and what they do not."""
+    sc = analysis.scenario
+    texts: dict[str, list[str]] = {}      # same verdict and bounds: one sentence, all names
+    for kind, sa in analysis.schemes.items():
+        c = sa.certificate
+        key = f"{c.verdict}. " + proven_text(c).split(" Not covered:")[0]
+        texts.setdefault(key, []).append(kind)
+    parts = [f"{' and '.join(kinds)} ILC: {key}" for key, kinds in texts.items()]
+    for kind, why in analysis.unavailable.items():
+        parts.append(f"{kind} ILC: not certified, no trial map ({why.rstrip('.')}).")
+    return (f"{sc.name}: " + " ".join(parts) + " The error norms are lifted simulations of "
+            "the linear model, not measurements; nothing here covers a machine that differs "
+            "from the model, the nonlinear force law, noise or actuator limits.")
 
 
 def cert_files(analysis: ScenarioAnalysis, stem: str) -> dict[str, str]:
@@ -148,12 +179,17 @@ def _add_certificates(report: Report, analysis: ScenarioAnalysis) -> None:
     report.table(["scheme", "verdict", "rho(T)", "lower bound on ||T||_2",
                   "upper bound on ||T||_2", "methods (upper; lower)"],
                  _cert_rows(analysis))
+    done: list[Certificate] = []
     for kind, sa in analysis.schemes.items():
         c = sa.certificate
-        report.preformatted(f"[{kind}] " + c.summary()
-                            + "".join(f"\nnote: {n}" for n in c.notes))
+        if any(c is d for d in done):
+            continue
+        done.append(c)
+        report.preformatted(f"[{kind}] " + c.summary())
+        for n in c.notes:
+            report.message(f"[{kind}] {n}", _note_grade(n))
     for kind, why in analysis.unavailable.items():
-        report.text(f"{kind}: not available: {why}", css_class="verdict-bad")
+        report.message(f"{kind} ILC is not available: {why}", "warning")
 
 
 def _add_reference(report: Report, analysis: ScenarioAnalysis, ref: str, prefix: str,
@@ -165,7 +201,7 @@ def _add_reference(report: Report, analysis: ScenarioAnalysis, ref: str, prefix:
               if ref in sa.bounds}
     report.figure(
         f"{prefix}error_norms_{ref}",
-        plots.plot_error_norms(norms, bounds=bounds,
+        plots.plot_error_norms(norms, bounds=bounds, unit="m",
                                title=f"{sc.name}: ||e_k||_2 per trial, {ref} reference"),
         "Error norm per trial (lifted simulation) against the predicted bound "
         "R^k ||e_0|| + S (1 - R^k)/(1 - R), R the certified upper bound on ||T||_2 and S "
@@ -186,6 +222,7 @@ def add_scenario_to_report(report: Report, analysis: ScenarioAnalysis, *,
                            prefix: str = "") -> None:
     """Append the sections and figures of one analyzed scenario to ``report``."""
     sc = analysis.scenario
+    report.summary(scenario_summary(analysis))
     _add_header(report, sc)
     _add_certificates(report, analysis)
     if not analysis.schemes:
@@ -195,7 +232,7 @@ def add_scenario_to_report(report: Report, analysis: ScenarioAnalysis, *,
         report, first.trial_map.T, first.certificate, prefix=prefix,
         frequency_caption="|T(e^jw)| of the trial map against 1, with the certified bounds.",
         svd_caption="Singular values of the lifted trial map T: monotonic convergence in "
-                    "the 2-norm needs all of them below 1.")
+                    "the 2-norm needs all of them below 1.", dt=sc.dt)
     rows: list[list[object]] = []
     for ref in analysis.references:
         _add_reference(report, analysis, ref, prefix, rows)
@@ -203,8 +240,13 @@ def add_scenario_to_report(report: Report, analysis: ScenarioAnalysis, *,
                   "predicted bound [m]"], rows)
     filters = scenario_filters(sc)
     if filters:
-        report.figure(f"{prefix}bode", plots.plot_bode(filters, dt=sc.dt),
-                      "Bode plots of the real-time filters of the scheme (discrete).")
+        units = scenario_filter_units(sc)
+        report.figure(f"{prefix}bode",
+                      plots.plot_bode(filters, dt=sc.dt, units=units,
+                                      title=f"{sc.name}: real-time filters"),
+                      "Bode plots of the real-time filters of the scheme (discrete); "
+                      "magnitude in dB relative to 1 of each filter's unit: "
+                      + "; ".join(f"{n}: {units[n]}" for n in filters) + ".")
 
 
 def scenario_filters(sc: Scenario) -> dict:
@@ -223,6 +265,20 @@ def scenario_filters(sc: Scenario) -> dict:
     if sc.compensation.discrete is not None:
         out["T_f (compensation)"] = sc.compensation.discrete
     return out
+
+
+def scenario_filter_units(sc: Scenario) -> dict[str, str]:
+    """The unit (output per input) of each filter of :func:`scenario_filters`.
+
+    The learning filters take the error [m] to the ILC input: the inner loop's setpoint
+    [m] or the coil voltage [V] (``sc.ilc_input``); the feedback takes displacement [m] to
+    voltage [V]; the compensation the estimated force [N] to voltage [V].
+    """
+    ilc = "m/m" if sc.ilc_input == "setpoint" else "V/m"
+    units = {"P (current-trial learning filter)": ilc,
+             "Q (previous-trial learning filter)": ilc,
+             "K (inner feedback)": "V/m", "T_f (compensation)": "V/N"}
+    return {n: units[n] for n in scenario_filters(sc)}
 
 
 def plot_trajectories(analysis: ScenarioAnalysis, reference: str, *, ax=None) -> Figure:
@@ -254,4 +310,5 @@ def plot_trajectories(analysis: ScenarioAnalysis, reference: str, *, ax=None) ->
 
 
 __all__ = ["SchemeAnalysis", "ScenarioAnalysis", "analyze_scenario", "add_scenario_to_report",
-           "scenario_filters", "plot_trajectories", "cert_files"]
+           "scenario_filters", "scenario_filter_units", "scenario_summary", "plot_trajectories",
+           "cert_files"]
