@@ -15,7 +15,7 @@ import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import DimensionError, ParameterError
-from liftedilc.operators.base import LiftedOperator, as_operator
+from liftedilc.operators.base import DenseOperator, LiftedOperator, as_operator
 
 
 def square_operator(T) -> LiftedOperator:
@@ -33,6 +33,11 @@ def square_operator(T) -> LiftedOperator:
         # Before wrapping: the wrapper would complain about channel blocks instead.
         raise DimensionError(f"T must be square, got shape {tuple(shape)}")
     op = as_operator(T)
+    matrix = held_matrix(op)
+    if matrix is not None and not matrix.flags.c_contiguous and isinstance(op, DenseOperator):
+        # LAPACK and BLAS round differently on a Fortran-ordered copy (1 ulp in the dense
+        # SVD, measured): one layout, so that verification recomputes the same numbers.
+        op = DenseOperator(np.ascontiguousarray(matrix), blocks=tuple(op.blocks))
     rows, cols = op.shape
     if rows != cols:
         raise DimensionError(f"T must be square, got shape {op.shape}")

@@ -30,6 +30,7 @@ from __future__ import annotations
 import base64
 import dataclasses
 import datetime as _dt
+import functools
 import hashlib
 import json
 import math
@@ -63,6 +64,13 @@ _REQUIRED = ("schema", "verdict", "N", "kind", "operator", "spectral_radius", "n
 
 def library_versions() -> dict[str, str]:
     """Versions of numpy, scipy, control, cvxpy, matplotlib and liftedilc."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> dict[str, str]:
+    # importlib.metadata scans the installed distributions (tens of ms per certificate);
+    # the versions cannot change within a process.
     import importlib.metadata as md
 
     out = {}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -279,6 +280,8 @@ def _field_ok(path: str, a, b, rtol: float) -> bool:
             return False
         scale = float(np.max(np.abs(b))) if b.size else 0.0
         return bool(np.all(np.abs(a - b) <= rtol * scale))
+    if isinstance(a, str) and isinstance(b, str):
+        return _same_text(a, b, rtol)
     if isinstance(a, bool) or isinstance(b, bool) or isinstance(a, str) or a is None \
             or b is None:
         return a == b
@@ -295,13 +298,31 @@ def _field_ok(path: str, a, b, rtol: float) -> bool:
     return a == b
 
 
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def _same_text(a: str, b: str, rtol: float) -> bool:
+    """Method strings and reasons: the same words, their numbers equal to ``rtol``.
+
+    The numbers quoted in a text are rounded copies of numeric fields, each compared on
+    its own (bounds one-sidedly); a text differs only in what it says.
+    """
+    if a == b:
+        return True
+    na, nb = _NUMBER.findall(a), _NUMBER.findall(b)
+    if _NUMBER.sub("#", a) != _NUMBER.sub("#", b) or len(na) != len(nb):
+        return False
+    return all(_close(float(x), float(y), rtol) for x, y in zip(na, nb, strict=True))
+
+
 def _check_every_field(enc: dict, new: Certificate, acc: _Checks, rtol: float) -> None:
     """Every field with a meaning is recomputed; unknown fields are rejected."""
     out: list = []
     _same("", enc, new.to_dict(), rtol, out)
     stored_notes = list(enc.get("notes") or [])
     own = list(new.notes)
-    if stored_notes[:len(own)] != own:
+    if len(stored_notes) < len(own) or not all(
+            _same_text(x, y, rtol) for x, y in zip(stored_notes, own, strict=False)):
         out.append(("notes (the certifier's own)", stored_notes, own))
     acc.checked.append("every field")
     known = {m[0] for m in acc.mismatches}
