@@ -7,6 +7,8 @@ Subcommands::
     liftedilc synthesize SCENARIO.toml --out DIR     learning filter, certificate, report
     liftedilc verify CERTIFICATE.json                recompute and confirm, or name the mismatch
     liftedilc report CERTIFICATE.json --out DIR      HTML report of a stored certificate
+    liftedilc init SCENARIO.toml --out RUN           start an offline trial loop
+    liftedilc learn RUN --error e_k.csv              record a trial, compute u_k+1
     liftedilc summary                                the lifted AMB default preset in numbers
 
 Exit status (``docs/command-line.md``): 0 on success -- for ``certify`` and ``synthesize``
@@ -161,6 +163,26 @@ def _cmd_synthesize(args) -> int:
     return _print_verdicts(files, args.out)
 
 
+def _cmd_init(args) -> int:
+    from liftedilc.scenario.trials import init_run
+
+    run = init_run(args.scenario, args.out, progress=_progress(args))
+    space = "error" if run["space"] == "error" else "input"
+    print(f"run {args.out}: {run['name']}, N = {run['N']}, dt = {run['dt']:g} s")
+    print(f"verdict: {run['verdict']} -- {space}-space trial map ||T||_2 <= "
+          f"{run['upper']:.6g} (certificate.json)")
+    print(f"first input: {Path(args.out) / 'u_0.csv'} ({run['n_in']} samples, "
+          f"{run['input_unit']}); after the trial: liftedilc learn {args.out} --error e_0.csv")
+    return EXIT_OK
+
+
+def _cmd_learn(args) -> int:
+    from liftedilc.scenario.trials import learn, print_trial
+
+    rec = learn(args.run, args.error, args.input)
+    return print_trial(rec, Path(args.run))
+
+
 def _cmd_verify(args) -> int:
     from liftedilc.reporting.jobs import verify_file
 
@@ -226,6 +248,40 @@ def _add_scenario_commands(sub) -> None:
     s.set_defaults(func=_cmd_synthesize)
 
 
+_INIT_EXITS = """exit status:
+  0  the run folder was written (the verdict is printed; see certificate.json)
+  2  bad input: the scenario, or RUN exists (a history is never replaced)"""
+
+_LEARN_EXITS = """exit status:
+  0  trial recorded; the measured data agree with the certificate's prediction
+  1  trial recorded, MODEL MISMATCH: the data contradict the prediction (stderr, and
+     flagged in the history)
+  2  bad input: the error/input file (length, sample time, unit, finite values), or a
+     run folder that is inconsistent (the reason is named; nothing is changed)"""
+
+
+def _add_trial_commands(sub) -> None:
+    i = _sub(sub, "init", "start an offline trial loop from a generic scenario",
+             "Build and certify the scenario's learning law and write the run folder: its "
+             "state,\nthe certificate, the first input u_0.csv and an empty history.",
+             "liftedilc init examples/two_mass_stage.toml --out RUN", _INIT_EXITS)
+    i.add_argument("scenario", help="generic scenario file (TOML)")
+    i.add_argument("--out", required=True, help="run folder (must not exist)")
+    i.add_argument("--quiet", action="store_true", help="no progress messages")
+    i.set_defaults(func=_cmd_init)
+    ln = _sub(sub, "learn", "record a trial's measured error and compute the next input",
+              "Validate the measured error of trial k, compute u_k+1 with the law, append "
+              "the trial\nto the run's history (append-only, safe under kill -9) and "
+              "compare the error with\nthe certificate's prediction.",
+              "liftedilc learn RUN --error e_0.csv", _LEARN_EXITS)
+    ln.add_argument("run", help="run folder (made by liftedilc init)")
+    ln.add_argument("--error", required=True,
+                    help="measured error e_k on the error window: CSV 'time [s], e [unit]'")
+    ln.add_argument("--input", default=None,
+                    help="the input u_k actually applied (default: the run's u_k.csv)")
+    ln.set_defaults(func=_cmd_learn)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``liftedilc`` argument parser with its subcommands."""
     p = argparse.ArgumentParser(prog="liftedilc", description=__doc__.split("\n\n")[0],
@@ -243,6 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the time-domain cross-check and the nonlinear runs")
     r.set_defaults(func=_cmd_reproduce)
     _add_scenario_commands(sub)
+    _add_trial_commands(sub)
     v = _sub(sub, "verify", "re-check a certificate without trusting its writer",
              "Recompute every number of a certificate from its stored inputs; confirm it "
              "or\nname each field that disagrees.",

@@ -1,0 +1,464 @@
+"""The offline trial loop: ``liftedilc init`` and ``liftedilc learn``, safe under ``kill -9``.
+
+``init SCENARIO.toml --out RUN`` builds and certifies the law and writes the run folder
+(first into a temporary sibling, then renamed into place: it appears complete or not at
+all)::
+
+    RUN/run.json          what the run is: the scenario (what regenerates the lifted plant
+                          and the law), N, dt, units, shift, the certified bound,
+                          tolerances, the law's record and a fingerprint of plant and law
+    RUN/data/             copies of the scenario's data files (FRF, impulse, reference)
+    RUN/certificate.json  the trial map's certificate (``liftedilc verify``)
+    RUN/u_0.csv           the first input (zeros)
+    RUN/journal.json      the committed history: trial files and their hashes
+    RUN/trials/           one immutable file per trial, trial-0000.json, ...
+
+``learn RUN --error e_k.csv [--input u_k.csv]`` records trial ``k``: it validates the
+error (length, sample time, unit, finite values), computes ``u_{k+1} = law.update(u_k,
+e_k)`` (clipped to ``[limits] u_max`` when set), compares the measured norm with the
+certificate's prediction and writes ``trials/trial-k.json`` and ``u_{k+1}.csv``, then the
+journal.
+
+Crash safety: every file is written to a temporary name, flushed and fsynced, and then
+*linked* to its final name (``os.link`` fails when the name exists, so no file is ever
+rewritten); only ``journal.json`` is replaced, by an atomic rename. Temporary files are
+never read. On start, ``learn`` checks the journal against the trial files: a trial file
+written just before an interruption (complete, since it appeared by a link) is adopted
+(roll forward); anything else inconsistent is refused with the reason.
+
+The prediction (``docs/theory/convergence.md``): for an incremental law the error obeys
+``e_k = T e_{k-1}`` on the design model, so ``||e_k|| <= U ||e_{k-1}||`` with the
+certified ``U >= ||T||_2``; for a Q-filtered law the input increments obey
+``u_{k+1} - u_k = T (u_k - u_{k-1})``. Measurement noise of standard deviation ``sigma``
+adds at most about ``3 sigma sqrt(N)`` per trial (a 3-sigma allowance, not a proof); the
+alarm fires when the measured value exceeds ``U * previous * (1 + tolerance)`` plus that
+allowance: the model the certificate is about is not the machine.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from liftedilc.errors import ScenarioError
+from liftedilc.scenario.build import build_model, certify_model
+from liftedilc.scenario.data import read_signal, write_signal
+from liftedilc.scenario.schema import load_generic, parse_generic
+
+RUN_SCHEMA = "liftedilc-run/1"
+TRIAL_DIGITS = 4
+
+
+class RunError(ScenarioError):
+    """A run folder that is inconsistent, or a trial that cannot be recorded."""
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _fsync_dir(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _temp(folder: Path, name: str, data: bytes) -> str:
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return tmp
+
+
+def write_once(path: Path, data: bytes) -> None:
+    """Create ``path`` with ``data`` atomically; never replace an existing file.
+
+    Raises
+    ------
+    FileExistsError
+        When ``path`` exists (its content is left alone).
+    """
+    tmp = _temp(path.parent, path.name, data)
+    try:
+        os.link(tmp, path)
+    finally:
+        os.unlink(tmp)
+    _fsync_dir(path.parent)
+
+
+def replace_atomically(path: Path, data: bytes) -> None:
+    """Replace ``path`` by an atomic rename (the journal: the only file ever replaced)."""
+    tmp = _temp(path.parent, path.name, data)
+    try:
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    _fsync_dir(path.parent)
+
+
+def _sealed(body: dict) -> bytes:
+    """JSON with its own hash, so that a record is checked before it is believed."""
+    text = json.dumps(body, sort_keys=True, allow_nan=False)
+    return json.dumps({"body": body, "sha256": _sha(text.encode())}, sort_keys=True,
+                      allow_nan=False).encode() + b"\n"
+
+
+def _unseal(path: Path) -> dict:
+    try:
+        rec = json.loads(path.read_bytes())
+        body = rec["body"]
+        ok = _sha(json.dumps(body, sort_keys=True, allow_nan=False).encode()) == rec["sha256"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise RunError(f"{path} is not a readable liftedilc record: {exc}") from exc
+    if not ok:
+        raise RunError(f"{path} does not match its own hash (changed after it was written)")
+    return body
+
+
+def _trial_name(k: int) -> str:
+    return f"trial-{k:0{TRIAL_DIGITS}d}.json"
+
+
+def _input_name(k: int) -> str:
+    return f"u_{k}.csv"
+
+
+# -- init ----------------------------------------------------------------------------------
+def _noise_gain(law, N: int, n_in: int) -> float:
+    """``||e -> law.update(0, e)||_2`` (dense, by unit vectors): noise to input increments."""
+    M = np.column_stack([np.asarray(law.update(np.zeros(n_in), np.eye(N)[:, j]), float)
+                         for j in range(N)])
+    return float(np.linalg.norm(M, 2))
+
+
+def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=None
+             ) -> dict:
+    """``liftedilc init SCENARIO.toml --out RUN``: design, certify, write the run folder.
+
+    Returns the run description (``run.json``'s body).
+
+    Raises
+    ------
+    ScenarioError
+        For a malformed scenario.
+    RunError
+        When ``out`` exists (a run's history is never replaced).
+    """
+    say = progress or (lambda m: None)
+    out = Path(out)
+    if out.exists():
+        raise RunError(f"{out} exists; a run's history is never replaced: choose another "
+                       "folder")
+    sc = load_generic(scenario)
+    say(f"building the {sc.law['type']} law on the lifted plant (N = {sc.N})")
+    model = build_model(sc)
+    say("certifying the trial map")
+    cert = certify_model(model)
+    raw, copies = _portable(sc)
+    noise_gain = 0.0 if model.space == "error" or sc.sigma == 0 else \
+        _noise_gain(model.law, sc.N, model.n_in)
+    run = {"schema": RUN_SCHEMA, "name": sc.name, "scenario": str(Path(scenario).resolve()),
+           "N": sc.N, "dt": sc.dt, "n_in": model.n_in, "shift": model.shift,
+           "input_unit": sc.units[0], "output_unit": sc.units[1], "space": model.space,
+           "verdict": cert.verdict, "upper": cert.upper, "tolerance": sc.tolerance,
+           "sigma": sc.sigma, "noise_gain": noise_gain, "u_max": sc.u_max,
+           "law": json.loads(json.dumps(model.law.record(), default=_jsonable)),
+           "scenario_data": raw, "fingerprint": _fingerprint(model)}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    try:
+        (tmp / "trials").mkdir()
+        write_once(tmp / "run.json", _sealed(run))
+        (tmp / "data").mkdir()
+        for name, src in copies.items():
+            write_once(tmp / "data" / name, src.read_bytes())
+        write_once(tmp / "certificate.json", (cert.to_json() + "\n").encode())
+        write_once(tmp / _input_name(0), write_signal(
+            -(model.n_in - sc.N) * sc.dt, sc.dt, np.zeros(model.n_in), "u",
+            sc.units[0]).encode())
+        write_once(tmp / "journal.json", _sealed({"trials": []}))
+        os.rename(tmp, out)           # fails if out appeared meanwhile: nothing is replaced
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    _fsync_dir(out.parent)
+    return run
+
+
+def _portable(sc) -> tuple[dict, dict[str, Path]]:
+    """The scenario with its data files renamed to copies in ``RUN/data``."""
+    raw = json.loads(json.dumps(sc.raw, default=str))
+    copies: dict[str, Path] = {}
+    for table, key, path in (("plant", "impulse", sc.impulse), ("plant", "frf", sc.frf),
+                             ("reference", "file", sc.reference.get("file"))):
+        if path is not None:
+            name = f"{table}-{key}-{Path(path).name}"
+            raw[table][key] = name
+            copies[name] = Path(path)
+    return raw, copies
+
+
+def _fingerprint(model) -> dict:
+    """Responses of plant and law to a fixed probe: the rebuilt model must reproduce them."""
+    n_in, N = model.n_in, model.scenario.N
+    probe_u = np.cos(0.37 * np.arange(n_in))
+    probe_e = np.sin(0.23 * np.arange(N) + 0.1)
+    return {"G_probe": np.asarray(model.G @ probe_u, float).tolist(),
+            "law_probe": np.asarray(model.law.update(probe_u, probe_e), float).tolist()}
+
+
+def _rebuild(folder: Path, run: dict):
+    """The law bound to its lifted plant, regenerated from the stored scenario and checked."""
+    sc = parse_generic(run["scenario_data"], source=str(folder / "run.json"),
+                       base=folder / "data")
+    model = build_model(sc)
+    got = _fingerprint(model)
+    for key, want in run["fingerprint"].items():
+        a, b = np.asarray(got[key]), np.asarray(want)
+        if a.shape != b.shape or not np.allclose(a, b, rtol=1e-9, atol=1e-12 * np.abs(b).max()):
+            raise RunError(f"{folder}: the regenerated {key.split('_')[0]} does not reproduce "
+                           "the one recorded at init (changed library or data files?)")
+    return model.law
+
+
+def _jsonable(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    return repr(obj)
+
+
+# -- the run's state -----------------------------------------------------------------------
+@dataclass
+class RunState:
+    """A run folder after its consistency check: description, law, committed trials."""
+
+    folder: Path
+    run: dict
+    law: object
+    trials: list[dict]
+    recovered: bool
+
+    @property
+    def next_index(self) -> int:
+        return len(self.trials)
+
+    def planned_input(self) -> np.ndarray:
+        """``u_k`` for the next trial ``k`` (zeros, or the last trial's ``u_{k+1}``)."""
+        if not self.trials:
+            return np.zeros(self.run["n_in"])
+        return np.asarray(self.trials[-1]["u_next"], float)
+
+
+def _journal(folder: Path) -> list[dict]:
+    return _unseal(folder / "journal.json")["trials"]
+
+
+def open_run(folder: str | os.PathLike, *, repair: bool = True) -> RunState:
+    """Check a run folder and load it; roll forward a trial written before a crash.
+
+    Raises
+    ------
+    RunError
+        Naming what is inconsistent (a missing or changed file, a gap in the history).
+    """
+    folder = Path(folder)
+    if not (folder / "run.json").is_file():
+        raise RunError(f"{folder} is not a liftedilc run folder (no run.json; make one with "
+                       "liftedilc init)")
+    run = _unseal(folder / "run.json")
+    if run.get("schema") != RUN_SCHEMA:
+        raise RunError(f"{folder}/run.json: schema {run.get('schema')!r} is not {RUN_SCHEMA}")
+    law = _rebuild(folder, run)
+    entries = _journal(folder)
+    trials = []
+    for k, ent in enumerate(entries):
+        p = folder / "trials" / ent["name"]
+        if ent["name"] != _trial_name(k) or not p.is_file() or _sha(p.read_bytes()) != \
+                ent["sha256"]:
+            raise RunError(f"{folder}: trial {k} ({ent['name']}) is missing or changed since "
+                           "it was committed")
+        trials.append(_unseal(p))
+    recovered = False
+    names = sorted(p.name for p in (folder / "trials").glob("trial-*.json"))
+    extra = [n for n in names if n not in {e["name"] for e in entries}]
+    if extra and extra != [_trial_name(len(entries))]:
+        raise RunError(f"{folder}: trial files {', '.join(extra)} are not in the journal "
+                       f"(committed: {len(entries)} trials); the history has a gap")
+    if extra:
+        rec = _unseal(folder / "trials" / extra[0])
+        if rec.get("k") != len(entries):
+            raise RunError(f"{folder}/trials/{extra[0]} records trial {rec.get('k')!r}")
+        if repair:
+            _commit(folder, entries, extra[0], rec)
+        trials.append(rec)
+        recovered = True
+    return RunState(folder, run, law, trials, recovered)
+
+
+def _ensure_input_file(folder: Path, k: int, u: np.ndarray, run: dict) -> Path:
+    """``u_k.csv``, written once; an existing one must hold exactly ``u``."""
+    path = folder / _input_name(k)
+    text = write_signal(-(run["n_in"] - run["N"]) * run["dt"], run["dt"], u, "u",
+                        run["input_unit"]).encode()
+    try:
+        write_once(path, text)
+    except FileExistsError:
+        if path.read_bytes() != text:
+            raise RunError(f"{path} exists with other values than trial {k - 1}'s record "
+                           "(edited by hand?); the run is refused") from None
+    return path
+
+
+def _commit(folder: Path, entries: list[dict], name: str, rec: dict) -> None:
+    """Write the next input file, then the journal (the commit point)."""
+    _ensure_input_file(folder, rec["k"] + 1, np.asarray(rec["u_next"], float),
+                       _unseal(folder / "run.json"))
+    data = (folder / "trials" / name).read_bytes()
+    replace_atomically(folder / "journal.json", _sealed(
+        {"trials": [*entries, {"name": name, "sha256": _sha(data)}]}))
+
+
+# -- learn ---------------------------------------------------------------------------------
+def _prediction(state: RunState, e: np.ndarray, du: np.ndarray) -> dict:
+    """The certificate's prediction for this trial and whether the data contradict it."""
+    run = state.run
+    U, tol, N = run["upper"], run["tolerance"], run["N"]
+    noise = 3.0 * run["sigma"] * np.sqrt(N)
+    if run["space"] == "error":
+        measured = float(np.linalg.norm(e))
+        prev = None if not state.trials else state.trials[-1]["e_norm"]
+        slack = (1.0 + U) * noise
+        what = "||e_k||_2"
+        first = state.trials[0]["e_norm"] if state.trials else measured
+        cumulative = first * U ** len(state.trials)
+    else:
+        measured = float(np.linalg.norm(du))
+        prev = None if not state.trials else state.trials[-1]["du_norm"]
+        slack = 2.0 * run["noise_gain"] * noise
+        what = "||u_k+1 - u_k||_2"
+        first = state.trials[0]["du_norm"] if state.trials else measured
+        cumulative = first * U ** len(state.trials)
+    if prev is None:
+        return {"quantity": what, "measured": measured, "bound": None, "allowed": None,
+                "cumulative": None, "alarm": False}
+    bound = U * prev
+    allowed = bound * (1.0 + tol) + slack
+    return {"quantity": what, "measured": measured, "bound": bound, "allowed": allowed,
+            "cumulative": cumulative, "alarm": bool(measured > allowed)}
+
+
+def learn(folder: str | os.PathLike, error: str | os.PathLike,
+          input_file: str | os.PathLike | None = None) -> dict:
+    """``liftedilc learn RUN --error e_k.csv [--input u_k.csv]``: record trial ``k``.
+
+    Returns the trial record (``alarm`` True when the data contradict the prediction;
+    ``duplicate`` True when this error file was recorded already before an interruption).
+
+    Raises
+    ------
+    ScenarioError
+        For an error or input file of the wrong length, sample time, unit or non-finite.
+    RunError
+        For an inconsistent run folder, or an error file identical to the last trial's.
+    """
+    folder = Path(folder)
+    state = open_run(folder)
+    run = state.run
+    e = read_signal(error, N=run["N"], dt=run["dt"], unit=run["output_unit"],
+                    what="error")
+    e_hash = _sha(e.tobytes())
+    if state.trials and state.trials[-1]["error_sha256"] == e_hash:
+        if state.recovered:
+            return dict(state.trials[-1], duplicate=True)
+        raise RunError(f"{error} holds the same error as trial {len(state.trials) - 1}; run "
+                       f"the next trial with {_input_name(len(state.trials))} first")
+    planned = state.planned_input()
+    u = planned
+    source = "planned"
+    if input_file is not None:
+        u = read_signal(input_file, N=run["n_in"], dt=run["dt"], unit=run["input_unit"],
+                        what="input")
+        source = str(input_file) if not np.array_equal(u, planned) else "planned"
+    u_next = np.asarray(state.law.update(u, e), float)
+    clipped = False
+    if run["u_max"] is not None and np.max(np.abs(u_next)) > run["u_max"]:
+        u_next = np.clip(u_next, -run["u_max"], run["u_max"])
+        clipped = True
+    k = state.next_index
+    pred = _prediction(state, e, u_next - u)
+    rec = {"k": k, "e": e.tolist(), "u": u.tolist(), "u_next": u_next.tolist(),
+           "error_file": str(error), "error_sha256": e_hash, "input_source": source,
+           "e_norm": float(np.linalg.norm(e)), "du_norm": float(np.linalg.norm(u_next - u)),
+           "clipped": clipped, "prediction": pred, "alarm": pred["alarm"]}
+    name = _trial_name(k)
+    try:
+        write_once(folder / "trials" / name, _sealed(rec))
+    except FileExistsError:
+        raise RunError(f"{folder}/trials/{name} appeared while recording (another learn "
+                       "running?); nothing was changed") from None
+    _commit(folder, _journal(folder), name, rec)
+    return dict(rec, duplicate=False)
+
+
+def trial_text(rec: dict, run: dict, folder: Path) -> str:
+    """What ``learn`` prints for a recorded trial."""
+    p, unit = rec["prediction"], run["output_unit"] if run["space"] == "error" \
+        else run["input_unit"]
+    head = f"trial {rec['k']}: ||e_k||_2 = {rec['e_norm']:.6g} {run['output_unit']}"
+    if rec.get("duplicate"):
+        head += " (already recorded before an interruption; nothing new was computed)"
+    lines = [head]
+    if p["bound"] is None:
+        lines.append(f"  {p['quantity']} = {p['measured']:.6g} {unit}: first trial, the "
+                     "prediction starts with the next one")
+    else:
+        lines.append(f"  {p['quantity']} = {p['measured']:.6g} {unit}; certificate predicts "
+                     f"<= ||T||_2 x previous = {p['bound']:.6g} (alarm above "
+                     f"{p['allowed']:.6g}, tolerance {run['tolerance']:g} + noise); "
+                     f"<= ||T||_2^k x first = {p['cumulative']:.6g} without noise")
+    if rec["clipped"]:
+        lines.append(f"  u_k+1 clipped to +-{run['u_max']:g} {run['input_unit']} ([limits]; "
+                     "the certificate assumes no clipping)")
+    lines.append(f"  next input: {folder / _input_name(rec['k'] + 1)}")
+    return "\n".join(lines)
+
+
+def alarm_text(rec: dict) -> str:
+    p = rec["prediction"]
+    return (f"WARNING: MODEL MISMATCH at trial {rec['k']}: {p['quantity']} = "
+            f"{p['measured']:.6g} exceeds the certified prediction {p['bound']:.6g} (alarm "
+            f"level {p['allowed']:.6g}). The machine does not behave like the design model; "
+            "the certificate says nothing about it. Flagged in the history.")
+
+
+def print_trial(rec: dict, state_folder: Path) -> int:
+    """Print a trial (stdout) and its alarm (stderr); exit status 1 on an alarm."""
+    run = _unseal(state_folder / "run.json")
+    print(trial_text(rec, run, state_folder))
+    if rec["alarm"]:
+        print(alarm_text(rec), file=sys.stderr)
+        return 1
+    return 0
+
+
+__all__ = ["RUN_SCHEMA", "RunError", "RunState", "init_run", "open_run", "learn",
+           "write_once", "replace_atomically", "trial_text", "alarm_text", "print_trial"]

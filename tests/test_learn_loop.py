@@ -1,0 +1,206 @@
+"""The offline trial loop through CSV files: convergence, the mismatch alarm, kill -9.
+
+The machine is simulated here with python-control (ZOH, ``forced_response``) on a plant
+that is *not* the design model of the scenario; ``liftedilc learn`` only sees CSV files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import time
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import pytest
+
+from liftedilc.cli import main
+from liftedilc.scenario.trials import RunError, open_run
+
+DT, N = 0.01, 100
+SCENARIO = f"""
+name = "first-order test stage"
+[plant]
+num = [1.0]
+den = [0.1, 1.0]                  # design model: 1/(0.1 s + 1)
+input_unit = "V"
+output_unit = "m"
+[law]
+type = "p"
+kp = 0.8
+[reference]
+type = "harmonic"
+amplitude = 1.0
+frequency = 1.0
+[trial]
+N = {N}
+dt = {DT}
+[learn]
+tolerance = 0.05
+"""
+
+
+def machine(gain: float, tau: float):
+    """The 'real' plant: ZOH-sampled K/(tau s + 1), run sample by sample by python-control."""
+    sysd = ct.c2d(ct.tf([gain], [tau, 1.0]), DT, "zoh")
+
+    def run(u: np.ndarray) -> np.ndarray:
+        t = DT * np.arange(N + 1)
+        y = ct.forced_response(sysd, T=t, U=np.r_[u, 0.0]).outputs
+        return np.ravel(y)[1:N + 1]                     # the error window: samples 1..N
+    return run
+
+
+def _csv(path: Path, values, unit: str, t0: float = DT) -> Path:
+    path.write_text("time [s], e [" + unit + "]\n" + "\n".join(
+        f"{t0 + k * DT!r}, {float(v)!r}" for k, v in enumerate(values)) + "\n")
+    return path
+
+
+def _read_u(path: Path) -> np.ndarray:
+    return np.loadtxt(path, delimiter=",", skiprows=1)[:, 1]
+
+
+@pytest.fixture
+def run_dir(tmp_path):
+    scen = tmp_path / "stage.toml"
+    scen.write_text(SCENARIO)
+    run = tmp_path / "run"
+    assert main(["init", str(scen), "--out", str(run), "--quiet"]) == 0
+    return run
+
+
+def _reference():
+    return np.sin(2 * np.pi * 1.0 * DT * (1 + np.arange(N)))
+
+
+def _trial(run: Path, plant, k: int, tmp: Path) -> tuple[int, Path]:
+    u = _read_u(run / f"u_{k}.csv")
+    e = _reference() - plant(u)
+    return main(["learn", str(run), "--error", str(_csv(tmp / f"e_{k}.csv", e, "m"))]), \
+        tmp / f"e_{k}.csv"
+
+
+def test_thirty_trials_on_a_perturbed_plant_converge(run_dir, tmp_path, capsys):
+    plant = machine(gain=1.15, tau=0.12)                 # +15 % gain, +20 % time constant
+    for k in range(30):
+        assert _trial(run_dir, plant, k, tmp_path)[0] == 0, capsys.readouterr()
+    out = capsys.readouterr().out
+    assert "certificate predicts <= ||T||_2 x previous" in out and "WARNING" not in out
+    state = open_run(run_dir)
+    norms = [t["e_norm"] for t in state.trials]
+    assert len(norms) == 30 and not any(t["alarm"] for t in state.trials)
+    # Converged: the last error is a small fraction of the first, and each trial's error is
+    # at most the certified ||T||_2 times the previous one (the monotonic claim held).
+    assert norms[-1] < 0.05 * norms[0]
+    assert all(b <= state.run["upper"] * a * 1.05 for a, b in zip(norms, norms[1:], strict=False))
+    # The recorded history is what was sent: trial k's error equals e_k.csv.
+    e5 = np.loadtxt(tmp_path / "e_5.csv", delimiter=",", skiprows=1)[:, 1]
+    assert np.array_equal(np.asarray(state.trials[5]["e"]), e5)
+
+
+def test_grossly_wrong_plant_fires_the_alarm(run_dir, tmp_path, capsys):
+    plant = machine(gain=3.0, tau=0.1)                   # kp K = 2.4 > 2: diverges at DC
+    codes = [_trial(run_dir, plant, k, tmp_path)[0] for k in range(4)]
+    err = capsys.readouterr().err
+    assert codes[0] == 0 and 1 in codes[1:]
+    assert "WARNING: MODEL MISMATCH" in err
+    flagged = [t["alarm"] for t in open_run(run_dir).trials]
+    assert flagged[0] is False and any(flagged)
+
+
+def test_bad_trial_files_are_refused(run_dir, tmp_path, capsys):
+    e = _reference()
+    assert main(["learn", str(run_dir), "--error",
+                 str(_csv(tmp_path / "a.csv", e[:-1], "m"))]) == 2
+    assert "99 samples, the trial has N = 100" in capsys.readouterr().err
+    assert main(["learn", str(run_dir), "--error", str(_csv(tmp_path / "b.csv", e, "mm"))]) == 2
+    assert "'mm', the scenario's unit is 'm'" in capsys.readouterr().err
+    bad = e.copy()
+    bad[3] = np.inf
+    assert main(["learn", str(run_dir), "--error", str(_csv(tmp_path / "c.csv", bad, "m"))]) == 2
+    assert "not finite" in capsys.readouterr().err
+    assert open_run(run_dir).trials == []                # nothing was recorded
+    good = _csv(tmp_path / "d.csv", e, "m")
+    assert main(["learn", str(run_dir), "--error", str(good)]) == 0
+    assert main(["learn", str(run_dir), "--error", str(good)]) == 2   # the same trial again
+    assert "holds the same error as trial 0" in capsys.readouterr().err
+    assert main(["init", str(tmp_path / "stage.toml"), "--out", str(run_dir)]) == 2
+    assert "never replaced" in capsys.readouterr().err
+
+
+def test_an_edited_history_is_refused(run_dir, tmp_path, capsys):
+    plant = machine(1.0, 0.1)
+    for k in range(2):
+        assert _trial(run_dir, plant, k, tmp_path)[0] == 0
+    p = run_dir / "trials" / "trial-0000.json"
+    rec = json.loads(p.read_text())
+    rec["body"]["e_norm"] = 0.0
+    os.chmod(p, 0o644)
+    p.write_text(json.dumps(rec))
+    with pytest.raises(RunError, match="trial 0 .* missing or changed"):
+        open_run(run_dir)
+    assert _trial(run_dir, plant, 2, tmp_path)[0] == 2
+
+
+def _consistent(run: Path) -> int:
+    """Everything a reader can see is complete: returns the committed trial count."""
+    state = open_run(run, repair=False)
+    for k, t in enumerate(state.trials):
+        assert t["k"] == k
+        u_file = run / f"u_{k + 1}.csv"
+        if u_file.exists():                              # absent only for a trial not
+            assert np.array_equal(_read_u(u_file), np.asarray(t["u_next"]))  # committed
+    return len(state.trials)
+
+
+def test_kill_9_at_any_moment_leaves_a_readable_consistent_run(run_dir, tmp_path):
+    plant = machine(1.1, 0.11)
+    rng = random.Random(12)
+    real_fsync = os.fsync
+    deadline = time.monotonic() + 12.0
+    kills = 0
+    outcomes = {"not recorded": 0, "recorded, not committed": 0, "committed": 0}
+    k = 0
+    while time.monotonic() < deadline and k < 40:
+        u = _read_u(run_dir / f"u_{k}.csv") if (run_dir / f"u_{k}.csv").exists() else None
+        if u is None:                    # the input file of trial k is written on recovery
+            open_run(run_dir)
+            continue
+        e_file = _csv(tmp_path / f"e_{k}.csv", _reference() - plant(u), "m")
+        pid = os.fork()
+        if pid == 0:                     # the child: learn with slow writes, killed below
+            def slow_fsync(fd):
+                time.sleep(0.03)
+                real_fsync(fd)
+            os.fsync = slow_fsync
+            try:
+                main(["learn", str(run_dir), "--error", str(e_file)])
+            finally:
+                os._exit(0)
+        time.sleep(rng.uniform(0.0, 0.45))
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        kills += 1
+        before = _consistent(run_dir)
+        journal = len(json.loads((run_dir / "journal.json").read_text())["body"]["trials"])
+        outcomes["not recorded" if before == k else
+                 "committed" if journal == k + 1 else "recorded, not committed"] += 1
+        # The next learn resumes: it records this trial, or says it was recorded already
+        # (rolled forward), or refuses it because it was committed before the kill.
+        code = main(["learn", str(run_dir), "--error", str(e_file)])
+        after = _consistent(run_dir)
+        assert code in (0, 2)
+        assert after == k + 1, (before, after, code)
+        hashes = [t["error_sha256"] for t in open_run(run_dir).trials]
+        assert len(set(hashes)) == len(hashes)           # no trial recorded twice
+        k += 1
+    assert kills >= 10
+    # The kills landed before the trial file and between it and the journal (timing
+    # decides how often; a kill after the commit is the easy case).
+    assert outcomes["not recorded"] > 0 and outcomes["recorded, not committed"] > 0, outcomes
+    assert not any(p.name.endswith(".json") and p.stat().st_size == 0
+                   for p in (run_dir / "trials").iterdir())
