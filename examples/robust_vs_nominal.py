@@ -172,6 +172,7 @@ def _figures(out: Path, new, old, nominal, loops, norms) -> None:
         axes[0].loglog(f_hz, f_values(q, new.taps, new.lead, g, w), ls, color="C0",
                        label=f"robust, |Q (1 - G L)|, ILC delay {delay}")
     axes[0].axhline(1.0, color="k", lw=0.8)
+    axes[0].set_ylim(1e-4, 5)          # Q = |F|^2 has its zero at Nyquist
     axes[0].set_xlabel("frequency [Hz]")
     axes[0].set_title("nominal loop: the trial map's symbol")
     axes[0].legend(fontsize=7)
@@ -184,6 +185,7 @@ def _figures(out: Path, new, old, nominal, loops, norms) -> None:
     axes[1].loglog(f_hz, worst_old, color="C3", label="v0.1 (no Q)")
     axes[1].loglog(f_hz, worst_new, color="C0", label=f"robust (Q at {new.q_cutoff_hz:g} Hz)")
     axes[1].axhline(1.0, color="k", lw=0.8)
+    axes[1].set_ylim(1e-4, 5)
     axes[1].set_xlabel("frequency [Hz]")
     axes[1].set_title(f"max over {2 * (len(loops) + 1)} members of |Q (1 - G_m L)|")
     axes[1].legend(fontsize=8)
