@@ -31,6 +31,9 @@ nav:
       - Convergence and certificates: theory/convergence.md
       - Sampling zeros: theory/sampling-zeros.md
       - Composite ESO-ILC: theory/composite-eso-ilc.md
+      - 'Robust Q-filtered ILC': theory/robust-ilc.md
+      - What a certificate proves: theory/what-a-certificate-proves.md
+      - MIMO lifting: theory/mimo.md
   - The paper, corrected: paper-corrections.md
   - AMB model: amb-model.md
   - Tolerances and limits: tolerances.md

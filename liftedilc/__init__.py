@@ -13,6 +13,8 @@ from .errors import __all__ as _errors_all
 from .operators import (
     INVERSE_GROWTH_THRESHOLD,
     RECURSION_MIN_N,
+    BlockRealization,
+    CausalBlockToeplitz,
     CausalToeplitz,
     DenseOperator,
     LiftedOperator,
@@ -28,10 +30,12 @@ from .operators import (
 from .lifting import (
     DISCRETIZATION_METHODS,
     MARKOV_RTOL,
+    LiftedBlockSystem,
     LiftedSystem,
     continuous_relative_degree,
     discretize,
     lift,
+    lift_siso,
     markov,
     relative_degree,
     sampled_markov_parameters,
@@ -149,7 +153,8 @@ from ._version import __version__  # noqa: E402
 
 __all__ = [
     *_errors_all,
-    "INVERSE_GROWTH_THRESHOLD", "RECURSION_MIN_N", "CausalToeplitz", "DenseOperator",
+    "INVERSE_GROWTH_THRESHOLD", "RECURSION_MIN_N", "BlockRealization", "CausalBlockToeplitz",
+    "LiftedBlockSystem", "lift_siso", "CausalToeplitz", "DenseOperator",
     "LiftedOperator", "MatrixFreeOperator", "Realization", "Toeplitz", "as_operator",
     "aslinearoperator", "frequency_response", "realization", "to_dense",
     "DISCRETIZATION_METHODS", "MARKOV_RTOL", "LiftedSystem", "continuous_relative_degree",

@@ -43,7 +43,7 @@ import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_vector
 from liftedilc.errors import ParameterError, SystemTypeError, UnstableLoopError
-from liftedilc.lifting import discretize, lift
+from liftedilc.lifting import discretize, lift_siso
 from liftedilc.operators.statespace import Realization, realization
 from liftedilc.uncertainty import FRFData, InputDelay, MultiplicativeWeight, ParametricSet
 
@@ -406,7 +406,7 @@ def _shifted(p, shift: int | None, dt):
     """The plant as the lifted map sees it, ``z^r G(z)`` (``g_k = h_{r+k}``)."""
     if isinstance(p, Realization):
         return p, shift
-    lifted = lift(p, 1, dt=dt, shift=shift)
+    lifted = lift_siso(p, 1, dt=dt, shift=shift)
     return lifted.realization, lifted.shift
 
 

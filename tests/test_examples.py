@@ -17,7 +17,7 @@ import pytest
 
 EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.py"))
 ENV_CASE = "lifting_and_toeplitz"  # also run with the output folder from the environment
-TIMEOUT = 180
+TIMEOUT = 420  # a hang guard: the robust design example takes ~1 min on a quiet 2-core machine
 
 
 def _run(script: Path, out: Path, via_env: bool) -> subprocess.CompletedProcess:

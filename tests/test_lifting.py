@@ -128,8 +128,12 @@ def test_bad_systems():
     with pytest.raises(SampleTimeError, match="unspecified sample time"):
         lift(ct.tf([1], [1, 0.5], True), 10)
     assert lift(ct.tf([1], [1, 0.5], True), 3, dt=0.5).dt == 0.5
+    # A 1 x 2 system without a chosen channel lifts to a block operator (MIMO); the
+    # single-channel entry point still refuses it.
+    assert lift(amb_linear_model(), 10, dt=1e-5).blocks == (1, 2)
+    from liftedilc.lifting import lift_siso
     with pytest.raises(NotSISOError, match="2 inputs"):
-        lift(amb_linear_model(), 10, dt=1e-5)
+        lift_siso(amb_linear_model(), 10, dt=1e-5)
     with pytest.raises(DimensionError, match="input=2 out of range"):
         lift(amb_linear_model(), 10, dt=1e-5, input=2)
     with pytest.raises(SystemTypeError, match="control.StateSpace or control.TransferFunction"):

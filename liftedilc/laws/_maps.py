@@ -43,11 +43,15 @@ def as_causal(x) -> CausalToeplitz | None:
         return None
     if op.blocks != (1, 1):
         return None
+    if isinstance(op, CausalToeplitz):
+        return op
     taps, lead = op.toeplitz_taps()
     col = np.zeros(op.N)
     c = np.asarray(taps, dtype=float)[lead: lead + op.N]
     col[: c.size] = c
-    return CausalToeplitz(col, realization=op.realization)
+    # The realization is the operator's own: it was checked (or built exactly by the
+    # algebra, where columns may cancel to rounding level) when that operator was made.
+    return CausalToeplitz(col, realization=op.realization, _trusted=True)
 
 
 def linop(x) -> LinearOperator:

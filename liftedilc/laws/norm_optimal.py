@@ -289,9 +289,9 @@ def riccati_sweep(G, e, u, *, we: float = 1.0, wdu: float = 0.0,
     """
     op = None if isinstance(G, np.ndarray) else as_operator(G)
     if op is None or not (op.is_toeplitz and op.is_lower_triangular) \
-            or op.realization is None:
-        raise SystemTypeError("the Riccati sweep needs a causal operator with a state-space "
-                              "realization (e.g. from lift())")
+            or op.realization is None or op.blocks != (1, 1):
+        raise SystemTypeError("the Riccati sweep needs a single-channel causal operator with a "
+                              "state-space realization (e.g. from lift())")
     N = op.N
     e = as_signal(e, "e", N)
     u = as_signal(u, "u", N)

@@ -17,7 +17,7 @@ import numpy as np
 
 from liftedilc._validate import as_int, check_choice
 from liftedilc.errors import DimensionError, NonFiniteError, ParameterError, SystemTypeError
-from liftedilc.lifting import lift
+from liftedilc.lifting import lift_siso
 from liftedilc.operators.base import as_operator
 from liftedilc.operators.frequency import fir_frequency_response, realization_frequency_response
 
@@ -88,7 +88,7 @@ def _response_array(value, omega, dt, name: str) -> np.ndarray:
     if isinstance(value, _SYSTEMS):
         if omega is None:
             raise ParameterError(f"{name} is a system: give the frequencies omega=")
-        lifted = lift(value, 1, dt=dt, shift=0)
+        lifted = lift_siso(value, 1, dt=dt, shift=0)
         return realization_frequency_response(lifted.realization, omega)[None]
     arr = np.asarray(value, dtype=complex)
     if arr.ndim == 0:

@@ -24,7 +24,7 @@ from liftedilc.errors import (
     SystemTypeError,
     UnstableLoopError,
 )
-from liftedilc.lifting import LiftedSystem, lift
+from liftedilc.lifting import LiftedSystem, lift_siso
 from liftedilc.operators.frequency import fir_frequency_response, realization_frequency_response
 from liftedilc.operators.statespace import Realization, markov_parameters
 from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
@@ -49,7 +49,7 @@ def _prepare_plant(system, dt, name: str) -> _Plant:
         raise SystemTypeError(
             f"{name} must be a control.StateSpace, control.TransferFunction or LiftedSystem, "
             f"got {type(system).__name__}")
-    lifted = lift(system, 1, dt=dt)
+    lifted = lift_siso(system, 1, dt=dt)
     return _Plant(lifted.system, lifted.shift, lifted.realization, lifted.dt)
 
 
@@ -76,7 +76,7 @@ def _prepare_plants(plants, dt, name: str) -> list[_Plant]:
 
 def _design_plants(systems, shifts, dt: float) -> list[_Plant]:
     """The plants a design was made for, rebuilt from its record."""
-    return [_Plant(s, r, lift(s, 1, shift=r).realization, dt)
+    return [_Plant(s, r, lift_siso(s, 1, shift=r).realization, dt)
             for s, r in zip(systems, shifts, strict=True)]
 
 
@@ -114,7 +114,7 @@ class _Weight:
     def __init__(self, Q, dt: float):
         self.source = Q
         if isinstance(Q, _SYSTEMS):
-            self.real = lift(Q, 1, dt=dt, shift=0).realization
+            self.real = lift_siso(Q, 1, dt=dt, shift=0).realization
             self.taps = None
             self.lead = 0
             self.stable = _is_stable(self.real)
