@@ -73,7 +73,25 @@ class LiftedOperator(Protocol):
     def record_data(self) -> dict | None: ...
 
 
-class DenseOperator:
+class _Wrapper:
+    """Shape, samples and channel counts of a wrapped matrix or LinearOperator."""
+
+    _blocks: tuple[int, int]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return tuple(int(s) for s in self._wrapped.shape)
+
+    @property
+    def N(self) -> int:
+        return self.shape[0] // self._blocks[0]
+
+    @property
+    def blocks(self) -> tuple[int, int]:
+        return self._blocks
+
+
+class DenseOperator(_Wrapper):
     """A dense (square or rectangular) matrix behind the :class:`LiftedOperator` protocol.
 
     Examples
@@ -97,16 +115,8 @@ class DenseOperator:
         self._blocks = _check_blocks(blocks, self.matrix.shape)
 
     @property
-    def shape(self) -> tuple[int, int]:
-        return tuple(int(s) for s in self.matrix.shape)
-
-    @property
-    def N(self) -> int:
-        return self.shape[0] // self._blocks[0]
-
-    @property
-    def blocks(self) -> tuple[int, int]:
-        return self._blocks
+    def _wrapped(self):
+        return self.matrix
 
     @property
     def dtype(self):
@@ -135,7 +145,7 @@ class DenseOperator:
         return f"DenseOperator(shape={self.shape})"
 
 
-class MatrixFreeOperator:
+class MatrixFreeOperator(_Wrapper):
     """A scipy ``LinearOperator`` behind the :class:`LiftedOperator` protocol.
 
     Every matvec result is checked: real, finite and of the right length. An operator
@@ -156,16 +166,8 @@ class MatrixFreeOperator:
         self._blocks = _check_blocks(blocks, op.shape)
 
     @property
-    def shape(self) -> tuple[int, int]:
-        return tuple(int(s) for s in self.op.shape)
-
-    @property
-    def N(self) -> int:
-        return self.shape[0] // self._blocks[0]
-
-    @property
-    def blocks(self) -> tuple[int, int]:
-        return self._blocks
+    def _wrapped(self):
+        return self.op
 
     @property
     def dtype(self):
