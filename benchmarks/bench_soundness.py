@@ -108,7 +108,7 @@ def problems(cert, sigma: float, rho: float, sup, exact: bool) -> tuple[list, li
     return bounds, verdicts
 
 
-def run(cases: int, seed: int = 0, max_n: int = 16, report_every: int = 10000) -> dict:
+def run(cases: int, seed: int = 0, max_n: int = 16, report_every: int = 2000) -> dict:
     rng = np.random.default_rng(seed)
     counts = {"cases": 0, "bound_violations": 0, "wrong_verdicts": 0, "examples": []}
     per_kind = dict.fromkeys(KINDS, 0)
