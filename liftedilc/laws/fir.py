@@ -131,9 +131,10 @@ class FIRLaw:
 
         def rmatvec(x):
             x = np.asarray(x, dtype=float).ravel()
-            # (L^T x)[i] = sum_m taps[m - i] x[m]: correlation.
-            return np.array([taps[: max(0, min(taps.size, n_in - i))]
-                             @ x[i: i + min(taps.size, n_in - i)] for i in range(self.N)])
+            # (L^T x)[i] = sum_j taps[j] x[i + j] (x is zero past the window): a
+            # correlation, O(N log N) by FFT instead of a Python loop over N.
+            xp = np.concatenate([x, np.zeros(taps.size)])
+            return sig.correlate(xp, taps, mode="valid", method="auto")[: self.N]
         return LinearOperator((n_in, self.N), matvec=lambda x: self.correction(np.ravel(x)),
                               rmatvec=rmatvec, dtype=float)
 
