@@ -60,7 +60,11 @@ def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
     ]
     n_small = min(N, 60)
     cond = np.linalg.cond(lift(sys_, n_small, dt=dt, input_indices=0).to_dense())
-    lines.append(f"  cond(G) at N = {n_small}: {cond:.3e} (grows like 3.73^N: never invert G)")
+    # The smallest singular value lies below eps * sigma_max: the computed number is
+    # rounding-limited, far below the exact growth 3.73^N.
+    lines.append(f"  cond(G) at N = {n_small}: {cond:.3e} as computed (rounding-limited: the "
+                 f"exact value grows like 3.73^N, 3.73^{n_small} = {3.7321 ** n_small:.1e}): "
+                 "never invert G")
     return "\n".join(lines)
 
 
