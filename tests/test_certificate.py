@@ -168,3 +168,14 @@ def test_other_operator_kinds():
     with pytest.raises(CertificateError, match="pass operator="):
         verify_certificate(c.to_dict())
     assert verify_certificate(c.to_dict(), operator=aslinearoperator(A)).ok
+
+
+def test_summary_never_rounds_a_near_one_bound_onto_one():
+    # rho = |t0| = 1 - 3e-13 (the paper's law on the raw bearing): 12 digits would print 1,
+    # contradicting the verdict "asymptotic only" next to it.
+    from liftedilc import CausalToeplitz, certify
+    cert = certify(CausalToeplitz([1 - 3e-13, 10.0] + [0.0] * 6))
+    assert cert.verdict == "asymptotic only"
+    text = cert.summary()
+    assert "spectral radius = 0.9999999999997" in text
+    assert "spectral radius = 1 " not in text

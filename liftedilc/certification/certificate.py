@@ -284,6 +284,14 @@ def _freeze(obj: Any) -> Any:
     return obj
 
 
+def _digits(x) -> str:
+    """12 significant digits, or 17 when 12 would print a number that is not 1 as 1."""
+    if x is None or x != x:                    # None or NaN
+        return "not computed"
+    short = f"{x:.12g}"
+    return f"{x:.17g}" if float(short) == 1.0 and x != 1.0 else short
+
+
 @dataclass(frozen=True)
 class Certificate:
     """The result of :func:`~liftedilc.certification.certify`: verdict, bounds, evidence.
@@ -384,11 +392,11 @@ class Certificate:
         """A few human-readable lines."""
         lines = [f"verdict: {self.verdict} ({self.reason})",
                  f"N = {self.N}, operator: {self.kind}",
-                 f"||T||_2 <= {self.upper:.12g}  [{self.norm['upper_method']}]",
-                 f"||T||_2 >= {self.lower:.12g}  [{self.norm['lower_method']}]",
-                 f"spectral radius = {self.rho:.12g}  [{self.spectral_radius['method']}]"]
+                 f"||T||_2 <= {_digits(self.upper)}  [{self.norm['upper_method']}]",
+                 f"||T||_2 >= {_digits(self.lower)}  [{self.norm['lower_method']}]",
+                 f"spectral radius = {_digits(self.rho)}  [{self.spectral_radius['method']}]"]
         if self.sup is not None:
-            lines.append(f"sup_w |T(e^jw)| <= {self.sup:.12g} (every N)")
+            lines.append(f"sup_w |T(e^jw)| <= {_digits(self.sup)} (every N)")
         return "\n".join(lines)
 
     # -- serialization -----------------------------------------------------------------
