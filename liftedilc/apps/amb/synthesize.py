@@ -26,7 +26,7 @@ from liftedilc.errors import InvalidChoiceError, ScenarioError
 from liftedilc.operators import Toeplitz, to_dense
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
-from liftedilc.reporting.jobs import refuse_existing, silent
+from liftedilc.reporting.jobs import proven_text, refuse_existing, silent
 from liftedilc.simulate import simulate_lifted
 
 #: Files every synthesis writes (refused up front when they exist).
@@ -53,6 +53,14 @@ def closed_loop_plants(sc: Scenario, opts: SynthesisOptions) -> tuple[list, list
         grid = itertools.product(np.linspace(*mr, 5), np.linspace(*rr, 5))
         check = [loop(m, r) for m, r in grid]
     return design, check, labels
+
+
+def check_labels(opts: SynthesisOptions) -> list[str]:
+    """Names of the check plants of :func:`closed_loop_plants`, by their parameters."""
+    mr = opts.robust_mass or (1.0, 1.0)
+    rr = opts.robust_resistance or (1.0, 1.0)
+    return [f"mass x{m:.4g}, R x{r:.4g}"
+            for m, r in itertools.product(np.linspace(*mr, 5), np.linspace(*rr, 5))]
 
 
 #: Old private name, kept for callers of the former ``workflows`` module.
@@ -244,7 +252,10 @@ def _add_design(report: Report, design, opts: SynthesisOptions, labels: list[str
          f"iterations, {s.solve_time:.2f} s solve, {s.wall_time:.2f} s total"],
     ])
     for msg in design.messages:
-        report.text(msg, css_class="verdict-bad")
+        # An inaccurate solve whose numbers were recomputed from the taps is a note: the
+        # figures above are ours, not the solver's.
+        checked = "optimal_inaccurate" in msg and "recomputed" in msg
+        report.message(msg, "note" if checked else "warning")
 
 
 def _worst_index(dcert) -> int:
@@ -263,17 +274,19 @@ def _add_certificates(report: Report, sc: Scenario, design, dcert, ccert,
         if dc is None:
             continue
         for i, c in enumerate(dc.per_plant):
-            label = labels[i] if what == "design plants" else f"check plant {i}"
+            label = labels[i] if what == "design plants" else check_labels(opts)[i]
             rows.append([what, label, c.verdict, f"{c.lower:.9g}", f"{c.upper:.9g}"])
     report.table(["set", "plant", "verdict", "lower bound ||T||_2", "upper bound ||T||_2"],
                  rows)
     worst = dcert.per_plant[_worst_index(dcert)]
+    report.summary(proven_text(worst))
     report.preformatted(worst.summary())
     T_nom = design_trial_map(design, min(opts.certify_N, 4096))
-    report.figure("frequency_response", plots.plot_frequency_response(T_nom, certificate=worst),
+    report.figure("frequency_response", plots.plot_frequency_response(T_nom, certificate=worst,
+                                                                      dt=sc.dt),
                   "|1 - G L| of the synthesized filter on the nominal plant, against 1.")
     report.figure("bode", plots.plot_bode({"L (causal part z^-lead L)": design.taps},
-                                          dt=sc.dt),
+                                          dt=sc.dt, units="m/m"),
                   "The synthesized learning filter (its causal part; the lead is realized by "
                   "pre-actuation).")
 
@@ -286,7 +299,8 @@ def _add_comparison(report: Report, sc: Scenario, comparison: dict) -> None:
                   for n, v in comparison.items()])
     report.figure("comparison_error_norms",
                   plots.plot_error_norms({n: v["norms"] for n, v in comparison.items()},
-                                         title="||e_k||_2 per trial, three learning laws"),
+                                         title="||e_k||_2 per trial, three learning laws",
+                                         unit="m"),
                   "Error norm per trial of the three learning laws from the same initial "
                   "error.")
 
@@ -347,7 +361,7 @@ def _synthesis_files(design, dcert, ccert, opts: SynthesisOptions, labels: list[
     for i, c in enumerate(noted):
         files[f"certificate-design-{i}.json"] = c.to_json()
     for i, c in enumerate(ccert.per_plant if ccert is not None else ()):
-        c = c.with_notes(*notes, f"check plant {i} of the denser set")
+        c = c.with_notes(*notes, f"check plant {check_labels(opts)[i]} of the denser set")
         files[f"certificate-check-{i}.json"] = c.to_json()
     files.update({"filter.json": filter_json, "filter.pkl": pickle.dumps(design.filter),
                   "certificate.json": noted[_worst_index(dcert)].to_json()})
