@@ -154,16 +154,16 @@ def _cmd_certify(args) -> int:
 
 def _cmd_synthesize(args) -> int:
     from liftedilc.apps.amb.synthesize import synthesize_scenario_file
-    from liftedilc.errors import ScenarioError
     from liftedilc.scenario.schema import is_generic, read_toml
 
     if is_generic(read_toml(args.scenario)):
-        raise ScenarioError(f"{args.scenario}: synthesize designs filters for the bearing's "
-                            "presets (preset = ...); for a generic scenario use certify, or "
-                            "init and learn")
+        from liftedilc.scenario.synthesize import synthesize_generic_file
 
-    files = synthesize_scenario_file(args.scenario, args.out, force=args.force,
-                                     progress=_progress(args))
+        files = synthesize_generic_file(args.scenario, args.out, force=args.force,
+                                        progress=_progress(args))
+    else:
+        files = synthesize_scenario_file(args.scenario, args.out, force=args.force,
+                                         progress=_progress(args))
     return _print_verdicts(files, args.out)
 
 
@@ -245,7 +245,9 @@ def _add_scenario_commands(sub) -> None:
     s = _sub(sub, "synthesize", "synthesize a learning filter for a scenario file",
              "Design an FIR learning filter for the scenario's closed loop (convex, "
              "Clarabel),\ncertify it on every design and check plant, print the verdicts "
-             "and write\nthe filter, certificates and report to --out.",
+             "and write\nthe filter, certificates and report to --out. A generic scenario "
+             "(no preset) gets\na robust Q-filtered law over its [uncertainty] "
+             "([synthesis] table: docs/command-line.md).",
              "liftedilc synthesize examples/scenario.toml --out my-filter", _EXIT_TEXT)
     s.add_argument("scenario", help="scenario file (TOML)")
     _outputs(s)

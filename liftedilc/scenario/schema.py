@@ -43,6 +43,7 @@ _TABLES = {
     "reference": {"type", "amplitude", "frequency", "start", "file"},
     "trial": {"N", "dt", "trials"},
     "learn": {"tolerance"},
+    "synthesis": {"causal_taps", "lead", "q_cutoffs_hz", "band_hz", "q_order", "max_gain"},
 }
 _TOP = {"schema", "name"}
 
@@ -87,6 +88,7 @@ class GenericScenario:
     source: str
     base: Path
     raw: dict = field(repr=False, default_factory=dict)
+    synthesis: dict = field(default_factory=dict)
 
 
 def fail(source: str, where: str, value, why: str) -> ScenarioError:
@@ -259,6 +261,31 @@ def _uncertainty(t: dict, source: str) -> dict:
     return out
 
 
+def _synthesis(t: dict, source: str, dt: float) -> dict:
+    """The ``[synthesis]`` table, as given (defaults depend on the model: ``synthesize.py``)."""
+    out: dict = {}
+    nyquist = 0.5 / dt
+    for key in ("causal_taps", "lead", "q_order"):
+        if key in t:
+            out[key] = number(t[key], f"[synthesis] {key}", source, integer=True,
+                              allow_zero=key == "lead")
+    if "max_gain" in t:
+        out["max_gain"] = number(t["max_gain"], "[synthesis] max_gain", source)
+    if "q_cutoffs_hz" in t:
+        fcs = number_list(t["q_cutoffs_hz"], "[synthesis] q_cutoffs_hz", source)
+        if not all(0 < f < nyquist for f in fcs):
+            raise fail(source, "[synthesis] q_cutoffs_hz", t["q_cutoffs_hz"],
+                       f"every cutoff must lie in (0, {nyquist:g}) Hz (Nyquist)")
+        out["q_cutoffs_hz"] = fcs
+    if "band_hz" in t:
+        band = number_list(t["band_hz"], "[synthesis] band_hz", source)
+        if len(band) != 2 or not 0 < band[0] < band[1] < nyquist:
+            raise fail(source, "[synthesis] band_hz", t["band_hz"],
+                       f"must be [lo, hi] with 0 < lo < hi < {nyquist:g} Hz (Nyquist)")
+        out["band_hz"] = band
+    return out
+
+
 def _reference(t: dict, source: str, base: Path) -> dict:
     kind = t.get("type", "step")
     if kind not in REFERENCE_TYPES:
@@ -354,7 +381,9 @@ def parse_generic(data: dict, *, source: str = "<dict>", base: str | os.PathLike
         reference=_reference(tables["reference"], source, base),
         tolerance=number(tables["learn"].get("tolerance", 0.05), "[learn] tolerance", source,
                          allow_zero=True),
-        source=source, base=base, raw=data)
+        source=source, base=base, raw=data,
+        synthesis=_synthesis(tables["synthesis"], source,
+                             number(tr["dt"], "[trial] dt", source)))
 
 
 def read_toml(path: str | os.PathLike) -> dict:

@@ -1,0 +1,182 @@
+"""``liftedilc synthesize`` on a generic scenario: a robust Q-filtered law, certified.
+
+The map the filter is designed for is the one ``liftedilc certify`` lifts
+(:mod:`liftedilc.scenario.build`): the plant, or the closed loop from the setpoint to the
+output when the scenario has a ``[loop]``. It must be stable (the synthesis works on its
+frequency response). :func:`liftedilc.synthesis.robust_design.synthesize_robust_filter`
+chooses Q and L together over the scenario's ``[uncertainty]`` (a measured FRF is checked,
+not designed on); the designed law's lifted input map ``T_u`` at the scenario's ``N`` is then
+certified by :func:`liftedilc.certify`. The ``[synthesis]`` keys and their defaults are
+documented in ``docs/command-line.md``. Written: ``filter.json``, ``certificate.json``,
+``robust-check.json``, ``report.html`` with the trade-off figure.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from liftedilc.errors import LiftedILCError, ScenarioError
+from liftedilc.laws import input_length
+from liftedilc.lifting import lift
+from liftedilc.reporting.html import Report
+from liftedilc.reporting.jobs import add_certificate_figures, refuse_existing, silent
+from liftedilc.scenario.build import (
+    ScenarioModel,
+    _discrete_map,
+    certify_model,
+    reference,
+    uncertainty_models,
+)
+from liftedilc.scenario.schema import GenericScenario, load_generic
+
+#: Files every generic synthesis writes (refused up front when they exist).
+SYNTHESIZE_OUTPUTS = ("report.html", "certificate.json", "filter.json", "robust-check.json")
+
+#: Default bound on ``|L|``: this many times the inverse of the map's largest gain in the
+#: band (room to learn there, no inversion where the gain is tiny).
+MAX_GAIN_FACTOR = 10.0
+
+
+def synthesis_settings(sc: GenericScenario, discrete) -> dict:
+    """The ``[synthesis]`` settings with the defaults filled in (``docs/command-line.md``).
+
+    Defaults: ``causal_taps = 8``; ``lead`` and ``q_order`` from ``[law]`` (else 1 and 2);
+    ``q_cutoffs_hz = (5, 10, 20) / (N dt)``; ``band_hz = [1, 5] / (N dt)``; ``max_gain``
+    :data:`MAX_GAIN_FACTOR` over the largest ``|G|`` on the band. Cutoffs and band are
+    kept below the Nyquist frequency.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.synthesize import synthesis_settings
+    >>> import control as ct
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, 1.0]},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 100, "dt": 0.01}})
+    >>> s = synthesis_settings(sc, ct.c2d(ct.tf([1.0], [1.0, 1.0]), 0.01))
+    >>> s["q_cutoffs_hz"], s["band_hz"], s["lead"]
+    ([5.0, 10.0, 20.0], [1.0, 5.0], 1)
+    """
+    given, law, T = sc.synthesis, sc.law, sc.N * sc.dt
+    nyq = 0.5 / sc.dt
+    out = {"causal_taps": given.get("causal_taps", 8),
+           "lead": given.get("lead", law.get("lead", 1)),
+           "q_order": given.get("q_order", law.get("q_order", 2)),
+           "q_cutoffs_hz": given.get("q_cutoffs_hz",
+                                     [f / T for f in (5.0, 10.0, 20.0) if f / T < nyq]),
+           "band_hz": given.get("band_hz", [1.0 / T, min(5.0 / T, 0.5 * nyq)])}
+    if not out["q_cutoffs_hz"]:
+        raise ScenarioError(f"{sc.source}: the trial is too short for the default Q-filter "
+                            "cutoffs; give [synthesis] q_cutoffs_hz")
+    if "max_gain" in given:
+        out["max_gain"] = given["max_gain"]
+    else:
+        f = np.linspace(out["band_hz"][0], out["band_hz"][1], 64)
+        g = np.abs(np.asarray(discrete(np.exp(2j * np.pi * f * sc.dt))).ravel())
+        out["max_gain"] = MAX_GAIN_FACTOR / float(g.max())
+    return out
+
+
+def _design(sc: GenericScenario, progress):
+    """``(discrete map, settings, RobustDesign)``."""
+    from liftedilc.synthesis.robust_design import synthesize_robust_filter
+
+    if sc.impulse is not None:
+        raise ScenarioError(f"{sc.source}: synthesize needs a model plant (num/den, zeros/"
+                            "poles/gain or A/B/C/D), not a measured impulse response")
+    try:
+        disc = _discrete_map(sc)
+        # Only the scenario is read from the model here (the file's own [law] is replaced).
+        unc = uncertainty_models(SimpleNamespace(scenario=sc))
+    except ScenarioError:
+        raise
+    except (LiftedILCError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise ScenarioError(f"{sc.source}: the map cannot be built: "
+                            f"{' '.join(str(exc).split())}") from exc
+    rho = float(np.abs(np.linalg.eigvals(np.atleast_2d(disc.A))).max()) if disc.nstates else 0
+    if not rho < 1:
+        raise ScenarioError(f"{sc.source}: synthesize needs a stable map (spectral radius "
+                            f"{rho:.6g} >= 1); add a stabilizing [loop]")
+    settings = synthesis_settings(sc, disc)
+    progress(f"synthesizing Q and L over {len(settings['q_cutoffs_hz'])} candidate cutoffs")
+    try:
+        design = synthesize_robust_filter(disc, dt=sc.dt, uncertainty=unc,
+                                          **settings)
+    except (LiftedILCError, ValueError, ArithmeticError) as exc:
+        raise ScenarioError(f"{sc.source}: synthesis: {' '.join(str(exc).split())}") from exc
+    return disc, settings, design
+
+
+def _model(sc: GenericScenario, disc, design) -> ScenarioModel:
+    """The designed law on the scenario's trial, with its lifted trial map."""
+    law = design.law(sc.N)
+    G = lift(disc, input_length(law), shift=sc.shift)
+    maps = law.trial_maps(G)
+    space = "error" if maps.incremental and maps.error is not None else "input"
+    shift = int(G.shift)
+    notes = (f"synthesized law: Q cutoff {design.q_cutoff_hz:g} Hz, {design.taps.size} taps, "
+             f"lead {design.lead}", f"plant lifted over {input_length(law)} samples, "
+             f"shift {shift}", f"certified map: {space} space")
+    return ScenarioModel(sc, G, disc, law, maps.error if space == "error" else maps.input,
+                         space, shift, reference(sc, shift), notes)
+
+
+def _report(model: ScenarioModel, design, settings: dict, cert) -> Report:
+    sc, check = model.scenario, design.check
+    rep = Report(f"liftedilc synthesis report: {sc.name}")
+    rep.text(f"Scenario file: {sc.source}. Designed: zero-phase Butterworth Q (order "
+             f"{design.q_order}, cutoff {design.q_cutoff_hz:g} Hz) and an FIR L of "
+             f"{design.taps.size} taps (lead {design.lead}); N = {sc.N} samples at "
+             f"dt = {sc.dt:g} s.")
+    rep.text(f"Certificate of T_u: {cert.verdict} ({cert.reason}).",
+             css_class="verdict-ok" if cert.monotonic else "verdict-bad")
+    rep.preformatted(cert.summary())
+    rep.text(("Robust check holds" if check.holds else "Robust check FAILS")
+             + f": sup_w |Q|(|1 - G L| + ...) <= {check.upper:.6g}",
+             css_class="verdict-ok" if check.holds else "verdict-bad")
+    rep.table(["cutoff [Hz]", "robust", "upper bound", "band rate", "converged error",
+               "reason"],
+              [[p.cutoff_hz, "yes" if p.feasible else "no", p.robust_upper, p.band_rate,
+                p.converged_error, p.reason] for p in design.tradeoff])
+    rep.figure("tradeoff", design.plot(), "Learning bandwidth against converged error and "
+               "convergence rate in the task band (per-frequency factors).")
+    add_certificate_figures(rep, model.T, cert)
+    rep.preformatted(json.dumps({"synthesis": settings, "scenario": sc.raw}, indent=1,
+                                default=str))
+    return rep
+
+
+def synthesize_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
+                            force: bool = False,
+                            progress: Callable[[str], None] = silent) -> list[Path]:
+    """``liftedilc synthesize SCENARIO.toml --out DIR`` for a generic scenario.
+
+    Raises
+    ------
+    ScenarioError
+        For a malformed scenario, an unstable map or a synthesis without a robust
+        candidate (nothing is written).
+    OutputExistsError
+        When ``out`` holds one of :data:`SYNTHESIZE_OUTPUTS` and ``force`` is False.
+    """
+    progress(f"reading {path}")
+    sc = load_generic(path)
+    refuse_existing(out, list(SYNTHESIZE_OUTPUTS), force)
+    disc, settings, design = _design(sc, progress)
+    progress(f"certifying the designed law's trial map (N = {sc.N})")
+    model = _model(sc, disc, design)
+    cert = certify_model(model)
+    files = {"filter.json": json.dumps(design.to_dict(), indent=1, default=float) + "\n",
+             "certificate.json": cert.to_json() + "\n",
+             "robust-check.json": json.dumps(design.check.to_dict(), indent=1,
+                                             default=float) + "\n"}
+    progress(f"writing {out}")
+    return _report(model, design, settings, cert).write(out, force=force, extra_files=files)
+
+
+__all__ = ["SYNTHESIZE_OUTPUTS", "synthesis_settings", "synthesize_generic_file"]
