@@ -189,9 +189,12 @@ def test_cli_certifies_a_generic_scenario(tmp_path, capsys):
     scen.write_text(scen.read_text().replace("kp = 0.5", "kp = 40.0"))
     assert main(["certify", str(scen), "--out", str(tmp_path / "o2"), "--quiet"]) == 1
     assert "NOT PROVEN MONOTONIC" in capsys.readouterr().out
-    # A generic scenario is refused by synthesize with the reason (bad input).
-    assert main(["synthesize", str(scen), "--out", str(tmp_path / "o3")]) == 2
-    assert "synthesize designs filters for the bearing" in capsys.readouterr().err
+    # synthesize designs a robust Q-filtered law for a generic scenario too; its exit status
+    # is what the written certificate and robust check say.
+    code = main(["synthesize", str(scen), "--out", str(tmp_path / "o3"), "--quiet"])
+    written = json.loads((tmp_path / "o3" / "certificate.json").read_text())
+    robust = json.loads((tmp_path / "o3" / "robust-check.json").read_text())
+    assert code == (0 if written["verdict"] == "monotonic" and robust["holds"] else 1)
 
 
 @pytest.mark.parametrize("name", ["two_mass_stage.toml", "flexible_beam.toml"])
