@@ -22,7 +22,7 @@ import numpy as np
 from liftedilc.apps.amb.presets import PAPER_P, PAPER_Q, Scenario
 from liftedilc.apps.amb.scenariofile import ScenarioFile, SynthesisOptions, load_scenario
 from liftedilc.certification import certify, norm_dense
-from liftedilc.errors import InvalidChoiceError, ScenarioError
+from liftedilc.errors import InvalidChoiceError, LiftedILCError, ScenarioError
 from liftedilc.operators import Toeplitz, to_dense
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
@@ -256,6 +256,37 @@ def _add_design(report: Report, design, opts: SynthesisOptions, labels: list[str
         # figures above are ours, not the solver's.
         checked = "optimal_inaccurate" in msg and "recomputed" in msg
         report.message(msg, "note" if checked else "warning")
+    _add_fragility(report, design)
+
+
+def _add_fragility(report: Report, design) -> None:
+    """Margins of the design on its nominal plant, and a warning in words when it is fragile.
+
+    A contraction at every frequency of a nominal plant set proves nothing about a machine
+    with one sample more delay or an amplifier pole (docs/theory/robust-ilc.md).
+    """
+    from liftedilc.robust import compute_margins
+
+    try:
+        m = compute_margins(design.systems[0], 1.0, (design.taps, design.lead),
+                            max_delay=4)
+    except LiftedILCError as exc:
+        report.message(f"margins not computed: {exc}", "note")
+        return
+    gm = m.get("gain_margin")
+    gm_text = "none" if gm is None else f"[{gm[0]:.3g}, {gm[1]:.4g}]"
+    report.table(["margin (nominal plant, rigorous)", "value"], [
+        ["delay margin [samples]", str(m["delay_margin"])],
+        ["gain margin (plant gain interval)", gm_text],
+        ["robust margin 1 - sup|1 - G L|", f"{m['robust_margin']:.4g}"]])
+    if m["delay_margin"] < 1:
+        report.message(
+            "Fragile design: one sample of unmodelled delay (or any lag of that size) "
+            "already breaks monotonic convergence, and max|L| = "
+            f"{float(np.max(np.abs(design.taps))):.3g} inverts the plant where it has almost "
+            "no gain (sensor noise is amplified accordingly). Use a robust Q-filtered design "
+            "(liftedilc.apps.amb.design_robust_bearing, docs/theory/robust-ilc.md).",
+            "warning")
 
 
 def _worst_index(dcert) -> int:
