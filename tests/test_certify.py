@@ -254,15 +254,16 @@ def test_spectral_radius_methods():
     assert r.value == pytest.approx(0.5 + 0.5 * np.cos(np.pi / 21), rel=1e-13)
 
 
-def test_certify_is_a_function_on_every_import_path():
-    # The old import path is a plain re-exporting module; importing it must not replace
-    # the package attribute ``certify`` (the function) by that module.
+def test_certify_is_a_function_and_no_module_shadows_it():
+    # v0.1 had a module and a function both called certify (the module was made callable);
+    # now only the function exists, and no submodule import can rebind the name.
+    import importlib.util
     import types
 
     import liftedilc.certification as pkg
-    from liftedilc.certification.certify import certify as old_path
+    assert importlib.util.find_spec("liftedilc.certification.certify") is None
     assert isinstance(pkg.certify, types.FunctionType)
-    assert pkg.certify is liftedilc.certify is old_path is certify
+    assert pkg.certify is liftedilc.certify is certify
     T = CausalToeplitz([0.5, 0.1])
     assert pkg.certify(T).verdict == "monotonic"
 

@@ -56,6 +56,10 @@ def test_docs_build_strict(tmp_path: Path):
     assert "CausalToeplitz" in api, "the API page did not render the docstrings"
     tol = (tmp_path / "site" / "tolerances" / "index.html").read_text(encoding="utf-8")
     assert "<code>MARKOV_RTOL</code>" in tol, "the tolerance table was not generated"
+    # Constants of subpackages too (the table once read only top-level modules).
+    for name in ("DENSE_SVD_FACTOR", "INVERSE_GROWTH_THRESHOLD", "SOS_RTOL", "DEFAULT_GRID",
+                 "ROBUST_GRID_RTOL"):
+        assert f"<code>{name}</code>" in tol, f"{name} missing from the tolerance table"
     assert "tolerances-table" not in tol
     _assert_math_rendered(tmp_path / "site")
 

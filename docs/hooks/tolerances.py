@@ -29,9 +29,13 @@ def _plain(text: str) -> str:
 
 
 def _rows():
-    for path in sorted(PACKAGE.glob("*.py")):
-        if path.name.startswith("_"):
+    # Every module of every subpackage (operators, certification, synthesis, ...); private
+    # modules and package __init__ files re-export, they define nothing new.
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(PACKAGE).with_suffix("")
+        if any(part.startswith("_") for part in rel.parts):
             continue
+        dotted = ".".join(rel.parts)
         lines = path.read_text(encoding="utf-8").splitlines()
         module = None
         for i, line in enumerate(lines):
@@ -46,11 +50,11 @@ def _rows():
             if not comment:
                 continue
             if module is None:
-                module = importlib.import_module(f"liftedilc.{path.stem}")
+                module = importlib.import_module(f"liftedilc.{dotted}")
             value = getattr(module, m.group(1), None)
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 continue
-            yield path.stem, m.group(1), value, _plain(" ".join(comment))
+            yield dotted, m.group(1), value, _plain(" ".join(comment))
 
 
 def table() -> str:

@@ -27,9 +27,6 @@ Modules: :mod:`~liftedilc.certification.radius` (spectral radius),
 :mod:`~liftedilc.certification.verify`. The theory is in ``docs/theory/convergence.md``.
 """
 
-# The compatibility module ``certify`` (old import path) is loaded first, so that the
-# package attribute ``certify`` below is the function, not that module.
-from . import certify as _certify_module  # noqa: F401
 from .bounds import (
     FrequencyBound,
     bernstein_grid_bound,
