@@ -46,7 +46,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +54,7 @@ import numpy as np
 from liftedilc.apps.amb.model import AMB_DEFAULT
 from liftedilc.apps.amb.presets import PRESET_NAMES, Scenario, build_scenario
 from liftedilc.errors import LiftedILCError, ScenarioError
+from liftedilc.scenario.schema import read_toml
 
 SCHEMA_VERSION = 1
 
@@ -257,16 +257,7 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
 def load_scenario(path: str | os.PathLike) -> ScenarioFile:
     """Read and build a scenario file; :class:`ScenarioError` names what is wrong."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise ScenarioError(f"scenario file {path} does not exist") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"scenario file {path} cannot be read: {exc}") from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario file {path} is not valid TOML: {exc}") from exc
+    data = read_toml(path)
     try:
         return parse_scenario(data, source=str(path))
     except ScenarioError as exc:
