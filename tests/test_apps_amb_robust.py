@@ -66,6 +66,7 @@ def test_closed_loop_weight_bounds_dense_evaluation_and_a_perturbation_in_its_cl
     assert np.all(np.abs(Tp / T - 1) <= env + 1e-12)
 
 
+@pytest.mark.slow
 def test_design_is_proven_and_dense_python_control_evaluation_agrees(reduced):
     design, unc, loops = reduced
     assert design.check.holds and design.check.upper < 1
@@ -120,6 +121,7 @@ def noise(reduced):
     return ar.noise_validation(reduced[0], N=N, trials=50, skip=10)
 
 
+@pytest.mark.slow
 def test_stationary_noise_lifted_matches_a_noisy_simulation(noise):
     lifted, sim, freq = noise["lifted"], noise["simulated"], noise["frequency"]
     assert lifted["voltage"] <= ar.AMB_NOISE_RMS_LIMIT
@@ -128,6 +130,7 @@ def test_stationary_noise_lifted_matches_a_noisy_simulation(noise):
     assert abs(freq["voltage"] / lifted["voltage"] - 1) < 0.1
 
 
+@pytest.mark.slow
 def test_nonlinear_tracking_with_noise(reduced, noise):
     design = reduced[0]
     tv = ar.tracking_validation(design, N=N, trials=30,

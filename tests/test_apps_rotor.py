@@ -390,6 +390,7 @@ def test_analysis_refuses_bad_numbers():
         decentralized_norm_optimal(G, -1.0)
 
 
+@pytest.mark.slow
 def test_q_filtered_p_type_block_certificate_against_numpy():
     """Causal Q-filtered P-type ILC, N = 600, 6000 rad/s: the per-axis SISO certificates'
     every-N bounds enclose the symbol grid maxima and the dense norms; the coupled block

@@ -47,6 +47,7 @@ def _cert(path: Path) -> dict:
     return json.loads(path.read_text())
 
 
+@pytest.mark.slow
 def test_certify_writes_report_certificate_and_figures(certified):
     _, out = certified
     names = {p.name for p in out.iterdir()}
@@ -170,6 +171,7 @@ def test_example_scenario_file_parses():
         parse_scenario({**raw, "limits": {"peak": 1.0}})
 
 
+@pytest.mark.slow
 def test_reproduce_writes_both_presets(tmp_path, capsys):
     out = tmp_path / "repro"
     assert main(["reproduce", "--out", str(out), "--fast", "--quiet"]) == 0
@@ -254,6 +256,7 @@ def _dense_tu_from_filter(filt: dict, N: int) -> np.ndarray:
     return np.column_stack(cols)
 
 
+@pytest.mark.slow
 def test_synthesize_ships_the_robust_q_filtered_design(synthesized):
     code, printed, out = synthesized
     assert code == 0 and "verdict: MONOTONIC" in printed
@@ -339,6 +342,7 @@ def test_synthesis_without_an_accepted_candidate_writes_nothing(tmp_path, capsys
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_python_m_liftedilc_help():
     proc = subprocess.run([sys.executable, "-m", "liftedilc", "--help"], capture_output=True,
                           text=True, timeout=120)

@@ -15,35 +15,24 @@ ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 
 
-#: Relative tolerance on numbers when a page's recorded output is compared with a new run:
-#: solver iterates (Clarabel) and BLAS threading move the last printed digit; a material
-#: change (a different verdict, a factor in a norm) still fails.
-NUMBER_RTOL = 2e-2
-
-_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
-
-
-def _same_output(got: str, expected: str) -> bool:
-    if _NUMBER.sub("#", got) != _NUMBER.sub("#", expected):
-        return False
-    for a, b in zip(_NUMBER.findall(got), _NUMBER.findall(expected), strict=True):
-        x, y = float(a), float(b)
-        if abs(x - y) > NUMBER_RTOL * max(abs(x), abs(y)):
-            return False
-    return True
-
-
-def test_output_comparison_is_strict_on_text_and_tolerant_on_digits():
-    assert _same_output("norm 1.113e-08, verdict monotonic", "norm 1.11e-08, verdict monotonic")
-    assert not _same_output("norm 1.5e-08, verdict monotonic", "norm 1.11e-08, verdict monotonic")
-    assert not _same_output("norm 1.11e-08, verdict inconclusive",
-                            "norm 1.11e-08, verdict monotonic")
+def test_output_comparison_is_strict_on_text_and_tolerant_on_digits(compare_output):
+    same = compare_output
+    assert same("norm 1.113e-08, verdict monotonic", "norm 1.11e-08, verdict monotonic")
+    assert not same("norm 1.5e-08, verdict monotonic", "norm 1.11e-08, verdict monotonic")
+    assert not same("norm 1.11e-08, verdict inconclusive", "norm 1.11e-08, verdict monotonic")
+    # Rounding residues agree to a factor, wall-clock times only when told to mask them.
+    assert same("differ by 2.8e-12", "differ by 1.2e-12")
+    assert not same("differ by 2.8e-11", "differ by 1.2e-12")
+    assert not same("in 3.8 s", "in 0.7 s")
+    assert same("in 3.8 s, 57 ms", "in 0.7 s, 15 ms", mask_times=True)
+    assert not same("gain 3.8 samples", "gain 0.7 samples", mask_times=True)
 
 
 def _blocks(text: str, lang: str) -> list[str]:
     return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
 
 
+@pytest.mark.slow
 def test_docs_build_strict(tmp_path: Path):
     pytest.importorskip("mkdocs")
     proc = subprocess.run(
@@ -92,7 +81,8 @@ def test_getting_started_has_the_readme_commands():
 
 
 @pytest.mark.parametrize("page", ["getting-started.md", "tutorial.md"])
-def test_page_outputs_are_what_the_code_prints(page: str, tmp_path: Path, monkeypatch):
+def test_page_outputs_are_what_the_code_prints(page: str, tmp_path: Path, monkeypatch,
+                                               compare_output):
     """Run a page's python blocks in order; the printed text must equal its text blocks."""
     text = (DOCS / page).read_text(encoding="utf-8")
     code = "\n".join(_blocks(text, "python"))
@@ -102,6 +92,6 @@ def test_page_outputs_are_what_the_code_prints(page: str, tmp_path: Path, monkey
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         exec(compile(code, page, "exec"), {"__name__": "__docs__"})
-    assert _same_output(out.getvalue(), expected), (
+    assert compare_output(out.getvalue(), expected), (
         f"{page} prints something else now:\n--- printed ---\n{out.getvalue()}"
         f"--- recorded ---\n{expected}")

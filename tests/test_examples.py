@@ -1,8 +1,11 @@
-"""Every teaching script in examples/ runs, exits cleanly and writes a figure.
+"""Every teaching script in examples/ runs, writes a figure and prints what the docs quote.
 
 The scripts run as subprocesses, two at a time (they are independent), each with its own
 temporary output folder; one of them gets the folder through ``LIFTEDILC_EXAMPLES_OUT``
-instead of the command line.
+instead of the command line. The docs include each script's recorded output
+(``docs/outputs/<script>.txt``, written by ``docs/_tools/regenerate_examples.py``): a new run
+must print the same text with the same numbers (``tests/conftest.py`` states the tolerance;
+wall-clock times are masked).
 """
 
 from __future__ import annotations
@@ -15,9 +18,12 @@ from pathlib import Path
 
 import pytest
 
-EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.py"))
+pytestmark = pytest.mark.slow  # each script is a whole job in a subprocess
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
 ENV_CASE = "lifting_and_toeplitz"  # also run with the output folder from the environment
-TIMEOUT = 420  # a hang guard: the robust design example takes ~1 min on a quiet 2-core machine
+TIMEOUT = 420  # a hang guard only; each script runs in seconds on a quiet machine
 
 
 def _run(script: Path, out: Path, via_env: bool) -> subprocess.CompletedProcess:
@@ -64,3 +70,16 @@ def test_example_output_from_environment(runs):
     out, proc = runs[(ENV_CASE, True)]
     assert proc.returncode == 0, proc.stderr
     assert list(out.glob("*.png"))
+
+
+@pytest.mark.parametrize("script", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_example_prints_the_numbers_the_docs_quote(script: Path, runs, compare_output):
+    out, proc = runs[(script.stem, False)]
+    recorded = ROOT / "docs" / "outputs" / f"{script.stem}.txt"
+    assert recorded.is_file(), f"no recorded output {recorded} for {script.name}"
+    # The recorded run wrote into docs/figures; this one into a temporary folder.
+    got = proc.stdout.replace(str(out), "docs/figures")
+    expected = recorded.read_text(encoding="utf-8")
+    assert compare_output(got, expected, mask_times=True), (
+        f"{script.name} prints something else than {recorded.relative_to(ROOT)}:\n"
+        f"--- printed ---\n{got}--- recorded ---\n{expected}")

@@ -157,6 +157,7 @@ def _consistent(run: Path) -> int:
     return len(state.trials)
 
 
+@pytest.mark.slow
 def test_kill_9_at_any_moment_leaves_a_readable_consistent_run(run_dir, tmp_path):
     plant = machine(1.1, 0.11)
     rng = random.Random(12)

@@ -41,6 +41,7 @@ def test_frequency_response_against_direct_evaluation():
 
 
 def test_frequency_plot_draws_response_and_bounds(tmp_path):
+    backend = matplotlib.get_backend()
     T = _T()
     cert = certify(T)
     fig = plot_frequency_response(T, certificate=cert, dt=1e-3)
@@ -59,7 +60,7 @@ def test_frequency_plot_draws_response_and_bounds(tmp_path):
     # No pyplot figure was created (never blocks, leaves the user's state alone).
     import matplotlib.pyplot as plt
     assert plt.get_fignums() == []
-    assert matplotlib.get_backend()  # untouched, whatever it is
+    assert matplotlib.get_backend() == backend  # the user's backend is left alone
 
 
 def test_singular_values_plot():

@@ -174,6 +174,7 @@ def test_frf_file_and_measured_check(tmp_path):
     assert abs(check.frf["max"] - ref) <= 1e-9 * ref
 
 
+@pytest.mark.slow
 def test_cli_certifies_a_generic_scenario(tmp_path, capsys):
     scen = tmp_path / "g.toml"
     scen.write_text('name = "first order"\n[plant]\nnum = [1.0]\nden = [1.0, 1.0]\n'
