@@ -33,9 +33,10 @@ LAYERS = {
     "cli": 12, "__main__": 12, "__init__": 12,
 }
 
-#: Largest module (lines) and function (lines, docstring included).
-MAX_MODULE_LINES = 800
-MAX_FUNCTION_LINES = 100
+#: Largest module and function, in code lines: docstrings, comments and blank lines do not
+#: count, so documentation is never the reason to split a function.
+MAX_MODULE_LINES = 650
+MAX_FUNCTION_LINES = 80
 
 
 def _modules():
@@ -147,19 +148,50 @@ def test_no_import_circles_between_modules():
     assert not cycles, f"import circles: {cycles[:3]}"
 
 
+def _docstring_lines(tree: ast.AST) -> set[int]:
+    """Line numbers taken by docstrings (module, class and function) in ``tree``."""
+    lines = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if (body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                    and isinstance(body[0].value.value, str)):
+                lines.update(range(body[0].lineno, body[0].end_lineno + 1))
+    return lines
+
+
+def _code_lines(source: list[str], first: int, last: int, skip: set[int]) -> int:
+    """Lines ``first..last`` (1-based) that hold code: not blank, comment or docstring."""
+    return sum(1 for i in range(first, last + 1)
+               if i not in skip and source[i - 1].strip()
+               and not source[i - 1].strip().startswith("#"))
+
+
+def test_code_line_count_ignores_docstrings_comments_and_blanks():
+    text = 'def f(x):\n    """Doc.\n\n    More doc.\n    """\n    # why\n\n    return x\n'
+    tree = ast.parse(text)
+    fn = tree.body[0]
+    assert _code_lines(text.splitlines(), fn.lineno, fn.end_lineno, _docstring_lines(tree)) == 2
+
+
 def test_module_and_function_sizes():
     big_modules, big_functions = [], []
     for path in _modules():
         text = path.read_text(encoding="utf-8")
-        if text.count("\n") > MAX_MODULE_LINES:
-            big_modules.append((path.name, text.count("\n")))
-        for node in ast.walk(ast.parse(text)):
+        source = text.splitlines()
+        tree = ast.parse(text)
+        skip = _docstring_lines(tree)
+        n_module = _code_lines(source, 1, len(source), skip)
+        if n_module > MAX_MODULE_LINES:
+            big_modules.append((path.name, n_module))
+        for node in ast.walk(tree):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                n = node.end_lineno - node.lineno + 1
+                n = _code_lines(source, node.lineno, node.end_lineno, skip)
                 if n > MAX_FUNCTION_LINES:
                     big_functions.append((f"{path.name}:{node.name}", n))
-    assert not big_modules, f"modules over {MAX_MODULE_LINES} lines: {big_modules}"
-    assert not big_functions, f"functions over {MAX_FUNCTION_LINES} lines: {big_functions}"
+    assert not big_modules, f"modules over {MAX_MODULE_LINES} code lines: {big_modules}"
+    assert not big_functions, (
+        f"functions over {MAX_FUNCTION_LINES} code lines: {big_functions}")
 
 
 def test_no_spec_citations():
