@@ -9,6 +9,7 @@ exclude_docs: |
 hooks:
   - docs/hooks/tolerances.py
   - docs/hooks/mathml.py
+  - docs/hooks/api.py
 
 theme:
   name: material

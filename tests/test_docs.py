@@ -43,6 +43,13 @@ def test_docs_build_strict(tmp_path: Path):
     assert (tmp_path / "site" / "index.html").is_file()
     api = (tmp_path / "site" / "api" / "index.html").read_text(encoding="utf-8")
     assert "CausalToeplitz" in api, "the API page did not render the docstrings"
+    package = ROOT / "liftedilc"
+    public = [p.relative_to(package).with_suffix("").parts for p in package.rglob("*.py")
+              if p.name != "__init__.py" and not any(
+                  part.startswith("_") for part in p.relative_to(package).parts)]
+    missing = [".".join(parts) for parts in public
+               if f'id="liftedilc.{".".join(parts)}"' not in api]
+    assert not missing, f"public modules missing from the API page: {missing}"
     tol = (tmp_path / "site" / "tolerances" / "index.html").read_text(encoding="utf-8")
     assert "<code>MARKOV_RTOL</code>" in tol, "the tolerance table was not generated"
     # Constants of subpackages too (the table once read only top-level modules).
