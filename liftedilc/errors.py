@@ -80,19 +80,23 @@ class OutputExistsError(LiftedILCError, FileExistsError):
     """An output file already exists and ``force`` was not given."""
 
 
-class InverseGrowthWarning(UserWarning):
+class LiftedILCWarning(UserWarning):
+    """Base class of every warning liftedilc emits (filter them all with this one class)."""
+
+
+class InverseGrowthWarning(LiftedILCWarning):
     """An inverse lifted operator has entries that grow without bound (non-minimum phase)."""
 
 
-class InaccurateSolutionWarning(UserWarning):
+class InaccurateSolutionWarning(LiftedILCWarning):
     """The solver reported an inaccurate solution; it is recorded in the certificate."""
 
 
-class MarkovTruncationWarning(UserWarning):
+class MarkovTruncationWarning(LiftedILCWarning):
     """Relative-degree detection dropped a nonzero (but tiny) leading Markov parameter."""
 
 
-class CausalLimitWarning(UserWarning):
+class CausalLimitWarning(LiftedILCWarning):
     """No causal learning filter can converge monotonically (a plant zero outside |z| = 1)."""
 
 
@@ -115,6 +119,7 @@ __all__ = [
     "ScenarioError",
     "CertificateError",
     "OutputExistsError",
+    "LiftedILCWarning",
     "InverseGrowthWarning",
     "InaccurateSolutionWarning",
     "MarkovTruncationWarning",
