@@ -1,21 +1,12 @@
 """Rigorous upper bounds on ``||T_N||_2`` from the frequency domain.
 
-*Frequency bound* (Toeplitz operators, O(N + M log M)): ``||T_N||_2 <= sup_w |p_N(w)|``,
-``p_N(w) = sum_{k<N} c_k e^{-jkw}`` (``T_N`` is a finite section of the Laurent operator
-of ``p_N``). Split ``p_N = p_n + tail`` with ``|tail| <= sum_{k>=n} |c_k|`` (the stored
-column, summed exactly up to rounding), evaluate ``p_n, p_n', p_n''`` on ``M`` grid points
-by FFT, and bound ``f = |p_n|^2`` on each grid cell ``[w_i - pi/M, w_i + pi/M]`` by the
-maximum of its second-order Taylor polynomial plus the remainder ``(pi/M)^3 / 6 *
-||f'''||_inf``. ``||f'''||`` is bounded through ``f''' = 2 Re(p''' conj(p) + 3 p''
-conj(p'))`` with ``||p^(m)||_inf <= min(sum k^m |c_k|, d^m ||p||_inf)`` (the coefficient
-moments, and Bernstein's inequality ``||p'|| <= d ||p||`` for trigonometric polynomials of
-degree ``d = n - 1``; Bernstein 1912, see Zygmund, *Trigonometric Series*, Ch. X). The
-cubic remainder makes the grid correction ``O((d/M)^3)`` instead of the first-order
-``max_grid / (1 - d pi / M)`` of the plain Bernstein argument (kept as
-:func:`bernstein_grid_bound`). FFT rounding is bounded by Higham, *Accuracy and Stability
-of Numerical Algorithms* (2002), Thm. 24.2: ``||fl(F x) - F x||_2 <= log2(M) eta / (1 -
-log2(M) eta) ||F x||_2``, ``eta = mu + gamma_4 (sqrt 2 + mu)``, with twiddle error
-``mu = eps`` and a safety factor ``FFT_ROUNDING_FACTOR``; ``||F x||_2 = sqrt(M) ||x||_2``.
+*Frequency bound* (Toeplitz operators): ``||T_N||_2 <= sup_w |p_N(w)|``, ``p_N(w) =
+sum_{k<N} c_k e^{-jkw}`` (``T_N`` is a finite section of the Laurent operator of ``p_N``).
+Split ``p_N = p_n + tail`` with ``|tail| <= sum_{k>=n} |c_k|`` (the stored column, summed
+exactly up to rounding) and bound ``sup |p_n|`` by the one sup-on-a-grid engine,
+:func:`~liftedilc.certification.symbol.symbol_sup_bound` (the ``1 x 1`` case of the matrix
+symbol bound: FFT grid, second-order Taylor cells of ``|p|^2`` with a cubic remainder,
+refined at the peak; FFT rounding by Higham 2002, Thm. 24.2).
 
 *N-independent bound* (causal Toeplitz with a stable realization ``(A, B, C, D)``): the same
 polynomial bound on ``n`` Markov parameters plus a bound on the l1 norm of the impulse
@@ -36,10 +27,8 @@ first samples only): :func:`~liftedilc.certification.certify` adds that l1 diffe
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
 
 import numpy as np
-import scipy.fft
 import scipy.linalg as sla
 
 from liftedilc._validate import as_vector
@@ -55,12 +44,10 @@ from ._operator import (
     scalar_toeplitz,
     square_operator,
 )
+from .symbol import FrequencyBound, bernstein_grid_bound, symbol_sup_bound
 from .tolerances import (
     EPS,
-    FFT_ROUNDING_FACTOR,
     GRID_RTOL,
-    LOCAL_BUDGET,
-    LOCAL_GRID,
     MARKOV_ROUNDING_FACTOR,
     MAX_GRID,
     MAX_TAPS,
@@ -68,220 +55,6 @@ from .tolerances import (
     TAIL_SAFETY,
     UNIT_ROUNDOFF,
 )
-
-
-@dataclass(frozen=True)
-class FrequencyBound:
-    """Rigorous upper bound on ``sup_w |p(w)|`` for a (truncated) impulse response.
-
-    Attributes
-    ----------
-    upper : float
-        The bound: ``poly_upper + tail``.
-    poly_upper : float
-        Bound on ``sup |p_n|`` (grid maximum plus Taylor remainder plus FFT rounding).
-    grid_max : float
-        ``max |p_n|`` on the grid (an estimate, not a bound).
-    omega_peak : float
-        Frequency (rad/sample, in ``[0, pi]``) of the largest cell bound.
-    n_taps, grid_size : int
-        Taps kept and FFT grid size ``M``.
-    tail : float
-        Bound on the l1 norm of the dropped taps (zero when nothing was dropped).
-    remainder, rounding : float
-        Taylor remainder and FFT rounding terms (in ``|p|^2`` units).
-    all_N : bool
-        True when the bound holds for every trial length (from a realization).
-    """
-
-    upper: float
-    poly_upper: float
-    grid_max: float
-    omega_peak: float
-    n_taps: int
-    grid_size: int
-    tail: float
-    remainder: float
-    rounding: float
-    all_N: bool
-    method: str
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
-
-def bernstein_grid_bound(grid_max: float, degree: int, M: int) -> float:
-    """First-order grid correction ``sup |p| <= grid_max / (1 - d pi / M)`` (for ``M > d pi``).
-
-    For a trigonometric polynomial of degree ``d`` sampled at ``M`` equispaced points every
-    ``w`` is within ``pi/M`` of a grid point, and ``| |p(w)| - |p(w_i)| | <= (pi/M)
-    ||p'|| <= (pi/M) d ||p||`` (Bernstein's inequality). Kept as the simple reference
-    bound; :func:`frequency_bound` uses a sharper cubic remainder.
-
-    Examples
-    --------
-    >>> from liftedilc.certification import bernstein_grid_bound
-    >>> round(bernstein_grid_bound(1.0, 10, 1000), 6)
-    1.032435
-    """
-    x = degree * math.pi / M
-    if x >= 1.0:
-        return math.inf
-    return grid_max / (1.0 - x)
-
-
-def _fft_error(x: np.ndarray, M: int) -> float:
-    """Bound on ``max_i |fl(DFT_M x)_i - (DFT_M x)_i|`` (Higham 2002, Thm. 24.2)."""
-    u = UNIT_ROUNDOFF
-    gamma4 = 4 * u / (1 - 4 * u)
-    mu = EPS
-    eta = mu + gamma4 * (math.sqrt(2.0) + mu)
-    L = math.log2(M)
-    rel = FFT_ROUNDING_FACTOR * L * eta / (1 - FFT_ROUNDING_FACTOR * L * eta)
-    return rel * math.sqrt(M) * float(np.linalg.norm(x))
-
-
-def _next_pow2(x: float) -> int:
-    return 1 << max(0, int(math.ceil(math.log2(max(x, 1.0)))))
-
-
-def _taylor_cells(P0, P1, P2, errors, B, r: float):
-    """Cell maxima of the second-order Taylor model of ``f = |p|^2`` (cells of radius ``r``).
-
-    ``P0, P1, P2``: ``p, p', p''`` at the cell centres, each with the absolute error bound
-    in ``errors``; ``B``: bounds on ``||p^(m)||_inf``. Returns ``f``, the per-cell maxima
-    ``q``, the offsets ``delta`` of interior maxima, the mask ``inside`` and the rounding
-    term (in ``|p|^2`` units) that covers the errors of ``f, f', f''``.
-    """
-    u = UNIT_ROUNDOFF
-    e0, e1, e2 = errors
-    f = P0.real**2 + P0.imag**2
-    f1 = 2.0 * (P0.real * P1.real + P0.imag * P1.imag)
-    f2 = 2.0 * (P1.real**2 + P1.imag**2 + P0.real * P2.real + P0.imag * P2.imag)
-    # Errors of f, f', f'' from the errors of p, p', p'' and the few flops above.
-    ef = 2 * B[0] * e0 + e0 * e0 + 4 * u * B[0] ** 2
-    ef1 = 2 * (B[0] * e1 + B[1] * e0 + e0 * e1) + 8 * u * B[0] * B[1]
-    ef2 = 2 * (2 * B[1] * e1 + e1 * e1 + B[0] * e2 + B[2] * e0 + e0 * e2) \
-        + 8 * u * (B[1] ** 2 + B[0] * B[2])
-    q = f + np.abs(f1) * r + f2 * (r * r / 2)          # max over the two cell ends
-    with np.errstate(divide="ignore", invalid="ignore"):
-        delta = np.where(f2 < 0, -f1 / f2, np.inf)
-    inside = np.abs(delta) <= r
-    qv = np.where(inside, f - f1 * f1 / np.where(f2 < 0, 2 * f2, -1.0), -np.inf)
-    q = np.maximum(q, qv)
-    rounding = ef + ef1 * r + ef2 * r * r / 2
-    return f, q, delta, inside, rounding
-
-
-def _derivative_bounds(c: np.ndarray, B0: float) -> list[float]:
-    """Bounds on ``||p^(m)||_inf``, ``m = 0..3``: coefficient moments or Bernstein."""
-    n = c.shape[0]
-    k = np.arange(n, dtype=float)
-    ac = np.abs(c)
-    infl = 1.0 + 2.0 * (n + 1) * UNIT_ROUNDOFF  # summation rounding of nonnegative terms
-    mom = [float(np.sum(ac * k**m)) * infl for m in range(4)]
-    return [min(mom[m], float(n - 1) ** m * B0) for m in range(4)]
-
-
-def _cell_bounds(c: np.ndarray, M: int, B0: float):
-    """Per-cell bounds on ``|p|^2`` over ``[w_i - pi/M, w_i + pi/M]``, ``w_i = 2 pi i / M``."""
-    n = c.shape[0]
-    u = UNIT_ROUNDOFF
-    k = np.arange(n, dtype=float)
-    B = _derivative_bounds(c, B0)
-    r = math.pi / M
-    F3 = 2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1])
-    x1 = k * c
-    x2 = k * k * c
-    workers = 2
-    P0 = scipy.fft.rfft(c, M, workers=workers)
-    P1 = -1j * scipy.fft.rfft(x1, M, workers=workers)
-    P2 = -scipy.fft.rfft(x2, M, workers=workers)
-    errors = (_fft_error(c, M), _fft_error(x1, M), _fft_error(x2, M))
-    f, q, delta, inside, rounding = _taylor_cells(P0, P1, P2, errors, B, r)
-    remainder = r**3 / 6.0 * F3
-    qmax_i = int(np.argmax(q))
-    # The cell maximum is computed with a few more flops: relative 8u.
-    qmax = float(q[qmax_i]) * (1 + 8 * u) + remainder + rounding
-    off = float(delta[qmax_i]) if inside[qmax_i] else 0.0
-    omega = 2 * math.pi * qmax_i / M + off
-    return {"qmax": qmax, "grid_max": math.sqrt(float(np.max(f))), "omega": abs(omega),
-            "remainder": remainder, "rounding": rounding, "F3": F3, "r": r, "q": q, "f": f}
-
-
-#: Direct evaluations per chunk (points x taps) in the local refinement.
-_CHUNK = 2**21
-
-
-def _direct_eval(c: np.ndarray, omega: np.ndarray):
-    """``p, p', p''`` at ``omega`` by direct summation, with absolute error bounds.
-
-    ``|fl(k w) - k w| <= u k |w|``, the cosines and sines within 4 ulp (``8u``) each,
-    and the sums of ``n`` products within ``gamma_{n+1}``: for coefficients ``x``,
-    ``|err| <= u (pi sum k |x_k| + (12 + 1.5 (n + 1)) sum |x_k|)``, times
-    ``FFT_ROUNDING_FACTOR`` as a safety factor (libm accuracy is not proven here).
-    """
-    n = c.shape[0]
-    k = np.arange(n, dtype=float)
-    xs = np.stack([c, k * c, k * k * c], axis=1)            # (n, 3)
-    out = np.empty((omega.shape[0], 3), dtype=complex)
-    step = max(1, _CHUNK // n)
-    for i in range(0, omega.shape[0], step):
-        th = np.outer(omega[i:i + step], k)
-        out[i:i + step] = np.cos(th) @ xs - 1j * (np.sin(th) @ xs)
-    infl = 1.0 + 2.0 * (n + 1) * UNIT_ROUNDOFF
-    ax = np.abs(xs)
-    errs = [FFT_ROUNDING_FACTOR * UNIT_ROUNDOFF * infl
-            * (math.pi * float(k @ ax[:, m]) + (12 + 1.5 * (n + 1)) * float(np.sum(ax[:, m])))
-            for m in range(3)]
-    return out[:, 0], -1j * out[:, 1], -out[:, 2], tuple(errs)
-
-
-def _refine_hot_cells(c: np.ndarray, res: dict, M: int, B0: float, r_target: float,
-                      grid_rtol: float, budget: float) -> dict | None:
-    """Refine the cells of a coarse grid whose bound exceeds the grid maximum.
-
-    A lightly damped resonance makes ``|p|^2`` sharp: the uniform grid that brings the cubic
-    remainder below ``grid_rtol`` everywhere is large (2^21 points at zeta = 0.01), though
-    only the few cells at the peak can exceed the grid maximum. Those cells ("hot": coarse
-    bound above ``max f (1 + grid_rtol)``) are split into ``K`` sub-cells of radius about
-    ``r_target``, evaluated directly (:func:`_direct_eval`); every other cell keeps its
-    coarse bound. ``None`` when the direct evaluations would cost more than ``budget``
-    (points x taps) than the uniform grid.
-    """
-    u = UNIT_ROUNDOFF
-    n = c.shape[0]
-    B = _derivative_bounds(c, B0)
-    F3 = 2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1])
-    rc = math.pi / M
-    bounds = res["q"] * (1 + 8 * u) + rc**3 / 6.0 * F3 + res["rounding"]
-    fmax = float(np.max(res["f"]))
-    hot = np.flatnonzero(bounds > fmax * (1 + grid_rtol))
-    K = _next_pow2(rc / r_target)
-    if K < 2 or hot.size * K * n > budget:
-        return None
-    rs = rc / K
-    centres = (2 * math.pi * hot / M)[:, None] - rc + (2 * np.arange(K) + 1)[None, :] * rs
-    centres = centres.ravel()
-    # The centres are rounded (a few u pi): widen the sub-cells so that they cover.
-    rs_cover = rs + 8 * u * math.pi
-    P0, P1, P2, errors = _direct_eval(c, centres)
-    f, q, delta, inside, rounding = _taylor_cells(P0, P1, P2, errors, B, rs_cover)
-    sub = q * (1 + 8 * u) + rs_cover**3 / 6.0 * F3 + rounding
-    cold = np.delete(bounds, hot)
-    j = int(np.argmax(sub))
-    if cold.size and float(np.max(cold)) > float(sub[j]):
-        i = int(np.argmax(np.where(np.isin(np.arange(bounds.size), hot), -np.inf, bounds)))
-        qmax, omega = float(bounds[i]), 2 * math.pi * i / M
-    else:
-        qmax = float(sub[j])
-        omega = float(centres[j]) + (float(delta[j]) if inside[j] else 0.0)
-    return {"qmax": qmax, "grid_max": math.sqrt(max(fmax, float(np.max(f)))),
-            "omega": abs(omega), "remainder": rs_cover**3 / 6.0 * F3,
-            "rounding": max(res["rounding"], rounding), "r": rs_cover,
-            "method": f"FFT grid of {M}, {hot.size} cells at the peak refined {K}-fold by "
-                      "direct evaluation, second-order Taylor cells, cubic remainder"}
 
 
 def refine_peak(c, omega: float, radius: float) -> float:
@@ -316,10 +89,8 @@ def polynomial_sup_bound(c, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX
                          grid_size: int | None = None) -> FrequencyBound:
     """Rigorous upper bound on ``sup_w |sum_k c_k e^{-jkw}|`` for a finite sequence ``c``.
 
-    Second-order Taylor model on each cell of an FFT grid plus a cubic remainder bound (see
-    the module notes). ``grid_size`` forces ``M``; otherwise ``M`` is chosen (a power of two,
-    at most ``max_grid``) so that the remainder is below ``grid_rtol`` times the grid
-    maximum of ``|p|^2``.
+    The ``1 x 1`` case of :func:`~liftedilc.certification.symbol.symbol_sup_bound` (the one
+    sup-on-a-grid engine; see its module notes). ``grid_size`` forces the FFT grid ``M``.
 
     Examples
     --------
@@ -330,73 +101,7 @@ def polynomial_sup_bound(c, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX
     True
     """
     c = as_vector(c, "c")
-    cmax = float(np.max(np.abs(c)))
-    if cmax > 0 and not 2.0**-300 < cmax < 2.0**300:
-        # |p|^2 would under/overflow: scale by a power of two (exact) and scale back.
-        e = math.frexp(cmax)[1]
-        b = polynomial_sup_bound(np.ldexp(c, -e), grid_rtol=grid_rtol, max_grid=max_grid,
-                                 grid_size=grid_size)
-        sc = math.ldexp(1.0, e)
-        return FrequencyBound(b.upper * sc, b.poly_upper * sc, b.grid_max * sc, b.omega_peak,
-                              b.n_taps, b.grid_size, b.tail * sc, b.remainder * sc * sc,
-                              b.rounding * sc * sc, b.all_N, b.method + " (power-of-2 scaled)")
-    n = c.shape[0]
-    max_grid = integer(max_grid, "max_grid", minimum=16)
-    l1 = float(np.sum(np.abs(c))) * (1 + 2 * (n + 1) * UNIT_ROUNDOFF)
-    if n == 1 or l1 == 0.0:
-        return FrequencyBound(l1, l1, abs(float(c[0])) if n == 1 else 0.0, 0.0, n, 1, 0.0, 0.0,
-                              0.0, False, "single tap: |c_0|" if n == 1 else "zero")
-    if grid_size is not None:
-        M = integer(grid_size, "grid_size", minimum=2 * n)
-        res = _cell_bounds(c, M, l1)
-        res = _cell_bounds(c, M, min(l1, math.sqrt(res["qmax"])))
-    else:
-        # A coarse grid first (M0 >= 2n: no aliasing) gives a valid bound on ||p||, then
-        # M is chosen so that the cubic remainder is below grid_rtol * grid_max^2.
-        M0 = min(max(64, _next_pow2(4 * n)), max(max_grid, _next_pow2(2 * n)))
-        res = _cell_bounds(c, M0, l1)
-        B0 = min(l1, math.sqrt(res["qmax"]))
-        F3 = _cell_F3(c, B0)
-        g2 = max(res["grid_max"] ** 2, 1e-300)
-        r_needed = (6.0 * grid_rtol * g2 / max(F3, 1e-300)) ** (1.0 / 3.0)
-        M_want = _next_pow2(math.pi / r_needed)
-        M = min(max(M0, M_want), max(max_grid, M0))
-        local = _local_bound(c, M0, M, M_want, B0, l1, r_needed, grid_rtol, max_grid)
-        if local is not None:
-            return local
-        res = _cell_bounds(c, M, B0)
-    B0 = min(l1, math.sqrt(res["qmax"]))
-    # One more pass of the remainder with the improved ||p|| bound (no new FFT needed).
-    F3b = _cell_F3(c, B0)
-    qmax = res["qmax"] - res["remainder"] + res["r"] ** 3 / 6.0 * F3b
-    poly = min(l1, math.sqrt(qmax) * (1 + 2 * UNIT_ROUNDOFF))
-    return FrequencyBound(poly, poly, res["grid_max"], res["omega"], n, M, 0.0,
-                          res["r"] ** 3 / 6.0 * F3b, res["rounding"], False,
-                          "FFT grid, second-order Taylor cells, cubic remainder")
-
-
-def _local_bound(c, M0: int, M: int, M_want: int, B0: float, l1: float, r_needed: float,
-                 grid_rtol: float, max_grid: int) -> FrequencyBound | None:
-    """The bound from a coarse grid refined at the peak, when it beats the uniform grid."""
-    Mc = max(M0, min(LOCAL_GRID, max_grid))
-    if M_want <= Mc:
-        return None
-    res = _cell_bounds(c, Mc, B0)
-    B0 = min(l1, math.sqrt(res["qmax"]))
-    # Direct evaluation costs about as much per (point, tap) as an FFT per (point, level):
-    # refine locally while that is cheaper than the uniform grid (or the grid is capped).
-    budget = M * math.log2(M) / 2 if M > Mc else float(LOCAL_BUDGET)
-    ref = _refine_hot_cells(c, res, Mc, B0, r_needed, grid_rtol, budget)
-    if ref is None:
-        return None
-    poly = min(l1, math.sqrt(ref["qmax"]) * (1 + 2 * UNIT_ROUNDOFF))
-    return FrequencyBound(poly, poly, ref["grid_max"], ref["omega"], c.shape[0], Mc, 0.0,
-                          ref["remainder"], ref["rounding"], False, ref["method"])
-
-
-def _cell_F3(c: np.ndarray, B0: float) -> float:
-    B = _derivative_bounds(c, B0)
-    return 2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1])
+    return symbol_sup_bound(c, grid_rtol=grid_rtol, max_grid=max_grid, grid_size=grid_size)
 
 
 def _tail_sums(c: np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from liftedilc._validate import as_int, as_positive, check_choice
+from liftedilc.certification.symbol import grid_factor, symbol_sup_bound
 from liftedilc.errors import (
     DimensionError,
     NonFiniteError,
@@ -77,8 +78,8 @@ DC_MATCH_RTOL = 1e-12
 #: than this (relative) have no common DC match: ``dc_gain="match"`` then asks for a number.
 DC_TARGET_AGREE_RTOL = 1e-9
 
-#: FFT points on the unit circle on which the design's max ``|T_f|`` is evaluated (the
-#: rigorous bound between them adds the Bernstein factor ``1 / (1 - (n - 1) pi / points)``).
+#: FFT points on the unit circle on which the design's max ``|T_f|`` (``gain_max``, an
+#: estimate) is evaluated; the rigorous ``gain_sup_bound`` comes from the sup engine.
 GAIN_CHECK_POINTS = 2**16
 
 #: Largest relative residual of the noise path's discrete Lyapunov equation ``P = A P A^T +
@@ -222,9 +223,8 @@ class CompensationGainDesign(CompensationDesign):
     gain_max : float
         ``max |T_f|`` on :data:`GAIN_CHECK_POINTS` FFT points of the unit circle.
     gain_sup_bound : float
-        A rigorous bound on ``sup_w |T_f(e^{jw})|``: ``gain_max`` times the Bernstein
-        factor ``1 / (1 - (n - 1) pi / GAIN_CHECK_POINTS)`` (``n`` taps; ``|T_f|`` is
-        Lipschitz with constant ``(n - 1) sup|T_f|``).
+        A rigorous bound on ``sup_w |T_f(e^{jw})|``, from the package's sup-on-a-grid
+        engine (:func:`~liftedilc.certification.symbol.symbol_sup_bound`).
     noise_sigma, noise_rms : float or None
         The white-noise standard deviation given, and the trial-stationary rms of the
         compensation's output ``T_f N n`` it causes (``N``: ``noise_path``), exact:
@@ -247,12 +247,6 @@ class CompensationGainDesign(CompensationDesign):
         return out
 
 
-def _bernstein_factor(n_taps: int, radius: float) -> float:
-    """``1 / (1 - (n - 1) radius)``: sup |T| over max |T| on a grid of covering radius."""
-    q = (n_taps - 1) * radius
-    return float("inf") if q >= 1 else 1.0 / (1.0 - q)
-
-
 def _covering_radius(omega: np.ndarray) -> float:
     """Largest distance from a frequency in [0, pi] to the grid (|T| is even, 2 pi-periodic)."""
     return float(max(omega[0], np.pi - omega[-1],
@@ -262,14 +256,16 @@ def _covering_radius(omega: np.ndarray) -> float:
 def _gain_figures(taps: np.ndarray, lead: int, omega=None) -> tuple[float, float]:
     """``(max |T_f| on the FFT check grid, rigorous bound on sup |T_f|)``.
 
-    The bound is the smaller of the two Bernstein bounds, from the FFT grid and from the
-    design grid ``omega`` (whose own margin is what a rigorous design was built with).
+    The bound is the one sup-on-a-grid engine's
+    (:func:`~liftedilc.certification.symbol.symbol_sup_bound`; the lead does not change
+    ``|T_f|``), or the first-order bound from the design grid ``omega`` (what a rigorous
+    design was built with) when that is smaller.
     """
     gmax = float(np.max(np.abs(np.fft.rfft(taps, GAIN_CHECK_POINTS))))
-    sup = gmax * _bernstein_factor(taps.size, np.pi / GAIN_CHECK_POINTS)
+    sup = symbol_sup_bound(taps).upper
     if omega is not None:
         on_grid = float(np.max(np.abs(_fir_matrix(taps.size, lead, omega) @ taps)))
-        sup = min(sup, on_grid * _bernstein_factor(taps.size, _covering_radius(omega)))
+        sup = min(sup, on_grid * grid_factor(taps.size - 1, _covering_radius(omega)))
     return gmax, sup
 
 
@@ -376,7 +372,7 @@ def _gain_frequency_constrained(Gd, G, F, W, omega, prob: _GainProblem, target, 
     if prob.gain_bound is not None:
         bound = prob.gain_bound
         if prob.gain_bound_rigorous:
-            f = _bernstein_factor(n, _covering_radius(omega))
+            f = grid_factor(n - 1, _covering_radius(omega))
             if not np.isfinite(f):
                 raise ParameterError(
                     f"gain_bound_rigorous: the grid is too coarse for {n} taps (covering "

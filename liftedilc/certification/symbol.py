@@ -1,0 +1,491 @@
+"""The one rigorous sup-on-a-grid engine: ``sup_w sigma_max(P(w))``, ``P(w) = sum_k H_k e^{-jkw}``.
+
+Every "sup of a symbol between grid points" in the package is this bound: the SISO
+polynomial bound (``|p(w)|``: the ``1 x 1`` case), the matrix symbol of a block map, the
+N-independent realization bounds built on them, and the gain bound of a compensation
+filter. ``H`` holds the ``n`` taps, shape ``(n,)`` (scalar) or ``(n, p, m)``.
+
+**Grid and cells.** ``P, P', P''`` are evaluated on an FFT grid of ``M`` points (cells
+``|w - w_i| <= pi/M``) and, in the cells whose bound exceeds the grid maximum by more than
+``grid_rtol``, by direct summation on ``8``-fold sub-cells, level by level, until no cell is
+"hot" or the budget ends (then the bound stays rigorous, only looser).
+
+**Cell bound.** Two rigorous bounds, the smaller kept per cell:
+
+* *Gram model* (second order). ``F(w) = X(w)^H X(w)`` (``X = P`` or ``P^H``, whichever
+  gives the smaller Gram matrix) has ``lambda_max(F) = sigma_max(P)^2`` and is a
+  trigonometric polynomial. Taylor with the integral remainder in norm: ``F(w_i + d) = F_0
+  + d F_1 + d^2/2 F_2 + R``, ``||R||_2 <= |d|^3/6 sup ||F'''||``, ``||F'''|| <= 2 (B_3 B_0 +
+  3 B_2 B_1)`` (``B_m >= sup ||P^(m)||``). For ``1 x 1`` the quadratic is maximized over the
+  cell exactly; for a matrix, Weyl's inequality and the convexity of ``d -> lambda_max(F_0 +
+  d F_1)`` give ``max(lambda_max(F_0 +- r F_1)) + r^2/2 max(lambda_max(F_2), 0)``.
+* *Linear model in P*: ``sigma_max(P(w_i + d)) <= sigma_max(P_i + d P'_i) + d^2/2 sup
+  ||P''||`` (convex in ``d``: its maximum is at ``d = +-r``), with ``sup ||P''||`` the
+  smaller of the global bound ``B_2`` and ``||P''(w_i)|| + r B_3 / 3``.
+
+``B_m`` is the smaller of the moment ``sum k^m ||H_k||_F`` and Bernstein's inequality
+``(n - 1)^m sup ||P||`` (valid for trigonometric polynomials with values in a normed space:
+M. Riesz's interpolation formula is linear in ``P``; Zygmund, *Trigonometric Series*, Vol.
+II, Ch. X); ``sup ||P||`` is itself improved by each pass of the cell bounds.
+
+**Rounding.** FFT values by Higham, *Accuracy and Stability of Numerical Algorithms*
+(2002), Thm. 24.2 (safety factor ``FFT_ROUNDING_FACTOR``), direct sums by the allowance of
+:func:`_direct_symbol`, products by ``gamma_p`` (Higham 2002, Sec. 3.5), the batched
+eigen/singular values by their backward error ``BLOCK_SVD_FACTOR d eps ||.||`` (LAPACK
+Users' Guide, Sec. 4.9). The plain first-order grid correction ``max_grid / (1 - (n - 1)
+pi/M)`` is :func:`bernstein_grid_bound`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import scipy.fft
+
+from . import _operator as ops
+from .tolerances import (
+    BLOCK_GRID,
+    BLOCK_REFINE_BUDGET,
+    BLOCK_SVD_FACTOR,
+    EPS,
+    FFT_ROUNDING_FACTOR,
+    GRID_RTOL,
+    LOCAL_GRID,
+    MAX_GRID,
+    UNIT_ROUNDOFF,
+)
+
+#: Sub-cells per refined cell and the most refinement levels.
+_SPLIT = 8
+_MAX_LEVELS = 16
+
+#: Cost of the small eigen/singular value problems of one refined point, in units of the
+#: budget (tap x entry evaluations; measured: ~30 us against ~8 ns per unit). A 1 x 1
+#: symbol needs none.
+_SVD_COST = 4096
+
+#: Direct evaluations per chunk (points x taps).
+_CHUNK = 2**21
+
+
+@dataclass(frozen=True)
+class FrequencyBound:
+    """Rigorous upper bound on ``sup_w sigma_max(P(w))`` (``|p(w)|`` for one channel).
+
+    Attributes
+    ----------
+    upper : float
+        The bound: ``poly_upper + tail``.
+    poly_upper : float
+        Bound on the sup of the kept taps' symbol (cell bounds, remainder, rounding).
+    grid_max : float
+        Largest ``sigma_max`` evaluated on the (refined) grid: an estimate, not a bound.
+    omega_peak : float
+        Frequency (rad/sample, in ``[0, pi]``) of ``grid_max``.
+    n_taps, grid_size : int
+        Taps kept and the FFT grid size ``M``.
+    tail : float
+        Bound on the dropped taps (l1 of their norms; zero when nothing was dropped).
+    remainder, rounding : float
+        At the cell of the bound: its excess over the cell model's centre value, and the
+        FFT rounding of the symbol values (both in ``sigma`` units).
+    all_N : bool
+        True when the bound holds for every trial length (from a realization).
+    method : str
+        How the bound was obtained.
+    """
+
+    upper: float
+    poly_upper: float
+    grid_max: float
+    omega_peak: float
+    n_taps: int
+    grid_size: int
+    tail: float
+    remainder: float
+    rounding: float
+    all_N: bool
+    method: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def bernstein_grid_bound(grid_max: float, degree: int, M: int) -> float:
+    """First-order grid correction ``sup |p| <= grid_max / (1 - d pi / M)`` (for ``M > d pi``).
+
+    Every ``w`` is within ``pi/M`` of one of ``M`` equispaced points, and ``| |p(w)| -
+    |p(w_i)| | <= (pi/M) ||p'|| <= (pi/M) d ||p||`` (Bernstein's inequality, degree ``d``;
+    it holds for matrix-valued ``p`` in the operator norm too). The simple reference bound;
+    :func:`symbol_sup_bound` is sharper.
+
+    Examples
+    --------
+    >>> from liftedilc.certification import bernstein_grid_bound
+    >>> round(bernstein_grid_bound(1.0, 10, 1000), 6)
+    1.032435
+    """
+    return grid_factor(degree, math.pi / M) * grid_max
+
+
+def grid_factor(degree: int, radius: float) -> float:
+    """``1 / (1 - d r)``: ``sup |p| <= factor * max |p|`` on a grid of covering radius ``r``.
+
+    ``inf`` when ``d r >= 1`` (the grid is too coarse for any such claim).
+
+    Examples
+    --------
+    >>> from liftedilc.certification.symbol import grid_factor
+    >>> grid_factor(9, 0.01)
+    1.0989010989010988
+    """
+    x = degree * radius
+    return math.inf if x >= 1.0 else 1.0 / (1.0 - x)
+
+
+def fft_error(x: np.ndarray, M: int) -> float:
+    """Bound on ``max_i |fl(DFT_M x)_i - (DFT_M x)_i|`` (Higham 2002, Thm. 24.2)."""
+    u = UNIT_ROUNDOFF
+    gamma4 = 4 * u / (1 - 4 * u)
+    eta = EPS + gamma4 * (math.sqrt(2.0) + EPS)
+    L = math.log2(M)
+    rel = FFT_ROUNDING_FACTOR * L * eta / (1 - FFT_ROUNDING_FACTOR * L * eta)
+    return rel * math.sqrt(M) * float(np.linalg.norm(x))
+
+
+def next_pow2(x: float) -> int:
+    """Smallest power of two ``>= x`` (at least 1)."""
+    return 1 << max(0, int(math.ceil(math.log2(max(x, 1.0)))))
+
+
+def infl(n: int) -> float:
+    """Inflation covering the rounding of a sum of ``n`` nonnegative terms."""
+    return 1.0 + 2.0 * (n + 1) * UNIT_ROUNDOFF
+
+
+def block_norms(H: np.ndarray) -> np.ndarray:
+    """``||H_k||_F`` for each block (inflated for rounding: upper bounds on ``||H_k||_2``)."""
+    p, m = H.shape[1:]
+    # Scaled by a power of two (exact): squares beyond ~1e154 (or below 1e-154) would
+    # overflow (underflow to a zero tail).
+    e = ops.pow2_exponent(H)
+    Hs = np.ldexp(H, -e) if e else H
+    F = np.sqrt(np.sum(Hs * Hs, axis=(1, 2))) * (1 + (p * m + 2) * UNIT_ROUNDOFF)
+    return np.ldexp(F, e) if e else F
+
+
+def as_taps(H) -> np.ndarray:
+    """Taps as a float array of shape ``(n, p, m)`` (a vector is ``(n, 1, 1)``)."""
+    H = np.asarray(H, dtype=float)
+    return H.reshape(-1, 1, 1) if H.ndim == 1 else H
+
+
+# -----------------------------------------------------------------------------------------
+# symbol values with error bounds
+# -----------------------------------------------------------------------------------------
+def _direct_symbol(H: np.ndarray, omega: np.ndarray):
+    """``P, P', P''`` at ``omega`` by direct sums, with Frobenius error bounds.
+
+    Per entry ``x``: ``|fl(k w) - k w| <= u k |w|``, cosines and sines within 4 ulp each,
+    sums of ``n`` products within ``gamma_{n+1}``: ``|err| <= u (pi sum k |x_k| + (12 + 1.5
+    (n + 1)) sum |x_k|)``, times ``FFT_ROUNDING_FACTOR`` (libm accuracy is not proven here);
+    the entries' bounds are combined in the Frobenius norm.
+    """
+    n, p, m = H.shape
+    k = np.arange(n, dtype=float)
+    flat = H.reshape(n, p * m)
+    xs = np.concatenate([flat, k[:, None] * flat, (k * k)[:, None] * flat], axis=1)
+    out = np.empty((omega.shape[0], 3 * p * m), dtype=complex)
+    step = max(1, _CHUNK // n)
+    for i in range(0, omega.shape[0], step):
+        th = np.outer(omega[i:i + step], k)
+        out[i:i + step] = np.cos(th) @ xs - 1j * (np.sin(th) @ xs)
+    ax = np.abs(xs)
+    per = FFT_ROUNDING_FACTOR * UNIT_ROUNDOFF * infl(n) * (
+        math.pi * (k @ ax) + (12 + 1.5 * (n + 1)) * np.sum(ax, axis=0))
+    q = p * m
+    errs = tuple(ops.norm2(per[i * q:(i + 1) * q]) for i in range(3))
+    P0 = out[:, :q].reshape(-1, p, m)
+    P1 = -1j * out[:, q:2 * q].reshape(-1, p, m)
+    P2 = -out[:, 2 * q:].reshape(-1, p, m)
+    return (P0, P1, P2), errs
+
+
+def _fft_symbol(H: np.ndarray, M: int):
+    """``P, P', P''`` on ``w_i = 2 pi i / M``, ``i = 0 .. M/2``, with Frobenius error bounds."""
+    n, p, m = H.shape
+    k = np.arange(n, dtype=float)
+    P, errs = [], []
+    for power, factor in ((0, 1.0), (1, -1j), (2, -1.0)):
+        X = (k**power)[:, None, None] * H
+        P.append(factor * scipy.fft.rfft(X, M, axis=0, workers=2))
+        errs.append(math.sqrt(sum(fft_error(X[:, i, j], M) ** 2
+                                  for i in range(p) for j in range(m))))
+    return tuple(P), tuple(errs)
+
+
+def sigma_max(P: np.ndarray) -> np.ndarray:
+    """``sigma_max`` of each ``p x m`` matrix in a stack (``|.|`` for ``1 x 1``)."""
+    if P.shape[-2:] == (1, 1):
+        return np.abs(P[..., 0, 0])
+    return np.linalg.svd(P, compute_uv=False)[..., 0]
+
+
+def _lam_max(F: np.ndarray) -> np.ndarray:
+    return np.linalg.eigvalsh(F)[..., -1]
+
+
+# -----------------------------------------------------------------------------------------
+# cells
+# -----------------------------------------------------------------------------------------
+@dataclass
+class _Cells:
+    """Cells ``|w - centre| <= radius`` and the pieces of their two bounds."""
+
+    centres: np.ndarray
+    radius: np.ndarray
+    gram: np.ndarray       # >= max over the cell of lambda_max of the Gram Taylor model
+    lin: np.ndarray        # >= max over |d| <= r of sigma_max(P(c) + d P'(c))
+    curv: np.ndarray       # >= ||P''(c)||_2
+
+
+def _frob(X: np.ndarray) -> np.ndarray:
+    p, m = X.shape[1:]
+    return np.sqrt(np.sum(X.real**2 + X.imag**2, axis=(1, 2))) * (1 + (2 * p * m + 2)
+                                                                   * UNIT_ROUNDOFF)
+
+
+def _gram_scalar(P, errs, r):
+    """Cell maxima of the second-order Taylor model of ``|p|^2`` (exact quadratic max)."""
+    u = UNIT_ROUNDOFF
+    P0, P1, P2 = (X[:, 0, 0] for X in P)
+    e0, e1, e2 = errs
+    b0, b1, b2 = (np.abs(X) + e for X, e in zip((P0, P1, P2), errs, strict=True))
+    f = P0.real**2 + P0.imag**2
+    f1 = 2.0 * (P0.real * P1.real + P0.imag * P1.imag)
+    f2 = 2.0 * (P1.real**2 + P1.imag**2 + P0.real * P2.real + P0.imag * P2.imag)
+    # Errors of f, f', f'' from those of p, p', p'' and the few flops above.
+    ef = 2 * b0 * e0 + e0 * e0 + 4 * u * b0**2
+    ef1 = 2 * (b0 * e1 + b1 * e0 + e0 * e1) + 8 * u * b0 * b1
+    ef2 = 2 * (2 * b1 * e1 + e1 * e1 + b0 * e2 + b2 * e0 + e0 * e2) \
+        + 8 * u * (b1**2 + b0 * b2)
+    q = f + np.abs(f1) * r + f2 * (r * r / 2)          # max over the two cell ends
+    with np.errstate(divide="ignore", invalid="ignore"):
+        delta = np.where(f2 < 0, -f1 / f2, np.inf)
+        qv = np.where(np.abs(delta) <= r, f - f1 * f1 / np.where(f2 < 0, 2 * f2, -1.0),
+                      -np.inf)
+    return np.maximum(q, qv) * (1 + 8 * u) + ef + ef1 * r + ef2 * r * r / 2
+
+
+def _gram_matrix(P, errs, r):
+    """Weyl/convexity bound on the Gram Taylor model of ``sigma_max^2`` over each cell."""
+    u = UNIT_ROUNDOFF
+    X0, X1, X2 = P
+    p, m = X0.shape[1:]
+    if p < m:                                   # the smaller Gram matrix: X = P^H
+        X0, X1, X2 = (np.conj(np.swapaxes(X, 1, 2)) for X in (X0, X1, X2))
+    d = min(p, m)
+    e0, e1, e2 = errs
+    n0, n1, n2 = (_frob(X) + e for X, e in zip((X0, X1, X2), errs, strict=True))
+    g = (max(p, m) + 2) * u / (1 - (max(p, m) + 2) * u)
+
+    def gram(A, B):
+        return np.conj(np.swapaxes(A, 1, 2)) @ B
+
+    F0 = gram(X0, X0)
+    F1 = gram(X1, X0) + gram(X0, X1)
+    F2 = gram(X2, X0) + 2.0 * gram(X1, X1) + gram(X0, X2)
+    # Errors (2-norm) of F0, F1, F2 from the errors of X0..X2 and the products (gamma).
+    eF0 = 2 * n0 * e0 + e0 * e0 + g * n0**2
+    eF1 = 2 * (n1 * e0 + n0 * e1 + e0 * e1) + 3 * g * n0 * n1
+    eF2 = 2 * (n2 * e0 + n0 * e2 + e0 * e2) + 2 * (2 * n1 * e1 + e1 * e1) \
+        + 4 * g * (n0 * n2 + n1**2)
+    rr = r[:, None, None]
+    ends = np.maximum(_lam_max(F0 + rr * F1), _lam_max(F0 - rr * F1))
+    top2 = np.maximum(_lam_max(F2), 0.0)
+    eig = BLOCK_SVD_FACTOR * d * EPS
+    size = n0**2 + 2 * r * n0 * n1 + r * r * (n0 * n2 + n1**2)
+    # eigvalsh reads one triangle: the Hermitian matrix it sees is within sqrt(2) (<= 1.5)
+    # times the error bound of the computed one.
+    rounding = 1.5 * (eF0 + r * eF1 + r * r / 2 * eF2) + (eig + 6 * u) * size
+    return (ends + r * r / 2 * top2) * (1 + 4 * u) + rounding
+
+
+def _cells(centres, radius, P, errs) -> tuple[_Cells, np.ndarray]:
+    """The cells at ``centres`` from ``P, P', P''`` there, and ``sigma_max(P)``."""
+    u = UNIT_ROUNDOFF
+    P0, P1, P2 = P
+    e0, e1, e2 = errs
+    p, m = P0.shape[1:]
+    svd = 1 + BLOCK_SVD_FACTOR * min(p, m) * EPS
+    r = np.broadcast_to(np.asarray(radius, dtype=float), centres.shape).copy()
+    rr = r[:, None, None]
+    s0 = sigma_max(P0)
+    sp = np.maximum(sigma_max(P0 + rr * P1), sigma_max(P0 - rr * P1))
+    # Forming P0 +- r P1 (2u per entry), the errors of P0 and P1, the SVD's backward error.
+    lin = sp * svd + e0 + r * e1 + 3 * u * (_frob(P0) + r * _frob(P1))
+    gram = _gram_scalar(P, errs, r) if (p, m) == (1, 1) else _gram_matrix(P, errs, r)
+    return _Cells(centres, r, gram, lin, _frob(P2) + e2), s0
+
+
+def _moments(H: np.ndarray, S_bar: float) -> list[float]:
+    """``B_m >= sup ||P^(m)||_2``, ``m = 0..3``: moments of the block norms or Bernstein."""
+    n = H.shape[0]
+    k = np.arange(n, dtype=float)
+    F = block_norms(H)
+    return [min(float(np.sum(k**j * F)) * infl(n), float(n - 1) ** j * S_bar)
+            for j in range(4)]
+
+
+def _cell_bounds(cells: _Cells, B: list[float]) -> np.ndarray:
+    """``sigma_max`` over each cell: the smaller of the Gram and the linear bound."""
+    r = cells.radius
+    F3 = 2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1])
+    gram = np.sqrt(np.maximum(cells.gram + r**3 / 6 * F3, 0.0)) * (1 + 2 * UNIT_ROUNDOFF)
+    rem = np.minimum(r * r / 2 * B[2], r * r / 2 * cells.curv + r**3 / 6 * B[3])
+    return np.minimum(gram, (cells.lin + rem) * (1 + 2 * UNIT_ROUNDOFF))
+
+
+def _refine(H: np.ndarray, cells: _Cells, hot: np.ndarray):
+    """Split the hot cells ``_SPLIT``-fold; returns the new cells and the best grid value."""
+    u = UNIT_ROUNDOFF
+    c, rad = cells.centres[hot], cells.radius[hot]
+    rs = rad / _SPLIT
+    q = (2 * np.arange(_SPLIT) + 1)[None, :]
+    centres = (c[:, None] - rad[:, None] + q * rs[:, None]).ravel()
+    # Rounded centres: widen each sub-cell so that together they cover the parent.
+    radius = np.repeat(rs, _SPLIT) * (1 + 4 * u) + 8 * u * math.pi
+    P, errs = _direct_symbol(H, centres)
+    sub, s0 = _cells(centres, radius, P, errs)
+    keep = np.ones(cells.centres.shape[0], dtype=bool)
+    keep[hot] = False
+    new = _Cells(*(np.concatenate([getattr(cells, f)[keep], getattr(sub, f)])
+                   for f in ("centres", "radius", "gram", "lin", "curv")))
+    j = int(np.argmax(s0))
+    return new, float(s0[j]), float(centres[j])
+
+
+def _uniform(H: np.ndarray, M: int):
+    """The cells of the uniform FFT grid of ``M`` points."""
+    P, errs = _fft_symbol(H, M)
+    cells, s0 = _cells(2 * math.pi * np.arange(M // 2 + 1) / M,
+                       math.pi / M * (1 + 4 * UNIT_ROUNDOFF), P, errs)
+    return cells, s0, errs
+
+
+def _grid_size(n: int, p: int, m: int, max_grid: int, grid_size: int | None) -> int:
+    """``M >= 2n`` (rfft would truncate the taps below ``n``); a matrix symbol's grid is
+    kept at ``BLOCK_GRID`` (a batched SVD costs ~10 us a point: the peak is refined
+    locally instead), a scalar one at ``LOCAL_GRID``."""
+    if grid_size is not None:
+        return ops.integer(grid_size, "grid_size", minimum=2 * n)
+    cap = LOCAL_GRID if (p, m) == (1, 1) else BLOCK_GRID
+    return min(max(64, next_pow2(4 * n)), max(min(int(max_grid), cap), next_pow2(2 * n)))
+
+
+def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRID,
+                     budget: float = BLOCK_REFINE_BUDGET,
+                     grid_size: int | None = None) -> FrequencyBound:
+    """Rigorous upper bound on ``sup_w sigma_max(sum_k H_k e^{-jkw})`` (module notes).
+
+    Parameters
+    ----------
+    H : array_like, shape (n,) or (n, p, m)
+        The taps ``H_0 .. H_{n-1}`` (scalars for one channel).
+    grid_rtol : float
+        Cells are refined until none exceeds the grid maximum by more than this (relative).
+    max_grid : int
+        Largest FFT grid (a matrix symbol uses at most ``BLOCK_GRID``).
+    budget : float
+        Most work (tap x entry evaluations) spent on the local refinement.
+    grid_size : int, optional
+        Forces the FFT grid size ``M`` (at least ``2 n``).
+
+    Returns
+    -------
+    FrequencyBound
+        ``upper`` is the bound; ``grid_max`` and ``omega_peak`` the best evaluated point.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.symbol import symbol_sup_bound
+    >>> H = np.array([[[1.0, 0.0], [0.0, 0.5]], [[0.5, 0.0], [0.0, 0.0]]])
+    >>> b = symbol_sup_bound(H)             # sup = 1.5 at w = 0
+    >>> bool(1.5 <= b.upper < 1.5 + 1e-8)
+    True
+    >>> bool(1.5 <= symbol_sup_bound([1.0, 0.5]).upper < 1.5 + 1e-8)
+    True
+    """
+    H = as_taps(H)
+    e = ops.pow2_exponent(H)
+    if e:
+        b = symbol_sup_bound(np.ldexp(H, -e), grid_rtol=grid_rtol, max_grid=max_grid,
+                             budget=budget, grid_size=grid_size)
+        sc = math.ldexp(1.0, e)
+        return FrequencyBound(b.upper * sc, b.poly_upper * sc, b.grid_max * sc, b.omega_peak,
+                              b.n_taps, b.grid_size, b.tail * sc, b.remainder * sc,
+                              b.rounding * sc, False, b.method + " (power-of-2 scaled)")
+    n, p, m = H.shape
+    max_grid = ops.integer(max_grid, "max_grid", minimum=16)
+    l1 = float(np.sum(block_norms(H))) * infl(n)
+    if n == 1 or l1 == 0.0:
+        s = float(sigma_max(H[:1].astype(complex))[0]) * (1 + BLOCK_SVD_FACTOR * p * EPS)
+        s = min(s, l1) if n == 1 else 0.0
+        return FrequencyBound(s, s, s, 0.0, n, 1, 0.0, 0.0, 0.0, False,
+                              "single tap: sigma_max(H_0)" if n == 1 else "zero")
+    M = _grid_size(n, p, m, max_grid, grid_size)
+    scalar = (p, m) == (1, 1)
+    # A finer uniform grid replaces the direct refinement when most cells are hot (a flat
+    # symbol: an all-pass, a delay) and the FFT is cheaper; up to max_grid (scalar) or
+    # BLOCK_GRID (matrix: the per-point SVDs dominate).
+    uniform_cap = M if grid_size is not None else (
+        max(M, max_grid) if scalar else max(M, min(max_grid, BLOCK_GRID)))
+    svd_cost = 0 if scalar else _SVD_COST
+    per_cell = _SPLIT * (n * p * m + svd_cost)
+    cells, s0, errs = _uniform(H, M)
+    g, w_peak = float(np.max(s0)), 2 * math.pi * int(np.argmax(s0)) / M
+    S_bar = l1
+    spent, levels = 0.0, 0
+    while True:
+        # Each pass may lower S_bar (a proven bound), which lowers the Bernstein terms.
+        bound = _cell_bounds(cells, _moments(H, S_bar))
+        S_bar = min(S_bar, float(np.max(bound)))
+        hot = np.flatnonzero(bound > g * (1 + grid_rtol))
+        fit = int((budget - spent) // per_cell)
+        if hot.size == 0 or levels >= _MAX_LEVELS:
+            break
+        M2 = _SPLIT * M
+        fft_cost = M2 * (math.log2(M2) + 64) * p * m + M2 // 2 * svd_cost
+        if M2 <= uniform_cap and hot.size * per_cell > fft_cost and fft_cost <= budget - spent:
+            spent += fft_cost
+            M = M2
+            cells, s0, errs = _uniform(H, M)
+            if float(np.max(s0)) > g:
+                g, w_peak = float(np.max(s0)), 2 * math.pi * int(np.argmax(s0)) / M
+            continue
+        if fit < 1:
+            break
+        if hot.size > fit:                      # best first: the highest cells
+            hot = hot[np.argsort(bound[hot])[::-1][:fit]]
+        spent += hot.size * per_cell
+        levels += 1
+        cells, g2, w2 = _refine(H, cells, hot)
+        if g2 > g:
+            g, w_peak = g2, w2
+    bound = _cell_bounds(cells, _moments(H, S_bar))
+    i = int(np.argmax(bound))
+    poly = min(l1, float(bound[i]))
+    kind = "|p|" if (p, m) == (1, 1) else "sigma_max"
+    return FrequencyBound(
+        poly, poly, g, abs(w_peak), n, M, 0.0, max(poly - g, 0.0), errs[0], False,
+        f"{kind} of the symbol: FFT grid of {M}, peak cells refined {_SPLIT}-fold at {levels} "
+        "levels by direct evaluation; per cell the smaller of the "
+        "second-order Gram model (cubic remainder) and the linear model with the P'' "
+        "remainder, moments / Bernstein")
+
+
+__all__ = ["FrequencyBound", "symbol_sup_bound", "bernstein_grid_bound", "grid_factor",
+           "block_norms", "sigma_max", "fft_error", "next_pow2"]
