@@ -333,3 +333,21 @@ def test_fir_matrix_taps_against_dense(tmp_path):
     bad = [taps[0], [[0.1, 0.2, 0.3], [0.0, 0.0, 0.0]]]
     with pytest.raises(DimensionError, match=r"taps\[1\] is 2 x 3"):
         _build(_mimo(law={"type": "fir", "taps": bad}), tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("taps", [2, 4, 8])
+def test_synthesize_exact_inverse_on_a_plain_mimo_plant(tmp_path, capsys, taps):
+    """`liftedilc synthesize` on a 2 x 2 plant without a loop: the exact inverse is returned."""
+    sc = _mimo(plant={"A": [[-50.0, 0.0], [0.0, -80.0]], "B": [[1.0, 0.0], [0.0, 1.0]],
+                      "C": [[1.0, 0.4], [0.2, 1.0]]})
+    del sc["loop"]
+    sc["trial"]["N"] = 60
+    sc["synthesis"] = {"causal_taps": taps}
+    scen = tmp_path / "plain.toml"
+    scen.write_text(_toml(sc))
+    out = tmp_path / "syn"
+    rc = main(["synthesize", str(scen), "--out", str(out), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    cert = json.loads((out / "certificate.json").read_text())
+    assert cert["verdict"] == "monotonic" and cert["norm"]["upper"] < 1e-10

@@ -282,3 +282,34 @@ def test_refused_weights_and_member_counts():
         synthesize_mimo_filter(_coupled(), causal_taps=2, N=10, weight=0.3)
     with pytest.raises(ParameterError, match="exceed 32 members"):
         synthesize_mimo_filter(_coupled(), causal_taps=2, N=10, delay=5, delay_per_channel=True)
+
+
+def _first_order_pair() -> ct.StateSpace:
+    """A plain 2 x 2 plant: two first-order lags mixed by a full output matrix (ZOH)."""
+    G = ct.ss(np.diag([-50.0, -80.0]), np.eye(2), [[1.0, 0.4], [0.2, 1.0]], np.zeros((2, 2)))
+    return ct.c2d(G, 1e-3)
+
+
+# The solver reports "inaccurate" at an objective of ~1e-15 (it cannot do better than 0).
+@pytest.mark.filterwarnings("ignore::liftedilc.errors.InaccurateSolutionWarning")
+@pytest.mark.parametrize("taps", [2, 4, 8])
+def test_exact_inverse_design_is_returned_and_certified(taps):
+    # Two causal taps invert this plant exactly (G^-1 = z (C B)^-1 ... is a 2-tap FIR), so
+    # ||T||_2 ~ 1e-15: the realization-vs-column check must not refuse rounding-level maps.
+    sysd = _first_order_pair()
+    N = 60
+    d = synthesize_mimo_filter(sysd, causal_taps=taps, N=N, grid=32)
+    assert d.objective < 1e-10 and d.sup_bound < 1e-10
+    assert d.certificates[0].verdict == "monotonic"
+    # Independent reference: the lifted plant from numpy powers, the filter by loops.
+    A, B, C = (np.asarray(M, float) for M in (sysd.A, sysd.B, sysd.C))
+    h = [C @ np.linalg.matrix_power(A, k) @ B for k in range(N)]
+    G = np.zeros((2 * N, 2 * N))
+    L = np.zeros((2 * N, 2 * N))
+    for i in range(N):
+        for j in range(i + 1):
+            G[2 * i:2 * i + 2, 2 * j:2 * j + 2] = h[i - j]
+            if i - j < taps:
+                L[2 * i:2 * i + 2, 2 * j:2 * j + 2] = d.taps[i - j]
+    s = np.linalg.svd(np.eye(2 * N) - G @ L, compute_uv=False)[0]
+    assert s <= float(d.certificates[0].upper) * (1 + 1e-9) + 1e-14 and s < 1e-10

@@ -102,11 +102,19 @@ BLOCK_GRID = 2**14
 #: runs out the bound stays rigorous, only looser.
 BLOCK_REFINE_BUDGET = 2**26
 
+#: Absolute floor (in the operator's units) of the check that a realization describes the
+#: stored (block) column: it does when the two differ by at most ``REALIZATION_RTOL`` (or
+#: ``BLOCK_REALIZATION_RTOL``) times the column's largest entry plus this. The whole l1
+#: mismatch is added to the N-independent bound in any case, so the floor never weakens a
+#: bound; it only lets a column of rounding-level entries (an exact-inverse design, ``||T||
+#: ~ 1e-15``, whose realization rounds differently) keep its N-independent bound.
+REALIZATION_ATOL = 1e-12
+
 __all__ = [
     "EPS", "UNIT_ROUNDOFF", "VERDICTS", "DENSE_SVD_FACTOR", "FFT_ROUNDING_FACTOR",
     "TAIL_SAFETY", "MARKOV_ROUNDING_FACTOR", "TAIL_RTOL", "GRID_RTOL", "MAX_GRID", "LOCAL_GRID",
     "LOCAL_BUDGET", "MAX_TAPS",
     "NEAR_SYMMETRIC_RTOL", "RADIUS_EIG_MAX_N", "BORDERLINE_RTOL", "DENSE_AUTO_MAX_N",
     "LANCZOS_AUTO_MAX_N", "LANCZOS_RTOL", "LANCZOS_MAXITER", "POWER_ITERATIONS", "MATVEC_RTOL",
-    "BLOCK_SVD_FACTOR", "BLOCK_GRID", "BLOCK_REFINE_BUDGET",
+    "BLOCK_SVD_FACTOR", "BLOCK_GRID", "BLOCK_REFINE_BUDGET", "REALIZATION_ATOL",
 ]

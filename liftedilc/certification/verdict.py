@@ -49,6 +49,7 @@ from .tolerances import (
     MATVEC_RTOL,
     MAX_GRID,
     POWER_ITERATIONS,
+    REALIZATION_ATOL,
     TAIL_RTOL,
     TAIL_SAFETY,
     UNIT_ROUNDOFF,
@@ -253,11 +254,11 @@ def _with_block_mismatch(ev: _Evidence, H: np.ndarray, supb: FrequencyBound, rea
         return supb
     scale = float(np.max(np.abs(H)))
     worst = float(np.max(np.abs(diff)))
-    if worst > BLOCK_REALIZATION_RTOL * scale:
+    if worst > BLOCK_REALIZATION_RTOL * scale + REALIZATION_ATOL:
         raise NumericalError(
             f"the realization does not describe this operator's block column: they differ "
-            f"by {worst / scale:.3e} (relative), beyond the construction tolerance "
-            f"{BLOCK_REALIZATION_RTOL:g}")
+            f"by {worst:.3e} ({worst / scale:.3e} relative), beyond the construction "
+            f"tolerance {BLOCK_REALIZATION_RTOL:g} relative + {REALIZATION_ATOL:g}")
     if mismatch > BORDERLINE_RTOL * supb.upper:
         ev.notes.append(
             f"the block column differs from the realization's impulse response by "
@@ -271,7 +272,8 @@ def _with_column_mismatch(ev: _Evidence, supb: FrequencyBound, real) -> Frequenc
     """``supb`` valid for this operator too: plus ``sum_k |c_k - h_k|`` over its column.
 
     The realization is checked against the column only to a relative tolerance
-    (``REALIZATION_RTOL``) on its first samples when the operator is built;
+    (``REALIZATION_RTOL``) on its first samples when the operator is built (here: relative
+    plus the absolute floor ``REALIZATION_ATOL``);
     ``||T_N(c)|| <= ||T_N(h)|| + ||c - h||_1`` makes the N-independent bound hold for the
     stored column as well. A column that departs from ``h`` by more than that tolerance
     anywhere is not described by the realization: the claim is withdrawn (NumericalError).
@@ -286,11 +288,12 @@ def _with_column_mismatch(ev: _Evidence, supb: FrequencyBound, real) -> Frequenc
         return supb
     worst = float(np.max(diff))
     scale = float(np.max(np.abs(column)))
-    if worst > REALIZATION_RTOL * scale:
+    if worst > REALIZATION_RTOL * scale + REALIZATION_ATOL:
         raise NumericalError(
             f"the realization does not describe this operator's column: they differ by "
-            f"{worst / scale:.3e} (relative) at sample {int(np.argmax(diff))}, beyond the "
-            f"construction tolerance {REALIZATION_RTOL:g}")
+            f"{worst:.3e} ({worst / scale:.3e} relative) at sample {int(np.argmax(diff))}, "
+            f"beyond the construction tolerance {REALIZATION_RTOL:g} relative + "
+            f"{REALIZATION_ATOL:g}")
     if mismatch > BORDERLINE_RTOL * supb.upper:
         ev.notes.append(
             f"the column differs from the realization's impulse response by {mismatch:.3e} "
