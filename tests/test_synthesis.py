@@ -279,12 +279,52 @@ def test_exchange_matches_full_socp():
     assert exch.objective <= exch.lower_bound * (1 + 2e-6) + 1e-12
 
 
-def test_offgrid_check_finds_peaks_between_grid_points():
+def _fine_sup(plant, dt, taps, lead, n=2**16):
+    """``max |1 - G L|`` on ``n`` points by numpy: G from the ZOH (A, B, C, D), shifted."""
+    P = ct.ss(ct.c2d(ct.ss(plant), dt, "zoh"))
+    A, B, C, D = (np.asarray(M, float) for M in (P.A, P.B, P.C, P.D))
+    w = np.linspace(0, np.pi, n)
+    z = np.exp(1j * w)
+    X = np.linalg.solve(z[:, None, None] * np.eye(A.shape[0]) - A, B.astype(complex)[None])
+    G = (C @ X)[:, 0, 0] + D[0, 0]
+    shift = lift(plant, 4, dt=dt).shift
+    k = np.arange(taps.size) - lead
+    L = np.exp(-1j * np.outer(w, k)) @ taps
+    return float(np.max(np.abs(1 - z**shift * G * L)))
+
+
+def test_offgrid_peaks_are_refined_into_the_design():
+    # A 24-point grid hides the zeta = 0.005 resonance: the design adds points there and
+    # at the check grid's violations, and re-solves until its own check agrees.
     plant = third_order(wn=1.0, zeta=0.005)
-    d = synthesize_learning_filter(plant, 6, 3, dt=DT, grid=24)
+    d = quiet(synthesize_learning_filter, plant, 6, 3, dt=DT, grid=24)
     assert d.offgrid.factor == 16
-    assert d.offgrid.worst > 1.05 * d.objective
-    assert any("off the design grid" in m for m in d.messages)
+    assert any("refined" in m for m in d.messages)
+    assert d.offgrid.worst <= d.objective * (1 + 1e-3) + 1e-9
+    assert _fine_sup(plant, DT, d.taps, d.lead) <= d.objective * (1 + 1e-2)
+
+
+@pytest.mark.parametrize("grid", [64, 256])
+def test_lightly_damped_resonance_design_passes_its_own_check(grid):
+    # zeta = 0.01 at 50 Hz, dt = 1e-4: before, objective 0.999 was returned while the
+    # off-grid check reached 11.1 (grid 64) or 8.7 (grid 256).
+    wn = 2 * np.pi * 50
+    plant = ct.tf([wn**2], [1, 2 * 0.01 * wn, wn**2])
+    d = quiet(synthesize_learning_filter, plant, 8, 0, dt=1e-4, grid=grid)
+    assert d.offgrid.worst <= d.objective * (1 + 1e-3) + 1e-9
+    assert _fine_sup(plant, 1e-4, d.taps, d.lead) <= d.objective * (1 + 1e-2)
+
+
+def test_design_failing_its_own_check_is_not_returned(monkeypatch):
+    from liftedilc.errors import DesignCheckError
+    from liftedilc.synthesis import fir
+
+    monkeypatch.setattr(fir, "OFFGRID_REFINE_ROUNDS", 0)
+    monkeypatch.setattr(fir, "RESONANCE_OFFSETS", ())
+    wn = 2 * np.pi * 50
+    plant = ct.tf([wn**2], [1, 2 * 0.01 * wn, wn**2])
+    with pytest.raises(DesignCheckError, match="off the design grid"):
+        quiet(synthesize_learning_filter, plant, 8, 0, dt=1e-4, grid=64)
 
 
 # ------------------------------------------------------------------ robust, constraints
@@ -301,14 +341,15 @@ def test_robust_design_certified_per_plant_and_on_check_set():
     assert all(c.verdict == "monotonic" for c in cert.per_plant)
     assert cert.upper <= d.offgrid.worst * (1 + 1e-6)
     assert d.plant_check.n_plants == 10
-    # The check set is evaluated honestly: compare with our own frequency response.
-    w = np.linspace(0, np.pi, 4096)
+    # The check set is evaluated honestly: compare with our own frequency response on the
+    # check grid's frequencies.
+    w = d.offgrid.omega
     Lw = fir_frequency_response(d.taps, d.lead, w)
     for k, p in enumerate(check_set):
         # python-control takes rad/s for discrete systems: z = exp(j w dt).
         resp = ct.frequency_response(ct.sample_system(p, DT), w / DT).complex.ravel()
         assert d.plant_check.per_plant[k] >= np.max(np.abs(1 - np.exp(1j * w) * resp * Lw)) \
-            * (1 - 1e-6)
+            * (1 - 1e-9)
     chk = certify_design(d, 100, plants=check_set)
     assert len(chk.per_plant) == 10
     assert chk.upper <= d.plant_check.worst * (1 + 1e-6)

@@ -12,6 +12,20 @@ DEFAULT_GRID = 1024
 #: points than the design grid).
 OFFGRID_FACTOR = 16
 
+#: Relative excess of the off-grid check over the design-grid objective that makes the
+#: single-channel frequency design add the violating check-grid maxima to its grid and
+#: re-solve (the returned objective is then within this of the check-grid value).
+OFFGRID_RTOL = 1e-3
+
+#: Re-solves with the violating check-grid maxima added before the frequency design gives
+#: up (DesignCheckError) instead of returning a design that fails its own off-grid check.
+OFFGRID_REFINE_ROUNDS = 6
+
+#: Lightly damped poles and zeros (``0.5 < |z|``, ``||z| - 1|`` below the design grid's
+#: spacing) get design points at ``angle(z) + k ||z| - 1|`` for these ``k`` (the resonance's
+#: half-power width is about ``||z| - 1|`` rad/sample).
+RESONANCE_OFFSETS = (-3.0, -1.5, -1.0, -0.5, -0.25, 0.0, 0.25, 0.5, 1.0, 1.5, 3.0)
+
 #: Default cap on the trial length of the lifted SDP (see the package docs for timings).
 MAX_LIFTED_N = 60
 
@@ -37,6 +51,7 @@ METHODS = ("frequency", "lifted")
 #: The trial windows of a filter with lead taps.
 WINDOWS = ("pre-actuated", "truncated")
 
-__all__ = ["SOLVER", "DEFAULT_GRID", "OFFGRID_FACTOR", "MAX_LIFTED_N", "EXCHANGE_TOL",
+__all__ = ["SOLVER", "DEFAULT_GRID", "OFFGRID_FACTOR", "OFFGRID_RTOL", "OFFGRID_REFINE_ROUNDS",
+           "RESONANCE_OFFSETS", "MAX_LIFTED_N", "EXCHANGE_TOL",
            "EXCHANGE_MAX_ROUNDS", "DENSE_CERTIFY_MAX_N", "ZERO_TOL", "POLE_TOL", "METHODS",
            "WINDOWS"]

@@ -8,6 +8,7 @@ package docs, :mod:`liftedilc.synthesis`, describe the windows and objectives).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from dataclasses import dataclass
@@ -16,7 +17,7 @@ import numpy as np
 import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_vector, check_choice
-from liftedilc.errors import CausalLimitWarning, ParameterError
+from liftedilc.errors import CausalLimitWarning, DesignCheckError, ParameterError
 from liftedilc.operators.frequency import fir_frequency_response, realization_frequency_response
 from liftedilc.operators.toeplitz import Toeplitz
 
@@ -27,6 +28,9 @@ from .defaults import (
     MAX_LIFTED_N,
     METHODS,
     OFFGRID_FACTOR,
+    OFFGRID_REFINE_ROUNDS,
+    OFFGRID_RTOL,
+    RESONANCE_OFFSETS,
     WINDOWS,
 )
 from .plants import (
@@ -44,8 +48,10 @@ from .plants import (
     _positive,
     _prepare_plant,
     _prepare_plants,
+    _resonance_points,
     _scaled_bounds,
     _tap_bounds,
+    _violators,
     _Weight,
 )
 from .results import FrequencyCheck, LearningFilterDesign, PlantSetCheck
@@ -339,11 +345,17 @@ def _design_lifted(prob: _FilterProblem, stats: _StatsAccumulator):
     return taps, per_plant, t_low
 
 
-def _frequency_check(plants, taps, lead, weight, omega, factor) -> FrequencyCheck:
+def _check_values(plants, taps, lead, weight, omega) -> tuple[np.ndarray, np.ndarray]:
+    """``|Q (1 - G_p L)|`` per plant and frequency (shape ``(P, M)``), and ``L`` there."""
     Lw = fir_frequency_response(taps, lead, omega)
     Qw = np.ones(omega.size, dtype=complex) if weight is None else weight.response(omega)
     vals = np.array([np.abs(Qw * (1 - realization_frequency_response(p.real, omega) * Lw))
                      for p in plants])
+    return vals, Lw
+
+
+def _frequency_check(plants, taps, lead, weight, omega, factor) -> FrequencyCheck:
+    vals, Lw = _check_values(plants, taps, lead, weight, omega)
     per = vals.max(axis=1)
     k = int(np.argmax(per))
     return FrequencyCheck(omega=omega, per_plant=per, worst=float(per[k]),
@@ -351,16 +363,59 @@ def _frequency_check(plants, taps, lead, weight, omega, factor) -> FrequencyChec
                           gain_max=float(np.max(np.abs(Lw))))
 
 
-def _design_checks(prob: _FilterProblem, taps, objective: float, messages: list[str]):
+def _refined_frequency_design(prob: _FilterProblem, stats: _StatsAccumulator,
+                              messages: list[str]):
+    """The frequency design whose objective its own off-grid check confirms.
+
+    The design grid first gets points at the plants' lightly damped poles and zeros; after
+    each solve the check grid (``offgrid_factor`` times denser, plus the design grid) is
+    evaluated and its local maxima above ``objective (1 + OFFGRID_RTOL)`` (or a gain above
+    ``gain_bound``) are added and the SOCP re-solved, at most ``OFFGRID_REFINE_ROUNDS``
+    times. Returns the problem on the final grid, the check grid and the design.
+
+    Raises
+    ------
+    DesignCheckError
+        The check grid still exceeds the design objective after the last round.
+    """
+    base = _dense_grid(prob.omega, prob.offgrid_factor)
+    extra = np.setdiff1d(_resonance_points([p.real for p in prob.plants], prob.omega,
+                                           RESONANCE_OFFSETS), prob.omega)
+    omega = np.union1d(prob.omega, extra)
+    if extra.size:
+        messages.append(f"refined: {extra.size} points added at lightly damped poles/zeros")
+    for round_ in range(OFFGRID_REFINE_ROUNDS + 1):
+        cur = dataclasses.replace(prob, omega=omega)
+        taps, per_plant, solver_obj = _design_frequency(cur, stats)
+        objective = float(np.max(per_plant))
+        check = np.union1d(base, omega)
+        vals, Lw = _check_values(prob.plants, taps, prob.lead, prob.weight, check)
+        level = objective * (1 + OFFGRID_RTOL) + 1e-9
+        gains = np.abs(Lw)
+        gain_ok = prob.gain_bound is None or gains.max() <= prob.gain_bound * (1 + OFFGRID_RTOL)
+        if vals.max() <= level and gain_ok:
+            return cur, check, (taps, per_plant, solver_obj)
+        new = _violators(vals, level, check, omega)
+        if not gain_ok:
+            new = np.union1d(new, check[[int(np.argmax(gains))]])
+        if round_ == OFFGRID_REFINE_ROUNDS or new.size == 0:
+            raise DesignCheckError(
+                f"off the design grid |Q (1 - G L)| reaches {vals.max():.6g} at w = "
+                f"{check[int(np.argmax(vals.max(axis=0)))]:.6g} rad/sample (design grid "
+                f"{objective:.6g}) or |L| {gains.max():.6g} after {round_} refinements: no "
+                "checked design; give a denser grid (or more points near that frequency)")
+        omega = np.union1d(omega, new)
+        messages.append(f"refined: {new.size} check-grid maxima added to the design grid")
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _design_checks(prob: _FilterProblem, taps, objective: float, messages: list[str],
+                   dense: np.ndarray | None = None):
     """Off-grid check of objective and gain, and the check on ``check_plants``."""
-    dense = _dense_grid(prob.omega, prob.offgrid_factor)
+    if dense is None:
+        dense = _dense_grid(prob.omega, prob.offgrid_factor)
     offgrid = _frequency_check(prob.plants, taps, prob.lead, prob.weight, dense,
                                prob.offgrid_factor)
-    if prob.method == "frequency" and offgrid.worst > objective * (1 + 1e-3) + 1e-9:
-        messages.append(
-            f"off the design grid the objective reaches {offgrid.worst:.6g} at w = "
-            f"{offgrid.worst_omega:.6g} rad/sample (design grid: {objective:.6g}); refine the "
-            "grid near that frequency")
     plant_check = None
     if prob.checks is not None:
         chk = _frequency_check(prob.checks, taps, prob.lead, prob.weight, dense,
@@ -487,12 +542,16 @@ def synthesize_learning_filter(
         exchange_tol=exchange_tol, solver_options=solver_options)
     limit, messages = _window_messages(prob, stacklevel=2)
     stats = _StatsAccumulator()
-    solve = _design_frequency if prob.method == "frequency" else _design_lifted
-    taps, per_plant, solver_obj = solve(prob, stats)
+    dense = None
+    if prob.method == "frequency":
+        prob, dense, (taps, per_plant, solver_obj) = _refined_frequency_design(
+            prob, stats, messages)
+    else:
+        taps, per_plant, solver_obj = _design_lifted(prob, stats)
     objective = float(np.max(per_plant))
     inaccurate = _warn_inaccurate(stats, objective, solver_obj, stacklevel=2)
     messages += [] if inaccurate is None else [inaccurate]
-    offgrid, plant_check = _design_checks(prob, taps, objective, messages)
+    offgrid, plant_check = _design_checks(prob, taps, objective, messages, dense)
     return _filter_design(prob, taps, per_plant, solver_obj, offgrid, plant_check, limit,
                           messages, stats.finish(time.perf_counter() - t_start))
 

@@ -92,7 +92,7 @@ from liftedilc.operators.blockstatespace import BlockRealization
 from liftedilc.uncertainty import InputDelay, MultiplicativeWeight
 
 from .defaults import OFFGRID_FACTOR, POLE_TOL, SOLVER
-from .plants import _count, _dense_grid, _fir_matrix, _grid, _positive
+from .plants import _count, _dense_grid, _fir_matrix, _grid, _positive, _violators
 from .results import SolverStats
 from .solve import _solve, _solver_options, _StatsAccumulator, _warn_inaccurate
 
@@ -476,15 +476,6 @@ def _solve_grid(plants, Qd, n, lead, omega, gain_bound, options, stats, Wd=None)
             f"the solver {SOLVER} returned status {prob.status!r} without a solution")
     x = np.asarray(z.value, dtype=float)
     return x[:nx].reshape(n, m, p) / scale, float(x[nx])
-
-
-def _violators(vals: np.ndarray, level: float, omega: np.ndarray, have: np.ndarray):
-    """Check-grid frequencies at local maxima above ``level`` not yet in the design grid."""
-    worst = vals.max(axis=0)
-    left = np.concatenate([[True], worst[1:] >= worst[:-1]])
-    right = np.concatenate([worst[:-1] >= worst[1:], [True]])
-    new = omega[left & right & (worst > level)]
-    return np.setdiff1d(new, have)
 
 
 # ----------------------------------------------------------------------------------------

@@ -26,7 +26,7 @@ from liftedilc.errors import (
 )
 from liftedilc.lifting import LiftedSystem, lift_siso
 from liftedilc.operators.frequency import fir_frequency_response, realization_frequency_response
-from liftedilc.operators.statespace import Realization, markov_parameters
+from liftedilc.operators.statespace import Realization, invariant_zeros, markov_parameters
 from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
 
 from .defaults import POLE_TOL
@@ -173,6 +173,40 @@ def _dense_grid(omega: np.ndarray, factor: int) -> np.ndarray:
     # Uniform and denser than the design grid, plus the design grid itself.
     n = max(factor * omega.size, 2)
     return np.union1d(np.linspace(0.0, np.pi, n), omega)
+
+
+def _violators(vals: np.ndarray, level: float, omega: np.ndarray, have: np.ndarray):
+    """Check-grid frequencies at local maxima above ``level`` not yet in the design grid.
+
+    ``vals`` has one row per plant (the worst over plants is used), one column per ``omega``.
+    """
+    worst = vals.max(axis=0)
+    left = np.concatenate([[True], worst[1:] >= worst[:-1]])
+    right = np.concatenate([worst[:-1] >= worst[1:], [True]])
+    new = omega[left & right & (worst > level)]
+    return np.setdiff1d(new, have)
+
+
+def _resonance_points(reals, omega: np.ndarray, offsets) -> np.ndarray:
+    """Design points at the lightly damped poles and zeros of the realizations ``reals``.
+
+    A pole or zero ``z`` with ``0.5 < |z|`` and ``||z| - 1|`` below the grid spacing makes a
+    peak (or notch) narrower than the grid: points ``angle(z) + k ||z| - 1|``, ``k`` in
+    ``offsets``, clipped to ``[0, pi]``.
+    """
+    spacing = float(np.max(np.diff(omega))) if omega.size > 1 else np.pi
+    pts = []
+    for real in reals:
+        A = np.asarray(real.A, dtype=float)
+        roots = np.linalg.eigvals(A) if A.size else np.zeros(0)
+        roots = np.concatenate([roots, invariant_zeros(real)])
+        for z in roots:
+            width = abs(abs(z) - 1.0)
+            if abs(z) > 0.5 and 0.0 < width < spacing and np.isfinite(z):
+                pts.append(abs(np.angle(z)) + width * np.asarray(offsets))
+    if not pts:
+        return np.zeros(0)
+    return np.unique(np.clip(np.concatenate(pts), 0.0, np.pi))
 
 
 def _fir_matrix(n_taps: int, lead: int, omega: np.ndarray) -> np.ndarray:
