@@ -1,9 +1,12 @@
-"""Discrete state-space realizations behind causal lifted operators.
+"""Discrete state-space realizations behind causal lifted operators (any channel count).
 
-A causal Toeplitz operator with first column ``c`` is the impulse response of a proper
-discrete system ``S(z) = sum_k c[k] z^-k``; when ``S`` is known as a low-order
-state-space model, its Markov parameters, its algebra (sum, product, inverse) and a fast
-matvec (a second-order-section recursion) all come from the model.
+A causal (block) Toeplitz operator with first (block) column ``H[0], H[1], ...`` is the
+impulse response of a proper discrete system ``S(z) = sum_k H[k] z^-k``; when ``S`` is
+known as a low-order state-space model, its Markov parameters, its algebra (sum, product,
+inverse) and a fast matvec (a second-order-section recursion) all come from the model.
+:class:`BlockRealization` (``p`` outputs, ``m`` inputs) and :func:`block_markov_parameters`
+are the one implementation; the SISO :class:`Realization` (scalar ``D``) and
+:func:`markov_parameters` are their ``1 x 1`` case.
 
 Numerics:
 
@@ -24,7 +27,7 @@ import scipy.linalg as sla
 import scipy.signal as sig
 
 from liftedilc._validate import check_finite
-from liftedilc.errors import DimensionError, NotSISOError, SystemTypeError
+from liftedilc.errors import DimensionError, NotSISOError, SingularMarkovError, SystemTypeError
 
 #: Relative tolerance of the check that a second-order-section filter reproduces the
 #: Markov parameters of its state-space model. A cascade recursion with poles clustered
@@ -39,6 +42,10 @@ SOS_CHECK_SAMPLES = 256
 # Markov parameters are produced in blocks of this many samples: one small matrix
 # product per block keeps the cost O(N n) without an O(N) Python loop.
 _MARKOV_BLOCK = 256
+
+#: Relative tolerance of the check that a realization reproduces the Markov parameters (or
+#: SISO column) it is attached to, over the first ``2 n + 2`` samples.
+BLOCK_REALIZATION_RTOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -67,28 +74,32 @@ class Realization:
     def poles(self) -> np.ndarray:
         return np.linalg.eigvals(self.A) if self.order else np.zeros(0)
 
+    def as_block(self) -> BlockRealization:
+        """The same model as a ``1 x 1`` :class:`BlockRealization`."""
+        return BlockRealization(self.A, self.B, self.C, np.array([[self.D]]))
+
+    @classmethod
+    def from_block(cls, real: BlockRealization) -> Realization:
+        """The SISO view of a ``1 x 1`` :class:`BlockRealization`."""
+        if real.blocks != (1, 1):
+            raise NotSISOError(f"a {real.blocks[0]} x {real.blocks[1]} realization is not SISO")
+        return cls(real.A, real.B, real.C, float(real.D[0, 0]))
+
+    # The algebra is the block algebra on 1 x 1 blocks (the same products, bit for bit).
     def __add__(self, other: Realization) -> Realization:
-        n1, n2 = self.order, other.order
-        A = sla.block_diag(self.A, other.A) if n1 + n2 else np.zeros((0, 0))
-        return Realization(A, np.vstack([self.B, other.B]), np.hstack([self.C, other.C]),
-                           self.D + other.D)
+        return Realization.from_block(self.as_block() + other.as_block())
 
     def scaled(self, alpha: float) -> Realization:
-        return Realization(self.A, self.B, alpha * self.C, alpha * self.D)
+        return Realization.from_block(self.as_block().scaled(alpha))
 
     def __matmul__(self, other: Realization) -> Realization:
         # self after other: x2 drives self's input with other's output.
-        n1, n2 = self.order, other.order
-        A = np.block([[other.A, np.zeros((n2, n1))], [self.B @ other.C, self.A]])
-        B = np.vstack([other.B, self.B * other.D])
-        C = np.hstack([self.D * other.C, self.C])
-        return Realization(A, B, C, self.D * other.D)
+        return Realization.from_block(self.as_block() @ other.as_block())
 
     def inverse(self) -> Realization:
         if self.D == 0:
             raise ZeroDivisionError("a realization with D = 0 has no proper inverse")
-        Di = 1.0 / self.D
-        return Realization(self.A - Di * self.B @ self.C, Di * self.B, -Di * self.C, Di)
+        return Realization.from_block(self.as_block().inverse())
 
 
 def realization(A, B, C, D) -> Realization:
@@ -132,18 +143,146 @@ def shifted(real: Realization, r: int) -> Realization:
     # The shifted model has r extra zeros exactly at z = 0; the pencil of the shifted
     # model finds them only to ~sqrt(eps) when the poles cluster near z = 1.
     zeros = np.concatenate([invariant_zeros(real), np.zeros(r)])
-    A, B, C = real.A, real.B, real.C
-    D = real.D
-    for _ in range(r):
-        D = float((C @ B).item()) if real.order else 0.0
-        C = C @ A
-    return Realization(A, B, C, D, zeros_hint=zeros)
+    b = shifted_block(real.as_block(), r)
+    return Realization(b.A, b.B, b.C, float(b.D[0, 0]), zeros_hint=zeros)
 
 
 def markov_parameters(A, B, C, D, n: int) -> np.ndarray:
-    """First ``n`` Markov parameters ``[D, CB, CAB, ...]`` of a discrete SISO model."""
+    """First ``n`` Markov parameters ``[D, CB, CAB, ...]`` of a discrete SISO model.
+
+    The ``1 x 1`` case of :func:`block_markov_parameters`.
+    """
     A = np.asarray(A, dtype=float)
-    out = np.empty(n)
+    order = A.shape[0] if A.ndim == 2 else 0
+    B = np.asarray(B, dtype=float).reshape(order, 1)
+    C = np.asarray(C, dtype=float).reshape(1, order)
+    return block_markov_parameters(A, B, C, np.reshape(np.asarray(D, dtype=float), (1, 1)),
+                                   n)[:, 0, 0]
+
+
+@dataclass(frozen=True)
+class BlockRealization:
+    """A discrete state-space model ``(A, B, C, D)`` with ``p`` outputs and ``m`` inputs.
+
+    ``H[0] = D``, ``H[k] = C A^(k-1) B`` for ``k >= 1`` (each ``p x m``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators.blockstatespace import block_realization
+    >>> r = block_realization([[0.5]], [[1.0, 2.0]], [[1.0], [0.0]], np.zeros((2, 2)))
+    >>> r.blocks, r.markov(3)[2].tolist()
+    ((2, 2), [[0.5, 1.0], [0.0, 0.0]])
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+    @property
+    def order(self) -> int:
+        return int(self.A.shape[0])
+
+    @property
+    def blocks(self) -> tuple[int, int]:
+        """``(p, m)``: outputs and inputs."""
+        return (int(self.D.shape[0]), int(self.D.shape[1]))
+
+    def markov(self, n: int) -> np.ndarray:
+        """The first ``n`` Markov parameters, shape ``(n, p, m)``."""
+        return block_markov_parameters(self.A, self.B, self.C, self.D, n)
+
+    def poles(self) -> np.ndarray:
+        return np.linalg.eigvals(self.A) if self.order else np.zeros(0)
+
+    def is_schur_stable(self) -> bool:
+        """All poles strictly inside the unit circle (True for a static gain)."""
+        return self.order == 0 or float(np.max(np.abs(self.poles()))) < 1.0
+
+    def channel(self, i: int, j: int) -> Realization:
+        """The SISO realization from input ``j`` to output ``i`` (not reduced)."""
+        return Realization(self.A, self.B[:, [j]], self.C[[i], :], float(self.D[i, j]))
+
+    def select(self, rows, cols) -> BlockRealization:
+        """The realization of the outputs ``rows`` and inputs ``cols`` (index arrays)."""
+        return BlockRealization(self.A, self.B[:, cols], self.C[rows, :],
+                                self.D[np.ix_(rows, cols)])
+
+    def __add__(self, other: BlockRealization) -> BlockRealization:
+        n1, n2 = self.order, other.order
+        A = sla.block_diag(self.A, other.A) if n1 + n2 else np.zeros((0, 0))
+        return BlockRealization(A, np.vstack([self.B, other.B]),
+                                np.hstack([self.C, other.C]), self.D + other.D)
+
+    def scaled(self, alpha: float) -> BlockRealization:
+        return BlockRealization(self.A, self.B, alpha * self.C, alpha * self.D)
+
+    def __matmul__(self, other: BlockRealization) -> BlockRealization:
+        # self after other: other's output drives self's input.
+        n1, n2 = self.order, other.order
+        A = np.block([[other.A, np.zeros((n2, n1))], [self.B @ other.C, self.A]])
+        B = np.vstack([other.B, self.B @ other.D])
+        C = np.hstack([self.D @ other.C, self.C])
+        return BlockRealization(A, B, C, self.D @ other.D)
+
+    def inverse(self) -> BlockRealization:
+        """``S(z)^-1`` for a square, invertible ``D``."""
+        p, m = self.blocks
+        if p != m:
+            raise DimensionError(f"only a square realization has an inverse, got {p} x {m}")
+        try:
+            Di = np.linalg.inv(self.D)
+        except np.linalg.LinAlgError as exc:
+            raise SingularMarkovError("the realization's D is singular: no proper "
+                                      "inverse") from exc
+        return BlockRealization(self.A - self.B @ Di @ self.C, self.B @ Di, -Di @ self.C, Di)
+
+
+def block_realization(A, B, C, D) -> BlockRealization:
+    """A :class:`BlockRealization` from array-likes (``B`` is ``n x m``, ``C`` ``p x n``).
+
+    Raises
+    ------
+    SystemTypeError
+        For non-numeric matrices.
+    DimensionError
+        For inconsistent shapes.
+    NonFiniteError
+        For NaN or infinite entries.
+    """
+    try:
+        A = np.atleast_2d(np.asarray(A, dtype=float))
+        B = np.asarray(B, dtype=float)
+        C = np.asarray(C, dtype=float)
+        D = np.atleast_2d(np.asarray(D, dtype=float))
+    except (TypeError, ValueError) as exc:
+        raise SystemTypeError(f"realization matrices must be numeric: {exc}") from exc
+    if A.size == 0:
+        A = np.zeros((0, 0))
+    n = A.shape[0]
+    if A.ndim != 2 or A.shape != (n, n):
+        raise DimensionError(f"A must be square, got shape {A.shape}")
+    if D.ndim != 2:
+        raise DimensionError(f"D must be p x m, got shape {D.shape}")
+    p, m = D.shape
+    B = B.reshape(n, m) if B.size == n * m else B
+    C = C.reshape(p, n) if C.size == n * p else C
+    if B.shape != (n, m) or C.shape != (p, n):
+        raise DimensionError(
+            f"with A {n} x {n} and D {p} x {m}, B must be {n} x {m} and C {p} x {n}; got B "
+            f"{B.shape}, C {C.shape}")
+    for name, mat in (("A", A), ("B", B), ("C", C), ("D", D)):
+        check_finite(mat, name)
+    return BlockRealization(A, B, C, D)
+
+
+def block_markov_parameters(A, B, C, D, n: int) -> np.ndarray:
+    """First ``n`` Markov parameters ``[D, CB, CAB, ...]``, shape ``(n, p, m)``."""
+    A = np.asarray(A, dtype=float)
+    D = np.atleast_2d(np.asarray(D, dtype=float))
+    p, m = D.shape
+    out = np.empty((n, p, m))
     if n == 0:
         return out
     out[0] = D
@@ -153,27 +292,68 @@ def markov_parameters(A, B, C, D, n: int) -> np.ndarray:
     if order == 0:
         out[1:] = 0.0
         return out
-    # Balancing equalizes row and column norms of A without changing its eigenvalues;
-    # it is a diagonal similarity, so the Markov parameters are unchanged exactly.
+    # Balancing is a diagonal similarity: the Markov parameters are unchanged exactly.
     Ab, T = sla.matrix_balance(A, permute=False)
-    tdiag = np.diag(T)
-    Bb = np.asarray(B, dtype=float).reshape(order) / tdiag
-    Cb = np.asarray(C, dtype=float).reshape(order) * tdiag
-    m = min(_MARKOV_BLOCK, n - 1)
-    X = np.empty((order, m))
+    t = np.diag(T)
+    Bb = np.asarray(B, dtype=float).reshape(order, m) / t[:, None]
+    Cb = np.asarray(C, dtype=float).reshape(p, order) * t[None, :]
+    blk = min(_MARKOV_BLOCK, n - 1)
+    X = np.empty((order, blk, m))
     x = Bb.copy()
-    for k in range(m):
-        X[:, k] = x
-        x = Ab @ x
-    Am = np.linalg.matrix_power(Ab, m)
-    row = Cb.copy()
-    pos = 1
-    while pos < n:
-        take = min(m, n - pos)
-        out[pos:pos + take] = (row @ X)[:take]
-        row = row @ Am
-        pos += take
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(blk):
+            X[:, k, :] = x
+            x = Ab @ x
+        Am = np.linalg.matrix_power(Ab, blk)
+        Xf = X.reshape(order, blk * m)
+        row = Cb.copy()
+        pos = 1
+        while pos < n:
+            take = min(blk, n - pos)
+            out[pos:pos + take] = (row @ Xf).reshape(p, blk, m).transpose(1, 0, 2)[:take]
+            row = row @ Am
+            pos += take
     return out
+
+
+def shifted_block(real: BlockRealization, r: int) -> BlockRealization:
+    """Realization of ``z^r S(z)``: Markov parameters advanced by ``r`` samples.
+
+    Valid when the first ``r`` Markov parameters of ``real`` are zero.
+    """
+    A, B, C, D = real.A, real.B, real.C, real.D
+    for _ in range(int(r)):
+        D = C @ B if real.order else np.zeros_like(D)
+        C = C @ A
+    return BlockRealization(A, B, C, D)
+
+
+#: Relative tolerance of the check that a realization reproduces the Markov parameters it
+#: is attached to (as :data:`~liftedilc.operators.toeplitz.REALIZATION_RTOL`).
+BLOCK_REALIZATION_RTOL = 1e-8
+
+
+def check_block_realization(markov: np.ndarray, real: BlockRealization, *,
+                            what: str = "the Markov parameters") -> None:
+    """Raise :class:`DimensionError` unless ``real`` reproduces ``markov`` (first 2n+2).
+
+    One check for every channel count (``what`` names the data in the message: a SISO
+    operator's ``"the column"``).
+    """
+    if real.blocks != markov.shape[1:]:
+        raise DimensionError(f"the realization has {real.blocks[0]} outputs and "
+                             f"{real.blocks[1]} inputs, the Markov parameters are "
+                             f"{markov.shape[1]} x {markov.shape[2]}")
+    n = min(markov.shape[0], 2 * real.order + 2)
+    ref = markov[:n]
+    got = real.markov(n)
+    scale = max(float(np.max(np.abs(ref))), float(np.max(np.abs(got))), 1e-300)
+    err = float(np.max(np.abs(got - ref)))
+    if not err <= BLOCK_REALIZATION_RTOL * scale:
+        raise DimensionError(
+            f"the realization does not reproduce {what}: they differ by "
+            f"{err / scale:.3e} (relative) over the first {n} samples (tolerance "
+            f"{BLOCK_REALIZATION_RTOL:g})")
 
 
 def invariant_zeros(real: Realization) -> np.ndarray:

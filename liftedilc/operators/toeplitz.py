@@ -44,7 +44,12 @@ from liftedilc.errors import (
 )
 
 from .frequency import fir_frequency_response
-from .statespace import Realization, sos_filter
+from .statespace import (
+    BLOCK_REALIZATION_RTOL,
+    Realization,
+    check_block_realization,
+    sos_filter,
+)
 
 #: Growth factor ``max|inv| * |c[0]|`` past which :meth:`CausalToeplitz.inverse` warns.
 INVERSE_GROWTH_THRESHOLD = 1e8
@@ -367,21 +372,13 @@ class CausalToeplitz:
 
 
 #: Relative tolerance of the check that a realization reproduces the first column it is
-#: attached to (over its first ``2 n + 2`` samples, relative to their maximum).
-REALIZATION_RTOL = 1e-8
+#: attached to (over its first ``2 n + 2`` samples, relative to their maximum): the block
+#: check's, :data:`~liftedilc.operators.statespace.BLOCK_REALIZATION_RTOL`.
+REALIZATION_RTOL = BLOCK_REALIZATION_RTOL
 
 
 def _check_realization(column: np.ndarray, real: Realization) -> None:
-    n = min(column.shape[0], 2 * real.order + 2)
-    ref = column[:n]
-    got = real.markov(n)
-    scale = max(float(np.max(np.abs(ref))), float(np.max(np.abs(got))), 1e-300)
-    err = float(np.max(np.abs(got - ref)))
-    if not err <= REALIZATION_RTOL * scale:
-        raise DimensionError(
-            f"the realization does not reproduce the column: impulse responses differ by "
-            f"{err / scale:.3e} (relative) over the first {n} samples (tolerance "
-            f"{REALIZATION_RTOL:g})")
+    check_block_realization(column[:, None, None], real.as_block(), what="the column")
 
 
 class Toeplitz:

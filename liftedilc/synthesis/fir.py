@@ -345,6 +345,13 @@ def _design_lifted(prob: _FilterProblem, stats: _StatsAccumulator):
     return taps, per_plant, t_low
 
 
+def _solve_design(prob: _FilterProblem, stats: _StatsAccumulator, messages: list[str]):
+    """``(problem on the final grid, check grid or None, (taps, per_plant, solver_obj))``."""
+    if prob.method == "frequency":
+        return _refined_frequency_design(prob, stats, messages)
+    return prob, None, _design_lifted(prob, stats)
+
+
 def _check_values(plants, taps, lead, weight, omega) -> tuple[np.ndarray, np.ndarray]:
     """``|Q (1 - G_p L)|`` per plant and frequency (shape ``(P, M)``), and ``L`` there."""
     Lw = fir_frequency_response(taps, lead, omega)
@@ -542,12 +549,7 @@ def synthesize_learning_filter(
         exchange_tol=exchange_tol, solver_options=solver_options)
     limit, messages = _window_messages(prob, stacklevel=2)
     stats = _StatsAccumulator()
-    dense = None
-    if prob.method == "frequency":
-        prob, dense, (taps, per_plant, solver_obj) = _refined_frequency_design(
-            prob, stats, messages)
-    else:
-        taps, per_plant, solver_obj = _design_lifted(prob, stats)
+    prob, dense, (taps, per_plant, solver_obj) = _solve_design(prob, stats, messages)
     objective = float(np.max(per_plant))
     inaccurate = _warn_inaccurate(stats, objective, solver_obj, stacklevel=2)
     messages += [] if inaccurate is None else [inaccurate]
