@@ -14,79 +14,46 @@ invertible leading block: a truncated matrix power series) are again block lower
 Toeplitz. :class:`CausalBlockToeplitz` implements them on first block columns in
 O(N log N) by FFT; its eigenvalues are those of the leading block ``H[0]``.
 
-Numerics:
-
-* Products and matvecs use FFT convolution (one real FFT per channel and per operand
-  column, the channel coupling a small matrix product per frequency) from
-  :data:`DIRECT_MAX_N` samples on, a direct block convolution below; the FFT error is
-  relative to ``||H|| ||x||``, not entrywise.
-* With a Schur-stable :class:`~liftedilc.operators.blockstatespace.BlockRealization`,
-  matvecs for ``N >= RECURSION_MIN_N`` run one verified second-order-section recursion per
-  channel pair, O(N).
-* The inverse is a Newton iteration on the matrix power series (as
-  :meth:`CausalToeplitz.inverse <liftedilc.operators.toeplitz.CausalToeplitz.inverse>`)
-  and warns with :class:`~liftedilc.errors.InverseGrowthWarning` when it grows.
+Numerics: the products, matvecs and the inverse are those of
+:mod:`liftedilc.operators.convolution`, the one implementation for every channel count
+(:class:`~liftedilc.operators.toeplitz.CausalToeplitz` is its ``1 x 1`` case): FFT block
+convolution from ``DIRECT_MAX_N`` samples on (its error is relative to ``||H|| ||x||``),
+the verified per-channel second-order-section recursion for ``N >= RECURSION_MIN_N`` with
+a Schur-stable realization (also transposed, for ``rmatvec``), and Newton's iteration on
+the matrix power series for the inverse (warning with
+:class:`~liftedilc.errors.InverseGrowthWarning` when it grows).
 """
 
 from __future__ import annotations
 
 import numbers
-import warnings
 
 import numpy as np
-import scipy.fft as sfft
 from scipy.sparse.linalg import LinearOperator
 
-from liftedilc._validate import as_int, as_signal, check_choice, check_finite
+from liftedilc._validate import as_int, as_signal, check_finite
 from liftedilc.errors import (
     DimensionError,
-    InverseGrowthWarning,
     ParameterError,
-    SingularMarkovError,
     SystemTypeError,
 )
 
 from .blockstatespace import (
     BlockRealization,
-    channel_filters,
     check_block_realization,
-    run_filters,
+)
+from .convolution import (  # noqa: F401  (block_convolve and the constants re-exported)
+    DIRECT_MAX_N,
+    INVERSE_GROWTH_THRESHOLD,
+    SINGULAR_RTOL,
+    apply,
+    block_convolve,
+    inverse_markov,
+    recursion_filters,
 )
 from .frequency import fir_frequency_response
 from .statespace import Realization
-from .toeplitz import INVERSE_GROWTH_THRESHOLD, MATVEC_METHODS, RECURSION_MIN_N, CausalToeplitz
-
-#: Below this many samples products and matvecs use the direct block convolution.
-DIRECT_MAX_N = 64
-
-#: A leading block whose smallest singular value is below this times ``max(p, m)`` times
-#: its largest counts as singular (the inverse would amplify by more than ~1/eps).
-SINGULAR_RTOL = np.finfo(float).eps
-
-
-def block_convolve(H: np.ndarray, X: np.ndarray, n: int) -> np.ndarray:
-    """First ``n`` samples of ``Y[i] = sum_{j <= i} H[i - j] X[j]``.
-
-    ``H`` has shape ``(>= n, p, m)``, ``X`` shape ``(>= n, m, ...)``; the result
-    ``(n, p, ...)``. With ``X`` of shape ``(n, m, q)`` (the first block column of another
-    operator) this is the product of two block Toeplitz operators.
-    """
-    H = H[:n]
-    X = X[:n]
-    p, m = H.shape[1:]
-    rest = X.shape[2:]
-    Xf = X.reshape(n, m, -1)
-    if n <= DIRECT_MAX_N:
-        Y = np.zeros((n, p, Xf.shape[2]))
-        for k in range(n):
-            # Y[k:] += H[k] X[:n-k]: one small matrix product per lag.
-            Y[k:] += np.einsum("ab,tbc->tac", H[k], Xf[:n - k])
-        return Y.reshape((n, p) + rest)
-    L = sfft.next_fast_len(2 * n - 1, real=True)
-    Hw = sfft.rfft(H, L, axis=0)
-    Xw = sfft.rfft(Xf, L, axis=0)
-    Y = sfft.irfft(Hw @ Xw, L, axis=0)[:n]
-    return Y.reshape((n, p) + rest)
+from .toeplitz import CausalToeplitz
 
 
 def _index_list(idx, size: int, name: str) -> tuple[np.ndarray, bool]:
@@ -431,82 +398,19 @@ class CausalBlockToeplitz:
             the system has transmission zeros outside the unit circle (non-minimum phase)
             and its inverse amplifies like a geometric series.
         """
-        p, m = self.blocks
-        if p != m:
-            raise DimensionError(f"only a square block operator has an inverse, got {p} "
-                                 f"outputs x {m} inputs per block")
-        H0 = self.markov[0]
-        s = np.linalg.svd(H0, compute_uv=False)
-        if s[0] == 0.0 or s[-1] <= SINGULAR_RTOL * p * s[0]:
-            raise SingularMarkovError(
-                f"cannot invert a block operator whose leading block H[0] is singular "
-                f"(singular values {s[0]:.3e} .. {s[-1]:.3e}); with a common relative-degree "
-                "shift this happens when channels have different relative degrees "
-                "(docs/theory/mimo.md): the lifted map itself is then singular")
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            inv = self._newton_inverse(np.linalg.inv(H0)[None])
-        if inv.shape[0] < self.N or not np.all(np.isfinite(inv)) \
-                or np.max(np.abs(inv)) > 1e300:
-            raise SingularMarkovError(
-                f"the inverse overflows (leading block singular values {s[0]:.3e} .. "
-                f"{s[-1]:.3e}); the operator is numerically singular, typically a "
-                "non-minimum-phase system over a long trial")
-        growth = float(np.max(np.linalg.norm(inv, 2, axis=(1, 2))) * s[0])
-        if growth > growth_threshold:
-            warnings.warn(
-                f"inverse lifted block operator grows by {growth:.3e} over N={self.N} samples "
-                f"(threshold {growth_threshold:.1e}): the system is non-minimum phase "
-                "(transmission zeros outside the unit circle); do not use plant inversion "
-                "as a learning filter", InverseGrowthWarning, stacklevel=2)
+        inv = inverse_markov(self.markov, growth_threshold, stacklevel=3)
         real = None
         if self.realization is not None:
             real = self.realization.inverse()
         return CausalBlockToeplitz(inv, realization=real, _trusted=True)
 
-    def _newton_inverse(self, inv: np.ndarray) -> np.ndarray:
-        # Newton on matrix power series: X <- X - X (H X - I), doubling the number of
-        # correct blocks per step; valid without commutativity since the series' left and
-        # right inverses coincide.
-        H, N, k = self.markov, self.N, 1
-        eye = np.eye(self.blocks[0])
-        while k < N:
-            if not np.all(np.isfinite(inv)) or np.max(np.abs(inv)) > 1e300:
-                break
-            k2 = min(2 * k, N)
-            inv = np.concatenate([inv, np.zeros((k2 - k,) + inv.shape[1:])])
-            e = block_convolve(H, inv, k2)
-            e[0] -= eye
-            inv = inv - block_convolve(inv, e, k2)
-            k = k2
-        # Two extra correction steps at full length restore accuracy lost to
-        # cancellation in the doubling steps (as for the SISO inverse).
-        for _ in range(2 if inv.shape[0] == N and np.all(np.isfinite(inv)) else 0):
-            e = block_convolve(H, inv, N)
-            e[0] -= eye
-            inv = inv - block_convolve(inv, e, N)
-        return inv
-
     # -- application -------------------------------------------------------------------
     def _recursion_filters(self):
         if self._filters is False:
-            real = self.realization
-            filters = None
-            if real is not None and real.is_schur_stable():
-                p, m = self.blocks
-                chans = [[self._channel_realization(i, j) for j in range(m)] for i in range(p)]
-                scale = float(np.max(np.abs(self.markov)))
-                filters = channel_filters(chans, scale) if scale > 0 else None
-            self._filters = filters
+            p, m = self.blocks
+            chans = [[self._channel_realization(i, j) for j in range(m)] for i in range(p)]
+            self._filters = recursion_filters(self.realization, chans, self.markov)
         return self._filters
-
-    def _why_no_recursion(self) -> str:
-        real = self.realization
-        if real is None:
-            return "none"
-        if not real.is_schur_stable():
-            return f"not Schur stable, max |pole| = {float(np.max(np.abs(real.poles()))):.6g}"
-        return "a channel's second-order sections did not reproduce its Markov parameters"
 
     def _stacked(self, x, cols: int, name: str = "x") -> np.ndarray:
         """``x`` (``(N cols,)`` or ``(N cols, k)``) as ``(N, cols[, k])``, time-major."""
@@ -519,42 +423,26 @@ class CausalBlockToeplitz:
         ``x`` is time-major: ``x[t m + j]`` is input ``j`` at sample ``t``. ``method``:
         ``"auto"`` (recursion for an operator with a Schur-stable realization and
         ``N >= RECURSION_MIN_N``, else convolution), ``"convolution"``, ``"recursion"``
-        (raises if no verified recursion exists) or ``"dense"`` (the reference).
+        (raises if no verified recursion exists) or ``"dense"`` (the reference); see
+        :func:`~liftedilc.operators.convolution.apply`.
         """
         p, m = self.blocks
         X = self._stacked(x, m)
-        check_choice(method, "method", MATVEC_METHODS)
-        if method == "dense":
-            return self.to_dense() @ X.reshape((self.N * m,) + X.shape[2:])
-        use_rec = method == "recursion" or (
-            method == "auto" and self.N >= RECURSION_MIN_N and self.realization is not None)
-        Y = None
-        if use_rec:
-            filters = self._recursion_filters()
-            if filters is not None:
-                Y = run_filters(filters, X)
-            elif method == "recursion":
-                raise DimensionError(
-                    "no verified state-space recursion for this operator "
-                    f"(realization: {self._why_no_recursion()}); use method='convolution'")
-        if Y is None:
-            Y = block_convolve(self.markov, X, self.N)
+        Y = apply(self.markov, X, method, self._recursion_filters, dense=self.to_dense,
+                  realization=self.realization)
         return Y.reshape((self.N * p,) + X.shape[2:])
 
     def rmatvec(self, x, *, method: str = "auto") -> np.ndarray:
         """``T.T @ x`` for a stacked output-space ``x`` of shape ``(N p,)`` or ``(N p, k)``.
 
         ``T^T = J T' J`` with ``J`` the time flip and ``T'`` the block operator of the
-        transposed Markov parameters; ``method`` as in :meth:`matvec` (the recursion is
-        not transposed: ``"recursion"`` falls back to convolution).
+        transposed Markov parameters; ``method`` as in :meth:`matvec` (the recursion runs
+        the channel filters transposed).
         """
         p, m = self.blocks
         Y = self._stacked(x, p)
-        check_choice(method, "method", MATVEC_METHODS)
-        if method == "dense":
-            return self.to_dense().T @ Y.reshape((self.N * p,) + Y.shape[2:])
-        Ht = np.swapaxes(self.markov, 1, 2)
-        X = block_convolve(Ht, Y[::-1], self.N)[::-1]
+        X = apply(self.markov, Y, method, self._recursion_filters, transpose=True,
+                  dense=self.to_dense, realization=self.realization)
         return np.ascontiguousarray(X).reshape((self.N * m,) + Y.shape[2:])
 
     def to_dense(self) -> np.ndarray:

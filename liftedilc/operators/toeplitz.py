@@ -14,9 +14,10 @@ structured path is tested against.
 
 Numerics:
 
-* Products and matvecs use direct convolution for short trials and FFT convolution
-  otherwise (:func:`scipy.signal.convolve`, ``method="auto"``); the FFT error is relative to
-  ``||c|| ||x||``, not entrywise.
+* :class:`CausalToeplitz` is the ``1 x 1`` case of the causal block arithmetic of
+  :mod:`liftedilc.operators.convolution`: products and matvecs use direct convolution for
+  short trials and FFT convolution otherwise; the FFT error is relative to ``||c|| ||x||``,
+  not entrywise.
 * When a causal operator carries a low-order state-space :class:`~liftedilc.operators.Realization`,
   matvecs for ``N >= RECURSION_MIN_N`` run a verified second-order-section recursion,
   O(N) and much faster than FFT at large N.
@@ -28,47 +29,33 @@ Numerics:
 from __future__ import annotations
 
 import numbers
-import warnings
 
 import numpy as np
 import scipy.signal as sig
 from scipy.sparse.linalg import LinearOperator
 from scipy.sparse.linalg import aslinearoperator as _sp_aslinearoperator
 
-from liftedilc._validate import as_int, as_signal, as_vector, check_choice, check_finite
+from liftedilc._validate import as_int, as_signal, as_vector, check_finite
 from liftedilc.errors import (
     DimensionError,
-    InverseGrowthWarning,
-    SingularMarkovError,
     SystemTypeError,
 )
 
+from .convolution import (  # noqa: F401  (the constants are re-exported here)
+    INVERSE_GROWTH_THRESHOLD,
+    MATVEC_METHODS,
+    RECURSION_MIN_N,
+    apply,
+    block_convolve,
+    inverse_markov,
+    recursion_filters,
+)
 from .frequency import fir_frequency_response
 from .statespace import (
     BLOCK_REALIZATION_RTOL,
     Realization,
     check_block_realization,
-    sos_filter,
 )
-
-#: Growth factor ``max|inv| * |c[0]|`` past which :meth:`CausalToeplitz.inverse` warns.
-INVERSE_GROWTH_THRESHOLD = 1e8
-
-#: Trial length from which a realized operator uses its state-space recursion for matvecs.
-RECURSION_MIN_N = 4096
-
-MATVEC_METHODS = ("auto", "convolution", "recursion", "dense")
-
-
-def _conv_trunc(a: np.ndarray, x: np.ndarray, n: int) -> np.ndarray:
-    """First ``n`` samples of the convolution of ``a`` (1-D) with ``x`` along axis 0."""
-    a = a[:n]
-    x = x[:n]
-    if x.ndim == 1:
-        return sig.convolve(a, x, method="auto")[:n]
-    if x.shape[1] == 0:
-        return np.zeros((n, 0))
-    return sig.fftconvolve(a[:, None], x, axes=0)[:n]
 
 
 class CausalToeplitz:
@@ -117,7 +104,11 @@ class CausalToeplitz:
         if realization is not None and not _trusted:
             _check_realization(self.column, realization)
         self.realization = realization
-        self._sos: np.ndarray | None | bool = False  # False: not yet built
+        # The 1 x 1 block column and realization: the arithmetic is the block one
+        # (liftedilc.operators.convolution), SISO is its p = m = 1 case.
+        self._H = self.column[:, None, None]
+        self._breal = None if realization is None else realization.as_block()
+        self._filters: list | None | bool = False  # False: not yet built
 
     # -- basic properties --------------------------------------------------------------
     @property
@@ -223,7 +214,7 @@ class CausalToeplitz:
             real = None
             if self.realization is not None and other.realization is not None:
                 real = self.realization @ other.realization
-            return CausalToeplitz(_conv_trunc(self.column, other.column, self.N),
+            return CausalToeplitz(block_convolve(self._H, other._H, self.N)[:, 0, 0],
                                   realization=real, _trusted=True)
         if isinstance(other, (Toeplitz, LinearOperator)):
             return aslinearoperator(self) @ aslinearoperator(other)
@@ -254,73 +245,17 @@ class CausalToeplitz:
             filter has zeros outside the unit circle (non-minimum phase, e.g. sampling
             zeros) and its inverse amplifies like a geometric series.
         """
-        c0 = self.t0
-        if c0 == 0.0:
-            raise SingularMarkovError(
-                "cannot invert a lifted operator with zero diagonal (first Markov parameter "
-                "column[0] = 0); lift with the relative-degree shift so that the first "
-                "nonzero Markov parameter is on the diagonal")
-        N = self.N
-        inv = np.array([1.0 / c0])
-        # Newton iteration on power series: inv <- inv (2 - c inv), doubling the number
-        # of correct coefficients per step. Overflow (non-minimum phase over a long trial)
-        # is detected below; silence the intermediate floating-point warnings.
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            inv = self._newton_inverse(inv)
-        if len(inv) < N or not np.all(np.isfinite(inv)) or np.max(np.abs(inv)) > 1e300:
-            raise SingularMarkovError(
-                f"the inverse overflows (diagonal {c0:.3e}); the operator is numerically "
-                "singular, typically a non-minimum-phase plant over a long trial")
-        growth = float(np.max(np.abs(inv)) * abs(c0))
-        if growth > growth_threshold:
-            warnings.warn(
-                f"inverse lifted operator grows by {growth:.3e} over N={N} samples "
-                f"(threshold {growth_threshold:.1e}): the filter is non-minimum phase "
-                "(zeros outside the unit circle, e.g. sampling zeros); do not use plant "
-                "inversion as a learning filter", InverseGrowthWarning, stacklevel=2)
+        inv = inverse_markov(self._H, growth_threshold, stacklevel=3)[:, 0, 0]
         real = None
         if self.realization is not None:
             real = self.realization.inverse()
         return CausalToeplitz(inv, realization=real, _trusted=True)
 
-    def _newton_inverse(self, inv: np.ndarray) -> np.ndarray:
-        col, N, k = self.column, self.N, 1
-        while k < N:
-            if not np.all(np.isfinite(inv)) or np.max(np.abs(inv)) > 1e300:
-                break
-            k2 = min(2 * k, N)
-            e = _conv_trunc(col, np.concatenate([inv, np.zeros(k2 - k)]), k2)
-            e[0] -= 1.0
-            inv = np.concatenate([inv, np.zeros(k2 - k)]) - _conv_trunc(inv, e, k2)
-            k = k2
-        # Two extra correction steps at full length restore accuracy lost to
-        # cancellation in the doubling steps.
-        for _ in range(2 if len(inv) == N and np.all(np.isfinite(inv)) else 0):
-            e = _conv_trunc(col, inv, N)
-            e[0] -= 1.0
-            inv = inv - _conv_trunc(inv, e, N)
-        return inv
-
     # -- application -------------------------------------------------------------------
-    def _why_no_recursion(self) -> str:
-        real = self.realization
-        if real is None:
-            return "none"
-        if real.order and float(np.max(np.abs(real.poles()))) >= 1.0:
-            return f"not Schur stable, max |pole| = {float(np.max(np.abs(real.poles()))):.6g}"
-        return "its second-order sections did not reproduce the Markov parameters"
-
-    def _recursion_sos(self) -> np.ndarray | None:
-        if self._sos is False:
-            real = self.realization
-            # A recursion on a realization with a pole on or outside the unit circle
-            # amplifies its own rounding like the growing mode (measured on the open-loop
-            # AMB: 3e-9 relative at N = 5000, 5e-8 at 5e4); convolution stays at ~1e-13.
-            stable = real is not None and (real.order == 0 or float(
-                np.max(np.abs(real.poles()))) < 1.0)
-            self._sos = sos_filter(real) if stable else None
-        return self._sos
+    def _recursion_filters(self):
+        if self._filters is False:
+            self._filters = recursion_filters(self._breal, [[self.realization]], self._H)
+        return self._filters
 
     def matvec(self, x, *, method: str = "auto") -> np.ndarray:
         """``T @ x`` for ``x`` of shape ``(N,)`` or ``(N, k)``.
@@ -328,28 +263,18 @@ class CausalToeplitz:
         ``method``: ``"auto"`` (recursion for operators with a Schur-stable realization and
         ``N >= RECURSION_MIN_N``, else convolution), ``"convolution"``, ``"recursion"``
         (raises if no verified recursion exists, e.g. for an unstable realization) or
-        ``"dense"`` (the reference).
+        ``"dense"`` (the reference). The ``1 x 1`` case of
+        :func:`~liftedilc.operators.convolution.apply`.
         """
         x = as_signal(x, "x", self.N)
-        check_choice(method, "method", MATVEC_METHODS)
-        if method == "dense":
-            return self.to_dense() @ x
-        use_rec = method == "recursion" or (
-            method == "auto" and self.N >= RECURSION_MIN_N and self.realization is not None)
-        if use_rec:
-            sos = self._recursion_sos()
-            if sos is not None:
-                return sig.sosfilt(sos, x, axis=0)
-            if method == "recursion":
-                raise DimensionError(
-                    "no verified state-space recursion for this operator "
-                    f"(realization: {self._why_no_recursion()}); use method='convolution'")
-        return _conv_trunc(self.column, x, self.N)
+        return apply(self._H, x[:, None], method, self._recursion_filters,
+                     dense=self.to_dense, realization=self._breal)[:, 0]
 
     def rmatvec(self, x, *, method: str = "auto") -> np.ndarray:
         """``T.T @ x``: for Toeplitz ``T``, ``T^T = J T J`` with ``J`` the flip."""
         x = as_signal(x, "x", self.N)
-        return self.matvec(x[::-1], method=method)[::-1]
+        return apply(self._H, x[:, None], method, self._recursion_filters, transpose=True,
+                     dense=self.to_dense, realization=self._breal)[:, 0]
 
     def transpose(self) -> Toeplitz:
         """``T^T``, an anti-causal (upper-triangular) two-sided Toeplitz operator."""
