@@ -35,7 +35,6 @@ import scipy.linalg as sla
 from liftedilc.errors import NumericalError, UnstableLoopError
 
 from . import _operator as ops
-from .bounds import MARKOV_CHECK_MAX_OPS
 from .symbol import FrequencyBound, _direct_symbol, block_norms, symbol_sup_bound
 from .symbol import infl as _infl
 from .tolerances import (
@@ -50,6 +49,14 @@ from .tolerances import (
     TAIL_SAFETY,
     UNIT_ROUNDOFF,
 )
+
+#: Most scalar multiply-adds (taps x order^2 x inputs) of the extended-precision Markov
+#: check; longer impulse responses are checked on their first taps and the discrepancy
+#: scaled.
+MARKOV_CHECK_MAX_OPS = 2**27
+
+#: Rows ``C A^r`` held at once by :func:`_row_norm_sum` (memory ``block x p x order``).
+_ROW_BLOCK = 1024
 
 
 # -----------------------------------------------------------------------------------------
@@ -195,21 +202,45 @@ def block_realization_tail_bound(real, n: int, *, max_k0: int = 2**30) -> float:
     s = np.diag(S)
     Bb = np.asarray(real.B, dtype=float) / s[:, None]
     Cb = np.asarray(real.C, dtype=float) * s[None, :]
-    Q, k0 = Ab.copy(), 1
+    Q, k0, powers = Ab.copy(), 1, [Ab]        # powers[j] = A^(2^j)
     while np.linalg.norm(Q, 2) > 0.5:
         if k0 >= max_k0:
             raise UnstableLoopError(
                 f"||A^k||_2 stays above 1/2 up to k = {k0}: spectral radius {rho:.12g} too "
                 "close to 1 for a tail bound")
         Q, k0 = Q @ Q, 2 * k0
+        powers.append(Q)
     q = float(np.linalg.norm(Q, 2))
-    W, row, r = 0.0, Cb.copy(), 0
-    while r < k0:
-        W += ops.norm2(row)
-        row = row @ Ab
-        r += 1
     X = np.linalg.matrix_power(Ab, n - 1) @ Bb
-    return TAIL_SAFETY * W * ops.norm2(X) / (1.0 - q)
+    return TAIL_SAFETY * _row_norm_sum(Cb, powers, k0) * ops.norm2(X) / (1.0 - q)
+
+
+def _row_norm_sum(C: np.ndarray, powers: list, k0: int) -> float:
+    """``W = sum_{r<k0} ||C A^r||_F`` (``k0`` a power of two, ``powers[j] = A^(2^j)``).
+
+    The row blocks double with the squared powers (``[R; R A^m]`` for the first ``m``
+    blocks ``R``), then advance block by block with ``A^block``: a handful of matrix
+    products instead of ``k0`` vector-matrix products. The powers are the ones the
+    contraction test already formed; ``TAIL_SAFETY`` covers their rounding as it does
+    ``||A^k0||``.
+    """
+    p = C.shape[0]
+    rows = C
+    j = 0
+    while rows.shape[0] < p * min(k0, _ROW_BLOCK):
+        rows = np.vstack([rows, rows @ powers[j]])
+        j += 1
+
+    def norms(R):
+        return float(np.sum(np.sqrt(np.sum(R.reshape(-1, p * R.shape[1]) ** 2, axis=1))))
+
+    W = norms(rows)
+    if k0 * p > rows.shape[0]:
+        step = powers[j]            # A^block
+        for _ in range(k0 * p // rows.shape[0] - 1):
+            rows = rows @ step
+            W += norms(rows)
+    return W
 
 
 def _block_markov_check(real, H: np.ndarray, allowance: float) -> float:

@@ -26,34 +26,36 @@ first samples only): :func:`~liftedilc.certification.certify` adds that l1 diffe
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
-import scipy.linalg as sla
 
 from liftedilc._validate import as_vector
-from liftedilc.errors import NumericalError, SystemTypeError, UnstableLoopError
+from liftedilc.errors import SystemTypeError
 from liftedilc.operators.statespace import Realization
 
 from ._operator import (
     band,
     causal_column,
     integer,
-    norm2,
     positive,
     scalar_toeplitz,
     square_operator,
 )
+from .blocks import (
+    block_frequency_bound,
+    block_realization_tail_bound,
+    block_sup_bound,
+    block_tail_sums,
+    choose_block_taps,
+)
 from .symbol import FrequencyBound, bernstein_grid_bound, symbol_sup_bound
 from .tolerances import (
-    EPS,
     GRID_RTOL,
-    MARKOV_ROUNDING_FACTOR,
     MAX_GRID,
     MAX_TAPS,
     TAIL_RTOL,
-    TAIL_SAFETY,
-    UNIT_ROUNDOFF,
 )
 
 
@@ -105,19 +107,14 @@ def polynomial_sup_bound(c, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX
 
 
 def _tail_sums(c: np.ndarray) -> np.ndarray:
-    """``S[k] = sum_{j>=k} |c_j|`` (inflated for summation rounding), ``S[N] = 0``."""
-    ac = np.abs(c)
-    S = np.concatenate([np.cumsum(ac[::-1])[::-1], [0.0]])
-    return S * (1 + 2 * (len(c) + 1) * UNIT_ROUNDOFF)
+    """``S[k] >= sum_{j>=k} |c_j|`` (inflated for rounding), ``S[N] = 0``: the ``1 x 1``
+    case of :func:`~liftedilc.certification.blocks.block_tail_sums`."""
+    return block_tail_sums(np.asarray(c, dtype=float)[:, None, None])
 
 
 def _choose_taps(c: np.ndarray, tail_rtol: float, max_taps: int) -> tuple[int, float]:
-    S = _tail_sums(c)
-    scale = norm2(c)
-    ok = np.flatnonzero(S <= tail_rtol * scale)
-    n = int(ok[0]) if ok.size else len(c)
-    n = max(1, min(n, max_taps, len(c)))
-    return n, float(S[n])
+    """Taps kept and the tail bound: the ``1 x 1`` case of ``choose_block_taps``."""
+    return choose_block_taps(np.asarray(c, dtype=float)[:, None, None], tail_rtol, max_taps)
 
 
 def frequency_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RTOL,
@@ -149,9 +146,12 @@ def frequency_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_
             f"{type(T).__name__}")
     c = causal_column(op)
     if c is not None:
-        n, tail = _choose_taps(c, tail_rtol, integer(max_taps, "max_taps", minimum=1))
-        b = polynomial_sup_bound(c[:n], grid_rtol=grid_rtol, max_grid=max_grid)
-        method = f"N-tap polynomial, {n} taps kept, stored tail l1 added; " + b.method
+        b = block_frequency_bound(c[:, None, None], tail_rtol=tail_rtol, grid_rtol=grid_rtol,
+                                  max_grid=max_grid,
+                                  max_taps=integer(max_taps, "max_taps", minimum=1))
+        return dataclasses.replace(b, method=b.method.replace(
+            "block polynomial", "polynomial").replace("block taps", "taps").replace(
+            "sum ||H_k||_F", "l1"))
     else:
         full, lead = band(op)
         keep = np.abs(np.arange(len(full)) - lead) < N
@@ -168,65 +168,15 @@ def frequency_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_
 def realization_tail_bound(real: Realization, n: int, *, max_k0: int = 2**30) -> float:
     """Rigorous (up to ``TAIL_SAFETY``) bound on ``sum_{k>=n} |c_k|``, ``c_k = C A^{k-1} B``.
 
+    The ``1 x 1`` case of :func:`~liftedilc.certification.blocks.block_realization_tail_bound`
+    (see the module notes).
+
     Raises
     ------
     UnstableLoopError
         If ``A`` is not Schur stable (no finite tail bound exists).
     """
-    n = integer(n, "n", minimum=1)
-    if real.order == 0:
-        return 0.0
-    A = np.asarray(real.A, dtype=float)
-    rho = float(np.max(np.abs(np.linalg.eigvals(A))))
-    if not rho < 1.0:
-        raise UnstableLoopError(
-            f"the realization is not stable (spectral radius of A = {rho:.6g} >= 1): "
-            "sup_w |T(e^jw)| is not finite and no N-independent bound exists")
-    # Diagonal balancing by powers of two is an exact similarity.
-    Ab, S = sla.matrix_balance(A, permute=False)
-    s = np.diag(S)
-    Bb = np.asarray(real.B, dtype=float).reshape(-1) / s
-    Cb = np.asarray(real.C, dtype=float).reshape(-1) * s
-    Q = Ab.copy()
-    powers = [Ab]                      # A^(2^j), j = 0, 1, ...
-    k0 = 1
-    while np.linalg.norm(Q, 2) > 0.5:
-        if k0 >= max_k0:
-            raise UnstableLoopError(
-                f"||A^k||_2 stays above 1/2 up to k = {k0}: spectral radius {rho:.12g} too "
-                "close to 1 for a tail bound")
-        Q = Q @ Q
-        powers.append(Q)
-        k0 *= 2
-    q = float(np.linalg.norm(Q, 2))
-    return TAIL_SAFETY * _row_norm_sum(Cb, powers, k0) * float(
-        np.linalg.norm(np.linalg.matrix_power(Ab, n - 1) @ Bb)) / (1.0 - q)
-
-
-#: Rows ``C A^r`` held at once by :func:`_row_norm_sum` (memory ``block x order``).
-_ROW_BLOCK = 1024
-
-
-def _row_norm_sum(C: np.ndarray, powers: list, k0: int) -> float:
-    """``W = sum_{r<k0} ||C A^r||_2`` (``k0`` a power of two, ``powers[j] = A^(2^j)``).
-
-    The rows double with the squared powers (``[R; R A^m]`` for the first ``m`` rows
-    ``R``), then advance block by block with ``A^block``: a handful of matrix products
-    instead of ``k0`` vector-matrix products. The powers are the ones the contraction test
-    already formed; ``TAIL_SAFETY`` covers their rounding as it does ``||A^k0||``.
-    """
-    rows = C.reshape(1, -1)
-    j = 0
-    while rows.shape[0] < min(k0, _ROW_BLOCK):
-        rows = np.vstack([rows, rows @ powers[j]])
-        j += 1
-    W = float(np.sum(np.linalg.norm(rows, axis=1)))
-    if k0 > rows.shape[0]:
-        step = powers[j]            # A^block
-        for _ in range(k0 // rows.shape[0] - 1):
-            rows = rows @ step
-            W += float(np.sum(np.linalg.norm(rows, axis=1)))
-    return W
+    return block_realization_tail_bound(real.as_block(), n, max_k0=max_k0)
 
 
 def sup_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RTOL,
@@ -253,88 +203,8 @@ def sup_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RTOL,
             "sup_bound needs a Realization or a causal Toeplitz operator with a realization, "
             f"got {type(T).__name__}" + (" without realization" if hasattr(T, "realization")
                                          else ""))
-    max_taps = integer(max_taps, "max_taps", minimum=2)
-    n = 256
-    while True:
-        c = real.markov(n)
-        tail = realization_tail_bound(real, n) if real.order else 0.0
-        if tail <= tail_rtol * float(np.linalg.norm(c)) or n >= max_taps:
-            break
-        n = min(2 * n, max_taps)
-    # Drop trailing taps whose l1 mass is negligible (they only enlarge the degree).
-    S = _tail_sums(c)
-    ok = np.flatnonzero(S <= tail_rtol * float(np.linalg.norm(c)) / 4)
-    m = max(1, int(ok[0])) if ok.size else n
-    tail_total = tail + float(S[m])
-    c = c[:m]
-    b = polynomial_sup_bound(c, grid_rtol=grid_rtol, max_grid=max_grid)
-    markov_allow = MARKOV_ROUNDING_FACTOR * n * max(real.order, 1) * EPS * float(
-        np.sum(np.abs(c)))
-    # The allowance assumes a well-conditioned realization; nearly repeated poles with
-    # large opposite residues lose far more (1e-8 relative, measured). The discrepancy to
-    # an extended-precision recomputation, doubled, replaces it when larger.
-    markov_allow = max(markov_allow, _markov_check(real, c, markov_allow))
-    upper = b.poly_upper + tail_total + markov_allow
-    return FrequencyBound(upper, b.poly_upper, b.grid_max, b.omega_peak, m, b.grid_size,
-                          tail_total + markov_allow, b.remainder, b.rounding, True,
-                          f"realization: {m} Markov parameters, l1 tail bound from "
-                          f"||A^k0|| < 1 (x{TAIL_SAFETY:g} safety), Markov rounding "
-                          "allowance (checked in extended precision); " + b.method)
-
-
-#: Most scalar multiply-adds (taps x order^2) of the extended-precision Markov check;
-#: longer impulse responses are checked on their first taps and the discrepancy scaled.
-MARKOV_CHECK_MAX_OPS = 2**27
-
-
-def _markov_doubling(real: Realization, n: int, dtype) -> np.ndarray:
-    """``[D, CB, CAB, ...]`` by doubling, ``[X, A^(2^j) X]``: another rounding path."""
-    order = real.order
-    A = np.asarray(real.A, dtype=float).astype(dtype)
-    X = np.asarray(real.B, dtype=float).reshape(order, 1).astype(dtype)
-    C = np.asarray(real.C, dtype=float).reshape(1, order).astype(dtype)
-    P = A
-    while X.shape[1] < n - 1:
-        X = np.concatenate([X, P @ X], axis=1)
-        P = P @ P
-    h = np.empty(n, dtype=dtype)
-    h[0] = float(real.D)
-    h[1:] = (C @ X[:, :n - 1]).ravel()
-    return h
-
-
-def _markov_check(real: Realization, c: np.ndarray, allowance: float) -> float:
-    """Twice the l1 discrepancy of ``c`` to the Markov parameters in extended precision.
-
-    An a-posteriori estimate of the rounding of ``c``: the long-double computation
-    (64-bit mantissa) follows another rounding path and errs about 2^-11 times less, so
-    twice the discrepancy covers the error of ``c``. Without extended precision the two
-    float paths are compared and an "every N" claim is withdrawn when they differ by
-    more than the allowance (no estimate of which one is right).
-
-    Raises
-    ------
-    NumericalError
-        Without extended precision, when the two float64 paths disagree.
-    """
-    n = c.shape[0]
-    if real.order == 0 or n < 2:
-        return 0.0
-    m = int(min(n, max(2, MARKOV_CHECK_MAX_OPS // real.order**2)))
-    extended = np.finfo(np.longdouble).eps < EPS
-    with np.errstate(all="ignore"):
-        h = _markov_doubling(real, m, np.longdouble if extended else float)
-        d = float(np.sum(np.abs(c[:m].astype(h.dtype) - h))) * (1 + 2 * (m + 1) * EPS)
-    if not math.isfinite(d):
-        raise NumericalError("the Markov parameters overflow in the extended-precision check")
-    d *= n / m
-    if not extended and 2 * d > allowance:
-        raise NumericalError(
-            f"the Markov parameters computed two ways differ by {d:.3e} (l1), more than "
-            f"their rounding allowance {allowance:.3e}: the realization is ill-conditioned "
-            "(nearly repeated poles with large opposite residues?) and no extended precision "
-            "is available to bound the rounding")
-    return 2.0 * d
+    return block_sup_bound(real.as_block(), tail_rtol=tail_rtol, grid_rtol=grid_rtol,
+                           max_grid=max_grid, max_taps=max_taps)
 
 
 def finite_from_sup(T, supb: FrequencyBound) -> FrequencyBound | None:
