@@ -240,27 +240,6 @@ def sampled_markov_parameters(system, n: int, *, dt: float | None = None,
 markov = sampled_markov_parameters
 
 
-def _detect_shift(h: np.ndarray, order: int, markov_rtol: float) -> int:
-    scale = float(np.max(np.abs(h)))
-    if scale == 0.0:
-        raise SingularMarkovError("the system's impulse response is identically zero")
-    nz = np.flatnonzero(np.abs(h[: order + 1]) > markov_rtol * scale)
-    if nz.size == 0:
-        raise SingularMarkovError(
-            f"all Markov parameters h_0..h_{order} are below markov_rtol={markov_rtol:g} times "
-            f"their maximum {scale:.3e}; the system is numerically zero")
-    shift = int(nz[0])
-    dropped = np.flatnonzero(h[:shift] != 0.0)
-    if dropped.size:
-        k = int(dropped[0])
-        warnings.warn(
-            f"relative-degree detection drops h_{k} = {h[k]:.3e} (below markov_rtol="
-            f"{markov_rtol:g} times the largest, {scale:.3e}) and uses shift={shift}; pass "
-            f"shift={k} to keep it, or a smaller markov_rtol", MarkovTruncationWarning,
-            stacklevel=3)
-    return shift
-
-
 def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
                     input_indices: int | None = None, output_indices: int | None = None,
                     markov_rtol: float = MARKOV_RTOL, **legacy) -> int:
@@ -277,7 +256,9 @@ def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
                         **legacy)
     real = _realization(sysd)
     h = real.markov(2 * real.order + 2)
-    return _detect_shift(h, real.order, as_positive(markov_rtol, "markov_rtol"))
+    return _detect_block_shift(h[:, None, None], real.order,
+                               as_positive(markov_rtol, "markov_rtol"), warn=True,
+                               stacklevel=3)[0]
 
 
 def continuous_relative_degree(system, *, input_indices: int | None = None,
@@ -324,7 +305,19 @@ def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
     return z[np.argsort(z.real)]
 
 
-class LiftedSystem(CausalToeplitz):
+class _LiftedTimes:
+    """The sample instants of a lifted system (any channel count): ``dt``, ``shift``, ``N``."""
+
+    def input_times(self) -> np.ndarray:
+        """Sample instants of ``u(0..N-1)`` (every input channel)."""
+        return self.dt * np.arange(self.N)
+
+    def output_times(self) -> np.ndarray:
+        """Sample instants of ``y(r..N-1+r)`` (every output channel)."""
+        return self.dt * (self.shift + np.arange(self.N))
+
+
+class LiftedSystem(_LiftedTimes, CausalToeplitz):
     """A lifted SISO system: causal Toeplitz operator plus where it came from.
 
     Attributes
@@ -346,14 +339,6 @@ class LiftedSystem(CausalToeplitz):
     def __repr__(self) -> str:
         return (f"LiftedSystem(N={self.N}, dt={self.dt:g}, shift={self.shift}, "
                 f"h_r={self.t0:.4e}, order={self.realization.order})")
-
-    def input_times(self) -> np.ndarray:
-        """Sample instants of ``u(0..N-1)``."""
-        return self.dt * np.arange(self.N)
-
-    def output_times(self) -> np.ndarray:
-        """Sample instants of ``y(r..N-1+r)``."""
-        return self.dt * (self.shift + np.arange(self.N))
 
     def as_causal(self) -> CausalToeplitz:
         """The plain operator (drops the system metadata)."""
@@ -413,36 +398,14 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     sysd = discretize(system, dt, method)
     if (sysd.ninputs > 1 or sysd.noutputs > 1) and input_indices is None \
             and output_indices is None and not legacy:
-        return lift_block(sysd, N, shift=shift, markov_rtol=markov_rtol)
+        return lift_block(sysd, N, shift=shift, markov_rtol=markov_rtol, _stacklevel=5)
     sysd = siso_channel(sysd, input_indices, output_indices, **legacy)
-    base = _realization(sysd)
-    h = base.markov(2 * base.order + 2)
-    if shift is None:
-        shift = _detect_shift(h, base.order, markov_rtol)
-    else:
-        if isinstance(shift, bool) or not isinstance(shift, numbers.Integral) or shift < 0:
-            raise ParameterError(f"shift must be a non-negative integer, got {shift!r}")
-        with warnings.catch_warnings():
-            # The user chose the shift: a tiny leading parameter is kept, not dropped.
-            warnings.simplefilter("ignore", MarkovTruncationWarning)
-            detected = _detect_shift(h, base.order, markov_rtol) if np.any(h) else 0
-        if shift > detected:
-            raise ParameterError(
-                f"shift={shift} exceeds the detected relative degree {detected}: Markov "
-                f"parameters h_{detected}..h_{shift - 1} (h_{detected}={h[detected]:.3e}) "
-                "would be dropped")
-    real = shifted(base, int(shift))
-    with np.errstate(over="ignore", invalid="ignore"):
-        column = markov_parameters(real.A, real.B, real.C, real.D, N)
-    if not np.all(np.isfinite(column)):
-        first = int(np.flatnonzero(~np.isfinite(column))[0])
-        raise NumericalError(
-            f"the impulse response overflows at sample {first} of N={N}: the system grows "
-            "too fast over the trial (an unstable system); stabilize it or shorten the trial")
-    return LiftedSystem(column, realization=real, system=sysd, shift=int(shift))
+    # The 1 x 1 case of the block lift (one implementation for every channel count).
+    H, chans, shift, _ = _lift_channels(sysd, N, shift, markov_rtol)
+    return LiftedSystem(H[:, 0, 0], realization=chans[0][0], system=sysd, shift=shift)
 
 
-class LiftedBlockSystem(CausalBlockToeplitz):
+class LiftedBlockSystem(_LiftedTimes, CausalBlockToeplitz):
     """A lifted MIMO system: block causal Toeplitz operator plus where it came from.
 
     Block ``(i, j)`` is the ``p x m`` Markov parameter ``h_{shift+i-j}``; rows are
@@ -484,14 +447,6 @@ class LiftedBlockSystem(CausalBlockToeplitz):
         return LiftedSystem(self.markov[:, i, j], realization=self._channels[i][j],
                             system=siso_channel(self.system, j, i), shift=self.shift)
 
-    def input_times(self) -> np.ndarray:
-        """Sample instants of ``u(0..N-1)`` (every input channel)."""
-        return self.dt * np.arange(self.N)
-
-    def output_times(self) -> np.ndarray:
-        """Sample instants of ``y(r..N-1+r)`` (every output channel)."""
-        return self.dt * (self.shift + np.arange(self.N))
-
     def as_block(self) -> CausalBlockToeplitz:
         """The plain block operator (drops the system metadata)."""
         return CausalBlockToeplitz(self.markov, realization=self.realization, _trusted=True,
@@ -499,7 +454,7 @@ class LiftedBlockSystem(CausalBlockToeplitz):
 
 
 def _detect_block_shift(h: np.ndarray, order: int, markov_rtol: float,
-                        warn: bool) -> tuple[int, np.ndarray]:
+                        warn: bool, stacklevel: int = 4) -> tuple[int, np.ndarray]:
     """Common shift and per-channel shifts of block Markov parameters ``h`` (k, p, m)."""
     scale = float(np.max(np.abs(h)))
     if scale == 0.0:
@@ -516,17 +471,58 @@ def _detect_block_shift(h: np.ndarray, order: int, markov_rtol: float,
     dropped = np.abs(h[:shift])
     if warn and np.any(dropped):
         k, i, j = np.unravel_index(int(np.argmax(dropped)), dropped.shape)
+        where = "" if h.shape[1:] == (1, 1) else f"[{i}, {j}]"
         warnings.warn(
-            f"relative-degree detection drops h_{k}[{i}, {j}] = {h[k, i, j]:.3e} (below "
+            f"relative-degree detection drops h_{k}{where} = {h[k, i, j]:.3e} (below "
             f"markov_rtol={markov_rtol:g} times the largest, {scale:.3e}) and uses shift="
             f"{shift}; pass shift={int(np.flatnonzero(dropped.any(axis=(1, 2)))[0])} to keep "
-            "it, or a smaller markov_rtol", MarkovTruncationWarning, stacklevel=4)
+            "it, or a smaller markov_rtol", MarkovTruncationWarning, stacklevel=stacklevel)
     return shift, channel_shifts
 
 
+def _lift_channels(sysd: ct.StateSpace, N: int, shift, markov_rtol: float,
+                   stacklevel: int = 4):
+    """``(H, channel realizations, shift, channel shifts)`` of a discrete p x m system.
+
+    The one lifting routine (SISO is its ``1 x 1`` case): each channel's realization from
+    its own subsystem, the common shift (detected, or checked when given), each channel's
+    column from its shifted realization.
+    """
+    p, m = sysd.noutputs, sysd.ninputs
+    base = [[_realization(siso_channel(sysd, j, i)) for j in range(m)] for i in range(p)]
+    order = int(sysd.nstates)
+    h = np.stack([np.stack([c.markov(2 * order + 2) for c in row], axis=-1) for row in base],
+                 axis=1)
+    if shift is None:
+        shift, channel_shifts = _detect_block_shift(h, order, markov_rtol, warn=True,
+                                                    stacklevel=stacklevel)
+    else:
+        if isinstance(shift, bool) or not isinstance(shift, numbers.Integral) or shift < 0:
+            raise ParameterError(f"shift must be a non-negative integer, got {shift!r}")
+        detected, channel_shifts = _detect_block_shift(h, order, markov_rtol, warn=False) \
+            if np.any(h) else (0, np.zeros((p, m), dtype=int))
+        if shift > detected:
+            common = "" if (p, m) == (1, 1) else "common "
+            raise ParameterError(
+                f"shift={shift} exceeds the detected {common}relative degree {detected}"
+                f"{'' if (p, m) == (1, 1) else ' (the smallest over the channels)'}: Markov "
+                f"parameters h_{detected}..h_{shift - 1} would be dropped")
+    shift = int(shift)
+    chans = [[shifted(c, shift) for c in row] for row in base]
+    with np.errstate(over="ignore", invalid="ignore"):
+        H = np.stack([np.stack([markov_parameters(c.A, c.B, c.C, c.D, N) for c in row],
+                               axis=-1) for row in chans], axis=1)
+    if not np.all(np.isfinite(H)):
+        first = int(np.flatnonzero(~np.all(np.isfinite(H), axis=(1, 2)))[0])
+        raise NumericalError(
+            f"the impulse response overflows at sample {first} of N={N}: the system grows "
+            "too fast over the trial (an unstable system); stabilize it or shorten the trial")
+    return H, chans, shift, channel_shifts
+
+
 def lift_block(system, N: int, *, dt: float | None = None, method: str = "zoh",
-               shift: int | None = None, markov_rtol: float = MARKOV_RTOL
-               ) -> LiftedBlockSystem:
+               shift: int | None = None, markov_rtol: float = MARKOV_RTOL,
+               _stacklevel: int = 4) -> LiftedBlockSystem:
     """Lift a p x m system to its ``N p x N m`` block causal Toeplitz trial operator.
 
     What :func:`lift` does for a system with several inputs or outputs when no channel is
@@ -559,33 +555,8 @@ def lift_block(system, N: int, *, dt: float | None = None, method: str = "zoh",
     N = as_int(N, "N", minimum=1)
     markov_rtol = as_positive(markov_rtol, "markov_rtol")
     sysd = discretize(system, dt, method)
-    p, m = sysd.noutputs, sysd.ninputs
-    base = [[_realization(siso_channel(sysd, j, i)) for j in range(m)] for i in range(p)]
-    order = int(sysd.nstates)
-    h = np.stack([np.stack([c.markov(2 * order + 2) for c in row], axis=-1) for row in base],
-                 axis=1)
-    if shift is None:
-        shift, channel_shifts = _detect_block_shift(h, order, markov_rtol, warn=True)
-    else:
-        if isinstance(shift, bool) or not isinstance(shift, numbers.Integral) or shift < 0:
-            raise ParameterError(f"shift must be a non-negative integer, got {shift!r}")
-        detected, channel_shifts = _detect_block_shift(h, order, markov_rtol, warn=False) \
-            if np.any(h) else (0, np.zeros((p, m), dtype=int))
-        if shift > detected:
-            raise ParameterError(
-                f"shift={shift} exceeds the detected common relative degree {detected} "
-                f"(the smallest over the channels): Markov parameters h_{detected}.."
-                f"h_{shift - 1} would be dropped")
-    shift = int(shift)
-    chans = [[shifted(c, shift) for c in row] for row in base]
-    with np.errstate(over="ignore", invalid="ignore"):
-        H = np.stack([np.stack([markov_parameters(c.A, c.B, c.C, c.D, N) for c in row],
-                               axis=-1) for row in chans], axis=1)
-    if not np.all(np.isfinite(H)):
-        first = int(np.flatnonzero(~np.all(np.isfinite(H), axis=(1, 2)))[0])
-        raise NumericalError(
-            f"the impulse response overflows at sample {first} of N={N}: the system grows "
-            "too fast over the trial (an unstable system); stabilize it or shorten the trial")
+    H, chans, shift, channel_shifts = _lift_channels(sysd, N, shift, markov_rtol,
+                                                     stacklevel=_stacklevel)
     real = shifted_block(block_realization(sysd.A, sysd.B, sysd.C, sysd.D), shift)
     return LiftedBlockSystem(H, realization=real, channels=chans, system=sysd, shift=shift,
                              channel_shifts=channel_shifts)
