@@ -9,10 +9,10 @@ from numpy.testing import assert_allclose
 from liftedilc import CausalToeplitz, Toeplitz
 from liftedilc.certification import certify, ultimate_bound
 from liftedilc.errors import DimensionError, OutputExistsError, SystemTypeError
+from liftedilc.operators.frequency import frequency_response_grid as frequency_response
 from liftedilc.operators.statespace import realization
 from liftedilc.reporting.plots import (
     figure_png,
-    frequency_response,
     plot_bode,
     plot_error_norms,
     plot_frequency_response,
@@ -153,3 +153,23 @@ def test_plots_refuse_what_they_cannot_draw_into():
 
     with pytest.raises(SystemTypeError, match="Toeplitz"):
         plot_frequency_response(as_operator(np.eye(3)))
+
+
+def test_one_frequency_response_for_siso_and_mimo_systems():
+    # The MIMO response against numpy solves, the SISO one is its 1 x 1 case.
+    import control as ct
+
+    from liftedilc.operators.frequency import frequency_response as fr
+
+    G = ct.c2d(ct.ss(np.diag([-50.0, -80.0]), [[1.0, 0.2], [0.0, 1.0]],
+                     [[1.0, 0.4], [0.2, 1.0], [0.0, 1.0]], np.zeros((3, 2))), 1e-3)
+    w = np.linspace(0, np.pi, 50)
+    ref = np.array([np.asarray(G.C) @ np.linalg.solve(z * np.eye(2) - np.asarray(G.A),
+                                                      np.asarray(G.B)) for z in np.exp(1j * w)])
+    H = fr(G, w)
+    assert H.shape == (50, 3, 2)
+    assert_allclose(H, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    assert_allclose(fr(G[1, 0], w), ref[:, 1, 0], rtol=0, atol=1e-12 * np.abs(ref).max())
+    import liftedilc.reporting.plots as plots
+    assert not hasattr(plots, "frequency_response") or \
+        "frequency_response" not in plots.__all__

@@ -12,7 +12,9 @@ rad/sample, ``w = Omega * dt``):
   ``s = j w / dt``), through its state-space form.
 
 Many frequencies of FIR taps on a uniform grid are faster by FFT; :func:`fir_response_grid`
-does that for ``M`` points on ``[0, 2 pi)``.
+does that for ``M`` points on ``[0, 2 pi)``, :func:`frequency_response_grid` for a Toeplitz
+operator (any channel count) on ``[0, pi]``. Realizations and python-control systems may
+have ``p`` outputs and ``m`` inputs (a SISO one is the ``1 x 1`` case, returned unboxed).
 """
 
 from __future__ import annotations
@@ -22,9 +24,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from liftedilc._validate import as_int, as_vector
-from liftedilc.errors import NotSISOError, SystemTypeError
+from liftedilc.errors import SystemTypeError
 
-from .statespace import Realization, realization
+from .statespace import BlockRealization, Realization, block_realization, realization
 
 # Frequencies per vectorized Hessenberg solve (bounds the n x n x chunk work array).
 _FREQ_CHUNK = 8192
@@ -63,8 +65,14 @@ def fir_response_grid(taps, lead: int, M: int) -> tuple[np.ndarray, np.ndarray]:
     return w, H * np.exp(1j * w * int(lead))
 
 
-def realization_frequency_response(real: Realization, omega) -> np.ndarray:
+def realization_frequency_response(real, omega) -> np.ndarray:
     """``D + C (zI - A)^-1 B`` at ``z = e^{jw}`` (Laub's Hessenberg method).
+
+    ``real`` is a SISO :class:`~liftedilc.operators.statespace.Realization` (result shaped
+    like ``omega``) or a ``p x m``
+    :class:`~liftedilc.operators.statespace.BlockRealization` (result ``omega.shape + (p,
+    m)``): one implementation, the ``m`` inputs are right-hand sides of the same
+    elimination.
 
     Examples
     --------
@@ -75,23 +83,33 @@ def realization_frequency_response(real: Realization, omega) -> np.ndarray:
     >>> complex(realization_frequency_response(r, [0.0])[0])    # 1 / (1 - 0.5)
     (2+0j)
     """
-    omega = np.asarray(omega, dtype=float)
+    siso = isinstance(real, Realization)
+    breal = real.as_block() if siso else real
+    out = _block_response(breal, np.asarray(omega, dtype=float))
+    return out[..., 0, 0] if siso else out
+
+
+def _block_response(real: BlockRealization, omega: np.ndarray) -> np.ndarray:
+    """``omega.shape + (p, m)`` response of a block realization (Laub's method)."""
     n = real.order
+    D = np.asarray(real.D, dtype=float)
+    p, m = D.shape
     if n == 0:
-        return np.full(omega.shape, real.D, dtype=complex)
+        return np.broadcast_to(D.astype(complex), omega.shape + (p, m)).copy()
     Ab, T = sla.matrix_balance(real.A, permute=False)
     d = np.diag(T)
     H, Qh = sla.hessenberg(Ab, calc_q=True)
-    b = Qh.T @ (real.B[:, 0] / d)
-    c = (real.C[0] * d) @ Qh
+    b = Qh.T @ (np.asarray(real.B, dtype=float) / d[:, None])        # (n, m)
+    c = (np.asarray(real.C, dtype=float) * d[None, :]) @ Qh            # (p, n)
     flat = omega.ravel()
-    out = np.empty(flat.shape, dtype=complex)
+    out = np.empty((flat.size, p, m), dtype=complex)
     for start in range(0, flat.size, _FREQ_CHUNK):
         z = np.exp(1j * flat[start:start + _FREQ_CHUNK])
-        # Layout (row, column, frequency): every operation is on contiguous vectors.
+        # Layout (row, column, frequency): every operation is on contiguous vectors; the
+        # right-hand sides are (row, input, frequency).
         W = np.repeat(-H.astype(complex)[:, :, None], z.size, axis=2)
         W[np.arange(n), np.arange(n)] += z
-        r = np.repeat(b.astype(complex)[:, None], z.size, axis=1)
+        r = np.repeat(b.astype(complex)[:, :, None], z.size, axis=2)
         for k in range(n - 1):
             swap = np.abs(W[k + 1, k]) > np.abs(W[k, k])
             if np.any(swap):
@@ -106,9 +124,43 @@ def realization_frequency_response(real: Realization, omega) -> np.ndarray:
             r[k + 1] -= f * r[k]
         x = np.empty_like(r)
         for k in range(n - 1, -1, -1):
-            x[k] = (r[k] - np.sum(W[k, k + 1:] * x[k + 1:], axis=0)) / W[k, k]
-        out[start:start + _FREQ_CHUNK] = c @ x + real.D
-    return out.reshape(omega.shape)
+            x[k] = (r[k] - np.sum(W[k, k + 1:, None, :] * x[k + 1:], axis=0)) / W[k, k]
+        out[start:start + _FREQ_CHUNK] = np.einsum("in,njk->kij", c, x) + D
+    return out.reshape(omega.shape + (p, m))
+
+
+def frequency_response_grid(T, n_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(w, T(e^{jw}))`` of a Toeplitz operator or FIR taps on ``n_points`` of ``[0, pi]``.
+
+    By FFT when there are at least as many grid points on the whole circle as taps,
+    otherwise by direct evaluation (no aliasing). ``T`` is an operator with
+    ``toeplitz_taps()`` (any channel count: the result is ``(n_points, p, m)`` for a block
+    operator) or a 1-D array of causal taps.
+
+    Examples
+    --------
+    >>> from liftedilc.operators.frequency import frequency_response_grid
+    >>> w, H = frequency_response_grid([1.0, 0.5], 3)
+    >>> abs(H).round(3).tolist()
+    [1.5, 1.118, 0.5]
+    """
+    if getattr(T, "is_toeplitz", False):
+        taps, lead = T.toeplitz_taps()
+    elif hasattr(T, "toeplitz_taps") or not isinstance(T, (list, tuple, np.ndarray)):
+        raise SystemTypeError(
+            f"a frequency response needs a Toeplitz operator (is_toeplitz), got {T!r}")
+    else:
+        taps, lead = as_vector(T, "T"), 0
+    c = np.asarray(taps, dtype=float)
+    n_points = as_int(n_points, "n_points", minimum=2)
+    w = np.linspace(0.0, np.pi, n_points)
+    M = 2 * (n_points - 1)
+    if M >= c.shape[0]:
+        H = np.fft.rfft(c, M, axis=0)
+    else:  # fewer points than taps: evaluate directly (no aliasing)
+        H = np.tensordot(np.exp(-1j * np.outer(w, np.arange(c.shape[0]))), c, axes=1)
+    phase = np.exp(1j * w * int(lead))
+    return w, H * phase.reshape((-1,) + (1,) * (H.ndim - 1))
 
 
 def frequency_response(system, omega, *, dt: float | None = None, lead: int = 0
@@ -117,9 +169,10 @@ def frequency_response(system, omega, *, dt: float | None = None, lead: int = 0
 
     Parameters
     ----------
-    system : array_like, Realization, CausalToeplitz, Toeplitz or control system
-        FIR taps (with ``lead`` non-causal taps), a discrete realization, an operator with a
-        ``symbol`` (its symbol is returned), or a SISO python-control system.
+    system : array_like, Realization, BlockRealization, operator or control system
+        FIR taps (with ``lead`` non-causal taps), a discrete (block) realization, an
+        operator with a ``symbol`` (its symbol is returned), or a python-control system
+        (SISO: shaped like ``omega``; ``p x m``: ``omega.shape + (p, m)``).
     omega : array_like
         Frequencies in rad/sample.
     dt : float, optional
@@ -133,19 +186,24 @@ def frequency_response(system, omega, *, dt: float | None = None, lead: int = 0
     [2.0]
     """
     omega = np.asarray(omega, dtype=float)
-    if isinstance(system, Realization):
+    if isinstance(system, (Realization, BlockRealization)):
         return realization_frequency_response(system, omega)
     if hasattr(system, "symbol") and callable(system.symbol):
         return system.symbol(omega)
     if isinstance(system, (ct.StateSpace, ct.TransferFunction)):
-        if system.ninputs != 1 or system.noutputs != 1:
-            raise NotSISOError(f"system must be SISO, got {system.noutputs} x {system.ninputs}")
+        siso = system.ninputs == 1 and system.noutputs == 1
         if ct.isctime(system, strict=True):
             if dt is None:
                 raise SystemTypeError("a continuous system needs dt to be evaluated at w/dt")
-            return np.asarray(system(1j * omega / dt), dtype=complex).reshape(omega.shape)
+            H = np.asarray(system(1j * omega.ravel() / dt), dtype=complex)
+            if siso:
+                return H.reshape(omega.shape)
+            return np.moveaxis(H, -1, 0).reshape(omega.shape + H.shape[:2])
         ss = ct.ss(system)
-        return realization_frequency_response(realization(ss.A, ss.B, ss.C, ss.D), omega)
+        if siso:
+            return realization_frequency_response(realization(ss.A, ss.B, ss.C, ss.D), omega)
+        return realization_frequency_response(block_realization(ss.A, ss.B, ss.C, ss.D),
+                                              omega)
     if isinstance(system, (list, tuple, np.ndarray)):
         return fir_frequency_response(system, lead, omega)
     raise SystemTypeError(
@@ -154,4 +212,4 @@ def frequency_response(system, omega, *, dt: float | None = None, lead: int = 0
 
 
 __all__ = ["fir_frequency_response", "fir_response_grid", "realization_frequency_response",
-           "frequency_response"]
+           "frequency_response", "frequency_response_grid"]

@@ -29,6 +29,11 @@ from matplotlib.figure import Figure
 from liftedilc._validate import as_int, as_vector
 from liftedilc.errors import DimensionError, SystemTypeError
 from liftedilc.operators.base import LiftedOperator, as_operator
+from liftedilc.operators.frequency import (
+    fir_frequency_response,
+    frequency_response,
+    frequency_response_grid,
+)
 
 #: Largest N for which :func:`plot_singular_values` computes a dense SVD itself.
 SVD_PLOT_MAX_N = 2000
@@ -114,29 +119,6 @@ def _taps(T) -> tuple[np.ndarray, int]:
     return as_vector(T, "T"), 0
 
 
-def frequency_response(T, n_points: int = 4096) -> tuple[np.ndarray, np.ndarray]:
-    """``(w, T(e^{jw}))`` on ``n_points`` frequencies in ``[0, pi]`` (rad/sample).
-
-    ``T`` is a Toeplitz operator (its taps) or a 1-D array of causal taps.
-
-    Examples
-    --------
-    >>> from liftedilc.reporting.plots import frequency_response
-    >>> w, H = frequency_response([1.0, 0.5], 3)
-    >>> abs(H).round(3).tolist()
-    [1.5, 1.118, 0.5]
-    """
-    c, lead = _taps(T)
-    n_points = as_int(n_points, "n_points", minimum=2)
-    w = np.linspace(0.0, np.pi, n_points)
-    M = 2 * (n_points - 1)
-    if M >= len(c):
-        H = np.fft.rfft(c, M)
-    else:  # fewer points than taps: evaluate directly (no aliasing)
-        H = np.exp(-1j * np.outer(w, np.arange(len(c)))) @ c
-    return w, H * np.exp(1j * w * lead)
-
-
 def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
                             dt: float | None = None, title: str = "",
                             ylabel: str = "|T(e^jw)| [error to error, unitless]",
@@ -168,7 +150,7 @@ def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
     >>> len(fig.axes)
     1
     """
-    w, H = frequency_response(T, n_points)
+    w, H = frequency_response_grid(T, n_points)
     return _against_one(w, np.abs(H), "|T(e^jw)|", certificate, dt, ylabel,
                         title or "Trial map frequency response", ax)
 
@@ -212,18 +194,11 @@ def sigma_max_response(T, n_points: int = 4096) -> tuple[np.ndarray, np.ndarray]
     """
     if not (isinstance(T, LiftedOperator) and T.is_toeplitz):
         raise SystemTypeError(f"sigma_max_response needs a block Toeplitz operator, got {T!r}")
-    taps, lead = T.toeplitz_taps()
-    taps = np.asarray(taps, dtype=float)
-    if taps.ndim != 3:
-        raise DimensionError(f"block Toeplitz taps must be (N, p, m), got shape {taps.shape}")
-    n_points = as_int(n_points, "n_points", minimum=2)
-    w = np.linspace(0.0, np.pi, n_points)
-    M = 2 * (n_points - 1)
-    if M >= taps.shape[0]:
-        H = np.fft.rfft(taps, M, axis=0)
-    else:  # fewer points than taps: evaluate directly (no aliasing)
-        H = np.einsum("wk,kij->wij", np.exp(-1j * np.outer(w, np.arange(taps.shape[0]))), taps)
-    # A lead is a phase factor e^{j w lead}: it does not change the singular values.
+    taps, _ = T.toeplitz_taps()
+    if np.ndim(taps) != 3:
+        raise DimensionError(f"block Toeplitz taps must be (N, p, m), got shape "
+                             f"{np.shape(taps)}")
+    w, H = frequency_response_grid(T, n_points)
     return w, np.linalg.svd(H, compute_uv=False)[:, 0]
 
 
@@ -373,16 +348,16 @@ def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_
 
 
 def _filter_response(f, w: np.ndarray) -> np.ndarray:
+    """A filter's response at ``w`` (rad/sample), by the one frequency-response routine."""
     import control as ct
 
-    if isinstance(f, (ct.TransferFunction, ct.StateSpace)):
-        if ct.isctime(f, strict=True):
-            raise SystemTypeError("plot_bode needs discrete filters (or taps); sample the "
-                                  "system first (liftedilc.discretize)")
-        H = ct.frequency_response(f, w / f.dt if f.dt not in (None, True) else w)
-        return np.asarray(H.complex).reshape(-1)
-    c, lead = _taps(f)
-    return (np.exp(-1j * np.outer(w, np.arange(len(c)) - lead)) @ c)
+    if isinstance(f, (ct.TransferFunction, ct.StateSpace)) and ct.isctime(f, strict=True):
+        raise SystemTypeError("plot_bode needs discrete filters (or taps); sample the "
+                              "system first (liftedilc.discretize)")
+    if not isinstance(f, (ct.TransferFunction, ct.StateSpace)):
+        c, lead = _taps(f)
+        return fir_frequency_response(c, lead, w)
+    return np.asarray(frequency_response(f, w), dtype=complex).reshape(-1)
 
 
 def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
@@ -442,7 +417,7 @@ def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
     return fig
 
 
-__all__ = ["axes_column", "figure_png", "save_figure", "frequency_response",
+__all__ = ["axes_column", "figure_png", "save_figure",
            "plot_frequency_response", "plot_singular_values", "plot_error_norms", "plot_bode",
            "sigma_max_response", "plot_sigma_max_response", "plot_channels",
            "SVD_PLOT_MAX_N", "NARROW_RANGE"]

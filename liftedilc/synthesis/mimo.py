@@ -88,7 +88,8 @@ from liftedilc.errors import (
 from liftedilc.laws.fir import FIRLaw
 from liftedilc.lifting import discretize, lift
 from liftedilc.operators.block import CausalBlockToeplitz
-from liftedilc.operators.blockstatespace import BlockRealization
+from liftedilc.operators.blockstatespace import BlockRealization, block_realization
+from liftedilc.operators.frequency import realization_frequency_response
 from liftedilc.uncertainty import InputDelay, MultiplicativeWeight
 
 from .defaults import OFFGRID_FACTOR, POLE_TOL, SOLVER
@@ -323,17 +324,15 @@ def _weight_model(weight, dt: float):
     return MultiplicativeWeight(discretize(weight, dt)).weight
 
 
-def _response(real, omega: np.ndarray) -> np.ndarray:
-    """``D + C (zI - A)^-1 B`` at ``z = e^{jw}``: shape ``(K, p, m)``."""
-    A, B, C, D = (np.asarray(M, dtype=float) for M in (real.A, real.B, real.C, real.D))
-    n = A.shape[0]
-    out = np.broadcast_to(D, (omega.size,) + D.shape).astype(complex)
-    if n:
-        z = np.exp(1j * omega)
-        X = np.linalg.solve(z[:, None, None] * np.eye(n) - A, np.broadcast_to(
-            B, (omega.size,) + B.shape).astype(complex))
-        out = out + C @ X
-    return out
+def _response(system, omega: np.ndarray) -> np.ndarray:
+    """``D + C (zI - A)^-1 B`` at ``z = e^{jw}``, shape ``(K, p, m)``, of a block realization
+    or a discrete python-control system (the one routine,
+    :func:`~liftedilc.operators.frequency.realization_frequency_response`)."""
+    real = system
+    if not isinstance(real, BlockRealization):
+        ss = ct.ss(system)
+        real = block_realization(ss.A, ss.B, ss.C, ss.D)
+    return realization_frequency_response(real, omega)
 
 
 def _weight(Q, p: int, dt: float):
