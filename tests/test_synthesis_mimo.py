@@ -6,12 +6,18 @@ block matrix from its taps by explicit loops, the norm by a dense SVD.
 """
 
 import ast
+import warnings
 
 import control as ct
 import numpy as np
 import pytest
 
-from liftedilc.errors import DesignCheckError, DimensionError, UnstableLoopError
+from liftedilc.errors import (
+    DesignCheckError,
+    DimensionError,
+    InaccurateSolutionWarning,
+    UnstableLoopError,
+)
 from liftedilc.synthesis.mimo import synthesize_mimo_filter
 
 DT = 0.1
@@ -313,3 +319,20 @@ def test_exact_inverse_design_is_returned_and_certified(taps):
                 L[2 * i:2 * i + 2, 2 * j:2 * j + 2] = d.taps[i - j]
     s = np.linalg.svd(np.eye(2 * N) - G @ L, compute_uv=False)[0]
     assert s <= float(d.certificates[0].upper) * (1 + 1e-9) + 1e-14 and s < 1e-10
+
+
+def test_one_entry_point_for_any_channel_count():
+    # synthesize_learning_filter on a 2 x 2 plant is the MIMO design (same numbers).
+    from liftedilc.errors import NotSISOError, ParameterError
+    from liftedilc.synthesis import synthesize_learning_filter
+
+    sysd = _first_order_pair()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InaccurateSolutionWarning)
+        a = synthesize_learning_filter(sysd, 2, N=40, grid=32)
+        b = synthesize_mimo_filter(sysd, causal_taps=2, N=40, grid=32)
+    assert np.array_equal(a.taps, b.taps) and a.taps.shape == (2, 2, 2)
+    with pytest.raises(NotSISOError, match="give N="):
+        synthesize_learning_filter(sysd, 2, grid=32)
+    with pytest.raises(ParameterError, match="window"):
+        synthesize_learning_filter(sysd, 2, N=40, window="truncated")

@@ -13,11 +13,17 @@ import time
 import warnings
 from dataclasses import dataclass
 
+import control as ct
 import numpy as np
 import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_vector, check_choice
-from liftedilc.errors import CausalLimitWarning, DesignCheckError, ParameterError
+from liftedilc.errors import (
+    CausalLimitWarning,
+    DesignCheckError,
+    NotSISOError,
+    ParameterError,
+)
 from liftedilc.operators.frequency import fir_frequency_response, realization_frequency_response
 from liftedilc.operators.toeplitz import Toeplitz
 
@@ -33,6 +39,7 @@ from .defaults import (
     RESONANCE_OFFSETS,
     WINDOWS,
 )
+from .mimo import MIMO_DEFAULT_GRID, synthesize_mimo_filter
 from .plants import (
     _causal_part,
     _check_same_dt,
@@ -458,9 +465,41 @@ def _filter_design(prob: _FilterProblem, taps, per_plant, solver_obj, offgrid, p
         shifts=tuple(p.shift for p in prob.plants), Q=prob.Q)
 
 
+def _is_mimo(plants) -> bool:
+    """Whether the (first) plant has several inputs or outputs."""
+    first = plants[0] if isinstance(plants, (list, tuple)) and plants else plants
+    if isinstance(first, (ct.StateSpace, ct.TransferFunction)):
+        return first.ninputs > 1 or first.noutputs > 1
+    return tuple(getattr(first, "blocks", (1, 1))) != (1, 1)
+
+
+def _mimo_design(plants, causal_taps, lead, *, method, dt, Q, grid, N, window, gain_bound,
+                 tap_bounds, check_plants, offgrid_factor, solver_options):
+    """:func:`synthesize_learning_filter` for a ``p x m`` plant: the MIMO design."""
+    unsupported = {"method": method != "frequency", "window": window != "pre-actuated",
+                   "tap_bounds": tap_bounds is not None,
+                   "check_plants": check_plants is not None}
+    bad = [k for k, v in unsupported.items() if v]
+    if bad:
+        raise ParameterError(f"a MIMO learning-filter design supports {', '.join(bad)} only "
+                             "at the default (frequency method, pre-actuated window, no tap "
+                             "bounds, no check plants)")
+    if N is None:
+        first = plants[0] if isinstance(plants, (list, tuple)) else plants
+        p, m = (first.noutputs, first.ninputs) if hasattr(first, "ninputs") else first.blocks
+        raise NotSISOError(
+            f"the plant has {m} inputs and {p} outputs: choose one channel for a SISO design, "
+            "or give N= (the trial length at which every plant's lifted map is certified) "
+            "for the MIMO design")
+    return synthesize_mimo_filter(plants, causal_taps, lead, N=N, dt=dt, Q=Q,
+                                  grid=MIMO_DEFAULT_GRID if grid is None else grid,
+                                  gain_bound=gain_bound, offgrid_factor=offgrid_factor,
+                                  solver_options=solver_options)
+
+
 def synthesize_learning_filter(
     plants, causal_taps: int = 32, lead: int = 0, *, method: str = "frequency",
-    dt: float | None = None, Q=None, grid=DEFAULT_GRID, N: int | None = None,
+    dt: float | None = None, Q=None, grid=None, N: int | None = None,
     window: str = "pre-actuated", gain_bound: float | None = None, tap_bounds=None,
     check_plants=None, offgrid_factor: int = OFFGRID_FACTOR,
     max_lifted_N: int = MAX_LIFTED_N, exchange: bool = True,
@@ -473,7 +512,8 @@ def synthesize_learning_filter(
     plants : system, LiftedSystem or sequence of them
         One plant, or a finite plant set for a robust design (minimize the worst case).
         Continuous systems are ZOH-sampled with ``dt``. For ``method="frequency"`` the
-        plants must be stable (ILC acts on a stabilized closed loop).
+        plants must be stable. A ``p x m`` system gets the ``m x p`` filter of
+        :func:`~liftedilc.synthesis.mimo.synthesize_mimo_filter` (``N`` required).
     causal_taps : int
         Number of causal taps (offsets ``0 .. causal_taps-1``), at least 1.
     lead : int
@@ -484,49 +524,48 @@ def synthesize_learning_filter(
         Sample time for continuous plants (keyword only; no default).
     Q : optional
         Weight: a discrete python-control system or an FIR ``(taps, lead)``.
-    grid : int or array_like
-        Number of design frequencies (uniform on [0, pi]) or the frequencies in rad/sample.
+    grid : int or array_like, optional
+        Design frequencies (count, uniform on [0, pi], or values in rad/sample); default
+        ``DEFAULT_GRID``, ``MIMO_DEFAULT_GRID`` for a MIMO plant.
     N : int, optional
-        Trial length of the lifted SDP (required for ``method="lifted"``).
+        Trial length of the lifted SDP (``method="lifted"``) or of the MIMO certificate.
     window : {"pre-actuated", "truncated"}
-        Trial window (see the package docs). The lifted SDP designs for this window; the
-        frequency design assumes the pre-actuated one and the result flags a truncated one.
+        Trial window (package docs): the lifted SDP designs for it, the frequency design
+        assumes the pre-actuated one (the result flags a truncated one).
     gain_bound : float, optional
         Noise-amplification bound ``max_w |L(e^jw)| <= gain_bound`` on the design grid.
     tap_bounds : (lower, upper), optional
         Scalar or per-tap bounds (``None`` for no bound on a side).
     check_plants : sequence of systems, optional
-        A denser plant set to check the design on (a robust design on a few plants is no
-        guarantee for the box they sample).
+        A denser plant set to check the design on (a few plants do not cover their box).
     offgrid_factor : int
         The off-grid check uses this many times more frequencies than the design grid.
     max_lifted_N : int
-        Cap on ``N`` for the lifted SDP (Clarabel's SDP cost grows fast, see package docs).
+        Cap on ``N`` for the lifted SDP (its cost grows fast, see package docs).
     exchange, exchange_tol : bool, float
-        Solve the frequency SOCP by the exchange method (default) or at once; the relative
-        optimality gap at which the exchange stops.
+        Solve the SOCP by the exchange method (default) or at once; its relative gap.
     solver_options : dict, optional
         Extra keyword arguments for Clarabel (through ``cvxpy.Problem.solve``).
 
     Returns
     -------
-    LearningFilterDesign
+    LearningFilterDesign or MIMOFilterDesign
         Unpacks as ``taps, lead, objective``.
 
     Raises
     ------
     SolverFailedError
         The solver returned no solution (infeasible constraints, numerical failure).
-    UnstableLoopError
-        An unstable plant with ``method="frequency"``.
-    InvalidChoiceError, ParameterError, DimensionError
-        A bad method, window or solver; a number out of range (``N`` above
-        ``max_lifted_N``, with the reason; crossed tap bounds); bad tap counts or shapes.
+    DesignCheckError
+        The design's own off-grid check still exceeds its objective after refining.
+    UnstableLoopError, InvalidChoiceError, ParameterError, DimensionError
+        An unstable plant (frequency method); a bad method, window or solver; a number out
+        of range (``N`` above ``max_lifted_N``; crossed tap bounds); bad tap counts/shapes.
 
     Warns
     -----
     CausalLimitWarning
-        ``lead = 0`` and a plant has a zero outside the unit circle (see package docs).
+        ``lead = 0`` and a plant has a zero outside the unit circle (package docs).
     InaccurateSolutionWarning
         The solver reported ``optimal_inaccurate`` (recorded in ``solver.inaccurate``).
 
@@ -536,17 +575,19 @@ def synthesize_learning_filter(
 
     >>> import control as ct
     >>> from liftedilc.synthesis import synthesize_learning_filter
-    >>> taps, lead, objective = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0),
-    ...                                                    causal_taps=1, grid=16)
-    >>> round(float(taps[0]), 6), lead, objective < 1e-6
+    >>> taps, lead, obj = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0), 1, grid=16)
+    >>> round(float(taps[0]), 6), lead, obj < 1e-6
     (0.5, 0, True)
     """
+    kw = {"method": method, "dt": dt, "Q": Q, "N": N, "window": window, "gain_bound":
+          gain_bound, "tap_bounds": tap_bounds, "check_plants": check_plants,
+          "offgrid_factor": offgrid_factor, "solver_options": solver_options}
+    if _is_mimo(plants):
+        return _mimo_design(plants, causal_taps, lead, grid=grid, **kw)
     t_start = time.perf_counter()
-    prob = _filter_problem(
-        plants, causal_taps, lead, method=method, dt=dt, Q=Q, grid=grid, N=N, window=window,
-        gain_bound=gain_bound, tap_bounds=tap_bounds, check_plants=check_plants,
-        offgrid_factor=offgrid_factor, max_lifted_N=max_lifted_N, exchange=exchange,
-        exchange_tol=exchange_tol, solver_options=solver_options)
+    prob = _filter_problem(plants, causal_taps, lead, grid=DEFAULT_GRID if grid is None else
+                           grid, max_lifted_N=max_lifted_N, exchange=exchange,
+                           exchange_tol=exchange_tol, **kw)
     limit, messages = _window_messages(prob, stacklevel=2)
     stats = _StatsAccumulator()
     prob, dense, (taps, per_plant, solver_obj) = _solve_design(prob, stats, messages)
