@@ -34,7 +34,6 @@ from scipy.sparse.linalg import LinearOperator
 from liftedilc._validate import as_int, as_signal, check_finite
 from liftedilc.errors import (
     DimensionError,
-    ParameterError,
     SystemTypeError,
 )
 
@@ -46,6 +45,7 @@ from .convolution import (  # noqa: F401  (block_convolve and the constants re-e
     DIRECT_MAX_N,
     INVERSE_GROWTH_THRESHOLD,
     SINGULAR_RTOL,
+    CausalArithmetic,
     apply,
     block_convolve,
     inverse_markov,
@@ -73,7 +73,7 @@ def _index_list(idx, size: int, name: str) -> tuple[np.ndarray, bool]:
     return sel, False
 
 
-class CausalBlockToeplitz:
+class CausalBlockToeplitz(CausalArithmetic):
     """Block lower-triangular Toeplitz operator: block ``(i, j)`` is ``markov[i - j]``.
 
     Parameters
@@ -104,8 +104,6 @@ class CausalBlockToeplitz:
     >>> G[1, 0].column  # channel (output 1, input 0), like python-control's sys[1, 0]
     array([0.5, 0. ])
     """
-
-    __array_priority__ = 1000  # so that ndarray @ op defers to op.__rmatmul__
 
     # -- the LiftedOperator protocol (liftedilc.operators.base) --------------------------
     kind = "causal_block_toeplitz"
@@ -316,11 +314,6 @@ class CausalBlockToeplitz:
             real = self.realization + o.realization
         return CausalBlockToeplitz(self.markov + o.markov, realization=real, _trusted=True)
 
-    __radd__ = __add__
-
-    def __neg__(self) -> CausalBlockToeplitz:
-        return self * -1.0
-
     def __sub__(self, other):
         if isinstance(other, numbers.Real) and not isinstance(other, bool):
             return self + (-float(other))
@@ -331,19 +324,11 @@ class CausalBlockToeplitz:
             return NotImplemented
         return self + (-o)
 
-    def __rsub__(self, other):
-        return (-self) + other
+    def _data(self) -> np.ndarray:
+        return self.markov
 
-    def __mul__(self, alpha):
-        if isinstance(alpha, numbers.Real) and not isinstance(alpha, bool):
-            alpha = float(alpha)
-            if not np.isfinite(alpha):
-                raise ParameterError(f"scalar factor must be finite, got {alpha}")
-            real = self.realization.scaled(alpha) if self.realization is not None else None
-            return CausalBlockToeplitz(alpha * self.markov, realization=real, _trusted=True)
-        return NotImplemented
-
-    __rmul__ = __mul__
+    def _rebuild(self, data, realization) -> CausalBlockToeplitz:
+        return CausalBlockToeplitz(data, realization=realization, _trusted=True)
 
     def _product(self, o: CausalBlockToeplitz) -> CausalBlockToeplitz:
         self._check_N(o, "multiply")
@@ -372,10 +357,7 @@ class CausalBlockToeplitz:
         if o is not None:
             return o._product(self)
         if isinstance(other, np.ndarray):
-            other = np.asarray(other, dtype=float)
-            if other.ndim == 1:
-                return self.rmatvec(other)
-            return self.rmatvec(other.T).T
+            return self._rmatmul_array(other)
         return NotImplemented
 
     def inverse(self, *, growth_threshold: float = INVERSE_GROWTH_THRESHOLD
@@ -455,11 +437,6 @@ class CausalBlockToeplitz:
         for k in range(N):
             out[idx[k:], :, idx[:N - k], :] = self.markov[k]
         return out.reshape(N * p, N * m)
-
-    def aslinearoperator(self) -> LinearOperator:
-        """A scipy ``LinearOperator`` running the structured matvecs."""
-        return LinearOperator(self.shape, matvec=self.matvec, rmatvec=self.rmatvec,
-                              matmat=self.matvec, rmatmat=self.rmatvec, dtype=float)
 
 
 def _is_zero(c) -> bool:

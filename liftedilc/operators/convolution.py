@@ -17,13 +17,20 @@ by its first block column ``H[0], ..., H[N-1]`` (``p x m`` each; a SISO operator
 
 from __future__ import annotations
 
+import numbers
 import warnings
 
 import numpy as np
 import scipy.fft as sfft
+from scipy.sparse.linalg import LinearOperator
 
 from liftedilc._validate import check_choice
-from liftedilc.errors import DimensionError, InverseGrowthWarning, SingularMarkovError
+from liftedilc.errors import (
+    DimensionError,
+    InverseGrowthWarning,
+    ParameterError,
+    SingularMarkovError,
+)
 
 from .blockstatespace import channel_filters, run_filters
 
@@ -228,6 +235,56 @@ def apply(H: np.ndarray, X: np.ndarray, method: str, filters, *, transpose: bool
     return Y[::-1] if transpose else Y
 
 
-__all__ = ["block_convolve", "inverse_markov", "recursion_filters", "apply",
+class CausalArithmetic:
+    """Operator methods shared by the causal (block) Toeplitz classes (SISO is ``1 x 1``).
+
+    A subclass has ``realization`` (``None`` or a model with ``scaled``), ``shape``,
+    ``matvec``/``rmatvec``, and defines ``_data()`` (its first (block) column) and
+    ``_rebuild(data, realization)`` (an operator of its class, trusted).
+    """
+
+    __array_priority__ = 1000  # so that ndarray @ op defers to op.__rmatmul__
+
+    def _data(self) -> np.ndarray:          # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _rebuild(self, data, realization):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def __radd__(self, other):
+        return self.__add__(other)
+
+    def __neg__(self):
+        return self * -1.0
+
+    def __rsub__(self, other):
+        return (-self) + other
+
+    def __mul__(self, alpha):
+        if isinstance(alpha, numbers.Real) and not isinstance(alpha, bool):
+            alpha = float(alpha)
+            if not np.isfinite(alpha):
+                raise ParameterError(f"scalar factor must be finite, got {alpha}")
+            real = self.realization.scaled(alpha) if self.realization is not None else None
+            return self._rebuild(alpha * self._data(), real)
+        return NotImplemented
+
+    def __rmul__(self, alpha):
+        return self.__mul__(alpha)
+
+    def _rmatmul_array(self, other):
+        """``other @ self`` for an ndarray: ``(self^T other^T)^T``."""
+        other = np.asarray(other, dtype=float)
+        if other.ndim == 1:
+            return self.rmatvec(other)
+        return self.rmatvec(other.T).T
+
+    def aslinearoperator(self) -> LinearOperator:
+        """A scipy ``LinearOperator`` running the structured matvecs."""
+        return LinearOperator(self.shape, matvec=self.matvec, rmatvec=self.rmatvec,
+                              matmat=self.matvec, rmatmat=self.rmatvec, dtype=float)
+
+
+__all__ = ["CausalArithmetic", "block_convolve", "inverse_markov", "recursion_filters", "apply",
            "DIRECT_MAX_N", "INVERSE_GROWTH_THRESHOLD", "RECURSION_MIN_N", "MATVEC_METHODS",
            "SINGULAR_RTOL"]

@@ -111,11 +111,24 @@ def realization(A, B, C, D) -> Realization:
     >>> realization([[0.5]], [[1.0]], [[2.0]], 0.0).markov(4)
     array([0. , 2. , 1. , 0.5])
     """
+    A, Bv, Cv, Dv = _numeric(A, B, C, D)
+    n = A.shape[0]
+    if Bv.size != n or Cv.size != n or Dv.size != 1:
+        raise NotSISOError(
+            f"a SISO realization needs B of {n} entries, C of {n} and scalar D; got B "
+            f"{Bv.shape}, C {Cv.shape}, D {Dv.shape}")
+    # The 1 x 1 case of the block constructor (its shape and finiteness checks).
+    return Realization.from_block(block_realization(A, Bv.reshape(n, 1), Cv.reshape(1, n),
+                                                    Dv.reshape(1, 1)))
+
+
+def _numeric(A, B, C, D):
+    """The four matrices as float arrays (``A`` square, possibly ``0 x 0``)."""
     try:
         A = np.atleast_2d(np.asarray(A, dtype=float))
-        Bv = np.asarray(B, dtype=float)
-        Cv = np.asarray(C, dtype=float)
-        Dv = np.asarray(D, dtype=float)
+        B = np.asarray(B, dtype=float)
+        C = np.asarray(C, dtype=float)
+        D = np.asarray(D, dtype=float)
     except (TypeError, ValueError) as exc:
         raise SystemTypeError(f"realization matrices must be numeric: {exc}") from exc
     if A.size == 0:
@@ -123,13 +136,7 @@ def realization(A, B, C, D) -> Realization:
     n = A.shape[0]
     if A.ndim != 2 or A.shape != (n, n):
         raise DimensionError(f"A must be square, got shape {A.shape}")
-    if Bv.size != n or Cv.size != n or Dv.size != 1:
-        raise NotSISOError(
-            f"a SISO realization needs B of {n} entries, C of {n} and scalar D; got B "
-            f"{Bv.shape}, C {Cv.shape}, D {Dv.shape}")
-    for name, mat in (("A", A), ("B", Bv), ("C", Cv), ("D", Dv)):
-        check_finite(mat, name)
-    return Realization(A, Bv.reshape(n, 1), Cv.reshape(1, n), float(Dv.reshape(-1)[0]))
+    return A, B, C, D
 
 
 def shifted(real: Realization, r: int) -> Realization:
@@ -251,18 +258,9 @@ def block_realization(A, B, C, D) -> BlockRealization:
     NonFiniteError
         For NaN or infinite entries.
     """
-    try:
-        A = np.atleast_2d(np.asarray(A, dtype=float))
-        B = np.asarray(B, dtype=float)
-        C = np.asarray(C, dtype=float)
-        D = np.atleast_2d(np.asarray(D, dtype=float))
-    except (TypeError, ValueError) as exc:
-        raise SystemTypeError(f"realization matrices must be numeric: {exc}") from exc
-    if A.size == 0:
-        A = np.zeros((0, 0))
+    A, B, C, D = _numeric(A, B, C, D)
+    D = np.atleast_2d(D)
     n = A.shape[0]
-    if A.ndim != 2 or A.shape != (n, n):
-        raise DimensionError(f"A must be square, got shape {A.shape}")
     if D.ndim != 2:
         raise DimensionError(f"D must be p x m, got shape {D.shape}")
     p, m = D.shape

@@ -45,6 +45,7 @@ from .convolution import (  # noqa: F401  (the constants are re-exported here)
     INVERSE_GROWTH_THRESHOLD,
     MATVEC_METHODS,
     RECURSION_MIN_N,
+    CausalArithmetic,
     apply,
     block_convolve,
     inverse_markov,
@@ -58,7 +59,7 @@ from .statespace import (
 )
 
 
-class CausalToeplitz:
+class CausalToeplitz(CausalArithmetic):
     """Lower-triangular Toeplitz operator ``T[i, j] = column[i - j]`` on N samples.
 
     Parameters
@@ -82,8 +83,6 @@ class CausalToeplitz:
            [0.5 , 1.  , 0.  ],
            [0.25, 0.5 , 1.  ]])
     """
-
-    __array_priority__ = 1000  # so that ndarray @ op defers to op.__rmatmul__
 
     # -- the LiftedOperator protocol (liftedilc.operators.base) --------------------------
     kind = "causal_toeplitz"
@@ -180,11 +179,6 @@ class CausalToeplitz:
             return aslinearoperator(self) + aslinearoperator(other)
         return NotImplemented
 
-    __radd__ = __add__
-
-    def __neg__(self) -> CausalToeplitz:
-        return self * -1.0
-
     def __sub__(self, other):
         if isinstance(other, numbers.Real):
             return self + (-float(other))
@@ -194,19 +188,11 @@ class CausalToeplitz:
             return aslinearoperator(self) - aslinearoperator(other)
         return NotImplemented
 
-    def __rsub__(self, other):
-        return (-self) + other
+    def _data(self) -> np.ndarray:
+        return self.column
 
-    def __mul__(self, alpha):
-        if isinstance(alpha, numbers.Real) and not isinstance(alpha, bool):
-            alpha = float(alpha)
-            if not np.isfinite(alpha):
-                raise DimensionError(f"scalar factor must be finite, got {alpha}")
-            real = self.realization.scaled(alpha) if self.realization is not None else None
-            return CausalToeplitz(alpha * self.column, realization=real, _trusted=True)
-        return NotImplemented
-
-    __rmul__ = __mul__
+    def _rebuild(self, data, realization) -> CausalToeplitz:
+        return CausalToeplitz(data, realization=realization, _trusted=True)
 
     def __matmul__(self, other):
         if isinstance(other, CausalToeplitz):
@@ -224,10 +210,7 @@ class CausalToeplitz:
 
     def __rmatmul__(self, other):
         if isinstance(other, np.ndarray):
-            other = np.asarray(other, dtype=float)
-            if other.ndim == 1:
-                return self.rmatvec(other)
-            return self.rmatvec(other.T).T
+            return self._rmatmul_array(other)
         return NotImplemented
 
     def inverse(self, *, growth_threshold: float = INVERSE_GROWTH_THRESHOLD) -> CausalToeplitz:
@@ -291,9 +274,6 @@ class CausalToeplitz:
         diff = idx[:, None] - idx[None, :]
         out = np.where(diff >= 0, self.column[np.clip(diff, 0, N - 1)], 0.0)
         return out
-
-    def aslinearoperator(self) -> LinearOperator:
-        return aslinearoperator(self)
 
 
 #: Relative tolerance of the check that a realization reproduces the first column it is
