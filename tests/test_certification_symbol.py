@@ -95,3 +95,17 @@ def test_flat_all_pass_symbol_is_tight():
     # Every cell is "hot" on a flat symbol and the refinement budget (SVD cost per point)
     # ends first: rigorous, looser.
     assert 1.0 <= symbol_sup_bound(H).upper <= 1 + 1e-3
+
+
+def test_cell_bounds_cover_a_dense_evaluation_of_every_cell():
+    # Per-cell bounds (uniform grid and given cells) against numpy at 17 points per cell.
+    from liftedilc.certification.symbol import symbol_cell_bounds
+
+    k = np.arange(300)
+    c = 0.98**k * np.cos(0.9 * k)
+    for cells in (symbol_cell_bounds(c, 1024),
+                  symbol_cell_bounds(c, centres=np.linspace(0.5, 1.3, 200), radius=2e-3)):
+        centres, radius, upper, _ = cells
+        w = centres[:, None] + radius[:, None] * np.linspace(-1, 1, 17)[None, :]
+        vals = np.abs(np.exp(-1j * w[..., None] * k) @ c)
+        assert np.all(vals.max(axis=1) <= upper)

@@ -385,6 +385,45 @@ def _grid_size(n: int, p: int, m: int, max_grid: int, grid_size: int | None) -> 
     return min(max(64, next_pow2(4 * n)), max(min(int(max_grid), cap), next_pow2(2 * n)))
 
 
+def symbol_cell_bounds(H, M: int | None = None, *, centres=None, radius=None,
+                       sup_bound: float | None = None):
+    """Per-cell rigorous bounds on ``sigma_max(P(w))`` over ``|w - centre| <= radius``.
+
+    The cell model of :func:`symbol_sup_bound` exposed for consumers that combine several
+    symbols per cell (a robust condition ``|Q| (|1 - G L| + |G L W|)`` is bounded cell by
+    cell by the product and sum of its factors' cell bounds). Either the uniform FFT grid
+    of ``M`` points (cells of radius ``pi/M`` at ``2 pi i / M``, ``i = 0 .. M/2``) or given
+    ``centres`` and ``radius`` (direct evaluation). ``sup_bound`` (a proven bound on
+    ``sup sigma_max``, e.g. an earlier ``symbol_sup_bound(H).upper``) sharpens the
+    Bernstein terms.
+
+    Returns
+    -------
+    centres, radius, upper, value : ndarray
+        The cells, the bound over each cell and ``sigma_max`` at its centre (an estimate).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.symbol import symbol_cell_bounds
+    >>> c, r, up, val = symbol_cell_bounds([1.0, 0.5], 64)
+    >>> bool(np.all(up >= val)), round(float(up.max()), 6)
+    (True, 1.5)
+    """
+    H = as_taps(H)
+    n = H.shape[0]
+    l1 = float(np.sum(block_norms(H))) * infl(n)
+    if centres is None:
+        M = ops.integer(M, "M", minimum=max(2 * n, 2))
+        cells, s0, _ = _uniform(H, M)
+    else:
+        centres = np.asarray(centres, dtype=float).ravel()
+        P, errs = _direct_symbol(H, centres)
+        cells, s0 = _cells(centres, radius, P, errs)
+    S_bar = l1 if sup_bound is None else min(l1, float(sup_bound))
+    return cells.centres, cells.radius, _cell_bounds(cells, _moments(H, S_bar)), s0
+
+
 def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRID,
                      budget: float = BLOCK_REFINE_BUDGET,
                      grid_size: int | None = None) -> FrequencyBound:
@@ -487,5 +526,5 @@ def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRI
         "remainder, moments / Bernstein")
 
 
-__all__ = ["FrequencyBound", "symbol_sup_bound", "bernstein_grid_bound", "grid_factor",
-           "block_norms", "sigma_max", "fft_error", "next_pow2"]
+__all__ = ["FrequencyBound", "symbol_sup_bound", "symbol_cell_bounds", "bernstein_grid_bound",
+           "grid_factor", "block_norms", "sigma_max", "fft_error", "next_pow2"]
