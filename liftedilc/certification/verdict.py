@@ -27,7 +27,6 @@ from liftedilc.errors import (
 )
 from liftedilc.operators.blockstatespace import BLOCK_REALIZATION_RTOL
 from liftedilc.operators.statespace import Realization
-from liftedilc.operators.toeplitz import REALIZATION_RTOL
 
 from . import _operator as ops
 from .blocks import block_frequency_bound, block_norms, block_sup_bound, vector_sinusoid
@@ -242,10 +241,17 @@ def _add_block_sup(ev: _Evidence, H: np.ndarray, sup, kw: dict) -> None:
 
 def _with_block_mismatch(ev: _Evidence, H: np.ndarray, supb: FrequencyBound, real
                          ) -> FrequencyBound:
-    """``supb`` plus ``sum_k ||H_k - C A^{k-1} B||_F`` over the stored column (as
-    :func:`_with_column_mismatch`): ``||T_N(H)|| <= ||T_N(h)|| + sum_k ||H_k - h_k||_2``."""
+    """``supb`` valid for this operator too: plus ``sum_k ||H_k - C A^{k-1} B||_F`` over
+    its stored (block) column, ``||T_N(H)|| <= ||T_N(h)|| + sum_k ||H_k - h_k||_2``.
+
+    The realization is checked against the column only on its first samples when the
+    operator is built; a column that departs from ``h`` by more than the construction
+    tolerance (relative, plus the absolute floor ``REALIZATION_ATOL``) anywhere is not
+    described by the realization: the claim is withdrawn (NumericalError). One check for
+    every channel count (a SISO column is the ``1 x 1`` case).
+    """
     with np.errstate(all="ignore"):
-        diff = H - np.asarray(real.markov(H.shape[0]), dtype=float)
+        diff = H - np.asarray(real.markov(H.shape[0]), dtype=float).reshape(H.shape)
         per = block_norms(diff) if np.all(np.isfinite(diff)) else np.full(1, np.inf)
     mismatch = float(np.sum(per)) * (1 + 2 * (H.shape[0] + 1) * UNIT_ROUNDOFF)
     if not math.isfinite(mismatch):
@@ -254,53 +260,28 @@ def _with_block_mismatch(ev: _Evidence, H: np.ndarray, supb: FrequencyBound, rea
         return supb
     scale = float(np.max(np.abs(H)))
     worst = float(np.max(np.abs(diff)))
+    siso = H.shape[1:] == (1, 1)
     if worst > BLOCK_REALIZATION_RTOL * scale + REALIZATION_ATOL:
+        at = int(np.argmax(np.max(np.abs(diff).reshape(H.shape[0], -1), axis=1)))
         raise NumericalError(
-            f"the realization does not describe this operator's block column: they differ "
-            f"by {worst:.3e} ({worst / scale:.3e} relative), beyond the construction "
-            f"tolerance {BLOCK_REALIZATION_RTOL:g} relative + {REALIZATION_ATOL:g}")
+            f"the realization does not describe this operator's {'' if siso else 'block '}"
+            f"column: they differ by {worst:.3e} ({worst / scale:.3e} relative) at sample "
+            f"{at}, beyond the construction tolerance {BLOCK_REALIZATION_RTOL:g} relative + "
+            f"{REALIZATION_ATOL:g}")
     if mismatch > BORDERLINE_RTOL * supb.upper:
         ev.notes.append(
-            f"the block column differs from the realization's impulse response by "
-            f"{mismatch:.3e} (sum of Frobenius norms): added to the N-independent bound")
+            f"the {'' if siso else 'block '}column differs from the realization's impulse "
+            f"response by {mismatch:.3e} (sum of {'|.|' if siso else 'Frobenius norms'}): "
+            "added to the N-independent bound")
     return dataclasses.replace(
         supb, upper=supb.upper + mismatch, tail=supb.tail + mismatch,
         method=supb.method + "; column/realization mismatch added")
 
 
 def _with_column_mismatch(ev: _Evidence, supb: FrequencyBound, real) -> FrequencyBound:
-    """``supb`` valid for this operator too: plus ``sum_k |c_k - h_k|`` over its column.
-
-    The realization is checked against the column only to a relative tolerance
-    (``REALIZATION_RTOL``) on its first samples when the operator is built (here: relative
-    plus the absolute floor ``REALIZATION_ATOL``);
-    ``||T_N(c)|| <= ||T_N(h)|| + ||c - h||_1`` makes the N-independent bound hold for the
-    stored column as well. A column that departs from ``h`` by more than that tolerance
-    anywhere is not described by the realization: the claim is withdrawn (NumericalError).
-    """
+    """The ``1 x 1`` case of :func:`_with_block_mismatch` for a causal SISO operator."""
     column = ops.causal_column(ev.op)
-    with np.errstate(all="ignore"):
-        diff = np.abs(column - real.markov(ev.N))
-    mismatch = float(np.sum(diff)) * (1 + 2 * (ev.N + 1) * UNIT_ROUNDOFF)
-    if not math.isfinite(mismatch):
-        raise NumericalError("the realization's impulse response overflows over the trial")
-    if mismatch == 0.0:
-        return supb
-    worst = float(np.max(diff))
-    scale = float(np.max(np.abs(column)))
-    if worst > REALIZATION_RTOL * scale + REALIZATION_ATOL:
-        raise NumericalError(
-            f"the realization does not describe this operator's column: they differ by "
-            f"{worst:.3e} ({worst / scale:.3e} relative) at sample {int(np.argmax(diff))}, "
-            f"beyond the construction tolerance {REALIZATION_RTOL:g} relative + "
-            f"{REALIZATION_ATOL:g}")
-    if mismatch > BORDERLINE_RTOL * supb.upper:
-        ev.notes.append(
-            f"the column differs from the realization's impulse response by {mismatch:.3e} "
-            "(l1): added to the N-independent bound")
-    return dataclasses.replace(
-        supb, upper=supb.upper + mismatch, tail=supb.tail + mismatch,
-        method=supb.method + "; column/realization l1 mismatch added")
+    return _with_block_mismatch(ev, column[:, None, None], supb, real)
 
 
 def _add_witnesses(ev: _Evidence, use_lanczos: bool, witness: bool, tol: dict) -> None:
