@@ -402,9 +402,7 @@ def _gain_frequency_constrained(Gd, G, F, W, omega, prob: _GainProblem, target, 
         if prob.noise_limit is not None:
             cons.append(rho <= prob.noise_limit)
         cost = tvar + prob.noise_weight * rho
-    _solve(cp.Problem(cp.Minimize(cost), cons), stats, prob.options)
-    if tvar.value is None or x.value is None:
-        raise NumericalError("the compensation SOCP returned no solution")
+    _solve(cp.Problem(cp.Minimize(cost), cons), stats, prob.options, tvar, *x.variables())
     taps = np.asarray(x.value, dtype=float).reshape(-1) / scale
     if target is not None:
         if n > 1:  # the eliminated tap, recomputed so the sum is exact up to rounding

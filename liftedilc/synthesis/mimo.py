@@ -81,7 +81,6 @@ from liftedilc.errors import (
     DesignCheckError,
     DimensionError,
     ParameterError,
-    SolverFailedError,
     SystemTypeError,
     UnstableLoopError,
 )
@@ -92,7 +91,7 @@ from liftedilc.operators.blockstatespace import BlockRealization, block_realizat
 from liftedilc.operators.frequency import realization_frequency_response
 from liftedilc.uncertainty import InputDelay, MultiplicativeWeight
 
-from .defaults import OFFGRID_FACTOR, POLE_TOL, SOLVER
+from .defaults import OFFGRID_FACTOR, POLE_TOL
 from .plants import _count, _dense_grid, _fir_matrix, _grid, _positive, _violators
 from .results import SolverStats
 from .solve import _solve, _solver_options, _StatsAccumulator, _warn_inaccurate
@@ -469,10 +468,7 @@ def _solve_grid(plants, Qd, n, lead, omega, gain_bound, options, stats, Wd=None)
                             gain_bound * scale)
         cons += _lmi_constraints(c, E, d, z)
     prob = cp.Problem(cp.Minimize(z[nx]), cons)
-    _solve(prob, stats, options)
-    if z.value is None:
-        raise SolverFailedError(
-            f"the solver {SOLVER} returned status {prob.status!r} without a solution")
+    _solve(prob, stats, options, z)
     x = np.asarray(z.value, dtype=float)
     return x[:nx].reshape(n, m, p) / scale, float(x[nx])
 

@@ -46,8 +46,14 @@ class _StatsAccumulator:
                            inaccurate=status == cp.OPTIMAL_INACCURATE)
 
 
-def _solve(prob: cp.Problem, stats: _StatsAccumulator, options: dict) -> None:
-    """Solve with Clarabel; raise SolverFailedError on any status without a solution."""
+def _solve(prob: cp.Problem, stats: _StatsAccumulator, options: dict, *variables) -> None:
+    """Solve with Clarabel; raise SolverFailedError on any status without a solution.
+
+    The one solver-status check of the synthesis: ``optimal`` and ``optimal_inaccurate``
+    pass (the caller recomputes the objective from the solution and warns on the latter),
+    every other status raises, and so does an accepted status that left one of
+    ``variables`` without a value.
+    """
     try:
         with warnings.catch_warnings():
             # cvxpy's own "may be inaccurate" warning is replaced by ours.
@@ -68,6 +74,9 @@ def _solve(prob: cp.Problem, stats: _StatsAccumulator, options: dict) -> None:
             stats.setup_time = (stats.setup_time or 0.0) + float(s.setup_time)
     stats.compile_time += float(getattr(prob, "compilation_time", None) or 0.0)
     if status == cp.OPTIMAL or status == cp.OPTIMAL_INACCURATE:
+        if any(v.value is None for v in variables):
+            raise SolverFailedError(
+                f"the solver {SOLVER} returned status {status!r} without a solution")
         return
     hint = ""
     if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
@@ -115,10 +124,7 @@ def _minimax_socp(b, A, gain, gain_bound, bounds, options, stats, *, segments,
             cons.append(_soc_rows(gain_bound, np.zeros(grows.size), -gain[grows], x))
         cons += _tap_constraints(x, bounds)
         prob = cp.Problem(cp.Minimize(t), cons)
-        _solve(prob, stats, options)
-        if x.value is None:
-            raise SolverFailedError(
-                f"the solver {SOLVER} returned status {prob.status!r} without a solution")
+        _solve(prob, stats, options, x, t)
         return np.asarray(x.value, dtype=float), float(t.value)
 
     if not exchange:
@@ -195,10 +201,7 @@ def _sdp(blocks, gain, gain_bound, bounds, options, stats, *, toeplitz: bool = F
         cons.append(_soc_rows(gain_bound, np.zeros(gain.shape[0]), -gain, x))
     cons += _tap_constraints(x, bounds)
     prob = cp.Problem(cp.Minimize(t), cons)
-    _solve(prob, stats, options)
-    if x.value is None:
-        raise SolverFailedError(
-            f"the solver {SOLVER} returned status {prob.status!r} without a solution")
+    _solve(prob, stats, options, x, t)
     return np.asarray(x.value, dtype=float), float(t.value)
 
 
