@@ -8,15 +8,22 @@ package docs, :mod:`liftedilc.synthesis`, describe the windows and objectives).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from dataclasses import dataclass
 
+import control as ct
 import numpy as np
 import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_vector, check_choice
-from liftedilc.errors import CausalLimitWarning, ParameterError
+from liftedilc.errors import (
+    CausalLimitWarning,
+    DesignCheckError,
+    NotSISOError,
+    ParameterError,
+)
 from liftedilc.operators.frequency import fir_frequency_response, realization_frequency_response
 from liftedilc.operators.toeplitz import Toeplitz
 
@@ -27,8 +34,12 @@ from .defaults import (
     MAX_LIFTED_N,
     METHODS,
     OFFGRID_FACTOR,
+    OFFGRID_REFINE_ROUNDS,
+    OFFGRID_RTOL,
+    RESONANCE_OFFSETS,
     WINDOWS,
 )
+from .mimo import MIMO_DEFAULT_GRID, synthesize_mimo_filter
 from .plants import (
     _causal_part,
     _check_same_dt,
@@ -44,8 +55,10 @@ from .plants import (
     _positive,
     _prepare_plant,
     _prepare_plants,
+    _resonance_points,
     _scaled_bounds,
     _tap_bounds,
+    _violators,
     _Weight,
 )
 from .results import FrequencyCheck, LearningFilterDesign, PlantSetCheck
@@ -339,11 +352,24 @@ def _design_lifted(prob: _FilterProblem, stats: _StatsAccumulator):
     return taps, per_plant, t_low
 
 
-def _frequency_check(plants, taps, lead, weight, omega, factor) -> FrequencyCheck:
+def _solve_design(prob: _FilterProblem, stats: _StatsAccumulator, messages: list[str]):
+    """``(problem on the final grid, check grid or None, (taps, per_plant, solver_obj))``."""
+    if prob.method == "frequency":
+        return _refined_frequency_design(prob, stats, messages)
+    return prob, None, _design_lifted(prob, stats)
+
+
+def _check_values(plants, taps, lead, weight, omega) -> tuple[np.ndarray, np.ndarray]:
+    """``|Q (1 - G_p L)|`` per plant and frequency (shape ``(P, M)``), and ``L`` there."""
     Lw = fir_frequency_response(taps, lead, omega)
     Qw = np.ones(omega.size, dtype=complex) if weight is None else weight.response(omega)
     vals = np.array([np.abs(Qw * (1 - realization_frequency_response(p.real, omega) * Lw))
                      for p in plants])
+    return vals, Lw
+
+
+def _frequency_check(plants, taps, lead, weight, omega, factor) -> FrequencyCheck:
+    vals, Lw = _check_values(plants, taps, lead, weight, omega)
     per = vals.max(axis=1)
     k = int(np.argmax(per))
     return FrequencyCheck(omega=omega, per_plant=per, worst=float(per[k]),
@@ -351,16 +377,59 @@ def _frequency_check(plants, taps, lead, weight, omega, factor) -> FrequencyChec
                           gain_max=float(np.max(np.abs(Lw))))
 
 
-def _design_checks(prob: _FilterProblem, taps, objective: float, messages: list[str]):
+def _refined_frequency_design(prob: _FilterProblem, stats: _StatsAccumulator,
+                              messages: list[str]):
+    """The frequency design whose objective its own off-grid check confirms.
+
+    The design grid first gets points at the plants' lightly damped poles and zeros; after
+    each solve the check grid (``offgrid_factor`` times denser, plus the design grid) is
+    evaluated and its local maxima above ``objective (1 + OFFGRID_RTOL)`` (or a gain above
+    ``gain_bound``) are added and the SOCP re-solved, at most ``OFFGRID_REFINE_ROUNDS``
+    times. Returns the problem on the final grid, the check grid and the design.
+
+    Raises
+    ------
+    DesignCheckError
+        The check grid still exceeds the design objective after the last round.
+    """
+    base = _dense_grid(prob.omega, prob.offgrid_factor)
+    extra = np.setdiff1d(_resonance_points([p.real for p in prob.plants], prob.omega,
+                                           RESONANCE_OFFSETS), prob.omega)
+    omega = np.union1d(prob.omega, extra)
+    if extra.size:
+        messages.append(f"refined: {extra.size} points added at lightly damped poles/zeros")
+    for round_ in range(OFFGRID_REFINE_ROUNDS + 1):
+        cur = dataclasses.replace(prob, omega=omega)
+        taps, per_plant, solver_obj = _design_frequency(cur, stats)
+        objective = float(np.max(per_plant))
+        check = np.union1d(base, omega)
+        vals, Lw = _check_values(prob.plants, taps, prob.lead, prob.weight, check)
+        level = objective * (1 + OFFGRID_RTOL) + 1e-9
+        gains = np.abs(Lw)
+        gain_ok = prob.gain_bound is None or gains.max() <= prob.gain_bound * (1 + OFFGRID_RTOL)
+        if vals.max() <= level and gain_ok:
+            return cur, check, (taps, per_plant, solver_obj)
+        new = _violators(vals, level, check, omega)
+        if not gain_ok:
+            new = np.union1d(new, check[[int(np.argmax(gains))]])
+        if round_ == OFFGRID_REFINE_ROUNDS or new.size == 0:
+            raise DesignCheckError(
+                f"off the design grid |Q (1 - G L)| reaches {vals.max():.6g} at w = "
+                f"{check[int(np.argmax(vals.max(axis=0)))]:.6g} rad/sample (design grid "
+                f"{objective:.6g}) or |L| {gains.max():.6g} after {round_} refinements: no "
+                "checked design; give a denser grid (or more points near that frequency)")
+        omega = np.union1d(omega, new)
+        messages.append(f"refined: {new.size} check-grid maxima added to the design grid")
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _design_checks(prob: _FilterProblem, taps, objective: float, messages: list[str],
+                   dense: np.ndarray | None = None):
     """Off-grid check of objective and gain, and the check on ``check_plants``."""
-    dense = _dense_grid(prob.omega, prob.offgrid_factor)
+    if dense is None:
+        dense = _dense_grid(prob.omega, prob.offgrid_factor)
     offgrid = _frequency_check(prob.plants, taps, prob.lead, prob.weight, dense,
                                prob.offgrid_factor)
-    if prob.method == "frequency" and offgrid.worst > objective * (1 + 1e-3) + 1e-9:
-        messages.append(
-            f"off the design grid the objective reaches {offgrid.worst:.6g} at w = "
-            f"{offgrid.worst_omega:.6g} rad/sample (design grid: {objective:.6g}); refine the "
-            "grid near that frequency")
     plant_check = None
     if prob.checks is not None:
         chk = _frequency_check(prob.checks, taps, prob.lead, prob.weight, dense,
@@ -396,9 +465,41 @@ def _filter_design(prob: _FilterProblem, taps, per_plant, solver_obj, offgrid, p
         shifts=tuple(p.shift for p in prob.plants), Q=prob.Q)
 
 
+def _is_mimo(plants) -> bool:
+    """Whether the (first) plant has several inputs or outputs."""
+    first = plants[0] if isinstance(plants, (list, tuple)) and plants else plants
+    if isinstance(first, (ct.StateSpace, ct.TransferFunction)):
+        return first.ninputs > 1 or first.noutputs > 1
+    return tuple(getattr(first, "blocks", (1, 1))) != (1, 1)
+
+
+def _mimo_design(plants, causal_taps, lead, *, method, dt, Q, grid, N, window, gain_bound,
+                 tap_bounds, check_plants, offgrid_factor, solver_options):
+    """:func:`synthesize_learning_filter` for a ``p x m`` plant: the MIMO design."""
+    unsupported = {"method": method != "frequency", "window": window != "pre-actuated",
+                   "tap_bounds": tap_bounds is not None,
+                   "check_plants": check_plants is not None}
+    bad = [k for k, v in unsupported.items() if v]
+    if bad:
+        raise ParameterError(f"a MIMO learning-filter design supports {', '.join(bad)} only "
+                             "at the default (frequency method, pre-actuated window, no tap "
+                             "bounds, no check plants)")
+    if N is None:
+        first = plants[0] if isinstance(plants, (list, tuple)) else plants
+        p, m = (first.noutputs, first.ninputs) if hasattr(first, "ninputs") else first.blocks
+        raise NotSISOError(
+            f"the plant has {m} inputs and {p} outputs: choose one channel for a SISO design, "
+            "or give N= (the trial length at which every plant's lifted map is certified) "
+            "for the MIMO design")
+    return synthesize_mimo_filter(plants, causal_taps, lead, N=N, dt=dt, Q=Q,
+                                  grid=MIMO_DEFAULT_GRID if grid is None else grid,
+                                  gain_bound=gain_bound, offgrid_factor=offgrid_factor,
+                                  solver_options=solver_options)
+
+
 def synthesize_learning_filter(
     plants, causal_taps: int = 32, lead: int = 0, *, method: str = "frequency",
-    dt: float | None = None, Q=None, grid=DEFAULT_GRID, N: int | None = None,
+    dt: float | None = None, Q=None, grid=None, N: int | None = None,
     window: str = "pre-actuated", gain_bound: float | None = None, tap_bounds=None,
     check_plants=None, offgrid_factor: int = OFFGRID_FACTOR,
     max_lifted_N: int = MAX_LIFTED_N, exchange: bool = True,
@@ -411,7 +512,8 @@ def synthesize_learning_filter(
     plants : system, LiftedSystem or sequence of them
         One plant, or a finite plant set for a robust design (minimize the worst case).
         Continuous systems are ZOH-sampled with ``dt``. For ``method="frequency"`` the
-        plants must be stable (ILC acts on a stabilized closed loop).
+        plants must be stable. A ``p x m`` system gets the ``m x p`` filter of
+        :func:`~liftedilc.synthesis.mimo.synthesize_mimo_filter` (``N`` required).
     causal_taps : int
         Number of causal taps (offsets ``0 .. causal_taps-1``), at least 1.
     lead : int
@@ -422,49 +524,48 @@ def synthesize_learning_filter(
         Sample time for continuous plants (keyword only; no default).
     Q : optional
         Weight: a discrete python-control system or an FIR ``(taps, lead)``.
-    grid : int or array_like
-        Number of design frequencies (uniform on [0, pi]) or the frequencies in rad/sample.
+    grid : int or array_like, optional
+        Design frequencies (count, uniform on [0, pi], or values in rad/sample); default
+        ``DEFAULT_GRID``, ``MIMO_DEFAULT_GRID`` for a MIMO plant.
     N : int, optional
-        Trial length of the lifted SDP (required for ``method="lifted"``).
+        Trial length of the lifted SDP (``method="lifted"``) or of the MIMO certificate.
     window : {"pre-actuated", "truncated"}
-        Trial window (see the package docs). The lifted SDP designs for this window; the
-        frequency design assumes the pre-actuated one and the result flags a truncated one.
+        Trial window (package docs): the lifted SDP designs for it, the frequency design
+        assumes the pre-actuated one (the result flags a truncated one).
     gain_bound : float, optional
         Noise-amplification bound ``max_w |L(e^jw)| <= gain_bound`` on the design grid.
     tap_bounds : (lower, upper), optional
         Scalar or per-tap bounds (``None`` for no bound on a side).
     check_plants : sequence of systems, optional
-        A denser plant set to check the design on (a robust design on a few plants is no
-        guarantee for the box they sample).
+        A denser plant set to check the design on (a few plants do not cover their box).
     offgrid_factor : int
         The off-grid check uses this many times more frequencies than the design grid.
     max_lifted_N : int
-        Cap on ``N`` for the lifted SDP (Clarabel's SDP cost grows fast, see package docs).
+        Cap on ``N`` for the lifted SDP (its cost grows fast, see package docs).
     exchange, exchange_tol : bool, float
-        Solve the frequency SOCP by the exchange method (default) or at once; the relative
-        optimality gap at which the exchange stops.
+        Solve the SOCP by the exchange method (default) or at once; its relative gap.
     solver_options : dict, optional
         Extra keyword arguments for Clarabel (through ``cvxpy.Problem.solve``).
 
     Returns
     -------
-    LearningFilterDesign
+    LearningFilterDesign or MIMOFilterDesign
         Unpacks as ``taps, lead, objective``.
 
     Raises
     ------
     SolverFailedError
         The solver returned no solution (infeasible constraints, numerical failure).
-    UnstableLoopError
-        An unstable plant with ``method="frequency"``.
-    InvalidChoiceError, ParameterError, DimensionError
-        A bad method, window or solver; a number out of range (``N`` above
-        ``max_lifted_N``, with the reason; crossed tap bounds); bad tap counts or shapes.
+    DesignCheckError
+        The design's own off-grid check still exceeds its objective after refining.
+    UnstableLoopError, InvalidChoiceError, ParameterError, DimensionError
+        An unstable plant (frequency method); a bad method, window or solver; a number out
+        of range (``N`` above ``max_lifted_N``; crossed tap bounds); bad tap counts/shapes.
 
     Warns
     -----
     CausalLimitWarning
-        ``lead = 0`` and a plant has a zero outside the unit circle (see package docs).
+        ``lead = 0`` and a plant has a zero outside the unit circle (package docs).
     InaccurateSolutionWarning
         The solver reported ``optimal_inaccurate`` (recorded in ``solver.inaccurate``).
 
@@ -474,25 +575,26 @@ def synthesize_learning_filter(
 
     >>> import control as ct
     >>> from liftedilc.synthesis import synthesize_learning_filter
-    >>> taps, lead, objective = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0),
-    ...                                                    causal_taps=1, grid=16)
-    >>> round(float(taps[0]), 6), lead, objective < 1e-6
+    >>> taps, lead, obj = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0), 1, grid=16)
+    >>> round(float(taps[0]), 6), lead, obj < 1e-6
     (0.5, 0, True)
     """
+    kw = {"method": method, "dt": dt, "Q": Q, "N": N, "window": window, "gain_bound":
+          gain_bound, "tap_bounds": tap_bounds, "check_plants": check_plants,
+          "offgrid_factor": offgrid_factor, "solver_options": solver_options}
+    if _is_mimo(plants):
+        return _mimo_design(plants, causal_taps, lead, grid=grid, **kw)
     t_start = time.perf_counter()
-    prob = _filter_problem(
-        plants, causal_taps, lead, method=method, dt=dt, Q=Q, grid=grid, N=N, window=window,
-        gain_bound=gain_bound, tap_bounds=tap_bounds, check_plants=check_plants,
-        offgrid_factor=offgrid_factor, max_lifted_N=max_lifted_N, exchange=exchange,
-        exchange_tol=exchange_tol, solver_options=solver_options)
+    prob = _filter_problem(plants, causal_taps, lead, grid=DEFAULT_GRID if grid is None else
+                           grid, max_lifted_N=max_lifted_N, exchange=exchange,
+                           exchange_tol=exchange_tol, **kw)
     limit, messages = _window_messages(prob, stacklevel=2)
     stats = _StatsAccumulator()
-    solve = _design_frequency if prob.method == "frequency" else _design_lifted
-    taps, per_plant, solver_obj = solve(prob, stats)
+    prob, dense, (taps, per_plant, solver_obj) = _solve_design(prob, stats, messages)
     objective = float(np.max(per_plant))
     inaccurate = _warn_inaccurate(stats, objective, solver_obj, stacklevel=2)
     messages += [] if inaccurate is None else [inaccurate]
-    offgrid, plant_check = _design_checks(prob, taps, objective, messages)
+    offgrid, plant_check = _design_checks(prob, taps, objective, messages, dense)
     return _filter_design(prob, taps, per_plant, solver_obj, offgrid, plant_check, limit,
                           messages, stats.finish(time.perf_counter() - t_start))
 

@@ -81,18 +81,18 @@ from liftedilc.errors import (
     DesignCheckError,
     DimensionError,
     ParameterError,
-    SolverFailedError,
     SystemTypeError,
     UnstableLoopError,
 )
 from liftedilc.laws.fir import FIRLaw
 from liftedilc.lifting import discretize, lift
 from liftedilc.operators.block import CausalBlockToeplitz
-from liftedilc.operators.blockstatespace import BlockRealization
+from liftedilc.operators.blockstatespace import BlockRealization, block_realization
+from liftedilc.operators.frequency import realization_frequency_response
 from liftedilc.uncertainty import InputDelay, MultiplicativeWeight
 
-from .defaults import OFFGRID_FACTOR, POLE_TOL, SOLVER
-from .plants import _count, _dense_grid, _fir_matrix, _grid, _positive
+from .defaults import OFFGRID_FACTOR, POLE_TOL
+from .plants import _count, _dense_grid, _fir_matrix, _grid, _positive, _violators
 from .results import SolverStats
 from .solve import _solve, _solver_options, _StatsAccumulator, _warn_inaccurate
 
@@ -323,17 +323,15 @@ def _weight_model(weight, dt: float):
     return MultiplicativeWeight(discretize(weight, dt)).weight
 
 
-def _response(real, omega: np.ndarray) -> np.ndarray:
-    """``D + C (zI - A)^-1 B`` at ``z = e^{jw}``: shape ``(K, p, m)``."""
-    A, B, C, D = (np.asarray(M, dtype=float) for M in (real.A, real.B, real.C, real.D))
-    n = A.shape[0]
-    out = np.broadcast_to(D, (omega.size,) + D.shape).astype(complex)
-    if n:
-        z = np.exp(1j * omega)
-        X = np.linalg.solve(z[:, None, None] * np.eye(n) - A, np.broadcast_to(
-            B, (omega.size,) + B.shape).astype(complex))
-        out = out + C @ X
-    return out
+def _response(system, omega: np.ndarray) -> np.ndarray:
+    """``D + C (zI - A)^-1 B`` at ``z = e^{jw}``, shape ``(K, p, m)``, of a block realization
+    or a discrete python-control system (the one routine,
+    :func:`~liftedilc.operators.frequency.realization_frequency_response`)."""
+    real = system
+    if not isinstance(real, BlockRealization):
+        ss = ct.ss(system)
+        real = block_realization(ss.A, ss.B, ss.C, ss.D)
+    return realization_frequency_response(real, omega)
 
 
 def _weight(Q, p: int, dt: float):
@@ -470,21 +468,9 @@ def _solve_grid(plants, Qd, n, lead, omega, gain_bound, options, stats, Wd=None)
                             gain_bound * scale)
         cons += _lmi_constraints(c, E, d, z)
     prob = cp.Problem(cp.Minimize(z[nx]), cons)
-    _solve(prob, stats, options)
-    if z.value is None:
-        raise SolverFailedError(
-            f"the solver {SOLVER} returned status {prob.status!r} without a solution")
+    _solve(prob, stats, options, z)
     x = np.asarray(z.value, dtype=float)
     return x[:nx].reshape(n, m, p) / scale, float(x[nx])
-
-
-def _violators(vals: np.ndarray, level: float, omega: np.ndarray, have: np.ndarray):
-    """Check-grid frequencies at local maxima above ``level`` not yet in the design grid."""
-    worst = vals.max(axis=0)
-    left = np.concatenate([[True], worst[1:] >= worst[:-1]])
-    right = np.concatenate([worst[:-1] >= worst[1:], [True]])
-    new = omega[left & right & (worst > level)]
-    return np.setdiff1d(new, have)
 
 
 # ----------------------------------------------------------------------------------------
