@@ -83,8 +83,10 @@ def test_q_filters_causal_and_zero_phase():
     Qd = Q.to_dense()
     assert_allclose(Qd, Qd.T, atol=1e-15)
     Fd = F.to_dense()
-    # Away from the trial end the zero-phase Toeplitz equals F^T F (forward-backward).
-    assert_allclose(Qd[:100, :100], (Fd.T @ Fd)[:100, :100], atol=1e-10)
+    # Zero phase is forward-backward filtering from zero state: F^T F on the whole window.
+    assert_allclose(Qd, Fd.T @ Fd, rtol=0, atol=1e-13)
+    by_hand = sig.lfilter(b, a, sig.lfilter(b, a, x)[::-1])[::-1]
+    assert_allclose(Q @ x, by_hand, rtol=0, atol=1e-10)
     with pytest.raises(ParameterError, match="Nyquist"):
         q_filter((2, 6000.0), N, dt)
     with pytest.raises(SampleTimeError):

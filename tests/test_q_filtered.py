@@ -115,3 +115,32 @@ def test_bad_input():
         QFilteredLaw(TAPS, LEAD, N, Q=np.eye(N + LEAD), zero_phase=True)
     with pytest.raises(DimensionError, match="whole input window"):
         QFilteredLaw(TAPS, LEAD, N, Q=np.eye(N))
+
+
+def test_public_zero_phase_q_filter_is_the_operator_the_law_runs():
+    """q_filter(zero_phase=True) and QFilteredLaw(..., zero_phase=True) build one operator:
+    forward-backward filtering from zero state, checked against scipy.signal.lfilter run
+    forward, then on the reversed signal (the map a user rebuilds from the public function
+    is the certified map)."""
+    from liftedilc import q_filter
+
+    n_in = N + LEAD
+    law = QFilteredLaw(TAPS, LEAD, N, Q=QF, zero_phase=True)
+    Qpub = q_filter(QF, n_in, zero_phase=True)
+    num, den = (np.ravel(v) for v in ct.tfdata(QF)[:2])
+    X = np.random.default_rng(7).standard_normal((n_in, 3))
+    ref = np.column_stack([sig.lfilter(num, den, sig.lfilter(num, den, x)[::-1])[::-1]
+                           for x in X.T])
+    assert_allclose(law.q_operator().to_dense(), Qpub.to_dense(), rtol=0, atol=1e-15)
+    assert_allclose(Qpub.to_dense() @ X, ref, rtol=0, atol=1e-13)
+    G = lift(PLANTS["stable, relative degree 1"], n_in)
+    Tu = law.trial_maps(G).input.matmat(np.eye(n_in))
+    Ge = G.to_dense()[LEAD:]
+    rebuilt = Qpub.to_dense() @ (np.eye(n_in) - _fir_dense() @ Ge)
+    assert_allclose(Tu, rebuilt, rtol=0, atol=1e-13)
+    assert_allclose(np.linalg.norm(Tu, 2), np.linalg.norm(rebuilt, 2), rtol=1e-13)
+
+
+def _fir_dense():
+    from liftedilc.laws import FIRLaw
+    return FIRLaw(TAPS, LEAD, N).to_dense()

@@ -13,8 +13,9 @@ relative-degree shift.
   paper's PI filters ``P(s) = 1.5 + 2.5/s``, ``Q(s) = 0.5 + 1/s`` become
   ``P(z) = 1.5 + 2.5 (dt/2)(z + 1)/(z - 1)`` etc.
 * **Q-filters** (:func:`q_filter`): causal (Butterworth, lifted impulse response) or
-  zero-phase (forward-backward ``F F^T``, a symmetric two-sided Toeplitz of the filter's
-  autocorrelation).
+  zero-phase (forward-backward ``F^T F`` from zero initial conditions, the operator that
+  :class:`~liftedilc.laws.q_filtered.QFilteredLaw` runs and certifies:
+  :class:`~liftedilc.operators.sections.ForwardBackward`).
 """
 
 from __future__ import annotations
@@ -28,10 +29,12 @@ import scipy.signal as sig
 from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import DimensionError, ParameterError, SampleTimeError, SystemTypeError
 from liftedilc.lifting import discretize, lift, siso_channel
+from liftedilc.operators.sections import ForwardBackward
 from liftedilc.operators.statespace import realization
-from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
+from liftedilc.operators.toeplitz import CausalToeplitz
 
-#: Relative size below which impulse-response taps of a Q-filter are cut (zero-phase taps).
+#: Former cut-off of the zero-phase taps (``tail_rtol``); kept as the keyword's default.
+#: The zero-phase operator is now the exact forward-backward ``F^T F``: nothing is cut.
 Q_FILTER_TAIL_RTOL = 1e-12
 
 
@@ -112,17 +115,21 @@ def pi_filter(kp: float, ki: float, N: int, dt: float, *,
 
 def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = False,
              method: str = "tustin", tail_rtol: float = Q_FILTER_TAIL_RTOL):
-    """Q-filter: causal (lifted impulse response) or zero-phase (``F F^T``, Toeplitz).
+    """Q-filter: causal (lifted impulse response) or zero-phase (forward-backward ``F^T F``).
 
     Parameters
     ----------
     system : control system or tuple
         The filter ``F``, or ``(order, cutoff_hz)`` for a Butterworth low-pass at ``dt``.
     zero_phase : bool
-        Return the symmetric two-sided Toeplitz operator with taps
-        ``f[k] = sum_j c[j] c[j + |k|]`` (the autocorrelation of the impulse response ``c``):
-        the frequency response is ``|F|^2``, no phase; the taps are cut where they fall below
-        ``tail_rtol`` times the largest.
+        Return ``Q = F^T F`` (:class:`~liftedilc.operators.sections.ForwardBackward`): the
+        trial filtered forward by ``F`` from zero initial conditions, then backward from zero
+        initial conditions at the trial end, as ``QFilteredLaw(..., zero_phase=True)``
+        runs it. Its symbol is ``|F|^2`` (no phase); it differs from the Toeplitz section
+        of ``|F|^2`` by a positive semidefinite term at the trial end
+        (``docs/theory/structured-maps.md``).
+    tail_rtol : float
+        Unused (kept for compatibility): the forward-backward operator is exact.
 
     Raises
     ------
@@ -133,7 +140,8 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
     --------
     >>> from liftedilc import q_filter
     >>> Q = q_filter((2, 1000.0), 64, 1e-5, zero_phase=True)
-    >>> bool(abs(Q.to_dense() - Q.to_dense().T).max() < 1e-15)
+    >>> F = q_filter((2, 1000.0), 64, 1e-5).to_dense()
+    >>> bool(abs(Q.to_dense() - F.T @ F).max() < 1e-15)
     True
     """
     N = as_int(N, "N", minimum=1)
@@ -152,14 +160,7 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
         A, B, C, D = sig.tf2ss(b, a)
         system = ct.ss(A, B, C, D, dt)
     F = lti_filter(system, N, dt, method=method)
-    if not zero_phase:
-        return F
-    c = F.column
-    keep = np.flatnonzero(np.abs(c) > tail_rtol * np.max(np.abs(c)))
-    c = c[: keep[-1] + 1]
-    ac = np.correlate(c, c, mode="full")  # lags -(n-1)..(n-1)
-    n = len(c)
-    return Toeplitz.from_taps(ac, lead=n - 1, N=N)
+    return ForwardBackward(F) if zero_phase else F
 
 
 __all__ = ["Q_FILTER_TAIL_RTOL", "delay_operator", "lti_filter", "pi_system", "pi_filter",

@@ -48,6 +48,7 @@ from liftedilc._validate import as_vector
 from liftedilc.errors import DimensionError, NumericalError, SystemTypeError
 from liftedilc.lifting import discretize
 from liftedilc.operators.base import as_operator
+from liftedilc.operators.sections import ForwardBackward
 
 from ._maps import filter_record, lifted_filter, linop, shape_of
 from .base import LawMaps
@@ -62,13 +63,9 @@ def _q_operator(Q, n_in: int, dt: float | None, zero_phase: bool, m: int = 1):
         Qd = discretize(Q, dt) if ct.isctime(Q, strict=True) else ct.ss(Q)
         F = lifted_filter(Qd, n_in)
         desc = {"kind": "zero-phase" if zero_phase else "causal", **filter_record(Qd)}
-        if not zero_phase:
-            return F, desc
-        # Forward, then backward (time-reversed) filtering, zero initial conditions:
-        # J F J F = F^T F for a Toeplitz F.
-        op = LinearOperator(F.shape, matvec=lambda x: F.rmatvec(F.matvec(np.ravel(x))),
-                            rmatvec=lambda x: F.rmatvec(F.matvec(np.ravel(x))), dtype=float)
-        return op, desc
+        # Zero phase: forward, then backward (time-reversed) filtering, zero initial
+        # conditions: J F J F = F^T F, the operator q_filter(zero_phase=True) returns.
+        return (ForwardBackward(F) if zero_phase else F), desc
     if zero_phase:
         raise SystemTypeError("zero_phase=True needs Q as a python-control system (the "
                               "forward filter F of Q = F^T F)")
