@@ -24,12 +24,8 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from liftedilc._version import __version__
-from liftedilc.apps.amb.model import AMB_DEFAULT, amb_linear_model
 from liftedilc.errors import LiftedILCError
-from liftedilc.lifting import continuous_relative_degree, lift, sampling_zeros
 
 #: Exit status: success (every certified map monotonic; a certificate confirmed).
 EXIT_OK = 0
@@ -46,6 +42,12 @@ _EXIT_TEXT = """exit status:
 
 def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
     """Text summary of the lifted AMB default preset."""
+    # Imported here, not at the top: ``liftedilc --help`` must not load numpy or control.
+    import numpy as np
+
+    from liftedilc.apps.amb.model import AMB_DEFAULT, amb_linear_model
+    from liftedilc.lifting import continuous_relative_degree, lift, sampling_zeros
+
     sys_ = amb_linear_model(AMB_DEFAULT)
     G = lift(sys_, N, dt=dt, input_indices=0)
     lines = [

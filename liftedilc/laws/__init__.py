@@ -17,15 +17,6 @@ A new law is one new module here (a class with the protocol's members) and its t
 
 from .arimoto import ArimotoLaw, d_type, p_type, pd_type
 from .base import LawMaps, LearningLaw, input_length, is_learning_law, realtime_filter
-from .constrained import (
-    PROJECTION_FEASIBILITY_RTOL,
-    PROJECTION_SOLVER_TOL,
-    ConstrainedLaw,
-    ConstrainedUpdate,
-    FixedPointCheck,
-    project_input,
-)
-from .constrained_norm_optimal import ConstrainedNormOptimalLaw
 from .current_iteration import CurrentIterationLaw, current_iteration_law
 from .filters import Q_FILTER_TAIL_RTOL, delay_operator, lti_filter, pi_filter, pi_system, q_filter
 from .fir import FIR_WINDOWS, FIRLaw
@@ -48,3 +39,24 @@ __all__ = ["LawMaps", "LearningLaw", "is_learning_law", "realtime_filter", "inpu
            "PROJECTION_SOLVER_TOL", "PROJECTION_FEASIBILITY_RTOL", "ConstrainedUpdate",
            "FixedPointCheck", "ConstrainedLaw", "ConstrainedNormOptimalLaw",
            "project_input"]
+
+# The constrained laws solve QPs with cvxpy: imported on first use, not with the package
+# (``import liftedilc`` must not pay for cvxpy).
+_LAZY = {name: ".constrained" for name in (
+    "PROJECTION_FEASIBILITY_RTOL", "PROJECTION_SOLVER_TOL", "ConstrainedLaw",
+    "ConstrainedUpdate", "FixedPointCheck", "project_input")}
+_LAZY["ConstrainedNormOptimalLaw"] = ".constrained_norm_optimal"
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
