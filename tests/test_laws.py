@@ -174,3 +174,23 @@ def test_riccati_sweep_is_optimal_at_large_N():
     lhs = we * G.rmatvec(e - G.matvec(du, method="convolution"), method="convolution")
     rhs = (wdu + wu) * du + wu * u
     assert_allclose(lhs, rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())
+
+
+@pytest.mark.parametrize("plant, dt, weights", [
+    (ct.tf([1.0], [1.0, 1.0]), 0.1, (1.0, 1e-2, 0.0)),
+    (ct.tf([1.0], [1.0, 0.02, 1.0]), 0.05, (1.0, 1e-3, 1e-4)),      # lightly damped
+    (ct.tf([1.0], [1.0, 2.0, 0.0]), 0.02, (1.0, 1e-4, 1e-5)),       # a pole at s = 0
+])
+def test_riccati_sweep_with_frozen_gains_matches_the_dense_solve(plant, dt, weights):
+    """Once P_i has converged the sweep runs its LTI recursions as convolutions; the
+    transient at the trial end stays exact. Reference: the normal equations solved densely
+    by numpy, ``(we G^T G + (wdu + wu) I) du = we G^T e - wu u``."""
+    N = 2000
+    G = lift(plant, N, dt=dt)
+    we, wdu, wu = weights
+    rng = np.random.default_rng(11)
+    e, u = rng.standard_normal(N), rng.standard_normal(N)
+    Gd = G.to_dense()
+    ref = np.linalg.solve(we * Gd.T @ Gd + (wdu + wu) * np.eye(N), we * Gd.T @ e - wu * u)
+    du = riccati_sweep(G, e, u, we=we, wdu=wdu, wu=wu)
+    assert_allclose(du, ref, rtol=0, atol=1e-10 * np.abs(ref).max())

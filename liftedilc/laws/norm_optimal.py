@@ -50,6 +50,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.signal as sig
 
 from liftedilc._validate import as_matrix, as_positive, as_signal, check_choice
 from liftedilc.errors import DimensionError, NumericalError, ParameterError, SystemTypeError
@@ -428,8 +429,13 @@ def riccati_sweep(G, e, u, *, we=1.0, wdu=0.0, wu=0.0) -> np.ndarray:
     ``sum_i we (e[i] - y[i])^2 + wdu du[i]^2 + wu (u[i] + du[i])^2``: a time-varying LQ
     tracking problem. Backward: ``V_i(x) = x'P_i x + 2 p_i'x``; forward: the optimal
     feedback ``du[i] = -(K_i x[i] + g_i) / H_i``. Once ``P_i`` has converged (relative change
-    below :data:`RICCATI_CONVERGED_RTOL`) the gains are frozen. Measured: N = 1e5 on the
-    closed-loop AMB (order 5) in 2.6 s on a loaded 2-core machine, optimality residual 4e-11.
+    below :data:`RICCATI_CONVERGED_RTOL`) the gains are frozen and, for a single-channel
+    plant, the two data recursions of the frozen steps are LTI: they run as FFT convolutions
+    with their impulse responses (cut at :data:`RICCATI_TAIL_RTOL`), while the transient at
+    the trial end and the rollout through it are stepped exactly. Measured on the closed-loop
+    AMB (order 5, a loaded 2-core machine, ``benchmarks/bench_norm_optimal.py``): N = 1e5 in
+    0.17 s (1.05 s stepping every sample, agreement 3e-14 relative), N = 1e6 in 0.33 s; at
+    N = 2000 it agrees with the dense solve to 1e-11 relative.
 
     A block operator (``p x m`` plant, time-major ``e``, ``u``) with its
     :class:`~liftedilc.operators.blockstatespace.BlockRealization` runs the same sweep with
@@ -546,45 +552,116 @@ def _balanced(real):
 
 
 def _sweep(A, B, C, D, e, u, we, wdu, wu) -> np.ndarray:
+    """The scalar sweep: exact time-varying steps until ``P_i`` converges, then LTI.
+
+    Backward, ``V_i(x) = x'P_i x + 2 p_i'x``: ``H_i = Rv + B'P_{i+1}B``, ``K_i = S +
+    A'P_{i+1}B``, ``g_i = c_i + B'p_{i+1}``, ``p_i = d_i + A'p_{i+1} - K_i g_i / H_i`` with
+    ``c_i = -we D e_i + wu u_i``, ``d_i = -we e_i C``; forward, ``du_i = -(K_i'x_i + g_i) /
+    H_i``. ``P_i`` does not depend on the data and converges (backwards) to the stationary
+    Riccati solution; from the step where its relative change falls below
+    :data:`RICCATI_CONVERGED_RTOL` on, ``K`` and ``H`` are frozen and both data
+    recursions are LTI: they run as FFT convolutions (:func:`_frozen_part`), and only the
+    transient at the trial end (and the rollout through it) is stepped exactly.
+    """
     N = e.shape[0]
     n = A.shape[0]
     Qx = we * np.outer(C, C)
     S = we * C * D
-    Rv = we * D * D + wdu + wu
+    Rv = we * D * D + wu + wdu
     At = np.ascontiguousarray(A.T)
     P = np.zeros((n, n))
     p = np.zeros(n)
     Ks = np.empty((N, n))
     gs = np.empty(N)
     Hs = np.empty(N)
-    # The Riccati matrix P_i does not depend on the data and converges (backwards) to the
-    # stationary solution; from then on the gains are frozen, which leaves only the O(n)
-    # data recursion per step. Converged means a relative change at rounding level.
-    converged = False
-    Kr = S.copy()
-    H = Rv
+    frozen = 0                      # steps 0 .. frozen - 1 use the frozen gains
     for i in range(N - 1, -1, -1):
-        if not converged:
-            PB = P @ B
-            H = Rv + B @ PB
-            Kr = S + At @ PB          # cross term (n,)
-            Pn = Qx + At @ P @ A - np.outer(Kr, Kr) / H
-            Pn = 0.5 * (Pn + Pn.T)
-            scale = np.max(np.abs(Pn))
-            converged = bool(scale > 0 and np.max(np.abs(Pn - P)) <= RICCATI_CONVERGED_RTOL
-                             * scale)
-            P = Pn
+        PB = P @ B
+        H = Rv + B @ PB
+        Kr = S + At @ PB          # cross term (n,)
+        Pn = Qx + At @ P @ A - np.outer(Kr, Kr) / H
+        Pn = 0.5 * (Pn + Pn.T)
+        scale = np.max(np.abs(Pn))
+        converged = bool(scale > 0 and np.max(np.abs(Pn - P)) <= RICCATI_CONVERGED_RTOL
+                         * scale)
+        P = Pn
         g = -we * e[i] * D + wu * u[i] + B @ p
         Ks[i], gs[i], Hs[i] = Kr, g, H
         p = (-we * e[i]) * C + At @ p - Kr * (g / H)
-    x = np.zeros(n)
+        if converged and i > 0:
+            frozen = i
+            break
     du = np.empty(N)
-    for i in range(N):
+    x = np.zeros(n)
+    if frozen:
+        # p is p_frozen; steps < frozen use the gains of step `frozen`.
+        du[:frozen], x = _frozen_part(A, B, C, D, e[:frozen], u[:frozen], we, wu, Kr, H, p)
+    for i in range(frozen, N):
         v = -(Ks[i] @ x + gs[i]) / Hs[i]
         du[i] = v
         x = A @ x + B * v
     return du
 
 
-__all__ = ["NORM_OPTIMAL_DENSE_MAX_N", "RICCATI_CONVERGED_RTOL", "NORM_OPTIMAL_METHODS",
+#: The frozen-gain recursions of the Riccati sweep run as convolutions with their impulse
+#: responses, cut where a tap falls below this fraction of the largest (the recursions are
+#: the stable LQ closed loop, so the taps decay geometrically).
+RICCATI_TAIL_RTOL = 1e-17
+
+
+def _powers(M: np.ndarray, v: np.ndarray, row: bool, limit: int) -> np.ndarray:
+    """``v M^k`` (``row``) or ``M^k v`` for ``k = 0, 1, ...`` until negligible (or ``limit``)."""
+    out = [v]
+    peak = float(np.max(np.abs(v))) if v.size else 0.0
+    while len(out) < limit:
+        w = out[-1] @ M if row else M @ out[-1]
+        out.append(w)
+        size = float(np.max(np.abs(w)))
+        peak = max(peak, size)
+        if size <= RICCATI_TAIL_RTOL * peak and len(out) > M.shape[0]:
+            break
+    return np.array(out)
+
+
+def _frozen_part(A, B, C, D, e, u, we, wu, K, H, p_end):
+    """``du`` on the first ``m`` steps (frozen gains ``K``, ``H``) and the state ``x_m``.
+
+    Backward: ``p_i = Phi p_{i+1} + a_e e_i + a_u u_i`` with ``Phi = A' - K B'/H``, so
+    ``g_i = c_i + sum_k r_k (a_e e_{i+1+k} + a_u u_{i+1+k}) + r_{m-1-i} p_m``, ``r_k =
+    B' Phi^k`` (data beyond ``m`` is in ``p_m = p_end``). Forward: ``x_{i+1} = Psi x_i + b
+    g_i``, ``Psi = A - B K'/H``, ``b = -B/H``, so ``du = f * g`` with ``f_0 = -1/H``,
+    ``f_k = -K' Psi^{k-1} b / H``.
+    """
+    m = e.shape[0]
+    Phi = A.T - np.outer(K, B) / H
+    a_e = -we * C + K * (we * D / H)
+    a_u = -K * (wu / H)
+    r = _powers(Phi, B.copy(), row=True, limit=m)           # r_k = B' Phi^k
+    data = _backward_drive(e, u, a_e, a_u, r)
+    g = (-we * D) * e + wu * u + data
+    free = r @ p_end                                        # r_k p_m
+    k = m - 1 - np.arange(m)
+    g += np.where(k < free.shape[0], free[np.minimum(k, free.shape[0] - 1)], 0.0)
+    Psi = A - np.outer(B, K) / H
+    c = _powers(Psi, -B / H, row=False, limit=m)           # Psi^k b
+    f = np.concatenate([[-1.0 / H], -(c[:-1] @ K) / H])
+    du = sig.fftconvolve(g, f)[:m]
+    x = c.T @ g[::-1][: c.shape[0]]                         # x_m = sum_k Psi^k b g_{m-1-k}
+    return du, x
+
+
+def _backward_drive(e, u, a_e, a_u, r):
+    """``sum_k r_k (a_e e_{i+1+k} + a_u u_{i+1+k})`` for ``i < m`` (zero past ``m``)."""
+    he, hu = r @ a_e, r @ a_u                               # scalar impulse responses
+    m = e.shape[0]
+    # Correlation: reverse time, convolve, reverse back; index i uses samples i+1 ...
+    ye = sig.fftconvolve(e[::-1], he)[:m][::-1]
+    yu = sig.fftconvolve(u[::-1], hu)[:m][::-1]
+    out = np.zeros(m)
+    out[:-1] = (ye + yu)[1:]
+    return out
+
+
+__all__ = ["NORM_OPTIMAL_DENSE_MAX_N", "RICCATI_CONVERGED_RTOL", "RICCATI_TAIL_RTOL",
+           "NORM_OPTIMAL_METHODS",
            "NormOptimalILC", "riccati_sweep"]
