@@ -35,6 +35,7 @@ from .bounds import FrequencyBound, finite_from_sup, frequency_bound, refine_pea
 from .certificate import Certificate, library_versions, operator_record
 from .norms import DenseNorm, LanczosNorm, norm_dense, norm_lanczos, peak_start_vector
 from .radius import SpectralRadius, spectral_radius
+from .sections import has_sections, section_bound
 from .tolerances import (
     BLOCK_SVD_FACTOR,
     BORDERLINE_RTOL,
@@ -53,7 +54,13 @@ from .tolerances import (
     TAIL_SAFETY,
     UNIT_ROUNDOFF,
 )
-from .witness import Witness, block_sinusoid_witness, sinusoid_witness, witness_from_vector
+from .witness import (
+    Witness,
+    block_sinusoid_witness,
+    sinusoid,
+    sinusoid_witness,
+    witness_from_vector,
+)
 
 
 def decide(rho_lower: float | None, rho_upper: float | None, lower: float,
@@ -522,6 +529,8 @@ def _gather(op, dense, lanczos, witness, sup, tol: dict) -> _Evidence:
     if use_dense:
         _add_dense(ev, tol["dense_factor"])
     _add_frequency_bounds(ev, sup, tol)
+    if has_sections(op):
+        _add_section_bound(ev, tol, witness)
     use_lanczos = lanczos is True or (lanczos == "auto" and not use_dense
                                       and N <= LANCZOS_AUTO_MAX_N)
     if use_lanczos and N < 2:
@@ -531,6 +540,30 @@ def _gather(op, dense, lanczos, witness, sup, tol: dict) -> _Evidence:
             _add_dense(ev, tol["dense_factor"])
     _add_witnesses(ev, use_lanczos, witness, tol)
     return ev
+
+
+def _add_section_bound(ev: _Evidence, tol: dict, witness: bool) -> None:
+    """The structured bound of a product of Toeplitz sections (no dense SVD), and a
+    windowed sinusoid at the symbol's peak as a witness."""
+    t = time.perf_counter()
+    try:
+        sb = section_bound(ev.op, tail_rtol=tol["tail_rtol"], grid_rtol=tol["grid_rtol"],
+                           max_grid=tol["max_grid"])
+    except NumericalError as exc:
+        ev.notes.append(f"no structured bound: {exc}")
+        return
+    finally:
+        ev.timings["section_bound"] = time.perf_counter() - t
+    ev.uppers.append((sb.upper, "structured bound: " + sb.method))
+    if sb.upper >= 1.0:
+        ev.notes.append(
+            f"the structured bound {sb.upper:.6g} (symbol {sb.symbol:.6g} + edge terms "
+            f"{sb.edge:.6g}) does not decide: the dense SVD (dense=True; about 30 s at "
+            f"N = 4000) does, or a design whose symbol sup plus edge terms is below 1")
+    if witness:
+        ev.witnesses.append(witness_from_vector(
+            ev.op, sinusoid(ev.N, sb.omega_peak), method="windowed sinusoid at the symbol peak",
+            generator={"kind": "section_sinusoid", "omega": sb.omega_peak}))
 
 
 def _conclude(ev: _Evidence, tol: dict, options: dict, t_start: float, store_inputs: bool,

@@ -50,7 +50,8 @@ from liftedilc.lifting import discretize
 from liftedilc.operators.base import as_operator
 from liftedilc.operators.sections import ForwardBackward
 
-from ._maps import filter_record, lifted_filter, linop, shape_of
+from ._maps import as_causal, filter_record, lifted_filter, linop, shape_of
+from ._qmap import QFilteredMap
 from .base import LawMaps
 from .fir import FIRLaw
 
@@ -174,12 +175,24 @@ class QFilteredLaw:
         if self._q is None:
             return self._fir.trial_maps(G)
         Ge = self._error_rows(G)
+        structured = self._structured_map(G)
+        if structured is not None:
+            return LawMaps(error=None, input=structured, exact=True, incremental=False)
         L = linop(self._fir.operator())
         n_in = self._fir.input_size
         I_in = LinearOperator((n_in, n_in), matvec=lambda x: np.ravel(x),
                               rmatvec=lambda x: np.ravel(x), dtype=float)
         Tu = linop(self._q) @ (I_in - L @ Ge)
         return LawMaps(error=None, input=Tu, exact=True, incremental=False)
+
+    def _structured_map(self, G):
+        """The map as a :class:`~liftedilc.laws._qmap.QFilteredMap` (single channel, ``Q``
+        a filter, ``G`` causal Toeplitz), else None (lazy composition)."""
+        Gc = as_causal(G)
+        if Gc is None or self._fir.channels != (1, 1) or self._q_desc["kind"] not in (
+                "causal", "zero-phase"):
+            return None
+        return QFilteredMap(Gc, self._q, self.taps, self.lead)
 
     def fixed_point(self, G, r_e) -> tuple[np.ndarray, np.ndarray]:
         """``(u_inf, e_inf)`` for the error-window reference ``r_e`` (dense solve).

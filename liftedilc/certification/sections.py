@@ -1,0 +1,250 @@
+r"""Rigorous upper bound on ``||T||_2`` for products of Toeplitz sections, without a dense SVD.
+
+For an operator that gives its structure (``symbol_taps()`` and ``edge_range()``, as
+:class:`~liftedilc.laws._qmap.QFilteredMap` does) write ``T = T_n(s) + E``. Then
+
+.. math::
+
+    ||T||_2 \le \sup_\omega |s_n(e^{j\omega})| + ||E||_2 ,
+
+the first term by :func:`~liftedilc.certification.bounds.frequency_bound` on the taps of
+``s`` (``|k| < n``; a negligible tail is cut and its l1 norm added), the second exactly
+from the low-rank form of ``E`` (``docs/theory/structured-maps.md``): its first ``lead``
+columns are computed (``T e_j - T_n(s) e_j``) and, on the other columns, ``E = V V^T E``
+with ``V = edge_range()``, so ``E = [E_a, V] [I_a, (I - D_a) E^T V]^T`` and ``||E||_2``
+is the norm of a ``(lead + k)``-square matrix (two thin QR factorizations).
+
+Rounding: every computed matvec and tap is within ``SECTION_ROUNDING_FACTOR (log2 n +
+taps + order) eps S`` (relative, per unit norm) of the exact one, with ``S = tap_scale()``
+(``||q||_1 (1 + ||l||_1 ||g||_1)``, a bound on every intermediate operator norm): twice
+that is added to the bound. The decomposition is checked a posteriori on a probe vector: a
+residual ``||E x - V V^T E x||`` beyond the allowance means the operator's structure is
+not what it claims, and no bound is given (:class:`~liftedilc.errors.NumericalError`).
+
+For a zero-phase ``Q = F^T F`` the factor form ``||T|| <= ||F^T|| ||F (I - L P G)||`` is
+a second bound (``sup |f|`` times the bound above for the causal-``F`` map); the smaller is
+used.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from liftedilc.errors import NumericalError
+from liftedilc.operators.toeplitz import Toeplitz
+
+from .bounds import frequency_bound
+from .tolerances import EPS, GRID_RTOL, MAX_GRID, TAIL_RTOL
+
+#: Safety factor of the rounding allowance of the structured bound (module notes).
+SECTION_ROUNDING_FACTOR = 100.0
+
+#: Coarsest grid remainder (relative) of the symbol bounds here: the edge terms dominate
+#: the bound's width, so a 1e-9 grid (certify's default) would only cost time.
+SECTION_GRID_RTOL = 1e-6
+
+
+@dataclass(frozen=True)
+class SectionBound:
+    """``||T||_2 <= upper = symbol + edge + rounding`` (module docs)."""
+
+    upper: float
+    symbol: float
+    edge: float
+    rounding: float
+    omega_peak: float
+    edge_rank: int
+    method: str
+    seconds: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def has_sections(op) -> bool:
+    """True when ``op`` gives the structure :func:`section_bound` needs."""
+    return callable(getattr(op, "symbol_taps", None)) and callable(
+        getattr(op, "edge_range", None))
+
+
+def _trimmed_symbol_bound(s: np.ndarray, n: int, tail_rtol: float, grid_rtol: float,
+                          max_grid: int):
+    """Frequency bound of ``T_n(s)`` on the taps that matter, the cut tail's l1 added."""
+    k = np.arange(-(n - 1), n)
+    a = np.abs(s)
+    l2 = float(np.linalg.norm(s))
+    # Tail by distance from the diagonal: drop |k| > K while its l1 <= tail_rtol ||s||_2.
+    by_dist = np.zeros(n)
+    np.add.at(by_dist, np.abs(k), a)
+    tail_from = np.cumsum(by_dist[::-1])[::-1]          # sum over |k| >= K
+    ok = np.flatnonzero(tail_from <= tail_rtol * l2)
+    K = int(ok[0]) if ok.size else n
+    K = max(K, 1)
+    tail = float(tail_from[K]) if K < n else 0.0
+    mid = n - 1
+    taps = s[mid - (K - 1): mid + K]
+    fb = frequency_bound(Toeplitz(taps, K - 1, max(n, 1)), tail_rtol=0.0,
+                         grid_rtol=grid_rtol, max_grid=max_grid)
+    return fb.upper + tail * (1 + 4 * EPS), fb.omega_peak
+
+
+def _thin_norm(U: np.ndarray, W: np.ndarray) -> float:
+    """``||U W^T||_2`` from thin QR factors (``n x r`` each)."""
+    if U.shape[1] == 0:
+        return 0.0
+    _, Ru = np.linalg.qr(U)
+    _, Rw = np.linalg.qr(W)
+    s = np.linalg.svd(Ru @ Rw.T, compute_uv=False)
+    r = U.shape[1]
+    # QR and SVD backward errors, relative (LAPACK Users' Guide 4.9): generous factor.
+    return float(s[0]) * (1 + 100 * (U.shape[0] + r) * EPS)
+
+
+def section_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RTOL,
+                  max_grid: int = MAX_GRID, seed: int = 0) -> SectionBound:
+    """Rigorous ``||T||_2 <= sup |s| + ||E||_2`` for an operator with Toeplitz-section
+    structure (module docs); the public certificate of Q-filtered maps at any N.
+
+    Parameters
+    ----------
+    T : operator with ``symbol_taps()``, ``edge_range()``, ``tap_scale()``, ``lead``
+        E.g. the input map of :class:`~liftedilc.laws.q_filtered.QFilteredLaw` (a
+        :class:`~liftedilc.laws._qmap.QFilteredMap`).
+    tail_rtol, grid_rtol, max_grid :
+        As in :func:`~liftedilc.certification.bounds.frequency_bound`.
+
+    Returns
+    -------
+    SectionBound
+
+    Raises
+    ------
+    NumericalError
+        When the a-posteriori check of the edge decomposition fails, or the filter has no
+        stable realization.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> from liftedilc.certification.sections import section_bound
+    >>> law = QFilteredLaw([0.2, 0.5], lead=1, N=200, Q=ct.tf([0.5], [1, -0.5], 1.0),
+    ...                    zero_phase=True)
+    >>> T = law.trial_maps(lift(ct.tf([0.5], [1, -0.5], 1.0), 201)).input
+    >>> b = section_bound(T)
+    >>> bool(np.linalg.norm(T.to_dense(), 2) <= b.upper)
+    True
+    """
+    t0 = time.perf_counter()
+    grid_rtol = max(float(grid_rtol), SECTION_GRID_RTOL)
+    main = _one_bound(T, tail_rtol, grid_rtol, max_grid, seed)
+    if main.upper >= 1.0 and getattr(T, "zero_phase", False) and callable(
+            getattr(T, "causal_part", None)):
+        f_sup = _trimmed_symbol_bound(_causal_symbol(T), T.N, tail_rtol, grid_rtol,
+                                      max_grid)[0]
+        part = _one_bound(T.causal_part(), tail_rtol, grid_rtol, max_grid, seed)
+        alt = f_sup * part.upper
+        if alt < main.upper:
+            main = SectionBound(alt, f_sup * part.symbol, f_sup * part.edge,
+                                f_sup * part.rounding, part.omega_peak, part.edge_rank,
+                                "||F^T|| ||F (I - L P G)||: sup|f| times (" + part.method
+                                + ")", 0.0)
+    return SectionBound(**{**asdict(main), "seconds": time.perf_counter() - t0})
+
+
+def _causal_symbol(T) -> np.ndarray:
+    """Taps of ``f`` (``|k| < n``, two-sided layout) for ``sup |f| = ||F^T||`` bound."""
+    n = T.N
+    f = np.asarray(T.F.column, float)
+    s = np.zeros(2 * n - 1)
+    s[n - 1:] = f[:n]
+    return s
+
+
+def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
+    n, lead = T.shape[0], int(T.lead)
+    s = np.asarray(T.symbol_taps(), float)
+    sym, omega = _trimmed_symbol_bound(s, n, tail_rtol, grid_rtol, max_grid)
+    Ts = Toeplitz(s, n - 1, n)
+    V = np.asarray(T.edge_range(), float)
+    scale = float(T.tap_scale())
+    allowance = SECTION_ROUNDING_FACTOR * (math.log2(2 * n + 2) + T.taps.size
+                                           + V.shape[1] + 2) * EPS * scale
+    Ia = np.zeros((n, lead))
+    Ia[np.arange(lead), np.arange(lead)] = 1.0
+    Ea = np.asarray(T.matvec(Ia), float) - Ts.matvec(Ia) if lead else np.zeros((n, 0))
+    Y = np.asarray(T.rmatvec(V), float) - Ts.matvec(V[::-1])[::-1] if V.shape[1] \
+        else np.zeros((n, 0))
+    # Ts^T V: the flip identity T^T = J T J of a Toeplitz section.
+    Y[:lead] = 0.0
+    _check_decomposition(T, Ts, V, Y, lead, allowance, seed)
+    U = np.concatenate([Ea, V], axis=1)
+    W = np.concatenate([Ia, Y], axis=1)
+    edge = _thin_norm(U, W)
+    rounding = 2 * allowance
+    upper = (sym + edge + rounding) * (1 + 4 * EPS)
+    method = (f"symbol sup of T_n(s) ({sym:.6g}) + ||E||_2 of the edge terms ({edge:.6g}, "
+              f"rank <= {U.shape[1]}) + rounding ({rounding:.2g})")
+    comp, dim = _compressed_bound(T, Ts, sym + rounding, W, allowance)
+    if comp < upper:
+        upper = comp
+        method = (f"2 x 2 compression: the edge terms' row space ({dim} directions) and its "
+                  f"complement, where T = T_n(s) with symbol sup {sym:.6g}")
+    return SectionBound(upper, sym, edge, rounding, omega, int(U.shape[1]), method, 0.0)
+
+
+def _compressed_bound(T, Ts, c_up: float, rowspace: np.ndarray, allowance: float):
+    """``||T|| <= sqrt(lambda_max [[a, b], [b, c]])`` on ``V`` (an orthonormal basis of the
+    row space of ``E``) and its complement: ``a = ||T V||``, ``b = ||(I - V V') T_n(s)' T
+    V||``, ``c = c_up`` (``T x = T_n(s) x`` on the complement).
+
+    For ``x = V alpha + x_c``: ``||T x||^2 = ||T V alpha||^2 + 2 <T_n(s)' T V alpha, x_c>
+    + ||T_n(s) x_c||^2 <= a^2 |alpha|^2 + 2 b |alpha| |x_c| + c^2 |x_c|^2``. Returns the
+    bound and the dimension of ``V``.
+    """
+    n = T.shape[0]
+    if rowspace.shape[1] == 0:
+        return c_up, 0
+    V = _orth(rowspace)
+    k = V.shape[1]
+    MV = np.asarray(T.matvec(V), float)
+    a = _thin_norm(MV, np.eye(k)) + math.sqrt(k) * allowance
+    Z = Ts.matvec(MV[::-1])[::-1]                      # T_n(s)^T (T V): the flip identity
+    Z -= V @ (V.T @ Z)
+    b = _thin_norm(Z, np.eye(k)) + 2 * math.sqrt(k) * allowance * (c_up + 1)
+    aa, cc = a * a, c_up * c_up
+    lam = 0.5 * (aa + cc) + math.sqrt(0.25 * (cc - aa) ** 2 + b * b)
+    # V is orthonormal to rounding: ||V^T V - I|| <~ 10 k n eps (Householder QR).
+    return math.sqrt(lam) * (1 + 10 * k * n * EPS) * (1 + 4 * EPS), k
+
+
+def _orth(X: np.ndarray) -> np.ndarray:
+    """Orthonormal basis of the span of the columns of ``X`` (all of it: the row space of
+    ``E`` must be contained, so no direction is dropped unless it is exactly zero)."""
+    X = X[:, np.any(X != 0, axis=0)]
+    Qx, _ = np.linalg.qr(X)
+    return Qx
+
+
+def _check_decomposition(T, Ts, V, Y, lead, allowance, seed) -> None:
+    """A probe ``x`` (zero on the first ``lead`` samples): ``E x`` must lie in span ``V``."""
+    n = T.shape[0]
+    x = np.random.default_rng(seed).standard_normal(n)
+    x[:lead] = 0.0
+    x /= np.linalg.norm(x)
+    Ex = np.asarray(T.matvec(x), float) - Ts.matvec(x)
+    r = Ex - V @ (Y.T @ x) if V.shape[1] else Ex
+    res = float(np.linalg.norm(r))
+    if not res <= allowance:
+        raise NumericalError(
+            f"the edge decomposition T = T_n(s) + E does not hold for this operator: a probe "
+            f"leaves a residual {res:.3e} outside the edge range (allowance {allowance:.3e})")
+
+
+__all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL", "SectionBound", "has_sections",
+           "section_bound"]
