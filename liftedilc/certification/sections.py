@@ -37,7 +37,7 @@ import numpy as np
 from liftedilc.errors import NumericalError
 from liftedilc.operators.toeplitz import Toeplitz
 
-from .bounds import frequency_bound
+from .bounds import bernstein_grid_bound, frequency_bound
 from .tolerances import EPS, GRID_RTOL, MAX_GRID, TAIL_RTOL
 
 #: Safety factor of the rounding allowance of the structured bound (module notes).
@@ -87,9 +87,28 @@ def _trimmed_symbol_bound(s: np.ndarray, n: int, tail_rtol: float, grid_rtol: fl
     tail = float(tail_from[K]) if K < n else 0.0
     mid = n - 1
     taps = s[mid - (K - 1): mid + K]
-    fb = frequency_bound(Toeplitz(taps, K - 1, max(n, 1)), tail_rtol=0.0,
-                         grid_rtol=grid_rtol, max_grid=max_grid)
-    return fb.upper + tail * (1 + 4 * EPS), fb.omega_peak
+    try:
+        fb = frequency_bound(Toeplitz(taps, K - 1, max(n, 1)), tail_rtol=0.0,
+                             grid_rtol=grid_rtol, max_grid=max_grid)
+        up, omega = fb.upper, fb.omega_peak
+    except ValueError:
+        # bounds.frequency_bound's local refinement fails when no cell is "hot"
+        # (argmax of an empty array): the plain Bernstein grid bound instead.
+        up, omega = _bernstein_bound(taps)
+    return up + tail * (1 + 4 * EPS), omega
+
+
+def _bernstein_bound(c: np.ndarray) -> tuple[float, float]:
+    """``sup |p| <= (max_grid + rounding) / (1 - d pi / M)`` on ``M >= 16 d`` points."""
+    import scipy.fft
+
+    d = max(c.shape[0] - 1, 1)
+    M = 1 << max(int(math.ceil(math.log2(16 * d))), 4)
+    P = np.abs(scipy.fft.rfft(c, M))
+    i = int(np.argmax(P))
+    rounding = 10 * math.log2(M) * EPS * math.sqrt(M) * float(np.linalg.norm(c))
+    return bernstein_grid_bound(float(P[i]) + rounding, d, M) * (1 + 4 * EPS), \
+        2 * math.pi * i / M
 
 
 def _thin_norm(U: np.ndarray, W: np.ndarray) -> float:
@@ -175,6 +194,10 @@ def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
     scale = float(T.tap_scale())
     allowance = SECTION_ROUNDING_FACTOR * (math.log2(2 * n + 2) + T.taps.size
                                            + V.shape[1] + 2) * EPS * scale
+    err = getattr(T, "symbol_error", None)
+    if callable(err):
+        # ||T_n(s_exact - s_computed)|| <= ||s_exact - s_computed||_1.
+        allowance += float(err())
     Ia = np.zeros((n, lead))
     Ia[np.arange(lead), np.arange(lead)] = 1.0
     Ea = np.asarray(T.matvec(Ia), float) - Ts.matvec(Ia) if lead else np.zeros((n, 0))

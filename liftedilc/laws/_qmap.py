@@ -142,6 +142,25 @@ class QFilteredMap(LinearOperator):
         q[0] = D * D + float(B @ Wo @ B)
         return q
 
+    def symbol_error(self) -> float:
+        """An l1 estimate of the rounding in :meth:`symbol_taps`: twice the discrepancy of
+        the closed-form ``q`` to its recomputation by another path (FFT autocorrelation of
+        the impulse response, long enough for the tail to vanish in float64), times the
+        gain of the rest of the product. Zero for a causal ``Q`` (its taps are stored)."""
+        if not self.zero_phase:
+            return 0.0
+        J = 2 * self.N + self.taps.size
+        q = self._filter_taps(J)
+        A, B, C, D = self._forward_realization()
+        rho = max(float(np.max(np.abs(np.linalg.eigvals(A)))), 1e-3) if A.size else 0.0
+        # Taps until rho^k < 1e-20 (float64 cannot see the rest next to the peak).
+        L = int(min(max(J, 46.0 / max(-np.log10(max(rho, 1e-300)), 1e-12)), 8 * J))
+        f = markov_parameters(A, B, C, D, L)
+        ac = sig.fftconvolve(f, f[::-1])[L - 1:L - 1 + J]
+        g1 = float(np.sum(np.abs(np.asarray(self.G.column, float))))
+        return 2.0 * 2.0 * float(np.sum(np.abs(q - ac))) * (
+            1 + float(np.sum(np.abs(self.taps))) * g1)
+
     def _forward_realization(self):
         real = getattr(self.F, "realization", None)
         if real is None:

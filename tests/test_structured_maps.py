@@ -1,0 +1,148 @@
+"""Structured Q-filtered maps and their certificate without a dense SVD.
+
+References, independent of the structured code: the law's map assembled from dense
+pieces (numpy), dense SVDs (numpy), and the law run trial by trial with
+scipy.signal.lfilter (plant, forward filter, then the backward pass on the reversed
+signal) and numpy convolution for L.
+"""
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.signal as sig
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+
+from liftedilc import Toeplitz, certify, lift
+from liftedilc.certification.sections import section_bound
+from liftedilc.laws import FIRLaw
+from liftedilc.laws.q_filtered import QFilteredLaw
+
+DT = 1e-4
+
+
+def _resonant(zeta: float, f_hz: float = 300.0):
+    w = 2 * np.pi * f_hz
+    return ct.c2d(ct.tf([w * w], [1, 2 * zeta * w, w * w]), DT)
+
+
+def _unstable_closed_loop():
+    """1/(s - 20) (open-loop unstable) under the stabilizing gain 200: the loop is stable."""
+    P = ct.c2d(ct.tf([1.0], [1.0, -20.0]), DT)
+    return ct.feedback(200.0 * P, 1)
+
+
+def _q(order: int, cutoff: float):
+    b, a = sig.butter(order, cutoff, fs=1 / DT)
+    return ct.tf(b, a, DT)
+
+
+def _dense_map(P, Q, taps, lead, N, zero_phase):
+    n = N + lead
+    Ge = lift(P, n).to_dense()[lead:]
+    F = lift(Q, n, shift=0).to_dense()
+    Qd = F.T @ F if zero_phase else F
+    return Qd @ (np.eye(n) - FIRLaw(taps, lead, N).to_dense() @ Ge)
+
+
+def _law_map(P, Q, taps, lead, N, zero_phase):
+    law = QFilteredLaw(taps, lead, N, Q=Q, zero_phase=zero_phase)
+    return law, law.trial_maps(lift(P, N + lead)).input
+
+
+PLANTS = {"resonant zeta 0.05": _resonant(0.05), "resonant zeta 0.001": _resonant(0.001),
+          "unstable, stabilized": _unstable_closed_loop()}
+
+
+@pytest.mark.parametrize("zero_phase", [True, False])
+@pytest.mark.parametrize("name", list(PLANTS))
+def test_structured_map_is_the_dense_law_map(name, zero_phase):
+    P, Q, taps, lead, N = PLANTS[name], _q(2, 200.0), np.array([0.1, 0.6, 0.2, 0.05]), 2, 120
+    _, T = _law_map(P, Q, taps, lead, N, zero_phase)
+    assert T.kind == "q_filtered_map"
+    D = _dense_map(P, Q, taps, lead, N, zero_phase)
+    X = np.random.default_rng(3).standard_normal((N + lead, 4))
+    assert_allclose(T.matvec(X), D @ X, rtol=0, atol=1e-12 * np.abs(D).max() * 10)
+    assert_allclose(T.rmatvec(X), D.T @ X, rtol=0, atol=1e-12 * np.abs(D).max() * 10)
+    assert_allclose(T.to_dense(), D, rtol=0, atol=1e-11 * np.abs(D).max())
+
+
+@pytest.mark.parametrize("zero_phase", [True, False])
+def test_structured_map_matches_the_law_run_in_the_time_domain(zero_phase):
+    P, Q = PLANTS["resonant zeta 0.05"], _q(2, 200.0)
+    taps, lead, N = np.array([0.1, 0.6, 0.2, 0.05]), 2, 150
+    n = N + lead
+    law, T = _law_map(P, Q, taps, lead, N, zero_phase)
+    pn, pd = (np.ravel(v) for v in ct.tfdata(ct.tf(P))[:2])
+    qn, qd = (np.ravel(v) for v in ct.tfdata(ct.tf(Q))[:2])
+    u = np.random.default_rng(5).standard_normal(n)
+    # One trial from u with zero reference: e = -y(1..) on the error window (shift 1).
+    _, y = sig.dlsim((pn, pd, DT), np.concatenate([u, [0.0]]))
+    e = -np.ravel(y)[1 + lead: 1 + n]
+    v = u + np.convolve(taps, e)[:n]
+    v = sig.lfilter(qn, qd, v)
+    if zero_phase:
+        v = sig.lfilter(qn, qd, v[::-1])[::-1]
+    assert_allclose(T.matvec(u), v, rtol=0, atol=1e-11 * np.abs(v).max())
+    assert_allclose(law.update(u, e), v, rtol=0, atol=1e-11 * np.abs(v).max())
+
+
+@pytest.mark.parametrize("zero_phase", [True, False])
+@pytest.mark.parametrize("lead", [0, 3])
+def test_edge_terms_lie_in_the_edge_range(zero_phase, lead):
+    """T_u - T_n(s), on the columns j >= lead, is in the span of edge_range() (dense)."""
+    P, Q, N = PLANTS["resonant zeta 0.001"], _q(2, 300.0), 200
+    taps = np.zeros(lead + 2)
+    taps[max(lead - 1, 0)], taps[-1] = 0.6, 0.05
+    _, T = _law_map(P, Q, taps, lead, N, zero_phase)
+    n = N + lead
+    E = T.to_dense() - Toeplitz(T.symbol_taps(), n - 1, n).to_dense()
+    V = T.edge_range()
+    R = E[:, lead:] - V @ (V.T @ E[:, lead:])
+    assert np.abs(R).max() <= 1e-12 * max(np.abs(E).max(), 1.0)
+    assert V.shape[1] <= (2 if zero_phase else 0) + lead
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(plant=st.sampled_from(list(PLANTS)), order=st.integers(1, 3),
+       cutoff=st.floats(30.0, 1500.0), lead=st.integers(0, 4),
+       gain=st.floats(0.05, 2.0), tail=st.floats(-0.3, 0.3), zero_phase=st.booleans(),
+       N=st.integers(40, 260))
+def test_section_bound_is_above_the_dense_norm(plant, order, cutoff, lead, gain, tail,
+                                               zero_phase, N):
+    taps = np.zeros(lead + 3)
+    taps[max(lead - 1, 0)] = gain
+    taps[-1] = tail * gain
+    P, Q = PLANTS[plant], _q(order, cutoff)
+    _, T = _law_map(P, Q, taps, lead, N, zero_phase)
+    dense = np.linalg.norm(_dense_map(P, Q, taps, lead, N, zero_phase), 2)
+    assume(np.isfinite(dense))
+    b = section_bound(T)
+    assert b.upper >= dense * (1 - 1e-12)
+
+
+@pytest.mark.parametrize("name", ["resonant zeta 0.05", "unstable, stabilized"])
+def test_section_bound_is_tight_on_well_damped_designs(name):
+    """Looseness (upper - dense norm) on designs whose edges add no gain: below 1e-2."""
+    P, Q, lead, N = PLANTS[name], _q(2, 100.0), 3, 1500
+    taps = np.zeros(lead + 2)
+    taps[lead - 1], taps[-1] = 0.6, 0.05
+    if name == "unstable, stabilized":
+        taps *= 0.02
+    _, T = _law_map(P, Q, taps, lead, N, True)
+    dense = np.linalg.norm(T.to_dense(), 2)
+    b = section_bound(T)
+    assert dense <= b.upper <= dense + 1e-2
+
+
+def test_certify_proves_a_q_filtered_map_at_N_1e4_without_a_dense_svd():
+    P, Q, lead, N = PLANTS["resonant zeta 0.05"], _q(2, 100.0), 3, 10_000
+    taps = np.zeros(lead + 2)
+    taps[lead - 1], taps[-1] = 0.6, 0.05
+    _, T = _law_map(P, Q, taps, lead, N, True)
+    cert = certify(T)
+    assert cert.verdict == "monotonic"
+    assert cert.norm["dense"] is None
+    assert "structured bound" in cert.norm["upper_method"]
+    assert cert.lower <= cert.upper < 0.36
