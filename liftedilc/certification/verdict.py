@@ -529,10 +529,11 @@ def _gather(op, dense, lanczos, witness, sup, tol: dict) -> _Evidence:
     if use_dense:
         _add_dense(ev, tol["dense_factor"])
     _add_frequency_bounds(ev, sup, tol)
-    if has_sections(op):
-        _add_section_bound(ev, tol, witness)
+    decided = has_sections(op) and _add_section_bound(ev, tol, witness)
+    # A structured bound below 1 decides the verdict: an auto Lanczos would only refine
+    # the witness.
     use_lanczos = lanczos is True or (lanczos == "auto" and not use_dense
-                                      and N <= LANCZOS_AUTO_MAX_N)
+                                      and N <= LANCZOS_AUTO_MAX_N and not decided)
     if use_lanczos and N < 2:
         # A Krylov space of a 1 x 1 operator is the operator itself: the dense SVD decides.
         use_lanczos = False
@@ -542,16 +543,16 @@ def _gather(op, dense, lanczos, witness, sup, tol: dict) -> _Evidence:
     return ev
 
 
-def _add_section_bound(ev: _Evidence, tol: dict, witness: bool) -> None:
+def _add_section_bound(ev: _Evidence, tol: dict, witness: bool) -> bool:
     """The structured bound of a product of Toeplitz sections (no dense SVD), and a
-    windowed sinusoid at the symbol's peak as a witness."""
+    windowed sinusoid at the symbol's peak as a witness; True when the bound is below 1."""
     t = time.perf_counter()
     try:
         sb = section_bound(ev.op, tail_rtol=tol["tail_rtol"], grid_rtol=tol["grid_rtol"],
                            max_grid=tol["max_grid"])
     except NumericalError as exc:
         ev.notes.append(f"no structured bound: {exc}")
-        return
+        return False
     finally:
         ev.timings["section_bound"] = time.perf_counter() - t
     ev.uppers.append((sb.upper, "structured bound: " + sb.method))
@@ -564,6 +565,7 @@ def _add_section_bound(ev: _Evidence, tol: dict, witness: bool) -> None:
         ev.witnesses.append(witness_from_vector(
             ev.op, sinusoid(ev.N, sb.omega_peak), method="windowed sinusoid at the symbol peak",
             generator={"kind": "section_sinusoid", "omega": sb.omega_peak}))
+    return sb.upper < 1.0
 
 
 def _conclude(ev: _Evidence, tol: dict, options: dict, t_start: float, store_inputs: bool,

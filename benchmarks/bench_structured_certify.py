@@ -1,0 +1,66 @@
+"""Benchmark: certify of Q-filtered input maps by the structured bound against the dense
+SVD, in the same run.
+
+Map: ``T_u = Q (I - L P G)`` of :class:`~liftedilc.laws.q_filtered.QFilteredLaw` with a
+zero-phase second-order Butterworth ``Q`` at 100 Hz (dt = 1e-4 s), lead 3, ``L`` two taps
+(``gain`` at advance 1, ``gain / 12`` causal; gain 0.6: ``||T_u||_2 = 0.35``, gain 0.03:
+``||T_u||_2 = 0.97``), and the resonant plant ``w^2 / (s^2 + 2 zeta w s + w^2)`` at 300 Hz, ``zeta = 0.05`` (ZOH). Printed per N: ``certify(T)`` time (default options:
+structured bound, sinusoid witness, Lanczos up to N = 20000), the dense SVD time
+(``scipy.linalg.svdvals`` of the densified map, N + lead <= 4003 only), their ratio, the
+certified bracket ``[lower, upper]``, the looseness ``upper - ||T||_2`` (dense) and the
+verdict. The physical floor is one FFT matvec of length N (printed too).
+
+Run: ``python benchmarks/bench_structured_certify.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+import scipy.signal as sig
+
+from liftedilc import certify, lift
+from liftedilc.laws.q_filtered import QFilteredLaw
+
+DT = 1e-4
+
+
+def q_filtered_map(N: int, gain: float, zeta: float = 0.05, lead: int = 3):
+    w = 2 * np.pi * 300.0
+    P = ct.c2d(ct.tf([w * w], [1, 2 * zeta * w, w * w]), DT)
+    b, a = sig.butter(2, 100.0, fs=1 / DT)
+    taps = np.zeros(lead + 2)
+    taps[lead - 1], taps[-1] = gain, 0.05 * gain / 0.6
+    law = QFilteredLaw(taps, lead, N, Q=ct.tf(b, a, DT), zero_phase=True)
+    return law.trial_maps(lift(P, N + lead)).input
+
+
+def main() -> None:
+    print(f"{'gain':>5} {'N':>7} {'certify [s]':>11} {'dense SVD [s]':>13} {'ratio':>7} "
+          f"{'matvec [ms]':>11} {'lower':>10} {'upper':>10} {'upper - dense':>13} verdict")
+    for gain, N in [(g, N) for g in (0.6, 0.03) for N in (1000, 2000, 4000, 10_000, 100_000)]:
+        T = q_filtered_map(N, gain)
+        t = time.perf_counter()
+        cert = certify(T)
+        t_cert = time.perf_counter() - t
+        x = np.random.default_rng(0).standard_normal(T.shape[0])
+        t = time.perf_counter()
+        T.matvec(x)
+        t_mv = 1e3 * (time.perf_counter() - t)
+        if T.shape[0] <= 4003:
+            t = time.perf_counter()
+            s = sla.svdvals(T.to_dense())[0]
+            t_svd = time.perf_counter() - t
+            dense, ratio, loose = f"{t_svd:13.2f}", f"{t_svd / t_cert:7.1f}", \
+                f"{cert.upper - s:13.2e}"
+        else:
+            dense, ratio, loose = f"{'-':>13}", f"{'-':>7}", f"{'-':>13}"
+        print(f"{gain:>5} {N:>7} {t_cert:>11.2f} {dense} {ratio} {t_mv:>11.2f} {cert.lower:>10.6f} "
+              f"{cert.upper:>10.6f} {loose} {cert.verdict}")
+
+
+if __name__ == "__main__":
+    main()
