@@ -4,8 +4,9 @@ SVD, in the same run.
 Map: ``T_u = Q (I - L P G)`` of :class:`~liftedilc.laws.q_filtered.QFilteredLaw` with a
 zero-phase second-order Butterworth ``Q`` at 100 Hz (dt = 1e-4 s), lead 3, ``L`` two taps
 (``gain`` at advance 1, ``gain / 12`` causal; gain 0.6: ``||T_u||_2 = 0.35``, gain 0.03:
-``||T_u||_2 = 0.97``), and the resonant plant ``w^2 / (s^2 + 2 zeta w s + w^2)`` at 300 Hz, ``zeta = 0.05`` (ZOH). Printed per N: ``certify(T)`` time (default options:
-structured bound, sinusoid witness, Lanczos up to N = 20000), the dense SVD time
+``||T_u||_2 = 0.97``), and the resonant plant ``w^2 / (s^2 + 2 zeta w s + w^2)`` at 300 Hz,
+``zeta = 0.05`` (ZOH). Printed per N: ``certify(T)`` time (default options: structured
+bound, sinusoid witness; Lanczos only when the bound does not decide), the dense SVD time
 (``scipy.linalg.svdvals`` of the densified map, N + lead <= 4003 only), their ratio, the
 certified bracket ``[lower, upper]``, the looseness ``upper - ||T||_2`` (dense) and the
 verdict. The physical floor is one FFT matvec of length N (printed too).
