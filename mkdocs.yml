@@ -36,10 +36,12 @@ nav:
       - What a certificate proves: theory/what-a-certificate-proves.md
       - MIMO lifting: theory/mimo.md
       - MIMO laws and synthesis: theory/mimo-laws.md
+      - 'Structured Q-filtered maps (no dense SVD)': theory/structured-maps.md
   - The paper, corrected: paper-corrections.md
   - AMB model: amb-model.md
   - 'Rigid rotor on two bearings': rotor.md
   - Tolerances and limits: tolerances.md
+  - Performance: performance.md
   - Examples: examples.md
   - Command line: command-line.md
   - API reference: api.md

@@ -124,7 +124,8 @@ def add_certificate_figures(report: Report, T, certificate: Certificate | None =
 
     The frequency response needs a Toeplitz operator (``is_toeplitz``); its axis is in Hz
     when the sample time ``dt`` [s] is given. The singular values need a dense SVD, drawn
-    up to :data:`~liftedilc.reporting.plots.SVD_PLOT_MAX_N`.
+    up to :data:`~liftedilc.reporting.plots.SVD_PLOT_MAX_N` and only when the certificate
+    computed one (its ``norm["dense"]``).
     """
     op = as_operator(T)
     if op.is_toeplitz and tuple(op.blocks) != (1, 1):
@@ -136,7 +137,10 @@ def add_certificate_figures(report: Report, T, certificate: Certificate | None =
         report.figure(f"{prefix}frequency_response",
                       plots.plot_frequency_response(op, certificate=certificate, dt=dt),
                       frequency_caption)
-    if op.shape[0] <= plots.SVD_PLOT_MAX_N:
+    # Only the singular values the certificate used: a report does not plot a dense SVD
+    # that the certificate it shows did not compute.
+    used_dense = certificate is None or certificate.norm.get("dense") is not None
+    if op.shape[0] <= plots.SVD_PLOT_MAX_N and used_dense:
         report.figure(f"{prefix}singular_values", plots.plot_singular_values(T), svd_caption)
 
 
