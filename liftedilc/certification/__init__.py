@@ -57,6 +57,7 @@ from .certificate import (
 )
 from .norms import DenseNorm, LanczosNorm, norm_dense, norm_lanczos, peak_start_vector
 from .radius import SpectralRadius, spectral_radius
+from .sections import SectionBound, section_bound
 from .tolerances import VERDICTS
 from .ultimate import UltimateBounds, compare_ultimate_bounds, forcing_bound, ultimate_bound
 from .verdict import certify, check_consistency, consistency_problems, decide
@@ -71,6 +72,7 @@ from .witness import (
 )
 
 __all__ = [
+    "SectionBound", "section_bound",
     "VERDICTS", "SpectralRadius", "FrequencyBound", "Witness", "DenseNorm", "LanczosNorm",
     "UltimateBounds", "spectral_radius", "norm_dense", "norm_lanczos", "bernstein_grid_bound",
     "polynomial_sup_bound", "frequency_bound", "realization_tail_bound", "sup_bound",
