@@ -146,3 +146,18 @@ def test_certify_proves_a_q_filtered_map_at_N_1e4_without_a_dense_svd():
     assert cert.norm["dense"] is None
     assert "structured bound" in cert.norm["upper_method"]
     assert cert.lower <= cert.upper < 0.36
+
+
+@pytest.mark.parametrize("delay", [0, 2])
+def test_q_filtered_map_from_numbers_is_the_synthesis_window_map(delay):
+    """The public constructor for finite-window acceptance equals the dense window map of
+    the robust synthesis (built there from dense Toeplitz products)."""
+    from liftedilc.laws.q_filtered import q_filtered_map
+    from liftedilc.synthesis.robust_design import window_map
+    P, Q, N, lead = PLANTS["resonant zeta 0.05"], _q(2, 200.0), 150, 2
+    taps = np.array([0.1, 0.6, 0.2, 0.05])
+    g = lift(P, N + lead).column
+    T = q_filtered_map(taps, lead, Q, g, N, delay=delay)
+    assert_allclose(T.to_dense(), window_map(taps, lead, Q, g, N, delay), rtol=0,
+                    atol=1e-12)
+    assert section_bound(T).upper >= np.linalg.norm(T.to_dense(), 2)

@@ -44,11 +44,12 @@ import control as ct
 import numpy as np
 from scipy.sparse.linalg import LinearOperator
 
-from liftedilc._validate import as_vector
+from liftedilc._validate import as_int, as_vector
 from liftedilc.errors import DimensionError, NumericalError, SystemTypeError
 from liftedilc.lifting import discretize
 from liftedilc.operators.base import as_operator
 from liftedilc.operators.sections import ForwardBackward
+from liftedilc.operators.toeplitz import CausalToeplitz
 
 from ._maps import as_causal, filter_record, lifted_filter, linop, shape_of
 from ._qmap import QFilteredMap
@@ -221,4 +222,47 @@ class QFilteredLaw:
                 "taps": self.taps.tolist(), "Q": self._q_desc}
 
 
-__all__ = ["QFilteredLaw"]
+def q_filtered_map(taps, lead: int, F, g, N: int, *, zero_phase: bool = True,
+                   delay: int = 0) -> QFilteredMap:
+    """``T_u = Q (I - L G_e)`` of :class:`QFilteredLaw` from its numbers, as a structured
+    operator (``certify`` proves it without a dense SVD at any ``N``).
+
+    Parameters
+    ----------
+    taps, lead :
+        The learning filter (``taps[j] = l_{j - lead}``).
+    F : python-control system
+        The discrete forward filter (``Q = F^T F`` for ``zero_phase``, else ``Q = F``),
+        lifted over ``N + lead`` samples as the law lifts it.
+    g : array_like
+        The plant's lifted impulse response (``g_k = h_{r+k}``), at least ``N + lead``
+        samples.
+    delay : int
+        Samples of input delay (``g`` shifted by ``delay``).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import certify, lift
+    >>> from liftedilc.laws.q_filtered import q_filtered_map
+    >>> P = ct.tf([0.5], [1, -0.5], 1.0)
+    >>> g = lift(P, 2001).column
+    >>> T = q_filtered_map([0.2, 0.5], 1, ct.tf([0.5], [1, -0.5], 1.0), g, 2000)
+    >>> certify(T).verdict
+    'monotonic'
+    """
+    fir = FIRLaw(taps, lead, N, "pre-actuated")
+    nu = N + fir.lead
+    delay = as_int(delay, "delay", minimum=0)
+    g = as_vector(g, "g")
+    if g.size < nu - delay:
+        raise DimensionError(f"g must hold at least N + lead - delay = {nu - delay} samples, "
+                             f"got {g.size}")
+    gd = np.concatenate([np.zeros(delay), g[:nu - delay]])
+    Fd = discretize(F, None) if ct.isctime(F, strict=True) else ct.ss(F)
+    Fw = lifted_filter(Fd, nu)
+    Q = ForwardBackward(Fw) if zero_phase else Fw
+    return QFilteredMap(CausalToeplitz(gd), Q, fir.taps, fir.lead)
+
+
+__all__ = ["QFilteredLaw", "q_filtered_map"]
