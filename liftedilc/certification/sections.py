@@ -223,13 +223,14 @@ def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
 
 
 def _compressed_bound(T, Ts, c_up: float, rowspace: np.ndarray, allowance: float):
-    """``||T|| <= sqrt(lambda_max [[a, b], [b, c]])`` on ``V`` (an orthonormal basis of the
-    row space of ``E``) and its complement: ``a = ||T V||``, ``b = ||(I - V V') T_n(s)' T
-    V||``, ``c = c_up`` (``T x = T_n(s) x`` on the complement).
+    """``||T||`` on ``V`` (an orthonormal basis of the row space of ``E``) and its
+    complement, where ``T x = T_n(s) x`` and ``||T_n(s)|| <= c = c_up``.
 
-    For ``x = V alpha + x_c``: ``||T x||^2 = ||T V alpha||^2 + 2 <T_n(s)' T V alpha, x_c>
-    + ||T_n(s) x_c||^2 <= a^2 |alpha|^2 + 2 b |alpha| |x_c| + c^2 |x_c|^2``. Returns the
-    bound and the dimension of ``V``.
+    For ``x = V alpha + x_c``: ``||T x||^2 = alpha' G alpha + 2 <C alpha, x_c> +
+    ||T_n(s) x_c||^2`` with ``G = (T V)' T V``, ``C = (I - V V') T_n(s)' T V = Q_C R_C``;
+    the worst ``x_c`` lies in ``range(Q_C)``, so ``||T||^2 <= lambda_max [[G, R_C'], [R_C,
+    c^2 I]]`` (a ``2k x 2k`` matrix; with scalars ``a = ||T V||``, ``b = ||C||`` it is at
+    most the ``2 x 2`` ``[[a^2, b], [b, c^2]]``). Returns the bound and ``k``.
     """
     n = T.shape[0]
     if rowspace.shape[1] == 0:
@@ -237,12 +238,21 @@ def _compressed_bound(T, Ts, c_up: float, rowspace: np.ndarray, allowance: float
     V = _orth(rowspace)
     k = V.shape[1]
     MV = np.asarray(T.matvec(V), float)
-    a = _thin_norm(MV, np.eye(k)) + math.sqrt(k) * allowance
     Z = Ts.matvec(MV[::-1])[::-1]                      # T_n(s)^T (T V): the flip identity
     Z -= V @ (V.T @ Z)
-    b = _thin_norm(Z, np.eye(k)) + 2 * math.sqrt(k) * allowance * (c_up + 1)
-    aa, cc = a * a, c_up * c_up
-    lam = 0.5 * (aa + cc) + math.sqrt(0.25 * (cc - aa) ** 2 + b * b)
+    # ||T x||^2 <= [alpha; x_c]^T [[G, C^T], [C, c^2 I]] [alpha; x_c] with G = (TV)^T TV,
+    # C = Z; the worst x_c lies in range(C) = range(Q_z): the 2k x 2k matrix with R_z.
+    G = MV.T @ MV
+    Rz = np.linalg.qr(Z, mode="r")
+    H = np.block([[G, Rz.T], [Rz, (c_up * c_up) * np.eye(Rz.shape[0])]])
+    lam = float(np.linalg.eigvalsh(0.5 * (H + H.T))[-1])
+    # Rounding: matvecs within sqrt(k) allowance, the small products and eigenvalues
+    # within a few n eps of their norms (generous factor 100).
+    a = float(np.sqrt(max(np.linalg.eigvalsh(G)[-1], 0.0)))
+    da = math.sqrt(k) * allowance
+    db = 2 * math.sqrt(k) * allowance * (c_up + 1)
+    lam += 2 * a * da + da * da + 2 * db + 100 * (n + k) * EPS * (a * a + c_up * c_up
+                                                                   + float(np.abs(Rz).max()))
     # V is orthonormal to rounding: ||V^T V - I|| <~ 10 k n eps (Householder QR).
     return math.sqrt(lam) * (1 + 10 * k * n * EPS) * (1 + 4 * EPS), k
 
