@@ -161,3 +161,22 @@ def test_q_filtered_map_from_numbers_is_the_synthesis_window_map(delay):
     assert_allclose(T.to_dense(), window_map(taps, lead, Q, g, N, delay), rtol=0,
                     atol=1e-12)
     assert section_bound(T).upper >= np.linalg.norm(T.to_dense(), 2)
+
+
+@pytest.mark.parametrize("order, cutoff", [(4, 15.0), (3, 4000.0)])
+def test_ill_conditioned_filters_give_a_sound_bound_or_none(order, cutoff):
+    """Q with poles at 0.9906 (4th order, 15 Hz at 10 kHz: an ill-conditioned Gramian) or
+    near -1 (4 kHz): the bound is above the dense norm, or withdrawn with the reason, and
+    certify's verdict agrees with the dense SVD's."""
+    from liftedilc.errors import NumericalError
+    P, N, lead = PLANTS["unstable, stabilized"], 400, 2
+    taps = np.array([0.0, 0.02, 0.01, 0.0])
+    Q = _q(order, cutoff)
+    _, T = _law_map(P, Q, taps, lead, N, True)
+    dense = np.linalg.norm(T.to_dense(), 2)
+    try:
+        assert section_bound(T).upper >= dense * (1 - 1e-12)
+    except NumericalError as exc:
+        assert "edge decomposition" in str(exc) or "realization" in str(exc)
+    cert = certify(T, dense=False)
+    assert cert.lower <= dense * (1 + 1e-9) and cert.upper >= dense * (1 - 1e-12)
