@@ -55,10 +55,12 @@ PLANTS = {"resonant zeta 0.05": _resonant(0.05), "resonant zeta 0.001": _resonan
           "unstable, stabilized": _unstable_closed_loop()}
 
 
+@pytest.mark.parametrize("taps", [[0.1, 0.6, 0.2, 0.05], [1.0], [0.5, 0.2]])
 @pytest.mark.parametrize("zero_phase", [True, False])
 @pytest.mark.parametrize("name", list(PLANTS))
-def test_structured_map_is_the_dense_law_map(name, zero_phase):
-    P, Q, taps, lead, N = PLANTS[name], _q(2, 200.0), np.array([0.1, 0.6, 0.2, 0.05]), 2, 120
+def test_structured_map_is_the_dense_law_map(name, zero_phase, taps):
+    """Also a pure advance (one tap, lead 2 > taps - 1): its transpose is a delay."""
+    P, Q, taps, lead, N = PLANTS[name], _q(2, 200.0), np.asarray(taps), 2, 120
     _, T = _law_map(P, Q, taps, lead, N, zero_phase)
     assert T.kind == "q_filtered_map"
     D = _dense_map(P, Q, taps, lead, N, zero_phase)

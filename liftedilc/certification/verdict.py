@@ -426,7 +426,9 @@ def _norm_section(ev: _Evidence, upper: float, upper_method: str, best: Witness 
 
 
 def _closing_notes(ev: _Evidence, verdict: str, lower: float, upper: float) -> None:
-    if verdict == "inconclusive" and upper - lower <= BORDERLINE_RTOL * max(upper, 1.0):
+    # (Not when there is no upper bound: inf - lower <= inf would claim a borderline norm.)
+    if verdict == "inconclusive" and math.isfinite(upper) \
+            and upper - lower <= BORDERLINE_RTOL * max(upper, 1.0):
         ev.notes.append(
             f"||T||_2 is 1 to within the rounding allowances [{lower!r}, {upper!r}]: "
             "monotonic convergence can be neither proven nor refuted in floating point "

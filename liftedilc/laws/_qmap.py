@@ -36,6 +36,11 @@ def _band_apply(taps: np.ndarray, lead: int, x: np.ndarray) -> np.ndarray:
     n = x.shape[0]
     full = sig.fftconvolve(taps[:, None], x.reshape(n, -1), axes=0) if taps.size > 64 \
         else np.apply_along_axis(lambda c: np.convolve(taps, c), 0, x.reshape(n, -1))
+    # Row m of the section is full[m + lead]; a negative lead (the transpose of a band
+    # with fewer taps than its lead: a pure delay) reads before full[0], i.e. zeros.
+    if lead < 0:
+        full = np.concatenate([np.zeros((-lead, full.shape[1])), full])
+        lead = 0
     out = full[lead:lead + n]
     if out.shape[0] < n:
         out = np.concatenate([out, np.zeros((n - out.shape[0], out.shape[1]))])
