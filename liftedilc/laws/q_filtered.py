@@ -44,12 +44,15 @@ import control as ct
 import numpy as np
 from scipy.sparse.linalg import LinearOperator
 
-from liftedilc._validate import as_vector
+from liftedilc._validate import as_int, as_vector
 from liftedilc.errors import DimensionError, NumericalError, SystemTypeError
 from liftedilc.lifting import discretize
 from liftedilc.operators.base import as_operator
+from liftedilc.operators.sections import ForwardBackward
+from liftedilc.operators.toeplitz import CausalToeplitz
 
-from ._maps import filter_record, lifted_filter, linop, shape_of
+from ._maps import as_causal, filter_record, lifted_filter, linop, shape_of
+from ._qmap import QFilteredMap
 from .base import LawMaps
 from .fir import FIRLaw
 
@@ -62,13 +65,9 @@ def _q_operator(Q, n_in: int, dt: float | None, zero_phase: bool, m: int = 1):
         Qd = discretize(Q, dt) if ct.isctime(Q, strict=True) else ct.ss(Q)
         F = lifted_filter(Qd, n_in)
         desc = {"kind": "zero-phase" if zero_phase else "causal", **filter_record(Qd)}
-        if not zero_phase:
-            return F, desc
-        # Forward, then backward (time-reversed) filtering, zero initial conditions:
-        # J F J F = F^T F for a Toeplitz F.
-        op = LinearOperator(F.shape, matvec=lambda x: F.rmatvec(F.matvec(np.ravel(x))),
-                            rmatvec=lambda x: F.rmatvec(F.matvec(np.ravel(x))), dtype=float)
-        return op, desc
+        # Zero phase: forward, then backward (time-reversed) filtering, zero initial
+        # conditions: J F J F = F^T F, the operator q_filter(zero_phase=True) returns.
+        return (ForwardBackward(F) if zero_phase else F), desc
     if zero_phase:
         raise SystemTypeError("zero_phase=True needs Q as a python-control system (the "
                               "forward filter F of Q = F^T F)")
@@ -177,12 +176,24 @@ class QFilteredLaw:
         if self._q is None:
             return self._fir.trial_maps(G)
         Ge = self._error_rows(G)
+        structured = self._structured_map(G)
+        if structured is not None:
+            return LawMaps(error=None, input=structured, exact=True, incremental=False)
         L = linop(self._fir.operator())
         n_in = self._fir.input_size
         I_in = LinearOperator((n_in, n_in), matvec=lambda x: np.ravel(x),
                               rmatvec=lambda x: np.ravel(x), dtype=float)
         Tu = linop(self._q) @ (I_in - L @ Ge)
         return LawMaps(error=None, input=Tu, exact=True, incremental=False)
+
+    def _structured_map(self, G):
+        """The map as a :class:`~liftedilc.laws._qmap.QFilteredMap` (single channel, ``Q``
+        a filter, ``G`` causal Toeplitz), else None (lazy composition)."""
+        Gc = as_causal(G)
+        if Gc is None or self._fir.channels != (1, 1) or self._q_desc["kind"] not in (
+                "causal", "zero-phase"):
+            return None
+        return QFilteredMap(Gc, self._q, self.taps, self.lead)
 
     def fixed_point(self, G, r_e) -> tuple[np.ndarray, np.ndarray]:
         """``(u_inf, e_inf)`` for the error-window reference ``r_e`` (dense solve).
@@ -211,4 +222,47 @@ class QFilteredLaw:
                 "taps": self.taps.tolist(), "Q": self._q_desc}
 
 
-__all__ = ["QFilteredLaw"]
+def q_filtered_map(taps, lead: int, F, g, N: int, *, zero_phase: bool = True,
+                   delay: int = 0) -> QFilteredMap:
+    """``T_u = Q (I - L G_e)`` of :class:`QFilteredLaw` from its numbers, as a structured
+    operator (``certify`` proves it without a dense SVD at any ``N``).
+
+    Parameters
+    ----------
+    taps, lead :
+        The learning filter (``taps[j] = l_{j - lead}``).
+    F : python-control system
+        The discrete forward filter (``Q = F^T F`` for ``zero_phase``, else ``Q = F``),
+        lifted over ``N + lead`` samples as the law lifts it.
+    g : array_like
+        The plant's lifted impulse response (``g_k = h_{r+k}``), at least ``N + lead``
+        samples.
+    delay : int
+        Samples of input delay (``g`` shifted by ``delay``).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import certify, lift
+    >>> from liftedilc.laws.q_filtered import q_filtered_map
+    >>> P = ct.tf([0.5], [1, -0.5], 1.0)
+    >>> g = lift(P, 2001).column
+    >>> T = q_filtered_map([0.2, 0.5], 1, ct.tf([0.5], [1, -0.5], 1.0), g, 2000)
+    >>> certify(T).verdict
+    'monotonic'
+    """
+    fir = FIRLaw(taps, lead, N, "pre-actuated")
+    nu = N + fir.lead
+    delay = as_int(delay, "delay", minimum=0)
+    g = as_vector(g, "g")
+    if g.size < nu - delay:
+        raise DimensionError(f"g must hold at least N + lead - delay = {nu - delay} samples, "
+                             f"got {g.size}")
+    gd = np.concatenate([np.zeros(delay), g[:nu - delay]])
+    Fd = discretize(F, None) if ct.isctime(F, strict=True) else ct.ss(F)
+    Fw = lifted_filter(Fd, nu)
+    Q = ForwardBackward(Fw) if zero_phase else Fw
+    return QFilteredMap(CausalToeplitz(gd), Q, fir.taps, fir.lead)
+
+
+__all__ = ["QFilteredLaw", "q_filtered_map"]
