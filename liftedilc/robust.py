@@ -37,21 +37,25 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import control as ct
 import numpy as np
-import scipy.signal as sig
 
-from liftedilc._validate import as_int, as_vector
-from liftedilc.errors import ParameterError, SystemTypeError, UnstableLoopError
-from liftedilc.lifting import discretize, lift_siso
-from liftedilc.operators.statespace import Realization, realization
-from liftedilc.uncertainty import FRFData, InputDelay, MultiplicativeWeight, ParametricSet
-
-EPS = float(np.finfo(float).eps)
-
-#: Impulse responses of stable factors are truncated once the l1 tail bound is below this
-#: fraction of the l1 norm of the kept taps.
-ROBUST_TAIL_RTOL = 1e-10
+from liftedilc.robust_factors import (  # noqa: F401  (re-exported: the public names)
+    _FACTOR_CACHE,
+    EPS,
+    ROBUST_MARKOV_ROUNDING_FACTOR,
+    ROBUST_ROUNDING_FACTOR,
+    ROBUST_TAIL_RTOL,
+    Factor,
+    _cell_from,
+    _cell_upper,
+    _ends,
+    factor,
+    multiply,
+    one_minus,
+)
+from liftedilc.robust_members import _shifted
+from liftedilc.robust_members import member_set as _members
+from liftedilc.uncertainty import FRFData, MultiplicativeWeight
 
 #: The grid is doubled until the bound exceeds the grid maximum by at most this fraction
 #: (the reported bound is then within it of the supremum); pass/fail questions (margins,
@@ -61,13 +65,6 @@ ROBUST_GRID_RTOL = 1e-5
 #: Largest FFT grid of the robust bound (capped: still a bound, looser).
 ROBUST_MAX_GRID = 2**21
 
-#: Safety factor on the FFT and convolution rounding allowances.
-ROBUST_ROUNDING_FACTOR = 10.0
-
-#: Rounding allowance of Markov parameters from a realization (per tap and state), as for
-#: the certificates' N-independent bound.
-ROBUST_MARKOV_ROUNDING_FACTOR = 8.0
-
 #: Refine only the undecided cells (direct evaluation, ``3 n`` work per cell for ``n``
 #: taps) instead of the whole grid (an FFT of ``M`` points) when that is at most this
 #: many times ``M``.
@@ -75,200 +72,6 @@ LOCAL_REFINE_FACTOR = 8
 
 #: Largest delay tried when computing the delay margin (samples).
 DELAY_MARGIN_MAX = 64
-
-
-# -----------------------------------------------------------------------------------------
-# factors: trigonometric polynomials with an l1 tail
-# -----------------------------------------------------------------------------------------
-#: ``e^{-j k 2 pi / M}`` per (M, lead, taps): the step of :meth:`Factor.direct`.
-_STEP_CACHE: dict = {}
-
-
-@dataclass(frozen=True)
-class Factor:
-    """``sum_j c[j] e^{-jw (j - lead)}`` plus an unknown part of l1 norm ``<= tail``."""
-
-    c: np.ndarray
-    lead: int = 0
-    tail: float = 0.0
-
-    @property
-    def l1(self) -> float:
-        return float(np.sum(np.abs(self.c)))
-
-    @property
-    def offsets(self) -> np.ndarray:
-        return np.arange(self.c.size, dtype=float) - self.lead
-
-    @property
-    def moment1(self) -> float:
-        return float(np.sum(np.abs(self.offsets) * np.abs(self.c)))
-
-    @property
-    def moment2(self) -> float:
-        return float(np.sum(self.offsets**2 * np.abs(self.c)))
-
-    def scaled(self, a: float) -> Factor:
-        return Factor(a * self.c, self.lead, abs(a) * self.tail)
-
-    def delayed(self, d: int) -> Factor:
-        """``z^-d`` times the factor (exact)."""
-        if d <= self.lead:
-            return Factor(self.c, self.lead - d, self.tail)
-        return Factor(np.concatenate([np.zeros(d - self.lead), self.c]), 0, self.tail)
-
-    def values(self, M: int, *, derivative: bool = False) -> np.ndarray:
-        """Values (or d/dw) at ``w_i = 2 pi i / M``, ``i = 0..M/2`` (FFT)."""
-        v, d = self.spectra(M)
-        return d if derivative else v
-
-    def spectra(self, M: int) -> tuple[np.ndarray, np.ndarray]:
-        """Values and d/dw at ``w_i = 2 pi i / M``, ``i = 0..M/2``: one real FFT of two rows.
-
-        The coefficient of offset ``k = j - lead`` is placed at index ``k mod M``
-        (``e^{-j w_i k}`` has period ``M`` in ``k``), so no phase factor is multiplied in;
-        ``p'(w) = sum -j k c_k e^{-jwk}`` is ``-j`` times the real FFT of ``k c_k``.
-        """
-        n = self.c.size
-        if n > M:
-            raise ParameterError(f"grid of {M} points is shorter than {n} taps")
-        rows = np.zeros((2, M))
-        k = np.arange(n) - self.lead
-        idx = np.mod(k, M)
-        rows[0, idx] = self.c
-        rows[1, idx] = k * self.c
-        X = np.fft.rfft(rows, axis=1)
-        return X[0], -1j * X[1]
-
-    def direct(self, m0: int, K: int, M: int) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """Values, d/dw and their rounding bounds at ``w_r = 2 pi (m0 + r) / M``, ``r < K``.
-
-        ``e^{-j w_r k}`` is ``e^{-j w_0 k}`` times ``r`` factors ``e^{-j k 2 pi / M}`` (a
-        cumulative product). Rounding, relative to ``sum |c_k|`` (values) and ``sum |k c_k|``
-        (derivatives): base phase ``(3 pi kmax + 4) eps``, each factor ``(2 delta kmax + 8)
-        eps``, the sum ``2 n eps``; times ``ROBUST_ROUNDING_FACTOR``.
-        """
-        k = self.offsets
-        n = k.size
-        Z = np.empty((K, n), dtype=complex)
-        Z[0] = np.exp(-1j * (2 * np.pi * m0 / M) * k)
-        if K > 1:
-            key = (M, self.lead, n)
-            if key not in _STEP_CACHE:
-                if len(_STEP_CACHE) >= 64:
-                    _STEP_CACHE.pop(next(iter(_STEP_CACHE)))
-                _STEP_CACHE[key] = np.exp(-1j * (2 * np.pi / M) * k)
-            Z[1:] = _STEP_CACHE[key]
-            np.cumprod(Z, axis=0, out=Z)
-        # One real product over the interleaved (re, im) parts instead of two complex ones.
-        Cb = np.zeros((2 * n, 4))
-        Cb[0::2, 0] = Cb[1::2, 1] = self.c
-        Cb[0::2, 2] = Cb[1::2, 3] = k * self.c
-        Rr = Z.view(float) @ Cb
-        v, d = Rr[:, 0] + 1j * Rr[:, 1], Rr[:, 3] - 1j * Rr[:, 2]
-        kmax = max(float(np.max(np.abs(k))), 1.0)
-        rel = ROBUST_ROUNDING_FACTOR * EPS * (3 * np.pi * kmax + 4 + K * (
-            4 * np.pi * kmax / M + 8) + 2 * n)
-        return v, d, rel * self.l1, rel * self.moment1
-
-    def rounding(self, M: int) -> float:
-        """Bound on the FFT error of any value (Higham 2002, Thm. 24.2)."""
-        u = EPS / 2
-        gamma4 = 4 * u / (1 - 4 * u)
-        eta = EPS + gamma4 * (math.sqrt(2.0) + EPS)
-        r = ROBUST_ROUNDING_FACTOR * math.log2(max(M, 2)) * eta
-        return r / (1 - r) * math.sqrt(M) * float(np.linalg.norm(self.c))
-
-
-def multiply(a: Factor, b: Factor) -> Factor:
-    """The product of two factors (coefficients convolved, tails combined, rounding added)."""
-    c = sig.convolve(a.c, b.c, method="auto")
-    rnd = ROBUST_ROUNDING_FACTOR * (a.c.size + b.c.size) * EPS * a.l1 * b.l1
-    tail = a.tail * (b.l1 + b.tail) + b.tail * a.l1 + rnd
-    return Factor(c, a.lead + b.lead, tail)
-
-
-def one_minus(a: Factor) -> Factor:
-    """``1 - a`` (exact)."""
-    c = -np.array(a.c, dtype=float)
-    if a.lead >= c.size:
-        c = np.concatenate([c, np.zeros(a.lead - c.size + 1)])
-    c[a.lead] += 1.0
-    return Factor(c, a.lead, a.tail)
-
-
-def factor(obj, *, dt: float | None = None, tail_rtol: float = ROBUST_TAIL_RTOL,
-           max_taps: int = 2**20) -> Factor:
-    """A :class:`Factor` from FIR ``(taps, lead)``, a number, a Realization or a system.
-
-    A system or realization must be Schur stable (its frequency response must be bounded);
-    its impulse response is truncated where the realization tail bound falls below
-    ``tail_rtol`` times the kept l1 norm.
-    """
-    if isinstance(obj, Factor):
-        return obj
-    if isinstance(obj, (int, float)) and not isinstance(obj, bool):
-        return Factor(np.array([float(obj)]), 0, 0.0)
-    if isinstance(obj, tuple) and len(obj) == 2:
-        return Factor(as_vector(obj[0], "taps"), as_int(obj[1], "lead", minimum=0), 0.0)
-    if isinstance(obj, (ct.StateSpace, ct.TransferFunction)):
-        s = discretize(obj, dt)
-        if s.ninputs != 1 or s.noutputs != 1:
-            raise SystemTypeError(f"a factor must be SISO, got {s.noutputs} x {s.ninputs}")
-        obj = realization(s.A, s.B, s.C, s.D)
-    if not isinstance(obj, Realization):
-        raise SystemTypeError("a factor is FIR (taps, lead), a number, a Realization or a "
-                              f"python-control system, got {type(obj).__name__}")
-    return _realization_factor(obj, tail_rtol, max_taps)
-
-
-def _realization_factor(real: Realization, tail_rtol: float, max_taps: int) -> Factor:
-    if real.order == 0:
-        return Factor(np.array([real.D]), 0, 0.0)
-    key = (tuple(np.asarray(m, float).tobytes() for m in (real.A, real.B, real.C)),
-           float(real.D), float(tail_rtol), int(max_taps))
-    hit = _FACTOR_CACHE.get(key)
-    if hit is None:
-        hit = _compute_realization_factor(real, tail_rtol, max_taps)
-        if len(_FACTOR_CACHE) >= _FACTOR_CACHE_SIZE:
-            _FACTOR_CACHE.pop(next(iter(_FACTOR_CACHE)))
-        _FACTOR_CACHE[key] = hit
-    return hit
-
-
-#: Factors of realizations already expanded (the same matrices give the same factor): a
-#: synthesis checks the same members in every round.
-_FACTOR_CACHE: dict = {}
-_FACTOR_CACHE_SIZE = 256
-
-
-def _start_taps(real: Realization, tail_rtol: float, max_taps: int) -> int:
-    """A first guess of the taps needed, from the spectral radius (saves tail bounds)."""
-    rho = float(np.max(np.abs(real.poles()))) if real.order else 0.0
-    if not 0.0 < rho < 1.0:
-        return 256
-    # Non-normal transients: aim two decades below the tolerance.
-    n = math.log(max(tail_rtol, 1e-300) * 1e-2) / math.log(rho)
-    return int(min(max(256, 1 << int(math.ceil(math.log2(max(n, 1.0))))), max_taps))
-
-
-def _compute_realization_factor(real: Realization, tail_rtol: float, max_taps: int) -> Factor:
-    from liftedilc.certification import realization_tail_bound
-
-    n = _start_taps(real, tail_rtol, max_taps)
-    while True:
-        c = real.markov(n)
-        try:
-            tail = realization_tail_bound(real, n)
-        except UnstableLoopError as exc:
-            raise UnstableLoopError(f"robust condition: {exc}") from exc
-        if tail <= tail_rtol * max(float(np.sum(np.abs(c))), 1e-300) or n >= max_taps:
-            break
-        n = min(2 * n, max_taps)
-    # Rounding of the Markov parameters themselves: the same allowance as the certificates'
-    # N-independent bound (see docs/theory/convergence.md).
-    allow = ROBUST_MARKOV_ROUNDING_FACTOR * n * max(real.order, 1) * EPS * float(np.sum(np.abs(c)))
-    return Factor(c, 0, tail + allow)
 
 
 # -----------------------------------------------------------------------------------------
@@ -283,46 +86,6 @@ class MemberBound:
     grid_max: float
     omega_peak: float
     grid_size: int
-
-
-def _cell_upper(p: Factor, vals: np.ndarray, M: int, d: np.ndarray | None = None
-                ) -> np.ndarray:
-    """Bound on ``|p|`` over each cell ``|w - w_i| <= h = pi/M``.
-
-    ``p(w_i + t) = p_i + p'_i t + R`` with ``|R| <= t^2/2 max|p''| <= t^2/2 sum k^2 |c_k|``.
-    ``|p_i + p'_i t|^2`` is a convex quadratic in ``t``, so its maximum on ``[-h, h]`` is at
-    an end: ``max(|p_i + h p'_i|, |p_i - h p'_i|)``. At a peak of ``|p|`` (where
-    ``Re(p conj p') = 0``) that exceeds ``|p_i|`` only to second order, even at a lightly
-    damped resonance whose phase turns fast. ``p'_i`` comes from one more FFT, its rounding
-    bounded like the values' (times the largest offset); pass ``d`` when it is at hand.
-    """
-    h = math.pi / M
-    if d is None:
-        d = p.values(M, derivative=True)
-    drnd = p.rounding(M) * max(float(np.max(np.abs(p.offsets))), 1.0)
-    return _cell_from(vals, d, h, p.rounding(M), drnd, p)
-
-
-def _cell_from(vals, d, h: float, rnd: float, drnd: float, p: Factor) -> np.ndarray:
-    """:func:`_cell_upper` from values, derivatives and their rounding bounds."""
-    return _ends(vals, d, h)[0] + (h * drnd + 0.5 * h * h * p.moment2 + p.tail + rnd)
-
-
-#: Relative allowance for the rounding of the real arithmetic in :func:`_ends`.
-_ENDS_ROUNDING = 16 * EPS
-
-
-def _ends(v: np.ndarray, d: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``max(|v + h d|, |v - h d|)`` (rounded up by ``_ENDS_ROUNDING``) and ``|v|``.
-
-    ``|v +- h d|^2 = |v|^2 + h^2 |d|^2 +- 2 h Re(v conj d)``: the larger end takes ``+|.|``.
-    """
-    a, b, c, e = v.real, v.imag, d.real, d.imag
-    s1 = a * a + b * b
-    t = (c * c + e * e) * (h * h) + s1 + 2 * h * np.abs(a * c + b * e)
-    np.sqrt(t, out=t)
-    t *= 1.0 + _ENDS_ROUNDING
-    return t, np.sqrt(s1)
 
 
 class _Grid:
@@ -360,10 +123,12 @@ class _Grid:
             v2, d2 = p2.spectra(M)
             self.u2, self.g2 = _cell_upper(p2, v2, M, d2), np.abs(v2)
         else:  # a table envelope
-            if ("w", M) not in shared:
-                shared[("w", M)] = (w.envelope(self.om - h, self.om + h),
-                                    w.envelope(self.om, self.om))
-            env, env0 = shared[("w", M)]
+            # Keyed by the table: members may have their own disks (sensor-gain cells).
+            key = ("w", M, id(w))
+            if key not in shared:
+                shared[key] = (w.envelope(self.om - h, self.om + h),
+                               w.envelope(self.om, self.om), w)
+            env, env0 = shared[key][:2]
             self.u2 = _cell_upper(P, self.vp, M, self.dp) * env
             self.g2 = self.avp * env0
 
@@ -611,38 +376,6 @@ class RobustCheck:
                 "margins": self.margins, "method": self.method}
 
 
-def _shifted(p, shift: int | None, dt):
-    """The plant as the lifted map sees it, ``z^r G(z)`` (``g_k = h_{r+k}``)."""
-    if isinstance(p, Realization):
-        return p, shift
-    lifted = lift_siso(p, 1, dt=dt, shift=shift)
-    return lifted.realization, lifted.shift
-
-
-def _members(plant, uncertainty, dt):
-    delays = (0,)
-    weight = None
-    nominal, shift = _shifted(plant, None, dt)
-    plants = [("nominal", nominal)]
-    frf = None
-    for u in uncertainty:
-        if isinstance(u, InputDelay):
-            delays = u.delays
-        elif isinstance(u, MultiplicativeWeight):
-            if weight is not None:
-                raise ParameterError("give one multiplicative weight (combine them into one)")
-            weight = u
-        elif isinstance(u, ParametricSet):
-            # Every member with the nominal shift: a member's own extra delay must stay.
-            plants += [(lab, _shifted(p, shift, dt)[0])
-                       for lab, p in zip(u.labels, u.plants, strict=True)]
-        elif isinstance(u, FRFData):
-            frf = u
-        else:
-            raise SystemTypeError(f"unknown uncertainty model {type(u).__name__}")
-    return plants, delays, weight, frf, (shift or 0)
-
-
 def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
                      grid_rtol: float = ROBUST_GRID_RTOL, max_grid: int = ROBUST_MAX_GRID,
                      margins: bool = True, decide: bool = False) -> RobustCheck:
@@ -687,16 +420,15 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     """
     if not isinstance(uncertainty, (list, tuple)):
         uncertainty = (uncertainty,)
-    plants, delays, weight, frf, shift = _members(plant, tuple(uncertainty), dt)
+    ms = _members(plant, tuple(uncertainty), dt)
+    plants, delays, weight, frf, shift = ms
     qf = factor(Q, dt=dt)
     lf = factor(L, dt=dt)
-    wf = None
-    if weight is not None:
-        wf = weight if weight.is_table else factor(weight.weight)
+    wf = _weight_factor(weight)
     members, shared, start = [], {}, 0
-    for label, p in plants:
-        ref = _Refiner(qf, factor(p, dt=dt), lf, wf, grid_rtol, max_grid, start=start,
-                       shared=shared)
+    for (label, p), w_m in zip(plants, ms.weights, strict=True):
+        ref = _Refiner(qf, factor(p, dt=dt), lf, wf if w_m is weight else _weight_factor(w_m),
+                       grid_rtol, max_grid, start=start, shared=shared)
         for d in delays:
             lab = label if len(delays) == 1 else f"{label}, delay {d}"
             members.append(ref.bound(lab, 1.0, d, decide=1.0 if decide else None))
@@ -715,6 +447,13 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
                                                            grid_rtol=grid_rtol,
                                                            max_grid=max_grid))
     return res
+
+
+def _weight_factor(weight):
+    """A table weight as it is, a weight system as its :class:`Factor`, ``None`` as ``None``."""
+    if weight is None:
+        return None
+    return weight if weight.is_table else factor(weight.weight)
 
 
 def _frf_values(frf: FRFData, qf: Factor, lf: Factor, weight, wf, shift: int) -> dict:

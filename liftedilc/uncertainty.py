@@ -14,6 +14,12 @@ Each model here says *which* ``G`` are admitted, in a form the robust condition 
 * :class:`ParametricSet`: a finite set of plants (for example the corners and samples of a
   mass/resistance box). Each member is checked exactly; nothing is claimed *between*
   members.
+* :class:`SensorGain`: a sensor (output) gain ``k`` in ``[low, high]``. For ILC on the
+  setpoint of a unity-feedback loop it enters twice -- the loop sees ``k y`` and so does the
+  learning law -- and the ILC plant becomes ``G_k = k G / (1 + (k - 1) G)`` exactly (``G``
+  the loop's complementary sensitivity). The interval is **proven as a whole**: it is split
+  into cells, each covered by its exactly checked centre member and a rigorous disk
+  (:mod:`liftedilc.robust_members`).
 * :class:`FRFData`: a measured frequency response with a per-frequency uncertainty radius
   ``|G - G_meas| <= radius``; evaluated at the measured frequencies only (a measurement
   says nothing between its points: the result says so).
@@ -39,7 +45,11 @@ from liftedilc._validate import as_int, as_vector
 from liftedilc.errors import DimensionError, ParameterError, SampleTimeError, SystemTypeError
 from liftedilc.lifting import discretize
 
-UNCERTAINTY_KINDS = ("multiplicative", "delay", "parametric", "frf")
+UNCERTAINTY_KINDS = ("multiplicative", "delay", "parametric", "frf", "sensor_gain")
+
+#: Default number of cells a sensor-gain interval is split into (each cell is covered by
+#: its centre member and a rigorous disk; more cells: a tighter cover, more members).
+SENSOR_GAIN_CELLS = 4
 
 
 def _discrete(system, dt: float | None, name: str) -> ct.StateSpace:
@@ -245,6 +255,61 @@ class FRFData:
                 "radius": self.radius.tolist()}
 
 
+@dataclass(frozen=True)
+class SensorGain:
+    """A sensor (output) gain ``k`` anywhere in ``[low, high]``, proven over the interval.
+
+    Parameters
+    ----------
+    low, high : float
+        The interval of ``k`` (``0 < low <= high``; ``1`` is the nominal sensor).
+    cells : int
+        Cells the interval is split into; each is covered by its centre member and a disk.
+    closed_loop : bool
+        ``True`` (default): the ILC plant is the unity-feedback loop ``G = P K / (1 + P K)``
+        from setpoint to measured output, so ``G_k = k G / (1 + (k - 1) G)`` (the gain acts
+        in the loop and on the error the law sees). ``False``: an ILC plant without a loop
+        around the sensor, ``G_k = k G``.
+    name : str
+
+    Examples
+    --------
+    >>> from liftedilc.uncertainty import SensorGain
+    >>> SensorGain(0.9, 1.1).cell_centres()
+    (0.925, 0.975, 1.025, 1.075)
+    """
+
+    low: float
+    high: float
+    cells: int = SENSOR_GAIN_CELLS
+    closed_loop: bool = True
+    name: str = "sensor gain"
+    kind: str = field(default="sensor_gain", init=False)
+
+    def __post_init__(self):
+        for k in ("low", "high"):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) \
+                    or v <= 0:
+                raise ParameterError(f"sensor gain {k} must be a positive number, got {v!r}")
+            object.__setattr__(self, k, float(v))
+        if self.high < self.low:
+            raise ParameterError(f"sensor gain interval [{self.low:g}, {self.high:g}] is "
+                                 "empty (high < low)")
+        object.__setattr__(self, "cells", as_int(self.cells, "cells", minimum=1))
+
+    def cell_edges(self) -> np.ndarray:
+        return np.linspace(self.low, self.high, self.cells + 1)
+
+    def cell_centres(self) -> tuple[float, ...]:
+        e = self.cell_edges()
+        return tuple(float(round(x, 12)) for x in 0.5 * (e[:-1] + e[1:]))
+
+    def record(self) -> dict:
+        return {"kind": self.kind, "name": self.name, "low": self.low, "high": self.high,
+                "cells": self.cells, "closed_loop": self.closed_loop}
+
+
 def uncertainty_from_record(rec: dict):
     """Rebuild an uncertainty model from its :meth:`record` (for certificate verification)."""
     kind = rec.get("kind")
@@ -262,6 +327,9 @@ def uncertainty_from_record(rec: dict):
         plants = [ct.ss(p["A"], p["B"], p["C"], p["D"], p["dt"]) for p in rec["plants"]]
         return ParametricSet(tuple(plants), labels=tuple(rec["labels"]),
                              name=rec.get("name", "parametric set"))
+    if kind == "sensor_gain":
+        return SensorGain(rec["low"], rec["high"], rec.get("cells", SENSOR_GAIN_CELLS),
+                          rec.get("closed_loop", True), name=rec.get("name", "sensor gain"))
     if kind == "frf":
         return FRFData(np.asarray(rec["omega"]),
                        np.asarray(rec["real"]) + 1j * np.asarray(rec["imag"]),
@@ -269,5 +337,5 @@ def uncertainty_from_record(rec: dict):
     raise ParameterError(f"unknown uncertainty kind {kind!r}; valid: {UNCERTAINTY_KINDS}")
 
 
-__all__ = ["UNCERTAINTY_KINDS", "MultiplicativeWeight", "InputDelay", "ParametricSet",
-           "FRFData", "uncertainty_from_record"]
+__all__ = ["UNCERTAINTY_KINDS", "SENSOR_GAIN_CELLS", "MultiplicativeWeight", "InputDelay",
+           "ParametricSet", "FRFData", "SensorGain", "uncertainty_from_record"]

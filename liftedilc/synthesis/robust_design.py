@@ -276,17 +276,18 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
     l = cp.Variable(n_taps)
     t = cp.Variable()
     cons = []
-    for g in Gm:
+    Wabs = np.broadcast_to(Wabs, (len(Gm), omega.size))
+    for g, Wm in zip(Gm, Wabs, strict=True):
         keep = q_abs > 1e-12 * q_abs.max()
         if max_gain is not None:
             # Where |Q| (1 + |G_m| max_gain (1 + |W|)) <= margin the robust constraint is
             # implied by |L| <= max_gain (imposed at every grid point below): drop it.
-            keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wabs)) > margin
+            keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wm)) > margin
         if not keep.any():
             continue
         A = (g[:, None] * E)[keep]                                # G_m L = A l
         qa = q_abs[keep]
-        if not np.any(Wabs[keep]):
+        if not np.any(Wm[keep]):
             # No disk: |1 - A l| <= margin / |Q|, one cone per point and no slacks.
             cons.append(cp.SOC(margin / qa, cp.vstack([1 - A.real @ l, -A.imag @ l]),
                                axis=0))
@@ -296,7 +297,7 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
         s2 = cp.Variable(A.shape[0])
         cons += [cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0),
                  cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0),
-                 cp.multiply(qa, s1 + cp.multiply(Wabs[keep], s2)) <= margin]
+                 cp.multiply(qa, s1 + cp.multiply(Wm[keep], s2)) <= margin]
     g0 = Gm[0]
     Ab = (g0[:, None] * E)[band_mask]
     qb = q_abs[band_mask]
@@ -323,8 +324,8 @@ def _dense_screen(F, dense, Wabs, taps, lead, level: float):
     q = _q_abs(F, w)
     Lw = np.exp(-1j * np.outer(w, np.arange(taps.size) - lead)) @ taps
     peaks, found = [], []
-    for g in resp:
-        f = q * (np.abs(1 - g * Lw) + Wabs * np.abs(g * Lw))
+    for g, Wm in zip(resp, np.broadcast_to(Wabs, resp.shape), strict=True):
+        f = q * (np.abs(1 - g * Lw) + Wm * np.abs(g * Lw))
         loc = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
         loc = np.concatenate([loc, [0, w.size - 1]])
         peaks.append(float(f.max()))
@@ -402,8 +403,11 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     window_members = as_int(window_members, "window_members", minimum=0)
     uncertainty = tuple(uncertainty) if isinstance(uncertainty, (list, tuple)) \
         else (uncertainty,)
-    plants, delays, weight, _frf, _shift = _members(plant, uncertainty, dt)
+    ms = _members(plant, uncertainty, dt)
+    plants, delays = ms.plants, ms.delays
     members = [(real, d) for _, real in plants for d in delays]
+    # The disk around each member (its own for sensor-gain cells, else the model's).
+    weight = [w for w in ms.weights for _ in delays]
     options = _solver_options(solver_options)
     stats = _StatsAccumulator()
     points, best = [], None
@@ -504,8 +508,12 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
     F, qf = zero_phase_butterworth(q_order, fc, dt)
     omega = _initial_grid(grid, [r for _, r in plants], dt, band)
 
-    def Wf(w):
-        return _weight_on(weight, w)
+    def Wf(w, idx=None):
+        idx = range(len(members)) if idx is None else idx
+        cache = {}
+        for i in idx:
+            cache.setdefault(id(weight[i]), _weight_on(weight[i], w))
+        return np.array([cache[id(weight[i])] for i in idx])
     dense_w = Wf(dense[0])
     # Exchange over members as over frequencies: the SOCP starts on the nominal plant (all
     # its delays) and gains the members that the dense screen or the rigorous check finds
@@ -521,7 +529,7 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
             raise ParameterError(f"the task band {band} Hz contains no grid frequency")
         try:
             taps = _solve_taps(q_abs, _responses([members[i] for i in active], omega),
-                               Wf(omega), omega, band_mask, n_taps, lead, margin, max_gain,
+                               Wf(omega, active), omega, band_mask, n_taps, lead, margin, max_gain,
                                options, stats)
         except SolverFailedError as exc:
             return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
