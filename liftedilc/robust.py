@@ -98,7 +98,8 @@ class _Grid:
     second moments, tails and FFT rounding bounds, plus the rounding of the phase factor.
     """
 
-    def __init__(self, q: Factor, P: Factor, w, M: int, shared: dict | None = None):
+    def __init__(self, q: Factor, P: Factor, w, M: int, shared: dict | None = None,
+                 radius=None, ql: Factor | None = None):
         self.M, self.q, self.P, self.w = M, q, P, w
         # What depends only on Q, the weight and M is the same for every member: ``shared``
         # (one dict per robust_condition call) keeps it.
@@ -131,6 +132,14 @@ class _Grid:
             env, env0 = shared[key][:2]
             self.u2 = _cell_upper(P, self.vp, M, self.dp) * env
             self.g2 = self.avp * env0
+        self.u3, self.g3 = 0.0, 0.0
+        if radius is not None:
+            # An additive disk |g - g_m| <= r (a covered parameter cell): |Q L| r.
+            if ("ql", M) not in shared:
+                shared[("ql", M)] = ql.spectra(M)
+            v3, d3 = shared[("ql", M)]
+            self.u3 = _cell_upper(ql, v3, M, d3) * radius.envelope(self.om - h, self.om + h)
+            self.g3 = np.abs(v3) * radius.envelope(self.om, self.om)
 
     def _abs_p(self) -> None:
         self.avp = np.abs(self.vp)
@@ -179,8 +188,8 @@ class _Grid:
         f_up, f_grid = _ends(v1, d1, h)
         f_up += h * drnd + 0.5 * h * h * m2 + self.q.tail + k * self.P.tail + rnd
         if k:
-            f_up += k * self.u2
-            f_grid += k * self.g2
+            f_up += k * (self.u2 + self.u3)
+            f_grid += k * (self.g2 + self.g3)
         return f_up, f_grid
 
 
@@ -192,7 +201,8 @@ class _Points(_Grid):
     consecutive indices, and the cell bounds are those of the full grid of size ``M``.
     """
 
-    def __init__(self, q: Factor, P: Factor, w, p2, idx: np.ndarray, M: int):
+    def __init__(self, q: Factor, P: Factor, w, p2, idx: np.ndarray, M: int, radius=None,
+                 ql: Factor | None = None):
         self.M, self.q, self.P, self.w, self.shared = M, q, P, w, {}
         self.om = 2 * np.pi * idx / M
         runs = np.split(idx, np.flatnonzero(np.diff(idx) != 1) + 1)
@@ -218,6 +228,13 @@ class _Points(_Grid):
             self.u2 = _cell_from(self.vp, self.dp, h, self.rp, self.rdp, P) * w.envelope(
                 self.om - h, self.om + h)
             self.g2 = self.avp * w.envelope(self.om, self.om)
+        self.u3, self.g3 = 0.0, 0.0
+        if radius is not None:
+            r3 = [ql.direct(int(r[0]), r.size, M) for r in runs]
+            v3, d3 = (np.concatenate([x[j] for x in r3]) for j in (0, 1))
+            self.u3 = _cell_from(v3, d3, h, max(x[2] for x in r3), max(x[3] for x in r3),
+                                 ql) * radius.envelope(self.om - h, self.om + h)
+            self.g3 = np.abs(v3) * radius.envelope(self.om, self.om)
 
     def _drnd_p(self, d: int) -> float:
         return self.rdp + d * self.rp
@@ -246,19 +263,22 @@ class _Refiner:
     """Bounds of ``f`` for any (gain, delay) of one member, grids doubled on demand."""
 
     def __init__(self, q: Factor, g: Factor, lf: Factor, w, grid_rtol: float, max_grid: int,
-                 *, start: int = 0, shared: dict | None = None):
+                 *, start: int = 0, shared: dict | None = None, radius=None,
+                 ql: Factor | None = None):
         self.q, self.w, self.rtol = q, w, grid_rtol
+        self.radius, self.ql = radius, ql
         self.shared = shared
         self.P = multiply(q, multiply(g, lf))
         # ``start``: the grid a similar member needed (any grid gives a valid bound; starting
         # there skips the coarser ones that would only be refined).
         self.M0 = min(max(_grid_for([q, self.P] + ([w] if isinstance(w, Factor) else []),
                                     max_grid), int(start)), max_grid)
-        if isinstance(w, MultiplicativeWeight):
-            # A table asserts nothing finer than its points (the envelope steps there):
-            # beyond 16 cells per table point the bound cannot approach the grid maximum.
-            max_grid = min(max_grid, max(self.M0, 1 << int(math.ceil(
-                math.log2(16 * w.weight[0].size)))))
+        for t in (w, radius):
+            if isinstance(t, MultiplicativeWeight):
+                # A table asserts nothing finer than its points (the envelope steps there):
+                # beyond 16 cells per table point the bound cannot approach the grid max.
+                max_grid = min(max_grid, max(self.M0, 1 << int(math.ceil(
+                    math.log2(16 * t.weight[0].size)))))
         self.max_grid = max_grid
         self.grids: dict = {}
         self.full_grids: list = []
@@ -266,7 +286,8 @@ class _Refiner:
 
     def _grid(self, M: int, delay: int) -> _Grid:
         if M not in self.grids:
-            self.grids[M] = _Grid(self.q, self.P, self.w, M, self.shared)
+            self.grids[M] = _Grid(self.q, self.P, self.w, M, self.shared, self.radius,
+                                  self.ql)
         return self.grids[M]
 
     def bound(self, label: str, gain: float = 1.0, delay: int = 0, *,
@@ -316,7 +337,7 @@ class _Refiner:
             idx = np.unique(np.clip(np.concatenate([2 * hot - 1, 2 * hot, 2 * hot + 1]),
                                     0, M))
             M *= 2
-            pts = _Points(self.q, self.P, self.w, self._p2, idx, M)
+            pts = _Points(self.q, self.P, self.w, self._p2, idx, M, self.radius, self.ql)
             (fu, fg), om = pts.arrays(gain, delay), pts.om
             gmax = max(gmax, float(fg.max()))
             sel = self._hot(fu, gmax, decide)
@@ -425,10 +446,11 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     qf = factor(Q, dt=dt)
     lf = factor(L, dt=dt)
     wf = _weight_factor(weight)
+    ql = multiply(qf, lf) if any(r is not None for r in ms.radii) else None
     members, shared, start = [], {}, 0
-    for (label, p), w_m in zip(plants, ms.weights, strict=True):
+    for (label, p), w_m, r_m in zip(plants, ms.weights, ms.radii, strict=True):
         ref = _Refiner(qf, factor(p, dt=dt), lf, wf if w_m is weight else _weight_factor(w_m),
-                       grid_rtol, max_grid, start=start, shared=shared)
+                       grid_rtol, max_grid, start=start, shared=shared, radius=r_m, ql=ql)
         for d in delays:
             lab = label if len(delays) == 1 else f"{label}, delay {d}"
             members.append(ref.bound(lab, 1.0, d, decide=1.0 if decide else None))

@@ -73,6 +73,12 @@ class MemberSet:
     weight: MultiplicativeWeight | None
     frf: FRFData | None
     shift: int
+    #: Per plant: an additive disk ``|g - g_m| <= r`` (a table) or ``None``.
+    radii: list = None
+
+    def __post_init__(self):
+        if self.radii is None:
+            self.radii = [None] * len(self.plants)
 
     def __iter__(self):
         # The former 5-tuple of ``robust._members``.
@@ -91,7 +97,7 @@ def member_set(plant, uncertainty, dt) -> MemberSet:
     """The members of ``uncertainty`` around ``plant`` (see the module docs)."""
     delays, weight, frf, sensor = (0,), None, None, None
     nominal, shift = _shifted(plant, None, dt)
-    base = []
+    base, radii = [], [None]
     for u in uncertainty:
         if isinstance(u, InputDelay):
             delays = u.delays
@@ -101,6 +107,7 @@ def member_set(plant, uncertainty, dt) -> MemberSet:
             weight = u
         elif isinstance(u, ParametricSet):
             base += list(zip(u.labels, u.plants, strict=True))
+            radii += list(u.radii) if u.radii else [None] * len(u.plants)
         elif isinstance(u, FRFData):
             frf = u
         elif isinstance(u, SensorGain):
@@ -114,6 +121,9 @@ def member_set(plant, uncertainty, dt) -> MemberSet:
     plants += [(lab, _shifted(p, shift, dt)[0]) for lab, p in base]
     weights = [weight] * len(plants)
     if sensor is not None:
+        if any(r is not None for r in radii):
+            raise ParameterError("a sensor-gain interval does not combine with covered "
+                                 "members (ParametricSet radii): put the gain in the cover")
         if isinstance(plant, Realization):
             raise ParameterError("a sensor-gain interval needs the plant as a python-control "
                                  "system (the gain acts on the unshifted loop)")
@@ -121,7 +131,8 @@ def member_set(plant, uncertainty, dt) -> MemberSet:
         extra, w_extra = sensor_members([("nominal", sys0)] + base, sensor, weight, shift,
                                         dt)
         plants, weights = plants[:1] + extra, weights[:1] + w_extra
-    return MemberSet(plants, weights, tuple(delays), weight, frf, int(shift or 0))
+        radii = [None] * len(plants)
+    return MemberSet(plants, weights, tuple(delays), weight, frf, int(shift or 0), radii)
 
 
 def _discrete(plant, dt):

@@ -189,6 +189,10 @@ class ParametricSet:
     dt: float | None = None
     labels: tuple = ()
     name: str = "parametric set"
+    #: Optional, per member: an additive disk ``|G - G_m(e^{jw})| <= r(w)`` given as a
+    #: :class:`MultiplicativeWeight` table (``None``: the member alone). A covered
+    #: parameter cell (:mod:`liftedilc.parameter_box`) is its centre with such a disk.
+    radii: tuple = ()
     kind: str = field(default="parametric", init=False)
 
     def __post_init__(self):
@@ -202,6 +206,14 @@ class ParametricSet:
                                                               for i in range(len(disc)))
         if len(labels) != len(disc):
             raise DimensionError(f"{len(labels)} labels for {len(disc)} plants")
+        radii = tuple(self.radii)
+        if radii and len(radii) != len(disc):
+            raise DimensionError(f"{len(radii)} radii for {len(disc)} plants")
+        if any(r is not None and not (isinstance(r, MultiplicativeWeight) and r.is_table)
+               for r in radii):
+            raise SystemTypeError("a member's radius must be a MultiplicativeWeight table "
+                                  "or None")
+        object.__setattr__(self, "radii", radii)
         object.__setattr__(self, "plants", disc)
         object.__setattr__(self, "labels", labels)
 
@@ -211,7 +223,8 @@ class ParametricSet:
                             "B": np.asarray(s.B, float).tolist(),
                             "C": np.asarray(s.C, float).tolist(),
                             "D": np.asarray(s.D, float).tolist(), "dt": float(s.dt)}
-                           for s in self.plants]}
+                           for s in self.plants],
+                "radii": [None if r is None else r.record()["table"] for r in self.radii]}
 
 
 @dataclass(frozen=True)
@@ -325,8 +338,11 @@ def uncertainty_from_record(rec: dict):
                                     name=rec.get("name", "multiplicative weight"))
     if kind == "parametric":
         plants = [ct.ss(p["A"], p["B"], p["C"], p["D"], p["dt"]) for p in rec["plants"]]
+        radii = tuple(None if r is None else MultiplicativeWeight(
+            (np.asarray(r["omega"]), np.asarray(r["magnitude"])))
+            for r in rec.get("radii", ()))
         return ParametricSet(tuple(plants), labels=tuple(rec["labels"]),
-                             name=rec.get("name", "parametric set"))
+                             name=rec.get("name", "parametric set"), radii=radii)
     if kind == "sensor_gain":
         return SensorGain(rec["low"], rec["high"], rec.get("cells", SENSOR_GAIN_CELLS),
                           rec.get("closed_loop", True), name=rec.get("name", "sensor gain"))

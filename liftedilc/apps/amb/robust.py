@@ -43,7 +43,7 @@ import numpy as np
 import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_positive
-from liftedilc.errors import ParameterError, PhysicalLimitError
+from liftedilc.errors import ParameterError, PhysicalLimitError, UnstableLoopError
 from liftedilc.lifting import discretize, lift
 from liftedilc.loops import InnerLoop, inner_loop
 from liftedilc.noise import NoiseResult, stationary_noise
@@ -53,7 +53,7 @@ from liftedilc.robust import _cell_upper, factor, one_minus
 from liftedilc.uncertainty import InputDelay, MultiplicativeWeight, ParametricSet
 
 from .design import AMB_DT, AMBNonlinearPlant, amb_feedback
-from .model import AMB_DEFAULT, AMBParameters, amb_linear_model
+from .model import AMB_DEFAULT, AMBParameters, amb_linear_model, amb_matrices
 
 #: Reference amplitude (m): 10 um, 1.3 % of the 0.78 mm air gap (the paper's 0.5 mm is 64 %).
 AMB_REFERENCE_AMPLITUDE = 1e-5
@@ -117,6 +117,8 @@ class BearingLoop:
     amplifier_hz: float | None
     loop_delay: int
     loop: InnerLoop
+    sensor_gain: float = 1.0
+    mode: tuple | None = None
 
     @property
     def setpoint_to_x(self) -> ct.StateSpace:
@@ -127,23 +129,66 @@ class BearingLoop:
         return self.loop.system[1, 0]
 
 
-def _label(mass: float, resistance: float, amplifier_hz, loop_delay: int) -> str:
-    parts = [f"mass x{mass:g}", f"R x{resistance:g}"]
+def _label(mass: float, resistance: float, amplifier_hz, loop_delay: int,
+           sensor_gain: float = 1.0, mode=None) -> str:
+    parts = [f"mass x{mass:.4g}", f"R x{resistance:.4g}"]
+    if sensor_gain != 1.0:
+        parts.append(f"sensor x{sensor_gain:.4g}")
     if amplifier_hz:
         parts.append(f"amplifier {amplifier_hz / 1e3:g} kHz")
     if loop_delay:
         parts.append(f"loop delay {loop_delay}")
+    if mode is not None:
+        parts.append(f"mode {mode[0]:.5g} Hz, zeta {mode[1]:.3g}, participation "
+                     f"{mode[2]:+.3g}")
     return ", ".join(parts)
+
+
+def flexible_plant(params: AMBParameters, mode) -> ct.StateSpace:
+    """The bearing with one flexible rotor mode: ``x = x_rigid + p q``.
+
+    ``mode = (f_n [Hz], zeta, p)``: ``m (q'' + 2 zeta w_n q' + w_n^2 q) = F`` (the coil and
+    disturbance forces), so the force-to-sensor map gains ``p / (m (s^2 + 2 zeta w_n s +
+    w_n^2))`` beside the rigid body's ``1/(m s^2 - kx)``. ``p > 0``: collocated (sensor
+    and actuator on the same side of the mode's node: an alternating pole-zero pair);
+    ``p < 0``: non-collocated (a node between them: the mode's phase is reversed).
+    ``|p|`` is the participation relative to the rigid body (0.1: 10 %).
+    """
+    fn, zeta, part = (float(v) for v in mode)
+    wn = 2 * math.pi * as_positive(fn, "mode frequency")
+    A, Bu, Bd, C = amb_matrices(params)
+    m = params.mass
+    # Mode states [q, q']; driven by the same force as the rigid body (ki i + F_s).
+    Am = np.zeros((5, 5))
+    Am[:3, :3] = A
+    Am[3, 4] = 1.0
+    Am[4, 3], Am[4, 4] = -wn**2, -2 * as_positive(zeta, "mode damping") * wn
+    Am[4, 2] = params.ki / m
+    B = np.zeros((5, 2))
+    B[:3, :1], B[:3, 1:] = Bu, Bd
+    B[4, 1] = 1.0 / m
+    Cm = np.hstack([C, [[part, 0.0]]])
+    return ct.ss(Am, B, Cm, np.zeros((1, 2)), inputs=["u", "F_s"], outputs=["x"])
 
 
 def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float | None = None,
                  loop_delay: int = 0, *, params: AMBParameters = AMB_DEFAULT,
-                 dt: float = AMB_DT, feedback=None) -> BearingLoop:
+                 dt: float = AMB_DT, feedback=None, sensor_gain: float = 1.0,
+                 mode=None) -> BearingLoop:
     """The nominal controller closed around a perturbed bearing (exactly, discrete).
 
     ``mass``, ``resistance``: factors on the parameters; ``amplifier_hz``: a first-order
     pole ``w_a/(s + w_a)`` in the voltage path (before ZOH sampling); ``loop_delay``: samples
-    of delay between the controller output and the plant input (computation time).
+    of delay between the controller output and the plant input (computation time);
+    ``sensor_gain``: the sensor reads ``k x`` -- the controller and the learning law both
+    see it, so the loop's output ``y`` (and :attr:`BearingLoop.setpoint_to_x`, the ILC
+    plant) is the *measured* displacement; ``mode``: a flexible rotor mode ``(f_n [Hz],
+    zeta, participation)`` (:func:`flexible_plant`).
+
+    Raises
+    ------
+    UnstableLoopError
+        When the nominal controller does not stabilize this bearing (the member is named).
     """
     dt = as_positive(dt, "dt")
     loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
@@ -151,7 +196,9 @@ def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float
     p = dataclasses.replace(params, mass=params.mass * as_positive(mass, "mass"),
                             resistance=params.resistance * as_positive(resistance,
                                                                        "resistance"))
-    P = amb_linear_model(p)
+    P = amb_linear_model(p) if mode is None else flexible_plant(p, mode)
+    if sensor_gain != 1.0:
+        P = ct.ss(P.A, P.B, as_positive(sensor_gain, "sensor_gain") * np.asarray(P.C), P.D)
     if amplifier_hz is not None:
         wa = 2 * math.pi * as_positive(amplifier_hz, "amplifier_hz")
         amp = ct.ss([[-wa]], [[wa, 0.0]], [[1.0], [0.0]], [[0.0, 0.0], [0.0, 1.0]])
@@ -160,9 +207,14 @@ def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float
     if loop_delay:
         z = ct.ss(ct.tf([1.0], [1.0] + [0.0] * loop_delay, dt))
         Pd = Pd * ct.append(z, ct.ss([], [], [], [[1.0]], dt))
-    loop = inner_loop(Pd, fb.discrete if hasattr(fb, "discrete") else fb, dt)
-    return BearingLoop(_label(mass, resistance, amplifier_hz, loop_delay), float(mass),
-                       float(resistance), amplifier_hz, loop_delay, loop)
+    label = _label(mass, resistance, amplifier_hz, loop_delay, sensor_gain, mode)
+    try:
+        loop = inner_loop(Pd, fb.discrete if hasattr(fb, "discrete") else fb, dt)
+    except UnstableLoopError as exc:
+        raise UnstableLoopError(f"{label}: the inner loop is unstable ({exc}); learning is "
+                                "not certified on it") from exc
+    return BearingLoop(label, float(mass), float(resistance), amplifier_hz, loop_delay, loop,
+                       float(sensor_gain), mode)
 
 
 def bearing_members(*, masses=(MASS_RANGE[0], 1.0, MASS_RANGE[1]),
@@ -674,7 +726,7 @@ __all__ = ["AMB_REFERENCE_AMPLITUDE", "AMB_VOLTAGE_LIMIT", "AMB_NOISE_RMS_LIMIT"
            "ILC_DELAY", "UNMODELLED_LAG_HZ", "ROBUST_CAUSAL_TAPS", "ROBUST_LEAD",
            "ROBUST_Q_ORDER", "ROBUST_Q_CUTOFFS_HZ", "ROBUST_BAND_HZ", "ROBUST_MAX_GAIN",
            "ROBUST_GRID", "ROBUST_WINDOW_N", "WEIGHT_GRID", "loop_responses", "BearingLoop",
-           "bearing_loop", "bearing_members",
+           "bearing_loop", "bearing_members", "flexible_plant",
            "lag_weight", "closed_loop_weight", "bearing_uncertainty", "BearingMaps",
            "bearing_maps", "noise_figures", "frequency_noise", "BearingRun", "law_update",
            "simulate_bearing", "noise_accept", "design_robust_bearing", "delayed_maps",

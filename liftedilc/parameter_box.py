@@ -1,0 +1,254 @@
+r"""Continuous parameter boxes, proven as a whole: a rigorous cover of every cell.
+
+A physical parameter (a mass, a resistance, a sensor gain) is an interval, not a sample. A
+box of such parameters is split into cells; each cell is covered by its **centre loop**
+(checked exactly by :func:`liftedilc.robust.robust_condition`) and an **additive disk**
+``|g_theta - g_c| <= r(w)`` that holds for *every* parameter value of the cell and every
+frequency of each FFT cell. Two steps, both rigorous (``docs/theory/parameter-boxes.md``):
+
+1. **The sampled plant over a cell** (:func:`zoh_variation`). The continuous plant is
+   ``P(s; theta) = N(s; theta) / D(s; theta)`` with coefficients *multilinear* in the
+   parameters (affine in each one: true of masses, resistances, inductances, stiffnesses
+   entering a rational model, and of their products), so each coefficient's range over a
+   box is attained at its vertices. Its ZOH sample is the alias sum (Poisson summation;
+   valid for unstable ``P`` too, by analytic continuation, since the terms decay like
+   ``|nu|^-2`` or faster)
+
+   .. math:: P_d(e^{j\omega}) = \sum_{k \in \mathbb Z} P(j\nu_k)\,
+             \frac{1 - e^{-j\omega}}{j \nu_k T}, \qquad \nu_k = \frac{\omega + 2\pi k}{T},
+
+   and every term is bounded on the (frequency cell) x (parameter cell) by interval
+   evaluation of ``N`` and ``D`` (coefficient ranges, derivative bounds across the
+   frequency cell); the aliases beyond ``K`` by an integral of their ``|nu|^-(n - m + 1)``
+   decay. Result: ``a(w) >= |P_d(theta) - P_d(theta_c)|`` on each FFT cell.
+2. **The loop over a cell** (:func:`loop_cover`). With open loop ``L = k P_d K`` (sensor
+   gain ``k``), centre ``L_c``, ``S_c = 1/(1 + L_c)``, ``T_c = L_c S_c`` (the ILC plant:
+   setpoint to measured output) and ``V_c = K S_c`` (setpoint to plant input), every
+   member of the cell has ``L = L_c + dL`` with ``|dL S_c| <= beta = delta_k |T_c| + k_c
+   (1 + delta_k) |V_c| a`` (``delta_k``: the sensor cell's half-width over ``k_c``), and an
+   unmodelled lag ``|Delta| <= w`` adds ``(|T_c| + beta) w``. Exactly ``T - T_c = dL S_c^2
+   / (1 + dL S_c)``, so ``|T - T_c| <= |S_c| beta / (1 - beta)`` wherever ``beta < 1``. And
+   ``sup beta < 1`` proves that every member of the cell is stable: ``1 + L = (1 + L_c)(1 +
+   dL S_c)`` cannot vanish on the unit circle while the parameters move from the centre
+   (whose poles are checked), and no open-loop pole reaches the circle (``D(j nu) != 0``
+   is part of step 1's bound).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from liftedilc.errors import ParameterError, UnstableLoopError
+from liftedilc.robust_factors import _cell_upper, factor, one_minus
+from liftedilc.uncertainty import MultiplicativeWeight
+
+#: Alias terms ``|k| <= ALIAS_TERMS`` bounded one by one (the rest by their decay).
+ALIAS_TERMS = 4
+
+#: Relative allowance for the rounding of the polynomial evaluations (times the sum of
+#: the terms' magnitudes).
+BOX_ROUNDING = 1e-12
+
+#: FFT grid of the cell covers (cells of ``1/(M dt)`` Hz).
+BOX_GRID = 2**14
+
+#: A frequency cell whose derivative term exceeds this fraction of ``|D_c|`` is split
+#: into ``REFINE_SUBCELLS`` sub-cells (the low band, where a cell is wide relative to its
+#: frequency); the bound is the largest over the sub-cells.
+CRUDE_FRACTION = 0.01
+REFINE_SUBCELLS = 32
+
+
+@dataclass(frozen=True)
+class RationalFamily:
+    """``P(s; theta) = N(s; theta) / D(s; theta)``, coefficients multilinear in ``theta``.
+
+    ``coefficients(theta) -> (num, den)``: polynomial coefficients in ``s``, highest power
+    first, ``deg num < deg den``. Multilinearity (affine in each parameter separately) is
+    the caller's statement: the coefficient ranges over a box are taken at its vertices.
+    """
+
+    coefficients: Callable
+    names: tuple
+
+    def at(self, theta) -> tuple[np.ndarray, np.ndarray]:
+        num, den = self.coefficients(np.asarray(theta, dtype=float))
+        return np.atleast_1d(np.asarray(num, float)), np.atleast_1d(np.asarray(den, float))
+
+
+def _ranges(family: RationalFamily, lo, hi):
+    """Centre coefficients, max deviation from them, max |coefficient| (all vertices)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    c = 0.5 * (lo + hi)
+    nc, dc = family.at(c)
+    dn, dd = np.zeros(nc.size), np.zeros(dc.size)
+    an, ad, lead = np.abs(nc), np.abs(dc), []
+    for v in itertools.product(*zip(lo, hi, strict=True)):
+        n, d = family.at(v)
+        if n.size != nc.size or d.size != dc.size:
+            raise ParameterError("the family's polynomial degrees change over the box")
+        dn, dd = np.maximum(dn, np.abs(n - nc)), np.maximum(dd, np.abs(d - dc))
+        an, ad = np.maximum(an, np.abs(n)), np.maximum(ad, np.abs(d))
+        lead.append(d[0])
+    if min(lead) * max(lead) <= 0:
+        raise ParameterError("the leading denominator coefficient changes sign over the box")
+    return c, (nc, dc), (dn, dd), (an, ad), min(abs(x) for x in lead)
+
+
+def _poly_abs_sum(coef_abs: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """``sum_j |c_j| nu^j`` (coefficients highest power first) at ``nu >= 0``."""
+    return np.polyval(coef_abs, nu)
+
+
+def _dpoly_abs_sum(coef_abs: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """``sum_j j |c_j| nu^(j-1)``: bounds ``|d/dnu p(j nu)|``."""
+    return np.polyval(np.polyder(coef_abs), nu) if coef_abs.size > 1 else np.zeros_like(nu)
+
+
+def zoh_variation(family: RationalFamily, lo, hi, dt: float, M: int = BOX_GRID, *,
+                  aliases: int = ALIAS_TERMS, refine: int = REFINE_SUBCELLS) -> np.ndarray:
+    """``a_i >= sup |P_d(theta) - P_d(theta_c)|`` over FFT cell ``i`` and the box.
+
+    Cells ``|w - w_i| <= pi/M``, ``w_i = 2 pi i / M``, ``i = 0..M/2``; ``theta_c`` is the
+    box centre. See the module docs (step 1). Cells where the frequency derivative term is
+    not small against ``|D_c|`` (the low band, where a cell is wide relative to its
+    frequency) are split into ``refine`` sub-cells and the largest sub-cell bound kept.
+
+    Raises
+    ------
+    ParameterError
+        When the box is too large for the bound (``|D_c| <= |D_theta - D_c|`` somewhere):
+        split it.
+    """
+    rng = _ranges(family, lo, hi)
+    h = math.pi / M
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    total, crude = _variation_on(rng, om - h, om + h, dt, aliases)
+    idx = np.flatnonzero(crude)
+    if idx.size and refine > 1:
+        t = (np.arange(refine + 1) / refine)[None, :] * 2 * h + (om[idx] - h)[:, None]
+        sub, _ = _variation_on(rng, t[:, :-1].ravel(), t[:, 1:].ravel(), dt, aliases)
+        total[idx] = np.minimum(total[idx], sub.reshape(idx.size, refine).max(axis=1))
+    if not np.all(np.isfinite(total)):
+        i = int(np.argmax(~np.isfinite(total)))
+        raise ParameterError(
+            f"parameter cell [{lo}, {hi}] too large for the bound near "
+            f"{om[i] / (2 * math.pi * dt):.6g} Hz (|D_c| <= |D - D_c|): split it")
+    return total * (1 + 1e-9) + _alias_tail(rng[3][0], rng[3][1], rng[4], dt, aliases)
+
+
+def _variation_on(rng, w_lo: np.ndarray, w_hi: np.ndarray, dt: float, aliases: int):
+    """Per interval ``[w_lo, w_hi]`` (rad/sample): the alias terms ``|k| <= aliases`` of the
+    bound (``inf`` where ``|D_c|`` is not bounded away from the variation), and where the
+    frequency derivative term exceeds ``CRUDE_FRACTION`` of ``|D_c|`` (worth refining)."""
+    _, (nc, dc), (dn, dd), (an, ad), _ = rng
+    acn, acd = np.abs(nc), np.abs(dc)
+    total = np.zeros(w_lo.size)
+    crude = np.zeros(w_lo.size, dtype=bool)
+    for k in range(-aliases, aliases + 1):
+        a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
+        numax = np.maximum(np.abs(a_lo), np.abs(a_hi))
+        numin = np.where(a_lo * a_hi <= 0, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
+        mid, hw = 0.5 * (a_lo + a_hi), 0.5 * (a_hi - a_lo)
+        s = 1j * mid
+        rnd_d = BOX_ROUNDING * _poly_abs_sum(ad, numax)
+        d_mid = np.abs(np.polyval(dc, s))
+        deriv = hw * _dpoly_abs_sum(acd, numax)
+        d_low = d_mid - deriv - rnd_d
+        if k == 0:
+            crude |= deriv > CRUDE_FRACTION * d_mid
+        n_up = (np.abs(np.polyval(nc, s)) + hw * _dpoly_abs_sum(acn, numax)
+                + BOX_ROUNDING * _poly_abs_sum(an, numax))
+        dD, dN = _poly_abs_sum(dd, numax) + rnd_d, _poly_abs_sum(dn, numax)
+        gap = d_low - dD
+        with np.errstate(divide="ignore", invalid="ignore"):
+            term = np.where(gap > 0, dN / gap + n_up * dD / (d_low * gap), np.inf)
+        z_up = np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
+        total += term * z_up
+    return total, crude
+
+
+def _alias_tail(an, ad, lead_min: float, dt: float, K: int) -> float:
+    """Both members' aliases ``|k| > K``: ``2 sum 2 sup|N/D| 2/(nu T)`` by their decay."""
+    n, m = ad.size - 1, an.size - 1
+    nuK = (2 * K + 1) * math.pi / dt
+    # For nu >= nuK: sum_j |n_j| nu^j <= c_N nu^m and |D| >= c_D nu^n.
+    pw = np.arange(m, -1, -1)
+    c_N = float(np.sum(an * nuK ** (pw - m)))
+    pd_ = np.arange(n, -1, -1)
+    c_D = lead_min - float(np.sum(ad[1:] * nuK ** (pd_[1:] - n)))
+    if c_D <= 0:
+        raise ParameterError("alias tail: raise ALIAS_TERMS (the denominator's leading term "
+                             "does not dominate at the first omitted alias)")
+    p = n - m + 1
+    s = (2 * K - 1) ** (1 - p) / (2 * (p - 1))      # sum_{k>K} (2k-1)^-p <= int_K^inf
+    # 2 signs of k x 2 members x |Z| <= 2/(nu T).
+    return 8 * c_N / (dt * c_D) * (math.pi / dt) ** (m - n - 1) * s
+
+
+def magnitude_cells(sys, M: int) -> np.ndarray:
+    """Rigorous upper bound of ``|sys(e^{jw})|`` on each FFT cell ``|w - w_i| <= pi/M``."""
+    f = sys if not isinstance(sys, (ct.StateSpace, ct.TransferFunction)) else factor(sys)
+    Mi = M
+    while Mi < 2 * f.c.size:
+        Mi *= 2
+    up = _cell_upper(f, f.values(Mi), Mi)
+    if Mi == M:
+        return up
+    step = Mi // M
+    n = M // 2 + 1
+    idx = np.clip(np.arange(n)[:, None] * step + np.arange(-(step // 2), step // 2 + 1),
+                  0, up.size - 1)
+    return up[idx].max(axis=1)
+
+
+def _pointwise(values: np.ndarray) -> np.ndarray:
+    out = values.copy()
+    out[1:] = np.maximum(out[1:], values[:-1])
+    out[:-1] = np.maximum(out[:-1], values[1:])
+    return out
+
+
+def loop_cover(T_c, V_c, a: np.ndarray, *, k_c: float = 1.0, delta_k: float = 0.0,
+               lag: np.ndarray | None = None, label: str = "cell") -> MultiplicativeWeight:
+    """The additive disk ``|g - g_c| <= r`` of a loop cell, as a table (module docs, step 2).
+
+    ``T_c``: the centre loop's setpoint-to-measured-output map (the ILC plant, with the
+    sensor gain ``k_c``); ``V_c``: its setpoint-to-plant-input map; ``a``: the plant's
+    variation (:func:`zoh_variation`, on the same grid); ``lag``: an unmodelled
+    multiplicative open-loop perturbation bound per cell (or ``None``). The table value at
+    each grid point bounds ``r`` on both adjacent grid intervals (as a table weight's
+    envelope asks). Returned as a :class:`~liftedilc.uncertainty.MultiplicativeWeight`
+    table holding the **additive** radius (``robust_condition`` takes it as a member's
+    ``radius``).
+
+    Raises
+    ------
+    UnstableLoopError
+        When ``beta >= 1`` somewhere: no proof that every member of the cell is stable.
+    """
+    M = 2 * (a.size - 1)
+    om = 2 * math.pi * np.arange(a.size) / M
+    Tc = factor(T_c)
+    Tu, Su, Vu = (magnitude_cells(x, M) for x in (Tc, one_minus(Tc), factor(V_c)))
+    beta = delta_k * Tu + k_c * (1 + delta_k) * Vu * a
+    if lag is not None:
+        beta = beta + (Tu + beta) * lag
+    if np.any(beta >= 1.0):
+        i = int(np.argmax(beta))
+        raise UnstableLoopError(
+            f"{label}: no small-gain proof that every member of the cell keeps the loop "
+            f"stable (|dL S_c| may reach {beta[i]:.4g} near w = {om[i]:.5g} rad/sample); "
+            "split the cell, or the loop may be unstable there")
+    return MultiplicativeWeight((om, _pointwise(Su * beta / (1 - beta))),
+                                name=f"{label}: additive cover")
+
+
+__all__ = ["ALIAS_TERMS", "BOX_ROUNDING", "BOX_GRID", "CRUDE_FRACTION", "REFINE_SUBCELLS",
+           "RationalFamily", "zoh_variation", "magnitude_cells", "loop_cover"]
