@@ -208,25 +208,118 @@ def magnitude_cells(sys, M: int) -> np.ndarray:
     return up[idx].max(axis=1)
 
 
-def _pointwise(values: np.ndarray) -> np.ndarray:
+def pointwise(values: np.ndarray) -> np.ndarray:
+    """Max over each point and its neighbours: per-cell bounds (``|w - w_i| <= pi/M``)
+    become point values that bound both grid intervals adjacent to each point."""
     out = values.copy()
     out[1:] = np.maximum(out[1:], values[:-1])
     out[:-1] = np.maximum(out[:-1], values[1:])
     return out
 
 
-def loop_cover(T_c, V_c, a: np.ndarray, *, k_c: float = 1.0, delta_k: float = 0.0,
-               lag: np.ndarray | None = None, label: str = "cell") -> MultiplicativeWeight:
-    """The additive disk ``|g - g_c| <= r`` of a loop cell, as a table (module docs, step 2).
+def _partial_ranges(family: RationalFamily, lo, hi, j: int):
+    """Max |coefficient| over the box of ``N``, ``D`` and of their partials in ``theta_j``
+    (exact for multilinear coefficients: ``d/dtheta_j`` is the slope between the ends)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    an = ad = anj = adj = None
+    for v in itertools.product(*zip(lo, hi, strict=True)):
+        v_lo, v_hi = np.array(v), np.array(v)
+        v_lo[j], v_hi[j] = lo[j], hi[j]
+        (n0, d0), (n1, d1) = family.at(v_lo), family.at(v_hi)
+        w = max(hi[j] - lo[j], 1e-300)
+        n, d = family.at(v)
+        vals = (np.abs(n), np.abs(d), np.abs(n1 - n0) / w, np.abs(d1 - d0) / w)
+        an, ad, anj, adj = vals if an is None else (
+            np.maximum(x, y) for x, y in zip((an, ad, anj, adj), vals, strict=True))
+    return an, ad, anj, adj
 
-    ``T_c``: the centre loop's setpoint-to-measured-output map (the ILC plant, with the
-    sensor gain ``k_c``); ``V_c``: its setpoint-to-plant-input map; ``a``: the plant's
-    variation (:func:`zoh_variation`, on the same grid); ``lag``: an unmodelled
-    multiplicative open-loop perturbation bound per cell (or ``None``). The table value at
-    each grid point bounds ``r`` on both adjacent grid intervals (as a table weight's
-    envelope asks). Returned as a :class:`~liftedilc.uncertainty.MultiplicativeWeight`
-    table holding the **additive** radius (``robust_condition`` takes it as a member's
-    ``radius``).
+
+def zoh_partials(family: RationalFamily, lo, hi, j: int, dt: float, M: int = BOX_GRID, *,
+                 aliases: int = ALIAS_TERMS) -> tuple[np.ndarray, np.ndarray]:
+    """Upper bounds of ``|d P_d / d theta_j|`` and ``|d^2 P_d / d theta_j^2|`` per FFT cell.
+
+    Over the cell and the whole box; termwise on the alias sum with (multilinear: ``N_jj =
+    D_jj = 0``) ``P_j = N_j/D - N D_j/D^2`` and ``P_jj = 2 N D_j^2/D^3 - 2 N_j D_j/D^2``,
+    ``|D|`` bounded below as in :func:`zoh_variation`.
+    """
+    rng = _ranges(family, lo, hi)
+    parts = _partial_ranges(family, lo, hi, j)
+    h = math.pi / M
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    out1, out2, crude = _partials_on(rng, parts, om - h, om + h, dt, aliases)
+    idx = np.flatnonzero(crude)
+    if idx.size:
+        sub = REFINE_SUBCELLS
+        t = (np.arange(sub + 1) / sub)[None, :] * 2 * h + (om[idx] - h)[:, None]
+        s1, s2, _ = _partials_on(rng, parts, t[:, :-1].ravel(), t[:, 1:].ravel(), dt, aliases)
+        out1[idx] = np.minimum(out1[idx], s1.reshape(idx.size, sub).max(axis=1))
+        out2[idx] = np.minimum(out2[idx], s2.reshape(idx.size, sub).max(axis=1))
+    if not (np.all(np.isfinite(out1)) and np.all(np.isfinite(out2))):
+        raise ParameterError(f"parameter cell [{lo}, {hi}] too large for the derivative "
+                             "bound (|D| not bounded away from 0): split it")
+    t1, t2 = _partials_tail(*parts, rng[4], dt, aliases)
+    return out1 * (1 + 1e-9) + t1, out2 * (1 + 1e-9) + t2
+
+
+def _partials_on(rng, parts, w_lo, w_hi, dt: float, aliases: int):
+    """The alias terms of :func:`zoh_partials` on intervals ``[w_lo, w_hi]`` (rad/sample)."""
+    _, (nc, dc), (dn, dd), _, _ = rng
+    an, ad, anj, adj = parts
+    out1, out2 = np.zeros(w_lo.size), np.zeros(w_lo.size)
+    crude = np.zeros(w_lo.size, dtype=bool)
+    for k in range(-aliases, aliases + 1):
+        a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
+        numax = np.maximum(np.abs(a_lo), np.abs(a_hi))
+        numin = np.where(a_lo * a_hi <= 0, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
+        mid, hw = 0.5 * (a_lo + a_hi), 0.5 * (a_hi - a_lo)
+        rnd_d = BOX_ROUNDING * _poly_abs_sum(ad, numax)
+        d_mid = np.abs(np.polyval(dc, 1j * mid))
+        deriv = hw * _dpoly_abs_sum(np.abs(dc), numax)
+        if k == 0:
+            crude |= deriv > CRUDE_FRACTION * d_mid
+        d_low = d_mid - deriv - 2 * rnd_d - _poly_abs_sum(dd, numax)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = np.where(d_low > 0, 1.0 / d_low, np.inf)
+        N, Nj, Dj = (_poly_abs_sum(c, numax) * (1 + BOX_ROUNDING) for c in (an, anj, adj))
+        z_up = np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
+        out1 += z_up * (Nj * inv + N * Dj * inv**2)
+        out2 += z_up * (2 * N * Dj**2 * inv**3 + 2 * Nj * Dj * inv**2)
+    return out1, out2, crude
+
+
+def _partials_tail(an, ad, anj, adj, lead_min, dt, K):
+    """Aliases ``|k| > K`` of the two partials (decay ``nu^(m - n - 1)``, as the plant)."""
+    n, m = ad.size - 1, an.size - 1
+    nuK = (2 * K + 1) * math.pi / dt
+
+    def c_of(c, deg):   # sum |c_i| nu^i <= c_of nu^deg for nu >= nuK
+        pw = np.arange(c.size - 1, -1, -1)
+        return float(np.sum(c * nuK ** (pw - deg)))
+    c_N, c_Nj, c_Dj = c_of(an, m), c_of(anj, m), c_of(adj, n)
+    c_D = lead_min - float(np.sum(ad[1:] * nuK ** (np.arange(n - 1, -1, -1) - n)))
+    if c_D <= 0 or anj.size - 1 > m or adj.size - 1 > n:
+        raise ParameterError("alias tail of the partials: raise ALIAS_TERMS")
+    p = n - m + 1
+    s = 2 * 2 * (math.pi / dt) ** (m - n - 1) / dt * (2 * K - 1) ** (1 - p) / (2 * (p - 1))
+    return ((c_Nj / c_D + c_N * c_Dj / c_D**2) * s,
+            (2 * c_N * c_Dj**2 / c_D**3 + 2 * c_Nj * c_Dj / c_D**2) * s)
+
+
+@dataclass(frozen=True)
+class CellBounds:
+    """Per FFT cell, over every member of a loop cell: ``|S|``, ``|T|``, ``|V|`` upper bounds
+    and ``beta`` (``|dL S_c|``), from the centre loop (module docs, step 2)."""
+
+    S: np.ndarray
+    T: np.ndarray
+    V: np.ndarray
+    beta: np.ndarray
+    radius: np.ndarray
+
+
+def cell_bounds(T_c, V_c, a: np.ndarray, *, k_c: float = 1.0, delta_k: float = 0.0,
+                lag: np.ndarray | None = None, label: str = "cell") -> CellBounds:
+    """The first-order cover of a loop cell and the sup bounds it implies.
 
     Raises
     ------
@@ -246,9 +339,33 @@ def loop_cover(T_c, V_c, a: np.ndarray, *, k_c: float = 1.0, delta_k: float = 0.
             f"{label}: no small-gain proof that every member of the cell keeps the loop "
             f"stable (|dL S_c| may reach {beta[i]:.4g} near w = {om[i]:.5g} rad/sample); "
             "split the cell, or the loop may be unstable there")
-    return MultiplicativeWeight((om, _pointwise(Su * beta / (1 - beta))),
-                                name=f"{label}: additive cover")
+    r = Su * beta / (1 - beta)
+    return CellBounds(Su / (1 - beta), Tu + r, Vu / (1 - beta), beta, r)
+
+
+def loop_cover(T_c, V_c, a: np.ndarray, *, k_c: float = 1.0, delta_k: float = 0.0,
+               lag: np.ndarray | None = None, label: str = "cell") -> MultiplicativeWeight:
+    """The additive disk ``|g - g_c| <= r`` of a loop cell, as a table (module docs, step 2).
+
+    ``T_c``: the centre loop's setpoint-to-measured-output map (the ILC plant, with the
+    sensor gain ``k_c``); ``V_c``: its setpoint-to-plant-input map; ``a``: the plant's
+    variation (:func:`zoh_variation`, on the same grid); ``lag``: an unmodelled
+    multiplicative open-loop perturbation bound per cell (or ``None``). The table value at
+    each grid point bounds ``r`` on both adjacent grid intervals (as a table weight's
+    envelope asks). Returned as a :class:`~liftedilc.uncertainty.MultiplicativeWeight`
+    table holding the **additive** radius (a :class:`~liftedilc.uncertainty.ParametricSet`
+    member's ``radii`` entry).
+
+    Raises
+    ------
+    UnstableLoopError
+        When ``beta >= 1`` somewhere: no proof that every member of the cell is stable.
+    """
+    b = cell_bounds(T_c, V_c, a, k_c=k_c, delta_k=delta_k, lag=lag, label=label)
+    om = 2 * math.pi * np.arange(a.size) / (2 * (a.size - 1))
+    return MultiplicativeWeight((om, pointwise(b.radius)), name=f"{label}: additive cover")
 
 
 __all__ = ["ALIAS_TERMS", "BOX_ROUNDING", "BOX_GRID", "CRUDE_FRACTION", "REFINE_SUBCELLS",
-           "RationalFamily", "zoh_variation", "magnitude_cells", "loop_cover"]
+           "RationalFamily", "zoh_variation", "zoh_partials", "magnitude_cells", "pointwise",
+           "CellBounds", "cell_bounds", "loop_cover"]

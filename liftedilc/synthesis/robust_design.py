@@ -271,23 +271,24 @@ def _weight_on(weight, omega: np.ndarray) -> np.ndarray:
 
 
 def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gain,
-                options, stats) -> np.ndarray:
+                options, stats, Rabs=None) -> np.ndarray:
     E = np.exp(-1j * np.outer(omega, np.arange(n_taps) - lead))     # L(w) = E l
     l = cp.Variable(n_taps)
     t = cp.Variable()
     cons = []
     Wabs = np.broadcast_to(Wabs, (len(Gm), omega.size))
-    for g, Wm in zip(Gm, Wabs, strict=True):
+    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, (len(Gm), omega.size))
+    for g, Wm, Rm in zip(Gm, Wabs, Rabs, strict=True):
         keep = q_abs > 1e-12 * q_abs.max()
         if max_gain is not None:
             # Where |Q| (1 + |G_m| max_gain (1 + |W|)) <= margin the robust constraint is
             # implied by |L| <= max_gain (imposed at every grid point below): drop it.
-            keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wm)) > margin
+            keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wm) + Rm * max_gain) > margin
         if not keep.any():
             continue
         A = (g[:, None] * E)[keep]                                # G_m L = A l
         qa = q_abs[keep]
-        if not np.any(Wm[keep]):
+        if not np.any(Wm[keep]) and not np.any(Rm[keep]):
             # No disk: |1 - A l| <= margin / |Q|, one cone per point and no slacks.
             cons.append(cp.SOC(margin / qa, cp.vstack([1 - A.real @ l, -A.imag @ l]),
                                axis=0))
@@ -296,8 +297,15 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
         s1 = cp.Variable(A.shape[0])
         s2 = cp.Variable(A.shape[0])
         cons += [cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0),
-                 cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0),
-                 cp.multiply(qa, s1 + cp.multiply(Wm[keep], s2)) <= margin]
+                 cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0)]
+        lhs = s1 + cp.multiply(Wm[keep], s2)
+        if np.any(Rm[keep]):
+            # An additive disk |g - g_m| <= r adds |Q| r |L|.
+            Ek = E[keep]
+            s3 = cp.Variable(Ek.shape[0])
+            cons.append(cp.SOC(s3, cp.vstack([Ek.real @ l, Ek.imag @ l]), axis=0))
+            lhs = lhs + cp.multiply(Rm[keep], s3)
+        cons.append(cp.multiply(qa, lhs) <= margin)
     g0 = Gm[0]
     Ab = (g0[:, None] * E)[band_mask]
     qb = q_abs[band_mask]
@@ -312,7 +320,7 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
     return np.asarray(l.value, dtype=float)
 
 
-def _dense_screen(F, dense, Wabs, taps, lead, level: float):
+def _dense_screen(F, dense, Wabs, taps, lead, level: float, Rabs=None):
     """Per member, the largest ``f_m`` on a dense uniform grid, and where it exceeds ``level``.
 
     ``dense = (w, responses)`` with the members' responses on the grid (computed once per
@@ -324,8 +332,9 @@ def _dense_screen(F, dense, Wabs, taps, lead, level: float):
     q = _q_abs(F, w)
     Lw = np.exp(-1j * np.outer(w, np.arange(taps.size) - lead)) @ taps
     peaks, found = [], []
-    for g, Wm in zip(resp, np.broadcast_to(Wabs, resp.shape), strict=True):
-        f = q * (np.abs(1 - g * Lw) + Wm * np.abs(g * Lw))
+    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, resp.shape)
+    for g, Wm, Rm in zip(resp, np.broadcast_to(Wabs, resp.shape), Rabs, strict=True):
+        f = q * (np.abs(1 - g * Lw) + Wm * np.abs(g * Lw) + Rm * np.abs(Lw))
         loc = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
         loc = np.concatenate([loc, [0, w.size - 1]])
         peaks.append(float(f.max()))
@@ -406,8 +415,9 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     ms = _members(plant, uncertainty, dt)
     plants, delays = ms.plants, ms.delays
     members = [(real, d) for _, real in plants for d in delays]
-    # The disk around each member (its own for sensor-gain cells, else the model's).
-    weight = [w for w in ms.weights for _ in delays]
+    # The disk around each member (its own for sensor-gain cells, else the model's), and
+    # an additive disk (covered parameter cells).
+    weight = ([w for w in ms.weights for _ in delays], [r for r in ms.radii for _ in delays])
     options = _solver_options(solver_options)
     stats = _StatsAccumulator()
     points, best = [], None
@@ -508,13 +518,16 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
     F, qf = zero_phase_butterworth(q_order, fc, dt)
     omega = _initial_grid(grid, [r for _, r in plants], dt, band)
 
-    def Wf(w, idx=None):
+    weight, radius = weight
+
+    def Wf(w, idx=None, of=weight):
         idx = range(len(members)) if idx is None else idx
         cache = {}
         for i in idx:
-            cache.setdefault(id(weight[i]), _weight_on(weight[i], w))
-        return np.array([cache[id(weight[i])] for i in idx])
+            cache.setdefault(id(of[i]), _weight_on(of[i], w))
+        return np.array([cache[id(of[i])] for i in idx])
     dense_w = Wf(dense[0])
+    dense_r = Wf(dense[0], of=radius) if any(r is not None for r in radius) else None
     # Exchange over members as over frequencies: the SOCP starts on the nominal plant (all
     # its delays) and gains the members that the dense screen or the rigorous check finds
     # violating; the proof always covers every member.
@@ -530,11 +543,12 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
         try:
             taps = _solve_taps(q_abs, _responses([members[i] for i in active], omega),
                                Wf(omega, active), omega, band_mask, n_taps, lead, margin, max_gain,
-                               options, stats)
+                               options, stats, None if dense_r is None
+                               else Wf(omega, active, radius))
         except SolverFailedError as exc:
             return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
                                        reason=f"SOCP: {exc}")
-        peaks, extra = _dense_screen(F, dense, dense_w, taps, lead, screen)
+        peaks, extra = _dense_screen(F, dense, dense_w, taps, lead, screen, dense_r)
         new = [i for i in np.argsort(-peaks) if peaks[i] > screen and i not in active]
         if not new and extra.size == 0:
             chk = robust_condition(plant, qf, (taps, lead), uncertainty, dt=dt,

@@ -20,6 +20,7 @@ cover against dense sweeps of the box finer than its cells.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -27,7 +28,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from liftedilc._validate import as_int
-from liftedilc.parameter_box import BOX_GRID, RationalFamily, loop_cover, zoh_variation
+from liftedilc.errors import UnstableLoopError
+from liftedilc.parameter_box import (
+    BOX_GRID,
+    RationalFamily,
+    cell_bounds,
+    pointwise,
+    zoh_partials,
+    zoh_variation,
+)
 from liftedilc.uncertainty import InputDelay, MultiplicativeWeight, ParametricSet
 
 from .design import AMB_DT, amb_feedback
@@ -54,27 +63,12 @@ BOX_CELLS = (6, 2, 2)
 
 
 @dataclass(frozen=True)
-class BoxCell:
-    """One covered cell: its parameter ranges, centre loop and additive disk."""
+class BoxMember:
+    """A vertex of the box grid: its exact loop and the additive disk of its cells."""
 
-    mass: tuple
-    resistance: tuple
-    sensor: tuple
-    amplifier_hz: float | None
-    loop_delay: int
+    label: str
     loop: BearingLoop
     radius: MultiplicativeWeight
-
-    @property
-    def label(self) -> str:
-        parts = [f"mass [{self.mass[0]:.4g}, {self.mass[1]:.4g}]",
-                 f"R [{self.resistance[0]:.4g}, {self.resistance[1]:.4g}]",
-                 f"sensor [{self.sensor[0]:.4g}, {self.sensor[1]:.4g}]"]
-        if self.amplifier_hz:
-            parts.append(f"amplifier {self.amplifier_hz / 1e3:g} kHz")
-        if self.loop_delay:
-            parts.append(f"loop delay {self.loop_delay}")
-        return ", ".join(parts)
 
 
 def bearing_family(params: AMBParameters = AMB_DEFAULT,
@@ -104,43 +98,81 @@ def box_cells(*, mass=MASS_RANGE, resistance=RESISTANCE_RANGE, sensor=SENSOR_RAN
               loop_delay: int = LOOP_DELAY, lag_hz: float | None = UNMODELLED_LAG_HZ,
               params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, feedback=None,
               grid: int = BOX_GRID) -> list:
-    """Every covered cell of the box (module docs), in a fixed order.
+    """The vertex members of the box grid, each with the disk of its adjacent cells.
+
+    For every amplifier option and loop delay: the grid of (mass, R, sensor) vertices,
+    each an exact loop; every cell adds to its 8 vertices the radius ``E2 + lag`` (module
+    docs), and a vertex keeps the largest. Returns :class:`BoxMember` s.
 
     Raises
     ------
     UnstableLoopError
-        When a centre loop is unstable or a cell has no small-gain stability proof (named).
+        When a vertex or centre loop is unstable, or a cell has no small-gain stability
+        proof (the cell is named).
     ParameterError
         When a cell is too wide for the plant bound (split it: more ``cells``).
     """
     fb = amb_feedback(params, dt) if feedback is None else feedback
     nm, nr, ns = (as_int(c, "cells", minimum=1) for c in cells)
-    me, re, se = (_edges(*mass, nm, True), _edges(*resistance, nr, True),
-                  _edges(*sensor, ns, False))
-    amps = (None,) if amplifier_hz is None else (None, amplifier_hz)
-    delays = (0,) if not loop_delay else (0, loop_delay)
+    edges = (_edges(*mass, nm, True), _edges(*resistance, nr, True),
+             _edges(*sensor, ns, False))
     M = int(grid)
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
     lag = None if lag_hz is None else lag_weight(np.minimum(om + math.pi / M, math.pi),
                                                  lag_hz, dt)
     out = []
-    for a in amps:
-        fam = bearing_family(params, a)
-        for m0, m1 in zip(me[:-1], me[1:], strict=True):
-            for r0, r1 in zip(re[:-1], re[1:], strict=True):
-                var = zoh_variation(fam, (m0, r0), (m1, r1), dt, M)
-                mc, rc = 0.5 * (m0 + m1), 0.5 * (r0 + r1)
-                for s0, s1 in zip(se[:-1], se[1:], strict=True):
-                    kc = 0.5 * (s0 + s1)
-                    for d in delays:
-                        lp = bearing_loop(mc, rc, a, d, params=params, dt=dt, feedback=fb,
-                                          sensor_gain=kc)
-                        cell = BoxCell((m0, m1), (r0, r1), (s0, s1), a, d, lp, None)
-                        rad = loop_cover(lp.setpoint_to_x, lp.setpoint_to_voltage, var,
-                                         k_c=kc, delta_k=0.5 * (s1 - s0) / kc, lag=lag,
-                                         label=cell.label)
-                        out.append(BoxCell((m0, m1), (r0, r1), (s0, s1), a, d, lp, rad))
+    for a in ((None,) if amplifier_hz is None else (None, amplifier_hz)):
+        plant = _plant_cells(bearing_family(params, a), edges, dt, M)
+        for d in ((0,) if not loop_delay else (0, loop_delay)):
+            kw = {"params": params, "dt": dt, "feedback": fb}
+            radius = {}
+            for (i, j, l) in itertools.product(range(nm), range(nr), range(ns)):
+                r_cell = _cell_radius(edges, (i, j, l), plant[i, j], a, d, lag, kw)
+                for v in itertools.product((i, i + 1), (j, j + 1), (l, l + 1)):
+                    radius[v] = r_cell if v not in radius else np.maximum(radius[v], r_cell)
+            for v, r in radius.items():
+                lp = bearing_loop(edges[0][v[0]], edges[1][v[1]], a, d,
+                                  sensor_gain=edges[2][v[2]], **kw)
+                out.append(BoxMember(lp.label, lp, MultiplicativeWeight(
+                    (om, pointwise(r)), name=f"{lp.label}: box cells' disk")))
     return out
+
+
+def _plant_cells(fam, edges, dt: float, M: int) -> dict:
+    """Per (mass, R) cell: the plant's variation and partials (:mod:`~liftedilc.parameter_box`)."""
+    out = {}
+    me, re = edges[0], edges[1]
+    for i, j in itertools.product(range(me.size - 1), range(re.size - 1)):
+        lo, hi = (me[i], re[j]), (me[i + 1], re[j + 1])
+        out[i, j] = (zoh_variation(fam, lo, hi, dt, M), zoh_partials(fam, lo, hi, 0, dt, M),
+                     zoh_partials(fam, lo, hi, 1, dt, M))
+    return out
+
+
+def _cell_radius(edges, idx, plant, amp, delay: int, lag, kw) -> np.ndarray:
+    """``E2 + lag radius`` of one cell, per FFT cell (see the module docs)."""
+    (m0, m1), (r0, r1), (s0, s1) = ((e[k], e[k + 1]) for e, k in zip(edges, idx,
+                                                                      strict=True))
+    var, (dm1, dm2), (dr1, dr2) = plant
+    kc = 0.5 * (s0 + s1)
+    lp = bearing_loop(0.5 * (m0 + m1), 0.5 * (r0 + r1), amp, delay, sensor_gain=kc, **kw)
+    label = (f"cell mass [{m0:.4g}, {m1:.4g}], R [{r0:.4g}, {r1:.4g}], sensor [{s0:.4g}, "
+             f"{s1:.4g}]" + (f", amplifier {amp / 1e3:g} kHz" if amp else "")
+             + (f", loop delay {delay}" if delay else ""))
+    b = cell_bounds(lp.setpoint_to_x, lp.setpoint_to_voltage, var, k_c=kc,
+                    delta_k=0.5 * (s1 - s0) / kc, label=label)
+    S, T, V = b.S, b.T, b.V
+    # Pure second partials of T (mass, R through the plant; the sensor gain through L).
+    e2 = ((m1 - m0) ** 2 / 8 * (S * V * s1 * dm2 + 2 * S * V**2 * s1**2 * dm1**2)
+          + (r1 - r0) ** 2 / 8 * (S * V * s1 * dr2 + 2 * S * V**2 * s1**2 * dr1**2)
+          + (s1 - s0) ** 2 / 8 * (2 * S * T**2 / s0**2))
+    if lag is None:
+        return e2
+    tw = T * lag
+    if np.any(tw >= 1.0):
+        raise UnstableLoopError(f"{label}: |T| w reaches {tw.max():.4g} >= 1: no small-gain "
+                                "proof for the unmodelled lag")
+    return e2 + T * S * lag / (1.0 - tw)
 
 
 def box_uncertainty(cells, *, ilc_delay: int = ILC_DELAY) -> tuple:
@@ -149,7 +181,7 @@ def box_uncertainty(cells, *, ilc_delay: int = ILC_DELAY) -> tuple:
             ParametricSet(tuple(c.loop.setpoint_to_x for c in cells),
                           labels=tuple(c.label for c in cells),
                           radii=tuple(c.radius for c in cells),
-                          name="continuous box (covered cells)"))
+                          name="continuous box (grid vertices, interpolation disks)"))
 
 
 def timed_box(**kw) -> tuple[list, float]:
@@ -159,5 +191,5 @@ def timed_box(**kw) -> tuple[list, float]:
     return cells, time.perf_counter() - t0
 
 
-__all__ = ["SENSOR_RANGE", "BOX_CELLS", "BoxCell", "bearing_family", "box_cells",
+__all__ = ["SENSOR_RANGE", "BOX_CELLS", "BoxMember", "bearing_family", "box_cells",
            "box_uncertainty", "timed_box"]
