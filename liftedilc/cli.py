@@ -15,7 +15,9 @@ Exit status (``docs/command-line.md``): 0 on success -- for ``certify`` and ``sy
 only when *every* certified trial map is proven monotonic, for ``verify`` when the
 certificate is confirmed; 1 when a certified map is not proven monotonic (refuted or
 inconclusive) or when ``verify`` finds a disagreement; 2 on bad input (the one-line message
-names the problem and the value). Nothing is overwritten without ``--force``.
+names the problem and the value); 3 when ``synthesize`` finds no design that meets the
+stated uncertainty set and limits (the limiting member and frequency are named). Nothing is
+overwritten without ``--force``.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import numpy as np
 
 from liftedilc._version import __version__
 from liftedilc.apps.amb.model import AMB_DEFAULT, amb_linear_model
-from liftedilc.errors import LiftedILCError
+from liftedilc.errors import DesignCheckError, LiftedILCError
 from liftedilc.lifting import continuous_relative_degree, lift, sampling_zeros
 
 #: Exit status: success (every certified map monotonic; a certificate confirmed).
@@ -37,11 +39,16 @@ EXIT_OK = 0
 EXIT_NOT_PROVEN = 1
 #: Exit status: bad input (scenario, data file, certificate, output folder).
 EXIT_BAD_INPUT = 2
+#: Exit status: the input is fine, but no design meets the stated uncertainty set and
+#: limits (``synthesize``: the limiting member and frequency are named; nothing written).
+EXIT_NO_DESIGN = 3
 
 _EXIT_TEXT = """exit status:
   0  every certified trial map is proven monotonic (||T||_2 < 1)
   1  a certified map is not proven monotonic (refuted or inconclusive)
-  2  bad input: the scenario, a data file or the output folder (one-line message)"""
+  2  bad input: the scenario, a data file or the output folder (one-line message)
+  3  synthesize: no design meets the stated uncertainty set and limits (the limiting
+     member and frequency are named; nothing is written)"""
 
 
 def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
@@ -356,6 +363,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except DesignCheckError as exc:
+        # Not bad input: the stated set admits no design (a separate status, documented).
+        print(f"liftedilc: no design: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_NO_DESIGN
     except (LiftedILCError, OSError) as exc:
         # Bad input (a malformed scenario or data file, an unwritable or occupied output
         # folder) is the user's to fix: one line naming it, never a traceback.

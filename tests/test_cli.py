@@ -333,9 +333,10 @@ def test_synthesis_without_an_accepted_candidate_writes_nothing(tmp_path, capsys
     scen = tmp_path / "c.toml"
     scen.write_text(SYNTH.replace("window_members = 1", "window_members = 1\nmax_gain = 1e-6")
                     .replace("robust_mass = [0.9, 1.1]\n", ""))
-    assert main(["synthesize", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    # Exit 3, not 2: the input is valid, the stated set admits no design.
+    assert main(["synthesize", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 3
     err = capsys.readouterr().err
-    assert "no candidate bandwidth passes" in err and "1400 Hz" in err
+    assert "no design" in err and "no candidate bandwidth passes" in err and "1400 Hz" in err
     assert not (tmp_path / "o").exists()
 
 

@@ -53,6 +53,7 @@ from liftedilc.robust import _cell_upper, factor, one_minus
 from liftedilc.uncertainty import InputDelay, MultiplicativeWeight, ParametricSet
 
 from .design import AMB_DT, AMBNonlinearPlant, amb_feedback
+from .limits import LimitSet, trial_limits
 from .model import AMB_DEFAULT, AMBParameters, amb_linear_model, amb_matrices
 
 #: Reference amplitude (m): 10 um, 1.3 % of the 0.78 mm air gap (the paper's 0.5 mm is 64 %).
@@ -429,6 +430,8 @@ class BearingRun:
     model: str
     #: Trials whose input was projected onto the voltage limit (``voltage_limit=``).
     projected: tuple = ()
+    #: Coil control current ``i_c`` at the samples ``-lead..N-1`` (``None``: not recorded).
+    current: np.ndarray | None = None
 
     def rms(self, what: str = "error") -> np.ndarray:
         x = getattr(self, what)
@@ -457,7 +460,8 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
                      nonlinear: bool = False, sigma: float = 0.0, seed: int = 0,
                      ilc_delay: int = 0, learn: bool = True,
                      params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
-                     voltage_limit: float | None = None) -> BearingRun:
+                     voltage_limit: float | None = None,
+                     current_limit: float | None = None) -> BearingRun:
     """Run ``trials + 1`` trials sample by sample, from ``u_0 = 0``.
 
     Each trial starts at rest ``lead`` samples before ``t = 0``; ``r`` is sampled at
@@ -474,7 +478,10 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
     same in every trial, and a projection is nonexpansive, so when the unconstrained fixed
     point ``u_inf`` is feasible, ``|u_(k+1) - u_inf| <= ||T_u||_2 |u_k - u_inf|``: the
     monotonic convergence of ``u`` survives. The limit holds for the model's voltage; the
-    nonlinear bearing and the noise move the applied one.
+    nonlinear bearing and the noise move the applied one. ``current_limit``: the same for
+    the model's coil control current (:class:`~liftedilc.apps.amb.limits.LimitSet`, both
+    maps in one projection). The run records the coil current ``i_c`` at every sample
+    (``BearingRun.current``; plants without amplifier pole and loop delay).
     """
     loop = bearing_loop(params=params, dt=dt) if loop is None else loop
     N, lead = r.size - 1, int(design.lead)
@@ -490,8 +497,11 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
     E, EM = np.empty((K + 1, N)), np.empty((K + 1, N))
     Vt, U = np.empty((K + 1, nu)), np.empty((K + 1, nu))
     u = np.zeros(nu)
-    limit = _VoltageLimit(loop, rr[:nu], voltage_limit) if voltage_limit is not None else None
+    limit = (LimitSet(loop, rr[:nu], voltage_limit, current_limit)
+             if voltage_limit is not None or current_limit is not None else None)
     projected = []
+    cur = np.empty((K + 1, nu)) if nx >= 3 and not (loop.amplifier_hz or loop.loop_delay) \
+        else None
     for k in range(K + 1):
         noise = sigma * rng.standard_normal(nu + 1) if sigma else np.zeros(nu + 1)
         x, xc = np.zeros(nx), np.zeros(Ak.shape[0])
@@ -505,6 +515,8 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
             v = Ck @ xc + dk * ek
             xc = Ak @ xc + Bk * ek
             Vt[k, n] = v
+            if cur is not None:
+                cur[k, n] = x[2]
             try:
                 x = step(x, v, 0.0)
             except PhysicalLimitError as exc:
@@ -517,29 +529,8 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
             if limit is not None and limit.exceeded(u):
                 u = limit.project(u)
                 projected.append(k + 1)
-    return BearingRun(E, EM, Vt, U, "nonlinear" if nonlinear else "linear", tuple(projected))
-
-
-class _VoltageLimit:
-    """``|V (rho_r + u)| <= limit`` for the loop's lifted setpoint-to-voltage map ``V``."""
-
-    def __init__(self, loop: BearingLoop, rho_r: np.ndarray, limit: float):
-        self.limit = as_positive(limit, "voltage_limit")
-        # The lifted operator keeps its realization: project_input limits it through the
-        # state recursion (much faster than dense rows); the dense copy serves the check.
-        self.op = lift(loop.setpoint_to_voltage, rho_r.size, shift=0)
-        self.V = self.op.to_dense()
-        self.offset = self.V @ rho_r
-
-    def exceeded(self, u: np.ndarray) -> bool:
-        return bool(np.max(np.abs(self.offset + self.V @ u)) > self.limit)
-
-    def project(self, u: np.ndarray) -> np.ndarray:
-        from liftedilc.laws.constrained import project_input
-
-        res = project_input(u, output_map=self.op, output_offset=self.offset,
-                            output_max=self.limit)
-        return np.asarray(res.u, dtype=float)
+    return BearingRun(E, EM, Vt, U, "nonlinear" if nonlinear else "linear", tuple(projected),
+                      cur)
 
 
 def _plant_model(loop: BearingLoop, nonlinear: bool, params: AMBParameters, dt: float):
@@ -682,13 +673,19 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
                         sigma: float = AMB_NOISE_SIGMA, trials: int = 30, seed: int = 2,
                         noise_floor: float | None = None, loop: BearingLoop | None = None,
                         params: AMBParameters = AMB_DEFAULT,
-                        voltage_limit: float | None = None) -> dict:
+                        voltage_limit: float | None = None,
+                        current_limit: float | None = None, enforce_current: bool = True,
+                        slew_limit: float | None = None) -> dict:
     """30 trials on the nonlinear bearing with sensor noise; the converged error, lifted.
 
     ``noise_floor``: the stationary rms of the true error under noise alone (lifted);
     computed when not given. ``loop``, ``params``: the nominal loop and the parameters of
     the nonlinear bearing (defaults: the rig's). ``voltage_limit``: project each update
     onto the model's voltage limit (:func:`simulate_bearing`; ``"projected_trials"``).
+    ``current_limit``: ``|i_c|`` limit (default the bias ``i0``: unipolar coils), enforced
+    the same way when ``enforce_current``. ``"limits"``: per trial, peak voltage, slew,
+    peak coil current and the margin to the bias, checked on the nonlinear run
+    (:func:`~liftedilc.apps.amb.limits.trial_limits`).
     """
     from liftedilc.simulate import harmonic_reference
 
@@ -700,9 +697,13 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
     u_inf, e_inf = law.fixed_point(maps.G, r_e)
     if noise_floor is None:
         noise_floor = noise_figures(law, maps, sigma).rms["error"]
+    i_max = params.i0 if current_limit is None else current_limit
     nl = simulate_bearing(design, r, trials, loop=loop, nonlinear=True, sigma=sigma,
                           seed=seed, params=params, dt=loop.loop.dt,
-                          voltage_limit=voltage_limit)
+                          voltage_limit=voltage_limit,
+                          current_limit=i_max if enforce_current else None)
+    limits = trial_limits(nl, i0=params.i0, current_limit=i_max,
+                          voltage_limit=voltage_limit, slew_limit=slew_limit)
     lin = simulate_bearing(design, r, trials, loop=loop)
     rms = nl.rms("error")
     return {"amplitude": amplitude, "feedback_error_rms": float(rms[0]),
@@ -714,6 +715,11 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
             "peak_voltage_final": float(np.max(np.abs(nl.voltage[-1]))),
             "peak_input": float(np.max(np.abs(nl.input))),
             "projected_trials": list(nl.projected),
+            "limits": limits, "current_limit": i_max, "bias": params.i0,
+            "peak_current": max(x.get("peak_current", 0.0) for x in limits),
+            "peak_current_learned": max((x.get("peak_current", 0.0) for x in limits[1:]),
+                                        default=0.0),
+            "within_limits_learned": all(x["within"] for x in limits[1:]),
             "e_inf_rms_fixed_point": float(np.sqrt(np.mean(e_inf**2))),
             "u_inf_peak": float(np.max(np.abs(u_inf))),
             "e_inf_rms_linear_simulation": float(lin.rms("error")[-1]),

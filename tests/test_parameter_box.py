@@ -1,0 +1,109 @@
+"""Continuous parameter boxes: the rigorous cover against dense sweeps finer than its cells.
+
+References are independent of the code under test: the ZOH plant from python-control's
+``c2d`` of the bearing's *physical* state-space model (not the alias sum), closed loops from
+``bearing_loop`` at swept parameter values, their frequency responses from python-control,
+and finite differences for the partials.
+"""
+
+import dataclasses
+
+import control as ct
+import numpy as np
+import pytest
+
+from liftedilc.apps.amb import AMB_DEFAULT, amb_linear_model
+from liftedilc.apps.amb.box import bearing_family, box_cells, box_uncertainty
+from liftedilc.apps.amb.robust import bearing_loop
+from liftedilc.errors import UnstableLoopError
+from liftedilc.parameter_box import cell_bounds, loop_cover, zoh_partials, zoh_variation
+from liftedilc.robust import robust_condition
+from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+DT = 1e-5
+M = 2**13
+W = np.linspace(1e-5, np.pi, 3000)
+IDX = np.round(W / (2 * np.pi / M)).astype(int)        # the FFT cell of each frequency
+
+
+def _pd(mass, res, w=W):
+    p = dataclasses.replace(AMB_DEFAULT, mass=AMB_DEFAULT.mass * mass,
+                            resistance=AMB_DEFAULT.resistance * res)
+    sd = ct.c2d(amb_linear_model(p)[0, 0], DT, "zoh")
+    return ct.frequency_response(sd, w / DT).complex.ravel()
+
+
+def test_variation_bounds_a_dense_sweep_of_the_cell():
+    lo, hi = (0.9, 0.95), (1.1, 1.05)
+    a = zoh_variation(bearing_family(), lo, hi, DT, M)
+    centre = _pd(1.0, 1.0)
+    sweep = np.zeros(W.size)
+    for m in np.linspace(lo[0], hi[0], 9):
+        for r in np.linspace(lo[1], hi[1], 5):
+            sweep = np.maximum(sweep, np.abs(_pd(m, r) - centre))
+    ratio = a[IDX] / sweep
+    assert ratio.min() >= 1.0
+    assert np.median(ratio) < 1.2          # tight where it matters (not only valid)
+
+
+def test_partials_bound_finite_differences():
+    lo, hi = (0.9, 0.9), (1.1, 1.1)
+    d1, d2 = zoh_partials(bearing_family(), lo, hi, 0, DT, M)
+    e = 2e-3
+    f1, f2 = np.zeros(W.size), np.zeros(W.size)
+    for m in np.linspace(lo[0] + e, hi[0] - e, 4):
+        for r in (0.9, 1.1):
+            a, b, c = _pd(m - e, r), _pd(m, r), _pd(m + e, r)
+            f1 = np.maximum(f1, np.abs(c - a) / (2 * e))
+            f2 = np.maximum(f2, np.abs(c - 2 * b + a) / e**2)
+    assert (d1[IDX] / f1).min() >= 1.0 and (d2[IDX] / f2).min() >= 1.0
+
+
+def _loop_resp(lp, w=W):
+    return ct.frequency_response(lp.setpoint_to_x, w / DT).complex.ravel()
+
+
+def test_loop_cover_bounds_the_closed_loops_of_the_cell():
+    lo, hi, ks = (1.3, 0.9), (1.5, 1.0), (0.95, 1.05)
+    a = zoh_variation(bearing_family(), lo, hi, DT, M)
+    lc = bearing_loop(1.4, 0.95, sensor_gain=1.0)
+    rad = loop_cover(lc.setpoint_to_x, lc.setpoint_to_voltage, a, delta_k=0.05)
+    tc = _loop_resp(lc)
+    sweep = np.zeros(W.size)
+    for m in np.linspace(lo[0], hi[0], 5):
+        for r in (lo[1], hi[1]):
+            for k in np.linspace(*ks, 5):
+                sweep = np.maximum(sweep, np.abs(_loop_resp(bearing_loop(
+                    m, r, sensor_gain=k)) - tc))
+    assert (rad.weight[1][IDX] / np.maximum(sweep, 1e-300)).min() >= 1.0
+
+
+def test_a_cell_whose_loop_may_be_unstable_is_named():
+    # The nominal controller does not hold a bearing 4x lighter with a 40 % sensor error.
+    a = zoh_variation(bearing_family(), (0.2, 1.0), (0.5, 1.0), DT, M)
+    lc = bearing_loop(0.35, 1.0)
+    with pytest.raises(UnstableLoopError, match="cell"):
+        cell_bounds(lc.setpoint_to_x, lc.setpoint_to_voltage, a, delta_k=0.4, label="cell x")
+
+
+def test_box_proof_bounds_a_sweep_finer_than_its_grid():
+    # A small box: mass x1 .. x1.3 in 2 cells, sensor x1 .. x1.06 in 1 cell (R fixed).
+    members = box_cells(mass=(1.0, 1.3), resistance=(1.0, 1.0), sensor=(1.0, 1.06),
+                        cells=(2, 1, 1), amplifier_hz=None, loop_delay=0, lag_hz=None,
+                        grid=M)
+    assert len(members) == 3 * 2 * 1
+    _, qf = zero_phase_butterworth(2, 1400.0, DT)
+    F, _ = zero_phase_butterworth(2, 1400.0, DT)
+    L = (np.array([0.2, 0.5, 0.2]), 1)
+    chk = robust_condition(bearing_loop().setpoint_to_x, qf, L, box_uncertainty(
+        members, ilc_delay=0), margins=False)
+    w = np.linspace(0, np.pi, 2**14)
+    q = np.abs(ct.frequency_response(F, w / DT).complex.ravel()) ** 2
+    Lw = np.exp(-1j * np.outer(w, np.arange(3) - 1)) @ L[0]
+    sweep = 0.0
+    for m in np.geomspace(1.0, 1.3, 13):
+        for k in np.linspace(1.0, 1.06, 7):
+            g = np.exp(1j * w) * _loop_resp(bearing_loop(m, 1.0, sensor_gain=k), w)
+            sweep = max(sweep, float(np.max(q * np.abs(1 - g * Lw))))
+    assert chk.upper >= sweep
+    assert chk.upper <= sweep + 0.1
