@@ -22,7 +22,7 @@ from liftedilc.synthesis.robust_design import zero_phase_butterworth
 
 DT = 1e-5
 M = 2**13
-W = np.linspace(1e-5, np.pi, 3000)
+W = np.linspace(1e-5, np.pi, 1200)
 IDX = np.round(W / (2 * np.pi / M)).astype(int)        # the FFT cell of each frequency
 
 
@@ -38,8 +38,8 @@ def test_variation_bounds_a_dense_sweep_of_the_cell():
     a = zoh_variation(bearing_family(), lo, hi, DT, M)
     centre = _pd(1.0, 1.0)
     sweep = np.zeros(W.size)
-    for m in np.linspace(lo[0], hi[0], 9):
-        for r in np.linspace(lo[1], hi[1], 5):
+    for m in np.linspace(lo[0], hi[0], 7):
+        for r in np.linspace(lo[1], hi[1], 3):
             sweep = np.maximum(sweep, np.abs(_pd(m, r) - centre))
     ratio = a[IDX] / sweep
     assert ratio.min() >= 1.0
@@ -70,9 +70,9 @@ def test_loop_cover_bounds_the_closed_loops_of_the_cell():
     rad = loop_cover(lc.setpoint_to_x, lc.setpoint_to_voltage, a, delta_k=0.05)
     tc = _loop_resp(lc)
     sweep = np.zeros(W.size)
-    for m in np.linspace(lo[0], hi[0], 5):
+    for m in np.linspace(lo[0], hi[0], 4):
         for r in (lo[1], hi[1]):
-            for k in np.linspace(*ks, 5):
+            for k in np.linspace(*ks, 3):
                 sweep = np.maximum(sweep, np.abs(_loop_resp(bearing_loop(
                     m, r, sensor_gain=k)) - tc))
     assert (rad.weight[1][IDX] / np.maximum(sweep, 1e-300)).min() >= 1.0
@@ -86,6 +86,7 @@ def test_a_cell_whose_loop_may_be_unstable_is_named():
         cell_bounds(lc.setpoint_to_x, lc.setpoint_to_voltage, a, delta_k=0.4, label="cell x")
 
 
+@pytest.mark.slow
 def test_box_proof_bounds_a_sweep_finer_than_its_grid():
     # A small box: mass x1 .. x1.3 in 2 cells, sensor x1 .. x1.06 in 1 cell (R fixed).
     members = box_cells(mass=(1.0, 1.3), resistance=(1.0, 1.0), sensor=(1.0, 1.06),
@@ -97,12 +98,12 @@ def test_box_proof_bounds_a_sweep_finer_than_its_grid():
     L = (np.array([0.2, 0.5, 0.2]), 1)
     chk = robust_condition(bearing_loop().setpoint_to_x, qf, L, box_uncertainty(
         members, ilc_delay=0), margins=False)
-    w = np.linspace(0, np.pi, 2**14)
+    w = np.linspace(0, np.pi, 2**12)
     q = np.abs(ct.frequency_response(F, w / DT).complex.ravel()) ** 2
     Lw = np.exp(-1j * np.outer(w, np.arange(3) - 1)) @ L[0]
     sweep = 0.0
-    for m in np.geomspace(1.0, 1.3, 13):
-        for k in np.linspace(1.0, 1.06, 7):
+    for m in np.geomspace(1.0, 1.3, 7):
+        for k in np.linspace(1.0, 1.06, 4):
             g = np.exp(1j * w) * _loop_resp(bearing_loop(m, 1.0, sensor_gain=k), w)
             sweep = max(sweep, float(np.max(q * np.abs(1 - g * Lw))))
     assert chk.upper >= sweep

@@ -129,10 +129,11 @@ def box_cells(*, mass=MASS_RANGE, resistance=RESISTANCE_RANGE, sensor=SENSOR_RAN
             for (i, j, l) in itertools.product(range(nm), range(nr), range(ns)):
                 r_cell = _cell_radius(edges, (i, j, l), plant[i, j], a, d, lag, kw)
                 for v in itertools.product((i, i + 1), (j, j + 1), (l, l + 1)):
+                    # Keyed by value: a degenerate interval (lo == hi) has one vertex.
+                    v = tuple(float(e[x]) for e, x in zip(edges, v, strict=True))
                     radius[v] = r_cell if v not in radius else np.maximum(radius[v], r_cell)
             for v, r in radius.items():
-                lp = bearing_loop(edges[0][v[0]], edges[1][v[1]], a, d,
-                                  sensor_gain=edges[2][v[2]], **kw)
+                lp = bearing_loop(v[0], v[1], a, d, sensor_gain=v[2], **kw)
                 out.append(BoxMember(lp.label, lp, MultiplicativeWeight(
                     (om, pointwise(r)), name=f"{lp.label}: box cells' disk")))
     return out
