@@ -355,7 +355,8 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
                              window_N: int | None = None,
                              window_members: int = WINDOW_MEMBERS,
                              exhaustive: bool = True,
-                             solver_options: dict | None = None) -> RobustDesign:
+                             solver_options: dict | None = None,
+                             members_per_round: int = MEMBERS_PER_ROUND) -> RobustDesign:
     """Choose Q (bandwidth) and L together, robust monotonic over ``uncertainty``.
 
     Parameters
@@ -392,6 +393,9 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     exhaustive : bool
         Try every candidate (in the given order) and take the smallest converged-error
         figure; ``False``: try them from the widest down and stop at the first accepted.
+    members_per_round : int
+        Violating members added to the SOCP per exchange round (many members, e.g. a
+        covered parameter box: more per round, fewer rounds).
 
     Raises
     ------
@@ -424,7 +428,8 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     w_dense = np.linspace(0.0, np.pi, DENSE_CHECK_POINTS)
     dense = (w_dense, _responses(members, w_dense))
     timings = {"socp_and_checks": 0.0, "window": 0.0}
-    window = (window_N, window_members, plants, delays)
+    window = (window_N, window_members, plants, delays, as_int(
+        members_per_round, "members_per_round", minimum=1))
     # Widest first: the converged-error figure falls with the bandwidth, so the first
     # accepted candidate is the one a wider search would pick (exhaustive=True tries all,
     # in the given order, and keeps the smallest figure).
@@ -490,7 +495,7 @@ def window_map(taps, lead: int, F, g: np.ndarray, N: int, delay: int = 0) -> np.
 
 def _window_certificates(taps, lead, F, chk, window, fc) -> tuple[list, str]:
     """Certify ``T_u`` at ``window_N`` (nominal, then the worst members); stop at a failure."""
-    N, n_members, plants, delays = window
+    N, n_members, plants, delays = window[:4]
     n_delay = len(delays)
     worst = [max(chk.members[i * n_delay + j].upper for j in range(n_delay))
              for i in range(1, len(plants))]
@@ -558,7 +563,7 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
             new = [i for i in np.argsort([-m.upper for m in chk.members])
                    if chk.members[i].upper >= 1.0 and i not in active]
             extra = np.array([chk.worst.omega_peak])
-        active += [int(i) for i in new[:MEMBERS_PER_ROUND]]
+        active += [int(i) for i in new[:window[4]]]
         omega = np.union1d(omega, extra)
     else:
         worst = (f"{chk.worst.label} reaches {chk.worst.upper:.6g} >= 1 near w = "

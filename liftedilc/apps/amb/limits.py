@@ -39,30 +39,45 @@ def setpoint_to_current(loop) -> ct.StateSpace:
 
 
 class LimitSet:
-    """``|V (rho_r + u)| <= v_max`` and ``|I (rho_r + u)| <= i_max`` (either may be None)."""
+    """``|V (rho_r + u)| <= v_max`` and ``|I (rho_r + u)| <= i_max`` (either may be None).
+
+    Each limit alone is projected through its lifted map's state recursion (fast); when
+    both are given the two projections are applied in turn, and only if the result still
+    violates one of them is the exact projection onto the intersection computed (the two
+    maps stacked, dense: slow, but the same convex set and a true projection).
+    """
 
     def __init__(self, loop, rho_r: np.ndarray, voltage_limit: float | None = None,
                  current_limit: float | None = None):
-        rows, bounds = [], []
         n = rho_r.size
-        if voltage_limit is not None:
-            rows.append(lift(loop.setpoint_to_voltage, n, shift=0).to_dense())
-            bounds.append(as_positive(voltage_limit, "voltage_limit"))
+        self.parts = []
         if current_limit is not None:
-            rows.append(lift(setpoint_to_current(loop), n, shift=0).to_dense())
-            bounds.append(as_positive(current_limit, "current_limit"))
-        # One bound of 1: each map scaled by its limit.
-        self.M = np.vstack([R / b for R, b in zip(rows, bounds, strict=True)])
-        self.offset = self.M @ rho_r
+            self.parts.append((lift(setpoint_to_current(loop), n, shift=0),
+                               as_positive(current_limit, "current_limit")))
+        if voltage_limit is not None:
+            self.parts.append((lift(loop.setpoint_to_voltage, n, shift=0),
+                               as_positive(voltage_limit, "voltage_limit")))
+        self.dense = [(op.to_dense(), lim) for op, lim in self.parts]
+        self.offsets = [D @ rho_r for D, _ in self.dense]
 
     def exceeded(self, u: np.ndarray) -> bool:
-        return bool(np.max(np.abs(self.offset + self.M @ u)) > 1.0)
+        return any(np.max(np.abs(o + D @ u)) > lim * (1 + 1e-9)
+                   for (D, lim), o in zip(self.dense, self.offsets, strict=True))
 
     def project(self, u: np.ndarray) -> np.ndarray:
         from liftedilc.laws.constrained import project_input
 
-        res = project_input(u, output_map=self.M, output_offset=self.offset, output_max=1.0)
-        return np.asarray(res.u, dtype=float)
+        x = u
+        for (op, lim), o in zip(self.parts, self.offsets, strict=True):
+            x = np.asarray(project_input(x, output_map=op, output_offset=o,
+                                         output_max=lim).u, dtype=float)
+        if len(self.parts) > 1 and self.exceeded(x):
+            M = np.vstack([D / lim for D, lim in self.dense])
+            off = np.concatenate([o / lim for (_, lim), o in zip(self.dense, self.offsets,
+                                                                  strict=True)])
+            x = np.asarray(project_input(u, output_map=M, output_offset=off,
+                                         output_max=1.0).u, dtype=float)
+        return x
 
 
 def trial_limits(run, *, i0: float, current_limit: float | None = None,
@@ -91,4 +106,29 @@ def trial_limits(run, *, i0: float, current_limit: float | None = None,
     return rows
 
 
-__all__ = ["setpoint_to_current", "LimitSet", "trial_limits"]
+def add_limits_table(report, track: dict) -> None:
+    """Per trial of :func:`~liftedilc.apps.amb.tracking_validation` (nonlinear bearing): peak
+    voltage, slew, coil current and margin to the bias, as a report table."""
+    rows = track.get("limits") or []
+    if not rows:
+        return
+    show = sorted({0, 1, 2, 5, 10, len(rows) - 1} | {min(
+        rows[1:], key=lambda x: x.get("bias_margin", 0.0))["trial"] if len(rows) > 1 else 0})
+    report.table(["trial", "peak voltage [V]", "peak slew [V/sample]",
+                  "peak |i_c| [A]", f"margin to the bias i0 = {track['bias']:g} A [A]",
+                  "within the limits"],
+                 [[str(r["trial"]), f"{r['peak_voltage']:.4g}", f"{r['peak_slew']:.4g}",
+                   _f(r.get("peak_current")), _f(r.get("bias_margin")),
+                   "yes" if r["within"] else "NO"] for r in rows if r["trial"] in show])
+    report.text("Unipolar coils carry i0 + i_c and i0 - i_c: both stay >= 0 only while "
+                f"|i_c| <= i0; the stated limit is {track['current_limit']:g} A. Trial 0 is "
+                "feedback only (no learning can change it); every learning update is "
+                "projected onto the model's voltage and current limits when it would exceed "
+                "them (the trials projected are listed above).", css_class="note")
+
+
+def _f(x) -> str:
+    return "-" if x is None else f"{x:.4g}"
+
+
+__all__ = ["setpoint_to_current", "LimitSet", "trial_limits", "add_limits_table"]

@@ -146,28 +146,29 @@ def _label(mass: float, resistance: float, amplifier_hz, loop_delay: int,
 
 
 def flexible_plant(params: AMBParameters, mode) -> ct.StateSpace:
-    """The bearing with one flexible rotor mode: ``x = x_rigid + p q``.
+    """The bearing seen through one flexible rotor mode: ``P (1 + p w_n^2 / (s^2 + 2 zeta w_n
+    s + w_n^2))``.
 
-    ``mode = (f_n [Hz], zeta, p)``: ``m (q'' + 2 zeta w_n q' + w_n^2 q) = F`` (the coil and
-    disturbance forces), so the force-to-sensor map gains ``p / (m (s^2 + 2 zeta w_n s +
-    w_n^2))`` beside the rigid body's ``1/(m s^2 - kx)``. ``p > 0``: collocated (sensor
-    and actuator on the same side of the mode's node: an alternating pole-zero pair);
-    ``p < 0``: non-collocated (a node between them: the mode's phase is reversed).
-    ``|p|`` is the participation relative to the rigid body (0.1: 10 %).
+    ``mode = (f_n [Hz], zeta, p)``. The sensor reads ``x + p eta`` with ``eta'' + 2 zeta w_n
+    eta' + w_n^2 eta = w_n^2 x`` (the mode is excited by the rigid-body motion), so every
+    input (voltage, force) sees the factor above: 1 below the mode, ``1 + p`` above it and
+    ``|1 - j p / (2 zeta)|`` at ``w_n`` (10 % and ``zeta = 0.005``: a factor 10). This is the
+    convention of the acceptance test (``docs/theory/parameter-boxes.md``): ``p > 0`` is
+    called *collocated* there, ``p < 0`` *non-collocated*. In residue form the mode adds
+    ``-p w_n^2 / (m s^2 (s^2 + ...))``-type terms: for ``p < 0`` the anti-resonance lies
+    below the resonance (the pattern of a sensor and actuator on the same side of the
+    mode's node), for ``p > 0`` above it.
     """
     fn, zeta, part = (float(v) for v in mode)
     wn = 2 * math.pi * as_positive(fn, "mode frequency")
     A, Bu, Bd, C = amb_matrices(params)
-    m = params.mass
-    # Mode states [q, q']; driven by the same force as the rigid body (ki i + F_s).
     Am = np.zeros((5, 5))
     Am[:3, :3] = A
     Am[3, 4] = 1.0
+    Am[4, 0] = wn**2
     Am[4, 3], Am[4, 4] = -wn**2, -2 * as_positive(zeta, "mode damping") * wn
-    Am[4, 2] = params.ki / m
     B = np.zeros((5, 2))
     B[:3, :1], B[:3, 1:] = Bu, Bd
-    B[4, 1] = 1.0 / m
     Cm = np.hstack([C, [[part, 0.0]]])
     return ct.ss(Am, B, Cm, np.zeros((1, 2)), inputs=["u", "F_s"], outputs=["x"])
 
@@ -580,7 +581,7 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
                           lag_hz: float | None = UNMODELLED_LAG_HZ, grid: int = ROBUST_GRID,
                           window_N: int | None = ROBUST_WINDOW_N, window_members: int = 2,
                           ilc_delay: int = ILC_DELAY, nominal: BearingLoop | None = None,
-                          dt: float = AMB_DT):
+                          dt: float = AMB_DT, box: dict | None = None):
     """Joint Q/L synthesis on the nominal closed loop, robust over the bearing's uncertainty.
 
     Candidates are tried from the widest cutoff down, and the first accepted one is
@@ -589,23 +590,36 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
     is certified monotonic for the nominal loop and the ``window_members`` worst members
     (every ILC delay ``0..ilc_delay``). ``nominal``: the nominal loop (default
     :func:`bearing_loop`; give the members with :func:`bearing_members` of the same
-    parameters and controller). Returns ``(design, uncertainty, loops)``; the design's
-    ``timings`` include the construction of the uncertainty (``"uncertainty"``).
+    parameters and controller). ``box``: keyword arguments of
+    :func:`~liftedilc.apps.amb.box.box_cells` -- the continuous mass x R x sensor box is
+    then **proven** (grid vertices with interpolation disks, the lag inside) instead of
+    the sampled ``loops`` and the lag disk. Returns ``(design, uncertainty, loops)``; the
+    design's ``timings`` include the construction of the uncertainty (``"uncertainty"``).
     """
     from liftedilc.synthesis.robust_design import synthesize_robust_filter
 
     t0 = time.perf_counter()
     loops = bearing_members(dt=dt) if loops is None else list(loops)
     nominal = bearing_loop(dt=dt) if nominal is None else nominal
-    unc = bearing_uncertainty(loops, lag_hz=lag_hz, dt=dt, nominal=nominal,
-                              ilc_delay=ilc_delay)
+    extra = {}
+    if box is not None:
+        from .box import box_cells, box_uncertainty
+
+        members = box_cells(lag_hz=lag_hz, dt=dt, **box)
+        loops = [m.loop for m in members]
+        unc = box_uncertainty(members, ilc_delay=ilc_delay)
+        # Many members: more of them per exchange round, more rounds.
+        extra = {"members_per_round": 12, "max_refinements": 12}
+    else:
+        unc = bearing_uncertainty(loops, lag_hz=lag_hz, dt=dt, nominal=nominal,
+                                  ilc_delay=ilc_delay)
     t_unc = time.perf_counter() - t0
     design = synthesize_robust_filter(
         nominal.setpoint_to_x, dt=dt, causal_taps=causal_taps, lead=lead,
         q_cutoffs_hz=q_cutoffs_hz, band_hz=band_hz, uncertainty=unc, q_order=q_order,
         max_gain=max_gain, grid=grid, window_N=window_N, window_members=window_members,
-        exhaustive=False,
-        accept=noise_accept(nominal, sigma=sigma, limit=noise_limit))
+        exhaustive=False, accept=noise_accept(nominal, sigma=sigma, limit=noise_limit),
+        **extra)
     design.timings["uncertainty"] = t_unc
     return design, unc, loops
 

@@ -92,8 +92,9 @@ _TABLES = {
                   "robust_resistance", "compensation_taps", "q_cutoffs_hz", "q_order",
                   "band_hz", "max_gain", "design_grid", "window_members", "amplifier_hz",
                   "loop_delay", "ilc_delay", "lag_hz", "compensation_noise_limit",
+                  "robust_sensor", "box_cells",
                   "compensation_gain_bound"},
-    "limits": {"voltage", "noise_voltage_rms"},
+    "limits": {"voltage", "noise_voltage_rms", "current", "slew"},
     "noise": {"sigma"},
     "reference": {"amplitude"},
 }
@@ -127,6 +128,14 @@ class SynthesisOptions:
     lag_hz: float | None = 20e3
     voltage_limit: float = 150.0
     noise_voltage_limit: float = 10.0
+    #: Sensor-gain interval; with it the mass x R x sensor box is **proven** as a whole
+    #: (``box_cells`` cells, :mod:`liftedilc.apps.amb.box`) instead of sampled on a grid.
+    robust_sensor: tuple[float, float] | None = None
+    box_cells: tuple[int, int, int] = (12, 3, 3)
+    #: ``|i_c|`` limit of the coil control current [A] (``None``: the bias ``i0``, unipolar
+    #: coils) and the voltage slew limit [V/sample] (``None``: not checked).
+    current_limit: float | None = None
+    slew_limit: float | None = None
     noise_sigma: float = 1e-7
     reference_amplitude: float = 1e-5
 
@@ -281,6 +290,14 @@ def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
         ilc_delay=num("ilc_delay", integer=True, positive=False),
         lag_hz=optional("lag_hz"),
         voltage_limit=_number(lim.get("voltage", d.voltage_limit), "[limits] voltage"),
+        current_limit=(None if "current" not in lim
+                       else _number(lim["current"], "[limits] current")),
+        slew_limit=None if "slew" not in lim else _number(lim["slew"], "[limits] slew"),
+        robust_sensor=(None if "robust_sensor" not in syn
+                       else _range(syn["robust_sensor"], "[synthesis] robust_sensor")),
+        box_cells=(d.box_cells if "box_cells" not in syn else tuple(
+            int(_number(v, "[synthesis] box_cells")) for v in _numbers(
+                syn["box_cells"], "[synthesis] box_cells", 3))),
         noise_voltage_limit=_number(lim.get("noise_voltage_rms", d.noise_voltage_limit),
                                     "[limits] noise_voltage_rms"),
         noise_sigma=_number(noise.get("sigma", d.noise_sigma), "[noise] sigma"),

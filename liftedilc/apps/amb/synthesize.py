@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from liftedilc.apps.amb.limits import add_limits_table
 from liftedilc.apps.amb.presets import PAPER_P, PAPER_Q, Scenario
 from liftedilc.apps.amb.scenariofile import (
     MAX_CERTIFY_N,
@@ -362,6 +363,16 @@ def _robust_design(sf: ScenarioFile, progress):
              + f"), ILC delay 0..{o.ilc_delay}"
              + (f", lag disk {o.lag_hz:g} Hz" if o.lag_hz else ""))
     nominal, loops = _loops(sf)
+    box = None
+    if o.robust_sensor is not None:
+        box = {"mass": o.robust_mass or (1.0, 1.0),
+               "resistance": o.robust_resistance or (1.0, 1.0), "sensor": o.robust_sensor,
+               "cells": o.box_cells, "amplifier_hz": o.amplifier_hz,
+               "loop_delay": o.loop_delay, "params": sc.params, "feedback": sc.feedback}
+        progress(f"uncertainty: the continuous box proven as a whole ({o.box_cells[0]} x "
+                 f"{o.box_cells[1]} x {o.box_cells[2]} cells of mass x R x sensor gain "
+                 f"{o.robust_sensor[0]:g}..{o.robust_sensor[1]:g}, grid vertices with "
+                 "interpolation disks)")
     progress(f"synthesizing: Q cutoffs {', '.join(f'{f:g}' for f in o.q_cutoffs_hz)} Hz "
              f"(widest first), L {o.causal_taps} + {o.lead} lead taps, "
              f"{len(loops) + 1} loops x {o.ilc_delay + 1} delays; accepted at N = {N}")
@@ -370,7 +381,7 @@ def _robust_design(sf: ScenarioFile, progress):
         band_hz=o.band_hz, max_gain=o.max_gain, q_order=o.q_order, sigma=o.noise_sigma,
         noise_limit=o.noise_voltage_limit, lag_hz=o.lag_hz, grid=o.design_grid,
         window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
-        nominal=nominal, dt=sc.dt)
+        nominal=nominal, dt=sc.dt, box=box)
     return design, unc, nominal, N
 
 
@@ -500,13 +511,19 @@ def _fmt(x, spec: str = ".4g") -> str:
 def _claims(design, cert, N: int, unc) -> list[str]:
     """Which claim each certificate proves, in words (also the certificates' notes)."""
     names = "; ".join(getattr(u, "name", "") or type(u).__name__ for u in unc)
+    boxed = any("continuous box" in getattr(u, "name", "") for u in unc)
+    between = ("proven over the continuous box: every parameter value of every cell, by the "
+               "grid vertices and their interpolation disks (docs/theory/parameter-boxes.md)"
+               if boxed else "between parametric grid points nothing is proven")
     return [f"certificate.json proves NOMINAL monotonic convergence at N = {N}: ||T_u||_2 <= "
             f"{cert.upper:.6g} for the input-space trial map of u_(k+1) = Q (u_k + L e_k) on "
             f"the nominal loop (finite window, exact; the certificate's N = {N + design.lead} "
             "is the input window, N + lead samples)",
             f"robust.json proves ROBUST monotonic convergence of the symbol: sup_w |Q| (|1 - "
             f"G_m L| + |G_m L W|) <= {design.check.upper:.6g} < 1 for every member of the "
-            f"uncertainty model ({names}); between parametric grid points nothing is proven",
+            f"uncertainty model ({names}); {between}; the limiting member is "
+            f"{design.check.worst.label} near "
+            f"{design.check.worst.omega_peak / (2 * np.pi * design.dt):.5g} Hz",
             f"filter.json lists the finite-window certificates at N = {N} of the sampled "
             f"members ({len(design.window)} maps, worst "
             f"{max(c.upper for _, c in design.window):.6g})"]
@@ -606,11 +623,15 @@ def _add_validation(report: Report, noise: dict, track: dict, o: SynthesisOption
                     "convex and fixed and a projection is nonexpansive: when the unconstrained "
                     "fixed point is feasible the input still converges monotonically, at the "
                     "rate ||T_u||_2.", css_class="note")
+    add_limits_table(report, track)
     noise_ok = lf["voltage"] <= o.noise_voltage_limit
-    verdict = ("meets" if ok_v and ok_e and noise_ok else "FAILS")
+    ok_i = track.get("within_limits_learned", True)
+    verdict = ("meets" if ok_v and ok_e and noise_ok and ok_i else "FAILS")
     report.summary(f"Acceptance: the design {verdict} the tracking (>= 10x or within 2x of "
                    f"the noise floor: {'yes' if ok_e else 'NO'}), voltage limit "
-                   f"({'yes' if ok_v else 'NO'}) and noise limit "
+                   f"({'yes' if ok_v else 'NO'}), coil current of the learning trials "
+                   f"(|i_c| <= {track.get('current_limit', 0):g} A: "
+                   f"{'yes' if ok_i else 'NO'}) and noise limit "
                    f"({o.noise_voltage_limit:g} V rms: {'yes' if noise_ok else 'NO'}).")
 
 
@@ -746,7 +767,8 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     track = tracking_validation(design, N=N, amplitude=o.reference_amplitude,
                                 sigma=o.noise_sigma, trials=sc.trials,
                                 noise_floor=noise["lifted"]["error"], loop=nominal,
-                                params=sc.params, voltage_limit=o.voltage_limit)
+                                params=sc.params, voltage_limit=o.voltage_limit,
+                                current_limit=o.current_limit, slew_limit=o.slew_limit)
     comparison = robust_comparison(sc, design, nominal, amplitude=o.reference_amplitude,
                                    sigma=o.noise_sigma, certificate=cert, progress=progress)
     comp = (compensation_comparison(
