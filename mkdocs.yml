@@ -32,6 +32,7 @@ nav:
       - Sampling zeros: theory/sampling-zeros.md
       - Composite ESO-ILC: theory/composite-eso-ilc.md
       - 'Robust Q-filtered ILC': theory/robust-ilc.md
+      - 'Proven over the box': theory/parameter-boxes.md
       - 'Actuator limits (constrained ILC)': theory/constrained-ilc.md
       - What a certificate proves: theory/what-a-certificate-proves.md
       - MIMO lifting: theory/mimo.md

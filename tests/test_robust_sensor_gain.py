@@ -81,3 +81,27 @@ def test_bad_input_and_record():
         SensorGain(0.0, 1.1)
     s = SensorGain(0.9, 1.1, cells=3)
     assert uncertainty_from_record(s.record()) == s
+
+
+def test_a_scenario_file_states_a_sensor_gain_interval(tmp_path):
+    from pathlib import Path
+
+    from liftedilc.errors import ScenarioError
+    from liftedilc.scenario.build import build_model, frequency_check, uncertainty_models
+    from liftedilc.scenario.schema import load_generic
+
+    src = Path(__file__).resolve().parent.parent / "examples" / "two_mass_stage.toml"
+    text = src.read_text().replace("delay = 1  ", "sensor_gain = [0.9, 1.1]\ndelay = 1  ")
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    model = build_model(load_generic(p))
+    unc = uncertainty_models(model)
+    sg = [u for u in unc if isinstance(u, SensorGain)]
+    assert sg and sg[0].closed_loop and (sg[0].low, sg[0].high) == (0.9, 1.1)
+    chk, _ = frequency_check(model)
+    # Every cell of the interval and every delay is a member (plus the nominal plant).
+    assert len(chk.members) == (1 + sg[0].cells) * 2
+    bad = tmp_path / "b.toml"
+    bad.write_text(text.replace("sensor_gain = [0.9, 1.1]", "sensor_gain = [1.1, 0.9]"))
+    with pytest.raises(ScenarioError, match="sensor_gain"):
+        load_generic(bad)

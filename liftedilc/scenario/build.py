@@ -45,7 +45,14 @@ from liftedilc.scenario.mimo import (
     tf_matrix,
 )
 from liftedilc.scenario.schema import GenericScenario, SystemSpec
-from liftedilc.uncertainty import FRFData, InputDelay, MultiplicativeWeight, ParametricSet
+from liftedilc.uncertainty import (
+    SENSOR_GAIN_CELLS,
+    FRFData,
+    InputDelay,
+    MultiplicativeWeight,
+    ParametricSet,
+    SensorGain,
+)
 
 
 def system(spec: SystemSpec, dt_default: float | None = None):
@@ -328,6 +335,11 @@ def uncertainty_models(model: ScenarioModel) -> list:
         out.append(MultiplicativeWeight(system(u["weight"]), dt=sc.dt))
     if "members" in u:
         out.append(ParametricSet([system(m) for m in u["members"]], dt=sc.dt))
+    if "sensor_gain" in u:
+        # With a [loop] the ILC plant is the loop: the gain acts in it and on the error.
+        out.append(SensorGain(*u["sensor_gain"], cells=u.get("sensor_cells",
+                                                              SENSOR_GAIN_CELLS),
+                              closed_loop=sc.loop is not None))
     if sc.frf is not None:
         unit = "1" if sc.units == ("1", "1") else f"{sc.units[1]}/{sc.units[0]}"
         om, resp, rad = read_frf(sc.frf, sc.dt, unit, u.get("frf_radius"))

@@ -37,7 +37,7 @@ _TABLES = {
     "law": {"type", "kp", "kd", "lead", "P", "Q", "taps", "q_cutoff", "q_order", "zero_phase",
             "we",
             "wdu", "wu", "window"},
-    "uncertainty": {"delay", "weight", "members", "frf_radius"},
+    "uncertainty": {"delay", "weight", "members", "frf_radius", "sensor_gain", "sensor_cells"},
     "limits": {"u_max", "du_max"},
     "noise": {"sigma"},
     "reference": {"type", "amplitude", "frequency", "start", "file"},
@@ -305,6 +305,16 @@ def _uncertainty(t: dict, source: str) -> dict:
         if not isinstance(w, dict):
             raise fail(source, "[uncertainty] weight", w, "must be a table {num, den[, dt]}")
         out["weight"] = system_spec(w, "uncertainty.weight", source, required=True)
+    if "sensor_gain" in t:
+        g = t["sensor_gain"]
+        lo_hi = number_list(g, "[uncertainty] sensor_gain", source)
+        if len(lo_hi) != 2 or not 0 < lo_hi[0] <= lo_hi[1]:
+            raise fail(source, "[uncertainty] sensor_gain", g,
+                       "must be [low, high] with 0 < low <= high")
+        out["sensor_gain"] = (float(lo_hi[0]), float(lo_hi[1]))
+    if "sensor_cells" in t:
+        out["sensor_cells"] = number(t["sensor_cells"], "[uncertainty] sensor_cells", source,
+                                     integer=True)
     if "members" in t:
         m = t["members"]
         if not isinstance(m, list) or not m or not all(isinstance(x, dict) for x in m):

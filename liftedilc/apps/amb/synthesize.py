@@ -375,7 +375,8 @@ def _robust_design(sf: ScenarioFile, progress):
                  "interpolation disks)")
     progress(f"synthesizing: Q cutoffs {', '.join(f'{f:g}' for f in o.q_cutoffs_hz)} Hz "
              f"(widest first), L {o.causal_taps} + {o.lead} lead taps, "
-             f"{len(loops) + 1} loops x {o.ilc_delay + 1} delays; accepted at N = {N}")
+             + (f"{len(loops) + 1} loops" if box is None else "the box's vertex loops")
+             + f" x {o.ilc_delay + 1} delays; accepted at N = {N}")
     design, unc, loops = design_robust_bearing(
         loops=loops, causal_taps=o.causal_taps, lead=o.lead, q_cutoffs_hz=o.q_cutoffs_hz,
         band_hz=o.band_hz, max_gain=o.max_gain, q_order=o.q_order, sigma=o.noise_sigma,
