@@ -185,6 +185,30 @@ def box_uncertainty(cells, *, ilc_delay: int = ILC_DELAY) -> tuple:
                           name="continuous box (grid vertices, interpolation disks)"))
 
 
+def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.0,
+              masses=(1.0,), amplifiers=(None,), loop_delays=(0,),
+              params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, feedback=None
+              ) -> tuple[list, list]:
+    """A flexible rotor mode swept over its band (sampled): ``(stable loops, unstable)``.
+
+    Every ``step_hz`` in ``band_hz``, damping ``zeta``, the given participation
+    (:func:`~liftedilc.apps.amb.robust.flexible_plant`), on each mass x amplifier x loop
+    delay option with the nominal controller. A member whose inner loop is unstable is not
+    a member of any robust claim: its label is returned in ``unstable`` (learning is never
+    certified on it; the feedback needs a notch there).
+    """
+    fb = amb_feedback(params, dt) if feedback is None else feedback
+    stable, unstable = [], []
+    for f in np.arange(band_hz[0], band_hz[1] + 0.5 * step_hz, step_hz):
+        for m, a, d in itertools.product(masses, amplifiers, loop_delays):
+            try:
+                stable.append(bearing_loop(m, 1.0, a, d, params=params, dt=dt, feedback=fb,
+                                           mode=(float(f), zeta, participation)))
+            except UnstableLoopError as exc:
+                unstable.append(str(exc).split(": the inner loop")[0])
+    return stable, unstable
+
+
 def timed_box(**kw) -> tuple[list, float]:
     """:func:`box_cells` and its wall time (s)."""
     t0 = time.perf_counter()
@@ -192,5 +216,5 @@ def timed_box(**kw) -> tuple[list, float]:
     return cells, time.perf_counter() - t0
 
 
-__all__ = ["SENSOR_RANGE", "BOX_CELLS", "BoxMember", "bearing_family", "box_cells",
+__all__ = ["SENSOR_RANGE", "BOX_CELLS", "BoxMember", "mode_scan", "bearing_family", "box_cells",
            "box_uncertainty", "timed_box"]

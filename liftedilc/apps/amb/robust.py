@@ -581,7 +581,8 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
                           lag_hz: float | None = UNMODELLED_LAG_HZ, grid: int = ROBUST_GRID,
                           window_N: int | None = ROBUST_WINDOW_N, window_members: int = 2,
                           ilc_delay: int = ILC_DELAY, nominal: BearingLoop | None = None,
-                          dt: float = AMB_DT, box: dict | None = None):
+                          dt: float = AMB_DT, box: dict | None = None,
+                          modes: dict | None = None):
     """Joint Q/L synthesis on the nominal closed loop, robust over the bearing's uncertainty.
 
     Candidates are tried from the widest cutoff down, and the first accepted one is
@@ -593,8 +594,11 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
     parameters and controller). ``box``: keyword arguments of
     :func:`~liftedilc.apps.amb.box.box_cells` -- the continuous mass x R x sensor box is
     then **proven** (grid vertices with interpolation disks, the lag inside) instead of
-    the sampled ``loops`` and the lag disk. Returns ``(design, uncertainty, loops)``; the
-    design's ``timings`` include the construction of the uncertainty (``"uncertainty"``).
+    the sampled ``loops`` and the lag disk. ``modes``: keyword arguments of
+    :func:`~liftedilc.apps.amb.box.mode_scan` -- its stable members join the robust check
+    (sampled), the unstable ones are named in ``design.figures["unstable_mode_loops"]``.
+    Returns ``(design, uncertainty, loops)``; the design's ``timings`` include the
+    construction of the uncertainty (``"uncertainty"``).
     """
     from liftedilc.synthesis.robust_design import synthesize_robust_filter
 
@@ -613,6 +617,15 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
     else:
         unc = bearing_uncertainty(loops, lag_hz=lag_hz, dt=dt, nominal=nominal,
                                   ilc_delay=ilc_delay)
+    unstable = []
+    if modes is not None:
+        from .box import mode_scan
+
+        mloops, unstable = mode_scan(dt=dt, **modes)
+        if mloops:
+            unc = (*unc, ParametricSet(tuple(lp.setpoint_to_x for lp in mloops),
+                                       labels=tuple(lp.label for lp in mloops),
+                                       name="flexible rotor mode (sampled over its band)"))
     t_unc = time.perf_counter() - t0
     design = synthesize_robust_filter(
         nominal.setpoint_to_x, dt=dt, causal_taps=causal_taps, lead=lead,
@@ -621,6 +634,7 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
         exhaustive=False, accept=noise_accept(nominal, sigma=sigma, limit=noise_limit),
         **extra)
     design.timings["uncertainty"] = t_unc
+    design.figures["unstable_mode_loops"] = unstable
     return design, unc, loops
 
 

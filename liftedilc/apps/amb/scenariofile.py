@@ -92,7 +92,8 @@ _TABLES = {
                   "robust_resistance", "compensation_taps", "q_cutoffs_hz", "q_order",
                   "band_hz", "max_gain", "design_grid", "window_members", "amplifier_hz",
                   "loop_delay", "ilc_delay", "lag_hz", "compensation_noise_limit",
-                  "robust_sensor", "box_cells",
+                  "robust_sensor", "box_cells", "mode_band_hz", "mode_zeta",
+                  "mode_participation", "mode_step_hz",
                   "compensation_gain_bound"},
     "limits": {"voltage", "noise_voltage_rms", "current", "slew"},
     "noise": {"sigma"},
@@ -136,6 +137,21 @@ class SynthesisOptions:
     #: coils) and the voltage slew limit [V/sample] (``None``: not checked).
     current_limit: float | None = None
     slew_limit: float | None = None
+    #: A flexible rotor mode anywhere in ``mode_band_hz`` (damping ``>= mode_zeta``,
+    #: participation ``mode_participation``; sampled every ``mode_step_hz`` at the nominal
+    #: loop and both ILC delays): members of the robust check (``None``: no mode).
+    mode_band_hz: tuple[float, float] | None = None
+    mode_zeta: float = 0.005
+    mode_participation: float = 0.1
+    mode_step_hz: float = 4.0
+
+    def mode_kwargs(self, params, feedback) -> dict | None:
+        """:func:`~liftedilc.apps.amb.box.mode_scan` arguments (``None``: no mode band)."""
+        if self.mode_band_hz is None:
+            return None
+        return {"band_hz": self.mode_band_hz, "zeta": self.mode_zeta,
+                "participation": self.mode_participation, "step_hz": self.mode_step_hz,
+                "params": params, "feedback": feedback}
     noise_sigma: float = 1e-7
     reference_amplitude: float = 1e-5
 
@@ -163,6 +179,12 @@ def _number(value, where: str, *, integer: bool = False, positive: bool = True):
     if positive and value <= 0:
         raise ScenarioError(f"{where} must be > 0, got {value!r}")
     return int(value) if integer else float(value)
+
+
+def _signed(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not -1 < value < 1:
+        raise ScenarioError(f"{where} must be a number in (-1, 1), got {value!r}")
+    return float(value)
 
 
 def _range(value, where: str) -> tuple[float, float]:
@@ -293,6 +315,13 @@ def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
         current_limit=(None if "current" not in lim
                        else _number(lim["current"], "[limits] current")),
         slew_limit=None if "slew" not in lim else _number(lim["slew"], "[limits] slew"),
+        mode_band_hz=(None if "mode_band_hz" not in syn
+                      else _numbers(syn["mode_band_hz"], "[synthesis] mode_band_hz", 2)),
+        mode_zeta=num("mode_zeta") if "mode_zeta" in syn else d.mode_zeta,
+        mode_participation=(d.mode_participation if "mode_participation" not in syn else
+                            _signed(syn["mode_participation"],
+                                    "[synthesis] mode_participation")),
+        mode_step_hz=num("mode_step_hz") if "mode_step_hz" in syn else d.mode_step_hz,
         robust_sensor=(None if "robust_sensor" not in syn
                        else _range(syn["robust_sensor"], "[synthesis] robust_sensor")),
         box_cells=(d.box_cells if "box_cells" not in syn else tuple(

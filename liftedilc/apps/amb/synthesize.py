@@ -382,7 +382,8 @@ def _robust_design(sf: ScenarioFile, progress):
         band_hz=o.band_hz, max_gain=o.max_gain, q_order=o.q_order, sigma=o.noise_sigma,
         noise_limit=o.noise_voltage_limit, lag_hz=o.lag_hz, grid=o.design_grid,
         window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
-        nominal=nominal, dt=sc.dt, box=box)
+        nominal=nominal, dt=sc.dt, box=box,
+        modes=o.mode_kwargs(sc.params, sc.feedback))
     return design, unc, nominal, N
 
 
