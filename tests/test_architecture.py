@@ -25,7 +25,7 @@ LAYERS = {
     "loops": 5, "observers": 5,
     "trialmap": 6, "simulate": 6, "noise": 6,
     "certification": 7,
-    "robust": 8, "robust_members": 8, "robust_factors": 8,
+    "robust": 8, "robust_members": 8, "robust_factors": 8, "parameter_box": 8,
     "synthesis": 9,
     "reporting": 10,
     "scenario": 10.5,
