@@ -271,22 +271,24 @@ def _weight_on(weight, omega: np.ndarray) -> np.ndarray:
 
 
 def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gain,
-                options, stats) -> np.ndarray:
+                options, stats, Rabs=None) -> np.ndarray:
     E = np.exp(-1j * np.outer(omega, np.arange(n_taps) - lead))     # L(w) = E l
     l = cp.Variable(n_taps)
     t = cp.Variable()
     cons = []
-    for g in Gm:
+    Wabs = np.broadcast_to(Wabs, (len(Gm), omega.size))
+    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, (len(Gm), omega.size))
+    for g, Wm, Rm in zip(Gm, Wabs, Rabs, strict=True):
         keep = q_abs > 1e-12 * q_abs.max()
         if max_gain is not None:
             # Where |Q| (1 + |G_m| max_gain (1 + |W|)) <= margin the robust constraint is
             # implied by |L| <= max_gain (imposed at every grid point below): drop it.
-            keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wabs)) > margin
+            keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wm) + Rm * max_gain) > margin
         if not keep.any():
             continue
         A = (g[:, None] * E)[keep]                                # G_m L = A l
         qa = q_abs[keep]
-        if not np.any(Wabs[keep]):
+        if not np.any(Wm[keep]) and not np.any(Rm[keep]):
             # No disk: |1 - A l| <= margin / |Q|, one cone per point and no slacks.
             cons.append(cp.SOC(margin / qa, cp.vstack([1 - A.real @ l, -A.imag @ l]),
                                axis=0))
@@ -295,8 +297,15 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
         s1 = cp.Variable(A.shape[0])
         s2 = cp.Variable(A.shape[0])
         cons += [cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0),
-                 cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0),
-                 cp.multiply(qa, s1 + cp.multiply(Wabs[keep], s2)) <= margin]
+                 cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0)]
+        lhs = s1 + cp.multiply(Wm[keep], s2)
+        if np.any(Rm[keep]):
+            # An additive disk |g - g_m| <= r adds |Q| r |L|.
+            Ek = E[keep]
+            s3 = cp.Variable(Ek.shape[0])
+            cons.append(cp.SOC(s3, cp.vstack([Ek.real @ l, Ek.imag @ l]), axis=0))
+            lhs = lhs + cp.multiply(Rm[keep], s3)
+        cons.append(cp.multiply(qa, lhs) <= margin)
     g0 = Gm[0]
     Ab = (g0[:, None] * E)[band_mask]
     qb = q_abs[band_mask]
@@ -311,7 +320,7 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
     return np.asarray(l.value, dtype=float)
 
 
-def _dense_screen(F, dense, Wabs, taps, lead, level: float):
+def _dense_screen(F, dense, Wabs, taps, lead, level: float, Rabs=None):
     """Per member, the largest ``f_m`` on a dense uniform grid, and where it exceeds ``level``.
 
     ``dense = (w, responses)`` with the members' responses on the grid (computed once per
@@ -323,8 +332,9 @@ def _dense_screen(F, dense, Wabs, taps, lead, level: float):
     q = _q_abs(F, w)
     Lw = np.exp(-1j * np.outer(w, np.arange(taps.size) - lead)) @ taps
     peaks, found = [], []
-    for g in resp:
-        f = q * (np.abs(1 - g * Lw) + Wabs * np.abs(g * Lw))
+    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, resp.shape)
+    for g, Wm, Rm in zip(resp, np.broadcast_to(Wabs, resp.shape), Rabs, strict=True):
+        f = q * (np.abs(1 - g * Lw) + Wm * np.abs(g * Lw) + Rm * np.abs(Lw))
         loc = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
         loc = np.concatenate([loc, [0, w.size - 1]])
         peaks.append(float(f.max()))
@@ -345,7 +355,8 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
                              window_N: int | None = None,
                              window_members: int = WINDOW_MEMBERS,
                              exhaustive: bool = True,
-                             solver_options: dict | None = None) -> RobustDesign:
+                             solver_options: dict | None = None,
+                             members_per_round: int = MEMBERS_PER_ROUND) -> RobustDesign:
     """Choose Q (bandwidth) and L together, robust monotonic over ``uncertainty``.
 
     Parameters
@@ -382,6 +393,9 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     exhaustive : bool
         Try every candidate (in the given order) and take the smallest converged-error
         figure; ``False``: try them from the widest down and stop at the first accepted.
+    members_per_round : int
+        Violating members added to the SOCP per exchange round (many members, e.g. a
+        covered parameter box: more per round, fewer rounds).
 
     Raises
     ------
@@ -402,15 +416,20 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     window_members = as_int(window_members, "window_members", minimum=0)
     uncertainty = tuple(uncertainty) if isinstance(uncertainty, (list, tuple)) \
         else (uncertainty,)
-    plants, delays, weight, _frf, _shift = _members(plant, uncertainty, dt)
+    ms = _members(plant, uncertainty, dt)
+    plants, delays = ms.plants, ms.delays
     members = [(real, d) for _, real in plants for d in delays]
+    # The disk around each member (its own for sensor-gain cells, else the model's), and
+    # an additive disk (covered parameter cells).
+    weight = ([w for w in ms.weights for _ in delays], [r for r in ms.radii for _ in delays])
     options = _solver_options(solver_options)
     stats = _StatsAccumulator()
     points, best = [], None
     w_dense = np.linspace(0.0, np.pi, DENSE_CHECK_POINTS)
     dense = (w_dense, _responses(members, w_dense))
     timings = {"socp_and_checks": 0.0, "window": 0.0}
-    window = (window_N, window_members, plants, delays)
+    window = (window_N, window_members, plants, delays, as_int(
+        members_per_round, "members_per_round", minimum=1))
     # Widest first: the converged-error figure falls with the bandwidth, so the first
     # accepted candidate is the one a wider search would pick (exhaustive=True tries all,
     # in the given order, and keeps the smallest figure).
@@ -476,7 +495,7 @@ def window_map(taps, lead: int, F, g: np.ndarray, N: int, delay: int = 0) -> np.
 
 def _window_certificates(taps, lead, F, chk, window, fc) -> tuple[list, str]:
     """Certify ``T_u`` at ``window_N`` (nominal, then the worst members); stop at a failure."""
-    N, n_members, plants, delays = window
+    N, n_members, plants, delays = window[:4]
     n_delay = len(delays)
     worst = [max(chk.members[i * n_delay + j].upper for j in range(n_delay))
              for i in range(1, len(plants))]
@@ -504,9 +523,16 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
     F, qf = zero_phase_butterworth(q_order, fc, dt)
     omega = _initial_grid(grid, [r for _, r in plants], dt, band)
 
-    def Wf(w):
-        return _weight_on(weight, w)
+    weight, radius = weight
+
+    def Wf(w, idx=None, of=weight):
+        idx = range(len(members)) if idx is None else idx
+        cache = {}
+        for i in idx:
+            cache.setdefault(id(of[i]), _weight_on(of[i], w))
+        return np.array([cache[id(of[i])] for i in idx])
     dense_w = Wf(dense[0])
+    dense_r = Wf(dense[0], of=radius) if any(r is not None for r in radius) else None
     # Exchange over members as over frequencies: the SOCP starts on the nominal plant (all
     # its delays) and gains the members that the dense screen or the rigorous check finds
     # violating; the proof always covers every member.
@@ -521,12 +547,13 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
             raise ParameterError(f"the task band {band} Hz contains no grid frequency")
         try:
             taps = _solve_taps(q_abs, _responses([members[i] for i in active], omega),
-                               Wf(omega), omega, band_mask, n_taps, lead, margin, max_gain,
-                               options, stats)
+                               Wf(omega, active), omega, band_mask, n_taps, lead, margin, max_gain,
+                               options, stats, None if dense_r is None
+                               else Wf(omega, active, radius))
         except SolverFailedError as exc:
             return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
                                        reason=f"SOCP: {exc}")
-        peaks, extra = _dense_screen(F, dense, dense_w, taps, lead, screen)
+        peaks, extra = _dense_screen(F, dense, dense_w, taps, lead, screen, dense_r)
         new = [i for i in np.argsort(-peaks) if peaks[i] > screen and i not in active]
         if not new and extra.size == 0:
             chk = robust_condition(plant, qf, (taps, lead), uncertainty, dt=dt,
@@ -536,7 +563,7 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
             new = [i for i in np.argsort([-m.upper for m in chk.members])
                    if chk.members[i].upper >= 1.0 and i not in active]
             extra = np.array([chk.worst.omega_peak])
-        active += [int(i) for i in new[:MEMBERS_PER_ROUND]]
+        active += [int(i) for i in new[:window[4]]]
         omega = np.union1d(omega, extra)
     else:
         worst = (f"{chk.worst.label} reaches {chk.worst.upper:.6g} >= 1 near w = "

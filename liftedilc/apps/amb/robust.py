@@ -43,7 +43,7 @@ import numpy as np
 import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_positive
-from liftedilc.errors import ParameterError, PhysicalLimitError
+from liftedilc.errors import ParameterError, PhysicalLimitError, UnstableLoopError
 from liftedilc.lifting import discretize, lift
 from liftedilc.loops import InnerLoop, inner_loop
 from liftedilc.noise import NoiseResult, stationary_noise
@@ -53,7 +53,8 @@ from liftedilc.robust import _cell_upper, factor, one_minus
 from liftedilc.uncertainty import InputDelay, MultiplicativeWeight, ParametricSet
 
 from .design import AMB_DT, AMBNonlinearPlant, amb_feedback
-from .model import AMB_DEFAULT, AMBParameters, amb_linear_model
+from .limits import LimitSet, trial_limits
+from .model import AMB_DEFAULT, AMBParameters, amb_linear_model, amb_matrices
 
 #: Reference amplitude (m): 10 um, 1.3 % of the 0.78 mm air gap (the paper's 0.5 mm is 64 %).
 AMB_REFERENCE_AMPLITUDE = 1e-5
@@ -117,6 +118,8 @@ class BearingLoop:
     amplifier_hz: float | None
     loop_delay: int
     loop: InnerLoop
+    sensor_gain: float = 1.0
+    mode: tuple | None = None
 
     @property
     def setpoint_to_x(self) -> ct.StateSpace:
@@ -127,23 +130,67 @@ class BearingLoop:
         return self.loop.system[1, 0]
 
 
-def _label(mass: float, resistance: float, amplifier_hz, loop_delay: int) -> str:
-    parts = [f"mass x{mass:g}", f"R x{resistance:g}"]
+def _label(mass: float, resistance: float, amplifier_hz, loop_delay: int,
+           sensor_gain: float = 1.0, mode=None) -> str:
+    parts = [f"mass x{mass:.4g}", f"R x{resistance:.4g}"]
+    if sensor_gain != 1.0:
+        parts.append(f"sensor x{sensor_gain:.4g}")
     if amplifier_hz:
         parts.append(f"amplifier {amplifier_hz / 1e3:g} kHz")
     if loop_delay:
         parts.append(f"loop delay {loop_delay}")
+    if mode is not None:
+        parts.append(f"mode {mode[0]:.5g} Hz, zeta {mode[1]:.3g}, participation "
+                     f"{mode[2]:+.3g}")
     return ", ".join(parts)
+
+
+def flexible_plant(params: AMBParameters, mode) -> ct.StateSpace:
+    """The bearing seen through one flexible rotor mode: ``P (1 + p w_n^2 / (s^2 + 2 zeta w_n
+    s + w_n^2))``.
+
+    ``mode = (f_n [Hz], zeta, p)``. The sensor reads ``x + p eta`` with ``eta'' + 2 zeta w_n
+    eta' + w_n^2 eta = w_n^2 x`` (the mode is excited by the rigid-body motion), so every
+    input (voltage, force) sees the factor above: 1 below the mode, ``1 + p`` above it and
+    ``|1 - j p / (2 zeta)|`` at ``w_n`` (10 % and ``zeta = 0.005``: a factor 10). This is the
+    convention of the acceptance test (``docs/theory/parameter-boxes.md``): ``p > 0`` is
+    called *collocated* there, ``p < 0`` *non-collocated*. In residue form the mode adds
+    ``-p w_n^2 / (m s^2 (s^2 + ...))``-type terms: for ``p < 0`` the anti-resonance lies
+    below the resonance (the pattern of a sensor and actuator on the same side of the
+    mode's node), for ``p > 0`` above it.
+    """
+    fn, zeta, part = (float(v) for v in mode)
+    wn = 2 * math.pi * as_positive(fn, "mode frequency")
+    A, Bu, Bd, C = amb_matrices(params)
+    Am = np.zeros((5, 5))
+    Am[:3, :3] = A
+    Am[3, 4] = 1.0
+    Am[4, 0] = wn**2
+    Am[4, 3], Am[4, 4] = -wn**2, -2 * as_positive(zeta, "mode damping") * wn
+    B = np.zeros((5, 2))
+    B[:3, :1], B[:3, 1:] = Bu, Bd
+    Cm = np.hstack([C, [[part, 0.0]]])
+    return ct.ss(Am, B, Cm, np.zeros((1, 2)), inputs=["u", "F_s"], outputs=["x"])
 
 
 def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float | None = None,
                  loop_delay: int = 0, *, params: AMBParameters = AMB_DEFAULT,
-                 dt: float = AMB_DT, feedback=None) -> BearingLoop:
+                 dt: float = AMB_DT, feedback=None, sensor_gain: float = 1.0,
+                 mode=None) -> BearingLoop:
     """The nominal controller closed around a perturbed bearing (exactly, discrete).
 
     ``mass``, ``resistance``: factors on the parameters; ``amplifier_hz``: a first-order
     pole ``w_a/(s + w_a)`` in the voltage path (before ZOH sampling); ``loop_delay``: samples
-    of delay between the controller output and the plant input (computation time).
+    of delay between the controller output and the plant input (computation time);
+    ``sensor_gain``: the sensor reads ``k x`` -- the controller and the learning law both
+    see it, so the loop's output ``y`` (and :attr:`BearingLoop.setpoint_to_x`, the ILC
+    plant) is the *measured* displacement; ``mode``: a flexible rotor mode ``(f_n [Hz],
+    zeta, participation)`` (:func:`flexible_plant`).
+
+    Raises
+    ------
+    UnstableLoopError
+        When the nominal controller does not stabilize this bearing (the member is named).
     """
     dt = as_positive(dt, "dt")
     loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
@@ -151,7 +198,9 @@ def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float
     p = dataclasses.replace(params, mass=params.mass * as_positive(mass, "mass"),
                             resistance=params.resistance * as_positive(resistance,
                                                                        "resistance"))
-    P = amb_linear_model(p)
+    P = amb_linear_model(p) if mode is None else flexible_plant(p, mode)
+    if sensor_gain != 1.0:
+        P = ct.ss(P.A, P.B, as_positive(sensor_gain, "sensor_gain") * np.asarray(P.C), P.D)
     if amplifier_hz is not None:
         wa = 2 * math.pi * as_positive(amplifier_hz, "amplifier_hz")
         amp = ct.ss([[-wa]], [[wa, 0.0]], [[1.0], [0.0]], [[0.0, 0.0], [0.0, 1.0]])
@@ -160,9 +209,14 @@ def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float
     if loop_delay:
         z = ct.ss(ct.tf([1.0], [1.0] + [0.0] * loop_delay, dt))
         Pd = Pd * ct.append(z, ct.ss([], [], [], [[1.0]], dt))
-    loop = inner_loop(Pd, fb.discrete if hasattr(fb, "discrete") else fb, dt)
-    return BearingLoop(_label(mass, resistance, amplifier_hz, loop_delay), float(mass),
-                       float(resistance), amplifier_hz, loop_delay, loop)
+    label = _label(mass, resistance, amplifier_hz, loop_delay, sensor_gain, mode)
+    try:
+        loop = inner_loop(Pd, fb.discrete if hasattr(fb, "discrete") else fb, dt)
+    except UnstableLoopError as exc:
+        raise UnstableLoopError(f"{label}: the inner loop is unstable ({exc}); learning is "
+                                "not certified on it") from exc
+    return BearingLoop(label, float(mass), float(resistance), amplifier_hz, loop_delay, loop,
+                       float(sensor_gain), mode)
 
 
 def bearing_members(*, masses=(MASS_RANGE[0], 1.0, MASS_RANGE[1]),
@@ -377,6 +431,8 @@ class BearingRun:
     model: str
     #: Trials whose input was projected onto the voltage limit (``voltage_limit=``).
     projected: tuple = ()
+    #: Coil control current ``i_c`` at the samples ``-lead..N-1`` (``None``: not recorded).
+    current: np.ndarray | None = None
 
     def rms(self, what: str = "error") -> np.ndarray:
         x = getattr(self, what)
@@ -405,7 +461,8 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
                      nonlinear: bool = False, sigma: float = 0.0, seed: int = 0,
                      ilc_delay: int = 0, learn: bool = True,
                      params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
-                     voltage_limit: float | None = None) -> BearingRun:
+                     voltage_limit: float | None = None,
+                     current_limit: float | None = None) -> BearingRun:
     """Run ``trials + 1`` trials sample by sample, from ``u_0 = 0``.
 
     Each trial starts at rest ``lead`` samples before ``t = 0``; ``r`` is sampled at
@@ -422,7 +479,10 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
     same in every trial, and a projection is nonexpansive, so when the unconstrained fixed
     point ``u_inf`` is feasible, ``|u_(k+1) - u_inf| <= ||T_u||_2 |u_k - u_inf|``: the
     monotonic convergence of ``u`` survives. The limit holds for the model's voltage; the
-    nonlinear bearing and the noise move the applied one.
+    nonlinear bearing and the noise move the applied one. ``current_limit``: the same for
+    the model's coil control current (:class:`~liftedilc.apps.amb.limits.LimitSet`, both
+    maps in one projection). The run records the coil current ``i_c`` at every sample
+    (``BearingRun.current``; plants without amplifier pole and loop delay).
     """
     loop = bearing_loop(params=params, dt=dt) if loop is None else loop
     N, lead = r.size - 1, int(design.lead)
@@ -438,8 +498,11 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
     E, EM = np.empty((K + 1, N)), np.empty((K + 1, N))
     Vt, U = np.empty((K + 1, nu)), np.empty((K + 1, nu))
     u = np.zeros(nu)
-    limit = _VoltageLimit(loop, rr[:nu], voltage_limit) if voltage_limit is not None else None
+    limit = (LimitSet(loop, rr[:nu], voltage_limit, current_limit)
+             if voltage_limit is not None or current_limit is not None else None)
     projected = []
+    cur = np.empty((K + 1, nu)) if nx >= 3 and not (loop.amplifier_hz or loop.loop_delay) \
+        else None
     for k in range(K + 1):
         noise = sigma * rng.standard_normal(nu + 1) if sigma else np.zeros(nu + 1)
         x, xc = np.zeros(nx), np.zeros(Ak.shape[0])
@@ -453,6 +516,8 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
             v = Ck @ xc + dk * ek
             xc = Ak @ xc + Bk * ek
             Vt[k, n] = v
+            if cur is not None:
+                cur[k, n] = x[2]
             try:
                 x = step(x, v, 0.0)
             except PhysicalLimitError as exc:
@@ -465,29 +530,8 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
             if limit is not None and limit.exceeded(u):
                 u = limit.project(u)
                 projected.append(k + 1)
-    return BearingRun(E, EM, Vt, U, "nonlinear" if nonlinear else "linear", tuple(projected))
-
-
-class _VoltageLimit:
-    """``|V (rho_r + u)| <= limit`` for the loop's lifted setpoint-to-voltage map ``V``."""
-
-    def __init__(self, loop: BearingLoop, rho_r: np.ndarray, limit: float):
-        self.limit = as_positive(limit, "voltage_limit")
-        # The lifted operator keeps its realization: project_input limits it through the
-        # state recursion (much faster than dense rows); the dense copy serves the check.
-        self.op = lift(loop.setpoint_to_voltage, rho_r.size, shift=0)
-        self.V = self.op.to_dense()
-        self.offset = self.V @ rho_r
-
-    def exceeded(self, u: np.ndarray) -> bool:
-        return bool(np.max(np.abs(self.offset + self.V @ u)) > self.limit)
-
-    def project(self, u: np.ndarray) -> np.ndarray:
-        from liftedilc.laws.constrained import project_input
-
-        res = project_input(u, output_map=self.op, output_offset=self.offset,
-                            output_max=self.limit)
-        return np.asarray(res.u, dtype=float)
+    return BearingRun(E, EM, Vt, U, "nonlinear" if nonlinear else "linear", tuple(projected),
+                      cur)
 
 
 def _plant_model(loop: BearingLoop, nonlinear: bool, params: AMBParameters, dt: float):
@@ -537,7 +581,8 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
                           lag_hz: float | None = UNMODELLED_LAG_HZ, grid: int = ROBUST_GRID,
                           window_N: int | None = ROBUST_WINDOW_N, window_members: int = 2,
                           ilc_delay: int = ILC_DELAY, nominal: BearingLoop | None = None,
-                          dt: float = AMB_DT):
+                          dt: float = AMB_DT, box: dict | None = None,
+                          modes: dict | None = None):
     """Joint Q/L synthesis on the nominal closed loop, robust over the bearing's uncertainty.
 
     Candidates are tried from the widest cutoff down, and the first accepted one is
@@ -546,24 +591,50 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
     is certified monotonic for the nominal loop and the ``window_members`` worst members
     (every ILC delay ``0..ilc_delay``). ``nominal``: the nominal loop (default
     :func:`bearing_loop`; give the members with :func:`bearing_members` of the same
-    parameters and controller). Returns ``(design, uncertainty, loops)``; the design's
-    ``timings`` include the construction of the uncertainty (``"uncertainty"``).
+    parameters and controller). ``box``: keyword arguments of
+    :func:`~liftedilc.apps.amb.box.box_cells` -- the continuous mass x R x sensor box is
+    then **proven** (grid vertices with interpolation disks, the lag inside) instead of
+    the sampled ``loops`` and the lag disk. ``modes``: keyword arguments of
+    :func:`~liftedilc.apps.amb.box.mode_scan` -- its stable members join the robust check
+    (sampled), the unstable ones are named in ``design.figures["unstable_mode_loops"]``.
+    Returns ``(design, uncertainty, loops)``; the design's ``timings`` include the
+    construction of the uncertainty (``"uncertainty"``).
     """
     from liftedilc.synthesis.robust_design import synthesize_robust_filter
 
     t0 = time.perf_counter()
     loops = bearing_members(dt=dt) if loops is None else list(loops)
     nominal = bearing_loop(dt=dt) if nominal is None else nominal
-    unc = bearing_uncertainty(loops, lag_hz=lag_hz, dt=dt, nominal=nominal,
-                              ilc_delay=ilc_delay)
+    extra = {}
+    if box is not None:
+        from .box import box_cells, box_uncertainty
+
+        members = box_cells(lag_hz=lag_hz, dt=dt, **box)
+        loops = [m.loop for m in members]
+        unc = box_uncertainty(members, ilc_delay=ilc_delay)
+        # Many members: more of them per exchange round, more rounds.
+        extra = {"members_per_round": 12, "max_refinements": 12}
+    else:
+        unc = bearing_uncertainty(loops, lag_hz=lag_hz, dt=dt, nominal=nominal,
+                                  ilc_delay=ilc_delay)
+    unstable = []
+    if modes is not None:
+        from .box import mode_scan
+
+        mloops, unstable = mode_scan(dt=dt, **modes)
+        if mloops:
+            unc = (*unc, ParametricSet(tuple(lp.setpoint_to_x for lp in mloops),
+                                       labels=tuple(lp.label for lp in mloops),
+                                       name="flexible rotor mode (sampled over its band)"))
     t_unc = time.perf_counter() - t0
     design = synthesize_robust_filter(
         nominal.setpoint_to_x, dt=dt, causal_taps=causal_taps, lead=lead,
         q_cutoffs_hz=q_cutoffs_hz, band_hz=band_hz, uncertainty=unc, q_order=q_order,
         max_gain=max_gain, grid=grid, window_N=window_N, window_members=window_members,
-        exhaustive=False,
-        accept=noise_accept(nominal, sigma=sigma, limit=noise_limit))
+        exhaustive=False, accept=noise_accept(nominal, sigma=sigma, limit=noise_limit),
+        **extra)
     design.timings["uncertainty"] = t_unc
+    design.figures["unstable_mode_loops"] = unstable
     return design, unc, loops
 
 
@@ -630,13 +701,19 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
                         sigma: float = AMB_NOISE_SIGMA, trials: int = 30, seed: int = 2,
                         noise_floor: float | None = None, loop: BearingLoop | None = None,
                         params: AMBParameters = AMB_DEFAULT,
-                        voltage_limit: float | None = None) -> dict:
+                        voltage_limit: float | None = None,
+                        current_limit: float | None = None, enforce_current: bool = True,
+                        slew_limit: float | None = None) -> dict:
     """30 trials on the nonlinear bearing with sensor noise; the converged error, lifted.
 
     ``noise_floor``: the stationary rms of the true error under noise alone (lifted);
     computed when not given. ``loop``, ``params``: the nominal loop and the parameters of
     the nonlinear bearing (defaults: the rig's). ``voltage_limit``: project each update
     onto the model's voltage limit (:func:`simulate_bearing`; ``"projected_trials"``).
+    ``current_limit``: ``|i_c|`` limit (default the bias ``i0``: unipolar coils), enforced
+    the same way when ``enforce_current``. ``"limits"``: per trial, peak voltage, slew,
+    peak coil current and the margin to the bias, checked on the nonlinear run
+    (:func:`~liftedilc.apps.amb.limits.trial_limits`).
     """
     from liftedilc.simulate import harmonic_reference
 
@@ -648,9 +725,13 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
     u_inf, e_inf = law.fixed_point(maps.G, r_e)
     if noise_floor is None:
         noise_floor = noise_figures(law, maps, sigma).rms["error"]
+    i_max = params.i0 if current_limit is None else current_limit
     nl = simulate_bearing(design, r, trials, loop=loop, nonlinear=True, sigma=sigma,
                           seed=seed, params=params, dt=loop.loop.dt,
-                          voltage_limit=voltage_limit)
+                          voltage_limit=voltage_limit,
+                          current_limit=i_max if enforce_current else None)
+    limits = trial_limits(nl, i0=params.i0, current_limit=i_max,
+                          voltage_limit=voltage_limit, slew_limit=slew_limit)
     lin = simulate_bearing(design, r, trials, loop=loop)
     rms = nl.rms("error")
     return {"amplitude": amplitude, "feedback_error_rms": float(rms[0]),
@@ -662,6 +743,11 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
             "peak_voltage_final": float(np.max(np.abs(nl.voltage[-1]))),
             "peak_input": float(np.max(np.abs(nl.input))),
             "projected_trials": list(nl.projected),
+            "limits": limits, "current_limit": i_max, "bias": params.i0,
+            "peak_current": max(x.get("peak_current", 0.0) for x in limits),
+            "peak_current_learned": max((x.get("peak_current", 0.0) for x in limits[1:]),
+                                        default=0.0),
+            "within_limits_learned": all(x["within"] for x in limits[1:]),
             "e_inf_rms_fixed_point": float(np.sqrt(np.mean(e_inf**2))),
             "u_inf_peak": float(np.max(np.abs(u_inf))),
             "e_inf_rms_linear_simulation": float(lin.rms("error")[-1]),
@@ -674,7 +760,7 @@ __all__ = ["AMB_REFERENCE_AMPLITUDE", "AMB_VOLTAGE_LIMIT", "AMB_NOISE_RMS_LIMIT"
            "ILC_DELAY", "UNMODELLED_LAG_HZ", "ROBUST_CAUSAL_TAPS", "ROBUST_LEAD",
            "ROBUST_Q_ORDER", "ROBUST_Q_CUTOFFS_HZ", "ROBUST_BAND_HZ", "ROBUST_MAX_GAIN",
            "ROBUST_GRID", "ROBUST_WINDOW_N", "WEIGHT_GRID", "loop_responses", "BearingLoop",
-           "bearing_loop", "bearing_members",
+           "bearing_loop", "bearing_members", "flexible_plant",
            "lag_weight", "closed_loop_weight", "bearing_uncertainty", "BearingMaps",
            "bearing_maps", "noise_figures", "frequency_noise", "BearingRun", "law_update",
            "simulate_bearing", "noise_accept", "design_robust_bearing", "delayed_maps",

@@ -1,0 +1,220 @@
+r"""The bearing's continuous uncertainty box, proven as a whole (not sampled).
+
+The box: mass x0.7 .. x1.8, coil resistance x0.8 .. x1.25 and sensor gain x0.9 .. x1.1
+(continuous intervals), each point with and without a 5 kHz amplifier pole and with 0 or 1
+sample of loop delay; an unmodelled first-order lag at 20 kHz on top. The mass and
+resistance intervals are split geometrically into cells, the sensor interval linearly;
+every (mass cell, R cell, sensor cell, amplifier, loop delay) is covered by its centre loop
+and an additive disk valid for every parameter value of the cell
+(:mod:`liftedilc.parameter_box`):
+
+* the voltage-to-displacement plant ``P(s) = k_i w_a / (((m s^2 - k_x)(L_s s + R) + k_i
+  k_e s)(s + w_a))`` has coefficients multilinear in ``(m, R)`` (a product ``m R`` and
+  affine terms): :func:`bearing_family`;
+* the loop cover (:func:`liftedilc.parameter_box.loop_cover`) adds the sensor cell and the
+  lag, and proves that every member of the cell is stable.
+
+``docs/theory/parameter-boxes.md`` derives it; ``tests/test_apps_amb_box.py`` checks the
+cover against dense sweeps of the box finer than its cells.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from liftedilc._validate import as_int
+from liftedilc.errors import UnstableLoopError
+from liftedilc.parameter_box import (
+    BOX_GRID,
+    RationalFamily,
+    cell_bounds,
+    pointwise,
+    zoh_partials,
+    zoh_variation,
+)
+from liftedilc.uncertainty import InputDelay, MultiplicativeWeight, ParametricSet
+
+from .design import AMB_DT, amb_feedback
+from .model import AMB_DEFAULT, AMBParameters
+from .robust import (
+    AMPLIFIER_HZ,
+    ILC_DELAY,
+    LOOP_DELAY,
+    MASS_RANGE,
+    RESISTANCE_RANGE,
+    UNMODELLED_LAG_HZ,
+    BearingLoop,
+    bearing_loop,
+    lag_weight,
+)
+
+#: The sensor-gain interval of the acceptance (eddy-current and inductive sensors drift
+#: with temperature and target material; +-10 % is ordinary).
+SENSOR_RANGE = (0.9, 1.1)
+
+#: Cells of the box (mass, resistance, sensor gain). Each cell's disk is first order in
+#: its width (``docs/theory/parameter-boxes.md``: the bound against a dense sweep).
+BOX_CELLS = (6, 2, 2)
+
+
+@dataclass(frozen=True)
+class BoxMember:
+    """A vertex of the box grid: its exact loop and the additive disk of its cells."""
+
+    label: str
+    loop: BearingLoop
+    radius: MultiplicativeWeight
+
+
+def bearing_family(params: AMBParameters = AMB_DEFAULT,
+                   amplifier_hz: float | None = None) -> RationalFamily:
+    """Voltage to displacement, ``theta = (mass factor, resistance factor)``."""
+    wa = None if amplifier_hz is None else 2 * math.pi * float(amplifier_hz)
+
+    def coefficients(theta):
+        m, R = params.mass * theta[0], params.resistance * theta[1]
+        den = np.polyadd(np.polymul([m, 0.0, -params.kx], [params.Ls, R]),
+                         [params.ki * params.ke, 0.0])
+        num = np.array([params.ki])
+        if wa is not None:
+            den, num = np.polymul(den, [1.0, wa]), num * wa
+        return num, den
+    return RationalFamily(coefficients, ("mass", "resistance"))
+
+
+def _edges(lo: float, hi: float, n: int, geometric: bool) -> np.ndarray:
+    if lo == hi:
+        return np.array([lo, hi])
+    return np.geomspace(lo, hi, n + 1) if geometric else np.linspace(lo, hi, n + 1)
+
+
+def box_cells(*, mass=MASS_RANGE, resistance=RESISTANCE_RANGE, sensor=SENSOR_RANGE,
+              cells=BOX_CELLS, amplifier_hz: float | None = AMPLIFIER_HZ,
+              loop_delay: int = LOOP_DELAY, lag_hz: float | None = UNMODELLED_LAG_HZ,
+              params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, feedback=None,
+              grid: int = BOX_GRID) -> list:
+    """The vertex members of the box grid, each with the disk of its adjacent cells.
+
+    For every amplifier option and loop delay: the grid of (mass, R, sensor) vertices,
+    each an exact loop; every cell adds to its 8 vertices the radius ``E2 + lag`` (module
+    docs), and a vertex keeps the largest. Returns :class:`BoxMember` s.
+
+    Raises
+    ------
+    UnstableLoopError
+        When a vertex or centre loop is unstable, or a cell has no small-gain stability
+        proof (the cell is named).
+    ParameterError
+        When a cell is too wide for the plant bound (split it: more ``cells``).
+    """
+    fb = amb_feedback(params, dt) if feedback is None else feedback
+    nm, nr, ns = (as_int(c, "cells", minimum=1) for c in cells)
+    edges = (_edges(*mass, nm, True), _edges(*resistance, nr, True),
+             _edges(*sensor, ns, False))
+    M = int(grid)
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    lag = None if lag_hz is None else lag_weight(np.minimum(om + math.pi / M, math.pi),
+                                                 lag_hz, dt)
+    out = []
+    for a in ((None,) if amplifier_hz is None else (None, amplifier_hz)):
+        plant = _plant_cells(bearing_family(params, a), edges, dt, M)
+        for d in ((0,) if not loop_delay else (0, loop_delay)):
+            kw = {"params": params, "dt": dt, "feedback": fb}
+            radius = {}
+            for (i, j, l) in itertools.product(range(nm), range(nr), range(ns)):
+                r_cell = _cell_radius(edges, (i, j, l), plant[i, j], a, d, lag, kw)
+                for v in itertools.product((i, i + 1), (j, j + 1), (l, l + 1)):
+                    # Keyed by value: a degenerate interval (lo == hi) has one vertex.
+                    v = tuple(float(e[x]) for e, x in zip(edges, v, strict=True))
+                    radius[v] = r_cell if v not in radius else np.maximum(radius[v], r_cell)
+            for v, r in radius.items():
+                lp = bearing_loop(v[0], v[1], a, d, sensor_gain=v[2], **kw)
+                out.append(BoxMember(lp.label, lp, MultiplicativeWeight(
+                    (om, pointwise(r)), name=f"{lp.label}: box cells' disk")))
+    return out
+
+
+def _plant_cells(fam, edges, dt: float, M: int) -> dict:
+    """Per (mass, R) cell: the plant's variation and partials (:mod:`~liftedilc.parameter_box`)."""
+    out = {}
+    me, re = edges[0], edges[1]
+    for i, j in itertools.product(range(me.size - 1), range(re.size - 1)):
+        lo, hi = (me[i], re[j]), (me[i + 1], re[j + 1])
+        out[i, j] = (zoh_variation(fam, lo, hi, dt, M), zoh_partials(fam, lo, hi, 0, dt, M),
+                     zoh_partials(fam, lo, hi, 1, dt, M))
+    return out
+
+
+def _cell_radius(edges, idx, plant, amp, delay: int, lag, kw) -> np.ndarray:
+    """``E2 + lag radius`` of one cell, per FFT cell (see the module docs)."""
+    (m0, m1), (r0, r1), (s0, s1) = ((e[k], e[k + 1]) for e, k in zip(edges, idx,
+                                                                      strict=True))
+    var, (dm1, dm2), (dr1, dr2) = plant
+    kc = 0.5 * (s0 + s1)
+    lp = bearing_loop(0.5 * (m0 + m1), 0.5 * (r0 + r1), amp, delay, sensor_gain=kc, **kw)
+    label = (f"cell mass [{m0:.4g}, {m1:.4g}], R [{r0:.4g}, {r1:.4g}], sensor [{s0:.4g}, "
+             f"{s1:.4g}]" + (f", amplifier {amp / 1e3:g} kHz" if amp else "")
+             + (f", loop delay {delay}" if delay else ""))
+    b = cell_bounds(lp.setpoint_to_x, lp.setpoint_to_voltage, var, k_c=kc,
+                    delta_k=0.5 * (s1 - s0) / kc, label=label)
+    S, T, V = b.S, b.T, b.V
+    # Pure second partials of T (mass, R through the plant; the sensor gain through L).
+    e2 = ((m1 - m0) ** 2 / 8 * (S * V * s1 * dm2 + 2 * S * V**2 * s1**2 * dm1**2)
+          + (r1 - r0) ** 2 / 8 * (S * V * s1 * dr2 + 2 * S * V**2 * s1**2 * dr1**2)
+          + (s1 - s0) ** 2 / 8 * (2 * S * T**2 / s0**2))
+    if lag is None:
+        return e2
+    tw = T * lag
+    if np.any(tw >= 1.0):
+        raise UnstableLoopError(f"{label}: |T| w reaches {tw.max():.4g} >= 1: no small-gain "
+                                "proof for the unmodelled lag")
+    return e2 + T * S * lag / (1.0 - tw)
+
+
+def box_uncertainty(cells, *, ilc_delay: int = ILC_DELAY) -> tuple:
+    """``(InputDelay, ParametricSet of the cell centres with their disks)``."""
+    return (InputDelay(ilc_delay),
+            ParametricSet(tuple(c.loop.setpoint_to_x for c in cells),
+                          labels=tuple(c.label for c in cells),
+                          radii=tuple(c.radius for c in cells),
+                          name="continuous box (grid vertices, interpolation disks)"))
+
+
+def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.0,
+              masses=(1.0,), amplifiers=(None,), loop_delays=(0,),
+              params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, feedback=None
+              ) -> tuple[list, list]:
+    """A flexible rotor mode swept over its band (sampled): ``(stable loops, unstable)``.
+
+    Every ``step_hz`` in ``band_hz``, damping ``zeta``, the given participation
+    (:func:`~liftedilc.apps.amb.robust.flexible_plant`), on each mass x amplifier x loop
+    delay option with the nominal controller. A member whose inner loop is unstable is not
+    a member of any robust claim: its label is returned in ``unstable`` (learning is never
+    certified on it; the feedback needs a notch there).
+    """
+    fb = amb_feedback(params, dt) if feedback is None else feedback
+    stable, unstable = [], []
+    for f in np.arange(band_hz[0], band_hz[1] + 0.5 * step_hz, step_hz):
+        for m, a, d in itertools.product(masses, amplifiers, loop_delays):
+            try:
+                stable.append(bearing_loop(m, 1.0, a, d, params=params, dt=dt, feedback=fb,
+                                           mode=(float(f), zeta, participation)))
+            except UnstableLoopError as exc:
+                unstable.append(str(exc).split(": the inner loop")[0])
+    return stable, unstable
+
+
+def timed_box(**kw) -> tuple[list, float]:
+    """:func:`box_cells` and its wall time (s)."""
+    t0 = time.perf_counter()
+    cells = box_cells(**kw)
+    return cells, time.perf_counter() - t0
+
+
+__all__ = ["SENSOR_RANGE", "BOX_CELLS", "BoxMember", "mode_scan", "bearing_family", "box_cells",
+           "box_uncertainty", "timed_box"]

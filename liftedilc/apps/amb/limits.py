@@ -1,0 +1,134 @@
+r"""The bearing's limits that exist: amplifier voltage, coil current against the bias, slew.
+
+A radial bearing axis has two opposing **unipolar** coils carrying ``i0 + i_c`` and ``i0 -
+i_c`` (``i0`` the bias, ``i_c`` the control current of the model's state ``i``): both must
+stay non-negative, so ``|i_c| <= i0``, and a coil or amplifier rating may state a smaller
+``|i_c| <= i_max``. The amplifier limits the voltage ``|v| <= v_max`` and its slew ``|v(t) -
+v(t - 1)| <= slew_max`` (V per sample). :func:`trial_limits` reports them per trial of a
+sample-by-sample run (peak voltage, peak current, the margin ``i0 - max |i_c|`` to the bias,
+peak slew); :class:`LimitSet` enforces voltage and current through the constrained update
+(:func:`liftedilc.laws.constrained.project_input`): the model's lifted setpoint-to-voltage
+and setpoint-to-current maps, stacked and scaled to one bound, define a convex set the same
+in every trial, and a projection onto it is nonexpansive (the convergence argument of
+``docs/theory/robust-ilc.md``).
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from liftedilc._validate import as_positive
+from liftedilc.lifting import lift
+
+
+def setpoint_to_current(loop) -> ct.StateSpace:
+    """The loop's map from the setpoint to the coil control current ``i_c``.
+
+    The loop's closed-loop state starts with the plant's, whose third coordinate is the
+    coil current of :func:`~liftedilc.apps.amb.amb_linear_model` (``[x, v, i]``); with an
+    amplifier pole or a loop delay the plant has more states and the map is refused.
+    """
+    if loop.amplifier_hz or loop.loop_delay:
+        raise ValueError("the current map is defined for the loop without amplifier pole "
+                         "or loop delay")
+    s = loop.loop.system
+    C = np.zeros((1, s.nstates))
+    C[0, 2] = 1.0
+    return ct.ss(s.A, s.B[:, :1], C, 0.0, s.dt)
+
+
+class LimitSet:
+    """``|V (rho_r + u)| <= v_max`` and ``|I (rho_r + u)| <= i_max`` (either may be None).
+
+    Each limit alone is projected through its lifted map's state recursion (fast); when
+    both are given the two projections are applied in turn, and only if the result still
+    violates one of them is the exact projection onto the intersection computed (the two
+    maps stacked, dense: slow, but the same convex set and a true projection).
+    """
+
+    def __init__(self, loop, rho_r: np.ndarray, voltage_limit: float | None = None,
+                 current_limit: float | None = None):
+        n = rho_r.size
+        self.parts = []
+        if current_limit is not None:
+            self.parts.append((lift(setpoint_to_current(loop), n, shift=0),
+                               as_positive(current_limit, "current_limit")))
+        if voltage_limit is not None:
+            self.parts.append((lift(loop.setpoint_to_voltage, n, shift=0),
+                               as_positive(voltage_limit, "voltage_limit")))
+        self.dense = [(op.to_dense(), lim) for op, lim in self.parts]
+        self.offsets = [D @ rho_r for D, _ in self.dense]
+
+    def exceeded(self, u: np.ndarray) -> bool:
+        return any(np.max(np.abs(o + D @ u)) > lim * (1 + 1e-9)
+                   for (D, lim), o in zip(self.dense, self.offsets, strict=True))
+
+    def project(self, u: np.ndarray) -> np.ndarray:
+        from liftedilc.laws.constrained import project_input
+
+        x = u
+        for (op, lim), o in zip(self.parts, self.offsets, strict=True):
+            x = np.asarray(project_input(x, output_map=op, output_offset=o,
+                                         output_max=lim).u, dtype=float)
+        if len(self.parts) > 1 and self.exceeded(x):
+            M = np.vstack([D / lim for D, lim in self.dense])
+            off = np.concatenate([o / lim for (_, lim), o in zip(self.dense, self.offsets,
+                                                                  strict=True)])
+            x = np.asarray(project_input(u, output_map=M, output_offset=off,
+                                         output_max=1.0).u, dtype=float)
+        return x
+
+
+def trial_limits(run, *, i0: float, current_limit: float | None = None,
+                 voltage_limit: float | None = None, slew_limit: float | None = None) -> list:
+    """Per trial of a :class:`~liftedilc.apps.amb.BearingRun`: peaks, bias margin, verdicts.
+
+    ``current_limit`` defaults to the bias ``i0`` (unipolar coils). Each row: ``trial``,
+    ``peak_voltage``, ``peak_slew`` (V/sample), ``peak_current`` (``max |i_c|``),
+    ``bias_margin`` (``i0 - max |i_c|``: the smaller coil current's minimum), and
+    ``within`` (every stated limit holds at the samples).
+    """
+    i_max = i0 if current_limit is None else current_limit
+    rows = []
+    for k in range(run.voltage.shape[0]):
+        v = run.voltage[k]
+        row = {"trial": k, "peak_voltage": float(np.max(np.abs(v))),
+               "peak_slew": float(np.max(np.abs(np.diff(v)))) if v.size > 1 else 0.0}
+        ok = voltage_limit is None or row["peak_voltage"] <= voltage_limit
+        ok &= slew_limit is None or row["peak_slew"] <= slew_limit
+        if run.current is not None:
+            ic = float(np.max(np.abs(run.current[k])))
+            row.update(peak_current=ic, bias_margin=float(i0 - ic))
+            ok &= ic <= i_max and ic <= i0
+        row["within"] = bool(ok)
+        rows.append(row)
+    return rows
+
+
+def add_limits_table(report, track: dict) -> None:
+    """Per trial of :func:`~liftedilc.apps.amb.tracking_validation` (nonlinear bearing): peak
+    voltage, slew, coil current and margin to the bias, as a report table."""
+    rows = track.get("limits") or []
+    if not rows:
+        return
+    show = sorted({0, 1, 2, 5, 10, len(rows) - 1} | {min(
+        rows[1:], key=lambda x: x.get("bias_margin", 0.0))["trial"] if len(rows) > 1 else 0})
+    report.table(["trial", "peak voltage [V]", "peak slew [V/sample]",
+                  "peak |i_c| [A]", f"margin to the bias i0 = {track['bias']:g} A [A]",
+                  "within the limits"],
+                 [[str(r["trial"]), f"{r['peak_voltage']:.4g}", f"{r['peak_slew']:.4g}",
+                   _f(r.get("peak_current")), _f(r.get("bias_margin")),
+                   "yes" if r["within"] else "NO"] for r in rows if r["trial"] in show])
+    report.text("Unipolar coils carry i0 + i_c and i0 - i_c: both stay >= 0 only while "
+                f"|i_c| <= i0; the stated limit is {track['current_limit']:g} A. Trial 0 is "
+                "feedback only (no learning can change it); every learning update is "
+                "projected onto the model's voltage and current limits when it would exceed "
+                "them (the trials projected are listed above).", css_class="note")
+
+
+def _f(x) -> str:
+    return "-" if x is None else f"{x:.4g}"
+
+
+__all__ = ["setpoint_to_current", "LimitSet", "trial_limits", "add_limits_table"]
