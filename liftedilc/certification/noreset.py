@@ -1,32 +1,51 @@
 r"""Certificates of the no-reset map ``M = [[Phi, X], [Y, T]]`` (``docs/theory/no-reset.md``).
 
 The joint recursion ``z_{k+1} = M z_k`` of :mod:`liftedilc.noreset` couples the reset map
-``T`` (certified by :func:`~liftedilc.certification.certify`) with the loop state through
-blocks of rank ``n``. The certificate works on block norms:
+``T`` (``d x d``, certified by :func:`~liftedilc.certification.certify`) with the loop state
+(``n`` entries) through the blocks ``X`` (``n x d``) and ``Y`` (``d x n``).
 
-* for a state weighting ``S`` (``n x n``, invertible) the rigorous upper bounds
-  ``phi >= ||S Phi S^-1||``, ``xi >= ||S X||``, ``eta >= ||Y S^-1||`` (dense SVDs of ``n x n``
-  and ``n x d`` matrices, with an allowance :data:`BLOCK_ROUNDING_FACTOR`) and
-  ``tau >= ||T||_2`` (the reset certificate's upper bound) form the nonnegative matrix
-  ``P = [[phi, xi], [eta, tau]]``;
-* with ``(p_1, p_2)`` its Perron vector and ``w = p_2 / p_1``, the norm
-  ``||z||_W = max(w ||S x||_2, ||v||_2)`` (``z = (x, v)``) satisfies
-  ``||M z||_W <= b ||z||_W`` with ``b = rho(P)`` the Perron root (row sums of the scaled
-  ``P``). ``b < 1`` proves **monotonic convergence in ||.||_W** and, since every induced norm
-  bounds the spectral radius, ``rho(M) <= b``;
-* ``S`` is chosen by the certificate among the identity, the balancing transformation of
-  the Gramians ``X X^T`` and ``Y^T Y`` (which minimizes ``||S X|| ||Y S^-1||`` to
-  ``||Y X||_2``) and the Lyapunov weighting of ``Phi``; the smallest ``b`` is kept.
+**The norm.** ``z = (x, v)`` is weighted by ``W = diag(w S, D)``: ``S`` an invertible ``n x n``
+state weighting, ``w > 0``, and ``D = diag(beta^(j - d + 1))`` a time weighting of the
+window (``beta >= 1``: the end of the window, which reaches the next trial through ``X``,
+weighs more than its start, where the carried-over state enters through ``Y``; this is
+the lambda-norm idea of the ILC literature applied across the trial boundary). In these
+coordinates ``M_W = W M W^-1 = [[S Phi S^-1, w S X D^-1], [D Y S^-1 / w, D T D^-1]]``.
 
-Refutation: a witness ``v`` of the reset map (``||T v|| > ||v||``) gives ``z = (0, v)`` with
-``||M z||_W >= ||T v|| > ||z||_W`` in **every** weighting of this family: not monotonic.
-Divergence: for real ``lambda > tau`` the eigenvalues of ``M`` are the zeros of
-``det F(lambda)``, ``F(lambda) = lambda I - Phi - X (lambda I - T)^-1 Y`` (a Schur complement;
-``lambda`` is no eigenvalue of ``T``). ``det F > 0`` for large ``lambda``; a proven
-``det F(lambda_0) < 0`` at ``lambda_0 >= 1`` therefore proves a real eigenvalue above
-``lambda_0``: ``rho(M) > lambda_0 >= 1`` (the solve ``(lambda_0 - T)^-1 Y`` is bounded by its
-residual and ``||(lambda_0 - T)^-1|| <= 1 / (lambda_0 - tau)``; the sign is proven when that
-error is below ``sigma_min(F)``).
+**The bounds.** ``tau >= ||D T D^-1||_2`` is the upper bound of a certificate of the
+time-weighted reset map (a Toeplitz map stays Toeplitz, its taps scaled by
+``beta^offset``; ``beta = 1`` is the reset certificate itself). Then either
+
+* the *Gram bound* (2-norm, ``||z||_W^2 = w^2 ||S x||^2 + ||D v||^2``): ``M_W^T M_W`` is
+  bounded in the Loewner order by replacing its ``T_D^T T_D`` by ``tau^2 I``; what is left
+  differs from ``tau^2 I`` only on the state and on ``span(X_D^T, T_D^T Y_D)`` (``<= 2n``
+  dimensions), an eigenvalue problem of size ``<= 3n``, solved exactly; or
+* the *Perron bound* (max-norm, ``||z||_W = max(w ||S x||, ||D v||)``): the block norms
+  ``phi, xi, eta, tau`` form ``P = [[phi, xi], [eta, tau]] >= 0``, and with its Perron
+  vector ``w = p_2 / p_1`` the bound is its Perron root.
+
+Every small dense norm gets the allowance :data:`BLOCK_ROUNDING_FACTOR`; ``S`` is chosen
+among the identity, the Lyapunov weightings of ``A`` and ``Phi`` and the square-root
+balancing of ``X X^T`` and ``Y^T Y`` (which makes ``||S X|| ||Y S^-1|| = ||Y X||``, the
+least possible), ``w`` by a scalar minimization, ``beta`` from :data:`TIME_WEIGHT_RATES` by
+a Lanczos estimate of ``||D T D^-1||`` (an estimate that only chooses; the chosen map is
+certified). Any choice gives a valid bound; the smallest is kept. ``bound < 1`` proves
+**monotonic convergence in ||.||_W**, ``||z_{k+1}||_W <= bound ||z_k||_W``, and
+``rho(M) <= bound``.
+
+Without a time weighting no such norm can contract when ``||Y X||_2 >= 1``:
+``||M_W|| >= max(w ||S X||, ||Y S^-1|| / w) >= ||Y X||^(1/2)``. ``Y X`` maps the input at
+the end of a trial through the carried-over state to the learned correction at the start
+of the trial after next; for the bearing at N = 1000 it is 1.04.
+
+**Refutation.** A witness ``v`` of the reset map (``||T v|| > ||v||``) gives ``z = (0, v)``
+with ``||M z||_W >= ||T v||`` for ``D = I``: not monotonic in any weighting ``diag(w S, I)``.
+**Divergence**: for real ``lambda > tau`` (``tau >= ||T||``) the eigenvalues of ``M`` are the
+zeros of ``det F(lambda)``, ``F(lambda) = lambda I - Phi - X (lambda I - T)^-1 Y`` (a Schur
+complement). ``det F > 0`` for large ``lambda``; a proven ``det F(lambda_0) < 0`` at
+``lambda_0 >= 1`` therefore proves a real eigenvalue above ``lambda_0``: ``rho(M) > lambda_0``
+(the solves are bounded by their residuals and ``||(lambda_0 - T)^-1|| <= 1 / (lambda_0 -
+tau)``; the sign is proven when that error is below ``sigma_min(F)``). Complex eigenvalues
+outside the unit disk are not proven (the estimate is reported).
 """
 
 from __future__ import annotations
@@ -213,8 +232,8 @@ def _balancing(X: np.ndarray, Y: np.ndarray, n: int):
     values below ``GRAMIAN_REGULARIZATION`` times the largest are floored (``S`` stays
     invertible; its inverse is then computed, and its condition enters the allowance).
     """
-    Ux, sx, _ = np.linalg.svd(X, full_matrices=True)
-    _, sy, Vyt = np.linalg.svd(Y, full_matrices=True)
+    Ux, sx, _ = np.linalg.svd(X, full_matrices=False)
+    _, sy, Vyt = np.linalg.svd(Y, full_matrices=False)
     sx = np.concatenate([sx, np.zeros(n - sx.size)])[:n]
     sy = np.concatenate([sy, np.zeros(n - sy.size)])[:n]
     floor_x = GRAMIAN_REGULARIZATION * max(float(sx.max(initial=0.0)), 1e-300)
@@ -364,7 +383,7 @@ def _estimate_eigs(model, dense_max: int) -> tuple[np.ndarray | None, str]:
     from scipy.sparse.linalg import ArpackNoConvergence, eigs
     try:
         vals = eigs(model.operator(), k=min(6, k - 2), which="LM", return_eigenvectors=False,
-                    maxiter=2000, tol=1e-8)
+                    maxiter=300, tol=1e-6)
         return np.asarray(vals), "Arnoldi (ARPACK)"
     except ArpackNoConvergence:
         return None, "Arnoldi did not converge"
@@ -526,7 +545,9 @@ def certify_noreset(model, *, reset: Certificate | None = None, model_name: str 
     best = min(cands, key=lambda c: c.bound)
     timings["blocks"] = time.perf_counter() - t1
     t2 = time.perf_counter()
-    vals, est_method = _estimate_eigs(model, dense_max)
+    vals, est_method = None, "not computed (the bound proves rho(M) < 1)"
+    if best.bound >= 1.0 or model.n + model.d <= dense_max:
+        vals, est_method = _estimate_eigs(model, dense_max)
     est = None if vals is None else float(np.max(np.abs(vals)))
     timings["rho_estimate"] = time.perf_counter() - t2
     notes = [f"rho(M) estimate {est!r} ({est_method}; not a proof)",
