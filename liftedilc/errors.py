@@ -96,8 +96,15 @@ class CausalLimitWarning(UserWarning):
     """No causal learning filter can converge monotonically (a plant zero outside |z| = 1)."""
 
 
+class NotTrialPeriodicWarning(UserWarning):
+    """A disturbance periodic in the machine is not periodic in the trial (its phase drifts
+    from trial to trial): the trial map's fixed point, and what learning removes, do not
+    apply to it."""
+
+
 __all__ = [
     "LiftedILCError",
+    "NotTrialPeriodicWarning",
     "DimensionError",
     "NonFiniteError",
     "SampleTimeError",

@@ -346,7 +346,8 @@ class NoResetHistory:
 
 
 def simulate_noreset(model: NoResetModel, r=None, exogenous=None, trials: int = 30, *,
-                     x0=None, u0=None, reset: bool = False) -> NoResetHistory:
+                     x0=None, u0=None, reset: bool = False, learn: bool = True
+                     ) -> NoResetHistory:
     """Trials ``0..trials`` back to back by the lifted model (or reset, for comparison).
 
     Parameters
@@ -360,6 +361,8 @@ def simulate_noreset(model: NoResetModel, r=None, exogenous=None, trials: int = 
         State at the start of trial 0 and its input (zeros).
     reset : bool
         Start every trial from ``x0`` (the reset model) instead of the previous end state.
+    learn : bool
+        ``False``: keep ``u = u0`` (feedback only).
     """
     K = as_int(trials, "trials", minimum=0)
     r = np.zeros(model.N) if r is None else as_vector(r, "r", length=model.N)
@@ -371,7 +374,8 @@ def simulate_noreset(model: NoResetModel, r=None, exogenous=None, trials: int = 
         w = exogenous(k) if callable(exogenous) else exogenous
         y, x_next = model.trial(x, u, w)
         E[k], U[k], X[k] = r - y, u, x
-        u = np.asarray(model.law.update(u, E[k]), float)
+        if learn:
+            u = np.asarray(model.law.update(u, E[k]), float)
         x = start if reset else x_next
     return NoResetHistory(errors=E, inputs=U, states=X)
 

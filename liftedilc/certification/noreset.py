@@ -50,8 +50,10 @@ outside the unit disk are not proven (the estimate is reported).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -59,7 +61,7 @@ import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 from scipy.sparse.linalg import LinearOperator, gmres
 
-from liftedilc.errors import SystemTypeError
+from liftedilc.errors import DimensionError, SystemTypeError
 from liftedilc.laws._maps import apply, linop
 from liftedilc.operators.base import as_operator
 from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
@@ -256,7 +258,11 @@ def _weightings(A: np.ndarray, Phi: np.ndarray, X: np.ndarray, Y: np.ndarray):
     for kind, F in (("Lyapunov of A", A), ("Lyapunov of Phi", Phi)):
         if float(np.max(np.abs(np.linalg.eigvals(F)))) < 1.0:
             try:
-                P = sla.solve_discrete_lyapunov(F.T, np.eye(n))
+                # An ill-conditioned solve is fine here: any invertible S gives a valid
+                # bound (its condition number enters the allowance).
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", sla.LinAlgWarning)
+                    P = sla.solve_discrete_lyapunov(F.T, np.eye(n))
                 S = sla.cholesky((P + P.T) / 2, lower=False)
                 lyap.append((kind, S, np.linalg.inv(S)))
             except (np.linalg.LinAlgError, ValueError):
@@ -296,6 +302,9 @@ def scaled_map(T, beta: float):
     ``beta^(i - j)``): Toeplitz maps stay Toeplitz (taps scaled), others stay lazy."""
     if beta == 1.0:
         return T
+    if isinstance(T, np.ndarray):
+        Dv = time_weights(T.shape[0], beta)
+        return Dv[:, None] * T / Dv[None, :]
     op = as_operator(T)
     d = op.shape[0]
     column = getattr(op, "column", None)
@@ -365,7 +374,7 @@ def _weightings_for(kind, S, Si, p: _Parts, beta: float) -> list[Weighting]:
 
 def _norm_estimate(T) -> float:
     """``||T||_2`` by Lanczos on ``T^T T`` (an estimate: it chooses ``beta`` only)."""
-    return float(norm_lanczos(T, rtol=1e-6).value)
+    return float(norm_lanczos(T, rtol=LANCZOS_CHOICE_RTOL, maxiter=LANCZOS_CHOICE_MAXITER).value)
 
 
 def _best_for(model, TD, beta: float, tau: float):
@@ -433,7 +442,11 @@ def divergence_test(model, lam: float, tau: float) -> tuple[bool, str]:
 
 #: Time weightings tried: ``beta`` per sample (``D_j = beta^(j - d + 1)``); those with
 #: ``beta^(d-1) > MAX_TIME_WEIGHT_RATIO`` are skipped.
-TIME_WEIGHT_RATES = (1.0, 1.0005, 1.001, 1.002, 1.003, 1.005, 1.0075, 1.01, 1.02)
+TIME_WEIGHT_RATES = (1.0, 1.001, 1.002, 1.003, 1.005, 1.0075, 1.01, 1.02)
+
+#: Lanczos tolerance and steps of the estimate that chooses ``beta`` (a choice, no claim).
+LANCZOS_CHOICE_RTOL = 1e-4
+LANCZOS_CHOICE_MAXITER = 80
 
 #: Largest ratio of the time weights (end of the window over its start).
 MAX_TIME_WEIGHT_RATIO = 1e12
@@ -482,9 +495,22 @@ def _verdict(model, best: Weighting, wit: float, tau: float, vals, timings, note
                             f"witness {wit!r})"), None
 
 
+def _checked_dense(model, T_dense) -> np.ndarray:
+    """``T_dense`` after a check against the model's own ``T`` (one random vector)."""
+    Td = np.asarray(T_dense, dtype=float)
+    if Td.shape != (model.d, model.d):
+        raise DimensionError(f"T_dense must be {model.d} x {model.d}, got {Td.shape}")
+    v = np.random.default_rng(0).standard_normal(model.d)
+    ref = apply(model.T, v)
+    if np.linalg.norm(Td @ v - ref) > 1e-9 * max(np.linalg.norm(ref), 1e-300):
+        raise DimensionError("T_dense does not reproduce the model's reset map (relative "
+                             "difference above 1e-9 on a random vector)")
+    return Td
+
+
 def certify_noreset(model, *, reset: Certificate | None = None, model_name: str = "no reset",
                     dense_max: int = 600, reset_options: dict | None = None,
-                    time_weights_tried=TIME_WEIGHT_RATES) -> NoResetCertificate:
+                    time_weights_tried=TIME_WEIGHT_RATES, T_dense=None) -> NoResetCertificate:
     """Certify (or refute) convergence of the no-reset recursion ``z_{k+1} = M z_k``.
 
     Parameters
@@ -504,6 +530,10 @@ def certify_noreset(model, *, reset: Certificate | None = None, model_name: str 
         above 1000 samples).
     time_weights_tried : sequence of float
         Rates ``beta`` (per sample) of the time weighting tried (``1``: none).
+    T_dense : ndarray, optional
+        ``T`` as a dense array (checked against ``T``'s matvec on a random vector), used
+        for the reset and the time-weighted certificates: a matrix-free map whose dense
+        form the caller can build faster than column by column.
 
     Returns
     -------
@@ -529,8 +559,11 @@ def certify_noreset(model, *, reset: Certificate | None = None, model_name: str 
         raise SystemTypeError(f"model_name must be one of {MODELS}, got {model_name!r}")
     t0 = time.perf_counter()
     timings, opts = {}, dict(reset_options or {})
+    T = model.T if T_dense is None else _checked_dense(model, T_dense)
+    if T_dense is not None:
+        model = dataclasses.replace(model, T=T)
     if reset is None:
-        reset = certify(model.T, **opts, label=f"reset map ({model.space})")
+        reset = certify(T, **opts, label=f"reset map ({model.space})")
     timings["reset"] = time.perf_counter() - t0
     tau, wit = float(reset.upper), float(reset.lower)
     t1 = time.perf_counter()

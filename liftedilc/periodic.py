@@ -1,0 +1,179 @@
+r"""Disturbances periodic in the machine, not necessarily in the trial.
+
+A rotor's unbalance force ``m_u e Omega^2 sin(Omega t + phi)`` repeats every revolution,
+``2 pi / Omega`` seconds. Trials of ``N_u`` samples back to back (:mod:`liftedilc.noreset`)
+see it as the same signal every trial only when a trial lasts an integer number of
+periods (``Omega N_u dt`` a multiple of ``2 pi``: the trial is *synchronized*). Otherwise
+trial ``k`` sees ``d_k(m) = A sin(Omega m dt + phi + k theta)`` with the phase drift per
+trial
+
+.. math::
+
+    \theta = \Omega N_u \, dt \pmod{2\pi},
+
+and the forcing of the trial recursion rotates: ``z_{k+1} = M z_k + Im(c e^{j theta k})``.
+Its steady state is ``z_k = Im(Z e^{j theta k})`` with ``Z = (e^{j theta} I - M)^{-1} c``:
+the law learns a signal that has moved on by the time it is applied, and the converged
+error can be larger than with feedback alone. :func:`converged_error` computes it (trials
+back to back until the transient has died out) with and without learning, and
+:func:`check_trial_periodic` warns (:class:`~liftedilc.errors.NotTrialPeriodicWarning`)
+with the drift and the expected gain instead of letting a trial-invariant premise stand.
+The derivation is in ``docs/theory/no-reset.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from liftedilc._validate import as_int, as_positive
+from liftedilc.errors import DimensionError, NonFiniteError, NotTrialPeriodicWarning
+from liftedilc.noreset import NoResetModel, simulate_noreset
+
+#: A drift per trial below this (rad, after wrapping to (-pi, pi]) counts as synchronized:
+#: over 1e4 trials it moves the disturbance by at most 1e-5 rad.
+PERIODIC_PHASE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class PeriodicDisturbance:
+    """``d(t) = amplitude sin(omega t + phase)`` on exogenous input ``channel`` (machine time).
+
+    Attributes
+    ----------
+    amplitude : float
+        In the unit of the disturbance input (N for a force).
+    omega : float
+        rad/s.
+    phase : float
+        rad at ``t = 0`` (the start of trial 0).
+    channel : int
+        Index among the model's exogenous inputs (:attr:`NoResetModel.Bw` columns).
+
+    Examples
+    --------
+    >>> import math
+    >>> d = PeriodicDisturbance(1.0, 2 * math.pi * 50.0)
+    >>> d.samples_per_period(1e-5)
+    2000.0
+    >>> round(d.drift(2000, 1e-5), 12), round(d.drift(500, 1e-5), 6)
+    (0.0, 1.570796)
+    """
+
+    amplitude: float
+    omega: float
+    phase: float = 0.0
+    channel: int = 0
+
+    def __post_init__(self):
+        for name in ("amplitude", "omega", "phase"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise NonFiniteError(f"{name} must be a finite number, got {v!r}")
+        as_positive(self.omega, "omega")
+        as_int(self.channel, "channel", minimum=0)
+
+    def samples_per_period(self, dt: float) -> float:
+        """``2 pi / (omega dt)``."""
+        return 2 * math.pi / (self.omega * as_positive(dt, "dt"))
+
+    def drift(self, n_in: int, dt: float) -> float:
+        """Phase drift per trial ``theta`` (rad, wrapped to ``(-pi, pi]``)."""
+        theta = math.fmod(self.omega * as_int(n_in, "n_in", minimum=1) * dt, 2 * math.pi)
+        if theta > math.pi:
+            theta -= 2 * math.pi
+        return theta
+
+    def trial_periodic(self, n_in: int, dt: float) -> bool:
+        """True when the drift per trial is below :data:`PERIODIC_PHASE_TOL`."""
+        return abs(self.drift(n_in, dt)) <= PERIODIC_PHASE_TOL
+
+    def trial(self, k: int, n_in: int, dt: float, q: int) -> np.ndarray:
+        """The ``(n_in, q)`` exogenous input of trial ``k`` (back to back from ``t = 0``)."""
+        if self.channel >= q:
+            raise DimensionError(f"channel {self.channel} out of range: the model has {q} "
+                                 "exogenous inputs")
+        t = (k * n_in + np.arange(n_in)) * dt
+        w = np.zeros((n_in, q))
+        w[:, self.channel] = self.amplitude * np.sin(self.omega * t + self.phase)
+        return w
+
+
+@dataclass(frozen=True)
+class ConvergedError:
+    """RMS errors per trial with and without learning, and what they mean.
+
+    ``learning`` and ``feedback``: rms of ``e_k`` over the trials run; ``converged`` and
+    ``feedback_only``: their mean over the last ``tail`` trials; ``gain = converged /
+    feedback_only`` (below 1: learning helps); ``theta``: the drift per trial.
+    """
+
+    learning: np.ndarray
+    feedback: np.ndarray
+    converged: float
+    feedback_only: float
+    gain: float
+    theta: float
+    synchronized: bool
+    samples_per_period: float
+
+    def describe(self) -> str:
+        state = "synchronized" if self.synchronized else (
+            f"not synchronized: the disturbance phase moves by {self.theta:.4g} rad "
+            f"({self.theta / (2 * math.pi):.4g} revolution) per trial")
+        return (f"{state}; {self.samples_per_period:.6g} samples per period; converged rms "
+                f"error {self.converged:.4g} with learning vs {self.feedback_only:.4g} "
+                f"feedback only (gain {self.gain:.4g})")
+
+
+def converged_error(model: NoResetModel, disturbance: PeriodicDisturbance, *,
+                    trials: int = 100, tail: int = 10, r=None) -> ConvergedError:
+    """Trials back to back under ``disturbance``, with and without learning (module docs).
+
+    The steady state is reached when the transient ``M^k z_0`` has died out: for a map
+    certified with bound ``b`` after about ``log(1e-6) / log(b)`` trials; ``trials`` must
+    cover it (the last ``tail`` trials are averaged).
+    """
+    K = as_int(trials, "trials", minimum=1)
+    tail = min(as_int(tail, "tail", minimum=1), K)
+    q = model.Bw.shape[1]
+
+    def w(k):
+        return disturbance.trial(k, model.n_in, model.dt, q)
+    learn = simulate_noreset(model, r, w, K).rms()
+    fb = simulate_noreset(model, r, w, K, learn=False).rms()
+    conv, base = float(np.mean(learn[-tail:])), float(np.mean(fb[-tail:]))
+    return ConvergedError(learn, fb, conv, base, conv / base if base > 0 else math.inf,
+                          disturbance.drift(model.n_in, model.dt),
+                          disturbance.trial_periodic(model.n_in, model.dt),
+                          disturbance.samples_per_period(model.dt))
+
+
+def check_trial_periodic(disturbance: PeriodicDisturbance, n_in: int, dt: float, *,
+                         result: ConvergedError | None = None, stacklevel: int = 2) -> bool:
+    """Warn (:class:`NotTrialPeriodicWarning`) when ``disturbance`` is not trial-periodic.
+
+    Returns True when it is. ``result``: a :func:`converged_error` whose expected gain of
+    learning the warning quotes.
+    """
+    if disturbance.trial_periodic(n_in, dt):
+        return True
+    theta = disturbance.drift(n_in, dt)
+    spp = disturbance.samples_per_period(dt)
+    msg = (f"the periodic disturbance ({spp:.6g} samples per period) is not periodic in the "
+           f"trial of {n_in} samples: its phase moves by {theta:.4g} rad "
+           f"({theta / (2 * math.pi):.4g} period) per trial, so the trial map's fixed point "
+           "does not describe it; synchronize the trial (an integer number of periods, e.g. "
+           f"{max(1, round(n_in / spp)) * spp:.6g} samples if that is an integer)")
+    if result is not None:
+        msg += (f"; expected gain of learning on it: {result.gain:.4g} (converged rms "
+                f"{result.converged:.4g} vs {result.feedback_only:.4g} feedback only)")
+    warnings.warn(msg, NotTrialPeriodicWarning, stacklevel=stacklevel)
+    return False
+
+
+__all__ = ["PERIODIC_PHASE_TOL", "PeriodicDisturbance", "ConvergedError", "converged_error",
+           "check_trial_periodic"]
