@@ -166,8 +166,8 @@ def check_trial_periodic(disturbance: PeriodicDisturbance, n_in: int, dt: float,
     msg = (f"the periodic disturbance ({spp:.6g} samples per period) is not periodic in the "
            f"trial of {n_in} samples: its phase moves by {theta:.4g} rad "
            f"({theta / (2 * math.pi):.4g} period) per trial, so the trial map's fixed point "
-           "does not describe it; synchronize the trial (an integer number of periods, e.g. "
-           f"{max(1, round(n_in / spp)) * spp:.6g} samples if that is an integer)")
+           "does not describe it; synchronize the trial: it must last an integer number of "
+           f"periods and of samples (one period is {spp:.6g} samples)")
     if result is not None:
         msg += (f"; expected gain of learning on it: {result.gain:.4g} (converged rms "
                 f"{result.converged:.4g} vs {result.feedback_only:.4g} feedback only)")
