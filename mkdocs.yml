@@ -34,6 +34,7 @@ nav:
       - 'Robust Q-filtered ILC': theory/robust-ilc.md
       - 'Actuator limits (constrained ILC)': theory/constrained-ilc.md
       - What a certificate proves: theory/what-a-certificate-proves.md
+      - 'Machines that do not reset': theory/no-reset.md
       - MIMO lifting: theory/mimo.md
       - MIMO laws and synthesis: theory/mimo-laws.md
   - The paper, corrected: paper-corrections.md

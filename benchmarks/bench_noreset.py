@@ -1,0 +1,59 @@
+"""The no-reset certificate's structured blocks against the dense computation on M.
+
+The bearing's robust Q-filtered law on 2000 input samples (one revolution at 3000 rpm),
+and the FIR part of the same law (error space, a Toeplitz reset map) at 2000 and 10000
+samples. Structured: the coupling blocks (``n`` matvecs of the law, an ``N_u``-step
+recursion), the weightings and the Gram/Perron bounds, given the reset certificates.
+Dense: forming ``M`` and its eigenvalues and 2-norm with numpy, the naive reference, in
+the same run. Prints the times and their ratio.
+
+Run: ``python benchmarks/bench_noreset.py``
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from liftedilc.apps.amb import unbalance as ub
+from liftedilc.certification import certify
+from liftedilc.certification.noreset import certify_noreset
+from liftedilc.laws import FIRLaw
+
+LAW = Path(__file__).resolve().parent.parent / "examples" / "data" / "unbalance_law.json"
+
+
+def _case(label: str, law, dense: bool) -> None:
+    t = time.perf_counter()
+    m = ub.unbalance_model(law)
+    t_model = time.perf_counter() - t
+    reset = certify(m.T, dense=dense) if dense else certify(m.T)
+    t = time.perf_counter()
+    cert = certify_noreset(m, reset=reset, time_weights_tried=(1.0,))
+    t_blocks = time.perf_counter() - t
+    print(f"{label}: n = {m.n}, d = {m.d}; model {t_model:.3f} s; blocks, weightings and "
+          f"bound (reset certificate given) {t_blocks:.3f} s: {cert.verdict}, ||M||_W <= "
+          f"{cert.bound:.6g} (reset {reset.upper:.6g})")
+    if m.n + m.d <= 2100:
+        t = time.perf_counter()
+        Md = m.to_dense()
+        rho = float(np.max(np.abs(np.linalg.eigvals(Md))))
+        nrm = float(np.linalg.norm(Md, 2))
+        t_dense = time.perf_counter() - t
+        print(f"  dense M: rho = {rho:.6g}, ||M||_2 = {nrm:.4g}, {t_dense:.2f} s; "
+              f"dense / structured = {t_dense / t_blocks:.0f}x")
+
+
+def main() -> None:
+    data = json.loads(LAW.read_text())
+    _case("Q-filtered law, N_u = 2000", ub.load_law(LAW, 2000), True)
+    for n_in in (2000, 10000):
+        law = FIRLaw(data["taps"], data["lead"], n_in - data["lead"])
+        _case(f"FIR law (no Q), N_u = {n_in}", law, False)
+
+
+if __name__ == "__main__":
+    main()
