@@ -23,7 +23,7 @@ LAYERS = {
     "laws": 3,
     "uncertainty": 4,
     "loops": 5, "observers": 5,
-    "trialmap": 6, "simulate": 6, "noise": 6, "noreset": 6, "periodic": 6,
+    "trialmap": 6, "simulate": 6, "noise": 6, "noreset": 6, "periodic": 6, "repetitive": 6,
     "certification": 7,
     "robust": 8,
     "synthesis": 9,
