@@ -137,8 +137,14 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
         files[f"certificate-delay-{d}.json"] = c.to_json() + "\n"
     if check is not None:
         files["robust-check.json"] = json.dumps(check.to_dict(), indent=1, default=float) + "\n"
+    from liftedilc.scenario.noreset import noreset_outputs
+
+    noreset_lines, noreset_files = noreset_outputs(model, progress)
+    files.update(noreset_files)
     progress(f"writing {out}")
     rep = _report(model, cert, check, why)
+    for line in noreset_lines:
+        rep.text(line)
     for d, c in delays.items():
         rep.text(f"With {d} extra sample(s) of input delay (certificate-delay-{d}.json): "
                  f"{c.verdict} ({c.reason}).",

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from liftedilc.errors import ScenarioError
+from liftedilc.scenario.noreset_keys import noreset_options
 
 SCHEMA_VERSION = 1
 
@@ -41,7 +42,9 @@ _TABLES = {
     "limits": {"u_max", "du_max"},
     "noise": {"sigma"},
     "reference": {"type", "amplitude", "frequency", "start", "file"},
-    "trial": {"N", "dt", "trials"},
+    "trial": {"N", "dt", "trials", "reset"},
+    # No reset and periodic disturbances: checked by liftedilc.scenario.noreset.
+    "disturbance": {"type", "amplitude", "rpm", "frequency", "phase", "B"},
     "learn": {"tolerance"},
     "synthesis": {"causal_taps", "lead", "q_cutoffs_hz", "band_hz", "q_order", "max_gain"},
 }
@@ -423,6 +426,7 @@ def parse_generic(data: dict, *, source: str = "<dict>", base: str | os.PathLike
     if impulse is not None and "dt" in p:
         raise ScenarioError(f"{source}: [plant] dt: an impulse response takes its sample time "
                             "from its time column")
+    noreset_options(data, source)           # [trial] reset, [disturbance]
     loop = system_spec(tables["loop"], "loop", source, required=False)
     if tables["loop"] and loop is None:
         raise ScenarioError(f"{source}: [loop] needs a controller model (num/den, "

@@ -1,0 +1,120 @@
+"""Scenario files of machines that do not reset: ``[trial] reset`` and ``[disturbance]``.
+
+Keys (``docs/command-line.md``; the theory in ``docs/theory/no-reset.md``)::
+
+    [trial]
+    reset = false            # default true: every trial from the same state
+
+    [disturbance]
+    type = "periodic"        # the one type
+    amplitude = 0.1616       # in the disturbance input's unit (N for a force)
+    rpm = 3000.0             # or frequency = 50.0 (Hz): the period of the machine
+    phase = 0.0              # rad at the start of trial 0
+    B = [[0.0], [0.611], [0.0]]   # optional, a state-space [plant]: the disturbance's
+                                  # input column (default: it enters with the plant input)
+
+With ``reset = false`` ``liftedilc certify`` also certifies the no-reset map (trials back
+to back, the loop's state carried over: :func:`liftedilc.certification.noreset.
+certify_noreset`) and writes ``noreset-certificate.json``; with a periodic disturbance it
+computes the converged error with and without learning and warns
+(:class:`~liftedilc.errors.NotTrialPeriodicWarning`) when the disturbance is not periodic
+in the trial (a trial of ``input_length(law)`` samples). ``init``/``learn`` need nothing
+more: the machine carries its own state from trial to trial, and the law's update is the
+same; the run's prediction then rests on this certificate.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import control as ct
+import numpy as np
+
+from liftedilc.certification.noreset import NoResetCertificate, certify_noreset
+from liftedilc.errors import NotTrialPeriodicWarning, ScenarioError
+from liftedilc.laws.base import input_length
+from liftedilc.noreset import noreset_model
+from liftedilc.periodic import check_trial_periodic, converged_error
+from liftedilc.scenario.noreset_keys import DISTURBANCE_KEYS, NoResetOptions, noreset_options
+
+#: Largest trial whose matrix-free reset map is made dense for its certificates.
+NORESET_DENSE_MAX_N = 4000
+
+
+def disturbance_loop(model, opts: NoResetOptions) -> ct.StateSpace:
+    """The discrete loop with inputs ``[rho, d]`` and output ``y`` (``rho -> y`` is the map
+    the law acts on; ``d`` enters with ``[disturbance] B`` or with the plant input)."""
+    from liftedilc.scenario.build import system
+
+    sc = model.scenario
+    if sc.plant is None:
+        raise ScenarioError(f"{sc.source}: the no-reset model needs a model plant (not an "
+                            "impulse response): its state is what the trials hand over")
+    plant = ct.ss(system(sc.plant))
+    if plant.ninputs != 1 or plant.noutputs != 1:
+        raise ScenarioError(f"{sc.source}: the no-reset model is single-channel")
+    Bd = np.asarray(plant.B, float) if opts.B is None else np.asarray(opts.B, float)
+    if Bd.shape != (plant.nstates, 1):
+        raise ScenarioError(f"{sc.source}: [disturbance] B has {Bd.shape[0]} rows, the plant "
+                            f"has {plant.nstates} states")
+    both = ct.ss(plant.A, np.hstack([np.asarray(plant.B, float), Bd]), plant.C,
+                 np.zeros((1, 2)), plant.dt)
+    pd = ct.c2d(both, sc.dt, "zoh") if both.dt == 0 else both
+    Ap, B2, Cp = (np.asarray(M, float) for M in (pd.A, pd.B, pd.C))
+    Bu, Bdd = B2[:, :1], B2[:, 1:]
+    if sc.loop is None:
+        return ct.ss(Ap, B2, Cp, np.zeros((1, 2)), sc.dt)
+    K = ct.ss(system(sc.loop))
+    Kd = ct.c2d(K, sc.dt, "tustin") if K.dt == 0 else K
+    Ak, Bk, Ck, Dk = (np.asarray(M, float) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
+    nk = Ak.shape[0]
+    A = np.block([[Ap - Bu @ Dk @ Cp, Bu @ Ck], [-Bk @ Cp, Ak]]) if nk else Ap - Bu @ Dk @ Cp
+    B = np.block([[Bu @ Dk, Bdd], [Bk, np.zeros((nk, 1))]]) if nk else np.hstack([Bu @ Dk, Bdd])
+    C = np.hstack([Cp, np.zeros((1, nk))])
+    return ct.ss(A, B, C, np.zeros((1, 2)), sc.dt)
+
+
+def _dense_reset_map(m) -> np.ndarray | None:
+    """The reset map as a dense array when it is matrix-free and small enough."""
+    if isinstance(m.T, np.ndarray) or getattr(m.T, "is_toeplitz", False) \
+            or m.d > NORESET_DENSE_MAX_N:
+        return None
+    from liftedilc.laws._maps import linop
+    return linop(m.T).matmat(np.eye(m.d))
+
+
+def noreset_outputs(model, progress=lambda s: None) -> tuple[list[str], dict[str, str]]:
+    """``(report lines, files)`` of the no-reset part of ``liftedilc certify`` (empty when
+    the scenario resets and has no periodic disturbance)."""
+    sc = model.scenario
+    opts = noreset_options(sc.raw, sc.source)
+    if opts.reset and opts.disturbance is None:
+        return [], {}
+    progress("building the no-reset model (trials back to back)")
+    m = noreset_model(disturbance_loop(model, opts), model.law)
+    progress("certifying the no-reset map")
+    cert: NoResetCertificate = certify_noreset(m, T_dense=_dense_reset_map(m))
+    lines = [f"Model proven: {'reset' if opts.reset else 'no reset'} (trials of "
+             f"{input_length(model.law)} samples back to back, the loop's state carried "
+             f"over). No-reset map: {cert.verdict} ({cert.reason}); reset map for "
+             f"comparison: {cert.reset.verdict}, ||T||_2 <= {cert.reset.upper:.6g}."]
+    rec = cert.to_dict()
+    if opts.disturbance is not None:
+        res = converged_error(m, opts.disturbance, trials=60, tail=5)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", NotTrialPeriodicWarning)
+            periodic = check_trial_periodic(opts.disturbance, m.n_in, m.dt, result=res)
+        for c in caught:
+            warnings.warn(str(c.message), NotTrialPeriodicWarning, stacklevel=2)
+            lines.append(f"WARNING: {c.message}")
+        lines.append(f"Periodic disturbance: {res.describe()}.")
+        rec["disturbance"] = {"trial_periodic": periodic, "theta": res.theta,
+                              "samples_per_period": res.samples_per_period,
+                              "converged_rms": res.converged,
+                              "feedback_only_rms": res.feedback_only, "gain": res.gain}
+    return lines, {"noreset-certificate.json": json.dumps(rec, indent=1, default=float) + "\n"}
+
+
+__all__ = ["DISTURBANCE_KEYS", "NORESET_DENSE_MAX_N", "NoResetOptions", "noreset_options",
+           "disturbance_loop", "noreset_outputs"]

@@ -1,0 +1,74 @@
+"""The ``[trial] reset`` and ``[disturbance]`` keys of a scenario, checked.
+
+Parsed here (not in :mod:`liftedilc.scenario.noreset`, which builds and certifies) so that
+:mod:`liftedilc.scenario.schema` can check them on load without an import circle. The keys
+are documented in :mod:`liftedilc.scenario.noreset`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from liftedilc.errors import ScenarioError
+from liftedilc.periodic import PeriodicDisturbance
+
+#: Keys of the ``[disturbance]`` table.
+DISTURBANCE_KEYS = {"type", "amplitude", "rpm", "frequency", "phase", "B"}
+
+@dataclass(frozen=True)
+class NoResetOptions:
+    """What a scenario says about resets and periodic disturbances."""
+
+    reset: bool
+    disturbance: PeriodicDisturbance | None
+    B: list | None
+
+
+def _num(value, where: str, source: str, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value) or (positive and value <= 0):
+        raise ScenarioError(f"{source}: {where} = {value!r}: must be a finite "
+                            + ("positive " if positive else "") + "number")
+    return float(value)
+
+
+def noreset_options(raw: dict, source: str = "<dict>") -> NoResetOptions:
+    """Check ``[trial] reset`` and ``[disturbance]`` of a scenario's TOML content."""
+    trial = raw.get("trial", {}) if isinstance(raw.get("trial", {}), dict) else {}
+    reset = trial.get("reset", True)
+    if not isinstance(reset, bool):
+        raise ScenarioError(f"{source}: [trial] reset = {reset!r}: must be true or false")
+    t = raw.get("disturbance")
+    if t is None:
+        return NoResetOptions(reset, None, None)
+    if not isinstance(t, dict):
+        raise ScenarioError(f"{source}: [disturbance] = {t!r}: must be a table")
+    extra = sorted(set(t) - DISTURBANCE_KEYS)
+    if extra:
+        raise ScenarioError(f"{source}: unknown key {extra[0]!r} in [disturbance]; valid: "
+                            + ", ".join(sorted(DISTURBANCE_KEYS)))
+    if t.get("type", "periodic") != "periodic":
+        raise ScenarioError(f"{source}: [disturbance] type = {t.get('type')!r}: must be "
+                            "'periodic'")
+    if ("rpm" in t) == ("frequency" in t):
+        raise ScenarioError(f"{source}: [disturbance] needs exactly one of rpm and frequency "
+                            "(Hz)")
+    omega = (2 * math.pi * _num(t["rpm"], "[disturbance] rpm", source, positive=True) / 60
+             if "rpm" in t else
+             2 * math.pi * _num(t["frequency"], "[disturbance] frequency", source,
+                                positive=True))
+    if "amplitude" not in t:
+        raise ScenarioError(f"{source}: [disturbance] needs amplitude")
+    B = t.get("B")
+    if B is not None and (not isinstance(B, list) or not all(
+            isinstance(r, list) and len(r) == 1 for r in B)):
+        raise ScenarioError(f"{source}: [disturbance] B = {B!r}: must be a column "
+                            "[[b1], [b2], ...] (one row per plant state)")
+    d = PeriodicDisturbance(_num(t["amplitude"], "[disturbance] amplitude", source), omega,
+                            _num(t.get("phase", 0.0), "[disturbance] phase", source), 0)
+    return NoResetOptions(reset, d, None if B is None else
+                          [[_num(r[0], "[disturbance] B", source)] for r in B])
+
+
+__all__ = ["DISTURBANCE_KEYS", "NoResetOptions", "noreset_options"]

@@ -1,0 +1,92 @@
+"""Scenario files of machines that do not reset: ``[trial] reset = false`` and ``[disturbance]``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liftedilc import lift
+from liftedilc.cli import main
+from liftedilc.errors import NotTrialPeriodicWarning, ScenarioError
+from liftedilc.scenario.build import build_model
+from liftedilc.scenario.noreset import disturbance_loop, noreset_options, noreset_outputs
+from liftedilc.scenario.schema import parse_generic
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _scenario(**extra):
+    data = {"plant": {"num": [64.0], "den": [1.0, 8.0, 64.0]},
+            "loop": {"num": [0.5], "den": [1.0]},
+            "law": {"type": "q-filtered", "taps": [0.0, 0.1, 0.3, 0.3, 0.1], "lead": 2,
+                    "q_cutoff": 5.0, "q_order": 1, "zero_phase": True},
+            "trial": {"N": 48, "dt": 0.01, "reset": False},
+            "reference": {"type": "step", "amplitude": 0.0}}
+    for table, values in extra.items():
+        data.setdefault(table, {}).update(values)
+    return parse_generic(data, source="test.toml")
+
+
+def test_the_loop_with_a_disturbance_input_is_the_law_s_plant():
+    sc = _scenario(disturbance={"type": "periodic", "amplitude": 1.0, "frequency": 2.0})
+    model = build_model(sc)
+    loop = disturbance_loop(model, noreset_options(sc.raw, sc.source))
+    a = lift(loop[0, 0], 60, shift=1).column
+    b = lift(model.discrete, 60, shift=1).column
+    assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))
+
+
+def test_no_reset_certificate_and_the_periodic_disturbance():
+    # 50 input samples per trial (N 48 + lead 2) at dt 0.01: 2 Hz is one period per trial.
+    sc = _scenario(disturbance={"type": "periodic", "amplitude": 1.0, "frequency": 2.0})
+    lines, files = noreset_outputs(build_model(sc))
+    assert lines[0].startswith("Model proven: no reset")
+    rec = json.loads(files["noreset-certificate.json"])
+    assert rec["model"] == "no reset" and rec["verdict"] in (
+        "monotonic", "inconclusive", "not monotonic", "divergent")
+    assert rec["disturbance"]["trial_periodic"] is True
+    sc2 = _scenario(disturbance={"type": "periodic", "amplitude": 1.0, "frequency": 2.3})
+    with pytest.warns(NotTrialPeriodicWarning, match="not periodic in the trial"):
+        lines2, files2 = noreset_outputs(build_model(sc2))
+    assert any(s.startswith("WARNING") for s in lines2)
+    assert json.loads(files2["noreset-certificate.json"])["disturbance"]["trial_periodic"] \
+        is False
+
+
+def test_a_resetting_scenario_has_no_no_reset_part():
+    sc = _scenario(trial={"reset": True})
+    assert noreset_outputs(build_model(sc)) == ([], {})
+
+
+@pytest.mark.parametrize("tables, pattern", [
+    ({"trial": {"reset": "no"}}, r"\[trial\] reset = 'no'"),
+    ({"disturbance": {"type": "periodic", "amplitude": 1.0}}, "exactly one of rpm"),
+    ({"disturbance": {"type": "periodic", "amplitude": 1.0, "rpm": 1.0, "frequency": 2.0}},
+     "exactly one of rpm"),
+    ({"disturbance": {"type": "step", "amplitude": 1.0, "rpm": 1.0}}, "must be 'periodic'"),
+    ({"disturbance": {"amplitude": 1.0, "rpm": -5.0}}, r"\[disturbance\] rpm = -5.0"),
+    ({"disturbance": {"amplitude": 1.0, "rpm": 5.0, "B": [1.0, 2.0]}}, r"\[disturbance\] B"),
+    ({"disturbance": {"amplitude": 1.0, "rpm": 5.0, "gain": 2}}, "unknown key 'gain'"),
+])
+def test_malformed_no_reset_keys_name_file_key_and_value(tables, pattern):
+    with pytest.raises(ScenarioError, match=pattern):
+        _scenario(**tables)
+
+
+@pytest.mark.slow
+def test_cli_certifies_the_bearing_for_the_no_reset_map(tmp_path):
+    out = tmp_path / "unbalance"
+    code = main(["certify", str(ROOT / "examples" / "unbalance.toml"), "--out", str(out),
+                 "--quiet"])
+    # Exit 1: the generic certificate.json of a matrix-free 2000-sample Q map has no upper
+    # bound (N > 1000 is not made dense); the no-reset part certifies the dense map.
+    assert code in (0, 1)
+    rec = json.loads((out / "noreset-certificate.json").read_text())
+    assert rec["model"] == "no reset" and rec["verdict"] == "monotonic"
+    assert rec["bound"] < 1.0
+    assert rec["disturbance"]["trial_periodic"] is True
+    assert rec["disturbance"]["gain"] < 0.1
+    assert "Model proven: no reset" in (out / "report.html").read_text()
