@@ -47,8 +47,27 @@ def _case(label: str, law, dense: bool) -> None:
               f"dense / structured = {t_dense / t_blocks:.0f}x")
 
 
+def _full(law) -> None:
+    """The whole bearing certificate (reset, time-weighted, blocks), dense reset map given."""
+    import control as ct
+
+    from liftedilc import lift
+
+    m = ub.unbalance_model(law)
+    data = json.loads(LAW.read_text())
+    F = lift(ct.tf(data["Q"]["num"], data["Q"]["den"], data["dt"]), m.n_in, shift=0)
+    F = F.to_dense()
+    L = FIRLaw(data["taps"], law.lead, law.N).to_dense()
+    Td = (F.T @ F) @ (np.eye(m.n_in) - L @ m.G.to_dense()[-law.N:])
+    t = time.perf_counter()
+    cert = certify_noreset(m, T_dense=Td)
+    print(f"whole certificate, N_u = {m.n_in}: {cert.summary()}; {time.perf_counter() - t:.1f} s "
+          f"({', '.join(f'{k} {v:.2f} s' for k, v in cert.timings.items())})")
+
+
 def main() -> None:
     data = json.loads(LAW.read_text())
+    _full(ub.load_law(LAW, 2000))
     _case("Q-filtered law, N_u = 2000", ub.load_law(LAW, 2000), True)
     for n_in in (2000, 10000):
         law = FIRLaw(data["taps"], data["lead"], n_in - data["lead"])

@@ -106,6 +106,9 @@ from .simulate import (
     step_reference,
 )
 from .noise import NoiseResult, stationary_noise
+from .noreset import NoResetModel, noreset_model, simulate_noreset
+from .periodic import PeriodicDisturbance, check_trial_periodic, converged_error
+from .repetitive import repetitive_model
 from .certification import (
     VERDICTS,
     Certificate,
@@ -153,6 +156,7 @@ from .reporting import (
     plot_singular_values,
 )
 
+from .certification.noreset import NoResetCertificate, certify_noreset  # noqa: E402
 from ._version import __version__  # noqa: E402
 
 __all__ = [
@@ -179,6 +183,9 @@ __all__ = [
     "PaperDisturbance", "PlantModel", "TrialHistory", "controller_system",
     "harmonic_reference", "realtime_loop", "simulate_lifted", "simulate_time_domain",
     "step_reference", "NoiseResult", "stationary_noise",
+    "NoResetModel", "noreset_model", "simulate_noreset", "PeriodicDisturbance",
+    "check_trial_periodic", "converged_error", "repetitive_model", "NoResetCertificate",
+    "certify_noreset",
     "VERDICTS", "Certificate", "DenseNorm", "FrequencyBound", "LanczosNorm",
     "SpectralRadius", "UltimateBounds", "Verification", "Witness", "certify",
     "compare_ultimate_bounds", "forcing_bound", "frequency_bound", "norm_dense",
