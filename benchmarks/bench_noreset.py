@@ -34,9 +34,11 @@ def _case(label: str, law, dense: bool) -> None:
     t = time.perf_counter()
     cert = certify_noreset(m, reset=reset, time_weights_tried=(1.0,))
     t_blocks = time.perf_counter() - t
+    tm = cert.timings
     print(f"{label}: n = {m.n}, d = {m.d}; model {t_model:.3f} s; blocks, weightings and "
-          f"bound (reset certificate given) {t_blocks:.3f} s: {cert.verdict}, ||M||_W <= "
-          f"{cert.bound:.6g} (reset {reset.upper:.6g})")
+          f"bounds (reset certificate given) {tm['blocks']:.3f} s, rho estimate (Arnoldi, "
+          f"only when the bound is >= 1) {tm['rho_estimate']:.3f} s, total {t_blocks:.3f} s: "
+          f"{cert.verdict}, ||M||_W <= {cert.bound:.6g} (reset {reset.upper:.6g})")
     if m.n + m.d <= 2100:
         t = time.perf_counter()
         Md = m.to_dense()

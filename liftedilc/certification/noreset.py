@@ -172,10 +172,14 @@ class NoResetCertificate:
         return self.verdict == "monotonic"
 
     def summary(self) -> str:
+        """One line: the model, the verdict, the norm and its bound, the reset bound."""
         w = self.weighting
+        rho = ("rho(M) <= " + f"{self.rho_upper:.6g}") if self.rho_upper is not None else ""
+        if self.rho_lower is not None:
+            rho = f"rho(M) > {self.rho_lower:.6g}"
         return (f"{self.model} ({self.space} space): {self.verdict}; ||M||_W <= {self.bound:.6g}"
-                f" (S = {w.kind}, w = {w.w:.3g}); reset ||T||_2 <= {self.reset.upper:.6g}; "
-                f"rho(M) in [{self.rho_lower}, {self.rho_upper}]")
+                f" ({w.norm}-norm, S = {w.kind}, w = {w.w:.3g}, beta = {w.beta:g}); reset "
+                f"||T||_2 <= {self.reset.upper:.6g}; {rho}")
 
     def to_dict(self) -> dict:
         return {"schema": "liftedilc.certification.noreset/1", "verdict": self.verdict,
