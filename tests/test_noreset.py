@@ -208,6 +208,19 @@ def test_divergence_is_proven_when_the_state_feeds_back():
     assert h.norms()[-1] > 10 * h.norms()[0]            # and back to back it diverges
 
 
+def test_complex_divergence_is_proven_by_the_argument_principle():
+    # Every reset trial converges (reset bound < 1 + 1e-12), back to back the lightly damped
+    # loop's carried state drives an eigenvalue near -1.2: proven by the winding of det F.
+    loop = _msd(0.02)
+    m = noreset_model(loop, _laws(loop, 40)["Arimoto gradient"])
+    cert = certify_noreset(m, reset_options={"dense": True})
+    rho = float(np.max(np.abs(np.linalg.eigvals(m.to_dense()))))
+    assert cert.verdict == "divergent"
+    assert 1.0 < cert.rho_lower <= rho
+    E, _, _ = _back_to_back(loop, m.law, np.ones(40), np.zeros((m.n_in, 1)), 60)
+    assert np.linalg.norm(E[-1]) > 10 * np.linalg.norm(E[0])
+
+
 def test_a_growing_reset_map_is_not_monotonic_in_any_weighting():
     loop = _msd(0.1)
     h1 = float(lift(loop[0, 0], 2, shift=1).column[0])

@@ -44,8 +44,11 @@ zeros of ``det F(lambda)``, ``F(lambda) = lambda I - Phi - X (lambda I - T)^-1 Y
 complement). ``det F > 0`` for large ``lambda``; a proven ``det F(lambda_0) < 0`` at
 ``lambda_0 >= 1`` therefore proves a real eigenvalue above ``lambda_0``: ``rho(M) > lambda_0``
 (the solves are bounded by their residuals and ``||(lambda_0 - T)^-1|| <= 1 / (lambda_0 -
-tau)``; the sign is proven when that error is below ``sigma_min(F)``). Complex eigenvalues
-outside the unit disk are not proven (the estimate is reported).
+tau)``; the sign is proven when that error is below ``sigma_min(F)``). A complex (or
+negative) eigenvalue estimate ``lambda_0`` with ``|lambda_0| > max(1, tau)`` is proven by the
+argument principle: ``det F`` winds around 0 on a circle about ``lambda_0`` that stays
+outside ``max(1, tau)``, with the step between the evaluation points controlled by a
+Lipschitz bound of ``F`` (:func:`divergence_test_complex`).
 """
 
 from __future__ import annotations
@@ -444,6 +447,85 @@ def divergence_test(model, lam: float, tau: float) -> tuple[bool, str]:
     return False, f"det F({lam!r}) sign {sign:+.0f}, sigma_min {s[-1]:.3e}, error {err:.3e}"
 
 
+#: Points on the circle of the complex divergence test: first try, largest.
+WINDING_POINTS = (64, 1024)
+
+
+def _solve_shifted(model, lam: complex, R: np.ndarray) -> tuple[np.ndarray, float]:
+    """``Z = (lam I - T)^-1 R`` and the largest column residual (dense or GMRES)."""
+    d = model.d
+    if isinstance(model.T, np.ndarray) or d <= 600:
+        Td = model.T if isinstance(model.T, np.ndarray) else linop(model.T).matmat(np.eye(d))
+        Amat = lam * np.eye(d) - Td
+        Z = np.linalg.solve(Amat, R)
+        res = np.linalg.norm(Amat @ Z - R, axis=0)
+        return Z, float(res.max(initial=0.0))
+    A = LinearOperator((d, d), matvec=lambda v: lam * np.ravel(v) - apply(model.T, np.ravel(v)),
+                       dtype=complex)
+    Z = np.empty(R.shape, dtype=complex)
+    res = 0.0
+    for j in range(R.shape[1]):
+        Z[:, j], _ = gmres(A, R[:, j].astype(complex), rtol=SOLVE_RTOL, atol=0.0, maxiter=200)
+        res = max(res, float(np.linalg.norm(A.matvec(Z[:, j]) - R[:, j])))
+    return Z, res
+
+
+def divergence_test_complex(model, lam0: complex, tau: float) -> tuple[bool, str]:
+    """Prove an eigenvalue of ``M`` in the disk ``|lam - lam0| <= delta`` by the argument
+    principle on ``det F`` (``docs/theory/no-reset.md``), ``|lam0| > max(1, tau)``.
+
+    ``delta = (|lam0| - max(1, tau)) / 2``. On the circle, ``F_S = S F S^-1`` (a balancing
+    ``S``) is evaluated at ``K`` points; between neighbours ``||F_S(a) - F_S(b)|| <= L |a -
+    b|`` with ``L = 1 + ||S X|| ||Y S^-1|| / (|lam| - tau)^2``. When ``n asin(q) < pi / 2``
+    with ``q = (L h + errors) / (sigma_min(F_S) - error)`` at every point, ``F`` is
+    nonsingular on the circle and the computed winding number of ``det F`` is exact; a
+    winding of at least 1 is a zero of ``det F`` in the disk, an eigenvalue of ``M`` (no
+    eigenvalue of ``T``: ``|lam| > tau``) of modulus ``>= |lam0| - delta > 1``.
+    """
+    n = model.n
+    floor = max(1.0, tau)
+    r0 = abs(complex(lam0))
+    if n == 0 or not r0 > floor:
+        return False, f"|lambda_0| = {r0!r} not above max(1, tau) = {floor!r}"
+    delta = 0.5 * (r0 - floor)
+    S, Si = _balancing(model.X, model.Y, n)
+    XS, YS, PhiS = S @ model.X, model.Y @ Si, S @ model.Phi @ Si
+    xi, eta = _norm_upper(XS, model.d), _norm_upper(YS, model.d)
+    rmin = r0 - delta
+    L = 1.0 + xi * eta / (rmin - tau) ** 2
+    for K in WINDING_POINTS:
+        lams = complex(lam0) + delta * np.exp(2j * np.pi * np.arange(K) / K)
+        h = 2 * np.pi * delta / K
+        Fs, s_min, errs = [], [], []
+        for lam in lams:
+            Z, res = _solve_shifted(model, lam, YS)
+            F = lam * np.eye(n) - PhiS - XS @ Z
+            err = xi * res * math.sqrt(n) / (abs(lam) - tau) + BLOCK_ROUNDING_FACTOR * (
+                model.d + n) * EPS * (abs(lam) + float(np.linalg.norm(F, 2)))
+            Fs.append(F)
+            errs.append(err)
+            s_min.append(float(np.linalg.svd(F, compute_uv=False)[-1]))
+        ok = True
+        for j in range(K):
+            k = (j + 1) % K
+            margin = s_min[j] - errs[j]
+            q = (L * h + errs[j] + errs[k]) / margin if margin > 0 else math.inf
+            if not q < 1 or n * math.asin(q) >= math.pi / 2:
+                ok = False
+                break
+        if not ok:
+            continue
+        dets = np.array([np.linalg.det(F) for F in Fs])
+        winding = int(round(float(np.sum(np.angle(np.roll(dets, -1) / dets))) / (2 * np.pi)))
+        if winding >= 1:
+            return True, (f"det F winds {winding} time(s) around 0 on |lambda - {lam0:.6g}| = "
+                          f"{delta:.3g} ({K} points, steps proven): an eigenvalue of M of "
+                          f"modulus >= {rmin!r}")
+        return False, f"det F winds {winding} times around 0 on the circle ({K} points)"
+    return False, (f"the circle around {lam0:.6g} is too close to a zero of det F for "
+                   f"{WINDING_POINTS[-1]} points (step control failed)")
+
+
 #: Time weightings tried: ``beta`` per sample (``D_j = beta^(j - d + 1)``); those with
 #: ``beta^(d-1) > MAX_TIME_WEIGHT_RATIO`` are skipped.
 TIME_WEIGHT_RATES = (1.0, 1.001, 1.002, 1.003, 1.005, 1.0075, 1.01, 1.02)
@@ -488,10 +570,17 @@ def _verdict(model, best: Weighting, wit: float, tau: float, vals, timings, note
                    "Schur complement test")
     if lam is not None:
         proven, why = divergence_test(model, lam, tau)
+    if not proven and vals is not None and tau < 1e300:
+        top = complex(vals[int(np.argmax(np.abs(vals)))])
+        if abs(top) > max(1.0, tau):
+            ok, why_c = divergence_test_complex(model, top, tau)
+            if ok:
+                proven, lam = True, 0.5 * (abs(top) + max(1.0, tau))
+            why = f"{why}; {why_c}"
     timings["divergence_test"] = time.perf_counter() - t3
     notes.append(why)
     if proven:
-        return "divergent", f"rho(M) > {lam!r} >= 1 ({why})", lam
+        return "divergent", f"rho(M) >= {lam!r} > 1 ({why})", lam
     if wit > 1.0:
         return "not monotonic", (f"reset witness ||T v|| / ||v|| >= {wit!r} > 1: z = (0, v) "
                                  "grows in every weighting diag(w S, I)"), None
@@ -606,4 +695,5 @@ def certify_noreset(model, *, reset: Certificate | None = None, model_name: str 
 
 __all__ = ["BLOCK_ROUNDING_FACTOR", "SOLVE_RTOL", "GRAMIAN_REGULARIZATION", "MODELS",
            "TIME_WEIGHT_RATES", "MAX_TIME_WEIGHT_RATIO", "Weighting", "NoResetCertificate",
-           "perron", "time_weights", "scaled_map", "divergence_test", "certify_noreset"]
+           "perron", "time_weights", "scaled_map", "divergence_test",
+           "divergence_test_complex", "WINDING_POINTS", "certify_noreset"]
