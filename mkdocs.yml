@@ -36,6 +36,7 @@ nav:
       - 'Proven over the box': theory/parameter-boxes.md
       - 'Actuator limits (constrained ILC)': theory/constrained-ilc.md
       - What a certificate proves: theory/what-a-certificate-proves.md
+      - 'Machines that do not reset': theory/no-reset.md
       - MIMO lifting: theory/mimo.md
       - MIMO laws and synthesis: theory/mimo-laws.md
       - 'Structured Q-filtered maps (no dense SVD)': theory/structured-maps.md

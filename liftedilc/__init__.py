@@ -56,6 +56,18 @@ _EXPORTS = {
     ".noise": (
         "NoiseResult", "stationary_noise"
     ),
+    ".noreset": (
+        "NoResetModel", "noreset_model", "simulate_noreset"
+    ),
+    ".periodic": (
+        "PeriodicDisturbance", "check_trial_periodic", "converged_error"
+    ),
+    ".repetitive": (
+        "repetitive_model",
+    ),
+    ".certification.noreset": (
+        "NoResetCertificate", "certify_noreset"
+    ),
     ".certification": (
         "VERDICTS", "Certificate", "DenseNorm", "FrequencyBound", "LanczosNorm",
         "SpectralRadius", "UltimateBounds", "Verification", "Witness", "certify",
@@ -127,6 +139,9 @@ __all__ = [
     "PaperDisturbance", "PlantModel", "TrialHistory", "controller_system",
     "harmonic_reference", "realtime_loop", "simulate_lifted", "simulate_time_domain",
     "step_reference", "NoiseResult", "stationary_noise",
+    "NoResetModel", "noreset_model", "simulate_noreset", "PeriodicDisturbance",
+    "check_trial_periodic", "converged_error", "repetitive_model", "NoResetCertificate",
+    "certify_noreset",
     "VERDICTS", "Certificate", "DenseNorm", "FrequencyBound", "LanczosNorm",
     "SpectralRadius", "UltimateBounds", "Verification", "Witness", "certify",
     "compare_ultimate_bounds", "forcing_bound", "frequency_bound", "norm_dense",
