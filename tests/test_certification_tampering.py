@@ -154,3 +154,113 @@ def test_caller_notes_and_label_are_free_text(honest):
     d["certificate_sha256"] = content_hash(d)
     # Free text carries no claim: appended notes verify, the label is recomputed as given.
     assert verify_certificate(d).ok
+
+
+# -- forgeries the decoder and the work limits refuse (issue 21) -----------------------------
+def _rehash(d):
+    d["certificate_sha256"] = content_hash(d)
+    return d
+
+
+def test_complex_array_is_refused_not_cast():
+    """A column stored as complex128 (real part = a contraction): refused, never cast.
+
+    Cast to float the imaginary part vanishes, and the stored operator hash (taken of the
+    float data) still matches: before issue 21 this forgery verified as "monotonic".
+    """
+    import base64
+
+    from liftedilc.errors import CertificateError
+
+    c = np.r_[0.5, 0.1 * 0.6 ** np.arange(40)]
+    d = certify(CausalToeplitz(c)).to_dict()
+    assert d["verdict"] == "monotonic"
+    forged = c + 1j * np.r_[0.0, 3.0 * 0.9 ** np.arange(40)]
+    # The map the file would hold: its norm is far above 1 (dense reference).
+    from scipy.linalg import toeplitz
+    assert np.linalg.norm(toeplitz(forged, np.zeros(41)), 2) > 5
+    d["operator"]["data"]["column"] = {
+        "__ndarray__": "base64", "dtype": "<c16", "shape": [41],
+        "data": base64.b64encode(forged.astype("<c16").tobytes()).decode()}
+    with pytest.raises(CertificateError, match="dtype '<c16' is not '<f8'"):
+        verify_certificate(_rehash(d))
+    # An integer or big-endian dtype, a shape that lies, a list in place of an array.
+    for dtype, shape in (("<i8", [41]), (">f8", [41]), ("<f8", [40]), ("<f8", [-41])):
+        e = certify(CausalToeplitz(c)).to_dict()
+        e["operator"]["data"]["column"]["dtype"] = dtype
+        e["operator"]["data"]["column"]["shape"] = shape
+        with pytest.raises(CertificateError, match="corrupted array"):
+            verify_certificate(_rehash(e))
+    e = certify(CausalToeplitz(c)).to_dict()
+    e["operator"]["data"]["column"] = c.tolist()
+    with pytest.raises(CertificateError, match="must be a float64 array"):
+        verify_certificate(_rehash(e))
+
+
+def test_duplicate_keys_are_refused(tmp_path):
+    """Two "verdict" keys: Python keeps the last, other parsers the first; refused."""
+    from liftedilc.errors import CertificateError
+
+    text = certify(np.diag([0.5, 0.2])).to_json()
+    assert '"verdict": "monotonic"' in text
+    forged = text.replace('"verdict": "monotonic"',
+                          '"verdict": "not monotonic", "verdict": "monotonic"', 1)
+    p = tmp_path / "dup.json"
+    p.write_text(forged)
+    with pytest.raises(CertificateError, match="'verdict' appears twice"):
+        verify_certificate(p)
+    nested = text.replace('"upper": ', '"upper": 0.1, "upper": ', 1)
+    p.write_text(nested)
+    with pytest.raises(CertificateError, match="'upper' appears twice"):
+        verify_certificate(p)
+
+
+@pytest.mark.parametrize("key, value", [("grid_rtol", 1e-300), ("max_grid", 2**26),
+                                        ("tail_rtol", 0.0), ("lanczos_maxiter", 10**9),
+                                        ("power_iterations", 10**6), ("grid_rtol", True)])
+def test_stored_work_settings_are_bounded(key, value):
+    """Tolerances that would make verify run without bound are refused before any work."""
+    import time
+
+    from liftedilc.errors import CertificateError
+
+    d = certify(_causal_map()).to_dict()
+    d["tolerances"][key] = value
+    t = time.perf_counter()
+    with pytest.raises(CertificateError, match=f"tolerances.{key}"):
+        verify_certificate(_rehash(d))
+    assert time.perf_counter() - t < 2.0
+
+
+def test_tight_but_bounded_settings_still_verify():
+    """A certificate made with tolerances 1000x tighter than the defaults verifies."""
+    T = _causal_map()
+    cert = certify(T, grid_rtol=1e-12, tail_rtol=1e-13)
+    assert verify_certificate(cert.to_dict()).ok
+
+
+def test_witness_is_rechecked_for_what_it_proves(honest):
+    """A witness frequency a few ulps away (another numpy's search) still verifies; a
+    witness whose stored lower bound exceeds its re-evaluation does not."""
+    d = copy.deepcopy(honest["causal"])
+    i = next(i for i, w in enumerate(d["witnesses"]) if w["generator"]["kind"] == "sinusoid")
+    w = d["witnesses"][i]
+    from liftedilc.certification.witness import sinusoid_witness
+
+    T = _causal_map()
+    om = float(w["generator"]["omega"]) * (1 - 1e-4)
+    moved = sinusoid_witness(T, om, power_iterations=0, n_taps=w["generator"].get("n_taps"))
+    assert moved.lower != w["lower"]          # a different witness, proving nearly as much
+    d["witnesses"][i] = {**moved.to_dict(include_vector=False)}
+    res = verify_certificate(_rehash(d))
+    if d["witness"]["generator"]["kind"] == "sinusoid":
+        # It is also the best witness: the top-level copy moves with it.
+        d["witness"] = {**moved.to_dict()}
+        d["norm"]["lower"] = moved.lower
+        d["norm"]["lower_method"] = moved.method
+        res = verify_certificate(_rehash(d))
+    assert res.ok, res.report()
+    e = copy.deepcopy(honest["causal"])
+    e["witnesses"][i]["lower"] *= 1 + 1e-6
+    names = [m[0] for m in verify_certificate(_rehash(e)).mismatches]
+    assert f"witnesses[{i}].lower" in names

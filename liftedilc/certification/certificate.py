@@ -124,16 +124,40 @@ def _encode(obj: Any) -> Any:
     raise CertificateError(f"cannot encode a {type(obj).__name__} in a certificate")
 
 
+#: The one array dtype a certificate holds: every stored array is real float64 (operator
+#: data, witness vectors). Any other dtype is refused, never converted: a complex array
+#: cast to float would silently drop its imaginary part (another operator than the one
+#: hashed and certified).
+ARRAY_DTYPE = "<f8"
+
+
+def _decode_array(obj: dict, where: str) -> np.ndarray:
+    """An encoded array, checked: dtype, shape and byte count exactly as :func:`_encode`."""
+    at = where or "top level"
+    if set(obj) != {"__ndarray__", "dtype", "shape", "data"} or obj["__ndarray__"] != "base64":
+        raise CertificateError(f"corrupted array at {at}: the fields must be __ndarray__ = "
+                               f"'base64', dtype, shape, data; got {sorted(obj)}")
+    if obj["dtype"] != ARRAY_DTYPE:
+        raise CertificateError(
+            f"corrupted array at {at}: dtype {obj['dtype']!r} is not {ARRAY_DTYPE!r} "
+            "(little-endian float64, the only dtype a certificate stores; a complex or "
+            "integer array is refused, not converted)")
+    shape = obj["shape"]
+    if not isinstance(shape, list) or not all(
+            isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in shape):
+        raise CertificateError(f"corrupted array at {at}: shape {shape!r} is not a list of "
+                               "non-negative integers")
+    try:
+        raw = base64.b64decode(obj["data"].encode("ascii"), validate=True)
+        return np.frombuffer(raw, dtype=ARRAY_DTYPE).astype(float).reshape(shape)
+    except (ValueError, TypeError, AttributeError) as exc:
+        raise CertificateError(f"corrupted array at {at}: {exc}") from exc
+
+
 def _decode(obj: Any, where: str = "") -> Any:
     if isinstance(obj, dict):
         if "__ndarray__" in obj:
-            try:
-                raw = base64.b64decode(obj["data"].encode("ascii"), validate=True)
-                arr = np.frombuffer(raw, dtype=obj["dtype"]).astype(float)
-                return arr.reshape(obj["shape"])
-            except (KeyError, ValueError, TypeError, AttributeError) as exc:
-                raise CertificateError(
-                    f"corrupted array at {where or 'top level'}: {exc}") from exc
+            return _decode_array(obj, where)
         if "__float__" in obj:
             val = obj["__float__"]
             if val not in ("nan", "inf", "-inf"):
@@ -270,6 +294,11 @@ OPERATOR_BUILDERS = {"causal_toeplitz": _causal_from_record,
                      "causal_block_toeplitz": _block_from_record}
 
 
+#: Operator data fields that are arrays (``record_data`` of every operator kind).
+ARRAY_FIELDS = frozenset({"column", "A", "B", "C", "D", "markov", "taps", "toeplitz_taps",
+                          "matrix"})
+
+
 def operator_from_record(rec: Mapping):
     """Rebuild the operator of an ``operator`` section (the inverse of :func:`operator_record`)."""
     kind, data = rec.get("kind"), rec.get("data")
@@ -279,6 +308,15 @@ def operator_from_record(rec: Mapping):
     build = OPERATOR_BUILDERS.get(kind)
     if build is None:
         raise CertificateError(f"unknown operator kind {kind!r} in certificate")
+    for key, val in data.items():
+        # What each field may hold: the arrays are float64 arrays (encoded exactly), the
+        # alignment an integer; a list, a string or a bool in their place is refused.
+        if key in ARRAY_FIELDS and not (isinstance(val, np.ndarray) and val.dtype == float):
+            raise CertificateError(f"corrupted operator section ({kind}): data.{key} must be "
+                                   f"a float64 array, got a {type(val).__name__}")
+        if key == "lead" and (isinstance(val, bool) or not isinstance(val, int) or val < 0):
+            raise CertificateError(f"corrupted operator section ({kind}): data.lead must be a "
+                                   f"non-negative integer, got {val!r}")
     try:
         return build(rec, data)
     except (KeyError, TypeError, ValueError, IndexError) as exc:
@@ -513,13 +551,59 @@ class Certificate:
         return cls.from_dict(_read(path))
 
 
+class DuplicateKeyError(ValueError):
+    """A JSON object with a repeated key (parsers disagree on which value wins)."""
+
+
+def _unique_keys(pairs: list) -> dict:
+    seen: dict = {}
+    for key, value in pairs:
+        if key in seen:
+            raise DuplicateKeyError(f"the key {key!r} appears twice in one object (JSON "
+                                    "parsers disagree on which value counts)")
+        seen[key] = value
+    return seen
+
+
+def _no_constant(name: str):
+    raise ValueError(f"non-standard JSON constant {name} (non-finite numbers are stored as "
+                     '{"__float__": ...})')
+
+
+def strict_loads(text: str | bytes) -> Any:
+    """``json.loads`` refusing duplicate keys and the non-standard NaN/Infinity literals.
+
+    A certificate or claim file with two ``"verdict"`` keys means one thing to Python (the
+    last wins) and another to a parser that keeps the first: it is refused.
+
+    Raises
+    ------
+    ValueError
+        ``json.JSONDecodeError``, or :class:`DuplicateKeyError` naming the key.
+
+    Examples
+    --------
+    >>> from liftedilc.certification.certificate import strict_loads
+    >>> strict_loads('{"a": 1}')
+    {'a': 1}
+    >>> try:
+    ...     strict_loads('{"verdict": "monotonic", "verdict": "divergent"}')
+    ... except ValueError as exc:
+    ...     print(exc)
+    the key 'verdict' appears twice in one object (JSON parsers disagree on which value counts)
+    """
+    return json.loads(text, object_pairs_hook=_unique_keys, parse_constant=_no_constant)
+
+
 def _parse(text: str, where: str) -> dict:
     try:
-        enc = json.loads(text)
+        enc = strict_loads(text)
     except json.JSONDecodeError as exc:
         raise CertificateError(
             f"{where} is not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg}); "
             "the certificate file is corrupted or truncated") from exc
+    except ValueError as exc:
+        raise CertificateError(f"{where}: {exc}; the certificate is refused") from exc
     if not isinstance(enc, dict):
         raise CertificateError(f"{where}: a certificate is a JSON object, got "
                                f"{type(enc).__name__}")

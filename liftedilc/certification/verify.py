@@ -6,6 +6,7 @@ import dataclasses
 import math
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +30,12 @@ from .tolerances import (
     BLOCK_SVD_FACTOR,
     DENSE_SVD_FACTOR,
     FFT_ROUNDING_FACTOR,
+    GRID_RTOL,
+    LANCZOS_MAXITER,
+    LANCZOS_RTOL,
     MARKOV_ROUNDING_FACTOR,
+    MAX_GRID,
+    TAIL_RTOL,
     TAIL_SAFETY,
 )
 from .verdict import certify, decide
@@ -180,8 +186,67 @@ SAFETY_FLOORS = {"dense_factor": DENSE_SVD_FACTOR, "fft_rounding_factor": FFT_RO
                  "block_svd_factor": BLOCK_SVD_FACTOR}
 
 
+#: How much tighter than the library's defaults a stored tolerance may be, for verify to
+#: run it. The stored tolerances set the recomputation's work; without a limit a file with
+#: ``grid_rtol = 1e-300, max_grid = 2**26`` makes verify run for minutes.
+TIGHTEN_LIMIT = 1e3
+
+#: The work settings a certificate may ask verify to run: ``(key, kind, limit)``; a lower
+#: limit for relative tolerances (tighter means more work), an upper one for grid sizes and
+#: iteration counts. Within them, the recomputation costs at most
+#: :data:`VERIFY_WORK_FACTOR` times a certification with the defaults (measured on
+#: resonant maps, zeta = 0.01 and 0.001, N = 3000: 3.5x, 2.0x).
+WORK_LIMITS = (("grid_rtol", "min", GRID_RTOL / TIGHTEN_LIMIT),
+               ("tail_rtol", "min", TAIL_RTOL / TIGHTEN_LIMIT),
+               ("lanczos_rtol", "min", LANCZOS_RTOL / TIGHTEN_LIMIT),
+               ("max_grid", "max", MAX_GRID),
+               ("lanczos_maxiter", "max", LANCZOS_MAXITER),
+               ("power_iterations", "max", 16))
+
+#: The stated bound on verify's work relative to a default certification (see
+#: :data:`WORK_LIMITS`).
+VERIFY_WORK_FACTOR = 4
+
+
+def check_work_limits(tolerances) -> None:
+    """Refuse stored tolerances that would make the recomputation unbounded.
+
+    Raises
+    ------
+    CertificateError
+        Naming the tolerance, its stored value and the limit.
+
+    Examples
+    --------
+    >>> from liftedilc.certification.verify import check_work_limits
+    >>> check_work_limits({"grid_rtol": 1e-9, "max_grid": 2**22})
+    >>> try:
+    ...     check_work_limits({"grid_rtol": 1e-300})
+    ... except ValueError as exc:
+    ...     print(str(exc)[:62])
+    tolerances.grid_rtol = 1e-300 is below the verification limit
+    """
+    for key, kind, limit in WORK_LIMITS:
+        if key not in tolerances:
+            continue
+        val = tolerances[key]
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or val != val:
+            raise CertificateError(f"corrupted certificate: tolerances.{key} = {val!r} is "
+                                   "not a number; the certificate is refused")
+        if kind == "min" and not val >= limit:
+            raise CertificateError(
+                f"tolerances.{key} = {val:g} is below the verification limit {limit:g} (the "
+                f"library's default / {TIGHTEN_LIMIT:g}): verify would run without bound; the "
+                "certificate is refused")
+        if kind == "max" and not val <= limit:
+            raise CertificateError(
+                f"tolerances.{key} = {val:g} is above the verification limit {limit:g}: "
+                "verify would run without bound; the certificate is refused")
+
+
 def _recompute(cert: Certificate, op, acc: _Checks) -> Certificate:
     tol, opts = cert.tolerances, cert.options
+    check_work_limits(tol)
     acc.checked.append("safety factors")
     for key, floor in SAFETY_FLOORS.items():
         if key in tol and not float(tol[key]) >= floor:
@@ -202,7 +267,6 @@ def _compare(cert: Certificate, new: Certificate, acc: _Checks, rtol: float) -> 
     acc.check("verdict", new.verdict == cert.verdict, cert.verdict, new.verdict)
     sr, nsr = cert.spectral_radius, new.spectral_radius
     pairs = [("norm.upper", cert.norm.get("upper"), new.norm.get("upper")),
-             ("norm.lower", cert.norm.get("lower"), new.norm.get("lower")),
              ("spectral_radius.value", sr.get("value"), nsr.get("value")),
              ("spectral_radius.lower", sr.get("lower"), nsr.get("lower")),
              ("spectral_radius.upper", sr.get("upper"), nsr.get("upper"))]
@@ -223,25 +287,116 @@ def _compare(cert: Certificate, new: Certificate, acc: _Checks, rtol: float) -> 
         acc.close(name, a, b, rtol)
 
 
-def _check_witness(cert: Certificate, op, acc: _Checks, rtol: float) -> None:
-    w = cert.witness
-    if w is None:
-        return
-    acc.checked.append("witness")
+#: Witness generators that are replayed from their parameters (no stored vector needed).
+_REPLAYABLE = frozenset({"sinusoid", "block_sinusoid"})
+
+#: Slack of the one-sided comparison of a stored lower bound with its re-evaluation:
+#: the replay on another machine may round the last bits differently (the witness's own
+#: allowance covers rounding of ``||T v||`` many times over).
+_REPLAY_SLACK = 8 * np.finfo(float).eps
+
+
+def _replay(name: str, w: Mapping, op, vector, acc: _Checks, rtol: float):
+    """Re-evaluate one stored witness for what it proves; the rebuilt Witness, or None."""
     try:
-        rw = rebuild_witness(op, w["generator"], w.get("vector"))
+        rw = rebuild_witness(op, dict(w["generator"]), vector)
     except (KeyError, ValueError, TypeError) as exc:
-        acc.mismatches.append(("witness", "stored witness", f"cannot rebuild: {exc}"))
-        return
-    if not _close(w.get("lower"), rw.lower, rtol):
-        acc.mismatches.append(("witness.lower", w.get("lower"), rw.lower))
-    if not _close(w.get("ratio"), rw.ratio, rtol):
-        acc.mismatches.append(("witness.ratio", w.get("ratio"), rw.ratio))
+        acc.mismatches.append((name, "stored witness", f"cannot rebuild: {exc}"))
+        return None
+    lower = w.get("lower")
+    ok = _close(lower, rw.lower, rtol) and float(lower) <= rw.lower * (1 + _REPLAY_SLACK)
+    acc.check(f"{name}.lower", ok, lower, rw.lower)
+    for key in ("ratio", "allowance"):
+        acc.check(f"{name}.{key}", _close(w.get(key), getattr(rw, key), rtol), w.get(key),
+                  getattr(rw, key))
+    if vector is None:
+        # A replayed generator must be the one the witness was built from: same fields.
+        out: list = []
+        _same(f"{name}.generator", _plain(w["generator"]), _plain(rw.generator), rtol, out)
+        acc.mismatches.extend(out)
+        acc.check(f"{name}.method", _same_text(str(w.get("method")), rw.method, rtol),
+                  w.get("method"), rw.method)
+    return rw
+
+
+def _plain(obj):
+    """A frozen section as plain dicts and lists (for :func:`_same`)."""
+    if isinstance(obj, Mapping):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, tuple | list):
+        return [_plain(v) for v in obj]
+    return obj
+
+
+def _check_witnesses(cert: Certificate, new: Certificate, op, acc: _Checks,
+                     rtol: float) -> float:
+    """Every stored witness re-checked for what it proves; returns the best proven lower.
+
+    A witness is a unit vector ``v`` with ``||T|| >= ||T v|| - allowance``: it is re-checked
+    by re-evaluating ``||T v||`` for the stored vector or generator, within ``rtol``, not by
+    re-running the search that found it (a search lands on a frequency a few ulps away on
+    another numpy/scipy). Witnesses with neither vector nor replayable generator (the
+    Ritz vector in the list) are compared with the recomputation's witness of that kind.
+    """
+    acc.checked += ["witness", "witnesses"]
+    best = -math.inf
+    kinds = [w["generator"].get("kind") for w in cert.witnesses]
+    new_kinds = [w["generator"].get("kind") for w in new.witnesses]
+    acc.check("witnesses (kinds)", kinds == new_kinds, kinds, new_kinds)
+    if cert.witness is not None:
+        w = cert.witness
+        vector = w.get("vector")
+        replayable = w["generator"].get("kind") in _REPLAYABLE
+        rw = _replay("witness", w, op, None if replayable else vector, acc, rtol)
+        if rw is not None:
+            best = rw.lower
+        if not replayable:
+            same = [x for x in new.witnesses if x["generator"].get("kind")
+                    == w["generator"].get("kind")]
+            out: list = []
+            _same("witness", {k: v for k, v in _plain(w).items() if k in ("method", "generator")},
+                  {k: v for k, v in _plain(same[0]).items() if k in ("method", "generator")}
+                  if same else {}, rtol, out)
+            acc.mismatches.extend(out)
+    elif new.witness is not None:
+        acc.mismatches.append(("witness", None, "a witness"))
+    for i, w in enumerate(cert.witnesses):
+        if w["generator"].get("kind") in _REPLAYABLE:
+            rw = _replay(f"witnesses[{i}]", w, op, None, acc, rtol)
+            if rw is not None:
+                best = max(best, rw.lower)
+        elif i < len(new.witnesses):
+            out = []
+            _same(f"witnesses[{i}]", _plain(w), _plain(new.witnesses[i]), rtol, out)
+            acc.mismatches.extend(out)
+    return best
+
+
+def _check_lower(cert: Certificate, new: Certificate, best: float, acc: _Checks,
+                 rtol: float) -> Certificate:
+    """``norm.lower`` proven by the recomputation or by a re-checked stored witness.
+
+    Returns the recomputation with that lower bound (and the verdict :func:`decide` gives
+    on it): what the evidence in the file and the recomputation prove together.
+    """
+    stored, method = cert.norm.get("lower"), cert.norm.get("lower_method")
+    candidates = [(new.lower, new.norm.get("lower_method"))]
+    if cert.witness is not None and best >= new.lower:
+        candidates.append((best, cert.witness.get("method")))
+    ok = any(_close(stored, v, rtol) and float(stored) <= v * (1 + _REPLAY_SLACK)
+             and _same_text(str(method), str(m), rtol) for v, m in candidates)
+    acc.check("norm.lower", ok, stored, max(v for v, _ in candidates))
+    if not best > new.lower:
+        return new
+    sr = new.spectral_radius
+    verdict, reason = decide(sr.get("lower"), sr.get("upper"), best, new.upper)
+    norm = dict(_plain(new.norm), lower=best, lower_method=cert.witness.get("method"))
+    return dataclasses.replace(new, verdict=verdict, reason=reason, norm=norm)
 
 
 #: Fields that carry no claim: free text, provenance, the hash itself (checked above).
 _UNCHECKED = frozenset({"certificate_sha256", "timings", "versions", "created", "notes",
-                        "label"})
+                        "label", "witness", "witnesses", "norm.lower", "norm.lower_method"})
 
 #: Stored bounds compared one-sidedly: an upper bound is accepted only if it is at least
 #: the recomputed (proven) one, a lower bound only if it is at most the recomputed one.
@@ -256,7 +411,7 @@ def _same(path: str, a, b, rtol: float, out: list) -> None:
     if isinstance(a, dict) and isinstance(b, dict) and "__ndarray__" not in a:
         for key in sorted(set(a) | set(b)):
             sub = f"{path}.{key}" if path else key
-            if sub in _UNCHECKED or sub == "witness.vector":
+            if sub in _UNCHECKED:
                 continue
             if key not in b:
                 out.append((sub, a[key], "unknown field"))
@@ -292,12 +447,14 @@ def _field_ok(path: str, a, b, rtol: float) -> bool:
     if isinstance(a, (int, float)) and isinstance(b, (int, float)):
         if not _close(a, b, rtol):
             return False
-        # One-sided and exact: a bound is proven only as far as this recomputation proves
-        # it (rounding on another machine may differ; then the recomputed bound rules).
+        # One-sided: a bound is proven only as far as this recomputation proves it, up to
+        # the recomputation's own last-bit rounding (another BLAS rounds the SVD or FFT a
+        # few ulps apart; every bound carries a safety factor of at least 2 on a rounding
+        # allowance of at least N eps, far above _REPLAY_SLACK).
         if path in _UPPER:
-            return float(a) >= float(b)
+            return float(a) >= float(b) * (1 - _REPLAY_SLACK)
         if path in _LOWER:
-            return float(a) <= float(b)
+            return float(a) <= float(b) * (1 + _REPLAY_SLACK)
         return True
     return a == b
 
@@ -346,8 +503,9 @@ def _verify(enc: dict, operator, rtol: float) -> Verification:
         acc.check("schema 1: single channel", tuple(new.blocks) == (1, 1), (1, 1),
                   tuple(new.blocks))
         new = dataclasses.replace(new, schema=SCHEMA_1)
+    best = _check_witnesses(cert, new, op, acc, rtol)
+    new = _check_lower(cert, new, best, acc, rtol)
     _compare(cert, new, acc, rtol)
-    _check_witness(cert, op, acc, rtol)
     _check_every_field(enc, new, acc, rtol)
     return Verification(not acc.mismatches, acc.checked, acc.mismatches, new)
 
