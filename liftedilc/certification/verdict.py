@@ -33,6 +33,7 @@ from . import _operator as ops
 from .blocks import block_frequency_bound, block_norms, block_sup_bound, vector_sinusoid
 from .bounds import FrequencyBound, finite_from_sup, frequency_bound, refine_peak, sup_bound
 from .certificate import Certificate, library_versions, operator_record
+from .conditioning import with_conditioning
 from .norms import DenseNorm, LanczosNorm, norm_dense, norm_lanczos, peak_start_vector
 from .radius import SpectralRadius, spectral_radius
 from .tolerances import (
@@ -198,7 +199,8 @@ def _add_frequency_bounds(ev: _Evidence, sup, tol: dict) -> None:
     if sup in (True, "auto") and real is not None:
         t = time.perf_counter()
         try:
-            ev.supb = _with_column_mismatch(ev, sup_bound(real, **kw), real)
+            ev.supb = with_conditioning(_with_column_mismatch(ev, sup_bound(real, **kw), real),
+                                        real, ev.notes)
         except (UnstableLoopError, NumericalError) as exc:
             if sup is True:
                 raise
