@@ -23,7 +23,8 @@ external gain over the ``n`` taps of the bound::
 Well-conditioned models stay below :data:`KAPPA_THRESHOLD` (measured: 5 and 39 for
 resonant second-order plants at two sample times, 1 for a first-order lag); cancelling
 realizations reach 4e3 (poles near z = 0, where the cancelling modes decay at once; the
-bound was 4.5e-12 below the model's supremum) to 1.5e7 (poles near 0.9). Above the threshold the bound gets the
+bound was 4.5e-12 below the model's supremum) to 1.5e7 (poles near 0.9). Above the
+threshold the bound gets the
 allowance ``CONSTRUCTION_FACTOR * order * eps * internal`` -- a perturbation of every
 internal signal by a few units of roundoff per state, the size of the error of the float
 operations that built the realization -- and when that allowance exceeds
