@@ -8,7 +8,9 @@ Subcommands::
     liftedilc verify CERTIFICATE.json                recompute and confirm, or name the mismatch
     liftedilc report CERTIFICATE.json --out DIR      HTML report of a stored certificate
     liftedilc init SCENARIO.toml --out RUN           start an offline trial loop
+                 [--design DIR]                      ... running a synthesized law
     liftedilc learn RUN --error e_k.csv              record a trial, compute u_k+1
+    liftedilc export DIR --format csv|c --out OUT    a synthesized law for a real-time target
     liftedilc summary                                the lifted AMB default preset in numbers
 
 Exit status (``docs/command-line.md``): 0 on success -- for ``certify`` and ``synthesize``
@@ -177,14 +179,31 @@ def _cmd_synthesize(args) -> int:
     return _print_verdicts(files, args.out)
 
 
-def _cmd_init(args) -> int:
+def _init_run(args) -> dict:
+    """The run of ``init``: from the scenario's own law, or (``--design``) a synthesized one."""
     from liftedilc.scenario.schema import is_generic, read_toml
 
-    if is_generic(read_toml(args.scenario)):
+    generic = is_generic(read_toml(args.scenario))
+    if getattr(args, "design", None) is not None:
+        if not generic:
+            from liftedilc.scenario.trials import RunError
+
+            raise RunError(f"init --design takes a generic scenario file; {args.scenario} is "
+                           "a bearing preset file (its synthesize folder is run by "
+                           "liftedilc init on that file)")
+        from liftedilc.scenario.trials import init_from_design
+
+        return init_from_design(args.scenario, args.design, args.out,
+                                progress=_progress(args))
+    if generic:
         from liftedilc.scenario.trials import init_run
     else:
         from liftedilc.apps.amb.trials import init_bearing_run as init_run
-    run = init_run(args.scenario, args.out, progress=_progress(args))
+    return init_run(args.scenario, args.out, progress=_progress(args))
+
+
+def _cmd_init(args) -> int:
+    run = _init_run(args)
     space = "error" if run["space"] == "error" else "input"
     print(f"run {args.out}: {run['name']}, N = {run['N']}, dt = {run['dt']:g} s")
     if run.get("channel"):
@@ -204,12 +223,74 @@ def _cmd_learn(args) -> int:
     return print_trial(rec, Path(args.run))
 
 
+def _claimed_certificate(path) -> bool:
+    """Whether ``path`` reads as a JSON object with a ``schema``: a file that claims to be a
+    certificate (its refusal is a failed verification, exit 1; anything else is bad input)."""
+    import json
+
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(doc, dict) and "schema" in doc
+
+
 def _cmd_verify(args) -> int:
+    from liftedilc.errors import CertificateError
     from liftedilc.reporting.jobs import verify_file
 
-    result = verify_file(args.certificate)
+    if Path(args.certificate).is_dir():
+        return _cmd_verify_folder(args)
+    try:
+        result = verify_file(args.certificate)
+    except CertificateError as exc:
+        if not _claimed_certificate(args.certificate):
+            raise
+        # Every way a claimed certificate fails (a field that disagrees, an edited
+        # operator, a forged dtype, a duplicate key, tolerances beyond the limits) is
+        # the same outcome: it does not verify.
+        print(f"certificate does NOT verify:\n  {_one_line(exc)}")
+        return EXIT_NOT_PROVEN
     print(result.report())
     return EXIT_OK if result else EXIT_NOT_PROVEN
+
+
+def _cmd_verify_folder(args) -> int:
+    from liftedilc.scenario.claims import verify_folder
+
+    result = verify_folder(args.certificate)
+    print(result.report())
+    return EXIT_OK if result.ok else EXIT_NOT_PROVEN
+
+
+def _cmd_export(args) -> int:
+    from liftedilc.scenario.export import export_design
+
+    files = export_design(args.design, args.format, args.out, force=args.force,
+                          progress=_progress(args))
+    _print_written(files, args.out)
+    print("procedure: " + ("README.txt" if args.format == "csv" else "liftedilc_law.h")
+          + " (forward and backward second-order sections, zero initial state)")
+    return EXIT_OK
+
+
+_EXPORT_EXITS = """exit status:
+  0  the law was written
+  1  the design folder does not verify (each problem named; nothing written)
+  2  bad input: not a synthesize folder, unknown format, or OUT holds the files"""
+
+
+def _add_export_command(sub) -> None:
+    x = _sub(sub, "export", "write a synthesized law for a real-time target",
+             "Verify a synthesize folder and write its certified law for a controller: the\n"
+             "learning-filter taps with their time alignment and the zero-phase Q as\n"
+             "second-order sections, with the procedure that reproduces the lifted law\n"
+             "(csv: taps.csv, q_sos.csv, README.txt; c: a C99 header liftedilc_law.h).",
+             "liftedilc export my-filter --format c --out my-export", _EXPORT_EXITS)
+    x.add_argument("design", help="a liftedilc synthesize output folder (generic scenario)")
+    x.add_argument("--format", required=True, choices=("csv", "c"), help="output format")
+    _outputs(x)
+    x.set_defaults(func=_cmd_export)
 
 
 def _cmd_report(args) -> int:
@@ -245,9 +326,12 @@ _SIMPLE_EXITS = """exit status:
   2  bad input (one-line message)"""
 
 _VERIFY_EXITS = """exit status:
-  0  the certificate is confirmed: every stored number recomputed and agrees
-  1  the certificate does not verify (each disagreeing field is named)
-  2  bad input: not a certificate file (one-line message)"""
+  0  confirmed: every stored number recomputed and agrees (a folder: every claim file,
+     and the hashes that bind them)
+  1  does not verify: a field disagrees, the file is forged or corrupted (wrong dtype,
+     duplicate key, edited operator, tolerances beyond verify's limits), or in a folder a
+     file is missing, edited or swapped (each is named)
+  2  bad input: the path does not exist, or is not a JSON certificate file"""
 
 
 def _add_scenario_commands(sub) -> None:
@@ -273,7 +357,9 @@ def _add_scenario_commands(sub) -> None:
 
 _INIT_EXITS = """exit status:
   0  the run folder was written (the verdict is printed; see certificate.json)
-  2  bad input: the scenario, or RUN exists (a history is never replaced)"""
+  1  the --design folder does not verify (each problem named; nothing written)
+  2  bad input: the scenario, RUN exists (a history is never replaced), or the --design
+     folder was made for another scenario (the differing tables are named)"""
 
 _LEARN_EXITS = """exit status:
   0  trial recorded; the measured data agree with the certificate's prediction
@@ -293,6 +379,9 @@ def _add_trial_commands(sub) -> None:
              "liftedilc init examples/two_mass_stage.toml --out RUN", _INIT_EXITS)
     i.add_argument("scenario", help="scenario file (TOML): generic, or a bearing preset file")
     i.add_argument("--out", required=True, help="run folder (must not exist)")
+    i.add_argument("--design", default=None, metavar="DIR",
+                   help="a liftedilc synthesize folder: run exactly its certified law (the "
+                        "folder is verified and must match the scenario)")
     i.add_argument("--quiet", action="store_true", help="no progress messages")
     i.set_defaults(func=_cmd_init)
     ln = _sub(sub, "learn", "record a trial's measured error and compute the next input",
@@ -327,11 +416,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=_cmd_reproduce)
     _add_scenario_commands(sub)
     _add_trial_commands(sub)
+    _add_export_command(sub)
     v = _sub(sub, "verify", "re-check a certificate without trusting its writer",
              "Recompute every number of a certificate from its stored inputs; confirm it "
              "or\nname each field that disagrees.",
              "liftedilc verify my-run/certificate.json", _VERIFY_EXITS)
-    v.add_argument("certificate", help="certificate file (JSON)")
+    v.add_argument("certificate", help="certificate file (JSON), or a result folder (every "
+                   "claim file in it and the hashes that bind them)")
     v.set_defaults(func=_cmd_verify)
     rp = _sub(sub, "report", "HTML report of a stored certificate",
               "Re-check a stored certificate and write its HTML report and figures.",
@@ -354,8 +445,14 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command; return the exit status (see the module docs)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    from liftedilc.scenario.claims import DesignNotVerified
+
     try:
         return int(args.func(args) or 0)
+    except DesignNotVerified as exc:
+        # A failed verification exits 1 wherever it happens (verify, init --design, export).
+        print(f"liftedilc: {_one_line(exc)}; nothing was written", file=sys.stderr)
+        return EXIT_NOT_PROVEN
     except (LiftedILCError, OSError) as exc:
         # Bad input (a malformed scenario or data file, an unwritable or occupied output
         # folder) is the user's to fix: one line naming it, never a traceback.

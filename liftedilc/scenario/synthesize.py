@@ -8,7 +8,8 @@ chooses Q and L together over the scenario's ``[uncertainty]`` (a measured FRF i
 not designed on); the designed law's lifted input map ``T_u`` at the scenario's ``N`` is then
 certified by :func:`liftedilc.certify`. The ``[synthesis]`` keys and their defaults are
 documented in ``docs/command-line.md``. Written: ``filter.json``, ``certificate.json``,
-``robust-check.json``, ``report.html`` with the trade-off figure.
+``robust-check.json`` (claim files bound by hashes: :mod:`liftedilc.scenario.claims`),
+``report.html`` with the trade-off figure.
 
 A MIMO scenario (:mod:`liftedilc.scenario.mimo`) goes to :func:`synthesize_mimo_file`
 instead: the ``sigma_max`` FIR synthesis of :mod:`liftedilc.synthesis.mimo` (no Q-filter),
@@ -41,6 +42,7 @@ from liftedilc.scenario.build import (
     system,
     uncertainty_models,
 )
+from liftedilc.scenario.claims import synthesis_claims
 from liftedilc.scenario.mimo import discrete_map, is_mimo, mimo_reference
 from liftedilc.scenario.schema import GenericScenario, load_generic
 
@@ -182,10 +184,8 @@ def synthesize_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     progress(f"certifying the designed law's trial map (N = {sc.N})")
     model = _model(sc, disc, design)
     cert = certify_model(model)
-    files = {"filter.json": json.dumps(design.to_dict(), indent=1, default=float) + "\n",
-             "certificate.json": cert.to_json() + "\n",
-             "robust-check.json": json.dumps(design.check.to_dict(), indent=1,
-                                             default=float) + "\n"}
+    # Each file a claim, bound to the others by hashes (liftedilc verify DIR).
+    files = synthesis_claims(sc, design, settings, cert)
     progress(f"writing {out}")
     return _report(model, design, settings, cert).write(out, force=force, extra_files=files)
 

@@ -63,6 +63,7 @@ from liftedilc.laws import input_length, project_input
 from liftedilc.operators import as_operator
 from liftedilc.outputs import current_umask
 from liftedilc.scenario.build import build_model, certify_model
+from liftedilc.scenario.claims import portable_scenario
 from liftedilc.scenario.data import read_signal, write_signal
 from liftedilc.scenario.schema import load_generic, parse_generic
 
@@ -262,7 +263,7 @@ def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=No
     say("certifying the trial map")
     cert = certify_model(model)
     p, m = _channels(sc, model)
-    raw, copies = _portable(sc)
+    raw, copies = portable_scenario(sc)
     design = RunDesign(
         name=sc.name, N=sc.N, dt=sc.dt, G=model.G, law=model.law, certificate=cert,
         space=model.space, shift=model.shift, units=sc.units, scenario_data=raw,
@@ -273,6 +274,68 @@ def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=No
                                         f"; {m} input and {p} error channels, one CSV column "
                                         f"each (u_1 .. u_{m}, e_1 .. e_{p})"))
     return _write_run(design, Path(out), check_rebuild=False)
+
+
+def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
+                     out: str | os.PathLike, *, progress=None) -> dict:
+    """``liftedilc init SCENARIO.toml --design DIR --out RUN``: run a synthesized law.
+
+    ``DIR`` is a ``liftedilc synthesize`` folder. It is verified first (every claim file
+    recomputed and the hashes that bind them checked: :func:`liftedilc.scenario.claims.
+    verify_folder`); its scenario must define the same map as ``SCENARIO`` (``[plant]``,
+    ``[loop]``, ``[uncertainty]``, ``[trial]`` N and dt, the data files' bytes). The run then
+    applies exactly the certified law (``filter.json``'s ``law``, written into the run's
+    stored scenario as its ``[law]``) and carries the folder's ``certificate.json``;
+    ``SCENARIO`` supplies the run settings (``[limits]``, ``[noise]``, ``[learn]``).
+
+    Raises
+    ------
+    DesignNotVerified
+        When the design folder does not verify (nothing is written).
+    RunError
+        When ``out`` exists, or the folder was designed for another scenario (the
+        differing tables are named).
+    ScenarioError
+        For a malformed scenario.
+    """
+    from liftedilc.errors import CertificateError
+    from liftedilc.scenario.claims import DesignNotVerified, load_design, scenario_mismatch
+
+    say = progress or (lambda m: None)
+    refuse_existing_run(out)
+    user = load_generic(scenario)
+    try:
+        folder = load_design(design, progress=say)
+    except DesignNotVerified:
+        raise
+    except CertificateError as exc:
+        raise RunError(" ".join(str(exc).split()) + "; nothing was written") from exc
+    diff = scenario_mismatch(folder.filter["scenario"], user)
+    if diff:
+        raise RunError(f"{design} was designed for another scenario than {scenario}: "
+                       f"{', '.join(diff)} differ; nothing was written")
+    law = folder.filter["law"]
+    tables = dict(user.raw)
+    tables["law"] = {k: law[k] for k in ("type", "taps", "lead", "q_cutoff", "q_order",
+                                          "zero_phase")}
+    sc = parse_generic(tables, source=user.source, base=Path(scenario).resolve().parent)
+    say(f"building the certified law on the lifted plant (N = {sc.N})")
+    model = build_model(sc)
+    cert = folder.certificate
+    p, m = _channels(sc, model)
+    raw, copies = portable_scenario(sc)
+    filt_hash = folder.filter["claim_sha256"]
+    run_design = RunDesign(
+        name=sc.name, N=sc.N, dt=sc.dt, G=model.G, law=model.law, certificate=cert,
+        space=model.space, shift=model.shift, units=sc.units, scenario_data=raw,
+        data_files={name: src.read_bytes() for name, src in copies.items()},
+        source=str(Path(scenario).resolve()), tolerance=sc.tolerance, sigma=sc.sigma,
+        u_max=sc.u_max, du_max=sc.du_max, outputs=p, inputs=m,
+        channel=_generic_channel(sc) + f"; law from {design} (filter.json {filt_hash[:12]})",
+        origin={"design": str(Path(design).resolve()), "filter_sha256": filt_hash,
+                "certificate_sha256": cert.to_dict()["certificate_sha256"]})
+    say("writing the run folder and checking that its stored scenario rebuilds the law")
+    return _write_run(run_design, Path(out), check_rebuild=True)
 
 
 def _channels(sc, model) -> tuple[int, int]:
@@ -361,19 +424,6 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
         raise
     _fsync_dir(out.parent)
     return run
-
-
-def _portable(sc) -> tuple[dict, dict[str, Path]]:
-    """The scenario with its data files renamed to copies in ``RUN/data``."""
-    raw = json.loads(json.dumps(sc.raw, default=str))
-    copies: dict[str, Path] = {}
-    for table, key, path in (("plant", "impulse", sc.impulse), ("plant", "frf", sc.frf),
-                             ("reference", "file", sc.reference.get("file"))):
-        if path is not None:
-            name = f"{table}-{key}-{Path(path).name}"
-            raw[table][key] = name
-            copies[name] = Path(path)
-    return raw, copies
 
 
 def _fingerprint(G, law, n_in: int, N: int) -> dict:
@@ -675,5 +725,6 @@ def print_trial(rec: dict, state_folder: Path) -> int:
 
 
 __all__ = ["RUN_SCHEMA", "RunError", "RunDesign", "RunState", "init_run", "init_prebuilt",
+           "init_from_design", "portable_scenario",
            "refuse_existing_run", "open_run", "learn",
            "write_once", "replace_atomically", "trial_text", "alarm_text", "print_trial"]

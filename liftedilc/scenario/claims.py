@@ -1,0 +1,452 @@
+"""Claim files: every file of a result folder is a certificate, bound to the others by hashes.
+
+``liftedilc synthesize`` on a generic scenario writes three claims:
+
+``certificate.json``
+    The certificate of the designed law's trial map (:mod:`liftedilc.certification`).
+``filter.json`` (schema :data:`FILTER_SCHEMA`)
+    The design's record (taps, lead, Q, robust check, trade-off, solver), and ``law``: the
+    law as data (L taps, lead, the zero-phase Butterworth Q: order, cutoff, coefficients),
+    the scenario that defines the map (``scenario``: the scenario's tables with its data
+    files embedded, each with its SHA-256), the synthesis record, and ``binds``: the
+    ``certificate_sha256`` of the certificate it claims. Verification rebuilds the law on
+    the scenario's lifted plant and checks that its trial map *is* the certificate's
+    operator (entry by entry, to :data:`MAP_RTOL`): a filter and a certificate of
+    another law cannot be paired.
+``robust-check.json`` (schema :data:`ROBUST_SCHEMA`)
+    The robust frequency check of that law over the scenario's ``[uncertainty]`` (holds,
+    upper, members, FRF values, margins), and
+    ``binds``: the ``claim_sha256`` of ``filter.json``. Verification recomputes the check
+    (:func:`liftedilc.robust.robust_condition`, the same settings) and compares the
+    verdict and the bound.
+
+Each claim carries ``claim_sha256``, the SHA-256 of its canonical JSON without that field
+(an edit shows up; like a certificate's hash it has no key: verification rests on
+recomputation). Claim files are read with duplicate keys refused.
+:func:`verify_folder` (``liftedilc verify DIR``) checks a whole folder and names every
+file that is missing, edited, forged or swapped.
+"""
+
+from __future__ import annotations
+
+import atexit
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from liftedilc.certification.certificate import Certificate, strict_loads
+from liftedilc.errors import CertificateError, LiftedILCError
+
+#: Schema of ``filter.json`` (a generic synthesis).
+FILTER_SCHEMA = "liftedilc.claims.filter/1"
+#: Schema of ``robust-check.json``.
+ROBUST_SCHEMA = "liftedilc.claims.robust-check/1"
+
+#: Relative agreement (of the largest entry) between the trial map rebuilt from
+#: ``filter.json`` and the operator stored in the certificate (rounding of another BLAS;
+#: a different law differs at 1e-3 or more).
+MAP_RTOL = 1e-10
+
+#: Relative agreement of a recomputed robust bound with the stored one.
+ROBUST_RTOL = 1e-6
+
+
+def _canonical(body: dict) -> bytes:
+    return json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False,
+                      default=float).encode()
+
+
+def claim_hash(doc: dict) -> str:
+    """SHA-256 of a claim's canonical JSON without its ``claim_sha256`` field."""
+    return hashlib.sha256(_canonical({k: v for k, v in doc.items()
+                                      if k != "claim_sha256"})).hexdigest()
+
+
+def seal(schema: str, body: dict) -> str:
+    """The claim file's text: ``body`` with its ``schema`` and ``claim_sha256``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.claims import seal, read_claim_text
+    >>> text = seal("liftedilc.claims.filter/1", {"law": {"taps": [1.0]}})
+    >>> read_claim_text(text, "x")["law"]
+    {'taps': [1.0]}
+    """
+    doc = json.loads(json.dumps({"schema": schema, **body}, allow_nan=False, default=float))
+    doc["claim_sha256"] = claim_hash(doc)
+    return json.dumps(doc, indent=1, sort_keys=True) + "\n"
+
+
+def read_claim_text(text: str, where: str, schema: str | None = None) -> dict:
+    """Parse and check a claim: strict JSON, its schema, its own hash.
+
+    Raises
+    ------
+    CertificateError
+        Naming the file and what is wrong.
+    """
+    try:
+        doc = strict_loads(text)
+    except ValueError as exc:
+        raise CertificateError(f"{where}: {exc}") from exc
+    if not isinstance(doc, dict) or "schema" not in doc:
+        raise CertificateError(f"{where}: not a liftedilc claim file (no 'schema' field)")
+    if schema is not None and doc["schema"] != schema:
+        raise CertificateError(f"{where}: schema {doc['schema']!r}, expected {schema!r}")
+    if doc.get("claim_sha256") != claim_hash(doc):
+        raise CertificateError(f"{where}: claim_sha256 does not match the content (the file "
+                               "was edited after it was written)")
+    return doc
+
+
+def read_claim(path: str | os.PathLike, schema: str | None = None) -> dict:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise CertificateError(f"{p} does not exist") from exc
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CertificateError(f"cannot read {p}: {exc}") from exc
+    return read_claim_text(text, str(p), schema)
+
+
+def file_sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+# -- the scenario a claim is about ------------------------------------------------------
+def portable_scenario(sc) -> tuple[dict, dict[str, Path]]:
+    """The scenario with its data files renamed (``table-key-name``) and the files named.
+
+    The run folder keeps the copies in ``RUN/data``; a claim embeds them.
+    """
+    raw = json.loads(json.dumps(sc.raw, default=str))
+    copies: dict[str, Path] = {}
+    for table, key, path in (("plant", "impulse", sc.impulse), ("plant", "frf", sc.frf),
+                             ("reference", "file", sc.reference.get("file"))):
+        if path is not None:
+            name = f"{table}-{key}-{Path(path).name}"
+            raw[table][key] = name
+            copies[name] = Path(path)
+    return raw, copies
+
+
+def scenario_section(sc) -> dict:
+    """The scenario's tables (data files renamed) and the data files' text and hashes."""
+    raw, copies = portable_scenario(sc)
+    data = {}
+    for name, src in copies.items():
+        blob = Path(src).read_bytes()
+        data[name] = {"sha256": file_sha256(blob), "text": blob.decode("utf-8")}
+    return {"tables": raw, "data": data, "source": str(sc.source)}
+
+
+def scenario_from_section(section: dict, where: str, *, law: dict | None = None):
+    """The :class:`~liftedilc.scenario.schema.GenericScenario` a claim stores (data checked).
+
+    ``law`` replaces its ``[law]`` table. The embedded data files are written to a
+    temporary folder removed when the process exits (the build reads them lazily).
+    """
+    from liftedilc.scenario.schema import parse_generic
+
+    tmp = Path(tempfile.mkdtemp(prefix="liftedilc-claim-"))
+    _TEMPS.append(tmp)
+    try:
+        for name, rec in section.get("data", {}).items():
+            blob = str(rec["text"]).encode("utf-8")
+            if file_sha256(blob) != rec["sha256"] or Path(name).name != name:
+                raise CertificateError(f"{where}: embedded data file {name!r} does not match "
+                                       "its hash")
+            (tmp / name).write_bytes(blob)
+        tables = dict(section["tables"])
+        if law is not None:
+            tables["law"] = law
+        return parse_generic(tables, source=where, base=tmp)
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise CertificateError(f"{where}: corrupted scenario section: {exc}") from exc
+
+
+_TEMPS: list[Path] = []
+
+
+@atexit.register
+def _cleanup() -> None:
+    for p in _TEMPS:
+        shutil.rmtree(p, ignore_errors=True)
+
+
+#: The scenario tables that define the lifted map a design is for (``[law]``, limits,
+#: noise and the learn tolerance are the run's, not the design's).
+MAP_TABLES = ("plant", "loop", "uncertainty")
+
+
+def scenario_mismatch(design_section: dict, sc) -> list[str]:
+    """What differs between the design's scenario and ``sc`` where the map is defined."""
+    mine = scenario_section(sc)
+    theirs = design_section["tables"]
+    out = []
+    for table in MAP_TABLES:
+        if (mine["tables"].get(table) or {}) != (theirs.get(table) or {}):
+            out.append(f"[{table}]")
+    for key in ("N", "dt"):
+        a, b = mine["tables"].get("trial", {}).get(key), theirs.get("trial", {}).get(key)
+        if a != b:
+            out.append(f"[trial] {key} ({a!r} here, {b!r} in the design)")
+    want = {k: v["sha256"] for k, v in design_section.get("data", {}).items()}
+    have = {k: v["sha256"] for k, v in mine["data"].items()}
+    for name in sorted(set(want) | set(have)):
+        if want.get(name) != have.get(name):
+            out.append(f"data file {name}")
+    return out
+
+
+# -- the generic synthesis ------------------------------------------------------------------
+def law_section(design, N: int) -> dict:
+    """The law of a :class:`~liftedilc.synthesis.robust_design.RobustDesign` as data."""
+    import control as ct
+
+    num, den = (np.ravel(v).tolist() for v in ct.tfdata(design.Q_forward)[:2])
+    return {"type": "q-filtered", "taps": [float(t) for t in design.taps],
+            "lead": int(design.lead), "q_cutoff": float(design.q_cutoff_hz),
+            "q_order": int(design.q_order), "zero_phase": True, "q_num": num, "q_den": den,
+            "dt": float(design.dt), "N": int(N)}
+
+
+def synthesis_claims(sc, design, settings: dict, cert: Certificate) -> dict[str, str]:
+    """``filter.json`` and ``robust-check.json`` of a generic synthesis, bound by hashes."""
+    cert_text = cert.to_json() + "\n"
+    # The design's own record stays at the top level (taps, lead, Q, robust, tradeoff, ...:
+    # docs/command-line.md); the claim adds what regenerates and binds it.
+    filt = seal(FILTER_SCHEMA, {
+        **design.to_dict(), "law": law_section(design, sc.N), "scenario": scenario_section(sc),
+        "settings": settings,
+        "binds": {"certificate.json": cert.to_dict()["certificate_sha256"]}})
+    robust = seal(ROBUST_SCHEMA, {
+        **design.check.to_dict(), "recompute": {"decide": True},
+        "binds": {"filter.json": json.loads(filt)["claim_sha256"]}})
+    return {"certificate.json": cert_text, "filter.json": filt, "robust-check.json": robust}
+
+
+def law_scenario(filt: dict, where: str):
+    """The stored scenario with its ``[law]`` replaced by the filter's law."""
+    law = filt["law"]
+    return scenario_from_section(filt["scenario"], where, law={
+        k: law[k] for k in ("type", "taps", "lead", "q_cutoff", "q_order", "zero_phase")})
+
+
+def _dense(op) -> np.ndarray:
+    if hasattr(op, "to_dense"):
+        return np.asarray(op.to_dense(), float)
+    eye = np.eye(op.shape[1])
+    return np.column_stack([np.asarray(op @ eye[:, j], float) for j in range(op.shape[1])])
+
+
+def _check_law_map(filt: dict, cert: Certificate, where: str) -> list[tuple]:
+    """The filter's law on the stored scenario: is its trial map the certificate's?"""
+    from liftedilc.certification.certificate import operator_from_record
+    from liftedilc.operators import as_operator
+    from liftedilc.scenario.build import build_model
+
+    try:
+        model = build_model(law_scenario(filt, where))
+    except LiftedILCError as exc:
+        return [(f"{where}: law", "stored", f"cannot be rebuilt: {exc}")]
+    mine = as_operator(model.T)
+    try:
+        theirs = as_operator(operator_from_record(cert.operator))
+    except CertificateError as exc:
+        return [(f"{where}: certificate operator", "stored", str(exc))]
+    if mine.shape != theirs.shape:
+        return [(f"{where}: trial map", f"shape {theirs.shape} in certificate.json",
+                 f"{mine.shape} from the filter")]
+    A, B = _dense(mine), _dense(theirs)
+    err = float(np.max(np.abs(A - B)))
+    scale = float(np.max(np.abs(B))) or 1.0
+    if err > MAP_RTOL * scale:
+        return [(f"{where}: trial map", "the certificate's operator",
+                 f"the filter's law gives another map (max difference {err / scale:.3e}, "
+                 "relative): certificate.json is not about this filter")]
+    return []
+
+
+def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
+    """Recompute the robust check of the filter's law and compare."""
+    from types import SimpleNamespace
+
+    from liftedilc.robust import robust_condition
+    from liftedilc.scenario.build import _discrete_map, uncertainty_models
+    from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+    law = filt["law"]
+    sc = law_scenario(filt, where)
+    disc = _discrete_map(sc)
+    unc = uncertainty_models(SimpleNamespace(scenario=sc))
+    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], law["dt"])
+    chk = robust_condition(disc, qf, (np.asarray(law["taps"], float), int(law["lead"])), unc,
+                           dt=law["dt"], margins=False,
+                           decide=bool(robust.get("recompute", {}).get("decide", True)))
+    stored = robust
+    out = []
+    if bool(stored["holds"]) != bool(chk.holds):
+        out.append((f"{where}: holds", stored["holds"], chk.holds))
+    up = float(stored["upper"])
+    if not (abs(up - chk.upper) <= ROBUST_RTOL * max(abs(up), abs(chk.upper))
+            and up >= chk.upper * (1 - 1e-12)):
+        out.append((f"{where}: upper", up, chk.upper))
+    if len(stored["members"]) != len(chk.members):
+        out.append((f"{where}: members", len(stored["members"]), len(chk.members)))
+    return out
+
+
+@dataclass
+class FolderVerification:
+    """Outcome of :func:`verify_folder`: ``ok``, what was checked, what is wrong (named)."""
+
+    folder: Path
+    checked: list = field(default_factory=list)
+    problems: list = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+    def report(self) -> str:
+        if self.ok:
+            return (f"folder verified: {self.folder}: " + ", ".join(self.checked)
+                    + " recomputed and bound to each other")
+        lines = [f"folder does NOT verify: {self.folder}"]
+        for name, stored, new in self.problems:
+            lines.append(f"  {name}: stored {stored!r}, recomputed {new!r}")
+        return "\n".join(lines)
+
+
+def _verify_certificate_file(path: Path, res: FolderVerification):
+    from liftedilc.certification.verify import verify_certificate
+
+    try:
+        ver = verify_certificate(path)
+    except CertificateError as exc:
+        res.problems.append((path.name, "a certificate", " ".join(str(exc).split())))
+        return None
+    res.checked.append(path.name)
+    res.problems.extend((f"{path.name}: {n}", a, b) for n, a, b in ver.mismatches)
+    return ver.recomputed if ver.ok else None
+
+
+def _load_claim(path: Path, schema: str, res: FolderVerification):
+    try:
+        doc = read_claim(path, schema)
+    except CertificateError as exc:
+        res.problems.append((path.name, "a claim", " ".join(str(exc).split())))
+        return None
+    res.checked.append(path.name)
+    return doc
+
+
+def verify_folder(folder: str | os.PathLike) -> FolderVerification:
+    """``liftedilc verify DIR``: every claim file recomputed, the bindings checked.
+
+    A generic synthesis folder (``filter.json`` with :data:`FILTER_SCHEMA`) is verified
+    claim by claim (module docs); a folder of certificates only (``certify``) has each
+    ``certificate*.json`` verified. A missing, edited, forged or swapped file is named.
+
+    Raises
+    ------
+    CertificateError
+        When ``folder`` is not a folder, or holds no claim file at all.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise CertificateError(f"{folder} is not a folder")
+    res = FolderVerification(folder)
+    certs = sorted(folder.glob("certificate*.json"))
+    if not certs and not (folder / "filter.json").exists():
+        raise CertificateError(f"{folder} holds no certificate.json or filter.json: not a "
+                               "liftedilc result folder")
+    verified = {p.name: _verify_certificate_file(p, res) for p in certs}
+    if (folder / "filter.json").exists():
+        _verify_synthesis(folder, verified, res)
+    return res
+
+
+def _verify_synthesis(folder: Path, verified: dict, res: FolderVerification) -> None:
+    filt = _load_claim(folder / "filter.json", FILTER_SCHEMA, res)
+    if filt is None:
+        return
+    cert_path = folder / "certificate.json"
+    if not cert_path.exists():
+        res.problems.append(("certificate.json", "bound by filter.json", "missing"))
+        return
+    cert = Certificate.load(cert_path)
+    bound = filt.get("binds", {}).get("certificate.json")
+    if bound != cert.to_dict()["certificate_sha256"]:
+        res.problems.append(("filter.json: binds certificate.json", bound,
+                             cert.to_dict()["certificate_sha256"]))
+    res.problems.extend(_check_law_map(filt, cert, "filter.json"))
+    rpath = folder / "robust-check.json"
+    if not rpath.exists():
+        res.problems.append(("robust-check.json", "written by synthesize", "missing"))
+        return
+    robust = _load_claim(rpath, ROBUST_SCHEMA, res)
+    if robust is None:
+        return
+    if robust.get("binds", {}).get("filter.json") != filt["claim_sha256"]:
+        res.problems.append(("robust-check.json: binds filter.json",
+                             robust.get("binds", {}).get("filter.json"), filt["claim_sha256"]))
+    try:
+        res.problems.extend(_check_robust(robust, filt, "robust-check.json"))
+    except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
+        res.problems.append(("robust-check.json", "recomputable", f"cannot recompute: {exc}"))
+
+
+class DesignNotVerified(CertificateError):
+    """A design folder whose claims do not verify (``init --design``, ``export``: exit 1)."""
+
+
+@dataclass(frozen=True)
+class DesignFolder:
+    """A verified ``synthesize`` folder: its filter claim, certificate and folder."""
+
+    folder: Path
+    filter: dict
+    certificate: Certificate
+
+
+def load_design(folder: str | os.PathLike, *, progress=None) -> DesignFolder:
+    """Read and verify a ``synthesize`` folder (for ``liftedilc init --design``).
+
+    Raises
+    ------
+    DesignNotVerified
+        When the folder does not verify (every problem named).
+    CertificateError
+        When it is not a generic synthesis folder.
+    """
+    say = progress or (lambda m: None)
+    folder = Path(folder)
+    if not (folder / "filter.json").is_file():
+        raise CertificateError(f"{folder} has no filter.json: not a liftedilc synthesize "
+                               "folder")
+    say(f"verifying the design folder {folder} (every claim recomputed)")
+    res = verify_folder(folder)
+    if not res.ok:
+        raise DesignNotVerified(f"the design folder {folder} does not verify: "
+                               + "; ".join(f"{n}: {b}" for n, _, b in res.problems[:4]))
+    return DesignFolder(folder, read_claim(folder / "filter.json", FILTER_SCHEMA),
+                        Certificate.load(folder / "certificate.json"))
+
+
+__all__ = ["FILTER_SCHEMA", "ROBUST_SCHEMA", "MAP_RTOL", "ROBUST_RTOL", "claim_hash", "seal",
+           "read_claim", "read_claim_text", "portable_scenario", "scenario_section",
+           "scenario_from_section",
+           "scenario_mismatch", "synthesis_claims", "verify_folder", "FolderVerification",
+           "DesignFolder", "DesignNotVerified", "load_design", "law_scenario"]
