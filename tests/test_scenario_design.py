@@ -259,3 +259,26 @@ def test_export_refuses_a_forged_folder(design, tmp_path, capsys):
     assert main(["export", str(forged), "--format", "csv", "--out", str(tmp_path / "x"),
                  "--quiet"]) == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_verify_certify_folder_with_its_frequency_check(tmp_path, capsys):
+    """certify's robust-check.json is a claim too: recomputed from its embedded scenario."""
+    out = tmp_path / "c"
+    main(["certify", str(BEAM), "--out", str(out), "--quiet"])
+    capsys.readouterr()
+    assert main(["verify", str(out)]) == 0, capsys.readouterr().out
+    capsys.readouterr()
+    tampered = {
+        "upper lowered": _edit_json("robust-check.json", _set(["upper"], lambda v: v * 0.9)),
+        "law kp in the stored scenario": _edit_json(
+            "robust-check.json", _set(["scenario", "tables", "law", "taps"],
+                                      lambda t: [t[0] * 1.1])),
+        "binds another certificate": _edit_json(
+            "robust-check.json", _set(["binds", "certificate.json"], lambda v: "0" * 64)),
+    }
+    for name, tamper in tampered.items():
+        folder = tmp_path / name.replace(" ", "_")
+        shutil.copytree(out, folder)
+        tamper(folder)
+        assert main(["verify", str(folder)]) == 1, name
+        assert "does NOT verify" in capsys.readouterr().out

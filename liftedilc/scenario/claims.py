@@ -45,8 +45,11 @@ from liftedilc.errors import CertificateError, LiftedILCError
 
 #: Schema of ``filter.json`` (a generic synthesis).
 FILTER_SCHEMA = "liftedilc.claims.filter/1"
-#: Schema of ``robust-check.json``.
+#: Schema of ``robust-check.json`` of a synthesis (bound to ``filter.json``).
 ROBUST_SCHEMA = "liftedilc.claims.robust-check/1"
+#: Schema of ``robust-check.json`` of ``certify`` (the scenario's own law; bound to
+#: ``certificate.json``, the scenario embedded).
+SCENARIO_CHECK_SCHEMA = "liftedilc.claims.scenario-check/1"
 
 #: Relative agreement (of the largest entry) between the trial map rebuilt from
 #: ``filter.json`` and the operator stored in the certificate (rounding of another BLAS;
@@ -247,14 +250,14 @@ def _dense(op) -> np.ndarray:
     return np.column_stack([np.asarray(op @ eye[:, j], float) for j in range(op.shape[1])])
 
 
-def _check_law_map(filt: dict, cert: Certificate, where: str) -> list[tuple]:
-    """The filter's law on the stored scenario: is its trial map the certificate's?"""
+def _check_law_map(filt: dict, cert: Certificate, where: str, sc=None) -> list[tuple]:
+    """The filter's law (or ``sc``'s own) on the stored scenario: the certificate's map?"""
     from liftedilc.certification.certificate import operator_from_record
     from liftedilc.operators import as_operator
     from liftedilc.scenario.build import build_model
 
     try:
-        model = build_model(law_scenario(filt, where))
+        model = build_model(law_scenario(filt, where) if sc is None else sc)
     except LiftedILCError as exc:
         return [(f"{where}: law", "stored", f"cannot be rebuilt: {exc}")]
     mine = as_operator(model.T)
@@ -270,7 +273,7 @@ def _check_law_map(filt: dict, cert: Certificate, where: str) -> list[tuple]:
     scale = float(np.max(np.abs(B))) or 1.0
     if err > MAP_RTOL * scale:
         return [(f"{where}: trial map", "the certificate's operator",
-                 f"the filter's law gives another map (max difference {err / scale:.3e}, "
+                 f"the stored law gives another map (max difference {err / scale:.3e}, "
                  "relative): certificate.json is not about this filter")]
     return []
 
@@ -291,7 +294,17 @@ def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
     chk = robust_condition(disc, qf, (np.asarray(law["taps"], float), int(law["lead"])), unc,
                            dt=law["dt"], margins=False,
                            decide=bool(robust.get("recompute", {}).get("decide", True)))
-    stored = robust
+    return _compare_check(robust, chk, where)
+
+
+def scenario_check_claim(sc, check, cert: Certificate) -> str:
+    """``robust-check.json`` of ``certify``: the check, the scenario, the certificate's hash."""
+    return seal(SCENARIO_CHECK_SCHEMA, {
+        **check.to_dict(), "scenario": scenario_section(sc),
+        "binds": {"certificate.json": cert.to_dict()["certificate_sha256"]}})
+
+
+def _compare_check(stored: dict, chk, where: str) -> list[tuple]:
     out = []
     if bool(stored["holds"]) != bool(chk.holds):
         out.append((f"{where}: holds", stored["holds"], chk.holds))
@@ -302,6 +315,34 @@ def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
     if len(stored["members"]) != len(chk.members):
         out.append((f"{where}: members", len(stored["members"]), len(chk.members)))
     return out
+
+
+def _verify_scenario_check(folder: Path, res: FolderVerification) -> None:
+    from liftedilc.scenario.build import build_model, frequency_check
+
+    doc = _load_claim(folder / "robust-check.json", SCENARIO_CHECK_SCHEMA, res)
+    if doc is None:
+        return
+    cert_path = folder / "certificate.json"
+    if not cert_path.exists():
+        res.problems.append(("certificate.json", "bound by robust-check.json", "missing"))
+        return
+    cert = Certificate.load(cert_path)
+    if doc.get("binds", {}).get("certificate.json") != cert.to_dict()["certificate_sha256"]:
+        res.problems.append(("robust-check.json: binds certificate.json",
+                             doc.get("binds", {}).get("certificate.json"),
+                             cert.to_dict()["certificate_sha256"]))
+    try:
+        sc = scenario_from_section(doc["scenario"], "robust-check.json")
+        res.problems.extend(_check_law_map({}, cert, "robust-check.json", sc))
+        chk, why = frequency_check(build_model(sc))
+    except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
+        res.problems.append(("robust-check.json", "recomputable", f"cannot recompute: {exc}"))
+        return
+    if chk is None:
+        res.problems.append(("robust-check.json", "a frequency check", f"none: {why}"))
+        return
+    res.problems.extend(_compare_check(doc, chk, "robust-check.json"))
 
 
 @dataclass
@@ -355,9 +396,11 @@ def _load_claim(path: Path, schema: str, res: FolderVerification):
 def verify_folder(folder: str | os.PathLike) -> FolderVerification:
     """``liftedilc verify DIR``: every claim file recomputed, the bindings checked.
 
-    A generic synthesis folder (``filter.json`` with :data:`FILTER_SCHEMA`) is verified
-    claim by claim (module docs); a folder of certificates only (``certify``) has each
-    ``certificate*.json`` verified. A missing, edited, forged or swapped file is named.
+    Every ``certificate*.json`` is verified; a generic synthesis folder (``filter.json``)
+    claim by claim (module docs); a ``certify`` folder's ``robust-check.json``
+    (:data:`SCENARIO_CHECK_SCHEMA`) is recomputed from its embedded scenario, whose law's
+    trial map must be ``certificate.json``'s. A missing, edited, forged or swapped file is
+    named.
 
     Raises
     ------
@@ -372,13 +415,16 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
     if not certs and not (folder / "filter.json").exists():
         raise CertificateError(f"{folder} holds no certificate.json or filter.json: not a "
                                "liftedilc result folder")
-    verified = {p.name: _verify_certificate_file(p, res) for p in certs}
+    for p in certs:
+        _verify_certificate_file(p, res)
     if (folder / "filter.json").exists():
-        _verify_synthesis(folder, verified, res)
+        _verify_synthesis(folder, res)
+    elif (folder / "robust-check.json").exists():
+        _verify_scenario_check(folder, res)
     return res
 
 
-def _verify_synthesis(folder: Path, verified: dict, res: FolderVerification) -> None:
+def _verify_synthesis(folder: Path, res: FolderVerification) -> None:
     filt = _load_claim(folder / "filter.json", FILTER_SCHEMA, res)
     if filt is None:
         return
@@ -445,7 +491,8 @@ def load_design(folder: str | os.PathLike, *, progress=None) -> DesignFolder:
                         Certificate.load(folder / "certificate.json"))
 
 
-__all__ = ["FILTER_SCHEMA", "ROBUST_SCHEMA", "MAP_RTOL", "ROBUST_RTOL", "claim_hash", "seal",
+__all__ = ["FILTER_SCHEMA", "ROBUST_SCHEMA", "SCENARIO_CHECK_SCHEMA", "scenario_check_claim",
+           "MAP_RTOL", "ROBUST_RTOL", "claim_hash", "seal",
            "read_claim", "read_claim_text", "portable_scenario", "scenario_section",
            "scenario_from_section",
            "scenario_mismatch", "synthesis_claims", "verify_folder", "FolderVerification",

@@ -28,6 +28,7 @@ from liftedilc.scenario.build import (
     delay_certificates,
     frequency_check,
 )
+from liftedilc.scenario.claims import scenario_check_claim
 from liftedilc.scenario.schema import load_generic
 
 #: Files every generic certification writes (refused up front when they exist).
@@ -136,7 +137,8 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     for d, c in delays.items():
         files[f"certificate-delay-{d}.json"] = c.to_json() + "\n"
     if check is not None:
-        files["robust-check.json"] = json.dumps(check.to_dict(), indent=1, default=float) + "\n"
+        # A claim: the check, the scenario that regenerates it, the certificate's hash.
+        files["robust-check.json"] = scenario_check_claim(sc, check, cert)
     progress(f"writing {out}")
     rep = _report(model, cert, check, why)
     for d, c in delays.items():
