@@ -219,7 +219,7 @@ def _cmd_init(args) -> int:
 def _cmd_learn(args) -> int:
     from liftedilc.scenario.trials import learn, print_trial
 
-    rec = learn(args.run, args.error, args.input)
+    rec = learn(args.run, args.error, args.input, accept_mismatch=args.accept_mismatch)
     return print_trial(rec, Path(args.run))
 
 
@@ -364,7 +364,7 @@ _INIT_EXITS = """exit status:
 _LEARN_EXITS = """exit status:
   0  trial recorded; the measured data agree with the certificate's prediction
   1  trial recorded, MODEL MISMATCH: the data contradict the prediction (stderr, and
-     flagged in the history)
+     flagged in the history); the next input is withheld unless --accept-mismatch
   2  bad input: the error/input file (length, sample time, unit, finite values), or a
      run folder that is inconsistent (the reason is named; nothing is changed)"""
 
@@ -395,6 +395,9 @@ def _add_trial_commands(sub) -> None:
                     help="measured error e_k on the error window: CSV 'time [s], e [unit]'")
     ln.add_argument("--input", default=None,
                     help="the input u_k actually applied (default: the run's u_k.csv)")
+    ln.add_argument("--accept-mismatch", action="store_true",
+                    help="write the next input even after a MODEL MISMATCH alarm (or release "
+                         "a withheld one: the same --error file again)")
     ln.set_defaults(func=_cmd_learn)
 
 

@@ -104,12 +104,34 @@ def test_thirty_trials_on_a_perturbed_plant_converge(run_dir, tmp_path, capsys):
 
 def test_grossly_wrong_plant_fires_the_alarm(run_dir, tmp_path, capsys):
     plant = machine(gain=3.0, tau=0.1)                   # kp K = 2.4 > 2: diverges at DC
-    codes = [_trial(run_dir, plant, k, tmp_path)[0] for k in range(4)]
-    err = capsys.readouterr().err
-    assert codes[0] == 0 and 1 in codes[1:]
-    assert "WARNING: MODEL MISMATCH" in err
+    codes = []
+    for k in range(4):
+        code, e_file = _trial(run_dir, plant, k, tmp_path)
+        codes.append(code)
+        if code == 1:
+            break
+    captured = capsys.readouterr()
+    assert codes[0] == 0 and codes[-1] == 1
+    assert "WARNING: MODEL MISMATCH" in captured.err and "withheld" in captured.err
+    k = len(codes) - 1
+    # The next input is withheld: not written, and the next trial is refused.
+    assert "next input WITHHELD" in captured.out
+    assert not (run_dir / f"u_{k + 1}.csv").exists()
+    other = _csv(tmp_path / "other.csv", _reference(), "m")
+    assert main(["learn", str(run_dir), "--error", str(other)]) == 2
+    assert "was withheld" in capsys.readouterr().err
     flagged = [t["alarm"] for t in open_run(run_dir).trials]
-    assert flagged[0] is False and any(flagged)
+    assert flagged[0] is False and flagged[-1] is True
+    # Released explicitly, with the same error file: the input the law computed appears.
+    assert main(["learn", str(run_dir), "--error", str(e_file), "--accept-mismatch"]) == 0
+    assert "released after the mismatch alarm" in capsys.readouterr().out
+    u_next = _read_u(run_dir / f"u_{k + 1}.csv")
+    assert np.array_equal(u_next, np.asarray(open_run(run_dir).trials[-1]["u_next"]))
+    # With --accept-mismatch from the start the input is written at once (exit 1: alarm).
+    code = main(["learn", str(run_dir), "--error",
+                 str(_csv(tmp_path / "next.csv", _reference() - plant(u_next), "m")),
+                 "--accept-mismatch"])
+    assert code in (0, 1) and (run_dir / f"u_{k + 2}.csv").exists()
 
 
 def test_bad_trial_files_are_refused(run_dir, tmp_path, capsys):

@@ -567,12 +567,30 @@ def _ensure_input_file(folder: Path, k: int, u: np.ndarray, run: dict) -> Path:
 
 
 def _commit(folder: Path, entries: list[dict], name: str, rec: dict) -> None:
-    """Write the next input file, then the journal (the commit point)."""
-    _ensure_input_file(folder, rec["k"] + 1, np.asarray(rec["u_next"], float),
-                       _unseal(folder / "run.json"))
+    """Write the next input file (unless withheld), then the journal (the commit point)."""
+    if not rec.get("withheld"):
+        _ensure_input_file(folder, rec["k"] + 1, np.asarray(rec["u_next"], float),
+                           _unseal(folder / "run.json"))
     data = (folder / "trials" / name).read_bytes()
     replace_atomically(folder / "journal.json", _sealed(
         {"trials": [*entries, {"name": name, "sha256": _sha(data)}]}))
+
+
+def _release(folder: Path, state: RunState) -> dict:
+    """``--accept-mismatch`` on a withheld trial: write its ``u_k+1`` and journal the release."""
+    rec = state.trials[-1]
+    entries = _journal(folder)
+    _ensure_input_file(folder, rec["k"] + 1, np.asarray(rec["u_next"], float), state.run)
+    entries[-1] = {**entries[-1], "released": True}
+    replace_atomically(folder / "journal.json", _sealed({"trials": entries}))
+    return dict(rec, duplicate=True, released=True)
+
+
+def _withheld(folder: Path, state: RunState) -> bool:
+    """The last trial's input was withheld after an alarm and not released."""
+    if not state.trials or not state.trials[-1].get("withheld"):
+        return False
+    return not _journal(folder)[-1].get("released", False)
 
 
 # -- learn ---------------------------------------------------------------------------------
@@ -624,11 +642,17 @@ def _limited(u_next: np.ndarray, run: dict) -> tuple[np.ndarray, dict]:
 
 
 def learn(folder: str | os.PathLike, error: str | os.PathLike,
-          input_file: str | os.PathLike | None = None) -> dict:
+          input_file: str | os.PathLike | None = None, *,
+          accept_mismatch: bool = False) -> dict:
     """``liftedilc learn RUN --error e_k.csv [--input u_k.csv]``: record trial ``k``.
 
     Returns the trial record (``alarm`` True when the data contradict the prediction;
     ``duplicate`` True when this error file was recorded already before an interruption).
+
+    After a MODEL MISMATCH alarm the trial is recorded but its next input is **withheld**
+    (``withheld`` True, no ``u_k+1.csv``): the certificate says nothing about the machine.
+    ``accept_mismatch=True`` releases it -- in the same call, or afterwards with the same
+    error file (the release is journaled); until then the next trial is refused.
 
     Raises
     ------
@@ -649,10 +673,18 @@ def learn(folder: str | os.PathLike, error: str | os.PathLike,
                     what="error", channels=run.get("outputs", 1))
     e_hash = _sha(e.tobytes())
     if state.trials and state.trials[-1]["error_sha256"] == e_hash:
+        if _withheld(folder, state) and accept_mismatch:
+            return _release(folder, state)
         if state.recovered:
             return dict(state.trials[-1], duplicate=True)
         raise RunError(f"{error} holds the same error as trial {len(state.trials) - 1}; run "
                        f"the next trial with {_input_name(len(state.trials))} first")
+    if _withheld(folder, state):
+        k = len(state.trials) - 1
+        raise RunError(f"trial {k} fired the MODEL MISMATCH alarm and its next input "
+                       f"{_input_name(k + 1)} was withheld; release it with liftedilc learn "
+                       f"{folder} --error {state.trials[-1]['error_file']} --accept-mismatch, "
+                       "or start a new run with a corrected model")
     planned = state.planned_input()
     u = planned
     source = "planned"
@@ -667,7 +699,7 @@ def learn(folder: str | os.PathLike, error: str | os.PathLike,
            "error_file": str(error), "error_sha256": e_hash, "input_source": source,
            "e_norm": float(np.linalg.norm(e)), "du_norm": float(np.linalg.norm(u_next - u)),
            "clipped": limited["active"], "limits": limited, "prediction": pred,
-           "alarm": pred["alarm"]}
+           "alarm": pred["alarm"], "withheld": bool(pred["alarm"] and not accept_mismatch)}
     name = _trial_name(k)
     try:
         write_once(folder / "trials" / name, _sealed(rec))
@@ -702,7 +734,12 @@ def trial_text(rec: dict, run: dict, folder: Path) -> str:
         lines.append(f"  u_k+1 projected onto [limits] ({box}|du| <= {run['du_max']:g} "
                      f"{run['input_unit']}/sample; moved by {rec['limits']['distance']:.6g}, "
                      f"{rec['limits']['status']}); the certificate assumes no limits")
-    lines.append(f"  next input: {folder / _input_name(rec['k'] + 1)}")
+    if rec.get("withheld") and not rec.get("released"):
+        lines.append(f"  next input WITHHELD: {_input_name(rec['k'] + 1)} was not written "
+                     "(model mismatch); --accept-mismatch releases it")
+    else:
+        lines.append(f"  next input: {folder / _input_name(rec['k'] + 1)}"
+                     + (" (released after the mismatch alarm)" if rec.get("released") else ""))
     return "\n".join(lines)
 
 
@@ -711,14 +748,16 @@ def alarm_text(rec: dict) -> str:
     return (f"WARNING: MODEL MISMATCH at trial {rec['k']}: {p['quantity']} = "
             f"{p['measured']:.6g} exceeds the certified prediction {p['bound']:.6g} (alarm "
             f"level {p['allowed']:.6g}). The machine does not behave like the design model; "
-            "the certificate says nothing about it. Flagged in the history.")
+            "the certificate says nothing about it. Flagged in the history"
+            + ("; the next input is withheld (--accept-mismatch releases it)."
+               if rec.get("withheld") else "."))
 
 
 def print_trial(rec: dict, state_folder: Path) -> int:
     """Print a trial (stdout) and its alarm (stderr); exit status 1 on an alarm."""
     run = _unseal(state_folder / "run.json")
     print(trial_text(rec, run, state_folder))
-    if rec["alarm"]:
+    if rec["alarm"] and not rec.get("released"):
         print(alarm_text(rec), file=sys.stderr)
         return 1
     return 0
