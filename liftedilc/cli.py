@@ -10,6 +10,7 @@ Subcommands::
     liftedilc init SCENARIO.toml --out RUN           start an offline trial loop
                  [--design DIR]                      ... running a synthesized law
     liftedilc learn RUN --error e_k.csv              record a trial, compute u_k+1
+    liftedilc status RUN                             the history against the certified bound
     liftedilc export DIR --format csv|c --out OUT    a synthesized law for a real-time target
     liftedilc summary                                the lifted AMB default preset in numbers
 
@@ -263,6 +264,31 @@ def _cmd_verify_folder(args) -> int:
     return EXIT_OK if result.ok else EXIT_NOT_PROVEN
 
 
+def _cmd_status(args) -> int:
+    from liftedilc.scenario.status import run_status
+
+    text, page, alarm = run_status(args.run)
+    print(text)
+    print(f"page: {page}")
+    return EXIT_NOT_PROVEN if alarm else EXIT_OK
+
+
+_STATUS_EXITS = """exit status:
+  0  no recorded trial fired the mismatch alarm
+  1  a recorded trial fired the MODEL MISMATCH alarm
+  2  bad input: not a run folder, or an inconsistent one (named)"""
+
+
+def _add_status_command(sub) -> None:
+    st = _sub(sub, "status", "a run's error history against the certified bound",
+              "Print the recorded trials of a run folder (error norm, the certified\n"
+              "quantity, its prediction and alarm level) and write RUN/status.html with the\n"
+              "plot against the certified bound. The history is not changed.",
+              "liftedilc status RUN", _STATUS_EXITS)
+    st.add_argument("run", help="run folder (made by liftedilc init)")
+    st.set_defaults(func=_cmd_status)
+
+
 def _cmd_export(args) -> int:
     from liftedilc.scenario.export import export_design
 
@@ -420,6 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_commands(sub)
     _add_trial_commands(sub)
     _add_export_command(sub)
+    _add_status_command(sub)
     v = _sub(sub, "verify", "re-check a certificate without trusting its writer",
              "Recompute every number of a certificate from its stored inputs; confirm it "
              "or\nname each field that disagrees.",

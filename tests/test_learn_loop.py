@@ -269,3 +269,23 @@ def test_run_files_follow_the_umask(run_dir):
     for p in [run_dir, *run_dir.rglob("*")]:
         want = (0o777 if p.is_dir() else 0o666) & ~mask
         assert p.stat().st_mode & 0o777 == want, p
+
+
+def test_status_table_and_page(run_dir, tmp_path, capsys):
+    plant = machine(gain=1.15, tau=0.12)
+    for k in range(4):
+        _trial(run_dir, plant, k, tmp_path)
+    capsys.readouterr()
+    before = sorted(p.name for p in run_dir.rglob("*") if p.is_file())
+    assert main(["status", str(run_dir)]) == 0
+    out = capsys.readouterr().out
+    state = open_run(run_dir)
+    lines = [ln for ln in out.splitlines() if ln.strip().split(" ")[0].isdigit()]
+    assert len(lines) == 4
+    # The printed norms are the recorded ones (4 significant digits).
+    for ln, t in zip(lines, state.trials, strict=True):
+        assert float(ln.split()[1]) == pytest.approx(t["e_norm"], rel=1e-3)
+    page = (run_dir / "status.html").read_text()
+    assert "<img" in page and "certified" in page
+    after = sorted(p.name for p in run_dir.rglob("*") if p.is_file())
+    assert set(after) - set(before) == {"status.html"}     # the history is not touched

@@ -1,0 +1,104 @@
+"""``liftedilc status RUN``: a run's history against the certified bound, table and page.
+
+Read-only on the history (the run folder's consistency is checked as ``learn`` checks it,
+nothing is rolled forward): one line per trial -- ``||e_k||_2``, the certified quantity
+(``||e_k||`` for an incremental law, ``||u_k+1 - u_k||`` for a Q-filtered one), the
+prediction ``||T||_2 x previous`` and the alarm level, the alarm and whether the next input
+was withheld -- and ``RUN/status.html`` with the plot of both against the certified
+``||T||_2^k`` envelope (the only file ``status`` writes, replaced atomically each time).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from liftedilc.reporting import plots
+from liftedilc.reporting.html import Report
+from liftedilc.scenario.trials import open_run, replace_atomically
+
+
+def _fmt(x) -> str:
+    return "-" if x is None else f"{x:.4g}"
+
+
+def status_rows(state) -> list[list[str]]:
+    """One row per trial: k, ||e_k||, the certified quantity, bound, alarm level, flags."""
+    rows = []
+    for t in state.trials:
+        p = t["prediction"]
+        flags = ("ALARM" if t["alarm"] else "ok") + (", input withheld" if t.get("withheld")
+                                                     else "")
+        rows.append([str(t["k"]), _fmt(t["e_norm"]), _fmt(p["measured"]), _fmt(p["bound"]),
+                     _fmt(p["allowed"]), flags + (", clipped" if t.get("clipped") else "")])
+    return rows
+
+
+def status_text(state) -> str:
+    """The table ``status`` prints."""
+    run = state.run
+    what = state.trials[0]["prediction"]["quantity"] if state.trials else (
+        "||e_k||_2" if run["space"] == "error" else "||u_k+1 - u_k||_2")
+    unit = run["output_unit"] if run["space"] == "error" else run["input_unit"]
+    head = [f"run {state.folder}: {run['name']}, N = {run['N']}, {len(state.trials)} trial(s)"
+            f" recorded; certified ||T||_2 <= {run['upper']:.6g} ({run['verdict']}, "
+            f"{run['space']} space)"]
+    if not state.trials:
+        return head[0] + "\n  no trial recorded yet: liftedilc learn RUN --error e_0.csv"
+    cols = ["k", f"||e_k||_2 [{run['output_unit']}]", f"{what} [{unit}]",
+            "predicted <=", "alarm above", "status"]
+    table = [cols, *status_rows(state)]
+    widths = [max(len(r[i]) for r in table) for i in range(len(cols))]
+    lines = ["  " + "  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True))
+             for r in table]
+    return "\n".join(head + lines)
+
+
+def status_page(state) -> Report:
+    """The HTML page: the table and the plot of the history against the certified bound."""
+    run = state.run
+    rep = Report(f"liftedilc run status: {run['name']}")
+    rep.text(f"Run folder {state.folder}; N = {run['N']} samples at dt = {run['dt']:g} s; "
+             f"certified ||T||_2 <= {run['upper']:.6g} ({run['verdict']}, {run['space']}-space "
+             "trial map).")
+    if not state.trials:
+        rep.text("No trial recorded yet.")
+        return rep
+    rep.table(["k", f"||e_k||_2 [{run['output_unit']}]", state.trials[0]["prediction"]
+               ["quantity"], "predicted <=", "alarm above", "status"], status_rows(state))
+    q = np.array([t["prediction"]["measured"] for t in state.trials])
+    e = np.array([t["e_norm"] for t in state.trials])
+    series = {"||e_k||_2": e}
+    if run["space"] != "error":
+        series["||u_k+1 - u_k||_2"] = q
+    k = np.arange(q.size)
+    bounds = {"certified ||T||^k x first": q[0] * run["upper"] ** k}
+    rep.figure("status", plots.plot_error_norms(
+        series, bounds=bounds, title=f"{run['name']}: measured history",
+        ylabel="norm per trial"),
+        "Measured history against the certified envelope ||T||_2^k times the first value "
+        "(the certified quantity; measurement noise not included).")
+    alarms = [t["k"] for t in state.trials if t["alarm"]]
+    if alarms:
+        rep.message(f"MODEL MISMATCH at trial(s) {', '.join(map(str, alarms))}: the machine "
+                    "does not behave like the design model.", "alarm")
+    return rep
+
+
+def run_status(folder: str | os.PathLike) -> tuple[str, Path, bool]:
+    """``(table, status.html path, any alarm)`` of the run folder ``folder``.
+
+    Raises
+    ------
+    RunError
+        For a folder that is not a run or is inconsistent.
+    """
+    state = open_run(folder, repair=False)
+    page = Path(folder) / "status.html"
+    replace_atomically(page, status_page(state).to_html().encode("utf-8"))
+    return status_text(state), page, any(t["alarm"] for t in state.trials)
+
+
+__all__ = ["status_rows", "status_text", "status_page", "run_status"]
