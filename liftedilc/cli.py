@@ -71,10 +71,16 @@ def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
     return "\n".join(lines)
 
 
-def _progress(args):
-    from liftedilc.reporting.jobs import Progress
+#: The progress printers of this command (their heartbeats are stopped when it ends).
+_PROGRESS: list = []
 
-    return Progress(quiet=getattr(args, "quiet", False))
+
+def _progress(args):
+    from liftedilc.reporting.jobs import HEARTBEAT_S, Progress
+
+    p = Progress(quiet=getattr(args, "quiet", False), heartbeat=HEARTBEAT_S)
+    _PROGRESS.append(p)
+    return p
 
 
 def _cmd_summary(args) -> int:
@@ -488,6 +494,9 @@ def main(argv: list[str] | None = None) -> int:
         # folder) is the user's to fix: one line naming it, never a traceback.
         print(f"liftedilc: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        while _PROGRESS:
+            _PROGRESS.pop().close()
 
 
 if __name__ == "__main__":

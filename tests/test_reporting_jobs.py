@@ -65,3 +65,31 @@ def test_report_from_certificate_shows_the_verdict(tmp_path):
                                              "singular_values.png"]
     page = (tmp_path / "r" / "report.html").read_text()
     assert "verdict: monotonic" in page and "Re-checked by liftedilc verify" in page
+
+
+def test_progress_heartbeat_repeats_a_long_step():
+    """A step running longer than the heartbeat is reported again with its elapsed time."""
+    import io
+    import time
+
+    from liftedilc.reporting.jobs import Progress
+
+    buf = io.StringIO()
+    p = Progress(stream=buf, heartbeat=0.3)
+    p("solving the SOCP")
+    time.sleep(1.1)
+    p.close()
+    lines = buf.getvalue().splitlines()
+    assert lines[0].endswith("] solving the SOCP")
+    still = [ln for ln in lines if "... still solving the SOCP" in ln]
+    assert len(still) >= 2
+    # No line is more than ~one heartbeat (+ the 1/5 polling) after the previous one.
+    stamps = [float(ln[1:ln.index(" s]")]) for ln in lines]
+    assert max(b - a for a, b in zip(stamps, stamps[1:], strict=False)) <= 0.3 + 0.2
+    n = len(buf.getvalue())
+    time.sleep(0.5)
+    assert len(buf.getvalue()) == n           # closed: silent
+    quiet = Progress(quiet=True, stream=buf, heartbeat=0.1)
+    quiet("hidden")
+    quiet.close()
+    assert len(buf.getvalue()) == n

@@ -42,10 +42,18 @@ from liftedilc.reporting.html import Report
 ProgressCallback = Callable[[str], None]
 
 
+#: Longest silence of a :class:`Progress` with a heartbeat [s]: a step still running
+#: after this long is reported again (step and elapsed time).
+HEARTBEAT_S = 5.0
+
+
 class Progress:
     """Step-by-step progress on stderr (``quiet=True`` silences it).
 
-    Each message is prefixed with the seconds since the object was made.
+    Each message is prefixed with the seconds since the object was made. With
+    ``heartbeat`` (seconds) a background thread repeats the current step with its elapsed
+    time whenever nothing was printed for that long (``... still <step> (12 s in this
+    step)``), so that long work is never silent; :meth:`close` stops it.
 
     Examples
     --------
@@ -57,15 +65,50 @@ class Progress:
     True
     """
 
-    def __init__(self, quiet: bool = False, stream: TextIO | None = None):
+    def __init__(self, quiet: bool = False, stream: TextIO | None = None, *,
+                 heartbeat: float | None = None):
+        import threading
+
         self.quiet = quiet
         self.stream = stream or sys.stderr
         self.t0 = time.perf_counter()
+        self.heartbeat = heartbeat
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._step: str | None = None
+        self._step_t = self._last = self.t0
+        self._thread = None
+        if heartbeat is not None and not quiet:
+            self._thread = threading.Thread(target=self._beat, daemon=True,
+                                            name="liftedilc-progress")
+            self._thread.start()
+
+    def _print(self, text: str) -> None:
+        now = time.perf_counter()
+        print(f"[{now - self.t0:6.1f} s] {text}", file=self.stream, flush=True)
+        self._last = now
 
     def __call__(self, message: str) -> None:
-        if not self.quiet:
-            print(f"[{time.perf_counter() - self.t0:6.1f} s] {message}", file=self.stream,
-                  flush=True)
+        if self.quiet:
+            return
+        with self._lock:
+            self._step, self._step_t = message, time.perf_counter()
+            self._print(message)
+
+    def _beat(self) -> None:
+        while not self._stop.wait(min(1.0, self.heartbeat / 5)):
+            with self._lock:
+                now = time.perf_counter()
+                if self._step is not None and now - self._last >= self.heartbeat:
+                    self._print(f"... still {self._step} ({now - self._step_t:.0f} s in "
+                                "this step)")
+
+    def close(self) -> None:
+        """Stop the heartbeat (idempotent)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
 
 
 def silent(message: str) -> None:
@@ -326,6 +369,7 @@ def report_from_certificate(path: str | os.PathLike, out: str | os.PathLike, *,
     return report(path, out, force=force)
 
 
-__all__ = ["ProgressCallback", "Progress", "silent", "refuse_existing", "certificate_files",
+__all__ = ["HEARTBEAT_S", "ProgressCallback",
+           "Progress", "silent", "refuse_existing", "certificate_files",
            "add_certificate_figures", "verify_file", "proven_text", "certificate_rows",
            "report", "report_from_certificate"]
