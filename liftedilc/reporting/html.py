@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+import numpy as np
+
 from liftedilc.errors import InvalidChoiceError
 from liftedilc.outputs import OutputFolder
 
@@ -68,6 +70,28 @@ def not_computed(text: str) -> str:
     return _NAN.sub("not computed", text)
 
 
+def rounded(x: float, digits: int = 6) -> str:
+    """``x`` to ``digits`` significant digits, more when fewer would cross 1.
+
+    A bound of 0.9999996 printed as ``1`` (or 1.0000004 as ``1``) would state the opposite
+    of what it proves: digits are added until the printed number is on the same side of 1
+    as ``x`` (at most 17, the exact float).
+
+    Examples
+    --------
+    >>> from liftedilc.reporting.html import rounded
+    >>> rounded(0.9999996), rounded(1.0000004), rounded(0.123456789), rounded(1.0)
+    ('0.9999996', '1.0000004', '0.123457', '1')
+    """
+    x = float(x)
+    for d in range(digits, 18):
+        text = f"{x:.{d}g}"
+        y = float(text)
+        if (y < 1) == (x < 1) and (y > 1) == (x > 1):
+            return text
+    return repr(x)
+
+
 def number(value, spec: str = ".6g", *, why: str = "", unit: str = "") -> str:
     """``value`` formatted with ``spec``, or ``not computed (why)`` when it is NaN or None.
 
@@ -87,7 +111,11 @@ def number(value, spec: str = ".6g", *, why: str = "", unit: str = "") -> str:
         return str(value)
     if math.isnan(v):
         return "not computed" + (f" ({why})" if why else "")
-    return f"{v:{spec}}" + (f" {unit}" if unit else "")
+    text = f"{v:{spec}}"
+    if math.isfinite(v) and spec.endswith("g") and spec[1:-1].isdigit():
+        # A significant-digits format never rounds a number onto the other side of 1.
+        text = rounded(v, int(spec[1:-1]))
+    return text + (f" {unit}" if unit else "")
 
 
 _NUMERIC = re.compile(r"^\s*(<=|>=|<|>)?\s*[-+]?(\d|\.\d|inf)")
@@ -102,6 +130,9 @@ def _td(text: str) -> str:
 def _cell(c: object) -> str:
     if isinstance(c, float) and not math.isfinite(c):
         return number(c) if math.isnan(c) else str(c)
+    if isinstance(c, float | np.floating) and not isinstance(c, bool):
+        # Tables show 6 significant digits (the JSON files keep every digit).
+        return rounded(float(c))
     return not_computed(str(c))
 
 
@@ -213,4 +244,4 @@ class Report:
         return out.write()
 
 
-__all__ = ["Report", "GRADES", "number", "not_computed"]
+__all__ = ["Report", "GRADES", "number", "rounded", "not_computed"]

@@ -9,7 +9,6 @@ report (:class:`~liftedilc.reporting.html.Report`, :class:`~liftedilc.outputs.Ou
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -30,6 +29,7 @@ from liftedilc.scenario.build import (
 )
 from liftedilc.scenario.claims import scenario_check_claim
 from liftedilc.scenario.schema import load_generic
+from liftedilc.scenario.tables import add_scenario_table
 
 #: Files every generic certification writes (refused up front when they exist).
 CERTIFY_OUTPUTS = ("report.html", "certificate.json")
@@ -92,7 +92,7 @@ def _report(model: ScenarioModel, cert: Certificate, check, why: str) -> Report:
         f"Error norm per trial on the design model (u_0 = 0, input in {in_u}).")
     if mimo:
         _channel_figure(rep, model, sc.trials, model.reference.size // sc.N)
-    rep.preformatted(json.dumps(sc.raw, indent=1, default=str))
+    add_scenario_table(rep, sc.raw, sc.units)
     return rep
 
 

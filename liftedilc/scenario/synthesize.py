@@ -45,6 +45,7 @@ from liftedilc.scenario.build import (
 from liftedilc.scenario.claims import synthesis_claims
 from liftedilc.scenario.mimo import discrete_map, is_mimo, mimo_reference
 from liftedilc.scenario.schema import GenericScenario, load_generic
+from liftedilc.scenario.tables import add_scenario_table
 
 #: Files every generic synthesis writes (refused up front when they exist).
 SYNTHESIZE_OUTPUTS = ("report.html", "certificate.json", "filter.json", "robust-check.json")
@@ -157,8 +158,7 @@ def _report(model: ScenarioModel, design, settings: dict, cert) -> Report:
     rep.figure("tradeoff", design.plot(), "Learning bandwidth against converged error and "
                "convergence rate in the task band (per-frequency factors).")
     add_certificate_figures(rep, model.T, cert)
-    rep.preformatted(json.dumps({"synthesis": settings, "scenario": sc.raw}, indent=1,
-                                default=str))
+    add_scenario_table(rep, sc.raw, sc.units, settings)
     return rep
 
 
@@ -284,8 +284,7 @@ def synthesize_mimo_file(sc: GenericScenario, out, *, force: bool = False,
             en.size)}, title=f"{sc.name}: nominal trials", ylabel=f"||e_k||_2 [{sc.units[1]}]"),
         "Error norm per trial on the design model with the synthesized filter (u_0 = 0).")
     _channel_figure(rep, model, sc.trials, disc.noutputs)
-    rep.preformatted(json.dumps({"synthesis": settings, "scenario": sc.raw}, indent=1,
-                                default=str))
+    add_scenario_table(rep, sc.raw, sc.units, settings)
     files = {"filter.json": json.dumps(record, indent=1, default=float) + "\n",
              "certificate.json": cert.to_json() + "\n"}
     progress(f"writing {out}")
