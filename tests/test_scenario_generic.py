@@ -163,8 +163,15 @@ def test_frf_file_and_measured_check(tmp_path):
     om, r, rad = read_frf(tmp_path / "g.csv", dt, "1")
     np.testing.assert_allclose(om, 2 * np.pi * f * dt)
     assert np.all(rad == 0) and np.allclose(r, resp)
-    with pytest.raises(ScenarioError, match=r"ascending in \(0, 25\] Hz"):
+    with pytest.raises(ScenarioError, match=r"line 41: frequency 50 Hz is outside \(0, 25\] Hz"):
         read_frf(tmp_path / "g.csv", 0.02, "1")
+    # An unsorted file names the line that breaks the order (line 1 is the header).
+    rows = (tmp_path / "g.csv").read_text().splitlines()
+    rows[5], rows[6] = rows[6], rows[5]
+    (tmp_path / "u.csv").write_text("\n".join(rows))
+    with pytest.raises(ScenarioError, match=r"u.csv, line 7: frequency .* does not increase "
+                                            r"\(line 6 has"):
+        read_frf(tmp_path / "u.csv", dt, "1")
     d = {"plant": {"num": [1.0], "den": [1.0, 1.0], "frf": "g.csv"},
          "law": {"type": "p", "kp": 20.0}, "trial": {"N": 50, "dt": dt}}
     m = build_model(parse_generic(d, base=tmp_path))
@@ -202,3 +209,25 @@ def test_example_scenarios_build(name):
     sc = load_generic(EXAMPLES / name)
     m = build_model(sc)
     assert m.T.shape == (m.n_in, m.n_in) and m.reference.size == sc.N
+
+
+def test_errors_name_the_table_and_key_and_unstable_plants_warn(tmp_path, capsys):
+    """A non-proper tf names [plant] num/den; a plant with a pole at s = 0 and no [loop]
+    gets a warning (on stderr and in the report), the certificate is still written."""
+    from liftedilc.cli import main
+
+    scen = tmp_path / "s.toml"
+    base = 'schema = 1\nname = "x"\n[law]\ntype = "p"\nkp = 5\n[trial]\nN = 60\ndt = 0.01\n'
+    scen.write_text(base + "[plant]\nnum = [1.0, 2.0, 3.0]\nden = [1.0, 1.0]\n")
+    assert main(["certify", str(scen), "--out", str(tmp_path / "a"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "[plant] num = [1.0, 2.0, 3.0] has degree 2 > 1 of den" in err
+    assert "not proper" in err and not (tmp_path / "a").exists()
+    scen.write_text(base + "[plant]\nnum = [1.0]\nden = [1.0, 0.0]\n")
+    main(["certify", str(scen), "--out", str(tmp_path / "b"), "--quiet"])
+    err = capsys.readouterr().err
+    assert "warning:" in err and "the plant is not stable" in err and "[loop]" in err
+    assert "the plant is not stable" in (tmp_path / "b" / "report.html").read_text()
+    scen.write_text(base + "[plant]\nnum = [1.0]\nden = [1.0, 1.0]\n")
+    main(["certify", str(scen), "--out", str(tmp_path / "c"), "--quiet"])
+    assert "warning" not in capsys.readouterr().err

@@ -39,6 +39,12 @@ class Table:
     values: np.ndarray
     header: tuple[str, ...]
     path: Path
+    #: The file line (1-based) of each data row, for messages that name the line.
+    lines: tuple[int, ...] = ()
+
+    def line(self, row: int) -> int | None:
+        """The file line of data row ``row`` (``None`` when not recorded)."""
+        return self.lines[row] if row < len(self.lines) else None
 
     def unit(self, column: int) -> str | None:
         """The unit in brackets of a header column, ``None`` when not stated."""
@@ -65,7 +71,7 @@ def read_table(path: str | os.PathLike, columns: tuple[int, ...], what: str) -> 
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{what} file {path} cannot be read: {exc}") from exc
     header: tuple[str, ...] = ()
-    rows = []
+    rows, where = [], []
     for lineno, line in enumerate(lines, start=1):
         text = line.strip()
         if not text or text.startswith("#"):
@@ -85,11 +91,13 @@ def read_table(path: str | os.PathLike, columns: tuple[int, ...], what: str) -> 
         if not np.all(np.isfinite(vals)):
             raise ScenarioError(f"{what} file {path}, line {lineno}: {text!r} is not finite")
         rows.append(vals)
+        where.append(lineno)
     if not rows:
         raise ScenarioError(f"{what} file {path} holds no data rows")
     if len({len(r) for r in rows}) > 1:
         raise ScenarioError(f"{what} file {path}: rows have different column counts")
-    return Table(values=np.asarray(rows, dtype=float), header=header, path=path)
+    return Table(values=np.asarray(rows, dtype=float), header=header, path=path,
+                 lines=tuple(where))
 
 
 def check_unit(table: Table, column: int, expected: str, what: str) -> None:
@@ -182,10 +190,17 @@ def read_frf(path: str | os.PathLike, dt: float, unit: str,
     v = tab.values
     f = v[:, 0]
     nyq = 0.5 / dt
-    if np.any(np.diff(f) <= 0) or f[0] <= 0 or f[-1] > nyq * (1 + DT_RTOL):
-        raise ScenarioError(f"FRF file {tab.path}: frequencies must be ascending in (0, "
-                            f"{nyq:g}] Hz (the Nyquist frequency of dt = {dt:g} s); got "
-                            f"{f[0]:g} .. {f[-1]:g} Hz")
+    bad = np.flatnonzero(np.diff(f) <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise ScenarioError(f"FRF file {tab.path}, line {tab.line(i)}: frequency {f[i]:g} Hz "
+                            f"does not increase (line {tab.line(i - 1)} has {f[i - 1]:g} Hz); "
+                            "the frequencies must be strictly ascending")
+    if f[0] <= 0 or f[-1] > nyq * (1 + DT_RTOL):
+        i = 0 if f[0] <= 0 else f.size - 1
+        raise ScenarioError(f"FRF file {tab.path}, line {tab.line(i)}: frequency {f[i]:g} Hz "
+                            f"is outside (0, {nyq:g}] Hz (the Nyquist frequency of dt = "
+                            f"{dt:g} s)")
     for col in (1, 2):
         check_unit(tab, col, unit, "FRF")
     rad = v[:, 3] if v.shape[1] == 4 else np.zeros(f.size)

@@ -10,6 +10,7 @@ report (:class:`~liftedilc.reporting.html.Report`, :class:`~liftedilc.outputs.Ou
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -112,6 +113,26 @@ def _channel_figure(rep: Report, model: ScenarioModel, trials: int, p: int) -> N
         f"{trials}; the error window starts {model.shift} sample(s) after the input).")
 
 
+def open_loop_warning(model: ScenarioModel) -> str | None:
+    """A warning when the map the ILC acts on is not stable and there is no ``[loop]``.
+
+    ILC needs a stable map (a stabilized plant): on an unstable one the trial response
+    grows like ``rho^N`` and any certificate is of a map that no machine can run.
+    """
+    sc, disc = model.scenario, model.discrete
+    if sc.loop is not None or disc is None or not getattr(disc, "nstates", 0):
+        return None
+    poles = np.linalg.eigvals(np.atleast_2d(np.asarray(disc.A, float)))
+    worst = poles[int(np.argmax(np.abs(poles)))]
+    if abs(worst) < 1.0:
+        return None
+    s = np.log(complex(worst)) / sc.dt if worst != 0 else complex("-inf")
+    return (f"{sc.source}: the plant is not stable (discrete pole {worst:.6g}, |z| = "
+            f"{abs(worst):.6g}: s = {s.real:.4g}{s.imag:+.4g}j 1/s) and the scenario has no "
+            "[loop]: ILC needs a stabilized plant; add the feedback controller as [loop] "
+            "(the certificate is of the open-loop map, which no machine runs)")
+
+
 def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
                          force: bool = False,
                          progress: Callable[[str], None] = silent) -> list[Path]:
@@ -129,6 +150,9 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     refuse_existing(out, list(CERTIFY_OUTPUTS), force)
     progress(f"lifting the plant and building the {sc.law['type']} law (N = {sc.N})")
     model = build_model(sc)
+    warning = open_loop_warning(model)
+    if warning:
+        print(f"liftedilc: warning: {warning}", file=sys.stderr)
     progress("certifying the trial map")
     cert = certify_model(model)
     check, why = frequency_check(model)
@@ -141,6 +165,8 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
         files["robust-check.json"] = scenario_check_claim(sc, check, cert)
     progress(f"writing {out}")
     rep = _report(model, cert, check, why)
+    if warning:
+        rep.message(warning, "warning")
     for d, c in delays.items():
         rep.text(f"With {d} extra sample(s) of input delay (certificate-delay-{d}.json): "
                  f"{c.verdict} ({c.reason}).",
@@ -148,4 +174,5 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     return rep.write(out, force=force, extra_files=files)
 
 
-__all__ = ["CERTIFY_OUTPUTS", "certify_generic_file", "error_window", "nominal_trials"]
+__all__ = ["CERTIFY_OUTPUTS", "certify_generic_file", "open_loop_warning", "error_window",
+           "nominal_trials"]

@@ -140,6 +140,19 @@ def matrix(value, where: str, source: str) -> list[list[float]]:
     return rows
 
 
+def _check_proper(num: list, den: list, table: str, source: str) -> None:
+    """A tf whose numerator degree exceeds the denominator's has no state-space form."""
+    def degree(c):
+        nz = [i for i, x in enumerate(c) if x != 0]
+        return len(c) - 1 - nz[0] if nz else -1
+
+    if degree(num) > degree(den):
+        raise ScenarioError(f"{source}: [{table}] num = {num!r} has degree {degree(num)} > "
+                            f"{degree(den)} of den = {den!r}: the transfer function is not "
+                            "proper (more zeros than poles); add poles (e.g. a roll-off) or "
+                            "lower the numerator degree")
+
+
 def system_spec(t: dict, table: str, source: str, *, required: bool) -> SystemSpec | None:
     """The ``tf`` / ``zpk`` / ``ss`` model in a table (exactly one form)."""
     forms = {"tf": ("num", "den"), "zpk": ("zeros", "poles", "gain"),
@@ -165,6 +178,7 @@ def system_spec(t: dict, table: str, source: str, *, required: bool) -> SystemSp
                 "den": number_list(t["den"], f"[{table}] den", source)}
         if all(c == 0 for c in data["den"]):
             raise fail(source, f"[{table}] den", t["den"], "must not be all zero")
+        _check_proper(data["num"], data["den"], table, source)
     elif form == "zpk":
         data = {"zeros": number_list(t["zeros"], f"[{table}] zeros", source, allow_empty=True,
                                      complex_ok=True),

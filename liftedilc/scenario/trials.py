@@ -260,6 +260,10 @@ def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=No
     sc = load_generic(scenario)
     say(f"building the {sc.law['type']} law on the lifted plant (N = {sc.N})")
     model = build_model(sc)
+    from liftedilc.scenario.jobs import open_loop_warning
+
+    if (warning := open_loop_warning(model)) is not None:
+        print(f"liftedilc: warning: {warning}", file=sys.stderr)
     say("certifying the trial map")
     cert = certify_model(model)
     p, m = _channels(sc, model)
