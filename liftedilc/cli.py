@@ -230,16 +230,21 @@ def _cmd_learn(args) -> int:
     return print_trial(rec, Path(args.run))
 
 
-def _claimed_certificate(path) -> bool:
-    """Whether ``path`` reads as a JSON object with a ``schema``: a file that claims to be a
-    certificate (its refusal is a failed verification, exit 1; anything else is bad input)."""
+def _schema_of(path) -> str | None:
+    """The ``schema`` of a JSON object file, ``None`` when it is not one."""
     import json
 
     try:
         doc = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError):
-        return False
-    return isinstance(doc, dict) and "schema" in doc
+        return None
+    return str(doc["schema"]) if isinstance(doc, dict) and "schema" in doc else None
+
+
+def _claimed_certificate(path) -> bool:
+    """Whether ``path`` claims to be a certificate (a JSON object with a ``schema``): its
+    refusal is a failed verification (exit 1); anything else is bad input."""
+    return _schema_of(path) is not None
 
 
 def _cmd_verify(args) -> int:
@@ -247,6 +252,10 @@ def _cmd_verify(args) -> int:
     from liftedilc.reporting.jobs import verify_file
 
     if Path(args.certificate).is_dir():
+        return _cmd_verify_folder(args)
+    if (_schema_of(args.certificate) or "").startswith("liftedilc.claims."):
+        # A claim is checked with the files it is bound to: its folder.
+        args.certificate = str(Path(args.certificate).resolve().parent)
         return _cmd_verify_folder(args)
     try:
         result = verify_file(args.certificate)

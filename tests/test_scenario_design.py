@@ -177,6 +177,10 @@ TAMPERINGS = {
 def test_verify_folder_honest_and_tampered(design, tmp_path, capsys):
     assert main(["verify", str(design)]) == 0
     assert capsys.readouterr().out.startswith("folder verified")
+    # A single claim file is verified with the files it is bound to.
+    for name in ("filter.json", "robust-check.json"):
+        assert main(["verify", str(design / name)]) == 0
+        assert capsys.readouterr().out.startswith("folder verified")
     rejected = []
     for name, tamper in TAMPERINGS.items():
         folder = tmp_path / name.replace(" ", "_").replace("(", "").replace(")", "")
