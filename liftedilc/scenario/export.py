@@ -89,7 +89,7 @@ def _procedure(law: dict, N: int, cert_upper: float) -> str:
             "zero initial state\n"
             "3. u_next = reverse(F reverse(y)): the same sections on the reversed y, from "
             "zero state, reversed back\n"
-            f"4. apply u_next from {lead} samples before the error window of trial k+1\n")
+            f"4. apply u_next from {lead} sample(s) before the error window of trial k+1\n")
 
 
 def _csv_files(law: dict, sos: np.ndarray, N: int, upper: float) -> dict[str, str]:

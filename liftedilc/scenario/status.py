@@ -70,11 +70,14 @@ def status_page(state) -> Report:
                ["quantity"], "predicted <=", "alarm above", "status"], status_rows(state))
     q = np.array([t["prediction"]["measured"] for t in state.trials])
     e = np.array([t["e_norm"] for t in state.trials])
-    series = {"||e_k||_2": e}
+    series = {f"||e_k||_2 [{run['output_unit']}]": e}
+    what = f"||e_k||_2 [{run['output_unit']}]"
     if run["space"] != "error":
-        series["||u_k+1 - u_k||_2"] = q
+        what = f"||u_k+1 - u_k||_2 [{run['input_unit']}]"
+        series[what] = q
     k = np.arange(q.size)
-    bounds = {"certified ||T||^k x first": q[0] * run["upper"] ** k}
+    bounds = {f"certified bound of {what.split(' [')[0]}: ||T||^k x first": q[0]
+              * run["upper"] ** k}
     rep.figure("status", plots.plot_error_norms(
         series, bounds=bounds, title=f"{run['name']}: measured history",
         ylabel="norm per trial"),
