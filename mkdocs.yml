@@ -23,6 +23,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - 'Tutorial: your own certified design': tutorial.md
+  - 'Tutorial: from design to machine': tutorial-design-to-machine.md
   - Notation: notation.md
   - Architecture: architecture.md
   - Theory:
