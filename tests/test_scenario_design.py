@@ -68,8 +68,10 @@ def test_init_design_then_learn_applies_exactly_the_certified_law(design, tmp_pa
     for k in range(3):
         e = 1e-3 * np.sin(2 * np.pi * 2.0 * dt * np.arange(1, N + 1)) * 0.5 ** k \
             + 1e-6 * rng.standard_normal(N)
+        # Errors made up here, not measured on a plant: the prediction may not hold, and
+        # the input is released anyway (--accept-mismatch) -- the law is what is tested.
         code = main(["learn", str(run), "--error", str(_error_csv(tmp_path / f"e_{k}.csv", e,
-                                                                  dt))])
+                                                                  dt)), "--accept-mismatch"])
         assert code in (0, 1)
         u_next = _u(run / f"u_{k + 1}.csv")
         ref = _by_hand(filt, u, e)
@@ -286,3 +288,13 @@ def test_verify_certify_folder_with_its_frequency_check(tmp_path, capsys):
         tamper(folder)
         assert main(["verify", str(folder)]) == 1, name
         assert "does NOT verify" in capsys.readouterr().out
+
+
+def test_verify_folder_names_a_result_file_it_cannot_recheck(design, tmp_path, capsys):
+    """A JSON result without a claim schema (nothing regenerates it) is not verified."""
+    folder = tmp_path / "d"
+    shutil.copytree(design, folder)
+    (folder / "robust.json").write_text(json.dumps({"holds": True, "upper": 0.5}))
+    assert main(["verify", str(folder)]) == 1
+    out = capsys.readouterr().out
+    assert "robust.json" in out and "no claim schema" in out

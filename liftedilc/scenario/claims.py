@@ -417,11 +417,28 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
                                "liftedilc result folder")
     for p in certs:
         _verify_certificate_file(p, res)
-    if (folder / "filter.json").exists():
+    schemas = {p.name: _schema(p) for p in sorted(folder.glob("*.json"))
+               if not p.name.startswith(("certificate", "."))}
+    if schemas.get("filter.json") == FILTER_SCHEMA:
         _verify_synthesis(folder, res)
-    elif (folder / "robust-check.json").exists():
+    elif schemas.get("robust-check.json") == SCENARIO_CHECK_SCHEMA:
         _verify_scenario_check(folder, res)
+    known = {FILTER_SCHEMA, ROBUST_SCHEMA, SCENARIO_CHECK_SCHEMA}
+    for name, schema in schemas.items():
+        if schema not in known:
+            # A result file that states numbers but stores nothing that regenerates them
+            # (written before claim files, or by a job that does not write them yet).
+            res.problems.append((name, "a claim file", "no claim schema: its numbers cannot "
+                                 "be re-checked (not verified)"))
     return res
+
+
+def _schema(path: Path) -> str | None:
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return doc.get("schema") if isinstance(doc, dict) else None
 
 
 def _verify_synthesis(folder: Path, res: FolderVerification) -> None:
