@@ -295,6 +295,9 @@ def test_synthesize_mimo_certificate_against_dense(tmp_path, capsys):
     upper, lower = cert["norm"]["upper"], cert["norm"]["lower"]
     assert lower <= s * (1 + 1e-12) and s <= upper * (1 + 1e-12)
     assert s <= flt["sup_bound"] * (1 + 1e-12)
+    # filter.json is a claim: its FIR law rebuilt on the embedded scenario is the
+    # certificate's block map (liftedilc verify DIR).
+    assert main(["verify", str(out)]) == 0, capsys.readouterr().out
 
 
 def test_input_delay_certified_per_member_against_dense(tmp_path, capsys):

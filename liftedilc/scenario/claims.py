@@ -221,6 +221,17 @@ def law_section(design, N: int) -> dict:
             "dt": float(design.dt), "N": int(N)}
 
 
+def mimo_synthesis_claims(sc, design, record: dict, cert: Certificate) -> dict[str, str]:
+    """``filter.json`` of a MIMO synthesis (an FIR law, no Q): the record, law and scenario."""
+    law = {"type": "fir", "taps": np.asarray(design.taps, float).tolist(),
+           "lead": int(design.lead), "window": "pre-actuated", "N": int(sc.N),
+           "dt": float(sc.dt)}
+    filt = seal(FILTER_SCHEMA, {
+        **record, "law": law, "scenario": scenario_section(sc),
+        "binds": {"certificate.json": cert.to_dict()["certificate_sha256"]}})
+    return {"certificate.json": cert.to_json() + "\n", "filter.json": filt}
+
+
 def synthesis_claims(sc, design, settings: dict, cert: Certificate) -> dict[str, str]:
     """``filter.json`` and ``robust-check.json`` of a generic synthesis, bound by hashes."""
     cert_text = cert.to_json() + "\n"
@@ -236,11 +247,23 @@ def synthesis_claims(sc, design, settings: dict, cert: Certificate) -> dict[str,
     return {"certificate.json": cert_text, "filter.json": filt, "robust-check.json": robust}
 
 
+#: The ``[law]`` keys of each law type a claim stores.
+LAW_KEYS = {"q-filtered": ("type", "taps", "lead", "q_cutoff", "q_order", "zero_phase"),
+            "fir": ("type", "taps", "lead", "window")}
+
+
+def law_table(law: dict) -> dict:
+    """The scenario ``[law]`` table of a claim's ``law`` section."""
+    return {k: law[k] for k in LAW_KEYS[law["type"]]}
+
+
 def law_scenario(filt: dict, where: str):
     """The stored scenario with its ``[law]`` replaced by the filter's law."""
-    law = filt["law"]
-    return scenario_from_section(filt["scenario"], where, law={
-        k: law[k] for k in ("type", "taps", "lead", "q_cutoff", "q_order", "zero_phase")})
+    try:
+        law = law_table(filt["law"])
+    except KeyError as exc:
+        raise CertificateError(f"{where}: corrupted law section: {exc}") from exc
+    return scenario_from_section(filt["scenario"], where, law=law)
 
 
 def _dense(op) -> np.ndarray:
@@ -455,6 +478,8 @@ def _verify_synthesis(folder: Path, res: FolderVerification) -> None:
         res.problems.append(("filter.json: binds certificate.json", bound,
                              cert.to_dict()["certificate_sha256"]))
     res.problems.extend(_check_law_map(filt, cert, "filter.json"))
+    if filt.get("law", {}).get("type") != "q-filtered":
+        return                                   # a MIMO FIR design has no robust check
     rpath = folder / "robust-check.json"
     if not rpath.exists():
         res.problems.append(("robust-check.json", "written by synthesize", "missing"))
@@ -512,5 +537,6 @@ __all__ = ["FILTER_SCHEMA", "ROBUST_SCHEMA", "SCENARIO_CHECK_SCHEMA", "scenario_
            "MAP_RTOL", "ROBUST_RTOL", "claim_hash", "seal",
            "read_claim", "read_claim_text", "portable_scenario", "scenario_section",
            "scenario_from_section",
-           "scenario_mismatch", "synthesis_claims", "verify_folder", "FolderVerification",
+           "scenario_mismatch", "synthesis_claims", "mimo_synthesis_claims", "law_table",
+           "verify_folder", "FolderVerification",
            "DesignFolder", "DesignNotVerified", "load_design", "law_scenario"]

@@ -183,6 +183,10 @@ def export_design(design: str | os.PathLike, fmt: str, out: str | os.PathLike, *
         raise ParameterError(f"--format must be one of {', '.join(FORMATS)}, got {fmt!r}")
     folder = load_design(design, progress=progress)
     law, N = folder.filter["law"], int(folder.filter["law"]["N"])
+    if law.get("type") != "q-filtered":
+        raise ParameterError(f"{design}: export writes a Q-filtered single-channel law; this "
+                             f"design's law is {law.get('type')!r} (a MIMO FIR design: its "
+                             "matrix taps are in filter.json, law.taps)")
     sos = law_sos(law)
     upper = folder.certificate.upper
     files = (_csv_files(law, sos, N, upper) if fmt == "csv"

@@ -42,7 +42,7 @@ from liftedilc.scenario.build import (
     system,
     uncertainty_models,
 )
-from liftedilc.scenario.claims import synthesis_claims
+from liftedilc.scenario.claims import mimo_synthesis_claims, synthesis_claims
 from liftedilc.scenario.mimo import discrete_map, is_mimo, mimo_reference
 from liftedilc.scenario.schema import GenericScenario, load_generic
 from liftedilc.scenario.tables import add_scenario_table
@@ -285,8 +285,7 @@ def synthesize_mimo_file(sc: GenericScenario, out, *, force: bool = False,
         "Error norm per trial on the design model with the synthesized filter (u_0 = 0).")
     _channel_figure(rep, model, sc.trials, disc.noutputs)
     add_scenario_table(rep, sc.raw, sc.units, settings)
-    files = {"filter.json": json.dumps(record, indent=1, default=float) + "\n",
-             "certificate.json": cert.to_json() + "\n"}
+    files = mimo_synthesis_claims(sc, design, record, cert)
     progress(f"writing {out}")
     return rep.write(out, force=force, extra_files=files)
 

@@ -303,7 +303,12 @@ def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
         For a malformed scenario.
     """
     from liftedilc.errors import CertificateError
-    from liftedilc.scenario.claims import DesignNotVerified, load_design, scenario_mismatch
+    from liftedilc.scenario.claims import (
+        DesignNotVerified,
+        law_table,
+        load_design,
+        scenario_mismatch,
+    )
 
     say = progress or (lambda m: None)
     refuse_existing_run(out)
@@ -318,10 +323,8 @@ def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
     if diff:
         raise RunError(f"{design} was designed for another scenario than {scenario}: "
                        f"{', '.join(diff)} differ; nothing was written")
-    law = folder.filter["law"]
     tables = dict(user.raw)
-    tables["law"] = {k: law[k] for k in ("type", "taps", "lead", "q_cutoff", "q_order",
-                                          "zero_phase")}
+    tables["law"] = law_table(folder.filter["law"])
     sc = parse_generic(tables, source=user.source, base=Path(scenario).resolve().parent)
     say(f"building the certified law on the lifted plant (N = {sc.N})")
     model = build_model(sc)
