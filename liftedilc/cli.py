@@ -385,11 +385,14 @@ def _add_scenario_commands(sub) -> None:
     _outputs(c)
     c.set_defaults(func=_cmd_certify)
     s = _sub(sub, "synthesize", "synthesize a learning filter for a scenario file",
-             "Design an FIR learning filter for the scenario's closed loop (convex, "
-             "Clarabel),\ncertify it on every design and check plant, print the verdicts "
-             "and write\nthe filter, certificates and report to --out. A generic scenario "
-             "(no preset) gets\na robust Q-filtered law over its [uncertainty] "
-             "([synthesis] table: docs/command-line.md).",
+             "Design a robust Q-filtered learning law u_k+1 = Q (u_k + L e_k) for the "
+             "scenario's\nmap (the plant, or the closed loop with [loop]): Q and the FIR L "
+             "chosen together\nby convex optimization (Clarabel) over the [uncertainty] "
+             "members; certify the\ndesigned trial map at the scenario's N, print the "
+             "verdicts and write the claim\nfiles (certificate.json, filter.json, the "
+             "robust check) and the report to --out.\nThe [synthesis] keys: "
+             "docs/command-line.md. Then: liftedilc verify DIR,\nliftedilc init SCENARIO "
+             "--design DIR, liftedilc export DIR.",
              "liftedilc synthesize examples/scenario.toml --out my-filter", _EXIT_TEXT)
     s.add_argument("scenario", help="scenario file (TOML)")
     _outputs(s)
@@ -444,9 +447,13 @@ def _add_trial_commands(sub) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``liftedilc`` argument parser with its subcommands."""
-    p = argparse.ArgumentParser(prog="liftedilc", description=__doc__.split("\n\n")[0],
+    p = argparse.ArgumentParser(prog="liftedilc", description=(
+        "liftedilc: lifted-system ILC with certified convergence -- certify and synthesize "
+        "a\nscenario, verify the results, run the offline trial loop, export the law."),
                                 epilog=_EXIT_TEXT.replace("exit status:", "exit status of "
-                                                          "certify and synthesize:"),
+                                                          "certify and synthesize:")
+                                + "\nverify, init --design and export exit 1 when a "
+                                  "verification fails; every command exits 2 on bad input",
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"liftedilc {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
