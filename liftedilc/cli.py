@@ -112,6 +112,17 @@ def _bound(x: float) -> str:
     return f"{x:.17g}" if (y < 1) != (x < 1) or (y <= 1) != (x <= 1) else short
 
 
+def _rounded_text(text: str) -> str:
+    """The numbers of a certificate's reason at 6 digits (more only where 6 would cross 1);
+    the certificate file keeps every digit."""
+    import re
+
+    from liftedilc.reporting.html import rounded
+
+    return re.sub(r"(?<![\w.])\d+\.\d{7,}(?:[eE][-+]?\d+)?",
+                  lambda m: rounded(float(m.group(0))), text)
+
+
 def verdict_lines(files) -> tuple[list[str], bool]:
     """One line per written certificate (verdict and proving bound); all monotonic?
 
@@ -133,7 +144,8 @@ def verdict_lines(files) -> tuple[list[str], bool]:
         n += 1
         ok = ok and cert.monotonic
         lines.append(f"  {p.name}: {cert.verdict} -- ||T||_2 <= {_bound(cert.upper)} "
-                     f"[{cert.norm['upper_method']}], >= {_bound(cert.lower)}; {cert.reason}")
+                     f"[{cert.norm['upper_method']}], >= {_bound(cert.lower)}; "
+                     + _rounded_text(cert.reason))
     if n == 0:
         return ["  no certificate was written"], False
     head = ("verdict: MONOTONIC -- every certified trial map has ||T||_2 < 1"
@@ -156,8 +168,36 @@ def _robust_line(path: Path, ok: bool) -> tuple[bool, str]:
     return ok and bool(rec["holds"]), text
 
 
+def tradeoff_lines(files) -> list[str]:
+    """The candidates a generic synthesis tried, as a table (from the written filter.json)."""
+    import json
+
+    path = next((Path(p) for p in files if Path(p).name == "filter.json"), None)
+    if path is None:
+        return []
+    rec = json.loads(path.read_text(encoding="utf-8"))
+    points = rec.get("tradeoff") or []
+    if not points:
+        return []
+    chosen = rec.get("Q", {}).get("cutoff_hz")
+    rows = [["cutoff [Hz]", "robust", "bound", "band rate", "converged error", ""]]
+    for t in points:
+        rows.append([f"{t['cutoff_hz']:g}", "yes" if t["feasible"] else "no",
+                     _bound(t["robust_upper"]), f"{t['band_rate']:.4g}",
+                     f"{t['converged_error']:.4g}",
+                     "<- chosen" if t["cutoff_hz"] == chosen else t.get("reason", "")[:50]])
+    widths = [max(len(r[i]) for r in rows) for i in range(5)]
+    return ["candidates (Q cutoff; robust bound sup_w |Q|(|1 - G L| + ...), per-frequency "
+            "rate and converged error in the band):"] + [
+        "  " + "  ".join(c.rjust(w) for c, w in zip(r[:5], widths, strict=True))
+        + (f"  {r[5]}" if r[5] else "") for r in rows]
+
+
 def _print_verdicts(files, out) -> int:
     _print_written(files, out)
+    table = tradeoff_lines(files)
+    if table:
+        print("\n".join(table))
     lines, ok = verdict_lines(files)
     print("\n".join(lines))
     return EXIT_OK if ok else EXIT_NOT_PROVEN

@@ -149,6 +149,44 @@ def test_corrupted_certificate_is_one_clear_error(tmp_path, capsys):
     assert "liftedilc: error:" in err and "c.json" in err
 
 
+def test_every_failed_verification_exits_1(tmp_path, capsys):
+    """An edited operator, a forged dtype, a duplicate key, work limits, an edited number:
+    all are "does not verify" (exit 1); only a file that is no certificate is bad input."""
+    from liftedilc import CausalToeplitz
+    from liftedilc.certification import certify, content_hash
+
+    good = certify(CausalToeplitz(0.5 * 0.5 ** np.arange(30))).to_dict()
+
+    def write(name, d):
+        d["certificate_sha256"] = content_hash(d)
+        (tmp_path / name).write_text(json.dumps(d))
+        return str(tmp_path / name)
+
+    edits = {}
+    d = json.loads(json.dumps(good))
+    d["operator"]["data"]["column"]["data"] = "%%% not base64 %%%"
+    edits["operator"] = write("op.json", d)
+    d = json.loads(json.dumps(good))
+    d["operator"]["data"]["column"]["dtype"] = "<c16"
+    edits["dtype"] = write("dtype.json", d)
+    d = json.loads(json.dumps(good))
+    d["tolerances"]["max_grid"] = 2 ** 26
+    edits["work"] = write("work.json", d)
+    d = json.loads(json.dumps(good))
+    d["norm"]["upper"] *= 0.5
+    edits["number"] = write("number.json", d)
+    text = json.dumps(good).replace('"verdict": ', '"verdict": "divergent", "verdict": ', 1)
+    (tmp_path / "dup.json").write_text(text)
+    edits["duplicate"] = str(tmp_path / "dup.json")
+    for what, path in edits.items():
+        assert main(["verify", path]) == 1, what
+        assert "does NOT verify" in capsys.readouterr().out, what
+    (tmp_path / "list.json").write_text("[1, 2]")
+    for path in (tmp_path / "list.json", tmp_path / "missing.json"):
+        assert main(["verify", str(path)]) == 2
+        assert "liftedilc: error:" in capsys.readouterr().err
+
+
 def test_example_scenario_file_parses():
     import tomllib
 

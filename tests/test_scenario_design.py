@@ -298,3 +298,15 @@ def test_verify_folder_names_a_result_file_it_cannot_recheck(design, tmp_path, c
     assert main(["verify", str(folder)]) == 1
     out = capsys.readouterr().out
     assert "robust.json" in out and "no claim schema" in out
+
+
+def test_synthesize_prints_every_candidate(design):
+    """The summary table lists every trade-off candidate of filter.json and the chosen one."""
+    from liftedilc.cli import tradeoff_lines
+
+    filt = json.loads((design / "filter.json").read_text())
+    lines = tradeoff_lines([design / "filter.json"])
+    rows = lines[2:]
+    assert len(rows) == len(filt["tradeoff"]) >= 2
+    chosen = [r for r in rows if r.endswith("<- chosen")]
+    assert len(chosen) == 1 and chosen[0].split()[0] == f"{filt['Q']['cutoff_hz']:g}"
