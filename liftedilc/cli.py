@@ -8,7 +8,10 @@ Subcommands::
     liftedilc verify CERTIFICATE.json                recompute and confirm, or name the mismatch
     liftedilc report CERTIFICATE.json --out DIR      HTML report of a stored certificate
     liftedilc init SCENARIO.toml --out RUN           start an offline trial loop
+                 [--design DIR]                      ... running a synthesized law
     liftedilc learn RUN --error e_k.csv              record a trial, compute u_k+1
+    liftedilc status RUN                             the history against the certified bound
+    liftedilc export DIR --format csv|c --out OUT    a synthesized law for a real-time target
     liftedilc summary                                the lifted AMB default preset in numbers
 
 Exit status (``docs/command-line.md``): 0 on success -- for ``certify`` and ``synthesize``
@@ -77,10 +80,16 @@ def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
     return "\n".join(lines)
 
 
-def _progress(args):
-    from liftedilc.reporting.jobs import Progress
+#: The progress printers of this command (their heartbeats are stopped when it ends).
+_PROGRESS: list = []
 
-    return Progress(quiet=getattr(args, "quiet", False))
+
+def _progress(args):
+    from liftedilc.reporting.jobs import HEARTBEAT_S, Progress
+
+    p = Progress(quiet=getattr(args, "quiet", False), heartbeat=HEARTBEAT_S)
+    _PROGRESS.append(p)
+    return p
 
 
 def _cmd_summary(args) -> int:
@@ -112,6 +121,17 @@ def _bound(x: float) -> str:
     return f"{x:.17g}" if (y < 1) != (x < 1) or (y <= 1) != (x <= 1) else short
 
 
+def _rounded_text(text: str) -> str:
+    """The numbers of a certificate's reason at 6 digits (more only where 6 would cross 1);
+    the certificate file keeps every digit."""
+    import re
+
+    from liftedilc.reporting.html import rounded
+
+    return re.sub(r"(?<![\w.])\d+\.\d{7,}(?:[eE][-+]?\d+)?",
+                  lambda m: rounded(float(m.group(0))), text)
+
+
 def verdict_lines(files) -> tuple[list[str], bool]:
     """One line per written certificate (verdict and proving bound); all monotonic?
 
@@ -133,7 +153,8 @@ def verdict_lines(files) -> tuple[list[str], bool]:
         n += 1
         ok = ok and cert.monotonic
         lines.append(f"  {p.name}: {cert.verdict} -- ||T||_2 <= {_bound(cert.upper)} "
-                     f"[{cert.norm['upper_method']}], >= {_bound(cert.lower)}; {cert.reason}")
+                     f"[{cert.norm['upper_method']}], >= {_bound(cert.lower)}; "
+                     + _rounded_text(cert.reason))
     if n == 0:
         return ["  no certificate was written"], False
     head = ("verdict: MONOTONIC -- every certified trial map has ||T||_2 < 1"
@@ -156,8 +177,36 @@ def _robust_line(path: Path, ok: bool) -> tuple[bool, str]:
     return ok and bool(rec["holds"]), text
 
 
+def tradeoff_lines(files) -> list[str]:
+    """The candidates a generic synthesis tried, as a table (from the written filter.json)."""
+    import json
+
+    path = next((Path(p) for p in files if Path(p).name == "filter.json"), None)
+    if path is None:
+        return []
+    rec = json.loads(path.read_text(encoding="utf-8"))
+    points = rec.get("tradeoff") or []
+    if not points:
+        return []
+    chosen = rec.get("Q", {}).get("cutoff_hz")
+    rows = [["cutoff [Hz]", "robust", "bound", "band rate", "converged error", ""]]
+    for t in points:
+        rows.append([f"{t['cutoff_hz']:g}", "yes" if t["feasible"] else "no",
+                     _bound(t["robust_upper"]), f"{t['band_rate']:.4g}",
+                     f"{t['converged_error']:.4g}",
+                     "<- chosen" if t["cutoff_hz"] == chosen else t.get("reason", "")[:50]])
+    widths = [max(len(r[i]) for r in rows) for i in range(5)]
+    return ["candidates (Q cutoff; robust bound sup_w |Q|(|1 - G L| + ...), per-frequency "
+            "rate and converged error in the band):"] + [
+        "  " + "  ".join(c.rjust(w) for c, w in zip(r[:5], widths, strict=True))
+        + (f"  {r[5]}" if r[5] else "") for r in rows]
+
+
 def _print_verdicts(files, out) -> int:
     _print_written(files, out)
+    table = tradeoff_lines(files)
+    if table:
+        print("\n".join(table))
     lines, ok = verdict_lines(files)
     print("\n".join(lines))
     return EXIT_OK if ok else EXIT_NOT_PROVEN
@@ -186,14 +235,31 @@ def _cmd_synthesize(args) -> int:
     return _print_verdicts(files, args.out)
 
 
-def _cmd_init(args) -> int:
+def _init_run(args) -> dict:
+    """The run of ``init``: from the scenario's own law, or (``--design``) a synthesized one."""
     from liftedilc.scenario.schema import is_generic, read_toml
 
-    if is_generic(read_toml(args.scenario)):
+    generic = is_generic(read_toml(args.scenario))
+    if getattr(args, "design", None) is not None:
+        if not generic:
+            from liftedilc.scenario.trials import RunError
+
+            raise RunError(f"init --design takes a generic scenario file; {args.scenario} is "
+                           "a bearing preset file (its synthesize folder is run by "
+                           "liftedilc init on that file)")
+        from liftedilc.scenario.trials import init_from_design
+
+        return init_from_design(args.scenario, args.design, args.out,
+                                progress=_progress(args))
+    if generic:
         from liftedilc.scenario.trials import init_run
     else:
         from liftedilc.apps.amb.trials import init_bearing_run as init_run
-    run = init_run(args.scenario, args.out, progress=_progress(args))
+    return init_run(args.scenario, args.out, progress=_progress(args))
+
+
+def _cmd_init(args) -> int:
+    run = _init_run(args)
     space = "error" if run["space"] == "error" else "input"
     print(f"run {args.out}: {run['name']}, N = {run['N']}, dt = {run['dt']:g} s")
     if run.get("channel"):
@@ -209,16 +275,112 @@ def _cmd_init(args) -> int:
 def _cmd_learn(args) -> int:
     from liftedilc.scenario.trials import learn, print_trial
 
-    rec = learn(args.run, args.error, args.input)
+    rec = learn(args.run, args.error, args.input, accept_mismatch=args.accept_mismatch)
     return print_trial(rec, Path(args.run))
 
 
+def _schema_of(path) -> str | None:
+    """The ``schema`` of a JSON object file, ``None`` when it is not one."""
+    import json
+
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return str(doc["schema"]) if isinstance(doc, dict) and "schema" in doc else None
+
+
+def _claimed_certificate(path) -> bool:
+    """Whether ``path`` claims to be a certificate (a JSON object with a ``schema``): its
+    refusal is a failed verification (exit 1); anything else is bad input."""
+    return _schema_of(path) is not None
+
+
 def _cmd_verify(args) -> int:
+    from liftedilc.errors import CertificateError
     from liftedilc.reporting.jobs import verify_file
 
-    result = verify_file(args.certificate)
+    if Path(args.certificate).is_dir():
+        return _cmd_verify_folder(args)
+    if (_schema_of(args.certificate) or "").startswith("liftedilc.claims."):
+        # A claim is checked with the files it is bound to: its folder.
+        args.certificate = str(Path(args.certificate).resolve().parent)
+        return _cmd_verify_folder(args)
+    try:
+        result = verify_file(args.certificate)
+    except CertificateError as exc:
+        if not _claimed_certificate(args.certificate):
+            raise
+        # Every way a claimed certificate fails (a field that disagrees, an edited
+        # operator, a forged dtype, a duplicate key, tolerances beyond the limits) is
+        # the same outcome: it does not verify.
+        print(f"certificate does NOT verify:\n  {_one_line(exc)}")
+        return EXIT_NOT_PROVEN
     print(result.report())
     return EXIT_OK if result else EXIT_NOT_PROVEN
+
+
+def _cmd_verify_folder(args) -> int:
+    from liftedilc.scenario.claims import verify_folder
+
+    result = verify_folder(args.certificate)
+    print(result.report())
+    return EXIT_OK if result.ok else EXIT_NOT_PROVEN
+
+
+def _cmd_status(args) -> int:
+    from liftedilc.scenario.status import run_status
+
+    text, page, alarm = run_status(args.run)
+    print(text)
+    print(f"page: {page}")
+    return EXIT_NOT_PROVEN if alarm else EXIT_OK
+
+
+_STATUS_EXITS = """exit status:
+  0  no recorded trial fired the mismatch alarm
+  1  a recorded trial fired the MODEL MISMATCH alarm
+  2  bad input: not a run folder, or an inconsistent one (named)"""
+
+
+def _add_status_command(sub) -> None:
+    st = _sub(sub, "status", "a run's error history against the certified bound",
+              "Print the recorded trials of a run folder (error norm, the certified\n"
+              "quantity, its prediction and alarm level) and write RUN/status.html with the\n"
+              "plot against the certified bound. The history is not changed.",
+              "liftedilc status RUN", _STATUS_EXITS)
+    st.add_argument("run", help="run folder (made by liftedilc init)")
+    st.set_defaults(func=_cmd_status)
+
+
+def _cmd_export(args) -> int:
+    from liftedilc.scenario.export import export_design
+
+    files = export_design(args.design, args.format, args.out, force=args.force,
+                          progress=_progress(args))
+    _print_written(files, args.out)
+    print("procedure: " + ("README.txt" if args.format == "csv" else "liftedilc_law.h")
+          + " (forward and backward second-order sections, zero initial state)")
+    return EXIT_OK
+
+
+_EXPORT_EXITS = """exit status:
+  0  the law was written
+  1  the design folder does not verify (each problem named; nothing written)
+  2  bad input: not a synthesize folder, unknown format, or OUT holds the files"""
+
+
+def _add_export_command(sub) -> None:
+    x = _sub(sub, "export", "write a synthesized law for a real-time target",
+             "Verify a synthesize folder and write its certified law for a controller: the\n"
+             "learning-filter taps with their time alignment and the zero-phase Q as\n"
+             "second-order sections, with the procedure that reproduces the lifted law\n"
+             "(csv: taps.csv, q_sos.csv, README.txt; c: a C99 header liftedilc_law.h).",
+             "liftedilc export my-filter --format c --out my-export", _EXPORT_EXITS)
+    x.add_argument("design", help="a liftedilc synthesize output folder (generic scenario)")
+    x.add_argument("--format", required=True, choices=("csv", "c"), help="output format")
+    _outputs(x)
+    x.set_defaults(func=_cmd_export)
 
 
 def _cmd_report(args) -> int:
@@ -254,9 +416,12 @@ _SIMPLE_EXITS = """exit status:
   2  bad input (one-line message)"""
 
 _VERIFY_EXITS = """exit status:
-  0  the certificate is confirmed: every stored number recomputed and agrees
-  1  the certificate does not verify (each disagreeing field is named)
-  2  bad input: not a certificate file (one-line message)"""
+  0  confirmed: every stored number recomputed and agrees (a folder: every claim file,
+     and the hashes that bind them)
+  1  does not verify: a field disagrees, the file is forged or corrupted (wrong dtype,
+     duplicate key, edited operator, tolerances beyond verify's limits), or in a folder a
+     file is missing, edited or swapped (each is named)
+  2  bad input: the path does not exist, or is not a JSON certificate file"""
 
 
 def _add_scenario_commands(sub) -> None:
@@ -269,11 +434,14 @@ def _add_scenario_commands(sub) -> None:
     _outputs(c)
     c.set_defaults(func=_cmd_certify)
     s = _sub(sub, "synthesize", "synthesize a learning filter for a scenario file",
-             "Design an FIR learning filter for the scenario's closed loop (convex, "
-             "Clarabel),\ncertify it on every design and check plant, print the verdicts "
-             "and write\nthe filter, certificates and report to --out. A generic scenario "
-             "(no preset) gets\na robust Q-filtered law over its [uncertainty] "
-             "([synthesis] table: docs/command-line.md).",
+             "Design a robust Q-filtered learning law u_k+1 = Q (u_k + L e_k) for the "
+             "scenario's\nmap (the plant, or the closed loop with [loop]): Q and the FIR L "
+             "chosen together\nby convex optimization (Clarabel) over the [uncertainty] "
+             "members; certify the\ndesigned trial map at the scenario's N, print the "
+             "verdicts and write the claim\nfiles (certificate.json, filter.json, the "
+             "robust check) and the report to --out.\nThe [synthesis] keys: "
+             "docs/command-line.md. Then: liftedilc verify DIR,\nliftedilc init SCENARIO "
+             "--design DIR, liftedilc export DIR.",
              "liftedilc synthesize examples/scenario.toml --out my-filter", _EXIT_TEXT)
     s.add_argument("scenario", help="scenario file (TOML)")
     _outputs(s)
@@ -282,12 +450,14 @@ def _add_scenario_commands(sub) -> None:
 
 _INIT_EXITS = """exit status:
   0  the run folder was written (the verdict is printed; see certificate.json)
-  2  bad input: the scenario, or RUN exists (a history is never replaced)"""
+  1  the --design folder does not verify (each problem named; nothing written)
+  2  bad input: the scenario, RUN exists (a history is never replaced), or the --design
+     folder was made for another scenario (the differing tables are named)"""
 
 _LEARN_EXITS = """exit status:
   0  trial recorded; the measured data agree with the certificate's prediction
   1  trial recorded, MODEL MISMATCH: the data contradict the prediction (stderr, and
-     flagged in the history)
+     flagged in the history); the next input is withheld unless --accept-mismatch
   2  bad input: the error/input file (length, sample time, unit, finite values), or a
      run folder that is inconsistent (the reason is named; nothing is changed)"""
 
@@ -302,6 +472,9 @@ def _add_trial_commands(sub) -> None:
              "liftedilc init examples/two_mass_stage.toml --out RUN", _INIT_EXITS)
     i.add_argument("scenario", help="scenario file (TOML): generic, or a bearing preset file")
     i.add_argument("--out", required=True, help="run folder (must not exist)")
+    i.add_argument("--design", default=None, metavar="DIR",
+                   help="a liftedilc synthesize folder: run exactly its certified law (the "
+                        "folder is verified and must match the scenario)")
     i.add_argument("--quiet", action="store_true", help="no progress messages")
     i.set_defaults(func=_cmd_init)
     ln = _sub(sub, "learn", "record a trial's measured error and compute the next input",
@@ -315,14 +488,21 @@ def _add_trial_commands(sub) -> None:
                     help="measured error e_k on the error window: CSV 'time [s], e [unit]'")
     ln.add_argument("--input", default=None,
                     help="the input u_k actually applied (default: the run's u_k.csv)")
+    ln.add_argument("--accept-mismatch", action="store_true",
+                    help="write the next input even after a MODEL MISMATCH alarm (or release "
+                         "a withheld one: the same --error file again)")
     ln.set_defaults(func=_cmd_learn)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``liftedilc`` argument parser with its subcommands."""
-    p = argparse.ArgumentParser(prog="liftedilc", description=__doc__.split("\n\n")[0],
+    p = argparse.ArgumentParser(prog="liftedilc", description=(
+        "liftedilc: lifted-system ILC with certified convergence -- certify and synthesize "
+        "a\nscenario, verify the results, run the offline trial loop, export the law."),
                                 epilog=_EXIT_TEXT.replace("exit status:", "exit status of "
-                                                          "certify and synthesize:"),
+                                                          "certify and synthesize:")
+                                + "\nverify, init --design and export exit 1 when a "
+                                  "verification fails; every command exits 2 on bad input",
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"liftedilc {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
@@ -336,11 +516,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=_cmd_reproduce)
     _add_scenario_commands(sub)
     _add_trial_commands(sub)
+    _add_export_command(sub)
+    _add_status_command(sub)
     v = _sub(sub, "verify", "re-check a certificate without trusting its writer",
              "Recompute every number of a certificate from its stored inputs; confirm it "
              "or\nname each field that disagrees.",
              "liftedilc verify my-run/certificate.json", _VERIFY_EXITS)
-    v.add_argument("certificate", help="certificate file (JSON)")
+    v.add_argument("certificate", help="certificate file (JSON), or a result folder (every "
+                   "claim file in it and the hashes that bind them)")
     v.set_defaults(func=_cmd_verify)
     rp = _sub(sub, "report", "HTML report of a stored certificate",
               "Re-check a stored certificate and write its HTML report and figures.",
@@ -363,17 +546,26 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command; return the exit status (see the module docs)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    from liftedilc.scenario.claims import DesignNotVerified
+
     try:
         return int(args.func(args) or 0)
     except DesignCheckError as exc:
         # Not bad input: the stated set admits no design (a separate status, documented).
         print(f"liftedilc: no design: {_one_line(exc)}", file=sys.stderr)
         return EXIT_NO_DESIGN
+    except DesignNotVerified as exc:
+        # A failed verification exits 1 wherever it happens (verify, init --design, export).
+        print(f"liftedilc: {_one_line(exc)}; nothing was written", file=sys.stderr)
+        return EXIT_NOT_PROVEN
     except (LiftedILCError, OSError) as exc:
         # Bad input (a malformed scenario or data file, an unwritable or occupied output
         # folder) is the user's to fix: one line naming it, never a traceback.
         print(f"liftedilc: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        while _PROGRESS:
+            _PROGRESS.pop().close()
 
 
 if __name__ == "__main__":

@@ -9,8 +9,8 @@ report (:class:`~liftedilc.reporting.html.Report`, :class:`~liftedilc.outputs.Ou
 
 from __future__ import annotations
 
-import json
 import os
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -28,7 +28,9 @@ from liftedilc.scenario.build import (
     delay_certificates,
     frequency_check,
 )
+from liftedilc.scenario.claims import scenario_check_claim
 from liftedilc.scenario.schema import load_generic
+from liftedilc.scenario.tables import add_scenario_table
 
 #: Files every generic certification writes (refused up front when they exist).
 CERTIFY_OUTPUTS = ("report.html", "certificate.json")
@@ -91,7 +93,7 @@ def _report(model: ScenarioModel, cert: Certificate, check, why: str) -> Report:
         f"Error norm per trial on the design model (u_0 = 0, input in {in_u}).")
     if mimo:
         _channel_figure(rep, model, sc.trials, model.reference.size // sc.N)
-    rep.preformatted(json.dumps(sc.raw, indent=1, default=str))
+    add_scenario_table(rep, sc.raw, sc.units)
     return rep
 
 
@@ -111,6 +113,26 @@ def _channel_figure(rep: Report, model: ScenarioModel, trials: int, p: int) -> N
         f"{trials}; the error window starts {model.shift} sample(s) after the input).")
 
 
+def open_loop_warning(model: ScenarioModel) -> str | None:
+    """A warning when the map the ILC acts on is not stable and there is no ``[loop]``.
+
+    ILC needs a stable map (a stabilized plant): on an unstable one the trial response
+    grows like ``rho^N`` and any certificate is of a map that no machine can run.
+    """
+    sc, disc = model.scenario, model.discrete
+    if sc.loop is not None or disc is None or not getattr(disc, "nstates", 0):
+        return None
+    poles = np.linalg.eigvals(np.atleast_2d(np.asarray(disc.A, float)))
+    worst = poles[int(np.argmax(np.abs(poles)))]
+    if abs(worst) < 1.0:
+        return None
+    s = np.log(complex(worst)) / sc.dt if worst != 0 else complex("-inf")
+    return (f"{sc.source}: the plant is not stable (discrete pole {worst:.6g}, |z| = "
+            f"{abs(worst):.6g}: s = {s.real:.4g}{s.imag:+.4g}j 1/s) and the scenario has no "
+            "[loop]: ILC needs a stabilized plant; add the feedback controller as [loop] "
+            "(the certificate is of the open-loop map, which no machine runs)")
+
+
 def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
                          force: bool = False,
                          progress: Callable[[str], None] = silent) -> list[Path]:
@@ -128,6 +150,9 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     refuse_existing(out, list(CERTIFY_OUTPUTS), force)
     progress(f"lifting the plant and building the {sc.law['type']} law (N = {sc.N})")
     model = build_model(sc)
+    warning = open_loop_warning(model)
+    if warning:
+        print(f"liftedilc: warning: {warning}", file=sys.stderr)
     progress("certifying the trial map")
     cert = certify_model(model)
     check, why = frequency_check(model)
@@ -136,13 +161,16 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     for d, c in delays.items():
         files[f"certificate-delay-{d}.json"] = c.to_json() + "\n"
     if check is not None:
-        files["robust-check.json"] = json.dumps(check.to_dict(), indent=1, default=float) + "\n"
+        # A claim: the check, the scenario that regenerates it, the certificate's hash.
+        files["robust-check.json"] = scenario_check_claim(sc, check, cert)
     from liftedilc.scenario.noreset import noreset_outputs
 
     noreset_lines, noreset_files = noreset_outputs(model, progress)
     files.update(noreset_files)
     progress(f"writing {out}")
     rep = _report(model, cert, check, why)
+    if warning:
+        rep.message(warning, "warning")
     for line in noreset_lines:
         rep.text(line)
     for d, c in delays.items():
@@ -152,4 +180,5 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     return rep.write(out, force=force, extra_files=files)
 
 
-__all__ = ["CERTIFY_OUTPUTS", "certify_generic_file", "error_window", "nominal_trials"]
+__all__ = ["CERTIFY_OUTPUTS", "certify_generic_file", "open_loop_warning", "error_window",
+           "nominal_trials"]

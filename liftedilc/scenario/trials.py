@@ -63,6 +63,7 @@ from liftedilc.laws import input_length, project_input
 from liftedilc.operators import as_operator
 from liftedilc.outputs import current_umask
 from liftedilc.scenario.build import build_model, certify_model
+from liftedilc.scenario.claims import portable_scenario
 from liftedilc.scenario.data import read_signal, write_signal
 from liftedilc.scenario.schema import load_generic, parse_generic
 
@@ -259,10 +260,14 @@ def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=No
     sc = load_generic(scenario)
     say(f"building the {sc.law['type']} law on the lifted plant (N = {sc.N})")
     model = build_model(sc)
+    from liftedilc.scenario.jobs import open_loop_warning
+
+    if (warning := open_loop_warning(model)) is not None:
+        print(f"liftedilc: warning: {warning}", file=sys.stderr)
     say("certifying the trial map")
     cert = certify_model(model)
     p, m = _channels(sc, model)
-    raw, copies = _portable(sc)
+    raw, copies = portable_scenario(sc)
     design = RunDesign(
         name=sc.name, N=sc.N, dt=sc.dt, G=model.G, law=model.law, certificate=cert,
         space=model.space, shift=model.shift, units=sc.units, scenario_data=raw,
@@ -273,6 +278,71 @@ def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=No
                                         f"; {m} input and {p} error channels, one CSV column "
                                         f"each (u_1 .. u_{m}, e_1 .. e_{p})"))
     return _write_run(design, Path(out), check_rebuild=False)
+
+
+def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
+                     out: str | os.PathLike, *, progress=None) -> dict:
+    """``liftedilc init SCENARIO.toml --design DIR --out RUN``: run a synthesized law.
+
+    ``DIR`` is a ``liftedilc synthesize`` folder. It is verified first (every claim file
+    recomputed and the hashes that bind them checked: :func:`liftedilc.scenario.claims.
+    verify_folder`); its scenario must define the same map as ``SCENARIO`` (``[plant]``,
+    ``[loop]``, ``[uncertainty]``, ``[trial]`` N and dt, the data files' bytes). The run then
+    applies exactly the certified law (``filter.json``'s ``law``, written into the run's
+    stored scenario as its ``[law]``) and carries the folder's ``certificate.json``;
+    ``SCENARIO`` supplies the run settings (``[limits]``, ``[noise]``, ``[learn]``).
+
+    Raises
+    ------
+    DesignNotVerified
+        When the design folder does not verify (nothing is written).
+    RunError
+        When ``out`` exists, or the folder was designed for another scenario (the
+        differing tables are named).
+    ScenarioError
+        For a malformed scenario.
+    """
+    from liftedilc.errors import CertificateError
+    from liftedilc.scenario.claims import (
+        DesignNotVerified,
+        law_table,
+        load_design,
+        scenario_mismatch,
+    )
+
+    say = progress or (lambda m: None)
+    refuse_existing_run(out)
+    user = load_generic(scenario)
+    try:
+        folder = load_design(design, progress=say)
+    except DesignNotVerified:
+        raise
+    except CertificateError as exc:
+        raise RunError(" ".join(str(exc).split()) + "; nothing was written") from exc
+    diff = scenario_mismatch(folder.filter["scenario"], user)
+    if diff:
+        raise RunError(f"{design} was designed for another scenario than {scenario}: "
+                       f"{', '.join(diff)} differ; nothing was written")
+    tables = dict(user.raw)
+    tables["law"] = law_table(folder.filter["law"])
+    sc = parse_generic(tables, source=user.source, base=Path(scenario).resolve().parent)
+    say(f"building the certified law on the lifted plant (N = {sc.N})")
+    model = build_model(sc)
+    cert = folder.certificate
+    p, m = _channels(sc, model)
+    raw, copies = portable_scenario(sc)
+    filt_hash = folder.filter["claim_sha256"]
+    run_design = RunDesign(
+        name=sc.name, N=sc.N, dt=sc.dt, G=model.G, law=model.law, certificate=cert,
+        space=model.space, shift=model.shift, units=sc.units, scenario_data=raw,
+        data_files={name: src.read_bytes() for name, src in copies.items()},
+        source=str(Path(scenario).resolve()), tolerance=sc.tolerance, sigma=sc.sigma,
+        u_max=sc.u_max, du_max=sc.du_max, outputs=p, inputs=m,
+        channel=_generic_channel(sc) + f"; law from {design} (filter.json {filt_hash[:12]})",
+        origin={"design": str(Path(design).resolve()), "filter_sha256": filt_hash,
+                "certificate_sha256": cert.to_dict()["certificate_sha256"]})
+    say("writing the run folder and checking that its stored scenario rebuilds the law")
+    return _write_run(run_design, Path(out), check_rebuild=True)
 
 
 def _channels(sc, model) -> tuple[int, int]:
@@ -361,19 +431,6 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
         raise
     _fsync_dir(out.parent)
     return run
-
-
-def _portable(sc) -> tuple[dict, dict[str, Path]]:
-    """The scenario with its data files renamed to copies in ``RUN/data``."""
-    raw = json.loads(json.dumps(sc.raw, default=str))
-    copies: dict[str, Path] = {}
-    for table, key, path in (("plant", "impulse", sc.impulse), ("plant", "frf", sc.frf),
-                             ("reference", "file", sc.reference.get("file"))):
-        if path is not None:
-            name = f"{table}-{key}-{Path(path).name}"
-            raw[table][key] = name
-            copies[name] = Path(path)
-    return raw, copies
 
 
 def _fingerprint(G, law, n_in: int, N: int) -> dict:
@@ -517,12 +574,30 @@ def _ensure_input_file(folder: Path, k: int, u: np.ndarray, run: dict) -> Path:
 
 
 def _commit(folder: Path, entries: list[dict], name: str, rec: dict) -> None:
-    """Write the next input file, then the journal (the commit point)."""
-    _ensure_input_file(folder, rec["k"] + 1, np.asarray(rec["u_next"], float),
-                       _unseal(folder / "run.json"))
+    """Write the next input file (unless withheld), then the journal (the commit point)."""
+    if not rec.get("withheld"):
+        _ensure_input_file(folder, rec["k"] + 1, np.asarray(rec["u_next"], float),
+                           _unseal(folder / "run.json"))
     data = (folder / "trials" / name).read_bytes()
     replace_atomically(folder / "journal.json", _sealed(
         {"trials": [*entries, {"name": name, "sha256": _sha(data)}]}))
+
+
+def _release(folder: Path, state: RunState) -> dict:
+    """``--accept-mismatch`` on a withheld trial: write its ``u_k+1`` and journal the release."""
+    rec = state.trials[-1]
+    entries = _journal(folder)
+    _ensure_input_file(folder, rec["k"] + 1, np.asarray(rec["u_next"], float), state.run)
+    entries[-1] = {**entries[-1], "released": True}
+    replace_atomically(folder / "journal.json", _sealed({"trials": entries}))
+    return dict(rec, duplicate=True, released=True)
+
+
+def _withheld(folder: Path, state: RunState) -> bool:
+    """The last trial's input was withheld after an alarm and not released."""
+    if not state.trials or not state.trials[-1].get("withheld"):
+        return False
+    return not _journal(folder)[-1].get("released", False)
 
 
 # -- learn ---------------------------------------------------------------------------------
@@ -574,11 +649,17 @@ def _limited(u_next: np.ndarray, run: dict) -> tuple[np.ndarray, dict]:
 
 
 def learn(folder: str | os.PathLike, error: str | os.PathLike,
-          input_file: str | os.PathLike | None = None) -> dict:
+          input_file: str | os.PathLike | None = None, *,
+          accept_mismatch: bool = False) -> dict:
     """``liftedilc learn RUN --error e_k.csv [--input u_k.csv]``: record trial ``k``.
 
     Returns the trial record (``alarm`` True when the data contradict the prediction;
     ``duplicate`` True when this error file was recorded already before an interruption).
+
+    After a MODEL MISMATCH alarm the trial is recorded but its next input is **withheld**
+    (``withheld`` True, no ``u_k+1.csv``): the certificate says nothing about the machine.
+    ``accept_mismatch=True`` releases it -- in the same call, or afterwards with the same
+    error file (the release is journaled); until then the next trial is refused.
 
     Raises
     ------
@@ -599,10 +680,18 @@ def learn(folder: str | os.PathLike, error: str | os.PathLike,
                     what="error", channels=run.get("outputs", 1))
     e_hash = _sha(e.tobytes())
     if state.trials and state.trials[-1]["error_sha256"] == e_hash:
+        if _withheld(folder, state) and accept_mismatch:
+            return _release(folder, state)
         if state.recovered:
             return dict(state.trials[-1], duplicate=True)
         raise RunError(f"{error} holds the same error as trial {len(state.trials) - 1}; run "
                        f"the next trial with {_input_name(len(state.trials))} first")
+    if _withheld(folder, state):
+        k = len(state.trials) - 1
+        raise RunError(f"trial {k} fired the MODEL MISMATCH alarm and its next input "
+                       f"{_input_name(k + 1)} was withheld; release it with liftedilc learn "
+                       f"{folder} --error {state.trials[-1]['error_file']} --accept-mismatch, "
+                       "or start a new run with a corrected model")
     planned = state.planned_input()
     u = planned
     source = "planned"
@@ -617,7 +706,7 @@ def learn(folder: str | os.PathLike, error: str | os.PathLike,
            "error_file": str(error), "error_sha256": e_hash, "input_source": source,
            "e_norm": float(np.linalg.norm(e)), "du_norm": float(np.linalg.norm(u_next - u)),
            "clipped": limited["active"], "limits": limited, "prediction": pred,
-           "alarm": pred["alarm"]}
+           "alarm": pred["alarm"], "withheld": bool(pred["alarm"] and not accept_mismatch)}
     name = _trial_name(k)
     try:
         write_once(folder / "trials" / name, _sealed(rec))
@@ -652,7 +741,12 @@ def trial_text(rec: dict, run: dict, folder: Path) -> str:
         lines.append(f"  u_k+1 projected onto [limits] ({box}|du| <= {run['du_max']:g} "
                      f"{run['input_unit']}/sample; moved by {rec['limits']['distance']:.6g}, "
                      f"{rec['limits']['status']}); the certificate assumes no limits")
-    lines.append(f"  next input: {folder / _input_name(rec['k'] + 1)}")
+    if rec.get("withheld") and not rec.get("released"):
+        lines.append(f"  next input WITHHELD: {_input_name(rec['k'] + 1)} was not written "
+                     "(model mismatch); --accept-mismatch releases it")
+    else:
+        lines.append(f"  next input: {folder / _input_name(rec['k'] + 1)}"
+                     + (" (released after the mismatch alarm)" if rec.get("released") else ""))
     return "\n".join(lines)
 
 
@@ -661,19 +755,22 @@ def alarm_text(rec: dict) -> str:
     return (f"WARNING: MODEL MISMATCH at trial {rec['k']}: {p['quantity']} = "
             f"{p['measured']:.6g} exceeds the certified prediction {p['bound']:.6g} (alarm "
             f"level {p['allowed']:.6g}). The machine does not behave like the design model; "
-            "the certificate says nothing about it. Flagged in the history.")
+            "the certificate says nothing about it. Flagged in the history"
+            + ("; the next input is withheld (--accept-mismatch releases it)."
+               if rec.get("withheld") else "."))
 
 
 def print_trial(rec: dict, state_folder: Path) -> int:
     """Print a trial (stdout) and its alarm (stderr); exit status 1 on an alarm."""
     run = _unseal(state_folder / "run.json")
     print(trial_text(rec, run, state_folder))
-    if rec["alarm"]:
+    if rec["alarm"] and not rec.get("released"):
         print(alarm_text(rec), file=sys.stderr)
         return 1
     return 0
 
 
 __all__ = ["RUN_SCHEMA", "RunError", "RunDesign", "RunState", "init_run", "init_prebuilt",
+           "init_from_design", "portable_scenario",
            "refuse_existing_run", "open_run", "learn",
            "write_once", "replace_atomically", "trial_text", "alarm_text", "print_trial"]
