@@ -100,7 +100,7 @@ class CausalLimitWarning(LiftedILCWarning):
     """No causal learning filter can converge monotonically (a plant zero outside |z| = 1)."""
 
 
-class NotTrialPeriodicWarning(UserWarning):
+class NotTrialPeriodicWarning(LiftedILCWarning):
     """A disturbance periodic in the machine is not periodic in the trial (its phase drifts
     from trial to trial): the trial map's fixed point, and what learning removes, do not
     apply to it."""

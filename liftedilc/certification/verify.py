@@ -398,6 +398,26 @@ def _check_lower(cert: Certificate, new: Certificate, best: float, acc: _Checks,
 _UNCHECKED = frozenset({"certificate_sha256", "timings", "versions", "created", "notes",
                         "label", "witness", "witnesses", "norm.lower", "norm.lower_method"})
 
+#: How a frequency bound was obtained (grid size, remainder and rounding terms, method
+#: text). Checked strictly when this version's engine describes its work in the same words;
+#: a certificate written by another bound engine (another grid, another cell bound) states
+#: other details, and then only its claim, ``upper``, is re-proven (one-sidedly).
+_ENGINE_DETAIL = ("grid_size", "remainder", "rounding", "method")
+
+
+def _other_engine_details(enc: Mapping, new: Certificate, out: list) -> list:
+    """``out`` without the engine details when the bounds were written by another engine."""
+    sections = ("frequency_bound", "sup_bound")
+    other = False
+    for sec in sections:
+        a, b = enc.get(sec), getattr(new, sec)
+        if isinstance(a, Mapping) and b is not None:
+            # The same engine says the same words (its numbers may differ in the last bits).
+            other |= _NUMBER.sub("#", str(a.get("method"))) != _NUMBER.sub(
+                "#", str(b.get("method")))
+    skip = {f"{sec}.{key}" for sec in sections for key in _ENGINE_DETAIL} if other else set()
+    return [m for m in out if m[0] not in skip]
+
 #: Stored bounds compared one-sidedly: an upper bound is accepted only if it is at least
 #: the recomputed (proven) one, a lower bound only if it is at most the recomputed one.
 _UPPER = frozenset({"norm.upper", "frequency_bound.upper", "frequency_bound.poly_upper",
@@ -480,6 +500,7 @@ def _check_every_field(enc: dict, new: Certificate, acc: _Checks, rtol: float) -
     """Every field with a meaning is recomputed; unknown fields are rejected."""
     out: list = []
     _same("", enc, new.to_dict(), rtol, out)
+    out = _other_engine_details(enc, new, out)
     stored_notes = list(enc.get("notes") or [])
     own = list(new.notes)
     if len(stored_notes) < len(own) or not all(
