@@ -49,6 +49,10 @@ SECTION_ROUNDING_FACTOR = 100.0
 #: the bound's width, so a 1e-9 grid (certify's default) would only cost time.
 SECTION_GRID_RTOL = 1e-6
 
+#: The zero-phase factor bound is skipped when the first bound is within this fraction of
+#: the symbol's supremum (the factor bound is never below that supremum).
+FACTOR_SKIP_RTOL = 1e-4
+
 
 @dataclass(frozen=True)
 class SectionBound:
@@ -164,7 +168,11 @@ def section_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RT
     t0 = time.perf_counter()
     grid_rtol = max(float(grid_rtol), SECTION_GRID_RTOL)
     main = _one_bound(T, tail_rtol, grid_rtol, max_grid, seed)
-    if getattr(T, "zero_phase", False) and callable(getattr(T, "causal_part", None)):
+    # The factor bound is at least sup |f| sup |f (1 - l g)| >= sup |s|: when the first
+    # bound is already that close to the symbol, it cannot gain (and would double the cost).
+    close = main.upper - main.symbol <= FACTOR_SKIP_RTOL * main.upper
+    if not close and getattr(T, "zero_phase", False) and callable(
+            getattr(T, "causal_part", None)):
         f_sup = _trimmed_symbol_bound(_causal_symbol(T), T.N, tail_rtol, grid_rtol,
                                       max_grid)[0]
         part = _one_bound(T.causal_part(), tail_rtol, grid_rtol, max_grid, seed)
@@ -280,5 +288,5 @@ def _check_decomposition(T, Ts, V, Y, lead, allowance, seed) -> None:
             f"leaves a residual {res:.3e} outside the edge range (allowance {allowance:.3e})")
 
 
-__all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL", "SectionBound", "has_sections",
+__all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL", "FACTOR_SKIP_RTOL", "SectionBound", "has_sections",
            "section_bound"]
