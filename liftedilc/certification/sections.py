@@ -288,5 +288,5 @@ def _check_decomposition(T, Ts, V, Y, lead, allowance, seed) -> None:
             f"leaves a residual {res:.3e} outside the edge range (allowance {allowance:.3e})")
 
 
-__all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL", "FACTOR_SKIP_RTOL", "SectionBound", "has_sections",
-           "section_bound"]
+__all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL", "FACTOR_SKIP_RTOL", "SectionBound",
+           "has_sections", "section_bound"]
