@@ -182,3 +182,16 @@ def test_ill_conditioned_filters_give_a_sound_bound_or_none(order, cutoff):
         assert "edge decomposition" in str(exc) or "realization" in str(exc)
     cert = certify(T, dense=False)
     assert cert.lower <= dense * (1 + 1e-9) and cert.upper >= dense * (1 - 1e-12)
+
+
+def test_structured_certificate_verifies_with_its_operator():
+    """The certificate of a structured map (not stored: matrix-free) is re-checked by
+    verify given the operator, recomputing the structured bound and the witness."""
+    from liftedilc.certification import verify_certificate
+    P, Q, lead, N = PLANTS["resonant zeta 0.05"], _q(2, 100.0), 3, 3000
+    taps = np.zeros(lead + 2)
+    taps[lead - 1] = 0.03
+    _, T = _law_map(P, Q, taps, lead, N, True)
+    cert = certify(T)
+    assert cert.verdict == "monotonic" and cert.operator["stored"] is False
+    assert verify_certificate(cert, operator=T).ok
