@@ -531,7 +531,8 @@ def _gather(op, dense, lanczos, witness, sup, tol: dict) -> _Evidence:
     if use_dense:
         _add_dense(ev, tol["dense_factor"])
     _add_frequency_bounds(ev, sup, tol)
-    decided = has_sections(op) and _add_section_bound(ev, tol, witness)
+    # With a dense SVD (sharper, and cheap at that size) the structured bound adds nothing.
+    decided = not use_dense and has_sections(op) and _add_section_bound(ev, tol, witness)
     # A structured bound below 1 decides the verdict: an auto Lanczos would only refine
     # the witness.
     use_lanczos = lanczos is True or (lanczos == "auto" and not use_dense
