@@ -118,6 +118,10 @@ def verdict_lines(files) -> tuple[list[str], bool]:
             ok, line = _robust_line(p, ok)
             lines.append(line)
             continue
+        if p.name == "noreset-certificate.json":          # [trial] reset = false
+            ok, line = _noreset_line(p, ok)
+            lines.append(line)
+            continue
         if not (p.name.startswith("certificate") and p.suffix == ".json"):
             continue
         cert = Certificate.load(p)
@@ -131,6 +135,16 @@ def verdict_lines(files) -> tuple[list[str], bool]:
             if ok else "verdict: NOT PROVEN MONOTONIC -- at least one certified trial map "
                        "is not proven to have ||T||_2 < 1")
     return [head, *lines], ok
+
+
+def _noreset_line(path: Path, ok: bool) -> tuple[bool, str]:
+    """The verdict line of a no-reset certificate (the model it proves named)."""
+    import json
+
+    rec = json.loads(path.read_text(encoding="utf-8"))
+    return ok and rec["verdict"] == "monotonic", (
+        f"  {path.name}: {rec['verdict']} ({rec['model']} model) -- ||M||_W <= "
+        f"{_bound(rec['bound'])}; reset map ||T||_2 <= {_bound(rec['reset']['upper'])}")
 
 
 def _robust_line(path: Path, ok: bool) -> tuple[bool, str]:

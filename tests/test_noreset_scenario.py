@@ -90,3 +90,17 @@ def test_cli_certifies_the_bearing_for_the_no_reset_map(tmp_path):
     assert rec["disturbance"]["trial_periodic"] is True
     assert rec["disturbance"]["gain"] < 0.1
     assert "Model proven: no reset" in (out / "report.html").read_text()
+
+
+@pytest.mark.slow
+def test_synthesize_certifies_the_designed_law_for_the_no_reset_map(tmp_path):
+    text = (ROOT / "examples" / "two_mass_stage.toml").read_text()
+    scen = tmp_path / "stage.toml"
+    scen.write_text(text.replace("[trial]\n", "[trial]\nreset = false\n", 1))
+    out = tmp_path / "synth"
+    main(["synthesize", str(scen), "--out", str(out), "--quiet"])
+    rec = json.loads((out / "noreset-certificate.json").read_text())
+    assert rec["model"] == "no reset"
+    assert rec["verdict"] in ("monotonic", "not monotonic", "divergent", "inconclusive")
+    assert rec["reset"]["upper"] > 0
+    assert "Model proven: no reset" in (out / "report.html").read_text()

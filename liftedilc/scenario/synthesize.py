@@ -186,8 +186,15 @@ def synthesize_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
              "certificate.json": cert.to_json() + "\n",
              "robust-check.json": json.dumps(design.check.to_dict(), indent=1,
                                              default=float) + "\n"}
+    from liftedilc.scenario.noreset import noreset_outputs
+
+    noreset_lines, noreset_files = noreset_outputs(model, progress)   # [trial] reset = false
+    files.update(noreset_files)
     progress(f"writing {out}")
-    return _report(model, design, settings, cert).write(out, force=force, extra_files=files)
+    rep = _report(model, design, settings, cert)
+    for line in noreset_lines:
+        rep.text(line)
+    return rep.write(out, force=force, extra_files=files)
 
 
 #: ``[synthesis]`` keys a MIMO scenario uses (the Q-filter keys are SISO only).
