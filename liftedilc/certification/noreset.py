@@ -450,6 +450,10 @@ def divergence_test(model, lam: float, tau: float) -> tuple[bool, str]:
 #: Points on the circle of the complex divergence test: first try, largest.
 WINDING_POINTS = (64, 1024)
 
+#: The complex test needs ``|lambda_0| > max(1, tau) (1 + margin)``: closer to 1 the circle
+#: shrinks and the step control needs ever more points (rho = 1 to rounding: no claim).
+WINDING_MIN_MARGIN = 1e-6
+
 
 def _solve_shifted(model, lam: complex, R: np.ndarray) -> tuple[np.ndarray, float]:
     """``Z = (lam I - T)^-1 R`` and the largest column residual (dense or GMRES)."""
@@ -485,8 +489,9 @@ def divergence_test_complex(model, lam0: complex, tau: float) -> tuple[bool, str
     n = model.n
     floor = max(1.0, tau)
     r0 = abs(complex(lam0))
-    if n == 0 or not r0 > floor:
-        return False, f"|lambda_0| = {r0!r} not above max(1, tau) = {floor!r}"
+    if n == 0 or not r0 > floor * (1 + WINDING_MIN_MARGIN):
+        return False, (f"|lambda_0| = {r0!r} not above max(1, tau) = {floor!r} by the "
+                       f"relative margin {WINDING_MIN_MARGIN:g} (WINDING_MIN_MARGIN)")
     delta = 0.5 * (r0 - floor)
     S, Si = _balancing(model.X, model.Y, n)
     XS, YS, PhiS = S @ model.X, model.Y @ Si, S @ model.Phi @ Si
@@ -696,4 +701,4 @@ def certify_noreset(model, *, reset: Certificate | None = None, model_name: str 
 __all__ = ["BLOCK_ROUNDING_FACTOR", "SOLVE_RTOL", "GRAMIAN_REGULARIZATION", "MODELS",
            "TIME_WEIGHT_RATES", "MAX_TIME_WEIGHT_RATIO", "Weighting", "NoResetCertificate",
            "perron", "time_weights", "scaled_map", "divergence_test",
-           "divergence_test_complex", "WINDING_POINTS", "certify_noreset"]
+           "divergence_test_complex", "WINDING_POINTS", "WINDING_MIN_MARGIN", "certify_noreset"]
