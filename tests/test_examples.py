@@ -15,6 +15,9 @@ from pathlib import Path
 
 import pytest
 
+# Examples run as subprocesses (examples/unbalance.py among them): the slow tier.
+pytestmark = pytest.mark.slow
+
 EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.py"))
 ENV_CASE = "lifting_and_toeplitz"  # also run with the output folder from the environment
 TIMEOUT = 420  # a hang guard: the robust design example takes ~1 min on a quiet 2-core machine
