@@ -232,6 +232,16 @@ def test_a_growing_reset_map_is_not_monotonic_in_any_weighting():
     assert cert.witness_lower <= np.linalg.norm(T, 2) * (1 + 1e-9)
 
 
+def test_a_reset_map_without_an_upper_bound_leaves_the_map_unproven():
+    loop = _msd(0.7)
+    m = noreset_model(loop, _laws(loop, 40)["Q-filtered"])
+    from liftedilc import certify
+    reset = certify(m.T, dense=False, lanczos=False, witness=False)
+    assert reset.upper == float("inf")
+    cert = certify_noreset(m, reset=reset)
+    assert cert.verdict == "inconclusive" and cert.bound == float("inf")
+
+
 def test_bad_input_is_refused():
     loop = _msd(0.5)
     law = ArimotoLaw(p_type(1.0, 10))

@@ -665,15 +665,19 @@ def certify_noreset(model, *, reset: Certificate | None = None, model_name: str 
     timings["reset"] = time.perf_counter() - t0
     tau, wit = float(reset.upper), float(reset.lower)
     t1 = time.perf_counter()
-    cands = _best_for(model, model.T, 1.0, tau)
-    beta, _ = _choose_beta(model, reset, time_weights_tried)
-    scaled = None
+    cands, beta, scaled = [], 1.0, None
+    if math.isfinite(tau):
+        cands = _best_for(model, model.T, 1.0, tau)
+        beta, _ = _choose_beta(model, reset, time_weights_tried)
     if beta != 1.0:
         scaled = certify(scaled_map(model.T, beta), **opts,
                          label=f"time-weighted reset map (beta = {beta!r})")
         if math.isfinite(scaled.upper):
             cands += _best_for(model, scaled_map(model.T, beta), beta, float(scaled.upper))
-    best = min(cands, key=lambda c: c.bound)
+    # Without a rigorous bound on the reset map there is no bound on M (nothing to weigh).
+    best = min(cands, key=lambda c: c.bound) if cands else Weighting(
+        "identity", "2", np.eye(model.n), 1.0, 1.0, math.inf, math.inf, math.inf, tau,
+        math.inf)
     timings["blocks"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     vals, est_method = None, "not computed (the bound proves rho(M) < 1)"
