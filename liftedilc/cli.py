@@ -313,8 +313,11 @@ def _cmd_verify(args) -> int:
 
 def _cmd_verify_folder(args) -> int:
     from liftedilc.scenario.claims import verify_folder
+    from liftedilc.scenario.runcheck import verify_run
 
-    result = verify_folder(args.certificate)
+    folder = Path(args.certificate)
+    # A run folder (liftedilc init) is checked with its recorded history.
+    result = verify_run(folder) if (folder / "run.json").is_file() else verify_folder(folder)
     print(result.report())
     return EXIT_OK if result.ok else EXIT_NOT_PROVEN
 

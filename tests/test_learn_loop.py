@@ -289,3 +289,33 @@ def test_status_table_and_page(run_dir, tmp_path, capsys):
     assert "<img" in page and "certified" in page
     after = sorted(p.name for p in run_dir.rglob("*") if p.is_file())
     assert set(after) - set(before) == {"status.html"}     # the history is not touched
+
+
+def test_verify_run_recomputes_the_history(run_dir, tmp_path, capsys):
+    """verify RUN: the certificate, the consistency check and every u_k+1 recomputed; a
+    trial whose recorded input was forged (trial file re-sealed, journal re-hashed) is named."""
+    import json as _json
+    import shutil
+
+    from liftedilc.scenario.trials import _sealed, _sha
+
+    plant = machine(gain=1.15, tau=0.12)
+    for k in range(3):
+        _trial(run_dir, plant, k, tmp_path)
+    capsys.readouterr()
+    assert main(["verify", str(run_dir)]) == 0
+    assert "the history (3 trial(s))" in capsys.readouterr().out
+    forged = tmp_path / "forged"
+    shutil.copytree(run_dir, forged)
+    tfile = forged / "trials" / "trial-0001.json"
+    body = _json.loads(tfile.read_text())["body"]
+    body["u_next"] = [2.0 * v for v in body["u_next"]]
+    tfile.unlink()
+    tfile.write_bytes(_sealed(body))
+    journal = _json.loads((forged / "journal.json").read_text())["body"]
+    journal["trials"][1]["sha256"] = _sha(tfile.read_bytes())
+    (forged / "journal.json").unlink()
+    (forged / "journal.json").write_bytes(_sealed(journal))
+    assert main(["verify", str(forged)]) == 1
+    out = capsys.readouterr().out
+    assert "trial-0001.json: u_next" in out

@@ -386,7 +386,7 @@ class FolderVerification:
     def report(self) -> str:
         if self.ok:
             return (f"folder verified: {self.folder}: " + ", ".join(self.checked)
-                    + " recomputed and bound to each other")
+                    + " -- every claim recomputed, the bindings hold")
         lines = [f"folder does NOT verify: {self.folder}"]
         for name, stored, new in self.problems:
             lines.append(f"  {name}: stored {stored!r}, recomputed {new!r}")

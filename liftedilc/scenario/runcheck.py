@@ -1,0 +1,98 @@
+"""``liftedilc verify RUN``: a run folder re-checked, its history recomputed.
+
+A run folder (``liftedilc init``) is verified like a result folder: ``certificate.json``
+is recomputed; ``run.json``'s verdict and bound must be the certificate's (and, for a run
+made with ``--design``, its ``origin.certificate_sha256``); the folder must pass the
+consistency check ``learn`` makes (every trial file hashed in the journal, the law
+regenerated from the stored scenario reproducing the fingerprint recorded at init); and
+every recorded trial is recomputed: ``u_k+1 = law.update(u_k, e_k)`` projected onto the
+run's ``[limits]`` as ``learn`` does, equal to the recorded one (relative
+:data:`HISTORY_RTOL`), and ``u_k+1.csv`` holding it (unless it was withheld after an
+alarm and not released).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from liftedilc.errors import LiftedILCError
+from liftedilc.scenario.claims import FolderVerification, _verify_certificate_file
+from liftedilc.scenario.trials import _input_name, _journal, _limited, open_run
+
+#: Relative agreement of a recomputed input with the recorded one (the same law on the
+#: same data; another BLAS rounds the matvecs differently).
+HISTORY_RTOL = 1e-9
+
+
+def verify_run(folder: str | os.PathLike) -> FolderVerification:
+    """Verify a run folder (module docs); every problem named.
+
+    Examples
+    --------
+    A folder that is not a run is reported, not raised:
+
+    >>> import tempfile
+    >>> from liftedilc.scenario.runcheck import verify_run
+    >>> verify_run(tempfile.mkdtemp()).ok
+    False
+    """
+    folder = Path(folder)
+    res = FolderVerification(folder)
+    try:
+        state = open_run(folder, repair=False)
+    except (LiftedILCError, OSError) as exc:
+        res.problems.append(("run folder", "consistent", " ".join(str(exc).split())))
+        return res
+    res.checked.append("run.json, journal.json, trials/")
+    cpath = folder / "certificate.json"
+    if not cpath.exists():
+        res.problems.append(("certificate.json", "the run's certificate", "missing"))
+    elif _verify_certificate_file(cpath, res) is not None:
+        from liftedilc.certification import Certificate
+
+        cert = Certificate.load(cpath)
+        run = state.run
+        for key, mine in (("verdict", cert.verdict), ("upper", cert.upper)):
+            if run[key] != mine:
+                res.problems.append((f"run.json: {key}", run[key], mine))
+        want = (run.get("origin") or {}).get("certificate_sha256")
+        have = cert.to_dict()["certificate_sha256"]
+        if want is not None and want != have:
+            res.problems.append(("run.json: origin.certificate_sha256", want, have))
+    _recompute_history(folder, state, res)
+    return res
+
+
+def _recompute_history(folder: Path, state, res: FolderVerification) -> None:
+    journal = _journal(folder)
+    for k, t in enumerate(state.trials):
+        u, e = np.asarray(t["u"], float), np.asarray(t["e"], float)
+        want, _ = _limited(np.asarray(state.law.update(u, e), float), state.run)
+        got = np.asarray(t["u_next"], float)
+        scale = max(float(np.max(np.abs(want))), np.finfo(float).tiny)
+        if got.shape != want.shape or float(np.max(np.abs(got - want))) > HISTORY_RTOL * scale:
+            res.problems.append((f"trials/trial-{k:04d}.json: u_next", "recorded",
+                                 "another input than the law computes from its u and e"))
+            continue
+        if k + 1 < len(state.trials) and not np.array_equal(
+                np.asarray(state.trials[k + 1]["u"], float), got) \
+                and state.trials[k + 1].get("input_source") == "planned":
+            res.problems.append((f"trials/trial-{k + 1:04d}.json: u", "the planned input",
+                                 "differs from trial k's u_next"))
+        withheld = t.get("withheld") and not (k < len(journal)
+                                              and journal[k].get("released"))
+        path = folder / _input_name(k + 1)
+        if not withheld:
+            if not path.is_file():
+                res.problems.append((path.name, "written", "missing"))
+                continue
+            vals = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)[:, 1:].ravel()
+            if vals.shape != got.shape or not np.array_equal(vals, got):
+                res.problems.append((path.name, "trial's u_next", "other values"))
+    res.checked.append(f"the history ({len(state.trials)} trial(s))")
+
+
+__all__ = ["HISTORY_RTOL", "verify_run"]
