@@ -238,15 +238,20 @@ def _init_run(args) -> dict:
             raise RunError(f"init --design takes a generic scenario file; {args.scenario} is "
                            "a bearing preset file (its synthesize folder is run by "
                            "liftedilc init on that file)")
-        from liftedilc.scenario.trials import init_from_design
+        from liftedilc.scenario.designrun import init_from_design
 
         return init_from_design(args.scenario, args.design, args.out,
-                                progress=_progress(args))
+                                progress=_progress(args), start=args.start)
     if generic:
         from liftedilc.scenario.trials import init_run
-    else:
-        from liftedilc.apps.amb.trials import init_bearing_run as init_run
-    return init_run(args.scenario, args.out, progress=_progress(args))
+
+        return init_run(args.scenario, args.out, progress=_progress(args), start=args.start)
+    from liftedilc.apps.amb.trials import init_bearing_run
+    from liftedilc.scenario.trials import RunError
+
+    if args.start != "zero":
+        raise RunError("--start reference is for a generic scenario with a [loop]")
+    return init_bearing_run(args.scenario, args.out, progress=_progress(args))
 
 
 def _cmd_init(args) -> int:
@@ -466,6 +471,9 @@ def _add_trial_commands(sub) -> None:
              "liftedilc init examples/two_mass_stage.toml --out RUN", _INIT_EXITS)
     i.add_argument("scenario", help="scenario file (TOML): generic, or a bearing preset file")
     i.add_argument("--out", required=True, help="run folder (must not exist)")
+    i.add_argument("--start", choices=("zero", "reference"), default="zero",
+                   help="u_0: zeros (default; with a [loop] trial 0 runs with a zero "
+                        "setpoint, e_0 = r) or the reference (trial 0 is the loop tracking r)")
     i.add_argument("--design", default=None, metavar="DIR",
                    help="a liftedilc synthesize folder: run exactly its certified law (the "
                         "folder is verified and must match the scenario)")

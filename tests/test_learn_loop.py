@@ -319,3 +319,23 @@ def test_verify_run_recomputes_the_history(run_dir, tmp_path, capsys):
     assert main(["verify", str(forged)]) == 1
     out = capsys.readouterr().out
     assert "trial-0001.json: u_next" in out
+
+
+def test_start_from_the_reference(tmp_path, capsys):
+    """--start reference: u_0 is the step reference on the input window (the loop tracks r
+    in trial 0); the plant-input scenario without [loop] refuses it."""
+    stage = Path(__file__).resolve().parent.parent / "examples" / "two_mass_stage.toml"
+    run = tmp_path / "r"
+    assert main(["init", str(stage), "--out", str(run), "--start", "reference",
+                 "--quiet"]) == 0
+    rows = np.loadtxt(run / "u_0.csv", delimiter=",", skiprows=1)
+    dt, lead = 1e-3, 2
+    t = dt * (np.arange(rows.shape[0]) - lead)
+    np.testing.assert_allclose(rows[:, 0], t, rtol=0, atol=1e-12)
+    assert np.array_equal(rows[:, 1], 1e-3 * (t >= 0.05))         # the step, by hand
+    assert open_run(run).planned_input().tolist() == rows[:, 1].tolist()
+    scen = tmp_path / "stage.toml"
+    scen.write_text(SCENARIO)
+    assert main(["init", str(scen), "--out", str(tmp_path / "x"), "--start", "reference",
+                 "--quiet"]) == 2
+    assert "needs a [loop]" in capsys.readouterr().err and not (tmp_path / "x").exists()

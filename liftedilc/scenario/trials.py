@@ -230,6 +230,8 @@ class RunDesign:
     #: Output and input channels (a MIMO plant: signals time-major, one CSV column each).
     outputs: int = 1
     inputs: int = 1
+    #: The first input ``u_0`` (``None``: zeros); see :func:`reference_start`.
+    u0: tuple | None = None
 
     @property
     def n_in(self) -> int:
@@ -242,9 +244,11 @@ def _generic_channel(sc) -> str:
             f"[{sc.units[1]}], the error window")
 
 
-def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=None
-             ) -> dict:
+def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=None,
+             start: str = "zero") -> dict:
     """``liftedilc init SCENARIO.toml --out RUN``: design, certify, write the run folder.
+
+    ``start="reference"``: ``u_0 = r`` (:func:`reference_start`), else zeros.
 
     Returns the run description (``run.json``'s body).
 
@@ -276,73 +280,42 @@ def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=No
         u_max=sc.u_max, du_max=sc.du_max, outputs=p, inputs=m,
         channel=_generic_channel(sc) + ("" if (p, m) == (1, 1) else
                                         f"; {m} input and {p} error channels, one CSV column "
-                                        f"each (u_1 .. u_{m}, e_1 .. e_{p})"))
+                                        f"each (u_1 .. u_{m}, e_1 .. e_{p})"),
+        u0=reference_start(sc, model) if start == "reference" else None)
     return _write_run(design, Path(out), check_rebuild=False)
 
 
-def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
-                     out: str | os.PathLike, *, progress=None) -> dict:
-    """``liftedilc init SCENARIO.toml --design DIR --out RUN``: run a synthesized law.
+def reference_start(sc, model) -> tuple:
+    """``u_0 = r`` on the input window: trial 0 is the feedback loop tracking ``r``.
 
-    ``DIR`` is a ``liftedilc synthesize`` folder. It is verified first (every claim file
-    recomputed and the hashes that bind them checked: :func:`liftedilc.scenario.claims.
-    verify_folder`); its scenario must define the same map as ``SCENARIO`` (``[plant]``,
-    ``[loop]``, ``[uncertainty]``, ``[trial]`` N and dt, the data files' bytes). The run then
-    applies exactly the certified law (``filter.json``'s ``law``, written into the run's
-    stored scenario as its ``[law]``) and carries the folder's ``certificate.json``;
-    ``SCENARIO`` supplies the run settings (``[limits]``, ``[noise]``, ``[learn]``).
+    With a ``[loop]`` the ILC input is added to the loop's setpoint; ``u_0 = 0`` runs trial 0
+    with a zero setpoint (``e_0 = r``). This start puts the reference itself on the setpoint:
+    input sample ``j`` (time ``(j - lead) dt``) gets ``r`` at that time (a CSV reference is
+    held at its first and last values outside the error window). The certified map and the
+    converged input are the same; only the first trials differ.
 
     Raises
     ------
-    DesignNotVerified
-        When the design folder does not verify (nothing is written).
-    RunError
-        When ``out`` exists, or the folder was designed for another scenario (the
-        differing tables are named).
     ScenarioError
-        For a malformed scenario.
+        Without a ``[loop]`` (then ``u`` is the plant input, not a setpoint) or for MIMO.
     """
-    from liftedilc.errors import CertificateError
-    from liftedilc.scenario.claims import (
-        DesignNotVerified,
-        law_table,
-        load_design,
-        scenario_mismatch,
-    )
-
-    say = progress or (lambda m: None)
-    refuse_existing_run(out)
-    user = load_generic(scenario)
-    try:
-        folder = load_design(design, progress=say)
-    except DesignNotVerified:
-        raise
-    except CertificateError as exc:
-        raise RunError(" ".join(str(exc).split()) + "; nothing was written") from exc
-    diff = scenario_mismatch(folder.filter["scenario"], user)
-    if diff:
-        raise RunError(f"{design} was designed for another scenario than {scenario}: "
-                       f"{', '.join(diff)} differ; nothing was written")
-    tables = dict(user.raw)
-    tables["law"] = law_table(folder.filter["law"])
-    sc = parse_generic(tables, source=user.source, base=Path(scenario).resolve().parent)
-    say(f"building the certified law on the lifted plant (N = {sc.N})")
-    model = build_model(sc)
-    cert = folder.certificate
-    p, m = _channels(sc, model)
-    raw, copies = portable_scenario(sc)
-    filt_hash = folder.filter["claim_sha256"]
-    run_design = RunDesign(
-        name=sc.name, N=sc.N, dt=sc.dt, G=model.G, law=model.law, certificate=cert,
-        space=model.space, shift=model.shift, units=sc.units, scenario_data=raw,
-        data_files={name: src.read_bytes() for name, src in copies.items()},
-        source=str(Path(scenario).resolve()), tolerance=sc.tolerance, sigma=sc.sigma,
-        u_max=sc.u_max, du_max=sc.du_max, outputs=p, inputs=m,
-        channel=_generic_channel(sc) + f"; law from {design} (filter.json {filt_hash[:12]})",
-        origin={"design": str(Path(design).resolve()), "filter_sha256": filt_hash,
-                "certificate_sha256": cert.to_dict()["certificate_sha256"]})
-    say("writing the run folder and checking that its stored scenario rebuilds the law")
-    return _write_run(run_design, Path(out), check_rebuild=True)
+    if sc.loop is None:
+        raise ScenarioError(f"{sc.source}: --start reference needs a [loop]: without one the "
+                            "ILC input is the plant input, not a setpoint")
+    n_in = model.n_in
+    lead = n_in - sc.N
+    if model.reference.size != sc.N:
+        raise ScenarioError(f"{sc.source}: --start reference is for one channel")
+    ref = sc.reference
+    t = sc.dt * (np.arange(n_in) - lead)
+    if ref["type"] == "harmonic":
+        r = ref["amplitude"] * np.sin(2 * np.pi * ref["frequency"] * t)
+    elif ref["type"] == "step":
+        r = ref["amplitude"] * (t >= ref["start"]).astype(float)
+    else:
+        idx = np.clip(np.arange(n_in) - lead - model.shift, 0, sc.N - 1)
+        r = np.asarray(model.reference, float)[idx]
+    return tuple(float(v) for v in r)
 
 
 def _channels(sc, model) -> tuple[int, int]:
@@ -405,6 +378,8 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
         run.update(outputs=p, inputs=m)
     if design.origin is not None:
         run["origin"] = json.loads(json.dumps(design.origin, default=_jsonable))
+    if design.u0 is not None:
+        run["u0"] = [float(v) for v in design.u0]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
     try:
@@ -422,7 +397,8 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
                                f"the designed law ({exc}); nothing was written") from exc
         write_once(tmp / "certificate.json", (cert.to_json() + "\n").encode())
         write_once(tmp / _input_name(0), write_signal(
-            -(design.n_in - N) * dt, dt, np.zeros(design.n_in * m), "u",
+            -(design.n_in - N) * dt, dt, np.zeros(design.n_in * m) if design.u0 is None
+            else np.asarray(design.u0, float), "u",
             design.units[0], channels=m).encode())
         write_once(tmp / "journal.json", _sealed({"trials": []}))
         os.rename(tmp, out)           # fails if out appeared meanwhile: nothing is replaced
@@ -509,6 +485,8 @@ class RunState:
     def planned_input(self) -> np.ndarray:
         """``u_k`` for the next trial ``k`` (zeros, or the last trial's ``u_{k+1}``)."""
         if not self.trials:
+            if self.run.get("u0") is not None:
+                return np.asarray(self.run["u0"], float)
             return np.zeros(self.run["n_in"] * self.run.get("inputs", 1))
         return np.asarray(self.trials[-1]["u_next"], float)
 
@@ -771,6 +749,6 @@ def print_trial(rec: dict, state_folder: Path) -> int:
 
 
 __all__ = ["RUN_SCHEMA", "RunError", "RunDesign", "RunState", "init_run", "init_prebuilt",
-           "init_from_design", "portable_scenario",
+           "reference_start", "portable_scenario",
            "refuse_existing_run", "open_run", "learn",
            "write_once", "replace_atomically", "trial_text", "alarm_text", "print_trial"]

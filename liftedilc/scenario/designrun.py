@@ -1,0 +1,93 @@
+"""``liftedilc init SCENARIO.toml --design DIR --out RUN``: a run of a synthesized law.
+
+The run folder is the one :mod:`liftedilc.scenario.trials` writes; the design folder is
+verified first (:mod:`liftedilc.scenario.claims`).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from liftedilc.scenario.build import build_model
+from liftedilc.scenario.claims import (
+    DesignNotVerified,
+    law_table,
+    load_design,
+    portable_scenario,
+    scenario_mismatch,
+)
+from liftedilc.scenario.schema import load_generic, parse_generic
+from liftedilc.scenario.trials import (
+    RunDesign,
+    RunError,
+    _channels,
+    _generic_channel,
+    _write_run,
+    reference_start,
+    refuse_existing_run,
+)
+
+
+def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
+                     out: str | os.PathLike, *, progress=None, start: str = "zero") -> dict:
+    """``liftedilc init SCENARIO.toml --design DIR --out RUN``: run a synthesized law.
+
+    ``DIR`` is a ``liftedilc synthesize`` folder. It is verified first (every claim file
+    recomputed and the hashes that bind them checked: :func:`liftedilc.scenario.claims.
+    verify_folder`); its scenario must define the same map as ``SCENARIO`` (``[plant]``,
+    ``[loop]``, ``[uncertainty]``, ``[trial]`` N and dt, the data files' bytes). The run then
+    applies exactly the certified law (``filter.json``'s ``law``, written into the run's
+    stored scenario as its ``[law]``) and carries the folder's ``certificate.json``;
+    ``SCENARIO`` supplies the run settings (``[limits]``, ``[noise]``, ``[learn]``).
+
+    Raises
+    ------
+    DesignNotVerified
+        When the design folder does not verify (nothing is written).
+    RunError
+        When ``out`` exists, or the folder was designed for another scenario (the
+        differing tables are named).
+    ScenarioError
+        For a malformed scenario.
+    """
+    from liftedilc.errors import CertificateError
+
+    say = progress or (lambda m: None)
+    refuse_existing_run(out)
+    user = load_generic(scenario)
+    try:
+        folder = load_design(design, progress=say)
+    except DesignNotVerified:
+        raise
+    except CertificateError as exc:
+        raise RunError(" ".join(str(exc).split()) + "; nothing was written") from exc
+    diff = scenario_mismatch(folder.filter["scenario"], user)
+    if diff:
+        raise RunError(f"{design} was designed for another scenario than {scenario}: "
+                       f"{', '.join(diff)} differ; nothing was written")
+    tables = dict(user.raw)
+    tables["law"] = law_table(folder.filter["law"])
+    sc = parse_generic(tables, source=user.source, base=Path(scenario).resolve().parent)
+    say(f"building the certified law on the lifted plant (N = {sc.N})")
+    model = build_model(sc)
+    cert = folder.certificate
+    p, m = _channels(sc, model)
+    raw, copies = portable_scenario(sc)
+    filt_hash = folder.filter["claim_sha256"]
+    run_design = RunDesign(
+        name=sc.name, N=sc.N, dt=sc.dt, G=model.G, law=model.law, certificate=cert,
+        space=model.space, shift=model.shift, units=sc.units, scenario_data=raw,
+        data_files={name: src.read_bytes() for name, src in copies.items()},
+        source=str(Path(scenario).resolve()), tolerance=sc.tolerance, sigma=sc.sigma,
+        u_max=sc.u_max, du_max=sc.du_max, outputs=p, inputs=m,
+        channel=_generic_channel(sc) + f"; law from {design} (filter.json {filt_hash[:12]})",
+        origin={"design": str(Path(design).resolve()), "filter_sha256": filt_hash,
+                "certificate_sha256": cert.to_dict()["certificate_sha256"]},
+        u0=reference_start(sc, model) if start == "reference" else None)
+    say("writing the run folder and checking that its stored scenario rebuilds the law")
+    return _write_run(run_design, Path(out), check_rebuild=True)
+
+
+
+__all__ = ["init_from_design"]
