@@ -59,6 +59,11 @@ MAP_RTOL = 1e-10
 #: Relative agreement of a recomputed robust bound with the stored one.
 ROBUST_RTOL = 1e-6
 
+#: Largest map compared entry by entry with the certificate's operator; larger maps are
+#: compared on :data:`PROBES` fixed random vectors.
+DENSE_COMPARE_MAX = 4000
+PROBES = 4
+
 
 def _canonical(body: dict) -> bytes:
     return json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False,
@@ -284,6 +289,10 @@ def _check_law_map(filt: dict, cert: Certificate, where: str, sc=None) -> list[t
     except LiftedILCError as exc:
         return [(f"{where}: law", "stored", f"cannot be rebuilt: {exc}")]
     mine = as_operator(model.T)
+    if cert.operator.get("data") is None:
+        # Not stored (a large matrix-free map): the certificate was verified with this
+        # very operator (operator=), which binds them through its recomputed numbers.
+        return []
     try:
         theirs = as_operator(operator_from_record(cert.operator))
     except CertificateError as exc:
@@ -291,7 +300,13 @@ def _check_law_map(filt: dict, cert: Certificate, where: str, sc=None) -> list[t
     if mine.shape != theirs.shape:
         return [(f"{where}: trial map", f"shape {theirs.shape} in certificate.json",
                  f"{mine.shape} from the filter")]
-    A, B = _dense(mine), _dense(theirs)
+    if mine.shape[1] <= DENSE_COMPARE_MAX:
+        A, B = _dense(mine), _dense(theirs)
+    else:
+        # Entry by entry would be N^2; the maps are compared on fixed random probes.
+        X = np.random.default_rng(0).standard_normal((mine.shape[1], PROBES))
+        A = np.column_stack([np.asarray(mine @ x, float) for x in X.T])
+        B = np.column_stack([np.asarray(theirs @ x, float) for x in X.T])
     err = float(np.max(np.abs(A - B)))
     scale = float(np.max(np.abs(B))) or 1.0
     if err > MAP_RTOL * scale:
@@ -393,11 +408,11 @@ class FolderVerification:
         return "\n".join(lines)
 
 
-def _verify_certificate_file(path: Path, res: FolderVerification):
+def _verify_certificate_file(path: Path, res: FolderVerification, operator=None):
     from liftedilc.certification.verify import verify_certificate
 
     try:
-        ver = verify_certificate(path)
+        ver = verify_certificate(path, operator=operator)
     except CertificateError as exc:
         res.problems.append((path.name, "a certificate", " ".join(str(exc).split())))
         return None
@@ -438,10 +453,10 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
     if not certs and not (folder / "filter.json").exists():
         raise CertificateError(f"{folder} holds no certificate.json or filter.json: not a "
                                "liftedilc result folder")
-    for p in certs:
-        _verify_certificate_file(p, res)
     schemas = {p.name: _schema(p) for p in sorted(folder.glob("*.json"))
                if not p.name.startswith(("certificate", "."))}
+    for p in certs:
+        _verify_certificate_file(p, res, _claimed_map(folder, p, schemas))
     if schemas.get("filter.json") == FILTER_SCHEMA:
         _verify_synthesis(folder, res)
     elif schemas.get("robust-check.json") == SCENARIO_CHECK_SCHEMA:
@@ -454,6 +469,28 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
             res.problems.append((name, "a claim file", "no claim schema: its numbers cannot "
                                  "be re-checked (not verified)"))
     return res
+
+
+def _claimed_map(folder: Path, cert_path: Path, schemas: dict):
+    """The trial map a claim regenerates, for a certificate that does not store its own."""
+    if cert_path.name != "certificate.json" or _schema(cert_path) is None:
+        return None
+    try:
+        stored = json.loads(cert_path.read_text(encoding="utf-8"))["operator"]
+        if stored.get("data") is not None:
+            return None
+        from liftedilc.scenario.build import build_model
+
+        if schemas.get("filter.json") == FILTER_SCHEMA:
+            sc = law_scenario(read_claim(folder / "filter.json", FILTER_SCHEMA), "filter.json")
+        elif schemas.get("robust-check.json") == SCENARIO_CHECK_SCHEMA:
+            doc = read_claim(folder / "robust-check.json", SCENARIO_CHECK_SCHEMA)
+            sc = scenario_from_section(doc["scenario"], "robust-check.json")
+        else:
+            return None
+        return build_model(sc).T
+    except (LiftedILCError, KeyError, TypeError, ValueError, OSError):
+        return None                       # the certificate's own check names the problem
 
 
 def _schema(path: Path) -> str | None:
