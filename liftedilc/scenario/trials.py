@@ -58,6 +58,7 @@ from pathlib import Path
 
 import numpy as np
 
+from liftedilc.certification.certificate import strict_loads
 from liftedilc.errors import ScenarioError
 from liftedilc.laws import input_length, project_input
 from liftedilc.operators import as_operator
@@ -138,7 +139,7 @@ def _sealed(body: dict) -> bytes:
 
 def _unseal(path: Path) -> dict:
     try:
-        rec = json.loads(path.read_bytes())
+        rec = strict_loads(path.read_bytes())        # duplicate keys refused
         body = rec["body"]
         ok = _sha(json.dumps(body, sort_keys=True, allow_nan=False).encode()) == rec["sha256"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
