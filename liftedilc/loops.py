@@ -88,7 +88,9 @@ def _poly_from_statespace(sys: ct.StateSpace, scale: float = 1.0):
 class FeedbackDesign:
     """A pole-placement feedback controller and its discrete implementation.
 
-    Attributes
+    Built by :func:`place_feedback`; the fields are its results.
+
+    Parameters
     ----------
     controller : control.TransferFunction
         Continuous ``K(s) = num(s) / den(s)``.
@@ -105,7 +107,19 @@ class FeedbackDesign:
     discrete_poles : ndarray
         Poles ``z`` of the discrete loop (ZOH plant, discretized controller).
     dt : float
+        Sample time of ``discrete`` (s).
     method : str
+        Discretization method of the controller (``"tustin"``, ...).
+
+    Examples
+    --------
+    >>> from liftedilc import place_feedback
+    >>> from liftedilc.apps.amb import amb_linear_model
+    >>> fb = place_feedback(amb_linear_model()[0, 0], 1e-5, wc=2000.0)
+    >>> fb.method, fb.discrete.dt, len(fb.target_poles)
+    ('tustin', 1e-05, 5)
+    >>> bool(fb.discrete_poles_s.real.max() < 0)
+    True
     """
 
     controller: ct.TransferFunction
@@ -154,10 +168,31 @@ def place_feedback(plant, dt: float, *, poles=None, wc: float | None = None,
     wc : float, optional
         Put all poles at ``-wc`` (used when ``poles`` is omitted).
     method : str
-        Discretization of the controller (Tustin by default).
+        Discretization of the controller (Tustin by default), one of
+        :data:`~liftedilc.lifting.DISCRETIZATION_METHODS`.
+
+    Returns
+    -------
+    FeedbackDesign
+        The continuous controller, its discrete implementation and the poles obtained.
 
     Raises
     ------
+    SystemTypeError
+        If ``plant`` is not a python-control system.
+    SampleTimeError
+        If ``plant`` is not continuous-time.
+    NotSISOError
+        If ``plant`` is not single-input single-output.
+    DimensionError
+        If ``plant`` has no state, or ``poles`` does not have ``2n - 1`` entries.
+    ParameterError
+        If ``plant`` is not strictly proper or has a zero transfer function, if ``dt`` or
+        ``wc`` is not positive, or if ``poles`` are not in conjugate pairs.
+    InvalidChoiceError
+        If neither ``poles`` nor ``wc`` is given, or ``method`` is unknown.
+    NonFiniteError
+        If ``poles`` contains NaN or infinity.
     UnstableLoopError
         If the *discrete* loop (ZOH plant, discretized controller) is unstable.
 
@@ -238,7 +273,35 @@ def _markov(sub: ct.StateSpace, n: int) -> np.ndarray:
 
 
 def check_stable(poles, dt: float, what: str, *, tol: float = STABILITY_TOL) -> None:
-    """Raise :class:`UnstableLoopError` if a discrete pole has ``|z| >= 1 - tol``."""
+    """Raise :class:`UnstableLoopError` if a discrete pole has ``|z| >= 1 - tol``.
+
+    Parameters
+    ----------
+    poles : array_like
+        Discrete poles ``z`` of the loop.
+    dt : float
+        Sample time (s), used only to report the poles as ``s = log(z) / dt`` (1/s).
+    what : str
+        Name of the loop in the error message.
+    tol : float
+        Margin: a pole with ``|z| >= 1 - tol`` counts as unstable (default
+        :data:`STABILITY_TOL`).
+
+    Raises
+    ------
+    UnstableLoopError
+        If a pole lies on or outside the circle of radius ``1 - tol``; the message names
+        the poles in ``z`` and in 1/s.
+
+    Examples
+    --------
+    >>> from liftedilc.loops import check_stable
+    >>> check_stable([0.5, 0.9 + 0.1j, 0.9 - 0.1j], 1e-3, "demo loop")
+    >>> check_stable([0.5, 1.01], 1e-3, "demo loop")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.UnstableLoopError: demo loop is unstable: poles z = 1.01... (|z| >= 1), ...
+    """
     poles = np.asarray(poles, dtype=complex)
     bad = poles[np.abs(poles) >= 1 - tol]
     if bad.size:
@@ -285,6 +348,23 @@ class ClosedLoopMaps:
     is identically zero (the setpoint without feedback) is a zero ``CausalToeplitz``. Inputs:
     ``setpoint`` (``rho``, what the feedback compares ``y`` with), ``input`` (voltage ``w``
     added after the controller: ILC or compensation), ``disturbance`` (force ``d``).
+
+    Built by :meth:`InnerLoop.maps`.
+
+    Parameters
+    ----------
+    y_setpoint, y_input, y_disturbance : LiftedSystem or CausalToeplitz
+        Setpoint, added voltage and disturbance force to displacement (shift 1).
+    u_setpoint, u_input, u_disturbance : LiftedSystem or CausalToeplitz
+        The same inputs to the applied voltage (shift 0).
+
+    Examples
+    --------
+    >>> from liftedilc import inner_loop
+    >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
+    >>> maps = inner_loop(amb_linear_model(), amb_feedback(), 1e-5).maps(20)
+    >>> maps.y_input.shape, maps.y_input.shift, maps.u_input.shift
+    ((20, 20), 1, 0)
     """
 
     y_setpoint: CausalToeplitz
@@ -301,6 +381,25 @@ class InnerLoop:
 
     Build with :func:`inner_loop`. ``system`` is the discrete closed loop, inputs
     ``[rho, w, d]``, outputs ``[y, v]``.
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        The discrete (ZOH) plant.
+    controller : control.StateSpace or None
+        The discrete controller ``K``; ``None``: no feedback.
+    system : control.StateSpace
+        The discrete closed loop, inputs ``[rho, w, d]``, outputs ``[y, v]``.
+    dt : float
+        Sample time (s).
+
+    Examples
+    --------
+    >>> from liftedilc import inner_loop
+    >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
+    >>> loop = inner_loop(amb_linear_model(), amb_feedback(), 1e-5)
+    >>> loop.dt, loop.system.ninputs, loop.system.noutputs, len(loop.poles)
+    (1e-05, 3, 2, 5)
     """
 
     plant: ct.StateSpace
@@ -344,6 +443,26 @@ def inner_loop(plant, controller=None, dt: float | None = None, *,
         Sample time.
     check : bool
         Raise :class:`UnstableLoopError` (naming the poles) if the loop is unstable.
+
+    Returns
+    -------
+    InnerLoop
+        The discrete closed loop; :meth:`InnerLoop.maps` lifts it.
+
+    Raises
+    ------
+    SystemTypeError
+        If ``plant`` or ``controller`` is not a python-control system (or a number).
+    NotSISOError
+        If ``plant`` does not have one output and inputs ``[u]`` or ``[u, d]``, or the
+        controller is not SISO.
+    SampleTimeError
+        If ``dt`` is missing for a continuous plant, or disagrees with the sample time of
+        a discrete plant or of a :class:`FeedbackDesign`.
+    ParameterError
+        If the plant is not strictly proper.
+    UnstableLoopError
+        If ``check`` and the closed loop is unstable.
 
     Examples
     --------
@@ -400,7 +519,28 @@ def _controller_discrete(controller, dt: float) -> ct.StateSpace | None:
 
 
 def closed_loop_poles_s(loop: InnerLoop) -> np.ndarray:
-    """Closed-loop poles of the discrete loop mapped to 1/s."""
+    """Closed-loop poles of the discrete loop mapped to 1/s.
+
+    Parameters
+    ----------
+    loop : InnerLoop
+        A closed loop from :func:`inner_loop`.
+
+    Returns
+    -------
+    ndarray of complex
+        ``log(z) / dt`` (1/s) for each discrete pole ``z``, sorted as
+        :attr:`InnerLoop.poles`.
+
+    Examples
+    --------
+    >>> from liftedilc import inner_loop
+    >>> from liftedilc.loops import closed_loop_poles_s
+    >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
+    >>> s = closed_loop_poles_s(inner_loop(amb_linear_model(), amb_feedback(), 1e-5))
+    >>> len(s), bool(s.real.max() < -1000)
+    (5, True)
+    """
     return np.log(loop.poles.astype(complex)) / loop.dt
 
 
@@ -416,7 +556,26 @@ def _named(sys: ct.StateSpace, inputs, outputs, dt: float) -> ct.StateSpace:
 
 
 def is_composite(observer, compensation) -> bool:
-    """True when an observer feeds a compensation other than ``"none"``."""
+    """True when an observer feeds a compensation other than ``"none"``.
+
+    Parameters
+    ----------
+    observer : ESO or None
+        The disturbance observer, if any.
+    compensation : Compensation or None
+        The disturbance compensation, if any (its ``kind`` is read).
+
+    Returns
+    -------
+    bool
+        Whether the real-time loop carries the observer and the compensation filter.
+
+    Examples
+    --------
+    >>> from liftedilc.loops import is_composite
+    >>> is_composite(None, None)
+    False
+    """
     return observer is not None and compensation is not None \
         and compensation.kind != "none"
 
@@ -443,6 +602,27 @@ def realtime_controller(dt: float, *, feedback=None, learning_filter=None, obser
         With ``kind`` and the discrete filter ``discrete`` (``d_hat`` to voltage).
     ilc_input : str
         ``"setpoint"`` (``rho = r + u_ilc``) or ``"voltage"`` (``v = K(r - y) + u_ilc``).
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete controller at ``dt``, inputs ``[r, ff, y]``, outputs
+        ``[v, u_ilc, d_hat]`` (``d_hat`` is zero without an observer and compensation).
+
+    Raises
+    ------
+    ParameterError
+        If ``dt`` is not positive.
+    InvalidChoiceError
+        If ``ilc_input`` is unknown, or the compensation has no causal implementation.
+
+    Examples
+    --------
+    >>> from liftedilc.loops import realtime_controller
+    >>> from liftedilc.apps.amb import amb_feedback
+    >>> ctrl = realtime_controller(1e-5, feedback=amb_feedback().discrete)
+    >>> ctrl.input_labels, ctrl.output_labels, ctrl.nstates
+    (['r', 'ff', 'y'], ['v', 'u_ilc', 'd_hat'], 2)
     """
     dt = as_positive(dt, "dt")
     check_choice(ilc_input, "ilc_input", ILC_INPUTS)
@@ -481,6 +661,32 @@ def plant_matrices(plant, dt: float):
 
     ``B`` and ``D`` always have two columns ``[u, d]``: a plant without a disturbance input
     gets a zero ``d`` column (the disturbance then has no effect).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Inputs ``[u]`` or ``[u, d]``, one output; continuous (sampled by ZOH at ``dt``) or
+        discrete.
+    dt : float
+        Sample time (s).
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        The discrete matrices; ``B`` is ``n x 2`` and ``D`` is ``1 x 2``.
+
+    Raises
+    ------
+    NotSISOError
+        If the plant has more than one output or more than two inputs.
+
+    Examples
+    --------
+    >>> from liftedilc.loops import plant_matrices
+    >>> from liftedilc.apps.amb import amb_linear_model
+    >>> A, B, C, D = plant_matrices(amb_linear_model()[0, 0], 1e-5)
+    >>> A.shape, B.shape, C.shape, D.shape, float(abs(B[:, 1]).max())
+    ((3, 3), (3, 2), (1, 3), (1, 2), 0.0)
     """
     pd = discretize(plant, dt)
     if pd.noutputs != 1 or pd.ninputs not in (1, 2):
@@ -499,6 +705,35 @@ def realtime_loop(plant, dt: float, *, feedback=None, learning_filter=None, obse
 
     The pieces are those of :func:`realtime_controller`; ``plant`` has inputs ``[u]`` or
     ``[u, d]`` (continuous: sampled by ZOH at ``dt``).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Inputs ``[u]`` or ``[u, d]``, one output.
+    dt : float
+        Sample time (s).
+    feedback, learning_filter, observer, compensation, ilc_input
+        As in :func:`realtime_controller`.
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete closed loop, inputs ``[r, ff, d]``, outputs ``[y, v, u_ilc, d_hat]``.
+
+    Raises
+    ------
+    NotSISOError
+        If the plant has more than one output or more than two inputs.
+    ParameterError, InvalidChoiceError
+        As in :func:`realtime_controller`.
+
+    Examples
+    --------
+    >>> from liftedilc.loops import realtime_loop
+    >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
+    >>> sys = realtime_loop(amb_linear_model(), 1e-5, feedback=amb_feedback().discrete)
+    >>> sys.input_labels, sys.output_labels, sys.nstates
+    (['r', 'ff', 'd'], ['y', 'v', 'u_ilc', 'd_hat'], 5)
     """
     ctrl = realtime_controller(dt, feedback=feedback, learning_filter=learning_filter,
                                observer=observer, compensation=compensation,
