@@ -72,7 +72,30 @@ OBSERVER_OUTPUTS = ("filtered", "predicted")
 
 @dataclass(frozen=True)
 class AugmentedPlant:
-    """Continuous augmented plant of paper Eq. (13) (disturbance as the last state)."""
+    """Continuous augmented plant of paper Eq. (13) (disturbance as the last state).
+
+    Built by :func:`augmented_plant`.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n+1, n+1)
+        ``A~ = [[A, B_d], [0, 0]]``.
+    Bu : ndarray, shape (n+1, 1)
+        Voltage input ``[B_u; 0]``.
+    Bd : ndarray, shape (n+1, 1)
+        Forcing of the disturbance state by ``d'``: ``[0, ..., 0, 1]^T``.
+    C : ndarray, shape (1, n+1)
+        ``C~ = [C, 0]``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> from liftedilc import augmented_plant
+    >>> aug = augmented_plant(msd)
+    >>> aug.order, aug.Bd.ravel().tolist(), aug.C.ravel().tolist()
+    (3, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    """
 
     A: np.ndarray
     Bu: np.ndarray
@@ -91,6 +114,20 @@ def augmented_plant(plant) -> AugmentedPlant:
     ----------
     plant : control.StateSpace
         Continuous, inputs ``[u, d]``, one output.
+
+    Returns
+    -------
+    AugmentedPlant
+        The augmented matrices, order ``n + 1``.
+
+    Raises
+    ------
+    SystemTypeError
+        If ``plant`` is not a ``control.StateSpace``.
+    SampleTimeError
+        If ``plant`` is discrete-time.
+    NotSISOError
+        If ``plant`` does not have inputs ``[u, d]`` and one output.
 
     Examples
     --------
@@ -123,6 +160,32 @@ def check_observable(A, C, *, rtol: float = OBSERVABILITY_RTOL) -> None:
 
     The pair is balanced first (:func:`scipy.linalg.matrix_balance` on ``[A; C]``-compatible
     diagonal scaling) so that physical units do not decide the rank.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix (continuous or discrete: the test is the same).
+    C : array_like, shape (p, n)
+        Output matrix.
+    rtol : float
+        A mode counts as unobservable when ``sigma_min / sigma_max <= rtol`` of
+        ``[lambda I - A; C]`` (default :data:`OBSERVABILITY_RTOL`).
+
+    Raises
+    ------
+    DimensionError
+        If ``A`` is not square or ``C`` does not have ``n`` columns.
+    ObserverError
+        If a mode of ``A`` is invisible in ``C``.
+
+    Examples
+    --------
+    >>> from liftedilc import check_observable
+    >>> check_observable([[0.0, 1.0], [-4.0, -0.4]], [[1.0, 0.0]])
+    >>> check_observable([[1.0, 0.0], [0.0, 2.0]], [[1.0, 0.0]])
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ObserverError: (A~, C~) is not observable: the mode lambda = 2 ...
     """
     A = as_matrix(A, "A", square=True)
     C = as_matrix(C, "C")
@@ -149,6 +212,31 @@ def validate_gain(A, C, L, *, domain: str = "continuous") -> np.ndarray:
 
     ``domain="continuous"``: all eigenvalues must have negative real part (Hurwitz);
     ``"discrete"``: modulus below one.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix of the (augmented) model.
+    C : array_like, shape (1, n)
+        Output matrix.
+    L : array_like, shape (n,)
+        Observer gain.
+    domain : str
+        ``"continuous"`` or ``"discrete"``.
+
+    Returns
+    -------
+    ndarray of complex
+        Eigenvalues of ``A - L C``, sorted by decreasing real part.
+
+    Raises
+    ------
+    InvalidChoiceError
+        If ``domain`` is unknown.
+    DimensionError
+        If the shapes of ``A``, ``C`` and ``L`` do not agree.
+    ObserverError
+        If the error dynamics are unstable (the message lists the eigenvalues).
 
     Examples
     --------
@@ -205,19 +293,35 @@ def _check_distinct(poles: np.ndarray) -> None:
 class ESO:
     """A discrete extended state observer ``dh = F_u v + F_y y``.
 
-    Attributes
+    Built by :func:`design_eso` or :func:`eso_from_gain`.
+
+    Parameters
     ----------
     Ad, Bd, C : ndarray
         ZOH-sampled augmented model (``Bd`` is the voltage input column).
     L : ndarray, shape (n+1,)
         Predictor-form gain.
     dt : float
+        Sample time (s).
     output : str
         ``"filtered"`` (measurement-updated estimate, default) or ``"predicted"``.
     eigenvalues : ndarray
         Eigenvalues of ``Ad - L C`` (the estimation-error poles).
     augmented : AugmentedPlant
         The continuous augmented model.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> import numpy as np
+    >>> from liftedilc import design_eso
+    >>> eso = design_eso(msd, 0.01, np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
+    >>> eso.order, eso.output, eso.system().input_labels
+    (3, 'filtered', ['v', 'y'])
+    >>> F_u, F_y = eso.lifted(50)
+    >>> F_u.shape
+    (50, 50)
     """
 
     Ad: np.ndarray
@@ -288,7 +392,31 @@ class ESO:
 
 @dataclass(frozen=True)
 class LiftedObserver:
-    """``dh = F_u v + F_y y`` with ``v`` at samples ``0..N-1`` and ``y`` at ``1..N``."""
+    """``dh = F_u v + F_y y`` with ``v`` at samples ``0..N-1`` and ``y`` at ``1..N``.
+
+    Built by :meth:`ESO.lifted`; unpacks as ``F_u, F_y``.
+
+    Parameters
+    ----------
+    F_u : CausalToeplitz
+        Voltage ``v`` to estimate ``dh`` (strictly causal).
+    F_y : CausalToeplitz
+        Displacement ``y`` (samples ``1..N``) to estimate ``dh`` (strictly causal).
+
+    Examples
+    --------
+    The lifted filter gives the sample-by-sample run of the observer (zero start):
+
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> import numpy as np
+    >>> from liftedilc import design_eso
+    >>> eso = design_eso(msd, 0.01, np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
+    >>> v, y = np.sin(0.1 * np.arange(40)), np.cos(0.1 * np.arange(1, 41))
+    >>> y_time = np.concatenate([[0.0], y[:-1]])  # y(n) at the instant of v(n)
+    >>> bool(np.allclose(eso.lifted(40).estimate(v, y), eso.run(v, y_time)))
+    True
+    """
 
     F_u: CausalToeplitz
     F_y: CausalToeplitz
@@ -324,6 +452,25 @@ def design_eso(plant, dt: float, poles, *, output: str = "filtered") -> ESO:
         :func:`liftedilc.apps.amb.amb_eso_poles` places one at the coil pole ``R/Ls``).
     output : str
         ``"filtered"`` or ``"predicted"`` estimate (see module docs).
+
+    Returns
+    -------
+    ESO
+        The discrete observer with gain ``L`` and its error eigenvalues.
+
+    Raises
+    ------
+    ParameterError
+        If ``dt`` is not positive.
+    InvalidChoiceError
+        If ``output`` is unknown.
+    SystemTypeError, SampleTimeError, NotSISOError
+        As in :func:`augmented_plant`.
+    DimensionError
+        If ``poles`` does not have ``n + 1`` entries.
+    ObserverError
+        If the augmented pair is unobservable, or the poles are not finite, not inside
+        the unit circle, not distinct, or not reached by the placement.
 
     Examples
     --------
@@ -369,11 +516,50 @@ def eso_from_gain(L, plant, dt: float, *, domain: str = "discrete",
     it is checked for Hurwitz ``A~ - L C~`` and then implemented in predictor form with the
     integrated gain ``int_0^dt expm(A~ s) ds L`` (checked again, discrete).
 
+    Parameters
+    ----------
+    L : array_like, shape (n+1,)
+        The observer gain (discrete predictor gain, or the continuous gain).
+    plant : control.StateSpace
+        Continuous plant with inputs ``[u, d]``, one output.
+    dt : float
+        Sample time (s).
+    domain : str
+        ``"discrete"`` or ``"continuous"`` (the domain of ``L``).
+    output : str
+        ``"filtered"`` or ``"predicted"`` estimate.
+
+    Returns
+    -------
+    ESO
+        The discrete observer.
+
     Raises
     ------
+    ParameterError
+        If ``dt`` is not positive.
+    InvalidChoiceError
+        If ``domain`` or ``output`` is unknown.
+    DimensionError
+        If ``L`` does not have ``n + 1`` entries.
+    SystemTypeError, SampleTimeError, NotSISOError
+        As in :func:`augmented_plant`.
     ObserverError
         If the error dynamics are unstable (message lists the eigenvalues) or the
         augmented pair is unobservable.
+
+    Examples
+    --------
+    A gain designed elsewhere, handed back in:
+
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> import numpy as np
+    >>> from liftedilc import design_eso, eso_from_gain
+    >>> eso = design_eso(msd, 0.01, np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
+    >>> again = eso_from_gain(eso.L, msd, 0.01)
+    >>> bool(np.allclose(again.eigenvalues, eso.eigenvalues))
+    True
     """
     dt = as_positive(dt, "dt")
     check_choice(output, "output", OBSERVER_OUTPUTS)
