@@ -102,7 +102,9 @@ COMPENSATION_KINDS = ("none", "static", "filtered", "exact", "custom")
 class Compensation:
     """Disturbance compensation ``v = u_c + T_f dh``.
 
-    Attributes
+    Built by :func:`compensation_gain`.
+
+    Parameters
     ----------
     kind : str
         One of :data:`COMPENSATION_KINDS`.
@@ -111,7 +113,19 @@ class Compensation:
     discrete : control.StateSpace or None
         The implemented discrete filter (Tustin); ``None`` for ``"exact"``/``"none"``.
     tau : float or None
+        Time constant (s) of the derivative filter of a ``"filtered"`` gain, if known.
     dt : float
+        Sample time (s).
+
+    Examples
+    --------
+    >>> from liftedilc import compensation_gain
+    >>> Tf = compensation_gain("custom", 1e-3, system=-0.5).operator(4)
+    >>> Tf.to_dense()
+    array([[-0.5,  0. ,  0. ,  0. ],
+           [ 0. , -0.5,  0. ,  0. ],
+           [ 0. ,  0. , -0.5,  0. ],
+           [ 0. ,  0. ,  0. , -0.5]])
     """
 
     kind: str
@@ -161,6 +175,27 @@ def compensation_gain(kind: str, dt: float, *, system=None,
         :func:`liftedilc.apps.amb.amb_compensation_gain`.
     dt : float
         Sample time (s).
+    system : float, control.StateSpace or control.TransferFunction, optional
+        The filter ``T_f`` (d_hat to voltage); needed unless ``kind`` is ``"none"`` or
+        ``"exact"``.
+    method : str
+        Discretization of a continuous ``system`` (Tustin by default).
+
+    Returns
+    -------
+    Compensation
+        The gain, with its discrete implementation.
+
+    Raises
+    ------
+    InvalidChoiceError
+        If ``kind`` is not one of :data:`COMPENSATION_KINDS`.
+    ParameterError
+        If ``dt`` is not positive.
+    ScenarioError
+        If ``system`` is missing for a kind that needs it.
+    SystemTypeError
+        If ``system`` is neither a number nor a python-control system.
 
     Examples
     --------
@@ -196,7 +231,7 @@ def _is_multichannel(plant) -> bool:
 class ILCScheme:
     """Everything that defines one ILC scheme on one plant.
 
-    Attributes
+    Parameters
     ----------
     plant : control.StateSpace or control.TransferFunction
         Continuous plant with one output ``y`` and inputs ``[u, d]`` (voltage, force) or
@@ -205,7 +240,9 @@ class ILCScheme:
         learning inputs (module docs: an ``m x p`` feedback; no observer, compensation or
         real-time part).
     dt : float
+        Sample time (s).
     N : int
+        Trial length (samples).
     law : LearningLaw
         Any learning law (:mod:`liftedilc.laws`) with an ``N``-sample error window and an
         ``N``-sample input window.
@@ -214,11 +251,40 @@ class ILCScheme:
         :class:`~liftedilc.loops.FeedbackDesign` or a continuous controller (Tustin at ``dt``)
         is converted on construction.
     observer : ESO or None
+        Disturbance observer (one channel only).
     compensation : Compensation or None
+        Disturbance compensation fed by the observer (one channel only).
     ilc_input : str
         ``"setpoint"`` (ILC corrects the inner loop's setpoint) or ``"voltage"`` (adds to
         the voltage, the paper's arrangement).
     name : str
+        Label used in messages and reports.
+
+    Raises
+    ------
+    InvalidChoiceError
+        If ``ilc_input`` is unknown.
+    SystemTypeError
+        If ``feedback`` or ``law`` has the wrong type, or a multichannel plant comes with
+        an observer, a compensation or a law with a real-time part.
+    NotSISOError
+        If the plant is not a state-space system with inputs ``[u]`` or ``[u, d]`` and
+        one output (and not a block plant either).
+    DimensionError
+        If the law's windows do not have ``N`` samples, or a block feedback has the wrong
+        shape.
+    SampleTimeError
+        If the observer runs at another ``dt``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> from liftedilc import ILCScheme, current_iteration_law
+    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
+    >>> scheme.channels, scheme.composite, scheme.has_disturbance_input
+    ((1, 1), False, True)
     """
 
     plant: ct.StateSpace
@@ -333,6 +399,37 @@ class EffectiveMaps:
     ``G_eff``/``Gd_eff``: commanded voltage / disturbance to ``y`` with the observer loop
     closed; ``H``: ILC signal to ``y``; ``H_rho``: setpoint to ``y``; ``H_d``: disturbance
     to ``y`` with everything closed; ``sensitivity``: ``(I + H P Z)^-1``.
+
+    Built by :func:`trial_map` (``TrialMap.maps``); block Toeplitz for a block plant.
+
+    Parameters
+    ----------
+    G, Gd : CausalToeplitz
+        Lifted plant: voltage and disturbance to ``y`` (shift 1).
+    G_eff, Gd_eff : CausalToeplitz
+        The same with the observer and compensation loop closed.
+    H : CausalToeplitz
+        ILC signal to ``y`` (``H_rho`` or ``H_w``, by ``ilc_input``).
+    H_rho : CausalToeplitz
+        Setpoint to ``y`` (zero without inner feedback).
+    H_d : CausalToeplitz
+        Disturbance to ``y`` with every loop closed.
+    sensitivity : CausalToeplitz
+        ``(I + H P Z)^-1`` (the identity without a real-time part).
+    P : CausalToeplitz or None
+        The lifted real-time filter of the law (shift 0), if any.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> from liftedilc import ILCScheme, current_iteration_law
+    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
+    >>> from liftedilc import trial_map
+    >>> m = trial_map(scheme).maps
+    >>> m.H is m.G_eff, m.P is None, m.H.shape   # no inner loop, no real-time part
+    (True, True, (100, 100))
     """
 
     G: CausalToeplitz
@@ -350,7 +447,9 @@ class EffectiveMaps:
 class TrialMap:
     """``e_k = T e_{k-1} + F_d (d_k - d_{k-1}) + c(r)`` (see module docs).
 
-    Attributes
+    Built by :func:`trial_map`.
+
+    Parameters
     ----------
     T : CausalToeplitz, ndarray or LinearOperator
         The trial-to-trial error map ``law.trial_maps(H).error`` (for the current-iteration
@@ -359,7 +458,29 @@ class TrialMap:
     F_d : CausalToeplitz
         Forcing operator applied to ``d_k - d_{k-1}``.
     maps : EffectiveMaps
+        The lifted closed-loop maps the trial map is made of.
     scheme : ILCScheme
+        The scheme it describes.
+
+    Examples
+    --------
+    Trial 0 and one step of the recursion, without disturbance:
+
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> from liftedilc import ILCScheme, current_iteration_law
+    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
+    >>> import numpy as np
+    >>> from liftedilc import trial_map
+    >>> tm = trial_map(scheme)
+    >>> r = np.ones(101)
+    >>> e0 = tm.initial_error(r, np.zeros(100))     # no feedback: e_0 = r(1..N)
+    >>> bool(np.allclose(e0, r[1:]))
+    True
+    >>> e1 = tm.step(e0, np.zeros(100), np.zeros(100), r)
+    >>> bool(np.allclose(e1, tm.T.to_dense() @ e0))
+    True
     """
 
     T: object
@@ -509,11 +630,27 @@ def trial_map(scheme: ILCScheme, *, check: bool = True) -> TrialMap:
     :class:`~liftedilc.errors.UnstableLoopError` names the poles (checked on the discrete
     state-space interconnection of :func:`liftedilc.loops.realtime_loop`).
 
+    Parameters
+    ----------
+    scheme : ILCScheme
+        Plant, loop, observer, compensation and learning law.
+    check : bool
+        Check the real-time loop's stability first (default ``True``).
+
+    Returns
+    -------
+    TrialMap
+        ``T`` (``law.trial_maps(H).error``), ``F_d`` and the lifted maps.
+
     Raises
     ------
+    SystemTypeError
+        If ``scheme`` is not an :class:`ILCScheme`.
     InvalidChoiceError
         ``ilc_input="setpoint"`` without an inner feedback, or a law that is not
         incremental (its error recursion has an offset this map does not model).
+    UnstableLoopError
+        If ``check`` and the real-time loop is unstable.
 
     Examples
     --------
