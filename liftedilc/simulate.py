@@ -47,7 +47,34 @@ from liftedilc.trialmap import ILCScheme, TrialMap, trial_map
 
 
 def step_reference(N: int, dt: float, amplitude: float = 0.5e-3) -> np.ndarray:
-    """Step reference sampled at ``0..N`` (``N + 1`` samples)."""
+    """Step reference sampled at ``0..N`` (``N + 1`` samples).
+
+    Parameters
+    ----------
+    N : int
+        Trial length (samples); the reference has ``N + 1`` samples.
+    dt : float
+        Sample time (s); only checked (a step does not depend on it).
+    amplitude : float
+        Step height, in the unit of the plant output (default 0.5e-3: 0.5 mm for the
+        bearing, whose output is in m).
+
+    Returns
+    -------
+    ndarray, shape (N+1,)
+        ``amplitude`` at every sample (the step is already up at sample 0).
+
+    Raises
+    ------
+    ParameterError
+        If ``N < 1`` or ``dt`` is not positive.
+
+    Examples
+    --------
+    >>> from liftedilc import step_reference
+    >>> step_reference(4, 1e-3, amplitude=2.0)
+    array([2., 2., 2., 2., 2.])
+    """
     N = as_int(N, "N", minimum=1)
     as_positive(dt, "dt")
     return np.full(N + 1, float(amplitude))
@@ -56,6 +83,29 @@ def step_reference(N: int, dt: float, amplitude: float = 0.5e-3) -> np.ndarray:
 def harmonic_reference(N: int, dt: float, amplitude: float = 0.5e-3, rate: float = 1200.0,
                        omega: float = 3000.0) -> np.ndarray:
     """``amplitude (1 - exp(-rate t)) sin(omega t)`` sampled at ``0..N``.
+
+    Parameters
+    ----------
+    N : int
+        Trial length (samples); the reference has ``N + 1`` samples, ``t = n dt``.
+    dt : float
+        Sample time (s).
+    amplitude : float
+        Amplitude, in the unit of the plant output (default 0.5e-3 m, the bearing's).
+    rate : float
+        Rate of the envelope ``1 - exp(-rate t)`` (1/s).
+    omega : float
+        Angular frequency (rad/s).
+
+    Returns
+    -------
+    ndarray, shape (N+1,)
+        The reference at ``t = 0, dt, ..., N dt`` (zero at ``t = 0``).
+
+    Raises
+    ------
+    ParameterError
+        If ``N < 1`` or ``dt`` is not positive.
 
     Examples
     --------
@@ -72,6 +122,19 @@ def harmonic_reference(N: int, dt: float, amplitude: float = 0.5e-3, rate: float
 @dataclass(frozen=True)
 class PaperDisturbance:
     """``d_k(t) = amplitude (0.01 k + 0.001 k exp(-2t - 1.4k) sin(2t - k))`` [N].
+
+    Call it as ``d(k, t)``: trial ``k``, times ``t`` in s; the result is in N times
+    ``amplitude``.
+
+    Parameters
+    ----------
+    amplitude : float
+        Scale ``A`` of the disturbance (default 1).
+
+    Raises
+    ------
+    NonFiniteError
+        If ``amplitude`` is not a finite number.
 
     Examples
     --------
@@ -99,7 +162,9 @@ class PaperDisturbance:
 class TrialHistory:
     """Errors (and, in the time domain, signals) of trials ``0..K``.
 
-    Attributes
+    Returned by :func:`simulate_lifted` and :func:`simulate_time_domain`.
+
+    Parameters
     ----------
     errors : ndarray, shape (K+1, N) or (K+1, N p)
         Lifted errors ``e_k = r(1..N) - y_k(1..N)`` (``p`` channels: stacked time-major,
@@ -109,6 +174,14 @@ class TrialHistory:
     voltage, ilc, d_hat : ndarray or None, shape (K+1, N)
         Applied voltage, ILC signal and disturbance estimate at samples ``0..N-1``
         (time domain only).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc import TrialHistory
+    >>> h = TrialHistory(errors=np.array([[3.0, 4.0], [0.3, -0.4]]), method="lifted")
+    >>> h.norms(), h.max_abs()
+    (array([5. , 0.5]), array([4. , 0.4]))
     """
 
     errors: np.ndarray
@@ -161,12 +234,45 @@ def simulate_lifted(scheme: ILCScheme | TrialMap, r, disturbance=None, trials: i
     Parameters
     ----------
     scheme : ILCScheme or TrialMap
+        The scheme (its trial map is built) or a trial map already built.
     r : array_like, shape (N+1,)
         Reference sampled at ``0..N``; for a ``p x m`` block plant ``(N + 1) p`` entries
         stacked time-major, or shape ``(N + 1, p)`` (the errors are then ``p N`` long).
     disturbance : callable ``d(k, t)`` or None
+        Disturbance of trial ``k`` at the times ``t = n dt``, ``n = 0..N-1`` (held over
+        each sample); ``None``: no disturbance.
     trials : int
         Number of learning trials ``K`` (trials ``0..K`` are returned).
+
+    Returns
+    -------
+    TrialHistory
+        The errors ``e_0 .. e_K`` (``method="lifted"``; no time signals).
+
+    Raises
+    ------
+    ParameterError
+        If ``trials`` is negative.
+    DimensionError
+        If ``r`` has the wrong length, or a disturbance is given for a plant without
+        disturbance input.
+    SystemTypeError
+        If ``disturbance`` is not callable.
+    UnstableLoopError
+        If a scheme is given and its real-time loop is unstable (from :func:`trial_map`).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> from liftedilc import ILCScheme, current_iteration_law
+    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
+    >>> import numpy as np
+    >>> from liftedilc import simulate_lifted
+    >>> h = simulate_lifted(scheme, np.ones(101), trials=5)
+    >>> h.errors.shape, float(h.norms()[0])    # no feedback: e_0 = r(1..N), norm sqrt(100)
+    ((6, 100), 10.0)
     """
     tm = scheme if isinstance(scheme, TrialMap) else trial_map(scheme)
     N, dt = tm.N, tm.scheme.dt
@@ -190,6 +296,28 @@ def controller_system(scheme: ILCScheme) -> ct.StateSpace:
     ``ff`` is the stored feedforward ``law.update(u_{k-1}, e_{k-1})``;
     ``u_ilc = ff + P (r - y)`` with ``P = law.realtime`` (zero without a real-time part).
     Built by :func:`liftedilc.loops.realtime_controller`.
+
+    Parameters
+    ----------
+    scheme : ILCScheme
+        A single-channel scheme.
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete controller at ``scheme.dt``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> from liftedilc import ILCScheme, current_iteration_law
+    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
+    >>> from liftedilc.simulate import controller_system
+    >>> ctrl = controller_system(scheme)
+    >>> ctrl.input_labels, ctrl.output_labels
+    (['r', 'ff', 'y'], ['v', 'u_ilc', 'd_hat'])
     """
     return realtime_controller(scheme.dt, feedback=scheme.feedback,
                                learning_filter=realtime_filter(scheme.law),
@@ -201,6 +329,32 @@ def realtime_loop(scheme: ILCScheme) -> ct.StateSpace:
     """Controller and ZOH plant closed: inputs ``[r, ff, d]``, outputs ``[y, v, u_ilc, d_hat]``.
 
     Built by :func:`liftedilc.loops.realtime_loop` (the one place the loop is assembled).
+
+    Parameters
+    ----------
+    scheme : ILCScheme
+        A single-channel scheme.
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete closed loop at ``scheme.dt``.
+
+    Raises
+    ------
+    SystemTypeError
+        If the scheme's plant is multichannel.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> from liftedilc import ILCScheme, current_iteration_law
+    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
+    >>> from liftedilc.simulate import realtime_loop
+    >>> realtime_loop(scheme).output_labels
+    ['y', 'v', 'u_ilc', 'd_hat']
     """
     return scheme.realtime_loop()
 
@@ -212,6 +366,27 @@ class PlantModel(Protocol):
     disturbance ``d`` (raising :class:`~liftedilc.errors.PhysicalLimitError` when the
     model leaves its valid range); ``output(x)`` is the measured output; ``n_states`` the
     state dimension; ``name`` labels the run.
+
+    Examples
+    --------
+    A first-order plant written by hand runs like the linear model:
+
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> from liftedilc import ILCScheme, current_iteration_law
+    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
+    >>> import numpy as np
+    >>> from liftedilc import simulate_time_domain
+    >>> A, B = np.array([[0.9]]), np.array([[0.1, 0.0]])
+    >>> class Lag:
+    ...     name, n_states = "lag", 1
+    ...     def step(self, x, v, d):
+    ...         return A @ x + B[:, 0] * v + B[:, 1] * d
+    ...     def output(self, x):
+    ...         return float(x[0])
+    >>> simulate_time_domain(scheme, np.ones(101), trials=1, plant_model=Lag()).method
+    'time-lag'
     """
 
     name: str
@@ -276,6 +451,57 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
     the ``m x p`` inner controller (if any) and the stored feedforward; signals are stacked
     time-major (``errors`` ``(K + 1, N p)``, ``voltage`` ``(K + 1, N m)``, ``ilc`` ``N p`` or
     ``N m`` per trial for ``ilc_input="setpoint"`` or ``"voltage"``).
+
+    Parameters
+    ----------
+    scheme : ILCScheme
+        The scheme to run.
+    r : array_like, shape (N+1,)
+        Reference sampled at ``0..N`` (block plant: ``(N + 1) p`` entries time-major, or
+        shape ``(N + 1, p)``).
+    disturbance : callable ``d(k, t)`` or None
+        Disturbance of trial ``k`` at ``t = n dt``, held over each sample.
+    trials : int
+        Number of learning trials ``K`` (trials ``0..K`` are returned).
+    plant_model : PlantModel or None
+        A sampled plant to run instead of the linear ZOH model (single channel only).
+
+    Returns
+    -------
+    TrialHistory
+        Errors and the time signals ``voltage``, ``ilc`` (and ``d_hat`` for one channel);
+        ``method`` is ``"time-linear"`` or ``"time-<plant_model.name>"``.
+
+    Raises
+    ------
+    ParameterError
+        If ``trials`` is negative, or a block plant has a direct feedthrough.
+    DimensionError
+        If ``r`` has the wrong length, or a disturbance is given for a plant without
+        disturbance input.
+    SystemTypeError
+        If ``disturbance`` is not callable, or a ``plant_model`` is given for a block plant.
+    InvalidChoiceError
+        If a block scheme has ``ilc_input="setpoint"`` without feedback.
+    PhysicalLimitError
+        If ``plant_model`` leaves its valid range (the trial and time are named).
+
+    Examples
+    --------
+    The time-domain run agrees with the lifted recursion to rounding:
+
+    >>> import control as ct
+    >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
+    >>> from liftedilc import ILCScheme, current_iteration_law
+    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
+    >>> import numpy as np
+    >>> from liftedilc import simulate_lifted, simulate_time_domain
+    >>> r = np.sin(0.05 * np.arange(101))
+    >>> t = simulate_time_domain(scheme, r, trials=3)
+    >>> l = simulate_lifted(scheme, r, trials=3)
+    >>> t.method, bool(np.allclose(t.errors, l.errors, rtol=0, atol=1e-12))
+    ('time-linear', True)
     """
     N, dt = scheme.N, scheme.dt
     K = as_int(trials, "trials", minimum=0)
