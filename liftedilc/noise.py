@@ -56,6 +56,27 @@ class NoiseResult:
     ``covariance``: ``X``, of the feedforward input; ``rms``: per named signal, the rms over
     the window (``sqrt(trace(cov) / rows)``); ``peak_std``: the largest per-sample standard
     deviation of each signal.
+
+    Returned by :func:`stationary_noise`; unpacks as ``rms, covariance``.
+
+    Parameters
+    ----------
+    sigma : float
+        Standard deviation of the measurement noise (unit of the measured output).
+    covariance : ndarray, shape (n, n)
+        ``X``, the trial-stationary covariance of the feedforward input.
+    rms : dict
+        ``name -> rms`` over the window, ``sqrt(trace(cov) / rows)`` (unit of the signal).
+    peak_std : dict
+        ``name -> largest per-sample standard deviation``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.noise import stationary_noise
+    >>> rms, X = stationary_noise(np.diag([0.6, 0.0]), np.eye(2), 0.1)
+    >>> np.round(np.diag(X), 12), round(rms["input"], 6)
+    (array([0.015625, 0.01    ]), 0.113192)
     """
 
     sigma: float
@@ -85,8 +106,17 @@ def stationary_noise(Tu, B, sigma: float, *, outputs: dict | None = None) -> Noi
         ``name -> (M_u, M_n)`` (``M_n`` may be ``None``): signals to report. The input itself
         is always reported as ``"input"``.
 
+    Returns
+    -------
+    NoiseResult
+        The covariance ``X`` and the rms and peak standard deviation of every signal.
+
     Raises
     ------
+    ParameterError
+        If ``sigma`` is negative.
+    DimensionError
+        If ``Tu`` or ``B`` is missing, ``Tu`` is not square or ``B`` has the wrong rows.
     NumericalError
         When ``T_u`` has an eigenvalue on or outside the unit circle (no stationary
         covariance: the noise accumulates without bound) or the solution's residual is
@@ -139,6 +169,32 @@ def frequency_noise_rms(B_response, T_response, sigma: float) -> float:
 
     The long-trial limit of the stationary input rms (the module docs); ``inf`` when
     ``|T| >= 1`` somewhere on the grid.
+
+    Parameters
+    ----------
+    B_response : array_like
+        Frequency response of the noise injection ``Q L S`` on the grid (complex or
+        magnitudes).
+    T_response : array_like
+        Frequency response of the input-space map ``T_u`` on the same grid.
+    sigma : float
+        Standard deviation of the measurement noise.
+
+    Returns
+    -------
+    float
+        The rms, or ``inf`` when ``|T| >= 1`` at a grid point.
+
+    Examples
+    --------
+    Constant responses reproduce the scalar formula ``b sigma / sqrt(1 - t^2)``:
+
+    >>> import numpy as np
+    >>> from liftedilc.noise import frequency_noise_rms
+    >>> round(frequency_noise_rms(np.full(64, 2.0), np.full(64, 0.6), 0.1), 12)
+    0.25
+    >>> frequency_noise_rms([1.0, 1.0], [0.5, 1.0], 0.1)
+    inf
     """
     b = np.abs(np.asarray(B_response))
     t = np.abs(np.asarray(T_response))

@@ -116,11 +116,12 @@ class NoResetModel:
     Build it with :func:`noreset_model`. ``space`` says which joint state ``z`` is used:
     ``"error"`` (``z = (x_{k+1} - x_k, e_k)``) or ``"input"`` (``z = (x_k, u_k)``).
 
-    Attributes
+    Parameters
     ----------
     A, B, Bw, C : ndarray
         The discrete loop (``n`` states; ``Bw`` has one column per exogenous input).
     law : LearningLaw
+        The single-channel law.
     N, n_in : int
         Error window and input window (the trial's machine length) in samples.
     G : LiftedOperator
@@ -128,10 +129,32 @@ class NoResetModel:
     T : operator
         The reset map (``law.trial_maps(G).error`` or ``.input``).
     space : str
+        ``"error"`` or ``"input"``.
     Phi, X, Y, O, Gamma, Gamma_w : ndarray
         ``A^{n_in}``, the coupling blocks of ``M = [[Phi, X], [Y, T]]``, the free response on
         the error window, the input-to-final-state map and the exogenous one.
     dt : float
+        Sample time of the loop (s).
+    Gw : tuple of LiftedSystem
+        ``n_in``-sample lifts of each exogenous input to the output.
+
+    Examples
+    --------
+    ``M`` applied by the structured matvec agrees with the dense ``M``:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import p_type
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.noreset import noreset_model
+    >>> loop = ct.ss([[0.5]], [[1.0, 0.5]], [[0.5]], [[0, 0]], 1.0)   # inputs [u, w]
+    >>> m = noreset_model(loop, ArimotoLaw(p_type(1.0, 20)))
+    >>> m.n, m.d, m.lead
+    (1, 20, 0)
+    >>> z = np.arange(21.0)
+    >>> bool(np.allclose(m.matvec(z), m.to_dense() @ z))
+    True
+    >>> round(float(max(abs(np.linalg.eigvals(m.to_dense())))), 4)
+    0.6689
     """
 
     A: np.ndarray
@@ -261,15 +284,23 @@ def noreset_model(loop, law, *, input_index: int = 0, output_index: int = 0,
     check : bool
         Refuse an unstable loop (:class:`~liftedilc.errors.UnstableLoopError`).
 
+    input_index, output_index : int
+        The learning input and the measured output of ``loop``.
+
     Returns
     -------
     NoResetModel
+        The joint recursion ``z_{k+1} = M z_k + c_k``.
 
     Raises
     ------
     SystemTypeError, DimensionError, ParameterError, InvalidChoiceError
         A continuous loop, wrong indices, feedthrough, a law with a real-time part or the
         wrong space.
+    NotSISOError
+        If the law has more than one channel.
+    UnstableLoopError
+        If ``check`` and the loop is unstable.
 
     Examples
     --------
@@ -330,7 +361,27 @@ def noreset_model(loop, law, *, input_index: int = 0, output_index: int = 0,
 
 @dataclass(frozen=True)
 class NoResetHistory:
-    """Trials back to back: errors ``e_k`` (``(K+1, N)``), inputs ``u_k`` and start states."""
+    """Trials back to back: errors ``e_k`` (``(K+1, N)``), inputs ``u_k`` and start states.
+
+    Returned by :func:`simulate_noreset`.
+
+    Parameters
+    ----------
+    errors : ndarray, shape (K+1, N)
+        ``e_k = r - y_k`` on the error window.
+    inputs : ndarray, shape (K+1, n_in)
+        The learning input applied in trial ``k``.
+    states : ndarray, shape (K+1, n)
+        The loop state at the start of trial ``k``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.noreset import NoResetHistory
+    >>> h = NoResetHistory(np.array([[3.0, 4.0]]), np.zeros((1, 2)), np.zeros((1, 1)))
+    >>> h.norms(), np.round(h.rms(), 6)
+    (array([5.]), array([3.535534]))
+    """
 
     errors: np.ndarray
     inputs: np.ndarray
@@ -353,6 +404,7 @@ def simulate_noreset(model: NoResetModel, r=None, exogenous=None, trials: int = 
     Parameters
     ----------
     model : NoResetModel
+        From :func:`noreset_model`.
     r : array_like (N,) or None
         Reference on the error window (zero by default); ``e_k = r - y_k``.
     exogenous : callable ``w(k)`` -> ``(n_in, q)`` array, array, or None
@@ -363,6 +415,34 @@ def simulate_noreset(model: NoResetModel, r=None, exogenous=None, trials: int = 
         Start every trial from ``x0`` (the reset model) instead of the previous end state.
     learn : bool
         ``False``: keep ``u = u0`` (feedback only).
+
+    Returns
+    -------
+    NoResetHistory
+        Errors, inputs and start states of trials ``0..trials``.
+
+    Raises
+    ------
+    ParameterError
+        If ``trials`` is negative.
+    DimensionError
+        If ``r``, ``x0``, ``u0`` or an exogenous input has the wrong shape.
+
+    Examples
+    --------
+    Back to back the error still converges here, but not as with a reset:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import p_type
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.noreset import noreset_model
+    >>> loop = ct.ss([[0.5]], [[1.0, 0.5]], [[0.5]], [[0, 0]], 1.0)   # inputs [u, w]
+    >>> m = noreset_model(loop, ArimotoLaw(p_type(1.0, 20)))
+    >>> from liftedilc.noreset import simulate_noreset
+    >>> back = simulate_noreset(m, np.ones(20), None, 40)
+    >>> reset = simulate_noreset(m, np.ones(20), None, 40, reset=True)
+    >>> bool(back.norms()[-1] < 1e-6), bool(np.allclose(back.norms(), reset.norms()))
+    (True, False)
     """
     K = as_int(trials, "trials", minimum=0)
     r = np.zeros(model.N) if r is None else as_vector(r, "r", length=model.N)

@@ -42,7 +42,7 @@ PERIODIC_PHASE_TOL = 1e-9
 class PeriodicDisturbance:
     """``d(t) = amplitude sin(omega t + phase)`` on exogenous input ``channel`` (machine time).
 
-    Attributes
+    Parameters
     ----------
     amplitude : float
         In the unit of the disturbance input (N for a force).
@@ -53,9 +53,17 @@ class PeriodicDisturbance:
     channel : int
         Index among the model's exogenous inputs (:attr:`NoResetModel.Bw` columns).
 
+    Raises
+    ------
+    NonFiniteError
+        If ``amplitude``, ``omega`` or ``phase`` is not a finite number.
+    ParameterError
+        If ``omega`` is not positive or ``channel`` is negative.
+
     Examples
     --------
     >>> import math
+    >>> from liftedilc.periodic import PeriodicDisturbance
     >>> d = PeriodicDisturbance(1.0, 2 * math.pi * 50.0)
     >>> d.samples_per_period(1e-5)
     2000.0
@@ -109,6 +117,38 @@ class ConvergedError:
     ``learning`` and ``feedback``: rms of ``e_k`` over the trials run; ``converged`` and
     ``feedback_only``: their mean over the last ``tail`` trials; ``gain = converged /
     feedback_only`` (below 1: learning helps); ``theta``: the drift per trial.
+
+    Returned by :func:`converged_error`.
+
+    Parameters
+    ----------
+    learning, feedback : ndarray
+        RMS error per trial with and without learning.
+    converged, feedback_only : float
+        Their means over the last ``tail`` trials.
+    gain : float
+        ``converged / feedback_only`` (``inf`` when ``feedback_only`` is 0).
+    theta : float
+        Phase drift of the disturbance per trial (rad, in ``(-pi, pi]``).
+    synchronized : bool
+        Whether the drift is below :data:`PERIODIC_PHASE_TOL`.
+    samples_per_period : float
+        ``2 pi / (omega dt)``.
+
+    Examples
+    --------
+    >>> import control as ct, math
+    >>> from liftedilc import p_type
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.noreset import noreset_model
+    >>> from liftedilc.periodic import PeriodicDisturbance, converged_error
+    >>> loop = ct.ss([[0.5]], [[1.0, 0.5]], [[0.5]], [[0, 0]], 1.0)   # inputs [u, w]
+    >>> m = noreset_model(loop, ArimotoLaw(p_type(1.0, 20)))
+    >>> c = converged_error(m, PeriodicDisturbance(1.0, 2 * math.pi / 15), trials=60)
+    >>> print(c.describe())
+    not synchronized: the disturbance phase moves by 2.094 rad (0.3333 revolution) per
+    trial; 15 samples per period; converged rms error 0.5897 with learning vs 0.3036
+    feedback only (gain 1.942)
     """
 
     learning: np.ndarray
@@ -136,6 +176,50 @@ def converged_error(model: NoResetModel, disturbance: PeriodicDisturbance, *,
     The steady state is reached when the transient ``M^k z_0`` has died out: for a map
     certified with bound ``b`` after about ``log(1e-6) / log(b)`` trials; ``trials`` must
     cover it (the last ``tail`` trials are averaged).
+
+    Parameters
+    ----------
+    model : NoResetModel
+        The back-to-back model (:func:`liftedilc.noreset.noreset_model`).
+    disturbance : PeriodicDisturbance
+        The machine-periodic exogenous input.
+    trials : int
+        Trials to run (at least 1).
+    tail : int
+        Trials averaged at the end (at most ``trials``).
+    r : array_like (N,) or None
+        Reference on the error window (zero by default).
+
+    Returns
+    -------
+    ConvergedError
+        RMS errors with and without learning and the gain of learning.
+
+    Raises
+    ------
+    ParameterError
+        If ``trials`` or ``tail`` is below 1.
+    DimensionError
+        If ``disturbance.channel`` is not an exogenous input of ``model``.
+
+    Examples
+    --------
+    A synchronized disturbance (20 samples per period, trials of 20 samples) is learned
+    away; one that drifts by a third of a period per trial is made worse:
+
+    >>> import control as ct, math
+    >>> from liftedilc import p_type
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.noreset import noreset_model
+    >>> from liftedilc.periodic import PeriodicDisturbance, converged_error
+    >>> loop = ct.ss([[0.5]], [[1.0, 0.5]], [[0.5]], [[0, 0]], 1.0)   # inputs [u, w]
+    >>> m = noreset_model(loop, ArimotoLaw(p_type(1.0, 20)))
+    >>> sync = converged_error(m, PeriodicDisturbance(1.0, 2 * math.pi / 20), trials=60)
+    >>> sync.synchronized, bool(sync.gain < 1e-6)
+    (True, True)
+    >>> drift = converged_error(m, PeriodicDisturbance(1.0, 2 * math.pi / 15), trials=60)
+    >>> drift.synchronized, round(drift.gain, 3)
+    (False, 1.942)
     """
     K = as_int(trials, "trials", minimum=1)
     tail = min(as_int(tail, "tail", minimum=1), K)
@@ -158,6 +242,42 @@ def check_trial_periodic(disturbance: PeriodicDisturbance, n_in: int, dt: float,
 
     Returns True when it is. ``result``: a :func:`converged_error` whose expected gain of
     learning the warning quotes.
+
+    Parameters
+    ----------
+    disturbance : PeriodicDisturbance
+        The machine-periodic disturbance.
+    n_in : int
+        Trial length in machine samples (the law's input window).
+    dt : float
+        Sample time (s).
+    result : ConvergedError, optional
+        Quoted in the warning.
+    stacklevel : int
+        Passed to :func:`warnings.warn`.
+
+    Returns
+    -------
+    bool
+        True when the disturbance repeats every trial (no warning).
+
+    Warns
+    -----
+    NotTrialPeriodicWarning
+        When the phase drifts by more than :data:`PERIODIC_PHASE_TOL` per trial.
+
+    Examples
+    --------
+    >>> import math, warnings
+    >>> from liftedilc.periodic import PeriodicDisturbance, check_trial_periodic
+    >>> check_trial_periodic(PeriodicDisturbance(1.0, 2 * math.pi / 20), 20, 1.0)
+    True
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     check_trial_periodic(PeriodicDisturbance(1.0, 2 * math.pi / 15), 20, 1.0)
+    False
+    >>> caught[0].category.__name__
+    'NotTrialPeriodicWarning'
     """
     if disturbance.trial_periodic(n_in, dt):
         return True
