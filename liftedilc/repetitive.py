@@ -74,6 +74,45 @@ class RepetitiveModel:
 
     ``n`` counts ``sigma = (x, q, h)``; ``d = N`` the buffer. ``Phi, X, Y`` and the dense
     ``T`` are the blocks of ``M``; :meth:`period` evaluates the map with exogenous input.
+
+    Build it with :func:`repetitive_model`; the fields are that function's results.
+
+    Parameters
+    ----------
+    A, B, Bw, C : ndarray
+        The discrete loop (``Bw``: one column per exogenous input).
+    taps : ndarray
+        The FIR ``L`` (``taps[j] = l_{j - lead}``).
+    lead : int
+        Non-causal taps of ``L``.
+    N : int
+        Period (samples).
+    Qm : tuple
+        ``(A_q, B_q, C_q, D_q)`` of the Q-filter (empty state and ``D_q = 1`` without one).
+    dt : float
+        Sample time (s).
+    Phi, X, Y, T : ndarray
+        The blocks of ``M = [[Phi, X], [Y, T]]`` (``T``: buffer to buffer, ``N x N``).
+    _ops : dict
+        The lifted pieces :meth:`period` uses (internal).
+    space : str
+        ``"repetitive"`` (the name the no-reset certificate records).
+
+    Examples
+    --------
+    The lifted period map and the sample-by-sample run agree:
+
+    >>> import control as ct, numpy as np
+    >>> loop = ct.ss([[0.5]], [[1.0, 1.0]], [[0.5]], [[0, 0]], 1.0)   # inputs [u, w]
+    >>> from liftedilc.repetitive import repetitive_model, simulate_repetitive_time_domain
+    >>> rc = repetitive_model(loop, [1.0, -0.5], lead=1, N=10)  # L = G^-1 / 2
+    >>> E = rc.simulate(30, lambda k: np.ones((10, 1)))
+    >>> e = simulate_repetitive_time_domain(loop, [1.0, -0.5], 1, 10, 310,
+    ...                                     exogenous=np.ones((310, 1)))
+    >>> bool(np.allclose(E.ravel(), e, rtol=0, atol=1e-12))
+    True
+    >>> round(float(max(abs(np.linalg.eigvals(rc.to_dense())))), 6)
+    0.5
     """
 
     A: np.ndarray
@@ -175,20 +214,46 @@ def repetitive_model(loop, taps, lead: int, N: int, *, Q=None, input_index: int 
     ----------
     loop : control.StateSpace
         Discrete loop (as for :func:`liftedilc.noreset.noreset_model`).
-    taps, lead :
+    taps : array_like
         The FIR ``L`` (``taps[j] = l_{j - lead}``).
+    lead : int
+        Non-causal taps of ``L`` (``0 <= lead < len(taps)``).
     N : int
         Period in samples (``N >= 2 lead`` and ``N >= taps - lead``).
     Q : discrete python-control system or None
         Causal Q-filter at the loop's ``dt`` (``None``: none).
+    input_index, output_index : int
+        The learning input and the measured output of ``loop``; the other inputs are
+        exogenous.
+    check : bool
+        Refuse an unstable loop.
+
+    Returns
+    -------
+    RepetitiveModel
+        The period map with its dense blocks.
+
+    Raises
+    ------
+    SystemTypeError
+        If ``loop`` is not a discrete python-control system, or ``Q`` is not a discrete
+        system at the loop's ``dt``.
+    ParameterError
+        If ``lead`` is negative or not below the number of taps, ``N < 1``, or the loop
+        has a direct feedthrough.
+    DimensionError
+        If ``N`` is below ``2 lead`` or ``lag + 1``, above :data:`REPETITIVE_MAX_N`, or
+        the indices are out of range.
+    UnstableLoopError
+        If ``check`` and the loop is unstable.
 
     Examples
     --------
     >>> import control as ct
     >>> loop = ct.ss([[0.5]], [[1.0]], [[0.5]], 0, 1.0)
     >>> rc = repetitive_model(loop, [0.2, 0.8], lead=1, N=10)
-    >>> rc.n, rc.d        # x, and one past error (lag 0: none); the buffer
-    (1, 10)
+    >>> rc.n, rc.d, rc.lag    # sigma = x (no Q state, no past error); the buffer
+    (1, 10, 0)
     """
     A, B, Bw, C, dt = _loop_matrices(loop, input_index, output_index)
     taps = as_vector(taps, "taps")
@@ -241,6 +306,45 @@ def simulate_repetitive_time_domain(loop, taps, lead: int, N: int, samples: int,
     """The repetitive law sample by sample (the reference of the lifting's tests).
 
     Returns ``e(0 .. samples - 1)``; ``exogenous``: a ``(samples, q)`` array.
+
+    Parameters
+    ----------
+    loop : control.StateSpace
+        Discrete loop (as for :func:`repetitive_model`).
+    taps : array_like
+        The FIR ``L`` (``taps[j] = l_{j - lead}``).
+    lead : int
+        Non-causal taps of ``L``.
+    N : int
+        Period in samples.
+    samples : int
+        Samples to run from rest.
+    Q : discrete python-control system or None
+        Causal Q-filter at the loop's ``dt``.
+    exogenous : array_like, shape (samples, q), optional
+        The exogenous inputs (zero by default).
+    input_index, output_index : int
+        The learning input and the measured output of ``loop``.
+
+    Returns
+    -------
+    ndarray, shape (samples,)
+        The error ``e(t) = -y(t)`` (zero reference).
+
+    Raises
+    ------
+    SystemTypeError, ParameterError, DimensionError
+        As in :func:`repetitive_model` (the loop, ``Q``, ``samples < 1``).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> loop = ct.ss([[0.5]], [[1.0, 1.0]], [[0.5]], [[0, 0]], 1.0)   # inputs [u, w]
+    >>> from liftedilc.repetitive import simulate_repetitive_time_domain
+    >>> e = simulate_repetitive_time_domain(loop, [1.0, -0.5], 1, 10, 300,
+    ...                                     exogenous=np.ones((300, 1)))
+    >>> e.shape, bool(abs(e[-10:]).max() < 1e-6)
+    ((300,), True)
     """
     A, B, Bw, C, dt = _loop_matrices(loop, input_index, output_index)
     taps = as_vector(taps, "taps")
@@ -268,6 +372,46 @@ def frequency_condition(loop, taps, lead: int, *, Q=None, points: int = 2**14,
     """``(max_w |Q (1 - G L)|, argmax)`` on a uniform grid of ``points`` (an estimate).
 
     The rigorous bound between grid points is :func:`liftedilc.robust.robust_condition`.
+
+    Parameters
+    ----------
+    loop : control.StateSpace
+        Discrete loop; ``G`` is its response from input ``input_index`` to output
+        ``output_index``.
+    taps : array_like
+        The FIR ``L`` (``taps[j] = l_{j - lead}``).
+    lead : int
+        Non-causal taps of ``L``.
+    Q : discrete python-control system or None
+        Causal Q-filter (``None``: ``Q = 1``).
+    points : int
+        Grid points on ``[0, pi]`` (normalized frequency, rad/sample).
+    input_index, output_index : int
+        The learning input and the measured output.
+
+    Returns
+    -------
+    peak : float
+        The largest ``|Q (1 - G L)|`` on the grid (below 1: the law is stable for
+        every period, by the small-gain condition of the module docs).
+    omega : float
+        Where it occurs, in rad/s (grid frequency divided by ``dt``).
+
+    Raises
+    ------
+    SystemTypeError, ParameterError, DimensionError
+        A continuous loop, a feedthrough, wrong indices or ``points < 2``.
+
+    Examples
+    --------
+    With ``L = G^-1 / 2`` the loop is ``1 - G L = 1/2`` at every frequency:
+
+    >>> import control as ct, numpy as np
+    >>> loop = ct.ss([[0.5]], [[1.0, 1.0]], [[0.5]], [[0, 0]], 1.0)   # inputs [u, w]
+    >>> from liftedilc.repetitive import frequency_condition
+    >>> peak, omega = frequency_condition(loop, [1.0, -0.5], 1)
+    >>> round(peak, 12)
+    0.5
     """
     A, B, _, C, dt = _loop_matrices(loop, input_index, output_index)
     taps = as_vector(taps, "taps")
