@@ -66,6 +66,8 @@ def public_names(module) -> list[str]:
 
 
 def _takes_arguments(obj) -> bool:
+    if inspect.isclass(obj) and getattr(obj, "_is_protocol", False):
+        return False  # a typing.Protocol describes members; it is never constructed
     target = obj.__init__ if inspect.isclass(obj) else obj
     if inspect.isclass(obj) and target is object.__init__:
         return False

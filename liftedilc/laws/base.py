@@ -70,6 +70,20 @@ class LawMaps:
         ``e_{k+1} = T_e e_k`` holds without an offset (what
         :class:`~liftedilc.trialmap.TrialMap` iterates). False for laws that also weigh
         ``u_k`` (norm-optimal ILC with ``wu > 0``).
+
+    Examples
+    --------
+    The input map may be given lazily; it is evaluated once, on first access:
+
+    >>> import numpy as np
+    >>> from liftedilc.laws.base import LawMaps
+    >>> maps = LawMaps(np.eye(2) * 0.5, input=lambda: np.eye(2) * 0.25)
+    >>> maps.input
+    array([[0.25, 0.  ],
+           [0.  , 0.25]])
+    >>> maps
+    LawMaps(error=array([[0.5, 0. ],
+           [0. , 0.5]]), exact=True, incremental=True)
     """
 
     __slots__ = ("error", "_input", "exact", "incremental")
@@ -96,7 +110,28 @@ class LawMaps:
 
 @runtime_checkable
 class LearningLaw(Protocol):
-    """Protocol of a learning law (see the module docs)."""
+    """Protocol of a learning law (see the module docs).
+
+    Members: ``N`` (error window, samples), ``name``, ``trial_maps(G) -> LawMaps``,
+    ``update(u, e) -> u_next`` and ``record() -> dict``.
+
+    Examples
+    --------
+    A minimal law, ``u_{k+1} = u_k + 0.5 e_k``:
+
+    >>> import numpy as np
+    >>> from liftedilc.laws.base import LawMaps, LearningLaw, is_learning_law
+    >>> class Half:
+    ...     N, name = 4, "half"
+    ...     def trial_maps(self, G):
+    ...         return LawMaps(np.eye(4) - 0.5 * G.to_dense())
+    ...     def update(self, u, e):
+    ...         return np.asarray(u) + 0.5 * np.asarray(e)
+    ...     def record(self):
+    ...         return {"family": "half"}
+    >>> isinstance(Half(), LearningLaw), is_learning_law(Half())
+    (True, True)
+    """
 
     @property
     def N(self) -> int: ...
@@ -116,6 +151,24 @@ def is_learning_law(law) -> bool:
 
     Looks the members up statically: ``isinstance(law, LearningLaw)`` evaluates the ``N``
     property, which an unbound law (norm-optimal ILC without a plant) cannot answer.
+
+    Parameters
+    ----------
+    law : object
+        Any object.
+
+    Returns
+    -------
+    bool
+        Whether it has ``N``, ``name``, ``trial_maps``, ``update`` and ``record``.
+
+    Examples
+    --------
+    >>> from liftedilc import p_type
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.laws.base import is_learning_law
+    >>> is_learning_law(ArimotoLaw(p_type(0.5, 10))), is_learning_law(object())
+    (True, False)
     """
     cls = type(law)
     missing = object()
@@ -124,12 +177,52 @@ def is_learning_law(law) -> bool:
 
 
 def realtime_filter(law):
-    """The law's real-time filter (``law.realtime``), ``None`` when it has none."""
+    """The law's real-time filter (``law.realtime``), ``None`` when it has none.
+
+    Parameters
+    ----------
+    law : LearningLaw
+        Any learning law.
+
+    Returns
+    -------
+    control.StateSpace or None
+        The discrete filter run on the sampled error of the current trial.
+
+    Examples
+    --------
+    >>> from liftedilc import current_iteration_law, p_type
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.laws.base import realtime_filter
+    >>> realtime_filter(ArimotoLaw(p_type(0.5, 10))) is None
+    True
+    >>> realtime_filter(current_iteration_law(1.5, 0.5, 10, 0.01)).dt
+    0.01
+    """
     return getattr(law, "realtime", None)
 
 
 def input_length(law) -> int:
-    """Samples of the law's feedforward window (``law.input_length``, default ``law.N``)."""
+    """Samples of the law's feedforward window (``law.input_length``, default ``law.N``).
+
+    Parameters
+    ----------
+    law : LearningLaw
+        Any learning law.
+
+    Returns
+    -------
+    int
+        The input window length (samples); ``law.N`` unless the law is pre-actuated.
+
+    Examples
+    --------
+    >>> from liftedilc import p_type
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.laws.base import input_length
+    >>> input_length(ArimotoLaw(p_type(0.5, 10)))
+    10
+    """
     return int(getattr(law, "input_length", law.N))
 
 

@@ -48,6 +48,21 @@ def _delay(N: int) -> CausalToeplitz:
 def delay_operator(N: int) -> CausalToeplitz:
     """The one-sample delay ``Z`` on a trial of ``N`` samples (``(Z x)[i] = x[i-1]``).
 
+    Parameters
+    ----------
+    N : int
+        Trial length (samples, at least 1).
+
+    Returns
+    -------
+    CausalToeplitz
+        ``Z`` (the zero operator for ``N = 1``), with its one-state realization.
+
+    Raises
+    ------
+    ParameterError
+        If ``N < 1``.
+
     Examples
     --------
     >>> from liftedilc import delay_operator
@@ -71,6 +86,40 @@ def lti_filter(system, N: int, dt: float | None = None, *,
     """A causal LTI filter as a lifted operator (shift 0, direct feedthrough kept).
 
     Continuous systems are discretized with ``method`` (Tustin by default) at ``dt``.
+
+    Parameters
+    ----------
+    system : float, control.StateSpace or control.TransferFunction
+        A SISO filter, or a static gain (then ``dt`` is required).
+    N : int
+        Trial length (samples).
+    dt : float, optional
+        Sample time (s); required for a continuous system or a number.
+    method : str
+        Discretization of a continuous system.
+
+    Returns
+    -------
+    CausalToeplitz
+        The lifted impulse response (shift 0: ``column[0]`` is the feedthrough ``D``).
+
+    Raises
+    ------
+    ParameterError
+        If ``N < 1`` or ``dt`` is not positive.
+    SampleTimeError
+        If ``dt`` is missing where it is needed.
+    SystemTypeError
+        If ``system`` is not a number or a python-control system.
+    NotSISOError
+        If ``system`` is not SISO.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.laws.filters import lti_filter
+    >>> lti_filter(ct.tf([1.0], [1.0, -0.5], 1.0), 4).column   # 1 / (z - 0.5)
+    array([0.  , 1.  , 0.5 , 0.25])
     """
     N = as_int(N, "N", minimum=1)
     sysd = discrete_filter(system, dt, method)
@@ -92,7 +141,36 @@ def discrete_filter(system, dt: float | None, method: str) -> ct.StateSpace:
 
 
 def pi_system(kp: float, ki: float, dt: float, *, method: str = "tustin") -> ct.StateSpace:
-    """Discrete PI filter ``kp + ki/s`` (Tustin by default) as a ``control.StateSpace``."""
+    """Discrete PI filter ``kp + ki/s`` (Tustin by default) as a ``control.StateSpace``.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain.
+    ki : float
+        Integral gain (1/s); ``0`` gives the static gain ``kp``.
+    dt : float
+        Sample time (s).
+    method : str
+        Discretization of ``kp + ki/s``.
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete filter at ``dt`` (one state, or none when ``ki = 0``).
+
+    Raises
+    ------
+    ParameterError
+        If ``kp`` or ``ki`` is not a finite number, or ``dt`` is not positive.
+
+    Examples
+    --------
+    >>> from liftedilc import pi_system
+    >>> P = pi_system(1.5, 2.5, 0.01)      # 1.5 + 2.5 (dt/2)(z + 1)/(z - 1)
+    >>> P.nstates, float(P.D[0, 0])
+    (1, 1.5125)
+    """
     kp, ki = real_number(kp, "kp"), real_number(ki, "ki")
     dt = as_positive(dt, "dt")
     if ki == 0.0:
@@ -103,6 +181,29 @@ def pi_system(kp: float, ki: float, dt: float, *, method: str = "tustin") -> ct.
 def pi_filter(kp: float, ki: float, N: int, dt: float, *,
               method: str = "tustin") -> CausalToeplitz:
     """The PI filter ``kp + ki/s`` discretized (Tustin by default) and lifted.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain.
+    ki : float
+        Integral gain (1/s).
+    N : int
+        Trial length (samples).
+    dt : float
+        Sample time (s).
+    method : str
+        Discretization of ``kp + ki/s``.
+
+    Returns
+    -------
+    CausalToeplitz
+        The lifted filter (shift 0).
+
+    Raises
+    ------
+    ParameterError
+        If a gain is not finite, ``dt`` is not positive or ``N < 1``.
 
     Examples
     --------
@@ -120,7 +221,12 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
     Parameters
     ----------
     system : control system or tuple
-        The filter ``F``, or ``(order, cutoff_hz)`` for a Butterworth low-pass at ``dt``.
+        The filter ``F``, or ``(order, cutoff_hz)`` for a Butterworth low-pass at ``dt``
+        (cutoff in Hz).
+    N : int
+        Trial length (samples).
+    dt : float, optional
+        Sample time (s); required for a Butterworth tuple or a continuous ``F``.
     zero_phase : bool
         Return ``Q = F^T F`` (:class:`~liftedilc.operators.sections.ForwardBackward`): the
         trial filtered forward by ``F`` from zero initial conditions, then backward from zero
@@ -128,13 +234,25 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
         runs it. Its symbol is ``|F|^2`` (no phase); it differs from the Toeplitz section
         of ``|F|^2`` by a positive semidefinite term at the trial end
         (``docs/theory/structured-maps.md``).
+    method : str
+        Discretization of a continuous ``F`` (Tustin by default).
     tail_rtol : float
         Unused (kept for compatibility): the forward-backward operator is exact.
+
+    Returns
+    -------
+    CausalToeplitz or ForwardBackward
+        ``F`` lifted (shift 0), or ``F^T F`` when ``zero_phase``.
 
     Raises
     ------
     ParameterError
-        A cutoff at or above the Nyquist frequency.
+        A cutoff at or above the Nyquist frequency, a non-positive cutoff, order or
+        ``dt``.
+    DimensionError
+        A tuple that is not ``(order, cutoff_hz)``.
+    SampleTimeError
+        A Butterworth tuple without ``dt``.
 
     Examples
     --------
