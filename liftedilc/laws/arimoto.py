@@ -105,6 +105,28 @@ def p_type(kp, N: int, *, lead: int = 0):
     a :class:`~liftedilc.operators.block.CausalBlockToeplitz` with ``m x p`` blocks, lazy
     with a ``lead``).
 
+    Parameters
+    ----------
+    kp : float or array_like, shape (m, p)
+        Proportional learning gain (input unit per error unit).
+    N : int
+        Trial length (samples).
+    lead : int
+        Extra advance ``l`` (samples): ``L`` becomes ``kp Z^-l``, truncated at the trial
+        end.
+
+    Returns
+    -------
+    CausalToeplitz, Toeplitz, CausalBlockToeplitz or LinearOperator
+        The learning operator ``L`` (give it to :class:`ArimotoLaw`).
+
+    Raises
+    ------
+    ParameterError
+        If ``N < 1``, ``lead < 0`` or ``kp`` is not a finite number.
+    DimensionError
+        If ``kp`` is an array that is not two-dimensional.
+
     Examples
     --------
     >>> from liftedilc import p_type
@@ -127,7 +149,41 @@ def p_type(kp, N: int, *, lead: int = 0):
 
 
 def d_type(kd, N: int, dt: float, *, lead: int = 0):
-    """Arimoto D-type law: ``kd (e(n+1+lead) - e(n+lead)) / dt`` (``kd`` number or matrix)."""
+    """Arimoto D-type law: ``kd (e(n+1+lead) - e(n+lead)) / dt`` (``kd`` number or matrix).
+
+    The same as ``pd_type(0.0, kd, N, dt, lead=lead)``.
+
+    Parameters
+    ----------
+    kd : float or array_like, shape (m, p)
+        Derivative learning gain (input unit per error unit times s).
+    N : int
+        Trial length (samples).
+    dt : float
+        Sample time (s) of the backward difference.
+    lead : int
+        Extra advance (samples).
+
+    Returns
+    -------
+    CausalToeplitz, Toeplitz, CausalBlockToeplitz or LinearOperator
+        The learning operator ``L = kd/dt (I - Z)``.
+
+    Raises
+    ------
+    ParameterError
+        If ``N < 1``, ``lead < 0``, ``dt`` is not positive or ``kd`` is not finite.
+    DimensionError
+        If a gain matrix has the wrong shape.
+
+    Examples
+    --------
+    >>> from liftedilc import d_type
+    >>> d_type(0.1, 3, 0.1).to_dense()
+    array([[ 1.,  0.,  0.],
+           [-1.,  1.,  0.],
+           [ 0., -1.,  1.]])
+    """
     return pd_type(0.0, kd, N, dt, lead=lead)
 
 
@@ -137,6 +193,32 @@ def pd_type(kp, kd, N: int, dt: float, *, lead: int = 0):
     ``kp``, ``kd`` numbers, or ``m x p`` gain matrices (either may be a scalar ``s``,
     meaning ``s I``): then ``L`` is block Toeplitz with ``L_0 = kp + kd/dt``,
     ``L_1 = -kd/dt``.
+
+    Parameters
+    ----------
+    kp : float or array_like, shape (m, p)
+        Proportional learning gain.
+    kd : float or array_like, shape (m, p)
+        Derivative learning gain (times s).
+    N : int
+        Trial length (samples).
+    dt : float
+        Sample time (s).
+    lead : int
+        Extra advance (samples).
+
+    Returns
+    -------
+    CausalToeplitz, Toeplitz, CausalBlockToeplitz or LinearOperator
+        The learning operator ``L`` (a one-state realization is attached).
+
+    Raises
+    ------
+    ParameterError
+        If ``N < 1``, ``lead < 0``, ``dt`` is not positive or a gain is not finite.
+    DimensionError
+        If ``kp`` and ``kd`` are matrices of different shapes, or a scalar sits next to a
+        non-square matrix.
 
     Examples
     --------
@@ -164,7 +246,7 @@ def pd_type(kp, kd, N: int, dt: float, *, lead: int = 0):
 class ArimotoLaw:
     """The law ``u_{k+1} = u_k + L e_k`` for any square lifted operator ``L``.
 
-    Attributes
+    Parameters
     ----------
     L : operator
         :class:`~liftedilc.operators.CausalToeplitz`, :class:`~liftedilc.operators.Toeplitz`,
@@ -173,6 +255,11 @@ class ArimotoLaw:
         :func:`p_type` of a gain matrix), ``N m x N p``, for a ``p x m`` plant.
     label : str
         Name in tables and reports (default ``"Arimoto u + L e"``).
+
+    Raises
+    ------
+    DimensionError
+        If a single-channel ``L`` is not square.
 
     Examples
     --------

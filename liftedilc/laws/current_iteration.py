@@ -60,7 +60,9 @@ from .filters import delay_operator, discrete_filter, lti_filter
 class CurrentIterationLaw:
     """``u_k = u_{k-1} + P e_k + Q e_{k-1}`` (paper Eq. 17; see the module docs).
 
-    Attributes
+    Build it from filters with :func:`current_iteration_law`.
+
+    Parameters
     ----------
     P : control.StateSpace or None
         Discrete real-time filter on the sampled error ``e(n) = r(n) - y(n)`` of the
@@ -72,6 +74,26 @@ class CurrentIterationLaw:
         with ``m x p`` blocks.
     label : str
         Name in tables and reports (default ``"current-iteration P, Q"``).
+
+    Raises
+    ------
+    DimensionError
+        If a block ``Q`` and ``P`` disagree on the channel counts.
+
+    Examples
+    --------
+    Without ``P`` the error map is ``I - G Q``, checked against the dense product:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift, p_type
+    >>> from liftedilc.laws import CurrentIterationLaw
+    >>> G = lift(ct.tf([1], [1, 1]), 5, dt=0.1)
+    >>> law = CurrentIterationLaw(P=None, Q=p_type(2.0, 5))
+    >>> Te = law.trial_maps(G).error
+    >>> bool(np.allclose(Te.to_dense(), np.eye(5) - G.to_dense() @ (2.0 * np.eye(5))))
+    True
+    >>> law.update(np.zeros(5), np.ones(5)).tolist()
+    [2.0, 2.0, 2.0, 2.0, 2.0]
     """
 
     P: ct.StateSpace | None
@@ -187,6 +209,34 @@ def current_iteration_law(P, Q, N: int, dt: float, *, method: str = "tustin"
     ``m x p`` gain matrix (a 2-D array-like: the matrix feedback gain), ``Q`` also a block
     operator (a static ``Q`` gain matrix: ``p_type(K, N)``; a 2-D array ``Q`` is a lifted
     ``N x N`` operator, as always).
+
+    Parameters
+    ----------
+    P : control system, float, array_like or None
+        Current-trial (real-time) filter on the sampled error; ``None`` or 0: none.
+    Q : control system, float, lifted operator, ndarray, LinearOperator or None
+        Previous-trial learning filter; ``None`` or 0: zero.
+    N : int
+        Trial length (samples).
+    dt : float
+        Sample time (s).
+    method : str
+        Discretization of continuous filters (Tustin by default).
+
+    Returns
+    -------
+    CurrentIterationLaw
+        The law, ``P`` discrete at ``dt`` and ``Q`` lifted (shift 0).
+
+    Raises
+    ------
+    ParameterError
+        If ``N < 1`` or ``dt`` is not positive.
+    SystemTypeError
+        If ``P`` or ``Q`` has an unsupported type.
+    DimensionError
+        If a given operator ``Q`` does not have ``N`` samples, or a MIMO ``Q = 0`` comes
+        without ``P``.
 
     Examples
     --------
