@@ -73,7 +73,7 @@ NORM_OPTIMAL_METHODS = ("auto", "dense", "riccati")
 class NormOptimalILC:
     """Norm-optimal ILC weights: ``J = we|e|^2 + wdu|du|^2 + wu|u|^2`` (scalars).
 
-    Attributes
+    Parameters
     ----------
     we, wdu, wu : float or matrix
         Weights of the next error, the input change and the input: numbers, or (for a
@@ -82,6 +82,16 @@ class NormOptimalILC:
     plant : operator or None
         The lifted plant the law is bound to (see :meth:`for_plant`); ``None``: give the
         plant with every :meth:`update` call.
+
+    Raises
+    ------
+    ParameterError
+        If ``we`` is not positive (definite), ``wdu`` or ``wu`` is negative (not positive
+        semidefinite), ``wdu + wu`` is zero (singular), or a weight matrix is not
+        symmetric.
+    DimensionError
+        If ``wdu`` and ``wu`` matrices differ in size, or a bound single-channel plant is
+        not square.
 
     Examples
     --------
@@ -443,6 +453,23 @@ def riccati_sweep(G, e, u, *, we=1.0, wdu=0.0, wu=0.0) -> np.ndarray:
     (``(e[i] - y[i])' we (e[i] - y[i]) + du[i]' wdu du[i] + ...``), ``H_i`` an ``m x m``
     Cholesky factor (Amann, Owens & Rogers 1996, IEE Proc. D 143(2)).
 
+    Parameters
+    ----------
+    G : CausalToeplitz or CausalBlockToeplitz
+        The lifted plant with its state-space ``realization`` (as :func:`liftedilc.lift`
+        gives it).
+    e : array_like
+        Error of the trial just run (``N`` or ``N p`` entries, time-major).
+    u : array_like
+        Its input (``N`` or ``N m`` entries).
+    we, wdu, wu : float or array_like
+        The weights of :class:`NormOptimalILC`.
+
+    Returns
+    -------
+    ndarray
+        The optimal change ``du = u_{k+1} - u_k`` (``N`` or ``N m`` entries).
+
     Raises
     ------
     SystemTypeError
@@ -450,6 +477,23 @@ def riccati_sweep(G, e, u, *, we=1.0, wdu=0.0, wu=0.0) -> np.ndarray:
         ``realization``.
     NumericalError
         When an ``H_i`` of the block sweep is not numerically positive definite.
+    DimensionError
+        When ``e``, ``u`` or a weight matrix has the wrong size.
+
+    Examples
+    --------
+    The sweep solves the same least-squares problem as the dense normal equations:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.norm_optimal import riccati_sweep
+    >>> G = lift(ct.tf([1], [1, 1]), 40, dt=0.1)
+    >>> e, u = np.ones(40), np.zeros(40)
+    >>> du = riccati_sweep(G, e, u, we=1.0, wdu=1e-2)
+    >>> Gd = G.to_dense()
+    >>> ref = np.linalg.solve(Gd.T @ Gd + 1e-2 * np.eye(40), Gd.T @ e)
+    >>> bool(np.allclose(du, ref, rtol=1e-9, atol=1e-12))
+    True
     """
     op = None if isinstance(G, np.ndarray) else as_operator(G)
     if op is None or not (op.is_toeplitz and op.is_lower_triangular) \
