@@ -56,7 +56,7 @@ FIR_WINDOWS = ("pre-actuated", "truncated")
 class FIRLaw:
     """``u_{k+1} = u_k + L e_k`` with an FIR ``L`` of ``lead`` non-causal taps.
 
-    Attributes
+    Parameters
     ----------
     taps : ndarray
         ``taps[j] = l_{j - lead}``: lead taps first, then the causal ones; shape ``(n,)``,
@@ -69,6 +69,17 @@ class FIRLaw:
         ``"pre-actuated"`` (input ``u(-lead .. N-1)``) or ``"truncated"`` (``u(0 .. N-1)``).
     label : str
         Name in tables and reports.
+
+    Raises
+    ------
+    DimensionError
+        If ``taps`` is empty, or matrix taps are not of shape ``(n, m, p)``.
+    ParameterError
+        If ``lead < 0`` or ``N < 1``.
+    NonFiniteError
+        If a tap is NaN or infinite.
+    InvalidChoiceError
+        If ``window`` is unknown.
 
     Examples
     --------

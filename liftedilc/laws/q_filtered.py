@@ -229,16 +229,36 @@ def q_filtered_map(taps, lead: int, F, g, N: int, *, zero_phase: bool = True,
 
     Parameters
     ----------
-    taps, lead :
+    taps : array_like
         The learning filter (``taps[j] = l_{j - lead}``).
+    lead : int
+        Its non-causal taps.
     F : python-control system
         The discrete forward filter (``Q = F^T F`` for ``zero_phase``, else ``Q = F``),
         lifted over ``N + lead`` samples as the law lifts it.
     g : array_like
         The plant's lifted impulse response (``g_k = h_{r+k}``), at least ``N + lead``
         samples.
+    N : int
+        Samples of the error window.
+    zero_phase : bool
+        ``Q = F^T F`` (default) or ``Q = F``.
     delay : int
         Samples of input delay (``g`` shifted by ``delay``).
+
+    Returns
+    -------
+    QFilteredMap
+        ``T_u`` on the ``N + lead`` input samples, with the structure ``certify`` uses.
+
+    Raises
+    ------
+    DimensionError
+        If ``g`` is shorter than ``N + lead - delay`` or ``taps`` is empty.
+    ParameterError
+        If ``lead``, ``delay`` is negative or ``N < 1``.
+    SampleTimeError
+        If ``F`` is continuous (it must be discrete).
 
     Examples
     --------
