@@ -80,7 +80,9 @@ _LIMIT_KEYS = ("lower", "upper", "rate_max", "previous", "output_map", "output_o
 class ConstrainedUpdate:
     """The projected input and what the projection did.
 
-    Attributes
+    Returned by :func:`project_input` (and ``ConstrainedLaw.project``).
+
+    Parameters
     ----------
     u : ndarray
         The projected input (the proposal itself when no limit was violated).
@@ -97,6 +99,13 @@ class ConstrainedUpdate:
         input scale for a zero limit): dimensionless, 0 when every limit holds.
 
     Unpacks as ``u, active = project_input(...)``.
+
+    Examples
+    --------
+    >>> from liftedilc.laws import project_input
+    >>> r = project_input([0.5, 2.0], upper=1.0)
+    >>> r.status, r.distance, r.max_violation_before, r.max_violation_after
+    ('clipped', 1.0, 1.0, 0.0)
     """
 
     u: np.ndarray
@@ -576,6 +585,33 @@ class FixedPointCheck:
     ``feasible`` (``violation <= tol``) decides whether the constrained iteration converges
     to ``u_inf`` itself; ``contraction`` is ``|T_u|_2`` (the rate of both iterations when
     < 1, by nonexpansiveness of the projection).
+
+    Returned by :meth:`ConstrainedLaw.fixed_point_check`.
+
+    Parameters
+    ----------
+    u_inf : ndarray
+        The unconstrained fixed point.
+    feasible : bool
+        Whether ``u_inf`` satisfies the limits (relative violation at most ``tol``).
+    violation : float
+        Its largest relative limit violation (as in :class:`ConstrainedUpdate`).
+    contraction : float
+        ``|T_u|_2`` of the unconstrained law (dense spectral norm).
+
+    Examples
+    --------
+    The P-type law's fixed point is plant inversion, ``u_inf = G^-1 r``; its first sample
+    (10.5) is above a limit of 0.5:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift, p_type
+    >>> from liftedilc.laws import ArimotoLaw, ConstrainedLaw
+    >>> G = lift(ct.tf([1], [1, 1]), 10, dt=0.1)
+    >>> law = ConstrainedLaw(ArimotoLaw(p_type(2.0, 10)), upper=0.5)
+    >>> fp = law.fixed_point_check(G, np.ones(10))
+    >>> fp.feasible, round(float(fp.u_inf[0]), 4), round(fp.contraction, 4)
+    (False, 10.5083, 0.9098)
     """
 
     u_inf: np.ndarray
@@ -600,6 +636,11 @@ class ConstrainedLaw:
         The keywords of :func:`project_input` (``lower``, ``upper``, ``rate_max``,
         ``previous``, ``output_map``, ``output_offset``, ``output_max``).
 
+    Raises
+    ------
+    ParameterError
+        If a keyword is not a limit of :func:`project_input`.
+
     Notes
     -----
     What stays proven (``docs/theory/constrained-ilc.md``): the projection ``P`` is
@@ -609,6 +650,21 @@ class ConstrainedLaw:
     feasible (:meth:`fixed_point_check`). The error-space certificates of ``law`` do not
     carry over (the law is not linear): :meth:`trial_maps` refuses, and
     :meth:`unconstrained_maps` gives the maps of ``law`` for the input-space argument.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift, p_type
+    >>> from liftedilc.laws import ArimotoLaw, ConstrainedLaw
+    >>> G = lift(ct.tf([1], [1, 1]), 10, dt=0.1)
+    >>> law = ConstrainedLaw(ArimotoLaw(p_type(2.0, 10)), upper=0.5)
+    >>> step = law.project(np.zeros(10), np.ones(10))      # the proposal is 2 everywhere
+    >>> step.status, step.u.tolist() == [0.5] * 10
+    ('clipped', True)
+    >>> law.trial_maps(G)
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.SystemTypeError: a constrained law has no trial matrices ...
     """
 
     law: object

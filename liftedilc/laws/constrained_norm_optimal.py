@@ -52,6 +52,14 @@ class ConstrainedNormOptimalLaw:
     **limits
         The keywords of :func:`project_input`.
 
+    Raises
+    ------
+    ParameterError
+        If a keyword is not a limit, or the weights are invalid (as for
+        :class:`~liftedilc.laws.norm_optimal.NormOptimalILC`).
+    DimensionError
+        If ``G`` is not square.
+
     Notes
     -----
     Unlike the projection of :class:`ConstrainedLaw` this is the constrained optimum of the
@@ -61,6 +69,21 @@ class ConstrainedNormOptimalLaw:
     control for discrete-time systems with exponential rate of convergence", IEE Proc.
     Control Theory Appl. 143(2), 1996, for the unconstrained law; Mishra, Topcu and
     Tomizuka, IEEE Trans. Control Syst. Technol. 19(6), 2011, with constraints).
+
+    Examples
+    --------
+    An active limit costs one QP; an inactive one returns the closed form:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws import ConstrainedNormOptimalLaw
+    >>> G = lift(ct.tf([1], [1, 1]), 10, dt=0.1)
+    >>> law = ConstrainedNormOptimalLaw(G, we=1.0, wdu=1e-2, upper=2.0)
+    >>> s = law.step(np.zeros(10), np.ones(10))
+    >>> s.status, s.active, bool(s.u.max() <= 2.0)
+    ('optimal', True, True)
+    >>> law.step(np.zeros(10), 0.01 * np.ones(10)).status
+    'inactive'
     """
 
     realtime = None
