@@ -17,6 +17,26 @@ class SpectralRadius:
     """Spectral radius with an enclosure ``[lower, upper]`` (``None`` when unknown).
 
     ``exact`` is True for triangular operators (``rho = max |diagonal|``).
+
+    Returned by :func:`spectral_radius`.
+
+    Parameters
+    ----------
+    value : float
+        The spectral radius (``nan`` when not computed).
+    lower, upper : float or None
+        A proven enclosure ``lower <= rho <= upper``; ``None`` for an end that is not
+        proven.
+    method : str
+        How it was obtained (and why an end is missing).
+    exact : bool
+        True when ``value`` is exact (triangular operators).
+
+    Examples
+    --------
+    >>> from liftedilc.certification.radius import SpectralRadius
+    >>> SpectralRadius(0.5, 0.5, 0.5, "diagonal", True).to_dict()
+    {'value': 0.5, 'lower': 0.5, 'upper': 0.5, 'method': 'diagonal', 'exact': True}
     """
 
     value: float
@@ -53,12 +73,43 @@ def spectral_radius(T, *, dense_max_n: int = RADIUS_EIG_MAX_N,
       on ``||T||_2``, the enclosure is ``rho <= upper`` (``rho = ||T||_2`` for a symmetric
       Toeplitz operator: then ``[lower, upper]``).
 
+    Parameters
+    ----------
+    T : operator
+        A square trial map: a lifted (block) Toeplitz operator, an ndarray or a
+        ``LinearOperator``.
+    dense_max_n : int
+        Largest ``N`` for which a non-triangular operator is formed densely and its
+        eigenvalues computed (default ``RADIUS_EIG_MAX_N``).
+    dense_factor : float
+        Factor of the rounding radius ``dense_factor N eps`` of the dense routes (default
+        ``DENSE_SVD_FACTOR``).
+    norm_bounds : tuple of float, optional
+        Proven ``(lower, upper)`` bounds on ``||T||_2``, used when the radius is not
+        computed.
+
+    Returns
+    -------
+    SpectralRadius
+        The value, the enclosure where proven, and the method.
+
+    Raises
+    ------
+    SystemTypeError
+        If ``T`` is not an operator (or is complex).
+    DimensionError
+        If ``T`` is not square or is empty.
+
     Examples
     --------
+    >>> import numpy as np
     >>> from liftedilc import CausalToeplitz
     >>> from liftedilc.certification import spectral_radius
     >>> spectral_radius(CausalToeplitz([0.5, 10.0])).value
     0.5
+    >>> r = spectral_radius(np.array([[2.0, 1.0], [1.0, 2.0]]))   # symmetric: enclosed
+    >>> r.value, bool(r.lower <= 3.0 <= r.upper), r.exact
+    (3.0, True, False)
     """
     op = ops.square_operator(T)
     N = op.shape[0]

@@ -21,6 +21,29 @@ def ultimate_bound(R: float, S: float, e0: float, trials: int) -> np.ndarray:
     Eqs. 27 and 35, where ``S`` bounds the forcing from the iteration-varying disturbance).
     For ``R < 1`` the limit is ``S / (1 - R)``; for ``R = 1`` the bound is ``e0 + k S``.
 
+    Parameters
+    ----------
+    R : float
+        Norm bound of the trial map, ``||T|| <= R`` (``>= 0``; a certificate's ``upper``).
+    S : float
+        Bound of the forcing, ``||w_k|| <= S`` (``>= 0``, the error's unit).
+    e0 : float
+        ``||e_0||`` (``>= 0``, the error's unit).
+    trials : int
+        Last trial ``K`` (``>= 0``).
+
+    Returns
+    -------
+    ndarray, shape (trials+1,)
+        The bound on ``||e_k||`` for ``k = 0..trials``.
+
+    Raises
+    ------
+    ParameterError
+        If ``R``, ``S`` or ``e0`` is negative, or ``trials`` is negative.
+    NonFiniteError
+        If ``R``, ``S`` or ``e0`` is NaN or infinite.
+
     Examples
     --------
     >>> from liftedilc.certification import ultimate_bound
@@ -52,6 +75,22 @@ def forcing_bound(F, disturbances, *, method: str = "exact",
         ``"exact"``: the largest norm of the actual forcing vectors (to rounding);
         ``"norm"``: ``norm_F * max_k ||d_k - d_{k-1}||`` with ``norm_F`` a norm bound of
         ``F`` (computed by :func:`certify` when not given).
+    norm_F : float, optional
+        A proven bound on ``||F||_2`` for ``method="norm"``.
+
+    Returns
+    -------
+    float
+        ``S``, in the unit of the error (``F`` times the disturbance's unit).
+
+    Raises
+    ------
+    InvalidChoiceError
+        If ``method`` is unknown.
+    DimensionError
+        If ``F`` is not square, or ``disturbances`` is not ``(K+1, N)`` with ``K >= 1``.
+    NonFiniteError
+        If ``disturbances`` contains NaN or infinity.
 
     Examples
     --------
@@ -80,7 +119,32 @@ def forcing_bound(F, disturbances, *, method: str = "exact",
 
 @dataclass(frozen=True)
 class UltimateBounds:
-    """Classical and composite ultimate bounds side by side (paper Eqs. 27 and 35)."""
+    """Classical and composite ultimate bounds side by side (paper Eqs. 27 and 35).
+
+    Returned by :func:`compare_ultimate_bounds`.
+
+    Parameters
+    ----------
+    R : float
+        The trial map's norm bound.
+    e0 : float
+        ``||e_0||``.
+    trials : ndarray
+        ``0..K``.
+    bounds : dict
+        ``name -> ultimate_bound(R, S, e0, K)``.
+    forcing : dict
+        ``name -> S``.
+    limits : dict
+        ``name -> S / (1 - R)`` (``inf`` when ``R >= 1``).
+
+    Examples
+    --------
+    >>> from liftedilc.certification import compare_ultimate_bounds
+    >>> u = compare_ultimate_bounds(0.5, {"classical": 1.0}, 1.0, 2)
+    >>> u.to_dict()["bounds"]["classical"].tolist(), u.limits
+    ([1.0, 1.5, 1.75], {'classical': 2.0})
+    """
 
     R: float
     e0: float
@@ -97,6 +161,27 @@ class UltimateBounds:
 def compare_ultimate_bounds(R: float, forcing: dict[str, float], e0: float,
                             trials: int) -> UltimateBounds:
     """Ultimate bounds for several forcing levels ``S`` (e.g. classical and composite).
+
+    Parameters
+    ----------
+    R : float
+        Norm bound of the trial map (``>= 0``).
+    forcing : dict
+        ``name -> S``, the forcing bound of each scheme.
+    e0 : float
+        ``||e_0||``.
+    trials : int
+        Last trial ``K``.
+
+    Returns
+    -------
+    UltimateBounds
+        The bound sequences and their limits per name.
+
+    Raises
+    ------
+    ParameterError, NonFiniteError
+        As in :func:`ultimate_bound`.
 
     Examples
     --------
