@@ -31,7 +31,31 @@ from .witness import sinusoid
 
 @dataclass(frozen=True)
 class DenseNorm:
-    """Dense SVD: computed ``value`` and the rigorous ``upper = value + tolerance``."""
+    """Dense SVD: computed ``value`` and the rigorous ``upper = value + tolerance``.
+
+    Returned by :func:`norm_dense`.
+
+    Parameters
+    ----------
+    value : float
+        The computed largest singular value.
+    upper : float
+        ``value + tolerance``: a rigorous upper bound on ``||T||_2``.
+    tolerance : float
+        The rounding allowance ``p eps value / (1 - p eps)`` (module notes).
+    vector : ndarray
+        The top right singular vector (a witness).
+    singular_values : ndarray
+        All computed singular values, descending.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import norm_dense
+    >>> r = norm_dense(np.diag([3.0, 1.0]))
+    >>> r.singular_values, bool(r.tolerance < 1e-12)
+    (array([3., 1.]), True)
+    """
 
     value: float
     upper: float
@@ -42,7 +66,28 @@ class DenseNorm:
 
 @dataclass(frozen=True)
 class LanczosNorm:
-    """Matrix-free estimate of ``||T||_2`` (top Ritz value of ``T^T T``), not a bound."""
+    """Matrix-free estimate of ``||T||_2`` (top Ritz value of ``T^T T``), not a bound.
+
+    Returned by :func:`norm_lanczos`.
+
+    Parameters
+    ----------
+    value : float
+        The estimate.
+    iterations : int
+        Lanczos steps taken.
+    vector : ndarray
+        The unit Ritz vector (turned into a rigorous lower bound by
+        :func:`~liftedilc.certification.witness.witness_from_vector`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import norm_lanczos
+    >>> r = norm_lanczos(np.diag([3.0, 1.0, 2.0]))
+    >>> round(r.value, 12), r.iterations
+    (3.0, 3)
+    """
 
     value: float
     iterations: int
@@ -52,6 +97,25 @@ class LanczosNorm:
 
 def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
     """``||T||_2`` by dense SVD (the reference) with its rounding allowance (module notes).
+
+    Parameters
+    ----------
+    T : operator
+        A square operator (formed densely: ``O(N^3)``).
+    dense_factor : float
+        ``p(N) = dense_factor N`` in the allowance (default ``DENSE_SVD_FACTOR``).
+
+    Returns
+    -------
+    DenseNorm
+        The computed norm, its rigorous upper bound and the top singular vector.
+
+    Raises
+    ------
+    SystemTypeError
+        If ``T`` is not an operator (or is complex).
+    DimensionError
+        If ``T`` is not square or is empty.
 
     Examples
     --------
@@ -193,6 +257,31 @@ def norm_lanczos(T, *, v0=None, rtol: float = LANCZOS_RTOL,
     (``seed``). :func:`certify` turns the Ritz vector into a rigorous lower bound by
     recomputing ``||T v||``.
 
+    Parameters
+    ----------
+    T : operator
+        A square operator (only its matvec and rmatvec are used).
+    v0 : array_like, optional
+        Start vector (nonzero, length ``N``).
+    rtol : float
+        Stop when the Ritz value changes by less than ``rtol`` (relative) over 10 steps.
+    maxiter : int
+        Largest number of Lanczos steps.
+    seed : int
+        Seed of the random start for non-Toeplitz operators.
+
+    Returns
+    -------
+    LanczosNorm
+        The estimate, the steps taken and the Ritz vector.
+
+    Raises
+    ------
+    SystemTypeError, DimensionError
+        As in :func:`norm_dense`.
+    ParameterError
+        If ``rtol`` is not positive, ``maxiter < 1`` or ``v0`` is zero.
+
     Examples
     --------
     >>> import numpy as np
@@ -247,6 +336,35 @@ def peak_start_vector(T, omega: float) -> np.ndarray:
 
     A 2 x 2 Rayleigh-Ritz of ``J T`` on the two phases; a good Lanczos start for
     Toeplitz operators (about 3e-5 relative below ``||T||`` at N = 4000, measured).
+
+    Parameters
+    ----------
+    T : operator
+        A square operator (Toeplitz ones use a cached-FFT matvec).
+    omega : float
+        Frequency (rad/sample), usually the peak of :func:`frequency_bound`.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        A unit vector in the span of the two phases of the windowed sinusoid.
+
+    Raises
+    ------
+    SystemTypeError, DimensionError
+        As in :func:`norm_dense`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc import CausalToeplitz
+    >>> T = CausalToeplitz(0.8 ** np.arange(200))   # ||T||_2 < sup |1/(1 - 0.8 z^-1)| = 5
+    >>> from liftedilc.certification import norm_dense
+    >>> from liftedilc.certification.norms import peak_start_vector
+    >>> v = peak_start_vector(T, 0.0)
+    >>> ratio = np.linalg.norm(T.matvec(v)) / np.linalg.norm(v)
+    >>> bool(abs(ratio - norm_dense(T).value) < 1e-3 * ratio)
+    True
     """
     lin = ops.square_operator(T)
     N = lin.shape[0]

@@ -41,6 +41,32 @@ class Witness:
 
     ``generator`` rebuilds ``v`` (kind ``"sinusoid"``: frequency, phase, window, power
     iterations, taps; kinds ``"singular_vector"`` and ``"lanczos"``: the vector is stored).
+
+    Built by :func:`witness_from_vector`, :func:`sinusoid_witness` and
+    :func:`block_sinusoid_witness`.
+
+    Parameters
+    ----------
+    lower : float
+        The rigorous lower bound ``max(ratio - allowance, 0)``.
+    ratio : float
+        The computed ``||T v|| / ||v||``.
+    allowance : float
+        Rounding (and dropped-tail) allowance of ``ratio``.
+    method : str
+        How ``v`` was made.
+    generator : dict
+        What :func:`rebuild_witness` needs to rebuild it.
+    vector : ndarray or None
+        The unit vector, when it is not rebuilt from ``generator``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.witness import witness_from_vector
+    >>> w = witness_from_vector(np.diag([3.0, 1.0]), [1.0, 0.0])
+    >>> w.ratio, bool(0 < w.allowance < 1e-14), w.to_dict(include_vector=False)["method"]
+    (3.0, True, 'given vector')
     """
 
     lower: float
@@ -65,6 +91,27 @@ def sinusoid(N: int, omega: float, phase: float = 0.0) -> np.ndarray:
     The sine window is the lowest Dirichlet mode of the trial: among windows vanishing at
     both ends it has the smallest spectral spread ``int w'^2 / int w^2 = (pi/N)^2``, so the
     Rayleigh quotient loses ``O((pi/N)^2)`` against ``sup |T|^2``.
+
+    Parameters
+    ----------
+    N : int
+        Length (samples).
+    omega : float
+        Frequency (rad/sample).
+    phase : float
+        Phase (rad) at ``t = 0``.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The unit vector (the window alone if the product vanishes).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.witness import sinusoid
+    >>> np.round(sinusoid(4, 0.0), 6)
+    array([0.371748, 0.601501, 0.601501, 0.371748])
     """
     t = np.arange(N, dtype=float)
     v = np.sin(math.pi * (t + 1) / (N + 1)) * np.cos(omega * t + phase)
@@ -139,7 +186,45 @@ def _ratio_and_allowance(op, v: np.ndarray) -> tuple[float, float]:
 
 def witness_from_vector(T, v, *, method: str = "given vector",
                         generator: dict | None = None) -> Witness:
-    """Rigorous lower bound ``||T|| >= ||T v|| / ||v|| - allowance`` for a given vector."""
+    """Rigorous lower bound ``||T|| >= ||T v|| / ||v|| - allowance`` for a given vector.
+
+    Parameters
+    ----------
+    T : operator
+        A square operator.
+    v : array_like, shape (N,)
+        The (nonzero) vector.
+    method : str
+        Label stored in the witness.
+    generator : dict, optional
+        Stored in the witness (default ``{"kind": "vector"}``).
+
+    Returns
+    -------
+    Witness
+        With the unit vector stored.
+
+    Raises
+    ------
+    SystemTypeError, DimensionError
+        If ``T`` is not a square operator, or ``v`` has the wrong length.
+    ParameterError
+        If ``v`` is zero.
+
+    Examples
+    --------
+    The dense top singular vector is a witness within rounding of the norm:
+
+    >>> import numpy as np
+    >>> from liftedilc import CausalToeplitz
+    >>> from liftedilc.certification import norm_dense
+    >>> T = CausalToeplitz(0.8 ** np.arange(200))
+    >>> d = norm_dense(T)
+    >>> from liftedilc.certification.witness import witness_from_vector
+    >>> w = witness_from_vector(T, d.vector)
+    >>> bool(w.lower <= d.value <= d.upper), bool(d.value - w.lower < 1e-10)
+    (True, True)
+    """
     op = ops.square_operator(T)
     v = as_vector(v, "v", length=op.shape[0])
     if not np.any(v):
@@ -157,6 +242,44 @@ def sinusoid_witness(T, omega: float | None = None, *, power_iterations: int = P
     (O(N log n)) and the lower bound subtracts the dropped tail. Phases 0 and pi/2 are both
     tried (they differ near w = 0 and w = pi); then ``power_iterations`` steps ``v <- T^T T
     v`` raise the Rayleigh quotient. Deterministic: :func:`rebuild_witness` repeats it.
+
+    Parameters
+    ----------
+    T : operator
+        A square operator.
+    omega : float, optional
+        Frequency (rad/sample); required for operators without a frequency response.
+    power_iterations : int
+        Steps ``v <- T^T T v`` (default ``POWER_ITERATIONS``).
+    n_taps : int, optional
+        Taps used by the matvec of a causal Toeplitz operator (default: the tail rule).
+    tail_rtol : float
+        Relative tail of the taps that may be dropped (default ``TAIL_RTOL``).
+
+    Returns
+    -------
+    Witness
+        With the generator (no stored vector).
+
+    Raises
+    ------
+    SystemTypeError
+        If ``omega`` is missing for an operator that is not scalar Toeplitz.
+    ParameterError
+        If ``power_iterations < 0`` or ``n_taps < 1``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc import CausalToeplitz
+    >>> from liftedilc.certification import norm_dense
+    >>> T = CausalToeplitz(0.8 ** np.arange(200))
+    >>> from liftedilc.certification.witness import rebuild_witness, sinusoid_witness
+    >>> w = sinusoid_witness(T)
+    >>> bool(w.lower <= norm_dense(T).value), bool(w.lower > 0.999 * norm_dense(T).value)
+    (True, True)
+    >>> rebuild_witness(T, w.generator).lower == w.lower
+    True
     """
     lin = ops.square_operator(T)
     N = lin.shape[0]
@@ -214,6 +337,28 @@ def block_conv_allowance(H: np.ndarray, N: int) -> float:
     bound proportional to the norm of its input), and the ``m``-term sum per frequency adds
     ``1.01 m u ||h_ij||_1 ||x_j||`` (Parseval and Young). So ``||err_i|| <= sum_j alpha_ij
     ||x_j||`` and ``||err||_2 <= ||alpha||_2 ||x||_2 <= ||alpha||_F ||x||_2``.
+
+    Parameters
+    ----------
+    H : ndarray, shape (n, p, m)
+        The block column (``n`` blocks ``p x m``) that is convolved.
+    N : int
+        Trial length (samples) of the convolution.
+
+    Returns
+    -------
+    float
+        The allowance per unit ``||x||_2`` (dimensionless factor of ``||x||_2``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> H = np.zeros((50, 2, 2))
+    >>> H[:, 0, 0] = 0.5 ** np.arange(50)
+    >>> H[0, 1, 1], H[1, 0, 1] = 0.3, 0.1
+    >>> from liftedilc.certification.witness import block_conv_allowance
+    >>> bool(0 < block_conv_allowance(H, 50) < 1e-12)
+    True
     """
     n, p, m = H.shape
     # _conv_allowance takes the FFT length as 2 N + 2: pass an N that covers the one used.
@@ -238,6 +383,47 @@ def block_sinusoid_witness(H: np.ndarray, omega: float, *, direction=None,
     ``sum_{k>=n} ||H_k||_F``. Both phases 0 and pi/2 are tried, then ``power_iterations``
     steps ``v <- T^T T v`` (same truncated taps); deterministic from the stored ``(omega,
     direction, phase, n_taps, power_iterations)``.
+
+    Parameters
+    ----------
+    H : ndarray, shape (N, p, p)
+        Block column of the square block causal Toeplitz map.
+    omega : float
+        Frequency (rad/sample).
+    direction : array_like of complex, shape (p,), optional
+        Channel direction (default: the top right singular vector of the symbol at
+        ``omega``).
+    n_taps : int, optional
+        Blocks used by the matvec (``1 <= n_taps <= N``).
+    tail_rtol : float
+        Relative tail that may be dropped when ``n_taps`` is chosen.
+    power_iterations : int
+        Steps ``v <- T^T T v``.
+
+    Returns
+    -------
+    Witness
+        With the generator (no stored vector).
+
+    Raises
+    ------
+    ParameterError
+        If ``n_taps`` is out of range, ``direction`` is not ``p`` finite numbers, or
+        ``power_iterations < 0``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> H = np.zeros((50, 2, 2))
+    >>> H[:, 0, 0] = 0.5 ** np.arange(50)
+    >>> H[0, 1, 1], H[1, 0, 1] = 0.3, 0.1
+    >>> from liftedilc.operators.block import CausalBlockToeplitz
+    >>> from liftedilc.certification import norm_dense
+    >>> from liftedilc.certification.witness import block_sinusoid_witness
+    >>> w = block_sinusoid_witness(H, 0.0)
+    >>> norm = norm_dense(CausalBlockToeplitz(H)).value
+    >>> bool(w.lower <= norm), bool(w.lower > 0.999 * norm)
+    (True, True)
     """
     N, p, _ = H.shape
     omega = float(omega)
@@ -276,7 +462,36 @@ def block_sinusoid_witness(H: np.ndarray, omega: float, *, direction=None,
 
 
 def rebuild_witness(T, generator: dict, vector=None) -> Witness:
-    """Recompute a witness from its stored generator (used by certificate verification)."""
+    """Recompute a witness from its stored generator (used by certificate verification).
+
+    Parameters
+    ----------
+    T : operator
+        The operator the witness was made for.
+    generator : dict
+        ``Witness.generator``.
+    vector : array_like, optional
+        The stored vector, for kinds that are not rebuilt from numbers.
+
+    Returns
+    -------
+    Witness
+        The recomputed witness (its ``lower`` is recomputed, not read back).
+
+    Raises
+    ------
+    ParameterError
+        If a block witness is given a map without block column, or a stored-vector kind
+        comes without ``vector``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.witness import rebuild_witness
+    >>> w = rebuild_witness(np.diag([3.0, 1.0]), {"kind": "lanczos"}, vector=[0.0, 2.0])
+    >>> w.ratio, w.method
+    (1.0, 'lanczos (stored vector)')
+    """
     kind = generator.get("kind")
     if kind == "sinusoid":
         return sinusoid_witness(T, generator["omega"],
