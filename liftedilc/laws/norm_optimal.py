@@ -89,6 +89,8 @@ class NormOptimalILC:
         If ``we`` is not positive (definite), ``wdu`` or ``wu`` is negative (not positive
         semidefinite), ``wdu + wu`` is zero (singular), or a weight matrix is not
         symmetric.
+    NonFiniteError
+        If a weight is NaN or infinite.
     DimensionError
         If ``wdu`` and ``wu`` matrices differ in size, or a bound single-channel plant is
         not square.
