@@ -49,6 +49,7 @@ from liftedilc.errors import DimensionError, ParameterError, SystemTypeError
 from liftedilc.lifting import lift
 from liftedilc.loops import check_stable
 from liftedilc.noreset import _loop_matrices, _powers_rows, _reach_columns
+from liftedilc.operators.frequency import fir_frequency_response, frequency_response
 
 #: Longest period whose blocks are formed densely.
 REPETITIVE_MAX_N = 4000
@@ -416,20 +417,13 @@ def frequency_condition(loop, taps, lead: int, *, Q=None, points: int = 2**14,
     A, B, _, C, dt = _loop_matrices(loop, input_index, output_index)
     taps = as_vector(taps, "taps")
     om = np.linspace(0.0, np.pi, as_int(points, "points", minimum=2))
-    z = np.exp(1j * om)
-    n = A.shape[0]
-    if n:
-        res = np.linalg.solve(z[:, None, None] * np.eye(n) - A, np.broadcast_to(B, (z.size,
-                                                                                 *B.shape)))
-        G = (C.reshape(1, n) @ res)[:, 0, 0]
-    else:
-        G = np.zeros_like(z)
-    Lz = np.polyval(taps[::-1], 1 / z) * z**lead
-    if Q is None:
-        Qz = np.ones_like(z)
-    else:
-        num, den = ct.tfdata(ct.tf(Q))[:2]
-        Qz = np.polyval(np.ravel(num[0][0]), z) / np.polyval(np.ravel(den[0][0]), z)
+    # The one frequency-response module; Q is checked as repetitive_model checks it (a
+    # continuous Q would otherwise be evaluated at z = e^jw as if it were discrete).
+    Aq, Bq, Cq, Dq = _filter_matrices(Q, dt)
+    G = (frequency_response(ct.ss(A, B, C, 0.0, dt), om) if A.shape[0]
+         else np.zeros(om.shape, complex))
+    Lz = fir_frequency_response(taps, lead, om)
+    Qz = frequency_response(ct.ss(Aq, Bq, Cq, Dq, dt), om) if Q is not None else 1.0
     mag = np.abs(Qz * (1 - G * Lz))
     i = int(np.argmax(mag))
     return float(mag[i]), float(om[i] / dt)

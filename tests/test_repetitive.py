@@ -77,3 +77,14 @@ def test_bad_repetitive_input():
         repetitive_model(loop, np.ones(12), 11, 10)
     with pytest.raises(SystemTypeError, match="zero-phase|discrete"):
         repetitive_model(loop, np.ones(3), 1, 10, Q=ct.tf([1.0], [1.0, 1.0]))
+
+
+def test_frequency_condition_refuses_a_continuous_q():
+    import control as ct
+
+    from liftedilc.errors import SystemTypeError
+    from liftedilc.repetitive import frequency_condition
+
+    loop = ct.ss([[0.5]], [[1.0, 1.0]], [[0.5]], [[0, 0]], 1.0)
+    with pytest.raises(SystemTypeError, match="discrete"):
+        frequency_condition(loop, [1.0], 0, Q=ct.tf([1], [0.1, 1]))
