@@ -6,9 +6,11 @@ by its first block column ``H[0], ..., H[N-1]`` (``p x m`` each; a SISO operator
 :class:`~liftedilc.operators.toeplitz.CausalToeplitz` (SISO) and
 :class:`~liftedilc.operators.block.CausalBlockToeplitz`:
 
-* :func:`block_convolve`: ``Y[i] = sum_{j<=i} H[i-j] X[j]``, direct below
-  :data:`DIRECT_MAX_N` samples, otherwise one real FFT per channel (the FFT error is
-  relative to ``||H|| ||x||``, not entrywise);
+* :func:`block_convolve`: ``Y[i] = sum_{j<=i} H[i-j] X[j]``; one signal through one
+  channel pair (or several, while direct convolution is the cheaper) by
+  :func:`scipy.signal.convolve` per pair, otherwise direct below :data:`DIRECT_MAX_N`
+  samples and one real FFT per channel above (the FFT error is relative to ``||H||
+  ||x||``, not entrywise);
 * :func:`inverse_markov`: Newton's iteration on the (matrix) power series ``S(z)^-1``
   with the singularity and growth checks;
 * :func:`apply`: the matvec (or transposed matvec, ``T^T = J T' J``) by convolution or, with
@@ -22,6 +24,7 @@ import warnings
 
 import numpy as np
 import scipy.fft as sfft
+import scipy.signal as sig
 from scipy.sparse.linalg import LinearOperator
 
 from liftedilc._validate import check_choice
@@ -69,6 +72,16 @@ def block_convolve(H: np.ndarray, X: np.ndarray, n: int) -> np.ndarray:
     p, m = H.shape[1:]
     rest = X.shape[2:]
     Xf = X.reshape(n, m, -1)
+    if Xf.shape[2] == 1 and ((p, m) == (1, 1) or sig.choose_conv_method(
+            H[:, 0, 0], Xf[:, 0, 0]) == "direct"):
+        # One signal: each channel pair by scipy's convolve, which is direct (entrywise
+        # accurate: a Newton inverse of a non-minimum-phase operator, whose coefficients
+        # span 1e100, needs that) below its cost crossover and FFT above it.
+        Y = np.zeros((n, p, 1))
+        for i in range(p):
+            for j in range(m):
+                Y[:, i, 0] += sig.convolve(H[:, i, j], Xf[:, j, 0], method="auto")[:n]
+        return Y.reshape((n, p) + rest)
     if n <= DIRECT_MAX_N:
         Y = np.zeros((n, p, Xf.shape[2]))
         for k in range(n):
@@ -168,10 +181,12 @@ def inverse_markov(H: np.ndarray, growth_threshold: float = INVERSE_GROWTH_THRES
     growth = float(np.max(np.abs(inv[:, 0, 0])) * abs(H[0, 0, 0])) if siso else \
         float(np.max(np.linalg.norm(inv, 2, axis=(1, 2))) * s[0])
     if growth > growth_threshold:
+        why = ("the filter is non-minimum phase (zeros outside the unit circle, e.g. "
+               "sampling zeros)" if siso else "the system is non-minimum phase "
+               "(transmission zeros outside the unit circle)")
         warnings.warn(
             f"inverse lifted {'' if siso else 'block '}operator grows by {growth:.3e} over "
-            f"N={N} samples (threshold {growth_threshold:.1e}): the system is non-minimum "
-            "phase (zeros outside the unit circle, e.g. sampling zeros); do not use plant "
+            f"N={N} samples (threshold {growth_threshold:.1e}): {why}; do not use plant "
             "inversion as a learning filter", InverseGrowthWarning, stacklevel=stacklevel)
     return inv
 
