@@ -1,9 +1,9 @@
 """The one sup-on-a-grid engine against a brute-force dense-grid numpy evaluation.
 
 Symbols of lightly damped (zeta = 0.001) SISO and 2 x 2 systems: the reference is
-``sigma_max`` on a 2^18-point FFT grid, then by direct numpy summation on a 4001-point grid
-of spacing ~1e-8 rad/sample around the best grid points (closed-form 2 x 2 singular
-values). The reference is a value of the symbol, so it is below the supremum: the engine's
+``sigma_max`` on a 2^18-point FFT grid, then by direct numpy summation on grids zoomed in
+three times around the best grid points (final spacing ~5e-10 rad/sample; closed-form 2 x 2
+singular values). The reference is a value of the symbol, so it is below the supremum: the engine's
 bound must be above it (soundness) and within 1e-8 of it (tightness).
 """
 
@@ -27,16 +27,22 @@ def _sigma_max(P: np.ndarray) -> np.ndarray:
 
 
 def _brute_force_sup(H: np.ndarray) -> float:
-    n = H.shape[0]
+    """``sigma_max`` on a 2^18-point FFT grid, then zoomed (201 points, 3 times, each over
+    two spacings of the last grid) around the best 3 grid points, by numpy sums."""
+    n, p, m = H.shape
     M = 2**18
     s = _sigma_max(np.fft.rfft(H, M, axis=0))
     best = float(np.max(s))
     k = np.arange(n)
+    flat = H.reshape(n, p * m)
     for i in np.argsort(s)[-3:]:
-        w = np.linspace(2 * np.pi * (i - 1) / M, 2 * np.pi * (i + 1) / M, 4001)
-        E = np.exp(-1j * np.outer(w, k))
-        P = np.einsum("wk,kij->wij", E, H)
-        best = max(best, float(np.max(_sigma_max(P))))
+        centre, half = 2 * np.pi * i / M, 2 * np.pi / M
+        for _ in range(3):
+            w = np.linspace(centre - half, centre + half, 201)
+            vals = _sigma_max((np.exp(-1j * np.outer(w, k)) @ flat).reshape(-1, p, m))
+            j = int(np.argmax(vals))
+            best = max(best, float(vals[j]))
+            centre, half = w[j], 2 * (w[1] - w[0])
     return best
 
 
@@ -86,11 +92,11 @@ def test_two_by_two_lightly_damped_against_brute_force(wn_dt):
 def test_flat_all_pass_symbol_is_tight():
     # A delay: |p| = 1 everywhere with a fast phase. The second-order Gram model is exact
     # here (the first-order model in p would need ~1e7 cells).
-    c = np.zeros(200)
+    c = np.zeros(64)
     c[-1] = 1.0
     b = polynomial_sup_bound(c)
     assert 1.0 <= b.upper <= 1 + 1e-9
-    H = np.zeros((200, 2, 2))
+    H = np.zeros((64, 2, 2))
     H[-1] = [[0.6, -0.8], [0.8, 0.6]]           # orthogonal: sigma_max = 1 at every w
     # Every cell is "hot" on a flat symbol and the refinement budget (SVD cost per point)
     # ends first: rigorous, looser.

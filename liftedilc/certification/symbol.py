@@ -490,15 +490,22 @@ def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRI
     spent, levels = 0.0, 0
     while True:
         # Each pass may lower S_bar (a proven bound), which lowers the Bernstein terms.
-        bound = _cell_bounds(cells, _moments(H, S_bar))
+        B = _moments(H, S_bar)
+        bound = _cell_bounds(cells, B)
         S_bar = min(S_bar, float(np.max(bound)))
         hot = np.flatnonzero(bound > g * (1 + grid_rtol))
         fit = int((budget - spent) // per_cell)
         if hot.size == 0 or levels >= _MAX_LEVELS:
             break
-        M2 = _SPLIT * M
-        fft_cost = M2 * (math.log2(M2) + 64) * p * m + M2 // 2 * svd_cost
-        if M2 <= uniform_cap and hot.size * per_cell > fft_cost and fft_cost <= budget - spent:
+        # The uniform grid whose cubic remainder r^3/6 ||F^(3)|| is below grid_rtol g^2.
+        F3 = max(2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1]), 1e-300)
+        M_want = next_pow2(math.pi / (6.0 * grid_rtol * max(g * g, 1e-300) / F3) ** (1 / 3))
+        M2 = min(max(2 * M, M_want), max(uniform_cap, M))
+        # In budget units (~8 ns, one direct tap evaluation): an FFT point costs about
+        # log2(M) units per channel and its cell model a few more.
+        fft_cost = M2 * (math.log2(M2) + 8) * p * m + M2 // 2 * svd_cost
+        # The uniform grid is capped by max_grid (BLOCK_GRID for a matrix), not the budget.
+        if M < M2 <= uniform_cap and hot.size * per_cell > fft_cost:
             spent += fft_cost
             M = M2
             cells, s0, errs = _uniform(H, M)
