@@ -7,10 +7,9 @@ by its first block column ``H[0], ..., H[N-1]`` (``p x m`` each; a SISO operator
 :class:`~liftedilc.operators.block.CausalBlockToeplitz`:
 
 * :func:`block_convolve`: ``Y[i] = sum_{j<=i} H[i-j] X[j]``; one signal through one
-  channel pair (or several, while direct convolution is the cheaper) by
-  :func:`scipy.signal.convolve` per pair, otherwise direct below :data:`DIRECT_MAX_N`
-  samples and one real FFT per channel above (the FFT error is relative to ``||H||
-  ||x||``, not entrywise);
+  channel pair by :func:`scipy.signal.convolve` (direct or FFT by its cost estimate),
+  otherwise direct below :data:`DIRECT_MAX_N` samples and one real FFT per channel above
+  (the FFT error is relative to ``||H|| ||x||``, not entrywise);
 * :func:`inverse_markov`: Newton's iteration on the (matrix) power series ``S(z)^-1``
   with the singularity and growth checks;
 * :func:`apply`: the matvec (or transposed matvec, ``T^T = J T' J``) by convolution or, with
@@ -72,15 +71,12 @@ def block_convolve(H: np.ndarray, X: np.ndarray, n: int) -> np.ndarray:
     p, m = H.shape[1:]
     rest = X.shape[2:]
     Xf = X.reshape(n, m, -1)
-    if Xf.shape[2] == 1 and ((p, m) == (1, 1) or sig.choose_conv_method(
-            H[:, 0, 0], Xf[:, 0, 0]) == "direct"):
-        # One signal: each channel pair by scipy's convolve, which is direct (entrywise
+    if Xf.shape[2] == 1 and (p, m) == (1, 1):
+        # One signal through one channel pair: scipy's convolve, direct (entrywise
         # accurate: a Newton inverse of a non-minimum-phase operator, whose coefficients
-        # span 1e100, needs that) below its cost crossover and FFT above it.
-        Y = np.zeros((n, p, 1))
-        for i in range(p):
-            for j in range(m):
-                Y[:, i, 0] += sig.convolve(H[:, i, j], Xf[:, j, 0], method="auto")[:n]
+        # span 1e100, needs that) below its cost crossover and FFT above it. Several pairs
+        # share the batched FFT below (cheaper than a convolution per pair).
+        Y = sig.convolve(H[:, 0, 0], Xf[:, 0, 0], method="auto")[:n]
         return Y.reshape((n, p) + rest)
     if n <= DIRECT_MAX_N:
         Y = np.zeros((n, p, Xf.shape[2]))
