@@ -497,17 +497,11 @@ def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRI
         fit = int((budget - spent) // per_cell)
         if hot.size == 0 or levels >= _MAX_LEVELS:
             break
-        # The uniform grid whose cubic remainder r^3/6 ||F^(3)|| is below grid_rtol g^2.
-        F3 = max(2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1]), 1e-300)
-        M_want = next_pow2(math.pi / (6.0 * grid_rtol * max(g * g, 1e-300) / F3) ** (1 / 3))
-        M2 = min(max(2 * M, M_want), max(uniform_cap, M))
-        # In budget units (~8 ns, one direct tap evaluation): an FFT point costs about
-        # log2(M) units per channel and its cell model a few more.
-        fft_cost = M2 * (math.log2(M2) + 8) * p * m + M2 // 2 * svd_cost
-        # The uniform grid is capped by max_grid (BLOCK_GRID for a matrix), not the budget.
-        if M < M2 <= uniform_cap and hot.size * per_cell > fft_cost:
-            spent += fft_cost
-            M = M2
+        finer = _finer_grid(B, g, M, uniform_cap, hot.size * per_cell, p * m, svd_cost,
+                            grid_rtol)
+        if finer is not None:
+            M, cost = finer
+            spent += cost
             cells, s0, errs = _uniform(H, M)
             if float(np.max(s0)) > g:
                 g, w_peak = float(np.max(s0)), 2 * math.pi * int(np.argmax(s0)) / M
@@ -528,9 +522,22 @@ def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRI
     return FrequencyBound(
         poly, poly, g, abs(w_peak), n, M, 0.0, max(poly - g, 0.0), errs[0], False,
         f"{kind} of the symbol: FFT grid of {M}, peak cells refined {_SPLIT}-fold at {levels} "
-        "levels by direct evaluation; per cell the smaller of the "
-        "second-order Gram model (cubic remainder) and the linear model with the P'' "
-        "remainder, moments / Bernstein")
+        "levels by direct evaluation; per cell the smaller of the second-order Gram model "
+        "(cubic remainder) and the linear model with the P'' remainder, moments / Bernstein")
+
+
+def _finer_grid(B, g: float, M: int, cap: int, hot_work: float, pm: int, svd_cost: int,
+                grid_rtol: float) -> tuple[int, float] | None:
+    """``(M2, cost)`` of the uniform grid whose cubic remainder ``r^3/6 ||F^(3)||`` is below
+    ``grid_rtol g^2`` (at least ``2 M``, at most ``cap``: max_grid, or BLOCK_GRID for a
+    matrix), when it is cheaper than refining the hot cells directly; else ``None``."""
+    F3 = max(2.0 * (B[3] * B[0] + 3.0 * B[2] * B[1]), 1e-300)
+    M_want = next_pow2(math.pi / (6.0 * grid_rtol * max(g * g, 1e-300) / F3) ** (1 / 3))
+    M2 = min(max(2 * M, M_want), max(cap, M))
+    # In budget units (~8 ns, one direct tap evaluation): an FFT point costs about log2(M)
+    # units per channel and its cell model a few more.
+    cost = M2 * (math.log2(M2) + 8) * pm + M2 // 2 * svd_cost
+    return (M2, cost) if M < M2 <= cap and hot_work > cost else None
 
 
 __all__ = ["FrequencyBound", "symbol_sup_bound", "symbol_cell_bounds", "bernstein_grid_bound",
