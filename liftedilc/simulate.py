@@ -198,17 +198,28 @@ class TrialHistory:
         """``max |e_k|`` per trial."""
         return np.max(np.abs(self.errors), axis=1)
 
-    def plot(self, *, bound=None, title: str = ""):
+    def plot(self, *, bound=None, title: str = "", ax=None):
         """``||e_k||_2`` per trial (log scale), optionally against a predicted bound.
 
-        ``bound``: e.g. :func:`liftedilc.ultimate_bound` of the certified norm.
-        Returns a matplotlib Figure (never shown; save it or embed it in a report).
+        Parameters
+        ----------
+        bound : array_like, optional
+            A bound per trial, e.g. :func:`liftedilc.ultimate_bound` of the certified norm.
+        title : str
+            Axes title.
+        ax : matplotlib Axes, optional
+            Draw into this axes; by default a new figure.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure drawn into (never shown; save it or embed it in a report).
         """
         from liftedilc.reporting.plots import plot_error_norms
 
         return plot_error_norms({f"||e_k||_2 ({self.method})": self.norms()},
                                 bounds=None if bound is None else {"predicted bound": bound},
-                                title=title)
+                                title=title, ax=ax)
 
 
 def _disturbance(disturbance, N: int, dt: float, scheme: ILCScheme):

@@ -311,9 +311,20 @@ def test_power_iterations_raise_the_vector_witness():
     assert verify_certificate(more.to_json()).ok
 
 
-def test_plot_of_a_block_certificate_is_refused_by_cause():
-    from liftedilc.errors import SystemTypeError
+def test_plot_of_a_block_certificate_draws_sigma_max_against_numpy(tmp_path):
+    import matplotlib.figure
 
-    cert = certify(trial_map("coupled lags", 40))
-    with pytest.raises(SystemTypeError, match="2 x 2 block map"):
-        cert.plot()
+    T = trial_map("coupled lags", 40)
+    cert = certify(T)
+    ax = matplotlib.figure.Figure().add_subplot()
+    fig = cert.plot(ax=ax)
+    assert fig is ax.figure and len(fig.axes) == 1
+    y = ax.lines[0].get_ydata()
+    w = np.linspace(0, np.pi, y.size)
+    # Independent reference: the blocks h_k of the dense map's first block column (a causal
+    # Toeplitz section) and sigma_max of sum_k h_k e^{-jwk} by numpy.
+    D = T.to_dense()
+    assert np.allclose(np.triu(D, 2), 0)
+    h = D[:, :2].reshape(-1, 2, 2)
+    H = np.einsum("wk,kij->wij", np.exp(-1j * np.outer(w, np.arange(h.shape[0]))), h)
+    np.testing.assert_allclose(y, np.linalg.svd(H, compute_uv=False)[:, 0], rtol=1e-9)

@@ -174,3 +174,17 @@ def test_one_frequency_response_for_siso_and_mimo_systems():
     import liftedilc.reporting.plots as plots
     assert not hasattr(plots, "frequency_response") or \
         "frequency_response" not in plots.__all__
+
+
+def test_trial_history_plot_draws_into_the_given_axes():
+    import matplotlib.figure
+
+    from liftedilc.simulate import TrialHistory
+
+    errors = np.array([[3.0, 4.0], [0.3, -0.4], [0.03, 0.04]])
+    ax = matplotlib.figure.Figure().add_subplot()
+    fig = TrialHistory(errors=errors, method="lifted").plot(bound=[6.0, 1.0, 0.1], ax=ax)
+    assert fig is ax.figure
+    ys = [line.get_ydata() for line in ax.lines]
+    assert any(np.allclose(y, [5.0, 0.5, 0.05]) for y in ys)   # ||e_k||_2 by hand
+    assert any(np.allclose(y, [6.0, 1.0, 0.1]) for y in ys)

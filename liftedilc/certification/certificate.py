@@ -455,27 +455,52 @@ class Certificate:
         return (f"Certificate(verdict={self.verdict!r}, N={self.N}, kind={self.kind!r}, "
                 f"||T||_2 in [{self.lower:.10g}, {self.upper:.10g}], rho={self.rho:.6g})")
 
-    def plot(self, *, operator=None, dt: float | None = None):
-        """``|T(e^{jw})|`` against 1 and the certified bounds (Toeplitz operators).
+    def plot(self, *, operator=None, dt: float | None = None, ax=None):
+        """The trial map's frequency response against 1 and the certified bounds.
 
-        Uses the stored operator unless ``operator`` is given; returns a Figure.
+        ``|T(e^{jw})|`` for a single-channel map, ``sigma_max(T(e^{jw}))`` for a block
+        map (the bound every N of a block Toeplitz section is the sup of that curve).
+
+        Parameters
+        ----------
+        operator : LiftedOperator, optional
+            The certified operator; by default the one rebuilt from the stored record.
+        dt : float, optional
+            Sample time [s]: frequency axis in Hz instead of rad/sample.
+        ax : matplotlib Axes, optional
+            Draw into this axes; by default a new figure.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure drawn into (never shown).
 
         Raises
         ------
         SystemTypeError
-            For a block (MIMO) certificate: the frequency-response plot draws ``|T|`` of
-            one channel (a ``sigma_max`` plot is not there yet).
+            When the operator has no symbol (a dense or matrix-free map: plot its singular
+            values with :func:`liftedilc.reporting.plots.plot_singular_values`).
+
+        Examples
+        --------
+        >>> import control as ct
+        >>> from liftedilc import certify, lift
+        >>> cert = certify(lift(ct.tf([0.5], [1, -0.5], 1.0), 50) * -1.0 + 1.0)
+        >>> fig = cert.plot()
+        >>> fig.axes[0].get_title()
+        'Trial map: monotonic'
         """
-        if tuple(self.blocks) != (1, 1):
-            raise SystemTypeError(
-                f"Certificate.plot draws |T(e^jw)| of a single-channel map; this certificate "
-                f"is of a {self.blocks[0]} x {self.blocks[1]} block map (plot sigma_max of "
-                "its symbol instead: T.symbol(w) and numpy.linalg.svd)")
-        from liftedilc.reporting.plots import plot_frequency_response
+        from liftedilc.reporting.plots import plot_frequency_response, plot_sigma_max_response
 
         T = operator if operator is not None else operator_from_record(self.operator)
-        return plot_frequency_response(T, certificate=self, dt=dt,
-                                       title=f"{self.label or 'Trial map'}: {self.verdict}")
+        if not getattr(T, "is_toeplitz", False):
+            raise SystemTypeError(
+                f"this certificate's operator ({self.kind}) has no symbol to plot; plot its "
+                "singular values instead (liftedilc.reporting.plots.plot_singular_values)")
+        plot = plot_frequency_response if tuple(self.blocks) == (1, 1) \
+            else plot_sigma_max_response
+        return plot(T, certificate=self, dt=dt, ax=ax,
+                    title=f"{self.label or 'Trial map'}: {self.verdict}")
 
     def summary(self) -> str:
         """A few human-readable lines."""
