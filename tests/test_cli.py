@@ -160,7 +160,10 @@ def test_example_scenario_file_parses():
         raw["synthesis"]["robust_mass"])
     assert o.robust_resistance == (0.8, 1.25) and o.amplifier_hz == 5000.0
     assert o.ilc_delay == 1 and o.lead == raw["synthesis"]["lead"] == 5
-    assert o.certify_N == 1000 and o.q_cutoffs_hz == (700.0, 1000.0, 1400.0)
+    assert o.certify_N == 1000 and o.q_cutoffs_hz == (700.0, 800.0, 900.0, 1000.0)
+    assert o.robust_sensor == (0.9, 1.1) == tuple(raw["synthesis"]["robust_sensor"])
+    assert o.box_cells == (12, 3, 3) and o.mode_band_hz == (1100.0, 1300.0)
+    assert o.current_limit == raw["limits"]["current"] == 2.5
     assert o.voltage_limit == raw["limits"]["voltage"] == 150.0
     assert o.noise_sigma == 1e-7 and o.reference_amplitude == 1e-5
     # An old file's certify_N = 10000 still parses (certify ignores it) ...

@@ -12,8 +12,12 @@ import pytest
 
 from liftedilc.errors import ParameterError, UnstableLoopError
 from liftedilc.robust import robust_condition
-from liftedilc.uncertainty import InputDelay, MultiplicativeWeight, SensorGain, \
-    uncertainty_from_record
+from liftedilc.uncertainty import (
+    InputDelay,
+    MultiplicativeWeight,
+    SensorGain,
+    uncertainty_from_record,
+)
 
 P = ct.tf([0.1, 0.05], [1, -1.5, 0.7], 1.0)
 T = ct.feedback(2.0 * P, 1)                      # the loop the ILC acts on

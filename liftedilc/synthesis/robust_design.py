@@ -380,28 +380,25 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     max_gain : float, optional
         Bound on ``|L(e^{jw})|`` on the grid.
     accept : callable, optional
-        ``accept(design) -> (ok, figures, reason)`` for practical checks (noise rms,
-        actuator limits) computed by the caller on a candidate; rejected candidates stay in
-        the trade-off with the reason.
+        ``accept(design) -> (ok, figures, reason)``: the caller's practical checks (noise,
+        limits) on a candidate; rejected ones stay in the trade-off with the reason.
     window_N : int, optional
         Trial length at which the law's finite-window map ``T_u`` must be certified
         monotonic (nominal plant and ``window_members`` sampled members, every delay; module
         docs); ``None``: not checked.
     window_members : int
-        Members (largest robust bound first) checked at ``window_N`` besides the nominal
-        plant.
+        Members (largest robust bound first) checked at ``window_N`` besides the nominal.
     exhaustive : bool
         Try every candidate (in the given order) and take the smallest converged-error
         figure; ``False``: try them from the widest down and stop at the first accepted.
     members_per_round : int
-        Violating members added to the SOCP per exchange round (many members, e.g. a
-        covered parameter box: more per round, fewer rounds).
+        Violating members added to the SOCP per exchange round (more for a covered box).
 
     Raises
     ------
     DesignCheckError
-        When no candidate passes (the message lists each candidate's reason), or a design
-        keeps failing its own rigorous check after ``max_refinements`` (frequency, value).
+        No candidate passes (each candidate's reason listed), or a design keeps failing its
+        own rigorous check after ``max_refinements`` (frequency, value).
     """
     t0 = time.perf_counter()
     dt = as_positive(dt, "dt")

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -209,12 +208,49 @@ def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.
     return stable, unstable
 
 
-def timed_box(**kw) -> tuple[list, float]:
-    """:func:`box_cells` and its wall time (s)."""
-    t0 = time.perf_counter()
-    cells = box_cells(**kw)
-    return cells, time.perf_counter() - t0
+def scenario_box(o, sc, loops, progress) -> tuple:
+    """``(uncertainty or None, loops, unstable)`` of a bearing file's ``[synthesis]``.
+
+    With ``robust_sensor`` the covered box (and the ``mode_*`` band) of
+    :func:`box_design_uncertainty`; without, ``(None, loops, [])``: the sampled grid.
+    """
+    if o.robust_sensor is None:
+        return None, loops, []
+    box = {"mass": o.robust_mass or (1.0, 1.0), "resistance": o.robust_resistance or (1.0, 1.0),
+           "sensor": o.robust_sensor, "cells": o.box_cells, "amplifier_hz": o.amplifier_hz,
+           "loop_delay": o.loop_delay, "params": sc.params, "feedback": sc.feedback}
+    progress(f"uncertainty: the continuous box proven as a whole ({o.box_cells[0]} x "
+             f"{o.box_cells[1]} x {o.box_cells[2]} cells of mass x R x sensor gain "
+             f"{o.robust_sensor[0]:g}..{o.robust_sensor[1]:g}, grid vertices with "
+             "interpolation disks)")
+    unc, loops, unstable = box_design_uncertainty(
+        box, o.mode_kwargs(sc.params, sc.feedback), lag_hz=o.lag_hz, dt=sc.dt,
+        ilc_delay=o.ilc_delay)
+    for lab in unstable:
+        progress(f"refused (unstable inner loop, never certified): {lab}")
+    return unc, loops, unstable
+
+
+def box_design_uncertainty(box: dict, modes: dict | None = None, *,
+                           lag_hz: float | None = UNMODELLED_LAG_HZ, dt: float = AMB_DT,
+                           ilc_delay: int = ILC_DELAY) -> tuple[tuple, list, list]:
+    """``(uncertainty, loops, unstable)``: the covered box and the sampled mode band.
+
+    ``box``: keyword arguments of :func:`box_cells`; ``modes``: of :func:`mode_scan` (its
+    stable members join the model, sampled; the labels of members whose inner loop is
+    unstable are returned in ``unstable``, never certified).
+    """
+    members = box_cells(lag_hz=lag_hz, dt=dt, **box)
+    unc, loops, unstable = box_uncertainty(members, ilc_delay=ilc_delay), \
+        [m.loop for m in members], []
+    if modes is not None:
+        mloops, unstable = mode_scan(dt=dt, **modes)
+        if mloops:
+            unc = (*unc, ParametricSet(tuple(lp.setpoint_to_x for lp in mloops),
+                                       labels=tuple(lp.label for lp in mloops),
+                                       name="flexible rotor mode (sampled over its band)"))
+    return unc, loops, unstable
 
 
 __all__ = ["SENSOR_RANGE", "BOX_CELLS", "BoxMember", "mode_scan", "bearing_family", "box_cells",
-           "box_uncertainty", "timed_box"]
+           "box_uncertainty", "box_design_uncertainty", "scenario_box"]

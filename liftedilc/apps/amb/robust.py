@@ -65,6 +65,12 @@ AMB_REFERENCE_AMPLITUDE = 1e-5
 #: bearings this size run on DC links of a few hundred volts; 150 V leaves twice the need.
 AMB_VOLTAGE_LIMIT = 150.0
 
+#: The constrained update enforces the current and voltage limits on the *linear* loop
+#: model; the nonlinear bearing and the sensor noise move the applied values (measured: up
+#: to 0.3 % above the model's current at the bias edge). The projection therefore aims
+#: this fraction below each stated limit; the check is against the stated limit.
+LIMIT_MODEL_MARGIN = 0.02
+
 #: Trial-stationary rms limit of the applied voltage under sensor noise (V).
 AMB_NOISE_RMS_LIMIT = 10.0
 
@@ -581,8 +587,7 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
                           lag_hz: float | None = UNMODELLED_LAG_HZ, grid: int = ROBUST_GRID,
                           window_N: int | None = ROBUST_WINDOW_N, window_members: int = 2,
                           ilc_delay: int = ILC_DELAY, nominal: BearingLoop | None = None,
-                          dt: float = AMB_DT, box: dict | None = None,
-                          modes: dict | None = None):
+                          dt: float = AMB_DT, uncertainty=None):
     """Joint Q/L synthesis on the nominal closed loop, robust over the bearing's uncertainty.
 
     Candidates are tried from the widest cutoff down, and the first accepted one is
@@ -591,12 +596,9 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
     is certified monotonic for the nominal loop and the ``window_members`` worst members
     (every ILC delay ``0..ilc_delay``). ``nominal``: the nominal loop (default
     :func:`bearing_loop`; give the members with :func:`bearing_members` of the same
-    parameters and controller). ``box``: keyword arguments of
-    :func:`~liftedilc.apps.amb.box.box_cells` -- the continuous mass x R x sensor box is
-    then **proven** (grid vertices with interpolation disks, the lag inside) instead of
-    the sampled ``loops`` and the lag disk. ``modes``: keyword arguments of
-    :func:`~liftedilc.apps.amb.box.mode_scan` -- its stable members join the robust check
-    (sampled), the unstable ones are named in ``design.figures["unstable_mode_loops"]``.
+    parameters and controller). ``uncertainty``: a prebuilt model instead of the sampled
+    ``loops`` and the lag disk, e.g. the continuous box of
+    :func:`~liftedilc.apps.amb.box.box_design_uncertainty` (proven as a whole).
     Returns ``(design, uncertainty, loops)``; the design's ``timings`` include the
     construction of the uncertainty (``"uncertainty"``).
     """
@@ -606,26 +608,13 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
     loops = bearing_members(dt=dt) if loops is None else list(loops)
     nominal = bearing_loop(dt=dt) if nominal is None else nominal
     extra = {}
-    if box is not None:
-        from .box import box_cells, box_uncertainty
-
-        members = box_cells(lag_hz=lag_hz, dt=dt, **box)
-        loops = [m.loop for m in members]
-        unc = box_uncertainty(members, ilc_delay=ilc_delay)
-        # Many members: more of them per exchange round, more rounds.
+    if uncertainty is not None:
+        unc = tuple(uncertainty)
+        # Many members (a covered box): more of them per exchange round, more rounds.
         extra = {"members_per_round": 12, "max_refinements": 12}
     else:
         unc = bearing_uncertainty(loops, lag_hz=lag_hz, dt=dt, nominal=nominal,
                                   ilc_delay=ilc_delay)
-    unstable = []
-    if modes is not None:
-        from .box import mode_scan
-
-        mloops, unstable = mode_scan(dt=dt, **modes)
-        if mloops:
-            unc = (*unc, ParametricSet(tuple(lp.setpoint_to_x for lp in mloops),
-                                       labels=tuple(lp.label for lp in mloops),
-                                       name="flexible rotor mode (sampled over its band)"))
     t_unc = time.perf_counter() - t0
     design = synthesize_robust_filter(
         nominal.setpoint_to_x, dt=dt, causal_taps=causal_taps, lead=lead,
@@ -634,7 +623,6 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
         exhaustive=False, accept=noise_accept(nominal, sigma=sigma, limit=noise_limit),
         **extra)
     design.timings["uncertainty"] = t_unc
-    design.figures["unstable_mode_loops"] = unstable
     return design, unc, loops
 
 
@@ -726,10 +714,12 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
     if noise_floor is None:
         noise_floor = noise_figures(law, maps, sigma).rms["error"]
     i_max = params.i0 if current_limit is None else current_limit
+    shrink = 1.0 - LIMIT_MODEL_MARGIN
     nl = simulate_bearing(design, r, trials, loop=loop, nonlinear=True, sigma=sigma,
                           seed=seed, params=params, dt=loop.loop.dt,
-                          voltage_limit=voltage_limit,
-                          current_limit=i_max if enforce_current else None)
+                          voltage_limit=None if voltage_limit is None
+                          else shrink * voltage_limit,
+                          current_limit=shrink * i_max if enforce_current else None)
     limits = trial_limits(nl, i0=params.i0, current_limit=i_max,
                           voltage_limit=voltage_limit, slew_limit=slew_limit)
     lin = simulate_bearing(design, r, trials, loop=loop)
@@ -756,7 +746,8 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
 
 
 __all__ = ["AMB_REFERENCE_AMPLITUDE", "AMB_VOLTAGE_LIMIT", "AMB_NOISE_RMS_LIMIT",
-           "AMB_NOISE_SIGMA", "MASS_RANGE", "RESISTANCE_RANGE", "AMPLIFIER_HZ", "LOOP_DELAY",
+           "AMB_NOISE_SIGMA", "LIMIT_MODEL_MARGIN", "MASS_RANGE", "RESISTANCE_RANGE",
+           "AMPLIFIER_HZ", "LOOP_DELAY",
            "ILC_DELAY", "UNMODELLED_LAG_HZ", "ROBUST_CAUSAL_TAPS", "ROBUST_LEAD",
            "ROBUST_Q_ORDER", "ROBUST_Q_CUTOFFS_HZ", "ROBUST_BAND_HZ", "ROBUST_MAX_GAIN",
            "ROBUST_GRID", "ROBUST_WINDOW_N", "WEIGHT_GRID", "loop_responses", "BearingLoop",

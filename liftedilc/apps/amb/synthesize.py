@@ -363,27 +363,20 @@ def _robust_design(sf: ScenarioFile, progress):
              + f"), ILC delay 0..{o.ilc_delay}"
              + (f", lag disk {o.lag_hz:g} Hz" if o.lag_hz else ""))
     nominal, loops = _loops(sf)
-    box = None
-    if o.robust_sensor is not None:
-        box = {"mass": o.robust_mass or (1.0, 1.0),
-               "resistance": o.robust_resistance or (1.0, 1.0), "sensor": o.robust_sensor,
-               "cells": o.box_cells, "amplifier_hz": o.amplifier_hz,
-               "loop_delay": o.loop_delay, "params": sc.params, "feedback": sc.feedback}
-        progress(f"uncertainty: the continuous box proven as a whole ({o.box_cells[0]} x "
-                 f"{o.box_cells[1]} x {o.box_cells[2]} cells of mass x R x sensor gain "
-                 f"{o.robust_sensor[0]:g}..{o.robust_sensor[1]:g}, grid vertices with "
-                 "interpolation disks)")
+    from liftedilc.apps.amb.box import scenario_box
+
+    unc, loops, unstable = scenario_box(o, sc, loops, progress)
     progress(f"synthesizing: Q cutoffs {', '.join(f'{f:g}' for f in o.q_cutoffs_hz)} Hz "
              f"(widest first), L {o.causal_taps} + {o.lead} lead taps, "
-             + (f"{len(loops) + 1} loops" if box is None else "the box's vertex loops")
+             + (f"{len(loops) + 1} loops" if unc is None else "the box's vertex loops")
              + f" x {o.ilc_delay + 1} delays; accepted at N = {N}")
     design, unc, loops = design_robust_bearing(
         loops=loops, causal_taps=o.causal_taps, lead=o.lead, q_cutoffs_hz=o.q_cutoffs_hz,
         band_hz=o.band_hz, max_gain=o.max_gain, q_order=o.q_order, sigma=o.noise_sigma,
         noise_limit=o.noise_voltage_limit, lag_hz=o.lag_hz, grid=o.design_grid,
         window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
-        nominal=nominal, dt=sc.dt, box=box,
-        modes=o.mode_kwargs(sc.params, sc.feedback))
+        nominal=nominal, dt=sc.dt, uncertainty=unc)
+    design.figures["unstable_mode_loops"] = unstable
     return design, unc, nominal, N
 
 
