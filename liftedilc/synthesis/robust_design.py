@@ -427,9 +427,8 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     timings = {"socp_and_checks": 0.0, "window": 0.0}
     window = (window_N, window_members, plants, delays, as_int(
         members_per_round, "members_per_round", minimum=1))
-    # Widest first: the converged-error figure falls with the bandwidth, so the first
-    # accepted candidate is the one a wider search would pick (exhaustive=True tries all,
-    # in the given order, and keeps the smallest figure).
+    # Widest first: the converged-error figure falls with the bandwidth (exhaustive=True
+    # tries all, in the given order, and keeps the smallest figure).
     order = [float(f) for f in q_cutoffs_hz]
     for fc in (order if exhaustive else sorted(order, reverse=True)):
         design, point = _candidate(plant, fc, members, plants, weight, uncertainty,
