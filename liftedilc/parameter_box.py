@@ -72,6 +72,19 @@ class RationalFamily:
     ``coefficients(theta) -> (num, den)``: polynomial coefficients in ``s``, highest power
     first, ``deg num < deg den``. Multilinearity (affine in each parameter separately) is
     the caller's statement: the coefficient ranges over a box are taken at its vertices.
+
+    Examples
+    --------
+    ``P = 1/(tau s + 1)`` with ``tau`` in ``[0.9, 1.1]`` ms, sampled at 0.1 ms: the
+    largest change of ``|P_d|`` over the interval is about 0.05 (near ``w tau = 1``); the
+    bound over every frequency cell stays close to it.
+
+    >>> import numpy as np
+    >>> from liftedilc.parameter_box import RationalFamily, zoh_variation
+    >>> fam = RationalFamily(lambda th: ([1.0], [1e-3 * th[0], 1.0]), ("tau",))
+    >>> a = zoh_variation(fam, (0.9,), (1.1,), 1e-4, 2**10)
+    >>> round(float(a.max()), 3)
+    0.062
     """
 
     coefficients: Callable

@@ -3,19 +3,21 @@ r"""The bearing's continuous uncertainty box, proven as a whole (not sampled).
 The box: mass x0.7 .. x1.8, coil resistance x0.8 .. x1.25 and sensor gain x0.9 .. x1.1
 (continuous intervals), each point with and without a 5 kHz amplifier pole and with 0 or 1
 sample of loop delay; an unmodelled first-order lag at 20 kHz on top. The mass and
-resistance intervals are split geometrically into cells, the sensor interval linearly;
-every (mass cell, R cell, sensor cell, amplifier, loop delay) is covered by its centre loop
-and an additive disk valid for every parameter value of the cell
-(:mod:`liftedilc.parameter_box`):
+resistance intervals are split geometrically into cells, the sensor interval linearly.
+The grid's **vertices** are exact loops (members of the robust check); the interior of each
+cell is covered by the error of multilinear interpolation between its vertices, bounded by
+the cell's second partials (:func:`box_cells`, ``docs/theory/parameter-boxes.md``):
 
 * the voltage-to-displacement plant ``P(s) = k_i w_a / (((m s^2 - k_x)(L_s s + R) + k_i
-  k_e s)(s + w_a))`` has coefficients multilinear in ``(m, R)`` (a product ``m R`` and
-  affine terms): :func:`bearing_family`;
-* the loop cover (:func:`liftedilc.parameter_box.loop_cover`) adds the sensor cell and the
-  lag, and proves that every member of the cell is stable.
+  k_e s)(s + w_a))`` has coefficients multilinear in ``(m, R)`` (:func:`bearing_family`),
+  so :func:`~liftedilc.parameter_box.zoh_variation` and
+  :func:`~liftedilc.parameter_box.zoh_partials` bound the sampled plant over a cell;
+* :func:`~liftedilc.parameter_box.cell_bounds` adds the sensor cell, proves every member
+  of the cell stable and bounds ``|S|``, ``|T|``, ``|V|`` over it; the lag adds its disk.
 
-``docs/theory/parameter-boxes.md`` derives it; ``tests/test_apps_amb_box.py`` checks the
-cover against dense sweeps of the box finer than its cells.
+:func:`mode_scan` sweeps a flexible rotor mode over its band (sampled) and names the
+members whose inner loop is unstable. ``tests/test_parameter_box.py`` checks the cover
+against dense sweeps of the box finer than its cells.
 """
 
 from __future__ import annotations
