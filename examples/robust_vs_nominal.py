@@ -12,8 +12,8 @@ over the *continuous* box mass x0.7..x1.8, R x0.8..x1.25, sensor gain x0.9..x1.1
    exact members), the v0.3 filter's stays below 1 -- and the v0.3 bound over the whole box
    (vertices plus interpolation disks, ``docs/theory/parameter-boxes.md``) is recorded.
 2. **A flexible rotor mode** at 1.1 kHz (damping 0.005) in the Q passband of v0.2 (1.4 kHz)
-   breaks it by far; v0.3's steeper Q survives small participations, and the frontier
-   (largest participation with ``sup < 1``, sampled) is printed.
+   breaks it by far; v0.3 (designed with the mode band among its members) survives it, and
+   the largest participation with ``sup < 1`` (sampled) is printed for both.
 3. **A non-collocated mode** makes the *inner loop* unstable at some members: named, and
    never certified.
 
@@ -101,9 +101,10 @@ def main() -> None:
               f"{c.worst.omega_peak / (2 * np.pi * DT):.4g} Hz) -> "
               f"{'holds' if c.holds else 'FAILS'}")
     v3 = ds["v0.3"]
-    print(f"   v0.3 over the whole continuous box ({v3['box_members']} members: grid vertices "
-          f"with interpolation disks; recorded by liftedilc synthesize): "
-          f"{v3['box_bound']:.4f} < 1, limiting member {v3['box_worst']}")
+    print(f"   v0.3 over the whole continuous box and the sampled +10 % mode band "
+          f"({v3['box_members']} members: grid vertices with interpolation disks, mode "
+          f"members; recorded by liftedilc synthesize): {v3['box_bound']:.4f} < 1, limiting "
+          f"member {v3['box_worst']}")
 
     print(f"2. a flexible rotor mode at {MODE_HZ:g} Hz, zeta 0.005, nominal loop (sampled; "
           "rigorous bound per member):")

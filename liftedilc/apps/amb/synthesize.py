@@ -19,6 +19,7 @@ import dataclasses
 import itertools
 import json
 import pickle
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -365,7 +366,9 @@ def _robust_design(sf: ScenarioFile, progress):
     nominal, loops = _loops(sf)
     from liftedilc.apps.amb.box import scenario_box
 
+    t_box = time.perf_counter()
     unc, loops, unstable = scenario_box(o, sc, loops, progress)
+    t_box = time.perf_counter() - t_box
     progress(f"synthesizing: Q cutoffs {', '.join(f'{f:g}' for f in o.q_cutoffs_hz)} Hz "
              f"(widest first), L {o.causal_taps} + {o.lead} lead taps, "
              + (f"{len(loops) + 1} loops" if unc is None else "the box's vertex loops")
@@ -377,6 +380,8 @@ def _robust_design(sf: ScenarioFile, progress):
         window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
         nominal=nominal, dt=sc.dt, uncertainty=unc)
     design.figures["unstable_mode_loops"] = unstable
+    if unc is not None:
+        design.timings["uncertainty"] = t_box
     return design, unc, nominal, N
 
 
