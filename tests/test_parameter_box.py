@@ -108,3 +108,40 @@ def test_box_proof_bounds_a_sweep_finer_than_its_grid():
             sweep = max(sweep, float(np.max(q * np.abs(1 - g * Lw))))
     assert chk.upper >= sweep
     assert chk.upper <= sweep + 0.1
+
+
+@pytest.mark.slow
+def test_synthesize_proves_a_small_box_end_to_end(tmp_path):
+    import json
+
+    from liftedilc.cli import main
+
+    scen = tmp_path / "b.toml"
+    scen.write_text("""
+preset = "tang2019-physical"
+[trial]
+N = 200
+trials = 5
+[report]
+trials = [2, 5]
+[synthesis]
+q_cutoffs_hz = [1000]
+q_order = 4
+robust_mass = [0.95, 1.05]
+robust_sensor = [0.98, 1.02]
+box_cells = [2, 1, 1]
+amplifier_hz = 0
+loop_delay = 0
+window_members = 1
+compensation_taps = 0
+[limits]
+current = 2.5
+""")
+    assert main(["synthesize", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    rob = json.loads((tmp_path / "o" / "robust.json").read_text())
+    assert rob["holds"] and any("continuous box" in u.get("name", "")
+                                for u in rob["uncertainty"])
+    # 3 x 1 x 2 vertices (mass x R fixed x sensor), each with both ILC delays, and nominal.
+    assert len(rob["members"]) == (1 + 6) * 2
+    page = (tmp_path / "o" / "report.html").read_text()
+    assert "margin to the bias" in page and "proven over the continuous box" in page
