@@ -548,7 +548,8 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
                                else Wf(omega, active, radius))
         except SolverFailedError as exc:
             return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
-                                       reason=f"SOCP: {exc}")
+                                       reason=f"SOCP: {exc}" + _limiting(active, plants,
+                                                                         n_delay))
         peaks, extra = _dense_screen(F, dense, dense_w, taps, lead, screen, dense_r)
         new = [i for i in np.argsort(-peaks) if peaks[i] > screen and i not in active]
         if not new and extra.size == 0:
@@ -593,6 +594,15 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
             return None, dataclasses.replace(point, feasible=False, reason=reason)
         design["window"] = certs
     return design, point
+
+
+def _limiting(active, plants, n_delay: int) -> str:
+    """Which members the infeasible SOCP held (the last ones added limit the design)."""
+    if len(active) <= n_delay:
+        return " (with the nominal plant alone)"
+    labs = [plants[i // n_delay][0] + (f", delay {i % n_delay}" if n_delay > 1 else "")
+            for i in active[n_delay:][-MEMBERS_PER_ROUND:]]
+    return f"; limiting (last added of {len(active)} active members): " + "; ".join(labs)
 
 
 def _band_figures(member, F, taps, lead, band, dt) -> dict:
