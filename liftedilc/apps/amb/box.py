@@ -58,9 +58,10 @@ from .robust import (
 #: with temperature and target material; +-10 % is ordinary).
 SENSOR_RANGE = (0.9, 1.1)
 
-#: Cells of the box (mass, resistance, sensor gain). Each cell's disk is first order in
-#: its width (``docs/theory/parameter-boxes.md``: the bound against a dense sweep).
-BOX_CELLS = (6, 2, 2)
+#: Cells of the box (mass, resistance, sensor gain): the grid that proves the shipped
+#: filter (``6 x 2 x 2`` gives 2.29 for it: the interpolation disks shrink with the
+#: square of the cell width; ``docs/theory/parameter-boxes.md``).
+BOX_CELLS = (12, 3, 3)
 
 
 @dataclass(frozen=True)
