@@ -380,28 +380,25 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     max_gain : float, optional
         Bound on ``|L(e^{jw})|`` on the grid.
     accept : callable, optional
-        ``accept(design) -> (ok, figures, reason)`` for practical checks (noise rms,
-        actuator limits) computed by the caller on a candidate; rejected candidates stay in
-        the trade-off with the reason.
+        ``accept(design) -> (ok, figures, reason)``: the caller's practical checks (noise,
+        limits) on a candidate; rejected ones stay in the trade-off with the reason.
     window_N : int, optional
         Trial length at which the law's finite-window map ``T_u`` must be certified
         monotonic (nominal plant and ``window_members`` sampled members, every delay; module
         docs); ``None``: not checked.
     window_members : int
-        Members (largest robust bound first) checked at ``window_N`` besides the nominal
-        plant.
+        Members (largest robust bound first) checked at ``window_N`` besides the nominal.
     exhaustive : bool
         Try every candidate (in the given order) and take the smallest converged-error
         figure; ``False``: try them from the widest down and stop at the first accepted.
     members_per_round : int
-        Violating members added to the SOCP per exchange round (many members, e.g. a
-        covered parameter box: more per round, fewer rounds).
+        Violating members added to the SOCP per exchange round (more for a covered box).
 
     Raises
     ------
     DesignCheckError
-        When no candidate passes (the message lists each candidate's reason), or a design
-        keeps failing its own rigorous check after ``max_refinements`` (frequency, value).
+        No candidate passes (each candidate's reason listed), or a design keeps failing its
+        own rigorous check after ``max_refinements`` (frequency, value).
     """
     t0 = time.perf_counter()
     dt = as_positive(dt, "dt")
@@ -430,9 +427,8 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     timings = {"socp_and_checks": 0.0, "window": 0.0}
     window = (window_N, window_members, plants, delays, as_int(
         members_per_round, "members_per_round", minimum=1))
-    # Widest first: the converged-error figure falls with the bandwidth, so the first
-    # accepted candidate is the one a wider search would pick (exhaustive=True tries all,
-    # in the given order, and keeps the smallest figure).
+    # Widest first: the converged-error figure falls with the bandwidth (exhaustive=True
+    # tries all, in the given order, and keeps the smallest figure).
     order = [float(f) for f in q_cutoffs_hz]
     for fc in (order if exhaustive else sorted(order, reverse=True)):
         design, point = _candidate(plant, fc, members, plants, weight, uncertainty,
@@ -552,7 +548,8 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
                                else Wf(omega, active, radius))
         except SolverFailedError as exc:
             return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
-                                       reason=f"SOCP: {exc}")
+                                       reason=f"SOCP: {exc}" + _limiting(active, plants,
+                                                                         n_delay))
         peaks, extra = _dense_screen(F, dense, dense_w, taps, lead, screen, dense_r)
         new = [i for i in np.argsort(-peaks) if peaks[i] > screen and i not in active]
         if not new and extra.size == 0:
@@ -597,6 +594,15 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
             return None, dataclasses.replace(point, feasible=False, reason=reason)
         design["window"] = certs
     return design, point
+
+
+def _limiting(active, plants, n_delay: int) -> str:
+    """Which members the infeasible SOCP held (the last ones added limit the design)."""
+    if len(active) <= n_delay:
+        return " (with the nominal plant alone)"
+    labs = [plants[i // n_delay][0] + (f", delay {i % n_delay}" if n_delay > 1 else "")
+            for i in active[n_delay:][-MEMBERS_PER_ROUND:]]
+    return f"; limiting (last added of {len(active)} active members): " + "; ".join(labs)
 
 
 def _band_figures(member, F, taps, lead, band, dt) -> dict:

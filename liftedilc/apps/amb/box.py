@@ -3,26 +3,27 @@ r"""The bearing's continuous uncertainty box, proven as a whole (not sampled).
 The box: mass x0.7 .. x1.8, coil resistance x0.8 .. x1.25 and sensor gain x0.9 .. x1.1
 (continuous intervals), each point with and without a 5 kHz amplifier pole and with 0 or 1
 sample of loop delay; an unmodelled first-order lag at 20 kHz on top. The mass and
-resistance intervals are split geometrically into cells, the sensor interval linearly;
-every (mass cell, R cell, sensor cell, amplifier, loop delay) is covered by its centre loop
-and an additive disk valid for every parameter value of the cell
-(:mod:`liftedilc.parameter_box`):
+resistance intervals are split geometrically into cells, the sensor interval linearly.
+The grid's **vertices** are exact loops (members of the robust check); the interior of each
+cell is covered by the error of multilinear interpolation between its vertices, bounded by
+the cell's second partials (:func:`box_cells`, ``docs/theory/parameter-boxes.md``):
 
 * the voltage-to-displacement plant ``P(s) = k_i w_a / (((m s^2 - k_x)(L_s s + R) + k_i
-  k_e s)(s + w_a))`` has coefficients multilinear in ``(m, R)`` (a product ``m R`` and
-  affine terms): :func:`bearing_family`;
-* the loop cover (:func:`liftedilc.parameter_box.loop_cover`) adds the sensor cell and the
-  lag, and proves that every member of the cell is stable.
+  k_e s)(s + w_a))`` has coefficients multilinear in ``(m, R)`` (:func:`bearing_family`),
+  so :func:`~liftedilc.parameter_box.zoh_variation` and
+  :func:`~liftedilc.parameter_box.zoh_partials` bound the sampled plant over a cell;
+* :func:`~liftedilc.parameter_box.cell_bounds` adds the sensor cell, proves every member
+  of the cell stable and bounds ``|S|``, ``|T|``, ``|V|`` over it; the lag adds its disk.
 
-``docs/theory/parameter-boxes.md`` derives it; ``tests/test_apps_amb_box.py`` checks the
-cover against dense sweeps of the box finer than its cells.
+:func:`mode_scan` sweeps a flexible rotor mode over its band (sampled) and names the
+members whose inner loop is unstable. ``tests/test_parameter_box.py`` checks the cover
+against dense sweeps of the box finer than its cells.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,9 +58,10 @@ from .robust import (
 #: with temperature and target material; +-10 % is ordinary).
 SENSOR_RANGE = (0.9, 1.1)
 
-#: Cells of the box (mass, resistance, sensor gain). Each cell's disk is first order in
-#: its width (``docs/theory/parameter-boxes.md``: the bound against a dense sweep).
-BOX_CELLS = (6, 2, 2)
+#: Cells of the box (mass, resistance, sensor gain): the grid that proves the shipped
+#: filter (``6 x 2 x 2`` gives 2.29 for it: the interpolation disks shrink with the
+#: square of the cell width; ``docs/theory/parameter-boxes.md``).
+BOX_CELLS = (12, 3, 3)
 
 
 @dataclass(frozen=True)
@@ -209,12 +211,49 @@ def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.
     return stable, unstable
 
 
-def timed_box(**kw) -> tuple[list, float]:
-    """:func:`box_cells` and its wall time (s)."""
-    t0 = time.perf_counter()
-    cells = box_cells(**kw)
-    return cells, time.perf_counter() - t0
+def scenario_box(o, sc, loops, progress) -> tuple:
+    """``(uncertainty or None, loops, unstable)`` of a bearing file's ``[synthesis]``.
+
+    With ``robust_sensor`` the covered box (and the ``mode_*`` band) of
+    :func:`box_design_uncertainty`; without, ``(None, loops, [])``: the sampled grid.
+    """
+    if o.robust_sensor is None:
+        return None, loops, []
+    box = {"mass": o.robust_mass or (1.0, 1.0), "resistance": o.robust_resistance or (1.0, 1.0),
+           "sensor": o.robust_sensor, "cells": o.box_cells, "amplifier_hz": o.amplifier_hz,
+           "loop_delay": o.loop_delay, "params": sc.params, "feedback": sc.feedback}
+    progress(f"uncertainty: the continuous box proven as a whole ({o.box_cells[0]} x "
+             f"{o.box_cells[1]} x {o.box_cells[2]} cells of mass x R x sensor gain "
+             f"{o.robust_sensor[0]:g}..{o.robust_sensor[1]:g}, grid vertices with "
+             "interpolation disks)")
+    unc, loops, unstable = box_design_uncertainty(
+        box, o.mode_kwargs(sc.params, sc.feedback), lag_hz=o.lag_hz, dt=sc.dt,
+        ilc_delay=o.ilc_delay)
+    for lab in unstable:
+        progress(f"refused (unstable inner loop, never certified): {lab}")
+    return unc, loops, unstable
+
+
+def box_design_uncertainty(box: dict, modes: dict | None = None, *,
+                           lag_hz: float | None = UNMODELLED_LAG_HZ, dt: float = AMB_DT,
+                           ilc_delay: int = ILC_DELAY) -> tuple[tuple, list, list]:
+    """``(uncertainty, loops, unstable)``: the covered box and the sampled mode band.
+
+    ``box``: keyword arguments of :func:`box_cells`; ``modes``: of :func:`mode_scan` (its
+    stable members join the model, sampled; the labels of members whose inner loop is
+    unstable are returned in ``unstable``, never certified).
+    """
+    members = box_cells(lag_hz=lag_hz, dt=dt, **box)
+    unc, loops, unstable = box_uncertainty(members, ilc_delay=ilc_delay), \
+        [m.loop for m in members], []
+    if modes is not None:
+        mloops, unstable = mode_scan(dt=dt, **modes)
+        if mloops:
+            unc = (*unc, ParametricSet(tuple(lp.setpoint_to_x for lp in mloops),
+                                       labels=tuple(lp.label for lp in mloops),
+                                       name="flexible rotor mode (sampled over its band)"))
+    return unc, loops, unstable
 
 
 __all__ = ["SENSOR_RANGE", "BOX_CELLS", "BoxMember", "mode_scan", "bearing_family", "box_cells",
-           "box_uncertainty", "timed_box"]
+           "box_uncertainty", "box_design_uncertainty", "scenario_box"]
