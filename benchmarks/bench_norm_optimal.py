@@ -19,9 +19,10 @@ import time
 
 import numpy as np
 
-from liftedilc import inner_loop, riccati_sweep
+from liftedilc import inner_loop
 from liftedilc.apps.amb import amb_feedback
 from liftedilc.apps.amb.model import amb_linear_model
+from liftedilc.laws import riccati_sweep
 from liftedilc.laws.norm_optimal import _balanced
 
 WE, WDU, WU = 1.0, 1e-4, 1e-5

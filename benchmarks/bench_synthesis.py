@@ -25,8 +25,9 @@ from dataclasses import replace
 import control as ct
 import numpy as np
 
-from liftedilc import InaccurateSolutionWarning, inner_loop
+from liftedilc import inner_loop
 from liftedilc.apps.amb import AMB_DEFAULT, amb_feedback, amb_linear_model
+from liftedilc.errors import InaccurateSolutionWarning
 from liftedilc.synthesis import (
     certify_design,
     design_trial_map,

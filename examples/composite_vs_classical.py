@@ -143,8 +143,9 @@ def main() -> None:
     print_design(feedback, composite, tm_c, tm_k)
 
     t = DT * np.arange(N + 1)
-    refs = {"step": li.step_reference(N, DT), "harmonic": li.harmonic_reference(N, DT)}
-    dist = li.PaperDisturbance(amplitude=DISTURBANCE_AMPLITUDE)
+    refs = {"step": amb.paper_step_reference(N, dt=DT),
+            "harmonic": amb.paper_harmonic_reference(N, dt=DT)}
+    dist = amb.PaperDisturbance(amplitude=DISTURBANCE_AMPLITUDE)
     hist = run_trials(tm_c, tm_k, refs, dist)
 
     # Disturbance-induced part of the error: with minus without the disturbance.

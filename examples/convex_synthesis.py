@@ -33,6 +33,7 @@ import numpy as np  # noqa: E402
 
 import liftedilc as li  # noqa: E402
 from liftedilc import synthesis as sy  # noqa: E402
+from liftedilc.errors import CausalLimitWarning  # noqa: E402
 
 DT = 0.1          # sample time [s]
 N_CERT = 200      # trial length at which designs are certified
@@ -69,7 +70,7 @@ def main() -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         causal = sy.synthesize_learning_filter(plant(), causal_taps=CAUSAL, lead=0, dt=DT)
-    limit = [w for w in caught if issubclass(w.category, li.CausalLimitWarning)]
+    limit = [w for w in caught if issubclass(w.category, CausalLimitWarning)]
     print(f"1. causal, {CAUSAL} taps: objective max_w |1 - G L| = {causal.objective:.7f}; "
           f"CausalLimitWarning: {bool(limit)}")
     if limit:

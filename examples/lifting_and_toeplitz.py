@@ -29,6 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import liftedilc as li  # noqa: E402
+from liftedilc.lifting import discretize  # noqa: E402
 
 
 def output_dir() -> Path:
@@ -69,7 +70,7 @@ def main() -> None:
     t = dt * np.arange(N + 1)
     u = np.sin(2 * np.pi * 1.5 * t[:N]) * (t[:N] < 1.2)
     y_lift = G @ u
-    sysd = li.discretize(plant, dt)
+    sysd = discretize(plant, dt)
     resp = ct.forced_response(sysd, T=t, U=np.append(u, 0.0))
     y_sim = np.asarray(resp.outputs)[G.shift:G.shift + N]
     err = np.max(np.abs(y_lift - y_sim)) / np.max(np.abs(y_sim))

@@ -71,8 +71,8 @@ def main() -> None:
 
     results = {}
     for wdu in WDU:
-        law = li.NormOptimalILC(we=1.0, wdu=wdu)
-        L_u, L_e = law.operators(G)  # closed form, factorized once
+        law = li.NormOptimalLaw(G, we=1.0, wdu=wdu)
+        L_u, L_e = law.operators()  # closed form, factorized once
         T = np.eye(N) - Gd @ L_e
         norms = run(lambda u, e, L_u=L_u, L_e=L_e: L_u @ u + L_e @ e, G, r, TRIALS)
         monotonic = bool(np.all(np.diff(norms) <= 0))
@@ -87,13 +87,13 @@ def main() -> None:
           f"wdu/(s^2 + wdu) for wdu = 1e-4: {1e-4 / (s[0]**2 + 1e-4):.2e} .. "
           f"{1e-4 / (s[-1]**2 + 1e-4):.6f}")
 
-    law = li.NormOptimalILC(we=1.0, wdu=1e-4)
+    law = li.NormOptimalLaw(G, we=1.0, wdu=1e-4)
     e = r - G @ np.zeros(N)
     tic = time.perf_counter()
-    du_dense = law.update(G, np.zeros(N), e, method="dense")
+    du_dense = law.update(np.zeros(N), e, method="dense")
     t_dense = time.perf_counter() - tic
     tic = time.perf_counter()
-    du_ricc = law.update(G, np.zeros(N), e, method="riccati")
+    du_ricc = law.update(np.zeros(N), e, method="riccati")
     t_ricc = time.perf_counter() - tic
     rel = np.max(np.abs(du_dense - du_ricc)) / np.max(np.abs(du_dense))
     print(f"3. N = {N}: dense closed form {t_dense * 1e3:.0f} ms, Riccati sweep "
@@ -102,7 +102,7 @@ def main() -> None:
     G_long = li.lift(plant, N_long, dt=DT)
     e_long = np.sin(np.pi * G_long.output_times() / G_long.output_times()[-1]) ** 2
     tic = time.perf_counter()
-    law.update(G_long, np.zeros(N_long), e_long, method="riccati")
+    law.for_plant(G_long).update(np.zeros(N_long), e_long, method="riccati")
     print(f"   N = {N_long}: one Riccati update in {time.perf_counter() - tic:.1f} s "
           f"(a dense G^T G would need {8 * N_long**2 / 2**30:.0f} GiB)")
 

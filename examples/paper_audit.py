@@ -33,6 +33,7 @@ import numpy as np  # noqa: E402
 import liftedilc as li  # noqa: E402
 from liftedilc.apps import amb  # noqa: E402
 from liftedilc.apps.amb import presets as scenarios  # noqa: E402
+from liftedilc.errors import SingularMarkovError  # noqa: E402
 
 
 def output_dir() -> Path:
@@ -90,7 +91,7 @@ def compensations(physical, tm, n_short: int):
             warnings.simplefilter("ignore", li.InverseGrowthWarning)
             comp_exact.operator(N, tm.maps.G, tm.maps.Gd)
         overflow = "no overflow"
-    except li.SingularMarkovError as exc:
+    except SingularMarkovError as exc:
         overflow = f"SingularMarkovError: {str(exc)[:70]}..."
     G = li.lift(physical.plant(), n_short, dt=physical.dt, input_indices=0)
     Gd = li.lift(physical.plant(), n_short, dt=physical.dt, input_indices=1, shift=G.shift)

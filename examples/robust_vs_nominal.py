@@ -36,7 +36,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.signal as sig  # noqa: E402
 
-from liftedilc import harmonic_reference  # noqa: E402
+from liftedilc.apps.amb import paper_harmonic_reference  # noqa: E402
 from liftedilc.apps.amb import robust as ar  # noqa: E402
 from liftedilc.errors import NumericalError  # noqa: E402
 from liftedilc.laws import FIRLaw  # noqa: E402
@@ -81,7 +81,7 @@ def lifted_response(loop, w, delay=0):
 
 def main() -> None:
     out = output_dir()
-    r = harmonic_reference(N, DT, amplitude=ar.AMB_REFERENCE_AMPLITUDE)
+    r = paper_harmonic_reference(N, dt=DT, amplitude=ar.AMB_REFERENCE_AMPLITUDE)
     nominal = ar.bearing_loop()
     t0 = time.perf_counter()
     old = v01_design()

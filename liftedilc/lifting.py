@@ -127,7 +127,7 @@ def discretize(system, dt: float | None = None, method: str = "zoh") -> ct.State
     Examples
     --------
     >>> import control as ct
-    >>> from liftedilc import discretize
+    >>> from liftedilc.lifting import discretize
     >>> discretize(ct.tf([1], [1, 1]), dt=0.1).dt
     0.1
     """
@@ -236,9 +236,6 @@ def sampled_markov_parameters(system, n: int, *, dt: float | None = None,
     return _realization(sysd).markov(n)
 
 
-#: The older name of :func:`sampled_markov_parameters`.
-markov = sampled_markov_parameters
-
 
 def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
                     input_indices: int | None = None, output_indices: int | None = None,
@@ -248,7 +245,7 @@ def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
     Examples
     --------
     >>> import control as ct
-    >>> from liftedilc import relative_degree
+    >>> from liftedilc.lifting import relative_degree
     >>> relative_degree(ct.tf([1], [1, 2, 1]), dt=0.01)  # ZOH: r = 1 for any strictly proper plant
     1
     """

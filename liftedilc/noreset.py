@@ -228,7 +228,7 @@ def _loop_matrices(loop, input_index: int, output_index: int):
     sys = ct.ss(loop)
     if ct.isctime(sys, strict=True):
         raise SystemTypeError("loop must be discrete (the real-time loop as it runs); "
-                              "discretize it first (liftedilc.discretize)")
+                              "discretize it first (liftedilc.lifting.discretize)")
     if not 0 <= output_index < sys.noutputs or not 0 <= input_index < sys.ninputs:
         raise DimensionError(f"input {input_index} / output {output_index} out of range for a "
                              f"loop with {sys.ninputs} inputs and {sys.noutputs} outputs")

@@ -95,7 +95,7 @@ def augmented_plant(plant) -> AugmentedPlant:
     Examples
     --------
     >>> import control as ct
-    >>> from liftedilc import augmented_plant
+    >>> from liftedilc.observers import augmented_plant
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> augmented_plant(msd).A.shape
     (3, 3)
@@ -154,7 +154,8 @@ def validate_gain(A, C, L, *, domain: str = "continuous") -> np.ndarray:
     --------
     The paper's gain is rejected on the bearing:
 
-    >>> from liftedilc import augmented_plant, validate_gain, ObserverError
+    >>> from liftedilc.errors import ObserverError
+    >>> from liftedilc.observers import augmented_plant, validate_gain
     >>> from liftedilc.apps.amb import amb_linear_model
     >>> aug = augmented_plant(amb_linear_model())
     >>> try:

@@ -17,10 +17,9 @@ For the linear model both agree to rounding (tested to 1e-9 relative over 30 tri
 The disturbance is sampled at ``t_n = n dt`` and held over each sample (ZOH), which is
 the assumption under which the ESO's sampled model is exact.
 
-Signals of the paper (Sec. 6): :func:`step_reference` (0.5 mm: **64 % of the 0.78 mm air
-gap**, far outside the linear range; the nonlinear model shows it), :func:`harmonic_reference`
-``r = 0.5e-3 (1 - exp(-1200 t)) sin(3000 t)``, and :class:`PaperDisturbance`
-``d_k(t) = A (0.01 k + 0.001 k exp(-2t - 1.4k) sin(2t - k))`` N with amplitude ``A``.
+References: :func:`step_reference` and :func:`harmonic_reference` take every number from
+the caller (the bearing paper's signals and its trial-varying disturbance are in
+:mod:`liftedilc.apps.amb.signals`).
 """
 
 from __future__ import annotations
@@ -35,7 +34,6 @@ from liftedilc._validate import as_int, as_positive, as_vector
 from liftedilc.errors import (
     DimensionError,
     InvalidChoiceError,
-    NonFiniteError,
     ParameterError,
     PhysicalLimitError,
     SystemTypeError,
@@ -46,53 +44,76 @@ from liftedilc.loops import plant_matrices, realtime_controller
 from liftedilc.trialmap import ILCScheme, TrialMap, trial_map
 
 
-def step_reference(N: int, dt: float, amplitude: float = 0.5e-3) -> np.ndarray:
-    """Step reference sampled at ``0..N`` (``N + 1`` samples)."""
+def step_reference(N: int, *, dt: float, amplitude: float) -> np.ndarray:
+    """Step reference of height ``amplitude`` sampled at ``0..N`` (``N + 1`` samples).
+
+    Parameters
+    ----------
+    N : int
+        Trial length.
+    dt : float
+        Sample time (s), checked positive.
+    amplitude : float
+        Step height (output units).
+
+    Returns
+    -------
+    ndarray, shape (N + 1,)
+
+    Raises
+    ------
+    ParameterError
+        When ``N < 1`` or ``dt <= 0``.
+
+    Examples
+    --------
+    >>> from liftedilc import step_reference
+    >>> step_reference(3, dt=0.1, amplitude=2.0)
+    array([2., 2., 2., 2.])
+    """
     N = as_int(N, "N", minimum=1)
     as_positive(dt, "dt")
     return np.full(N + 1, float(amplitude))
 
 
-def harmonic_reference(N: int, dt: float, amplitude: float = 0.5e-3, rate: float = 1200.0,
-                       omega: float = 3000.0) -> np.ndarray:
+def harmonic_reference(N: int, *, dt: float, amplitude: float, omega: float,
+                       rate: float | None = None) -> np.ndarray:
     """``amplitude (1 - exp(-rate t)) sin(omega t)`` sampled at ``0..N``.
+
+    Parameters
+    ----------
+    N : int
+        Trial length (``N + 1`` samples, ``t = 0 .. N dt``).
+    dt : float
+        Sample time (s).
+    amplitude : float
+        Amplitude (output units).
+    omega : float
+        Angular frequency (rad/s).
+    rate : float, optional
+        Rate (1/s) of the ramp-in ``1 - exp(-rate t)``; ``None``: no ramp-in, a plain
+        ``amplitude sin(omega t)``.
+
+    Returns
+    -------
+    ndarray, shape (N + 1,)
+
+    Raises
+    ------
+    ParameterError
+        When ``N < 1``, ``dt <= 0`` or ``rate <= 0``.
 
     Examples
     --------
     >>> from liftedilc import harmonic_reference
-    >>> harmonic_reference(1000, 1e-5).shape
+    >>> harmonic_reference(1000, dt=1e-5, amplitude=1e-5, omega=3000.0, rate=1200.0).shape
     (1001,)
     """
     N = as_int(N, "N", minimum=1)
     dt = as_positive(dt, "dt")
     t = dt * np.arange(N + 1)
-    return amplitude * (1 - np.exp(-rate * t)) * np.sin(omega * t)
-
-
-@dataclass(frozen=True)
-class PaperDisturbance:
-    """``d_k(t) = amplitude (0.01 k + 0.001 k exp(-2t - 1.4k) sin(2t - k))`` [N].
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from liftedilc import PaperDisturbance
-    >>> round(float(PaperDisturbance()(3, np.zeros(1))[0]), 6)
-    0.029994
-    """
-
-    amplitude: float = 1.0
-
-    def __post_init__(self):
-        if isinstance(self.amplitude, bool) or not isinstance(self.amplitude, (int, float)) \
-                or not np.isfinite(self.amplitude):
-            raise NonFiniteError(
-                f"disturbance amplitude must be a finite number, got {self.amplitude!r}")
-
-    def __call__(self, k: int, t) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        return self.amplitude * (0.01 * k + 0.001 * k * np.exp(-2 * t - 1.4 * k)
-                                 * np.sin(2 * t - k))
+    ramp = 1.0 if rate is None else 1 - np.exp(-as_positive(rate, "rate") * t)
+    return amplitude * ramp * np.sin(omega * t)
 
 
 @dataclass(frozen=True)
@@ -332,7 +353,6 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
     return TrialHistory(errors=E, method=f"time-{model}", voltage=V, ilc=U, d_hat=DH)
 
 
-__all__ = ["PlantModel", "step_reference", "harmonic_reference",
-           "PaperDisturbance", "TrialHistory", "simulate_lifted", "controller_system",
-           "realtime_loop", "simulate_time_domain"]
+__all__ = ["PlantModel", "step_reference", "harmonic_reference", "TrialHistory",
+           "simulate_lifted", "controller_system", "realtime_loop", "simulate_time_domain"]
 

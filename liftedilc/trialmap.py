@@ -164,7 +164,7 @@ def compensation_gain(kind: str, dt: float, *, system=None,
 
     Examples
     --------
-    >>> from liftedilc import compensation_gain
+    >>> from liftedilc.trialmap import compensation_gain
     >>> c = compensation_gain("custom", 1e-3, system=-0.5)
     >>> float(c.discrete.D[0, 0])
     -0.5

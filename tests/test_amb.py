@@ -6,12 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from liftedilc import (
-    NonFiniteError,
-    SystemTypeError,
-    continuous_relative_degree,
-    sampling_zeros,
-)
+from liftedilc import sampling_zeros
 from liftedilc.apps.amb import (
     AMB_DEFAULT,
     amb_linear_model,
@@ -20,7 +15,8 @@ from liftedilc.apps.amb import (
     amb_nonlinear_system,
     magnetic_force,
 )
-from liftedilc.errors import ParameterError, PhysicalLimitError
+from liftedilc.errors import NonFiniteError, ParameterError, PhysicalLimitError, SystemTypeError
+from liftedilc.lifting import continuous_relative_degree
 
 
 def test_default_preset_is_open_loop_unstable():

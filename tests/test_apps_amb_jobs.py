@@ -123,10 +123,10 @@ def test_lifted_comparison_figures_match_a_sample_by_sample_run():
     """The comparison's lifted tracking figures against simulate_bearing (sample by sample)."""
     import scipy.signal as sig
 
+    from liftedilc.apps.amb import paper_harmonic_reference
     from liftedilc.apps.amb import robust as ar
     from liftedilc.apps.amb.synthesize import _lifted_figures
     from liftedilc.laws.q_filtered import QFilteredLaw
-    from liftedilc.simulate import harmonic_reference
 
     b, a = sig.butter(2, 1000.0, fs=1e5)
 
@@ -136,7 +136,7 @@ def test_lifted_comparison_figures_match_a_sample_by_sample_run():
     N, K = 200, 6
     law = QFilteredLaw(Duck.taps, Duck.lead, N, Q=Duck.Q_forward, zero_phase=True)
     loop = ar.bearing_loop()
-    r = harmonic_reference(N, 1e-5, amplitude=1e-5)
+    r = paper_harmonic_reference(N, dt=1e-5, amplitude=1e-5)
     figs = _lifted_figures(law.update, ar.bearing_maps(loop, N, Duck.lead), r, sigma=1e-7,
                            trials=K, noise_trials=12, skip=2)
     run = ar.simulate_bearing(Duck(), r, K, loop=loop)

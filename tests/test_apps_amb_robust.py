@@ -152,7 +152,7 @@ def test_nonlinear_tracking_with_noise(reduced, noise):
 
 def test_voltage_limit_projection_holds_in_the_sample_by_sample_run():
     """A law that overshoots (P-type, Q at 1 kHz) kept at 60 V by the projected update."""
-    from liftedilc.simulate import harmonic_reference
+    from liftedilc.apps.amb import paper_harmonic_reference
 
     b, a = sig.butter(2, 1000.0, fs=1 / DT)
 
@@ -160,7 +160,7 @@ def test_voltage_limit_projection_holds_in_the_sample_by_sample_run():
         taps, lead, Q_forward = np.array([0.0, 0.0, 0.5]), 2, ct.tf(b, a, DT)
 
     n, K, limit = 200, 4, 60.0
-    r = harmonic_reference(n, DT, amplitude=1e-5)
+    r = paper_harmonic_reference(n, dt=DT, amplitude=1e-5)
     free = ar.simulate_bearing(Duck(), r, K)
     held = ar.simulate_bearing(Duck(), r, K, voltage_limit=limit)
     peaks = np.max(np.abs(free.voltage), axis=1)

@@ -8,8 +8,14 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.sparse.linalg import LinearOperator
 
-from liftedilc import CausalToeplitz, DimensionError, SingularMarkovError, SystemTypeError
-from liftedilc.errors import InvalidChoiceError, InverseGrowthWarning, ParameterError
+from liftedilc import CausalToeplitz, DimensionError
+from liftedilc.errors import (
+    InvalidChoiceError,
+    InverseGrowthWarning,
+    ParameterError,
+    SingularMarkovError,
+    SystemTypeError,
+)
 from liftedilc.operators import (
     BlockRealization,
     CausalBlockToeplitz,

@@ -38,6 +38,7 @@ from liftedilc.certification import (
 from liftedilc.errors import (
     DimensionError,
     InvalidChoiceError,
+    NonFiniteError,
     ParameterError,
     SystemTypeError,
     UnstableLoopError,
@@ -367,7 +368,7 @@ def test_bad_input():
         forcing_bound(np.eye(3), np.ones((1, 3)))
     with pytest.raises(SystemTypeError, match="realization"):
         sup_bound(CausalToeplitz([1.0, 0.5]))
-    with pytest.raises(liftedilc.NonFiniteError):
+    with pytest.raises(NonFiniteError):
         certify(np.array([[np.nan]]))
     # Unstable realization: the certificate notes that no N-independent bound exists.
     cert = certify(CausalToeplitz(0.5 * 1.1 ** np.arange(8),

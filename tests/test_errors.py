@@ -23,7 +23,9 @@ def test_every_warning_has_the_one_base_and_every_error_a_builtin_cause():
             assert issubclass(cls, errors.LiftedILCError), cls
             # Caught by code that knows nothing of liftedilc (python-control style).
             assert issubclass(cls, (ValueError, TypeError, ArithmeticError, OSError)), cls
-        assert cls.__name__ in errors.__all__ and hasattr(liftedilc, cls.__name__), cls
+        assert cls.__name__ in errors.__all__, cls
+    # The top level re-exports the two bases (and a few common classes), python-control style.
+    assert {"LiftedILCError", "LiftedILCWarning"} <= set(liftedilc.__all__)
 
 
 def test_one_filter_silences_every_liftedilc_warning():

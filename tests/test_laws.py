@@ -9,21 +9,17 @@ from numpy.testing import assert_allclose
 from liftedilc import (
     CausalToeplitz,
     DimensionError,
-    NormOptimalILC,
+    NormOptimalLaw,
     ParameterError,
-    SampleTimeError,
     Toeplitz,
     current_iteration_law,
-    d_type,
     lift,
-    lti_filter,
     p_type,
-    pd_type,
-    pi_filter,
     q_filter,
-    riccati_sweep,
 )
 from liftedilc.apps.amb import amb_linear_model
+from liftedilc.errors import SampleTimeError
+from liftedilc.laws import d_type, lti_filter, pd_type, pi_filter, riccati_sweep
 
 
 def _section(M_ext, N, lead):
@@ -106,12 +102,12 @@ def test_norm_optimal_closed_form_and_riccati_agree(plant, dt, weights):
     N = 250
     G = lift(plant, N, dt=dt)
     we, wdu, wu = weights
-    law = NormOptimalILC(we, wdu, wu)
+    law = NormOptimalLaw(G, we=we, wdu=wdu, wu=wu)
     rng = np.random.default_rng(4)
     e = rng.standard_normal(N) * 1e-3
     u = rng.standard_normal(N)
-    dense = law.update(G, u, e, method="dense")
-    ricc = law.update(G, u, e, method="riccati")
+    dense = law.update(u, e, method="dense")
+    ricc = law.update(u, e, method="riccati")
     assert_allclose(ricc, dense, rtol=0, atol=1e-9 * np.abs(dense - u).max())
     # Independent dense reference: the stacked least-squares problem.
     Gd = G.to_dense()
@@ -125,22 +121,22 @@ def test_norm_optimal_learning_matrix_and_trial_operator():
     N = 60
     G = lift(ct.tf([1.0], [1.0, 1.0]), N, dt=0.1)
     beta = 1e-2
-    law = NormOptimalILC(1.0, beta)
+    law = NormOptimalLaw(G, we=1.0, wdu=beta)
     Gd = G.to_dense()
-    L = law.learning_matrix(G)
+    L = law.learning_matrix()
     assert_allclose(L, np.linalg.solve(Gd.T @ Gd + beta * np.eye(N), Gd.T), atol=1e-12)
     T = np.eye(N) - Gd @ L
     assert_allclose(T, beta * np.linalg.inv(Gd @ Gd.T + beta * np.eye(N)), atol=1e-10)
     assert np.linalg.norm(T, 2) <= 1.0
-    Tu = law.trial_operator_u(G)
+    Tu = law.trial_operator_u()
     assert_allclose(Tu, beta * np.linalg.inv(Gd.T @ Gd + beta * np.eye(N)), atol=1e-10)
 
 
 def test_norm_optimal_bad_input():
     with pytest.raises(ParameterError, match="plant inversion"):
-        NormOptimalILC(1.0, 0.0, 0.0)
+        NormOptimalLaw(we=1.0, wdu=0.0, wu=0.0)
     with pytest.raises(ParameterError, match="we must be > 0"):
-        NormOptimalILC(-1.0, 1.0)
+        NormOptimalLaw(we=-1.0, wdu=1.0)
     G = CausalToeplitz([1.0, 0.5, 0.25])
     with pytest.raises(TypeError, match="realization"):
         riccati_sweep(G, np.ones(3), np.zeros(3), wdu=1.0)
@@ -170,7 +166,7 @@ def test_riccati_sweep_is_optimal_at_large_N():
     we, wdu, wu = 1.0, 1e-4, 1e-5
     rng = np.random.default_rng(7)
     e, u = rng.standard_normal(N) * 1e-3, rng.standard_normal(N) * 1e-3
-    du = NormOptimalILC(we, wdu, wu).update(G, u, e) - u        # auto: Riccati above 1500
+    du = NormOptimalLaw(G, we=we, wdu=wdu, wu=wu).update(u, e) - u   # auto: Riccati > 1500
     lhs = we * G.rmatvec(e - G.matvec(du, method="convolution"), method="convolution")
     rhs = (wdu + wu) * du + wu * u
     assert_allclose(lhs, rhs, rtol=0, atol=1e-9 * np.abs(rhs).max())

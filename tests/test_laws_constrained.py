@@ -234,7 +234,7 @@ def _lsq_reference(G, u, e, we, wdu, wu, lower, upper):
 @settings(max_examples=15, deadline=None)
 @given(st.integers(0, 2**32 - 1))
 def test_constrained_norm_optimal_law_against_closed_form_and_lsq_linear(seed):
-    from liftedilc.laws import ConstrainedNormOptimalLaw, NormOptimalILC
+    from liftedilc.laws import ConstrainedNormOptimalLaw, NormOptimalLaw
 
     rng = np.random.default_rng(seed)
     N = 8
@@ -242,7 +242,7 @@ def test_constrained_norm_optimal_law_against_closed_form_and_lsq_linear(seed):
     G = Gop.to_dense()
     u, e = rng.normal(size=N), rng.normal(size=N)
     we, wdu, wu = 1.0, rng.uniform(0.01, 1.0), rng.uniform(0.0, 0.1)
-    free = NormOptimalILC(we=we, wdu=wdu, wu=wu).update(G, u, e, method="dense")
+    free = NormOptimalLaw(G, we=we, wdu=wdu, wu=wu).update(u, e, method="dense")
     loose = ConstrainedNormOptimalLaw(G, we=we, wdu=wdu, wu=wu,
                                       upper=np.max(free) + 1.0).step(u, e)
     assert loose.status == "inactive"

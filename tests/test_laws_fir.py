@@ -6,7 +6,8 @@ import pytest
 import scipy.signal as sig
 from numpy.testing import assert_allclose
 
-from liftedilc import DimensionError, InvalidChoiceError, lift
+from liftedilc import DimensionError, lift
+from liftedilc.errors import InvalidChoiceError
 from liftedilc.laws import FIRLaw, LearningLaw, is_learning_law
 from liftedilc.operators import to_dense
 

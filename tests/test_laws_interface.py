@@ -9,15 +9,17 @@ import pytest
 import scipy.signal as sig
 from numpy.testing import assert_allclose
 
-from liftedilc import NumericalError, SystemTypeError, lift, pd_type, q_filter
+from liftedilc import lift, q_filter
+from liftedilc.errors import NumericalError, SystemTypeError
 from liftedilc.laws import (
     ArimotoLaw,
     CurrentIterationLaw,
     FIRLaw,
     LearningLaw,
-    NormOptimalILC,
+    NormOptimalLaw,
     current_iteration_law,
     is_learning_law,
+    pd_type,
 )
 from liftedilc.operators import to_dense
 
@@ -102,13 +104,13 @@ def test_current_iteration_law_maps_match_trials(plant, Q):
     assert law.realtime is law.P
 
 
-def test_norm_optimal_call_forms_and_maps():
+def test_norm_optimal_bound_forms_and_maps():
     G = lift(PLANT, N, dt=DT)
-    law = NormOptimalILC(we=1.0, wdu=1e-3)
-    bound = law.for_plant(G)
+    law = NormOptimalLaw(G, we=1.0, wdu=1e-3)
+    bound = NormOptimalLaw(we=1.0, wdu=1e-3).for_plant(G)
     e, u = np.cos(np.arange(N)), np.zeros(N)
     for method in ("dense", "riccati"):
-        assert np.array_equal(bound.update(u, e, method=method), law.update(G, u, e, method=method))
+        assert np.array_equal(bound.update(u, e, method=method), law.update(u, e, method=method))
     assert bound == law and bound.N == N
     U, E = _run(bound, PLANT, R, 5)
     _check_maps(bound.trial_maps(G), U, E)
@@ -120,7 +122,7 @@ def test_norm_optimal_call_forms_and_maps():
 
 def test_norm_optimal_with_input_weight_is_not_incremental():
     G = lift(PLANT, N, dt=DT)
-    law = NormOptimalILC(we=1.0, wdu=1e-3, wu=1e-3, plant=G)
+    law = NormOptimalLaw(G, we=1.0, wdu=1e-3, wu=1e-3)
     maps = law.trial_maps(G)
     assert not maps.incremental
     U, E = _run(law, PLANT, R, 40)
@@ -141,18 +143,22 @@ def test_norm_optimal_with_input_weight_is_not_incremental():
 def test_norm_optimal_strongly_unstable_plant_is_a_numerical_error():
     G = lift(ct.tf([1.0], [1.0, -50.0]), 300, dt=0.01)      # grows like exp(0.5 n)
     with pytest.raises(NumericalError, match="not numerically positive definite"):
-        NormOptimalILC(1.0, 1e-3).update(G, np.zeros(300), np.ones(300), method="dense")
+        NormOptimalLaw(G, we=1.0, wdu=1e-3).update(np.zeros(300), np.ones(300),
+                                                   method="dense")
 
 
 def test_norm_optimal_unbound_and_bad_calls():
-    law = NormOptimalILC(1.0, 1e-2)
+    law = NormOptimalLaw(we=1.0, wdu=1e-2)
     assert is_learning_law(law)
     with pytest.raises(SystemTypeError, match="for_plant"):
         _ = law.N
     with pytest.raises(SystemTypeError, match="no plant"):
         law.update(np.zeros(3), np.zeros(3))
-    with pytest.raises(SystemTypeError, match=r"\(u, e\) or \(G, u, e\)"):
-        law.update(np.zeros(3))
+    G = lift(PLANT, 3, dt=DT)
+    with pytest.raises(TypeError):              # update(u, e) only: the plant is bound
+        NormOptimalLaw(G, we=1.0, wdu=1e-2).update(G, np.zeros(3), np.zeros(3))
+    with pytest.raises(SystemTypeError, match="keyword-only"):
+        NormOptimalLaw(1.0, wdu=1e-2)           # weights are keyword-only
 
 
 def test_every_law_implements_the_protocol_and_records_json():
@@ -160,7 +166,7 @@ def test_every_law_implements_the_protocol_and_records_json():
     laws = [ArimotoLaw(pd_type(0.8, 0.01, N, DT), label="PD"),
             current_iteration_law(ct.tf([0.3, 0.5], [1.0, 0.0]), 0.5, N, DT),
             CurrentIterationLaw(P=None, Q=q_filter((2, 3.0), N, DT, zero_phase=True)),
-            NormOptimalILC(1.0, 1e-3).for_plant(G),
+            NormOptimalLaw(G, we=1.0, wdu=1e-3),
             FIRLaw([0.5, 1.0, 0.2], 1, N, window="truncated")]
     for law in laws:
         assert isinstance(law, LearningLaw) and is_learning_law(law)

@@ -241,7 +241,7 @@ def _dense_norm_optimal(Gd, p, m, N, We, Wdu, Wu):
 
 @pytest.mark.parametrize("kind, N", [("stable", 60), ("unstable", 30), ("wide", 40)])
 def test_norm_optimal_weight_matrices_dense_riccati_and_reference(kind, N):
-    from liftedilc.laws import NormOptimalILC, riccati_sweep
+    from liftedilc.laws import NormOptimalLaw, riccati_sweep
 
     sysd = _plant(kind)
     p, m = sysd.noutputs, sysd.ninputs
@@ -252,7 +252,7 @@ def test_norm_optimal_weight_matrices_dense_riccati_and_reference(kind, N):
     rng = np.random.default_rng(6)
     e, u = rng.standard_normal(N * p), rng.standard_normal(N * m)
     want = u + np.linalg.solve(M, rhs(u, e))
-    law = NormOptimalILC(we=We, wdu=Wdu, wu=Wu).for_plant(G)
+    law = NormOptimalLaw(we=We, wdu=Wdu, wu=Wu).for_plant(G)
     assert law.matrix_weights and law.N == N
     for method in ("dense", "riccati"):
         got = law.update(u, e, method=method)
@@ -271,13 +271,13 @@ def test_norm_optimal_weight_matrices_dense_riccati_and_reference(kind, N):
 
 @pytest.mark.parametrize("kind", ["stable", "unstable"])
 def test_norm_optimal_matrix_weights_trial_by_trial(kind):
-    from liftedilc.laws import NormOptimalILC
+    from liftedilc.laws import NormOptimalLaw
 
     sysd = _plant(kind)
     N, p, m = 25, 2, 2
     We, Wdu = np.array([[2.0, 0.3], [0.3, 1.0]]), np.array([[1e-2, 0.0], [0.0, 3e-2]])
     G = lift(sysd, N)
-    law = NormOptimalILC(we=We, wdu=Wdu).for_plant(G)
+    law = NormOptimalLaw(we=We, wdu=Wdu).for_plant(G)
     Gd = _dense_plant(sysd, N)
     M, _, Web, *_ = _dense_norm_optimal(Gd, p, m, N, We, Wdu, np.zeros((m, m)))
     Te = np.eye(N * p) - Gd @ np.linalg.solve(M, Gd.T @ Web)
@@ -298,7 +298,7 @@ def test_norm_optimal_matrix_weights_trial_by_trial(kind):
 
 @pytest.mark.parametrize("kind", ["stable", "unstable"])
 def test_norm_optimal_input_weight_trial_by_trial_in_input_space(kind):
-    from liftedilc.laws import NormOptimalILC
+    from liftedilc.laws import NormOptimalLaw
 
     sysd = _plant(kind)
     N, p, m = 20, 2, 2
@@ -308,7 +308,7 @@ def test_norm_optimal_input_weight_trial_by_trial_in_input_space(kind):
     M, _, Web, Wdub, Wub = _dense_norm_optimal(Gd, p, m, N, We, Wdu, Wu)
     Le = np.linalg.solve(M, Gd.T @ Web)
     Tu = np.linalg.solve(M, Wdub)                    # = I - M^-1 (G' W_e G + W_u)
-    law = NormOptimalILC(we=We, wdu=Wdu, wu=Wu).for_plant(G)
+    law = NormOptimalLaw(we=We, wdu=Wdu, wu=Wu).for_plant(G)
     maps = law.trial_maps(G)
     assert not maps.incremental
     assert_allclose(maps.input, Tu, atol=1e-10)
@@ -323,30 +323,30 @@ def test_norm_optimal_input_weight_trial_by_trial_in_input_space(kind):
 
 def test_norm_optimal_one_by_one_block_is_siso_and_weight_errors():
     from liftedilc import DimensionError, ParameterError
-    from liftedilc.laws import NormOptimalILC
+    from liftedilc.laws import NormOptimalLaw
 
     sysd = ct.c2d(ct.ss(ct.tf([1.0], [1.0, 0.7, 2.0])), DT)
     N = 40
     G = lift(sysd, N)
     Gb = CausalBlockToeplitz(G.column)               # 1 x 1 blocks, no realization
     e, u = np.cos(np.arange(N)), np.linspace(0, 1, N)
-    siso = NormOptimalILC(we=2.0, wdu=1e-2, wu=1e-3).update(G, u, e, method="dense")
-    mat = NormOptimalILC(we=[[2.0]], wdu=[[1e-2]], wu=[[1e-3]]).update(Gb, u, e,
-                                                                       method="dense")
+    siso = NormOptimalLaw(G, we=2.0, wdu=1e-2, wu=1e-3).update(u, e, method="dense")
+    mat = NormOptimalLaw(Gb, we=[[2.0]], wdu=[[1e-2]], wu=[[1e-3]]).update(u, e,
+                                                                           method="dense")
     assert_allclose(mat, siso, rtol=1e-12, atol=0)
     Gr = CausalBlockToeplitz.from_siso(G.as_causal())
-    rich = NormOptimalILC(we=[[2.0]], wdu=[[1e-2]], wu=[[1e-3]]).update(Gr, u, e,
-                                                                        method="riccati")
+    rich = NormOptimalLaw(Gr, we=[[2.0]], wdu=[[1e-2]], wu=[[1e-3]]).update(u, e,
+                                                                            method="riccati")
     assert_allclose(rich, siso, rtol=1e-9, atol=0)
     with pytest.raises(ParameterError, match="positive definite"):
-        NormOptimalILC(we=np.diag([1.0, 0.0]), wdu=1e-2)
+        NormOptimalLaw(we=np.diag([1.0, 0.0]), wdu=1e-2)
     with pytest.raises(ParameterError, match="symmetric"):
-        NormOptimalILC(we=[[1.0, 0.5], [0.0, 1.0]], wdu=1e-2)
+        NormOptimalLaw(we=[[1.0, 0.5], [0.0, 1.0]], wdu=1e-2)
     with pytest.raises(ParameterError, match="wdu \\+ wu"):
-        NormOptimalILC(we=np.eye(2), wdu=np.diag([1.0, 0.0]))
+        NormOptimalLaw(we=np.eye(2), wdu=np.diag([1.0, 0.0]))
     with pytest.raises(DimensionError, match="3 x 3 but the plant has 2 outputs"):
-        NormOptimalILC(we=np.eye(3), wdu=1e-2).update(lift(_plant("stable"), 5),
-                                                      np.zeros(10), np.zeros(10))
+        NormOptimalLaw(lift(_plant("stable"), 5), we=np.eye(3), wdu=1e-2).update(
+            np.zeros(10), np.zeros(10))
 
 
 def dense(X, k: int) -> np.ndarray:
@@ -450,7 +450,7 @@ def test_block_q_filtered_law_against_dense(q, kind):
 def test_one_by_one_block_fir_law_is_the_siso_law_and_records_are_json():
     import json
 
-    from liftedilc.laws import FIRLaw, NormOptimalILC, QFilteredLaw, current_iteration_law
+    from liftedilc.laws import FIRLaw, NormOptimalLaw, QFilteredLaw, current_iteration_law
 
     sysd = ct.c2d(ct.ss(ct.tf([1.0], [1.0, 0.7, 2.0])), DT)
     N, lead, taps = 20, 1, np.array([0.1, 0.8, 0.2])
@@ -467,7 +467,7 @@ def test_one_by_one_block_fir_law_is_the_siso_law_and_records_are_json():
                                              np.eye(2), DT)),
             current_iteration_law(KP, ct.ss([[0.5]], [[1.0, 0.0]], [[0.2], [0.1]], KP, DT),
                                   6, DT),
-            NormOptimalILC(we=np.eye(2), wdu=np.diag([1e-2, 2e-2])).for_plant(Gm)]
+            NormOptimalLaw(we=np.eye(2), wdu=np.diag([1e-2, 2e-2])).for_plant(Gm)]
     for law in laws:
         json.dumps(law.record())
         assert law.name

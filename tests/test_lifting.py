@@ -6,20 +6,16 @@ import pytest
 import scipy.signal as sig
 from numpy.testing import assert_allclose
 
-from liftedilc import (
-    DimensionError,
+from liftedilc import DimensionError, ParameterError, lift
+from liftedilc.apps.amb import amb_linear_model
+from liftedilc.errors import (
     InvalidChoiceError,
     NotSISOError,
-    ParameterError,
     SampleTimeError,
     SingularMarkovError,
     SystemTypeError,
-    discretize,
-    lift,
-    markov,
-    relative_degree,
 )
-from liftedilc.apps.amb import amb_linear_model
+from liftedilc.lifting import discretize, relative_degree, sampled_markov_parameters
 
 
 def _rel(a, b):
@@ -87,7 +83,7 @@ def test_markov_parameters_match_closed_form():
     # (docs/theory/lifting.md, "How small h_r is").
     from liftedilc.apps.amb import AMB_DEFAULT as p
 
-    h = markov(amb_linear_model(), 3, dt=1e-5, input=0)
+    h = sampled_markov_parameters(amb_linear_model(), 3, dt=1e-5, input_indices=0)
     assert h[0] == 0.0
     assert_allclose(h[1], p.ki * 1e-15 / (6 * p.mass * p.Ls), rtol=1e-3)
 
@@ -114,7 +110,7 @@ def test_markov_rtol_detection_is_relative():
     # h_1 = 1e-12 relative to h_2 = 1: below markov_rtol=1e-8 it counts as zero.
     A = np.array([[0.0, 0.0], [1.0, 0.0]])
     sysd = ct.ss(A, [[1.0], [0.0]], [[1e-12, 1.0]], 0.0, 1.0)
-    from liftedilc import MarkovTruncationWarning
+    from liftedilc.errors import MarkovTruncationWarning
     with pytest.warns(MarkovTruncationWarning, match="drops h_1"):
         assert relative_degree(sysd) == 2
     assert relative_degree(sysd, markov_rtol=1e-14) == 1
@@ -135,7 +131,7 @@ def test_bad_systems():
     with pytest.raises(NotSISOError, match="2 inputs"):
         lift_siso(amb_linear_model(), 10, dt=1e-5)
     with pytest.raises(DimensionError, match="input=2 out of range"):
-        lift(amb_linear_model(), 10, dt=1e-5, input=2)
+        lift(amb_linear_model(), 10, dt=1e-5, input_indices=2)
     with pytest.raises(SystemTypeError, match="control.StateSpace or control.TransferFunction"):
         lift(np.eye(2), 10, dt=0.1)
     with pytest.raises(ParameterError, match="N must be >= 1, got 0"):
@@ -158,33 +154,28 @@ def test_improper_transfer_function_is_refused():
 def test_overflowing_impulse_response_is_a_numerical_error():
     import control as ct
 
-    from liftedilc import NumericalError
+    from liftedilc.errors import NumericalError
 
     with pytest.raises(NumericalError, match="overflows at sample"):
         lift(ct.tf([1.0], [1.0, -200.0]), 400, dt=0.01)         # grows like exp(2 n)
 
 
-def test_channel_keywords_follow_python_control_and_keep_the_old_names():
+def test_channel_keywords_follow_python_control():
     import control as ct
 
-    from liftedilc import InvalidChoiceError
-    from liftedilc.lifting import sampled_markov_parameters
+    from liftedilc.errors import InvalidChoiceError
 
     sys = amb_linear_model()
     dt, N = 1e-5, 30
     new = lift(sys, N, dt=dt, input_indices=1, shift=1)
-    old = lift(sys, N, dt=dt, input=1, shift=1)
-    assert np.array_equal(new.column, old.column)
     # Independent reference: python-control's impulse response of the ZOH channel (its
     # discrete impulse is 1/dt at the first sample).
     resp = ct.impulse_response(ct.c2d(sys, dt), timepts=dt * np.arange(N + 1),
                                input_indices=1)
     assert_allclose(new.column, dt * np.ravel(resp.outputs)[1:], rtol=1e-9,
                     atol=1e-12 * np.abs(new.column).max())
-    assert np.array_equal(markov(sys, 5, dt=dt, input=0),
+    assert np.array_equal(sampled_markov_parameters(sys, 5, dt=dt, input_indices=0),
                           sampled_markov_parameters(sys, 5, dt=dt, input_indices=[0]))
-    with pytest.raises(InvalidChoiceError, match="not both"):
-        lift(sys, N, dt=dt, input=0, input_indices=0)
     with pytest.raises(InvalidChoiceError, match="unexpected keyword"):
         lift(sys, N, dt=dt, inputs=0)
     with pytest.raises(DimensionError, match="one channel"):
@@ -194,7 +185,7 @@ def test_channel_keywords_follow_python_control_and_keep_the_old_names():
 def test_continuous_relative_degree_of_an_ill_scaled_companion_form():
     # 1/(s+100)^3: ||A|| ~ 1e6 in companion form, relative degree 3 (issue: it raised
     # "zero transfer function" when C A^k B was compared with ||A||^k).
-    from liftedilc import continuous_relative_degree
+    from liftedilc.lifting import continuous_relative_degree
     assert continuous_relative_degree(ct.tf([1.0], [1, 300, 3e4, 1e6])) == 3
     assert continuous_relative_degree(ct.tf([1.0, 5.0], [1, 300, 3e4, 1e6])) == 2
     assert continuous_relative_degree(ct.tf([2.0, 0, 0], [1, 300, 3e4, 1e6])) == 1
@@ -203,7 +194,7 @@ def test_continuous_relative_degree_of_an_ill_scaled_companion_form():
 def test_a_dropped_tiny_markov_parameter_warns_and_the_shift_can_be_forced():
     import warnings as _w
 
-    from liftedilc import MarkovTruncationWarning
+    from liftedilc.errors import MarkovTruncationWarning
     sys_ = ct.tf([1e-9, 1], [1, 0, 0], 1)          # h1 = 1e-9, h2 = 1
     with pytest.warns(MarkovTruncationWarning, match="h_1 = 1.000e-09"):
         G = lift(sys_, 6)

@@ -5,19 +5,15 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from liftedilc import (
-    CausalToeplitz,
-    DimensionError,
+from liftedilc import CausalToeplitz, DimensionError, inner_loop, lift, place_feedback
+from liftedilc.apps.amb import AMB_DEFAULT, amb_feedback, amb_linear_model
+from liftedilc.errors import (
     InvalidChoiceError,
     NotSISOError,
     SampleTimeError,
     UnstableLoopError,
-    delay_operator,
-    inner_loop,
-    lift,
-    place_feedback,
 )
-from liftedilc.apps.amb import AMB_DEFAULT, amb_feedback, amb_linear_model
+from liftedilc.laws import delay_operator
 
 DT = 1e-5
 

@@ -6,7 +6,8 @@ import pytest
 import scipy.signal as sig
 from numpy.testing import assert_allclose
 
-from liftedilc import DimensionError, NumericalError, lift
+from liftedilc import DimensionError, lift
+from liftedilc.errors import NumericalError
 from liftedilc.laws.q_filtered import QFilteredLaw
 from liftedilc.noise import frequency_noise_rms, stationary_noise
 from liftedilc.operators import fir_frequency_response

@@ -5,16 +5,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from liftedilc import (
-    ObserverError,
-    augmented_plant,
-    check_observable,
-    design_eso,
-    eso_from_gain,
-    lift,
-    validate_gain,
-)
+from liftedilc import design_eso, lift
 from liftedilc.apps.amb import amb_eso, amb_eso_from_gain, amb_eso_poles, amb_linear_model
+from liftedilc.errors import ObserverError
+from liftedilc.observers import augmented_plant, check_observable, eso_from_gain, validate_gain
 
 PAPER_L = [-547.2, -340.0, -40.0, -60.0]
 DT = 1e-5

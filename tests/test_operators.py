@@ -13,12 +13,12 @@ from liftedilc import (
     CausalToeplitz,
     DimensionError,
     LiftedOperator,
-    SystemTypeError,
     Toeplitz,
     as_operator,
     frequency_response,
     lift,
 )
+from liftedilc.errors import SystemTypeError
 from liftedilc.operators import (
     DenseOperator,
     MatrixFreeOperator,

@@ -11,7 +11,8 @@ import pytest
 import scipy.signal as sig
 from numpy.testing import assert_allclose
 
-from liftedilc import DimensionError, SystemTypeError, lift
+from liftedilc import DimensionError, lift
+from liftedilc.errors import SystemTypeError
 from liftedilc.laws.q_filtered import QFilteredLaw
 
 PLANTS = {

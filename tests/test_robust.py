@@ -11,7 +11,8 @@ import pytest
 import scipy.signal as sig
 from numpy.testing import assert_allclose
 
-from liftedilc import ParameterError, SystemTypeError, UnstableLoopError
+from liftedilc import ParameterError
+from liftedilc.errors import SystemTypeError, UnstableLoopError
 from liftedilc.operators.statespace import realization
 from liftedilc.robust import compute_margins, factor, robust_condition
 from liftedilc.uncertainty import (

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 import scipy.signal as sig
 
-from liftedilc import DesignCheckError, lift
+from liftedilc import lift
+from liftedilc.errors import DesignCheckError
 from liftedilc.synthesis.robust_design import synthesize_robust_filter
 from liftedilc.uncertainty import InputDelay, ParametricSet
 

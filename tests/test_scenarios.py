@@ -4,15 +4,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from liftedilc import (
-    InvalidChoiceError,
-    ObserverError,
-    TrialMap,
-    UnstableLoopError,
-    simulate_lifted,
-)
+from liftedilc import TrialMap, simulate_lifted
 from liftedilc.apps.amb import audit_published, load_preset, reproduce_report_text
 from liftedilc.apps.amb.presets import PRESET_NAMES
+from liftedilc.errors import InvalidChoiceError, ObserverError, UnstableLoopError
 
 
 def test_presets_load_and_expose_their_parts():

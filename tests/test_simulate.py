@@ -6,15 +6,19 @@ from numpy.testing import assert_allclose
 
 from liftedilc import (
     DimensionError,
-    PaperDisturbance,
-    PhysicalLimitError,
-    SystemTypeError,
     harmonic_reference,
     simulate_lifted,
     simulate_time_domain,
     step_reference,
 )
-from liftedilc.apps.amb import AMBNonlinearPlant, load_preset
+from liftedilc.apps.amb import (
+    AMBNonlinearPlant,
+    PaperDisturbance,
+    load_preset,
+    paper_harmonic_reference,
+    paper_step_reference,
+)
+from liftedilc.errors import ParameterError, PhysicalLimitError, SystemTypeError
 
 
 @pytest.fixture(scope="module")
@@ -41,10 +45,23 @@ def test_disturbance_estimate_in_time_domain(physical):
 
 def test_signals():
     N, dt = 1000, 1e-5
-    r = harmonic_reference(N, dt)
     t = dt * np.arange(N + 1)
-    assert_allclose(r, 0.5e-3 * (1 - np.exp(-1200 * t)) * np.sin(3000 * t))
-    assert_allclose(step_reference(N, dt), 0.5e-3)
+    # Generic: every number from the caller (closed forms as the reference).
+    r = harmonic_reference(N, dt=dt, amplitude=2.0, omega=50.0, rate=10.0)
+    assert_allclose(r, 2.0 * (1 - np.exp(-10.0 * t)) * np.sin(50.0 * t), rtol=1e-14)
+    assert_allclose(harmonic_reference(N, dt=dt, amplitude=2.0, omega=50.0),
+                    2.0 * np.sin(50.0 * t), rtol=1e-14)
+    assert_allclose(step_reference(N, dt=dt, amplitude=0.3), 0.3)
+    with pytest.raises(TypeError, match="omega"):
+        harmonic_reference(N, dt=dt, amplitude=1.0)        # no bearing default
+    with pytest.raises(TypeError, match="amplitude"):
+        step_reference(N, dt=dt)
+    with pytest.raises(ParameterError, match="rate must be > 0"):
+        harmonic_reference(N, dt=dt, amplitude=1.0, omega=1.0, rate=-1.0)
+    # The bearing paper's signals (Sec. 6) live in liftedilc.apps.amb.
+    assert_allclose(paper_harmonic_reference(N, dt=dt),
+                    0.5e-3 * (1 - np.exp(-1200 * t)) * np.sin(3000 * t))
+    assert_allclose(paper_step_reference(N, dt=dt), 0.5e-3)
     d1, d2 = PaperDisturbance(1.0), PaperDisturbance(2.5)
     assert_allclose(d2(4, t), 2.5 * d1(4, t), rtol=1e-15)
     assert_allclose(d1(0, t), 0.0)
@@ -53,7 +70,7 @@ def test_signals():
 
 def test_nonlinear_model_small_and_large_amplitude(physical):
     scheme = physical.scheme("classical")
-    r = harmonic_reference(physical.N, physical.dt, amplitude=1e-6)
+    r = paper_harmonic_reference(physical.N, dt=physical.dt, amplitude=1e-6)
     lin = simulate_time_domain(scheme, r, None, 1)
     nl = simulate_time_domain(scheme, r, None, 1,
                               plant_model=AMBNonlinearPlant(physical.params, physical.dt))
@@ -89,7 +106,6 @@ def test_disturbance_amplitude_must_be_finite():
     import pytest
 
     from liftedilc.errors import NonFiniteError
-    from liftedilc.simulate import PaperDisturbance
 
     with pytest.raises(NonFiniteError, match="amplitude must be a finite number, got nan"):
         PaperDisturbance(float("nan"))

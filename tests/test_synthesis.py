@@ -10,24 +10,26 @@ import pytest
 from numpy.testing import assert_allclose
 
 from liftedilc import (
-    CausalLimitWarning,
     CausalToeplitz,
     DimensionError,
-    InaccurateSolutionWarning,
-    InvalidChoiceError,
     InverseGrowthWarning,
-    NonFiniteError,
-    NotSISOError,
     ParameterError,
-    SampleTimeError,
-    SolverFailedError,
-    SystemTypeError,
     Toeplitz,
-    UnstableLoopError,
     lift,
     sampling_zeros,
 )
 from liftedilc.apps.amb import amb_eso, amb_linear_model
+from liftedilc.errors import (
+    CausalLimitWarning,
+    InaccurateSolutionWarning,
+    InvalidChoiceError,
+    NonFiniteError,
+    NotSISOError,
+    SampleTimeError,
+    SolverFailedError,
+    SystemTypeError,
+    UnstableLoopError,
+)
 from liftedilc.operators.frequency import fir_frequency_response
 from liftedilc.synthesis import (
     causal_limit,
@@ -35,7 +37,6 @@ from liftedilc.synthesis import (
     design_trial_map,
     inverse_model_filter,
     learning_correction,
-    learning_update,
     synthesize_compensation_gain,
     synthesize_learning_filter,
 )
@@ -185,15 +186,14 @@ def test_trial_map_dense_reference_and_simulation(plant, dt):
     assert_allclose(f1, Tt @ f0, rtol=0, atol=1e-9 * atol * np.abs(f0).max() / 1e-12)
 
 
-def test_learning_update_is_the_correction_alias():
-    # learning_update is kept as an alias: it returns Delta u = L e, not u_{k+1}; the
-    # reference is the convolution written out sample by sample.
+def test_learning_correction_is_the_written_out_convolution():
+    # learning_correction returns Delta u = L e, not u_{k+1}; the reference is the
+    # convolution written out sample by sample.
     d = synthesize_learning_filter(third_order(), 4, 2, dt=DT, grid=64)
     e = np.random.default_rng(3).standard_normal(9)
     ref = np.array([sum(d.taps[k] * e[m + d.lead - k] for k in range(d.taps.size)
                         if 0 <= m + d.lead - k < e.size) for m in range(-d.lead, e.size)])
     assert_allclose(learning_correction(d, e), ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
-    assert_allclose(learning_update(d, e), ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
 def _is_toeplitz(T, tol):

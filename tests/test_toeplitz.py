@@ -9,19 +9,15 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 from scipy.sparse.linalg import LinearOperator
 
-from liftedilc import (
-    CausalToeplitz,
-    DimensionError,
-    InverseGrowthWarning,
+from liftedilc import CausalToeplitz, DimensionError, InverseGrowthWarning, Toeplitz
+from liftedilc.errors import (
+    InvalidChoiceError,
     NonFiniteError,
+    ParameterError,
     SingularMarkovError,
     SystemTypeError,
-    Toeplitz,
-    aslinearoperator,
-    realization,
-    to_dense,
 )
-from liftedilc.errors import InvalidChoiceError, ParameterError
+from liftedilc.operators import aslinearoperator, realization, to_dense
 
 RTOL = 1e-12
 
@@ -198,7 +194,7 @@ def test_bad_operands():
 
 
 def test_bad_realizations():
-    from liftedilc import NotSISOError
+    from liftedilc.errors import NotSISOError
 
     with pytest.raises(DimensionError, match="A must be square"):
         realization(np.ones((2, 3)), [1, 1], [1, 1], 0)

@@ -9,16 +9,11 @@ from liftedilc import (
     CausalToeplitz,
     DimensionError,
     ILCScheme,
-    InvalidChoiceError,
     InverseGrowthWarning,
-    SingularMarkovError,
-    UnstableLoopError,
-    compensation_gain,
     current_iteration_law,
     design_eso,
     lift,
     p_type,
-    pd_type,
     simulate_lifted,
     simulate_time_domain,
 )
@@ -29,6 +24,9 @@ from liftedilc.apps.amb import (
     amb_linear_model,
     amb_scheme,
 )
+from liftedilc.errors import InvalidChoiceError, SingularMarkovError, UnstableLoopError
+from liftedilc.laws import pd_type
+from liftedilc.trialmap import compensation_gain
 
 DT = 1e-5
 # Mass-spring-damper, force input, disturbance through 0.5 * B_u (matched: -0.5 is exact).
@@ -191,7 +189,8 @@ def test_scheme_validation():
 
 
 def test_zero_phase_q_gives_lazy_T_matching_dense_and_time_domain():
-    from liftedilc import CurrentIterationLaw, q_filter, to_dense
+    from liftedilc import CurrentIterationLaw, q_filter
+    from liftedilc.operators import to_dense
     N, dt = 150, 0.01
     Q = q_filter((2, 5.0), N, dt, zero_phase=True)
     law = CurrentIterationLaw(P=current_iteration_law(ct.tf([5.0, 2.0], [1.0, 0.0]), 0, N,
@@ -250,11 +249,11 @@ def _siso_trials(law, r, trials, dt, feedback=None):
 
 @pytest.mark.parametrize("make_law", ["arimoto", "norm-optimal", "fir-truncated"])
 def test_scheme_takes_any_law_on_a_plain_siso_plant(make_law):
-    from liftedilc.laws import ArimotoLaw, FIRLaw, NormOptimalILC
+    from liftedilc.laws import ArimotoLaw, FIRLaw, NormOptimalLaw
     N, dt = 80, 0.02
     G = lift(SISO, N, dt=dt)
     law = {"arimoto": lambda: ArimotoLaw(pd_type(0.6, 0.005, N, dt, lead=1)),
-           "norm-optimal": lambda: NormOptimalILC(1.0, 1e-2).for_plant(G),
+           "norm-optimal": lambda: NormOptimalLaw(G, we=1.0, wdu=1e-2),
            "fir-truncated": lambda: FIRLaw([0.3, 0.8, -0.1], 1, N, window="truncated")}[
         make_law]()
     scheme = ILCScheme(plant=SISO, dt=dt, N=N, law=law, ilc_input="voltage")
@@ -283,15 +282,15 @@ def test_scheme_with_inner_feedback_on_a_plain_siso_plant():
 
 
 def test_scheme_refuses_laws_it_cannot_iterate():
-    from liftedilc.laws import FIRLaw, NormOptimalILC
+    from liftedilc.laws import FIRLaw, NormOptimalLaw
     N, dt = 30, 0.02
     G = lift(SISO, N, dt=dt)
     with pytest.raises(DimensionError, match="input window has 32 samples"):
         ILCScheme(plant=SISO, dt=dt, N=N, law=FIRLaw([0.2, 0.3, 1.0], 2, N),
                   ilc_input="voltage")
     with pytest.raises(TypeError, match="for_plant"):
-        ILCScheme(plant=SISO, dt=dt, N=N, law=NormOptimalILC(1.0, 1e-2), ilc_input="voltage")
-    weighted = NormOptimalILC(1.0, 1e-2, 1e-3).for_plant(G)
+        ILCScheme(plant=SISO, dt=dt, N=N, law=NormOptimalLaw(we=1.0, wdu=1e-2), ilc_input="voltage")
+    weighted = NormOptimalLaw(G, we=1.0, wdu=1e-2, wu=1e-3)
     with pytest.raises(InvalidChoiceError, match="not incremental"):
         ILCScheme(plant=SISO, dt=dt, N=N, law=weighted, ilc_input="voltage").trial_map()
     with pytest.raises(TypeError, match="learning law"):

@@ -14,15 +14,15 @@ import scipy.signal as sig
 # files again, and classes from two imports of one file would not match.
 from liftedilc import (
     ArimotoLaw,
-    DenseOperator,
     ILCScheme,
-    compensation_gain,
     p_type,
     simulate_lifted,
     simulate_time_domain,
     trial_map,
 )
 from liftedilc.errors import DimensionError, SystemTypeError
+from liftedilc.operators import DenseOperator
+from liftedilc.trialmap import compensation_gain
 
 DT, N, TRIALS = 0.1, 30, 10
 

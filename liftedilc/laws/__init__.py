@@ -5,7 +5,7 @@
 :mod:`.filters`             lifted filters (delay, LTI, PI, Q-filters): operators, not laws
 :mod:`.arimoto`             P/D/PD operators and :class:`ArimotoLaw` (``u + L e``)
 :mod:`.current_iteration`   :class:`CurrentIterationLaw` (real-time ``P``, offline ``Q``)
-:mod:`.norm_optimal`        :class:`NormOptimalILC`, :func:`riccati_sweep`
+:mod:`.norm_optimal`        :class:`NormOptimalLaw`, :func:`riccati_sweep`
 :mod:`.fir`                 :class:`FIRLaw` (FIR ``L`` with lead taps, two input windows)
 :mod:`.q_filtered`          :class:`QFilteredLaw` (``Q (u + L e)`` on the pre-actuated window)
 :mod:`.constrained`         actuator limits: :func:`project_input`, :class:`ConstrainedLaw`;
@@ -24,7 +24,7 @@ from .norm_optimal import (
     NORM_OPTIMAL_DENSE_MAX_N,
     NORM_OPTIMAL_METHODS,
     RICCATI_CONVERGED_RTOL,
-    NormOptimalILC,
+    NormOptimalLaw,
     riccati_sweep,
 )
 from .q_filtered import QFilteredLaw
@@ -34,7 +34,7 @@ __all__ = ["LawMaps", "LearningLaw", "is_learning_law", "realtime_filter", "inpu
            "NORM_OPTIMAL_METHODS",
            "delay_operator", "p_type", "d_type", "pd_type", "lti_filter", "pi_system",
            "pi_filter", "q_filter", "CurrentIterationLaw", "current_iteration_law",
-           "NormOptimalILC", "riccati_sweep", "ArimotoLaw", "FIRLaw", "FIR_WINDOWS",
+           "NormOptimalLaw", "riccati_sweep", "ArimotoLaw", "FIRLaw", "FIR_WINDOWS",
            "QFilteredLaw",
            "PROJECTION_SOLVER_TOL", "PROJECTION_FEASIBILITY_RTOL", "ConstrainedUpdate",
            "FixedPointCheck", "ConstrainedLaw", "ConstrainedNormOptimalLaw",

@@ -140,7 +140,7 @@ def pd_type(kp, kd, N: int, dt: float, *, lead: int = 0):
 
     Examples
     --------
-    >>> from liftedilc import pd_type
+    >>> from liftedilc.laws import pd_type
     >>> pd_type(1.0, 0.1, 3, 0.1).to_dense()
     array([[ 2.,  0.,  0.],
            [-1.,  2.,  0.],

@@ -31,7 +31,7 @@ from .constrained import (
     _solve_checked,
     _state_expr,
 )
-from .norm_optimal import NormOptimalILC
+from .norm_optimal import NormOptimalLaw
 
 
 class ConstrainedNormOptimalLaw:
@@ -40,7 +40,7 @@ class ConstrainedNormOptimalLaw:
     ``u_{k+1} = argmin we |e_{k+1}|^2 + wdu |u_{k+1} - u_k|^2 + wu |u_{k+1}|^2`` over the
     limits of :func:`project_input`, with the model's prediction
     ``e_{k+1} = e_k - G (u_{k+1} - u_k)``. When the unconstrained optimum (the closed form
-    of :class:`~liftedilc.laws.norm_optimal.NormOptimalILC`) satisfies the limits it is the
+    of :class:`~liftedilc.laws.norm_optimal.NormOptimalLaw`) satisfies the limits it is the
     constrained optimum too and is returned without solving (status ``"inactive"``).
 
     Parameters
@@ -48,7 +48,7 @@ class ConstrainedNormOptimalLaw:
     G : operator or ndarray
         The lifted plant model (N x N).
     we, wdu, wu : float
-        The weights of :class:`~liftedilc.laws.norm_optimal.NormOptimalILC`.
+        The weights of :class:`~liftedilc.laws.norm_optimal.NormOptimalLaw`.
     **limits
         The keywords of :func:`project_input`.
 
@@ -69,7 +69,7 @@ class ConstrainedNormOptimalLaw:
         unknown = sorted(set(limits) - set(_LIMIT_KEYS))
         if unknown:
             raise ParameterError(f"unknown limit(s) {unknown}; valid: {list(_LIMIT_KEYS)}")
-        self._unconstrained = NormOptimalILC(we=we, wdu=wdu, wu=wu).for_plant(G)
+        self._unconstrained = NormOptimalLaw(we=we, wdu=wdu, wu=wu).for_plant(G)
         op = as_operator(G)
         self.G = op.to_dense()
         self._real = _causal_realization(op, self.G)  # the QP's G z as a state recursion

@@ -50,7 +50,7 @@ def delay_operator(N: int) -> CausalToeplitz:
 
     Examples
     --------
-    >>> from liftedilc import delay_operator
+    >>> from liftedilc.laws import delay_operator
     >>> delay_operator(3).to_dense()
     array([[0., 0., 0.],
            [1., 0., 0.],
@@ -106,7 +106,7 @@ def pi_filter(kp: float, ki: float, N: int, dt: float, *,
 
     Examples
     --------
-    >>> from liftedilc import pi_filter
+    >>> from liftedilc.laws import pi_filter
     >>> pi_filter(0.5, 1.0, 3, 0.1).column.round(3)   # Q(s) = 0.5 + 1/s, Tustin
     array([0.55, 0.1 , 0.1 ])
     """

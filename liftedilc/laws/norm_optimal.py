@@ -1,6 +1,6 @@
 """Norm-optimal ILC (Amann, Owens & Rogers 1996; Gunnarsson & Norrlof 2001).
 
-:class:`NormOptimalILC` minimizes
+:class:`NormOptimalLaw` minimizes
 ``J = we |e_{k+1}|^2 + wdu |u_{k+1} - u_k|^2 + wu |u_{k+1}|^2`` with
 ``e_{k+1} = e_k - G (u_{k+1} - u_k)``. Closed form
 ``du = (we G^T G + (wdu + wu) I)^-1 (we G^T e_k - wu u_k)`` (dense, small N), or an O(N)
@@ -16,12 +16,9 @@ factorization fails outright (:class:`~liftedilc.errors.NumericalError`). Apply
 norm-optimal ILC to the stabilized loop (``G_c``), where the sweep satisfies the
 optimality condition to ~4e-11 at N = 6000 in 0.3 s.
 
-Two call forms of the update:
-
-* ``law.update(G, u, e, method=...)``: the plant given with every call (the original form);
-* ``law.for_plant(G).update(u, e)`` (or ``NormOptimalILC(..., plant=G)``): the law bound
-  to its plant, which is what the :class:`~liftedilc.laws.base.LearningLaw` protocol and
-  the simulators call.
+The law is bound to its plant (``NormOptimalLaw(G, we=..., wdu=...)``, or
+``NormOptimalLaw(we=..., wdu=...).for_plant(G)`` when the weights are known first) and
+updates as every :class:`~liftedilc.laws.base.LearningLaw` does: ``law.update(u, e)``.
 
 Trial maps (``u_{k+1} = L_u u_k + L_e e_k`` with the model ``G_m`` the law was bound to,
 applied to the plant ``G``): ``T_u = L_u - L_e G``; for ``wu = 0`` (``L_u = I``, an
@@ -46,7 +43,7 @@ scalar formulas. The error map of a ``wu != 0`` law is ``G T_u G^-1`` (a triangu
 from __future__ import annotations
 
 import numbers
-from dataclasses import dataclass, field, replace
+from dataclasses import KW_ONLY, dataclass, field, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -59,7 +56,7 @@ from liftedilc.operators.base import as_operator
 from ._maps import blocks_of, check_square, dense, operator_record, samples_of, shape_of
 from .base import LawMaps
 
-#: Largest N for which :meth:`NormOptimalILC.update` uses the dense closed form with
+#: Largest N for which :meth:`NormOptimalLaw.update` uses the dense closed form with
 #: ``method="auto"``; above it, the Riccati sweep.
 NORM_OPTIMAL_DENSE_MAX_N = 1500
 
@@ -69,31 +66,36 @@ RICCATI_CONVERGED_RTOL = 1e-15
 NORM_OPTIMAL_METHODS = ("auto", "dense", "riccati")
 
 
+_NO_PLANT = ("this NormOptimalLaw has no plant: give it as NormOptimalLaw(G, we=..., "
+             "wdu=...) or bind it with for_plant(G)")
+
+
 @dataclass(frozen=True)
-class NormOptimalILC:
+class NormOptimalLaw:
     """Norm-optimal ILC weights: ``J = we|e|^2 + wdu|du|^2 + wu|u|^2`` (scalars).
 
     Attributes
     ----------
-    we, wdu, wu : float or matrix
-        Weights of the next error, the input change and the input: numbers, or (for a
-        ``p x m`` block plant) a ``p x p`` ``we`` and ``m x m`` ``wdu``, ``wu`` per sample
-        (stored as nested tuples; see the module docs).
     plant : operator or None
-        The lifted plant the law is bound to (see :meth:`for_plant`); ``None``: give the
-        plant with every :meth:`update` call.
+        The lifted plant the law is bound to; ``None``: weights only, to be bound with
+        :meth:`for_plant` before the law updates.
+    we, wdu, wu : float or matrix
+        Weights (keyword-only) of the next error, the input change and the input: numbers,
+        or (for a ``p x m`` block plant) a ``p x p`` ``we`` and ``m x m`` ``wdu``, ``wu`` per
+        sample (stored as nested tuples; see the module docs).
 
     Examples
     --------
     >>> import control as ct, numpy as np
-    >>> from liftedilc import NormOptimalILC, lift
+    >>> from liftedilc import NormOptimalLaw, lift
     >>> G = lift(ct.tf([1], [1, 1]), 50, dt=0.1)
-    >>> law = NormOptimalILC(we=1.0, wdu=1e-2)
+    >>> law = NormOptimalLaw(G, we=1.0, wdu=1e-2)
     >>> e = np.ones(50); u = np.zeros(50)
-    >>> a = law.update(G, u, e, method="dense"); b = law.update(G, u, e, method="riccati")
+    >>> a = law.update(u, e, method="dense"); b = law.update(u, e, method="riccati")
     >>> bool(np.allclose(a, b, rtol=1e-9, atol=0))
     True
-    >>> bool(np.array_equal(law.for_plant(G).update(u, e, method="dense"), a))
+    >>> bool(np.array_equal(NormOptimalLaw(we=1.0, wdu=1e-2).for_plant(G).update(
+    ...     u, e, method="dense"), a))
     True
 
     Weight matrices on a 2 x 2 plant (stacked time-major signals):
@@ -101,19 +103,24 @@ class NormOptimalILC:
     >>> P = ct.ss([[0.5, 0.1], [0.0, 0.7]], np.eye(2), [[1.0, 0.2], [0.0, 1.0]],
     ...           np.zeros((2, 2)), 0.1)
     >>> G2 = lift(P, 30)
-    >>> law2 = NormOptimalILC(we=[[2.0, 0.5], [0.5, 1.0]], wdu=np.diag([1e-2, 1e-3]))
+    >>> law2 = NormOptimalLaw(G2, we=[[2.0, 0.5], [0.5, 1.0]], wdu=np.diag([1e-2, 1e-3]))
     >>> e2, u2 = np.ones(60), np.zeros(60)
-    >>> a2 = law2.update(G2, u2, e2, method="dense")
-    >>> bool(np.allclose(a2, law2.update(G2, u2, e2, method="riccati"), rtol=1e-9, atol=0))
+    >>> a2 = law2.update(u2, e2, method="dense")
+    >>> bool(np.allclose(a2, law2.update(u2, e2, method="riccati"), rtol=1e-9, atol=0))
     True
     """
 
+    plant: object = field(default=None, compare=False, repr=False)
+    _: KW_ONLY
     we: float = 1.0
     wdu: float = 0.0
     wu: float = 0.0
-    plant: object = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
+        if isinstance(self.plant, (numbers.Number, list, tuple)):
+            raise SystemTypeError(f"plant must be a lifted operator (e.g. from lift()), got "
+                                  f"{type(self.plant).__name__}; the weights are keyword-only "
+                                  "(we=, wdu=, wu=)")
         if any(not _is_number(w) for w in (self.we, self.wdu, self.wu)):
             _check_weight_matrices(self)
         else:
@@ -136,15 +143,14 @@ class NormOptimalILC:
         return not np.any(np.asarray(self.wu, dtype=float))
 
     # -- the LearningLaw protocol --------------------------------------------------------
-    def for_plant(self, G) -> NormOptimalILC:
+    def for_plant(self, G) -> NormOptimalLaw:
         """A copy bound to the lifted plant ``G`` (then ``update(u, e)`` needs no plant)."""
         return replace(self, plant=G)
 
     @property
     def N(self) -> int:
         if self.plant is None:
-            raise SystemTypeError("this NormOptimalILC has no plant: bind it with "
-                                  "for_plant(G) (or plant=G) to use it as a LearningLaw")
+            raise SystemTypeError(_NO_PLANT)
         return samples_of(self.plant)
 
     @property
@@ -233,21 +239,13 @@ class NormOptimalILC:
         """``L_e = (we G^T G + (wdu + wu) I)^-1 we G^T`` (dense)."""
         return self.operators(G)[1]
 
-    def update(self, *args, method: str = "auto") -> np.ndarray:
-        """Next input ``u_{k+1}`` from ``u_k`` and ``e_k`` (dense or Riccati).
+    def update(self, u, e, *, method: str = "auto") -> np.ndarray:
+        """Next input ``u_{k+1}`` from ``u_k`` and ``e_k`` (dense or Riccati) on the plant.
 
-        Call as ``update(u, e)`` on a law bound to its plant, or ``update(G, u, e)``
-        (see the module docs). ``method``: ``"dense"`` (closed form), ``"riccati"``
-        (:func:`riccati_sweep`) or ``"auto"`` (dense up to
-        :data:`NORM_OPTIMAL_DENSE_MAX_N` samples).
+        ``method``: ``"dense"`` (closed form), ``"riccati"`` (:func:`riccati_sweep`) or
+        ``"auto"`` (dense up to :data:`NORM_OPTIMAL_DENSE_MAX_N` samples).
         """
-        if len(args) == 3:
-            G, u, e = args
-        elif len(args) == 2:
-            G, (u, e) = self._plant(None), args
-        else:
-            raise SystemTypeError(f"update takes (u, e) or (G, u, e), got {len(args)} "
-                                  "positional arguments")
+        G = self._plant(None)
         check_choice(method, "method", NORM_OPTIMAL_METHODS)
         _check_weight_sizes(self, G)
         N, n_u = shape_of(G)
@@ -277,7 +275,7 @@ class NormOptimalILC:
         if G is not None:
             return G
         if self.plant is None:
-            raise SystemTypeError("no plant: pass G, or bind the law with for_plant(G)")
+            raise SystemTypeError(_NO_PLANT)
         return self.plant
 
 
@@ -664,4 +662,4 @@ def _backward_drive(e, u, a_e, a_u, r):
 
 __all__ = ["NORM_OPTIMAL_DENSE_MAX_N", "RICCATI_CONVERGED_RTOL", "RICCATI_TAIL_RTOL",
            "NORM_OPTIMAL_METHODS",
-           "NormOptimalILC", "riccati_sweep"]
+           "NormOptimalLaw", "riccati_sweep"]

@@ -107,7 +107,7 @@ def realization(A, B, C, D) -> Realization:
 
     Examples
     --------
-    >>> from liftedilc import realization
+    >>> from liftedilc.operators import realization
     >>> realization([[0.5]], [[1.0]], [[2.0]], 0.0).markov(4)
     array([0. , 2. , 1. , 0.5])
     """

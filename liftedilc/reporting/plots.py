@@ -353,7 +353,7 @@ def _filter_response(f, w: np.ndarray) -> np.ndarray:
 
     if isinstance(f, (ct.TransferFunction, ct.StateSpace)) and ct.isctime(f, strict=True):
         raise SystemTypeError("plot_bode needs discrete filters (or taps); sample the "
-                              "system first (liftedilc.discretize)")
+                              "system first (liftedilc.lifting.discretize)")
     if not isinstance(f, (ct.TransferFunction, ct.StateSpace)):
         c, lead = _taps(f)
         return fir_frequency_response(c, lead, w)

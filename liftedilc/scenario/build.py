@@ -23,7 +23,7 @@ from liftedilc.errors import DimensionError, LiftedILCError, ScenarioError
 from liftedilc.laws import (
     ArimotoLaw,
     FIRLaw,
-    NormOptimalILC,
+    NormOptimalLaw,
     QFilteredLaw,
     current_iteration_law,
     input_length,
@@ -151,7 +151,7 @@ def _law(sc: GenericScenario):
     if kind == "q-filtered":
         return QFilteredLaw(L["taps"], L.get("lead", 0), N, Q=q_system(sc),
                             zero_phase=L.get("zero_phase", False), label="Q-filtered")
-    return NormOptimalILC(we=L.get("we", 1.0), wdu=L.get("wdu", 1e-3), wu=L.get("wu", 0.0))
+    return NormOptimalLaw(we=L.get("we", 1.0), wdu=L.get("wdu", 1e-3), wu=L.get("wu", 0.0))
 
 
 def q_system(sc: GenericScenario):
@@ -211,7 +211,7 @@ def build_model(sc: GenericScenario) -> ScenarioModel:
             return _build_mimo(sc, plant)
         refuse_siso_lists(sc)
         law = _law(sc)
-        n_in = input_length(law) if not isinstance(law, NormOptimalILC) else sc.N
+        n_in = input_length(law) if not isinstance(law, NormOptimalLaw) else sc.N
         if sc.impulse is not None:
             G, shift = _impulse_operator(sc, n_in)
             disc = None
@@ -238,7 +238,7 @@ def _certified_map(law, G):
     The error-space map when the law is incremental (``e_k+1 = T e_k``), else the
     input-space one (a Q-filtered law contracts towards its fixed point ``u_inf``).
     """
-    if isinstance(law, NormOptimalILC):
+    if isinstance(law, NormOptimalLaw):
         law = law.for_plant(G)
     maps = law.trial_maps(G)
     space = "error" if maps.incremental and maps.error is not None else "input"
@@ -254,7 +254,7 @@ def _build_mimo(sc: GenericScenario, plant) -> ScenarioModel:
     disc = discrete_map(sc, plant, None if sc.loop is None else system(sc.loop))
     p, m = disc.noutputs, disc.ninputs
     law = mimo_law(sc, p, m)
-    n_in = input_length(law) if not isinstance(law, NormOptimalILC) else sc.N
+    n_in = input_length(law) if not isinstance(law, NormOptimalLaw) else sc.N
     G = lift(disc, n_in, shift=sc.shift)
     shift = int(G.shift)
     law, T, space = _certified_map(law, G)

@@ -146,7 +146,7 @@ def mimo_law(sc, p: int, m: int):
     from liftedilc.laws import (
         ArimotoLaw,
         FIRLaw,
-        NormOptimalILC,
+        NormOptimalLaw,
         current_iteration_law,
         p_type,
         pd_type,
@@ -171,7 +171,7 @@ def mimo_law(sc, p: int, m: int):
     if kind == "current-iteration":
         P = None if L.get("P") is None else _matrix(L["P"], m, p, "P", sc)
         return current_iteration_law(P, p_type(_matrix(L["Q"], m, p, "Q", sc), N), N, dt)
-    return NormOptimalILC(we=_matrix(L.get("we", 1.0), p, p, "we", sc),
+    return NormOptimalLaw(we=_matrix(L.get("we", 1.0), p, p, "we", sc),
                           wdu=_matrix(L.get("wdu", 1e-3), m, m, "wdu", sc),
                           wu=_matrix(L.get("wu", 0.0), m, m, "wu", sc))
 

@@ -84,7 +84,7 @@ from .causal import causal_limit, inverse_model_filter
 from .compensation import CompensationGainDesign, synthesize_compensation_gain
 from .defaults import DEFAULT_GRID, MAX_LIFTED_N, METHODS, SOLVER, WINDOWS
 from .design_certificate import certify_design
-from .fir import design_trial_map, learning_correction, learning_update, synthesize_learning_filter
+from .fir import design_trial_map, learning_correction, synthesize_learning_filter
 from .mimo import MIMOFilterDesign, synthesize_mimo_filter
 from .results import (
     CausalLimit,
@@ -100,5 +100,5 @@ __all__ = ["DEFAULT_GRID", "MAX_LIFTED_N", "METHODS", "SOLVER", "WINDOWS", "Caus
            "CompensationDesign", "CompensationGainDesign", "DesignCertificate", "FrequencyCheck",
            "LearningFilterDesign", "MIMOFilterDesign", "synthesize_mimo_filter",
            "PlantSetCheck", "SolverStats", "causal_limit", "certify_design", "design_trial_map",
-           "inverse_model_filter", "learning_correction", "learning_update",
+           "inverse_model_filter", "learning_correction",
            "synthesize_compensation_gain", "synthesize_learning_filter"]

@@ -193,15 +193,6 @@ def learning_correction(design: LearningFilterDesign, e, *, window: str | None =
     return full[lead: lead + N]
 
 
-def learning_update(design: LearningFilterDesign, e, *, window: str | None = None
-                    ) -> np.ndarray:
-    """Alias of :func:`learning_correction`, kept for compatibility.
-
-    It returns the correction ``Delta u = L e``, not the updated input ``u_{k+1}`` (which is
-    what ``update`` means elsewhere in the package, e.g. a law's ``update(u, e)``).
-    """
-    return learning_correction(design, e, window=window)
-
 
 # ----------------------------------------------------------------------------------------
 # learning-filter synthesis
@@ -598,5 +589,4 @@ def synthesize_learning_filter(
     return _filter_design(prob, taps, per_plant, solver_obj, offgrid, plant_check, limit,
                           messages, stats.finish(time.perf_counter() - t_start))
 
-__all__ = ["synthesize_learning_filter", "design_trial_map", "learning_correction",
-           "learning_update"]
+__all__ = ["synthesize_learning_filter", "design_trial_map", "learning_correction"]

@@ -20,7 +20,9 @@ from .presets import *  # noqa: F403
 from .presets import __all__ as _presets_all
 from .robust import *  # noqa: F403
 from .robust import __all__ as _robust_all
+from .signals import *  # noqa: F403
+from .signals import __all__ as _signals_all
 
 __all__ = ["AMB_DEFAULT", "MU0", "AMBParameters", "amb_linear_model", "amb_matrices",
            "amb_nonlinear_rhs", "amb_nonlinear_system", "magnetic_force", *_design_all,
-           *_presets_all, *_robust_all]
+           *_presets_all, *_robust_all, *_signals_all]

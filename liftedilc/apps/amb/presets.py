@@ -54,19 +54,12 @@ from liftedilc.errors import (
     PhysicalLimitError,
     UnstableLoopError,
 )
-from liftedilc.laws import CurrentIterationLaw, NormOptimalILC, current_iteration_law
+from liftedilc.laws import CurrentIterationLaw, NormOptimalLaw, current_iteration_law
 from liftedilc.lifting import sampling_zeros
 from liftedilc.loops import FeedbackDesign, InnerLoop, inner_loop
 from liftedilc.observers import ESO, augmented_plant, validate_gain
 from liftedilc.operators import as_operator, to_dense
-from liftedilc.simulate import (
-    PaperDisturbance,
-    TrialHistory,
-    harmonic_reference,
-    simulate_lifted,
-    simulate_time_domain,
-    step_reference,
-)
+from liftedilc.simulate import TrialHistory, simulate_lifted, simulate_time_domain
 from liftedilc.trialmap import Compensation, ILCScheme, TrialMap
 
 from .design import (
@@ -76,6 +69,7 @@ from .design import (
     amb_eso,
     amb_feedback,
 )
+from .signals import PaperDisturbance, paper_harmonic_reference, paper_step_reference
 
 PRESET_NAMES = ("tang2019-published", "tang2019-physical")
 SCHEMES = ("classical", "composite")
@@ -234,7 +228,8 @@ def _cached_map(scenario: Scenario, kind: str) -> TrialMap:
 
 
 def _references(N: int, dt: float) -> MappingProxyType:
-    refs = {"step": step_reference(N, dt), "harmonic": harmonic_reference(N, dt)}
+    refs = {"step": paper_step_reference(N, dt=dt),
+            "harmonic": paper_harmonic_reference(N, dt=dt)}
     for v in refs.values():
         v.setflags(write=False)
     return MappingProxyType(refs)
@@ -270,7 +265,7 @@ def _physical(params: AMBParameters, dt: float, N: int, *, wc: float = 2000.0,
     fb = amb_feedback(params, dt, wc=wc)
     loop = inner_loop(amb_linear_model(params), fb, dt)
     Gc = loop.maps(N).y_setpoint
-    QL = NormOptimalILC(we=1.0, wdu=beta).learning_matrix(Gc)
+    QL = NormOptimalLaw(we=1.0, wdu=beta).learning_matrix(Gc)
     QL.setflags(write=False)
     law = CurrentIterationLaw(P=None, Q=QL)
     eso = amb_eso(params, dt)

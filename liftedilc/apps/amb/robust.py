@@ -715,11 +715,11 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
     peak coil current and the margin to the bias, checked on the nonlinear run
     (:func:`~liftedilc.apps.amb.limits.trial_limits`).
     """
-    from liftedilc.simulate import harmonic_reference
+    from liftedilc.apps.amb.signals import paper_harmonic_reference
 
     loop = bearing_loop() if loop is None else loop
     maps = bearing_maps(loop, N, design.lead)
-    r = harmonic_reference(N, loop.loop.dt, amplitude=amplitude)
+    r = paper_harmonic_reference(N, dt=loop.loop.dt, amplitude=amplitude)
     law = design.law(N)
     r_e = feedback_error(maps, r)
     u_inf, e_inf = law.fixed_point(maps.G, r_e)

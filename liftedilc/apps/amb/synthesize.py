@@ -447,11 +447,11 @@ def robust_comparison(sc: Scenario, design, nominal, *, amplitude: float, sigma:
     (the synthesize job's ``certificate.json``); computed otherwise.
     """
     from liftedilc.apps.amb.robust import bearing_maps
-    from liftedilc.simulate import harmonic_reference
+    from liftedilc.apps.amb.signals import paper_harmonic_reference
 
     _require_loop(sc, "robust_comparison")
     N, K = sc.N, sc.trials
-    r = harmonic_reference(N, sc.dt, amplitude=amplitude)
+    r = paper_harmonic_reference(N, dt=sc.dt, amplitude=amplitude)
     out = {}
     progress("comparison: robust Q-filtered law (lifted, nominal loop)")
     maps = bearing_maps(nominal, N, design.lead)

@@ -41,7 +41,7 @@ import numpy as np
 from liftedilc._validate import as_int, as_positive, as_vector
 from liftedilc.certification import Certificate, certify, spectral_radius
 from liftedilc.errors import DimensionError, NumericalError, ParameterError
-from liftedilc.laws import NormOptimalILC
+from liftedilc.laws import NormOptimalLaw
 from liftedilc.lifting import lift
 from liftedilc.operators.block import CausalBlockToeplitz
 
@@ -113,7 +113,7 @@ def decentralized_norm_optimal(G, rel_weight: float) -> tuple[np.ndarray, tuple[
     """``(L_diag, weights)``: per-axis norm-optimal ILC on the diagonal channels.
 
     Axis ``i`` minimizes ``|e_i|^2 + w_i |du_i|^2`` on its own channel with
-    ``w_i = rel_weight ||G_ii||_2^2`` (:class:`liftedilc.laws.NormOptimalILC`, its
+    ``w_i = rel_weight ||G_ii||_2^2`` (:class:`liftedilc.laws.NormOptimalLaw`, its
     ``learning_matrix`` ``(G_ii^T G_ii + w_i I)^-1 G_ii^T``). Per axis,
     ``q (I - G_ii L_i) = q w_i (G_ii G_ii^T + w_i I)^-1``: monotonic with bound ``q`` for
     **every** weight (Amann, Owens & Rogers 1996, IEE Proc. Control Theory Appl. 143(2)).
@@ -125,7 +125,7 @@ def decentralized_norm_optimal(G, rel_weight: float) -> tuple[np.ndarray, tuple[
     weights = []
     for i, g in enumerate(chans):
         w = rel * np.linalg.norm(g, 2) ** 2
-        L[i::p, i::p] = NormOptimalILC(we=1.0, wdu=w).learning_matrix(g)
+        L[i::p, i::p] = NormOptimalLaw(we=1.0, wdu=w).learning_matrix(g)
         weights.append(float(w))
     return L, tuple(weights)
 
@@ -134,7 +134,7 @@ def centralized_norm_optimal(G, rel_weight: float) -> tuple[np.ndarray, float]:
     """``(L, w)``: MIMO norm-optimal ILC on the full plant, ``w = rel_weight ||G||_2^2``."""
     Gd = np.asarray(G.to_dense(), dtype=float)
     w = _weight(rel_weight) * np.linalg.norm(Gd, 2) ** 2
-    return NormOptimalILC(we=1.0, wdu=w).learning_matrix(Gd), float(w)
+    return NormOptimalLaw(we=1.0, wdu=w).learning_matrix(Gd), float(w)
 
 
 def compare_norm_optimal(speed: float = 0.0, *, params: RotorParameters = ROTOR_DEFAULT,

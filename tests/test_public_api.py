@@ -1,0 +1,113 @@
+"""The top-level namespace: what a python-control user reads at a glance.
+
+About 60-80 names, in the order the data walks (operators -> lifting -> laws ->
+uncertainty -> loops/observers -> trial maps/simulation -> certification -> robust ->
+synthesis -> reporting, then the base errors), each with a docstring; everything else is
+imported from its module. The reference for "where a name lives" is the object's own
+``__module__``, not the export table.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+
+import pytest
+
+import liftedilc
+
+#: The data walk: the module prefixes of each stage, in order.
+STAGES = (
+    ("liftedilc.operators",),
+    ("liftedilc.lifting",),
+    ("liftedilc.laws",),
+    ("liftedilc.uncertainty",),
+    ("liftedilc.loops", "liftedilc.observers"),
+    ("liftedilc.trialmap", "liftedilc.simulate", "liftedilc.noise", "liftedilc.noreset",
+     "liftedilc.periodic", "liftedilc.repetitive"),
+    ("liftedilc.certification",),
+    ("liftedilc.robust",),
+    ("liftedilc.synthesis",),
+    ("liftedilc.reporting",),
+    ("liftedilc.errors",),
+)
+
+#: Names that left the top level in 0.3 (CHANGELOG.md) and the module that still has them.
+MOVED = {
+    "norm_dense": "liftedilc.certification", "spectral_radius": "liftedilc.certification",
+    "Witness": "liftedilc.certification", "d_type": "liftedilc.laws",
+    "riccati_sweep": "liftedilc.laws", "realization": "liftedilc.operators",
+    "to_dense": "liftedilc.operators", "aslinearoperator": "liftedilc.operators",
+    "discretize": "liftedilc.lifting", "sampled_markov_parameters": "liftedilc.lifting",
+    "lift_siso": "liftedilc.lifting", "augmented_plant": "liftedilc.observers",
+    "compensation_gain": "liftedilc.trialmap", "converged_error": "liftedilc.periodic",
+    "repetitive_model": "liftedilc.repetitive", "compute_margins": "liftedilc.robust",
+    "certify_design": "liftedilc.synthesis", "plot_bode": "liftedilc.reporting",
+    "NotSISOError": "liftedilc.errors", "PaperDisturbance": "liftedilc.apps.amb",
+}
+
+#: Aliases removed outright (pre-1.0: no deprecation period).
+REMOVED = ("learning_update", "markov", "NormOptimalILC")
+
+
+def _stage(name: str) -> int:
+    module = getattr(getattr(liftedilc, name), "__module__", None)
+    for i, prefixes in enumerate(STAGES):
+        if any(module == p or str(module).startswith(p + ".") for p in prefixes):
+            return i
+    raise AssertionError(f"{name}: module {module!r} is in no stage of the data walk")
+
+
+def test_the_top_level_has_60_to_80_distinct_names():
+    names = liftedilc.__all__
+    assert 60 <= len(names) <= 80, len(names)
+    assert len(set(names)) == len(names), [n for n in names if names.count(n) > 1]
+
+
+def test_every_top_level_name_resolves_and_has_a_docstring():
+    for name in liftedilc.__all__:
+        obj = getattr(liftedilc, name)
+        doc = inspect.getdoc(obj)
+        assert doc and doc.strip(), name
+        assert getattr(obj, "__module__", "").startswith("liftedilc."), name
+
+
+def test_the_order_follows_the_data_walk():
+    stages = [_stage(n) for n in liftedilc.__all__]
+    back = [(a, b) for (a, sa), (b, sb) in zip(zip(liftedilc.__all__, stages),
+                                               zip(liftedilc.__all__[1:], stages[1:]))
+            if sb < sa]
+    assert not back, f"names out of data-walk order (previous, next): {back}"
+    assert set(stages) == set(range(len(STAGES))), "a stage of the data walk has no name"
+
+
+def test_dir_is_the_public_names_and_nothing_else_resolves_lazily():
+    public = {n for n in dir(liftedilc) if not n.startswith("_")}
+    assert set(liftedilc.__all__) <= public
+    for name in MOVED:
+        with pytest.raises(AttributeError, match=name):
+            getattr(liftedilc, name)
+
+
+@pytest.mark.parametrize("name", sorted(MOVED))
+def test_a_moved_name_is_importable_from_its_module(name):
+    assert getattr(importlib.import_module(MOVED[name]), name) is not None
+
+
+@pytest.mark.parametrize("name", REMOVED)
+def test_removed_aliases_are_gone_everywhere(name):
+    for module in ("liftedilc", "liftedilc.lifting", "liftedilc.laws", "liftedilc.synthesis"):
+        assert not hasattr(importlib.import_module(module), name), (module, name)
+
+
+def test_every_exported_law_class_is_named_law_and_updates_from_u_and_e():
+    from liftedilc.laws import LearningLaw
+
+    laws = [n for n in liftedilc.__all__ if _stage(n) == 2
+            and inspect.isclass(getattr(liftedilc, n)) and getattr(liftedilc, n) is not LearningLaw
+            and hasattr(getattr(liftedilc, n), "update")]
+    assert {"ArimotoLaw", "FIRLaw", "QFilteredLaw", "NormOptimalLaw"} <= set(laws)
+    for name in laws:
+        assert name.endswith("Law"), name
+        params = list(inspect.signature(getattr(liftedilc, name).update).parameters)
+        assert params[:3] == ["self", "u", "e"], (name, params)
