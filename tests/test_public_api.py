@@ -65,6 +65,8 @@ def test_the_top_level_has_60_to_80_distinct_names():
 
 
 def test_every_top_level_name_resolves_and_has_a_docstring():
+    # Resolving every name imports cvxpy and matplotlib (a few seconds alone, nothing in a
+    # session that has already imported them).
     for name in liftedilc.__all__:
         obj = getattr(liftedilc, name)
         doc = inspect.getdoc(obj)
@@ -74,9 +76,8 @@ def test_every_top_level_name_resolves_and_has_a_docstring():
 
 def test_the_order_follows_the_data_walk():
     stages = [_stage(n) for n in liftedilc.__all__]
-    back = [(a, b) for (a, sa), (b, sb) in zip(zip(liftedilc.__all__, stages),
-                                               zip(liftedilc.__all__[1:], stages[1:]))
-            if sb < sa]
+    names = liftedilc.__all__
+    back = [(names[i - 1], names[i]) for i in range(1, len(names)) if stages[i] < stages[i - 1]]
     assert not back, f"names out of data-walk order (previous, next): {back}"
     assert set(stages) == set(range(len(STAGES))), "a stage of the data walk has no name"
 
