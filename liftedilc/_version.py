@@ -1,3 +1,3 @@
 """The package version (one place; imported by the package, reports and the CLI)."""
 
-__version__ = "0.1.0"
+__version__ = "0.3.0.dev0"
