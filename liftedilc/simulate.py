@@ -50,20 +50,21 @@ def step_reference(N: int, *, dt: float, amplitude: float) -> np.ndarray:
     Parameters
     ----------
     N : int
-        Trial length.
+        Trial length (samples); the reference has ``N + 1`` samples.
     dt : float
-        Sample time (s), checked positive.
+        Sample time (s); only checked (a step does not depend on it).
     amplitude : float
-        Step height (output units).
+        Step height, in the unit of the plant output.
 
     Returns
     -------
-    ndarray, shape (N + 1,)
+    ndarray, shape (N+1,)
+        ``amplitude`` at every sample (the step is already up at sample 0).
 
     Raises
     ------
     ParameterError
-        When ``N < 1`` or ``dt <= 0``.
+        If ``N < 1`` or ``dt`` is not positive.
 
     Examples
     --------
@@ -83,25 +84,26 @@ def harmonic_reference(N: int, *, dt: float, amplitude: float, omega: float,
     Parameters
     ----------
     N : int
-        Trial length (``N + 1`` samples, ``t = 0 .. N dt``).
+        Trial length (samples); the reference has ``N + 1`` samples, ``t = n dt``.
     dt : float
         Sample time (s).
     amplitude : float
-        Amplitude (output units).
+        Amplitude, in the unit of the plant output.
     omega : float
         Angular frequency (rad/s).
     rate : float, optional
-        Rate (1/s) of the ramp-in ``1 - exp(-rate t)``; ``None``: no ramp-in, a plain
+        Rate of the envelope ``1 - exp(-rate t)`` (1/s); ``None``: no envelope, a plain
         ``amplitude sin(omega t)``.
 
     Returns
     -------
-    ndarray, shape (N + 1,)
+    ndarray, shape (N+1,)
+        The reference at ``t = 0, dt, ..., N dt`` (zero at ``t = 0``).
 
     Raises
     ------
     ParameterError
-        When ``N < 1``, ``dt <= 0`` or ``rate <= 0``.
+        If ``N < 1``, or ``dt`` or ``rate`` is not positive.
 
     Examples
     --------

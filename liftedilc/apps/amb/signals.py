@@ -87,15 +87,18 @@ def paper_harmonic_reference(N: int, *, dt: float,
 class PaperDisturbance:
     """``d_k(t) = amplitude (0.01 k + 0.001 k exp(-2t - 1.4k) sin(2t - k))`` [N].
 
+    Call it as ``d(k, t)``: trial ``k``, times ``t`` in s; the result is in N times
+    ``amplitude``.
+
     Parameters
     ----------
-    amplitude : float, optional
-        The factor ``A`` (1: the paper's disturbance).
+    amplitude : float
+        Scale ``A`` of the disturbance (default 1: the paper's).
 
     Raises
     ------
     NonFiniteError
-        When ``amplitude`` is not a finite number.
+        If ``amplitude`` is not a finite number.
 
     Examples
     --------
