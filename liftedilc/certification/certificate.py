@@ -379,7 +379,7 @@ class Certificate:
     N : int
         Samples per channel (the map is ``N p x N m`` with ``blocks = (p, m)``).
     verdict : str
-        One of ``liftedilc.VERDICTS``; ``reason`` names the bound that proves it.
+        One of ``liftedilc.certification.VERDICTS``; ``reason`` names the bound that proves it.
     upper, lower, rho : float
         Rigorous upper and lower bounds on ``||T||_2`` and the spectral radius (properties).
     """
