@@ -17,10 +17,9 @@ For the linear model both agree to rounding (tested to 1e-9 relative over 30 tri
 The disturbance is sampled at ``t_n = n dt`` and held over each sample (ZOH), which is
 the assumption under which the ESO's sampled model is exact.
 
-Signals of the paper (Sec. 6): :func:`step_reference` (0.5 mm: **64 % of the 0.78 mm air
-gap**, far outside the linear range; the nonlinear model shows it), :func:`harmonic_reference`
-``r = 0.5e-3 (1 - exp(-1200 t)) sin(3000 t)``, and :class:`PaperDisturbance`
-``d_k(t) = A (0.01 k + 0.001 k exp(-2t - 1.4k) sin(2t - k))`` N with amplitude ``A``.
+References: :func:`step_reference` and :func:`harmonic_reference` take every number from
+the caller (the bearing paper's signals and its trial-varying disturbance are in
+:mod:`liftedilc.apps.amb.signals`).
 """
 
 from __future__ import annotations
@@ -35,7 +34,6 @@ from liftedilc._validate import as_int, as_positive, as_vector
 from liftedilc.errors import (
     DimensionError,
     InvalidChoiceError,
-    NonFiniteError,
     ParameterError,
     PhysicalLimitError,
     SystemTypeError,
@@ -46,8 +44,8 @@ from liftedilc.loops import plant_matrices, realtime_controller
 from liftedilc.trialmap import ILCScheme, TrialMap, trial_map
 
 
-def step_reference(N: int, dt: float, amplitude: float = 0.5e-3) -> np.ndarray:
-    """Step reference sampled at ``0..N`` (``N + 1`` samples).
+def step_reference(N: int, *, dt: float, amplitude: float) -> np.ndarray:
+    """Step reference of height ``amplitude`` sampled at ``0..N`` (``N + 1`` samples).
 
     Parameters
     ----------
@@ -56,8 +54,7 @@ def step_reference(N: int, dt: float, amplitude: float = 0.5e-3) -> np.ndarray:
     dt : float
         Sample time (s); only checked (a step does not depend on it).
     amplitude : float
-        Step height, in the unit of the plant output (default 0.5e-3: 0.5 mm for the
-        bearing, whose output is in m).
+        Step height, in the unit of the plant output.
 
     Returns
     -------
@@ -72,16 +69,16 @@ def step_reference(N: int, dt: float, amplitude: float = 0.5e-3) -> np.ndarray:
     Examples
     --------
     >>> from liftedilc import step_reference
-    >>> step_reference(4, 1e-3, amplitude=2.0)
-    array([2., 2., 2., 2., 2.])
+    >>> step_reference(3, dt=0.1, amplitude=2.0)
+    array([2., 2., 2., 2.])
     """
     N = as_int(N, "N", minimum=1)
     as_positive(dt, "dt")
     return np.full(N + 1, float(amplitude))
 
 
-def harmonic_reference(N: int, dt: float, amplitude: float = 0.5e-3, rate: float = 1200.0,
-                       omega: float = 3000.0) -> np.ndarray:
+def harmonic_reference(N: int, *, dt: float, amplitude: float, omega: float,
+                       rate: float | None = None) -> np.ndarray:
     """``amplitude (1 - exp(-rate t)) sin(omega t)`` sampled at ``0..N``.
 
     Parameters
@@ -91,11 +88,12 @@ def harmonic_reference(N: int, dt: float, amplitude: float = 0.5e-3, rate: float
     dt : float
         Sample time (s).
     amplitude : float
-        Amplitude, in the unit of the plant output (default 0.5e-3 m, the bearing's).
-    rate : float
-        Rate of the envelope ``1 - exp(-rate t)`` (1/s).
+        Amplitude, in the unit of the plant output.
     omega : float
         Angular frequency (rad/s).
+    rate : float, optional
+        Rate of the envelope ``1 - exp(-rate t)`` (1/s); ``None``: no envelope, a plain
+        ``amplitude sin(omega t)``.
 
     Returns
     -------
@@ -105,57 +103,19 @@ def harmonic_reference(N: int, dt: float, amplitude: float = 0.5e-3, rate: float
     Raises
     ------
     ParameterError
-        If ``N < 1`` or ``dt`` is not positive.
+        If ``N < 1``, or ``dt`` or ``rate`` is not positive.
 
     Examples
     --------
     >>> from liftedilc import harmonic_reference
-    >>> harmonic_reference(1000, 1e-5).shape
+    >>> harmonic_reference(1000, dt=1e-5, amplitude=1e-5, omega=3000.0, rate=1200.0).shape
     (1001,)
     """
     N = as_int(N, "N", minimum=1)
     dt = as_positive(dt, "dt")
     t = dt * np.arange(N + 1)
-    return amplitude * (1 - np.exp(-rate * t)) * np.sin(omega * t)
-
-
-@dataclass(frozen=True)
-class PaperDisturbance:
-    """``d_k(t) = amplitude (0.01 k + 0.001 k exp(-2t - 1.4k) sin(2t - k))`` [N].
-
-    Call it as ``d(k, t)``: trial ``k``, times ``t`` in s; the result is in N times
-    ``amplitude``.
-
-    Parameters
-    ----------
-    amplitude : float
-        Scale ``A`` of the disturbance (default 1).
-
-    Raises
-    ------
-    NonFiniteError
-        If ``amplitude`` is not a finite number.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from liftedilc import PaperDisturbance
-    >>> round(float(PaperDisturbance()(3, np.zeros(1))[0]), 6)
-    0.029994
-    """
-
-    amplitude: float = 1.0
-
-    def __post_init__(self):
-        if isinstance(self.amplitude, bool) or not isinstance(self.amplitude, (int, float)) \
-                or not np.isfinite(self.amplitude):
-            raise NonFiniteError(
-                f"disturbance amplitude must be a finite number, got {self.amplitude!r}")
-
-    def __call__(self, k: int, t) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        return self.amplitude * (0.01 * k + 0.001 * k * np.exp(-2 * t - 1.4 * k)
-                                 * np.sin(2 * t - k))
+    ramp = 1.0 if rate is None else 1 - np.exp(-as_positive(rate, "rate") * t)
+    return amplitude * ramp * np.sin(omega * t)
 
 
 @dataclass(frozen=True)
@@ -569,7 +529,6 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
     return TrialHistory(errors=E, method=f"time-{model}", voltage=V, ilc=U, d_hat=DH)
 
 
-__all__ = ["PlantModel", "step_reference", "harmonic_reference",
-           "PaperDisturbance", "TrialHistory", "simulate_lifted", "controller_system",
-           "realtime_loop", "simulate_time_domain"]
+__all__ = ["PlantModel", "step_reference", "harmonic_reference", "TrialHistory",
+           "simulate_lifted", "controller_system", "realtime_loop", "simulate_time_domain"]
 
