@@ -91,7 +91,7 @@ class AugmentedPlant:
     --------
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
-    >>> from liftedilc import augmented_plant
+    >>> from liftedilc.observers import augmented_plant
     >>> aug = augmented_plant(msd)
     >>> aug.order, aug.Bd.ravel().tolist(), aug.C.ravel().tolist()
     (3, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
@@ -180,7 +180,7 @@ def check_observable(A, C, *, rtol: float = OBSERVABILITY_RTOL) -> None:
 
     Examples
     --------
-    >>> from liftedilc import check_observable
+    >>> from liftedilc.observers import check_observable
     >>> check_observable([[0.0, 1.0], [-4.0, -0.4]], [[1.0, 0.0]])
     >>> check_observable([[1.0, 0.0], [0.0, 2.0]], [[1.0, 0.0]])
     Traceback (most recent call last):
@@ -556,7 +556,7 @@ def eso_from_gain(L, plant, dt: float, *, domain: str = "discrete",
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> import numpy as np
-    >>> from liftedilc import design_eso, eso_from_gain
+    >>> from liftedilc.observers import design_eso, eso_from_gain
     >>> eso = design_eso(msd, 0.01, np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
     >>> again = eso_from_gain(eso.L, msd, 0.01)
     >>> bool(np.allclose(again.eigenvalues, eso.eigenvalues))

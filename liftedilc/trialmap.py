@@ -119,7 +119,7 @@ class Compensation:
 
     Examples
     --------
-    >>> from liftedilc import compensation_gain
+    >>> from liftedilc.trialmap import compensation_gain
     >>> Tf = compensation_gain("custom", 1e-3, system=-0.5).operator(4)
     >>> Tf.to_dense()
     array([[-0.5,  0. ,  0. ,  0. ],

@@ -178,7 +178,7 @@ def d_type(kd, N: int, dt: float, *, lead: int = 0):
 
     Examples
     --------
-    >>> from liftedilc import d_type
+    >>> from liftedilc.laws import d_type
     >>> d_type(0.1, 3, 0.1).to_dense()
     array([[ 1.,  0.,  0.],
            [-1.,  1.,  0.],

@@ -56,7 +56,7 @@ class ConstrainedNormOptimalLaw:
     ------
     ParameterError
         If a keyword is not a limit, or the weights are invalid (as for
-        :class:`~liftedilc.laws.norm_optimal.NormOptimalILC`).
+        :class:`~liftedilc.laws.norm_optimal.NormOptimalLaw`).
     DimensionError
         If ``G`` is not square.
 

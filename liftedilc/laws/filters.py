@@ -166,7 +166,7 @@ def pi_system(kp: float, ki: float, dt: float, *, method: str = "tustin") -> ct.
 
     Examples
     --------
-    >>> from liftedilc import pi_system
+    >>> from liftedilc.laws import pi_system
     >>> P = pi_system(1.5, 2.5, 0.01)      # 1.5 + 2.5 (dt/2)(z + 1)/(z - 1)
     >>> P.nstates, float(P.D[0, 0])
     (1, 1.5125)

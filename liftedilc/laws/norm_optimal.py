@@ -463,7 +463,7 @@ def riccati_sweep(G, e, u, *, we=1.0, wdu=0.0, wu=0.0) -> np.ndarray:
     u : array_like
         Its input (``N`` or ``N m`` entries).
     we, wdu, wu : float or array_like
-        The weights of :class:`NormOptimalILC`.
+        The weights of :class:`NormOptimalLaw`.
 
     Returns
     -------
