@@ -98,6 +98,8 @@ class ConstrainedUpdate:
         magnitude of the limit it violates (its largest finite bound at that sample; the
         input scale for a zero limit): dimensionless, 0 when every limit holds.
 
+    Notes
+    -----
     Unpacks as ``u, active = project_input(...)``.
 
     Examples
