@@ -16,8 +16,7 @@ The derivation and the tolerance are in ``docs/theory/lifting.md``.
 
 Channels of a MIMO system are chosen with ``input_indices=`` and ``output_indices=``, the
 keywords of :func:`control.step_response` and :func:`control.impulse_response` (one index
-each: the result is the SISO lifted channel). The older ``input=``/``output=`` keywords
-are still accepted.
+each: the result is the SISO lifted channel).
 
 MIMO: a system with ``p`` outputs and ``m`` inputs and no channel chosen is lifted to the
 ``N p x N m`` block lower-triangular Toeplitz operator :class:`LiftedBlockSystem`, block
@@ -46,7 +45,6 @@ import scipy.linalg as sla
 from liftedilc._validate import as_int, as_positive, check_choice
 from liftedilc.errors import (
     DimensionError,
-    InvalidChoiceError,
     MarkovTruncationWarning,
     NotSISOError,
     NumericalError,
@@ -151,21 +149,10 @@ def discretize(system, dt: float | None = None, method: str = "zoh") -> ct.State
     return sys
 
 
-def _channels(input_indices, output_indices, legacy: dict) -> tuple[int | None, int | None]:
-    """Resolve ``input_indices``/``output_indices`` and the legacy ``input``/``output``."""
-    unknown = set(legacy) - {"input", "output"}
-    if unknown:
-        raise InvalidChoiceError(
-            f"unexpected keyword argument(s) {', '.join(sorted(unknown))}; channels are "
-            "chosen with input_indices= and output_indices=")
-    picked = []
-    for new, old in ((input_indices, "input"), (output_indices, "output")):
-        if old in legacy:
-            if new is not None:
-                raise InvalidChoiceError(f"give {old}_indices= or the older {old}=, not both")
-            new = legacy[old]
-        picked.append(_one_index(new, f"{old}_indices"))
-    return picked[0], picked[1]
+def _channels(input_indices, output_indices) -> tuple[int | None, int | None]:
+    """``(input index, output index)``, each ``None`` or one channel."""
+    return (_one_index(input_indices, "input_indices"),
+            _one_index(output_indices, "output_indices"))
 
 
 def _one_index(value, name: str) -> int | None:
@@ -180,12 +167,12 @@ def _one_index(value, name: str) -> int | None:
 
 
 def siso_channel(sys: ct.StateSpace, input_indices: int | None = None,
-                 output_indices: int | None = None, **legacy) -> ct.StateSpace:
+                 output_indices: int | None = None) -> ct.StateSpace:
     """The SISO subsystem from input ``input_indices`` to output ``output_indices``.
 
-    The indices are required for MIMO systems (``input=``/``output=``: older names).
+    The indices are required for MIMO systems.
     """
-    i_in, i_out = _channels(input_indices, output_indices, legacy)
+    i_in, i_out = _channels(input_indices, output_indices)
     if i_in is None:
         if sys.ninputs != 1:
             raise NotSISOError(
@@ -214,7 +201,7 @@ def _realization(sysd: ct.StateSpace) -> Realization:
 
 def sampled_markov_parameters(system, n: int, *, dt: float | None = None,
                               method: str = "zoh", input_indices: int | None = None,
-                              output_indices: int | None = None, **legacy) -> np.ndarray:
+                              output_indices: int | None = None) -> np.ndarray:
     """First ``n`` Markov parameters ``[h_0, h_1, ...]`` (``h_0 = D``) of the sampled system.
 
     The impulse response of one channel of ``system`` sampled at ``dt`` (continuous) or
@@ -231,15 +218,14 @@ def sampled_markov_parameters(system, n: int, *, dt: float | None = None,
     array([0.   , 1.   , 0.5  , 0.25])
     """
     n = as_int(n, "n", minimum=1)
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices,
-                        **legacy)
+    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices)
     return _realization(sysd).markov(n)
 
 
 
 def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
                     input_indices: int | None = None, output_indices: int | None = None,
-                    markov_rtol: float = MARKOV_RTOL, **legacy) -> int:
+                    markov_rtol: float = MARKOV_RTOL) -> int:
     """Discrete relative degree ``r``: index of the first nonzero Markov parameter.
 
     Examples
@@ -249,8 +235,7 @@ def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
     >>> relative_degree(ct.tf([1], [1, 2, 1]), dt=0.01)  # ZOH: r = 1 for any strictly proper plant
     1
     """
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices,
-                        **legacy)
+    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices)
     real = _realization(sysd)
     h = real.markov(2 * real.order + 2)
     return _detect_block_shift(h[:, None, None], real.order,
@@ -259,13 +244,13 @@ def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
 
 
 def continuous_relative_degree(system, *, input_indices: int | None = None,
-                               output_indices: int | None = None, rtol: float = 1e-10,
-                               **legacy) -> int:
+                               output_indices: int | None = None, rtol: float = 1e-10
+                               ) -> int:
     """Relative degree of a continuous system: the first ``k`` with ``C A^(k-1) B != 0``."""
     sys = _as_statespace(system, "system")
     if not ct.isctime(sys, strict=True):
         raise SampleTimeError(f"system must be continuous-time, got dt={sys.dt}")
-    sys = siso_channel(sys, input_indices, output_indices, **legacy)
+    sys = siso_channel(sys, input_indices, output_indices)
     if float(np.abs(sys.D).max()) > 0:
         return 0
     # Diagonal balancing (an exact similarity by powers of two) keeps the powers of A
@@ -287,8 +272,8 @@ def continuous_relative_degree(system, *, input_indices: int | None = None,
 
 
 def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
-                   input_indices: int | None = None, output_indices: int | None = None,
-                   **legacy) -> np.ndarray:
+                   input_indices: int | None = None, output_indices: int | None = None
+                   ) -> np.ndarray:
     """Finite zeros of the sampled SISO system, sorted by real part (most negative first).
 
     For a ZOH-sampled plant of relative degree 3 they include the sampling zeros near
@@ -296,8 +281,7 @@ def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
     """
     from liftedilc.operators.statespace import invariant_zeros
 
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices,
-                        **legacy)
+    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices)
     z = invariant_zeros(_realization(sysd))
     return z[np.argsort(z.real)]
 
@@ -344,8 +328,8 @@ class LiftedSystem(_LiftedTimes, CausalToeplitz):
 
 def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
          input_indices: int | None = None, output_indices: int | None = None,
-         shift: int | None = None, markov_rtol: float = MARKOV_RTOL,
-         **legacy) -> LiftedSystem | LiftedBlockSystem:
+         shift: int | None = None, markov_rtol: float = MARKOV_RTOL
+         ) -> LiftedSystem | LiftedBlockSystem:
     """Lift a system (or one channel of it) to its causal (block) Toeplitz trial operator.
 
     A SISO system, or one channel chosen with ``input_indices=``/``output_indices=``, gives
@@ -394,9 +378,9 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     markov_rtol = as_positive(markov_rtol, "markov_rtol")
     sysd = discretize(system, dt, method)
     if (sysd.ninputs > 1 or sysd.noutputs > 1) and input_indices is None \
-            and output_indices is None and not legacy:
+            and output_indices is None:
         return lift_block(sysd, N, shift=shift, markov_rtol=markov_rtol, _stacklevel=5)
-    sysd = siso_channel(sysd, input_indices, output_indices, **legacy)
+    sysd = siso_channel(sysd, input_indices, output_indices)
     # The 1 x 1 case of the block lift (one implementation for every channel count).
     H, chans, shift, _ = _lift_channels(sysd, N, shift, markov_rtol)
     return LiftedSystem(H[:, 0, 0], realization=chans[0][0], system=sysd, shift=shift)

@@ -163,8 +163,6 @@ def test_overflowing_impulse_response_is_a_numerical_error():
 def test_channel_keywords_follow_python_control():
     import control as ct
 
-    from liftedilc.errors import InvalidChoiceError
-
     sys = amb_linear_model()
     dt, N = 1e-5, 30
     new = lift(sys, N, dt=dt, input_indices=1, shift=1)
@@ -176,7 +174,7 @@ def test_channel_keywords_follow_python_control():
                     atol=1e-12 * np.abs(new.column).max())
     assert np.array_equal(sampled_markov_parameters(sys, 5, dt=dt, input_indices=0),
                           sampled_markov_parameters(sys, 5, dt=dt, input_indices=[0]))
-    with pytest.raises(InvalidChoiceError, match="unexpected keyword"):
+    with pytest.raises(TypeError, match="inputs"):   # a misspelt keyword: Python's own error
         lift(sys, N, dt=dt, inputs=0)
     with pytest.raises(DimensionError, match="one channel"):
         lift(sys, N, dt=dt, input_indices=[0, 1])

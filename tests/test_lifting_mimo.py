@@ -224,8 +224,8 @@ def test_siso_paths_unchanged():
     sys = _stable()
     siso = lift(sys, 10, input_indices=1, output_indices=0)
     assert isinstance(siso, LiftedSystem) and type(siso).__name__ == "LiftedSystem"
-    legacy = lift(sys, 10, input=1, output=0)
-    assert np.array_equal(legacy.column, siso.column)
+    with pytest.raises(TypeError, match="input"):   # the pre-0.3 keyword is gone
+        lift(sys, 10, input=1, output=0)
     one = lift(ct.tf([1], [1, 1]), 5, dt=0.1)
     assert isinstance(one, CausalToeplitz) and not isinstance(one, CausalBlockToeplitz)
     # A partial channel choice on a MIMO system still asks for the other index.
@@ -282,6 +282,5 @@ def test_lift_siso_keeps_the_single_channel_contract():
         lift_siso(sys, 10, input_indices=0)
     a = lift_siso(sys, 10, input_indices=1, output_indices=0)
     assert np.array_equal(a.column, lift(sys, 10, input_indices=1, output_indices=0).column)
-    assert np.array_equal(lift_siso(sys, 10, input=1, output=0).column, a.column)
     one = lift_siso(ct.tf([1], [1, 1]), 5, dt=0.1)
     assert np.array_equal(one.column, lift(ct.tf([1], [1, 1]), 5, dt=0.1).column)

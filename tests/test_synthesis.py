@@ -528,21 +528,12 @@ def test_compensation_robust_and_lifted():
         synthesize_compensation_gain(np.eye(70), np.eye(70), np.eye(70), method="lifted")
 
 
-def test_compensation_deprecated_total_n_taps():
-    # n_taps was lead + causal taps; it still works, with a DeprecationWarning.
+def test_compensation_total_n_taps_is_gone():
+    # n_taps (lead + causal taps) was removed in 0.3 (CHANGELOG): Python's own error.
     w = np.linspace(0, np.pi, 128)
     G = 1 / (1 - 0.5 * np.exp(-1j * w))
-    F = 0.3 + 0.1 * np.exp(-1j * w)
-    Gd = -G * F * np.exp(-1j * w)
-    with pytest.warns(DeprecationWarning, match="causal_taps"):
-        old = synthesize_compensation_gain(Gd, G, F, n_taps=4, lead=1, omega=w)
-    assert old.lead == 1 and old.causal_taps == 3
-    assert_allclose(old.taps, [0, 0, 1, 0], atol=1e-6)  # the delay z^-1 at offset 1
-    with pytest.raises(ParameterError, match="smaller than n_taps"), \
-            pytest.warns(DeprecationWarning):
-        synthesize_compensation_gain(Gd, G, F, n_taps=2, lead=2, omega=w)
-    with pytest.raises(ParameterError, match="not both"), pytest.warns(DeprecationWarning):
-        synthesize_compensation_gain(Gd, G, F, 3, n_taps=4, omega=w)
+    with pytest.raises(TypeError, match="n_taps"):
+        synthesize_compensation_gain(-G, G, G, n_taps=4, lead=1, omega=w)
 
 
 def test_compensation_lifted_takes_operators():

@@ -66,7 +66,7 @@ from .solve import (
 
 _SYSTEMS = (ct.StateSpace, ct.TransferFunction)
 
-#: Causal taps of the compensation gain when neither ``causal_taps`` nor ``n_taps`` is given.
+#: Causal taps of the compensation gain when ``causal_taps`` is not given.
 DEFAULT_CAUSAL_TAPS = 16
 
 #: Largest relative error of ``sum(taps)`` against the required DC gain after solving. The
@@ -126,22 +126,10 @@ class _GainProblem:
         return None if self.gain_bound is None else 1.0
 
 
-def _tap_counts(causal_taps, lead, n_taps) -> tuple[int, int]:
-    """``(causal_taps, lead)``; the deprecated total ``n_taps`` included the lead."""
-    lead = as_int(lead, "lead", minimum=0)
-    if n_taps is None:
-        causal = DEFAULT_CAUSAL_TAPS if causal_taps is None else causal_taps
-        return as_int(causal, "causal_taps", minimum=1), lead
-    warnings.warn(
-        "synthesize_compensation_gain(n_taps=...) is deprecated: give causal_taps= (the "
-        "taps at offsets 0, 1, ...) and lead= (the non-causal ones), as for "
-        "synthesize_learning_filter; n_taps was their sum", DeprecationWarning, stacklevel=3)
-    if causal_taps is not None:
-        raise ParameterError("give causal_taps= or the deprecated n_taps=, not both")
-    n_taps = as_int(n_taps, "n_taps", minimum=1)
-    if lead >= n_taps:
-        raise ParameterError(f"lead={lead} must be smaller than n_taps={n_taps}")
-    return n_taps - lead, lead
+def _tap_counts(causal_taps, lead) -> tuple[int, int]:
+    """``(causal_taps, lead)``, validated (``causal_taps=None``: the default count)."""
+    causal = DEFAULT_CAUSAL_TAPS if causal_taps is None else causal_taps
+    return as_int(causal, "causal_taps", minimum=1), as_int(lead, "lead", minimum=0)
 
 
 def _response_array(value, omega, dt, name: str) -> np.ndarray:
@@ -518,11 +506,11 @@ def _gain_lifted(Gd, G, F, prob: _GainProblem, stats: _StatsAccumulator):
     return x / scale, per_plant, baseline, t_low * bscale
 
 
-def _problem(causal_taps, lead, n_taps, dt, gain_bound, tap_bounds, solver_options, exchange,
+def _problem(causal_taps, lead, dt, gain_bound, tap_bounds, solver_options, exchange,
              exchange_tol, offgrid_factor, dc_gain, gain_bound_rigorous, noise_sigma,
              noise_weight, noise_limit) -> _GainProblem:
     """The validated options (``dc_gain`` is checked where its target is computed)."""
-    causal_taps, lead = _tap_counts(causal_taps, lead, n_taps)
+    causal_taps, lead = _tap_counts(causal_taps, lead)
     noise_weight = as_positive(noise_weight, "noise_weight", allow_zero=True)
     if (noise_weight > 0 or noise_limit is not None) and noise_sigma is None:
         raise ParameterError("noise_weight=/noise_limit= need the noise level noise_sigma=")
@@ -597,7 +585,7 @@ def synthesize_compensation_gain(
     gain_bound: float | None = None, tap_bounds=None, offgrid_factor: int = OFFGRID_FACTOR,
     max_lifted_N: int = MAX_LIFTED_N, exchange: bool = True,
     exchange_tol: float = EXCHANGE_TOL, solver_options: dict | None = None,
-    n_taps: int | None = None, dc_gain: float | str | None = None,
+    dc_gain: float | str | None = None,
     gain_bound_rigorous: bool = False, noise_sigma: float | None = None, noise_path=None,
     noise_weight: float = 0.0, noise_limit: float | None = None,
 ) -> CompensationGainDesign:
@@ -635,8 +623,6 @@ def synthesize_compensation_gain(
         ``gain_bound_rigorous``).
     tap_bounds, offgrid_factor, max_lifted_N, exchange, exchange_tol, solver_options
         As in :func:`synthesize_learning_filter`.
-    n_taps : int, optional
-        Deprecated: the total ``lead + causal_taps`` (warns with ``DeprecationWarning``).
     dc_gain : float or "match", optional
         Required ``T_f(e^{j0}) = sum(taps)``, imposed exactly (the last tap is eliminated;
         checked to :data:`DC_MATCH_RTOL`). ``"match"``: the exact DC compensation
@@ -683,7 +669,7 @@ def synthesize_compensation_gain(
     """
     t_start = time.perf_counter()
     method = check_choice(method, "method", METHODS)
-    prob = _problem(causal_taps, lead, n_taps, dt, gain_bound, tap_bounds, solver_options,
+    prob = _problem(causal_taps, lead, dt, gain_bound, tap_bounds, solver_options,
                     exchange, exchange_tol, offgrid_factor, dc_gain, gain_bound_rigorous,
                     noise_sigma, noise_weight, noise_limit)
     return _synthesize(disturbance, input, estimate, method, omega, weight, noise_path,
