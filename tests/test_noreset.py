@@ -245,3 +245,27 @@ def test_bad_input_is_refused():
         noreset_model(loop, object())
     with pytest.raises(SystemTypeError, match="NoResetModel"):
         certify_noreset(object())
+
+
+@pytest.mark.parametrize("loop_name", list(LOOPS))
+def test_structured_reset_bounds_hold_on_the_dense_maps(loop_name):
+    """A Q-filtered law without dense SVDs (``dense=False``): the reset map and the
+    time-weighted one ``D T D^-1`` are bounded by the structured (section) bound, and the
+    bounds are above the dense norms; the no-reset bound above the dense weighted norm."""
+    loop = LOOPS[loop_name]()
+    m = noreset_model(loop, _laws(loop, 60)["Q-filtered"])
+    cert = certify_noreset(m, reset_options={"dense": False}, time_weights_tried=(1.02,))
+    Td = linop(m.T).matmat(np.eye(m.d))
+    assert "structured bound" in cert.reset.norm["upper_method"]
+    assert cert.reset.upper >= np.linalg.norm(Td, 2) * (1 - 1e-12)
+    scaled = cert.scaled_reset
+    assert scaled is not None and "structured bound" in scaled.norm["upper_method"]
+    Dv = time_weights(m.d, 1.02)
+    TDd = Dv[:, None] * Td / Dv[None, :]
+    assert scaled.upper >= np.linalg.norm(TDd, 2) * (1 - 1e-12)
+    wt = cert.weighting
+    W = np.block([[wt.w * wt.S, np.zeros((m.n, m.d))],
+                  [np.zeros((m.d, m.n)), np.diag(time_weights(m.d, wt.beta))]])
+    MW = W @ m.to_dense() @ np.linalg.inv(W)
+    if wt.norm == "2":
+        assert np.linalg.norm(MW, 2) <= cert.bound * (1 + 1e-9)

@@ -81,11 +81,18 @@ def test_cli_certifies_the_bearing_for_the_no_reset_map(tmp_path):
     out = tmp_path / "unbalance"
     code = main(["certify", str(ROOT / "examples" / "unbalance.toml"), "--out", str(out),
                  "--quiet"])
-    # Exit 1: the generic certificate.json of a matrix-free 2000-sample Q map has no upper
-    # bound (N > 1000 is not made dense); the no-reset part certifies the dense map.
-    assert code in (0, 1)
+    # The 2000-sample Q-filtered map is proven by its structured bound (no dense SVD),
+    # its certificate re-checked stand-alone; the no-reset part uses the structured
+    # reset and time-weighted bounds.
+    assert code == 0
+    from liftedilc.certification import verify_certificate
+    cert = json.loads((out / "certificate.json").read_text())
+    assert cert["verdict"] == "monotonic" and cert["operator"]["kind"] == "q_filtered_map"
+    assert cert["norm"]["dense"] is None
+    assert verify_certificate(out / "certificate.json").ok
     rec = json.loads((out / "noreset-certificate.json").read_text())
     assert rec["model"] == "no reset" and rec["verdict"] == "monotonic"
+    assert rec["timings"]["total"] < 20.0             # two dense 2000 x 2000 SVDs before
     assert rec["bound"] < 1.0
     assert rec["disturbance"]["trial_periodic"] is True
     assert rec["disturbance"]["gain"] < 0.1

@@ -182,3 +182,87 @@ def test_ill_conditioned_filters_give_a_sound_bound_or_none(order, cutoff):
         assert "edge decomposition" in str(exc) or "realization" in str(exc)
     cert = certify(T, dense=False)
     assert cert.lower <= dense * (1 + 1e-9) and cert.upper >= dense * (1 - 1e-12)
+
+
+# -- time-weighted maps (the no-reset certificate's D T D^-1) -------------------------------
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(plant=st.sampled_from(list(PLANTS)), order=st.integers(1, 3),
+       cutoff=st.floats(30.0, 1500.0), lead=st.integers(0, 4),
+       gain=st.floats(0.05, 2.0), zero_phase=st.booleans(), N=st.integers(40, 260),
+       beta=st.sampled_from([1.0, 1.001, 1.003, 1.01, 1.02]))
+def test_time_weighted_bound_is_above_the_dense_norm(plant, order, cutoff, lead, gain,
+                                                     zero_phase, N, beta):
+    """``D T D^-1`` (entries ``beta^(i - j) T_ij``, from the dense law map) is bounded by
+    section_bound of :class:`TimeWeighted`; its matvecs are the dense ones."""
+    from liftedilc.certification.sections import TimeWeighted
+    taps = np.zeros(lead + 3)
+    taps[max(lead - 1, 0)], taps[-1] = gain, 0.1 * gain
+    P, Q = PLANTS[plant], _q(order, cutoff)
+    _, T = _law_map(P, Q, taps, lead, N, zero_phase)
+    n = N + lead
+    i = np.arange(n)
+    D = _dense_map(P, Q, taps, lead, N, zero_phase) * np.power(beta, i[:, None] - i[None, :])
+    dense = np.linalg.norm(D, 2)
+    assume(np.isfinite(dense))
+    TD = TimeWeighted(T, beta)
+    x = np.random.default_rng(1).standard_normal((n, 2))
+    scale = np.abs(D).max() * n
+    assert_allclose(TD.matvec(x), D @ x, rtol=0, atol=1e-11 * scale)
+    assert_allclose(TD.rmatvec(x), D.T @ x, rtol=0, atol=1e-11 * scale)
+    assert section_bound(TD).upper >= dense * (1 - 1e-12)
+
+
+# -- certificates of structured maps are re-checkable -------------------------------------
+def _saved_q_certificate(tmp_path, N=3000):
+    P, Q, lead = PLANTS["unstable, stabilized"], _q(2, 200.0), 2
+    taps = np.array([0.0, 0.02, 0.01, 0.0])
+    _, T = _law_map(P, Q, taps, lead, N, True)
+    cert = certify(T)
+    return T, cert, cert.save(tmp_path / "q.json")
+
+
+def test_a_q_filtered_certificate_verifies_without_the_operator(tmp_path):
+    """N = 3000: no dense matrix stored (O(N) numbers), the map rebuilt bit for bit."""
+    import json
+
+    from liftedilc.certification import operator_from_record, verify_certificate
+    T, cert, path = _saved_q_certificate(tmp_path)
+    assert cert.verdict == "monotonic" and cert.operator["stored"]
+    assert path.stat().st_size < 200_000                     # the dense map: 72 MB
+    rebuilt = operator_from_record(cert.operator)
+    x = np.random.default_rng(0).standard_normal(T.shape[0])
+    assert np.array_equal(rebuilt.matvec(x), T.matvec(x))
+    assert np.array_equal(rebuilt.rmatvec(x), T.rmatvec(x))
+    v = verify_certificate(path)
+    assert v.ok, v.report()
+    # Tamper with one learning tap (hashes left stale, then recomputed): never verifies.
+    from liftedilc.certification.certificate import (
+        _decode,
+        _encode,
+        _operator_hash,
+        content_hash,
+    )
+    enc = json.loads(path.read_text())
+    data = _decode(enc["operator"]["data"])
+    data["taps"] = data["taps"].copy()
+    data["taps"][1] *= 1.5
+    enc["operator"]["data"] = _encode(data)
+    path.write_text(json.dumps(enc))
+    assert not verify_certificate(path).ok
+    enc["operator"]["sha256"] = _operator_hash("q_filtered_map", enc["N"], data)
+    enc["certificate_sha256"] = content_hash(enc)
+    path.write_text(json.dumps(enc))
+    assert not verify_certificate(path).ok
+
+
+def test_a_corrupted_q_filtered_record_is_refused():
+    from liftedilc.certification import operator_from_record
+    from liftedilc.errors import CertificateError
+    P, Q = PLANTS["resonant zeta 0.05"], _q(1, 200.0)
+    _, T = _law_map(P, Q, np.array([0.1, 0.5]), 1, 60, False)
+    rec = {"kind": "q_filtered_map", "N": 61, "data": T.record_data()}
+    assert np.array_equal(operator_from_record(rec).to_dense(), T.to_dense())
+    for key, bad in (("zero_phase", "yes"), ("column", [1.0, 2.0]),
+                     ("filter_column", np.ones(5))):
+        with pytest.raises(CertificateError, match="corrupted operator section"):
+            operator_from_record({**rec, "data": {**rec["data"], key: bad}})

@@ -16,6 +16,7 @@ import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import DimensionError, ParameterError
+from liftedilc.laws._qmap import q_filtered_from_record as _q_filtered_from_record
 from liftedilc.operators.base import DenseOperator, LiftedOperator, as_operator
 
 
@@ -45,6 +46,13 @@ def square_operator(T) -> LiftedOperator:
     if rows == 0:
         raise DimensionError("T must have at least one row (N >= 1), got shape (0, 0)")
     return op
+
+
+def q_filtered_from_record(rec, data):
+    """The structured Q-filtered map of a certificate's ``operator`` section (kind
+    ``q_filtered_map``: learning taps, lead, the plant's and the forward filter's columns
+    and realizations; :meth:`~liftedilc.laws._qmap.QFilteredMap.record_data`)."""
+    return _q_filtered_from_record(rec, data)
 
 
 def scalar_toeplitz(op) -> bool:

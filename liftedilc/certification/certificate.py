@@ -57,6 +57,8 @@ from liftedilc.operators.blockstatespace import BlockRealization
 from liftedilc.operators.statespace import Realization
 from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
 
+from ._operator import q_filtered_from_record
+
 #: Schema identifier written into every certificate.
 SCHEMA = "liftedilc.certification.certificate/2"
 
@@ -291,7 +293,8 @@ def _dense_from_record(rec: Mapping, data: Mapping):
 OPERATOR_BUILDERS = {"causal_toeplitz": _causal_from_record,
                      "toeplitz": _toeplitz_from_record,
                      "dense": _dense_from_record,
-                     "causal_block_toeplitz": _block_from_record}
+                     "causal_block_toeplitz": _block_from_record,
+                     "q_filtered_map": q_filtered_from_record}
 
 
 #: Operator data fields that are arrays (``record_data`` of every operator kind).

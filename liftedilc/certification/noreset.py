@@ -71,6 +71,7 @@ from liftedilc.operators.toeplitz import CausalToeplitz, Toeplitz
 
 from .certificate import Certificate
 from .norms import norm_lanczos
+from .sections import TimeWeighted, has_sections
 from .tolerances import EPS
 from .verdict import certify
 
@@ -306,7 +307,9 @@ def time_weights(d: int, beta: float) -> np.ndarray:
 
 def scaled_map(T, beta: float):
     """``D T D^-1`` for the time weighting :func:`time_weights` (entry ``(i, j)`` times
-    ``beta^(i - j)``): Toeplitz maps stay Toeplitz (taps scaled), others stay lazy."""
+    ``beta^(i - j)``): Toeplitz maps stay Toeplitz (taps scaled), a structured Q-filtered
+    map stays structured (:class:`~liftedilc.certification.sections.TimeWeighted`: its
+    symbol taps scaled, its edge range weighted), others stay lazy."""
     if beta == 1.0:
         return T
     if isinstance(T, np.ndarray):
@@ -321,6 +324,9 @@ def scaled_map(T, beta: float):
         taps, lead = op.toeplitz_taps()
         taps = np.asarray(taps, float)
         return Toeplitz(taps * np.power(beta, np.arange(taps.size) - lead), lead, d)
+    if has_sections(op):
+        # A Q-filtered map keeps its structure: the matrix-free section bound proves it.
+        return TimeWeighted(op, beta)
     Dv = time_weights(d, beta)
     lin = linop(T)
     return LinearOperator((d, d), matvec=lambda v: Dv * lin.matvec(np.ravel(v) / Dv),

@@ -35,6 +35,7 @@ import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.sparse.linalg import LinearOperator
 
 from liftedilc.errors import NumericalError
 from liftedilc.operators.toeplitz import Toeplitz
@@ -280,5 +281,114 @@ def _check_decomposition(T, Ts, V, Y, lead, allowance, seed) -> None:
             f"leaves a residual {res:.3e} outside the edge range (allowance {allowance:.3e})")
 
 
-__all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL", "SectionBound", "has_sections",
-           "section_bound"]
+class TimeWeighted(LinearOperator):
+    r"""``D T D^-1`` of a structured map ``T``, ``D = diag(beta^(j - n + 1))``: the time
+    weighting of the no-reset certificate (``docs/theory/no-reset.md``), with the structure
+    :func:`section_bound` needs.
+
+    Entry ``(i, j)`` of ``D T D^-1`` is ``beta^(i - j) T_ij``, so with ``T = T_n(s) + E``
+
+    .. math::
+
+        D T D^{-1} = T_n(s_\beta) + D E D^{-1}, \qquad (s_\beta)_k = \beta^k s_k ,
+
+    and ``D E D^-1`` keeps the low-rank form of ``E`` with the factors scaled: its first
+    ``lead`` columns are computed, on the others its range is ``span(D V)``. The rounding
+    scale is ``beta^(n-1)`` times ``T``'s: a computed ``T y`` at ``y = D^-1 x`` is within
+    the allowance of ``||y|| <= beta^(n-1) ||x||``, and ``D`` does not amplify. A zero-phase
+    ``T = F^T (F (I - L P G))`` keeps its factor bound: ``D F^T D^-1`` has the taps
+    ``beta^-k f_k``.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> from liftedilc.certification.sections import TimeWeighted, section_bound
+    >>> law = QFilteredLaw([0.2, 0.5], lead=1, N=200, Q=ct.tf([0.5], [1, -0.5], 1.0),
+    ...                    zero_phase=True)
+    >>> T = law.trial_maps(lift(ct.tf([0.5], [1, -0.5], 1.0), 201)).input
+    >>> TD = TimeWeighted(T, 1.01)
+    >>> bool(np.linalg.norm(TD.to_dense(), 2) <= section_bound(TD).upper)
+    True
+    """
+
+    kind = "time_weighted_map"
+    blocks = (1, 1)
+    is_toeplitz = False
+    is_lower_triangular = False
+    realization = None
+
+    def __init__(self, T, beta: float):
+        n = int(T.shape[0])
+        super().__init__(dtype=np.dtype(float), shape=(n, n))
+        self.base, self.beta = T, float(beta)
+        if not (math.isfinite(self.beta) and self.beta >= 1.0):
+            raise ValueError(f"beta must be a finite number >= 1, got {beta!r}")
+        self.Dv = np.power(self.beta, np.arange(n, dtype=float) - (n - 1))
+        self.lead, self.taps = int(T.lead), T.taps
+        self.zero_phase = bool(getattr(T, "zero_phase", False))
+        self._growth = self.beta ** (n - 1)
+
+    @property
+    def N(self) -> int:
+        return int(self.shape[0])
+
+    def _scale(self, x, d):
+        x = np.asarray(x, float)
+        return (d if x.ndim == 1 else d[:, None]) * x
+
+    def matvec(self, x) -> np.ndarray:
+        return self._scale(self.base.matvec(self._scale(x, 1.0 / self.Dv)), self.Dv)
+
+    def rmatvec(self, x) -> np.ndarray:
+        return self._scale(self.base.rmatvec(self._scale(x, self.Dv)), 1.0 / self.Dv)
+
+    def _matvec(self, x):
+        return self.matvec(np.ravel(x))
+
+    def _rmatvec(self, x):
+        return self.rmatvec(np.ravel(x))
+
+    def _matmat(self, X):
+        return self.matvec(X)
+
+    def _rmatmat(self, X):
+        return self.rmatvec(X)
+
+    def to_dense(self) -> np.ndarray:
+        return self.matvec(np.eye(self.N))
+
+    def record_data(self) -> None:
+        return None
+
+    def symbol_taps(self) -> np.ndarray:
+        n = self.N
+        return np.asarray(self.base.symbol_taps(), float) * np.power(
+            self.beta, np.arange(-(n - 1), n, dtype=float))
+
+    def edge_range(self) -> np.ndarray:
+        V = np.asarray(self.base.edge_range(), float)
+        return _orth(self.Dv[:, None] * V) if V.shape[1] else V
+
+    def tap_scale(self) -> float:
+        return float(self.base.tap_scale()) * self._growth
+
+    def symbol_error(self) -> float:
+        err = getattr(self.base, "symbol_error", None)
+        return float(err()) * self._growth if callable(err) else 0.0
+
+    @property
+    def F(self):
+        """The forward filter's column weighted as in ``D F^T D^-1`` (taps ``beta^-k f_k``)."""
+        from types import SimpleNamespace
+
+        f = np.asarray(self.base.F.column, float)
+        return SimpleNamespace(column=f * np.power(self.beta, -np.arange(f.size, dtype=float)))
+
+    def causal_part(self) -> TimeWeighted:
+        return TimeWeighted(self.base.causal_part(), self.beta)
+
+
+__all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL", "SectionBound", "TimeWeighted",
+           "has_sections", "section_bound"]

@@ -28,7 +28,8 @@ from scipy.sparse.linalg import LinearOperator
 
 from liftedilc.errors import NumericalError
 from liftedilc.operators.sections import ForwardBackward
-from liftedilc.operators.statespace import markov_parameters
+from liftedilc.operators.statespace import Realization, markov_parameters
+from liftedilc.operators.toeplitz import CausalToeplitz
 
 
 def _band_apply(taps: np.ndarray, lead: int, x: np.ndarray) -> np.ndarray:
@@ -120,8 +121,21 @@ class QFilteredMap(LinearOperator):
     def to_dense(self) -> np.ndarray:
         return self._apply(np.eye(self.N))
 
-    def record_data(self) -> None:
-        return None
+    def record_data(self) -> dict:
+        """What regenerates the map bit for bit (:func:`q_filtered_from_record`): the
+        learning taps and lead, ``zero_phase``, the plant's column (and realization) and
+        the forward filter's column (and realization). ``O(n)`` numbers, not the dense
+        ``n x n`` matrix."""
+        data = {"taps": np.asarray(self.taps, float), "lead": int(self.lead),
+                "zero_phase": bool(self.zero_phase)}
+        for prefix, op in (("", self.G), ("filter_", self.F)):
+            data[prefix + "column"] = np.asarray(op.column, float)
+            real = getattr(op, "realization", None)
+            if real is not None:
+                for name in ("A", "B", "C"):
+                    data[prefix + name] = np.asarray(getattr(real, name), float)
+                data[prefix + "D"] = np.asarray([float(real.D)])
+        return data
 
     # -- the structure -------------------------------------------------------------------
     def causal_part(self) -> QFilteredMap:
@@ -254,4 +268,50 @@ def _powers_reversed(A: np.ndarray, B: np.ndarray, n: int) -> np.ndarray:
     return out[::-1].copy()
 
 
-__all__ = ["QFilteredMap"]
+#: The array fields of :meth:`QFilteredMap.record_data`.
+RECORD_ARRAYS = ("taps", "column", "A", "B", "C", "D", "filter_column", "filter_A",
+                 "filter_B", "filter_C", "filter_D")
+
+
+def _causal_from(data, prefix: str) -> CausalToeplitz:
+    real = None
+    if prefix + "A" in data:
+        B = np.asarray(data[prefix + "B"], float).reshape(-1, 1)
+        k = B.shape[0]
+        real = Realization(np.asarray(data[prefix + "A"], float).reshape(k, k), B,
+                           np.asarray(data[prefix + "C"], float).reshape(1, k),
+                           float(np.asarray(data[prefix + "D"]).reshape(-1)[0]))
+    # Trusted: the certificate's operator hash (checked on verification) binds the column
+    # and the realization to what was certified.
+    return CausalToeplitz(np.asarray(data[prefix + "column"], float), realization=real,
+                          _trusted=True)
+
+
+def q_filtered_from_record(rec, data) -> QFilteredMap:
+    """The :class:`QFilteredMap` of a certificate's ``operator`` section (the inverse of
+    :meth:`QFilteredMap.record_data`).
+
+    Raises
+    ------
+    ValueError
+        For a field of the wrong type or length (the certificate reader reports it as a
+        corrupted operator section).
+    """
+    for key in RECORD_ARRAYS:
+        if key in data and not (isinstance(data[key], np.ndarray) and data[key].dtype == float):
+            raise ValueError(f"data.{key} must be a float64 array, got "
+                             f"{type(data[key]).__name__}")
+    zp, lead = data["zero_phase"], data["lead"]
+    if not isinstance(zp, bool):
+        raise ValueError(f"data.zero_phase must be true or false, got {zp!r}")
+    if isinstance(lead, bool) or not isinstance(lead, int) or lead < 0:
+        raise ValueError(f"data.lead must be a non-negative integer, got {lead!r}")
+    n = int(rec["N"])
+    G, F = _causal_from(data, ""), _causal_from(data, "filter_")
+    if G.N != n or F.N != n:
+        raise ValueError(f"the plant and filter columns must have N = {n} samples, got "
+                         f"{G.N} and {F.N}")
+    return QFilteredMap(G, ForwardBackward(F) if zp else F, data["taps"], lead)
+
+
+__all__ = ["QFilteredMap", "q_filtered_from_record", "RECORD_ARRAYS"]

@@ -19,6 +19,7 @@ import numpy as np
 from scipy import signal
 
 from liftedilc.certification import Certificate, certify
+from liftedilc.certification.tolerances import DENSE_AUTO_MAX_N
 from liftedilc.errors import DimensionError, LiftedILCError, ScenarioError
 from liftedilc.laws import (
     ArimotoLaw,
@@ -264,16 +265,23 @@ def _build_mimo(sc: GenericScenario, plant) -> ScenarioModel:
                          notes)
 
 
-#: Largest matrix-free trial map that is made dense so that its certificate stores it.
-STORE_DENSE_MAX_N = 1000
+#: Largest matrix-free trial map without record data that is made dense so that its
+#: certificate stores it: certify's own dense limit (one limit for certify, synthesize,
+#: init and the report).
+STORE_DENSE_MAX_N = DENSE_AUTO_MAX_N
 
 
 def certify_model(model: ScenarioModel) -> Certificate:
     """:func:`liftedilc.certify` on the model's trial map, labelled with the scenario.
 
-    A matrix-free map (a Q-filtered law) that fits :data:`STORE_DENSE_MAX_N` is made
-    dense first, so that the certificate stores it and ``liftedilc verify`` can re-check
-    it without the scenario.
+    The map goes to :func:`~liftedilc.certify` as it is, with certify's own method choice
+    (the dense SVD up to :data:`~liftedilc.certification.tolerances.DENSE_AUTO_MAX_N`,
+    the structured bound of a Q-filtered map at any N, the frequency bound of a Toeplitz
+    map): ``certify``, ``synthesize``, ``init`` and the report all come here. A structured
+    map stores what regenerates it (``liftedilc verify`` re-checks it stand-alone); only a
+    matrix-free map without record data (a MIMO Q-filtered map) that fits
+    :data:`STORE_DENSE_MAX_N` is made dense first, so that its certificate stores it.
+    An inconclusive certificate says why and what would decide it (its notes).
     """
     sc = model.scenario
     op = as_operator(model.T)
@@ -281,8 +289,25 @@ def certify_model(model: ScenarioModel) -> Certificate:
     if op.record_data() is None and op.shape[0] <= STORE_DENSE_MAX_N:
         T = op.to_dense()
         notes.append("matrix-free trial map made dense (stored for liftedilc verify)")
-    return certify(T, label=f"{sc.name}: {model.law.name}",
+    cert = certify(T, label=f"{sc.name}: {model.law.name}",
                    notes=(f"scenario {sc.source}", *notes))
+    if cert.verdict == "inconclusive":
+        cert = cert.with_notes(_deciding_note(cert, op.shape[0]))
+    return cert
+
+
+def _deciding_note(cert: Certificate, N: int) -> str:
+    """What would decide an inconclusive certificate of a scenario."""
+    norm = cert.norm
+    why = (f"inconclusive: the witness {norm['lower']:.6g} and the rigorous upper bound "
+           f"{norm['upper']:.6g} ({norm['upper_method']}) straddle 1")
+    if norm.get("dense") is not None:
+        return (why + "; the dense SVD was computed, so the norm is 1 to within rounding: "
+                "a design with more margin (smaller learning gain, lower Q cutoff) decides")
+    return (why + f"; decisive: the dense SVD of the {N} x {N} map (Python: liftedilc."
+            f"certify(model.T, dense=True), O(N^3): about {30 * (N / 4000) ** 3:.2g} s on a "
+            "2-core machine), or a design with more margin (a smaller lead or learning "
+            "gain, a lower Q cutoff)")
 
 
 def delay_certificates(model: ScenarioModel) -> dict[int, Certificate]:

@@ -32,13 +32,15 @@ import control as ct
 import numpy as np
 
 from liftedilc.certification.noreset import NoResetCertificate, certify_noreset
+from liftedilc.certification.sections import has_sections
 from liftedilc.errors import NotTrialPeriodicWarning, ScenarioError
 from liftedilc.laws.base import input_length
 from liftedilc.noreset import noreset_model
 from liftedilc.periodic import check_trial_periodic, converged_error
 from liftedilc.scenario.noreset_keys import DISTURBANCE_KEYS, NoResetOptions, noreset_options
 
-#: Largest trial whose matrix-free reset map is made dense for its certificates.
+#: Largest trial whose matrix-free reset map is made dense for its certificates (maps
+#: without structure: a structured Q-filtered map is certified matrix-free at any N).
 NORESET_DENSE_MAX_N = 4000
 
 
@@ -78,7 +80,9 @@ def disturbance_loop(model, opts: NoResetOptions) -> ct.StateSpace:
 def _dense_reset_map(m) -> np.ndarray | None:
     """The reset map as a dense array when it is matrix-free and small enough."""
     if isinstance(m.T, np.ndarray) or getattr(m.T, "is_toeplitz", False) \
-            or m.d > NORESET_DENSE_MAX_N:
+            or has_sections(m.T) or m.d > NORESET_DENSE_MAX_N:
+        # Toeplitz and structured Q-filtered maps are certified matrix-free (their
+        # time-weighted versions too): no dense SVD.
         return None
     from liftedilc.laws._maps import linop
     return linop(m.T).matmat(np.eye(m.d))
