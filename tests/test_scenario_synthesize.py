@@ -80,7 +80,9 @@ def test_stored_filter_passes_an_independent_dense_robust_check(run):
 def test_certificate_matrix_norm_below_its_bound(run):
     _, out, _ = run
     cert = Certificate.load(out / "certificate.json")
-    T = np.asarray(operator_from_record(cert.operator))
+    op = operator_from_record(cert.operator)               # the structured Q-filtered map
+    assert op.kind == "q_filtered_map"
+    T = op.to_dense()
     assert T.shape == (500 + 2, 500 + 2)                   # N + lead input samples
     assert np.linalg.norm(T, 2) <= cert.upper * (1 + 1e-12)
 
