@@ -266,3 +266,34 @@ def test_a_corrupted_q_filtered_record_is_refused():
                      ("filter_column", np.ones(5))):
         with pytest.raises(CertificateError, match="corrupted operator section"):
             operator_from_record({**rec, "data": {**rec["data"], key: bad}})
+
+
+def test_scenario_certificates_use_certify_s_choice_and_say_what_decides():
+    """certify_model: a Q-filtered scenario map is certified as the structured map (at
+    N <= DENSE_AUTO_MAX_N also by the dense SVD, certify's own choice), not densified; a
+    map without an upper bound gets a note naming the dense check that would decide."""
+    import dataclasses
+
+    from scipy.sparse.linalg import LinearOperator
+
+    from liftedilc.scenario.build import build_model, certify_model
+    from liftedilc.scenario.schema import parse_generic
+    sc = parse_generic({
+        "plant": {"num": [64.0], "den": [1.0, 8.0, 64.0]},
+        "law": {"type": "q-filtered", "taps": [0.0, 0.1, 0.3, 0.3, 0.1], "lead": 2,
+                "q_cutoff": 5.0, "q_order": 1, "zero_phase": True},
+        "trial": {"N": 300, "dt": 0.01}, "reference": {"type": "step", "amplitude": 1.0}},
+        source="test.toml")
+    model = build_model(sc)
+    cert = certify_model(model)
+    assert cert.kind == "q_filtered_map" and cert.operator["stored"]
+    assert cert.norm["dense"] is not None                       # N + lead = 302 <= 1000
+    dense = np.linalg.norm(model.T.to_dense(), 2)
+    assert cert.lower <= dense <= cert.upper
+    # A matrix-free map above the dense limit with no structure: no upper bound.
+    n = 1200
+    op = LinearOperator((n, n), matvec=lambda x: 0.5 * np.ravel(x),
+                        rmatvec=lambda x: 0.5 * np.ravel(x), dtype=float)
+    odd = certify_model(dataclasses.replace(model, T=op))
+    assert odd.verdict == "inconclusive"
+    assert "decisive: the dense SVD of the 1200 x 1200 map" in odd.notes[-1]
