@@ -92,3 +92,26 @@ def test_unsynchronized_rotor_is_warned_and_learning_hurts():
     # The lifted steady state agrees with the sample-by-sample bearing.
     run = ub.run_back_to_back(law, d, 30, nonlinear=False)
     assert np.mean(run.error_rms[-5:]) == pytest.approx(res.converged, rel=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_in", [2000, 10_000])
+def test_the_no_reset_certificate_is_structured_at_the_machine_s_N(n_in):
+    """No dense SVD: the reset and time-weighted maps by their section bounds. At 2000
+    samples the structured reset bound is above the dense norm; at both N the certified
+    weighted bound holds on random vectors and on the power-iteration vector of M."""
+    law = ub.load_law(LAW, n_in)
+    m = ub.unbalance_model(law)
+    cert = certify_noreset(m)
+    assert cert.verdict == "monotonic" and cert.bound < 1.0
+    assert "structured bound" in cert.reset.norm["upper_method"]
+    assert cert.reset.norm["dense"] is None
+    if n_in == 2000:
+        assert cert.reset.upper >= np.linalg.norm(_dense_T(m, law), 2)
+    wt = cert.weighting
+    rng = np.random.default_rng(2)
+    z = rng.standard_normal(m.n + m.d)
+    for k in range(30):
+        y = m.matvec(z)
+        assert wt.value(y, m.n) <= cert.bound * wt.value(z, m.n) * (1 + 1e-9)
+        z = y / np.linalg.norm(y) if k % 3 else rng.standard_normal(m.n + m.d)
