@@ -146,13 +146,18 @@ def _joint_states(m, E, X, U, K):
     return [np.concatenate([X[k + 1] - X[k], U[k + 1] - U[k]]) for k in range(K)]
 
 
+@pytest.mark.parametrize("dense", [True, False])
 @pytest.mark.parametrize("loop_name", ["well damped", "unstable plant, stabilizing loop"])
-def test_monotonic_verdict_holds_along_the_time_domain_run(loop_name):
+def test_monotonic_verdict_holds_along_the_time_domain_run(loop_name, dense):
+    """Also with the structured (section) bounds only (``dense=False``; on 160 samples:
+    on 40, 11 lead taps make the edge terms loose and the bound inconclusive)."""
     loop = LOOPS[loop_name]()
-    law = _laws(loop, 40)["Q-filtered"]
+    law = _laws(loop, 40 if dense else 160)["Q-filtered"]
     m = noreset_model(loop, law)
-    cert = certify_noreset(m)
+    cert = certify_noreset(m, reset_options={} if dense else {"dense": False})
     assert cert.verdict == "monotonic"
+    if not dense:
+        assert "structured bound" in cert.reset.norm["upper_method"]
     r = np.sin(0.2 * np.arange(1, law.N + 1))
     w = np.zeros((m.n_in, loop.ninputs - 1))
     E, X, U = _back_to_back(loop, law, r, w, 15)
