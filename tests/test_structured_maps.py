@@ -228,7 +228,8 @@ def test_a_q_filtered_certificate_verifies_without_the_operator(tmp_path):
     from liftedilc.certification import operator_from_record, verify_certificate
     T, cert, path = _saved_q_certificate(tmp_path)
     assert cert.verdict == "monotonic" and cert.operator["stored"]
-    assert path.stat().st_size < 200_000                     # the dense map: 72 MB
+    assert path.stat().st_size < 100_000                     # the dense map: 72 MB
+    assert "column" not in cert.operator["data"]             # = the realization's response
     rebuilt = operator_from_record(cert.operator)
     x = np.random.default_rng(0).standard_normal(T.shape[0])
     assert np.array_equal(rebuilt.matvec(x), T.matvec(x))
@@ -262,6 +263,12 @@ def test_a_corrupted_q_filtered_record_is_refused():
     _, T = _law_map(P, Q, np.array([0.1, 0.5]), 1, 60, False)
     rec = {"kind": "q_filtered_map", "N": 61, "data": T.record_data()}
     assert np.array_equal(operator_from_record(rec).to_dense(), T.to_dense())
+    # A delayed plant's column is not its realization's response: stored, and rebuilt.
+    from liftedilc.laws.q_filtered import q_filtered_map
+    Td = q_filtered_map([0.1, 0.5], 1, Q, lift(P, 61).column, 60, delay=2)
+    rd = {"kind": "q_filtered_map", "N": 61, "data": Td.record_data()}
+    assert "column" in rd["data"]
+    assert np.array_equal(operator_from_record(rd).to_dense(), Td.to_dense())
     for key, bad in (("zero_phase", "yes"), ("column", [1.0, 2.0]),
                      ("filter_column", np.ones(5))):
         with pytest.raises(CertificateError, match="corrupted operator section"):

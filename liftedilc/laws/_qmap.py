@@ -123,14 +123,19 @@ class QFilteredMap(LinearOperator):
 
     def record_data(self) -> dict:
         """What regenerates the map bit for bit (:func:`q_filtered_from_record`): the
-        learning taps and lead, ``zero_phase``, the plant's column (and realization) and
-        the forward filter's column (and realization). ``O(n)`` numbers, not the dense
-        ``n x n`` matrix."""
+        learning taps and lead, ``zero_phase``, the plant's and the forward filter's
+        realizations, and their columns where these are not the realization's impulse
+        response bit for bit (a measured impulse response, an input delay): at most
+        ``O(n)`` numbers, not the dense ``n x n`` matrix."""
         data = {"taps": np.asarray(self.taps, float), "lead": int(self.lead),
                 "zero_phase": bool(self.zero_phase)}
         for prefix, op in (("", self.G), ("filter_", self.F)):
-            data[prefix + "column"] = np.asarray(op.column, float)
+            column = np.asarray(op.column, float)
             real = getattr(op, "realization", None)
+            # A column that is its realization's impulse response bit for bit is not
+            # stored (regenerated on reading): the record stays O(order^2) numbers.
+            if real is None or not np.array_equal(_markov(real, column.size), column):
+                data[prefix + "column"] = column
             if real is not None:
                 for name in ("A", "B", "C"):
                     data[prefix + name] = np.asarray(getattr(real, name), float)
@@ -273,7 +278,11 @@ RECORD_ARRAYS = ("taps", "column", "A", "B", "C", "D", "filter_column", "filter_
                  "filter_B", "filter_C", "filter_D")
 
 
-def _causal_from(data, prefix: str) -> CausalToeplitz:
+def _markov(real, n: int) -> np.ndarray:
+    return np.asarray(real.markov(n), float).reshape(-1)
+
+
+def _causal_from(data, prefix: str, n: int) -> CausalToeplitz:
     real = None
     if prefix + "A" in data:
         B = np.asarray(data[prefix + "B"], float).reshape(-1, 1)
@@ -283,8 +292,13 @@ def _causal_from(data, prefix: str) -> CausalToeplitz:
                            float(np.asarray(data[prefix + "D"]).reshape(-1)[0]))
     # Trusted: the certificate's operator hash (checked on verification) binds the column
     # and the realization to what was certified.
-    return CausalToeplitz(np.asarray(data[prefix + "column"], float), realization=real,
-                          _trusted=True)
+    if prefix + "column" in data:
+        column = np.asarray(data[prefix + "column"], float)
+    elif real is not None:
+        column = _markov(real, n)
+    else:
+        raise ValueError(f"data.{prefix}column is missing and there is no realization")
+    return CausalToeplitz(column, realization=real, _trusted=True)
 
 
 def q_filtered_from_record(rec, data) -> QFilteredMap:
@@ -307,7 +321,7 @@ def q_filtered_from_record(rec, data) -> QFilteredMap:
     if isinstance(lead, bool) or not isinstance(lead, int) or lead < 0:
         raise ValueError(f"data.lead must be a non-negative integer, got {lead!r}")
     n = int(rec["N"])
-    G, F = _causal_from(data, ""), _causal_from(data, "filter_")
+    G, F = _causal_from(data, "", n), _causal_from(data, "filter_", n)
     if G.N != n or F.N != n:
         raise ValueError(f"the plant and filter columns must have N = {n} samples, got "
                          f"{G.N} and {F.N}")
