@@ -193,7 +193,12 @@ class NoResetCertificate:
                 "weighting": self.weighting.to_dict(), "candidates": self.candidates,
                 "reset": {"verdict": self.reset.verdict, "upper": self.reset.upper,
                           "lower": self.reset.lower,
+                          "upper_method": self.reset.norm["upper_method"],
                           "certificate_sha256": self.reset.to_dict()["certificate_sha256"]},
+                "time_weighted_reset": None if self.scaled_reset is None else {
+                    "label": self.scaled_reset.label, "upper": self.scaled_reset.upper,
+                    "lower": self.scaled_reset.lower,
+                    "upper_method": self.scaled_reset.norm["upper_method"]},
                 "tolerances": {"block_rounding_factor": BLOCK_ROUNDING_FACTOR,
                                "solve_rtol": SOLVE_RTOL,
                                "gramian_regularization": GRAMIAN_REGULARIZATION},
