@@ -185,7 +185,7 @@ def test_ill_conditioned_filters_give_a_sound_bound_or_none(order, cutoff):
 
 
 # -- time-weighted maps (the no-reset certificate's D T D^-1) -------------------------------
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(plant=st.sampled_from(list(PLANTS)), order=st.integers(1, 3),
        cutoff=st.floats(30.0, 1500.0), lead=st.integers(0, 4),
        gain=st.floats(0.05, 2.0), zero_phase=st.booleans(), N=st.integers(40, 260),
