@@ -304,3 +304,138 @@ def test_scenario_certificates_use_certify_s_choice_and_say_what_decides():
     odd = certify_model(dataclasses.replace(model, T=op))
     assert odd.verdict == "inconclusive"
     assert "decisive: the dense SVD of the 1200 x 1200 map" in odd.notes[-1]
+
+
+# -- block (MIMO) Q-filtered maps ---------------------------------------------------------
+MIX = np.array([[1.0, 0.3], [0.2, 1.0]])
+
+
+def _two_channel(P1, P2):
+    """``diag(P1, P2) @ MIX``: two coupled channels (inputs mixed)."""
+    S = ct.append(ct.ss(P1), ct.ss(P2))
+    return ct.ss(S.A, S.B @ MIX, S.C, S.D @ MIX, DT)
+
+
+MIMO_PLANTS = {
+    "first order, coupled": lambda: _two_channel(ct.c2d(ct.tf([1.0], [1e-3, 1.0]), DT),
+                                                 ct.c2d(ct.tf([1.0], [2e-3, 1.0]), DT)),
+    "resonant zeta 0.05, coupled": lambda: _two_channel(_resonant(0.05),
+                                                        ct.c2d(ct.tf([1.0], [1e-3, 1.0]), DT)),
+    "unstable, stabilized, coupled": lambda: _two_channel(_unstable_closed_loop(),
+                                                          _unstable_closed_loop()),
+}
+
+
+def _mimo_taps(lead, gain):
+    taps = np.zeros((lead + 3, 2, 2))
+    taps[max(lead - 1, 0)] = gain * np.linalg.inv(MIX)
+    taps[-1] = 0.1 * gain * np.eye(2)
+    return taps
+
+
+def _dense_mimo_map(P, Fq, taps, lead, N, zero_phase):
+    """``Q (I - L P G)`` from dense numpy pieces (time-major, 2 channels)."""
+    n = N + lead
+    G = lift(P, n).to_dense()
+    F1 = lift(Fq, n, shift=0).to_dense()
+    F = np.kron(F1, np.eye(2))                     # diag filter, time-major
+    Qd = F.T @ F if zero_phase else F
+    Lband = np.zeros((2 * n, 2 * n))
+    for t in range(n):
+        for s in range(n):
+            j = t - s + lead
+            if 0 <= j < taps.shape[0]:
+                Lband[2 * t:2 * t + 2, 2 * s:2 * s + 2] = taps[j]
+    PG = G.copy()
+    PG[:2 * lead] = 0.0
+    return Qd @ (np.eye(2 * n) - Lband @ PG)
+
+
+def _mimo_law_map(P, Fq, taps, lead, N, zero_phase):
+    law = QFilteredLaw(taps, lead, N, Q=ct.append(ct.ss(Fq), ct.ss(Fq)), zero_phase=zero_phase)
+    return law, law.trial_maps(lift(P, N + lead)).input
+
+
+@pytest.mark.parametrize("zero_phase", [True, False])
+@pytest.mark.parametrize("name", list(MIMO_PLANTS))
+def test_block_map_is_the_dense_law_map_and_the_time_domain_run(name, zero_phase):
+    from liftedilc.laws._qmap_block import BlockQFilteredMap
+    P, Fq, lead, N = MIMO_PLANTS[name](), _q(2, 300.0), 2, 60
+    taps = _mimo_taps(lead, 0.5)
+    law, T = _mimo_law_map(P, Fq, taps, lead, N, zero_phase)
+    assert isinstance(T, BlockQFilteredMap) and T.blocks == (2, 2)
+    D = _dense_mimo_map(P, Fq, taps, lead, N, zero_phase)
+    X = np.random.default_rng(3).standard_normal((D.shape[0], 3))
+    atol = 1e-12 * np.abs(D).max() * 10
+    assert_allclose(T.matvec(X), D @ X, rtol=0, atol=atol)
+    assert_allclose(T.rmatvec(X), D.T @ X, rtol=0, atol=atol)
+    # The law run sample by sample: state-space plant, per-channel lfilter for Q.
+    n = N + lead
+    u = np.random.default_rng(5).standard_normal((n, 2))
+    A, B, C, Dm = (np.asarray(M, float) for M in (P.A, P.B, P.C, P.D))
+    x, y = np.zeros(A.shape[0]), np.zeros((n + 1, 2))
+    for t in range(n + 1):
+        ut = u[t] if t < n else np.zeros(2)
+        y[t] = C @ x + Dm @ ut
+        x = A @ x + B @ ut
+    e = -y[1 + lead:1 + n]                               # error window (shift 1)
+    v = u.copy()
+    for t in range(n):
+        for j in range(taps.shape[0]):
+            if 0 <= t - j < N:
+                v[t] += taps[j] @ e[t - j]
+    qn, qd = (np.ravel(a) for a in ct.tfdata(ct.tf(Fq))[:2])
+    v = sig.lfilter(qn, qd, v, axis=0)
+    if zero_phase:
+        v = sig.lfilter(qn, qd, v[::-1], axis=0)[::-1]
+    assert_allclose(T.matvec(u.ravel()), v.ravel(), rtol=0, atol=1e-11 * np.abs(v).max())
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(plant=st.sampled_from(list(MIMO_PLANTS)), order=st.integers(1, 3),
+       cutoff=st.floats(30.0, 1500.0), lead=st.integers(0, 4), gain=st.floats(0.05, 1.5),
+       zero_phase=st.booleans(), N=st.integers(20, 120))
+def test_block_section_bound_is_above_the_dense_norm(plant, order, cutoff, lead, gain,
+                                                     zero_phase, N):
+    P, Fq = MIMO_PLANTS[plant](), _q(order, cutoff)
+    taps = _mimo_taps(lead, gain)
+    _, T = _mimo_law_map(P, Fq, taps, lead, N, zero_phase)
+    dense = np.linalg.norm(_dense_mimo_map(P, Fq, taps, lead, N, zero_phase), 2)
+    assume(np.isfinite(dense))
+    assert section_bound(T).upper >= dense * (1 - 1e-12)
+
+
+def test_certify_proves_a_block_q_filtered_map_at_N_4000_without_a_dense_svd():
+    P, Fq, lead = MIMO_PLANTS["first order, coupled"](), _q(2, 300.0), 1
+    taps = _mimo_taps(lead, 0.5)
+    _, T = _mimo_law_map(P, Fq, taps, lead, 400, True)
+    dense = np.linalg.norm(T.to_dense(), 2)
+    b = section_bound(T)
+    assert dense <= b.upper <= dense + 0.05                      # N = 400: dense check
+    _, T = _mimo_law_map(P, Fq, taps, lead, 4000, True)
+    cert = certify(T)                                          # 8002 x 8002
+    assert cert.verdict == "monotonic" and cert.norm["dense"] is None
+    assert "structured bound" in cert.norm["upper_method"]
+    assert cert.lower <= cert.upper < 1.0
+
+
+def test_a_block_q_filtered_certificate_verifies_without_the_operator(tmp_path):
+    import json
+
+    from liftedilc.certification import verify_certificate
+    from liftedilc.certification.certificate import _decode, _encode
+    P, Fq, lead = MIMO_PLANTS["unstable, stabilized, coupled"](), _q(2, 300.0), 1
+    _, T = _mimo_law_map(P, Fq, 0.1 * _mimo_taps(lead, 0.5), lead, 1500, True)
+    cert = certify(T)
+    assert cert.verdict == "monotonic" and cert.operator["stored"]
+    assert cert.blocks == (2, 2)
+    path = cert.save(tmp_path / "qb.json")
+    v = verify_certificate(path)
+    assert v.ok, v.report()
+    enc = json.loads(path.read_text())
+    data = _decode(enc["operator"]["data"])
+    data["taps"] = data["taps"].copy()
+    data["taps"][0, 0, 1] += 0.01
+    enc["operator"]["data"] = _encode(data)
+    path.write_text(json.dumps(enc))
+    assert not verify_certificate(path).ok

@@ -166,8 +166,7 @@ def section_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RT
     grid_rtol = max(float(grid_rtol), SECTION_GRID_RTOL)
     main = _one_bound(T, tail_rtol, grid_rtol, max_grid, seed)
     if getattr(T, "zero_phase", False) and callable(getattr(T, "causal_part", None)):
-        f_sup = _trimmed_symbol_bound(_causal_symbol(T), T.N, tail_rtol, grid_rtol,
-                                      max_grid)[0]
+        f_sup = _symbol_bound(_causal_symbol(T), T.N, tail_rtol, grid_rtol, max_grid)[0]
         part = _one_bound(T.causal_part(), tail_rtol, grid_rtol, max_grid, seed)
         alt = f_sup * part.upper
         if alt < main.upper:
@@ -179,22 +178,78 @@ def section_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RT
 
 
 def _causal_symbol(T) -> np.ndarray:
-    """Taps of ``f`` (``|k| < n``, two-sided layout) for ``sup |f| = ||F^T||`` bound."""
+    """Taps of ``f`` (``|k| < n``, two-sided layout) for ``sup |f| = ||F^T||`` bound
+    (blocks ``(2n - 1, m, m)`` for a block filter)."""
     n = T.N
-    f = np.asarray(T.F.column, float)
-    s = np.zeros(2 * n - 1)
+    F = T.F
+    f = np.asarray(F.column if hasattr(F, "column") else F.markov, float)
+    s = np.zeros((2 * n - 1,) + f.shape[1:])
     s[n - 1:] = f[:n]
     return s
 
 
+class _ScalarSection:
+    """``T_n(s)`` of scalar taps ``s_k``, ``|k| < n``; its transpose by the flip identity."""
+
+    def __init__(self, s: np.ndarray, n: int):
+        self._T = Toeplitz(s, n - 1, n)
+
+    def matvec(self, X):
+        return self._T.matvec(X)
+
+    def rmatvec(self, X):
+        return self._T.matvec(X[::-1])[::-1]
+
+
+class _BlockSection:
+    """``T_n(s)`` of ``m x m`` blocks ``s_k``, ``|k| < n`` (time-major vectors)."""
+
+    def __init__(self, s: np.ndarray, n: int):
+        self.s, self.n, self.m = s, n, s.shape[1]
+
+    def _shaped(self, X):
+        return X.reshape((self.n, self.m) + X.shape[1:])
+
+    def matvec(self, X):
+        from liftedilc.laws._qmap_block import block_band
+        return block_band(self.s, self.n - 1, self._shaped(X)).reshape(X.shape)
+
+    def rmatvec(self, X):
+        from liftedilc.laws._qmap_block import block_band_t
+        return block_band_t(self.s, self.n - 1, self._shaped(X)).reshape(X.shape)
+
+
+def _symbol_bound(s: np.ndarray, n: int, tail_rtol, grid_rtol, max_grid):
+    """``sup |s|`` (scalar taps) or ``sup sigma_max(s)`` (blocks) on the taps that matter."""
+    if s.ndim == 1:
+        return _trimmed_symbol_bound(s, n, tail_rtol, grid_rtol, max_grid)
+    from .blocks import matrix_symbol_bound
+
+    # By distance from the diagonal (Frobenius norms >= spectral): drop |k| >= K while
+    # their sum is below tail_rtol times the l2 size of the taps; the sum is added.
+    norms = np.sqrt(np.sum(s * s, axis=(1, 2)))
+    by_dist = np.zeros(n)
+    np.add.at(by_dist, np.abs(np.arange(-(n - 1), n)), norms)
+    tail_from = np.cumsum(by_dist[::-1])[::-1]
+    ok = np.flatnonzero(tail_from <= tail_rtol * float(np.linalg.norm(norms)))
+    K = max(int(ok[0]) if ok.size else n, 1)
+    tail = float(tail_from[K]) if K < n else 0.0
+    # A unimodular factor e^{-j w (K-1)} shifts the two-sided taps to causal ones and
+    # leaves sigma_max unchanged.
+    b = matrix_symbol_bound(s[n - K: n - 1 + K], grid_rtol=grid_rtol, max_grid=max_grid)
+    return b.upper + tail * (1 + 4 * EPS), b.omega_peak
+
+
 def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
-    n, lead = T.shape[0], int(T.lead)
+    # Block maps: ``lead`` block columns are ``lead m`` entries; n counts time samples.
+    n, lead = T.shape[0], int(getattr(T, "lead_entries", T.lead))
     s = np.asarray(T.symbol_taps(), float)
-    sym, omega = _trimmed_symbol_bound(s, n, tail_rtol, grid_rtol, max_grid)
-    Ts = Toeplitz(s, n - 1, n)
+    samples = int(T.N)
+    sym, omega = _symbol_bound(s, samples, tail_rtol, grid_rtol, max_grid)
+    Ts = _ScalarSection(s, n) if s.ndim == 1 else _BlockSection(s, samples)
     V = np.asarray(T.edge_range(), float)
-    scale = float(T.tap_scale())
-    allowance = SECTION_ROUNDING_FACTOR * (math.log2(2 * n + 2) + T.taps.size
+    scale = float(T.tap_scale()) * (1 if s.ndim == 1 else max(s.shape[1:]))
+    allowance = SECTION_ROUNDING_FACTOR * (math.log2(2 * n + 2) + np.shape(T.taps)[0]
                                            + V.shape[1] + 2) * EPS * scale
     err = getattr(T, "symbol_error", None)
     if callable(err):
@@ -203,9 +258,8 @@ def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
     Ia = np.zeros((n, lead))
     Ia[np.arange(lead), np.arange(lead)] = 1.0
     Ea = np.asarray(T.matvec(Ia), float) - Ts.matvec(Ia) if lead else np.zeros((n, 0))
-    Y = np.asarray(T.rmatvec(V), float) - Ts.matvec(V[::-1])[::-1] if V.shape[1] \
+    Y = np.asarray(T.rmatvec(V), float) - Ts.rmatvec(V) if V.shape[1] \
         else np.zeros((n, 0))
-    # Ts^T V: the flip identity T^T = J T J of a Toeplitz section.
     Y[:lead] = 0.0
     _check_decomposition(T, Ts, V, Y, lead, allowance, seed)
     U = np.concatenate([Ea, V], axis=1)
@@ -239,7 +293,7 @@ def _compressed_bound(T, Ts, c_up: float, rowspace: np.ndarray, allowance: float
     V = _orth(rowspace)
     k = V.shape[1]
     MV = np.asarray(T.matvec(V), float)
-    Z = Ts.matvec(MV[::-1])[::-1]                      # T_n(s)^T (T V): the flip identity
+    Z = Ts.rmatvec(MV)                                 # T_n(s)^T (T V)
     Z -= V @ (V.T @ Z)
     # ||T x||^2 <= [alpha; x_c]^T [[G, C^T], [C, c^2 I]] [alpha; x_c] with G = (TV)^T TV,
     # C = Z; the worst x_c lies in range(C) = range(Q_z): the 2k x 2k matrix with R_z.
@@ -320,6 +374,8 @@ class TimeWeighted(LinearOperator):
     realization = None
 
     def __init__(self, T, beta: float):
+        if tuple(getattr(T, "blocks", (1, 1))) != (1, 1):
+            raise ValueError("TimeWeighted is single-channel (D weights time samples)")
         n = int(T.shape[0])
         super().__init__(dtype=np.dtype(float), shape=(n, n))
         self.base, self.beta = T, float(beta)

@@ -275,7 +275,7 @@ def _powers_reversed(A: np.ndarray, B: np.ndarray, n: int) -> np.ndarray:
 
 #: The array fields of :meth:`QFilteredMap.record_data`.
 RECORD_ARRAYS = ("taps", "column", "A", "B", "C", "D", "filter_column", "filter_A",
-                 "filter_B", "filter_C", "filter_D")
+                 "filter_B", "filter_C", "filter_D", "markov", "filter_markov")
 
 
 def _markov(real, n: int) -> np.ndarray:
@@ -320,6 +320,10 @@ def q_filtered_from_record(rec, data) -> QFilteredMap:
         raise ValueError(f"data.zero_phase must be true or false, got {zp!r}")
     if isinstance(lead, bool) or not isinstance(lead, int) or lead < 0:
         raise ValueError(f"data.lead must be a non-negative integer, got {lead!r}")
+    if "markov" in data:
+        # Several channels: the block map (Markov parameters of plant and filter).
+        from ._qmap_block import block_from_record
+        return block_from_record(rec, data)
     n = int(rec["N"])
     G, F = _causal_from(data, "", n), _causal_from(data, "filter_", n)
     if G.N != n or F.N != n:

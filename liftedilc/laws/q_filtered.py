@@ -48,11 +48,13 @@ from liftedilc._validate import as_int, as_vector
 from liftedilc.errors import DimensionError, NumericalError, SystemTypeError
 from liftedilc.lifting import discretize
 from liftedilc.operators.base import as_operator
+from liftedilc.operators.block import CausalBlockToeplitz
 from liftedilc.operators.sections import ForwardBackward
 from liftedilc.operators.toeplitz import CausalToeplitz
 
-from ._maps import as_causal, filter_record, lifted_filter, linop, shape_of
+from ._maps import as_causal, as_causal_block, filter_record, lifted_filter, linop, shape_of
 from ._qmap import QFilteredMap
+from ._qmap_block import BlockQFilteredMap
 from .base import LawMaps
 from .fir import FIRLaw
 
@@ -187,13 +189,19 @@ class QFilteredLaw:
         return LawMaps(error=None, input=Tu, exact=True, incremental=False)
 
     def _structured_map(self, G):
-        """The map as a :class:`~liftedilc.laws._qmap.QFilteredMap` (single channel, ``Q``
-        a filter, ``G`` causal Toeplitz), else None (lazy composition)."""
-        Gc = as_causal(G)
-        if Gc is None or self._fir.channels != (1, 1) or self._q_desc["kind"] not in (
-                "causal", "zero-phase"):
+        """The map as a :class:`~liftedilc.laws._qmap.QFilteredMap` (single channel) or a
+        :class:`~liftedilc.laws._qmap_block.BlockQFilteredMap` (several channels): ``Q``
+        a filter, ``G`` (block) causal Toeplitz; else None (lazy composition)."""
+        if self._q_desc["kind"] not in ("causal", "zero-phase"):
             return None
-        return QFilteredMap(Gc, self._q, self.taps, self.lead)
+        if self._fir.channels == (1, 1):
+            Gc = as_causal(G)
+            return None if Gc is None else QFilteredMap(Gc, self._q, self.taps, self.lead)
+        Gb = as_causal_block(G)
+        F = self._q.forward if isinstance(self._q, ForwardBackward) else self._q
+        if Gb is None or not isinstance(F, CausalBlockToeplitz):
+            return None
+        return BlockQFilteredMap(Gb, self._q, self.taps, self.lead)
 
     def fixed_point(self, G, r_e) -> tuple[np.ndarray, np.ndarray]:
         """``(u_inf, e_inf)`` for the error-window reference ``r_e`` (dense solve).
