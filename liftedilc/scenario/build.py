@@ -279,7 +279,7 @@ def certify_model(model: ScenarioModel) -> Certificate:
     the structured bound of a Q-filtered map at any N, the frequency bound of a Toeplitz
     map): ``certify``, ``synthesize``, ``init`` and the report all come here. A structured
     map stores what regenerates it (``liftedilc verify`` re-checks it stand-alone); only a
-    matrix-free map without record data (a MIMO Q-filtered map) that fits
+    matrix-free map without record data (a Q-filter given as a matrix) that fits
     :data:`STORE_DENSE_MAX_N` is made dense first, so that its certificate stores it.
     An inconclusive certificate says why and what would decide it (its notes).
     """
