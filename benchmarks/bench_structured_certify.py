@@ -11,7 +11,8 @@ bound, sinusoid witness; Lanczos only when the bound does not decide), the dense
 certified bracket ``[lower, upper]``, the looseness ``upper - ||T||_2`` (dense) and the
 verdict. The physical floor is one FFT matvec of length N (printed too).
 
-Run: ``python benchmarks/bench_structured_certify.py``.
+Then the same for a two-channel map (:func:`block_q_filtered_map`). Run: ``python
+benchmarks/bench_structured_certify.py`` (``--blocks``: the two-channel part only).
 """
 
 from __future__ import annotations
@@ -39,6 +40,43 @@ def q_filtered_map(N: int, gain: float, zeta: float = 0.05, lead: int = 3):
     return law.trial_maps(lift(P, N + lead)).input
 
 
+def block_q_filtered_map(N: int, lead: int = 1):
+    """Two coupled first-order channels (time constants 1 and 2 ms, inputs mixed by
+    ``[[1, 0.3], [0.2, 1]]``), a zero-phase 300 Hz ``Q`` per channel, ``L`` the inverse of
+    the mixing at advance 1 (0.5 times) plus 0.05 causal: a ``2 (N + lead)``-square map."""
+    mix = np.array([[1.0, 0.3], [0.2, 1.0]])
+    S = ct.append(ct.ss(ct.c2d(ct.tf([1.0], [1e-3, 1.0]), DT)),
+                  ct.ss(ct.c2d(ct.tf([1.0], [2e-3, 1.0]), DT)))
+    P = ct.ss(S.A, S.B @ mix, S.C, S.D @ mix, DT)
+    b, a = sig.butter(2, 300.0, fs=1 / DT)
+    Fq = ct.ss(ct.tf(b, a, DT))
+    taps = np.zeros((lead + 3, 2, 2))
+    taps[lead - 1], taps[-1] = 0.5 * np.linalg.inv(mix), 0.05 * np.eye(2)
+    law = QFilteredLaw(taps, lead, N, Q=ct.append(Fq, Fq), zero_phase=True)
+    return law.trial_maps(lift(P, N + lead)).input
+
+
+def main_blocks() -> None:
+    """The two-channel map: certify against the dense SVD (up to 2 (N + lead) = 4002)."""
+    print(f"\ntwo channels: {'N':>7} {'entries':>8} {'certify [s]':>11} {'dense SVD [s]':>13} "
+          f"{'ratio':>7} {'lower':>10} {'upper':>10} {'upper - dense':>13} verdict")
+    for N in (400, 1000, 2000, 4000, 10_000):
+        T = block_q_filtered_map(N)
+        t = time.perf_counter()
+        cert = certify(T)
+        t_cert = time.perf_counter() - t
+        if T.shape[0] <= 4002:
+            t = time.perf_counter()
+            s = sla.svdvals(T.to_dense())[0]
+            t_svd = time.perf_counter() - t
+            dense, ratio, loose = f"{t_svd:13.2f}", f"{t_svd / t_cert:7.1f}", \
+                f"{cert.upper - s:13.2e}"
+        else:
+            dense, ratio, loose = f"{'-':>13}", f"{'-':>7}", f"{'-':>13}"
+        print(f"{'':>13}{N:>7} {T.shape[0]:>8} {t_cert:>11.2f} {dense} {ratio} "
+              f"{cert.lower:>10.6f} {cert.upper:>10.6f} {loose} {cert.verdict}")
+
+
 def main() -> None:
     print(f"{'gain':>5} {'N':>7} {'certify [s]':>11} {'dense SVD [s]':>13} {'ratio':>7} "
           f"{'matvec [ms]':>11} {'lower':>10} {'upper':>10} {'upper - dense':>13} verdict")
@@ -64,4 +102,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if "--blocks" not in sys.argv:
+        main()
+    main_blocks()
