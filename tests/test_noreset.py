@@ -146,13 +146,18 @@ def _joint_states(m, E, X, U, K):
     return [np.concatenate([X[k + 1] - X[k], U[k + 1] - U[k]]) for k in range(K)]
 
 
+@pytest.mark.parametrize("dense", [True, False])
 @pytest.mark.parametrize("loop_name", ["well damped", "unstable plant, stabilizing loop"])
-def test_monotonic_verdict_holds_along_the_time_domain_run(loop_name):
+def test_monotonic_verdict_holds_along_the_time_domain_run(loop_name, dense):
+    """Also with the structured (section) bounds only (``dense=False``; on 160 samples:
+    on 40, 11 lead taps make the edge terms loose and the bound inconclusive)."""
     loop = LOOPS[loop_name]()
-    law = _laws(loop, 40)["Q-filtered"]
+    law = _laws(loop, 40 if dense else 160)["Q-filtered"]
     m = noreset_model(loop, law)
-    cert = certify_noreset(m)
+    cert = certify_noreset(m, reset_options={} if dense else {"dense": False})
     assert cert.verdict == "monotonic"
+    if not dense:
+        assert "structured bound" in cert.reset.norm["upper_method"]
     r = np.sin(0.2 * np.arange(1, law.N + 1))
     w = np.zeros((m.n_in, loop.ninputs - 1))
     E, X, U = _back_to_back(loop, law, r, w, 15)
@@ -235,8 +240,13 @@ def test_a_growing_reset_map_is_not_monotonic_in_any_weighting():
 def test_a_reset_map_without_an_upper_bound_leaves_the_map_unproven():
     loop = _msd(0.7)
     m = noreset_model(loop, _laws(loop, 40)["Q-filtered"])
+    from scipy.sparse.linalg import LinearOperator
+
     from liftedilc import certify
-    reset = certify(m.T, dense=False, lanczos=False, witness=False)
+    # The Q-filtered map knows its structure (and gets a section bound); a bare matrix-free
+    # view of it has none, so with dense=False nothing bounds it from above.
+    bare = LinearOperator(m.T.shape, matvec=m.T.matvec, rmatvec=m.T.rmatvec, dtype=float)
+    reset = certify(bare, dense=False, lanczos=False, witness=False)
     assert reset.upper == float("inf")
     cert = certify_noreset(m, reset=reset)
     assert cert.verdict == "inconclusive" and cert.bound == float("inf")
@@ -255,3 +265,27 @@ def test_bad_input_is_refused():
         noreset_model(loop, object())
     with pytest.raises(SystemTypeError, match="NoResetModel"):
         certify_noreset(object())
+
+
+@pytest.mark.parametrize("loop_name", list(LOOPS))
+def test_structured_reset_bounds_hold_on_the_dense_maps(loop_name):
+    """A Q-filtered law without dense SVDs (``dense=False``): the reset map and the
+    time-weighted one ``D T D^-1`` are bounded by the structured (section) bound, and the
+    bounds are above the dense norms; the no-reset bound above the dense weighted norm."""
+    loop = LOOPS[loop_name]()
+    m = noreset_model(loop, _laws(loop, 60)["Q-filtered"])
+    cert = certify_noreset(m, reset_options={"dense": False}, time_weights_tried=(1.02,))
+    Td = linop(m.T).matmat(np.eye(m.d))
+    assert "structured bound" in cert.reset.norm["upper_method"]
+    assert cert.reset.upper >= np.linalg.norm(Td, 2) * (1 - 1e-12)
+    scaled = cert.scaled_reset
+    assert scaled is not None and "structured bound" in scaled.norm["upper_method"]
+    Dv = time_weights(m.d, 1.02)
+    TDd = Dv[:, None] * Td / Dv[None, :]
+    assert scaled.upper >= np.linalg.norm(TDd, 2) * (1 - 1e-12)
+    wt = cert.weighting
+    W = np.block([[wt.w * wt.S, np.zeros((m.n, m.d))],
+                  [np.zeros((m.d, m.n)), np.diag(time_weights(m.d, wt.beta))]])
+    MW = W @ m.to_dense() @ np.linalg.inv(W)
+    if wt.norm == "2":
+        assert np.linalg.norm(MW, 2) <= cert.bound * (1 + 1e-9)

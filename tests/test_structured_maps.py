@@ -184,14 +184,258 @@ def test_ill_conditioned_filters_give_a_sound_bound_or_none(order, cutoff):
     assert cert.lower <= dense * (1 + 1e-9) and cert.upper >= dense * (1 - 1e-12)
 
 
-def test_structured_certificate_verifies_with_its_operator():
-    """The certificate of a structured map (not stored: matrix-free) is re-checked by
-    verify given the operator, recomputing the structured bound and the witness."""
-    from liftedilc.certification import verify_certificate
-    P, Q, lead, N = PLANTS["resonant zeta 0.05"], _q(2, 100.0), 3, 3000
-    taps = np.zeros(lead + 2)
-    taps[lead - 1] = 0.03
+# -- time-weighted maps (the no-reset certificate's D T D^-1) -------------------------------
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(plant=st.sampled_from(list(PLANTS)), order=st.integers(1, 3),
+       cutoff=st.floats(30.0, 1500.0), lead=st.integers(0, 4),
+       gain=st.floats(0.05, 2.0), zero_phase=st.booleans(), N=st.integers(40, 260),
+       beta=st.sampled_from([1.0, 1.001, 1.003, 1.01, 1.02]))
+def test_time_weighted_bound_is_above_the_dense_norm(plant, order, cutoff, lead, gain,
+                                                     zero_phase, N, beta):
+    """``D T D^-1`` (entries ``beta^(i - j) T_ij``, from the dense law map) is bounded by
+    section_bound of :class:`TimeWeighted`; its matvecs are the dense ones."""
+    from liftedilc.certification.sections import TimeWeighted
+    taps = np.zeros(lead + 3)
+    taps[max(lead - 1, 0)], taps[-1] = gain, 0.1 * gain
+    P, Q = PLANTS[plant], _q(order, cutoff)
+    _, T = _law_map(P, Q, taps, lead, N, zero_phase)
+    n = N + lead
+    i = np.arange(n)
+    D = _dense_map(P, Q, taps, lead, N, zero_phase) * np.power(beta, i[:, None] - i[None, :])
+    dense = np.linalg.norm(D, 2)
+    assume(np.isfinite(dense))
+    TD = TimeWeighted(T, beta)
+    x = np.random.default_rng(1).standard_normal((n, 2))
+    scale = np.abs(D).max() * n
+    assert_allclose(TD.matvec(x), D @ x, rtol=0, atol=1e-11 * scale)
+    assert_allclose(TD.rmatvec(x), D.T @ x, rtol=0, atol=1e-11 * scale)
+    assert section_bound(TD).upper >= dense * (1 - 1e-12)
+
+
+# -- certificates of structured maps are re-checkable -------------------------------------
+def _saved_q_certificate(tmp_path, N=3000):
+    P, Q, lead = PLANTS["unstable, stabilized"], _q(2, 200.0), 2
+    taps = np.array([0.0, 0.02, 0.01, 0.0])
     _, T = _law_map(P, Q, taps, lead, N, True)
     cert = certify(T)
-    assert cert.verdict == "monotonic" and cert.operator["stored"] is False
-    assert verify_certificate(cert, operator=T).ok
+    return T, cert, cert.save(tmp_path / "q.json")
+
+
+def test_a_q_filtered_certificate_verifies_without_the_operator(tmp_path):
+    """N = 3000: no dense matrix stored (O(N) numbers), the map rebuilt bit for bit."""
+    import json
+
+    from liftedilc.certification import operator_from_record, verify_certificate
+    T, cert, path = _saved_q_certificate(tmp_path)
+    assert cert.verdict == "monotonic" and cert.operator["stored"]
+    assert path.stat().st_size < 100_000                     # the dense map: 72 MB
+    assert "column" not in cert.operator["data"]             # = the realization's response
+    rebuilt = operator_from_record(cert.operator)
+    x = np.random.default_rng(0).standard_normal(T.shape[0])
+    assert np.array_equal(rebuilt.matvec(x), T.matvec(x))
+    assert np.array_equal(rebuilt.rmatvec(x), T.rmatvec(x))
+    v = verify_certificate(path)
+    assert v.ok, v.report()
+    # Tamper with one learning tap (hashes left stale, then recomputed): never verifies.
+    from liftedilc.certification.certificate import (
+        _decode,
+        _encode,
+        _operator_hash,
+        content_hash,
+    )
+    enc = json.loads(path.read_text())
+    data = _decode(enc["operator"]["data"])
+    data["taps"] = data["taps"].copy()
+    data["taps"][1] *= 1.5
+    enc["operator"]["data"] = _encode(data)
+    path.write_text(json.dumps(enc))
+    assert not verify_certificate(path).ok
+    enc["operator"]["sha256"] = _operator_hash("q_filtered_map", enc["N"], data)
+    enc["certificate_sha256"] = content_hash(enc)
+    path.write_text(json.dumps(enc))
+    assert not verify_certificate(path).ok
+
+
+def test_a_corrupted_q_filtered_record_is_refused():
+    from liftedilc.certification import operator_from_record
+    from liftedilc.errors import CertificateError
+    P, Q = PLANTS["resonant zeta 0.05"], _q(1, 200.0)
+    _, T = _law_map(P, Q, np.array([0.1, 0.5]), 1, 60, False)
+    rec = {"kind": "q_filtered_map", "N": 61, "data": T.record_data()}
+    assert np.array_equal(operator_from_record(rec).to_dense(), T.to_dense())
+    # A delayed plant's column is not its realization's response: stored, and rebuilt.
+    from liftedilc.laws.q_filtered import q_filtered_map
+    Td = q_filtered_map([0.1, 0.5], 1, Q, lift(P, 61).column, 60, delay=2)
+    rd = {"kind": "q_filtered_map", "N": 61, "data": Td.record_data()}
+    assert "column" in rd["data"]
+    assert np.array_equal(operator_from_record(rd).to_dense(), Td.to_dense())
+    for key, bad in (("zero_phase", "yes"), ("column", [1.0, 2.0]),
+                     ("filter_column", np.ones(5))):
+        with pytest.raises(CertificateError, match="corrupted operator section"):
+            operator_from_record({**rec, "data": {**rec["data"], key: bad}})
+
+
+def test_scenario_certificates_use_certify_s_choice_and_say_what_decides():
+    """certify_model: a Q-filtered scenario map is certified as the structured map (at
+    N <= DENSE_AUTO_MAX_N also by the dense SVD, certify's own choice), not densified; a
+    map without an upper bound gets a note naming the dense check that would decide."""
+    import dataclasses
+
+    from scipy.sparse.linalg import LinearOperator
+
+    from liftedilc.scenario.build import build_model, certify_model
+    from liftedilc.scenario.schema import parse_generic
+    sc = parse_generic({
+        "plant": {"num": [64.0], "den": [1.0, 8.0, 64.0]},
+        "law": {"type": "q-filtered", "taps": [0.0, 0.1, 0.3, 0.3, 0.1], "lead": 2,
+                "q_cutoff": 5.0, "q_order": 1, "zero_phase": True},
+        "trial": {"N": 300, "dt": 0.01}, "reference": {"type": "step", "amplitude": 1.0}},
+        source="test.toml")
+    model = build_model(sc)
+    cert = certify_model(model)
+    assert cert.kind == "q_filtered_map" and cert.operator["stored"]
+    assert cert.norm["dense"] is not None                       # N + lead = 302 <= 1000
+    dense = np.linalg.norm(model.T.to_dense(), 2)
+    assert cert.lower <= dense <= cert.upper
+    # A matrix-free map above the dense limit with no structure: no upper bound.
+    n = 1200
+    op = LinearOperator((n, n), matvec=lambda x: 0.5 * np.ravel(x),
+                        rmatvec=lambda x: 0.5 * np.ravel(x), dtype=float)
+    odd = certify_model(dataclasses.replace(model, T=op))
+    assert odd.verdict == "inconclusive"
+    assert "decisive: the dense SVD of the 1200 x 1200 map" in odd.notes[-1]
+
+
+# -- block (MIMO) Q-filtered maps ---------------------------------------------------------
+MIX = np.array([[1.0, 0.3], [0.2, 1.0]])
+
+
+def _two_channel(P1, P2):
+    """``diag(P1, P2) @ MIX``: two coupled channels (inputs mixed)."""
+    S = ct.append(ct.ss(P1), ct.ss(P2))
+    return ct.ss(S.A, S.B @ MIX, S.C, S.D @ MIX, DT)
+
+
+MIMO_PLANTS = {
+    "first order, coupled": lambda: _two_channel(ct.c2d(ct.tf([1.0], [1e-3, 1.0]), DT),
+                                                 ct.c2d(ct.tf([1.0], [2e-3, 1.0]), DT)),
+    "resonant zeta 0.05, coupled": lambda: _two_channel(_resonant(0.05),
+                                                        ct.c2d(ct.tf([1.0], [1e-3, 1.0]), DT)),
+    "unstable, stabilized, coupled": lambda: _two_channel(_unstable_closed_loop(),
+                                                          _unstable_closed_loop()),
+}
+
+
+def _mimo_taps(lead, gain):
+    taps = np.zeros((lead + 3, 2, 2))
+    taps[max(lead - 1, 0)] = gain * np.linalg.inv(MIX)
+    taps[-1] = 0.1 * gain * np.eye(2)
+    return taps
+
+
+def _dense_mimo_map(P, Fq, taps, lead, N, zero_phase):
+    """``Q (I - L P G)`` from dense numpy pieces (time-major, 2 channels)."""
+    n = N + lead
+    G = lift(P, n).to_dense()
+    F1 = lift(Fq, n, shift=0).to_dense()
+    F = np.kron(F1, np.eye(2))                     # diag filter, time-major
+    Qd = F.T @ F if zero_phase else F
+    Lband = np.zeros((2 * n, 2 * n))
+    for t in range(n):
+        for s in range(n):
+            j = t - s + lead
+            if 0 <= j < taps.shape[0]:
+                Lband[2 * t:2 * t + 2, 2 * s:2 * s + 2] = taps[j]
+    PG = G.copy()
+    PG[:2 * lead] = 0.0
+    return Qd @ (np.eye(2 * n) - Lband @ PG)
+
+
+def _mimo_law_map(P, Fq, taps, lead, N, zero_phase):
+    law = QFilteredLaw(taps, lead, N, Q=ct.append(ct.ss(Fq), ct.ss(Fq)), zero_phase=zero_phase)
+    return law, law.trial_maps(lift(P, N + lead)).input
+
+
+@pytest.mark.parametrize("zero_phase", [True, False])
+@pytest.mark.parametrize("name", list(MIMO_PLANTS))
+def test_block_map_is_the_dense_law_map_and_the_time_domain_run(name, zero_phase):
+    from liftedilc.laws._qmap_block import BlockQFilteredMap
+    P, Fq, lead, N = MIMO_PLANTS[name](), _q(2, 300.0), 2, 60
+    taps = _mimo_taps(lead, 0.5)
+    law, T = _mimo_law_map(P, Fq, taps, lead, N, zero_phase)
+    assert isinstance(T, BlockQFilteredMap) and T.blocks == (2, 2)
+    D = _dense_mimo_map(P, Fq, taps, lead, N, zero_phase)
+    X = np.random.default_rng(3).standard_normal((D.shape[0], 3))
+    atol = 1e-12 * np.abs(D).max() * 10
+    assert_allclose(T.matvec(X), D @ X, rtol=0, atol=atol)
+    assert_allclose(T.rmatvec(X), D.T @ X, rtol=0, atol=atol)
+    # The law run sample by sample: state-space plant, per-channel lfilter for Q.
+    n = N + lead
+    u = np.random.default_rng(5).standard_normal((n, 2))
+    A, B, C, Dm = (np.asarray(M, float) for M in (P.A, P.B, P.C, P.D))
+    x, y = np.zeros(A.shape[0]), np.zeros((n + 1, 2))
+    for t in range(n + 1):
+        ut = u[t] if t < n else np.zeros(2)
+        y[t] = C @ x + Dm @ ut
+        x = A @ x + B @ ut
+    e = -y[1 + lead:1 + n]                               # error window (shift 1)
+    v = u.copy()
+    for t in range(n):
+        for j in range(taps.shape[0]):
+            if 0 <= t - j < N:
+                v[t] += taps[j] @ e[t - j]
+    qn, qd = (np.ravel(a) for a in ct.tfdata(ct.tf(Fq))[:2])
+    v = sig.lfilter(qn, qd, v, axis=0)
+    if zero_phase:
+        v = sig.lfilter(qn, qd, v[::-1], axis=0)[::-1]
+    assert_allclose(T.matvec(u.ravel()), v.ravel(), rtol=0, atol=1e-11 * np.abs(v).max())
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(plant=st.sampled_from(list(MIMO_PLANTS)), order=st.integers(1, 3),
+       cutoff=st.floats(30.0, 1500.0), lead=st.integers(0, 4), gain=st.floats(0.05, 1.5),
+       zero_phase=st.booleans(), N=st.integers(20, 120))
+def test_block_section_bound_is_above_the_dense_norm(plant, order, cutoff, lead, gain,
+                                                     zero_phase, N):
+    P, Fq = MIMO_PLANTS[plant](), _q(order, cutoff)
+    taps = _mimo_taps(lead, gain)
+    _, T = _mimo_law_map(P, Fq, taps, lead, N, zero_phase)
+    dense = np.linalg.norm(_dense_mimo_map(P, Fq, taps, lead, N, zero_phase), 2)
+    assume(np.isfinite(dense))
+    assert section_bound(T).upper >= dense * (1 - 1e-12)
+
+
+def test_certify_proves_a_block_q_filtered_map_at_N_4000_without_a_dense_svd():
+    P, Fq, lead = MIMO_PLANTS["first order, coupled"](), _q(2, 300.0), 1
+    taps = _mimo_taps(lead, 0.5)
+    _, T = _mimo_law_map(P, Fq, taps, lead, 400, True)
+    dense = np.linalg.norm(T.to_dense(), 2)
+    b = section_bound(T)
+    assert dense <= b.upper <= dense + 0.05                      # N = 400: dense check
+    _, T = _mimo_law_map(P, Fq, taps, lead, 4000, True)
+    cert = certify(T)                                          # 8002 x 8002
+    assert cert.verdict == "monotonic" and cert.norm["dense"] is None
+    assert "structured bound" in cert.norm["upper_method"]
+    assert cert.lower <= cert.upper < 1.0
+
+
+def test_a_block_q_filtered_certificate_verifies_without_the_operator(tmp_path):
+    import json
+
+    from liftedilc.certification import verify_certificate
+    from liftedilc.certification.certificate import _decode, _encode
+    P, Fq, lead = MIMO_PLANTS["unstable, stabilized, coupled"](), _q(2, 300.0), 1
+    _, T = _mimo_law_map(P, Fq, 0.1 * _mimo_taps(lead, 0.5), lead, 1500, True)
+    cert = certify(T)
+    assert cert.verdict == "monotonic" and cert.operator["stored"]
+    assert cert.blocks == (2, 2)
+    path = cert.save(tmp_path / "qb.json")
+    v = verify_certificate(path)
+    assert v.ok, v.report()
+    enc = json.loads(path.read_text())
+    data = _decode(enc["operator"]["data"])
+    data["taps"] = data["taps"].copy()
+    data["taps"][0, 0, 1] += 0.01
+    enc["operator"]["data"] = _encode(data)
+    path.write_text(json.dumps(enc))
+    assert not verify_certificate(path).ok

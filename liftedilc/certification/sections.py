@@ -35,6 +35,7 @@ import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.sparse.linalg import LinearOperator
 
 from liftedilc.errors import NumericalError
 from liftedilc.operators.toeplitz import Toeplitz
@@ -173,8 +174,7 @@ def section_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RT
     close = main.upper - main.symbol <= FACTOR_SKIP_RTOL * main.upper
     if not close and getattr(T, "zero_phase", False) and callable(
             getattr(T, "causal_part", None)):
-        f_sup = _trimmed_symbol_bound(_causal_symbol(T), T.N, tail_rtol, grid_rtol,
-                                      max_grid)[0]
+        f_sup = _symbol_bound(_causal_symbol(T), T.N, tail_rtol, grid_rtol, max_grid)[0]
         part = _one_bound(T.causal_part(), tail_rtol, grid_rtol, max_grid, seed)
         alt = f_sup * part.upper
         if alt < main.upper:
@@ -186,22 +186,78 @@ def section_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RT
 
 
 def _causal_symbol(T) -> np.ndarray:
-    """Taps of ``f`` (``|k| < n``, two-sided layout) for ``sup |f| = ||F^T||`` bound."""
+    """Taps of ``f`` (``|k| < n``, two-sided layout) for ``sup |f| = ||F^T||`` bound
+    (blocks ``(2n - 1, m, m)`` for a block filter)."""
     n = T.N
-    f = np.asarray(T.F.column, float)
-    s = np.zeros(2 * n - 1)
+    F = T.F
+    f = np.asarray(F.column if hasattr(F, "column") else F.markov, float)
+    s = np.zeros((2 * n - 1,) + f.shape[1:])
     s[n - 1:] = f[:n]
     return s
 
 
+class _ScalarSection:
+    """``T_n(s)`` of scalar taps ``s_k``, ``|k| < n``; its transpose by the flip identity."""
+
+    def __init__(self, s: np.ndarray, n: int):
+        self._T = Toeplitz(s, n - 1, n)
+
+    def matvec(self, X):
+        return self._T.matvec(X)
+
+    def rmatvec(self, X):
+        return self._T.matvec(X[::-1])[::-1]
+
+
+class _BlockSection:
+    """``T_n(s)`` of ``m x m`` blocks ``s_k``, ``|k| < n`` (time-major vectors)."""
+
+    def __init__(self, s: np.ndarray, n: int):
+        self.s, self.n, self.m = s, n, s.shape[1]
+
+    def _shaped(self, X):
+        return X.reshape((self.n, self.m) + X.shape[1:])
+
+    def matvec(self, X):
+        from liftedilc.laws._qmap_block import block_band
+        return block_band(self.s, self.n - 1, self._shaped(X)).reshape(X.shape)
+
+    def rmatvec(self, X):
+        from liftedilc.laws._qmap_block import block_band_t
+        return block_band_t(self.s, self.n - 1, self._shaped(X)).reshape(X.shape)
+
+
+def _symbol_bound(s: np.ndarray, n: int, tail_rtol, grid_rtol, max_grid):
+    """``sup |s|`` (scalar taps) or ``sup sigma_max(s)`` (blocks) on the taps that matter."""
+    if s.ndim == 1:
+        return _trimmed_symbol_bound(s, n, tail_rtol, grid_rtol, max_grid)
+    from .blocks import matrix_symbol_bound
+
+    # By distance from the diagonal (Frobenius norms >= spectral): drop |k| >= K while
+    # their sum is below tail_rtol times the l2 size of the taps; the sum is added.
+    norms = np.sqrt(np.sum(s * s, axis=(1, 2)))
+    by_dist = np.zeros(n)
+    np.add.at(by_dist, np.abs(np.arange(-(n - 1), n)), norms)
+    tail_from = np.cumsum(by_dist[::-1])[::-1]
+    ok = np.flatnonzero(tail_from <= tail_rtol * float(np.linalg.norm(norms)))
+    K = max(int(ok[0]) if ok.size else n, 1)
+    tail = float(tail_from[K]) if K < n else 0.0
+    # A unimodular factor e^{-j w (K-1)} shifts the two-sided taps to causal ones and
+    # leaves sigma_max unchanged.
+    b = matrix_symbol_bound(s[n - K: n - 1 + K], grid_rtol=grid_rtol, max_grid=max_grid)
+    return b.upper + tail * (1 + 4 * EPS), b.omega_peak
+
+
 def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
-    n, lead = T.shape[0], int(T.lead)
+    # Block maps: ``lead`` block columns are ``lead m`` entries; n counts time samples.
+    n, lead = T.shape[0], int(getattr(T, "lead_entries", T.lead))
     s = np.asarray(T.symbol_taps(), float)
-    sym, omega = _trimmed_symbol_bound(s, n, tail_rtol, grid_rtol, max_grid)
-    Ts = Toeplitz(s, n - 1, n)
+    samples = int(T.N)
+    sym, omega = _symbol_bound(s, samples, tail_rtol, grid_rtol, max_grid)
+    Ts = _ScalarSection(s, n) if s.ndim == 1 else _BlockSection(s, samples)
     V = np.asarray(T.edge_range(), float)
-    scale = float(T.tap_scale())
-    allowance = SECTION_ROUNDING_FACTOR * (math.log2(2 * n + 2) + T.taps.size
+    scale = float(T.tap_scale()) * (1 if s.ndim == 1 else max(s.shape[1:]))
+    allowance = SECTION_ROUNDING_FACTOR * (math.log2(2 * n + 2) + np.shape(T.taps)[0]
                                            + V.shape[1] + 2) * EPS * scale
     err = getattr(T, "symbol_error", None)
     if callable(err):
@@ -210,9 +266,8 @@ def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
     Ia = np.zeros((n, lead))
     Ia[np.arange(lead), np.arange(lead)] = 1.0
     Ea = np.asarray(T.matvec(Ia), float) - Ts.matvec(Ia) if lead else np.zeros((n, 0))
-    Y = np.asarray(T.rmatvec(V), float) - Ts.matvec(V[::-1])[::-1] if V.shape[1] \
+    Y = np.asarray(T.rmatvec(V), float) - Ts.rmatvec(V) if V.shape[1] \
         else np.zeros((n, 0))
-    # Ts^T V: the flip identity T^T = J T J of a Toeplitz section.
     Y[:lead] = 0.0
     _check_decomposition(T, Ts, V, Y, lead, allowance, seed)
     U = np.concatenate([Ea, V], axis=1)
@@ -246,7 +301,7 @@ def _compressed_bound(T, Ts, c_up: float, rowspace: np.ndarray, allowance: float
     V = _orth(rowspace)
     k = V.shape[1]
     MV = np.asarray(T.matvec(V), float)
-    Z = Ts.matvec(MV[::-1])[::-1]                      # T_n(s)^T (T V): the flip identity
+    Z = Ts.rmatvec(MV)                                 # T_n(s)^T (T V)
     Z -= V @ (V.T @ Z)
     # ||T x||^2 <= [alpha; x_c]^T [[G, C^T], [C, c^2 I]] [alpha; x_c] with G = (TV)^T TV,
     # C = Z; the worst x_c lies in range(C) = range(Q_z): the 2k x 2k matrix with R_z.
@@ -288,5 +343,117 @@ def _check_decomposition(T, Ts, V, Y, lead, allowance, seed) -> None:
             f"leaves a residual {res:.3e} outside the edge range (allowance {allowance:.3e})")
 
 
+class TimeWeighted(LinearOperator):
+    r"""``D T D^-1`` of a structured map ``T``, ``D = diag(beta^(j - n + 1))``: the time
+    weighting of the no-reset certificate (``docs/theory/no-reset.md``), with the structure
+    :func:`section_bound` needs.
+
+    Entry ``(i, j)`` of ``D T D^-1`` is ``beta^(i - j) T_ij``, so with ``T = T_n(s) + E``
+
+    .. math::
+
+        D T D^{-1} = T_n(s_\beta) + D E D^{-1}, \qquad (s_\beta)_k = \beta^k s_k ,
+
+    and ``D E D^-1`` keeps the low-rank form of ``E`` with the factors scaled: its first
+    ``lead`` columns are computed, on the others its range is ``span(D V)``. The rounding
+    scale is ``beta^(n-1)`` times ``T``'s: a computed ``T y`` at ``y = D^-1 x`` is within
+    the allowance of ``||y|| <= beta^(n-1) ||x||``, and ``D`` does not amplify. A zero-phase
+    ``T = F^T (F (I - L P G))`` keeps its factor bound: ``D F^T D^-1`` has the taps
+    ``beta^-k f_k``.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> from liftedilc.certification.sections import TimeWeighted, section_bound
+    >>> law = QFilteredLaw([0.2, 0.5], lead=1, N=200, Q=ct.tf([0.5], [1, -0.5], 1.0),
+    ...                    zero_phase=True)
+    >>> T = law.trial_maps(lift(ct.tf([0.5], [1, -0.5], 1.0), 201)).input
+    >>> TD = TimeWeighted(T, 1.01)
+    >>> bool(np.linalg.norm(TD.to_dense(), 2) <= section_bound(TD).upper)
+    True
+    """
+
+    kind = "time_weighted_map"
+    blocks = (1, 1)
+    is_toeplitz = False
+    is_lower_triangular = False
+    realization = None
+
+    def __init__(self, T, beta: float):
+        if tuple(getattr(T, "blocks", (1, 1))) != (1, 1):
+            raise ValueError("TimeWeighted is single-channel (D weights time samples)")
+        n = int(T.shape[0])
+        super().__init__(dtype=np.dtype(float), shape=(n, n))
+        self.base, self.beta = T, float(beta)
+        if not (math.isfinite(self.beta) and self.beta >= 1.0):
+            raise ValueError(f"beta must be a finite number >= 1, got {beta!r}")
+        self.Dv = np.power(self.beta, np.arange(n, dtype=float) - (n - 1))
+        self.lead, self.taps = int(T.lead), T.taps
+        self.zero_phase = bool(getattr(T, "zero_phase", False))
+        self._growth = self.beta ** (n - 1)
+
+    @property
+    def N(self) -> int:
+        return int(self.shape[0])
+
+    def _scale(self, x, d):
+        x = np.asarray(x, float)
+        return (d if x.ndim == 1 else d[:, None]) * x
+
+    def matvec(self, x) -> np.ndarray:
+        return self._scale(self.base.matvec(self._scale(x, 1.0 / self.Dv)), self.Dv)
+
+    def rmatvec(self, x) -> np.ndarray:
+        return self._scale(self.base.rmatvec(self._scale(x, self.Dv)), 1.0 / self.Dv)
+
+    def _matvec(self, x):
+        return self.matvec(np.ravel(x))
+
+    def _rmatvec(self, x):
+        return self.rmatvec(np.ravel(x))
+
+    def _matmat(self, X):
+        return self.matvec(X)
+
+    def _rmatmat(self, X):
+        return self.rmatvec(X)
+
+    def to_dense(self) -> np.ndarray:
+        return self.matvec(np.eye(self.N))
+
+    def record_data(self) -> None:
+        return None
+
+    def symbol_taps(self) -> np.ndarray:
+        n = self.N
+        return np.asarray(self.base.symbol_taps(), float) * np.power(
+            self.beta, np.arange(-(n - 1), n, dtype=float))
+
+    def edge_range(self) -> np.ndarray:
+        V = np.asarray(self.base.edge_range(), float)
+        return _orth(self.Dv[:, None] * V) if V.shape[1] else V
+
+    def tap_scale(self) -> float:
+        return float(self.base.tap_scale()) * self._growth
+
+    def symbol_error(self) -> float:
+        err = getattr(self.base, "symbol_error", None)
+        return float(err()) * self._growth if callable(err) else 0.0
+
+    @property
+    def F(self):
+        """The forward filter's column weighted as in ``D F^T D^-1`` (taps ``beta^-k f_k``)."""
+        from types import SimpleNamespace
+
+        f = np.asarray(self.base.F.column, float)
+        return SimpleNamespace(column=f * np.power(self.beta, -np.arange(f.size, dtype=float)))
+
+    def causal_part(self) -> TimeWeighted:
+        return TimeWeighted(self.base.causal_part(), self.beta)
+
+
 __all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL", "FACTOR_SKIP_RTOL", "SectionBound",
+           "TimeWeighted",
            "has_sections", "section_bound"]
