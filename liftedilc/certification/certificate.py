@@ -79,7 +79,23 @@ _REQUIRED = ("schema", "verdict", "N", "kind", "operator", "spectral_radius", "n
 
 
 def library_versions() -> dict[str, str]:
-    """Versions of numpy, scipy, control, cvxpy, matplotlib and liftedilc."""
+    """Versions of numpy, scipy, control, cvxpy, matplotlib and liftedilc.
+
+    Recorded in every certificate (``versions``) so that a re-check on another machine can
+    say what differed.
+
+    Returns
+    -------
+    dict of str to str
+        Package name to installed version (``"not installed"`` for a missing one); a fresh
+        copy, safe to modify.
+
+    Examples
+    --------
+    >>> from liftedilc.certification import library_versions
+    >>> sorted(library_versions())
+    ['control', 'cvxpy', 'liftedilc', 'matplotlib', 'numpy', 'scipy']
+    """
     return dict(_versions())
 
 
@@ -174,7 +190,33 @@ def _canonical(body: dict) -> bytes:
 
 
 def content_hash(encoded_body: dict) -> str:
-    """SHA-256 of the canonical JSON of an encoded certificate body (without its hash)."""
+    """SHA-256 of the canonical JSON of an encoded certificate body (without its hash).
+
+    Parameters
+    ----------
+    encoded_body : dict
+        An encoded certificate (:meth:`Certificate.to_dict`); a ``certificate_sha256`` key
+        in it is ignored.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits: the SHA-256 of the JSON with sorted keys and no spaces.
+
+    Raises
+    ------
+    ValueError
+        If the body holds a non-finite float (encoded bodies store them as
+        ``{"__float__": ...}``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import certify, content_hash
+    >>> enc = certify(np.diag([0.5, 0.25])).to_dict()
+    >>> content_hash(enc) == enc["certificate_sha256"]
+    True
+    """
     body = {k: v for k, v in encoded_body.items() if k != "certificate_sha256"}
     return hashlib.sha256(_canonical(body)).hexdigest()
 
@@ -207,6 +249,32 @@ def operator_record(T, *, store: bool = True) -> dict:
     the hash stays that of the dense data), other dense matrices larger than
     :data:`MAX_STORED_DENSE_N` are hashed but not stored, and operators without record
     data (matrix-free ones) have neither (verification then needs ``operator=``).
+
+    Parameters
+    ----------
+    T : LiftedOperator or ndarray
+        The operator (anything :func:`~liftedilc.operators.as_operator` accepts).
+    store : bool
+        Store the data (else only its hash).
+
+    Returns
+    -------
+    dict
+        ``kind``, ``N``, ``sha256``, ``data`` (or ``None``), ``stored``, and ``blocks`` for
+        a block map.
+
+    Raises
+    ------
+    SystemTypeError, DimensionError
+        From :func:`~liftedilc.operators.as_operator` for something that is not an operator.
+
+    Examples
+    --------
+    >>> from liftedilc.certification import operator_record
+    >>> from liftedilc.operators import CausalToeplitz
+    >>> rec = operator_record(CausalToeplitz([1.0, 0.5, 0.25]))
+    >>> rec["kind"], rec["N"], rec["stored"], len(rec["sha256"])
+    ('causal_toeplitz', 3, True, 64)
     """
     op = as_operator(T)
     kind, N, data = op.kind, int(op.N), op.record_data()
@@ -300,7 +368,37 @@ ARRAY_FIELDS = frozenset({"column", "A", "B", "C", "D", "markov", "taps", "toepl
 
 
 def operator_from_record(rec: Mapping):
-    """Rebuild the operator of an ``operator`` section (the inverse of :func:`operator_record`)."""
+    """Rebuild the operator of an ``operator`` section (the inverse of :func:`operator_record`).
+
+    Parameters
+    ----------
+    rec : Mapping
+        An ``operator`` section with its data stored (:func:`operator_record`, or
+        ``Certificate.operator``).
+
+    Returns
+    -------
+    LiftedOperator or ndarray
+        The operator of the record's ``kind`` (a single-channel dense record gives the
+        ndarray).
+
+    Raises
+    ------
+    CertificateError
+        If the data is not stored, the kind is unknown, or a field has the wrong type.
+
+    Examples
+    --------
+    >>> from liftedilc.certification import operator_from_record, operator_record
+    >>> from liftedilc.operators import CausalToeplitz
+    >>> T = operator_from_record(operator_record(CausalToeplitz([1.0, 0.5, 0.25])))
+    >>> T.to_dense()[:, 0]
+    array([1.  , 0.5 , 0.25])
+    >>> operator_from_record({"kind": "dense", "data": None})
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.CertificateError: the certificate does not store its dense operator ...
+    """
     kind, data = rec.get("kind"), rec.get("data")
     if data is None:
         raise CertificateError(
@@ -372,16 +470,62 @@ class Certificate:
     """The result of :func:`~liftedilc.certification.certify`: verdict, bounds, evidence.
 
     Immutable once issued: the sections are read-only mappings, ``notes`` a tuple;
-    :meth:`with_notes` returns a new certificate.
+    :meth:`with_notes` returns a new certificate. Built by
+    :func:`~liftedilc.certification.certify` or :meth:`from_dict` / :meth:`load`, not by
+    hand.
+
+    Parameters
+    ----------
+    verdict : str
+        One of :data:`~liftedilc.certification.tolerances.VERDICTS`.
+    reason : str
+        The bound that proves the verdict.
+    N : int
+        Samples per channel (the map is ``N p x N m`` with ``blocks = (p, m)``).
+    kind : str
+        Operator kind (``causal_toeplitz``, ``toeplitz``, ``dense``,
+        ``causal_block_toeplitz``).
+    operator, spectral_radius, norm : Mapping
+        The sections of the schema (module docstring).
+    frequency_bound, sup_bound, witness : Mapping or None
+        Sections computed only for some operators.
+    witnesses : tuple
+        Every witness tried.
+    tolerances, versions, timings, options : Mapping
+        Tolerances used, library versions, wall times in s, the certifier's options.
+    notes : tuple of str
+        Free-text notes (the certifier's, then the caller's).
+    label : str
+        Free text.
+    created : str
+        ISO 8601 UTC time of issue.
+    schema : str
+        :data:`SCHEMA` (or :data:`SCHEMA_1` for an old certificate read back).
+    blocks : tuple of int
+        ``(p, m)`` output and input channels.
 
     Attributes
     ----------
-    N : int
-        Samples per channel (the map is ``N p x N m`` with ``blocks = (p, m)``).
-    verdict : str
-        One of ``liftedilc.VERDICTS``; ``reason`` names the bound that proves it.
     upper, lower, rho : float
         Rigorous upper and lower bounds on ``||T||_2`` and the spectral radius (properties).
+    sup : float or None
+        N-independent bound on ``sup_w |T(e^jw)|``.
+
+    Raises
+    ------
+    CertificateError
+        If ``notes`` holds something that is not a string.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import Certificate, certify
+    >>> cert = certify(np.diag([0.5, 0.25]), label="diagonal")
+    >>> cert.verdict, cert.upper >= 0.5 >= cert.lower
+    ('monotonic', True)
+    >>> back = Certificate.from_json(cert.to_json())
+    >>> back.to_dict()["certificate_sha256"] == cert.to_dict()["certificate_sha256"]
+    True
     """
 
     verdict: str

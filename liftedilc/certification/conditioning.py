@@ -58,6 +58,20 @@ WITHDRAW_RTOL = 1e-6
 def internal_gain(real: Realization, n: int) -> tuple[float, float]:
     """``(internal, external)`` gains of ``real`` over its first ``n`` taps (see above).
 
+    Parameters
+    ----------
+    real : Realization
+        A single-channel realization ``(A, B, C, D)``.
+    n : int
+        Number of Markov parameters (taps) the gains are summed over.
+
+    Returns
+    -------
+    internal : float
+        ``|D| + ||C||_2 sum_{k<n} ||A^k B||_2`` of the diagonally balanced realization.
+    external : float
+        ``sum_{k<n} |h_k|``, the l1 norm of the first ``n`` Markov parameters.
+
     Examples
     --------
     >>> import numpy as np
@@ -95,10 +109,45 @@ def with_conditioning(supb, real: Realization, notes: list):
     Returns ``supb`` unchanged for a well-conditioned realization (``kappa <=``
     :data:`KAPPA_THRESHOLD`), else a copy with the allowance added (a note says so).
 
+    Parameters
+    ----------
+    supb : FrequencyBound
+        The N-independent bound computed from ``real``
+        (:func:`~liftedilc.certification.sup_bound`).
+    real : Realization
+        The realization the bound was computed from.
+    notes : list of str
+        Appended to (in place) when an allowance is added.
+
+    Returns
+    -------
+    FrequencyBound
+        ``supb`` itself, or a copy with ``upper``, ``tail`` and ``method`` carrying the
+        allowance ``CONSTRUCTION_FACTOR * order * eps * internal``.
+
     Raises
     ------
     NumericalError
         When the allowance exceeds :data:`WITHDRAW_RTOL` of the bound: no "every N" claim.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators.statespace import Realization, realization
+    >>> from liftedilc.certification import sup_bound
+    >>> from liftedilc.certification.conditioning import with_conditioning
+    >>> good = realization(0.5, 1.0, 0.5, 1.0)
+    >>> b = sup_bound(good)
+    >>> with_conditioning(b, good, []) is b
+    True
+    >>> p, r = 0.5, 1e8                      # two poles 1e-8 apart, residues that cancel
+    >>> bad = Realization(np.diag([p, p + 1e-8]), np.ones((2, 1)), np.array([[r, -r]]), 0.0)
+    >>> notes = []
+    >>> b = sup_bound(bad)
+    >>> bool(with_conditioning(b, bad, notes).upper > b.upper)
+    True
+    >>> print(notes[0])
+    ill-conditioned realization (kappa = 1.000e+08): construction allowance ... added to ...
     """
     internal, external = internal_gain(real, int(supb.n_taps))
     if not internal > KAPPA_THRESHOLD * max(external, np.finfo(float).tiny):

@@ -68,9 +68,30 @@ def decide(rho_lower: float | None, rho_upper: float | None, lower: float,
            upper: float) -> tuple[str, str]:
     """Verdict from proven enclosures: returns ``(verdict, reason)``.
 
+    The rules, in order: ``upper < 1`` is ``monotonic``; ``rho_lower >= 1`` is
+    ``divergent``; ``lower > 1`` is ``asymptotic only`` when ``rho_upper < 1`` is proven,
+    else ``not monotonic``; anything else is ``inconclusive``. Nothing is raised: a NaN
+    compares False and ends in ``inconclusive``.
+
+    Parameters
+    ----------
+    rho_lower, rho_upper : float or None
+        Proven enclosure of the spectral radius of ``T`` (``None``: not computed).
+    lower, upper : float
+        Proven lower bound (a witness) and upper bound on ``||T||_2``.
+
+    Returns
+    -------
+    verdict : str
+        One of :data:`~liftedilc.certification.tolerances.VERDICTS`.
+    reason : str
+        The bound that proves it, with its value.
+
     Examples
     --------
     >>> from liftedilc.certification import decide
+    >>> decide(0.2, 0.2, 0.3, 0.4)
+    ('monotonic', 'upper bound 0.4 < 1')
     >>> decide(0.5, 0.5, 10.4, 10.6)[0]
     'asymptotic only'
     """
@@ -98,6 +119,24 @@ def consistency_problems(cert: Certificate) -> list[str]:
     enclosure ordered and below the norm's upper bound (``rho <= ||T||_2``), the frequency
     and N-independent bounds above the witness, and the verdict equal to :func:`decide` on
     the stored bounds.
+
+    Parameters
+    ----------
+    cert : Certificate
+        The certificate to check (issued by :func:`certify` or read from a file).
+
+    Returns
+    -------
+    list of str
+        One sentence per contradiction, naming the numbers; empty for a consistent
+        certificate. Nothing is raised: this is what :func:`check_consistency` raises on.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import certify, consistency_problems
+    >>> consistency_problems(certify(np.diag([0.5, 0.25])))
+    []
     """
     norm, sr = cert.norm, cert.spectral_radius
     lower, upper = norm["lower"], norm["upper"]
@@ -124,10 +163,27 @@ def consistency_problems(cert: Certificate) -> list[str]:
 def check_consistency(cert: Certificate) -> Certificate:
     """Return ``cert``, or raise if its own numbers contradict each other.
 
+    Parameters
+    ----------
+    cert : Certificate
+        The certificate to check (:func:`consistency_problems` lists what is checked).
+
+    Returns
+    -------
+    Certificate
+        ``cert`` itself, unchanged.
+
     Raises
     ------
     CertificateError
         Naming each contradiction: a certificate like that is a bug in the bounds.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import certify, check_consistency
+    >>> check_consistency(certify(np.diag([0.5, 0.25]))).verdict
+    'monotonic'
     """
     problems = consistency_problems(cert)
     if problems:
@@ -470,6 +526,9 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
         For an option that is not True, False or "auto".
     ParameterError
         For a tolerance out of range.
+    SystemTypeError
+        For ``sup=True`` on an operator without a realization, or ``notes`` that are not a
+        sequence of strings.
     CertificateError
         If the computed bounds contradict each other (a bug; never issued).
 
@@ -484,7 +543,8 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     Examples
     --------
     >>> import numpy as np
-    >>> from liftedilc import CausalToeplitz, certify
+    >>> from liftedilc.certification import certify
+    >>> from liftedilc.operators import CausalToeplitz
     >>> cert = certify(CausalToeplitz([0.5, 10.0] + [0.0] * 8))   # the teaching case
     >>> cert.verdict, cert.rho
     ('asymptotic only', 0.5)

@@ -47,6 +47,29 @@ class Verification:
     """Outcome of :func:`verify_certificate`: ``ok`` and what was checked or disagrees.
 
     ``mismatches`` lists ``(field, stored, recomputed)``; truthiness is ``ok``.
+    :meth:`report` prints it.
+
+    Parameters
+    ----------
+    ok : bool
+        Whether every check agrees.
+    checked : list of str
+        The names of the checks made.
+    mismatches : list of tuple
+        ``(field, stored, recomputed)`` for each disagreement.
+    recomputed : Certificate or None
+        The certificate recomputed from the stored inputs (``None`` when the recomputation
+        was not reached).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import certify, verify_certificate
+    >>> v = verify_certificate(certify(np.diag([0.5, 0.25])))
+    >>> bool(v), v.mismatches
+    (True, [])
+    >>> v.report()
+    'certificate verified: ... checks agree'
     """
 
     ok: bool
@@ -95,8 +118,13 @@ def verify_certificate(source, *, operator=None, rtol: float = VERIFY_RTOL) -> V
     Parameters
     ----------
     source : path, JSON string, dict or Certificate
-    operator : optional
+        The certificate: a file path, its JSON text, its encoded dict
+        (:meth:`Certificate.to_dict`) or the object.
+    operator : LiftedOperator or ndarray, optional
         The operator, when the certificate does not store it (its hash must match).
+    rtol : float
+        Relative tolerance of the comparison of recomputed numbers
+        (:data:`~liftedilc.certification.certificate.VERIFY_RTOL`).
 
     Returns
     -------
@@ -107,12 +135,14 @@ def verify_certificate(source, *, operator=None, rtol: float = VERIFY_RTOL) -> V
     ------
     CertificateError
         If the source cannot be read or parsed (corrupted file, wrong schema, missing
-        fields).
+        fields, a field of the wrong type), is of an unsupported type, or stores
+        tolerances that would make the recomputation unbounded.
 
     Examples
     --------
     >>> import numpy as np
-    >>> from liftedilc import CausalToeplitz, certify, verify_certificate
+    >>> from liftedilc.certification import certify, verify_certificate
+    >>> from liftedilc.operators import CausalToeplitz
     >>> cert = certify(CausalToeplitz(0.5 * 0.5 ** np.arange(20)))
     >>> bool(verify_certificate(cert.to_json()))
     True
@@ -210,6 +240,11 @@ VERIFY_WORK_FACTOR = 4
 
 def check_work_limits(tolerances) -> None:
     """Refuse stored tolerances that would make the recomputation unbounded.
+
+    Parameters
+    ----------
+    tolerances : Mapping
+        A certificate's ``tolerances`` section; keys without a limit are not checked.
 
     Raises
     ------
