@@ -38,7 +38,23 @@ from liftedilc.errors import InvalidChoiceError, LiftedILCError, OutputExistsErr
 
 
 class OutputFolderError(LiftedILCError, OSError):
-    """An output folder that cannot be created or written (under a file, read-only)."""
+    """An output folder that cannot be created or written (under a file, read-only).
+
+    Raised by :func:`check_output_folder` and :meth:`OutputFolder.write`; an
+    :class:`OSError` and a :class:`~liftedilc.errors.LiftedILCError`.
+
+    Parameters
+    ----------
+    message : str
+        What cannot be written and why, naming the path.
+
+    Examples
+    --------
+    >>> from liftedilc.outputs import OutputFolderError
+    >>> err = OutputFolderError("cannot write output folder out: / is not writable")
+    >>> isinstance(err, OSError), str(err)
+    (True, 'cannot write output folder out: / is not writable')
+    """
 
 
 #: Hidden file in an output folder listing the files liftedilc wrote there.
@@ -54,6 +70,11 @@ def current_umask() -> int:
     Linux reports it in ``/proc/self/status``; elsewhere it is read by setting a
     restrictive mask and restoring it at once (under a lock, so two threads of liftedilc do
     not race; a file another thread creates in between only gets fewer permissions).
+
+    Returns
+    -------
+    int
+        The umask, e.g. ``0o022``.
 
     Examples
     --------
@@ -121,6 +142,31 @@ def clean_leftovers(folder: str | os.PathLike, name: str | None = None) -> list[
     process is gone are touched; ``name`` restricts to those of one target. A folder set
     aside by a forced replacement that was killed before the new one arrived is renamed
     back (the last complete results), not deleted.
+
+    Parameters
+    ----------
+    folder : path
+        The folder to clean (a missing or unreadable one is left alone).
+    name : str, optional
+        Only the leftovers of the target ``folder / name`` (and of write probes).
+
+    Returns
+    -------
+    list of Path
+        The entries removed (a folder renamed back is not listed).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.outputs import clean_leftovers
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / ".out.liftedilc-tmp.otherhost.1.x").write_text("partial")
+    >>> _ = (d / "results.txt").write_text("kept")
+    >>> import os; os.utime(d / ".out.liftedilc-tmp.otherhost.1.x", (0, 0))  # a day old
+    >>> [p.name for p in clean_leftovers(d)]
+    ['.out.liftedilc-tmp.otherhost.1.x']
+    >>> sorted(p.name for p in d.iterdir())
+    ['results.txt']
     """
     folder = Path(folder)
     removed: list[Path] = []
@@ -181,7 +227,27 @@ def _raw(data: bytes | str) -> bytes:
 def atomic_write(path: str | os.PathLike, data: bytes | str, *, force: bool = False) -> Path:
     """Write ``data`` to ``path`` atomically; refuse to replace an existing file unless ``force``.
 
-    The file gets ``0o666 & ~umask`` (a temporary file would otherwise keep ``0o600``).
+    The file gets ``0o666 & ~umask`` (a temporary file would otherwise keep ``0o600``);
+    missing parent folders are created.
+
+    Parameters
+    ----------
+    path : path
+        The file to write.
+    data : bytes or str
+        Its contents (a str is written as UTF-8).
+    force : bool
+        Replace an existing file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OutputExistsError
+        If ``path`` exists and ``force`` is False, or ``path`` is a folder.
 
     Examples
     --------
@@ -190,6 +256,12 @@ def atomic_write(path: str | os.PathLike, data: bytes | str, *, force: bool = Fa
     >>> d = pathlib.Path(tempfile.mkdtemp())
     >>> atomic_write(d / "a.txt", "hello").read_text()
     'hello'
+    >>> atomic_write(d / "a.txt", "again")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.OutputExistsError: ...a.txt exists; pass force=True (CLI: --force) ...
+    >>> atomic_write(d / "a.txt", "again", force=True).read_text()
+    'again'
     """
     path = Path(path)
     if path.exists() and not force:
@@ -295,6 +367,18 @@ class OutputFolder:
 
     Collect contents with :meth:`add`, then :meth:`write` checks every name for conflicts
     first and makes the whole folder appear at once (see the module notes).
+
+    Parameters
+    ----------
+    folder : path
+        The output folder (created on :meth:`write`).
+    force : bool
+        Replace planned files that exist (the old folder's other liftedilc files go too).
+
+    Raises
+    ------
+    OutputExistsError
+        If ``folder`` exists and is not a folder.
 
     Examples
     --------
