@@ -61,6 +61,17 @@ _NAN = re.compile(r"(?<![\w.])[-+]?nan(?![\w])", re.IGNORECASE)
 def not_computed(text: str) -> str:
     """``text`` with every lone ``nan`` replaced by ``not computed``.
 
+    Parameters
+    ----------
+    text : str
+        Any text (a number, a message, a table cell).
+
+    Returns
+    -------
+    str
+        ``text`` with ``nan``, ``NaN``, ``-nan`` standing alone replaced; words that start
+        with ``nan`` are kept.
+
     Examples
     --------
     >>> from liftedilc.reporting.html import not_computed
@@ -76,6 +87,23 @@ def rounded(x: float, digits: int = 6) -> str:
     A bound of 0.9999996 printed as ``1`` (or 1.0000004 as ``1``) would state the opposite
     of what it proves: digits are added until the printed number is on the same side of 1
     as ``x`` (at most 17, the exact float).
+
+    Parameters
+    ----------
+    x : float
+        The number (finite; a NaN prints as ``nan``, see :func:`number`).
+    digits : int
+        Significant digits at least.
+
+    Returns
+    -------
+    str
+        The shortest ``%g`` text with at least ``digits`` digits on the same side of 1.
+
+    Raises
+    ------
+    TypeError, ValueError
+        If ``x`` is not convertible to float.
 
     Examples
     --------
@@ -96,6 +124,29 @@ def number(value, spec: str = ".6g", *, why: str = "", unit: str = "") -> str:
     """``value`` formatted with ``spec``, or ``not computed (why)`` when it is NaN or None.
 
     Infinity is a value (no finite bound), written ``inf``; ``unit`` follows the number.
+    A significant-digits ``spec`` (``".6g"``) never rounds onto the other side of 1
+    (:func:`rounded`).
+
+    Parameters
+    ----------
+    value : float, int, None or object
+        The number; something that is not a number is returned as ``str(value)``.
+    spec : str
+        A format specification (``".6g"``, ``".3e"``).
+    why : str
+        Why a missing value was not computed (shown in parentheses).
+    unit : str
+        Unit appended after a space (e.g. ``"m"``, ``"s"``).
+
+    Returns
+    -------
+    str
+        The formatted number, or ``not computed`` [``(why)``].
+
+    Raises
+    ------
+    ValueError
+        If ``spec`` is not a valid format for a float.
 
     Examples
     --------
@@ -141,6 +192,21 @@ def _cell(c: object) -> str:
 class Report:
     """An HTML report built from blocks in order.
 
+    Add blocks with :meth:`heading`, :meth:`text`, :meth:`summary`, :meth:`message`,
+    :meth:`preformatted`, :meth:`table`, :meth:`figure`; render with :meth:`to_html` or
+    write the folder with :meth:`write` (which raises
+    :class:`~liftedilc.errors.OutputExistsError` rather than overwrite).
+
+    Parameters
+    ----------
+    title : str
+        The page title and top heading.
+
+    Raises
+    ------
+    InvalidChoiceError
+        From :meth:`message` for a grade not in :data:`GRADES`.
+
     Examples
     --------
     >>> from liftedilc.reporting.html import Report
@@ -149,6 +215,9 @@ class Report:
     >>> r.table(["k", "|e_k|"], [[1, "1.0e-3"], [2, "5.0e-4"]])
     >>> "<table>" in r.to_html()
     True
+    >>> import tempfile
+    >>> [p.name for p in r.write(tempfile.mkdtemp())]
+    ['report.html']
     """
 
     title: str
