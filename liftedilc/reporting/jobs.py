@@ -55,6 +55,16 @@ class Progress:
     time whenever nothing was printed for that long (``... still <step> (12 s in this
     step)``), so that long work is never silent; :meth:`close` stops it.
 
+    Parameters
+    ----------
+    quiet : bool
+        Print nothing.
+    stream : text stream, optional
+        Where to print (default: ``sys.stderr``).
+    heartbeat : float, optional
+        Longest silence [s] before the current step is repeated (e.g.
+        :data:`HEARTBEAT_S`); ``None``: no heartbeat thread.
+
     Examples
     --------
     >>> import io
@@ -112,12 +122,32 @@ class Progress:
 
 
 def silent(message: str) -> None:
-    """The progress callback that reports nothing (the default of every job)."""
+    """The progress callback that reports nothing (the default of every job).
+
+    Parameters
+    ----------
+    message : str
+        The step's message (ignored).
+
+    Examples
+    --------
+    >>> from liftedilc.reporting.jobs import silent
+    >>> silent("certifying")
+    """
     return None
 
 
 def refuse_existing(out: str | os.PathLike, names: Iterable[str], force: bool) -> None:
     """Fail before any computation when the outputs cannot be written (nothing is written).
+
+    Parameters
+    ----------
+    out : path
+        The output folder (need not exist).
+    names : iterable of str
+        The file names the job will write there.
+    force : bool
+        Whether existing files of those names may be replaced.
 
     Raises
     ------
@@ -125,6 +155,18 @@ def refuse_existing(out: str | os.PathLike, names: Iterable[str], force: bool) -
         When ``out`` cannot be created or written (under a regular file, read-only).
     OutputExistsError
         When one of ``names`` exists in ``out`` and ``force`` is False.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.reporting.jobs import refuse_existing
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> refuse_existing(d, ["report.html"], force=False)       # nothing there yet
+    >>> _ = (d / "report.html").write_text("old")
+    >>> refuse_existing(d, ["report.html"], force=False)
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.OutputExistsError: ... already holds report.html; nothing was written...
     """
     check_output_folder(out, force=force, names=list(names))
 
@@ -135,6 +177,18 @@ def certificate_files(certificates: Mapping[str, Certificate], stem: str) -> dic
     The first certificate is ``{stem}.json``; each further one ``{stem}-{key}.json``. A
     certificate that appears under several keys (one trial map shared by several schemes)
     is written once, under the first.
+
+    Parameters
+    ----------
+    certificates : Mapping of str to Certificate
+        Certificates by key (e.g. the scheme they certify), in the order to write.
+    stem : str
+        File name stem (``certificate``).
+
+    Returns
+    -------
+    dict of str to str
+        File name to JSON text (:meth:`Certificate.to_json`).
 
     Examples
     --------
@@ -169,6 +223,38 @@ def add_certificate_figures(report: Report, T, certificate: Certificate | None =
     when the sample time ``dt`` [s] is given. The singular values need a dense SVD, drawn
     up to :data:`~liftedilc.reporting.plots.SVD_PLOT_MAX_N` and only when the certificate
     computed one (its ``norm["dense"]``).
+
+    Parameters
+    ----------
+    report : Report
+        The report to add the figures to.
+    T : LiftedOperator or ndarray
+        The trial map.
+    certificate : Certificate, optional
+        Its certificate: the bounds drawn on the frequency response.
+    prefix : str
+        Prefix of the figure names (several trial maps in one report).
+    frequency_caption, svd_caption : str
+        Captions of the two figures.
+    dt : float, optional
+        Sample time [s].
+
+    Raises
+    ------
+    SystemTypeError, DimensionError
+        From :func:`~liftedilc.operators.as_operator` when ``T`` is not an operator.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import certify
+    >>> from liftedilc.reporting.html import Report
+    >>> from liftedilc.reporting.jobs import add_certificate_figures
+    >>> T = np.diag([0.5, 0.25])
+    >>> r = Report("demo")
+    >>> add_certificate_figures(r, T, certify(T))
+    >>> sorted(r.figure_files)
+    ['singular_values.png']
     """
     op = as_operator(T)
     if op.is_toeplitz and tuple(op.blocks) != (1, 1):
@@ -188,7 +274,33 @@ def add_certificate_figures(report: Report, T, certificate: Certificate | None =
 
 
 def verify_file(path: str | os.PathLike) -> Verification:
-    """``liftedilc verify CERT.json``: recompute and compare (see :mod:`.certificate`)."""
+    """``liftedilc verify CERT.json``: recompute and compare (see :mod:`.certificate`).
+
+    Parameters
+    ----------
+    path : path
+        The certificate file.
+
+    Returns
+    -------
+    Verification
+        Truthy when every recomputed field agrees.
+
+    Raises
+    ------
+    CertificateError
+        When the file is missing, unreadable or not a certificate.
+
+    Examples
+    --------
+    >>> import numpy as np, pathlib, tempfile
+    >>> from liftedilc.certification import certify
+    >>> from liftedilc.reporting.jobs import verify_file
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "cert.json"
+    >>> _ = certify(np.diag([0.5, 0.25])).save(path)
+    >>> bool(verify_file(path))
+    True
+    """
     return verify_certificate(path)
 
 
@@ -202,6 +314,17 @@ def _bound(x: float | None) -> str:
 
 def proven_text(certificate: Certificate) -> str:
     """One paragraph: what the certificate proves about the trial map, and what it does not.
+
+    Parameters
+    ----------
+    certificate : Certificate
+        The certificate.
+
+    Returns
+    -------
+    str
+        The paragraph: the verdict with its bound, whether it holds for every N, and what
+        the model does not cover.
 
     Examples
     --------
@@ -267,7 +390,28 @@ def _note_grade(note: str) -> str:
 
 
 def certificate_rows(certificate: Certificate) -> list[list[str]]:
-    """The certificate's numbers as ``[quantity, value, method]`` rows (nothing as nan)."""
+    """The certificate's numbers as ``[quantity, value, method]`` rows (nothing as nan).
+
+    Parameters
+    ----------
+    certificate : Certificate
+        The certificate.
+
+    Returns
+    -------
+    list of list of str
+        Seven rows: verdict, N, upper and lower bound on ``||T||_2``, spectral radius,
+        N-independent bound, frequency bound (``not computed`` where missing).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import certify
+    >>> from liftedilc.reporting.jobs import certificate_rows
+    >>> rows = certificate_rows(certify(np.diag([0.5, 0.25])))
+    >>> [r[0] for r in rows[:3]], rows[0][1]
+    (['verdict', 'trial length N', 'upper bound on ||T||_2'], 'monotonic')
+    """
     c = certificate
     sr = c.spectral_radius
     rho = (_bound(c.rho) if sr.get("exact") else
@@ -363,12 +507,36 @@ def report_from_certificate(path: str | os.PathLike, out: str | os.PathLike, *,
                             force: bool = False) -> list[Path]:
     """``liftedilc report CERT.json --out DIR``: :func:`report` of a stored certificate.
 
+    Parameters
+    ----------
+    path : path
+        The certificate file (re-checked first).
+    out : path
+        The output folder.
+    force : bool
+        Replace the files of an earlier report.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
     Raises
     ------
     CertificateError
         When the certificate does not verify (no report is written).
     OutputExistsError
         When ``out`` holds a file of the report and ``force`` is False.
+
+    Examples
+    --------
+    >>> import numpy as np, pathlib, tempfile
+    >>> from liftedilc.certification import certify
+    >>> from liftedilc.reporting.jobs import report_from_certificate
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = certify(np.diag([0.5, 0.25])).save(d / "cert.json")
+    >>> [p.name for p in report_from_certificate(d / "cert.json", d / "report")]
+    ['singular_values.png', 'report.html']
     """
     return report(path, out, force=force)
 
