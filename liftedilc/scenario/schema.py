@@ -56,7 +56,25 @@ class SystemSpec:
     """A linear system as written in the file: ``form`` is ``"tf"``, ``"zpk"`` or ``"ss"``.
 
     ``dt`` is the system's own sample time (discrete) or ``None`` (continuous, sampled at
-    the trial's ``dt``: ZOH for a plant, Tustin for a controller).
+    the trial's ``dt``: ZOH for a plant, Tustin for a controller). Made by
+    :func:`parse_generic`; :func:`liftedilc.scenario.build.system` turns it into a
+    python-control system.
+
+    Parameters
+    ----------
+    form : str
+        ``"tf"`` (``num``, ``den``), ``"zpk"`` (``zeros``, ``poles``, ``gain``) or ``"ss"``
+        (``A``, ``B``, ``C``, ``D``).
+    data : dict
+        The form's coefficients, as checked numbers.
+    dt : float or None
+        Sample time [s] of a discrete model; ``None`` for a continuous one.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import SystemSpec
+    >>> SystemSpec("tf", {"num": [1.0], "den": [1.0, -0.5]}, dt=0.01).form
+    'tf'
     """
 
     form: str
@@ -69,7 +87,53 @@ class GenericScenario:
     """A parsed generic scenario (values checked, files not yet read).
 
     Attributes mirror the tables of the file; ``base`` is the folder that relative paths
-    are resolved against; ``source`` names the file in messages.
+    are resolved against; ``source`` names the file in messages. Made by
+    :func:`parse_generic` / :func:`load_generic`, not by hand.
+
+    Parameters
+    ----------
+    name : str
+        Label in the report.
+    N : int
+        Samples per trial.
+    dt : float
+        Sample time [s].
+    trials : int
+        Learning trials simulated.
+    plant : SystemSpec or None
+        The plant model (``None`` when an impulse response is given).
+    impulse, frf : Path or None
+        Measured impulse response / FRF file (CSV).
+    shift : int or None
+        Samples of delay removed from the plant (``[plant] shift``).
+    units : tuple of str
+        ``(input_unit, output_unit)``.
+    loop : SystemSpec or None
+        Inner feedback controller.
+    law, uncertainty, reference, synthesis : dict
+        The checked ``[law]``, ``[uncertainty]``, ``[reference]``, ``[synthesis]`` tables.
+    u_max : float or None
+        ``[limits] u_max``, input unit.
+    sigma : float
+        Output noise rms, output unit.
+    tolerance : float
+        ``[learn] tolerance``, output unit.
+    source : str
+        The file name used in messages.
+    base : Path
+        Folder relative paths are resolved against.
+    raw : dict
+        The file's content as read.
+    du_max : float or None
+        Rate limit of the ILC input, input unit per sample.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01}})
+    >>> sc.N, sc.dt, sc.trials, sc.plant.dt
+    (50, 0.01, ..., 0.01)
     """
 
     name: str
@@ -98,13 +162,71 @@ class GenericScenario:
 
 
 def fail(source: str, where: str, value, why: str) -> ScenarioError:
-    """The one error of a malformed value: file, key, value and what is wrong."""
+    """The one error of a malformed value: file, key, value and what is wrong.
+
+    Parameters
+    ----------
+    source : str
+        The file name.
+    where : str
+        The key (``"[trial] N"``).
+    value : object
+        The value found.
+    why : str
+        What is wrong with it.
+
+    Returns
+    -------
+    ScenarioError
+        The error, to be raised by the caller (``raise fail(...)``).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import fail
+    >>> str(fail("my.toml", "[trial] N", -5, "must be > 0"))
+    'my.toml: [trial] N = -5: must be > 0'
+    """
     return ScenarioError(f"{source}: {where} = {value!r}: {why}")
 
 
 def number(value, where: str, source: str, *, integer: bool = False,
            positive: bool = True, allow_zero: bool = False) -> float | int:
-    """A finite real number (optionally an integer, positive or non-negative)."""
+    """A finite real number (optionally an integer, positive or non-negative).
+
+    Parameters
+    ----------
+    value : object
+        The value read from the file.
+    where, source : str
+        The key and the file, for the message.
+    integer : bool
+        Require an integer value (``50`` or ``50.0``).
+    positive : bool
+        Require ``value > 0`` (``>= 0`` with ``allow_zero``).
+    allow_zero : bool
+        Accept zero when ``positive``.
+
+    Returns
+    -------
+    float or int
+        ``value`` as a float, or an int when ``integer``.
+
+    Raises
+    ------
+    ScenarioError
+        For a non-number (booleans included), a non-finite number, a non-integer when
+        ``integer``, or a sign that is refused.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import number
+    >>> number(50.0, "[trial] N", "my.toml", integer=True)
+    50
+    >>> number(0, "[noise] sigma", "my.toml")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ScenarioError: my.toml: [noise] sigma = 0: must be > 0
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise fail(source, where, value, "must be a number")
     if not math.isfinite(value):
@@ -415,6 +537,20 @@ def parse_generic(data: dict, *, source: str = "<dict>", base: str | os.PathLike
                   ) -> GenericScenario:
     """Check a generic scenario (the TOML content as a dict).
 
+    Parameters
+    ----------
+    data : dict
+        The content of the file (:func:`read_toml`).
+    source : str
+        The file name used in messages.
+    base : path
+        Folder that relative paths (impulse, FRF, reference files) are resolved against.
+
+    Returns
+    -------
+    GenericScenario
+        The checked values (files are not read yet).
+
     Raises
     ------
     ScenarioError
@@ -481,7 +617,37 @@ def parse_generic(data: dict, *, source: str = "<dict>", base: str | os.PathLike
 
 
 def read_toml(path: str | os.PathLike) -> dict:
-    """The content of a TOML file; :class:`ScenarioError` when it cannot be read."""
+    """The content of a TOML file; :class:`ScenarioError` when it cannot be read.
+
+    Parameters
+    ----------
+    path : path
+        The TOML file.
+
+    Returns
+    -------
+    dict
+        Its content.
+
+    Raises
+    ------
+    ScenarioError
+        When the file does not exist, cannot be read, or is not valid TOML.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.schema import read_toml
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "s.toml"
+    >>> _ = path.write_text("[trial]\\nN = 50\\n")
+    >>> read_toml(path)
+    {'trial': {'N': 50}}
+    >>> _ = path.write_text("[trial\\n")
+    >>> read_toml(path)
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ScenarioError: scenario file ... is not valid TOML: ...
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -496,12 +662,66 @@ def read_toml(path: str | os.PathLike) -> dict:
 
 
 def is_generic(data: dict) -> bool:
-    """True for a generic scenario (no ``preset``: the bearing's files name one)."""
+    """True for a generic scenario (no ``preset``: the bearing's files name one).
+
+    Parameters
+    ----------
+    data : dict
+        The content of a scenario file.
+
+    Returns
+    -------
+    bool
+        Whether it is a generic scenario (a dict without ``preset``).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import is_generic
+    >>> is_generic({"plant": {}}), is_generic({"preset": "tang2019-physical"})
+    (True, False)
+    """
     return isinstance(data, dict) and "preset" not in data
 
 
 def load_generic(path: str | os.PathLike) -> GenericScenario:
-    """Read and check a generic scenario file (paths relative to its folder)."""
+    """Read and check a generic scenario file (paths relative to its folder).
+
+    Parameters
+    ----------
+    path : path
+        The TOML file.
+
+    Returns
+    -------
+    GenericScenario
+        The checked scenario (:func:`parse_generic`).
+
+    Raises
+    ------
+    ScenarioError
+        When the file cannot be read or a value is malformed (naming the key).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.schema import load_generic
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "lag.toml"
+    >>> _ = path.write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 50
+    ... dt = 0.01
+    ... ''')
+    >>> sc = load_generic(path)
+    >>> sc.name, sc.N, sc.base == path.parent.resolve()
+    ('lag', 50, True)
+    """
     path = Path(path)
     return parse_generic(read_toml(path), source=str(path), base=path.resolve().parent)
 
