@@ -58,6 +58,25 @@ from liftedilc.uncertainty import (
 def system(spec: SystemSpec, dt_default: float | None = None):
     """The python-control system of a ``tf`` / ``zpk`` / ``ss`` spec (its own ``dt`` or none).
 
+    Parameters
+    ----------
+    spec : SystemSpec
+        The model as written in the file.
+    dt_default : float, optional
+        Sample time [s] used when ``spec`` has none (default: continuous).
+
+    Returns
+    -------
+    control.TransferFunction or control.StateSpace
+        The system (a MIMO ``tf`` gives a transfer-function matrix), discrete when a
+        sample time is known, else continuous (``dt = 0``).
+
+    Raises
+    ------
+    ValueError
+        From python-control for coefficients it cannot build a system from (the schema
+        has checked shapes and finiteness).
+
     Examples
     --------
     >>> from liftedilc.scenario.schema import SystemSpec
@@ -81,6 +100,28 @@ def system(spec: SystemSpec, dt_default: float | None = None):
 class ScenarioModel:
     """Everything a generic scenario builds (see the module docs).
 
+    Made by :func:`build_model`; the fields are those of the attributes below.
+
+    Parameters
+    ----------
+    scenario : GenericScenario
+        The checked scenario.
+    G, discrete, law, T, space, shift, reference
+        As in Attributes.
+    notes : tuple of str
+        How the model was built (stored in the certificate).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01},
+    ...                     "uncertainty": {"delay": 1}})
+    >>> from liftedilc.scenario.build import build_model
+    >>> model = build_model(sc)
+    >>> model.space, model.shift, model.n_in, model.law.name
+    ('error', 1, 50, 'P-type')
+
     Attributes
     ----------
     G : operator
@@ -88,6 +129,7 @@ class ScenarioModel:
     discrete : control.StateSpace or None
         The discrete system behind ``G`` (``None`` for a measured impulse response).
     law : LearningLaw
+        The law of ``[law]`` (bound to ``G`` for norm-optimal ILC).
     T : operator
         The certified trial map: ``T_e`` (error space) for an incremental law, ``T_u``
         (input space, ``u_{k+1} - u_inf = T_u (u_k - u_inf)``) for one that is not (a
@@ -155,7 +197,35 @@ def _law(sc: GenericScenario):
 
 
 def q_system(sc: GenericScenario):
-    """The Q-filter of a q-filtered law: a Butterworth low-pass at ``q_cutoff`` Hz."""
+    """The Q-filter of a q-filtered law: a Butterworth low-pass at ``q_cutoff`` Hz.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        A scenario whose ``[law]`` has ``q_cutoff`` [Hz] (and optionally ``q_order``,
+        default 1).
+
+    Returns
+    -------
+    control.TransferFunction
+        The discrete Butterworth filter at the trial's sample time.
+
+    Raises
+    ------
+    ScenarioError
+        When ``q_cutoff`` is not below the Nyquist frequency ``0.5 / dt``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import q_system
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "q-filtered", "taps": [0.5], "q_cutoff": 10.0},
+    ...                     "trial": {"N": 50, "dt": 0.01}})
+    >>> Q = q_system(sc)
+    >>> Q.dt, round(float(Q.dcgain()), 12)
+    (0.01, 1.0)
+    """
     fc, order = sc.law["q_cutoff"], sc.law.get("q_order", 1)
     if not fc < 0.5 / sc.dt:
         raise ScenarioError(f"{sc.source}: [law] q_cutoff = {fc!r} Hz must be below the "
@@ -183,7 +253,35 @@ def _impulse_operator(sc: GenericScenario, n_in: int):
 
 
 def reference(sc: GenericScenario, shift: int) -> np.ndarray:
-    """The reference on the error window, samples ``shift .. shift + N - 1``."""
+    """The reference on the error window, samples ``shift .. shift + N - 1``.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (its ``[reference]``: step, harmonic or a CSV file).
+    shift : int
+        Samples from the input window to the error window (the relative degree).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The reference, output unit.
+
+    Raises
+    ------
+    ScenarioError
+        When a CSV reference cannot be read or does not fit the trial (:func:`read_signal`).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import reference
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 4, "dt": 0.01},
+    ...                     "reference": {"type": "step", "amplitude": 2.0, "start": 0.02}})
+    >>> reference(sc, 1)
+    array([0., 2., 2., 2.])
+    """
     ref = sc.reference
     t = sc.dt * (shift + np.arange(sc.N))
     if ref["type"] == "csv":
@@ -196,10 +294,34 @@ def reference(sc: GenericScenario, shift: int) -> np.ndarray:
 def build_model(sc: GenericScenario) -> ScenarioModel:
     """Lift, build the law, take its trial map (see the module docs).
 
+    Parameters
+    ----------
+    sc : GenericScenario
+        The checked scenario (:func:`~liftedilc.scenario.schema.load_generic`).
+
+    Returns
+    -------
+    ScenarioModel
+        The lifted map, the law, the certified trial map and the reference.
+
     Raises
     ------
     ScenarioError
-        Naming the file and what cannot be built (an unstable loop, a wrong dimension ...).
+        Naming the file and what cannot be built (an unstable loop, an impulse response
+        that does not fit, a sample time that differs ...).
+    DimensionError
+        When the operators' sizes do not fit together.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01},
+    ...                     "uncertainty": {"delay": 1}})
+    >>> from liftedilc.scenario.build import build_model
+    >>> model = build_model(sc)
+    >>> model.T.N, model.space, model.notes[0]
+    (50, 'error', 'plant lifted over 50 samples, shift 1')
     """
     if sc.impulse is not None and sc.loop is not None:
         raise ScenarioError(f"{sc.source}: [loop] needs a model plant (num/den, zeros/poles/"
@@ -274,6 +396,33 @@ def certify_model(model: ScenarioModel) -> Certificate:
     A matrix-free map (a Q-filtered law) that fits :data:`STORE_DENSE_MAX_N` is made
     dense first, so that the certificate stores it and ``liftedilc verify`` can re-check
     it without the scenario.
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario (:func:`build_model`).
+
+    Returns
+    -------
+    Certificate
+        Labelled ``"<name>: <law>"``, with the scenario file and the model's notes.
+
+    Raises
+    ------
+    CertificateError
+        From :func:`~liftedilc.certification.certify` (a self-contradictory certificate,
+        never issued).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01},
+    ...                     "uncertainty": {"delay": 1}})
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> cert = certify_model(build_model(sc))
+    >>> cert.verdict, cert.label
+    ('monotonic', '<dict>: P-type')
     """
     sc = model.scenario
     op = as_operator(model.T)
@@ -292,6 +441,31 @@ def delay_certificates(model: ScenarioModel) -> dict[int, Certificate]:
     input; it is lifted with the nominal shift (the law's error alignment does not know
     the delay) and the law's block trial map on it is certified exactly at ``N`` (no
     frequency sampling). Empty for SISO (the frequency check covers delays there).
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario.
+
+    Returns
+    -------
+    dict of int to Certificate
+        The certificate of each extra delay ``d`` [samples].
+
+    Raises
+    ------
+    ScenarioError
+        When a delayed trial map cannot be built.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01},
+    ...                     "uncertainty": {"delay": 1}})
+    >>> from liftedilc.scenario.build import build_model, delay_certificates
+    >>> delay_certificates(build_model(sc))          # SISO: the frequency check covers it
+    {}
     """
     sc, out = model.scenario, {}
     if model.discrete is None or not is_mimo(model.discrete):
@@ -326,7 +500,37 @@ def _fir_of(model: ScenarioModel):
 
 
 def uncertainty_models(model: ScenarioModel) -> list:
-    """The ``[uncertainty]`` table and the measured FRF as :mod:`liftedilc.uncertainty`."""
+    """The ``[uncertainty]`` table and the measured FRF as :mod:`liftedilc.uncertainty`.
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario.
+
+    Returns
+    -------
+    list
+        :class:`~liftedilc.uncertainty.InputDelay`,
+        :class:`~liftedilc.uncertainty.MultiplicativeWeight`,
+        :class:`~liftedilc.uncertainty.ParametricSet`,
+        :class:`~liftedilc.uncertainty.SensorGain` and
+        :class:`~liftedilc.uncertainty.FRFData`, those the scenario names.
+
+    Raises
+    ------
+    ScenarioError
+        When the FRF file cannot be read or does not fit (:func:`read_frf`).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01},
+    ...                     "uncertainty": {"delay": 1}})
+    >>> from liftedilc.scenario.build import build_model, uncertainty_models
+    >>> [u.kind for u in uncertainty_models(build_model(sc))]
+    ['delay']
+    """
     sc, out = model.scenario, []
     u = sc.uncertainty
     if u.get("delay"):
@@ -350,8 +554,34 @@ def uncertainty_models(model: ScenarioModel) -> list:
 def frequency_check(model: ScenarioModel):
     """``robust_condition`` over the uncertainty and the FRF, ``None`` if nothing to check.
 
-    Returns ``(check, reason)``: the :class:`~liftedilc.robust.RobustCheck` (or ``None``)
-    and why it was not run.
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario (SISO, a model plant and an FIR law).
+
+    Returns
+    -------
+    check : RobustCheck or None
+        :func:`~liftedilc.robust.robust_condition` of the law over the uncertainty models
+        (:func:`uncertainty_models`).
+    reason : str
+        Why there is no check (empty when there is one).
+
+    Raises
+    ------
+    ScenarioError
+        When the check cannot be computed.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01},
+    ...                     "uncertainty": {"delay": 1}})
+    >>> from liftedilc.scenario.build import build_model, frequency_check
+    >>> check, why = frequency_check(build_model(sc))
+    >>> check.worst.label, round(check.upper, 4), why     # one sample late: above 1
+    ('nominal, delay 1', 1.3333, '')
     """
     from liftedilc.robust import robust_condition
 
