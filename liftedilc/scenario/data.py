@@ -34,7 +34,30 @@ _UNIT = re.compile(r"\[([^\]]*)\]")
 
 @dataclass(frozen=True)
 class Table:
-    """The numbers of a CSV file, its header (may be empty) and the units in it."""
+    """The numbers of a CSV file, its header (may be empty) and the units in it.
+
+    Made by :func:`read_table`.
+
+    Parameters
+    ----------
+    values : ndarray, shape (rows, columns)
+        The numbers, one row per data line.
+    header : tuple of str
+        The header cells (empty when the file has none).
+    path : Path
+        The file, for messages.
+    lines : tuple of int
+        The file line (1-based) of each data row.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> from liftedilc.scenario.data import Table
+    >>> tab = Table(np.zeros((2, 2)), ("time [s]", "h [m/V]"), Path("h.csv"), (2, 3))
+    >>> tab.unit(0), tab.unit(1), tab.line(1)
+    ('s', 'm/V', 3)
+    """
 
     values: np.ndarray
     header: tuple[str, ...]
@@ -57,11 +80,40 @@ class Table:
 def read_table(path: str | os.PathLike, columns: tuple[int, ...], what: str) -> Table:
     """Read a numeric CSV with one of the allowed column counts.
 
+    Parameters
+    ----------
+    path : path
+        The CSV file.
+    columns : tuple of int
+        The allowed column counts (every row must have the same one).
+    what : str
+        What the file holds (``"FRF"``), for messages.
+
+    Returns
+    -------
+    Table
+        The values, the header and the line of each row.
+
     Raises
     ------
     ScenarioError
         When the file is missing or unreadable, a row has a wrong column count, or a value
         is not a finite number (the message names the file, the row and the value).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.data import read_table
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "h.csv"
+    >>> _ = p.write_text("# measured\\ntime [s], h\\n0.0, 0.0\\n0.01, 0.5\\n")
+    >>> tab = read_table(p, (2,), "impulse response")
+    >>> tab.values.tolist(), tab.header, tab.lines
+    ([[0.0, 0.0], [0.01, 0.5]], ('time [s]', 'h'), (3, 4))
+    >>> _ = p.write_text("0.0, 0.0\\n0.01, nan\\n")
+    >>> read_table(p, (2,), "impulse response")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ScenarioError: impulse response file ..., line 2: '0.01, nan' is not finite
     """
     path = Path(path)
     try:
@@ -101,7 +153,38 @@ def read_table(path: str | os.PathLike, columns: tuple[int, ...], what: str) -> 
 
 
 def check_unit(table: Table, column: int, expected: str, what: str) -> None:
-    """A unit stated in the header must be the one the scenario declares."""
+    """A unit stated in the header must be the one the scenario declares.
+
+    A column without a unit in brackets is accepted as it is.
+
+    Parameters
+    ----------
+    table : Table
+        The file read.
+    column : int
+        The column (0-based).
+    expected : str
+        The unit the scenario declares (``"m"``, ``"m/V"``).
+    what : str
+        What the file holds, for the message.
+
+    Raises
+    ------
+    ScenarioError
+        When the header states another unit.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> from liftedilc.scenario.data import Table, check_unit
+    >>> tab = Table(np.zeros((1, 2)), ("time [s]", "e [mm]"), Path("e.csv"))
+    >>> check_unit(tab, 0, "s", "error")
+    >>> check_unit(tab, 1, "m", "error")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ScenarioError: error file e.csv: column 'e [mm]' is in 'mm', the ...
+    """
     unit = table.unit(column)
     if unit is not None and unit != expected:
         raise ScenarioError(f"{what} file {table.path}: column {table.header[column]!r} is in "
@@ -109,7 +192,36 @@ def check_unit(table: Table, column: int, expected: str, what: str) -> None:
 
 
 def sample_time(t: np.ndarray, path: Path, what: str) -> float:
-    """The uniform spacing of a time column (checked to ``DT_RTOL``)."""
+    """The uniform spacing of a time column (checked to ``DT_RTOL``).
+
+    Parameters
+    ----------
+    t : ndarray
+        The time column [s].
+    path : Path
+        The file, for messages.
+    what : str
+        What the file holds, for messages.
+
+    Returns
+    -------
+    float
+        The mean spacing [s].
+
+    Raises
+    ------
+    ScenarioError
+        For fewer than two rows, or steps that are not positive and equal to
+        :data:`DT_RTOL` relative.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> from liftedilc.scenario.data import sample_time
+    >>> sample_time(np.array([0.0, 0.5, 1.0]), Path("r.csv"), "reference")
+    0.5
+    """
     if t.size < 2:
         raise ScenarioError(f"{what} file {path}: needs at least two rows for a sample time")
     d = np.diff(t)
@@ -126,6 +238,31 @@ def read_signal(path: str | os.PathLike, *, N: int, dt: float, unit: str,
 
     With ``channels > 1`` (a MIMO signal) the file has one value column per channel and the
     result is stacked time-major, ``[x(0) all channels, x(1) all channels, ...]``.
+
+    Parameters
+    ----------
+    path : path
+        The CSV file.
+    N : int
+        Samples expected.
+    dt : float
+        Sample time expected [s].
+    unit : str
+        The unit of the values (checked against the header when it states one).
+    what : str
+        What the file holds, for messages.
+    channels : int
+        Value columns.
+
+    Returns
+    -------
+    ndarray, shape (N * channels,)
+        The values (time-major for several channels).
+
+    Raises
+    ------
+    ScenarioError
+        When the file cannot be read, has another length, sample time or unit.
 
     Examples
     --------
@@ -156,6 +293,32 @@ def write_signal(t0: float, dt: float, values: np.ndarray, name: str, unit: str,
 
     ``channels > 1``: ``values`` stacked time-major, one column per channel
     (``name_1 [unit], name_2 [unit], ...``).
+
+    Parameters
+    ----------
+    t0 : float
+        Time of the first sample [s].
+    dt : float
+        Sample time [s].
+    values : array_like
+        The samples (time-major for several channels).
+    name, unit : str
+        Column name and unit written in the header.
+    channels : int
+        Value columns.
+
+    Returns
+    -------
+    str
+        The CSV text (every float written exactly, by ``repr``).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.data import write_signal
+    >>> print(write_signal(0.0, 0.5, [1.0, 2.0], "e", "m"), end="")
+    time [s], e [m]
+    0.0, 1.0
+    0.5, 2.0
     """
     if channels == 1:
         lines = [f"time [s], {name} [{unit}]"]
@@ -169,7 +332,38 @@ def write_signal(t0: float, dt: float, values: np.ndarray, name: str, unit: str,
 
 
 def read_impulse(path: str | os.PathLike, unit: str) -> tuple[np.ndarray, float]:
-    """Markov parameters ``h_0, h_1, ...`` and their sample time from ``time [s], h``."""
+    """Markov parameters ``h_0, h_1, ...`` and their sample time from ``time [s], h``.
+
+    Parameters
+    ----------
+    path : path
+        The CSV file (first sample at ``t = 0``).
+    unit : str
+        The plant's unit ``output/input`` (checked against the header).
+
+    Returns
+    -------
+    h : ndarray
+        The Markov parameters.
+    dt : float
+        Their sample time [s].
+
+    Raises
+    ------
+    ScenarioError
+        When the file cannot be read, is not uniformly sampled, does not start at 0, or
+        states another unit.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.data import read_impulse
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "h.csv"
+    >>> _ = p.write_text("time [s], h [m/V]\\n0.0, 0.0\\n0.01, 0.5\\n0.02, 0.25\\n")
+    >>> h, dt = read_impulse(p, "m/V")
+    >>> h.tolist(), dt
+    ([0.0, 0.5, 0.25], 0.01)
+    """
     tab = read_table(path, (2,), "impulse response")
     dt = sample_time(tab.values[:, 0], tab.path, "impulse response")
     if abs(tab.values[0, 0]) > DT_RTOL * dt:
@@ -185,6 +379,42 @@ def read_frf(path: str | os.PathLike, dt: float, unit: str,
 
     The frequencies (Hz) must be ascending in ``(0, 1/(2 dt)]``; ``radius`` (when given)
     overrides the file's fourth column (default 0: the measurement taken as exact).
+
+    Parameters
+    ----------
+    path : path
+        The CSV file: ``frequency [Hz], real, imaginary[, radius]``.
+    dt : float
+        The trial's sample time [s].
+    unit : str
+        The plant's unit ``output/input`` (checked against the header).
+    radius : float, optional
+        Uncertainty radius for every frequency (same unit as the response).
+
+    Returns
+    -------
+    omega : ndarray
+        Frequencies [rad/sample], in ``(0, pi]``.
+    response : ndarray of complex
+        The measured response.
+    radius : ndarray
+        The radius at each frequency.
+
+    Raises
+    ------
+    ScenarioError
+        When the file cannot be read, the frequencies are not ascending in the band, a
+        unit differs, or a radius is negative.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.data import read_frf
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "frf.csv"
+    >>> _ = p.write_text("frequency [Hz], re, im\\n10, 1.0, 0.0\\n50, 0.0, -0.5\\n")
+    >>> om, G, rad = read_frf(p, 0.01, "1")
+    >>> om.round(4).tolist(), G.tolist(), rad.tolist()
+    ([0.6283, 3.1416], [(1+0j), -0.5j], [0.0, 0.0])
     """
     tab = read_table(path, (3, 4), "FRF")
     v = tab.values
