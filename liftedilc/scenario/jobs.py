@@ -41,6 +41,35 @@ def error_window(model: ScenarioModel, u: np.ndarray) -> np.ndarray:
 
     A pre-actuated input window starts ``n_in - N`` samples before the error window, so the
     error window is the last ``N`` rows of the lifted plant.
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario.
+    u : array_like
+        The input over the law's input window (input unit; time-major for several
+        channels).
+
+    Returns
+    -------
+    ndarray
+        The output on the error window (``N`` samples per output channel, output unit).
+
+    Raises
+    ------
+    DimensionError
+        When ``u`` does not have the input window's length.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> model = build_model(parse_generic({
+    ...     "plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01}}))
+    >>> from liftedilc.scenario.jobs import error_window
+    >>> error_window(model, [1.0] * 50)[:3]             # step response 1, 1.5, 1.75
+    array([1.  , 1.5 , 1.75])
     """
     y = np.asarray(model.G @ np.asarray(u, float)).ravel()
     # The reference has N samples per output channel (N p for a p-output plant).
@@ -48,7 +77,32 @@ def error_window(model: ScenarioModel, u: np.ndarray) -> np.ndarray:
 
 
 def nominal_trials(model: ScenarioModel, trials: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(||e_k||, ||u_k||)`` for ``k = 0..trials`` on the design model (``u_0 = 0``)."""
+    """``(||e_k||, ||u_k||)`` for ``k = 0..trials`` on the design model (``u_0 = 0``).
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario (its law learns on its lifted map, no noise).
+    trials : int
+        Learning trials after trial 0.
+
+    Returns
+    -------
+    e_norms, u_norms : ndarray, shape (trials + 1,)
+        2-norms of the error (output unit) and of the input (input unit) per trial.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> model = build_model(parse_generic({
+    ...     "plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01}}))
+    >>> from liftedilc.scenario.jobs import nominal_trials
+    >>> en, un = nominal_trials(model, 3)
+    >>> en.round(4).tolist()                           # ||e_0|| = sqrt(50) for a unit step
+    [7.0711, 0.5774, 0.2722, 0.1571]
+    """
     u = np.zeros(as_operator(model.G).shape[1])     # n_in samples x m input channels
     en, un = [], []
     for _ in range(trials + 1):
@@ -118,6 +172,28 @@ def open_loop_warning(model: ScenarioModel) -> str | None:
 
     ILC needs a stable map (a stabilized plant): on an unstable one the trial response
     grows like ``rho^N`` and any certificate is of a map that no machine can run.
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario.
+
+    Returns
+    -------
+    str or None
+        The warning naming the largest discrete pole, or ``None`` (stable, a ``[loop]``
+        given, or a measured impulse response).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> from liftedilc.scenario.jobs import open_loop_warning
+    >>> model = build_model(parse_generic({
+    ...     "plant": {"num": [1.0], "den": [1.0, -2.0], "dt": 0.01},
+    ...     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 20, "dt": 0.01}}))
+    >>> print(open_loop_warning(model))
+    <dict>: the plant is not stable (discrete pole 2, |z| = 2: s = 69.31+0j 1/s) and ...
     """
     sc, disc = model.scenario, model.discrete
     if sc.loop is not None or disc is None or not getattr(disc, "nstates", 0):
@@ -138,12 +214,61 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
                          progress: Callable[[str], None] = silent) -> list[Path]:
     """``liftedilc certify SCENARIO.toml --out DIR`` for a generic scenario.
 
+    Writes ``certificate.json``, ``certificate-delay-D.json`` (MIMO ``[uncertainty]
+    delay``), ``robust-check.json`` (when there is something to check), the no-reset
+    files, ``report.html`` and its figures, all at once. A plant that is not stable
+    without a ``[loop]`` is certified with a warning on stderr and in the report.
+
+    Parameters
+    ----------
+    path : path
+        The generic scenario file (TOML).
+    out : path
+        The output folder.
+    force : bool
+        Replace the files of an earlier run.
+    progress : callable
+        Called with one message per step (default: silent).
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
     Raises
     ------
     ScenarioError
         For a malformed scenario or data file (nothing is written).
     OutputExistsError
         When ``out`` holds ``report.html`` or ``certificate.json`` and ``force`` is False.
+    OutputFolderError
+        When ``out`` cannot be written.
+
+    Examples
+    --------
+    A real run writes the folder (about a second: four figures); here the refusal that
+    comes before any computation:
+
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.jobs import certify_generic_file
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 50
+    ... dt = 0.01
+    ... ''')
+    >>> (d / "out").mkdir(); _ = (d / "out" / "report.html").write_text("an earlier run")
+    >>> certify_generic_file(d / "lag.toml", d / "out")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.OutputExistsError: ... already holds report.html; nothing was written...
     """
     progress(f"reading {path}")
     sc = load_generic(path)
