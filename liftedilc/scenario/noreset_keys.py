@@ -18,7 +18,25 @@ DISTURBANCE_KEYS = {"type", "amplitude", "rpm", "frequency", "phase", "B"}
 
 @dataclass(frozen=True)
 class NoResetOptions:
-    """What a scenario says about resets and periodic disturbances."""
+    """What a scenario says about resets and periodic disturbances.
+
+    Made by :func:`noreset_options`.
+
+    Parameters
+    ----------
+    reset : bool
+        ``[trial] reset``: whether each trial starts from rest.
+    disturbance : PeriodicDisturbance or None
+        The ``[disturbance]`` (amplitude, angular frequency [rad/s], phase [rad]).
+    B : list or None
+        The column through which the disturbance enters the plant state.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.noreset_keys import NoResetOptions
+    >>> NoResetOptions(True, None, None).reset
+    True
+    """
 
     reset: bool
     disturbance: PeriodicDisturbance | None
@@ -34,7 +52,40 @@ def _num(value, where: str, source: str, *, positive: bool = False) -> float:
 
 
 def noreset_options(raw: dict, source: str = "<dict>") -> NoResetOptions:
-    """Check ``[trial] reset`` and ``[disturbance]`` of a scenario's TOML content."""
+    """Check ``[trial] reset`` and ``[disturbance]`` of a scenario's TOML content.
+
+    Parameters
+    ----------
+    raw : dict
+        The scenario's TOML content.
+    source : str
+        The file name used in messages.
+
+    Returns
+    -------
+    NoResetOptions
+        ``reset`` (default True), the disturbance (``rpm`` or ``frequency`` [Hz] converted
+        to rad/s) and ``B``.
+
+    Raises
+    ------
+    ScenarioError
+        For a non-boolean ``reset``, an unknown key, a type other than ``periodic``, both
+        or neither of ``rpm`` and ``frequency``, a missing ``amplitude``, a ``B`` that is
+        not a column, or a value that is not a finite number.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.noreset_keys import noreset_options
+    >>> o = noreset_options({"trial": {"reset": False},
+    ...                      "disturbance": {"frequency": 50.0, "amplitude": 0.1}})
+    >>> o.reset, o.disturbance.amplitude, round(o.disturbance.omega, 4)
+    (False, 0.1, 314.1593)
+    >>> noreset_options({"disturbance": {"amplitude": 0.1}}, "my.toml")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ScenarioError: my.toml: [disturbance] needs exactly one of rpm and frequency (Hz)
+    """
     trial = raw.get("trial", {}) if isinstance(raw.get("trial", {}), dict) else {}
     reset = trial.get("reset", True)
     if not isinstance(reset, bool):

@@ -64,6 +64,18 @@ def _value(v) -> str:
 def scenario_rows(raw: dict, units: tuple[str, str]) -> list[list[str]]:
     """``[table, key, value, unit]`` for every key of the scenario's tables.
 
+    Parameters
+    ----------
+    raw : dict
+        The scenario's TOML content.
+    units : tuple of str
+        ``(input_unit, output_unit)``: the units of gains, amplitudes and limits follow.
+
+    Returns
+    -------
+    list of list of str
+        One row per key, in file order; top-level keys have an empty table name.
+
     Examples
     --------
     >>> from liftedilc.scenario.tables import scenario_rows
@@ -87,7 +99,29 @@ def scenario_rows(raw: dict, units: tuple[str, str]) -> list[list[str]]:
 
 def add_scenario_table(rep: Report, raw: dict, units: tuple[str, str],
                        settings: dict | None = None) -> None:
-    """The scenario (and the synthesis settings used) as tables in ``rep``."""
+    """The scenario (and the synthesis settings used) as tables in ``rep``.
+
+    Parameters
+    ----------
+    rep : Report
+        The report to add to.
+    raw : dict
+        The scenario's TOML content.
+    units : tuple of str
+        ``(input_unit, output_unit)``.
+    settings : dict, optional
+        The synthesis settings used (defaults filled in): a second table.
+
+    Examples
+    --------
+    >>> from liftedilc.reporting.html import Report
+    >>> from liftedilc.scenario.tables import add_scenario_table
+    >>> rep = Report("demo")
+    >>> add_scenario_table(rep, {"trial": {"N": 500, "dt": 0.001}}, ("V", "m"),
+    ...                    settings={"causal_taps": 40})
+    >>> rep.to_html().count("<table>")
+    2
+    """
     rep.heading("Scenario")
     rep.table(["table", "key", "value", "unit"], scenario_rows(raw, units))
     if settings:
