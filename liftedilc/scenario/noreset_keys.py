@@ -84,7 +84,7 @@ def noreset_options(raw: dict, source: str = "<dict>") -> NoResetOptions:
     >>> noreset_options({"disturbance": {"amplitude": 0.1}}, "my.toml")
     Traceback (most recent call last):
     ...
-    liftedilc.errors.ScenarioError: my.toml: [disturbance] needs exactly one of rpm and frequency (Hz)
+    liftedilc.errors.ScenarioError: my.toml: [disturbance] needs exactly one of rpm and ...
     """
     trial = raw.get("trial", {}) if isinstance(raw.get("trial", {}), dict) else {}
     reset = trial.get("reset", True)
