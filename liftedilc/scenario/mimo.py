@@ -33,6 +33,24 @@ MIMO_LAW_TYPES = ("p", "pd", "current-iteration", "norm-optimal", "fir")
 def tf_matrix(num, den, dt: float = 0) -> ct.StateSpace:
     """A channel-by-channel (block-diagonal) realization of a ``p x m`` transfer matrix.
 
+    Parameters
+    ----------
+    num, den : nested list
+        ``num[i][j]``, ``den[i][j]``: coefficient lists (descending powers) of the channel
+        from input ``j`` to output ``i``; a zero numerator is a channel without states.
+    dt : float
+        Sample time [s] (0: continuous).
+
+    Returns
+    -------
+    control.StateSpace
+        ``p`` outputs, ``m`` inputs; exact, not minimal (module notes).
+
+    Raises
+    ------
+    ValueError
+        From python-control for a channel it cannot realize (an improper one).
+
     Examples
     --------
     >>> from liftedilc.scenario.mimo import tf_matrix
@@ -64,12 +82,55 @@ def tf_matrix(num, den, dt: float = 0) -> ct.StateSpace:
 
 
 def is_mimo(system) -> bool:
-    """More than one input or output."""
+    """More than one input or output.
+
+    Parameters
+    ----------
+    system : control.LTI
+        A python-control system.
+
+    Returns
+    -------
+    bool
+        ``ninputs != 1 or noutputs != 1``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.scenario.mimo import is_mimo
+    >>> is_mimo(ct.tf([1.0], [1.0, 1.0])), is_mimo(ct.ss([[0.0]], [[1.0, 1.0]], [[1.0]], 0))
+    (False, True)
+    """
     return system.ninputs != 1 or system.noutputs != 1
 
 
 def refuse_unsupported(sc) -> None:
-    """What a MIMO scenario cannot have (yet): one :class:`ScenarioError` naming it."""
+    """What a MIMO scenario cannot have (yet): one :class:`ScenarioError` naming it.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        A scenario with a MIMO plant.
+
+    Raises
+    ------
+    ScenarioError
+        For a law type not in :data:`MIMO_LAW_TYPES`, an ``[uncertainty]`` key other than
+        ``delay``, or a measured FRF.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.mimo import refuse_unsupported
+    >>> I2 = [[1.0, 0.0], [0.0, 1.0]]
+    >>> sc = parse_generic({"plant": {"A": I2, "B": I2, "C": I2, "dt": 0.01},
+    ...                     "law": {"type": "q-filtered", "taps": [0.5], "q_cutoff": 10.0},
+    ...                     "trial": {"N": 3, "dt": 0.01}})
+    >>> refuse_unsupported(sc)
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ScenarioError: <dict>: [law] type = 'q-filtered' is not supported ...
+    """
     kind = sc.law["type"]
     if kind not in MIMO_LAW_TYPES:
         raise ScenarioError(f"{sc.source}: [law] type = {kind!r} is not supported for a MIMO "
@@ -84,7 +145,34 @@ def refuse_unsupported(sc) -> None:
 
 
 def delayed(system: ct.StateSpace, d: int) -> ct.StateSpace:
-    """``system`` with ``d`` extra samples of delay on every input (``z^-d I_m`` in series)."""
+    """``system`` with ``d`` extra samples of delay on every input (``z^-d I_m`` in series).
+
+    Parameters
+    ----------
+    system : control.StateSpace
+        A discrete system with ``m`` inputs.
+    d : int
+        Samples of delay (``d >= 0``).
+
+    Returns
+    -------
+    control.StateSpace
+        ``system * z^-d I_m``: ``d m`` more states.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import system
+    >>> I2 = [[1.0, 0.0], [0.0, 1.0]]
+    >>> sc = parse_generic({"plant": {"A": [[0.5, 0.0], [0.0, 0.5]], "B": I2, "C": I2,
+    ...                               "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01},
+    ...                     "reference": {"type": "step", "amplitude": [1.0, 2.0]}})
+    >>> G = system(sc.plant)                       # 2 x 2, two decoupled lags
+    >>> from liftedilc.scenario.mimo import delayed
+    >>> G.nstates, delayed(G, 1).nstates
+    (2, 4)
+    """
     m, dt = system.ninputs, system.dt
     z = ct.ss(np.zeros((m, m)), np.eye(m), np.eye(m), np.zeros((m, m)), dt)
     out = system
@@ -100,12 +188,47 @@ def _shape(sys) -> str:
 def discrete_map(sc, plant: ct.StateSpace, controller) -> ct.StateSpace:
     """The discrete map the ILC acts on: the plant (ZOH) or the closed loop ``rho -> y``.
 
+    A continuous controller is discretized with Tustin at the trial's ``dt``.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (its ``dt`` and file name).
+    plant : control.StateSpace
+        The ``p x m`` plant, continuous (sampled with ZOH) or discrete.
+    controller : control.LTI or None
+        The ``m x p`` ``[loop]`` controller, or ``None``.
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete plant, or the closed loop ``rho -> y`` (``p x p``).
+
     Raises
     ------
     DimensionError
         When the controller is not ``m x p`` for the ``p x m`` plant.
     ScenarioError
         When the closed loop is unstable (its largest pole modulus is named).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import system
+    >>> I2 = [[1.0, 0.0], [0.0, 1.0]]
+    >>> sc = parse_generic({"plant": {"A": [[0.5, 0.0], [0.0, 0.5]], "B": I2, "C": I2,
+    ...                               "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01},
+    ...                     "reference": {"type": "step", "amplitude": [1.0, 2.0]}})
+    >>> G = system(sc.plant)                       # 2 x 2, two decoupled lags
+    >>> from liftedilc.scenario.mimo import discrete_map
+    >>> discrete_map(sc, G, None) is G             # discrete already, no loop
+    True
+    >>> import control as ct
+    >>> discrete_map(sc, G, ct.tf([1.0], [1.0], 0.01))
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.DimensionError: <dict>: [loop] controller is 1 x 1 (outputs x inputs); ...
     """
     pd = ct.c2d(plant, sc.dt, "zoh") if plant.dt == 0 else plant
     if controller is None:
@@ -142,7 +265,41 @@ def _matrix(value, rows: int, cols: int, key: str, sc) -> np.ndarray:
 
 
 def mimo_law(sc, p: int, m: int):
-    """The law of ``[law]`` for a ``p x m`` map (a norm-optimal law is bound later)."""
+    """The law of ``[law]`` for a ``p x m`` map (a norm-optimal law is bound later).
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (its ``[law]``, ``N`` and ``dt``).
+    p, m : int
+        Outputs and inputs of the map the law acts on: gains are ``m x p`` (a number
+        ``s`` means ``s I`` when ``p == m``).
+
+    Returns
+    -------
+    LearningLaw
+        An Arimoto (P, PD), FIR, current-iteration or norm-optimal law with matrix gains.
+
+    Raises
+    ------
+    DimensionError
+        When a gain has the wrong shape, a number is given for a non-square map, or FIR
+        taps are numbers instead of matrices.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import system
+    >>> I2 = [[1.0, 0.0], [0.0, 1.0]]
+    >>> sc = parse_generic({"plant": {"A": [[0.5, 0.0], [0.0, 0.5]], "B": I2, "C": I2,
+    ...                               "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01},
+    ...                     "reference": {"type": "step", "amplitude": [1.0, 2.0]}})
+    >>> G = system(sc.plant)                       # 2 x 2, two decoupled lags
+    >>> from liftedilc.scenario.mimo import mimo_law
+    >>> mimo_law(sc, 2, 2).name
+    'P-type (matrix gain)'
+    """
     from liftedilc.laws import (
         ArimotoLaw,
         FIRLaw,
@@ -186,7 +343,44 @@ def _channels(value, p: int, key: str, sc) -> np.ndarray:
 
 
 def mimo_reference(sc, shift: int, p: int) -> np.ndarray:
-    """The reference on the error window, time-major (``N p`` samples: ``r(t)[i]``)."""
+    """The reference on the error window, time-major (``N p`` samples: ``r(t)[i]``).
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (its ``[reference]``: amplitude, frequency [Hz] and start [s] a number
+        or one value per output).
+    shift : int
+        Samples from the input window to the error window.
+    p : int
+        Output channels.
+
+    Returns
+    -------
+    ndarray, shape (N p,)
+        ``[r_1(0), ..., r_p(0), r_1(1), ...]``, output unit.
+
+    Raises
+    ------
+    DimensionError
+        When a per-channel list does not have ``p`` values.
+    ScenarioError
+        When a CSV reference has another length, sample time or unit.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import system
+    >>> I2 = [[1.0, 0.0], [0.0, 1.0]]
+    >>> sc = parse_generic({"plant": {"A": [[0.5, 0.0], [0.0, 0.5]], "B": I2, "C": I2,
+    ...                               "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01},
+    ...                     "reference": {"type": "step", "amplitude": [1.0, 2.0]}})
+    >>> G = system(sc.plant)                       # 2 x 2, two decoupled lags
+    >>> from liftedilc.scenario.mimo import mimo_reference
+    >>> mimo_reference(sc, 1, 2)
+    array([1., 2., 1., 2., 1., 2.])
+    """
     from liftedilc.scenario.data import check_unit, read_table, sample_time
 
     ref = sc.reference
@@ -213,7 +407,29 @@ def mimo_reference(sc, shift: int, p: int) -> np.ndarray:
 
 
 def refuse_siso_lists(sc) -> None:
-    """A SISO scenario with per-channel lists or matrix gains: one clear error."""
+    """A SISO scenario with per-channel lists or matrix gains: one clear error.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        A scenario with a SISO plant.
+
+    Raises
+    ------
+    DimensionError
+        Naming every key given per channel.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.mimo import refuse_siso_lists
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": [[0.5]]}, "trial": {"N": 3, "dt": 0.01}})
+    >>> refuse_siso_lists(sc)
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.DimensionError: <dict>: [law] kp given per channel (a list or matrix), ...
+    """
     lists = [f"[reference] {k}" for k in ("amplitude", "frequency", "start")
              if isinstance(sc.reference.get(k), list)]
     lists += [f"[law] {k}" for k in ("kp", "kd", "P", "Q", "we", "wdu", "wu")
