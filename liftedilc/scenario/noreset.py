@@ -44,7 +44,40 @@ NORESET_DENSE_MAX_N = 4000
 
 def disturbance_loop(model, opts: NoResetOptions) -> ct.StateSpace:
     """The discrete loop with inputs ``[rho, d]`` and output ``y`` (``rho -> y`` is the map
-    the law acts on; ``d`` enters with ``[disturbance] B`` or with the plant input)."""
+    the law acts on; ``d`` enters with ``[disturbance] B`` or with the plant input).
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario (a SISO model plant, optionally a ``[loop]``).
+    opts : NoResetOptions
+        Its ``[trial] reset`` and ``[disturbance]`` (:func:`noreset_options`).
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete, two inputs ``[rho, d]``, one output; the plant's and the controller's
+        states (ZOH for a continuous plant, Tustin for a continuous controller).
+
+    Raises
+    ------
+    ScenarioError
+        For a measured impulse response (no state), a MIMO plant, or a ``B`` whose rows
+        are not the plant's states.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5},
+    ...                     "trial": {"N": 20, "dt": 0.01, "reset": False}})
+    >>> model = build_model(sc)
+    >>> from liftedilc.scenario.noreset import disturbance_loop, noreset_options
+    >>> loop = disturbance_loop(model, noreset_options(sc.raw))
+    >>> loop.ninputs, loop.noutputs, loop.nstates
+    (2, 1, 1)
+    """
     from liftedilc.scenario.build import system
 
     sc = model.scenario
@@ -86,7 +119,46 @@ def _dense_reset_map(m) -> np.ndarray | None:
 
 def noreset_outputs(model, progress=lambda s: None) -> tuple[list[str], dict[str, str]]:
     """``(report lines, files)`` of the no-reset part of ``liftedilc certify`` (empty when
-    the scenario resets and has no periodic disturbance)."""
+    the scenario resets and has no periodic disturbance).
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario.
+    progress : callable
+        Called with one message per step.
+
+    Returns
+    -------
+    lines : list of str
+        Report paragraphs: the no-reset verdict, the reset map's for comparison, and the
+        converged error under the periodic disturbance.
+    files : dict of str to str
+        ``{"noreset-certificate.json": ...}``, or empty.
+
+    Raises
+    ------
+    ScenarioError
+        From :func:`disturbance_loop` or a malformed ``[disturbance]``.
+
+    Warns
+    -----
+    NotTrialPeriodicWarning
+        When the disturbance is not periodic in the trial.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5},
+    ...                     "trial": {"N": 20, "dt": 0.01, "reset": False}})
+    >>> model = build_model(sc)
+    >>> from liftedilc.scenario.noreset import noreset_outputs
+    >>> lines, files = noreset_outputs(model)
+    >>> lines[0][:60], list(files)
+    ('Model proven: no reset (trials of 20 samples back to back, t', ['noreset-certificate.json'])
+    """
     sc = model.scenario
     opts = noreset_options(sc.raw, sc.source)
     if opts.reset and opts.disturbance is None:
