@@ -71,13 +71,53 @@ def _canonical(body: dict) -> bytes:
 
 
 def claim_hash(doc: dict) -> str:
-    """SHA-256 of a claim's canonical JSON without its ``claim_sha256`` field."""
+    """SHA-256 of a claim's canonical JSON without its ``claim_sha256`` field.
+
+    Parameters
+    ----------
+    doc : dict
+        A claim (parsed JSON); its ``claim_sha256`` key, if any, is left out.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits (canonical JSON: sorted keys, no spaces).
+
+    Raises
+    ------
+    ValueError
+        For a non-finite float in ``doc``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.claims import claim_hash
+    >>> claim_hash({"a": 1}) == claim_hash({"a": 1, "claim_sha256": "anything"})
+    True
+    """
     return hashlib.sha256(_canonical({k: v for k, v in doc.items()
                                       if k != "claim_sha256"})).hexdigest()
 
 
 def seal(schema: str, body: dict) -> str:
     """The claim file's text: ``body`` with its ``schema`` and ``claim_sha256``.
+
+    Parameters
+    ----------
+    schema : str
+        The claim's schema (:data:`FILTER_SCHEMA`, :data:`ROBUST_SCHEMA`,
+        :data:`SCENARIO_CHECK_SCHEMA`).
+    body : dict
+        The content (numpy numbers are written as floats).
+
+    Returns
+    -------
+    str
+        Indented JSON with sorted keys and a final newline.
+
+    Raises
+    ------
+    ValueError
+        For a non-finite float in ``body``.
 
     Examples
     --------
@@ -94,10 +134,34 @@ def seal(schema: str, body: dict) -> str:
 def read_claim_text(text: str, where: str, schema: str | None = None) -> dict:
     """Parse and check a claim: strict JSON, its schema, its own hash.
 
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    where : str
+        The file name, for messages.
+    schema : str, optional
+        The schema required (any when ``None``).
+
+    Returns
+    -------
+    dict
+        The parsed claim.
+
     Raises
     ------
     CertificateError
-        Naming the file and what is wrong.
+        Naming the file and what is wrong: invalid JSON or duplicate keys, no or another
+        schema, a ``claim_sha256`` that does not match (an edit).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.claims import read_claim_text, seal
+    >>> text = seal("liftedilc.claims.filter/1", {"law": {"taps": [1.0]}})
+    >>> read_claim_text(text.replace("1.0", "2.0"), "filter.json")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.CertificateError: filter.json: claim_sha256 does not match the content ...
     """
     try:
         doc = strict_loads(text)
@@ -114,6 +178,34 @@ def read_claim_text(text: str, where: str, schema: str | None = None) -> dict:
 
 
 def read_claim(path: str | os.PathLike, schema: str | None = None) -> dict:
+    """Read and check a claim file (:func:`read_claim_text`).
+
+    Parameters
+    ----------
+    path : path
+        The claim file.
+    schema : str, optional
+        The schema required.
+
+    Returns
+    -------
+    dict
+        The parsed claim.
+
+    Raises
+    ------
+    CertificateError
+        When the file does not exist, cannot be read, or does not check.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.claims import read_claim, seal
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "filter.json"
+    >>> _ = path.write_text(seal("liftedilc.claims.filter/1", {"law": {"taps": [1.0]}}))
+    >>> read_claim(path, "liftedilc.claims.filter/1")["law"]
+    {'taps': [1.0]}
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -133,6 +225,28 @@ def portable_scenario(sc) -> tuple[dict, dict[str, Path]]:
     """The scenario with its data files renamed (``table-key-name``) and the files named.
 
     The run folder keeps the copies in ``RUN/data``; a claim embeds them.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario.
+
+    Returns
+    -------
+    tables : dict
+        The scenario's TOML content with each data file key replaced by its new name.
+    files : dict of str to Path
+        New name to the original file.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "fir", "taps": [0.5]}, "trial": {"N": 20, "dt": 0.01}})
+    >>> from liftedilc.scenario.claims import portable_scenario
+    >>> tables, files = portable_scenario(sc)
+    >>> tables["trial"], files                     # no data files
+    ({'N': 20, 'dt': 0.01}, {})
     """
     raw = json.loads(json.dumps(sc.raw, default=str))
     copies: dict[str, Path] = {}
@@ -146,7 +260,33 @@ def portable_scenario(sc) -> tuple[dict, dict[str, Path]]:
 
 
 def scenario_section(sc) -> dict:
-    """The scenario's tables (data files renamed) and the data files' text and hashes."""
+    """The scenario's tables (data files renamed) and the data files' text and hashes.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario.
+
+    Returns
+    -------
+    dict
+        ``tables`` (:func:`portable_scenario`), ``data`` (name to ``{"sha256", "text"}``)
+        and ``source`` (the file name).
+
+    Raises
+    ------
+    OSError
+        When a data file cannot be read any more.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "fir", "taps": [0.5]}, "trial": {"N": 20, "dt": 0.01}})
+    >>> from liftedilc.scenario.claims import scenario_section
+    >>> sorted(scenario_section(sc))
+    ['data', 'source', 'tables']
+    """
     raw, copies = portable_scenario(sc)
     data = {}
     for name, src in copies.items():
@@ -160,6 +300,38 @@ def scenario_from_section(section: dict, where: str, *, law: dict | None = None)
 
     ``law`` replaces its ``[law]`` table. The embedded data files are written to a
     temporary folder removed when the process exits (the build reads them lazily).
+
+    Parameters
+    ----------
+    section : dict
+        A claim's ``scenario`` section (:func:`scenario_section`).
+    where : str
+        The claim file, for messages.
+    law : dict, optional
+        A ``[law]`` table that replaces the stored one.
+
+    Returns
+    -------
+    GenericScenario
+        The checked scenario.
+
+    Raises
+    ------
+    CertificateError
+        When an embedded data file does not match its hash or the section is corrupted.
+    ScenarioError
+        When the stored tables are not a valid scenario.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "fir", "taps": [0.5]}, "trial": {"N": 20, "dt": 0.01}})
+    >>> from liftedilc.scenario.claims import scenario_from_section, scenario_section
+    >>> back = scenario_from_section(scenario_section(sc), "filter.json",
+    ...                              law={"type": "p", "kp": 0.25})
+    >>> back.N, back.law
+    (20, {'type': 'p', 'kp': 0.25})
     """
     from liftedilc.scenario.schema import parse_generic
 
@@ -195,7 +367,36 @@ MAP_TABLES = ("plant", "loop", "uncertainty")
 
 
 def scenario_mismatch(design_section: dict, sc) -> list[str]:
-    """What differs between the design's scenario and ``sc`` where the map is defined."""
+    """What differs between the design's scenario and ``sc`` where the map is defined.
+
+    Compared: the :data:`MAP_TABLES`, ``[trial] N`` and ``dt``, and the data files' hashes.
+
+    Parameters
+    ----------
+    design_section : dict
+        The design's ``scenario`` section (``filter.json``).
+    sc : GenericScenario
+        The scenario of the run.
+
+    Returns
+    -------
+    list of str
+        What differs (``"[plant]"``, ``"[trial] N (30 here, 20 in the design)"``, ``"data
+        file NAME"``); empty when the design is for this map.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "fir", "taps": [0.5]}, "trial": {"N": 20, "dt": 0.01}})
+    >>> from liftedilc.scenario.claims import scenario_mismatch, scenario_section
+    >>> other = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.6], "dt": 0.01},
+    ...                        "law": {"type": "p", "kp": 0.5}, "trial": {"N": 30, "dt": 0.01}})
+    >>> scenario_mismatch(scenario_section(sc), sc)
+    []
+    >>> scenario_mismatch(scenario_section(sc), other)
+    ['[plant]', '[trial] N (30 here, 20 in the design)']
+    """
     mine = scenario_section(sc)
     theirs = design_section["tables"]
     out = []
@@ -227,7 +428,41 @@ def law_section(design, N: int) -> dict:
 
 
 def mimo_synthesis_claims(sc, design, record: dict, cert: Certificate) -> dict[str, str]:
-    """``filter.json`` of a MIMO synthesis (an FIR law, no Q): the record, law and scenario."""
+    """``filter.json`` of a MIMO synthesis (an FIR law, no Q): the record, law and scenario.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario the design is for.
+    design : object
+        The design: its ``taps`` (matrices, or numbers for one channel) and ``lead``.
+    record : dict
+        The design's record (solver, objective ...), stored at the top level.
+    cert : Certificate
+        The certificate of the FIR law's trial map on ``sc`` (bound by its hash).
+
+    Returns
+    -------
+    dict of str to str
+        ``certificate.json`` and ``filter.json`` texts.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "fir", "taps": [0.5]}, "trial": {"N": 20, "dt": 0.01}})
+    >>> import pathlib, tempfile
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> from liftedilc.scenario.claims import mimo_synthesis_claims
+    >>> cert = certify_model(build_model(sc))      # the FIR law's trial map
+    >>> files = mimo_synthesis_claims(sc, SimpleNamespace(taps=[0.5], lead=0), {}, cert)
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> for name, text in files.items():
+    ...     _ = (folder / name).write_text(text)
+    >>> sorted(files)
+    ['certificate.json', 'filter.json']
+    """
     law = {"type": "fir", "taps": np.asarray(design.taps, float).tolist(),
            "lead": int(design.lead), "window": "pre-actuated", "N": int(sc.N),
            "dt": float(sc.dt)}
@@ -238,7 +473,46 @@ def mimo_synthesis_claims(sc, design, record: dict, cert: Certificate) -> dict[s
 
 
 def synthesis_claims(sc, design, settings: dict, cert: Certificate) -> dict[str, str]:
-    """``filter.json`` and ``robust-check.json`` of a generic synthesis, bound by hashes."""
+    """``filter.json`` and ``robust-check.json`` of a generic synthesis, bound by hashes.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario the design is for.
+    design : RobustDesign
+        The design (:func:`~liftedilc.synthesis.robust_design.synthesize_robust_filter`).
+    settings : dict
+        The synthesis settings used (defaults filled in).
+    cert : Certificate
+        The certificate of the designed law's trial map on ``sc``.
+
+    Returns
+    -------
+    dict of str to str
+        ``certificate.json``, ``filter.json`` and ``robust-check.json`` texts.
+
+    Examples
+    --------
+    >>> import json
+    >>> import control as ct
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> from liftedilc.scenario.claims import law_section, law_table, synthesis_claims
+    >>> from liftedilc.synthesis.robust_design import synthesize_robust_filter
+    >>> design = synthesize_robust_filter(ct.tf([0.5], [1.0, -0.5], 1.0), dt=1.0,
+    ...                                   causal_taps=2, lead=0, q_cutoffs_hz=(0.2,),
+    ...                                   band_hz=(0.01, 0.05), max_gain=5.0, window_N=20)
+    >>> law = law_table(law_section(design, 20))      # the designed law as a [law] table
+    >>> sc = parse_generic({"plant": {"num": [0.5], "den": [1.0, -0.5], "dt": 1.0},
+    ...                     "law": law, "trial": {"N": 20, "dt": 1.0}})
+    >>> cert = certify_model(build_model(sc))          # its trial map on the scenario
+    >>> files = synthesis_claims(sc, design, {}, cert)
+    >>> sorted(files)
+    ['certificate.json', 'filter.json', 'robust-check.json']
+    >>> robust, filt = json.loads(files["robust-check.json"]), json.loads(files["filter.json"])
+    >>> robust["binds"]["filter.json"] == filt["claim_sha256"]
+    True
+    """
     cert_text = cert.to_json() + "\n"
     # The design's own record stays at the top level (taps, lead, Q, robust, tradeoff, ...:
     # docs/command-line.md); the claim adds what regenerates and binds it.
@@ -258,12 +532,72 @@ LAW_KEYS = {"q-filtered": ("type", "taps", "lead", "q_cutoff", "q_order", "zero_
 
 
 def law_table(law: dict) -> dict:
-    """The scenario ``[law]`` table of a claim's ``law`` section."""
+    """The scenario ``[law]`` table of a claim's ``law`` section.
+
+    Parameters
+    ----------
+    law : dict
+        A claim's ``law`` section (type ``q-filtered`` or ``fir``).
+
+    Returns
+    -------
+    dict
+        The keys of :data:`LAW_KEYS` for that type.
+
+    Raises
+    ------
+    KeyError
+        For another law type or a missing key.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.claims import law_table
+    >>> law_table({"type": "fir", "taps": [0.5], "lead": 0, "window": "pre-actuated",
+    ...            "N": 20, "dt": 0.01})
+    {'type': 'fir', 'taps': [0.5], 'lead': 0, 'window': 'pre-actuated'}
+    """
     return {k: law[k] for k in LAW_KEYS[law["type"]]}
 
 
 def law_scenario(filt: dict, where: str):
-    """The stored scenario with its ``[law]`` replaced by the filter's law."""
+    """The stored scenario with its ``[law]`` replaced by the filter's law.
+
+    Parameters
+    ----------
+    filt : dict
+        A ``filter.json`` claim.
+    where : str
+        The file, for messages.
+
+    Returns
+    -------
+    GenericScenario
+        The scenario that regenerates the design's trial map.
+
+    Raises
+    ------
+    CertificateError
+        When the law or scenario section is corrupted.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "fir", "taps": [0.5]}, "trial": {"N": 20, "dt": 0.01}})
+    >>> import pathlib, tempfile
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> from liftedilc.scenario.claims import mimo_synthesis_claims
+    >>> cert = certify_model(build_model(sc))      # the FIR law's trial map
+    >>> files = mimo_synthesis_claims(sc, SimpleNamespace(taps=[0.5], lead=0), {}, cert)
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> for name, text in files.items():
+    ...     _ = (folder / name).write_text(text)
+    >>> import json
+    >>> from liftedilc.scenario.claims import law_scenario
+    >>> law_scenario(json.loads(files["filter.json"]), "filter.json").law["type"]
+    'fir'
+    """
     try:
         law = law_table(filt["law"])
     except KeyError as exc:
@@ -336,7 +670,37 @@ def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
 
 
 def scenario_check_claim(sc, check, cert: Certificate) -> str:
-    """``robust-check.json`` of ``certify``: the check, the scenario, the certificate's hash."""
+    """``robust-check.json`` of ``certify``: the check, the scenario, the certificate's hash.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (embedded).
+    check : RobustCheck
+        Its frequency check (:func:`liftedilc.scenario.build.frequency_check`).
+    cert : Certificate
+        The certificate of the scenario's trial map (bound by its hash).
+
+    Returns
+    -------
+    str
+        The claim's text (schema :data:`SCENARIO_CHECK_SCHEMA`).
+
+    Examples
+    --------
+    >>> import json
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model, certify_model, frequency_check
+    >>> from liftedilc.scenario.claims import scenario_check_claim
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 20, "dt": 0.01},
+    ...                     "uncertainty": {"delay": 1}})
+    >>> model = build_model(sc)
+    >>> check, _ = frequency_check(model)
+    >>> doc = json.loads(scenario_check_claim(sc, check, certify_model(model)))
+    >>> doc["schema"], doc["holds"]
+    ('liftedilc.claims.scenario-check/1', False)
+    """
     return seal(SCENARIO_CHECK_SCHEMA, {
         **check.to_dict(), "scenario": scenario_section(sc),
         "binds": {"certificate.json": cert.to_dict()["certificate_sha256"]}})
@@ -385,7 +749,27 @@ def _verify_scenario_check(folder: Path, res: FolderVerification) -> None:
 
 @dataclass
 class FolderVerification:
-    """Outcome of :func:`verify_folder`: ``ok``, what was checked, what is wrong (named)."""
+    """Outcome of :func:`verify_folder`: ``ok``, what was checked, what is wrong (named).
+
+    Truthiness is ``ok`` (no problems); :meth:`report` prints it.
+
+    Parameters
+    ----------
+    folder : Path
+        The folder verified.
+    checked : list of str
+        The files checked.
+    problems : list of tuple
+        ``(what, stored, recomputed)`` for each problem.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> from liftedilc.scenario.claims import FolderVerification
+    >>> res = FolderVerification(Path("out"), ["certificate.json"])
+    >>> bool(res), res.report()
+    (True, 'folder verified: out: certificate.json -- every claim recomputed, the bindings hold')
+    """
 
     folder: Path
     checked: list = field(default_factory=list)
@@ -440,10 +824,42 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
     trial map must be ``certificate.json``'s. A missing, edited, forged or swapped file is
     named.
 
+    Parameters
+    ----------
+    folder : path
+        A result folder of ``certify`` or ``synthesize``.
+
+    Returns
+    -------
+    FolderVerification
+        Truthy when every claim recomputes and every binding holds.
+
     Raises
     ------
     CertificateError
         When ``folder`` is not a folder, or holds no claim file at all.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "fir", "taps": [0.5]}, "trial": {"N": 20, "dt": 0.01}})
+    >>> import pathlib, tempfile
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> from liftedilc.scenario.claims import mimo_synthesis_claims
+    >>> cert = certify_model(build_model(sc))      # the FIR law's trial map
+    >>> files = mimo_synthesis_claims(sc, SimpleNamespace(taps=[0.5], lead=0), {}, cert)
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> for name, text in files.items():
+    ...     _ = (folder / name).write_text(text)
+    >>> from liftedilc.scenario.claims import verify_folder
+    >>> res = verify_folder(folder)
+    >>> bool(res), res.checked
+    (True, ['certificate.json', 'filter.json'])
+    >>> _ = (folder / "filter.json").write_text(files["filter.json"].replace("0.5", "0.6"))
+    >>> [p[0] for p in verify_folder(folder).problems]
+    ['filter.json']
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -534,12 +950,58 @@ def _verify_synthesis(folder: Path, res: FolderVerification) -> None:
 
 
 class DesignNotVerified(CertificateError):
-    """A design folder whose claims do not verify (``init --design``, ``export``: exit 1)."""
+    """A design folder whose claims do not verify (``init --design``, ``export``: exit 1).
+
+    A :class:`~liftedilc.errors.CertificateError` raised by :func:`load_design`.
+
+    Parameters
+    ----------
+    message : str
+        The folder and its first problems.
+
+    Examples
+    --------
+    >>> from liftedilc.errors import CertificateError
+    >>> from liftedilc.scenario.claims import DesignNotVerified
+    >>> isinstance(DesignNotVerified("the design folder d does not verify"), CertificateError)
+    True
+    """
 
 
 @dataclass(frozen=True)
 class DesignFolder:
-    """A verified ``synthesize`` folder: its filter claim, certificate and folder."""
+    """A verified ``synthesize`` folder: its filter claim, certificate and folder.
+
+    Made by :func:`load_design`.
+
+    Parameters
+    ----------
+    folder : Path
+        The folder.
+    filter : dict
+        Its ``filter.json`` claim.
+    certificate : Certificate
+        Its ``certificate.json``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "fir", "taps": [0.5]}, "trial": {"N": 20, "dt": 0.01}})
+    >>> import pathlib, tempfile
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> from liftedilc.scenario.claims import mimo_synthesis_claims
+    >>> cert = certify_model(build_model(sc))      # the FIR law's trial map
+    >>> files = mimo_synthesis_claims(sc, SimpleNamespace(taps=[0.5], lead=0), {}, cert)
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> for name, text in files.items():
+    ...     _ = (folder / name).write_text(text)
+    >>> from liftedilc.scenario.claims import load_design
+    >>> design = load_design(folder)
+    >>> design.filter["law"]["taps"], design.certificate.verdict
+    ([0.5], 'monotonic')
+    """
 
     folder: Path
     filter: dict
@@ -549,12 +1011,46 @@ class DesignFolder:
 def load_design(folder: str | os.PathLike, *, progress=None) -> DesignFolder:
     """Read and verify a ``synthesize`` folder (for ``liftedilc init --design``).
 
+    Parameters
+    ----------
+    folder : path
+        The ``synthesize`` folder.
+    progress : callable, optional
+        Called with one message per step.
+
+    Returns
+    -------
+    DesignFolder
+        The verified filter claim and certificate.
+
     Raises
     ------
     DesignNotVerified
         When the folder does not verify (every problem named).
     CertificateError
         When it is not a generic synthesis folder.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "fir", "taps": [0.5]}, "trial": {"N": 20, "dt": 0.01}})
+    >>> import pathlib, tempfile
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> from liftedilc.scenario.claims import mimo_synthesis_claims
+    >>> cert = certify_model(build_model(sc))      # the FIR law's trial map
+    >>> files = mimo_synthesis_claims(sc, SimpleNamespace(taps=[0.5], lead=0), {}, cert)
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> for name, text in files.items():
+    ...     _ = (folder / name).write_text(text)
+    >>> from liftedilc.scenario.claims import load_design
+    >>> load_design(folder).folder == folder
+    True
+    >>> load_design(tempfile.mkdtemp())
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.CertificateError: ... has no filter.json: not a liftedilc synthesize folder
     """
     say = progress or (lambda m: None)
     folder = Path(folder)
