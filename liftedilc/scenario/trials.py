@@ -73,7 +73,25 @@ TRIAL_DIGITS = 4
 
 
 class RunError(ScenarioError):
-    """A run folder that is inconsistent, or a trial that cannot be recorded."""
+    """A run folder that is inconsistent, or a trial that cannot be recorded.
+
+    A :class:`~liftedilc.errors.ScenarioError` (so a ``ValueError``).
+
+    Parameters
+    ----------
+    message : str
+        The folder or file and what is wrong.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from liftedilc.scenario.trials import RunError, open_run
+    >>> try:
+    ...     open_run(tempfile.mkdtemp())
+    ... except RunError as exc:
+    ...     print(str(exc).split(" (")[0].split(" ", 1)[1])
+    is not a liftedilc run folder
+    """
 
 
 def _sha(data: bytes) -> str:
@@ -106,10 +124,32 @@ def _temp(folder: Path, name: str, data: bytes) -> str:
 def write_once(path: Path, data: bytes) -> None:
     """Create ``path`` with ``data`` atomically; never replace an existing file.
 
+    The data goes to a temporary file (fsynced), which is then linked to ``path``: the
+    name appears with its complete content or not at all.
+
+    Parameters
+    ----------
+    path : Path
+        The file to create (its folder must exist).
+    data : bytes
+        Its content.
+
     Raises
     ------
     FileExistsError
         When ``path`` exists (its content is left alone).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.trials import write_once
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "trial-0000.json"
+    >>> write_once(path, b"{}")
+    >>> try:
+    ...     write_once(path, b"other")
+    ... except FileExistsError:
+    ...     print(path.read_bytes())
+    b'{}'
     """
     tmp = _temp(path.parent, path.name, data)
     try:
@@ -120,7 +160,30 @@ def write_once(path: Path, data: bytes) -> None:
 
 
 def replace_atomically(path: Path, data: bytes) -> None:
-    """Replace ``path`` by an atomic rename (the journal: the only file ever replaced)."""
+    """Replace ``path`` by an atomic rename (the journal: the only file ever replaced).
+
+    Parameters
+    ----------
+    path : Path
+        The file to create or replace (its folder must exist).
+    data : bytes
+        Its new content.
+
+    Raises
+    ------
+    OSError
+        When the folder cannot be written.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.trials import replace_atomically
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "journal.json"
+    >>> replace_atomically(path, b"1")
+    >>> replace_atomically(path, b"2")
+    >>> path.read_bytes()
+    b'2'
+    """
     tmp = _temp(path.parent, path.name, data)
     try:
         os.replace(tmp, path)
@@ -174,6 +237,33 @@ class RunDesign:
     writes it with :func:`init_prebuilt`. ``learn`` never sees where a design came from: it
     rebuilds ``G`` and ``law`` from ``scenario_data`` (a generic scenario, with its data
     files in ``RUN/data``) and checks them against the responses recorded at init.
+
+    Parameters
+    ----------
+    name, N, dt, G, law, certificate, space, shift, units, scenario_data, data_files, \
+source, tolerance, sigma, u_max, du_max, channel, origin, law_record
+        As in Attributes.
+    outputs, inputs : int
+        Output and input channels (a MIMO plant: signals time-major, one CSV column each).
+    u0 : tuple of float or None
+        The first input (``None``: zeros); see :func:`reference_start`.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> from liftedilc.scenario.claims import portable_scenario
+    >>> from liftedilc.scenario.trials import RunDesign
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 5, "dt": 0.01}})
+    >>> model = build_model(sc)
+    >>> design = RunDesign(name="lag", N=sc.N, dt=sc.dt, G=model.G, law=model.law,
+    ...                    certificate=certify_model(model), space=model.space,
+    ...                    shift=model.shift, units=sc.units,
+    ...                    scenario_data=portable_scenario(sc)[0], data_files={},
+    ...                    source="lag.toml")
+    >>> design.n_in, design.certificate.verdict
+    (5, 'monotonic')
 
     Attributes
     ----------
@@ -249,16 +339,55 @@ def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=No
              start: str = "zero") -> dict:
     """``liftedilc init SCENARIO.toml --out RUN``: design, certify, write the run folder.
 
-    ``start="reference"``: ``u_0 = r`` (:func:`reference_start`), else zeros.
+    ``start="reference"``: ``u_0 = r`` (:func:`reference_start`), else zeros. A plant
+    that is not stable without a ``[loop]`` gets a warning on stderr.
 
-    Returns the run description (``run.json``'s body).
+    Parameters
+    ----------
+    scenario : path
+        The generic scenario file (TOML).
+    out : path
+        The run folder to create (must not exist).
+    progress : callable, optional
+        Called with one message per step.
+    start : {"zero", "reference"}
+        The first input.
+
+    Returns
+    -------
+    dict
+        The run description (``run.json``'s body): N, dt, units, the certified ``upper``
+        and ``verdict``, the law's record, the scenario ...
 
     Raises
     ------
     ScenarioError
-        For a malformed scenario.
+        For a malformed scenario, or ``start="reference"`` without a ``[loop]``.
     RunError
         When ``out`` exists (a run's history is never replaced).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.trials import init_run, learn
+    >>> run = init_run(d / "lag.toml", d / "run")
+    >>> run["N"], run["verdict"], run["space"]
+    (5, 'monotonic', 'error')
+    >>> sorted(p.name for p in (d / "run").iterdir())
+    ['certificate.json', 'data', 'journal.json', 'run.json', 'trials', 'u_0.csv']
     """
     say = progress or (lambda m: None)
     refuse_existing_run(out)
@@ -295,10 +424,34 @@ def reference_start(sc, model) -> tuple:
     held at its first and last values outside the error window). The certified map and the
     converged input are the same; only the first trials differ.
 
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (a ``[loop]``, one channel).
+    model : ScenarioModel
+        Its built model (:func:`~liftedilc.scenario.build.build_model`).
+
+    Returns
+    -------
+    tuple of float
+        ``u_0`` on the input window (``input_length(law)`` samples), setpoint unit.
+
     Raises
     ------
     ScenarioError
         Without a ``[loop]`` (then ``u`` is the plant input, not a setpoint) or for MIMO.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> from liftedilc.scenario.trials import reference_start
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "loop": {"num": [0.2], "den": [1.0], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 4, "dt": 0.01},
+    ...                     "reference": {"type": "step", "amplitude": 2.0, "start": 0.02}})
+    >>> reference_start(sc, build_model(sc))
+    (0.0, 0.0, 2.0, 2.0)
     """
     if sc.loop is None:
         raise ScenarioError(f"{sc.source}: --start reference needs a [loop]: without one the "
@@ -331,7 +484,27 @@ def _channels(sc, model) -> tuple[int, int]:
 
 
 def refuse_existing_run(out: str | os.PathLike) -> None:
-    """:class:`RunError` when ``out`` exists (checked before any computing)."""
+    """:class:`RunError` when ``out`` exists (checked before any computing).
+
+    Parameters
+    ----------
+    out : path
+        The run folder to be created.
+
+    Raises
+    ------
+    RunError
+        When ``out`` exists (a file or a folder, empty or not).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from liftedilc.scenario.trials import refuse_existing_run
+    >>> refuse_existing_run(tempfile.mkdtemp())
+    Traceback (most recent call last):
+    ...
+    liftedilc.scenario.trials.RunError: ... exists; a run's history is never replaced: ...
+    """
     out = Path(out)
     if out.exists():
         raise RunError(f"{out} exists; a run's history is never replaced: choose another "
@@ -346,12 +519,43 @@ def init_prebuilt(design: RunDesign, out: str | os.PathLike, *, progress=None) -
     on fixed probes: a generic form that does not reproduce the design is refused here,
     not at the first trial.
 
-    Returns the run description (``run.json``'s body).
+    Parameters
+    ----------
+    design : RunDesign
+        The design, with the generic scenario that rebuilds it.
+    out : path
+        The run folder to create (must not exist).
+    progress : callable, optional
+        Called with one message per step.
+
+    Returns
+    -------
+    dict
+        The run description (``run.json``'s body).
 
     Raises
     ------
     RunError
         When ``out`` exists, or the stored scenario does not reproduce the design.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> from liftedilc.scenario.claims import portable_scenario
+    >>> from liftedilc.scenario.trials import RunDesign, init_prebuilt
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 5, "dt": 0.01}})
+    >>> model = build_model(sc)
+    >>> design = RunDesign(name="lag", N=sc.N, dt=sc.dt, G=model.G, law=model.law,
+    ...                    certificate=certify_model(model), space=model.space,
+    ...                    shift=model.shift, units=sc.units,
+    ...                    scenario_data=portable_scenario(sc)[0], data_files={},
+    ...                    source="lag.toml")
+    >>> run = init_prebuilt(design, pathlib.Path(tempfile.mkdtemp()) / "run")
+    >>> run["name"], run["verdict"]
+    ('lag', 'monotonic')
     """
     say = progress or (lambda m: None)
     refuse_existing_run(out)
@@ -471,7 +675,49 @@ def _jsonable(obj):
 # -- the run's state -----------------------------------------------------------------------
 @dataclass
 class RunState:
-    """A run folder after its consistency check: description, law, committed trials."""
+    """A run folder after its consistency check: description, law, committed trials.
+
+    Made by :func:`open_run`.
+
+    Parameters
+    ----------
+    folder : Path
+        The run folder.
+    run : dict
+        ``run.json``'s body.
+    law : LearningLaw
+        The law regenerated from the stored scenario.
+    trials : list of dict
+        The committed trial records, in order.
+    recovered : bool
+        Whether a trial written before an interruption was adopted.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.trials import init_run, learn
+    >>> run = init_run(d / "lag.toml", d / "run")
+    >>> from liftedilc.scenario.data import write_signal
+    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> rec = learn(d / "run", d / "e_0.csv")
+    >>> from liftedilc.scenario.trials import open_run
+    >>> state = open_run(d / "run")
+    >>> state.next_index, state.planned_input().tolist()
+    (1, [0.5, 0.5, 0.5, 0.5, 0.5])
+    """
 
     folder: Path
     run: dict
@@ -499,10 +745,46 @@ def _journal(folder: Path) -> list[dict]:
 def open_run(folder: str | os.PathLike, *, repair: bool = True) -> RunState:
     """Check a run folder and load it; roll forward a trial written before a crash.
 
+    Parameters
+    ----------
+    folder : path
+        The run folder.
+    repair : bool
+        Commit an adopted trial to the journal (``False``: read only, as ``status`` and
+        ``verify`` do).
+
+    Returns
+    -------
+    RunState
+        The run, its law and its committed trials.
+
     Raises
     ------
     RunError
         Naming what is inconsistent (a missing or changed file, a gap in the history).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.trials import init_run, learn
+    >>> run = init_run(d / "lag.toml", d / "run")
+    >>> from liftedilc.scenario.trials import open_run
+    >>> state = open_run(d / "run")
+    >>> state.next_index, state.recovered
+    (0, False)
     """
     folder = Path(folder)
     if not (folder / "run.json").is_file():
@@ -640,12 +922,57 @@ def learn(folder: str | os.PathLike, error: str | os.PathLike,
     ``accept_mismatch=True`` releases it -- in the same call, or afterwards with the same
     error file (the release is journaled); until then the next trial is refused.
 
+    Parameters
+    ----------
+    folder : path
+        The run folder.
+    error : path
+        The measured error of trial ``k`` (CSV ``time [s], e``: ``N`` samples of the
+        error window, output unit).
+    input_file : path, optional
+        The input actually applied (default: the planned ``u_k.csv``).
+    accept_mismatch : bool
+        Release the next input after a MODEL MISMATCH alarm.
+
+    Returns
+    -------
+    dict
+        The trial record: ``k``, ``e``, ``u``, ``u_next``, ``e_norm``, ``prediction``,
+        ``alarm``, ``withheld``, ``duplicate`` ...
+
     Raises
     ------
     ScenarioError
         For an error or input file of the wrong length, sample time, unit or non-finite.
     RunError
-        For an inconsistent run folder, or an error file identical to the last trial's.
+        For an inconsistent run folder, an error file identical to the last trial's, or a
+        trial after a withheld input.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.trials import init_run, learn
+    >>> run = init_run(d / "lag.toml", d / "run")
+    >>> from liftedilc.scenario.data import write_signal
+    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> rec = learn(d / "run", d / "e_0.csv")
+    >>> rec["k"], rec["u_next"], rec["alarm"]         # u_1 = u_0 + 0.5 e_0
+    (0, [0.5, 0.5, 0.5, 0.5, 0.5], False)
+    >>> sorted(p.name for p in (d / "run").glob("u_*.csv"))
+    ['u_0.csv', 'u_1.csv']
     """
     folder = Path(folder)
     if (folder / "run.json").is_file():
@@ -697,7 +1024,49 @@ def learn(folder: str | os.PathLike, error: str | os.PathLike,
 
 
 def trial_text(rec: dict, run: dict, folder: Path) -> str:
-    """What ``learn`` prints for a recorded trial."""
+    """What ``learn`` prints for a recorded trial.
+
+    Parameters
+    ----------
+    rec : dict
+        The trial record (:func:`learn`).
+    run : dict
+        ``run.json``'s body.
+    folder : Path
+        The run folder (the next input's path is printed).
+
+    Returns
+    -------
+    str
+        The error norm, the certified prediction, limits and the next input, one per line.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.trials import init_run, learn
+    >>> run = init_run(d / "lag.toml", d / "run")
+    >>> from liftedilc.scenario.data import write_signal
+    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> rec = learn(d / "run", d / "e_0.csv")
+    >>> from liftedilc.scenario.trials import trial_text
+    >>> print(trial_text(rec, run, d / "run"))
+    trial 0: ||e_k||_2 = 2.23607 1
+      ||e_k||_2 = 2.23607 1: first trial, the prediction starts with the next one
+      next input: .../run/u_1.csv
+    """
     p, unit = rec["prediction"], run["output_unit"] if run["space"] == "error" \
         else run["input_unit"]
     head = f"trial {rec['k']}: ||e_k||_2 = {rec['e_norm']:.6g} {run['output_unit']}"
@@ -730,6 +1099,26 @@ def trial_text(rec: dict, run: dict, folder: Path) -> str:
 
 
 def alarm_text(rec: dict) -> str:
+    """The MODEL MISMATCH warning of a trial whose data contradict the prediction.
+
+    Parameters
+    ----------
+    rec : dict
+        The trial record (:func:`learn`), with a ``prediction`` that has a bound.
+
+    Returns
+    -------
+    str
+        The warning: the measured quantity, the prediction and the alarm level.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.trials import alarm_text
+    >>> rec = {"k": 3, "withheld": True, "prediction": {
+    ...     "quantity": "||e_k||_2", "measured": 2.0, "bound": 1.0, "allowed": 1.1}}
+    >>> print(alarm_text(rec)[:76])
+    WARNING: MODEL MISMATCH at trial 3: ||e_k||_2 = 2 exceeds the certified pred
+    """
     p = rec["prediction"]
     return (f"WARNING: MODEL MISMATCH at trial {rec['k']}: {p['quantity']} = "
             f"{p['measured']:.6g} exceeds the certified prediction {p['bound']:.6g} (alarm "
@@ -740,7 +1129,47 @@ def alarm_text(rec: dict) -> str:
 
 
 def print_trial(rec: dict, state_folder: Path) -> int:
-    """Print a trial (stdout) and its alarm (stderr); exit status 1 on an alarm."""
+    """Print a trial (stdout) and its alarm (stderr); exit status 1 on an alarm.
+
+    Parameters
+    ----------
+    rec : dict
+        The trial record (:func:`learn`).
+    state_folder : Path
+        The run folder.
+
+    Returns
+    -------
+    int
+        The exit status: 1 on an alarm that was not released, else 0.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.trials import init_run, learn
+    >>> run = init_run(d / "lag.toml", d / "run")
+    >>> from liftedilc.scenario.data import write_signal
+    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> rec = learn(d / "run", d / "e_0.csv")
+    >>> from liftedilc.scenario.trials import print_trial
+    >>> print_trial(rec, d / "run")
+    trial 0: ||e_k||_2 = 2.23607 1
+    ...
+    0
+    """
     run = _unseal(state_folder / "run.json")
     print(trial_text(rec, run, state_folder))
     if rec["alarm"] and not rec.get("released"):
