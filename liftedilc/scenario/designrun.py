@@ -41,6 +41,25 @@ def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
     stored scenario as its ``[law]``) and carries the folder's ``certificate.json``;
     ``SCENARIO`` supplies the run settings (``[limits]``, ``[noise]``, ``[learn]``).
 
+    Parameters
+    ----------
+    scenario : path
+        The generic scenario file of the run.
+    design : path
+        The ``liftedilc synthesize`` folder.
+    out : path
+        The run folder to create (must not exist).
+    progress : callable, optional
+        Called with one message per step.
+    start : {"zero", "reference"}
+        The first input (:func:`~liftedilc.scenario.trials.reference_start`).
+
+    Returns
+    -------
+    dict
+        The run description (``run.json``'s body), with ``origin``: the design folder and
+        the hashes of its ``filter.json`` and certificate.
+
     Raises
     ------
     DesignNotVerified
@@ -50,6 +69,40 @@ def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
         differing tables are named).
     ScenarioError
         For a malformed scenario.
+
+    Examples
+    --------
+    A design folder with an FIR law (as a MIMO ``synthesize`` writes it) for the scenario:
+
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.scenario.schema import load_generic, parse_generic
+    >>> from liftedilc.scenario.build import build_model, certify_model
+    >>> from liftedilc.scenario.claims import mimo_synthesis_claims
+    >>> sc = load_generic(d / "lag.toml")
+    >>> fir = parse_generic(dict(sc.raw, law={"type": "fir", "taps": [0.5]}))
+    >>> files = mimo_synthesis_claims(fir, SimpleNamespace(taps=[0.5], lead=0), {},
+    ...                               certify_model(build_model(fir)))
+    >>> (d / "design").mkdir()
+    >>> for name, text in files.items():
+    ...     _ = (d / "design" / name).write_text(text)
+    >>> from liftedilc.scenario.designrun import init_from_design
+    >>> run = init_from_design(d / "lag.toml", d / "design", d / "run")
+    >>> run["law"]["name"], run["verdict"]
+    ('FIR L (1 taps, lead 0, pre-actuated)', 'monotonic')
     """
     from liftedilc.errors import CertificateError
 

@@ -30,8 +30,44 @@ HISTORY_RTOL = 1e-9
 def verify_run(folder: str | os.PathLike) -> FolderVerification:
     """Verify a run folder (module docs); every problem named.
 
+    Parameters
+    ----------
+    folder : path
+        The run folder (``liftedilc init``).
+
+    Returns
+    -------
+    FolderVerification
+        Truthy when the certificate recomputes, ``run.json`` agrees with it, the folder is
+        consistent and every recorded trial recomputes. Problems are reported, never
+        raised (a folder that is not a run too).
+
     Examples
     --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.data import write_signal
+    >>> from liftedilc.scenario.trials import init_run, learn, open_run
+    >>> _ = init_run(d / "lag.toml", d / "run")
+    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> _ = learn(d / "run", d / "e_0.csv")
+    >>> from liftedilc.scenario.runcheck import verify_run
+    >>> res = verify_run(d / "run")
+    >>> bool(res), res.checked[-1]
+    (True, 'the history (1 trial(s))')
+
     A folder that is not a run is reported, not raised:
 
     >>> import tempfile

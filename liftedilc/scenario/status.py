@@ -25,7 +25,43 @@ def _fmt(x) -> str:
 
 
 def status_rows(state) -> list[list[str]]:
-    """One row per trial: k, ||e_k||, the certified quantity, bound, alarm level, flags."""
+    """One row per trial: k, ||e_k||, the certified quantity, bound, alarm level, flags.
+
+    Parameters
+    ----------
+    state : RunState
+        The run (:func:`~liftedilc.scenario.trials.open_run`).
+
+    Returns
+    -------
+    list of list of str
+        Numbers to 4 significant digits, ``-`` where there is no prediction (trial 0).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.data import write_signal
+    >>> from liftedilc.scenario.trials import init_run, learn, open_run
+    >>> _ = init_run(d / "lag.toml", d / "run")
+    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> _ = learn(d / "run", d / "e_0.csv")
+    >>> from liftedilc.scenario.status import status_rows
+    >>> status_rows(open_run(d / "run", repair=False))
+    [['0', '2.236', '2.236', '-', '-', 'ok']]
+    """
     rows = []
     for t in state.trials:
         p = t["prediction"]
@@ -37,7 +73,45 @@ def status_rows(state) -> list[list[str]]:
 
 
 def status_text(state) -> str:
-    """The table ``status`` prints."""
+    """The table ``status`` prints.
+
+    Parameters
+    ----------
+    state : RunState
+        The run.
+
+    Returns
+    -------
+    str
+        A heading (name, N, trials, the certified bound) and one line per trial.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.data import write_signal
+    >>> from liftedilc.scenario.trials import init_run, learn, open_run
+    >>> _ = init_run(d / "lag.toml", d / "run")
+    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> _ = learn(d / "run", d / "e_0.csv")
+    >>> from liftedilc.scenario.status import status_text
+    >>> print(status_text(open_run(d / "run", repair=False)))
+    run ...: lag, N = 5, 1 trial(s) recorded; certified ||T||_2 <= 0.663057 (monotonic, ...)
+      k  ||e_k||_2 [1]  ||e_k||_2 [1]  predicted <=  alarm above  status
+      0          2.236          2.236             -            -      ok
+    """
     run = state.run
     what = state.trials[0]["prediction"]["quantity"] if state.trials else (
         "||e_k||_2" if run["space"] == "error" else "||u_k+1 - u_k||_2")
@@ -57,7 +131,43 @@ def status_text(state) -> str:
 
 
 def status_page(state) -> Report:
-    """The HTML page: the table and the plot of the history against the certified bound."""
+    """The HTML page: the table and the plot of the history against the certified bound.
+
+    Parameters
+    ----------
+    state : RunState
+        The run.
+
+    Returns
+    -------
+    Report
+        The page (not written: :func:`run_status` writes it).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.data import write_signal
+    >>> from liftedilc.scenario.trials import init_run, learn, open_run
+    >>> _ = init_run(d / "lag.toml", d / "run")
+    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> _ = learn(d / "run", d / "e_0.csv")
+    >>> from liftedilc.scenario.status import status_page
+    >>> "MODEL MISMATCH" in status_page(open_run(d / "run", repair=False)).to_html()
+    False
+    """
     run = state.run
     rep = Report(f"liftedilc run status: {run['name']}")
     rep.text(f"Run folder {state.folder}; N = {run['N']} samples at dt = {run['dt']:g} s; "
@@ -93,10 +203,52 @@ def status_page(state) -> Report:
 def run_status(folder: str | os.PathLike) -> tuple[str, Path, bool]:
     """``(table, status.html path, any alarm)`` of the run folder ``folder``.
 
+    Writes (replaces) ``RUN/status.html``, the only file ``status`` writes.
+
+    Parameters
+    ----------
+    folder : path
+        The run folder.
+
+    Returns
+    -------
+    table : str
+        :func:`status_text`.
+    page : Path
+        ``RUN/status.html``.
+    alarm : bool
+        Whether any trial fired the MODEL MISMATCH alarm.
+
     Raises
     ------
     RunError
         For a folder that is not a run or is inconsistent.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.data import write_signal
+    >>> from liftedilc.scenario.trials import init_run, learn, open_run
+    >>> _ = init_run(d / "lag.toml", d / "run")
+    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> _ = learn(d / "run", d / "e_0.csv")
+    >>> from liftedilc.scenario.status import run_status
+    >>> table, page, alarm = run_status(d / "run")
+    >>> page.name, alarm
+    ('status.html', False)
     """
     state = open_run(folder, repair=False)
     page = Path(folder) / "status.html"
