@@ -46,6 +46,22 @@ FORMATS = ("csv", "c")
 def law_sos(law: dict) -> np.ndarray:
     """The forward filter ``F`` of the law's zero-phase Q as second-order sections.
 
+    Parameters
+    ----------
+    law : dict
+        A claim's ``law`` section with ``q_num`` and ``q_den`` (descending powers of
+        ``z``).
+
+    Returns
+    -------
+    ndarray, shape (sections, 6)
+        Rows ``b0, b1, b2, a0, a1, a2`` with ``a0 = 1`` (:func:`scipy.signal.tf2sos`).
+
+    Raises
+    ------
+    KeyError
+        When ``q_num`` or ``q_den`` is missing.
+
     Examples
     --------
     >>> from liftedilc.scenario.export import law_sos
@@ -62,6 +78,27 @@ def law_sos(law: dict) -> np.ndarray:
 def apply_exported(taps, lead: int, sos: np.ndarray, u: np.ndarray, e: np.ndarray
                    ) -> np.ndarray:
     """The export's procedure (module docs, steps 1-3) with scipy: ``u_next``.
+
+    What a controller running the exported files computes, for comparison with the lifted
+    law :class:`~liftedilc.laws.q_filtered.QFilteredLaw`.
+
+    Parameters
+    ----------
+    taps : array_like
+        ``l(0..n-1)``, tap ``j`` at offset ``j - lead`` samples.
+    lead : int
+        Non-causal taps (the input window starts ``lead`` samples early).
+    sos : ndarray
+        The forward filter ``F`` (:func:`law_sos`).
+    u : ndarray, shape (N + lead,)
+        The input applied in trial ``k`` (input unit).
+    e : ndarray, shape (N,)
+        The error of trial ``k`` (error unit).
+
+    Returns
+    -------
+    ndarray, shape (N + lead,)
+        ``u_next = J F J F (u + L e)`` (forward and backward passes from zero state).
 
     Examples
     --------
@@ -167,14 +204,42 @@ def export_design(design: str | os.PathLike, fmt: str, out: str | os.PathLike, *
                   force: bool = False, progress=None) -> list[Path]:
     """Verify the ``synthesize`` folder ``design`` and write its law to ``out``.
 
+    Parameters
+    ----------
+    design : path
+        A ``liftedilc synthesize`` folder of a Q-filtered single-channel law.
+    fmt : {"csv", "c"}
+        The format (:data:`FORMATS`).
+    out : path
+        The output folder.
+    force : bool
+        Replace the files of an earlier export.
+    progress : callable, optional
+        Called with one message per step.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
     Raises
     ------
     CertificateError
-        When the folder does not verify.
+        When the folder is not a design folder or does not verify
+        (:class:`~liftedilc.scenario.claims.DesignNotVerified`).
     ParameterError
-        For an unknown format.
+        For an unknown format, or a law that is not Q-filtered (a MIMO FIR design).
     OutputExistsError
         When ``out`` holds the files and ``force`` is False.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from liftedilc.scenario.export import export_design
+    >>> export_design(tempfile.mkdtemp(), "matlab", tempfile.mkdtemp())
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ParameterError: --format must be one of csv, c, got 'matlab'
     """
     from liftedilc.errors import ParameterError
     from liftedilc.scenario.claims import load_design

@@ -63,6 +63,19 @@ def synthesis_settings(sc: GenericScenario, discrete) -> dict:
     :data:`MAX_GAIN_FACTOR` over the largest ``|G|`` on the band. Cutoffs and band are
     kept below the Nyquist frequency.
 
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (its ``[synthesis]``, ``[law]``, ``N`` and ``dt``).
+    discrete : control.LTI
+        The discrete map the filter is designed for (for the default ``max_gain``).
+
+    Returns
+    -------
+    dict
+        ``causal_taps``, ``lead``, ``q_order``, ``q_cutoffs_hz`` [Hz], ``band_hz`` [Hz],
+        ``max_gain`` (input unit / error unit) and the other settings of the synthesis.
+
     Examples
     --------
     >>> from liftedilc.scenario.schema import parse_generic
@@ -167,6 +180,25 @@ def synthesize_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
                             progress: Callable[[str], None] = silent) -> list[Path]:
     """``liftedilc synthesize SCENARIO.toml --out DIR`` for a generic scenario.
 
+    A MIMO plant goes to :func:`synthesize_mimo_file`.
+
+    Parameters
+    ----------
+    path : path
+        The generic scenario file (TOML).
+    out : path
+        The output folder: ``filter.json``, ``certificate.json``, ``robust-check.json``,
+        ``report.html`` and its figures.
+    force : bool
+        Replace the files of an earlier run.
+    progress : callable
+        Called with one message per step (default: silent).
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
     Raises
     ------
     ScenarioError
@@ -174,6 +206,32 @@ def synthesize_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
         candidate (nothing is written).
     OutputExistsError
         When ``out`` holds one of :data:`SYNTHESIZE_OUTPUTS` and ``force`` is False.
+
+    Examples
+    --------
+    A real run takes seconds (the convex synthesis, the certificate, the figures); here
+    the refusal that comes before any computation:
+
+    >>> import pathlib, tempfile
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "lag.toml").write_text('''
+    ... [plant]
+    ... num = [1.0]
+    ... den = [1.0, -0.5]
+    ... dt = 0.01
+    ... [law]
+    ... type = "p"
+    ... kp = 0.5
+    ... [trial]
+    ... N = 5
+    ... dt = 0.01
+    ... ''')
+    >>> from liftedilc.scenario.synthesize import synthesize_generic_file
+    >>> (d / "out").mkdir(); _ = (d / "out" / "filter.json").write_text("{}")
+    >>> synthesize_generic_file(d / "lag.toml", d / "out")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.OutputExistsError: ... already holds filter.json; nothing was written...
     """
     progress(f"reading {path}")
     sc = load_generic(path)
@@ -250,6 +308,44 @@ def synthesize_mimo_file(sc: GenericScenario, out, *, force: bool = False,
     ``[uncertainty] delay``: robust over those delays); the designed law's block trial map
     at ``N`` is certified by :func:`liftedilc.certify` like ``certify``'s. Written:
     ``filter.json``, ``certificate.json``, ``report.html``.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        A scenario with a MIMO plant (``[synthesis]`` keys: :data:`MIMO_SYNTHESIS_KEYS`).
+    out : path
+        The output folder.
+    force : bool
+        Replace the files of an earlier run.
+    progress : callable
+        Called with one message per step.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    ScenarioError
+        For a Q-filter ``[synthesis]`` key or an ``[uncertainty]`` other than ``delay``, a
+        map that is not stable, or a synthesis that fails.
+    OutputExistsError
+        When ``out`` holds a file of the result and ``force`` is False.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.synthesize import synthesize_mimo_file
+    >>> I2 = [[1.0, 0.0], [0.0, 1.0]]
+    >>> sc = parse_generic({"plant": {"A": [[1.0, 0.0], [0.0, 0.5]], "B": I2, "C": I2,
+    ...                               "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 5, "dt": 0.01}})
+    >>> synthesize_mimo_file(sc, tempfile.mkdtemp())   # an integrator: not stable
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ScenarioError: <dict>: synthesize needs a stable map (spectral radius 1 ...)
     """
     from liftedilc.scenario.jobs import _channel_figure, nominal_trials
 
