@@ -345,7 +345,7 @@ def synthesize_mimo_file(sc: GenericScenario, out, *, force: bool = False,
     >>> synthesize_mimo_file(sc, tempfile.mkdtemp())   # an integrator: not stable
     Traceback (most recent call last):
     ...
-    liftedilc.errors.ScenarioError: <dict>: synthesize needs a stable map (spectral radius 1 ...)
+    liftedilc.errors.ScenarioError: <dict>: synthesize needs a stable map (spectral radius 1 >= ...
     """
     from liftedilc.scenario.jobs import _channel_figure, nominal_trials
 
