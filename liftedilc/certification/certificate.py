@@ -576,18 +576,22 @@ class Certificate:
     # -- convenience -------------------------------------------------------------------
     @property
     def upper(self) -> float:
+        """Rigorous upper bound on ``||T||_2`` (``norm["upper"]``)."""
         return float(self.norm["upper"])
 
     @property
     def lower(self) -> float:
+        """Rigorous lower bound on ``||T||_2`` (the best witness, ``norm["lower"]``)."""
         return float(self.norm["lower"])
 
     @property
     def rho(self) -> float:
+        """The spectral radius (``spectral_radius["value"]``; see ``["exact"]``)."""
         return float(self.spectral_radius["value"])
 
     @property
     def monotonic(self) -> bool:
+        """Whether the verdict is ``monotonic`` (``||T||_2 < 1`` proven)."""
         return self.verdict == "monotonic"
 
     @property
@@ -653,6 +657,25 @@ class Certificate:
         return enc
 
     def to_json(self, *, indent: int | None = 1) -> str:
+        """The certificate as JSON text (:meth:`to_dict`, sorted keys, no NaN literals).
+
+        Parameters
+        ----------
+        indent : int or None
+            JSON indentation (``None``: one line).
+
+        Returns
+        -------
+        str
+            The text :meth:`from_json` and ``liftedilc verify`` read.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from liftedilc.certification import certify
+        >>> '"verdict": "monotonic"' in certify(np.diag([0.5, 0.25])).to_json()
+        True
+        """
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False, sort_keys=True)
 
     def save(self, path: str | os.PathLike, *, force: bool = False) -> Path:
@@ -688,10 +711,61 @@ class Certificate:
 
     @classmethod
     def from_json(cls, text: str) -> Certificate:
+        """Parse a certificate's JSON text (duplicate keys and NaN literals refused).
+
+        Parameters
+        ----------
+        text : str
+            The JSON (:meth:`to_json`).
+
+        Returns
+        -------
+        Certificate
+            The certificate, not re-checked
+            (:func:`~liftedilc.certification.verify_certificate` does that).
+
+        Raises
+        ------
+        CertificateError
+            For invalid JSON, an unsupported schema or a missing or malformed field.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from liftedilc.certification import Certificate, certify
+        >>> Certificate.from_json(certify(np.diag([0.5, 0.25])).to_json()).verdict
+        'monotonic'
+        """
         return cls.from_dict(_parse(text, "<string>"))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Certificate:
+        """Read a certificate file (:meth:`save`).
+
+        Parameters
+        ----------
+        path : path
+            The JSON file.
+
+        Returns
+        -------
+        Certificate
+            The certificate, not re-checked.
+
+        Raises
+        ------
+        CertificateError
+            When the file does not exist, cannot be read, or is not a certificate.
+
+        Examples
+        --------
+        >>> import numpy as np, pathlib, tempfile
+        >>> from liftedilc.certification import Certificate, certify
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "cert.json"
+        >>> _ = certify(np.diag([0.5, 0.25])).save(path)
+        >>> Certificate.load(path).N
+        2
+        """
         return cls.from_dict(_read(path))
 
 

@@ -81,6 +81,13 @@ class Verification:
         return self.ok
 
     def report(self) -> str:
+        """One line when everything agrees, else one line per mismatch (what ``verify`` prints).
+
+        Returns
+        -------
+        str
+            The report.
+        """
         if self.ok:
             return f"certificate verified: {len(self.checked)} checks agree"
         lines = ["certificate does NOT verify:"]

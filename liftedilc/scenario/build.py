@@ -154,6 +154,7 @@ class ScenarioModel:
 
     @property
     def n_in(self) -> int:
+        """Samples of the law's input window (``input_length(law)``)."""
         return input_length(self.law)
 
 

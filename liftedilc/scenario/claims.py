@@ -777,12 +777,20 @@ class FolderVerification:
 
     @property
     def ok(self) -> bool:
+        """Whether nothing is wrong (``problems`` is empty)."""
         return not self.problems
 
     def __bool__(self) -> bool:
         return self.ok
 
     def report(self) -> str:
+        """One line when the folder verifies, else one line per problem.
+
+        Returns
+        -------
+        str
+            The report ``liftedilc verify DIR`` prints.
+        """
         if self.ok:
             return (f"folder verified: {self.folder}: " + ", ".join(self.checked)
                     + " -- every claim recomputed, the bindings hold")

@@ -76,6 +76,12 @@ def synthesis_settings(sc: GenericScenario, discrete) -> dict:
         ``causal_taps``, ``lead``, ``q_order``, ``q_cutoffs_hz`` [Hz], ``band_hz`` [Hz],
         ``max_gain`` (input unit / error unit) and the other settings of the synthesis.
 
+    Raises
+    ------
+    ScenarioError
+        When the trial is too short for any default Q cutoff below the Nyquist frequency
+        (give ``[synthesis] q_cutoffs_hz``).
+
     Examples
     --------
     >>> from liftedilc.scenario.schema import parse_generic

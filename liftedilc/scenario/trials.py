@@ -326,6 +326,7 @@ source, tolerance, sigma, u_max, du_max, channel, origin, law_record
 
     @property
     def n_in(self) -> int:
+        """Samples of the law's input window (``input_length(law)``)."""
         return input_length(self.law)
 
 
@@ -727,6 +728,7 @@ class RunState:
 
     @property
     def next_index(self) -> int:
+        """The index ``k`` of the next trial to record (the number committed)."""
         return len(self.trials)
 
     def planned_input(self) -> np.ndarray:
