@@ -81,7 +81,23 @@ _REQUIRED = ("schema", "verdict", "N", "kind", "operator", "spectral_radius", "n
 
 
 def library_versions() -> dict[str, str]:
-    """Versions of numpy, scipy, control, cvxpy, matplotlib and liftedilc."""
+    """Versions of numpy, scipy, control, cvxpy, matplotlib and liftedilc.
+
+    Recorded in every certificate (``versions``) so that a re-check on another machine can
+    say what differed.
+
+    Returns
+    -------
+    dict of str to str
+        Package name to installed version (``"not installed"`` for a missing one); a fresh
+        copy, safe to modify.
+
+    Examples
+    --------
+    >>> from liftedilc.certification import library_versions
+    >>> sorted(library_versions())
+    ['control', 'cvxpy', 'liftedilc', 'matplotlib', 'numpy', 'scipy']
+    """
     return dict(_versions())
 
 
@@ -176,7 +192,33 @@ def _canonical(body: dict) -> bytes:
 
 
 def content_hash(encoded_body: dict) -> str:
-    """SHA-256 of the canonical JSON of an encoded certificate body (without its hash)."""
+    """SHA-256 of the canonical JSON of an encoded certificate body (without its hash).
+
+    Parameters
+    ----------
+    encoded_body : dict
+        An encoded certificate (:meth:`Certificate.to_dict`); a ``certificate_sha256`` key
+        in it is ignored.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits: the SHA-256 of the JSON with sorted keys and no spaces.
+
+    Raises
+    ------
+    ValueError
+        If the body holds a non-finite float (encoded bodies store them as
+        ``{"__float__": ...}``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import certify, content_hash
+    >>> enc = certify(np.diag([0.5, 0.25])).to_dict()
+    >>> content_hash(enc) == enc["certificate_sha256"]
+    True
+    """
     body = {k: v for k, v in encoded_body.items() if k != "certificate_sha256"}
     return hashlib.sha256(_canonical(body)).hexdigest()
 
@@ -209,6 +251,32 @@ def operator_record(T, *, store: bool = True) -> dict:
     the hash stays that of the dense data), other dense matrices larger than
     :data:`MAX_STORED_DENSE_N` are hashed but not stored, and operators without record
     data (matrix-free ones) have neither (verification then needs ``operator=``).
+
+    Parameters
+    ----------
+    T : LiftedOperator or ndarray
+        The operator (anything :func:`~liftedilc.operators.as_operator` accepts).
+    store : bool
+        Store the data (else only its hash).
+
+    Returns
+    -------
+    dict
+        ``kind``, ``N``, ``sha256``, ``data`` (or ``None``), ``stored``, and ``blocks`` for
+        a block map.
+
+    Raises
+    ------
+    SystemTypeError, DimensionError
+        From :func:`~liftedilc.operators.as_operator` for something that is not an operator.
+
+    Examples
+    --------
+    >>> from liftedilc.certification import operator_record
+    >>> from liftedilc.operators import CausalToeplitz
+    >>> rec = operator_record(CausalToeplitz([1.0, 0.5, 0.25]))
+    >>> rec["kind"], rec["N"], rec["stored"], len(rec["sha256"])
+    ('causal_toeplitz', 3, True, 64)
     """
     op = as_operator(T)
     kind, N, data = op.kind, int(op.N), op.record_data()
@@ -303,7 +371,37 @@ ARRAY_FIELDS = frozenset({"column", "A", "B", "C", "D", "markov", "taps", "toepl
 
 
 def operator_from_record(rec: Mapping):
-    """Rebuild the operator of an ``operator`` section (the inverse of :func:`operator_record`)."""
+    """Rebuild the operator of an ``operator`` section (the inverse of :func:`operator_record`).
+
+    Parameters
+    ----------
+    rec : Mapping
+        An ``operator`` section with its data stored (:func:`operator_record`, or
+        ``Certificate.operator``).
+
+    Returns
+    -------
+    LiftedOperator or ndarray
+        The operator of the record's ``kind`` (a single-channel dense record gives the
+        ndarray).
+
+    Raises
+    ------
+    CertificateError
+        If the data is not stored, the kind is unknown, or a field has the wrong type.
+
+    Examples
+    --------
+    >>> from liftedilc.certification import operator_from_record, operator_record
+    >>> from liftedilc.operators import CausalToeplitz
+    >>> T = operator_from_record(operator_record(CausalToeplitz([1.0, 0.5, 0.25])))
+    >>> T.to_dense()[:, 0]
+    array([1.  , 0.5 , 0.25])
+    >>> operator_from_record({"kind": "dense", "data": None})
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.CertificateError: the certificate does not store its dense operator ...
+    """
     kind, data = rec.get("kind"), rec.get("data")
     if data is None:
         raise CertificateError(
@@ -375,7 +473,39 @@ class Certificate:
     """The result of :func:`~liftedilc.certification.certify`: verdict, bounds, evidence.
 
     Immutable once issued: the sections are read-only mappings, ``notes`` a tuple;
-    :meth:`with_notes` returns a new certificate.
+    :meth:`with_notes` returns a new certificate. Built by
+    :func:`~liftedilc.certification.certify` or :meth:`from_dict` / :meth:`load`, not by
+    hand.
+
+    Parameters
+    ----------
+    verdict : str
+        One of :data:`~liftedilc.certification.tolerances.VERDICTS`.
+    reason : str
+        The bound that proves the verdict.
+    N : int
+        Samples per channel (the map is ``N p x N m`` with ``blocks = (p, m)``).
+    kind : str
+        Operator kind (``causal_toeplitz``, ``toeplitz``, ``dense``,
+        ``causal_block_toeplitz``).
+    operator, spectral_radius, norm : Mapping
+        The sections of the schema (module docstring).
+    frequency_bound, sup_bound, witness : Mapping or None
+        Sections computed only for some operators.
+    witnesses : tuple
+        Every witness tried.
+    tolerances, versions, timings, options : Mapping
+        Tolerances used, library versions, wall times in s, the certifier's options.
+    notes : tuple of str
+        Free-text notes (the certifier's, then the caller's).
+    label : str
+        Free text.
+    created : str
+        ISO 8601 UTC time of issue.
+    schema : str
+        :data:`SCHEMA` (or :data:`SCHEMA_1` for an old certificate read back).
+    blocks : tuple of int
+        ``(p, m)`` output and input channels.
 
     Attributes
     ----------
@@ -385,6 +515,24 @@ class Certificate:
         One of ``liftedilc.certification.VERDICTS``; ``reason`` names the bound that proves it.
     upper, lower, rho : float
         Rigorous upper and lower bounds on ``||T||_2`` and the spectral radius (properties).
+    sup : float or None
+        N-independent bound on ``sup_w |T(e^jw)|``.
+
+    Raises
+    ------
+    CertificateError
+        If ``notes`` holds something that is not a string.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification import Certificate, certify
+    >>> cert = certify(np.diag([0.5, 0.25]), label="diagonal")
+    >>> cert.verdict, cert.upper >= 0.5 >= cert.lower
+    ('monotonic', True)
+    >>> back = Certificate.from_json(cert.to_json())
+    >>> back.to_dict()["certificate_sha256"] == cert.to_dict()["certificate_sha256"]
+    True
     """
 
     verdict: str
@@ -435,18 +583,22 @@ class Certificate:
     # -- convenience -------------------------------------------------------------------
     @property
     def upper(self) -> float:
+        """Rigorous upper bound on ``||T||_2`` (``norm["upper"]``)."""
         return float(self.norm["upper"])
 
     @property
     def lower(self) -> float:
+        """Rigorous lower bound on ``||T||_2`` (the best witness, ``norm["lower"]``)."""
         return float(self.norm["lower"])
 
     @property
     def rho(self) -> float:
+        """The spectral radius (``spectral_radius["value"]``; see ``["exact"]``)."""
         return float(self.spectral_radius["value"])
 
     @property
     def monotonic(self) -> bool:
+        """Whether the verdict is ``monotonic`` (``||T||_2 < 1`` proven)."""
         return self.verdict == "monotonic"
 
     @property
@@ -537,6 +689,25 @@ class Certificate:
         return enc
 
     def to_json(self, *, indent: int | None = 1) -> str:
+        """The certificate as JSON text (:meth:`to_dict`, sorted keys, no NaN literals).
+
+        Parameters
+        ----------
+        indent : int or None
+            JSON indentation (``None``: one line).
+
+        Returns
+        -------
+        str
+            The text :meth:`from_json` and ``liftedilc verify`` read.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from liftedilc.certification import certify
+        >>> '"verdict": "monotonic"' in certify(np.diag([0.5, 0.25])).to_json()
+        True
+        """
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False, sort_keys=True)
 
     def save(self, path: str | os.PathLike, *, force: bool = False) -> Path:
@@ -572,10 +743,61 @@ class Certificate:
 
     @classmethod
     def from_json(cls, text: str) -> Certificate:
+        """Parse a certificate's JSON text (duplicate keys and NaN literals refused).
+
+        Parameters
+        ----------
+        text : str
+            The JSON (:meth:`to_json`).
+
+        Returns
+        -------
+        Certificate
+            The certificate, not re-checked
+            (:func:`~liftedilc.certification.verify_certificate` does that).
+
+        Raises
+        ------
+        CertificateError
+            For invalid JSON, an unsupported schema or a missing or malformed field.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from liftedilc.certification import Certificate, certify
+        >>> Certificate.from_json(certify(np.diag([0.5, 0.25])).to_json()).verdict
+        'monotonic'
+        """
         return cls.from_dict(_parse(text, "<string>"))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Certificate:
+        """Read a certificate file (:meth:`save`).
+
+        Parameters
+        ----------
+        path : path
+            The JSON file.
+
+        Returns
+        -------
+        Certificate
+            The certificate, not re-checked.
+
+        Raises
+        ------
+        CertificateError
+            When the file does not exist, cannot be read, or is not a certificate.
+
+        Examples
+        --------
+        >>> import numpy as np, pathlib, tempfile
+        >>> from liftedilc.certification import Certificate, certify
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "cert.json"
+        >>> _ = certify(np.diag([0.5, 0.25])).save(path)
+        >>> Certificate.load(path).N
+        2
+        """
         return cls.from_dict(_read(path))
 
 
