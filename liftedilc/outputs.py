@@ -43,11 +43,6 @@ class OutputFolderError(LiftedILCError, OSError):
     Raised by :func:`check_output_folder` and :meth:`OutputFolder.write`; an
     :class:`OSError` and a :class:`~liftedilc.errors.LiftedILCError`.
 
-    Parameters
-    ----------
-    message : str
-        What cannot be written and why, naming the path.
-
     Examples
     --------
     >>> from liftedilc.outputs import OutputFolderError

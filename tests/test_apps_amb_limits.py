@@ -13,13 +13,13 @@ import numpy as np
 from liftedilc.apps.amb import AMB_DEFAULT
 from liftedilc.apps.amb.limits import LimitSet, trial_limits
 from liftedilc.apps.amb.robust import bearing_loop, simulate_bearing
-from liftedilc.simulate import harmonic_reference
+from liftedilc.apps.amb.signals import paper_harmonic_reference
 
 N, LEAD = 400, 5
 
 
 def _ref(n=N):
-    return harmonic_reference(n, 1e-5, amplitude=1e-5)
+    return paper_harmonic_reference(n, dt=1e-5, amplitude=1e-5)
 
 
 def test_feedback_only_current_exceeds_the_bias():

@@ -90,6 +90,9 @@ def public_names(module) -> list[str]:
 def _takes_arguments(obj) -> bool:
     if inspect.isclass(obj) and getattr(obj, "_is_protocol", False):
         return False  # a typing.Protocol describes members; it is never constructed
+    if inspect.isclass(obj) and issubclass(obj, BaseException) and not any(
+            "__init__" in vars(c) for c in obj.__mro__ if c.__module__ != "builtins"):
+        return False  # raised with its message (the builtin exception's own *args)
     target = obj.__init__ if inspect.isclass(obj) else obj
     if inspect.isclass(obj) and target is object.__init__:
         return False

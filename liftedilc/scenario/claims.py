@@ -962,11 +962,6 @@ class DesignNotVerified(CertificateError):
 
     A :class:`~liftedilc.errors.CertificateError` raised by :func:`load_design`.
 
-    Parameters
-    ----------
-    message : str
-        The folder and its first problems.
-
     Examples
     --------
     >>> from liftedilc.errors import CertificateError

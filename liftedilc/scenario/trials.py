@@ -77,11 +77,6 @@ class RunError(ScenarioError):
 
     A :class:`~liftedilc.errors.ScenarioError` (so a ``ValueError``).
 
-    Parameters
-    ----------
-    message : str
-        The folder or file and what is wrong.
-
     Examples
     --------
     >>> import tempfile
