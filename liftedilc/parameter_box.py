@@ -294,6 +294,11 @@ def _partials_on(rng, parts, w_lo, w_hi, dt: float, aliases: int):
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = np.where(d_low > 0, 1.0 / d_low, np.inf)
         N, Nj, Dj = (_poly_abs_sum(c, numax) * (1 + BOX_ROUNDING) for c in (an, anj, adj))
+        # |N| also from the centre's value (keeps a resonant factor's cancellation; the
+        # coefficient sum alone loses a factor ~1/zeta at a lightly damped pair).
+        N = np.minimum(N, np.abs(np.polyval(nc, 1j * mid)) + hw * _dpoly_abs_sum(
+            np.abs(nc), numax) + _poly_abs_sum(dn, numax)
+            + 2 * BOX_ROUNDING * _poly_abs_sum(an, numax))
         z_up = np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
         out1 += z_up * (Nj * inv + N * Dj * inv**2)
         out2 += z_up * (2 * N * Dj**2 * inv**3 + 2 * Nj * Dj * inv**2)
@@ -379,6 +384,80 @@ def loop_cover(T_c, V_c, a: np.ndarray, *, k_c: float = 1.0, delta_k: float = 0.
     return MultiplicativeWeight((om, pointwise(b.radius)), name=f"{label}: additive cover")
 
 
+def vertex_cover(family: RationalFamily, cells, loop_at: Callable, dt: float, *,
+                 k: float = 1.0, M: int = BOX_GRID, lag: np.ndarray | None = None,
+                 label: Callable = str) -> tuple[list, list]:
+    r"""Grid vertices with interpolation-error disks over a list of parameter cells.
+
+    The second-order cover of ``docs/theory/parameter-boxes.md`` (step 3) for any family:
+    ``cells`` are boxes ``(lo, hi)`` in the family's (multilinear) coordinates ``theta``;
+    ``loop_at(theta)`` returns the exact loop ``(T, V)`` at ``theta`` (setpoint to measured
+    output, setpoint to plant input) and raises :class:`~liftedilc.errors.UnstableLoopError`
+    when its loop is unstable; ``k``: the (fixed) sensor gain of ``L_o = k P_d K``; ``lag``:
+    an unmodelled multiplicative open-loop perturbation bound per FFT cell. Every cell adds
+    to its vertices the radius ``sum_j h_j^2/8 sup|d_j^2 T| (+ the lag disk)``, with
+    ``|d_j^2 T| <= |S||V| k |d_j^2 P_d| + 2 |S||V|^2 k^2 |d_j P_d|^2`` bounded over the cell
+    (:func:`cell_bounds`, which also proves every member of the cell stable); a vertex keeps
+    the largest radius of its cells.
+
+    Returns
+    -------
+    members : list of ``(label, theta, T, radius)``
+        The vertices (exact loops) with their additive disks (a table
+        :class:`~liftedilc.uncertainty.MultiplicativeWeight`), ``label(theta)`` naming them.
+    refused : list of str
+        Cells (and vertices) with no stability proof: an unstable vertex or centre loop, or
+        ``beta >= 1`` (named; their vertices are not members: nothing is certified there).
+
+    Examples
+    --------
+    ``P = 1/(tau s + 1)`` under unity feedback, ``tau`` in ``[0.9, 1.1]`` ms, one cell:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.parameter_box import RationalFamily, vertex_cover
+    >>> fam = RationalFamily(lambda th: ([1.0], [1e-3 * th[0], 1.0]), ("tau",))
+    >>> def loop_at(th):
+    ...     Pd = ct.c2d(ct.tf([1.0], [1e-3 * th[0], 1.0]), 1e-4)
+    ...     return ct.feedback(Pd, 1), ct.feedback(1, Pd)
+    >>> members, refused = vertex_cover(fam, [((0.9,), (1.1,))], loop_at, 1e-4, M=2**10)
+    >>> len(members), refused
+    (2, [])
+    """
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    radius, loops, refused = {}, {}, []
+    for lo, hi in cells:
+        lo, hi = tuple(float(x) for x in lo), tuple(float(x) for x in hi)
+        verts = list(dict.fromkeys(itertools.product(*zip(lo, hi, strict=True))))
+        name = f"cell [{label(lo)}] .. [{label(hi)}]"
+        try:
+            for v in verts:
+                if v not in loops:
+                    loops[v] = loop_at(v)
+            var = zoh_variation(family, lo, hi, dt, M)
+            T_c, V_c = loop_at(tuple(0.5 * (a + b) for a, b in zip(lo, hi, strict=True)))
+            b = cell_bounds(T_c, V_c, var, k_c=k, label=name)
+            e2 = np.zeros(om.size)
+            for j in range(len(lo)):
+                if hi[j] > lo[j]:
+                    d1, d2 = zoh_partials(family, lo, hi, j, dt, M)
+                    e2 += (hi[j] - lo[j]) ** 2 / 8 * (b.S * b.V * k * d2
+                                                      + 2 * b.S * b.V**2 * k**2 * d1**2)
+            if lag is not None:
+                tw = b.T * lag
+                if np.any(tw >= 1.0):
+                    raise UnstableLoopError(f"{name}: |T| w reaches {tw.max():.4g} >= 1: no "
+                                            "small-gain proof for the unmodelled lag")
+                e2 = e2 + b.T * b.S * lag / (1.0 - tw)
+        except (UnstableLoopError, ParameterError) as exc:
+            refused.append(str(exc))
+            continue
+        for v in verts:
+            radius[v] = e2 if v not in radius else np.maximum(radius[v], e2)
+    members = [(label(v), v, loops[v][0], MultiplicativeWeight(
+        (om, pointwise(r)), name=f"{label(v)}: interpolation disk")) for v, r in radius.items()]
+    return members, refused
+
+
 __all__ = ["ALIAS_TERMS", "BOX_ROUNDING", "BOX_GRID", "CRUDE_FRACTION", "REFINE_SUBCELLS",
            "RationalFamily", "zoh_variation", "zoh_partials", "magnitude_cells", "pointwise",
-           "CellBounds", "cell_bounds", "loop_cover"]
+           "CellBounds", "cell_bounds", "loop_cover", "vertex_cover"]

@@ -211,6 +211,116 @@ def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.
     return stable, unstable
 
 
+#: Cells of a flexible-mode band proof ``(f_n, zeta, participation)``: ``f_n`` cells must be
+#: narrower than the resonance (``Delta f_n << zeta f_n``; the disks shrink with the square
+#: of the cell width over ``zeta f_n``), ``zeta`` cells geometric.
+MODE_CELLS = (200, 2, 1)
+
+
+def mode_family(params: AMBParameters = AMB_DEFAULT, amplifier_hz: float | None = None,
+                mass: float = 1.0, resistance: float = 1.0) -> RationalFamily:
+    """The bearing with one flexible mode, ``theta = (w_n^2, 2 zeta w_n, p)``: multilinear.
+
+    ``P (s^2 + 2 zeta w_n s + (1 + p) w_n^2) / (s^2 + 2 zeta w_n s + w_n^2)``
+    (:func:`~liftedilc.apps.amb.robust.flexible_plant`).
+    """
+    num0, den0 = bearing_family(params, amplifier_hz).at((mass, resistance))
+
+    def coefficients(theta):
+        a, b, p = theta
+        return (np.polymul(num0, [1.0, b, (1.0 + p) * a]), np.polymul(den0, [1.0, b, a]))
+    return RationalFamily(coefficients, ("w_n^2", "2 zeta w_n", "participation"))
+
+
+def _mode_of(theta) -> tuple:
+    wn = math.sqrt(theta[0])
+    return (wn / (2 * math.pi), theta[1] / (2 * wn), theta[2])
+
+
+def mode_cells(band_hz, zeta, participation, cells=MODE_CELLS) -> list:
+    """Boxes in ``(w_n^2, 2 zeta w_n, p)`` covering ``f_n`` x ``zeta`` x ``p`` cells.
+
+    The image of ``[f_i, f_i+1] x [zeta_l, zeta_l+1]`` lies in ``[w_i^2, w_i+1^2] x [2
+    zeta_l w_i, 2 zeta_l+1 w_i+1]``: the boxes cover the band (and a little more: damping
+    down to ``zeta_min f_i / f_i+1`` at a cell's corner).
+    """
+    nf, nz, npp = (as_int(c, "cells", minimum=1) for c in cells)
+    fe = _edges(*band_hz, nf, False)
+    ze = _edges(*zeta, nz, True)
+    pe = _edges(*participation, npp, False)
+    out = []
+    for i, l, q in itertools.product(range(fe.size - 1), range(ze.size - 1),
+                                     range(pe.size - 1)):
+        w0, w1 = 2 * math.pi * fe[i], 2 * math.pi * fe[i + 1]
+        out.append(((w0**2, 2 * ze[l] * w0, pe[q]), (w1**2, 2 * ze[l + 1] * w1, pe[q + 1])))
+    return out
+
+
+@dataclass(frozen=True)
+class ModeBandProof:
+    """A flexible-mode band proven at one loop: ``upper`` bounds ``sup f`` over every mode
+    of the band (``holds``: ``upper < 1`` and no cell refused); ``refused`` names the cells
+    with no inner-loop stability proof (never certified)."""
+
+    upper: float
+    worst: str
+    members: int
+    cells: int
+    refused: tuple
+    seconds: float
+    check: object
+
+    @property
+    def holds(self) -> bool:
+        return bool(self.upper < 1.0 and not self.refused)
+
+
+def mode_band_proof(Q, L, band_hz, zeta, participation, *, cells=MODE_CELLS,
+                    mass: float = 1.0, resistance: float = 1.0,
+                    amplifier_hz: float | None = None, loop_delay: int = 0,
+                    ilc_delay: int = 0, params: AMBParameters = AMB_DEFAULT,
+                    dt: float = AMB_DT, feedback=None, grid: int = BOX_GRID) -> ModeBandProof:
+    """Prove ``sup_w |Q| |1 - g L| < 1`` for every mode ``f_n`` in ``band_hz``, damping in
+    ``zeta = (zeta_min, zeta_max)``, participation in ``participation = (p1, p2)``.
+
+    At one loop (mass, R, amplifier, loop delay) with the nominal controller; ``Q``, ``L``
+    as :func:`~liftedilc.robust.robust_condition` takes them, ``ilc_delay`` samples of
+    unknown ILC input delay (0 .. ``ilc_delay``). The vertices of :func:`mode_cells` are
+    exact loops, the cells covered by interpolation disks
+    (:func:`~liftedilc.parameter_box.vertex_cover`; ``docs/theory/parameter-boxes.md``).
+    """
+    import time
+
+    from liftedilc.parameter_box import vertex_cover
+    from liftedilc.robust import robust_condition
+
+    t0 = time.perf_counter()
+    fb = amb_feedback(params, dt) if feedback is None else feedback
+    kw = {"params": params, "dt": dt, "feedback": fb}
+
+    def loop_at(theta):
+        lp = bearing_loop(mass, resistance, amplifier_hz, loop_delay, mode=_mode_of(theta),
+                          **kw)
+        return lp.setpoint_to_x, lp.setpoint_to_voltage
+
+    def label(theta):
+        f, z, p = _mode_of(theta)
+        return f"mode {f:.6g} Hz, zeta {z:.4g}, participation {p:+.3g}"
+
+    boxes = mode_cells(band_hz, zeta, participation, cells)
+    members, refused = vertex_cover(mode_family(params, amplifier_hz, mass, resistance),
+                                    boxes, loop_at, dt, M=int(grid), label=label)
+    if not members:
+        return ModeBandProof(math.inf, "", 0, len(boxes), tuple(refused),
+                             time.perf_counter() - t0, None)
+    unc = (InputDelay(ilc_delay), ParametricSet(
+        tuple(m[2] for m in members), labels=tuple(m[0] for m in members),
+        radii=tuple(m[3] for m in members), name="flexible-mode band (vertices, disks)"))
+    chk = robust_condition(members[0][2], Q, L, unc, margins=False)
+    return ModeBandProof(float(chk.upper), chk.worst.label, len(members), len(boxes),
+                         tuple(refused), time.perf_counter() - t0, chk)
+
+
 def scenario_box(o, sc, loops, progress) -> tuple:
     """``(uncertainty or None, loops, unstable)`` of a bearing file's ``[synthesis]``.
 
@@ -255,5 +365,6 @@ def box_design_uncertainty(box: dict, modes: dict | None = None, *,
     return unc, loops, unstable
 
 
-__all__ = ["SENSOR_RANGE", "BOX_CELLS", "BoxMember", "mode_scan", "bearing_family", "box_cells",
+__all__ = ["SENSOR_RANGE", "BOX_CELLS", "MODE_CELLS", "ModeBandProof", "mode_band_proof",
+           "mode_cells", "mode_family", "BoxMember", "mode_scan", "bearing_family", "box_cells",
            "box_uncertainty", "box_design_uncertainty", "scenario_box"]
