@@ -279,7 +279,8 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, cells=MODE_CELLS,
                     mass: float = 1.0, resistance: float = 1.0,
                     amplifier_hz: float | None = None, loop_delay: int = 0,
                     ilc_delay: int = 0, params: AMBParameters = AMB_DEFAULT,
-                    dt: float = AMB_DT, feedback=None, grid: int = BOX_GRID) -> ModeBandProof:
+                    dt: float = AMB_DT, feedback=None, grid: int = BOX_GRID,
+                    decide: bool = False) -> ModeBandProof:
     """Prove ``sup_w |Q| |1 - g L| < 1`` for every mode ``f_n`` in ``band_hz``, damping in
     ``zeta = (zeta_min, zeta_max)``, participation in ``participation = (p1, p2)``.
 
@@ -316,7 +317,7 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, cells=MODE_CELLS,
     unc = (InputDelay(ilc_delay), ParametricSet(
         tuple(m[2] for m in members), labels=tuple(m[0] for m in members),
         radii=tuple(m[3] for m in members), name="flexible-mode band (vertices, disks)"))
-    chk = robust_condition(members[0][2], Q, L, unc, margins=False)
+    chk = robust_condition(members[0][2], Q, L, unc, margins=False, decide=decide)
     return ModeBandProof(float(chk.upper), chk.worst.label, len(members), len(boxes),
                          tuple(refused), time.perf_counter() - t0, chk)
 
