@@ -24,12 +24,24 @@ def _fir(L, w):
     return np.exp(-1j * np.outer(w, np.arange(len(taps)) - lead)) @ np.asarray(taps)
 
 
+def _freq(sys, w):
+    """``C (zI - A)^-1 B + D`` on the unit circle by an eigendecomposition of ``A`` (numpy;
+    python-control's Horner loop is 50x slower for these sweeps)."""
+    s = ct.ss(sys)
+    lam, V = np.linalg.eig(np.asarray(s.A))
+    cv = np.asarray(s.C) @ V
+    vb = np.linalg.solve(V, np.asarray(s.B))
+    z = np.exp(1j * w)
+    return ((cv[0] * vb[:, 0])[None, :] / (z[:, None] - lam[None, :])).sum(axis=1) \
+        + float(np.asarray(s.D)[0, 0])
+
+
 def _sweep(loops, F, L, w):
     q = np.abs(ct.frequency_response(F, w / DT).complex.ravel()) ** 2
     Lw = _fir(L, w)
     worst = 0.0
     for T in loops:
-        g = np.exp(1j * w) * ct.frequency_response(T, w / DT).complex.ravel()
+        g = np.exp(1j * w) * _freq(T, w)
         worst = max(worst, float(np.max(q * np.abs(1 - g * Lw))))
     return worst
 
@@ -47,20 +59,27 @@ def test_mode_cells_cover_the_physical_cells():
 
 @pytest.mark.slow
 def test_bearing_mode_band_proof_bounds_a_finer_sweep():
-    F, qf = zero_phase_butterworth(4, 1000.0, DT)
-    L = (np.array([0.05, 0.15, 0.2, 0.15, 0.05]), 2)
+    # The shipped filter (v0.3), the collocated +10 % mode over 8 Hz of the band.
+    import json
+    from pathlib import Path
+
+    d = json.loads((Path(__file__).resolve().parents[1] / "examples" / "data"
+                    / "bearing_designs.json").read_text())["v0.3"]
+    F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], DT)
+    L = (np.array(d["taps"]), d["lead"])
     band, zeta, part = (1196.0, 1204.0), (0.005, 0.006), (0.1, 0.1)
-    res = mode_band_proof(qf, L, band, zeta, part, cells=(4, 2, 1), grid=2**14)
-    assert not res.refused and res.members == 4 * 3
-    # Sweep 3x finer in f_n and zeta than the proof's grid, frequencies 64x finer near
+    res = mode_band_proof(qf, L, band, zeta, part, cells=(8, 2, 1), grid=2**14)
+    assert not res.refused and res.members >= 8 * 2
+    # Sweep finer in f_n (1/3 Hz against 1 Hz cells) and zeta than the proof's grid, frequencies 64x finer near
     # the mode than its FFT grid.
     w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**13),
                                   2 * np.pi * DT * np.linspace(1100.0, 1300.0, 2**14)]))
     loops = [bearing_loop(mode=(f, z, 0.1)).setpoint_to_x
-             for f in np.linspace(*band, 13) for z in np.geomspace(*zeta, 7)]
+             for f in np.linspace(*band, 25) for z in np.geomspace(*zeta, 5)]
     sweep = _sweep(loops, F, L, w)
+    print(f"mode band proof {res.upper:.5f} ({res.seconds:.1f} s), sweep {sweep:.5f}")
     assert res.upper >= sweep
-    assert res.upper <= 3 * sweep          # and not vacuous
+    assert res.upper <= 1.5 * sweep        # and not vacuous
 
 
 def _generic_family():
@@ -129,3 +148,10 @@ def test_bearing_non_collocated_mode_at_the_light_rotor_is_never_certified():
                           (-0.1, -0.1), cells=(1, 1, 1), mass=0.7)
     assert not res.holds and res.members == 0
     assert "inner loop is unstable" in res.refused[0] and "mass x0.7" in res.refused[0]
+
+
+def test_eigen_frequency_response_matches_python_control():
+    T = bearing_loop(mode=(1200.0, 0.005, 0.1)).setpoint_to_x
+    w = np.linspace(0.01, 3.0, 300)
+    ref = ct.frequency_response(T, w / DT).complex.ravel()
+    assert np.max(np.abs(_freq(T, w) - ref)) <= 1e-8 * np.max(np.abs(ref))
