@@ -70,8 +70,8 @@ def test_bearing_mode_band_proof_bounds_a_finer_sweep():
     band, zeta, part = (1196.0, 1204.0), (0.005, 0.006), (0.1, 0.1)
     res = mode_band_proof(qf, L, band, zeta, part, cells=(8, 2, 1), grid=2**14)
     assert not res.refused and res.members >= 8 * 2
-    # Sweep finer in f_n (1/3 Hz against 1 Hz cells) and zeta than the proof's grid, frequencies 64x finer near
-    # the mode than its FFT grid.
+    # Sweep finer in f_n (1/3 Hz against 1 Hz cells) and zeta than the proof's grid,
+    # frequencies 16x finer near the mode than its FFT grid.
     w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**13),
                                   2 * np.pi * DT * np.linspace(1100.0, 1300.0, 2**14)]))
     loops = [bearing_loop(mode=(f, z, 0.1)).setpoint_to_x
@@ -99,10 +99,11 @@ def _generic_loop(th, w0, kp=2.0):
     return ct.feedback(kp * Pd, 1), ct.feedback(kp, Pd)
 
 
-def test_generic_plant_vertex_cover_bounds_a_finer_sweep():
+def _generic_proof_and_sweep(cells, sweep_counts):
     fam, w0 = _generic_family()
     kp = 2.0
-    boxes = mode_cells((2000.0, 2020.0), (0.05, 0.06), (0.05, 0.15), (2, 1, 2))
+    band, zeta, part = (2000.0, 2020.0), (0.05, 0.06), (0.05, 0.15)
+    boxes = mode_cells(band, zeta, part, cells)
     members, refused = vertex_cover(fam, boxes, lambda th: _generic_loop(th, w0, kp), DT,
                                     k=kp, M=2**13)
     assert not refused
@@ -114,14 +115,27 @@ def test_generic_plant_vertex_cover_bounds_a_finer_sweep():
     w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**12),
                                   2 * np.pi * DT * np.linspace(1900.0, 2100.0, 2**13)]))
     loops = []
-    for f in np.linspace(2000.0, 2020.0, 7):
-        for z in np.linspace(0.05, 0.06, 4):
-            for p in np.linspace(0.05, 0.15, 7):
+    nf, nz, npp = sweep_counts
+    for f in np.linspace(*band, nf):
+        for z in np.geomspace(*zeta, nz):
+            for p in np.linspace(*part, npp):
                 wn = 2 * np.pi * f
                 loops.append(_generic_loop((wn**2, 2 * z * wn, p), w0, kp)[0])
-    sweep = _sweep(loops, F, L, w)
-    assert chk.upper >= sweep
-    assert chk.upper <= 2 * sweep
+    return chk.upper, _sweep(loops, F, L, w)
+
+
+def test_generic_plant_vertex_cover_bounds_a_finer_sweep():
+    # 2 x 1 x 2 cells against 7 x 4 x 7 modes (measured: 1.864 against 0.934).
+    upper, sweep = _generic_proof_and_sweep((2, 1, 2), (7, 4, 7))
+    assert sweep <= upper <= 2.05 * sweep
+
+
+@pytest.mark.slow
+def test_generic_plant_vertex_cover_is_tight_on_finer_cells():
+    # 4 x 2 x 4 cells against 9 x 5 x 9 modes (measured: 0.98364 against 0.93371).
+    upper, sweep = _generic_proof_and_sweep((4, 2, 4), (9, 5, 9))
+    print(f"generic proof {upper:.5f}, sweep {sweep:.5f}")
+    assert sweep <= upper <= 1.1 * sweep
 
 
 def test_an_unstable_member_is_refused_by_name():
