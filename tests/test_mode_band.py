@@ -71,7 +71,7 @@ def test_bearing_mode_band_proof_bounds_a_finer_sweep():
     res = mode_band_proof(qf, L, band, zeta, part, cells=(8, 2, 1), grid=2**14)
     assert not res.refused and res.members >= 8 * 2
     # Sweep finer in f_n (1/3 Hz against 1 Hz cells) and zeta than the proof's grid,
-    # frequencies 16x finer near the mode than its FFT grid.
+    # frequencies 0.012 Hz apart in 1.1-1.3 kHz (the proof's FFT cells: 6.1 Hz).
     w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**13),
                                   2 * np.pi * DT * np.linspace(1100.0, 1300.0, 2**14)]))
     loops = [bearing_loop(mode=(f, z, 0.1)).setpoint_to_x

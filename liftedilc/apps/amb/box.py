@@ -16,8 +16,10 @@ the cell's second partials (:func:`box_cells`, ``docs/theory/parameter-boxes.md`
   of the cell stable and bounds ``|S|``, ``|T|``, ``|V|`` over it; the lag adds its disk.
 
 :func:`mode_scan` sweeps a flexible rotor mode over its band (sampled) and names the
-members whose inner loop is unstable. ``tests/test_parameter_box.py`` checks the cover
-against dense sweeps of the box finer than its cells.
+members whose inner loop is unstable; :func:`mode_band_proof` proves a band at one loop
+(the same vertex cover in ``(w_n^2, 2 zeta w_n, p)``, :func:`mode_family`).
+``tests/test_parameter_box.py`` and ``tests/test_mode_band.py`` check the covers against
+dense sweeps finer than their cells.
 """
 
 from __future__ import annotations
@@ -289,6 +291,25 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, cells=MODE_CELLS,
     unknown ILC input delay (0 .. ``ilc_delay``). The vertices of :func:`mode_cells` are
     exact loops, the cells covered by interpolation disks
     (:func:`~liftedilc.parameter_box.vertex_cover`; ``docs/theory/parameter-boxes.md``).
+    ``decide``: stop refining once the verdict is decided (a looser, faster bound).
+
+    Returns
+    -------
+    ModeBandProof
+        The bound over every stable-proven cell, the limiting vertex, and the refused
+        cells by name (an unstable inner loop, or no small-gain proof: never certified).
+
+    Examples
+    --------
+    The non-collocated -10 % mode at the light rotor (mass x0.7): the inner loop is
+    unstable, so nothing is certified and the member is named.
+
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb.box import mode_band_proof
+    >>> res = mode_band_proof(1.0, ([0.3], 0), (1196.0, 1200.0), (0.005, 0.0055),
+    ...                       (-0.1, -0.1), cells=(1, 1, 1), mass=0.7)
+    >>> res.holds, res.members, "inner loop is unstable" in res.refused[0]
+    (False, 0, True)
     """
     import time
 
