@@ -59,7 +59,9 @@ def test_mode_cells_cover_the_physical_cells():
 
 @pytest.mark.slow
 def test_bearing_mode_band_proof_bounds_a_finer_sweep():
-    # The shipped filter (v0.3), the collocated +10 % mode over 8 Hz of the band.
+    # The shipped filter (v0.3), the collocated +10 % mode over 4 Hz at the band edge
+    # (where the mode sets the sup: 0.958 at 1100 Hz; above 1.15 kHz the sup, 0.7136, is
+    # set away from the mode).
     import json
     from pathlib import Path
 
@@ -67,13 +69,13 @@ def test_bearing_mode_band_proof_bounds_a_finer_sweep():
                     / "bearing_designs.json").read_text())["v0.3"]
     F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], DT)
     L = (np.array(d["taps"]), d["lead"])
-    band, zeta, part = (1196.0, 1204.0), (0.005, 0.006), (0.1, 0.1)
+    band, zeta, part = (1100.0, 1104.0), (0.005, 0.0055), (0.1, 0.1)
     res = mode_band_proof(qf, L, band, zeta, part, cells=(8, 2, 1), grid=2**14)
     assert not res.refused and res.members >= 8 * 2
-    # Sweep finer in f_n (1/3 Hz against 1 Hz cells) and zeta than the proof's grid,
-    # frequencies 0.012 Hz apart in 1.1-1.3 kHz (the proof's FFT cells: 6.1 Hz).
+    # Sweep finer in f_n (1/6 Hz against 1/2 Hz cells) and zeta than the proof's grid,
+    # frequencies 0.012 Hz apart in 1.0-1.4 kHz (the proof's FFT cells: 6.1 Hz).
     w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**13),
-                                  2 * np.pi * DT * np.linspace(1100.0, 1300.0, 2**14)]))
+                                  2 * np.pi * DT * np.linspace(1000.0, 1400.0, 2**15)]))
     loops = [bearing_loop(mode=(f, z, 0.1)).setpoint_to_x
              for f in np.linspace(*band, 25) for z in np.geomspace(*zeta, 5)]
     sweep = _sweep(loops, F, L, w)
