@@ -171,7 +171,9 @@ def _noreset_line(path: Path, ok: bool) -> tuple[bool, str]:
     """The verdict line of a no-reset certificate (the model it proves named)."""
     import json
 
-    rec = json.loads(path.read_text(encoding="utf-8"))
+    from liftedilc.certification.certificate import _decode
+
+    rec = _decode(json.loads(path.read_text(encoding="utf-8")), path.name)
     return ok and rec["verdict"] == "monotonic", (
         f"  {path.name}: {rec['verdict']} ({rec['model']} model) -- ||M||_W <= "
         f"{_bound(rec['bound'])}; reset map ||T||_2 <= {_bound(rec['reset']['upper'])}")

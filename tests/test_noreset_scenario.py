@@ -111,3 +111,25 @@ def test_synthesize_certifies_the_designed_law_for_the_no_reset_map(tmp_path):
     assert rec["verdict"] in ("monotonic", "not monotonic", "divergent", "inconclusive")
     assert rec["reset"]["upper"] > 0
     assert "Model proven: no reset" in (out / "report.html").read_text()
+
+
+@pytest.mark.slow
+def test_verify_folder_recomputes_the_no_reset_claim(tmp_path):
+    """`liftedilc verify DIR` on a certify folder of a no-reset scenario: the no-reset
+    certificate is recomputed from its embedded scenario; an edited bound is named."""
+    import json as _json
+
+    from liftedilc.cli import main
+
+    out = tmp_path / "ub"
+    assert main(["certify", str(ROOT / "examples" / "unbalance.toml"), "--out", str(out)]) == 0
+    assert main(["verify", str(out)]) == 0
+    path = out / "noreset-certificate.json"
+    doc = _json.loads(path.read_text())
+    doc["bound"] = doc["bound"] * 0.9            # a better bound than was proven
+    from liftedilc.scenario.claims import claim_hash
+
+    doc.pop("claim_sha256")
+    doc["claim_sha256"] = claim_hash(doc)        # even with the hash recomputed
+    path.write_text(_json.dumps(doc))
+    assert main(["verify", str(out)]) == 1

@@ -885,7 +885,13 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
         _verify_synthesis(folder, res)
     elif schemas.get("robust-check.json") == SCENARIO_CHECK_SCHEMA:
         _verify_scenario_check(folder, res)
-    known = {FILTER_SCHEMA, ROBUST_SCHEMA, SCENARIO_CHECK_SCHEMA}
+    from liftedilc.scenario.noreset import NORESET_CLAIM_SCHEMA, verify_noreset_claim
+
+    for name, schema in schemas.items():
+        if schema == NORESET_CLAIM_SCHEMA:      # recomputed from its embedded scenario
+            res.checked.append(name)
+            res.problems.extend(verify_noreset_claim(folder / name))
+    known = {FILTER_SCHEMA, ROBUST_SCHEMA, SCENARIO_CHECK_SCHEMA, NORESET_CLAIM_SCHEMA}
     for name, schema in schemas.items():
         if schema not in known:
             # A result file that states numbers but stores nothing that regenerates them

@@ -25,15 +25,15 @@ same; the run's prediction then rests on this certificate.
 
 from __future__ import annotations
 
-import json
 import warnings
 
 import control as ct
 import numpy as np
 
+from liftedilc.certification.certificate import _decode, _encode
 from liftedilc.certification.noreset import NoResetCertificate, certify_noreset
 from liftedilc.certification.sections import has_sections
-from liftedilc.errors import NotTrialPeriodicWarning, ScenarioError
+from liftedilc.errors import LiftedILCError, NotTrialPeriodicWarning, ScenarioError
 from liftedilc.laws.base import input_length
 from liftedilc.noreset import noreset_model
 from liftedilc.periodic import check_trial_periodic, converged_error
@@ -167,6 +167,18 @@ def noreset_outputs(model, progress=lambda s: None) -> tuple[list[str], dict[str
     opts = noreset_options(sc.raw, sc.source)
     if opts.reset and opts.disturbance is None:
         return [], {}
+    from liftedilc.scenario.claims import scenario_section, seal
+
+    lines, rec = _noreset_record(model, opts, progress)
+    # A claim: the scenario that regenerates it travels with it (liftedilc verify DIR).
+    # Non-finite bounds (an inconclusive certificate) as the certificates write them.
+    body = _encode({k: v for k, v in rec.items() if k != "schema"})
+    body["scenario"] = scenario_section(sc)
+    return lines, {"noreset-certificate.json": seal(NORESET_CLAIM_SCHEMA, body)}
+
+
+def _noreset_record(model, opts: NoResetOptions, progress) -> tuple[list[str], dict]:
+    """The report lines and the certificate record of the no-reset part."""
     progress("building the no-reset model (trials back to back)")
     m = noreset_model(disturbance_loop(model, opts), model.law)
     progress("certifying the no-reset map")
@@ -182,15 +194,98 @@ def noreset_outputs(model, progress=lambda s: None) -> tuple[list[str], dict[str
             warnings.simplefilter("always", NotTrialPeriodicWarning)
             periodic = check_trial_periodic(opts.disturbance, m.n_in, m.dt, result=res)
         for c in caught:
-            warnings.warn(str(c.message), NotTrialPeriodicWarning, stacklevel=2)
+            warnings.warn(str(c.message), NotTrialPeriodicWarning, stacklevel=3)
             lines.append(f"WARNING: {c.message}")
         lines.append(f"Periodic disturbance: {res.describe()}.")
         rec["disturbance"] = {"trial_periodic": periodic, "theta": res.theta,
                               "samples_per_period": res.samples_per_period,
                               "converged_rms": res.converged,
                               "feedback_only_rms": res.feedback_only, "gain": res.gain}
-    return lines, {"noreset-certificate.json": json.dumps(rec, indent=1, default=float) + "\n"}
+    return lines, rec
 
 
-__all__ = ["DISTURBANCE_KEYS", "NORESET_DENSE_MAX_N", "NoResetOptions", "noreset_options",
-           "disturbance_loop", "noreset_outputs"]
+#: Schema of ``noreset-certificate.json`` (a claim: its scenario embedded, its own hash).
+NORESET_CLAIM_SCHEMA = "liftedilc.certification.noreset/1"
+#: Relative agreement of a re-computed no-reset bound with the stored one (the bound is
+#: also compared one-sidedly: a stored bound below the recomputed one never verifies).
+NORESET_VERIFY_RTOL = 1e-6
+
+
+def verify_noreset_claim(path) -> list[tuple]:
+    """Recompute ``noreset-certificate.json`` from its embedded scenario.
+
+    Parameters
+    ----------
+    path : path
+        The claim file.
+
+    Returns
+    -------
+    list of tuple
+        ``(field, stored, recomputed)`` for every disagreement (empty: it verifies).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5},
+    ...                     "trial": {"N": 20, "dt": 0.01, "reset": False}})
+    >>> _, files = noreset_outputs(build_model(sc))
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "noreset-certificate.json"
+    >>> _ = path.write_text(files["noreset-certificate.json"])
+    >>> verify_noreset_claim(path)
+    []
+    """
+    from pathlib import Path
+
+    from liftedilc.scenario.build import build_model
+    from liftedilc.scenario.claims import read_claim_text, scenario_from_section
+
+    path = Path(path)
+    name = path.name
+    try:
+        raw = read_claim_text(path.read_text(encoding="utf-8"), name, NORESET_CLAIM_SCHEMA)
+        sc = scenario_from_section(raw["scenario"], name)
+        doc = _decode({k: v for k, v in raw.items() if k != "scenario"}, name)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotTrialPeriodicWarning)
+            _, rec = _noreset_record(build_model(sc), noreset_options(sc.raw, sc.source),
+                                     lambda s: None)
+    except (LiftedILCError, KeyError, TypeError, ValueError, OSError) as exc:
+        return [(name, "recomputable", f"cannot recompute: {exc}")]
+    out = []
+    for key in ("verdict", "model", "space"):
+        if doc.get(key) != rec.get(key):
+            out.append((f"{name}: {key}", doc.get(key), rec.get(key)))
+    for where, a, b in (("bound", doc.get("bound"), rec.get("bound")),
+                        ("reset.upper", doc.get("reset", {}).get("upper"),
+                         rec["reset"]["upper"])):
+        if not _bound_ok(a, b):
+            out.append((f"{name}: {where}", a, b))
+    if ("disturbance" in doc) != ("disturbance" in rec):
+        out.append((f"{name}: disturbance", "disturbance" in doc, "disturbance" in rec))
+    elif "disturbance" in rec:
+        for key, b in rec["disturbance"].items():
+            a = doc["disturbance"].get(key)
+            same = a == b if isinstance(b, bool) or b is None else (
+                isinstance(a, (int, float)) and abs(a - b) <= NORESET_VERIFY_RTOL * abs(b))
+            if not same:
+                out.append((f"{name}: disturbance.{key}", a, b))
+    return out
+
+
+def _bound_ok(stored, recomputed) -> bool:
+    """A stored upper bound agrees with, and is not below, the recomputed (proven) one."""
+    if not isinstance(stored, (int, float)) or isinstance(stored, bool):
+        return False
+    if not np.isfinite(recomputed):
+        return stored == recomputed
+    return (abs(stored - recomputed) <= NORESET_VERIFY_RTOL * abs(recomputed)
+            and stored >= recomputed * (1 - 1e-12))
+
+
+__all__ = ["DISTURBANCE_KEYS", "NORESET_DENSE_MAX_N", "NORESET_CLAIM_SCHEMA",
+           "NORESET_VERIFY_RTOL", "NoResetOptions", "noreset_options", "disturbance_loop",
+           "noreset_outputs", "verify_noreset_claim"]
