@@ -665,7 +665,7 @@ def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -
            *_physical_design_lines(phy), *_trial_table_lines(res),
            *_disturbance_lines(phy, res),
            *_cross_check_lines(phy, res, time_domain=time_domain, nonlinear=nonlinear),
-           f"[{time.perf_counter() - t_start:.1f} s]"]
+           f"(computed in {time.perf_counter() - t_start:.1f} s)"]
     return "\n".join(out)
 
 __all__ = ["PRESET_NAMES", "SCHEMES", "PAPER_P", "PAPER_Q", "PAPER_L", "REPORT_TRIALS",
