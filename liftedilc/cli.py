@@ -256,11 +256,13 @@ def _init_run(args) -> dict:
     generic = is_generic(read_toml(args.scenario))
     if getattr(args, "design", None) is not None:
         if not generic:
+            from liftedilc.apps.amb.claims import init_bearing_design
             from liftedilc.scenario.trials import RunError
 
-            raise RunError(f"init --design takes a generic scenario file; {args.scenario} is "
-                           "a bearing preset file (its synthesize folder is run by "
-                           "liftedilc init on that file)")
+            if args.start != "zero":
+                raise RunError("--start reference is for a generic scenario with a [loop]")
+            return init_bearing_design(args.scenario, args.design, args.out,
+                                       progress=_progress(args))
         from liftedilc.scenario.designrun import init_from_design
 
         return init_from_design(args.scenario, args.design, args.out,
@@ -340,6 +342,7 @@ def _cmd_verify(args) -> int:
 
 
 def _cmd_verify_folder(args) -> int:
+    import liftedilc.apps.amb.claims  # noqa: F401  (registers the bearing's claim files)
     from liftedilc.scenario.claims import verify_folder
     from liftedilc.scenario.runcheck import verify_run
 
@@ -376,6 +379,7 @@ def _add_status_command(sub) -> None:
 
 
 def _cmd_export(args) -> int:
+    import liftedilc.apps.amb.claims  # noqa: F401  (registers the bearing's claim files)
     from liftedilc.scenario.export import export_design
 
     files = export_design(args.design, args.format, args.out, force=args.force,

@@ -323,6 +323,109 @@ def test_synthesize_ships_the_robust_q_filtered_design(synthesized):
         assert text in page, text
 
 
+def _bearing_law_by_hand(filt: dict, u: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """``u_next = Q (u + L e)`` from filter.json's numbers: numpy convolution for L, scipy
+    forward-backward filtering (zero initial state) for the zero-phase Q."""
+    import scipy.signal as sig
+
+    law = filt["law"]
+    taps, b, a = np.asarray(law["taps"]), np.asarray(law["q_num"]), np.asarray(law["q_den"])
+    assert law["zero_phase"] is True and law["lead"] == filt["lead"]
+    x = u + np.convolve(taps, e)[:u.size]
+    return sig.lfilter(b, a, sig.lfilter(b, a, x)[::-1])[::-1]
+
+
+@pytest.mark.slow
+def test_bearing_folder_verifies_and_init_design_runs_the_certified_law(synthesized, tmp_path,
+                                                                         capsys):
+    _, _, out = synthesized
+    capsys.readouterr()
+    assert main(["verify", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "folder verified" in printed
+    for name in ("certificate.json", "filter.json", "robust.json", "compensation.json"):
+        assert name in printed, name
+    assert main(["verify", str(out / "robust.json")]) == 0       # a claim: its folder
+    run = tmp_path / "run"
+    assert main(["init", str(out.parent / "s.toml"), "--design", str(out), "--out", str(run),
+                 "--quiet"]) == 0
+    filt = json.loads((out / "filter.json").read_text())
+    body = json.loads((run / "run.json").read_text())["body"]
+    assert body["origin"]["filter_sha256"] == filt["claim_sha256"]
+    N, dt, lead = 200, filt["law"]["dt"], filt["law"]["lead"]
+    u = np.loadtxt(run / "u_0.csv", delimiter=",", skiprows=1)[:, 1]
+    assert u.size == N + lead and not np.any(u)
+    rng = np.random.default_rng(4)
+    for k in range(2):
+        e = 1e-6 * np.sin(2 * np.pi * 477.0 * dt * np.arange(1, N + 1)) + \
+            1e-8 * rng.standard_normal(N)
+        ef = tmp_path / f"e_{k}.csv"
+        ef.write_text("time [s], e [m]\n" + "".join(f"{(j + 1) * dt!r}, {v!r}\n"
+                                                    for j, v in enumerate(e)))
+        # Made-up errors: the prediction need not hold; the law is what is tested.
+        assert main(["learn", str(run), "--error", str(ef), "--accept-mismatch"]) in (0, 1)
+        u_next = np.loadtxt(run / f"u_{k + 1}.csv", delimiter=",", skiprows=1)[:, 1]
+        ref = _bearing_law_by_hand(filt, u, e)
+        assert np.max(np.abs(u_next - ref)) <= 1e-12 * np.max(np.abs(ref))
+        u = u_next
+
+
+def _tampered(out: Path, tmp: Path, name: str, edit, rehash: bool = True) -> Path:
+    from liftedilc.scenario.claims import claim_hash
+
+    forged = tmp / f"forged-{name}-{rehash}"
+    shutil.copytree(out, forged)
+    doc = json.loads((forged / name).read_text())
+    edit(doc)
+    if rehash:
+        doc["claim_sha256"] = claim_hash(doc)
+    (forged / name).write_text(json.dumps(doc))
+    return forged
+
+
+@pytest.mark.slow
+def test_bearing_folder_tamperings_are_named(synthesized, tmp_path, capsys):
+    from liftedilc.scenario.claims import verify_folder
+
+    _, _, out = synthesized
+
+    def tap(d):
+        d["law"]["taps"][3] *= 1.01
+
+    def lower(d):
+        d["upper"] *= 0.9
+
+    def dc(d):
+        d["taps"][0] += 1e-4
+
+    def plant(d):
+        # Another bearing, consistently forged: text, its hash and its tables.
+        import hashlib
+        import tomllib
+
+        text = d["bearing"]["text"] + "\n[plant]\nmass = 1.7\n"
+        d["bearing"].update(text=text, sha256=hashlib.sha256(text.encode()).hexdigest(),
+                            tables=tomllib.loads(text))
+
+    cases = [("filter.json", tap, True), ("filter.json", tap, False),
+             ("robust.json", lower, True), ("compensation.json", dc, True),
+             ("filter.json", plant, True)]
+    for name, edit, rehash in cases:
+        forged = _tampered(out, tmp_path, name, edit, rehash)
+        res = verify_folder(forged)
+        assert not res.ok and any(p[0].startswith(name) for p in res.problems), (
+            name, res.problems)
+        capsys.readouterr()
+        assert main(["verify", str(forged)]) == 1
+        assert name in capsys.readouterr().out
+    # init --design refuses a forged folder and writes nothing.
+    forged = _tampered(out, tmp_path, "filter.json", tap, True)
+    run = tmp_path / "r"
+    assert main(["init", str(out.parent / "s.toml"), "--design", str(forged), "--out",
+                 str(run), "--quiet"]) == 1
+    assert not run.exists()
+
+
 def test_synthesize_refuses_the_published_preset(tmp_path, capsys):
     scen = tmp_path / "p.toml"
     scen.write_text('preset = "tang2019-published"\n[trial]\nN = 100\ntrials = 30\n')

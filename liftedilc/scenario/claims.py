@@ -408,6 +408,53 @@ class FolderVerification:
         return "\n".join(lines)
 
 
+#: Application extensions (the layering keeps ``scenario`` below ``apps``: an application
+#: registers its checks here when it is imported). ``APPLICATIONS[name](filter, where)``:
+#: the problems of a ``filter.json`` whose ``application`` is ``name`` (after the generic
+#: checks); ``CHECKERS[schema] = (file name, check(doc, filter, where))``: a claim file of
+#: that application, bound to ``filter.json``.
+APPLICATIONS: dict = {}
+CHECKERS: dict = {}
+
+
+def register_application(name: str, check) -> None:
+    """Register the ``filter.json`` check of an application's synthesis."""
+    APPLICATIONS[name] = check
+
+
+def register_checker(filename: str, schema: str, check) -> None:
+    """Register an application's claim file (``schema``), bound to ``filter.json``."""
+    CHECKERS[schema] = (filename, check)
+
+
+def _verify_application(folder: Path, filt: dict, schemas: dict,
+                        res: FolderVerification) -> None:
+    """An application's folder: its filter check, then each of its claim files."""
+    app = filt.get("application")
+    if app not in APPLICATIONS:
+        res.problems.append(("filter.json: application", app, "no checker registered for it"))
+        return
+    try:
+        res.problems.extend(APPLICATIONS[app](filt, "filter.json"))
+    except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
+        res.problems.append(("filter.json", "recomputable", f"cannot recompute: {exc}"))
+    for schema, (name, check) in CHECKERS.items():
+        if not (folder / name).exists():
+            if name == "robust.json":
+                res.problems.append((name, "written by synthesize", "missing"))
+            continue
+        doc = _load_claim(folder / name, schema, res)
+        if doc is None:
+            continue
+        if doc.get("binds", {}).get("filter.json") != filt["claim_sha256"]:
+            res.problems.append((f"{name}: binds filter.json",
+                                 doc.get("binds", {}).get("filter.json"), filt["claim_sha256"]))
+        try:
+            res.problems.extend(check(doc, filt, name))
+        except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
+            res.problems.append((name, "recomputable", f"cannot recompute: {exc}"))
+
+
 def _verify_certificate_file(path: Path, res: FolderVerification, operator=None):
     from liftedilc.certification.verify import verify_certificate
 
@@ -458,10 +505,10 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
     for p in certs:
         _verify_certificate_file(p, res, _claimed_map(folder, p, schemas))
     if schemas.get("filter.json") == FILTER_SCHEMA:
-        _verify_synthesis(folder, res)
+        _verify_synthesis(folder, res, schemas)
     elif schemas.get("robust-check.json") == SCENARIO_CHECK_SCHEMA:
         _verify_scenario_check(folder, res)
-    known = {FILTER_SCHEMA, ROBUST_SCHEMA, SCENARIO_CHECK_SCHEMA}
+    known = {FILTER_SCHEMA, ROBUST_SCHEMA, SCENARIO_CHECK_SCHEMA, *CHECKERS}
     for name, schema in schemas.items():
         if schema not in known:
             # A result file that states numbers but stores nothing that regenerates them
@@ -501,7 +548,7 @@ def _schema(path: Path) -> str | None:
     return doc.get("schema") if isinstance(doc, dict) else None
 
 
-def _verify_synthesis(folder: Path, res: FolderVerification) -> None:
+def _verify_synthesis(folder: Path, res: FolderVerification, schemas: dict) -> None:
     filt = _load_claim(folder / "filter.json", FILTER_SCHEMA, res)
     if filt is None:
         return
@@ -515,6 +562,9 @@ def _verify_synthesis(folder: Path, res: FolderVerification) -> None:
         res.problems.append(("filter.json: binds certificate.json", bound,
                              cert.to_dict()["certificate_sha256"]))
     res.problems.extend(_check_law_map(filt, cert, "filter.json"))
+    if "application" in filt:
+        _verify_application(folder, filt, schemas, res)
+        return
     if filt.get("law", {}).get("type") != "q-filtered":
         return                                   # a MIMO FIR design has no robust check
     rpath = folder / "robust-check.json"
@@ -576,4 +626,5 @@ __all__ = ["FILTER_SCHEMA", "ROBUST_SCHEMA", "SCENARIO_CHECK_SCHEMA", "scenario_
            "scenario_from_section",
            "scenario_mismatch", "synthesis_claims", "mimo_synthesis_claims", "law_table",
            "verify_folder", "FolderVerification",
-           "DesignFolder", "DesignNotVerified", "load_design", "law_scenario"]
+           "DesignFolder", "DesignNotVerified", "load_design", "law_scenario",
+           "register_application", "register_checker"]

@@ -69,6 +69,17 @@ def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
     tables = dict(user.raw)
     tables["law"] = law_table(folder.filter["law"])
     sc = parse_generic(tables, source=user.source, base=Path(scenario).resolve().parent)
+    return run_certified_law(sc, folder, design, out, scenario, progress=say, start=start)
+
+
+def run_certified_law(sc, folder, design, out, scenario, *, progress=None,
+                      start: str = "zero", sigma: float | None = None) -> dict:
+    """Write the run of the verified design ``folder`` whose law ``sc`` carries.
+
+    ``sc``: a generic scenario whose ``[law]`` is the design's (an application passes the
+    design's own stored scenario); ``sigma`` overrides its ``[noise] sigma``.
+    """
+    say = progress or (lambda m: None)
     say(f"building the certified law on the lifted plant (N = {sc.N})")
     model = build_model(sc)
     cert = folder.certificate
@@ -79,7 +90,8 @@ def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
         name=sc.name, N=sc.N, dt=sc.dt, G=model.G, law=model.law, certificate=cert,
         space=model.space, shift=model.shift, units=sc.units, scenario_data=raw,
         data_files={name: src.read_bytes() for name, src in copies.items()},
-        source=str(Path(scenario).resolve()), tolerance=sc.tolerance, sigma=sc.sigma,
+        source=str(Path(scenario).resolve()), tolerance=sc.tolerance,
+        sigma=sc.sigma if sigma is None else sigma,
         u_max=sc.u_max, du_max=sc.du_max, outputs=p, inputs=m,
         channel=_generic_channel(sc) + f"; law from {design} (filter.json {filt_hash[:12]})",
         origin={"design": str(Path(design).resolve()), "filter_sha256": filt_hash,
@@ -89,5 +101,4 @@ def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
     return _write_run(run_design, Path(out), check_rebuild=True)
 
 
-
-__all__ = ["init_from_design"]
+__all__ = ["init_from_design", "run_certified_law"]

@@ -302,10 +302,10 @@ def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
     return out
 
 
-def _compensation_json(comp: dict) -> str:
+def _compensation_body(comp: dict) -> dict:
     """``compensation.json``: the design's own fields, then the checks and the comparison."""
     d = comp["design"]
-    return json.dumps({
+    return json.loads(json.dumps({
         **d.to_dict(),
         "dc_exact": comp["dc_exact"], "dc_exact_formula": "-R/k_i",
         "dc_relative_error": comp["dc_relative_error"],
@@ -315,7 +315,7 @@ def _compensation_json(comp: dict) -> str:
                       "d_hat; noise_rms = rms of T_f d_hat (exact, discrete Lyapunov)",
         "noise_monte_carlo": comp["noise_monte_carlo"],
         "v01_design": comp["v01_design"].to_dict(),
-        "comparison": comp["rows"]}, indent=1)
+        "comparison": comp["rows"]}, default=float))
 
 
 # -- the job, step by step -------------------------------------------------------------
@@ -702,11 +702,15 @@ def _add_compensation(report: Report, sc: Scenario, comp: dict) -> None:
                 "2^15 frequencies.", css_class="note")
 
 
-def _robust_files(design, cert, N: int, comp: dict | None, claims: list[str]) -> dict:
+def _robust_files(sf: ScenarioFile, design, cert, N: int, comp: dict | None,
+                  claims: list[str]) -> dict:
+    """The folder's claim files (:mod:`liftedilc.apps.amb.claims`), the certificate, the pickle."""
     import control as ct
 
+    from liftedilc.apps.amb.claims import bearing_claims
+
     L_causal = ct.tf(design.taps, np.r_[1.0, np.zeros(design.taps.size - 1)], design.dt)
-    filter_json = json.dumps({
+    record = {
         **design.to_dict(),
         "convention": "taps[j] = l_(j - lead); L(z) = z^lead * causal_part(z); the input "
                       "window starts lead samples before the error window. Q = F(z) F(1/z): "
@@ -714,16 +718,13 @@ def _robust_files(design, cert, N: int, comp: dict | None, claims: list[str]) ->
                       "signal again (zero-phase), over the whole input window",
         "claims": claims,
         "certificate": {"N": N, "claim": "nominal monotonic (T_u at N)", "verdict": cert.verdict,
-                        "upper": float(cert.upper), "lower": float(cert.lower)},
-    }, indent=1)
-    files = {"filter.json": filter_json,
-             "filter.pkl": pickle.dumps({"L_causal": L_causal, "lead": design.lead,
-                                         "Q_forward": design.Q_forward, "zero_phase": True}),
-             "robust.json": json.dumps({"claim": "robust monotonic (frequency condition)",
-                                        **design.check.to_dict()}, indent=1),
-             "certificate.json": cert.to_json()}
-    if comp is not None:
-        files["compensation.json"] = _compensation_json(comp)
+                        "upper": float(cert.upper), "lower": float(cert.lower)}}
+    text = Path(sf.source).read_text(encoding="utf-8")
+    files = bearing_claims(sf, text, design, N, cert, record, comp,
+                           None if comp is None else _compensation_body(comp))
+    files["filter.pkl"] = pickle.dumps({"L_causal": L_causal, "lead": design.lead,
+                                        "Q_forward": design.Q_forward, "zero_phase": True})
+    files["certificate.json"] = cert.to_json()
     return files
 
 
@@ -787,7 +788,7 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     _add_robust_comparison(report, sc, comparison, o.reference_amplitude)
     if comp is not None:
         _add_compensation(report, sc, comp)
-    files = _robust_files(design, cert, N, comp, claims)
+    files = _robust_files(sf, design, cert, N, comp, claims)
     progress(f"writing {out}")
     return report.write(out, force=force, extra_files=files)
 

@@ -1,0 +1,278 @@
+"""The bearing's ``synthesize`` folder as claim files (:mod:`liftedilc.scenario.claims`).
+
+``liftedilc synthesize BEARING.toml --out DIR`` writes the generic claim format, so
+``liftedilc verify DIR`` and ``liftedilc init BEARING.toml --design DIR`` work on it:
+
+``filter.json`` (:data:`~liftedilc.scenario.claims.FILTER_SCHEMA`, ``application =
+"amb"``)
+    The design's record, ``law`` (taps, lead, the zero-phase Butterworth Q as order,
+    cutoff and ``q_num``/``q_den``), ``bearing`` (the scenario file's text, its SHA-256
+    and its parsed tables) and ``scenario``: the generic scenario of the lifted map the law
+    was certified on -- the nominal loop's setpoint-to-displacement Markov parameters
+    (``N + lead + 1`` samples, 17 significant digits) as an impulse-response plant.
+    Verification rebuilds the nominal loop from ``bearing`` and checks those Markov
+    parameters (:data:`IMPULSE_RTOL`), then the generic checks: the law's trial map is the
+    certificate's operator and ``binds`` holds.
+``robust.json`` (:data:`ROBUST_SCHEMA`)
+    The robust frequency check over the scenario's uncertainty, bound to ``filter.json``;
+    verification rebuilds the uncertainty model from ``bearing`` (the same calls as the
+    synthesis) and recomputes :func:`liftedilc.robust.robust_condition` (``decide=True``,
+    as synthesized): the verdict, the bound (:data:`~liftedilc.scenario.claims.ROBUST_RTOL`)
+    and the number of members.
+``compensation.json`` (:data:`COMPENSATION_SCHEMA`)
+    The compensation gain, bound to ``filter.json``; verification recomputes its DC gain
+    ``sum(taps)`` against ``-R/k_i`` of the stored scenario, and ``max |T_f|`` on a 2^16
+    FFT grid against the stated rigorous ``gain_sup_bound`` (which must not exceed
+    ``gain_bound``). The SOCP and the noise figure are not re-solved.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import numpy as np
+
+from liftedilc.scenario.claims import (
+    FILTER_SCHEMA,
+    law_section,
+    register_application,
+    register_checker,
+    seal,
+)
+
+#: Schema of the bearing's ``robust.json``.
+ROBUST_SCHEMA = "liftedilc.claims.amb-robust/1"
+#: Schema of the bearing's ``compensation.json``.
+COMPENSATION_SCHEMA = "liftedilc.claims.amb-compensation/1"
+#: Largest relative difference (of the largest sample) between the stored nominal Markov
+#: parameters and those rebuilt from the scenario (written with 17 digits: rounding only).
+IMPULSE_RTOL = 1e-12
+#: Relative agreement of ``sum(taps)`` with ``-R/k_i`` (the design matches it exactly, up
+#: to the solver's equality tolerance).
+DC_RTOL = 1e-6
+
+_IMPULSE = "plant-impulse-nominal-loop.csv"
+
+
+def _nominal_impulse(sf, N: int, lead: int) -> np.ndarray:
+    """``h_0 = 0, h_1.. = g``: the nominal loop's setpoint-to-displacement Markov parameters."""
+    from liftedilc.apps.amb.robust import bearing_loop
+    from liftedilc.lifting import lift
+
+    sc = sf.scenario
+    loop = bearing_loop(params=sc.params, dt=sc.dt, feedback=sc.feedback)
+    g = np.asarray(lift(loop.setpoint_to_x, N + lead, shift=1).column, float)
+    return np.concatenate([[0.0], g])
+
+
+def _generic_section(sf, N: int, lead: int) -> dict:
+    from liftedilc.scenario.data import write_signal
+
+    text = write_signal(0.0, sf.scenario.dt, _nominal_impulse(sf, N, lead), "h", "m/m")
+    tables = {"schema": 1, "name": f"{sf.name}: nominal loop (setpoint to displacement)",
+              "plant": {"impulse": _IMPULSE, "shift": 1, "input_unit": "m",
+                        "output_unit": "m"},
+              "trial": {"N": int(N), "dt": float(sf.scenario.dt)}}
+    return {"tables": tables, "source": str(sf.source),
+            "data": {_IMPULSE: {"sha256": hashlib.sha256(text.encode()).hexdigest(),
+                                "text": text}}}
+
+
+def bearing_section(sf, text: str) -> dict:
+    return {"text": text, "sha256": hashlib.sha256(text.encode()).hexdigest(),
+            "tables": json.loads(json.dumps(sf.raw, default=str)), "source": str(sf.source)}
+
+
+#: Fields of an uncertainty record larger than this (bytes of JSON) are stored as their
+#: SHA-256 and size: the box's interpolation radii are ~290 MB at the shipped example's
+#: 12 x 3 x 3 cells, and verification rebuilds the uncertainty from the scenario anyway.
+RECORD_LIMIT = 1_000_000
+
+
+def _compact(check: dict) -> dict:
+    """The robust check's record with its oversized uncertainty fields digested."""
+    out = dict(check)
+    recs = []
+    for rec in check.get("uncertainty", ()):
+        rec = dict(rec)
+        for key, value in list(rec.items()):
+            blob = json.dumps(value, default=float).encode()
+            if len(blob) > RECORD_LIMIT:
+                rec[key] = {"omitted": "rebuilt from the scenario by verify", "bytes": len(blob),
+                            "sha256": hashlib.sha256(blob).hexdigest()}
+        recs.append(rec)
+    out["uncertainty"] = recs
+    return out
+
+
+def bearing_claims(sf, text: str, design, N: int, cert, record: dict,
+                   comp: dict | None, comp_body: dict | None) -> dict[str, str]:
+    """``filter.json``, ``robust.json`` (and ``compensation.json``) of a bearing synthesis."""
+    record = {**record, "robust": _compact(record["robust"])} if "robust" in record else record
+    filt = seal(FILTER_SCHEMA, {
+        **record, "application": "amb", "law": law_section(design, N),
+        "bearing": bearing_section(sf, text), "scenario": _generic_section(sf, N, design.lead),
+        "binds": {"certificate.json": cert.to_dict()["certificate_sha256"]}})
+    fhash = json.loads(filt)["claim_sha256"]
+    files = {"filter.json": filt,
+             "robust.json": seal(ROBUST_SCHEMA, {
+                 "claim": "robust monotonic (frequency condition)",
+                 **_compact(design.check.to_dict()),
+                 "recompute": {"decide": True}, "binds": {"filter.json": fhash}})}
+    if comp_body is not None:
+        files["compensation.json"] = seal(COMPENSATION_SCHEMA, {
+            **comp_body, "binds": {"filter.json": fhash}})
+    return files
+
+
+def _scenario(filt: dict, where: str):
+    from liftedilc.apps.amb.scenariofile import parse_scenario
+    from liftedilc.errors import CertificateError
+
+    b = filt.get("bearing") or {}
+    text = b.get("text")
+    if not isinstance(text, str) or hashlib.sha256(text.encode()).hexdigest() != b.get(
+            "sha256"):
+        raise CertificateError(f"{where}: the bearing scenario's text does not match its hash")
+    import tomllib
+
+    if json.loads(json.dumps(tomllib.loads(text), default=str)) != b.get("tables"):
+        raise CertificateError(f"{where}: the bearing tables are not those of its text")
+    return parse_scenario(tomllib.loads(text), source=b.get("source", where))
+
+
+def check_filter(filt: dict, where: str) -> list[tuple]:
+    """The stored Markov parameters are the nominal loop of the stored bearing scenario."""
+    sf = _scenario(filt, where)
+    law = filt["law"]
+    mine = _nominal_impulse(sf, int(law["N"]), int(law["lead"]))
+    rec = filt["scenario"]["data"][_IMPULSE]
+    theirs = np.loadtxt(rec["text"].splitlines()[1:], delimiter=",", ndmin=2)[:, 1]
+    if theirs.shape != mine.shape:
+        return [(f"{where}: nominal impulse", f"{theirs.size} samples", f"{mine.size}")]
+    err = float(np.max(np.abs(theirs - mine)) / np.max(np.abs(mine)))
+    if err > IMPULSE_RTOL:
+        return [(f"{where}: nominal impulse", "the bearing scenario's nominal loop",
+                 f"another plant (max relative difference {err:.3e})")]
+    return []
+
+
+def _uncertainty(sf):
+    """The synthesis's uncertainty model, rebuilt by the same calls."""
+    from liftedilc.apps.amb.box import scenario_box
+    from liftedilc.apps.amb.robust import bearing_uncertainty
+    from liftedilc.apps.amb.synthesize import _loops
+
+    sc, o = sf.scenario, sf.synthesis
+    nominal, loops = _loops(sf)
+    unc, loops, _ = scenario_box(o, sc, loops, lambda m: None)
+    if unc is None:
+        unc = bearing_uncertainty(loops, lag_hz=o.lag_hz, dt=sc.dt, nominal=nominal,
+                                  ilc_delay=o.ilc_delay)
+    return nominal, tuple(unc)
+
+
+def check_robust(doc: dict, filt: dict, where: str) -> list[tuple]:
+    """Recompute the robust condition of the filter's law over the rebuilt uncertainty."""
+    from liftedilc.robust import robust_condition
+    from liftedilc.scenario.claims import _compare_check
+    from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+    sf = _scenario(filt, "filter.json")
+    law = filt["law"]
+    nominal, unc = _uncertainty(sf)
+    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], law["dt"])
+    chk = robust_condition(nominal.setpoint_to_x, qf,
+                           (np.asarray(law["taps"], float), int(law["lead"])), unc,
+                           dt=law["dt"], margins=False,
+                           decide=bool(doc.get("recompute", {}).get("decide", True)))
+    return _compare_check(doc, chk, where)
+
+
+def check_compensation(doc: dict, filt: dict, where: str) -> list[tuple]:
+    """DC gain against ``-R/k_i`` and the FFT peak of ``|T_f|`` against the stated bound."""
+    sf = _scenario(filt, "filter.json")
+    p = sf.scenario.params
+    taps = np.asarray(doc["taps"], float)
+    out = []
+    exact = -p.resistance / p.ki
+    if abs(taps.sum() - exact) > DC_RTOL * abs(exact):
+        out.append((f"{where}: sum(taps)", f"-R/k_i = {exact:.12g}", f"{taps.sum():.12g}"))
+    peak = float(np.max(np.abs(np.fft.rfft(taps, 2**16))))
+    sup = float(doc["gain_sup_bound"])
+    if peak > sup or sup > float(doc["gain_bound"]) * (1 + 1e-12):
+        out.append((f"{where}: sup |T_f|", f"<= {sup:.6g} <= {doc['gain_bound']}",
+                    f"max on 2^16 points {peak:.6g}"))
+    return out
+
+
+register_application("amb", check_filter)
+register_checker("robust.json", ROBUST_SCHEMA, check_robust)
+register_checker("compensation.json", COMPENSATION_SCHEMA, check_compensation)
+
+__all__ = ["ROBUST_SCHEMA", "COMPENSATION_SCHEMA", "IMPULSE_RTOL", "bearing_claims", "MAP_TABLES",
+           "init_bearing_design",
+           "check_filter", "check_robust", "check_compensation"]
+
+
+#: The bearing tables that define the design's lifted map and uncertainty (``[report]``,
+#: ``[limits]``, ``[noise]``, ``[reference]`` and the name are the run's, not the design's).
+MAP_TABLES = ("preset", "plant", "design", "synthesis", "schema")
+
+
+def _mismatch(stored: dict, mine: dict) -> list[str]:
+    out = [f"[{t}]" if isinstance(mine.get(t, stored.get(t)), dict) else t
+           for t in MAP_TABLES if stored.get(t) != mine.get(t)]
+    for key in ("N", "dt"):
+        a = mine.get("trial", {}).get(key)
+        b = stored.get("trial", {}).get(key)
+        if a != b:
+            out.append(f"[trial] {key} ({a!r} here, {b!r} in the design)")
+    return out
+
+
+def init_bearing_design(scenario, design, out, *, progress=None) -> dict:
+    """``liftedilc init BEARING.toml --design DIR --out RUN``: run the certified law.
+
+    ``DIR`` (a bearing ``synthesize`` folder) is verified first (every claim recomputed,
+    :func:`~liftedilc.scenario.claims.verify_folder`); ``BEARING.toml`` must define the same
+    bearing, loop and uncertainty (:data:`MAP_TABLES`, ``[trial]`` N and dt). The run is the
+    generic one on the design's stored lifted map (the nominal loop's Markov parameters),
+    its ``[law]`` the certified Q-filtered law, its certificate the folder's; ``[noise]
+    sigma`` of ``BEARING.toml`` sets the alarm level.
+
+    Raises
+    ------
+    DesignNotVerified
+        When the folder does not verify (nothing is written).
+    RunError
+        When ``out`` exists, the folder is not a bearing design, or it was designed for
+        another scenario (the differing tables named).
+    """
+    from liftedilc.apps.amb.scenariofile import load_scenario
+    from liftedilc.errors import CertificateError
+    from liftedilc.scenario.claims import DesignNotVerified, law_scenario, load_design
+    from liftedilc.scenario.designrun import run_certified_law
+    from liftedilc.scenario.trials import RunError, refuse_existing_run
+
+    refuse_existing_run(out)
+    sf = load_scenario(scenario)
+    try:
+        folder = load_design(design, progress=progress)
+    except DesignNotVerified:
+        raise
+    except CertificateError as exc:
+        raise RunError(" ".join(str(exc).split()) + "; nothing was written") from exc
+    filt = folder.filter
+    if filt.get("application") != "amb":
+        raise RunError(f"{design} is not a bearing synthesize folder (a generic design runs "
+                       "with a generic scenario file); nothing was written")
+    diff = _mismatch(filt["bearing"]["tables"], json.loads(json.dumps(sf.raw, default=str)))
+    if diff:
+        raise RunError(f"{design} was designed for another scenario than {scenario}: "
+                       f"{', '.join(diff)} differ; nothing was written")
+    sc = law_scenario(filt, "filter.json")
+    sigma = float(sf.raw.get("noise", {}).get("sigma", 0.0))
+    return run_certified_law(sc, folder, design, out, scenario, progress=progress,
+                             sigma=sigma)
