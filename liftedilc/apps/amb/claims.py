@@ -158,14 +158,29 @@ def check_filter(filt: dict, where: str) -> list[tuple]:
     return []
 
 
+def synthesis_loops(sf):
+    """The nominal loop and the members of the synthesis's uncertainty (scenario's controller).
+
+    Shared by ``synthesize`` and the verification of its ``robust.json``.
+    """
+    from liftedilc.apps.amb.robust import bearing_loop, bearing_members
+
+    sc, o = sf.scenario, sf.synthesis
+    kw = {"params": sc.params, "dt": sc.dt, "feedback": sc.feedback}
+    nominal = bearing_loop(**kw)
+    masses = sorted({*(o.robust_mass or ()), 1.0})
+    resistances = sorted({*(o.robust_resistance or ()), 1.0})
+    loops = bearing_members(masses=masses, resistances=resistances,
+                            amplifier_hz=o.amplifier_hz, loop_delay=o.loop_delay, **kw)
+    return nominal, loops
+
+
 def _uncertainty(sf):
     """The synthesis's uncertainty model, rebuilt by the same calls."""
     from liftedilc.apps.amb.box import scenario_box
     from liftedilc.apps.amb.robust import bearing_uncertainty
-    from liftedilc.apps.amb.synthesize import _loops
-
     sc, o = sf.scenario, sf.synthesis
-    nominal, loops = _loops(sf)
+    nominal, loops = synthesis_loops(sf)
     unc, loops, _ = scenario_box(o, sc, loops, lambda m: None)
     if unc is None:
         unc = bearing_uncertainty(loops, lag_hz=o.lag_hz, dt=sc.dt, nominal=nominal,
@@ -212,7 +227,7 @@ register_checker("robust.json", ROBUST_SCHEMA, check_robust)
 register_checker("compensation.json", COMPENSATION_SCHEMA, check_compensation)
 
 __all__ = ["ROBUST_SCHEMA", "COMPENSATION_SCHEMA", "IMPULSE_RTOL", "bearing_claims", "MAP_TABLES",
-           "init_bearing_design",
+           "init_bearing_design", "synthesis_loops",
            "check_filter", "check_robust", "check_compensation"]
 
 

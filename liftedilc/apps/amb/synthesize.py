@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from liftedilc.apps.amb.claims import bearing_claims, synthesis_loops
 from liftedilc.apps.amb.limits import add_limits_table
 from liftedilc.apps.amb.presets import PAPER_P, PAPER_Q, Scenario
 from liftedilc.apps.amb.scenariofile import (
@@ -320,6 +321,9 @@ def _compensation_body(comp: dict) -> dict:
 
 # -- the job, step by step -------------------------------------------------------------
 
+#: Old private name (tests and callers of the synthesis's loops).
+_loops = synthesis_loops
+
 
 def _read(path, out, force: bool, progress) -> ScenarioFile:
     progress(f"reading {path}")
@@ -331,20 +335,6 @@ def _read(path, out, force: bool, progress) -> ScenarioFile:
             "preset = 'tang2019-physical'")
     refuse_existing(out, SYNTHESIS_OUTPUTS, force)
     return sf
-
-
-def _loops(sf: ScenarioFile):
-    """The nominal loop and the members of the acceptance's uncertainty (scenario's controller)."""
-    from liftedilc.apps.amb.robust import bearing_loop, bearing_members
-
-    sc, o = sf.scenario, sf.synthesis
-    kw = {"params": sc.params, "dt": sc.dt, "feedback": sc.feedback}
-    nominal = bearing_loop(**kw)
-    masses = sorted({*(o.robust_mass or ()), 1.0})
-    resistances = sorted({*(o.robust_resistance or ()), 1.0})
-    loops = bearing_members(masses=masses, resistances=resistances,
-                            amplifier_hz=o.amplifier_hz, loop_delay=o.loop_delay, **kw)
-    return nominal, loops
 
 
 def _robust_design(sf: ScenarioFile, progress):
@@ -363,7 +353,7 @@ def _robust_design(sf: ScenarioFile, progress):
              + (f", loop delay {o.loop_delay}" if o.loop_delay else "")
              + f"), ILC delay 0..{o.ilc_delay}"
              + (f", lag disk {o.lag_hz:g} Hz" if o.lag_hz else ""))
-    nominal, loops = _loops(sf)
+    nominal, loops = synthesis_loops(sf)
     from liftedilc.apps.amb.box import scenario_box
 
     t_box = time.perf_counter()
@@ -706,8 +696,6 @@ def _robust_files(sf: ScenarioFile, design, cert, N: int, comp: dict | None,
                   claims: list[str]) -> dict:
     """The folder's claim files (:mod:`liftedilc.apps.amb.claims`), the certificate, the pickle."""
     import control as ct
-
-    from liftedilc.apps.amb.claims import bearing_claims
 
     L_causal = ct.tf(design.taps, np.r_[1.0, np.zeros(design.taps.size - 1)], design.dt)
     record = {
