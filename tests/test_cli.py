@@ -361,7 +361,7 @@ def test_bearing_folder_verifies_and_init_design_runs_the_certified_law(synthesi
             1e-8 * rng.standard_normal(N)
         ef = tmp_path / f"e_{k}.csv"
         ef.write_text("time [s], e [m]\n" + "".join(f"{(j + 1) * dt!r}, {v!r}\n"
-                                                    for j, v in enumerate(e)))
+                                                    for j, v in enumerate(e.tolist())))
         # Made-up errors: the prediction need not hold; the law is what is tested.
         assert main(["learn", str(run), "--error", str(ef), "--accept-mismatch"]) in (0, 1)
         u_next = np.loadtxt(run / f"u_{k + 1}.csv", delimiter=",", skiprows=1)[:, 1]
@@ -373,7 +373,7 @@ def test_bearing_folder_verifies_and_init_design_runs_the_certified_law(synthesi
 def _tampered(out: Path, tmp: Path, name: str, edit, rehash: bool = True) -> Path:
     from liftedilc.scenario.claims import claim_hash
 
-    forged = tmp / f"forged-{name}-{rehash}"
+    forged = tmp / f"forged-{len(list(tmp.iterdir()))}"
     shutil.copytree(out, forged)
     doc = json.loads((forged / name).read_text())
     edit(doc)

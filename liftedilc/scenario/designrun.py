@@ -73,11 +73,13 @@ def init_from_design(scenario: str | os.PathLike, design: str | os.PathLike,
 
 
 def run_certified_law(sc, folder, design, out, scenario, *, progress=None,
-                      start: str = "zero", sigma: float | None = None) -> dict:
+                      start: str = "zero", sigma: float | None = None,
+                      channel: str | None = None) -> dict:
     """Write the run of the verified design ``folder`` whose law ``sc`` carries.
 
     ``sc``: a generic scenario whose ``[law]`` is the design's (an application passes the
-    design's own stored scenario); ``sigma`` overrides its ``[noise] sigma``.
+    design's own stored scenario); ``sigma`` overrides its ``[noise] sigma``, ``channel``
+    the description of the signals (default: the generic one).
     """
     say = progress or (lambda m: None)
     say(f"building the certified law on the lifted plant (N = {sc.N})")
@@ -93,7 +95,8 @@ def run_certified_law(sc, folder, design, out, scenario, *, progress=None,
         source=str(Path(scenario).resolve()), tolerance=sc.tolerance,
         sigma=sc.sigma if sigma is None else sigma,
         u_max=sc.u_max, du_max=sc.du_max, outputs=p, inputs=m,
-        channel=_generic_channel(sc) + f"; law from {design} (filter.json {filt_hash[:12]})",
+        channel=(channel or _generic_channel(sc))
+        + f"; law from {design} (filter.json {filt_hash[:12]})",
         origin={"design": str(Path(design).resolve()), "filter_sha256": filt_hash,
                 "certificate_sha256": cert.to_dict()["certificate_sha256"]},
         u0=reference_start(sc, model) if start == "reference" else None)

@@ -289,5 +289,9 @@ def init_bearing_design(scenario, design, out, *, progress=None) -> dict:
                        f"{', '.join(diff)} differ; nothing was written")
     sc = law_scenario(filt, "filter.json")
     sigma = float(sf.raw.get("noise", {}).get("sigma", 0.0))
+    lead = int(filt["law"]["lead"])
+    channel = (f"ILC input u: correction added to the inner loop's setpoint [m], samples "
+               f"{-lead}..{sc.N - 1} (pre-actuated: {lead} samples before the error window); "
+               f"error e = r - y, rotor displacement [m], samples 1..{sc.N}")
     return run_certified_law(sc, folder, design, out, scenario, progress=progress,
-                             sigma=sigma)
+                             sigma=sigma, channel=channel)
