@@ -418,6 +418,11 @@ def test_bearing_folder_tamperings_are_named(synthesized, tmp_path, capsys):
         capsys.readouterr()
         assert main(["verify", str(forged)]) == 1
         assert name in capsys.readouterr().out
+    for name in ("robust.json", "compensation.json"):      # a deleted claim is named
+        forged = _tampered(out, tmp_path, "filter.json", lambda d: None, False)
+        (forged / name).unlink()
+        res = verify_folder(forged)
+        assert not res.ok and any(p[0] == name for p in res.problems), res.problems
     # init --design refuses a forged folder and writes nothing.
     forged = _tampered(out, tmp_path, "filter.json", tap, True)
     run = tmp_path / "r"

@@ -438,9 +438,10 @@ def _verify_application(folder: Path, filt: dict, schemas: dict,
         res.problems.extend(APPLICATIONS[app](filt, "filter.json"))
     except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
         res.problems.append(("filter.json", "recomputable", f"cannot recompute: {exc}"))
+    wrote = filt.get("claim_files", ["robust.json"])   # the claims synthesize wrote
     for schema, (name, check) in CHECKERS.items():
         if not (folder / name).exists():
-            if name == "robust.json":
+            if name in wrote:
                 res.problems.append((name, "written by synthesize", "missing"))
             continue
         doc = _load_claim(folder / name, schema, res)

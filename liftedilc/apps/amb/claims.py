@@ -110,8 +110,9 @@ def bearing_claims(sf, text: str, design, N: int, cert, record: dict,
                    comp: dict | None, comp_body: dict | None) -> dict[str, str]:
     """``filter.json``, ``robust.json`` (and ``compensation.json``) of a bearing synthesis."""
     record = {**record, "robust": _compact(record["robust"])} if "robust" in record else record
+    names = ["robust.json"] + ([] if comp_body is None else ["compensation.json"])
     filt = seal(FILTER_SCHEMA, {
-        **record, "application": "amb", "law": law_section(design, N),
+        **record, "application": "amb", "claim_files": names, "law": law_section(design, N),
         "bearing": bearing_section(sf, text), "scenario": _generic_section(sf, N, design.lead),
         "binds": {"certificate.json": cert.to_dict()["certificate_sha256"]}})
     fhash = json.loads(filt)["claim_sha256"]
