@@ -728,7 +728,10 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     norm-optimal ILC and the paper's law, and (``compensation_taps > 0``) the compensation
     gain. The v0.1 FIR design (contraction on a nominal plant set) is no longer shipped
     by this command (:func:`liftedilc.synthesis.synthesize_learning_filter` and
-    ``examples/robust_vs_nominal.py`` show why).
+    ``examples/robust_vs_nominal.py`` show why). ``filter.json``, ``robust.json`` and
+    ``compensation.json`` are claim files bound by hashes (:mod:`liftedilc.apps.amb.claims`):
+    ``liftedilc verify DIR`` recomputes them and ``liftedilc init SCENARIO.toml --design DIR``
+    runs the certified law.
 
     Raises
     ------
