@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from liftedilc.apps.amb.claims import bearing_claims, synthesis_loops
 from liftedilc.apps.amb.limits import add_limits_table
 from liftedilc.apps.amb.presets import PAPER_P, PAPER_Q, Scenario
 from liftedilc.apps.amb.scenariofile import (
@@ -302,10 +303,10 @@ def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
     return out
 
 
-def _compensation_json(comp: dict) -> str:
+def _compensation_body(comp: dict) -> dict:
     """``compensation.json``: the design's own fields, then the checks and the comparison."""
     d = comp["design"]
-    return json.dumps({
+    return json.loads(json.dumps({
         **d.to_dict(),
         "dc_exact": comp["dc_exact"], "dc_exact_formula": "-R/k_i",
         "dc_relative_error": comp["dc_relative_error"],
@@ -315,10 +316,13 @@ def _compensation_json(comp: dict) -> str:
                       "d_hat; noise_rms = rms of T_f d_hat (exact, discrete Lyapunov)",
         "noise_monte_carlo": comp["noise_monte_carlo"],
         "v01_design": comp["v01_design"].to_dict(),
-        "comparison": comp["rows"]}, indent=1)
+        "comparison": comp["rows"]}, default=float))
 
 
 # -- the job, step by step -------------------------------------------------------------
+
+#: Old private name (tests and callers of the synthesis's loops).
+_loops = synthesis_loops
 
 
 def _read(path, out, force: bool, progress) -> ScenarioFile:
@@ -331,20 +335,6 @@ def _read(path, out, force: bool, progress) -> ScenarioFile:
             "preset = 'tang2019-physical'")
     refuse_existing(out, SYNTHESIS_OUTPUTS, force)
     return sf
-
-
-def _loops(sf: ScenarioFile):
-    """The nominal loop and the members of the acceptance's uncertainty (scenario's controller)."""
-    from liftedilc.apps.amb.robust import bearing_loop, bearing_members
-
-    sc, o = sf.scenario, sf.synthesis
-    kw = {"params": sc.params, "dt": sc.dt, "feedback": sc.feedback}
-    nominal = bearing_loop(**kw)
-    masses = sorted({*(o.robust_mass or ()), 1.0})
-    resistances = sorted({*(o.robust_resistance or ()), 1.0})
-    loops = bearing_members(masses=masses, resistances=resistances,
-                            amplifier_hz=o.amplifier_hz, loop_delay=o.loop_delay, **kw)
-    return nominal, loops
 
 
 def _robust_design(sf: ScenarioFile, progress):
@@ -363,7 +353,7 @@ def _robust_design(sf: ScenarioFile, progress):
              + (f", loop delay {o.loop_delay}" if o.loop_delay else "")
              + f"), ILC delay 0..{o.ilc_delay}"
              + (f", lag disk {o.lag_hz:g} Hz" if o.lag_hz else ""))
-    nominal, loops = _loops(sf)
+    nominal, loops = synthesis_loops(sf)
     from liftedilc.apps.amb.box import scenario_box
 
     t_box = time.perf_counter()
@@ -702,11 +692,13 @@ def _add_compensation(report: Report, sc: Scenario, comp: dict) -> None:
                 "2^15 frequencies.", css_class="note")
 
 
-def _robust_files(design, cert, N: int, comp: dict | None, claims: list[str]) -> dict:
+def _robust_files(sf: ScenarioFile, design, cert, N: int, comp: dict | None,
+                  claims: list[str]) -> dict:
+    """The folder's claim files (:mod:`liftedilc.apps.amb.claims`), the certificate, the pickle."""
     import control as ct
 
     L_causal = ct.tf(design.taps, np.r_[1.0, np.zeros(design.taps.size - 1)], design.dt)
-    filter_json = json.dumps({
+    record = {
         **design.to_dict(),
         "convention": "taps[j] = l_(j - lead); L(z) = z^lead * causal_part(z); the input "
                       "window starts lead samples before the error window. Q = F(z) F(1/z): "
@@ -714,16 +706,13 @@ def _robust_files(design, cert, N: int, comp: dict | None, claims: list[str]) ->
                       "signal again (zero-phase), over the whole input window",
         "claims": claims,
         "certificate": {"N": N, "claim": "nominal monotonic (T_u at N)", "verdict": cert.verdict,
-                        "upper": float(cert.upper), "lower": float(cert.lower)},
-    }, indent=1)
-    files = {"filter.json": filter_json,
-             "filter.pkl": pickle.dumps({"L_causal": L_causal, "lead": design.lead,
-                                         "Q_forward": design.Q_forward, "zero_phase": True}),
-             "robust.json": json.dumps({"claim": "robust monotonic (frequency condition)",
-                                        **design.check.to_dict()}, indent=1),
-             "certificate.json": cert.to_json()}
-    if comp is not None:
-        files["compensation.json"] = _compensation_json(comp)
+                        "upper": float(cert.upper), "lower": float(cert.lower)}}
+    text = Path(sf.source).read_text(encoding="utf-8")
+    files = bearing_claims(sf, text, design, N, cert, record, comp,
+                           None if comp is None else _compensation_body(comp))
+    files["filter.pkl"] = pickle.dumps({"L_causal": L_causal, "lead": design.lead,
+                                        "Q_forward": design.Q_forward, "zero_phase": True})
+    files["certificate.json"] = cert.to_json()
     return files
 
 
@@ -739,7 +728,10 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     norm-optimal ILC and the paper's law, and (``compensation_taps > 0``) the compensation
     gain. The v0.1 FIR design (contraction on a nominal plant set) is no longer shipped
     by this command (:func:`liftedilc.synthesis.synthesize_learning_filter` and
-    ``examples/robust_vs_nominal.py`` show why).
+    ``examples/robust_vs_nominal.py`` show why). ``filter.json``, ``robust.json`` and
+    ``compensation.json`` are claim files bound by hashes (:mod:`liftedilc.apps.amb.claims`):
+    ``liftedilc verify DIR`` recomputes them and ``liftedilc init SCENARIO.toml --design DIR``
+    runs the certified law.
 
     Raises
     ------
@@ -787,7 +779,7 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     _add_robust_comparison(report, sc, comparison, o.reference_amplitude)
     if comp is not None:
         _add_compensation(report, sc, comp)
-    files = _robust_files(design, cert, N, comp, claims)
+    files = _robust_files(sf, design, cert, N, comp, claims)
     progress(f"writing {out}")
     return report.write(out, force=force, extra_files=files)
 
