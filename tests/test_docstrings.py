@@ -48,7 +48,7 @@ COVERED_MODULES = [
     "liftedilc.scenario.data",
     "liftedilc.scenario.jobs",
     "liftedilc.scenario.synthesize",
-    "liftedilc.scenario.claims",
+    "liftedilc.scenario.claims", "liftedilc.scenario.claimfile",
     "liftedilc.scenario.trials",
     "liftedilc.scenario.designrun",
     "liftedilc.scenario.runcheck",

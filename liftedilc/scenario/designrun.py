@@ -130,9 +130,41 @@ def run_certified_law(sc, folder, design, out, scenario, *, progress=None,
                       channel: str | None = None) -> dict:
     """Write the run of the verified design ``folder`` whose law ``sc`` carries.
 
-    ``sc``: a generic scenario whose ``[law]`` is the design's (an application passes the
-    design's own stored scenario); ``sigma`` overrides its ``[noise] sigma``, ``channel``
-    the description of the signals (default: the generic one).
+    The common end of :func:`init_from_design` and the bearing's ``init --design``.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        A scenario whose ``[law]`` is the design's (an application passes the design's own
+        stored scenario).
+    folder : DesignFolder
+        The verified design folder (:func:`~liftedilc.scenario.claims.load_design`).
+    design, scenario : path
+        The design folder and the user's scenario file (recorded in the run).
+    out : path
+        The run folder to create (it must not exist).
+    progress : callable, optional
+        Called with one message per step.
+    start : {"zero", "reference"}
+        ``u_0 = 0``, or the loop tracking ``r`` from trial 0.
+    sigma : float, optional
+        Overrides the scenario's ``[noise] sigma``.
+    channel : str, optional
+        The description of the signals (default: the generic one).
+
+    Returns
+    -------
+    dict
+        The run record (``run.json``).
+
+    Examples
+    --------
+    See :func:`init_from_design`, which checks the folder against the scenario and then
+    calls this function:
+
+    >>> from liftedilc.scenario.designrun import init_from_design, run_certified_law
+    >>> "run_certified_law" in init_from_design.__code__.co_names
+    True
     """
     say = progress or (lambda m: None)
     say(f"building the certified law on the lifted plant (N = {sc.N})")

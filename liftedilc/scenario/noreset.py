@@ -167,7 +167,7 @@ def noreset_outputs(model, progress=lambda s: None) -> tuple[list[str], dict[str
     opts = noreset_options(sc.raw, sc.source)
     if opts.reset and opts.disturbance is None:
         return [], {}
-    from liftedilc.scenario.claims import scenario_section, seal
+    from liftedilc.scenario.claimfile import scenario_section, seal
 
     lines, rec = _noreset_record(model, opts, progress)
     # A claim: the scenario that regenerates it travels with it (liftedilc verify DIR).
@@ -241,7 +241,7 @@ def verify_noreset_claim(path) -> list[tuple]:
     from pathlib import Path
 
     from liftedilc.scenario.build import build_model
-    from liftedilc.scenario.claims import read_claim_text, scenario_from_section
+    from liftedilc.scenario.claimfile import read_claim_text, scenario_from_section
 
     path = Path(path)
     name = path.name
