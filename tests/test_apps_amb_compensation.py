@@ -69,6 +69,7 @@ def _noise_path(dt: float):
     return ct.series(ct.append(-K * S, S) * ct.ss([], [], [], [[1.0], [1.0]], dt), eso)
 
 
+@pytest.mark.slow
 def test_written_gain_is_dc_exact_bounded_and_quiet(synthesized):
     code, out = synthesized
     assert code == 0

@@ -87,6 +87,7 @@ def test_design_is_proven_and_dense_python_control_evaluation_agrees(reduced):
     assert design.check.upper - worst < 0.02
 
 
+@pytest.mark.slow
 def test_finite_window_certificates_match_an_independent_dense_map(reduced):
     """T_u = Q (I - L G_e) built from lfilter, convolution and dlsim columns (N = 200).
 

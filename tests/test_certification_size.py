@@ -3,12 +3,14 @@
 import json
 
 import numpy as np
+import pytest
 
 from liftedilc import CausalToeplitz, Toeplitz
 from liftedilc.certification import certify, verify_certificate
 from liftedilc.certification.certificate import _decode, _encode, content_hash
 
 
+@pytest.mark.slow
 def test_dense_toeplitz_certificate_is_small_and_verifies():
     N = 1000
     for T in (CausalToeplitz(0.5 * 0.9 ** np.arange(N)),

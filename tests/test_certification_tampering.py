@@ -232,6 +232,7 @@ def test_stored_work_settings_are_bounded(key, value):
     assert time.perf_counter() - t < 2.0
 
 
+@pytest.mark.slow
 def test_tight_but_bounded_settings_still_verify():
     """A certificate made with tolerances 1000x tighter than the defaults verifies."""
     T = _causal_map()
