@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from liftedilc._version import __version__
@@ -228,57 +229,57 @@ def _print_verdicts(files, out) -> int:
     return EXIT_OK if ok else EXIT_NOT_PROVEN
 
 
-def _cmd_certify(args) -> int:
-    from liftedilc.apps.amb.workflows import certify_scenario_file
+#: The one generic-vs-bearing dispatch of the scenario commands: ``(module, function)`` of
+#: the generic loader and of the bearing's (``preset = ...``), imported when used. The
+#: file is parsed once (:func:`~liftedilc.scenario.schema.scenario_kind` keeps it for the
+#: loader).
+_BY_KIND = {
+    "certify": {"generic": ("liftedilc.scenario.jobs", "certify_generic_file"),
+                "bearing": ("liftedilc.apps.amb.workflows", "certify_bearing_file")},
+    "synthesize": {"generic": ("liftedilc.scenario.synthesize", "synthesize_generic_file"),
+                   "bearing": ("liftedilc.apps.amb.synthesize", "synthesize_scenario_file")},
+    "init": {"generic": ("liftedilc.scenario.trials", "init_run"),
+             "bearing": ("liftedilc.apps.amb.trials", "init_bearing_run")},
+    "init --design": {"generic": ("liftedilc.scenario.designrun", "init_from_design"),
+                      "bearing": ("liftedilc.apps.amb.claims", "init_bearing_design")},
+}
 
-    files = certify_scenario_file(args.scenario, args.out, force=args.force,
-                                  progress=_progress(args))
+
+def _handler(command: str, scenario) -> tuple[str, Callable]:
+    """``(kind, function)`` that runs ``command`` on this scenario file."""
+    import importlib
+
+    from liftedilc.scenario.schema import scenario_kind
+
+    kind = scenario_kind(scenario)
+    module, name = _BY_KIND[command][kind]
+    return kind, getattr(importlib.import_module(module), name)
+
+
+def _cmd_certify(args) -> int:
+    _, run = _handler("certify", args.scenario)
+    files = run(args.scenario, args.out, force=args.force, progress=_progress(args))
     return _print_verdicts(files, args.out)
 
 
 def _cmd_synthesize(args) -> int:
-    from liftedilc.apps.amb.synthesize import synthesize_scenario_file
-    from liftedilc.scenario.schema import is_generic, read_toml
-
-    if is_generic(read_toml(args.scenario)):
-        from liftedilc.scenario.synthesize import synthesize_generic_file
-
-        files = synthesize_generic_file(args.scenario, args.out, force=args.force,
-                                        progress=_progress(args))
-    else:
-        files = synthesize_scenario_file(args.scenario, args.out, force=args.force,
-                                         progress=_progress(args))
+    _, run = _handler("synthesize", args.scenario)
+    files = run(args.scenario, args.out, force=args.force, progress=_progress(args))
     return _print_verdicts(files, args.out)
 
 
 def _init_run(args) -> dict:
     """The run of ``init``: from the scenario's own law, or (``--design``) a synthesized one."""
-    from liftedilc.scenario.schema import is_generic, read_toml
+    design = getattr(args, "design", None)
+    kind, run = _handler("init" if design is None else "init --design", args.scenario)
+    if kind == "bearing" and args.start != "zero":
+        from liftedilc.scenario.trials import RunError
 
-    generic = is_generic(read_toml(args.scenario))
-    if getattr(args, "design", None) is not None:
-        if not generic:
-            from liftedilc.apps.amb.claims import init_bearing_design
-            from liftedilc.scenario.trials import RunError
-
-            if args.start != "zero":
-                raise RunError("--start reference is for a generic scenario with a [loop]")
-            return init_bearing_design(args.scenario, args.design, args.out,
-                                       progress=_progress(args))
-        from liftedilc.scenario.designrun import init_from_design
-
-        return init_from_design(args.scenario, args.design, args.out,
-                                progress=_progress(args), start=args.start)
-    if generic:
-        from liftedilc.scenario.trials import init_run
-
-        return init_run(args.scenario, args.out, progress=_progress(args), start=args.start)
-    from liftedilc.apps.amb.trials import init_bearing_run
-    from liftedilc.scenario.trials import RunError
-
-    if args.start != "zero":
         raise RunError("--start reference is for a generic scenario with a [loop]")
-    return init_bearing_run(args.scenario, args.out, progress=_progress(args))
+    first = (args.scenario, design, args.out) if design is not None else (args.scenario,
+                                                                           args.out)
+    extra = {"start": args.start} if kind == "generic" else {}
+    return run(*first, progress=_progress(args), **extra)
 
 
 def _cmd_init(args) -> int:

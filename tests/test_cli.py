@@ -567,3 +567,27 @@ def test_a_bound_is_never_printed_on_the_other_side_of_one():
     assert float(_bound(1.0000000000022204)) > 1.0
     assert float(_bound(0.9999999)) < 1.0
     assert _bound(1.0) == "1" and _bound(0.5) == "0.5"
+
+
+def test_a_scenario_command_parses_its_file_once_and_never_stale(tmp_path, monkeypatch,
+                                                                  capsys):
+    """One dispatch (``scenario_kind``) and one parse per command; an edit is re-read."""
+    import tomllib
+
+    import liftedilc.scenario.schema as schema
+
+    calls = []
+    real = tomllib.loads
+    monkeypatch.setattr(schema.tomllib, "loads", lambda text: calls.append(text) or real(text))
+    scen = tmp_path / "g.toml"
+    body = ('[plant]\nnum = [1.0]\nden = [1.0, 1.0]\n[law]\ntype = "p"\nkp = 0.5\n'
+            '[trial]\nN = 40\ndt = 0.05\ntrials = 3\n')
+    scen.write_text(body)
+    assert main(["certify", str(scen), "--out", str(tmp_path / "a"), "--quiet"]) == 0
+    assert len(calls) == 1
+    # Same size, written at once: a stat-based cache could serve the old table; this
+    # one compares the text, so the refuted gain is seen (exit 1, not the old verdict).
+    scen.write_text(body.replace("kp = 0.5", "kp = 9.9"))
+    assert main(["certify", str(scen), "--out", str(tmp_path / "b"), "--quiet"]) == 1
+    assert len(calls) == 2 and "kp = 9.9" in calls[-1]
+    assert "NOT PROVEN MONOTONIC" in capsys.readouterr().out

@@ -14,6 +14,7 @@ into systems, lifted operators and laws.
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 import tomllib
@@ -655,10 +656,55 @@ def read_toml(path: str | os.PathLike) -> dict:
         raise ScenarioError(f"scenario file {path} does not exist") from exc
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"scenario file {path} cannot be read: {exc}") from exc
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario file {path} is not valid TOML: {exc}") from exc
+    key = (str(path.resolve()), text)
+    if key not in _PARSED:
+        try:
+            content = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"scenario file {path} is not valid TOML: {exc}") from exc
+        _PARSED.clear()        # one file per command: keep only the latest
+        _PARSED[key] = content
+    # A copy: the parsers may normalize tables in place.
+    return copy.deepcopy(_PARSED[key])
+
+
+#: The last file :func:`read_toml` parsed, keyed by its path and text: a command's
+#: dispatch (:func:`scenario_kind`) and its loader parse it once, and an edit in between
+#: (a different text) is parsed afresh, never served stale.
+_PARSED: dict = {}
+
+
+def scenario_kind(path: str | os.PathLike) -> str:
+    """``"generic"`` or ``"bearing"``: the one place a command decides which loader to use.
+
+    Parameters
+    ----------
+    path : path
+        The scenario file.
+
+    Returns
+    -------
+    str
+        ``"bearing"`` for a file naming a ``preset`` (the AMB application,
+        :mod:`liftedilc.apps.amb.scenariofile`), ``"generic"`` otherwise
+        (:func:`load_generic`). The parsed content is kept, so the loader that follows does
+        not parse the file again.
+
+    Raises
+    ------
+    ScenarioError
+        When the file cannot be read or is not valid TOML.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.scenario.schema import scenario_kind
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "s.toml"
+    >>> _ = path.write_text('preset = "tang2019-physical"\\n')
+    >>> scenario_kind(path)
+    'bearing'
+    """
+    return "generic" if is_generic(read_toml(path)) else "bearing"
 
 
 def is_generic(data: dict) -> bool:
@@ -727,4 +773,5 @@ def load_generic(path: str | os.PathLike) -> GenericScenario:
 
 
 __all__ = ["SCHEMA_VERSION", "LAW_TYPES", "REFERENCE_TYPES", "SystemSpec", "GenericScenario",
-           "parse_generic", "load_generic", "read_toml", "is_generic", "number", "fail"]
+           "parse_generic", "load_generic", "read_toml", "scenario_kind", "is_generic", "number",
+           "fail"]

@@ -46,7 +46,7 @@ from liftedilc.reporting.jobs import (
     verify_file,
 )
 from liftedilc.scenario.jobs import certify_generic_file
-from liftedilc.scenario.schema import is_generic, read_toml
+from liftedilc.scenario.schema import scenario_kind
 
 # Former private names of this module, kept for existing callers.
 _silent = silent
@@ -73,8 +73,38 @@ def certify_scenario_file(path, out, *, force: bool = False,
     OutputExistsError
         When ``out`` holds ``report.html`` or ``certificate.json`` and ``force`` is False.
     """
-    if is_generic(read_toml(path)):
+    if scenario_kind(path) == "generic":
         return certify_generic_file(path, out, force=force, progress=progress)
+    return certify_bearing_file(path, out, force=force, progress=progress)
+
+
+def certify_bearing_file(path, out, *, force: bool = False,
+                         progress: Callable[[str], None] = silent) -> list[Path]:
+    """``liftedilc certify`` of a bearing scenario file (``preset = ...``).
+
+    Parameters
+    ----------
+    path : path
+        The bearing scenario file (:mod:`liftedilc.apps.amb.scenariofile`).
+    out : path
+        The output folder.
+    force : bool
+        Replace existing results.
+    progress : callable
+        Receives one line per step.
+
+    Returns
+    -------
+    list of Path
+        The files written (report, certificates, figures).
+
+    Raises
+    ------
+    ScenarioError
+        For a malformed scenario file (nothing is written).
+    OutputExistsError
+        When ``out`` holds ``report.html`` or ``certificate.json`` and ``force`` is False.
+    """
     progress(f"reading {path}")
     sf = load_scenario(path)
     refuse_existing(out, ["report.html", "certificate.json"], force)
