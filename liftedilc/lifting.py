@@ -122,6 +122,35 @@ def discretize(system, dt: float | None = None, method: str = "zoh") -> ct.State
     default) and need ``dt``. Discrete systems keep their own ``dt``; a given ``dt`` must
     match it (or sets it when the system's sample time is unspecified, ``dt=True``).
 
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        Continuous or discrete SISO/MIMO model. A transfer function is converted to state
+        space before sampling (that keeps the Markov parameters accurate).
+    dt : float, optional
+        Sample time in seconds: required for a continuous system (or a discrete one with
+        ``dt=True``), otherwise checked against the system's own (relative 1e-12).
+    method : str
+        Discretization method of :func:`control.sample_system`, one of
+        :data:`DISCRETIZATION_METHODS`; ZOH by default.
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete-time model with sample time ``dt`` (the system itself when it is
+        already discrete with that sample time).
+
+    Raises
+    ------
+    SampleTimeError
+        ``dt`` is missing for a continuous system (or one with ``dt=True``), or disagrees
+        with a discrete system's own sample time.
+    SystemTypeError
+        ``system`` is not a python-control ``StateSpace``/``TransferFunction``, or is an
+        improper transfer function.
+    ParameterError, InvalidChoiceError
+        ``dt`` is not a positive number, or ``method`` is not one of the listed methods.
+
     Examples
     --------
     >>> import control as ct
@@ -170,7 +199,40 @@ def siso_channel(sys: ct.StateSpace, input_indices: int | None = None,
                  output_indices: int | None = None) -> ct.StateSpace:
     """The SISO subsystem from input ``input_indices`` to output ``output_indices``.
 
-    The indices are required for MIMO systems.
+    The indices are required for MIMO systems. The states are kept as they are (no
+    minimal realization), so the subsystem's Markov parameters are exactly those of the
+    chosen channel.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        The (discrete or continuous) state-space model.
+    input_indices, output_indices : int or sequence of one int, optional
+        The input and output channel (0-based); may be omitted when the system has one.
+
+    Returns
+    -------
+    control.StateSpace
+        ``(A, B[:, [j]], C[[i], :], D[i, j])`` with the system's sample time.
+
+    Raises
+    ------
+    NotSISOError
+        The system has several inputs (outputs) and ``input_indices`` (``output_indices``)
+        is not given.
+    DimensionError
+        An index is out of range, or a sequence names more than one channel.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from liftedilc.lifting import siso_channel
+    >>> sys = ct.ss([[0.5, 0.0], [0.0, 0.2]], np.eye(2), [[1.0, 1.0], [0.0, 1.0]],
+    ...             np.zeros((2, 2)), 1.0)
+    >>> sub = siso_channel(sys, input_indices=1, output_indices=0)
+    >>> sub.B.ravel(), sub.C.ravel()
+    (array([0., 1.]), array([1., 1.]))
     """
     i_in, i_out = _channels(input_indices, output_indices)
     if i_in is None:
@@ -208,7 +270,35 @@ def sampled_markov_parameters(system, n: int, *, dt: float | None = None,
     of the discrete system itself, computed from the balanced state-space model (see
     :mod:`liftedilc.operators.statespace`, whose ``markov_parameters(A, B, C, D, n)`` takes
     the matrices). Not :func:`control.markov`, which *estimates* Markov parameters from
-    input/output data. Also available as ``markov`` (the older name).
+    input/output data.
+
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        Continuous (then ``dt`` is required) or discrete model.
+    n : int
+        Number of Markov parameters, ``n >= 1``.
+    dt : float, optional
+        Sample time in seconds, keyword-only; required for a continuous system.
+    method : str
+        Discretization method (see :func:`discretize`).
+    input_indices, output_indices : int, optional
+        The channel of a MIMO system (required when it has several).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        ``[h_0, ..., h_{n-1}]`` with ``h_0 = D`` and ``h_k = C A^(k-1) B`` (no shift
+        applied).
+
+    Raises
+    ------
+    SampleTimeError
+        A continuous system without ``dt`` (see :func:`discretize`).
+    NotSISOError, DimensionError
+        A MIMO system without a valid channel (see :func:`siso_channel`).
+    SystemTypeError
+        The system is not a python-control model, or has non-finite matrices.
 
     Examples
     --------
@@ -228,6 +318,40 @@ def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
                     markov_rtol: float = MARKOV_RTOL) -> int:
     """Discrete relative degree ``r``: index of the first nonzero Markov parameter.
 
+    The shift :func:`lift` uses when none is given: ``h_k`` counts as zero when
+    ``|h_k| <= markov_rtol * max_j |h_j|`` over ``h_0 .. h_{2n+1}`` (module docs).
+
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        Continuous (then ``dt`` is required) or discrete model.
+    dt : float, optional
+        Sample time in seconds, keyword-only; required for a continuous system.
+    method : str
+        Discretization method (see :func:`discretize`).
+    input_indices, output_indices : int, optional
+        The channel of a MIMO system (required when it has several).
+    markov_rtol : float
+        Relative tolerance below which a Markov parameter counts as zero
+        (default :data:`MARKOV_RTOL`).
+
+    Returns
+    -------
+    int
+        ``r >= 0``, the index of the first Markov parameter above the tolerance.
+
+    Raises
+    ------
+    SingularMarkovError
+        The impulse response is zero (or below the tolerance) for every sample.
+    SampleTimeError, NotSISOError, DimensionError, SystemTypeError
+        As for :func:`sampled_markov_parameters`.
+
+    Warns
+    -----
+    MarkovTruncationWarning
+        A nonzero Markov parameter before ``h_r`` is below the tolerance and is dropped.
+
     Examples
     --------
     >>> import control as ct
@@ -246,7 +370,43 @@ def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
 def continuous_relative_degree(system, *, input_indices: int | None = None,
                                output_indices: int | None = None, rtol: float = 1e-10
                                ) -> int:
-    """Relative degree of a continuous system: the first ``k`` with ``C A^(k-1) B != 0``."""
+    """Relative degree of a continuous system: the first ``k`` with ``C A^(k-1) B != 0``.
+
+    ``0`` when ``D != 0``. A term counts as zero when ``|C A^(k-1) B| <= rtol
+    ||C A^(k-1)|| ||B||`` after diagonal balancing of ``A`` (a scale-free angle test).
+
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        A continuous-time model.
+    input_indices, output_indices : int, optional
+        The channel of a MIMO system (required when it has several).
+    rtol : float
+        Cosine below which ``C A^(k-1) B`` counts as structurally zero.
+
+    Returns
+    -------
+    int
+        The continuous relative degree (pole excess of the channel's transfer function).
+
+    Raises
+    ------
+    SampleTimeError
+        The system is discrete-time.
+    SingularMarkovError
+        ``C A^k B = 0`` for every ``k < n``: the transfer function is zero.
+    NotSISOError, DimensionError
+        A MIMO system without a valid channel.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.lifting import continuous_relative_degree
+    >>> continuous_relative_degree(ct.tf([1], [1, 2, 1]))       # 1 / (s + 1)^2
+    2
+    >>> continuous_relative_degree(ct.tf([1, 0], [1, 2, 1]))    # s / (s + 1)^2
+    1
+    """
     sys = _as_statespace(system, "system")
     if not ct.isctime(sys, strict=True):
         raise SampleTimeError(f"system must be continuous-time, got dt={sys.dt}")
@@ -278,6 +438,34 @@ def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
 
     For a ZOH-sampled plant of relative degree 3 they include the sampling zeros near
     ``-3.73`` and ``-0.27`` (the roots of ``z^2 + 4 z + 1``) as ``dt -> 0``.
+
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        Continuous (then ``dt`` is required) or discrete model.
+    dt : float, optional
+        Sample time in seconds; required for a continuous system. Pass it by keyword.
+    method : str
+        Discretization method (see :func:`discretize`).
+    input_indices, output_indices : int, optional
+        The channel of a MIMO system (required when it has several).
+
+    Returns
+    -------
+    numpy.ndarray of complex
+        The invariant zeros of the sampled channel, sorted by real part.
+
+    Raises
+    ------
+    SampleTimeError, NotSISOError, DimensionError, SystemTypeError
+        As for :func:`sampled_markov_parameters`.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.lifting import sampling_zeros
+    >>> sampling_zeros(ct.tf([1], [1, 3, 3, 1]), dt=0.01).real.round(2)  # 1 / (s + 1)^3
+    array([-3.7 , -0.27])
     """
     from liftedilc.operators.statespace import invariant_zeros
 
@@ -301,6 +489,19 @@ class _LiftedTimes:
 class LiftedSystem(_LiftedTimes, CausalToeplitz):
     """A lifted SISO system: causal Toeplitz operator plus where it came from.
 
+    Built by :func:`lift`; the constructor is for code that already has the column.
+
+    Parameters
+    ----------
+    column : array_like, shape (N,)
+        First column ``[h_r, h_{r+1}, ..., h_{r+N-1}]``.
+    realization : Realization
+        State-space realization of the shifted impulse response (``h_r`` its ``D``).
+    system : control.StateSpace
+        The discrete SISO model (before the shift).
+    shift : int
+        Relative-degree shift ``r``.
+
     Attributes
     ----------
     system : control.StateSpace
@@ -309,6 +510,16 @@ class LiftedSystem(_LiftedTimes, CausalToeplitz):
         Sample time.
     shift : int
         Relative-degree shift ``r``: the operator maps ``u(0..N-1)`` to ``y(r..N-1+r)``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.lifting import lift
+    >>> G = lift(ct.ss(0.5, 1, 1, 0, 1.0), 3)          # h_k = 0.5^(k-1), k >= 1
+    >>> G
+    LiftedSystem(N=3, dt=1, shift=1, h_r=1.0000e+00, order=1)
+    >>> G.column, G.output_times()
+    (array([1.  , 0.5 , 0.25]), array([1., 2., 3.]))
     """
 
     def __init__(self, column, *, realization: Realization, system: ct.StateSpace, shift: int):
@@ -348,8 +559,8 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     method : str
         Discretization method, one of :data:`DISCRETIZATION_METHODS` (ZOH by default).
     input_indices, output_indices : int, optional
-        Channel of a MIMO system; required when the system has several (the keywords of
-        :func:`control.step_response`; ``input=``/``output=`` are accepted as older names).
+        Channel of a MIMO system; omit both to lift all channels (the keywords of
+        :func:`control.step_response`).
     shift : int, optional
         Relative-degree shift; detected (see module docs) when omitted. A shift larger
         than the detected one would drop nonzero Markov parameters and is refused.
@@ -361,6 +572,28 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     LiftedSystem or LiftedBlockSystem
         ``G[i, j] = h_{shift+i-j}`` (a ``p x m`` block for MIMO); ``.to_dense()`` gives
         the N x N (``N p x N m``) array.
+
+    Raises
+    ------
+    SampleTimeError
+        A continuous system without ``dt``, or a ``dt`` that disagrees with a discrete
+        system's own.
+    ParameterError
+        ``N`` or ``markov_rtol`` is not valid, or ``shift`` is negative or larger than the
+        detected relative degree.
+    SingularMarkovError
+        The impulse response is zero (below ``markov_rtol``) in every channel.
+    NumericalError
+        The impulse response overflows within the trial (a fast-growing unstable system).
+    NotSISOError, DimensionError
+        Only one of the channel indices is given for a MIMO system, or one is out of range.
+    SystemTypeError
+        The system is not a python-control model, is improper, or has non-finite matrices.
+
+    Warns
+    -----
+    MarkovTruncationWarning
+        The shift detection drops a small nonzero Markov parameter.
 
     Examples
     --------
@@ -395,6 +628,24 @@ class LiftedBlockSystem(_LiftedTimes, CausalBlockToeplitz):
     of channel (output ``i``, input ``j``) with the same common shift, equal to
     ``lift(system, N, input_indices=j, output_indices=i, shift=G.shift)``.
 
+    Built by :func:`lift`/:func:`lift_block`; the constructor is for code that already
+    has the Markov parameters.
+
+    Parameters
+    ----------
+    markov : array_like, shape (N, p, m)
+        Block Markov parameters ``[h_shift, ..., h_{shift+N-1}]``.
+    realization : BlockRealization
+        State-space realization of the shifted block impulse response.
+    channels : list of list of Realization
+        ``channels[i][j]`` the shifted realization of channel (output ``i``, input ``j``).
+    system : control.StateSpace
+        The discrete MIMO model (before the shift).
+    shift : int
+        The common relative-degree shift.
+    channel_shifts : array_like of int, shape (p, m)
+        Each channel's own relative degree (``-1`` for a zero channel).
+
     Attributes
     ----------
     system : control.StateSpace
@@ -408,6 +659,22 @@ class LiftedBlockSystem(_LiftedTimes, CausalBlockToeplitz):
         ``k`` where the channel's ``|h_k|`` exceeds ``markov_rtol`` times the largest
         Markov parameter of the whole system); ``-1`` for a channel that is zero at that
         tolerance.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from liftedilc.lifting import lift
+    >>> sys = ct.ss([[0.5, 0.0], [0.0, 0.2]], np.eye(2), [[1.0, 0.0], [0.0, 1.0]],
+    ...             [[0.0, 0.0], [0.0, 0.0]], 1.0)
+    >>> G = lift(sys, 3)
+    >>> G.blocks, G.shift
+    ((2, 2), 1)
+    >>> G.channel_shifts                             # the off-diagonal channels are zero
+    array([[ 1, -1],
+           [-1,  1]])
+    >>> G[0, 0].column                               # channel (0, 0): 0.5^(k-1)
+    array([1.  , 0.5 , 0.25])
     """
 
     def __init__(self, markov, *, realization: BlockRealization, channels,
@@ -519,6 +786,37 @@ def lift_block(system, N: int, *, dt: float | None = None, method: str = "zoh",
     the same shift, so ``G[i, j]`` equals ``lift(system, N, input_indices=j,
     output_indices=i, shift=G.shift)``.
 
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        Continuous (then ``dt`` is required) or discrete model with ``p`` outputs and
+        ``m`` inputs.
+    N : int
+        Trial length in samples.
+    dt : float, optional
+        Sample time in seconds, keyword-only; required for a continuous system.
+    method : str
+        Discretization method (see :func:`discretize`).
+    shift : int, optional
+        The common shift; detected when omitted, refused when larger than the detected one.
+    markov_rtol : float
+        Tolerance of the shift detection (default :data:`MARKOV_RTOL`).
+
+    Returns
+    -------
+    LiftedBlockSystem
+        The ``N p x N m`` block operator, block ``(i, j)`` equal to ``h_{shift+i-j}``.
+
+    Raises
+    ------
+    SampleTimeError, ParameterError, SingularMarkovError, NumericalError, SystemTypeError
+        As for :func:`lift`.
+
+    Warns
+    -----
+    MarkovTruncationWarning
+        The shift detection drops a small nonzero Markov parameter.
+
     Examples
     --------
     >>> import control as ct
@@ -551,6 +849,33 @@ def lift_siso(system, N: int, *, dt: float | None = None, method: str = "zoh",
     A system with several inputs or outputs and no channel chosen raises
     :class:`~liftedilc.errors.NotSISOError` (what :func:`lift` did before MIMO lifting);
     everything else is :func:`lift` with the same arguments and numbers.
+
+    Parameters
+    ----------
+    system : control.StateSpace or control.TransferFunction
+        Continuous (then ``dt`` is required) or discrete model.
+    N : int
+        Trial length in samples.
+    dt : float, optional
+        Sample time in seconds, keyword-only; required for a continuous system.
+    method : str
+        Discretization method (see :func:`discretize`).
+    input_indices, output_indices : int, optional
+        The channel; required for a system with several inputs or outputs.
+    **kwargs
+        Passed to :func:`lift` (``shift=``, ``markov_rtol=``).
+
+    Returns
+    -------
+    LiftedSystem
+        The N x N lifted channel.
+
+    Raises
+    ------
+    NotSISOError
+        The system has several inputs or outputs and no channel is chosen.
+    SampleTimeError, ParameterError, SingularMarkovError, NumericalError, SystemTypeError
+        As for :func:`lift`.
 
     Examples
     --------

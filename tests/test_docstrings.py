@@ -61,6 +61,9 @@ COVERED_MODULES = [
     "liftedilc.reporting.html",
     "liftedilc.reporting.jobs",
     "liftedilc.outputs",
+    "liftedilc.lifting",
+    "liftedilc.errors",
+    "liftedilc.operators.block",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)
