@@ -149,7 +149,7 @@ def discretize(system, dt: float | None = None, method: str = "zoh") -> ct.State
         ``system`` is not a python-control ``StateSpace``/``TransferFunction``, or is an
         improper transfer function.
     ParameterError, InvalidChoiceError
-        ``dt`` is not a positive number, or ``method`` is not one of the listed methods.
+        ``dt`` is zero or negative, or ``method`` is not one of the listed methods.
 
     Examples
     --------

@@ -64,6 +64,11 @@ COVERED_MODULES = [
     "liftedilc.lifting",
     "liftedilc.errors",
     "liftedilc.operators.block",
+    "liftedilc.operators.base",
+    "liftedilc.operators.convolution",
+    "liftedilc.operators.frequency",
+    "liftedilc.operators.statespace",
+    "liftedilc.operators.toeplitz",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

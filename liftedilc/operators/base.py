@@ -42,7 +42,20 @@ from liftedilc.errors import DimensionError, NonFiniteError, SystemTypeError
 
 @runtime_checkable
 class LiftedOperator(Protocol):
-    """Protocol of a lifted operator on one trial (see the module docs)."""
+    """Protocol of a lifted operator on one trial (see the module docs).
+
+    A structural check (``isinstance(T, LiftedOperator)``): any object with these members
+    is a lifted operator; nothing needs to subclass it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import CausalToeplitz, LiftedOperator
+    >>> isinstance(CausalToeplitz([1.0, 0.5]), LiftedOperator)
+    True
+    >>> isinstance(np.eye(2), LiftedOperator)        # wrap arrays with as_operator
+    False
+    """
 
     kind: str
 
@@ -93,6 +106,21 @@ class _Wrapper:
 
 class DenseOperator(_Wrapper):
     """A dense (square or rectangular) matrix behind the :class:`LiftedOperator` protocol.
+
+    Parameters
+    ----------
+    matrix : array_like, shape (N p, N m)
+        The operator's matrix (copied and frozen: the caller's array is not touched).
+    blocks : tuple of int
+        ``(p, m)`` output and input channels, keyword-only; ``(1, 1)`` for SISO.
+
+    Raises
+    ------
+    DimensionError
+        ``matrix`` is not 2-D, or ``blocks`` does not divide its shape into ``N x N``
+        blocks.
+    NonFiniteError
+        ``matrix`` contains NaN or infinity.
 
     Examples
     --------
@@ -151,6 +179,38 @@ class MatrixFreeOperator(_Wrapper):
     Every matvec result is checked: real, finite and of the right length. An operator
     without an adjoint raises :class:`~liftedilc.errors.SystemTypeError` from ``rmatvec``
     naming what is missing.
+
+    Parameters
+    ----------
+    op : scipy.sparse.linalg.LinearOperator
+        A real operator of shape ``(N p, N m)``.
+    blocks : tuple of int
+        ``(p, m)`` output and input channels, keyword-only; ``(1, 1)`` for SISO.
+
+    Raises
+    ------
+    SystemTypeError
+        ``op`` has a complex dtype; later, a matvec that returns complex values or an
+        ``rmatvec`` on an operator without an adjoint.
+    DimensionError
+        ``blocks`` does not divide the shape; later, a matvec of the wrong length.
+    NonFiniteError
+        A matvec returns NaN or infinity.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy.sparse.linalg import LinearOperator
+    >>> from liftedilc.operators import MatrixFreeOperator
+    >>> running_sum = LinearOperator((3, 3), matvec=np.cumsum,
+    ...                              rmatvec=lambda x: np.cumsum(x[::-1])[::-1])
+    >>> op = MatrixFreeOperator(running_sum)
+    >>> op.kind, op.matvec(np.ones(3)).tolist()
+    ('linear_operator', [1.0, 2.0, 3.0])
+    >>> op.to_dense()                                # lower-triangular ones
+    array([[1., 0., 0.],
+           [1., 1., 0.],
+           [1., 1., 1.]])
     """
 
     kind = "linear_operator"
@@ -244,10 +304,32 @@ def as_operator(T) -> LiftedOperator:
     become :class:`DenseOperator`, scipy ``LinearOperator`` objects
     :class:`MatrixFreeOperator`.
 
+    Parameters
+    ----------
+    T : LiftedOperator, array_like or scipy.sparse.linalg.LinearOperator
+        The trial map.
+
+    Returns
+    -------
+    LiftedOperator
+        ``T`` itself, a :class:`DenseOperator` or a :class:`MatrixFreeOperator`.
+
     Raises
     ------
     SystemTypeError
         For anything else (the message names the type).
+    DimensionError, NonFiniteError
+        An array that is not 2-D or not finite.
+
+    Examples
+    --------
+    >>> from liftedilc.operators import CausalToeplitz, as_operator
+    >>> op = as_operator([[2.0, 0.0], [1.0, 2.0]])
+    >>> op, float(op.to_dense().sum())
+    (DenseOperator(shape=(2, 2)), 5.0)
+    >>> G = CausalToeplitz([2.0, 1.0])
+    >>> as_operator(G) is G                          # already a lifted operator
+    True
     """
     if isinstance(T, LiftedOperator):
         return T

@@ -59,6 +59,21 @@ def block_convolve(H: np.ndarray, X: np.ndarray, n: int) -> np.ndarray:
     ``(n, p, ...)``. With ``X`` of shape ``(n, m, q)`` (the first block column of another
     operator) this is the product of two block Toeplitz operators.
 
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (>= n, p, m)
+        First block column of the causal operator (its Markov parameters).
+    X : numpy.ndarray, shape (>= n, m, ...)
+        The signal(s), time along axis 0, channels along axis 1.
+    n : int
+        Number of output samples.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, p, ...)
+        The truncated convolution; exact zeros are kept where both factors have leading
+        zeros, and the leading block is ``H[0] X[0]`` computed directly.
+
     Examples
     --------
     >>> import numpy as np
@@ -134,6 +149,25 @@ def inverse_markov(H: np.ndarray, growth_threshold: float = INVERSE_GROWTH_THRES
                    stacklevel: int = 3) -> np.ndarray:
     """First block column of the inverse of the causal operator with first block column ``H``.
 
+    The coefficients of the matrix power series ``S(z)^-1`` by Newton's iteration
+    ``X <- X - X (H X - I)`` (the number of correct blocks doubles per step), with two
+    correction steps at full length.
+
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (N, p, p)
+        First block column; ``H[0]`` must be invertible.
+    growth_threshold : float
+        Growth ``max_k ||inv_k||_2 ||H_0||_2`` above which the warning below is given
+        (default :data:`INVERSE_GROWTH_THRESHOLD`).
+    stacklevel : int
+        Stack level of the warning, keyword-only (points at the public caller).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, p, p)
+        First block column of the inverse operator.
+
     Raises
     ------
     DimensionError
@@ -146,6 +180,14 @@ def inverse_markov(H: np.ndarray, growth_threshold: float = INVERSE_GROWTH_THRES
     InverseGrowthWarning
         If ``max_k ||inv_k||_2 ||H_0||_2`` exceeds ``growth_threshold`` (zeros outside the
         unit circle: the inverse grows like a geometric series).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators.convolution import inverse_markov
+    >>> H = np.array([1.0, 0.5, 0.0, 0.0]).reshape(4, 1, 1)     # 1 + 0.5 z^-1
+    >>> inverse_markov(H).ravel()                               # (-0.5)^k
+    array([ 1.   , -0.5  ,  0.25 , -0.125])
     """
     N, p, m = H.shape
     siso = (p, m) == (1, 1)
@@ -193,6 +235,36 @@ def recursion_filters(realization, channels, H: np.ndarray):
     ``realization`` is the operator's block realization (``None``: no recursion; not
     Schur stable: none either, a recursion on a growing mode amplifies its own rounding),
     ``channels[i][j]`` the SISO realization of channel ``(i, j)``.
+
+    Parameters
+    ----------
+    realization : BlockRealization or None
+        The operator's block realization.
+    channels : list of list of Realization
+        ``channels[i][j]`` the realization from input ``j`` to output ``i``.
+    H : numpy.ndarray, shape (N, p, m)
+        The operator's Markov parameters (their largest entry sets which channels count
+        as zero).
+
+    Returns
+    -------
+    list of list of numpy.ndarray or None
+        ``filters[i][j]`` an ``(n_sections, 6)`` array for :func:`scipy.signal.sosfilt`,
+        each verified against the channel's Markov parameters; ``None`` when there is no
+        realization, it is not Schur stable, a channel fails its check, or ``H`` is zero.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import realization
+    >>> from liftedilc.operators.convolution import recursion_filters
+    >>> r = realization([[0.5]], [[1.0]], [[1.0]], 1.0)          # (z + 0.5) / (z - 0.5)
+    >>> H = r.markov(4)[:, None, None]
+    >>> recursion_filters(r.as_block(), [[r]], H)[0][0]          # [b0 b1 b2 1 a1 a2]
+    array([[ 1. ,  0.5,  0. ,  1. , -0.5,  0. ]])
+    >>> unstable = realization([[1.5]], [[1.0]], [[1.0]], 0.0)
+    >>> recursion_filters(unstable.as_block(), [[unstable]], H) is None
+    True
     """
     if realization is None or not realization.is_schur_stable():
         return None
@@ -219,6 +291,46 @@ def apply(H: np.ndarray, X: np.ndarray, method: str, filters, *, transpose: bool
     ``"auto"`` takes the recursion from :data:`RECURSION_MIN_N` samples when there is one;
     the transposed recursion runs the same channel filters on the transposed channel
     pattern in reversed time (``T^T = J T' J``).
+
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (N, p, m)
+        First block column of the operator.
+    X : numpy.ndarray, shape (N, m, ...) or (N, p, ...)
+        The signal(s) (``(N, p, ...)`` when ``transpose``).
+    method : str
+        One of :data:`MATVEC_METHODS`: ``"auto"``, ``"convolution"``, ``"recursion"``
+        or ``"dense"``.
+    filters : callable or None
+        Returns the :func:`recursion_filters` result; called only for the recursion.
+    transpose : bool
+        Apply ``T^T`` instead of ``T`` (keyword-only).
+    dense : callable, optional
+        Returns the dense matrix; needed for ``method="dense"``.
+    realization : BlockRealization, optional
+        The operator's realization; ``"auto"`` takes the recursion only when there is one.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, p, ...) or (N, m, ...)
+        ``T X`` (``T^T X`` when ``transpose``).
+
+    Raises
+    ------
+    InvalidChoiceError
+        ``method`` is not one of :data:`MATVEC_METHODS`.
+    DimensionError
+        ``method="recursion"`` and there is no verified recursion (the message says why).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators.convolution import apply
+    >>> H = np.array([1.0, 0.5, 0.0, 0.0]).reshape(4, 1, 1)     # T = I + 0.5 (shift)
+    >>> apply(H, np.ones((4, 1)), "convolution", None).ravel()
+    array([1. , 1.5, 1.5, 1.5])
+    >>> apply(H, np.ones((4, 1)), "convolution", None, transpose=True).ravel()
+    array([1.5, 1.5, 1.5, 1. ])
     """
     check_choice(method, "method", MATVEC_METHODS)
     N = H.shape[0]
@@ -252,6 +364,19 @@ class CausalArithmetic:
     A subclass has ``realization`` (``None`` or a model with ``scaled``), ``shape``,
     ``matvec``/``rmatvec``, and defines ``_data()`` (its first (block) column) and
     ``_rebuild(data, realization)`` (an operator of its class, trusted).
+
+    Gives negation, scalar multiplication (the realization scaled with it), reflected
+    addition/subtraction, ``ndarray @ op`` and :meth:`aslinearoperator`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import CausalToeplitz
+    >>> G = CausalToeplitz([1.0, 0.5, 0.25])
+    >>> (-2 * G).column                               # CausalToeplitz inherits the methods
+    array([-2. , -1. , -0.5])
+    >>> np.ones(3) @ G                                # the row vector times T: T^T 1
+    array([1.75, 1.5 , 1.  ])
     """
 
     __array_priority__ = 1000  # so that ndarray @ op defers to op.__rmatmul__

@@ -35,6 +35,27 @@ _FREQ_CHUNK = 8192
 def fir_frequency_response(taps, lead: int, omega) -> np.ndarray:
     """Frequency response ``sum_j taps[j] e^{-jw(j - lead)}`` of a two-sided FIR filter.
 
+    Parameters
+    ----------
+    taps : array_like, shape (L,)
+        The taps ``f[-lead], ..., f[L-1-lead]`` (``taps[j] = f[j - lead]``).
+    lead : int
+        Number of non-causal taps, ``lead >= 0``.
+    omega : array_like
+        Frequencies in rad/sample.
+
+    Returns
+    -------
+    numpy.ndarray of complex
+        ``H(e^{jw})``, shaped like ``omega``.
+
+    Raises
+    ------
+    DimensionError, NonFiniteError
+        ``taps`` is not a finite 1-D vector.
+    ParameterError
+        ``lead`` is negative.
+
     Examples
     --------
     >>> from liftedilc.operators.frequency import fir_frequency_response
@@ -54,6 +75,35 @@ def fir_response_grid(taps, lead: int, M: int) -> tuple[np.ndarray, np.ndarray]:
 
     Exact up to FFT rounding when ``M >= len(taps)``; otherwise evaluated directly (no
     aliasing).
+
+    Parameters
+    ----------
+    taps : array_like, shape (L,)
+        The taps, ``taps[j] = f[j - lead]``.
+    lead : int
+        Number of non-causal taps.
+    M : int
+        Number of grid points on the whole circle, ``M >= 1``.
+
+    Returns
+    -------
+    w : numpy.ndarray, shape (M,)
+        ``2 pi i / M`` in rad/sample.
+    H : numpy.ndarray of complex, shape (M,)
+        The response at ``w``.
+
+    Raises
+    ------
+    DimensionError, NonFiniteError, ParameterError
+        ``taps`` is not a finite vector, or ``M < 1``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators.frequency import fir_response_grid
+    >>> w, H = fir_response_grid([0.25, 0.5, 0.25], 1, 4)     # cos^2(w / 2), zero phase
+    >>> w / np.pi, abs(H).round(12)
+    (array([0. , 0.5, 1. , 1.5]), array([1. , 0.5, 0. , 0.5]))
     """
     taps = as_vector(taps, "taps")
     M = as_int(M, "M", minimum=1)
@@ -73,6 +123,18 @@ def realization_frequency_response(real, omega) -> np.ndarray:
     :class:`~liftedilc.operators.statespace.BlockRealization` (result ``omega.shape + (p,
     m)``): one implementation, the ``m`` inputs are right-hand sides of the same
     elimination.
+
+    Parameters
+    ----------
+    real : Realization or BlockRealization
+        A discrete model.
+    omega : array_like
+        Frequencies in rad/sample.
+
+    Returns
+    -------
+    numpy.ndarray of complex
+        Shaped like ``omega`` (SISO) or ``omega.shape + (p, m)``.
 
     Examples
     --------
@@ -137,6 +199,28 @@ def frequency_response_grid(T, n_points: int) -> tuple[np.ndarray, np.ndarray]:
     ``toeplitz_taps()`` (any channel count: the result is ``(n_points, p, m)`` for a block
     operator) or a 1-D array of causal taps.
 
+    Parameters
+    ----------
+    T : operator or array_like
+        An operator with ``is_toeplitz`` true (``CausalToeplitz``, ``Toeplitz``,
+        ``CausalBlockToeplitz``), or causal FIR taps ``[c_0, c_1, ...]``.
+    n_points : int
+        Number of grid points on ``[0, pi]``, ``n_points >= 2``.
+
+    Returns
+    -------
+    w : numpy.ndarray, shape (n_points,)
+        ``linspace(0, pi, n_points)`` in rad/sample.
+    H : numpy.ndarray of complex, shape (n_points,) or (n_points, p, m)
+        The operator's symbol at ``w``.
+
+    Raises
+    ------
+    SystemTypeError
+        ``T`` is an operator that is not Toeplitz (e.g. a dense matrix), or not an array.
+    ParameterError
+        ``n_points < 2``.
+
     Examples
     --------
     >>> from liftedilc.operators.frequency import frequency_response_grid
@@ -176,7 +260,20 @@ def frequency_response(system, omega, *, dt: float | None = None, lead: int = 0
     omega : array_like
         Frequencies in rad/sample.
     dt : float, optional
-        Sample time for a continuous python-control system (evaluated at ``s = j w/dt``).
+        Sample time in seconds (keyword-only) for a continuous python-control system,
+        evaluated at ``s = j w/dt``; a discrete system uses its own.
+    lead : int
+        Number of non-causal FIR taps (keyword-only; FIR taps only).
+
+    Returns
+    -------
+    numpy.ndarray of complex
+        ``H(e^{jw})``, shaped like ``omega`` for SISO, ``omega.shape + (p, m)`` otherwise.
+
+    Raises
+    ------
+    SystemTypeError
+        A continuous system without ``dt``, or a ``system`` of an unsupported type.
 
     Examples
     --------

@@ -52,7 +52,31 @@ BLOCK_REALIZATION_RTOL = 1e-8
 class Realization:
     """A discrete SISO state-space model ``(A, B, C, D)`` with impulse response ``c``.
 
-    ``c[0] = D``, ``c[k] = C A^(k-1) B`` for ``k >= 1``.
+    ``c[0] = D``, ``c[k] = C A^(k-1) B`` for ``k >= 1``. Build one with
+    :func:`realization` (which checks shapes and finiteness); the algebra (``+``, ``@``,
+    :meth:`scaled`, :meth:`inverse`) is the ``1 x 1`` case of :class:`BlockRealization`.
+
+    Parameters
+    ----------
+    A : numpy.ndarray, shape (n, n)
+        State matrix.
+    B : numpy.ndarray, shape (n, 1)
+        Input matrix.
+    C : numpy.ndarray, shape (1, n)
+        Output matrix.
+    D : float
+        Feedthrough, the first impulse-response sample ``c[0]``.
+    zeros_hint : numpy.ndarray, optional
+        Zeros known more accurately than the pencil computes them (set by :func:`shifted`).
+
+    Examples
+    --------
+    >>> from liftedilc.operators import realization
+    >>> r = realization([[0.5]], [[1.0]], [[1.0]], 0.0)        # 1 / (z - 0.5)
+    >>> (r @ r).markov(4)                                     # the product's response
+    array([0., 0., 1., 1.])
+    >>> r.order, r.poles()
+    (1, array([0.5]))
     """
 
     A: np.ndarray
@@ -105,6 +129,31 @@ class Realization:
 def realization(A, B, C, D) -> Realization:
     """Build a :class:`Realization` from array-likes, as float matrices of SISO shape.
 
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix (may be ``0 x 0`` for a static gain).
+    B, C : array_like with n entries
+        Input and output vectors (any shape holding ``n`` entries).
+    D : float or array_like with one entry
+        Feedthrough.
+
+    Returns
+    -------
+    Realization
+        The model as float arrays ``B`` ``(n, 1)``, ``C`` ``(1, n)`` and scalar ``D``.
+
+    Raises
+    ------
+    NotSISOError
+        ``B`` or ``C`` does not hold ``n`` entries, or ``D`` is not scalar.
+    DimensionError
+        ``A`` is not square.
+    SystemTypeError
+        A matrix is not numeric.
+    NonFiniteError
+        A matrix holds NaN or infinity.
+
     Examples
     --------
     >>> from liftedilc.operators import realization
@@ -144,6 +193,27 @@ def shifted(real: Realization, r: int) -> Realization:
 
     Valid when the first ``r`` samples of ``real``'s impulse response are zero (and for
     ``r = 1`` with ``D = 0``: ``(A, B, C A, C B)``).
+
+    Parameters
+    ----------
+    real : Realization
+        The model whose first ``r`` impulse-response samples are zero.
+    r : int
+        Number of samples to advance (the relative-degree shift), ``r >= 0``.
+
+    Returns
+    -------
+    Realization
+        ``(A, B, C A^r, C A^(r-1) B)``, with ``r`` extra exact zeros at the origin in
+        ``zeros_hint`` (``real`` itself for ``r = 0``).
+
+    Examples
+    --------
+    >>> from liftedilc.operators import realization
+    >>> from liftedilc.operators.statespace import shifted
+    >>> r = realization([[0.5]], [[1.0]], [[1.0]], 0.0)        # [0, 1, 0.5, 0.25, ...]
+    >>> shifted(r, 1).markov(3)
+    array([1.  , 0.5 , 0.25])
     """
     if r == 0:
         return real
@@ -158,6 +228,28 @@ def markov_parameters(A, B, C, D, n: int) -> np.ndarray:
     """First ``n`` Markov parameters ``[D, CB, CAB, ...]`` of a discrete SISO model.
 
     The ``1 x 1`` case of :func:`block_markov_parameters`.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B, C : array_like with n entries
+        Input and output vectors.
+    D : float
+        Feedthrough.
+    n : int
+        Number of samples.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        ``[D, C B, C A B, ..., C A^(n-2) B]``.
+
+    Examples
+    --------
+    >>> from liftedilc.operators import markov_parameters
+    >>> markov_parameters([[0.9]], [1.0], [0.1], 0.0, 4)      # 0.1 * 0.9^(k-1)
+    array([0.   , 0.1  , 0.09 , 0.081])
     """
     A = np.asarray(A, dtype=float)
     order = A.shape[0] if A.ndim == 2 else 0
@@ -171,7 +263,19 @@ def markov_parameters(A, B, C, D, n: int) -> np.ndarray:
 class BlockRealization:
     """A discrete state-space model ``(A, B, C, D)`` with ``p`` outputs and ``m`` inputs.
 
-    ``H[0] = D``, ``H[k] = C A^(k-1) B`` for ``k >= 1`` (each ``p x m``).
+    ``H[0] = D``, ``H[k] = C A^(k-1) B`` for ``k >= 1`` (each ``p x m``). Build one with
+    :func:`block_realization` (which checks shapes and finiteness).
+
+    Parameters
+    ----------
+    A : numpy.ndarray, shape (n, n)
+        State matrix.
+    B : numpy.ndarray, shape (n, m)
+        Input matrix.
+    C : numpy.ndarray, shape (p, n)
+        Output matrix.
+    D : numpy.ndarray, shape (p, m)
+        Feedthrough, the first Markov parameter.
 
     Examples
     --------
@@ -249,6 +353,22 @@ class BlockRealization:
 def block_realization(A, B, C, D) -> BlockRealization:
     """A :class:`BlockRealization` from array-likes (``B`` is ``n x m``, ``C`` ``p x n``).
 
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B : array_like, shape (n, m)
+        Input matrix (any shape with ``n m`` entries is reshaped).
+    C : array_like, shape (p, n)
+        Output matrix (any shape with ``p n`` entries is reshaped).
+    D : array_like, shape (p, m)
+        Feedthrough; it fixes the channel counts ``p`` and ``m``.
+
+    Returns
+    -------
+    BlockRealization
+        The model as float arrays.
+
     Raises
     ------
     SystemTypeError
@@ -257,6 +377,17 @@ def block_realization(A, B, C, D) -> BlockRealization:
         For inconsistent shapes.
     NonFiniteError
         For NaN or infinite entries.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import block_realization
+    >>> r = block_realization([[0.5]], [[1.0, 2.0]], [[1.0], [3.0]], np.zeros((2, 2)))
+    >>> r.blocks, r.order
+    ((2, 2), 1)
+    >>> r.markov(2)[1]                                        # C B, an outer product
+    array([[1., 2.],
+           [3., 6.]])
     """
     A, B, C, D = _numeric(A, B, C, D)
     D = np.atleast_2d(D)
@@ -276,7 +407,39 @@ def block_realization(A, B, C, D) -> BlockRealization:
 
 
 def block_markov_parameters(A, B, C, D, n: int) -> np.ndarray:
-    """First ``n`` Markov parameters ``[D, CB, CAB, ...]``, shape ``(n, p, m)``."""
+    """First ``n`` Markov parameters ``[D, CB, CAB, ...]``, shape ``(n, p, m)``.
+
+    Computed after diagonal balancing of ``A`` (an exact similarity), ``256`` samples per
+    matrix product.
+
+    Parameters
+    ----------
+    A : array_like, shape (k, k)
+        State matrix.
+    B : array_like, shape (k, m)
+        Input matrix.
+    C : array_like, shape (p, k)
+        Output matrix.
+    D : array_like, shape (p, m)
+        Feedthrough.
+    n : int
+        Number of samples.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, p, m)
+        ``[D, C B, C A B, ...]`` (entries overflow to ``inf`` for a fast-growing ``A``;
+        callers check).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import block_markov_parameters
+    >>> H = block_markov_parameters([[0.5]], [[1.0, 2.0]], [[1.0], [3.0]], np.zeros((2, 2)), 3)
+    >>> H.shape, H[2]                                         # C A B = 0.5 C B
+    ((3, 2, 2), array([[0.5, 1. ],
+           [1.5, 3. ]]))
+    """
     A = np.asarray(A, dtype=float)
     D = np.atleast_2d(np.asarray(D, dtype=float))
     p, m = D.shape
@@ -318,6 +481,28 @@ def shifted_block(real: BlockRealization, r: int) -> BlockRealization:
     """Realization of ``z^r S(z)``: Markov parameters advanced by ``r`` samples.
 
     Valid when the first ``r`` Markov parameters of ``real`` are zero.
+
+    Parameters
+    ----------
+    real : BlockRealization
+        The model.
+    r : int
+        Number of samples to advance, ``r >= 0``.
+
+    Returns
+    -------
+    BlockRealization
+        ``(A, B, C A^r, C A^(r-1) B)`` (``real``'s matrices for ``r = 0``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import block_realization
+    >>> from liftedilc.operators.statespace import shifted_block
+    >>> r = block_realization([[0.5]], [[1.0, 2.0]], [[1.0], [3.0]], np.zeros((2, 2)))
+    >>> shifted_block(r, 1).D                                 # the old H[1] = C B
+    array([[1., 2.],
+           [3., 6.]])
     """
     A, B, C, D = real.A, real.B, real.C, real.D
     for _ in range(int(r)):
@@ -337,6 +522,34 @@ def check_block_realization(markov: np.ndarray, real: BlockRealization, *,
 
     One check for every channel count (``what`` names the data in the message: a SISO
     operator's ``"the column"``).
+
+    Parameters
+    ----------
+    markov : numpy.ndarray, shape (N, p, m)
+        The Markov parameters the realization is attached to.
+    real : BlockRealization
+        The realization to check.
+    what : str
+        Names the data in the error message, keyword-only.
+
+    Raises
+    ------
+    DimensionError
+        The channel counts differ, or the largest difference over the first
+        ``min(N, 2 n + 2)`` samples exceeds :data:`BLOCK_REALIZATION_RTOL` times the
+        largest entry.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import block_realization
+    >>> from liftedilc.operators.statespace import check_block_realization
+    >>> r = block_realization([[0.5]], [[1.0]], [[1.0]], [[0.0]])
+    >>> check_block_realization(r.markov(8), r)               # passes: returns None
+    >>> check_block_realization(2 * r.markov(8), r)           # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.DimensionError: the realization does not reproduce the Markov parameters...
     """
     if real.blocks != markov.shape[1:]:
         raise DimensionError(f"the realization has {real.blocks[0]} outputs and "
@@ -355,7 +568,26 @@ def check_block_realization(markov: np.ndarray, real: BlockRealization, *,
 
 
 def invariant_zeros(real: Realization) -> np.ndarray:
-    """Finite invariant zeros: generalized eigenvalues of the Rosenbrock pencil."""
+    """Finite invariant zeros: generalized eigenvalues of the Rosenbrock pencil.
+
+    Parameters
+    ----------
+    real : Realization
+        A SISO model.
+
+    Returns
+    -------
+    numpy.ndarray of complex
+        The finite zeros (eigenvalues of magnitude above ``1e8`` times the largest pole,
+        the pencil's rendering of infinite ones, are dropped).
+
+    Examples
+    --------
+    >>> from liftedilc.operators import realization
+    >>> from liftedilc.operators.statespace import invariant_zeros
+    >>> invariant_zeros(realization([[0.2]], [[1.0]], [[1.0]], 1.0))   # (z + 0.8) / (z - 0.2)
+    array([-0.8+0.j])
+    """
     n = real.order
     if n == 0:
         return np.zeros(0)
@@ -374,6 +606,33 @@ def sos_filter(real: Realization, *, rtol: float = SOS_RTOL,
 
     ``None`` means the pole/zero route did not reproduce the Markov parameters to
     ``rtol`` (relative to their maximum over ``check_samples`` samples); use FFT then.
+
+    Parameters
+    ----------
+    real : Realization
+        A SISO model.
+    rtol : float
+        Relative tolerance of the check against the Markov parameters, keyword-only
+        (default :data:`SOS_RTOL`).
+    check_samples : int
+        Number of impulse-response samples compared, keyword-only
+        (default :data:`SOS_CHECK_SAMPLES`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_sections, 6) or None
+        Sections for :func:`scipy.signal.sosfilt` (a leading pure delay is a section of its
+        own), or ``None`` when they fail the check.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import scipy.signal as sig
+    >>> from liftedilc.operators import realization, sos_filter
+    >>> r = realization([[0.5]], [[1.0]], [[1.0]], 0.0)
+    >>> sos = sos_filter(r)
+    >>> np.allclose(sig.sosfilt(sos, [1.0, 0, 0, 0]), r.markov(4))
+    True
     """
     if real.order == 0:
         return np.array([[real.D, 0, 0, 1, 0, 0]])

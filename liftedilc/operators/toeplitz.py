@@ -430,6 +430,31 @@ def aslinearoperator(op) -> LinearOperator:
 
     Compositions (``@``, ``+``, scalar ``*``) of the results stay lazy: each matvec runs
     the structured matvecs of the pieces.
+
+    Parameters
+    ----------
+    op : CausalToeplitz, Toeplitz, numpy.ndarray or scipy.sparse.linalg.LinearOperator
+        The operator (a ``LinearOperator`` is returned unchanged).
+
+    Returns
+    -------
+    scipy.sparse.linalg.LinearOperator
+        Square for Toeplitz operators, with ``matvec``/``rmatvec`` the operator's own.
+
+    Raises
+    ------
+    SystemTypeError
+        ``op`` is of another type (e.g. a block operator).
+    NonFiniteError
+        An array with NaN or infinity.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import CausalToeplitz, aslinearoperator
+    >>> G = aslinearoperator(CausalToeplitz([1.0, 0.5]))
+    >>> (G @ G).matvec(np.array([1.0, 0.0]))         # G^2 e_0 = [1, 2 * 0.5]
+    array([1., 1.])
     """
     if isinstance(op, LinearOperator):
         return op
@@ -446,7 +471,31 @@ def aslinearoperator(op) -> LinearOperator:
 
 
 def to_dense(op) -> np.ndarray:
-    """Dense matrix of any operator accepted by :func:`aslinearoperator`."""
+    """Dense matrix of any operator accepted by :func:`aslinearoperator`.
+
+    Parameters
+    ----------
+    op : CausalToeplitz, Toeplitz, numpy.ndarray or scipy.sparse.linalg.LinearOperator
+        The operator; a ``LinearOperator`` is densified by applying it to the identity.
+
+    Returns
+    -------
+    numpy.ndarray of float
+        The ``rows x columns`` matrix.
+
+    Raises
+    ------
+    SystemTypeError
+        ``op`` is of another type (a block operator has its own ``to_dense()`` method).
+
+    Examples
+    --------
+    >>> from liftedilc.operators import Toeplitz, to_dense
+    >>> to_dense(Toeplitz([0.25, 0.5, 0.25], lead=1, N=3))   # zero-phase 3-tap smoother
+    array([[0.5 , 0.25, 0.  ],
+           [0.25, 0.5 , 0.25],
+           [0.  , 0.25, 0.5 ]])
+    """
     if isinstance(op, np.ndarray):
         return np.asarray(op, dtype=float)
     if isinstance(op, (CausalToeplitz, Toeplitz)):
