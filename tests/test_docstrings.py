@@ -69,6 +69,10 @@ COVERED_MODULES = [
     "liftedilc.operators.frequency",
     "liftedilc.operators.statespace",
     "liftedilc.operators.toeplitz",
+    "liftedilc.certification.bounds",
+    "liftedilc.certification.blocks",
+    "liftedilc.certification.symbol",
+    "liftedilc.certification.noreset",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

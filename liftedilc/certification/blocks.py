@@ -63,7 +63,25 @@ _ROW_BLOCK = 1024
 # taps, norms, convolutions
 # -----------------------------------------------------------------------------------------
 def block_tail_sums(H: np.ndarray) -> np.ndarray:
-    """``S[k] >= sum_{j>=k} ||H_j||_2`` (Frobenius norms, inflated), ``S[N] = 0``."""
+    """``S[k] >= sum_{j>=k} ||H_j||_2`` (Frobenius norms, inflated), ``S[N] = 0``.
+
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (N, p, m)
+        Block taps (a SISO column as ``(N, 1, 1)``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N + 1,)
+        The tail sums, inflated to cover the rounding of the norms and the sums.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.blocks import block_tail_sums
+    >>> block_tail_sums(np.array([3.0, 4.0, 0.5]).reshape(3, 1, 1)).round(12)
+    array([7.5, 4.5, 0.5, 0. ])
+    """
     F = block_norms(H)
     S = np.concatenate([np.cumsum(F[::-1])[::-1], [0.0]])
     return S * _infl(H.shape[0])
@@ -71,7 +89,32 @@ def block_tail_sums(H: np.ndarray) -> np.ndarray:
 
 def choose_block_taps(H: np.ndarray, tail_rtol: float, max_taps: int = MAX_TAPS
                       ) -> tuple[int, float]:
-    """Taps kept ``n`` (tail below ``tail_rtol * ||H||_F``) and the tail bound."""
+    """Taps kept ``n`` (tail below ``tail_rtol * ||H||_F``) and the tail bound.
+
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (N, p, m)
+        Block taps.
+    tail_rtol : float
+        Relative size of the tail that may be dropped.
+    max_taps : int
+        Most taps kept.
+
+    Returns
+    -------
+    n : int
+        Taps kept, ``1 <= n <= min(N, max_taps)``.
+    tail : float
+        ``block_tail_sums(H)[n]``, the bound on what is dropped.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.blocks import choose_block_taps
+    >>> n, tail = choose_block_taps(np.array([1.0, 0.5, 1e-12]).reshape(3, 1, 1), 1e-10)
+    >>> n, bool(1e-12 <= tail < 1.001e-12)
+    (2, True)
+    """
     S = block_tail_sums(H)
     scale = ops.norm2(H)
     ok = np.flatnonzero(S <= tail_rtol * scale)
@@ -85,7 +128,29 @@ def choose_block_taps(H: np.ndarray, tail_rtol: float, max_taps: int = MAX_TAPS
 # -----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class BlockRadius:
-    """``rho(H_0)`` (the radius of the whole block triangular map) with its enclosure."""
+    """``rho(H_0)`` (the radius of the whole block triangular map) with its enclosure.
+
+    Returned by :func:`leading_block_radius`.
+
+    Parameters
+    ----------
+    value : float
+        The computed spectral radius (largest ``|eigenvalue|`` of ``H_0``).
+    lower, upper : float
+        Rigorous enclosure ``lower <= rho(H_0) <= upper``.
+    method : str
+        How the enclosure was obtained.
+    exact : bool
+        True for a triangular ``H_0`` (the radius is a diagonal entry, exactly).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.blocks import leading_block_radius
+    >>> r = leading_block_radius(np.array([[0.5, 0.0], [1.0, 0.2]]))
+    >>> r.value, r.exact
+    (0.5, True)
+    """
 
     value: float
     lower: float
@@ -96,6 +161,18 @@ class BlockRadius:
 
 def leading_block_radius(H0: np.ndarray, *, max_squarings: int = 60) -> BlockRadius:
     """Spectral radius of a ``p x p`` block with a rigorous enclosure (module notes).
+
+    Parameters
+    ----------
+    H0 : array_like, shape (p, p)
+        The leading block.
+    max_squarings : int
+        Most repeated squarings ``H_0^(2^j)`` of the enclosure, keyword-only.
+
+    Returns
+    -------
+    BlockRadius
+        The radius and its enclosure (exact for a triangular block).
 
     Examples
     --------
@@ -147,6 +224,22 @@ def matrix_symbol_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_
     The block name of :func:`~liftedilc.certification.symbol.symbol_sup_bound` (the one
     sup-on-a-grid engine).
 
+    Parameters
+    ----------
+    H : array_like, shape (n, p, m)
+        The taps.
+    grid_rtol : float
+        Target relative excess of the cell bounds over the grid maximum, keyword-only.
+    max_grid : int
+        Largest FFT grid, keyword-only.
+    budget : float
+        Most work (tap x entry evaluations) of the local refinement, keyword-only.
+
+    Returns
+    -------
+    FrequencyBound
+        ``upper`` the rigorous bound; ``grid_max``/``omega_peak`` the best evaluated point.
+
     Examples
     --------
     >>> import numpy as np
@@ -163,7 +256,37 @@ def matrix_symbol_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_
 def block_frequency_bound(H: np.ndarray, *, tail_rtol: float = TAIL_RTOL,
                           grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRID,
                           max_taps: int = MAX_TAPS) -> FrequencyBound:
-    """``||T_N||_2 <= sup sigma_max(P_n) + sum_{k>=n} ||H_k||_F`` for the block column ``H``."""
+    """``||T_N||_2 <= sup sigma_max(P_n) + sum_{k>=n} ||H_k||_F`` for the block column ``H``.
+
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (N, p, m)
+        First block column of the causal block Toeplitz map ``T_N``.
+    tail_rtol : float
+        Taps whose l1 norm (of the block norms) is below ``tail_rtol`` times the taps'
+        2-norm are dropped and bounded instead (default :data:`TAIL_RTOL`).
+    grid_rtol : float
+        Target relative excess of the cell bounds over the grid maximum (default
+        :data:`GRID_RTOL`).
+    max_grid : int
+        Largest FFT grid (default :data:`MAX_GRID`).
+    max_taps : int
+        Most taps kept (default :data:`MAX_TAPS`).
+
+    Returns
+    -------
+    FrequencyBound
+        ``upper >= ||T_N||_2`` for this ``N`` (``all_N`` False).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.blocks import block_frequency_bound
+    >>> H = np.array([[[1.0, 0.0], [0.0, 0.5]], [[0.5, 0.0], [0.0, 0.0]]])
+    >>> b = block_frequency_bound(H)       # channel (0, 0) is 1 + 0.5 z^-1: sup 1.5
+    >>> b.n_taps, bool(1.5 <= b.upper < 1.5 + 1e-8)
+    (2, True)
+    """
     n, tail = choose_block_taps(H, tail_rtol, max_taps)
     b = matrix_symbol_bound(H[:n], grid_rtol=grid_rtol, max_grid=max_grid)
     return FrequencyBound(b.poly_upper + tail, b.poly_upper, b.grid_max, b.omega_peak,
@@ -184,10 +307,36 @@ def block_realization_tail_bound(real, n: int, *, max_k0: int = 2**30) -> float:
     - q)`` (the scalar bound of :func:`~liftedilc.certification.realization_tail_bound`
     with matrix norms).
 
+    Parameters
+    ----------
+    real : BlockRealization
+        A discrete model.
+    n : int
+        First tap of the tail, ``n >= 1``.
+    max_k0 : int
+        Largest power ``k0`` tried for ``||A^k0||_2 <= 1/2``, keyword-only.
+
+    Returns
+    -------
+    float
+        ``TAIL_SAFETY`` times the analytic bound (0 for a static gain).
+
     Raises
     ------
     UnstableLoopError
-        If ``A`` is not Schur stable.
+        If ``A`` is not Schur stable, or ``||A^k||_2`` stays above 1/2 up to ``max_k0``.
+    ParameterError
+        ``n < 1``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import block_realization
+    >>> from liftedilc.certification.blocks import block_realization_tail_bound
+    >>> r = block_realization(np.diag([0.5, 0.2]), np.eye(2), np.eye(2), np.zeros((2, 2)))
+    >>> exact = 0.5 ** 9 / (1 - 0.5)          # ||H_k||_2 = 0.5^(k-1), summed from k = 10
+    >>> bool(exact <= block_realization_tail_bound(r, 10) <= 4 * exact)
+    True
     """
     n = ops.integer(n, "n", minimum=1)
     if real.order == 0:
@@ -286,10 +435,46 @@ def block_sup_bound(real, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GR
     (``MARKOV_ROUNDING_FACTOR n order eps sum ||H_k||_F``, or twice the discrepancy to a
     long-double recomputation when larger).
 
+    Parameters
+    ----------
+    real : BlockRealization
+        A Schur-stable discrete model.
+    tail_rtol : float
+        Taps whose l1 norm (of the block norms) is below ``tail_rtol`` times the taps'
+        2-norm are dropped and bounded instead (default :data:`TAIL_RTOL`).
+    grid_rtol : float
+        Target relative excess of the cell bounds over the grid maximum (default
+        :data:`GRID_RTOL`).
+    max_grid : int
+        Largest FFT grid (default :data:`MAX_GRID`).
+    max_taps : int
+        Most taps kept (default :data:`MAX_TAPS`).
+
+    Returns
+    -------
+    FrequencyBound
+        ``upper >= ||T_N||_2`` for every ``N`` (``all_N`` True); ``tail`` includes the
+        Markov rounding allowance.
+
     Raises
     ------
     UnstableLoopError
         If the realization is not Schur stable.
+    NumericalError
+        The Markov parameters computed two ways disagree beyond their rounding allowance
+        and no extended precision is available to settle it.
+    ParameterError
+        ``max_taps < 2``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import block_realization
+    >>> from liftedilc.certification.blocks import block_sup_bound
+    >>> r = block_realization(np.diag([0.5, 0.2]), np.eye(2), np.eye(2), np.zeros((2, 2)))
+    >>> b = block_sup_bound(r)                # sup = 1 / (1 - 0.5) = 2 at w = 0
+    >>> b.all_N, bool(2.0 <= b.upper < 2.0 + 1e-6)
+    (True, True)
     """
     max_taps = ops.integer(max_taps, "max_taps", minimum=2)
     n = 256
@@ -320,7 +505,28 @@ def block_sup_bound(real, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GR
 # the vector-sinusoid witness (its rounding allowance is in witness.py)
 # -----------------------------------------------------------------------------------------
 def peak_direction(H: np.ndarray, omega: float) -> np.ndarray:
-    """Top right singular vector of ``P(omega)`` (largest entry real and positive)."""
+    """Top right singular vector of ``P(omega)`` (largest entry real and positive).
+
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (n, p, m)
+        The taps of ``P(w) = sum_k H_k e^{-jkw}``.
+    omega : float
+        Frequency in rad/sample (the peak of the bound).
+
+    Returns
+    -------
+    numpy.ndarray of complex, shape (m,)
+        Unit vector ``x`` with ``||P(omega) x|| = sigma_max(P(omega))``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.blocks import peak_direction
+    >>> H = np.array([[[1.0, 0.0], [0.0, 0.5]], [[0.5, 0.0], [0.0, 0.0]]])
+    >>> peak_direction(H, 0.0)                # P(0) = diag(1.5, 0.5): the first input
+    array([1.+0.j, 0.+0.j])
+    """
     (P0, _, _), _ = _direct_symbol(H, np.array([float(omega)]))
     _, _, vh = np.linalg.svd(P0[0])
     x = np.conj(vh[0])
@@ -329,7 +535,35 @@ def peak_direction(H: np.ndarray, omega: float) -> np.ndarray:
 
 
 def vector_sinusoid(N: int, omega: float, direction, phase: float = 0.0) -> np.ndarray:
-    """``v_t = w_t Re(x e^{j(omega t + phase)})`` stacked time-major, unit 2-norm."""
+    """``v_t = w_t Re(x e^{j(omega t + phase)})`` stacked time-major, unit 2-norm.
+
+    The window is ``w_t = sin(pi (t + 1) / (N + 1))``; a direction whose real part
+    vanishes everywhere falls back to the window on every channel.
+
+    Parameters
+    ----------
+    N : int
+        Samples per channel.
+    omega : float
+        Frequency in rad/sample.
+    direction : array_like of complex, shape (m,)
+        The input direction ``x`` (e.g. from :func:`peak_direction`).
+    phase : float
+        Phase ``phi`` in rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N m,)
+        The witness vector, ``[v_0 (all inputs), v_1, ...]``, of unit 2-norm.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.blocks import vector_sinusoid
+    >>> v = vector_sinusoid(4, 0.0, [1.0, 0.0])  # the sine window on input 0
+    >>> round(float(np.linalg.norm(v)), 12), v[1::2].tolist()
+    (1.0, [0.0, 0.0, 0.0, 0.0])
+    """
     x = np.asarray(direction, dtype=complex)
     t = np.arange(N, dtype=float)
     win = np.sin(math.pi * (t + 1) / (N + 1))

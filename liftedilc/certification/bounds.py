@@ -94,6 +94,31 @@ def polynomial_sup_bound(c, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX
     The ``1 x 1`` case of :func:`~liftedilc.certification.symbol.symbol_sup_bound` (the one
     sup-on-a-grid engine; see its module notes). ``grid_size`` forces the FFT grid ``M``.
 
+    Parameters
+    ----------
+    c : array_like, shape (n,)
+        The coefficients ``c_0 .. c_{n-1}`` (a causal column).
+    grid_rtol : float
+        Target relative excess of the cell bounds over the grid maximum, keyword-only
+        (default :data:`GRID_RTOL`).
+    max_grid : int
+        Largest FFT grid, keyword-only (default :data:`MAX_GRID`).
+    grid_size : int, optional
+        Forces the FFT grid size ``M`` (at least ``2 n``), keyword-only.
+
+    Returns
+    -------
+    FrequencyBound
+        ``upper`` the rigorous bound, ``grid_max`` the best evaluated ``|p(w)|`` (a lower
+        estimate) at ``omega_peak`` rad/sample.
+
+    Raises
+    ------
+    DimensionError, NonFiniteError
+        ``c`` is not a finite non-empty vector.
+    ParameterError
+        ``grid_size`` below ``2 n``, or ``max_grid`` below 16.
+
     Examples
     --------
     >>> import numpy as np
@@ -126,6 +151,38 @@ def frequency_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_
     carry less than ``tail_rtol * ||c||_2`` in l1). For a two-sided :class:`Toeplitz` the
     symbol of its band (restricted to offsets ``|k| < N``) is used; ``|e^{j lead w}| = 1``
     so the lead does not change the magnitude.
+
+    Parameters
+    ----------
+    T : LiftedOperator
+        A single-channel Toeplitz operator (``CausalToeplitz``, ``Toeplitz``, or one
+        reporting ``is_toeplitz``), square.
+    tail_rtol : float
+        Taps whose l1 norm is below ``tail_rtol`` times the kept taps' 2-norm are dropped
+        and bounded by their l1 norm instead (default :data:`TAIL_RTOL`).
+    grid_rtol : float
+        Target relative excess of the cell bounds over the grid maximum (default
+        :data:`GRID_RTOL`); a tighter value refines more cells.
+    max_grid : int
+        Largest FFT grid (default :data:`MAX_GRID`); a capped grid keeps the bound
+        rigorous, only looser.
+    max_taps : int
+        Most taps kept (default :data:`MAX_TAPS`); the rest go into the tail.
+
+    Returns
+    -------
+    FrequencyBound
+        ``upper >= ||T_N||_2`` for this ``N`` (``all_N`` is False); ``tail`` the l1 of
+        the dropped taps.
+
+    Raises
+    ------
+    SystemTypeError
+        ``T`` is not a single-channel Toeplitz operator (a dense array, a block map).
+    DimensionError
+        ``T`` is not square.
+    ParameterError
+        A negative ``tail_rtol`` or a ``max_taps`` below 1.
 
     Examples
     --------
@@ -171,10 +228,36 @@ def realization_tail_bound(real: Realization, n: int, *, max_k0: int = 2**30) ->
     The ``1 x 1`` case of :func:`~liftedilc.certification.blocks.block_realization_tail_bound`
     (see the module notes).
 
+    Parameters
+    ----------
+    real : Realization
+        A discrete SISO model.
+    n : int
+        First tap of the tail (taps ``c_n, c_{n+1}, ...``).
+    max_k0 : int
+        Largest power ``k0`` tried for the contraction ``||A^k0||_2 < 1`` (keyword-only).
+
+    Returns
+    -------
+    float
+        ``TAIL_SAFETY`` times the analytic bound (module notes).
+
     Raises
     ------
     UnstableLoopError
-        If ``A`` is not Schur stable (no finite tail bound exists).
+        If ``A`` is not Schur stable (no finite tail bound exists), or ``||A^k||_2`` stays
+        above 1/2 up to ``k = max_k0`` (spectral radius too close to 1).
+    ParameterError
+        ``n < 1``.
+
+    Examples
+    --------
+    >>> from liftedilc.operators.statespace import realization
+    >>> from liftedilc.certification.bounds import realization_tail_bound
+    >>> r = realization(0.5, 1.0, 1.0, 0.0)          # c_k = 0.5^(k-1)
+    >>> exact = 0.5 ** 9 / (1 - 0.5)                  # sum_{k >= 10} c_k
+    >>> bool(exact <= realization_tail_bound(r, 10) <= 2 * exact)
+    True
     """
     return block_realization_tail_bound(real.as_block(), n, max_k0=max_k0)
 
@@ -188,6 +271,34 @@ def sup_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RTOL,
     (doubling ``n`` until the realization tail bound is below ``tail_rtol * ||c_n||_2``) and
     bounded by :func:`polynomial_sup_bound` plus the tail bound plus the Markov rounding
     allowance.
+
+    Parameters
+    ----------
+    T : Realization or CausalToeplitz
+        The model, or a causal operator carrying one in ``T.realization``.
+    tail_rtol : float
+        Taps whose l1 norm is below ``tail_rtol`` times the kept taps' 2-norm are dropped
+        and bounded by their l1 norm instead (default :data:`TAIL_RTOL`).
+    grid_rtol : float
+        Target relative excess of the cell bounds over the grid maximum (default
+        :data:`GRID_RTOL`); a tighter value refines more cells.
+    max_grid : int
+        Largest FFT grid (default :data:`MAX_GRID`); a capped grid keeps the bound
+        rigorous, only looser.
+    max_taps : int
+        Most taps kept (default :data:`MAX_TAPS`); the rest go into the tail.
+
+    Returns
+    -------
+    FrequencyBound
+        ``upper >= sup_w |T(e^{jw})|``, valid for every trial length (``all_N`` True).
+
+    Raises
+    ------
+    SystemTypeError
+        ``T`` is neither a Realization nor an operator with one.
+    UnstableLoopError
+        The realization is not Schur stable (the sup is infinite).
 
     Examples
     --------
@@ -213,6 +324,29 @@ def finite_from_sup(T, supb: FrequencyBound) -> FrequencyBound | None:
     Valid when the operator's column starts with exactly the ``m`` Markov parameters the
     N-independent bound used: then ``||T_N|| <= sup |p_m| + sum_{k>=m} |c_k|`` with the
     stored tail. Returns ``None`` otherwise (no realization, or another column).
+
+    Parameters
+    ----------
+    T : CausalToeplitz
+        The operator (square, with a realization).
+    supb : FrequencyBound
+        The result of :func:`sup_bound` for ``T``.
+
+    Returns
+    -------
+    FrequencyBound or None
+        ``upper >= ||T_N||_2`` for this ``N`` (``all_N`` False), or ``None``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc import lift
+    >>> from liftedilc.certification.bounds import finite_from_sup, sup_bound
+    >>> G = lift(ct.ss(0.5, 1.0, 1.0, 0.0, 1.0), 50)  # sup |1 / (1 - 0.5 z^-1)| = 2
+    >>> s = sup_bound(G)
+    >>> f = finite_from_sup(G, s)
+    >>> f.n_taps == s.n_taps, bool(f.upper <= 2 + 1e-8)
+    (True, True)
     """
     op = square_operator(T)
     c = causal_column(op)

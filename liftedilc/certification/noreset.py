@@ -96,9 +96,39 @@ MODELS = ("reset", "no reset", "repetitive")
 class Weighting:
     """A weighted norm of ``z = (x, v)`` and the bound ``||M z||_W <= bound ||z||_W``.
 
-    ``norm = "2"``: ``||z||_W^2 = w^2 ||S x||^2 + ||v||^2`` (Gram bound); ``norm = "max"``:
-    ``||z||_W = max(w ||S x||, ||v||)`` (Perron bound). ``phi, xi, eta, tau`` are the
-    block-norm bounds ``||S Phi S^-1||``, ``||S X||``, ``||Y S^-1||``, ``||T||``.
+    ``norm = "2"``: ``||z||_W^2 = w^2 ||S x||^2 + ||D v||^2`` (Gram bound); ``norm =
+    "max"``: ``||z||_W = max(w ||S x||, ||D v||)`` (Perron bound), ``D`` the time weighting
+    :func:`time_weights` of rate ``beta`` (``D = I`` for ``beta = 1``). ``phi, xi, eta,
+    tau`` are the block-norm bounds ``||S Phi S^-1||``, ``||S X D^-1||``, ``||D Y
+    S^-1||``, ``||D T D^-1||``.
+
+    Parameters
+    ----------
+    kind : str
+        Which state weighting ``S`` (``"identity"``, ``"Lyapunov of A"``, ``"balanced"``...).
+    norm : str
+        ``"2"`` or ``"max"``.
+    S : numpy.ndarray, shape (n, n)
+        The invertible state weighting.
+    w : float
+        Scale of the state part, ``w > 0``.
+    beta : float
+        Rate of the time weighting per sample, ``beta >= 1``.
+    phi, xi, eta, tau : float
+        The block-norm bounds above.
+    bound : float
+        ``||M z||_W <= bound ||z||_W`` for every ``z``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.noreset import Weighting
+    >>> W = Weighting("identity", "max", np.eye(1), 1.0, 1.0, 0.5, 0.2, 0.3, 0.4, 0.6)
+    >>> W.value([3.0, 4.0], 1)                     # max(1 * |3|, ||[4]||)
+    4.0
+    >>> Weighting("identity", "2", np.eye(1), 1.0, 1.0, 0.5, 0.2, 0.3, 0.4, 0.6).value(
+    ...     [3.0, 4.0], 1)                         # hypot(3, 4)
+    5.0
     """
 
     kind: str
@@ -129,6 +159,32 @@ class Weighting:
 class NoResetCertificate:
     """Verdict on ``z_{k+1} = M z_k`` with every number that proves it (module docs).
 
+    Returned by :func:`certify_noreset`; the constructor takes the attributes below as
+    keywords.
+
+    Parameters
+    ----------
+    verdict, reason, model, space : str
+        See Attributes.
+    bound : float
+        See Attributes.
+    rho_upper, rho_lower, rho_estimate : float or None
+        See Attributes.
+    witness_lower : float
+        See Attributes.
+    weighting : Weighting
+        See Attributes.
+    candidates : list of dict
+        See Attributes.
+    reset : Certificate
+        See Attributes.
+    scaled_reset : Certificate, optional
+        See Attributes.
+    timings : dict, optional
+        See Attributes.
+    notes : tuple of str, optional
+        See Attributes.
+
     Attributes
     ----------
     verdict, reason : str
@@ -151,8 +207,30 @@ class NoResetCertificate:
         Every weighting tried, with its bound.
     reset : Certificate
         The reset map's certificate (``tau`` is its upper bound).
+    scaled_reset : Certificate or None
+        The certificate of the time-weighted reset map ``D T D^-1`` when a time weighting
+        ``beta > 1`` was chosen (its upper bound is ``tau`` then).
     timings : dict
+        Seconds per stage (``"reset"``, ``"blocks"``, ``"rho_estimate"``, ...).
     notes : tuple of str
+        The rho estimate, the chosen weighting and the divergence tests' outcomes.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from liftedilc import p_type
+    >>> from liftedilc.certification.noreset import certify_noreset
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.noreset import noreset_model
+    >>> model = noreset_model(ct.ss([[0.5]], [[1.0]], [[0.5]], 0, 1.0),
+    ...                       ArimotoLaw(p_type(0.5, 8)))
+    >>> cert = certify_noreset(model, time_weights_tried=(1.0,))
+    >>> cert.monotonic, cert.model, cert.space
+    (True, 'no reset', 'error')
+    >>> rho = np.max(np.abs(np.linalg.eigvals(model.to_dense())))   # numpy's rho(M)
+    >>> bool(rho <= cert.rho_upper < 1)
+    True
     """
 
     verdict: str
@@ -218,6 +296,18 @@ def perron(P: np.ndarray) -> tuple[float, np.ndarray]:
 
     Rounded upward: the returned root satisfies the row-sum inequality for the returned
     ``p`` as computed (checked), so it is the bound of the weighted max-norm.
+
+    Parameters
+    ----------
+    P : numpy.ndarray, shape (2, 2)
+        A nonnegative matrix (the block norms ``[[phi, xi], [eta, tau]]``).
+
+    Returns
+    -------
+    root : float
+        The Perron root, rounded upward (at least ``max_i (P p)_i / p_i``).
+    p : numpy.ndarray, shape (2,)
+        A positive vector with ``P p <= root p``; ``w = p[1] / p[0]`` weights the state.
 
     Examples
     --------
@@ -306,7 +396,26 @@ class _Parts:
 
 
 def time_weights(d: int, beta: float) -> np.ndarray:
-    """``D = diag(beta^(j - d + 1))``, ``j = 0 .. d-1``: 1 at the end of the window."""
+    """``D = diag(beta^(j - d + 1))``, ``j = 0 .. d-1``: 1 at the end of the window.
+
+    Parameters
+    ----------
+    d : int
+        Window length (samples).
+    beta : float
+        Rate per sample (``1``: no weighting).
+
+    Returns
+    -------
+    numpy.ndarray, shape (d,)
+        The diagonal of ``D``.
+
+    Examples
+    --------
+    >>> from liftedilc.certification.noreset import time_weights
+    >>> time_weights(3, 2.0)
+    array([0.25, 0.5 , 1.  ])
+    """
     return np.power(float(beta), np.arange(d, dtype=float) - (d - 1))
 
 
@@ -314,7 +423,31 @@ def scaled_map(T, beta: float):
     """``D T D^-1`` for the time weighting :func:`time_weights` (entry ``(i, j)`` times
     ``beta^(i - j)``): Toeplitz maps stay Toeplitz (taps scaled), a structured Q-filtered
     map stays structured (:class:`~liftedilc.certification.sections.TimeWeighted`: its
-    symbol taps scaled, its edge range weighted), others stay lazy."""
+    symbol taps scaled, its edge range weighted), others stay lazy.
+
+    Parameters
+    ----------
+    T : numpy.ndarray or LiftedOperator
+        The square reset map.
+    beta : float
+        Rate of the time weighting per sample (``1``: ``T`` itself is returned).
+
+    Returns
+    -------
+    numpy.ndarray, CausalToeplitz, Toeplitz, TimeWeighted or LinearOperator
+        ``D T D^-1``, of the same structure as ``T`` where one exists.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators import CausalToeplitz
+    >>> from liftedilc.certification.noreset import scaled_map
+    >>> scaled_map(CausalToeplitz([1.0, 0.5, 0.25]), 2.0).column    # c_k 2^k
+    array([1., 1., 1.])
+    >>> scaled_map(np.array([[1.0, 0.0], [0.5, 1.0]]), 2.0)
+    array([[1., 0.],
+           [1., 1.]])
+    """
     if beta == 1.0:
         return T
     if isinstance(T, np.ndarray):
@@ -432,6 +565,36 @@ def divergence_test(model, lam: float, tau: float) -> tuple[bool, str]:
     """Prove ``rho(M) > lam`` by the sign of ``det F(lam)`` (module docs); ``lam > tau``.
 
     ``tau`` must bound ``||T||_2`` (the reset certificate's upper bound).
+
+    Parameters
+    ----------
+    model : NoResetModel
+        The joint recursion (attributes ``Phi, X, Y, T, n, d``).
+    lam : float
+        The real point, ``lam > tau`` (``>= 1`` for a divergence proof).
+    tau : float
+        A proven upper bound on ``||T||_2``.
+
+    Returns
+    -------
+    proven : bool
+        True when ``det F(lam) < 0`` is proven: a real eigenvalue of ``M`` above ``lam``.
+    reason : str
+        The numbers behind it (or why nothing is proven).
+
+    Examples
+    --------
+    >>> import types
+    >>> import numpy as np
+    >>> from liftedilc.certification.noreset import divergence_test
+    >>> # M = [[Phi, X], [Y, T]] with T = I/2: F(lam) = lam - 1/2 - 2 / (lam - 1/2)
+    >>> model = types.SimpleNamespace(n=1, d=2, Phi=np.array([[0.5]]), X=np.ones((1, 2)),
+    ...                               Y=np.ones((2, 1)), T=0.5 * np.eye(2))
+    >>> divergence_test(model, 1.5, 0.5)[0]        # eigenvalue 1/2 + sqrt(2) > 1.5
+    True
+    >>> bool(np.max(np.linalg.eigvals(np.block([[model.Phi, model.X],
+    ...                                        [model.Y, model.T]])).real) > 1.5)
+    True
     """
     n, d = model.n, model.d
     if not lam > tau or n == 0:
@@ -496,6 +659,34 @@ def divergence_test_complex(model, lam0: complex, tau: float) -> tuple[bool, str
     nonsingular on the circle and the computed winding number of ``det F`` is exact; a
     winding of at least 1 is a zero of ``det F`` in the disk, an eigenvalue of ``M`` (no
     eigenvalue of ``T``: ``|lam| > tau``) of modulus ``>= |lam0| - delta > 1``.
+
+    Parameters
+    ----------
+    model : NoResetModel
+        The joint recursion (attributes ``Phi, X, Y, T, n, d``).
+    lam0 : complex
+        An eigenvalue estimate, ``|lam0| > max(1, tau) (1 + WINDING_MIN_MARGIN)``.
+    tau : float
+        A proven upper bound on ``||T||_2``.
+
+    Returns
+    -------
+    proven : bool
+        True when the winding number of ``det F`` on the circle is proven ``>= 1``.
+    reason : str
+        The numbers behind it (or why nothing is proven).
+
+    Examples
+    --------
+    >>> import types
+    >>> import numpy as np
+    >>> from liftedilc.certification.noreset import divergence_test_complex
+    >>> # M = [[Phi, X], [Y, T]] with T = I/2: F(lam) = lam - 1/2 + 2 / (lam - 1/2)
+    >>> model = types.SimpleNamespace(n=1, d=2, Phi=np.array([[0.5]]), X=np.ones((1, 2)),
+    ...                               Y=-np.ones((2, 1)), T=0.5 * np.eye(2))
+    >>> proven, why = divergence_test_complex(model, 0.5 + 1.4j, 0.5)  # eig 1/2 + j sqrt(2)
+    >>> proven, why.startswith("det F winds 1 time")
+    (True, True)
     """
     n = model.n
     floor = max(1.0, tau)

@@ -74,6 +74,22 @@ _CHUNK = 2**21
 class FrequencyBound:
     """Rigorous upper bound on ``sup_w sigma_max(P(w))`` (``|p(w)|`` for one channel).
 
+    Returned by :func:`symbol_sup_bound` and the bounds built on it; the constructor takes
+    the attributes below, in that order.
+
+    Parameters
+    ----------
+    upper, poly_upper, grid_max, omega_peak : float
+        See Attributes.
+    n_taps, grid_size : int
+        See Attributes.
+    tail, remainder, rounding : float
+        See Attributes.
+    all_N : bool
+        See Attributes.
+    method : str
+        See Attributes.
+
     Attributes
     ----------
     upper : float
@@ -95,6 +111,15 @@ class FrequencyBound:
         True when the bound holds for every trial length (from a realization).
     method : str
         How the bound was obtained.
+
+    Examples
+    --------
+    >>> from liftedilc.certification.symbol import symbol_sup_bound
+    >>> b = symbol_sup_bound([1.0, -0.5])             # |1 - 0.5 e^{-jw}|, peak 1.5 at pi
+    >>> round(b.grid_max, 12), round(b.omega_peak, 6), b.n_taps
+    (1.5, 3.141593, 2)
+    >>> sorted(b.to_dict())[:3]
+    ['all_N', 'grid_max', 'grid_size']
     """
 
     upper: float
@@ -121,6 +146,20 @@ def bernstein_grid_bound(grid_max: float, degree: int, M: int) -> float:
     it holds for matrix-valued ``p`` in the operator norm too). The simple reference bound;
     :func:`symbol_sup_bound` is sharper.
 
+    Parameters
+    ----------
+    grid_max : float
+        ``max_i |p(w_i)|`` over the grid.
+    degree : int
+        Degree ``d`` of the trigonometric polynomial (taps minus one).
+    M : int
+        Number of equispaced grid points on the circle.
+
+    Returns
+    -------
+    float
+        The bound, ``inf`` when ``d pi / M >= 1``.
+
     Examples
     --------
     >>> from liftedilc.certification import bernstein_grid_bound
@@ -135,6 +174,18 @@ def grid_factor(degree: int, radius: float) -> float:
 
     ``inf`` when ``d r >= 1`` (the grid is too coarse for any such claim).
 
+    Parameters
+    ----------
+    degree : int
+        Degree ``d`` of the trigonometric polynomial.
+    radius : float
+        Covering radius ``r`` of the grid in rad (``pi / M`` for ``M`` equispaced points).
+
+    Returns
+    -------
+    float
+        ``1 / (1 - d r)``, or ``inf``.
+
     Examples
     --------
     >>> from liftedilc.certification.symbol import grid_factor
@@ -146,7 +197,33 @@ def grid_factor(degree: int, radius: float) -> float:
 
 
 def fft_error(x: np.ndarray, M: int) -> float:
-    """Bound on ``max_i |fl(DFT_M x)_i - (DFT_M x)_i|`` (Higham 2002, Thm. 24.2)."""
+    """Bound on ``max_i |fl(DFT_M x)_i - (DFT_M x)_i|`` (Higham 2002, Thm. 24.2).
+
+    Higham's radix-2 bound ``||fl(y) - y||_2 <= (L eta / (1 - L eta)) ||y||_2``, ``L =
+    log2 M``, with ``||y||_2 = sqrt(M) ||x||_2`` and the safety factor
+    ``FFT_ROUNDING_FACTOR`` on ``L eta`` (pocketfft mixes radices).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The (zero-padded) input of the DFT.
+    M : int
+        DFT length.
+
+    Returns
+    -------
+    float
+        The absolute error bound, valid for every output entry.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.symbol import fft_error
+    >>> x = np.ones(8)
+    >>> err = fft_error(x, 8)
+    >>> bool(abs(np.fft.fft(x)[0] - 8.0) <= err < 1e-12)
+    True
+    """
     u = UNIT_ROUNDOFF
     gamma4 = 4 * u / (1 - 4 * u)
     eta = EPS + gamma4 * (math.sqrt(2.0) + EPS)
@@ -156,7 +233,24 @@ def fft_error(x: np.ndarray, M: int) -> float:
 
 
 def next_pow2(x: float) -> int:
-    """Smallest power of two ``>= x`` (at least 1)."""
+    """Smallest power of two ``>= x`` (at least 1).
+
+    Parameters
+    ----------
+    x : float
+        A size.
+
+    Returns
+    -------
+    int
+        ``2^k >= max(x, 1)``, ``k`` smallest.
+
+    Examples
+    --------
+    >>> from liftedilc.certification.symbol import next_pow2
+    >>> next_pow2(5), next_pow2(64), next_pow2(0.3)
+    (8, 64, 1)
+    """
     return 1 << max(0, int(math.ceil(math.log2(max(x, 1.0)))))
 
 
@@ -166,7 +260,26 @@ def infl(n: int) -> float:
 
 
 def block_norms(H: np.ndarray) -> np.ndarray:
-    """``||H_k||_F`` for each block (inflated for rounding: upper bounds on ``||H_k||_2``)."""
+    """``||H_k||_F`` for each block (inflated for rounding: upper bounds on ``||H_k||_2``).
+
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (n, p, m)
+        Block taps.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        Frobenius norms, scaled by a power of two first so that no square over- or
+        underflows.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.symbol import block_norms
+    >>> block_norms(np.array([[[3.0, 4.0]], [[0.0, 1.0]]])).round(12)   # 1 x 2 blocks
+    array([5., 1.])
+    """
     p, m = H.shape[1:]
     # Scaled by a power of two (exact): squares beyond ~1e154 (or below 1e-154) would
     # overflow (underflow to a zero tail).
@@ -227,7 +340,25 @@ def _fft_symbol(H: np.ndarray, M: int):
 
 
 def sigma_max(P: np.ndarray) -> np.ndarray:
-    """``sigma_max`` of each ``p x m`` matrix in a stack (``|.|`` for ``1 x 1``)."""
+    """``sigma_max`` of each ``p x m`` matrix in a stack (``|.|`` for ``1 x 1``).
+
+    Parameters
+    ----------
+    P : numpy.ndarray, shape (..., p, m)
+        Real or complex matrices.
+
+    Returns
+    -------
+    numpy.ndarray, shape (...)
+        The largest singular value of each.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.symbol import sigma_max
+    >>> sigma_max(np.array([[[3.0, 0.0], [0.0, 4.0j]], [[1.0, 0.0], [0.0, 0.0]]]))
+    array([4., 1.])
+    """
     if P.shape[-2:] == (1, 1):
         return np.abs(P[..., 0, 0])
     return np.linalg.svd(P, compute_uv=False)[..., 0]
@@ -396,6 +527,27 @@ def symbol_cell_bounds(H, M: int | None = None, *, centres=None, radius=None,
     ``centres`` and ``radius`` (direct evaluation). ``sup_bound`` (a proven bound on
     ``sup sigma_max``, e.g. an earlier ``symbol_sup_bound(H).upper``) sharpens the
     Bernstein terms.
+
+    Parameters
+    ----------
+    H : array_like, shape (n,) or (n, p, m)
+        The taps.
+    M : int, optional
+        Size of the uniform FFT grid (at least ``max(2 n, 2)``); needed without
+        ``centres``.
+    centres : array_like, optional
+        Cell centres in rad/sample, keyword-only (then ``M`` is ignored).
+    radius : float or array_like, optional
+        Cell radius (one, or one per centre), keyword-only; needed with ``centres``.
+    sup_bound : float, optional
+        A proven bound on ``sup sigma_max(P)``, keyword-only.
+
+    Raises
+    ------
+    ParameterError
+        ``M`` is below ``max(2 n, 2)`` (without ``centres``).
+    SystemTypeError
+        ``M`` is missing (``None``) without ``centres``.
 
     Returns
     -------
