@@ -73,6 +73,7 @@ COVERED_MODULES = [
     "liftedilc.certification.blocks",
     "liftedilc.certification.symbol",
     "liftedilc.certification.noreset",
+    "liftedilc.reporting.plots",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

@@ -71,6 +71,29 @@ def axes_column(ax, n: int, figsize=(6.4, 4.0), *, sharex: bool = True) -> tuple
     ``ax`` is ``None`` (a new ``n x 1`` figure on an Agg canvas, sharing the x axis) or a
     sequence of ``n`` matplotlib Axes to draw into; the figure is that of the first.
 
+    Parameters
+    ----------
+    ax : sequence of matplotlib Axes or None
+        ``n`` Axes to draw into, or ``None`` for a new figure.
+    n : int
+        Number of panels.
+    figsize : tuple of float
+        Size in inches of a new figure.
+    sharex : bool
+        Whether the panels of a new figure share the x axis (keyword-only).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The new figure, or the figure of the first given Axes.
+    axes : list of matplotlib Axes
+        The ``n`` panels, top to bottom.
+
+    Raises
+    ------
+    SystemTypeError
+        ``ax`` is not a sequence of exactly ``n`` Axes.
+
     Examples
     --------
     >>> from liftedilc.reporting.plots import axes_column
@@ -88,7 +111,27 @@ def axes_column(ax, n: int, figsize=(6.4, 4.0), *, sharex: bool = True) -> tuple
 
 
 def figure_png(fig: Figure, *, dpi: int = 110) -> bytes:
-    """PNG bytes of a figure."""
+    """PNG bytes of a figure.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure (on any canvas).
+    dpi : int
+        Resolution in dots per inch, keyword-only.
+
+    Returns
+    -------
+    bytes
+        The PNG file's content (e.g. for a base64 ``<img>`` in an HTML report).
+
+    Examples
+    --------
+    >>> from liftedilc.reporting.plots import figure_png, plot_error_norms
+    >>> png = figure_png(plot_error_norms([1.0, 0.5, 0.25]), dpi=50)
+    >>> png[:8] == b"\\x89PNG\\r\\n\\x1a\\n"                    # the PNG signature
+    True
+    """
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
@@ -98,10 +141,41 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, force: bool = False,
                 dpi: int = 110) -> Path:
     """Write a figure as PNG atomically; refuse to overwrite unless ``force``.
 
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or os.PathLike
+        Destination file.
+    force : bool
+        Overwrite an existing file (keyword-only).
+    dpi : int
+        Resolution in dots per inch (keyword-only).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
     Raises
     ------
     OutputExistsError
         If ``path`` exists and ``force`` is False.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from liftedilc.errors import OutputExistsError
+    >>> from liftedilc.reporting.plots import plot_error_norms, save_figure
+    >>> fig = plot_error_norms([1.0, 0.5, 0.25])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     out = save_figure(fig, Path(tmp) / "norms.png", dpi=50)
+    ...     try:
+    ...         save_figure(fig, out)
+    ...     except OutputExistsError:
+    ...         print(out.name, "exists: pass force=True")
+    norms.png exists: pass force=True
     """
     from liftedilc.outputs import atomic_write
 
@@ -128,10 +202,15 @@ def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
     Parameters
     ----------
     T : CausalToeplitz, Toeplitz or array of taps
+        The single-channel trial map (causal taps ``[c_0, c_1, ...]`` for an array).
     certificate : Certificate, optional
         Draws the rigorous upper bound (and the N-independent bound) as dashed lines.
+    n_points : int
+        Grid points on ``[0, pi]``.
     dt : float, optional
         Sample time; the axis is then in Hz instead of rad/sample.
+    title : str
+        Axes title (a default names the plot).
     ylabel : str
         The magnitude axis (a trial map takes an error to an error: unitless).
     ax : matplotlib Axes, optional
@@ -141,6 +220,11 @@ def plot_frequency_response(T, *, certificate=None, n_points: int = 4096,
     -------
     Figure
         The figure drawn into (``ax.figure`` when ``ax`` is given).
+
+    Raises
+    ------
+    SystemTypeError
+        ``T`` is not a Toeplitz operator or an array of taps.
 
     Examples
     --------
@@ -182,6 +266,28 @@ def sigma_max_response(T, n_points: int = 4096) -> tuple[np.ndarray, np.ndarray]
     ``T`` has ``blocks`` ``(p, m)`` and causal ``(N, p, m)`` matrix taps
     (``toeplitz_taps``); the symbol is their FFT along the time axis.
 
+    Parameters
+    ----------
+    T : CausalBlockToeplitz
+        A block Toeplitz operator (``is_toeplitz`` with ``(N, p, m)`` taps).
+    n_points : int
+        Grid points on ``[0, pi]``, at least 2.
+
+    Returns
+    -------
+    w : numpy.ndarray, shape (n_points,)
+        Frequencies in rad/sample.
+    sigma : numpy.ndarray, shape (n_points,)
+        ``sigma_max`` of the ``p x m`` symbol at each ``w``.
+
+    Raises
+    ------
+    SystemTypeError
+        ``T`` is not a Toeplitz operator.
+    DimensionError
+        Its taps are not ``(N, p, m)`` matrices (a SISO operator: use
+        :func:`~liftedilc.operators.frequency.frequency_response_grid`).
+
     Examples
     --------
     >>> import numpy as np
@@ -212,6 +318,31 @@ def plot_sigma_max_response(T, *, certificate=None, n_points: int = 4096,
     the ``p x p`` symbol per frequency (its supremum over ``w`` bounds ``||T_N||_2`` for
     every ``N``, ``docs/theory/mimo.md``).
 
+    Parameters
+    ----------
+    T : CausalBlockToeplitz
+        The block trial map.
+    certificate : Certificate, optional
+        Draws the certified upper bound (and the N-independent bound) as dashed lines.
+    n_points : int
+        Grid points on ``[0, pi]``.
+    dt : float, optional
+        Sample time; the axis is then in Hz instead of rad/sample.
+    title, ylabel : str
+        Axes title and magnitude label.
+    ax : matplotlib Axes, optional
+        Draw into this Axes; by default a new figure is made.
+
+    Returns
+    -------
+    Figure
+        The figure drawn into.
+
+    Raises
+    ------
+    SystemTypeError, DimensionError
+        As for :func:`sigma_max_response`.
+
     Examples
     --------
     >>> import numpy as np
@@ -231,6 +362,33 @@ def plot_channels(signals, *, dt: float, channels: int, t0: float = 0.0, title: 
     """Time-major stacked signals (``x(t)[i]`` at ``t * channels + i``), one panel per channel.
 
     ``signals`` maps a label to a vector of ``N * channels`` samples.
+
+    Parameters
+    ----------
+    signals : dict of str -> array_like
+        Label to time-major stacked signal ``[x(0) all channels, x(1) all channels, ...]``.
+    dt : float
+        Sample time in seconds (keyword-only).
+    channels : int
+        Number of channels (panels).
+    t0 : float
+        Time of the first sample in seconds (e.g. the relative-degree shift times ``dt``).
+    title, ylabel : str
+        Title of the top panel, and the quantity on the y axes (``"ch i"`` is appended).
+    ax : sequence of matplotlib Axes, optional
+        ``channels`` Axes to draw into; by default a new figure.
+
+    Returns
+    -------
+    Figure
+        The figure drawn into.
+
+    Raises
+    ------
+    DimensionError
+        A signal's length is not a multiple of ``channels``.
+    SystemTypeError
+        ``ax`` is not a sequence of ``channels`` Axes.
 
     Examples
     --------
@@ -267,6 +425,25 @@ def plot_singular_values(T, *, title: str = "", ax=None) -> Figure:
     values. The axis is logarithmic unless all of them lie within a factor
     :data:`NARROW_RANGE` (then linear, readable to the digit). With ``ax`` (a matplotlib
     Axes) the plot is drawn into it; the figure drawn into is returned.
+
+    Parameters
+    ----------
+    T : LiftedOperator, array_like (2-D) or numpy.ndarray (1-D)
+        The trial map, or its singular values (any order).
+    title : str
+        Axes title (by default the number of rows and the largest singular value).
+    ax : matplotlib Axes, optional
+        Draw into this Axes; by default a new figure is made.
+
+    Returns
+    -------
+    Figure
+        The figure drawn into.
+
+    Raises
+    ------
+    DimensionError
+        ``T`` has more than :data:`SVD_PLOT_MAX_N` rows (pass its singular values).
 
     Examples
     --------
@@ -314,8 +491,20 @@ def plot_error_norms(norms, *, bounds=None, title: str = "", ylabel: str = "||e_
         Predicted bounds (e.g. :func:`liftedilc.certification.ultimate_bound`), dashed.
     ylabel, unit : str, optional
         The axis label and the error's unit (``"m"``: the label reads ``||e_k||_2 [m]``).
+    title : str
+        Axes title.
     ax : matplotlib Axes, optional
-        Draw into this Axes; by default a new figure is made. The figure is returned.
+        Draw into this Axes; by default a new figure is made.
+
+    Returns
+    -------
+    Figure
+        The figure drawn into.
+
+    Raises
+    ------
+    DimensionError, NonFiniteError
+        A series is not a finite non-empty vector.
 
     Examples
     --------
@@ -371,6 +560,10 @@ def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
         python-control system.
     dt : float, optional
         Sample time: frequency axis in Hz (log scale) instead of rad/sample.
+    n_points : int
+        Frequencies on ``(0, pi]``.
+    title : str
+        Title of the magnitude panel.
     units : str or dict of name -> str, optional
         Each filter's unit (output per input, e.g. ``"V/m"``): the magnitude is in dB
         relative to 1 of that unit. One unit for all goes on the axis; different units go
@@ -382,6 +575,11 @@ def plot_bode(filters, *, dt: float | None = None, n_points: int = 1024,
     -------
     Figure
         The figure drawn into.
+
+    Raises
+    ------
+    SystemTypeError
+        ``filters`` is not a non-empty dict, or holds a continuous-time system.
 
     Examples
     --------
