@@ -51,7 +51,29 @@ _EXIT_TEXT = """exit status:
 
 
 def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
-    """Text summary of the lifted AMB default preset."""
+    """Text summary of the lifted AMB default preset (what ``liftedilc summary`` prints).
+
+    Poles, continuous relative degrees, the ZOH shift and sampling zeros, the first Markov
+    parameters and the (rounding-limited) condition number of the lifted plant.
+
+    Parameters
+    ----------
+    N : int
+        Trial length in samples (the condition number uses at most 60).
+    dt : float
+        Sample time in seconds.
+
+    Returns
+    -------
+    str
+        Six lines of text.
+
+    Examples
+    --------
+    >>> from liftedilc.cli import amb_summary
+    >>> print(amb_summary(N=20).splitlines()[3])   # the roots of z^2 + 4 z + 1 as dt -> 0
+      sampled at Ts = 1e-05 s (ZOH): shift r = 1, sampling zeros -3.7311, -0.2679
+    """
     # Imported here, not at the top: ``liftedilc --help`` must not load numpy or control.
     import numpy as np
 
@@ -137,6 +159,38 @@ def verdict_lines(files) -> tuple[list[str], bool]:
 
     The certificates are read back from the files just written, so that what is printed is
     what a colleague will find in the folder.
+
+    Parameters
+    ----------
+    files : iterable of str or os.PathLike
+        The files a command wrote; ``certificate*.json``, ``robust*.json`` and
+        ``noreset-certificate.json`` are read, the rest ignored.
+
+    Returns
+    -------
+    lines : list of str
+        A head line (``verdict: MONOTONIC ...`` or ``verdict: NOT PROVEN MONOTONIC ...``)
+        and one line per certificate, or one line saying none was written.
+    ok : bool
+        True when at least one certificate was written and every one is monotonic (the
+        command's exit status 0).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from liftedilc import CausalToeplitz
+    >>> from liftedilc.certification import certify
+    >>> from liftedilc.cli import verdict_lines
+    >>> T = CausalToeplitz([0.5, 0.2])                 # [[0.5, 0], [0.2, 0.5]]
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = certify(T).save(Path(tmp) / "certificate.json")
+    ...     lines, ok = verdict_lines([path])
+    >>> ok, lines[0]
+    (True, 'verdict: MONOTONIC -- every certified trial map has ||T||_2 < 1')
+    >>> round(float(np.linalg.norm(T.to_dense(), 2)), 6), "0.609902" in lines[1]
+    (0.609902, True)
     """
     from liftedilc.certification import Certificate
 
@@ -194,7 +248,40 @@ def _robust_line(path: Path, ok: bool) -> tuple[bool, str]:
 
 
 def tradeoff_lines(files) -> list[str]:
-    """The candidates a generic synthesis tried, as a table (from the written filter.json)."""
+    """The candidates a generic synthesis tried, as a table (from the written filter.json).
+
+    Parameters
+    ----------
+    files : iterable of str or os.PathLike
+        The files ``synthesize`` wrote; only ``filter.json`` is read.
+
+    Returns
+    -------
+    list of str
+        A title line and one row per candidate Q cutoff (the chosen one marked), or an
+        empty list when there is no ``filter.json`` or it records no trade-off.
+
+    Examples
+    --------
+    >>> import json
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from liftedilc.cli import tradeoff_lines
+    >>> rec = {"Q": {"cutoff_hz": 200.0}, "tradeoff": [
+    ...     {"cutoff_hz": 200.0, "feasible": True, "robust_upper": 0.93, "band_rate": 0.41,
+    ...      "converged_error": 0.012},
+    ...     {"cutoff_hz": 400.0, "feasible": False, "robust_upper": 1.07, "band_rate": 0.2,
+    ...      "converged_error": 0.008, "reason": "robust bound above 1"}]}
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp) / "filter.json"
+    ...     _ = path.write_text(json.dumps(rec))
+    ...     table = tradeoff_lines([path])
+    >>> for row in table[1:]:
+    ...     print(row)
+      cutoff [Hz]  robust  bound  band rate  converged error
+              200     yes   0.93       0.41            0.012  <- chosen
+              400      no   1.07        0.2            0.008  robust bound above 1
+    """
     import json
 
     path = next((Path(p) for p in files if Path(p).name == "filter.json"), None)
@@ -526,7 +613,21 @@ def _add_trial_commands(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``liftedilc`` argument parser with its subcommands."""
+    """The ``liftedilc`` argument parser with its subcommands.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Parsing sets ``command`` and ``func`` (the subcommand's handler) with the
+        subcommand's options.
+
+    Examples
+    --------
+    >>> from liftedilc.cli import build_parser
+    >>> args = build_parser().parse_args(["certify", "scenario.toml", "--out", "run"])
+    >>> args.command, args.scenario, args.out, args.force
+    ('certify', 'scenario.toml', 'run', False)
+    """
     p = argparse.ArgumentParser(prog="liftedilc", description=(
         "liftedilc: lifted-system ILC with certified convergence -- certify and synthesize "
         "a\nscenario, verify the results, run the offline trial loop, export the law."),
@@ -574,7 +675,28 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command; return the exit status (see the module docs)."""
+    """Run the command; return the exit status (see the module docs).
+
+    Errors never escape as tracebacks: bad input prints one line to stderr and returns
+    :data:`EXIT_BAD_INPUT`, a design that fails its check :data:`EXIT_NO_DESIGN`, a failed
+    verification :data:`EXIT_NOT_PROVEN`.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``liftedilc`` (``sys.argv[1:]`` when omitted).
+
+    Returns
+    -------
+    int
+        The exit status: 0, 1, 2 or 3 (module docs).
+
+    Examples
+    --------
+    >>> from liftedilc.cli import EXIT_BAD_INPUT, main
+    >>> main(["verify", "no-such-file.json"]) == EXIT_BAD_INPUT   # message on stderr
+    True
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     from liftedilc.scenario.claims import DesignNotVerified

@@ -74,6 +74,7 @@ COVERED_MODULES = [
     "liftedilc.certification.symbol",
     "liftedilc.certification.noreset",
     "liftedilc.reporting.plots",
+    "liftedilc.cli",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)
