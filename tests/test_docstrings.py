@@ -75,6 +75,8 @@ COVERED_MODULES = [
     "liftedilc.certification.noreset",
     "liftedilc.reporting.plots",
     "liftedilc.cli",
+    "liftedilc.apps.rotor.model",
+    "liftedilc.apps.rotor.design",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

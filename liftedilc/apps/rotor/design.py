@@ -43,6 +43,22 @@ def rotor_feedback(params: RotorParameters = ROTOR_DEFAULT, dt: float = ROTOR_DT
                    wc: float = ROTOR_WC) -> FeedbackDesign:
     """The per-axis controller: the single bearing's design on one axis of mass ``m b/(a+b)``.
 
+    Parameters
+    ----------
+    params : RotorParameters
+        The rotor (its mass and bearing positions set the axis mass; its bearing the
+        electromagnet).
+    dt : float
+        Sample time [s] of the Tustin controller (default :data:`ROTOR_DT`); pass it by
+        keyword.
+    wc : float
+        Closed-loop pole of the per-axis design [rad/s] (keyword-only).
+
+    Returns
+    -------
+    FeedbackDesign
+        The single bearing's design (:func:`liftedilc.apps.amb.amb_feedback`) for that mass.
+
     Examples
     --------
     >>> from liftedilc.apps.rotor import rotor_feedback
@@ -58,6 +74,11 @@ def rotor_feedback(params: RotorParameters = ROTOR_DEFAULT, dt: float = ROTOR_DT
 class RotorLoop:
     """The decentralized discrete loop of the rotor at one speed.
 
+    Parameters
+    ----------
+    setpoint_to_x, feedback, speed, params, dt
+        The attributes below, in that order (built by :func:`rotor_loop`).
+
     Attributes
     ----------
     setpoint_to_x : control.StateSpace
@@ -67,7 +88,19 @@ class RotorLoop:
     speed : float
         Spin speed [rad/s].
     params : RotorParameters
+        The rotor.
     dt : float
+        Sample time [s].
+
+    Examples
+    --------
+    >>> from liftedilc.apps.rotor import rotor_loop
+    >>> loop = rotor_loop(speed=0.0)
+    >>> G = loop.lifted(5)                        # 4 setpoints -> 4 displacements, N = 5
+    >>> G.shape, G.blocks, G.shift
+    ((20, 20), (4, 4), 1)
+    >>> bool(abs(loop.poles).max() < 1), bool(loop.poles_s.real.max() < 0)
+    (True, True)
     """
 
     setpoint_to_x: ct.StateSpace
@@ -98,6 +131,24 @@ def rotor_loop(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0.0,
 
     ``check=False`` returns an unstable loop too (to plot where stability is lost); it
     must not be lifted for ILC then.
+
+    Parameters
+    ----------
+    params : RotorParameters
+        The rotor.
+    speed : float
+        Spin speed [rad/s].
+    dt : float
+        Sample time [s] (default :data:`ROTOR_DT`); pass it by keyword.
+    feedback : FeedbackDesign, optional
+        The per-axis controller (default :func:`rotor_feedback` of ``params``), keyword-only.
+    check : bool
+        Refuse an unstable loop (keyword-only).
+
+    Returns
+    -------
+    RotorLoop
+        The discrete 4 x 4 closed loop from the setpoints ``rho`` to the displacements.
 
     Raises
     ------
@@ -134,6 +185,39 @@ def stability_limit(params: RotorParameters = ROTOR_DEFAULT, dt: float = ROTOR_D
 
     The loop must be stable at standstill and unstable at ``hi``; ``inf`` if it is stable
     at ``hi``.
+
+    Parameters
+    ----------
+    params : RotorParameters
+        The rotor.
+    dt : float
+        Sample time [s] (default :data:`ROTOR_DT`); pass it by keyword.
+    hi : float
+        Upper end of the bisection [rad/s] (keyword-only).
+    tol : float
+        Width of the final bracket [rad/s] (keyword-only).
+
+    Returns
+    -------
+    float
+        The middle of the final bracket [rad/s], or ``inf``.
+
+    Raises
+    ------
+    UnstableLoopError
+        The loop is unstable already at standstill.
+    ParameterError
+        ``hi`` or ``tol`` is not positive.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import rotor_loop, stability_limit
+    >>> limit = stability_limit(tol=100.0)
+    >>> def radius(speed):
+    ...     return float(np.max(np.abs(rotor_loop(speed=speed, check=False).poles)))
+    >>> radius(limit - 100.0) < 1 < radius(limit + 100.0)     # stable below, not above
+    True
     """
     def stable(speed):
         return float(np.max(np.abs(rotor_loop(params, speed, dt, check=False).poles))) < 1

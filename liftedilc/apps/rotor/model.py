@@ -176,6 +176,27 @@ def rotor_mechanics(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0.0
     forces; ``M_b`` symmetric positive definite, ``G_b`` skew-symmetric (zero at
     standstill).
 
+    Parameters
+    ----------
+    params : RotorParameters
+        The rotor and its bearings (default :data:`ROTOR_DEFAULT`).
+    speed : float
+        Spin speed ``Omega`` [rad/s] (the gyroscopic coupling ``Omega J_p``).
+
+    Returns
+    -------
+    M_b : numpy.ndarray, shape (4, 4)
+        Mass matrix [kg] in bearing coordinates.
+    G_b : numpy.ndarray, shape (4, 4)
+        Gyroscopic matrix [kg/s].
+
+    Raises
+    ------
+    SystemTypeError
+        ``params`` is not :class:`RotorParameters`.
+    ParameterError
+        ``speed`` is not a finite number.
+
     Examples
     --------
     >>> import numpy as np
@@ -209,6 +230,34 @@ def rotor_force_model(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0.
     the current-controlled bearing (no coil dynamics). Its poles at standstill are
     ``+-sqrt(2 kx / m)`` (translation) and ``+-sqrt(2 a^2 kx / J_t)`` (tilt) for
     ``a = b``.
+
+    Parameters
+    ----------
+    params : RotorParameters
+        The rotor and its bearings (default :data:`ROTOR_DEFAULT`).
+    speed : float
+        Spin speed ``Omega`` [rad/s] (the gyroscopic coupling ``Omega J_p``).
+
+    Returns
+    -------
+    control.StateSpace
+        Continuous, 4 current inputs [A] (``i_x_A`` ...), 4 displacement outputs [m].
+
+    Raises
+    ------
+    SystemTypeError, ParameterError
+        As for :func:`rotor_mechanics`.
+
+    Examples
+    --------
+    >>> import math
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import ROTOR_DEFAULT, rotor_force_model
+    >>> p = ROTOR_DEFAULT
+    >>> poles = np.sort(rotor_force_model(p).poles().real)[4:]      # the unstable ones
+    >>> bool(np.allclose(poles, [math.sqrt(2 * p.bearing.kx / p.mass)] * 2
+    ...                  + [math.sqrt(2 * p.a**2 * p.bearing.kx / p.Jt)] * 2))
+    True
     """
     p = _check(params)
     M, G = rotor_mechanics(p, speed)
@@ -223,7 +272,41 @@ def rotor_force_model(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0.
 
 def rotor_matrices(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0.0
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(A, B, C)`` of the voltage-driven rotor, state ``[q, q', i]`` (12 states)."""
+    """``(A, B, C)`` of the voltage-driven rotor, state ``[q, q', i]`` (12 states).
+
+    The matrices of :func:`rotor_linear_model` (``D = 0``), for code that builds its own
+    model (e.g. with an added sensor filter).
+
+    Parameters
+    ----------
+    params : RotorParameters
+        The rotor and its bearings (default :data:`ROTOR_DEFAULT`).
+    speed : float
+        Spin speed ``Omega`` [rad/s] (the gyroscopic coupling ``Omega J_p``).
+
+    Returns
+    -------
+    A : numpy.ndarray, shape (12, 12)
+    B : numpy.ndarray, shape (12, 4)
+        Coil voltages [V] in.
+    C : numpy.ndarray, shape (4, 12)
+        Bearing displacements [m] out.
+
+    Raises
+    ------
+    SystemTypeError, ParameterError
+        As for :func:`rotor_mechanics`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import ROTOR_DEFAULT, rotor_matrices
+    >>> A, B, C = rotor_matrices()
+    >>> A.shape, B.shape, C.shape
+    ((12, 12), (12, 4), (4, 12))
+    >>> bool(np.allclose(B[8:], np.eye(4) / ROTOR_DEFAULT.bearing.Ls))   # Ls di/dt = u ...
+    True
+    """
     p = _check(params)
     M, G = rotor_mechanics(p, speed)
     Mi = np.linalg.inv(M)
@@ -244,8 +327,19 @@ def rotor_linear_model(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0
     Parameters
     ----------
     params : RotorParameters
+        The rotor and its bearings (default :data:`ROTOR_DEFAULT`).
     speed : float
         Spin speed ``Omega`` [rad/s] (the gyroscopic coupling ``Omega J_p``).
+
+    Returns
+    -------
+    control.StateSpace
+        Continuous, inputs ``u_x_A ...`` [V], outputs ``x_A ...`` [m], 12 named states.
+
+    Raises
+    ------
+    SystemTypeError, ParameterError
+        As for :func:`rotor_mechanics`.
 
     Examples
     --------
@@ -271,6 +365,37 @@ def whirl_frequencies(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0.
     axis: the tilt stiffness is ``k_r = 2 a^2 k`` and ``-J_t w^2 + Omega J_p w + k_r = 0``
     gives ``w = (+-Omega J_p + sqrt(Omega^2 J_p^2 + 4 J_t k_r)) / (2 J_t)`` (the Campbell
     diagram of a rigid rotor; Genta 2005, *Dynamics of Rotating Systems*).
+
+    Parameters
+    ----------
+    params : RotorParameters
+        The rotor and its bearings (default :data:`ROTOR_DEFAULT`).
+    speed : float
+        Spin speed ``Omega`` [rad/s] (the gyroscopic coupling ``Omega J_p``).
+    stiffness : float
+        Positive bearing stiffness ``k`` per axis [N/m] (keyword-only).
+
+    Returns
+    -------
+    w_f, w_b : float
+        Forward and backward whirl [rad/s]; ``w_f - w_b = Omega J_p / J_t``.
+
+    Raises
+    ------
+    ParameterError
+        ``a != b``, or ``stiffness`` is not positive.
+
+    Examples
+    --------
+    >>> import math
+    >>> from liftedilc.apps.rotor import ROTOR_DEFAULT, whirl_frequencies
+    >>> p = ROTOR_DEFAULT
+    >>> w_f, w_b = whirl_frequencies(p, 0.0, stiffness=1e5)        # at standstill
+    >>> bool(math.isclose(w_f, math.sqrt(2 * p.a**2 * 1e5 / p.Jt))), w_f == w_b
+    (True, True)
+    >>> w_f, w_b = whirl_frequencies(p, 1000.0, stiffness=1e5)
+    >>> bool(math.isclose(w_f - w_b, 1000.0 * p.Jp / p.Jt))
+    True
     """
     p = _check(params)
     omega = _speed(speed)
