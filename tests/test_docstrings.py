@@ -77,6 +77,7 @@ COVERED_MODULES = [
     "liftedilc.cli",
     "liftedilc.apps.rotor.model",
     "liftedilc.apps.rotor.design",
+    "liftedilc.apps.rotor.analysis",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

@@ -73,7 +73,33 @@ def _q(q) -> float:
 
 
 def diagonal_channels(G) -> list[np.ndarray]:
-    """The dense ``N x N`` diagonal channels ``G_ii`` of a lifted ``p x p`` block plant."""
+    """The dense ``N x N`` diagonal channels ``G_ii`` of a lifted ``p x p`` block plant.
+
+    Parameters
+    ----------
+    G : LiftedBlockSystem
+        The lifted ``p x p`` block plant (e.g. ``rotor_loop(...).lifted(N)``).
+
+    Returns
+    -------
+    list of numpy.ndarray, shape (N, N)
+        ``G_ii`` for ``i = 0 .. p-1`` (every ``p``-th row and column of the time-major
+        matrix).
+
+    Raises
+    ------
+    DimensionError
+        The plant is not square (``p != m``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import diagonal_channels, rotor_loop
+    >>> G = rotor_loop(speed=6000.0).lifted(10)         # 4 x 4 blocks, N = 10
+    >>> chans = diagonal_channels(G)
+    >>> len(chans), bool(np.allclose(chans[2], G.to_dense()[2::4, 2::4]))
+    (4, True)
+    """
     p, m = G.blocks
     if p != m:
         raise DimensionError(f"the plant must be square (p = m), got {p} x {m} blocks")
@@ -84,6 +110,37 @@ def decentralized_learning(G, beta: float) -> tuple[np.ndarray, tuple[float, ...
     """``(L_diag, gains)``: block-diagonal ``gamma_i G_ii^T`` in the time-major ordering.
 
     Each ``gamma_i = beta / ||G_ii||_2^2`` is designed on the axis' own channel alone.
+
+    Parameters
+    ----------
+    G : LiftedBlockSystem
+        The lifted ``p x p`` block plant (e.g. ``rotor_loop(...).lifted(N)``).
+    beta : float
+        Normalized gain in ``(0, 2)``.
+
+    Returns
+    -------
+    L_diag : numpy.ndarray, shape (N p, N p)
+        The learning matrix (zero between different axes).
+    gains : tuple of float
+        ``gamma_i`` per axis.
+
+    Raises
+    ------
+    ParameterError
+        ``beta`` is not in ``(0, 2)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import decentralized_learning, rotor_loop
+    >>> G = rotor_loop(speed=6000.0).lifted(10)         # 4 x 4 blocks, N = 10
+    >>> L, gains = decentralized_learning(G, 1.0)
+    >>> g0 = G[0, 0].to_dense()
+    >>> bool(np.isclose(gains[0], 1 / np.linalg.norm(g0, 2) ** 2))
+    True
+    >>> bool(np.allclose(L[0::4, 0::4], gains[0] * g0.T)), bool(np.all(L[0::4, 1::4] == 0))
+    (True, True)
     """
     beta = _beta(beta)
     chans = diagonal_channels(G)
@@ -98,7 +155,37 @@ def decentralized_learning(G, beta: float) -> tuple[np.ndarray, tuple[float, ...
 
 
 def centralized_learning(G, beta: float) -> tuple[np.ndarray, float]:
-    """``(L, gamma)``: the MIMO adjoint ``gamma G^T``, ``gamma = beta / ||G||_2^2``."""
+    """``(L, gamma)``: the MIMO adjoint ``gamma G^T``, ``gamma = beta / ||G||_2^2``.
+
+    Parameters
+    ----------
+    G : LiftedBlockSystem
+        The lifted ``p x p`` block plant (e.g. ``rotor_loop(...).lifted(N)``).
+    beta : float
+        Normalized gain in ``(0, 2)``.
+
+    Returns
+    -------
+    L : numpy.ndarray, shape (N p, N p)
+        The learning matrix.
+    gamma : float
+        The gain.
+
+    Raises
+    ------
+    ParameterError
+        ``beta`` is not in ``(0, 2)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import centralized_learning, rotor_loop
+    >>> G = rotor_loop(speed=6000.0).lifted(10)         # 4 x 4 blocks, N = 10
+    >>> L, gamma = centralized_learning(G, 1.0)
+    >>> Gd = G.to_dense()
+    >>> bool(np.isclose(gamma, 1 / np.linalg.norm(Gd, 2) ** 2)), bool(np.allclose(L, gamma * Gd.T))
+    (True, True)
+    """
     beta = _beta(beta)
     Gd = np.asarray(G.to_dense(), dtype=float)
     gamma = beta / np.linalg.norm(Gd, 2) ** 2
@@ -117,6 +204,36 @@ def decentralized_norm_optimal(G, rel_weight: float) -> tuple[np.ndarray, tuple[
     ``learning_matrix`` ``(G_ii^T G_ii + w_i I)^-1 G_ii^T``). Per axis,
     ``q (I - G_ii L_i) = q w_i (G_ii G_ii^T + w_i I)^-1``: monotonic with bound ``q`` for
     **every** weight (Amann, Owens & Rogers 1996, IEE Proc. Control Theory Appl. 143(2)).
+
+    Parameters
+    ----------
+    G : LiftedBlockSystem
+        The lifted ``p x p`` block plant (e.g. ``rotor_loop(...).lifted(N)``).
+    rel_weight : float
+        Input-change weight relative to ``||G_ii||_2^2``, positive.
+
+    Returns
+    -------
+    L_diag : numpy.ndarray, shape (N p, N p)
+        The learning matrix (zero between different axes).
+    weights : tuple of float
+        ``w_i`` per axis.
+
+    Raises
+    ------
+    ParameterError
+        ``rel_weight`` is not positive.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import decentralized_norm_optimal, rotor_loop
+    >>> G = rotor_loop(speed=6000.0).lifted(10)         # 4 x 4 blocks, N = 10
+    >>> L, w = decentralized_norm_optimal(G, 0.01)
+    >>> g0 = G[0, 0].to_dense()
+    >>> ref = np.linalg.solve(g0.T @ g0 + w[0] * np.eye(10), g0.T)
+    >>> bool(np.allclose(L[0::4, 0::4], ref))
+    True
     """
     rel = _weight(rel_weight)
     chans = diagonal_channels(G)
@@ -131,7 +248,37 @@ def decentralized_norm_optimal(G, rel_weight: float) -> tuple[np.ndarray, tuple[
 
 
 def centralized_norm_optimal(G, rel_weight: float) -> tuple[np.ndarray, float]:
-    """``(L, w)``: MIMO norm-optimal ILC on the full plant, ``w = rel_weight ||G||_2^2``."""
+    """``(L, w)``: MIMO norm-optimal ILC on the full plant, ``w = rel_weight ||G||_2^2``.
+
+    Parameters
+    ----------
+    G : LiftedBlockSystem
+        The lifted ``p x p`` block plant (e.g. ``rotor_loop(...).lifted(N)``).
+    rel_weight : float
+        Input-change weight relative to ``||G||_2^2``, positive.
+
+    Returns
+    -------
+    L : numpy.ndarray, shape (N p, N p)
+        ``(G^T G + w I)^-1 G^T``.
+    w : float
+        The weight.
+
+    Raises
+    ------
+    ParameterError
+        ``rel_weight`` is not positive.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import centralized_norm_optimal, rotor_loop
+    >>> G = rotor_loop(speed=6000.0).lifted(10)         # 4 x 4 blocks, N = 10
+    >>> L, w = centralized_norm_optimal(G, 0.01)
+    >>> Gd = G.to_dense()
+    >>> bool(np.allclose(L, np.linalg.solve(Gd.T @ Gd + w * np.eye(40), Gd.T)))
+    True
+    """
     Gd = np.asarray(G.to_dense(), dtype=float)
     w = _weight(rel_weight) * np.linalg.norm(Gd, 2) ** 2
     return NormOptimalLaw(we=1.0, wdu=w).learning_matrix(Gd), float(w)
@@ -142,6 +289,37 @@ def compare_norm_optimal(speed: float = 0.0, *, params: RotorParameters = ROTOR_
                          dt: float = ROTOR_DT, loop: RotorLoop | None = None,
                          radius: bool = True) -> ILCComparison:
     """As :func:`compare_ilc` for norm-optimal ILC (``beta`` holds ``rel_weight``).
+
+    Parameters
+    ----------
+    speed : float
+        Spin speed [rad/s].
+    params : RotorParameters
+        The rotor (keyword-only, as all below).
+    N : int
+        Trial length in samples per axis.
+    rel_weight : float
+        Input-change weight relative to ``||G_ii||_2^2`` (per axis) or ``||G||_2^2``.
+    q : float
+        Forgetting factor in ``(0, 1]``.
+    dt : float
+        Sample time [s].
+    loop : RotorLoop, optional
+        A loop already built (then ``params``, ``speed`` and ``dt`` are not used for it).
+    radius : bool
+        Also estimate the coupled map's spectral radius (a dense eigensolve).
+
+    Returns
+    -------
+    ILCComparison
+        With ``law = "norm-optimal"``.
+
+    Raises
+    ------
+    ParameterError
+        ``rel_weight`` not positive, ``q`` outside ``(0, 1]``, or ``N < 1``.
+    UnstableLoopError
+        The rotor loop is unstable at this speed.
 
     Examples
     --------
@@ -160,7 +338,37 @@ def compare_norm_optimal(speed: float = 0.0, *, params: RotorParameters = ROTOR_
 
 
 def error_map(G, L: np.ndarray, q: float) -> np.ndarray:
-    """``q (I - G L)``, dense."""
+    """``q (I - G L)``, dense.
+
+    Parameters
+    ----------
+    G : LiftedBlockSystem
+        The lifted ``p x p`` block plant (e.g. ``rotor_loop(...).lifted(N)``).
+    L : numpy.ndarray, shape (N p, N p)
+        A learning matrix.
+    q : float
+        Forgetting factor in ``(0, 1]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N p, N p)
+        The trial map of the error (module docs).
+
+    Raises
+    ------
+    ParameterError
+        ``q`` outside ``(0, 1]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import centralized_learning, error_map, rotor_loop
+    >>> G = rotor_loop(speed=6000.0).lifted(10)         # 4 x 4 blocks, N = 10
+    >>> L, _ = centralized_learning(G, 1.0)
+    >>> T = error_map(G, L, 0.99)
+    >>> bool(np.linalg.norm(T, 2) <= 0.99 + 1e-12)          # q (I - gamma G G^T)
+    True
+    """
     Gd = np.asarray(G.to_dense(), dtype=float)
     return _q(q) * (np.eye(Gd.shape[0]) - Gd @ L)
 
@@ -195,6 +403,23 @@ class ILCComparison:
     law : str
         ``"adjoint"`` (``beta`` is the normalized gain) or ``"norm-optimal"`` (``beta``
         holds the relative weight ``w / ||G_ii||^2``).
+
+    Parameters
+    ----------
+    speed, N, beta, q, per_axis, coupled, centralized, gains, central_gain
+        The attributes above, in that order (built by :func:`compare_ilc` and
+        :func:`compare_norm_optimal`).
+    coupled_rho, coupled_rho_method, law
+        Optional, as above.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.rotor import compare_ilc
+    >>> c = compare_ilc(6000.0, N=10, beta=1.5)
+    >>> c.misleading, round(c.coupled.lower, 4), round(c.coupled_rho, 4)
+    (True, 1.0344, 1.0338)
+    >>> c.row()["per_axis_verdict"], c.row()["centralized_verdict"]
+    ('monotonic', 'monotonic')
     """
 
     speed: float
@@ -249,6 +474,37 @@ def compare_ilc(speed: float = 0.0, *, params: RotorParameters = ROTOR_DEFAULT,
     ``radius=True`` also estimates the coupled map's spectral radius (a dense eigensolve:
     divergent or merely not monotonic).
 
+    Parameters
+    ----------
+    speed : float
+        Spin speed [rad/s].
+    params : RotorParameters
+        The rotor (keyword-only, as all below).
+    N : int
+        Trial length in samples per axis.
+    beta : float
+        Normalized gain in ``(0, 2)``, the same per axis and centralized.
+    q : float
+        Forgetting factor in ``(0, 1]``.
+    dt : float
+        Sample time [s].
+    loop : RotorLoop, optional
+        A loop already built (then ``params``, ``speed`` and ``dt`` are not used for it).
+    radius : bool
+        Also estimate the coupled map's spectral radius (a dense eigensolve).
+
+    Returns
+    -------
+    ILCComparison
+        The certificates (``law = "adjoint"``).
+
+    Raises
+    ------
+    ParameterError
+        ``beta`` outside ``(0, 2)``, ``q`` outside ``(0, 1]``, or ``N < 1``.
+    UnstableLoopError
+        The rotor loop is unstable at this speed.
+
     Examples
     --------
     >>> from liftedilc.apps.rotor import compare_ilc
@@ -291,6 +547,36 @@ def lifted_trials(T: np.ndarray, e_star, q: float, trials: int) -> np.ndarray:
 
     The lifted trial recursion of ``u_{k+1} = q (u_k + L e_k)`` from ``u_0 = 0`` with
     ``T = q (I - G L)`` and ``e*`` the reference minus the free response (time-major).
+
+    Parameters
+    ----------
+    T : array_like, shape (n, n)
+        The error trial map.
+    e_star : array_like, shape (n,)
+        The error of trial 0.
+    q : float
+        Forgetting factor in ``(0, 1]``.
+    trials : int
+        Number of trials after the first, ``>= 0``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (trials + 1,)
+        ``||e_0||, ..., ||e_trials||``.
+
+    Raises
+    ------
+    DimensionError
+        ``e_star`` does not match ``T``.
+    ParameterError
+        ``q`` outside ``(0, 1]`` or ``trials < 0``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import lifted_trials
+    >>> lifted_trials(0.5 * np.eye(2), [1.0, 0.0], 0.9, 3)   # e_k+1 = 0.1 + 0.5 e_k
+    array([1. , 0.6, 0.4, 0.3])
     """
     T = np.asarray(T, dtype=float)
     e_star = as_vector(e_star, "e_star", length=T.shape[0])
@@ -313,6 +599,23 @@ ROTOR_N_CAUSAL = 1000
 
 def lowpass_q(cutoff: float, dt: float = ROTOR_DT) -> ct.StateSpace:
     """The Q-filter ``(1 - a) z / (z - a)``, ``a = exp(-2 pi cutoff dt)``: unit DC gain.
+
+    Parameters
+    ----------
+    cutoff : float
+        Cutoff frequency [Hz], positive.
+    dt : float
+        Sample time [s] (default :data:`ROTOR_DT`); pass it by keyword.
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete first-order low-pass (sample time ``dt``).
+
+    Raises
+    ------
+    ParameterError
+        ``cutoff`` or ``dt`` is not positive.
 
     Examples
     --------
@@ -341,6 +644,21 @@ class CausalComparison:
         SISO certificates of ``Q (I - kp G_ii)``.
     coupled : Certificate
         Block certificate of ``(I_4 (x) Q) (I - kp G)`` on the coupled rotor.
+
+    Parameters
+    ----------
+    speed, N, kp, cutoff, per_axis, coupled
+        The attributes above, in that order (built by :func:`compare_p_type`).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.rotor import compare_p_type
+    >>> c = compare_p_type(6000.0, N=100)    # doctest: +SKIP
+    >>> c.per_axis[0].monotonic, c.coupled.sup > 1    # doctest: +SKIP
+    (True, True)
+
+    (Skipped here: over a second, the N-independent bounds of five lightly damped loops;
+    ``tests/test_apps_rotor.py`` runs these cases.)
     """
 
     speed: float
@@ -371,6 +689,35 @@ def compare_p_type(speed: float = 0.0, *, params: RotorParameters = ROTOR_DEFAUL
                    N: int = ROTOR_N_CAUSAL, kp: float = 0.5, cutoff: float = ROTOR_Q_CUTOFF,
                    dt: float = ROTOR_DT, loop: RotorLoop | None = None) -> CausalComparison:
     """Certify Q-filtered P-type ILC per axis (SISO) and on the coupled rotor (block).
+
+    Parameters
+    ----------
+    speed : float
+        Spin speed [rad/s].
+    params : RotorParameters
+        The rotor (keyword-only, as all below).
+    N : int
+        Trial length in samples per axis.
+    kp : float
+        Proportional learning gain, positive.
+    cutoff : float
+        Q-filter cutoff [Hz] (:func:`lowpass_q`).
+    dt : float
+        Sample time [s].
+    loop : RotorLoop, optional
+        A loop already built.
+
+    Returns
+    -------
+    CausalComparison
+        The per-axis and the coupled certificates.
+
+    Raises
+    ------
+    ParameterError
+        ``kp`` or ``cutoff`` not positive, or ``N < 1``.
+    UnstableLoopError
+        The rotor loop is unstable at this speed.
 
     Examples
     --------
@@ -425,6 +772,18 @@ class EveryNGains:
         ``gamma_i = beta / S_ii^2``.
     centralized : float
         ``gamma = beta / S^2``.
+
+    Parameters
+    ----------
+    beta, per_axis_sup, block_sup, per_axis, centralized
+        The attributes above, in that order (built by :func:`every_n_gains`).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.rotor.analysis import EveryNGains
+    >>> g = EveryNGains(1.0, (2.0, 2.0), 4.0, (0.25, 0.25), 1.0 / 16)
+    >>> g.per_axis[0] == g.beta / g.per_axis_sup[0] ** 2
+    True
     """
 
     beta: float
@@ -437,10 +796,35 @@ class EveryNGains:
 def every_n_gains(G, beta: float) -> EveryNGains:
     """Per-axis and centralized adjoint gains certified for every ``N`` (see the class).
 
+    Parameters
+    ----------
+    G : LiftedBlockSystem
+        The lifted ``p x p`` block plant (e.g. ``rotor_loop(...).lifted(N)``).
+    beta : float
+        Normalized gain in ``(0, 2)``.
+
+    Returns
+    -------
+    EveryNGains
+        The sup bounds and the gains derived from them.
+
     Raises
     ------
     NumericalError
         When a certificate carries no N-independent bound (no stable realization).
+    ParameterError
+        ``beta`` is not in ``(0, 2)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import every_n_gains, rotor_loop
+    >>> G = rotor_loop(speed=0.0).lifted(10)
+    >>> g = every_n_gains(G, 1.0)
+    >>> bool(np.linalg.norm(G.to_dense(), 2) <= g.block_sup)      # S bounds ||G_N||
+    True
+    >>> bool(np.isclose(g.centralized, 1.0 / g.block_sup ** 2))
+    True
     """
     beta = _beta(beta)
     p = G.blocks[0]
@@ -460,6 +844,33 @@ def coupled_norm(G, beta: float, q: float = ROTOR_Q) -> float:
 
     Lanczos is no shortcut here: all but a few singular values cluster at ``q`` (the
     directions ``G`` barely moves), and ARPACK stalls near that cluster at small gains.
+
+    Parameters
+    ----------
+    G : LiftedBlockSystem
+        The lifted ``p x p`` block plant (e.g. ``rotor_loop(...).lifted(N)``).
+    beta : float
+        Normalized gain in ``(0, 2)``.
+    q : float
+        Forgetting factor in ``(0, 1]`` (default :data:`ROTOR_Q`).
+
+    Returns
+    -------
+    float
+        The largest singular value of the coupled decentralized map.
+
+    Raises
+    ------
+    ParameterError
+        ``beta`` outside ``(0, 2)`` or ``q`` outside ``(0, 1]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import coupled_norm, rotor_loop
+    >>> G = rotor_loop(speed=6000.0).lifted(10)         # 4 x 4 blocks, N = 10
+    >>> round(coupled_norm(G, 1.5), 4)                  # above 1: not monotonic
+    1.0344
     """
     L, _ = decentralized_learning(G, beta)
     return float(np.linalg.norm(error_map(G, L, q), 2))
@@ -473,11 +884,35 @@ def critical_gain(G, q: float = ROTOR_Q, *, tol: float = 0.01
     certified: ``(beta_lo, beta_hi, cert_lo, cert_hi)`` with ``cert_lo`` monotonic and
     ``cert_hi`` not. Every ``beta`` in ``(0, 2)`` is monotonic per axis.
 
+    Parameters
+    ----------
+    G : LiftedBlockSystem
+        The lifted ``p x p`` block plant (e.g. ``rotor_loop(...).lifted(N)``).
+    q : float
+        Forgetting factor in ``(0, 1]`` (default :data:`ROTOR_Q`).
+    tol : float
+        Width of the final bracket in ``beta`` (keyword-only).
+
+    Returns
+    -------
+    beta_lo, beta_hi : float
+        The bracket.
+    cert_lo, cert_hi : Certificate
+        Certificates of the coupled map at the two ends (monotonic, not monotonic).
+
     Raises
     ------
     NumericalError
         When the bracket's certificates do not confirm it (an estimate was off by more than
         the bracket; rerun with a larger ``tol``), or no gain below 2 fails.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.rotor import critical_gain, rotor_loop
+    >>> G = rotor_loop(speed=6000.0).lifted(30)
+    >>> lo, hi, cert_lo, cert_hi = critical_gain(G, tol=0.05)
+    >>> bool(hi - lo <= 0.05), cert_lo.verdict, cert_hi.verdict
+    (True, 'monotonic', 'not monotonic')
     """
     q, tol = _q(q), as_positive(tol, "tol")
     lo, hi = tol, 2 - tol
@@ -504,6 +939,28 @@ def loop_symbol(loop: RotorLoop, w=None) -> tuple[np.ndarray, np.ndarray]:
 
     The default grid is logarithmic, 2048 points from 1e-4 rad/sample (1.6 Hz at 10 us) to
     Nyquist: 0.5 % spacing resolves the loop's lightly damped whirl peaks.
+
+    Parameters
+    ----------
+    loop : RotorLoop
+        The discrete loop.
+    w : array_like, optional
+        Frequencies in rad/sample.
+
+    Returns
+    -------
+    w : numpy.ndarray, shape (nw,)
+        The frequencies.
+    H : numpy.ndarray of complex, shape (nw, 4, 4)
+        The symbol of the lifted plant at ``w``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import loop_symbol, rotor_loop
+    >>> w, H = loop_symbol(rotor_loop(speed=0.0), [1e-4])
+    >>> H.shape, bool(np.allclose(H[0], np.diag(np.diag(H[0])), atol=1e-3))  # decoupled near DC
+    ((1, 4, 4), True)
     """
     w = np.geomspace(1e-4, np.pi, 2048) if w is None else as_vector(w, "w")
     H = np.asarray(ct.frequency_response(loop.setpoint_to_x, w / loop.dt).complex)
@@ -519,6 +976,38 @@ def symbol_maps(loop: RotorLoop, beta: float, q: float = ROTOR_Q, w=None, *,
     Returns ``w`` and per frequency: ``per_axis`` (``|q (1 - gamma_i |Ghat_ii|^2)|``, shape
     ``(nw, 4)``), ``coupled`` and ``centralized`` (``sigma_max``). ``H`` (from
     :func:`loop_symbol` on the same ``w``) skips the frequency response.
+
+    Parameters
+    ----------
+    loop : RotorLoop
+        The discrete loop.
+    beta : float
+        Normalized gain in ``(0, 2)``.
+    q : float
+        Forgetting factor in ``(0, 1]`` (default :data:`ROTOR_Q`).
+    w : array_like, optional
+        Frequencies in rad/sample (default: :func:`loop_symbol`'s grid).
+    H : numpy.ndarray, optional
+        The symbol on ``w`` (keyword-only).
+
+    Returns
+    -------
+    dict
+        ``"w"``, ``"per_axis"`` ``(nw, 4)``, ``"coupled"`` ``(nw,)``, ``"centralized"``
+        ``(nw,)``.
+
+    Raises
+    ------
+    ParameterError
+        ``beta`` outside ``(0, 2)`` or ``q`` outside ``(0, 1]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import rotor_loop, symbol_maps
+    >>> s = symbol_maps(rotor_loop(speed=6000.0), 1.0, w=np.geomspace(1e-3, np.pi, 64))
+    >>> s["per_axis"].shape, bool(s["per_axis"].max() <= 0.99 + 1e-9)   # per axis <= q
+    ((64, 4), True)
     """
     beta, q = _beta(beta), _q(q)
     if H is None:
@@ -545,6 +1034,41 @@ def asymptotic_critical_gain(loop: RotorLoop, q: float = ROTOR_Q, w=None, *,
 
     ``inf`` when no ``beta`` below 2 fails on the grid. ``H`` (from :func:`loop_symbol`
     on the same ``w``) skips the frequency response.
+
+    Parameters
+    ----------
+    loop : RotorLoop
+        The discrete loop.
+    q : float
+        Forgetting factor in ``(0, 1]`` (default :data:`ROTOR_Q`).
+    w : array_like, optional
+        Frequencies in rad/sample (default: :func:`loop_symbol`'s grid).
+    tol : float
+        Width of the final bracket in ``beta`` (keyword-only).
+    H : numpy.ndarray, optional
+        The symbol on ``w`` (keyword-only).
+
+    Returns
+    -------
+    float
+        The upper end of the final bracket, or ``inf`` (a grid estimate, not a bound).
+
+    Raises
+    ------
+    ParameterError
+        ``q`` outside ``(0, 1]`` or ``tol`` not positive.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.rotor import asymptotic_critical_gain, rotor_loop, symbol_maps
+    >>> loop = rotor_loop(speed=6000.0)
+    >>> w = np.geomspace(1e-3, np.pi, 64)
+    >>> b = asymptotic_critical_gain(loop, w=w, tol=0.01)
+    >>> bool(symbol_maps(loop, b, w=w)["coupled"].max() >= 1)
+    True
+    >>> bool(symbol_maps(loop, b - 0.01, w=w)["coupled"].max() < 1)
+    True
     """
     q, tol = _q(q), as_positive(tol, "tol")
     if H is None:
