@@ -78,6 +78,10 @@ COVERED_MODULES = [
     "liftedilc.apps.rotor.model",
     "liftedilc.apps.rotor.design",
     "liftedilc.apps.rotor.analysis",
+    "liftedilc.synthesis.causal",
+    "liftedilc.synthesis.fir",
+    "liftedilc.synthesis.compensation",
+    "liftedilc.synthesis.mimo",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

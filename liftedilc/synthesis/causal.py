@@ -97,6 +97,27 @@ def inverse_model_filter(plant, N: int, *, dt: float | None = None) -> CausalToe
     like ``|z0|^k`` and ``cond(G_N)`` grow like ``|z0|^N``. Never invert G; design lead
     taps with :func:`synthesize_learning_filter` instead.
 
+    Parameters
+    ----------
+    plant : control system or LiftedSystem
+        The SISO plant (continuous: ``dt`` is required).
+    N : int
+        Trial length in samples.
+    dt : float, optional
+        Sample time [s] for a continuous plant (keyword-only).
+
+    Returns
+    -------
+    CausalToeplitz
+        ``G_N^-1`` (first column the inverse's impulse response from the shifted plant).
+
+    Raises
+    ------
+    SingularMarkovError
+        The inverse overflows (a non-minimum-phase plant over a long trial).
+    SampleTimeError, ParameterError
+        A continuous plant without ``dt``, or ``N < 1``.
+
     Warns
     -----
     InverseGrowthWarning
@@ -112,6 +133,12 @@ def inverse_model_filter(plant, N: int, *, dt: float | None = None) -> CausalToe
     ...     Ginv = inverse_model_filter(ct.tf([1], [1, 3, 3, 1]), 20, dt=0.1)
     >>> "never invert" in str(w[-1].message)
     True
+
+    A minimum-phase plant inverts without a warning: ``1 / (z - 0.5)`` (shift 1) has the
+    inverse ``1 - 0.5 z^-1``:
+
+    >>> inverse_model_filter(ct.tf([1], [1, -0.5], dt=1.0), 4).column
+    array([ 1. , -0.5,  0. ,  0. ])
     """
     N = as_int(N, "N", minimum=1)
     p = _prepare_plant(plant, dt, "plant")

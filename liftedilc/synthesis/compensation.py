@@ -200,7 +200,17 @@ def _gain_frequency(Gd, G, F, W, omega, prob: _GainProblem, stats: _StatsAccumul
 class CompensationGainDesign(CompensationDesign):
     """:class:`CompensationDesign` with the figures an engineer checks before deploying it.
 
-    Its attributes are those of :class:`CompensationDesign` and the following.
+    Its attributes are those of :class:`CompensationDesign` and the following. Built by
+    :func:`synthesize_compensation_gain`.
+
+    Parameters
+    ----------
+    taps, lead, filter, objective, per_plant, baseline
+        The first attributes of :class:`CompensationDesign`, in that order.
+    solver_objective, lower_bound, method, omega, offgrid, solver
+        Its remaining attributes, in that order.
+    dc_gain, dc_target, gain_max, gain_sup_bound, noise_sigma, noise_rms
+        The attributes below (keywords, with defaults: not computed).
 
     Attributes
     ----------
@@ -218,6 +228,21 @@ class CompensationGainDesign(CompensationDesign):
         compensation's output ``T_f N n`` it causes (``N``: ``noise_path``), exact:
         ``sigma sqrt(taps^T R taps)`` with ``R`` the autocorrelation Toeplitz matrix of
         ``N``'s impulse response (``R = I`` without a path: ``sigma |taps|_2``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.synthesis import synthesize_compensation_gain
+    >>> w = np.linspace(0, np.pi, 64)
+    >>> G = 1 / (1 - 0.5 * np.exp(-1j * w))
+    >>> d = synthesize_compensation_gain(-0.5 * G, G, np.ones(64), causal_taps=3, omega=w,
+    ...                                  dc_gain="match", noise_sigma=0.1)
+    >>> bool(np.isclose(d.dc_gain, d.taps.sum())), d.dc_target    # -G_d(1) / (G(1) F(1))
+    (True, 0.5)
+    >>> bool(d.gain_max <= d.gain_sup_bound)
+    True
+    >>> bool(np.isclose(d.noise_rms, 0.1 * np.linalg.norm(d.taps)))   # no noise path: R = I
+    True
     """
 
     dc_gain: float = float("nan")

@@ -158,6 +158,25 @@ def design_trial_map(design: LearningFilterDesign, N: int, *, plant=None,
     Toeplitz or ndarray
         An exact two-sided :class:`~liftedilc.operators.toeplitz.Toeplitz` section
         (pre-actuated window without Q, or causal), else the dense N x N matrix.
+
+    Raises
+    ------
+    SampleTimeError
+        ``plant``'s sample time differs from the design's.
+    InvalidChoiceError, ParameterError
+        An unknown ``window``, or ``N < 1``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from liftedilc.synthesis import design_trial_map, synthesize_learning_filter
+    >>> d = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0), causal_taps=1, grid=16)
+    >>> d.taps                                              # L = 1 / G
+    array([0.5])
+    >>> T = design_trial_map(d, 3, plant=ct.tf([2.5], [1], dt=1.0))   # a 25 % gain error
+    >>> bool(np.allclose(T.to_dense(), (1 - 2.5 * 0.5) * np.eye(3)))
+    True
     """
     N = as_int(N, "N", minimum=1)
     window = design.window if window is None else check_choice(window, "window", WINDOWS)
@@ -175,6 +194,27 @@ def learning_correction(design: LearningFilterDesign, e, *, window: str | None =
 
     With the pre-actuated window the result has ``N + lead`` samples, ``Delta u(-lead ..
     N-1)``; with the truncated window ``N`` samples ``Delta u(0 .. N-1)``.
+
+    Parameters
+    ----------
+    design : LearningFilterDesign
+        The synthesized filter (taps ``f[-lead .. lag]``).
+    e : array_like, shape (N,)
+        The error of the trial.
+    window : str, optional
+        ``"pre-actuated"`` or ``"truncated"`` (keyword-only; default the design's window).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N + lead,) or (N,)
+        The correction ``Delta u``.
+
+    Raises
+    ------
+    InvalidChoiceError
+        An unknown ``window``.
+    DimensionError, NonFiniteError
+        ``e`` is not a finite non-empty vector.
 
     Examples
     --------

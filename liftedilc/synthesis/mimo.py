@@ -119,6 +119,17 @@ MIMO_MAX_MEMBERS = 32
 class MIMOFilterDesign:
     """A synthesized ``m x p`` FIR learning filter and the checks it passed.
 
+    Built by :func:`synthesize_mimo_filter`.
+
+    Parameters
+    ----------
+    taps, lead, objective, design_objective, per_plant, worst_omega, gain_max, omega
+        The first attributes below, in that order.
+    check_points, N, certificates, sup_bound, per_plant_sup, solver, messages, dt
+        The next ones, in that order.
+    members, robust_objective, robust_sup_bound, robust_proven
+        Optional, as below.
+
     Attributes
     ----------
     taps : ndarray, shape (lead + causal_taps, m, p)
@@ -169,6 +180,20 @@ class MIMOFilterDesign:
     robust_proven : bool or None
         ``robust_sup_bound < target``: the robust claim holds on *all* frequencies (else it
         is checked on the check grid only; ``messages`` says so).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> import numpy as np
+    >>> from liftedilc.synthesis.mimo import synthesize_mimo_filter
+    >>> d = synthesize_mimo_filter(ct.ss([], [], [], [[2.0, 0.5], [0.0, 1.0]], 1.0),
+    ...                            causal_taps=1, N=5, grid=8)
+    >>> d.channels, d.members, d.certificates[0].verdict
+    ((2, 2), ('plants[0]',), 'monotonic')
+    >>> bool(d.objective <= d.sup_bound < 1e-12)            # L = G^-1: T = I - G L = 0
+    True
+    >>> d.law().N                                           # the FIRLaw to run it
+    5
     """
 
     taps: np.ndarray
