@@ -86,6 +86,16 @@ class CausalBlockToeplitz(CausalArithmetic):
         the first ``2 n + 2`` samples); enables the O(N) recursion matvec and is carried
         through sums, products and inverses.
 
+    Raises
+    ------
+    DimensionError
+        ``markov`` is not ``(N, p, m)`` (or 1-D), or ``realization`` does not reproduce it.
+    NonFiniteError
+        ``markov`` holds NaN or infinity.
+    SystemTypeError
+        ``markov`` is complex or not numeric, or ``realization`` is not a
+        :class:`~liftedilc.operators.statespace.BlockRealization`.
+
     Examples
     --------
     >>> import numpy as np

@@ -71,6 +71,15 @@ class CausalToeplitz(CausalArithmetic):
         A discrete state-space model whose impulse response equals ``column``; enables the
         O(N) recursion matvec and is carried through sums, products and inverses.
 
+    Raises
+    ------
+    DimensionError, NonFiniteError
+        ``column`` is not a finite non-empty vector, or ``realization`` does not
+        reproduce it over its first ``2 n + 2`` samples (relative
+        :data:`~liftedilc.operators.statespace.BLOCK_REALIZATION_RTOL`).
+    SystemTypeError
+        ``realization`` is not a :class:`~liftedilc.operators.statespace.Realization`.
+
     Examples
     --------
     >>> import numpy as np
@@ -301,6 +310,13 @@ class Toeplitz:
         Number of non-causal taps (offsets ``-lead .. -1``).
     N : int
         Trial length.
+
+    Raises
+    ------
+    DimensionError, NonFiniteError
+        ``taps`` is not a finite non-empty vector.
+    ParameterError
+        ``lead < 0`` or ``N < 1``.
 
     Examples
     --------

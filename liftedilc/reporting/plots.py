@@ -1,6 +1,6 @@
 """Figures of certificates and trial histories (matplotlib, Agg, never blocking).
 
-Every function takes ``ax=None``: given a matplotlib Axes it draws into it (and returns
+Every ``plot_*`` function takes ``ax=None``: given a matplotlib Axes it draws into it (and returns
 the Axes' figure), so a plot can be one panel of the user's own figure; without one it
 builds a :class:`matplotlib.figure.Figure` attached to an Agg canvas directly, without
 :mod:`matplotlib.pyplot`: no window opens, nothing blocks, and the user's pyplot state and
