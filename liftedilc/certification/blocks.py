@@ -240,6 +240,11 @@ def matrix_symbol_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_
     FrequencyBound
         ``upper`` the rigorous bound; ``grid_max``/``omega_peak`` the best evaluated point.
 
+    Raises
+    ------
+    ParameterError
+        ``max_grid`` below 16.
+
     Examples
     --------
     >>> import numpy as np

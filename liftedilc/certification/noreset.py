@@ -838,6 +838,15 @@ def certify_noreset(model, *, reset: Certificate | None = None, model_name: str 
     Returns
     -------
     NoResetCertificate
+        The verdict, the weighting and bound that prove it, and the reset certificate.
+
+    Raises
+    ------
+    SystemTypeError
+        ``model`` lacks the attributes of a ``NoResetModel``, or ``model_name`` is not one
+        of :data:`MODELS`.
+    DimensionError
+        ``T_dense`` has the wrong shape or does not reproduce the model's reset map.
 
     Examples
     --------

@@ -599,6 +599,11 @@ def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRI
     FrequencyBound
         ``upper`` is the bound; ``grid_max`` and ``omega_peak`` the best evaluated point.
 
+    Raises
+    ------
+    ParameterError
+        ``max_grid`` below 16, or ``grid_size`` below ``2 n``.
+
     Examples
     --------
     >>> import numpy as np

@@ -368,6 +368,11 @@ class CausalArithmetic:
     Gives negation, scalar multiplication (the realization scaled with it), reflected
     addition/subtraction, ``ndarray @ op`` and :meth:`aslinearoperator`.
 
+    Raises
+    ------
+    ParameterError
+        Multiplication by a non-finite scalar.
+
     Examples
     --------
     >>> import numpy as np

@@ -69,6 +69,13 @@ class Realization:
     zeros_hint : numpy.ndarray, optional
         Zeros known more accurately than the pencil computes them (set by :func:`shifted`).
 
+    Raises
+    ------
+    ZeroDivisionError
+        :meth:`inverse` of a model with ``D = 0`` (no proper inverse).
+    NotSISOError
+        :meth:`from_block` of a block realization that is not ``1 x 1``.
+
     Examples
     --------
     >>> from liftedilc.operators import realization
@@ -276,6 +283,13 @@ class BlockRealization:
         Output matrix.
     D : numpy.ndarray, shape (p, m)
         Feedthrough, the first Markov parameter.
+
+    Raises
+    ------
+    DimensionError
+        :meth:`inverse` of a non-square model.
+    SingularMarkovError
+        :meth:`inverse` of a model with singular ``D``.
 
     Examples
     --------

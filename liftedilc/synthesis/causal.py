@@ -45,7 +45,14 @@ def causal_limit(plants, *, dt: float | None = None, Q=None) -> CausalLimit | No
     Returns
     -------
     CausalLimit or None
-        ``None`` when no stable plant has a zero outside the unit circle.
+        ``None`` when no stable plant has a zero outside the unit circle (or ``Q`` is not
+        causal and stable).
+
+    Raises
+    ------
+    SystemTypeError, SampleTimeError, ParameterError
+        A plant that is not a system, a continuous plant without ``dt``, plants of
+        different sample times, or an empty plant set.
 
     Examples
     --------

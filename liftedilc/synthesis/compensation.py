@@ -676,6 +676,28 @@ def synthesize_compensation_gain(
         Unpacks as ``taps, lead, objective``; with ``dc_gain``, ``gain_max``,
         ``gain_sup_bound`` and ``noise_rms``.
 
+    Raises
+    ------
+    ParameterError
+        Inconsistent options: systems without ``omega``, ``method="frequency"`` without
+        ``omega``, a zero compensation path ``G F``, ``dc_gain="match"`` without ``w = 0``
+        (or with plant-set targets that disagree), an infeasible ``dc_gain`` under
+        ``gain_bound``, an unstable ``noise_path``, noise options without ``noise_sigma``,
+        frequency-only options with ``method="lifted"``, a lifted ``N`` above
+        ``max_lifted_N``.
+    DimensionError, NonFiniteError
+        Responses or operators of incompatible shapes, or with NaN or infinity.
+    SystemTypeError
+        ``dc_gain`` neither a number nor ``"match"``; ``noise_path`` not a system.
+    SolverFailedError
+        The solver returned no usable solution.
+    NumericalError
+        The solved taps miss the imposed DC gain, the gain bound or the noise limit when
+        recomputed (the constraint is then not met, and nothing is returned), or the noise
+        path's Lyapunov equation is solved too inaccurately.
+    InvalidChoiceError
+        An unknown ``method``.
+
     Examples
     --------
     If ``G_d = -G F`` then ``T_f = 1`` cancels the disturbance completely:

@@ -108,6 +108,16 @@ class RotorParameters:
     provenance : dict
         Where each number comes from.
 
+    Raises
+    ------
+    ParameterError
+        ``mass``, ``Jt``, ``a`` or ``b`` not positive, or ``Jp`` negative or not finite.
+    NonFiniteError
+        ``mass``, ``Jt``, ``a`` or ``b`` infinite or NaN.
+    SystemTypeError
+        A non-numeric field, ``bearing`` not :class:`~liftedilc.apps.amb.model.AMBParameters`,
+        or ``provenance`` not a dict.
+
     Examples
     --------
     >>> from liftedilc.apps.rotor import ROTOR_DEFAULT
