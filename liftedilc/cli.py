@@ -190,6 +190,11 @@ def _robust_line(path: Path, ok: bool) -> tuple[bool, str]:
     if frf:
         text += (f"; measured FRF max {frf['max']:.6g} at {frf['points']} frequencies "
                  "(no claim between them)")
+    box = rec.get("box")
+    if box:
+        text += (f"; proven over the box ({' x '.join(str(c) for c in box['cells'].values())}"
+                 f" cells, {box['vertices']} vertices), limiting member "
+                 f"{box['limiting_member']}")
     return ok and bool(rec["holds"]), text
 
 

@@ -384,6 +384,22 @@ def loop_cover(T_c, V_c, a: np.ndarray, *, k_c: float = 1.0, delta_k: float = 0.
     return MultiplicativeWeight((om, pointwise(b.radius)), name=f"{label}: additive cover")
 
 
+def _plant_disk(family: RationalFamily, lo, hi, dt: float, M: int, lag) -> np.ndarray:
+    """The interpolation disk of a cell without a loop: the member is ``P_d`` itself.
+
+    Its partials bound the error directly, and their finite bound is the proof that ``D(j
+    nu) != 0`` over the cell (no pole crosses the axis: every member keeps the vertices'
+    stability, which the caller checks).
+    """
+    if lag is not None:
+        raise ParameterError("an unmodelled lag needs a loop (loop_at returned V = None)")
+    e2 = np.zeros(M // 2 + 1)
+    for j in range(len(lo)):
+        if hi[j] > lo[j]:
+            e2 += (hi[j] - lo[j]) ** 2 / 8 * zoh_partials(family, lo, hi, j, dt, M)[1]
+    return e2
+
+
 def vertex_cover(family: RationalFamily, cells, loop_at: Callable, dt: float, *,
                  k: float = 1.0, M: int = BOX_GRID, lag: np.ndarray | None = None,
                  label: Callable = str) -> tuple[list, list]:
@@ -392,10 +408,11 @@ def vertex_cover(family: RationalFamily, cells, loop_at: Callable, dt: float, *,
     The second-order cover of ``docs/theory/parameter-boxes.md`` (step 3) for any family:
     ``cells`` are boxes ``(lo, hi)`` in the family's (multilinear) coordinates ``theta``;
     ``loop_at(theta)`` returns the exact loop ``(T, V)`` at ``theta`` (setpoint to measured
-    output, setpoint to plant input) and raises :class:`~liftedilc.errors.UnstableLoopError`
-    when its loop is unstable; ``k``: the (fixed) sensor gain of ``L_o = k P_d K``; ``lag``:
-    an unmodelled multiplicative open-loop perturbation bound per FFT cell. Every cell adds
-    to its vertices the radius ``sum_j h_j^2/8 sup|d_j^2 T| (+ the lag disk)``, with
+    output, setpoint to plant input; ``(P_d, None)`` when the ILC acts on the sampled plant
+    itself, without a loop: then the disk is ``sum_j h_j^2/8 sup|d_j^2 P_d|``) and raises
+    :class:`~liftedilc.errors.UnstableLoopError` when its loop is unstable; ``k``: the
+    (fixed) sensor gain of ``L_o = k P_d K``; ``lag``: an unmodelled multiplicative
+    open-loop perturbation bound per FFT cell. Every cell adds
     ``|d_j^2 T| <= |S||V| k |d_j^2 P_d| + 2 |S||V|^2 k^2 |d_j P_d|^2`` bounded over the cell
     (:func:`cell_bounds`, which also proves every member of the cell stable); a vertex keeps
     the largest radius of its cells.
@@ -433,6 +450,11 @@ def vertex_cover(family: RationalFamily, cells, loop_at: Callable, dt: float, *,
             for v in verts:
                 if v not in loops:
                     loops[v] = loop_at(v)
+            if loops[verts[0]][1] is None:
+                e2 = _plant_disk(family, lo, hi, dt, M, lag)
+                for v in verts:
+                    radius[v] = e2 if v not in radius else np.maximum(radius[v], e2)
+                continue
             var = zoh_variation(family, lo, hi, dt, M)
             T_c, V_c = loop_at(tuple(0.5 * (a + b) for a, b in zip(lo, hi, strict=True)))
             b = cell_bounds(T_c, V_c, var, k_c=k, label=name)

@@ -350,6 +350,10 @@ def uncertainty_from_record(rec: dict):
         return FRFData(np.asarray(rec["omega"]),
                        np.asarray(rec["real"]) + 1j * np.asarray(rec["imag"]),
                        np.asarray(rec["radius"]), name=rec.get("name", "measured FRF"))
+    if kind == "box":
+        raise ParameterError("a parameter box's record names its vertices, not their disks: "
+                             "rebuild it from the scenario's [uncertainty] box (liftedilc "
+                             "verify DIR does)")
     raise ParameterError(f"unknown uncertainty kind {kind!r}; valid: {UNCERTAINTY_KINDS}")
 
 

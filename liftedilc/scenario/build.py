@@ -538,7 +538,8 @@ def uncertainty_models(model: ScenarioModel) -> list:
     list
         :class:`~liftedilc.uncertainty.InputDelay`,
         :class:`~liftedilc.uncertainty.MultiplicativeWeight`,
-        :class:`~liftedilc.uncertainty.ParametricSet`,
+        :class:`~liftedilc.uncertainty.ParametricSet` (also the vertices of a parameter
+        ``box`` with their disks, :mod:`liftedilc.scenario.parambox`),
         :class:`~liftedilc.uncertainty.SensorGain` and
         :class:`~liftedilc.uncertainty.FRFData`, those the scenario names.
 
@@ -546,6 +547,8 @@ def uncertainty_models(model: ScenarioModel) -> list:
     ------
     ScenarioError
         When the FRF file cannot be read or does not fit (:func:`read_frf`).
+    UnstableLoopError
+        When a ``box`` vertex's loop is unstable or a cell is not proven stable.
 
     Examples
     --------
@@ -561,8 +564,18 @@ def uncertainty_models(model: ScenarioModel) -> list:
     u = sc.uncertainty
     if u.get("delay"):
         out.append(InputDelay(u["delay"]))
+    weight = None
     if "weight" in u:
-        out.append(MultiplicativeWeight(system(u["weight"]), dt=sc.dt))
+        weight = MultiplicativeWeight(system(u["weight"]), dt=sc.dt)
+        out.append(weight)
+    if "box" in u:
+        from liftedilc.scenario.parambox import box_uncertainty
+
+        # The grid vertices with their interpolation disks: proven over the whole box.
+        try:
+            out.append(box_uncertainty(sc, weight))
+        except (LiftedILCError, ValueError, ArithmeticError) as exc:
+            raise _wrap(sc, "[uncertainty] box", exc) from exc
     if "members" in u:
         out.append(ParametricSet([system(m) for m in u["members"]], dt=sc.dt))
     if "sensor_gain" in u:

@@ -230,8 +230,12 @@ def synthesis_claims(sc, design, settings: dict, cert: Certificate) -> dict[str,
         **design.to_dict(), "law": law_section(design, sc.N), "scenario": scenario_section(sc),
         "settings": settings,
         "binds": {"certificate.json": cert.to_dict()["certificate_sha256"]}})
+    from liftedilc.scenario.parambox import box_summary
+
+    box = box_summary(sc, design.check)
     robust = seal(ROBUST_SCHEMA, {
-        **design.check.to_dict(), "recompute": {"decide": True},
+        **design.check.to_dict(), **({} if box is None else {"box": box}),
+        "recompute": {"decide": True},
         "binds": {"filter.json": json.loads(filt)["claim_sha256"]}})
     return {"certificate.json": cert_text, "filter.json": filt, "robust-check.json": robust}
 
@@ -411,8 +415,12 @@ def scenario_check_claim(sc, check, cert: Certificate) -> str:
     >>> doc["schema"], doc["holds"]
     ('liftedilc.claims.scenario-check/1', False)
     """
+    from liftedilc.scenario.parambox import box_summary
+
+    box = box_summary(sc, check)
     return seal(SCENARIO_CHECK_SCHEMA, {
-        **check.to_dict(), "scenario": scenario_section(sc),
+        **check.to_dict(), **({} if box is None else {"box": box}),
+        "scenario": scenario_section(sc),
         "binds": {"certificate.json": cert.to_dict()["certificate_sha256"]}})
 
 

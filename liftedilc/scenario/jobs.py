@@ -29,6 +29,7 @@ from liftedilc.scenario.build import (
     frequency_check,
 )
 from liftedilc.scenario.claims import scenario_check_claim
+from liftedilc.scenario.parambox import box_summary
 from liftedilc.scenario.schema import load_generic
 from liftedilc.scenario.tables import add_scenario_table
 
@@ -132,6 +133,11 @@ def _report(model: ScenarioModel, cert: Certificate, check, why: str) -> Report:
                     f"; at the {check.frf['points']} measured FRF frequencies (no claim "
                     f"between them) max = {check.frf['max']:.6g}"),
                  css_class="verdict-ok" if check.holds else "verdict-bad")
+        box = box_summary(sc, check)
+        if box is not None:
+            rep.text(f"The check is {box['claim']}; the limiting member is "
+                     f"{box['limiting_member']} near w = {box['omega_peak']:.4g} rad/sample.",
+                     css_class="verdict-ok" if check.holds else "verdict-bad")
     else:
         rep.text(f"No frequency check: {why}.")
     mimo = model.reference.size > sc.N

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from liftedilc.errors import ScenarioError
 from liftedilc.scenario.noreset_keys import noreset_options
+from liftedilc.scenario.parambox import box_spec
 
 SCHEMA_VERSION = 1
 
@@ -38,7 +39,8 @@ _TABLES = {
     "law": {"type", "kp", "kd", "lead", "P", "Q", "taps", "q_cutoff", "q_order", "zero_phase",
             "we",
             "wdu", "wu", "window"},
-    "uncertainty": {"delay", "weight", "members", "frf_radius", "sensor_gain", "sensor_cells"},
+    "uncertainty": {"delay", "weight", "members", "frf_radius", "sensor_gain", "sensor_cells",
+                    "box", "box_cells"},
     "limits": {"u_max", "du_max"},
     "noise": {"sigma"},
     "reference": {"type", "amplitude", "frequency", "start", "file"},
@@ -431,8 +433,11 @@ def _law(t: dict, source: str) -> dict:
     return law
 
 
-def _uncertainty(t: dict, source: str) -> dict:
+def _uncertainty(t: dict, source: str, plant: SystemSpec | None = None) -> dict:
     out: dict = {}
+    box = box_spec(t, plant, source)       # [uncertainty] box, box_cells
+    if box is not None:
+        out["box"] = box
     if "delay" in t:
         out["delay"] = number(t["delay"], "[uncertainty] delay", source, integer=True,
                               allow_zero=True)
@@ -601,7 +606,7 @@ def parse_generic(data: dict, *, source: str = "<dict>", base: str | os.PathLike
         shift=(None if "shift" not in p else number(p["shift"], "[plant] shift", source,
                                                      integer=True, allow_zero=True)),
         units=_units(p, source), loop=loop, law=_law(tables["law"], source),
-        uncertainty=_uncertainty(tables["uncertainty"], source),
+        uncertainty=_uncertainty(tables["uncertainty"], source, plant),
         u_max=(None if "u_max" not in tables["limits"]
                else number(tables["limits"]["u_max"], "[limits] u_max", source)),
         du_max=(None if "du_max" not in tables["limits"]

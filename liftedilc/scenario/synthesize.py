@@ -158,6 +158,8 @@ def _model(sc: GenericScenario, disc, design) -> ScenarioModel:
 
 
 def _report(model: ScenarioModel, design, settings: dict, cert) -> Report:
+    from liftedilc.scenario.parambox import box_summary
+
     sc, check = model.scenario, design.check
     rep = Report(f"liftedilc synthesis report: {sc.name}")
     rep.text(f"Scenario file: {sc.source}. Designed: zero-phase Butterworth Q (order "
@@ -170,6 +172,10 @@ def _report(model: ScenarioModel, design, settings: dict, cert) -> Report:
     rep.text(("Robust check holds" if check.holds else "Robust check FAILS")
              + f": sup_w |Q|(|1 - G L| + ...) <= {check.upper:.6g}",
              css_class="verdict-ok" if check.holds else "verdict-bad")
+    box = box_summary(sc, check)
+    if box is not None:
+        rep.text(f"The check is {box['claim']}; the limiting member is "
+                 f"{box['limiting_member']} near w = {box['omega_peak']:.4g} rad/sample.")
     rep.table(["cutoff [Hz]", "robust", "upper bound", "band rate", "converged error",
                "reason"],
               [[p.cutoff_hz, "yes" if p.feasible else "no", p.robust_upper, p.band_rate,
