@@ -412,7 +412,8 @@ def vertex_cover(family: RationalFamily, cells, loop_at: Callable, dt: float, *,
     itself, without a loop: then the disk is ``sum_j h_j^2/8 sup|d_j^2 P_d|``) and raises
     :class:`~liftedilc.errors.UnstableLoopError` when its loop is unstable; ``k``: the
     (fixed) sensor gain of ``L_o = k P_d K``; ``lag``: an unmodelled multiplicative
-    open-loop perturbation bound per FFT cell. Every cell adds
+    open-loop perturbation bound per FFT cell. Every cell adds to its vertices the radius
+    ``sum_j h_j^2/8 sup|d_j^2 T| (+ the lag disk)``, with
     ``|d_j^2 T| <= |S||V| k |d_j^2 P_d| + 2 |S||V|^2 k^2 |d_j P_d|^2`` bounded over the cell
     (:func:`cell_bounds`, which also proves every member of the cell stable); a vertex keeps
     the largest radius of its cells.
