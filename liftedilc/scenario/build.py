@@ -573,7 +573,8 @@ def uncertainty_models(model: ScenarioModel) -> list:
 
         # The grid vertices with their interpolation disks: proven over the whole box.
         try:
-            out.append(box_uncertainty(sc, weight))
+            out.append(box_uncertainty(sc, weight, None if sc.loop is None
+                                       else system(sc.loop)))
         except (LiftedILCError, ValueError, ArithmeticError) as exc:
             raise _wrap(sc, "[uncertainty] box", exc) from exc
     if "members" in u:

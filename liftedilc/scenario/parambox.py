@@ -125,8 +125,6 @@ def box_spec(t: dict, plant, source: str) -> BoxSpec | None:
     liftedilc.errors.ScenarioError: f.toml: [uncertainty] box = {'den[5]': [1.5, 2.5]}: \
 unknown coefficient 'den[5]'; valid: gain, num[0], den[0], den[1], den[2]
     """
-    from liftedilc.scenario.schema import number
-
     if "box" not in t:
         if "box_cells" in t:
             raise _err(source, "[uncertainty] box_cells", t["box_cells"], "needs a box")
@@ -154,7 +152,7 @@ unknown coefficient 'den[5]'; valid: gain, num[0], den[0], den[1], den[2]
                        + ", ".join(valid))
         if not isinstance(val, list) or len(val) != 2:
             raise _err(source, f"{where} {name}", val, "must be [low, high]")
-        lo, hi = (number(v, f"{where} {name}", source, positive=False) for v in val)
+        lo, hi = (_number(v, f"{where} {name}", source) for v in val)
         if hi < lo:
             raise _err(source, f"{where} {name}", val, "is an empty interval (high < low)")
         m = _NAME.match(name)
@@ -166,17 +164,26 @@ unknown coefficient 'den[5]'; valid: gain, num[0], den[0], den[1], den[2]
     return BoxSpec(tuple(params), _cells(t.get("box_cells", BOX_CELLS), params, source))
 
 
-def _cells(value, params, source: str) -> tuple:
-    from liftedilc.scenario.schema import number
+def _number(value, where: str, source: str, *, cells: bool = False):
+    """A finite number (``cells``: an integer >= 1), as the schema's ``number`` checks."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _err(source, where, value, "must be a number")
+    if not math.isfinite(value):
+        raise _err(source, where, value, "must be finite")
+    if cells and not (float(value).is_integer() and value >= 1):
+        raise _err(source, where, value, "must be an integer >= 1")
+    return int(value) if cells else float(value)
 
+
+def _cells(value, params, source: str) -> tuple:
     where = "[uncertainty] box_cells"
     if isinstance(value, dict):
         extra = sorted(set(value) - {n for n, _, _ in params})
         if extra:
             raise _err(source, where, value, f"names {', '.join(extra)}, not in the box")
-        return tuple(number(value.get(n, BOX_CELLS), f"{where} {n}", source, integer=True)
+        return tuple(_number(value.get(n, BOX_CELLS), f"{where} {n}", source, cells=True)
                      for n, _, _ in params)
-    c = number(value, where, source, integer=True)
+    c = _number(value, where, source, cells=True)
     return tuple(c for _ in params)
 
 
@@ -195,7 +202,7 @@ def coefficients(plant, spec: BoxSpec, theta) -> tuple[np.ndarray, np.ndarray]:
     else:
         zs = [vals.get(f"zeros[{i}]", z) for i, z in enumerate(d["zeros"])]
         ps = [vals.get(f"poles[{i}]", p) for i, p in enumerate(d["poles"])]
-        num, den = np.real(np.poly(zs)).tolist(), np.real(np.poly(ps)).tolist()
+        num, den = (np.atleast_1d(np.real(np.poly(r))).tolist() for r in (zs, ps))
     keep = next((i for i, c in enumerate(num) if c != 0 or f"num[{i}]" in vals), len(num))
     return gain * np.asarray(num[keep:], float), np.asarray(den, float)
 
@@ -207,14 +214,11 @@ def _label(spec: BoxSpec):
     return label
 
 
-def _loop_at(sc, spec: BoxSpec, label):
+def _loop_at(sc, spec: BoxSpec, label, ctrl):
     """``theta -> (T, V)``: the exact loop at ``theta`` (``V = None`` without a loop)."""
     import control as ct
 
     from liftedilc.loops import inner_loop
-    from liftedilc.scenario.build import system
-
-    ctrl = None if sc.loop is None else system(sc.loop)
 
     def loop_at(theta):
         num, den = coefficients(sc.plant, spec, theta)
@@ -251,7 +255,7 @@ class BoxMembers(ParametricSet):
                 "box": self.box, "disks": "recomputed from the scenario's [uncertainty] box"}
 
 
-def box_uncertainty(sc, weight=None):
+def box_uncertainty(sc, weight=None, controller=None):
     """The box as exactly checked vertices with interpolation disks (a ParametricSet).
 
     Parameters
@@ -260,6 +264,9 @@ def box_uncertainty(sc, weight=None):
         A scenario whose ``[uncertainty]`` has a ``box`` (:func:`box_spec`).
     weight : MultiplicativeWeight, optional
         The scenario's model weight (the disks are scaled by ``1 + |W|``).
+    controller : control system, optional
+        The ``[loop]`` controller (continuous: Tustin at ``[trial] dt``, as ``certify``
+        closes it); ``None``: no loop, the ILC acts on the sampled plant.
 
     Returns
     -------
@@ -282,7 +289,8 @@ def box_uncertainty(sc, weight=None):
     ...                     "loop": {"num": [2.0], "den": [1.0]},
     ...                     "uncertainty": {"box": {"den[0]": [0.008, 0.012]}, "box_cells": 2},
     ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.001}})
-    >>> ps = box_uncertainty(sc)
+    >>> import control as ct
+    >>> ps = box_uncertainty(sc, controller=ct.tf([2.0], [1.0]))
     >>> ps.labels
     ('box den[0] = 0.008', 'box den[0] = 0.01', 'box den[0] = 0.012')
     """
@@ -298,7 +306,7 @@ def box_uncertainty(sc, weight=None):
     cells = [tuple(zip(*((e[i], e[i + 1]) for e, i in zip(edges, idx, strict=True)),
                        strict=True))
              for idx in itertools.product(*(range(c) for c in spec.cells))]
-    members, refused = vertex_cover(family, cells, _loop_at(sc, spec, label), sc.dt,
+    members, refused = vertex_cover(family, cells, _loop_at(sc, spec, label, controller), sc.dt,
                                     M=BOX_GRID, label=lambda th: label(th)[4:])
     if refused:
         raise UnstableLoopError(f"{spec.describe()}: {refused[0]}"
