@@ -61,3 +61,101 @@ def _run_with_input(design, r, loop, u, law_update):
     finally:
         ar.law_update = orig
     return SimpleNamespace(current=run.current[1:])
+
+
+def _overshooting_design():
+    """A P-type law with Q at 1 kHz whose learned trials overshoot (voltage and slew)."""
+    import control as ct
+    import scipy.signal as sig
+
+    b, a = sig.butter(2, 1000.0, fs=1e5)
+    return SimpleNamespace(taps=np.array([0.0, 0.0, 0.5]), lead=2,
+                           Q_forward=ct.tf(b, a, 1e-5))
+
+
+def test_slew_enforced_in_the_sample_by_sample_runs():
+    """Unenforced, the learned trials slew up to 4.4 V/sample; enforced (the model's limit
+    shrunk by LIMIT_MODEL_MARGIN, as tracking_validation does), the runs stay within it:
+    the linear run to rounding, the nonlinear bearing (RK4 of the force law, not the
+    model the projection uses) within the limit itself (measured: 0.7 % above the model's
+    limit without the margin)."""
+    from liftedilc.apps.amb.robust import LIMIT_MODEL_MARGIN
+
+    d, r, K, limit = _overshooting_design(), _ref(200), 2, 1.0
+    free = simulate_bearing(d, r, K, nonlinear=True)
+    slews = [row["peak_slew"] for row in trial_limits(free, i0=AMB_DEFAULT.i0)]
+    assert min(slews[1:]) > 2.5 * limit and free.projected == ()
+    shrunk = (1 - LIMIT_MODEL_MARGIN) * limit
+    lin = simulate_bearing(d, r, K, slew_limit=shrunk)
+    nl = simulate_bearing(d, r, K, nonlinear=True, slew_limit=shrunk)
+    assert lin.projected == nl.projected == (1, 2)
+    lin_rows = trial_limits(lin, i0=AMB_DEFAULT.i0, slew_limit=limit)
+    nl_rows = trial_limits(nl, i0=AMB_DEFAULT.i0, slew_limit=limit)
+    assert all(row["peak_slew"] <= shrunk * (1 + 1e-8) for row in lin_rows[1:])
+    assert all(row["peak_slew"] <= limit for row in nl_rows[1:])
+    assert slews[0] > limit          # trial 0 is feedback only: no learning changes it
+
+
+def _voltage_matrix(loop, n):
+    """Setpoint-to-voltage Toeplitz matrix from python-control's impulse response."""
+    from scipy.linalg import toeplitz
+
+    sys = loop.setpoint_to_voltage
+    h = np.asarray(ct_impulse(sys, n), float)
+    return toeplitz(h, np.zeros(n))
+
+
+def ct_impulse(sys, n):
+    import control as ct
+
+    t = np.arange(n) * sys.dt
+    return ct.impulse_response(sys, T=t).outputs.ravel() * sys.dt
+
+
+def _cvxpy_projection(V, rho, u0, slew, v_max=None):
+    """min |x - u0|_2 s.t. |v(t) - v(t-1)| <= slew (and |v| <= v_max), v = V (rho + x)."""
+    import cvxpy as cp
+
+    S = V[1:] - V[:-1]
+    scale = 1e-6                       # the variable in um: a well-scaled QP
+    z = cp.Variable(rho.size)
+    cons = [cp.abs(S @ rho + scale * (S @ z)) <= slew]
+    if v_max is not None:
+        cons.append(cp.abs(V @ rho + scale * (V @ z)) <= v_max)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(z - u0 / scale)), cons)
+    prob.solve(solver=cp.CLARABEL)
+    assert prob.status == "optimal"
+    return scale * z.value
+
+
+def test_slew_projection_matches_an_independent_cvxpy_solve():
+    """The slew projection is the nearest input (cvxpy on the Toeplitz matrix of
+    python-control's impulse response of the setpoint-to-voltage map)."""
+    loop, n = bearing_loop(), 80
+    rho = _ref(n)[:n]
+    u0 = np.random.default_rng(1).standard_normal(n) * 2e-6
+    ls = LimitSet(loop, rho, slew_limit=0.6)
+    V = _voltage_matrix(loop, n)
+    S = V[1:] - V[:-1]
+    assert np.allclose(S, ls.dense[0][0], rtol=1e-8, atol=1e-8 * np.abs(S).max())
+    assert ls.exceeded(u0)
+    x, ref = ls.project(u0), _cvxpy_projection(V, rho, u0, 0.6)
+    assert np.linalg.norm(x - ref) <= 1e-5 * np.linalg.norm(ref - u0)
+    assert not ls.exceeded(x)
+
+
+def test_voltage_and_slew_together_are_nonexpansive_towards_feasible_inputs():
+    """With voltage and slew the update is the projections in turn (or the exact one onto
+    the intersection): feasible, and never farther from any feasible input than the
+    proposal -- the property the convergence argument uses (u_inf feasible)."""
+    loop, n = bearing_loop(), 80
+    rho = _ref(n)[:n]
+    u0 = np.random.default_rng(1).standard_normal(n) * 2e-6
+    ls = LimitSet(loop, rho, voltage_limit=30.0, slew_limit=0.6)
+    x = ls.project(u0)
+    assert not ls.exceeded(x)
+    V = _voltage_matrix(loop, n)
+    p = _cvxpy_projection(V, rho, u0, 0.6, v_max=30.0)     # a feasible input: the nearest
+    for q in (p, -rho, 0.5 * (p - rho)):                    # -rho: zero voltage
+        assert np.linalg.norm(x - q) <= np.linalg.norm(u0 - q) * (1 + 1e-9)
+    assert np.linalg.norm(x - u0) >= np.linalg.norm(p - u0) * (1 - 1e-6)

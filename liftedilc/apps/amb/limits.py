@@ -6,10 +6,11 @@ stay non-negative, so ``|i_c| <= i0``, and a coil or amplifier rating may state 
 ``|i_c| <= i_max``. The amplifier limits the voltage ``|v| <= v_max`` and its slew ``|v(t) -
 v(t - 1)| <= slew_max`` (V per sample). :func:`trial_limits` reports them per trial of a
 sample-by-sample run (peak voltage, peak current, the margin ``i0 - max |i_c|`` to the bias,
-peak slew); :class:`LimitSet` enforces voltage and current through the constrained update
-(:func:`liftedilc.laws.constrained.project_input`): the model's lifted setpoint-to-voltage
-and setpoint-to-current maps, stacked and scaled to one bound, define a convex set the same
-in every trial, and a projection onto it is nonexpansive (the convergence argument of
+peak slew); :class:`LimitSet` enforces voltage, current and slew through the constrained
+update (:func:`liftedilc.laws.constrained.project_input`): the model's lifted
+setpoint-to-voltage and setpoint-to-current maps and the first difference of the voltage
+map (the slew), stacked and scaled to one bound, define a convex set the same in every
+trial, and a projection onto it is nonexpansive (the convergence argument of
 ``docs/theory/robust-ilc.md``).
 """
 
@@ -39,25 +40,50 @@ def setpoint_to_current(loop) -> ct.StateSpace:
 
 
 class LimitSet:
-    """``|V (rho_r + u)| <= v_max`` and ``|I (rho_r + u)| <= i_max`` (either may be None).
+    """``|V (rho_r + u)| <= v_max``, ``|I (rho_r + u)| <= i_max``, ``|S V (rho_r + u)| <=
+    slew_max`` (any may be None).
 
-    Each limit alone is projected through its lifted map's state recursion (fast); when
-    both are given the two projections are applied in turn, and only if the result still
-    violates one of them is the exact projection onto the intersection computed (the two
-    maps stacked, dense: slow, but the same convex set and a true projection).
+    ``S`` is the first difference (``(S v)(t) = v(t) - v(t - 1)``, ``t = 1 .. n - 1``,
+    within the trial, as :func:`trial_limits` measures it), so the slew is a linear map of
+    the input too and its set is convex and the same in every trial. Each limit alone is
+    projected through its map (the voltage and current maps by their lifted state
+    recursion, fast; the slew by its dense rows); when several are given they are applied
+    in turn, and only if the result still violates one of them is the exact projection
+    onto the intersection computed (the maps stacked and scaled to one bound, dense:
+    slower). Either way the update is feasible and nonexpansive towards every feasible
+    input (each projection is, so is their composition): with the fixed point ``u_inf``
+    feasible, ``|P(u) - u_inf| <= |u - u_inf|``, what the convergence argument uses. A
+    single limit is its exact (nearest-point) projection.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb.limits import LimitSet
+    >>> from liftedilc.apps.amb.robust import bearing_loop
+    >>> rho = 1e-5 * np.sin(2 * np.pi * 477 * 1e-5 * np.arange(60))
+    >>> ls = LimitSet(bearing_loop(), rho, slew_limit=0.5)
+    >>> u = ls.project(np.zeros(60))
+    >>> bool(ls.exceeded(np.zeros(60))), bool(ls.exceeded(u))
+    (True, False)
     """
 
     def __init__(self, loop, rho_r: np.ndarray, voltage_limit: float | None = None,
-                 current_limit: float | None = None):
+                 current_limit: float | None = None, slew_limit: float | None = None):
         n = rho_r.size
         self.parts = []
         if current_limit is not None:
             self.parts.append((lift(setpoint_to_current(loop), n, shift=0),
                                as_positive(current_limit, "current_limit")))
+        volt = None
+        if voltage_limit is not None or slew_limit is not None:
+            volt = lift(loop.setpoint_to_voltage, n, shift=0)
         if voltage_limit is not None:
-            self.parts.append((lift(loop.setpoint_to_voltage, n, shift=0),
-                               as_positive(voltage_limit, "voltage_limit")))
-        self.dense = [(op.to_dense(), lim) for op, lim in self.parts]
+            self.parts.append((volt, as_positive(voltage_limit, "voltage_limit")))
+        if slew_limit is not None:
+            V = volt.to_dense()
+            self.parts.append((V[1:] - V[:-1], as_positive(slew_limit, "slew_limit")))
+        self.dense = [(op if isinstance(op, np.ndarray) else op.to_dense(), lim)
+                      for op, lim in self.parts]
         self.offsets = [D @ rho_r for D, _ in self.dense]
 
     def exceeded(self, u: np.ndarray) -> bool:

@@ -468,7 +468,8 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
                      ilc_delay: int = 0, learn: bool = True,
                      params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
                      voltage_limit: float | None = None,
-                     current_limit: float | None = None) -> BearingRun:
+                     current_limit: float | None = None,
+                     slew_limit: float | None = None) -> BearingRun:
     """Run ``trials + 1`` trials sample by sample, from ``u_0 = 0``.
 
     Each trial starts at rest ``lead`` samples before ``t = 0``; ``r`` is sampled at
@@ -487,8 +488,10 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
     monotonic convergence of ``u`` survives. The limit holds for the model's voltage; the
     nonlinear bearing and the noise move the applied one. ``current_limit``: the same for
     the model's coil control current (:class:`~liftedilc.apps.amb.limits.LimitSet`, both
-    maps in one projection). The run records the coil current ``i_c`` at every sample
-    (``BearingRun.current``; plants without amplifier pole and loop delay).
+    maps in one projection). ``slew_limit``: the same for the model's voltage slew
+    ``|v(t) - v(t - 1)|`` [V/sample] (the first difference of the voltage map). The run
+    records the coil current ``i_c`` at every sample (``BearingRun.current``; plants
+    without amplifier pole and loop delay).
     """
     loop = bearing_loop(params=params, dt=dt) if loop is None else loop
     N, lead = r.size - 1, int(design.lead)
@@ -504,8 +507,9 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
     E, EM = np.empty((K + 1, N)), np.empty((K + 1, N))
     Vt, U = np.empty((K + 1, nu)), np.empty((K + 1, nu))
     u = np.zeros(nu)
-    limit = (LimitSet(loop, rr[:nu], voltage_limit, current_limit)
-             if voltage_limit is not None or current_limit is not None else None)
+    limit = (LimitSet(loop, rr[:nu], voltage_limit, current_limit, slew_limit)
+             if any(x is not None for x in (voltage_limit, current_limit, slew_limit))
+             else None)
     projected = []
     cur = np.empty((K + 1, nu)) if nx >= 3 and not (loop.amplifier_hz or loop.loop_delay) \
         else None
@@ -699,7 +703,8 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
     the nonlinear bearing (defaults: the rig's). ``voltage_limit``: project each update
     onto the model's voltage limit (:func:`simulate_bearing`; ``"projected_trials"``).
     ``current_limit``: ``|i_c|`` limit (default the bias ``i0``: unipolar coils), enforced
-    the same way when ``enforce_current``. ``"limits"``: per trial, peak voltage, slew,
+    the same way when ``enforce_current``. ``slew_limit``: ``|v(t) - v(t - 1)|`` [V/sample],
+    enforced the same way when given. ``"limits"``: per trial, peak voltage, slew,
     peak coil current and the margin to the bias, checked on the nonlinear run
     (:func:`~liftedilc.apps.amb.limits.trial_limits`).
     """
@@ -719,7 +724,8 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
                           seed=seed, params=params, dt=loop.loop.dt,
                           voltage_limit=None if voltage_limit is None
                           else shrink * voltage_limit,
-                          current_limit=shrink * i_max if enforce_current else None)
+                          current_limit=shrink * i_max if enforce_current else None,
+                          slew_limit=None if slew_limit is None else shrink * slew_limit)
     limits = trial_limits(nl, i0=params.i0, current_limit=i_max,
                           voltage_limit=voltage_limit, slew_limit=slew_limit)
     lin = simulate_bearing(design, r, trials, loop=loop)
