@@ -113,10 +113,11 @@ def ct_impulse(sys, n):
 
 
 def _cvxpy_projection(V, rho, u0, slew, v_max=None):
-    """min |x - u0|_2 s.t. |v(t) - v(t-1)| <= slew (and |v| <= v_max), v = V (rho + x)."""
+    """min |x - u0|_2 s.t. |v(t) - v(t-1)| <= slew (v(-1) = 0: from rest) and |v| <= v_max,
+    v = V (rho + x)."""
     import cvxpy as cp
 
-    S = V[1:] - V[:-1]
+    S = V - np.vstack([np.zeros((1, V.shape[1])), V[:-1]])
     scale = 1e-6                       # the variable in um: a well-scaled QP
     z = cp.Variable(rho.size)
     cons = [cp.abs(S @ rho + scale * (S @ z)) <= slew]
@@ -136,7 +137,7 @@ def test_slew_projection_matches_an_independent_cvxpy_solve():
     u0 = np.random.default_rng(1).standard_normal(n) * 2e-6
     ls = LimitSet(loop, rho, slew_limit=0.6)
     V = _voltage_matrix(loop, n)
-    S = V[1:] - V[:-1]
+    S = V - np.vstack([np.zeros((1, n)), V[:-1]])
     assert np.allclose(S, ls.dense[0][0], rtol=1e-8, atol=1e-8 * np.abs(S).max())
     assert ls.exceeded(u0)
     x, ref = ls.project(u0), _cvxpy_projection(V, rho, u0, 0.6)

@@ -39,15 +39,39 @@ def setpoint_to_current(loop) -> ct.StateSpace:
     return ct.ss(s.A, s.B[:, :1], C, 0.0, s.dt)
 
 
+def first_difference(sys: ct.StateSpace) -> ct.StateSpace:
+    """``y(t) - y(t - 1)`` of a discrete SISO system, in state space (exact: no polynomial
+    form, which is ill-conditioned for the bearing's loop).
+
+    The previous output is one more state: ``p(t + 1) = C x(t) + D u(t)``, output ``C x +
+    D u - p``; from rest ``p(0) = 0``.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.apps.amb.limits import first_difference
+    >>> d = first_difference(ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 1.0))
+    >>> np.round(ct.impulse_response(d, T=np.arange(4.0)).outputs.ravel(), 6)
+    array([ 0.  ,  1.  , -0.5 , -0.25])
+    """
+    A, B, C, D = (np.atleast_2d(np.asarray(M, float)) for M in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    Ad = np.block([[A, np.zeros((n, 1))], [C, np.zeros((1, 1))]])
+    Bd = np.vstack([B, D])
+    Cd = np.hstack([C, -np.ones((1, 1))])
+    return ct.ss(Ad, Bd, Cd, D, sys.dt)
+
+
 class LimitSet:
     """``|V (rho_r + u)| <= v_max``, ``|I (rho_r + u)| <= i_max``, ``|S V (rho_r + u)| <=
     slew_max`` (any may be None).
 
-    ``S`` is the first difference (``(S v)(t) = v(t) - v(t - 1)``, ``t = 1 .. n - 1``,
-    within the trial, as :func:`trial_limits` measures it), so the slew is a linear map of
-    the input too and its set is convex and the same in every trial. Each limit alone is
-    projected through its map (the voltage and current maps by their lifted state
-    recursion, fast; the slew by its dense rows); when several are given they are applied
+    ``S`` is the first difference (``(S v)(t) = v(t) - v(t - 1)``, the step from rest into
+    the first sample included, ``v(-1) = 0``: a trial starts at rest), so the slew is a
+    linear map of the input too, the lifted ``(1 - z^-1) V``, and its set is convex and the
+    same in every trial. Each limit alone is projected through its map (the voltage and
+    current maps by their lifted state recursion, fast; the slew by its dense rows, slower:
+    ``O(n^2)`` constraint entries); when several are given they are applied
     in turn, and only if the result still violates one of them is the exact projection
     onto the intersection computed (the maps stacked and scaled to one bound, dense:
     slower). Either way the update is feasible and nonexpansive towards every feasible
@@ -80,8 +104,13 @@ class LimitSet:
         if voltage_limit is not None:
             self.parts.append((volt, as_positive(voltage_limit, "voltage_limit")))
         if slew_limit is not None:
-            V = volt.to_dense()
-            self.parts.append((V[1:] - V[:-1], as_positive(slew_limit, "slew_limit")))
+            # (1 - z^-1) V: lifted causal Toeplitz with a realization, so the projection
+            # runs through its state recursion (O(n) rows, not n^2 dense ones).
+            # Dense rows: through a state recursion the difference of two nearly equal
+            # voltages is ill-conditioned for Clarabel (measured: the bearing's QP fails,
+            # 0.2-0.7 relative violation, where the dense rows solve it exactly).
+            S = lift(first_difference(loop.setpoint_to_voltage), n, shift=0).to_dense()
+            self.parts.append((S, as_positive(slew_limit, "slew_limit")))
         self.dense = [(op if isinstance(op, np.ndarray) else op.to_dense(), lim)
                       for op, lim in self.parts]
         self.offsets = [D @ rho_r for D, _ in self.dense]
@@ -157,4 +186,5 @@ def _f(x) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
-__all__ = ["setpoint_to_current", "LimitSet", "trial_limits", "add_limits_table"]
+__all__ = ["setpoint_to_current", "first_difference", "LimitSet", "trial_limits",
+           "add_limits_table"]

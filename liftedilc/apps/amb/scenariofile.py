@@ -134,7 +134,8 @@ class SynthesisOptions:
     robust_sensor: tuple[float, float] | None = None
     box_cells: tuple[int, int, int] = (12, 3, 3)
     #: ``|i_c|`` limit of the coil control current [A] (``None``: the bias ``i0``, unipolar
-    #: coils) and the voltage slew limit [V/sample] (``None``: not checked).
+    #: coils) and the voltage slew limit [V/sample] (``None``: none; given, it is enforced
+    #: through the constrained update like the voltage and checked on the nonlinear run).
     current_limit: float | None = None
     slew_limit: float | None = None
     #: A flexible rotor mode anywhere in ``mode_band_hz`` (damping ``>= mode_zeta``,
