@@ -13,6 +13,7 @@ import itertools
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -187,30 +188,17 @@ def test_coefficients_are_the_plant_at_theta():
     assert np.allclose(num, [95.0]) and np.allclose(den, [1.1, 4.0, 100.0])
 
 
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "levitated_mass_box.toml"
+
+
 @pytest.mark.slow
 def test_cli_certify_box_verdict_and_refusal(tmp_path):
-    text = """name = "levitated mass, box"
-[plant]
-num = [1.0]
-den = [1.0, 0.0, -100.0]
-[loop]
-num = [200.0, 8000.0]
-den = [0.002, 1.0]
-[uncertainty]
-box = { "den[0]" = [0.8, 1.25], "den[2]" = [%s, -80.0] }
-[law]
-type = "q-filtered"
-taps = [0.5]
-lead = 1
-q_cutoff = 40.0
-q_order = 2
-zero_phase = true
-[trial]
-N = 200
-dt = 1e-3
-"""
-    (tmp_path / "box.toml").write_text(text % "-120.0")
-    (tmp_path / "bad.toml").write_text(text % "-9000.0")
+    """The shipped example: proven over the box (exit 0, the claim says so, verify DIR
+    recomputes it); with a stiffness the loop cannot hold, exit 2 naming the vertex."""
+    text = EXAMPLE.read_text()
+    assert '"den[2]" = [-120.0, -80.0]' in text
+    (tmp_path / "box.toml").write_text(text)
+    (tmp_path / "bad.toml").write_text(text.replace("[-120.0, -80.0]", "[-9000.0, -80.0]"))
 
     def run(*args):
         return subprocess.run([sys.executable, "-m", "liftedilc", *args], cwd=tmp_path,

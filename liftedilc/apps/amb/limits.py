@@ -178,8 +178,9 @@ def add_limits_table(report, track: dict) -> None:
     report.text("Unipolar coils carry i0 + i_c and i0 - i_c: both stay >= 0 only while "
                 f"|i_c| <= i0; the stated limit is {track['current_limit']:g} A. Trial 0 is "
                 "feedback only (no learning can change it); every learning update is "
-                "projected onto the model's voltage and current limits when it would exceed "
-                "them (the trials projected are listed above).", css_class="note")
+                "projected onto the model's voltage and current limits (and the slew limit, "
+                "when [limits] slew is given) when it would exceed them (the trials "
+                "projected are listed above).", css_class="note")
 
 
 def _f(x) -> str:
