@@ -148,6 +148,7 @@ def test_box_record_names_the_box_not_the_disks():
     ({"box": {"den[7]": [1.0, 2.0]}}, r"unknown coefficient 'den\[7\]'"),
     ({"box": {"poles[0]": [1.0, 2.0]}}, r"unknown coefficient 'poles\[0\]'"),
     ({"box": {"den[0]": [1.2, 0.8]}}, "empty interval"),
+    ({"box": {"den[0]": [-0.1, 0.8]}}, "contains 0"),
     ({"box": {"den[0]": [0.8]}}, r"must be \[low, high\]"),
     ({"box": {"den[0]": ["a", 1.0]}}, "must be a number"),
     ({"box": {}}, "must be a table"),
@@ -214,3 +215,25 @@ def test_cli_certify_box_verdict_and_refusal(tmp_path):
     assert bad.returncode == 2
     assert "den[2] = -9000: inner loop is unstable" in bad.stderr
     assert not (tmp_path / "bad" / "robust-check.json").exists()
+
+
+@pytest.mark.slow
+def test_synthesized_law_is_robust_over_the_whole_box():
+    """synthesize designs over the vertices with their disks: its bound is above a dense
+    sweep of the box with the designed law (measured: 0.97037 against 0.94132 on 33 x 33
+    plants and 16385 frequencies; here 13 x 13 on 4097)."""
+    import tomllib
+
+    from liftedilc.scenario.claims import law_section, law_table
+    from liftedilc.scenario.synthesize import _design
+
+    data = tomllib.loads(EXAMPLE.read_text())
+    _, _, design = _design(parse_generic(data), lambda msg: None)
+    assert design.check.holds
+    data.pop("synthesis")
+    data["law"] = law_table(law_section(design, data["trial"]["N"]))
+    sc = parse_generic(data)
+    model = build_model(sc)
+    swept = _sweep(sc, model.shift, 13)
+    assert swept < design.check.upper < 1.0
+    assert design.check.upper <= 1.05 * swept

@@ -160,6 +160,9 @@ unknown coefficient 'den[5]'; valid: gain, num[0], den[0], den[1], den[2]
                 plant.data[m.group(1)][int(m.group(2))], complex):
             raise _err(source, f"{where} {name}", val, "names a complex root: a box is over "
                        "real roots only (a complex pair is not multilinear in re, im)")
+        if name == "den[0]" and lo <= 0.0 <= hi:
+            raise _err(source, f"{where} {name}", val, "contains 0: the leading denominator "
+                       "coefficient must keep its sign (the plant's order would change)")
         params.append((name, float(lo), float(hi)))
     return BoxSpec(tuple(params), _cells(t.get("box_cells", BOX_CELLS), params, source))
 
@@ -312,7 +315,7 @@ def box_uncertainty(sc, weight=None, controller=None):
         raise UnstableLoopError(f"{spec.describe()}: {refused[0]}"
                                 + (f" (and {len(refused) - 1} more cell(s))"
                                    if len(refused) > 1 else "")
-                                + ": learning is not certified on an unstable loop")
+                                + ": nothing is certified on a loop not proven stable")
     radii = [m[3] for m in members]
     if weight is not None:
         om = radii[0].weight[0]
