@@ -396,7 +396,7 @@ def _plant_disk(family: RationalFamily, lo, hi, dt: float, M: int, lag) -> np.nd
     e2 = np.zeros(M // 2 + 1)
     for j in range(len(lo)):
         if hi[j] > lo[j]:
-            e2 += (hi[j] - lo[j]) ** 2 / 8 * zoh_partials(family, lo, hi, j, dt, M)[1]
+            e2 += (hi[j] - lo[j]) ** 2 / 8 * zoh_partials(family, lo, hi, j, dt=dt, M=M)[1]
     return e2
 
 

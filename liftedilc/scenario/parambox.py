@@ -234,7 +234,7 @@ def _loop_at(sc, spec: BoxSpec, label, ctrl):
                                         f"|z| = {rho:.6g}) and there is no [loop]")
             return pd, None
         try:
-            s = inner_loop(plant, ctrl, sc.dt).system
+            s = inner_loop(plant, ctrl, dt=sc.dt).system
         except UnstableLoopError as exc:
             raise UnstableLoopError(f"{label(theta)}: {exc}") from exc
         return s[0, 0], s[1, 0]
@@ -309,7 +309,8 @@ def box_uncertainty(sc, weight=None, controller=None):
     cells = [tuple(zip(*((e[i], e[i + 1]) for e, i in zip(edges, idx, strict=True)),
                        strict=True))
              for idx in itertools.product(*(range(c) for c in spec.cells))]
-    members, refused = vertex_cover(family, cells, _loop_at(sc, spec, label, controller), sc.dt,
+    members, refused = vertex_cover(family, cells, _loop_at(sc, spec, label, controller),
+                                    dt=sc.dt,
                                     M=BOX_GRID, label=lambda th: label(th)[4:])
     if refused:
         raise UnstableLoopError(f"{spec.describe()}: {refused[0]}"
