@@ -3,8 +3,9 @@
 The proof (grid vertices with interpolation disks) is compared with references computed
 independently of it: dense parameter sweeps finer than the cells (python-control's
 ``c2d`` and ``feedback``, plain numpy on 4097 frequencies: ``sup |Q| |1 - g L|``) and the
-dense SVD of each swept member's lifted input-space trial map at ``N``. The bound must
-never be below either, and (measured) stays within a few percent of the sweep.
+dense SVD of each swept member's lifted input-space trial map at ``N``, and a
+time-domain run (``forced_response``) of a plant inside a cell. The bound must never be
+below any of them, and (measured) stays within a few percent of the sweep.
 """
 
 from __future__ import annotations
@@ -88,7 +89,8 @@ def _svd_sweep(sc, model, per_param: int) -> float:
 
 
 @pytest.mark.parametrize("case, cells_per_param, tight", [
-    (STABLE, 4, 1.01), (UNSTABLE, 4, 1.02), (OPEN, 4, 1.05)])
+    pytest.param(STABLE, 4, 1.01, marks=pytest.mark.slow), (UNSTABLE, 4, 1.02),
+    (OPEN, 4, 1.05)])
 def test_box_bound_is_above_dense_sweeps(case, cells_per_param, tight):
     sc = parse_generic(case)
     model = build_model(sc)
@@ -105,6 +107,31 @@ def test_box_bound_is_above_dense_sweeps(case, cells_per_param, tight):
     assert check.worst.label.startswith(("box ", "nominal"))
 
 
+def test_interior_plant_contracts_in_a_time_domain_run():
+    """A plant strictly inside a cell (no grid point), open-loop unstable, in its loop:
+    trials simulated with python-control's forced_response (not the lifted map) contract
+    the input's trial-to-trial change by at most the proven bound every trial."""
+    sc = parse_generic(UNSTABLE)
+    model = build_model(sc)
+    bound = frequency_check(model)[0].upper
+    g = _ilc_plant(sc, (1.0937, -93.71))           # inside cell [0.9125, 1.025] x [-100, -90]
+    n_in, N, shift = input_length(model.law), sc.N, model.shift
+    t = sc.dt * np.arange(n_in + shift)
+    r = np.sin(2 * np.pi * 5.0 * sc.dt * np.arange(N))
+
+    def error(u):
+        y = ct.forced_response(g, T=t, U=np.concatenate([u, np.zeros(shift)])).outputs
+        return r - np.ravel(y)[shift:shift + n_in][-N:]
+    u, steps = np.zeros(n_in), []
+    for _ in range(12):
+        nxt = np.asarray(model.law.update(u, error(u)), float)
+        steps.append(np.linalg.norm(nxt - u))
+        u = nxt
+    ratios = np.array(steps[1:]) / np.array(steps[:-1])
+    assert bound < 1 and np.all(ratios <= bound * (1 + 1e-9))
+
+
+@pytest.mark.slow
 def test_box_that_a_law_fails_is_refuted_at_a_box_member():
     """A law the sweep refutes somewhere in the box: the proof fails too, at a vertex."""
     sc = parse_generic({**STABLE, "law": {**LAW}})        # taps 0.5, 40 Hz: not robust
