@@ -6,10 +6,11 @@ stay non-negative, so ``|i_c| <= i0``, and a coil or amplifier rating may state 
 ``|i_c| <= i_max``. The amplifier limits the voltage ``|v| <= v_max`` and its slew ``|v(t) -
 v(t - 1)| <= slew_max`` (V per sample). :func:`trial_limits` reports them per trial of a
 sample-by-sample run (peak voltage, peak current, the margin ``i0 - max |i_c|`` to the bias,
-peak slew); :class:`LimitSet` enforces voltage and current through the constrained update
-(:func:`liftedilc.laws.constrained.project_input`): the model's lifted setpoint-to-voltage
-and setpoint-to-current maps, stacked and scaled to one bound, define a convex set the same
-in every trial, and a projection onto it is nonexpansive (the convergence argument of
+peak slew); :class:`LimitSet` enforces voltage, current and slew through the constrained
+update (:func:`liftedilc.laws.constrained.project_input`): the model's lifted
+setpoint-to-voltage and setpoint-to-current maps and the first difference of the voltage
+map (the slew), stacked and scaled to one bound, define a convex set the same in every
+trial, and a projection onto it is nonexpansive (the convergence argument of
 ``docs/theory/robust-ilc.md``).
 """
 
@@ -38,26 +39,80 @@ def setpoint_to_current(loop) -> ct.StateSpace:
     return ct.ss(s.A, s.B[:, :1], C, 0.0, s.dt)
 
 
-class LimitSet:
-    """``|V (rho_r + u)| <= v_max`` and ``|I (rho_r + u)| <= i_max`` (either may be None).
+def first_difference(sys: ct.StateSpace) -> ct.StateSpace:
+    """``y(t) - y(t - 1)`` of a discrete SISO system, in state space (exact: no polynomial
+    form, which is ill-conditioned for the bearing's loop).
 
-    Each limit alone is projected through its lifted map's state recursion (fast); when
-    both are given the two projections are applied in turn, and only if the result still
-    violates one of them is the exact projection onto the intersection computed (the two
-    maps stacked, dense: slow, but the same convex set and a true projection).
+    The previous output is one more state: ``p(t + 1) = C x(t) + D u(t)``, output ``C x +
+    D u - p``; from rest ``p(0) = 0``.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.apps.amb.limits import first_difference
+    >>> d = first_difference(ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 1.0))
+    >>> np.round(ct.impulse_response(d, T=np.arange(4.0)).outputs.ravel(), 6)
+    array([ 0.  ,  1.  , -0.5 , -0.25])
+    """
+    A, B, C, D = (np.atleast_2d(np.asarray(M, float)) for M in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    Ad = np.block([[A, np.zeros((n, 1))], [C, np.zeros((1, 1))]])
+    Bd = np.vstack([B, D])
+    Cd = np.hstack([C, -np.ones((1, 1))])
+    return ct.ss(Ad, Bd, Cd, D, sys.dt)
+
+
+class LimitSet:
+    """``|V (rho_r + u)| <= v_max``, ``|I (rho_r + u)| <= i_max``, ``|S V (rho_r + u)| <=
+    slew_max`` (any may be None).
+
+    ``S`` is the first difference (``(S v)(t) = v(t) - v(t - 1)``, the step from rest into
+    the first sample included, ``v(-1) = 0``: a trial starts at rest), so the slew is a
+    linear map of the input too, the lifted ``(1 - z^-1) V``, and its set is convex and the
+    same in every trial. Each limit alone is projected through its map (the voltage and
+    current maps by their lifted state recursion, fast; the slew by its dense rows, slower:
+    ``O(n^2)`` constraint entries); when several are given they are applied
+    in turn, and only if the result still violates one of them is the exact projection
+    onto the intersection computed (the maps stacked and scaled to one bound, dense:
+    slower). Either way the update is feasible and nonexpansive towards every feasible
+    input (each projection is, so is their composition): with the fixed point ``u_inf``
+    feasible, ``|P(u) - u_inf| <= |u - u_inf|``, what the convergence argument uses. A
+    single limit is its exact (nearest-point) projection.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb.limits import LimitSet
+    >>> from liftedilc.apps.amb.robust import bearing_loop
+    >>> rho = 1e-5 * np.sin(2 * np.pi * 477 * 1e-5 * np.arange(60))
+    >>> ls = LimitSet(bearing_loop(), rho, slew_limit=0.5)
+    >>> u = ls.project(np.zeros(60))
+    >>> bool(ls.exceeded(np.zeros(60))), bool(ls.exceeded(u))
+    (True, False)
     """
 
     def __init__(self, loop, rho_r: np.ndarray, voltage_limit: float | None = None,
-                 current_limit: float | None = None):
+                 current_limit: float | None = None, slew_limit: float | None = None):
         n = rho_r.size
         self.parts = []
         if current_limit is not None:
             self.parts.append((lift(setpoint_to_current(loop), n, shift=0),
                                as_positive(current_limit, "current_limit")))
+        volt = None
+        if voltage_limit is not None or slew_limit is not None:
+            volt = lift(loop.setpoint_to_voltage, n, shift=0)
         if voltage_limit is not None:
-            self.parts.append((lift(loop.setpoint_to_voltage, n, shift=0),
-                               as_positive(voltage_limit, "voltage_limit")))
-        self.dense = [(op.to_dense(), lim) for op, lim in self.parts]
+            self.parts.append((volt, as_positive(voltage_limit, "voltage_limit")))
+        if slew_limit is not None:
+            # (1 - z^-1) V: lifted causal Toeplitz with a realization, so the projection
+            # runs through its state recursion (O(n) rows, not n^2 dense ones).
+            # Dense rows: through a state recursion the difference of two nearly equal
+            # voltages is ill-conditioned for Clarabel (measured: the bearing's QP fails,
+            # 0.2-0.7 relative violation, where the dense rows solve it exactly).
+            S = lift(first_difference(loop.setpoint_to_voltage), n, shift=0).to_dense()
+            self.parts.append((S, as_positive(slew_limit, "slew_limit")))
+        self.dense = [(op if isinstance(op, np.ndarray) else op.to_dense(), lim)
+                      for op, lim in self.parts]
         self.offsets = [D @ rho_r for D, _ in self.dense]
 
     def exceeded(self, u: np.ndarray) -> bool:
@@ -123,12 +178,14 @@ def add_limits_table(report, track: dict) -> None:
     report.text("Unipolar coils carry i0 + i_c and i0 - i_c: both stay >= 0 only while "
                 f"|i_c| <= i0; the stated limit is {track['current_limit']:g} A. Trial 0 is "
                 "feedback only (no learning can change it); every learning update is "
-                "projected onto the model's voltage and current limits when it would exceed "
-                "them (the trials projected are listed above).", css_class="note")
+                "projected onto the model's voltage and current limits (and the slew limit, "
+                "when [limits] slew is given) when it would exceed them (the trials "
+                "projected are listed above).", css_class="note")
 
 
 def _f(x) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
-__all__ = ["setpoint_to_current", "LimitSet", "trial_limits", "add_limits_table"]
+__all__ = ["setpoint_to_current", "first_difference", "LimitSet", "trial_limits",
+           "add_limits_table"]
