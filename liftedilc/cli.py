@@ -212,10 +212,14 @@ def tradeoff_lines(files) -> list[str]:
                      f"{t['converged_error']:.4g}",
                      "<- chosen" if t["cutoff_hz"] == chosen else t.get("reason", "")[:50]])
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
+    notches = rec.get("Q", {}).get("notches") or []
+    extra = (["Q notches: " + ", ".join(f"{f:.6g} Hz (width {w:.4g} Hz)" for f, w in notches)]
+             if notches else [])
+    extra += [f"the design is {rec['limiting']}"] if rec.get("limiting") else []
     return ["candidates (Q cutoff; robust bound sup_w |Q|(|1 - G L| + ...), per-frequency "
             "rate and converged error in the band):"] + [
         "  " + "  ".join(c.rjust(w) for c, w in zip(r[:5], widths, strict=True))
-        + (f"  {r[5]}" if r[5] else "") for r in rows]
+        + (f"  {r[5]}" if r[5] else "") for r in rows] + extra
 
 
 def _print_verdicts(files, out) -> int:

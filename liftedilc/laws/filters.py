@@ -15,7 +15,10 @@ relative-degree shift.
 * **Q-filters** (:func:`q_filter`): causal (Butterworth, lifted impulse response) or
   zero-phase (forward-backward ``F^T F`` from zero initial conditions, the operator that
   :class:`~liftedilc.laws.q_filtered.QFilteredLaw` runs and certifies:
-  :class:`~liftedilc.operators.sections.ForwardBackward`).
+  :class:`~liftedilc.operators.sections.ForwardBackward`). The forward filter ``F`` is a
+  Butterworth low-pass, optionally in series with second-order notches
+  (:func:`q_forward_filter`, :func:`notch_section`): one filter, so the zero-phase
+  operator, its lifting and its certificate are the same code with or without notches.
 """
 
 from __future__ import annotations
@@ -214,6 +217,113 @@ def pi_filter(kp: float, ki: float, N: int, dt: float, *,
     return lti_filter(pi_system(kp, ki, dt, method=method), N)
 
 
+def notch_section(freq_hz: float, width_hz: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """A second-order digital notch ``H`` at ``freq_hz`` with 3 dB width ``width_hz``.
+
+    ``H = (1 + A) / 2`` with ``A`` a second-order all-pass (``scipy.signal.iirnotch``):
+    ``|H| <= 1`` at every frequency, ``H = 1`` at DC and Nyquist, ``H = 0`` at the notch,
+    both poles at radius ``< 1``. In ``F`` of a zero-phase ``Q = F^T F`` it gives
+    ``|Q| = |F_b|^2 |H|^2``: ``sup |Q| <= 1`` is kept, so ``||Q_N||_2 <= 1``.
+
+    Parameters
+    ----------
+    freq_hz, width_hz : float
+        Centre and 3 dB width (Hz); ``0 < freq_hz < 0.5 / dt``, ``0 < width_hz``.
+    dt : float
+        Sample time (s).
+
+    Returns
+    -------
+    (b, a) : ndarray
+        Numerator and denominator in ``z^-1``.
+
+    Raises
+    ------
+    ParameterError
+        A centre outside ``(0, Nyquist)``, a non-positive width or ``dt``.
+
+    Examples
+    --------
+    >>> import numpy as np, scipy.signal as sig
+    >>> from liftedilc.laws.filters import notch_section
+    >>> b, a = notch_section(600.0, 50.0, 1e-4)
+    >>> _, h = sig.freqz(b, a, worN=[0.0, 2 * np.pi * 600.0 * 1e-4])
+    >>> np.round(np.abs(h), 12)
+    array([1., 0.])
+    """
+    dt = as_positive(dt, "dt")
+    f0 = as_positive(freq_hz, "notch frequency")
+    bw = as_positive(width_hz, "notch width")
+    if f0 >= 0.5 / dt:
+        raise ParameterError(f"notch frequency must be below the Nyquist frequency "
+                             f"{0.5 / dt:g} Hz, got {f0:g}")
+    b, a = sig.iirnotch(f0, f0 / bw, fs=1.0 / dt)
+    return np.asarray(b, float), np.asarray(a, float)
+
+
+def _notch_list(notches) -> tuple[tuple[float, float], ...]:
+    out = []
+    for i, n in enumerate(notches or ()):
+        if not isinstance(n, (tuple, list)) or len(n) != 2:
+            raise DimensionError(f"notches[{i}] must be (frequency_hz, width_hz), got {n!r}")
+        out.append((as_positive(n[0], f"notches[{i}] frequency"),
+                    as_positive(n[1], f"notches[{i}] width")))
+    return tuple(out)
+
+
+def q_forward_filter(order: int, cutoff_hz: float, dt: float, notches=()
+                     ) -> ct.TransferFunction:
+    """The forward filter ``F`` of a Q-filter: Butterworth low-pass times notches.
+
+    ``F = F_b H_1 ... H_k`` with ``F_b`` the Butterworth low-pass of ``order`` at
+    ``cutoff_hz`` and ``H_i`` the notches of :func:`notch_section`; ``sup |F| <= 1``.
+    This is the one construction of the Q-filter used by :func:`q_filter`, the scenario's
+    ``[law] q_notches`` and the synthesis.
+
+    Parameters
+    ----------
+    order : int
+        Butterworth order (``>= 1``).
+    cutoff_hz : float
+        Low-pass cutoff (Hz), below the Nyquist frequency.
+    dt : float
+        Sample time (s).
+    notches : sequence of (float, float)
+        ``(frequency_hz, width_hz)`` of each notch (default none).
+
+    Returns
+    -------
+    control.TransferFunction
+        ``F`` at ``dt`` (order ``order + 2 k``).
+
+    Raises
+    ------
+    ParameterError
+        A cutoff or notch at or above the Nyquist frequency, a non-positive value.
+    DimensionError
+        A notch that is not a pair.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.laws.filters import q_forward_filter
+    >>> F = q_forward_filter(2, 1000.0, 1e-4, notches=[(600.0, 50.0)])
+    >>> F.dt, len(F.poles()), round(float(abs(F(np.exp(2j * np.pi * 600.0 * 1e-4)))), 12)
+    (0.0001, 4, 0.0)
+    """
+    order = as_int(order, "order", minimum=1)
+    dt = as_positive(dt, "dt")
+    fc = as_positive(cutoff_hz, "cutoff_hz")
+    if fc >= 0.5 / dt:
+        raise ParameterError(f"cutoff_hz must be below the Nyquist frequency {0.5 / dt:g}, "
+                             f"got {fc:g}")
+    b, a = sig.butter(order, fc, fs=1.0 / dt)
+    for f0, bw in _notch_list(notches):
+        bn, an = notch_section(f0, bw, dt)
+        b, a = np.convolve(b, bn), np.convolve(a, an)
+    return ct.tf(b, a, dt)
+
+
 def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = False,
              method: str = "tustin", tail_rtol: float = Q_FILTER_TAIL_RTOL):
     """Q-filter: causal (lifted impulse response) or zero-phase (forward-backward ``F^T F``).
@@ -222,7 +332,8 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
     ----------
     system : control system or tuple
         The filter ``F``, or ``(order, cutoff_hz)`` for a Butterworth low-pass at ``dt``
-        (cutoff in Hz).
+        (cutoff in Hz), or ``(order, cutoff_hz, notches)`` with notches
+        ``((frequency_hz, width_hz), ...)`` in series (:func:`q_forward_filter`).
     N : int
         Trial length (samples).
     dt : float, optional
@@ -250,7 +361,7 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
         A cutoff at or above the Nyquist frequency, a non-positive cutoff, order or
         ``dt``.
     DimensionError
-        A tuple that is not ``(order, cutoff_hz)``.
+        A tuple that is not ``(order, cutoff_hz[, notches])``.
     SampleTimeError
         A Butterworth tuple without ``dt``.
 
@@ -264,22 +375,19 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
     """
     N = as_int(N, "N", minimum=1)
     if isinstance(system, tuple):
-        if len(system) != 2:
-            raise DimensionError(f"system tuple must be (order, cutoff_hz), got {system!r}")
-        order = as_int(system[0], "order", minimum=1)
+        if len(system) not in (2, 3):
+            raise DimensionError(f"system tuple must be (order, cutoff_hz[, notches]), got "
+                                 f"{system!r}")
         if dt is None:
             raise SampleTimeError("a Butterworth Q-filter needs dt=")
-        dt = as_positive(dt, "dt")
-        fc = as_positive(system[1], "cutoff_hz")
-        if fc >= 0.5 / dt:
-            raise ParameterError(f"cutoff_hz must be below the Nyquist frequency {0.5 / dt:g}, "
-                                 f"got {fc:g}")
-        b, a = sig.butter(order, fc, fs=1.0 / dt)
-        A, B, C, D = sig.tf2ss(b, a)
-        system = ct.ss(A, B, C, D, dt)
+        Ft = q_forward_filter(system[0], system[1], dt,
+                              system[2] if len(system) == 3 else ())
+        num, den = (np.ravel(v) for v in ct.tfdata(Ft)[:2])
+        A, B, C, D = sig.tf2ss(num, den)
+        system = ct.ss(A, B, C, D, Ft.dt)
     F = lti_filter(system, N, dt, method=method)
     return ForwardBackward(F) if zero_phase else F
 
 
 __all__ = ["Q_FILTER_TAIL_RTOL", "delay_operator", "lti_filter", "pi_system", "pi_filter",
-           "q_filter"]
+           "notch_section", "q_forward_filter", "q_filter"]

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
-from scipy import signal
 
 from liftedilc.certification import Certificate, certify
 from liftedilc.certification.tolerances import DENSE_AUTO_MAX_N
@@ -31,6 +30,7 @@ from liftedilc.laws import (
     p_type,
     pd_type,
 )
+from liftedilc.laws.filters import q_forward_filter
 from liftedilc.lifting import lift
 from liftedilc.loops import inner_loop
 from liftedilc.operators import CausalToeplitz, as_operator
@@ -201,11 +201,14 @@ def _law(sc: GenericScenario):
 def q_system(sc: GenericScenario):
     """The Q-filter of a q-filtered law: a Butterworth low-pass at ``q_cutoff`` Hz.
 
+    With ``[law] q_notches`` (``[[frequency, width], ...]`` Hz) the notches of
+    :func:`liftedilc.laws.filters.notch_section` are in series with it.
+
     Parameters
     ----------
     sc : GenericScenario
         A scenario whose ``[law]`` has ``q_cutoff`` [Hz] (and optionally ``q_order``,
-        default 1).
+        default 1, and ``q_notches``).
 
     Returns
     -------
@@ -232,8 +235,12 @@ def q_system(sc: GenericScenario):
     if not fc < 0.5 / sc.dt:
         raise ScenarioError(f"{sc.source}: [law] q_cutoff = {fc!r} Hz must be below the "
                             f"Nyquist frequency {0.5 / sc.dt:g} Hz")
-    b, a = signal.butter(order, fc, fs=1.0 / sc.dt)
-    return ct.tf(b, a, sc.dt)
+    notches = [tuple(n) for n in sc.law.get("q_notches", ())]
+    if any(not f < 0.5 / sc.dt for f, _ in notches):
+        raise ScenarioError(f"{sc.source}: [law] q_notches = {sc.law['q_notches']!r}: every "
+                            f"notch must lie below the Nyquist frequency {0.5 / sc.dt:g} Hz")
+    # Butterworth times the notches: the one construction the synthesis also uses.
+    return q_forward_filter(order, fc, sc.dt, notches)
 
 
 def _impulse_operator(sc: GenericScenario, n_in: int):

@@ -131,10 +131,15 @@ def law_section(design, N: int) -> dict:
     import control as ct
 
     num, den = (np.ravel(v).tolist() for v in ct.tfdata(design.Q_forward)[:2])
-    return {"type": "q-filtered", "taps": [float(t) for t in design.taps],
-            "lead": int(design.lead), "q_cutoff": float(design.q_cutoff_hz),
-            "q_order": int(design.q_order), "zero_phase": True, "q_num": num, "q_den": den,
-            "dt": float(design.dt), "N": int(N)}
+    law = {"type": "q-filtered", "taps": [float(t) for t in design.taps],
+           "lead": int(design.lead), "q_cutoff": float(design.q_cutoff_hz),
+           "q_order": int(design.q_order), "zero_phase": True, "q_num": num, "q_den": den,
+           "dt": float(design.dt), "N": int(N)}
+    notches = getattr(design, "q_notches", ())
+    if notches:
+        # Only when there are notches: a claim without them reads as before.
+        law["q_notches"] = [[float(f), float(w)] for f, w in notches]
+    return law
 
 
 def mimo_synthesis_claims(sc, design, record: dict, cert: Certificate) -> dict[str, str]:
@@ -266,7 +271,10 @@ def law_table(law: dict) -> dict:
     ...            "N": 20, "dt": 0.01})
     {'type': 'fir', 'taps': [0.5], 'lead': 0, 'window': 'pre-actuated'}
     """
-    return {k: law[k] for k in LAW_KEYS[law["type"]]}
+    out = {k: law[k] for k in LAW_KEYS[law["type"]]}
+    if law["type"] == "q-filtered" and law.get("q_notches"):
+        out["q_notches"] = law["q_notches"]
+    return out
 
 
 def law_scenario(filt: dict, where: str):
@@ -372,7 +380,8 @@ def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
     sc = law_scenario(filt, where)
     disc = _discrete_map(sc)
     unc = uncertainty_models(SimpleNamespace(scenario=sc))
-    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], law["dt"])
+    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], law["dt"],
+                                   [tuple(n) for n in law.get("q_notches", ())])
     chk = robust_condition(disc, qf, (np.asarray(law["taps"], float), int(law["lead"])), unc,
                            dt=law["dt"], margins=False,
                            decide=bool(robust.get("recompute", {}).get("decide", True)))

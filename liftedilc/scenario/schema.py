@@ -36,7 +36,7 @@ _TABLES = {
     "plant": _SYSTEM_KEYS | {"impulse", "frf", "shift", "input_unit", "output_unit"},
     "loop": _SYSTEM_KEYS,
     "law": {"type", "kp", "kd", "lead", "P", "Q", "taps", "q_cutoff", "q_order", "zero_phase",
-            "we",
+            "q_notches", "we",
             "wdu", "wu", "window"},
     "uncertainty": {"delay", "weight", "members", "frf_radius", "sensor_gain", "sensor_cells"},
     "limits": {"u_max", "du_max"},
@@ -46,7 +46,8 @@ _TABLES = {
     # No reset and periodic disturbances: checked by liftedilc.scenario.noreset.
     "disturbance": {"type", "amplitude", "rpm", "frequency", "phase", "B"},
     "learn": {"tolerance"},
-    "synthesis": {"causal_taps", "lead", "q_cutoffs_hz", "band_hz", "q_order", "max_gain"},
+    "synthesis": {"causal_taps", "lead", "q_cutoffs_hz", "band_hz", "q_order", "max_gain",
+                  "notch_bands_hz", "notch_depth", "auto_notch"},
 }
 _TOP = {"schema", "name"}
 
@@ -392,7 +393,8 @@ def _law(t: dict, source: str) -> dict:
         raise fail(source, "[law] type", kind, "must be one of " + ", ".join(LAW_TYPES))
     allowed = {"p": {"kp", "lead"}, "pd": {"kp", "kd", "lead"},
                "current-iteration": {"P", "Q"}, "q-filtered": {"taps", "lead", "q_cutoff",
-                                                                "q_order", "zero_phase"},
+                                                                "q_order", "zero_phase",
+                                                                "q_notches"},
                "norm-optimal": {"we", "wdu", "wu"}, "fir": {"taps", "lead", "window"}}[kind]
     extra = sorted(set(t) - allowed - {"type"})
     if extra:
@@ -414,6 +416,9 @@ def _law(t: dict, source: str) -> dict:
         law["q_cutoff"] = number(t["q_cutoff"], "[law] q_cutoff", source)
     if "q_order" in t:
         law["q_order"] = number(t["q_order"], "[law] q_order", source, integer=True)
+    if "q_notches" in t:
+        law["q_notches"] = _bands(t["q_notches"], "[law] q_notches", source,
+                                  "[[frequency, width], ...] in Hz")
     if "zero_phase" in t:
         if not isinstance(t["zero_phase"], bool):
             raise fail(source, "[law] zero_phase", t["zero_phase"], "must be true or false")
@@ -464,6 +469,19 @@ def _uncertainty(t: dict, source: str) -> dict:
     return out
 
 
+def _bands(value, where: str, source: str, form: str, nyquist: float | None = None
+           ) -> list[list[float]]:
+    """A list of positive number pairs (notch bands ``[lo, hi]``, notches ``[f, width]``)."""
+    if not isinstance(value, list) or not all(isinstance(b, list) for b in value):
+        raise fail(source, where, value, f"must be a list {form}")
+    out = [number_list(b, where, source) for b in value]
+    if any(len(b) != 2 or b[0] <= 0 or b[1] <= 0 for b in out):
+        raise fail(source, where, value, f"must be a list {form} of positive pairs")
+    if nyquist is not None and any(not b[0] < b[1] < nyquist for b in out):
+        raise fail(source, where, value, f"every band needs lo < hi < {nyquist:g} Hz (Nyquist)")
+    return out
+
+
 def _synthesis(t: dict, source: str, dt: float) -> dict:
     """The ``[synthesis]`` table, as given (defaults depend on the model: ``synthesize.py``)."""
     out: dict = {}
@@ -486,6 +504,19 @@ def _synthesis(t: dict, source: str, dt: float) -> dict:
             raise fail(source, "[synthesis] band_hz", t["band_hz"],
                        f"must be [lo, hi] with 0 < lo < hi < {nyquist:g} Hz (Nyquist)")
         out["band_hz"] = band
+    if "notch_bands_hz" in t:
+        out["notch_bands_hz"] = _bands(t["notch_bands_hz"], "[synthesis] notch_bands_hz",
+                                       source, "[[lo, hi], ...] in Hz", nyquist)
+    if "notch_depth" in t:
+        depth = number(t["notch_depth"], "[synthesis] notch_depth", source)
+        if not depth < 1:
+            raise fail(source, "[synthesis] notch_depth", depth, "must lie in (0, 1)")
+        out["notch_depth"] = depth
+    if "auto_notch" in t:
+        if not isinstance(t["auto_notch"], bool):
+            raise fail(source, "[synthesis] auto_notch", t["auto_notch"],
+                       "must be true or false")
+        out["auto_notch"] = t["auto_notch"]
     return out
 
 

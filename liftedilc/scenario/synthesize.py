@@ -4,9 +4,12 @@ The map the filter is designed for is the one ``liftedilc certify`` lifts
 (:mod:`liftedilc.scenario.build`): the plant, or the closed loop from the setpoint to the
 output when the scenario has a ``[loop]``. It must be stable (the synthesis works on its
 frequency response). :func:`liftedilc.synthesis.robust_design.synthesize_robust_filter`
-chooses Q and L together over the scenario's ``[uncertainty]`` (a measured FRF is checked,
-not designed on); the designed law's lifted input map ``T_u`` at the scenario's ``N`` is then
-certified by :func:`liftedilc.certify`. The ``[synthesis]`` keys and their defaults are
+chooses Q and L together over the scenario's ``[uncertainty]`` and a measured FRF (every
+measured point with its radius is a constraint, and its check holds at the measured points
+only), with notches in Q where the model is not trusted (``[synthesis] auto_notch``,
+``notch_bands_hz``); the designed law's lifted input map ``T_u`` at the scenario's ``N`` is
+then certified by :func:`liftedilc.certify` -- on the model: an FRF gives no lifted map.
+The ``[synthesis]`` keys and their defaults are
 documented in ``docs/command-line.md``. Written: ``filter.json``, ``certificate.json``,
 ``robust-check.json`` (claim files bound by hashes: :mod:`liftedilc.scenario.claims`),
 ``report.html`` with the trade-off figure.
@@ -28,7 +31,12 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from liftedilc.errors import InaccurateSolutionWarning, LiftedILCError, ScenarioError
+from liftedilc.errors import (
+    DesignCheckError,
+    InaccurateSolutionWarning,
+    LiftedILCError,
+    ScenarioError,
+)
 from liftedilc.laws import input_length
 from liftedilc.lifting import lift
 from liftedilc.reporting import plots
@@ -104,6 +112,12 @@ def synthesis_settings(sc: GenericScenario, discrete) -> dict:
     if not out["q_cutoffs_hz"]:
         raise ScenarioError(f"{sc.source}: the trial is too short for the default Q-filter "
                             "cutoffs; give [synthesis] q_cutoffs_hz")
+    # Notches where the model is not trusted: on by default for a scenario (the library's
+    # default is off, so that existing designs do not change under it).
+    out["auto_notch"] = given.get("auto_notch", True)
+    for key in ("notch_bands_hz", "notch_depth"):
+        if key in given:
+            out[key] = given[key]
     if "max_gain" in given:
         out["max_gain"] = given["max_gain"]
     else:
@@ -138,6 +152,8 @@ def _design(sc: GenericScenario, progress):
     try:
         design = synthesize_robust_filter(disc, dt=sc.dt, uncertainty=unc,
                                           **settings)
+    except DesignCheckError:
+        raise                  # no design meets the stated set: its own exit status (3)
     except (LiftedILCError, ValueError, ArithmeticError) as exc:
         raise ScenarioError(f"{sc.source}: synthesis: {' '.join(str(exc).split())}") from exc
     return disc, settings, design
@@ -160,10 +176,19 @@ def _model(sc: GenericScenario, disc, design) -> ScenarioModel:
 def _report(model: ScenarioModel, design, settings: dict, cert) -> Report:
     sc, check = model.scenario, design.check
     rep = Report(f"liftedilc synthesis report: {sc.name}")
+    notches = "".join(f", notch at {f:.6g} Hz (width {w:.4g} Hz)"
+                      for f, w in design.q_notches)
     rep.text(f"Scenario file: {sc.source}. Designed: zero-phase Butterworth Q (order "
-             f"{design.q_order}, cutoff {design.q_cutoff_hz:g} Hz) and an FIR L of "
+             f"{design.q_order}, cutoff {design.q_cutoff_hz:g} Hz{notches}) and an FIR L of "
              f"{design.taps.size} taps (lead {design.lead}); N = {sc.N} samples at "
-             f"dt = {sc.dt:g} s.")
+             f"dt = {sc.dt:g} s. The design is {design.limiting}.")
+    for note in design.notes:
+        rep.message(note, "note")
+    if check.frf is not None:
+        rep.message(f"The measured FRF is proven at its {check.frf['points']} measured "
+                    f"frequencies only (largest value {check.frf['max']:.6g}): between them "
+                    "nothing is known unless the radius is stated to cover it; the "
+                    "certificate of T_u is on the model.", "note")
     rep.text(f"Certificate of T_u: {cert.verdict} ({cert.reason}).",
              css_class="verdict-ok" if cert.monotonic else "verdict-bad")
     rep.preformatted(cert.summary())

@@ -34,7 +34,9 @@ def _units(raw: dict, units: tuple[str, str]) -> dict[tuple[str, str], str]:
             ("uncertainty", "delay"): "samples", ("uncertainty", "frf_radius"): g,
             ("synthesis", "causal_taps"): "taps", ("synthesis", "lead"): "samples",
             ("synthesis", "q_cutoffs_hz"): "Hz", ("synthesis", "band_hz"): "Hz",
-            ("synthesis", "q_order"): "", ("synthesis", "max_gain"): inv}
+            ("synthesis", "q_order"): "", ("synthesis", "max_gain"): inv,
+            ("synthesis", "notch_bands_hz"): "Hz", ("synthesis", "notch_depth"): "",
+            ("law", "q_notches"): "Hz"}
 
 
 def _value(v) -> str:

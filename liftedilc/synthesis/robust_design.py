@@ -58,17 +58,15 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import control as ct
-import cvxpy as cp
 import numpy as np
-import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_positive
 from liftedilc.certification import certify
 from liftedilc.errors import DesignCheckError, ParameterError, SolverFailedError
+from liftedilc.laws.filters import q_forward_filter
 from liftedilc.laws.q_filtered import QFilteredLaw
 from liftedilc.lifting import lift
 from liftedilc.operators.frequency import realization_frequency_response
-from liftedilc.operators.statespace import invariant_zeros, realization
 from liftedilc.robust import (
     Factor,
     RobustCheck,
@@ -79,8 +77,29 @@ from liftedilc.robust import (
     robust_condition,
 )
 
+from .notches import (
+    MAX_AUTO_NOTCHES,
+    NOTCH_DEPTH,
+    NOTCH_LEVEL,
+    contraction_floor,
+    fit_notch,
+    planned_notches,
+    runs,
+    stated_notches,
+)
 from .results import SolverStats
-from .solve import _solve, _solver_options, _StatsAccumulator
+from .robust_socp import (
+    DIAGNOSE_MEMBERS,
+    LIGHT_DAMPING_MIN,
+    _dense_screen,
+    _initial_grid,
+    _q_abs,
+    _responses,
+    _solve_taps,
+    _weight_on,
+    diagnose,
+)
+from .solve import _solver_options, _StatsAccumulator
 
 #: Default design margin ``rho_d`` on the robust condition (the rigorous check must give
 #: an upper bound below 1; the margin leaves room for the grid).
@@ -95,24 +114,24 @@ DENSE_CHECK_POINTS = 2**14
 #: Members added to the SOCP per exchange round (the worst violators first).
 MEMBERS_PER_ROUND = 3
 
-#: Damping ratio down to which lightly damped poles and zeros get extra grid points.
-LIGHT_DAMPING_MIN = 1e-3
-
 #: Members (besides the nominal plant) whose finite-window map is certified per candidate.
 WINDOW_MEMBERS = 2
 
 
-def zero_phase_butterworth(order: int, cutoff_hz: float, dt: float
+def zero_phase_butterworth(order: int, cutoff_hz: float, dt: float, notches=()
                            ) -> tuple[ct.TransferFunction, Factor]:
-    """The forward filter ``F`` (Butterworth) and the zero-phase ``Q = |F|^2`` as a Factor."""
+    """The forward filter ``F`` and the zero-phase ``Q = |F|^2`` as a Factor.
+
+    ``F`` is the Butterworth low-pass times the ``notches`` ``((frequency_hz, width_hz),
+    ...)`` (:func:`liftedilc.laws.filters.q_forward_filter`, the one construction).
+    """
     order = as_int(order, "q_order", minimum=1)
     dt = as_positive(dt, "dt")
     fc = as_positive(cutoff_hz, "cutoff_hz")
     if fc >= 0.5 / dt:
         raise ParameterError(f"cutoff_hz must be below the Nyquist frequency {0.5 / dt:g} Hz, "
                              f"got {fc:g}")
-    b, a = sig.butter(order, fc, fs=1.0 / dt)
-    F = ct.tf(b, a, dt)
+    F = q_forward_filter(order, fc, dt, notches)
     f = factor(F)
     rev = Factor(f.c[::-1].copy(), f.c.size - 1, f.tail)
     return F, multiply(f, rev)
@@ -157,6 +176,12 @@ class RobustDesign:
     #: ``window_N`` (nominal first), empty when no window was checked.
     window: tuple = ()
     window_N: int | None = None
+    #: ``((frequency_hz, width_hz), ...)``: the notches of ``F`` (stated or placed).
+    q_notches: tuple = ()
+    #: In words: the member (or measured FRF point) and frequency that limit the design.
+    limiting: str = ""
+    #: One sentence per notch placed or band found (why, where, which member).
+    notes: tuple = ()
 
     def __iter__(self):
         return iter((self.taps, self.lead, self.Q_forward))
@@ -170,8 +195,10 @@ class RobustDesign:
         num, den = (np.ravel(v).tolist() for v in ct.tfdata(self.Q_forward)[:2])
         return {"kind": "robust_q_filtered", "taps": self.taps.tolist(), "lead": self.lead,
                 "dt": self.dt, "Q": {"order": self.q_order, "cutoff_hz": self.q_cutoff_hz,
+                                     "notches": [list(n) for n in self.q_notches],
                                      "zero_phase": True, "num": num, "den": den,
                                      "dt": self.dt},
+                "limiting": self.limiting, "notes": list(self.notes),
                 "robust": self.check.to_dict(), "figures": self.figures,
                 "tradeoff": [p.__dict__ for p in self.tradeoff],
                 "solver": {"status": self.stats.status, "solver": self.stats.solver,
@@ -202,147 +229,6 @@ class RobustDesign:
 
 
 # -----------------------------------------------------------------------------------------
-# grids
-# -----------------------------------------------------------------------------------------
-def _resonance_points(reals, dt: float) -> np.ndarray:
-    """Extra frequencies at lightly damped poles and zeros: ``w_n (1 +- k zeta)``."""
-    pts = []
-    for real in reals:
-        roots = np.concatenate([real.poles(), _zeros(real)])
-        for z in roots:
-            if abs(z) < 1e-12 or abs(abs(z) - 1) > 0.5:
-                continue
-            s = np.log(z) / dt                       # continuous equivalent
-            wn = abs(s)
-            if wn == 0 or s.imag <= 0:
-                continue
-            zeta = max(-s.real / wn, LIGHT_DAMPING_MIN)
-            if zeta >= 0.2:
-                continue
-            w = wn * dt * (1 + zeta * np.array([-3, -1.5, -0.5, 0, 0.5, 1.5, 3]))
-            pts.append(w[(w > 0) & (w < np.pi)])
-    return np.concatenate(pts) if pts else np.zeros(0)
-
-
-def _zeros(real) -> np.ndarray:
-    try:
-        return np.asarray(invariant_zeros(real), dtype=complex)
-    except (ValueError, np.linalg.LinAlgError):  # zeros are only a grid hint
-        return np.zeros(0, dtype=complex)
-
-
-def _q_abs(F: ct.TransferFunction, omega: np.ndarray) -> np.ndarray:
-    """``|Q(e^{jw})| = |F(e^{jw})|^2`` of the zero-phase filter, exactly (not truncated)."""
-    num, den = (np.ravel(v) for v in ct.tfdata(F)[:2])
-    _, h = sig.freqz(num, den, worN=np.asarray(omega, dtype=float))
-    return np.abs(h) ** 2
-
-
-def _initial_grid(grid: int, reals, dt: float, band: tuple[float, float]) -> np.ndarray:
-    w = np.linspace(0.0, np.pi, as_int(grid, "grid", minimum=16))
-    # Logarithmic points resolve the low band where the bearing's loop lives.
-    wlog = np.geomspace(max(band[0] * 2 * np.pi * dt, 1e-6), np.pi, grid // 2)
-    return np.unique(np.concatenate([w, wlog, _resonance_points(reals, dt)]))
-
-
-# -----------------------------------------------------------------------------------------
-# one SOCP for a fixed Q
-# -----------------------------------------------------------------------------------------
-def _responses(members, omega: np.ndarray):
-    """``g_m(w) e^{-jwd}`` for every exactly checked member, stacked (members x points).
-
-    A plant's response is computed once for all its delays (members share realizations).
-    """
-    cache, out = {}, []
-    for real, d in members:
-        if id(real) not in cache:
-            cache[id(real)] = realization_frequency_response(real, omega)
-        out.append(cache[id(real)] * np.exp(-1j * omega * d))
-    return np.array(out)
-
-
-def _weight_on(weight, omega: np.ndarray) -> np.ndarray:
-    if weight is None:
-        return np.zeros(omega.size)
-    if weight.is_table:
-        return weight.envelope(omega, omega)
-    s = weight.weight
-    return np.abs(realization_frequency_response(realization(s.A, s.B, s.C, s.D), omega))
-
-
-def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gain,
-                options, stats, Rabs=None) -> np.ndarray:
-    E = np.exp(-1j * np.outer(omega, np.arange(n_taps) - lead))     # L(w) = E l
-    l = cp.Variable(n_taps)
-    t = cp.Variable()
-    cons = []
-    Wabs = np.broadcast_to(Wabs, (len(Gm), omega.size))
-    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, (len(Gm), omega.size))
-    for g, Wm, Rm in zip(Gm, Wabs, Rabs, strict=True):
-        keep = q_abs > 1e-12 * q_abs.max()
-        if max_gain is not None:
-            # Where |Q| (1 + |G_m| max_gain (1 + |W|)) <= margin the robust constraint is
-            # implied by |L| <= max_gain (imposed at every grid point below): drop it.
-            keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wm) + Rm * max_gain) > margin
-        if not keep.any():
-            continue
-        A = (g[:, None] * E)[keep]                                # G_m L = A l
-        qa = q_abs[keep]
-        if not np.any(Wm[keep]) and not np.any(Rm[keep]):
-            # No disk: |1 - A l| <= margin / |Q|, one cone per point and no slacks.
-            cons.append(cp.SOC(margin / qa, cp.vstack([1 - A.real @ l, -A.imag @ l]),
-                               axis=0))
-            continue
-        # |Q| (|1 - A l| + |W| |A l|) <= margin, as two cones per point.
-        s1 = cp.Variable(A.shape[0])
-        s2 = cp.Variable(A.shape[0])
-        cons += [cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0),
-                 cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0)]
-        lhs = s1 + cp.multiply(Wm[keep], s2)
-        if np.any(Rm[keep]):
-            # An additive disk |g - g_m| <= r adds |Q| r |L|.
-            Ek = E[keep]
-            s3 = cp.Variable(Ek.shape[0])
-            cons.append(cp.SOC(s3, cp.vstack([Ek.real @ l, Ek.imag @ l]), axis=0))
-            lhs = lhs + cp.multiply(Rm[keep], s3)
-        cons.append(cp.multiply(qa, lhs) <= margin)
-    g0 = Gm[0]
-    Ab = (g0[:, None] * E)[band_mask]
-    qb = q_abs[band_mask]
-    cons.append(cp.SOC(t * np.ones(Ab.shape[0]),
-                       cp.vstack([cp.multiply(qb, 1 - Ab.real @ l),
-                                  cp.multiply(qb, -Ab.imag @ l)]), axis=0))
-    if max_gain is not None:
-        cons.append(cp.SOC(max_gain * np.ones(omega.size),
-                           cp.vstack([E.real @ l, E.imag @ l]), axis=0))
-    prob = cp.Problem(cp.Minimize(t), cons)
-    _solve(prob, stats, options)
-    return np.asarray(l.value, dtype=float)
-
-
-def _dense_screen(F, dense, Wabs, taps, lead, level: float, Rabs=None):
-    """Per member, the largest ``f_m`` on a dense uniform grid, and where it exceeds ``level``.
-
-    ``dense = (w, responses)`` with the members' responses on the grid (computed once per
-    synthesis). Returns ``(peaks, frequencies)``: the grid maximum of ``f_m`` for every
-    member, and the frequencies of all local maxima above ``level`` (any member). A cheap
-    screen only; the proof is :func:`~liftedilc.robust.robust_condition`.
-    """
-    w, resp = dense
-    q = _q_abs(F, w)
-    Lw = np.exp(-1j * np.outer(w, np.arange(taps.size) - lead)) @ taps
-    peaks, found = [], []
-    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, resp.shape)
-    for g, Wm, Rm in zip(resp, np.broadcast_to(Wabs, resp.shape), Rabs, strict=True):
-        f = q * (np.abs(1 - g * Lw) + Wm * np.abs(g * Lw) + Rm * np.abs(Lw))
-        loc = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
-        loc = np.concatenate([loc, [0, w.size - 1]])
-        peaks.append(float(f.max()))
-        found.append(w[loc[f[loc] > level]])
-    return np.array(peaks), (np.unique(np.concatenate(found)) if found else np.zeros(0))
-
-
-# -----------------------------------------------------------------------------------------
 # public API
 # -----------------------------------------------------------------------------------------
 def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
@@ -356,7 +242,10 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
                              window_members: int = WINDOW_MEMBERS,
                              exhaustive: bool = True,
                              solver_options: dict | None = None,
-                             members_per_round: int = MEMBERS_PER_ROUND) -> RobustDesign:
+                             members_per_round: int = MEMBERS_PER_ROUND,
+                             notch_bands_hz: Sequence = (),
+                             notch_depth: float = NOTCH_DEPTH,
+                             auto_notch: bool = False) -> RobustDesign:
     """Choose Q (bandwidth) and L together, robust monotonic over ``uncertainty``.
 
     Parameters
@@ -372,7 +261,10 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     band_hz : (float, float)
         Task band (Hz) where the reference has its energy: the objective.
     uncertainty : sequence
-        Models from :mod:`liftedilc.uncertainty` (an FRF model is checked, not designed on).
+        Models from :mod:`liftedilc.uncertainty`. A measured FRF
+        (:class:`~liftedilc.uncertainty.FRFData`) is designed on: every measured point with
+        its radius is a constraint of the SOCP, and its check (at the measured points only)
+        must pass.
     q_order : int
         Butterworth order of the forward filter ``F`` (``Q = |F|^2``).
     design_margin : float
@@ -393,12 +285,23 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
         figure; ``False``: try them from the widest down and stop at the first accepted.
     members_per_round : int
         Violating members added to the SOCP per exchange round (more for a covered box).
+    notch_bands_hz : sequence of (float, float)
+        Bands (Hz) where the model is not trusted: ``F`` gets a notch on each so that
+        ``|Q| <= notch_depth`` there (:mod:`liftedilc.synthesis.notches`).
+    notch_depth : float
+        Largest ``|Q|`` on a stated band.
+    auto_notch : bool
+        Place notches where the contraction floor of a member or of the measured FRF
+        forbids the pass band, and, when a candidate fails, where the diagnostic
+        (smallest achievable ``max f_m``) says it is limited (module docs of
+        :mod:`~liftedilc.synthesis.notches`).
 
     Raises
     ------
     DesignCheckError
-        No candidate passes (each candidate's reason listed), or a design keeps failing its
-        own rigorous check after ``max_refinements`` (frequency, value).
+        No candidate passes (each candidate's reason listed, with the limiting member and
+        frequency when ``auto_notch``), or a design keeps failing its own rigorous check
+        after ``max_refinements`` (frequency, value).
     """
     t0 = time.perf_counter()
     dt = as_positive(dt, "dt")
@@ -430,11 +333,13 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     # Widest first: the converged-error figure falls with the bandwidth (exhaustive=True
     # tries all, in the given order, and keeps the smallest figure).
     order = [float(f) for f in q_cutoffs_hz]
+    ctx = _Context(plant, members, plants, weight, uncertainty, dt, n_taps, lead, q_order,
+                   design_margin, max_gain, grid, band, max_refinements, options, stats,
+                   accept, dense, window, timings, _frf_block(ms),
+                   _notch_bands(notch_bands_hz, dt), as_positive(notch_depth, "notch_depth"),
+                   bool(auto_notch))
     for fc in (order if exhaustive else sorted(order, reverse=True)):
-        design, point = _candidate(plant, fc, members, plants, weight, uncertainty,
-                                   dt, n_taps, lead, q_order, design_margin, max_gain, grid,
-                                   band, max_refinements, options, stats, accept, dense,
-                                   window, timings)
+        design, point = _notched_candidate(ctx, fc)
         points.append(point)
         if design is not None and (best is None or point.converged_error
                                    < best[1].converged_error):
@@ -445,6 +350,18 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
         raise DesignCheckError("no candidate bandwidth passes: " + "; ".join(
             f"{p.cutoff_hz:g} Hz: {p.reason}" for p in points))
     return _finish(best, members, lead, dt, q_order, points, stats, timings, window_N, t0)
+
+
+def _limiting(chk, dt: float) -> str:
+    """The member or FRF point with the largest bound, and where, as a sentence."""
+    w = chk.worst
+    text = (f"limited by {w.label} near {w.omega_peak / (2 * np.pi * dt):.6g} Hz "
+            f"(bound {w.upper:.6g})")
+    if chk.frf is not None and chk.frf["max"] > w.upper:
+        text = (f"limited by the measured FRF near "
+                f"{chk.frf['omega_peak'] / (2 * np.pi * dt):.6g} Hz (value {chk.frf['max']:.6g}"
+                f" at a measured point; the members reach {w.upper:.6g})")
+    return text
 
 
 def _finish(best, members, lead, dt, q_order, points, stats, timings, window_N, t0):
@@ -463,7 +380,8 @@ def _finish(best, members, lead, dt, q_order, points, stats, timings, window_N, 
     return RobustDesign(design["taps"], int(lead), dt, int(q_order), point.cutoff_hz,
                         design["F"], check, tuple(points), stats.finish(timings["total"]),
                         dict(point.figures), timings, tuple(design.get("window", ())),
-                        window_N)
+                        window_N, tuple(tuple(n) for n in design.get("notches", ())),
+                        _limiting(check, dt), tuple(design.get("notes", ())))
 
 
 def window_map(taps, lead: int, F, g: np.ndarray, N: int, delay: int = 0) -> np.ndarray:
@@ -512,82 +430,100 @@ def _window_certificates(taps, lead, F, chk, window, fc) -> tuple[list, str]:
     return out, ""
 
 
-def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead, q_order,
-               margin, max_gain, grid, band, max_refinements, options, stats, accept, dense,
-               window, timings):
-    t0 = time.perf_counter()
-    F, qf = zero_phase_butterworth(q_order, fc, dt)
-    omega = _initial_grid(grid, [r for _, r in plants], dt, band)
+@dataclass
+class _Context:
+    """What every candidate of one synthesis shares (see :func:`synthesize_robust_filter`)."""
 
-    weight, radius = weight
+    plant: object
+    members: list
+    plants: list
+    weight: tuple
+    uncertainty: tuple
+    dt: float
+    n_taps: int
+    lead: int
+    q_order: int
+    margin: float
+    max_gain: float | None
+    grid: int
+    band: tuple
+    max_refinements: int
+    options: dict
+    stats: object
+    accept: Callable | None
+    dense: tuple
+    window: tuple
+    timings: dict
+    #: ``(omega, g shifted, W, radius)`` of a measured FRF, or ``None``.
+    frf: tuple | None
+    notch_bands: tuple
+    notch_depth: float
+    auto_notch: bool
 
-    def Wf(w, idx=None, of=weight):
-        idx = range(len(members)) if idx is None else idx
+    def weights_on(self, w, idx=None, of=None) -> np.ndarray:
+        """Per member (``idx``, default all) the disk ``W`` (or ``of``: the radii) on ``w``."""
+        of = self.weight[0] if of is None else of
+        idx = range(len(self.members)) if idx is None else idx
         cache = {}
         for i in idx:
             cache.setdefault(id(of[i]), _weight_on(of[i], w))
         return np.array([cache[id(of[i])] for i in idx])
-    dense_w = Wf(dense[0])
-    dense_r = Wf(dense[0], of=radius) if any(r is not None for r in radius) else None
-    # Exchange over members as over frequencies: the SOCP starts on the nominal plant (all
-    # its delays) and gains the members that the dense screen or the rigorous check finds
-    # violating; the proof always covers every member.
-    n_delay = len(members) // len(plants)
-    active = list(range(n_delay))
-    screen = 0.5 * (1.0 + margin)
-    taps, chk = None, None
-    for _ in range(max_refinements + 1):
-        q_abs = _q_abs(F, omega)
-        band_mask = (omega >= 2 * np.pi * band[0] * dt) & (omega <= 2 * np.pi * band[1] * dt)
-        if not band_mask.any():
-            raise ParameterError(f"the task band {band} Hz contains no grid frequency")
-        try:
-            taps = _solve_taps(q_abs, _responses([members[i] for i in active], omega),
-                               Wf(omega, active), omega, band_mask, n_taps, lead, margin, max_gain,
-                               options, stats, None if dense_r is None
-                               else Wf(omega, active, radius))
-        except SolverFailedError as exc:
-            return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
-                                       reason=f"SOCP: {exc}" + _limiting(active, plants,
-                                                                         n_delay))
-        peaks, extra = _dense_screen(F, dense, dense_w, taps, lead, screen, dense_r)
-        new = [i for i in np.argsort(-peaks) if peaks[i] > screen and i not in active]
-        if not new and extra.size == 0:
-            chk = robust_condition(plant, qf, (taps, lead), uncertainty, dt=dt,
-                                   margins=False, decide=True)
-            if chk.upper < 1.0:
-                break
-            new = [i for i in np.argsort([-m.upper for m in chk.members])
-                   if chk.members[i].upper >= 1.0 and i not in active]
-            extra = np.array([chk.worst.omega_peak])
-        active += [int(i) for i in new[:window[4]]]
-        omega = np.union1d(omega, extra)
-    else:
-        worst = (f"{chk.worst.label} reaches {chk.worst.upper:.6g} >= 1 near w = "
-                 f"{chk.worst.omega_peak:.6g} rad/sample "
-                 f"({chk.worst.omega_peak / (2 * np.pi * dt):.6g} Hz)" if chk is not None
-                 else f"the dense screen still finds f_m up to {peaks.max():.6g}")
-        raise DesignCheckError(
-            f"Q cutoff {fc:g} Hz: the design keeps failing its robust check after "
-            f"{max_refinements} grid refinements: {worst}")
-    figures = _band_figures(members[0], F, taps, lead, band, dt)
-    design = {"taps": taps, "F": F, "q_factor": qf, "check": chk}
+
+    def frf_on(self, F):
+        """The FRF block of :func:`_solve_taps` for the forward filter ``F``."""
+        if self.frf is None:
+            return None
+        om, g, W, r = self.frf
+        return om, _q_abs(F, om), g, W, r
+
+
+def _frf_block(ms):
+    """A measured FRF as the SOCP sees it (``z^r G`` at its points, the model's weight)."""
+    frf = ms.frf
+    if frf is None:
+        return None
+    om = frf.omega
+    return om, frf.response * np.exp(1j * om * ms.shift), _weight_on(ms.weight, om), \
+        frf.radius
+
+
+def _notch_bands(bands, dt: float) -> tuple:
+    out = []
+    for i, b in enumerate(bands):
+        if len(b) != 2 or not 0 < float(b[0]) < float(b[1]) < 0.5 / dt:
+            raise ParameterError(f"notch_bands_hz[{i}] must be [lo, hi] with 0 < lo < hi < "
+                                 f"{0.5 / dt:g} Hz (Nyquist), got {b!r}")
+        out.append((float(b[0]), float(b[1])))
+    return tuple(out)
+
+
+def _candidate(ctx: _Context, fc: float, notches=()):
+    t0 = time.perf_counter()
+    F, qf = zero_phase_butterworth(ctx.q_order, fc, ctx.dt, notches)
+    res = _exchange(ctx, fc, F, qf)
+    if isinstance(res, TradeOffPoint):
+        return None, res
+    taps, chk, n_active = res
+    figures = _band_figures(ctx.members[0], F, taps, ctx.lead, ctx.band, ctx.dt)
+    design = {"taps": taps, "F": F, "q_factor": qf, "check": chk, "notches": tuple(notches)}
     point = TradeOffPoint(fc, True, chk.upper, figures["band_rate"],
-                          figures["converged_error"], {"design_members": len(active)})
-    timings["socp_and_checks"] += time.perf_counter() - t0
-    if accept is not None:
+                          figures["converged_error"], {"design_members": n_active,
+                                                       "notches": [list(n) for n in notches]})
+    ctx.timings["socp_and_checks"] += time.perf_counter() - t0
+    if ctx.accept is not None:
         # The caller's practical checks are cheap; the finite-window certificates are not.
-        rd = RobustDesign(taps, int(lead), dt, int(q_order), fc, F, chk, (), stats.finish(0.0))
-        ok, figs, reason = accept(rd)
+        rd = RobustDesign(taps, int(ctx.lead), ctx.dt, int(ctx.q_order), fc, F, chk, (),
+                          ctx.stats.finish(0.0), q_notches=tuple(notches))
+        ok, figs, reason = ctx.accept(rd)
         point = TradeOffPoint(fc, bool(ok), chk.upper, figures["band_rate"],
                               figures["converged_error"],
                               {**point.figures, **dict(figs)}, "" if ok else reason)
         if not ok:
             return None, point
-    if window[0] is not None:
+    if ctx.window[0] is not None:
         t1 = time.perf_counter()
-        certs, reason = _window_certificates(taps, lead, F, chk, window, fc)
-        timings["window"] += time.perf_counter() - t1
+        certs, reason = _window_certificates(taps, ctx.lead, F, chk, ctx.window, fc)
+        ctx.timings["window"] += time.perf_counter() - t1
         point = dataclasses.replace(point, figures={
             **point.figures, "window_upper": max(c.upper for _, c in certs)})
         if reason:
@@ -596,7 +532,161 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
     return design, point
 
 
-def _limiting(active, plants, n_delay: int) -> str:
+def _exchange(ctx: _Context, fc: float, F, qf):
+    """The SOCP and its exchange rounds for one Q: ``(taps, check, active members)``, or
+    the :class:`TradeOffPoint` of an infeasible SOCP."""
+    members, plants, dt, band = ctx.members, ctx.plants, ctx.dt, ctx.band
+    omega = _initial_grid(ctx.grid, [r for _, r in plants], dt, band)
+    radius = ctx.weight[1]
+    dense = ctx.dense
+    dense_w = ctx.weights_on(dense[0])
+    has_r = any(r is not None for r in radius)
+    dense_r = ctx.weights_on(dense[0], of=radius) if has_r else None
+    frf = ctx.frf_on(F)
+    # Exchange over members as over frequencies: the SOCP starts on the nominal plant (all
+    # its delays) and gains the members that the dense screen or the rigorous check finds
+    # violating; the proof always covers every member.
+    n_delay = len(members) // len(plants)
+    active = list(range(n_delay))
+    screen = 0.5 * (1.0 + ctx.margin)
+    taps, chk = None, None
+    for _ in range(ctx.max_refinements + 1):
+        q_abs = _q_abs(F, omega)
+        band_mask = (omega >= 2 * np.pi * band[0] * dt) & (omega <= 2 * np.pi * band[1] * dt)
+        if not band_mask.any():
+            raise ParameterError(f"the task band {band} Hz contains no grid frequency")
+        try:
+            taps = _solve_taps(q_abs, _responses([members[i] for i in active], omega),
+                               ctx.weights_on(omega, active), omega, band_mask, ctx.n_taps,
+                               ctx.lead, ctx.margin, ctx.max_gain, ctx.options, ctx.stats,
+                               ctx.weights_on(omega, active, radius) if has_r else None, frf)
+        except SolverFailedError as exc:
+            return TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
+                                 reason=f"SOCP: {exc}" + _last_added(active, plants, n_delay))
+        peaks, extra = _dense_screen(F, dense, dense_w, taps, ctx.lead, screen, dense_r)
+        new = [i for i in np.argsort(-peaks) if peaks[i] > screen and i not in active]
+        if not new and extra.size == 0:
+            chk = robust_condition(ctx.plant, qf, (taps, ctx.lead), ctx.uncertainty, dt=dt,
+                                   margins=False, decide=True)
+            if chk.frf is not None and chk.frf["max"] >= 1.0:
+                # Every measured point is a constraint of the SOCP: only rounding is left.
+                raise DesignCheckError(
+                    f"Q cutoff {fc:g} Hz: the measured FRF reaches {chk.frf['max']:.6g} >= 1 "
+                    f"at {chk.frf['omega_peak'] / (2 * np.pi * dt):.6g} Hz although every "
+                    "measured point was a constraint (solver accuracy)")
+            if chk.upper < 1.0:
+                break
+            new = [i for i in np.argsort([-m.upper for m in chk.members])
+                   if chk.members[i].upper >= 1.0 and i not in active]
+            extra = np.array([chk.worst.omega_peak])
+        active += [int(i) for i in new[:ctx.window[4]]]
+        omega = np.union1d(omega, extra)
+    else:
+        worst = (f"{chk.worst.label} reaches {chk.worst.upper:.6g} >= 1 near w = "
+                 f"{chk.worst.omega_peak:.6g} rad/sample "
+                 f"({chk.worst.omega_peak / (2 * np.pi * dt):.6g} Hz)" if chk is not None
+                 else f"the dense screen still finds f_m up to {peaks.max():.6g}")
+        raise DesignCheckError(
+            f"Q cutoff {fc:g} Hz: the design keeps failing its robust check after "
+            f"{ctx.max_refinements} grid refinements: {worst}")
+    return taps, chk, len(active)
+
+
+def _member_labels(ctx: _Context) -> list[str]:
+    n_delay = len(ctx.members) // len(ctx.plants)
+    return [ctx.plants[i // n_delay][0] + (f", delay {ctx.members[i][1]}" if n_delay > 1
+                                          else "") for i in range(len(ctx.members))]
+
+
+def _planned(ctx: _Context, fc: float, notches: list) -> tuple[list, list]:
+    """Notches where a member's or the FRF's contraction floor forbids the pass band."""
+    w, resp = ctx.dense
+    Wd = ctx.weights_on(w)
+    radius = ctx.weight[1]
+    Rd = ctx.weights_on(w, of=radius) if any(r is not None for r in radius) else None
+    floor, who = np.zeros(w.size), np.zeros(w.size, dtype=int)
+    for i, g in enumerate(resp):
+        fl = contraction_floor(g, Wd[i], 0.0 if Rd is None else Rd[i], ctx.max_gain)
+        who = np.where(fl > floor, i, who)
+        floor = np.maximum(floor, fl)
+    labels = _member_labels(ctx)
+    new, notes = planned_notches(ctx.q_order, fc, ctx.dt, notches, w, floor, ctx.margin,
+                                 [labels[i] for i in who])
+    if ctx.frf is not None:
+        om, g, W, r = ctx.frf
+        more, notes_f = planned_notches(ctx.q_order, fc, ctx.dt, notches + new, om,
+                                        contraction_floor(g, W, r, ctx.max_gain),
+                                        ctx.margin, ["measured FRF"] * om.size)
+        new, notes = new + more, notes + notes_f
+    return new, notes
+
+
+def _diagnosis(ctx: _Context, fc: float, notches: list) -> tuple[str, tuple | None]:
+    """Why the candidate fails, in words, and a notch that may cure it (or ``None``)."""
+    F, _ = zero_phase_butterworth(ctx.q_order, fc, ctx.dt, notches)
+    omega = _initial_grid(ctx.grid, [r for _, r in ctx.plants], ctx.dt, ctx.band)
+    n_delay = len(ctx.members) // len(ctx.plants)
+    idx = list(range(len(ctx.members) if len(ctx.members) <= DIAGNOSE_MEMBERS else n_delay))
+    radius = ctx.weight[1]
+    R = ctx.weights_on(omega, idx, radius) if any(r is not None for r in radius) else None
+    labels = _member_labels(ctx)
+    q_abs = _q_abs(F, omega)
+    try:
+        d = diagnose(q_abs, omega, [ctx.members[i] for i in idx], ctx.weights_on(omega, idx),
+                     R, ctx.frf_on(F), ctx.n_taps, ctx.lead, ctx.margin, ctx.max_gain,
+                     ctx.options,
+                     ctx.stats, [labels[i] for i in idx])
+    except SolverFailedError as exc:
+        return f"the diagnostic problem failed too ({exc})", None
+    hz = 1.0 / (2 * np.pi * ctx.dt)
+    text = (f"limited by {d['label']} near {d['omega'] * hz:.6g} Hz: no L of {ctx.n_taps} "
+            f"taps brings max f_m below {d['value']:.4g} there with this Q")
+    grid, f = d["grid"], d["f"]
+    k = int(np.argmin(np.abs(grid - d["omega"])))
+    run = next(((a, b) for a, b in runs(f > ctx.margin) if a <= k <= b), (k, k))
+    a0, b0 = max(run[0] - 1, 0), min(run[1] + 1, grid.size - 1)
+    lo, hi = grid[a0] * hz, grid[b0] * hz
+    if b0 == grid.size - 1 or hi >= ctx.band[0] and lo <= ctx.band[1]:
+        return text + (" (in the task band: no notch)" if b0 < grid.size - 1 else
+                       " (up to Nyquist: a lower cutoff must roll Q off)"), None
+    q_run = _q_abs(F, grid[run[0]:run[1] + 1])
+    limit = float(np.min(NOTCH_LEVEL * ctx.margin * q_run / f[run[0]:run[1] + 1]))
+    return text, fit_notch(ctx.q_order, fc, ctx.dt, notches, (lo, hi), limit)
+
+
+def _notched_candidate(ctx: _Context, fc: float):
+    """One cutoff with its notches: the stated ones, the planned ones and (``auto_notch``)
+    one more per failure, where the diagnostic finds the candidate limited."""
+    notches, why = stated_notches(ctx.q_order, fc, ctx.dt, ctx.notch_bands, ctx.notch_depth)
+    if why:
+        return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf, reason=why)
+    notes = []
+    if ctx.auto_notch:
+        new, notes = _planned(ctx, fc, notches)
+        notches = notches + new
+    for attempt in range(MAX_AUTO_NOTCHES + 1):
+        try:
+            design, point = _candidate(ctx, fc, notches)
+        except DesignCheckError as exc:
+            if not ctx.auto_notch:
+                raise
+            design, point = None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
+                                                reason=str(exc))
+        if design is not None:
+            design["notes"] = tuple(notes)
+            return design, point
+        # Rejections by the caller or the window are not the frequency condition's.
+        if not ctx.auto_notch or not math.isinf(point.robust_upper):
+            return None, point
+        text, notch = _diagnosis(ctx, fc, notches)
+        if notch is None or attempt == MAX_AUTO_NOTCHES:
+            return None, dataclasses.replace(point, reason=f"{point.reason}; {text}")
+        notes.append(f"notch at {notch[0]:.6g} Hz (width {notch[1]:.4g} Hz): {text}")
+        notches = notches + [notch]
+    raise AssertionError("unreachable")
+
+
+def _last_added(active, plants, n_delay: int) -> str:
     """Which members the infeasible SOCP held (the last ones added limit the design)."""
     if len(active) <= n_delay:
         return " (with the nominal plant alone)"

@@ -1,0 +1,245 @@
+r"""The SOCP of the joint Q/L synthesis for one Q-filter, its grids and its diagnostic.
+
+For a fixed zero-phase ``Q`` the taps ``l`` of the learning filter solve one second-order
+cone program (:func:`_solve_taps`; the problem is stated in
+:mod:`liftedilc.synthesis.robust_design`): every member's robust constraint
+``|Q| (|1 - g_m L| + W |g_m L| + r |L|) <= rho_d`` on a frequency grid and at the points
+of a measured FRF, the task-band objective, ``|L| <= max_gain``. The grid starts denser
+near lightly damped poles and zeros (:func:`_initial_grid`). :func:`diagnose` solves the
+same constraints as ``min max f_m`` (no objective in the band): its optimum is the
+smallest robust level any ``L`` of these taps reaches on the grid, and its maximizer the
+member and frequency that limit the candidate.
+"""
+
+from __future__ import annotations
+
+import control as ct
+import cvxpy as cp
+import numpy as np
+import scipy.signal as sig
+
+from liftedilc._validate import as_int
+from liftedilc.operators.frequency import realization_frequency_response
+from liftedilc.operators.statespace import invariant_zeros, realization
+
+from .solve import _solve
+
+#: Damping ratio down to which lightly damped poles and zeros get extra grid points.
+LIGHT_DAMPING_MIN = 1e-3
+
+#: Members (all delays of each) in the diagnostic problem; beyond, the nominal plant only
+#: (with the measured FRF, if any).
+DIAGNOSE_MEMBERS = 64
+
+
+# -----------------------------------------------------------------------------------------
+# grids
+# -----------------------------------------------------------------------------------------
+def _resonance_points(reals, dt: float) -> np.ndarray:
+    """Extra frequencies at lightly damped poles and zeros: ``w_n (1 +- k zeta)``."""
+    pts = []
+    for real in reals:
+        roots = np.concatenate([real.poles(), _zeros(real)])
+        for z in roots:
+            if abs(z) < 1e-12 or abs(abs(z) - 1) > 0.5:
+                continue
+            s = np.log(z) / dt                       # continuous equivalent
+            wn = abs(s)
+            if wn == 0 or s.imag <= 0:
+                continue
+            zeta = max(-s.real / wn, LIGHT_DAMPING_MIN)
+            if zeta >= 0.2:
+                continue
+            w = wn * dt * (1 + zeta * np.array([-3, -1.5, -0.5, 0, 0.5, 1.5, 3]))
+            pts.append(w[(w > 0) & (w < np.pi)])
+    return np.concatenate(pts) if pts else np.zeros(0)
+
+
+def _zeros(real) -> np.ndarray:
+    try:
+        return np.asarray(invariant_zeros(real), dtype=complex)
+    except (ValueError, np.linalg.LinAlgError):  # zeros are only a grid hint
+        return np.zeros(0, dtype=complex)
+
+
+def _q_abs(F: ct.TransferFunction, omega: np.ndarray) -> np.ndarray:
+    """``|Q(e^{jw})| = |F(e^{jw})|^2`` of the zero-phase filter, exactly (not truncated)."""
+    num, den = (np.ravel(v) for v in ct.tfdata(F)[:2])
+    _, h = sig.freqz(num, den, worN=np.asarray(omega, dtype=float))
+    return np.abs(h) ** 2
+
+
+def _initial_grid(grid: int, reals, dt: float, band: tuple[float, float]) -> np.ndarray:
+    w = np.linspace(0.0, np.pi, as_int(grid, "grid", minimum=16))
+    # Logarithmic points resolve the low band where the bearing's loop lives.
+    wlog = np.geomspace(max(band[0] * 2 * np.pi * dt, 1e-6), np.pi, grid // 2)
+    return np.unique(np.concatenate([w, wlog, _resonance_points(reals, dt)]))
+
+
+# -----------------------------------------------------------------------------------------
+# one SOCP for a fixed Q
+# -----------------------------------------------------------------------------------------
+def _responses(members, omega: np.ndarray):
+    """``g_m(w) e^{-jwd}`` for every exactly checked member, stacked (members x points).
+
+    A plant's response is computed once for all its delays (members share realizations).
+    """
+    cache, out = {}, []
+    for real, d in members:
+        if id(real) not in cache:
+            cache[id(real)] = realization_frequency_response(real, omega)
+        out.append(cache[id(real)] * np.exp(-1j * omega * d))
+    return np.array(out)
+
+
+def _weight_on(weight, omega: np.ndarray) -> np.ndarray:
+    if weight is None:
+        return np.zeros(omega.size)
+    if weight.is_table:
+        return weight.envelope(omega, omega)
+    s = weight.weight
+    return np.abs(realization_frequency_response(realization(s.A, s.B, s.C, s.D), omega))
+
+
+def _cones(l, E, q_abs, g, Wm, Rm, bound, max_gain, prune: float | None) -> list:
+    """Cones of ``|Q| (|1 - g L| + W |g L| + R |L|) <= bound`` at the rows of ``E``.
+
+    ``bound``: the design margin (a number) or the variable of the diagnostic problem;
+    ``prune``: drop the points where ``|L| <= max_gain`` already implies the constraint at
+    that level (``None``: keep every point).
+    """
+    keep = q_abs > 1e-12 * q_abs.max()
+    if max_gain is not None and prune is not None:
+        # Where |Q| (1 + |G_m| max_gain (1 + |W|)) <= margin the robust constraint is
+        # implied by |L| <= max_gain (imposed at every grid point): drop it.
+        keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wm) + Rm * max_gain) > prune
+    if not keep.any():
+        return []
+    A = (g[:, None] * E)[keep]                                # G_m L = A l
+    qa = q_abs[keep]
+    if isinstance(bound, cp.Expression):
+        # The diagnostic's bound is a variable: scale the cones by |Q| (not the bound by
+        # 1/|Q|, which is huge where Q rolls off).
+        s1 = cp.Variable(A.shape[0])
+        s2 = cp.Variable(A.shape[0])
+        s3 = cp.Variable(A.shape[0])
+        Ek = E[keep]
+        return [cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0),
+                cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0),
+                cp.SOC(s3, cp.vstack([Ek.real @ l, Ek.imag @ l]), axis=0),
+                cp.multiply(qa, s1 + cp.multiply(Wm[keep], s2) + cp.multiply(Rm[keep], s3))
+                <= bound]
+    inv_q = 1.0 / qa
+    if not np.any(Wm[keep]) and not np.any(Rm[keep]):
+        # No disk: |1 - A l| <= bound / |Q|, one cone per point and no slacks.
+        return [cp.SOC(bound * inv_q, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0)]
+    # |Q| (|1 - A l| + |W| |A l|) <= bound, as two cones per point.
+    s1 = cp.Variable(A.shape[0])
+    s2 = cp.Variable(A.shape[0])
+    cons = [cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0),
+            cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0)]
+    lhs = s1 + cp.multiply(Wm[keep], s2)
+    if np.any(Rm[keep]):
+        # An additive disk |g - g_m| <= r (a covered cell, a measured FRF) adds |Q| r |L|.
+        Ek = E[keep]
+        s3 = cp.Variable(Ek.shape[0])
+        cons.append(cp.SOC(s3, cp.vstack([Ek.real @ l, Ek.imag @ l]), axis=0))
+        lhs = lhs + cp.multiply(Rm[keep], s3)
+    cons.append(lhs <= bound * inv_q)
+    return cons
+
+
+def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gain,
+                options, stats, Rabs=None, frf=None, diagnose: bool = False):
+    """The taps of ``L`` for one Q (module docs); ``frf``: a measured FRF's points
+    ``(omega, |Q|, g, W, radius)``, constrained like a member.
+
+    ``diagnose``: instead, minimize the largest ``f_m`` over the members and the FRF (no
+    task-band objective) and return ``(taps, that minimum)``: no ``L`` of these taps
+    does better on this grid, so a minimum above the margin refutes the candidate there.
+    """
+    E = np.exp(-1j * np.outer(omega, np.arange(n_taps) - lead))     # L(w) = E l
+    l = cp.Variable(n_taps)
+    t = cp.Variable()
+    # The diagnostic drops the points that cannot reach half the margin (for any L with
+    # |L| <= max_gain): its optimum matters only above the margin.
+    bound, prune = (t, 0.5 * margin) if diagnose else (margin, margin)
+    cons = []
+    Wabs = np.broadcast_to(Wabs, (len(Gm), omega.size))
+    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, (len(Gm), omega.size))
+    for g, Wm, Rm in zip(Gm, Wabs, Rabs, strict=True):
+        cons += _cones(l, E, q_abs, g, Wm, Rm, bound, max_gain, prune)
+    if frf is not None:
+        om_f, q_f, g_f, W_f, R_f = frf
+        E_f = np.exp(-1j * np.outer(om_f, np.arange(n_taps) - lead))
+        cons += _cones(l, E_f, q_f, g_f, W_f, R_f, bound, max_gain, prune)
+        if max_gain is not None:
+            cons.append(cp.SOC(max_gain * np.ones(om_f.size),
+                               cp.vstack([E_f.real @ l, E_f.imag @ l]), axis=0))
+    if not diagnose:
+        g0 = Gm[0]
+        Ab = (g0[:, None] * E)[band_mask]
+        qb = q_abs[band_mask]
+        cons.append(cp.SOC(t * np.ones(Ab.shape[0]),
+                           cp.vstack([cp.multiply(qb, 1 - Ab.real @ l),
+                                      cp.multiply(qb, -Ab.imag @ l)]), axis=0))
+    if max_gain is not None:
+        cons.append(cp.SOC(max_gain * np.ones(omega.size),
+                           cp.vstack([E.real @ l, E.imag @ l]), axis=0))
+    prob = cp.Problem(cp.Minimize(t), cons)
+    _solve(prob, stats, options, l)
+    taps = np.asarray(l.value, dtype=float)
+    return (taps, float(t.value)) if diagnose else taps
+
+
+def _dense_screen(F, dense, Wabs, taps, lead, level: float, Rabs=None):
+    """Per member, the largest ``f_m`` on a dense uniform grid, and where it exceeds ``level``.
+
+    ``dense = (w, responses)`` with the members' responses on the grid (computed once per
+    synthesis). Returns ``(peaks, frequencies)``: the grid maximum of ``f_m`` for every
+    member, and the frequencies of all local maxima above ``level`` (any member). A cheap
+    screen only; the proof is :func:`~liftedilc.robust.robust_condition`.
+    """
+    w, resp = dense
+    q = _q_abs(F, w)
+    Lw = np.exp(-1j * np.outer(w, np.arange(taps.size) - lead)) @ taps
+    peaks, found = [], []
+    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, resp.shape)
+    for g, Wm, Rm in zip(resp, np.broadcast_to(Wabs, resp.shape), Rabs, strict=True):
+        f = q * (np.abs(1 - g * Lw) + Wm * np.abs(g * Lw) + Rm * np.abs(Lw))
+        loc = np.flatnonzero((f[1:-1] >= f[:-2]) & (f[1:-1] >= f[2:])) + 1
+        loc = np.concatenate([loc, [0, w.size - 1]])
+        peaks.append(float(f.max()))
+        found.append(w[loc[f[loc] > level]])
+    return np.array(peaks), (np.unique(np.concatenate(found)) if found else np.zeros(0))
+
+
+def diagnose(q_abs, omega, members, Wabs, Rabs, frf, n_taps, lead, margin, max_gain,
+             options, stats, labels) -> dict:
+    """The smallest ``max f_m`` over ``L`` for this Q on ``omega``, and where it is set.
+
+    ``members``: ``[(realization, delay)]`` with ``labels``; ``frf``: the FRF block of
+    :func:`_solve_taps` or ``None``. Returns ``{"value", "label", "omega", "f", "i"}``:
+    the optimum, the member (or ``"measured FRF"``) and frequency (rad/sample) of its
+    maximum, and that member's ``f`` on ``omega`` (``i``: its index, ``-1`` for the FRF).
+    """
+    G = _responses(members, omega)
+    taps, value = _solve_taps(q_abs, G, Wabs, omega, np.zeros(omega.size, bool), n_taps,
+                              lead, margin, max_gain, options, stats, Rabs, frf,
+                              diagnose=True)
+    Lw = np.exp(-1j * np.outer(omega, np.arange(n_taps) - lead)) @ taps
+    Wabs = np.broadcast_to(Wabs, G.shape)
+    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, G.shape)
+    f = q_abs * (np.abs(1 - G * Lw) + Wabs * np.abs(G * Lw) + Rabs * np.abs(Lw))
+    i, j = np.unravel_index(int(np.argmax(f)), f.shape)
+    out = {"value": value, "label": labels[i], "omega": float(omega[j]), "f": f[i],
+           "i": int(i), "grid": omega}
+    if frf is not None:
+        om_f, q_f, g_f, W_f, R_f = frf
+        Lf = np.exp(-1j * np.outer(om_f, np.arange(n_taps) - lead)) @ taps
+        ff = q_f * (np.abs(1 - g_f * Lf) + W_f * np.abs(g_f * Lf) + R_f * np.abs(Lf))
+        if ff.max() > f[i, j]:
+            k = int(np.argmax(ff))
+            out.update({"label": "measured FRF", "omega": float(om_f[k]), "f": ff, "i": -1,
+                        "grid": om_f})
+    return out
