@@ -647,7 +647,8 @@ def _diagnosis(ctx: _Context, fc: float, notches: list) -> tuple[str, tuple | No
     a0, b0 = max(run[0] - 1, 0), min(run[1] + 1, grid.size - 1)
     lo, hi = grid[a0] * hz, grid[b0] * hz
     if b0 == grid.size - 1 or hi >= ctx.band[0] and lo <= ctx.band[1]:
-        return text + (" (in the task band: no notch)" if b0 < grid.size - 1 else
+        return text + (f" (above the margin on {lo:.6g}-{hi:.6g} Hz, which meets the task "
+                       "band: no notch)" if b0 < grid.size - 1 else
                        " (up to Nyquist: a lower cutoff must roll Q off)"), None
     q_run = _q_abs(F, grid[run[0]:run[1] + 1])
     limit = float(np.min(NOTCH_LEVEL * ctx.margin * q_run / f[run[0]:run[1] + 1]))

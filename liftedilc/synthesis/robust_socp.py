@@ -129,10 +129,9 @@ def _cones(l, E, q_abs, g, Wm, Rm, bound, max_gain, prune: float | None) -> list
                 cp.SOC(s3, cp.vstack([Ek.real @ l, Ek.imag @ l]), axis=0),
                 cp.multiply(qa, s1 + cp.multiply(Wm[keep], s2) + cp.multiply(Rm[keep], s3))
                 <= bound]
-    inv_q = 1.0 / qa
     if not np.any(Wm[keep]) and not np.any(Rm[keep]):
         # No disk: |1 - A l| <= bound / |Q|, one cone per point and no slacks.
-        return [cp.SOC(bound * inv_q, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0)]
+        return [cp.SOC(bound / qa, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0)]
     # |Q| (|1 - A l| + |W| |A l|) <= bound, as two cones per point.
     s1 = cp.Variable(A.shape[0])
     s2 = cp.Variable(A.shape[0])
@@ -145,7 +144,7 @@ def _cones(l, E, q_abs, g, Wm, Rm, bound, max_gain, prune: float | None) -> list
         s3 = cp.Variable(Ek.shape[0])
         cons.append(cp.SOC(s3, cp.vstack([Ek.real @ l, Ek.imag @ l]), axis=0))
         lhs = lhs + cp.multiply(Rm[keep], s3)
-    cons.append(lhs <= bound * inv_q)
+    cons.append(cp.multiply(qa, lhs) <= bound)
     return cons
 
 
@@ -220,7 +219,7 @@ def diagnose(q_abs, omega, members, Wabs, Rabs, frf, n_taps, lead, margin, max_g
 
     ``members``: ``[(realization, delay)]`` with ``labels``; ``frf``: the FRF block of
     :func:`_solve_taps` or ``None``. Returns ``{"value", "label", "omega", "f", "i"}``:
-    the optimum, the member (or ``"measured FRF"``) and frequency (rad/sample) of its
+    the optimum, the member (or ``"the measured FRF"``) and frequency (rad/sample) of its
     maximum, and that member's ``f`` on ``omega`` (``i``: its index, ``-1`` for the FRF).
     """
     G = _responses(members, omega)
@@ -238,8 +237,8 @@ def diagnose(q_abs, omega, members, Wabs, Rabs, frf, n_taps, lead, margin, max_g
         om_f, q_f, g_f, W_f, R_f = frf
         Lf = np.exp(-1j * np.outer(om_f, np.arange(n_taps) - lead)) @ taps
         ff = q_f * (np.abs(1 - g_f * Lf) + W_f * np.abs(g_f * Lf) + R_f * np.abs(Lf))
-        if ff.max() > f[i, j]:
+        if ff.max() >= f[i, j] - 1e-6:           # a tie: the data limits, not the model
             k = int(np.argmax(ff))
-            out.update({"label": "measured FRF", "omega": float(om_f[k]), "f": ff, "i": -1,
+            out.update({"label": "the measured FRF", "omega": float(om_f[k]), "f": ff, "i": -1,
                         "grid": om_f})
     return out
