@@ -542,7 +542,7 @@ def _exchange(ctx: _Context, fc: float, F, qf):
     dense_w = ctx.weights_on(dense[0])
     has_r = any(r is not None for r in radius)
     dense_r = ctx.weights_on(dense[0], of=radius) if has_r else None
-    frf = ctx.frf_on(F)
+    frf, frf_active = ctx.frf_on(F), False
     # Exchange over members as over frequencies: the SOCP starts on the nominal plant (all
     # its delays) and gains the members that the dense screen or the rigorous check finds
     # violating; the proof always covers every member.
@@ -559,12 +559,17 @@ def _exchange(ctx: _Context, fc: float, F, qf):
             taps = _solve_taps(q_abs, _responses([members[i] for i in active], omega),
                                ctx.weights_on(omega, active), omega, band_mask, ctx.n_taps,
                                ctx.lead, ctx.margin, ctx.max_gain, ctx.options, ctx.stats,
-                               ctx.weights_on(omega, active, radius) if has_r else None, frf)
+                               ctx.weights_on(omega, active, radius) if has_r else None,
+                               frf if frf_active else None)
         except SolverFailedError as exc:
             return TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
                                  reason=f"SOCP: {exc}" + _last_added(active, plants, n_delay))
         peaks, extra = _dense_screen(F, dense, dense_w, taps, ctx.lead, screen, dense_r)
         new = [i for i in np.argsort(-peaks) if peaks[i] > screen and i not in active]
+        if frf is not None and not frf_active and _frf_peak(frf, taps, ctx.lead) > screen:
+            # The measured points join the SOCP (all of them) once one exceeds the screen.
+            frf_active = True
+            continue
         if not new and extra.size == 0:
             chk = robust_condition(ctx.plant, qf, (taps, ctx.lead), ctx.uncertainty, dt=dt,
                                    margins=False, decide=True)
@@ -685,6 +690,13 @@ def _notched_candidate(ctx: _Context, fc: float):
         notes.append(f"notch at {notch[0]:.6g} Hz (width {notch[1]:.4g} Hz): {text}")
         notches = notches + [notch]
     raise AssertionError("unreachable")
+
+
+def _frf_peak(frf, taps, lead: int) -> float:
+    """The largest ``f`` of the design at the measured FRF points."""
+    om, q, g, W, r = frf
+    Lw = np.exp(-1j * np.outer(om, np.arange(taps.size) - lead)) @ taps
+    return float(np.max(q * (np.abs(1 - g * Lw) + W * np.abs(g * Lw) + r * np.abs(Lw))))
 
 
 def _last_added(active, plants, n_delay: int) -> str:
