@@ -67,20 +67,37 @@ def test_notched_zero_phase_q_is_forward_backward_lfilter(lead):
     assert np.allclose(Q.to_dense(), Fd.T @ Fd, atol=1e-14)
 
 
-def test_structured_bound_of_a_notched_q_filtered_map_against_the_dense_svd():
+def _loop(kind: str):
+    s = ct.tf("s")
+    if kind == "lag":
+        return ct.c2d(ct.tf([2 * np.pi * 800.0], [1.0, 2 * np.pi * 800.0]), DT)
+    if kind == "resonant":
+        wn = 2 * np.pi * 600.0
+        return ct.c2d(wn ** 2 / (s ** 2 + 2 * 0.05 * wn * s + wn ** 2), DT)
+    # Open-loop unstable plant 1/(s - 300), stabilized by a proportional loop (K = 3000):
+    # the ILC acts on the closed loop from setpoint to output.
+    P = ct.c2d(ct.tf([1.0], [1.0, -300.0]), DT)
+    return ct.feedback(3000.0 * P, 1)
+
+
+@pytest.mark.parametrize("kind", ["lag", "resonant", "unstable, stabilized"])
+def test_structured_bound_of_a_notched_q_filtered_map_against_the_dense_svd(kind):
     """certify's structured bound (trial-end term of rank order(F) + lead) with the extra
     notch sections: an upper bound of the dense norm. Looser than without notches (their
-    long impulse responses widen the trial-end term: measured 0.711 against 0.669)."""
-    P = ct.c2d(ct.tf([2 * np.pi * 800.0], [1.0, 2 * np.pi * 800.0]), DT)
+    long impulse responses widen the trial-end term: measured 0.711 against 0.669 on the
+    lag at N = 1200)."""
+    P = _loop(kind)
+    assert np.max(np.abs(P.poles())) < 1
     F = q_forward_filter(2, 2000.0, DT, [(1200.0, 80.0), (2500.0, 200.0)])
-    N, lead = 1200, 2
+    N, lead = 600, 2
     g = lift(P, N + lead).column
     taps = np.array([0.05, 0.2, 0.5, 0.2, 0.05])
     T = q_filtered_map(taps, lead, F, g, N)
-    dense = np.linalg.norm(window_map(taps, lead, F, g, N), 2)
-    assert np.allclose(T.to_dense(), window_map(taps, lead, F, g, N), atol=1e-12)
+    Td = window_map(taps, lead, F, g, N)
+    dense = np.linalg.norm(Td, 2)
+    assert np.allclose(T.to_dense(), Td, atol=1e-12)
     b = section_bound(T)
-    assert dense <= b.upper <= dense + 0.06
+    assert dense <= b.upper <= 1.1 * dense
     cert = certify(T)
     assert cert.lower <= dense <= cert.upper
 
@@ -138,3 +155,28 @@ def test_no_candidate_is_refused_with_the_limiting_member_and_frequency():
         synthesize_robust_filter(G, dt=DT, causal_taps=4, lead=1, q_cutoffs_hz=(500.0,),
                                  band_hz=(5.0, 200.0), uncertainty=[frf], max_gain=10.0,
                                  auto_notch=True)
+
+
+def test_scenario_notch_keys_are_checked_and_build_the_notched_filter():
+    from liftedilc.errors import ScenarioError
+    from liftedilc.scenario.build import q_system
+    from liftedilc.scenario.schema import parse_generic
+
+    base = {"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": DT},
+            "trial": {"N": 50, "dt": DT}}
+    sc = parse_generic({**base, "law": {"type": "q-filtered", "taps": [0.5],
+                                        "q_cutoff": 2000.0, "q_order": 2,
+                                        "q_notches": [[1200.0, 60.0]]}})
+    ref = q_forward_filter(2, 2000.0, DT, [(1200.0, 60.0)])
+    w = np.linspace(0.0, np.pi, 4001)
+    assert np.allclose(_freqz(q_system(sc), w), _freqz(ref, w), atol=1e-13)
+    ok = parse_generic({**base, "law": {"type": "p", "kp": 0.5},
+                        "synthesis": {"notch_bands_hz": [[1100.0, 1300.0]],
+                                      "notch_depth": 0.2, "auto_notch": False}})
+    assert ok.synthesis["notch_bands_hz"] == [[1100.0, 1300.0]]
+    for key, bad in (("notch_bands_hz", [[1300.0, 1100.0]]), ("notch_bands_hz", [1.0, 2.0]),
+                     ("notch_bands_hz", [[100.0, 6000.0]]), ("notch_depth", 1.5),
+                     ("auto_notch", "yes")):
+        with pytest.raises(ScenarioError, match=f"\\[synthesis\\] {key}"):
+            parse_generic({**base, "law": {"type": "p", "kp": 0.5},
+                           "synthesis": {key: bad}})

@@ -18,7 +18,16 @@ A new law is one new module here (a class with the protocol's members) and its t
 from .arimoto import ArimotoLaw, d_type, p_type, pd_type
 from .base import LawMaps, LearningLaw, input_length, is_learning_law, realtime_filter
 from .current_iteration import CurrentIterationLaw, current_iteration_law
-from .filters import Q_FILTER_TAIL_RTOL, delay_operator, lti_filter, pi_filter, pi_system, q_filter
+from .filters import (
+    Q_FILTER_TAIL_RTOL,
+    delay_operator,
+    lti_filter,
+    notch_section,
+    pi_filter,
+    pi_system,
+    q_filter,
+    q_forward_filter,
+)
 from .fir import FIR_WINDOWS, FIRLaw
 from .norm_optimal import (
     NORM_OPTIMAL_DENSE_MAX_N,
@@ -33,7 +42,8 @@ __all__ = ["LawMaps", "LearningLaw", "is_learning_law", "realtime_filter", "inpu
            "NORM_OPTIMAL_DENSE_MAX_N", "RICCATI_CONVERGED_RTOL", "Q_FILTER_TAIL_RTOL",
            "NORM_OPTIMAL_METHODS",
            "delay_operator", "p_type", "d_type", "pd_type", "lti_filter", "pi_system",
-           "pi_filter", "q_filter", "CurrentIterationLaw", "current_iteration_law",
+           "pi_filter", "q_filter", "q_forward_filter", "notch_section",
+           "CurrentIterationLaw", "current_iteration_law",
            "NormOptimalLaw", "riccati_sweep", "ArimotoLaw", "FIRLaw", "FIR_WINDOWS",
            "QFilteredLaw",
            "PROJECTION_SOLVER_TOL", "PROJECTION_FEASIBILITY_RTOL", "ConstrainedUpdate",

@@ -206,23 +206,24 @@ def planned_notches(order: int, cutoff_hz: float, dt: float, notches, omega, flo
         a0, b0 = max(a - 1, 0), min(b + 1, omega.size - 1)
         lo, hi = (omega[a0] / (2 * np.pi * dt), omega[b0] / (2 * np.pi * dt))
         j = a + int(np.argmax(floor[a:b + 1]))
-        who = "" if labels is None else f" ({labels[j]})"
+        who = "" if labels is None else f", set by {labels[j]}"
         if b0 == omega.size - 1 and omega[b0] >= np.pi * (1 - 1e-9):
-            notes.append(f"{lo:.6g} Hz up to Nyquist: |Q| phi > {margin:g}{who}; a notch "
-                         "cannot cover it (the roll-off must)")
+            notes.append(f"{lo:.6g} Hz up to Nyquist: |Q| phi > {margin:g} (contraction "
+                         f"floor{who}); a notch cannot cover it (the roll-off must)")
             continue
         if len(new) >= MAX_AUTO_NOTCHES:
-            notes.append(f"{lo:.6g}-{hi:.6g} Hz{who}: more than {MAX_AUTO_NOTCHES} bands")
+            notes.append(f"{lo:.6g}-{hi:.6g} Hz (contraction floor{who}): more than "
+                         f"{MAX_AUTO_NOTCHES} bands")
             continue
         limit = NOTCH_LEVEL * margin / float(floor[a:b + 1].max())
         n = fit_notch(order, cutoff_hz, dt, list(notches) + new, (lo, hi), limit)
         if n is None:
-            notes.append(f"{lo:.6g}-{hi:.6g} Hz{who}: no single notch reaches |Q| <= "
-                         f"{limit:.3g}")
+            notes.append(f"{lo:.6g}-{hi:.6g} Hz (contraction floor{who}): no single notch "
+                         f"reaches |Q| <= {limit:.3g}")
             continue
         new.append(n)
         notes.append(f"notch at {n[0]:.6g} Hz (width {n[1]:.4g} Hz): the model is not "
-                     f"trusted on {lo:.6g}-{hi:.6g} Hz (floor {floor[j]:.3g}{who})")
+                     f"trusted on {lo:.6g}-{hi:.6g} Hz (contraction floor {floor[j]:.3g}{who})")
     return new, notes
 
 
