@@ -206,10 +206,13 @@ def tradeoff_lines(files) -> list[str]:
         return []
     chosen = rec.get("Q", {}).get("cutoff_hz")
     rows = [["cutoff [Hz]", "robust", "bound", "band rate", "converged error", ""]]
+    def num(x, fmt):
+        return "-" if x is None else fmt(x)      # a refused candidate has no figures
+
     for t in points:
         rows.append([f"{t['cutoff_hz']:g}", "yes" if t["feasible"] else "no",
-                     _bound(t["robust_upper"]), f"{t['band_rate']:.4g}",
-                     f"{t['converged_error']:.4g}",
+                     num(t["robust_upper"], _bound), num(t["band_rate"], "{:.4g}".format),
+                     num(t["converged_error"], "{:.4g}".format),
                      "<- chosen" if t["cutoff_hz"] == chosen else t.get("reason", "")[:50]])
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
     notches = rec.get("Q", {}).get("notches") or []

@@ -200,7 +200,10 @@ class RobustDesign:
                                      "dt": self.dt},
                 "limiting": self.limiting, "notes": list(self.notes),
                 "robust": self.check.to_dict(), "figures": self.figures,
-                "tradeoff": [p.__dict__ for p in self.tradeoff],
+                # A refused candidate has no bound (inf): null in JSON, not an invalid number.
+                "tradeoff": [{k: (None if isinstance(v, float) and not math.isfinite(v)
+                                  else v) for k, v in p.__dict__.items()}
+                             for p in self.tradeoff],
                 "solver": {"status": self.stats.status, "solver": self.stats.solver,
                            "rounds": self.stats.rounds, "wall_time": self.stats.wall_time},
                 "window": {"N": self.window_N, "certificates": [
