@@ -122,6 +122,20 @@ def test_cli_synthesize_frf_mode_writes_the_notch_and_verifies(tmp_path):
     ver = subprocess.run([sys.executable, "-m", "liftedilc", "verify", str(out)],
                          capture_output=True, text=True, cwd=ROOT)
     assert ver.returncode == 0, ver.stdout + ver.stderr
+    # The exported procedure (second-order sections of F, notch included) is the law.
+    from liftedilc.laws.filters import q_forward_filter
+    from liftedilc.laws.q_filtered import QFilteredLaw
+    from liftedilc.scenario.export import apply_exported, law_sos
+
+    law = filt["law"]
+    F = q_forward_filter(law["q_order"], law["q_cutoff"], law["dt"],
+                         [tuple(n) for n in law["q_notches"]])
+    lifted = QFilteredLaw(law["taps"], law["lead"], law["N"], Q=F, zero_phase=True)
+    rng = np.random.default_rng(5)
+    u, e = rng.standard_normal(law["N"] + law["lead"]), rng.standard_normal(law["N"])
+    ref = lifted.update(u, e)
+    got = apply_exported(law["taps"], law["lead"], law_sos(law), u, e)
+    assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
 
 
 @pytest.mark.slow

@@ -259,7 +259,8 @@ def export_design(design: str | os.PathLike, fmt: str, out: str | os.PathLike, *
     files["export.json"] = json.dumps({
         "schema": "liftedilc.export/1", "format": fmt, "N": N, "lead": int(law["lead"]),
         "dt": law["dt"], "taps": law["taps"], "q_sos": sos.tolist(),
-        "q": {"order": law["q_order"], "cutoff_hz": law["q_cutoff"], "zero_phase": True},
+        "q": {"order": law["q_order"], "cutoff_hz": law["q_cutoff"], "zero_phase": True,
+              "notches": law.get("q_notches", [])},
         "certified_upper": upper,
         "from": {"filter.json": folder.filter["claim_sha256"],
                  "certificate.json": folder.certificate.to_dict()["certificate_sha256"]},
