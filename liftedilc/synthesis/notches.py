@@ -89,7 +89,15 @@ def contraction_floor(g, weight, radius, max_gain: float | None) -> np.ndarray:
 
 
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """``[(first, last)]`` index ranges of the consecutive ``True`` entries of ``mask``."""
+    """``[(first, last)]`` index ranges of the consecutive ``True`` entries of ``mask``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.synthesis.notches import runs
+    >>> runs(np.array([0, 1, 1, 0, 1], bool))
+    [(1, 2), (4, 4)]
+    """
     idx = np.flatnonzero(mask)
     if idx.size == 0:
         return []
@@ -99,7 +107,16 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def q_abs(order: int, cutoff_hz: float, dt: float, notches, omega) -> np.ndarray:
-    """``|Q(e^{jw})| = |F|^2`` of the zero-phase filter with ``notches``, exactly."""
+    """``|Q(e^{jw})| = |F|^2`` of the zero-phase filter with ``notches``, exactly.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.synthesis.notches import q_abs
+    >>> w = 2 * np.pi * np.array([0.0, 600.0]) * 1e-4
+    >>> np.round(q_abs(2, 1000.0, 1e-4, [(600.0, 50.0)], w), 12)
+    array([1., 0.])
+    """
     F = q_forward_filter(order, cutoff_hz, dt, notches)
     num, den = (np.ravel(v) for v in (F.num[0][0], F.den[0][0]))
     _, h = sig.freqz(num, den, worN=np.asarray(omega, dtype=float))
@@ -163,6 +180,13 @@ def stated_notches(order: int, cutoff_hz: float, dt: float, bands_hz, depth: flo
 
     A band where the Butterworth alone is already below ``depth`` gets no notch; the
     reason is non-empty when a band cannot be notched to ``depth`` by one notch.
+
+    Examples
+    --------
+    >>> from liftedilc.synthesis.notches import stated_notches
+    >>> notches, why = stated_notches(2, 2000.0, 1e-4, [(1100.0, 1300.0)], 0.1)
+    >>> len(notches), why, round(notches[0][0], 6)
+    (1, '', 1200.0)
     """
     out: list = []
     for lo, hi in bands_hz:

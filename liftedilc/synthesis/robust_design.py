@@ -23,6 +23,16 @@ solved again. A design that fails its own rigorous check after ``max_refinements
 is never returned: :class:`~liftedilc.errors.DesignCheckError` names the frequency and
 value.
 
+Notches and measured data
+-------------------------
+``F`` may carry second-order notches (:mod:`liftedilc.synthesis.notches`): on stated bands
+(``notch_bands_hz``), and with ``auto_notch`` where the contraction floor of a member or of
+a measured FRF forbids the pass band, or where the min-max diagnostic of a failed candidate
+(:func:`~liftedilc.synthesis.robust_socp.diagnose`) finds it limited. A measured FRF
+(:class:`~liftedilc.uncertainty.FRFData`) joins the SOCP with all its points once the
+design violates the screen at one, and its check must pass; it is a claim at the measured
+frequencies only.
+
 The outer loop over ``f_c`` is the convergence/performance trade-off: a wider Q learns more
 of the reference (smaller converged error ``|1 - Q| / |1 - Q (1 - G L)|`` in the band), a
 narrower one is more robust and passes less noise. By default every candidate is tried
@@ -155,9 +165,12 @@ class RobustDesign:
     """A Q-filtered learning filter, proven robust monotonic for its uncertainty model.
 
     ``taps``/``lead``: ``L``; ``q``: the Q-filter (``order``, ``cutoff_hz``, zero-phase);
-    ``check``: the rigorous robust check (:class:`~liftedilc.robust.RobustCheck`, with
-    margins); ``tradeoff``: every candidate bandwidth tried; ``stats``: the solver's
-    record; ``window``: the finite-window certificates (module docs). Unpacks as
+    ``Q_forward``: its forward filter ``F`` (Butterworth times the notches
+    ``q_notches``); ``check``: the rigorous robust check
+    (:class:`~liftedilc.robust.RobustCheck`, with margins); ``limiting``: in words, the
+    member (or measured FRF point) and frequency with the largest bound; ``notes``: why
+    each notch was placed; ``tradeoff``: every candidate bandwidth tried; ``stats``: the
+    solver's record; ``window``: the finite-window certificates (module docs). Unpacks as
     ``(taps, lead, Q filter F)``.
     """
 
