@@ -215,19 +215,29 @@ def tradeoff_lines(files) -> list[str]:
                      num(t["converged_error"], "{:.4g}".format),
                      "<- chosen" if t["cutoff_hz"] == chosen else t.get("reason", "")[:50]])
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
-    notches = rec.get("Q", {}).get("notches") or []
-    extra = (["Q notches: " + ", ".join(f"{f:.6g} Hz (width {w:.4g} Hz)" for f, w in notches)]
-             if notches else [])
-    extra += [f"the design is {rec['limiting']}"] if rec.get("limiting") else []
     return ["candidates (Q cutoff; robust bound sup_w |Q|(|1 - G L| + ...), per-frequency "
             "rate and converged error in the band):"] + [
         "  " + "  ".join(c.rjust(w) for c, w in zip(r[:5], widths, strict=True))
-        + (f"  {r[5]}" if r[5] else "") for r in rows] + extra
+        + (f"  {r[5]}" if r[5] else "") for r in rows]
+
+
+def design_lines(files) -> list[str]:
+    """The chosen design's notches and what limits it, in words (from filter.json)."""
+    import json
+
+    path = next((Path(p) for p in files if Path(p).name == "filter.json"), None)
+    if path is None:
+        return []
+    rec = json.loads(path.read_text(encoding="utf-8"))
+    notches = (rec.get("Q") or {}).get("notches") or []
+    out = (["Q notches: " + ", ".join(f"{f:.6g} Hz (width {w:.4g} Hz)" for f, w in notches)]
+           if notches else [])
+    return out + ([f"the design is {rec['limiting']}"] if rec.get("limiting") else [])
 
 
 def _print_verdicts(files, out) -> int:
     _print_written(files, out)
-    table = tradeoff_lines(files)
+    table = tradeoff_lines(files) + design_lines(files)
     if table:
         print("\n".join(table))
     lines, ok = verdict_lines(files)
