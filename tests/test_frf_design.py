@@ -128,8 +128,8 @@ def test_cli_synthesize_frf_mode_writes_the_notch_and_verifies(tmp_path):
     from liftedilc.scenario.export import apply_exported, law_sos
 
     law = filt["law"]
-    F = q_forward_filter(law["q_order"], law["q_cutoff"], law["dt"],
-                         [tuple(n) for n in law["q_notches"]])
+    F = q_forward_filter(law["q_order"], law["q_cutoff"],
+                         [tuple(n) for n in law["q_notches"]], dt=law["dt"])
     lifted = QFilteredLaw(law["taps"], law["lead"], law["N"], Q=F, zero_phase=True)
     rng = np.random.default_rng(5)
     u, e = rng.standard_normal(law["N"] + law["lead"]), rng.standard_normal(law["N"])

@@ -31,7 +31,7 @@ def _freqz(F, w):
 
 
 def test_notch_section_is_bounded_by_one_zero_at_its_frequency_and_has_its_width():
-    b, a = notch_section(1200.0, 60.0, DT)
+    b, a = notch_section(1200.0, 60.0, dt=DT)
     w = np.linspace(0.0, np.pi, 200_001)
     h = np.abs(sig.freqz(b, a, worN=w)[1])
     assert h.max() <= 1.0 + 1e-12
@@ -45,9 +45,9 @@ def test_notch_section_is_bounded_by_one_zero_at_its_frequency_and_has_its_width
 
 def test_bad_notches_are_refused_naming_the_value():
     with pytest.raises(ParameterError, match="Nyquist"):
-        notch_section(6000.0, 10.0, DT)
+        notch_section(6000.0, 10.0, dt=DT)
     with pytest.raises(DimensionError, match="notches"):
-        q_forward_filter(2, 1000.0, DT, [(600.0,)])
+        q_forward_filter(2, 1000.0, [(600.0,)], dt=DT)
 
 
 @pytest.mark.parametrize("lead", [0, 2])
@@ -55,15 +55,15 @@ def test_notched_zero_phase_q_is_forward_backward_lfilter(lead):
     """The lifted Q with a notch is filtfilt without padding (scipy, time domain), the
     operator the law runs, and its dense form F^T F."""
     n = 400
-    Q = q_filter((2, 1500.0, [(1200.0, 60.0)]), n, DT, zero_phase=True)
-    F = q_forward_filter(2, 1500.0, DT, [(1200.0, 60.0)])
+    Q = q_filter((2, 1500.0, [(1200.0, 60.0)]), n, dt=DT, zero_phase=True)
+    F = q_forward_filter(2, 1500.0, [(1200.0, 60.0)], dt=DT)
     num, den = (np.ravel(v) for v in ct.tfdata(F)[:2])
     x = np.random.default_rng(3).standard_normal(n)
     ref = sig.lfilter(num, den, sig.lfilter(num, den, x)[::-1])[::-1]
     assert np.allclose(Q.matvec(x), ref, atol=1e-12)
     law = QFilteredLaw([0.3] * (lead + 2), lead, n - lead, Q=F, zero_phase=True)
     assert np.allclose(law.q_operator().to_dense(), Q.to_dense(), atol=1e-14)
-    Fd = q_filter((2, 1500.0, [(1200.0, 60.0)]), n, DT).to_dense()
+    Fd = q_filter((2, 1500.0, [(1200.0, 60.0)]), n, dt=DT).to_dense()
     assert np.allclose(Q.to_dense(), Fd.T @ Fd, atol=1e-14)
 
 
@@ -88,7 +88,7 @@ def test_structured_bound_of_a_notched_q_filtered_map_against_the_dense_svd(kind
     lag at N = 1200)."""
     P = _loop(kind)
     assert np.max(np.abs(P.poles())) < 1
-    F = q_forward_filter(2, 2000.0, DT, [(1200.0, 80.0), (2500.0, 200.0)])
+    F = q_forward_filter(2, 2000.0, [(1200.0, 80.0), (2500.0, 200.0)], dt=DT)
     N, lead = 600, 2
     g = lift(P, N + lead).column
     taps = np.array([0.05, 0.2, 0.5, 0.2, 0.05])
@@ -117,11 +117,11 @@ def test_contraction_floor_is_the_minimum_over_every_bounded_L(g, W, r, Lmax):
 
 
 def test_fit_notch_meets_its_level_on_the_band():
-    f0, bw = fit_notch(2, 2400.0, DT, (), (1150.0, 1250.0), 0.3)
+    f0, bw = fit_notch(2, 2400.0, (), (1150.0, 1250.0), 0.3, dt=DT)
     w = 2 * np.pi * np.linspace(1150.0, 1250.0, 501) * DT
-    q = np.abs(_freqz(q_forward_filter(2, 2400.0, DT, [(f0, bw)]), w)) ** 2
+    q = np.abs(_freqz(q_forward_filter(2, 2400.0, [(f0, bw)], dt=DT), w)) ** 2
     assert q.max() <= 0.3 + 1e-9
-    assert fit_notch(2, 2400.0, DT, (), (100.0, 4000.0), 0.3) is None   # too wide
+    assert fit_notch(2, 2400.0, (), (100.0, 4000.0), 0.3, dt=DT) is None   # too wide
 
 
 def _lag():
@@ -167,7 +167,7 @@ def test_scenario_notch_keys_are_checked_and_build_the_notched_filter():
     sc = parse_generic({**base, "law": {"type": "q-filtered", "taps": [0.5],
                                         "q_cutoff": 2000.0, "q_order": 2,
                                         "q_notches": [[1200.0, 60.0]]}})
-    ref = q_forward_filter(2, 2000.0, DT, [(1200.0, 60.0)])
+    ref = q_forward_filter(2, 2000.0, [(1200.0, 60.0)], dt=DT)
     w = np.linspace(0.0, np.pi, 4001)
     assert np.allclose(_freqz(q_system(sc), w), _freqz(ref, w), atol=1e-13)
     ok = parse_generic({**base, "law": {"type": "p", "kp": 0.5},

@@ -217,7 +217,8 @@ def pi_filter(kp: float, ki: float, N: int, dt: float, *,
     return lti_filter(pi_system(kp, ki, dt, method=method), N)
 
 
-def notch_section(freq_hz: float, width_hz: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def notch_section(freq_hz: float, width_hz: float, *, dt: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """A second-order digital notch ``H`` at ``freq_hz`` with 3 dB width ``width_hz``.
 
     ``H = (1 + A) / 2`` with ``A`` a second-order all-pass (``scipy.signal.iirnotch``):
@@ -246,7 +247,7 @@ def notch_section(freq_hz: float, width_hz: float, dt: float) -> tuple[np.ndarra
     --------
     >>> import numpy as np, scipy.signal as sig
     >>> from liftedilc.laws.filters import notch_section
-    >>> b, a = notch_section(600.0, 50.0, 1e-4)
+    >>> b, a = notch_section(600.0, 50.0, dt=1e-4)
     >>> _, h = sig.freqz(b, a, worN=[0.0, 2 * np.pi * 600.0 * 1e-4])
     >>> np.round(np.abs(h), 12)
     array([1., 0.])
@@ -271,7 +272,7 @@ def _notch_list(notches) -> tuple[tuple[float, float], ...]:
     return tuple(out)
 
 
-def q_forward_filter(order: int, cutoff_hz: float, dt: float, notches=()
+def q_forward_filter(order: int, cutoff_hz: float, notches=(), *, dt: float
                      ) -> ct.TransferFunction:
     """The forward filter ``F`` of a Q-filter: Butterworth low-pass times notches.
 
@@ -307,7 +308,7 @@ def q_forward_filter(order: int, cutoff_hz: float, dt: float, notches=()
     --------
     >>> import numpy as np
     >>> from liftedilc.laws.filters import q_forward_filter
-    >>> F = q_forward_filter(2, 1000.0, 1e-4, notches=[(600.0, 50.0)])
+    >>> F = q_forward_filter(2, 1000.0, [(600.0, 50.0)], dt=1e-4)
     >>> F.dt, len(F.poles()), round(float(abs(F(np.exp(2j * np.pi * 600.0 * 1e-4)))), 12)
     (0.0001, 4, 0.0)
     """
@@ -319,7 +320,7 @@ def q_forward_filter(order: int, cutoff_hz: float, dt: float, notches=()
                              f"got {fc:g}")
     b, a = sig.butter(order, fc, fs=1.0 / dt)
     for f0, bw in _notch_list(notches):
-        bn, an = notch_section(f0, bw, dt)
+        bn, an = notch_section(f0, bw, dt=dt)
         b, a = np.convolve(b, bn), np.convolve(a, an)
     return ct.tf(b, a, dt)
 
@@ -380,8 +381,8 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
                                  f"{system!r}")
         if dt is None:
             raise SampleTimeError("a Butterworth Q-filter needs dt=")
-        Ft = q_forward_filter(system[0], system[1], dt,
-                              system[2] if len(system) == 3 else ())
+        Ft = q_forward_filter(system[0], system[1],
+                              system[2] if len(system) == 3 else (), dt=dt)
         num, den = (np.ravel(v) for v in ct.tfdata(Ft)[:2])
         A, B, C, D = sig.tf2ss(num, den)
         system = ct.ss(A, B, C, D, Ft.dt)

@@ -240,7 +240,7 @@ def q_system(sc: GenericScenario):
         raise ScenarioError(f"{sc.source}: [law] q_notches = {sc.law['q_notches']!r}: every "
                             f"notch must lie below the Nyquist frequency {0.5 / sc.dt:g} Hz")
     # Butterworth times the notches: the one construction the synthesis also uses.
-    return q_forward_filter(order, fc, sc.dt, notches)
+    return q_forward_filter(order, fc, notches, dt=sc.dt)
 
 
 def _impulse_operator(sc: GenericScenario, n_in: int):

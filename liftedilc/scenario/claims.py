@@ -380,8 +380,8 @@ def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
     sc = law_scenario(filt, where)
     disc = _discrete_map(sc)
     unc = uncertainty_models(SimpleNamespace(scenario=sc))
-    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], law["dt"],
-                                   [tuple(n) for n in law.get("q_notches", ())])
+    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], dt=law["dt"],
+                                   notches=[tuple(n) for n in law.get("q_notches", ())])
     chk = robust_condition(disc, qf, (np.asarray(law["taps"], float), int(law["lead"])), unc,
                            dt=law["dt"], margins=False,
                            decide=bool(robust.get("recompute", {}).get("decide", True)))

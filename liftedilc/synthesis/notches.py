@@ -106,7 +106,7 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
                                              np.r_[idx[cut], idx[-1]], strict=True)]
 
 
-def q_abs(order: int, cutoff_hz: float, dt: float, notches, omega) -> np.ndarray:
+def q_abs(order: int, cutoff_hz: float, notches, omega, *, dt: float) -> np.ndarray:
     """``|Q(e^{jw})| = |F|^2`` of the zero-phase filter with ``notches``, exactly.
 
     Examples
@@ -114,16 +114,16 @@ def q_abs(order: int, cutoff_hz: float, dt: float, notches, omega) -> np.ndarray
     >>> import numpy as np
     >>> from liftedilc.synthesis.notches import q_abs
     >>> w = 2 * np.pi * np.array([0.0, 600.0]) * 1e-4
-    >>> np.round(q_abs(2, 1000.0, 1e-4, [(600.0, 50.0)], w), 12)
+    >>> np.round(q_abs(2, 1000.0, [(600.0, 50.0)], w, dt=1e-4), 12)
     array([1., 0.])
     """
-    F = q_forward_filter(order, cutoff_hz, dt, notches)
+    F = q_forward_filter(order, cutoff_hz, notches, dt=dt)
     num, den = (np.ravel(v) for v in (F.num[0][0], F.den[0][0]))
     _, h = sig.freqz(num, den, worN=np.asarray(omega, dtype=float))
     return np.abs(h) ** 2
 
 
-def fit_notch(order: int, cutoff_hz: float, dt: float, notches, band_hz, limit: float
+def fit_notch(order: int, cutoff_hz: float, notches, band_hz, limit: float, *, dt: float
               ) -> tuple[float, float] | None:
     """The narrowest notch centred on ``band_hz`` with ``|Q| <= limit`` on the band.
 
@@ -141,9 +141,9 @@ def fit_notch(order: int, cutoff_hz: float, dt: float, notches, band_hz, limit: 
     --------
     >>> from liftedilc.synthesis.notches import fit_notch, q_abs
     >>> import numpy as np
-    >>> f0, bw = fit_notch(2, 1000.0, 1e-4, (), (580.0, 620.0), 0.2)
+    >>> f0, bw = fit_notch(2, 1000.0, (), (580.0, 620.0), 0.2, dt=1e-4)
     >>> w = 2 * np.pi * np.linspace(580.0, 620.0, 9) * 1e-4
-    >>> bool(q_abs(2, 1000.0, 1e-4, [(f0, bw)], w).max() <= 0.2), round(f0, 6)
+    >>> bool(q_abs(2, 1000.0, [(f0, bw)], w, dt=1e-4).max() <= 0.2), round(f0, 6)
     (True, 600.0)
     """
     lo, hi = float(band_hz[0]), float(band_hz[1])
@@ -155,7 +155,7 @@ def fit_notch(order: int, cutoff_hz: float, dt: float, notches, band_hz, limit: 
     notches = list(notches)
 
     def ok(width: float) -> bool:
-        return bool(q_abs(order, cutoff_hz, dt, notches + [(f0, width)], om).max() <= limit)
+        return bool(q_abs(order, cutoff_hz, notches + [(f0, width)], om, dt=dt).max() <= limit)
 
     w_lo = max(hi - lo, NOTCH_MIN_RELATIVE_WIDTH * f0)
     w_hi = min(NOTCH_MAX_RELATIVE_WIDTH * f0, 1.9 * (nyq - f0))
@@ -174,7 +174,7 @@ def fit_notch(order: int, cutoff_hz: float, dt: float, notches, band_hz, limit: 
     return f0, float(w_hi)
 
 
-def stated_notches(order: int, cutoff_hz: float, dt: float, bands_hz, depth: float
+def stated_notches(order: int, cutoff_hz: float, bands_hz, depth: float, *, dt: float
                    ) -> tuple[list, str]:
     """Notches for the stated bands (``|Q| <= depth`` on each); ``(notches, reason)``.
 
@@ -184,16 +184,16 @@ def stated_notches(order: int, cutoff_hz: float, dt: float, bands_hz, depth: flo
     Examples
     --------
     >>> from liftedilc.synthesis.notches import stated_notches
-    >>> notches, why = stated_notches(2, 2000.0, 1e-4, [(1100.0, 1300.0)], 0.1)
+    >>> notches, why = stated_notches(2, 2000.0, [(1100.0, 1300.0)], 0.1, dt=1e-4)
     >>> len(notches), why, round(notches[0][0], 6)
     (1, '', 1200.0)
     """
     out: list = []
     for lo, hi in bands_hz:
         om = 2 * np.pi * np.linspace(lo, hi, NOTCH_BAND_POINTS) * dt
-        if q_abs(order, cutoff_hz, dt, out, om).max() <= depth:
+        if q_abs(order, cutoff_hz, out, om, dt=dt).max() <= depth:
             continue
-        n = fit_notch(order, cutoff_hz, dt, out, (lo, hi), depth)
+        n = fit_notch(order, cutoff_hz, out, (lo, hi), depth, dt=dt)
         if n is None:
             return out, (f"the stated band {lo:g}-{hi:g} Hz cannot be notched to |Q| <= "
                          f"{depth:g} by one notch (width at most "
@@ -202,8 +202,8 @@ def stated_notches(order: int, cutoff_hz: float, dt: float, bands_hz, depth: flo
     return out, ""
 
 
-def planned_notches(order: int, cutoff_hz: float, dt: float, notches, omega, floor,
-                    margin: float, labels=None) -> tuple[list, list[str]]:
+def planned_notches(order: int, cutoff_hz: float, notches, omega, floor, margin: float,
+                    labels=None, *, dt: float) -> tuple[list, list[str]]:
     """Notches where ``|Q| phi > margin`` on a band inside the pass band.
 
     Parameters
@@ -225,7 +225,7 @@ def planned_notches(order: int, cutoff_hz: float, dt: float, notches, omega, flo
     """
     omega, floor = np.asarray(omega, float), np.asarray(floor, float)
     new, notes = [], []
-    qa = q_abs(order, cutoff_hz, dt, notches, omega)
+    qa = q_abs(order, cutoff_hz, notches, omega, dt=dt)
     for a, b in runs(qa * floor > margin):
         a0, b0 = max(a - 1, 0), min(b + 1, omega.size - 1)
         lo, hi = (omega[a0] / (2 * np.pi * dt), omega[b0] / (2 * np.pi * dt))
@@ -240,7 +240,7 @@ def planned_notches(order: int, cutoff_hz: float, dt: float, notches, omega, flo
                          f"{MAX_AUTO_NOTCHES} bands")
             continue
         limit = NOTCH_LEVEL * margin / float(floor[a:b + 1].max())
-        n = fit_notch(order, cutoff_hz, dt, list(notches) + new, (lo, hi), limit)
+        n = fit_notch(order, cutoff_hz, list(notches) + new, (lo, hi), limit, dt=dt)
         if n is None:
             notes.append(f"{lo:.6g}-{hi:.6g} Hz (contraction floor{who}): no single notch "
                          f"reaches |Q| <= {limit:.3g}")

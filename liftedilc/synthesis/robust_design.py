@@ -128,7 +128,7 @@ MEMBERS_PER_ROUND = 3
 WINDOW_MEMBERS = 2
 
 
-def zero_phase_butterworth(order: int, cutoff_hz: float, dt: float, notches=()
+def zero_phase_butterworth(order: int, cutoff_hz: float, dt: float, *, notches=()
                            ) -> tuple[ct.TransferFunction, Factor]:
     """The forward filter ``F`` and the zero-phase ``Q = |F|^2`` as a Factor.
 
@@ -141,7 +141,7 @@ def zero_phase_butterworth(order: int, cutoff_hz: float, dt: float, notches=()
     if fc >= 0.5 / dt:
         raise ParameterError(f"cutoff_hz must be below the Nyquist frequency {0.5 / dt:g} Hz, "
                              f"got {fc:g}")
-    F = q_forward_filter(order, fc, dt, notches)
+    F = q_forward_filter(order, fc, notches, dt=dt)
     f = factor(F)
     rev = Factor(f.c[::-1].copy(), f.c.size - 1, f.tail)
     return F, multiply(f, rev)
@@ -515,7 +515,7 @@ def _notch_bands(bands, dt: float) -> tuple:
 
 def _candidate(ctx: _Context, fc: float, notches=()):
     t0 = time.perf_counter()
-    F, qf = zero_phase_butterworth(ctx.q_order, fc, ctx.dt, notches)
+    F, qf = zero_phase_butterworth(ctx.q_order, fc, dt=ctx.dt, notches=notches)
     res = _exchange(ctx, fc, F, qf)
     if isinstance(res, TradeOffPoint):
         return None, res
@@ -631,20 +631,21 @@ def _planned(ctx: _Context, fc: float, notches: list) -> tuple[list, list]:
         who = np.where(fl > floor, i, who)
         floor = np.maximum(floor, fl)
     labels = _member_labels(ctx)
-    new, notes = planned_notches(ctx.q_order, fc, ctx.dt, notches, w, floor, ctx.margin,
-                                 [labels[i] for i in who])
+    new, notes = planned_notches(ctx.q_order, fc, notches, w, floor, ctx.margin,
+                                 [labels[i] for i in who], dt=ctx.dt)
     if ctx.frf is not None:
         om, g, W, r = ctx.frf
-        more, notes_f = planned_notches(ctx.q_order, fc, ctx.dt, notches + new, om,
+        more, notes_f = planned_notches(ctx.q_order, fc, notches + new, om,
                                         contraction_floor(g, W, r, ctx.max_gain),
-                                        ctx.margin, ["measured FRF"] * om.size)
+                                        ctx.margin, ["the measured FRF"] * om.size,
+                                        dt=ctx.dt)
         new, notes = new + more, notes + notes_f
     return new, notes
 
 
 def _diagnosis(ctx: _Context, fc: float, notches: list) -> tuple[str, tuple | None]:
     """Why the candidate fails, in words, and a notch that may cure it (or ``None``)."""
-    F, _ = zero_phase_butterworth(ctx.q_order, fc, ctx.dt, notches)
+    F, _ = zero_phase_butterworth(ctx.q_order, fc, dt=ctx.dt, notches=notches)
     omega = _initial_grid(ctx.grid, [r for _, r in ctx.plants], ctx.dt, ctx.band)
     n_delay = len(ctx.members) // len(ctx.plants)
     idx = list(range(len(ctx.members) if len(ctx.members) <= DIAGNOSE_MEMBERS else n_delay))
@@ -673,13 +674,14 @@ def _diagnosis(ctx: _Context, fc: float, notches: list) -> tuple[str, tuple | No
                        " (up to Nyquist: a lower cutoff must roll Q off)"), None
     q_run = _q_abs(F, grid[run[0]:run[1] + 1])
     limit = float(np.min(NOTCH_LEVEL * ctx.margin * q_run / f[run[0]:run[1] + 1]))
-    return text, fit_notch(ctx.q_order, fc, ctx.dt, notches, (lo, hi), limit)
+    return text, fit_notch(ctx.q_order, fc, notches, (lo, hi), limit, dt=ctx.dt)
 
 
 def _notched_candidate(ctx: _Context, fc: float):
     """One cutoff with its notches: the stated ones, the planned ones and (``auto_notch``)
     one more per failure, where the diagnostic finds the candidate limited."""
-    notches, why = stated_notches(ctx.q_order, fc, ctx.dt, ctx.notch_bands, ctx.notch_depth)
+    notches, why = stated_notches(ctx.q_order, fc, ctx.notch_bands, ctx.notch_depth,
+                                  dt=ctx.dt)
     if why:
         return None, TradeOffPoint(fc, False, math.inf, math.inf, math.inf, reason=why)
     notes = []
