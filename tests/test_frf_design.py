@@ -38,6 +38,8 @@ def _generator():
 
 @pytest.fixture(scope="module")
 def design():
+    # The one FRF design of the fast tier (about 3 s: two candidates, 1249 measured points,
+    # the certificate at N = 500); every exact-plant check below reuses it.
     gen = _generator()
     om, resp, rad = read_frf(EXAMPLES / "data" / "frf_mode.csv", gen.DT, "1", None)
     d = synthesize_robust_filter(gen.rigid(), dt=gen.DT, causal_taps=8, lead=1,
