@@ -299,10 +299,13 @@ def tradeoff_lines(files) -> list[str]:
         return []
     chosen = rec.get("Q", {}).get("cutoff_hz")
     rows = [["cutoff [Hz]", "robust", "bound", "band rate", "converged error", ""]]
+    def num(x, fmt):
+        return "-" if x is None else fmt(x)      # a refused candidate has no figures
+
     for t in points:
         rows.append([f"{t['cutoff_hz']:g}", "yes" if t["feasible"] else "no",
-                     _bound(t["robust_upper"]), f"{t['band_rate']:.4g}",
-                     f"{t['converged_error']:.4g}",
+                     num(t["robust_upper"], _bound), num(t["band_rate"], "{:.4g}".format),
+                     num(t["converged_error"], "{:.4g}".format),
                      "<- chosen" if t["cutoff_hz"] == chosen else t.get("reason", "")[:50]])
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
     return ["candidates (Q cutoff; robust bound sup_w |Q|(|1 - G L| + ...), per-frequency "
@@ -311,9 +314,23 @@ def tradeoff_lines(files) -> list[str]:
         + (f"  {r[5]}" if r[5] else "") for r in rows]
 
 
+def design_lines(files) -> list[str]:
+    """The chosen design's notches and what limits it, in words (from filter.json)."""
+    import json
+
+    path = next((Path(p) for p in files if Path(p).name == "filter.json"), None)
+    if path is None:
+        return []
+    rec = json.loads(path.read_text(encoding="utf-8"))
+    notches = (rec.get("Q") or {}).get("notches") or []
+    out = (["Q notches: " + ", ".join(f"{f:.6g} Hz (width {w:.4g} Hz)" for f, w in notches)]
+           if notches else [])
+    return out + ([f"the design is {rec['limiting']}"] if rec.get("limiting") else [])
+
+
 def _print_verdicts(files, out) -> int:
     _print_written(files, out)
-    table = tradeoff_lines(files)
+    table = tradeoff_lines(files) + design_lines(files)
     if table:
         print("\n".join(table))
     lines, ok = verdict_lines(files)
