@@ -62,7 +62,7 @@ def _timed(fn, *args, **kwargs):
 
 
 def main() -> None:
-    loop = inner_loop(amb_linear_model(), amb_feedback(), 1e-5)
+    loop = inner_loop(amb_linear_model(), amb_feedback(), dt=1e-5)
     print(f"{'N':>8} {'reference':>22} {'t_ref [s]':>10} {'t_sweep [s]':>11} {'ratio':>7} "
           f"{'rel. diff':>10}")
     for N in (2000, 4000, 100_000, 1_000_000):

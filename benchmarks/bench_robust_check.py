@@ -82,7 +82,7 @@ def _values(p, M):
 
 def naive(plant, qf, taps, lead, unc, M: int):
     R._FACTOR_CACHE.clear()
-    plants, delays, weight, _, _ = R._members(plant, unc, DT)
+    plants, delays, weight, _, _ = R._members(plant, unc, dt=DT)
     lf = R.factor((taps, lead))
     ups, lows = [], []
     for _, p in plants:

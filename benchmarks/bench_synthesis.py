@@ -39,7 +39,7 @@ TS = 1e-5
 
 def closed_loop(params, controller) -> ct.StateSpace:
     """Voltage added after the controller (ILC input w) to displacement y."""
-    loop = inner_loop(amb_linear_model(params), controller, TS)
+    loop = inner_loop(amb_linear_model(params), controller, dt=TS)
     return loop.system[0, 1]
 
 
@@ -62,7 +62,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="skip the naive full-grid SOCP")
     args = ap.parse_args()
 
-    controller = amb_feedback(AMB_DEFAULT, TS)
+    controller = amb_feedback(AMB_DEFAULT, dt=TS)
     nominal = closed_loop(AMB_DEFAULT, controller)
     design = [nominal] + plant_set(controller, [0.9, 1.1], [1.0]) + \
         plant_set(controller, [1.0], [0.8, 1.2])

@@ -51,11 +51,11 @@ def output_dir() -> Path:
 def build_schemes():
     """The physical composite scheme and its classical twin."""
     feedback = amb.amb_feedback(dt=DT)  # all five closed-loop poles near -2000 1/s
-    probe = amb.amb_scheme(li.current_iteration_law(None, None, N, DT), dt=DT,
+    probe = amb.amb_scheme(li.current_iteration_law(None, None, N, dt=DT), dt=DT,
                           feedback=feedback, name="probe")
     Gc = probe.trial_map().maps.H.to_dense()  # setpoint -> displacement, loop closed
     Q = np.linalg.solve(Gc.T @ Gc + BETA * np.eye(N), Gc.T)  # never G^-1
-    law = li.current_iteration_law(None, Q, N, DT)  # P = 0: no current-trial term
+    law = li.current_iteration_law(None, Q, N, dt=DT)  # P = 0: no current-trial term
     composite = amb.amb_scheme(law, dt=DT, feedback=feedback, observer=amb.amb_eso(dt=DT),
                               compensation=amb.amb_compensation_gain("filtered", dt=DT),
                               name="composite ESO-ILC")

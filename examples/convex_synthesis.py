@@ -64,7 +64,7 @@ def residual(design, system, omega):
 def main() -> None:
     out = output_dir()
     print(f"plant 1/(s+1)^3, ZOH at dt = {DT} s; sampling zeros "
-          + ", ".join(f"{z.real:.4f}" for z in li.sampling_zeros(plant(), DT)))
+          + ", ".join(f"{z.real:.4f}" for z in li.sampling_zeros(plant(), dt=DT)))
 
     # 1. causal only
     with warnings.catch_warnings(record=True) as caught:

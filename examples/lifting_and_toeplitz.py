@@ -70,7 +70,7 @@ def main() -> None:
     t = dt * np.arange(N + 1)
     u = np.sin(2 * np.pi * 1.5 * t[:N]) * (t[:N] < 1.2)
     y_lift = G @ u
-    sysd = discretize(plant, dt)
+    sysd = discretize(plant, dt=dt)
     resp = ct.forced_response(sysd, T=t, U=np.append(u, 0.0))
     y_sim = np.asarray(resp.outputs)[G.shift:G.shift + N]
     err = np.max(np.abs(y_lift - y_sim)) / np.max(np.abs(y_sim))

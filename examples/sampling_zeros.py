@@ -50,10 +50,10 @@ def main() -> None:
     limit = np.sort(np.roots([1.0, 4.0, 1.0]))
     print(f"1. roots of z^2 + 4z + 1: {limit[0]:.4f}, {limit[1]:.4f}")
     dts = np.logspace(-4, 0, 9)
-    zeros_plant = np.array([li.sampling_zeros(plant, dt).real for dt in dts])
+    zeros_plant = np.array([li.sampling_zeros(plant, dt=dt).real for dt in dts])
     for dt, z in zip(dts[::2], zeros_plant[::2], strict=True):
         print(f"   1/(s+1)^3, dt = {dt:7.1e} s: sampling zeros {z[0]:.4f}, {z[1]:.4f}")
-    z_amb = li.sampling_zeros(bearing, 1e-5, input_indices=0).real
+    z_amb = li.sampling_zeros(bearing, dt=1e-5, input_indices=0).real
     print(f"   AMB voltage -> x, dt = 1e-5 s: sampling zeros {z_amb[0]:.4f}, {z_amb[1]:.4f}")
 
     # 2. sigma_min(G) and cond(G) against N: dense SVD against the exact Toeplitz inverse.
@@ -75,7 +75,7 @@ def main() -> None:
     rate = np.exp(np.polyfit(Ns[-6:], np.log(inv_norm[-6:]), 1)[0])
     print(f"2. cond(G) for 1/(s+1)^3 at dt = {dt}: N = {Ns[2]}: {cond_inv[2]:.2e}, "
           f"N = {Ns[-1]}: {cond_inv[-1]:.2e}; 1/sigma_min grows by {rate:.3f} per sample "
-          f"(|z0| = {abs(li.sampling_zeros(plant, dt)[0]):.3f})")
+          f"(|z0| = {abs(li.sampling_zeros(plant, dt=dt)[0]):.3f})")
     print(f"   dense SVD says cond = {cond_svd[-1]:.1e} at N = {Ns[-1]}: it saturates near "
           "1/eps, the inverse does not")
 
@@ -106,7 +106,7 @@ def main() -> None:
     taps = np.linalg.lstsq(weight[:, None] * H, weight * delta, rcond=None)[0]
     L = li.CausalToeplitz(np.concatenate([taps, np.zeros(N - n_taps)]))
     T = li.CausalToeplitz.identity(N) - G @ L
-    z0 = li.sampling_zeros(plant, dt)[0].real
+    z0 = li.sampling_zeros(plant, dt=dt)[0].real
     w = (1.0 / z0) ** np.arange(N)  # the geometric sequence of the zero outside the circle
     ratio = np.linalg.norm(T.rmatvec(w)) / np.linalg.norm(w)
     norm2 = np.linalg.norm(T.to_dense(), 2)

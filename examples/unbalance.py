@@ -61,7 +61,7 @@ def main() -> None:
     law = ub.load_law(LAW, N_IN)
     model = ub.unbalance_model(law)
     sync = ub.unbalance_disturbance(ub.rad_per_s(ub.UNBALANCE_RPM))
-    print(f"rotor at {ub.UNBALANCE_RPM:g} rpm: {sync.samples_per_period(DT):g} samples per "
+    print(f"rotor at {ub.UNBALANCE_RPM:g} rpm: {sync.samples_per_period(dt=DT):g} samples per "
           f"revolution, unbalance force {sync.amplitude:.4g} N (1 um)")
 
     # 1. Synchronized, no reset, on the nonlinear bearing (one RK4 step per sample).
@@ -74,7 +74,7 @@ def main() -> None:
           f"{learn.peak_current.max() * 1e3:.3g} mA")
 
     # 2. The same law on the reset model (every revolution from rest; linear, lifted).
-    w = [sync.trial(k, N_IN, DT, 2) for k in range(REVS + 1)]
+    w = [sync.trial(k, N_IN, dt=DT, q=2) for k in range(REVS + 1)]
     reset = simulate_noreset(model, None, lambda k: w[0], REVS, reset=True)
     noreset = simulate_noreset(model, None, lambda k: w[k], REVS)
 
@@ -83,7 +83,7 @@ def main() -> None:
     res = converged_error(model, fast, trials=REVS, tail=5)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NotTrialPeriodicWarning)
-        check_trial_periodic(fast, N_IN, DT, result=res)
+        check_trial_periodic(fast, N_IN, dt=DT, result=res)
     for c in caught:
         print(f"warning: {c.message}")
     print(f"unsynchronized: {res.describe()}")

@@ -50,7 +50,7 @@ _EXIT_TEXT = """exit status:
      member and frequency are named; nothing is written)"""
 
 
-def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
+def amb_summary(N: int = 1000, *, dt: float = 1e-5) -> str:
     """Text summary of the lifted AMB default preset."""
     # Imported here, not at the top: ``liftedilc --help`` must not load numpy or control.
     import numpy as np
@@ -67,7 +67,7 @@ def amb_summary(N: int = 1000, dt: float = 1e-5) -> str:
         f"  relative degree: voltage {continuous_relative_degree(sys_, input_indices=0)}, "
         f"force {continuous_relative_degree(sys_, input_indices=1)} (continuous)",
         f"  sampled at Ts = {dt:g} s (ZOH): shift r = {G.shift}, sampling zeros "
-        + ", ".join(f"{z.real:.4f}" for z in sampling_zeros(sys_, dt, input_indices=0)),
+        + ", ".join(f"{z.real:.4f}" for z in sampling_zeros(sys_, dt=dt, input_indices=0)),
         "  first Markov parameters [m/V]: " + ", ".join(f"{h:.4e}" for h in G.column[:4]),
     ]
     n_small = min(N, 60)

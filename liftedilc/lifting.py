@@ -115,7 +115,7 @@ def _mimo_tf_to_ss(system: ct.TransferFunction, name: str) -> ct.StateSpace:
     return ct.ss(A, B, C, D, system.dt)
 
 
-def discretize(system, dt: float | None = None, method: str = "zoh") -> ct.StateSpace:
+def discretize(system, *, dt: float | None = None, method: str = "zoh") -> ct.StateSpace:
     """Return a discrete-time ``control.StateSpace`` for ``system``.
 
     Continuous systems are sampled with :func:`control.sample_system` (``method``, ZOH by
@@ -218,7 +218,7 @@ def sampled_markov_parameters(system, n: int, *, dt: float | None = None,
     array([0.   , 1.   , 0.5  , 0.25])
     """
     n = as_int(n, "n", minimum=1)
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices)
+    sysd = siso_channel(discretize(system, dt=dt, method=method), input_indices, output_indices)
     return _realization(sysd).markov(n)
 
 
@@ -235,7 +235,7 @@ def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
     >>> relative_degree(ct.tf([1], [1, 2, 1]), dt=0.01)  # ZOH: r = 1 for any strictly proper plant
     1
     """
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices)
+    sysd = siso_channel(discretize(system, dt=dt, method=method), input_indices, output_indices)
     real = _realization(sysd)
     h = real.markov(2 * real.order + 2)
     return _detect_block_shift(h[:, None, None], real.order,
@@ -271,7 +271,7 @@ def continuous_relative_degree(system, *, input_indices: int | None = None,
                               f"(C A^k B = 0 for k = 0..{A.shape[0] - 1})")
 
 
-def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
+def sampling_zeros(system, *, dt: float | None = None, method: str = "zoh",
                    input_indices: int | None = None, output_indices: int | None = None
                    ) -> np.ndarray:
     """Finite zeros of the sampled SISO system, sorted by real part (most negative first).
@@ -281,7 +281,7 @@ def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
     """
     from liftedilc.operators.statespace import invariant_zeros
 
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices)
+    sysd = siso_channel(discretize(system, dt=dt, method=method), input_indices, output_indices)
     z = invariant_zeros(_realization(sysd))
     return z[np.argsort(z.real)]
 
@@ -376,7 +376,7 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     """
     N = as_int(N, "N", minimum=1)
     markov_rtol = as_positive(markov_rtol, "markov_rtol")
-    sysd = discretize(system, dt, method)
+    sysd = discretize(system, dt=dt, method=method)
     if (sysd.ninputs > 1 or sysd.noutputs > 1) and input_indices is None \
             and output_indices is None:
         return lift_block(sysd, N, shift=shift, markov_rtol=markov_rtol, _stacklevel=5)
@@ -535,7 +535,7 @@ def lift_block(system, N: int, *, dt: float | None = None, method: str = "zoh",
     """
     N = as_int(N, "N", minimum=1)
     markov_rtol = as_positive(markov_rtol, "markov_rtol")
-    sysd = discretize(system, dt, method)
+    sysd = discretize(system, dt=dt, method=method)
     H, chans, shift, channel_shifts = _lift_channels(sysd, N, shift, markov_rtol,
                                                      stacklevel=_stacklevel)
     real = shifted_block(block_realization(sysd.A, sysd.B, sysd.C, sysd.D), shift)
@@ -564,7 +564,7 @@ def lift_siso(system, N: int, *, dt: float | None = None, method: str = "zoh",
     """
     if input_indices is None and output_indices is None \
             and not ({"input", "output"} & set(kwargs)):
-        sysd = discretize(system, dt, method)
+        sysd = discretize(system, dt=dt, method=method)
         if sysd.ninputs > 1 or sysd.noutputs > 1:
             siso_channel(sysd)  # raises NotSISOError naming the missing channel
     return lift(system, N, dt=dt, method=method, input_indices=input_indices,

@@ -36,7 +36,7 @@ map's stability check (:mod:`liftedilc.trialmap`) and the time-domain simulation
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 
 import control as ct
 import numpy as np
@@ -115,7 +115,7 @@ class FeedbackDesign:
     --------
     >>> from liftedilc import place_feedback
     >>> from liftedilc.apps.amb import amb_linear_model
-    >>> fb = place_feedback(amb_linear_model()[0, 0], 1e-5, wc=2000.0)
+    >>> fb = place_feedback(amb_linear_model()[0, 0], dt=1e-5, wc=2000.0)
     >>> fb.method, fb.discrete.dt, len(fb.target_poles)
     ('tustin', 1e-05, 5)
     >>> bool(fb.discrete_poles_s.real.max() < 0)
@@ -129,6 +129,7 @@ class FeedbackDesign:
     target_poles: np.ndarray
     continuous_poles: np.ndarray
     discrete_poles: np.ndarray
+    _: KW_ONLY
     dt: float
     method: str
 
@@ -153,7 +154,7 @@ def _continuous_siso(plant, name: str) -> ct.StateSpace:
     return plant
 
 
-def place_feedback(plant, dt: float, *, poles=None, wc: float | None = None,
+def place_feedback(plant, *, dt: float, poles=None, wc: float | None = None,
                    method: str = "tustin") -> FeedbackDesign:
     """Design ``K(s)`` of order ``n - 1`` placing all ``2n - 1`` closed-loop poles.
 
@@ -200,7 +201,7 @@ def place_feedback(plant, dt: float, *, poles=None, wc: float | None = None,
     --------
     >>> from liftedilc import place_feedback
     >>> from liftedilc.apps.amb import amb_linear_model
-    >>> fb = place_feedback(amb_linear_model()[0, 0], 1e-5, wc=2000.0)
+    >>> fb = place_feedback(amb_linear_model()[0, 0], dt=1e-5, wc=2000.0)
     >>> [float(f"{c:.4e}") for c in fb.q], [float(f"{c:.4e}") for c in fb.p]
     ([19368000.0, 20461000000.0, 8296700000000.0], [9892.9, 38941000.0])
     """
@@ -253,11 +254,11 @@ def place_feedback(plant, dt: float, *, poles=None, wc: float | None = None,
     Kss = ct.ss(K) if m > 0 else ct.ss([], [], [], q[-1])
     cont_poles = ct.feedback(sys * Kss).poles()
     Kd = ct.c2d(Kss, dt, method) if m > 0 else ct.ss([], [], [], q[-1], dt)
-    disc_poles = _discrete_loop_poles(discretize(sys, dt), Kd)
+    disc_poles = _discrete_loop_poles(discretize(sys, dt=dt), Kd)
     design = FeedbackDesign(controller=K, discrete=Kd, q=q, p=p, target_poles=target,
                             continuous_poles=np.sort_complex(cont_poles),
                             discrete_poles=np.sort_complex(disc_poles), dt=dt, method=method)
-    check_stable(disc_poles, dt, "discrete inner loop (ZOH plant, "
+    check_stable(disc_poles, dt=dt, what="discrete inner loop (ZOH plant, "
                  f"{method} controller)")
     return design
 
@@ -272,7 +273,7 @@ def _markov(sub: ct.StateSpace, n: int) -> np.ndarray:
     return markov_parameters(sub.A, sub.B, sub.C, float(sub.D.item()), n)
 
 
-def check_stable(poles, dt: float, what: str, *, tol: float = STABILITY_TOL) -> None:
+def check_stable(poles, *, dt: float, what: str, tol: float = STABILITY_TOL) -> None:
     """Raise :class:`UnstableLoopError` if a discrete pole has ``|z| >= 1 - tol``.
 
     Parameters
@@ -296,8 +297,8 @@ def check_stable(poles, dt: float, what: str, *, tol: float = STABILITY_TOL) -> 
     Examples
     --------
     >>> from liftedilc.loops import check_stable
-    >>> check_stable([0.5, 0.9 + 0.1j, 0.9 - 0.1j], 1e-3, "demo loop")
-    >>> check_stable([0.5, 1.01], 1e-3, "demo loop")
+    >>> check_stable([0.5, 0.9 + 0.1j, 0.9 - 0.1j], dt=1e-3, what="demo loop")
+    >>> check_stable([0.5, 1.01], dt=1e-3, what="demo loop")
     Traceback (most recent call last):
     ...
     liftedilc.errors.UnstableLoopError: demo loop is unstable: poles z = 1.01... (|z| >= 1), ...
@@ -362,7 +363,7 @@ class ClosedLoopMaps:
     --------
     >>> from liftedilc import inner_loop
     >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
-    >>> maps = inner_loop(amb_linear_model(), amb_feedback(), 1e-5).maps(20)
+    >>> maps = inner_loop(amb_linear_model(), amb_feedback(), dt=1e-5).maps(20)
     >>> maps.y_input.shape, maps.y_input.shift, maps.u_input.shift
     ((20, 20), 1, 0)
     """
@@ -397,7 +398,7 @@ class InnerLoop:
     --------
     >>> from liftedilc import inner_loop
     >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
-    >>> loop = inner_loop(amb_linear_model(), amb_feedback(), 1e-5)
+    >>> loop = inner_loop(amb_linear_model(), amb_feedback(), dt=1e-5)
     >>> loop.dt, loop.system.ninputs, loop.system.noutputs, len(loop.poles)
     (1e-05, 3, 2, 5)
     """
@@ -405,6 +406,7 @@ class InnerLoop:
     plant: ct.StateSpace
     controller: ct.StateSpace | None
     system: ct.StateSpace
+    _: KW_ONLY
     dt: float
 
     @property
@@ -428,7 +430,7 @@ class InnerLoop:
             u_input=channel(1, 1, 0), u_disturbance=channel(2, 1, 0))
 
 
-def inner_loop(plant, controller=None, dt: float | None = None, *,
+def inner_loop(plant, controller=None, *, dt: float | None = None,
                check: bool = True) -> InnerLoop:
     """Close the discrete loop ``v = K(rho - y) + w`` around ``plant``.
 
@@ -469,7 +471,7 @@ def inner_loop(plant, controller=None, dt: float | None = None, *,
     >>> import numpy as np
     >>> from liftedilc import inner_loop
     >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
-    >>> loop = inner_loop(amb_linear_model(), amb_feedback(), 1e-5)
+    >>> loop = inner_loop(amb_linear_model(), amb_feedback(), dt=1e-5)
     >>> bool(np.max(np.abs(loop.poles)) < 1)
     True
     """
@@ -481,7 +483,7 @@ def inner_loop(plant, controller=None, dt: float | None = None, *,
         raise NotSISOError(f"plant must have one output, got {plant.noutputs}")
     if plant.ninputs not in (1, 2):
         raise NotSISOError(f"plant must have inputs [u] or [u, d], got {plant.ninputs} inputs")
-    pd = discretize(plant, dt)
+    pd = discretize(plant, dt=dt)
     dt = float(pd.dt)
     Kd = _controller_discrete(controller, dt)
     Ap, Cp = np.asarray(pd.A, float), np.asarray(pd.C, float)
@@ -492,7 +494,7 @@ def inner_loop(plant, controller=None, dt: float | None = None, *,
     A, B, C, D = _closed_loop_matrices(Ap, Bu, Bd, Cp, Kd)
     sys = ct.ss(A, B, C, D, dt, inputs=["rho", "w", "d"], outputs=["y", "v"])
     if check:
-        check_stable(np.linalg.eigvals(A), dt, "inner loop")
+        check_stable(np.linalg.eigvals(A), dt=dt, what="inner loop")
     return InnerLoop(plant=pd, controller=Kd, system=sys, dt=dt)
 
 
@@ -515,7 +517,7 @@ def _controller_discrete(controller, dt: float) -> ct.StateSpace | None:
         raise NotSISOError("controller must be SISO")
     if ct.isctime(controller, strict=True):
         return ct.c2d(controller, dt, "tustin")
-    return discretize(controller, dt)
+    return discretize(controller, dt=dt)
 
 
 def closed_loop_poles_s(loop: InnerLoop) -> np.ndarray:
@@ -537,7 +539,7 @@ def closed_loop_poles_s(loop: InnerLoop) -> np.ndarray:
     >>> from liftedilc import inner_loop
     >>> from liftedilc.loops import closed_loop_poles_s
     >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
-    >>> s = closed_loop_poles_s(inner_loop(amb_linear_model(), amb_feedback(), 1e-5))
+    >>> s = closed_loop_poles_s(inner_loop(amb_linear_model(), amb_feedback(), dt=1e-5))
     >>> len(s), bool(s.real.max() < -1000)
     (5, True)
     """
@@ -580,7 +582,7 @@ def is_composite(observer, compensation) -> bool:
         and compensation.kind != "none"
 
 
-def realtime_controller(dt: float, *, feedback=None, learning_filter=None, observer=None,
+def realtime_controller(*, dt: float, feedback=None, learning_filter=None, observer=None,
                         compensation=None, ilc_input: str = "setpoint") -> ct.StateSpace:
     """The discrete real-time controller: inputs ``[r, ff, y]``, outputs ``[v, u_ilc, d_hat]``.
 
@@ -620,7 +622,7 @@ def realtime_controller(dt: float, *, feedback=None, learning_filter=None, obser
     --------
     >>> from liftedilc.loops import realtime_controller
     >>> from liftedilc.apps.amb import amb_feedback
-    >>> ctrl = realtime_controller(1e-5, feedback=amb_feedback().discrete)
+    >>> ctrl = realtime_controller(dt=1e-5, feedback=amb_feedback().discrete)
     >>> ctrl.input_labels, ctrl.output_labels, ctrl.nstates
     (['r', 'ff', 'y'], ['v', 'u_ilc', 'd_hat'], 2)
     """
@@ -639,7 +641,7 @@ def realtime_controller(dt: float, *, feedback=None, learning_filter=None, obser
         else:
             blocks.append(ct.summing_junction(["r", "-y"], "eK", dt=dt))
             blocks.append(ct.summing_junction(["uK", "u_ilc", "ucomp"], "v", dt=dt))
-        blocks.append(_named(discretize(feedback, dt), ["eK"], ["uK"], dt))
+        blocks.append(_named(discretize(feedback, dt=dt), ["eK"], ["uK"], dt))
     else:
         blocks.append(ct.summing_junction(["u_ilc", "ucomp"], "v", dt=dt))
     if is_composite(observer, compensation):
@@ -656,7 +658,7 @@ def realtime_controller(dt: float, *, feedback=None, learning_filter=None, obser
                            dt=dt, check_unused=False)
 
 
-def plant_matrices(plant, dt: float):
+def plant_matrices(plant, *, dt: float):
     """ZOH matrices ``(A, B, C, D)`` of a plant with inputs ``[u]`` or ``[u, d]``.
 
     ``B`` and ``D`` always have two columns ``[u, d]``: a plant without a disturbance input
@@ -684,11 +686,11 @@ def plant_matrices(plant, dt: float):
     --------
     >>> from liftedilc.loops import plant_matrices
     >>> from liftedilc.apps.amb import amb_linear_model
-    >>> A, B, C, D = plant_matrices(amb_linear_model()[0, 0], 1e-5)
+    >>> A, B, C, D = plant_matrices(amb_linear_model()[0, 0], dt=1e-5)
     >>> A.shape, B.shape, C.shape, D.shape, float(abs(B[:, 1]).max())
     ((3, 3), (3, 2), (1, 3), (1, 2), 0.0)
     """
-    pd = discretize(plant, dt)
+    pd = discretize(plant, dt=dt)
     if pd.noutputs != 1 or pd.ninputs not in (1, 2):
         raise NotSISOError(f"plant must have inputs [u] or [u, d] and one output, got "
                            f"{pd.ninputs} inputs and {pd.noutputs} outputs")
@@ -699,7 +701,7 @@ def plant_matrices(plant, dt: float):
     return A, B, C, D
 
 
-def realtime_loop(plant, dt: float, *, feedback=None, learning_filter=None, observer=None,
+def realtime_loop(plant, *, dt: float, feedback=None, learning_filter=None, observer=None,
                   compensation=None, ilc_input: str = "setpoint") -> ct.StateSpace:
     """Controller and ZOH plant closed: inputs ``[r, ff, d]``, outputs ``[y, v, u_ilc, d_hat]``.
 
@@ -731,14 +733,14 @@ def realtime_loop(plant, dt: float, *, feedback=None, learning_filter=None, obse
     --------
     >>> from liftedilc.loops import realtime_loop
     >>> from liftedilc.apps.amb import amb_feedback, amb_linear_model
-    >>> sys = realtime_loop(amb_linear_model(), 1e-5, feedback=amb_feedback().discrete)
+    >>> sys = realtime_loop(amb_linear_model(), dt=1e-5, feedback=amb_feedback().discrete)
     >>> sys.input_labels, sys.output_labels, sys.nstates
     (['r', 'ff', 'd'], ['y', 'v', 'u_ilc', 'd_hat'], 5)
     """
-    ctrl = realtime_controller(dt, feedback=feedback, learning_filter=learning_filter,
+    ctrl = realtime_controller(dt=dt, feedback=feedback, learning_filter=learning_filter,
                                observer=observer, compensation=compensation,
                                ilc_input=ilc_input)
-    A, B, C, D = plant_matrices(plant, dt)
+    A, B, C, D = plant_matrices(plant, dt=dt)
     sysp = ct.ss(A, B, C, D, float(ctrl.dt), inputs=["v", "d"], outputs=["y"])
     return ct.interconnect([ctrl, sysp], inputs=["r", "ff", "d"],
                            outputs=["y", "v", "u_ilc", "d_hat"], dt=float(ctrl.dt))

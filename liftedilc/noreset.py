@@ -40,7 +40,7 @@ recursion); ``M`` is applied with the reset map's own matvec. With the state fix
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 
 import control as ct
 import numpy as np
@@ -173,6 +173,7 @@ class NoResetModel:
     O: np.ndarray  # noqa: E741 - the observability block of the docs
     Gamma: np.ndarray
     Gamma_w: np.ndarray
+    _: KW_ONLY
     dt: float
     Gw: tuple = field(default=())
 
@@ -322,7 +323,7 @@ def noreset_model(loop, law, *, input_index: int = 0, output_index: int = 0,
     A, B, Bw, C, dt = _loop_matrices(loop, input_index, output_index)
     n = A.shape[0]
     if check and n:
-        check_stable(np.linalg.eigvals(A), dt, "loop of the no-reset model")
+        check_stable(np.linalg.eigvals(A), dt=dt, what="loop of the no-reset model")
     N, n_in = as_int(law.N, "law.N", minimum=1), input_length(law)
     sys_u = ct.ss(A, B, C.reshape(1, n), 0.0, dt)
     G = lift(sys_u, n_in, shift=1)

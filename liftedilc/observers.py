@@ -39,7 +39,7 @@ states, the observer is exact: ``F_u + F_y G = 0``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 
 import control as ct
 import numpy as np
@@ -317,7 +317,7 @@ class ESO:
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> import numpy as np
     >>> from liftedilc import design_eso
-    >>> eso = design_eso(msd, 0.01, np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
+    >>> eso = design_eso(msd, dt=0.01, poles=np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
     >>> eso.order, eso.output, eso.system().input_labels
     (3, 'filtered', ['v', 'y'])
     >>> F_u, F_y = eso.lifted(50)
@@ -329,6 +329,7 @@ class ESO:
     Bd: np.ndarray
     C: np.ndarray
     L: np.ndarray
+    _: KW_ONLY
     dt: float
     output: str
     eigenvalues: np.ndarray
@@ -412,7 +413,7 @@ class LiftedObserver:
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> import numpy as np
     >>> from liftedilc import design_eso
-    >>> eso = design_eso(msd, 0.01, np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
+    >>> eso = design_eso(msd, dt=0.01, poles=np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
     >>> v, y = np.sin(0.1 * np.arange(40)), np.cos(0.1 * np.arange(1, 41))
     >>> y_time = np.concatenate([[0.0], y[:-1]])  # y(n) at the instant of v(n)
     >>> bool(np.allclose(eso.lifted(40).estimate(v, y), eso.run(v, y_time)))
@@ -438,7 +439,7 @@ def _sampled(aug: AugmentedPlant, dt: float):
     return E[:n, :n], E[:n, n:]
 
 
-def design_eso(plant, dt: float, poles, *, output: str = "filtered") -> ESO:
+def design_eso(plant, *, dt: float, poles, output: str = "filtered") -> ESO:
     """Discrete ESO by pole placement (distinct poles) on the ZOH-sampled augmented plant.
 
     Parameters
@@ -478,7 +479,7 @@ def design_eso(plant, dt: float, poles, *, output: str = "filtered") -> ESO:
     >>> import control as ct, numpy as np
     >>> from liftedilc import design_eso
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
-    >>> eso = design_eso(msd, 0.01, np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
+    >>> eso = design_eso(msd, dt=0.01, poles=np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
     >>> bool(np.abs(eso.eigenvalues).max() < 1)
     True
     """
@@ -508,7 +509,7 @@ def design_eso(plant, dt: float, poles, *, output: str = "filtered") -> ESO:
                eigenvalues=np.sort_complex(eig), augmented=aug)
 
 
-def eso_from_gain(L, plant, dt: float, *, domain: str = "discrete",
+def eso_from_gain(L, plant, *, dt: float, domain: str = "discrete",
                   output: str = "filtered") -> ESO:
     """An ESO with a user-given gain, validated.
 
@@ -557,8 +558,8 @@ def eso_from_gain(L, plant, dt: float, *, domain: str = "discrete",
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> import numpy as np
     >>> from liftedilc.observers import design_eso, eso_from_gain
-    >>> eso = design_eso(msd, 0.01, np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
-    >>> again = eso_from_gain(eso.L, msd, 0.01)
+    >>> eso = design_eso(msd, dt=0.01, poles=np.exp(-0.01 * np.array([20.0, 30.0, 40.0])))
+    >>> again = eso_from_gain(eso.L, msd, dt=0.01)
     >>> bool(np.allclose(again.eigenvalues, eso.eigenvalues))
     True
     """

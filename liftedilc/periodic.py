@@ -65,9 +65,9 @@ class PeriodicDisturbance:
     >>> import math
     >>> from liftedilc.periodic import PeriodicDisturbance
     >>> d = PeriodicDisturbance(1.0, 2 * math.pi * 50.0)
-    >>> d.samples_per_period(1e-5)
+    >>> d.samples_per_period(dt=1e-5)
     2000.0
-    >>> round(d.drift(2000, 1e-5), 12), round(d.drift(500, 1e-5), 6)
+    >>> round(d.drift(2000, dt=1e-5), 12), round(d.drift(500, dt=1e-5), 6)
     (0.0, 1.570796)
     """
 
@@ -84,22 +84,22 @@ class PeriodicDisturbance:
         as_positive(self.omega, "omega")
         as_int(self.channel, "channel", minimum=0)
 
-    def samples_per_period(self, dt: float) -> float:
+    def samples_per_period(self, *, dt: float) -> float:
         """``2 pi / (omega dt)``."""
         return 2 * math.pi / (self.omega * as_positive(dt, "dt"))
 
-    def drift(self, n_in: int, dt: float) -> float:
+    def drift(self, n_in: int, *, dt: float) -> float:
         """Phase drift per trial ``theta`` (rad, wrapped to ``(-pi, pi]``)."""
         theta = math.fmod(self.omega * as_int(n_in, "n_in", minimum=1) * dt, 2 * math.pi)
         if theta > math.pi:
             theta -= 2 * math.pi
         return theta
 
-    def trial_periodic(self, n_in: int, dt: float) -> bool:
+    def trial_periodic(self, n_in: int, *, dt: float) -> bool:
         """True when the drift per trial is below :data:`PERIODIC_PHASE_TOL`."""
-        return abs(self.drift(n_in, dt)) <= PERIODIC_PHASE_TOL
+        return abs(self.drift(n_in, dt=dt)) <= PERIODIC_PHASE_TOL
 
-    def trial(self, k: int, n_in: int, dt: float, q: int) -> np.ndarray:
+    def trial(self, k: int, n_in: int, *, dt: float, q: int) -> np.ndarray:
         """The ``(n_in, q)`` exogenous input of trial ``k`` (back to back from ``t = 0``)."""
         if self.channel >= q:
             raise DimensionError(f"channel {self.channel} out of range: the model has {q} "
@@ -226,17 +226,17 @@ def converged_error(model: NoResetModel, disturbance: PeriodicDisturbance, *,
     q = model.Bw.shape[1]
 
     def w(k):
-        return disturbance.trial(k, model.n_in, model.dt, q)
+        return disturbance.trial(k, model.n_in, dt=model.dt, q=q)
     learn = simulate_noreset(model, r, w, K).rms()
     fb = simulate_noreset(model, r, w, K, learn=False).rms()
     conv, base = float(np.mean(learn[-tail:])), float(np.mean(fb[-tail:]))
     return ConvergedError(learn, fb, conv, base, conv / base if base > 0 else math.inf,
-                          disturbance.drift(model.n_in, model.dt),
-                          disturbance.trial_periodic(model.n_in, model.dt),
-                          disturbance.samples_per_period(model.dt))
+                          disturbance.drift(model.n_in, dt=model.dt),
+                          disturbance.trial_periodic(model.n_in, dt=model.dt),
+                          disturbance.samples_per_period(dt=model.dt))
 
 
-def check_trial_periodic(disturbance: PeriodicDisturbance, n_in: int, dt: float, *,
+def check_trial_periodic(disturbance: PeriodicDisturbance, n_in: int, *, dt: float,
                          result: ConvergedError | None = None, stacklevel: int = 2) -> bool:
     """Warn (:class:`NotTrialPeriodicWarning`) when ``disturbance`` is not trial-periodic.
 
@@ -270,19 +270,19 @@ def check_trial_periodic(disturbance: PeriodicDisturbance, n_in: int, dt: float,
     --------
     >>> import math, warnings
     >>> from liftedilc.periodic import PeriodicDisturbance, check_trial_periodic
-    >>> check_trial_periodic(PeriodicDisturbance(1.0, 2 * math.pi / 20), 20, 1.0)
+    >>> check_trial_periodic(PeriodicDisturbance(1.0, 2 * math.pi / 20), 20, dt=1.0)
     True
     >>> with warnings.catch_warnings(record=True) as caught:
     ...     warnings.simplefilter("always")
-    ...     check_trial_periodic(PeriodicDisturbance(1.0, 2 * math.pi / 15), 20, 1.0)
+    ...     check_trial_periodic(PeriodicDisturbance(1.0, 2 * math.pi / 15), 20, dt=1.0)
     False
     >>> caught[0].category.__name__
     'NotTrialPeriodicWarning'
     """
-    if disturbance.trial_periodic(n_in, dt):
+    if disturbance.trial_periodic(n_in, dt=dt):
         return True
-    theta = disturbance.drift(n_in, dt)
-    spp = disturbance.samples_per_period(dt)
+    theta = disturbance.drift(n_in, dt=dt)
+    spp = disturbance.samples_per_period(dt=dt)
     msg = (f"the periodic disturbance ({spp:.6g} samples per period) is not periodic in the "
            f"trial of {n_in} samples: its phase moves by {theta:.4g} rad "
            f"({theta / (2 * math.pi):.4g} period) per trial, so the trial map's fixed point "

@@ -38,7 +38,7 @@ certificate is the exact statement for one ``N``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 
 import control as ct
 import numpy as np
@@ -124,6 +124,7 @@ class RepetitiveModel:
     lead: int
     N: int
     Qm: tuple
+    _: KW_ONLY
     dt: float
     Phi: np.ndarray
     X: np.ndarray
@@ -269,7 +270,7 @@ def repetitive_model(loop, taps, lead: int, N: int, *, Q=None, input_index: int 
     if N > REPETITIVE_MAX_N:
         raise DimensionError(f"N = {N} > REPETITIVE_MAX_N = {REPETITIVE_MAX_N} (dense blocks)")
     if check and A.shape[0]:
-        check_stable(np.linalg.eigvals(A), dt, "loop of the repetitive model")
+        check_stable(np.linalg.eigvals(A), dt=dt, what="loop of the repetitive model")
     Qm = _filter_matrices(Q, dt)
     n = A.shape[0]
     Cr = C.reshape(1, n)
@@ -290,15 +291,15 @@ def repetitive_model(loop, taps, lead: int, N: int, *, Q=None, input_index: int 
            "Gw": lambda w: sum(g.matvec(np.asarray(w)[:, j]) for j, g in enumerate(Gw_ops)),
            "Gamma_w": lambda w: Gw_cols @ np.asarray(w, float).ravel()}
     ns = n + nq + lag
-    shell = RepetitiveModel(A, B, Bw, C, taps, lead, N, Qm, dt, np.zeros((ns, ns)),
-                            np.zeros((ns, N)), np.zeros((N, ns)), np.zeros((N, N)), ops)
+    shell = RepetitiveModel(A, B, Bw, C, taps, lead, N, Qm, dt=dt, Phi=np.zeros((ns, ns)),
+                            X=np.zeros((ns, N)), Y=np.zeros((N, ns)), T=np.zeros((N, N)), _ops=ops)
     cols_s = [shell.period(e, np.zeros(N)) for e in np.eye(ns)]
     cols_p = [shell.period(np.zeros(ns), e) for e in np.eye(N)]
     Phi = np.column_stack([c[0] for c in cols_s]) if ns else np.zeros((0, 0))
     Y = np.column_stack([c[1] for c in cols_s]) if ns else np.zeros((N, 0))
     X = np.column_stack([c[0] for c in cols_p]) if ns else np.zeros((0, N))
     T = np.column_stack([c[1] for c in cols_p])
-    return RepetitiveModel(A, B, Bw, C, taps, lead, N, Qm, dt, Phi, X, Y, T, ops)
+    return RepetitiveModel(A, B, Bw, C, taps, lead, N, Qm, dt=dt, Phi=Phi, X=X, Y=Y, T=T, _ops=ops)
 
 
 def simulate_repetitive_time_domain(loop, taps, lead: int, N: int, samples: int, *, Q=None,

@@ -441,7 +441,7 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     """
     if not isinstance(uncertainty, (list, tuple)):
         uncertainty = (uncertainty,)
-    ms = _members(plant, tuple(uncertainty), dt)
+    ms = _members(plant, tuple(uncertainty), dt=dt)
     plants, delays, weight, frf, shift = ms
     qf = factor(Q, dt=dt)
     lf = factor(L, dt=dt)

@@ -171,7 +171,7 @@ def factor(obj, *, dt: float | None = None, tail_rtol: float = ROBUST_TAIL_RTOL,
     if isinstance(obj, tuple) and len(obj) == 2:
         return Factor(as_vector(obj[0], "taps"), as_int(obj[1], "lead", minimum=0), 0.0)
     if isinstance(obj, (ct.StateSpace, ct.TransferFunction)):
-        s = discretize(obj, dt)
+        s = discretize(obj, dt=dt)
         if s.ninputs != 1 or s.noutputs != 1:
             raise SystemTypeError(f"a factor must be SISO, got {s.noutputs} x {s.ninputs}")
         obj = realization(s.A, s.B, s.C, s.D)

@@ -93,7 +93,7 @@ def _shifted(p, shift: int | None, dt):
     return lifted.realization, lifted.shift
 
 
-def member_set(plant, uncertainty, dt) -> MemberSet:
+def member_set(plant, uncertainty, *, dt) -> MemberSet:
     """The members of ``uncertainty`` around ``plant`` (see the module docs)."""
     delays, weight, frf, sensor = (0,), None, None, None
     nominal, shift = _shifted(plant, None, dt)
@@ -129,7 +129,7 @@ def member_set(plant, uncertainty, dt) -> MemberSet:
                                  "system (the gain acts on the unshifted loop)")
         sys0 = ct.ss(plant) if dt is None else _discrete(plant, dt)
         extra, w_extra = sensor_members([("nominal", sys0)] + base, sensor, weight, shift,
-                                        dt)
+                                        dt=dt)
         plants, weights = plants[:1] + extra, weights[:1] + w_extra
         radii = [None] * len(plants)
     return MemberSet(plants, weights, tuple(delays), weight, frf, int(shift or 0), radii)
@@ -138,7 +138,7 @@ def member_set(plant, uncertainty, dt) -> MemberSet:
 def _discrete(plant, dt):
     from liftedilc.lifting import discretize
 
-    return ct.ss(discretize(plant, dt))
+    return ct.ss(discretize(plant, dt=dt))
 
 
 def _pointwise(values: np.ndarray) -> np.ndarray:
@@ -189,7 +189,7 @@ def _weight_values(weight, om: np.ndarray, M: int) -> np.ndarray:
     return _pointwise(_coarsen(up, Mi // M) if Mi > M else up)
 
 
-def sensor_members(base, sensor: SensorGain, weight, shift, dt, *, grid: int = SENSOR_GRID):
+def sensor_members(base, sensor: SensorGain, weight, shift, *, dt, grid: int = SENSOR_GRID):
     """Centre members of every sensor-gain cell of every base plant, with their disks.
 
     ``base``: ``[(label, discrete unshifted system)]``. Returns ``(plants, weights)`` as in

@@ -237,7 +237,7 @@ def simulate_lifted(scheme: ILCScheme | TrialMap, r, disturbance=None, trials: i
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> from liftedilc import ILCScheme, current_iteration_law
-    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> law = current_iteration_law(None, 50.0, 100, dt=0.01)
     >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
     >>> import numpy as np
     >>> from liftedilc import simulate_lifted
@@ -283,14 +283,14 @@ def controller_system(scheme: ILCScheme) -> ct.StateSpace:
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> from liftedilc import ILCScheme, current_iteration_law
-    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> law = current_iteration_law(None, 50.0, 100, dt=0.01)
     >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
     >>> from liftedilc.simulate import controller_system
     >>> ctrl = controller_system(scheme)
     >>> ctrl.input_labels, ctrl.output_labels
     (['r', 'ff', 'y'], ['v', 'u_ilc', 'd_hat'])
     """
-    return realtime_controller(scheme.dt, feedback=scheme.feedback,
+    return realtime_controller(dt=scheme.dt, feedback=scheme.feedback,
                                learning_filter=realtime_filter(scheme.law),
                                observer=scheme.observer, compensation=scheme.compensation,
                                ilc_input=scheme.ilc_input)
@@ -321,7 +321,7 @@ def realtime_loop(scheme: ILCScheme) -> ct.StateSpace:
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> from liftedilc import ILCScheme, current_iteration_law
-    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> law = current_iteration_law(None, 50.0, 100, dt=0.01)
     >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
     >>> from liftedilc.simulate import realtime_loop
     >>> realtime_loop(scheme).output_labels
@@ -345,7 +345,7 @@ class PlantModel(Protocol):
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> from liftedilc import ILCScheme, current_iteration_law
-    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> law = current_iteration_law(None, 50.0, 100, dt=0.01)
     >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
     >>> import numpy as np
     >>> from liftedilc import simulate_time_domain
@@ -377,7 +377,7 @@ def _simulate_block(scheme: ILCScheme, r, disturbance, K: int) -> TrialHistory:
         _disturbance(disturbance, N, scheme.dt, scheme)     # raises: no disturbance input
     r = np.asarray(r, dtype=float)
     r = as_vector(r.ravel() if r.shape == (N + 1, p) else r, "r", length=(N + 1) * p)
-    pd = discretize(scheme.plant, scheme.dt)
+    pd = discretize(scheme.plant, dt=scheme.dt)
     A, B, C = (np.asarray(M, float) for M in (pd.A, pd.B, pd.C))
     if np.any(np.asarray(pd.D, float) != 0):
         raise ParameterError("the block plant has a direct feedthrough (D != 0): the trial "
@@ -464,7 +464,7 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> from liftedilc import ILCScheme, current_iteration_law
-    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> law = current_iteration_law(None, 50.0, 100, dt=0.01)
     >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
     >>> import numpy as np
     >>> from liftedilc import simulate_lifted, simulate_time_domain
@@ -487,7 +487,7 @@ def simulate_time_domain(scheme: ILCScheme, r, disturbance=None, trials: int = 3
     ctrl = controller_system(scheme)
     Ac, Bc, Cc, Dc = (np.asarray(M, float) for M in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
     if plant_model is None:
-        Ap, Bp, Cp, _ = plant_matrices(scheme.plant, dt)
+        Ap, Bp, Cp, _ = plant_matrices(scheme.plant, dt=dt)
         Cp = Cp.ravel()
 
         def plant_step(x, v, dn):

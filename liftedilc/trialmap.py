@@ -70,7 +70,7 @@ from __future__ import annotations
 
 import numbers
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import KW_ONLY, dataclass, replace
 
 import control as ct
 import numpy as np
@@ -120,7 +120,7 @@ class Compensation:
     Examples
     --------
     >>> from liftedilc.trialmap import compensation_gain
-    >>> Tf = compensation_gain("custom", 1e-3, system=-0.5).operator(4)
+    >>> Tf = compensation_gain("custom", dt=1e-3, system=-0.5).operator(4)
     >>> Tf.to_dense()
     array([[-0.5,  0. ,  0. ,  0. ],
            [ 0. , -0.5,  0. ,  0. ],
@@ -132,6 +132,7 @@ class Compensation:
     system: ct.TransferFunction | None
     discrete: ct.StateSpace | None
     tau: float | None
+    _: KW_ONLY
     dt: float
 
     def operator(self, N: int, G: CausalToeplitz | None = None,
@@ -161,7 +162,7 @@ class Compensation:
         return lift(self.discrete, N, shift=0).as_causal()
 
 
-def compensation_gain(kind: str, dt: float, *, system=None,
+def compensation_gain(kind: str, *, dt: float, system=None,
                       method: str = "tustin") -> Compensation:
     """Compensation gain ``T_f`` of a composite scheme.
 
@@ -200,26 +201,26 @@ def compensation_gain(kind: str, dt: float, *, system=None,
     Examples
     --------
     >>> from liftedilc.trialmap import compensation_gain
-    >>> c = compensation_gain("custom", 1e-3, system=-0.5)
+    >>> c = compensation_gain("custom", dt=1e-3, system=-0.5)
     >>> float(c.discrete.D[0, 0])
     -0.5
     """
     check_choice(kind, "kind", COMPENSATION_KINDS)
     dt = as_positive(dt, "dt")
     if kind in ("none", "exact"):
-        return Compensation(kind, None, None, None, dt)
+        return Compensation(kind, None, None, None, dt=dt)
     if system is None:
         raise ScenarioError(f"kind={kind!r} needs system= (the filter T_f)")
     if isinstance(system, numbers.Real) and not isinstance(system, bool):
         return Compensation(kind, ct.tf([float(system)], [1.0]),
-                            ct.ss([], [], [], float(system), dt), None, dt)
+                            ct.ss([], [], [], float(system), dt), None, dt=dt)
     if not isinstance(system, (ct.StateSpace, ct.TransferFunction)):
         raise SystemTypeError(f"system must be a control system, got {type(system).__name__}")
     if ct.isctime(system, strict=True):
         sysd = ct.c2d(ct.ss(system), dt, method)
         tf = system if isinstance(system, ct.TransferFunction) else ct.tf(system)
-        return Compensation(kind, tf, sysd, None, dt)
-    return Compensation(kind, None, discretize(system, dt, method), None, dt)
+        return Compensation(kind, tf, sysd, None, dt=dt)
+    return Compensation(kind, None, discretize(system, dt=dt, method=method), None, dt=dt)
 
 
 def _is_multichannel(plant) -> bool:
@@ -281,13 +282,14 @@ class ILCScheme:
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> from liftedilc import ILCScheme, current_iteration_law
-    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> law = current_iteration_law(None, 50.0, 100, dt=0.01)
     >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
     >>> scheme.channels, scheme.composite, scheme.has_disturbance_input
     ((1, 1), False, True)
     """
 
     plant: ct.StateSpace
+    _: KW_ONLY
     dt: float
     N: int
     law: LearningLaw
@@ -306,7 +308,7 @@ class ILCScheme:
             if ct.isctime(fb, strict=True):  # a continuous controller runs discretized (Tustin)
                 object.__setattr__(self, "feedback", ct.c2d(ct.ss(fb), self.dt, "tustin"))
             else:
-                object.__setattr__(self, "feedback", discretize(fb, self.dt))
+                object.__setattr__(self, "feedback", discretize(fb, dt=self.dt))
         elif fb is not None:
             raise SystemTypeError("feedback must be a control system, a FeedbackDesign or None, "
                                   f"got {type(fb).__name__}")
@@ -378,7 +380,7 @@ class ILCScheme:
             raise SystemTypeError(
                 f"the real-time loop is assembled for one channel; this plant is "
                 f"{self.plant.noutputs} x {self.plant.ninputs} (its loop is the plant itself)")
-        return realtime_loop(self.plant, self.dt, feedback=self.feedback,
+        return realtime_loop(self.plant, dt=self.dt, feedback=self.feedback,
                              learning_filter=realtime_filter(self.law),
                              observer=self.observer, compensation=self.compensation,
                              ilc_input=self.ilc_input)
@@ -424,7 +426,7 @@ class EffectiveMaps:
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> from liftedilc import ILCScheme, current_iteration_law
-    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> law = current_iteration_law(None, 50.0, 100, dt=0.01)
     >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
     >>> from liftedilc import trial_map
     >>> m = trial_map(scheme).maps
@@ -469,7 +471,7 @@ class TrialMap:
     >>> import control as ct
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
     >>> from liftedilc import ILCScheme, current_iteration_law
-    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> law = current_iteration_law(None, 50.0, 100, dt=0.01)
     >>> scheme = ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage")
     >>> import numpy as np
     >>> from liftedilc import trial_map
@@ -548,7 +550,7 @@ def _apply(op, x) -> np.ndarray:
 
 def _discrete_ops(scheme: ILCScheme):
     N = scheme.N
-    plant_d = discretize(scheme.plant, scheme.dt)
+    plant_d = discretize(scheme.plant, dt=scheme.dt)
     G = lift(plant_d, N, input_indices=0, shift=1).as_causal()
     if scheme.has_disturbance_input:
         Gd = lift(plant_d, N, input_indices=1, shift=1).as_causal()
@@ -595,10 +597,10 @@ def _block_loop_poles(scheme: ILCScheme, plant_d) -> np.ndarray:
 def _block_trial_map(scheme: ILCScheme, check: bool) -> TrialMap:
     """The trial map of a ``p x m`` block plant, with or without inner loop (module docs)."""
     N, p = scheme.N, scheme.channels[0]
-    plant_d = discretize(scheme.plant, scheme.dt)
+    plant_d = discretize(scheme.plant, dt=scheme.dt)
     if check:
-        check_stable(_block_loop_poles(scheme, plant_d), scheme.dt,
-                     f"real-time loop of scheme {scheme.name or 'unnamed'!r}")
+        check_stable(_block_loop_poles(scheme, plant_d), dt=scheme.dt,
+                     what=f"real-time loop of scheme {scheme.name or 'unnamed'!r}")
     G = lift(plant_d, N, shift=1).as_block()
     Gd = CausalBlockToeplitz(np.zeros((N, p, 1)))          # no disturbance input
     if scheme.feedback is None:
@@ -659,7 +661,7 @@ def trial_map(scheme: ILCScheme, *, check: bool = True) -> TrialMap:
     >>> import control as ct
     >>> from liftedilc import ILCScheme, current_iteration_law, trial_map
     >>> msd = ct.ss([[0, 1], [-4, -0.4]], [[0, 0], [1, 0.5]], [[1, 0]], [[0, 0]])
-    >>> law = current_iteration_law(None, 50.0, 100, 0.01)
+    >>> law = current_iteration_law(None, 50.0, 100, dt=0.01)
     >>> tm = trial_map(ILCScheme(plant=msd, dt=0.01, N=100, law=law, ilc_input="voltage"))
     >>> round(tm.T.t0, 6)          # 1 - 50 h1, h1 = C B (ZOH) ~ dt^2 / 2
     0.997503
@@ -685,8 +687,8 @@ def trial_map(scheme: ILCScheme, *, check: bool = True) -> TrialMap:
         return _block_trial_map(scheme, check)
     if check:
         loop = scheme.realtime_loop()
-        check_stable(np.linalg.eigvals(loop.A) if loop.nstates else [], scheme.dt,
-                     f"real-time loop of scheme {scheme.name or 'unnamed'!r}")
+        check_stable(np.linalg.eigvals(loop.A) if loop.nstates else [], dt=scheme.dt,
+                     what=f"real-time loop of scheme {scheme.name or 'unnamed'!r}")
     plant_d, G, Gd = _discrete_ops(scheme)
     G_eff, Gd_eff, H_rho, H_w, H_d = _closed_loop(scheme, G, Gd)
     H = H_rho if scheme.ilc_input == "setpoint" else H_w

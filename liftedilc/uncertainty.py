@@ -36,7 +36,7 @@ lifted form).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 
 import control as ct
 import numpy as np
@@ -58,7 +58,7 @@ def _discrete(system, dt: float | None, name: str) -> ct.StateSpace:
                               f"{type(system).__name__}")
     if ct.isctime(system, strict=True) and dt is None:
         raise SampleTimeError(f"{name} is continuous-time: give dt= (it is sampled by ZOH)")
-    sysd = discretize(system, dt) if dt is not None else ct.ss(system)
+    sysd = discretize(system, dt=dt) if dt is not None else ct.ss(system)
     if sysd.ninputs != 1 or sysd.noutputs != 1:
         raise DimensionError(f"{name} must be SISO, got {sysd.noutputs} x {sysd.ninputs}")
     return ct.ss(sysd)
@@ -79,6 +79,7 @@ class MultiplicativeWeight:
     """
 
     weight: object
+    _: KW_ONLY
     dt: float | None = None
     name: str = "multiplicative weight"
     kind: str = field(default="multiplicative", init=False)
@@ -186,6 +187,7 @@ class ParametricSet:
     """
 
     plants: tuple
+    _: KW_ONLY
     dt: float | None = None
     labels: tuple = ()
     name: str = "parametric set"

@@ -65,7 +65,7 @@ def test_negative_stiffness_sign():
 
 
 def test_sampling_zeros_at_fast_sampling():
-    z = sampling_zeros(amb_linear_model(), 1e-5, input_indices=0)
+    z = sampling_zeros(amb_linear_model(), dt=1e-5, input_indices=0)
     # Roots of z^2 + 4 z + 1 (ZOH of a relative-degree-3 plant as Ts -> 0).
     assert_allclose(np.sort(z.real), [-2 - np.sqrt(3), -2 + np.sqrt(3)], atol=5e-3)
     assert np.all(np.abs(z.imag) < 1e-9)

@@ -63,7 +63,7 @@ def _noise_path(dt: float):
     """Sensor noise n to d_hat, interconnected here: the controller sees y + n, so
     v = -K S n and y + n = S n with S = 1 / (1 + P K); the ESO is fed (v, y + n)."""
     P = ct.c2d(amb_linear_model(AMB_DEFAULT)[0, 0], dt, "zoh")
-    K = amb_feedback(AMB_DEFAULT, dt).discrete
+    K = amb_feedback(AMB_DEFAULT, dt=dt).discrete
     S = ct.feedback(ct.ss([], [], [], 1.0, dt), P * K)
     eso = load_preset("tang2019-physical").observer.system()
     return ct.series(ct.append(-K * S, S) * ct.ss([], [], [], [[1.0], [1.0]], dt), eso)

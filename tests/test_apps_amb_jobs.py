@@ -112,7 +112,7 @@ def test_synthesize_members_use_the_scenarios_controller():
     p = AMB_DEFAULT.__class__(**{**AMB_DEFAULT.to_dict(), "mass": 1.2 * AMB_DEFAULT.mass})
     wa = 2 * np.pi * 5000.0
     P = amb_linear_model(p)[0, 0] * ct.ss([[-wa]], [[wa]], [[1.0]], [[0.0]])
-    K = amb_feedback(AMB_DEFAULT, 1e-5, wc=2500.0).discrete
+    K = amb_feedback(AMB_DEFAULT, dt=1e-5, wc=2500.0).discrete
     T = ct.feedback(ct.c2d(P, 1e-5, "zoh") * K, 1)
     w = np.geomspace(1e-3, 1.0, 30) / 1e-5
     assert_allclose(ct.frequency_response(lp.setpoint_to_x, w).complex.ravel(),

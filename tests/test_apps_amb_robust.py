@@ -53,7 +53,7 @@ def test_closed_loop_weight_bounds_dense_evaluation_and_a_perturbation_in_its_cl
     nominal = ar.bearing_loop()
     weight = ar.closed_loop_weight([nominal], grid=2**13)
     env = weight.envelope(W, W)
-    wol = ar.lag_weight(W, ar.UNMODELLED_LAG_HZ, DT)
+    wol = ar.lag_weight(W, ar.UNMODELLED_LAG_HZ, dt=DT)
     T = _fr(nominal.setpoint_to_x)
     dense = np.abs(1 - T) * wol / (1 - np.abs(T) * wol)
     assert np.all(env >= dense)
@@ -62,7 +62,7 @@ def test_closed_loop_weight_bounds_dense_evaluation_and_a_perturbation_in_its_cl
     assert np.all(np.abs(delta) <= wol + 1e-15)
     Pd = ct.c2d(amb_linear_model(), DT, "zoh")
     Dz = ct.append(ct.ss(ct.tf([1.45, -0.45], [1, 0], DT)), ct.ss([], [], [], [[1.0]], DT))
-    Tp = _fr(inner_loop(Pd * Dz, amb_feedback().discrete, DT).system[0, 0])
+    Tp = _fr(inner_loop(Pd * Dz, amb_feedback().discrete, dt=DT).system[0, 0])
     assert np.all(np.abs(Tp / T - 1) <= env + 1e-12)
 
 

@@ -34,7 +34,7 @@ def closed_loop(mass: float = 1.0) -> ct.StateSpace:
     """Setpoint -> displacement of a bearing whose rotor mass is ``mass`` x the model's."""
     params = dataclasses.replace(AMB_DEFAULT, mass=AMB_DEFAULT.mass * mass)
     plant = ct.c2d(ct.ss(amb_linear_model(params))[0, 0], DT, "zoh")   # voltage -> x
-    controller = amb_feedback(AMB_DEFAULT, DT, wc=WC).discrete          # designed nominally
+    controller = amb_feedback(AMB_DEFAULT, dt=DT, wc=WC).discrete          # designed nominally
     return ct.feedback(plant * controller, 1)
 
 

@@ -153,7 +153,7 @@ def test_parameters_are_checked():
 def _hand_loop(p, speed, dt=1e-5):
     """ZOH plant, the per-axis Tustin controller on each axis, u = K (rho - y): by hand."""
     plant = ct.c2d(rotor_linear_model(p, speed), dt, "zoh")
-    K = rotor_feedback(p, dt).discrete
+    K = rotor_feedback(p, dt=dt).discrete
     Ak = np.kron(np.eye(4), K.A)
     Bk = np.kron(np.eye(4), K.B)
     Ck = np.kron(np.eye(4), K.C)

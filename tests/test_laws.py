@@ -34,9 +34,9 @@ def test_arimoto_laws_against_explicit_matrices(lead):
     Dm = (np.eye(n) - np.eye(n, k=-1)) / dt         # backward difference, extended window
     assert_allclose(p_type(kp, N, lead=lead).to_dense(), _section(kp * np.eye(n), N, lead),
                     atol=1e-15)
-    assert_allclose(d_type(kd, N, dt, lead=lead).to_dense(), _section(kd * Dm, N, lead),
+    assert_allclose(d_type(kd, N, dt=dt, lead=lead).to_dense(), _section(kd * Dm, N, lead),
                     atol=1e-12)
-    got = pd_type(kp, kd, N, dt, lead=lead)
+    got = pd_type(kp, kd, N, dt=dt, lead=lead)
     assert_allclose(got.to_dense(), _section(kp * np.eye(n) + kd * Dm, N, lead), atol=1e-12)
     assert isinstance(got, CausalToeplitz if lead == 0 else Toeplitz)
     # Sample by sample: kp e(m) + kd (e(m) - e(m-1))/dt at m = n + lead, samples outside the
@@ -56,7 +56,7 @@ def test_arimoto_laws_against_explicit_matrices(lead):
 ])
 def test_lti_filter_matches_time_domain(system, dt):
     N = 150
-    F = lti_filter(system, N, dt)
+    F = lti_filter(system, N, dt=dt)
     x = np.random.default_rng(1).standard_normal(N)
     ref = ct.forced_response(ct.c2d(ct.ss(system), dt, "tustin"), T=dt * np.arange(N), U=x)
     y = np.ravel(ref.outputs)
@@ -65,7 +65,7 @@ def test_lti_filter_matches_time_domain(system, dt):
 
 def test_pi_filter_is_tustin_of_pi():
     dt = 1e-3
-    F = pi_filter(0.5, 1.0, 4, dt)
+    F = pi_filter(0.5, 1.0, 4, dt=dt)
     assert_allclose(F.column, [0.5 + dt / 2, dt, dt, dt], rtol=1e-12)
 
 
@@ -73,9 +73,9 @@ def test_q_filters_causal_and_zero_phase():
     N, dt = 300, 1e-4
     b, a = sig.butter(2, 200.0, fs=1 / dt)
     x = np.random.default_rng(2).standard_normal(N)
-    F = q_filter((2, 200.0), N, dt)
+    F = q_filter((2, 200.0), N, dt=dt)
     assert_allclose(F @ x, sig.lfilter(b, a, x), rtol=0, atol=1e-10)
-    Q = q_filter((2, 200.0), N, dt, zero_phase=True)
+    Q = q_filter((2, 200.0), N, dt=dt, zero_phase=True)
     Qd = Q.to_dense()
     assert_allclose(Qd, Qd.T, atol=1e-15)
     Fd = F.to_dense()
@@ -84,7 +84,7 @@ def test_q_filters_causal_and_zero_phase():
     by_hand = sig.lfilter(b, a, sig.lfilter(b, a, x)[::-1])[::-1]
     assert_allclose(Q @ x, by_hand, rtol=0, atol=1e-10)
     with pytest.raises(ParameterError, match="Nyquist"):
-        q_filter((2, 6000.0), N, dt)
+        q_filter((2, 6000.0), N, dt=dt)
     with pytest.raises(SampleTimeError):
         q_filter((2, 100.0), N)
 
@@ -144,15 +144,15 @@ def test_norm_optimal_bad_input():
 
 def test_current_iteration_law_pieces():
     N, dt = 40, 1e-3
-    law = current_iteration_law(ct.tf([1.5, 2.5], [1, 0]), ct.tf([0.5, 1], [1, 0]), N, dt)
+    law = current_iteration_law(ct.tf([1.5, 2.5], [1, 0]), ct.tf([0.5, 1], [1, 0]), N, dt=dt)
     assert law.N == N
-    assert_allclose(law.P_operator().column, pi_filter(1.5, 2.5, N, dt).column, rtol=1e-12)
+    assert_allclose(law.P_operator().column, pi_filter(1.5, 2.5, N, dt=dt).column, rtol=1e-12)
     e = np.linspace(0, 1, N)
-    assert_allclose(law.learn(e), pi_filter(0.5, 1.0, N, dt) @ e, rtol=1e-12)
-    none = current_iteration_law(None, np.eye(N), N, dt)
+    assert_allclose(law.learn(e), pi_filter(0.5, 1.0, N, dt=dt) @ e, rtol=1e-12)
+    none = current_iteration_law(None, np.eye(N), N, dt=dt)
     assert none.P is None and none.P_operator() is None
     with pytest.raises(DimensionError):
-        current_iteration_law(None, np.eye(N + 1), N, dt)
+        current_iteration_law(None, np.eye(N + 1), N, dt=dt)
 
 
 def test_riccati_sweep_is_optimal_at_large_N():
@@ -162,7 +162,7 @@ def test_riccati_sweep_is_optimal_at_large_N():
     from liftedilc import inner_loop
     from liftedilc.apps.amb import amb_feedback
     N = 6000
-    G = inner_loop(amb_linear_model(), amb_feedback(), 1e-5).maps(N).y_setpoint
+    G = inner_loop(amb_linear_model(), amb_feedback(), dt=1e-5).maps(N).y_setpoint
     we, wdu, wu = 1.0, 1e-4, 1e-5
     rng = np.random.default_rng(7)
     e, u = rng.standard_normal(N) * 1e-3, rng.standard_normal(N) * 1e-3

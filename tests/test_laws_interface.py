@@ -84,7 +84,7 @@ R = np.concatenate([[0.0], np.sin(np.linspace(0.1, 4.0, N))])    # r(0) = 0
 
 
 @pytest.mark.parametrize("plant", [PLANT, UNSTABLE])
-@pytest.mark.parametrize("L", [pd_type(0.8, 0.01, N, DT), pd_type(0.8, 0.01, N, DT, lead=1),
+@pytest.mark.parametrize("L", [pd_type(0.8, 0.01, N, dt=DT), pd_type(0.8, 0.01, N, dt=DT, lead=1),
                                np.tril(np.full((N, N), 0.02)) + 0.5 * np.eye(N)])
 def test_arimoto_law_maps_match_trials(plant, L):
     law = ArimotoLaw(L)
@@ -96,9 +96,9 @@ def test_arimoto_law_maps_match_trials(plant, L):
 @pytest.mark.parametrize("Q", ["pi", "zero-phase", "dense"])
 def test_current_iteration_law_maps_match_trials(plant, Q):
     Qop = {"pi": ct.tf([0.5, 0.3], [1.0, 0.0]),
-           "zero-phase": q_filter((2, 3.0), N, DT, zero_phase=True),
+           "zero-phase": q_filter((2, 3.0), N, dt=DT, zero_phase=True),
            "dense": 0.4 * np.eye(N)}[Q]
-    law = current_iteration_law(ct.tf([0.3, 0.5], [1.0, 0.0]), Qop, N, DT)
+    law = current_iteration_law(ct.tf([0.3, 0.5], [1.0, 0.0]), Qop, N, dt=DT)
     U, E = _run(law, plant, R, 5, P=law.realtime)
     _check_maps(law.trial_maps(lift(plant, N, dt=DT)), U, E)
     assert law.realtime is law.P
@@ -163,9 +163,9 @@ def test_norm_optimal_unbound_and_bad_calls():
 
 def test_every_law_implements_the_protocol_and_records_json():
     G = lift(PLANT, N, dt=DT)
-    laws = [ArimotoLaw(pd_type(0.8, 0.01, N, DT), label="PD"),
-            current_iteration_law(ct.tf([0.3, 0.5], [1.0, 0.0]), 0.5, N, DT),
-            CurrentIterationLaw(P=None, Q=q_filter((2, 3.0), N, DT, zero_phase=True)),
+    laws = [ArimotoLaw(pd_type(0.8, 0.01, N, dt=DT), label="PD"),
+            current_iteration_law(ct.tf([0.3, 0.5], [1.0, 0.0]), 0.5, N, dt=DT),
+            CurrentIterationLaw(P=None, Q=q_filter((2, 3.0), N, dt=DT, zero_phase=True)),
             NormOptimalLaw(G, we=1.0, wdu=1e-3),
             FIRLaw([0.5, 1.0, 0.2], 1, N, window="truncated")]
     for law in laws:

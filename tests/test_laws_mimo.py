@@ -87,13 +87,13 @@ def test_matrix_pd_operators_against_explicit_blocks(lead):
     E, Z = np.eye(n), np.eye(n, k=-1)
     want = np.kron(E, KP) + np.kron(E - Z, KD) / DT       # kp e(t) + kd (e(t) - e(t-1))/dt
     want = want[lead * 2:(lead + N) * 2, :N * 2]
-    got = pd_type(KP, KD, N, DT, lead=lead)
+    got = pd_type(KP, KD, N, dt=DT, lead=lead)
     assert_allclose(got.to_dense(), want, rtol=0, atol=1e-13)
     assert got.blocks == (2, 2)
     assert isinstance(got, CausalBlockToeplitz) == (lead == 0)
     assert_allclose(p_type(KP, N, lead=lead).to_dense(),
                     np.kron(np.eye(n), KP)[lead * 2:(lead + N) * 2, :N * 2], atol=0)
-    assert_allclose(d_type(KD, N, DT, lead=lead).to_dense(),
+    assert_allclose(d_type(KD, N, dt=DT, lead=lead).to_dense(),
                     (np.kron(E - Z, KD) / DT)[lead * 2:(lead + N) * 2, :N * 2], atol=1e-13)
     x, y = np.random.default_rng(1).standard_normal((2, 2 * N))
     assert_allclose(got.rmatvec(y), want.T @ y, atol=1e-12)
@@ -128,7 +128,7 @@ def test_arimoto_matrix_gain_maps_against_dense(kind, lead):
 def test_arimoto_update_trial_by_trial_matches_lifted_map(kind):
     sysd = _plant(kind)
     N, p, m = 15, sysd.noutputs, sysd.ninputs
-    law = ArimotoLaw(pd_type(0.5 * np.eye(2), KD, N, DT))
+    law = ArimotoLaw(pd_type(0.5 * np.eye(2), KD, N, dt=DT))
     r = np.sin(np.linspace(0, 3, N * p))
     u = np.zeros(N * m)
     e = r - _simulate(sysd, u, N)
@@ -145,8 +145,8 @@ def test_one_by_one_block_law_is_the_siso_law():
     sysd = ct.c2d(ct.ss(ct.tf([1.0], [1.0, 0.7, 2.0])), DT)
     N = 30
     G = lift(sysd, N)
-    siso = ArimotoLaw(pd_type(0.8, 0.02, N, DT)).trial_maps(G)
-    blk = ArimotoLaw(pd_type([[0.8]], [[0.02]], N, DT)).trial_maps(
+    siso = ArimotoLaw(pd_type(0.8, 0.02, N, dt=DT)).trial_maps(G)
+    blk = ArimotoLaw(pd_type([[0.8]], [[0.02]], N, dt=DT)).trial_maps(
         CausalBlockToeplitz.from_siso(G.as_causal()))
     assert_allclose(blk.error.to_dense(), siso.error.to_dense(), rtol=0, atol=1e-15)
     assert_allclose(blk.input.to_dense(), siso.input.to_dense(), rtol=0, atol=1e-15)
@@ -156,9 +156,9 @@ def test_matrix_gain_shape_errors():
     from liftedilc import DimensionError
 
     with pytest.raises(DimensionError, match="kp and kd"):
-        pd_type(np.ones((2, 3)), np.ones((2, 2)), 5, DT)
+        pd_type(np.ones((2, 3)), np.ones((2, 2)), 5, dt=DT)
     with pytest.raises(DimensionError, match="scalar next to"):
-        pd_type(0.5, np.ones((2, 3)), 5, DT)
+        pd_type(0.5, np.ones((2, 3)), 5, dt=DT)
     law = ArimotoLaw(p_type(np.ones((3, 2)), 4))
     with pytest.raises(DimensionError, match="8 x 12"):
         law.trial_maps(lift(_plant("stable"), 4))
@@ -202,7 +202,7 @@ def test_current_iteration_matrix_gain_maps_and_trials(kind, P):
     # A discrete m x p PI-like filter: the gain plus a slow integrator on error 0.
     Psys = ct.ss([[1.0]], [[0.05, 0.0]], [[1.0], [0.5]], Pgain, DT)
     Qsys = ct.ss([[0.5]], [[1.0, 0.0]], [[0.2], [0.1]], KP, DT)   # an m x p filter
-    law = current_iteration_law(Pgain if P == "gain" else Psys, Qsys, N, DT)
+    law = current_iteration_law(Pgain if P == "gain" else Psys, Qsys, N, dt=DT)
     assert law.N == N and law.realtime.noutputs == m and law.realtime.ninputs == p
     G = lift(sysd, N)
     Gd, Qd = _dense_plant(sysd, N), _dense_filter(Qsys, N)
@@ -462,11 +462,11 @@ def test_one_by_one_block_fir_law_is_the_siso_law_and_records_are_json():
     assert_allclose(dense(blk.input, N + lead), dense(siso.input, N + lead), rtol=0,
                     atol=1e-14)
     Gm = lift(_plant("stable"), 6)
-    laws = [ArimotoLaw(pd_type(KP, KD, 6, DT, lead=1)), FIRLaw(TAPS, 1, 5),
+    laws = [ArimotoLaw(pd_type(KP, KD, 6, dt=DT, lead=1)), FIRLaw(TAPS, 1, 5),
             QFilteredLaw(TAPS, 1, 5, Q=ct.ss([[0.5]], [[1.0, 0.0]], [[0.2], [0.1]],
                                              np.eye(2), DT)),
             current_iteration_law(KP, ct.ss([[0.5]], [[1.0, 0.0]], [[0.2], [0.1]], KP, DT),
-                                  6, DT),
+                                  6, dt=DT),
             NormOptimalLaw(we=np.eye(2), wdu=np.diag([1e-2, 2e-2])).for_plant(Gm)]
     for law in laws:
         json.dumps(law.record())

@@ -38,7 +38,7 @@ def test_lifted_product_equals_forced_response(name, system, dt, shift):
     G = lift(system, N, dt=dt)
     assert G.shift == shift
     u = np.random.default_rng(7).standard_normal(N)
-    sysd = discretize(system, dt)
+    sysd = discretize(system, dt=dt)
     t = np.arange(N + shift) * sysd.dt
     resp = ct.forced_response(sysd, T=t, U=np.concatenate([u, np.zeros(shift)]))
     y_ref = np.squeeze(resp.outputs)[shift:]
@@ -70,7 +70,7 @@ def test_recursion_matvec_on_lifted_plants():
             # the default (auto) matvec falls back to convolution.
             with pytest.raises(DimensionError, match="not Schur stable"):
                 G.matvec(u, method="recursion")
-            sysd = discretize(system, dt)
+            sysd = discretize(system, dt=dt)
             t = np.arange(6001) * dt
             y = np.squeeze(ct.forced_response(sysd, T=t, U=np.r_[u, 0.0]).outputs)[1:]
             assert _rel(G @ u, y) < 1e-10

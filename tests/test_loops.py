@@ -19,7 +19,7 @@ DT = 1e-5
 
 
 def test_amb_feedback_matches_reference_values():
-    fb = amb_feedback(AMB_DEFAULT, DT, wc=2000.0)
+    fb = amb_feedback(AMB_DEFAULT, dt=DT, wc=2000.0)
     # Reference values of an independent prototype, rounded to 5 digits
     # (docs/paper-corrections.md, the inner-loop design).
     assert_allclose(fb.q, [1.9368e7, 2.0461e10, 8.2967e12], rtol=5e-5)
@@ -35,7 +35,7 @@ def test_amb_feedback_matches_reference_values():
     (ct.tf([1.0], [1.0, 3.0, 3.0, 1.0]), [-1, -2, -3, -4, -5.0]),     # stable third order
 ])
 def test_place_feedback_places_distinct_poles(plant, poles):
-    fb = place_feedback(plant, 1e-3, poles=poles)
+    fb = place_feedback(plant, dt=1e-3, poles=poles)
     got = np.sort(ct.feedback(ct.ss(plant) * fb.controller).poles().real)
     assert_allclose(got, np.sort(poles), rtol=1e-7)
 
@@ -56,7 +56,7 @@ def test_closed_loop_maps_against_time_domain_and_dense(case):
                       [[0.0, 0.0]])
         ctrl, dt = ct.tf([3.0, 2.0], [1.0, 0.0]), 0.01
         scale = np.ones(3)
-    loop = inner_loop(plant, ctrl, dt)
+    loop = inner_loop(plant, ctrl, dt=dt)
     maps = loop.maps(N)
     U = _random_inputs(N + 1) * scale[:, None]
     t = dt * np.arange(N + 1)
@@ -78,14 +78,14 @@ def test_closed_loop_maps_against_time_domain_and_dense(case):
 def test_paper_P_does_not_stabilize_the_amb():
     P = ct.tf([1.5, 2.5], [1.0, 0.0])
     with pytest.raises(UnstableLoopError, match=r"201\.6"):
-        inner_loop(amb_linear_model(), P, DT)
-    loop = inner_loop(amb_linear_model(), P, DT, check=False)
+        inner_loop(amb_linear_model(), P, dt=DT)
+    loop = inner_loop(amb_linear_model(), P, dt=DT, check=False)
     assert np.max(np.abs(loop.poles)) > 1
 
 
 def test_without_feedback_the_maps_are_the_plant():
     N = 50
-    loop = inner_loop(amb_linear_model(), None, DT, check=False)
+    loop = inner_loop(amb_linear_model(), None, dt=DT, check=False)
     G = lift(amb_linear_model(), N, dt=DT, input_indices=0)
     assert_allclose(loop.maps(N).y_input.column, G.column, rtol=1e-12)
     assert isinstance(loop.maps(N).u_input, CausalToeplitz)
@@ -93,12 +93,12 @@ def test_without_feedback_the_maps_are_the_plant():
 
 def test_bad_input():
     with pytest.raises(SampleTimeError):
-        place_feedback(ct.tf([1.0], [1.0, 1.0], 0.1), 0.1, wc=1.0)
+        place_feedback(ct.tf([1.0], [1.0, 1.0], 0.1), dt=0.1, wc=1.0)
     with pytest.raises(NotSISOError):
-        place_feedback(amb_linear_model(), DT, wc=1.0)
+        place_feedback(amb_linear_model(), dt=DT, wc=1.0)
     with pytest.raises(DimensionError, match="poles must have 5"):
-        place_feedback(amb_linear_model()[0, 0], DT, poles=[-1.0, -2.0])
+        place_feedback(amb_linear_model()[0, 0], dt=DT, poles=[-1.0, -2.0])
     with pytest.raises(InvalidChoiceError, match="give poles= or wc="):
-        place_feedback(amb_linear_model()[0, 0], DT)
+        place_feedback(amb_linear_model()[0, 0], dt=DT)
     with pytest.raises(SampleTimeError):
-        inner_loop(amb_linear_model(), amb_feedback(dt=2e-5), DT)
+        inner_loop(amb_linear_model(), amb_feedback(dt=2e-5), dt=DT)

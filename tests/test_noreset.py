@@ -39,7 +39,7 @@ def _unstable_loop() -> ct.StateSpace:
     """An open-loop unstable plant 1/(s^2 - 4) in a stabilizing PD loop: inputs [rho, w, d]."""
     plant = ct.ss([[0, 1], [4, 0]], [[0, 0], [1, 1]], [[1, 0]], [[0, 0]])
     K = ct.tf([3.0, 30.0], [0.002, 1.0])            # PD with a roll-off
-    return inner_loop(plant, K, DT).system[0, :]
+    return inner_loop(plant, K, dt=DT).system[0, :]
 
 
 LOOPS = {"well damped": lambda: _msd(0.7), "lightly damped": lambda: _msd(0.02),
@@ -260,7 +260,7 @@ def test_bad_input_is_refused():
     with pytest.raises(ParameterError, match="feedthrough"):
         noreset_model(ct.ss(loop.A, loop.B, loop.C, [[1.0, 0.0]], DT), law)
     with pytest.raises(InvalidChoiceError, match="real-time"):
-        noreset_model(loop, current_iteration_law(1.0, 1.0, 10, DT))
+        noreset_model(loop, current_iteration_law(1.0, 1.0, 10, dt=DT))
     with pytest.raises(SystemTypeError, match="learning law"):
         noreset_model(loop, object())
     with pytest.raises(SystemTypeError, match="NoResetModel"):

@@ -29,9 +29,9 @@ def test_unbalance_numbers():
     # m e Omega^2 with m = 1.637 kg, e = 1 um, Omega = 3000 rad/s: 14.733 N (the 14.7)
     assert ub.unbalance_force(3000.0) == pytest.approx(1.637e-6 * 9e6, rel=1e-12)
     d = ub.unbalance_disturbance(ub.rad_per_s(ub.UNBALANCE_RPM))
-    assert d.samples_per_period(DT) == pytest.approx(2000.0, rel=1e-12)
-    assert d.trial_periodic(2000, DT)
-    assert not ub.unbalance_disturbance(3000.0).trial_periodic(2000, DT)
+    assert d.samples_per_period(dt=DT) == pytest.approx(2000.0, rel=1e-12)
+    assert d.trial_periodic(2000, dt=DT)
+    assert not ub.unbalance_disturbance(3000.0).trial_periodic(2000, dt=DT)
 
 
 def test_lifted_model_matches_the_bearing_run_back_to_back():
@@ -39,7 +39,7 @@ def test_lifted_model_matches_the_bearing_run_back_to_back():
     m = ub.unbalance_model(law)
     d = ub.unbalance_disturbance(3000.0)                       # 14.7 N, unsynchronized
     run = ub.run_back_to_back(law, d, 3, nonlinear=False)
-    h = simulate_noreset(m, None, lambda k: d.trial(k, m.n_in, DT, 2), 3)
+    h = simulate_noreset(m, None, lambda k: d.trial(k, m.n_in, dt=DT, q=2), 3)
     assert np.max(np.abs(h.errors - run.errors)) <= 1e-8 * np.max(np.abs(run.errors))
 
 
@@ -88,7 +88,7 @@ def test_unsynchronized_rotor_is_warned_and_learning_hurts():
     assert res.theta == pytest.approx(math.remainder(3000.0 * 2000 * DT, 2 * math.pi))
     assert res.gain > 1.0
     with pytest.warns(NotTrialPeriodicWarning, match="expected gain of learning"):
-        check_trial_periodic(d, m.n_in, DT, result=res)
+        check_trial_periodic(d, m.n_in, dt=DT, result=res)
     # The lifted steady state agrees with the sample-by-sample bearing.
     run = ub.run_back_to_back(law, d, 30, nonlinear=False)
     assert np.mean(run.error_rms[-5:]) == pytest.approx(res.converged, rel=1e-6)

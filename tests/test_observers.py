@@ -45,7 +45,7 @@ def test_valid_user_gain_is_accepted_in_both_domains():
     Lc = sig.place_poles(aug.A.T, aug.C.T, [-5.0, -6.0, -7.0]).gain_matrix.ravel()
     eig = validate_gain(aug.A, aug.C, Lc)
     assert_allclose(np.sort(eig.real), [-7.0, -6.0, -5.0], rtol=1e-9)
-    obs = eso_from_gain(Lc, MSD, 0.01, domain="continuous")
+    obs = eso_from_gain(Lc, MSD, dt=0.01, domain="continuous")
     assert np.all(np.abs(obs.eigenvalues) < 1)
 
 
@@ -61,7 +61,7 @@ def test_unobservable_augmented_pair():
     plant = ct.ss([[-1.0, 0.0], [0.0, -2.0]], [[1.0, 0.0], [0.0, 1.0]], [[1.0, 0.0]],
                   [[0.0, 0.0]])
     with pytest.raises(ObserverError, match="not observable"):
-        design_eso(plant, 0.01, poles=[0.5, 0.6, 0.7])
+        design_eso(plant, dt=0.01, poles=[0.5, 0.6, 0.7])
     check_observable(augmented_plant(amb_linear_model()).A,
                      augmented_plant(amb_linear_model()).C)  # the AMB pair is fine
 
@@ -73,7 +73,7 @@ def test_unobservable_augmented_pair():
 ])
 def test_lifted_filter_matches_sample_by_sample_run(plant, dt, poles, output):
     eso = (amb_eso(dt=dt, output=output) if plant is None
-           else design_eso(plant, dt, poles, output=output))
+           else design_eso(plant, dt=dt, poles=poles, output=output))
     N = 400
     rng = np.random.default_rng(3)
     v, y = rng.standard_normal(N), rng.standard_normal(N)
@@ -90,7 +90,7 @@ def test_lifted_filter_matches_sample_by_sample_run(plant, dt, poles, output):
 
 def test_estimate_converges_to_a_constant_disturbance():
     plant, dt = MSD, 0.01
-    eso = design_eso(plant, dt, [0.5, 0.6, 0.7])
+    eso = design_eso(plant, dt=dt, poles=[0.5, 0.6, 0.7])
     N = 300
     t = dt * np.arange(N + 1)
     u = np.sin(3 * t)

@@ -50,7 +50,7 @@ def test_steady_state_matches_the_phasor_solution(periods_per_trial):
     omega = 2 * math.pi * periods_per_trial / (m.n_in * DT)
     d = PeriodicDisturbance(2.0, omega, 0.3)
     K = 120
-    h = simulate_noreset(m, None, lambda k: d.trial(k, m.n_in, DT, 1), K)
+    h = simulate_noreset(m, None, lambda k: d.trial(k, m.n_in, dt=DT, q=1), K)
     E = _phasor_error(m, d)
     theta = omega * m.n_in * DT
     for k in (K - 2, K - 1, K):
@@ -64,17 +64,17 @@ def test_synchronized_learning_helps_and_drift_is_warned():
     res = converged_error(m, sync, trials=120)
     assert res.synchronized and abs(res.theta) < 1e-9
     assert res.gain < 0.6                          # learning removes half of it
-    assert check_trial_periodic(sync, m.n_in, DT)
+    assert check_trial_periodic(sync, m.n_in, dt=DT)
     drift = PeriodicDisturbance(1.0, 2 * math.pi * 1.45 / (m.n_in * DT))
     res2 = converged_error(m, drift, trials=120)
     assert not res2.synchronized
     assert res2.theta == pytest.approx(0.45 * 2 * math.pi, abs=1e-9)
     assert res2.gain > 1.0                         # learning a drifting signal hurts
     with pytest.warns(NotTrialPeriodicWarning, match=r"moves by 2\.827 rad"):
-        assert not check_trial_periodic(drift, m.n_in, DT, result=res2)
+        assert not check_trial_periodic(drift, m.n_in, dt=DT, result=res2)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        check_trial_periodic(sync, m.n_in, DT)     # no warning when synchronized
+        check_trial_periodic(sync, m.n_in, dt=DT)     # no warning when synchronized
 
 
 def test_bad_disturbances_are_refused():

@@ -112,3 +112,74 @@ def test_every_exported_law_class_is_named_law_and_updates_from_u_and_e():
         assert name.endswith("Law"), name
         params = list(inspect.signature(getattr(liftedilc, name).update).parameters)
         assert params[:3] == ["self", "u", "e"], (name, params)
+
+
+#: Public callables whose ``dt`` is still positional, with the reason. These modules are
+#: being rewritten in parallel; their signatures follow when that work lands.
+DT_POSITIONAL_PENDING = {
+    "liftedilc.parameter_box.zoh_variation", "liftedilc.parameter_box.zoh_partials",
+    "liftedilc.parameter_box.vertex_cover",
+    "liftedilc.synthesis.robust_design.zero_phase_butterworth",
+    "liftedilc.synthesis.robust_design.RobustDesign",
+}
+
+
+def _public_modules():
+    import pkgutil
+
+    names = ["liftedilc"]
+    for info in pkgutil.walk_packages(liftedilc.__path__, "liftedilc."):
+        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
+            names.append(info.name)
+    return [importlib.import_module(n) for n in names]
+
+
+def _public_callables():
+    """``(dotted name, callable)`` for every public function, class and public method."""
+    seen = {}
+    for module in _public_modules():
+        names = getattr(module, "__all__", None) or [n for n in vars(module)
+                                                     if not n.startswith("_")]
+        for name in names:
+            obj = getattr(module, name, None)
+            if not getattr(obj, "__module__", "").startswith("liftedilc"):
+                continue
+            if not (inspect.isclass(obj) or inspect.isfunction(obj)):
+                continue
+            seen.setdefault(f"{obj.__module__}.{obj.__qualname__}", obj)
+            if inspect.isclass(obj):
+                for attr, member in vars(obj).items():
+                    if isinstance(member, (staticmethod, classmethod)):
+                        member = member.__func__
+                    if not attr.startswith("_") and inspect.isfunction(member):
+                        seen.setdefault(f"{obj.__module__}.{member.__qualname__}", member)
+    return sorted(seen.items())
+
+
+def test_the_public_callables_are_found():
+    names = {n for n, _ in _public_callables()}
+    assert len(names) > 300, len(names)
+    assert {"liftedilc.trialmap.ILCScheme", "liftedilc.loops.inner_loop",
+            "liftedilc.periodic.PeriodicDisturbance.trial"} <= names
+
+
+def test_dt_is_keyword_only_in_every_public_callable():
+    positional = []
+    for name, obj in _public_callables():
+        try:
+            params = inspect.signature(obj).parameters
+        except (TypeError, ValueError):
+            continue
+        p = params.get("dt")
+        if p is not None and p.kind is not p.KEYWORD_ONLY and name not in DT_POSITIONAL_PENDING:
+            positional.append(name)
+    assert not positional, f"dt is positional in: {positional}"
+
+
+def test_a_positional_dt_is_refused():
+    import control as ct
+
+    from liftedilc.loops import inner_loop
+
+    with pytest.raises(TypeError):
+        inner_loop(ct.tf([1.0], [1.0, 1.0]), None, 1e-3)

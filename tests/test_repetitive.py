@@ -25,7 +25,7 @@ def _msd() -> ct.StateSpace:
 
 def _unstable_loop() -> ct.StateSpace:
     plant = ct.ss([[0, 1], [4, 0]], [[0, 0], [1, 1]], [[1, 0]], [[0, 0]])
-    return inner_loop(plant, ct.tf([3.0, 30.0], [0.002, 1.0]), DT).system[0, :]
+    return inner_loop(plant, ct.tf([3.0, 30.0], [0.002, 1.0]), dt=DT).system[0, :]
 
 
 def _law(loop):

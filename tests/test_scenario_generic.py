@@ -160,18 +160,18 @@ def test_frf_file_and_measured_check(tmp_path):
     (tmp_path / "g.csv").write_text("f [Hz], re, im\n" + "\n".join(
         f"{float(a)!r}, {float(b.real)!r}, {float(b.imag)!r}"
         for a, b in zip(f, resp, strict=True)))
-    om, r, rad = read_frf(tmp_path / "g.csv", dt, "1")
+    om, r, rad = read_frf(tmp_path / "g.csv", dt=dt, unit="1")
     np.testing.assert_allclose(om, 2 * np.pi * f * dt)
     assert np.all(rad == 0) and np.allclose(r, resp)
     with pytest.raises(ScenarioError, match=r"line 41: frequency 50 Hz is outside \(0, 25\] Hz"):
-        read_frf(tmp_path / "g.csv", 0.02, "1")
+        read_frf(tmp_path / "g.csv", dt=0.02, unit="1")
     # An unsorted file names the line that breaks the order (line 1 is the header).
     rows = (tmp_path / "g.csv").read_text().splitlines()
     rows[5], rows[6] = rows[6], rows[5]
     (tmp_path / "u.csv").write_text("\n".join(rows))
     with pytest.raises(ScenarioError, match=r"u.csv, line 7: frequency .* does not increase "
                                             r"\(line 6 has"):
-        read_frf(tmp_path / "u.csv", dt, "1")
+        read_frf(tmp_path / "u.csv", dt=dt, unit="1")
     d = {"plant": {"num": [1.0], "den": [1.0, 1.0], "frf": "g.csv"},
          "law": {"type": "p", "kp": 20.0}, "trial": {"N": 50, "dt": dt}}
     m = build_model(parse_generic(d, base=tmp_path))

@@ -73,13 +73,13 @@ def test_nonlinear_model_small_and_large_amplitude(physical):
     r = paper_harmonic_reference(physical.N, dt=physical.dt, amplitude=1e-6)
     lin = simulate_time_domain(scheme, r, None, 1)
     nl = simulate_time_domain(scheme, r, None, 1,
-                              plant_model=AMBNonlinearPlant(physical.params, physical.dt))
+                              plant_model=AMBNonlinearPlant(physical.params, dt=physical.dt))
     # At 1 um (0.1 % of the gap) the linearization holds to about that order.
     rel = np.abs(nl.errors - lin.errors).max() / np.abs(lin.errors).max()
     assert 0 < rel < 2e-2
     with pytest.raises(PhysicalLimitError, match="touches the magnet"):
         simulate_time_domain(scheme, physical.reference("step"), None, 1,
-                             plant_model=AMBNonlinearPlant(physical.params, physical.dt))
+                             plant_model=AMBNonlinearPlant(physical.params, dt=physical.dt))
 
 
 def test_bad_input(physical):

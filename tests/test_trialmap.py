@@ -35,7 +35,7 @@ MSD = ct.ss([[0.0, 1.0], [-4.0, -0.4]], [[0.0, 0.0], [1.0, 0.5]], [[1.0, 0.0]], 
 
 def _amb_scheme(N, composite=True):
     law = current_iteration_law(ct.tf([0.2, 50.0], [1.0, 0.0]), ct.tf([0.3], [1e-4, 1.0]),
-                                N, DT)
+                                N, dt=DT)
     return amb_scheme(law, feedback=amb_feedback(), observer=amb_eso() if composite else None,
                       compensation=amb_compensation_gain("filtered") if composite else None,
                       name="amb-test")
@@ -43,8 +43,8 @@ def _amb_scheme(N, composite=True):
 
 def _msd_scheme(N, composite=True):
     dt = 0.01
-    law = current_iteration_law(ct.tf([5.0, 2.0], [1.0, 0.0]), 0.8, N, dt)
-    eso = design_eso(MSD, dt, [0.6, 0.7, 0.8]) if composite else None
+    law = current_iteration_law(ct.tf([5.0, 2.0], [1.0, 0.0]), 0.8, N, dt=dt)
+    eso = design_eso(MSD, dt=dt, poles=[0.6, 0.7, 0.8]) if composite else None
     comp = compensation_gain("custom", system=-0.5, dt=dt) if composite else None
     return ILCScheme(plant=MSD, dt=dt, N=N, law=law, observer=eso, compensation=comp,
                      ilc_input="voltage", name="msd")
@@ -167,7 +167,7 @@ def test_filtered_compensation_is_the_documented_filter():
 
 def test_published_gains_are_unstable_and_learn_nothing():
     N = 1000
-    law = current_iteration_law(ct.tf([1.5, 2.5], [1, 0]), ct.tf([0.5, 1], [1, 0]), N, DT)
+    law = current_iteration_law(ct.tf([1.5, 2.5], [1, 0]), ct.tf([0.5, 1], [1, 0]), N, dt=DT)
     scheme = amb_scheme(law, ilc_input="voltage")
     with pytest.raises(UnstableLoopError, match="201.6"):
         scheme.trial_map()
@@ -179,7 +179,7 @@ def test_published_gains_are_unstable_and_learn_nothing():
 
 
 def test_scheme_validation():
-    law = current_iteration_law(None, 0.5, 10, DT)
+    law = current_iteration_law(None, 0.5, 10, dt=DT)
     with pytest.raises(InvalidChoiceError):
         amb_scheme(law, ilc_input="reference")
     with pytest.raises(InvalidChoiceError, match="needs an inner feedback"):
@@ -192,9 +192,9 @@ def test_zero_phase_q_gives_lazy_T_matching_dense_and_time_domain():
     from liftedilc import CurrentIterationLaw, q_filter
     from liftedilc.operators import to_dense
     N, dt = 150, 0.01
-    Q = q_filter((2, 5.0), N, dt, zero_phase=True)
+    Q = q_filter((2, 5.0), N, dt=dt, zero_phase=True)
     law = CurrentIterationLaw(P=current_iteration_law(ct.tf([5.0, 2.0], [1.0, 0.0]), 0, N,
-                                                      dt).P, Q=Q)
+                                                      dt=dt).P, Q=Q)
     scheme = ILCScheme(plant=MSD, dt=dt, N=N, law=law, ilc_input="voltage")
     tm = scheme.trial_map()
     pd = ct.c2d(MSD, dt)
@@ -211,7 +211,7 @@ def test_zero_phase_q_gives_lazy_T_matching_dense_and_time_domain():
 
 def test_scheme_accepts_feedback_designs_and_continuous_controllers():
     N = 50
-    law = current_iteration_law(None, 0.5, N, DT)
+    law = current_iteration_law(None, 0.5, N, dt=DT)
     fb = amb_feedback()
     a = amb_scheme(law, feedback=fb)
     b = amb_scheme(law, feedback=fb.controller)          # continuous: Tustin at dt
@@ -252,7 +252,7 @@ def test_scheme_takes_any_law_on_a_plain_siso_plant(make_law):
     from liftedilc.laws import ArimotoLaw, FIRLaw, NormOptimalLaw
     N, dt = 80, 0.02
     G = lift(SISO, N, dt=dt)
-    law = {"arimoto": lambda: ArimotoLaw(pd_type(0.6, 0.005, N, dt, lead=1)),
+    law = {"arimoto": lambda: ArimotoLaw(pd_type(0.6, 0.005, N, dt=dt, lead=1)),
            "norm-optimal": lambda: NormOptimalLaw(G, we=1.0, wdu=1e-2),
            "fir-truncated": lambda: FIRLaw([0.3, 0.8, -0.1], 1, N, window="truncated")}[
         make_law]()

@@ -121,7 +121,7 @@ def test_single_channel_parts_are_refused_by_name(setup):
                   ilc_input="voltage")
     with pytest.raises(SystemTypeError, match="disturbance compensation"):
         ILCScheme(plant=_plant(), dt=DT, N=N, law=law, ilc_input="voltage",
-                  compensation=compensation_gain("static", DT, system=-1.0))
+                  compensation=compensation_gain("static", dt=DT, system=-1.0))
     with pytest.raises(SystemTypeError, match="PlantModel is single-channel"):
         simulate_time_domain(scheme, _reference(), trials=1, plant_model=object())
     with pytest.raises(DimensionError, match="no disturbance input"):

@@ -148,10 +148,10 @@ def p_type(kp, N: int, *, lead: int = 0):
     return _with_lead(CausalToeplitz.identity(N) * kp, lead)
 
 
-def d_type(kd, N: int, dt: float, *, lead: int = 0):
+def d_type(kd, N: int, *, dt: float, lead: int = 0):
     """Arimoto D-type law: ``kd (e(n+1+lead) - e(n+lead)) / dt`` (``kd`` number or matrix).
 
-    The same as ``pd_type(0.0, kd, N, dt, lead=lead)``.
+    The same as ``pd_type(0.0, kd, N, dt=dt, lead=lead)``.
 
     Parameters
     ----------
@@ -179,15 +179,15 @@ def d_type(kd, N: int, dt: float, *, lead: int = 0):
     Examples
     --------
     >>> from liftedilc.laws import d_type
-    >>> d_type(0.1, 3, 0.1).to_dense()
+    >>> d_type(0.1, 3, dt=0.1).to_dense()
     array([[ 1.,  0.,  0.],
            [-1.,  1.,  0.],
            [ 0., -1.,  1.]])
     """
-    return pd_type(0.0, kd, N, dt, lead=lead)
+    return pd_type(0.0, kd, N, dt=dt, lead=lead)
 
 
-def pd_type(kp, kd, N: int, dt: float, *, lead: int = 0):
+def pd_type(kp, kd, N: int, *, dt: float, lead: int = 0):
     """PD-type law ``kp e(n+1+lead) + kd (e(n+1+lead) - e(n+lead)) / dt``.
 
     ``kp``, ``kd`` numbers, or ``m x p`` gain matrices (either may be a scalar ``s``,
@@ -223,7 +223,7 @@ def pd_type(kp, kd, N: int, dt: float, *, lead: int = 0):
     Examples
     --------
     >>> from liftedilc.laws import pd_type
-    >>> pd_type(1.0, 0.1, 3, 0.1).to_dense()
+    >>> pd_type(1.0, 0.1, 3, dt=0.1).to_dense()
     array([[ 2.,  0.,  0.],
            [-1.,  2.,  0.],
            [ 0., -1.,  2.]])

@@ -196,7 +196,7 @@ def realtime_filter(law):
     >>> from liftedilc.laws.base import realtime_filter
     >>> realtime_filter(ArimotoLaw(p_type(0.5, 10))) is None
     True
-    >>> realtime_filter(current_iteration_law(1.5, 0.5, 10, 0.01)).dt
+    >>> realtime_filter(current_iteration_law(1.5, 0.5, 10, dt=0.01)).dt
     0.01
     """
     return getattr(law, "realtime", None)

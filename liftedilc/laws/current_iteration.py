@@ -199,7 +199,7 @@ def _times(sens, base, no_P: bool):
     return compose(sens, base)
 
 
-def current_iteration_law(P, Q, N: int, dt: float, *, method: str = "tustin"
+def current_iteration_law(P, Q, N: int, *, dt: float, method: str = "tustin"
                           ) -> CurrentIterationLaw:
     """Build a :class:`CurrentIterationLaw` from LTI filters (continuous ones by ``method``).
 
@@ -245,7 +245,7 @@ def current_iteration_law(P, Q, N: int, dt: float, *, method: str = "tustin"
     >>> import control as ct
     >>> from liftedilc import current_iteration_law
     >>> law = current_iteration_law(ct.tf([1.5, 2.5], [1, 0]), ct.tf([0.5, 1], [1, 0]),
-    ...                             100, 1e-5)
+    ...                             100, dt=1e-5)
     >>> round(float(law.P.D[0, 0]), 7), round(float(law.Q.column[0]), 7)
     (1.5000125, 0.5000050)
     """
@@ -286,7 +286,7 @@ def _mimo_system(x, dt: float, method: str) -> ct.StateSpace:
         K = np.array(as_matrix(x, "gain"))
         m, p = K.shape
         return ct.ss(np.zeros((0, 0)), np.zeros((0, p)), np.zeros((m, 0)), K, dt)
-    return discretize(x, dt, method)
+    return discretize(x, dt=dt, method=method)
 
 
 def _mimo_law(P, Q, N: int, dt: float, method: str) -> CurrentIterationLaw:

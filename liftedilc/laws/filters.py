@@ -81,7 +81,7 @@ def real_number(x, name: str) -> float:
     return float(x)
 
 
-def lti_filter(system, N: int, dt: float | None = None, *,
+def lti_filter(system, N: int, *, dt: float | None = None,
                method: str = "tustin") -> CausalToeplitz:
     """A causal LTI filter as a lifted operator (shift 0, direct feedthrough kept).
 
@@ -137,10 +137,10 @@ def discrete_filter(system, dt: float | None, method: str) -> ct.StateSpace:
         raise SystemTypeError(
             f"system must be a control.StateSpace or TransferFunction, got "
             f"{type(system).__name__}")
-    return siso_channel(discretize(system, dt, method))
+    return siso_channel(discretize(system, dt=dt, method=method))
 
 
-def pi_system(kp: float, ki: float, dt: float, *, method: str = "tustin") -> ct.StateSpace:
+def pi_system(kp: float, ki: float, *, dt: float, method: str = "tustin") -> ct.StateSpace:
     """Discrete PI filter ``kp + ki/s`` (Tustin by default) as a ``control.StateSpace``.
 
     Parameters
@@ -167,7 +167,7 @@ def pi_system(kp: float, ki: float, dt: float, *, method: str = "tustin") -> ct.
     Examples
     --------
     >>> from liftedilc.laws import pi_system
-    >>> P = pi_system(1.5, 2.5, 0.01)      # 1.5 + 2.5 (dt/2)(z + 1)/(z - 1)
+    >>> P = pi_system(1.5, 2.5, dt=0.01)      # 1.5 + 2.5 (dt/2)(z + 1)/(z - 1)
     >>> P.nstates, float(P.D[0, 0])
     (1, 1.5125)
     """
@@ -175,10 +175,10 @@ def pi_system(kp: float, ki: float, dt: float, *, method: str = "tustin") -> ct.
     dt = as_positive(dt, "dt")
     if ki == 0.0:
         return ct.ss([], [], [], kp, dt)
-    return discretize(ct.tf([kp, ki], [1.0, 0.0]), dt, method)
+    return discretize(ct.tf([kp, ki], [1.0, 0.0]), dt=dt, method=method)
 
 
-def pi_filter(kp: float, ki: float, N: int, dt: float, *,
+def pi_filter(kp: float, ki: float, N: int, *, dt: float,
               method: str = "tustin") -> CausalToeplitz:
     """The PI filter ``kp + ki/s`` discretized (Tustin by default) and lifted.
 
@@ -208,13 +208,13 @@ def pi_filter(kp: float, ki: float, N: int, dt: float, *,
     Examples
     --------
     >>> from liftedilc.laws import pi_filter
-    >>> pi_filter(0.5, 1.0, 3, 0.1).column.round(3)   # Q(s) = 0.5 + 1/s, Tustin
+    >>> pi_filter(0.5, 1.0, 3, dt=0.1).column.round(3)   # Q(s) = 0.5 + 1/s, Tustin
     array([0.55, 0.1 , 0.1 ])
     """
-    return lti_filter(pi_system(kp, ki, dt, method=method), N)
+    return lti_filter(pi_system(kp, ki, dt=dt, method=method), N)
 
 
-def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = False,
+def q_filter(system, N: int, *, dt: float | None = None, zero_phase: bool = False,
              method: str = "tustin", tail_rtol: float = Q_FILTER_TAIL_RTOL):
     """Q-filter: causal (lifted impulse response) or zero-phase (forward-backward ``F^T F``).
 
@@ -257,8 +257,8 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
     Examples
     --------
     >>> from liftedilc import q_filter
-    >>> Q = q_filter((2, 1000.0), 64, 1e-5, zero_phase=True)
-    >>> F = q_filter((2, 1000.0), 64, 1e-5).to_dense()
+    >>> Q = q_filter((2, 1000.0), 64, dt=1e-5, zero_phase=True)
+    >>> F = q_filter((2, 1000.0), 64, dt=1e-5).to_dense()
     >>> bool(abs(Q.to_dense() - F.T @ F).max() < 1e-15)
     True
     """
@@ -277,7 +277,7 @@ def q_filter(system, N: int, dt: float | None = None, *, zero_phase: bool = Fals
         b, a = sig.butter(order, fc, fs=1.0 / dt)
         A, B, C, D = sig.tf2ss(b, a)
         system = ct.ss(A, B, C, D, dt)
-    F = lti_filter(system, N, dt, method=method)
+    F = lti_filter(system, N, dt=dt, method=method)
     return ForwardBackward(F) if zero_phase else F
 
 

@@ -38,7 +38,7 @@ of ``G_e``), so certify ``T_u``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 
 import control as ct
 import numpy as np
@@ -64,7 +64,7 @@ def _q_operator(Q, n_in: int, dt: float | None, zero_phase: bool, m: int = 1):
     if Q is None:
         return None, {"kind": "identity"}
     if isinstance(Q, (ct.StateSpace, ct.TransferFunction)):
-        Qd = discretize(Q, dt) if ct.isctime(Q, strict=True) else ct.ss(Q)
+        Qd = discretize(Q, dt=dt) if ct.isctime(Q, strict=True) else ct.ss(Q)
         F = lifted_filter(Qd, n_in)
         desc = {"kind": "zero-phase" if zero_phase else "causal", **filter_record(Qd)}
         # Zero phase: forward, then backward (time-reversed) filtering, zero initial
@@ -120,6 +120,7 @@ class QFilteredLaw:
     lead: int
     N: int
     Q: object = None
+    _: KW_ONLY
     dt: float | None = None
     zero_phase: bool = False
     label: str = ""
@@ -287,7 +288,7 @@ def q_filtered_map(taps, lead: int, F, g, N: int, *, zero_phase: bool = True,
         raise DimensionError(f"g must hold at least N + lead - delay = {nu - delay} samples, "
                              f"got {g.size}")
     gd = np.concatenate([np.zeros(delay), g[:nu - delay]])
-    Fd = discretize(F, None) if ct.isctime(F, strict=True) else ct.ss(F)
+    Fd = discretize(F, dt=None) if ct.isctime(F, strict=True) else ct.ss(F)
     Fw = lifted_filter(Fd, nu)
     Q = ForwardBackward(Fw) if zero_phase else Fw
     return QFilteredMap(CausalToeplitz(gd), Q, fir.taps, fir.lead)

@@ -89,7 +89,7 @@ def system(spec: SystemSpec, dt_default: float | None = None):
     dt = spec.dt if spec.dt is not None else dt_default
     dt = 0 if dt is None else dt
     if spec.form == "tf" and isinstance(d["num"][0], list):
-        return tf_matrix(d["num"], d["den"], dt)
+        return tf_matrix(d["num"], d["den"], dt=dt)
     if spec.form == "tf":
         return ct.tf(d["num"], d["den"], dt)
     if spec.form == "zpk":
@@ -175,7 +175,7 @@ def _discrete_map(sc: GenericScenario):
     if sc.loop is None:
         return ct.c2d(ct.ss(plant), sc.dt, "zoh") if plant.dt == 0 else ct.ss(plant)
     ctrl = system(sc.loop)
-    loop = inner_loop(ct.ss(plant), ctrl, sc.dt)
+    loop = inner_loop(ct.ss(plant), ctrl, dt=sc.dt)
     return loop.system[0, 0]
 
 
@@ -186,10 +186,10 @@ def _law(sc: GenericScenario):
     if kind == "p":
         return ArimotoLaw(p_type(L["kp"], N, lead=L.get("lead", 0)), label="P-type")
     if kind == "pd":
-        return ArimotoLaw(pd_type(L["kp"], L["kd"], N, dt, lead=L.get("lead", 0)),
+        return ArimotoLaw(pd_type(L["kp"], L["kd"], N, dt=dt, lead=L.get("lead", 0)),
                           label="PD-type")
     if kind == "current-iteration":
-        return current_iteration_law(L.get("P"), L["Q"], N, dt)
+        return current_iteration_law(L.get("P"), L["Q"], N, dt=dt)
     if kind == "fir":
         return FIRLaw(L["taps"], L.get("lead", 0), N, L.get("window", "pre-actuated"))
     if kind == "q-filtered":
@@ -572,7 +572,7 @@ def uncertainty_models(model: ScenarioModel) -> list:
                               closed_loop=sc.loop is not None))
     if sc.frf is not None:
         unit = "1" if sc.units == ("1", "1") else f"{sc.units[1]}/{sc.units[0]}"
-        om, resp, rad = read_frf(sc.frf, sc.dt, unit, u.get("frf_radius"))
+        om, resp, rad = read_frf(sc.frf, dt=sc.dt, unit=unit, radius=u.get("frf_radius"))
         out.append(FRFData(om, resp, rad, name=f"measured FRF {sc.frf.name}"))
     return out
 

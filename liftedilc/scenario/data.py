@@ -287,7 +287,7 @@ def read_signal(path: str | os.PathLike, *, N: int, dt: float, unit: str,
     return v[:, 1].copy() if channels == 1 else v[:, 1:].ravel().copy()
 
 
-def write_signal(t0: float, dt: float, values: np.ndarray, name: str, unit: str,
+def write_signal(t0: float, *, dt: float, values: np.ndarray, name: str, unit: str,
                  channels: int = 1) -> str:
     """The CSV text of a sampled signal (the format :func:`read_signal` reads).
 
@@ -315,7 +315,7 @@ def write_signal(t0: float, dt: float, values: np.ndarray, name: str, unit: str,
     Examples
     --------
     >>> from liftedilc.scenario.data import write_signal
-    >>> print(write_signal(0.0, 0.5, [1.0, 2.0], "e", "m"), end="")
+    >>> print(write_signal(0.0, dt=0.5, values=[1.0, 2.0], name="e", unit="m"), end="")
     time [s], e [m]
     0.0, 1.0
     0.5, 2.0
@@ -373,7 +373,7 @@ def read_impulse(path: str | os.PathLike, unit: str) -> tuple[np.ndarray, float]
     return tab.values[:, 1].copy(), dt
 
 
-def read_frf(path: str | os.PathLike, dt: float, unit: str,
+def read_frf(path: str | os.PathLike, *, dt: float, unit: str,
              radius: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(omega [rad/sample], response, radius)`` of a measured FRF.
 
@@ -412,7 +412,7 @@ def read_frf(path: str | os.PathLike, dt: float, unit: str,
     >>> from liftedilc.scenario.data import read_frf
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "frf.csv"
     >>> _ = p.write_text("frequency [Hz], re, im\\n10, 1.0, 0.0\\n50, 0.0, -0.5\\n")
-    >>> om, G, rad = read_frf(p, 0.01, "1")
+    >>> om, G, rad = read_frf(p, dt=0.01, unit="1")
     >>> om.round(4).tolist(), G.tolist(), rad.tolist()
     ([0.6283, 3.1416], [(1+0j), -0.5j], [0.0, 0.0])
     """

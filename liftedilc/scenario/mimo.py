@@ -30,7 +30,7 @@ from liftedilc.errors import DimensionError, ScenarioError
 MIMO_LAW_TYPES = ("p", "pd", "current-iteration", "norm-optimal", "fir")
 
 
-def tf_matrix(num, den, dt: float = 0) -> ct.StateSpace:
+def tf_matrix(num, den, *, dt: float = 0) -> ct.StateSpace:
     """A channel-by-channel (block-diagonal) realization of a ``p x m`` transfer matrix.
 
     Parameters
@@ -316,7 +316,7 @@ def mimo_law(sc, p: int, m: int):
                           label="P-type (matrix gain)")
     if kind == "pd":
         return ArimotoLaw(pd_type(_matrix(L["kp"], m, p, "kp", sc),
-                                  _matrix(L["kd"], m, p, "kd", sc), N, dt, lead=lead),
+                                  _matrix(L["kd"], m, p, "kd", sc), N, dt=dt, lead=lead),
                           label="PD-type (matrix gains)")
     if kind == "fir":
         taps = L["taps"]
@@ -327,7 +327,7 @@ def mimo_law(sc, p: int, m: int):
                       lead, N, L.get("window", "pre-actuated"), label="FIR (matrix taps)")
     if kind == "current-iteration":
         P = None if L.get("P") is None else _matrix(L["P"], m, p, "P", sc)
-        return current_iteration_law(P, p_type(_matrix(L["Q"], m, p, "Q", sc), N), N, dt)
+        return current_iteration_law(P, p_type(_matrix(L["Q"], m, p, "Q", sc), N), N, dt=dt)
     return NormOptimalLaw(we=_matrix(L.get("we", 1.0), p, p, "we", sc),
                           wdu=_matrix(L.get("wdu", 1e-3), m, m, "wdu", sc),
                           wu=_matrix(L.get("wu", 0.0), m, m, "wu", sc))

@@ -192,7 +192,7 @@ def _noreset_record(model, opts: NoResetOptions, progress) -> tuple[list[str], d
         res = converged_error(m, opts.disturbance, trials=60, tail=5)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", NotTrialPeriodicWarning)
-            periodic = check_trial_periodic(opts.disturbance, m.n_in, m.dt, result=res)
+            periodic = check_trial_periodic(opts.disturbance, m.n_in, dt=m.dt, result=res)
         for c in caught:
             warnings.warn(str(c.message), NotTrialPeriodicWarning, stacklevel=3)
             lines.append(f"WARNING: {c.message}")

@@ -61,7 +61,8 @@ def verify_run(folder: str | os.PathLike) -> FolderVerification:
     >>> from liftedilc.scenario.data import write_signal
     >>> from liftedilc.scenario.trials import init_run, learn, open_run
     >>> _ = init_run(d / "lag.toml", d / "run")
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> _ = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.runcheck import verify_run
     >>> res = verify_run(d / "run")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 from pathlib import Path
 
 from liftedilc.errors import ScenarioError
@@ -79,6 +79,7 @@ class SystemSpec:
 
     form: str
     data: dict
+    _: KW_ONLY
     dt: float | None = None
 
 
@@ -138,6 +139,7 @@ class GenericScenario:
 
     name: str
     N: int
+    _: KW_ONLY
     dt: float
     trials: int
     plant: SystemSpec | None

@@ -56,7 +56,8 @@ def status_rows(state) -> list[list[str]]:
     >>> from liftedilc.scenario.data import write_signal
     >>> from liftedilc.scenario.trials import init_run, learn, open_run
     >>> _ = init_run(d / "lag.toml", d / "run")
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> _ = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.status import status_rows
     >>> status_rows(open_run(d / "run", repair=False))
@@ -104,7 +105,8 @@ def status_text(state) -> str:
     >>> from liftedilc.scenario.data import write_signal
     >>> from liftedilc.scenario.trials import init_run, learn, open_run
     >>> _ = init_run(d / "lag.toml", d / "run")
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> _ = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.status import status_text
     >>> print(status_text(open_run(d / "run", repair=False)))
@@ -162,7 +164,8 @@ def status_page(state) -> Report:
     >>> from liftedilc.scenario.data import write_signal
     >>> from liftedilc.scenario.trials import init_run, learn, open_run
     >>> _ = init_run(d / "lag.toml", d / "run")
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> _ = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.status import status_page
     >>> "MODEL MISMATCH" in status_page(open_run(d / "run", repair=False)).to_html()
@@ -243,7 +246,8 @@ def run_status(folder: str | os.PathLike) -> tuple[str, Path, bool]:
     >>> from liftedilc.scenario.data import write_signal
     >>> from liftedilc.scenario.trials import init_run, learn, open_run
     >>> _ = init_run(d / "lag.toml", d / "run")
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> _ = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.status import run_status
     >>> table, page, alarm = run_status(d / "run")

@@ -53,7 +53,7 @@ import os
 import shutil
 import sys
 import tempfile
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -296,6 +296,7 @@ source, tolerance, sigma, u_max, du_max, channel, origin, law_record
 
     name: str
     N: int
+    _: KW_ONLY
     dt: float
     G: object
     law: object
@@ -598,9 +599,9 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
                                f"the designed law ({exc}); nothing was written") from exc
         write_once(tmp / "certificate.json", (cert.to_json() + "\n").encode())
         write_once(tmp / _input_name(0), write_signal(
-            -(design.n_in - N) * dt, dt, np.zeros(design.n_in * m) if design.u0 is None
-            else np.asarray(design.u0, float), "u",
-            design.units[0], channels=m).encode())
+            -(design.n_in - N) * dt, dt=dt, values=np.zeros(design.n_in * m) if design.u0 is None
+            else np.asarray(design.u0, float), name="u",
+            unit=design.units[0], channels=m).encode())
         write_once(tmp / "journal.json", _sealed({"trials": []}))
         os.rename(tmp, out)           # fails if out appeared meanwhile: nothing is replaced
     except BaseException:
@@ -707,7 +708,8 @@ class RunState:
     >>> from liftedilc.scenario.trials import init_run, learn
     >>> run = init_run(d / "lag.toml", d / "run")
     >>> from liftedilc.scenario.data import write_signal
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> rec = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.trials import open_run
     >>> state = open_run(d / "run")
@@ -820,8 +822,8 @@ def open_run(folder: str | os.PathLike, *, repair: bool = True) -> RunState:
 def _ensure_input_file(folder: Path, k: int, u: np.ndarray, run: dict) -> Path:
     """``u_k.csv``, written once; an existing one must hold exactly ``u``."""
     path = folder / _input_name(k)
-    text = write_signal(-(run["n_in"] - run["N"]) * run["dt"], run["dt"], u, "u",
-                        run["input_unit"], channels=run.get("inputs", 1)).encode()
+    text = write_signal(-(run["n_in"] - run["N"]) * run["dt"], dt=run["dt"], values=u, name="u",
+                        unit=run["input_unit"], channels=run.get("inputs", 1)).encode()
     try:
         write_once(path, text)
     except FileExistsError:
@@ -964,7 +966,8 @@ def learn(folder: str | os.PathLike, error: str | os.PathLike,
     >>> from liftedilc.scenario.trials import init_run, learn
     >>> run = init_run(d / "lag.toml", d / "run")
     >>> from liftedilc.scenario.data import write_signal
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> rec = learn(d / "run", d / "e_0.csv")
     >>> rec["k"], rec["u_next"], rec["alarm"]         # u_1 = u_0 + 0.5 e_0
     (0, [0.5, 0.5, 0.5, 0.5, 0.5], False)
@@ -1056,7 +1059,8 @@ def trial_text(rec: dict, run: dict, folder: Path) -> str:
     >>> from liftedilc.scenario.trials import init_run, learn
     >>> run = init_run(d / "lag.toml", d / "run")
     >>> from liftedilc.scenario.data import write_signal
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> rec = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.trials import trial_text
     >>> print(trial_text(rec, run, d / "run"))
@@ -1159,7 +1163,8 @@ def print_trial(rec: dict, state_folder: Path) -> int:
     >>> from liftedilc.scenario.trials import init_run, learn
     >>> run = init_run(d / "lag.toml", d / "run")
     >>> from liftedilc.scenario.data import write_signal
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> rec = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.trials import print_trial
     >>> print_trial(rec, d / "run")

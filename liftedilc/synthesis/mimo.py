@@ -67,7 +67,7 @@ as well: a failing design is never returned.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 
 import control as ct
 import cvxpy as cp
@@ -186,6 +186,7 @@ class MIMOFilterDesign:
     per_plant_sup: np.ndarray
     solver: SolverStats
     messages: tuple
+    _: KW_ONLY
     dt: float
     members: tuple = ()
     robust_objective: float | None = None
@@ -230,7 +231,7 @@ def _prepare(plants, dt) -> list[_MimoPlant]:
         if not isinstance(P, (ct.StateSpace, ct.TransferFunction)):
             raise SystemTypeError(f"plants[{k}] must be a python-control system, got "
                                   f"{type(P).__name__}")
-        sysd = discretize(P, dt)
+        sysd = discretize(P, dt=dt)
         poles = np.linalg.eigvals(np.asarray(sysd.A, float)) if sysd.nstates else []
         if len(poles) and float(np.max(np.abs(poles))) >= 1 - POLE_TOL:
             raise UnstableLoopError(
@@ -320,7 +321,7 @@ def _weight_model(weight, dt: float):
     if not isinstance(weight, (ct.StateSpace, ct.TransferFunction)):
         raise SystemTypeError("weight must be a SISO python-control system or a "
                               f"MultiplicativeWeight, got {type(weight).__name__}")
-    return MultiplicativeWeight(discretize(weight, dt)).weight
+    return MultiplicativeWeight(discretize(weight, dt=dt)).weight
 
 
 def _response(system, omega: np.ndarray) -> np.ndarray:
@@ -341,7 +342,7 @@ def _weight(Q, p: int, dt: float):
     if not isinstance(Q, (ct.StateSpace, ct.TransferFunction)):
         raise SystemTypeError(f"Q must be a p x p python-control system or None, got "
                               f"{type(Q).__name__}")
-    Qd = discretize(Q, dt)
+    Qd = discretize(Q, dt=dt)
     if (Qd.noutputs, Qd.ninputs) != (p, p):
         raise DimensionError(f"Q must be {p} x {p} (it weighs the {p} errors), got "
                              f"{Qd.noutputs} x {Qd.ninputs}")

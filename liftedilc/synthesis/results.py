@@ -6,7 +6,7 @@ Every record is a frozen dataclass with a ``to_dict()`` that gives plain JSON ty
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 
 import control as ct
 import numpy as np
@@ -232,6 +232,7 @@ class LearningFilterDesign:
     solver: SolverStats
     causal_limit: CausalLimit | None
     messages: tuple[str, ...]
+    _: KW_ONLY
     dt: float
     gain_bound: float | None
     tap_bounds: tuple | None

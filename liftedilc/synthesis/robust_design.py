@@ -413,7 +413,7 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     window_members = as_int(window_members, "window_members", minimum=0)
     uncertainty = tuple(uncertainty) if isinstance(uncertainty, (list, tuple)) \
         else (uncertainty,)
-    ms = _members(plant, uncertainty, dt)
+    ms = _members(plant, uncertainty, dt=dt)
     plants, delays = ms.plants, ms.delays
     members = [(real, d) for _, real in plants for d in delays]
     # The disk around each member (its own for sensor-gain cells, else the model's), and

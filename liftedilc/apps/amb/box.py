@@ -116,14 +116,14 @@ def box_cells(*, mass=MASS_RANGE, resistance=RESISTANCE_RANGE, sensor=SENSOR_RAN
     ParameterError
         When a cell is too wide for the plant bound (split it: more ``cells``).
     """
-    fb = amb_feedback(params, dt) if feedback is None else feedback
+    fb = amb_feedback(params, dt=dt) if feedback is None else feedback
     nm, nr, ns = (as_int(c, "cells", minimum=1) for c in cells)
     edges = (_edges(*mass, nm, True), _edges(*resistance, nr, True),
              _edges(*sensor, ns, False))
     M = int(grid)
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
     lag = None if lag_hz is None else lag_weight(np.minimum(om + math.pi / M, math.pi),
-                                                 lag_hz, dt)
+                                                 lag_hz, dt=dt)
     out = []
     for a in ((None,) if amplifier_hz is None else (None, amplifier_hz)):
         plant = _plant_cells(bearing_family(params, a), edges, dt, M)
@@ -201,7 +201,7 @@ def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.
     a member of any robust claim: its label is returned in ``unstable`` (learning is never
     certified on it; the feedback needs a notch there).
     """
-    fb = amb_feedback(params, dt) if feedback is None else feedback
+    fb = amb_feedback(params, dt=dt) if feedback is None else feedback
     stable, unstable = [], []
     for f in np.arange(band_hz[0], band_hz[1] + 0.5 * step_hz, step_hz):
         for m, a, d in itertools.product(masses, amplifiers, loop_delays):
@@ -317,7 +317,7 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, cells=MODE_CELLS,
     from liftedilc.robust import robust_condition
 
     t0 = time.perf_counter()
-    fb = amb_feedback(params, dt) if feedback is None else feedback
+    fb = amb_feedback(params, dt=dt) if feedback is None else feedback
     kw = {"params": params, "dt": dt, "feedback": fb}
 
     def loop_at(theta):

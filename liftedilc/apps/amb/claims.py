@@ -69,7 +69,8 @@ def _nominal_impulse(sf, N: int, lead: int) -> np.ndarray:
 def _generic_section(sf, N: int, lead: int) -> dict:
     from liftedilc.scenario.data import write_signal
 
-    text = write_signal(0.0, sf.scenario.dt, _nominal_impulse(sf, N, lead), "h", "m/m")
+    text = write_signal(0.0, dt=sf.scenario.dt, values=_nominal_impulse(sf, N, lead), name="h",
+                        unit="m/m")
     tables = {"schema": 1, "name": f"{sf.name}: nominal loop (setpoint to displacement)",
               "plant": {"impulse": _IMPULSE, "shift": 1, "input_unit": "m",
                         "output_unit": "m"},

@@ -44,13 +44,13 @@ NONLINEAR_SUBSTEPS = 4
 AMB_ESO_RATES = (4000.0, 5000.0, 6000.0)
 
 
-def amb_feedback(params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, *,
+def amb_feedback(params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT,
                  wc: float = 2000.0, method: str = "tustin") -> FeedbackDesign:
     """Inner feedback for the AMB with all five closed-loop poles at ``-wc``."""
-    return place_feedback(amb_linear_model(params)[0, 0], dt, wc=wc, method=method)
+    return place_feedback(amb_linear_model(params)[0, 0], dt=dt, wc=wc, method=method)
 
 
-def amb_eso_poles(params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
+def amb_eso_poles(params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT,
                   rates=AMB_ESO_RATES) -> np.ndarray:
     """Discrete ESO poles ``exp(-dt {R/Ls, rates...})``: one at the coil pole ``R/Ls``.
 
@@ -65,7 +65,7 @@ def amb_eso_poles(params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
     return np.exp(-dt * np.concatenate([[params.R / params.Ls], rates]))
 
 
-def amb_eso(params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, poles=None, *,
+def amb_eso(params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT, poles=None,
             output: str = "filtered") -> ESO:
     """The bearing's ESO: :func:`~liftedilc.observers.design_eso` at :func:`amb_eso_poles`.
 
@@ -76,18 +76,18 @@ def amb_eso(params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, poles=None,
     [0.14622, 698.03, -464.97, 1823000.0]
     """
     if poles is None:
-        poles = amb_eso_poles(params, dt)
-    return design_eso(amb_linear_model(params), dt, poles, output=output)
+        poles = amb_eso_poles(params, dt=dt)
+    return design_eso(amb_linear_model(params), dt=dt, poles=poles, output=output)
 
 
-def amb_eso_from_gain(L, params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, *,
+def amb_eso_from_gain(L, params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT,
                       domain: str = "discrete", output: str = "filtered") -> ESO:
     """An ESO on the bearing with a given gain (e.g. the paper's continuous ``L``), validated."""
-    return eso_from_gain(L, amb_linear_model(params), dt, domain=domain, output=output)
+    return eso_from_gain(L, amb_linear_model(params), dt=dt, domain=domain, output=output)
 
 
 def amb_compensation_gain(kind: str = "filtered", params: AMBParameters = AMB_DEFAULT,
-                          dt: float = AMB_DT, *, tau: float = DEFAULT_TAU,
+                          *, dt: float = AMB_DT, tau: float = DEFAULT_TAU,
                           system=None, method: str = "tustin") -> Compensation:
     """Compensation gain ``T_f`` of the bearing.
 
@@ -107,13 +107,13 @@ def amb_compensation_gain(kind: str = "filtered", params: AMBParameters = AMB_DE
     R, Ls, ki = params.R, params.Ls, params.ki
     if kind == "static":
         tf = ct.tf([-R / ki], [1.0])
-        return Compensation(kind, tf, ct.ss([], [], [], -R / ki, dt), None, dt)
+        return Compensation(kind, tf, ct.ss([], [], [], -R / ki, dt), None, dt=dt)
     if kind == "filtered":
         tau = as_positive(tau, "tau")
         # -(R + Ls s/(tau s + 1))/ki = -((R tau + Ls) s + R) / (ki (tau s + 1))
         tf = ct.tf([-(R * tau + Ls) / ki, -R / ki], [tau, 1.0])
-        return Compensation(kind, tf, ct.c2d(ct.ss(tf), dt, method), tau, dt)
-    return compensation_gain(kind, dt, system=system, method=method)
+        return Compensation(kind, tf, ct.c2d(ct.ss(tf), dt, method), tau, dt=dt)
+    return compensation_gain(kind, dt=dt, system=system, method=method)
 
 
 def amb_scheme(law, *, params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
@@ -137,7 +137,7 @@ class AMBNonlinearPlant:
     name = "nonlinear"
     n_states = 3
 
-    def __init__(self, params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, *,
+    def __init__(self, params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT,
                  substeps: int = NONLINEAR_SUBSTEPS):
         self.params = params
         self.dt = as_positive(dt, "dt")

@@ -38,7 +38,7 @@ import dataclasses
 import functools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 from types import MappingProxyType
 
 import control as ct
@@ -129,6 +129,7 @@ class Scenario:
     name: str
     description: str
     params: AMBParameters
+    _: KW_ONLY
     dt: float
     N: int
     trials: int
@@ -175,7 +176,7 @@ class Scenario:
 
         Raises :class:`~liftedilc.errors.UnstableLoopError` when that loop is unstable.
         """
-        return inner_loop(self.plant() if plant is None else plant, self.feedback, self.dt)
+        return inner_loop(self.plant() if plant is None else plant, self.feedback, dt=self.dt)
 
     def times(self) -> np.ndarray:
         """Sample instants ``0..N`` (the reference grid)."""
@@ -218,7 +219,7 @@ class Scenario:
         K = self.trials if trials is None else trials
         if method == "lifted":
             return simulate_lifted(_cached_map(self, kind), r, d, K)
-        plant_model = None if model == "linear" else AMBNonlinearPlant(self.params, self.dt)
+        plant_model = None if model == "linear" else AMBNonlinearPlant(self.params, dt=self.dt)
         return simulate_time_domain(self.scheme(kind), r, d, K, plant_model=plant_model)
 
 
@@ -238,7 +239,7 @@ def _references(N: int, dt: float) -> MappingProxyType:
 def _published(params: AMBParameters, dt: float, N: int) -> Scenario:
     P = ct.tf([PAPER_P[0], PAPER_P[1]], [1.0, 0.0])
     Q = ct.tf([PAPER_Q[0], PAPER_Q[1]], [1.0, 0.0])
-    law = current_iteration_law(P, Q, N, dt, method="tustin")
+    law = current_iteration_law(P, Q, N, dt=dt, method="tustin")
     aug = augmented_plant(amb_linear_model(params))
     try:
         validate_gain(aug.A, aug.C, PAPER_L, domain="continuous")
@@ -252,7 +253,7 @@ def _published(params: AMBParameters, dt: float, N: int) -> Scenario:
                     "T = Theta1^-1 Theta2 (Eq. 33); no other feedback",
         params=params, dt=dt, N=N, trials=30, feedback=None, law=law, ilc_input="voltage",
         observer=None, observer_gain=PAPER_L, observer_error=err,
-        compensation=amb_compensation_gain("exact", params, dt),
+        compensation=amb_compensation_gain("exact", params, dt=dt),
         references=_references(N, dt), disturbance=PaperDisturbance(1.0), published=True,
         notes=("The paper gives no bearing parameters; the AMrotor default preset is used.",
                "P is the only real-time feedback and does not stabilize the bearing.",
@@ -262,13 +263,13 @@ def _published(params: AMBParameters, dt: float, N: int) -> Scenario:
 
 def _physical(params: AMBParameters, dt: float, N: int, *, wc: float = 2000.0,
               beta: float = PHYSICAL_BETA, tau: float = DEFAULT_TAU) -> Scenario:
-    fb = amb_feedback(params, dt, wc=wc)
-    loop = inner_loop(amb_linear_model(params), fb, dt)
+    fb = amb_feedback(params, dt=dt, wc=wc)
+    loop = inner_loop(amb_linear_model(params), fb, dt=dt)
     Gc = loop.maps(N).y_setpoint
     QL = NormOptimalLaw(we=1.0, wdu=beta).learning_matrix(Gc)
     QL.setflags(write=False)
     law = CurrentIterationLaw(P=None, Q=QL)
-    eso = amb_eso(params, dt)
+    eso = amb_eso(params, dt=dt)
     return Scenario(
         name="tang2019-physical",
         description=f"working design: inner loop with all poles at -{wc:g} 1/s (Tustin), "
@@ -277,7 +278,7 @@ def _physical(params: AMBParameters, dt: float, N: int, *, wc: float = 2000.0,
                     f"T_f(s) = -(R + Ls s/({tau:g} s + 1))/ki",
         params=params, dt=dt, N=N, trials=30, feedback=fb, law=law, ilc_input="setpoint",
         observer=eso, observer_gain=None, observer_error=None,
-        compensation=amb_compensation_gain("filtered", params, dt, tau=tau),
+        compensation=amb_compensation_gain("filtered", params, dt=dt, tau=tau),
         references=_references(N, dt), disturbance=PaperDisturbance(1.0), published=False,
         notes=("Bearing parameters: AMrotor default preset (R = 1 ohm assumed).",
                "The 0.5 mm step is 64 % of the 0.78 mm air gap: far outside the linear range.",
@@ -410,9 +411,9 @@ def audit_published(scenario: Scenario | None = None) -> PublishedAudit:
     """Measure the failures of the published preset (see :class:`PublishedAudit`)."""
     sc = scenario if scenario is not None else load_preset("tang2019-published")
     plant = sc.plant()
-    loop = inner_loop(plant, sc.law.P, sc.dt, check=False)
+    loop = inner_loop(plant, sc.law.P, dt=sc.dt, check=False)
     try:
-        inner_loop(plant, sc.law.P, sc.dt)
+        inner_loop(plant, sc.law.P, dt=sc.dt)
         loop_error = "stable"
     except UnstableLoopError as exc:
         loop_error = str(exc)
@@ -443,7 +444,7 @@ def audit_published(scenario: Scenario | None = None) -> PublishedAudit:
         R_grid=np.column_stack([w, Rw]), R_sup=float(Rw.max()), h1=float(tm.maps.G.t0),
         q0=float(q_taps[q_lead]), rho_T=float(T.spectral_radius()),
         norm_T=norm2(T),
-        sampling_zeros=sampling_zeros(plant, sc.dt, input_indices=0))
+        sampling_zeros=sampling_zeros(plant, dt=sc.dt, input_indices=0))
 
 
 # -- reproduce ------------------------------------------------------------------------
@@ -497,7 +498,7 @@ def physical_results(scenario: Scenario | None = None, *, time_domain: bool = Tr
                 lin = simulate_time_domain(scheme, r, None, 0)
                 try:
                     nl = simulate_time_domain(scheme, r, None, 0,
-                                              plant_model=AMBNonlinearPlant(sc.params, sc.dt))
+                                              plant_model=AMBNonlinearPlant(sc.params, dt=sc.dt))
                     msg = (f"max|e_nl - e_lin| / max|e_lin| = "
                            f"{np.abs(nl.errors - lin.errors).max() / np.abs(lin.errors).max():.2g}")
                 except PhysicalLimitError as exc:

@@ -200,7 +200,7 @@ def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float
     """
     dt = as_positive(dt, "dt")
     loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
-    fb = amb_feedback(params, dt) if feedback is None else feedback
+    fb = amb_feedback(params, dt=dt) if feedback is None else feedback
     p = dataclasses.replace(params, mass=params.mass * as_positive(mass, "mass"),
                             resistance=params.resistance * as_positive(resistance,
                                                                        "resistance"))
@@ -211,13 +211,13 @@ def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float
         wa = 2 * math.pi * as_positive(amplifier_hz, "amplifier_hz")
         amp = ct.ss([[-wa]], [[wa, 0.0]], [[1.0], [0.0]], [[0.0, 0.0], [0.0, 1.0]])
         P = P * amp
-    Pd = discretize(P, dt)
+    Pd = discretize(P, dt=dt)
     if loop_delay:
         z = ct.ss(ct.tf([1.0], [1.0] + [0.0] * loop_delay, dt))
         Pd = Pd * ct.append(z, ct.ss([], [], [], [[1.0]], dt))
     label = _label(mass, resistance, amplifier_hz, loop_delay, sensor_gain, mode)
     try:
-        loop = inner_loop(Pd, fb.discrete if hasattr(fb, "discrete") else fb, dt)
+        loop = inner_loop(Pd, fb.discrete if hasattr(fb, "discrete") else fb, dt=dt)
     except UnstableLoopError as exc:
         raise UnstableLoopError(f"{label}: the inner loop is unstable ({exc}); learning is "
                                 "not certified on it") from exc
@@ -235,7 +235,7 @@ def bearing_members(*, masses=(MASS_RANGE[0], 1.0, MASS_RANGE[1]),
     The nominal loop (mass x1, R x1, nothing added) is excluded (it is the nominal plant).
     ``feedback``: the nominal controller (default :func:`amb_feedback` of ``params``).
     """
-    fb = amb_feedback(params, dt) if feedback is None else feedback
+    fb = amb_feedback(params, dt=dt) if feedback is None else feedback
     amps = (None,) if amplifier_hz is None else (None, amplifier_hz)
     delays = (0,) if not loop_delay else (0, loop_delay)
     out = []
@@ -249,7 +249,7 @@ def bearing_members(*, masses=(MASS_RANGE[0], 1.0, MASS_RANGE[1]),
     return out
 
 
-def lag_weight(omega: np.ndarray, lag_hz: float, dt: float) -> np.ndarray:
+def lag_weight(omega: np.ndarray, lag_hz: float, *, dt: float) -> np.ndarray:
     """``|1/(1 + j w/w_u) - 1| = (w/w_u)/sqrt(1 + (w/w_u)^2)`` at ``omega`` rad/sample.
 
     The relative error of an unmodelled first-order lag at ``lag_hz``; increasing in
@@ -276,7 +276,7 @@ def closed_loop_weight(loops, *, lag_hz: float = UNMODELLED_LAG_HZ, dt: float = 
     """
     M = as_int(grid, "grid", minimum=16)
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
-    w_up = lag_weight(np.minimum(om + math.pi / M, math.pi), lag_hz, dt)
+    w_up = lag_weight(np.minimum(om + math.pi / M, math.pi), lag_hz, dt=dt)
     env = np.zeros(om.size)
     for lp in loops:
         T = factor(lp.setpoint_to_x)
@@ -547,7 +547,7 @@ def _plant_model(loop: BearingLoop, nonlinear: bool, params: AMBParameters, dt: 
             raise ParameterError("the nonlinear bearing has no amplifier pole or loop delay")
         plant = AMBNonlinearPlant(dataclasses.replace(
             params, mass=params.mass * loop.mass,
-            resistance=params.resistance * loop.resistance), dt)
+            resistance=params.resistance * loop.resistance), dt=dt)
         return plant.step, plant.output, 3
     pd = loop.loop.plant
     Ap, Bp, Cp = (np.asarray(M, float) for M in (pd.A, pd.B, pd.C))

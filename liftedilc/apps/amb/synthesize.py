@@ -97,7 +97,7 @@ def _paper_pi_trial_map(sc: Scenario):
 
     P = ct.tf([PAPER_P[0], PAPER_P[1]], [1.0, 0.0])
     Q = ct.tf([PAPER_Q[0], PAPER_Q[1]], [1.0, 0.0])
-    law = current_iteration_law(P, Q, sc.N, sc.dt, method="tustin")
+    law = current_iteration_law(P, Q, sc.N, dt=sc.dt, method="tustin")
     scheme = ILCScheme(plant=sc.plant(), dt=sc.dt, N=sc.N, law=law,
                        feedback=sc.feedback.discrete, observer=None, compensation=None,
                        ilc_input="setpoint", name="paper PI law on the physical loop")
@@ -275,7 +275,7 @@ def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
     mc = _noise_monte_carlo(path, design.taps, sigma, mc_samples, seed)
 
     def fir(taps):
-        return compensation_gain("custom", sc.dt, system=ct.tf(
+        return compensation_gain("custom", dt=sc.dt, system=ct.tf(
             taps, np.r_[1.0, np.zeros(taps.size - 1)], sc.dt))
 
     gains = {"filtered T_f (analytic)": sc.compensation,

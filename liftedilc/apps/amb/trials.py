@@ -48,7 +48,7 @@ def _reference_file(sf: ScenarioFile) -> tuple[str, str, bytes]:
     sc = sf.scenario
     name = sf.references[0]
     r = np.asarray(sc.reference(name), float)[1:]
-    text = write_signal(sc.dt, sc.dt, r, "r", ERROR_UNIT)
+    text = write_signal(sc.dt, dt=sc.dt, values=r, name="r", unit=ERROR_UNIT)
     return name, f"reference-file-{name}.csv", text.encode()
 
 
@@ -102,7 +102,8 @@ def bearing_run_design(sf: ScenarioFile, *, progress=None) -> RunDesign:
         raise ScenarioError(f"{sf.source}: the closed loop is not causal with shift 1 "
                             f"(lead {lead}, shift {shift})")
     h = np.concatenate([np.zeros(shift), np.asarray(taps, float)])
-    impulse = write_signal(0.0, sc.dt, h, "h", f"{ERROR_UNIT}/{INPUT_UNITS['setpoint']}")
+    impulse = write_signal(0.0, dt=sc.dt, values=h, name="h",
+                           unit=f"{ERROR_UNIT}/{INPUT_UNITS['setpoint']}")
     ref_name, ref_file, ref_bytes = _reference_file(sf)
     beta = _beta(sf)
     data = {"schema": 1, "name": sf.name,

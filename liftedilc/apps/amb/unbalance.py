@@ -127,7 +127,7 @@ class UnbalanceRun:
 def _plant(loop: BearingLoop, nonlinear: bool, params: AMBParameters, dt: float,
            substeps: int):
     if nonlinear:
-        plant = AMBNonlinearPlant(params, dt, substeps=substeps)
+        plant = AMBNonlinearPlant(params, dt=dt, substeps=substeps)
         return plant.step, plant.output
     pd = loop.loop.plant
     Ap, Bp, Cp = (np.asarray(M, float) for M in (pd.A, pd.B, pd.C))
@@ -163,7 +163,7 @@ def run_back_to_back(law, disturbance: PeriodicDisturbance, trials: int, *,
     rms, erms, pv, pi = (np.empty(K + 1) for _ in range(4))
     E = np.empty((K + 1, N))
     for k in range(K + 1):
-        f = disturbance.trial(k, n_in, dt, FORCE_CHANNEL + 1)[:, FORCE_CHANNEL]
+        f = disturbance.trial(k, n_in, dt=dt, q=FORCE_CHANNEL + 1)[:, FORCE_CHANNEL]
         y, v_peak, i_peak = np.empty(n_in), 0.0, 0.0
         for m in range(n_in):
             ek = u[m] - output(x)

@@ -152,7 +152,7 @@ def compare_norm_optimal(speed: float = 0.0, *, params: RotorParameters = ROTOR_
     """
     N = as_int(N, "N", minimum=1)
     rel, q = _weight(rel_weight), _q(q)
-    loop = loop if loop is not None else rotor_loop(params, speed, dt)
+    loop = loop if loop is not None else rotor_loop(params, speed, dt=dt)
     G = loop.lifted(N)
     L, weights = decentralized_norm_optimal(G, rel)
     Lc, wc = centralized_norm_optimal(G, rel)
@@ -260,7 +260,7 @@ def compare_ilc(speed: float = 0.0, *, params: RotorParameters = ROTOR_DEFAULT,
     """
     N = as_int(N, "N", minimum=1)
     beta, q = _beta(beta), _q(q)
-    loop = loop if loop is not None else rotor_loop(params, speed, dt)
+    loop = loop if loop is not None else rotor_loop(params, speed, dt=dt)
     G = loop.lifted(N)
     L, gains = decentralized_learning(G, beta)
     Lc, gc = centralized_learning(G, beta)
@@ -311,7 +311,7 @@ ROTOR_Q_CUTOFF = 300.0
 ROTOR_N_CAUSAL = 1000
 
 
-def lowpass_q(cutoff: float, dt: float = ROTOR_DT) -> ct.StateSpace:
+def lowpass_q(cutoff: float, *, dt: float = ROTOR_DT) -> ct.StateSpace:
     """The Q-filter ``(1 - a) z / (z - a)``, ``a = exp(-2 pi cutoff dt)``: unit DC gain.
 
     Examples
@@ -384,10 +384,10 @@ def compare_p_type(speed: float = 0.0, *, params: RotorParameters = ROTOR_DEFAUL
     """
     N = as_int(N, "N", minimum=1)
     kp = as_positive(kp, "kp")
-    loop = loop if loop is not None else rotor_loop(params, speed, dt)
+    loop = loop if loop is not None else rotor_loop(params, speed, dt=dt)
     G = loop.lifted(N)
     p = G.blocks[0]
-    q1 = lowpass_q(cutoff, loop.dt)
+    q1 = lowpass_q(cutoff, dt=loop.dt)
     Qs = lift(q1, N, shift=0)
     eye1 = CausalBlockToeplitz.identity(N, 1)[0, 0]
     tag = f"Omega = {loop.speed:g} rad/s, kp = {kp:g}, Q {cutoff:g} Hz"

@@ -17,7 +17,7 @@ a 4 x 4 block operator (time-major, shift 1: ``docs/theory/mimo.md``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import KW_ONLY, dataclass, replace
 
 import control as ct
 import numpy as np
@@ -39,7 +39,7 @@ ROTOR_SPEED = 3000.0
 ROTOR_WC = 2000.0
 
 
-def rotor_feedback(params: RotorParameters = ROTOR_DEFAULT, dt: float = ROTOR_DT, *,
+def rotor_feedback(params: RotorParameters = ROTOR_DEFAULT, *, dt: float = ROTOR_DT,
                    wc: float = ROTOR_WC) -> FeedbackDesign:
     """The per-axis controller: the single bearing's design on one axis of mass ``m b/(a+b)``.
 
@@ -51,7 +51,7 @@ def rotor_feedback(params: RotorParameters = ROTOR_DEFAULT, dt: float = ROTOR_DT
     [19368000.0, 20461000000.0, 8296700000000.0]
     """
     share = params.mass * params.b / (params.a + params.b)
-    return amb_feedback(replace(params.bearing, mass=share), dt, wc=wc)
+    return amb_feedback(replace(params.bearing, mass=share), dt=dt, wc=wc)
 
 
 @dataclass(frozen=True)
@@ -74,6 +74,7 @@ class RotorLoop:
     feedback: FeedbackDesign
     speed: float
     params: RotorParameters
+    _: KW_ONLY
     dt: float
 
     @property
@@ -92,7 +93,7 @@ class RotorLoop:
 
 
 def rotor_loop(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0.0,
-               dt: float = ROTOR_DT, *, feedback: FeedbackDesign | None = None,
+               *, dt: float = ROTOR_DT, feedback: FeedbackDesign | None = None,
                check: bool = True) -> RotorLoop:
     """The discrete decentralized loop: ZOH rotor, the same Tustin controller on each axis.
 
@@ -115,20 +116,20 @@ def rotor_loop(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0.0,
     True
     """
     dt = as_positive(dt, "dt")
-    fb = feedback if feedback is not None else rotor_feedback(params, dt)
+    fb = feedback if feedback is not None else rotor_feedback(params, dt=dt)
     plant = ct.c2d(rotor_linear_model(params, speed), dt, "zoh")
     Kd = fb.discrete
     controllers = ct.append(*([Kd] * len(AXES)))
     loop = ct.feedback(plant * controllers, np.eye(len(AXES)))
     if check:
-        check_stable(np.linalg.eigvals(loop.A), dt,
-                     f"the decentralized rotor loop at {float(speed):g} rad/s")
+        check_stable(np.linalg.eigvals(loop.A), dt=dt,
+                     what=f"the decentralized rotor loop at {float(speed):g} rad/s")
     loop = ct.ss(loop.A, loop.B, loop.C, loop.D, dt, inputs=[f"rho_{s}" for s in AXES],
                  outputs=list(AXES), name="rotor_loop")
-    return RotorLoop(loop, fb, float(speed), params, dt)
+    return RotorLoop(loop, fb, float(speed), params, dt=dt)
 
 
-def stability_limit(params: RotorParameters = ROTOR_DEFAULT, dt: float = ROTOR_DT, *,
+def stability_limit(params: RotorParameters = ROTOR_DEFAULT, *, dt: float = ROTOR_DT,
                     hi: float = 20000.0, tol: float = 1.0) -> float:
     """The speed [rad/s] where the decentralized loop loses stability (bisection, ``tol``).
 
@@ -136,12 +137,12 @@ def stability_limit(params: RotorParameters = ROTOR_DEFAULT, dt: float = ROTOR_D
     at ``hi``.
     """
     def stable(speed):
-        return float(np.max(np.abs(rotor_loop(params, speed, dt, check=False).poles))) < 1
+        return float(np.max(np.abs(rotor_loop(params, speed, dt=dt, check=False).poles))) < 1
 
     lo, hi, tol = 0.0, as_positive(hi, "hi"), as_positive(tol, "tol")
     if not stable(lo):
-        check_stable(rotor_loop(params, 0.0, dt, check=False).poles, dt,
-                     "the decentralized rotor loop at standstill")
+        check_stable(rotor_loop(params, 0.0, dt=dt, check=False).poles, dt=dt,
+                     what="the decentralized rotor loop at standstill")
     if stable(hi):
         return float("inf")
     while hi - lo > tol:
