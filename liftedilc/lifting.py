@@ -166,7 +166,7 @@ def _one_index(value, name: str) -> int | None:
     return as_int(value, name, minimum=0)
 
 
-def siso_channel(sys: ct.StateSpace, input_indices: int | None = None,
+def siso_channel(system: ct.StateSpace, input_indices: int | None = None,
                  output_indices: int | None = None) -> ct.StateSpace:
     """The SISO subsystem from input ``input_indices`` to output ``output_indices``.
 
@@ -174,22 +174,23 @@ def siso_channel(sys: ct.StateSpace, input_indices: int | None = None,
     """
     i_in, i_out = _channels(input_indices, output_indices)
     if i_in is None:
-        if sys.ninputs != 1:
+        if system.ninputs != 1:
             raise NotSISOError(
-                f"system has {sys.ninputs} inputs; choose one with input_indices= "
-                f"(0..{sys.ninputs - 1})")
+                f"system has {system.ninputs} inputs; choose one with input_indices= "
+                f"(0..{system.ninputs - 1})")
         i_in = 0
     if i_out is None:
-        if sys.noutputs != 1:
+        if system.noutputs != 1:
             raise NotSISOError(
-                f"system has {sys.noutputs} outputs; choose one with output_indices= "
-                f"(0..{sys.noutputs - 1})")
+                f"system has {system.noutputs} outputs; choose one with output_indices= "
+                f"(0..{system.noutputs - 1})")
         i_out = 0
-    if i_in >= sys.ninputs:
-        raise DimensionError(f"input={i_in} out of range: system has {sys.ninputs} inputs")
-    if i_out >= sys.noutputs:
-        raise DimensionError(f"output={i_out} out of range: system has {sys.noutputs} outputs")
-    return ct.ss(sys.A, sys.B[:, [i_in]], sys.C[[i_out], :], sys.D[i_out, i_in], sys.dt)
+    if i_in >= system.ninputs:
+        raise DimensionError(f"input={i_in} out of range: system has {system.ninputs} inputs")
+    if i_out >= system.noutputs:
+        raise DimensionError(f"output={i_out} out of range: system has {system.noutputs} outputs")
+    return ct.ss(system.A, system.B[:, [i_in]], system.C[[i_out], :], system.D[i_out, i_in],
+                 system.dt)
 
 
 def _realization(sysd: ct.StateSpace) -> Realization:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import re
 
 import pytest
 
@@ -123,6 +124,9 @@ DT_POSITIONAL_PENDING = {
     "liftedilc.synthesis.robust_design.RobustDesign",
 }
 
+#: First arguments still spelled another way, in the modules named above.
+FIRST_ARGUMENT_PENDING = {"liftedilc.parameter_box.magnitude_cells"}
+
 
 def _public_modules():
     import pkgutil
@@ -183,3 +187,73 @@ def test_a_positional_dt_is_refused():
 
     with pytest.raises(TypeError):
         inner_loop(ct.tf([1.0], [1.0, 1.0]), None, 1e-3)
+
+
+#: Other spellings of the first-argument kinds (docs/architecture.md, "Argument names"):
+#: ``plant`` (a python-control system under control), ``system`` (any python-control system
+#: being transformed), ``G`` (a lifted plant), ``T`` (an operator being analysed).
+FIRST_ARGUMENT_SYNONYMS = {"sys": "system", "sysdata": "system", "op": "T", "operator": "T",
+                           "lifted": "G", "Gl": "G", "lifted_plant": "G"}
+_SYSTEM_TYPE = r"statespace|transferfunction|python-control|\blti\b|control\.|\bsystem"
+_OPERATOR_TYPE = r"operator|toeplitz|lifted|ndarray|array"
+
+
+def _first_parameter(obj):
+    try:
+        params = list(inspect.signature(obj).parameters.values())
+    except (TypeError, ValueError):
+        return None
+    if params and params[0].name in ("self", "cls"):
+        params = params[1:]
+    if not params or params[0].kind not in (params[0].POSITIONAL_ONLY,
+                                            params[0].POSITIONAL_OR_KEYWORD):
+        return None
+    return params[0].name
+
+
+def _documented_type(obj, parameter: str) -> str | None:
+    """The numpydoc type of ``parameter`` in ``obj``'s Parameters section, lower case."""
+    doc = inspect.getdoc(obj) or ""
+    section = re.search(r"^Parameters\n-+\n(.*?)(?:\n\n[A-Z][a-z]+\n-+\n|\Z)", doc, re.S | re.M)
+    if not section:
+        return None
+    for line in section.group(1).splitlines():
+        entry = re.match(r"^([\w, *]+?)\s*:\s*(.*)$", line)
+        if entry and parameter in [n.strip() for n in entry.group(1).split(",")]:
+            return entry.group(2).lower()
+    return None
+
+
+def test_one_first_argument_name_per_kind():
+    bad = []
+    for name, obj in _public_callables():
+        first = _first_parameter(obj)
+        if first is None:
+            continue
+        if first in FIRST_ARGUMENT_SYNONYMS and name not in FIRST_ARGUMENT_PENDING:
+            bad.append(f"{name}({first}): call it {FIRST_ARGUMENT_SYNONYMS[first]}")
+            continue
+        kind = _documented_type(obj, first)
+        if kind is None:
+            continue
+        if first in ("plant", "plants") and not re.search(_SYSTEM_TYPE, kind):
+            bad.append(f"{name}({first}: {kind}): a lifted plant is G")
+        if first in ("G", "T") and not re.search(_OPERATOR_TYPE, kind):
+            bad.append(f"{name}({first}: {kind}): a python-control system is plant or system")
+    assert not bad, bad
+
+
+def test_the_kind_check_sees_a_lifted_plant_called_plant():
+    def law(plant, we=1.0):
+        """A law.
+
+        Parameters
+        ----------
+        plant : operator
+            The lifted plant.
+        we : float
+            Weight.
+        """
+    assert _documented_type(law, "plant") == "operator"
+    assert not re.search(_SYSTEM_TYPE, "operator or none")
+

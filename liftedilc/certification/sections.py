@@ -72,10 +72,10 @@ class SectionBound:
         return asdict(self)
 
 
-def has_sections(op) -> bool:
-    """True when ``op`` gives the structure :func:`section_bound` needs."""
-    return callable(getattr(op, "symbol_taps", None)) and callable(
-        getattr(op, "edge_range", None))
+def has_sections(T) -> bool:
+    """True when ``T`` gives the structure :func:`section_bound` needs."""
+    return callable(getattr(T, "symbol_taps", None)) and callable(
+        getattr(T, "edge_range", None))
 
 
 def _trimmed_symbol_bound(s: np.ndarray, n: int, tail_rtol: float, grid_rtol: float,

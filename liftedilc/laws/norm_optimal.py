@@ -76,7 +76,7 @@ class NormOptimalLaw:
 
     Parameters
     ----------
-    plant : operator or None
+    G : operator or None
         The lifted plant the law is bound to; ``None``: weights only, to be bound with
         :meth:`for_plant` before the law updates.
     we, wdu, wu : float or matrix
@@ -122,16 +122,16 @@ class NormOptimalLaw:
     True
     """
 
-    plant: object = field(default=None, compare=False, repr=False)
+    G: object = field(default=None, compare=False, repr=False)
     _: KW_ONLY
     we: float = 1.0
     wdu: float = 0.0
     wu: float = 0.0
 
     def __post_init__(self):
-        if isinstance(self.plant, (numbers.Number, list, tuple)):
-            raise SystemTypeError(f"plant must be a lifted operator (e.g. from lift()), got "
-                                  f"{type(self.plant).__name__}; the weights are keyword-only "
+        if isinstance(self.G, (numbers.Number, list, tuple)):
+            raise SystemTypeError(f"G must be a lifted operator (e.g. from lift()), got "
+                                  f"{type(self.G).__name__}; the weights are keyword-only "
                                   "(we=, wdu=, wu=)")
         if any(not _is_number(w) for w in (self.we, self.wdu, self.wu)):
             _check_weight_matrices(self)
@@ -142,9 +142,9 @@ class NormOptimalLaw:
             if self.wdu + self.wu == 0:
                 raise ParameterError("wdu + wu must be > 0: without input weights the optimum "
                                      "is plant inversion, which explodes (sampling zeros)")
-        if self.plant is not None and blocks_of(self.plant) == (1, 1):
-            n = shape_of(self.plant)[0]
-            check_square(self.plant, n, "plant")
+        if self.G is not None and blocks_of(self.G) == (1, 1):
+            n = shape_of(self.G)[0]
+            check_square(self.G, n, "G")
 
     @property
     def matrix_weights(self) -> bool:
@@ -157,13 +157,13 @@ class NormOptimalLaw:
     # -- the LearningLaw protocol --------------------------------------------------------
     def for_plant(self, G) -> NormOptimalLaw:
         """A copy bound to the lifted plant ``G`` (then ``update(u, e)`` needs no plant)."""
-        return replace(self, plant=G)
+        return replace(self, G=G)
 
     @property
     def N(self) -> int:
-        if self.plant is None:
+        if self.G is None:
             raise SystemTypeError(_NO_PLANT)
-        return samples_of(self.plant)
+        return samples_of(self.G)
 
     @property
     def name(self) -> str:
@@ -180,7 +180,7 @@ class NormOptimalLaw:
             return float(w) if _is_number(w) else [list(map(float, r)) for r in w]
         return {"family": "norm_optimal", "name": self.name, "we": num(self.we),
                 "wdu": num(self.wdu), "wu": num(self.wu),
-                "plant": None if self.plant is None else operator_record(self.plant)}
+                "plant": None if self.G is None else operator_record(self.G)}
 
     def trial_maps(self, G) -> LawMaps:
         """Error and input maps of the law (its model: the bound plant, else ``G``) on ``G``.
@@ -191,7 +191,7 @@ class NormOptimalLaw:
             When the dense closed form cannot be factorized (see :meth:`operators`), or the
             error map ``G T_u G^-1`` of a ``wu > 0`` law on another plant overflows.
         """
-        model = G if self.plant is None else self.plant
+        model = G if self.G is None else self.G
         N = shape_of(model)[0]
         if blocks_of(model) == (1, 1):
             check_square(G, N, "the lifted plant G", " (the law's plant)")
@@ -286,9 +286,9 @@ class NormOptimalLaw:
     def _plant(self, G):
         if G is not None:
             return G
-        if self.plant is None:
+        if self.G is None:
             raise SystemTypeError(_NO_PLANT)
-        return self.plant
+        return self.G
 
 
 def _is_number(w) -> bool:

@@ -159,11 +159,11 @@ class MatrixFreeOperator(_Wrapper):
     realization = None
     __array_priority__ = 1000
 
-    def __init__(self, op: LinearOperator, *, blocks: tuple[int, int] = (1, 1)):
-        if np.issubdtype(np.dtype(op.dtype), np.complexfloating):
-            raise SystemTypeError(f"T must be a real operator, got dtype {op.dtype}")
-        self.op = op
-        self._blocks = _check_blocks(blocks, op.shape)
+    def __init__(self, T: LinearOperator, *, blocks: tuple[int, int] = (1, 1)):
+        if np.issubdtype(np.dtype(T.dtype), np.complexfloating):
+            raise SystemTypeError(f"T must be a real operator, got dtype {T.dtype}")
+        self.op = T
+        self._blocks = _check_blocks(blocks, T.shape)
 
     @property
     def _wrapped(self):

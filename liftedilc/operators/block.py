@@ -240,14 +240,14 @@ class CausalBlockToeplitz(CausalArithmetic):
         return cls(H)
 
     @classmethod
-    def from_siso(cls, op: CausalToeplitz) -> CausalBlockToeplitz:
+    def from_siso(cls, T: CausalToeplitz) -> CausalBlockToeplitz:
         """A SISO causal Toeplitz operator as a ``1 x 1`` block operator."""
         real = None
-        if op.realization is not None:
-            r = op.realization
+        if T.realization is not None:
+            r = T.realization
             real = BlockRealization(r.A, r.B, r.C, np.array([[float(r.D)]]))
-        return cls(np.asarray(op.column)[:, None, None], realization=real, _trusted=True,
-                   _channels=None if op.realization is None else [[op.realization]])
+        return cls(np.asarray(T.column)[:, None, None], realization=real, _trusted=True,
+                   _channels=None if T.realization is None else [[T.realization]])
 
     # -- channel indexing (python-control's sys[i, j]) ---------------------------------
     def __getitem__(self, key):

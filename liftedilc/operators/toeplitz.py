@@ -332,8 +332,8 @@ class Toeplitz:
         return cls(taps, lead, N)
 
     @classmethod
-    def from_causal(cls, op: CausalToeplitz) -> Toeplitz:
-        return cls(op.column, 0, op.N)
+    def from_causal(cls, T: CausalToeplitz) -> Toeplitz:
+        return cls(T.column, 0, T.N)
 
     @property
     def N(self) -> int:
@@ -425,31 +425,31 @@ class Toeplitz:
         return aslinearoperator(self)
 
 
-def aslinearoperator(op) -> LinearOperator:
+def aslinearoperator(T) -> LinearOperator:
     """Wrap a liftedilc operator, a dense array or a LinearOperator as a LinearOperator.
 
     Compositions (``@``, ``+``, scalar ``*``) of the results stay lazy: each matvec runs
     the structured matvecs of the pieces.
     """
-    if isinstance(op, LinearOperator):
-        return op
-    if isinstance(op, (CausalToeplitz, Toeplitz)):
-        N = op.N
-        return LinearOperator((N, N), matvec=op.matvec, rmatvec=op.rmatvec,
-                              matmat=op.matvec, rmatmat=op.rmatvec, dtype=float)
-    if isinstance(op, np.ndarray):
-        check_finite(op, "operator")
-        return _sp_aslinearoperator(op)
+    if isinstance(T, LinearOperator):
+        return T
+    if isinstance(T, (CausalToeplitz, Toeplitz)):
+        N = T.N
+        return LinearOperator((N, N), matvec=T.matvec, rmatvec=T.rmatvec,
+                              matmat=T.matvec, rmatmat=T.rmatvec, dtype=float)
+    if isinstance(T, np.ndarray):
+        check_finite(T, "operator")
+        return _sp_aslinearoperator(T)
     raise SystemTypeError(
         f"expected a CausalToeplitz, Toeplitz, ndarray or LinearOperator, got "
-        f"{type(op).__name__}")
+        f"{type(T).__name__}")
 
 
-def to_dense(op) -> np.ndarray:
+def to_dense(T) -> np.ndarray:
     """Dense matrix of any operator accepted by :func:`aslinearoperator`."""
-    if isinstance(op, np.ndarray):
-        return np.asarray(op, dtype=float)
-    if isinstance(op, (CausalToeplitz, Toeplitz)):
-        return op.to_dense()
-    lin = aslinearoperator(op)
+    if isinstance(T, np.ndarray):
+        return np.asarray(T, dtype=float)
+    if isinstance(T, (CausalToeplitz, Toeplitz)):
+        return T.to_dense()
+    lin = aslinearoperator(T)
     return np.asarray(lin.matmat(np.eye(lin.shape[1])), dtype=float)
