@@ -35,6 +35,7 @@ import time
 from pathlib import Path
 
 from liftedilc.errors import InvalidChoiceError, LiftedILCError, OutputExistsError
+from liftedilc.jsonio import dumps
 
 
 class OutputFolderError(LiftedILCError, OSError):
@@ -464,8 +465,8 @@ class OutputFolder:
     def _manifest(self, names) -> str:
         from liftedilc._version import __version__
 
-        return json.dumps({"writer": f"liftedilc {__version__}", "files": sorted(names)},
-                          indent=1) + "\n"
+        return dumps({"writer": f"liftedilc {__version__}", "files": sorted(names)},
+                     indent=1) + "\n"
 
     def _write_swap(self, parent: Path) -> list[Path]:
         umask = current_umask()

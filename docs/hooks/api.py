@@ -16,7 +16,7 @@ PACKAGE = Path(__file__).resolve().parents[2] / "liftedilc"
 #: Top-level units in the order of the data walk; a unit not listed comes last.
 ORDER = ("operators", "lifting", "laws", "uncertainty", "loops", "observers", "trialmap",
          "simulate", "noise", "noreset", "certification", "robust", "synthesis", "reporting",
-         "scenario", "apps", "outputs", "errors", "cli")
+         "scenario", "apps", "outputs", "jsonio", "errors", "cli")
 
 
 def modules() -> list[str]:

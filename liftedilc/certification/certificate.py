@@ -41,7 +41,6 @@ import datetime as _dt
 import functools
 import hashlib
 import json
-import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -51,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from liftedilc.errors import CertificateError, SystemTypeError
+from liftedilc.jsonio import NONFINITE_KEY, decode_floats, dumps, encode_float, strict_loads
 from liftedilc.operators.base import DenseOperator, as_operator
 from liftedilc.operators.block import CausalBlockToeplitz
 from liftedilc.operators.blockstatespace import BlockRealization
@@ -133,10 +133,7 @@ def _encode(obj: Any) -> Any:
     if isinstance(obj, (int, np.integer)):
         return int(obj)
     if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        if math.isfinite(x):
-            return x
-        return {"__float__": "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")}
+        return encode_float(obj)
     if obj is None or isinstance(obj, str):
         return obj
     raise CertificateError(f"cannot encode a {type(obj).__name__} in a certificate")
@@ -176,11 +173,11 @@ def _decode(obj: Any, where: str = "") -> Any:
     if isinstance(obj, dict):
         if "__ndarray__" in obj:
             return _decode_array(obj, where)
-        if "__float__" in obj:
-            val = obj["__float__"]
-            if val not in ("nan", "inf", "-inf"):
-                raise CertificateError(f"corrupted float at {where}: {val!r}")
-            return float(val)
+        if NONFINITE_KEY in obj:
+            try:
+                return decode_floats(obj)
+            except ValueError as exc:
+                raise CertificateError(f"corrupted float at {where}: {exc}") from exc
         return {k: _decode(v, f"{where}.{k}" if where else k) for k, v in obj.items()}
     if isinstance(obj, list):
         return [_decode(v, f"{where}[{i}]") for i, v in enumerate(obj)]
@@ -188,7 +185,7 @@ def _decode(obj: Any, where: str = "") -> Any:
 
 
 def _canonical(body: dict) -> bytes:
-    return json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+    return dumps(body, canonical=True).encode()
 
 
 def content_hash(encoded_body: dict) -> str:
@@ -235,7 +232,7 @@ def _operator_hash(kind: str, N: int, data: dict) -> str:
             meta[key] = {"shape": list(val.shape)}
         else:
             meta[key] = val
-    h.update(json.dumps(meta, sort_keys=True).encode())
+    h.update(dumps(meta, indent=None).encode())
     for key in sorted(data):
         val = data[key]
         if isinstance(val, np.ndarray):
@@ -708,7 +705,7 @@ class Certificate:
         >>> '"verdict": "monotonic"' in certify(np.diag([0.5, 0.25])).to_json()
         True
         """
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False, sort_keys=True)
+        return dumps(self.to_dict(), indent=indent)
 
     def save(self, path: str | os.PathLike, *, force: bool = False) -> Path:
         """Write the JSON atomically (temporary file, then rename); refuse to overwrite.
@@ -799,50 +796,6 @@ class Certificate:
         2
         """
         return cls.from_dict(_read(path))
-
-
-class DuplicateKeyError(ValueError):
-    """A JSON object with a repeated key (parsers disagree on which value wins)."""
-
-
-def _unique_keys(pairs: list) -> dict:
-    seen: dict = {}
-    for key, value in pairs:
-        if key in seen:
-            raise DuplicateKeyError(f"the key {key!r} appears twice in one object (JSON "
-                                    "parsers disagree on which value counts)")
-        seen[key] = value
-    return seen
-
-
-def _no_constant(name: str):
-    raise ValueError(f"non-standard JSON constant {name} (non-finite numbers are stored as "
-                     '{"__float__": ...})')
-
-
-def strict_loads(text: str | bytes) -> Any:
-    """``json.loads`` refusing duplicate keys and the non-standard NaN/Infinity literals.
-
-    A certificate or claim file with two ``"verdict"`` keys means one thing to Python (the
-    last wins) and another to a parser that keeps the first: it is refused.
-
-    Raises
-    ------
-    ValueError
-        ``json.JSONDecodeError``, or :class:`DuplicateKeyError` naming the key.
-
-    Examples
-    --------
-    >>> from liftedilc.certification.certificate import strict_loads
-    >>> strict_loads('{"a": 1}')
-    {'a': 1}
-    >>> try:
-    ...     strict_loads('{"verdict": "monotonic", "verdict": "divergent"}')
-    ... except ValueError as exc:
-    ...     print(exc)
-    the key 'verdict' appears twice in one object (JSON parsers disagree on which value counts)
-    """
-    return json.loads(text, object_pairs_hook=_unique_keys, parse_constant=_no_constant)
 
 
 def _parse(text: str, where: str) -> dict:

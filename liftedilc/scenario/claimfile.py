@@ -12,19 +12,17 @@ from __future__ import annotations
 
 import atexit
 import hashlib
-import json
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
-from liftedilc.certification.certificate import strict_loads
 from liftedilc.errors import CertificateError
+from liftedilc.jsonio import decode_floats, dumps, jsonable, roundtrip, strict_loads
 
 
 def _canonical(body: dict) -> bytes:
-    return json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False,
-                      default=float).encode()
+    return dumps(body, canonical=True, default=float).encode()
 
 
 def claim_hash(doc: dict) -> str:
@@ -83,9 +81,9 @@ def seal(schema: str, body: dict) -> str:
     >>> read_claim_text(text, "x")["law"]
     {'taps': [1.0]}
     """
-    doc = json.loads(json.dumps({"schema": schema, **body}, allow_nan=False, default=float))
+    doc = jsonable({"schema": schema, **body}, default=float)
     doc["claim_sha256"] = claim_hash(doc)
-    return json.dumps(doc, indent=1, sort_keys=True) + "\n"
+    return dumps(doc, indent=1) + "\n"
 
 
 def read_claim_text(text: str, where: str, schema: str | None = None) -> dict:
@@ -131,7 +129,10 @@ def read_claim_text(text: str, where: str, schema: str | None = None) -> dict:
     if doc.get("claim_sha256") != claim_hash(doc):
         raise CertificateError(f"{where}: claim_sha256 does not match the content (the file "
                                "was edited after it was written)")
-    return doc
+    try:
+        return decode_floats(doc)
+    except ValueError as exc:
+        raise CertificateError(f"{where}: {exc}") from exc
 
 
 def read_claim(path: str | os.PathLike, schema: str | None = None) -> dict:
@@ -223,7 +224,7 @@ def portable_scenario(sc) -> tuple[dict, dict[str, Path]]:
     >>> tables["trial"], files                     # no data files
     ({'N': 20, 'dt': 0.01}, {})
     """
-    raw = json.loads(json.dumps(sc.raw, default=str))
+    raw = roundtrip(sc.raw, default=str)
     copies: dict[str, Path] = {}
     for table, key, path in (("plant", "impulse", sc.impulse), ("plant", "frf", sc.frf),
                              ("reference", "file", sc.reference.get("file"))):

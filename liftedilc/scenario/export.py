@@ -30,13 +30,13 @@ the claim files they came from).
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
 import numpy as np
 import scipy.signal as sig
 
+from liftedilc.jsonio import dumps
 from liftedilc.outputs import OutputFolder
 
 #: Export formats.
@@ -256,7 +256,7 @@ def export_design(design: str | os.PathLike, fmt: str, out: str | os.PathLike, *
     upper = folder.certificate.upper
     files = (_csv_files(law, sos, N, upper) if fmt == "csv"
              else {"liftedilc_law.h": _c_header(law, sos, N, upper)})
-    files["export.json"] = json.dumps({
+    files["export.json"] = dumps({
         "schema": "liftedilc.export/1", "format": fmt, "N": N, "lead": int(law["lead"]),
         "dt": law["dt"], "taps": law["taps"], "q_sos": sos.tolist(),
         "q": {"order": law["q_order"], "cutoff_hz": law["q_cutoff"], "zero_phase": True},

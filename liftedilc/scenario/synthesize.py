@@ -19,7 +19,6 @@ certified on the block trial map.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import warnings
 from collections.abc import Callable
@@ -29,6 +28,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from liftedilc.errors import InaccurateSolutionWarning, LiftedILCError, ScenarioError
+from liftedilc.jsonio import roundtrip
 from liftedilc.laws import input_length
 from liftedilc.lifting import lift
 from liftedilc.reporting import plots
@@ -404,7 +404,7 @@ def _jsonable(obj):
     if hasattr(obj, "to_dict"):
         return obj.to_dict()
     if dataclasses.is_dataclass(obj):
-        return json.loads(json.dumps(dataclasses.asdict(obj), default=str))
+        return roundtrip(dataclasses.asdict(obj), default=str)
     return str(obj)
 
 

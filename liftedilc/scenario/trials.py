@@ -48,7 +48,6 @@ allowance: the model the certificate is about is not the machine.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import shutil
 import sys
@@ -58,8 +57,8 @@ from pathlib import Path
 
 import numpy as np
 
-from liftedilc.certification.certificate import strict_loads
 from liftedilc.errors import ScenarioError
+from liftedilc.jsonio import decode_floats, dumps, roundtrip, strict_loads
 from liftedilc.laws import input_length, project_input
 from liftedilc.operators import as_operator
 from liftedilc.outputs import current_umask
@@ -190,16 +189,16 @@ def replace_atomically(path: Path, data: bytes) -> None:
 
 def _sealed(body: dict) -> bytes:
     """JSON with its own hash, so that a record is checked before it is believed."""
-    text = json.dumps(body, sort_keys=True, allow_nan=False)
-    return json.dumps({"body": body, "sha256": _sha(text.encode())}, sort_keys=True,
-                      allow_nan=False).encode() + b"\n"
+    text = dumps(body, indent=None)
+    return dumps({"body": body, "sha256": _sha(text.encode())}, indent=None).encode() + b"\n"
 
 
 def _unseal(path: Path) -> dict:
     try:
         rec = strict_loads(path.read_bytes())        # duplicate keys refused
         body = rec["body"]
-        ok = _sha(json.dumps(body, sort_keys=True, allow_nan=False).encode()) == rec["sha256"]
+        ok = _sha(dumps(body, indent=None).encode()) == rec["sha256"]
+        body = decode_floats(body)
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise RunError(f"{path} is not a readable liftedilc record: {exc}") from exc
     if not ok:
@@ -573,13 +572,13 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
            "space": design.space, "verdict": cert.verdict, "upper": cert.upper,
            "tolerance": design.tolerance, "sigma": design.sigma, "noise_gain": noise_gain,
            "u_max": design.u_max, "du_max": design.du_max, "channel": design.channel,
-           "law": json.loads(json.dumps(record, default=_jsonable)),
+           "law": roundtrip(record, default=repr),
            "scenario_data": design.scenario_data,
            "fingerprint": _fingerprint(design.G, design.law, design.n_in * m, N * p)}
     if (p, m) != (1, 1):
         run.update(outputs=p, inputs=m)
     if design.origin is not None:
-        run["origin"] = json.loads(json.dumps(design.origin, default=_jsonable))
+        run["origin"] = roundtrip(design.origin, default=repr)
     if design.u0 is not None:
         run["u0"] = [float(v) for v in design.u0]
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -626,8 +625,8 @@ _REBUILT_MAX = 4
 
 def _inputs_key(folder: Path, run: dict) -> str:
     """The hash of the stored scenario, the fingerprint and every data file's bytes."""
-    h = hashlib.sha256(json.dumps([run["scenario_data"], run["fingerprint"]], sort_keys=True,
-                                  default=str).encode())
+    h = hashlib.sha256(dumps([run["scenario_data"], run["fingerprint"]], indent=None,
+                             default=str).encode())
     data = folder / "data"
     for p in sorted(data.iterdir()) if data.is_dir() else ():
         h.update(p.name.encode() + b"\0" + _sha(p.read_bytes()).encode())
@@ -659,14 +658,6 @@ def _rebuild(folder: Path, run: dict):
         _REBUILT.pop(next(iter(_REBUILT)))
     _REBUILT[key] = model.law
     return model.law
-
-
-def _jsonable(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    return repr(obj)
 
 
 # -- the run's state -----------------------------------------------------------------------

@@ -33,6 +33,7 @@ import json
 
 import numpy as np
 
+from liftedilc.jsonio import dumps, roundtrip
 from liftedilc.scenario.claims import (
     FILTER_SCHEMA,
     law_section,
@@ -82,7 +83,7 @@ def _generic_section(sf, N: int, lead: int) -> dict:
 
 def bearing_section(sf, text: str) -> dict:
     return {"text": text, "sha256": hashlib.sha256(text.encode()).hexdigest(),
-            "tables": json.loads(json.dumps(sf.raw, default=str)), "source": str(sf.source)}
+            "tables": roundtrip(sf.raw, default=str), "source": str(sf.source)}
 
 
 #: Fields of an uncertainty record larger than this (bytes of JSON) are stored as their
@@ -98,7 +99,7 @@ def _compact(check: dict) -> dict:
     for rec in check.get("uncertainty", ()):
         rec = dict(rec)
         for key, value in list(rec.items()):
-            blob = json.dumps(value, default=float).encode()
+            blob = dumps(value, indent=None, default=float).encode()
             if len(blob) > RECORD_LIMIT:
                 rec[key] = {"omitted": "rebuilt from the scenario by verify", "bytes": len(blob),
                             "sha256": hashlib.sha256(blob).hexdigest()}
@@ -139,7 +140,7 @@ def _scenario(filt: dict, where: str):
         raise CertificateError(f"{where}: the bearing scenario's text does not match its hash")
     import tomllib
 
-    if json.loads(json.dumps(tomllib.loads(text), default=str)) != b.get("tables"):
+    if roundtrip(tomllib.loads(text), default=str) != b.get("tables"):
         raise CertificateError(f"{where}: the bearing tables are not those of its text")
     return parse_scenario(tomllib.loads(text), source=b.get("source", where))
 
@@ -285,7 +286,7 @@ def init_bearing_design(scenario, design, out, *, progress=None) -> dict:
     if filt.get("application") != "amb":
         raise RunError(f"{design} is not a bearing synthesize folder (a generic design runs "
                        "with a generic scenario file); nothing was written")
-    diff = _mismatch(filt["bearing"]["tables"], json.loads(json.dumps(sf.raw, default=str)))
+    diff = _mismatch(filt["bearing"]["tables"], roundtrip(sf.raw, default=str))
     if diff:
         raise RunError(f"{design} was designed for another scenario than {scenario}: "
                        f"{', '.join(diff)} differ; nothing was written")

@@ -21,7 +21,6 @@ voltage and the coil current (the bias-current deviation ``i``; the linear model
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass
@@ -32,6 +31,7 @@ import numpy as np
 
 from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import ParameterError, PhysicalLimitError
+from liftedilc.jsonio import dumps, loads
 from liftedilc.laws.q_filtered import QFilteredLaw
 from liftedilc.noreset import NoResetModel, noreset_model
 from liftedilc.periodic import PeriodicDisturbance
@@ -88,13 +88,13 @@ def save_design(design, path: str | os.PathLike) -> Path:
             "made_by": "liftedilc.apps.amb.robust.design_robust_bearing(q_cutoffs_hz="
                        f"({rec['Q']['cutoff_hz']!r},))"}
     path = Path(path)
-    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    path.write_text(dumps(data, indent=1) + "\n", encoding="utf-8")
     return path
 
 
 def load_law(path: str | os.PathLike, n_in: int) -> QFilteredLaw:
     """The stored design as a Q-filtered law whose input window has ``n_in`` samples."""
-    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    data = loads(Path(path).read_text(encoding="utf-8"))
     lead = int(data["lead"])
     n_in = as_int(n_in, "n_in", minimum=lead + 1)
     q = data["Q"]

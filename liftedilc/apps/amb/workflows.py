@@ -16,7 +16,6 @@ and are re-exported here under their former names.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 
@@ -37,6 +36,7 @@ from liftedilc.apps.amb.synthesize import (
     compensation_comparison,
     synthesize_scenario_file,
 )
+from liftedilc.jsonio import dumps
 from liftedilc.reporting.html import Report
 from liftedilc.reporting.jobs import (
     Progress,
@@ -82,7 +82,7 @@ def certify_scenario_file(path, out, *, force: bool = False,
                                 report_trials=sf.report_trials, progress=progress)
     report = Report(f"liftedilc certificate report: {sf.name}")
     report.text(f"Scenario file: {sf.source}")
-    report.preformatted(json.dumps(sf.raw, indent=1, default=str))
+    report.preformatted(dumps(sf.raw, indent=1, default=str, sort_keys=False))
     add_scenario_to_report(report, analysis)
     progress(f"writing {out}")
     return report.write(out, force=force, extra_files=cert_files(analysis, "certificate"))
