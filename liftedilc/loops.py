@@ -52,7 +52,7 @@ from liftedilc.errors import (
     SystemTypeError,
     UnstableLoopError,
 )
-from liftedilc.lifting import DISCRETIZATION_METHODS, discretize, lift
+from liftedilc.lifting import DISCRETIZATION_METHODS, LiftedSystem, discretize, lift
 from liftedilc.operators.statespace import markov_parameters
 from liftedilc.operators.toeplitz import CausalToeplitz
 
@@ -368,12 +368,12 @@ class ClosedLoopMaps:
     ((20, 20), 1, 0)
     """
 
-    y_setpoint: CausalToeplitz
-    y_input: CausalToeplitz
-    y_disturbance: CausalToeplitz
-    u_setpoint: CausalToeplitz
-    u_input: CausalToeplitz
-    u_disturbance: CausalToeplitz
+    y_setpoint: LiftedSystem | CausalToeplitz
+    y_input: LiftedSystem | CausalToeplitz
+    y_disturbance: LiftedSystem | CausalToeplitz
+    u_setpoint: LiftedSystem | CausalToeplitz
+    u_input: LiftedSystem | CausalToeplitz
+    u_disturbance: LiftedSystem | CausalToeplitz
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,6 @@ import numpy as np
 import scipy.fft
 import scipy.signal as sig
 
-from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import DimensionError, ParameterError
 from liftedilc.laws._qmap import q_filtered_from_record as _q_filtered_from_record
 from liftedilc.operators.base import DenseOperator, LiftedOperator, as_operator
@@ -197,22 +196,6 @@ def block_rmatvec(H: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 # -- number checks by cause (a number out of range is a ParameterError) -------------------
-def positive(value, name: str, *, allow_zero: bool = False) -> float:
-    """``value`` as a finite float ``> 0`` (``>= 0``), else :class:`ParameterError`."""
-    try:
-        return as_positive(value, name, allow_zero=allow_zero)
-    except DimensionError as exc:
-        raise ParameterError(str(exc)) from None
-
-
-def integer(value, name: str, *, minimum: int | None = None) -> int:
-    """``value`` as an int ``>= minimum``, else :class:`ParameterError`."""
-    try:
-        return as_int(value, name, minimum=minimum)
-    except DimensionError as exc:
-        raise ParameterError(str(exc)) from None
-
-
 def factor_at_least_one(value, name: str) -> float:
     """A safety factor: a finite number ``>= 1`` (below 1 a bound becomes an estimate)."""
     if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from liftedilc._validate import as_int
 from liftedilc.errors import NumericalError, UnstableLoopError
 
 from . import _operator as ops
@@ -189,7 +190,7 @@ def block_realization_tail_bound(real, n: int, *, max_k0: int = 2**30) -> float:
     UnstableLoopError
         If ``A`` is not Schur stable.
     """
-    n = ops.integer(n, "n", minimum=1)
+    n = as_int(n, "n", minimum=1)
     if real.order == 0:
         return 0.0
     A = np.asarray(real.A, dtype=float)
@@ -291,7 +292,7 @@ def block_sup_bound(real, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GR
     UnstableLoopError
         If the realization is not Schur stable.
     """
-    max_taps = ops.integer(max_taps, "max_taps", minimum=2)
+    max_taps = as_int(max_taps, "max_taps", minimum=2)
     n = 256
     while True:
         H = np.asarray(real.markov(n), dtype=float)

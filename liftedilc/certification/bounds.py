@@ -31,15 +31,13 @@ import math
 
 import numpy as np
 
-from liftedilc._validate import as_vector
+from liftedilc._validate import as_int, as_positive, as_vector
 from liftedilc.errors import SystemTypeError
 from liftedilc.operators.statespace import Realization
 
 from ._operator import (
     band,
     causal_column,
-    integer,
-    positive,
     scalar_toeplitz,
     square_operator,
 )
@@ -139,7 +137,7 @@ def frequency_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_
     """
     op = square_operator(T)
     N = op.shape[0]
-    tail_rtol = positive(tail_rtol, "tail_rtol", allow_zero=True)
+    tail_rtol = as_positive(tail_rtol, "tail_rtol", allow_zero=True)
     if not scalar_toeplitz(op):
         raise SystemTypeError(
             "frequency_bound needs a (single-channel) Toeplitz operator, got "
@@ -148,7 +146,7 @@ def frequency_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_
     if c is not None:
         b = block_frequency_bound(c[:, None, None], tail_rtol=tail_rtol, grid_rtol=grid_rtol,
                                   max_grid=max_grid,
-                                  max_taps=integer(max_taps, "max_taps", minimum=1))
+                                  max_taps=as_int(max_taps, "max_taps", minimum=1))
         return dataclasses.replace(b, method=b.method.replace(
             "block polynomial", "polynomial").replace("block taps", "taps").replace(
             "sum ||H_k||_F", "l1"))

@@ -465,7 +465,7 @@ def _digits(x) -> str:
     return f"{x:.17g}" if float(short) == 1.0 and x != 1.0 else short
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Certificate:
     """The result of :func:`~liftedilc.certification.certify`: verdict, bounds, evidence.
 
@@ -561,6 +561,20 @@ class Certificate:
                 object.__setattr__(self, f.name, _freeze(val))
         if not all(isinstance(n, str) for n in self.notes):
             raise CertificateError(f"certificate notes must be strings, got {self.notes!r}")
+
+    def __eq__(self, other) -> bool:
+        # The content hash covers every field bit for bit; the generated field-wise
+        # comparison would ask numpy arrays in the sections for a truth value.
+        if not isinstance(other, Certificate):
+            return NotImplemented
+        return self._sha256 == other._sha256
+
+    def __hash__(self) -> int:
+        return hash(self._sha256)
+
+    @functools.cached_property
+    def _sha256(self) -> str:
+        return self.to_dict()["certificate_sha256"]
 
     def with_notes(self, *notes: str) -> Certificate:
         """A new certificate: the same content with ``notes`` appended (hash recomputed).

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.fft
 import scipy.linalg as sla
 
-from liftedilc._validate import as_vector
+from liftedilc._validate import as_int, as_positive, as_vector
 from liftedilc.errors import ParameterError
 
 from . import _operator as ops
@@ -293,8 +293,8 @@ def norm_lanczos(T, *, v0=None, rtol: float = LANCZOS_RTOL,
     """
     lin = ops.square_operator(T)
     N = lin.shape[0]
-    rtol = ops.positive(rtol, "rtol")
-    maxiter = ops.integer(maxiter, "maxiter", minimum=1)
+    rtol = as_positive(rtol, "rtol")
+    maxiter = as_int(maxiter, "maxiter", minimum=1)
     toeplitz = ops.scalar_toeplitz(lin)
     if v0 is None and toeplitz:
         v0 = peak_start_vector(lin, frequency_bound(lin).omega_peak)

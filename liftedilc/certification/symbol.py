@@ -44,6 +44,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import scipy.fft
 
+from liftedilc._validate import as_int
+
 from . import _operator as ops
 from .tolerances import (
     BLOCK_GRID,
@@ -380,7 +382,7 @@ def _grid_size(n: int, p: int, m: int, max_grid: int, grid_size: int | None) -> 
     kept at ``BLOCK_GRID`` (a batched SVD costs ~10 us a point: the peak is refined
     locally instead), a scalar one at ``LOCAL_GRID``."""
     if grid_size is not None:
-        return ops.integer(grid_size, "grid_size", minimum=2 * n)
+        return as_int(grid_size, "grid_size", minimum=2 * n)
     cap = LOCAL_GRID if (p, m) == (1, 1) else BLOCK_GRID
     return min(max(64, next_pow2(4 * n)), max(min(int(max_grid), cap), next_pow2(2 * n)))
 
@@ -414,7 +416,7 @@ def symbol_cell_bounds(H, M: int | None = None, *, centres=None, radius=None,
     n = H.shape[0]
     l1 = float(np.sum(block_norms(H))) * infl(n)
     if centres is None:
-        M = ops.integer(M, "M", minimum=max(2 * n, 2))
+        M = as_int(M, "M", minimum=max(2 * n, 2))
         cells, s0, _ = _uniform(H, M)
     else:
         centres = np.asarray(centres, dtype=float).ravel()
@@ -468,7 +470,7 @@ def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRI
                               b.n_taps, b.grid_size, b.tail * sc, b.remainder * sc,
                               b.rounding * sc, False, b.method + " (power-of-2 scaled)")
     n, p, m = H.shape
-    max_grid = ops.integer(max_grid, "max_grid", minimum=16)
+    max_grid = as_int(max_grid, "max_grid", minimum=16)
     l1 = float(np.sum(block_norms(H))) * infl(n)
     if n == 1 or l1 == 0.0:
         s = float(sigma_max(H[:1].astype(complex))[0]) * (1 + BLOCK_SVD_FACTOR * p * EPS)

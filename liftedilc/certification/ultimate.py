@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from liftedilc._validate import check_choice, check_finite
+from liftedilc._validate import as_int, as_positive, check_choice, check_finite
 from liftedilc.errors import DimensionError
 
 from . import _operator as ops
@@ -50,10 +50,10 @@ def ultimate_bound(R: float, S: float, e0: float, trials: int) -> np.ndarray:
     >>> ultimate_bound(0.5, 1.0, 4.0, 3).tolist()
     [4.0, 3.0, 2.5, 2.25]
     """
-    R = ops.positive(R, "R", allow_zero=True)
-    S = ops.positive(S, "S", allow_zero=True)
-    e0 = ops.positive(e0, "e0", allow_zero=True)
-    trials = ops.integer(trials, "trials", minimum=0)
+    R = as_positive(R, "R", allow_zero=True)
+    S = as_positive(S, "S", allow_zero=True)
+    e0 = as_positive(e0, "e0", allow_zero=True)
+    trials = as_int(trials, "trials", minimum=0)
     k = np.arange(trials + 1, dtype=float)
     if R == 1.0:
         return e0 + k * S

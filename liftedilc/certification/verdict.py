@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import (
     CertificateError,
     InvalidChoiceError,
@@ -228,13 +229,13 @@ def _tolerances(dense, lanczos, sup, dense_factor, tail_rtol, grid_rtol, max_gri
     dense_factor = ops.factor_at_least_one(dense_factor, "dense_factor")
     for name, val in (("tail_rtol", tail_rtol), ("grid_rtol", grid_rtol),
                       ("lanczos_rtol", lanczos_rtol)):
-        ops.positive(val, name)
+        as_positive(val, name)
     return {"dense_factor": dense_factor, "tail_rtol": float(tail_rtol),
             "grid_rtol": float(grid_rtol),
-            "max_grid": ops.integer(max_grid, "max_grid", minimum=16),
+            "max_grid": as_int(max_grid, "max_grid", minimum=16),
             "lanczos_rtol": float(lanczos_rtol),
-            "lanczos_maxiter": ops.integer(lanczos_maxiter, "lanczos_maxiter", minimum=1),
-            "power_iterations": ops.integer(power_iterations, "power_iterations", minimum=0),
+            "lanczos_maxiter": as_int(lanczos_maxiter, "lanczos_maxiter", minimum=1),
+            "power_iterations": as_int(power_iterations, "power_iterations", minimum=0),
             "fft_rounding_factor": FFT_ROUNDING_FACTOR, "tail_safety": TAIL_SAFETY,
             "markov_rounding_factor": MARKOV_ROUNDING_FACTOR, "matvec_rtol": MATVEC_RTOL}
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.signal as sig
 
-from liftedilc._validate import as_vector
+from liftedilc._validate import as_int, as_vector
 from liftedilc.errors import ParameterError, SystemTypeError
 
 from . import _operator as ops
@@ -283,7 +283,7 @@ def sinusoid_witness(T, omega: float | None = None, *, power_iterations: int = P
     """
     lin = ops.square_operator(T)
     N = lin.shape[0]
-    power_iterations = ops.integer(power_iterations, "power_iterations", minimum=0)
+    power_iterations = as_int(power_iterations, "power_iterations", minimum=0)
     if omega is None:
         if not ops.scalar_toeplitz(lin):
             raise SystemTypeError("omega is required for operators without a frequency response")
@@ -293,7 +293,7 @@ def sinusoid_witness(T, omega: float | None = None, *, power_iterations: int = P
     if column is not None:
         if n_taps is None:
             n_taps, _ = _choose_taps(column, tail_rtol, MAX_TAPS)
-        op = _TruncatedCausal(column, ops.integer(n_taps, "n_taps", minimum=1))
+        op = _TruncatedCausal(column, as_int(n_taps, "n_taps", minimum=1))
         mv, rmv = op.matvec, op.rmatvec
     else:
         op = None
@@ -429,7 +429,7 @@ def block_sinusoid_witness(H: np.ndarray, omega: float, *, direction=None,
     omega = float(omega)
     if n_taps is None:
         n_taps, _ = choose_block_taps(H, tail_rtol)
-    n_taps = ops.integer(n_taps, "n_taps", minimum=1)
+    n_taps = as_int(n_taps, "n_taps", minimum=1)
     if n_taps > N:
         raise ParameterError(f"n_taps must be at most N = {N}, got {n_taps}")
     Hn = H[:n_taps]
@@ -441,7 +441,7 @@ def block_sinusoid_witness(H: np.ndarray, omega: float, *, direction=None,
     Y = ops.block_matvec(Hn, V)
     j = int(np.argmax([ops.norm2(Y[:, 0]), ops.norm2(Y[:, 1])]))
     phase = (0.0, math.pi / 2)[j]
-    power_iterations = ops.integer(power_iterations, "power_iterations", minimum=0)
+    power_iterations = as_int(power_iterations, "power_iterations", minimum=0)
     v, y = V[:, j], Y[:, j]
     for _ in range(power_iterations):
         v = ops.block_rmatvec(Hn, y)

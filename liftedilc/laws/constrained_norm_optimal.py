@@ -31,7 +31,7 @@ from .constrained import (
     _solve_checked,
     _state_expr,
 )
-from .norm_optimal import NormOptimalLaw
+from .norm_optimal import NormOptimalLaw, _is_number
 
 
 class ConstrainedNormOptimalLaw:
@@ -55,8 +55,9 @@ class ConstrainedNormOptimalLaw:
     Raises
     ------
     ParameterError
-        If a keyword is not a limit, or the weights are invalid (as for
-        :class:`~liftedilc.laws.norm_optimal.NormOptimalLaw`).
+        If a keyword is not a limit, a weight is not a real number (matrix weights are
+        :class:`~liftedilc.laws.norm_optimal.NormOptimalLaw`'s) or the weights are invalid
+        (as for :class:`~liftedilc.laws.norm_optimal.NormOptimalLaw`).
     DimensionError
         If ``G`` is not square.
 
@@ -92,6 +93,13 @@ class ConstrainedNormOptimalLaw:
         unknown = sorted(set(limits) - set(_LIMIT_KEYS))
         if unknown:
             raise ParameterError(f"unknown limit(s) {unknown}; valid: {list(_LIMIT_KEYS)}")
+        for name, w in (("we", we), ("wdu", wdu), ("wu", wu)):
+            if not _is_number(w):
+                # The QP below is written for scalar weights; a matrix would reach float().
+                raise ParameterError(
+                    f"ConstrainedNormOptimalLaw takes scalar weights, got {name} = "
+                    f"{np.asarray(w).tolist()!r}; matrix weights are NormOptimalLaw's "
+                    "(unconstrained)")
         self._unconstrained = NormOptimalLaw(we=we, wdu=wdu, wu=wu).for_plant(G)
         op = as_operator(G)
         self.G = op.to_dense()

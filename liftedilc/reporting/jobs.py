@@ -379,11 +379,6 @@ def _recheck(source, report: Report, operator=None) -> None:
     report.message(f"Re-checked by liftedilc verify: {check.report()}", "ok")
 
 
-def _recheck_text(path: str | os.PathLike, report: Report) -> None:
-    """Former name of :func:`_recheck` (a path only)."""
-    _recheck(path, report)
-
-
 def _note_grade(note: str) -> str:
     """Certificate notes are explanations, except those that say a bound is missing."""
     return "warning" if note.startswith(("no N-independent bound", "NOT", "WARNING")) else "note"

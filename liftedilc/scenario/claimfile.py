@@ -229,7 +229,10 @@ def portable_scenario(sc) -> tuple[dict, dict[str, Path]]:
     for table, key, path in (("plant", "impulse", sc.impulse), ("plant", "frf", sc.frf),
                              ("reference", "file", sc.reference.get("file"))):
         if path is not None:
-            name = f"{table}-{key}-{Path(path).name}"
+            # A file that already carries the prefix (a scenario rebuilt from a claim or a
+            # run folder) keeps its name: the prefix is added once.
+            prefix, base = f"{table}-{key}-", Path(path).name
+            name = base if base.startswith(prefix) else prefix + base
             raw[table][key] = name
             copies[name] = Path(path)
     return raw, copies
