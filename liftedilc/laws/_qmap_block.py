@@ -1,7 +1,9 @@
-r"""The block (MIMO) Q-filtered input map ``T_u = Q (I - L P G)`` with its structure.
+r"""The Q-filtered input map ``T_u = Q (I - L P G)`` with its structure, any channel count.
 
-The block version of :mod:`liftedilc.laws._qmap` (``docs/theory/structured-maps.md``):
-``m`` inputs, ``p`` outputs, vectors time-major (entry ``t m + c``). ``G`` is the block
+The one implementation (``docs/theory/structured-maps.md``); the single-channel
+:class:`~liftedilc.laws._qmap.QFilteredMap` is its ``1 x 1`` case (it keeps only the
+single-channel record format). ``m`` inputs, ``p`` outputs, vectors time-major (entry
+``t m + c``). ``G`` is the block
 causal Toeplitz section of the plant (``p x m`` blocks ``g_k``), ``L`` the ``n x n`` block
 section of the two-sided FIR with ``m x p`` taps ``taps[j] = l_{j - lead}``, ``P`` zeroes
 the first ``lead`` output samples, ``Q = F`` or ``Q = F^T F`` with ``F`` the block causal
@@ -25,12 +27,18 @@ from __future__ import annotations
 import numpy as np
 import scipy.fft
 import scipy.linalg as sla
+import scipy.signal as sig
 from scipy.sparse.linalg import LinearOperator
 
 from liftedilc.errors import NumericalError
 from liftedilc.operators.block import CausalBlockToeplitz
 from liftedilc.operators.blockstatespace import BlockRealization
 from liftedilc.operators.sections import ForwardBackward
+from liftedilc.operators.statespace import block_markov_parameters
+
+#: Scalar bands up to this many taps are summed directly (``np.convolve``: exact order of
+#: summation, faster than an FFT for short filters); longer ones by FFT.
+DIRECT_BAND_TAPS = 64
 
 
 def block_band(taps: np.ndarray, lead: int, X: np.ndarray) -> np.ndarray:
@@ -41,9 +49,15 @@ def block_band(taps: np.ndarray, lead: int, X: np.ndarray) -> np.ndarray:
     n = X.shape[0]
     Xr = X.reshape(n, X.shape[1], -1)
     K = taps.shape[0]
-    Lf = scipy.fft.next_fast_len(n + K - 1, real=True)
-    full = scipy.fft.irfft(scipy.fft.rfft(taps, Lf, axis=0) @ scipy.fft.rfft(Xr, Lf, axis=0),
-                           Lf, axis=0)[:n + K - 1]
+    if taps.shape[1:] == (1, 1):
+        # One channel: a scalar convolution per column (direct for short filters).
+        c, x = taps[:, 0, 0], Xr[:, 0, :]
+        full = (sig.fftconvolve(c[:, None], x, axes=0) if K > DIRECT_BAND_TAPS
+                else np.apply_along_axis(lambda col: np.convolve(c, col), 0, x))[:, None, :]
+    else:
+        Lf = scipy.fft.next_fast_len(n + K - 1, real=True)
+        full = scipy.fft.irfft(scipy.fft.rfft(taps, Lf, axis=0)
+                               @ scipy.fft.rfft(Xr, Lf, axis=0), Lf, axis=0)[:n + K - 1]
     if lead < 0:
         full = np.concatenate([np.zeros((-lead,) + full.shape[1:]), full])
         lead = 0
@@ -87,14 +101,55 @@ def block_from_record(rec, data) -> BlockQFilteredMap:
 
 def _block_conv(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Full convolution of block sequences ``(Ka, i, j)`` and ``(Kb, j, k)``."""
+    if a.shape[1:] == b.shape[1:] == (1, 1):
+        return sig.fftconvolve(a[:, 0, 0], b[:, 0, 0])[:, None, None]
     Lf = scipy.fft.next_fast_len(a.shape[0] + b.shape[0] - 1, real=True)
     return scipy.fft.irfft(scipy.fft.rfft(a, Lf, axis=0) @ scipy.fft.rfft(b, Lf, axis=0), Lf,
                            axis=0)[:a.shape[0] + b.shape[0] - 1]
 
 
+def _markov_of(op) -> np.ndarray:
+    """``(n, p, m)`` Markov blocks of a causal operator (a single-channel one is ``1 x 1``)."""
+    if hasattr(op, "markov"):
+        return np.asarray(op.markov, float)
+    return np.asarray(op.column, float)[:, None, None]
+
+
+def _block_l1(H: np.ndarray) -> float:
+    """``sum_k ||H_k||_F`` (``sum_k |h_k|`` for ``1 x 1`` blocks, exactly)."""
+    return float(np.sum(np.sqrt(np.sum(H * H, axis=(1, 2)))))
+
+
+def _powers_reversed(A: np.ndarray, B: np.ndarray, n: int) -> np.ndarray:
+    """Rows ``t m + c``, ``t = 0..n-1``: ``(A^{n-1-t} B)^T`` (``n m x order``), by blocks of
+    powers (one matrix product per 256 samples, not one per sample)."""
+    order, m = B.shape
+    out = np.empty((n * m, order))
+    blk = min(256, n)
+    X = np.empty((order, blk, m))
+    x = B.copy()
+    for k in range(blk):
+        X[:, k, :] = x
+        x = A @ x
+    X = X.reshape(order, blk * m)
+    Am = np.linalg.matrix_power(A, blk)
+    pos = 0
+    while pos < n:
+        take = min(blk, n - pos)
+        out[pos * m:(pos + take) * m] = X[:, :take * m].T
+        X = Am @ X
+        pos += take
+    return out.reshape(n, m, order)[::-1].reshape(n * m, order).copy()
+
+
 class BlockQFilteredMap(LinearOperator):
-    """``T_u = Q (I - L P G)`` of a multichannel :class:`~liftedilc.laws.q_filtered.
-    QFilteredLaw` (module docs), with :meth:`symbol_taps` and :meth:`edge_range`.
+    """``T_u = Q (I - L P G)`` of :class:`~liftedilc.laws.q_filtered.QFilteredLaw` for any
+    channel count (module docs), with :meth:`symbol_taps` and :meth:`edge_range`.
+
+    ``G`` a (block) causal Toeplitz section of the plant, ``Q`` the (block) causal filter
+    ``F`` or its :class:`~liftedilc.operators.sections.ForwardBackward` ``F^T F``, ``taps``
+    the ``(K, m, p)`` learning taps (``(K,)`` for one channel). The single-channel map
+    :class:`~liftedilc.laws._qmap.QFilteredMap` is this class with ``1 x 1`` blocks.
 
     Examples
     --------
@@ -116,8 +171,10 @@ class BlockQFilteredMap(LinearOperator):
 
     def __init__(self, G, Q, taps: np.ndarray, lead: int):
         self.G, self.Q, self.lead = G, Q, int(lead)
-        self.taps = np.asarray(taps, float)                       # (K, m, p)
-        self.m, self.p = int(self.taps.shape[1]), int(self.taps.shape[2])
+        self.taps = np.asarray(taps, float)
+        # The computation sees (K, m, p) blocks whatever the channel count.
+        self._taps = self.taps[:, None, None] if self.taps.ndim == 1 else self.taps
+        self.m, self.p = int(self._taps.shape[1]), int(self._taps.shape[2])
         self.n = int(G.N)
         super().__init__(dtype=np.dtype(float), shape=(self.n * self.m, self.n * self.m))
         self.blocks = (self.m, self.m)
@@ -129,17 +186,18 @@ class BlockQFilteredMap(LinearOperator):
     def N(self) -> int:
         return self.n
 
+    # -- matvecs: the law's own computation, column by column ---------------------------
     def _apply(self, x: np.ndarray) -> np.ndarray:
         y = np.array(self.G.matvec(x), dtype=float)
         y[:self.lead * self.p] = 0.0
         Y = y.reshape((self.n, self.p) + x.shape[1:])
-        z = x - block_band(self.taps, self.lead, Y).reshape(x.shape)
+        z = x - block_band(self._taps, self.lead, Y).reshape(x.shape)
         return np.asarray(self.Q.matvec(z), float)
 
     def _apply_t(self, z: np.ndarray) -> np.ndarray:
         a = np.asarray(self.Q.rmatvec(z), dtype=float)
         A = a.reshape((self.n, self.m) + z.shape[1:])
-        b = block_band_t(self.taps, self.lead, A).reshape((self.n * self.p,) + z.shape[1:])
+        b = block_band_t(self._taps, self.lead, A).reshape((self.n * self.p,) + z.shape[1:])
         b[:self.lead * self.p] = 0.0
         return a - np.asarray(self.G.rmatvec(b), dtype=float)
 
@@ -177,9 +235,13 @@ class BlockQFilteredMap(LinearOperator):
 
     # -- the structure -------------------------------------------------------------------
     def causal_part(self) -> BlockQFilteredMap:
-        return BlockQFilteredMap(self.G, self.F, self.taps, self.lead)
+        """``F (I - L P G)``: the map with the forward filter only (zero phase: ``T = F^T``
+        times it)."""
+        return type(self)(self.G, self.F, self.taps, self.lead)
 
     def _forward_realization(self):
+        """``(A, B, C, D)`` of the forward filter as ``k x k``, ``k x m``, ``m x k``,
+        ``m x m`` arrays; refused when missing or unstable."""
         real = getattr(self.F, "realization", None)
         if real is None:
             raise NumericalError("the zero-phase Q-filter has no realization: no structured "
@@ -187,44 +249,36 @@ class BlockQFilteredMap(LinearOperator):
         A = np.asarray(real.A, float)
         if A.size and np.max(np.abs(np.linalg.eigvals(A))) >= 1.0:
             raise NumericalError("the Q-filter is not stable: no structured bound")
-        return A, np.asarray(real.B, float), np.asarray(real.C, float), np.asarray(real.D,
-                                                                                   float)
+        k, m = A.shape[0], self.m
+        return (A, np.asarray(real.B, float).reshape(k, m),
+                np.asarray(real.C, float).reshape(m, k), np.asarray(real.D, float).reshape(m, m))
 
     def _filter_taps(self, count: int) -> np.ndarray:
-        """``q_0 .. q_{count-1}`` (``m x m``): ``f`` on the window, or for zero phase
-        ``q_k = D' f_k + B' W_o A^k B`` (``k >= 1``), ``q_0 = D'D + B' W_o B``."""
+        """``q_0 .. q_{count-1}`` (``m x m``): ``f`` on the window, or for zero phase the
+        autocorrelation ``q_k = sum_u f_u^T f_{u+k}`` of the full (IIR) impulse response in
+        closed form, ``q_k = D^T f_k + B^T W_o A^k B`` (``k >= 1``), ``q_0 = D^T D +
+        B^T W_o B`` with the observability Gramian ``W_o``."""
         if not self.zero_phase:
             out = np.zeros((count, self.m, self.m))
-            H = np.asarray(self.F.markov, float)[:count]
+            H = _markov_of(self.F)[:count]
             out[:H.shape[0]] = H
             return out
         A, B, C, D = self._forward_realization()
         Wo = sla.solve_discrete_lyapunov(A.T, C.T @ C)
-        q = np.empty((count, self.m, self.m))
+        f = block_markov_parameters(A, B, C, D, count)
+        h = block_markov_parameters(A, B, B.T @ Wo, np.zeros((self.m, self.m)),
+                                    count + 1)[1:]                   # B^T W_o A^k B
+        q = D.T @ f + h
         q[0] = D.T @ D + B.T @ Wo @ B
-        X = B.copy()                                     # A^{k-1} B
-        for k in range(1, count):
-            q[k] = D.T @ (C @ X) + B.T @ Wo @ (A @ X)
-            X = A @ X
         return q
-
-    def _impulse(self, count: int) -> np.ndarray:
-        A, B, C, D = self._forward_realization()
-        f = np.empty((count, self.m, self.m))
-        f[0] = D
-        X = B.copy()
-        for k in range(1, count):
-            f[k] = C @ X
-            X = A @ X
-        return f
 
     def symbol_taps(self) -> np.ndarray:
         """Blocks ``s_k``, ``k = -(n-1) .. n-1`` (index ``k + n - 1``), of ``q (I - l g)``."""
         n, lead, m = self.n, self.lead, self.m
-        g = np.asarray(self.G.markov, float)                 # (n, p, m)
-        one_lg = -_block_conv(self.taps, g)                  # offsets -lead ..
+        g = _markov_of(self.G)                               # (n, p, m)
+        one_lg = -_block_conv(self._taps, g)                 # offsets -lead ..
         one_lg[lead] += np.eye(m)
-        J = 2 * n + self.taps.shape[0]
+        J = 2 * n + self._taps.shape[0]
         qc = self._filter_taps(J)
         if self.zero_phase:
             q = np.concatenate([np.swapaxes(qc[:0:-1], 1, 2), qc])
@@ -239,52 +293,50 @@ class BlockQFilteredMap(LinearOperator):
         return out
 
     def tap_scale(self) -> float:
-        """``||q||_1 (1 + ||l||_1 ||g||_1)`` with Frobenius block norms."""
-        def l1(H):
-            return float(np.sum(np.sqrt(np.sum(H * H, axis=(1, 2)))))
-        q = self._filter_taps(2 * self.n + self.taps.shape[0])
-        return l1(q) * (2 if self.zero_phase else 1) * (
-            1 + l1(self.taps) * l1(np.asarray(self.G.markov, float)))
+        """``||q||_1 (1 + ||l||_1 ||g||_1)`` with Frobenius block norms: bounds every
+        intermediate operator norm (for the rounding allowances)."""
+        q = self._filter_taps(2 * self.n + self._taps.shape[0])
+        return _block_l1(q) * (2 if self.zero_phase else 1) * (
+            1 + _block_l1(self._taps) * _block_l1(_markov_of(self.G)))
 
     def symbol_error(self) -> float:
-        """Twice the l1 (Frobenius) discrepancy of the closed-form ``q`` to its FFT
-        autocorrelation ``sum_u f_u' f_{u+k}``, times the gain of the rest."""
+        """An l1 estimate of the rounding in :meth:`symbol_taps`: twice the (Frobenius)
+        discrepancy of the closed-form ``q`` to its recomputation by another path (FFT
+        autocorrelation of the impulse response, long enough for the tail to vanish in
+        float64), times the gain of the rest of the product. Zero for a causal ``Q`` (its
+        taps are stored)."""
         if not self.zero_phase:
             return 0.0
-        J = 2 * self.n + self.taps.shape[0]
+        J = 2 * self.n + self._taps.shape[0]
         q = self._filter_taps(J)
-        A = self._forward_realization()[0]
+        A, B, C, D = self._forward_realization()
         rho = max(float(np.max(np.abs(np.linalg.eigvals(A)))), 1e-3) if A.size else 0.0
+        # Taps until rho^k < 1e-20 (float64 cannot see the rest next to the peak).
         Lc = int(min(max(J, 46.0 / max(-np.log10(max(rho, 1e-300)), 1e-12)), 8 * J))
-        f = self._impulse(Lc)
+        f = block_markov_parameters(A, B, C, D, Lc)
         ft = np.ascontiguousarray(np.swapaxes(f[::-1], 1, 2))
         ac = _block_conv(ft, f)[Lc - 1:Lc - 1 + J]
-        d = q - ac
-        g1 = float(np.sum(np.sqrt(np.sum(np.asarray(self.G.markov, float) ** 2, axis=(1, 2)))))
-        l1 = float(np.sum(np.sqrt(np.sum(self.taps ** 2, axis=(1, 2)))))
-        return 4.0 * float(np.sum(np.sqrt(np.sum(d * d, axis=(1, 2))))) * (1 + l1 * g1)
+        return 2.0 * 2.0 * _block_l1(q - ac) * (
+            1 + _block_l1(self._taps) * _block_l1(_markov_of(self.G)))
 
     def edge_range(self) -> np.ndarray:
-        """Orthonormal basis of a space containing the range of ``E`` on the block columns
-        ``j >= lead`` (module docs)."""
-        n, m, p, lead, taps = self.n, self.m, self.p, self.lead, self.taps
+        """An orthonormal basis (``n m x k``) of a space that contains the range of ``E``
+        restricted to the block columns ``j >= lead`` (module docs): the zero-phase
+        trial-end term ``R F^T P_+`` (rows ``(A^{n-1-t} B)^T``) and ``Q`` applied to the
+        ``lead p`` columns of ``L`` that reach past the window."""
+        n, m, p, lead, taps = self.n, self.m, self.p, self.lead, self._taps
         cols = []
         if self.zero_phase:
             A, B, _, _ = self._forward_realization()
-            k = A.shape[0]
-            rows = np.empty((n, m, k))
-            X = B.copy()                                 # A^{n-1-t} B for t = n-1, n-2, ...
-            for t in range(n - 1, -1, -1):
-                rows[t] = X.T
-                X = A @ X
-            cols.append(rows.reshape(n * m, k))
+            cols.append(_powers_reversed(A, B, n))
         if lead:
             ell = np.zeros((n, m, lead * p))
             for i, tau in enumerate(range(n, n + lead)):
-                for t in range(max(0, tau - lead), n):
-                    j = t - tau + lead
-                    if j < taps.shape[0]:
-                        ell[t, :, i * p:(i + 1) * p] = taps[j]
+                t = np.arange(max(0, tau - lead), n)
+                j = t - tau + lead
+                ok = j < taps.shape[0]
+                for c in range(p):
+                    ell[t[ok], :, i * p + c] = taps[j[ok], :, c]
             cols.append(np.asarray(self.Q.matvec(ell.reshape(n * m, lead * p)), float))
         if not cols:
             return np.zeros((n * m, 0))
@@ -297,4 +349,5 @@ class BlockQFilteredMap(LinearOperator):
         return Qm[:, keep]
 
 
-__all__ = ["BlockQFilteredMap", "block_band", "block_band_t", "block_from_record"]
+__all__ = ["DIRECT_BAND_TAPS", "BlockQFilteredMap", "block_band", "block_band_t",
+           "block_from_record"]
