@@ -20,6 +20,10 @@ class NonFiniteError(LiftedILCError, ValueError):
     """A signal or parameter contains NaN or infinity."""
 
 
+class DuplicateKeyError(LiftedILCError, ValueError):
+    """A JSON object holds the same key twice (parsers disagree on which value counts)."""
+
+
 class SampleTimeError(LiftedILCError, ValueError):
     """A continuous system without a sample time, or inconsistent sample times."""
 
@@ -111,6 +115,7 @@ __all__ = [
     "NotTrialPeriodicWarning",
     "DimensionError",
     "NonFiniteError",
+    "DuplicateKeyError",
     "SampleTimeError",
     "NotSISOError",
     "SystemTypeError",

@@ -23,14 +23,12 @@ from typing import Any
 
 import numpy as np
 
+from liftedilc.errors import DuplicateKeyError
+
 #: The key of a non-finite float's object, ``{"__float__": "inf"}``.
 NONFINITE_KEY = "__float__"
 #: The values that key may hold.
 NONFINITE_VALUES = ("nan", "inf", "-inf")
-
-
-class DuplicateKeyError(ValueError):
-    """A JSON object holds the same key twice (parsers disagree on which value counts)."""
 
 
 def encode_float(x: float) -> float | dict:
@@ -296,5 +294,5 @@ def loads(text: str | bytes) -> Any:
     return decode_floats(strict_loads(text))
 
 
-__all__ = ["NONFINITE_KEY", "NONFINITE_VALUES", "DuplicateKeyError", "decode_floats",
+__all__ = ["NONFINITE_KEY", "NONFINITE_VALUES", "decode_floats",
            "dumps", "encode_float", "jsonable", "loads", "roundtrip", "strict_loads"]

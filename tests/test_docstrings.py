@@ -18,6 +18,7 @@ import pytest
 #: Modules whose public names are fully documented. The list grows as modules are covered;
 #: a module is added here once every public function and class in it passes.
 COVERED_MODULES = [
+    "liftedilc.jsonio",
     "liftedilc.loops",
     "liftedilc.observers",
     "liftedilc.trialmap",
