@@ -116,8 +116,16 @@ def _markov_of(op) -> np.ndarray:
 
 
 def _block_l1(H: np.ndarray) -> float:
-    """``sum_k ||H_k||_F`` (``sum_k |h_k|`` for ``1 x 1`` blocks, exactly)."""
+    """``sum_k ||H_k||_F`` (``sum_k |h_k|`` for ``1 x 1`` blocks)."""
+    if H.shape[1:] == (1, 1):
+        return float(np.sum(np.abs(H)))
     return float(np.sum(np.sqrt(np.sum(H * H, axis=(1, 2)))))
+
+
+def _left(M: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """``M H_k`` for every block (one product per block for ``1 x 1``: a stacked matmul
+    of scalars costs more than the numbers)."""
+    return M[0, 0] * H if M.shape == (1, 1) and H.shape[1:] == (1, 1) else M @ H
 
 
 def _powers_reversed(A: np.ndarray, B: np.ndarray, n: int) -> np.ndarray:
@@ -268,7 +276,7 @@ class BlockQFilteredMap(LinearOperator):
         f = block_markov_parameters(A, B, C, D, count)
         h = block_markov_parameters(A, B, B.T @ Wo, np.zeros((self.m, self.m)),
                                     count + 1)[1:]                   # B^T W_o A^k B
-        q = D.T @ f + h
+        q = _left(D.T, f) + h
         q[0] = D.T @ D + B.T @ Wo @ B
         return q
 
