@@ -52,6 +52,10 @@ class NonFiniteError(LiftedILCError, ValueError):
     """
 
 
+class DuplicateKeyError(LiftedILCError, ValueError):
+    """A JSON object holds the same key twice (parsers disagree on which value counts)."""
+
+
 class SampleTimeError(LiftedILCError, ValueError):
     """A continuous system without a sample time, or inconsistent sample times.
 
@@ -372,6 +376,7 @@ __all__ = [
     "NotTrialPeriodicWarning",
     "DimensionError",
     "NonFiniteError",
+    "DuplicateKeyError",
     "SampleTimeError",
     "NotSISOError",
     "SystemTypeError",

@@ -115,7 +115,7 @@ def _mimo_tf_to_ss(system: ct.TransferFunction, name: str) -> ct.StateSpace:
     return ct.ss(A, B, C, D, system.dt)
 
 
-def discretize(system, dt: float | None = None, method: str = "zoh") -> ct.StateSpace:
+def discretize(system, *, dt: float | None = None, method: str = "zoh") -> ct.StateSpace:
     """Return a discrete-time ``control.StateSpace`` for ``system``.
 
     Continuous systems are sampled with :func:`control.sample_system` (``method``, ZOH by
@@ -195,7 +195,7 @@ def _one_index(value, name: str) -> int | None:
     return as_int(value, name, minimum=0)
 
 
-def siso_channel(sys: ct.StateSpace, input_indices: int | None = None,
+def siso_channel(system: ct.StateSpace, input_indices: int | None = None,
                  output_indices: int | None = None) -> ct.StateSpace:
     """The SISO subsystem from input ``input_indices`` to output ``output_indices``.
 
@@ -205,7 +205,7 @@ def siso_channel(sys: ct.StateSpace, input_indices: int | None = None,
 
     Parameters
     ----------
-    sys : control.StateSpace
+    system : control.StateSpace
         The (discrete or continuous) state-space model.
     input_indices, output_indices : int or sequence of one int, optional
         The input and output channel (0-based); may be omitted when the system has one.
@@ -236,22 +236,23 @@ def siso_channel(sys: ct.StateSpace, input_indices: int | None = None,
     """
     i_in, i_out = _channels(input_indices, output_indices)
     if i_in is None:
-        if sys.ninputs != 1:
+        if system.ninputs != 1:
             raise NotSISOError(
-                f"system has {sys.ninputs} inputs; choose one with input_indices= "
-                f"(0..{sys.ninputs - 1})")
+                f"system has {system.ninputs} inputs; choose one with input_indices= "
+                f"(0..{system.ninputs - 1})")
         i_in = 0
     if i_out is None:
-        if sys.noutputs != 1:
+        if system.noutputs != 1:
             raise NotSISOError(
-                f"system has {sys.noutputs} outputs; choose one with output_indices= "
-                f"(0..{sys.noutputs - 1})")
+                f"system has {system.noutputs} outputs; choose one with output_indices= "
+                f"(0..{system.noutputs - 1})")
         i_out = 0
-    if i_in >= sys.ninputs:
-        raise DimensionError(f"input={i_in} out of range: system has {sys.ninputs} inputs")
-    if i_out >= sys.noutputs:
-        raise DimensionError(f"output={i_out} out of range: system has {sys.noutputs} outputs")
-    return ct.ss(sys.A, sys.B[:, [i_in]], sys.C[[i_out], :], sys.D[i_out, i_in], sys.dt)
+    if i_in >= system.ninputs:
+        raise DimensionError(f"input={i_in} out of range: system has {system.ninputs} inputs")
+    if i_out >= system.noutputs:
+        raise DimensionError(f"output={i_out} out of range: system has {system.noutputs} outputs")
+    return ct.ss(system.A, system.B[:, [i_in]], system.C[[i_out], :], system.D[i_out, i_in],
+                 system.dt)
 
 
 def _realization(sysd: ct.StateSpace) -> Realization:
@@ -308,7 +309,7 @@ def sampled_markov_parameters(system, n: int, *, dt: float | None = None,
     array([0.   , 1.   , 0.5  , 0.25])
     """
     n = as_int(n, "n", minimum=1)
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices)
+    sysd = siso_channel(discretize(system, dt=dt, method=method), input_indices, output_indices)
     return _realization(sysd).markov(n)
 
 
@@ -359,7 +360,7 @@ def relative_degree(system, *, dt: float | None = None, method: str = "zoh",
     >>> relative_degree(ct.tf([1], [1, 2, 1]), dt=0.01)  # ZOH: r = 1 for any strictly proper plant
     1
     """
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices)
+    sysd = siso_channel(discretize(system, dt=dt, method=method), input_indices, output_indices)
     real = _realization(sysd)
     h = real.markov(2 * real.order + 2)
     return _detect_block_shift(h[:, None, None], real.order,
@@ -431,7 +432,7 @@ def continuous_relative_degree(system, *, input_indices: int | None = None,
                               f"(C A^k B = 0 for k = 0..{A.shape[0] - 1})")
 
 
-def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
+def sampling_zeros(system, *, dt: float | None = None, method: str = "zoh",
                    input_indices: int | None = None, output_indices: int | None = None
                    ) -> np.ndarray:
     """Finite zeros of the sampled SISO system, sorted by real part (most negative first).
@@ -469,7 +470,7 @@ def sampling_zeros(system, dt: float | None = None, method: str = "zoh",
     """
     from liftedilc.operators.statespace import invariant_zeros
 
-    sysd = siso_channel(discretize(system, dt, method), input_indices, output_indices)
+    sysd = siso_channel(discretize(system, dt=dt, method=method), input_indices, output_indices)
     z = invariant_zeros(_realization(sysd))
     return z[np.argsort(z.real)]
 
@@ -609,7 +610,7 @@ def lift(system, N: int, *, dt: float | None = None, method: str = "zoh",
     """
     N = as_int(N, "N", minimum=1)
     markov_rtol = as_positive(markov_rtol, "markov_rtol")
-    sysd = discretize(system, dt, method)
+    sysd = discretize(system, dt=dt, method=method)
     if (sysd.ninputs > 1 or sysd.noutputs > 1) and input_indices is None \
             and output_indices is None:
         return lift_block(sysd, N, shift=shift, markov_rtol=markov_rtol, _stacklevel=5)
@@ -833,7 +834,7 @@ def lift_block(system, N: int, *, dt: float | None = None, method: str = "zoh",
     """
     N = as_int(N, "N", minimum=1)
     markov_rtol = as_positive(markov_rtol, "markov_rtol")
-    sysd = discretize(system, dt, method)
+    sysd = discretize(system, dt=dt, method=method)
     H, chans, shift, channel_shifts = _lift_channels(sysd, N, shift, markov_rtol,
                                                      stacklevel=_stacklevel)
     real = shifted_block(block_realization(sysd.A, sysd.B, sysd.C, sysd.D), shift)
@@ -889,7 +890,7 @@ def lift_siso(system, N: int, *, dt: float | None = None, method: str = "zoh",
     """
     if input_indices is None and output_indices is None \
             and not ({"input", "output"} & set(kwargs)):
-        sysd = discretize(system, dt, method)
+        sysd = discretize(system, dt=dt, method=method)
         if sysd.ninputs > 1 or sysd.noutputs > 1:
             siso_channel(sysd)  # raises NotSISOError naming the missing channel
     return lift(system, N, dt=dt, method=method, input_indices=input_indices,

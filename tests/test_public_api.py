@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import re
 
 import pytest
 
@@ -112,3 +113,147 @@ def test_every_exported_law_class_is_named_law_and_updates_from_u_and_e():
         assert name.endswith("Law"), name
         params = list(inspect.signature(getattr(liftedilc, name).update).parameters)
         assert params[:3] == ["self", "u", "e"], (name, params)
+
+
+#: Public callables whose ``dt`` is still positional, with the reason. These modules are
+#: being rewritten in parallel; their signatures follow when that work lands.
+DT_POSITIONAL_PENDING = {
+    "liftedilc.parameter_box.zoh_variation", "liftedilc.parameter_box.zoh_partials",
+    "liftedilc.parameter_box.vertex_cover",
+    "liftedilc.synthesis.robust_design.zero_phase_butterworth",
+    "liftedilc.synthesis.robust_design.RobustDesign",
+}
+
+#: First arguments still spelled another way, in the modules named above.
+FIRST_ARGUMENT_PENDING = {"liftedilc.parameter_box.magnitude_cells"}
+
+
+def _public_modules():
+    import pkgutil
+
+    names = ["liftedilc"]
+    for info in pkgutil.walk_packages(liftedilc.__path__, "liftedilc."):
+        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
+            names.append(info.name)
+    return [importlib.import_module(n) for n in names]
+
+
+def _public_callables():
+    """``(dotted name, callable)`` for every public function, class and public method."""
+    seen = {}
+    for module in _public_modules():
+        names = getattr(module, "__all__", None) or [n for n in vars(module)
+                                                     if not n.startswith("_")]
+        for name in names:
+            obj = getattr(module, name, None)
+            if not getattr(obj, "__module__", "").startswith("liftedilc"):
+                continue
+            if not (inspect.isclass(obj) or inspect.isfunction(obj)):
+                continue
+            seen.setdefault(f"{obj.__module__}.{obj.__qualname__}", obj)
+            if inspect.isclass(obj):
+                for attr, member in vars(obj).items():
+                    if isinstance(member, (staticmethod, classmethod)):
+                        member = member.__func__
+                    if not attr.startswith("_") and inspect.isfunction(member):
+                        seen.setdefault(f"{obj.__module__}.{member.__qualname__}", member)
+    return sorted(seen.items())
+
+
+def test_the_public_callables_are_found():
+    names = {n for n, _ in _public_callables()}
+    assert len(names) > 300, len(names)
+    assert {"liftedilc.trialmap.ILCScheme", "liftedilc.loops.inner_loop",
+            "liftedilc.periodic.PeriodicDisturbance.trial"} <= names
+
+
+def test_dt_is_keyword_only_in_every_public_callable():
+    positional = []
+    for name, obj in _public_callables():
+        try:
+            params = inspect.signature(obj).parameters
+        except (TypeError, ValueError):
+            continue
+        p = params.get("dt")
+        if p is not None and p.kind is not p.KEYWORD_ONLY and name not in DT_POSITIONAL_PENDING:
+            positional.append(name)
+    assert not positional, f"dt is positional in: {positional}"
+
+
+def test_a_positional_dt_is_refused():
+    import control as ct
+
+    from liftedilc.loops import inner_loop
+
+    with pytest.raises(TypeError):
+        inner_loop(ct.tf([1.0], [1.0, 1.0]), None, 1e-3)
+
+
+#: Other spellings of the first-argument kinds (docs/architecture.md, "Argument names"):
+#: ``plant`` (a python-control system under control), ``system`` (any python-control system
+#: being transformed), ``G`` (a lifted plant), ``T`` (an operator being analysed).
+FIRST_ARGUMENT_SYNONYMS = {"sys": "system", "sysdata": "system", "op": "T", "operator": "T",
+                           "lifted": "G", "Gl": "G", "lifted_plant": "G"}
+_SYSTEM_TYPE = r"statespace|transferfunction|python-control|\blti\b|control\.|\bsystem"
+_OPERATOR_TYPE = r"operator|toeplitz|lifted|ndarray|array"
+
+
+def _first_parameter(obj):
+    try:
+        params = list(inspect.signature(obj).parameters.values())
+    except (TypeError, ValueError):
+        return None
+    if params and params[0].name in ("self", "cls"):
+        params = params[1:]
+    if not params or params[0].kind not in (params[0].POSITIONAL_ONLY,
+                                            params[0].POSITIONAL_OR_KEYWORD):
+        return None
+    return params[0].name
+
+
+def _documented_type(obj, parameter: str) -> str | None:
+    """The numpydoc type of ``parameter`` in ``obj``'s Parameters section, lower case."""
+    doc = inspect.getdoc(obj) or ""
+    section = re.search(r"^Parameters\n-+\n(.*?)(?:\n\n[A-Z][a-z]+\n-+\n|\Z)", doc, re.S | re.M)
+    if not section:
+        return None
+    for line in section.group(1).splitlines():
+        entry = re.match(r"^([\w, *]+?)\s*:\s*(.*)$", line)
+        if entry and parameter in [n.strip() for n in entry.group(1).split(",")]:
+            return entry.group(2).lower()
+    return None
+
+
+def test_one_first_argument_name_per_kind():
+    bad = []
+    for name, obj in _public_callables():
+        first = _first_parameter(obj)
+        if first is None:
+            continue
+        if first in FIRST_ARGUMENT_SYNONYMS and name not in FIRST_ARGUMENT_PENDING:
+            bad.append(f"{name}({first}): call it {FIRST_ARGUMENT_SYNONYMS[first]}")
+            continue
+        kind = _documented_type(obj, first)
+        if kind is None:
+            continue
+        if first in ("plant", "plants") and not re.search(_SYSTEM_TYPE, kind):
+            bad.append(f"{name}({first}: {kind}): a lifted plant is G")
+        if first in ("G", "T") and not re.search(_OPERATOR_TYPE, kind):
+            bad.append(f"{name}({first}: {kind}): a python-control system is plant or system")
+    assert not bad, bad
+
+
+def test_the_kind_check_sees_a_lifted_plant_called_plant():
+    def law(plant, we=1.0):
+        """A law.
+
+        Parameters
+        ----------
+        plant : operator
+            The lifted plant.
+        we : float
+            Weight.
+        """
+    assert _documented_type(law, "plant") == "operator"
+    assert not re.search(_SYSTEM_TYPE, "operator or none")
+

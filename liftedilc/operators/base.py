@@ -182,7 +182,7 @@ class MatrixFreeOperator(_Wrapper):
 
     Parameters
     ----------
-    op : scipy.sparse.linalg.LinearOperator
+    T : scipy.sparse.linalg.LinearOperator
         A real operator of shape ``(N p, N m)``.
     blocks : tuple of int
         ``(p, m)`` output and input channels, keyword-only; ``(1, 1)`` for SISO.
@@ -190,7 +190,7 @@ class MatrixFreeOperator(_Wrapper):
     Raises
     ------
     SystemTypeError
-        ``op`` has a complex dtype; later, a matvec that returns complex values or an
+        ``T`` has a complex dtype; later, a matvec that returns complex values or an
         ``rmatvec`` on an operator without an adjoint.
     DimensionError
         ``blocks`` does not divide the shape; later, a matvec of the wrong length.
@@ -219,11 +219,11 @@ class MatrixFreeOperator(_Wrapper):
     realization = None
     __array_priority__ = 1000
 
-    def __init__(self, op: LinearOperator, *, blocks: tuple[int, int] = (1, 1)):
-        if np.issubdtype(np.dtype(op.dtype), np.complexfloating):
-            raise SystemTypeError(f"T must be a real operator, got dtype {op.dtype}")
-        self.op = op
-        self._blocks = _check_blocks(blocks, op.shape)
+    def __init__(self, T: LinearOperator, *, blocks: tuple[int, int] = (1, 1)):
+        if np.issubdtype(np.dtype(T.dtype), np.complexfloating):
+            raise SystemTypeError(f"T must be a real operator, got dtype {T.dtype}")
+        self.op = T
+        self._blocks = _check_blocks(blocks, T.shape)
 
     @property
     def _wrapped(self):

@@ -18,7 +18,7 @@ import copy
 import math
 import os
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 from pathlib import Path
 
 from liftedilc.errors import ScenarioError
@@ -83,6 +83,7 @@ class SystemSpec:
 
     form: str
     data: dict
+    _: KW_ONLY
     dt: float | None = None
 
 
@@ -142,6 +143,7 @@ class GenericScenario:
 
     name: str
     N: int
+    _: KW_ONLY
     dt: float
     trials: int
     plant: SystemSpec | None

@@ -22,7 +22,6 @@ certified on the block trial map.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import warnings
 from collections.abc import Callable
@@ -37,6 +36,7 @@ from liftedilc.errors import (
     LiftedILCError,
     ScenarioError,
 )
+from liftedilc.jsonio import roundtrip
 from liftedilc.laws import input_length
 from liftedilc.lifting import lift
 from liftedilc.reporting import plots
@@ -435,7 +435,7 @@ def _jsonable(obj):
     if hasattr(obj, "to_dict"):
         return obj.to_dict()
     if dataclasses.is_dataclass(obj):
-        return json.loads(json.dumps(dataclasses.asdict(obj), default=str))
+        return roundtrip(dataclasses.asdict(obj), default=str)
     return str(obj)
 
 

@@ -48,18 +48,17 @@ allowance: the model the certificate is about is not the machine.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import shutil
 import sys
 import tempfile
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 from pathlib import Path
 
 import numpy as np
 
-from liftedilc.certification.certificate import strict_loads
 from liftedilc.errors import ScenarioError
+from liftedilc.jsonio import decode_floats, dumps, roundtrip, strict_loads
 from liftedilc.laws import input_length, project_input
 from liftedilc.operators import as_operator
 from liftedilc.outputs import current_umask
@@ -190,16 +189,16 @@ def replace_atomically(path: Path, data: bytes) -> None:
 
 def _sealed(body: dict) -> bytes:
     """JSON with its own hash, so that a record is checked before it is believed."""
-    text = json.dumps(body, sort_keys=True, allow_nan=False)
-    return json.dumps({"body": body, "sha256": _sha(text.encode())}, sort_keys=True,
-                      allow_nan=False).encode() + b"\n"
+    text = dumps(body, indent=None)
+    return dumps({"body": body, "sha256": _sha(text.encode())}, indent=None).encode() + b"\n"
 
 
 def _unseal(path: Path) -> dict:
     try:
         rec = strict_loads(path.read_bytes())        # duplicate keys refused
         body = rec["body"]
-        ok = _sha(json.dumps(body, sort_keys=True, allow_nan=False).encode()) == rec["sha256"]
+        ok = _sha(dumps(body, indent=None).encode()) == rec["sha256"]
+        body = decode_floats(body)
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise RunError(f"{path} is not a readable liftedilc record: {exc}") from exc
     if not ok:
@@ -296,6 +295,7 @@ source, tolerance, sigma, u_max, du_max, channel, origin, law_record
 
     name: str
     N: int
+    _: KW_ONLY
     dt: float
     G: object
     law: object
@@ -572,13 +572,13 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
            "space": design.space, "verdict": cert.verdict, "upper": cert.upper,
            "tolerance": design.tolerance, "sigma": design.sigma, "noise_gain": noise_gain,
            "u_max": design.u_max, "du_max": design.du_max, "channel": design.channel,
-           "law": json.loads(json.dumps(record, default=_jsonable)),
+           "law": roundtrip(record, default=repr),
            "scenario_data": design.scenario_data,
            "fingerprint": _fingerprint(design.G, design.law, design.n_in * m, N * p)}
     if (p, m) != (1, 1):
         run.update(outputs=p, inputs=m)
     if design.origin is not None:
-        run["origin"] = json.loads(json.dumps(design.origin, default=_jsonable))
+        run["origin"] = roundtrip(design.origin, default=repr)
     if design.u0 is not None:
         run["u0"] = [float(v) for v in design.u0]
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -598,9 +598,9 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
                                f"the designed law ({exc}); nothing was written") from exc
         write_once(tmp / "certificate.json", (cert.to_json() + "\n").encode())
         write_once(tmp / _input_name(0), write_signal(
-            -(design.n_in - N) * dt, dt, np.zeros(design.n_in * m) if design.u0 is None
-            else np.asarray(design.u0, float), "u",
-            design.units[0], channels=m).encode())
+            -(design.n_in - N) * dt, dt=dt, values=np.zeros(design.n_in * m) if design.u0 is None
+            else np.asarray(design.u0, float), name="u",
+            unit=design.units[0], channels=m).encode())
         write_once(tmp / "journal.json", _sealed({"trials": []}))
         os.rename(tmp, out)           # fails if out appeared meanwhile: nothing is replaced
     except BaseException:
@@ -625,8 +625,8 @@ _REBUILT_MAX = 4
 
 def _inputs_key(folder: Path, run: dict) -> str:
     """The hash of the stored scenario, the fingerprint and every data file's bytes."""
-    h = hashlib.sha256(json.dumps([run["scenario_data"], run["fingerprint"]], sort_keys=True,
-                                  default=str).encode())
+    h = hashlib.sha256(dumps([run["scenario_data"], run["fingerprint"]], indent=None,
+                             default=str).encode())
     data = folder / "data"
     for p in sorted(data.iterdir()) if data.is_dir() else ():
         h.update(p.name.encode() + b"\0" + _sha(p.read_bytes()).encode())
@@ -658,14 +658,6 @@ def _rebuild(folder: Path, run: dict):
         _REBUILT.pop(next(iter(_REBUILT)))
     _REBUILT[key] = model.law
     return model.law
-
-
-def _jsonable(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    return repr(obj)
 
 
 # -- the run's state -----------------------------------------------------------------------
@@ -707,7 +699,8 @@ class RunState:
     >>> from liftedilc.scenario.trials import init_run, learn
     >>> run = init_run(d / "lag.toml", d / "run")
     >>> from liftedilc.scenario.data import write_signal
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> rec = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.trials import open_run
     >>> state = open_run(d / "run")
@@ -820,8 +813,8 @@ def open_run(folder: str | os.PathLike, *, repair: bool = True) -> RunState:
 def _ensure_input_file(folder: Path, k: int, u: np.ndarray, run: dict) -> Path:
     """``u_k.csv``, written once; an existing one must hold exactly ``u``."""
     path = folder / _input_name(k)
-    text = write_signal(-(run["n_in"] - run["N"]) * run["dt"], run["dt"], u, "u",
-                        run["input_unit"], channels=run.get("inputs", 1)).encode()
+    text = write_signal(-(run["n_in"] - run["N"]) * run["dt"], dt=run["dt"], values=u, name="u",
+                        unit=run["input_unit"], channels=run.get("inputs", 1)).encode()
     try:
         write_once(path, text)
     except FileExistsError:
@@ -964,7 +957,8 @@ def learn(folder: str | os.PathLike, error: str | os.PathLike,
     >>> from liftedilc.scenario.trials import init_run, learn
     >>> run = init_run(d / "lag.toml", d / "run")
     >>> from liftedilc.scenario.data import write_signal
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> rec = learn(d / "run", d / "e_0.csv")
     >>> rec["k"], rec["u_next"], rec["alarm"]         # u_1 = u_0 + 0.5 e_0
     (0, [0.5, 0.5, 0.5, 0.5, 0.5], False)
@@ -1056,7 +1050,8 @@ def trial_text(rec: dict, run: dict, folder: Path) -> str:
     >>> from liftedilc.scenario.trials import init_run, learn
     >>> run = init_run(d / "lag.toml", d / "run")
     >>> from liftedilc.scenario.data import write_signal
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> rec = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.trials import trial_text
     >>> print(trial_text(rec, run, d / "run"))
@@ -1159,7 +1154,8 @@ def print_trial(rec: dict, state_folder: Path) -> int:
     >>> from liftedilc.scenario.trials import init_run, learn
     >>> run = init_run(d / "lag.toml", d / "run")
     >>> from liftedilc.scenario.data import write_signal
-    >>> _ = (d / "e_0.csv").write_text(write_signal(0.01, 0.01, [1.0] * 5, "e", "1"))
+    >>> e_0 = write_signal(0.01, dt=0.01, values=[1.0] * 5, name="e", unit="1")
+    >>> _ = (d / "e_0.csv").write_text(e_0)
     >>> rec = learn(d / "run", d / "e_0.csv")
     >>> from liftedilc.scenario.trials import print_trial
     >>> print_trial(rec, d / "run")
