@@ -269,9 +269,9 @@ def tradeoff_lines(files) -> list[str]:
 
     Examples
     --------
-    >>> import json
     >>> import tempfile
     >>> from pathlib import Path
+    >>> from liftedilc.jsonio import dumps
     >>> from liftedilc.cli import tradeoff_lines
     >>> rec = {"Q": {"cutoff_hz": 200.0}, "tradeoff": [
     ...     {"cutoff_hz": 200.0, "feasible": True, "robust_upper": 0.93, "band_rate": 0.41,
@@ -280,7 +280,7 @@ def tradeoff_lines(files) -> list[str]:
     ...      "converged_error": 0.008, "reason": "robust bound above 1"}]}
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = Path(tmp) / "filter.json"
-    ...     _ = path.write_text(json.dumps(rec))
+    ...     _ = path.write_text(dumps(rec))
     ...     table = tradeoff_lines([path])
     >>> for row in table[1:]:
     ...     print(row)
@@ -315,13 +315,40 @@ def tradeoff_lines(files) -> list[str]:
 
 
 def design_lines(files) -> list[str]:
-    """The chosen design's notches and what limits it, in words (from filter.json)."""
-    import json
+    """The chosen design's notches and what limits it, in words (from ``filter.json``).
+
+    Parameters
+    ----------
+    files : sequence of path
+        The files a command wrote; only ``filter.json`` is read.
+
+    Returns
+    -------
+    list of str
+        A line listing Q's notches (when it has any) and one naming what limits the design
+        (when ``filter.json`` says); empty without ``filter.json``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from liftedilc.jsonio import dumps
+    >>> from liftedilc.cli import design_lines
+    >>> rec = {"Q": {"notches": [[1170.0, 58.5]]},
+    ...        "limiting": "limited by the measured FRF near 1200 Hz"}
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp) / "filter.json"
+    ...     _ = path.write_text(dumps(rec))
+    ...     print("\\n".join(design_lines([path])))
+    Q notches: 1170 Hz (width 58.5 Hz)
+    the design is limited by the measured FRF near 1200 Hz
+    """
+    from liftedilc.jsonio import loads
 
     path = next((Path(p) for p in files if Path(p).name == "filter.json"), None)
     if path is None:
         return []
-    rec = json.loads(path.read_text(encoding="utf-8"))
+    rec = loads(path.read_text(encoding="utf-8"))
     notches = (rec.get("Q") or {}).get("notches") or []
     out = (["Q notches: " + ", ".join(f"{f:.6g} Hz (width {w:.4g} Hz)" for f, w in notches)]
            if notches else [])

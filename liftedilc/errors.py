@@ -53,7 +53,18 @@ class NonFiniteError(LiftedILCError, ValueError):
 
 
 class DuplicateKeyError(LiftedILCError, ValueError):
-    """A JSON object holds the same key twice (parsers disagree on which value counts)."""
+    """A JSON object holds the same key twice (parsers disagree on which value counts).
+
+    Examples
+    --------
+    >>> from liftedilc.errors import DuplicateKeyError
+    >>> from liftedilc.jsonio import strict_loads
+    >>> try:
+    ...     strict_loads('{"bound": 0.5, "bound": 2.0}')
+    ... except DuplicateKeyError as exc:
+    ...     print(type(exc).__name__, isinstance(exc, ValueError))
+    DuplicateKeyError True
+    """
 
 
 class SampleTimeError(LiftedILCError, ValueError):

@@ -41,7 +41,7 @@ def design():
     # The one FRF design of the fast tier (about 3 s: two candidates, 1249 measured points,
     # the certificate at N = 500); every exact-plant check below reuses it.
     gen = _generator()
-    om, resp, rad = read_frf(EXAMPLES / "data" / "frf_mode.csv", gen.DT, "1", None)
+    om, resp, rad = read_frf(EXAMPLES / "data" / "frf_mode.csv", dt=gen.DT, unit="1")
     d = synthesize_robust_filter(gen.rigid(), dt=gen.DT, causal_taps=8, lead=1,
                                  q_cutoffs_hz=(1200.0, 2400.0), band_hz=(5.0, 200.0),
                                  uncertainty=[FRFData(om, resp, rad)], max_gain=10.0,
@@ -70,7 +70,7 @@ def test_the_wide_candidate_gets_a_notch_at_the_mode(design):
     plain = synthesize_robust_filter(
         gen.rigid(), dt=gen.DT, causal_taps=8, lead=1, q_cutoffs_hz=(1200.0, 2400.0),
         band_hz=(5.0, 200.0), uncertainty=[FRFData(*read_frf(
-            EXAMPLES / "data" / "frf_mode.csv", gen.DT, "1", None))], max_gain=10.0)
+            EXAMPLES / "data" / "frf_mode.csv", dt=gen.DT, unit="1"))], max_gain=10.0)
     assert plain.q_cutoff_hz == 1200.0 and not plain.q_notches
     assert d.tradeoff[-1].converged_error < plain.tradeoff[0].converged_error
 

@@ -39,7 +39,7 @@ def setpoint_to_current(loop) -> ct.StateSpace:
     return ct.ss(s.A, s.B[:, :1], C, 0.0, s.dt)
 
 
-def first_difference(sys: ct.StateSpace) -> ct.StateSpace:
+def first_difference(system: ct.StateSpace) -> ct.StateSpace:
     """``y(t) - y(t - 1)`` of a discrete SISO system, in state space (exact: no polynomial
     form, which is ill-conditioned for the bearing's loop).
 
@@ -54,12 +54,13 @@ def first_difference(sys: ct.StateSpace) -> ct.StateSpace:
     >>> np.round(ct.impulse_response(d, T=np.arange(4.0)).outputs.ravel(), 6)
     array([ 0.  ,  1.  , -0.5 , -0.25])
     """
-    A, B, C, D = (np.atleast_2d(np.asarray(M, float)) for M in (sys.A, sys.B, sys.C, sys.D))
+    A, B, C, D = (np.atleast_2d(np.asarray(M, float))
+                  for M in (system.A, system.B, system.C, system.D))
     n = A.shape[0]
     Ad = np.block([[A, np.zeros((n, 1))], [C, np.zeros((1, 1))]])
     Bd = np.vstack([B, D])
     Cd = np.hstack([C, -np.ones((1, 1))])
-    return ct.ss(Ad, Bd, Cd, D, sys.dt)
+    return ct.ss(Ad, Bd, Cd, D, system.dt)
 
 
 class LimitSet:
