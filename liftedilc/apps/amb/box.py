@@ -26,12 +26,14 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from liftedilc._validate import as_int
 from liftedilc.errors import UnstableLoopError
+from liftedilc.flexible_mode import MODE_CELL_HZ, MODE_GRID
 from liftedilc.parameter_box import (
     BOX_GRID,
     RationalFamily,
@@ -213,61 +215,22 @@ def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.
     return stable, unstable
 
 
-#: Cells of a flexible-mode band proof ``(f_n, zeta, participation)``: ``f_n`` cells must be
-#: narrower than the resonance (``Delta f_n << zeta f_n``; the disks shrink with the square
-#: of the cell width over ``zeta f_n``), ``zeta`` cells geometric.
-MODE_CELLS = (200, 2, 1)
-
-
-def mode_family(params: AMBParameters = AMB_DEFAULT, amplifier_hz: float | None = None,
-                mass: float = 1.0, resistance: float = 1.0) -> RationalFamily:
-    """The bearing with one flexible mode, ``theta = (w_n^2, 2 zeta w_n, p)``: multilinear.
-
-    ``P (s^2 + 2 zeta w_n s + (1 + p) w_n^2) / (s^2 + 2 zeta w_n s + w_n^2)``
-    (:func:`~liftedilc.apps.amb.robust.flexible_plant`).
-    """
-    num0, den0 = bearing_family(params, amplifier_hz).at((mass, resistance))
-
-    def coefficients(theta):
-        a, b, p = theta
-        return (np.polymul(num0, [1.0, b, (1.0 + p) * a]), np.polymul(den0, [1.0, b, a]))
-    return RationalFamily(coefficients, ("w_n^2", "2 zeta w_n", "participation"))
-
-
-def _mode_of(theta) -> tuple:
-    wn = math.sqrt(theta[0])
-    return (wn / (2 * math.pi), theta[1] / (2 * wn), theta[2])
-
-
-def mode_cells(band_hz, zeta, participation, cells=MODE_CELLS) -> list:
-    """Boxes in ``(w_n^2, 2 zeta w_n, p)`` covering ``f_n`` x ``zeta`` x ``p`` cells.
-
-    The image of ``[f_i, f_i+1] x [zeta_l, zeta_l+1]`` lies in ``[w_i^2, w_i+1^2] x [2
-    zeta_l w_i, 2 zeta_l+1 w_i+1]``: the boxes cover the band (and a little more: damping
-    down to ``zeta_min f_i / f_i+1`` at a cell's corner).
-    """
-    nf, nz, npp = (as_int(c, "cells", minimum=1) for c in cells)
-    fe = _edges(*band_hz, nf, False)
-    ze = _edges(*zeta, nz, True)
-    pe = _edges(*participation, npp, False)
-    out = []
-    for i, l, q in itertools.product(range(fe.size - 1), range(ze.size - 1),
-                                     range(pe.size - 1)):
-        w0, w1 = 2 * math.pi * fe[i], 2 * math.pi * fe[i + 1]
-        out.append(((w0**2, 2 * ze[l] * w0, pe[q]), (w1**2, 2 * ze[l + 1] * w1, pe[q + 1])))
-    return out
+def mode_plant(params: AMBParameters = AMB_DEFAULT, amplifier_hz: float | None = None,
+               mass: float = 1.0, resistance: float = 1.0, sensor_gain: float = 1.0) -> tuple:
+    """``(num, den)`` of the rigid bearing from the held voltage to the measured output."""
+    num, den = bearing_family(params, amplifier_hz).at((mass, resistance))
+    return float(sensor_gain) * num, den
 
 
 @dataclass(frozen=True)
 class ModeBandProof:
     """A flexible-mode band proven at one loop: ``upper`` bounds ``sup f`` over every mode
-    of the band (``holds``: ``upper < 1`` and no cell refused); ``refused`` names the cells
-    with no inner-loop stability proof (never certified)."""
+    of the band (``holds``: ``upper < 1`` and nothing refused); ``refused`` names a loop
+    with no stability proof for every mode (never certified); ``check`` is the
+    :class:`~liftedilc.flexible_mode.ModeCondition`."""
 
     upper: float
     worst: str
-    members: int
-    cells: int
     refused: tuple
     seconds: float
     check: object
@@ -277,70 +240,62 @@ class ModeBandProof:
         return bool(self.upper < 1.0 and not self.refused)
 
 
-def mode_band_proof(Q, L, band_hz, zeta, participation, *, cells=MODE_CELLS,
-                    mass: float = 1.0, resistance: float = 1.0,
-                    amplifier_hz: float | None = None, loop_delay: int = 0,
-                    ilc_delay: int = 0, params: AMBParameters = AMB_DEFAULT,
-                    dt: float = AMB_DT, feedback=None, grid: int = BOX_GRID,
-                    decide: bool = False) -> ModeBandProof:
-    """Prove ``sup_w |Q| |1 - g L| < 1`` for every mode ``f_n`` in ``band_hz``, damping in
-    ``zeta = (zeta_min, zeta_max)``, participation in ``participation = (p1, p2)``.
+def mode_band_proof(Q, L, band_hz, zeta, participation, *, mass: float = 1.0,
+                    resistance: float = 1.0, amplifier_hz: float | None = None,
+                    loop_delay: int = 0, sensor_gain: float = 1.0, ilc_delay: int = 0,
+                    params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, feedback=None,
+                    grid: int = MODE_GRID, cell_hz: float = MODE_CELL_HZ) -> ModeBandProof:
+    """Prove ``sup_w |Q| |1 - z^-d g L| < 1`` for every mode ``f_n`` in ``band_hz``, damping
+    ``>= zeta`` (a number; or ``(zeta_min, zeta_max)``), participation in ``participation``
+    (a number or an interval of one sign), every ILC delay ``0 .. ilc_delay``.
 
-    At one loop (mass, R, amplifier, loop delay) with the nominal controller; ``Q``, ``L``
-    as :func:`~liftedilc.robust.robust_condition` takes them, ``ilc_delay`` samples of
-    unknown ILC input delay (0 .. ``ilc_delay``). The vertices of :func:`mode_cells` are
-    exact loops, the cells covered by interpolation disks
-    (:func:`~liftedilc.parameter_box.vertex_cover`; ``docs/theory/parameter-boxes.md``).
-    ``decide``: stop refining once the verdict is decided (a looser, faster bound).
+    At one loop (mass, R, amplifier, loop delay, sensor gain) with the nominal controller:
+    :func:`~liftedilc.flexible_mode.mode_condition` on the rigid plant (:func:`mode_plant`)
+    and its exact loop, the set's centre mode checked exactly
+    (:func:`~liftedilc.apps.amb.robust.bearing_loop` with ``mode``;
+    ``docs/theory/parameter-boxes.md``).
 
     Returns
     -------
     ModeBandProof
-        The bound over every stable-proven cell, the limiting vertex, and the refused
-        cells by name (an unstable inner loop, or no small-gain proof: never certified).
+        The bound and where it is reached; a loop that some mode of the set may make
+        unstable is refused by name (nothing is certified on it).
 
     Examples
     --------
     The non-collocated -10 % mode at the light rotor (mass x0.7): the inner loop is
-    unstable, so nothing is certified and the member is named.
+    unstable, so nothing is certified and the loop is named.
 
-    >>> import numpy as np
     >>> from liftedilc.apps.amb.box import mode_band_proof
-    >>> res = mode_band_proof(1.0, ([0.3], 0), (1196.0, 1200.0), (0.005, 0.0055),
-    ...                       (-0.1, -0.1), cells=(1, 1, 1), mass=0.7)
-    >>> res.holds, res.members, "inner loop is unstable" in res.refused[0]
-    (False, 0, True)
+    >>> res = mode_band_proof(1.0, ([0.3], 0), (1196.0, 1200.0), 0.005, -0.1, mass=0.7,
+    ...                       grid=2**14)
+    >>> res.holds, "inner loop is unstable" in res.refused[0]
+    (False, True)
     """
-    import time
-
-    from liftedilc.parameter_box import vertex_cover
-    from liftedilc.robust import robust_condition
+    from liftedilc.flexible_mode import FlexibleMode, mode_condition
 
     t0 = time.perf_counter()
     fb = amb_feedback(params, dt) if feedback is None else feedback
-    kw = {"params": params, "dt": dt, "feedback": fb}
+    kw = {"params": params, "dt": dt, "feedback": fb, "sensor_gain": sensor_gain}
+    z = (float(zeta), math.inf) if np.ndim(zeta) == 0 else tuple(zeta)
+    p = (float(participation),) * 2 if np.ndim(participation) == 0 else tuple(participation)
+    mode = FlexibleMode(tuple(band_hz), z[0], p, z[1])
 
-    def loop_at(theta):
-        lp = bearing_loop(mass, resistance, amplifier_hz, loop_delay, mode=_mode_of(theta),
-                          **kw)
+    def loop_at(m):
+        lp = bearing_loop(mass, resistance, amplifier_hz, loop_delay, mode=m, **kw)
         return lp.setpoint_to_x, lp.setpoint_to_voltage
 
-    def label(theta):
-        f, z, p = _mode_of(theta)
-        return f"mode {f:.6g} Hz, zeta {z:.4g}, participation {p:+.3g}"
-
-    boxes = mode_cells(band_hz, zeta, participation, cells)
-    members, refused = vertex_cover(mode_family(params, amplifier_hz, mass, resistance),
-                                    boxes, loop_at, dt, M=int(grid), label=label)
-    if not members:
-        return ModeBandProof(math.inf, "", 0, len(boxes), tuple(refused),
-                             time.perf_counter() - t0, None)
-    unc = (InputDelay(ilc_delay), ParametricSet(
-        tuple(m[2] for m in members), labels=tuple(m[0] for m in members),
-        radii=tuple(m[3] for m in members), name="flexible-mode band (vertices, disks)"))
-    chk = robust_condition(members[0][2], Q, L, unc, margins=False, decide=decide)
-    return ModeBandProof(float(chk.upper), chk.worst.label, len(members), len(boxes),
-                         tuple(refused), time.perf_counter() - t0, chk)
+    label = bearing_loop(mass, resistance, amplifier_hz, loop_delay, **kw).label
+    try:
+        chk = mode_condition(mode_plant(params, amplifier_hz, mass, resistance, sensor_gain),
+                             loop_at, Q, L, mode, dt=dt, loop_delay=loop_delay,
+                             ilc_delay=ilc_delay, grid=grid, cell_hz=cell_hz, label=label)
+    except UnstableLoopError as exc:
+        return ModeBandProof(math.inf, "", (str(exc),), time.perf_counter() - t0, None)
+    f0, f1 = chk.mode_cell
+    worst = (f"{label}, mode {f0:.6g}..{f1:.6g} Hz, near "
+             f"{chk.omega_peak / (2 * math.pi * dt):.6g} Hz, ILC delay {chk.delay}")
+    return ModeBandProof(chk.upper, worst, (), time.perf_counter() - t0, chk)
 
 
 def scenario_box(o, sc, loops, progress) -> tuple:
@@ -387,6 +342,6 @@ def box_design_uncertainty(box: dict, modes: dict | None = None, *,
     return unc, loops, unstable
 
 
-__all__ = ["SENSOR_RANGE", "BOX_CELLS", "MODE_CELLS", "ModeBandProof", "mode_band_proof",
-           "mode_cells", "mode_family", "BoxMember", "mode_scan", "bearing_family", "box_cells",
+__all__ = ["SENSOR_RANGE", "BOX_CELLS", "ModeBandProof", "mode_band_proof", "mode_plant",
+           "BoxMember", "mode_scan", "bearing_family", "box_cells",
            "box_uncertainty", "box_design_uncertainty", "scenario_box"]

@@ -1,0 +1,550 @@
+r"""A flexible mode anywhere in a band, proven: the robust condition over every mode at once.
+
+The plant with one flexible mode is ``P(s) M(s)``, ``M = 1 + p H``, ``H(s) = w_n^2 / (s^2 +
+2 zeta w_n s + w_n^2)``, for **every** ``f_n`` in a band, every damping ``zeta >= zeta_min``
+(up to ``zeta_max``, default infinite) and every participation ``p`` in an interval of one
+sign (:class:`FlexibleMode`). A digital unity-feedback loop closed around it (the rigid
+loop's setpoint-to-measured-output map ``T_0`` and setpoint-to-controller-output map
+``V_0``, exact) carries ILC ``u+ = Q (u + L e)``; the question is
+``sup_w |Q| |1 - z^-d g_theta L| < 1`` for every mode ``theta`` of the set, with ``g = z^r
+T`` the lifted plant (relative degree ``r``) and ``d`` the unknown ILC delay.
+
+The argument (``docs/theory/parameter-boxes.md``, "A flexible mode over its band"), all of
+it exact algebra plus rigorous cell enclosures -- no lightly damped loop is ever expanded:
+
+1. **The mode is a scalar.** The ZOH sample is the alias sum ``P_d^theta(w) = sum_k
+   P(j nu_k) Z(nu_k) M(j nu_k)``, ``nu_k = (w + 2 pi k)/T``, so ``P_d^theta = P_d^0 + A_0
+   eta + eps`` with ``A_0 = P(j Omega) Z(Omega)`` (``Omega = w/T``), ``eta = p H(j Omega)``
+   and the aliases ``|eps| <= sum_{k != 0} |P Z| |p| w_max^2 / (nu_k^2 - w_max^2)``.
+2. **The loop is Moebius in it.** ``1 + L_o^theta = (1 + L_o^0)(1 + beta eta + gamma)``
+   with ``beta = V' A_0``, ``gamma = V' eps`` (``V' = z^-delay V_0``: setpoint to plant
+   input), so ``T_theta = 1 - S_0 w``, ``w = 1/(1 + beta eta + gamma)`` and
+
+   .. math:: Q (1 - z^{r-d} L T_\theta) = A + B w, \quad A = Q (1 - z^{r-d} L),\
+             B = Q z^{r-d} L S_0 .
+
+3. **A frequency cell and a mode cell give a box.** ``1/H = z = 1 - Omega^2 u + 2 j Omega v``
+   with ``u = 1/w_n^2``, ``v = zeta / w_n``: affine in ``(u, v)`` at fixed ``Omega``, so over
+   a cell of ``f_n`` (and all ``zeta >= zeta_min``) and a frequency cell of ``Omega``, ``z``
+   lies in an explicit box, and ``1/eta = z/p`` in a box ``X`` (interval division).
+4. **The supremum over the box is on its boundary.** With the slow factors frozen at the
+   cell's grid point (``A_c``, ``B_c``, ``beta_c``), ``w_c = 1 - beta_c / (x + beta_c)`` is
+   analytic on ``X`` (``-beta_c`` outside ``X``), so ``max |A_c + B_c w_c|`` over ``X`` is
+   attained on its edges, whose images under ``x -> 1/(x + beta_c)`` are circle arcs: the
+   farthest point of an arc from a point is explicit (:func:`box_image_max`).
+5. **The rest is first order.** The slow factors move over the cell by at most
+   ``rho_A``, ``rho_B``, ``rho_beta`` (Taylor with the second-moment remainder and the l1
+   tail, as :mod:`liftedilc.robust`), ``gamma`` by ``rho_gamma``: with ``Delta = rho_beta
+   m + rho_gamma W`` (``m = 1 / dist(-beta_c, X)``, ``W = max |w_c|``),
+
+   .. math:: |A + B w| \le \max_X |A_c + B_c w_c| + \rho_A
+             + (\rho_B + |B_c| \Delta) W / (1 - \Delta) .
+
+   ``Delta < 1`` everywhere is also the proof that no mode of the set puts a closed-loop
+   pole on the unit circle (``1 + L_o^theta != 0``); with one member's loop checked
+   exactly (the anchor) and no open-loop pole on the circle (the plant's continuous poles
+   off the imaginary axis, checked; the controller's, the caller's statement), every mode
+   of the set keeps the loop stable (the closed-loop poles move continuously with
+   ``theta`` and cannot cross the circle).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from liftedilc._validate import as_int, as_positive
+from liftedilc.errors import ParameterError, UnstableLoopError
+from liftedilc.robust_factors import Factor, factor, multiply, one_minus
+from liftedilc.robust_members import _shifted
+
+#: FFT grid of the mode condition: cells of ``1/(M T)`` Hz; near a lightly damped mode the
+#: cell must be narrow against ``zeta f_n`` (the box of ``z`` widens by ``2 dOmega/Omega``
+#: in its real part): 0.38 Hz at ``T = 10 us``.
+MODE_GRID = 2**18
+
+#: Width of the ``f_n`` cells [Hz] (the box of ``z`` loses the correlation of its real and
+#: imaginary parts across a cell: at the resonance about ``df/f_n`` of the damping).
+MODE_CELL_HZ = 2.0
+
+#: Frequencies within this factor of the band (``f_a / NEAR .. f_b NEAR``) use the
+#: ``f_n`` cells; elsewhere one cell covers the band (the box is tight there: ``|Re z| >>
+#: Im z``). Either partition is a cover; this only saves time.
+MODE_NEAR = 1.5
+
+#: Alias terms ``0 < |k| <= MODE_ALIASES`` bounded one by one (the rest by their decay).
+MODE_ALIASES = 4
+
+#: Relative allowance for the rounding of the cell arithmetic (polynomial evaluations, the
+#: arc geometry): every bound is multiplied by ``1 + MODE_ROUNDING``.
+MODE_ROUNDING = 1e-9
+
+#: Relative tolerance of the check that the given loop is the unity-feedback loop around
+#: the given plant (``T_0 = P_d z^-delay V_0`` at a few frequencies).
+LOOP_CHECK_RTOL = 1e-6
+
+
+@dataclass(frozen=True)
+class FlexibleMode:
+    """A flexible mode anywhere in ``band_hz``, damping in ``[zeta_min, zeta_max]``,
+    participation in ``participation`` (an interval of one sign; ``p > 0`` collocated).
+
+    The plant is ``P (1 + p w_n^2 / (s^2 + 2 zeta w_n s + w_n^2))`` for every such mode.
+
+    Examples
+    --------
+    >>> from liftedilc.flexible_mode import FlexibleMode
+    >>> FlexibleMode((1100.0, 1300.0), 0.005, (0.1, 0.1)).zeta_max
+    inf
+    """
+
+    band_hz: tuple
+    zeta_min: float
+    participation: tuple
+    zeta_max: float = math.inf
+
+    def __post_init__(self):
+        f = tuple(float(x) for x in self.band_hz)
+        if len(f) != 2 or not 0 < f[0] <= f[1] or not math.isfinite(f[1]):
+            raise ParameterError(f"band_hz must be 0 < f1 <= f2, got {self.band_hz!r}")
+        p = tuple(float(x) for x in self.participation)
+        if len(p) != 2 or p[0] > p[1] or p[0] * p[1] <= 0 or not all(map(math.isfinite, p)):
+            raise ParameterError("participation must be an interval [p1, p2] of one sign, "
+                                 f"not containing 0, got {self.participation!r}")
+        z0 = as_positive(self.zeta_min, "zeta_min")
+        z1 = float(self.zeta_max)
+        if not z1 >= z0:
+            raise ParameterError(f"zeta_max must be >= zeta_min {z0:g}, got {z1!r}")
+        object.__setattr__(self, "band_hz", f)
+        object.__setattr__(self, "participation", p)
+        object.__setattr__(self, "zeta_min", z0)
+        object.__setattr__(self, "zeta_max", z1)
+
+    @property
+    def centre(self) -> tuple:
+        """``(f_n, zeta_min, p)`` at the band's and the participation's centres: the least
+        damped mode there (the stability anchor of :func:`mode_condition`)."""
+        return (0.5 * sum(self.band_hz), self.zeta_min, 0.5 * sum(self.participation))
+
+    def record(self) -> dict:
+        return {"type": "flexible_mode", "band_hz": list(self.band_hz),
+                "zeta_min": self.zeta_min,
+                "zeta_max": None if math.isinf(self.zeta_max) else self.zeta_max,
+                "participation": list(self.participation)}
+
+
+# -----------------------------------------------------------------------------------------
+# geometry: the largest distance over the image of a box under x -> 1/(x - c)
+# -----------------------------------------------------------------------------------------
+def _edge_max(s1: np.ndarray, s2: np.ndarray, ray: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``max |1/s - t|`` over the segment ``[s1, s2]`` (or the ray ``s1 + j [0, inf)`` where
+    ``ray``), which does not contain 0.
+
+    The line ``Re(s conj(n)) = d`` (``n`` a unit normal, ``d > 0``) maps to the circle
+    through 0 of centre ``conj(n)/(2d)``, radius ``1/(2d)``; the farthest point of the full
+    circle from ``t`` is on the arc iff its preimage lies on the segment (checked with a
+    tolerance that favours the larger value), else an end is the farthest.
+    """
+    direction = np.where(ray, 1j, s2 - s1)
+    n = -1j * direction / np.abs(direction)
+    d = (s1 * np.conj(n)).real
+    n = np.where(d < 0, -n, n)
+    d = np.abs(d)
+    e1 = np.abs(1.0 / s1 - t)
+    e2 = np.where(ray, np.abs(t), np.abs(1.0 / np.where(ray, 1.0, s2) - t))
+    ends = np.maximum(e1, e2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.conj(n) / (2 * d)
+        R = 1 / (2 * d)
+        gap = c - t
+        dist = np.abs(gap)
+        far = c + R * np.where(dist > 0, gap / dist, 1.0)
+        full = dist + R
+        pre = 1.0 / far                      # the preimage of the farthest point
+        lam = ((pre - s1) * np.conj(direction)).real / np.abs(direction) ** 2
+    tol = 1e-9
+    on = np.where(ray, lam >= -tol, (lam >= -tol) & (lam <= 1 + tol)) | (np.abs(far) > 1e300)
+    on &= np.isfinite(full)
+    return np.where(on & (d > 0), np.maximum(full, ends), ends)
+
+
+def box_image_max(xa, xb, ya, yb, c, t) -> np.ndarray:
+    r"""``max |1/(x - c) - t|`` over the box ``x in [xa, xb] + j [ya, yb]`` (``yb`` may be
+    ``inf``), elementwise; the box must not contain ``c``.
+
+    ``1/(x - c)`` is analytic on the box, so the maximum is on its edges (and ``x = inf``,
+    the image 0, when ``yb = inf``), each mapped to a circle arc (:func:`_edge_max`).
+
+    Examples
+    --------
+    The unit square ``[1, 2] x [0, 1]``, ``c = 0``: ``1/x`` is largest in modulus at ``x =
+    1``.
+
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import box_image_max
+    >>> float(box_image_max(*(np.array([v]) for v in (1.0, 2.0, 0.0, 1.0, 0.0, 0.0)))[0])
+    1.0
+    """
+    xa, xb, ya, yb, c, t = np.broadcast_arrays(*(np.asarray(v) for v in (xa, xb, ya, yb, c,
+                                                                          t)))
+    open_top = np.isinf(yb)
+    ybf = np.where(open_top, ya, yb)
+    bl, br = xa + 1j * ya - c, xb + 1j * ya - c
+    tl, tr = xa + 1j * ybf - c, xb + 1j * ybf - c
+    no = np.zeros(bl.shape, dtype=bool)
+    out = _edge_max(bl, br, no, t)
+    out = np.maximum(out, _edge_max(bl, tl, open_top, t))
+    out = np.maximum(out, _edge_max(br, tr, open_top, t))
+    top = _edge_max(tl, tr, no, t)
+    return np.where(open_top, out, np.maximum(out, top))
+
+
+def box_distance(xa, xb, ya, yb, c) -> np.ndarray:
+    """Distance from ``c`` to the box ``[xa, xb] + j [ya, yb]`` (0 inside)."""
+    dx = np.maximum(np.maximum(xa - c.real, c.real - xb), 0.0)
+    dy = np.maximum(np.maximum(ya - c.imag, c.imag - yb), 0.0)
+    return np.hypot(dx, dy)
+
+
+# -----------------------------------------------------------------------------------------
+# the continuous plant on frequency intervals
+# -----------------------------------------------------------------------------------------
+def _rational(plant) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(plant, tuple) and len(plant) == 2:
+        num, den = (np.atleast_1d(np.asarray(x, float)) for x in plant)
+    else:
+        tf = ct.tf(plant)
+        if tf.ninputs != 1 or tf.noutputs != 1 or not tf.isctime(strict=True):
+            raise ParameterError("the plant must be a continuous SISO system (or (num, den))")
+        num, den = (np.asarray(x, float) for x in (tf.num[0][0], tf.den[0][0]))
+    num = np.trim_zeros(num, "f")
+    den = np.trim_zeros(den, "f")
+    if num.size == 0 or den.size <= num.size:
+        raise ParameterError("the plant must be strictly proper (deg num < deg den)")
+    poles = np.roots(den)
+    if poles.size and np.min(np.abs(poles.real)) <= 1e-12 * max(1.0, np.max(np.abs(poles))):
+        raise ParameterError("the plant has a pole on the imaginary axis: the alias sum and "
+                             "the stability argument need none")
+    return num, den
+
+
+def _interval_bounds(num, den, nu_lo, nu_hi):
+    """Over ``nu in [nu_lo, nu_hi]``: ``|N(j nu)|`` up, ``|D(j nu)|`` low, ``|N'|``, ``|D'|``
+    up (coefficient sums times the interval's largest ``|nu|``), and the centre values."""
+    mid, hw = 0.5 * (nu_lo + nu_hi), 0.5 * (nu_hi - nu_lo)
+    numax = np.maximum(np.abs(nu_lo), np.abs(nu_hi))
+    an, ad = np.abs(num), np.abs(den)
+    dn1 = np.polyval(np.polyder(an), numax) if an.size > 1 else np.zeros_like(numax)
+    dd1 = np.polyval(np.polyder(ad), numax)
+    n_c, d_c = np.polyval(num, 1j * mid), np.polyval(den, 1j * mid)
+    rn, rd = 1e-12 * np.polyval(an, numax), 1e-12 * np.polyval(ad, numax)
+    n_up = np.abs(n_c) + hw * dn1 + rn
+    d_low = np.abs(d_c) - hw * dd1 - rd
+    return n_up, d_low, dn1, dd1, n_c / d_c
+
+
+def _zoh_up(nu_lo, nu_hi, dt):
+    """``|Z(nu)| = |1 - e^{-j nu T}| / |nu T| <= min(1, 2 / (|nu|_min T))``."""
+    numin = np.where(nu_lo * nu_hi <= 0, 0.0, np.minimum(np.abs(nu_lo), np.abs(nu_hi)))
+    return np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
+
+
+def _a0_cells(num, den, w_c, h, dt):
+    """``A_0 = P(j Omega) Z`` at the grid points and its largest change over each cell."""
+    om = w_c / dt
+    hw = h / dt
+    n_up, d_low, dn1, dd1, _ = _interval_bounds(num, den, om - hw, om + hw)
+    if np.any(d_low <= 0):
+        raise ParameterError("the plant's denominator is not bounded away from 0 on a "
+                             "frequency cell: raise the grid")
+    z = np.where(w_c == 0, 1.0, (1 - np.exp(-1j * w_c)) / np.where(w_c == 0, 1.0, 1j * w_c))
+    a0 = np.polyval(num, 1j * om) / np.polyval(den, 1j * om) * z
+    dP = dn1 / d_low + n_up * dd1 / d_low**2
+    # |dZ/dw| <= 1/2 (Z = int_0^1 e^{-j w t} dt), |Z| <= 1.
+    rho = hw * dP + (h / 2) * n_up / d_low
+    return a0, rho * (1 + MODE_ROUNDING) + 1e-12 * np.abs(a0)
+
+
+def _alias_eps(num, den, w_lo, w_hi, dt, p_abs: float, w_max: float, K: int):
+    """``|eps| <= sum_{k != 0} sup |P(j nu_k) Z| |p| w_max^2 / (nu_k^2 - w_max^2)``."""
+    from liftedilc.parameter_box import _alias_tail
+
+    out = np.zeros(w_lo.size)
+    for k in [j for j in range(-K, K + 1) if j]:
+        a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
+        numin = np.minimum(np.abs(a_lo), np.abs(a_hi))
+        n_up, d_low, *_ = _interval_bounds(num, den, a_lo, a_hi)
+        if np.any(d_low <= 0) or np.any(numin <= w_max):
+            raise ParameterError("alias bound: the mode band reaches the sampling frequency")
+        out += n_up / d_low * _zoh_up(a_lo, a_hi, dt) * p_abs * w_max**2 / (numin**2
+                                                                            - w_max**2)
+    nuK = (2 * K + 1) * math.pi / dt
+    an, ad = np.abs(num), np.abs(den)
+    tail = _alias_tail(an, ad, float(abs(den[0])), dt, K)
+    return (out + tail * p_abs * w_max**2 / (nuK**2 - w_max**2)) * (1 + MODE_ROUNDING)
+
+
+# -----------------------------------------------------------------------------------------
+# slow factors on the grid: centre values and their change over a cell
+# -----------------------------------------------------------------------------------------
+def _centre_radius(f: Factor, M: int) -> tuple[np.ndarray, np.ndarray]:
+    """Values at ``w_i`` (of the kept taps) and ``rho >= |f(w) - v_i|`` on ``|w - w_i| <= h``:
+    ``h |p'| + h^2/2 sum k^2 |c_k| + tail + FFT rounding``."""
+    h = math.pi / M
+    v, d = f.spectra(M)
+    rnd = f.rounding(M)
+    drnd = rnd * max(float(np.max(np.abs(f.offsets))), 1.0)
+    rho = h * np.abs(d) + 0.5 * h * h * f.moment2 + f.tail + rnd + h * drnd
+    return v, rho
+
+
+@dataclass(frozen=True)
+class ModeCondition:
+    """The condition over every mode of a :class:`FlexibleMode` set at one loop.
+
+    ``upper`` bounds ``sup_w |Q| |1 - z^-d g_theta L|`` over every mode of the set, every
+    frequency and every ILC delay ``d``; ``holds``: ``upper < 1``. ``omega_peak``
+    (rad/sample), ``delay`` and ``mode_cell`` (``f_n`` interval [Hz]) locate it;
+    ``stability_margin`` is ``1 - sup Delta`` (> 0: every mode keeps the loop stable).
+    """
+
+    upper: float
+    omega_peak: float
+    delay: int
+    mode_cell: tuple
+    stability_margin: float
+    grid: int
+    cells: int
+    seconds: float
+    label: str = ""
+
+    @property
+    def holds(self) -> bool:
+        return bool(self.upper < 1.0)
+
+    def to_dict(self) -> dict:
+        return {"holds": self.holds, "upper": self.upper, "omega_peak": self.omega_peak,
+                "delay": self.delay, "mode_cell_hz": list(self.mode_cell),
+                "stability_margin": self.stability_margin, "grid": self.grid,
+                "cells": self.cells, "seconds": self.seconds, "label": self.label}
+
+
+def _check_loop(num, den, T0, V0, loop_delay: int, dt: float) -> None:
+    """``T_0 = P_d z^-delay V_0`` (a unity-feedback loop around this plant) at a few
+    frequencies: a wiring check (wrong delay placement, another plant), not the proof."""
+    Pd = ct.c2d(ct.ss(ct.tf(num, den)), dt, "zoh")
+    w = np.array([0.003, 0.03, 0.3, 1.0, 2.5])
+    p, t, v = (ct.frequency_response(s, w / dt).complex.ravel() for s in (Pd, T0, V0))
+    err = np.abs(t - p * np.exp(-1j * w * loop_delay) * v)
+    if np.any(err > LOOP_CHECK_RTOL * np.maximum(np.abs(t), 1e-3 * np.max(np.abs(t)))):
+        i = int(np.argmax(err))
+        raise ParameterError(
+            f"the loop is not unity feedback around this plant with {loop_delay} sample(s) "
+            f"of loop delay: |T_0 - P_d z^-d V_0| = {err[i]:.3g} at w = {w[i]:g} rad/sample")
+
+
+def _anchor(loop_at: Callable, mode: FlexibleMode) -> None:
+    """One member of the set, checked exactly: its loop must be stable."""
+    T, _ = loop_at(mode.centre)
+    A = np.asarray(ct.ss(T).A)
+    rho = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    if not rho < 1.0:
+        raise UnstableLoopError(f"the loop with the mode {mode.centre} is unstable (pole "
+                                f"radius {rho:.6g}): nothing is certified")
+
+
+def _mode_boxes(mode: FlexibleMode, cell_hz: float):
+    """``(f_lo, f_hi, u_lo, u_hi, v_lo, v_hi)`` of the ``f_n`` cells: ``u = 1/w_n^2``,
+    ``v = zeta/w_n`` over the cell and every damping of the set."""
+    f0, f1 = mode.band_hz
+    n = max(1, int(math.ceil((f1 - f0) / as_positive(cell_hz, "cell_hz") - 1e-9)))
+    fe = np.linspace(f0, f1, n + 1)
+    out = []
+    for a, b in zip(fe[:-1], fe[1:], strict=True):
+        wa, wb = 2 * math.pi * a, 2 * math.pi * b
+        out.append((a, b, 1 / wb**2, 1 / wa**2, mode.zeta_min / wb, mode.zeta_max / wa))
+    return out
+
+
+def _cell_bound(box, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
+    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``."""
+    _, _, u0, u1, v0, v1 = box
+    xa, xb = 1 - Om_hi**2 * u1, 1 - Om_lo**2 * u0
+    ya = 2 * Om_lo * v0
+    yb = np.full(Om_hi.shape, np.inf) if math.isinf(v1) else 2 * Om_hi * v1
+    pa, pb = (abs(x) for x in mode.participation)
+    pa, pb = min(pa, pb), max(pa, pb)
+    # z/|p| over the box and the participation interval (interval division, y >= 0).
+    Xa, Xb = np.where(xa >= 0, xa / pb, xa / pa), np.where(xb >= 0, xb / pa, xb / pb)
+    Ya, Yb = ya / pb, yb / pa
+    sign = 1.0 if mode.participation[0] > 0 else -1.0
+    # 1/eta = sign X; 1/(x + beta) = sign / (X' - c') with c' = -sign beta.
+    c = -sign * bc
+    dist = box_distance(Xa, Xb, Ya, Yb, c)
+    small = np.abs(bc) < 1e-300
+    bsafe = np.where(small, 1.0, bc)
+    # W = |beta| max |tau - 1/beta| with tau = sign/(X' - c): max |1/(X' - c) - sign/beta|.
+    W = np.where(small, 1.0, np.abs(bc) * box_image_max(Xa, Xb, Ya, Yb, c, sign / bsafe))
+    kb = Bc * bc
+    ksmall = np.abs(kb) < 1e-300
+    ksafe = np.where(ksmall, 1.0, kb)
+    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * box_image_max(
+        Xa, Xb, Ya, Yb, c, sign * (Ac + Bc) / ksafe))
+    rho_A, rho_B, rho_beta, rho_gamma = rho
+    with np.errstate(divide="ignore"):
+        m = np.where(dist > 0, 1.0 / dist, np.inf)
+    delta = rho_beta * m + rho_gamma * W
+    with np.errstate(invalid="ignore"):
+        up = phi + rho_A + (rho_B + np.abs(Bc) * delta) * W / (1 - delta)
+    up = np.where(delta < 1, up * (1 + MODE_ROUNDING), np.inf)
+    return up, delta
+
+
+def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: float,
+                   loop_delay: int = 0, ilc_delay: int = 0, grid: int = MODE_GRID,
+                   cell_hz: float = MODE_CELL_HZ, aliases: int = MODE_ALIASES,
+                   label: str = "") -> ModeCondition:
+    r"""Bound ``sup_w |Q| |1 - z^-d g_theta L|`` over **every** mode of ``mode`` (module docs).
+
+    Parameters
+    ----------
+    plant : continuous SISO system or ``(num, den)``
+        The rigid plant from the held (ZOH) input to the measured output, strictly proper,
+        no pole on the imaginary axis (open-loop unstable is fine).
+    loop_at : callable
+        ``loop_at(None)``: the rigid loop ``(T_0, V_0)`` (discrete, exact, stable): setpoint
+        to measured output and setpoint to controller output of the unity-feedback loop
+        ``v = K (rho - y)``, the plant input being ``z^-loop_delay v``. ``loop_at((f_n,
+        zeta, p))``: the exact loop with that mode (only the set's centre is asked for: the
+        stability anchor). The controller must have no pole on the unit circle.
+    Q, L :
+        As :func:`~liftedilc.robust.robust_condition` takes them (``Q`` a number, FIR or
+        stable system; ``L`` FIR ``(taps, lead)``).
+    mode : FlexibleMode
+    dt : float
+        Sample time [s].
+    loop_delay : int
+        Samples between the controller output and the plant input.
+    ilc_delay : int
+        Unknown ILC input delay ``0 .. ilc_delay`` samples (every one checked).
+    grid, cell_hz, aliases
+        FFT grid, ``f_n`` cell width [Hz] and alias terms bounded one by one.
+
+    Returns
+    -------
+    ModeCondition
+
+    Raises
+    ------
+    UnstableLoopError
+        When the anchor loop is unstable, or ``Delta >= 1`` somewhere: no proof that every
+        mode keeps the loop stable (the frequency and ``f_n`` cell are named).
+    ParameterError
+        When the loop is not unity feedback around ``plant`` (checked at a few frequencies),
+        the plant is not strictly proper or has an imaginary-axis pole.
+
+    Examples
+    --------
+    ``P = w_0/(s + w_0)`` under unity feedback with gain 2, a mode anywhere in 2.0-2.2 kHz
+    (``zeta >= 0.05``, ``p = 0.1``), P-type ``L = 0.3``: the condition fails, and the bound
+    is tight (exact loops swept over 21 x 6 modes on 49 000 frequencies reach 1.0547 at
+    ``f_n = 2`` kHz, ``zeta = 0.05``, near 200 Hz):
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.flexible_mode import FlexibleMode, mode_condition
+    >>> w0, dt = 2 * np.pi * 300.0, 1e-5
+    >>> def loop_at(m):
+    ...     P = ct.tf([w0], [1, w0])
+    ...     if m is not None:
+    ...         wn = 2 * np.pi * m[0]
+    ...         P = P * ct.tf([1, 2 * m[1] * wn, (1 + m[2]) * wn**2],
+    ...                       [1, 2 * m[1] * wn, wn**2])
+    ...     Pd = ct.c2d(ct.ss(P), dt)
+    ...     return ct.feedback(2 * Pd, 1), ct.feedback(2, Pd)
+    >>> res = mode_condition(ct.tf([w0], [1, w0]), loop_at, 1.0, ([0.3], 0),
+    ...                      FlexibleMode((2000.0, 2200.0), 0.05, (0.1, 0.1)), dt=dt,
+    ...                      grid=2**14)
+    >>> res.holds, round(res.upper, 3), res.mode_cell
+    (False, 1.056, (2002.0, 2004.0))
+    """
+    t0 = time.perf_counter()
+    dt = as_positive(dt, "dt")
+    loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
+    ilc_delay = as_int(ilc_delay, "ilc_delay", minimum=0)
+    M = as_int(grid, "grid", minimum=16)
+    if M & (M - 1):
+        raise ParameterError(f"grid must be a power of two, got {M}")
+    if not isinstance(mode, FlexibleMode):
+        raise ParameterError(f"mode must be a FlexibleMode, got {type(mode).__name__}")
+    num, den = _rational(plant)
+    w_max = 2 * math.pi * mode.band_hz[1]
+    if w_max * dt >= math.pi / 2:
+        raise ParameterError(f"the mode band {mode.band_hz} Hz reaches a quarter of the "
+                             "sampling frequency: the alias bound needs it well below")
+    T0, V0 = loop_at(None)
+    _check_loop(num, den, T0, V0, loop_delay, dt)
+    _anchor(loop_at, mode)
+    _, r = _shifted(T0, None, dt)
+    tf, vf = factor(T0), factor(V0).delayed(loop_delay)
+    S0 = one_minus(tf)
+    qf, lf = factor(Q, dt=dt), factor(L, dt=dt)
+    h = math.pi / M
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    w_lo, w_hi = np.maximum(om - h, 0.0), np.minimum(om + h, math.pi)
+    a0, rho_a0 = _a0_cells(num, den, om, h, dt)
+    eps = _alias_eps(num, den, w_lo, w_hi, dt, max(abs(x) for x in mode.participation),
+                     w_max, as_int(aliases, "aliases", minimum=1))
+    v_c, rho_v = _centre_radius(vf, M)
+    beta_c = v_c * a0
+    rho_beta = np.abs(v_c) * rho_a0 + rho_v * (np.abs(a0) + rho_a0)
+    rho_gamma = (np.abs(v_c) + rho_v) * eps
+    Om_lo, Om_hi = w_lo / dt, w_hi / dt
+    near = (Om_hi >= 2 * math.pi * mode.band_hz[0] / MODE_NEAR) & (
+        Om_lo <= w_max * MODE_NEAR)
+    boxes = _mode_boxes(mode, cell_hz)
+    whole = (mode.band_hz[0], mode.band_hz[1], boxes[-1][2], boxes[0][3], boxes[-1][4],
+             boxes[0][5])
+    best = (-math.inf, 0.0, 0, mode.band_hz)
+    dmax = 0.0
+    for d in range(ilc_delay + 1):
+        lr = Factor(lf.c, lf.lead + r, lf.tail).delayed(d)       # z^(r - d) L
+        qc = multiply(qf, lr)
+        from liftedilc.robust import _subtract
+        (A_c, rho_A), (B_c, rho_B) = (_centre_radius(x, M) for x in (_subtract(qf, qc),
+                                                                      multiply(qc, S0)))
+        rho = (rho_A, rho_B, rho_beta, rho_gamma)
+        up, delta = _cell_bound(whole, mode, Om_lo, Om_hi, A_c, B_c, beta_c, rho)
+        cell_of = np.full(om.size, -1)
+        idx = np.flatnonzero(near)
+        sub = (rho_A[idx], rho_B[idx], rho_beta[idx], rho_gamma[idx])
+        up[idx], delta[idx] = -math.inf, 0.0
+        for j, box in enumerate(boxes):
+            u_j, d_j = _cell_bound(box, mode, Om_lo[idx], Om_hi[idx], A_c[idx], B_c[idx],
+                                   beta_c[idx], sub)
+            better = u_j > up[idx]
+            up[idx] = np.maximum(up[idx], u_j)
+            cell_of[idx[better]] = j
+            delta[idx] = np.maximum(delta[idx], d_j)
+        if np.any(delta >= 1):
+            i = int(np.argmax(delta))
+            raise UnstableLoopError(
+                f"{label or 'mode set'}: no proof that every mode of {mode.band_hz} Hz keeps "
+                f"the loop stable (Delta reaches {delta[i]:.4g} near "
+                f"{om[i] / (2 * math.pi * dt):.6g} Hz, ILC delay {d}): 1 + L_o may vanish")
+        i = int(np.argmax(up))
+        dmax = max(dmax, float(delta.max()))
+        if up[i] > best[0]:
+            cell = whole if cell_of[i] < 0 else boxes[cell_of[i]]
+            best = (float(up[i]), float(om[i]), d, (float(cell[0]), float(cell[1])))
+    return ModeCondition(best[0], best[1], best[2], best[3], 1.0 - dmax, M, len(boxes),
+                         time.perf_counter() - t0, label)
+
+
+__all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_ALIASES", "MODE_ROUNDING",
+           "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "box_image_max",
+           "box_distance", "mode_condition"]
