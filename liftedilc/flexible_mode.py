@@ -60,6 +60,7 @@ import numpy as np
 
 from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import ParameterError, UnstableLoopError
+from liftedilc.robust import _subtract
 from liftedilc.robust_factors import Factor, factor, multiply, one_minus
 from liftedilc.robust_members import _shifted
 
@@ -76,6 +77,10 @@ MODE_CELL_HZ = 2.0
 #: ``f_n`` cells; elsewhere one cell covers the band (the box is tight there: ``|Re z| >>
 #: Im z``). Either partition is a cover; this only saves time.
 MODE_NEAR = 1.5
+
+#: Largest ratio ``p_j+1 / p_j`` of a participation cell (an interval of ``p`` is split
+#: geometrically: its bounding box in ``z/p`` loses the correlation of ``p`` with ``z``).
+MODE_P_RATIO = 1.05
 
 #: Alias terms ``0 < |k| <= MODE_ALIASES`` bounded one by one (the rest by their decay).
 MODE_ALIASES = 4
@@ -158,7 +163,7 @@ def _edge_max(s1: np.ndarray, s2: np.ndarray, ray: np.ndarray, t: np.ndarray) ->
     e1 = np.abs(1.0 / s1 - t)
     e2 = np.where(ray, np.abs(t), np.abs(1.0 / np.where(ray, 1.0, s2) - t))
     ends = np.maximum(e1, e2)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         c = np.conj(n) / (2 * d)
         R = 1 / (2 * d)
         gap = c - t
@@ -173,12 +178,14 @@ def _edge_max(s1: np.ndarray, s2: np.ndarray, ray: np.ndarray, t: np.ndarray) ->
     return np.where(on & (d > 0), np.maximum(full, ends), ends)
 
 
-def box_image_max(xa, xb, ya, yb, c, t) -> np.ndarray:
-    r"""``max |1/(x - c) - t|`` over the box ``x in [xa, xb] + j [ya, yb]`` (``yb`` may be
-    ``inf``), elementwise; the box must not contain ``c``.
+def region_image_max(xl, yl, xr, yr, yt, c, t) -> np.ndarray:
+    r"""``max |1/(x - c) - t|`` over the convex region ``R`` above the chord from ``xl + j
+    yl`` to ``xr + j yr`` (``xl <= xr``), between the verticals ``Re x = xl``, ``Re x = xr``
+    and below ``Im x = yt`` (``yt`` may be ``inf``), elementwise; ``c`` must lie outside.
 
-    ``1/(x - c)`` is analytic on the box, so the maximum is on its edges (and ``x = inf``,
-    the image 0, when ``yb = inf``), each mapped to a circle arc (:func:`_edge_max`).
+    ``1/(x - c)`` is analytic on ``R``, so the maximum is on its edges (and at ``x = inf``,
+    the image 0, when ``yt = inf``), each mapped to a circle arc (:func:`_edge_max`). A box
+    is the case ``yl = yr``.
 
     Examples
     --------
@@ -186,16 +193,17 @@ def box_image_max(xa, xb, ya, yb, c, t) -> np.ndarray:
     1``.
 
     >>> import numpy as np
-    >>> from liftedilc.flexible_mode import box_image_max
-    >>> float(box_image_max(*(np.array([v]) for v in (1.0, 2.0, 0.0, 1.0, 0.0, 0.0)))[0])
+    >>> from liftedilc.flexible_mode import region_image_max
+    >>> v = [np.array([x]) for x in (1.0, 0.0, 2.0, 0.0, 1.0, 0.0, 0.0)]
+    >>> float(region_image_max(*v)[0])
     1.0
     """
-    xa, xb, ya, yb, c, t = np.broadcast_arrays(*(np.asarray(v) for v in (xa, xb, ya, yb, c,
-                                                                          t)))
-    open_top = np.isinf(yb)
-    ybf = np.where(open_top, ya, yb)
-    bl, br = xa + 1j * ya - c, xb + 1j * ya - c
-    tl, tr = xa + 1j * ybf - c, xb + 1j * ybf - c
+    xl, yl, xr, yr, yt, c, t = np.broadcast_arrays(*(np.asarray(v) for v in (
+        xl, yl, xr, yr, yt, c, t)))
+    open_top = np.isinf(yt)
+    ytf = np.where(open_top, np.maximum(yl, yr), yt)
+    bl, br = xl + 1j * yl - c, xr + 1j * yr - c
+    tl, tr = xl + 1j * ytf - c, xr + 1j * ytf - c
     no = np.zeros(bl.shape, dtype=bool)
     out = _edge_max(bl, br, no, t)
     out = np.maximum(out, _edge_max(bl, tl, open_top, t))
@@ -204,11 +212,31 @@ def box_image_max(xa, xb, ya, yb, c, t) -> np.ndarray:
     return np.where(open_top, out, np.maximum(out, top))
 
 
-def box_distance(xa, xb, ya, yb, c) -> np.ndarray:
-    """Distance from ``c`` to the box ``[xa, xb] + j [ya, yb]`` (0 inside)."""
-    dx = np.maximum(np.maximum(xa - c.real, c.real - xb), 0.0)
-    dy = np.maximum(np.maximum(ya - c.imag, c.imag - yb), 0.0)
-    return np.hypot(dx, dy)
+def _segment_distance(s1, s2, ray, c):
+    """Distance from ``c`` to the segment ``[s1, s2]`` (or the ray ``s1 + j [0, inf)``)."""
+    direction = np.where(ray, 1j, s2 - s1)
+    n2 = np.abs(direction) ** 2
+    lam = np.where(n2 > 0, ((c - s1) * np.conj(direction)).real / np.where(n2 > 0, n2, 1.0),
+                   0.0)
+    lam = np.where(ray, np.maximum(lam, 0.0), np.clip(lam, 0.0, 1.0))
+    return np.abs(c - (s1 + lam * direction))
+
+
+def region_distance(xl, yl, xr, yr, yt, c) -> np.ndarray:
+    """Distance from ``c`` to the region of :func:`region_image_max` (0 inside)."""
+    open_top = np.isinf(yt)
+    ytf = np.where(open_top, np.maximum(yl, yr), yt)
+    bl, br = xl + 1j * yl, xr + 1j * yr
+    tl, tr = xl + 1j * ytf, xr + 1j * ytf
+    no = np.zeros(np.shape(bl), dtype=bool)
+    d = np.minimum(_segment_distance(bl, br, no, c), np.minimum(
+        _segment_distance(bl, tl, open_top, c), _segment_distance(br, tr, open_top, c)))
+    d = np.where(open_top, d, np.minimum(d, _segment_distance(tl, tr, no, c)))
+    width = xr - xl
+    with np.errstate(divide="ignore", invalid="ignore"):
+        chord = np.where(width > 0, yl + (c.real - xl) * (yr - yl) / width, np.minimum(yl, yr))
+    inside = (c.real >= xl) & (c.real <= xr) & (c.imag >= chord) & (c.imag <= yt)
+    return np.where(inside, 0.0, d)
 
 
 # -----------------------------------------------------------------------------------------
@@ -322,6 +350,9 @@ class ModeCondition:
     cells: int
     seconds: float
     label: str = ""
+    #: Per FFT cell ``|w - w_i| <= pi/grid`` (``i = 0 .. grid/2``): the bound over the cell,
+    #: every mode and every ILC delay.
+    cell_upper: np.ndarray | None = None
 
     @property
     def holds(self) -> bool:
@@ -371,30 +402,55 @@ def _mode_boxes(mode: FlexibleMode, cell_hz: float):
     return out
 
 
-def _cell_bound(box, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
-    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``."""
+def _p_cells(mode: FlexibleMode, ratio: float) -> list:
+    """Geometric cells ``[p_j, p_j+1]`` of ``|p|`` with ``p_j+1 / p_j <= ratio``."""
+    pa, pb = sorted(abs(x) for x in mode.participation)
+    n = max(1, int(math.ceil(math.log(pb / pa) / math.log(ratio) - 1e-9)))
+    e = np.geomspace(pa, pb, n + 1)
+    e[0], e[-1] = pa, pb
+    return list(zip(e[:-1], e[1:], strict=True))
+
+
+def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
+    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``.
+
+    ``z = 1 - r^2 + 2 j zeta r`` with ``r = Omega / w_n`` in ``[r_lo, r_hi]`` (the frequency
+    cell over the ``f_n`` cell) and ``zeta >= zeta_min``: every such ``z`` lies above the
+    chord from ``z(r_hi)`` to ``z(r_lo)`` at ``zeta_min`` (``Im z = 2 zeta_min sqrt(1 - Re
+    z)`` is concave in ``Re z``), between the verticals through its ends and below ``2
+    zeta_max r_hi``. ``1/eta = z/p``: for one ``p`` that region scaled by ``1/p``; for a
+    cell of ``|p|`` (``pcell``) its bounding box.
+    """
     _, _, u0, u1, v0, v1 = box
-    xa, xb = 1 - Om_hi**2 * u1, 1 - Om_lo**2 * u0
-    ya = 2 * Om_lo * v0
-    yb = np.full(Om_hi.shape, np.inf) if math.isinf(v1) else 2 * Om_hi * v1
-    pa, pb = (abs(x) for x in mode.participation)
-    pa, pb = min(pa, pb), max(pa, pb)
-    # z/|p| over the box and the participation interval (interval division, y >= 0).
-    Xa, Xb = np.where(xa >= 0, xa / pb, xa / pa), np.where(xb >= 0, xb / pa, xb / pb)
-    Ya, Yb = ya / pb, yb / pa
+    w_a, w_b = 1 / math.sqrt(u1), 1 / math.sqrt(u0)
+    r_lo, r_hi = Om_lo / w_b, Om_hi / w_a
+    z0 = mode.zeta_min
+    xl, xr = 1 - r_hi**2, 1 - r_lo**2
+    yl, yr = 2 * z0 * r_hi, 2 * z0 * r_lo
+    yt = np.full(Om_hi.shape, np.inf) if math.isinf(v1) else 2 * mode.zeta_max * r_hi
+    pa, pb = pcell
+    if pa == pb:
+        xl, xr, yl, yr, yt = xl / pa, xr / pa, yl / pa, yr / pa, yt / pa
+    else:
+        # Interval division (y >= 0): the bounding box of z/|p| over the interval.
+        ya = np.minimum(yl, yr) / pb
+        xl, xr = np.where(xl >= 0, xl / pb, xl / pa), np.where(xr >= 0, xr / pa, xr / pb)
+        yl = yr = ya
+        yt = yt / pa
     sign = 1.0 if mode.participation[0] > 0 else -1.0
-    # 1/eta = sign X; 1/(x + beta) = sign / (X' - c') with c' = -sign beta.
+    # 1/eta = sign x' (x' in the region); 1/(1/eta + beta) = sign / (x' - c), c = -sign beta.
     c = -sign * bc
-    dist = box_distance(Xa, Xb, Ya, Yb, c)
+    region = (xl, yl, xr, yr, yt)
+    dist = region_distance(*region, c)
     small = np.abs(bc) < 1e-300
     bsafe = np.where(small, 1.0, bc)
-    # W = |beta| max |tau - 1/beta| with tau = sign/(X' - c): max |1/(X' - c) - sign/beta|.
-    W = np.where(small, 1.0, np.abs(bc) * box_image_max(Xa, Xb, Ya, Yb, c, sign / bsafe))
+    # W = max |w_c| = |beta| max |tau - 1/beta|, tau = 1/(1/eta + beta) = sign/(x' - c).
+    W = np.where(small, 1.0, np.abs(bc) * region_image_max(*region, c, sign / bsafe))
     kb = Bc * bc
     ksmall = np.abs(kb) < 1e-300
     ksafe = np.where(ksmall, 1.0, kb)
-    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * box_image_max(
-        Xa, Xb, Ya, Yb, c, sign * (Ac + Bc) / ksafe))
+    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * region_image_max(
+        *region, c, sign * (Ac + Bc) / ksafe))
     rho_A, rho_B, rho_beta, rho_gamma = rho
     with np.errstate(divide="ignore"):
         m = np.where(dist > 0, 1.0 / dist, np.inf)
@@ -407,8 +463,8 @@ def _cell_bound(box, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
 
 def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: float,
                    loop_delay: int = 0, ilc_delay: int = 0, grid: int = MODE_GRID,
-                   cell_hz: float = MODE_CELL_HZ, aliases: int = MODE_ALIASES,
-                   label: str = "") -> ModeCondition:
+                   cell_hz: float = MODE_CELL_HZ, p_ratio: float = MODE_P_RATIO,
+                   aliases: int = MODE_ALIASES, label: str = "") -> ModeCondition:
     r"""Bound ``sup_w |Q| |1 - z^-d g_theta L|`` over **every** mode of ``mode`` (module docs).
 
     Parameters
@@ -432,8 +488,10 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
         Samples between the controller output and the plant input.
     ilc_delay : int
         Unknown ILC input delay ``0 .. ilc_delay`` samples (every one checked).
-    grid, cell_hz, aliases
-        FFT grid, ``f_n`` cell width [Hz] and alias terms bounded one by one.
+    grid, cell_hz, p_ratio, aliases
+        FFT grid (doubled until it holds every factor's taps), ``f_n`` cell width [Hz],
+        largest ratio of a participation cell's ends (an interval of ``p`` is split
+        geometrically) and alias terms bounded one by one.
 
     Returns
     -------
@@ -493,6 +551,10 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     tf, vf = factor(T0), factor(V0).delayed(loop_delay)
     S0 = one_minus(tf)
     qf, lf = factor(Q, dt=dt), factor(L, dt=dt)
+    # The grid holds every factor's taps (a longer impulse response asks a finer grid).
+    n = max(x.c.size for x in (tf, vf, qf, lf)) + qf.c.size + lf.c.size + r + ilc_delay
+    while M < n:
+        M *= 2
     h = math.pi / M
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
     w_lo, w_hi = np.maximum(om - h, 0.0), np.minimum(om + h, math.pi)
@@ -507,29 +569,33 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     near = (Om_hi >= 2 * math.pi * mode.band_hz[0] / MODE_NEAR) & (
         Om_lo <= w_max * MODE_NEAR)
     boxes = _mode_boxes(mode, cell_hz)
+    pcells = _p_cells(mode, as_positive(p_ratio, "p_ratio"))
     whole = (mode.band_hz[0], mode.band_hz[1], boxes[-1][2], boxes[0][3], boxes[-1][4],
              boxes[0][5])
     best = (-math.inf, 0.0, 0, mode.band_hz)
-    dmax = 0.0
+    dmax, total = 0.0, np.full(om.size, -math.inf)
     for d in range(ilc_delay + 1):
         lr = Factor(lf.c, lf.lead + r, lf.tail).delayed(d)       # z^(r - d) L
         qc = multiply(qf, lr)
-        from liftedilc.robust import _subtract
         (A_c, rho_A), (B_c, rho_B) = (_centre_radius(x, M) for x in (_subtract(qf, qc),
                                                                       multiply(qc, S0)))
         rho = (rho_A, rho_B, rho_beta, rho_gamma)
-        up, delta = _cell_bound(whole, mode, Om_lo, Om_hi, A_c, B_c, beta_c, rho)
+        up, delta = np.full(om.size, -math.inf), np.zeros(om.size)
+        for pc in pcells:
+            u_j, d_j = _cell_bound(whole, pc, mode, Om_lo, Om_hi, A_c, B_c, beta_c, rho)
+            up, delta = np.maximum(up, u_j), np.maximum(delta, d_j)
         cell_of = np.full(om.size, -1)
         idx = np.flatnonzero(near)
         sub = (rho_A[idx], rho_B[idx], rho_beta[idx], rho_gamma[idx])
         up[idx], delta[idx] = -math.inf, 0.0
         for j, box in enumerate(boxes):
-            u_j, d_j = _cell_bound(box, mode, Om_lo[idx], Om_hi[idx], A_c[idx], B_c[idx],
-                                   beta_c[idx], sub)
-            better = u_j > up[idx]
-            up[idx] = np.maximum(up[idx], u_j)
-            cell_of[idx[better]] = j
-            delta[idx] = np.maximum(delta[idx], d_j)
+            for pc in pcells:
+                u_j, d_j = _cell_bound(box, pc, mode, Om_lo[idx], Om_hi[idx], A_c[idx],
+                                       B_c[idx], beta_c[idx], sub)
+                better = u_j > up[idx]
+                up[idx] = np.maximum(up[idx], u_j)
+                cell_of[idx[better]] = j
+                delta[idx] = np.maximum(delta[idx], d_j)
         if np.any(delta >= 1):
             i = int(np.argmax(delta))
             raise UnstableLoopError(
@@ -537,14 +603,14 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
                 f"the loop stable (Delta reaches {delta[i]:.4g} near "
                 f"{om[i] / (2 * math.pi * dt):.6g} Hz, ILC delay {d}): 1 + L_o may vanish")
         i = int(np.argmax(up))
-        dmax = max(dmax, float(delta.max()))
+        dmax, total = max(dmax, float(delta.max())), np.maximum(total, up)
         if up[i] > best[0]:
             cell = whole if cell_of[i] < 0 else boxes[cell_of[i]]
             best = (float(up[i]), float(om[i]), d, (float(cell[0]), float(cell[1])))
     return ModeCondition(best[0], best[1], best[2], best[3], 1.0 - dmax, M, len(boxes),
-                         time.perf_counter() - t0, label)
+                         time.perf_counter() - t0, label, total)
 
 
-__all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_ALIASES", "MODE_ROUNDING",
-           "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "box_image_max",
-           "box_distance", "mode_condition"]
+__all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_P_RATIO", "MODE_ALIASES", "MODE_ROUNDING",
+           "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "region_image_max",
+           "region_distance", "mode_condition"]

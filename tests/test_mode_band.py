@@ -1,27 +1,31 @@
-"""A flexible mode proven over (f_n, zeta, p) cells, against dense sweeps finer than the grid.
+"""A flexible mode proven over its whole band, against dense sweeps finer than the proof.
 
-References are independent of the cover: exact loops from python-control (``c2d`` of the
-state-space models, ``feedback``) at swept mode parameters, their frequency responses on a
-grid much finer than the proof's FFT grid, ``|Q| |1 - g L|`` evaluated directly.
+References are independent of the proof: exact loops from python-control (``c2d`` of the
+state-space models with the mode, ``feedback``) at swept mode parameters, their frequency
+responses (by an eigendecomposition, checked against python-control below) on grids much
+finer than the proof's FFT cells, ``|Q| |1 - z^-d g L|`` evaluated directly. Every swept
+value must lie below the proof's bound **on its own frequency cell** (not only below the
+supremum), and the supremum must be close to the sweep's.
 """
+
+import math
 
 import control as ct
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
-from liftedilc.apps.amb.box import mode_band_proof, mode_cells
+from liftedilc.apps.amb.box import mode_band_proof
 from liftedilc.apps.amb.robust import bearing_loop
-from liftedilc.parameter_box import RationalFamily, vertex_cover
-from liftedilc.robust import robust_condition
+from liftedilc.errors import ParameterError, UnstableLoopError
+from liftedilc.flexible_mode import (
+    FlexibleMode,
+    mode_condition,
+    region_distance,
+    region_image_max,
+)
 from liftedilc.synthesis.robust_design import zero_phase_butterworth
-from liftedilc.uncertainty import ParametricSet
-
-DT = 1e-5
-
-
-def _fir(L, w):
-    taps, lead = L
-    return np.exp(-1j * np.outer(w, np.arange(len(taps)) - lead)) @ np.asarray(taps)
 
 
 def _freq(sys, w):
@@ -36,138 +40,230 @@ def _freq(sys, w):
         + float(np.asarray(s.D)[0, 0])
 
 
-def _sweep(loops, F, L, w):
-    q = np.abs(ct.frequency_response(F, w / DT).complex.ravel()) ** 2
+def _fir(L, w):
+    taps, lead = L
+    return np.exp(-1j * np.outer(w, np.arange(len(taps)) - lead)) @ np.asarray(taps)
+
+
+def _with_mode(P, m):
+    if m is None:
+        return P
+    wn = 2 * np.pi * m[0]
+    return P * ct.tf([1, 2 * m[1] * wn, (1 + m[2]) * wn**2], [1, 2 * m[1] * wn, wn**2])
+
+
+def _check_sweep(res, loops, F, L, w, dt, shift, delays):
+    """Every swept value below the proof's bound on its own cell; returns the sweep's max."""
+    M = res.grid
+    cell = np.rint(w * M / (2 * np.pi)).astype(int)
+    q = np.abs(ct.frequency_response(F, w / dt).complex.ravel()) ** 2 if F is not None \
+        else np.ones(w.size)
     Lw = _fir(L, w)
     worst = 0.0
     for T in loops:
-        g = np.exp(1j * w) * _freq(T, w)
-        worst = max(worst, float(np.max(q * np.abs(1 - g * Lw))))
+        g = np.exp(1j * w * shift) * _freq(T, w)
+        for d in delays:
+            f = q * np.abs(1 - np.exp(-1j * w * d) * g * Lw)
+            assert np.all(f <= res.cell_upper[cell] * (1 + 1e-9) + 1e-12), \
+                f"a swept member exceeds the cell bound at w = {w[np.argmax(f - res.cell_upper[cell])]}"
+            worst = max(worst, float(f.max()))
     return worst
 
 
-def test_mode_cells_cover_the_physical_cells():
-    boxes = mode_cells((1100.0, 1300.0), (0.005, 0.01), (0.1, 0.1), (4, 2, 1))
-    assert len(boxes) == 8
-    for f in np.linspace(1100.0, 1300.0, 17):
-        for z in np.geomspace(0.005, 0.01, 5):
-            a, b = (2 * np.pi * f) ** 2, 2 * z * 2 * np.pi * f
-            assert any(lo[0] <= a * (1 + 1e-12) and a <= hi[0] * (1 + 1e-12)
-                       and lo[1] <= b * (1 + 1e-12) and b <= hi[1] * (1 + 1e-12)
-                       for lo, hi in boxes)
+# -----------------------------------------------------------------------------------------
+# the geometry
+# -----------------------------------------------------------------------------------------
+def _region_points(xl, yl, xr, yr, yt, n=400):
+    """Dense points of the region's boundary and interior (``yt = inf`` cut far up)."""
+    top = max(yl, yr) + 1e4 if math.isinf(yt) else yt
+    s = np.linspace(0, 1, n)
+    bottom = xl + s * (xr - xl) + 1j * (yl + s * (yr - yl))
+    y_up = np.geomspace(1e-6, 1.0, n)
+    left = xl + 1j * (yl + y_up * (top - yl))
+    right = xr + 1j * (yr + y_up * (top - yr))
+    upper = xl + s * (xr - xl) + 1j * top
+    rng = np.random.default_rng(0)
+    a, b = rng.random(2000), rng.random(2000) ** 3
+    xs = xl + a * (xr - xl)
+    ys = yl + a * (yr - yl)
+    inner = xs + 1j * (ys + b * (top - ys))
+    return np.concatenate([bottom, left, right, upper, inner])
 
 
-@pytest.mark.slow
-def test_bearing_mode_band_proof_bounds_a_finer_sweep():
-    # The shipped filter (v0.3), the collocated +10 % mode over 4 Hz at the band edge
-    # (where the mode sets the sup: 0.958 at 1100 Hz; above 1.15 kHz the sup, 0.7136, is
-    # set away from the mode).
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-2, 2), st.floats(0, 2), st.floats(0.01, 3), st.floats(0, 2),
+       st.one_of(st.just(math.inf), st.floats(0.1, 5)), st.complex_numbers(max_magnitude=4),
+       st.complex_numbers(max_magnitude=4))
+def test_region_image_max_against_dense_points(xl, yl, width, yr, dy, c, t):
+    xr = xl + width
+    yt = math.inf if math.isinf(dy) else max(yl, yr) + dy
+    pts = _region_points(xl, yl, xr, yr, yt)
+    dist = float(region_distance(*(np.array([v]) for v in (xl, yl, xr, yr, yt)),
+                                 np.array([c]))[0])
+    ref_dist = float(np.min(np.abs(pts - c)))
+    # The distance: never above the dense one, and the dense one close to it.
+    assert dist <= ref_dist + 1e-12
+    assume(dist > 0.05)
+    assert ref_dist <= dist + 0.02 * max(1.0, width)
+    up = float(region_image_max(*(np.array([v]) for v in (xl, yl, xr, yr, yt, c, t)))[0])
+    vals = np.abs(1 / (pts - c) - t)
+    assert vals.max() <= up * (1 + 1e-9)
+    assert up <= vals.max() * 1.02 + 1e-6            # and attained (up to the sampling)
+
+
+# -----------------------------------------------------------------------------------------
+# generic plants
+# -----------------------------------------------------------------------------------------
+W0, DT5 = 2 * np.pi * 300.0, 1e-5
+
+
+def _first_order_loop(m, kp=2.0):
+    Pd = ct.c2d(ct.ss(_with_mode(ct.tf([W0], [1, W0]), m)), DT5)
+    return ct.feedback(kp * Pd, 1), ct.feedback(kp, Pd)
+
+
+def test_stable_first_order_plant_bound_against_a_finer_sweep():
+    # Q = 1, L = 0.3 on 2 x P with a mode anywhere in 2.0-2.1 kHz, zeta >= 0.05, p = 0.1
+    # (measured: proof 1.0550 at 2^16 cells of 1.5 Hz, sweep 1.0547).
+    mode = FlexibleMode((2000.0, 2100.0), 0.05, (0.1, 0.1))
+    L = (np.array([0.3]), 0)
+    res = mode_condition(ct.tf([W0], [1, W0]), _first_order_loop, 1.0, L, mode, dt=DT5,
+                         grid=2**16)
+    w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**12),
+                                  2 * np.pi * DT5 * np.linspace(100.0, 400.0, 2**12)]))
+    loops = [_first_order_loop((f, z, 0.1))[0] for f in np.linspace(2000, 2100, 11)
+             for z in (0.05, 0.07, 0.3)]
+    sweep = _check_sweep(res, loops, None, L, w, DT5, 1, (0,))
+    assert sweep <= res.upper <= 1.002 * sweep
+
+
+DT4 = 1e-4
+_A, _WC = 2 * np.pi * 10, 2 * np.pi * 60
+_PU = ct.tf([1.0], [1, 0, -_A**2])          # open-loop unstable (a pole at +10 Hz)
+_K = ct.tf([_WC**2 + _A**2 + 2 * _WC / DT4, -2 * _WC / DT4], [1, 0], DT4)   # digital PD
+
+
+def _unstable_loop(m):
+    Pd = ct.c2d(ct.ss(_with_mode(_PU, m)), DT4) * ct.tf([1], [1, 0], DT4)   # loop delay 1
+    return ct.ss(ct.feedback(Pd * _K, 1)), ct.ss(ct.feedback(_K, Pd))
+
+
+def test_open_loop_unstable_plant_under_digital_pd_against_a_finer_sweep():
+    # A mode anywhere in 600-700 Hz (zeta >= 0.01, p = 0.1) near the loop's edge: the
+    # condition fails and the sup is very sensitive to the damping (1.99 at zeta = 0.01,
+    # 1.73 at 0.0101: a nearly unstable mode); measured 2.0029 (2^16 cells) against 1.9937.
+    F, qf = zero_phase_butterworth(2, 400.0, DT4)
+    L = (np.array([0.5]), 0)
+    mode = FlexibleMode((600.0, 700.0), 0.01, (0.1, 0.1))
+    res = mode_condition(_PU, _unstable_loop, qf, L, mode, dt=DT4, loop_delay=1,
+                         ilc_delay=1, grid=2**16)
+    assert not res.holds
+    w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**12),
+                                  2 * np.pi * DT4 * np.linspace(590.0, 600.0, 2**12)]))
+    loops = [_unstable_loop((f, z, 0.1))[0] for f in (600.0, 600.5, 602.0, 650.0)
+             for z in (0.01, 0.0105)]
+    sweep = _check_sweep(res, loops, F, L, w, DT4, 2, (0, 1))
+    assert sweep <= res.upper <= 1.01 * sweep
+
+
+_WR = 2 * np.pi * 100.0
+_PR = ct.tf([_WR**2], [1, 2 * 0.05 * _WR, _WR**2])   # stable, lightly damped
+
+
+def _resonant_loop(m, kp=0.5):
+    Pd = ct.c2d(ct.ss(_with_mode(_PR, m)), DT4)
+    return ct.ss(ct.feedback(kp * Pd, 1)), ct.ss(ct.feedback(kp, Pd))
+
+
+def test_lightly_damped_plant_non_collocated_interval_against_a_finer_sweep():
+    # p in [-0.15, -0.05] (an interval: its bounding box), zeta in [0.02, 0.1] (a finite
+    # top), 800-900 Hz; Q 2nd order at 300 Hz, L = 0.4 one sample ahead.
+    F, qf = zero_phase_butterworth(2, 300.0, DT4)
+    L = (np.array([0.4, 0.0]), 1)
+    mode = FlexibleMode((800.0, 900.0), 0.02, (-0.15, -0.05), zeta_max=0.1)
+    res = mode_condition(_PR, _resonant_loop, qf, L, mode, dt=DT4, grid=2**15, p_ratio=1.25)
+    w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**12),
+                                  2 * np.pi * DT4 * np.linspace(50.0, 1000.0, 2**12),
+                                  2 * np.pi * DT4 * np.linspace(100.0, 200.0, 2**12)]))
+    loops = [_resonant_loop((f, z, p))[0] for f in np.linspace(800, 900, 6)
+             for z in (0.02, 0.05, 0.1) for p in (-0.15, -0.1, -0.05)]
+    sweep = _check_sweep(res, loops, F, L, w, DT4, 1, (0,))
+    print(f"lightly damped plant: proof {res.upper:.5f}, sweep {sweep:.5f}")
+    assert sweep <= res.upper <= 1.05 * sweep
+
+
+# -----------------------------------------------------------------------------------------
+# the bearing
+# -----------------------------------------------------------------------------------------
+def _v03():
     import json
     from pathlib import Path
 
     d = json.loads((Path(__file__).resolve().parents[1] / "examples" / "data"
                     / "bearing_designs.json").read_text())["v0.3"]
-    F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], DT)
-    L = (np.array(d["taps"]), d["lead"])
-    band, zeta, part = (1100.0, 1104.0), (0.005, 0.0055), (0.1, 0.1)
-    res = mode_band_proof(qf, L, band, zeta, part, cells=(8, 2, 1), grid=2**14)
-    assert not res.refused and res.members >= 8 * 2
-    # Sweep finer in f_n (1/6 Hz against 1/2 Hz cells) and zeta than the proof's grid,
-    # frequencies 0.012 Hz apart in 1.0-1.4 kHz (the proof's FFT cells: 6.1 Hz).
-    w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**13),
-                                  2 * np.pi * DT * np.linspace(1000.0, 1400.0, 2**15)]))
-    loops = [bearing_loop(mode=(f, z, 0.1)).setpoint_to_x
-             for f in np.linspace(*band, 25) for z in np.geomspace(*zeta, 5)]
-    sweep = _sweep(loops, F, L, w)
-    print(f"mode band proof {res.upper:.5f} ({res.seconds:.1f} s), sweep {sweep:.5f}")
-    assert res.upper >= sweep
-    assert res.upper <= 1.5 * sweep        # and not vacuous
+    F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], DT5)
+    return F, qf, (np.array(d["taps"]), d["lead"])
 
 
-def _generic_family():
-    # P = w0 / (s + w0) (s^2 + b s + (1 + p) a) / (s^2 + b s + a), theta = (a, b, p).
-    w0 = 2 * np.pi * 300.0
-
-    def coefficients(th):
-        a, b, p = th
-        return np.polymul([w0], [1.0, b, (1 + p) * a]), np.polymul([1.0, w0], [1.0, b, a])
-    return RationalFamily(coefficients, ("a", "b", "p")), w0
-
-
-def _generic_loop(th, w0, kp=2.0):
-    a, b, p = th
-    P = ct.tf(np.polymul([w0], [1.0, b, (1 + p) * a]), np.polymul([1.0, w0], [1.0, b, a]))
-    Pd = ct.c2d(ct.ss(P), DT, "zoh")
-    return ct.feedback(kp * Pd, 1), ct.feedback(kp, Pd)
-
-
-def _generic_proof_and_sweep(cells, sweep_counts):
-    fam, w0 = _generic_family()
-    kp = 2.0
-    band, zeta, part = (2000.0, 2020.0), (0.05, 0.06), (0.05, 0.15)
-    boxes = mode_cells(band, zeta, part, cells)
-    members, refused = vertex_cover(fam, boxes, lambda th: _generic_loop(th, w0, kp), DT,
-                                    k=kp, M=2**13)
-    assert not refused
-    F, qf = zero_phase_butterworth(2, 3000.0, DT)
-    L = (np.array([0.3]), 0)
-    chk = robust_condition(members[0][2], qf, L, [ParametricSet(
-        tuple(m[2] for m in members), labels=tuple(m[0] for m in members),
-        radii=tuple(m[3] for m in members))], margins=False)
+def test_bearing_mode_band_proof_bounds_a_finer_sweep():
+    # The shipped filter (v0.3), the collocated +10 % mode over 1100-1110 Hz (where the
+    # mode sets the sup), every damping >= 0.005; sweep 11 x 3 modes, 0.005 Hz apart near
+    # the peak (the proof's cells: 0.38 Hz).
+    F, qf, L = _v03()
+    res = mode_band_proof(qf, L, (1100.0, 1110.0), 0.005, 0.1)
+    assert res.holds and not res.refused
     w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**12),
-                                  2 * np.pi * DT * np.linspace(1900.0, 2100.0, 2**13)]))
-    loops = []
-    nf, nz, npp = sweep_counts
-    for f in np.linspace(*band, nf):
-        for z in np.geomspace(*zeta, nz):
-            for p in np.linspace(*part, npp):
-                wn = 2 * np.pi * f
-                loops.append(_generic_loop((wn**2, 2 * z * wn, p), w0, kp)[0])
-    return chk.upper, _sweep(loops, F, L, w)
-
-
-def test_generic_plant_vertex_cover_bounds_a_finer_sweep():
-    # 2 x 1 x 2 cells against 7 x 4 x 7 modes (measured: 1.864 against 0.934).
-    upper, sweep = _generic_proof_and_sweep((2, 1, 2), (7, 4, 7))
-    assert sweep <= upper <= 2.05 * sweep
-
-
-@pytest.mark.slow
-def test_generic_plant_vertex_cover_is_tight_on_finer_cells():
-    # 4 x 2 x 4 cells against 9 x 5 x 9 modes (measured: 0.98364 against 0.93371).
-    upper, sweep = _generic_proof_and_sweep((4, 2, 4), (9, 5, 9))
-    print(f"generic proof {upper:.5f}, sweep {sweep:.5f}")
-    assert sweep <= upper <= 1.1 * sweep
-
-
-def test_an_unstable_member_is_refused_by_name():
-    # p = -1.5: a zero in the right half plane; gain 5 closes an unstable loop (its
-    # poles, from python-control, at |z| = 1.023).
-    fam, w0 = _generic_family()
-    boxes = mode_cells((2000.0, 2010.0), (0.002, 0.0025), (-1.5, -1.5), (1, 1, 1))
-
-    def loop_at(th):
-        T, V = _generic_loop(th, w0, 5.0)
-        if np.max(np.abs(np.linalg.eigvals(ct.ss(T).A))) >= 1:
-            from liftedilc.errors import UnstableLoopError
-            raise UnstableLoopError(f"theta {th}: unstable")
-        return T, V
-    members, refused = vertex_cover(fam, boxes, loop_at, DT, k=5.0, M=2**12)
-    assert members == [] and len(refused) == 1 and "unstable" in refused[0]
+                                  2 * np.pi * DT5 * np.linspace(1080.0, 1100.0, 2**12)]))
+    loops = [bearing_loop(mode=(f, z, 0.1)).setpoint_to_x
+             for f in np.linspace(1100.0, 1110.0, 11) for z in (0.005, 0.0055, 0.02)]
+    sweep = _check_sweep(res.check, loops, F, L, w, DT5, 1, (0,))
+    print(f"bearing mode band {res.upper:.5f} ({res.seconds:.1f} s), sweep {sweep:.5f}")
+    assert sweep <= res.upper <= 1.01 * sweep
 
 
 def test_bearing_non_collocated_mode_at_the_light_rotor_is_never_certified():
     # Measured (docs/theory/parameter-boxes.md): p = -0.1 at mass x0.7 makes the inner loop
     # unstable across the band.
-    _, qf = zero_phase_butterworth(4, 1000.0, DT)
-    res = mode_band_proof(qf, (np.array([0.3]), 0), (1196.0, 1200.0), (0.005, 0.0055),
-                          (-0.1, -0.1), cells=(1, 1, 1), mass=0.7)
-    assert not res.holds and res.members == 0
+    _, qf = zero_phase_butterworth(4, 1000.0, DT5)
+    res = mode_band_proof(qf, (np.array([0.3]), 0), (1196.0, 1200.0), 0.005, -0.1,
+                          mass=0.7, grid=2**14)
+    assert not res.holds
     assert "inner loop is unstable" in res.refused[0] and "mass x0.7" in res.refused[0]
+
+
+def test_an_unstable_anchor_is_refused():
+    # p = -1.5: a zero in the right half plane; gain 5 closes an unstable loop.
+    def loop_at(m):
+        T, V = _first_order_loop(m, kp=5.0)
+        return T, V
+    mode = FlexibleMode((2000.0, 2010.0), 0.002, (-1.5, -1.5))
+    with pytest.raises(UnstableLoopError, match="unstable"):
+        mode_condition(ct.tf([W0], [1, W0]), loop_at, 1.0, ([0.3], 0), mode, dt=DT5,
+                       grid=2**12)
+
+
+def test_a_loop_that_is_not_around_the_plant_is_refused():
+    mode = FlexibleMode((2000.0, 2010.0), 0.05, (0.1, 0.1))
+    with pytest.raises(ParameterError, match="unity feedback"):
+        # The loop has no delay; one sample is claimed.
+        mode_condition(ct.tf([W0], [1, W0]), _first_order_loop, 1.0, ([0.3], 0), mode,
+                       dt=DT5, loop_delay=1, grid=2**12)
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"band_hz": (1300.0, 1100.0), "zeta_min": 0.005, "participation": (0.1, 0.1)},
+    {"band_hz": (1100.0, 1300.0), "zeta_min": 0.0, "participation": (0.1, 0.1)},
+    {"band_hz": (1100.0, 1300.0), "zeta_min": 0.005, "participation": (-0.1, 0.1)},
+    {"band_hz": (1100.0, 1300.0), "zeta_min": 0.005, "participation": (0.1, 0.1),
+     "zeta_max": 0.001},
+])
+def test_flexible_mode_rejects_bad_sets(kwargs):
+    with pytest.raises(ParameterError):
+        FlexibleMode(**kwargs)
 
 
 def test_eigen_frequency_response_matches_python_control():
     T = bearing_loop(mode=(1200.0, 0.005, 0.1)).setpoint_to_x
     w = np.linspace(0.01, 3.0, 300)
-    ref = ct.frequency_response(T, w / DT).complex.ravel()
+    ref = ct.frequency_response(T, w / DT5).complex.ravel()
     assert np.max(np.abs(_freq(T, w) - ref)) <= 1e-8 * np.max(np.abs(ref))
