@@ -173,7 +173,11 @@ def _edge_max(s1: np.ndarray, s2: np.ndarray, ray: np.ndarray, t: np.ndarray) ->
         pre = 1.0 / far                      # the preimage of the farthest point
         lam = ((pre - s1) * np.conj(direction)).real / np.abs(direction) ** 2
     tol = 1e-9
-    on = np.where(ray, lam >= -tol, (lam >= -tol) & (lam <= 1 + tol)) | (np.abs(far) > 1e300)
+    # A bounded segment holds no preimage beyond its ends (rounding can put the preimage
+    # of the image point 0, x = inf, anywhere on the line).
+    near = np.abs(pre) <= 2 * (np.abs(s1) + np.abs(np.where(ray, s1, s2))) + 1e-300
+    on = np.where(ray, lam >= -tol, (lam >= -tol) & (lam <= 1 + tol) & near)
+    on |= ray & (np.abs(far) <= 1e-300)
     on &= np.isfinite(full)
     return np.where(on & (d > 0), np.maximum(full, ends), ends)
 
@@ -461,6 +465,30 @@ def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
     return up, delta
 
 
+def _over_cells(whole, boxes, pcells, near, mode, Om, cen, rho):
+    """Per frequency cell: the bound over every mode (the ``f_n`` cells where ``near``,
+    one cell elsewhere), ``Delta``, and the index of the limiting ``f_n`` cell (-1: whole)."""
+    (Om_lo, Om_hi), (A_c, B_c, beta_c) = Om, cen
+    rho_A, rho_B, rho_beta, rho_gamma = rho
+    up, delta = np.full(Om_lo.size, -math.inf), np.zeros(Om_lo.size)
+    for pc in pcells:
+        u_j, d_j = _cell_bound(whole, pc, mode, Om_lo, Om_hi, A_c, B_c, beta_c, rho)
+        up, delta = np.maximum(up, u_j), np.maximum(delta, d_j)
+    cell_of = np.full(Om_lo.size, -1)
+    idx = np.flatnonzero(near)
+    sub = (rho_A[idx], rho_B[idx], rho_beta[idx], rho_gamma[idx])
+    up[idx], delta[idx] = -math.inf, 0.0
+    for j, box in enumerate(boxes):
+        for pc in pcells:
+            u_j, d_j = _cell_bound(box, pc, mode, Om_lo[idx], Om_hi[idx], A_c[idx],
+                                   B_c[idx], beta_c[idx], sub)
+            better = u_j > up[idx]
+            up[idx] = np.maximum(up[idx], u_j)
+            cell_of[idx[better]] = j
+            delta[idx] = np.maximum(delta[idx], d_j)
+    return up, delta, cell_of
+
+
 def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: float,
                    loop_delay: int = 0, ilc_delay: int = 0, grid: int = MODE_GRID,
                    cell_hz: float = MODE_CELL_HZ, p_ratio: float = MODE_P_RATIO,
@@ -528,7 +556,7 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     ...                      FlexibleMode((2000.0, 2200.0), 0.05, (0.1, 0.1)), dt=dt,
     ...                      grid=2**14)
     >>> res.holds, round(res.upper, 3), res.mode_cell
-    (False, 1.056, (2002.0, 2004.0))
+    (False, 1.055, (2002.0, 2004.0))
     """
     t0 = time.perf_counter()
     dt = as_positive(dt, "dt")
@@ -580,22 +608,8 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
         (A_c, rho_A), (B_c, rho_B) = (_centre_radius(x, M) for x in (_subtract(qf, qc),
                                                                       multiply(qc, S0)))
         rho = (rho_A, rho_B, rho_beta, rho_gamma)
-        up, delta = np.full(om.size, -math.inf), np.zeros(om.size)
-        for pc in pcells:
-            u_j, d_j = _cell_bound(whole, pc, mode, Om_lo, Om_hi, A_c, B_c, beta_c, rho)
-            up, delta = np.maximum(up, u_j), np.maximum(delta, d_j)
-        cell_of = np.full(om.size, -1)
-        idx = np.flatnonzero(near)
-        sub = (rho_A[idx], rho_B[idx], rho_beta[idx], rho_gamma[idx])
-        up[idx], delta[idx] = -math.inf, 0.0
-        for j, box in enumerate(boxes):
-            for pc in pcells:
-                u_j, d_j = _cell_bound(box, pc, mode, Om_lo[idx], Om_hi[idx], A_c[idx],
-                                       B_c[idx], beta_c[idx], sub)
-                better = u_j > up[idx]
-                up[idx] = np.maximum(up[idx], u_j)
-                cell_of[idx[better]] = j
-                delta[idx] = np.maximum(delta[idx], d_j)
+        up, delta, cell_of = _over_cells(whole, boxes, pcells, near, mode, (Om_lo, Om_hi),
+                                         (A_c, B_c, beta_c), rho)
         if np.any(delta >= 1):
             i = int(np.argmax(delta))
             raise UnstableLoopError(
@@ -611,6 +625,6 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
                          time.perf_counter() - t0, label, total)
 
 
-__all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_P_RATIO", "MODE_ALIASES", "MODE_ROUNDING",
-           "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "region_image_max",
+__all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_P_RATIO", "MODE_ALIASES",
+           "MODE_ROUNDING", "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "region_image_max",
            "region_distance", "mode_condition"]

@@ -64,8 +64,8 @@ def _check_sweep(res, loops, F, L, w, dt, shift, delays):
         g = np.exp(1j * w * shift) * _freq(T, w)
         for d in delays:
             f = q * np.abs(1 - np.exp(-1j * w * d) * g * Lw)
-            assert np.all(f <= res.cell_upper[cell] * (1 + 1e-9) + 1e-12), \
-                f"a swept member exceeds the cell bound at w = {w[np.argmax(f - res.cell_upper[cell])]}"
+            over = f - res.cell_upper[cell] * (1 + 1e-9) - 1e-12
+            assert np.all(over <= 0), f"above the cell bound at w = {w[np.argmax(over)]}"
             worst = max(worst, float(f.max()))
     return worst
 
