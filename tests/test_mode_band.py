@@ -78,9 +78,11 @@ def _region_points(xl, yl, xr, yr, yt, n=400):
     top = max(yl, yr) + 1e4 if math.isinf(yt) else yt
     s = np.linspace(0, 1, n)
     bottom = xl + s * (xr - xl) + 1j * (yl + s * (yr - yl))
-    y_up = np.geomspace(1e-6, 1.0, n)
-    left = xl + 1j * (yl + y_up * (top - yl))
-    right = xr + 1j * (yr + y_up * (top - yr))
+    y_up = np.concatenate([np.geomspace(1e-6, 1.0, n), np.linspace(0, 1, 20 * n)])
+    span = np.minimum(top - np.array([yl, yr]), 10.0)
+    left = np.concatenate([xl + 1j * (yl + y_up * (top - yl)), xl + 1j * (yl + y_up * span[0])])
+    right = np.concatenate([xr + 1j * (yr + y_up * (top - yr)),
+                            xr + 1j * (yr + y_up * span[1])])
     upper = xl + s * (xr - xl) + 1j * top
     rng = np.random.default_rng(0)
     a, b = rng.random(2000), rng.random(2000) ** 3
