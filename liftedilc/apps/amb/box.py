@@ -298,6 +298,33 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, mass: float = 1.0,
     return ModeBandProof(chk.upper, worst, (), time.perf_counter() - t0, chk)
 
 
+def scenario_mode_proof(o, sc, design, progress) -> dict | None:
+    """The ``[synthesis] mode_*`` band proven on the synthesized law (the acceptance step).
+
+    The synthesis samples the mode every ``mode_step_hz`` (members of its SOCPs); the shipped
+    ``Q``, ``L`` are then proven over the **whole** band, every damping ``>= mode_zeta`` and
+    every ILC delay ``0 .. ilc_delay``, at the nominal loop (:func:`mode_band_proof`).
+    Returns the record (``None`` without a mode band).
+    """
+    if o.mode_band_hz is None:
+        return None
+    from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+    _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, design.dt)
+    res = mode_band_proof(qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta,
+                          o.mode_participation, ilc_delay=o.ilc_delay, params=sc.params,
+                          dt=sc.dt, feedback=sc.feedback)
+    rec = {"band_hz": list(o.mode_band_hz), "zeta_min": o.mode_zeta,
+           "participation": o.mode_participation, "loop": "nominal",
+           "holds": res.holds, "upper": res.upper, "worst": res.worst,
+           "refused": list(res.refused), "seconds": res.seconds}
+    progress(f"flexible mode {o.mode_band_hz[0]:g}-{o.mode_band_hz[1]:g} Hz, zeta >= "
+             f"{o.mode_zeta:g}, participation {o.mode_participation:+g}: proven over the "
+             f"whole band at the nominal loop, sup f <= {res.upper:.6g} ({res.worst})"
+             if not res.refused else f"flexible mode band refused: {res.refused[0]}")
+    return rec
+
+
 def scenario_box(o, sc, loops, progress) -> tuple:
     """``(uncertainty or None, loops, unstable)`` of a bearing file's ``[synthesis]``.
 
@@ -343,5 +370,6 @@ def box_design_uncertainty(box: dict, modes: dict | None = None, *,
 
 
 __all__ = ["SENSOR_RANGE", "BOX_CELLS", "ModeBandProof", "mode_band_proof", "mode_plant",
+           "scenario_mode_proof",
            "BoxMember", "mode_scan", "bearing_family", "box_cells",
            "box_uncertainty", "box_design_uncertainty", "scenario_box"]

@@ -139,7 +139,9 @@ class SynthesisOptions:
     slew_limit: float | None = None
     #: A flexible rotor mode anywhere in ``mode_band_hz`` (damping ``>= mode_zeta``,
     #: participation ``mode_participation``; sampled every ``mode_step_hz`` at the nominal
-    #: loop and both ILC delays): members of the robust check (``None``: no mode).
+    #: loop and both ILC delays as members of the synthesis, then proven over the whole
+    #: band for the shipped law by :func:`~liftedilc.apps.amb.box.scenario_mode_proof`;
+    #: ``None``: no mode).
     mode_band_hz: tuple[float, float] | None = None
     mode_zeta: float = 0.005
     mode_participation: float = 0.1

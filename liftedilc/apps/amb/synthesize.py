@@ -370,6 +370,11 @@ def _robust_design(sf: ScenarioFile, progress):
         window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
         nominal=nominal, dt=sc.dt, uncertainty=unc)
     design.figures["unstable_mode_loops"] = unstable
+    from liftedilc.apps.amb.box import scenario_mode_proof
+
+    mode = scenario_mode_proof(o, sc, design, progress)
+    if mode is not None:
+        design.figures["mode_band_proof"] = mode
     if unc is not None:
         design.timings["uncertainty"] = t_box
     return design, unc, nominal, N
@@ -516,7 +521,25 @@ def _claims(design, cert, N: int, unc) -> list[str]:
             f"{design.check.worst.omega_peak / (2 * np.pi * design.dt):.5g} Hz",
             f"filter.json lists the finite-window certificates at N = {N} of the sampled "
             f"members ({len(design.window)} maps, worst "
-            f"{max(c.upper for _, c in design.window):.6g})"]
+            f"{max(c.upper for _, c in design.window):.6g})"] + _mode_claim(design)
+
+
+def _mode_claim(design) -> list[str]:
+    """The flexible-mode band's proof (``box.scenario_mode_proof``), in words."""
+    m = design.figures.get("mode_band_proof")
+    if m is None:
+        return []
+    band = f"{m['band_hz'][0]:g}-{m['band_hz'][1]:g} Hz"
+    if m["refused"]:
+        return [f"the flexible mode band {band} is NOT proven: {m['refused'][0]}"]
+    what = (f"a flexible mode anywhere in {band}, every damping >= {m['zeta_min']:g}, "
+            f"participation {m['participation']:+g}, every ILC delay, at the nominal loop")
+    if not m["holds"]:
+        return [f"filter.json's mode_band_proof does NOT prove {what}: its bound is "
+                f"{m['upper']:.6g} >= 1 ({m['worst']})"]
+    return [f"filter.json's mode_band_proof proves ROBUST monotonic convergence for {what}: "
+            f"sup_w |Q| |1 - G L| <= {m['upper']:.6g} (limiting: {m['worst']}; "
+            "docs/theory/parameter-boxes.md)"]
 
 
 def _add_robust_design(report: Report, design, N: int) -> None:
