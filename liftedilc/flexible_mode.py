@@ -492,7 +492,8 @@ def _over_cells(whole, boxes, pcells, near, mode, Om, cen, rho):
 def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: float,
                    loop_delay: int = 0, ilc_delay: int = 0, grid: int = MODE_GRID,
                    cell_hz: float = MODE_CELL_HZ, p_ratio: float = MODE_P_RATIO,
-                   aliases: int = MODE_ALIASES, label: str = "") -> ModeCondition:
+                   aliases: int = MODE_ALIASES, shift: int | None = None,
+                   label: str = "") -> ModeCondition:
     r"""Bound ``sup_w |Q| |1 - z^-d g_theta L|`` over **every** mode of ``mode`` (module docs).
 
     Parameters
@@ -516,6 +517,11 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
         Samples between the controller output and the plant input.
     ilc_delay : int
         Unknown ILC input delay ``0 .. ilc_delay`` samples (every one checked).
+    shift : int, optional
+        The lifted plant's shift ``r`` (``g = z^r T``). Default: the rigid loop's relative
+        degree, as :func:`~liftedilc.robust.robust_condition` shifts a nominal plant; a loop
+        that is a *member* of a larger model keeps the nominal plant's shift (its extra
+        delay stays), so pass that.
     grid, cell_hz, p_ratio, aliases
         FFT grid (doubled until it holds every factor's taps), ``f_n`` cell width [Hz],
         largest ratio of a participation cell's ends (an interval of ``p`` is split
@@ -575,7 +581,7 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     T0, V0 = loop_at(None)
     _check_loop(num, den, T0, V0, loop_delay, dt)
     _anchor(loop_at, mode)
-    _, r = _shifted(T0, None, dt)
+    r = _shifted(T0, None, dt)[1] if shift is None else as_int(shift, "shift", minimum=0)
     tf, vf = factor(T0), factor(V0).delayed(loop_delay)
     S0 = one_minus(tf)
     qf, lf = factor(Q, dt=dt), factor(L, dt=dt)

@@ -249,7 +249,8 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, mass: float = 1.0,
     ``>= zeta`` (a number; or ``(zeta_min, zeta_max)``), participation in ``participation``
     (a number or an interval of one sign), every ILC delay ``0 .. ilc_delay``.
 
-    At one loop (mass, R, amplifier, loop delay, sensor gain) with the nominal controller:
+    At one loop (mass, R, amplifier, loop delay, sensor gain) with the nominal controller,
+    shifted as the nominal loop (a loop delay is an extra delay, as in the box's members):
     :func:`~liftedilc.flexible_mode.mode_condition` on the rigid plant (:func:`mode_plant`)
     and its exact loop, the set's centre mode checked exactly
     (:func:`~liftedilc.apps.amb.robust.bearing_loop` with ``mode``;
@@ -273,6 +274,7 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, mass: float = 1.0,
     (False, True)
     """
     from liftedilc.flexible_mode import FlexibleMode, mode_condition
+    from liftedilc.robust_members import _shifted
 
     t0 = time.perf_counter()
     fb = amb_feedback(params, dt) if feedback is None else feedback
@@ -286,10 +288,15 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, mass: float = 1.0,
         return lp.setpoint_to_x, lp.setpoint_to_voltage
 
     label = bearing_loop(mass, resistance, amplifier_hz, loop_delay, **kw).label
+    # The nominal loop's shift, as robust_condition gives every member of the bearing's
+    # model: a loop delay stays an extra delay the law does not know.
+    shift = _shifted(bearing_loop(params=params, dt=dt, feedback=fb).setpoint_to_x, None,
+                     dt)[1]
     try:
         chk = mode_condition(mode_plant(params, amplifier_hz, mass, resistance, sensor_gain),
                              loop_at, Q, L, mode, dt=dt, loop_delay=loop_delay,
-                             ilc_delay=ilc_delay, grid=grid, cell_hz=cell_hz, label=label)
+                             ilc_delay=ilc_delay, grid=grid, cell_hz=cell_hz, shift=shift,
+                             label=label)
     except UnstableLoopError as exc:
         return ModeBandProof(math.inf, "", (str(exc),), time.perf_counter() - t0, None)
     f0, f1 = chk.mode_cell
