@@ -223,6 +223,25 @@ def test_bearing_mode_band_proof_bounds_a_finer_sweep():
     assert sweep <= res.upper <= 1.01 * sweep
 
 
+def test_bearing_corner_with_loop_delay_and_heavily_damped_modes():
+    # The heavy corner (mass x1.8, R x0.8, sensor x0.9, amplifier, one sample of loop delay,
+    # shifted as the nominal loop) with +4 %: limited by a heavily damped mode off its
+    # resonance (measured: proof 0.93978, sweep 0.93706 at zeta = 1, 403 Hz). "zeta >=
+    # 0.005" includes zeta = 1 and 5: the proof's region is open upwards.
+    F, qf, L = _v03()
+    kw = {"mass": 1.8, "resistance": 0.8, "sensor_gain": 0.9, "amplifier_hz": 5000.0,
+          "loop_delay": 1}
+    res = mode_band_proof(qf, L, (1100.0, 1300.0), 0.005, 0.04, ilc_delay=1, grid=2**17,
+                          **kw)
+    assert res.holds
+    w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**12),
+                                  2 * np.pi * DT5 * np.linspace(300.0, 500.0, 2**12)]))
+    loops = [bearing_loop(1.8, 0.8, 5000.0, 1, sensor_gain=0.9, mode=(f, z, 0.04))
+             .setpoint_to_x for f in (1100.0, 1200.0, 1300.0) for z in (0.005, 0.2, 1.0, 5.0)]
+    sweep = _check_sweep(res.check, loops, F, L, w, DT5, 1, (0, 1))
+    assert sweep <= res.upper <= 1.01 * sweep
+
+
 def test_bearing_non_collocated_mode_at_the_light_rotor_is_never_certified():
     # Measured (docs/theory/parameter-boxes.md): p = -0.1 at mass x0.7 makes the inner loop
     # unstable across the band.
