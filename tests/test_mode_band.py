@@ -288,3 +288,32 @@ def test_eigen_frequency_response_matches_python_control():
     w = np.linspace(0.01, 3.0, 300)
     ref = ct.frequency_response(T, w / DT5).complex.ravel()
     assert np.max(np.abs(_freq(T, w) - ref)) <= 1e-8 * np.max(np.abs(ref))
+
+
+def test_scenario_mode_proof_record_and_claim():
+    # The acceptance step of `liftedilc synthesize` on the shipped filter: the record in
+    # filter.json and the claim line (measured in the synthesis run: 0.976158).
+    import json
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from liftedilc.apps.amb.box import scenario_mode_proof
+    from liftedilc.apps.amb.design import amb_feedback
+    from liftedilc.apps.amb.model import AMB_DEFAULT
+    from liftedilc.apps.amb.synthesize import _mode_claim
+
+    d = json.loads((Path(__file__).resolve().parents[1] / "examples" / "data"
+                    / "bearing_designs.json").read_text())["v0.3"]
+    design = SimpleNamespace(q_order=d["q_order"], q_cutoff_hz=d["q_cutoff_hz"], dt=DT5,
+                             taps=np.array(d["taps"]), lead=d["lead"], figures={})
+    o = SimpleNamespace(mode_band_hz=(1100.0, 1300.0), mode_zeta=0.005,
+                        mode_participation=0.1, ilc_delay=1)
+    sc = SimpleNamespace(params=AMB_DEFAULT, dt=DT5, feedback=amb_feedback(AMB_DEFAULT, DT5))
+    said = []
+    rec = scenario_mode_proof(o, sc, design, said.append)
+    assert rec["holds"] and abs(rec["upper"] - 0.976158) < 1e-5 and not rec["refused"]
+    assert "proven over the whole band" in said[0]
+    design.figures["mode_band_proof"] = rec
+    assert "proves ROBUST monotonic convergence" in _mode_claim(design)[0]
+    assert scenario_mode_proof(SimpleNamespace(mode_band_hz=None), sc, design, said.append) \
+        is None

@@ -15,11 +15,12 @@ the cell's second partials (:func:`box_cells`, ``docs/theory/parameter-boxes.md`
 * :func:`~liftedilc.parameter_box.cell_bounds` adds the sensor cell, proves every member
   of the cell stable and bounds ``|S|``, ``|T|``, ``|V|`` over it; the lag adds its disk.
 
-:func:`mode_scan` sweeps a flexible rotor mode over its band (sampled) and names the
-members whose inner loop is unstable; :func:`mode_band_proof` proves a band at one loop
-(the same vertex cover in ``(w_n^2, 2 zeta w_n, p)``, :func:`mode_family`).
-``tests/test_parameter_box.py`` and ``tests/test_mode_band.py`` check the covers against
-dense sweeps finer than their cells.
+:func:`mode_scan` sweeps a flexible rotor mode over its band (sampled: the synthesis's
+members) and names the members whose inner loop is unstable; :func:`mode_band_proof`
+proves the whole band at one loop (:func:`liftedilc.flexible_mode.mode_condition`: the
+mode is one complex scalar and the loop a Moebius function of it), and
+:func:`scenario_mode_proof` runs it on a synthesized law. ``tests/test_parameter_box.py``
+and ``tests/test_mode_band.py`` check both against dense sweeps finer than their cells.
 """
 
 from __future__ import annotations
