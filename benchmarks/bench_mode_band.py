@@ -38,7 +38,9 @@ def _design(path: str | None):
         path = Path(__file__).resolve().parents[1] / "examples" / "data" / "bearing_designs.json"
         d = json.loads(Path(path).read_text())["v0.3"]
     else:
-        d = json.loads(Path(path).read_text())
+        rec = json.loads(Path(path).read_text())
+        d = {"q_order": rec["Q"]["order"], "q_cutoff_hz": rec["Q"]["cutoff_hz"],
+             "taps": rec["taps"], "lead": rec["lead"]}
     F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], DT)
     return F, qf, (np.array(d["taps"]), d["lead"])
 
