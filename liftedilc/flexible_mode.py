@@ -97,7 +97,8 @@ LOOP_CHECK_RTOL = 1e-6
 @dataclass(frozen=True)
 class FlexibleMode:
     """A flexible mode anywhere in ``band_hz``, damping in ``[zeta_min, zeta_max]``,
-    participation in ``participation`` (an interval of one sign; ``p > 0`` collocated).
+    participation in ``participation`` (an interval of one sign, 0 at most at an end:
+    ``(0, 0.1)`` is every collocated mode up to 10 %; ``p > 0`` collocated).
 
     The plant is ``P (1 + p w_n^2 / (s^2 + 2 zeta w_n s + w_n^2))`` for every such mode.
 
@@ -118,9 +119,10 @@ class FlexibleMode:
         if len(f) != 2 or not 0 < f[0] <= f[1] or not math.isfinite(f[1]):
             raise ParameterError(f"band_hz must be 0 < f1 <= f2, got {self.band_hz!r}")
         p = tuple(float(x) for x in self.participation)
-        if len(p) != 2 or p[0] > p[1] or p[0] * p[1] <= 0 or not all(map(math.isfinite, p)):
-            raise ParameterError("participation must be an interval [p1, p2] of one sign, "
-                                 f"not containing 0, got {self.participation!r}")
+        if (len(p) != 2 or p[0] > p[1] or p[0] * p[1] < 0 or p == (0.0, 0.0)
+                or not all(map(math.isfinite, p))):
+            raise ParameterError("participation must be an interval [p1, p2] of one sign "
+                                 f"(0 at most an end), got {self.participation!r}")
         z0 = as_positive(self.zeta_min, "zeta_min")
         z1 = float(self.zeta_max)
         if not z1 >= z0:
@@ -146,16 +148,17 @@ class FlexibleMode:
 # -----------------------------------------------------------------------------------------
 # geometry: the largest distance over the image of a box under x -> 1/(x - c)
 # -----------------------------------------------------------------------------------------
-def _edge_max(s1: np.ndarray, s2: np.ndarray, ray: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """``max |1/s - t|`` over the segment ``[s1, s2]`` (or the ray ``s1 + j [0, inf)`` where
-    ``ray``), which does not contain 0.
+def _edge_max(s1: np.ndarray, s2: np.ndarray, ray: np.ndarray, t: np.ndarray,
+              raydir=1j) -> np.ndarray:
+    """``max |1/s - t|`` over the segment ``[s1, s2]`` (or the ray ``s1 + raydir [0, inf)``
+    where ``ray``), which does not contain 0.
 
     The line ``Re(s conj(n)) = d`` (``n`` a unit normal, ``d > 0``) maps to the circle
     through 0 of centre ``conj(n)/(2d)``, radius ``1/(2d)``; the farthest point of the full
     circle from ``t`` is on the arc iff its preimage lies on the segment (checked with a
     tolerance that favours the larger value), else an end is the farthest.
     """
-    direction = np.where(ray, 1j, s2 - s1)
+    direction = np.where(ray, raydir, s2 - s1)
     n = -1j * direction / np.abs(direction)
     d = (s1 * np.conj(n)).real
     n = np.where(d < 0, -n, n)
@@ -216,9 +219,9 @@ def region_image_max(xl, yl, xr, yr, yt, c, t) -> np.ndarray:
     return np.where(open_top, out, np.maximum(out, top))
 
 
-def _segment_distance(s1, s2, ray, c):
-    """Distance from ``c`` to the segment ``[s1, s2]`` (or the ray ``s1 + j [0, inf)``)."""
-    direction = np.where(ray, 1j, s2 - s1)
+def _segment_distance(s1, s2, ray, c, raydir=1j):
+    """Distance from ``c`` to the segment ``[s1, s2]`` (or the ray ``s1 + raydir [0, inf)``)."""
+    direction = np.where(ray, raydir, s2 - s1)
     n2 = np.abs(direction) ** 2
     lam = np.where(n2 > 0, ((c - s1) * np.conj(direction)).real / np.where(n2 > 0, n2, 1.0),
                    0.0)
@@ -240,6 +243,33 @@ def region_distance(xl, yl, xr, yr, yt, c) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         chord = np.where(width > 0, yl + (c.real - xl) * (yr - yl) / width, np.minimum(yl, yr))
     inside = (c.real >= xl) & (c.real <= xr) & (c.imag >= chord) & (c.imag <= yt)
+    return np.where(inside, 0.0, d)
+
+
+def _cross(a, b):
+    return (np.conj(a) * b).imag
+
+
+def cone_image_max(a, b, dl, dr, c, t) -> np.ndarray:
+    """``max |1/(x - c) - t|`` over the convex region above the segment ``[a, b]``, bounded
+    by the rays ``a + dl [0, inf)`` and ``b + dr [0, inf)`` (and ``x = inf``), elementwise.
+
+    The region of a participation cell reaching 0 (:func:`_cell_bound`).
+    """
+    yes = np.ones(np.shape(a), dtype=bool)
+    out = _edge_max(a - c, b - c, ~yes, t)
+    out = np.maximum(out, _edge_max(a - c, a - c, yes, t, dl))
+    return np.maximum(out, _edge_max(b - c, b - c, yes, t, dr))
+
+
+def cone_distance(a, b, dl, dr, c) -> np.ndarray:
+    """Distance from ``c`` to the region of :func:`cone_image_max` (0 inside)."""
+    yes = np.ones(np.shape(a), dtype=bool)
+    d = np.minimum(_segment_distance(a, b, ~yes, c), np.minimum(
+        _segment_distance(a, a, yes, c, dl), _segment_distance(b, b, yes, c, dr)))
+    # Inside: left of a -> b, right of the left ray (outward), left of the right ray.
+    inside = ((_cross(b - a, c - a) >= 0) & (_cross(dl, c - a) <= 0)
+              & (_cross(dr, c - b) >= 0))
     return np.where(inside, 0.0, d)
 
 
@@ -409,6 +439,8 @@ def _mode_boxes(mode: FlexibleMode, cell_hz: float):
 def _p_cells(mode: FlexibleMode, ratio: float) -> list:
     """Geometric cells ``[p_j, p_j+1]`` of ``|p|`` with ``p_j+1 / p_j <= ratio``."""
     pa, pb = sorted(abs(x) for x in mode.participation)
+    if pa == 0:
+        return [(0.0, pb)]        # one cell: its region is exact (:func:`_cell_bound`)
     n = max(1, int(math.ceil(math.log(pb / pa) / math.log(ratio) - 1e-9)))
     e = np.geomspace(pa, pb, n + 1)
     e[0], e[-1] = pa, pb
@@ -433,6 +465,9 @@ def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
     yl, yr = 2 * z0 * r_hi, 2 * z0 * r_lo
     yt = np.full(Om_hi.shape, np.inf) if math.isinf(v1) else 2 * mode.zeta_max * r_hi
     pa, pb = pcell
+    sign = 1.0 if max(mode.participation) > 0 else -1.0
+    if pa == 0:
+        return _cone_bound(xl, yl, xr, yr, pb, sign, Ac, Bc, bc, rho)
     if pa == pb:
         xl, xr, yl, yr, yt = xl / pa, xr / pa, yl / pa, yr / pa, yt / pa
     else:
@@ -441,20 +476,42 @@ def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
         xl, xr = np.where(xl >= 0, xl / pb, xl / pa), np.where(xr >= 0, xr / pa, xr / pb)
         yl = yr = ya
         yt = yt / pa
-    sign = 1.0 if mode.participation[0] > 0 else -1.0
+    region = (xl, yl, xr, yr, yt)
+    return _finish(lambda c, t: region_image_max(*region, c, t),
+                   lambda c: region_distance(*region, c), sign, Ac, Bc, bc, rho)
+
+
+def _cone_bound(xl, yl, xr, yr, pb, sign, Ac, Bc, bc, rho):
+    """A participation cell ``(0, pb]``: ``z/p`` for every ``p`` of it is exactly the union
+    of the region scaled by ``lambda >= 1/pb``, which lies above the scaled chord (0 is below
+    the chord's line: ``x_r y_l - x_l y_r = 2 zeta (r_hi - r_lo)(1 + r_hi r_lo) >= 0``) and
+    between the rays from its ends along the region's extreme directions (vertical, or
+    through the chord's end when it lies on the far side of the imaginary axis)."""
+    a, b = (xl + 1j * yl) / pb, (xr + 1j * yr) / pb
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dl = np.where(xl >= 0, 1j, a / np.abs(a))
+        dr = np.where(xr >= 0, b / np.abs(b), 1j)
+    if np.any(xr * yl - xl * yr < 0):     # never for a mode cell (the identity above)
+        raise ParameterError("participation cell reaching 0: the chord's line passes "
+                             "above 0 (rounding?): split the participation interval")
+    return _finish(lambda c, t: cone_image_max(a, b, dl, dr, c, t),
+                   lambda c: cone_distance(a, b, dl, dr, c), sign, Ac, Bc, bc, rho)
+
+
+def _finish(image_max, distance, sign, Ac, Bc, bc, rho):
+    """``Phi``, ``W``, ``m`` over a region of ``x' = sign/eta`` and the cell's bound."""
     # 1/eta = sign x' (x' in the region); 1/(1/eta + beta) = sign / (x' - c), c = -sign beta.
     c = -sign * bc
-    region = (xl, yl, xr, yr, yt)
-    dist = region_distance(*region, c)
+    dist = distance(c)
     small = np.abs(bc) < 1e-300
     bsafe = np.where(small, 1.0, bc)
     # W = max |w_c| = |beta| max |tau - 1/beta|, tau = 1/(1/eta + beta) = sign/(x' - c).
-    W = np.where(small, 1.0, np.abs(bc) * region_image_max(*region, c, sign / bsafe))
+    W = np.where(small, 1.0, np.abs(bc) * image_max(c, sign / bsafe))
     kb = Bc * bc
     ksmall = np.abs(kb) < 1e-300
     ksafe = np.where(ksmall, 1.0, kb)
-    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * region_image_max(
-        *region, c, sign * (Ac + Bc) / ksafe))
+    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * image_max(
+        c, sign * (Ac + Bc) / ksafe))
     rho_A, rho_B, rho_beta, rho_gamma = rho
     with np.errstate(divide="ignore"):
         m = np.where(dist > 0, 1.0 / dist, np.inf)
@@ -633,4 +690,4 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
 
 __all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_P_RATIO", "MODE_ALIASES",
            "MODE_ROUNDING", "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "region_image_max",
-           "region_distance", "mode_condition"]
+           "region_distance", "cone_image_max", "cone_distance", "mode_condition"]

@@ -113,6 +113,33 @@ def test_region_image_max_against_dense_points(xl, yl, width, yr, dy, c, t):
     assert up <= vals.max() * 1.02 + 1e-6            # and attained (up to the sampling)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-2, 2), st.floats(0.01, 2), st.floats(0.01, 3), st.floats(0.01, 2),
+       st.floats(0.05, 5), st.complex_numbers(max_magnitude=4),
+       st.complex_numbers(max_magnitude=4))
+def test_cone_region_against_dense_points(xl, yl, width, yr, pb, c, t):
+    # The region of a participation cell (0, pb]: every z/p, z in the trapezoid, p <= pb.
+    from liftedilc.flexible_mode import cone_distance, cone_image_max
+
+    xr = xl + width
+    # The geometry of a mode cell: 0 below the chord's line (x_r y_l >= x_l y_r).
+    assume(xr * yl - xl * yr >= 0)
+    pts = _region_points(xl, yl, xr, yr, math.inf, 100)
+    lam = np.concatenate([np.linspace(1, 4, 150), np.geomspace(4, 1e3, 50)]) / pb
+    pts = (pts[None, :] * lam[:, None]).ravel()
+    a, b = (xl + 1j * yl) / pb, (xr + 1j * yr) / pb
+    dl = 1j if xl >= 0 else a / abs(a)
+    dr = b / abs(b) if xr >= 0 else 1j
+    A = [np.array([v]) for v in (a, b, dl, dr)]
+    dist = float(cone_distance(*A, np.array([c]))[0])
+    assert dist <= float(np.min(np.abs(pts - c))) + 1e-12
+    assume(dist > 0.05)
+    up = float(cone_image_max(*A, np.array([c]), np.array([t]))[0])
+    vals = np.abs(1 / (pts - c) - t)
+    assert vals.max() <= up * (1 + 1e-9)
+    assert up <= vals.max() * 1.05 + 1e-3          # and attained (up to the sampling)
+
+
 # -----------------------------------------------------------------------------------------
 # generic plants
 # -----------------------------------------------------------------------------------------
@@ -165,6 +192,21 @@ def test_open_loop_unstable_plant_under_digital_pd_against_a_finer_sweep():
     loops = [_unstable_loop((f, z, 0.1))[0] for f in (600.0, 600.5, 602.0, 650.0)
              for z in (0.01, 0.0105)]
     sweep = _check_sweep(res, loops, F, L, w, DT4, 2, (0, 1))
+    assert sweep <= res.upper <= 1.01 * sweep
+
+
+def test_participation_interval_reaching_zero_against_a_finer_sweep():
+    # p in [0, 0.1] on the PD-stabilized unstable plant: one cell (its region is exact),
+    # the bound close to the worst swept participation's.
+    F, qf = zero_phase_butterworth(2, 400.0, DT4)
+    L = (np.array([0.5]), 0)
+    mode = FlexibleMode((600.0, 620.0), 0.01, (0.0, 0.1))
+    res = mode_condition(_PU, _unstable_loop, qf, L, mode, dt=DT4, loop_delay=1, grid=2**16)
+    w = np.unique(np.concatenate([np.linspace(0, np.pi, 2**12),
+                                  2 * np.pi * DT4 * np.linspace(590.0, 600.0, 2**12)]))
+    loops = [_unstable_loop((f, z, p))[0] for f in (600.0, 610.0) for z in (0.01, 0.02)
+             for p in (0.001, 0.03, 0.07, 0.1)]
+    sweep = _check_sweep(res, loops, F, L, w, DT4, 2, (0,))
     assert sweep <= res.upper <= 1.01 * sweep
 
 
@@ -275,6 +317,7 @@ def test_a_loop_that_is_not_around_the_plant_is_refused():
     {"band_hz": (1300.0, 1100.0), "zeta_min": 0.005, "participation": (0.1, 0.1)},
     {"band_hz": (1100.0, 1300.0), "zeta_min": 0.0, "participation": (0.1, 0.1)},
     {"band_hz": (1100.0, 1300.0), "zeta_min": 0.005, "participation": (-0.1, 0.1)},
+    {"band_hz": (1100.0, 1300.0), "zeta_min": 0.005, "participation": (0.0, 0.0)},
     {"band_hz": (1100.0, 1300.0), "zeta_min": 0.005, "participation": (0.1, 0.1),
      "zeta_max": 0.001},
 ])
@@ -292,7 +335,8 @@ def test_eigen_frequency_response_matches_python_control():
 
 def test_scenario_mode_proof_record_and_claim():
     # The acceptance step of `liftedilc synthesize` on the shipped filter: the record in
-    # filter.json and the claim line (measured in the synthesis run: 0.976158).
+    # filter.json and the claim line (every participation 0..+10 %: 0.976179; exactly
+    # +10 %: 0.976158, as measured in the synthesis run).
     import json
     from pathlib import Path
     from types import SimpleNamespace
@@ -311,7 +355,8 @@ def test_scenario_mode_proof_record_and_claim():
     sc = SimpleNamespace(params=AMB_DEFAULT, dt=DT5, feedback=amb_feedback(AMB_DEFAULT, DT5))
     said = []
     rec = scenario_mode_proof(o, sc, design, said.append)
-    assert rec["holds"] and abs(rec["upper"] - 0.976158) < 1e-5 and not rec["refused"]
+    assert rec["holds"] and abs(rec["upper"] - 0.976179) < 1e-5 and not rec["refused"]
+    assert rec["participation"] == [0.0, 0.1]
     assert "proven over the whole band" in said[0]
     design.figures["mode_band_proof"] = rec
     assert "proves ROBUST monotonic convergence" in _mode_claim(design)[0]

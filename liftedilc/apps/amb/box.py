@@ -248,7 +248,8 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, mass: float = 1.0,
                     grid: int = MODE_GRID, cell_hz: float = MODE_CELL_HZ) -> ModeBandProof:
     """Prove ``sup_w |Q| |1 - z^-d g L| < 1`` for every mode ``f_n`` in ``band_hz``, damping
     ``>= zeta`` (a number; or ``(zeta_min, zeta_max)``), participation in ``participation``
-    (a number or an interval of one sign), every ILC delay ``0 .. ilc_delay``.
+    (a number, or an interval of one sign, 0 allowed at an end), every ILC delay ``0 ..
+    ilc_delay``.
 
     At one loop (mass, R, amplifier, loop delay, sensor gain) with the nominal controller,
     shifted as the nominal loop (a loop delay is an extra delay, as in the box's members):
@@ -319,15 +320,17 @@ def scenario_mode_proof(o, sc, design, progress) -> dict | None:
     from liftedilc.synthesis.robust_design import zero_phase_butterworth
 
     _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, design.dt)
+    # Every participation from 0 to the stated one (one cell: its region is exact).
+    part = tuple(sorted((0.0, float(o.mode_participation))))
     res = mode_band_proof(qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta,
-                          o.mode_participation, ilc_delay=o.ilc_delay, params=sc.params,
-                          dt=sc.dt, feedback=sc.feedback)
+                          part, ilc_delay=o.ilc_delay, params=sc.params, dt=sc.dt,
+                          feedback=sc.feedback)
     rec = {"band_hz": list(o.mode_band_hz), "zeta_min": o.mode_zeta,
-           "participation": o.mode_participation, "loop": "nominal",
+           "participation": list(part), "loop": "nominal",
            "holds": res.holds, "upper": res.upper, "worst": res.worst,
            "refused": list(res.refused), "seconds": res.seconds}
     progress(f"flexible mode {o.mode_band_hz[0]:g}-{o.mode_band_hz[1]:g} Hz, zeta >= "
-             f"{o.mode_zeta:g}, participation {o.mode_participation:+g}: proven over the "
+             f"{o.mode_zeta:g}, participation {part[0]:+g}..{part[1]:+g}: proven over the "
              f"whole band at the nominal loop, sup f <= {res.upper:.6g} ({res.worst})"
              if not res.refused else f"flexible mode band refused: {res.refused[0]}")
     return rec

@@ -533,7 +533,8 @@ def _mode_claim(design) -> list[str]:
     if m["refused"]:
         return [f"the flexible mode band {band} is NOT proven: {m['refused'][0]}"]
     what = (f"a flexible mode anywhere in {band}, every damping >= {m['zeta_min']:g}, "
-            f"participation {m['participation']:+g}, every ILC delay, at the nominal loop")
+            f"every participation {m['participation'][0]:+g}..{m['participation'][1]:+g}, "
+            "every ILC delay, at the nominal loop")
     if not m["holds"]:
         return [f"filter.json's mode_band_proof does NOT prove {what}: its bound is "
                 f"{m['upper']:.6g} >= 1 ({m['worst']})"]
