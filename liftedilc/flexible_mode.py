@@ -3,9 +3,10 @@ r"""A flexible mode anywhere in a band, proven: the robust condition over every 
 The plant with one flexible mode is ``P(s) M(s)``, ``M = 1 + p H``, ``H(s) = w_n^2 / (s^2 +
 2 zeta w_n s + w_n^2)``, for **every** ``f_n`` in a band, every damping ``zeta >= zeta_min``
 (up to ``zeta_max``, default infinite) and every participation ``p`` in an interval of one
-sign (:class:`FlexibleMode`). A digital unity-feedback loop closed around it (the rigid
-loop's setpoint-to-measured-output map ``T_0`` and setpoint-to-controller-output map
-``V_0``, exact) carries ILC ``u+ = Q (u + L e)``; the question is
+sign, 0 allowed at an end (:class:`FlexibleMode`). A digital unity-feedback loop closed
+around it (the rigid loop's setpoint-to-measured-output map ``T_0`` and
+setpoint-to-controller-output map ``V_0``, exact) carries ILC ``u+ = Q (u + L e)``; the
+question is
 ``sup_w |Q| |1 - z^-d g_theta L| < 1`` for every mode ``theta`` of the set, with ``g = z^r
 T`` the lifted plant (relative degree ``r``) and ``d`` the unknown ILC delay.
 
@@ -23,15 +24,17 @@ it exact algebra plus rigorous cell enclosures -- no lightly damped loop is ever
    .. math:: Q (1 - z^{r-d} L T_\theta) = A + B w, \quad A = Q (1 - z^{r-d} L),\
              B = Q z^{r-d} L S_0 .
 
-3. **A frequency cell and a mode cell give a box.** ``1/H = z = 1 - Omega^2 u + 2 j Omega v``
-   with ``u = 1/w_n^2``, ``v = zeta / w_n``: affine in ``(u, v)`` at fixed ``Omega``, so over
-   a cell of ``f_n`` (and all ``zeta >= zeta_min``) and a frequency cell of ``Omega``, ``z``
-   lies in an explicit box, and ``1/eta = z/p`` in a box ``X`` (interval division).
-4. **The supremum over the box is on its boundary.** With the slow factors frozen at the
+3. **A frequency cell and a mode cell give a region.** ``1/H = z = 1 - r^2 + 2 j zeta r``
+   (``r = Omega / w_n``): over a cell of ``f_n``, every ``zeta >= zeta_min`` and a
+   frequency cell, ``z`` lies in a convex region above a chord of the curve ``zeta =
+   zeta_min`` (:func:`_cell_bound`), and ``1/eta = z/p`` in that region scaled (one ``p``),
+   its bounding box (a cell of ``p``) or its cone (a cell ``(0, p_1]``): a region ``X``.
+4. **The supremum over the region is on its boundary.** With the slow factors frozen at the
    cell's grid point (``A_c``, ``B_c``, ``beta_c``), ``w_c = 1 - beta_c / (x + beta_c)`` is
    analytic on ``X`` (``-beta_c`` outside ``X``), so ``max |A_c + B_c w_c|`` over ``X`` is
    attained on its edges, whose images under ``x -> 1/(x + beta_c)`` are circle arcs: the
-   farthest point of an arc from a point is explicit (:func:`box_image_max`).
+   farthest point of an arc from a point is explicit (:func:`region_image_max`,
+   :func:`cone_image_max`).
 5. **The rest is first order.** The slow factors move over the cell by at most
    ``rho_A``, ``rho_B``, ``rho_beta`` (Taylor with the second-moment remainder and the l1
    tail, as :mod:`liftedilc.robust`), ``gamma`` by ``rho_gamma``: with ``Delta = rho_beta
