@@ -518,8 +518,10 @@ def _finish(image_max, distance, sign, Ac, Bc, bc, rho):
     rho_A, rho_B, rho_beta, rho_gamma = rho
     with np.errstate(divide="ignore"):
         m = np.where(dist > 0, 1.0 / dist, np.inf)
-    delta = rho_beta * m + rho_gamma * W
     with np.errstate(invalid="ignore"):
+        delta = rho_beta * m + rho_gamma * W
+        # Anything not finite (c on the region, an overflow) is no proof.
+        delta = np.where(np.isfinite(delta) & np.isfinite(phi), delta, np.inf)
         up = phi + rho_A + (rho_B + np.abs(Bc) * delta) * W / (1 - delta)
     up = np.where(delta < 1, up * (1 + MODE_ROUNDING), np.inf)
     return up, delta

@@ -305,6 +305,19 @@ def test_an_unstable_anchor_is_refused():
                        grid=2**12)
 
 
+def test_a_set_with_unstable_members_but_a_stable_anchor_is_refused():
+    # PD-stabilized unstable plant, p = 0.11: the loop is unstable with a mode at f_n <= 600
+    # Hz, stable above 625 Hz (python-control poles). The band 550-750 Hz has a stable
+    # anchor (650 Hz) and unstable members: nothing may be certified.
+    for f, stable in ((575.0, False), (650.0, True)):
+        T, _ = _unstable_loop((f, 0.01, 0.11))
+        assert (np.max(np.abs(np.linalg.eigvals(T.A))) < 1) == stable
+    mode = FlexibleMode((550.0, 750.0), 0.01, (0.11, 0.11))
+    with pytest.raises(UnstableLoopError, match="no proof that every mode"):
+        mode_condition(_PU, _unstable_loop, 1.0, ([0.5], 0), mode, dt=DT4, loop_delay=1,
+                       grid=2**14)
+
+
 def test_a_loop_that_is_not_around_the_plant_is_refused():
     mode = FlexibleMode((2000.0, 2010.0), 0.05, (0.1, 0.1))
     with pytest.raises(ParameterError, match="unity feedback"):
