@@ -1,0 +1,698 @@
+r"""A flexible mode anywhere in a band, proven: the robust condition over every mode at once.
+
+The plant with one flexible mode is ``P(s) M(s)``, ``M = 1 + p H``, ``H(s) = w_n^2 / (s^2 +
+2 zeta w_n s + w_n^2)``, for **every** ``f_n`` in a band, every damping ``zeta >= zeta_min``
+(up to ``zeta_max``, default infinite) and every participation ``p`` in an interval of one
+sign, 0 allowed at an end (:class:`FlexibleMode`). A digital unity-feedback loop closed
+around it (the rigid loop's setpoint-to-measured-output map ``T_0`` and
+setpoint-to-controller-output map ``V_0``, exact) carries ILC ``u+ = Q (u + L e)``; the
+question is
+``sup_w |Q| |1 - z^-d g_theta L| < 1`` for every mode ``theta`` of the set, with ``g = z^r
+T`` the lifted plant (relative degree ``r``) and ``d`` the unknown ILC delay.
+
+The argument (``docs/theory/parameter-boxes.md``, "A flexible mode over its band"), all of
+it exact algebra plus rigorous cell enclosures -- no lightly damped loop is ever expanded:
+
+1. **The mode is a scalar.** The ZOH sample is the alias sum ``P_d^theta(w) = sum_k
+   P(j nu_k) Z(nu_k) M(j nu_k)``, ``nu_k = (w + 2 pi k)/T``, so ``P_d^theta = P_d^0 + A_0
+   eta + eps`` with ``A_0 = P(j Omega) Z(Omega)`` (``Omega = w/T``), ``eta = p H(j Omega)``
+   and the aliases ``|eps| <= sum_{k != 0} |P Z| |p| w_max^2 / (nu_k^2 - w_max^2)``.
+2. **The loop is Moebius in it.** ``1 + L_o^theta = (1 + L_o^0)(1 + beta eta + gamma)``
+   with ``beta = V' A_0``, ``gamma = V' eps`` (``V' = z^-delay V_0``: setpoint to plant
+   input), so ``T_theta = 1 - S_0 w``, ``w = 1/(1 + beta eta + gamma)`` and
+
+   .. math:: Q (1 - z^{r-d} L T_\theta) = A + B w, \quad A = Q (1 - z^{r-d} L),\
+             B = Q z^{r-d} L S_0 .
+
+3. **A frequency cell and a mode cell give a region.** ``1/H = z = 1 - r^2 + 2 j zeta r``
+   (``r = Omega / w_n``): over a cell of ``f_n``, every ``zeta >= zeta_min`` and a
+   frequency cell, ``z`` lies in a convex region above a chord of the curve ``zeta =
+   zeta_min`` (:func:`_cell_bound`), and ``1/eta = z/p`` in that region scaled (one ``p``),
+   its bounding box (a cell of ``p``) or its cone (a cell ``(0, p_1]``): a region ``X``.
+4. **The supremum over the region is on its boundary.** With the slow factors frozen at the
+   cell's grid point (``A_c``, ``B_c``, ``beta_c``), ``w_c = 1 - beta_c / (x + beta_c)`` is
+   analytic on ``X`` (``-beta_c`` outside ``X``), so ``max |A_c + B_c w_c|`` over ``X`` is
+   attained on its edges, whose images under ``x -> 1/(x + beta_c)`` are circle arcs: the
+   farthest point of an arc from a point is explicit (:func:`region_image_max`,
+   :func:`cone_image_max`).
+5. **The rest is first order.** The slow factors move over the cell by at most
+   ``rho_A``, ``rho_B``, ``rho_beta`` (Taylor with the second-moment remainder and the l1
+   tail, as :mod:`liftedilc.robust`), ``gamma`` by ``rho_gamma``: with ``Delta = rho_beta
+   m + rho_gamma W`` (``m = 1 / dist(-beta_c, X)``, ``W = max |w_c|``),
+
+   .. math:: |A + B w| \le \max_X |A_c + B_c w_c| + \rho_A
+             + (\rho_B + |B_c| \Delta) W / (1 - \Delta) .
+
+   ``Delta < 1`` everywhere is also the proof that no mode of the set puts a closed-loop
+   pole on the unit circle (``1 + L_o^theta != 0``); with one member's loop checked
+   exactly (the anchor) and no open-loop pole on the circle (the plant's continuous poles
+   off the imaginary axis, checked; the controller's, the caller's statement), every mode
+   of the set keeps the loop stable (the closed-loop poles move continuously with
+   ``theta`` and cannot cross the circle).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from liftedilc._validate import as_int, as_positive
+from liftedilc.errors import ParameterError, UnstableLoopError
+from liftedilc.robust import _subtract
+from liftedilc.robust_factors import Factor, factor, multiply, one_minus
+from liftedilc.robust_members import _shifted
+
+#: FFT grid of the mode condition: cells of ``1/(M T)`` Hz; near a lightly damped mode the
+#: cell must be narrow against ``zeta f_n`` (the box of ``z`` widens by ``2 dOmega/Omega``
+#: in its real part): 0.38 Hz at ``T = 10 us``.
+MODE_GRID = 2**18
+
+#: Width of the ``f_n`` cells [Hz] (the box of ``z`` loses the correlation of its real and
+#: imaginary parts across a cell: at the resonance about ``df/f_n`` of the damping).
+MODE_CELL_HZ = 2.0
+
+#: Frequencies within this factor of the band (``f_a / NEAR .. f_b NEAR``) use the
+#: ``f_n`` cells; elsewhere one cell covers the band (the box is tight there: ``|Re z| >>
+#: Im z``). Either partition is a cover; this only saves time.
+MODE_NEAR = 1.5
+
+#: Largest ratio ``p_j+1 / p_j`` of a participation cell (an interval of ``p`` is split
+#: geometrically: its bounding box in ``z/p`` loses the correlation of ``p`` with ``z``).
+MODE_P_RATIO = 1.05
+
+#: Alias terms ``0 < |k| <= MODE_ALIASES`` bounded one by one (the rest by their decay).
+MODE_ALIASES = 4
+
+#: Relative allowance for the rounding of the cell arithmetic (polynomial evaluations, the
+#: arc geometry): every bound is multiplied by ``1 + MODE_ROUNDING``.
+MODE_ROUNDING = 1e-9
+
+#: Relative tolerance of the check that the given loop is the unity-feedback loop around
+#: the given plant (``T_0 = P_d z^-delay V_0`` at a few frequencies).
+LOOP_CHECK_RTOL = 1e-6
+
+
+@dataclass(frozen=True)
+class FlexibleMode:
+    """A flexible mode anywhere in ``band_hz``, damping in ``[zeta_min, zeta_max]``,
+    participation in ``participation`` (an interval of one sign, 0 at most at an end:
+    ``(0, 0.1)`` is every collocated mode up to 10 %; ``p > 0`` collocated).
+
+    The plant is ``P (1 + p w_n^2 / (s^2 + 2 zeta w_n s + w_n^2))`` for every such mode.
+
+    Examples
+    --------
+    >>> from liftedilc.flexible_mode import FlexibleMode
+    >>> FlexibleMode((1100.0, 1300.0), 0.005, (0.1, 0.1)).zeta_max
+    inf
+    """
+
+    band_hz: tuple
+    zeta_min: float
+    participation: tuple
+    zeta_max: float = math.inf
+
+    def __post_init__(self):
+        f = tuple(float(x) for x in self.band_hz)
+        if len(f) != 2 or not 0 < f[0] <= f[1] or not math.isfinite(f[1]):
+            raise ParameterError(f"band_hz must be 0 < f1 <= f2, got {self.band_hz!r}")
+        p = tuple(float(x) for x in self.participation)
+        if (len(p) != 2 or p[0] > p[1] or p[0] * p[1] < 0 or p == (0.0, 0.0)
+                or not all(map(math.isfinite, p))):
+            raise ParameterError("participation must be an interval [p1, p2] of one sign "
+                                 f"(0 at most an end), got {self.participation!r}")
+        z0 = as_positive(self.zeta_min, "zeta_min")
+        z1 = float(self.zeta_max)
+        if not z1 >= z0:
+            raise ParameterError(f"zeta_max must be >= zeta_min {z0:g}, got {z1!r}")
+        object.__setattr__(self, "band_hz", f)
+        object.__setattr__(self, "participation", p)
+        object.__setattr__(self, "zeta_min", z0)
+        object.__setattr__(self, "zeta_max", z1)
+
+    @property
+    def centre(self) -> tuple:
+        """``(f_n, zeta_min, p)`` at the band's and the participation's centres: the least
+        damped mode there (the stability anchor of :func:`mode_condition`)."""
+        return (0.5 * sum(self.band_hz), self.zeta_min, 0.5 * sum(self.participation))
+
+    def record(self) -> dict:
+        return {"type": "flexible_mode", "band_hz": list(self.band_hz),
+                "zeta_min": self.zeta_min,
+                "zeta_max": None if math.isinf(self.zeta_max) else self.zeta_max,
+                "participation": list(self.participation)}
+
+
+# -----------------------------------------------------------------------------------------
+# geometry: the largest distance over the image of a box under x -> 1/(x - c)
+# -----------------------------------------------------------------------------------------
+def _edge_max(s1: np.ndarray, s2: np.ndarray, ray: np.ndarray, t: np.ndarray,
+              raydir=1j) -> np.ndarray:
+    """``max |1/s - t|`` over the segment ``[s1, s2]`` (or the ray ``s1 + raydir [0, inf)``
+    where ``ray``), which does not contain 0.
+
+    The line ``Re(s conj(n)) = d`` (``n`` a unit normal, ``d > 0``) maps to the circle
+    through 0 of centre ``conj(n)/(2d)``, radius ``1/(2d)``; the farthest point of the full
+    circle from ``t`` is on the arc iff its preimage lies on the segment (checked with a
+    tolerance that favours the larger value), else an end is the farthest.
+    """
+    direction = np.where(ray, raydir, s2 - s1)
+    n = -1j * direction / np.abs(direction)
+    d = (s1 * np.conj(n)).real
+    n = np.where(d < 0, -n, n)
+    d = np.abs(d)
+    e1 = np.abs(1.0 / s1 - t)
+    e2 = np.where(ray, np.abs(t), np.abs(1.0 / np.where(ray, 1.0, s2) - t))
+    ends = np.maximum(e1, e2)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        c = np.conj(n) / (2 * d)
+        R = 1 / (2 * d)
+        gap = c - t
+        dist = np.abs(gap)
+        far = c + R * np.where(dist > 0, gap / dist, 1.0)
+        full = dist + R
+        pre = 1.0 / far                      # the preimage of the farthest point
+        lam = ((pre - s1) * np.conj(direction)).real / np.abs(direction) ** 2
+    tol = 1e-9
+    # A bounded segment holds no preimage beyond its ends (rounding can put the preimage
+    # of the image point 0, x = inf, anywhere on the line).
+    near = np.abs(pre) <= 2 * (np.abs(s1) + np.abs(np.where(ray, s1, s2))) + 1e-300
+    on = np.where(ray, lam >= -tol, (lam >= -tol) & (lam <= 1 + tol) & near)
+    on |= ray & (np.abs(far) <= 1e-300)
+    on &= np.isfinite(full)
+    return np.where(on & (d > 0), np.maximum(full, ends), ends)
+
+
+def region_image_max(xl, yl, xr, yr, yt, c, t) -> np.ndarray:
+    r"""``max |1/(x - c) - t|`` over the convex region ``R`` above the chord from ``xl + j
+    yl`` to ``xr + j yr`` (``xl <= xr``), between the verticals ``Re x = xl``, ``Re x = xr``
+    and below ``Im x = yt`` (``yt`` may be ``inf``), elementwise; ``c`` must lie outside.
+
+    ``1/(x - c)`` is analytic on ``R``, so the maximum is on its edges (and at ``x = inf``,
+    the image 0, when ``yt = inf``), each mapped to a circle arc (:func:`_edge_max`). A box
+    is the case ``yl = yr``.
+
+    Examples
+    --------
+    The unit square ``[1, 2] x [0, 1]``, ``c = 0``: ``1/x`` is largest in modulus at ``x =
+    1``.
+
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import region_image_max
+    >>> v = [np.array([x]) for x in (1.0, 0.0, 2.0, 0.0, 1.0, 0.0, 0.0)]
+    >>> float(region_image_max(*v)[0])
+    1.0
+    """
+    xl, yl, xr, yr, yt, c, t = np.broadcast_arrays(*(np.asarray(v) for v in (
+        xl, yl, xr, yr, yt, c, t)))
+    open_top = np.isinf(yt)
+    ytf = np.where(open_top, np.maximum(yl, yr), yt)
+    bl, br = xl + 1j * yl - c, xr + 1j * yr - c
+    tl, tr = xl + 1j * ytf - c, xr + 1j * ytf - c
+    no = np.zeros(bl.shape, dtype=bool)
+    out = _edge_max(bl, br, no, t)
+    out = np.maximum(out, _edge_max(bl, tl, open_top, t))
+    out = np.maximum(out, _edge_max(br, tr, open_top, t))
+    top = _edge_max(tl, tr, no, t)
+    return np.where(open_top, out, np.maximum(out, top))
+
+
+def _segment_distance(s1, s2, ray, c, raydir=1j):
+    """Distance from ``c`` to the segment ``[s1, s2]`` (or the ray ``s1 + raydir [0, inf)``)."""
+    direction = np.where(ray, raydir, s2 - s1)
+    n2 = np.abs(direction) ** 2
+    lam = np.where(n2 > 0, ((c - s1) * np.conj(direction)).real / np.where(n2 > 0, n2, 1.0),
+                   0.0)
+    lam = np.where(ray, np.maximum(lam, 0.0), np.clip(lam, 0.0, 1.0))
+    return np.abs(c - (s1 + lam * direction))
+
+
+def region_distance(xl, yl, xr, yr, yt, c) -> np.ndarray:
+    """Distance from ``c`` to the region of :func:`region_image_max` (0 inside)."""
+    open_top = np.isinf(yt)
+    ytf = np.where(open_top, np.maximum(yl, yr), yt)
+    bl, br = xl + 1j * yl, xr + 1j * yr
+    tl, tr = xl + 1j * ytf, xr + 1j * ytf
+    no = np.zeros(np.shape(bl), dtype=bool)
+    d = np.minimum(_segment_distance(bl, br, no, c), np.minimum(
+        _segment_distance(bl, tl, open_top, c), _segment_distance(br, tr, open_top, c)))
+    d = np.where(open_top, d, np.minimum(d, _segment_distance(tl, tr, no, c)))
+    width = xr - xl
+    with np.errstate(divide="ignore", invalid="ignore"):
+        chord = np.where(width > 0, yl + (c.real - xl) * (yr - yl) / width, np.minimum(yl, yr))
+    inside = (c.real >= xl) & (c.real <= xr) & (c.imag >= chord) & (c.imag <= yt)
+    return np.where(inside, 0.0, d)
+
+
+def _cross(a, b):
+    return (np.conj(a) * b).imag
+
+
+def cone_image_max(a, b, dl, dr, c, t) -> np.ndarray:
+    """``max |1/(x - c) - t|`` over the convex region above the segment ``[a, b]``, bounded
+    by the rays ``a + dl [0, inf)`` and ``b + dr [0, inf)`` (and ``x = inf``), elementwise.
+
+    The region of a participation cell reaching 0 (:func:`_cell_bound`).
+    """
+    yes = np.ones(np.shape(a), dtype=bool)
+    out = _edge_max(a - c, b - c, ~yes, t)
+    out = np.maximum(out, _edge_max(a - c, a - c, yes, t, dl))
+    return np.maximum(out, _edge_max(b - c, b - c, yes, t, dr))
+
+
+def cone_distance(a, b, dl, dr, c) -> np.ndarray:
+    """Distance from ``c`` to the region of :func:`cone_image_max` (0 inside)."""
+    yes = np.ones(np.shape(a), dtype=bool)
+    d = np.minimum(_segment_distance(a, b, ~yes, c), np.minimum(
+        _segment_distance(a, a, yes, c, dl), _segment_distance(b, b, yes, c, dr)))
+    # Inside: left of a -> b, right of the left ray (outward), left of the right ray.
+    inside = ((_cross(b - a, c - a) >= 0) & (_cross(dl, c - a) <= 0)
+              & (_cross(dr, c - b) >= 0))
+    return np.where(inside, 0.0, d)
+
+
+# -----------------------------------------------------------------------------------------
+# the continuous plant on frequency intervals
+# -----------------------------------------------------------------------------------------
+def _rational(plant) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(plant, tuple) and len(plant) == 2:
+        num, den = (np.atleast_1d(np.asarray(x, float)) for x in plant)
+    else:
+        tf = ct.tf(plant)
+        if tf.ninputs != 1 or tf.noutputs != 1 or not tf.isctime(strict=True):
+            raise ParameterError("the plant must be a continuous SISO system (or (num, den))")
+        num, den = (np.asarray(x, float) for x in (tf.num[0][0], tf.den[0][0]))
+    num = np.trim_zeros(num, "f")
+    den = np.trim_zeros(den, "f")
+    if num.size == 0 or den.size <= num.size:
+        raise ParameterError("the plant must be strictly proper (deg num < deg den)")
+    poles = np.roots(den)
+    if poles.size and np.min(np.abs(poles.real)) <= 1e-12 * max(1.0, np.max(np.abs(poles))):
+        raise ParameterError("the plant has a pole on the imaginary axis: the alias sum and "
+                             "the stability argument need none")
+    return num, den
+
+
+def _interval_bounds(num, den, nu_lo, nu_hi):
+    """Over ``nu in [nu_lo, nu_hi]``: ``|N(j nu)|`` up, ``|D(j nu)|`` low, ``|N'|``, ``|D'|``
+    up (coefficient sums times the interval's largest ``|nu|``), and the centre values."""
+    mid, hw = 0.5 * (nu_lo + nu_hi), 0.5 * (nu_hi - nu_lo)
+    numax = np.maximum(np.abs(nu_lo), np.abs(nu_hi))
+    an, ad = np.abs(num), np.abs(den)
+    dn1 = np.polyval(np.polyder(an), numax) if an.size > 1 else np.zeros_like(numax)
+    dd1 = np.polyval(np.polyder(ad), numax)
+    n_c, d_c = np.polyval(num, 1j * mid), np.polyval(den, 1j * mid)
+    rn, rd = 1e-12 * np.polyval(an, numax), 1e-12 * np.polyval(ad, numax)
+    n_up = np.abs(n_c) + hw * dn1 + rn
+    d_low = np.abs(d_c) - hw * dd1 - rd
+    return n_up, d_low, dn1, dd1, n_c / d_c
+
+
+def _zoh_up(nu_lo, nu_hi, dt):
+    """``|Z(nu)| = |1 - e^{-j nu T}| / |nu T| <= min(1, 2 / (|nu|_min T))``."""
+    numin = np.where(nu_lo * nu_hi <= 0, 0.0, np.minimum(np.abs(nu_lo), np.abs(nu_hi)))
+    return np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
+
+
+def _a0_cells(num, den, w_c, h, dt):
+    """``A_0 = P(j Omega) Z`` at the grid points and its largest change over each cell."""
+    om = w_c / dt
+    hw = h / dt
+    n_up, d_low, dn1, dd1, _ = _interval_bounds(num, den, om - hw, om + hw)
+    if np.any(d_low <= 0):
+        raise ParameterError("the plant's denominator is not bounded away from 0 on a "
+                             "frequency cell: raise the grid")
+    z = np.where(w_c == 0, 1.0, (1 - np.exp(-1j * w_c)) / np.where(w_c == 0, 1.0, 1j * w_c))
+    a0 = np.polyval(num, 1j * om) / np.polyval(den, 1j * om) * z
+    dP = dn1 / d_low + n_up * dd1 / d_low**2
+    # |dZ/dw| <= 1/2 (Z = int_0^1 e^{-j w t} dt), |Z| <= 1.
+    rho = hw * dP + (h / 2) * n_up / d_low
+    return a0, rho * (1 + MODE_ROUNDING) + 1e-12 * np.abs(a0)
+
+
+def _alias_eps(num, den, w_lo, w_hi, dt, p_abs: float, w_max: float, K: int):
+    """``|eps| <= sum_{k != 0} sup |P(j nu_k) Z| |p| w_max^2 / (nu_k^2 - w_max^2)``."""
+    from liftedilc.parameter_box import _alias_tail
+
+    out = np.zeros(w_lo.size)
+    for k in [j for j in range(-K, K + 1) if j]:
+        a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
+        numin = np.minimum(np.abs(a_lo), np.abs(a_hi))
+        n_up, d_low, *_ = _interval_bounds(num, den, a_lo, a_hi)
+        if np.any(d_low <= 0) or np.any(numin <= w_max):
+            raise ParameterError("alias bound: the mode band reaches the sampling frequency")
+        out += n_up / d_low * _zoh_up(a_lo, a_hi, dt) * p_abs * w_max**2 / (numin**2
+                                                                            - w_max**2)
+    nuK = (2 * K + 1) * math.pi / dt
+    an, ad = np.abs(num), np.abs(den)
+    tail = _alias_tail(an, ad, float(abs(den[0])), dt, K)
+    return (out + tail * p_abs * w_max**2 / (nuK**2 - w_max**2)) * (1 + MODE_ROUNDING)
+
+
+# -----------------------------------------------------------------------------------------
+# slow factors on the grid: centre values and their change over a cell
+# -----------------------------------------------------------------------------------------
+def _centre_radius(f: Factor, M: int) -> tuple[np.ndarray, np.ndarray]:
+    """Values at ``w_i`` (of the kept taps) and ``rho >= |f(w) - v_i|`` on ``|w - w_i| <= h``:
+    ``h |p'| + h^2/2 sum k^2 |c_k| + tail + FFT rounding``."""
+    h = math.pi / M
+    v, d = f.spectra(M)
+    rnd = f.rounding(M)
+    drnd = rnd * max(float(np.max(np.abs(f.offsets))), 1.0)
+    rho = h * np.abs(d) + 0.5 * h * h * f.moment2 + f.tail + rnd + h * drnd
+    return v, rho
+
+
+@dataclass(frozen=True)
+class ModeCondition:
+    """The condition over every mode of a :class:`FlexibleMode` set at one loop.
+
+    ``upper`` bounds ``sup_w |Q| |1 - z^-d g_theta L|`` over every mode of the set, every
+    frequency and every ILC delay ``d``; ``holds``: ``upper < 1``. ``omega_peak``
+    (rad/sample), ``delay`` and ``mode_cell`` (``f_n`` interval [Hz]) locate it;
+    ``stability_margin`` is ``1 - sup Delta`` (> 0: every mode keeps the loop stable).
+    """
+
+    upper: float
+    omega_peak: float
+    delay: int
+    mode_cell: tuple
+    stability_margin: float
+    grid: int
+    cells: int
+    seconds: float
+    label: str = ""
+    #: Per FFT cell ``|w - w_i| <= pi/grid`` (``i = 0 .. grid/2``): the bound over the cell,
+    #: every mode and every ILC delay.
+    cell_upper: np.ndarray | None = None
+
+    @property
+    def holds(self) -> bool:
+        return bool(self.upper < 1.0)
+
+    def to_dict(self) -> dict:
+        return {"holds": self.holds, "upper": self.upper, "omega_peak": self.omega_peak,
+                "delay": self.delay, "mode_cell_hz": list(self.mode_cell),
+                "stability_margin": self.stability_margin, "grid": self.grid,
+                "cells": self.cells, "seconds": self.seconds, "label": self.label}
+
+
+def _check_loop(num, den, T0, V0, loop_delay: int, dt: float) -> None:
+    """``T_0 = P_d z^-delay V_0`` (a unity-feedback loop around this plant) at a few
+    frequencies: a wiring check (wrong delay placement, another plant), not the proof."""
+    Pd = ct.c2d(ct.ss(ct.tf(num, den)), dt, "zoh")
+    w = np.array([0.003, 0.03, 0.3, 1.0, 2.5])
+    p, t, v = (ct.frequency_response(s, w / dt).complex.ravel() for s in (Pd, T0, V0))
+    err = np.abs(t - p * np.exp(-1j * w * loop_delay) * v)
+    if np.any(err > LOOP_CHECK_RTOL * np.maximum(np.abs(t), 1e-3 * np.max(np.abs(t)))):
+        i = int(np.argmax(err))
+        raise ParameterError(
+            f"the loop is not unity feedback around this plant with {loop_delay} sample(s) "
+            f"of loop delay: |T_0 - P_d z^-d V_0| = {err[i]:.3g} at w = {w[i]:g} rad/sample")
+
+
+def _anchor(loop_at: Callable, mode: FlexibleMode) -> None:
+    """One member of the set, checked exactly: its loop must be stable."""
+    T, _ = loop_at(mode.centre)
+    A = np.asarray(ct.ss(T).A)
+    rho = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    if not rho < 1.0:
+        raise UnstableLoopError(f"the loop with the mode {mode.centre} is unstable (pole "
+                                f"radius {rho:.6g}): nothing is certified")
+
+
+def _mode_boxes(mode: FlexibleMode, cell_hz: float):
+    """``(f_lo, f_hi, u_lo, u_hi, v_lo, v_hi)`` of the ``f_n`` cells: ``u = 1/w_n^2``,
+    ``v = zeta/w_n`` over the cell and every damping of the set."""
+    f0, f1 = mode.band_hz
+    n = max(1, int(math.ceil((f1 - f0) / as_positive(cell_hz, "cell_hz") - 1e-9)))
+    fe = np.linspace(f0, f1, n + 1)
+    out = []
+    for a, b in zip(fe[:-1], fe[1:], strict=True):
+        wa, wb = 2 * math.pi * a, 2 * math.pi * b
+        out.append((a, b, 1 / wb**2, 1 / wa**2, mode.zeta_min / wb, mode.zeta_max / wa))
+    return out
+
+
+def _p_cells(mode: FlexibleMode, ratio: float) -> list:
+    """Geometric cells ``[p_j, p_j+1]`` of ``|p|`` with ``p_j+1 / p_j <= ratio``."""
+    pa, pb = sorted(abs(x) for x in mode.participation)
+    if pa == 0:
+        return [(0.0, pb)]        # one cell: its region is exact (:func:`_cell_bound`)
+    n = max(1, int(math.ceil(math.log(pb / pa) / math.log(ratio) - 1e-9)))
+    e = np.geomspace(pa, pb, n + 1)
+    e[0], e[-1] = pa, pb
+    return list(zip(e[:-1], e[1:], strict=True))
+
+
+def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
+    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``.
+
+    ``z = 1 - r^2 + 2 j zeta r`` with ``r = Omega / w_n`` in ``[r_lo, r_hi]`` (the frequency
+    cell over the ``f_n`` cell) and ``zeta >= zeta_min``: every such ``z`` lies above the
+    chord from ``z(r_hi)`` to ``z(r_lo)`` at ``zeta_min`` (``Im z = 2 zeta_min sqrt(1 - Re
+    z)`` is concave in ``Re z``), between the verticals through its ends and below ``2
+    zeta_max r_hi``. ``1/eta = z/p``: for one ``p`` that region scaled by ``1/p``; for a
+    cell of ``|p|`` (``pcell``) its bounding box.
+    """
+    _, _, u0, u1, v0, v1 = box
+    w_a, w_b = 1 / math.sqrt(u1), 1 / math.sqrt(u0)
+    r_lo, r_hi = Om_lo / w_b, Om_hi / w_a
+    z0 = mode.zeta_min
+    xl, xr = 1 - r_hi**2, 1 - r_lo**2
+    yl, yr = 2 * z0 * r_hi, 2 * z0 * r_lo
+    yt = np.full(Om_hi.shape, np.inf) if math.isinf(v1) else 2 * mode.zeta_max * r_hi
+    pa, pb = pcell
+    sign = 1.0 if max(mode.participation) > 0 else -1.0
+    if pa == 0:
+        return _cone_bound(xl, yl, xr, yr, pb, sign, Ac, Bc, bc, rho)
+    if pa == pb:
+        xl, xr, yl, yr, yt = xl / pa, xr / pa, yl / pa, yr / pa, yt / pa
+    else:
+        # Interval division (y >= 0): the bounding box of z/|p| over the interval.
+        ya = np.minimum(yl, yr) / pb
+        xl, xr = np.where(xl >= 0, xl / pb, xl / pa), np.where(xr >= 0, xr / pa, xr / pb)
+        yl = yr = ya
+        yt = yt / pa
+    region = (xl, yl, xr, yr, yt)
+    return _finish(lambda c, t: region_image_max(*region, c, t),
+                   lambda c: region_distance(*region, c), sign, Ac, Bc, bc, rho)
+
+
+def _cone_bound(xl, yl, xr, yr, pb, sign, Ac, Bc, bc, rho):
+    """A participation cell ``(0, pb]``: ``z/p`` for every ``p`` of it is exactly the union
+    of the region scaled by ``lambda >= 1/pb``, which lies above the scaled chord (0 is below
+    the chord's line: ``x_r y_l - x_l y_r = 2 zeta (r_hi - r_lo)(1 + r_hi r_lo) >= 0``) and
+    between the rays from its ends along the region's extreme directions (vertical, or
+    through the chord's end when it lies on the far side of the imaginary axis)."""
+    a, b = (xl + 1j * yl) / pb, (xr + 1j * yr) / pb
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dl = np.where(xl >= 0, 1j, a / np.abs(a))
+        dr = np.where(xr >= 0, b / np.abs(b), 1j)
+    if np.any(xr * yl - xl * yr < 0):     # never for a mode cell (the identity above)
+        raise ParameterError("participation cell reaching 0: the chord's line passes "
+                             "above 0 (rounding?): split the participation interval")
+    return _finish(lambda c, t: cone_image_max(a, b, dl, dr, c, t),
+                   lambda c: cone_distance(a, b, dl, dr, c), sign, Ac, Bc, bc, rho)
+
+
+def _finish(image_max, distance, sign, Ac, Bc, bc, rho):
+    """``Phi``, ``W``, ``m`` over a region of ``x' = sign/eta`` and the cell's bound."""
+    # 1/eta = sign x' (x' in the region); 1/(1/eta + beta) = sign / (x' - c), c = -sign beta.
+    c = -sign * bc
+    dist = distance(c)
+    small = np.abs(bc) < 1e-300
+    bsafe = np.where(small, 1.0, bc)
+    # W = max |w_c| = |beta| max |tau - 1/beta|, tau = 1/(1/eta + beta) = sign/(x' - c).
+    W = np.where(small, 1.0, np.abs(bc) * image_max(c, sign / bsafe))
+    kb = Bc * bc
+    ksmall = np.abs(kb) < 1e-300
+    ksafe = np.where(ksmall, 1.0, kb)
+    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * image_max(
+        c, sign * (Ac + Bc) / ksafe))
+    rho_A, rho_B, rho_beta, rho_gamma = rho
+    with np.errstate(divide="ignore"):
+        m = np.where(dist > 0, 1.0 / dist, np.inf)
+    with np.errstate(invalid="ignore"):
+        delta = rho_beta * m + rho_gamma * W
+        # Anything not finite (c on the region, an overflow) is no proof.
+        delta = np.where(np.isfinite(delta) & np.isfinite(phi), delta, np.inf)
+        up = phi + rho_A + (rho_B + np.abs(Bc) * delta) * W / (1 - delta)
+    up = np.where(delta < 1, up * (1 + MODE_ROUNDING), np.inf)
+    return up, delta
+
+
+def _over_cells(whole, boxes, pcells, near, mode, Om, cen, rho):
+    """Per frequency cell: the bound over every mode (the ``f_n`` cells where ``near``,
+    one cell elsewhere), ``Delta``, and the index of the limiting ``f_n`` cell (-1: whole)."""
+    (Om_lo, Om_hi), (A_c, B_c, beta_c) = Om, cen
+    rho_A, rho_B, rho_beta, rho_gamma = rho
+    up, delta = np.full(Om_lo.size, -math.inf), np.zeros(Om_lo.size)
+    for pc in pcells:
+        u_j, d_j = _cell_bound(whole, pc, mode, Om_lo, Om_hi, A_c, B_c, beta_c, rho)
+        up, delta = np.maximum(up, u_j), np.maximum(delta, d_j)
+    cell_of = np.full(Om_lo.size, -1)
+    idx = np.flatnonzero(near)
+    sub = (rho_A[idx], rho_B[idx], rho_beta[idx], rho_gamma[idx])
+    up[idx], delta[idx] = -math.inf, 0.0
+    for j, box in enumerate(boxes):
+        for pc in pcells:
+            u_j, d_j = _cell_bound(box, pc, mode, Om_lo[idx], Om_hi[idx], A_c[idx],
+                                   B_c[idx], beta_c[idx], sub)
+            better = u_j > up[idx]
+            up[idx] = np.maximum(up[idx], u_j)
+            cell_of[idx[better]] = j
+            delta[idx] = np.maximum(delta[idx], d_j)
+    return up, delta, cell_of
+
+
+def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: float,
+                   loop_delay: int = 0, ilc_delay: int = 0, grid: int = MODE_GRID,
+                   cell_hz: float = MODE_CELL_HZ, p_ratio: float = MODE_P_RATIO,
+                   aliases: int = MODE_ALIASES, shift: int | None = None,
+                   label: str = "") -> ModeCondition:
+    r"""Bound ``sup_w |Q| |1 - z^-d g_theta L|`` over **every** mode of ``mode`` (module docs).
+
+    Parameters
+    ----------
+    plant : continuous SISO system or ``(num, den)``
+        The rigid plant from the held (ZOH) input to the measured output, strictly proper,
+        no pole on the imaginary axis (open-loop unstable is fine).
+    loop_at : callable
+        ``loop_at(None)``: the rigid loop ``(T_0, V_0)`` (discrete, exact, stable): setpoint
+        to measured output and setpoint to controller output of the unity-feedback loop
+        ``v = K (rho - y)``, the plant input being ``z^-loop_delay v``. ``loop_at((f_n,
+        zeta, p))``: the exact loop with that mode (only the set's centre is asked for: the
+        stability anchor). The controller must have no pole on the unit circle.
+    Q, L :
+        As :func:`~liftedilc.robust.robust_condition` takes them (``Q`` a number, FIR or
+        stable system; ``L`` FIR ``(taps, lead)``).
+    mode : FlexibleMode
+    dt : float
+        Sample time [s].
+    loop_delay : int
+        Samples between the controller output and the plant input.
+    ilc_delay : int
+        Unknown ILC input delay ``0 .. ilc_delay`` samples (every one checked).
+    shift : int, optional
+        The lifted plant's shift ``r`` (``g = z^r T``). Default: the rigid loop's relative
+        degree, as :func:`~liftedilc.robust.robust_condition` shifts a nominal plant; a loop
+        that is a *member* of a larger model keeps the nominal plant's shift (its extra
+        delay stays), so pass that.
+    grid, cell_hz, p_ratio, aliases
+        FFT grid (doubled until it holds every factor's taps), ``f_n`` cell width [Hz],
+        largest ratio of a participation cell's ends (an interval of ``p`` is split
+        geometrically) and alias terms bounded one by one.
+
+    Returns
+    -------
+    ModeCondition
+
+    Raises
+    ------
+    UnstableLoopError
+        When the anchor loop is unstable, or ``Delta >= 1`` somewhere: no proof that every
+        mode keeps the loop stable (the frequency and ``f_n`` cell are named).
+    ParameterError
+        When the loop is not unity feedback around ``plant`` (checked at a few frequencies),
+        the plant is not strictly proper or has an imaginary-axis pole.
+
+    Examples
+    --------
+    ``P = w_0/(s + w_0)`` under unity feedback with gain 2, a mode anywhere in 2.0-2.2 kHz
+    (``zeta >= 0.05``, ``p = 0.1``), P-type ``L = 0.3``: the condition fails, and the bound
+    is tight (exact loops swept over 21 x 6 modes on 49 000 frequencies reach 1.0547 at
+    ``f_n = 2`` kHz, ``zeta = 0.05``, near 200 Hz):
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.flexible_mode import FlexibleMode, mode_condition
+    >>> w0, dt = 2 * np.pi * 300.0, 1e-5
+    >>> def loop_at(m):
+    ...     P = ct.tf([w0], [1, w0])
+    ...     if m is not None:
+    ...         wn = 2 * np.pi * m[0]
+    ...         P = P * ct.tf([1, 2 * m[1] * wn, (1 + m[2]) * wn**2],
+    ...                       [1, 2 * m[1] * wn, wn**2])
+    ...     Pd = ct.c2d(ct.ss(P), dt)
+    ...     return ct.feedback(2 * Pd, 1), ct.feedback(2, Pd)
+    >>> res = mode_condition(ct.tf([w0], [1, w0]), loop_at, 1.0, ([0.3], 0),
+    ...                      FlexibleMode((2000.0, 2200.0), 0.05, (0.1, 0.1)), dt=dt,
+    ...                      grid=2**14)
+    >>> res.holds, round(res.upper, 3), res.mode_cell
+    (False, 1.055, (2002.0, 2004.0))
+    """
+    t0 = time.perf_counter()
+    dt = as_positive(dt, "dt")
+    loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
+    ilc_delay = as_int(ilc_delay, "ilc_delay", minimum=0)
+    M = as_int(grid, "grid", minimum=16)
+    if M & (M - 1):
+        raise ParameterError(f"grid must be a power of two, got {M}")
+    if not isinstance(mode, FlexibleMode):
+        raise ParameterError(f"mode must be a FlexibleMode, got {type(mode).__name__}")
+    num, den = _rational(plant)
+    w_max = 2 * math.pi * mode.band_hz[1]
+    if w_max * dt >= math.pi / 2:
+        raise ParameterError(f"the mode band {mode.band_hz} Hz reaches a quarter of the "
+                             "sampling frequency: the alias bound needs it well below")
+    T0, V0 = loop_at(None)
+    _check_loop(num, den, T0, V0, loop_delay, dt)
+    _anchor(loop_at, mode)
+    r = _shifted(T0, None, dt)[1] if shift is None else as_int(shift, "shift", minimum=0)
+    tf, vf = factor(T0), factor(V0).delayed(loop_delay)
+    S0 = one_minus(tf)
+    qf, lf = factor(Q, dt=dt), factor(L, dt=dt)
+    # The grid holds every factor's taps (a longer impulse response asks a finer grid).
+    n = max(x.c.size for x in (tf, vf, qf, lf)) + qf.c.size + lf.c.size + r + ilc_delay
+    while M < n:
+        M *= 2
+    h = math.pi / M
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    w_lo, w_hi = np.maximum(om - h, 0.0), np.minimum(om + h, math.pi)
+    a0, rho_a0 = _a0_cells(num, den, om, h, dt)
+    eps = _alias_eps(num, den, w_lo, w_hi, dt, max(abs(x) for x in mode.participation),
+                     w_max, as_int(aliases, "aliases", minimum=1))
+    v_c, rho_v = _centre_radius(vf, M)
+    beta_c = v_c * a0
+    rho_beta = np.abs(v_c) * rho_a0 + rho_v * (np.abs(a0) + rho_a0)
+    rho_gamma = (np.abs(v_c) + rho_v) * eps
+    Om_lo, Om_hi = w_lo / dt, w_hi / dt
+    near = (Om_hi >= 2 * math.pi * mode.band_hz[0] / MODE_NEAR) & (
+        Om_lo <= w_max * MODE_NEAR)
+    boxes = _mode_boxes(mode, cell_hz)
+    pcells = _p_cells(mode, as_positive(p_ratio, "p_ratio"))
+    whole = (mode.band_hz[0], mode.band_hz[1], boxes[-1][2], boxes[0][3], boxes[-1][4],
+             boxes[0][5])
+    best = (-math.inf, 0.0, 0, mode.band_hz)
+    dmax, total = 0.0, np.full(om.size, -math.inf)
+    for d in range(ilc_delay + 1):
+        lr = Factor(lf.c, lf.lead + r, lf.tail).delayed(d)       # z^(r - d) L
+        qc = multiply(qf, lr)
+        (A_c, rho_A), (B_c, rho_B) = (_centre_radius(x, M) for x in (_subtract(qf, qc),
+                                                                      multiply(qc, S0)))
+        rho = (rho_A, rho_B, rho_beta, rho_gamma)
+        up, delta, cell_of = _over_cells(whole, boxes, pcells, near, mode, (Om_lo, Om_hi),
+                                         (A_c, B_c, beta_c), rho)
+        if np.any(delta >= 1):
+            i = int(np.argmax(delta))
+            raise UnstableLoopError(
+                f"{label or 'mode set'}: no proof that every mode of {mode.band_hz} Hz keeps "
+                f"the loop stable (Delta reaches {delta[i]:.4g} near "
+                f"{om[i] / (2 * math.pi * dt):.6g} Hz, ILC delay {d}): 1 + L_o may vanish")
+        i = int(np.argmax(up))
+        dmax, total = max(dmax, float(delta.max())), np.maximum(total, up)
+        if up[i] > best[0]:
+            cell = whole if cell_of[i] < 0 else boxes[cell_of[i]]
+            best = (float(up[i]), float(om[i]), d, (float(cell[0]), float(cell[1])))
+    return ModeCondition(best[0], best[1], best[2], best[3], 1.0 - dmax, M, len(boxes),
+                         time.perf_counter() - t0, label, total)
+
+
+__all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_P_RATIO", "MODE_ALIASES",
+           "MODE_ROUNDING", "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "region_image_max",
+           "region_distance", "cone_image_max", "cone_distance", "mode_condition"]
