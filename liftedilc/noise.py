@@ -15,6 +15,10 @@ actuator signal through the feedback loop, which also reacts to the noise of the
 trial) then has covariance ``M_u X M_u^T + sigma^2 M_n M_n^T``, because ``u_k`` depends only
 on the noise of earlier trials.
 
+The sum ``X = sum_k T_u^k (sigma^2 B B^T) T_u^kT`` is formed by doubling (``2^j`` terms
+after ``j`` steps of three dense products) with a rigorous bound on the truncated tail,
+which also proves ``rho(T_u) < 1``; scipy's solver is the fallback near the unit circle.
+
 Cross-check for long trials: per frequency the stationary input spectrum is
 ``sigma^2 |Q L S|^2 / (1 - |T_u|^2)``; its mean over ``[0, pi]`` approaches ``trace(X)/N``
 as the window grows (:func:`frequency_noise_rms`).
@@ -33,6 +37,14 @@ from liftedilc.operators.base import as_operator
 
 #: Relative residual of the Lyapunov solution accepted as exact.
 LYAPUNOV_RTOL = 1e-8
+
+#: Relative truncation error at which the doubling sum ``X = sum_k T^k C T^kT`` stops
+#: (bounded by ``a^2 / (1 - a^2)``, ``a = ||T^(2^j)||_F``: a rigorous tail bound).
+DOUBLING_RTOL = 1e-14
+
+#: Doublings tried before falling back to scipy's solver (``2^24`` trials summed: a map
+#: whose powers have not decayed by then is within ~1e-6 of the unit circle).
+MAX_DOUBLINGS = 24
 
 #: Default limit of the trial-stationary rms of the applied actuator signal used as a
 #: design constraint when a scenario gives none (V for the bearing's amplifier).
@@ -139,13 +151,16 @@ def stationary_noise(Tu, B, sigma: float, *, outputs: dict | None = None) -> Noi
     if A.shape != (n, n) or Bm.shape[0] != n:
         raise DimensionError(f"Tu must be square and B must have {n} rows, got Tu {A.shape}, "
                              f"B {Bm.shape}")
-    rho = float(np.max(np.abs(np.linalg.eigvals(A)))) if n else 0.0
-    if not rho < 1.0:
-        raise NumericalError(f"the input-space map has spectral radius {rho:.6g} >= 1: "
-                             "measurement noise accumulates from trial to trial without bound "
-                             "(no stationary covariance)")
     C = sigma**2 * (Bm @ Bm.T)
-    X = sla.solve_discrete_lyapunov(A, C)
+    X = _doubling(A, C) if n else C
+    if X is None:
+        # The powers of T_u did not decay: decide by the spectrum, then scipy's solver.
+        rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+        if not rho < 1.0:
+            raise NumericalError(f"the input-space map has spectral radius {rho:.6g} >= 1: "
+                                 "measurement noise accumulates from trial to trial without "
+                                 "bound (no stationary covariance)")
+        X = sla.solve_discrete_lyapunov(A, C)
     X = 0.5 * (X + X.T)
     res = np.linalg.norm(A @ X @ A.T + C - X) / max(np.linalg.norm(X), 1e-300)
     if res > LYAPUNOV_RTOL:
@@ -155,13 +170,37 @@ def stationary_noise(Tu, B, sigma: float, *, outputs: dict | None = None) -> Noi
     peak = {"input": float(np.sqrt(max(np.max(np.diag(X)), 0.0)))}
     for name, (Mu, Mn) in (outputs or {}).items():
         Mu = _dense(Mu, f"outputs[{name!r}] M_u")
-        cov = Mu @ X @ Mu.T
+        # only the diagonal of M_u X M_u^T (+ sigma^2 M_n M_n^T) is reported: row sums
+        diag = np.sum((Mu @ X) * Mu, axis=1)
         if Mn is not None:
             Mn = _dense(Mn, f"outputs[{name!r}] M_n")
-            cov = cov + sigma**2 * (Mn @ Mn.T)
-        rms[name] = float(np.sqrt(max(np.trace(cov), 0.0) / cov.shape[0]))
-        peak[name] = float(np.sqrt(max(np.max(np.diag(cov)), 0.0)))
+            diag = diag + sigma**2 * np.sum(Mn * Mn, axis=1)
+        rms[name] = float(np.sqrt(max(np.sum(diag), 0.0) / diag.size))
+        peak[name] = float(np.sqrt(max(np.max(diag), 0.0)))
     return NoiseResult(float(sigma), X, rms, peak)
+
+
+def _doubling(A: np.ndarray, C: np.ndarray) -> np.ndarray | None:
+    """``X = sum_k A^k C A^kT`` by doubling (Smith), or ``None`` when ``A^(2^j)`` stays large.
+
+    ``X_(j+1) = X_j + A^(2^j) X_j A^(2^j)T`` sums the first ``2^(j+1)`` terms, and ``X =
+    X_j + P X P^T`` with ``P = A^(2^j)``, so ``||X - X_j||_2 <= a^2 ||X||_2`` and ``||X||_2 <=
+    ||X_j||_2 / (1 - a^2)`` with ``a = ||P||_F >= ||P||_2``: the sum stops when ``a^2 /
+    (1 - a^2) <= DOUBLING_RTOL``. ``a < 1`` also proves ``rho(A) <= a^(2^-j) < 1``, so no
+    eigenvalue computation is needed. ``3 j`` dense products instead of a dense Schur
+    solve (scipy's ``solve_discrete_lyapunov`` maps to a continuous equation above size 10).
+    """
+    X, P = C.copy(), A.copy()
+    with np.errstate(over="ignore", invalid="ignore"):   # a divergent map overflows: None
+        for _ in range(MAX_DOUBLINGS):
+            X = X + (P @ X) @ P.T
+            P = P @ P
+            a2 = float(np.sum(P * P))
+            if not np.isfinite(a2):
+                return None
+            if a2 < 1.0 and a2 / (1.0 - a2) <= DOUBLING_RTOL:
+                return X
+    return None
 
 
 def frequency_noise_rms(B_response, T_response, sigma: float) -> float:
@@ -203,5 +242,5 @@ def frequency_noise_rms(B_response, T_response, sigma: float) -> float:
     return float(sigma * np.sqrt(np.mean(b**2 / (1.0 - t**2))))
 
 
-__all__ = ["LYAPUNOV_RTOL", "DEFAULT_NOISE_RMS_LIMIT", "NoiseResult", "stationary_noise",
-           "frequency_noise_rms"]
+__all__ = ["LYAPUNOV_RTOL", "DOUBLING_RTOL", "MAX_DOUBLINGS", "DEFAULT_NOISE_RMS_LIMIT",
+           "NoiseResult", "stationary_noise", "frequency_noise_rms"]

@@ -74,3 +74,32 @@ def test_divergent_map_and_bad_shapes():
         stationary_noise(np.array([[1.2]]), np.array([[1.0]]), 0.1)
     with pytest.raises(DimensionError, match="rows"):
         stationary_noise(np.eye(2) * 0.5, np.ones((3, 1)), 0.1)
+
+
+@pytest.mark.parametrize("seed, radius, n", [(0, 0.6, 40), (1, 0.97, 80), (2, 0.995, 30)])
+def test_doubling_sum_against_scipy_lyapunov(seed, radius, n):
+    """The doubling sum against scipy's solver, non-normal maps near the unit circle."""
+    import scipy.linalg as sla
+
+    rng = np.random.default_rng(seed)
+    # a non-normal map: a Jordan-like upper part scaled to spectral radius `radius`
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    T = Q @ (np.diag(radius * rng.uniform(0.3, 1.0, n)) + 0.3 * np.triu(
+        rng.standard_normal((n, n)), 1) / np.sqrt(n)) @ Q.T
+    assert np.max(np.abs(np.linalg.eigvals(T))) < 1
+    B = rng.standard_normal((n, 3))
+    M = rng.standard_normal((5, n))
+    Mn = rng.standard_normal((5, 3))
+    res = stationary_noise(T, B, 0.3, outputs={"y": (M, Mn)})
+    X = sla.solve_discrete_lyapunov(T, 0.09 * B @ B.T)
+    assert_allclose(res.covariance, X, rtol=0, atol=1e-9 * np.abs(X).max())
+    cov = M @ X @ M.T + 0.09 * Mn @ Mn.T
+    assert_allclose(res.rms["y"], np.sqrt(np.trace(cov) / 5), rtol=1e-9)
+    assert_allclose(res.peak_std["y"], np.sqrt(np.max(np.diag(cov))), rtol=1e-9)
+
+
+def test_map_on_the_unit_circle_falls_back_and_is_refused():
+    # eigenvalue exactly 1 (a rotation block): powers never decay, the spectrum decides
+    R = np.array([[0.0, -1.0], [1.0, 0.0]])
+    with pytest.raises(NumericalError, match="without bound"):
+        stationary_noise(R, np.eye(2), 0.1)

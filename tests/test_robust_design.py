@@ -150,3 +150,53 @@ def test_a_candidate_failing_its_window_certificate_is_never_returned(design):
         synthesize_robust_filter(PLANT, dt=DT, causal_taps=8, lead=3, q_cutoffs_hz=(0.2,),
                                  band_hz=(0.002, 0.02), uncertainty=UNC, max_gain=20.0,
                                  window_N=WINDOW_N)
+
+
+def test_shared_gain_cone_gives_the_optimum_of_one_cone_per_term():
+    """The SOCP with one |L| cone per frequency (shared by the members) against the
+    formulation with a cone per term and member (written out here with cvxpy)."""
+    import cvxpy as cp
+
+    from liftedilc.synthesis.robust_design import _solve_taps
+    from liftedilc.synthesis.solve import _solver_options, _StatsAccumulator
+
+    rng = np.random.default_rng(5)
+    w = np.linspace(0.0, np.pi, 160)
+    n_taps, lead, margin, max_gain = 8, 2, 0.97, 4.0
+    z = np.exp(1j * w)
+    members = [0.2 * k / (z - p) for k, p in ((1.0, 0.8), (1.2, 0.75), (0.8, 0.85))]
+    Gm = np.array(members)
+    Wabs = np.vstack([np.zeros(w.size), 0.9 + 0.05 * rng.random(w.size), np.zeros(w.size)])
+    Rabs = np.vstack([np.zeros(w.size), np.zeros(w.size), 0.1 * (1 + w)])
+    F = ct.tf(*sig.butter(2, 0.3), 1.0)
+    q = np.abs(F(z)) ** 2
+    band = w < 0.5
+    taps = _solve_taps(q, Gm, Wabs, w, band, n_taps, lead, margin, max_gain,
+                       _solver_options(None), _StatsAccumulator(), Rabs)
+    E = np.exp(-1j * np.outer(w, np.arange(n_taps) - lead))
+    l, t = cp.Variable(n_taps), cp.Variable()
+    cons = [cp.SOC(max_gain * np.ones(w.size), cp.vstack([E.real @ l, E.imag @ l]), axis=0)]
+    for g, Wm, Rm in zip(Gm, Wabs, Rabs, strict=True):
+        A = g[:, None] * E
+        s1, s2, s3 = (cp.Variable(w.size) for _ in range(3))
+        cons += [cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0),
+                 cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0),
+                 cp.SOC(s3, cp.vstack([E.real @ l, E.imag @ l]), axis=0),
+                 cp.multiply(q, s1 + cp.multiply(Wm, s2) + cp.multiply(Rm, s3)) <= margin]
+    Ab = (Gm[0][:, None] * E)[band]
+    cons.append(cp.SOC(t * np.ones(Ab.shape[0]), cp.vstack([
+        cp.multiply(q[band], 1 - Ab.real @ l), cp.multiply(q[band], -Ab.imag @ l)]), axis=0))
+    cp.Problem(cp.Minimize(t), cons).solve(solver="CLARABEL")
+
+    def objective(x):
+        return np.max(np.abs(q[band] * (1 - Gm[0][band] * (E[band] @ x))))
+
+    def robust(x):
+        Lw = E @ x
+        return np.max(q * (np.abs(1 - Gm * Lw) + Wabs * np.abs(Gm * Lw) + Rabs * np.abs(Lw)))
+
+    assert objective(taps) == pytest.approx(t.value, rel=1e-6, abs=1e-9)
+    assert robust(taps) <= margin * (1 + 1e-7)
+    assert robust(l.value) <= margin * (1 + 1e-7)
+    # the robust constraint is active (the test would see a dropped term)
+    assert robust(taps) > margin * (1 - 1e-4)

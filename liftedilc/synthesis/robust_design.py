@@ -278,6 +278,11 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
     cons = []
     Wabs = np.broadcast_to(Wabs, (len(Gm), omega.size))
     Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, (len(Gm), omega.size))
+    # |Q| (|1 - G_m L| + |W| |G_m L| + r |L|) <= margin. |G_m L| = |g_m| |L| at each point,
+    # so both disk terms are (|W| |g_m| + r) |L|: one cone |L(w)| <= s(w) per frequency,
+    # shared by every member, and one cone |1 - G_m L| <= s1 per member and point (the
+    # same feasible set of taps as a cone per term and member, with a third of the cones).
+    disks, need = [], np.zeros(omega.size, dtype=bool)
     for g, Wm, Rm in zip(Gm, Wabs, Rabs, strict=True):
         keep = q_abs > 1e-12 * q_abs.max()
         if max_gain is not None:
@@ -288,24 +293,23 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
             continue
         A = (g[:, None] * E)[keep]                                # G_m L = A l
         qa = q_abs[keep]
-        if not np.any(Wm[keep]) and not np.any(Rm[keep]):
+        coef = Wm[keep] * np.abs(g[keep]) + Rm[keep]
+        if not np.any(coef):
             # No disk: |1 - A l| <= margin / |Q|, one cone per point and no slacks.
             cons.append(cp.SOC(margin / qa, cp.vstack([1 - A.real @ l, -A.imag @ l]),
                                axis=0))
             continue
-        # |Q| (|1 - A l| + |W| |A l|) <= margin, as two cones per point.
         s1 = cp.Variable(A.shape[0])
-        s2 = cp.Variable(A.shape[0])
-        cons += [cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0),
-                 cp.SOC(s2, cp.vstack([A.real @ l, A.imag @ l]), axis=0)]
-        lhs = s1 + cp.multiply(Wm[keep], s2)
-        if np.any(Rm[keep]):
-            # An additive disk |g - g_m| <= r adds |Q| r |L|.
-            Ek = E[keep]
-            s3 = cp.Variable(Ek.shape[0])
-            cons.append(cp.SOC(s3, cp.vstack([Ek.real @ l, Ek.imag @ l]), axis=0))
-            lhs = lhs + cp.multiply(Rm[keep], s3)
-        cons.append(cp.multiply(qa, lhs) <= margin)
+        cons.append(cp.SOC(s1, cp.vstack([1 - A.real @ l, -A.imag @ l]), axis=0))
+        disks.append((np.flatnonzero(keep), qa, coef, s1))
+        need |= keep
+    if disks:
+        pos = np.cumsum(need) - 1                  # grid index -> entry of s
+        En = E[need]
+        s_l = cp.Variable(En.shape[0])
+        cons.append(cp.SOC(s_l, cp.vstack([En.real @ l, En.imag @ l]), axis=0))
+        for idx, qa, coef, s1 in disks:
+            cons.append(cp.multiply(qa, s1 + cp.multiply(coef, s_l[pos[idx]])) <= margin)
     g0 = Gm[0]
     Ab = (g0[:, None] * E)[band_mask]
     qb = q_abs[band_mask]
@@ -356,7 +360,8 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
                              window_members: int = WINDOW_MEMBERS,
                              exhaustive: bool = True,
                              solver_options: dict | None = None,
-                             members_per_round: int = MEMBERS_PER_ROUND) -> RobustDesign:
+                             members_per_round: int = MEMBERS_PER_ROUND,
+                             progress: Callable[[str], None] | None = None) -> RobustDesign:
     """Choose Q (bandwidth) and L together, robust monotonic over ``uncertainty``.
 
     Parameters
@@ -393,6 +398,9 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
         figure; ``False``: try them from the widest down and stop at the first accepted.
     members_per_round : int
         Violating members added to the SOCP per exchange round (more for a covered box).
+    progress : callable, optional
+        ``progress(message)`` before each step of a candidate (SOCP round, rigorous check,
+        finite-window certificates), naming the candidate.
 
     Raises
     ------
@@ -434,7 +442,7 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
         design, point = _candidate(plant, fc, members, plants, weight, uncertainty,
                                    dt, n_taps, lead, q_order, design_margin, max_gain, grid,
                                    band, max_refinements, options, stats, accept, dense,
-                                   window, timings)
+                                   window, timings, progress or (lambda message: None))
         points.append(point)
         if design is not None and (best is None or point.converged_error
                                    < best[1].converged_error):
@@ -514,7 +522,7 @@ def _window_certificates(taps, lead, F, chk, window, fc) -> tuple[list, str]:
 
 def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead, q_order,
                margin, max_gain, grid, band, max_refinements, options, stats, accept, dense,
-               window, timings):
+               window, timings, progress):
     t0 = time.perf_counter()
     F, qf = zero_phase_butterworth(q_order, fc, dt)
     omega = _initial_grid(grid, [r for _, r in plants], dt, band)
@@ -536,7 +544,9 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
     active = list(range(n_delay))
     screen = 0.5 * (1.0 + margin)
     taps, chk = None, None
-    for _ in range(max_refinements + 1):
+    for rnd in range(max_refinements + 1):
+        progress(f"candidate Q {fc:g} Hz: SOCP round {rnd + 1} ({len(active)} of "
+                 f"{len(members)} members, {omega.size} frequencies)")
         q_abs = _q_abs(F, omega)
         band_mask = (omega >= 2 * np.pi * band[0] * dt) & (omega <= 2 * np.pi * band[1] * dt)
         if not band_mask.any():
@@ -553,6 +563,8 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
         peaks, extra = _dense_screen(F, dense, dense_w, taps, lead, screen, dense_r)
         new = [i for i in np.argsort(-peaks) if peaks[i] > screen and i not in active]
         if not new and extra.size == 0:
+            progress(f"candidate Q {fc:g} Hz: rigorous robust check over {len(members)} "
+                     "members")
             chk = robust_condition(plant, qf, (taps, lead), uncertainty, dt=dt,
                                    margins=False, decide=True)
             if chk.upper < 1.0:
@@ -586,6 +598,7 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
             return None, point
     if window[0] is not None:
         t1 = time.perf_counter()
+        progress(f"candidate Q {fc:g} Hz: finite-window certificates at N = {window[0]}")
         certs, reason = _window_certificates(taps, lead, F, chk, window, fc)
         timings["window"] += time.perf_counter() - t1
         point = dataclasses.replace(point, figures={

@@ -109,7 +109,10 @@ def _compact(check: dict) -> dict:
 def bearing_claims(sf, text: str, design, N: int, cert, record: dict,
                    comp: dict | None, comp_body: dict | None) -> dict[str, str]:
     """``filter.json``, ``robust.json`` (and ``compensation.json``) of a bearing synthesis."""
-    record = {**record, "robust": _compact(record["robust"])} if "robust" in record else record
+    # record["robust"] is design.check.to_dict() (RobustDesign.to_dict): digest its
+    # oversized fields once for both files (each digest encodes ~290 MB of JSON).
+    robust = _compact(design.check.to_dict())
+    record = {**record, "robust": robust} if "robust" in record else record
     names = ["robust.json"] + ([] if comp_body is None else ["compensation.json"])
     filt = seal(FILTER_SCHEMA, {
         **record, "application": "amb", "claim_files": names, "law": law_section(design, N),
@@ -119,7 +122,7 @@ def bearing_claims(sf, text: str, design, N: int, cert, record: dict,
     files = {"filter.json": filt,
              "robust.json": seal(ROBUST_SCHEMA, {
                  "claim": "robust monotonic (frequency condition)",
-                 **_compact(design.check.to_dict()),
+                 **robust,
                  "recompute": {"decide": True}, "binds": {"filter.json": fhash}})}
     if comp_body is not None:
         files["compensation.json"] = seal(COMPENSATION_SCHEMA, {

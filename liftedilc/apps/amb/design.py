@@ -170,6 +170,69 @@ class AMBNonlinearPlant:
             raise PhysicalLimitError("nonlinear simulation diverged (non-finite state)")
         return np.array([x, v, i])
 
+    def closed_loop_trial(self, rho: np.ndarray, noise: np.ndarray, controller, *,
+                          first_sample: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One trial from rest under a discrete linear controller, in one call.
+
+        The same scheme as :meth:`step` (RK4, ``substeps`` per sample, held voltage, no
+        force) with the controller ``(Ak, Bk, Ck, dk)`` (single input and output) closing
+        the loop on ``e_n = rho_n - x_n - noise_n``: ``v_n = Ck xc_n + dk e_n``, ``xc_(n+1) =
+        Ak xc_n + Bk e_n``. Written on Python floats (the parameters read once, no array
+        per sample): the states agree with :meth:`step` sample by sample to rounding
+        (``tests/test_bearing_simulation.py``), at a tenth of its time.
+
+        Returns ``(y, v, i)``: the displacement at samples ``0..n`` (``n = rho.size``), the
+        applied voltage and the coil control current at ``0..n-1``. A
+        :class:`~liftedilc.errors.PhysicalLimitError` names the sample (``first_sample``
+        is the label of sample 0).
+        """
+        p = self.params
+        K4, i0, x0, m, R, ke, Ls = p.K / 4, p.i0, p.x0, p.mass, p.R, p.ke, p.Ls
+        h = self.dt / self.substeps
+        h2, h6, sub = h / 2, h / 6, range(self.substeps)
+        Ak, Bk, Ck, dk = controller
+        Ak = [[float(a) for a in row] for row in np.asarray(Ak, float)]
+        Bk = [float(b) for b in np.ravel(Bk)]
+        Ck = [float(c) for c in np.ravel(Ck)]
+        dk, nc = float(dk), len(Bk)
+        rng = range(nc)
+        n_s = int(np.asarray(rho).size)
+        rho = np.asarray(rho, float).tolist()
+        noise = np.asarray(noise, float).tolist()
+        y, volt, cur = [0.0] * (n_s + 1), [0.0] * n_s, [0.0] * n_s
+        x = vel = i = 0.0
+        xc = [0.0] * nc
+        n = 0
+
+        def rhs(x, vel, i, u):
+            # the expressions of _rhs, term for term (same rounding)
+            if abs(x) >= x0:
+                raise PhysicalLimitError(
+                    f"sample {n + first_sample}: displacement |x| = {abs(x):.4g} m reaches "
+                    f"the air gap x0 = {x0:.4g} m: the rotor touches the magnet")
+            force = K4 * (((i0 + i) / (x0 - x)) ** 2 - ((i0 - i) / (x0 + x)) ** 2)
+            return vel, (force + 0.0) / m, (u - R * i - ke * vel) / Ls
+
+        for n in range(n_s):
+            y[n] = x
+            ek = rho[n] - x - noise[n]
+            u = sum(Ck[j] * xc[j] for j in rng) + dk * ek
+            xc = [sum(Ak[r][j] * xc[j] for j in rng) + Bk[r] * ek for r in rng]
+            volt[n], cur[n] = u, i
+            for _ in sub:
+                a1 = rhs(x, vel, i, u)
+                a2 = rhs(x + h2 * a1[0], vel + h2 * a1[1], i + h2 * a1[2], u)
+                a3 = rhs(x + h2 * a2[0], vel + h2 * a2[1], i + h2 * a2[2], u)
+                a4 = rhs(x + h * a3[0], vel + h * a3[1], i + h * a3[2], u)
+                x += h6 * (a1[0] + 2 * a2[0] + 2 * a3[0] + a4[0])
+                vel += h6 * (a1[1] + 2 * a2[1] + 2 * a3[1] + a4[1])
+                i += h6 * (a1[2] + 2 * a2[2] + 2 * a3[2] + a4[2])
+            if not (math.isfinite(x) and math.isfinite(vel) and math.isfinite(i)):
+                raise PhysicalLimitError(f"sample {n + first_sample}: nonlinear simulation "
+                                         "diverged (non-finite state)")
+        y[n_s] = x
+        return np.array(y), np.array(volt), np.array(cur)
+
 
 __all__ = ["AMB_DT", "DEFAULT_TAU", "NONLINEAR_SUBSTEPS", "AMB_ESO_RATES", "amb_feedback",
            "amb_eso_poles", "amb_eso", "amb_eso_from_gain", "amb_compensation_gain",

@@ -495,6 +495,7 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
     K = as_int(trials, "trials", minimum=0)
     ilc_delay = as_int(ilc_delay, "ilc_delay", minimum=0)
     step, output, nx = _plant_model(loop, nonlinear, params, dt)
+    trial = getattr(getattr(step, "__self__", None), "closed_loop_trial", None)
     Kd = loop.loop.controller
     Ak, Bk, Ck, Dk = (np.asarray(M, float) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
     Bk, Ck, dk = Bk[:, 0], Ck[0], float(Dk[0, 0])
@@ -514,7 +515,15 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
         x, xc = np.zeros(nx), np.zeros(Ak.shape[0])
         y = np.empty(nu + 1)
         rho = rr[:nu] + np.concatenate([np.zeros(ilc_delay), u])[:nu]
-        for n in range(nu + 1):
+        if trial is not None:
+            # the nonlinear bearing: the whole trial in one call (the same RK4 scheme)
+            try:
+                y, Vt[k], ic = trial(rho, noise[:nu], (Ak, Bk, Ck, dk), first_sample=-lead)
+            except PhysicalLimitError as exc:
+                raise PhysicalLimitError(f"trial {k}, {exc}") from exc
+            if cur is not None:
+                cur[k] = ic
+        for n in range(nu + 1 if trial is None else 0):
             y[n] = output(x)
             if n == nu:
                 break
@@ -587,7 +596,7 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
                           lag_hz: float | None = UNMODELLED_LAG_HZ, grid: int = ROBUST_GRID,
                           window_N: int | None = ROBUST_WINDOW_N, window_members: int = 2,
                           ilc_delay: int = ILC_DELAY, nominal: BearingLoop | None = None,
-                          dt: float = AMB_DT, uncertainty=None):
+                          dt: float = AMB_DT, uncertainty=None, progress=None):
     """Joint Q/L synthesis on the nominal closed loop, robust over the bearing's uncertainty.
 
     Candidates are tried from the widest cutoff down, and the first accepted one is
@@ -600,7 +609,8 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
     ``loops`` and the lag disk, e.g. the continuous box of
     :func:`~liftedilc.apps.amb.box.box_design_uncertainty` (proven as a whole).
     Returns ``(design, uncertainty, loops)``; the design's ``timings`` include the
-    construction of the uncertainty (``"uncertainty"``).
+    construction of the uncertainty (``"uncertainty"``). ``progress``: a callback naming
+    each step of each candidate (see ``synthesize_robust_filter``).
     """
     from liftedilc.synthesis.robust_design import synthesize_robust_filter
 
@@ -621,7 +631,7 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
         q_cutoffs_hz=q_cutoffs_hz, band_hz=band_hz, uncertainty=unc, q_order=q_order,
         max_gain=max_gain, grid=grid, window_N=window_N, window_members=window_members,
         exhaustive=False, accept=noise_accept(nominal, sigma=sigma, limit=noise_limit),
-        **extra)
+        progress=progress, **extra)
     design.timings["uncertainty"] = t_unc
     return design, unc, loops
 

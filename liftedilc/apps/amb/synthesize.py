@@ -368,7 +368,7 @@ def _robust_design(sf: ScenarioFile, progress):
         band_hz=o.band_hz, max_gain=o.max_gain, q_order=o.q_order, sigma=o.noise_sigma,
         noise_limit=o.noise_voltage_limit, lag_hz=o.lag_hz, grid=o.design_grid,
         window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
-        nominal=nominal, dt=sc.dt, uncertainty=unc)
+        nominal=nominal, dt=sc.dt, uncertainty=unc, progress=progress)
     design.figures["unstable_mode_loops"] = unstable
     if unc is not None:
         design.timings["uncertainty"] = t_box
@@ -779,6 +779,8 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     _add_robust_comparison(report, sc, comparison, o.reference_amplitude)
     if comp is not None:
         _add_compensation(report, sc, comp)
+    progress("claim files: filter.json, robust.json"
+             + ("" if comp is None else ", compensation.json") + ", certificate.json")
     files = _robust_files(sf, design, cert, N, comp, claims)
     progress(f"writing {out}")
     return report.write(out, force=force, extra_files=files)
