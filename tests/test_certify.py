@@ -416,3 +416,29 @@ def test_bad_operators_are_one_clear_error():
         certify(np.ones((0, 0)))
     with pytest.raises(ParameterError, match="grid_rtol must be > 0"):
         certify(np.eye(2), grid_rtol=-1.0)
+
+
+@pytest.mark.parametrize("case", ["random", "toeplitz cluster", "identity", "rank one",
+                                  "zero", "scaled up"])
+def test_dense_witness_vector_reaches_the_top_singular_value(case):
+    """norm_dense computes the singular values only; its witness vector (inverse iteration)
+    against numpy's full SVD: ||A v|| = s_1 to rounding, also for clustered tops."""
+    from liftedilc.certification import norm_dense
+
+    rng = np.random.default_rng(11)
+    n = 300
+    A = {"random": rng.standard_normal((n, n)),
+         "toeplitz cluster": (np.eye(n) - 0.5 * sla.toeplitz(
+             0.1 * 0.9 ** np.arange(n), np.zeros(n))),
+         "identity": np.eye(n), "rank one": np.outer(rng.random(n), rng.random(n)),
+         "zero": np.zeros((n, n)), "scaled up": 1e200 * rng.standard_normal((n, n))}[case]
+    r = norm_dense(A)
+    s = np.linalg.svd(A, compute_uv=False)
+    assert r.value == pytest.approx(s[0], rel=1e-13, abs=0)
+    assert r.upper >= s[0]
+    assert np.linalg.norm(r.vector) == pytest.approx(1.0, rel=1e-12)
+    assert np.linalg.norm((A / max(s[0], 1e-300)) @ r.vector) >= (1 - 1e-12) * (s[0] > 0)
+    if case == "toeplitz cluster":
+        assert s[0] - s[1] < 1e-6 * s[0]          # the case Krylov methods stall on
+    cert = certify(A, store_inputs=False)
+    assert cert.lower == pytest.approx(s[0], rel=1e-12, abs=1e-300)

@@ -1,11 +1,13 @@
 """``||T||_2`` by dense SVD (the reference, with a rounding allowance) and by Lanczos.
 
-*Dense*: ``scipy.linalg.svd``. The computed largest singular value ``s`` of a
+*Dense*: ``scipy.linalg.svd`` (singular values only). The computed largest singular
+value ``s`` of a
 backward-stable SVD is the exact one of ``T + E`` with ``||E||_2 <= p(N) eps ||T||_2``
 (LAPACK Users' Guide, Sec. 4.9: ``p(N)`` a modestly growing function of N); by Weyl's
 inequality ``|s - sigma_max| <= ||E||_2``. We take ``p(N) = DENSE_SVD_FACTOR * N``
 (``dense_factor``), and since ``||T||_2 <= s + ||E||_2`` the allowance is ``p eps s / (1 -
-p eps)``: ``s + allowance`` is an upper bound and the top right singular vector a witness.
+p eps)``: ``s + allowance`` is an upper bound, and a top right singular vector (inverse
+iteration on ``T^T T`` shifted to ``s^2``) a witness.
 
 *Lanczos*: an estimate, not a bound; its Ritz vector becomes a witness
 (:mod:`liftedilc.certification.witness`).
@@ -44,7 +46,7 @@ class DenseNorm:
     tolerance : float
         The rounding allowance ``p eps value / (1 - p eps)`` (module notes).
     vector : ndarray
-        The top right singular vector (a witness).
+        A top right singular vector, to rounding (a witness).
     singular_values : ndarray
         All computed singular values, descending.
 
@@ -130,13 +132,52 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
     A = op.to_dense()
     # Power-of-two scaling is exact; it keeps ||A||^2 inside the float range.
     e = ops.pow2_exponent(A)
-    _, s, vt = sla.svd(np.ldexp(A, -e) if e else A, lapack_driver="gesdd")
+    As = np.ldexp(A, -e) if e else A
+    # Singular values only (no U, V: a third of the cost of the full SVD, measured); the
+    # bound needs s_1 alone, the witness a vector with ||A v|| = s_1 (below).
+    s = sla.svd(As, compute_uv=False, lapack_driver="gesdd")
+    v = _top_right_vector(As, float(s[0]))
     if e:
         s = np.ldexp(s, e)
     # ||E||_2 <= p eps ||A||_2 and ||A||_2 <= s_1 + ||E||_2  =>  ||E||_2 <= p eps s_1/(1 - p eps)
     pe = dense_factor * N * EPS
     tol = pe * float(s[0]) / (1 - pe)
-    return DenseNorm(float(s[0]), float(s[0]) + tol, tol, vt[0].copy(), s)
+    return DenseNorm(float(s[0]), float(s[0]) + tol, tol, v, s)
+
+
+#: Inverse-iteration steps for the dense witness vector (each converges by the ratio of
+#: the shift's error, ``~ N eps``, to the relative gap below ``s_1^2``).
+DENSE_WITNESS_STEPS = 3
+
+
+def _top_right_vector(A: np.ndarray, s1: float) -> np.ndarray:
+    """A unit vector with ``||A v|| = s_1`` to rounding, without the SVD's vectors.
+
+    Inverse iteration on ``A^T A - mu I`` with ``mu = s_1^2 (1 + 4 N eps)`` just above the
+    top eigenvalue: one Gram product and one LU (``O(N^3)`` in BLAS-3, a fraction of the
+    singular vectors of the SVD), each step converging by ``~ N eps / gap``. Any vector of
+    a cluster of top singular values is as good: it is only a witness, whose ``||A v||`` the
+    caller recomputes with rounding bounds. Krylov methods stall on such clusters (the
+    Toeplitz sections' top singular values crowd together as N grows).
+    """
+    N = A.shape[0]
+    if s1 == 0.0 or N == 1:
+        v = np.zeros(N)
+        v[0] = 1.0
+        return v
+    v = A[int(np.argmax(np.einsum("ij,ij->i", A, A)))].copy()   # a large row of A
+    v /= np.linalg.norm(v)
+    G = A.T @ A
+    G[np.diag_indices(N)] -= s1 * s1 * (1 + 4 * N * EPS)
+    with np.errstate(all="ignore"):
+        lu = sla.lu_factor(G, check_finite=False)
+        for _ in range(DENSE_WITNESS_STEPS):
+            w = sla.lu_solve(lu, v, check_finite=False)
+            nw = np.linalg.norm(w)
+            if not (np.isfinite(nw) and nw > 0):
+                break
+            v = w / nw
+    return v
 
 
 def _lanczos_extreme(apply, v0: np.ndarray, *, rtol: float, maxiter: int,
@@ -382,4 +423,5 @@ def peak_start_vector(T, omega: float) -> np.ndarray:
 
 
 
-__all__ = ["DenseNorm", "LanczosNorm", "norm_dense", "norm_lanczos", "peak_start_vector"]
+__all__ = ["DENSE_WITNESS_STEPS", "DenseNorm", "LanczosNorm", "norm_dense", "norm_lanczos",
+           "peak_start_vector"]

@@ -431,6 +431,9 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     stats = _StatsAccumulator()
     points, best = [], None
     w_dense = np.linspace(0.0, np.pi, DENSE_CHECK_POINTS)
+    if progress is not None:
+        progress(f"dense screen: responses of {len(members)} members on "
+                 f"{DENSE_CHECK_POINTS} frequencies")
     dense = (w_dense, _responses(members, w_dense))
     timings = {"socp_and_checks": 0.0, "window": 0.0}
     window = (window_N, window_members, plants, delays, as_int(
