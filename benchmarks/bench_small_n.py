@@ -5,9 +5,9 @@ dt = 1e-4 s): the causal ``T = I - 0.5 G`` of a first-order lag (1 ms; ``CausalT
 realization) and the Q-filtered input map ``T_u = Q (I - L
 G)`` of a zero-phase 100 Hz Butterworth ``Q`` with lead 3 (gains 0.6 and 0.03: ``||T_u||_2 =
 0.35`` and ``0.97``). Printed per map and N: ``certify(T)`` with default options, the raw
-dense SVD (``scipy.linalg.svdvals`` of ``T.to_dense()``; ``+dense``: with the densification),
-the ratio ``certify / (densify + SVD)`` (below 1: certify is faster), the certificate's own timings of
-its largest parts, the bracket and the verdict.
+dense SVD (``scipy.linalg.svdvals`` of ``T.to_dense()``; ``+dense``: with the
+densification), the ratio ``certify / (densify + SVD)`` (below 1: certify is faster), the
+certificate's own timings of its largest parts, the bracket and the verdict.
 
 Run: ``python benchmarks/bench_small_n.py``.
 """

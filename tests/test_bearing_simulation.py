@@ -88,7 +88,7 @@ def test_one_call_trial_against_solve_ivp():
         if k + 1 < n:
             assert abs(s[2] - cur[k + 1]) <= 1e-7 * np.max(np.abs(cur)) + 1e-12
     xs = np.array(xs)
-    assert np.max(np.abs(xs - y)) <= 1e-7 * np.max(np.abs(y))
+    assert np.max(np.abs(xs - y)) <= 1e-9 * np.max(np.abs(y))   # measured 6.7e-12
 
 
 def test_one_call_trial_names_the_sample_at_the_magnet():
