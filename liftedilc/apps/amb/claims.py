@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 
 import numpy as np
 
@@ -84,25 +85,57 @@ def bearing_section(sf, text: str) -> dict:
             "tables": json.loads(json.dumps(sf.raw, default=str)), "source": str(sf.source)}
 
 
-#: Fields of an uncertainty record larger than this (bytes of JSON) are stored as their
-#: SHA-256 and size: the box's interpolation radii are ~290 MB at the shipped example's
-#: 12 x 3 x 3 cells, and verification rebuilds the uncertainty from the scenario anyway.
+#: Fields of an uncertainty record larger than this (bytes of JSON) are stored as a digest:
+#: the box's interpolation radii are ~290 MB of JSON at the shipped example's 12 x 3 x 3
+#: cells, and verification rebuilds the uncertainty from the scenario anyway.
 RECORD_LIMIT = 1_000_000
+
+
+def _numbers(value, out: list) -> bool:
+    """Append the numeric leaves of ``value`` (JSON order, ``None`` as NaN) to ``out``;
+    False when ``value`` holds anything else (strings, booleans)."""
+    if isinstance(value, dict):
+        return all(_numbers(v, out) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        if all(type(v) is float for v in value):
+            out.extend(value)
+            return True
+        return all(_numbers(v, out) for v in value)
+    if value is None:
+        out.append(math.nan)
+        return True
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        out.append(float(value))
+        return True
+    return False
+
+
+def _digest(value):
+    """``value`` itself, or its digest when its JSON would exceed :data:`RECORD_LIMIT`.
+
+    A purely numeric field with more than ``RECORD_LIMIT / 2`` numbers (each takes at
+    least two bytes of JSON) is digested without encoding it: the SHA-256 of its numbers
+    as little-endian float64 in JSON order (``None`` as NaN), and their count. Encoding
+    the box's radii to JSON for their size and hash took ~10 s of a synthesis (measured).
+    Other fields are encoded, and digested as JSON (SHA-256 and bytes) when oversized.
+    """
+    nums: list = []
+    if _numbers(value, nums) and 2 * len(nums) > RECORD_LIMIT:
+        data = np.asarray(nums, dtype="<f8").tobytes()
+        return {"omitted": "rebuilt from the scenario by verify", "numbers": len(nums),
+                "float64_sha256": hashlib.sha256(data).hexdigest()}
+    blob = json.dumps(value, default=float).encode()
+    if len(blob) > RECORD_LIMIT:
+        return {"omitted": "rebuilt from the scenario by verify", "bytes": len(blob),
+                "sha256": hashlib.sha256(blob).hexdigest()}
+    return value
 
 
 def _compact(check: dict) -> dict:
     """The robust check's record with its oversized uncertainty fields digested."""
     out = dict(check)
-    recs = []
-    for rec in check.get("uncertainty", ()):
-        rec = dict(rec)
-        for key, value in list(rec.items()):
-            blob = json.dumps(value, default=float).encode()
-            if len(blob) > RECORD_LIMIT:
-                rec[key] = {"omitted": "rebuilt from the scenario by verify", "bytes": len(blob),
-                            "sha256": hashlib.sha256(blob).hexdigest()}
-        recs.append(rec)
-    out["uncertainty"] = recs
+    out["uncertainty"] = [{key: _digest(value) for key, value in rec.items()}
+                          for rec in check.get("uncertainty", ())]
     return out
 
 
