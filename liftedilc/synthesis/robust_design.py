@@ -541,7 +541,9 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
         idx = range(len(members)) if idx is None else idx
         cache = {}
         for i in idx:
-            cache.setdefault(id(of[i]), _weight_on(of[i], w))
+            # (not setdefault: its argument would be evaluated for every member)
+            if id(of[i]) not in cache:
+                cache[id(of[i])] = _weight_on(of[i], w)
         return np.array([cache[id(of[i])] for i in idx])
     dense_w = Wf(dense[0])
     dense_r = Wf(dense[0], of=radius) if any(r is not None for r in radius) else None
