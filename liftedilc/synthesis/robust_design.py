@@ -606,16 +606,22 @@ def _candidate(plant, fc, members, plants, weight, uncertainty, dt, n_taps, lead
                               {**point.figures, **dict(figs)}, "" if ok else reason)
         if not ok:
             return None, point
-    if window[0] is not None:
-        t1 = time.perf_counter()
-        progress(f"candidate Q {fc:g} Hz: finite-window certificates at N = {window[0]}")
-        certs, reason = _window_certificates(taps, lead, F, chk, window, fc)
-        timings["window"] += time.perf_counter() - t1
-        point = dataclasses.replace(point, figures={
-            **point.figures, "window_upper": max(c.upper for _, c in certs)})
-        if reason:
-            return None, dataclasses.replace(point, feasible=False, reason=reason)
-        design["window"] = certs
+    if window[0] is None:
+        return design, point
+    return _accept_window(design, point, lead, chk, window, fc, timings, progress)
+
+
+def _accept_window(design: dict, point, lead, chk, window, fc, timings, progress):
+    """The candidate with its finite-window certificates, or ``None`` when one fails."""
+    t1 = time.perf_counter()
+    progress(f"candidate Q {fc:g} Hz: finite-window certificates at N = {window[0]}")
+    certs, reason = _window_certificates(design["taps"], lead, design["F"], chk, window, fc)
+    timings["window"] += time.perf_counter() - t1
+    point = dataclasses.replace(point, figures={
+        **point.figures, "window_upper": max(c.upper for _, c in certs)})
+    if reason:
+        return None, dataclasses.replace(point, feasible=False, reason=reason)
+    design["window"] = certs
     return design, point
 
 
