@@ -22,7 +22,7 @@ from liftedilc.jsonio import decode_floats, dumps, jsonable, loads, roundtrip
 ROOT = Path(__file__).resolve().parent.parent / "liftedilc"
 
 #: JSON still written outside jsonio, with the reason (a module edited in parallel).
-WRITERS_PENDING = {"apps/amb/synthesize.py"}
+WRITERS_PENDING: set = set()
 
 
 def _rfc8259(text: str):

@@ -261,7 +261,8 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
                              members_per_round: int = MEMBERS_PER_ROUND,
                              notch_bands_hz: Sequence = (),
                              notch_depth: float = NOTCH_DEPTH,
-                             auto_notch: bool = False) -> RobustDesign:
+                             auto_notch: bool = False,
+                             progress: Callable[[str], None] | None = None) -> RobustDesign:
     """Choose Q (bandwidth) and L together, robust monotonic over ``uncertainty``.
 
     Parameters
@@ -311,6 +312,9 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
         forbids the pass band, and, when a candidate fails, where the diagnostic
         (smallest achievable ``max f_m``) says it is limited (module docs of
         :mod:`~liftedilc.synthesis.notches`).
+    progress : callable, optional
+        ``progress(message)`` before each step of a candidate (SOCP round, rigorous check,
+        finite-window certificates), naming the candidate.
 
     Raises
     ------
@@ -342,6 +346,9 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     stats = _StatsAccumulator()
     points, best = [], None
     w_dense = np.linspace(0.0, np.pi, DENSE_CHECK_POINTS)
+    say = progress or (lambda message: None)
+    say(f"dense screen: responses of {len(members)} members on {DENSE_CHECK_POINTS} "
+        "frequencies")
     dense = (w_dense, _responses(members, w_dense))
     timings = {"socp_and_checks": 0.0, "window": 0.0}
     window = (window_N, window_members, plants, delays, as_int(
@@ -353,7 +360,7 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
                    design_margin, max_gain, grid, band, max_refinements, options, stats,
                    accept, dense, window, timings, _frf_block(ms),
                    _notch_bands(notch_bands_hz, dt), as_positive(notch_depth, "notch_depth"),
-                   bool(auto_notch))
+                   bool(auto_notch), say)
     for fc in (order if exhaustive else sorted(order, reverse=True)):
         design, point = _notched_candidate(ctx, fc)
         points.append(point)
@@ -475,6 +482,8 @@ class _Context:
     notch_bands: tuple
     notch_depth: float
     auto_notch: bool
+    #: ``progress(message)`` before each step of a candidate.
+    progress: Callable
 
     def weights_on(self, w, idx=None, of=None) -> np.ndarray:
         """Per member (``idx``, default all) the disk ``W`` (or ``of``: the radii) on ``w``."""
@@ -482,7 +491,9 @@ class _Context:
         idx = range(len(self.members)) if idx is None else idx
         cache = {}
         for i in idx:
-            cache.setdefault(id(of[i]), _weight_on(of[i], w))
+            # (not setdefault: its argument would be evaluated for every member)
+            if id(of[i]) not in cache:
+                cache[id(of[i])] = _weight_on(of[i], w)
         return np.array([cache[id(of[i])] for i in idx])
 
     def frf_on(self, F):
@@ -538,6 +549,8 @@ def _candidate(ctx: _Context, fc: float, notches=()):
             return None, point
     if ctx.window[0] is not None:
         t1 = time.perf_counter()
+        ctx.progress(f"candidate Q {fc:g} Hz: finite-window certificates at N = "
+                     f"{ctx.window[0]}")
         certs, reason = _window_certificates(taps, ctx.lead, F, chk, ctx.window, fc)
         ctx.timings["window"] += time.perf_counter() - t1
         point = dataclasses.replace(point, figures={
@@ -566,7 +579,9 @@ def _exchange(ctx: _Context, fc: float, F, qf):
     active = list(range(n_delay))
     screen = 0.5 * (1.0 + ctx.margin)
     taps, chk = None, None
-    for _ in range(ctx.max_refinements + 1):
+    for rnd in range(ctx.max_refinements + 1):
+        ctx.progress(f"candidate Q {fc:g} Hz: SOCP round {rnd + 1} ({len(active)} of "
+                     f"{len(members)} members, {omega.size} frequencies)")
         q_abs = _q_abs(F, omega)
         band_mask = (omega >= 2 * np.pi * band[0] * dt) & (omega <= 2 * np.pi * band[1] * dt)
         if not band_mask.any():
@@ -587,6 +602,8 @@ def _exchange(ctx: _Context, fc: float, F, qf):
             frf_active = True
             continue
         if not new and extra.size == 0:
+            ctx.progress(f"candidate Q {fc:g} Hz: rigorous robust check over "
+                         f"{len(members)} members")
             chk = robust_condition(ctx.plant, qf, (taps, ctx.lead), ctx.uncertainty, dt=dt,
                                    margins=False, decide=True)
             if chk.frf is not None and chk.frf["max"] >= 1.0:

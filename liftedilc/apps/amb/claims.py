@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 
 import numpy as np
 
@@ -86,32 +87,67 @@ def bearing_section(sf, text: str) -> dict:
             "tables": roundtrip(sf.raw, default=str), "source": str(sf.source)}
 
 
-#: Fields of an uncertainty record larger than this (bytes of JSON) are stored as their
-#: SHA-256 and size: the box's interpolation radii are ~290 MB at the shipped example's
-#: 12 x 3 x 3 cells, and verification rebuilds the uncertainty from the scenario anyway.
+#: Fields of an uncertainty record larger than this (bytes of JSON) are stored as a digest:
+#: the box's interpolation radii are ~290 MB of JSON at the shipped example's 12 x 3 x 3
+#: cells, and verification rebuilds the uncertainty from the scenario anyway.
 RECORD_LIMIT = 1_000_000
+
+
+def _numbers(value, out: list) -> bool:
+    """Append the numeric leaves of ``value`` (JSON order, ``None`` as NaN) to ``out``;
+    False when ``value`` holds anything else (strings, booleans)."""
+    if isinstance(value, dict):
+        return all(_numbers(v, out) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        if all(type(v) is float for v in value):
+            out.extend(value)
+            return True
+        return all(_numbers(v, out) for v in value)
+    if value is None:
+        out.append(math.nan)
+        return True
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        out.append(float(value))
+        return True
+    return False
+
+
+def _digest(value):
+    """``value`` itself, or its digest when its JSON would exceed :data:`RECORD_LIMIT`.
+
+    A purely numeric field with more than ``RECORD_LIMIT / 2`` numbers (each takes at
+    least two bytes of JSON) is digested without encoding it: the SHA-256 of its numbers
+    as little-endian float64 in JSON order (``None`` as NaN), and their count. Encoding
+    the box's radii to JSON for their size and hash took ~10 s of a synthesis (measured).
+    Other fields are encoded, and digested as JSON (SHA-256 and bytes) when oversized.
+    """
+    nums: list = []
+    if _numbers(value, nums) and 2 * len(nums) > RECORD_LIMIT:
+        data = np.asarray(nums, dtype="<f8").tobytes()
+        return {"omitted": "rebuilt from the scenario by verify", "numbers": len(nums),
+                "float64_sha256": hashlib.sha256(data).hexdigest()}
+    blob = dumps(value, indent=None, default=float).encode()
+    if len(blob) > RECORD_LIMIT:
+        return {"omitted": "rebuilt from the scenario by verify", "bytes": len(blob),
+                "sha256": hashlib.sha256(blob).hexdigest()}
+    return value
 
 
 def _compact(check: dict) -> dict:
     """The robust check's record with its oversized uncertainty fields digested."""
     out = dict(check)
-    recs = []
-    for rec in check.get("uncertainty", ()):
-        rec = dict(rec)
-        for key, value in list(rec.items()):
-            blob = dumps(value, indent=None, default=float).encode()
-            if len(blob) > RECORD_LIMIT:
-                rec[key] = {"omitted": "rebuilt from the scenario by verify", "bytes": len(blob),
-                            "sha256": hashlib.sha256(blob).hexdigest()}
-        recs.append(rec)
-    out["uncertainty"] = recs
+    out["uncertainty"] = [{key: _digest(value) for key, value in rec.items()}
+                          for rec in check.get("uncertainty", ())]
     return out
 
 
 def bearing_claims(sf, text: str, design, N: int, cert, record: dict,
                    comp: dict | None, comp_body: dict | None) -> dict[str, str]:
     """``filter.json``, ``robust.json`` (and ``compensation.json``) of a bearing synthesis."""
-    record = {**record, "robust": _compact(record["robust"])} if "robust" in record else record
+    # record["robust"] is design.check.to_dict() (RobustDesign.to_dict): digest its
+    # oversized fields once for both files (each digest encodes ~290 MB of JSON).
+    robust = _compact(design.check.to_dict())
+    record = {**record, "robust": robust} if "robust" in record else record
     names = ["robust.json"] + ([] if comp_body is None else ["compensation.json"])
     filt = seal(FILTER_SCHEMA, {
         **record, "application": "amb", "claim_files": names, "law": law_section(design, N),
@@ -121,7 +157,7 @@ def bearing_claims(sf, text: str, design, N: int, cert, record: dict,
     files = {"filter.json": filt,
              "robust.json": seal(ROBUST_SCHEMA, {
                  "claim": "robust monotonic (frequency condition)",
-                 **_compact(design.check.to_dict()),
+                 **robust,
                  "recompute": {"decide": True}, "binds": {"filter.json": fhash}})}
     if comp_body is not None:
         files["compensation.json"] = seal(COMPENSATION_SCHEMA, {

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import json
 import pickle
 import time
 from collections.abc import Callable
@@ -36,6 +35,7 @@ from liftedilc.apps.amb.scenariofile import (
 )
 from liftedilc.certification import certify, norm_dense
 from liftedilc.errors import InvalidChoiceError, ScenarioError
+from liftedilc.jsonio import roundtrip
 from liftedilc.operators import Toeplitz, to_dense
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
@@ -306,7 +306,7 @@ def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
 def _compensation_body(comp: dict) -> dict:
     """``compensation.json``: the design's own fields, then the checks and the comparison."""
     d = comp["design"]
-    return json.loads(json.dumps({
+    return roundtrip({
         **d.to_dict(),
         "dc_exact": comp["dc_exact"], "dc_exact_formula": "-R/k_i",
         "dc_relative_error": comp["dc_relative_error"],
@@ -316,7 +316,7 @@ def _compensation_body(comp: dict) -> dict:
                       "d_hat; noise_rms = rms of T_f d_hat (exact, discrete Lyapunov)",
         "noise_monte_carlo": comp["noise_monte_carlo"],
         "v01_design": comp["v01_design"].to_dict(),
-        "comparison": comp["rows"]}, default=float))
+        "comparison": comp["rows"]}, default=float)
 
 
 # -- the job, step by step -------------------------------------------------------------
@@ -368,7 +368,7 @@ def _robust_design(sf: ScenarioFile, progress):
         band_hz=o.band_hz, max_gain=o.max_gain, q_order=o.q_order, sigma=o.noise_sigma,
         noise_limit=o.noise_voltage_limit, lag_hz=o.lag_hz, grid=o.design_grid,
         window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
-        nominal=nominal, dt=sc.dt, uncertainty=unc)
+        nominal=nominal, dt=sc.dt, uncertainty=unc, progress=progress)
     design.figures["unstable_mode_loops"] = unstable
     from liftedilc.apps.amb.box import scenario_mode_proof
 
@@ -803,6 +803,8 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     _add_robust_comparison(report, sc, comparison, o.reference_amplitude)
     if comp is not None:
         _add_compensation(report, sc, comp)
+    progress("claim files: filter.json, robust.json"
+             + ("" if comp is None else ", compensation.json") + ", certificate.json")
     files = _robust_files(sf, design, cert, N, comp, claims)
     progress(f"writing {out}")
     return report.write(out, force=force, extra_files=files)
