@@ -48,7 +48,7 @@ def _per_sample(plant, rho, noise, ctrl):
 def test_one_call_trial_matches_the_per_sample_scheme(mass, amplitude, sigma):
     params = dataclasses.replace(AMB_DEFAULT, mass=AMB_DEFAULT.mass * mass)
     loop = bearing_loop()
-    plant = AMBNonlinearPlant(params, 1e-5)
+    plant = AMBNonlinearPlant(params, dt=1e-5)
     n = 600
     rho = paper_harmonic_reference(n - 1, dt=1e-5, amplitude=amplitude)
     noise = sigma * np.random.default_rng(3).standard_normal(n)
@@ -66,7 +66,7 @@ def test_one_call_trial_matches_the_per_sample_scheme(mass, amplitude, sigma):
 def test_one_call_trial_against_solve_ivp():
     """RK4 with 4 substeps per 10 us sample against scipy's DOP853 at rtol 1e-12."""
     params = AMB_DEFAULT
-    plant = AMBNonlinearPlant(params, 1e-5)
+    plant = AMBNonlinearPlant(params, dt=1e-5)
     n = 300
     rho = paper_harmonic_reference(n - 1, dt=1e-5, amplitude=5e-5)
     y, v, cur = plant.closed_loop_trial(rho, np.zeros(n), _controller(bearing_loop()))
@@ -92,7 +92,7 @@ def test_one_call_trial_against_solve_ivp():
 
 
 def test_one_call_trial_names_the_sample_at_the_magnet():
-    plant = AMBNonlinearPlant(AMB_DEFAULT, 1e-5)
+    plant = AMBNonlinearPlant(AMB_DEFAULT, dt=1e-5)
     rho = np.full(400, 2e-3)                     # beyond the 0.78 mm gap
     with pytest.raises(PhysicalLimitError, match=r"sample -5: .*touches the magnet|sample "
                                                  r"\d+: .*touches the magnet"):

@@ -442,3 +442,30 @@ def test_dense_witness_vector_reaches_the_top_singular_value(case):
         assert s[0] - s[1] < 1e-6 * s[0]          # the case Krylov methods stall on
     cert = certify(A, store_inputs=False)
     assert cert.lower == pytest.approx(s[0], rel=1e-12, abs=1e-300)
+
+
+def test_a_near_exact_inverse_design_is_bracketed_not_refused():
+    """``Q (I - L G)`` with ``L`` within 1e-9 of ``G``'s inverse: ``||T_u|| ~ 1e-9`` formed by
+    cancelling O(1) terms. The rounding of the formed map is relative to the filters' scale,
+    not to the tiny norm; before the allowance for it, the dense upper bound fell 3e-17
+    below the exact norm and certify refused its own certificate as self-contradictory."""
+    import control as ct
+
+    from liftedilc import lift
+    from liftedilc.laws.q_filtered import QFilteredLaw
+
+    N, d = 20, 1e-9
+    law = QFilteredLaw([2.0, -1.0 + d], 0, N, Q=ct.tf([0.3, 0.0], [1.0, -0.7], 1.0))
+    T = law.trial_maps(lift(ct.tf([0.5], [1.0, -0.5], 1.0), N)).input
+    cert = certify(T)
+    # Without cancellation: L G = I + d z^-1 G, so T_u = -d Q z^-1 G (lower-triangular
+    # Toeplitz sections compose exactly), with q_k = 0.3 0.7^k and g_k = 0.5^(k+1).
+    k = np.arange(N)
+    lower_toeplitz = np.vectorize(lambda i, j, c: c[i - j] if i >= j else 0.0,
+                                  excluded={2})
+    Qm = lower_toeplitz(*np.meshgrid(k, k, indexing="ij"), 0.3 * 0.7 ** k)
+    Gm = lower_toeplitz(*np.meshgrid(k, k, indexing="ij"), 0.5 ** (k + 1))
+    exact = d * np.linalg.norm(Qm @ np.eye(N, k=-1) @ Gm, 2)
+    assert cert.verdict == "monotonic"
+    assert cert.lower <= exact <= cert.upper
+    assert cert.upper - cert.lower < 1e-2 * exact

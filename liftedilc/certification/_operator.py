@@ -47,6 +47,28 @@ def square_operator(T) -> LiftedOperator:
     return op
 
 
+def structured_allowance(op) -> float:
+    """Rounding of one computed matvec of a structured composite map, per unit ``||x||``.
+
+    A map that composes filters (``Q (I - L G)``, with ``tap_scale()``) forms ``T x`` from
+    intermediate vectors of size up to ``tap_scale() ||x||``: where ``I - L G`` nearly
+    cancels (an exact-inverse design, ``||T|| ~ 1e-10``), its rounding is relative to that
+    scale, not to ``||T x||``. The allowance of ``docs/theory/structured-maps.md``:
+    ``SECTION_ROUNDING_FACTOR (log2 n + taps + 2) eps S``. Zero for other operators (their
+    matvec allowances are stated where they are used).
+    """
+    from .sections import SECTION_ROUNDING_FACTOR
+
+    inner = getattr(op, "op", op)         # a MatrixFreeOperator holds the map as ``op``
+    scale = getattr(inner, "tap_scale", None)
+    if not callable(scale):
+        return 0.0
+    n = int(inner.shape[0])
+    taps = int(np.shape(getattr(inner, "taps", ()))[0]) if hasattr(inner, "taps") else 0
+    return SECTION_ROUNDING_FACTOR * (math.log2(2 * n + 2) + taps + 2) * \
+        float(np.finfo(float).eps) * float(scale())
+
+
 def q_filtered_from_record(rec, data):
     """The structured Q-filtered map of a certificate's ``operator`` section (kind
     ``q_filtered_map``: learning taps, lead, the plant's and the forward filter's columns

@@ -142,6 +142,9 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
     # ||E||_2 <= p eps ||A||_2 and ||A||_2 <= s_1 + ||E||_2  =>  ||E||_2 <= p eps s_1/(1 - p eps)
     pe = dense_factor * N * EPS
     tol = pe * float(s[0]) / (1 - pe)
+    # A composite map formed column by column carries its matvec rounding into A (absolute,
+    # relative to its intermediate scale): ||A - T||_2 <= ||A - T||_F <= sqrt(N) per column.
+    tol += math.sqrt(N) * ops.structured_allowance(op) * (1 + 4 * EPS)
     return DenseNorm(float(s[0]), float(s[0]) + tol, tol, v, s)
 
 

@@ -178,7 +178,8 @@ def _ratio_and_allowance(op, v: np.ndarray) -> tuple[float, float]:
         gN = N * UNIT_ROUNDOFF / (1 - N * UNIT_ROUNDOFF)
         allow = gN * ops.norm2(matrix)
     else:
-        allow = MATVEC_RTOL * ratio
+        # A composite map's rounding is relative to its intermediate scale, not to ||T v||.
+        allow = max(MATVEC_RTOL * ratio, ops.structured_allowance(op))
     # Norm computations and the division: a few more roundings, relative.
     allow += 4 * N * UNIT_ROUNDOFF * ratio
     return ratio, allow
