@@ -41,7 +41,7 @@ def _design(path: str | None):
         rec = json.loads(Path(path).read_text())
         d = {"q_order": rec["Q"]["order"], "q_cutoff_hz": rec["Q"]["cutoff_hz"],
              "taps": rec["taps"], "lead": rec["lead"]}
-    F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], DT)
+    F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], dt=DT)
     return F, qf, (np.array(d["taps"]), d["lead"])
 
 

@@ -109,7 +109,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     taps, lead, order, fc, unc = _design(a.filter_json)
-    _, qf = zero_phase_butterworth(order, fc, DT)
+    _, qf = zero_phase_butterworth(order, fc, dt=DT)
     plant = ar.bearing_loop().setpoint_to_x
 
     def check(decide, cold):

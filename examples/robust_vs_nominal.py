@@ -61,7 +61,7 @@ def designs() -> dict:
     out = {}
     for name in ("v0.2", "v0.3"):
         d = raw[name]
-        F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], DT)
+        F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], dt=DT)
         out[name] = {**d, "F": F, "qf": qf, "taps": np.asarray(d["taps"], float)}
     return out
 

@@ -82,7 +82,7 @@ class RationalFamily:
     >>> import numpy as np
     >>> from liftedilc.parameter_box import RationalFamily, zoh_variation
     >>> fam = RationalFamily(lambda th: ([1.0], [1e-3 * th[0], 1.0]), ("tau",))
-    >>> a = zoh_variation(fam, (0.9,), (1.1,), 1e-4, 2**10)
+    >>> a = zoh_variation(fam, (0.9,), (1.1,), dt=1e-4, M=2**10)
     >>> round(float(a.max()), 3)
     0.062
     """
@@ -124,7 +124,7 @@ def _dpoly_abs_sum(coef_abs: np.ndarray, nu: np.ndarray) -> np.ndarray:
     return np.polyval(np.polyder(coef_abs), nu) if coef_abs.size > 1 else np.zeros_like(nu)
 
 
-def zoh_variation(family: RationalFamily, lo, hi, dt: float, M: int = BOX_GRID, *,
+def zoh_variation(family: RationalFamily, lo, hi, *, dt: float, M: int = BOX_GRID,
                   aliases: int = ALIAS_TERMS, refine: int = REFINE_SUBCELLS) -> np.ndarray:
     """``a_i >= sup |P_d(theta) - P_d(theta_c)|`` over FFT cell ``i`` and the box.
 
@@ -205,9 +205,10 @@ def _alias_tail(an, ad, lead_min: float, dt: float, K: int) -> float:
     return 8 * c_N / (dt * c_D) * (math.pi / dt) ** (m - n - 1) * s
 
 
-def magnitude_cells(sys, M: int) -> np.ndarray:
-    """Rigorous upper bound of ``|sys(e^{jw})|`` on each FFT cell ``|w - w_i| <= pi/M``."""
-    f = sys if not isinstance(sys, (ct.StateSpace, ct.TransferFunction)) else factor(sys)
+def magnitude_cells(system, M: int) -> np.ndarray:
+    """Rigorous upper bound of ``|system(e^{jw})|`` on each FFT cell ``|w - w_i| <= pi/M``."""
+    f = system if not isinstance(system, (ct.StateSpace, ct.TransferFunction)) \
+        else factor(system)
     Mi = M
     while Mi < 2 * f.c.size:
         Mi *= 2
@@ -247,7 +248,7 @@ def _partial_ranges(family: RationalFamily, lo, hi, j: int):
     return an, ad, anj, adj
 
 
-def zoh_partials(family: RationalFamily, lo, hi, j: int, dt: float, M: int = BOX_GRID, *,
+def zoh_partials(family: RationalFamily, lo, hi, j: int, *, dt: float, M: int = BOX_GRID,
                  aliases: int = ALIAS_TERMS) -> tuple[np.ndarray, np.ndarray]:
     """Upper bounds of ``|d P_d / d theta_j|`` and ``|d^2 P_d / d theta_j^2|`` per FFT cell.
 
@@ -400,7 +401,7 @@ def _plant_disk(family: RationalFamily, lo, hi, dt: float, M: int, lag) -> np.nd
     return e2
 
 
-def vertex_cover(family: RationalFamily, cells, loop_at: Callable, dt: float, *,
+def vertex_cover(family: RationalFamily, cells, loop_at: Callable, *, dt: float,
                  k: float = 1.0, M: int = BOX_GRID, lag: np.ndarray | None = None,
                  label: Callable = str) -> tuple[list, list]:
     r"""Grid vertices with interpolation-error disks over a list of parameter cells.
@@ -437,7 +438,7 @@ def vertex_cover(family: RationalFamily, cells, loop_at: Callable, dt: float, *,
     >>> def loop_at(th):
     ...     Pd = ct.c2d(ct.tf([1.0], [1e-3 * th[0], 1.0]), 1e-4)
     ...     return ct.feedback(Pd, 1), ct.feedback(1, Pd)
-    >>> members, refused = vertex_cover(fam, [((0.9,), (1.1,))], loop_at, 1e-4, M=2**10)
+    >>> members, refused = vertex_cover(fam, [((0.9,), (1.1,))], loop_at, dt=1e-4, M=2**10)
     >>> len(members), refused
     (2, [])
     """
@@ -456,13 +457,13 @@ def vertex_cover(family: RationalFamily, cells, loop_at: Callable, dt: float, *,
                 for v in verts:
                     radius[v] = e2 if v not in radius else np.maximum(radius[v], e2)
                 continue
-            var = zoh_variation(family, lo, hi, dt, M)
+            var = zoh_variation(family, lo, hi, dt=dt, M=M)
             T_c, V_c = loop_at(tuple(0.5 * (a + b) for a, b in zip(lo, hi, strict=True)))
             b = cell_bounds(T_c, V_c, var, k_c=k, label=name)
             e2 = np.zeros(om.size)
             for j in range(len(lo)):
                 if hi[j] > lo[j]:
-                    d1, d2 = zoh_partials(family, lo, hi, j, dt, M)
+                    d1, d2 = zoh_partials(family, lo, hi, j, dt=dt, M=M)
                     e2 += (hi[j] - lo[j]) ** 2 / 8 * (b.S * b.V * k * d2
                                                       + 2 * b.S * b.V**2 * k**2 * d1**2)
             if lag is not None:

@@ -181,7 +181,7 @@ def test_open_loop_unstable_plant_under_digital_pd_against_a_finer_sweep():
     # A mode anywhere in 600-700 Hz (zeta >= 0.01, p = 0.1) near the loop's edge: the
     # condition fails and the sup is very sensitive to the damping (1.99 at zeta = 0.01,
     # 1.73 at 0.0101: a nearly unstable mode); measured 2.0029 (2^16 cells) against 1.9937.
-    F, qf = zero_phase_butterworth(2, 400.0, DT4)
+    F, qf = zero_phase_butterworth(2, 400.0, dt=DT4)
     L = (np.array([0.5]), 0)
     mode = FlexibleMode((600.0, 700.0), 0.01, (0.1, 0.1))
     res = mode_condition(_PU, _unstable_loop, qf, L, mode, dt=DT4, loop_delay=1,
@@ -198,7 +198,7 @@ def test_open_loop_unstable_plant_under_digital_pd_against_a_finer_sweep():
 def test_participation_interval_reaching_zero_against_a_finer_sweep():
     # p in [0, 0.1] on the PD-stabilized unstable plant: one cell (its region is exact),
     # the bound close to the worst swept participation's.
-    F, qf = zero_phase_butterworth(2, 400.0, DT4)
+    F, qf = zero_phase_butterworth(2, 400.0, dt=DT4)
     L = (np.array([0.5]), 0)
     mode = FlexibleMode((600.0, 620.0), 0.01, (0.0, 0.1))
     res = mode_condition(_PU, _unstable_loop, qf, L, mode, dt=DT4, loop_delay=1, grid=2**16)
@@ -222,7 +222,7 @@ def _resonant_loop(m, kp=0.5):
 def test_lightly_damped_plant_non_collocated_interval_against_a_finer_sweep():
     # p in [-0.15, -0.05] (an interval: its bounding box), zeta in [0.02, 0.1] (a finite
     # top), 800-900 Hz; Q 2nd order at 300 Hz, L = 0.4 one sample ahead.
-    F, qf = zero_phase_butterworth(2, 300.0, DT4)
+    F, qf = zero_phase_butterworth(2, 300.0, dt=DT4)
     L = (np.array([0.4, 0.0]), 1)
     mode = FlexibleMode((800.0, 900.0), 0.02, (-0.15, -0.05), zeta_max=0.1)
     res = mode_condition(_PR, _resonant_loop, qf, L, mode, dt=DT4, grid=2**15, p_ratio=1.25)
@@ -245,7 +245,7 @@ def _v03():
 
     d = json.loads((Path(__file__).resolve().parents[1] / "examples" / "data"
                     / "bearing_designs.json").read_text())["v0.3"]
-    F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], DT5)
+    F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], dt=DT5)
     return F, qf, (np.array(d["taps"]), d["lead"])
 
 
@@ -287,7 +287,7 @@ def test_bearing_corner_with_loop_delay_and_heavily_damped_modes():
 def test_bearing_non_collocated_mode_at_the_light_rotor_is_never_certified():
     # Measured (docs/theory/parameter-boxes.md): p = -0.1 at mass x0.7 makes the inner loop
     # unstable across the band.
-    _, qf = zero_phase_butterworth(4, 1000.0, DT5)
+    _, qf = zero_phase_butterworth(4, 1000.0, dt=DT5)
     res = mode_band_proof(qf, (np.array([0.3]), 0), (1196.0, 1200.0), 0.005, -0.1,
                           mass=0.7, grid=2**14)
     assert not res.holds

@@ -35,7 +35,7 @@ def _pd(mass, res, w=W):
 
 def test_variation_bounds_a_dense_sweep_of_the_cell():
     lo, hi = (0.9, 0.95), (1.1, 1.05)
-    a = zoh_variation(bearing_family(), lo, hi, DT, M)
+    a = zoh_variation(bearing_family(), lo, hi, dt=DT, M=M)
     centre = _pd(1.0, 1.0)
     sweep = np.zeros(W.size)
     for m in np.linspace(lo[0], hi[0], 7):
@@ -48,7 +48,7 @@ def test_variation_bounds_a_dense_sweep_of_the_cell():
 
 def test_partials_bound_finite_differences():
     lo, hi = (0.9, 0.9), (1.1, 1.1)
-    d1, d2 = zoh_partials(bearing_family(), lo, hi, 0, DT, M)
+    d1, d2 = zoh_partials(bearing_family(), lo, hi, 0, dt=DT, M=M)
     e = 2e-3
     f1, f2 = np.zeros(W.size), np.zeros(W.size)
     for m in np.linspace(lo[0] + e, hi[0] - e, 4):
@@ -65,7 +65,7 @@ def _loop_resp(lp, w=W):
 
 def test_loop_cover_bounds_the_closed_loops_of_the_cell():
     lo, hi, ks = (1.3, 0.9), (1.5, 1.0), (0.95, 1.05)
-    a = zoh_variation(bearing_family(), lo, hi, DT, M)
+    a = zoh_variation(bearing_family(), lo, hi, dt=DT, M=M)
     lc = bearing_loop(1.4, 0.95, sensor_gain=1.0)
     rad = loop_cover(lc.setpoint_to_x, lc.setpoint_to_voltage, a, delta_k=0.05)
     tc = _loop_resp(lc)
@@ -80,7 +80,7 @@ def test_loop_cover_bounds_the_closed_loops_of_the_cell():
 
 def test_a_cell_whose_loop_may_be_unstable_is_named():
     # The nominal controller does not hold a bearing 4x lighter with a 40 % sensor error.
-    a = zoh_variation(bearing_family(), (0.2, 1.0), (0.5, 1.0), DT, M)
+    a = zoh_variation(bearing_family(), (0.2, 1.0), (0.5, 1.0), dt=DT, M=M)
     lc = bearing_loop(0.35, 1.0)
     with pytest.raises(UnstableLoopError, match="cell"):
         cell_bounds(lc.setpoint_to_x, lc.setpoint_to_voltage, a, delta_k=0.4, label="cell x")
@@ -93,8 +93,8 @@ def test_box_proof_bounds_a_sweep_finer_than_its_grid():
                         cells=(2, 1, 1), amplifier_hz=None, loop_delay=0, lag_hz=None,
                         grid=M)
     assert len(members) == 3 * 2 * 1
-    _, qf = zero_phase_butterworth(2, 1400.0, DT)
-    F, _ = zero_phase_butterworth(2, 1400.0, DT)
+    _, qf = zero_phase_butterworth(2, 1400.0, dt=DT)
+    F, _ = zero_phase_butterworth(2, 1400.0, dt=DT)
     L = (np.array([0.2, 0.5, 0.2]), 1)
     chk = robust_condition(bearing_loop().setpoint_to_x, qf, L, box_uncertainty(
         members, ilc_delay=0), margins=False)

@@ -115,17 +115,11 @@ def test_every_exported_law_class_is_named_law_and_updates_from_u_and_e():
         assert params[:3] == ["self", "u", "e"], (name, params)
 
 
-#: Public callables whose ``dt`` is still positional, with the reason. These modules are
-#: being rewritten in parallel; their signatures follow when that work lands.
-DT_POSITIONAL_PENDING = {
-    "liftedilc.parameter_box.zoh_variation", "liftedilc.parameter_box.zoh_partials",
-    "liftedilc.parameter_box.vertex_cover",
-    "liftedilc.synthesis.robust_design.zero_phase_butterworth",
-    "liftedilc.synthesis.robust_design.RobustDesign",
-}
+#: Public callables whose ``dt`` may stay positional (none: every one is keyword-only).
+DT_POSITIONAL_PENDING: set = set()
 
-#: First arguments still spelled another way, in the modules named above.
-FIRST_ARGUMENT_PENDING = {"liftedilc.parameter_box.magnitude_cells"}
+#: First arguments spelled another way on purpose (none).
+FIRST_ARGUMENT_PENDING: set = set()
 
 
 def _public_modules():

@@ -65,7 +65,7 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 
 import control as ct
 import numpy as np
@@ -128,7 +128,7 @@ MEMBERS_PER_ROUND = 3
 WINDOW_MEMBERS = 2
 
 
-def zero_phase_butterworth(order: int, cutoff_hz: float, dt: float, *, notches=()
+def zero_phase_butterworth(order: int, cutoff_hz: float, *, dt: float, notches=()
                            ) -> tuple[ct.TransferFunction, Factor]:
     """The forward filter ``F`` and the zero-phase ``Q = |F|^2`` as a Factor.
 
@@ -176,6 +176,7 @@ class RobustDesign:
 
     taps: np.ndarray
     lead: int
+    _: KW_ONLY
     dt: float
     q_order: int
     q_cutoff_hz: float
@@ -400,11 +401,13 @@ def _finish(best, members, lead, dt, q_order, points, stats, timings, window_N, 
         members[0][0], design["q_factor"], (design["taps"], lead)))
     timings.update({"robust_check": time.perf_counter() - t_check,
                     "total": time.perf_counter() - t0})
-    return RobustDesign(design["taps"], int(lead), dt, int(q_order), point.cutoff_hz,
-                        design["F"], check, tuple(points), stats.finish(timings["total"]),
-                        dict(point.figures), timings, tuple(design.get("window", ())),
-                        window_N, tuple(tuple(n) for n in design.get("notches", ())),
-                        _limiting(check, dt), tuple(design.get("notes", ())))
+    return RobustDesign(design["taps"], int(lead), dt=dt, q_order=int(q_order),
+                        q_cutoff_hz=point.cutoff_hz, Q_forward=design["F"], check=check,
+                        tradeoff=tuple(points), stats=stats.finish(timings["total"]),
+                        figures=dict(point.figures), timings=timings,
+                        window=tuple(design.get("window", ())), window_N=window_N,
+                        q_notches=tuple(tuple(n) for n in design.get("notches", ())),
+                        limiting=_limiting(check, dt), notes=tuple(design.get("notes", ())))
 
 
 def window_map(taps, lead: int, F, g: np.ndarray, N: int, delay: int = 0) -> np.ndarray:
@@ -539,8 +542,9 @@ def _candidate(ctx: _Context, fc: float, notches=()):
     ctx.timings["socp_and_checks"] += time.perf_counter() - t0
     if ctx.accept is not None:
         # The caller's practical checks are cheap; the finite-window certificates are not.
-        rd = RobustDesign(taps, int(ctx.lead), ctx.dt, int(ctx.q_order), fc, F, chk, (),
-                          ctx.stats.finish(0.0), q_notches=tuple(notches))
+        rd = RobustDesign(taps, int(ctx.lead), dt=ctx.dt, q_order=int(ctx.q_order),
+                          q_cutoff_hz=fc, Q_forward=F, check=chk, tradeoff=(),
+                          stats=ctx.stats.finish(0.0), q_notches=tuple(notches))
         ok, figs, reason = ctx.accept(rd)
         point = TradeOffPoint(fc, bool(ok), chk.upper, figures["band_rate"],
                               figures["converged_error"],

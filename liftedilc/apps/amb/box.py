@@ -152,8 +152,9 @@ def _plant_cells(fam, edges, dt: float, M: int) -> dict:
     me, re = edges[0], edges[1]
     for i, j in itertools.product(range(me.size - 1), range(re.size - 1)):
         lo, hi = (me[i], re[j]), (me[i + 1], re[j + 1])
-        out[i, j] = (zoh_variation(fam, lo, hi, dt, M), zoh_partials(fam, lo, hi, 0, dt, M),
-                     zoh_partials(fam, lo, hi, 1, dt, M))
+        out[i, j] = (zoh_variation(fam, lo, hi, dt=dt, M=M),
+                     zoh_partials(fam, lo, hi, 0, dt=dt, M=M),
+                     zoh_partials(fam, lo, hi, 1, dt=dt, M=M))
     return out
 
 
@@ -319,7 +320,7 @@ def scenario_mode_proof(o, sc, design, progress) -> dict | None:
         return None
     from liftedilc.synthesis.robust_design import zero_phase_butterworth
 
-    _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, design.dt)
+    _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, dt=design.dt)
     # Every participation from 0 to the stated one (one cell: its region is exact).
     part = tuple(sorted((0.0, float(o.mode_participation))))
     res = mode_band_proof(qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta,
