@@ -330,9 +330,11 @@ def scenario_mode_proof(o, sc, design, progress) -> dict | None:
            "participation": list(part), "loop": "nominal",
            "holds": res.holds, "upper": res.upper, "worst": res.worst,
            "refused": list(res.refused), "seconds": res.seconds}
+    said = "proven" if res.holds else "NOT proven (bound >= 1)"
     progress(f"flexible mode {o.mode_band_hz[0]:g}-{o.mode_band_hz[1]:g} Hz, zeta >= "
-             f"{o.mode_zeta:g}, participation {part[0]:+g}..{part[1]:+g}: proven over the "
-             f"whole band at the nominal loop, sup f <= {res.upper:.6g} ({res.worst})"
+             f"{o.mode_zeta:g}, participation {part[0]:+g}..{part[1]:+g}: {said} over the "
+             f"whole band at the nominal loop (not with the box), sup f <= {res.upper:.6g} "
+             f"({res.worst})"
              if not res.refused else f"flexible mode band refused: {res.refused[0]}")
     return rec
 

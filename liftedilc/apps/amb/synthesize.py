@@ -540,7 +540,10 @@ def _mode_claim(design) -> list[str]:
                 f"{m['upper']:.6g} >= 1 ({m['worst']})"]
     return [f"filter.json's mode_band_proof proves ROBUST monotonic convergence for {what}: "
             f"sup_w |Q| |1 - G L| <= {m['upper']:.6g} (limiting: {m['worst']}; "
-            "docs/theory/parameter-boxes.md)"]
+            "docs/theory/parameter-boxes.md)",
+            "  not claimed: the mode together with the mass x R x sensor box (the box is "
+            "proven without the mode, the mode at the nominal loop; the frontier at the "
+            "box's corners: docs/theory/parameter-boxes.md)"]
 
 
 def _add_robust_design(report: Report, design, N: int) -> None:
