@@ -135,13 +135,8 @@ def zero_phase_butterworth(order: int, cutoff_hz: float, *, dt: float, notches=(
     ``F`` is the Butterworth low-pass times the ``notches`` ``((frequency_hz, width_hz),
     ...)`` (:func:`liftedilc.laws.filters.q_forward_filter`, the one construction).
     """
-    order = as_int(order, "q_order", minimum=1)
-    dt = as_positive(dt, "dt")
-    fc = as_positive(cutoff_hz, "cutoff_hz")
-    if fc >= 0.5 / dt:
-        raise ParameterError(f"cutoff_hz must be below the Nyquist frequency {0.5 / dt:g} Hz, "
-                             f"got {fc:g}")
-    F = q_forward_filter(order, fc, notches, dt=dt)
+    # q_forward_filter checks the cutoff against the Nyquist frequency (one check).
+    F = q_forward_filter(as_int(order, "q_order", minimum=1), cutoff_hz, notches, dt=dt)
     f = factor(F)
     rev = Factor(f.c[::-1].copy(), f.c.size - 1, f.tail)
     return F, multiply(f, rev)
