@@ -57,7 +57,7 @@ def structured_allowance(op) -> float:
     ``SECTION_ROUNDING_FACTOR (log2 n + taps + 2) eps S``. Zero for other operators (their
     matvec allowances are stated where they are used).
     """
-    from .sections import SECTION_ROUNDING_FACTOR
+    from .tolerances import SECTION_ROUNDING_FACTOR
 
     inner = getattr(op, "op", op)         # a MatrixFreeOperator holds the map as ``op``
     scale = getattr(inner, "tap_scale", None)

@@ -41,10 +41,7 @@ from liftedilc.errors import NumericalError
 from liftedilc.operators.toeplitz import Toeplitz
 
 from .bounds import bernstein_grid_bound, frequency_bound
-from .tolerances import EPS, GRID_RTOL, MAX_GRID, TAIL_RTOL
-
-#: Safety factor of the rounding allowance of the structured bound (module notes).
-SECTION_ROUNDING_FACTOR = 100.0
+from .tolerances import EPS, GRID_RTOL, MAX_GRID, SECTION_ROUNDING_FACTOR, TAIL_RTOL
 
 #: Coarsest grid remainder (relative) of the symbol bounds here: the edge terms dominate
 #: the bound's width, so a 1e-9 grid (certify's default) would only cost time.

@@ -110,6 +110,12 @@ BLOCK_REFINE_BUDGET = 2**26
 #: ~ 1e-15``, whose realization rounds differently) keep its N-independent bound.
 REALIZATION_ATOL = 1e-12
 
+#: Safety factor of the rounding allowance of a composite (structured) map's matvec: the
+#: structured bound (``certification/sections.py``) and the dense bound and witness of such
+#: a map (``_operator.structured_allowance``).
+SECTION_ROUNDING_FACTOR = 100.0
+
+
 __all__ = [
     "EPS", "UNIT_ROUNDOFF", "VERDICTS", "DENSE_SVD_FACTOR", "FFT_ROUNDING_FACTOR",
     "TAIL_SAFETY", "MARKOV_ROUNDING_FACTOR", "TAIL_RTOL", "GRID_RTOL", "MAX_GRID", "LOCAL_GRID",
@@ -117,4 +123,5 @@ __all__ = [
     "NEAR_SYMMETRIC_RTOL", "RADIUS_EIG_MAX_N", "BORDERLINE_RTOL", "DENSE_AUTO_MAX_N",
     "LANCZOS_AUTO_MAX_N", "LANCZOS_RTOL", "LANCZOS_MAXITER", "POWER_ITERATIONS", "MATVEC_RTOL",
     "BLOCK_SVD_FACTOR", "BLOCK_GRID", "BLOCK_REFINE_BUDGET", "REALIZATION_ATOL",
+    "SECTION_ROUNDING_FACTOR",
 ]
