@@ -111,6 +111,16 @@ def _ranges(family: RationalFamily, lo, hi):
         lead.append(d[0])
     if min(lead) * max(lead) <= 0:
         raise ParameterError("the leading denominator coefficient changes sign over the box")
+    if ad[-1] == 0.0:
+        # D(0) = 0 at every vertex: the cover bounds the absolute variation |P_d(theta) -
+        # P_d(theta_c)|, which grows like 1/w at DC for a plant with an integrator (no
+        # splitting of the box helps); a relative cover would be needed there.
+        raise ParameterError(
+            "every plant of the box has a pole at s = 0 (the denominator's constant "
+            "coefficient is 0): the box cover bounds the plant's absolute variation, which "
+            "is unbounded at DC for an integrating plant; not supported (state the "
+            "integrator's plants as sampled [uncertainty] members, which are not a proof "
+            "between them)")
     return c, (nc, dc), (dn, dd), (an, ad), min(abs(x) for x in lead)
 
 
@@ -137,7 +147,8 @@ def zoh_variation(family: RationalFamily, lo, hi, *, dt: float, M: int = BOX_GRI
     ------
     ParameterError
         When the box is too large for the bound (``|D_c| <= |D_theta - D_c|`` somewhere):
-        split it.
+        split it; or when every plant of the box has a pole at ``s = 0`` (an integrator:
+        its absolute variation is unbounded at DC, whatever the cells).
     """
     rng = _ranges(family, lo, hi)
     h = math.pi / M

@@ -145,3 +145,18 @@ current = 2.5
     assert len(rob["members"]) == (1 + 6) * 2
     page = (tmp_path / "o" / "report.html").read_text()
     assert "margin to the bias" in page and "proven over the continuous box" in page
+
+
+def test_an_integrating_plant_box_is_refused_with_the_reason():
+    """A pole at s = 0 in every member: the absolute cover is unbounded at DC (1/w), so the
+    refusal names the integrator instead of asking to split a box that splitting cannot
+    help."""
+    from liftedilc.errors import ParameterError
+    from liftedilc.parameter_box import RationalFamily, zoh_variation
+
+    fam = RationalFamily(lambda th: ([th[0]], [0.01, 1.0, 0.0]), ("gain",))
+    with pytest.raises(ParameterError, match="pole at s = 0"):
+        zoh_variation(fam, (32.0,), (48.0,), dt=1e-3, M=2**8)
+    # Without the integrator the same gain interval is covered (finite at every cell).
+    lag = RationalFamily(lambda th: ([th[0]], [0.01, 1.0]), ("gain",))
+    assert np.all(np.isfinite(zoh_variation(lag, (32.0,), (48.0,), dt=1e-3, M=2**8)))
