@@ -74,8 +74,35 @@ class MultiplicativeWeight:
         A discrete (or continuous, with ``dt``) stable system, or a table of frequencies in
         rad/sample (ascending, covering ``[0, pi]``) and magnitudes ``|W| >= 0``.
     dt : float, optional
-        Sample time for a continuous ``weight`` (ZOH).
-    name : str
+        Sample time in seconds for a continuous ``weight`` (sampled by ZOH); keyword-only.
+    name : str, optional
+        Label shown in reports.
+
+    Raises
+    ------
+    DimensionError
+        A table tuple that is not ``(omega, magnitude)``, magnitudes of another length,
+        or a system that is not SISO.
+    ParameterError
+        Table frequencies not strictly ascending or not covering ``[0, pi]``, a negative
+        magnitude, or an unstable system.
+    SampleTimeError
+        A continuous-time system without ``dt``.
+    SystemTypeError
+        ``weight`` is neither a tuple nor a python-control system.
+
+    Examples
+    --------
+    A table rising from 0.1 at DC to 0.5 at Nyquist; the envelope over an interval is the
+    largest bracketing table magnitude:
+
+    >>> import numpy as np
+    >>> from liftedilc.uncertainty import MultiplicativeWeight
+    >>> w = MultiplicativeWeight((np.array([0.0, 1.0, np.pi]), np.array([0.1, 0.2, 0.5])))
+    >>> w.is_table
+    True
+    >>> w.envelope(np.array([0.0, 1.5]), np.array([0.5, 2.0])).tolist()
+    [0.2, 0.5]
     """
 
     weight: object
@@ -156,7 +183,27 @@ class MultiplicativeWeight:
 
 @dataclass(frozen=True)
 class InputDelay:
-    """An unknown input delay of ``0 .. max_samples`` samples (each checked exactly)."""
+    """An unknown input delay of ``0 .. max_samples`` samples (each checked exactly).
+
+    Parameters
+    ----------
+    max_samples : int
+        Largest delay in samples (``>= 0``); every delay ``0, 1, ..., max_samples`` is a
+        member.
+    name : str, optional
+        Label shown in reports.
+
+    Raises
+    ------
+    ParameterError
+        ``max_samples`` negative or not an integer.
+
+    Examples
+    --------
+    >>> from liftedilc.uncertainty import InputDelay
+    >>> InputDelay(2).delays
+    (0, 1, 2)
+    """
 
     max_samples: int
     name: str = "input delay"
@@ -181,9 +228,39 @@ class ParametricSet:
     Parameters
     ----------
     plants : sequence of control systems
-        Discrete systems, or continuous ones sampled by ZOH at ``dt``.
+        SISO discrete systems, or continuous ones sampled by ZOH at ``dt`` (a single
+        system is taken as a set of one).
+    dt : float, optional
+        Sample time in seconds for continuous members; keyword-only.
     labels : sequence of str, optional
-        Names of the members (e.g. ``"mass x0.7"``), shown in reports.
+        Names of the members (e.g. ``"mass x0.7"``), shown in reports (default
+        ``"member 0"``, ``"member 1"``, ...).
+    name : str, optional
+        Label shown in reports.
+    radii : sequence of MultiplicativeWeight or None, optional
+        Per member, an additive disk ``|G - G_m(e^{jw})| <= r(w)`` given as a weight
+        *table* (``None``: the member alone). Empty (default): no disks.
+
+    Raises
+    ------
+    ParameterError
+        No plants.
+    DimensionError
+        As many labels or radii as plants not given, or a member not SISO.
+    SystemTypeError
+        A member that is not a python-control system, or a radius that is not a
+        MultiplicativeWeight table.
+    SampleTimeError
+        A continuous member without ``dt``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.uncertainty import ParametricSet
+    >>> s = ParametricSet([ct.tf([0.5], [1, -0.5], 1.0), ct.tf([0.6], [1, -0.5], 1.0)],
+    ...                   labels=["gain 0.5", "gain 0.6"])
+    >>> s.labels, len(s.plants), s.plants[0].dt
+    (('gain 0.5', 'gain 0.6'), 2, 1.0)
     """
 
     plants: tuple
@@ -236,11 +313,28 @@ class FRFData:
     Parameters
     ----------
     omega : array_like
-        Frequencies in rad/sample, ascending, in ``(0, pi]``.
+        Frequencies in rad/sample, strictly ascending, in ``[0, pi]``.
     response : array_like of complex
-        Measured ``G(e^{jw})``.
+        Measured ``G(e^{jw})``, one value per frequency.
     radius : array_like or float, optional
         ``|G - G_meas| <= radius`` at each frequency (default 0: the measurement is exact).
+    name : str, optional
+        Label shown in reports.
+
+    Raises
+    ------
+    ParameterError
+        Frequencies not strictly ascending in ``[0, pi]``, or a negative or non-finite
+        radius.
+    DimensionError
+        ``response`` not one finite value per frequency.
+
+    Examples
+    --------
+    >>> from liftedilc.uncertainty import FRFData
+    >>> d = FRFData([0.1, 1.0], [1.0 - 0.1j, 0.5 - 0.5j], radius=0.05)
+    >>> d.radius.tolist(), round(float(abs(d.response[1])), 6)
+    ([0.05, 0.05], 0.707107)
     """
 
     omega: np.ndarray
@@ -285,7 +379,13 @@ class SensorGain:
         from setpoint to measured output, so ``G_k = k G / (1 + (k - 1) G)`` (the gain acts
         in the loop and on the error the law sees). ``False``: an ILC plant without a loop
         around the sensor, ``G_k = k G``.
-    name : str
+    name : str, optional
+        Label shown in reports.
+
+    Raises
+    ------
+    ParameterError
+        A bound that is not a positive finite number, ``high < low``, or ``cells < 1``.
 
     Examples
     --------
@@ -326,7 +426,31 @@ class SensorGain:
 
 
 def uncertainty_from_record(rec: dict):
-    """Rebuild an uncertainty model from its :meth:`record` (for certificate verification)."""
+    """Rebuild an uncertainty model from its :meth:`record` (for certificate verification).
+
+    Parameters
+    ----------
+    rec : dict
+        A record as written by the model's ``record()`` (a ``"kind"`` key and the model's
+        fields).
+
+    Returns
+    -------
+    MultiplicativeWeight, InputDelay, ParametricSet, SensorGain or FRFData
+        The model the record describes.
+
+    Raises
+    ------
+    ParameterError
+        An unknown ``kind``, or ``"box"`` (a parameter box is rebuilt from its scenario,
+        not from its record).
+
+    Examples
+    --------
+    >>> from liftedilc.uncertainty import InputDelay, uncertainty_from_record
+    >>> uncertainty_from_record(InputDelay(3).record()) == InputDelay(3)
+    True
+    """
     kind = rec.get("kind")
     if kind == "delay":
         return InputDelay(rec["max_samples"], name=rec.get("name", "input delay"))

@@ -83,6 +83,7 @@ COVERED_MODULES = [
     "liftedilc.synthesis.fir",
     "liftedilc.synthesis.compensation",
     "liftedilc.synthesis.mimo",
+    "liftedilc.uncertainty",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)
