@@ -79,7 +79,31 @@ DELAY_MARGIN_MAX = 64
 # -----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class MemberBound:
-    """Bound of ``f_m`` for one exactly checked member."""
+    """Bound of ``f_m`` for one exactly checked member.
+
+    Parameters
+    ----------
+    label : str
+        The member (``"nominal"``, a parametric label, ``", delay d"`` appended for an
+        extra input delay of ``d`` samples).
+    upper : float
+        Rigorous upper bound of ``sup_w f_m(w)``.
+    grid_max : float
+        Largest value of ``f_m`` on the FFT grid (a lower bound of the supremum).
+    omega_peak : float
+        Frequency in rad/sample where the bound is attained.
+    grid_size : int
+        Number of points of the finest full FFT grid used.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.robust import robust_condition
+    >>> G = ct.tf([0.5], [1, -0.5], 1.0)
+    >>> m = robust_condition(G, 1.0, ([0.5], 0), margins=False).worst
+    >>> m.label, m.grid_max <= m.upper, round(m.upper, 4)
+    ('nominal', True, 0.8333)
+    """
 
     label: str
     upper: float
@@ -365,8 +389,37 @@ class RobustCheck:
     """Result of :func:`robust_condition`.
 
     ``upper`` bounds ``sup_w max_m f_m(w)`` rigorously (see the module docs); ``holds`` is
-    ``upper < 1``. ``members`` lists each exactly checked member's bound; ``frf`` the values
-    at measured frequencies (no claim between them); ``method`` says how it was obtained.
+    ``upper < 1`` (and the FRF maximum below 1 when FRF data is given). ``members`` lists
+    each exactly checked member's bound; ``frf`` the values at measured frequencies (no
+    claim between them); ``method`` says how it was obtained. Iterating gives
+    ``(holds, upper, worst)``.
+
+    Parameters
+    ----------
+    upper : float
+        Rigorous upper bound of ``sup_w max_m f_m(w)`` over the members.
+    worst : MemberBound
+        The member with the largest bound.
+    members : tuple of MemberBound
+        Every exactly checked member (and delay).
+    frf : dict or None
+        ``{"max", "omega_peak", "points", "note"}`` at the measured frequencies of FRF
+        data, ``None`` without FRF data.
+    uncertainty : tuple
+        The uncertainty models checked.
+    method : str
+        How the bound was obtained.
+    margins : dict, optional
+        :func:`compute_margins` of the nominal plant (empty when not computed).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.robust import robust_condition
+    >>> G = ct.tf([0.5], [1, -0.5], 1.0)
+    >>> holds, upper, worst = robust_condition(G, 1.0, ([0.5], 0), margins=False)
+    >>> holds, round(upper, 4), worst.label
+    (True, 0.8333, 'nominal')
     """
 
     upper: float
@@ -424,6 +477,28 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     decide : bool
         Stop refining each member's grid as soon as its bound is below 1 (or a grid value
         reaches 1): the verdict is the same, the bound less tight, the check faster.
+    dt : float, optional
+        Sample time in seconds for continuous systems (ZOH); keyword-only.
+    grid_rtol : float, optional
+        Stop doubling the grid when the bound is within this fraction of the grid maximum
+        (default :data:`ROBUST_GRID_RTOL`).
+    max_grid : int, optional
+        Largest FFT grid (default :data:`ROBUST_MAX_GRID`; at the cap the bound is still a
+        bound, only looser).
+
+    Returns
+    -------
+    RobustCheck
+        The bound, the worst member, every member's bound, FRF values and margins.
+
+    Raises
+    ------
+    UnstableLoopError
+        The plant (or a member, ``Q`` or a weight system) is not stable.
+    SampleTimeError
+        A continuous-time system without ``dt``.
+    SystemTypeError
+        An uncertainty entry that is not one of the models above.
 
     Examples
     --------
@@ -509,6 +584,50 @@ def compute_margins(plant, Q, L, *, dt: float | None = None,
       ``sup |Q (1 - k G L)| < 1`` is proven (bisection to 1e-4 relative; each test rigorous);
     * ``robust_margin``: ``1 - sup |Q (1 - G L)|`` (upper bound), the distance to the
       boundary of monotonic convergence.
+
+    Parameters
+    ----------
+    plant : control system or Realization
+        Nominal plant, stable, shifted by its relative degree as in
+        :func:`robust_condition`.
+    Q : FIR ``(taps, lead)``, number or stable system
+        The Q-filter (``1`` for none).
+    L : FIR ``(taps, lead)``
+        The learning filter.
+    dt : float, optional
+        Sample time in seconds for continuous systems (ZOH); keyword-only.
+    grid_rtol, max_grid : float, int, optional
+        Grid refinement as in :func:`robust_condition`.
+    max_delay : int, optional
+        Largest delay tried, in samples (default :data:`DELAY_MARGIN_MAX`).
+
+    Returns
+    -------
+    dict
+        ``robust_margin``, ``nominal_upper`` (the bound of ``sup |Q (1 - G L)|``),
+        ``delay_margin`` (int) and ``gain_margin`` (``[k_lo, k_hi]``, ``0.0`` or ``inf`` at
+        an end that passes at every gain tried; ``None`` when the nominal plant fails).
+
+    Raises
+    ------
+    UnstableLoopError
+        The plant or ``Q`` is not stable.
+    SampleTimeError
+        A continuous-time system without ``dt``.
+
+    Examples
+    --------
+    ``L = 0.5`` on the lifted ``g = 0.5/(1 - 0.5 z^-1)``, whose image is the circle of
+    centre 2/3 and radius 1/3: ``|1 - 0.5 k g| < 1`` exactly for ``0 < k < 4``, the peak
+    ``|1 - 0.5 g| = 5/6`` is at Nyquist, and one sample of delay fails:
+
+    >>> import control as ct
+    >>> from liftedilc.robust import compute_margins
+    >>> m = compute_margins(ct.tf([0.5], [1, -0.5], 1.0), 1.0, ([0.5], 0))
+    >>> round(m["robust_margin"], 4), m["delay_margin"]
+    (0.1667, 0)
+    >>> [round(k, 3) for k in m["gain_margin"]]
+    [0.0, 4.0]
     """
     qf, lf = factor(Q, dt=dt), factor(L, dt=dt)
     g = factor(_shifted(plant, None, dt)[0])
