@@ -64,7 +64,36 @@ class MemberSet:
     per plant, the disk around it (a :class:`MultiplicativeWeight` or ``None``);
     ``delays``: the unknown input delays checked for every plant; ``weight``: the model's
     own weight; ``frf``: measured data (checked at its frequencies); ``shift``: the
-    nominal plant's relative degree.
+    nominal plant's relative degree. Iterating gives ``(plants, delays, weight, frf,
+    shift)``.
+
+    Parameters
+    ----------
+    plants : list of (str, Realization)
+        The members, labelled, shifted as the lifted map sees them; the nominal first.
+    weights : list of MultiplicativeWeight or None
+        Per member, the multiplicative disk around it.
+    delays : tuple of int
+        Unknown input delays (samples) checked for every member.
+    weight : MultiplicativeWeight or None
+        The model's own weight.
+    frf : FRFData or None
+        Measured data, checked at its frequencies only.
+    shift : int
+        The nominal plant's relative degree (samples).
+    radii : list of MultiplicativeWeight or None, optional
+        Per member, an additive disk ``|g - g_m| <= r`` (a table) or ``None``; default
+        ``None`` for every member.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.robust_members import member_set
+    >>> from liftedilc.uncertainty import InputDelay
+    >>> plants, delays, weight, frf, shift = member_set(
+    ...     ct.tf([0.5], [1, -0.5], 1.0), [InputDelay(1)], dt=None)
+    >>> [label for label, _ in plants], delays, weight, frf, shift
+    (['nominal'], (0, 1), None, None, 1)
     """
 
     plants: list
@@ -94,7 +123,48 @@ def _shifted(p, shift: int | None, dt):
 
 
 def member_set(plant, uncertainty, *, dt) -> MemberSet:
-    """The members of ``uncertainty`` around ``plant`` (see the module docs)."""
+    """The members of ``uncertainty`` around ``plant`` (see the module docs).
+
+    Parameters
+    ----------
+    plant : control system or Realization
+        Nominal plant, discrete (or continuous with ``dt``, ZOH); a
+        :class:`~liftedilc.operators.Realization` is taken as already shifted.
+    uncertainty : sequence
+        :class:`~liftedilc.uncertainty.InputDelay`,
+        :class:`~liftedilc.uncertainty.MultiplicativeWeight` (at most one),
+        :class:`~liftedilc.uncertainty.ParametricSet`,
+        :class:`~liftedilc.uncertainty.FRFData`,
+        :class:`~liftedilc.uncertainty.SensorGain` (at most one).
+    dt : float or None
+        Sample time in seconds for continuous systems (``None``: discrete); keyword-only.
+
+    Returns
+    -------
+    MemberSet
+        The nominal plant and every member, each shifted by the nominal relative degree,
+        with its disk.
+
+    Raises
+    ------
+    ParameterError
+        Two multiplicative weights or two sensor-gain intervals; a sensor-gain interval
+        with covered members (ParametricSet radii) or with a Realization plant.
+    SystemTypeError
+        An entry that is not one of the models above.
+    UnstableLoopError
+        A sensor-gain cell that is not proven stable (see :func:`sensor_members`).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.robust_members import member_set
+    >>> from liftedilc.uncertainty import ParametricSet
+    >>> G = ct.tf([0.5], [1, -0.5], 1.0)
+    >>> ms = member_set(G, [ParametricSet([1.2 * G], labels=["gain 1.2"])], dt=None)
+    >>> [label for label, _ in ms.plants], ms.shift
+    (['nominal', 'gain 1.2'], 1)
+    """
     delays, weight, frf, sensor = (0,), None, None, None
     nominal, shift = _shifted(plant, None, dt)
     base, radii = [], [None]
@@ -192,14 +262,51 @@ def _weight_values(weight, om: np.ndarray, M: int) -> np.ndarray:
 def sensor_members(base, sensor: SensorGain, weight, shift, *, dt, grid: int = SENSOR_GRID):
     """Centre members of every sensor-gain cell of every base plant, with their disks.
 
-    ``base``: ``[(label, discrete unshifted system)]``. Returns ``(plants, weights)`` as in
-    :class:`MemberSet`.
+    Parameters
+    ----------
+    base : list of (str, control system)
+        Labelled discrete, unshifted systems (the loop's complementary sensitivity when
+        ``sensor.closed_loop``).
+    sensor : SensorGain
+        The gain interval and its cells.
+    weight : MultiplicativeWeight or None
+        The model's own weight, combined with each cell disk as ``(1 + W_c)(1 + W) - 1``.
+    shift : int or None
+        Relative degree the members are shifted by (the nominal plant's).
+    dt : float or None
+        Sample time in seconds for continuous systems; keyword-only.
+    grid : int, optional
+        FFT grid of the cell disks (default :data:`SENSOR_GRID`).
+
+    Returns
+    -------
+    plants : list of (str, Realization)
+        Every cell centre of every base plant, labelled with the gain and the cell.
+    weights : list of MultiplicativeWeight
+        Per member, the disk covering every gain of its cell (a table on ``[0, pi]``).
 
     Raises
     ------
     UnstableLoopError
         When a cell centre's loop is unstable, or the small-gain proof fails on a cell
         (``delta |G_c| >= 1`` somewhere): the member and the gain are named.
+
+    Examples
+    --------
+    Without a loop ``G_k = k G`` and the disk of a cell is its half-width over its centre:
+    ``0.05 / 0.95`` and ``0.05 / 1.05`` for the cells of ``[0.9, 1.1]``:
+
+    >>> import control as ct
+    >>> from liftedilc.robust_members import sensor_members
+    >>> from liftedilc.uncertainty import SensorGain
+    >>> G = ct.tf([0.5], [1, -0.5], 1.0)
+    >>> plants, weights = sensor_members(
+    ...     [("G", G)], SensorGain(0.9, 1.1, cells=2, closed_loop=False), None, 1,
+    ...     dt=None, grid=2**6)
+    >>> plants[0][0]
+    'G, sensor x0.95 (cell [0.9, 1])'
+    >>> [round(float(w.weight[1].max()), 6) for w in weights]
+    [0.052632, 0.047619]
     """
     M = int(grid)
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
