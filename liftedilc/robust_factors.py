@@ -45,7 +45,34 @@ _STEP_CACHE: dict = {}
 
 @dataclass(frozen=True)
 class Factor:
-    """``sum_j c[j] e^{-jw (j - lead)}`` plus an unknown part of l1 norm ``<= tail``."""
+    """``sum_j c[j] e^{-jw (j - lead)}`` plus an unknown part of l1 norm ``<= tail``.
+
+    Parameters
+    ----------
+    c : ndarray
+        Coefficients; ``c[j]`` multiplies ``e^{-jw (j - lead)}`` (offset ``j - lead``
+        samples).
+    lead : int, optional
+        Number of leading (non-causal) coefficients (default 0).
+    tail : float, optional
+        Upper bound on the l1 norm of the part not in ``c`` (truncation and rounding),
+        default 0.
+
+    Examples
+    --------
+    ``p(w) = e^{jw} - 0.5``: at ``w = 0, pi/2, pi`` (a grid of ``M = 4``) it is ``0.5``,
+    ``-0.5 + j`` and ``-1.5``:
+
+    >>> import numpy as np
+    >>> from liftedilc.robust_factors import Factor
+    >>> p = Factor(np.array([1.0, -0.5]), lead=1)
+    >>> p.offsets.tolist(), p.l1
+    ([-1.0, 0.0], 1.5)
+    >>> p.values(4).tolist()
+    [(0.5+0j), (-0.5+1j), (-1.5+0j)]
+    >>> p.delayed(2).c.tolist(), p.delayed(2).lead
+    ([0.0, 1.0, -0.5], 0)
+    """
 
     c: np.ndarray
     lead: int = 0
@@ -140,7 +167,28 @@ class Factor:
 
 
 def multiply(a: Factor, b: Factor) -> Factor:
-    """The product of two factors (coefficients convolved, tails combined, rounding added)."""
+    """The product of two factors (coefficients convolved, tails combined, rounding added).
+
+    Parameters
+    ----------
+    a, b : Factor
+        The factors.
+
+    Returns
+    -------
+    Factor
+        ``a b``: coefficients ``a.c * b.c`` (convolution), lead ``a.lead + b.lead``, tail
+        ``a.tail (|b|_1 + b.tail) + b.tail |a|_1`` plus the convolution rounding bound.
+
+    Examples
+    --------
+    ``(1 + z^-1)(1 - z^-1) = 1 - z^-2``:
+
+    >>> from liftedilc.robust_factors import factor, multiply
+    >>> p = multiply(factor(([1.0, 1.0], 0)), factor(([1.0, -1.0], 0)))
+    >>> p.c.tolist(), p.lead, p.tail < 1e-12
+    ([1.0, 0.0, -1.0], 0, True)
+    """
     c = sig.convolve(a.c, b.c, method="auto")
     rnd = ROBUST_ROUNDING_FACTOR * (a.c.size + b.c.size) * EPS * a.l1 * b.l1
     tail = a.tail * (b.l1 + b.tail) + b.tail * a.l1 + rnd
@@ -148,7 +196,24 @@ def multiply(a: Factor, b: Factor) -> Factor:
 
 
 def one_minus(a: Factor) -> Factor:
-    """``1 - a`` (exact)."""
+    """``1 - a`` (exact).
+
+    Parameters
+    ----------
+    a : Factor
+        The factor.
+
+    Returns
+    -------
+    Factor
+        ``1 - a`` with the same lead and tail (padded so that offset 0 exists).
+
+    Examples
+    --------
+    >>> from liftedilc.robust_factors import factor, one_minus
+    >>> one_minus(factor(([0.5, 0.25], 0))).c.tolist()
+    [0.5, -0.25]
+    """
     c = -np.array(a.c, dtype=float)
     if a.lead >= c.size:
         c = np.concatenate([c, np.zeros(a.lead - c.size + 1)])
@@ -163,6 +228,47 @@ def factor(obj, *, dt: float | None = None, tail_rtol: float = ROBUST_TAIL_RTOL,
     A system or realization must be Schur stable (its frequency response must be bounded);
     its impulse response is truncated where the realization tail bound falls below
     ``tail_rtol`` times the kept l1 norm.
+
+    Parameters
+    ----------
+    obj : Factor, float, tuple ``(taps, lead)``, Realization or control system
+        A number (a constant), FIR taps with ``lead >= 0`` leading (non-causal) taps, or a
+        SISO Schur-stable system (discrete, or continuous with ``dt``, ZOH). A Factor is
+        returned as it is.
+    dt : float, optional
+        Sample time in seconds for a continuous system; keyword-only.
+    tail_rtol : float, optional
+        Truncate the impulse response when its tail bound is below this fraction of the
+        kept l1 norm (default :data:`ROBUST_TAIL_RTOL`).
+    max_taps : int, optional
+        Most Markov parameters kept (the tail bound is then whatever remains).
+
+    Returns
+    -------
+    Factor
+        The coefficients and the l1 bound of everything not kept (truncation and the
+        rounding allowance of the Markov parameters).
+
+    Raises
+    ------
+    SystemTypeError
+        ``obj`` of another type, or a system that is not SISO.
+    ParameterError
+        A negative FIR lead.
+    UnstableLoopError
+        A system or realization that is not Schur stable.
+    SampleTimeError
+        A continuous-time system without ``dt``.
+
+    Examples
+    --------
+    ``0.5 / (1 - 0.5 z^-1)`` has the impulse response ``0.5^(k+1)``:
+
+    >>> import control as ct
+    >>> from liftedilc.robust_factors import factor
+    >>> f = factor(ct.tf([0.5, 0], [1, -0.5], 1.0))
+    >>> f.c[:4].tolist(), f.tail < 1e-10 * f.l1
+    ([0.5, 0.25, 0.125, 0.0625], True)
     """
     if isinstance(obj, Factor):
         return obj
