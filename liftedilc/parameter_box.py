@@ -73,11 +73,20 @@ class RationalFamily:
     first, ``deg num < deg den``. Multilinearity (affine in each parameter separately) is
     the caller's statement: the coefficient ranges over a box are taken at its vertices.
 
+    Parameters
+    ----------
+    coefficients : callable
+        ``coefficients(theta) -> (num, den)``, ``theta`` a float array of the parameters;
+        polynomial coefficients in ``s`` (``s`` in rad/s), highest power first.
+    names : tuple of str
+        The parameters' names, in the order of ``theta``.
+
     Examples
     --------
     ``P = 1/(tau s + 1)`` with ``tau`` in ``[0.9, 1.1]`` ms, sampled at 0.1 ms: the
-    largest change of ``|P_d|`` over the interval is about 0.05 (near ``w tau = 1``); the
-    bound over every frequency cell stays close to it.
+    largest distance ``|P_d(tau) - P_d(tau_c)|`` from the centre ``tau_c = 1`` ms over the
+    interval is about 0.053 (near ``w tau = 1``); the bound over every frequency cell stays
+    close to it.
 
     >>> import numpy as np
     >>> from liftedilc.parameter_box import RationalFamily, zoh_variation
@@ -133,11 +142,48 @@ def zoh_variation(family: RationalFamily, lo, hi, *, dt: float, M: int = BOX_GRI
     not small against ``|D_c|`` (the low band, where a cell is wide relative to its
     frequency) are split into ``refine`` sub-cells and the largest sub-cell bound kept.
 
+    Parameters
+    ----------
+    family : RationalFamily
+        The continuous plant family.
+    lo, hi : sequence of float
+        The box's lower and upper corners (one value per parameter).
+    dt : float
+        Sample time in seconds (ZOH); keyword-only.
+    M : int, optional
+        FFT grid size (default :data:`BOX_GRID`); ``M/2 + 1`` cells on ``[0, pi]``.
+    aliases : int, optional
+        Alias terms ``|k| <= aliases`` bounded one by one (default :data:`ALIAS_TERMS`).
+    refine : int, optional
+        Sub-cells of a crude cell (default :data:`REFINE_SUBCELLS`; ``1``: none).
+
+    Returns
+    -------
+    ndarray, shape (M/2 + 1,)
+        ``a_i``, the bound on FFT cell ``i``.
+
     Raises
     ------
     ParameterError
         When the box is too large for the bound (``|D_c| <= |D_theta - D_c|`` somewhere):
-        split it.
+        split it; or when the alias tail needs more terms.
+    ParameterError
+        The family's polynomial degrees change over the box, or the leading denominator
+        coefficient changes sign over it.
+
+    Examples
+    --------
+    For ``P = 1/(tau s + 1)``, ``tau`` in ``[0.9, 1.1]`` ms at 0.1 ms, the bound is above
+    the distance of the two end members from the centre, computed with python-control:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.parameter_box import RationalFamily, zoh_variation
+    >>> fam = RationalFamily(lambda th: ([1.0], [1e-3 * th[0], 1.0]), ("tau",))
+    >>> a = zoh_variation(fam, (0.9,), (1.1,), dt=1e-4, M=2**10)
+    >>> z = np.exp(2j * np.pi * np.arange(a.size) / 2**10)
+    >>> Pd = lambda tau: ct.c2d(ct.tf([1.0], [1e-3 * tau, 1.0]), 1e-4)(z)
+    >>> bool(np.all(a >= np.abs(Pd(1.1) - Pd(1.0)))), a.shape
+    (True, (513,))
     """
     rng = _ranges(family, lo, hi)
     h = math.pi / M
@@ -206,7 +252,37 @@ def _alias_tail(an, ad, lead_min: float, dt: float, K: int) -> float:
 
 
 def magnitude_cells(system, M: int) -> np.ndarray:
-    """Rigorous upper bound of ``|system(e^{jw})|`` on each FFT cell ``|w - w_i| <= pi/M``."""
+    """Rigorous upper bound of ``|system(e^{jw})|`` on each FFT cell ``|w - w_i| <= pi/M``.
+
+    Parameters
+    ----------
+    system : control system or Factor
+        A discrete Schur-stable SISO system, or a :class:`~liftedilc.robust.Factor`.
+    M : int
+        FFT grid size (a power of two); cells ``w_i = 2 pi i / M``, ``i = 0..M/2``.
+
+    Returns
+    -------
+    ndarray, shape (M/2 + 1,)
+        The bound per cell (a finer grid is used when the system has more than ``M/2``
+        taps, and its cells are merged).
+
+    Raises
+    ------
+    UnstableLoopError
+        A system that is not Schur stable.
+
+    Examples
+    --------
+    ``0.5 / (1 - 0.5 z^-1)`` has ``|.| = 1`` at ``w = 0`` and ``1/3`` at Nyquist; each
+    cell's bound is at least the value at its point:
+
+    >>> import control as ct
+    >>> from liftedilc.parameter_box import magnitude_cells
+    >>> up = magnitude_cells(ct.tf([0.5, 0], [1, -0.5], 1.0), 8)
+    >>> up.size, bool(up[0] >= 1.0), bool(up[-1] >= 1 / 3), round(float(up[0]), 3)
+    (5, True, True, 1.0)
+    """
     f = system if not isinstance(system, (ct.StateSpace, ct.TransferFunction)) \
         else factor(system)
     Mi = M
@@ -224,7 +300,25 @@ def magnitude_cells(system, M: int) -> np.ndarray:
 
 def pointwise(values: np.ndarray) -> np.ndarray:
     """Max over each point and its neighbours: per-cell bounds (``|w - w_i| <= pi/M``)
-    become point values that bound both grid intervals adjacent to each point."""
+    become point values that bound both grid intervals adjacent to each point.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n,)
+        Per-cell bounds.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``max(values[i-1], values[i], values[i+1])`` (the ends with their one neighbour).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.parameter_box import pointwise
+    >>> pointwise(np.array([1.0, 3.0, 2.0, 0.0])).tolist()
+    [3.0, 3.0, 3.0, 2.0]
+    """
     out = values.copy()
     out[1:] = np.maximum(out[1:], values[:-1])
     out[:-1] = np.maximum(out[:-1], values[1:])
@@ -255,6 +349,49 @@ def zoh_partials(family: RationalFamily, lo, hi, j: int, *, dt: float, M: int = 
     Over the cell and the whole box; termwise on the alias sum with (multilinear: ``N_jj =
     D_jj = 0``) ``P_j = N_j/D - N D_j/D^2`` and ``P_jj = 2 N D_j^2/D^3 - 2 N_j D_j/D^2``,
     ``|D|`` bounded below as in :func:`zoh_variation`.
+
+    Parameters
+    ----------
+    family : RationalFamily
+        The continuous plant family.
+    lo, hi : sequence of float
+        The box's corners.
+    j : int
+        Index of the parameter differentiated by.
+    dt : float
+        Sample time in seconds (ZOH); keyword-only.
+    M : int, optional
+        FFT grid size (default :data:`BOX_GRID`).
+    aliases : int, optional
+        Alias terms bounded one by one (default :data:`ALIAS_TERMS`).
+
+    Returns
+    -------
+    d1, d2 : ndarray, shape (M/2 + 1,)
+        Per FFT cell, the bounds of the first and second partial in ``theta_j`` (units of
+        ``P`` per unit of ``theta_j``, and per its square).
+
+    Raises
+    ------
+    ParameterError
+        When ``|D|`` is not bounded away from 0 over the box (split it), or the alias tail
+        needs more terms.
+    ParameterError
+        The family's polynomial degrees change over the box, or the leading denominator
+        coefficient changes sign over it.
+
+    Examples
+    --------
+    The first partial bounds a central difference of ``P_d`` in ``tau`` at the centre:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.parameter_box import RationalFamily, zoh_partials
+    >>> fam = RationalFamily(lambda th: ([1.0], [1e-3 * th[0], 1.0]), ("tau",))
+    >>> d1, d2 = zoh_partials(fam, (0.9,), (1.1,), 0, dt=1e-4, M=2**10)
+    >>> z = np.exp(2j * np.pi * np.arange(d1.size) / 2**10)
+    >>> Pd = lambda tau: ct.c2d(ct.tf([1.0], [1e-3 * tau, 1.0]), 1e-4)(z)
+    >>> bool(np.all(d1 >= np.abs(Pd(1.0001) - Pd(0.9999)) / 2e-4))
+    True
     """
     rng = _ranges(family, lo, hi)
     parts = _partial_ranges(family, lo, hi, j)
@@ -327,7 +464,28 @@ def _partials_tail(an, ad, anj, adj, lead_min, dt, K):
 @dataclass(frozen=True)
 class CellBounds:
     """Per FFT cell, over every member of a loop cell: ``|S|``, ``|T|``, ``|V|`` upper bounds
-    and ``beta`` (``|dL S_c|``), from the centre loop (module docs, step 2)."""
+    and ``beta`` (``|dL S_c|``), from the centre loop (module docs, step 2).
+
+    Parameters
+    ----------
+    S, T, V : ndarray
+        Upper bounds of ``|S|``, ``|T|`` and ``|V|`` over every member of the cell.
+    beta : ndarray
+        Upper bound of ``|dL S_c|`` (below 1 everywhere: every member is stable).
+    radius : ndarray
+        ``|T - T_c| <= |S_c| beta / (1 - beta)``, the additive disk of the cell.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.parameter_box import RationalFamily, cell_bounds, zoh_variation
+    >>> fam = RationalFamily(lambda th: ([1.0], [1e-3 * th[0], 1.0]), ("tau",))
+    >>> a = zoh_variation(fam, (0.9,), (1.1,), dt=1e-4, M=2**10)
+    >>> Pd = ct.c2d(ct.tf([1.0], [1e-3, 1.0]), 1e-4)
+    >>> b = cell_bounds(ct.feedback(Pd, 1), ct.feedback(1, Pd), a)
+    >>> bool(b.beta.max() < 1), bool((b.T >= b.radius).all()), b.S.shape
+    (True, True, (513,))
+    """
 
     S: np.ndarray
     T: np.ndarray
@@ -340,10 +498,48 @@ def cell_bounds(T_c, V_c, a: np.ndarray, *, k_c: float = 1.0, delta_k: float = 0
                 lag: np.ndarray | None = None, label: str = "cell") -> CellBounds:
     """The first-order cover of a loop cell and the sup bounds it implies.
 
+    Parameters
+    ----------
+    T_c : control system
+        The centre loop's setpoint-to-measured-output map (discrete, stable; with the
+        sensor gain ``k_c``).
+    V_c : control system
+        The centre loop's setpoint-to-plant-input map ``K S_c``.
+    a : ndarray, shape (M/2 + 1,)
+        The plant's variation over the cell per FFT cell (:func:`zoh_variation`).
+    k_c : float, optional
+        Centre sensor gain (default 1).
+    delta_k : float, optional
+        The sensor cell's half-width over ``k_c`` (default 0: a fixed gain).
+    lag : ndarray, optional
+        Unmodelled multiplicative open-loop perturbation bound per FFT cell.
+    label : str, optional
+        Names the cell in the error message.
+
+    Returns
+    -------
+    CellBounds
+        ``|S|``, ``|T|``, ``|V|``, ``beta`` and the additive radius per FFT cell.
+
     Raises
     ------
     UnstableLoopError
         When ``beta >= 1`` somewhere: no proof that every member of the cell is stable.
+
+    Examples
+    --------
+    A plant variation 100 times too large leaves no stability proof:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.parameter_box import cell_bounds
+    >>> Pd = ct.c2d(ct.tf([1.0], [1e-3, 1.0]), 1e-4)
+    >>> T, V = ct.feedback(Pd, 1), ct.feedback(1, Pd)
+    >>> float(cell_bounds(T, V, np.full(33, 0.01)).beta.max()) < 1
+    True
+    >>> cell_bounds(T, V, np.full(33, 2.0))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.UnstableLoopError: cell: no small-gain proof ...
     """
     M = 2 * (a.size - 1)
     om = 2 * math.pi * np.arange(a.size) / M
@@ -375,10 +571,44 @@ def loop_cover(T_c, V_c, a: np.ndarray, *, k_c: float = 1.0, delta_k: float = 0.
     table holding the **additive** radius (a :class:`~liftedilc.uncertainty.ParametricSet`
     member's ``radii`` entry).
 
+    Parameters
+    ----------
+    T_c : control system
+        The centre loop's setpoint-to-measured-output map (discrete, stable; with the
+        sensor gain ``k_c``).
+    V_c : control system
+        The centre loop's setpoint-to-plant-input map ``K S_c``.
+    a : ndarray, shape (M/2 + 1,)
+        The plant's variation over the cell per FFT cell (:func:`zoh_variation`).
+    k_c : float, optional
+        Centre sensor gain (default 1).
+    delta_k : float, optional
+        The sensor cell's half-width over ``k_c`` (default 0: a fixed gain).
+    lag : ndarray, optional
+        Unmodelled multiplicative open-loop perturbation bound per FFT cell.
+    label : str, optional
+        Names the cell in the error message.
+
+    Returns
+    -------
+    MultiplicativeWeight
+        A table on ``w_i = 2 pi i / M`` holding the additive radius.
+
     Raises
     ------
     UnstableLoopError
         When ``beta >= 1`` somewhere: no proof that every member of the cell is stable.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.parameter_box import RationalFamily, loop_cover, zoh_variation
+    >>> fam = RationalFamily(lambda th: ([1.0], [1e-3 * th[0], 1.0]), ("tau",))
+    >>> a = zoh_variation(fam, (0.9,), (1.1,), dt=1e-4, M=2**10)
+    >>> Pd = ct.c2d(ct.tf([1.0], [1e-3, 1.0]), 1e-4)
+    >>> w = loop_cover(ct.feedback(Pd, 1), ct.feedback(1, Pd), a)
+    >>> w.is_table, w.weight[0].size, round(float(w.weight[1].max()), 3)
+    (True, 513, 0.037)
     """
     b = cell_bounds(T_c, V_c, a, k_c=k_c, delta_k=delta_k, lag=lag, label=label)
     om = 2 * math.pi * np.arange(a.size) / (2 * (a.size - 1))
@@ -419,6 +649,25 @@ def vertex_cover(family: RationalFamily, cells, loop_at: Callable, *, dt: float,
     (:func:`cell_bounds`, which also proves every member of the cell stable); a vertex keeps
     the largest radius of its cells.
 
+    Parameters
+    ----------
+    family : RationalFamily
+        The continuous plant family.
+    cells : iterable of (lo, hi)
+        Parameter boxes (corners, one value per parameter).
+    loop_at : callable
+        ``loop_at(theta) -> (T, V)`` as above.
+    dt : float
+        Sample time in seconds (ZOH); keyword-only.
+    k : float, optional
+        Sensor gain of the open loop (default 1).
+    M : int, optional
+        FFT grid size (default :data:`BOX_GRID`).
+    lag : ndarray, optional
+        Unmodelled multiplicative open-loop perturbation bound per FFT cell.
+    label : callable, optional
+        ``label(theta) -> str`` names a vertex (default ``str``).
+
     Returns
     -------
     members : list of ``(label, theta, T, radius)``
@@ -427,6 +676,9 @@ def vertex_cover(family: RationalFamily, cells, loop_at: Callable, *, dt: float,
     refused : list of str
         Cells (and vertices) with no stability proof: an unstable vertex or centre loop, or
         ``beta >= 1`` (named; their vertices are not members: nothing is certified there).
+
+    A cell that fails (an unstable loop, ``beta >= 1``, a box too large for the bound, an
+    unmodelled ``lag`` without a loop) raises nothing: it is listed in ``refused``.
 
     Examples
     --------
