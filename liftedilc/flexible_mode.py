@@ -105,11 +105,29 @@ class FlexibleMode:
 
     The plant is ``P (1 + p w_n^2 / (s^2 + 2 zeta w_n s + w_n^2))`` for every such mode.
 
+    Parameters
+    ----------
+    band_hz : tuple of float
+        ``(f1, f2)``, the band of the natural frequency ``f_n = w_n / (2 pi)`` [Hz],
+        ``0 < f1 <= f2`` finite.
+    zeta_min : float
+        Smallest damping ratio (``> 0``).
+    participation : tuple of float
+        ``(p1, p2)``, ``p1 <= p2``, of one sign, 0 at most at an end, not ``(0, 0)``.
+    zeta_max : float, optional
+        Largest damping ratio (default ``inf``), ``>= zeta_min``.
+
+    Raises
+    ------
+    ParameterError
+        A band, participation or damping range that breaks the rules above.
+
     Examples
     --------
     >>> from liftedilc.flexible_mode import FlexibleMode
-    >>> FlexibleMode((1100.0, 1300.0), 0.005, (0.1, 0.1)).zeta_max
-    inf
+    >>> m = FlexibleMode((1100.0, 1300.0), 0.005, (0.0, 0.1))
+    >>> m.zeta_max, m.centre
+    (inf, (1200.0, 0.005, 0.05))
     """
 
     band_hz: tuple
@@ -197,6 +215,24 @@ def region_image_max(xl, yl, xr, yr, yt, c, t) -> np.ndarray:
     the image 0, when ``yt = inf``), each mapped to a circle arc (:func:`_edge_max`). A box
     is the case ``yl = yr``.
 
+    Parameters
+    ----------
+    xl, yl : array_like of float
+        Left end of the bottom chord, ``xl + j yl``.
+    xr, yr : array_like of float
+        Right end of the bottom chord, ``xr + j yr`` (``xr >= xl``).
+    yt : array_like of float
+        Top of the region (``inf``: open above).
+    c : array_like of complex
+        The pole of the map, outside the region.
+    t : array_like of complex
+        The point distances are measured from.
+
+    Returns
+    -------
+    ndarray of float
+        The maximum, elementwise over the broadcast arguments.
+
     Examples
     --------
     The unit square ``[1, 2] x [0, 1]``, ``c = 0``: ``1/x`` is largest in modulus at ``x =
@@ -233,7 +269,34 @@ def _segment_distance(s1, s2, ray, c, raydir=1j):
 
 
 def region_distance(xl, yl, xr, yr, yt, c) -> np.ndarray:
-    """Distance from ``c`` to the region of :func:`region_image_max` (0 inside)."""
+    """Distance from ``c`` to the region of :func:`region_image_max` (0 inside).
+
+    Parameters
+    ----------
+    xl, yl : array_like of float
+        Left end of the bottom chord, ``xl + j yl``.
+    xr, yr : array_like of float
+        Right end of the bottom chord, ``xr + j yr`` (``xr >= xl``).
+    yt : array_like of float
+        Top of the region (``inf``: open above).
+    c : ndarray of complex
+        The points (an array: its ``.real`` and ``.imag`` are read).
+
+    Returns
+    -------
+    ndarray of float
+        The distance, elementwise; 0 for a point inside the region.
+
+    Examples
+    --------
+    The square ``[1, 2] x [0, 1]``: the origin is 1 away, its centre inside:
+
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import region_distance
+    >>> c = np.array([0j, 1.5 + 0.5j, 3.0 + 0j])
+    >>> region_distance(1.0, 0.0, 2.0, 0.0, 1.0, c).tolist()
+    [1.0, 0.0, 1.0]
+    """
     open_top = np.isinf(yt)
     ytf = np.where(open_top, np.maximum(yl, yr), yt)
     bl, br = xl + 1j * yl, xr + 1j * yr
@@ -258,6 +321,32 @@ def cone_image_max(a, b, dl, dr, c, t) -> np.ndarray:
     by the rays ``a + dl [0, inf)`` and ``b + dr [0, inf)`` (and ``x = inf``), elementwise.
 
     The region of a participation cell reaching 0 (:func:`_cell_bound`).
+
+    Parameters
+    ----------
+    a, b : array_like of complex
+        Ends of the bottom segment.
+    dl, dr : array_like of complex
+        Directions of the rays from ``a`` and from ``b``.
+    c : array_like of complex
+        The pole of the map, outside the region.
+    t : array_like of complex
+        The point distances are measured from.
+
+    Returns
+    -------
+    ndarray of float
+        The maximum, elementwise.
+
+    Examples
+    --------
+    The half-strip above ``[1, 2]``: ``|1/x|`` is largest at ``x = 1``:
+
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import cone_image_max
+    >>> a, b, up = np.array([1 + 0j]), np.array([2 + 0j]), np.array([1j])
+    >>> cone_image_max(a, b, up, up, np.array([0j]), np.array([0j])).tolist()
+    [1.0]
     """
     yes = np.ones(np.shape(a), dtype=bool)
     out = _edge_max(a - c, b - c, ~yes, t)
@@ -266,7 +355,32 @@ def cone_image_max(a, b, dl, dr, c, t) -> np.ndarray:
 
 
 def cone_distance(a, b, dl, dr, c) -> np.ndarray:
-    """Distance from ``c`` to the region of :func:`cone_image_max` (0 inside)."""
+    """Distance from ``c`` to the region of :func:`cone_image_max` (0 inside).
+
+    Parameters
+    ----------
+    a, b : array_like of complex
+        Ends of the bottom segment.
+    dl, dr : array_like of complex
+        Directions of the rays from ``a`` and from ``b``.
+    c : array_like of complex
+        The points.
+
+    Returns
+    -------
+    ndarray of float
+        The distance, elementwise; 0 for a point inside the region.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import cone_distance
+    >>> a, b, up = np.array([1 + 0j]), np.array([2 + 0j]), np.array([1j])
+    >>> cone_distance(a, b, up, up, np.array([0j])).tolist()
+    [1.0]
+    >>> cone_distance(a, b, up, up, np.array([1.5 + 5j])).tolist()
+    [0.0]
+    """
     yes = np.ones(np.shape(a), dtype=bool)
     d = np.minimum(_segment_distance(a, b, ~yes, c), np.minimum(
         _segment_distance(a, a, yes, c, dl), _segment_distance(b, b, yes, c, dr)))
@@ -376,6 +490,39 @@ class ModeCondition:
     frequency and every ILC delay ``d``; ``holds``: ``upper < 1``. ``omega_peak``
     (rad/sample), ``delay`` and ``mode_cell`` (``f_n`` interval [Hz]) locate it;
     ``stability_margin`` is ``1 - sup Delta`` (> 0: every mode keeps the loop stable).
+
+    Parameters
+    ----------
+    upper : float
+        The rigorous bound.
+    omega_peak : float
+        Frequency of the bound [rad/sample].
+    delay : int
+        ILC delay [samples] at the bound.
+    mode_cell : tuple of float
+        The ``f_n`` cell [Hz] at the bound.
+    stability_margin : float
+        ``1 - sup Delta``.
+    grid : int
+        FFT grid size used.
+    cells : int
+        Number of ``f_n`` cells.
+    seconds : float
+        Wall time of the check.
+    label : str, optional
+        Names the loop in reports.
+    cell_upper : ndarray, optional
+        Per FFT cell ``|w - w_i| <= pi/grid``: the bound over the cell, every mode and
+        every ILC delay.
+
+    Examples
+    --------
+    Normally returned by :func:`mode_condition`; the verdict is ``upper < 1``:
+
+    >>> from liftedilc.flexible_mode import ModeCondition
+    >>> r = ModeCondition(0.93, 0.4, 0, (2000.0, 2002.0), 0.6, 2**14, 100, 0.1)
+    >>> r.holds, r.to_dict()["mode_cell_hz"]
+    (True, [2000.0, 2002.0])
     """
 
     upper: float
@@ -573,8 +720,9 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
         As :func:`~liftedilc.robust.robust_condition` takes them (``Q`` a number, FIR or
         stable system; ``L`` FIR ``(taps, lead)``).
     mode : FlexibleMode
+        The set of modes.
     dt : float
-        Sample time [s].
+        Sample time [s]; keyword-only.
     loop_delay : int
         Samples between the controller output and the plant input.
     ilc_delay : int
@@ -600,7 +748,9 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
         mode keeps the loop stable (the frequency and ``f_n`` cell are named).
     ParameterError
         When the loop is not unity feedback around ``plant`` (checked at a few frequencies),
-        the plant is not strictly proper or has an imaginary-axis pole.
+        the plant is not strictly proper or has an imaginary-axis pole, the band reaches a
+        quarter of the sampling frequency, ``grid`` is not a power of two, or ``mode`` is
+        not a FlexibleMode.
 
     Examples
     --------
