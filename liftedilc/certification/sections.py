@@ -54,7 +54,46 @@ FACTOR_SKIP_RTOL = 1e-4
 
 @dataclass(frozen=True)
 class SectionBound:
-    """``||T||_2 <= upper = symbol + edge + rounding`` (module docs)."""
+    """``||T||_2 <= upper <= symbol + edge + rounding`` (module docs).
+
+    ``upper`` is the smallest of the proven bounds: the sum ``symbol + edge + rounding``,
+    the 2 x 2 compression on the edge terms' row space, and for a zero-phase ``Q`` the
+    factor bound (then every field is the causal-``F`` map's times ``sup |f|``);
+    ``method`` says which one it is.
+
+    Parameters
+    ----------
+    upper : float
+        The rigorous bound of ``||T||_2``.
+    symbol : float
+        Bound of ``sup_w |s_n(e^{jw})|``, the Toeplitz part.
+    edge : float
+        ``||E||_2`` of the low-rank edge terms.
+    rounding : float
+        Allowance added for the rounding of the computed matvecs and taps.
+    omega_peak : float
+        Frequency of the symbol's peak [rad/sample].
+    edge_rank : int
+        Rank bound of ``E`` (``lead`` plus the columns of ``edge_range()``).
+    method : str
+        Which bound ``upper`` is, in words.
+    seconds : float
+        Wall time of the bound.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> from liftedilc.certification.sections import section_bound
+    >>> G = ct.tf([0.5], [1, -0.5], 1.0)
+    >>> law = QFilteredLaw([0.2, 0.5], lead=1, N=50, Q=G)
+    >>> T = law.trial_maps(lift(G, 51)).input
+    >>> b = section_bound(T)
+    >>> dense = np.linalg.norm(T.to_dense(), 2)
+    >>> bool(b.symbol <= dense <= b.upper <= b.symbol + b.edge + b.rounding)
+    True
+    """
 
     upper: float
     symbol: float
@@ -70,7 +109,29 @@ class SectionBound:
 
 
 def has_sections(T) -> bool:
-    """True when ``T`` gives the structure :func:`section_bound` needs."""
+    """True when ``T`` gives the structure :func:`section_bound` needs.
+
+    Parameters
+    ----------
+    T : object
+        Any operator.
+
+    Returns
+    -------
+    bool
+        Whether ``T`` has callable ``symbol_taps`` and ``edge_range``.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> from liftedilc.certification.sections import has_sections
+    >>> G = ct.tf([0.5], [1, -0.5], 1.0)
+    >>> T = QFilteredLaw([0.5], lead=0, N=20, Q=G).trial_maps(lift(G, 20)).input
+    >>> has_sections(T), has_sections(np.eye(3))
+    (True, False)
+    """
     return callable(getattr(T, "symbol_taps", None)) and callable(
         getattr(T, "edge_range", None))
 
@@ -357,6 +418,20 @@ class TimeWeighted(LinearOperator):
     the allowance of ``||y|| <= beta^(n-1) ||x||``, and ``D`` does not amplify. A zero-phase
     ``T = F^T (F (I - L P G))`` keeps its factor bound: ``D F^T D^-1`` has the taps
     ``beta^-k f_k``.
+
+    Parameters
+    ----------
+    T : operator
+        A single-channel structured map (``symbol_taps``, ``edge_range``, ``tap_scale``,
+        ``lead``, ``taps``, matvec and rmatvec), e.g. a
+        :class:`~liftedilc.laws._qmap.QFilteredMap`.
+    beta : float
+        The time weight, finite, ``>= 1`` (``1``: ``T`` itself).
+
+    Raises
+    ------
+    ValueError
+        A multi-channel ``T``, or ``beta`` not a finite number ``>= 1``.
 
     Examples
     --------
