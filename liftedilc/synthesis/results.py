@@ -44,7 +44,7 @@ def _summary(check) -> dict | None:
 class SolverStats:
     """What the solver reported, plus our own timings.
 
-    Attributes
+    Parameters
     ----------
     status : str
         cvxpy status of the final solve (``"optimal"`` or ``"optimal_inaccurate"``).
@@ -66,6 +66,15 @@ class SolverStats:
         Status of every solve.
     inaccurate : bool
         Whether the final solve was ``optimal_inaccurate``.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.synthesis import synthesize_learning_filter
+    >>> d = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0), causal_taps=1, grid=16,
+    ...                                check_plants=[ct.tf([2.5], [1], dt=1.0)])
+    >>> d.solver.status, d.solver.rounds, d.solver.inaccurate
+    ('optimal', 1, False)
     """
 
     status: str
@@ -84,7 +93,7 @@ class SolverStats:
 class CausalLimit:
     """A zero outside the unit circle that pins every causal filter's sup at ``bound``.
 
-    Attributes
+    Parameters
     ----------
     zero : complex
         The zero ``z0`` of the sampled plant, ``|z0| > 1``.
@@ -95,6 +104,17 @@ class CausalLimit:
         ``Q``, ``|Q(z0)|`` with a causal stable ``Q``).
     message : str
         The explanation given to the user.
+
+    Examples
+    --------
+    A triple lag sampled at 0.1 s has the sampling zero near -3.46: no causal filter
+    converges monotonically:
+
+    >>> import control as ct
+    >>> from liftedilc.synthesis import causal_limit
+    >>> lim = causal_limit(ct.tf([1], [1, 3, 3, 1]), dt=0.1)
+    >>> round(lim.zero.real, 3), lim.plant_index, lim.bound
+    (-3.463, 0, 1.0)
     """
 
     zero: complex
@@ -107,7 +127,7 @@ class CausalLimit:
 class FrequencyCheck:
     """The objective evaluated on a grid denser than the design grid.
 
-    Attributes
+    Parameters
     ----------
     omega : ndarray
         Check frequencies in rad/sample.
@@ -121,6 +141,17 @@ class FrequencyCheck:
         Density relative to the design grid.
     gain_max : float
         ``max_w |L|`` on the check grid (noise amplification).
+
+    Examples
+    --------
+    ``L = 1/G`` for ``G = 2``: the objective vanishes and ``|L| = 0.5``:
+
+    >>> import control as ct
+    >>> from liftedilc.synthesis import synthesize_learning_filter
+    >>> d = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0), causal_taps=1, grid=16,
+    ...                                check_plants=[ct.tf([2.5], [1], dt=1.0)])
+    >>> d.offgrid.worst, d.offgrid.gain_max, d.offgrid.factor
+    (0.0, 0.5, 16)
     """
 
     omega: np.ndarray = field(repr=False)
@@ -135,7 +166,7 @@ class FrequencyCheck:
 class PlantSetCheck:
     """The design evaluated on plants it was not designed for.
 
-    Attributes
+    Parameters
     ----------
     per_plant : ndarray
         Dense-grid ``max_w |Q (1 - G_p L)|`` for each check plant.
@@ -143,6 +174,17 @@ class PlantSetCheck:
         Maximum over the check plants.
     worst_index : int
         Index of the worst check plant.
+
+    Examples
+    --------
+    ``L = 0.5`` on a plant of gain 2.5 leaves ``|1 - 2.5 * 0.5| = 0.25``:
+
+    >>> import control as ct
+    >>> from liftedilc.synthesis import synthesize_learning_filter
+    >>> d = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0), causal_taps=1, grid=16,
+    ...                                check_plants=[ct.tf([2.5], [1], dt=1.0)])
+    >>> d.plant_check.worst, d.plant_check.n_plants
+    (0.25, 1)
     """
 
     per_plant: np.ndarray
@@ -160,7 +202,7 @@ class LearningFilterDesign:
 
     Unpacks as ``taps, lead, objective = design``.
 
-    Attributes
+    Parameters
     ----------
     taps : ndarray
         ``taps[j] = l_{j - lead}``: lead taps first, then causal taps.
@@ -213,6 +255,21 @@ class LearningFilterDesign:
         The discrete design plants (before the relative-degree shift).
     shifts : tuple of int
         Their relative-degree shifts.
+    Q : object, optional
+        The Q-filter the design was made for (``None``: none).
+
+    Examples
+    --------
+    A static plant of gain 2: the optimal single tap is ``L = 1/2`` at every frequency:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.synthesis import synthesize_learning_filter
+    >>> d = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0), causal_taps=1, grid=16)
+    >>> taps, lead, objective = d
+    >>> round(float(taps[0]), 6), lead, objective < 1e-9, d.causal_taps
+    (0.5, 0, True, 1)
+    >>> np.round(d.frequency_response([0.0, np.pi]).real, 6).tolist()
+    [0.5, 0.5]
     """
 
     taps: np.ndarray
@@ -284,7 +341,7 @@ class CompensationDesign:
 
     Unpacks as ``taps, lead, objective = design``.
 
-    Attributes
+    Parameters
     ----------
     taps, lead : ndarray, int
         FIR taps of ``T_f`` (same convention as :class:`LearningFilterDesign`: ``lead``
@@ -308,6 +365,19 @@ class CompensationDesign:
         Off-grid check (only when all maps were given as systems).
     solver : SolverStats
         Solver statistics.
+
+    Examples
+    --------
+    Cancel ``G_d = -G`` with ``F = 1``: ``T_f = 1`` makes ``G_d + G T_f F`` vanish, and the
+    baseline is ``max |G| = 2`` at DC for ``G = 1/(1 - 0.5 e^{-jw})``:
+
+    >>> import numpy as np
+    >>> from liftedilc.synthesis import synthesize_compensation_gain
+    >>> w = np.linspace(0, np.pi, 64)
+    >>> G = 1 / (1 - 0.5 * np.exp(-1j * w))
+    >>> d = synthesize_compensation_gain(-G, G, np.ones(64), causal_taps=2, omega=w)
+    >>> np.round(d.taps, 6) + 0.0, round(d.baseline, 6), d.objective < 1e-6
+    (array([1., 0.]), 2.0, True)
     """
 
     taps: np.ndarray
@@ -350,7 +420,7 @@ class CompensationDesign:
 class DesignCertificate:
     """Certificate of a synthesized learning filter at trial length N (all plants).
 
-    Attributes
+    Parameters
     ----------
     verdict : str
         Worst verdict over the plants (order: divergent, not monotonic, asymptotic only,
@@ -374,6 +444,17 @@ class DesignCertificate:
         The design's off-grid check.
     plant_check : PlantSetCheck or None
         The design's check on a denser plant set.
+
+    Examples
+    --------
+    ``L = 1/G`` on a static plant of gain 2: the trial map is 0 at ``N = 3``:
+
+    >>> import control as ct
+    >>> from liftedilc.synthesis import certify_design, synthesize_learning_filter
+    >>> d = synthesize_learning_filter(ct.tf([2.0], [1], dt=1.0), causal_taps=1, grid=16)
+    >>> c = certify_design(d, 3)
+    >>> c.verdict, c.upper < 1e-9, c.N, len(c.per_plant)
+    ('monotonic', True, 3, 1)
     """
 
     verdict: str
