@@ -134,6 +134,41 @@ def zero_phase_butterworth(order: int, cutoff_hz: float, *, dt: float, notches=(
 
     ``F`` is the Butterworth low-pass times the ``notches`` ``((frequency_hz, width_hz),
     ...)`` (:func:`liftedilc.laws.filters.q_forward_filter`, the one construction).
+
+    Parameters
+    ----------
+    order : int
+        Butterworth order of ``F`` (``>= 1``).
+    cutoff_hz : float
+        Cutoff of ``F`` [Hz] (``|F| = 1/sqrt(2)``, so ``Q = 1/2`` there), below Nyquist.
+    dt : float
+        Sample time [s]; keyword-only.
+    notches : sequence of (float, float), optional
+        ``(frequency_hz, width_hz)`` of second-order notches in ``F``.
+
+    Returns
+    -------
+    F : control.TransferFunction
+        The causal forward filter (discrete, ``dt``).
+    Q : Factor
+        ``F(z) F(1/z)``: the zero-phase filter's coefficients (``lead = taps - 1``) with
+        the l1 tail of the truncated impulse response.
+
+    Raises
+    ------
+    ParameterError
+        ``order < 1``, or ``cutoff_hz`` not below the Nyquist frequency.
+
+    Examples
+    --------
+    ``Q = |F|^2`` is 1 at DC and 1/2 at the cutoff, 100 Hz at 1 kHz (``w = 2 pi / 10``):
+
+    >>> import numpy as np
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> F, Q = zero_phase_butterworth(2, 100.0, dt=1e-3)
+    >>> v = Q.values(1000)
+    >>> round(float(v[0].real), 9), round(float(abs(v[100])), 9)
+    (1.0, 0.5)
     """
     # q_forward_filter checks the cutoff against the Nyquist frequency (one check).
     F = q_forward_filter(as_int(order, "q_order", minimum=1), cutoff_hz, notches, dt=dt)
@@ -144,7 +179,40 @@ def zero_phase_butterworth(order: int, cutoff_hz: float, *, dt: float, notches=(
 
 @dataclass(frozen=True)
 class TradeOffPoint:
-    """One candidate bandwidth: what it achieves and why it was (not) chosen."""
+    """One candidate bandwidth: what it achieves and why it was (not) chosen.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        The candidate Q-filter cutoff [Hz].
+    feasible : bool
+        Whether the candidate passed (robust check, the caller's ``accept``, the window).
+    robust_upper : float
+        The rigorous robust bound (``inf`` when the SOCP had no solution).
+    band_rate : float
+        ``max |Q (1 - G L)|`` over the task band, nominal plant: the convergence rate.
+    converged_error : float
+        ``max |1 - Q| / |1 - Q (1 - G L)|`` over the task band: the converged error
+        relative to the reference (0: all learned, 1: nothing).
+    figures : dict, optional
+        Further figures (design members, notches, the caller's figures, window bound).
+    reason : str, optional
+        Why the candidate was refused (empty when feasible).
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.synthesis.robust_design import synthesize_robust_filter
+    >>> from liftedilc.uncertainty import InputDelay
+    >>> G = ct.tf([0.5], [1, -0.5], 1e-3)
+    >>> d = synthesize_robust_filter(G, dt=1e-3, causal_taps=2, lead=0,
+    ...                              q_cutoffs_hz=[50.0, 150.0], band_hz=(1.0, 20.0),
+    ...                              uncertainty=[InputDelay(1)], grid=64)
+    >>> [(p.cutoff_hz, p.feasible) for p in d.tradeoff]
+    [(50.0, True), (150.0, True)]
+    >>> d.tradeoff[1].converged_error < d.tradeoff[0].converged_error   # wider Q: less error
+    True
+    """
 
     cutoff_hz: float
     feasible: bool
@@ -167,6 +235,62 @@ class RobustDesign:
     each notch was placed; ``tradeoff``: every candidate bandwidth tried; ``stats``: the
     solver's record; ``window``: the finite-window certificates (module docs). Unpacks as
     ``(taps, lead, Q filter F)``.
+
+    Parameters
+    ----------
+    taps : ndarray
+        ``taps[j] = l_{j - lead}``: the FIR learning filter ``L``.
+    lead : int
+        Non-causal taps of ``L``.
+    dt : float
+        Sample time [s]; keyword-only (as every field after it).
+    q_order : int
+        Butterworth order of ``F``.
+    q_cutoff_hz : float
+        Cutoff of ``F`` [Hz].
+    Q_forward : control.TransferFunction
+        ``F``; the law filters forward and backward (``Q = |F|^2``).
+    check : RobustCheck
+        The rigorous robust check, with margins.
+    tradeoff : tuple of TradeOffPoint
+        Every candidate bandwidth tried.
+    stats : SolverStats
+        The solver's record.
+    figures : dict, optional
+        The chosen candidate's figures.
+    timings : dict, optional
+        Wall times [s] of the steps.
+    window : tuple, optional
+        ``((label, Certificate), ...)`` at ``window_N``.
+    window_N : int, optional
+        Trial length of the finite-window certificates (``None``: none).
+    q_notches : tuple, optional
+        ``((frequency_hz, width_hz), ...)``: the notches of ``F``.
+    limiting : str, optional
+        The member (or FRF point) and frequency that limit the design.
+    notes : tuple of str, optional
+        Why each notch was placed.
+
+    Examples
+    --------
+    ``G = 0.5/(z - 0.5)``, lifted ``g = 0.5/(1 - 0.5 z^-1)``: two causal taps invert it
+    exactly (``L = 2 - z^-1``), and one sample of unknown delay leaves ``f = |Q| |1 -
+    z^-1|``, whose peak over a dense grid the rigorous bound matches:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.synthesis.robust_design import synthesize_robust_filter
+    >>> from liftedilc.uncertainty import InputDelay
+    >>> G = ct.tf([0.5], [1, -0.5], 1e-3)
+    >>> d = synthesize_robust_filter(G, dt=1e-3, causal_taps=2, lead=0,
+    ...                              q_cutoffs_hz=[50.0, 150.0], band_hz=(1.0, 20.0),
+    ...                              uncertainty=[InputDelay(1)], grid=64)
+    >>> taps, lead, F = d
+    >>> np.round(taps, 6).tolist(), d.q_cutoff_hz, d.check.holds
+    ([2.0, -1.0], 150.0, True)
+    >>> w = np.linspace(0, np.pi, 2**14 + 1)
+    >>> peak = np.max(np.abs(F(np.exp(1j * w))) ** 2 * np.abs(1 - np.exp(-1j * w)))
+    >>> bool(peak <= d.check.upper < 1.001 * peak), d.law(20).N
+    (True, 20)
     """
 
     taps: np.ndarray
@@ -266,7 +390,7 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     plant : control system
         Nominal plant, discrete or continuous (ZOH at ``dt``), stable (a stabilized loop).
     dt : float
-        Sample time (s).
+        Sample time (s); keyword-only (as every parameter after ``plant``).
     causal_taps, lead : int
         Taps of ``L`` (``lead`` non-causal ones, pre-actuated window).
     q_cutoffs_hz : sequence of float
@@ -284,6 +408,10 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
         ``rho_d``: the robust condition is imposed as ``<= rho_d`` on the grid.
     max_gain : float, optional
         Bound on ``|L(e^{jw})|`` on the grid.
+    grid : int, optional
+        Points of the initial design grid (refined at the resonances and at violations).
+    max_refinements : int, optional
+        Exchange rounds before a design that fails its rigorous check is given up.
     accept : callable, optional
         ``accept(design) -> (ok, figures, reason)``: the caller's practical checks (noise,
         limits) on a candidate; rejected ones stay in the trade-off with the reason.
@@ -296,6 +424,8 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     exhaustive : bool
         Try every candidate (in the given order) and take the smallest converged-error
         figure; ``False``: try them from the widest down and stop at the first accepted.
+    solver_options : dict, optional
+        Options passed to the cvxpy solve.
     members_per_round : int
         Violating members added to the SOCP per exchange round (more for a covered box).
     notch_bands_hz : sequence of (float, float)
@@ -312,12 +442,35 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
         ``progress(message)`` before each step of a candidate (SOCP round, rigorous check,
         finite-window certificates), naming the candidate.
 
+    Returns
+    -------
+    RobustDesign
+        The chosen ``L`` and ``Q``, the rigorous check with margins, every candidate.
+
     Raises
     ------
     DesignCheckError
         No candidate passes (each candidate's reason listed, with the limiting member and
         frequency when ``auto_notch``), or a design keeps failing its own rigorous check
         after ``max_refinements`` (frequency, value).
+    ParameterError
+        ``design_margin`` outside ``(0, 1)``, no candidate cutoff, a cutoff at or above
+        Nyquist, or a count or band edge that is not positive.
+
+    Examples
+    --------
+    With L the exact inverse of the lifted plant, the wider of the two Q-filters learns
+    more of the band and is still robust to one sample of delay:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.synthesis.robust_design import synthesize_robust_filter
+    >>> from liftedilc.uncertainty import InputDelay
+    >>> G = ct.tf([0.5], [1, -0.5], 1e-3)
+    >>> d = synthesize_robust_filter(G, dt=1e-3, causal_taps=2, lead=0,
+    ...                              q_cutoffs_hz=[50.0, 150.0], band_hz=(1.0, 20.0),
+    ...                              uncertainty=[InputDelay(1)], grid=64)
+    >>> np.round(d.taps, 6).tolist(), d.q_cutoff_hz, round(d.check.upper, 3)
+    ([2.0, -1.0], 150.0, 0.543)
     """
     t0 = time.perf_counter()
     dt = as_positive(dt, "dt")
@@ -413,6 +566,42 @@ def window_map(taps, lead: int, F, g: np.ndarray, N: int, delay: int = 0) -> np.
     ``Q = F^T F`` (lifted over ``N + lead`` samples exactly as the law lifts it). Built from
     the Toeplitz factors with two dense products (the law's operator form applied to the
     identity is the same matrix, column by column).
+
+    Parameters
+    ----------
+    taps : array_like
+        ``taps[j] = l_{j - lead}`` of ``L``.
+    lead : int
+        Non-causal taps of ``L``.
+    F : control.TransferFunction
+        Discrete forward filter of ``Q = F^T F``.
+    g : ndarray
+        Lifted impulse response, at least ``N + lead`` samples.
+    N : int
+        Trial length (error window) in samples.
+    delay : int, optional
+        Samples of extra input delay (default 0).
+
+    Returns
+    -------
+    ndarray, shape (N + lead, N + lead)
+        The input-space trial map.
+
+    Examples
+    --------
+    The same matrix as the law's own trial map:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> from liftedilc.synthesis.robust_design import window_map, zero_phase_butterworth
+    >>> G = ct.tf([0.5], [1, -0.5], 1e-3)
+    >>> F, _ = zero_phase_butterworth(2, 100.0, dt=1e-3)
+    >>> g = lift(G, 31).to_dense()[:, 0]
+    >>> T = window_map([0.3, 0.6], 1, F, g, 30)
+    >>> law = QFilteredLaw([0.3, 0.6], 1, 30, Q=F, zero_phase=True)
+    >>> T.shape, bool(np.allclose(T, law.trial_maps(lift(G, 31)).input.to_dense()))
+    ((31, 31), True)
     """
     import scipy.linalg as sla
 
