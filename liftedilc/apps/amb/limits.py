@@ -29,6 +29,36 @@ def setpoint_to_current(loop) -> ct.StateSpace:
     The loop's closed-loop state starts with the plant's, whose third coordinate is the
     coil current of :func:`~liftedilc.apps.amb.amb_linear_model` (``[x, v, i]``); with an
     amplifier pole or a loop delay the plant has more states and the map is refused.
+
+    Parameters
+    ----------
+    loop : BearingLoop
+        The bearing loop (:func:`~liftedilc.apps.amb.robust.bearing_loop`), without an
+        amplifier pole or loop delay when a current map is needed.
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete SISO map from the setpoint [m] to ``i_c`` [A].
+
+    Raises
+    ------
+    ValueError
+        The loop has an amplifier pole or a loop delay.
+
+    Examples
+    --------
+    At rest ``kx x + ki i_c = 0`` (the force balance of the linear model), so the DC gain
+    is ``-kx/ki`` times that of the setpoint-to-displacement map:
+
+    >>> import control as ct
+    >>> from liftedilc.apps.amb import AMB_DEFAULT
+    >>> from liftedilc.apps.amb.limits import setpoint_to_current
+    >>> from liftedilc.apps.amb.robust import bearing_loop
+    >>> loop = bearing_loop()
+    >>> ratio = ct.dcgain(setpoint_to_current(loop)) / ct.dcgain(loop.setpoint_to_x)
+    >>> round(float(ratio / (-AMB_DEFAULT.kx / AMB_DEFAULT.ki)), 6)
+    1.0
     """
     if loop.amplifier_hz or loop.loop_delay:
         raise ValueError("the current map is defined for the loop without amplifier pole "
@@ -45,6 +75,16 @@ def first_difference(system: ct.StateSpace) -> ct.StateSpace:
 
     The previous output is one more state: ``p(t + 1) = C x(t) + D u(t)``, output ``C x +
     D u - p``; from rest ``p(0) = 0``.
+
+    Parameters
+    ----------
+    system : control.StateSpace
+        Discrete SISO system.
+
+    Returns
+    -------
+    control.StateSpace
+        The first difference of its output, one state more, same ``dt``.
 
     Examples
     --------
@@ -79,6 +119,27 @@ class LimitSet:
     input (each projection is, so is their composition): with the fixed point ``u_inf``
     feasible, ``|P(u) - u_inf| <= |u - u_inf|``, what the convergence argument uses. A
     single limit is its exact (nearest-point) projection.
+
+    Parameters
+    ----------
+    loop : BearingLoop
+        The bearing loop (:func:`~liftedilc.apps.amb.robust.bearing_loop`), without an
+        amplifier pole or loop delay when a current map is needed.
+    rho_r : ndarray, shape (n,)
+        The reference setpoint over the trial [m]; the input ``u`` is added to it.
+    voltage_limit : float, optional
+        ``v_max`` [V] on the amplifier voltage.
+    current_limit : float, optional
+        ``i_max`` [A] on the control current ``|i_c|``.
+    slew_limit : float, optional
+        ``slew_max`` [V per sample] on the voltage steps.
+
+    Raises
+    ------
+    ParameterError
+        A limit that is not positive.
+    ValueError
+        A current limit on a loop with an amplifier pole or a loop delay.
 
     Examples
     --------
@@ -143,7 +204,38 @@ def trial_limits(run, *, i0: float, current_limit: float | None = None,
     ``current_limit`` defaults to the bias ``i0`` (unipolar coils). Each row: ``trial``,
     ``peak_voltage``, ``peak_slew`` (V/sample), ``peak_current`` (``max |i_c|``),
     ``bias_margin`` (``i0 - max |i_c|``: the smaller coil current's minimum), and
-    ``within`` (every stated limit holds at the samples).
+    ``within`` (every stated limit holds at the samples). The slew is over the trial's
+    samples only (``np.diff``; the step from rest into the first sample, which
+    :class:`LimitSet` counts, is not).
+
+    Parameters
+    ----------
+    run : BearingRun
+        A sample-by-sample run: ``voltage`` (trials x samples) [V] and ``current`` (the
+        same, or ``None``) [A].
+    i0 : float
+        Bias current [A].
+    current_limit, voltage_limit, slew_limit : float, optional
+        Stated limits [A], [V], [V per sample]; ``None``: not checked (the current is
+        always checked against ``i0``).
+
+    Returns
+    -------
+    list of dict
+        One row per trial (keys above; no current keys without ``run.current``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.apps.amb.limits import trial_limits
+    >>> run = SimpleNamespace(voltage=np.array([[0.0, 1.0, -0.5], [0.0, 0.2, 0.1]]),
+    ...                       current=np.array([[0.1, 0.3, -2.6], [0.0, 0.5, 0.2]]))
+    >>> rows = trial_limits(run, i0=2.5, voltage_limit=0.8)
+    >>> rows[0]["peak_slew"], round(rows[0]["bias_margin"], 6), rows[0]["within"]
+    (1.5, -0.1, False)
+    >>> rows[1]["within"]
+    True
     """
     i_max = i0 if current_limit is None else current_limit
     rows = []
@@ -164,7 +256,38 @@ def trial_limits(run, *, i0: float, current_limit: float | None = None,
 
 def add_limits_table(report, track: dict) -> None:
     """Per trial of :func:`~liftedilc.apps.amb.tracking_validation` (nonlinear bearing): peak
-    voltage, slew, coil current and margin to the bias, as a report table."""
+    voltage, slew, coil current and margin to the bias, as a report table.
+
+    Shown: trials 0, 1, 2, 5, 10, the last and the one with the smallest bias margin;
+    nothing is added when there are no rows.
+
+    Parameters
+    ----------
+    report : Report
+        Anything with ``table(header, rows)`` and ``text(text, css_class=...)``, e.g. an
+        HTML report of :mod:`liftedilc.reporting.html`.
+    track : dict
+        ``limits`` (rows of :func:`trial_limits`), ``bias`` (``i0`` [A]) and
+        ``current_limit`` [A].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.apps.amb.limits import add_limits_table, trial_limits
+    >>> class Report:
+    ...     def table(self, header, rows):
+    ...         self.rows = rows
+    ...     def text(self, text, css_class=None):
+    ...         self.note = text
+    >>> run = SimpleNamespace(voltage=np.array([[0.0, 1.0], [0.0, 0.2]]),
+    ...                       current=np.array([[0.1, 2.6], [0.0, 0.5]]))
+    >>> rep = Report()
+    >>> add_limits_table(rep, {"limits": trial_limits(run, i0=2.5), "bias": 2.5,
+    ...                        "current_limit": 2.5})
+    >>> [row[0] for row in rep.rows], rep.rows[0][-1]
+    (['0', '1'], 'NO')
+    """
     rows = track.get("limits") or []
     if not rows:
         return
