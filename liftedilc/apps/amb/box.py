@@ -71,7 +71,27 @@ BOX_CELLS = (12, 3, 3)
 
 @dataclass(frozen=True)
 class BoxMember:
-    """A vertex of the box grid: its exact loop and the additive disk of its cells."""
+    """A vertex of the box grid: its exact loop and the additive disk of its cells.
+
+    Parameters
+    ----------
+    label : str
+        The vertex (mass and resistance factors, sensor gain, amplifier, loop delay).
+    loop : BearingLoop
+        Its exact loop.
+    radius : MultiplicativeWeight
+        A table on ``[0, pi]`` rad/sample of the additive disk ``|T - T_interp| <= r``
+        (the largest over the vertex's cells).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.box import box_cells
+    >>> box = dict(mass=(0.95, 1.05), resistance=(0.95, 1.05), sensor=(1.0, 1.0),
+    ...            cells=(1, 1, 1), amplifier_hz=None, loop_delay=0)
+    >>> m = box_cells(lag_hz=None, **box)[0]
+    >>> m.label, m.radius.is_table
+    ('mass x0.95, R x0.95', True)
+    """
 
     label: str
     loop: BearingLoop
@@ -80,7 +100,33 @@ class BoxMember:
 
 def bearing_family(params: AMBParameters = AMB_DEFAULT,
                    amplifier_hz: float | None = None) -> RationalFamily:
-    """Voltage to displacement, ``theta = (mass factor, resistance factor)``."""
+    """Voltage to displacement, ``theta = (mass factor, resistance factor)``.
+
+    ``P = k_i / ((m s^2 - k_x)(L_s s + R) + k_i k_e s)``, times ``w_a / (s + w_a)`` with an
+    amplifier pole.
+
+    Parameters
+    ----------
+    params : AMBParameters, optional
+        The nominal bearing (``m``, ``R`` are scaled by ``theta``).
+    amplifier_hz : float, optional
+        First-order amplifier pole [Hz] (``None``: none).
+
+    Returns
+    -------
+    RationalFamily
+        Coefficients in ``s`` [rad/s], multilinear in ``theta``.
+
+    Examples
+    --------
+    The DC gain is ``-k_i / (k_x R)`` (the unstable static balance):
+
+    >>> from liftedilc.apps.amb import AMB_DEFAULT as p
+    >>> from liftedilc.apps.amb.box import bearing_family
+    >>> num, den = bearing_family().at((1.0, 1.0))
+    >>> bool(abs(num[-1] / den[-1] / (-p.ki / (p.kx * p.R)) - 1) < 1e-12)
+    True
+    """
     wa = None if amplifier_hz is None else 2 * math.pi * float(amplifier_hz)
 
     def coefficients(theta):
@@ -111,13 +157,60 @@ def box_cells(*, mass=MASS_RANGE, resistance=RESISTANCE_RANGE, sensor=SENSOR_RAN
     each an exact loop; every cell adds to its 8 vertices the radius ``E2 + lag`` (module
     docs), and a vertex keeps the largest. Returns :class:`BoxMember` s.
 
+    Parameters
+    ----------
+    mass, resistance, sensor : tuple of float
+        Intervals of the mass and resistance factors and of the sensor gain (``lo == hi``:
+        fixed).
+    cells : tuple of int
+        Cells of the mass, resistance and sensor intervals (geometric, geometric, linear).
+    amplifier_hz : float, optional
+        Amplifier pole [Hz]: every point with and without it (``None``: without only).
+    loop_delay : int
+        Loop delay [samples]: every point with 0 and with it (0: without only).
+    lag_hz : float, optional
+        Unmodelled first-order lag [Hz] added to every disk (``None``: none).
+    params : AMBParameters
+        The nominal bearing.
+    dt : float
+        Sample time [s].
+    feedback : optional
+        The controller (default: the nominal :func:`~liftedilc.apps.amb.amb_feedback`).
+    grid : int
+        FFT grid of the disks (cells of ``1/(grid dt)`` Hz).
+
+    Returns
+    -------
+    list of BoxMember
+        Every vertex of every amplifier and delay option.
+
     Raises
     ------
     UnstableLoopError
         When a vertex or centre loop is unstable, or a cell has no small-gain stability
         proof (the cell is named).
     ParameterError
-        When a cell is too wide for the plant bound (split it: more ``cells``).
+        When a cell is too wide for the plant bound (split it: more ``cells``, or a finer
+        ``grid``).
+
+    Examples
+    --------
+    A mass x R cell of +-5 %: the centre loop is the bilinear interpolation of the four
+    vertex loops to within their disks (python-control responses):
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.apps.amb.box import box_cells
+    >>> from liftedilc.apps.amb.robust import bearing_loop
+    >>> box = dict(mass=(0.95, 1.05), resistance=(0.95, 1.05), sensor=(1.0, 1.0),
+    ...            cells=(1, 1, 1), amplifier_hz=None, loop_delay=0)
+    >>> members = box_cells(lag_hz=None, **box)
+    >>> om, r = members[0].radius.weight
+    >>> w = om[1::512] / 1e-5                     # rad/s at dt = 10 us
+    >>> resp = lambda s: ct.frequency_response(s, w).complex.ravel()
+    >>> mean = sum(resp(m.loop.setpoint_to_x) for m in members) / 4
+    >>> centre = resp(bearing_loop(1.0, 1.0).setpoint_to_x)
+    >>> len(members), bool(np.all(np.abs(centre - mean) <= r[1::512]))
+    (4, True)
     """
     fb = amb_feedback(params, dt=dt) if feedback is None else feedback
     nm, nr, ns = (as_int(c, "cells", minimum=1) for c in cells)
@@ -185,7 +278,30 @@ def _cell_radius(edges, idx, plant, amp, delay: int, lag, kw) -> np.ndarray:
 
 
 def box_uncertainty(cells, *, ilc_delay: int = ILC_DELAY) -> tuple:
-    """``(InputDelay, ParametricSet of the cell centres with their disks)``."""
+    """``(InputDelay, ParametricSet of the grid vertices with their disks)``.
+
+    Parameters
+    ----------
+    cells : sequence of BoxMember
+        The members of :func:`box_cells`.
+    ilc_delay : int, optional
+        Unknown ILC input delay [samples].
+
+    Returns
+    -------
+    tuple
+        ``(InputDelay(ilc_delay), ParametricSet)``: each vertex's setpoint-to-measured
+        map, labelled, with its disk as the member's radius.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.box import box_cells, box_uncertainty
+    >>> box = dict(mass=(0.95, 1.05), resistance=(0.95, 1.05), sensor=(1.0, 1.0),
+    ...            cells=(1, 1, 1), amplifier_hz=None, loop_delay=0)
+    >>> delay, members = box_uncertainty(box_cells(lag_hz=None, **box), ilc_delay=1)
+    >>> delay.max_samples, len(members.plants), len(members.radii)
+    (1, 4, 4)
+    """
     return (InputDelay(ilc_delay),
             ParametricSet(tuple(c.loop.setpoint_to_x for c in cells),
                           labels=tuple(c.label for c in cells),
@@ -204,6 +320,43 @@ def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.
     delay option with the nominal controller. A member whose inner loop is unstable is not
     a member of any robust claim: its label is returned in ``unstable`` (learning is never
     certified on it; the feedback needs a notch there).
+
+    Parameters
+    ----------
+    band_hz : tuple of float
+        ``(f1, f2)`` of the mode [Hz].
+    zeta : float
+        Damping ratio of the mode.
+    participation : float
+        Its participation (``> 0``: collocated).
+    step_hz : float, optional
+        Sampling step over the band [Hz].
+    masses, amplifiers, loop_delays : sequence, optional
+        Mass factors, amplifier poles [Hz] (``None``: none) and loop delays [samples].
+    params : AMBParameters, optional
+        The nominal bearing.
+    dt : float, optional
+        Sample time [s].
+    feedback : optional
+        The controller (default: the nominal one).
+
+    Returns
+    -------
+    stable : list of BearingLoop
+        The members with a stable inner loop.
+    unstable : list of str
+        Labels of the members whose inner loop is unstable.
+
+    Examples
+    --------
+    The non-collocated -10 % mode near 1.2 kHz destabilizes the light rotor only:
+
+    >>> from liftedilc.apps.amb.box import mode_scan
+    >>> stable, unstable = mode_scan((1196.0, 1200.0), 0.005, -0.1, masses=(0.7, 1.0))
+    >>> len(stable), [u.split(", ")[0] for u in unstable]
+    (2, ['mass x0.7', 'mass x0.7'])
+    >>> unstable[0]
+    'mass x0.7, R x1, mode 1196 Hz, zeta 0.005, participation -0.1'
     """
     fb = amb_feedback(params, dt=dt) if feedback is None else feedback
     stable, unstable = [], []
@@ -219,7 +372,32 @@ def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.
 
 def mode_plant(params: AMBParameters = AMB_DEFAULT, amplifier_hz: float | None = None,
                mass: float = 1.0, resistance: float = 1.0, sensor_gain: float = 1.0) -> tuple:
-    """``(num, den)`` of the rigid bearing from the held voltage to the measured output."""
+    """``(num, den)`` of the rigid bearing from the held voltage to the measured output.
+
+    Parameters
+    ----------
+    params : AMBParameters, optional
+        The nominal bearing.
+    amplifier_hz : float, optional
+        Amplifier pole [Hz] (``None``: none).
+    mass, resistance : float, optional
+        Factors on the mass and the resistance.
+    sensor_gain : float, optional
+        Sensor gain (scales the numerator).
+
+    Returns
+    -------
+    num, den : ndarray
+        Polynomial coefficients in ``s`` [rad/s], highest power first.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.box import mode_plant
+    >>> num, den = mode_plant(sensor_gain=1.1)
+    >>> n0, d0 = mode_plant()
+    >>> bool(abs(num[0] / n0[0] - 1.1) < 1e-12), len(den) - 1     # third order
+    (True, 3)
+    """
     num, den = bearing_family(params, amplifier_hz).at((mass, resistance))
     return float(sensor_gain) * num, den
 
@@ -229,7 +407,29 @@ class ModeBandProof:
     """A flexible-mode band proven at one loop: ``upper`` bounds ``sup f`` over every mode
     of the band (``holds``: ``upper < 1`` and nothing refused); ``refused`` names a loop
     with no stability proof for every mode (never certified); ``check`` is the
-    :class:`~liftedilc.flexible_mode.ModeCondition`."""
+    :class:`~liftedilc.flexible_mode.ModeCondition`.
+
+    Parameters
+    ----------
+    upper : float
+        The rigorous bound (``inf`` when refused).
+    worst : str
+        Where the bound is reached (loop, mode cell, frequency, ILC delay).
+    refused : tuple of str
+        Loops with no stability proof for every mode.
+    seconds : float
+        Wall time [s].
+    check : ModeCondition or None
+        The condition (``None`` when refused).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.box import ModeBandProof
+    >>> ModeBandProof(0.9, "nominal", (), 0.1, None).holds
+    True
+    >>> ModeBandProof(0.9, "", ("unstable loop",), 0.1, None).holds
+    False
+    """
 
     upper: float
     worst: str
@@ -258,6 +458,37 @@ def mode_band_proof(Q, L, band_hz, zeta, participation, *, mass: float = 1.0,
     and its exact loop, the set's centre mode checked exactly
     (:func:`~liftedilc.apps.amb.robust.bearing_loop` with ``mode``;
     ``docs/theory/parameter-boxes.md``).
+
+    Parameters
+    ----------
+    Q : number, FIR ``(taps, lead)``, Factor or stable system
+        The Q-filter (``1`` for none).
+    L : FIR ``(taps, lead)``
+        The learning filter.
+    band_hz : tuple of float
+        ``(f1, f2)`` of the mode's natural frequency [Hz].
+    zeta : float or tuple of float
+        Smallest damping, or ``(zeta_min, zeta_max)``.
+    participation : float or tuple of float
+        One participation, or an interval of one sign.
+    mass, resistance : float, optional
+        Factors on the mass and the resistance of the loop.
+    amplifier_hz : float, optional
+        Amplifier pole [Hz].
+    loop_delay : int, optional
+        Loop delay [samples].
+    sensor_gain : float, optional
+        Sensor gain.
+    ilc_delay : int, optional
+        Unknown ILC delay ``0 .. ilc_delay`` [samples].
+    params : AMBParameters, optional
+        The nominal bearing.
+    dt : float, optional
+        Sample time [s].
+    feedback : optional
+        The controller (default: the nominal one).
+    grid, cell_hz : int, float, optional
+        FFT grid and ``f_n`` cell width [Hz] of :func:`~liftedilc.flexible_mode.mode_condition`.
 
     Returns
     -------
@@ -315,6 +546,33 @@ def scenario_mode_proof(o, sc, design, progress) -> dict | None:
     ``Q``, ``L`` are then proven over the **whole** band, every damping ``>= mode_zeta`` and
     every ILC delay ``0 .. ilc_delay``, at the nominal loop (:func:`mode_band_proof`).
     Returns the record (``None`` without a mode band).
+
+    Parameters
+    ----------
+    o : SynthesisOptions
+        The scenario's ``[synthesis]`` options (``mode_band_hz``, ``mode_zeta``,
+        ``mode_participation``, ``ilc_delay``).
+    sc : BearingScenario
+        The scenario (``params``, ``dt``, ``feedback``).
+    design : RobustDesign
+        The synthesized law.
+    progress : callable
+        ``progress(message)``: the verdict in words.
+
+    Returns
+    -------
+    dict or None
+        ``band_hz``, ``zeta_min``, ``participation``, ``loop``, ``holds``, ``upper``,
+        ``worst``, ``refused``, ``seconds``.
+
+    Examples
+    --------
+    Without a ``mode_*`` band there is nothing to prove:
+
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.apps.amb.box import scenario_mode_proof
+    >>> print(scenario_mode_proof(SimpleNamespace(mode_band_hz=None), None, None, print))
+    None
     """
     if o.mode_band_hz is None:
         return None
@@ -344,6 +602,33 @@ def scenario_box(o, sc, loops, progress) -> tuple:
 
     With ``robust_sensor`` the covered box (and the ``mode_*`` band) of
     :func:`box_design_uncertainty`; without, ``(None, loops, [])``: the sampled grid.
+
+    Parameters
+    ----------
+    o : SynthesisOptions
+        The scenario's ``[synthesis]`` options (``robust_sensor``, ``robust_mass``,
+        ``robust_resistance``, ``box_cells``, ``amplifier_hz``, ``loop_delay``, ``lag_hz``,
+        ``ilc_delay``, the ``mode_*`` band).
+    sc : BearingScenario
+        The scenario (``params``, ``dt``, ``feedback``).
+    loops : list of BearingLoop
+        The sampled grid's loops, returned as they are without a box.
+    progress : callable
+        ``progress(message)``: what is being proven, and each refused member.
+
+    Returns
+    -------
+    tuple
+        ``(uncertainty or None, loops, unstable labels)``.
+
+    Examples
+    --------
+    Without ``robust_sensor`` the sampled grid stays:
+
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.apps.amb.box import scenario_box
+    >>> scenario_box(SimpleNamespace(robust_sensor=None), None, ["a loop"], print)
+    (None, ['a loop'], [])
     """
     if o.robust_sensor is None:
         return None, loops, []
@@ -370,6 +655,42 @@ def box_design_uncertainty(box: dict, modes: dict | None = None, *,
     ``box``: keyword arguments of :func:`box_cells`; ``modes``: of :func:`mode_scan` (its
     stable members join the model, sampled; the labels of members whose inner loop is
     unstable are returned in ``unstable``, never certified).
+
+    Parameters
+    ----------
+    box : dict
+        Keyword arguments of :func:`box_cells`.
+    modes : dict, optional
+        Keyword arguments of :func:`mode_scan` (``None``: no mode band).
+    lag_hz : float, optional
+        Unmodelled lag [Hz] of the box's disks.
+    dt : float, optional
+        Sample time [s].
+    ilc_delay : int, optional
+        Unknown ILC delay [samples].
+
+    Returns
+    -------
+    uncertainty : tuple
+        :func:`box_uncertainty`, plus a ParametricSet of the stable mode members.
+    loops : list of BearingLoop
+        The box's vertex loops.
+    unstable : list of str
+        Mode members whose inner loop is unstable.
+
+    Raises
+    ------
+    UnstableLoopError, ParameterError
+        As :func:`box_cells`.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.box import box_design_uncertainty
+    >>> box = dict(mass=(0.95, 1.05), resistance=(0.95, 1.05), sensor=(1.0, 1.0),
+    ...            cells=(1, 1, 1), amplifier_hz=None, loop_delay=0)
+    >>> unc, loops, unstable = box_design_uncertainty(box, lag_hz=None)
+    >>> [u.kind for u in unc], len(loops), unstable
+    (['delay', 'parametric'], 4, [])
     """
     members = box_cells(lag_hz=lag_hz, dt=dt, **box)
     unc, loops, unstable = box_uncertainty(members, ilc_delay=ilc_delay), \
