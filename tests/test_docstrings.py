@@ -83,6 +83,7 @@ COVERED_MODULES = [
     "liftedilc.synthesis.fir",
     "liftedilc.synthesis.compensation",
     "liftedilc.synthesis.mimo",
+    "liftedilc.apps.amb.model",
     "liftedilc.apps.amb.box",
     "liftedilc.apps.amb.limits",
     "liftedilc.synthesis.robust_design",

@@ -151,7 +151,37 @@ AMB_DEFAULT = AMBParameters()
 
 def amb_matrices(params: AMBParameters = AMB_DEFAULT,
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(A, B_u, B_d, C)`` of the linearized AMB, state ``[x, v, i]``."""
+    """``(A, B_u, B_d, C)`` of the linearized AMB, state ``[x, v, i]``.
+
+    Parameters
+    ----------
+    params : AMBParameters, optional
+        The bearing (default :data:`AMB_DEFAULT`).
+
+    Returns
+    -------
+    A : ndarray, shape (3, 3)
+        ``[[0, 1, 0], [kx/m, 0, ki/m], [0, -ke/Ls, -R/Ls]]``.
+    B_u : ndarray, shape (3, 1)
+        Voltage input ``[0, 0, 1/Ls]`` [per V].
+    B_d : ndarray, shape (3, 1)
+        Force input ``[0, 1/m, 0]`` [per N].
+    C : ndarray, shape (1, 3)
+        Displacement output ``[1, 0, 0]``.
+
+    Raises
+    ------
+    SystemTypeError
+        ``params`` is not :class:`AMBParameters`.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb import AMB_DEFAULT as p
+    >>> from liftedilc.apps.amb.model import amb_matrices
+    >>> A, Bu, Bd, C = amb_matrices()
+    >>> bool(A[1, 0] == p.kx / p.mass), bool(Bu[2, 0] == 1 / p.Ls), C.tolist()
+    (True, True, [[1.0, 0.0, 0.0]])
+    """
     if not isinstance(params, AMBParameters):
         raise SystemTypeError(f"params must be AMBParameters, got {type(params).__name__}")
     m, Ls, R = params.mass, params.Ls, params.R
@@ -166,6 +196,22 @@ def amb_matrices(params: AMBParameters = AMB_DEFAULT,
 
 def amb_linear_model(params: AMBParameters = AMB_DEFAULT) -> ct.StateSpace:
     """Linearized AMB as ``control.StateSpace``: inputs ``[u, F_s]``, output ``x``.
+
+    Parameters
+    ----------
+    params : AMBParameters, optional
+        The bearing (default :data:`AMB_DEFAULT`).
+
+    Returns
+    -------
+    control.StateSpace
+        Continuous, state ``[x, v, i]`` [m, m/s, A], inputs voltage ``u`` [V] and force
+        ``F_s`` [N], output ``x`` [m]; open-loop unstable (negative stiffness).
+
+    Raises
+    ------
+    SystemTypeError
+        ``params`` is not :class:`AMBParameters`.
 
     Examples
     --------
@@ -186,10 +232,35 @@ def magnetic_force(x, i, params: AMBParameters = AMB_DEFAULT) -> float | np.ndar
     ``F = K/4 [((i0 + i)/(x0 - x))^2 - ((i0 - i)/(x0 + x))^2]`` with ``x`` positive towards
     magnet 1. Valid for ``|x| < x0`` and ``|i| <= i0`` (coil currents non-negative).
 
+    Parameters
+    ----------
+    x : float or array_like
+        Rotor displacement [m].
+    i : float or array_like
+        Control current [A].
+    params : AMBParameters, optional
+        The bearing (default :data:`AMB_DEFAULT`).
+
+    Returns
+    -------
+    float or ndarray
+        The force [N], elementwise.
+
     Raises
     ------
     PhysicalLimitError
         When ``|x| >= x0``: the rotor touches the magnet.
+
+    Examples
+    --------
+    At the centre the force is exactly ``ki i``; at ``i = 0`` its slope is ``kx``:
+
+    >>> from liftedilc.apps.amb import AMB_DEFAULT as p
+    >>> from liftedilc.apps.amb.model import magnetic_force
+    >>> round(float(magnetic_force(0.0, 0.1) / (p.ki * 0.1)), 12)
+    1.0
+    >>> round(float(magnetic_force(1e-9, 0.0) / (p.kx * 1e-9)), 6)
+    1.0
     """
     x = np.asarray(x, dtype=float)
     i = np.asarray(i, dtype=float)
@@ -207,6 +278,38 @@ def amb_nonlinear_rhs(state, u: float, force: float,
     """Right-hand side of the nonlinear AMB ``d/dt [x, v, i]`` for voltage ``u`` and ``F_s``.
 
     The electrical equation stays linear (constant ``Ls``); the force law is Eq. (3).
+
+    Parameters
+    ----------
+    state : array_like, shape (3,)
+        ``[x, v, i]`` [m, m/s, A].
+    u : float
+        Coil voltage [V].
+    force : float
+        External force ``F_s`` [N].
+    params : AMBParameters, optional
+        The bearing (default :data:`AMB_DEFAULT`).
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        ``d/dt [x, v, i]``.
+
+    Raises
+    ------
+    PhysicalLimitError
+        When ``|x| >= x0`` (:func:`magnetic_force`).
+
+    Examples
+    --------
+    At ``x = 0`` the force is linear in the current: the same derivative as the linear
+    model's ``A``:
+
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb.model import amb_matrices, amb_nonlinear_rhs
+    >>> A = amb_matrices()[0]
+    >>> bool(np.allclose(amb_nonlinear_rhs([0.0, 0.0, 0.1], 0.0, 0.0), A @ [0.0, 0.0, 0.1]))
+    True
     """
     x, v, i = np.asarray(state, dtype=float)
     a = (magnetic_force(x, i, params) + force) / params.mass
@@ -215,7 +318,31 @@ def amb_nonlinear_rhs(state, u: float, force: float,
 
 
 def amb_nonlinear_system(params: AMBParameters = AMB_DEFAULT) -> ct.NonlinearIOSystem:
-    """The nonlinear AMB as a python-control ``NonlinearIOSystem`` (inputs ``[u, F_s]``)."""
+    """The nonlinear AMB as a python-control ``NonlinearIOSystem`` (inputs ``[u, F_s]``).
+
+    Parameters
+    ----------
+    params : AMBParameters, optional
+        The bearing (default :data:`AMB_DEFAULT`).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Continuous, states ``[x, v, i]``, inputs ``[u, F_s]``, output ``x``; its dynamics
+        are :func:`amb_nonlinear_rhs`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb import AMB_DEFAULT as p
+    >>> from liftedilc.apps.amb.model import amb_nonlinear_system
+    >>> s = amb_nonlinear_system()
+    >>> s.nstates, s.input_labels
+    (3, ['u', 'F_s'])
+    >>> dx = s.dynamics(0.0, [0.0, 0.0, 0.1], [0.0, 0.0])
+    >>> bool(np.isclose(dx[1], p.ki * 0.1 / p.mass))
+    True
+    """
     def update(t, s, uu, p):
         return amb_nonlinear_rhs(s, uu[0], uu[1], params)
 
