@@ -83,6 +83,18 @@ COVERED_MODULES = [
     "liftedilc.synthesis.fir",
     "liftedilc.synthesis.compensation",
     "liftedilc.synthesis.mimo",
+    "liftedilc.apps.amb.model",
+    "liftedilc.apps.amb.box",
+    "liftedilc.apps.amb.limits",
+    "liftedilc.synthesis.robust_design",
+    "liftedilc.synthesis.results",
+    "liftedilc.certification.sections",
+    "liftedilc.flexible_mode",
+    "liftedilc.parameter_box",
+    "liftedilc.robust_factors",
+    "liftedilc.robust_members",
+    "liftedilc.robust",
+    "liftedilc.uncertainty",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)
