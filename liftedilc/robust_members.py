@@ -69,7 +69,7 @@ class MemberSet:
 
     Parameters
     ----------
-    plants : list of (str, Realization)
+    plants : list of (str, Realization), the members as discrete state-space systems
         The members, labelled, shifted as the lifted map sees them; the nominal first.
     weights : list of MultiplicativeWeight or None
         Per member, the multiplicative disk around it.

@@ -113,7 +113,7 @@ def has_sections(T) -> bool:
 
     Parameters
     ----------
-    T : object
+    T : operator (any object)
         Any operator.
 
     Returns
