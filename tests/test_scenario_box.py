@@ -264,3 +264,15 @@ def test_synthesized_law_is_robust_over_the_whole_box():
     swept = _sweep(sc, model.shift, 13)
     assert swept < design.check.upper < 1.0
     assert design.check.upper <= 1.05 * swept
+
+
+def test_box_over_an_integrating_plant_is_refused_once_with_the_reason():
+    """A motor position axis K / (T s^2 + s): every member has a pole at s = 0, so the
+    absolute cover is unbounded at DC whatever the cells; one error says why (not 'split
+    the cell' for every cell)."""
+    integ = {**UNSTABLE, "plant": {"num": [40.0], "den": [0.01, 1.0, 0.0]},
+             "loop": {"num": [0.1, 5.0], "den": [0.002, 1.0]},
+             "uncertainty": {"box": {"num[0]": [32.0, 48.0]}}}
+    with pytest.raises((ScenarioError, ParameterError), match="pole at s = 0") as exc:
+        frequency_check(build_model(parse_generic(integ)))
+    assert "more cell" not in str(exc.value)

@@ -306,6 +306,17 @@ def box_uncertainty(sc, weight=None, controller=None):
     family = RationalFamily(lambda th: coefficients(sc.plant, spec, th),
                             tuple(n for n, _, _ in spec.params))
     edges = spec.edges()
+    if not any(coefficients(sc.plant, spec, v)[1][-1]
+               for v in itertools.product(*((e[0], e[-1]) for e in edges))):
+        # D(0) = 0 at every vertex, so everywhere (multilinear): every member integrates.
+        # Say so once, not per cell.
+        from liftedilc.errors import ParameterError
+
+        raise ParameterError(
+            f"{spec.describe()}: every plant of the box has a pole at s = 0 (the "
+            "denominator's constant coefficient is 0): the box cover bounds the plant's "
+            "absolute variation, which is unbounded at DC for an integrating plant; not "
+            "supported (sampled [uncertainty] members are not a proof between them)")
     cells = [tuple(zip(*((e[i], e[i + 1]) for e, i in zip(edges, idx, strict=True)),
                        strict=True))
              for idx in itertools.product(*(range(c) for c in spec.cells))]
