@@ -95,6 +95,7 @@ COVERED_MODULES = [
     "liftedilc.robust_members",
     "liftedilc.robust",
     "liftedilc.uncertainty",
+    "liftedilc.operators.sections",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

@@ -40,6 +40,12 @@ class ForwardBackward:
         The lower-triangular (block) Toeplitz section ``F`` of the forward filter on the
         window (e.g. a :class:`~liftedilc.operators.toeplitz.CausalToeplitz`).
 
+    Raises
+    ------
+    DimensionError
+        If ``forward`` is not square or not lower triangular (e.g. the transpose of a
+        causal filter).
+
     Examples
     --------
     >>> import numpy as np
