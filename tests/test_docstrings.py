@@ -96,6 +96,7 @@ COVERED_MODULES = [
     "liftedilc.robust",
     "liftedilc.uncertainty",
     "liftedilc.operators.sections",
+    "liftedilc.synthesis.robust_socp",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

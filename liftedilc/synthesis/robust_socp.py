@@ -263,10 +263,69 @@ def diagnose(q_abs, omega, members, Wabs, Rabs, frf, n_taps, lead, margin, max_g
              options, stats, labels) -> dict:
     """The smallest ``max f_m`` over ``L`` for this Q on ``omega``, and where it is set.
 
-    ``members``: ``[(realization, delay)]`` with ``labels``; ``frf``: the FRF block of
-    :func:`_solve_taps` or ``None``. Returns ``{"value", "label", "omega", "f", "i"}``:
-    the optimum, the member (or ``"the measured FRF"``) and frequency (rad/sample) of its
-    maximum, and that member's ``f`` on ``omega`` (``i``: its index, ``-1`` for the FRF).
+    Solves ``min_l max_m f_m`` with ``f_m = |Q| (|1 - g_m L| + W |g_m L| + r |L|)`` over
+    the members on ``omega`` and the measured FRF's points (no task-band objective), then
+    reports the member and frequency of the largest ``f_m`` at the optimum.
+
+    Parameters
+    ----------
+    q_abs : ndarray, shape (n_omega,)
+        ``|Q(e^{jw})|`` of the candidate Q-filter on ``omega``.
+    omega : ndarray, shape (n_omega,)
+        Frequency grid, rad/sample, in ``(0, pi]``.
+    members : list of (Realization, int)
+        ``(realization, delay)`` of every member checked, delay in samples.
+    Wabs : float or ndarray, broadcastable to (n_members, n_omega)
+        Multiplicative-uncertainty weight ``|W(e^{jw})|`` per member and frequency.
+    Rabs : ndarray, broadcastable to (n_members, n_omega), or None
+        Additive radius ``r`` per member and frequency (``None``: zero).
+    frf : tuple of five ndarrays or None
+        A measured FRF's points ``(omega, |Q|, g, W, radius)``, constrained like a member
+        (the FRF block of :func:`_solve_taps`), or ``None``.
+    n_taps : int
+        Number of taps of the learning filter ``L``.
+    lead : int
+        Its lead in samples: tap ``k`` multiplies ``e^{-jw (k - lead)}``.
+    margin : float
+        The robust level sought; points that cannot reach ``margin / 2`` for any
+        ``|L| <= max_gain`` are dropped from the problem.
+    max_gain : float or None
+        Bound on ``|L(e^{jw})|`` (``None``: unbounded).
+    options : dict
+        Keyword options for Clarabel (through ``cvxpy.Problem.solve``).
+    stats : _StatsAccumulator
+        Collects solver statuses, iterations and times.
+    labels : list of str
+        A name per member, in the order of ``members``.
+
+    Returns
+    -------
+    dict
+        ``"value"``: the optimum (no ``L`` of these taps does better on this grid);
+        ``"label"``: the member (or ``"the measured FRF"``) where ``f`` peaks at the
+        optimum; ``"omega"``: that frequency, rad/sample; ``"f"``: that member's ``f`` on
+        its grid; ``"i"``: its index in ``members`` (``-1`` for the FRF); ``"grid"``: the
+        frequencies of ``"f"`` (``omega``, or the FRF's when it limits).
+
+    Raises
+    ------
+    SolverFailedError
+        If Clarabel returns a status without a solution.
+
+    Examples
+    --------
+    A static gain 2 with ``|L| <= 0.25``: ``|1 - 2 L|`` is at least 0.5 everywhere.
+
+    >>> import numpy as np
+    >>> from liftedilc.operators.statespace import realization
+    >>> from liftedilc.synthesis.robust_socp import diagnose
+    >>> from liftedilc.synthesis.solve import _StatsAccumulator
+    >>> g = realization(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 2.0)
+    >>> omega = np.linspace(0.1, 3.0, 5)
+    >>> d = diagnose(np.ones(5), omega, [(g, 0)], 0.0, None, None, 1, 0, 0.1, 0.25, {},
+    ...              _StatsAccumulator(), ["plant"])
+    >>> round(d["value"], 6), d["label"], d["i"]
+    (0.5, 'plant', 0)
     """
     G = _responses(members, omega)
     taps, value = _solve_taps(q_abs, G, Wabs, omega, np.zeros(omega.size, bool), n_taps,
