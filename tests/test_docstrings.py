@@ -97,6 +97,7 @@ COVERED_MODULES = [
     "liftedilc.uncertainty",
     "liftedilc.operators.sections",
     "liftedilc.synthesis.robust_socp",
+    "liftedilc.synthesis.notches",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

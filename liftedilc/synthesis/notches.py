@@ -91,6 +91,16 @@ def contraction_floor(g, weight, radius, max_gain: float | None) -> np.ndarray:
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """``[(first, last)]`` index ranges of the consecutive ``True`` entries of ``mask``.
 
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (n,)
+        The points that qualify, in grid order.
+
+    Returns
+    -------
+    list of (int, int)
+        Inclusive ``(first, last)`` indices of each run, ascending (empty if none).
+
     Examples
     --------
     >>> import numpy as np
@@ -108,6 +118,31 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 def q_abs(order: int, cutoff_hz: float, notches, omega, *, dt: float) -> np.ndarray:
     """``|Q(e^{jw})| = |F|^2`` of the zero-phase filter with ``notches``, exactly.
+
+    Parameters
+    ----------
+    order : int
+        Order of the Butterworth forward section ``F_b``.
+    cutoff_hz : float
+        Its cutoff, Hz, below the Nyquist frequency ``0.5 / dt``.
+    notches : sequence of (float, float)
+        ``(frequency_hz, width_hz)`` of each notch in ``F`` (may be empty).
+    omega : array_like
+        Frequencies, rad/sample.
+    dt : float
+        Sample time, s (keyword-only).
+
+    Returns
+    -------
+    ndarray
+        ``|F(e^{jw})|^2`` at ``omega`` (``Q = F^T F`` is zero-phase, so this is ``Q``).
+
+    Raises
+    ------
+    ParameterError
+        If ``cutoff_hz`` or a notch lies outside ``(0, Nyquist)``, a width or ``dt`` is not
+        positive, or ``order`` is not a positive integer (from
+        :func:`~liftedilc.laws.filters.q_forward_filter`).
 
     Examples
     --------
@@ -129,13 +164,35 @@ def fit_notch(order: int, cutoff_hz: float, notches, band_hz, limit: float, *, d
 
     ``|Q|`` is of the whole filter (Butterworth, the ``notches`` already placed and the
     new one); the width is bisected between :data:`NOTCH_MIN_RELATIVE_WIDTH` and
-    :data:`NOTCH_MAX_RELATIVE_WIDTH` times the centre.
+    :data:`NOTCH_MAX_RELATIVE_WIDTH` times the centre (never narrower than the band).
+
+    Parameters
+    ----------
+    order : int
+        Order of the Butterworth forward section.
+    cutoff_hz : float
+        Its cutoff, Hz.
+    notches : sequence of (float, float)
+        ``(frequency_hz, width_hz)`` of the notches already placed.
+    band_hz : (float, float)
+        ``(low, high)`` of the band, Hz; the new notch is centred at its midpoint.
+    limit : float
+        The largest ``|Q|`` allowed on the band.
+    dt : float
+        Sample time, s (keyword-only).
 
     Returns
     -------
     (frequency_hz, width_hz) or None
         ``None`` when even the widest notch does not reach ``limit`` (or the band reaches
         the Nyquist frequency).
+
+    Raises
+    ------
+    ParameterError
+        If ``cutoff_hz`` or a notch lies outside ``(0, Nyquist)``, a width or ``dt`` is not
+        positive, or ``order`` is not a positive integer (from
+        :func:`~liftedilc.laws.filters.q_forward_filter`).
 
     Examples
     --------
@@ -181,6 +238,33 @@ def stated_notches(order: int, cutoff_hz: float, bands_hz, depth: float, *, dt: 
     A band where the Butterworth alone is already below ``depth`` gets no notch; the
     reason is non-empty when a band cannot be notched to ``depth`` by one notch.
 
+    Parameters
+    ----------
+    order : int
+        Order of the Butterworth forward section.
+    cutoff_hz : float
+        Its cutoff, Hz.
+    bands_hz : sequence of (float, float)
+        ``(low, high)`` of each stated band, Hz, notched in this order.
+    depth : float
+        The largest ``|Q|`` allowed on each band (e.g. :data:`NOTCH_DEPTH`).
+    dt : float
+        Sample time, s (keyword-only).
+
+    Returns
+    -------
+    (notches, reason) : (list of (float, float), str)
+        The notches ``(frequency_hz, width_hz)`` placed, and ``""`` or the sentence naming
+        the first band one notch cannot bring to ``depth`` (the notches are then those of
+        the bands before it).
+
+    Raises
+    ------
+    ParameterError
+        If ``cutoff_hz`` or a notch lies outside ``(0, Nyquist)``, a width or ``dt`` is not
+        positive, or ``order`` is not a positive integer (from
+        :func:`~liftedilc.laws.filters.q_forward_filter`).
+
     Examples
     --------
     >>> from liftedilc.synthesis.notches import stated_notches
@@ -208,13 +292,25 @@ def planned_notches(order: int, cutoff_hz: float, notches, omega, floor, margin:
 
     Parameters
     ----------
+    order : int
+        Order of the Butterworth forward section.
+    cutoff_hz : float
+        Its cutoff, Hz.
+    notches : sequence of (float, float)
+        ``(frequency_hz, width_hz)`` of the notches already in ``F``.
     omega : ndarray
         Ascending frequencies (rad/sample) where the floor is known (a dense grid, the
         measured FRF points).
     floor : ndarray
         :func:`contraction_floor` there (the largest over the members).
+    margin : float
+        The design margin ``rho_d``: a band where ``|Q| phi > margin`` gets a notch
+        bringing ``|Q| phi`` to :data:`NOTCH_LEVEL` times ``margin`` (at most
+        :data:`MAX_AUTO_NOTCHES`).
     labels : sequence of str, optional
         The member that sets the floor at each point (for the notes).
+    dt : float
+        Sample time, s (keyword-only).
 
     Returns
     -------
@@ -222,6 +318,26 @@ def planned_notches(order: int, cutoff_hz: float, notches, omega, floor, margin:
         The new notches (``(frequency_hz, width_hz)``) and one sentence per band: where,
         which member, and what was done (a band reaching the Nyquist frequency is left to
         the roll-off).
+
+    Raises
+    ------
+    ParameterError
+        If ``cutoff_hz`` or a notch lies outside ``(0, Nyquist)``, a width or ``dt`` is not
+        positive, or ``order`` is not a positive integer (from
+        :func:`~liftedilc.laws.filters.q_forward_filter`).
+
+    Examples
+    --------
+    A floor of 1 on 560-640 Hz, inside the pass band of a 1 kHz Butterworth:
+
+    >>> import numpy as np
+    >>> from liftedilc.synthesis.notches import planned_notches
+    >>> w = 2 * np.pi * np.linspace(0.0, 5000.0, 101) * 1e-4
+    >>> f_hz = w / (2 * np.pi * 1e-4)
+    >>> floor = np.where((f_hz >= 560.0) & (f_hz <= 640.0), 1.0, 0.0)
+    >>> new, notes = planned_notches(2, 1000.0, (), w, floor, 0.5, dt=1e-4)
+    >>> len(new), round(new[0][0], 6)
+    (1, 600.0)
     """
     omega, floor = np.asarray(omega, float), np.asarray(floor, float)
     new, notes = [], []
