@@ -98,6 +98,7 @@ COVERED_MODULES = [
     "liftedilc.operators.sections",
     "liftedilc.synthesis.robust_socp",
     "liftedilc.synthesis.notches",
+    "liftedilc.scenario.parambox",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

@@ -193,8 +193,39 @@ def _cells(value, params, source: str) -> tuple:
 def coefficients(plant, spec: BoxSpec, theta) -> tuple[np.ndarray, np.ndarray]:
     """``(num, den)`` of the continuous plant with the box parameters set to ``theta``.
 
-    Leading numerator zeros are dropped (the cover needs the true degree); the
-    denominator is taken as written.
+    Leading numerator zeros are dropped (the cover needs the true degree, but a zero that
+    is itself a box parameter is kept); the denominator is taken as written.
+
+    Parameters
+    ----------
+    plant : scenario plant
+        The scenario's continuous plant (``sc.plant``: a ``tf`` or ``zpk`` form with its
+        ``data``), not a python-control system.
+    spec : BoxSpec
+        The box (:func:`box_spec`).
+    theta : sequence of float
+        One value per box parameter, in the order of ``spec.params``.
+
+    Returns
+    -------
+    (num, den) : (ndarray, ndarray)
+        Polynomial coefficients in ``s``, highest power first; ``num`` includes the gain.
+
+    Raises
+    ------
+    ValueError
+        If ``theta`` has not one value per box parameter.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.parambox import coefficients
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [0.01, 1.0]},
+    ...                     "uncertainty": {"box": {"den[0]": [0.008, 0.012],
+    ...                                             "gain": [0.9, 1.1]}},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.001}})
+    >>> coefficients(sc.plant, sc.uncertainty["box"], (0.012, 1.1))
+    (array([1.1]), array([0.012, 1.   ]))
     """
     d, theta = plant.data, [float(x) for x in theta]
     vals = {n: v for (n, _, _), v in zip(spec.params, theta, strict=True)}
@@ -248,6 +279,37 @@ class BoxMembers(ParametricSet):
     Its :meth:`record` names the box and its vertices but not the disks (tables of
     ``BOX_GRID / 2`` values per vertex, megabytes for a few dozen vertices): they are
     recomputed from the scenario's ``[uncertainty] box``, as ``liftedilc verify DIR`` does.
+    Built by :func:`box_uncertainty`.
+
+    Parameters
+    ----------
+    plants : sequence of control systems
+        The members (the loop or plant at each vertex), as for ``ParametricSet``.
+    dt : float, optional
+        Sample time in seconds for continuous members; keyword-only.
+    labels : sequence of str, optional
+        Names of the members (``box name = value, ...``).
+    name : str, optional
+        Label shown in reports (:func:`box_name`).
+    radii : sequence of MultiplicativeWeight or None, optional
+        Each vertex's interpolation disk as a weight table.
+    box : dict, optional
+        ``{"parameters": {name: [low, high]}, "cells": {name: cells}}``, recorded.
+
+    Raises
+    ------
+    ParameterError, DimensionError, SystemTypeError, SampleTimeError
+        As :class:`~liftedilc.uncertainty.ParametricSet`.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.scenario.parambox import BoxMembers
+    >>> m = BoxMembers((ct.tf([1.0], [1.0, -0.5], 1.0),), labels=("box gain = 1",),
+    ...                box={"parameters": {"gain": [0.9, 1.1]}, "cells": {"gain": 2}})
+    >>> r = m.record()
+    >>> r["kind"], r["labels"], r["box"]["cells"]
+    ('box', ['box gain = 1'], {'gain': 2})
     """
 
     box: dict = field(default_factory=dict)
@@ -332,7 +394,24 @@ def box_uncertainty(sc, weight=None, controller=None):
 
 
 def box_name(spec: BoxSpec) -> str:
-    """The uncertainty model's name: what the box is and that it is proven as a whole."""
+    """The uncertainty model's name: what the box is and that it is proven as a whole.
+
+    Parameters
+    ----------
+    spec : BoxSpec
+        The box.
+
+    Returns
+    -------
+    str
+        ``parameter box <spec.describe()>: proven over the box (...)``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.parambox import BoxSpec, box_name
+    >>> box_name(BoxSpec((("gain", 0.9, 1.1),), (2,)))[:40]
+    'parameter box gain in [0.9, 1.1] (2 cells'
+    """
     return (f"parameter box {spec.describe()}: proven over the box (every vertex exact, "
             "every cell by its interpolation disk)")
 
@@ -352,6 +431,24 @@ def box_summary(sc, check) -> dict | None:
     dict or None
         ``parameters`` (name: [low, high]), ``cells``, ``vertices``, ``claim`` (in words),
         ``limiting_member`` and its ``omega_peak`` [rad/sample].
+
+    Examples
+    --------
+    The check is a stand-in here carrying the fields read (``holds``, ``upper``,
+    ``worst.label``, ``worst.omega_peak``); a 2 x 2 cell box has 9 vertices.
+
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.parambox import box_summary
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [0.01, 1.0]},
+    ...                     "uncertainty": {"box": {"den[0]": [0.008, 0.012],
+    ...                                             "gain": [0.9, 1.1]}, "box_cells": 2},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.001}})
+    >>> check = SimpleNamespace(holds=True, upper=0.5, worst=SimpleNamespace(
+    ...     label="box den[0] = 0.012, gain = 1.1", omega_peak=0.3))
+    >>> d = box_summary(sc, check)
+    >>> d["vertices"], d["cells"], d["limiting_member"]
+    (9, {'den[0]': 2, 'gain': 2}, 'box den[0] = 0.012, gain = 1.1')
     """
     spec = sc.uncertainty.get("box")
     if spec is None:
