@@ -198,9 +198,9 @@ def coefficients(plant, spec: BoxSpec, theta) -> tuple[np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    plant : scenario plant
-        The scenario's continuous plant (``sc.plant``: a ``tf`` or ``zpk`` form with its
-        ``data``), not a python-control system.
+    plant : SystemSpec
+        The scenario's continuous plant as written (``sc.plant``: a ``tf`` or ``zpk``
+        form with its ``data``), not a python-control system.
     spec : BoxSpec
         The box (:func:`box_spec`).
     theta : sequence of float
@@ -409,8 +409,8 @@ def box_name(spec: BoxSpec) -> str:
     Examples
     --------
     >>> from liftedilc.scenario.parambox import BoxSpec, box_name
-    >>> box_name(BoxSpec((("gain", 0.9, 1.1),), (2,)))[:40]
-    'parameter box gain in [0.9, 1.1] (2 cells'
+    >>> box_name(BoxSpec((("gain", 0.9, 1.1),), (2,)))[:42]
+    'parameter box gain in [0.9, 1.1] (2 cells)'
     """
     return (f"parameter box {spec.describe()}: proven over the box (every vertex exact, "
             "every cell by its interpolation disk)")
