@@ -99,6 +99,7 @@ COVERED_MODULES = [
     "liftedilc.synthesis.robust_socp",
     "liftedilc.synthesis.notches",
     "liftedilc.scenario.parambox",
+    "liftedilc.apps.amb.signals",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)
