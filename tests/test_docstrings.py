@@ -100,6 +100,7 @@ COVERED_MODULES = [
     "liftedilc.synthesis.notches",
     "liftedilc.scenario.parambox",
     "liftedilc.apps.amb.signals",
+    "liftedilc.apps.amb.workflows",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

@@ -66,12 +66,52 @@ def certify_scenario_file(path, out, *, force: bool = False,
     (:mod:`liftedilc.apps.amb.scenariofile`), anything else a generic one
     (:mod:`liftedilc.scenario`).
 
+    Parameters
+    ----------
+    path : path
+        The scenario file (TOML).
+    out : path
+        The output folder (created if needed).
+    force : bool, optional
+        Replace existing results (default False: refuse them, writing nothing).
+    progress : callable, optional
+        Receives one line per step (default: silent).
+
+    Returns
+    -------
+    list of Path
+        The files written (report, certificates, figures).
+
     Raises
     ------
     ScenarioError
         For a malformed scenario file (nothing is written).
     OutputExistsError
-        When ``out`` holds ``report.html`` or ``certificate.json`` and ``force`` is False.
+        When ``out`` already holds one of the job's outputs (for a bearing file
+        ``report.html`` or ``certificate.json``) and ``force`` is False.
+
+    Examples
+    --------
+    A malformed file is refused before anything is computed or written:
+
+    >>> import pathlib, tempfile
+    >>> from liftedilc.apps.amb.workflows import certify_scenario_file
+    >>> from liftedilc.errors import ScenarioError
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> bad = d / "bad.toml"
+    >>> _ = bad.write_text('preset = "no-such-preset"')
+    >>> try:
+    ...     certify_scenario_file(bad, d / "out")
+    ... except ScenarioError as exc:
+    ...     print("refused:", "preset must be one of" in str(exc))
+    refused: True
+    >>> (d / "out").exists()
+    False
+
+    The whole job (the analysis of a scenario and its figures) takes longer than a doctest
+    should:
+
+    >>> files = certify_scenario_file("examples/scenario.toml", d / "out")  # doctest: +SKIP
     """
     if scenario_kind(path) == "generic":
         return certify_generic_file(path, out, force=force, progress=progress)
@@ -122,7 +162,46 @@ def reproduce(out="liftedilc-out", *, force: bool = False, time_domain: bool = T
               progress: Callable[[str], None] = silent) -> tuple[str, list[Path]]:
     """``liftedilc reproduce``: the paper audit text and the report of both presets.
 
-    Returns the audit text (printed by the command) and the files written.
+    Parameters
+    ----------
+    out : path, optional
+        The output folder (default ``liftedilc-out``).
+    force : bool, optional
+        Replace existing results (default False: refuse them, writing nothing).
+    time_domain : bool, optional
+        Include the time-domain cross-check of the physical preset in the audit text
+        (:func:`~liftedilc.apps.amb.presets.reproduce_report_text`; default True).
+    progress : callable, optional
+        Receives one line per step (default: silent).
+
+    Returns
+    -------
+    (text, files) : (str, list of Path)
+        The audit text (printed by the command) and the files written.
+
+    Raises
+    ------
+    OutputExistsError
+        When ``out`` holds ``report.html`` or a ``certificate-<preset>.json`` and
+        ``force`` is False (checked first: nothing is computed or written).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.apps.amb.workflows import reproduce
+    >>> from liftedilc.errors import OutputExistsError
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "report.html").write_text("")
+    >>> try:
+    ...     reproduce(d)
+    ... except OutputExistsError:
+    ...     print("refused")
+    refused
+
+    The whole job (both presets analysed, the audit with its time-domain runs) takes
+    longer than a doctest should:
+
+    >>> text, files = reproduce(d / "new")  # doctest: +SKIP
     """
     refuse_existing(out, ["report.html"] + [f"certificate-{n}.json" for n in REPRODUCE_PRESETS],
                     force)
