@@ -101,6 +101,7 @@ COVERED_MODULES = [
     "liftedilc.scenario.parambox",
     "liftedilc.apps.amb.signals",
     "liftedilc.apps.amb.workflows",
+    "liftedilc.apps.amb.trials",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

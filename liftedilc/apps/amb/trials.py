@@ -78,10 +78,35 @@ def _beta(sf: ScenarioFile) -> float:
 def bearing_run_design(sf: ScenarioFile, *, progress=None) -> RunDesign:
     """The :class:`~liftedilc.scenario.trials.RunDesign` of a bearing scenario file.
 
+    Parameters
+    ----------
+    sf : ScenarioFile
+        The parsed bearing file (:func:`~liftedilc.apps.amb.scenariofile.load_scenario`).
+    progress : callable, optional
+        Receives one line per step (default: silent).
+
+    Returns
+    -------
+    RunDesign
+        The certified law on the setpoint channel (input and error in metres, shift 1),
+        the closed loop's Markov parameters and the reference as data files, and the
+        generic scenario ``learn`` rebuilds the law from.
+
     Raises
     ------
     ScenarioError
-        For the published preset (unstable real-time loop) or a law with a real-time part.
+        For the published preset (unstable real-time loop), a law with a real-time part
+        or an ILC input other than the setpoint, or a closed loop that is not causal with
+        shift 1.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> from liftedilc.apps.amb.trials import bearing_run_design
+    >>> d = bearing_run_design(parse_scenario({"preset": "tang2019-physical",
+    ...                                        "trial": {"N": 50}}))
+    >>> d.N, d.shift, d.units, d.scenario_data["law"]["type"]
+    (50, 1, ('m', 'm'), 'norm-optimal')
     """
     say = progress or (lambda m: None)
     sc: Scenario = sf.scenario
@@ -133,7 +158,19 @@ def init_bearing_run(scenario: str | os.PathLike, out: str | os.PathLike, *,
                      progress=None) -> dict:
     """``liftedilc init BEARING.toml --out RUN``: the preset's law, certified, as a run.
 
-    Returns the run description (``run.json``'s body).
+    Parameters
+    ----------
+    scenario : path
+        The bearing scenario file (``preset = ...``).
+    out : path
+        The run folder to create; it must not exist.
+    progress : callable, optional
+        Receives one line per step (default: silent).
+
+    Returns
+    -------
+    dict
+        The run description (``run.json``'s body).
 
     Raises
     ------
@@ -141,6 +178,16 @@ def init_bearing_run(scenario: str | os.PathLike, out: str | os.PathLike, *,
         For a malformed file or a preset without an offline loop (see the module docs).
     RunError
         When ``out`` exists (checked before any computing).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.apps.amb.trials import init_bearing_run
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "s.toml").write_text('preset = "tang2019-physical"\\n[trial]\\nN = 50\\n')
+    >>> run = init_bearing_run(d / "s.toml", d / "run")
+    >>> run["N"], run["space"], (d / "run" / "run.json").is_file()
+    (50, 'error', True)
     """
     refuse_existing_run(out)
     sf = load_scenario(scenario)
