@@ -102,6 +102,7 @@ COVERED_MODULES = [
     "liftedilc.apps.amb.signals",
     "liftedilc.apps.amb.workflows",
     "liftedilc.apps.amb.trials",
+    "liftedilc.apps.amb.scenariofile",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

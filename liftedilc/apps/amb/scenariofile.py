@@ -47,7 +47,7 @@ defaults (see ``examples/scenario.toml`` for a commented copy)::
     loop_delay = 1                      # samples of delay in the loop of the members
     ilc_delay = 1                       # unknown ILC input delay 0..ilc_delay samples
     lag_hz = 20000.0                    # unmodelled lag of the multiplicative disk; 0: none
-    gain_bound = 1e9                    # (kept for old files; not used by the robust design)
+    gain_bound = 1e9                    # (accepted for old files; not used; default: none)
     grid = 2048                         # frequencies of the compensation-gain SOCP
     compensation_taps = 16              # causal FIR taps of the synthesized T_f; 0: skip
                                         # (T_f(1) = -R/k_i exactly, always)
@@ -104,7 +104,76 @@ _TOP = {"schema", "preset", "name"}
 
 @dataclass(frozen=True)
 class SynthesisOptions:
-    """The ``[synthesis]`` table (defaults documented in the module docstring)."""
+    """The ``[synthesis]`` table, with ``[limits]``, ``[noise]`` and ``[reference]``.
+
+    Defaults are those of the module docstring's format; :func:`parse_scenario` builds it
+    from a file (each key checked there), so users rarely construct it.
+
+    Parameters
+    ----------
+    causal_taps, lead : int
+        Causal and non-causal (pre-actuated) taps of the learning filter ``L``.
+    grid : int
+        Frequencies of the compensation-gain SOCP.
+    gain_bound : float or None
+        Accepted for old files; not used by the robust design (default None).
+    certify_N : int or None
+        Window of the finite-window certificates (``None``: the scenario's trial ``N``).
+    robust_mass, robust_resistance : (float, float) or None
+        Relative mass and resistance ranges of the members (``None``: nominal).
+    compensation_taps : int
+        Causal FIR taps of the synthesized ``T_f`` (0: skip).
+    compensation_noise_limit : float
+        Largest rms of ``T_f d_hat`` under the sensor noise, V.
+    compensation_gain_bound : float
+        Bound on ``sup_w |T_f|`` between grid points, V/N.
+    q_cutoffs_hz : tuple of float
+        Q-filter cutoff candidates, Hz, tried from the widest down.
+    q_order : int
+        Butterworth order of ``F`` (``Q = |F|^2``, zero phase).
+    band_hz : (float, float)
+        Task band of the objective, Hz.
+    max_gain : float
+        Largest ``|L(e^{jw})|``.
+    design_grid : int
+        Initial SOCP grid (refined automatically).
+    window_members : int
+        Worst members certified at ``certify_N`` per candidate.
+    amplifier_hz, lag_hz : float or None
+        Amplifier pole of the members and the unmodelled lag of the multiplicative
+        disk, Hz (``None``: none).
+    loop_delay, ilc_delay : int
+        Samples of delay in the members' loop; unknown ILC input delay ``0..ilc_delay``.
+    voltage_limit, noise_voltage_limit : float
+        ``[limits] voltage`` (peak applied voltage, V) and ``noise_voltage_rms``
+        (trial-stationary voltage rms under sensor noise, V).
+    robust_sensor : (float, float) or None
+        Sensor-gain interval: with it the mass x R x sensor box is proven as a whole.
+    box_cells : (int, int, int)
+        Cells of that box per parameter (mass, resistance, sensor).
+    current_limit : float or None
+        ``[limits] current``: ``|i_c|`` limit, A (``None``: the bias ``i0``).
+    slew_limit : float or None
+        ``[limits] slew``: voltage slew limit, V/sample (``None``: none).
+    mode_band_hz : (float, float) or None
+        Band of a flexible rotor mode, Hz (``None``: no mode).
+    mode_zeta, mode_participation, mode_step_hz : float
+        That mode's least damping, its participation and the sampling step, Hz.
+    noise_sigma : float
+        ``[noise] sigma``: white sensor noise, m rms.
+    reference_amplitude : float
+        ``[reference] amplitude``: harmonic reference of the tracking check, m.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.scenariofile import SynthesisOptions, parse_scenario
+    >>> SynthesisOptions().q_cutoffs_hz
+    (700.0, 1000.0, 1400.0)
+    >>> so = parse_scenario({"preset": "tang2019-physical",
+    ...                      "synthesis": {"amplifier_hz": 0}}).synthesis
+    >>> so.amplifier_hz is None, so.causal_taps
+    (True, 40)
+    """
 
     causal_taps: int = 40
     lead: int = 5
@@ -161,7 +230,34 @@ class SynthesisOptions:
 
 @dataclass(frozen=True)
 class ScenarioFile:
-    """A parsed scenario file: the built :class:`~liftedilc.apps.amb.Scenario` and options."""
+    """A parsed scenario file: the built :class:`~liftedilc.apps.amb.Scenario` and options.
+
+    Made by :func:`parse_scenario` and :func:`load_scenario`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The preset with the file's overrides.
+    name : str
+        Label in the report.
+    report_trials : tuple of int
+        ``[report] trials``: the trials whose trajectories are shown.
+    references : tuple of str
+        ``[report] references`` (``"step"``, ``"harmonic"``).
+    synthesis : SynthesisOptions
+        ``[synthesis]`` with ``[limits]``, ``[noise]`` and ``[reference]``.
+    source : str
+        Where it was read from (a path, or ``"<dict>"``).
+    raw : dict
+        The TOML content as read.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> sf = parse_scenario({"preset": "tang2019-physical", "name": "mine"})
+    >>> sf.name, sf.references, sf.source
+    ('mine', ('step', 'harmonic'), '<dict>')
+    """
 
     scenario: Scenario
     name: str
@@ -357,6 +453,18 @@ def _build(preset: str, plant: dict, design: dict, trial: tuple, amplitude: floa
 def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
     """Build a :class:`ScenarioFile` from the TOML content (a dict).
 
+    Parameters
+    ----------
+    data : dict
+        The file's content (the format of the module docstring).
+    source : str, optional
+        Named in error messages and recorded (default ``"<dict>"``); keyword-only.
+
+    Returns
+    -------
+    ScenarioFile
+        The built scenario with its report and synthesis options.
+
     Raises
     ------
     ScenarioError
@@ -396,7 +504,33 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> ScenarioFile:
 
 
 def load_scenario(path: str | os.PathLike) -> ScenarioFile:
-    """Read and build a scenario file; :class:`ScenarioError` names what is wrong."""
+    """Read and build a scenario file; :class:`ScenarioError` names what is wrong.
+
+    Parameters
+    ----------
+    path : path
+        The TOML file.
+
+    Returns
+    -------
+    ScenarioFile
+        As :func:`parse_scenario`, with ``source`` the path.
+
+    Raises
+    ------
+    ScenarioError
+        For a file that cannot be read or parsed, or a wrong table, key or value (the
+        message names the file).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from liftedilc.apps.amb.scenariofile import load_scenario
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "s.toml"
+    >>> _ = p.write_text('preset = "tang2019-physical"\\n[trial]\\nN = 200\\n')
+    >>> load_scenario(p).scenario.N
+    200
+    """
     path = Path(path)
     data = read_toml(path)
     try:
