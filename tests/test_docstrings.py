@@ -103,6 +103,7 @@ COVERED_MODULES = [
     "liftedilc.apps.amb.workflows",
     "liftedilc.apps.amb.trials",
     "liftedilc.apps.amb.scenariofile",
+    "liftedilc.apps.amb.design",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

@@ -46,13 +46,63 @@ AMB_ESO_RATES = (4000.0, 5000.0, 6000.0)
 
 def amb_feedback(params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT,
                  wc: float = 2000.0, method: str = "tustin") -> FeedbackDesign:
-    """Inner feedback for the AMB with all five closed-loop poles at ``-wc``."""
+    """Inner feedback for the AMB with all five closed-loop poles at ``-wc``.
+
+    Parameters
+    ----------
+    params : AMBParameters, optional
+        The bearing (default :data:`~liftedilc.apps.amb.model.AMB_DEFAULT`).
+    dt : float, optional
+        Sample time, s (default :data:`AMB_DT`); keyword-only.
+    wc : float, optional
+        Closed-loop pole location, rad/s (default 2000).
+    method : str, optional
+        Discretization of the controller (default ``"tustin"``).
+
+    Returns
+    -------
+    FeedbackDesign
+        :func:`~liftedilc.loops.place_feedback` on the bearing's linear model.
+
+    Raises
+    ------
+    ParameterError
+        For a non-positive ``wc`` or ``dt`` (from ``place_feedback``).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb import amb_feedback
+    >>> fb = amb_feedback()
+    >>> fb.target_poles.real.round(6).tolist()
+    [-2000.0, -2000.0, -2000.0, -2000.0, -2000.0]
+    >>> bool(abs(fb.discrete_poles).max() < 1)
+    True
+    """
     return place_feedback(amb_linear_model(params)[0, 0], dt=dt, wc=wc, method=method)
 
 
 def amb_eso_poles(params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT,
                   rates=AMB_ESO_RATES) -> np.ndarray:
     """Discrete ESO poles ``exp(-dt {R/Ls, rates...})``: one at the coil pole ``R/Ls``.
+
+    Parameters
+    ----------
+    params : AMBParameters, optional
+        The bearing (default :data:`~liftedilc.apps.amb.model.AMB_DEFAULT`).
+    dt : float, optional
+        Sample time, s (default :data:`AMB_DT`); keyword-only.
+    rates : sequence of float, optional
+        The other continuous rates, 1/s (default :data:`AMB_ESO_RATES`).
+
+    Returns
+    -------
+    ndarray
+        ``exp(-dt R/Ls)`` followed by ``exp(-dt rate)`` per rate.
+
+    Raises
+    ------
+    ParameterError
+        For a non-positive ``dt``.
 
     Examples
     --------
@@ -69,6 +119,22 @@ def amb_eso(params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT, poles=No
             output: str = "filtered") -> ESO:
     """The bearing's ESO: :func:`~liftedilc.observers.design_eso` at :func:`amb_eso_poles`.
 
+    Parameters
+    ----------
+    params : AMBParameters, optional
+        The bearing (default :data:`~liftedilc.apps.amb.model.AMB_DEFAULT`).
+    dt : float, optional
+        Sample time, s (default :data:`AMB_DT`); keyword-only.
+    poles : array_like, optional
+        Distinct discrete observer poles (default :func:`amb_eso_poles`).
+    output : str, optional
+        ``"filtered"`` (default) or as :func:`~liftedilc.observers.design_eso`.
+
+    Returns
+    -------
+    ESO
+        The observer with its gain ``L``.
+
     Examples
     --------
     >>> from liftedilc.apps.amb import amb_eso
@@ -82,7 +148,35 @@ def amb_eso(params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT, poles=No
 
 def amb_eso_from_gain(L, params: AMBParameters = AMB_DEFAULT, *, dt: float = AMB_DT,
                       domain: str = "discrete", output: str = "filtered") -> ESO:
-    """An ESO on the bearing with a given gain (e.g. the paper's continuous ``L``), validated."""
+    """An ESO on the bearing with a given gain (e.g. the paper's continuous ``L``), validated.
+
+    Parameters
+    ----------
+    L : array_like
+        The observer gain (four entries).
+    params : AMBParameters, optional
+        The bearing (default :data:`~liftedilc.apps.amb.model.AMB_DEFAULT`).
+    dt : float, optional
+        Sample time, s (default :data:`AMB_DT`); keyword-only.
+    domain : str, optional
+        ``"discrete"`` (default): ``L`` is the discrete gain; ``"continuous"``: as
+        :func:`~liftedilc.observers.eso_from_gain`.
+    output : str, optional
+        As :func:`~liftedilc.observers.eso_from_gain` (default ``"filtered"``).
+
+    Returns
+    -------
+    ESO
+        The observer with gain ``L`` (validated by ``eso_from_gain``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb import amb_eso, amb_eso_from_gain
+    >>> L = amb_eso().L
+    >>> bool(np.allclose(amb_eso_from_gain(L).L, L))
+    True
+    """
     return eso_from_gain(L, amb_linear_model(params), dt=dt, domain=domain, output=output)
 
 
@@ -94,6 +188,34 @@ def amb_compensation_gain(kind: str = "filtered", params: AMBParameters = AMB_DE
     ``"filtered"``: ``-(R + Ls s/(tau s + 1))/ki`` (Tustin); ``"static"``: ``-R/ki``;
     ``"exact"``, ``"none"`` and ``"custom"`` as in
     :func:`liftedilc.trialmap.compensation_gain`.
+
+    Parameters
+    ----------
+    kind : str, optional
+        One of ``"none"``, ``"static"``, ``"filtered"`` (default), ``"exact"``,
+        ``"custom"``.
+    params : AMBParameters, optional
+        The bearing (default :data:`~liftedilc.apps.amb.model.AMB_DEFAULT`).
+    dt : float, optional
+        Sample time, s (default :data:`AMB_DT`); keyword-only.
+    tau : float, optional
+        Time constant of the filtered form, s (default :data:`DEFAULT_TAU`).
+    system : control system, optional
+        For ``"exact"`` and ``"custom"``: as :func:`~liftedilc.trialmap.compensation_gain`.
+    method : str, optional
+        Discretization of the filtered form (default ``"tustin"``).
+
+    Returns
+    -------
+    Compensation
+        The continuous ``T_f`` and its discrete realization at ``dt``.
+
+    Raises
+    ------
+    InvalidChoiceError
+        For an unknown ``kind``.
+    ParameterError
+        For a non-positive ``dt`` or ``tau``.
 
     Examples
     --------
@@ -120,7 +242,48 @@ def amb_scheme(law, *, params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
                feedback=None, observer: ESO | None = None,
                compensation: Compensation | None = None, ilc_input: str = "setpoint",
                name: str = "") -> ILCScheme:
-    """An :class:`~liftedilc.trialmap.ILCScheme` on the linear AMB of ``params``."""
+    """An :class:`~liftedilc.trialmap.ILCScheme` on the linear AMB of ``params``.
+
+    Parameters
+    ----------
+    law : learning law
+        The ILC law (its ``N`` is the scheme's).
+    params : AMBParameters, optional
+        The bearing (default :data:`~liftedilc.apps.amb.model.AMB_DEFAULT`).
+    dt : float, optional
+        Sample time, s (default :data:`AMB_DT`); keyword-only.
+    feedback : FeedbackDesign, optional
+        The inner loop (e.g. :func:`amb_feedback`); the bearing is open-loop unstable.
+    observer : ESO, optional
+        The disturbance observer of the composite scheme (e.g. :func:`amb_eso`).
+    compensation : Compensation, optional
+        Its compensation gain (e.g. :func:`amb_compensation_gain`).
+    ilc_input : str, optional
+        ``"setpoint"`` (default) or ``"voltage"``.
+    name : str, optional
+        Label in reports.
+
+    Returns
+    -------
+    ILCScheme
+        The scheme; :meth:`~liftedilc.trialmap.ILCScheme.trial_map` lifts it.
+
+    Raises
+    ------
+    InvalidChoiceError
+        For an unknown ``ilc_input``.
+    SystemTypeError
+        When ``law`` is not a learning law (e.g. a bare operator).
+
+    Examples
+    --------
+    >>> from liftedilc import p_type
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.apps.amb import amb_feedback, amb_scheme
+    >>> s = amb_scheme(ArimotoLaw(p_type(0.5, 20)), feedback=amb_feedback())
+    >>> s.N, s.ilc_input, s.dt
+    (20, 'setpoint', 1e-05)
+    """
     return ILCScheme(plant=amb_linear_model(params), dt=as_positive(dt, "dt"), N=law.N,
                      law=law, feedback=feedback, observer=observer, compensation=compensation,
                      ilc_input=ilc_input, name=name)
@@ -132,6 +295,35 @@ class AMBNonlinearPlant:
     State ``[x, v, i]``; the held voltage and force act over one sample, integrated by RK4
     with ``substeps`` steps. Raises :class:`~liftedilc.errors.PhysicalLimitError` when the
     rotor reaches the magnet (``|x| >= x0``).
+
+    Parameters
+    ----------
+    params : AMBParameters, optional
+        The bearing (default :data:`~liftedilc.apps.amb.model.AMB_DEFAULT`).
+    dt : float, optional
+        Sample time, s (default :data:`AMB_DT`); keyword-only.
+    substeps : int, optional
+        RK4 steps per sample (default :data:`NONLINEAR_SUBSTEPS`).
+
+    Raises
+    ------
+    ParameterError
+        For a non-positive ``dt`` or ``substeps < 1``.
+    PhysicalLimitError
+        From :meth:`step` and :meth:`closed_loop_trial`: the rotor reaches the magnet, or
+        the state is no longer finite.
+
+    Examples
+    --------
+    A force of ``mass`` newtons for one sample from rest gives ``v = dt`` m/s:
+
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb import AMBNonlinearPlant
+    >>> from liftedilc.apps.amb.model import AMB_DEFAULT
+    >>> plant = AMBNonlinearPlant()
+    >>> x = plant.step(np.zeros(3), 0.0, AMB_DEFAULT.mass)
+    >>> round(float(x[1]) / plant.dt, 6)
+    1.0
     """
 
     name = "nonlinear"
