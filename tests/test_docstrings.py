@@ -104,6 +104,7 @@ COVERED_MODULES = [
     "liftedilc.apps.amb.trials",
     "liftedilc.apps.amb.scenariofile",
     "liftedilc.apps.amb.design",
+    "liftedilc.apps.amb.presets",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

@@ -93,9 +93,12 @@ PHYSICAL_BETA = 1e-4
 class Scenario:
     """One paper scenario: plant, loop, law, observer, compensation and signals.
 
-    Attributes
+    Built by :func:`load_preset` and :func:`build_scenario`; the fields are its attributes.
+
+    Parameters
     ----------
     name, description : str
+        The preset's name and a sentence on what it is.
     params : AMBParameters
         Bearing parameters (the plant is :func:`~liftedilc.apps.amb.amb_linear_model` of them).
     dt : float
@@ -117,13 +120,22 @@ class Scenario:
     observer_error : str or None
         Why the observer is unavailable (the :class:`ObserverError` message).
     compensation : Compensation
+        The compensation gain ``T_f`` of the composite scheme.
     references : mapping of str to ndarray
         ``"step"`` and ``"harmonic"``, sampled at ``0..N`` (read-only arrays).
     disturbance : PaperDisturbance
+        The paper's disturbance ``d_k(t)`` (times the scenario's amplitude).
     published : bool
         True for the paper's numbers as printed.
     notes : tuple of str
         Provenance and caveats.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb import load_preset
+    >>> sc = load_preset("tang2019-physical")
+    >>> sc.name, sc.references["step"].shape, sc.published
+    ('tang2019-physical', (1001,), False)
     """
 
     name: str
@@ -332,6 +344,16 @@ def _load(name: str) -> Scenario:
 def load_preset(name: str) -> Scenario:
     """One of :data:`PRESET_NAMES` as a :class:`Scenario` (built once, then cached).
 
+    Parameters
+    ----------
+    name : str
+        ``"tang2019-published"`` or ``"tang2019-physical"``.
+
+    Returns
+    -------
+    Scenario
+        The preset at ``dt = 1e-5`` s, ``N = 1000`` (:func:`build_scenario` for others).
+
     Raises
     ------
     InvalidChoiceError
@@ -359,6 +381,23 @@ def norm2(T) -> float:
     Only the largest eigenvalue is computed; it is accurate to rounding relative to
     ``||T||^2``. (A full SVD costs several times more, and much more when OpenBLAS threads
     compete for few cores.)
+
+    Parameters
+    ----------
+    T : operator or array_like
+        A square lifted operator (anything :func:`~liftedilc.operators.to_dense` takes).
+
+    Returns
+    -------
+    float
+        The largest singular value of ``T``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb.presets import norm2
+    >>> norm2(np.array([[3.0, 0.0], [0.0, -4.0]]))
+    4.0
     """
     Td = to_dense(T)
     n = Td.shape[0]
@@ -369,9 +408,9 @@ def norm2(T) -> float:
 
 @dataclass(frozen=True)
 class PublishedAudit:
-    """What fails in the published preset, with numbers.
+    """What fails in the published preset, with numbers (made by :func:`audit_published`).
 
-    Attributes
+    Parameters
     ----------
     loop_poles_z, loop_poles_s : ndarray
         Poles of the discrete loop with ``P`` as the only feedback (``z``; ``log(z)/dt``).
@@ -380,6 +419,7 @@ class PublishedAudit:
     observer_eigenvalues : ndarray
         ``eig(A~ - L C~)`` for the paper's ``L``.
     observer_error : str
+        The :class:`ObserverError` message for the paper's ``L`` (``"Hurwitz"`` if none).
     R_grid : ndarray, shape (m, 2)
         ``[omega, |(1 + Theta1 P)^-1 (1 - Theta1 Q)|(j omega)]`` on a log grid.
     R_sup : float
@@ -389,8 +429,17 @@ class PublishedAudit:
     q0 : float
         Diagonal of the discretized ``Q``.
     rho_T, norm_T : float
-        Spectral radius and 2-norm (dense SVD) of the lifted ``T`` on the raw plant.
+        Spectral radius and 2-norm (:func:`norm2`: the largest eigenvalue of ``T^T T``)
+        of the lifted ``T`` on the raw plant.
     sampling_zeros : ndarray
+        The sampling zeros of the ZOH plant (voltage input).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import PublishedAudit, audit_published, build_scenario
+    >>> a = audit_published(build_scenario("tang2019-published", N=50))
+    >>> isinstance(a, PublishedAudit), a.loop_error.startswith("inner loop is unstable")
+    (True, True)
     """
 
     loop_poles_z: np.ndarray
@@ -408,7 +457,30 @@ class PublishedAudit:
 
 
 def audit_published(scenario: Scenario | None = None) -> PublishedAudit:
-    """Measure the failures of the published preset (see :class:`PublishedAudit`)."""
+    """Measure the failures of the published preset (see :class:`PublishedAudit`).
+
+    Parameters
+    ----------
+    scenario : Scenario, optional
+        The published preset, possibly rebuilt (default :func:`load_preset`
+        ``("tang2019-published")``).
+
+    Returns
+    -------
+    PublishedAudit
+        The unstable loop, the rejected observer gain, the paper's ``R`` on a grid and the
+        lifted ``T``'s spectral radius and norm.
+
+    Examples
+    --------
+    With ``P`` as the only feedback the loop has a pole outside the unit circle, and the
+    paper's ``R`` condition is not met:
+
+    >>> from liftedilc.apps.amb.presets import audit_published, build_scenario
+    >>> a = audit_published(build_scenario("tang2019-published", N=50))
+    >>> bool(abs(a.loop_poles_z).max() > 1), bool(a.R_sup >= 1)
+    (True, True)
+    """
     sc = scenario if scenario is not None else load_preset("tang2019-published")
     plant = sc.plant()
     loop = inner_loop(plant, sc.law.P, dt=sc.dt, check=False)
@@ -452,16 +524,39 @@ def audit_published(scenario: Scenario | None = None) -> PublishedAudit:
 
 @dataclass(frozen=True)
 class PhysicalResults:
-    """Measured results of the physical preset (see :func:`physical_results`).
+    """Measured results of the physical preset (made by :func:`physical_results`).
 
+    Parameters
+    ----------
+    histories, disturbance_part, time_domain_rel_diff : dict
+        See below.
+    norm_T : float or None
+        See below.
+    nonlinear, peak_voltage : dict
+        See below.
+
+    Notes
+    -----
     ``histories[(reference, scheme)]`` are the lifted trial histories with the paper's
     disturbance; ``disturbance_part[scheme]`` the error of trial ``trials`` driven by the
     disturbance alone (``r = 0``); ``time_domain_rel_diff[(reference, scheme)]`` the
     largest difference between the lifted and the sample-by-sample run relative to the
-    largest error (``None`` if not computed); ``norm_T`` is ``||T||_2`` (with ``norm=True``,
-    a dense O(N^3) eigenvalue problem; else ``None``); ``nonlinear[(reference, amplitude)]``
-    is ``(message, peak voltage)`` of trial 0 with the nonlinear force law;
-    ``peak_voltage[(reference, scheme)]`` the largest applied voltage over all trials.
+    largest error (empty without ``time_domain``); ``norm_T`` is ``||T||_2`` (with
+    ``norm=True``, a dense O(N^3) eigenvalue problem; else ``None``);
+    ``nonlinear[(reference, amplitude)]`` is ``(message, peak voltage)`` of trial 0: the
+    message compares the nonlinear force law's run with the linear one (or names the
+    sample where the rotor touches the magnet), the peak voltage is that of the *linear*
+    run (empty without ``nonlinear``); ``peak_voltage[(reference, scheme)]`` the largest
+    applied voltage over all trials of the time-domain run (empty without
+    ``time_domain``).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario, physical_results
+    >>> r = physical_results(build_scenario("tang2019-physical", N=50), time_domain=False,
+    ...                      nonlinear=False)
+    >>> r.time_domain_rel_diff, r.nonlinear, r.peak_voltage, r.norm_T
+    ({}, {}, {}, None)
     """
 
     histories: dict
@@ -474,7 +569,34 @@ class PhysicalResults:
 
 def physical_results(scenario: Scenario | None = None, *, time_domain: bool = True,
                      nonlinear: bool = True, norm: bool = False) -> PhysicalResults:
-    """Run the physical preset: both references, both schemes, lifted (and time domain)."""
+    """Run the physical preset: both references, both schemes, lifted (and time domain).
+
+    Parameters
+    ----------
+    scenario : Scenario, optional
+        The physical preset, possibly rebuilt (default :func:`load_preset`
+        ``("tang2019-physical")``).
+    time_domain : bool, optional
+        Also run every case sample by sample and compare (default True).
+    nonlinear : bool, optional
+        Run trial 0 of the classical scheme with the nonlinear force law at
+        :data:`NONLINEAR_AMPLITUDES` (default True).
+    norm : bool, optional
+        Compute ``||T||_2`` of the classical trial map (dense, O(N^3); default False).
+
+    Returns
+    -------
+    PhysicalResults
+        The histories and the measured comparisons.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario, physical_results
+    >>> sc = build_scenario("tang2019-physical", N=50)
+    >>> r = physical_results(sc, time_domain=False, nonlinear=False)
+    >>> sorted(r.histories)[0], len(r.histories[("step", "classical")].errors) == sc.trials + 1
+    (('harmonic', 'classical'), True)
+    """
     sc = scenario if scenario is not None else load_preset("tang2019-physical")
     hist, diff, dpart, nonlin, vpeak = {}, {}, {}, {}, {}
     for ref in ("step", "harmonic"):
@@ -649,6 +771,18 @@ def _cross_check_lines(phy: Scenario, res: PhysicalResults, *, time_domain: bool
 
 def reproduce_report_text(*, time_domain: bool = True, nonlinear: bool = True) -> str:
     """The full text printed by ``liftedilc reproduce`` (a few seconds).
+
+    Parameters
+    ----------
+    time_domain : bool, optional
+        Include the sample-by-sample cross-check (default True; keyword-only).
+    nonlinear : bool, optional
+        Include the nonlinear force-law runs (default True; keyword-only).
+
+    Returns
+    -------
+    str
+        The audit of the published preset and the results of the physical one.
 
     Examples
     --------
