@@ -95,6 +95,16 @@ COVERED_MODULES = [
     "liftedilc.robust_members",
     "liftedilc.robust",
     "liftedilc.uncertainty",
+    "liftedilc.operators.sections",
+    "liftedilc.synthesis.robust_socp",
+    "liftedilc.synthesis.notches",
+    "liftedilc.scenario.parambox",
+    "liftedilc.apps.amb.signals",
+    "liftedilc.apps.amb.workflows",
+    "liftedilc.apps.amb.trials",
+    "liftedilc.apps.amb.scenariofile",
+    "liftedilc.apps.amb.design",
+    "liftedilc.apps.amb.presets",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)
