@@ -372,6 +372,11 @@ def test_scenario_mode_proof_record_and_claim():
     assert rec["participation"] == [0.0, 0.1]
     assert "proven over the whole band" in said[0]
     design.figures["mode_band_proof"] = rec
-    assert "proves ROBUST monotonic convergence" in _mode_claim(design)[0]
+    said = _mode_claim(design)
+    assert "proves ROBUST monotonic convergence" in said[0]
+    # The combination with the box is not proven: the claim must say so, and that verify
+    # does not recompute this record.
+    assert "not claimed: the mode together with" in said[1]
+    assert "verify does not recompute" in said[1]
     assert scenario_mode_proof(SimpleNamespace(mode_band_hz=None), sc, design, said.append) \
         is None

@@ -543,7 +543,8 @@ def _mode_claim(design) -> list[str]:
             "docs/theory/parameter-boxes.md)",
             "  not claimed: the mode together with the mass x R x sensor box (the box is "
             "proven without the mode, the mode at the nominal loop; the frontier at the "
-            "box's corners: docs/theory/parameter-boxes.md)"]
+            "box's corners: docs/theory/parameter-boxes.md); the mode proof is a record of "
+            "filter.json that liftedilc verify does not recompute"]
 
 
 def _add_robust_design(report: Report, design, N: int) -> None:
