@@ -13,7 +13,7 @@ import math
 import control as ct
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from liftedilc.apps.amb.box import mode_band_proof
@@ -117,6 +117,7 @@ def test_region_image_max_against_dense_points(xl, yl, width, yr, dy, c, t):
 @given(st.floats(-2, 2), st.floats(0.01, 2), st.floats(0.01, 3), st.floats(0.01, 2),
        st.floats(0.05, 5), st.complex_numbers(max_magnitude=4),
        st.complex_numbers(max_magnitude=4))
+@example(xl=-0.375, yl=0.03125, width=1.0, yr=1.0, pb=2.0, c=-1 + 0j, t=0j)
 def test_cone_region_against_dense_points(xl, yl, width, yr, pb, c, t):
     # The region of a participation cell (0, pb]: every z/p, z in the trapezoid, p <= pb.
     from liftedilc.flexible_mode import cone_distance, cone_image_max
@@ -130,6 +131,11 @@ def test_cone_region_against_dense_points(xl, yl, width, yr, pb, c, t):
     a, b = (xl + 1j * yl) / pb, (xr + 1j * yr) / pb
     dl = 1j if xl >= 0 else a / abs(a)
     dr = b / abs(b) if xr >= 0 else 1j
+    # Its boundary too, densely (the chord and the two rays: points of the region, where an
+    # analytic 1/(z - c) - t takes its largest modulus); the scaled trapezoids alone can
+    # miss the closest point by 20 % (hypothesis found xl = -0.375, yl = 1/32, pb = 2).
+    r = np.concatenate([np.linspace(0, 10, 20001), np.geomspace(10, 1e4, 200)])
+    pts = np.concatenate([pts, a + np.linspace(0, 1, 4001) * (b - a), a + r * dl, b + r * dr])
     A = [np.array([v]) for v in (a, b, dl, dr)]
     dist = float(cone_distance(*A, np.array([c]))[0])
     assert dist <= float(np.min(np.abs(pts - c))) + 1e-12
