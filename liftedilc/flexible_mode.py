@@ -449,23 +449,61 @@ def _a0_cells(num, den, w_c, h, dt):
     return a0, rho * (1 + MODE_ROUNDING) + 1e-12 * np.abs(a0)
 
 
-def _alias_eps(num, den, w_lo, w_hi, dt, p_abs: float, w_max: float, K: int):
-    """``|eps| <= sum_{k != 0} sup |P(j nu_k) Z| |p| w_max^2 / (nu_k^2 - w_max^2)``."""
+def _alias_eps(num, den, w_lo, w_hi, dt, p_abs: float, w_max: float, K: int,
+               deviation=None):
+    """``|eps| <= sum_{k != 0} sup |P(j nu_k) Z| |p| w_max^2 / (nu_k^2 - w_max^2)``; with
+    ``deviation = (dn, dd)`` (absolute coefficient deviations) over every plant within them."""
     from liftedilc.parameter_box import _alias_tail
 
+    dn, dd = _deviation(num, den, deviation)
     out = np.zeros(w_lo.size)
     for k in [j for j in range(-K, K + 1) if j]:
         a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
         numin = np.minimum(np.abs(a_lo), np.abs(a_hi))
+        numax = np.maximum(np.abs(a_lo), np.abs(a_hi))
         n_up, d_low, *_ = _interval_bounds(num, den, a_lo, a_hi)
+        n_up, d_low = n_up + np.polyval(dn, numax), d_low - np.polyval(dd, numax)
         if np.any(d_low <= 0) or np.any(numin <= w_max):
             raise ParameterError("alias bound: the mode band reaches the sampling frequency")
         out += n_up / d_low * _zoh_up(a_lo, a_hi, dt) * p_abs * w_max**2 / (numin**2
                                                                             - w_max**2)
     nuK = (2 * K + 1) * math.pi / dt
-    an, ad = np.abs(num), np.abs(den)
-    tail = _alias_tail(an, ad, float(abs(den[0])), dt, K)
+    an, ad = np.abs(num) + dn, np.abs(den) + dd
+    tail = _alias_tail(an, ad, float(abs(den[0]) - dd[0]), dt, K)
     return (out + tail * p_abs * w_max**2 / (nuK**2 - w_max**2)) * (1 + MODE_ROUNDING)
+
+
+def _deviation(num, den, deviation):
+    """``(dn, dd)`` padded to the plant's coefficient lengths (zeros: the plant itself)."""
+    if deviation is None:
+        return np.zeros(num.size), np.zeros(den.size)
+    dn, dd = (np.abs(np.atleast_1d(np.asarray(x, float))) for x in deviation)
+    if dn.size > num.size or dd.size != den.size or not (np.all(np.isfinite(dn))
+                                                         and np.all(np.isfinite(dd))):
+        raise ParameterError("deviation must be finite (dn, dd) no longer than the plant's "
+                             f"(num, den) ({num.size}, {den.size}), got ({dn.size}, "
+                             f"{dd.size})")
+    return np.concatenate([np.zeros(num.size - dn.size), dn]), dd
+
+
+def _relative_variation(num, den, deviation, Om_lo, Om_hi) -> np.ndarray:
+    """``kappa >= |P_x(j Omega) / P(j Omega) - 1|`` over each frequency cell and every plant
+    ``P_x = N_x / D_x`` within the coefficient deviations of ``P = N / D``:
+    ``(|N_x - N| |D| / |N| + |D_x - D|) / |D_x|``."""
+    dn, dd = _deviation(num, den, deviation)
+    n_up, d_low, dn1, _, _ = _interval_bounds(num, den, Om_lo, Om_hi)
+    numax = np.maximum(np.abs(Om_lo), np.abs(Om_hi))
+    mid, hw = 0.5 * (Om_lo + Om_hi), 0.5 * (Om_hi - Om_lo)
+    n_low = np.abs(np.polyval(num, 1j * mid)) - hw * dn1 - 1e-12 * np.polyval(np.abs(num),
+                                                                               numax)
+    d_up = (np.abs(np.polyval(den, 1j * mid)) + hw * np.polyval(np.polyder(np.abs(den)), numax)
+            + 1e-12 * np.polyval(np.abs(den), numax))
+    dN, dD = np.polyval(dn, numax), np.polyval(dd, numax)
+    dx_low = d_low - dD
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kap = np.where((dx_low > 0) & (n_low > 0),
+                       (np.where(dN > 0, dN * d_up / n_low, 0.0) + dD) / dx_low, np.inf)
+    return kap * (1 + MODE_ROUNDING)
 
 
 # -----------------------------------------------------------------------------------------
@@ -597,15 +635,16 @@ def _p_cells(mode: FlexibleMode, ratio: float) -> list:
     return list(zip(e[:-1], e[1:], strict=True))
 
 
-def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
-    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``.
+def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> tuple:
+    """``(image_max, distance, sign)`` of the region of ``x' = sign/eta`` over one ``f_n``
+    cell, one participation cell and each frequency cell.
 
     ``z = 1 - r^2 + 2 j zeta r`` with ``r = Omega / w_n`` in ``[r_lo, r_hi]`` (the frequency
     cell over the ``f_n`` cell) and ``zeta >= zeta_min``: every such ``z`` lies above the
     chord from ``z(r_hi)`` to ``z(r_lo)`` at ``zeta_min`` (``Im z = 2 zeta_min sqrt(1 - Re
     z)`` is concave in ``Re z``), between the verticals through its ends and below ``2
     zeta_max r_hi``. ``1/eta = z/p``: for one ``p`` that region scaled by ``1/p``; for a
-    cell of ``|p|`` (``pcell``) its bounding box.
+    cell of ``|p|`` (``pcell``) its bounding box; for a cell ``(0, p]`` its cone.
     """
     _, _, u0, u1, v0, v1 = box
     w_a, w_b = 1 / math.sqrt(u1), 1 / math.sqrt(u0)
@@ -617,7 +656,7 @@ def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
     pa, pb = pcell
     sign = 1.0 if max(mode.participation) > 0 else -1.0
     if pa == 0:
-        return _cone_bound(xl, yl, xr, yr, pb, sign, Ac, Bc, bc, rho)
+        return (*_cone_region(xl, yl, xr, yr, pb), sign)
     if pa == pb:
         xl, xr, yl, yr, yt = xl / pa, xr / pa, yl / pa, yr / pa, yt / pa
     else:
@@ -627,11 +666,11 @@ def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
         yl = yr = ya
         yt = yt / pa
     region = (xl, yl, xr, yr, yt)
-    return _finish(lambda c, t: region_image_max(*region, c, t),
-                   lambda c: region_distance(*region, c), sign, Ac, Bc, bc, rho)
+    return (lambda c, t: region_image_max(*region, c, t),
+            lambda c: region_distance(*region, c), sign)
 
 
-def _cone_bound(xl, yl, xr, yr, pb, sign, Ac, Bc, bc, rho):
+def _cone_region(xl, yl, xr, yr, pb):
     """A participation cell ``(0, pb]``: ``z/p`` for every ``p`` of it is exactly the union
     of the region scaled by ``lambda >= 1/pb``, which lies above the scaled chord (0 is below
     the chord's line: ``x_r y_l - x_l y_r = 2 zeta (r_hi - r_lo)(1 + r_hi r_lo) >= 0``) and
@@ -644,8 +683,13 @@ def _cone_bound(xl, yl, xr, yr, pb, sign, Ac, Bc, bc, rho):
     if np.any(xr * yl - xl * yr < 0):     # never for a mode cell (the identity above)
         raise ParameterError("participation cell reaching 0: the chord's line passes "
                              "above 0 (rounding?): split the participation interval")
-    return _finish(lambda c, t: cone_image_max(a, b, dl, dr, c, t),
-                   lambda c: cone_distance(a, b, dl, dr, c), sign, Ac, Bc, bc, rho)
+    return (lambda c, t: cone_image_max(a, b, dl, dr, c, t),
+            lambda c: cone_distance(a, b, dl, dr, c))
+
+
+def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
+    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``."""
+    return _finish(*_cell_region(box, pcell, mode, Om_lo, Om_hi), Ac, Bc, bc, rho)
 
 
 def _finish(image_max, distance, sign, Ac, Bc, bc, rho):
@@ -674,28 +718,57 @@ def _finish(image_max, distance, sign, Ac, Bc, bc, rho):
     return up, delta
 
 
-def _over_cells(whole, boxes, pcells, near, mode, Om, cen, rho):
-    """Per frequency cell: the bound over every mode (the ``f_n`` cells where ``near``,
-    one cell elsewhere), ``Delta``, and the index of the limiting ``f_n`` cell (-1: whole)."""
-    (Om_lo, Om_hi), (A_c, B_c, beta_c) = Om, cen
-    rho_A, rho_B, rho_beta, rho_gamma = rho
-    up, delta = np.full(Om_lo.size, -math.inf), np.zeros(Om_lo.size)
+def _over_cells(whole, boxes, pcells, near, run) -> tuple[list, np.ndarray]:
+    """Per frequency cell, the elementwise max over every mode of the arrays ``run(box,
+    pcell, sel)`` returns for the frequency cells ``sel`` (the ``f_n`` cells where ``near``,
+    one cell for the whole band elsewhere: either is a cover), and the index of the ``f_n``
+    cell that gives the first array's max (-1: the whole band)."""
+    out = None
     for pc in pcells:
-        u_j, d_j = _cell_bound(whole, pc, mode, Om_lo, Om_hi, A_c, B_c, beta_c, rho)
-        up, delta = np.maximum(up, u_j), np.maximum(delta, d_j)
-    cell_of = np.full(Om_lo.size, -1)
+        r = run(whole, pc, slice(None))
+        out = list(r) if out is None else [np.maximum(x, y) for x, y in zip(out, r,
+                                                                               strict=True)]
+    cell_of = np.full(out[0].size, -1)
     idx = np.flatnonzero(near)
-    sub = (rho_A[idx], rho_B[idx], rho_beta[idx], rho_gamma[idx])
-    up[idx], delta[idx] = -math.inf, 0.0
+    if idx.size == 0:
+        return out, cell_of
+    sub = None
     for j, box in enumerate(boxes):
         for pc in pcells:
-            u_j, d_j = _cell_bound(box, pc, mode, Om_lo[idx], Om_hi[idx], A_c[idx],
-                                   B_c[idx], beta_c[idx], sub)
-            better = u_j > up[idx]
-            up[idx] = np.maximum(up[idx], u_j)
-            cell_of[idx[better]] = j
-            delta[idx] = np.maximum(delta[idx], d_j)
-    return up, delta, cell_of
+            r = run(box, pc, idx)
+            if sub is None:
+                sub, cell_of[idx] = list(r), j
+                continue
+            cell_of[idx[r[0] > sub[0]]] = j
+            sub = [np.maximum(x, y) for x, y in zip(sub, r, strict=True)]
+    for x, y in zip(out, sub, strict=True):
+        x[idx] = y
+    return out, cell_of
+
+
+def _mode_setup(num, den, vf: Factor, mode: FlexibleMode, M: int, dt: float, cell_hz,
+                p_ratio, aliases, deviation=None) -> tuple:
+    """The grid, the cells and ``beta_c``, ``rho_beta``, ``rho_gamma`` (module docs, steps
+    1, 2 and 5) of the loop whose setpoint-to-plant-input map is ``vf``."""
+    w_max = 2 * math.pi * mode.band_hz[1]
+    h = math.pi / M
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    w_lo, w_hi = np.maximum(om - h, 0.0), np.minimum(om + h, math.pi)
+    a0, rho_a0 = _a0_cells(num, den, om, h, dt)
+    eps = _alias_eps(num, den, w_lo, w_hi, dt, max(abs(x) for x in mode.participation),
+                     w_max, as_int(aliases, "aliases", minimum=1), deviation)
+    v_c, rho_v = _centre_radius(vf, M)
+    beta_c = v_c * a0
+    rho_beta = np.abs(v_c) * rho_a0 + rho_v * (np.abs(a0) + rho_a0)
+    rho_gamma = (np.abs(v_c) + rho_v) * eps
+    Om_lo, Om_hi = w_lo / dt, w_hi / dt
+    near = (Om_hi >= 2 * math.pi * mode.band_hz[0] / MODE_NEAR) & (
+        Om_lo <= w_max * MODE_NEAR)
+    boxes = _mode_boxes(mode, cell_hz)
+    pcells = _p_cells(mode, as_positive(p_ratio, "p_ratio"))
+    whole = (mode.band_hz[0], mode.band_hz[1], boxes[-1][2], boxes[0][3], boxes[-1][4],
+             boxes[0][5])
+    return om, (Om_lo, Om_hi), near, boxes, pcells, whole, beta_c, rho_beta, rho_gamma
 
 
 def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: float,
@@ -801,23 +874,9 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     n = max(x.c.size for x in (tf, vf, qf, lf)) + qf.c.size + lf.c.size + r + ilc_delay
     while M < n:
         M *= 2
-    h = math.pi / M
-    om = 2 * math.pi * np.arange(M // 2 + 1) / M
-    w_lo, w_hi = np.maximum(om - h, 0.0), np.minimum(om + h, math.pi)
-    a0, rho_a0 = _a0_cells(num, den, om, h, dt)
-    eps = _alias_eps(num, den, w_lo, w_hi, dt, max(abs(x) for x in mode.participation),
-                     w_max, as_int(aliases, "aliases", minimum=1))
-    v_c, rho_v = _centre_radius(vf, M)
-    beta_c = v_c * a0
-    rho_beta = np.abs(v_c) * rho_a0 + rho_v * (np.abs(a0) + rho_a0)
-    rho_gamma = (np.abs(v_c) + rho_v) * eps
-    Om_lo, Om_hi = w_lo / dt, w_hi / dt
-    near = (Om_hi >= 2 * math.pi * mode.band_hz[0] / MODE_NEAR) & (
-        Om_lo <= w_max * MODE_NEAR)
-    boxes = _mode_boxes(mode, cell_hz)
-    pcells = _p_cells(mode, as_positive(p_ratio, "p_ratio"))
-    whole = (mode.band_hz[0], mode.band_hz[1], boxes[-1][2], boxes[0][3], boxes[-1][4],
-             boxes[0][5])
+    su = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio, aliases)
+    om, (Om_lo, Om_hi), near, boxes, pcells, whole = su[:6]
+    beta_c, rho_beta, rho_gamma = su[6:]
     best = (-math.inf, 0.0, 0, mode.band_hz)
     dmax, total = 0.0, np.full(om.size, -math.inf)
     for d in range(ilc_delay + 1):
@@ -826,8 +885,11 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
         (A_c, rho_A), (B_c, rho_B) = (_centre_radius(x, M) for x in (_subtract(qf, qc),
                                                                       multiply(qc, S0)))
         rho = (rho_A, rho_B, rho_beta, rho_gamma)
-        up, delta, cell_of = _over_cells(whole, boxes, pcells, near, mode, (Om_lo, Om_hi),
-                                         (A_c, B_c, beta_c), rho)
+
+        def run(box, pc, sel, A_c=A_c, B_c=B_c, rho=rho):
+            return _cell_bound(box, pc, mode, Om_lo[sel], Om_hi[sel], A_c[sel], B_c[sel],
+                               beta_c[sel], tuple(x[sel] for x in rho))
+        (up, delta), cell_of = _over_cells(whole, boxes, pcells, near, run)
         if np.any(delta >= 1):
             i = int(np.argmax(delta))
             raise UnstableLoopError(
@@ -843,6 +905,192 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
                          time.perf_counter() - t0, label, total)
 
 
+def _gain(image_max, distance, sign, bc, rho_beta, rho_gamma):
+    """``W/(1 - Delta)`` (bounds ``|w|``), ``Delta``, ``max |eta|`` and ``(|beta_c| m +
+    Delta)/(1 - Delta)`` (bounds ``|1 - w|``: ``w = w_c/(1 + delta)``, ``|1 - w_c| =
+    |beta_c| / |1/eta + beta_c|``) over a region."""
+    c = -sign * bc
+    small = np.abs(bc) < 1e-300
+    bsafe = np.where(small, 1.0, bc)
+    W = np.where(small, 1.0, np.abs(bc) * image_max(c, sign / bsafe))
+    dist, d0 = distance(c), distance(np.zeros_like(c))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = np.where(dist > 0, 1.0 / dist, np.inf)
+        eta = np.where(d0 > 0, 1.0 / d0, np.inf)
+        delta = rho_beta * m + rho_gamma * W
+        delta = np.where(np.isfinite(delta), delta, np.inf)
+        wbar = np.where(delta < 1, W / (1 - delta), np.inf)
+        ubar = np.where(delta < 1, (np.minimum(np.abs(bc) * m, 1 + W) + delta) / (1 - delta),
+                        np.inf)
+    r = 1 + MODE_ROUNDING
+    return wbar * r, delta, eta * r, ubar * r
+
+
+@dataclass(frozen=True)
+class ModeLoopBounds:
+    """Per FFT cell, over every mode of a set and every plant of a parameter cell:
+    ``w_upper >= |S_theta / S_c|`` (also ``|V_theta / V_c|``: the moded members' sensitivity
+    and setpoint-to-plant-input map against the rigid centre loop's), ``eta_upper >=
+    |eta|`` (``eta = p H``) and ``one_minus_w_upper >= |1 - S_theta / S_c|`` (so ``|T_theta
+    - T_c| <= |S_c|`` times it); ``stability_margin = 1 - sup Delta > 0`` proves every
+    member stable (:func:`mode_loop_bounds`).
+
+    Parameters
+    ----------
+    w_upper, eta_upper, one_minus_w_upper : ndarray, shape (grid/2 + 1,)
+        The bounds per FFT cell ``|w - w_i| <= pi/grid``.
+    stability_margin : float
+        ``1 - sup Delta``.
+    grid : int
+        FFT grid size.
+    seconds : float
+        Wall time.
+    label : str, optional
+        Names the cell in reports.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import ModeLoopBounds
+    >>> b = ModeLoopBounds(np.ones(3), np.ones(3), np.ones(3), 0.4, 4, 0.01)
+    >>> b.stability_margin > 0
+    True
+    """
+
+    w_upper: np.ndarray
+    eta_upper: np.ndarray
+    one_minus_w_upper: np.ndarray
+    stability_margin: float
+    grid: int
+    seconds: float
+    label: str = ""
+
+
+def mode_loop_bounds(plant, loop_at: Callable, mode: FlexibleMode, *, dt: float,
+                     loop_delay: int = 0, deviation=None, grid: int = MODE_GRID,
+                     cell_hz: float = MODE_CELL_HZ,
+                     p_ratio: float = MODE_P_RATIO, aliases: int = MODE_ALIASES,
+                     label: str = "") -> ModeLoopBounds:
+    r"""Bound the moded loop's ``|S_theta|``, ``|V_theta|`` and ``|eta|`` over every mode of
+    ``mode`` **and** every plant of a parameter cell around ``plant``.
+
+    A member ``x`` of the cell is ``P_x`` (continuous, coefficients within ``deviation`` of
+    ``plant``'s) in the loop of the centre's controller; with the mode, ``1 + L^{x,theta}
+    = (1 + L_c)(1 + beta_c (1 + kappa) eta + gamma + nu)`` (module docs, step 2, with
+    ``beta_c`` of the centre): ``|kappa| <= sup |P_x / P - 1|`` at the frequency,
+    ``gamma`` the aliases over every member, and ``|nu| <= rigid = |V_c| a`` the rigid
+    members' ``|(L_x - L_c) S_c|`` (``a`` of
+    :func:`liftedilc.parameter_box.deviation_variation`). So
+    ``w = S_theta / S_c = 1 / (1 + ...)`` obeys ``|w| <= W / (1 - Delta)`` with ``Delta =
+    (rho_beta + (|beta_c| + rho_beta) kappa) m + (rho_gamma + rigid) W`` (``W``, ``m`` over
+    the regions of step 3), and ``sup Delta < 1`` with the set's centre mode at the centre
+    plant checked exactly (``loop_at(mode.centre)``) proves every member stable: the set is
+    connected and no open-loop pole reaches the unit circle (``|D_x| > 0`` on every
+    frequency cell is part of the bound).
+
+    Parameters
+    ----------
+    plant : continuous SISO system or ``(num, den)``
+        The cell's centre plant (held input to measured output, with the sensor gain).
+    loop_at : callable
+        As :func:`mode_condition`: the centre's rigid loop ``(T_c, V_c)`` for ``None``, the
+        exact moded loop for ``mode.centre``.
+    mode : FlexibleMode
+        The set of modes.
+    dt : float
+        Sample time [s]; keyword-only.
+    loop_delay : int, optional
+        Samples between the controller output and the plant input.
+    deviation : (dn, dd), optional
+        Absolute deviations of the members' numerator and denominator coefficients from
+        ``plant``'s (highest power first; default none: the centre plant only).
+    grid, cell_hz, p_ratio, aliases
+        As :func:`mode_condition` (here the grid is not enlarged: the arrays are on it).
+
+    Returns
+    -------
+    ModeLoopBounds
+
+    Raises
+    ------
+    UnstableLoopError
+        When the centre's moded loop is unstable or ``Delta >= 1`` somewhere (no proof that
+        every member is stable; the frequency is named).
+    ParameterError
+        As :func:`mode_condition`; also when the loop's taps do not fit the grid, or the
+        deviation is too large for the bound (split the cell).
+
+    Examples
+    --------
+    The loop of :func:`mode_condition`'s example, gains 1.9 .. 2.1 around 2 (a deviation
+    of ``0.1 w_0`` in the numerator): ``|S_theta / S_c|`` of every member stays below the
+    bound on a sweep of exact loops at the grid points:
+
+    >>> import control as ct, numpy as np
+    >>> from liftedilc.flexible_mode import FlexibleMode, mode_loop_bounds
+    >>> w0, dt = 2 * np.pi * 300.0, 1e-5
+    >>> def loop(k, m):
+    ...     P = k * ct.tf([w0], [1, w0])
+    ...     if m is not None:
+    ...         wn = 2 * np.pi * m[0]
+    ...         P = P * ct.tf([1, 2 * m[1] * wn, (1 + m[2]) * wn**2],
+    ...                       [1, 2 * m[1] * wn, wn**2])
+    ...     Pd = ct.c2d(ct.ss(P), dt)
+    ...     return ct.feedback(Pd, 1), ct.feedback(1, Pd)
+    >>> mode = FlexibleMode((2000.0, 2200.0), 0.05, (0.1, 0.1))
+    >>> b = mode_loop_bounds(ct.tf([2 * w0], [1, w0]), lambda m: loop(2.0, m), mode,
+    ...                      dt=dt, deviation=([0.1 * w0], [0.0, 0.0]), grid=2**14)
+    >>> z = np.exp(2j * np.pi * np.arange(2**13 + 1) / 2**14)
+    >>> S_c = 1 - loop(2.0, None)[0](z)
+    >>> S = [1 - loop(k, (f, 0.05, 0.1))[0](z) for k in (1.9, 2.1) for f in (2000.0, 2100.0)]
+    >>> bool(all(np.all(np.abs(x / S_c) <= b.w_upper) for x in S))
+    True
+    """
+    t0 = time.perf_counter()
+    dt = as_positive(dt, "dt")
+    loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
+    M = as_int(grid, "grid", minimum=16)
+    if M & (M - 1):
+        raise ParameterError(f"grid must be a power of two, got {M}")
+    if not isinstance(mode, FlexibleMode):
+        raise ParameterError(f"mode must be a FlexibleMode, got {type(mode).__name__}")
+    num, den = _rational(plant)
+    if 2 * math.pi * mode.band_hz[1] * dt >= math.pi / 2:
+        raise ParameterError(f"the mode band {mode.band_hz} Hz reaches a quarter of the "
+                             "sampling frequency: the alias bound needs it well below")
+    T0, V0 = loop_at(None)
+    _check_loop(num, den, T0, V0, loop_delay, dt)
+    _anchor(loop_at, mode)
+    vf = factor(V0).delayed(loop_delay)
+    if vf.c.size > M // 2:
+        raise ParameterError(f"the loop has {vf.c.size} taps: raise the grid above {M}")
+    rigid = np.zeros(M // 2 + 1)
+    if deviation is not None:
+        from liftedilc.parameter_box import deviation_variation, magnitude_cells
+
+        rigid = magnitude_cells(vf, M) * deviation_variation(num, den, deviation, dt=dt, M=M)
+    su = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio, aliases, deviation)
+    om, (Om_lo, Om_hi), near, boxes, pcells, whole = su[:6]
+    beta_c, rho_beta, rho_gamma = su[6:]
+    kappa = _relative_variation(num, den, deviation, Om_lo, Om_hi)
+    rb = rho_beta + (np.abs(beta_c) + rho_beta) * kappa
+    rg = rho_gamma + rigid
+
+    def run(box, pc, sel):
+        return _gain(*_cell_region(box, pc, mode, Om_lo[sel], Om_hi[sel]), beta_c[sel],
+                     rb[sel], rg[sel])
+    (wbar, delta, eta, ubar), _ = _over_cells(whole, boxes, pcells, near, run)
+    if np.any(delta >= 1):
+        i = int(np.argmax(delta))
+        raise UnstableLoopError(
+            f"{label or 'cell'}: no proof that every mode of {mode.band_hz} Hz keeps every "
+            f"member's loop stable (Delta reaches {delta[i]:.4g} near "
+            f"{om[i] / (2 * math.pi * dt):.6g} Hz): 1 + L may vanish; split the cell")
+    return ModeLoopBounds(wbar, eta, ubar, 1.0 - float(delta.max()), M,
+                          time.perf_counter() - t0, label)
+
+
 __all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_P_RATIO", "MODE_ALIASES",
            "MODE_ROUNDING", "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "region_image_max",
-           "region_distance", "cone_image_max", "cone_distance", "mode_condition"]
+           "region_distance", "cone_image_max", "cone_distance", "mode_condition",
+           "ModeLoopBounds", "mode_loop_bounds"]

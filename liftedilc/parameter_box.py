@@ -195,7 +195,67 @@ def zoh_variation(family: RationalFamily, lo, hi, *, dt: float, M: int = BOX_GRI
     >>> bool(np.all(a >= np.abs(Pd(1.1) - Pd(1.0)))), a.shape
     (True, (513,))
     """
-    rng = _ranges(family, lo, hi)
+    return _variation_from(_ranges(family, lo, hi), dt, M, aliases, refine,
+                           f"parameter cell [{lo}, {hi}]")
+
+
+def deviation_variation(num, den, deviation, *, dt: float, M: int = BOX_GRID,
+                        aliases: int = ALIAS_TERMS, refine: int = REFINE_SUBCELLS
+                        ) -> np.ndarray:
+    """``a_i >= sup |P_d - P_d^c|`` over FFT cell ``i`` and every plant whose coefficients
+    lie within ``deviation = (dn, dd)`` of ``P^c = num / den``'s (any such plant, not only a
+    family's: the bound of :func:`zoh_variation` with the coefficient ranges given).
+
+    Parameters
+    ----------
+    num, den : array_like of float
+        The centre plant's coefficients in ``s`` (highest power first, ``deg num < deg den``).
+    deviation : (dn, dd)
+        Absolute coefficient deviations (``dn`` no longer than ``num``, ``dd`` as ``den``).
+    dt : float
+        Sample time in seconds (ZOH); keyword-only.
+    M, aliases, refine : int, optional
+        As :func:`zoh_variation`.
+
+    Returns
+    -------
+    ndarray, shape (M/2 + 1,)
+
+    Raises
+    ------
+    ParameterError
+        As :func:`zoh_variation` (a deviation too large for the bound, the leading
+        coefficient reaching 0, a plant with an integrator).
+
+    Examples
+    --------
+    ``k / (1e-3 s + 1)`` with ``k`` in ``1 +- 0.1`` is :func:`zoh_variation`'s family:
+
+    >>> import numpy as np
+    >>> from liftedilc.parameter_box import RationalFamily, deviation_variation, zoh_variation
+    >>> a = deviation_variation([1.0], [1e-3, 1.0], ([0.1], [0.0, 0.0]), dt=1e-4, M=2**10)
+    >>> fam = RationalFamily(lambda th: ([th[0]], [1e-3, 1.0]), ("k",))
+    >>> bool(np.allclose(a, zoh_variation(fam, (0.9,), (1.1,), dt=1e-4, M=2**10)))
+    True
+    """
+    nc, dc = (np.trim_zeros(np.atleast_1d(np.asarray(x, float)), "f") for x in (num, den))
+    dn, dd = (np.abs(np.atleast_1d(np.asarray(x, float))) for x in deviation)
+    if dn.size > nc.size or dd.size != dc.size:
+        raise ParameterError(f"deviation ({dn.size}, {dd.size} coefficients) does not match "
+                             f"the plant ({nc.size}, {dc.size})")
+    dn = np.concatenate([np.zeros(nc.size - dn.size), dn])
+    lead = abs(dc[0]) - dd[0]
+    if lead <= 0:
+        raise ParameterError("the deviation reaches the leading denominator coefficient")
+    if abs(dc[-1]) <= dd[-1]:
+        raise ParameterError("the deviation reaches the denominator's constant coefficient "
+                             "(an integrating member: its absolute variation is unbounded "
+                             "at DC)")
+    rng = (None, (nc, dc), (dn, dd), (np.abs(nc) + dn, np.abs(dc) + dd), lead)
+    return _variation_from(rng, dt, M, aliases, refine, "coefficient deviation")
+
+
+def _variation_from(rng, dt: float, M: int, aliases: int, refine: int, what: str):
     h = math.pi / M
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
     total, crude = _variation_on(rng, om - h, om + h, dt, aliases)
@@ -207,7 +267,7 @@ def zoh_variation(family: RationalFamily, lo, hi, *, dt: float, M: int = BOX_GRI
     if not np.all(np.isfinite(total)):
         i = int(np.argmax(~np.isfinite(total)))
         raise ParameterError(
-            f"parameter cell [{lo}, {hi}] too large for the bound near "
+            f"{what} too large for the bound near "
             f"{om[i] / (2 * math.pi * dt):.6g} Hz (|D_c| <= |D - D_c|): split it")
     return total * (1 + 1e-9) + _alias_tail(rng[3][0], rng[3][1], rng[4], dt, aliases)
 
@@ -745,5 +805,6 @@ def vertex_cover(family: RationalFamily, cells, loop_at: Callable, *, dt: float,
 
 
 __all__ = ["ALIAS_TERMS", "BOX_ROUNDING", "BOX_GRID", "CRUDE_FRACTION", "REFINE_SUBCELLS",
-           "RationalFamily", "zoh_variation", "zoh_partials", "magnitude_cells", "pointwise",
+           "RationalFamily", "zoh_variation", "deviation_variation", "zoh_partials",
+           "magnitude_cells", "pointwise",
            "CellBounds", "cell_bounds", "loop_cover", "vertex_cover"]

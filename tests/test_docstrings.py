@@ -85,6 +85,7 @@ COVERED_MODULES = [
     "liftedilc.synthesis.mimo",
     "liftedilc.apps.amb.model",
     "liftedilc.apps.amb.box",
+    "liftedilc.apps.amb.mode_box",
     "liftedilc.apps.amb.limits",
     "liftedilc.synthesis.robust_design",
     "liftedilc.synthesis.results",

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
+from sweeps import fir, freq, with_mode
 
 from liftedilc.apps.amb.box import mode_band_proof
 from liftedilc.apps.amb.robust import bearing_loop
@@ -27,29 +28,7 @@ from liftedilc.flexible_mode import (
 )
 from liftedilc.synthesis.robust_design import zero_phase_butterworth
 
-
-def _freq(sys, w):
-    """``C (zI - A)^-1 B + D`` on the unit circle by an eigendecomposition of ``A`` (numpy;
-    python-control's Horner loop is 50x slower for these sweeps)."""
-    s = ct.ss(sys)
-    lam, V = np.linalg.eig(np.asarray(s.A))
-    cv = np.asarray(s.C) @ V
-    vb = np.linalg.solve(V, np.asarray(s.B))
-    z = np.exp(1j * w)
-    return ((cv[0] * vb[:, 0])[None, :] / (z[:, None] - lam[None, :])).sum(axis=1) \
-        + float(np.asarray(s.D)[0, 0])
-
-
-def _fir(L, w):
-    taps, lead = L
-    return np.exp(-1j * np.outer(w, np.arange(len(taps)) - lead)) @ np.asarray(taps)
-
-
-def _with_mode(P, m):
-    if m is None:
-        return P
-    wn = 2 * np.pi * m[0]
-    return P * ct.tf([1, 2 * m[1] * wn, (1 + m[2]) * wn**2], [1, 2 * m[1] * wn, wn**2])
+_freq, _fir, _with_mode = freq, fir, with_mode
 
 
 def _check_sweep(res, loops, F, L, w, dt, shift, delays):

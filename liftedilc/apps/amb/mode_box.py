@@ -1,0 +1,377 @@
+r"""A flexible rotor mode **together with** the bearing's continuous box, proven as a whole.
+
+The question: ``sup_w |Q| |1 - z^-d g_{x,theta} L| < 1`` for every bearing ``x`` of the box
+(mass, R, sensor gain; each amplifier option and loop delay) **and** every mode ``theta``
+of a :class:`~liftedilc.flexible_mode.FlexibleMode` set at once. Two rigorous steps
+(``docs/theory/parameter-boxes.md``, "The mode together with the box"):
+
+1. **Vertices, exactly in the mode.** At every grid vertex ``v`` of the box,
+   :func:`~liftedilc.flexible_mode.mode_condition` bounds the factor over every mode per FFT
+   cell (``U_v``): the vertex loop is exact, the mode is the Moebius argument.
+2. **Between the vertices, by convexity.** For a fixed mode, frequency and ILC delay the
+   factor ``|Q| |1 - z^{r-d} L T|`` is a convex function of ``T``, so at a point ``x`` of a
+   cell, with ``I(x) = sum_v lambda_v(x) T_v`` the multilinear interpolant of the vertex
+   loops (``lambda_v >= 0``, summing to 1),
+
+   .. math:: f(x) \le \max_v U_v + |Q L| \, E_2, \quad
+             |T_{x,\theta} - I(x)| \le E_2 = \sum_j \frac{h_j^2}{8}
+             \sup |\partial_j^2 T_{x,\theta}| ,
+
+   the bound of multilinear interpolation. The second partials follow from ``L = k K
+   z^-d P_d^theta`` (``|d^2 T| <= |S||V| k |d^2 P_d| + 2 |S||V|^2 k^2 |d P_d|^2``; the
+   sensor gain ``2 |S||T|^2 / k^2``) with every factor bounded over the cell **and** the
+   mode set: ``P_d^theta = P_d + A_0 eta + eps``, so ``|d_j P_d^theta| <= |d_j P_d| (1 +
+   max|eta| + e_alias)`` (the alias sum of :func:`~liftedilc.parameter_box.zoh_partials`
+   holds ``|d_j A_0|`` as its ``k = 0`` term, and ``|eta(nu_k)| <= e_alias = |p| w_max^2 /
+   ((pi/T)^2 - w_max^2)`` for ``k != 0``), and ``|S_theta| <= |S_c| w``, ``|V_theta| <=
+   |V_c| w`` from :func:`~liftedilc.flexible_mode.mode_loop_bounds` at the cell centre,
+   which also proves every member of the cell, with every mode, stable. The unmodelled lag
+   adds its disk ``|T||S| w_lag / (1 - |T| w_lag)`` as in the box without the mode.
+
+Nothing is sampled: every bearing of the box with every mode of the set is covered.
+``tests/test_mode_box.py`` checks the bound against exact moded loops at points inside the
+cells (python-control), finer than the grid.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from liftedilc.errors import UnstableLoopError
+from liftedilc.flexible_mode import (
+    MODE_CELL_HZ,
+    FlexibleMode,
+    mode_condition,
+    mode_loop_bounds,
+)
+from liftedilc.parameter_box import magnitude_cells, zoh_partials
+from liftedilc.robust_factors import factor, multiply, one_minus
+from liftedilc.robust_members import _shifted
+
+from .box import BOX_CELLS, SENSOR_RANGE, _edges, bearing_family, mode_plant
+from .design import AMB_DT, amb_feedback
+from .model import AMB_DEFAULT, AMBParameters
+from .robust import (
+    AMPLIFIER_HZ,
+    ILC_DELAY,
+    LOOP_DELAY,
+    MASS_RANGE,
+    RESISTANCE_RANGE,
+    UNMODELLED_LAG_HZ,
+    bearing_loop,
+    lag_weight,
+)
+
+#: FFT grid of the mode x box proof (cells of ``1/(grid dt)`` Hz: 1.5 Hz at 10 us, narrow
+#: against ``zeta f_n`` = 5.5 Hz of the acceptance's mode; the vertex bounds move by < 0.5 %
+#: from ``2**16`` to ``2**17`` on the bearing's corners).
+MODE_BOX_GRID = 2**16
+
+
+@dataclass(frozen=True)
+class ModeBoxProof:
+    """The mode set together with the box: ``upper`` bounds the factor over every bearing
+    of the box, every mode, every frequency and ILC delay (``holds``: ``upper < 1`` and
+    nothing refused).
+
+    Parameters
+    ----------
+    upper : float
+        The rigorous bound (``inf`` when refused).
+    worst : str
+        Where it is reached (the cell, the frequency, and the largest vertex bound there).
+    refused : tuple of str
+        Vertices or cells with no stability proof for every mode (nothing certified).
+    vertices, cells : int
+        Vertex loops proven in the mode, and cells covered.
+    seconds : float
+        Wall time [s].
+    vertex_upper : float
+        The largest vertex bound (step 1 alone: what the interpolation term adds to it is
+        ``upper - vertex_upper`` at most).
+    mode : FlexibleMode or None
+        The mode set.
+    options : dict
+        Per amplifier option and loop delay (a label): its bound.
+    cell_upper : ndarray, optional
+        Per FFT cell ``|w - w_i| <= pi/grid`` (``i = 0 .. grid/2``): the bound over the
+        cell, every bearing, mode and ILC delay.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.mode_box import ModeBoxProof
+    >>> ModeBoxProof(0.97, "cell ...", (), 16, 6, 12.0, 0.93).holds
+    True
+    """
+
+    upper: float
+    worst: str
+    refused: tuple
+    vertices: int
+    cells: int
+    seconds: float
+    vertex_upper: float = math.nan
+    mode: FlexibleMode | None = None
+    options: dict = field(default_factory=dict)
+    cell_upper: np.ndarray | None = None
+
+    @property
+    def holds(self) -> bool:
+        return bool(self.upper < 1.0 and not self.refused)
+
+    def to_dict(self) -> dict:
+        return {"holds": self.holds, "upper": self.upper, "worst": self.worst,
+                "refused": list(self.refused), "vertices": self.vertices,
+                "cells": self.cells, "seconds": self.seconds,
+                "vertex_upper": self.vertex_upper, "options": dict(self.options),
+                "mode": None if self.mode is None else self.mode.record()}
+
+
+def _deviation(params, amp, lo, hi, ks) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """Coefficient deviations of ``k N``, ``D`` over a cell's vertices from its centre
+    (exact: the coefficients are multilinear in mass, R and the sensor gain) and the
+    centre plant."""
+    (m0, r0), (m1, r1) = lo, hi
+    centre = mode_plant(params, amp, 0.5 * (m0 + m1), 0.5 * (r0 + r1), 0.5 * sum(ks))
+    dn, dd = np.zeros(centre[0].size), np.zeros(centre[1].size)
+    for m, r, k in itertools.product((m0, m1), (r0, r1), ks):
+        n, d = mode_plant(params, amp, m, r, k)
+        dn, dd = np.maximum(dn, np.abs(n - centre[0])), np.maximum(dd, np.abs(d - centre[1]))
+    return dn, dd, centre
+
+
+def _loop_at(params, dt, fb, amp, delay, m, r, k) -> Callable:
+    def loop_at(mode):
+        lp = bearing_loop(m, r, amp, delay, params=params, dt=dt, feedback=fb,
+                          sensor_gain=k, mode=mode)
+        return lp.setpoint_to_x, lp.setpoint_to_voltage
+    return loop_at
+
+
+def _cell_e2(edges, idx, parts, b, loop_c, mode, lag, dt, M):
+    """``E_2 + lag disk`` of one cell over every mode, per FFT cell (module docs, step 2)."""
+    (m0, m1), (r0, r1), (s0, s1) = ((e[k], e[k + 1]) for e, k in zip(edges, idx,
+                                                                      strict=True))
+    (dm1, dm2), (dr1, dr2) = parts
+    T_c, V_c = (factor(x) for x in loop_c)
+    Tu, Su, Vu = (magnitude_cells(x, M) for x in (T_c, one_minus(T_c), V_c))
+    S, V = Su * b.w_upper, Vu * b.w_upper
+    T = Tu + Su * b.one_minus_w_upper                      # T_theta = T_c + S_c (1 - w)
+    w_max = 2 * math.pi * mode.band_hz[1]
+    e_alias = max(abs(p) for p in mode.participation) * w_max**2 / (
+        (math.pi / dt) ** 2 - w_max**2)
+    grow = 1 + b.eta_upper + e_alias                        # |d P_d^theta| / |d P_d|
+    e2 = ((m1 - m0) ** 2 / 8 * grow * (S * V * s1 * dm2 + 2 * S * V**2 * s1**2 * grow * dm1**2)
+          + (r1 - r0) ** 2 / 8 * grow * (S * V * s1 * dr2
+                                         + 2 * S * V**2 * s1**2 * grow * dr1**2)
+          + (s1 - s0) ** 2 / 8 * (2 * S * T**2 / s0**2))
+    if lag is None:
+        return e2
+    tw = T * lag
+    if np.any(tw >= 1.0):
+        raise UnstableLoopError(f"{b.label}: |T| w reaches {tw.max():.4g} >= 1 with the mode: "
+                                "no small-gain proof for the unmodelled lag")
+    return e2 + T * S * lag / (1.0 - tw)
+
+
+class _Regrid(Exception):
+    """The law's taps need a finer grid than asked (``mode_condition`` doubled it)."""
+
+    def __init__(self, grid: int):
+        super().__init__(grid)
+        self.grid = grid
+
+
+def _option(Q, L, mode, edges, amp, delay, ctx, progress) -> tuple:
+    """One amplifier option and loop delay: ``(bound per FFT cell, worst, vertex max,
+    refused, counts)``."""
+    params, dt, fb, M, ilc_delay, lag, shift, ql = ctx
+    fam = bearing_family(params, amp)
+    nm, nr, ns = (e.size - 1 for e in edges)
+    opt = (f"amplifier {amp / 1e3:g} kHz" if amp else "no amplifier") + (
+        f", loop delay {delay}")
+    U, refused = {}, []
+    t_last = time.perf_counter()
+    # Keyed by value: a fixed parameter (lo == hi) has one vertex.
+    for v in sorted(set(itertools.product(*(tuple(float(x) for x in e) for e in edges)))):
+        m, r, k = v
+        loop_at = _loop_at(params, dt, fb, amp, delay, m, r, k)
+        try:
+            chk = mode_condition(mode_plant(params, amp, m, r, k), loop_at, Q, L, mode,
+                                 dt=dt, loop_delay=delay, ilc_delay=ilc_delay, grid=M,
+                                 shift=shift, label=f"vertex mass x{m:.4g}, R x{r:.4g}, "
+                                 f"sensor x{k:.4g}, {opt}")
+        except UnstableLoopError as exc:
+            refused.append(str(exc))
+            continue
+        if chk.grid != M:
+            raise _Regrid(chk.grid)
+        U[v] = chk.cell_upper
+        if progress and time.perf_counter() - t_last > 5:
+            progress(f"mode x box, {opt}: {len(U)} vertices proven in the mode")
+            t_last = time.perf_counter()
+    if refused:
+        return None, "", -math.inf, refused, (len(U), 0)
+    vmax = max(float(u.max()) for u in U.values())
+    best, worst, total = -math.inf, "", np.full(M // 2 + 1, -math.inf)
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    lagw = None if lag is None else lag_weight(np.minimum(om + math.pi / M, math.pi),
+                                               lag, dt=dt)
+    for i, j in itertools.product(range(nm), range(nr)):
+        lo, hi = (edges[0][i], edges[1][j]), (edges[0][i + 1], edges[1][j + 1])
+        parts = (zoh_partials(fam, lo, hi, 0, dt=dt, M=M),
+                 zoh_partials(fam, lo, hi, 1, dt=dt, M=M))
+        for l in range(ns):
+            ks = (edges[2][l], edges[2][l + 1])
+            dn, dd, centre = _deviation(params, amp, lo, hi, ks)
+            mc, rc, kc = 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * sum(ks)
+            label = (f"cell mass [{lo[0]:.4g}, {hi[0]:.4g}], R [{lo[1]:.4g}, {hi[1]:.4g}], "
+                     f"sensor [{ks[0]:.4g}, {ks[1]:.4g}], {opt}")
+            loop_at = _loop_at(params, dt, fb, amp, delay, mc, rc, kc)
+            try:
+                b = mode_loop_bounds(centre, loop_at, mode, dt=dt, loop_delay=delay,
+                                     deviation=(dn, dd), grid=M, label=label)
+                e2 = _cell_e2(edges, (i, j, l), parts, b, loop_at(None), mode, lagw, dt, M)
+            except UnstableLoopError as exc:
+                refused.append(str(exc))
+                continue
+            corners = itertools.product(*(tuple(float(e[x]) for x in (q, q + 1))
+                                          for e, q in zip(edges, (i, j, l), strict=True)))
+            vert = np.max([U[c] for c in corners], axis=0)
+            cell = vert + ql * e2
+            total = np.maximum(total, cell)
+            n = int(np.argmax(cell))
+            if cell[n] > best:
+                best = float(cell[n])
+                worst = (f"{label}, near {om[n] / (2 * math.pi * dt):.6g} Hz (vertices "
+                         f"{vert[n]:.6g} + interpolation {ql[n] * e2[n]:.4g})")
+            if progress and time.perf_counter() - t_last > 5:
+                progress(f"mode x box, {opt}: cell {label}: so far sup <= {best:.6g}")
+                t_last = time.perf_counter()
+    return total, worst, vmax, refused, (len(U), nm * nr * ns)
+
+
+def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
+                   resistance=RESISTANCE_RANGE, sensor=SENSOR_RANGE, cells=BOX_CELLS,
+                   amplifier_hz: float | None = AMPLIFIER_HZ, loop_delay: int = LOOP_DELAY,
+                   lag_hz: float | None = UNMODELLED_LAG_HZ, ilc_delay: int = ILC_DELAY,
+                   params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, feedback=None,
+                   grid: int = MODE_BOX_GRID, cell_hz: float = MODE_CELL_HZ,
+                   progress: Callable | None = None) -> ModeBoxProof:
+    """Prove the ILC condition for every bearing of the box **and** every mode of the band
+    at once (module docs).
+
+    Parameters
+    ----------
+    Q : number, FIR ``(taps, lead)``, Factor or stable system
+        The Q-filter.
+    L : FIR ``(taps, lead)``
+        The learning filter.
+    band_hz : tuple of float
+        ``(f1, f2)`` of the mode's natural frequency [Hz].
+    zeta : float or tuple of float
+        Smallest damping, or ``(zeta_min, zeta_max)``.
+    participation : float or tuple of float
+        One participation, or an interval of one sign (0 allowed at an end).
+    mass, resistance, sensor : tuple of float, optional
+        The box (factors; ``lo == hi``: fixed).
+    cells : tuple of int, optional
+        Cells of the mass, resistance and sensor intervals (as
+        :func:`~liftedilc.apps.amb.box.box_cells`).
+    amplifier_hz : float, optional
+        Amplifier pole [Hz]: every point with and without it (``None``: without only).
+    loop_delay : int, optional
+        Loop delay [samples]: every point with 0 and with it.
+    lag_hz : float, optional
+        Unmodelled first-order lag [Hz] (``None``: none).
+    ilc_delay : int, optional
+        Unknown ILC delay ``0 .. ilc_delay`` [samples].
+    params : AMBParameters, optional
+        The nominal bearing.
+    dt : float, optional
+        Sample time [s].
+    feedback : optional
+        The controller (default: the nominal one).
+    grid : int, optional
+        FFT grid (default :data:`MODE_BOX_GRID`).
+    cell_hz : float, optional
+        Width of the ``f_n`` cells [Hz].
+    progress : callable, optional
+        ``progress(message)`` at least every 5 s of work.
+
+    Returns
+    -------
+    ModeBoxProof
+        The bound, where it is reached, and what was refused (an unstable vertex or cell
+        with the mode: never certified).
+
+    Raises
+    ------
+    ParameterError
+        When a cell is too wide for the bounds (more ``cells``). A law whose taps do not fit
+        ``grid`` is proven on the finer grid :func:`~liftedilc.flexible_mode.mode_condition`
+        takes.
+
+    Examples
+    --------
+    A small box (mass x0.95..x1.05, R and sensor fixed, no amplifier or loop delay) and
+    a collocated mode anywhere in 1.1-1.3 kHz up to 2 %: P-type learning ``L = 0.3``
+    under a 1 kHz zero-phase Q is not monotonic (the rigid loop's phase near 500 Hz):
+
+    >>> from liftedilc.apps.amb.mode_box import mode_box_proof
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> _, qf = zero_phase_butterworth(4, 1000.0, dt=1e-5)
+    >>> res = mode_box_proof(qf, ([0.3], 0), (1100.0, 1300.0), 0.005, (0.0, 0.02),
+    ...                      mass=(0.95, 1.05), resistance=(1.0, 1.0), sensor=(1.0, 1.0),
+    ...                      cells=(1, 1, 1), amplifier_hz=None, loop_delay=0,
+    ...                      lag_hz=None, grid=2**15)
+    >>> res.holds, res.vertices, res.cells, round(res.upper, 3), res.worst.split(", ")[-1]
+    (False, 2, 1, 1.254, 'near 500.488 Hz (vertices 1.24883 + interpolation 0.005528)')
+    """
+    t0 = time.perf_counter()
+    z = (float(zeta), math.inf) if np.ndim(zeta) == 0 else tuple(zeta)
+    p = (float(participation),) * 2 if np.ndim(participation) == 0 else tuple(participation)
+    mode = FlexibleMode(tuple(band_hz), z[0], p, z[1])
+    fb = amb_feedback(params, dt=dt) if feedback is None else feedback
+    nm, nr, ns = (int(c) for c in cells)
+    edges = (_edges(*mass, nm, True), _edges(*resistance, nr, True),
+             _edges(*sensor, ns, False))
+    shift = _shifted(bearing_loop(params=params, dt=dt, feedback=fb).setpoint_to_x, None,
+                     dt)[1]
+    M = int(grid)
+    while True:
+        try:
+            return _proof(Q, L, mode, edges, amplifier_hz, loop_delay,
+                          (params, dt, fb, M, ilc_delay, lag_hz, shift), progress, t0)
+        except _Regrid as exc:           # every array lives on one grid: start again on it
+            M = exc.grid
+
+
+def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0) -> ModeBoxProof:
+    params, dt, fb, M, ilc_delay, lag_hz, shift = ctx
+    ql = magnitude_cells(multiply(factor(Q, dt=dt), factor(L, dt=dt)), M)
+    ctx = (*ctx, ql)
+    best, worst, vmax, refused, nv, nc, opts = -math.inf, "", -math.inf, [], 0, 0, {}
+    every = np.full(M // 2 + 1, -math.inf)
+    for a in ((None,) if amplifier_hz is None else (None, amplifier_hz)):
+        for d in ((0,) if not loop_delay else (0, loop_delay)):
+            total, w, vm, ref, (v, c) = _option(Q, L, mode, edges, a, d, ctx, progress)
+            nv, nc, refused, vmax = nv + v, nc + c, refused + ref, max(vmax, vm)
+            key = (f"amplifier {a / 1e3:g} kHz" if a else "no amplifier") + f", loop delay {d}"
+            opts[key] = math.inf if total is None else float(total.max())
+            if total is not None:
+                every = np.maximum(every, total)
+            if total is not None and total.max() > best:
+                best, worst = float(total.max()), w
+    upper = math.inf if refused else best
+    return ModeBoxProof(upper, worst, tuple(refused), nv, nc, time.perf_counter() - t0,
+                        vmax, mode, opts, None if refused else every)
+
+
+__all__ = ["MODE_BOX_GRID", "ModeBoxProof", "mode_box_proof"]

@@ -1,0 +1,151 @@
+"""The flexible mode together with a parameter box, against dense sweeps inside the cells.
+
+References are independent of the proof (:mod:`sweeps`): exact loops built by
+python-control at parameter points *between* the proof's vertices, with modes swept over
+the band (``bearing_loop(..., mode=...)``: the flexible plant's state-space model, ZOH,
+the nominal controller), their responses on fine frequency grids, and ``|Q| |1 - z^-d g
+L|`` written out. Every swept value must lie below the proof's bound on its own frequency
+cell, and the supremum must be close to the sweep's.
+"""
+
+import itertools
+import json
+import math
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import pytest
+from sweeps import fir, freq, with_mode
+
+from liftedilc.apps.amb.mode_box import mode_box_proof
+from liftedilc.apps.amb.robust import bearing_loop
+from liftedilc.errors import UnstableLoopError
+from liftedilc.flexible_mode import FlexibleMode, mode_loop_bounds
+from liftedilc.parameter_box import deviation_variation
+from liftedilc.robust_members import _shifted
+from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+DT = 1e-5
+DESIGNS = Path(__file__).resolve().parents[1] / "examples" / "data" / "bearing_designs.json"
+
+
+def _shipped():
+    d = json.loads(DESIGNS.read_text())["v0.3"]
+    F, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], dt=DT)
+    return F, qf, (d["taps"], d["lead"])
+
+
+def _sweep_grid(M, band_hz):
+    """Grid points everywhere plus a fine grid around the band (rad/sample)."""
+    coarse = 2 * np.pi * np.arange(0, M // 2 + 1, 8) / M
+    f = np.linspace(band_hz[0] / 1.3, band_hz[1] * 1.3, 6000)
+    return np.unique(np.concatenate([coarse, 2 * np.pi * f * DT]))
+
+
+def test_mode_box_against_sweep_inside_the_cells():
+    """Mass x0.95..x1.05 and sensor x0.975..x1.025 (one cell each, about a box cell of
+    the acceptance), the shipped law, every collocated mode up to 4 % in 1150-1250 Hz with
+    zeta >= 0.005, ILC delay 0..1: 144 exact loops at interior points and the cell's
+    corners, on 7 800 frequencies."""
+    F, qf, L = _shipped()
+    band, M = (1150.0, 1250.0), 2**15
+    res = mode_box_proof(qf, L, band, 0.005, (0.0, 0.04), mass=(0.95, 1.05),
+                         resistance=(1.0, 1.0), sensor=(0.975, 1.025), cells=(1, 1, 1),
+                         amplifier_hz=None, loop_delay=0, lag_hz=None, ilc_delay=1, grid=M)
+    assert res.refused == () and res.vertices == 4 and res.cells == 1
+    w = _sweep_grid(M, band)
+    cell = np.rint(w * M / (2 * np.pi)).astype(int)
+    q = np.abs(ct.frequency_response(F, w / DT).complex.ravel()) ** 2
+    Lw = fir(L, w)
+    shift = _shifted(bearing_loop(dt=DT).setpoint_to_x, None, DT)[1]
+    worst = 0.0
+    points = itertools.product((0.95, 0.98, 1.02, 1.05), (0.975, 1.01, 1.025),
+                               (1150.0, 1196.0, 1250.0), (0.005, 0.05, 0.5, 2.0), (0.02, 0.04))
+    for m, k, fn, z, p in points:
+        T = bearing_loop(m, 1.0, dt=DT, sensor_gain=k, mode=(fn, z, p)).setpoint_to_x
+        g = np.exp(1j * w * shift) * freq(T, w)
+        for d in (0, 1):
+            f = q * np.abs(1 - np.exp(-1j * w * d) * g * Lw)
+            over = f - res.cell_upper[cell] * (1 + 1e-9)
+            assert np.all(over <= 0), (m, k, fn, z, p, d, w[np.argmax(over)])
+            worst = max(worst, float(f.max()))
+    # Measured: proof 0.76965 (vertices 0.75866 + interpolation 0.01099 near 616 Hz),
+    # sweep 0.7566; a cell twice as wide adds 0.132 (the E_2 term grows as h^2).
+    print(f"mode x box: proof {res.upper:.5f}, sweep {worst:.5f}")
+    assert worst <= res.upper < worst * 1.03, (worst, res.upper)
+
+
+def test_mode_box_refuses_an_unstable_vertex_by_name():
+    """The non-collocated -10 % mode destabilizes the light rotor's inner loop (mass x0.7;
+    tests/test_mode_band.py): never certified, the vertex is named."""
+    _, qf, L = _shipped()
+    res = mode_box_proof(qf, L, (1196.0, 1200.0), 0.005, -0.1, mass=(0.7, 0.75),
+                         resistance=(1.0, 1.0), sensor=(1.0, 1.0), cells=(1, 1, 1),
+                         amplifier_hz=None, loop_delay=0, lag_hz=None, grid=2**15)
+    assert not res.holds and math.isinf(res.upper)
+    assert "mass x0.7" in res.refused[0] and "unstable" in res.refused[0]
+
+
+def _first_order_loops(k, m, w0=2 * np.pi * 300.0, K=2.0):
+    """``K k w0 / (s + w0)`` (or, with ``w0 < 0``, the unstable ``K k |w0| / (s - |w0|)``
+    under gain 2 with a lead) with a mode, unity feedback, ZOH at DT."""
+    P = with_mode(ct.tf([k * abs(w0)], [1, w0]), m)
+    Pd = ct.c2d(ct.ss(P), DT)
+    return ct.feedback(K * Pd, 1), ct.feedback(K, Pd)
+
+
+@pytest.mark.parametrize("w0", [2 * np.pi * 300.0, -2 * np.pi * 100.0])
+def test_mode_loop_bounds_against_members(w0):
+    """``|S_theta / S_c|`` and ``|eta|`` of members within the gain deviation, with modes
+    over the band, below the bounds on their own cells; stable and open-loop-unstable
+    first-order plants under a proportional loop."""
+    M, mode = 2**14, FlexibleMode((2000.0, 2200.0), 0.05, (0.0, 0.1))
+    plant = ct.tf([abs(w0)], [1, w0])          # the controller (gain 2) is in the loop
+    b = mode_loop_bounds(plant, lambda m: _first_order_loops(1.0, m, w0), mode, dt=DT,
+                         deviation=([0.1 * abs(w0)], [0.0, 0.0]), grid=M)
+    w = np.linspace(1e-4, np.pi, 20000)
+    cell = np.rint(w * M / (2 * np.pi)).astype(int)
+    S_c = 1 - freq(_first_order_loops(1.0, None, w0)[0], w)
+    ratio = 0.0
+    for k, fn, z, p in itertools.product((0.9, 1.0, 1.1), (2000.0, 2090.0, 2200.0),
+                                         (0.05, 0.3), (0.03, 0.1)):
+        S = 1 - freq(_first_order_loops(k, (fn, z, p), w0)[0], w)
+        r = np.abs(S / S_c)
+        assert np.all(r <= b.w_upper[cell] * (1 + 1e-9)), (k, fn, z, p)
+        assert np.all(np.abs(1 - S / S_c) <= b.one_minus_w_upper[cell] * (1 + 1e-9))
+        ratio = max(ratio, float((r / b.w_upper[cell]).max()))
+        wn = 2 * np.pi * fn
+        eta = np.abs(p * wn**2 / (wn**2 - (w / DT) ** 2 + 2j * z * wn * w / DT))
+        assert np.all(eta <= b.eta_upper[cell] * (1 + 1e-9))
+    assert b.stability_margin > 0 and ratio > 0.5, ratio     # not vacuous
+
+
+def test_mode_loop_bounds_refuses_a_cell_too_wide():
+    """The unstable plant ``k |w0| / (s - |w0|)`` under gain 2 is unstable for ``k < 1/2``:
+    a gain deviation of +-60 % holds such members, and the proof refuses the cell."""
+    mode = FlexibleMode((2000.0, 2200.0), 0.05, (0.0, 0.1))
+    w0 = -2 * np.pi * 100.0
+    with pytest.raises(UnstableLoopError, match="no proof that every mode"):
+        mode_loop_bounds(ct.tf([-w0], [1, w0]), lambda m: _first_order_loops(1.0, m, w0),
+                         mode, dt=DT, deviation=([0.6 * -w0], [0.0, 0.0]), grid=2**14)
+
+
+def test_deviation_variation_against_sampled_plants():
+    """Plants with random coefficients inside the deviations of an open-loop-unstable
+    second-order plant: ``|P_d - P_d^c|`` (python-control c2d) below the bound per cell."""
+    num, den = np.array([3.0e4]), np.array([1.0, 40.0, -2.5e5])
+    dn, dd = np.array([1.5e3]), np.array([0.05, 2.0, 1.0e4])
+    M, dt = 2**12, 1e-4
+    a = deviation_variation(num, den, (dn, dd), dt=dt, M=M)
+    z = np.exp(2j * np.pi * np.arange(M // 2 + 1) / M)
+    Pc = ct.c2d(ct.tf(num, den), dt)(z)
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(40):
+        n = num + dn * rng.uniform(-1, 1, dn.size)
+        d = den + dd * rng.choice([-1.0, 1.0], dd.size)       # the corners: the largest
+        diff = np.abs(ct.c2d(ct.tf(n, d), dt)(z) - Pc)
+        assert np.all(diff <= a), int(np.argmax(diff - a))
+        worst = max(worst, float((diff / a).max()))
+    assert worst > 0.3, worst                                  # the bound is not vacuous
