@@ -7,8 +7,8 @@ with damping >= 0.005 and participation ``0 .. p`` (one cell), ILC delay 0..1, p
 x{0.7, 1.8}, R x{0.8, 1.25}, sensor x{0.9, 1.1}, amplifier 5 kHz or none, loop delay 0 or
 1) and at the nominal loop. Printed per participation: the worst corner's proven bound,
 where, and the nominal loop's; the largest participation whose every corner is below 1 is
-the frontier (``docs/theory/parameter-boxes.md``). Corners are proven, the box between them
-is not (the mode x box cells proof is not built).
+the frontier (``docs/theory/parameter-boxes.md``). Only the corners: the whole box together
+with the mode is ``benchmarks/bench_mode_box.py`` (minutes, not seconds).
 
 Run: ``python benchmarks/bench_mode_frontier.py [path/to/filter.json]`` (a few minutes:
 every proof takes 1-4 s).

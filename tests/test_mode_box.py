@@ -149,3 +149,46 @@ def test_deviation_variation_against_sampled_plants():
         assert np.all(diff <= a), int(np.argmax(diff - a))
         worst = max(worst, float((diff / a).max()))
     assert worst > 0.3, worst                                  # the bound is not vacuous
+
+
+@pytest.mark.slow
+def test_scenario_mode_box_option_and_its_claim():
+    """``[synthesis] mode_box_participation``: the synthesis step proves the mode with the
+    (here small) box and the claim says so in words; without it, the claim says what is
+    not claimed. Bad input: one error naming the key and the value."""
+    from types import SimpleNamespace
+
+    from liftedilc.apps.amb.box import scenario_mode_proof
+    from liftedilc.apps.amb.design import amb_feedback
+    from liftedilc.apps.amb.model import AMB_DEFAULT
+    from liftedilc.apps.amb.scenariofile import ScenarioError, parse_scenario
+    from liftedilc.apps.amb.synthesize import _mode_claim
+
+    d = json.loads(DESIGNS.read_text())["v0.3"]
+    design = SimpleNamespace(q_order=d["q_order"], q_cutoff_hz=d["q_cutoff_hz"], dt=DT,
+                             taps=np.array(d["taps"]), lead=d["lead"], figures={})
+    o = SimpleNamespace(mode_band_hz=(1150.0, 1250.0), mode_zeta=0.005,
+                        mode_participation=0.1, ilc_delay=1, mode_box_participation=0.03,
+                        robust_mass=(0.95, 1.05), robust_resistance=None,
+                        robust_sensor=(1.0, 1.0), box_cells=(1, 1, 1), amplifier_hz=None,
+                        loop_delay=0, lag_hz=None)
+    sc = SimpleNamespace(params=AMB_DEFAULT, dt=DT, feedback=amb_feedback(AMB_DEFAULT, dt=DT))
+    said = []
+    rec = scenario_mode_proof(o, sc, design, said.append)
+    box = rec["with_box"]
+    assert box["holds"] and box["participation"] == [0.0, 0.03] and box["vertices"] == 2
+    assert box["vertex_upper"] <= box["upper"] < 1
+    assert "together with the box: proven" in said[-1]
+    design.figures["mode_band_proof"] = rec
+    claim = _mode_claim(design)
+    assert "mode_band_proof.with_box proves ROBUST" in claim[1]
+    assert "+0..+0.03 together with every bearing of the box" in claim[1]
+    del rec["with_box"]
+    assert "not claimed: the mode together with" in _mode_claim(design)[1]
+    with pytest.raises(ScenarioError, match=r"mode_box_participation = 0.04 needs mode_band"):
+        parse_scenario({"preset": "tang2019-physical",
+                        "synthesis": {"mode_box_participation": 0.04}})
+    with pytest.raises(ScenarioError, match=r"mode_box_participation must be a number"):
+        parse_scenario({"preset": "tang2019-physical", "synthesis": {
+            "mode_box_participation": 1.5, "mode_band_hz": [1100, 1300],
+            "robust_sensor": [0.9, 1.1]}})

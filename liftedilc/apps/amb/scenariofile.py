@@ -93,7 +93,7 @@ _TABLES = {
                   "band_hz", "max_gain", "design_grid", "window_members", "amplifier_hz",
                   "loop_delay", "ilc_delay", "lag_hz", "compensation_noise_limit",
                   "robust_sensor", "box_cells", "mode_band_hz", "mode_zeta",
-                  "mode_participation", "mode_step_hz",
+                  "mode_participation", "mode_step_hz", "mode_box_participation",
                   "compensation_gain_bound"},
     "limits": {"voltage", "noise_voltage_rms", "current", "slew"},
     "noise": {"sigma"},
@@ -159,6 +159,10 @@ class SynthesisOptions:
         Band of a flexible rotor mode, Hz (``None``: no mode).
     mode_zeta, mode_participation, mode_step_hz : float
         That mode's least damping, its participation and the sampling step, Hz.
+    mode_box_participation : float or None
+        With it (and ``robust_sensor``), every participation from 0 to this value is proven
+        **together with** the whole box (:func:`~liftedilc.apps.amb.mode_box.mode_box_proof`;
+        minutes, not seconds); ``None``: not asked.
     noise_sigma : float
         ``[noise] sigma``: white sensor noise, m rms.
     reference_amplitude : float
@@ -216,6 +220,9 @@ class SynthesisOptions:
     mode_zeta: float = 0.005
     mode_participation: float = 0.1
     mode_step_hz: float = 4.0
+    #: Participation up to which the mode is proven together with the whole box (``None``:
+    #: not asked; the mode is then proven at the nominal loop only).
+    mode_box_participation: float | None = None
 
     def mode_kwargs(self, params, feedback) -> dict | None:
         """:func:`~liftedilc.apps.amb.box.mode_scan` arguments (``None``: no mode band)."""
@@ -369,6 +376,12 @@ MAX_CERTIFY_N = 4000
 
 def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
     d = SynthesisOptions()
+    if "mode_box_participation" in syn and not {"mode_band_hz", "robust_sensor"} <= set(syn):
+        raise ScenarioError("[synthesis] mode_box_participation = "
+                            f"{syn['mode_box_participation']!r} needs mode_band_hz (the mode) "
+                            "and robust_sensor (the box) in [synthesis]")
+    if syn.get("mode_box_participation", 1) == 0:
+        raise ScenarioError("[synthesis] mode_box_participation must not be 0")
 
     def num(key, **kw):
         return _number(syn.get(key, getattr(d, key)), f"[synthesis] {key}", **kw)
@@ -421,6 +434,8 @@ def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
                             _signed(syn["mode_participation"],
                                     "[synthesis] mode_participation")),
         mode_step_hz=num("mode_step_hz") if "mode_step_hz" in syn else d.mode_step_hz,
+        mode_box_participation=(None if "mode_box_participation" not in syn else _signed(
+            syn["mode_box_participation"], "[synthesis] mode_box_participation")),
         robust_sensor=(None if "robust_sensor" not in syn
                        else _range(syn["robust_sensor"], "[synthesis] robust_sensor")),
         box_cells=(d.box_cells if "box_cells" not in syn else tuple(

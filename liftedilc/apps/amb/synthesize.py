@@ -540,11 +540,26 @@ def _mode_claim(design) -> list[str]:
                 f"{m['upper']:.6g} >= 1 ({m['worst']})"]
     return [f"filter.json's mode_band_proof proves ROBUST monotonic convergence for {what}: "
             f"sup_w |Q| |1 - G L| <= {m['upper']:.6g} (limiting: {m['worst']}; "
-            "docs/theory/parameter-boxes.md)",
-            "  not claimed: the mode together with the mass x R x sensor box (the box is "
-            "proven without the mode, the mode at the nominal loop; the frontier at the "
-            "box's corners: docs/theory/parameter-boxes.md); the mode proof is a record of "
-            "filter.json that liftedilc verify does not recompute"]
+            "docs/theory/parameter-boxes.md)"] + _mode_box_claim(m.get("with_box"))
+
+
+def _mode_box_claim(b) -> list[str]:
+    """The mode together with the box (``[synthesis] mode_box_participation``), in words."""
+    tail = ("the mode proofs are records of filter.json that liftedilc verify does not "
+            "recompute")
+    if b is None:
+        return ["  not claimed: the mode together with the mass x R x sensor box (the box "
+                "is proven without the mode, the mode at the nominal loop; set [synthesis] "
+                "mode_box_participation to prove both at once, minutes; the frontier: "
+                "docs/theory/parameter-boxes.md); " + tail]
+    what = (f"the mode with every participation {b['participation'][0]:+g}.."
+            f"{b['participation'][1]:+g} together with every bearing of the box")
+    if not b["holds"]:
+        why = b["refused"][0] if b["refused"] else f"bound {b['upper']:.6g} >= 1, {b['worst']}"
+        return [f"  NOT proven: {what} ({why}); {tail}"]
+    return [f"filter.json's mode_band_proof.with_box proves ROBUST monotonic convergence for "
+            f"{what}: sup_w |Q| |1 - G L| <= {b['upper']:.6g} (limiting: {b['worst']}; "
+            f"{b['vertices']} vertices exactly in the mode, {b['cells']} cells); {tail}"]
 
 
 def _add_robust_design(report: Report, design, N: int) -> None:

@@ -1,0 +1,71 @@
+"""The bearing's flexible mode together with the whole continuous box: the proven frontier.
+
+The shipped design (``examples/data/bearing_designs.json`` "v0.3", or a ``filter.json`` of
+``liftedilc synthesize examples/scenario.toml`` as the second argument), a collocated mode
+anywhere in 1.1-1.3 kHz with damping >= 0.005 and every participation ``0 .. p``, ILC delay
+0..1, **every bearing of the box** (mass x0.7-x1.8, R x0.8-x1.25, sensor x0.9-x1.1 in the
+acceptance's 12 x 3 x 3 cells; amplifier 5 kHz or none; loop delay 0 or 1; the 20 kHz
+unmodelled lag), proven by :func:`liftedilc.apps.amb.mode_box.mode_box_proof` (vertices
+exactly in the mode, cells by convexity plus the interpolation error;
+``docs/theory/parameter-boxes.md``). Printed per participation: the bound, where, the
+vertices' part, per option, and the time; the largest participation proven below 1 is the
+frontier. For comparison the same run proves the nominal loop alone
+(:func:`liftedilc.apps.amb.box.mode_band_proof`).
+
+Run: ``python benchmarks/bench_mode_box.py 0.03,0.04,0.05 [filter.json]`` (5-15 min per
+participation on 2 cores: 832 vertex proofs and 432 cells).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from liftedilc.apps.amb.box import mode_band_proof
+from liftedilc.apps.amb.mode_box import mode_box_proof
+from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+DT = 1e-5
+BAND, ZETA = (1100.0, 1300.0), 0.005
+
+
+def _design(path: str | None) -> dict:
+    if path is None:
+        path = Path(__file__).resolve().parents[1] / "examples" / "data" / "bearing_designs.json"
+        return json.loads(Path(path).read_text())["v0.3"]
+    rec = json.loads(Path(path).read_text())
+    return {"q_order": rec["Q"]["order"], "q_cutoff_hz": rec["Q"]["cutoff_hz"],
+            "taps": rec["taps"], "lead": rec["lead"]}
+
+
+def main() -> None:
+    parts = [float(x) for x in (sys.argv[1] if len(sys.argv) > 1 else "0.04").split(",")]
+    d = _design(sys.argv[2] if len(sys.argv) > 2 else None)
+    _, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], dt=DT)
+    L = (d["taps"], d["lead"])
+    frontier = None
+    for p in parts:
+        t0 = time.perf_counter()
+        nominal = mode_band_proof(qf, L, BAND, ZETA, (0.0, p), ilc_delay=1, dt=DT,
+                                  grid=2**16)
+        res = mode_box_proof(qf, L, BAND, ZETA, (0.0, p), dt=DT,
+                             progress=lambda m: print("  ", m, flush=True))
+        if res.holds:
+            frontier = p
+        print(f"participation 0..{p:+.2f}: box x mode {'PROVEN' if res.holds else 'NOT proven'}"
+              f", sup f <= {res.upper:.6g} (vertices {res.vertex_upper:.6g}); "
+              f"{res.vertices} vertices, {res.cells} cells, {res.seconds:.0f} s; nominal loop "
+              f"alone {nominal.upper:.6g}; worst: {res.worst}", flush=True)
+        for k, v in res.options.items():
+            print(f"    {k}: {v:.6g}", flush=True)
+        for r in res.refused[:3]:
+            print(f"    refused: {r}", flush=True)
+        print(f"    wall {time.perf_counter() - t0:.0f} s", flush=True)
+    print("frontier: the box together with the mode proven up to participation "
+          f"{'none of these' if frontier is None else f'{frontier:+.2f}'}")
+
+
+if __name__ == "__main__":
+    main()
