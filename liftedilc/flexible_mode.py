@@ -687,20 +687,33 @@ def _cone_region(xl, yl, xr, yr, pb):
             lambda c: cone_distance(a, b, dl, dr, c))
 
 
-def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho):
-    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``."""
-    return _finish(*_cell_region(box, pcell, mode, Om_lo, Om_hi), Ac, Bc, bc, rho)
+def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho,
+                cache: dict | None = None):
+    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``
+    (``cache``: the loop's part of each region, kept across ILC delays)."""
+    region = _cell_region(box, pcell, mode, Om_lo, Om_hi)
+    if cache is None:
+        return _finish(*region, Ac, Bc, bc, rho)
+    key = (box, pcell, Om_lo.size)
+    if key not in cache:
+        cache[key] = _loop_part(*region, bc)
+    return _finish(*region, Ac, Bc, bc, rho, cache[key])
 
 
-def _finish(image_max, distance, sign, Ac, Bc, bc, rho):
-    """``Phi``, ``W``, ``m`` over a region of ``x' = sign/eta`` and the cell's bound."""
+def _loop_part(image_max, distance, sign, bc) -> tuple:
+    """``(c, dist(c, X), W)`` over a region of ``x' = sign/eta``: the loop's part of the
+    bound, the same for every ILC delay (computed once per region)."""
     # 1/eta = sign x' (x' in the region); 1/(1/eta + beta) = sign / (x' - c), c = -sign beta.
     c = -sign * bc
-    dist = distance(c)
     small = np.abs(bc) < 1e-300
     bsafe = np.where(small, 1.0, bc)
     # W = max |w_c| = |beta| max |tau - 1/beta|, tau = 1/(1/eta + beta) = sign/(x' - c).
-    W = np.where(small, 1.0, np.abs(bc) * image_max(c, sign / bsafe))
+    return c, distance(c), np.where(small, 1.0, np.abs(bc) * image_max(c, sign / bsafe))
+
+
+def _finish(image_max, distance, sign, Ac, Bc, bc, rho, loop_part=None):
+    """``Phi``, ``W``, ``m`` over a region of ``x' = sign/eta`` and the cell's bound."""
+    c, dist, W = loop_part or _loop_part(image_max, distance, sign, bc)
     kb = Bc * bc
     ksmall = np.abs(kb) < 1e-300
     ksafe = np.where(ksmall, 1.0, kb)
@@ -878,7 +891,7 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     om, (Om_lo, Om_hi), near, boxes, pcells, whole = su[:6]
     beta_c, rho_beta, rho_gamma = su[6:]
     best = (-math.inf, 0.0, 0, mode.band_hz)
-    dmax, total = 0.0, np.full(om.size, -math.inf)
+    dmax, total, cache = 0.0, np.full(om.size, -math.inf), {}
     for d in range(ilc_delay + 1):
         lr = Factor(lf.c, lf.lead + r, lf.tail).delayed(d)       # z^(r - d) L
         qc = multiply(qf, lr)
@@ -888,7 +901,7 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
 
         def run(box, pc, sel, A_c=A_c, B_c=B_c, rho=rho):
             return _cell_bound(box, pc, mode, Om_lo[sel], Om_hi[sel], A_c[sel], B_c[sel],
-                               beta_c[sel], tuple(x[sel] for x in rho))
+                               beta_c[sel], tuple(x[sel] for x in rho), cache)
         (up, delta), cell_of = _over_cells(whole, boxes, pcells, near, run)
         if np.any(delta >= 1):
             i = int(np.argmax(delta))
@@ -909,11 +922,8 @@ def _gain(image_max, distance, sign, bc, rho_beta, rho_gamma):
     """``W/(1 - Delta)`` (bounds ``|w|``), ``Delta``, ``max |eta|`` and ``(|beta_c| m +
     Delta)/(1 - Delta)`` (bounds ``|1 - w|``: ``w = w_c/(1 + delta)``, ``|1 - w_c| =
     |beta_c| / |1/eta + beta_c|``) over a region."""
-    c = -sign * bc
-    small = np.abs(bc) < 1e-300
-    bsafe = np.where(small, 1.0, bc)
-    W = np.where(small, 1.0, np.abs(bc) * image_max(c, sign / bsafe))
-    dist, d0 = distance(c), distance(np.zeros_like(c))
+    c, dist, W = _loop_part(image_max, distance, sign, bc)
+    d0 = distance(np.zeros_like(c))
     with np.errstate(divide="ignore", invalid="ignore"):
         m = np.where(dist > 0, 1.0 / dist, np.inf)
         eta = np.where(d0 > 0, 1.0 / d0, np.inf)
