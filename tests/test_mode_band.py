@@ -362,6 +362,6 @@ def test_scenario_mode_proof_record_and_claim():
     # The combination with the box is not proven: the claim must say so, and that verify
     # does not recompute this record.
     assert "not claimed: the mode together with" in said[1]
-    assert "verify does not recompute" in said[1]
+    assert "liftedilc verify recomputes the mode proofs" in said[1]
     assert scenario_mode_proof(SimpleNamespace(mode_band_hz=None), sc, design, said.append) \
         is None

@@ -192,3 +192,35 @@ def test_scenario_mode_box_option_and_its_claim():
         parse_scenario({"preset": "tang2019-physical", "synthesis": {
             "mode_box_participation": 1.5, "mode_band_hz": [1100, 1300],
             "robust_sensor": [0.9, 1.1]}})
+
+
+@pytest.mark.slow
+def test_verify_recomputes_the_mode_proof():
+    """``liftedilc verify`` of a bearing design recomputes ``figures.mode_band_proof``: the
+    stored record of the law passes, an edited bound or another law's record is named."""
+    import tomllib
+
+    from liftedilc.apps.amb.box import scenario_mode_proof
+    from liftedilc.apps.amb.claims import check_mode_proof
+    from liftedilc.apps.amb.scenariofile import parse_scenario
+
+    root = Path(__file__).resolve().parents[1]
+    sf = parse_scenario(tomllib.loads((root / "examples" / "scenario.toml").read_text()))
+    d = json.loads(DESIGNS.read_text())["v0.3"]
+    law = {"q_order": d["q_order"], "q_cutoff": d["q_cutoff_hz"], "dt": DT,
+           "taps": d["taps"], "lead": d["lead"]}
+    from types import SimpleNamespace
+
+    design = SimpleNamespace(q_order=d["q_order"], q_cutoff_hz=d["q_cutoff_hz"], dt=DT,
+                             taps=np.array(d["taps"]), lead=d["lead"])
+    rec = scenario_mode_proof(sf.synthesis, sf.scenario, design, lambda m: None)
+    filt = {"law": law, "figures": {"mode_band_proof": rec}}
+    assert check_mode_proof(filt, sf, "filter.json") == []
+    filt["figures"]["mode_band_proof"] = {**rec, "upper": rec["upper"] * 0.99}
+    (where, mine, stored), = check_mode_proof(filt, sf, "filter.json")
+    assert where == "filter.json: figures.mode_band_proof" and f"{rec['upper']:.9g}" in mine
+    v02 = json.loads(DESIGNS.read_text())["v0.2"]      # another law, the v0.3 record
+    filt = {"law": {**law, "q_order": v02["q_order"], "q_cutoff": v02["q_cutoff_hz"],
+                    "taps": v02["taps"], "lead": v02["lead"]},
+            "figures": {"mode_band_proof": rec}}
+    assert len(check_mode_proof(filt, sf, "filter.json")) == 1

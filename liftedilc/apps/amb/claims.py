@@ -28,6 +28,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -194,7 +195,57 @@ def check_filter(filt: dict, where: str) -> list[tuple]:
     if err > IMPULSE_RTOL:
         return [(f"{where}: nominal impulse", "the bearing scenario's nominal loop",
                  f"another plant (max relative difference {err:.3e})")]
-    return []
+    return check_mode_proof(filt, sf, where)
+
+
+#: Relative tolerance of a recomputed mode proof's bound against the stored one (the same
+#: arithmetic; FFT and BLAS builds move the last digits).
+MODE_PROOF_RTOL = 1e-7
+
+
+def check_mode_proof(filt: dict, sf, where: str) -> list[tuple]:
+    """Recompute ``figures.mode_band_proof`` (and its ``with_box`` part) for the stored law.
+
+    The proofs of :func:`~liftedilc.apps.amb.box.scenario_mode_proof` are deterministic:
+    the same scenario and law give the same bound, so a stored record that another law,
+    scenario or hand wrote is found. ``with_box`` takes minutes (as in the synthesis).
+    """
+    from types import SimpleNamespace
+
+    from liftedilc.apps.amb.box import scenario_mode_proof
+
+    stored = (filt.get("figures") or {}).get("mode_band_proof")
+    if stored is None:
+        return []
+    law = filt["law"]
+    design = SimpleNamespace(q_order=int(law["q_order"]), q_cutoff_hz=float(law["q_cutoff"]),
+                             dt=float(law["dt"]), taps=np.asarray(law["taps"], float),
+                             lead=int(law["lead"]))
+    o = sf.synthesis
+    if "with_box" not in stored:
+        o = dataclasses.replace(o, mode_box_participation=None)
+    mine = scenario_mode_proof(o, sf.scenario, design, lambda m: None)
+    out = []
+    for key, a, b in (("", stored, mine), (".with_box", stored.get("with_box"),
+                                           (mine or {}).get("with_box"))):
+        if a is None and b is None:
+            continue
+        if a is None or b is None or bool(a["holds"]) != bool(b["holds"]) or not _close(
+                a["upper"], b["upper"]):
+            out.append((f"{where}: figures.mode_band_proof{key}",
+                        "the proof recomputed for the stored law: "
+                        + ("none" if b is None else f"holds {b['holds']}, upper "
+                           f"{b['upper']:.9g}"),
+                        "none" if a is None else f"holds {a['holds']}, upper "
+                        f"{a['upper']:.9g}"))
+    return out
+
+
+def _close(a, b) -> bool:
+    a, b = float(a), float(b)
+    if math.isinf(a) or math.isinf(b):
+        return a == b
+    return abs(a - b) <= MODE_PROOF_RTOL * max(abs(a), abs(b))
 
 
 def synthesis_loops(sf):
@@ -267,7 +318,8 @@ register_checker("compensation.json", COMPENSATION_SCHEMA, check_compensation)
 
 __all__ = ["ROBUST_SCHEMA", "COMPENSATION_SCHEMA", "IMPULSE_RTOL", "bearing_claims", "MAP_TABLES",
            "init_bearing_design", "synthesis_loops",
-           "check_filter", "check_robust", "check_compensation"]
+           "check_filter", "check_mode_proof", "MODE_PROOF_RTOL", "check_robust",
+           "check_compensation"]
 
 
 #: The bearing tables that define the design's lifted map and uncertainty (``[report]``,

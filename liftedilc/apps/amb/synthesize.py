@@ -545,8 +545,7 @@ def _mode_claim(design) -> list[str]:
 
 def _mode_box_claim(b) -> list[str]:
     """The mode together with the box (``[synthesis] mode_box_participation``), in words."""
-    tail = ("the mode proofs are records of filter.json that liftedilc verify does not "
-            "recompute")
+    tail = "liftedilc verify recomputes the mode proofs from filter.json"
     if b is None:
         return ["  not claimed: the mode together with the mass x R x sensor box (the box "
                 "is proven without the mode, the mode at the nominal loop; set [synthesis] "
