@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
@@ -165,6 +165,57 @@ class FlexibleMode:
                 "zeta_max": None if math.isinf(self.zeta_max) else self.zeta_max,
                 "participation": list(self.participation)}
 
+
+
+@dataclass(frozen=True)
+class ModeLoop:
+    """A :class:`FlexibleMode` set at a loop, as an uncertainty entry of
+    :func:`~liftedilc.robust.robust_condition` (proven by :func:`mode_condition`).
+
+    Parameters
+    ----------
+    mode : FlexibleMode
+        The set of modes.
+    plant : continuous SISO system or ``(num, den)``
+        The rigid plant (held input to measured output), as :func:`mode_condition` takes it.
+    loop_at : callable
+        ``loop_at(None) -> (T_0, V_0)`` the rigid loop, ``loop_at(theta)`` the exact loop with
+        the mode ``theta = (f_n, zeta, p)`` (as :func:`mode_condition`). ``T_0`` must be the
+        nominal plant given to ``robust_condition``.
+    loop_delay : int, optional
+        Samples between the controller output and the plant input.
+    grid : int, optional
+        FFT grid of the proof (default :data:`MODE_GRID`).
+    name : str, optional
+        Label shown in reports.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.flexible_mode import FlexibleMode, ModeLoop
+    >>> P = ct.tf([1.0], [1e-3, 1.0])
+    >>> u = ModeLoop(FlexibleMode((2000.0, 2200.0), 0.05, (0.0, 0.1)), P, lambda m: None)
+    >>> u.kind, u.record()["mode"]["participation"]
+    ('flexible_mode', [0.0, 0.1])
+    """
+
+    mode: FlexibleMode
+    plant: object
+    loop_at: Callable
+    loop_delay: int = 0
+    grid: int = MODE_GRID
+    name: str = "flexible mode"
+    kind: str = field(default="flexible_mode", init=False)
+
+    def __post_init__(self):
+        if not isinstance(self.mode, FlexibleMode):
+            raise ParameterError(f"mode must be a FlexibleMode, got {type(self.mode).__name__}")
+        object.__setattr__(self, "loop_delay", as_int(self.loop_delay, "loop_delay",
+                                                      minimum=0))
+
+    def record(self) -> dict:
+        return {"kind": self.kind, "name": self.name, "mode": self.mode.record(),
+                "loop_delay": self.loop_delay, "grid": self.grid}
 
 # -----------------------------------------------------------------------------------------
 # geometry: the largest distance over the image of a box under x -> 1/(x - c)
@@ -1103,4 +1154,4 @@ def mode_loop_bounds(plant, loop_at: Callable, mode: FlexibleMode, *, dt: float,
 __all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_P_RATIO", "MODE_ALIASES",
            "MODE_ROUNDING", "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "region_image_max",
            "region_distance", "cone_image_max", "cone_distance", "mode_condition",
-           "ModeLoopBounds", "mode_loop_bounds"]
+           "ModeLoopBounds", "mode_loop_bounds", "ModeLoop"]

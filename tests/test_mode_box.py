@@ -224,3 +224,30 @@ def test_verify_recomputes_the_mode_proof():
                     "taps": v02["taps"], "lead": v02["lead"]},
             "figures": {"mode_band_proof": rec}}
     assert len(check_mode_proof(filt, sf, "filter.json")) == 1
+
+
+def test_robust_condition_takes_a_mode_set():
+    """A :class:`ModeLoop` entry of ``robust_condition``: its member is the mode proof over
+    the whole set (the bound ``mode_condition`` gives with the same shift and delays), its
+    grid value an exact member's (the set's centre mode, python-control loop), and the
+    verdict is the largest member's."""
+    from liftedilc.flexible_mode import ModeLoop, mode_condition
+    from liftedilc.robust import robust_condition
+    from liftedilc.uncertainty import InputDelay
+
+    w0 = 2 * np.pi * 300.0
+    mode = FlexibleMode((2000.0, 2200.0), 0.05, (0.1, 0.1))
+    plant = ct.tf([w0], [1, w0])
+    loops = lambda m: _first_order_loops(1.0, m)      # noqa: E731
+    T0 = loops(None)[0]
+    chk = robust_condition(T0, 1.0, ([0.3], 0), [InputDelay(1), ModeLoop(
+        mode, plant, loops, grid=2**14)], margins=False)
+    direct = mode_condition(plant, loops, 1.0, ([0.3], 0), mode, dt=DT, ilc_delay=1,
+                            grid=2**14, shift=_shifted(T0, None, DT)[1])
+    member = chk.members[-1]
+    assert member.upper == direct.upper and chk.worst is member and not chk.holds
+    # The grid value: the centre mode's exact loop on the proof's grid, both delays.
+    w = 2 * np.pi * np.arange(2**13 + 1) / 2**14
+    g = np.exp(1j * w * _shifted(T0, None, DT)[1]) * freq(loops(mode.centre)[0], w)
+    ref = max(float(np.max(np.abs(1 - np.exp(-1j * w * d) * g * 0.3))) for d in (0, 1))
+    assert abs(member.grid_max - ref) <= 1e-9 * ref and member.grid_max <= member.upper
