@@ -78,8 +78,9 @@ MODE_CELL_HZ = 2.0
 
 #: Frequencies within this factor of the band (``f_a / NEAR .. f_b NEAR``) use the
 #: ``f_n`` cells; elsewhere one cell covers the band (the box is tight there: ``|Re z| >>
-#: Im z``). Either partition is a cover; this only saves time.
-MODE_NEAR = 1.5
+#: Im z``). Either partition is a cover; this only saves time (on the bearing the bounds at
+#: 1.5, 1.2 and 1.05 agree to the printed digits; 1.2 is 35 % faster than 1.5).
+MODE_NEAR = 1.2
 
 #: Largest ratio ``p_j+1 / p_j`` of a participation cell (an interval of ``p`` is split
 #: geometrically: its bounding box in ``z/p`` loses the correlation of ``p`` with ``z``).
@@ -695,15 +696,16 @@ def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> tuple:
     chord from ``z(r_hi)`` to ``z(r_lo)`` at ``zeta_min`` (``Im z = 2 zeta_min sqrt(1 - Re
     z)`` is concave in ``Re z``), between the verticals through its ends and below ``2
     zeta_max r_hi``. ``1/eta = z/p``: for one ``p`` that region scaled by ``1/p``; for a
-    cell of ``|p|`` (``pcell``) its bounding box; for a cell ``(0, p]`` its cone.
+    cell of ``|p|`` (``pcell``) its bounding box; for a cell ``(0, p]`` its cone. ``box``
+    entries may be columns (one row per ``f_n`` cell): the arrays broadcast.
     """
     _, _, u0, u1, v0, v1 = box
-    w_a, w_b = 1 / math.sqrt(u1), 1 / math.sqrt(u0)
+    w_a, w_b = 1 / np.sqrt(u1), 1 / np.sqrt(u0)
     r_lo, r_hi = Om_lo / w_b, Om_hi / w_a
     z0 = mode.zeta_min
     xl, xr = 1 - r_hi**2, 1 - r_lo**2
     yl, yr = 2 * z0 * r_hi, 2 * z0 * r_lo
-    yt = np.full(Om_hi.shape, np.inf) if math.isinf(v1) else 2 * mode.zeta_max * r_hi
+    yt = np.full_like(r_hi, np.inf) if math.isinf(mode.zeta_max) else 2 * mode.zeta_max * r_hi
     pa, pb = pcell
     sign = 1.0 if max(mode.participation) > 0 else -1.0
     if pa == 0:
@@ -739,13 +741,12 @@ def _cone_region(xl, yl, xr, yr, pb):
 
 
 def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho,
-                cache: dict | None = None):
+                cache: dict | None = None, key=None):
     """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``
-    (``cache``: the loop's part of each region, kept across ILC delays)."""
+    (``cache``: the loop's part of each region under ``key``, kept across ILC delays)."""
     region = _cell_region(box, pcell, mode, Om_lo, Om_hi)
     if cache is None:
         return _finish(*region, Ac, Bc, bc, rho)
-    key = (box, pcell, Om_lo.size)
     if key not in cache:
         cache[key] = _loop_part(*region, bc)
     return _finish(*region, Ac, Bc, bc, rho, cache[key])
@@ -782,29 +783,42 @@ def _finish(image_max, distance, sign, Ac, Bc, bc, rho, loop_part=None):
     return up, delta
 
 
+#: Elements per stacked evaluation of the ``f_n`` cells (rows) x near frequency cells:
+#: one numpy call per block instead of one per ``f_n`` cell (speed only).
+MODE_BLOCK = 2**17
+
+
 def _over_cells(whole, boxes, pcells, near, run) -> tuple[list, np.ndarray]:
     """Per frequency cell, the elementwise max over every mode of the arrays ``run(box,
-    pcell, sel)`` returns for the frequency cells ``sel`` (the ``f_n`` cells where ``near``,
-    one cell for the whole band elsewhere: either is a cover), and the index of the ``f_n``
-    cell that gives the first array's max (-1: the whole band)."""
+    pcell, sel, key)`` returns for the frequency cells ``sel`` (the ``f_n`` cells where
+    ``near``, one cell for the whole band elsewhere: either is a cover), and the index of
+    the ``f_n`` cell that gives the first array's max (-1: the whole band). The ``f_n``
+    cells are evaluated in blocks, one row each (``box`` entries as columns); ``key``
+    names the region for a cache."""
     out = None
     for pc in pcells:
-        r = run(whole, pc, slice(None))
+        r = run(whole, pc, slice(None), ("whole", pc))
         out = list(r) if out is None else [np.maximum(x, y) for x, y in zip(out, r,
                                                                                strict=True)]
     cell_of = np.full(out[0].size, -1)
     idx = np.flatnonzero(near)
     if idx.size == 0:
         return out, cell_of
-    sub = None
-    for j, box in enumerate(boxes):
+    rows = max(1, MODE_BLOCK // idx.size)
+    sub, best = None, None
+    for j0 in range(0, len(boxes), rows):
+        stack = tuple(np.array([b[k] for b in boxes[j0:j0 + rows]])[:, None]
+                      for k in range(6))
         for pc in pcells:
-            r = run(box, pc, idx)
+            r = run(stack, pc, idx, ("near", j0, pc))
+            j = j0 + np.argmax(r[0], axis=0)
+            r = [x.max(axis=0) for x in r]
             if sub is None:
-                sub, cell_of[idx] = list(r), j
+                sub, best = r, j
                 continue
-            cell_of[idx[r[0] > sub[0]]] = j
+            best = np.where(r[0] > sub[0], j, best)
             sub = [np.maximum(x, y) for x, y in zip(sub, r, strict=True)]
+    cell_of[idx] = best
     for x, y in zip(out, sub, strict=True):
         x[idx] = y
     return out, cell_of
@@ -950,9 +964,9 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
                                                                       multiply(qc, S0)))
         rho = (rho_A, rho_B, rho_beta, rho_gamma)
 
-        def run(box, pc, sel, A_c=A_c, B_c=B_c, rho=rho):
+        def run(box, pc, sel, key, A_c=A_c, B_c=B_c, rho=rho):
             return _cell_bound(box, pc, mode, Om_lo[sel], Om_hi[sel], A_c[sel], B_c[sel],
-                               beta_c[sel], tuple(x[sel] for x in rho), cache)
+                               beta_c[sel], tuple(x[sel] for x in rho), cache, key)
         (up, delta), cell_of = _over_cells(whole, boxes, pcells, near, run)
         if np.any(delta >= 1):
             i = int(np.argmax(delta))
@@ -1137,7 +1151,7 @@ def mode_loop_bounds(plant, loop_at: Callable, mode: FlexibleMode, *, dt: float,
     rb = rho_beta + (np.abs(beta_c) + rho_beta) * kappa
     rg = rho_gamma + rigid
 
-    def run(box, pc, sel):
+    def run(box, pc, sel, key):
         return _gain(*_cell_region(box, pc, mode, Om_lo[sel], Om_hi[sel]), beta_c[sel],
                      rb[sel], rg[sel])
     (wbar, delta, eta, ubar), _ = _over_cells(whole, boxes, pcells, near, run)
@@ -1152,6 +1166,7 @@ def mode_loop_bounds(plant, loop_at: Callable, mode: FlexibleMode, *, dt: float,
 
 
 __all__ = ["MODE_GRID", "MODE_CELL_HZ", "MODE_NEAR", "MODE_P_RATIO", "MODE_ALIASES",
-           "MODE_ROUNDING", "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition", "region_image_max",
+           "MODE_ROUNDING", "MODE_BLOCK", "LOOP_CHECK_RTOL", "FlexibleMode", "ModeCondition",
+           "region_image_max",
            "region_distance", "cone_image_max", "cone_distance", "mode_condition",
            "ModeLoopBounds", "mode_loop_bounds", "ModeLoop"]
