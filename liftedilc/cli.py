@@ -250,6 +250,11 @@ def _robust_line(path: Path, ok: bool) -> tuple[bool, str]:
         text += (f"; proven over the box ({' x '.join(str(c) for c in box['cells'].values())}"
                  f" cells, {box['vertices']} vertices), limiting member "
                  f"{box['limiting_member']}")
+    mode = rec.get("mode")
+    if mode:
+        # The flexible mode's own verdict, in words (its claim names the band and where).
+        text += f"\n  {path.name}: flexible mode {mode['claim']}"
+        ok = ok and bool(mode["holds"])
     return ok and bool(rec["holds"]), text
 
 

@@ -636,7 +636,9 @@ def frequency_check(model: ScenarioModel):
         return None, ("the frequency check is SISO only (a MIMO scenario certifies the block "
                       "trial map)")
     unc = uncertainty_models(model)
-    if not unc:
+    if not unc and "mode" not in model.scenario.uncertainty:
+        # (A flexible mode alone is checked at the nominal plant here, over its band by
+        # liftedilc.scenario.modeproof.)
         return None, "no [uncertainty] and no measured FRF"
     if model.discrete is None:
         return None, "the frequency check needs a model plant (not an impulse response)"

@@ -18,7 +18,8 @@
     upper, members, FRF values, margins), and
     ``binds``: the ``claim_sha256`` of ``filter.json``. Verification recomputes the check
     (:func:`liftedilc.robust.robust_condition`, the same settings) and compares the
-    verdict and the bound.
+    verdict and the bound; a ``mode`` section (``[uncertainty] mode``, proven over its
+    band) is recomputed too (:func:`liftedilc.scenario.modeproof.mode_problems`).
 
 Each claim carries ``claim_sha256``, the SHA-256 of its canonical JSON without that field
 (an edit shows up; like a certificate's hash it has no key: verification rests on
@@ -187,7 +188,8 @@ def mimo_synthesis_claims(sc, design, record: dict, cert: Certificate) -> dict[s
     return {"certificate.json": cert.to_json() + "\n", "filter.json": filt}
 
 
-def synthesis_claims(sc, design, settings: dict, cert: Certificate) -> dict[str, str]:
+def synthesis_claims(sc, design, settings: dict, cert: Certificate,
+                     mode: dict | None = None) -> dict[str, str]:
     """``filter.json`` and ``robust-check.json`` of a generic synthesis, bound by hashes.
 
     Parameters
@@ -200,6 +202,9 @@ def synthesis_claims(sc, design, settings: dict, cert: Certificate) -> dict[str,
         The synthesis settings used (defaults filled in).
     cert : Certificate
         The certificate of the designed law's trial map on ``sc``.
+    mode : dict, optional
+        The ``[uncertainty] mode`` proof of the design
+        (:func:`liftedilc.scenario.modeproof.mode_summary`), stored as ``mode``.
 
     Returns
     -------
@@ -240,6 +245,7 @@ def synthesis_claims(sc, design, settings: dict, cert: Certificate) -> dict[str,
     box = box_summary(sc, design.check)
     robust = seal(ROBUST_SCHEMA, {
         **design.check.to_dict(), **({} if box is None else {"box": box}),
+        **({} if mode is None else {"mode": mode}),
         "recompute": {"decide": True},
         "binds": {"filter.json": json.loads(filt)["claim_sha256"]}})
     return {"certificate.json": cert_text, "filter.json": filt, "robust-check.json": robust}
@@ -372,27 +378,54 @@ def _check_law_map(filt: dict, cert: Certificate, where: str, sc=None) -> list[t
     return []
 
 
+def law_filters(law: dict) -> tuple:
+    """``(Q, L)`` of a claim's q-filtered ``law`` section, as the robust check takes them.
+
+    Parameters
+    ----------
+    law : dict
+        A ``filter.json`` ``law`` section (type ``q-filtered``, zero-phase Butterworth Q).
+
+    Returns
+    -------
+    (Factor, tuple)
+        The zero-phase ``Q = |F|^2`` and ``L = (taps, lead)``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.claims import law_filters
+    >>> Q, L = law_filters({"q_order": 2, "q_cutoff": 10.0, "dt": 0.01, "taps": [0.5],
+    ...                     "lead": 1})
+    >>> round(float(Q.values(64)[0].real), 9), L[1]
+    (1.0, 1)
+    """
+    from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], dt=law["dt"],
+                                   notches=[tuple(n) for n in law.get("q_notches", ())])
+    return qf, (np.asarray(law["taps"], float), int(law["lead"]))
+
+
 def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
     """Recompute the robust check of the filter's law and compare."""
     from types import SimpleNamespace
 
     from liftedilc.robust import robust_condition
     from liftedilc.scenario.build import _discrete_map, uncertainty_models
-    from liftedilc.synthesis.robust_design import zero_phase_butterworth
 
     law = filt["law"]
     sc = law_scenario(filt, where)
     disc = _discrete_map(sc)
     unc = uncertainty_models(SimpleNamespace(scenario=sc))
-    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], dt=law["dt"],
-                                   notches=[tuple(n) for n in law.get("q_notches", ())])
-    chk = robust_condition(disc, qf, (np.asarray(law["taps"], float), int(law["lead"])), unc,
-                           dt=law["dt"], margins=False,
+    qf, L = law_filters(law)
+    chk = robust_condition(disc, qf, L, unc, dt=law["dt"], margins=False,
                            decide=bool(robust.get("recompute", {}).get("decide", True)))
-    return _compare_check(robust, chk, where)
+    from liftedilc.scenario.modeproof import mode_problems
+
+    return _compare_check(robust, chk, where) + mode_problems(robust, sc, qf, L, where)
 
 
-def scenario_check_claim(sc, check, cert: Certificate) -> str:
+def scenario_check_claim(sc, check, cert: Certificate, mode: dict | None = None) -> str:
     """``robust-check.json`` of ``certify``: the check, the scenario, the certificate's hash.
 
     Parameters
@@ -403,6 +436,9 @@ def scenario_check_claim(sc, check, cert: Certificate) -> str:
         Its frequency check (:func:`liftedilc.scenario.build.frequency_check`).
     cert : Certificate
         The certificate of the scenario's trial map (bound by its hash).
+    mode : dict, optional
+        The ``[uncertainty] mode`` proof of the law
+        (:func:`liftedilc.scenario.modeproof.model_mode_section`), stored as ``mode``.
 
     Returns
     -------
@@ -429,6 +465,7 @@ def scenario_check_claim(sc, check, cert: Certificate) -> str:
     box = box_summary(sc, check)
     return seal(SCENARIO_CHECK_SCHEMA, {
         **check.to_dict(), **({} if box is None else {"box": box}),
+        **({} if mode is None else {"mode": mode}),
         "scenario": scenario_section(sc),
         "binds": {"certificate.json": cert.to_dict()["certificate_sha256"]}})
 
@@ -464,7 +501,8 @@ def _verify_scenario_check(folder: Path, res: FolderVerification) -> None:
     try:
         sc = scenario_from_section(doc["scenario"], "robust-check.json")
         res.problems.extend(_check_law_map({}, cert, "robust-check.json", sc))
-        chk, why = frequency_check(build_model(sc))
+        model = build_model(sc)
+        chk, why = frequency_check(model)
     except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
         res.problems.append(("robust-check.json", "recomputable", f"cannot recompute: {exc}"))
         return
@@ -472,6 +510,11 @@ def _verify_scenario_check(folder: Path, res: FolderVerification) -> None:
         res.problems.append(("robust-check.json", "a frequency check", f"none: {why}"))
         return
     res.problems.extend(_compare_check(doc, chk, "robust-check.json"))
+    from liftedilc.scenario.build import _fir_of
+    from liftedilc.scenario.modeproof import mode_problems
+
+    Q, L = _fir_of(model)
+    res.problems.extend(mode_problems(doc, sc, Q, L, "robust-check.json"))
 
 
 @dataclass
@@ -891,6 +934,6 @@ __all__ = ["FILTER_SCHEMA", "ROBUST_SCHEMA", "SCENARIO_CHECK_SCHEMA", "scenario_
            "read_claim", "read_claim_text", "portable_scenario", "scenario_section",
            "scenario_from_section",
            "scenario_mismatch", "synthesis_claims", "mimo_synthesis_claims", "law_table",
-           "verify_folder", "FolderVerification",
+           "verify_folder", "FolderVerification", "law_filters",
            "DesignFolder", "DesignNotVerified", "load_design", "law_scenario",
            "register_application", "register_checker"]

@@ -29,6 +29,7 @@ from liftedilc.scenario.build import (
     frequency_check,
 )
 from liftedilc.scenario.claims import scenario_check_claim
+from liftedilc.scenario.modeproof import mode_report, model_mode_section
 from liftedilc.scenario.parambox import box_summary
 from liftedilc.scenario.schema import load_generic
 from liftedilc.scenario.tables import add_scenario_table
@@ -114,7 +115,8 @@ def nominal_trials(model: ScenarioModel, trials: int) -> tuple[np.ndarray, np.nd
     return np.asarray(en), np.asarray(un)
 
 
-def _report(model: ScenarioModel, cert: Certificate, check, why: str) -> Report:
+def _report(model: ScenarioModel, cert: Certificate, check, why: str,
+            mode: dict | None = None) -> Report:
     sc = model.scenario
     out_u, in_u = sc.units[1], sc.units[0]
     rep = Report(f"liftedilc certificate report: {sc.name}")
@@ -140,6 +142,8 @@ def _report(model: ScenarioModel, cert: Certificate, check, why: str) -> Report:
                      css_class="verdict-ok" if check.holds else "verdict-bad")
     else:
         rep.text(f"No frequency check: {why}.")
+    if mode is not None:
+        mode_report(rep, mode)
     mimo = model.reference.size > sc.N
     # A MIMO report draws its frequency axis in Hz (the SISO report keeps rad/sample).
     add_certificate_figures(rep, model.T, cert, dt=sc.dt if mimo else None)
@@ -287,19 +291,22 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     progress("certifying the trial map")
     cert = certify_model(model)
     check, why = frequency_check(model)
+    if "mode" in sc.uncertainty:
+        progress("proving the flexible mode over its band ([uncertainty] mode)")
+    mode = model_mode_section(model)
     files = {"certificate.json": cert.to_json() + "\n"}
     delays = delay_certificates(model)
     for d, c in delays.items():
         files[f"certificate-delay-{d}.json"] = c.to_json() + "\n"
     if check is not None:
         # A claim: the check, the scenario that regenerates it, the certificate's hash.
-        files["robust-check.json"] = scenario_check_claim(sc, check, cert)
+        files["robust-check.json"] = scenario_check_claim(sc, check, cert, mode)
     from liftedilc.scenario.noreset import noreset_outputs
 
     noreset_lines, noreset_files = noreset_outputs(model, progress)
     files.update(noreset_files)
     progress(f"writing {out}")
-    rep = _report(model, cert, check, why)
+    rep = _report(model, cert, check, why, mode)
     if warning:
         rep.message(warning, "warning")
     for line in noreset_lines:

@@ -22,6 +22,7 @@ from dataclasses import KW_ONLY, dataclass, field
 from pathlib import Path
 
 from liftedilc.errors import ScenarioError
+from liftedilc.scenario.modespec import mode_spec
 from liftedilc.scenario.noreset_keys import noreset_options
 from liftedilc.scenario.parambox import box_spec
 
@@ -41,7 +42,7 @@ _TABLES = {
             "q_notches", "we",
             "wdu", "wu", "window"},
     "uncertainty": {"delay", "weight", "members", "frf_radius", "sensor_gain", "sensor_cells",
-                    "box", "box_cells"},
+                    "box", "box_cells", "mode"},
     "limits": {"u_max", "du_max"},
     "noise": {"sigma"},
     "reference": {"type", "amplitude", "frequency", "start", "file"},
@@ -441,11 +442,15 @@ def _law(t: dict, source: str) -> dict:
     return law
 
 
-def _uncertainty(t: dict, source: str, plant: SystemSpec | None = None) -> dict:
+def _uncertainty(t: dict, source: str, plant: SystemSpec | None = None,
+                 dt: float | None = None) -> dict:
     out: dict = {}
     box = box_spec(t, plant, source)       # [uncertainty] box, box_cells
     if box is not None:
         out["box"] = box
+    mode = mode_spec(t, plant, dt, source)     # [uncertainty] mode (needs [trial] dt)
+    if mode is not None:
+        out["mode"] = mode
     if "delay" in t:
         out["delay"] = number(t["delay"], "[uncertainty] delay", source, integer=True,
                               allow_zero=True)
@@ -640,7 +645,8 @@ def parse_generic(data: dict, *, source: str = "<dict>", base: str | os.PathLike
         shift=(None if "shift" not in p else number(p["shift"], "[plant] shift", source,
                                                      integer=True, allow_zero=True)),
         units=_units(p, source), loop=loop, law=_law(tables["law"], source),
-        uncertainty=_uncertainty(tables["uncertainty"], source, plant),
+        uncertainty=_uncertainty(tables["uncertainty"], source, plant,
+                                 number(tr["dt"], "[trial] dt", source)),
         u_max=(None if "u_max" not in tables["limits"]
                else number(tables["limits"]["u_max"], "[limits] u_max", source)),
         du_max=(None if "du_max" not in tables["limits"]

@@ -52,6 +52,7 @@ from liftedilc.scenario.build import (
 )
 from liftedilc.scenario.claims import mimo_synthesis_claims, synthesis_claims
 from liftedilc.scenario.mimo import discrete_map, is_mimo, mimo_reference
+from liftedilc.scenario.modeproof import mode_report
 from liftedilc.scenario.schema import GenericScenario, load_generic
 from liftedilc.scenario.tables import add_scenario_table
 
@@ -157,6 +158,31 @@ def _design(sc: GenericScenario, progress):
     except (LiftedILCError, ValueError, ArithmeticError) as exc:
         raise ScenarioError(f"{sc.source}: synthesis: {' '.join(str(exc).split())}") from exc
     return disc, settings, design
+
+
+def _mode_proof(sc: GenericScenario, design, progress) -> dict | None:
+    """The ``[uncertainty] mode`` proof of the shipped design (``None`` without a mode).
+
+    The synthesis itself does not see the band (it designs over the other
+    ``[uncertainty]`` entries); the shipped ``Q`` and ``L`` are proven over every mode of
+    it afterwards, and a design that is not proven is refused (exit 3, the limiting mode
+    cell and frequency named).
+    """
+    from liftedilc.scenario.claims import law_filters, law_section
+    from liftedilc.scenario.modeproof import mode_proof, mode_summary
+
+    if "mode" not in sc.uncertainty:
+        return None
+    progress("proving the design over the flexible mode's band ([uncertainty] mode)")
+    Q, L = law_filters(law_section(design, sc.N))
+    mode = mode_summary(sc, mode_proof(sc, Q, L))
+    if not mode["holds"]:
+        raise DesignCheckError(f"{sc.source}: the shipped design (Q cutoff "
+                               f"{design.q_cutoff_hz:g} Hz, {design.taps.size} taps) is "
+                               f"{mode['claim']}; no design meets the stated set (lower "
+                               "[synthesis] q_cutoffs_hz below the band, or state the mode's "
+                               "samples as [uncertainty] members for the synthesis to see)")
+    return mode
 
 
 def _model(sc: GenericScenario, disc, design) -> ScenarioModel:
@@ -276,17 +302,20 @@ def synthesize_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     if sc.plant is not None and is_mimo(system(sc.plant)):
         return synthesize_mimo_file(sc, out, force=force, progress=progress)
     disc, settings, design = _design(sc, progress)
+    mode = _mode_proof(sc, design, progress)
     progress(f"certifying the designed law's trial map (N = {sc.N})")
     model = _model(sc, disc, design)
     cert = certify_model(model)
     # Each file a claim, bound to the others by hashes (liftedilc verify DIR).
-    files = synthesis_claims(sc, design, settings, cert)
+    files = synthesis_claims(sc, design, settings, cert, mode)
     from liftedilc.scenario.noreset import noreset_outputs
 
     noreset_lines, noreset_files = noreset_outputs(model, progress)   # [trial] reset = false
     files.update(noreset_files)
     progress(f"writing {out}")
     rep = _report(model, design, settings, cert)
+    if mode is not None:
+        mode_report(rep, mode)
     for line in noreset_lines:
         rep.text(line)
     return rep.write(out, force=force, extra_files=files)
