@@ -584,6 +584,14 @@ def uncertainty_models(model: ScenarioModel) -> list:
                                        else system(sc.loop)))
         except (LiftedILCError, ValueError, ArithmeticError) as exc:
             raise _wrap(sc, "[uncertainty] box", exc) from exc
+    if "mode" in u:
+        from liftedilc.scenario.modeproof import mode_members
+
+        # Sampled modes, exact members (the band itself: the mode proof, modeproof.py).
+        try:
+            out.append(mode_members(sc, *mode_systems(sc)))
+        except (LiftedILCError, ValueError, ArithmeticError) as exc:
+            raise _wrap(sc, f"[uncertainty] mode ({u['mode'].describe()})", exc) from exc
     if "members" in u:
         out.append(ParametricSet([system(m) for m in u["members"]], dt=sc.dt))
     if "sensor_gain" in u:
@@ -596,6 +604,83 @@ def uncertainty_models(model: ScenarioModel) -> list:
         om, resp, rad = read_frf(sc.frf, dt=sc.dt, unit=unit, radius=u.get("frf_radius"))
         out.append(FRFData(om, resp, rad, name=f"measured FRF {sc.frf.name}"))
     return out
+
+
+def mode_systems(sc: GenericScenario) -> tuple:
+    """``(plant, controller)`` of a scenario with ``[uncertainty] mode``.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (a continuous SISO model plant).
+
+    Returns
+    -------
+    plant : control.StateSpace
+        The rigid continuous plant.
+    controller : control system or None
+        The ``[loop]`` controller (continuous, Tustin at ``[trial] dt``), or ``None``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import mode_systems
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, 1.0]},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 50, "dt": 0.01}})
+    >>> plant, ctrl = mode_systems(sc)
+    >>> plant.nstates, ctrl is None
+    (1, True)
+    """
+    return ct.ss(system(sc.plant)), None if sc.loop is None else system(sc.loop)
+
+
+def mode_section(model: ScenarioModel) -> dict | None:
+    """The ``[uncertainty] mode`` proof of a built scenario's own law (``certify``).
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario.
+
+    Returns
+    -------
+    dict or None
+        :func:`~liftedilc.scenario.modeproof.mode_summary` of
+        :func:`~liftedilc.scenario.modeproof.mode_proof` on the law's ``Q`` and ``L`` (the
+        ``mode`` section of ``robust-check.json``); ``None`` without a mode.
+
+    Raises
+    ------
+    ScenarioError
+        When the law is not an FIR filter (the condition is not defined), when some mode
+        of the set may make the loop unstable, or the plant or controller do not fit the
+        proof (:func:`~liftedilc.scenario.modeproof.mode_proof`).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model, mode_section
+    >>> sc = parse_generic({"plant": {"num": [314.0], "den": [1.0, 314.0]},
+    ...                     "loop": {"num": [5.0], "den": [1.0]},
+    ...                     "uncertainty": {"mode": {"band_hz": [400.0, 500.0],
+    ...                                              "zeta_min": 0.05, "grid": 16384,
+    ...                                              "participation": [0.0, 0.1]}},
+    ...                     "law": {"type": "q-filtered", "taps": [0.3], "lead": 1,
+    ...                             "q_cutoff": 1000.0, "q_order": 2, "zero_phase": True},
+    ...                     "trial": {"N": 50, "dt": 1e-4}})
+    >>> mode_section(build_model(sc))["claim"][:26]
+    'proven over every mode of '
+    """
+    from liftedilc.scenario.modeproof import mode_proof, mode_summary
+
+    sc = model.scenario
+    if "mode" not in sc.uncertainty:
+        return None
+    Q, L = _fir_of(model)
+    if Q is None:
+        raise ScenarioError(f"{sc.source}: [uncertainty] mode: {L}; the mode proof needs an "
+                            "FIR law (p, pd, fir or q-filtered)")
+    return mode_summary(sc, mode_proof(sc, Q, L, *mode_systems(sc)))
 
 
 def frequency_check(model: ScenarioModel):
@@ -636,9 +721,7 @@ def frequency_check(model: ScenarioModel):
         return None, ("the frequency check is SISO only (a MIMO scenario certifies the block "
                       "trial map)")
     unc = uncertainty_models(model)
-    if not unc and "mode" not in model.scenario.uncertainty:
-        # (A flexible mode alone is checked at the nominal plant here, over its band by
-        # liftedilc.scenario.modeproof.)
+    if not unc:
         return None, "no [uncertainty] and no measured FRF"
     if model.discrete is None:
         return None, "the frequency check needs a model plant (not an impulse response)"
@@ -653,4 +736,5 @@ def frequency_check(model: ScenarioModel):
 
 __all__ = ["system", "ScenarioModel", "build_model", "certify_model", "delay_certificates",
            "reference",
-           "q_system", "uncertainty_models", "frequency_check"]
+           "q_system", "uncertainty_models", "frequency_check", "mode_systems",
+           "mode_section"]

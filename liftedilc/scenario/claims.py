@@ -396,7 +396,7 @@ def law_filters(law: dict) -> tuple:
     >>> from liftedilc.scenario.claims import law_filters
     >>> Q, L = law_filters({"q_order": 2, "q_cutoff": 10.0, "dt": 0.01, "taps": [0.5],
     ...                     "lead": 1})
-    >>> round(float(Q.values(64)[0].real), 9), L[1]
+    >>> round(float(Q.values(1024)[0].real), 9), L[1]
     (1.0, 1)
     """
     from liftedilc.synthesis.robust_design import zero_phase_butterworth
@@ -420,9 +420,12 @@ def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
     qf, L = law_filters(law)
     chk = robust_condition(disc, qf, L, unc, dt=law["dt"], margins=False,
                            decide=bool(robust.get("recompute", {}).get("decide", True)))
+    from liftedilc.scenario.build import mode_systems
     from liftedilc.scenario.modeproof import mode_problems
 
-    return _compare_check(robust, chk, where) + mode_problems(robust, sc, qf, L, where)
+    systems = mode_systems(sc) if "mode" in sc.uncertainty else None
+    return _compare_check(robust, chk, where) + mode_problems(robust, sc, qf, L, systems,
+                                                              where)
 
 
 def scenario_check_claim(sc, check, cert: Certificate, mode: dict | None = None) -> str:
@@ -510,11 +513,12 @@ def _verify_scenario_check(folder: Path, res: FolderVerification) -> None:
         res.problems.append(("robust-check.json", "a frequency check", f"none: {why}"))
         return
     res.problems.extend(_compare_check(doc, chk, "robust-check.json"))
-    from liftedilc.scenario.build import _fir_of
+    from liftedilc.scenario.build import _fir_of, mode_systems
     from liftedilc.scenario.modeproof import mode_problems
 
     Q, L = _fir_of(model)
-    res.problems.extend(mode_problems(doc, sc, Q, L, "robust-check.json"))
+    systems = mode_systems(sc) if "mode" in sc.uncertainty else None
+    res.problems.extend(mode_problems(doc, sc, Q, L, systems, "robust-check.json"))
 
 
 @dataclass

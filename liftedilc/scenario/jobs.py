@@ -27,9 +27,10 @@ from liftedilc.scenario.build import (
     certify_model,
     delay_certificates,
     frequency_check,
+    mode_section,
 )
 from liftedilc.scenario.claims import scenario_check_claim
-from liftedilc.scenario.modeproof import mode_report, model_mode_section
+from liftedilc.scenario.modeproof import mode_report
 from liftedilc.scenario.parambox import box_summary
 from liftedilc.scenario.schema import load_generic
 from liftedilc.scenario.tables import add_scenario_table
@@ -293,7 +294,7 @@ def certify_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     check, why = frequency_check(model)
     if "mode" in sc.uncertainty:
         progress("proving the flexible mode over its band ([uncertainty] mode)")
-    mode = model_mode_section(model)
+    mode = mode_section(model)
     files = {"certificate.json": cert.to_json() + "\n"}
     delays = delay_certificates(model)
     for d, c in delays.items():

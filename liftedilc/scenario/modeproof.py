@@ -34,6 +34,10 @@ from liftedilc.flexible_mode import ModeCondition, mode_condition
 #: deterministic: only another BLAS's rounding differs).
 MODE_RTOL = 1e-6
 
+#: Natural frequencies of the sampled modes across the band (:func:`mode_members`: exact
+#: members the synthesis designs against; the proof covers the band between them).
+MODE_SAMPLES = 5
+
 #: ``[uncertainty]`` entries a mode is *not* proven together with (checked on their own).
 NOT_JOINT = ("box", "members", "weight", "sensor_gain")
 
@@ -55,18 +59,20 @@ def _unit_circle_poles(ctrl) -> bool:
     return bool(np.any(np.abs(np.abs(poles) - 1.0) <= 1e-9))
 
 
-def mode_loop_at(sc):
-    """``(plant, loop_at)`` for :func:`~liftedilc.flexible_mode.mode_condition`.
+def mode_loop_at(sc, plant, ctrl):
+    """``loop_at`` for :func:`~liftedilc.flexible_mode.mode_condition`.
 
     Parameters
     ----------
     sc : GenericScenario
         A scenario with ``[uncertainty] mode`` (continuous SISO plant).
+    plant : control.StateSpace
+        Its rigid continuous plant (:func:`liftedilc.scenario.build.mode_systems`).
+    ctrl : control system or None
+        Its ``[loop]`` controller (continuous: Tustin at ``[trial] dt``), or ``None``.
 
     Returns
     -------
-    plant : control.StateSpace
-        The rigid continuous plant.
     loop_at : callable
         ``loop_at(None)``: the rigid loop ``(T_0, V_0)``; ``loop_at((f_n, zeta, p))``: the
         exact loop with that mode. Without a ``[loop]``, ``T = P_d`` and ``V = 1``.
@@ -79,6 +85,7 @@ def mode_loop_at(sc):
 
     Examples
     --------
+    >>> import control as ct
     >>> from liftedilc.scenario.schema import parse_generic
     >>> from liftedilc.scenario.modeproof import mode_loop_at
     >>> sc = parse_generic({"plant": {"num": [314.0], "den": [1.0, 314.0]},
@@ -87,16 +94,13 @@ def mode_loop_at(sc):
     ...                                              "zeta_min": 0.05,
     ...                                              "participation": [0.0, 0.1]}},
     ...                     "law": {"type": "p", "kp": 0.3}, "trial": {"N": 50, "dt": 1e-4}})
-    >>> plant, loop_at = mode_loop_at(sc)
+    >>> loop_at = mode_loop_at(sc, ct.ss(ct.tf([314.0], [1.0, 314.0])), ct.tf(5.0, 1.0))
     >>> T0, V0 = loop_at(None)
     >>> round(float(T0.dcgain()), 6)          # 5 P(0) / (1 + 5 P(0)), P(0) = 1
     0.833333
     """
     from liftedilc.loops import inner_loop
-    from liftedilc.scenario.build import system
 
-    plant = ct.ss(system(sc.plant))
-    ctrl = None if sc.loop is None else system(sc.loop)
     if ctrl is not None and _unit_circle_poles(ctrl):
         raise ScenarioError(f"{sc.source}: [uncertainty] mode: the [loop] controller has a "
                             "pole on the unit circle (an integrator, a PI): the mode proof's "
@@ -114,12 +118,15 @@ def mode_loop_at(sc):
                                         f" is unstable (pole at |z| = {rho:.6g}) and there "
                                         "is no [loop]")
             return pd, one
-        s = inner_loop(p, ctrl, dt=sc.dt).system
+        try:
+            s = inner_loop(p, ctrl, dt=sc.dt).system
+        except UnstableLoopError as exc:
+            raise UnstableLoopError(f"the loop with the mode {m}: {exc}") from exc
         return s[0, 0], s[1, 0]
-    return plant, loop_at
+    return loop_at
 
 
-def mode_proof(sc, Q, L) -> ModeCondition | None:
+def mode_proof(sc, Q, L, plant, ctrl) -> ModeCondition | None:
     """The ``[uncertainty] mode`` proof of the law ``(Q, L)`` (``None`` without a mode).
 
     Parameters
@@ -129,6 +136,9 @@ def mode_proof(sc, Q, L) -> ModeCondition | None:
     Q, L :
         The law's Q (a number, FIR, stable system or factor; for a zero-phase Q the
         squared filter) and FIR ``L = (taps, lead)``, as the robust check takes them.
+    plant, ctrl :
+        The rigid continuous plant and the ``[loop]`` controller (or ``None``), as
+        :func:`liftedilc.scenario.build.mode_systems` gives them.
 
     Returns
     -------
@@ -148,6 +158,7 @@ def mode_proof(sc, Q, L) -> ModeCondition | None:
     --------
     A first-order plant in a proportional loop, P-type ``L = 0.3`` (lead 1), ``Q = 0.9``:
 
+    >>> import control as ct
     >>> from liftedilc.scenario.schema import parse_generic
     >>> from liftedilc.scenario.modeproof import mode_proof
     >>> sc = parse_generic({"plant": {"num": [314.0], "den": [1.0, 314.0]},
@@ -156,7 +167,8 @@ def mode_proof(sc, Q, L) -> ModeCondition | None:
     ...                                              "zeta_min": 0.05, "grid": 16384,
     ...                                              "participation": [0.0, 0.1]}},
     ...                     "law": {"type": "p", "kp": 0.3}, "trial": {"N": 50, "dt": 1e-4}})
-    >>> res = mode_proof(sc, 0.9, ([0.3], 1))
+    >>> plant, ctrl = ct.ss(ct.tf([314.0], [1.0, 314.0])), ct.tf(5.0, 1.0)
+    >>> res = mode_proof(sc, 0.9, ([0.3], 1), plant, ctrl)
     >>> res.holds, res.stability_margin > 0
     (True, True)
     """
@@ -164,7 +176,7 @@ def mode_proof(sc, Q, L) -> ModeCondition | None:
     if spec is None:
         return None
     where = f"{sc.source}: [uncertainty] mode ({spec.describe()})"
-    plant, loop_at = mode_loop_at(sc)
+    loop_at = mode_loop_at(sc, plant, ctrl)
     try:
         return mode_condition(plant, loop_at, Q, L, spec.mode, dt=sc.dt,
                               ilc_delay=sc.uncertainty.get("delay", 0), grid=spec.grid,
@@ -236,7 +248,7 @@ def mode_summary(sc, res: ModeCondition | None) -> dict | None:
             "claim": claim}
 
 
-def mode_problems(stored: dict, sc, Q, L, where: str) -> list[tuple]:
+def mode_problems(stored: dict, sc, Q, L, systems, where: str) -> list[tuple]:
     """Recompute the mode proof of a claim file and compare (``liftedilc verify DIR``).
 
     Parameters
@@ -247,6 +259,9 @@ def mode_problems(stored: dict, sc, Q, L, where: str) -> list[tuple]:
         The scenario the claim embeds (with the law's ``[law]``).
     Q, L :
         The law, as :func:`mode_proof` takes it.
+    systems : tuple
+        ``(plant, ctrl)`` of :func:`liftedilc.scenario.build.mode_systems` (read only
+        when the scenario states a mode).
     where : str
         The file, for messages.
 
@@ -264,7 +279,7 @@ def mode_problems(stored: dict, sc, Q, L, where: str) -> list[tuple]:
     >>> from liftedilc.scenario.modeproof import mode_problems
     >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, 1.0]},
     ...                     "law": {"type": "p", "kp": 0.3}, "trial": {"N": 50, "dt": 1e-3}})
-    >>> mode_problems({"mode": {"upper": 0.9}}, sc, 1.0, ([0.3], 1), "robust-check.json")
+    >>> mode_problems({"mode": {"upper": 0.9}}, sc, 1.0, ([0.3], 1), None, "robust-check.json")
     [('robust-check.json: mode', 'a mode proof', 'the scenario states no [uncertainty] mode')]
     """
     have = stored.get("mode")
@@ -275,7 +290,7 @@ def mode_problems(stored: dict, sc, Q, L, where: str) -> list[tuple]:
         return [(f"{where}: mode", "missing", "the scenario states [uncertainty] mode: its "
                  "proof must be in the claim")]
     try:
-        mine = mode_summary(sc, mode_proof(sc, Q, L))
+        mine = mode_summary(sc, mode_proof(sc, Q, L, *systems))
     except ScenarioError as exc:
         return [(f"{where}: mode", "recomputable", f"cannot recompute: {exc}")]
     out = []
@@ -287,61 +302,6 @@ def mode_problems(stored: dict, sc, Q, L, where: str) -> list[tuple]:
         if not (isinstance(a, (int, float)) and abs(a - b) <= MODE_RTOL * max(abs(a), abs(b))):
             out.append((f"{where}: mode {key}", a, b))
     return out
-
-
-__all__ = ["MODE_RTOL", "NOT_JOINT", "mode_loop_at", "mode_proof", "mode_summary",
-           "mode_problems"]
-
-
-def model_mode_section(model) -> dict | None:
-    """The ``mode`` section for a built scenario's own law (``certify``).
-
-    Parameters
-    ----------
-    model : ScenarioModel
-        The built scenario (:func:`liftedilc.scenario.build.build_model`).
-
-    Returns
-    -------
-    dict or None
-        :func:`mode_summary` of :func:`mode_proof` on the law's ``Q`` and ``L``; ``None``
-        without ``[uncertainty] mode``.
-
-    Raises
-    ------
-    ScenarioError
-        When the law is not an FIR filter (the condition is not defined), and as
-        :func:`mode_proof`.
-
-    Examples
-    --------
-    >>> from liftedilc.scenario.schema import parse_generic
-    >>> from liftedilc.scenario.build import build_model
-    >>> from liftedilc.scenario.modeproof import model_mode_section
-    >>> sc = parse_generic({"plant": {"num": [314.0], "den": [1.0, 314.0]},
-    ...                     "loop": {"num": [5.0], "den": [1.0]},
-    ...                     "uncertainty": {"mode": {"band_hz": [400.0, 500.0],
-    ...                                              "zeta_min": 0.05, "grid": 16384,
-    ...                                              "participation": [0.0, 0.1]}},
-    ...                     "law": {"type": "q-filtered", "taps": [0.3], "lead": 1,
-    ...                             "q_cutoff": 1000.0, "q_order": 2, "zero_phase": True},
-    ...                     "trial": {"N": 50, "dt": 1e-4}})
-    >>> model_mode_section(build_model(sc))["claim"][:26]
-    'proven over every mode of '
-    """
-    from liftedilc.scenario.build import _fir_of
-
-    sc = model.scenario
-    if "mode" not in sc.uncertainty:
-        return None
-    Q, L = _fir_of(model)
-    if Q is None:
-        raise ScenarioError(f"{sc.source}: [uncertainty] mode: {L}; the mode proof needs an "
-                            "FIR law (p, pd, fir or q-filtered)")
-    return mode_summary(sc, mode_proof(sc, Q, L))
-
-
-__all__ += ["model_mode_section"]
 
 
 def mode_report(rep, mode: dict) -> None:
@@ -366,4 +326,60 @@ def mode_report(rep, mode: dict) -> None:
              css_class="verdict-ok" if mode["holds"] else "verdict-bad")
 
 
-__all__ += ["mode_report"]
+def mode_members(sc, plant, ctrl):
+    """Sampled modes of the set as exactly checked members (what the synthesis sees).
+
+    :data:`MODE_SAMPLES` natural frequencies across the band, at ``zeta_min`` and each
+    non-zero end of the participation interval: a
+    :class:`~liftedilc.uncertainty.ParametricSet` of their exact loops. They let the
+    synthesis place ``Q`` and ``L`` for the mode and add exact members to the robust
+    check; **between** them nothing is claimed by the set itself: the band is proven by
+    :func:`mode_proof`.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        A scenario with ``[uncertainty] mode``.
+    plant, ctrl :
+        As :func:`mode_proof`.
+
+    Returns
+    -------
+    ParametricSet
+        The sampled loops, labelled ``mode f_n = ... Hz, zeta = ..., p = ...``.
+
+    Raises
+    ------
+    UnstableLoopError
+        When a sampled mode makes the loop unstable (that mode named).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.modeproof import mode_members
+    >>> sc = parse_generic({"plant": {"num": [314.0], "den": [1.0, 314.0]},
+    ...                     "uncertainty": {"mode": {"band_hz": [400.0, 500.0],
+    ...                                              "zeta_min": 0.05,
+    ...                                              "participation": [0.0, 0.1]}},
+    ...                     "law": {"type": "p", "kp": 0.3}, "trial": {"N": 50, "dt": 1e-4}})
+    >>> ps = mode_members(sc, ct.ss(ct.tf([314.0], [1.0, 314.0])), None)
+    >>> len(ps.plants), ps.labels[0]
+    (5, 'mode f_n = 400 Hz, zeta = 0.05, p = 0.1')
+    """
+    from liftedilc.uncertainty import ParametricSet
+
+    spec = sc.uncertainty["mode"]
+    m = spec.mode
+    loop_at = mode_loop_at(sc, plant, ctrl)
+    modes = [(float(f), m.zeta_min, p) for f in np.linspace(*m.band_hz, MODE_SAMPLES)
+             for p in sorted(set(m.participation)) if p != 0]
+    return ParametricSet([loop_at(x)[0] for x in modes], dt=sc.dt,
+                         labels=[f"mode f_n = {f:.6g} Hz, zeta = {z:g}, p = {p:g}"
+                                 for f, z, p in modes],
+                         name=f"flexible mode samples ({spec.describe()}; the band is proven "
+                              "by the mode proof, not by these samples)")
+
+
+__all__ = ["MODE_RTOL", "MODE_SAMPLES", "NOT_JOINT", "mode_loop_at", "mode_proof",
+           "mode_summary", "mode_problems", "mode_report", "mode_members"]

@@ -163,11 +163,12 @@ def _design(sc: GenericScenario, progress):
 def _mode_proof(sc: GenericScenario, design, progress) -> dict | None:
     """The ``[uncertainty] mode`` proof of the shipped design (``None`` without a mode).
 
-    The synthesis itself does not see the band (it designs over the other
-    ``[uncertainty]`` entries); the shipped ``Q`` and ``L`` are proven over every mode of
-    it afterwards, and a design that is not proven is refused (exit 3, the limiting mode
-    cell and frequency named).
+    The synthesis sees the band through sampled modes (exact members,
+    :func:`~liftedilc.scenario.modeproof.mode_members`); the shipped ``Q`` and ``L`` are
+    then proven over every mode of it, and a design that is not proven is refused (exit
+    3, the limiting mode cell and frequency named).
     """
+    from liftedilc.scenario.build import mode_systems
     from liftedilc.scenario.claims import law_filters, law_section
     from liftedilc.scenario.modeproof import mode_proof, mode_summary
 
@@ -175,13 +176,13 @@ def _mode_proof(sc: GenericScenario, design, progress) -> dict | None:
         return None
     progress("proving the design over the flexible mode's band ([uncertainty] mode)")
     Q, L = law_filters(law_section(design, sc.N))
-    mode = mode_summary(sc, mode_proof(sc, Q, L))
+    mode = mode_summary(sc, mode_proof(sc, Q, L, *mode_systems(sc)))
     if not mode["holds"]:
         raise DesignCheckError(f"{sc.source}: the shipped design (Q cutoff "
                                f"{design.q_cutoff_hz:g} Hz, {design.taps.size} taps) is "
-                               f"{mode['claim']}; no design meets the stated set (lower "
-                               "[synthesis] q_cutoffs_hz below the band, or state the mode's "
-                               "samples as [uncertainty] members for the synthesis to see)")
+                               f"{mode['claim']}; no design meets the stated set (the "
+                               "synthesis saw sampled modes only; try lower [synthesis] "
+                               "q_cutoffs_hz or a smaller max_gain)")
     return mode
 
 
