@@ -104,7 +104,7 @@ def _pair(value, where: str, source: str) -> tuple[float, float]:
     return lo, hi
 
 
-def mode_spec(t: dict, plant, dt: float, source: str) -> ModeSpec | None:
+def mode_spec(t: dict, plant, source: str, *, dt: float) -> ModeSpec | None:
     """Check ``[uncertainty] mode`` against the ``[plant]`` model and the sample time.
 
     Parameters
@@ -113,10 +113,11 @@ def mode_spec(t: dict, plant, dt: float, source: str) -> ModeSpec | None:
         The ``[uncertainty]`` table as read.
     plant : SystemSpec or None
         The checked ``[plant]`` model.
-    dt : float
-        The trial's sample time [s] (the band must lie below a quarter of ``1/dt``).
     source : str
         The file name, for messages.
+    dt : float
+        The trial's sample time [s] (the band must lie below a quarter of ``1/dt``);
+        keyword-only.
 
     Returns
     -------
@@ -138,10 +139,10 @@ def mode_spec(t: dict, plant, dt: float, source: str) -> ModeSpec | None:
     >>> plant = SystemSpec("tf", {"num": [314.0], "den": [1.0, 314.0]})
     >>> t = {"mode": {"band_hz": [400.0, 500.0], "zeta_min": 0.05,
     ...               "participation": [-0.1, 0.0]}}
-    >>> mode_spec(t, plant, 1e-4, "f.toml").describe()
+    >>> mode_spec(t, plant, "f.toml", dt=1e-4).describe()
     'f_n in [400, 500] Hz, zeta >= 0.05, participation in [-0.1, 0] (non-collocated)'
     >>> t["mode"]["participation"] = [-0.1, 0.1]
-    >>> mode_spec(t, plant, 1e-4, "f.toml")
+    >>> mode_spec(t, plant, "f.toml", dt=1e-4)
     Traceback (most recent call last):
     ...
     liftedilc.errors.ScenarioError: f.toml: [uncertainty] mode participation = [-0.1, 0.1]: \

@@ -448,7 +448,7 @@ def _uncertainty(t: dict, source: str, plant: SystemSpec | None = None,
     box = box_spec(t, plant, source)       # [uncertainty] box, box_cells
     if box is not None:
         out["box"] = box
-    mode = mode_spec(t, plant, dt, source)     # [uncertainty] mode (needs [trial] dt)
+    mode = mode_spec(t, plant, source, dt=dt)     # [uncertainty] mode (needs [trial] dt)
     if mode is not None:
         out["mode"] = mode
     if "delay" in t:
