@@ -55,9 +55,11 @@ def _response(tf) -> np.ndarray:
     return np.polyval(np.ravel(num[0][0]), _Z) / np.polyval(np.ravel(den[0][0]), _Z)
 
 
-def _condition(modes, q_cutoff=1000.0, taps=0.3, lead=1, shift=1) -> tuple[float, tuple]:
-    """``max |Q| |1 - z^(shift + lead) taps T_theta|`` over ``modes`` and the grid."""
-    K = _response(ct.c2d(ct.tf([KD, KP], [TAU, 1.0]), DT, "tustin"))
+def _condition(modes, q_cutoff=1000.0, taps=0.3, lead=1, shift=1, loop=True
+               ) -> tuple[float, tuple]:
+    """``max |Q| |1 - z^(shift + lead) taps T_theta|`` over ``modes`` and the grid
+    (``loop=False``: ``T_theta`` the sampled plant itself)."""
+    K = _response(ct.c2d(ct.tf([KD, KP], [TAU, 1.0]), DT, "tustin")) if loop else None
     b, a = sig.butter(2, q_cutoff / (0.5 / DT))
     Qm = np.abs(np.polyval(b, _Z) / np.polyval(a, _Z)) ** 2
     P = ct.tf([W0], [1.0, W0])
@@ -68,7 +70,7 @@ def _condition(modes, q_cutoff=1000.0, taps=0.3, lead=1, shift=1) -> tuple[float
             wn = 2 * math.pi * m[0]
             Pm = P * ct.tf([1, 2 * m[1] * wn, (1 + m[2]) * wn**2], [1, 2 * m[1] * wn, wn**2])
         Pd = _response(ct.tf(ct.c2d(ct.ss(Pm), DT, "zoh")))
-        T = Pd * K / (1 + Pd * K)
+        T = Pd if K is None else Pd * K / (1 + Pd * K)
         v = float(np.max(Qm * np.abs(1 - _Z ** (shift + lead) * taps * T)))
         if v > best[0]:
             best = (v, m)
@@ -114,6 +116,17 @@ def test_a_bound_above_one_is_near_a_mode_that_really_fails():
     swept, _ = _condition(modes)
     assert not res["holds"] and res["claim"].startswith("NOT proven")
     assert 1.0 < swept <= res["upper"] <= swept * 1.01
+
+
+def test_without_a_loop_the_bound_covers_the_sampled_moded_plants():
+    # No [loop]: the ILC acts on the sampled plant (V = 1 in the proof).
+    raw = _raw(band_hz=[400.0, 410.0], grid=2**15)
+    del raw["loop"]
+    raw["law"]["taps"] = [0.5]
+    res = mode_section(build_model(parse_generic(raw, source="mode.toml")))
+    modes = [(f, z, 0.1) for f in np.arange(400.0, 410.01, 0.2) for z in (0.05, 0.1)]
+    swept, _ = _condition(modes, taps=0.5, loop=False)
+    assert swept <= res["upper"] <= swept * 1.01, (swept, res["upper"])
 
 
 # ---------------------------------------------------------------------------------------

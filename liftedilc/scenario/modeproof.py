@@ -48,6 +48,10 @@ def _mode_factor(m) -> ct.TransferFunction:
     return ct.tf([1.0, 2 * m[1] * wn, (1 + m[2]) * wn**2], [1.0, 2 * m[1] * wn, wn**2])
 
 
+def _named(m) -> str:
+    return f"f_n = {m[0]:.6g} Hz, zeta = {m[1]:g}, p = {m[2]:g}"
+
+
 def _unit_circle_poles(ctrl) -> bool:
     """A continuous controller (Tustin) with a pole on the imaginary axis, or a discrete
     one with a pole on the unit circle (the proof needs the controller's off it)."""
@@ -114,14 +118,14 @@ def mode_loop_at(sc, plant, ctrl):
             pd = ct.c2d(p, sc.dt, "zoh")
             rho = float(np.max(np.abs(np.linalg.eigvals(pd.A)))) if pd.nstates else 0.0
             if not rho < 1.0:
-                raise UnstableLoopError(f"the plant{'' if m is None else f' with the mode {m}'}"
-                                        f" is unstable (pole at |z| = {rho:.6g}) and there "
-                                        "is no [loop]")
+                what = "the plant" if m is None else f"the plant with the mode {_named(m)}"
+                raise UnstableLoopError(f"{what} is unstable (pole at |z| = {rho:.6g}) and "
+                                        "there is no [loop]")
             return pd, one
         try:
             s = inner_loop(p, ctrl, dt=sc.dt).system
         except UnstableLoopError as exc:
-            raise UnstableLoopError(f"the loop with the mode {m}: {exc}") from exc
+            raise UnstableLoopError(f"the loop with the mode {_named(m)}: {exc}") from exc
         return s[0, 0], s[1, 0]
     return loop_at
 
@@ -375,8 +379,7 @@ def mode_members(sc, plant, ctrl):
     modes = [(float(f), m.zeta_min, p) for f in np.linspace(*m.band_hz, MODE_SAMPLES)
              for p in sorted(set(m.participation)) if p != 0]
     return ParametricSet([loop_at(x)[0] for x in modes], dt=sc.dt,
-                         labels=[f"mode f_n = {f:.6g} Hz, zeta = {z:g}, p = {p:g}"
-                                 for f, z, p in modes],
+                         labels=["mode " + _named(x) for x in modes],
                          name=f"flexible mode samples ({spec.describe()}; the band is proven "
                               "by the mode proof, not by these samples)")
 
