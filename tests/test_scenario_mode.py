@@ -281,3 +281,40 @@ def test_synthesize_ships_a_design_proven_over_the_band_and_verify_passes(tmp_pa
     doc = json.loads((out / "robust-check.json").read_text())
     assert doc["mode"]["holds"] and doc["mode"]["upper"] < 1
     assert main(["verify", str(out)]) == 0
+
+
+@pytest.mark.slow
+def test_synthesize_refuses_with_exit_3_when_no_candidate_is_proven(tmp_path, capsys):
+    # zeta >= 0.015: the sampled modes pass, the band does not (1.0095 at 1 kHz, 1.00701 at
+    # 600 Hz, 1.00932 at 300 Hz measured): refused, the limiting cell named, nothing written.
+    out = tmp_path / "design"
+    assert main(["synthesize", str(_write(tmp_path, zeta_min=0.015)), "--out", str(out)]) == 3
+    err = capsys.readouterr().err
+    assert "no design" in err and "NOT proven over the modes of f_n in [400, 500] Hz" in err
+    assert "limiting mode cell f_n in [400, 402] Hz" in err and "1000 Hz" in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.slow
+def test_synthesize_falls_back_to_a_lower_cutoff_the_proof_covers(tmp_path, monkeypatch,
+                                                                   capsys):
+    # The control flow: the chosen (1 kHz) design declared not proven, the 600 Hz candidate
+    # synthesized again and proven for real, shipped with a note; verify recomputes it.
+    import liftedilc.scenario.synthesize as syn
+
+    real = syn._mode_proof
+
+    def fake(sc, design, progress):
+        res = real(sc, design, progress)
+        if design.q_cutoff_hz == 1000.0:
+            return {**res, "holds": False, "upper": 1.5, "claim": "NOT proven (test)"}
+        return res
+    monkeypatch.setattr(syn, "_mode_proof", fake)
+    out = tmp_path / "design"
+    assert main(["synthesize", str(_write(tmp_path)), "--out", str(out)]) == 0
+    filt = json.loads((out / "filter.json").read_text())
+    assert filt["Q"]["cutoff_hz"] == 600.0 and filt["settings"]["q_cutoffs_hz"] == [600.0]
+    assert any("the 1000 Hz design was not proven" in n for n in filt["notes"])
+    monkeypatch.undo()
+    capsys.readouterr()
+    assert main(["verify", str(out)]) == 0

@@ -160,30 +160,59 @@ def _design(sc: GenericScenario, progress):
     return disc, settings, design
 
 
-def _mode_proof(sc: GenericScenario, design, progress) -> dict | None:
-    """The ``[uncertainty] mode`` proof of the shipped design (``None`` without a mode).
-
-    The synthesis sees the band through sampled modes (exact members,
-    :func:`~liftedilc.scenario.modeproof.mode_members`); the shipped ``Q`` and ``L`` are
-    then proven over every mode of it, and a design that is not proven is refused (exit
-    3, the limiting mode cell and frequency named).
-    """
+def _mode_proof(sc: GenericScenario, design, progress) -> dict:
+    """The ``[uncertainty] mode`` proof of one design (the ``mode`` section)."""
     from liftedilc.scenario.build import mode_systems
     from liftedilc.scenario.claims import law_filters, law_section
     from liftedilc.scenario.modeproof import mode_proof, mode_summary
 
-    if "mode" not in sc.uncertainty:
-        return None
-    progress("proving the design over the flexible mode's band ([uncertainty] mode)")
+    progress(f"proving the {design.q_cutoff_hz:g} Hz design over the flexible mode's band "
+             "([uncertainty] mode)")
     Q, L = law_filters(law_section(design, sc.N))
-    mode = mode_summary(sc, mode_proof(sc, Q, L, *mode_systems(sc)))
+    return mode_summary(sc, mode_proof(sc, Q, L, *mode_systems(sc)))
+
+
+def _mode_design(sc: GenericScenario, disc, settings: dict, design, progress):
+    """``(settings, design, mode)``: the design proven over ``[uncertainty] mode``.
+
+    The synthesis sees the band through sampled modes (exact members,
+    :func:`~liftedilc.scenario.modeproof.mode_members`); the chosen design is then proven
+    over every mode of it. When it is not, the lower feasible candidate cutoffs are
+    synthesized again one by one (highest first) and the first proven one is shipped, with
+    a note saying so; when none is, the design is refused (exit 3, the limiting mode cell
+    and frequency of the chosen design named). Without a mode: ``mode`` is ``None``.
+    """
+    from liftedilc.synthesis.robust_design import synthesize_robust_filter
+
+    if "mode" not in sc.uncertainty:
+        return settings, design, None
+    first = mode = _mode_proof(sc, design, progress)
+    lower = sorted((p.cutoff_hz for p in design.tradeoff
+                    if p.feasible and p.cutoff_hz < design.q_cutoff_hz), reverse=True)
+    chosen, unc, tried = design, None, [(design.q_cutoff_hz, first["upper"])]
+    while not mode["holds"] and lower:
+        cutoff = lower.pop(0)
+        unc = unc or uncertainty_models(SimpleNamespace(scenario=sc))
+        trial = {**settings, "q_cutoffs_hz": [cutoff]}
+        try:
+            again = synthesize_robust_filter(disc, dt=sc.dt, uncertainty=unc, **trial)
+        except DesignCheckError:
+            continue
+        mode = _mode_proof(sc, again, progress)
+        tried.append((cutoff, mode["upper"]))
+        if mode["holds"]:
+            note = (f"the {chosen.q_cutoff_hz:g} Hz design was not proven over the flexible "
+                    f"mode's band (bound {first['upper']:.6g}); the {cutoff:g} Hz candidate "
+                    "was synthesized again alone and is proven")
+            settings, design = trial, dataclasses.replace(again, notes=(*again.notes, note))
     if not mode["holds"]:
-        raise DesignCheckError(f"{sc.source}: the shipped design (Q cutoff "
-                               f"{design.q_cutoff_hz:g} Hz, {design.taps.size} taps) is "
-                               f"{mode['claim']}; no design meets the stated set (the "
-                               "synthesis saw sampled modes only; try lower [synthesis] "
-                               "q_cutoffs_hz or a smaller max_gain)")
-    return mode
+        raise DesignCheckError(f"{sc.source}: the chosen design (Q cutoff "
+                               f"{chosen.q_cutoff_hz:g} Hz, {chosen.taps.size} taps) is "
+                               f"{first['claim']}; no lower candidate cutoff is proven either "
+                               "(mode bound per cutoff: " + ", ".join(
+                                   f"{c:g} Hz {u:.6g}" for c, u in tried)
+                               + "): no design meets the stated set")
+    return settings, design, mode
 
 
 def _model(sc: GenericScenario, disc, design) -> ScenarioModel:
@@ -303,7 +332,7 @@ def synthesize_generic_file(path: str | os.PathLike, out: str | os.PathLike, *,
     if sc.plant is not None and is_mimo(system(sc.plant)):
         return synthesize_mimo_file(sc, out, force=force, progress=progress)
     disc, settings, design = _design(sc, progress)
-    mode = _mode_proof(sc, design, progress)
+    settings, design, mode = _mode_design(sc, disc, settings, design, progress)
     progress(f"certifying the designed law's trial map (N = {sc.N})")
     model = _model(sc, disc, design)
     cert = certify_model(model)
