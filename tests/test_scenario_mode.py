@@ -129,6 +129,48 @@ def test_without_a_loop_the_bound_covers_the_sampled_moded_plants():
     assert swept <= res["upper"] <= swept * 1.01, (swept, res["upper"])
 
 
+def _moded_loop(m):
+    """The exact closed loop setpoint -> output with the mode ``m`` (python-control)."""
+    P = ct.tf([W0], [1.0, W0])
+    wn = 2 * math.pi * m[0]
+    P = P * ct.tf([1, 2 * m[1] * wn, (1 + m[2]) * wn**2], [1, 2 * m[1] * wn, wn**2])
+    K = ct.c2d(ct.tf([KD, KP], [TAU, 1.0]), DT, "tustin")
+    return ct.feedback(ct.c2d(ct.ss(P), DT, "zoh") * K, 1)
+
+
+@pytest.mark.parametrize("mode", [(400.0, 0.05, 0.1), (400.0, 0.05, -0.1)])
+def test_time_domain_trials_on_the_worst_moded_loop_contract(mode):
+    # The law proven over the band, run trial after trial on the worst swept mode's exact
+    # loop (forced_response, not the lifted model), a reference at 410 Hz near the bound's
+    # frequency: the input correction contracts every trial and the error falls.
+    from liftedilc.scenario.jobs import error_window
+
+    raw = _raw(participation=[min(0.0, mode[2]), max(0.0, mode[2])])
+    raw["reference"]["frequency"] = 410.0
+    model = build_model(parse_generic(raw, source="mode.toml"))
+    n_in, N, r = model.n_in, model.scenario.N, model.shift
+    grid = np.arange(n_in + r) * DT
+
+    def run(T, u):
+        y = ct.forced_response(T, T=grid, U=np.concatenate([u, np.zeros(r)])).outputs
+        return y[n_in - N + r:n_in + r]
+    # The window convention checked on the rigid loop against the lifted model first.
+    u = np.random.default_rng(0).standard_normal(n_in)
+    rigid = ct.feedback(ct.c2d(ct.ss(ct.tf([W0], [1.0, W0])), DT, "zoh")
+                        * ct.c2d(ct.tf([KD, KP], [TAU, 1.0]), DT, "tustin"), 1)
+    assert np.allclose(run(rigid, u), error_window(model, u), atol=1e-12)
+    T, u, steps, errors = _moded_loop(mode), np.zeros(n_in), [], []
+    for _ in range(30):
+        e = model.reference - run(T, u)
+        new = np.asarray(model.law.update(u, e), float)
+        steps.append(np.linalg.norm(new - u))
+        errors.append(np.linalg.norm(e))
+        u = new
+    ratios = np.array(steps[1:]) / np.array(steps[:-1])
+    assert ratios.max() < 0.9                 # measured 0.8444 / 0.8733
+    assert errors[-1] < 0.2 * errors[0]
+
+
 # ---------------------------------------------------------------------------------------
 # fast: the proof's plumbing and the recompute
 # ---------------------------------------------------------------------------------------
