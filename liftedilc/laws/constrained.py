@@ -4,14 +4,17 @@ A law proposes ``u_{k+1}``; the hardware accepts only inputs in the convex set
 
     C = {u : lower <= u <= upper,
              |u(t) - u(t-1)| <= rate_max(t),
-             |output_offset + output_map u| <= output_max (elementwise)}
+             |output_offset + output_map u| <= output_max (elementwise),
+             and for each further output y = offset + map u: |y| <= max,
+             |y(t) - y(t-1)| <= rate_max(t)}
 
 where ``output_map`` is any lifted map from the feedforward to a signal that must stay
 limited (the setpoint-to-voltage map of a stabilized loop, so the *applied* voltage is
 limited) and ``output_offset`` that signal's part not caused by the feedforward (the
-reference's contribution). :func:`project_input` returns the point of ``C`` nearest to the
-proposal, ``P(u) = argmin_{x in C} |x - u|_2``; :class:`ConstrainedLaw` wraps any law as
-``u_{k+1} = P(law.update(u_k, e_k))``.
+reference's contribution); further outputs (``outputs=``: an amplifier's voltage with its
+slew, a coil's current) the same way. :func:`project_input` returns the point of ``C``
+nearest to the proposal, ``P(u) = argmin_{x in C} |x - u|_2``; :class:`ConstrainedLaw`
+wraps any law as ``u_{k+1} = P(law.update(u_k, e_k))``.
 
 Why a projection (``docs/theory/constrained-ilc.md``): ``P`` onto a closed convex set is
 nonexpansive, ``|P(a) - P(b)| <= |a - b|``. If the unconstrained input map
@@ -41,7 +44,7 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 
-from liftedilc._validate import as_positive, as_vector, check_finite
+from liftedilc._validate import as_positive, as_vector
 from liftedilc.errors import (
     DimensionError,
     InaccurateSolutionWarning,
@@ -53,8 +56,8 @@ from liftedilc.errors import (
 )
 from liftedilc.operators.base import as_operator
 
+from ._output_rows import _output_map, differenced, state_expr
 from .base import LawMaps, input_length, realtime_filter
-from .norm_optimal import _balanced
 
 #: Clarabel's feasibility and duality-gap tolerances on the scaled QP (every limit is
 #: divided by its own magnitude, the input by its scale, so these are relative): how
@@ -73,7 +76,10 @@ POLISH_ACTIVE_RTOL = 1e-4
 PROJECTION_FEASIBILITY_RTOL = 1e-7
 
 _LIMIT_KEYS = ("lower", "upper", "rate_max", "previous", "output_map", "output_offset",
-               "output_max")
+               "output_max", "outputs")
+
+#: The keys of one entry of ``project_input(outputs=...)``.
+OUTPUT_KEYS = ("map", "max", "offset", "rate_max", "previous")
 
 
 @dataclass(frozen=True)
@@ -124,7 +130,8 @@ class ConstrainedUpdate:
 @dataclass(frozen=True)
 class _Family:
     """Rows ``lo <= a0 + A u <= hi`` of one limit (``A=None``: identity, ``"diff"``:
-    first differences), with the magnitude each row's violation is measured against."""
+    first differences; ``diff``: the rows are the first difference of ``A u``), with the
+    magnitude each row's violation is measured against."""
 
     name: str
     A: object
@@ -135,6 +142,8 @@ class _Family:
     #: ``(A, B, C, D)`` of a causal Toeplitz ``A`` (its column is the impulse response):
     #: the QP then uses the state recursion, O(n) sparse rows instead of n^2 dense ones.
     real: tuple | None = None
+    #: ``"diff0"``/``"diff"``: rows of ``differenced(A u)`` (an output's rate limit).
+    diff: str | None = None
 
     def value(self, u: np.ndarray) -> np.ndarray:
         if self.A is None:
@@ -142,7 +151,7 @@ class _Family:
         if isinstance(self.A, str):  # "diff" or "diff0" (with the sample before the trial)
             d = np.diff(u)
             return (np.concatenate([[u[0]], d]) if self.A == "diff0" else d) + self.a0
-        return self.A @ u + self.a0
+        return differenced(self.A @ u, self.diff) + self.a0
 
     def dense(self, n: int) -> np.ndarray:
         """The rows ``A`` as a dense matrix (for the active-set polish)."""
@@ -151,7 +160,7 @@ class _Family:
         if isinstance(self.A, str):
             D = np.eye(n) - np.eye(n, k=-1)
             return D if self.A == "diff0" else D[1:]
-        return self.A
+        return differenced(self.A, self.diff)
 
     def violation(self, u: np.ndarray) -> float:
         v = self.value(u)
@@ -187,53 +196,8 @@ def _magnitude(lo: np.ndarray, hi: np.ndarray, fallback: float) -> np.ndarray:
     return np.where(mag > 0, mag, fallback)
 
 
-def _output_map(output_map, n: int) -> tuple[np.ndarray, tuple | None]:
-    """The dense map, and a balanced realization when it is a causal Toeplitz section."""
-    real = None
-    if isinstance(output_map, (list, tuple)):  # a rectangular map is an array
-        try:
-            output_map = np.asarray(output_map, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise SystemTypeError(f"output_map must be a real matrix: {exc}") from exc
-    if isinstance(output_map, np.ndarray):
-        M = np.asarray(output_map, dtype=float)
-    else:
-        try:
-            op = as_operator(output_map)
-            M = op.to_dense()
-        except (DimensionError, SystemTypeError) as exc:
-            raise SystemTypeError(f"output_map must be a matrix or lifted operator: {exc}") \
-                from exc
-        real = _causal_realization(op, M)
-    if M.ndim != 2 or M.shape[1] != n:
-        raise DimensionError(f"output_map must have shape (m, {n}) for an input of {n} "
-                             f"samples, got {M.shape}")
-    check_finite(M, "output_map")
-    return M, real
-
-
-def _causal_realization(op, M: np.ndarray) -> tuple | None:
-    """``(A, B, C, D)`` reproducing ``M`` as a state recursion, or None (then dense rows).
-
-    Asked of the operator's capabilities; used only when the realization's impulse
-    response is ``M``'s first column and ``M`` is square causal Toeplitz. States are
-    diagonally balanced, then scaled so that ``|B| = 1`` (the bearing's loop has
-    ``B ~ 1e-5``, ``C ~ 1e11``).
-    """
-    rl = getattr(op, "realization", None)
-    if rl is None or M.shape[0] != M.shape[1] or not getattr(op, "is_toeplitz", False) \
-            or not getattr(op, "is_lower_triangular", False) \
-            or tuple(getattr(op, "blocks", (1, 1))) != (1, 1) or not rl.A.size:
-        return None
-    col = rl.markov(M.shape[0])
-    if not np.allclose(col, M[:, 0], rtol=1e-9, atol=1e-12 * np.max(np.abs(M[:, 0]))):
-        return None
-    A, B, C, D = _balanced(rl)
-    b = float(np.linalg.norm(B)) or 1.0
-    return A, B / b, C * b, D
-
-
-def _families(u, lower, upper, rate_max, previous, output_map, output_offset, output_max):
+def _families(u, lower, upper, rate_max, previous, output_map, output_offset, output_max,
+              outputs=None):
     """The validated limits as constraint families, and the input scale."""
     n = u.size
     lo = _limit(-np.inf if lower is None else lower, "lower", n)
@@ -275,15 +239,50 @@ def _families(u, lower, upper, rate_max, previous, output_map, output_offset, ou
         if output_max is None:
             raise ParameterError("output_map= needs output_max= (the limit of "
                                  "|output_offset + output_map @ u|)")
-        M, real = _output_map(output_map, n)
-        m = M.shape[0]
-        omax = _limit(output_max, "output_max", m, nonnegative=True)
-        off = np.zeros(m) if output_offset is None else as_vector(
-            output_offset, "output_offset", length=m)
-        fams.append(_Family("output", M, off, -omax, omax,
-                            _magnitude(-omax, omax, s * max(float(np.max(np.abs(M))), 1e-300)),
-                            real))
+        fams += _output_families("output", output_map, output_max, output_offset, None,
+                                 None, n, s)
+    for k, entry in enumerate(() if outputs is None else outputs):
+        if not isinstance(entry, dict) or "map" not in entry or set(entry) - set(OUTPUT_KEYS):
+            raise ParameterError(f"outputs[{k}] must be a dict with 'map' and keys of "
+                                 f"{list(OUTPUT_KEYS)}, got {entry!r:.80}")
+        fams += _output_families(f"outputs[{k}]", *(entry.get(key) for key in OUTPUT_KEYS),
+                                 n, s)
     return fams, s
+
+
+def _output_families(name, omap, omax, offset, rate, previous, n: int, s: float) -> list:
+    """The families of one output limit: ``|y| <= max`` and ``|y(t) - y(t-1)| <= rate``
+    (``y = offset + map @ u``, ``y(-1) = previous``; None: the first step is free)."""
+    if omax is None and rate is None:
+        raise ParameterError(f"{name} needs a limit: max (|offset + map @ u| <= max) and/or "
+                             "rate_max (its first difference)")
+    if previous is not None and rate is None:
+        raise ParameterError(f"{name}: previous is the output before the trial for "
+                             "rate_max: give rate_max too")
+    M, real = _output_map(omap, n)
+    m = M.shape[0]
+    off = np.zeros(m) if offset is None else as_vector(offset, "output_offset", length=m)
+    big = s * max(float(np.max(np.abs(M))), 1e-300)
+    fams = []
+    if omax is not None:
+        hi = _limit(omax, "output_max", m, nonnegative=True)
+        fams.append(_Family(name, M, off, -hi, hi, _magnitude(-hi, hi, big), real))
+    if rate is not None:
+        r = _limit(rate, "output_rate_max", m, nonnegative=True)
+        if previous is None:
+            kind, a0, r = "diff", np.diff(off), r[1:]
+        else:
+            try:
+                p = float(previous)
+            except (TypeError, ValueError) as exc:
+                raise SystemTypeError(f"{name}: previous must be a real number, got "
+                                      f"{previous!r}") from exc
+            if not np.isfinite(p):
+                raise NonFiniteError(f"{name}: previous must be finite, got {p}")
+            kind, a0 = "diff0", np.concatenate([[off[0] - p], np.diff(off)])
+        fams.append(_Family(f"{name} rate", M, a0, -r, r, _magnitude(-r, r, big), real,
+                            kind))
+    return fams
 
 
 def _check_reachable(fams: list[_Family], n: int) -> None:
@@ -294,16 +293,18 @@ def _check_reachable(fams: list[_Family], n: int) -> None:
     first empty one names the sample where the limits cannot be met.
     """
     by = {f.name: f for f in fams}
-    out = by.get("output")
-    if out is not None:
+    for out in fams:
+        if not isinstance(out.A, np.ndarray) or out.diff is not None:
+            continue
         zero = ~np.any(out.A != 0, axis=1)
         bad = np.flatnonzero(zero & (np.abs(out.a0) > out.hi))
         if bad.size:
             i = int(bad[0])
+            which = "" if out.name == "output" else f"{out.name}: "
             raise ParameterError(
-                f"infeasible limits: output_offset[{i}] = {out.a0[i]:.6g} alone exceeds "
-                f"output_max[{i}] = {out.hi[i]:.6g} (row {i} of output_map is zero: no input "
-                "changes it)")
+                f"infeasible limits: {which}output_offset[{i}] = {out.a0[i]:.6g} alone "
+                f"exceeds output_max[{i}] = {out.hi[i]:.6g} (row {i} of output_map is zero: "
+                "no input changes it)")
     rate = by.get("rate")
     if rate is None:
         return
@@ -322,38 +323,36 @@ def _check_reachable(fams: list[_Family], n: int) -> None:
                 f"{where} cannot reach the box [{lo[t]:.6g}, {hi[t]:.6g}]")
 
 
-def _rows(fam: _Family, z, u: np.ndarray, s: float) -> list:
-    """cvxpy constraints of one family on the scaled step ``z = (x - u) / s``."""
+def _rows(fam: _Family, z, u: np.ndarray, s: float, states: dict | None = None) -> list:
+    """cvxpy constraints of one family on the scaled step ``z = (x - u) / s``.
+
+    ``states``: the state trajectories already in the problem (:func:`state_expr`), shared
+    by every family whose map has the same realization (one loop's voltage, current and
+    slew: one recursion); each family gets its own without it.
+    """
     v0 = fam.value(u)
     lo = (fam.lo - v0) / fam.scale
     hi = (fam.hi - v0) / fam.scale
+    cons = []
     if fam.A is None:
         expr = cp.multiply(s / fam.scale, z)
     elif isinstance(fam.A, str):
         d = cp.diff(z) if fam.A == "diff" else cp.hstack([z[:1], cp.diff(z)])
         expr = cp.multiply(s / fam.scale, d)
     elif fam.real is not None:
-        return _state_rows(fam, z, lo, hi, s)
+        # The rate rows are the difference of the recursion's output (measured exact on
+        # the bearing, where a realization of the differenced map failed: _output_rows).
+        cons, Mz = state_expr(fam.real, z, z.size, states)
+        expr = cp.multiply(s / fam.scale, differenced(Mz, fam.diff))
     else:
-        expr = ((s / fam.scale)[:, None] * fam.A) @ z
-    return _bounded(expr, lo, hi)
+        expr = ((s / fam.scale)[:, None] * fam.dense(z.size)) @ z
+    return cons + _bounded(expr, lo, hi)
 
 
-def _state_expr(real: tuple, z, n: int):
-    """``(constraints, M z)`` by the state recursion ``xi(t+1) = A xi(t) + B z(t)``,
-    ``xi(0) = 0``, ``(M z)(t) = C xi(t) + D z(t)``."""
-    A, B, C, D = real
-    xi = cp.Variable((n, A.shape[0]))
-    cons = [xi[0] == 0]
-    if n > 1:
-        cons.append(xi[1:] == xi[:-1] @ A.T + cp.reshape(z[:-1], (n - 1, 1), order="C")
-                    @ B.reshape(1, -1))
-    return cons, xi @ C + D * z
-
-
-def _state_rows(fam: _Family, z, lo, hi, s: float) -> list:
-    cons, Mz = _state_expr(fam.real, z, fam.lo.size)
-    return cons + _bounded(cp.multiply(s / fam.scale, Mz), lo, hi)
+def _all_rows(fams: list[_Family], z, u: np.ndarray, s: float) -> list:
+    """The constraints of every family, realizations sharing their state trajectories."""
+    states: dict = {}
+    return [c for f in fams for c in _rows(f, z, u, s, states)]
 
 
 def _bounded(expr, lo: np.ndarray, hi: np.ndarray) -> list:
@@ -396,8 +395,7 @@ def _solve_checked(prob: cp.Problem, z: cp.Variable, what: str, fams: list[_Fami
 
 def _qp(fams: list[_Family], u: np.ndarray, s: float) -> tuple[np.ndarray, str]:
     z = cp.Variable(u.size)
-    cons = [c for f in fams for c in _rows(f, z, u, s)]
-    prob = cp.Problem(cp.Minimize(cp.sum_squares(z)), cons)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(z)), _all_rows(fams, z, u, s))
     status = _solve_checked(prob, z, "the projection QP", fams, u, s)
     return u + s * np.asarray(z.value, dtype=float), status
 
@@ -474,27 +472,32 @@ def _polish_qp(fams: list[_Family], H: np.ndarray, g: np.ndarray, x: np.ndarray)
 def _diagnose_infeasible(fams: list[_Family], u: np.ndarray, s: float):
     """Raise ParameterError naming the limit that makes the set empty."""
     names = [f.name for f in fams]
-    if "output" in names:
-        out = [f for f in fams if f.name == "output"]
+    outs = [f for f in fams if f.name.startswith("output")]
+    for out in outs:
         z = cp.Variable(u.size)
-        alone = cp.Problem(cp.Minimize(0), _rows(out[0], z, u, s))
+        alone = cp.Problem(cp.Minimize(0), _rows(out, z, u, s))
         try:
             alone.solve(solver=cp.CLARABEL)
         except cp.error.SolverError:  # pragma: no cover - the joint problem already solved
             pass
         if alone.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-            raise ParameterError(
-                "infeasible limits: no input keeps |output_offset + output_map @ u| <= "
-                "output_max at every sample (the output limit alone is infeasible)")
-        others = [n for n in names if n != "output"]
-        raise ParameterError(
-            "infeasible limits: the output limit (|output_offset + output_map @ u| <= "
-            f"output_max) cannot be met together with the {' and '.join(others)} limit(s)")
+            what = ("no input keeps |output_offset + output_map @ u| <= output_max at every "
+                    "sample (the output limit alone is infeasible)" if out.name == "output"
+                    else f"the {out.name} limit alone is infeasible")
+            raise ParameterError(f"infeasible limits: {what}")
+    if outs:
+        others = [n for n in names if not n.startswith("output")]
+        what = ("the output limit (|output_offset + output_map @ u| <= output_max)"
+                if [f.name for f in outs] == ["output"] else
+                f"the output limits ({', '.join(f.name for f in outs)})")
+        raise ParameterError(f"infeasible limits: {what} cannot be met together"
+                             + (f" with the {' and '.join(others)} limit(s)" if others
+                                else ""))
     raise ParameterError(f"infeasible limits ({', '.join(names)})")  # pragma: no cover
 
 
 def project_input(u, *, lower=None, upper=None, rate_max=None, previous=None,
-                  output_map=None, output_offset=None, output_max=None,
+                  output_map=None, output_offset=None, output_max=None, outputs=None,
                   tol: float = PROJECTION_FEASIBILITY_RTOL) -> ConstrainedUpdate:
     """Project a proposed input onto its actuator limits (the nearest feasible input).
 
@@ -519,6 +522,13 @@ def project_input(u, *, lower=None, upper=None, rate_max=None, previous=None,
         Length-m offset of that output (the part not caused by ``x``); default zeros.
     output_max : float or array_like, optional
         Limit of ``|output_offset + output_map @ x|`` (>= 0; scalar or length m).
+    outputs : sequence of dict, optional
+        Further output limits, each a dict with ``"map"`` (as ``output_map``) and any of
+        ``"max"``, ``"offset"`` (as ``output_max``, ``output_offset``), ``"rate_max"``
+        (limit of ``|y(t) - y(t-1)|`` of ``y = offset + map @ x``, scalar or length m)
+        and ``"previous"`` (``y(-1)``; ``None``: the first step is free). Maps with one
+        realization (lifted causal Toeplitz operators with the same ``A``, ``B``) share
+        one state recursion in the QP.
     tol : float
         Largest relative violation (see :class:`ConstrainedUpdate`) accepted after solving.
 
@@ -551,11 +561,18 @@ def project_input(u, *, lower=None, upper=None, rate_max=None, previous=None,
     >>> x, active = project_input([0.0, 1.0, 0.0], rate_max=0.5)
     >>> bool(active and np.all(np.abs(np.diff(x)) <= 0.5 + 1e-9))
     True
+
+    An output and its rate (from rest), here of a running sum:
+
+    >>> r = project_input([1.0, 1.0, 1.0], outputs=[{"map": np.tril(np.ones((3, 3))),
+    ...                   "max": 2.5, "rate_max": 0.9, "previous": 0.0}])
+    >>> np.round(r.u, 6)
+    array([0.833333, 0.833333, 0.833333])
     """
     u = as_vector(u, "u")
     tol = as_positive(tol, "tol")
     fams, s = _families(u, lower, upper, rate_max, previous, output_map, output_offset,
-                        output_max)
+                        output_max, outputs)
     _check_reachable(fams, u.size)
     before = max((f.violation(u) for f in fams), default=0.0)
     if before == 0.0:

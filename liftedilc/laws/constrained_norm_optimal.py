@@ -18,18 +18,17 @@ from liftedilc.errors import (
 )
 from liftedilc.operators.base import as_operator
 
+from ._output_rows import _causal_realization, state_expr
 from .base import LawMaps
 from .constrained import (
     _LIMIT_KEYS,
     PROJECTION_FEASIBILITY_RTOL,
     ConstrainedUpdate,
-    _causal_realization,
+    _all_rows,
     _check_reachable,
     _families,
     _polish_qp,
-    _rows,
     _solve_checked,
-    _state_expr,
 )
 from .norm_optimal import NormOptimalLaw, _is_number
 
@@ -150,13 +149,13 @@ class ConstrainedNormOptimalLaw:
         if self._real is None:
             cons, Gz = [], self.G @ z
         else:
-            cons, Gz = _state_expr(self._real, z, self.N)
+            cons, Gz = state_expr(self._real, z, self.N)
         cost = self.we * cp.sum_squares(e - s * Gz)
         if self.wdu:
             cost = cost + self.wdu * s * s * cp.sum_squares(z)
         if self.wu:
             cost = cost + self.wu * cp.sum_squares(u + s * z)
-        cons += [k for f in fams for k in _rows(f, z, u, s)]
+        cons += _all_rows(fams, z, u, s)
         prob = cp.Problem(cp.Minimize(cost / c), cons)
         status = _solve_checked(prob, z, "the constrained norm-optimal QP", fams, u, s)
         return u + s * np.asarray(z.value, dtype=float), status

@@ -9,9 +9,8 @@ sample-by-sample run (peak voltage, peak current, the margin ``i0 - max |i_c|`` 
 peak slew); :class:`LimitSet` enforces voltage, current and slew through the constrained
 update (:func:`liftedilc.laws.constrained.project_input`): the model's lifted
 setpoint-to-voltage and setpoint-to-current maps and the first difference of the voltage
-map (the slew), stacked and scaled to one bound, define a convex set the same in every
-trial, and a projection onto it is nonexpansive (the convergence argument of
-``docs/theory/robust-ilc.md``).
+(the slew) define a convex set the same in every trial, and the projection onto it is
+nonexpansive (the convergence argument of ``docs/theory/robust-ilc.md``).
 """
 
 from __future__ import annotations
@@ -110,15 +109,13 @@ class LimitSet:
     ``S`` is the first difference (``(S v)(t) = v(t) - v(t - 1)``, the step from rest into
     the first sample included, ``v(-1) = 0``: a trial starts at rest), so the slew is a
     linear map of the input too, the lifted ``(1 - z^-1) V``, and its set is convex and the
-    same in every trial. Each limit alone is projected through its map (the voltage and
-    current maps by their lifted state recursion, fast; the slew by its dense rows, slower:
-    ``O(n^2)`` constraint entries); when several are given they are applied
-    in turn, and only if the result still violates one of them is the exact projection
-    onto the intersection computed (the maps stacked and scaled to one bound, dense:
-    slower). Either way the update is feasible and nonexpansive towards every feasible
-    input (each projection is, so is their composition): with the fixed point ``u_inf``
-    feasible, ``|P(u) - u_inf| <= |u - u_inf|``, what the convergence argument uses. A
-    single limit is its exact (nearest-point) projection.
+    same in every trial. :meth:`project` is the exact (nearest-point) projection onto the
+    intersection of the given limits, one QP (:func:`~liftedilc.laws.project_input` with
+    ``outputs=``): the voltage, its slew and the current are outputs of one state
+    recursion of the loop (O(n) sparse rows; measured at the bearing's 1005-sample window
+    by ``benchmarks/bench_slew_projection.py`` against the dense rows). A projection onto
+    a convex set is nonexpansive: with the fixed point ``u_inf`` feasible, ``|P(u) -
+    u_inf| <= |u - u_inf|``, what the convergence argument uses.
 
     Parameters
     ----------
@@ -156,25 +153,27 @@ class LimitSet:
     def __init__(self, loop, rho_r: np.ndarray, voltage_limit: float | None = None,
                  current_limit: float | None = None, slew_limit: float | None = None):
         n = rho_r.size
-        self.parts = []
+        self.outputs, self.dense = [], []
         if current_limit is not None:
-            self.parts.append((lift(setpoint_to_current(loop), n, shift=0),
-                               as_positive(current_limit, "current_limit")))
-        volt = None
+            cur = lift(setpoint_to_current(loop), n, shift=0)
+            i_max = as_positive(current_limit, "current_limit")
+            self.outputs.append({"map": cur, "max": i_max, "offset": cur.to_dense() @ rho_r})
+            self.dense.append((cur.to_dense(), i_max))
         if voltage_limit is not None or slew_limit is not None:
             volt = lift(loop.setpoint_to_voltage, n, shift=0)
-        if voltage_limit is not None:
-            self.parts.append((volt, as_positive(voltage_limit, "voltage_limit")))
-        if slew_limit is not None:
-            # (1 - z^-1) V: lifted causal Toeplitz with a realization, so the projection
-            # runs through its state recursion (O(n) rows, not n^2 dense ones).
-            # Dense rows: through a state recursion the difference of two nearly equal
-            # voltages is ill-conditioned for Clarabel (measured: the bearing's QP fails,
-            # 0.2-0.7 relative violation, where the dense rows solve it exactly).
-            S = lift(first_difference(loop.setpoint_to_voltage), n, shift=0).to_dense()
-            self.parts.append((S, as_positive(slew_limit, "slew_limit")))
-        self.dense = [(op if isinstance(op, np.ndarray) else op.to_dense(), lim)
-                      for op, lim in self.parts]
+            V = volt.to_dense()
+            entry = {"map": volt, "offset": V @ rho_r}
+            if voltage_limit is not None:
+                entry["max"] = as_positive(voltage_limit, "voltage_limit")
+                self.dense.append((V, entry["max"]))
+            if slew_limit is not None:
+                # The slew is the voltage's rate from rest (v(-1) = 0): rows of the same
+                # state recursion, differenced (laws/_output_rows.py: exact and fast, where
+                # a realization of (1 - z^-1) V failed in Clarabel).
+                entry.update(rate_max=as_positive(slew_limit, "slew_limit"), previous=0.0)
+                self.dense.append((V - np.vstack([np.zeros((1, n)), V[:-1]]),
+                                   entry["rate_max"]))
+            self.outputs.append(entry)
         self.offsets = [D @ rho_r for D, _ in self.dense]
 
     def exceeded(self, u: np.ndarray) -> bool:
@@ -184,17 +183,7 @@ class LimitSet:
     def project(self, u: np.ndarray) -> np.ndarray:
         from liftedilc.laws.constrained import project_input
 
-        x = u
-        for (op, lim), o in zip(self.parts, self.offsets, strict=True):
-            x = np.asarray(project_input(x, output_map=op, output_offset=o,
-                                         output_max=lim).u, dtype=float)
-        if len(self.parts) > 1 and self.exceeded(x):
-            M = np.vstack([D / lim for D, lim in self.dense])
-            off = np.concatenate([o / lim for (_, lim), o in zip(self.dense, self.offsets,
-                                                                  strict=True)])
-            x = np.asarray(project_input(u, output_map=M, output_offset=off,
-                                         output_max=1.0).u, dtype=float)
-        return x
+        return np.asarray(project_input(u, outputs=self.outputs).u, dtype=float)
 
 
 def trial_limits(run, *, i0: float, current_limit: float | None = None,
