@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import cvxpy as cp
 import numpy as np
+import scipy.linalg as sla
 
 from liftedilc._validate import as_positive, as_vector
 from liftedilc.errors import (
@@ -413,8 +414,8 @@ def _polish(fams: list[_Family], u: np.ndarray, x: np.ndarray) -> np.ndarray:
     if act is None:
         return x
     A, b, sg = act
-    lam, *_ = np.linalg.lstsq(A @ A.T, A @ u - b, rcond=None)
-    y = u - A.T @ lam
+    y, lam = _min_norm_step(A, A @ u - b)
+    y = u - y
     if np.linalg.norm(A @ y - b) > POLISH_ACTIVE_RTOL * max(np.linalg.norm(b), 1.0):
         return x  # the active rows are inconsistent as equalities: keep the solver's point
     if np.any(sg * lam < -POLISH_ACTIVE_RTOL * max(np.max(np.abs(lam)), 1e-300)):
@@ -422,6 +423,21 @@ def _polish(fams: list[_Family], u: np.ndarray, x: np.ndarray) -> np.ndarray:
     if max(f.violation(y) for f in fams) > 1e-3 * PROJECTION_FEASIBILITY_RTOL:
         return x  # rounding only is accepted: a real violation means a wrong active set
     return y
+
+
+def _min_norm_step(A: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(A^T lam, lam)`` with ``A A^T lam = r``: by a QR of ``A^T`` when it has full rank
+    (the condition of ``A``, not its square: the bearing's slew polish has ~1000 active rows,
+    ``cond(A A^T) ~ 3e5``, and the normal equations' rounding, 2e-10 relative, failed the
+    feasibility check), else by least squares on the normal equations."""
+    if A.shape[0] <= A.shape[1]:
+        Q, R = sla.qr(A.T, mode="economic")
+        d = np.abs(np.diag(R))
+        if d.size and d.min() > 1e-10 * d.max():
+            w = sla.solve_triangular(R, r, trans="T")
+            return Q @ w, sla.solve_triangular(R, w)
+    lam, *_ = np.linalg.lstsq(A @ A.T, r, rcond=None)
+    return A.T @ lam, lam
 
 
 def _active_rows(fams: list[_Family], x: np.ndarray):

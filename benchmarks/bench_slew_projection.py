@@ -1,0 +1,166 @@
+"""The bearing's limit projection (voltage, coil current, slew): one state recursion vs dense.
+
+The proposal is the first learning update of a P-type law with a 1 kHz Q (0.5 e, the
+overshooting design of ``tests/test_apps_amb_limits.py``) on the 10 um, 477 Hz reference:
+the bearing's trial N = 1000 with lead 5 (a 1005-sample input window); its model voltage,
+current and slew peak at ~146 V, ~5.3 A and ~5.0 V/sample. Timed, best of ``--repeat``:
+
+* ``before``: the previous :class:`~liftedilc.apps.amb.limits.LimitSet` (the slew as dense
+  rows ``(1 - z^-1) V`` in :func:`~liftedilc.laws.project_input`; with several limits each
+  in turn, then the exact projection onto the stacked dense maps when one still fails);
+* ``after``: :meth:`LimitSet.project` (one QP, the voltage, its slew and the current as
+  outputs of one state recursion).
+
+Checked: both feasible, and their distance to the exact projection by dense rows (every
+map stacked and scaled to one bound, one QP; for the slew alone that is ``before``),
+relative to its step ``|x_dense - u|``: ``after`` is that projection, ``before`` was not
+when it projected the limits in turn.
+
+``--filter path/to/filter.json`` (of ``liftedilc synthesize examples/scenario.toml``)
+adds the shipped design on the nonlinear bearing with sensor noise (``[noise] sigma``,
+30 trials): its peak slew per learned trial unenforced, and the cost of enforcing a slew
+limit at fractions of it (trials projected, seconds of projection in total and per trial).
+
+Run: ``python benchmarks/bench_slew_projection.py [--repeat 2] [--filter filter.json]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from types import SimpleNamespace
+
+import control as ct
+import numpy as np
+import scipy.signal as sig
+
+from liftedilc.apps.amb import limits as lm
+from liftedilc.apps.amb import robust as ar
+from liftedilc.apps.amb.signals import paper_harmonic_reference
+from liftedilc.laws.constrained import project_input
+from liftedilc.lifting import lift
+
+N, LEAD = 1000, 5
+
+
+def _proposal():
+    b, a = sig.butter(2, 1000.0, fs=1e5)
+    d = SimpleNamespace(taps=np.r_[np.zeros(LEAD), 0.5], lead=LEAD,
+                        Q_forward=ct.tf(b, a, ar.AMB_DT))
+    r = paper_harmonic_reference(N, dt=ar.AMB_DT, amplitude=1e-5)
+    loop = ar.bearing_loop()
+    run = ar.simulate_bearing(d, r, 1, loop=loop)
+    return loop, np.concatenate([np.zeros(LEAD), r])[:N + LEAD], run.input[1]
+
+
+def _previous_projection(loop, rho, u, v_max, i_max, slew):
+    """The previous LimitSet.project: dense slew rows, limits in turn, stacked fallback."""
+    n = rho.size
+    parts = []
+    if i_max is not None:
+        parts.append((lift(lm.setpoint_to_current(loop), n, shift=0), i_max))
+    V = lift(loop.setpoint_to_voltage, n, shift=0)
+    if v_max is not None:
+        parts.append((V, v_max))
+    if slew is not None:
+        parts.append((lift(lm.first_difference(loop.setpoint_to_voltage), n,
+                           shift=0).to_dense(), slew))
+    dense = [(op if isinstance(op, np.ndarray) else op.to_dense(), lim) for op, lim in parts]
+    offs = [D @ rho for D, _ in dense]
+    x = u
+    for (op, lim), o in zip(parts, offs, strict=True):
+        x = project_input(x, output_map=op, output_offset=o, output_max=lim).u
+    bad = any(np.max(np.abs(o + D @ x)) > lim * (1 + 1e-9)
+              for (D, lim), o in zip(dense, offs, strict=True))
+    if len(parts) > 1 and bad:
+        M = np.vstack([D / lim for D, lim in dense])
+        off = np.concatenate([o / lim for (_, lim), o in zip(dense, offs, strict=True)])
+        x = project_input(u, output_map=M, output_offset=off, output_max=1.0).u
+    return x
+
+
+def _best(f, repeat):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = f()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def _dense_exact(ls, u):
+    """The exact projection by dense rows: every limit's map stacked, scaled to one bound."""
+    M = np.vstack([D / lim for D, lim in ls.dense])
+    off = np.concatenate([o / lim for (_, lim), o in zip(ls.dense, ls.offsets, strict=True)])
+    return project_input(u, output_map=M, output_offset=off, output_max=1.0).u
+
+
+def _compare(loop, rho, u, repeat, v_max=None, i_max=None, slew=None):
+    ls = lm.LimitSet(loop, rho, v_max, i_max, slew)
+    t_new, x_new = _best(lambda: ls.project(u), repeat)
+    t_old, x_old = _best(lambda: _previous_projection(loop, rho, u, v_max, i_max, slew),
+                         repeat)
+    t_ref, x_ref = (t_old, x_old) if len(ls.dense) == 1 else _best(
+        lambda: _dense_exact(ls, u), 1)
+    step = np.linalg.norm(x_ref - u)
+    print(f"  limits V={v_max} I={i_max} slew={slew}: before {t_old:.2f} s, after "
+          f"{t_new:.3f} s, ratio {t_old / t_new:.0f}x (the exact dense QP {t_ref:.2f} s)")
+    print(f"    |x_after - x_dense| / |x_dense - u| = "
+          f"{np.linalg.norm(x_new - x_ref) / step:.2e}, |x_before - x_dense| / |x_dense - u| "
+          f"= {np.linalg.norm(x_old - x_ref) / step:.2e}; feasible: before "
+          f"{not ls.exceeded(x_old)}, after {not ls.exceeded(x_new)}; |x - u| before "
+          f"{np.linalg.norm(x_old - u):.9e}, after {np.linalg.norm(x_new - u):.9e}, dense "
+          f"{step:.9e}")
+
+
+def _shipped(path, fractions):
+    rec = json.loads(open(path).read())
+    q = rec["Q"]
+    d = SimpleNamespace(taps=np.asarray(rec["taps"], float), lead=int(rec["lead"]),
+                        Q_forward=ct.tf(q["num"], q["den"], q["dt"]))
+    r = paper_harmonic_reference(N, dt=ar.AMB_DT, amplitude=1e-5)
+    loop = ar.bearing_loop()
+    kw = dict(loop=loop, nonlinear=True, sigma=ar.AMB_NOISE_SIGMA, seed=2)
+    i_lim = (1 - ar.LIMIT_MODEL_MARGIN) * 2.5
+    t = time.perf_counter()
+    free = ar.simulate_bearing(d, r, 30, current_limit=i_lim, voltage_limit=0.98 * 150, **kw)
+    t_free = time.perf_counter() - t
+    rows = lm.trial_limits(free, i0=2.5)
+    peak = max(row["peak_slew"] for row in rows[1:])
+    print(f"shipped design ({path}): 30 trials, voltage 150 V and current 2.5 A enforced "
+          f"(projected trials {list(free.projected)}): {t_free:.1f} s; peak slew trial 0 "
+          f"{rows[0]['peak_slew']:.4g}, learned trials max {peak:.4g} V/sample, final rms "
+          f"error {free.rms('error')[-1]:.3e} m")
+    for f in fractions:
+        lim = f * peak
+        t = time.perf_counter()
+        run = ar.simulate_bearing(d, r, 30, current_limit=i_lim, voltage_limit=0.98 * 150,
+                                  slew_limit=(1 - ar.LIMIT_MODEL_MARGIN) * lim, **kw)
+        dt = time.perf_counter() - t
+        rr = lm.trial_limits(run, i0=2.5, slew_limit=lim)
+        extra = dt - t_free
+        print(f"  slew limit {lim:.4g} V/sample ({f:g} x the learned peak): "
+              f"{len(run.projected)} trials projected, run {dt:.1f} s (+{extra:.1f} s, "
+              f"{extra / max(len(run.projected), 1):.2f} s per projected trial); learned "
+              f"trials within the slew limit on the nonlinear bearing: "
+              f"{all(x['peak_slew'] <= lim for x in rr[1:])}; final rms error "
+              f"{run.rms('error')[-1]:.3e} m")
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--repeat", type=int, default=2)
+    p.add_argument("--filter", default=None)
+    a = p.parse_args()
+    loop, rho, u = _proposal()
+    print(f"window {rho.size} samples; best of {a.repeat}")
+    _compare(loop, rho, u, a.repeat, slew=1.0)
+    _compare(loop, rho, u, a.repeat, v_max=140.0, i_max=2.5, slew=1.0)
+    _compare(loop, rho, u, a.repeat, v_max=140.0, i_max=2.5)
+    if a.filter:
+        _shipped(a.filter, (0.9, 0.7, 0.5))
+
+
+if __name__ == "__main__":
+    main()
