@@ -112,9 +112,9 @@ def ct_impulse(sys, n):
     return ct.impulse_response(sys, T=t).outputs.ravel() * sys.dt
 
 
-def _cvxpy_projection(V, rho, u0, slew, v_max=None):
+def _cvxpy_projection(V, rho, u0, slew, v_max=None, current=None):
     """min |x - u0|_2 s.t. |v(t) - v(t-1)| <= slew (v(-1) = 0: from rest) and |v| <= v_max,
-    v = V (rho + x)."""
+    v = V (rho + x); ``current``: ``(I, i_max)``, |I (rho + x)| <= i_max too."""
     import cvxpy as cp
 
     S = V - np.vstack([np.zeros((1, V.shape[1])), V[:-1]])
@@ -123,6 +123,9 @@ def _cvxpy_projection(V, rho, u0, slew, v_max=None):
     cons = [cp.abs(S @ rho + scale * (S @ z)) <= slew]
     if v_max is not None:
         cons.append(cp.abs(V @ rho + scale * (V @ z)) <= v_max)
+    if current is not None:
+        I, i_max = current
+        cons.append(cp.abs(I @ rho + scale * (I @ z)) <= i_max)
     prob = cp.Problem(cp.Minimize(cp.sum_squares(z - u0 / scale)), cons)
     prob.solve(solver=cp.CLARABEL)
     assert prob.status == "optimal"
@@ -146,9 +149,9 @@ def test_slew_projection_matches_an_independent_cvxpy_solve():
 
 
 def test_voltage_and_slew_together_are_nonexpansive_towards_feasible_inputs():
-    """With voltage and slew the update is the projections in turn (or the exact one onto
-    the intersection): feasible, and never farther from any feasible input than the
-    proposal -- the property the convergence argument uses (u_inf feasible)."""
+    """With voltage and slew the update is the exact projection onto the intersection:
+    feasible, the independent solve's point, and never farther from any feasible input
+    than the proposal -- the property the convergence argument uses (u_inf feasible)."""
     loop, n = bearing_loop(), 80
     rho = _ref(n)[:n]
     u0 = np.random.default_rng(1).standard_normal(n) * 2e-6
@@ -160,3 +163,54 @@ def test_voltage_and_slew_together_are_nonexpansive_towards_feasible_inputs():
     for q in (p, -rho, 0.5 * (p - rho)):                    # -rho: zero voltage
         assert np.linalg.norm(x - q) <= np.linalg.norm(u0 - q) * (1 + 1e-9)
     assert np.linalg.norm(x - u0) >= np.linalg.norm(p - u0) * (1 - 1e-6)
+    assert np.linalg.norm(x - p) <= 1e-5 * np.linalg.norm(p - u0)
+
+
+def _current_matrix(loop, n):
+    """Setpoint-to-coil-current Toeplitz matrix: the closed loop's third state (the plant's
+    [x, v, i]), by python-control's impulse response with that state as the output."""
+    import control as ct
+    from scipy.linalg import toeplitz
+
+    s = loop.loop.system
+    sys = ct.ss(s.A, s.B[:, :1], np.eye(s.nstates)[2:3], 0.0, s.dt)
+    return toeplitz(ct_impulse(sys, n), np.zeros(n))
+
+
+def test_voltage_current_and_slew_projection_matches_an_independent_cvxpy_solve():
+    """All three limits in one QP (one state recursion of the loop) at a 160-sample window:
+    the nearest input of the dense problem solved independently (cvxpy, Toeplitz matrices
+    of python-control's impulse responses), every limit met to rounding."""
+    loop, n = bearing_loop(), 160
+    rho = _ref(n)[:n]
+    u0 = np.random.default_rng(3).standard_normal(n) * 2e-6
+    V, I = _voltage_matrix(loop, n), _current_matrix(loop, n)
+    ls = LimitSet(loop, rho, voltage_limit=25.0, current_limit=0.3, slew_limit=0.6)
+    S = V - np.vstack([np.zeros((1, n)), V[:-1]])
+    peaks = [np.max(np.abs(M @ (rho + u0))) for M in (V, I, S)]
+    assert all(p > lim for p, lim in zip(peaks, (25.0, 0.3, 0.6), strict=True))
+    x = ls.project(u0)
+    ref = _cvxpy_projection(V, rho, u0, 0.6, v_max=25.0, current=(I, 0.3))
+    assert np.linalg.norm(x - ref) <= 1e-5 * np.linalg.norm(ref - u0)
+    for M, lim in ((V, 25.0), (I, 0.3), (S, 0.6)):
+        assert np.max(np.abs(M @ (rho + x))) <= lim * (1 + 1e-8)
+
+
+def test_all_three_limits_enforced_on_the_nonlinear_bearing():
+    """Voltage, current and slew enforced together (each shrunk by LIMIT_MODEL_MARGIN, as
+    tracking_validation does): the learned trials of the nonlinear bearing stay within
+    all three, where unenforced they exceed each."""
+    from liftedilc.apps.amb.robust import LIMIT_MODEL_MARGIN
+
+    d, r, K = _overshooting_design(), _ref(200), 2
+    v_max, i_max, slew = 60.0, 1.5, 1.0
+    free = trial_limits(simulate_bearing(d, r, K, nonlinear=True), i0=AMB_DEFAULT.i0)
+    assert all(row["peak_voltage"] > v_max and row["peak_current"] > i_max
+               and row["peak_slew"] > slew for row in free[1:])
+    shrink = 1 - LIMIT_MODEL_MARGIN
+    nl = simulate_bearing(d, r, K, nonlinear=True, voltage_limit=shrink * v_max,
+                          current_limit=shrink * i_max, slew_limit=shrink * slew)
+    assert nl.projected == (1, 2)
+    rows = trial_limits(nl, i0=AMB_DEFAULT.i0, current_limit=i_max, voltage_limit=v_max,
+                        slew_limit=slew)
+    assert all(row["within"] for row in rows[1:])

@@ -309,3 +309,79 @@ def test_constrained_law_runs_in_the_library_time_domain_simulator():
     assert np.max(hist.ilc) <= 1.2 + 1e-9  # the applied feedforward, trial by trial
     assert np.max(np.abs(np.diff(hist.ilc, axis=1, prepend=0.0))) <= 0.3 * (1 + 1e-9)
     assert np.linalg.norm(hist.errors[-1]) < 0.5 * np.linalg.norm(hist.errors[0])
+
+
+def _loop(rng, unstable: bool):
+    """A plant 1/(z - a) (unstable for a > 1) under P feedback k, closed-loop pole
+    a - k in (0.2, 0.8): the setpoint rho -> [y, v], v = k (rho - y), one realization."""
+    a = rng.uniform(1.02, 1.2) if unstable else rng.uniform(0.3, 0.95)
+    k = a - rng.uniform(0.2, 0.8)
+    return ct.ss([[a - k]], [[k]], [[1.0], [-k]], [[0.0], [k]], 1.0)
+
+
+def _impulse_matrix(sys, n):
+    """Lower-triangular Toeplitz matrix from python-control's impulse response."""
+    from scipy.linalg import toeplitz
+
+    h = ct.impulse_response(sys, T=np.arange(n, dtype=float)).outputs.ravel()
+    return toeplitz(h, np.zeros(n))
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_output_rate_and_shared_recursion_match_slsqp_and_kkt(seed, unstable):
+    """outputs=: limits on y and on a second output v of the same loop (one shared state
+    recursion), and on v's rate from v(-1) = previous (the recursion's rows differenced),
+    against SLSQP and a KKT check on dense rows from python-control's impulse responses."""
+    rng = np.random.default_rng(seed)
+    n = 24
+    cl = _loop(rng, unstable)
+    Y, V = _impulse_matrix(cl[0, 0], n), _impulse_matrix(cl[1, 0], n)
+    x0 = np.cumsum(rng.normal(size=n))             # feasible by construction
+    yoff = 0.3 * rng.normal(size=n)
+    y = yoff + Y @ x0
+    rmax = np.max(np.abs(np.diff(V @ x0, prepend=0.0))) * rng.uniform(1.01, 1.3)
+    # v's offset and the sample before the trial far from 0: a sign slip would be seen
+    voff = np.full(n, 5 * rmax)
+    prev = voff[0] + (V @ x0)[0] - 0.9 * rmax * np.sign(rng.normal())
+    v = voff + V @ x0
+    ymax, vmax = (np.max(np.abs(w)) * rng.uniform(1.01, 1.3) for w in (y, v))
+    u = x0 + 2 * rng.normal(size=n)
+    outputs = [{"map": lift(cl[0, 0], n, shift=0), "max": ymax, "offset": yoff},
+               {"map": lift(cl[1, 0], n, shift=0), "max": vmax, "offset": voff,
+                "rate_max": rmax, "previous": prev}]
+    D = np.eye(n) - np.eye(n, k=-1)
+    d0 = D @ voff - np.r_[prev, np.zeros(n - 1)]
+    G = np.vstack([Y, -Y, V, -V, D @ V, -D @ V])
+    h = np.concatenate([ymax - yoff, ymax + yoff, vmax - voff, vmax + voff, rmax - d0,
+                        rmax + d0])
+    assume(np.any(G @ u > h))
+    res = project_input(u, outputs=outputs)
+    assert res.active and np.max(G @ res.u - h) <= 1e-7 * max(ymax, vmax)
+    act = G @ res.u - h >= -1e-7 * max(ymax, vmax)
+    lam, resid = nnls(G[act].T, u - res.u)
+    assert resid <= 1e-8 * max(1.0, np.linalg.norm(u - res.u))
+    ref = minimize(lambda x: 0.5 * np.sum((x - u) ** 2), res.u, jac=lambda x: x - u,
+                   constraints=[{"type": "ineq", "fun": lambda x: h - G @ x,
+                                 "jac": lambda x: -G}], method="SLSQP",
+                   options={"ftol": 1e-15, "maxiter": 500})
+    assume(ref.success and np.max(G @ ref.x - h) <= 1e-9 * max(ymax, vmax))
+    np.testing.assert_allclose(res.u, ref.x, atol=1e-7 * max(1.0, np.abs(u).max()))
+
+
+def test_output_rate_first_step_free_and_bad_entries():
+    M = np.tril(np.ones((3, 3)))                   # y = cumsum(x): its rate is x itself
+    free = project_input([5.0, 1.0, 1.0], outputs=[{"map": M, "rate_max": 1.0}])
+    assert free.status == "inactive"               # y(0) free
+    held = project_input([5.0, 1.0, 1.0], outputs=[{"map": M, "rate_max": 1.0,
+                                                    "previous": 0.0}])
+    np.testing.assert_allclose(held.u, [1.0, 1.0, 1.0], atol=1e-8)
+    with pytest.raises(ParameterError, match="needs a limit"):
+        project_input([1.0], outputs=[{"map": np.eye(1)}])
+    with pytest.raises(ParameterError, match="must be a dict"):
+        project_input([1.0], outputs=[{"map": np.eye(1), "rate": 1.0}])
+    with pytest.raises(ParameterError, match="give rate_max too"):
+        project_input([1.0], outputs=[{"map": np.eye(1), "max": 1.0, "previous": 0.0}])
+    with pytest.raises(ParameterError, match=r"outputs\[0\] limit alone is infeasible"):
+        project_input(np.zeros(2), outputs=[{"map": np.array([[1.0, 0], [1.0, 0]]),
+                                             "offset": [0, 3.0], "max": 1.0}])
