@@ -8,8 +8,8 @@ one state trajectory (the bearing's voltage and coil current are outputs of one 
 
 The rate rows are the first difference of that recursion's output. Measured on the
 bearing's 1005-sample window (``benchmarks/bench_slew_projection.py``), this solves the
-slew projection exactly (the dense solution to 1e-11, relative to the step), while the
-realization of ``(1 - z^-1) M`` with one more state (the previous output) did not solve
+slew projection (after the polish, the dense rows' solution to 3e-14 of the step), while
+the realization of ``(1 - z^-1) M`` with one more state (the previous output) did not solve
 (Clarabel: 'optimal_inaccurate', 0.7-1.06 relative violation): its balanced states span
 ~1e-6 to 1, with ``C ~ 1e8``, where the plain map's are balanced by its own ``A``.
 """
