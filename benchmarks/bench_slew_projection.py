@@ -17,11 +17,16 @@ relative to its step ``|x_dense - u|``: ``after`` is that projection, ``before``
 when it projected the limits in turn.
 
 ``--filter path/to/filter.json`` (of ``liftedilc synthesize examples/scenario.toml``)
-adds the shipped design on the nonlinear bearing with sensor noise (``[noise] sigma``,
-30 trials): its peak slew per learned trial unenforced, and the cost of enforcing a slew
-limit at fractions of it (trials projected, seconds of projection in total and per trial).
+adds the shipped design on the nonlinear bearing, 30 trials, without noise and with
+``[noise] sigma``, voltage (150 V) and current (2.5 A) enforced as the validation does:
+its peak slew, and a slew limit at fractions of the noise-free learned peak (trials
+projected, the run's time against the run without it, the slew the nonlinear run
+applies). With noise the applied slew is the sensor noise through the controller (trial
+0, feedback only, has it too): a feedforward projection limits the model's noise-free
+slew, not that.
 
-Run: ``python benchmarks/bench_slew_projection.py [--repeat 2] [--filter filter.json]``.
+Run: ``python benchmarks/bench_slew_projection.py [--repeat 2] [--filter filter.json]
+[--shipped-only]``.
 """
 
 from __future__ import annotations
@@ -115,49 +120,54 @@ def _compare(loop, rho, u, repeat, v_max=None, i_max=None, slew=None):
 
 
 def _shipped(path, fractions):
+    """The shipped design, 30 nonlinear trials, voltage and current enforced (as the
+    synthesis validation does); then slew limits at fractions of its noise-free peak."""
     rec = json.loads(open(path).read())
     q = rec["Q"]
     d = SimpleNamespace(taps=np.asarray(rec["taps"], float), lead=int(rec["lead"]),
                         Q_forward=ct.tf(q["num"], q["den"], q["dt"]))
     r = paper_harmonic_reference(N, dt=ar.AMB_DT, amplitude=1e-5)
-    loop = ar.bearing_loop()
-    kw = dict(loop=loop, nonlinear=True, sigma=ar.AMB_NOISE_SIGMA, seed=2)
-    i_lim = (1 - ar.LIMIT_MODEL_MARGIN) * 2.5
-    t = time.perf_counter()
-    free = ar.simulate_bearing(d, r, 30, current_limit=i_lim, voltage_limit=0.98 * 150, **kw)
-    t_free = time.perf_counter() - t
-    rows = lm.trial_limits(free, i0=2.5)
-    peak = max(row["peak_slew"] for row in rows[1:])
-    print(f"shipped design ({path}): 30 trials, voltage 150 V and current 2.5 A enforced "
-          f"(projected trials {list(free.projected)}): {t_free:.1f} s; peak slew trial 0 "
-          f"{rows[0]['peak_slew']:.4g}, learned trials max {peak:.4g} V/sample, final rms "
-          f"error {free.rms('error')[-1]:.3e} m")
-    for f in fractions:
-        lim = f * peak
+    shrink = 1 - ar.LIMIT_MODEL_MARGIN
+    peak = None
+    for sigma in (0.0, ar.AMB_NOISE_SIGMA):
+        kw = dict(loop=ar.bearing_loop(), nonlinear=True, sigma=sigma, seed=2,
+                  current_limit=shrink * 2.5, voltage_limit=shrink * 150.0)
         t = time.perf_counter()
-        run = ar.simulate_bearing(d, r, 30, current_limit=i_lim, voltage_limit=0.98 * 150,
-                                  slew_limit=(1 - ar.LIMIT_MODEL_MARGIN) * lim, **kw)
-        dt = time.perf_counter() - t
-        rr = lm.trial_limits(run, i0=2.5, slew_limit=lim)
-        extra = dt - t_free
-        print(f"  slew limit {lim:.4g} V/sample ({f:g} x the learned peak): "
-              f"{len(run.projected)} trials projected, run {dt:.1f} s (+{extra:.1f} s, "
-              f"{extra / max(len(run.projected), 1):.2f} s per projected trial); learned "
-              f"trials within the slew limit on the nonlinear bearing: "
-              f"{all(x['peak_slew'] <= lim for x in rr[1:])}; final rms error "
-              f"{run.rms('error')[-1]:.3e} m")
+        free = ar.simulate_bearing(d, r, 30, **kw)
+        t_free = time.perf_counter() - t
+        rows = lm.trial_limits(free, i0=2.5)
+        learned = max(row["peak_slew"] for row in rows[1:])
+        peak = learned if peak is None else peak
+        print(f"shipped design, sensor noise {sigma:g} m: 30 trials with 150 V and 2.5 A "
+              f"enforced ({len(free.projected)} trials projected) {t_free:.1f} s; peak slew "
+              f"trial 0 (feedback only) {rows[0]['peak_slew']:.4g}, learned trials "
+              f"{learned:.4g} V/sample; final rms error {free.rms('error')[-1]:.3e} m")
+        for f in fractions:
+            lim = f * peak
+            t = time.perf_counter()
+            run = ar.simulate_bearing(d, r, 30, slew_limit=shrink * lim, **kw)
+            el = time.perf_counter() - t
+            rr = lm.trial_limits(run, i0=2.5, slew_limit=lim)
+            print(f"  slew limit {lim:.4g} V/sample ({f:g} x the noise-free learned peak): "
+                  f"{len(run.projected)} trials projected, {el:.1f} s ({el - t_free:+.1f} s); "
+                  f"learned trials' peak slew on the nonlinear run "
+                  f"{max(x['peak_slew'] for x in rr[1:]):.4g} (within: "
+                  f"{all(x['peak_slew'] <= lim for x in rr[1:])}); final rms error "
+                  f"{run.rms('error')[-1]:.3e} m")
 
 
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--filter", default=None)
+    p.add_argument("--shipped-only", action="store_true")
     a = p.parse_args()
-    loop, rho, u = _proposal()
-    print(f"window {rho.size} samples; best of {a.repeat}")
-    _compare(loop, rho, u, a.repeat, slew=1.0)
-    _compare(loop, rho, u, a.repeat, v_max=140.0, i_max=2.5, slew=1.0)
-    _compare(loop, rho, u, a.repeat, v_max=140.0, i_max=2.5)
+    if not a.shipped_only:
+        loop, rho, u = _proposal()
+        print(f"window {rho.size} samples; best of {a.repeat}")
+        _compare(loop, rho, u, a.repeat, slew=1.0)
+        _compare(loop, rho, u, a.repeat, v_max=140.0, i_max=2.5, slew=1.0)
+        _compare(loop, rho, u, a.repeat, v_max=140.0, i_max=2.5)
     if a.filter:
         _shipped(a.filter, (0.9, 0.7, 0.5))
 

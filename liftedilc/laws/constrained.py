@@ -669,7 +669,7 @@ class ConstrainedLaw:
         to).
     **limits
         The keywords of :func:`project_input` (``lower``, ``upper``, ``rate_max``,
-        ``previous``, ``output_map``, ``output_offset``, ``output_max``).
+        ``previous``, ``output_map``, ``output_offset``, ``output_max``, ``outputs``).
 
     Raises
     ------
