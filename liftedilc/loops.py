@@ -53,7 +53,8 @@ from liftedilc.errors import (
     UnstableLoopError,
 )
 from liftedilc.lifting import DISCRETIZATION_METHODS, LiftedSystem, discretize, lift
-from liftedilc.operators.statespace import markov_parameters
+from liftedilc.operators.block import CausalBlockToeplitz
+from liftedilc.operators.statespace import block_markov_parameters, markov_parameters
 from liftedilc.operators.toeplitz import CausalToeplitz
 
 #: A discrete loop counts as unstable when a closed-loop pole has ``|z| >= 1 - STABILITY_TOL``
@@ -317,26 +318,27 @@ def check_stable(poles, *, dt: float, what: str, tol: float = STABILITY_TOL) -> 
 def _closed_loop_matrices(Ap, Bu, Bd, Cp, Kd: ct.StateSpace | None):
     """Matrices of the discrete loop with inputs [rho, w, d] and outputs [y, v].
 
-    ``v = w + K(rho - y)``; plant ``x+ = Ap x + Bu v + Bd d``, ``y = Cp x``.
+    ``v = w + K(rho - y)``; plant ``x+ = Ap x + Bu v + Bd d``, ``y = Cp x``; ``p`` outputs,
+    ``m`` control inputs, ``K`` is ``m x p`` (a SISO loop is the ``1 x 1`` case).
     """
-    n = Ap.shape[0]
-    nd = Bd.shape[1]
+    n, m = Bu.shape
+    p, nd = Cp.shape[0], Bd.shape[1]
+    D = np.zeros((p + m, p + m + nd))
+    D[p:, p:p + m] = np.eye(m)
     if Kd is None or (Kd.nstates == 0 and float(np.abs(Kd.D).max()) == 0.0):
-        A = Ap
-        B = np.hstack([np.zeros((n, 1)), Bu, Bd])
-        C = np.vstack([Cp, np.zeros((1, n))])
-        D = np.zeros((2, 2 + nd))
-        D[1, 1] = 1.0
-        return A, B, C, D
+        B = np.hstack([np.zeros((n, p)), Bu, Bd])
+        return Ap, B, np.vstack([Cp, np.zeros((m, n))]), D
     Ak, Bk, Ck, Dk = (np.asarray(M, dtype=float) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
     nk = Ak.shape[0]
-    dk = float(Dk.item())
-    A = np.block([[Ap - dk * Bu @ Cp, Bu @ Ck], [-Bk @ Cp, Ak]])
-    B = np.block([[dk * Bu, Bu, Bd], [Bk, np.zeros((nk, 1)), np.zeros((nk, nd))]])
-    C = np.block([[Cp, np.zeros((1, nk))], [-dk * Cp, Ck]])
-    D = np.zeros((2, 2 + nd))
-    D[1, 0] = dk
-    D[1, 1] = 1.0
+    # A 1 x 1 feedthrough scales (a matrix product would add +0.0 to every -0.0): the SISO
+    # loop's matrices stay those of the scalar formulas, signed zeros included.
+    scalar = Dk.shape == (1, 1)
+    BuDk = Dk.item() * Bu if scalar else Bu @ Dk
+    DkCp = Dk.item() * Cp if scalar else Dk @ Cp
+    A = np.block([[Ap - BuDk @ Cp, Bu @ Ck], [-Bk @ Cp, Ak]])
+    B = np.block([[BuDk, Bu, Bd], [Bk, np.zeros((nk, m)), np.zeros((nk, nd))]])
+    C = np.block([[Cp, np.zeros((p, nk))], [-DkCp, Ck]])
+    D[p:, :p] = Dk
     return A, B, C, D
 
 
@@ -348,7 +350,9 @@ class ClosedLoopMaps:
     ``u_*`` map them to the applied voltage at samples ``0..N-1`` (shift 0); a channel that
     is identically zero (the setpoint without feedback) is a zero ``CausalToeplitz``. Inputs:
     ``setpoint`` (``rho``, what the feedback compares ``y`` with), ``input`` (voltage ``w``
-    added after the controller: ILC or compensation), ``disturbance`` (force ``d``).
+    added after the controller: ILC or compensation), ``disturbance`` (force ``d``). For a
+    ``p x m`` loop each map is the block operator of its channels (``LiftedBlockSystem``, a
+    zero one a ``CausalBlockToeplitz``), time-major as :func:`~liftedilc.lifting.lift`.
 
     Built by :meth:`InnerLoop.maps`.
 
@@ -381,14 +385,15 @@ class InnerLoop:
     """A plant (inputs ``[u, d]``) in discrete feedback ``v = K(rho - y) + w``.
 
     Build with :func:`inner_loop`. ``system`` is the discrete closed loop, inputs
-    ``[rho, w, d]``, outputs ``[y, v]``.
+    ``[rho, w, d]``, outputs ``[y, v]``; for a plant with ``p`` outputs and ``m`` control
+    inputs ``rho`` and ``y`` have ``p`` channels, ``w`` and ``v`` ``m`` (SISO: one each).
 
     Parameters
     ----------
     plant : control.StateSpace
         The discrete (ZOH) plant.
     controller : control.StateSpace or None
-        The discrete controller ``K``; ``None``: no feedback.
+        The discrete controller ``K`` (``m x p``); ``None``: no feedback.
     system : control.StateSpace
         The discrete closed loop, inputs ``[rho, w, d]``, outputs ``[y, v]``.
     dt : float
@@ -401,6 +406,8 @@ class InnerLoop:
     >>> loop = inner_loop(amb_linear_model(), amb_feedback(), dt=1e-5)
     >>> loop.dt, loop.system.ninputs, loop.system.noutputs, len(loop.poles)
     (1e-05, 3, 2, 5)
+    >>> loop.channels
+    (1, 1, 1)
     """
 
     plant: ct.StateSpace
@@ -413,34 +420,62 @@ class InnerLoop:
     def poles(self) -> np.ndarray:
         return np.sort_complex(self.system.poles())
 
+    @property
+    def channels(self) -> tuple[int, int, int]:
+        """``(p, m, nd)``: outputs ``y``, control inputs ``u`` and disturbance inputs ``d``
+        (``nd = 1`` with a zero column when the plant has none)."""
+        p = self.plant.noutputs
+        m = self.system.noutputs - p
+        return p, m, self.system.ninputs - p - m
+
     def maps(self, N: int) -> ClosedLoopMaps:
         """The six lifted closed-loop maps over a trial of ``N`` samples."""
         N = as_int(N, "N", minimum=1)
         s = self.system
+        p, m, nd = self.channels
+        ins = {"rho": range(0, p), "w": range(p, p + m), "d": range(p + m, p + m + nd)}
+        outs = {"y": range(0, p), "v": range(p, p + m)}
 
         def channel(i, o, shift):
-            sub = s[o, i]
-            if not np.any(sub.D) and not np.any(sub.C @ sub.B) and (
-                    sub.nstates == 0 or not np.any(np.abs(_markov(sub, 2 * sub.nstates + 2)))):
-                return CausalToeplitz(np.zeros(N))  # structurally absent channel
-            return lift(s, N, input_indices=i, output_indices=o, shift=shift)
+            i, o = ins[i], outs[o]
+            if len(i) == len(o) == 1:
+                return _siso_channel(s, i[0], o[0], shift, N)
+            sub = s[list(o), list(i)]
+            H = block_markov_parameters(sub.A, sub.B, sub.C, sub.D, 2 * sub.nstates + 2)
+            if not np.any(H):
+                return CausalBlockToeplitz(np.zeros((N, len(o), len(i))))   # absent channel
+            return lift(sub, N, shift=shift)
         return ClosedLoopMaps(
-            y_setpoint=channel(0, 0, 1), y_input=channel(1, 0, 1),
-            y_disturbance=channel(2, 0, 1), u_setpoint=channel(0, 1, 0),
-            u_input=channel(1, 1, 0), u_disturbance=channel(2, 1, 0))
+            y_setpoint=channel("rho", "y", 1), y_input=channel("w", "y", 1),
+            y_disturbance=channel("d", "y", 1), u_setpoint=channel("rho", "v", 0),
+            u_input=channel("w", "v", 0), u_disturbance=channel("d", "v", 0))
+
+
+def _siso_channel(s: ct.StateSpace, i: int, o: int, shift: int, N: int):
+    sub = s[o, i]
+    if not np.any(sub.D) and not np.any(sub.C @ sub.B) and (
+            sub.nstates == 0 or not np.any(np.abs(_markov(sub, 2 * sub.nstates + 2)))):
+        return CausalToeplitz(np.zeros(N))  # structurally absent channel
+    return lift(s, N, input_indices=i, output_indices=o, shift=shift)
 
 
 def inner_loop(plant, controller=None, *, dt: float | None = None,
                check: bool = True) -> InnerLoop:
     """Close the discrete loop ``v = K(rho - y) + w`` around ``plant``.
 
+    SISO is the ``1 x 1`` case: a plant with ``p`` outputs whose first ``m`` inputs are the
+    control inputs ``u`` (the rest disturbances ``d``) takes an ``m x p`` controller; ``m``
+    is the controller's output count (``1`` for a single-output plant without a
+    controller system, else all of the plant's inputs; a number ``k`` is ``k I``).
+
     Parameters
     ----------
     plant : control.StateSpace
-        Inputs ``[u, d]`` (voltage, disturbance force), one output; continuous (then ``dt``
-        is required, ZOH) or discrete.
+        Inputs ``[u, d]`` (voltage, disturbance force), outputs ``y``; continuous (then
+        ``dt`` is required, ZOH) or discrete.
     controller : control.StateSpace, control.TransferFunction, FeedbackDesign or None
-        Discrete controller (or continuous, then Tustin at ``dt``); ``None``: no feedback.
+        Discrete controller (or continuous, then Tustin at ``dt``), ``m x p``; a number
+        ``k``: the static ``k I``; ``None``: no feedback.
     dt : float, optional
         Sample time.
     check : bool
@@ -455,9 +490,9 @@ def inner_loop(plant, controller=None, *, dt: float | None = None,
     ------
     SystemTypeError
         If ``plant`` or ``controller`` is not a python-control system (or a number).
-    NotSISOError
-        If ``plant`` does not have one output and inputs ``[u]`` or ``[u, d]``, or the
-        controller is not SISO.
+    DimensionError
+        If the controller does not have ``p`` inputs or has more outputs than the plant
+        has inputs.
     SampleTimeError
         If ``dt`` is missing for a continuous plant, or disagrees with the sample time of
         a discrete plant or of a :class:`FeedbackDesign`.
@@ -474,31 +509,56 @@ def inner_loop(plant, controller=None, *, dt: float | None = None,
     >>> loop = inner_loop(amb_linear_model(), amb_feedback(), dt=1e-5)
     >>> bool(np.max(np.abs(loop.poles)) < 1)
     True
+
+    Two masses, each with its own position controller (a 2 x 2 static gain):
+
+    >>> import control as ct
+    >>> P = ct.ss([[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]],
+    ...           [[0, 0], [1, 0], [0, 0], [0, 1]], [[1, 0, 0, 0], [0, 0, 1, 0]], 0)
+    >>> K = ct.ss([[-50.0]], [[1.0, 0.0]], [[-2000.0], [0.0]], [[100.0, 0.0], [0.0, 50.0]])
+    >>> loop = inner_loop(P, K, dt=1e-3, check=False)
+    >>> loop.channels, loop.system.ninputs, loop.system.noutputs
+    ((2, 2, 1), 5, 4)
+    >>> inner_loop(P, ct.tf([1.0], [1.0]), dt=1e-3)
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.DimensionError: controller must have the plant's 2 outputs as inputs ...
     """
     if isinstance(plant, ct.TransferFunction):
         plant = ct.ss(plant)
     if not isinstance(plant, ct.StateSpace):
         raise SystemTypeError(f"plant must be a control.StateSpace, got {type(plant).__name__}")
-    if plant.noutputs != 1:
-        raise NotSISOError(f"plant must have one output, got {plant.noutputs}")
-    if plant.ninputs not in (1, 2):
-        raise NotSISOError(f"plant must have inputs [u] or [u, d], got {plant.ninputs} inputs")
     pd = discretize(plant, dt=dt)
     dt = float(pd.dt)
-    Kd = _controller_discrete(controller, dt)
+    p = pd.noutputs
+    Kd = _controller_discrete(controller, dt, p)
+    m = Kd.noutputs if Kd is not None else (1 if p == 1 else pd.ninputs)
+    if Kd is not None and (Kd.ninputs != p or m > pd.ninputs):
+        raise DimensionError(
+            f"controller must have the plant's {p} outputs as inputs and at most its "
+            f"{pd.ninputs} inputs as outputs, got {Kd.noutputs} x {Kd.ninputs} (outputs x "
+            "inputs)")
     Ap, Cp = np.asarray(pd.A, float), np.asarray(pd.C, float)
-    Bu = np.asarray(pd.B, float)[:, :1]
-    Bd = np.asarray(pd.B, float)[:, 1:2] if pd.ninputs == 2 else np.zeros((pd.nstates, 1))
+    Bu = np.asarray(pd.B, float)[:, :m]
+    # A plant without disturbance inputs gets one zero column (the loop's inputs are
+    # always [rho, w, d]).
+    Bd = np.asarray(pd.B, float)[:, m:] if pd.ninputs > m else np.zeros((pd.nstates, 1))
     if float(np.abs(pd.D).max()) != 0.0:
         raise ParameterError("plant must be strictly proper (D = 0)")
     A, B, C, D = _closed_loop_matrices(Ap, Bu, Bd, Cp, Kd)
-    sys = ct.ss(A, B, C, D, dt, inputs=["rho", "w", "d"], outputs=["y", "v"])
+    names = (_names("rho", p) + _names("w", m) + _names("d", Bd.shape[1]),
+             _names("y", p) + _names("v", m))
+    sys = ct.ss(A, B, C, D, dt, inputs=names[0], outputs=names[1])
     if check:
         check_stable(np.linalg.eigvals(A), dt=dt, what="inner loop")
     return InnerLoop(plant=pd, controller=Kd, system=sys, dt=dt)
 
 
-def _controller_discrete(controller, dt: float) -> ct.StateSpace | None:
+def _names(base: str, n: int) -> list[str]:
+    return [base] if n == 1 else [f"{base}[{i}]" for i in range(n)]
+
+
+def _controller_discrete(controller, dt: float, p: int = 1) -> ct.StateSpace | None:
     if controller is None:
         return None
     if isinstance(controller, FeedbackDesign):
@@ -507,14 +567,15 @@ def _controller_discrete(controller, dt: float) -> ct.StateSpace | None:
                                   f"the loop runs at dt={dt}")
         return controller.discrete
     if isinstance(controller, (int, float)) and not isinstance(controller, bool):
-        return ct.ss([], [], [], float(controller), dt)
+        if p == 1:
+            return ct.ss([], [], [], float(controller), dt)
+        return ct.ss(np.zeros((0, 0)), np.zeros((0, p)), np.zeros((p, 0)),
+                     float(controller) * np.eye(p), dt)
     if isinstance(controller, ct.TransferFunction):
         controller = ct.ss(controller)
     if not isinstance(controller, ct.StateSpace):
         raise SystemTypeError("controller must be a control.StateSpace, TransferFunction, "
                               f"FeedbackDesign, a number or None; got {type(controller).__name__}")
-    if controller.ninputs != 1 or controller.noutputs != 1:
-        raise NotSISOError("controller must be SISO")
     if ct.isctime(controller, strict=True):
         return ct.c2d(controller, dt, "tustin")
     return discretize(controller, dt=dt)

@@ -102,3 +102,70 @@ def test_bad_input():
         place_feedback(amb_linear_model()[0, 0], dt=DT)
     with pytest.raises(SampleTimeError):
         inner_loop(amb_linear_model(), amb_feedback(dt=2e-5), dt=DT)
+
+
+def _two_masses():
+    """Two masses [m], one unstable (negative stiffness), coupled; forces u1, u2 and a
+    disturbance d on mass 1; a decentralized lead-PD controller per mass (2 x 2, with a
+    state)."""
+    A = [[0, 1, 0, 0], [120.0, -0.5, -20.0, 0], [0, 0, 0, 1], [30.0, 0, -90.0, -0.4]]
+    B = [[0, 0, 0], [1.0, 0, 0.7], [0, 0, 0], [0, 1.5, 0]]
+    C = [[1.0, 0, 0, 0], [0, 0, 1.0, 0]]
+    P = ct.ss(A, B, C, np.zeros((2, 3)))
+    K = ct.ss(np.diag([-400.0, -300.0]), np.eye(2), np.diag([-2.0e5, -1.2e5]),
+              np.diag([1500.0, 900.0]))
+    return P, K
+
+
+def _simulate_loop(P, K, dt, u, n_u):
+    """Sample-by-sample numpy run of v = K(rho - y) + w on the ZOH plant (Tustin K):
+    inputs u[t] = [rho, w, d], outputs [y(t), v(t)] (independent of the library)."""
+    Pd, Kd = ct.c2d(P, dt, "zoh"), ct.c2d(K, dt, "tustin")
+    p = Pd.noutputs
+    x, xk = np.zeros(Pd.nstates), np.zeros(Kd.nstates)
+    out = []
+    for ut in u:
+        rho, w, d = ut[:p], ut[p:p + n_u], ut[p + n_u:]
+        y = Pd.C @ x
+        v = Kd.C @ xk + Kd.D @ (rho - y) + w
+        out.append(np.concatenate([y, v]))
+        xk = Kd.A @ xk + Kd.B @ (rho - y)
+        x = Pd.A @ x + Pd.B @ np.concatenate([v, d])
+    return np.array(out)
+
+
+def test_mimo_loop_against_a_numpy_run_and_python_control():
+    P, K = _two_masses()
+    dt, N = 1e-3, 60
+    loop = inner_loop(P, K, dt=dt)                     # open-loop unstable, stabilized
+    assert loop.channels == (2, 2, 1)
+    assert np.linalg.eigvals(np.asarray(P.A)).real.max() > 0   # open-loop unstable
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal((N, 5))
+    ref = _simulate_loop(P, K, dt, u, 2)
+    got = ct.forced_response(loop.system, U=u.T).outputs.T
+    assert_allclose(got, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
+    # rho -> y against python-control's own feedback interconnection.
+    cl = ct.feedback(ct.c2d(P[:, :2], dt, "zoh") * ct.c2d(K, dt, "tustin"), np.eye(2))
+    # (python-control's discrete impulse is 1/dt high: its outputs times dt are h_k)
+    h_ref = dt * ct.impulse_response(cl, T=np.arange(N + 1) * dt).outputs   # (2, 2, N + 1)
+    maps = loop.maps(N)
+    Gy = maps.y_setpoint.to_dense()                    # shift 1: h_1 .. h_N, time-major
+    scale = np.abs(h_ref).max()
+    for i in range(N):
+        assert_allclose(Gy[2 * i:2 * i + 2, :2], h_ref[:, :, i + 1], rtol=0,
+                        atol=1e-10 * scale)
+    assert maps.y_disturbance.to_dense().shape == (2 * N, N)
+    assert not np.any(inner_loop(P, None, dt=dt, check=False).maps(N).y_setpoint.to_dense())
+
+
+def test_mimo_loop_bad_controller_shape_and_stability():
+    P, K = _two_masses()
+    with pytest.raises(DimensionError, match="2 outputs as inputs"):
+        inner_loop(P, K[:, :1], dt=1e-3)               # 2 x 1: sees only one output
+    # 1 x 2: one control input, the plant's other inputs are disturbances.
+    assert inner_loop(P, K[:1, :], dt=1e-3, check=False).channels == (2, 1, 2)
+    with pytest.raises(UnstableLoopError, match="inner loop is unstable"):
+        inner_loop(P, None, dt=1e-3)                   # no feedback: the unstable mass
+    loop = inner_loop(P, 2000.0, dt=1e-3, check=False)  # a number is k I (p = 2)
+    assert_allclose(np.asarray(loop.controller.D), 2000.0 * np.eye(2))

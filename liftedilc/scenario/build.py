@@ -36,11 +36,10 @@ from liftedilc.loops import inner_loop
 from liftedilc.operators import CausalToeplitz, as_operator
 from liftedilc.scenario.data import read_frf, read_impulse, read_signal
 from liftedilc.scenario.mimo import (
+    channel_values,
     delayed,
-    discrete_map,
+    gain,
     is_mimo,
-    mimo_law,
-    mimo_reference,
     refuse_siso_lists,
     refuse_unsupported,
     tf_matrix,
@@ -163,39 +162,144 @@ def _wrap(sc: GenericScenario, what: str, exc: Exception) -> ScenarioError:
     return ScenarioError(f"{sc.source}: {what}: {' '.join(str(exc).split())}")
 
 
-def _discrete_map(sc: GenericScenario):
-    """The discrete map the ILC acts on (plant, or closed loop setpoint -> output)."""
+def _shape(system) -> str:
+    return f"{system.noutputs} x {system.ninputs}"
+
+
+def discrete_map(sc: GenericScenario) -> ct.StateSpace:
+    """The discrete map the ILC acts on: the plant (ZOH) or the closed loop ``rho -> y``.
+
+    A ``p x m`` plant (SISO: ``1 x 1``) is sampled with ZOH at the trial's ``dt``; with a
+    ``[loop]`` (an ``m x p`` controller ``v = K (rho - y) + w``, a continuous one by
+    Tustin) the ILC input is added to the setpoint ``rho`` and the map is the ``p x p``
+    closed loop of :func:`liftedilc.loops.inner_loop`.
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (its ``[plant]``, ``[loop]``, ``dt`` and file name).
+
+    Returns
+    -------
+    control.StateSpace
+        The discrete plant, or the closed loop ``rho -> y``.
+
+    Raises
+    ------
+    ScenarioError
+        When the plant's own ``dt`` differs from the trial's.
+    DimensionError
+        When the controller is not ``m x p`` for the ``p x m`` plant.
+    UnstableLoopError
+        When the closed loop is unstable (its poles are named).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import discrete_map
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01},
+    ...                     "loop": {"A": [[0.0]], "B": [[1.0]], "C": [[1.0], [2.0]],
+    ...                              "D": [[0.0], [0.0]]}})
+    >>> discrete_map(sc)                             # two controller outputs, one input
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.DimensionError: <dict>: [loop] controller is 2 x 1 (outputs x inputs); ...
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01},
+    ...                     "loop": {"num": [0.4], "den": [1.0], "dt": 0.01}})
+    >>> [round(float(z.real), 12) for z in discrete_map(sc).poles()]    # z = 0.5 - 0.4
+    [0.1]
+    """
     plant = system(sc.plant)
     if plant.dt not in (0, None) and abs(plant.dt - sc.dt) > 1e-12 * sc.dt:
         raise ScenarioError(f"{sc.source}: [plant] dt = {plant.dt!r} differs from [trial] dt "
                             f"= {sc.dt!r}")
-    if plant.ninputs != 1 or plant.noutputs != 1:
-        raise ScenarioError(f"{sc.source}: [plant] must be SISO (one input, one output), got "
-                            f"{plant.ninputs} inputs and {plant.noutputs} outputs")
     if sc.loop is None:
         return ct.c2d(ct.ss(plant), sc.dt, "zoh") if plant.dt == 0 else ct.ss(plant)
-    ctrl = system(sc.loop)
-    loop = inner_loop(ct.ss(plant), ctrl, dt=sc.dt)
-    return loop.system[0, 0]
+    controller = system(sc.loop)
+    p, m = plant.noutputs, plant.ninputs
+    if (controller.noutputs, controller.ninputs) != (m, p):
+        raise DimensionError(
+            f"{sc.source}: [loop] controller is {_shape(controller)} (outputs x inputs); "
+            f"the loop v = K (rho - y) around the {p} x {m} plant needs a {m} x {p} "
+            f"controller (from the {p} outputs to the {m} inputs)")
+    loop = inner_loop(ct.ss(plant), controller, dt=sc.dt).system
+    return loop[0, 0] if p == 1 else loop[:p, :p]
 
 
-def _law(sc: GenericScenario):
-    """The law of ``[law]`` (a norm-optimal law is bound to its plant later)."""
+def learning_law(sc: GenericScenario, p: int = 1, m: int = 1):
+    """The law of ``[law]`` for a ``p x m`` map (a norm-optimal law is bound to it later).
+
+    Gains are ``m x p`` matrices; a number ``s`` is ``s I`` for a square map, and for the
+    ``1 x 1`` (SISO) map the number itself (a scalar law).
+
+    Parameters
+    ----------
+    sc : GenericScenario
+        The scenario (its ``[law]``, ``N`` and ``dt``).
+    p, m : int
+        Outputs and inputs of the map the law acts on (default ``1 x 1``).
+
+    Returns
+    -------
+    LearningLaw
+        An Arimoto (P, PD), FIR, current-iteration, Q-filtered (``1 x 1`` only, see
+        :func:`~liftedilc.scenario.mimo.refuse_unsupported`) or norm-optimal law.
+
+    Raises
+    ------
+    DimensionError
+        When a gain has the wrong shape, a number is given for a non-square map, or the
+        taps of a multichannel FIR law are numbers instead of matrices.
+    ScenarioError
+        When the Q-filter's cutoff or notches are not below the Nyquist frequency.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import learning_law
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01}})
+    >>> learning_law(sc).name, learning_law(sc, 2, 2).name
+    ('P-type', 'P-type (matrix gain)')
+    >>> learning_law(sc, 2, 3)
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.DimensionError: <dict>: [law] kp = 0.5: a number means 0.5 I, but ...
+    """
     L, N, dt = sc.law, sc.N, sc.dt
-    kind = L["type"]
+    kind, lead = L["type"], L.get("lead", 0)
+    siso = p == m == 1
+
+    def g(key: str, rows: int = m, cols: int = p, default=None):
+        return gain(L.get(key, default), rows, cols, key, sc)
+
     if kind == "p":
-        return ArimotoLaw(p_type(L["kp"], N, lead=L.get("lead", 0)), label="P-type")
+        return ArimotoLaw(p_type(g("kp"), N, lead=lead),
+                          label="P-type" + ("" if siso else " (matrix gain)"))
     if kind == "pd":
-        return ArimotoLaw(pd_type(L["kp"], L["kd"], N, dt=dt, lead=L.get("lead", 0)),
-                          label="PD-type")
+        return ArimotoLaw(pd_type(g("kp"), g("kd"), N, dt=dt, lead=lead),
+                          label="PD-type" + ("" if siso else " (matrix gains)"))
     if kind == "current-iteration":
-        return current_iteration_law(L.get("P"), L["Q"], N, dt=dt)
+        P = None if L.get("P") is None else g("P")
+        # A matrix Q is a static gain (p_type); a 2-D array would be a lifted operator.
+        return current_iteration_law(P, g("Q") if siso else p_type(g("Q"), N), N, dt=dt)
     if kind == "fir":
-        return FIRLaw(L["taps"], L.get("lead", 0), N, L.get("window", "pre-actuated"))
+        window = L.get("window", "pre-actuated")
+        if siso:
+            return FIRLaw(L["taps"], lead, N, window)
+        taps = L["taps"]
+        if not taps or not isinstance(taps[0], list):
+            raise DimensionError(f"{sc.source}: [law] taps: a MIMO FIR law takes a list of "
+                                 f"{m} x {p} matrices (taps[j] = L_(j - lead)), got numbers")
+        return FIRLaw(np.stack([gain(x, m, p, f"taps[{j}]", sc) for j, x in enumerate(taps)]),
+                      lead, N, window, label="FIR (matrix taps)")
     if kind == "q-filtered":
-        return QFilteredLaw(L["taps"], L.get("lead", 0), N, Q=q_system(sc),
+        return QFilteredLaw(L["taps"], lead, N, Q=q_system(sc),
                             zero_phase=L.get("zero_phase", False), label="Q-filtered")
-    return NormOptimalLaw(we=L.get("we", 1.0), wdu=L.get("wdu", 1e-3), wu=L.get("wu", 0.0))
+    return NormOptimalLaw(we=g("we", p, p, 1.0), wdu=g("wdu", m, m, 1e-3),
+                          wu=g("wu", m, m, 0.0))
 
 
 def q_system(sc: GenericScenario):
@@ -261,8 +365,12 @@ def _impulse_operator(sc: GenericScenario, n_in: int):
     return CausalToeplitz(h[shift:shift + n_in]), shift
 
 
-def reference(sc: GenericScenario, shift: int) -> np.ndarray:
+def reference(sc: GenericScenario, shift: int, p: int = 1) -> np.ndarray:
     """The reference on the error window, samples ``shift .. shift + N - 1``.
+
+    For ``p`` outputs it is stacked time-major (``N p`` samples ``[r_1(0), ..., r_p(0),
+    r_1(1), ...]``); amplitude, frequency [Hz] and start [s] are a number or one value per
+    output, and a CSV file has one value column per output.
 
     Parameters
     ----------
@@ -270,14 +378,18 @@ def reference(sc: GenericScenario, shift: int) -> np.ndarray:
         The scenario (its ``[reference]``: step, harmonic or a CSV file).
     shift : int
         Samples from the input window to the error window (the relative degree).
+    p : int
+        Output channels (default 1).
 
     Returns
     -------
-    ndarray, shape (N,)
+    ndarray, shape (N p,)
         The reference, output unit.
 
     Raises
     ------
+    DimensionError
+        When a per-channel list does not have ``p`` values.
     ScenarioError
         When a CSV reference cannot be read or does not fit the trial (:func:`read_signal`).
 
@@ -290,14 +402,20 @@ def reference(sc: GenericScenario, shift: int) -> np.ndarray:
     ...                     "reference": {"type": "step", "amplitude": 2.0, "start": 0.02}})
     >>> reference(sc, 1)
     array([0., 2., 2., 2.])
+    >>> reference(sc, 1, 2)[:4]                     # two outputs, time-major
+    array([0., 0., 2., 2.])
     """
     ref = sc.reference
-    t = sc.dt * (shift + np.arange(sc.N))
     if ref["type"] == "csv":
-        return read_signal(ref["file"], N=sc.N, dt=sc.dt, unit=sc.units[1], what="reference")
+        return read_signal(ref["file"], N=sc.N, dt=sc.dt, unit=sc.units[1], what="reference",
+                           channels=p)
+    t = (sc.dt * (shift + np.arange(sc.N)))[:, None]
+    amp = channel_values(ref["amplitude"], p, "amplitude", sc)
     if ref["type"] == "harmonic":
-        return ref["amplitude"] * np.sin(2 * np.pi * ref["frequency"] * t)
-    return ref["amplitude"] * (t >= ref["start"]).astype(float)
+        f = channel_values(ref["frequency"], p, "frequency", sc)
+        return (amp * np.sin(2 * np.pi * f * t)).ravel()
+    start = channel_values(ref["start"], p, "start", sc)
+    return (amp * (t >= start)).ravel()
 
 
 def build_model(sc: GenericScenario) -> ScenarioModel:
@@ -338,22 +456,23 @@ def build_model(sc: GenericScenario) -> ScenarioModel:
                             "the ILC acts on")
     try:
         plant = None if sc.plant is None else system(sc.plant)
-        if plant is not None and is_mimo(plant):
-            return _build_mimo(sc, plant)
-        refuse_siso_lists(sc)
-        law = _law(sc)
+        # A multichannel plant has no frequency check (yet); a SISO one no matrices.
+        (refuse_unsupported if plant is not None and is_mimo(plant) else refuse_siso_lists)(sc)
+        disc = None if plant is None else discrete_map(sc)
+        p, m = (1, 1) if disc is None else (disc.noutputs, disc.ninputs)
+        law = learning_law(sc, p, m)
         n_in = input_length(law) if not isinstance(law, NormOptimalLaw) else sc.N
-        if sc.impulse is not None:
+        if disc is None:
             G, shift = _impulse_operator(sc, n_in)
-            disc = None
         else:
-            disc = _discrete_map(sc)
             G = lift(disc, n_in, shift=sc.shift)
             shift = int(G.shift)
         law, T, space = _certified_map(law, G)
-        notes = (f"plant lifted over {n_in} samples, shift {shift}",
-                 f"certified map: {space} space ({_RECURSION[space]})")
-        return ScenarioModel(sc, G, disc, law, T, space, shift, reference(sc, shift), notes)
+        block = "" if p == m == 1 else f"{p} x {m} "
+        notes = (f"{block}plant lifted{' time-major' if block else ''} over {n_in} samples, "
+                 f"shift {shift}", f"certified map: {space} space "
+                 f"({'block trial map, ' if block else ''}{_RECURSION[space]})")
+        return ScenarioModel(sc, G, disc, law, T, space, shift, reference(sc, shift, p), notes)
     except (ScenarioError, DimensionError):
         raise
     except (LiftedILCError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
@@ -374,25 +493,6 @@ def _certified_map(law, G):
     maps = law.trial_maps(G)
     space = "error" if maps.incremental and maps.error is not None else "input"
     return law, (maps.error if space == "error" else maps.input), space
-
-
-def _build_mimo(sc: GenericScenario, plant) -> ScenarioModel:
-    """:func:`build_model` for a ``p x m`` plant (:mod:`liftedilc.scenario.mimo`)."""
-    refuse_unsupported(sc)
-    if plant.dt not in (0, None) and abs(plant.dt - sc.dt) > 1e-12 * sc.dt:
-        raise ScenarioError(f"{sc.source}: [plant] dt = {plant.dt!r} differs from [trial] dt "
-                            f"= {sc.dt!r}")
-    disc = discrete_map(sc, plant, None if sc.loop is None else system(sc.loop))
-    p, m = disc.noutputs, disc.ninputs
-    law = mimo_law(sc, p, m)
-    n_in = input_length(law) if not isinstance(law, NormOptimalLaw) else sc.N
-    G = lift(disc, n_in, shift=sc.shift)
-    shift = int(G.shift)
-    law, T, space = _certified_map(law, G)
-    notes = (f"{p} x {m} plant lifted time-major over {n_in} samples, shift {shift}",
-             f"certified map: {space} space (block trial map, {_RECURSION[space]})")
-    return ScenarioModel(sc, G, disc, law, T, space, shift, mimo_reference(sc, shift, p),
-                         notes)
 
 
 #: Largest matrix-free trial map without record data that is made dense so that its
@@ -649,6 +749,6 @@ def frequency_check(model: ScenarioModel):
         raise _wrap(model.scenario, "the frequency check cannot be computed", exc) from exc
 
 
-__all__ = ["system", "ScenarioModel", "build_model", "certify_model", "delay_certificates",
-           "reference",
+__all__ = ["system", "ScenarioModel", "discrete_map", "learning_law", "reference",
+           "build_model", "certify_model", "delay_certificates",
            "q_system", "uncertainty_models", "frequency_check"]

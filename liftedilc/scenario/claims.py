@@ -377,12 +377,12 @@ def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
     from types import SimpleNamespace
 
     from liftedilc.robust import robust_condition
-    from liftedilc.scenario.build import _discrete_map, uncertainty_models
+    from liftedilc.scenario.build import discrete_map, uncertainty_models
     from liftedilc.synthesis.robust_design import zero_phase_butterworth
 
     law = filt["law"]
     sc = law_scenario(filt, where)
-    disc = _discrete_map(sc)
+    disc = discrete_map(sc)
     unc = uncertainty_models(SimpleNamespace(scenario=sc))
     _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], dt=law["dt"],
                                    notches=[tuple(n) for n in law.get("q_notches", ())])

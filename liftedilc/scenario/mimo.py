@@ -1,15 +1,19 @@
-"""MIMO plants in generic scenario files: the map, the law's matrix gains, the reference.
+"""Channel counts in generic scenario files: gain shapes, per-channel lists, refusals.
 
-A ``[plant]`` with ``p`` outputs and ``m`` inputs (``ss`` matrices, or a ``tf`` in
-python-control's MIMO form: ``num[i][j]``, ``den[i][j]`` the channel from input ``j`` to
-output ``i``) is lifted time-major (:func:`liftedilc.lifting.lift`: block ``(i, j)`` of the
-lifted map is the ``p x m`` Markov parameter ``h_{shift+i-j}``; signals are stacked
-``[x(0) all channels, x(1) all channels, ...]``, ``docs/theory/mimo.md``). An optional
-``[loop]`` is an ``m x p`` controller ``v = K (rho - y) + w``; the ILC input is added to
-the setpoint ``rho``, so the law acts on the ``p x p`` closed loop ``rho -> y``. The law's
-gains are ``m' x p'`` matrices for the ``p' x m'`` map the law acts on (a number ``s`` is
-``s I`` when that map is square). Shapes are checked here, each mismatch one
-:class:`~liftedilc.errors.DimensionError` naming the file and both shapes.
+The one builder (:mod:`liftedilc.scenario.build`) takes a ``[plant]`` with ``p`` outputs
+and ``m`` inputs (``ss`` matrices, or a ``tf`` in python-control's MIMO form: ``num[i][j]``,
+``den[i][j]`` the channel from input ``j`` to output ``i``); SISO is ``p = m = 1``. The
+plant is lifted time-major (:func:`liftedilc.lifting.lift`: block ``(i, j)`` of the lifted
+map is the ``p x m`` Markov parameter ``h_{shift+i-j}``; signals are stacked ``[x(0) all
+channels, x(1) all channels, ...]``, ``docs/theory/mimo.md``). An optional ``[loop]`` is
+an ``m x p`` controller ``v = K (rho - y) + w``; the ILC input is added to the setpoint
+``rho``, so the law acts on the ``p x p`` closed loop ``rho -> y``. The law's gains are
+``m' x p'`` matrices for the ``p' x m'`` map the law acts on (a number ``s`` is ``s I``
+when that map is square, the number itself when it is ``1 x 1``). This module holds what
+depends on the channel count: the shapes (:func:`gain`, :func:`channel_values`, each
+mismatch one :class:`~liftedilc.errors.DimensionError` naming the file and both shapes),
+what a multichannel scenario cannot have yet (:func:`refuse_unsupported`), what a SISO one
+cannot be given (:func:`refuse_siso_lists`), and the realization of a transfer matrix.
 
 Without slycot python-control cannot realize a MIMO transfer-function matrix, so a MIMO
 ``tf`` is realized channel by channel (:func:`tf_matrix`): exact, but not minimal (a pole
@@ -181,81 +185,50 @@ def delayed(system: ct.StateSpace, d: int) -> ct.StateSpace:
     return out
 
 
-def _shape(sys) -> str:
-    return f"{sys.noutputs} x {sys.ninputs}"
-
-
-def discrete_map(sc, plant: ct.StateSpace, controller) -> ct.StateSpace:
-    """The discrete map the ILC acts on: the plant (ZOH) or the closed loop ``rho -> y``.
-
-    A continuous controller is discretized with Tustin at the trial's ``dt``.
+def gain(value, rows: int, cols: int, key: str, sc):
+    """A gain for a ``rows x cols`` slot: a matrix of that shape, or a number ``s``.
 
     Parameters
     ----------
+    value : float or nested list
+        The ``[law]`` value: a number, or a matrix (list of rows).
+    rows, cols : int
+        The slot's shape (``m x p`` for the gain of a ``p x m`` map).
+    key : str
+        The ``[law]`` key, for messages.
     sc : GenericScenario
-        The scenario (its ``dt`` and file name).
-    plant : control.StateSpace
-        The ``p x m`` plant, continuous (sampled with ZOH) or discrete.
-    controller : control.LTI or None
-        The ``m x p`` ``[loop]`` controller, or ``None``.
+        The scenario (its file name, for messages).
 
     Returns
     -------
-    control.StateSpace
-        The discrete plant, or the closed loop ``rho -> y`` (``p x p``).
+    float or ndarray
+        The number itself for a ``1 x 1`` slot (a scalar law), ``s I`` for another square
+        one, else the matrix.
 
     Raises
     ------
     DimensionError
-        When the controller is not ``m x p`` for the ``p x m`` plant.
-    ScenarioError
-        When the closed loop is unstable (its largest pole modulus is named).
+        When the matrix has another shape, or a number is given for a non-square slot.
 
     Examples
     --------
     >>> from liftedilc.scenario.schema import parse_generic
-    >>> from liftedilc.scenario.build import system
-    >>> I2 = [[1.0, 0.0], [0.0, 1.0]]
-    >>> sc = parse_generic({"plant": {"A": [[0.5, 0.0], [0.0, 0.5]], "B": I2, "C": I2,
-    ...                               "dt": 0.01},
-    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01},
-    ...                     "reference": {"type": "step", "amplitude": [1.0, 2.0]}})
-    >>> G = system(sc.plant)                       # 2 x 2, two decoupled lags
-    >>> from liftedilc.scenario.mimo import discrete_map
-    >>> discrete_map(sc, G, None) is G             # discrete already, no loop
-    True
-    >>> import control as ct
-    >>> discrete_map(sc, G, ct.tf([1.0], [1.0], 0.01))
+    >>> from liftedilc.scenario.mimo import gain
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01}})
+    >>> gain(0.5, 1, 1, "kp", sc), gain(0.5, 2, 2, "kp", sc).tolist()
+    (0.5, [[0.5, 0.0], [0.0, 0.5]])
+    >>> gain([[1.0, 2.0]], 2, 1, "kp", sc)
     Traceback (most recent call last):
     ...
-    liftedilc.errors.DimensionError: <dict>: [loop] controller is 1 x 1 (outputs x inputs); ...
+    liftedilc.errors.DimensionError: <dict>: [law] kp is 1 x 2, the map the law acts on ...
     """
-    pd = ct.c2d(plant, sc.dt, "zoh") if plant.dt == 0 else plant
-    if controller is None:
-        return pd
-    p, m = plant.noutputs, plant.ninputs
-    if (controller.noutputs, controller.ninputs) != (m, p):
-        raise DimensionError(
-            f"{sc.source}: [loop] controller is {_shape(controller)} (outputs x inputs); "
-            f"the loop v = K (rho - y) around the {p} x {m} plant needs a {m} x {p} "
-            f"controller (from the {p} outputs to the {m} inputs)")
-    kd = ct.c2d(controller, sc.dt, "tustin") if controller.dt == 0 else controller
-    loop = ct.ss(ct.feedback(pd * kd, np.eye(p)))
-    rho = float(np.abs(np.linalg.eigvals(np.atleast_2d(loop.A))).max()) if loop.nstates else 0
-    if not rho < 1:
-        raise ScenarioError(f"{sc.source}: the inner loop [loop] around [plant] is unstable "
-                            f"(largest closed-loop pole modulus {rho:.6g} >= 1)")
-    return loop
-
-
-def _matrix(value, rows: int, cols: int, key: str, sc) -> np.ndarray:
-    """A gain for an ``rows x cols`` slot: a matrix of that shape, or ``s`` as ``s I``."""
     if not isinstance(value, list):
         if rows != cols:
             raise DimensionError(f"{sc.source}: [law] {key} = {value!r}: a number means "
                                  f"{value!r} I, but the gain must be {rows} x {cols}; give "
                                  "the matrix")
-        return float(value) * np.eye(rows)
+        return float(value) if rows == 1 else float(value) * np.eye(rows)
     M = np.asarray(value, float)
     if M.shape != (rows, cols):
         raise DimensionError(f"{sc.source}: [law] {key} is {M.shape[0]} x {M.shape[1]}, the "
@@ -264,146 +237,49 @@ def _matrix(value, rows: int, cols: int, key: str, sc) -> np.ndarray:
     return M
 
 
-def mimo_law(sc, p: int, m: int):
-    """The law of ``[law]`` for a ``p x m`` map (a norm-optimal law is bound later).
+def channel_values(value, p: int, key: str, sc) -> np.ndarray:
+    """A ``[reference]`` value for ``p`` outputs: a number for all, or one per output.
 
     Parameters
     ----------
+    value : float or list of float
+        The value (amplitude, frequency [Hz] or start [s]).
+    p : int
+        Output channels.
+    key : str
+        The ``[reference]`` key, for messages.
     sc : GenericScenario
-        The scenario (its ``[law]``, ``N`` and ``dt``).
-    p, m : int
-        Outputs and inputs of the map the law acts on: gains are ``m x p`` (a number
-        ``s`` means ``s I`` when ``p == m``).
+        The scenario (its file name, for messages).
 
     Returns
     -------
-    LearningLaw
-        An Arimoto (P, PD), FIR, current-iteration or norm-optimal law with matrix gains.
+    ndarray, shape (p,)
+        One value per output.
 
     Raises
     ------
     DimensionError
-        When a gain has the wrong shape, a number is given for a non-square map, or FIR
-        taps are numbers instead of matrices.
+        When a list does not have ``p`` values.
 
     Examples
     --------
     >>> from liftedilc.scenario.schema import parse_generic
-    >>> from liftedilc.scenario.build import system
-    >>> I2 = [[1.0, 0.0], [0.0, 1.0]]
-    >>> sc = parse_generic({"plant": {"A": [[0.5, 0.0], [0.0, 0.5]], "B": I2, "C": I2,
-    ...                               "dt": 0.01},
-    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01},
-    ...                     "reference": {"type": "step", "amplitude": [1.0, 2.0]}})
-    >>> G = system(sc.plant)                       # 2 x 2, two decoupled lags
-    >>> from liftedilc.scenario.mimo import mimo_law
-    >>> mimo_law(sc, 2, 2).name
-    'P-type (matrix gain)'
+    >>> from liftedilc.scenario.mimo import channel_values
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01}})
+    >>> channel_values(2.0, 2, "amplitude", sc).tolist()
+    [2.0, 2.0]
+    >>> channel_values([1.0, 2.0, 3.0], 2, "amplitude", sc)
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.DimensionError: <dict>: [reference] amplitude has 3 values, the plant ...
     """
-    from liftedilc.laws import (
-        ArimotoLaw,
-        FIRLaw,
-        NormOptimalLaw,
-        current_iteration_law,
-        p_type,
-        pd_type,
-    )
-
-    L, N, dt = sc.law, sc.N, sc.dt
-    kind, lead = L["type"], L.get("lead", 0)
-    if kind == "p":
-        return ArimotoLaw(p_type(_matrix(L["kp"], m, p, "kp", sc), N, lead=lead),
-                          label="P-type (matrix gain)")
-    if kind == "pd":
-        return ArimotoLaw(pd_type(_matrix(L["kp"], m, p, "kp", sc),
-                                  _matrix(L["kd"], m, p, "kd", sc), N, dt=dt, lead=lead),
-                          label="PD-type (matrix gains)")
-    if kind == "fir":
-        taps = L["taps"]
-        if not taps or not isinstance(taps[0], list):
-            raise DimensionError(f"{sc.source}: [law] taps: a MIMO FIR law takes a list of "
-                                 f"{m} x {p} matrices (taps[j] = L_(j - lead)), got numbers")
-        return FIRLaw(np.stack([_matrix(x, m, p, f"taps[{j}]", sc) for j, x in enumerate(taps)]),
-                      lead, N, L.get("window", "pre-actuated"), label="FIR (matrix taps)")
-    if kind == "current-iteration":
-        P = None if L.get("P") is None else _matrix(L["P"], m, p, "P", sc)
-        return current_iteration_law(P, p_type(_matrix(L["Q"], m, p, "Q", sc), N), N, dt=dt)
-    return NormOptimalLaw(we=_matrix(L.get("we", 1.0), p, p, "we", sc),
-                          wdu=_matrix(L.get("wdu", 1e-3), m, m, "wdu", sc),
-                          wu=_matrix(L.get("wu", 0.0), m, m, "wu", sc))
-
-
-def _channels(value, p: int, key: str, sc) -> np.ndarray:
     if not isinstance(value, list):
         return np.full(p, float(value))
     if len(value) != p:
         raise DimensionError(f"{sc.source}: [reference] {key} has {len(value)} values, the "
                              f"plant has {p} outputs (one value per output channel)")
     return np.asarray(value, float)
-
-
-def mimo_reference(sc, shift: int, p: int) -> np.ndarray:
-    """The reference on the error window, time-major (``N p`` samples: ``r(t)[i]``).
-
-    Parameters
-    ----------
-    sc : GenericScenario
-        The scenario (its ``[reference]``: amplitude, frequency [Hz] and start [s] a number
-        or one value per output).
-    shift : int
-        Samples from the input window to the error window.
-    p : int
-        Output channels.
-
-    Returns
-    -------
-    ndarray, shape (N p,)
-        ``[r_1(0), ..., r_p(0), r_1(1), ...]``, output unit.
-
-    Raises
-    ------
-    DimensionError
-        When a per-channel list does not have ``p`` values.
-    ScenarioError
-        When a CSV reference has another length, sample time or unit.
-
-    Examples
-    --------
-    >>> from liftedilc.scenario.schema import parse_generic
-    >>> from liftedilc.scenario.build import system
-    >>> I2 = [[1.0, 0.0], [0.0, 1.0]]
-    >>> sc = parse_generic({"plant": {"A": [[0.5, 0.0], [0.0, 0.5]], "B": I2, "C": I2,
-    ...                               "dt": 0.01},
-    ...                     "law": {"type": "p", "kp": 0.5}, "trial": {"N": 3, "dt": 0.01},
-    ...                     "reference": {"type": "step", "amplitude": [1.0, 2.0]}})
-    >>> G = system(sc.plant)                       # 2 x 2, two decoupled lags
-    >>> from liftedilc.scenario.mimo import mimo_reference
-    >>> mimo_reference(sc, 1, 2)
-    array([1., 2., 1., 2., 1., 2.])
-    """
-    from liftedilc.scenario.data import check_unit, read_table, sample_time
-
-    ref = sc.reference
-    if ref["type"] == "csv":
-        tab = read_table(ref["file"], (p + 1,), "reference")
-        v = tab.values
-        if v.shape[0] != sc.N:
-            raise ScenarioError(f"reference file {tab.path}: {v.shape[0]} samples, the trial "
-                                f"has N = {sc.N}")
-        got = sample_time(v[:, 0], tab.path, "reference")
-        if abs(got - sc.dt) > 1e-6 * sc.dt:
-            raise ScenarioError(f"reference file {tab.path}: sample time {got:.9g} s, the "
-                                f"scenario's is {sc.dt:.9g} s")
-        for col in range(1, p + 1):
-            check_unit(tab, col, sc.units[1], "reference")
-        return v[:, 1:].ravel().copy()
-    t = (sc.dt * (shift + np.arange(sc.N)))[:, None]
-    amp = _channels(ref["amplitude"], p, "amplitude", sc)
-    if ref["type"] == "harmonic":
-        f = _channels(ref["frequency"], p, "frequency", sc)
-        return (amp * np.sin(2 * np.pi * f * t)).ravel()
-    start = _channels(ref["start"], p, "start", sc)
-    return (amp * (t >= start)).ravel()
 
 
 def refuse_siso_lists(sc) -> None:
@@ -441,6 +317,5 @@ def refuse_siso_lists(sc) -> None:
                              "matrix), but [plant] has one input and one output; give numbers")
 
 
-__all__ = ["MIMO_LAW_TYPES", "tf_matrix", "is_mimo", "refuse_unsupported", "discrete_map",
-           "delayed",
-           "mimo_law", "mimo_reference", "refuse_siso_lists"]
+__all__ = ["MIMO_LAW_TYPES", "tf_matrix", "is_mimo", "refuse_unsupported", "delayed", "gain",
+           "channel_values", "refuse_siso_lists"]

@@ -25,6 +25,7 @@ import dataclasses
 import os
 import warnings
 from collections.abc import Callable
+from contextlib import contextmanager
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -32,6 +33,7 @@ import numpy as np
 
 from liftedilc.errors import (
     DesignCheckError,
+    DimensionError,
     InaccurateSolutionWarning,
     LiftedILCError,
     ScenarioError,
@@ -44,14 +46,14 @@ from liftedilc.reporting.html import Report
 from liftedilc.reporting.jobs import add_certificate_figures, refuse_existing, silent
 from liftedilc.scenario.build import (
     ScenarioModel,
-    _discrete_map,
     certify_model,
+    discrete_map,
     reference,
     system,
     uncertainty_models,
 )
 from liftedilc.scenario.claims import mimo_synthesis_claims, synthesis_claims
-from liftedilc.scenario.mimo import discrete_map, is_mimo, mimo_reference
+from liftedilc.scenario.mimo import is_mimo
 from liftedilc.scenario.schema import GenericScenario, load_generic
 from liftedilc.scenario.tables import add_scenario_table
 
@@ -127,6 +129,29 @@ def synthesis_settings(sc: GenericScenario, discrete) -> dict:
     return out
 
 
+@contextmanager
+def _scenario_errors(sc: GenericScenario, what: str):
+    """Any library error inside as one :class:`ScenarioError` naming the file and ``what``."""
+    try:
+        yield
+    except (ScenarioError, DimensionError):
+        raise
+    except (LiftedILCError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise ScenarioError(f"{sc.source}: {what}: {' '.join(str(exc).split())}") from exc
+
+
+def _stable_map(sc: GenericScenario):
+    """The discrete map of :func:`~liftedilc.scenario.build.discrete_map`, refused unless
+    stable (the synthesis works on its frequency response)."""
+    with _scenario_errors(sc, "the map cannot be built"):
+        disc = discrete_map(sc)
+    rho = float(np.abs(np.linalg.eigvals(np.atleast_2d(disc.A))).max()) if disc.nstates else 0
+    if not rho < 1:
+        raise ScenarioError(f"{sc.source}: synthesize needs a stable map (spectral radius "
+                            f"{rho:.6g} >= 1); add a stabilizing [loop]")
+    return disc
+
+
 def _design(sc: GenericScenario, progress):
     """``(discrete map, settings, RobustDesign)``."""
     from liftedilc.synthesis.robust_design import synthesize_robust_filter
@@ -134,19 +159,10 @@ def _design(sc: GenericScenario, progress):
     if sc.impulse is not None:
         raise ScenarioError(f"{sc.source}: synthesize needs a model plant (num/den, zeros/"
                             "poles/gain or A/B/C/D), not a measured impulse response")
-    try:
-        disc = _discrete_map(sc)
+    disc = _stable_map(sc)
+    with _scenario_errors(sc, "the map cannot be built"):
         # Only the scenario is read from the model here (the file's own [law] is replaced).
         unc = uncertainty_models(SimpleNamespace(scenario=sc))
-    except ScenarioError:
-        raise
-    except (LiftedILCError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        raise ScenarioError(f"{sc.source}: the map cannot be built: "
-                            f"{' '.join(str(exc).split())}") from exc
-    rho = float(np.abs(np.linalg.eigvals(np.atleast_2d(disc.A))).max()) if disc.nstates else 0
-    if not rho < 1:
-        raise ScenarioError(f"{sc.source}: synthesize needs a stable map (spectral radius "
-                            f"{rho:.6g} >= 1); add a stabilizing [loop]")
     settings = synthesis_settings(sc, disc)
     progress(f"synthesizing Q and L over {len(settings['q_cutoffs_hz'])} candidate cutoffs")
     try:
@@ -307,11 +323,7 @@ def _mimo_design(sc: GenericScenario, progress):
                             f"{', '.join(MIMO_SYNTHESIS_KEYS)} and [uncertainty] delay; got "
                             + ", ".join([f"[synthesis] {k}" for k in extra]
                                         + [f"[uncertainty] {k}" for k in unc]))
-    disc = discrete_map(sc, system(sc.plant), None if sc.loop is None else system(sc.loop))
-    rho = float(np.abs(np.linalg.eigvals(np.atleast_2d(disc.A))).max()) if disc.nstates else 0
-    if not rho < 1:
-        raise ScenarioError(f"{sc.source}: synthesize needs a stable map (spectral radius "
-                            f"{rho:.6g} >= 1); add a stabilizing [loop]")
+    disc = _stable_map(sc)
     settings = {"causal_taps": sc.synthesis.get("causal_taps", 8),
                 "lead": sc.synthesis.get("lead", 0),
                 "gain_bound": sc.synthesis.get("max_gain"),
@@ -392,7 +404,7 @@ def synthesize_mimo_file(sc: GenericScenario, out, *, force: bool = False,
     maps = law.trial_maps(G)
     shift = int(G.shift)
     model = ScenarioModel(sc, G, disc, law, maps.error, "error", shift,
-                          mimo_reference(sc, shift, disc.noutputs),
+                          reference(sc, shift, disc.noutputs),
                           (f"synthesized {design.taps.shape[1]} x {design.taps.shape[2]} FIR "
                            f"law: {design.taps.shape[0]} matrix taps, lead {design.lead}",
                            f"plant lifted time-major over {input_length(law)} samples, "
