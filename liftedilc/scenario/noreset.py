@@ -80,6 +80,7 @@ def disturbance_loop(model, opts: NoResetOptions) -> ct.StateSpace:
     >>> loop.ninputs, loop.noutputs, loop.nstates
     (2, 1, 1)
     """
+    from liftedilc.loops import inner_loop
     from liftedilc.scenario.build import system
 
     sc = model.scenario
@@ -96,18 +97,11 @@ def disturbance_loop(model, opts: NoResetOptions) -> ct.StateSpace:
     both = ct.ss(plant.A, np.hstack([np.asarray(plant.B, float), Bd]), plant.C,
                  np.zeros((1, 2)), plant.dt)
     pd = ct.c2d(both, sc.dt, "zoh") if both.dt == 0 else both
-    Ap, B2, Cp = (np.asarray(M, float) for M in (pd.A, pd.B, pd.C))
-    Bu, Bdd = B2[:, :1], B2[:, 1:]
+    pd = ct.ss(*(np.asarray(M, float) for M in (pd.A, pd.B, pd.C, pd.D)), sc.dt)
     if sc.loop is None:
-        return ct.ss(Ap, B2, Cp, np.zeros((1, 2)), sc.dt)
-    K = ct.ss(system(sc.loop))
-    Kd = ct.c2d(K, sc.dt, "tustin") if K.dt == 0 else K
-    Ak, Bk, Ck, Dk = (np.asarray(M, float) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
-    nk = Ak.shape[0]
-    A = np.block([[Ap - Bu @ Dk @ Cp, Bu @ Ck], [-Bk @ Cp, Ak]]) if nk else Ap - Bu @ Dk @ Cp
-    B = np.block([[Bu @ Dk, Bdd], [Bk, np.zeros((nk, 1))]]) if nk else np.hstack([Bu @ Dk, Bdd])
-    C = np.hstack([Cp, np.zeros((1, nk))])
-    return ct.ss(A, B, C, np.zeros((1, 2)), sc.dt)
+        return pd
+    # The loop certify lifts (inner_loop, inputs [rho, w, d]): rho and d to y.
+    return inner_loop(pd, system(sc.loop), dt=sc.dt, check=False).system[0, [0, 2]]
 
 
 def _dense_reset_map(m) -> np.ndarray | None:
