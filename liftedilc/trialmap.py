@@ -90,7 +90,14 @@ from liftedilc.laws import delay_operator
 from liftedilc.laws._maps import apply
 from liftedilc.laws.base import LearningLaw, input_length, is_learning_law, realtime_filter
 from liftedilc.lifting import discretize, lift
-from liftedilc.loops import ILC_INPUTS, FeedbackDesign, check_stable, is_composite, realtime_loop
+from liftedilc.loops import (
+    ILC_INPUTS,
+    FeedbackDesign,
+    check_stable,
+    inner_loop,
+    is_composite,
+    realtime_loop,
+)
 from liftedilc.observers import ESO
 from liftedilc.operators.block import CausalBlockToeplitz
 from liftedilc.operators.toeplitz import CausalToeplitz
@@ -589,9 +596,8 @@ def _block_loop_poles(scheme: ILCScheme, plant_d) -> np.ndarray:
     """Poles of the real-time loop of a block plant: the plant, or with ``u = K (rho - y)``."""
     if scheme.feedback is None:
         return np.linalg.eigvals(plant_d.A) if plant_d.nstates else np.array([])
-    loop = ct.feedback(ct.series(ct.ss(scheme.feedback), ct.ss(plant_d)),
-                       np.eye(plant_d.noutputs))
-    return np.linalg.eigvals(loop.A) if loop.nstates else np.array([])
+    loop = inner_loop(plant_d, scheme.feedback, dt=scheme.dt, check=False)
+    return loop.poles if loop.system.nstates else np.array([])
 
 
 def _block_trial_map(scheme: ILCScheme, check: bool) -> TrialMap:

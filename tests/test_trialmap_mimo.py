@@ -187,3 +187,22 @@ def test_inner_feedback_block_loop_matches_numpy_and_forced_response(ilc_input):
         ff[:N] += (L @ e.ravel()).reshape(N, 2)
     td = simulate_time_domain(scheme, r, trials=TRIALS)
     assert np.max(np.abs(td.errors - hist.errors)) <= 1e-10 * np.abs(r).max()
+
+
+def test_unstable_block_loop_is_refused_with_its_poles(setup):
+    """A positive-feedback 2 x 2 gain destabilizes the masses: trial_map refuses it, and
+    the real-time loop's poles are python-control's own feedback interconnection's."""
+    from liftedilc.errors import UnstableLoopError
+    from liftedilc.lifting import discretize
+    from liftedilc.loops import inner_loop
+
+    scheme, _, _ = setup
+    K = ct.ss([], [], [], -8.0 * np.eye(2), DT)
+    bad = ILCScheme(plant=_plant(), dt=DT, N=N, law=scheme.law, feedback=K)
+    with pytest.raises(UnstableLoopError, match="real-time loop"):
+        trial_map(bad)
+    Pd = discretize(_plant(), dt=DT)
+    ref = np.sort_complex(ct.feedback(ct.series(K, Pd), np.eye(2)).poles())
+    got = inner_loop(Pd, K, dt=DT, check=False).poles
+    assert np.max(np.abs(got - ref)) <= 1e-12 * np.abs(ref).max()
+    assert np.abs(ref).max() > 1
