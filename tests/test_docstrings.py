@@ -105,6 +105,8 @@ COVERED_MODULES = [
     "liftedilc.apps.amb.scenariofile",
     "liftedilc.apps.amb.design",
     "liftedilc.apps.amb.presets",
+    "liftedilc.apps.amb.unbalance",
+    "liftedilc.apps.amb.analysis",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

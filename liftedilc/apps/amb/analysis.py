@@ -34,7 +34,36 @@ from liftedilc.simulate import simulate_lifted
 
 @dataclass
 class SchemeAnalysis:
-    """A scheme's trial map, its certificate and simulated trials for each reference."""
+    """A scheme's trial map, its certificate and simulated trials for each reference.
+
+    Made by :func:`analyze_scenario`.
+
+    Parameters
+    ----------
+    scheme : str
+        ``"classical"`` or ``"composite"``.
+    trial_map : TrialMap
+        The scheme's trial map (``T``, the forcing operators).
+    certificate : Certificate
+        The certificate of ``trial_map.T``.
+    histories : dict
+        Reference name -> lifted :class:`~liftedilc.simulate.TrialHistory`.
+    bounds : dict
+        Reference name -> the predicted bound on ``||e_k||_2`` per trial (paper Eqs. 27
+        and 35; absent when the certificate has no finite upper bound).
+    forcing : dict
+        Reference name -> the largest forcing norm ``S`` [m].
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> from liftedilc.apps.amb.analysis import analyze_scenario
+    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
+    ...                      report_trials=(2, 5))
+    >>> sa = a.schemes["classical"]
+    >>> sa.scheme, sorted(sa.histories), len(sa.bounds["step"])     # trials 0 .. 30
+    ('classical', ['step'], 31)
+    """
 
     scheme: str
     trial_map: object
@@ -46,7 +75,34 @@ class SchemeAnalysis:
 
 @dataclass
 class ScenarioAnalysis:
-    """Everything a scenario report shows."""
+    """Everything a scenario report shows.
+
+    Made by :func:`analyze_scenario`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The bearing scenario.
+    schemes : dict of str to SchemeAnalysis
+        The schemes that have a trial map.
+    unavailable : dict of str to str
+        The schemes that have none, with the reason (e.g. no working observer).
+    references : tuple of str
+        The references simulated.
+    report_trials : tuple of int
+        The trials the report's tables and trajectories show.
+    shared_T : bool
+        Whether both schemes have the same trial map (one certificate covers both).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> from liftedilc.apps.amb.analysis import analyze_scenario
+    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
+    ...                      report_trials=(2, 5))
+    >>> sorted(a.schemes), a.unavailable, a.references, a.shared_T
+    (['classical', 'composite'], {}, ('step',), False)
+    """
 
     scenario: Scenario
     schemes: dict[str, SchemeAnalysis]
@@ -91,7 +147,39 @@ def analyze_scenario(scenario: Scenario, *, references=("step", "harmonic"),
 
     The published preset's classical map is built without the stability check
     (``check=False``): its loop is unstable, and the certificate must show what that means
-    for the trial map rather than refuse to look.
+    for the trial map rather than refuse to look. A scheme without a trial map (no
+    working observer, an unstable loop) is listed in ``unavailable`` with the reason.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The bearing scenario (:func:`~liftedilc.apps.amb.presets.build_scenario`).
+    references : sequence of str
+        The references to simulate (keys of ``scenario.references``); keyword-only, as
+        all that follow.
+    report_trials : sequence of int
+        The trials the report shows.
+    progress : callable
+        Called with one message per step.
+
+    Returns
+    -------
+    ScenarioAnalysis
+        The schemes' trial maps, certificates, lifted trials and predicted bounds.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> from liftedilc.apps.amb.analysis import analyze_scenario
+    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
+    ...                      report_trials=(2, 5))
+    >>> c = a.schemes["classical"].certificate
+    >>> c.verdict, bool(c.lower <= 1 <= c.upper)      # ||T||_2 = 1 to rounding at N = 50
+    ('inconclusive', True)
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> p = analyze_scenario(build_scenario("tang2019-published", N=50), references=("step",))
+    >>> sorted(p.schemes), p.unavailable["composite"].split(":")[0]
+    (['classical'], "preset 'tang2019-published' has no working observer")
     """
     schemes: dict[str, SchemeAnalysis] = {}
     unavailable: dict[str, str] = {}
@@ -140,7 +228,30 @@ def _cert_rows(analysis: ScenarioAnalysis) -> list[list[object]]:
 
 
 def scenario_summary(analysis: ScenarioAnalysis) -> str:
-    """One paragraph: what the certificates of a scenario prove, and what they do not."""
+    """One paragraph: what the certificates of a scenario prove, and what they do not.
+
+    Parameters
+    ----------
+    analysis : ScenarioAnalysis
+        The analyzed scenario (:func:`analyze_scenario`).
+
+    Returns
+    -------
+    str
+        Per scheme the verdict and its bounds (schemes with the same ones in one
+        sentence), the schemes without a trial map, and what the numbers do not cover.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> from liftedilc.apps.amb.analysis import analyze_scenario
+    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
+    ...                      report_trials=(2, 5))
+    >>> from liftedilc.apps.amb.analysis import scenario_summary
+    >>> text = scenario_summary(a)
+    >>> text.startswith("tang2019-physical: classical ILC: inconclusive."), "noise" in text
+    (True, True)
+    """
     sc = analysis.scenario
     texts: dict[str, list[str]] = {}      # same verdict and bounds: one sentence, all names
     for kind, sa in analysis.schemes.items():
@@ -156,7 +267,31 @@ def scenario_summary(analysis: ScenarioAnalysis) -> str:
 
 
 def cert_files(analysis: ScenarioAnalysis, stem: str) -> dict[str, str]:
-    """The certificates of an analysis as files (a shared trial map's certificate once)."""
+    """The certificates of an analysis as files (a shared trial map's certificate once).
+
+    Parameters
+    ----------
+    analysis : ScenarioAnalysis
+        The analyzed scenario.
+    stem : str
+        File name stem: the first scheme's file is ``<stem>.json``, another's
+        ``<stem>-<scheme>.json`` (:func:`~liftedilc.reporting.jobs.certificate_files`).
+
+    Returns
+    -------
+    dict of str to str
+        File name -> JSON text.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> from liftedilc.apps.amb.analysis import analyze_scenario
+    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
+    ...                      report_trials=(2, 5))
+    >>> from liftedilc.apps.amb.analysis import cert_files
+    >>> sorted(cert_files(a, "certificate"))
+    ['certificate-composite.json', 'certificate.json']
+    """
     return certificate_files({k: sa.certificate for k, sa in analysis.schemes.items()}, stem)
 
 
@@ -220,7 +355,35 @@ def _add_reference(report: Report, analysis: ScenarioAnalysis, ref: str, prefix:
 
 def add_scenario_to_report(report: Report, analysis: ScenarioAnalysis, *,
                            prefix: str = "") -> None:
-    """Append the sections and figures of one analyzed scenario to ``report``."""
+    """Append the sections and figures of one analyzed scenario to ``report``.
+
+    The summary, the header, the certificates table, the certificate figures of the
+    first scheme's trial map, per reference the error norms against the predicted bound
+    and the trajectories, a table of the report trials, and the Bode plots of the
+    real-time filters.
+
+    Parameters
+    ----------
+    report : Report
+        The report to append to.
+    analysis : ScenarioAnalysis
+        The analyzed scenario.
+    prefix : str
+        Prefix of the figure names (several scenarios in one report); keyword-only.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> from liftedilc.apps.amb.analysis import analyze_scenario
+    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
+    ...                      report_trials=(2, 5))
+    >>> from liftedilc.apps.amb.analysis import add_scenario_to_report
+    >>> from liftedilc.reporting.html import Report
+    >>> rep = Report("bearing")
+    >>> add_scenario_to_report(rep, a, prefix="phys_")
+    >>> "<table" in rep.to_html(), len(rep.figure_files) >= 4
+    (True, True)
+    """
     sc = analysis.scenario
     report.summary(scenario_summary(analysis))
     _add_header(report, sc)
@@ -254,6 +417,24 @@ def scenario_filters(sc: Scenario) -> dict:
 
     The previous-trial filter ``Q`` is shown when it is a filter (it has a state-space
     realization), not a dense learning matrix.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The bearing scenario.
+
+    Returns
+    -------
+    dict of str to control.StateSpace
+        Name -> discrete filter: the current-trial ``P``, the previous-trial ``Q``, the
+        inner feedback ``K`` and the compensation ``T_f``, those the scheme has.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> from liftedilc.apps.amb.analysis import scenario_filters
+    >>> sorted(scenario_filters(build_scenario("tang2019-physical", N=50)))
+    ['K (inner feedback)', 'T_f (compensation)']
     """
     out = {}
     if sc.law.P is not None:
@@ -273,6 +454,23 @@ def scenario_filter_units(sc: Scenario) -> dict[str, str]:
     The learning filters take the error [m] to the ILC input: the inner loop's setpoint
     [m] or the coil voltage [V] (``sc.ilc_input``); the feedback takes displacement [m] to
     voltage [V]; the compensation the estimated force [N] to voltage [V].
+
+    Parameters
+    ----------
+    sc : Scenario
+        The bearing scenario.
+
+    Returns
+    -------
+    dict of str to str
+        Filter name -> unit, for the filters of :func:`scenario_filters`.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> from liftedilc.apps.amb.analysis import scenario_filter_units
+    >>> scenario_filter_units(build_scenario("tang2019-published", N=50))
+    {'P (current-trial learning filter)': 'V/m', 'Q (previous-trial learning filter)': 'V/m'}
     """
     ilc = "m/m" if sc.ilc_input == "setpoint" else "V/m"
     units = {"P (current-trial learning filter)": ilc,
@@ -284,9 +482,41 @@ def scenario_filter_units(sc: Scenario) -> dict[str, str]:
 def plot_trajectories(analysis: ScenarioAnalysis, reference: str, *, ax=None) -> Figure:
     """Displacement ``y_k = r - e_k`` against the reference at the report trials.
 
-    One panel per report trial (those not beyond the simulated trials); ``ax`` is a
-    sequence of that many matplotlib Axes to draw into, else a new figure is made. Returns
-    the figure.
+    One panel per report trial (those not beyond the simulated trials).
+
+    Parameters
+    ----------
+    analysis : ScenarioAnalysis
+        The analyzed scenario.
+    reference : str
+        A simulated reference (``"step"`` or ``"harmonic"``).
+    ax : sequence of matplotlib Axes, optional
+        As many Axes as panels to draw into (keyword-only); default a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+
+    Raises
+    ------
+    ParameterError
+        When no report trial is among the simulated trials.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.presets import build_scenario
+    >>> from liftedilc.apps.amb.analysis import analyze_scenario
+    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
+    ...                      report_trials=(2, 5))
+    >>> from liftedilc.apps.amb.analysis import plot_trajectories
+    >>> len(plot_trajectories(a, "step").axes)         # trials 2 and 5
+    2
+    >>> b = analyze_scenario(a.scenario, references=("step",), report_trials=(100,))
+    >>> plot_trajectories(b, "step")
+    Traceback (most recent call last):
+    ...
+    liftedilc.errors.ParameterError: no report trial of (100,) is among the 30 simulated trials
     """
     sc = analysis.scenario
     ks = [k for k in analysis.report_trials if k <= sc.trials]
