@@ -56,13 +56,11 @@ class SchemeAnalysis:
 
     Examples
     --------
-    >>> from liftedilc.apps.amb.presets import build_scenario
-    >>> from liftedilc.apps.amb.analysis import analyze_scenario
-    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
-    ...                      report_trials=(2, 5))
+    >>> from liftedilc.apps.amb import analysis, presets
+    >>> a = analysis.analyze_scenario(presets.build_scenario("tang2019-physical", N=50))
     >>> sa = a.schemes["classical"]
     >>> sa.scheme, sorted(sa.histories), len(sa.bounds["step"])     # trials 0 .. 30
-    ('classical', ['step'], 31)
+    ('classical', ['harmonic', 'step'], 31)
     """
 
     scheme: str
@@ -96,12 +94,10 @@ class ScenarioAnalysis:
 
     Examples
     --------
-    >>> from liftedilc.apps.amb.presets import build_scenario
-    >>> from liftedilc.apps.amb.analysis import analyze_scenario
-    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
-    ...                      report_trials=(2, 5))
+    >>> from liftedilc.apps.amb import analysis, presets
+    >>> a = analysis.analyze_scenario(presets.build_scenario("tang2019-physical", N=50))
     >>> sorted(a.schemes), a.unavailable, a.references, a.shared_T
-    (['classical', 'composite'], {}, ('step',), False)
+    (['classical', 'composite'], {}, ('step', 'harmonic'), False)
     """
 
     scenario: Scenario
@@ -169,15 +165,13 @@ def analyze_scenario(scenario: Scenario, *, references=("step", "harmonic"),
 
     Examples
     --------
-    >>> from liftedilc.apps.amb.presets import build_scenario
-    >>> from liftedilc.apps.amb.analysis import analyze_scenario
-    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
-    ...                      report_trials=(2, 5))
+    >>> from liftedilc.apps.amb import analysis, presets
+    >>> a = analysis.analyze_scenario(presets.build_scenario("tang2019-physical", N=50))
     >>> c = a.schemes["classical"].certificate
     >>> c.verdict, bool(c.lower <= 1 <= c.upper)      # ||T||_2 = 1 to rounding at N = 50
     ('inconclusive', True)
-    >>> from liftedilc.apps.amb.presets import build_scenario
-    >>> p = analyze_scenario(build_scenario("tang2019-published", N=50), references=("step",))
+    >>> p = analysis.analyze_scenario(presets.build_scenario("tang2019-published", N=50),
+    ...                               references=("step",))
     >>> sorted(p.schemes), p.unavailable["composite"].split(":")[0]
     (['classical'], "preset 'tang2019-published' has no working observer")
     """
@@ -243,12 +237,9 @@ def scenario_summary(analysis: ScenarioAnalysis) -> str:
 
     Examples
     --------
-    >>> from liftedilc.apps.amb.presets import build_scenario
-    >>> from liftedilc.apps.amb.analysis import analyze_scenario
-    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
-    ...                      report_trials=(2, 5))
-    >>> from liftedilc.apps.amb.analysis import scenario_summary
-    >>> text = scenario_summary(a)
+    >>> from liftedilc.apps.amb import analysis, presets
+    >>> a = analysis.analyze_scenario(presets.build_scenario("tang2019-physical", N=50))
+    >>> text = analysis.scenario_summary(a)
     >>> text.startswith("tang2019-physical: classical ILC: inconclusive."), "noise" in text
     (True, True)
     """
@@ -284,12 +275,9 @@ def cert_files(analysis: ScenarioAnalysis, stem: str) -> dict[str, str]:
 
     Examples
     --------
-    >>> from liftedilc.apps.amb.presets import build_scenario
-    >>> from liftedilc.apps.amb.analysis import analyze_scenario
-    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
-    ...                      report_trials=(2, 5))
-    >>> from liftedilc.apps.amb.analysis import cert_files
-    >>> sorted(cert_files(a, "certificate"))
+    >>> from liftedilc.apps.amb import analysis, presets
+    >>> a = analysis.analyze_scenario(presets.build_scenario("tang2019-physical", N=50))
+    >>> sorted(analysis.cert_files(a, "certificate"))
     ['certificate-composite.json', 'certificate.json']
     """
     return certificate_files({k: sa.certificate for k, sa in analysis.schemes.items()}, stem)
@@ -373,14 +361,12 @@ def add_scenario_to_report(report: Report, analysis: ScenarioAnalysis, *,
 
     Examples
     --------
-    >>> from liftedilc.apps.amb.presets import build_scenario
-    >>> from liftedilc.apps.amb.analysis import analyze_scenario
-    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
-    ...                      report_trials=(2, 5))
-    >>> from liftedilc.apps.amb.analysis import add_scenario_to_report
+    >>> from liftedilc.apps.amb import analysis, presets
+    >>> a = analysis.analyze_scenario(presets.build_scenario("tang2019-physical", N=50),
+    ...                               references=("step",), report_trials=(2, 5))
     >>> from liftedilc.reporting.html import Report
     >>> rep = Report("bearing")
-    >>> add_scenario_to_report(rep, a, prefix="phys_")
+    >>> analysis.add_scenario_to_report(rep, a, prefix="phys_")
     >>> "<table" in rep.to_html(), len(rep.figure_files) >= 4
     (True, True)
     """
@@ -458,7 +444,7 @@ def scenario_filter_units(sc: Scenario) -> dict[str, str]:
     Parameters
     ----------
     sc : Scenario
-        The bearing scenario.
+        The bearing scenario (its ``ilc_input`` decides the learning filters' unit).
 
     Returns
     -------
@@ -505,15 +491,12 @@ def plot_trajectories(analysis: ScenarioAnalysis, reference: str, *, ax=None) ->
 
     Examples
     --------
-    >>> from liftedilc.apps.amb.presets import build_scenario
-    >>> from liftedilc.apps.amb.analysis import analyze_scenario
-    >>> a = analyze_scenario(build_scenario("tang2019-physical", N=50), references=("step",),
-    ...                      report_trials=(2, 5))
-    >>> from liftedilc.apps.amb.analysis import plot_trajectories
-    >>> len(plot_trajectories(a, "step").axes)         # trials 2 and 5
-    2
-    >>> b = analyze_scenario(a.scenario, references=("step",), report_trials=(100,))
-    >>> plot_trajectories(b, "step")
+    >>> from liftedilc.apps.amb import analysis, presets
+    >>> a = analysis.analyze_scenario(presets.build_scenario("tang2019-physical", N=50))
+    >>> len(analysis.plot_trajectories(a, "step").axes)   # trials 2, 5, 10 and 30
+    4
+    >>> b = analysis.analyze_scenario(a.scenario, references=("step",), report_trials=(100,))
+    >>> analysis.plot_trajectories(b, "step")
     Traceback (most recent call last):
     ...
     liftedilc.errors.ParameterError: no report trial of (100,) is among the 30 simulated trials

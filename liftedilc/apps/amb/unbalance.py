@@ -150,7 +150,7 @@ def unbalance_disturbance(omega: float, eccentricity: float = UNBALANCE_ECCENTRI
     Raises
     ------
     ParameterError
-        When ``omega`` or ``eccentricity`` is not positive.
+        From :func:`unbalance_force`, for a speed or an eccentricity that is not positive.
 
     Examples
     --------
