@@ -354,3 +354,26 @@ def test_synthesize_exact_inverse_on_a_plain_mimo_plant(tmp_path, capsys, taps):
     assert rc == 0, capsys.readouterr().err
     cert = json.loads((out / "certificate.json").read_text())
     assert cert["verdict"] == "monotonic" and cert["norm"]["upper"] < 1e-10
+
+
+def test_siso_is_the_1x1_case_of_the_one_builder(tmp_path):
+    """A SISO file goes through the same builder with p = m = 1 and keeps scalar
+    operators (numbers, not 1 x 1 matrices); its closed loop is the p x p loop's 1 x 1
+    case, checked here against python-control's own feedback interconnection."""
+    sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, 0.0, -100.0]},
+                        "loop": {"num": [200.0, 8000.0], "den": [0.002, 1.0]},
+                        "law": {"type": "p", "kp": 0.5, "lead": 1},
+                        "trial": {"N": 40, "dt": 0.002}}, source="s.toml", base=tmp_path)
+    model = build_model(sc)
+    assert model.G.blocks == (1, 1) and model.law.L.blocks == (1, 1)
+    # A scalar law: a 0.5 I_1 gain would give a matrix-free block operator instead.
+    assert type(model.law.L).__name__ == "Toeplitz" and model.law.L.is_toeplitz
+    assert model.law.name == "P-type" and model.reference.shape == (40,)
+    P = ct.c2d(ct.ss(ct.tf([1.0], [1.0, 0.0, -100.0])), 0.002, "zoh")
+    K = ct.c2d(ct.ss(ct.tf([200.0, 8000.0], [0.002, 1.0])), 0.002, "tustin")
+    h = 0.002 * ct.impulse_response(ct.feedback(P * K), T=0.002 * np.arange(42)).outputs
+    assert np.max(np.abs(model.G.to_dense()[:, 0] - h[1:41])) <= 1e-10 * np.abs(h).max()
+    bad = dict(sc.raw, loop={"A": [[0.0]], "B": [[1.0]], "C": [[1.0], [2.0]],
+                             "D": [[0.0], [0.0]]})
+    with pytest.raises(DimensionError, match="controller is 2 x 1.*needs a 1 x 1"):
+        _build(bad, tmp_path)
