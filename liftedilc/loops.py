@@ -510,13 +510,11 @@ def inner_loop(plant, controller=None, *, dt: float | None = None,
     >>> bool(np.max(np.abs(loop.poles)) < 1)
     True
 
-    Two masses, each with its own position controller (a 2 x 2 static gain):
+    Two coupled lags, one of them unstable, in a 2 x 2 loop (the number 100 is ``100 I``):
 
     >>> import control as ct
-    >>> P = ct.ss([[0, 1, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0]],
-    ...           [[0, 0], [1, 0], [0, 0], [0, 1]], [[1, 0, 0, 0], [0, 0, 1, 0]], 0)
-    >>> K = ct.ss([[-50.0]], [[1.0, 0.0]], [[-2000.0], [0.0]], [[100.0, 0.0], [0.0, 50.0]])
-    >>> loop = inner_loop(P, K, dt=1e-3, check=False)
+    >>> P = ct.ss([[1.0, 0.5], [0.0, -2.0]], np.eye(2), np.eye(2), np.zeros((2, 2)))
+    >>> loop = inner_loop(P, 100.0, dt=1e-3)
     >>> loop.channels, loop.system.ninputs, loop.system.noutputs
     ((2, 2, 1), 5, 4)
     >>> inner_loop(P, ct.tf([1.0], [1.0]), dt=1e-3)
