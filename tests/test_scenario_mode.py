@@ -81,11 +81,11 @@ def test_the_reference_sweep_agrees_with_the_robust_check_at_the_rigid_loop():
     # The sweep's conventions (Q, the shift, L's lead) are the robust check's: at the rigid
     # loop the nominal member's bound lies just above the swept supremum.
     from liftedilc.robust import robust_condition
-    from liftedilc.scenario.build import _discrete_map, q_system
+    from liftedilc.scenario.build import discrete_map, q_system
 
     sc = _scenario()
     q = q_system(sc)
-    chk = robust_condition(_discrete_map(sc), q * q, ([0.3], 1), [], margins=False)
+    chk = robust_condition(discrete_map(sc), q * q, ([0.3], 1), [], margins=False)
     swept, _ = _condition([None])
     assert swept <= chk.upper <= swept * (1 + 1e-3)
 

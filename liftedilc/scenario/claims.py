@@ -411,11 +411,11 @@ def _check_robust(robust: dict, filt: dict, where: str) -> list[tuple]:
     from types import SimpleNamespace
 
     from liftedilc.robust import robust_condition
-    from liftedilc.scenario.build import _discrete_map, uncertainty_models
+    from liftedilc.scenario.build import discrete_map, uncertainty_models
 
     law = filt["law"]
     sc = law_scenario(filt, where)
-    disc = _discrete_map(sc)
+    disc = discrete_map(sc)
     unc = uncertainty_models(SimpleNamespace(scenario=sc))
     qf, L = law_filters(law)
     chk = robust_condition(disc, qf, L, unc, dt=law["dt"], margins=False,
