@@ -218,6 +218,32 @@ class ModeLoop:
         return {"kind": self.kind, "name": self.name, "mode": self.mode.record(),
                 "loop_delay": self.loop_delay, "grid": self.grid}
 
+    def member(self, Q, L, delays, shift: int, *, dt: float | None = None):
+        """The :class:`~liftedilc.robust.MemberBound` of :func:`~liftedilc.robust.robust_condition`:
+        :func:`mode_condition`'s bound over every mode with the input delays ``0 .. d``
+        (``shift``: the nominal plant's), and as the grid value one exact member's (the set's
+        centre mode) largest value on the proof's grid."""
+        from liftedilc.robust import MemberBound, _Refiner
+
+        T0 = self.loop_at(None)[0]
+        step = T0.dt if dt is None else dt
+        if len(delays) != max(delays) + 1:
+            raise ParameterError("a flexible-mode entry needs the input delays 0 .. d (an "
+                                 f"InputDelay), got {delays}")
+        chk = mode_condition(self.plant, self.loop_at, Q, L, self.mode, dt=step,
+                             loop_delay=self.loop_delay, ilc_delay=max(delays),
+                             grid=self.grid, shift=shift, label=self.name)
+        c = factor(self.loop_at(self.mode.centre)[0])
+        c = Factor(c.c, c.lead + shift, c.tail)            # z^r T_c: the nominal plant's shift
+        ref = _Refiner(factor(Q, dt=dt), c, factor(L, dt=dt), None, 1.0, chk.grid,
+                       start=chk.grid)
+        gmax = max(ref.bound("", 1.0, d).grid_max for d in delays)
+        f0, f1 = chk.mode_cell
+        band = self.mode.band_hz
+        return MemberBound(f"{self.name}: every mode of {band[0]:g}-{band[1]:g} Hz (worst "
+                           f"f_n cell {f0:g}-{f1:g} Hz, ILC delay {chk.delay})",
+                           chk.upper, min(gmax, chk.upper), chk.omega_peak, chk.grid)
+
 # -----------------------------------------------------------------------------------------
 # geometry: the largest distance over the image of a box under x -> 1/(x - c)
 # -----------------------------------------------------------------------------------------

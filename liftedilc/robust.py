@@ -39,7 +39,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from liftedilc.errors import ParameterError
 from liftedilc.robust_factors import (  # noqa: F401  (re-exported: the public names)
     _FACTOR_CACHE,
     EPS,
@@ -538,7 +537,7 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
             members.append(ref.bound(lab, 1.0, d, decide=1.0 if decide else None))
         # The last full FFT grid (local refinements go finer only where undecided).
         start = min(ref.full_grids)
-    members += [_mode_member(u, Q, L, delays, shift, plant, dt) for u in modes]
+    members += [u.member(Q, L, delays, shift, dt=dt) for u in modes]
     worst = max(members, key=lambda m: m.upper)
     frf_res = _frf_values(frf, qf, lf, weight, wf, shift) if frf is not None else None
     method = (f"rigorous bound on {len(members)} exactly checked member(s) (Taylor cell "
@@ -552,30 +551,6 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
                                                            grid_rtol=grid_rtol,
                                                            max_grid=max_grid))
     return res
-
-
-def _mode_member(u, Q, L, delays, shift: int, plant, dt) -> MemberBound:
-    """A :class:`~liftedilc.flexible_mode.ModeLoop` entry: the bound over every mode of its
-    set (:func:`~liftedilc.flexible_mode.mode_condition`) and, as the grid value, one exact
-    member's (the set's centre) largest value on the proof's grid."""
-    from liftedilc.flexible_mode import mode_condition
-
-    T0 = u.loop_at(None)[0]
-    step = T0.dt if dt is None else dt
-    if len(delays) != max(delays) + 1:
-        raise ParameterError("a flexible-mode entry needs the input delays 0 .. d (an "
-                             f"InputDelay), got {delays}")
-    chk = mode_condition(u.plant, u.loop_at, Q, L, u.mode, dt=step, loop_delay=u.loop_delay,
-                         ilc_delay=max(delays), grid=u.grid, shift=shift, label=u.name)
-    c = factor(u.loop_at(u.mode.centre)[0])
-    c = Factor(c.c, c.lead + shift, c.tail)            # z^r T_c: the nominal plant's shift
-    ref = _Refiner(factor(Q, dt=dt), c, factor(L, dt=dt), None, 1.0, chk.grid,
-                   start=chk.grid)
-    gmax = max(ref.bound("", 1.0, d).grid_max for d in delays)
-    f0, f1 = chk.mode_cell
-    return MemberBound(f"{u.name}: every mode of {u.mode.band_hz[0]:g}-{u.mode.band_hz[1]:g}"
-                       f" Hz (worst f_n cell {f0:g}-{f1:g} Hz, ILC delay {chk.delay})",
-                       chk.upper, min(gmax, chk.upper), chk.omega_peak, chk.grid)
 
 
 def _weight_factor(weight):

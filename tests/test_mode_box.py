@@ -158,8 +158,8 @@ def test_scenario_mode_box_option_and_its_claim():
     not claimed. Bad input: one error naming the key and the value."""
     from types import SimpleNamespace
 
-    from liftedilc.apps.amb.box import scenario_mode_proof
     from liftedilc.apps.amb.design import amb_feedback
+    from liftedilc.apps.amb.mode_box import scenario_mode_proofs
     from liftedilc.apps.amb.model import AMB_DEFAULT
     from liftedilc.apps.amb.scenariofile import ScenarioError, parse_scenario
     from liftedilc.apps.amb.synthesize import _mode_claim
@@ -174,7 +174,7 @@ def test_scenario_mode_box_option_and_its_claim():
                         loop_delay=0, lag_hz=None)
     sc = SimpleNamespace(params=AMB_DEFAULT, dt=DT, feedback=amb_feedback(AMB_DEFAULT, dt=DT))
     said = []
-    rec = scenario_mode_proof(o, sc, design, said.append)
+    rec = scenario_mode_proofs(o, sc, design, said.append)
     box = rec["with_box"]
     assert box["holds"] and box["participation"] == [0.0, 0.03] and box["vertices"] == 2
     assert box["vertex_upper"] <= box["upper"] < 1
@@ -200,8 +200,8 @@ def test_verify_recomputes_the_mode_proof():
     stored record of the law passes, an edited bound or another law's record is named."""
     import tomllib
 
-    from liftedilc.apps.amb.box import scenario_mode_proof
     from liftedilc.apps.amb.claims import check_mode_proof
+    from liftedilc.apps.amb.mode_box import scenario_mode_proofs
     from liftedilc.apps.amb.scenariofile import parse_scenario
 
     root = Path(__file__).resolve().parents[1]
@@ -213,7 +213,7 @@ def test_verify_recomputes_the_mode_proof():
 
     design = SimpleNamespace(q_order=d["q_order"], q_cutoff_hz=d["q_cutoff_hz"], dt=DT,
                              taps=np.array(d["taps"]), lead=d["lead"])
-    rec = scenario_mode_proof(sf.synthesis, sf.scenario, design, lambda m: None)
+    rec = scenario_mode_proofs(sf.synthesis, sf.scenario, design, lambda m: None)
     filt = {"law": law, "figures": {"mode_band_proof": rec}}
     assert check_mode_proof(filt, sf, "filter.json") == []
     filt["figures"]["mode_band_proof"] = {**rec, "upper": rec["upper"] * 0.99}

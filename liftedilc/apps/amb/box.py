@@ -594,30 +594,6 @@ def scenario_mode_proof(o, sc, design, progress) -> dict | None:
              f"whole band at the nominal loop (not with the box), sup f <= {res.upper:.6g} "
              f"({res.worst})"
              if not res.refused else f"flexible mode band refused: {res.refused[0]}")
-    if getattr(o, "mode_box_participation", None) is not None:
-        rec["with_box"] = _scenario_mode_box(o, sc, qf, design, progress)
-    return rec
-
-
-def _scenario_mode_box(o, sc, qf, design, progress) -> dict:
-    """``[synthesis] mode_box_participation``: the mode together with the whole box."""
-    from .mode_box import mode_box_proof
-
-    part = tuple(sorted((0.0, float(o.mode_box_participation))))
-    progress(f"flexible mode together with the box: participation {part[0]:+g}.."
-             f"{part[1]:+g}, {o.box_cells[0]} x {o.box_cells[1]} x {o.box_cells[2]} cells "
-             "(every vertex exactly in the mode, the cells by convexity; minutes)")
-    res = mode_box_proof(qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta, part,
-                         mass=o.robust_mass or (1.0, 1.0),
-                         resistance=o.robust_resistance or (1.0, 1.0),
-                         sensor=o.robust_sensor, cells=o.box_cells,
-                         amplifier_hz=o.amplifier_hz, loop_delay=o.loop_delay,
-                         lag_hz=o.lag_hz, ilc_delay=o.ilc_delay, params=sc.params, dt=sc.dt,
-                         feedback=sc.feedback, progress=progress)
-    rec = {**res.to_dict(), "participation": list(part)}
-    progress(f"flexible mode together with the box: {'proven' if res.holds else 'NOT proven'}"
-             f", sup f <= {res.upper:.6g} ({res.worst or res.refused[0]}; {res.vertices} "
-             f"vertices, {res.cells} cells, {res.seconds:.0f} s)")
     return rec
 
 

@@ -206,13 +206,14 @@ MODE_PROOF_RTOL = 1e-7
 def check_mode_proof(filt: dict, sf, where: str) -> list[tuple]:
     """Recompute ``figures.mode_band_proof`` (and its ``with_box`` part) for the stored law.
 
-    The proofs of :func:`~liftedilc.apps.amb.box.scenario_mode_proof` are deterministic:
+    The proofs of :func:`~liftedilc.apps.amb.mode_box.scenario_mode_proofs` are
+    deterministic:
     the same scenario and law give the same bound, so a stored record that another law,
     scenario or hand wrote is found. ``with_box`` takes minutes (as in the synthesis).
     """
     from types import SimpleNamespace
 
-    from liftedilc.apps.amb.box import scenario_mode_proof
+    from liftedilc.apps.amb.mode_box import scenario_mode_proofs
 
     stored = (filt.get("figures") or {}).get("mode_band_proof")
     if stored is None:
@@ -224,7 +225,7 @@ def check_mode_proof(filt: dict, sf, where: str) -> list[tuple]:
     o = sf.synthesis
     if "with_box" not in stored:
         o = dataclasses.replace(o, mode_box_participation=None)
-    mine = scenario_mode_proof(o, sf.scenario, design, lambda m: None)
+    mine = scenario_mode_proofs(o, sf.scenario, design, lambda m: None)
     out = []
     for key, a, b in (("", stored, mine), (".with_box", stored.get("with_box"),
                                            (mine or {}).get("with_box"))):

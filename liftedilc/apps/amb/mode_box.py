@@ -374,4 +374,62 @@ def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0) -> Mo
                         vmax, mode, opts, None if refused else every)
 
 
-__all__ = ["MODE_BOX_GRID", "ModeBoxProof", "mode_box_proof"]
+def scenario_mode_proofs(o, sc, design, progress) -> dict | None:
+    """The ``[synthesis] mode_*`` band proven on the synthesized law
+    (:func:`~liftedilc.apps.amb.box.scenario_mode_proof`, at the nominal loop) and, with
+    ``mode_box_participation``, together with the whole box (``with_box``:
+    :func:`mode_box_proof` over every participation from 0 to it; minutes).
+
+    Parameters
+    ----------
+    o : SynthesisOptions
+        The scenario's ``[synthesis]`` options (the ``mode_*`` band, the box, the amplifier,
+        loop delay, lag and ILC delay).
+    sc : BearingScenario
+        The scenario (``params``, ``dt``, ``feedback``).
+    design : RobustDesign
+        The synthesized law (``q_order``, ``q_cutoff_hz``, ``dt``, ``taps``, ``lead``).
+    progress : callable
+        ``progress(message)``: the verdicts in words.
+
+    Returns
+    -------
+    dict or None
+        The record of :func:`~liftedilc.apps.amb.box.scenario_mode_proof`, with ``with_box``
+        (:meth:`ModeBoxProof.to_dict` and ``participation``) when asked; ``None`` without a
+        mode band.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.apps.amb.mode_box import scenario_mode_proofs
+    >>> print(scenario_mode_proofs(SimpleNamespace(mode_band_hz=None), None, None, print))
+    None
+    """
+    from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+    from .box import scenario_mode_proof
+
+    rec = scenario_mode_proof(o, sc, design, progress)
+    if rec is None or getattr(o, "mode_box_participation", None) is None:
+        return rec
+    _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, dt=design.dt)
+    part = tuple(sorted((0.0, float(o.mode_box_participation))))
+    progress(f"flexible mode together with the box: participation {part[0]:+g}.."
+             f"{part[1]:+g}, {o.box_cells[0]} x {o.box_cells[1]} x {o.box_cells[2]} cells "
+             "(every vertex exactly in the mode, the cells by convexity; minutes)")
+    res = mode_box_proof(qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta, part,
+                         mass=o.robust_mass or (1.0, 1.0),
+                         resistance=o.robust_resistance or (1.0, 1.0),
+                         sensor=o.robust_sensor, cells=o.box_cells,
+                         amplifier_hz=o.amplifier_hz, loop_delay=o.loop_delay,
+                         lag_hz=o.lag_hz, ilc_delay=o.ilc_delay, params=sc.params, dt=sc.dt,
+                         feedback=sc.feedback, progress=progress)
+    rec["with_box"] = {**res.to_dict(), "participation": list(part)}
+    progress(f"flexible mode together with the box: {'proven' if res.holds else 'NOT proven'}"
+             f", sup f <= {res.upper:.6g} ({res.worst or res.refused[0]}; {res.vertices} "
+             f"vertices, {res.cells} cells, {res.seconds:.0f} s)")
+    return rec
+
+
+__all__ = ["MODE_BOX_GRID", "ModeBoxProof", "mode_box_proof", "scenario_mode_proofs"]

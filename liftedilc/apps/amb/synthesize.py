@@ -370,9 +370,9 @@ def _robust_design(sf: ScenarioFile, progress):
         window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
         nominal=nominal, dt=sc.dt, uncertainty=unc, progress=progress)
     design.figures["unstable_mode_loops"] = unstable
-    from liftedilc.apps.amb.box import scenario_mode_proof
+    from liftedilc.apps.amb.mode_box import scenario_mode_proofs
 
-    mode = scenario_mode_proof(o, sc, design, progress)
+    mode = scenario_mode_proofs(o, sc, design, progress)
     if mode is not None:
         design.figures["mode_band_proof"] = mode
     if unc is not None:
@@ -525,7 +525,7 @@ def _claims(design, cert, N: int, unc) -> list[str]:
 
 
 def _mode_claim(design) -> list[str]:
-    """The flexible-mode band's proof (``box.scenario_mode_proof``), in words."""
+    """The flexible-mode band's proofs (``mode_box.scenario_mode_proofs``), in words."""
     m = design.figures.get("mode_band_proof")
     if m is None:
         return []
