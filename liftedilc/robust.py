@@ -55,7 +55,7 @@ from liftedilc.robust_factors import (  # noqa: F401  (re-exported: the public n
 )
 from liftedilc.robust_members import _shifted
 from liftedilc.robust_members import member_set as _members
-from liftedilc.uncertainty import FRFData, MultiplicativeWeight
+from liftedilc.uncertainty import FRFData, MultiplicativeWeight, shared_envelope
 
 #: The grid is doubled until the bound exceeds the grid maximum by at most this fraction
 #: (the reported bound is then within it of the supremum); pass/fail questions (margins,
@@ -151,8 +151,9 @@ class _Grid:
             # Keyed by the table: members may have their own disks (sensor-gain cells).
             key = ("w", M, id(w))
             if key not in shared:
-                shared[key] = (w.envelope(self.om - h, self.om + h),
-                               w.envelope(self.om, self.om), w)
+                shared[key] = (
+                    shared_envelope(w, self.om - h, self.om + h, shared, ("cells", M)),
+                    shared_envelope(w, self.om, self.om, shared, ("points", M)), w)
             env, env0 = shared[key][:2]
             self.u2 = _cell_upper(P, self.vp, M, self.dp) * env
             self.g2 = self.avp * env0
@@ -162,8 +163,10 @@ class _Grid:
             if ("ql", M) not in shared:
                 shared[("ql", M)] = ql.spectra(M)
             v3, d3 = shared[("ql", M)]
-            self.u3 = _cell_upper(ql, v3, M, d3) * radius.envelope(self.om - h, self.om + h)
-            self.g3 = np.abs(v3) * radius.envelope(self.om, self.om)
+            self.u3 = _cell_upper(ql, v3, M, d3) * shared_envelope(
+                radius, self.om - h, self.om + h, shared, ("cells", M))
+            self.g3 = np.abs(v3) * shared_envelope(radius, self.om, self.om, shared,
+                                                   ("points", M))
 
     def _abs_p(self) -> None:
         self.avp = np.abs(self.vp)

@@ -65,6 +65,20 @@ def _discrete(system, dt: float | None, name: str) -> ct.StateSpace:
 
 
 @dataclass(frozen=True)
+class EnvelopeIndex:
+    """Which table points bound each interval: :meth:`MultiplicativeWeight.envelope_index`.
+
+    ``om``: the table frequencies it was built on; ``shape``: the intervals' shape;
+    ``groups``: per sparse-table level, ``(level, intervals, first, second)`` (the two
+    overlapping runs of ``2**level`` table points whose maxima cover the intervals).
+    """
+
+    om: np.ndarray
+    shape: tuple
+    groups: tuple
+
+
+@dataclass(frozen=True)
 class MultiplicativeWeight:
     """``G = G_hat (1 + Delta W)``, ``|Delta| <= 1``: a python-control ``W`` or a table.
 
@@ -140,18 +154,21 @@ class MultiplicativeWeight:
     def is_table(self) -> bool:
         return isinstance(self.weight, tuple)
 
-    def envelope(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    def envelope(self, lo: np.ndarray, hi: np.ndarray, *,
+                 index: EnvelopeIndex | None = None) -> np.ndarray:
         """An upper bound on ``|W|`` over each interval ``[lo_i, hi_i]`` (tables only).
 
         The maximum of the table points bracketing the interval and of every table point
-        inside it (a sparse table of running maxima: no loop over intervals).
+        inside it (a sparse table of running maxima: no loop over intervals). ``index``:
+        :meth:`envelope_index` of the same intervals on a table with the same frequencies
+        (the index depends on the frequencies only, so members whose tables share them
+        share it; the result is the same as without it).
         """
         om, mag = self.weight
-        lo = np.clip(np.asarray(lo, dtype=float), 0.0, np.pi)
-        hi = np.clip(np.asarray(hi, dtype=float), 0.0, np.pi)
-        i0 = np.clip(np.searchsorted(om, lo, side="right") - 1, 0, om.size - 1)
-        i1 = np.clip(np.searchsorted(om, hi, side="left"), 0, om.size - 1)
-        i1 = np.maximum(i1, i0)
+        if index is None:
+            index = self.envelope_index(lo, hi)
+        elif index.om is not om and not np.array_equal(index.om, om):
+            raise ParameterError("the envelope index was built on another table's frequencies")
         levels = self.__dict__.get("_levels")
         if levels is None:
             # Built once per weight: a robust check asks for envelopes many times.
@@ -160,14 +177,27 @@ class MultiplicativeWeight:
                 prev, h = levels[-1], 2 ** (len(levels) - 1)
                 levels.append(np.maximum(prev[:-h], prev[h:]))
             object.__setattr__(self, "_levels", levels)
+        out = np.empty(index.shape)
+        for lev, k, a, b in index.groups:
+            t = levels[lev]
+            out[k] = np.maximum(t[a], t[b])
+        return out
+
+    def envelope_index(self, lo: np.ndarray, hi: np.ndarray) -> EnvelopeIndex:
+        """The table points of each interval ``[lo_i, hi_i]`` for :meth:`envelope`."""
+        om = self.weight[0]
+        lo = np.clip(np.asarray(lo, dtype=float), 0.0, np.pi)
+        hi = np.clip(np.asarray(hi, dtype=float), 0.0, np.pi)
+        i0 = np.clip(np.searchsorted(om, lo, side="right") - 1, 0, om.size - 1)
+        i1 = np.clip(np.searchsorted(om, hi, side="left"), 0, om.size - 1)
+        i1 = np.maximum(i1, i0)
         span = i1 - i0 + 1
         j = np.floor(np.log2(span)).astype(int)
-        out = np.empty(i0.shape)
+        groups = []
         for lev in np.unique(j):
             k = j == lev
-            t = levels[lev]
-            out[k] = np.maximum(t[i0[k]], t[i1[k] - 2**lev + 1])
-        return out
+            groups.append((int(lev), k, i0[k], i1[k] - 2**int(lev) + 1))
+        return EnvelopeIndex(om, i0.shape, tuple(groups))
 
     def record(self) -> dict:
         if self.is_table:
@@ -179,6 +209,36 @@ class MultiplicativeWeight:
             "A": np.asarray(s.A, float).tolist(), "B": np.asarray(s.B, float).tolist(),
             "C": np.asarray(s.C, float).tolist(), "D": np.asarray(s.D, float).tolist(),
             "dt": float(s.dt)}}
+
+
+def shared_envelope(weight: MultiplicativeWeight, lo, hi, cache: dict, key) -> np.ndarray:
+    """``weight.envelope(lo, hi)``, its index shared through ``cache`` by every table
+    with the same frequencies (the members' cell disks share them).
+
+    ``key`` names the intervals: the caller gives the same ``key`` only for the same
+    ``lo`` and ``hi``. The result is that of :meth:`MultiplicativeWeight.envelope`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.uncertainty import MultiplicativeWeight, shared_envelope
+    >>> om = np.array([0.0, 1.0, np.pi])
+    >>> a = MultiplicativeWeight((om, np.array([0.1, 0.2, 0.5])))
+    >>> b = MultiplicativeWeight((om, np.array([0.3, 0.1, 0.1])))
+    >>> cache, lo, hi = {}, np.array([0.0, 1.5]), np.array([0.5, 2.0])
+    >>> [shared_envelope(w, lo, hi, cache, "cells").tolist() for w in (a, b)]
+    [[0.2, 0.5], [0.3, 0.1]]
+    >>> len(cache["cells"])                              # one index for both tables
+    1
+    """
+    om = weight.weight[0]
+    entries = cache.setdefault(key, [])
+    for idx in entries:
+        if idx.om is om or (idx.om.shape == om.shape and np.array_equal(idx.om, om)):
+            return weight.envelope(lo, hi, index=idx)
+    idx = weight.envelope_index(lo, hi)
+    entries.append(idx)
+    return weight.envelope(lo, hi, index=idx)
 
 
 @dataclass(frozen=True)

@@ -676,11 +676,11 @@ class _Context:
         """Per member (``idx``, default all) the disk ``W`` (or ``of``: the radii) on ``w``."""
         of = self.weight[0] if of is None else of
         idx = range(len(self.members)) if idx is None else idx
-        cache = {}
+        cache, shared = {}, {}
         for i in idx:
             # (not setdefault: its argument would be evaluated for every member)
             if id(of[i]) not in cache:
-                cache[id(of[i])] = _weight_on(of[i], w)
+                cache[id(of[i])] = _weight_on(of[i], w, shared)
         return np.array([cache[id(of[i])] for i in idx])
 
     def frf_on(self, F):

@@ -21,6 +21,7 @@ import scipy.signal as sig
 from liftedilc._validate import as_int
 from liftedilc.operators.frequency import realization_frequency_response
 from liftedilc.operators.statespace import invariant_zeros, realization
+from liftedilc.uncertainty import shared_envelope
 
 from .solve import _solve
 
@@ -92,11 +93,15 @@ def _responses(members, omega: np.ndarray):
     return np.array(out)
 
 
-def _weight_on(weight, omega: np.ndarray) -> np.ndarray:
+def _weight_on(weight, omega: np.ndarray, shared: dict | None = None) -> np.ndarray:
+    """``|W|`` on ``omega``; ``shared``: a dict kept for one ``omega`` (tables with the same
+    frequencies share their envelope index through it)."""
     if weight is None:
         return np.zeros(omega.size)
     if weight.is_table:
-        return weight.envelope(omega, omega)
+        if shared is None:
+            return weight.envelope(omega, omega)
+        return shared_envelope(weight, omega, omega, shared, "points")
     s = weight.weight
     return np.abs(realization_frequency_response(realization(s.A, s.B, s.C, s.D), omega))
 

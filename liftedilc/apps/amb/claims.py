@@ -93,21 +93,26 @@ def bearing_section(sf, text: str) -> dict:
 RECORD_LIMIT = 1_000_000
 
 
+_FLOAT_ONLY = frozenset({float})
+
+
 def _numbers(value, out: list) -> bool:
-    """Append the numeric leaves of ``value`` (JSON order, ``None`` as NaN) to ``out``;
-    False when ``value`` holds anything else (strings, booleans)."""
+    """Append the numeric leaves of ``value`` (JSON order, ``None`` as NaN) to ``out``, as
+    float64 arrays; False when ``value`` holds anything else (strings, booleans)."""
     if isinstance(value, dict):
         return all(_numbers(v, out) for v in value.values())
     if isinstance(value, (list, tuple)):
-        if all(type(v) is float for v in value):
-            out.extend(value)
+        # A list of floats in one piece, its type test in C (map, set): a Python-level
+        # test and list of the box's ~1.4e7 numbers took seconds.
+        if set(map(type, value)) <= _FLOAT_ONLY:
+            out.append(np.array(value, dtype=float))
             return True
         return all(_numbers(v, out) for v in value)
     if value is None:
-        out.append(math.nan)
+        out.append(np.array([math.nan]))
         return True
     if isinstance(value, (int, float)) and not isinstance(value, bool):
-        out.append(float(value))
+        out.append(np.array([float(value)]))
         return True
     return False
 
@@ -121,11 +126,13 @@ def _digest(value):
     the box's radii to JSON for their size and hash took ~10 s of a synthesis (measured).
     Other fields are encoded, and digested as JSON (SHA-256 and bytes) when oversized.
     """
-    nums: list = []
-    if _numbers(value, nums) and 2 * len(nums) > RECORD_LIMIT:
-        data = np.asarray(nums, dtype="<f8").tobytes()
-        return {"omitted": "rebuilt from the scenario by verify", "numbers": len(nums),
-                "float64_sha256": hashlib.sha256(data).hexdigest()}
+    parts: list = []
+    if _numbers(value, parts):
+        count = sum(p.size for p in parts)
+        if 2 * count > RECORD_LIMIT:
+            data = np.ascontiguousarray(np.concatenate(parts), dtype="<f8")
+            return {"omitted": "rebuilt from the scenario by verify", "numbers": count,
+                    "float64_sha256": hashlib.sha256(memoryview(data)).hexdigest()}
     blob = dumps(value, indent=None, default=float).encode()
     if len(blob) > RECORD_LIMIT:
         return {"omitted": "rebuilt from the scenario by verify", "bytes": len(blob),
