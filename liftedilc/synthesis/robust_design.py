@@ -101,6 +101,7 @@ from .results import SolverStats
 from .robust_socp import (
     DIAGNOSE_MEMBERS,
     LIGHT_DAMPING_MIN,
+    _dense_responses,
     _dense_screen,
     _initial_grid,
     _q_abs,
@@ -498,7 +499,7 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
     say = progress or (lambda message: None)
     say(f"dense screen: responses of {len(members)} members on {DENSE_CHECK_POINTS} "
         "frequencies")
-    dense = (w_dense, _responses(members, w_dense))
+    dense = (w_dense, _dense_responses(members, w_dense))
     timings = {"socp_and_checks": 0.0, "window": 0.0}
     window = (window_N, window_members, plants, delays, as_int(
         members_per_round, "members_per_round", minimum=1))

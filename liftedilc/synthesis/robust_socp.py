@@ -19,7 +19,7 @@ import numpy as np
 import scipy.signal as sig
 
 from liftedilc._validate import as_int
-from liftedilc.operators.frequency import realization_frequency_response
+from liftedilc.operators.frequency import realization_frequency_response, realization_responses
 from liftedilc.operators.statespace import invariant_zeros, realization
 from liftedilc.uncertainty import shared_envelope
 
@@ -91,6 +91,19 @@ def _responses(members, omega: np.ndarray):
             cache[id(real)] = realization_frequency_response(real, omega)
         out.append(cache[id(real)] * np.exp(-1j * omega * d))
     return np.array(out)
+
+
+def _dense_responses(members, omega: np.ndarray):
+    """:func:`_responses` on a dense grid, by the complex Schur form
+    (:func:`~liftedilc.operators.frequency.realization_responses`, a fifth of the work
+    per point): the dense screen's responses, computed once per synthesis."""
+    idx, reals = {}, []
+    for real, _ in members:
+        if id(real) not in idx:
+            idx[id(real)] = len(reals)
+            reals.append(real)
+    resp = realization_responses(reals, omega)
+    return np.array([resp[idx[id(real)]] * np.exp(-1j * omega * d) for real, d in members])
 
 
 def _weight_on(weight, omega: np.ndarray, shared: dict | None = None) -> np.ndarray:

@@ -151,9 +151,10 @@ def _compact(check: dict) -> dict:
 def bearing_claims(sf, text: str, design, N: int, cert, record: dict,
                    comp: dict | None, comp_body: dict | None) -> dict[str, str]:
     """``filter.json``, ``robust.json`` (and ``compensation.json``) of a bearing synthesis."""
-    # record["robust"] is design.check.to_dict() (RobustDesign.to_dict): digest its
-    # oversized fields once for both files (each digest encodes ~290 MB of JSON).
-    robust = _compact(design.check.to_dict())
+    # record["robust"] is design.check.to_dict() (RobustDesign.to_dict; not rebuilt: its
+    # box radii are ~1.4e7 numbers): digest its oversized fields once for both files
+    # (each digest encodes ~290 MB of JSON).
+    robust = _compact(record["robust"] if "robust" in record else design.check.to_dict())
     record = {**record, "robust": robust} if "robust" in record else record
     names = ["robust.json"] + ([] if comp_body is None else ["compensation.json"])
     filt = seal(FILTER_SCHEMA, {
