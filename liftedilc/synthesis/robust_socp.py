@@ -202,10 +202,15 @@ def _shared_cones(l, E, q_abs, Gm, Wabs, Rabs, margin: float, max_gain) -> list:
         En = E[need]
         s_l = cp.Variable(En.shape[0])
         cons.append(cp.SOC(s_l, cp.vstack([En.real @ l, En.imag @ l]), axis=0))
-        for idx, qa, coef, A in disks:
-            cons.append(cp.SOC(margin - cp.multiply(qa * coef, s_l[pos[idx]]),
-                               cp.vstack([cp.multiply(qa, 1 - A.real @ l),
-                                          cp.multiply(qa, -A.imag @ l)]), axis=0))
+        # Every member's cones in one constraint (members in order, points in order): the
+        # same cones as one constraint per member, a fraction of cvxpy's compile time.
+        idx = np.concatenate([pos[i] for i, _, _, _ in disks])
+        qa = np.concatenate([q for _, q, _, _ in disks])
+        qc = np.concatenate([q * c for _, q, c, _ in disks])
+        A = np.concatenate([a for _, _, _, a in disks])
+        cons.append(cp.SOC(margin - cp.multiply(qc, s_l[idx]),
+                           cp.vstack([qa - (qa[:, None] * A.real) @ l,
+                                      -(qa[:, None] * A.imag) @ l]), axis=0))
     return cons
 
 
