@@ -103,7 +103,8 @@ def _dense_responses(members, omega: np.ndarray):
             idx[id(real)] = len(reals)
             reals.append(real)
     resp = realization_responses(reals, omega)
-    return np.array([resp[idx[id(real)]] * np.exp(-1j * omega * d) for real, d in members])
+    phase = {d: np.exp(-1j * omega * d) for d in {d for _, d in members}}
+    return np.array([resp[idx[id(real)]] * phase[d] for real, d in members])
 
 
 def _weight_on(weight, omega: np.ndarray, shared: dict | None = None) -> np.ndarray:
