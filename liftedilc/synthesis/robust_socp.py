@@ -19,8 +19,9 @@ import numpy as np
 import scipy.signal as sig
 
 from liftedilc._validate import as_int
-from liftedilc.operators.frequency import realization_frequency_response
+from liftedilc.operators.frequency import realization_frequency_response, realization_responses
 from liftedilc.operators.statespace import invariant_zeros, realization
+from liftedilc.uncertainty import shared_envelope
 
 from .solve import _solve
 
@@ -92,11 +93,29 @@ def _responses(members, omega: np.ndarray):
     return np.array(out)
 
 
-def _weight_on(weight, omega: np.ndarray) -> np.ndarray:
+def _dense_responses(members, omega: np.ndarray):
+    """:func:`_responses` on a dense grid, by the complex Schur form
+    (:func:`~liftedilc.operators.frequency.realization_responses`, a fifth of the work
+    per point): the dense screen's responses, computed once per synthesis."""
+    idx, reals = {}, []
+    for real, _ in members:
+        if id(real) not in idx:
+            idx[id(real)] = len(reals)
+            reals.append(real)
+    resp = realization_responses(reals, omega)
+    phase = {d: np.exp(-1j * omega * d) for d in {d for _, d in members}}
+    return np.array([resp[idx[id(real)]] * phase[d] for real, d in members])
+
+
+def _weight_on(weight, omega: np.ndarray, shared: dict | None = None) -> np.ndarray:
+    """``|W|`` on ``omega``; ``shared``: a dict kept for one ``omega`` (tables with the same
+    frequencies share their envelope index through it)."""
     if weight is None:
         return np.zeros(omega.size)
     if weight.is_table:
-        return weight.envelope(omega, omega)
+        if shared is None:
+            return weight.envelope(omega, omega)
+        return shared_envelope(weight, omega, omega, shared, "points")
     s = weight.weight
     return np.abs(realization_frequency_response(realization(s.A, s.B, s.C, s.D), omega))
 
@@ -184,10 +203,15 @@ def _shared_cones(l, E, q_abs, Gm, Wabs, Rabs, margin: float, max_gain) -> list:
         En = E[need]
         s_l = cp.Variable(En.shape[0])
         cons.append(cp.SOC(s_l, cp.vstack([En.real @ l, En.imag @ l]), axis=0))
-        for idx, qa, coef, A in disks:
-            cons.append(cp.SOC(margin - cp.multiply(qa * coef, s_l[pos[idx]]),
-                               cp.vstack([cp.multiply(qa, 1 - A.real @ l),
-                                          cp.multiply(qa, -A.imag @ l)]), axis=0))
+        # Every member's cones in one constraint (members in order, points in order): the
+        # same cones as one constraint per member, a fraction of cvxpy's compile time.
+        idx = np.concatenate([pos[i] for i, _, _, _ in disks])
+        qa = np.concatenate([q for _, q, _, _ in disks])
+        qc = np.concatenate([q * c for _, q, c, _ in disks])
+        A = np.concatenate([a for _, _, _, a in disks])
+        cons.append(cp.SOC(margin - cp.multiply(qc, s_l[idx]),
+                           cp.vstack([qa - (qa[:, None] * A.real) @ l,
+                                      -(qa[:, None] * A.imag) @ l]), axis=0))
     return cons
 
 
