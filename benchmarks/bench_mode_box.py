@@ -12,8 +12,10 @@ vertices' part, per option, and the time; the largest participation proven below
 frontier. For comparison the same run proves the nominal loop alone
 (:func:`liftedilc.apps.amb.box.mode_band_proof`).
 
-Run: ``python benchmarks/bench_mode_box.py 0.03,0.04,0.05 [filter.json]`` (5-15 min per
-participation on 2 cores: 832 vertex proofs and 432 cells).
+Run: ``python benchmarks/bench_mode_box.py 0.01,0.02 [filter.json] [--cells 24,3,6]``
+(2-4 min per participation on 2 idle cores with the acceptance's 12 x 3 x 3 cells: 832
+vertex proofs and 432 cells; finer cells shrink the interpolation term as their width
+squared and cost in proportion to the vertices).
 """
 
 from __future__ import annotations
@@ -41,8 +43,14 @@ def _design(path: str | None) -> dict:
 
 
 def main() -> None:
-    parts = [float(x) for x in (sys.argv[1] if len(sys.argv) > 1 else "0.04").split(",")]
-    d = _design(sys.argv[2] if len(sys.argv) > 2 else None)
+    args = sys.argv[1:]
+    cells = (12, 3, 3)
+    if "--cells" in args:
+        i = args.index("--cells")
+        cells = tuple(int(x) for x in args[i + 1].split(","))
+        del args[i:i + 2]
+    parts = [float(x) for x in (args[0] if args else "0.04").split(",")]
+    d = _design(args[1] if len(args) > 1 else None)
     _, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], dt=DT)
     L = (d["taps"], d["lead"])
     frontier = None
@@ -50,11 +58,11 @@ def main() -> None:
         t0 = time.perf_counter()
         nominal = mode_band_proof(qf, L, BAND, ZETA, (0.0, p), ilc_delay=1, dt=DT,
                                   grid=2**16)
-        res = mode_box_proof(qf, L, BAND, ZETA, (0.0, p), dt=DT,
+        res = mode_box_proof(qf, L, BAND, ZETA, (0.0, p), dt=DT, cells=cells,
                              progress=lambda m: print("  ", m, flush=True))
         if res.holds:
             frontier = p
-        print(f"participation 0..{p:+.2f}: box x mode {'PROVEN' if res.holds else 'NOT proven'}"
+        print(f"cells {cells}, participation 0..{p:+.3f}: box x mode {'PROVEN' if res.holds else 'NOT proven'}"
               f", sup f <= {res.upper:.6g} (vertices {res.vertex_upper:.6g}); "
               f"{res.vertices} vertices, {res.cells} cells, {res.seconds:.0f} s; nominal loop "
               f"alone {nominal.upper:.6g}; worst: {res.worst}", flush=True)

@@ -310,9 +310,9 @@ def box_uncertainty(cells, *, ilc_delay: int = ILC_DELAY) -> tuple:
 
 
 def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.0,
-              masses=(1.0,), amplifiers=(None,), loop_delays=(0,),
-              params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, feedback=None
-              ) -> tuple[list, list]:
+              masses=(1.0,), amplifiers=(None,), loop_delays=(0,), resistances=(1.0,),
+              sensors=(1.0,), params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT,
+              feedback=None) -> tuple[list, list]:
     """A flexible rotor mode swept over its band (sampled): ``(stable loops, unstable)``.
 
     Every ``step_hz`` in ``band_hz``, damping ``zeta``, the given participation
@@ -333,6 +333,8 @@ def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.
         Sampling step over the band [Hz].
     masses, amplifiers, loop_delays : sequence, optional
         Mass factors, amplifier poles [Hz] (``None``: none) and loop delays [samples].
+    resistances, sensors : sequence, optional
+        Resistance factors and sensor gains (default: nominal only).
     params : AMBParameters, optional
         The nominal bearing.
     dt : float, optional
@@ -361,10 +363,12 @@ def mode_scan(band_hz, zeta: float, participation: float, *, step_hz: float = 4.
     fb = amb_feedback(params, dt=dt) if feedback is None else feedback
     stable, unstable = [], []
     for f in np.arange(band_hz[0], band_hz[1] + 0.5 * step_hz, step_hz):
-        for m, a, d in itertools.product(masses, amplifiers, loop_delays):
+        for m, r, k, a, d in itertools.product(masses, resistances, sensors, amplifiers,
+                                               loop_delays):
             try:
-                stable.append(bearing_loop(m, 1.0, a, d, params=params, dt=dt, feedback=fb,
-                                           mode=(float(f), zeta, participation)))
+                stable.append(bearing_loop(m, r, a, d, params=params, dt=dt, feedback=fb,
+                                           sensor_gain=k, mode=(float(f), zeta,
+                                                                participation)))
             except UnstableLoopError as exc:
                 unstable.append(str(exc).split(": the inner loop")[0])
     return stable, unstable

@@ -93,7 +93,7 @@ _TABLES = {
                   "band_hz", "max_gain", "design_grid", "window_members", "amplifier_hz",
                   "loop_delay", "ilc_delay", "lag_hz", "compensation_noise_limit",
                   "robust_sensor", "box_cells", "mode_band_hz", "mode_zeta",
-                  "mode_participation", "mode_step_hz", "mode_box_participation",
+                  "mode_participation", "mode_step_hz", "mode_box_participation", "mode_corners",
                   "compensation_gain_bound"},
     "limits": {"voltage", "noise_voltage_rms", "current", "slew"},
     "noise": {"sigma"},
@@ -159,6 +159,10 @@ class SynthesisOptions:
         Band of a flexible rotor mode, Hz (``None``: no mode).
     mode_zeta, mode_participation, mode_step_hz : float
         That mode's least damping, its participation and the sampling step, Hz.
+    mode_corners : bool
+        Sample the mode at the box's corner loops too (mass, R, sensor gain ends, each
+        amplifier option and loop delay), not only at the nominal loop: a design for the mode
+        together with the box.
     mode_box_participation : float or None
         With it (and ``robust_sensor``), every participation from 0 to this value is proven
         **together with** the whole box (:func:`~liftedilc.apps.amb.mode_box.mode_box_proof`;
@@ -223,14 +227,24 @@ class SynthesisOptions:
     #: Participation up to which the mode is proven together with the whole box (``None``:
     #: not asked; the mode is then proven at the nominal loop only).
     mode_box_participation: float | None = None
+    #: Sample the mode at the box's corners too (a design for the mode with the box).
+    mode_corners: bool = False
 
     def mode_kwargs(self, params, feedback) -> dict | None:
         """:func:`~liftedilc.apps.amb.box.mode_scan` arguments (``None``: no mode band)."""
         if self.mode_band_hz is None:
             return None
-        return {"band_hz": self.mode_band_hz, "zeta": self.mode_zeta,
-                "participation": self.mode_participation, "step_hz": self.mode_step_hz,
-                "params": params, "feedback": feedback}
+        kw = {"band_hz": self.mode_band_hz, "zeta": self.mode_zeta,
+              "participation": self.mode_participation, "step_hz": self.mode_step_hz,
+              "params": params, "feedback": feedback}
+        if self.mode_corners:
+            ends = lambda r: tuple(sorted({*(r or (1.0, 1.0))}))      # noqa: E731
+            kw.update(masses=ends(self.robust_mass), resistances=ends(self.robust_resistance),
+                      sensors=ends(self.robust_sensor),
+                      amplifiers=(None,) if self.amplifier_hz is None else (
+                          None, self.amplifier_hz),
+                      loop_delays=(0,) if not self.loop_delay else (0, self.loop_delay))
+        return kw
     noise_sigma: float = 1e-7
     reference_amplitude: float = 1e-5
 
@@ -285,6 +299,12 @@ def _number(value, where: str, *, integer: bool = False, positive: bool = True):
     if positive and value <= 0:
         raise ScenarioError(f"{where} must be > 0, got {value!r}")
     return int(value) if integer else float(value)
+
+
+def _flag(value, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise ScenarioError(f"{where} must be true or false, got {value!r}")
+    return value
 
 
 def _signed(value, where: str) -> float:
@@ -436,6 +456,7 @@ def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
         mode_step_hz=num("mode_step_hz") if "mode_step_hz" in syn else d.mode_step_hz,
         mode_box_participation=(None if "mode_box_participation" not in syn else _signed(
             syn["mode_box_participation"], "[synthesis] mode_box_participation")),
+        mode_corners=_flag(syn.get("mode_corners", False), "[synthesis] mode_corners"),
         robust_sensor=(None if "robust_sensor" not in syn
                        else _range(syn["robust_sensor"], "[synthesis] robust_sensor")),
         box_cells=(d.box_cells if "box_cells" not in syn else tuple(
