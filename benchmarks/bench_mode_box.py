@@ -62,7 +62,8 @@ def main() -> None:
                              progress=lambda m: print("  ", m, flush=True))
         if res.holds:
             frontier = p
-        print(f"cells {cells}, participation 0..{p:+.3f}: box x mode {'PROVEN' if res.holds else 'NOT proven'}"
+        said = "PROVEN" if res.holds else "NOT proven"
+        print(f"cells {cells}, participation 0..{p:+.3f}: box x mode {said}"
               f", sup f <= {res.upper:.6g} (vertices {res.vertex_upper:.6g}); "
               f"{res.vertices} vertices, {res.cells} cells, {res.seconds:.0f} s; nominal loop "
               f"alone {nominal.upper:.6g}; worst: {res.worst}", flush=True)
