@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from liftedilc._validate import as_int
 from liftedilc.errors import UnstableLoopError
 from liftedilc.flexible_mode import (
     MODE_CELL_HZ,
@@ -89,7 +90,8 @@ class ModeBoxProof:
     refused : tuple of str
         Vertices or cells with no stability proof for every mode (nothing certified).
     vertices, cells : int
-        Vertex loops proven in the mode, and cells covered.
+        Vertex loops proven in the mode, and the cells that cover the box (after the splits
+        of the cells whose bound reached ``refine``).
     seconds : float
         Wall time [s].
     vertex_upper : float
@@ -154,10 +156,11 @@ def _loop_at(params, dt, fb, amp, delay, m, r, k) -> Callable:
     return loop_at
 
 
-def _cell_e2(edges, idx, parts, b, loop_c, mode, lag, dt, M):
-    """``E_2 + lag disk`` of one cell over every mode, per FFT cell (module docs, step 2)."""
-    (m0, m1), (r0, r1), (s0, s1) = ((e[k], e[k + 1]) for e, k in zip(edges, idx,
-                                                                      strict=True))
+def _cell_e2(box, parts, b, loop_c, mode, lag, dt, M) -> tuple:
+    """``E_2``'s mass, R and sensor terms and the lag disk of one cell ``box = ((m0, m1),
+    (r0, r1), (s0, s1))`` over every mode, per FFT cell (module docs, step 2); their sum
+    is the cell's radius."""
+    (m0, m1), (r0, r1), (s0, s1) = box
     (dm1, dm2), (dr1, dr2) = parts
     T_c, V_c = (factor(x) for x in loop_c)
     Tu, Su, Vu = (magnitude_cells(x, M) for x in (T_c, one_minus(T_c), V_c))
@@ -167,17 +170,18 @@ def _cell_e2(edges, idx, parts, b, loop_c, mode, lag, dt, M):
     e_alias = max(abs(p) for p in mode.participation) * w_max**2 / (
         (math.pi / dt) ** 2 - w_max**2)
     grow = 1 + b.eta_upper + e_alias                        # |d P_d^theta| / |d P_d|
-    e2 = ((m1 - m0) ** 2 / 8 * grow * (S * V * s1 * dm2 + 2 * S * V**2 * s1**2 * grow * dm1**2)
-          + (r1 - r0) ** 2 / 8 * grow * (S * V * s1 * dr2
-                                         + 2 * S * V**2 * s1**2 * grow * dr1**2)
-          + (s1 - s0) ** 2 / 8 * (2 * S * T**2 / s0**2))
+    terms = [(m1 - m0) ** 2 / 8 * grow * (S * V * s1 * dm2 + 2 * S * V**2 * s1**2 * grow
+                                          * dm1**2),
+             (r1 - r0) ** 2 / 8 * grow * (S * V * s1 * dr2 + 2 * S * V**2 * s1**2 * grow
+                                          * dr1**2),
+             (s1 - s0) ** 2 / 8 * (2 * S * T**2 / s0**2)]
     if lag is None:
-        return e2
+        return (*terms, np.zeros_like(S))
     tw = T * lag
     if np.any(tw >= 1.0):
         raise UnstableLoopError(f"{b.label}: |T| w reaches {tw.max():.4g} >= 1 with the mode: "
                                 "no small-gain proof for the unmodelled lag")
-    return e2 + T * S * lag / (1.0 - tw)
+    return (*terms, T * S * lag / (1.0 - tw))
 
 
 class _Regrid(Exception):
@@ -188,73 +192,115 @@ class _Regrid(Exception):
         self.grid = grid
 
 
+#: A cell whose bound reaches this is split (mass and sensor gain halved, R too when its
+#: interpolation share is not small) up to :data:`MODE_BOX_DEPTH` times: the interpolation
+#: term shrinks as the cell width squared and the cell's loop bounds approach the vertices'.
+MODE_BOX_REFINE = 1.0
+MODE_BOX_DEPTH = 3
+
+
 def _option(Q, L, mode, edges, amp, delay, ctx, progress) -> tuple:
     """One amplifier option and loop delay: ``(bound per FFT cell, worst, vertex max,
-    refused, counts)``."""
-    params, dt, fb, M, ilc_delay, lag, shift, ql = ctx
+    refused, counts)``; cells above :data:`MODE_BOX_REFINE` are split."""
+    params, dt, fb, M, ilc_delay, lag, shift, ql, refine, depth = ctx
     fam = bearing_family(params, amp)
-    nm, nr, ns = (e.size - 1 for e in edges)
     opt = (f"amplifier {amp / 1e3:g} kHz" if amp else "no amplifier") + (
         f", loop delay {delay}")
-    U, refused = {}, []
-    t_last = time.perf_counter()
-    # Keyed by value: a fixed parameter (lo == hi) has one vertex.
-    for v in sorted(set(itertools.product(*(tuple(float(x) for x in e) for e in edges)))):
-        m, r, k = v
-        loop_at = _loop_at(params, dt, fb, amp, delay, m, r, k)
-        try:
-            chk = mode_condition(mode_plant(params, amp, m, r, k), loop_at, Q, L, mode,
+    U, refused, t_last = {}, [], [time.perf_counter()]
+
+    def tick(msg):
+        if progress and time.perf_counter() - t_last[0] > 5:
+            progress(f"mode x box, {opt}: {msg}")
+            t_last[0] = time.perf_counter()
+
+    def vertex(v):
+        if v not in U:
+            m, r, k = v
+            chk = mode_condition(mode_plant(params, amp, m, r, k),
+                                 _loop_at(params, dt, fb, amp, delay, m, r, k), Q, L, mode,
                                  dt=dt, loop_delay=delay, ilc_delay=ilc_delay, grid=M,
                                  shift=shift, label=f"vertex mass x{m:.4g}, R x{r:.4g}, "
                                  f"sensor x{k:.4g}, {opt}")
+            if chk.grid != M:
+                raise _Regrid(chk.grid)
+            U[v] = chk.cell_upper
+            tick(f"{len(U)} vertices proven in the mode")
+        return U[v]
+
+    # Keyed by value: a fixed parameter (lo == hi) has one vertex.
+    for v in sorted(set(itertools.product(*(tuple(float(x) for x in e) for e in edges)))):
+        try:
+            vertex(v)
         except UnstableLoopError as exc:
             refused.append(str(exc))
-            continue
-        if chk.grid != M:
-            raise _Regrid(chk.grid)
-        U[v] = chk.cell_upper
-        if progress and time.perf_counter() - t_last > 5:
-            progress(f"mode x box, {opt}: {len(U)} vertices proven in the mode")
-            t_last = time.perf_counter()
     if refused:
         return None, "", -math.inf, refused, (len(U), 0)
-    vmax = max(float(u.max()) for u in U.values())
-    best, worst, total = -math.inf, "", np.full(M // 2 + 1, -math.inf)
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
     lagw = None if lag is None else lag_weight(np.minimum(om + math.pi / M, math.pi),
                                                lag, dt=dt)
-    for i, j in itertools.product(range(nm), range(nr)):
-        lo, hi = (edges[0][i], edges[1][j]), (edges[0][i + 1], edges[1][j + 1])
-        parts = (zoh_partials(fam, lo, hi, 0, dt=dt, M=M),
-                 zoh_partials(fam, lo, hi, 1, dt=dt, M=M))
-        for l in range(ns):
-            ks = (edges[2][l], edges[2][l + 1])
-            dn, dd, centre = _deviation(params, amp, lo, hi, ks)
-            mc, rc, kc = 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * sum(ks)
-            label = (f"cell mass [{lo[0]:.4g}, {hi[0]:.4g}], R [{lo[1]:.4g}, {hi[1]:.4g}], "
-                     f"sensor [{ks[0]:.4g}, {ks[1]:.4g}], {opt}")
-            loop_at = _loop_at(params, dt, fb, amp, delay, mc, rc, kc)
-            try:
-                b = mode_loop_bounds(centre, loop_at, mode, dt=dt, loop_delay=delay,
-                                     deviation=(dn, dd), grid=M, label=label)
-                e2 = _cell_e2(edges, (i, j, l), parts, b, loop_at(None), mode, lagw, dt, M)
-            except UnstableLoopError as exc:
+    best, worst, total, parts, leaves = -math.inf, "", np.full(M // 2 + 1, -math.inf), {}, 0
+    todo = [(tuple((float(e[q]), float(e[q + 1])) for e, q in zip(edges, idx, strict=True)), 0)
+            for idx in itertools.product(*(range(e.size - 1) for e in edges))]
+    while todo:
+        box, level = todo.pop()
+        label = (f"cell mass [{box[0][0]:.4g}, {box[0][1]:.4g}], R [{box[1][0]:.4g}, "
+                 f"{box[1][1]:.4g}], sensor [{box[2][0]:.4g}, {box[2][1]:.4g}], {opt}")
+        try:
+            cell, vert, e2, share = _cell(box, fam, parts, vertex, mode, lagw, ctx, label, amp,
+                                          delay)
+        except UnstableLoopError as exc:
+            if level < depth:
+                todo += [(c, level + 1) for c in _split(box, (True, True, True))]
+            else:
                 refused.append(str(exc))
-                continue
-            corners = itertools.product(*(tuple(float(e[x]) for x in (q, q + 1))
-                                          for e, q in zip(edges, (i, j, l), strict=True)))
-            vert = np.max([U[c] for c in corners], axis=0)
-            cell = vert + ql * e2
-            total = np.maximum(total, cell)
-            n = int(np.argmax(cell))
-            if cell[n] > best:
-                best = float(cell[n])
-                worst = (f"{label}, near {om[n] / (2 * math.pi * dt):.6g} Hz (vertices "
-                         f"{vert[n]:.6g} + interpolation {ql[n] * e2[n]:.4g})")
-            if progress and time.perf_counter() - t_last > 5:
-                progress(f"mode x box, {opt}: cell {label}: so far sup <= {best:.6g}")
-                t_last = time.perf_counter()
-    return total, worst, vmax, refused, (len(U), nm * nr * ns)
+            continue
+        # Split only where the interpolation term is what reaches the level (a vertex at
+        # or above it stays there in every sub-cell).
+        if level < depth and np.any((cell >= refine) & (vert < refine)):
+            which = tuple(x >= 0.1 for x in share)
+            todo += [(c, level + 1) for c in _split(box, which if any(which) else
+                                                     (True, False, True))]
+            tick(f"{label}: bound {cell.max():.4g}, split (level {level + 1})")
+            continue
+        leaves += 1
+        total = np.maximum(total, cell)
+        n = int(np.argmax(cell))
+        if cell[n] > best:
+            best = float(cell[n])
+            worst = (f"{label}, near {om[n] / (2 * math.pi * dt):.6g} Hz (vertices "
+                     f"{vert[n]:.6g} + interpolation {ql[n] * e2[n]:.4g})")
+        tick(f"{label}: so far sup <= {best:.6g}")
+    vmax = max(float(u.max()) for u in U.values())
+    return total, worst, vmax, refused, (len(U), leaves)
+
+
+def _split(box, which) -> list:
+    """The cell halved along the parameters ``which`` (a fixed parameter stays)."""
+    halves = [((a, 0.5 * (a + b)), (0.5 * (a + b), b)) if w and b > a else ((a, b),)
+              for (a, b), w in zip(box, which, strict=True)]
+    return list(itertools.product(*halves))
+
+
+def _cell(box, fam, parts, vertex, mode, lagw, ctx, label, amp, delay) -> tuple:
+    """One cell's bound per FFT cell (module docs, step 2), the vertices' part, ``E_2`` and
+    each parameter's share of it (to decide how to split)."""
+    params, dt, fb, M, _, _, _, ql, _, _ = ctx
+    (m0, m1), (r0, r1), ks = box
+    key = ((m0, m1), (r0, r1))
+    if key not in parts:
+        parts[key] = tuple(zoh_partials(fam, (m0, r0), (m1, r1), j, dt=dt, M=M)
+                           for j in (0, 1))
+    dn, dd, centre = _deviation(params, amp, (m0, r0), (m1, r1), ks)
+    loop_at = _loop_at(params, dt, fb, amp, delay, 0.5 * (m0 + m1), 0.5 * (r0 + r1),
+                       0.5 * sum(ks))
+    b = mode_loop_bounds(centre, loop_at, mode, dt=dt, loop_delay=delay,
+                         deviation=(dn, dd), grid=M, label=label)
+    terms = _cell_e2(box, parts[key], b, loop_at(None), mode, lagw, dt, M)
+    e2 = sum(terms)
+    vert = np.max([vertex(c) for c in itertools.product(*box)], axis=0)
+    n = int(np.argmax(vert + ql * e2))            # each parameter's share where it matters
+    share = [float(t[n] / max(e2[n], 1e-300)) for t in terms[:3]]
+    return vert + ql * e2, vert, e2, share
 
 
 def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
@@ -263,6 +309,7 @@ def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
                    lag_hz: float | None = UNMODELLED_LAG_HZ, ilc_delay: int = ILC_DELAY,
                    params: AMBParameters = AMB_DEFAULT, dt: float = AMB_DT, feedback=None,
                    grid: int = MODE_BOX_GRID, cell_hz: float = MODE_CELL_HZ,
+                   refine: float = MODE_BOX_REFINE, depth: int = MODE_BOX_DEPTH,
                    progress: Callable | None = None) -> ModeBoxProof:
     """Prove the ILC condition for every bearing of the box **and** every mode of the band
     at once (module docs).
@@ -302,6 +349,11 @@ def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
         FFT grid (default :data:`MODE_BOX_GRID`).
     cell_hz : float, optional
         Width of the ``f_n`` cells [Hz].
+    refine, depth : float, int, optional
+        A cell whose bound reaches ``refine`` is halved (in the parameters whose share of
+        its interpolation term is at least 10 %; mass and sensor gain when the lag disk
+        dominates), at most ``depth`` times (defaults :data:`MODE_BOX_REFINE`,
+        :data:`MODE_BOX_DEPTH`). The leaves partition the box: the bound is their maximum.
     progress : callable, optional
         ``progress(message)`` at least every 5 s of work.
 
@@ -322,7 +374,8 @@ def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
     --------
     A small box (mass x0.95..x1.05, R and sensor fixed, no amplifier or loop delay) and
     a collocated mode anywhere in 1.1-1.3 kHz up to 2 %: P-type learning ``L = 0.3``
-    under a 1 kHz zero-phase Q is not monotonic (the rigid loop's phase near 500 Hz):
+    under a 1 kHz zero-phase Q is not monotonic (the rigid loop's phase near 500 Hz; its
+    vertices alone reach 1.249, so no split would help: ``depth=0``):
 
     >>> from liftedilc.apps.amb.mode_box import mode_box_proof
     >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
@@ -330,7 +383,7 @@ def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
     >>> res = mode_box_proof(qf, ([0.3], 0), (1100.0, 1300.0), 0.005, (0.0, 0.02),
     ...                      mass=(0.95, 1.05), resistance=(1.0, 1.0), sensor=(1.0, 1.0),
     ...                      cells=(1, 1, 1), amplifier_hz=None, loop_delay=0,
-    ...                      lag_hz=None, grid=2**15)
+    ...                      lag_hz=None, grid=2**15, depth=0)
     >>> res.holds, res.vertices, res.cells, round(res.upper, 3), res.worst.split(", ")[-1]
     (False, 2, 1, 1.254, 'near 500.488 Hz (vertices 1.24883 + interpolation 0.005528)')
     """
@@ -348,15 +401,17 @@ def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
     while True:
         try:
             return _proof(Q, L, mode, edges, amplifier_hz, loop_delay,
-                          (params, dt, fb, M, ilc_delay, lag_hz, shift), progress, t0)
+                          (params, dt, fb, M, ilc_delay, lag_hz, shift), progress, t0,
+                          (float(refine), as_int(depth, "depth", minimum=0)))
         except _Regrid as exc:           # every array lives on one grid: start again on it
             M = exc.grid
 
 
-def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0) -> ModeBoxProof:
+def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0,
+           refining) -> ModeBoxProof:
     params, dt, fb, M, ilc_delay, lag_hz, shift = ctx
     ql = magnitude_cells(multiply(factor(Q, dt=dt), factor(L, dt=dt)), M)
-    ctx = (*ctx, ql)
+    ctx = (*ctx, ql, *refining)
     best, worst, vmax, refused, nv, nc, opts = -math.inf, "", -math.inf, [], 0, 0, {}
     every = np.full(M // 2 + 1, -math.inf)
     for a in ((None,) if amplifier_hz is None else (None, amplifier_hz)):
@@ -432,4 +487,5 @@ def scenario_mode_proofs(o, sc, design, progress) -> dict | None:
     return rec
 
 
-__all__ = ["MODE_BOX_GRID", "ModeBoxProof", "mode_box_proof", "scenario_mode_proofs"]
+__all__ = ["MODE_BOX_GRID", "MODE_BOX_REFINE", "MODE_BOX_DEPTH", "ModeBoxProof",
+           "mode_box_proof", "scenario_mode_proofs"]
