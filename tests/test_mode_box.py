@@ -43,25 +43,16 @@ def _sweep_grid(M, band_hz):
     return np.unique(np.concatenate([coarse, 2 * np.pi * f * DT]))
 
 
-def test_mode_box_against_sweep_inside_the_cells():
-    """Mass x0.95..x1.05 and sensor x0.975..x1.025 (one cell each, about a box cell of
-    the acceptance), the shipped law, every collocated mode up to 4 % in 1150-1250 Hz with
-    zeta >= 0.005, ILC delay 0..1: 144 exact loops at interior points and the cell's
-    corners, on 7 800 frequencies."""
-    F, qf, L = _shipped()
-    band, M = (1150.0, 1250.0), 2**15
-    res = mode_box_proof(qf, L, band, 0.005, (0.0, 0.04), mass=(0.95, 1.05),
-                         resistance=(1.0, 1.0), sensor=(0.975, 1.025), cells=(1, 1, 1),
-                         amplifier_hz=None, loop_delay=0, lag_hz=None, ilc_delay=1, grid=M)
-    assert res.refused == () and res.vertices == 4 and res.cells == 1
+def _sweep(res, F, L, band, M, masses, sensors):
+    """The largest swept factor; asserts every value below the bound on its own cell."""
     w = _sweep_grid(M, band)
     cell = np.rint(w * M / (2 * np.pi)).astype(int)
     q = np.abs(ct.frequency_response(F, w / DT).complex.ravel()) ** 2
     Lw = fir(L, w)
     shift = _shifted(bearing_loop(dt=DT).setpoint_to_x, None, DT)[1]
     worst = 0.0
-    points = itertools.product((0.95, 0.98, 1.02, 1.05), (0.975, 1.01, 1.025),
-                               (1150.0, 1196.0, 1250.0), (0.005, 0.05, 0.5, 2.0), (0.02, 0.04))
+    points = itertools.product(masses, sensors, (band[0], 1196.0, band[1]),
+                               (0.005, 0.05, 0.5, 2.0), (0.02, 0.04))
     for m, k, fn, z, p in points:
         T = bearing_loop(m, 1.0, dt=DT, sensor_gain=k, mode=(fn, z, p)).setpoint_to_x
         g = np.exp(1j * w * shift) * freq(T, w)
@@ -70,10 +61,42 @@ def test_mode_box_against_sweep_inside_the_cells():
             over = f - res.cell_upper[cell] * (1 + 1e-9)
             assert np.all(over <= 0), (m, k, fn, z, p, d, w[np.argmax(over)])
             worst = max(worst, float(f.max()))
-    # Measured: proof 0.76965 (vertices 0.75866 + interpolation 0.01099 near 616 Hz),
-    # sweep 0.7566; a cell twice as wide adds 0.132 (the E_2 term grows as h^2).
+    return worst
+
+
+def test_mode_box_against_sweep_inside_the_cells():
+    """Mass x0.95..x1.05 and sensor x0.975..x1.025 (one cell each, about a box cell of
+    the acceptance), the shipped law, every collocated mode up to 4 % in 1150-1250 Hz with
+    zeta >= 0.005, ILC delay 0..1: 288 exact loops at interior points and the cell's
+    corners, on 7 800 frequencies."""
+    F, qf, L = _shipped()
+    band, M = (1150.0, 1250.0), 2**15
+    res = mode_box_proof(qf, L, band, 0.005, (0.0, 0.04), mass=(0.95, 1.05),
+                         resistance=(1.0, 1.0), sensor=(0.975, 1.025), cells=(1, 1, 1),
+                         amplifier_hz=None, loop_delay=0, lag_hz=None, ilc_delay=1, grid=M)
+    assert res.refused == () and res.vertices == 4 and res.cells == 1
+    worst = _sweep(res, F, L, band, M, (0.95, 0.98, 1.02, 1.05), (0.975, 1.01, 1.025))
+    # Measured: proof 0.76480 (vertices 0.75866 + interpolation near 616 Hz), sweep
+    # 0.75332; a cell twice as wide adds 0.132 instead of 0.011 (E_2 grows as h^2).
     print(f"mode x box: proof {res.upper:.5f}, sweep {worst:.5f}")
     assert worst <= res.upper < worst * 1.03, (worst, res.upper)
+
+
+def test_mode_box_splits_the_cells_that_reach_the_level():
+    """The cell twice as wide (mass x0.9..x1.1, sensor x0.95..x1.05): one cell gives 0.84876
+    (vertices 0.7452 + interpolation 0.1036 near 473 Hz); asked to split what reaches 0.8,
+    4 leaves on 9 vertices give 0.78849 (the vertices' own 0.78391 + 0.0046), and exact
+    loops inside every leaf stay below it."""
+    F, qf, L = _shipped()
+    band, M = (1150.0, 1250.0), 2**15
+    kw = dict(mass=(0.9, 1.1), resistance=(1.0, 1.0), sensor=(0.95, 1.05), cells=(1, 1, 1),
+              amplifier_hz=None, loop_delay=0, lag_hz=None, ilc_delay=1, grid=M)
+    one = mode_box_proof(qf, L, band, 0.005, (0.0, 0.04), depth=0, **kw)
+    split = mode_box_proof(qf, L, band, 0.005, (0.0, 0.04), refine=0.8, depth=2, **kw)
+    assert one.cells == 1 and split.cells > 1 and split.vertices > one.vertices
+    assert split.upper < one.upper - 0.05, (split.upper, one.upper)
+    worst = _sweep(split, F, L, band, M, (0.9, 0.96, 1.03, 1.1), (0.95, 1.01, 1.05))
+    assert worst <= split.upper
 
 
 def test_mode_box_refuses_an_unstable_vertex_by_name():
