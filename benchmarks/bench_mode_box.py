@@ -20,10 +20,10 @@ squared and cost in proportion to the vertices).
 
 from __future__ import annotations
 
-import json
 import sys
 import time
-from pathlib import Path
+
+from bench_mode_frontier import _design  # the same design source (run from benchmarks/)
 
 from liftedilc.apps.amb.box import mode_band_proof
 from liftedilc.apps.amb.mode_box import mode_box_proof
@@ -31,15 +31,6 @@ from liftedilc.synthesis.robust_design import zero_phase_butterworth
 
 DT = 1e-5
 BAND, ZETA = (1100.0, 1300.0), 0.005
-
-
-def _design(path: str | None) -> dict:
-    if path is None:
-        path = Path(__file__).resolve().parents[1] / "examples" / "data" / "bearing_designs.json"
-        return json.loads(Path(path).read_text())["v0.3"]
-    rec = json.loads(Path(path).read_text())
-    return {"q_order": rec["Q"]["order"], "q_cutoff_hz": rec["Q"]["cutoff_hz"],
-            "taps": rec["taps"], "lead": rec["lead"]}
 
 
 def main() -> None:

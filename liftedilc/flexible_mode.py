@@ -850,6 +850,26 @@ def _over_cells(whole, boxes, pcells, near, run) -> tuple[list, np.ndarray]:
     return out, cell_of
 
 
+def _checked(plant, loop_at, mode, dt, loop_delay, grid) -> tuple:
+    """The arguments of :func:`mode_condition` and :func:`mode_loop_bounds`, checked: ``(dt,
+    loop_delay, grid, (num, den), (T_0, V_0))`` with the loop's wiring and anchor verified."""
+    dt = as_positive(dt, "dt")
+    loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
+    M = as_int(grid, "grid", minimum=16)
+    if M & (M - 1):
+        raise ParameterError(f"grid must be a power of two, got {M}")
+    if not isinstance(mode, FlexibleMode):
+        raise ParameterError(f"mode must be a FlexibleMode, got {type(mode).__name__}")
+    num, den = _rational(plant)
+    if 2 * math.pi * mode.band_hz[1] * dt >= math.pi / 2:
+        raise ParameterError(f"the mode band {mode.band_hz} Hz reaches a quarter of the "
+                             "sampling frequency: the alias bound needs it well below")
+    T0, V0 = loop_at(None)
+    _check_loop(num, den, T0, V0, loop_delay, dt)
+    _anchor(loop_at, mode)
+    return dt, loop_delay, M, (num, den), (T0, V0)
+
+
 def _mode_setup(num, den, vf: Factor, mode: FlexibleMode, M: int, dt: float, cell_hz,
                 p_ratio, aliases, deviation=None) -> tuple:
     """The grid, the cells and ``beta_c``, ``rho_beta``, ``rho_gamma`` (module docs, steps
@@ -954,22 +974,9 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     (False, 1.055, (2002.0, 2004.0))
     """
     t0 = time.perf_counter()
-    dt = as_positive(dt, "dt")
-    loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
     ilc_delay = as_int(ilc_delay, "ilc_delay", minimum=0)
-    M = as_int(grid, "grid", minimum=16)
-    if M & (M - 1):
-        raise ParameterError(f"grid must be a power of two, got {M}")
-    if not isinstance(mode, FlexibleMode):
-        raise ParameterError(f"mode must be a FlexibleMode, got {type(mode).__name__}")
-    num, den = _rational(plant)
-    w_max = 2 * math.pi * mode.band_hz[1]
-    if w_max * dt >= math.pi / 2:
-        raise ParameterError(f"the mode band {mode.band_hz} Hz reaches a quarter of the "
-                             "sampling frequency: the alias bound needs it well below")
-    T0, V0 = loop_at(None)
-    _check_loop(num, den, T0, V0, loop_delay, dt)
-    _anchor(loop_at, mode)
+    dt, loop_delay, M, (num, den), (T0, V0) = _checked(plant, loop_at, mode, dt, loop_delay,
+                                                       grid)
     r = _shifted(T0, None, dt)[1] if shift is None else as_int(shift, "shift", minimum=0)
     tf, vf = factor(T0), factor(V0).delayed(loop_delay)
     S0 = one_minus(tf)
@@ -1148,20 +1155,8 @@ def mode_loop_bounds(plant, loop_at: Callable, mode: FlexibleMode, *, dt: float,
     True
     """
     t0 = time.perf_counter()
-    dt = as_positive(dt, "dt")
-    loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
-    M = as_int(grid, "grid", minimum=16)
-    if M & (M - 1):
-        raise ParameterError(f"grid must be a power of two, got {M}")
-    if not isinstance(mode, FlexibleMode):
-        raise ParameterError(f"mode must be a FlexibleMode, got {type(mode).__name__}")
-    num, den = _rational(plant)
-    if 2 * math.pi * mode.band_hz[1] * dt >= math.pi / 2:
-        raise ParameterError(f"the mode band {mode.band_hz} Hz reaches a quarter of the "
-                             "sampling frequency: the alias bound needs it well below")
-    T0, V0 = loop_at(None)
-    _check_loop(num, den, T0, V0, loop_delay, dt)
-    _anchor(loop_at, mode)
+    dt, loop_delay, M, (num, den), (T0, V0) = _checked(plant, loop_at, mode, dt, loop_delay,
+                                                       grid)
     vf = factor(V0).delayed(loop_delay)
     if vf.c.size > M // 2:
         raise ParameterError(f"the loop has {vf.c.size} taps: raise the grid above {M}")
