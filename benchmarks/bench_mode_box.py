@@ -12,7 +12,8 @@ vertices' part, per option, and the time; the largest participation proven below
 frontier. For comparison the same run proves the nominal loop alone
 (:func:`liftedilc.apps.amb.box.mode_band_proof`).
 
-Run: ``python benchmarks/bench_mode_box.py 0.01,0.02 [filter.json] [--cells 24,3,6]``
+Run: ``python benchmarks/bench_mode_box.py 0.01,0.02 [filter.json] [--cells 24,3,6]
+[--no-lag]`` (``--no-lag``: without the 20 kHz unmodelled-lag disk, to show its share)
 (2-4 min per participation on 2 idle cores with the acceptance's 12 x 3 x 3 cells: 832
 vertex proofs and 432 cells; finer cells shrink the interpolation term as their width
 squared and cost in proportion to the vertices).
@@ -36,6 +37,8 @@ BAND, ZETA = (1100.0, 1300.0), 0.005
 def main() -> None:
     args = sys.argv[1:]
     cells = (12, 3, 3)
+    lag = {"lag_hz": None} if "--no-lag" in args else {}
+    args = [a for a in args if a != "--no-lag"]
     if "--cells" in args:
         i = args.index("--cells")
         cells = tuple(int(x) for x in args[i + 1].split(","))
@@ -49,12 +52,13 @@ def main() -> None:
         t0 = time.perf_counter()
         nominal = mode_band_proof(qf, L, BAND, ZETA, (0.0, p), ilc_delay=1, dt=DT,
                                   grid=2**16)
-        res = mode_box_proof(qf, L, BAND, ZETA, (0.0, p), dt=DT, cells=cells,
+        res = mode_box_proof(qf, L, BAND, ZETA, (0.0, p), dt=DT, cells=cells, **lag,
                              progress=lambda m: print("  ", m, flush=True))
         if res.holds:
             frontier = p
         said = "PROVEN" if res.holds else "NOT proven"
-        print(f"cells {cells}, participation 0..{p:+.3f}: box x mode {said}"
+        what = f"cells {cells}" + (", no lag disk" if lag else "")
+        print(f"{what}, participation 0..{p:+.3f}: box x mode {said}"
               f", sup f <= {res.upper:.6g} (vertices {res.vertex_upper:.6g}); "
               f"{res.vertices} vertices, {res.cells} cells, {res.seconds:.0f} s; nominal loop "
               f"alone {nominal.upper:.6g}; worst: {res.worst}", flush=True)
