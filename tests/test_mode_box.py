@@ -8,6 +8,7 @@ L|`` written out. Every swept value must lie below the proof's bound on its own 
 cell, and the supremum must be close to the sweep's.
 """
 
+import dataclasses
 import itertools
 import json
 import math
@@ -229,6 +230,9 @@ def test_verify_recomputes_the_mode_proof():
 
     root = Path(__file__).resolve().parents[1]
     sf = parse_scenario(tomllib.loads((root / "examples" / "scenario.toml").read_text()))
+    # The nominal-loop proof only (the shipped file also asks for the box, minutes).
+    sf = dataclasses.replace(sf, synthesis=dataclasses.replace(
+        sf.synthesis, mode_box_participation=None))
     d = json.loads(DESIGNS.read_text())["v0.3"]
     law = {"q_order": d["q_order"], "q_cutoff": d["q_cutoff_hz"], "dt": DT,
            "taps": d["taps"], "lead": d["lead"]}
