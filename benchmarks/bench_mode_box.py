@@ -68,7 +68,7 @@ def main() -> None:
             print(f"    refused: {r}", flush=True)
         print(f"    wall {time.perf_counter() - t0:.0f} s", flush=True)
     print("frontier: the box together with the mode proven up to participation "
-          f"{'none of these' if frontier is None else f'{frontier:+.2f}'}")
+          f"{'none of these' if frontier is None else f'{frontier:+.3f}'}")
 
 
 if __name__ == "__main__":
