@@ -108,6 +108,9 @@ COVERED_MODULES = [
     "liftedilc.apps.amb.presets",
     "liftedilc.apps.amb.unbalance",
     "liftedilc.apps.amb.analysis",
+    "liftedilc.scenario.modeproof",
+    "liftedilc.scenario.modespec",
+    "liftedilc.synthesis.design_certificate",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)
