@@ -111,6 +111,7 @@ COVERED_MODULES = [
     "liftedilc.scenario.modeproof",
     "liftedilc.scenario.modespec",
     "liftedilc.synthesis.design_certificate",
+    "liftedilc.apps.amb.claims",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

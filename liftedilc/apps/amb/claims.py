@@ -151,7 +151,61 @@ def _compact(check: dict) -> dict:
 
 def bearing_claims(sf, text: str, design, N: int, cert, record: dict,
                    comp: dict | None, comp_body: dict | None) -> dict[str, str]:
-    """``filter.json``, ``robust.json`` (and ``compensation.json``) of a bearing synthesis."""
+    """``filter.json``, ``robust.json`` (and ``compensation.json``) of a bearing synthesis.
+
+    Parameters
+    ----------
+    sf : ScenarioFile
+        The parsed bearing scenario file (:func:`~liftedilc.apps.amb.scenariofile.parse_scenario`).
+    text : str
+        The scenario file's text, stored in ``filter.json`` with its SHA-256.
+    design : RobustDesign
+        The design: its ``taps``, ``lead``, ``q_order``, ``q_cutoff_hz``, ``dt`` and
+        ``Q_forward`` (and ``check`` when ``record`` has no ``"robust"`` entry).
+    N : int
+        The trial length the law was certified at.
+    cert : Certificate
+        The nominal certificate (``filter.json`` binds its ``certificate_sha256``).
+    record : dict
+        The design's record; its ``"robust"`` entry is the robust check's record
+        (oversized uncertainty fields are stored as digests, :data:`RECORD_LIMIT`).
+    comp : dict or None
+        The compensation design, or None when there is none.
+    comp_body : dict or None
+        The body of ``compensation.json``, or None (no such file).
+
+    Returns
+    -------
+    dict of str to str
+        File name to sealed JSON text; ``robust.json`` and ``compensation.json`` bind the
+        ``claim_sha256`` of ``filter.json``.
+
+    Examples
+    --------
+    >>> import json, tomllib
+    >>> from types import SimpleNamespace
+    >>> import numpy as np
+    >>> from liftedilc import certify
+    >>> from liftedilc.apps.amb.claims import bearing_claims
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> text = 'preset = "tang2019-physical"\\n[trial]\\nN = 200\\n'
+    >>> sf = parse_scenario(tomllib.loads(text))
+    >>> Qf, _ = zero_phase_butterworth(2, 1000.0, dt=1e-5)
+    >>> design = SimpleNamespace(taps=[0.5], lead=0, q_cutoff_hz=1000.0, q_order=2,
+    ...                          dt=1e-5, Q_forward=Qf)
+    >>> cert = certify(0.5 * np.eye(200))
+    >>> files = bearing_claims(sf, text, design, 200, cert,
+    ...                        {"robust": {"holds": True, "upper": 0.5, "members": []}},
+    ...                        None, None)
+    >>> sorted(files)
+    ['filter.json', 'robust.json']
+    >>> filt, rob = json.loads(files["filter.json"]), json.loads(files["robust.json"])
+    >>> rob["binds"]["filter.json"] == filt["claim_sha256"]
+    True
+    >>> filt["scenario"]["tables"]["trial"], filt["law"]["q_cutoff"]
+    ({'N': 200, 'dt': 1e-05}, 1000.0)
+    """
     # record["robust"] is design.check.to_dict() (RobustDesign.to_dict; not rebuilt: its
     # box radii are ~1.4e7 numbers): digest its oversized fields once for both files
     # (each digest encodes ~290 MB of JSON).
@@ -191,7 +245,48 @@ def _scenario(filt: dict, where: str):
 
 
 def check_filter(filt: dict, where: str) -> list[tuple]:
-    """The stored Markov parameters are the nominal loop of the stored bearing scenario."""
+    """The stored Markov parameters are the nominal loop of the stored bearing scenario.
+
+    Rebuilds the nominal loop from ``filt["bearing"]``, compares its ``N + lead + 1``
+    setpoint-to-displacement Markov parameters with the stored impulse
+    (:data:`IMPULSE_RTOL`), then recomputes a stored mode proof (:func:`check_mode_proof`).
+
+    Parameters
+    ----------
+    filt : dict
+        The parsed ``filter.json`` (its ``bearing``, ``law`` and ``scenario`` sections).
+    where : str
+        The file's name, the first word of each problem's text.
+
+    Returns
+    -------
+    list of tuple
+        The problems found, each ``(what, expected, found)``; empty when the claim holds.
+
+    Raises
+    ------
+    CertificateError
+        When the bearing scenario's text does not match its hash or its tables.
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> from liftedilc.apps.amb.claims import bearing_section, check_filter
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> text = 'preset = "tang2019-physical"\\n[trial]\\nN = 200\\n'
+    >>> bearing = bearing_section(parse_scenario(tomllib.loads(text)), text)
+    >>> impulse = {"text": "t,h\\n0,0\\n1,0\\n2,0\\n"}  # 3 samples; N + lead + 1 = 203
+    >>> check_filter({"bearing": bearing, "law": {"N": 200, "lead": 2},
+    ...               "scenario": {"data": {"plant-impulse-nominal-loop.csv": impulse}}},
+    ...              "filter.json")
+    [('filter.json: nominal impulse', '3 samples', '203')]
+    >>> from liftedilc.errors import CertificateError
+    >>> try:
+    ...     check_filter({"bearing": {**bearing, "text": text + "# edited"}}, "filter.json")
+    ... except CertificateError as exc:
+    ...     print(exc)
+    filter.json: the bearing scenario's text does not match its hash
+    """
     sf = _scenario(filt, where)
     law = filt["law"]
     mine = _nominal_impulse(sf, int(law["N"]), int(law["lead"]))
@@ -218,6 +313,32 @@ def check_mode_proof(filt: dict, sf, where: str) -> list[tuple]:
     deterministic:
     the same scenario and law give the same bound, so a stored record that another law,
     scenario or hand wrote is found. ``with_box`` takes minutes (as in the synthesis).
+
+    Parameters
+    ----------
+    filt : dict
+        The parsed ``filter.json``: its ``law`` and ``figures.mode_band_proof`` (a claim
+        without that figure has nothing to check).
+    sf : ScenarioFile
+        The bearing scenario rebuilt from ``filt["bearing"]``.
+    where : str
+        The file's name, the first word of each problem's text.
+
+    Returns
+    -------
+    list of tuple
+        The problems found, each ``(what, expected, found)``: a verdict or an ``upper``
+        bound that differs from the recomputed one by more than :data:`MODE_PROOF_RTOL`.
+
+    Examples
+    --------
+    A claim without a mode proof has nothing to recompute:
+
+    >>> from liftedilc.apps.amb.claims import check_mode_proof
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> sf = parse_scenario({"preset": "tang2019-physical", "trial": {"N": 200}})
+    >>> check_mode_proof({"law": {}, "figures": {}}, sf, "filter.json")
+    []
     """
     from types import SimpleNamespace
 
@@ -261,6 +382,33 @@ def synthesis_loops(sf):
     """The nominal loop and the members of the synthesis's uncertainty (scenario's controller).
 
     Shared by ``synthesize`` and the verification of its ``robust.json``.
+
+    Parameters
+    ----------
+    sf : ScenarioFile
+        The parsed bearing scenario: its ``[plant]``/``[design]`` (the loop) and
+        ``[synthesis]`` (the mass, resistance, amplifier and loop-delay members).
+
+    Returns
+    -------
+    nominal : BearingLoop
+        The nominal loop (:func:`~liftedilc.apps.amb.robust.bearing_loop`).
+    loops : list of BearingLoop
+        The members (:func:`~liftedilc.apps.amb.robust.bearing_members`); the nominal
+        mass and resistance are always among them.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.apps.amb.claims import synthesis_loops
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> sf = parse_scenario({"preset": "tang2019-physical", "trial": {"N": 200}})
+    >>> nominal, loops = synthesis_loops(sf)
+    >>> [m.label for m in loops]  # doctest: +NORMALIZE_WHITESPACE
+    ['mass x1, R x1, loop delay 1', 'mass x1, R x1, amplifier 5 kHz',
+     'mass x1, R x1, amplifier 5 kHz, loop delay 1']
+    >>> round(float(ct.dcgain(nominal.setpoint_to_x)), 4)  # setpoint to displacement
+    1.0153
     """
     from liftedilc.apps.amb.robust import bearing_loop, bearing_members
 
@@ -288,7 +436,48 @@ def _uncertainty(sf):
 
 
 def check_robust(doc: dict, filt: dict, where: str) -> list[tuple]:
-    """Recompute the robust condition of the filter's law over the rebuilt uncertainty."""
+    """Recompute the robust condition of the filter's law over the rebuilt uncertainty.
+
+    Parameters
+    ----------
+    doc : dict
+        The parsed ``robust.json``: its ``holds``, ``upper``, ``members`` and
+        ``recompute.decide``.
+    filt : dict
+        The parsed ``filter.json`` it binds (its ``bearing`` and ``law``).
+    where : str
+        The file's name, the first word of each problem's text.
+
+    Returns
+    -------
+    list of tuple
+        The problems found, each ``(what, stored, recomputed)``: the verdict, the bound
+        (:data:`~liftedilc.scenario.claims.ROBUST_RTOL`) and the number of members.
+
+    Raises
+    ------
+    CertificateError
+        When the bearing scenario's text does not match its hash or its tables.
+
+    Examples
+    --------
+    A claim that states a bound of 0 for a law ``L = 0.5`` is refused with the
+    recomputed bound:
+
+    >>> import tomllib
+    >>> from liftedilc.apps.amb.claims import bearing_section, check_robust
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> text = 'preset = "tang2019-physical"\\n[trial]\\nN = 200\\n'
+    >>> filt = {"bearing": bearing_section(parse_scenario(tomllib.loads(text)), text),
+    ...         "law": {"q_order": 2, "q_cutoff": 1000.0, "dt": 1e-5, "taps": [0.5],
+    ...                 "lead": 0}}
+    >>> rows = check_robust({"holds": True, "upper": 0.0, "members": []}, filt,
+    ...                     "robust.json")
+    >>> [(what, stored) for what, stored, _ in rows]
+    [('robust.json: holds', True), ('robust.json: upper', 0.0), ('robust.json: members', 0)]
+    >>> rows[0][2], round(rows[1][2], 3), rows[2][2]
+    (False, 1.542, 8)
+    """
     from liftedilc.robust import robust_condition
     from liftedilc.scenario.claims import _compare_check
     from liftedilc.synthesis.robust_design import zero_phase_butterworth
@@ -305,7 +494,50 @@ def check_robust(doc: dict, filt: dict, where: str) -> list[tuple]:
 
 
 def check_compensation(doc: dict, filt: dict, where: str) -> list[tuple]:
-    """DC gain against ``-R/k_i`` and the FFT peak of ``|T_f|`` against the stated bound."""
+    """DC gain against ``-R/k_i`` and the FFT peak of ``|T_f|`` against the stated bound.
+
+    Parameters
+    ----------
+    doc : dict
+        The parsed ``compensation.json``: its ``taps``, ``gain_sup_bound`` and
+        ``gain_bound``.
+    filt : dict
+        The parsed ``filter.json`` it binds (its ``bearing`` section gives ``R`` and
+        ``k_i``).
+    where : str
+        The file's name, the first word of each problem's text.
+
+    Returns
+    -------
+    list of tuple
+        The problems found, each ``(what, expected, found)``: ``sum(taps)`` off
+        ``-R/k_i`` by more than :data:`DC_RTOL`, or a 2^16-point FFT peak of the taps above
+        ``gain_sup_bound`` (or that bound above ``gain_bound``).
+
+    Raises
+    ------
+    CertificateError
+        When the bearing scenario's text does not match its hash or its tables.
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> from liftedilc.apps.amb.claims import bearing_section, check_compensation
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> text = 'preset = "tang2019-physical"\\n[trial]\\nN = 200\\n'
+    >>> sf = parse_scenario(tomllib.loads(text))
+    >>> filt = {"bearing": bearing_section(sf, text)}
+    >>> k = -sf.scenario.params.resistance / sf.scenario.params.ki
+    >>> round(k, 6)
+    -0.016707
+    >>> check_compensation({"taps": [k / 2, k / 2], "gain_sup_bound": abs(k),
+    ...                     "gain_bound": 10.0}, filt, "compensation.json")
+    []
+    >>> rows = check_compensation({"taps": [k, k], "gain_sup_bound": abs(k),
+    ...                            "gain_bound": 10.0}, filt, "compensation.json")
+    >>> [what for what, _, _ in rows]
+    ['compensation.json: sum(taps)', 'compensation.json: sup |T_f|']
+    """
     sf = _scenario(filt, "filter.json")
     p = sf.scenario.params
     taps = np.asarray(doc["taps"], float)
@@ -364,6 +596,39 @@ def init_bearing_design(scenario, design, out, *, progress=None) -> dict:
     RunError
         When ``out`` exists, the folder is not a bearing design, or it was designed for
         another scenario (the differing tables named).
+
+    Parameters
+    ----------
+    scenario : path
+        The bearing scenario file (``BEARING.toml``).
+    design : path
+        The bearing ``synthesize`` folder.
+    out : path
+        The run folder to create; it must not exist.
+    progress : callable, optional
+        Called with a message at each step (verification, trials).
+
+    Returns
+    -------
+    dict
+        The run record (``run.json``, :func:`~liftedilc.scenario.designrun.run_certified_law`).
+
+    Examples
+    --------
+    An existing run folder is refused before anything is computed:
+
+    >>> import pathlib, tempfile
+    >>> from liftedilc.apps.amb.claims import init_bearing_design
+    >>> from liftedilc.scenario.trials import RunError
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> try:
+    ...     init_bearing_design("examples/scenario.toml", d / "design", d)
+    ... except RunError:
+    ...     print("refused")
+    refused
+    >>> sorted(p.name for p in d.iterdir())
+    []
+    >>> record = init_bearing_design("BEARING.toml", "DIR", d / "run")  # doctest: +SKIP
     """
     from liftedilc.apps.amb.scenariofile import load_scenario
     from liftedilc.errors import CertificateError
