@@ -112,6 +112,7 @@ COVERED_MODULES = [
     "liftedilc.scenario.modespec",
     "liftedilc.synthesis.design_certificate",
     "liftedilc.apps.amb.claims",
+    "liftedilc.apps.amb.robust",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

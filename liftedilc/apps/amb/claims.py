@@ -454,11 +454,6 @@ def check_robust(doc: dict, filt: dict, where: str) -> list[tuple]:
         The problems found, each ``(what, stored, recomputed)``: the verdict, the bound
         (:data:`~liftedilc.scenario.claims.ROBUST_RTOL`) and the number of members.
 
-    Raises
-    ------
-    CertificateError
-        When the bearing scenario's text does not match its hash or its tables.
-
     Examples
     --------
     A claim that states a bound of 0 for a law ``L = 0.5`` is refused with the
@@ -513,11 +508,6 @@ def check_compensation(doc: dict, filt: dict, where: str) -> list[tuple]:
         The problems found, each ``(what, expected, found)``: ``sum(taps)`` off
         ``-R/k_i`` by more than :data:`DC_RTOL`, or a 2^16-point FFT peak of the taps above
         ``gain_sup_bound`` (or that bound above ``gain_bound``).
-
-    Raises
-    ------
-    CertificateError
-        When the bearing scenario's text does not match its hash or its tables.
 
     Examples
     --------

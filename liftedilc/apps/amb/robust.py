@@ -115,7 +115,35 @@ WEIGHT_GRID = 2**14
 class BearingLoop:
     """One (perturbed) bearing in the nominal discrete inner loop.
 
-    ``loop.system``: inputs ``[rho, w, d]``, outputs ``[y, v]`` (discrete).
+    ``loop.system``: inputs ``[rho, w, d]``, outputs ``[y, v]`` (discrete). Built by
+    :func:`bearing_loop`.
+
+    Parameters
+    ----------
+    label : str
+        The member in words (``"mass x1.8, R x1.25, amplifier 5 kHz, loop delay 1"``).
+    mass, resistance : float
+        Factors on the bearing's mass and coil resistance.
+    amplifier_hz : float or None
+        The amplifier pole in the voltage path (None: none).
+    loop_delay : int
+        Samples of computation delay inside the loop.
+    loop : InnerLoop
+        The discrete closed loop (:func:`liftedilc.loops.inner_loop`).
+    sensor_gain : float, optional
+        Factor on the sensor's gain (default 1).
+    mode : tuple or None, optional
+        The flexible rotor mode ``(f_n [Hz], zeta, participation)``, or None.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc.apps.amb.robust import bearing_loop
+    >>> lp = bearing_loop()
+    >>> lp.label, round(float(ct.dcgain(lp.setpoint_to_x)), 4)
+    ('mass x1, R x1', 1.0153)
+    >>> lp.setpoint_to_voltage.ninputs, lp.loop.dt
+    (1, 1e-05)
     """
 
     label: str
@@ -164,6 +192,45 @@ def flexible_plant(params: AMBParameters, mode) -> ct.StateSpace:
     ``-p w_n^2 / (m s^2 (s^2 + ...))``-type terms: for ``p < 0`` the anti-resonance lies
     below the resonance (the pattern of a sensor and actuator on the same side of the
     mode's node), for ``p > 0`` above it.
+
+    Parameters
+    ----------
+    params : AMBParameters
+        The bearing (:data:`~liftedilc.apps.amb.AMB_DEFAULT` for the rig).
+    mode : tuple
+        ``(f_n [Hz], zeta, p)``: the mode's frequency, damping ratio and participation.
+
+    Returns
+    -------
+    control.StateSpace
+        Continuous, inputs ``[u, F_s]`` (voltage, force), output ``x`` (what the sensor
+        reads); the rigid model's three states and the mode's two.
+
+    Raises
+    ------
+    ParameterError
+        When the mode frequency or damping is not positive.
+
+    Examples
+    --------
+    At the mode, 10 % participation and ``zeta = 0.005`` multiply the rigid bearing's
+    response by ``|1 - j p / (2 zeta)| = sqrt(101)``:
+
+    >>> import math
+    >>> from liftedilc.apps.amb import AMB_DEFAULT
+    >>> from liftedilc.apps.amb.model import amb_linear_model
+    >>> from liftedilc.apps.amb.robust import flexible_plant
+    >>> P = flexible_plant(AMB_DEFAULT, (800.0, 0.005, 0.1))
+    >>> s = 2j * math.pi * 800.0
+    >>> ratio = abs(P(s)[0, 0] / amb_linear_model(AMB_DEFAULT)(s)[0, 0])
+    >>> round(float(ratio), 6), round(math.sqrt(101), 6)
+    (10.049876, 10.049876)
+    >>> from liftedilc.errors import ParameterError
+    >>> try:
+    ...     flexible_plant(AMB_DEFAULT, (0.0, 0.005, 0.1))
+    ... except ParameterError as exc:
+    ...     print(exc)
+    mode frequency must be > 0, got 0.0
     """
     fn, zeta, part = (float(v) for v in mode)
     wn = 2 * math.pi * as_positive(fn, "mode frequency")
@@ -197,6 +264,40 @@ def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float
     ------
     UnstableLoopError
         When the nominal controller does not stabilize this bearing (the member is named).
+
+    Parameters
+    ----------
+    mass, resistance : float, optional
+        Factors on the mass and the coil resistance (default 1).
+    amplifier_hz : float or None, optional
+        Amplifier pole [Hz] (default None: none).
+    loop_delay : int, optional
+        Samples of computation delay (default 0).
+    params : AMBParameters, optional
+        The nominal bearing (default the rig's :data:`~liftedilc.apps.amb.AMB_DEFAULT`).
+    dt : float, optional
+        Sampling time [s] (default ``AMB_DT = 1e-5``).
+    feedback : optional
+        The nominal controller (default :func:`~liftedilc.apps.amb.amb_feedback` of
+        ``params``); it is not redesigned for the perturbed bearing.
+    sensor_gain : float, optional
+        Factor on the sensor's gain (default 1).
+    mode : tuple or None, optional
+        A flexible rotor mode ``(f_n [Hz], zeta, participation)``.
+
+    Returns
+    -------
+    BearingLoop
+        The member, labelled.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.robust import bearing_loop
+    >>> lp = bearing_loop(1.8, 1.25, 5000.0, 1)
+    >>> lp.label
+    'mass x1.8, R x1.25, amplifier 5 kHz, loop delay 1'
+    >>> lp.loop.system.A.shape[0] - bearing_loop().loop.system.A.shape[0]  # pole, delay
+    2
     """
     dt = as_positive(dt, "dt")
     loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
@@ -234,6 +335,38 @@ def bearing_members(*, masses=(MASS_RANGE[0], 1.0, MASS_RANGE[1]),
 
     The nominal loop (mass x1, R x1, nothing added) is excluded (it is the nominal plant).
     ``feedback``: the nominal controller (default :func:`amb_feedback` of ``params``).
+
+    Parameters
+    ----------
+    masses, resistances : sequence of float, optional
+        The grid's mass and resistance factors (default the ends of :data:`MASS_RANGE`,
+        :data:`RESISTANCE_RANGE` and 1).
+    amplifier_hz : float or None, optional
+        The amplifier pole added to every grid point (None: none).
+    loop_delay : int, optional
+        The loop delay added to every grid point (0: none).
+    params : AMBParameters, optional
+        The nominal bearing.
+    dt : float, optional
+        Sampling time [s].
+    feedback : optional
+        The nominal controller.
+
+    Returns
+    -------
+    list of BearingLoop
+        ``len(masses) * len(resistances) * 2 * 2`` members (a factor 2 fewer each without
+        amplifier pole or delay), less the nominal loop when it is on the grid.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.robust import bearing_members
+    >>> [m.label for m in bearing_members(masses=(1.0,), resistances=(1.0,))]
+    ... # doctest: +NORMALIZE_WHITESPACE
+    ['mass x1, R x1, loop delay 1', 'mass x1, R x1, amplifier 5 kHz',
+     'mass x1, R x1, amplifier 5 kHz, loop delay 1']
+    >>> len(bearing_members())  # 3 x 3 grid x (amplifier, delay) - nominal
+    35
     """
     fb = amb_feedback(params, dt=dt) if feedback is None else feedback
     amps = (None,) if amplifier_hz is None else (None, amplifier_hz)
@@ -254,6 +387,30 @@ def lag_weight(omega: np.ndarray, lag_hz: float, *, dt: float) -> np.ndarray:
 
     The relative error of an unmodelled first-order lag at ``lag_hz``; increasing in
     ``omega`` (so its value at a cell's upper end bounds it on the cell).
+
+    Parameters
+    ----------
+    omega : array_like
+        Frequencies [rad/sample].
+    lag_hz : float
+        Corner frequency of the lag [Hz].
+    dt : float
+        Sampling time [s].
+
+    Returns
+    -------
+    ndarray
+        The weight at each ``omega``, in ``[0, 1)``.
+
+    Examples
+    --------
+    At the corner the relative error is ``1/sqrt(2)``:
+
+    >>> import math
+    >>> from liftedilc.apps.amb.robust import lag_weight
+    >>> w_corner = 2 * math.pi * 20e3 * 1e-5
+    >>> lag_weight([0.0, w_corner], 20e3, dt=1e-5).round(6).tolist()
+    [0.0, 0.707107]
     """
     x = np.asarray(omega, dtype=float) / (2 * math.pi * lag_hz * dt)
     return x / np.sqrt(1 + x * x)
@@ -273,6 +430,29 @@ def closed_loop_weight(loops, *, lag_hz: float = UNMODELLED_LAG_HZ, dt: float = 
     ParameterError
         When ``|T| w >= 1`` on some cell: the small-gain condition fails, the perturbed
         loop may be unstable and the disk says nothing.
+
+    Parameters
+    ----------
+    loops : sequence of BearingLoop
+        The loops (nominal and members) the weight must cover.
+    lag_hz : float, optional
+        Corner of the unmodelled lag (default :data:`UNMODELLED_LAG_HZ`).
+    dt : float, optional
+        Sampling time [s].
+    grid : int, optional
+        FFT grid size ``M`` of the table (default :data:`WEIGHT_GRID`).
+
+    Returns
+    -------
+    MultiplicativeWeight
+        A table weight on ``M/2 + 1`` points of ``[0, pi]``.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.robust import bearing_loop, closed_loop_weight
+    >>> W = closed_loop_weight([bearing_loop()], grid=2**10)
+    >>> W.name
+    'unmodelled lag at 20000 Hz, closed loop'
     """
     M = as_int(grid, "grid", minimum=16)
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
@@ -316,7 +496,35 @@ def _coarsen(fine: np.ndarray, step: int) -> np.ndarray:
 def bearing_uncertainty(loops=None, *, ilc_delay: int = ILC_DELAY,
                         lag_hz: float | None = UNMODELLED_LAG_HZ,
                         dt: float = AMB_DT, nominal: BearingLoop | None = None) -> tuple:
-    """``(InputDelay, ParametricSet of the loops, closed-loop weight)`` for the robust check."""
+    """``(InputDelay, ParametricSet of the loops, closed-loop weight)`` for the robust check.
+
+    Parameters
+    ----------
+    loops : sequence of BearingLoop, optional
+        The members (default :func:`bearing_members`); an empty sequence: no parametric
+        set.
+    ilc_delay : int, optional
+        Unknown delay of the ILC signal, ``0..ilc_delay`` samples.
+    lag_hz : float or None, optional
+        Corner of the unmodelled lag (None: no weight).
+    dt : float, optional
+        Sampling time [s].
+    nominal : BearingLoop, optional
+        The nominal loop, covered by the weight too (default :func:`bearing_loop`).
+
+    Returns
+    -------
+    tuple
+        The uncertainty model for :func:`liftedilc.robust.robust_condition`.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.robust import bearing_members, bearing_uncertainty
+    >>> loops = bearing_members(masses=(1.0,), resistances=(1.0,))
+    >>> unc = bearing_uncertainty(loops, lag_hz=None)
+    >>> [type(u).__name__ for u in unc], unc[1].labels[0]
+    (['InputDelay', 'ParametricSet'], 'mass x1, R x1, loop delay 1')
+    """
     loops = bearing_members(dt=dt) if loops is None else list(loops)
     unc = [InputDelay(ilc_delay)]
     if loops:
@@ -338,7 +546,24 @@ class BearingMaps:
 
     ``G``: setpoint ``rho(-lead..N-1)`` to ``x(1-lead..N)`` (``N_u x N_u``); ``Ge``: its
     last ``N`` rows; ``V``: setpoint to voltage ``v(-lead..N-1)``; ``Se``: noise
-    ``n(-lead..N)`` to the measured error on ``1..N`` (``N x (N_u + 1)``).
+    ``n(-lead..N)`` to the measured error on ``1..N`` (``N x (N_u + 1)``). Built by
+    :func:`bearing_maps`.
+
+    Parameters
+    ----------
+    N : int
+        Trial length (error samples ``1..N``).
+    lead : int
+        Pre-actuated input samples.
+    G, V, Se : ndarray
+        The maps above.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.robust import bearing_loop, bearing_maps
+    >>> m = bearing_maps(bearing_loop(), 50, 2)
+    >>> m.G.shape, m.Ge.shape, m.V.shape, m.Se.shape
+    ((52, 52), (50, 52), (52, 52), (50, 53))
     """
 
     N: int
@@ -353,7 +578,37 @@ class BearingMaps:
 
 
 def bearing_maps(loop: BearingLoop, N: int, lead: int) -> BearingMaps:
-    """The lifted maps of one loop on the window (see :class:`BearingMaps`)."""
+    """The lifted maps of one loop on the window (see :class:`BearingMaps`).
+
+    Parameters
+    ----------
+    loop : BearingLoop
+        The loop.
+    N : int
+        Trial length.
+    lead : int
+        Pre-actuated input samples.
+
+    Returns
+    -------
+    BearingMaps
+        Dense ``G``, ``V`` and ``Se``.
+
+    Examples
+    --------
+    ``G`` is lower triangular Toeplitz with the loop's first Markov parameter ``C B`` on
+    its diagonal (the displacement answers one sample after the setpoint):
+
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb.robust import bearing_loop, bearing_maps
+    >>> lp = bearing_loop()
+    >>> m = bearing_maps(lp, 50, 0)
+    >>> sys = lp.setpoint_to_x
+    >>> bool(np.isclose(m.G[0, 0], (sys.C @ sys.B)[0, 0], rtol=1e-12, atol=0))
+    True
+    >>> bool(np.allclose(np.triu(m.G, 1), 0))
+    True
+    """
     N = as_int(N, "N", minimum=1)
     lead = as_int(lead, "lead", minimum=0)
     nu = N + lead
@@ -371,6 +626,37 @@ def noise_figures(law, maps: BearingMaps, sigma: float = AMB_NOISE_SIGMA) -> Noi
     ``u_{k+1} = T_u u_k + Q L (r_e + S_e n_k)``; voltage ``V (u - n)``; true error
     ``r_e - G_e (u - n)`` (the sensor noise moves the rotor through the loop). ``"voltage
     (feedback only)"`` is the voltage of the loop without ILC.
+
+    Parameters
+    ----------
+    law : QFilteredLaw
+        The law on ``maps.N`` (its ``trial_maps`` and ``update``).
+    maps : BearingMaps
+        The loop's lifted maps.
+    sigma : float, optional
+        Sensor noise rms [m] (default :data:`AMB_NOISE_SIGMA`).
+
+    Returns
+    -------
+    NoiseResult
+        Its ``rms``: ``"input"``, ``"voltage"``, ``"error"``, ``"voltage (feedback only)"``.
+
+    Examples
+    --------
+    A slow law adds little voltage to the loop's own noise voltage:
+
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> Qf, _ = zero_phase_butterworth(2, 300.0, dt=1e-5)
+    >>> design = SimpleNamespace(taps=np.array([0.2]), lead=0, Q_forward=Qf,
+    ...                          law=lambda N: QFilteredLaw(design.taps, 0, N, Q=Qf,
+    ...                                                     zero_phase=True))
+    >>> from liftedilc.apps.amb.robust import bearing_loop, bearing_maps, noise_figures
+    >>> rms = noise_figures(design.law(50), bearing_maps(bearing_loop(), 50, 0)).rms
+    >>> round(rms["voltage (feedback only)"], 3), round(rms["voltage"], 3)
+    (1.903, 1.904)
     """
     Tu = law.trial_maps(maps.G).input
     nu = maps.G.shape[0]
@@ -389,7 +675,29 @@ def _apply_law(law, E: np.ndarray) -> np.ndarray:
 
 
 def loop_responses(loop: BearingLoop, points: int = 2**13) -> tuple:
-    """``(w, T, V)`` on the midpoint grid of :func:`frequency_noise` (computed once, reused)."""
+    """``(w, T, V)`` on the midpoint grid of :func:`frequency_noise` (computed once, reused).
+
+    Parameters
+    ----------
+    loop : BearingLoop
+        The loop.
+    points : int, optional
+        Grid points on ``[0, pi)`` (midpoints ``(i + 1/2) pi / points``).
+
+    Returns
+    -------
+    w : ndarray
+        Frequencies [rad/sample].
+    T, V : ndarray
+        Setpoint-to-displacement and setpoint-to-voltage responses at ``w``.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.robust import bearing_loop, loop_responses
+    >>> w, T, V = loop_responses(bearing_loop(), 4096)
+    >>> round(float(w[0]), 7), round(float(abs(T[0])), 4)  # near DC (DC gain 1.0153)
+    (0.0003835, 1.0154)
+    """
     w = (np.arange(points) + 0.5) * math.pi / points
 
     def fr(sys):
@@ -405,6 +713,38 @@ def frequency_noise(design, loop: BearingLoop, sigma: float = AMB_NOISE_SIGMA,
     Input spectrum ``sigma^2 |Q L S|^2 / (1 - |Q (1 - g L)|^2)``; voltage ``|V|^2`` times
     (input spectrum + ``sigma^2``); means over a uniform grid of ``[0, pi)``.
     ``responses``: :func:`loop_responses` of ``loop`` (computed when not given).
+
+    Parameters
+    ----------
+    design : RobustDesign
+        Its ``taps``, ``lead`` and ``Q_forward``.
+    loop : BearingLoop
+        The loop.
+    sigma : float, optional
+        Sensor noise rms [m].
+    points : int, optional
+        Grid points on ``[0, pi)``.
+    responses : tuple, optional
+        Precomputed :func:`loop_responses`.
+
+    Returns
+    -------
+    dict
+        ``"input"``, ``"voltage"`` (total) and ``"voltage_ilc"`` (the law's part) rms;
+        all ``inf`` when ``|Q|^2 |1 - z T L| >= 1`` somewhere on the grid (no stationary
+        state).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> Qf, _ = zero_phase_butterworth(2, 300.0, dt=1e-5)
+    >>> design = SimpleNamespace(taps=np.array([0.2]), lead=0, Q_forward=Qf)
+    >>> from liftedilc.apps.amb.robust import bearing_loop, frequency_noise
+    >>> f = frequency_noise(design, bearing_loop(), points=2**10)
+    >>> round(f["voltage"], 3), round(f["voltage_ilc"], 4)
+    (1.913, 0.0044)
     """
     w, T, V = loop_responses(loop, points) if responses is None else responses
     num, den = (np.ravel(v) for v in ct.tfdata(design.Q_forward)[:2])
@@ -428,6 +768,27 @@ class BearingRun:
 
     ``error``: true ``r - x`` on ``1..N``; ``measured``: ``r - x - n`` (what ILC sees);
     ``voltage``: applied voltage on ``-lead..N-1``; ``input``: the ILC setpoint correction.
+    Returned by :func:`simulate_bearing`.
+
+    Parameters
+    ----------
+    error, measured, voltage, input : ndarray
+        One row per trial (see above).
+    model : str
+        ``"linear"`` or ``"nonlinear"``.
+    projected : tuple, optional
+        Trials whose input was projected onto the limits.
+    current : ndarray or None, optional
+        Coil control current per trial and sample.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb.robust import BearingRun
+    >>> run = BearingRun(np.full((2, 4), 2.0), np.ones((2, 4)), np.zeros((2, 4)),
+    ...                  np.zeros((2, 4)), "linear")
+    >>> run.rms().tolist(), run.rms("measured").tolist()
+    ([2.0, 2.0], [1.0, 1.0])
     """
 
     error: np.ndarray
@@ -456,6 +817,29 @@ def law_update(design, u: np.ndarray, e: np.ndarray) -> np.ndarray:
     """``Q (u + L e)`` written out: ``(L e)_j = sum_i taps[j - i] e_i`` on ``N + lead``.
 
     A design without ``Q_forward`` (a plain FIR design) gets ``u + L e``.
+
+    Parameters
+    ----------
+    design : RobustDesign
+        Its ``taps`` and (optionally) ``Q_forward``.
+    u : ndarray
+        The trial's input (``N + lead`` samples).
+    e : ndarray
+        The trial's measured error (``N`` samples).
+
+    Returns
+    -------
+    ndarray
+        The next trial's input.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.apps.amb.robust import law_update
+    >>> fir = SimpleNamespace(taps=np.array([0.5, 0.25]))
+    >>> law_update(fir, np.zeros(4), np.ones(4)).tolist()
+    [0.5, 0.75, 0.75, 0.75]
     """
     c = np.convolve(np.asarray(design.taps, float), e)[: u.size]
     if getattr(design, "Q_forward", None) is None:
@@ -492,6 +876,67 @@ def simulate_bearing(design, r: np.ndarray, trials: int, *, loop: BearingLoop | 
     ``|v(t) - v(t - 1)|`` [V/sample] (the first difference of the voltage map). The run
     records the coil current ``i_c`` at every sample (``BearingRun.current``; plants
     without amplifier pole and loop delay).
+
+    Parameters
+    ----------
+    design : RobustDesign
+        The law (its ``taps``, ``lead`` and ``Q_forward``).
+    r : ndarray
+        Reference at samples ``0..N``.
+    trials : int
+        Learning trials after trial 0.
+    loop : BearingLoop, optional
+        The loop (default :func:`bearing_loop` of ``params``).
+    nonlinear : bool, optional
+        Run the nonlinear bearing instead of the loop's linear plant.
+    sigma : float, optional
+        Sensor noise rms [m].
+    seed : int, optional
+        Seed of the noise.
+    ilc_delay : int, optional
+        Samples the ILC signal arrives late.
+    learn : bool, optional
+        False: feedback only.
+    params : AMBParameters, optional
+        Parameters of the nonlinear bearing.
+    dt : float, optional
+        Sampling time [s].
+    voltage_limit, current_limit, slew_limit : float, optional
+        Limits the update is projected onto (see above).
+
+    Returns
+    -------
+    BearingRun
+        The trials, rows ``0..trials``.
+
+    Raises
+    ------
+    ParameterError
+        When ``nonlinear`` is asked for a loop with an amplifier pole or a loop delay.
+
+    Examples
+    --------
+    Trial 0 (no learning yet) is the lifted loop's feedback error:
+
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.apps.amb.robust import (bearing_loop, bearing_maps, feedback_error,
+    ...                                        simulate_bearing)
+    >>> lp = bearing_loop()
+    >>> r = 1e-5 * np.sin(np.linspace(0, 2 * np.pi, 51))
+    >>> run = simulate_bearing(SimpleNamespace(taps=np.array([0.2]), lead=0), r, 2, loop=lp)
+    >>> run.error.shape
+    (3, 50)
+    >>> e0 = feedback_error(bearing_maps(lp, 50, 0), r)
+    >>> bool(np.allclose(run.error[0], e0, rtol=1e-9, atol=1e-15))
+    True
+    >>> from liftedilc.errors import ParameterError
+    >>> try:
+    ...     simulate_bearing(SimpleNamespace(taps=np.array([0.2]), lead=0), r, 1,
+    ...                      loop=bearing_loop(amplifier_hz=5000.0), nonlinear=True)
+    ... except ParameterError as exc:
+    ...     print(exc)
+    the nonlinear bearing has no amplifier pole or loop delay
     """
     loop = bearing_loop(params=params, dt=dt) if loop is None else loop
     N, lead = r.size - 1, int(design.lead)
@@ -579,7 +1024,35 @@ def _plant_model(loop: BearingLoop, nonlinear: bool, params: AMBParameters, dt: 
 # -----------------------------------------------------------------------------------------
 def noise_accept(loop: BearingLoop, *, sigma: float = AMB_NOISE_SIGMA,
                  limit: float = AMB_NOISE_RMS_LIMIT):
-    """``accept`` callback: the frequency estimate of the voltage rms must be within limit."""
+    """``accept`` callback: the frequency estimate of the voltage rms must be within limit.
+
+    Parameters
+    ----------
+    loop : BearingLoop
+        The nominal loop.
+    sigma : float, optional
+        Sensor noise rms [m].
+    limit : float, optional
+        Voltage rms limit [V] (default :data:`AMB_NOISE_RMS_LIMIT`).
+
+    Returns
+    -------
+    callable
+        ``accept(design) -> (ok, figures, reason)`` for
+        :func:`~liftedilc.synthesis.robust_design.synthesize_robust_filter`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> Qf, _ = zero_phase_butterworth(2, 300.0, dt=1e-5)
+    >>> design = SimpleNamespace(taps=np.array([0.2]), lead=0, Q_forward=Qf)
+    >>> from liftedilc.apps.amb.robust import bearing_loop, noise_accept
+    >>> ok, figures, reason = noise_accept(bearing_loop(), limit=1.0)(design)
+    >>> ok, reason
+    (False, 'stationary voltage rms 1.913 V > 1 V under 1e-07 m sensor noise')
+    """
     responses = loop_responses(loop)
 
     def accept(design):
@@ -615,6 +1088,59 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
     Returns ``(design, uncertainty, loops)``; the design's ``timings`` include the
     construction of the uncertainty (``"uncertainty"``). ``progress``: a callback naming
     each step of each candidate (see ``synthesize_robust_filter``).
+
+    Parameters
+    ----------
+    loops : sequence of BearingLoop, optional
+        The members (default :func:`bearing_members`).
+    causal_taps, lead : int, optional
+        Size of ``L``.
+    q_cutoffs_hz : sequence of float, optional
+        The Q cutoffs tried, widest first.
+    band_hz : tuple, optional
+        Task band [Hz] (the objective).
+    max_gain : float, optional
+        Bound on ``|L(e^{jw})|`` on the grid.
+    q_order : int, optional
+        Butterworth order of Q.
+    sigma, noise_limit : float, optional
+        Sensor noise rms [m] and the voltage rms limit [V] (:func:`noise_accept`).
+    lag_hz : float or None, optional
+        Corner of the unmodelled lag (None: no weight).
+    grid : int, optional
+        Points of the initial design grid.
+    window_N : int or None, optional
+        Trial length of the finite-window certificates (None: none).
+    window_members : int, optional
+        Worst members certified at ``window_N``.
+    ilc_delay : int, optional
+        Unknown ILC delay ``0..ilc_delay``.
+    nominal : BearingLoop, optional
+        The nominal loop.
+    dt : float, optional
+        Sampling time [s].
+    uncertainty : sequence, optional
+        A prebuilt uncertainty model.
+    progress : callable, optional
+        Called with a message per step.
+
+    Returns
+    -------
+    design : RobustDesign
+        The accepted design.
+    uncertainty : tuple
+        The uncertainty model it is proven over.
+    loops : list of BearingLoop
+        The members.
+
+    Examples
+    --------
+    The shipped design takes minutes (``liftedilc synthesize`` runs it); not run here:
+
+    >>> from liftedilc.apps.amb.robust import design_robust_bearing
+    >>> design, unc, loops = design_robust_bearing()  # doctest: +SKIP
+    >>> design.check.holds  # doctest: +SKIP
+    True
     """
     from liftedilc.synthesis.robust_design import synthesize_robust_filter
 
@@ -641,7 +1167,29 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
 
 
 def delayed_maps(maps: BearingMaps, delay: int) -> BearingMaps:
-    """The same loop with the ILC signal ``delay`` samples late (rows of ``G`` shifted)."""
+    """The same loop with the ILC signal ``delay`` samples late (rows of ``G`` shifted).
+
+    Parameters
+    ----------
+    maps : BearingMaps
+        The loop's maps.
+    delay : int
+        Samples of ILC delay.
+
+    Returns
+    -------
+    BearingMaps
+        ``G Z`` and ``V Z`` with ``Z`` the ``delay``-sample shift (``maps`` itself for 0).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb.robust import bearing_loop, bearing_maps, delayed_maps
+    >>> m = bearing_maps(bearing_loop(), 20, 0)
+    >>> d = delayed_maps(m, 1)
+    >>> bool(np.array_equal(d.G[:, :-1], m.G[:, 1:])), bool(np.all(d.G[:, -1] == 0))
+    (True, True)
+    """
     if delay == 0:
         return maps
     nu = maps.G.shape[0]
@@ -650,7 +1198,30 @@ def delayed_maps(maps: BearingMaps, delay: int) -> BearingMaps:
 
 
 def feedback_error(maps: BearingMaps, r: np.ndarray) -> np.ndarray:
-    """``r_e``: the error of the loop without ILC on ``1..N`` (setpoint ``r``, zero before 0)."""
+    """``r_e``: the error of the loop without ILC on ``1..N`` (setpoint ``r``, zero before 0).
+
+    Parameters
+    ----------
+    maps : BearingMaps
+        The loop's maps.
+    r : ndarray
+        Reference at samples ``0..N``.
+
+    Returns
+    -------
+    ndarray
+        ``N`` samples.
+
+    Examples
+    --------
+    A constant setpoint settles to the loop's DC error ``1 - T(1)`` (``T(1) = 1.0153``):
+
+    >>> import numpy as np
+    >>> from liftedilc.apps.amb.robust import bearing_loop, bearing_maps, feedback_error
+    >>> e = feedback_error(bearing_maps(bearing_loop(), 1000, 0), np.ones(1001))
+    >>> round(float(e[-1]), 4)
+    -0.0153
+    """
     rho = np.concatenate([np.zeros(maps.lead), r[:-1]])
     return r[1:] - maps.Ge @ rho
 
@@ -661,6 +1232,34 @@ def certify_members(design, loops, *, N: int = 1000, ilc_delay: int = ILC_DELAY)
     For every loop given and every ILC delay ``0..ilc_delay``; returns
     ``[(label, Certificate)]``. The maps are built by
     :func:`liftedilc.synthesis.robust_design.window_map` (the law's ``T_u``, dense).
+
+    Parameters
+    ----------
+    design : RobustDesign
+        Its ``taps``, ``lead`` and ``Q_forward``.
+    loops : sequence of BearingLoop
+        The loops certified.
+    N : int, optional
+        Trial length.
+    ilc_delay : int, optional
+        ILC delays ``0..ilc_delay``, each certified.
+
+    Returns
+    -------
+    list of tuple
+        ``(label, Certificate)`` per loop and delay.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> Qf, _ = zero_phase_butterworth(2, 300.0, dt=1e-5)
+    >>> design = SimpleNamespace(taps=np.array([0.2]), lead=0, Q_forward=Qf)
+    >>> from liftedilc.apps.amb.robust import bearing_loop, certify_members
+    >>> certs = certify_members(design, [bearing_loop()], N=50, ilc_delay=1)
+    >>> [(label, c.verdict) for label, c in certs]
+    [('mass x1, R x1', 'monotonic'), ('mass x1, R x1, ILC delay 1', 'monotonic')]
     """
     from liftedilc.certification import certify
     from liftedilc.synthesis.robust_design import window_map
@@ -685,6 +1284,44 @@ def noise_validation(design, *, N: int = 1000, sigma: float = AMB_NOISE_SIGMA,
     The simulated rms pools trials ``skip..trials`` (the transient from ``u_0 = 0`` has
     decayed by then: the input map contracts at least by the robust bound per trial).
     ``loop``: the nominal loop (default :func:`bearing_loop`).
+
+    Parameters
+    ----------
+    design : RobustDesign
+        The law (its ``law(N)``, ``taps``, ``lead``, ``Q_forward``).
+    N : int, optional
+        Trial length.
+    sigma : float, optional
+        Sensor noise rms [m].
+    trials, skip : int, optional
+        Trials simulated, and the first one pooled.
+    seed : int, optional
+        Seed of the noise.
+    loop : BearingLoop, optional
+        The nominal loop.
+
+    Returns
+    -------
+    dict
+        ``"lifted"``, ``"frequency"`` and ``"simulated"`` rms figures, and the run's
+        ``sigma``, ``trials``, ``skip``.
+
+    Examples
+    --------
+    The simulated voltage rms is near the lifted (exact stationary) one:
+
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> Qf, _ = zero_phase_butterworth(2, 300.0, dt=1e-5)
+    >>> design = SimpleNamespace(taps=np.array([0.2]), lead=0, Q_forward=Qf,
+    ...                          law=lambda N: QFilteredLaw(design.taps, 0, N, Q=Qf,
+    ...                                                     zero_phase=True))
+    >>> from liftedilc.apps.amb.robust import bearing_loop, noise_validation
+    >>> v = noise_validation(design, N=50, trials=5, skip=2, loop=bearing_loop())
+    >>> round(v["lifted"]["voltage"], 3), round(v["simulated"]["voltage"], 3)
+    (1.903, 1.825)
     """
     loop = bearing_loop() if loop is None else loop
     maps = bearing_maps(loop, N, design.lead)
@@ -717,6 +1354,54 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
     enforced the same way when given. ``"limits"``: per trial, peak voltage, slew,
     peak coil current and the margin to the bias, checked on the nonlinear run
     (:func:`~liftedilc.apps.amb.limits.trial_limits`).
+
+    Parameters
+    ----------
+    design : RobustDesign
+        The law.
+    N : int, optional
+        Trial length.
+    amplitude : float, optional
+        Reference amplitude [m].
+    sigma : float, optional
+        Sensor noise rms [m].
+    trials : int, optional
+        Learning trials.
+    seed : int, optional
+        Seed of the noise.
+    noise_floor : float, optional
+        Stationary error rms under noise alone.
+    loop : BearingLoop, optional
+        The nominal loop.
+    params : AMBParameters, optional
+        The nonlinear bearing's parameters.
+    voltage_limit, current_limit, slew_limit : float, optional
+        Limits (see above).
+    enforce_current : bool, optional
+        Project onto the current limit.
+
+    Returns
+    -------
+    dict
+        Error rms per trial, the improvement, peaks, the limits per trial, the lifted fixed
+        point's error and ``"runs"`` (the nonlinear and linear :class:`BearingRun`).
+
+    Examples
+    --------
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> Qf, _ = zero_phase_butterworth(2, 300.0, dt=1e-5)
+    >>> design = SimpleNamespace(taps=np.array([0.2]), lead=0, Q_forward=Qf,
+    ...                          law=lambda N: QFilteredLaw(design.taps, 0, N, Q=Qf,
+    ...                                                     zero_phase=True))
+    >>> from liftedilc.apps.amb.robust import bearing_loop, tracking_validation
+    >>> t = tracking_validation(design, N=50, trials=3, loop=bearing_loop())
+    >>> t["current_limit"], t["within_limits_learned"]
+    (2.5, True)
+    >>> round(t["feedback_error_rms"] * 1e6, 2), round(t["feedback_error_rms_lifted"] * 1e6, 2)
+    (2.31, 2.31)
     """
     from liftedilc.apps.amb.signals import paper_harmonic_reference
 
