@@ -113,6 +113,7 @@ COVERED_MODULES = [
     "liftedilc.synthesis.design_certificate",
     "liftedilc.apps.amb.claims",
     "liftedilc.apps.amb.robust",
+    "liftedilc.apps.amb.synthesize",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)

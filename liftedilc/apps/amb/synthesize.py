@@ -51,6 +51,34 @@ def closed_loop_plants(sc: Scenario, opts: SynthesisOptions) -> tuple[list, list
 
     Design: the nominal plant and the corners of the (mass, resistance) box; check: a 5 x 5
     grid of the box (corners are no guarantee for the interior, nor the reverse).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The bearing scenario (its inner loop and plant variants).
+    opts : SynthesisOptions
+        Its ``robust_mass`` and ``robust_resistance`` ranges (None: nominal only).
+
+    Returns
+    -------
+    design : list of control.StateSpace
+        Setpoint-to-displacement closed loops: the nominal one first, then the corners.
+    check : list of control.StateSpace
+        The 5 x 5 grid's loops (empty without a range).
+    labels : list of str
+        The design plants' names.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> sc = parse_scenario({"preset": "tang2019-physical",
+    ...                      "trial": {"N": 50, "trials": 3},
+    ...                      "report": {"trials": [1, 3]}}).scenario
+    >>> from liftedilc.apps.amb.scenariofile import SynthesisOptions
+    >>> from liftedilc.apps.amb.synthesize import closed_loop_plants
+    >>> design, check, labels = closed_loop_plants(sc, SynthesisOptions(robust_mass=(0.9, 1.1)))
+    >>> labels, len(check)
+    (['mass x1, R x1', 'mass x0.9, R x1', 'mass x1.1, R x1'], 25)
     """
     def loop(mass_f: float, res_f: float):
         return sc.inner_loop(sc.plant_variant(mass=mass_f, resistance=res_f)).system[0, 0]
@@ -113,6 +141,53 @@ def compare_laws(sc: Scenario, design, *, reference: str = "harmonic",
     its trial map at the scenario's N, ``||e_k||_2`` per trial from the same initial error,
     and the noise gain ``||L_N||_2`` (how much an error vector, e.g. measurement noise, is
     amplified into the input update).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The bearing scenario (``N``, ``trials``, its inner loop and norm-optimal law).
+    design : LearningFilterDesign
+        The synthesized FIR filter (:func:`~liftedilc.synthesis.synthesize_learning_filter`).
+    reference : str, optional
+        The scenario's reference that sets the initial error (default ``"harmonic"``).
+    progress : callable, optional
+        Called with a message per step.
+
+    Returns
+    -------
+    dict
+        Per law's name: ``"certificate"``, ``"norms"`` (``||e_k||_2``, trials ``0..K``)
+        and ``"noise_gain"``.
+
+    Raises
+    ------
+    InvalidChoiceError
+        For a scenario without inner feedback.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> sc = parse_scenario({"preset": "tang2019-physical",
+    ...                      "trial": {"N": 50, "trials": 3},
+    ...                      "report": {"trials": [1, 3]}}).scenario
+    >>> from liftedilc.apps.amb.synthesize import closed_loop_plants, compare_laws
+    >>> from liftedilc.apps.amb.scenariofile import SynthesisOptions
+    >>> from liftedilc.synthesis import synthesize_learning_filter
+    >>> plants, _, _ = closed_loop_plants(sc, SynthesisOptions())
+    >>> fir = synthesize_learning_filter(plants[0], causal_taps=4, lead=2, grid=64, dt=sc.dt)
+    >>> out = compare_laws(sc, fir)
+    >>> for name, row in out.items():
+    ...     print(f"{name}: {row['certificate'].verdict}")
+    norm-optimal ILC (Q_L, beta = 1e-4): inconclusive
+    synthesized FIR (6 taps, lead 2): monotonic
+    paper's P, Q (PI, Tustin) on the closed loop: asymptotic only
+    >>> from liftedilc.errors import InvalidChoiceError
+    >>> published = parse_scenario({"preset": "tang2019-published"}).scenario
+    >>> try:
+    ...     compare_laws(published, fir)
+    ... except InvalidChoiceError as exc:
+    ...     print(str(exc).split(";")[0])
+    compare_laws needs an inner feedback
     """
     from liftedilc.synthesis import design_trial_map
 
@@ -260,6 +335,42 @@ def compensation_comparison(sc: Scenario, n_taps: int = 16, grid: int = 2048, *,
         ``dc_exact`` (``-R/k_i``), ``dc_relative_error``, ``noise_monte_carlo``, ``none``
         (peak of ``|Y_d|``) and ``rows`` (per gain: residual, gain, DC, noise rms and the
         last trial's error).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The bearing scenario (its loop, ESO, disturbance and trials).
+    n_taps : int, optional
+        Causal taps of the gain.
+    grid : int, optional
+        Frequency intervals from 0 to Nyquist (``grid + 1`` points).
+    sigma : float, optional
+        Sensor noise rms [m].
+    noise_limit : float, optional
+        Limit on the rms of ``T_f d_hat`` [V].
+    gain_bound : float, optional
+        Rigorous bound on ``sup |T_f|`` [V/N].
+    mc_samples : int, optional
+        Monte-Carlo samples of the noise check.
+    seed : int, optional
+        Seed of the Monte-Carlo run.
+    progress : callable, optional
+        Called with a message per step.
+
+    Examples
+    --------
+    The DC gain is ``-R/k_i`` to the solver's tolerance:
+
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> sc = parse_scenario({"preset": "tang2019-physical",
+    ...                      "trial": {"N": 50, "trials": 3},
+    ...                      "report": {"trials": [1, 3]}}).scenario
+    >>> from liftedilc.apps.amb.synthesize import compensation_comparison
+    >>> c = compensation_comparison(sc, 4, 64, mc_samples=2000)
+    >>> round(c["dc_exact"], 6), bool(c["dc_relative_error"] < 1e-6)
+    (-0.016707, True)
+    >>> bool(c["noise_monte_carlo"]["rms"] < 1.1 * c["noise_limit"])
+    True
     """
     import control as ct
 
@@ -438,6 +549,55 @@ def robust_comparison(sc: Scenario, design, nominal, *, amplitude: float, sigma:
     trial): its noise figures are not those of a trial-to-trial update and are not given.
     ``certificate``: the Q-filtered law's certificate of ``T_u`` at N when already issued
     (the synthesize job's ``certificate.json``); computed otherwise.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The bearing scenario (``N``, ``trials``, its norm-optimal law).
+    design : RobustDesign
+        The robust design (its ``law(N)``, ``taps``, ``lead``, ``q_cutoff_hz`` and
+        ``check.margins``).
+    nominal : BearingLoop
+        The nominal loop.
+    amplitude : float
+        Amplitude of the harmonic reference [m].
+    sigma : float
+        Sensor noise rms [m].
+    certificate : Certificate, optional
+        The Q-filtered law's certificate at N.
+    progress : callable, optional
+        Called with a message per step.
+
+    Returns
+    -------
+    dict
+        Per law's name: ``"certificate"``, ``"norms"`` and, for the trial-to-trial laws,
+        the peak voltage, error and noise figures (the Q-filtered law also its margins).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> sc = parse_scenario({"preset": "tang2019-physical",
+    ...                      "trial": {"N": 50, "trials": 3},
+    ...                      "report": {"trials": [1, 3]}}).scenario
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.apps.amb.robust import bearing_loop
+    >>> from liftedilc.apps.amb.synthesize import robust_comparison
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> Qf, _ = zero_phase_butterworth(2, 300.0, dt=1e-5)
+    >>> margins = {"delay_margin": 1, "gain_margin": 2.0, "robust_margin": 0.5}
+    >>> design = SimpleNamespace(
+    ...     taps=np.array([0.2]), lead=0, Q_forward=Qf, q_cutoff_hz=300.0,
+    ...     check=SimpleNamespace(margins=margins),
+    ...     law=lambda N: QFilteredLaw(design.taps, 0, N, Q=Qf, zero_phase=True))
+    >>> out = robust_comparison(sc, design, bearing_loop(), amplitude=1e-5, sigma=1e-7)
+    >>> for name, row in out.items():
+    ...     print(f"{name}: {row['certificate'].verdict}")
+    robust Q-filtered (Q 300 Hz, L 1 taps, lead 0): monotonic
+    norm-optimal ILC (Q_L, beta = 1e-4): inconclusive
+    paper's P, Q (PI, Tustin) on the closed loop: asymptotic only
     """
     from liftedilc.apps.amb.robust import bearing_maps
     from liftedilc.apps.amb.signals import paper_harmonic_reference
@@ -784,6 +944,40 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     OutputExistsError
         When ``out`` holds a planned output and ``force`` is False (checked before the
         design and again before writing).
+
+    Parameters
+    ----------
+    path : path
+        The bearing scenario file.
+    out : path
+        The output folder.
+    force : bool, optional
+        Overwrite the planned outputs in ``out``.
+    progress : callable, optional
+        Called with a message per step.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Examples
+    --------
+    A folder that holds a planned output is refused before any design work:
+
+    >>> import pathlib, tempfile
+    >>> from liftedilc.apps.amb.synthesize import synthesize_scenario_file
+    >>> from liftedilc.errors import OutputExistsError
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (d / "report.html").write_text("")
+    >>> try:
+    ...     synthesize_scenario_file("examples/scenario.toml", d)
+    ... except OutputExistsError:
+    ...     print("refused")
+    refused
+    >>> sorted(p.name for p in d.iterdir())
+    ['report.html']
+    >>> files = synthesize_scenario_file("examples/scenario.toml", d / "new")  # doctest: +SKIP
     """
     from liftedilc.apps.amb.robust import noise_validation, tracking_validation
 
