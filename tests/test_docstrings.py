@@ -108,6 +108,12 @@ COVERED_MODULES = [
     "liftedilc.apps.amb.presets",
     "liftedilc.apps.amb.unbalance",
     "liftedilc.apps.amb.analysis",
+    "liftedilc.scenario.modeproof",
+    "liftedilc.scenario.modespec",
+    "liftedilc.synthesis.design_certificate",
+    "liftedilc.apps.amb.claims",
+    "liftedilc.apps.amb.robust",
+    "liftedilc.apps.amb.synthesize",
 ]
 
 _SECTION = re.compile(r"^[ \t]*([A-Z][A-Za-z ]*?)[ \t]*\n[ \t]*-{3,}[ \t]*$", re.M)
