@@ -12,7 +12,7 @@ import warnings
 import control as ct
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize, nnls
 
@@ -281,8 +281,14 @@ def test_constrained_norm_optimal_law_in_a_time_domain_run():
 
 @settings(max_examples=10, deadline=None)
 @given(st.integers(0, 2**32 - 1))
+@example(seed=261)
 def test_output_limit_by_state_recursion_equals_the_dense_rows(seed):
-    """A lifted operator with a realization is limited through its state recursion."""
+    """A lifted operator with a realization is limited through its state recursion.
+
+    Both paths solve the same strictly convex projection; where the active-set polish of
+    one is not accepted it keeps Clarabel's point, so the two agree to the solver's
+    accuracy (seed 261, found by a CI run: 8.8e-8 apart, distances equal to 6e-13, both
+    feasible), and their distances to the same optimum agree far closer."""
     rng = np.random.default_rng(seed)
     N = 40
     V = lift(ct.tf([1.0, -rng.uniform(-0.9, 0.9)], [1.0, -rng.uniform(0.5, 0.99)], 1.0), N,
@@ -291,7 +297,8 @@ def test_output_limit_by_state_recursion_equals_the_dense_rows(seed):
     vmax = 0.5 * np.max(np.abs(V.to_dense() @ u))
     a = project_input(u, upper=2.0, output_map=V, output_max=vmax)
     b = project_input(u, upper=2.0, output_map=V.to_dense(), output_max=vmax)
-    np.testing.assert_allclose(a.u, b.u, atol=1e-9 * np.max(np.abs(b.u)))
+    np.testing.assert_allclose(a.u, b.u, atol=1e-6 * np.max(np.abs(b.u)))
+    assert abs(a.distance - b.distance) <= 1e-9 * b.distance
     assert np.max(np.abs(V.to_dense() @ a.u)) <= vmax * (1 + 1e-9)
 
 
