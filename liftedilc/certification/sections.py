@@ -40,12 +40,23 @@ from scipy.sparse.linalg import LinearOperator
 from liftedilc.errors import NumericalError
 from liftedilc.operators.toeplitz import Toeplitz
 
-from .bounds import bernstein_grid_bound, frequency_bound
+from ._complement import complement_bound
+from .bounds import bernstein_grid_bound
+from .symbol import symbol_sup_bound
 from .tolerances import EPS, GRID_RTOL, MAX_GRID, SECTION_ROUNDING_FACTOR, TAIL_RTOL
 
-#: Coarsest grid remainder (relative) of the symbol bounds here: the edge terms dominate
-#: the bound's width, so a 1e-9 grid (certify's default) would only cost time.
-SECTION_GRID_RTOL = 1e-6
+#: Coarsest grid remainder (relative) of the symbol bounds here: the bound's width is the
+#: symbol's (the complement bound passes just above it), and a 1e-9 grid (certify's
+#: default) on the long taps of a lightly damped plant would only cost time.
+SECTION_GRID_RTOL = 1e-5
+
+#: Work budget of the first (capped) pass of the symbol sup engine (tap evaluations).
+SECTION_REFINE_BUDGET = 2**24
+
+#: A first pass whose bound exceeds its grid maximum by more than this (relative) is
+#: starved (long taps: the global curvature moments are large everywhere); a second pass
+#: targets a quarter of this width.
+SECTION_STARVED_RTOL = 1e-4
 
 #: The zero-phase factor bound is skipped when the first bound is within this fraction of
 #: the symbol's supremum (the factor bound is never below that supremum).
@@ -153,14 +164,28 @@ def _trimmed_symbol_bound(s: np.ndarray, n: int, tail_rtol: float, grid_rtol: fl
     mid = n - 1
     taps = s[mid - (K - 1): mid + K]
     try:
-        fb = frequency_bound(Toeplitz(taps, K - 1, max(n, 1)), tail_rtol=0.0,
-                             grid_rtol=grid_rtol, max_grid=max_grid)
-        up, omega = fb.upper, fb.omega_peak
+        up, omega = _staged_sup(taps, grid_rtol, max_grid)
     except ValueError:
         # bounds.frequency_bound's local refinement fails when no cell is "hot"
         # (argmax of an empty array): the plain Bernstein grid bound instead.
         up, omega = _bernstein_bound(taps)
     return up + tail * (1 + 4 * EPS), omega
+
+
+def _staged_sup(taps: np.ndarray, grid_rtol: float, max_grid: int) -> tuple[float, float]:
+    """``sup |p|`` of two-sided taps (a unimodular factor makes them causal): the sup
+    engine with a capped grid and budget first, then, when that bound is starved (its
+    width above ``SECTION_STARVED_RTOL``), a coarser target, which lets the engine take a
+    finer uniform grid instead of refining cells one by one; the smaller bound."""
+    first = symbol_sup_bound(taps, grid_rtol=grid_rtol, max_grid=min(max_grid, 2**21),
+                             budget=SECTION_REFINE_BUDGET)
+    best = first
+    if first.upper > first.grid_max * (1 + SECTION_STARVED_RTOL):
+        second = symbol_sup_bound(taps, grid_rtol=SECTION_STARVED_RTOL / 4,
+                                  max_grid=max_grid)
+        if second.upper < best.upper:
+            best = second
+    return best.upper, best.omega_peak
 
 
 def _bernstein_bound(c: np.ndarray) -> tuple[float, float]:
@@ -335,11 +360,24 @@ def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
     upper = (sym + edge + rounding) * (1 + 4 * EPS)
     method = (f"symbol sup of T_n(s) ({sym:.6g}) + ||E||_2 of the edge terms ({edge:.6g}, "
               f"rank <= {U.shape[1]}) + rounding ({rounding:.2g})")
-    comp, dim = _compressed_bound(T, Ts, sym + rounding, W, allowance)
+    comp, dim, Wo, MV = _compressed_bound(T, Ts, sym + rounding, W, allowance)
     if comp < upper:
         upper = comp
         method = (f"2 x 2 compression: the edge terms' row space ({dim} directions) and its "
                   f"complement, where T = T_n(s) with symbol sup {sym:.6g}")
+    if dim and upper > (sym + rounding) * (1 + FACTOR_SKIP_RTOL):
+        # ||E x_c|| for x_c orthogonal to the computed basis: the rounding of Y and of W.
+        k = Wo.shape[1]
+        edge_error = 2 * math.sqrt(V.shape[1]) * allowance + 10 * k * n * EPS * (
+            1 + float(np.linalg.norm(Ea))) * (1 + float(np.linalg.norm(Y)))
+        m = 1 if s.ndim == 1 else s.shape[1]
+        cb, gap = complement_bound(Ts, s, m, sym + rounding, Wo, MV, allowance, edge_error,
+                                   upper)
+        if cb < upper:
+            upper = cb
+            method = (f"complement bound: the edge terms' row space ({dim} directions) "
+                      f"against the exact section T_n(s) on its complement (Schur check "
+                      f"at sqrt(lambda) = symbol sup {sym:.6g} (1 + {gap:.1e}))")
     return SectionBound(upper, sym, edge, rounding, omega, int(U.shape[1]), method, 0.0)
 
 
@@ -351,11 +389,11 @@ def _compressed_bound(T, Ts, c_up: float, rowspace: np.ndarray, allowance: float
     ||T_n(s) x_c||^2`` with ``G = (T V)' T V``, ``C = (I - V V') T_n(s)' T V = Q_C R_C``;
     the worst ``x_c`` lies in ``range(Q_C)``, so ``||T||^2 <= lambda_max [[G, R_C'], [R_C,
     c^2 I]]`` (a ``2k x 2k`` matrix; with scalars ``a = ||T V||``, ``b = ||C||`` it is at
-    most the ``2 x 2`` ``[[a^2, b], [b, c^2]]``). Returns the bound and ``k``.
+    most the ``2 x 2`` ``[[a^2, b], [b, c^2]]``). Returns the bound, ``k``, the basis and ``T V``.
     """
     n = T.shape[0]
     if rowspace.shape[1] == 0:
-        return c_up, 0
+        return c_up, 0, rowspace, rowspace
     V = _orth(rowspace)
     k = V.shape[1]
     MV = np.asarray(T.matvec(V), float)
@@ -375,7 +413,7 @@ def _compressed_bound(T, Ts, c_up: float, rowspace: np.ndarray, allowance: float
     lam += 2 * a * da + da * da + 2 * db + 100 * (n + k) * EPS * (a * a + c_up * c_up
                                                                    + float(np.abs(Rz).max()))
     # V is orthonormal to rounding: ||V^T V - I|| <~ 10 k n eps (Householder QR).
-    return math.sqrt(lam) * (1 + 10 * k * n * EPS) * (1 + 4 * EPS), k
+    return math.sqrt(lam) * (1 + 10 * k * n * EPS) * (1 + 4 * EPS), k, V, MV
 
 
 def _orth(X: np.ndarray) -> np.ndarray:
