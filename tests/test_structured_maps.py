@@ -122,6 +122,8 @@ def test_section_bound_is_above_the_dense_norm(plant, order, cutoff, lead, gain,
     assume(np.isfinite(dense))
     b = section_bound(T)
     assert b.upper >= dense * (1 - 1e-12)
+    # The complement bound on its own (not only the smallest of the bounds) is sound.
+    assert b.complement >= dense * (1 - 1e-12)
 
 
 @pytest.mark.parametrize("name", ["resonant zeta 0.05", "unstable, stabilized"])
@@ -148,6 +150,52 @@ def test_certify_proves_a_q_filtered_map_at_N_1e4_without_a_dense_svd():
     assert cert.norm["dense"] is None
     assert "structured bound" in cert.norm["upper_method"]
     assert cert.lower <= cert.upper < 0.36
+
+
+def _power_witness(T, steps=40):
+    """``||T x|| / ||x||`` after power steps on ``T^T T``: a lower bound on ``||T||_2``
+    from matvecs alone (independent of the bound's construction)."""
+    x = np.random.default_rng(7).standard_normal(T.shape[0])
+    for _ in range(steps):
+        x = T.rmatvec(T.matvec(x))
+        x /= np.linalg.norm(x)
+    return float(np.linalg.norm(T.matvec(x)))
+
+
+def _slow_design(N, zeta=0.001, gain=0.03, lead=3):
+    """The slow design of the performance page (zero-phase 100 Hz Q, lead 3)."""
+    taps = np.zeros(lead + 2)
+    taps[lead - 1], taps[-1] = gain, 0.05 * gain / 0.6
+    return _law_map(_resonant(zeta), _q(2, 100.0), taps, lead, N, True)[1]
+
+
+def test_the_complement_bound_decides_a_lightly_damped_long_window():
+    """zeta = 0.001 at N = 5000 (plant memory 1 / (zeta w Ts) ~ 5300 samples): the 2 x 2
+    compression and the factor bound gave 1.021 here ("inconclusive", measured before this
+    bound); the complement bound is below 1, above a power-iteration witness, and the
+    dense norm decides the same design at N = 600 (dense SVD) the same way."""
+    T = _slow_design(600)
+    dense = np.linalg.norm(T.to_dense(), 2)
+    b = section_bound(T)
+    assert dense <= b.complement < 1.0 and dense <= b.upper
+    T = _slow_design(5000)
+    cert = certify(T)
+    assert cert.verdict == "monotonic" and cert.norm["dense"] is None
+    assert "complement bound" in cert.norm["upper_method"]
+    lower = _power_witness(T)
+    assert lower <= cert.upper < 0.98
+    assert cert.upper - lower < 1e-2
+
+
+def test_the_complement_bound_never_proves_a_map_above_one():
+    """A design whose true norm exceeds 1 (gain 1.9: |1 - l g| > 1 past the resonance) is
+    not called monotonic, and every bound is above a power-iteration witness (> 1)."""
+    T = _slow_design(3000, zeta=0.001, gain=1.9)
+    lower = _power_witness(T)
+    assert lower > 1.0
+    b = section_bound(T)
+    assert b.upper >= lower and b.complement >= lower
+    assert certify(T).verdict != "monotonic"
 
 
 @pytest.mark.parametrize("delay", [0, 2])
@@ -177,7 +225,8 @@ def test_ill_conditioned_filters_give_a_sound_bound_or_none(order, cutoff):
     _, T = _law_map(P, Q, taps, lead, N, True)
     dense = np.linalg.norm(T.to_dense(), 2)
     try:
-        assert section_bound(T).upper >= dense * (1 - 1e-12)
+        b = section_bound(T)
+        assert b.upper >= dense * (1 - 1e-12) and b.complement >= dense * (1 - 1e-12)
     except NumericalError as exc:
         assert "edge decomposition" in str(exc) or "realization" in str(exc)
     cert = certify(T, dense=False)
@@ -402,7 +451,8 @@ def test_block_section_bound_is_above_the_dense_norm(plant, order, cutoff, lead,
     _, T = _mimo_law_map(P, Fq, taps, lead, N, zero_phase)
     dense = np.linalg.norm(_dense_mimo_map(P, Fq, taps, lead, N, zero_phase), 2)
     assume(np.isfinite(dense))
-    assert section_bound(T).upper >= dense * (1 - 1e-12)
+    b = section_bound(T)
+    assert b.upper >= dense * (1 - 1e-12) and b.complement >= dense * (1 - 1e-12)
 
 
 def test_certify_proves_a_block_q_filtered_map_at_N_4000_without_a_dense_svd():

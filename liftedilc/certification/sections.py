@@ -40,7 +40,7 @@ from scipy.sparse.linalg import LinearOperator
 from liftedilc.errors import NumericalError
 from liftedilc.operators.toeplitz import Toeplitz
 
-from ._complement import complement_bound
+from ._complement import COMPLEMENT_GAPS, complement_bound
 from .bounds import bernstein_grid_bound
 from .symbol import symbol_sup_bound
 from .tolerances import EPS, GRID_RTOL, MAX_GRID, SECTION_ROUNDING_FACTOR, TAIL_RTOL
@@ -58,9 +58,12 @@ SECTION_REFINE_BUDGET = 2**24
 #: targets a quarter of this width.
 SECTION_STARVED_RTOL = 1e-4
 
-#: The zero-phase factor bound is skipped when the first bound is within this fraction of
-#: the symbol's supremum (the factor bound is never below that supremum).
-FACTOR_SKIP_RTOL = 1e-4
+#: The zero-phase factor bound is skipped when the first bound already decides (below 1)
+#: and the window is longer than this (samples): it costs a second symbol sup and
+#: complement bound and can only narrow a bracket that decides. It is not skipped
+#: otherwise: on truncated taps ``sup |f| sup |f (1 - l g)|`` can lie below ``sup |s|``
+#: (measured: 0.9689 against 0.9751 at N = 4200, zeta = 0.001).
+FACTOR_DECIDED_MAX_N = 4096
 
 
 @dataclass(frozen=True)
@@ -90,6 +93,8 @@ class SectionBound:
         Which bound ``upper`` is, in words.
     seconds : float
         Wall time of the bound.
+    complement : float
+        The complement bound alone (``inf`` when it was not computed or did not pass).
 
     Examples
     --------
@@ -114,6 +119,7 @@ class SectionBound:
     edge_rank: int
     method: str
     seconds: float
+    complement: float = math.inf
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -252,10 +258,10 @@ def section_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RT
     t0 = time.perf_counter()
     grid_rtol = max(float(grid_rtol), SECTION_GRID_RTOL)
     main = _one_bound(T, tail_rtol, grid_rtol, max_grid, seed)
-    # The factor bound is at least sup |f| sup |f (1 - l g)| >= sup |s|: when the first
-    # bound is already that close to the symbol, it cannot gain (and would double the cost).
-    close = main.upper - main.symbol <= FACTOR_SKIP_RTOL * main.upper
-    if not close and getattr(T, "zero_phase", False) and callable(
+    # The factor bound only narrows a bracket that already decides: skipped then on a
+    # long window, where it would double the cost.
+    skip = main.upper < 1.0 and T.shape[0] > FACTOR_DECIDED_MAX_N
+    if not skip and getattr(T, "zero_phase", False) and callable(
             getattr(T, "causal_part", None)):
         f_sup = _symbol_bound(_causal_symbol(T), T.N, tail_rtol, grid_rtol, max_grid)[0]
         part = _one_bound(T.causal_part(), tail_rtol, grid_rtol, max_grid, seed)
@@ -264,7 +270,7 @@ def section_bound(T, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GRID_RT
             main = SectionBound(alt, f_sup * part.symbol, f_sup * part.edge,
                                 f_sup * part.rounding, part.omega_peak, part.edge_rank,
                                 "||F^T|| ||F (I - L P G)||: sup|f| times (" + part.method
-                                + ")", 0.0)
+                                + ")", 0.0, min(main.complement, f_sup * part.complement))
     return SectionBound(**{**asdict(main), "seconds": time.perf_counter() - t0})
 
 
@@ -365,7 +371,8 @@ def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
         upper = comp
         method = (f"2 x 2 compression: the edge terms' row space ({dim} directions) and its "
                   f"complement, where T = T_n(s) with symbol sup {sym:.6g}")
-    if dim and upper > (sym + rounding) * (1 + FACTOR_SKIP_RTOL):
+    complement = math.inf
+    if dim and upper > (sym + rounding) * (1 + COMPLEMENT_GAPS[0]):
         # ||E x_c|| for x_c orthogonal to the computed basis: the rounding of Y and of W.
         k = Wo.shape[1]
         edge_error = 2 * math.sqrt(V.shape[1]) * allowance + 10 * k * n * EPS * (
@@ -373,12 +380,14 @@ def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
         m = 1 if s.ndim == 1 else s.shape[1]
         cb, gap = complement_bound(Ts, s, m, sym + rounding, Wo, MV, allowance, edge_error,
                                    upper)
+        complement = cb
         if cb < upper:
             upper = cb
             method = (f"complement bound: the edge terms' row space ({dim} directions) "
                       f"against the exact section T_n(s) on its complement (Schur check "
                       f"at sqrt(lambda) = symbol sup {sym:.6g} (1 + {gap:.1e}))")
-    return SectionBound(upper, sym, edge, rounding, omega, int(U.shape[1]), method, 0.0)
+    return SectionBound(upper, sym, edge, rounding, omega, int(U.shape[1]), method, 0.0,
+                        complement)
 
 
 def _compressed_bound(T, Ts, c_up: float, rowspace: np.ndarray, allowance: float):
@@ -564,6 +573,7 @@ class TimeWeighted(LinearOperator):
         return TimeWeighted(self.base.causal_part(), self.beta)
 
 
-__all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL", "FACTOR_SKIP_RTOL", "SectionBound",
+__all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL",
+           "FACTOR_DECIDED_MAX_N", "SectionBound",
            "TimeWeighted",
            "has_sections", "section_bound"]
