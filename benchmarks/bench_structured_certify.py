@@ -11,8 +11,17 @@ bound, sinusoid witness; Lanczos only when the bound does not decide), the dense
 certified bracket ``[lower, upper]``, the looseness ``upper - ||T||_2`` (dense) and the
 verdict. The physical floor is one FFT matvec of length N (printed too).
 
+Then the lightly damped case (:func:`main_light`): the slow design (gain 0.03) on the
+same resonance with ``zeta = 0.001`` (plant memory ``1 / (zeta w Ts)`` ~ 5300 samples) at
+N = 1e4, 2e4, 1e5: ``certify(T)`` time, its bracket (the lower end is its windowed-sinusoid
+witness), a power-iteration witness (``||T x||`` after 60 steps on ``T^T T``, matvecs
+only; the dense SVD is not affordable there), the verdict,
+and the bound of the previous construction (2 x 2 compression and factor bound only) for
+comparison (``--light``: this part only).
+
 Then the same for a two-channel map (:func:`block_q_filtered_map`). Run: ``python
-benchmarks/bench_structured_certify.py`` (``--blocks``: the two-channel part only).
+benchmarks/bench_structured_certify.py`` (``--blocks``: the two-channel part only; ``--light``: the
+lightly damped part only).
 """
 
 from __future__ import annotations
@@ -77,6 +86,47 @@ def main_blocks() -> None:
               f"{cert.lower:>10.6f} {cert.upper:>10.6f} {loose} {cert.verdict}")
 
 
+def power_witness(T, steps: int = 60) -> float:
+    """``||T x|| / ||x||`` after ``steps`` power steps on ``T^T T`` (a lower bound)."""
+    x = np.random.default_rng(7).standard_normal(T.shape[0])
+    for _ in range(steps):
+        x = T.rmatvec(T.matvec(x))
+        x /= np.linalg.norm(x)
+    return float(np.linalg.norm(T.matvec(x)))
+
+
+def previous_bound(T) -> float:
+    """The bound before the complement bound: ``min(symbol + ||E||, 2 x 2 compression)``
+    and, for zero phase, the factor bound (the complement bound disabled)."""
+    import liftedilc.certification.sections as sections
+
+    saved = sections.complement_bound
+    sections.complement_bound = lambda *a, **k: (float("inf"), float("inf"))
+    saved_n = sections.FACTOR_DECIDED_MAX_N
+    sections.FACTOR_DECIDED_MAX_N = 10**12
+    try:
+        return sections.section_bound(T).upper
+    finally:
+        sections.complement_bound = saved
+        sections.FACTOR_DECIDED_MAX_N = saved_n
+
+
+def main_light() -> None:
+    """zeta = 0.001, the slow design: certify against a power-iteration witness."""
+    print(f"\nzeta = 0.001, gain 0.03: {'N':>7} {'certify [s]':>11} {'lower':>10} "
+          f"{'upper':>10} {'power':>10} {'upper - lower':>13} {'previous':>9} verdict")
+    for N in (10_000, 20_000, 100_000):
+        T = q_filtered_map(N, 0.03, zeta=0.001)
+        t = time.perf_counter()
+        cert = certify(T)
+        t_cert = time.perf_counter() - t
+        w = power_witness(T)
+        prev = previous_bound(T)
+        print(f"{'':>26}{N:>7} {t_cert:>11.2f} {cert.lower:>10.6f} {cert.upper:>10.6f} "
+              f"{w:>10.6f} {cert.upper - max(w, cert.lower):>13.2e} {prev:>9.4f} "
+              f"{cert.verdict}")
+
+
 def main() -> None:
     print(f"{'gain':>5} {'N':>7} {'certify [s]':>11} {'dense SVD [s]':>13} {'ratio':>7} "
           f"{'matvec [ms]':>11} {'lower':>10} {'upper':>10} {'upper - dense':>13} verdict")
@@ -104,6 +154,10 @@ def main() -> None:
 if __name__ == "__main__":
     import sys
 
-    if "--blocks" not in sys.argv:
-        main()
-    main_blocks()
+    if "--light" in sys.argv:
+        main_light()
+    else:
+        if "--blocks" not in sys.argv:
+            main()
+            main_light()
+        main_blocks()

@@ -40,7 +40,7 @@ from .tolerances import EPS
 
 #: Relative residual at which the conjugate gradients stop (the check does not depend on
 #: it: a larger residual only makes the ``R^T R / mu`` term larger).
-COMPLEMENT_CG_RTOL = 1e-11
+COMPLEMENT_CG_RTOL = 1e-7
 
 #: Most conjugate-gradient steps per trial ``lambda``.
 COMPLEMENT_CG_MAXITER = 300

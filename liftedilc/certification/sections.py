@@ -50,6 +50,13 @@ from .tolerances import EPS, GRID_RTOL, MAX_GRID, SECTION_ROUNDING_FACTOR, TAIL_
 #: default) on the long taps of a lightly damped plant would only cost time.
 SECTION_GRID_RTOL = 1e-5
 
+#: Symbols with more taps than this get the coarser target ``SECTION_LONG_GRID_RTOL``
+#: (measured at N = 1e4, zeta = 0.001: 0.4 s for a width of 4e-5 against 1.3 s for 5e-6).
+SECTION_FINE_TAPS = 2**14
+
+#: See ``SECTION_FINE_TAPS``.
+SECTION_LONG_GRID_RTOL = 1e-4
+
 #: Work budget of the first (capped) pass of the symbol sup engine (tap evaluations).
 SECTION_REFINE_BUDGET = 2**24
 
@@ -183,6 +190,8 @@ def _staged_sup(taps: np.ndarray, grid_rtol: float, max_grid: int) -> tuple[floa
     engine with a capped grid and budget first, then, when that bound is starved (its
     width above ``SECTION_STARVED_RTOL``), a coarser target, which lets the engine take a
     finer uniform grid instead of refining cells one by one; the smaller bound."""
+    if taps.shape[0] > SECTION_FINE_TAPS:
+        grid_rtol = max(grid_rtol, SECTION_LONG_GRID_RTOL)
     first = symbol_sup_bound(taps, grid_rtol=grid_rtol, max_grid=min(max_grid, 2**21),
                              budget=SECTION_REFINE_BUDGET)
     best = first
@@ -574,6 +583,7 @@ class TimeWeighted(LinearOperator):
 
 
 __all__ = ["SECTION_ROUNDING_FACTOR", "SECTION_GRID_RTOL",
-           "FACTOR_DECIDED_MAX_N", "SectionBound",
+           "SECTION_FINE_TAPS", "SECTION_LONG_GRID_RTOL", "SECTION_REFINE_BUDGET",
+           "SECTION_STARVED_RTOL", "FACTOR_DECIDED_MAX_N", "SectionBound",
            "TimeWeighted",
            "has_sections", "section_bound"]
