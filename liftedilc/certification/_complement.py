@@ -112,14 +112,48 @@ def _pcg(apply_B, precond, C: np.ndarray, Z0: np.ndarray) -> np.ndarray:
 def complement_bound(Ts, s: np.ndarray, m: int, c_up: float, W: np.ndarray,
                      MV: np.ndarray, allowance: float, edge_error: float,
                      ceiling: float) -> tuple[float, float]:
-    """The smallest trial ``sqrt(lambda) + edge_error`` whose check passes (module docs),
-    or ``inf``; and the relative gap ``sqrt(lambda) / c - 1`` it passed at.
+    """The smallest trial ``sqrt(lambda) + edge_error`` whose check passes (module docs).
 
-    ``Ts``: the section ``T_n(s)`` (``matvec``, ``rmatvec``), ``s`` its taps (for the
-    preconditioner), ``m`` the block size, ``c_up >= ||T_n(s)||`` (rounding included),
-    ``W`` the orthonormal basis, ``MV`` the computed ``T W``, ``allowance`` the rounding of
-    one matvec per unit input, ``edge_error`` the bound of ``||E x_c||`` left by the
-    rounding of ``W``; trials stop at ``ceiling`` (a bound already proven).
+    Parameters
+    ----------
+    Ts : section operator
+        ``T_n(s)`` with ``matvec`` and ``rmatvec`` on ``(n m, r)`` arrays.
+    s : numpy.ndarray
+        Its taps, ``k = -(n-1) .. n-1`` (``(2n - 1,)`` or ``(2n - 1, m, m)``), for the
+        preconditioner.
+    m : int
+        Block size (1 for one channel).
+    c_up : float
+        A proven bound ``>= ||T_n(s)||_2`` (rounding included).
+    W : numpy.ndarray
+        Orthonormal basis (``n m x k``) of a space containing the row space of ``E``.
+    MV : numpy.ndarray
+        The computed ``T W``.
+    allowance : float
+        Rounding of one computed matvec per unit input.
+    edge_error : float
+        Bound of ``||E x_c|| / ||x_c||`` left by the rounding of ``W``.
+    ceiling : float
+        A bound already proven: trials stop below it.
+
+    Returns
+    -------
+    bound, gap : float
+        The bound (``inf`` when no trial passed) and the relative gap ``sqrt(lambda) /
+        c_up - 1`` it passed at.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.sections import _ScalarSection
+    >>> from liftedilc.certification._complement import complement_bound
+    >>> n = 64
+    >>> s = np.zeros(2 * n - 1); s[n - 1], s[n] = 0.5, 0.25      # T_n(s), sup |s| = 0.75
+    >>> Ts = _ScalarSection(s, n)
+    >>> W = np.zeros((n, 1)); W[0, 0] = 1.0                     # E = 0: T = T_n(s)
+    >>> b, gap = complement_bound(Ts, s, 1, 0.75, W, Ts.matvec(W), 1e-14, 0.0, 2.0)
+    >>> bool(np.linalg.norm(Ts.matvec(np.eye(n)), 2) <= b < 0.7501)
+    True
     """
     n_tot, k = W.shape
     n = n_tot // m
@@ -191,3 +225,7 @@ def _check(lam, mu, G, C, Z, BZ, dG, dC, allowance, c_up, gam, k, n_tot) -> bool
     lo = float(np.linalg.eigvalsh(M)[0])
     err += 10 * k * EPS * float(np.abs(M).max())
     return lo > err
+
+
+__all__ = ["COMPLEMENT_CG_RTOL", "COMPLEMENT_CG_MAXITER", "COMPLEMENT_GAPS",
+           "COMPLEMENT_BISECTIONS", "complement_bound"]

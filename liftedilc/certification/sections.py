@@ -21,6 +21,13 @@ that is added to the bound. The decomposition is checked a posteriori on a probe
 residual ``||E x - V V^T E x||`` beyond the allowance means the operator's structure is
 not what it claims, and no bound is given (:class:`~liftedilc.errors.NumericalError`).
 
+On the complement of the row space ``W`` of ``E`` the map is ``T_n(s)`` exactly; the
+complement bound (:mod:`~liftedilc.certification._complement`) proves ``||T||^2 <=
+lambda`` by a ``k x k`` Schur check against ``K = T_n(s)^T T_n(s)`` there (any trial
+matrix ``Z``, conjugate gradients for a good one), not against ``c^2 I`` as the ``2k x 2k``
+compression does: it decides long windows of lightly damped plants (``zeta = 0.001`` at N
+= 5000 .. 1e5: the symbol's sup, 0.968-0.974, where the compression gave 1.016-1.021).
+
 For a zero-phase ``Q = F^T F`` the factor form ``||T|| <= ||F^T|| ||F (I - L P G)||`` is
 a second bound (``sup |f|`` times the bound above for the causal-``F`` map, whose edge
 terms have rank ``lead`` only); the smaller is used. It is the tight one when the peak of
@@ -78,7 +85,8 @@ class SectionBound:
     """``||T||_2 <= upper <= symbol + edge + rounding`` (module docs).
 
     ``upper`` is the smallest of the proven bounds: the sum ``symbol + edge + rounding``,
-    the 2 x 2 compression on the edge terms' row space, and for a zero-phase ``Q`` the
+    the 2 x 2 compression on the edge terms' row space, the complement bound (the Schur
+    check against the exact section on the complement), and for a zero-phase ``Q`` the
     factor bound (then every field is the causal-``F`` map's times ``sup |f|``);
     ``method`` says which one it is.
 
