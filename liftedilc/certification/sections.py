@@ -77,7 +77,7 @@ SECTION_STARVED_RTOL = 1e-4
 #: complement bound and can only narrow a bracket that decides. It is not skipped
 #: otherwise: on truncated taps ``sup |f| sup |f (1 - l g)|`` can lie below ``sup |s|``
 #: (measured: 0.9689 against 0.9751 at N = 4200, zeta = 0.001).
-FACTOR_DECIDED_MAX_N = 4096
+FACTOR_DECIDED_MAX_N = 2048
 
 
 @dataclass(frozen=True)
@@ -354,12 +354,54 @@ def _symbol_bound(s: np.ndarray, n: int, tail_rtol, grid_rtol, max_grid):
     return b.upper + tail * (1 + 4 * EPS), b.omega_peak
 
 
+def _section_symbol_bound(T, s, n: int, tail_rtol, grid_rtol, max_grid):
+    """``c >= ||T_n(s)||``: ``sup |sigma|`` of the whole symbol whose section ``T_n(s)`` is
+    (``T.symbol_laurent()``, when the plant's taps are extended: they decay smoothly,
+    where the taps ``|k| < n`` end abruptly, which costs the sup engine many refined
+    cells), else of the taps ``|k| < n``."""
+    lau = getattr(T, "symbol_laurent", None)
+    whole = lau() if callable(lau) else None
+    if whole is None:
+        return _symbol_bound(s, n, tail_rtol, grid_rtol, max_grid)
+    sig = np.asarray(whole[0], float)
+    if s.ndim == 1:
+        sig = sig.reshape(-1)
+    return _laurent_bound(sig, tail_rtol, grid_rtol, max_grid)
+
+
+def _laurent_bound(sig: np.ndarray, tail_rtol, grid_rtol, max_grid):
+    """``sup |sigma|`` (or ``sup sigma_max``) of all taps: each end trimmed while its l1
+    (Frobenius block norms) stays below ``tail_rtol / 2`` of the taps' l2 size, the cut
+    added; a unimodular factor makes the kept taps causal."""
+    norms = np.abs(sig) if sig.ndim == 1 else np.sqrt(np.sum(sig * sig, axis=(1, 2)))
+    cut = 0.5 * tail_rtol * float(np.linalg.norm(norms))
+    head = np.cumsum(norms)
+    tail = np.cumsum(norms[::-1])
+    lo = int(np.searchsorted(head, cut, side="right"))
+    hi = sig.shape[0] - int(np.searchsorted(tail, cut, side="right"))
+    if hi <= lo:
+        lo, hi = 0, sig.shape[0]
+    dropped = (float(head[lo - 1]) if lo else 0.0) + (
+        float(tail[sig.shape[0] - hi - 1]) if hi < sig.shape[0] else 0.0)
+    taps = sig[lo:hi]
+    if sig.ndim == 1:
+        try:
+            up, omega = _staged_sup(taps, grid_rtol, max_grid)
+        except ValueError:
+            up, omega = _bernstein_bound(taps)
+    else:
+        from .blocks import matrix_symbol_bound
+        b = matrix_symbol_bound(taps, grid_rtol=grid_rtol, max_grid=max_grid)
+        up, omega = b.upper, b.omega_peak
+    return up + dropped * (1 + 4 * EPS), omega
+
+
 def _one_bound(T, tail_rtol, grid_rtol, max_grid, seed) -> SectionBound:
     # Block maps: ``lead`` block columns are ``lead m`` entries; n counts time samples.
     n, lead = T.shape[0], int(getattr(T, "lead_entries", T.lead))
     s = np.asarray(T.symbol_taps(), float)
     samples = int(T.N)
-    sym, omega = _symbol_bound(s, samples, tail_rtol, grid_rtol, max_grid)
+    sym, omega = _section_symbol_bound(T, s, samples, tail_rtol, grid_rtol, max_grid)
     Ts = _ScalarSection(s, n) if s.ndim == 1 else _BlockSection(s, samples)
     V = np.asarray(T.edge_range(), float)
     scale = float(T.tap_scale()) * (1 if s.ndim == 1 else max(s.shape[1:]))

@@ -36,6 +36,15 @@ from liftedilc.operators.blockstatespace import BlockRealization
 from liftedilc.operators.sections import ForwardBackward
 from liftedilc.operators.statespace import block_markov_parameters
 
+#: The plant's taps are extended beyond the window (by its realization, up to this many
+#: times the window) for the symbol of the decomposition ``T_u = T_n(s) + E`` when its l1
+#: tail at the window's end exceeds ``SYMBOL_EXTENSION_RTOL`` of its l1 norm: a choice that
+#: lowers the truncation ripple of ``sup |s|`` (1 keeps the window's taps).
+SYMBOL_EXTENSION_FACTOR = 2
+
+#: See ``SYMBOL_EXTENSION_FACTOR``.
+SYMBOL_EXTENSION_RTOL = 1e-13
+
 #: Scalar bands up to this many taps are summed directly (``np.convolve``: exact order of
 #: summation, faster than an FFT for short filters); longer ones by FFT.
 DIRECT_BAND_TAPS = 64
@@ -280,21 +289,85 @@ class BlockQFilteredMap(LinearOperator):
         q[0] = D.T @ D + B.T @ Wo @ B
         return q
 
-    def symbol_taps(self) -> np.ndarray:
-        """Blocks ``s_k``, ``k = -(n-1) .. n-1`` (index ``k + n - 1``), of ``q (I - l g)``."""
-        n, lead, m = self.n, self.lead, self.m
-        g = _markov_of(self.G)                               # (n, p, m)
+    def plant_taps(self) -> np.ndarray:
+        """The plant's Laurent taps ``g_0 .. g_{M-1}``: the window's ``n`` exactly, then a
+        choice (``T_u`` sees ``n`` taps only; every extension gives a valid decomposition
+        ``T_u = T_n(s) + E`` with the same edge ranges): the realization's impulse response
+        up to ``M = SYMBOL_EXTENSION_FACTOR n`` for a zero-phase ``Q`` when the plant
+        still rings at ``n`` (its tail there above ``SYMBOL_EXTENSION_RTOL`` of its l1
+        norm) and the realization describes the window's column; else ``M = n``. The
+        extension lowers the truncation ripple of ``sup |s|``
+        (``docs/theory/structured-maps.md``)."""
+        cached = getattr(self, "_plant_taps_cache", None)
+        if cached is None:
+            cached = self._plant_taps_cache = self._extended_plant()
+        return cached
+
+    def _extended_plant(self) -> np.ndarray:
+        g = _markov_of(self.G)
+        real = getattr(self.G, "realization", None)
+        # Zero phase only: q = |f|^2 damps a resonance twice, so the longer taps lower
+        # the ripple at the peak; with a causal q = f the taller truncated resonance
+        # (|f| once) can raise sup |s| instead (measured at N = 1000: 0.977 against 0.9685).
+        if real is None or SYMBOL_EXTENSION_FACTOR <= 1 or not self.zero_phase:
+            return g
+        n, p, m = g.shape
+        A = np.atleast_2d(np.asarray(real.A, float))
+        k = A.shape[0]
+        if k == 0 or not np.all(np.isfinite(A)) or np.max(np.abs(np.linalg.eigvals(A))) >= 1:
+            return g
+        H = block_markov_parameters(A, np.asarray(real.B, float).reshape(k, m),
+                                    np.asarray(real.C, float).reshape(p, k),
+                                    np.asarray(real.D, float).reshape(p, m),
+                                    SYMBOL_EXTENSION_FACTOR * n)
+        scale = float(np.max(np.abs(g))) if g.size else 0.0
+        if not (np.all(np.isfinite(H)) and scale > 0
+                and np.max(np.abs(H[:n] - g)) <= 1e-9 * scale
+                and _block_l1(H[n:]) > SYMBOL_EXTENSION_RTOL * _block_l1(g)):
+            return g
+        H[:n] = g
+        return H
+
+    def _symbol_full(self) -> tuple[np.ndarray, int]:
+        """All blocks of ``sigma = q (I - l g)`` (``g`` from :meth:`plant_taps`) and the
+        index of ``k = 0``."""
+        cached = getattr(self, "_symbol_cache", None)
+        if cached is not None:
+            return cached
+        lead, m = self.lead, self.m
+        g = self.plant_taps()                                # (M, p, m)
         one_lg = -_block_conv(self._taps, g)                 # offsets -lead ..
         one_lg[lead] += np.eye(m)
-        J = 2 * n + self._taps.shape[0]
+        J = self._q_count()
         qc = self._filter_taps(J)
         if self.zero_phase:
             q = np.concatenate([np.swapaxes(qc[:0:-1], 1, 2), qc])
             q_lead = J - 1
         else:
             q, q_lead = qc, 0
-        s = _block_conv(q, one_lg)
-        idx = np.arange(-(n - 1), n) + q_lead + lead
+        self._symbol_cache = (_block_conv(q, one_lg), q_lead + lead)
+        return self._symbol_cache
+
+    def _q_count(self) -> int:
+        """Taps of ``q`` that reach the offsets ``|k| < n`` of ``q (I - l g)``."""
+        return self.n + self.plant_taps().shape[0] + self._taps.shape[0]
+
+    def symbol_laurent(self) -> tuple[np.ndarray, int] | None:
+        """The whole symbol ``sigma`` whose section is ``T_n(s)`` (blocks ``(L, m, m)``)
+        and the index of ``k = 0`` (``||T_n(s)|| <= sup |sigma|``), when the plant's taps
+        are extended (:meth:`plant_taps`); ``None`` otherwise (then the taps ``|k| < n``
+        are the better symbol: the whole product of window-length factors can peak
+        higher)."""
+        if self.plant_taps().shape[0] <= self.n:
+            return None
+        s, k0 = self._symbol_full()
+        return s.copy(), k0
+
+    def symbol_taps(self) -> np.ndarray:
+        """Blocks ``s_k``, ``k = -(n-1) .. n-1`` (index ``k + n - 1``), of ``q (I - l g)``."""
+        n, m = self.n, self.m
+        s, k0 = self._symbol_full()
+        idx = np.arange(-(n - 1), n) + k0
         out = np.zeros((2 * n - 1, m, m))
         ok = (idx >= 0) & (idx < s.shape[0])
         out[ok] = s[idx[ok]]
@@ -303,9 +376,9 @@ class BlockQFilteredMap(LinearOperator):
     def tap_scale(self) -> float:
         """``||q||_1 (1 + ||l||_1 ||g||_1)`` with Frobenius block norms: bounds every
         intermediate operator norm (for the rounding allowances)."""
-        q = self._filter_taps(2 * self.n + self._taps.shape[0])
+        q = self._filter_taps(self._q_count())
         return _block_l1(q) * (2 if self.zero_phase else 1) * (
-            1 + _block_l1(self._taps) * _block_l1(_markov_of(self.G)))
+            1 + _block_l1(self._taps) * _block_l1(self.plant_taps()))
 
     def symbol_error(self) -> float:
         """An l1 estimate of the rounding in :meth:`symbol_taps`: twice the (Frobenius)
@@ -315,7 +388,7 @@ class BlockQFilteredMap(LinearOperator):
         taps are stored)."""
         if not self.zero_phase:
             return 0.0
-        J = 2 * self.n + self._taps.shape[0]
+        J = self._q_count()
         q = self._filter_taps(J)
         A, B, C, D = self._forward_realization()
         rho = max(float(np.max(np.abs(np.linalg.eigvals(A)))), 1e-3) if A.size else 0.0
@@ -325,7 +398,7 @@ class BlockQFilteredMap(LinearOperator):
         ft = np.ascontiguousarray(np.swapaxes(f[::-1], 1, 2))
         ac = _block_conv(ft, f)[Lc - 1:Lc - 1 + J]
         return 2.0 * 2.0 * _block_l1(q - ac) * (
-            1 + _block_l1(self._taps) * _block_l1(_markov_of(self.G)))
+            1 + _block_l1(self._taps) * _block_l1(self.plant_taps()))
 
     def edge_range(self) -> np.ndarray:
         """An orthonormal basis (``n m x k``) of a space that contains the range of ``E``
@@ -357,5 +430,5 @@ class BlockQFilteredMap(LinearOperator):
         return Qm[:, keep]
 
 
-__all__ = ["DIRECT_BAND_TAPS", "BlockQFilteredMap", "block_band", "block_band_t",
-           "block_from_record"]
+__all__ = ["DIRECT_BAND_TAPS", "SYMBOL_EXTENSION_FACTOR", "SYMBOL_EXTENSION_RTOL",
+           "BlockQFilteredMap", "block_band", "block_band_t", "block_from_record"]
