@@ -21,7 +21,8 @@ comparison (``--light``: this part only).
 
 Then the same for a two-channel map (:func:`block_q_filtered_map`). Run: ``python
 benchmarks/bench_structured_certify.py`` (``--blocks``: the two-channel part only; ``--light``: the
-lightly damped part only).
+lightly damped part only; ``--stress``: designs near 1, a causal ``Q``, an open-loop
+unstable plant, ``zeta = 0.0002``, against a power-iteration witness).
 """
 
 from __future__ import annotations
@@ -127,6 +128,44 @@ def main_light() -> None:
               f"{cert.verdict}")
 
 
+def stress_maps():
+    """Designs near 1 and slower plants (``--stress``): name, map builder."""
+    def resonant(zeta):
+        w = 2 * np.pi * 300.0
+        return ct.c2d(ct.tf([w * w], [1, 2 * zeta * w, w * w]), DT)
+
+    def unstable():
+        return ct.feedback(200.0 * ct.c2d(ct.tf([1.0], [1.0, -20.0]), DT), 1)
+
+    def build(P, order, fc, gain, zero_phase, lead=3):
+        b, a = sig.butter(order, fc, fs=1 / DT)
+        taps = np.zeros(lead + 2)
+        taps[lead - 1], taps[-1] = gain, 0.05 * gain / 0.6
+        return lambda N: QFilteredLaw(taps, lead, N, Q=ct.tf(b, a, DT),
+                                      zero_phase=zero_phase).trial_maps(
+            lift(P, N + lead)).input
+
+    return [("zeta 0.001, zero phase, gain 0.002", build(resonant(0.001), 2, 100.0, 0.002, True)),
+            ("zeta 0.001, causal Q, gain 0.003", build(resonant(0.001), 2, 100.0, 0.003, False)),
+            ("zeta 0.001, zero phase 30 Hz 1st order", build(resonant(0.001), 1, 30.0, 0.05, True)),
+            ("open-loop unstable, stabilized, gain 0.01", build(unstable(), 2, 100.0, 0.01, True)),
+            ("zeta 0.0002, zero phase, gain 0.03", build(resonant(0.0002), 2, 100.0, 0.03, True))]
+
+
+def main_stress() -> None:
+    """Bounds near 1 and slower plants: certify against a power-iteration witness."""
+    print(f"\n{'design':>42} {'N':>7} {'certify [s]':>11} {'lower':>10} {'upper':>10} verdict")
+    for name, make in stress_maps():
+        for N in (10_000, 100_000):
+            T = make(N)
+            t = time.perf_counter()
+            cert = certify(T)
+            t_cert = time.perf_counter() - t
+            lower = max(cert.lower, power_witness(T, 30))
+            print(f"{name:>42} {N:>7} {t_cert:>11.2f} {lower:>10.6f} {cert.upper:>10.6f} "
+                  f"{cert.verdict}")
+
+
 def main() -> None:
     print(f"{'gain':>5} {'N':>7} {'certify [s]':>11} {'dense SVD [s]':>13} {'ratio':>7} "
           f"{'matvec [ms]':>11} {'lower':>10} {'upper':>10} {'upper - dense':>13} verdict")
@@ -154,7 +193,9 @@ def main() -> None:
 if __name__ == "__main__":
     import sys
 
-    if "--light" in sys.argv:
+    if "--stress" in sys.argv:
+        main_stress()
+    elif "--light" in sys.argv:
         main_light()
     else:
         if "--blocks" not in sys.argv:
