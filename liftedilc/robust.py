@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from liftedilc.certification.symbol import symbol_samples
 from liftedilc.robust_factors import (  # noqa: F401  (re-exported: the public names)
     _FACTOR_CACHE,
     EPS,
@@ -46,9 +47,8 @@ from liftedilc.robust_factors import (  # noqa: F401  (re-exported: the public n
     ROBUST_ROUNDING_FACTOR,
     ROBUST_TAIL_RTOL,
     Factor,
-    _cell_from,
     _cell_upper,
-    _ends,
+    cell_bounds,
     factor,
     multiply,
     one_minus,
@@ -113,76 +113,81 @@ class MemberBound:
 
 
 class _Grid:
-    """``Q`` and ``P = Q G L`` (and ``P W``) on one FFT grid, shared by every gain and delay.
+    """``Q`` and ``P = Q G L`` (and ``P W``) on one set of cells, shared by every gain and delay.
 
-    ``Q (1 - k z^-d G L) = Q - k z^-d P``: its values and derivative on the grid are
-    ``v_Q - k e^{-jwd} v_P`` and ``v_Q' - k e^{-jwd} (v_P' - j d v_P)``, so one pair of FFTs
-    per factor serves every delay ``d`` and plant gain ``k``. The cell bound of
-    :func:`_cell_upper` then uses, by the triangle inequality, the sum of the two terms'
-    second moments, tails and FFT rounding bounds, plus the rounding of the phase factor.
+    ``Q (1 - k z^-d G L) = Q - k z^-d P``: with ``phi = e^{-jwd}`` its samples ``f, f',
+    f''`` at the cells are ``v_Q - k phi v_P``, ``v_Q' - k phi (v_P' - j d v_P)`` and ``v_Q''
+    - k phi (v_P'' - 2 j d v_P' - d^2 v_P)``, so one evaluation of each factor serves every
+    delay ``d`` and plant gain ``k``; the combination's cell bounds are the package's one
+    engine's (:func:`~liftedilc.certification.symbol.symbol_cell_bounds` with these samples
+    and the combined taps' derivative bounds). The cells: the FFT grid of ``M`` points
+    (``idx`` ``None``), or only the points ``2 pi idx / M`` of it (direct evaluation: a
+    local refinement keeps the few cells whose bound is not yet decided).
     """
 
     def __init__(self, q: Factor, P: Factor, w, M: int, shared: dict | None = None,
-                 radius=None, ql: Factor | None = None):
+                 radius=None, ql: Factor | None = None, *, idx: np.ndarray | None = None,
+                 p2: Factor | None = None):
         self.M, self.q, self.P, self.w = M, q, P, w
         # What depends only on Q, the weight and M is the same for every member: ``shared``
-        # (one dict per robust_condition call) keeps it.
-        shared = {} if shared is None else shared
-        self.shared = shared
-        if ("om", M) not in shared:
-            shared[("om", M)] = 2 * np.pi * np.arange(M // 2 + 1) / M
-        self.om = shared[("om", M)]
-        if ("q", M) not in shared:
-            shared[("q", M)] = q.spectra(M)
-        self.vq, self.dq = shared[("q", M)]
-        self.vp, self.dp = P.spectra(M)
-        self._abs_p()
-        self.rq, self.rp = q.rounding(M), P.rounding(M)
-        self.rdq = self.rq * max(float(np.max(np.abs(q.offsets))), 1.0)
-        self._moments(q, P)
+        # (one dict per robust_condition call) keeps it (never for a local refinement).
+        shared = {} if shared is None or idx is not None else shared
+        self.shared, self.points = shared, idx is not None
         h = math.pi / M
-        if w is None:
-            self.u2, self.g2 = 0.0, 0.0
-        elif isinstance(w, Factor):
-            p2 = multiply(P, w)
-            v2, d2 = p2.spectra(M)
-            self.u2, self.g2 = _cell_upper(p2, v2, M, d2), np.abs(v2)
-        else:  # a table envelope
-            # Keyed by the table: members may have their own disks (sensor-gain cells).
-            key = ("w", M, id(w))
-            if key not in shared:
-                shared[key] = (
-                    shared_envelope(w, self.om - h, self.om + h, shared, ("cells", M)),
-                    shared_envelope(w, self.om, self.om, shared, ("points", M)), w)
-            env, env0 = shared[key][:2]
-            self.u2 = _cell_upper(P, self.vp, M, self.dp) * env
-            self.g2 = self.avp * env0
+        if idx is None:
+            if ("om", M) not in shared:
+                shared[("om", M)] = 2 * np.pi * np.arange(M // 2 + 1) / M
+            self.om = shared[("om", M)]
+            self.where = {"M": M}
+        else:
+            self.om = 2 * np.pi * idx / M
+            # Rounded centres: the radius widened so that the cells cover their intervals.
+            self.where = {"centres": self.om, "radius": h * (1 + 4 * EPS) + 4 * EPS * np.pi}
+        if ("q", M) not in shared:
+            shared[("q", M)] = self._samples(q)
+        self.sq = shared[("q", M)]
+        self.sp = self._samples(P)
+        if ("|q|", M) not in shared:
+            shared[("|q|", M)] = tuple(float(np.max(np.abs(x))) for x in self.sq[0])
+        self.aq = shared[("|q|", M)]
+        self.avp = np.abs(self.sp[0][0])
+        self.ap = (float(self.avp.max()),) + tuple(float(np.max(np.abs(x)))
+                                                   for x in self.sp[0][1:])
+        self.u2, self.g2 = 0.0, 0.0
+        if isinstance(w, Factor):
+            self.u2, self.g2 = cell_bounds(multiply(P, w) if p2 is None else p2, **self.where)
+        elif w is not None:  # a table envelope
+            up, _ = cell_bounds(P, **self.where, samples=_shaped(self.sp))
+            if self.points:
+                env, env0 = w.envelope(self.om - h, self.om + h), w.envelope(self.om, self.om)
+            else:
+                # Keyed by the table: members may have their own disks (sensor-gain cells).
+                key = ("w", M, id(w))
+                if key not in shared:
+                    shared[key] = (
+                        shared_envelope(w, self.om - h, self.om + h, shared, ("cells", M)),
+                        shared_envelope(w, self.om, self.om, shared, ("points", M)), w)
+                env, env0 = shared[key][:2]
+            self.u2, self.g2 = up * env, self.avp * env0
         self.u3, self.g3 = 0.0, 0.0
         if radius is not None:
             # An additive disk |g - g_m| <= r (a covered parameter cell): |Q L| r.
             if ("ql", M) not in shared:
-                shared[("ql", M)] = ql.spectra(M)
-            v3, d3 = shared[("ql", M)]
-            self.u3 = _cell_upper(ql, v3, M, d3) * shared_envelope(
-                radius, self.om - h, self.om + h, shared, ("cells", M))
-            self.g3 = np.abs(v3) * shared_envelope(radius, self.om, self.om, shared,
-                                                   ("points", M))
+                shared[("ql", M)] = cell_bounds(ql, **self.where)
+            u3, g3 = shared[("ql", M)]
+            if self.points:
+                env, env0 = (radius.envelope(self.om - h, self.om + h),
+                             radius.envelope(self.om, self.om))
+            else:
+                env = shared_envelope(radius, self.om - h, self.om + h, shared, ("cells", M))
+                env0 = shared_envelope(radius, self.om, self.om, shared, ("points", M))
+            self.u3, self.g3 = u3 * env, g3 * env0
 
-    def _abs_p(self) -> None:
-        self.avp = np.abs(self.vp)
-        self.maxvp, self.maxdp = float(self.avp.max()), float(np.abs(self.dp).max())
-
-    def _moments(self, q: Factor, P: Factor) -> None:
-        self.m2q = q.moment2
-        absp = np.abs(P.c)
-        self.p_l1, self.p_m1, self.p_m2 = (float(np.sum(absp)),
-                                           float(np.sum(P.offsets * absp)), P.moment2)
-        self.p_offmin, self.p_offmax = float(P.offsets[0]), float(P.offsets[-1])
-
-    def _drnd_p(self, d: int) -> float:
-        """Rounding bound of the derivative of ``z^-d P`` on the grid."""
-        offp = max(abs(self.p_offmin + d), abs(self.p_offmax + d), 1.0)
-        return self.rp * (offp + d)
+    def _samples(self, f: Factor):
+        """``(f, f', f'')`` (flat) and their error bounds at the cells' centres."""
+        P, errs = symbol_samples(f.c, self.where.get("M"), centres=self.where.get("centres"),
+                                 lead=f.lead)
+        return tuple(X[:, 0, 0] for X in P), errs
 
     def _phase(self, d: int) -> np.ndarray:
         key = ("phase", self.M, d)
@@ -197,77 +202,42 @@ class _Grid:
         return float(f_up[i]), float(f_grid.max()), float(self.om[i])
 
     def arrays(self, gain: float, delay: int) -> tuple[np.ndarray, np.ndarray]:
-        """Per cell: the bound of ``f`` on the cell and ``f`` at its grid point."""
-        h, k, d = math.pi / self.M, abs(gain), delay
+        """Per cell: the bound of ``f`` on the cell and ``f`` at its centre."""
+        k, d = abs(gain), delay
+        (q0, q1, q2), eq = self.sq
+        (p0, p1, p2), ep = self.sp
+        a0, a1, a2 = self.ap
+        s = (a0, a1 + d * a0, a2 + 2 * d * a1 + d * d * a0)
         if d:
-            gp = gain * self._phase(d)
-            v1 = self.vq - gp * self.vp
-            d1 = self.dq - gp * (self.dp - 1j * d * self.vp)
+            a = gain * self._phase(d)
+            r1, r2 = p1 - 1j * d * p0, p2 - 2j * d * p1 - (d * d) * p0
         else:
-            v1 = self.vq - gain * self.vp
-            d1 = self.dq - gain * self.dp
-        # Rounding of the computed phase factor (argument w d to eps relative); bounded
-        # with the largest |P|, |P'| on the grid (a scalar: these terms are ~1e-15).
-        eph = (math.pi * d + 4.0) * EPS
-        rnd = self.rq + k * self.rp + k * eph * self.maxvp
-        drnd = self.rdq + k * self._drnd_p(d) + k * eph * (self.maxdp + d * self.maxvp)
-        m2 = self.m2q + k * (self.p_m2 + 2 * d * self.p_m1 + d * d * self.p_l1)
-        f_up, f_grid = _ends(v1, d1, h)
-        f_up += h * drnd + 0.5 * h * h * m2 + self.q.tail + k * self.P.tail + rnd
+            a, r1, r2 = gain, p1, p2
+        # Errors (one bound for every cell): of the samples (P's combined as its derivatives
+        # combine), of the phase factor (argument w d and exp, within (4 pi d + 16) u) and of
+        # the few flops, with the largest |Q^(m)|, |P^(m)| on the cells.
+        c = (2 * math.pi * d + 8.0) * EPS + 16 * EPS
+        e_p = (ep[0], ep[1] + d * ep[0], ep[2] + 2 * d * ep[1] + d * d * ep[0])
+        vals = (q0 - a * p0, q1 - a * r1, q2 - a * r2)
+        errs = tuple(eq[m] + k * e_p[m] + c * (self.aq[m] + k * s[m]) for m in range(3))
+        # The combined taps give the derivative bounds; their rounding (l1 <= dc) is a tail.
+        comb = _subtract(self.q, self.P.scaled(gain).delayed(d))
+        sigma = max(float(np.max(np.abs(comb.offsets))), 1.0)
+        dc = EPS * (comb.l1 + k * self.P.l1)
+        errs = tuple(e + dc * sigma**m for m, e in enumerate(errs))
+        f_up, f_grid = cell_bounds(Factor(comb.c, comb.lead, dc), **self.where,
+                                   samples=_shaped((vals, errs)))
+        f_up += self.q.tail + k * self.P.tail
         if k:
             f_up += k * (self.u2 + self.u3)
             f_grid += k * (self.g2 + self.g3)
         return f_up, f_grid
 
 
-class _Points(_Grid):
-    """The quantities of :class:`_Grid` at some points ``2 pi m / M`` of a finer grid only.
-
-    A refinement keeps the few cells whose bound is not yet decided; their points are
-    evaluated directly (:meth:`Factor.direct`, with its rounding bounds), run by run of
-    consecutive indices, and the cell bounds are those of the full grid of size ``M``.
-    """
-
-    def __init__(self, q: Factor, P: Factor, w, p2, idx: np.ndarray, M: int, radius=None,
-                 ql: Factor | None = None):
-        self.M, self.q, self.P, self.w, self.shared = M, q, P, w, {}
-        self.om = 2 * np.pi * idx / M
-        runs = np.split(idx, np.flatnonzero(np.diff(idx) != 1) + 1)
-        parts = [[f.direct(int(r[0]), r.size, M) for r in runs]
-                 for f in (q, P) + ((p2,) if p2 is not None else ())]
-        (self.vq, self.dq), (self.vp, self.dp) = (
-            (np.concatenate([x[0] for x in pt]), np.concatenate([x[1] for x in pt]))
-            for pt in parts[:2])
-        self.rq, self.rdq = (max(x[j] for x in parts[0]) for j in (2, 3))
-        self.rp, self.rdp = (max(x[j] for x in parts[1]) for j in (2, 3))
-        self._abs_p()
-        self._moments(q, P)
-        h = math.pi / M
-        if w is None:
-            self.u2, self.g2 = 0.0, 0.0
-        elif p2 is not None:
-            v2 = np.concatenate([x[0] for x in parts[2]])
-            d2 = np.concatenate([x[1] for x in parts[2]])
-            self.u2 = _cell_from(v2, d2, h, max(x[2] for x in parts[2]),
-                                 max(x[3] for x in parts[2]), p2)
-            self.g2 = np.abs(v2)
-        else:
-            self.u2 = _cell_from(self.vp, self.dp, h, self.rp, self.rdp, P) * w.envelope(
-                self.om - h, self.om + h)
-            self.g2 = self.avp * w.envelope(self.om, self.om)
-        self.u3, self.g3 = 0.0, 0.0
-        if radius is not None:
-            r3 = [ql.direct(int(r[0]), r.size, M) for r in runs]
-            v3, d3 = (np.concatenate([x[j] for x in r3]) for j in (0, 1))
-            self.u3 = _cell_from(v3, d3, h, max(x[2] for x in r3), max(x[3] for x in r3),
-                                 ql) * radius.envelope(self.om - h, self.om + h)
-            self.g3 = np.abs(v3) * radius.envelope(self.om, self.om)
-
-    def _drnd_p(self, d: int) -> float:
-        return self.rdp + d * self.rp
-
-    def _phase(self, d: int) -> np.ndarray:
-        return np.exp(-1j * self.om * d)
+def _shaped(samples):
+    """Flat samples as the engine's ``(K, 1, 1)`` stacks."""
+    vals, errs = samples
+    return tuple(v[:, None, None] for v in vals), errs
 
 
 def _subtract(a: Factor, b: Factor) -> Factor:
@@ -314,7 +284,7 @@ class _Refiner:
     def _grid(self, M: int, delay: int) -> _Grid:
         if M not in self.grids:
             self.grids[M] = _Grid(self.q, self.P, self.w, M, self.shared, self.radius,
-                                  self.ql)
+                                  self.ql, p2=self._p2)
         return self.grids[M]
 
     def bound(self, label: str, gain: float = 1.0, delay: int = 0, *,
@@ -364,7 +334,8 @@ class _Refiner:
             idx = np.unique(np.clip(np.concatenate([2 * hot - 1, 2 * hot, 2 * hot + 1]),
                                     0, M))
             M *= 2
-            pts = _Points(self.q, self.P, self.w, self._p2, idx, M, self.radius, self.ql)
+            pts = _Grid(self.q, self.P, self.w, M, None, self.radius, self.ql, idx=idx,
+                        p2=self._p2)
             (fu, fg), om = pts.arrays(gain, delay), pts.om
             gmax = max(gmax, float(fg.max()))
             sel = self._hot(fu, gmax, decide)

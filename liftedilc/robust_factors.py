@@ -2,10 +2,11 @@ r"""The factors of the robust condition: trigonometric polynomials with an l1 ta
 
 Every factor of ``Q (1 - G L)`` (FIR taps exactly; a stable realization by its first ``n``
 Markov parameters plus the certified bound on the rest) is a :class:`Factor`; products are
-convolutions, and :func:`_cell_upper` bounds ``|p|`` on every cell of an FFT grid (Taylor
-with the second-order remainder, FFT rounding, the tail). The theory is in
-:mod:`liftedilc.robust` and ``docs/theory/robust-ilc.md``; this module holds the pieces that
-:mod:`liftedilc.robust_members` needs as well.
+convolutions, and :func:`cell_bounds` bounds ``|p|`` on every cell of an FFT grid (or at
+given points) with the package's one sup-on-a-grid engine,
+:func:`liftedilc.certification.symbol.symbol_cell_bounds` (the taps with their lead; the
+tail added). The theory is in :mod:`liftedilc.robust` and ``docs/theory/robust-ilc.md``;
+this module holds the pieces that :mod:`liftedilc.robust_members` needs as well.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_vector
+from liftedilc.certification.symbol import fft_error, symbol_cell_bounds
 from liftedilc.errors import ParameterError, SystemTypeError, UnstableLoopError
 from liftedilc.lifting import discretize
 from liftedilc.operators.statespace import Realization, realization
@@ -39,10 +41,6 @@ ROBUST_MARKOV_ROUNDING_FACTOR = 8.0
 # -----------------------------------------------------------------------------------------
 # factors: trigonometric polynomials with an l1 tail
 # -----------------------------------------------------------------------------------------
-#: ``e^{-j k 2 pi / M}`` per (M, lead, taps): the step of :meth:`Factor.direct`.
-_STEP_CACHE: dict = {}
-
-
 @dataclass(frozen=True)
 class Factor:
     """``sum_j c[j] e^{-jw (j - lead)}`` plus an unknown part of l1 norm ``<= tail``.
@@ -126,44 +124,10 @@ class Factor:
         X = np.fft.rfft(rows, axis=1)
         return X[0], -1j * X[1]
 
-    def direct(self, m0: int, K: int, M: int) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """Values, d/dw and their rounding bounds at ``w_r = 2 pi (m0 + r) / M``, ``r < K``.
-
-        ``e^{-j w_r k}`` is ``e^{-j w_0 k}`` times ``r`` factors ``e^{-j k 2 pi / M}`` (a
-        cumulative product). Rounding, relative to ``sum |c_k|`` (values) and ``sum |k c_k|``
-        (derivatives): base phase ``(3 pi kmax + 4) eps``, each factor ``(2 delta kmax + 8)
-        eps``, the sum ``2 n eps``; times ``ROBUST_ROUNDING_FACTOR``.
-        """
-        k = self.offsets
-        n = k.size
-        Z = np.empty((K, n), dtype=complex)
-        Z[0] = np.exp(-1j * (2 * np.pi * m0 / M) * k)
-        if K > 1:
-            key = (M, self.lead, n)
-            if key not in _STEP_CACHE:
-                if len(_STEP_CACHE) >= 64:
-                    _STEP_CACHE.pop(next(iter(_STEP_CACHE)))
-                _STEP_CACHE[key] = np.exp(-1j * (2 * np.pi / M) * k)
-            Z[1:] = _STEP_CACHE[key]
-            np.cumprod(Z, axis=0, out=Z)
-        # One real product over the interleaved (re, im) parts instead of two complex ones.
-        Cb = np.zeros((2 * n, 4))
-        Cb[0::2, 0] = Cb[1::2, 1] = self.c
-        Cb[0::2, 2] = Cb[1::2, 3] = k * self.c
-        Rr = Z.view(float) @ Cb
-        v, d = Rr[:, 0] + 1j * Rr[:, 1], Rr[:, 3] - 1j * Rr[:, 2]
-        kmax = max(float(np.max(np.abs(k))), 1.0)
-        rel = ROBUST_ROUNDING_FACTOR * EPS * (3 * np.pi * kmax + 4 + K * (
-            4 * np.pi * kmax / M + 8) + 2 * n)
-        return v, d, rel * self.l1, rel * self.moment1
-
     def rounding(self, M: int) -> float:
-        """Bound on the FFT error of any value (Higham 2002, Thm. 24.2)."""
-        u = EPS / 2
-        gamma4 = 4 * u / (1 - 4 * u)
-        eta = EPS + gamma4 * (math.sqrt(2.0) + EPS)
-        r = ROBUST_ROUNDING_FACTOR * math.log2(max(M, 2)) * eta
-        return r / (1 - r) * math.sqrt(M) * float(np.linalg.norm(self.c))
+        """Bound on the FFT error of any value (Higham 2002, Thm. 24.2: the engine's
+        :func:`~liftedilc.certification.symbol.fft_error`)."""
+        return fft_error(self.c, max(M, 2))
 
 
 def multiply(a: Factor, b: Factor) -> Factor:
@@ -336,45 +300,58 @@ def _compute_realization_factor(real: Realization, tail_rtol: float, max_taps: i
     return Factor(c, 0, tail + allow)
 
 
-def _cell_upper(p: Factor, vals: np.ndarray, M: int, d: np.ndarray | None = None
+def cell_bounds(p: Factor, M: int | None = None, *, centres=None, radius=None,
+                samples=None) -> tuple[np.ndarray, np.ndarray]:
+    """Rigorous bounds on ``|p|`` over cells, and ``|p|`` at their centres (the kept taps).
+
+    The package's one sup-on-a-grid engine
+    (:func:`~liftedilc.certification.symbol.symbol_cell_bounds`) on the taps with their
+    lead, plus the tail: either the cells ``|w - 2 pi i / M| <= pi / M`` of the FFT grid
+    (``i = 0 .. M/2``) or ``|w - centres| <= radius``.
+
+    Parameters
+    ----------
+    p : Factor
+        The factor.
+    M : int, optional
+        FFT grid size (at least the number of taps); needed without ``centres``.
+    centres : array_like, optional
+        Cell centres in rad/sample (direct evaluation), keyword-only.
+    radius : float or array_like, optional
+        Cell radius with ``centres``, keyword-only.
+    samples : tuple, optional
+        The taps' symbol samples at the cells
+        (:func:`~liftedilc.certification.symbol.symbol_samples` with ``lead=p.lead``),
+        keyword-only: not evaluated again.
+
+    Returns
+    -------
+    upper, value : ndarray
+        Per cell: the bound on ``|p|`` (tail included) and ``|p|`` of the kept taps at the
+        centre (an estimate).
+
+    Examples
+    --------
+    ``|e^{jw} - 0.5|`` peaks at ``1.5`` (``w = pi``):
+
+    >>> import numpy as np
+    >>> from liftedilc.robust_factors import Factor, cell_bounds
+    >>> up, val = cell_bounds(Factor(np.array([1.0, -0.5]), lead=1), 64)
+    >>> bool(np.all(up >= val)), round(float(up.max()), 6), round(float(val.max()), 6)
+    (True, 1.5, 1.5)
+    """
+    up, val = symbol_cell_bounds(p.c, M, centres=centres, radius=radius, lead=p.lead,
+                                 samples=samples)[2:]
+    return up + p.tail, val
+
+
+def _cell_upper(p: Factor, vals: np.ndarray | None, M: int, d: np.ndarray | None = None
                 ) -> np.ndarray:
-    """Bound on ``|p|`` over each cell ``|w - w_i| <= h = pi/M``.
-
-    ``p(w_i + t) = p_i + p'_i t + R`` with ``|R| <= t^2/2 max|p''| <= t^2/2 sum k^2 |c_k|``.
-    ``|p_i + p'_i t|^2`` is a convex quadratic in ``t``, so its maximum on ``[-h, h]`` is at
-    an end: ``max(|p_i + h p'_i|, |p_i - h p'_i|)``. At a peak of ``|p|`` (where
-    ``Re(p conj p') = 0``) that exceeds ``|p_i|`` only to second order, even at a lightly
-    damped resonance whose phase turns fast. ``p'_i`` comes from one more FFT, its rounding
-    bounded like the values' (times the largest offset); pass ``d`` when it is at hand.
-    """
-    h = math.pi / M
-    if d is None:
-        d = p.values(M, derivative=True)
-    drnd = p.rounding(M) * max(float(np.max(np.abs(p.offsets))), 1.0)
-    return _cell_from(vals, d, h, p.rounding(M), drnd, p)
-
-
-def _cell_from(vals, d, h: float, rnd: float, drnd: float, p: Factor) -> np.ndarray:
-    """:func:`_cell_upper` from values, derivatives and their rounding bounds."""
-    return _ends(vals, d, h)[0] + (h * drnd + 0.5 * h * h * p.moment2 + p.tail + rnd)
-
-
-#: Relative allowance for the rounding of the real arithmetic in :func:`_ends`.
-_ENDS_ROUNDING = 16 * EPS
-
-
-def _ends(v: np.ndarray, d: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """``max(|v + h d|, |v - h d|)`` (rounded up by ``_ENDS_ROUNDING``) and ``|v|``.
-
-    ``|v +- h d|^2 = |v|^2 + h^2 |d|^2 +- 2 h Re(v conj d)``: the larger end takes ``+|.|``.
-    """
-    a, b, c, e = v.real, v.imag, d.real, d.imag
-    s1 = a * a + b * b
-    t = (c * c + e * e) * (h * h) + s1 + 2 * h * np.abs(a * c + b * e)
-    np.sqrt(t, out=t)
-    t *= 1.0 + _ENDS_ROUNDING
-    return t, np.sqrt(s1)
+    """Bound on ``|p|`` over each cell ``|w - w_i| <= pi/M``: :func:`cell_bounds` on the
+    FFT grid (``vals`` and ``d``, the values and derivatives of earlier callers, are not
+    needed: the engine evaluates ``p, p', p''`` itself)."""
+    return cell_bounds(p, M)[0]
 
 
 __all__ = ["EPS", "ROBUST_TAIL_RTOL", "ROBUST_ROUNDING_FACTOR", "ROBUST_MARKOV_ROUNDING_FACTOR",
-           "Factor", "factor", "multiply", "one_minus"]
+           "Factor", "factor", "multiply", "one_minus", "cell_bounds"]

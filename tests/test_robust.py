@@ -179,7 +179,7 @@ def _naive_cell_bound(q, qlead, g, gtail, lt, llead, d, wtab, M):
 
 
 @pytest.mark.parametrize("local", [False, True])
-def test_fast_bound_matches_the_naive_full_grid_bound_and_the_dense_maximum(local, monkeypatch):
+def test_fast_bound_is_between_the_dense_maximum_and_the_naive_full_grid_bound(local, monkeypatch):
     # Lightly damped members and a delay: the bound needs fine cells near each peak;
     # local=True makes robust_condition refine only the undecided cells (direct evaluation)
     # from its first grid on, local=False leaves its choice (here: whole FFT grids).
@@ -209,4 +209,7 @@ def test_fast_bound_matches_the_naive_full_grid_bound_and_the_dense_maximum(loca
         gf = factor(realization(S.A, S.B, S.C @ S.A, S.C @ S.B))
         ref = _naive_cell_bound(np.array(Q[0]), Q[1], gf.c, gf.tail, np.array(L[0]), L[1], d,
                                 wtab, m.grid_size)
-        assert abs(m.upper - ref) <= rtol * ref + 1e-8, (m.label, m.upper, ref)
+        # The engine's cell model (the smaller of a Gram and a linear model, curvature at
+        # the cell) is never looser than this linear one on the same finest grid; cells
+        # kept at a coarser level were within rtol of the grid maximum (<= ref).
+        assert m.upper <= ref * (1 + 2 * rtol), (m.label, m.upper, ref)

@@ -300,16 +300,17 @@ def as_taps(H) -> np.ndarray:
 # -----------------------------------------------------------------------------------------
 # symbol values with error bounds
 # -----------------------------------------------------------------------------------------
-def _direct_symbol(H: np.ndarray, omega: np.ndarray):
+def _direct_symbol(H: np.ndarray, omega: np.ndarray, lead: int = 0):
     """``P, P', P''`` at ``omega`` by direct sums, with Frobenius error bounds.
 
-    Per entry ``x``: ``|fl(k w) - k w| <= u k |w|``, cosines and sines within 4 ulp each,
-    sums of ``n`` products within ``gamma_{n+1}``: ``|err| <= u (pi sum k |x_k| + (12 + 1.5
-    (n + 1)) sum |x_k|)``, times ``FFT_ROUNDING_FACTOR`` (libm accuracy is not proven here);
-    the entries' bounds are combined in the Frobenius norm.
+    ``H_k`` multiplies ``e^{-j (k - lead) w}``. Per entry ``x``: ``|fl(k w) - k w| <= u |k|
+    |w|``, cosines and sines within 4 ulp each, sums of ``n`` products within
+    ``gamma_{n+1}``: ``|err| <= u (pi sum |k| |x_k| + (12 + 1.5 (n + 1)) sum |x_k|)``, times
+    ``FFT_ROUNDING_FACTOR`` (libm accuracy is not proven here); the entries' bounds are
+    combined in the Frobenius norm.
     """
     n, p, m = H.shape
-    k = np.arange(n, dtype=float)
+    k = np.arange(n, dtype=float) - lead
     flat = H.reshape(n, p * m)
     xs = np.concatenate([flat, k[:, None] * flat, (k * k)[:, None] * flat], axis=1)
     out = np.empty((omega.shape[0], 3 * p * m), dtype=complex)
@@ -319,7 +320,7 @@ def _direct_symbol(H: np.ndarray, omega: np.ndarray):
         out[i:i + step] = np.cos(th) @ xs - 1j * (np.sin(th) @ xs)
     ax = np.abs(xs)
     per = FFT_ROUNDING_FACTOR * UNIT_ROUNDOFF * infl(n) * (
-        math.pi * (k @ ax) + (12 + 1.5 * (n + 1)) * np.sum(ax, axis=0))
+        math.pi * (np.abs(k) @ ax) + (12 + 1.5 * (n + 1)) * np.sum(ax, axis=0))
     q = p * m
     errs = tuple(ops.norm2(per[i * q:(i + 1) * q]) for i in range(3))
     P0 = out[:, :q].reshape(-1, p, m)
@@ -328,17 +329,87 @@ def _direct_symbol(H: np.ndarray, omega: np.ndarray):
     return (P0, P1, P2), errs
 
 
-def _fft_symbol(H: np.ndarray, M: int):
-    """``P, P', P''`` on ``w_i = 2 pi i / M``, ``i = 0 .. M/2``, with Frobenius error bounds."""
+def _fft_symbol(H: np.ndarray, M: int, lead: int = 0):
+    """``P, P', P''`` on ``w_i = 2 pi i / M``, ``i = 0 .. M/2``, with Frobenius error bounds.
+
+    With a ``lead`` the tap of offset ``k - lead`` is placed at index ``(k - lead) mod M``
+    (``e^{-j w_i k}`` has period ``M`` in ``k``; no phase factor is multiplied in), which
+    needs ``n <= M``.
+    """
     n, p, m = H.shape
-    k = np.arange(n, dtype=float)
+    k = np.arange(n, dtype=float) - lead
+    if (p, m) == (1, 1):
+        # One real FFT of the three rows h_k, k h_k, k^2 h_k.
+        X = H[:, 0, 0, None] * np.stack([np.ones(n), k, k * k], axis=1)
+        if lead:
+            Xm = np.zeros((M, 3))
+            Xm[np.mod(np.arange(n) - lead, M)] = X
+            Y = scipy.fft.rfft(Xm, axis=0, workers=2)
+        else:
+            Y = scipy.fft.rfft(X, M, axis=0, workers=2)
+        P = (Y[:, 0, None, None], -1j * Y[:, 1, None, None], -Y[:, 2, None, None])
+        return P, tuple(fft_error(X[:, i], M) for i in range(3))
     P, errs = [], []
     for power, factor in ((0, 1.0), (1, -1j), (2, -1.0)):
         X = (k**power)[:, None, None] * H
-        P.append(factor * scipy.fft.rfft(X, M, axis=0, workers=2))
+        if lead:
+            Xm = np.zeros((M, p, m))
+            Xm[np.mod(np.arange(n) - lead, M)] = X
+            P.append(factor * scipy.fft.rfft(Xm, axis=0, workers=2))
+        else:
+            P.append(factor * scipy.fft.rfft(X, M, axis=0, workers=2))
         errs.append(math.sqrt(sum(fft_error(X[:, i, j], M) ** 2
                                   for i in range(p) for j in range(m))))
     return tuple(P), tuple(errs)
+
+
+def symbol_samples(H, M: int | None = None, *, centres=None, lead: int = 0):
+    """``P, P', P''`` with error bounds: on the FFT grid of ``M`` points or at ``centres``.
+
+    The evaluation step of :func:`symbol_cell_bounds`, exposed for consumers that combine
+    several symbols' samples per cell (e.g. ``Q - k e^{-jwd} P`` for many gains ``k`` and
+    delays ``d`` from one evaluation of ``Q`` and ``P``) and hand the combination back
+    through ``symbol_cell_bounds(..., samples=...)``.
+
+    Parameters
+    ----------
+    H : array_like, shape (n,) or (n, p, m)
+        The taps; ``H_k`` multiplies ``e^{-j (k - lead) w}``.
+    M : int, optional
+        Size of the uniform FFT grid (points ``2 pi i / M``, ``i = 0 .. M/2``; at least
+        ``max(n, 2)``); needed without ``centres``.
+    centres : array_like, optional
+        Frequencies in rad/sample (direct evaluation), keyword-only; then ``M`` is ignored.
+    lead : int, optional
+        Offset of the first tap (``H_0`` multiplies ``e^{j lead w}``), keyword-only.
+
+    Returns
+    -------
+    values : tuple of 3 ndarray, shape (K, p, m)
+        ``P, P', P''`` at the ``K`` points.
+    errs : tuple of 3 float
+        Bounds on the Frobenius norm of their rounding errors (valid at every point).
+
+    Raises
+    ------
+    ParameterError
+        ``M`` below ``max(n, 2)`` (without ``centres``).
+    SystemTypeError
+        ``M`` is missing (``None``) without ``centres``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.certification.symbol import symbol_samples
+    >>> (P0, P1, P2), errs = symbol_samples([1.0, 0.5], 4)      # 1 + 0.5 e^{-jw}
+    >>> P0[:, 0, 0].round(12).tolist(), complex(P1[0, 0, 0]), max(errs) < 1e-13
+    ([(1.5+0j), (1-0.5j), (0.5+0j)], -0.5j, True)
+    """
+    H = as_taps(H)
+    lead = as_int(lead, "lead")
+    if centres is not None:
+        return _direct_symbol(H, np.asarray(centres, dtype=float).ravel(), lead)
+    return _fft_symbol(H, as_int(M, "M", minimum=max(H.shape[0], 2)), lead)
 
 
 def sigma_max(P: np.ndarray) -> np.ndarray:
@@ -390,26 +461,28 @@ def _frob(X: np.ndarray) -> np.ndarray:
                                                                    * UNIT_ROUNDOFF)
 
 
-def _gram_scalar(P, errs, r):
-    """Cell maxima of the second-order Taylor model of ``|p|^2`` (exact quadratic max)."""
+def _gram_scalar(f, f1, f2, b, errs, r):
+    """Cell maxima of the second-order Taylor model of ``|p|^2`` (exact quadratic max).
+
+    ``f, f1, f2``: ``|p|^2`` and its first two derivatives at the centres (computed from
+    the samples), ``b``: bounds on ``|p|, |p'|, |p''|`` there.
+    """
     u = UNIT_ROUNDOFF
-    P0, P1, P2 = (X[:, 0, 0] for X in P)
     e0, e1, e2 = errs
-    b0, b1, b2 = (np.abs(X) + e for X, e in zip((P0, P1, P2), errs, strict=True))
-    f = P0.real**2 + P0.imag**2
-    f1 = 2.0 * (P0.real * P1.real + P0.imag * P1.imag)
-    f2 = 2.0 * (P1.real**2 + P1.imag**2 + P0.real * P2.real + P0.imag * P2.imag)
-    # Errors of f, f', f'' from those of p, p', p'' and the few flops above.
+    b0, b1, b2 = b
+    # Errors of f, f', f'' from those of p, p', p'' and the few flops that formed them.
     ef = 2 * b0 * e0 + e0 * e0 + 4 * u * b0**2
     ef1 = 2 * (b0 * e1 + b1 * e0 + e0 * e1) + 8 * u * b0 * b1
     ef2 = 2 * (2 * b1 * e1 + e1 * e1 + b0 * e2 + b2 * e0 + e0 * e2) \
         + 8 * u * (b1**2 + b0 * b2)
     q = f + np.abs(f1) * r + f2 * (r * r / 2)          # max over the two cell ends
-    with np.errstate(divide="ignore", invalid="ignore"):
-        delta = np.where(f2 < 0, -f1 / f2, np.inf)
-        qv = np.where(np.abs(delta) <= r, f - f1 * f1 / np.where(f2 < 0, 2 * f2, -1.0),
-                      -np.inf)
-    return np.maximum(q, qv) * (1 + 8 * u) + ef + ef1 * r + ef2 * r * r / 2
+    # A concave model with its vertex -f1/f2 in the cell (a peak: few cells) has its
+    # maximum there; the test is widened, a vertex just outside only raises the bound.
+    inside = np.flatnonzero((f2 < 0) & (np.abs(f1) <= (-f2) * (r * (1 + 1e-8))))
+    if inside.size:
+        fi, f1i, f2i = f[inside], f1[inside], f2[inside]
+        q[inside] = np.maximum(q[inside], fi - f1i * f1i / (2 * f2i))
+    return q * (1 + 8 * u) + (ef + ef1 * r + ef2 * r * r / 2)
 
 
 def _gram_matrix(P, errs, r):
@@ -447,29 +520,64 @@ def _gram_matrix(P, errs, r):
 
 
 def _cells(centres, radius, P, errs) -> tuple[_Cells, np.ndarray]:
-    """The cells at ``centres`` from ``P, P', P''`` there, and ``sigma_max(P)``."""
+    """The cells at ``centres`` from ``P, P', P''`` there, and ``sigma_max(P)``.
+
+    ``radius`` (and the ``errs``) may be one float for every cell: kept as it is.
+    """
     u = UNIT_ROUNDOFF
     P0, P1, P2 = P
     e0, e1, e2 = errs
     p, m = P0.shape[1:]
+    r = radius if np.ndim(radius) == 0 else np.asarray(radius, dtype=float).ravel()
+    if (p, m) == (1, 1):
+        return _cells_scalar(centres, float(r) if np.ndim(r) == 0 else r, P, errs)
     svd = 1 + BLOCK_SVD_FACTOR * min(p, m) * EPS
-    r = np.broadcast_to(np.asarray(radius, dtype=float), centres.shape).copy()
-    rr = r[:, None, None]
+    rr = np.broadcast_to(np.asarray(r, dtype=float), centres.shape)[:, None, None]
     s0 = sigma_max(P0)
     sp = np.maximum(sigma_max(P0 + rr * P1), sigma_max(P0 - rr * P1))
     # Forming P0 +- r P1 (2u per entry), the errors of P0 and P1, the SVD's backward error.
     lin = sp * svd + e0 + r * e1 + 3 * u * (_frob(P0) + r * _frob(P1))
-    gram = _gram_scalar(P, errs, r) if (p, m) == (1, 1) else _gram_matrix(P, errs, r)
+    gram = _gram_matrix(P, errs, np.broadcast_to(np.asarray(r, dtype=float), centres.shape))
     return _Cells(centres, r, gram, lin, _frob(P2) + e2), s0
 
 
-def _moments(H: np.ndarray, S_bar: float) -> list[float]:
-    """``B_m >= sup ||P^(m)||_2``, ``m = 0..3``: moments of the block norms or Bernstein."""
+def _cells_scalar(centres, r, P, errs) -> tuple[_Cells, np.ndarray]:
+    """The ``1 x 1`` cells: ``|p|^2`` and its derivatives formed once, shared by both models."""
+    u = UNIT_ROUNDOFF
+    p0, p1, p2 = (X[:, 0, 0] for X in P)
+    e0, e1, e2 = errs
+    x0, y0, x1, y1, x2, y2 = p0.real, p0.imag, p1.real, p1.imag, p2.real, p2.imag
+    f = x0 * x0 + y0 * y0                     # |p|^2
+    g = x1 * x1 + y1 * y1                     # |p'|^2
+    h1 = x0 * x1 + y0 * y1                    # Re(p conj p') = f'/2
+    h2 = x0 * x2 + y0 * y2                    # Re(p conj p'')
+    a0, a2 = np.sqrt(f), np.sqrt(x2 * x2 + y2 * y2)        # within 2u (curv: 4u)
+    # |p + d p'|^2 = f + d^2 g + 2 d h1 is convex in d: its maximum over |d| <= r is at the
+    # end d = r sign(h1); all terms nonnegative (|fl(h1) - h1| <= 2u |p| |p'|, and 2 r |p|
+    # |p'| <= f + r^2 g), so the sum is within 7u relative and its root within 8u.
+    lin = np.sqrt(f + (r * r) * g + (2 * r) * np.abs(h1)) * (1 + 8 * u) + e0 + r * e1
+    # The bounds on |p|, |p'|, |p''| enter only the rounding terms: their maxima serve.
+    b = (float(np.max(a0)) + np.max(e0), math.sqrt(float(np.max(g))) * (1 + 2 * u)
+         + np.max(e1), float(np.max(a2)) + np.max(e2))
+    gram = _gram_scalar(f, 2.0 * h1, 2.0 * (g + h2), b, errs, r)
+    return _Cells(centres, r, gram, lin, a2 * (1 + 4 * u) + e2), a0
+
+
+def _moments(H: np.ndarray, S_bar: float, lead: int = 0,
+             F: np.ndarray | None = None) -> list[float]:
+    """``B_m >= sup ||P^(m)||_2``, ``m = 0..3``: moments of the block norms or Bernstein.
+
+    With offsets ``k - lead`` the symbol is a trigonometric polynomial of degree ``sigma =
+    max |k - lead|`` (``n - 1`` without a lead), so Bernstein gives ``sigma^m sup ||P||``.
+    """
     n = H.shape[0]
-    k = np.arange(n, dtype=float)
-    F = block_norms(H)
-    return [min(float(np.sum(k**j * F)) * infl(n), float(n - 1) ** j * S_bar)
-            for j in range(4)]
+    k = np.abs(np.arange(n, dtype=float) - lead)
+    F = block_norms(H) if F is None else F
+    sigma = float(np.max(k))
+    k2 = k * k
+    # Each term within two roundings, any summation order within gamma_n: infl(n) covers.
+    mom = np.stack([np.ones(n), k, k2, k2 * k]) @ F
+    return [min(float(mom[j]) * infl(n), sigma ** j * S_bar) for j in range(4)]
 
 
 def _cell_bounds(cells: _Cells, B: list[float]) -> np.ndarray:
@@ -484,7 +592,8 @@ def _cell_bounds(cells: _Cells, B: list[float]) -> np.ndarray:
 def _refine(H: np.ndarray, cells: _Cells, hot: np.ndarray):
     """Split the hot cells ``_SPLIT``-fold; returns the new cells and the best grid value."""
     u = UNIT_ROUNDOFF
-    c, rad = cells.centres[hot], cells.radius[hot]
+    c = cells.centres[hot]
+    rad = np.broadcast_to(cells.radius, cells.centres.shape)[hot]
     rs = rad / _SPLIT
     q = (2 * np.arange(_SPLIT) + 1)[None, :]
     centres = (c[:, None] - rad[:, None] + q * rs[:, None]).ravel()
@@ -494,7 +603,9 @@ def _refine(H: np.ndarray, cells: _Cells, hot: np.ndarray):
     sub, s0 = _cells(centres, radius, P, errs)
     keep = np.ones(cells.centres.shape[0], dtype=bool)
     keep[hot] = False
-    new = _Cells(*(np.concatenate([getattr(cells, f)[keep], getattr(sub, f)])
+    n = cells.centres.shape[0]
+    new = _Cells(*(np.concatenate([np.broadcast_to(getattr(cells, f), (n,))[keep],
+                                   np.broadcast_to(getattr(sub, f), (centres.size,))])
                    for f in ("centres", "radius", "gram", "lin", "curv")))
     j = int(np.argmax(s0))
     return new, float(s0[j]), float(centres[j])
@@ -519,7 +630,7 @@ def _grid_size(n: int, p: int, m: int, max_grid: int, grid_size: int | None) -> 
 
 
 def symbol_cell_bounds(H, M: int | None = None, *, centres=None, radius=None,
-                       sup_bound: float | None = None):
+                       sup_bound: float | None = None, lead: int = 0, samples=None):
     """Per-cell rigorous bounds on ``sigma_max(P(w))`` over ``|w - centre| <= radius``.
 
     The cell model of :func:`symbol_sup_bound` exposed for consumers that combine several
@@ -533,21 +644,30 @@ def symbol_cell_bounds(H, M: int | None = None, *, centres=None, radius=None,
     Parameters
     ----------
     H : array_like, shape (n,) or (n, p, m)
-        The taps.
+        The taps; ``H_k`` multiplies ``e^{-j (k - lead) w}``.
     M : int, optional
-        Size of the uniform FFT grid (at least ``max(2 n, 2)``); needed without
-        ``centres``.
+        Size of the uniform FFT grid (at least ``max(n, 2)``); needed without ``centres``.
     centres : array_like, optional
         Cell centres in rad/sample, keyword-only (then ``M`` is ignored).
     radius : float or array_like, optional
         Cell radius (one, or one per centre), keyword-only; needed with ``centres``.
     sup_bound : float, optional
         A proven bound on ``sup sigma_max(P)``, keyword-only.
+    lead : int, optional
+        Offset of the first tap (``H_0`` multiplies ``e^{j lead w}``; default 0),
+        keyword-only. ``sigma_max`` does not depend on it; the cell models do (offsets
+        centred on the taps' mass give smaller derivatives).
+    samples : tuple, optional
+        ``((P, P', P''), errs)`` of ``H``'s symbol at the cells, as
+        :func:`symbol_samples` returns them (``errs``: three bounds, each a float or one
+        per cell, on the Frobenius norm of the samples' errors), keyword-only; used instead
+        of evaluating ``H`` (which then gives the derivative bounds only), e.g. samples
+        combined from other symbols' samples.
 
     Raises
     ------
     ParameterError
-        ``M`` is below ``max(2 n, 2)`` (without ``centres``).
+        ``M`` is below ``max(n, 2)`` (without ``centres``).
     SystemTypeError
         ``M`` is missing (``None``) without ``centres``.
 
@@ -563,19 +683,32 @@ def symbol_cell_bounds(H, M: int | None = None, *, centres=None, radius=None,
     >>> c, r, up, val = symbol_cell_bounds([1.0, 0.5], 64)
     >>> bool(np.all(up >= val)), round(float(up.max()), 6)
     (True, 1.5)
+
+    ``e^{jw} (1 + 0.5 e^{-jw})`` has the same modulus (the cell models differ a little):
+
+    >>> up1 = symbol_cell_bounds([1.0, 0.5], 64, lead=1)[2]
+    >>> bool(1.5 <= up1.max() < 1.5 + 1e-4)
+    True
     """
     H = as_taps(H)
     n = H.shape[0]
-    l1 = float(np.sum(block_norms(H))) * infl(n)
+    lead = as_int(lead, "lead")
+    F = block_norms(H)
+    l1 = float(np.sum(F)) * infl(n)
     if centres is None:
-        M = as_int(M, "M", minimum=max(2 * n, 2))
-        cells, s0, _ = _uniform(H, M)
+        M = as_int(M, "M", minimum=max(n, 2))
+        centres = 2 * math.pi * np.arange(M // 2 + 1) / M
+        radius = math.pi / M * (1 + 4 * UNIT_ROUNDOFF)
+        if samples is None:
+            samples = _fft_symbol(H, M, lead)
     else:
         centres = np.asarray(centres, dtype=float).ravel()
-        P, errs = _direct_symbol(H, centres)
-        cells, s0 = _cells(centres, radius, P, errs)
+        if samples is None:
+            samples = _direct_symbol(H, centres, lead)
+    cells, s0 = _cells(centres, radius, *samples)
     S_bar = l1 if sup_bound is None else min(l1, float(sup_bound))
-    return cells.centres, cells.radius, _cell_bounds(cells, _moments(H, S_bar)), s0
+    return (cells.centres, np.broadcast_to(cells.radius, cells.centres.shape).copy(),
+            _cell_bounds(cells, _moments(H, S_bar, lead, F)), s0)
 
 
 def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRID,
@@ -699,5 +832,6 @@ def _finer_grid(B, g: float, M: int, cap: int, hot_work: float, pm: int, svd_cos
     return (M2, cost) if M < M2 <= cap and hot_work > cost else None
 
 
-__all__ = ["FrequencyBound", "symbol_sup_bound", "symbol_cell_bounds", "bernstein_grid_bound",
-           "grid_factor", "block_norms", "sigma_max", "fft_error", "next_pow2"]
+__all__ = ["FrequencyBound", "symbol_sup_bound", "symbol_cell_bounds", "symbol_samples",
+           "bernstein_grid_bound", "grid_factor", "block_norms", "sigma_max", "fft_error",
+           "next_pow2"]
