@@ -25,7 +25,7 @@ import numpy as np
 from liftedilc._validate import as_int, as_positive
 from liftedilc.apps.amb.design import AMB_DT, amb_feedback
 from liftedilc.lifting import LiftedBlockSystem, lift
-from liftedilc.loops import FeedbackDesign, check_stable
+from liftedilc.loops import FeedbackDesign, check_stable, inner_loop
 
 from .model import AXES, ROTOR_DEFAULT, RotorParameters, rotor_linear_model
 
@@ -168,10 +168,10 @@ def rotor_loop(params: RotorParameters = ROTOR_DEFAULT, speed: float = 0.0,
     """
     dt = as_positive(dt, "dt")
     fb = feedback if feedback is not None else rotor_feedback(params, dt=dt)
-    plant = ct.c2d(rotor_linear_model(params, speed), dt, "zoh")
-    Kd = fb.discrete
-    controllers = ct.append(*([Kd] * len(AXES)))
-    loop = ct.feedback(plant * controllers, np.eye(len(AXES)))
+    controllers = ct.append(*([fb.discrete] * len(AXES)))
+    # The package's one loop builder, v = K (rho - y) (ZOH plant, 4 x 4): rho -> y.
+    loop = inner_loop(rotor_linear_model(params, speed), controllers, dt=dt,
+                      check=False).system[:len(AXES), :len(AXES)]
     if check:
         check_stable(np.linalg.eigvals(loop.A), dt=dt,
                      what=f"the decentralized rotor loop at {float(speed):g} rad/s")
