@@ -16,7 +16,8 @@ Timed (best of ``--repeat``):
   grid of the size the fast check's finest cells have, every cell bounded, nothing shared.
 
 Checked: the fast bound is >= the naive fine-grid maximum (values on a grid twice as fine,
-weight at its table value) and within ``grid_rtol`` (relative) of the naive rigorous bound.
+weight at its table value) and at most ``grid_rtol`` (relative) above the naive rigorous
+bound (the plain linear cell model; the fast check uses the sup engine's cells, tighter).
 
 Run: ``python benchmarks/bench_robust_check.py [path/to/filter.json] [--repeat 3]``.
 """
@@ -134,9 +135,11 @@ def main() -> None:
               f"ratio naive/cold {tn / tc:6.1f}x  naive/warm {tn / tw:6.1f}x")
     up = res[False][2].upper
     assert up >= nlow, (up, nlow)
-    assert abs(up - nup) <= R.ROBUST_GRID_RTOL * nup, (up, nup)
+    # The naive cells are the plain linear model; the fast check's are the sup engine's
+    # (never looser on the same grid): at most grid_rtol above the naive bound.
+    assert up <= nup * (1 + R.ROBUST_GRID_RTOL), (up, nup)
     assert res[True][2].upper >= nlow and (res[True][2].upper < 1) == (nup < 1)
-    print(f"checks: fast >= naive fine-grid max; |fast - naive| = {abs(up - nup):.3g} "
+    print(f"checks: fast >= naive fine-grid max; fast - naive = {up - nup:.3g} "
           f"<= {R.ROBUST_GRID_RTOL:g} x naive; verdicts agree ({'holds' if nup < 1 else 'fails'})")
 
 

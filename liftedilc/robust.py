@@ -22,14 +22,15 @@ a stable realization by its first ``n`` Markov parameters plus the bound on
 ``sum_{k>=n} |C A^k B|`` of :func:`liftedilc.certification.realization_tail_bound`.
 Products are convolutions of coefficients (tails combine as
 ``t_ab <= t_a (|b|_1 + t_b) + t_b |a|_1``). On ``M`` equispaced frequencies (FFT) each
-polynomial ``p`` obeys, on the cell ``|w - w_i| <= pi/M``,
-``|p(w)| <= max_(s=+-1) |p(w_i) + s (pi/M) p'(w_i)| + (pi/M)^2/2 sum_k k^2 |p_k|`` (Taylor
-with the second-order remainder; ``p'(w_i)`` by one more FFT), plus the FFT rounding bound of Higham
-(2002), Thm. 24.2, and the tail. The product of these per-cell bounds bounds ``f_m`` on
-the whole cell, so the maximum over cells and members bounds the supremum; the grid is
-doubled until the bound exceeds the grid maximum by at most ``grid_rtol`` (relative), or
-``max_grid`` is reached (still a bound, only looser). A weight given as a table is taken as
-an envelope (the larger neighbour between table points).
+polynomial ``p`` is bounded on every cell ``|w - w_i| <= pi/M`` by the package's one
+sup-on-a-grid engine, :func:`liftedilc.certification.symbol.symbol_cell_bounds` (the
+smaller of a linear model in ``p`` with the ``p''`` remainder and the second-order Taylor
+model of ``|p|^2``; ``p, p', p''`` by one FFT, their rounding by Higham (2002), Thm. 24.2),
+plus the tail. The product of these per-cell bounds bounds ``f_m`` on the whole cell, so
+the maximum over cells and members bounds the supremum; the grid is doubled until the bound
+exceeds the grid maximum by at most ``grid_rtol`` (relative), or ``max_grid`` is reached
+(still a bound, only looser). A weight given as a table is taken as an envelope (the larger
+neighbour between table points).
 """
 
 from __future__ import annotations
@@ -147,6 +148,7 @@ class _Grid:
             shared[("q", M)] = self._samples(q)
         self.sq = shared[("q", M)]
         self.sp = self._samples(P)
+        self.p_l1 = P.l1
         if ("|q|", M) not in shared:
             shared[("|q|", M)] = tuple(float(np.max(np.abs(x))) for x in self.sq[0])
         self.aq = shared[("|q|", M)]
@@ -222,8 +224,8 @@ class _Grid:
         errs = tuple(eq[m] + k * e_p[m] + c * (self.aq[m] + k * s[m]) for m in range(3))
         # The combined taps give the derivative bounds; their rounding (l1 <= dc) is a tail.
         comb = _subtract(self.q, self.P.scaled(gain).delayed(d))
-        sigma = max(float(np.max(np.abs(comb.offsets))), 1.0)
-        dc = EPS * (comb.l1 + k * self.P.l1)
+        sigma = float(max(comb.lead, comb.c.size - 1 - comb.lead, 1))
+        dc = EPS * (comb.l1 + k * self.p_l1)
         errs = tuple(e + dc * sigma**m for m, e in enumerate(errs))
         f_up, f_grid = cell_bounds(Factor(comb.c, comb.lead, dc), **self.where,
                                    samples=_shaped((vals, errs)))

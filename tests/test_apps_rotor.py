@@ -178,6 +178,21 @@ def test_decentralized_loop_is_the_hand_built_loop_and_stable(speed):
         assert np.max(abs(x - y)) <= 1e-9 * np.max(abs(y))
 
 
+@pytest.mark.parametrize("speed", [0.0, ROTOR_SPEED])
+def test_decentralized_loop_is_control_feedback_of_the_zoh_rotor(speed):
+    # The loop is built by loops.inner_loop (v = K (rho - y)); python-control's own
+    # unity negative feedback of the ZOH rotor times the four controllers is the same map.
+    loop = rotor_loop(P, speed)
+    Kd = loop.feedback.discrete
+    plant = ct.c2d(rotor_linear_model(P, speed), loop.dt, "zoh")
+    ref = ct.feedback(plant * ct.append(*([Kd] * 4)), np.eye(4))
+    ours = loop.setpoint_to_x
+    for k in (0, 1, 5, 60, 400):
+        hk = ours.C @ np.linalg.matrix_power(ours.A, k) @ ours.B
+        hr = ref.C @ np.linalg.matrix_power(ref.A, k) @ ref.B
+        assert np.max(abs(hk - hr)) <= 1e-11 * np.max(abs(hr)), k
+
+
 def test_decentralized_loop_loses_the_forward_whirl_at_high_speed():
     with pytest.raises(UnstableLoopError, match="10000 rad/s"):
         rotor_loop(P, 10000.0)

@@ -339,16 +339,24 @@ def _fft_symbol(H: np.ndarray, M: int, lead: int = 0):
     n, p, m = H.shape
     k = np.arange(n, dtype=float) - lead
     if (p, m) == (1, 1):
-        # One real FFT of the three rows h_k, k h_k, k^2 h_k.
-        X = H[:, 0, 0, None] * np.stack([np.ones(n), k, k * k], axis=1)
-        if lead:
-            Xm = np.zeros((M, 3))
-            Xm[np.mod(np.arange(n) - lead, M)] = X
-            Y = scipy.fft.rfft(Xm, axis=0, workers=2)
+        # One real FFT of the three rows h_k, k h_k, k^2 h_k (contiguous rows).
+        # The tap of offset k - lead at index (k - lead) mod M: the causal ones first, the
+        # leading ones at the end (n <= M: no two share an index).
+        X = np.zeros((3, M))
+        h = H[:, 0, 0]
+        kk = np.zeros(M)
+        if 0 <= lead <= n:
+            X[0, :n - lead], kk[:n - lead] = h[lead:], k[lead:]
+            if lead:
+                X[0, M - lead:], kk[M - lead:] = h[:lead], k[:lead]
         else:
-            Y = scipy.fft.rfft(X, M, axis=0, workers=2)
-        P = (Y[:, 0, None, None], -1j * Y[:, 1, None, None], -Y[:, 2, None, None])
-        return P, tuple(fft_error(X[:, i], M) for i in range(3))
+            idx = np.mod(np.arange(n) - lead, M)
+            X[0, idx], kk[idx] = h, k
+        np.multiply(kk, X[0], out=X[1])
+        np.multiply(kk * kk, X[0], out=X[2])          # k^2 exact: one rounding, as k h
+        Y = scipy.fft.rfft(X, axis=1, workers=2)
+        errs = tuple(fft_error(X[i], M) for i in range(3))
+        return (Y[0, :, None, None], -1j * Y[1, :, None, None], -Y[2, :, None, None]), errs
     P, errs = [], []
     for power, factor in ((0, 1.0), (1, -1j), (2, -1.0)):
         X = (k**power)[:, None, None] * H
@@ -461,11 +469,11 @@ def _frob(X: np.ndarray) -> np.ndarray:
                                                                    * UNIT_ROUNDOFF)
 
 
-def _gram_scalar(f, f1, f2, b, errs, r):
+def _gram_scalar(f, f1, f2, b, errs, r, af1=None):
     """Cell maxima of the second-order Taylor model of ``|p|^2`` (exact quadratic max).
 
     ``f, f1, f2``: ``|p|^2`` and its first two derivatives at the centres (computed from
-    the samples), ``b``: bounds on ``|p|, |p'|, |p''|`` there.
+    the samples), ``b``: bounds on ``|p|, |p'|, |p''|`` there, ``af1``: ``|f1|`` if at hand.
     """
     u = UNIT_ROUNDOFF
     e0, e1, e2 = errs
@@ -475,10 +483,12 @@ def _gram_scalar(f, f1, f2, b, errs, r):
     ef1 = 2 * (b0 * e1 + b1 * e0 + e0 * e1) + 8 * u * b0 * b1
     ef2 = 2 * (2 * b1 * e1 + e1 * e1 + b0 * e2 + b2 * e0 + e0 * e2) \
         + 8 * u * (b1**2 + b0 * b2)
-    q = f + np.abs(f1) * r + f2 * (r * r / 2)          # max over the two cell ends
+    af1 = np.abs(f1) if af1 is None else af1
+    q = f + af1 * r + f2 * (r * r / 2)                 # max over the two cell ends
     # A concave model with its vertex -f1/f2 in the cell (a peak: few cells) has its
     # maximum there; the test is widened, a vertex just outside only raises the bound.
-    inside = np.flatnonzero((f2 < 0) & (np.abs(f1) <= (-f2) * (r * (1 + 1e-8))))
+    inside = np.flatnonzero(af1 + f2 * (r * (1 + 1e-8)) <= 0)
+    inside = inside[f2[inside] < 0]
     if inside.size:
         fi, f1i, f2i = f[inside], f1[inside], f2[inside]
         q[inside] = np.maximum(q[inside], fi - f1i * f1i / (2 * f2i))
@@ -555,11 +565,12 @@ def _cells_scalar(centres, r, P, errs) -> tuple[_Cells, np.ndarray]:
     # |p + d p'|^2 = f + d^2 g + 2 d h1 is convex in d: its maximum over |d| <= r is at the
     # end d = r sign(h1); all terms nonnegative (|fl(h1) - h1| <= 2u |p| |p'|, and 2 r |p|
     # |p'| <= f + r^2 g), so the sum is within 7u relative and its root within 8u.
-    lin = np.sqrt(f + (r * r) * g + (2 * r) * np.abs(h1)) * (1 + 8 * u) + e0 + r * e1
+    ah1 = np.abs(h1)
+    lin = np.sqrt(f + (r * r) * g + (2 * r) * ah1) * (1 + 8 * u) + (e0 + r * e1)
     # The bounds on |p|, |p'|, |p''| enter only the rounding terms: their maxima serve.
     b = (float(np.max(a0)) + np.max(e0), math.sqrt(float(np.max(g))) * (1 + 2 * u)
          + np.max(e1), float(np.max(a2)) + np.max(e2))
-    gram = _gram_scalar(f, 2.0 * h1, 2.0 * (g + h2), b, errs, r)
+    gram = _gram_scalar(f, 2.0 * h1, 2.0 * (g + h2), b, errs, r, 2.0 * ah1)
     return _Cells(centres, r, gram, lin, a2 * (1 + 4 * u) + e2), a0
 
 
@@ -574,10 +585,11 @@ def _moments(H: np.ndarray, S_bar: float, lead: int = 0,
     k = np.abs(np.arange(n, dtype=float) - lead)
     F = block_norms(H) if F is None else F
     sigma = float(np.max(k))
-    k2 = k * k
-    # Each term within two roundings, any summation order within gamma_n: infl(n) covers.
-    mom = np.stack([np.ones(n), k, k2, k2 * k]) @ F
-    return [min(float(mom[j]) * infl(n), sigma ** j * S_bar) for j in range(4)]
+    # Each term within three roundings, any summation order within gamma_n: infl(n) covers.
+    kF = k * F
+    k2F = k * kF
+    mom = (float(np.sum(F)), float(np.sum(kF)), float(np.sum(k2F)), float(k @ k2F))
+    return [min(mom[j] * infl(n), sigma ** j * S_bar) for j in range(4)]
 
 
 def _cell_bounds(cells: _Cells, B: list[float]) -> np.ndarray:
