@@ -227,12 +227,18 @@ class _Grid:
         sigma = float(max(comb.lead, comb.c.size - 1 - comb.lead, 1))
         dc = EPS * (comb.l1 + k * self.p_l1)
         errs = tuple(e + dc * sigma**m for m, e in enumerate(errs))
-        f_up, f_grid = cell_bounds(Factor(comb.c, comb.lead, dc), **self.where,
-                                   samples=_shaped((vals, errs)))
+        # A cell whose bound is below the largest value of f on the grid is neither the
+        # largest nor undecided: the engine's second model is formed only above that floor.
+        f_grid = np.abs(vals[0])
+        extra = k * (self.u2 + self.u3) if k else 0.0
+        if k:
+            f_grid += k * (self.g2 + self.g3)
+        floor = float(f_grid.max()) - extra - (self.q.tail + k * self.P.tail)
+        f_up = cell_bounds(Factor(comb.c, comb.lead, dc), **self.where,
+                           samples=_shaped((vals, errs)), floor=floor)[0]
         f_up += self.q.tail + k * self.P.tail
         if k:
-            f_up += k * (self.u2 + self.u3)
-            f_grid += k * (self.g2 + self.g3)
+            f_up += extra
         return f_up, f_grid
 
 

@@ -301,7 +301,7 @@ def _compute_realization_factor(real: Realization, tail_rtol: float, max_taps: i
 
 
 def cell_bounds(p: Factor, M: int | None = None, *, centres=None, radius=None,
-                samples=None) -> tuple[np.ndarray, np.ndarray]:
+                samples=None, floor=None) -> tuple[np.ndarray, np.ndarray]:
     """Rigorous bounds on ``|p|`` over cells, and ``|p|`` at their centres (the kept taps).
 
     The package's one sup-on-a-grid engine
@@ -323,6 +323,9 @@ def cell_bounds(p: Factor, M: int | None = None, *, centres=None, radius=None,
         The taps' symbol samples at the cells
         (:func:`~liftedilc.certification.symbol.symbol_samples` with ``lead=p.lead``),
         keyword-only: not evaluated again.
+    floor : float or array_like, optional
+        Cells whose linear-model bound (tail included) is at most this keep it; the second
+        model is formed only above (keyword-only; see the engine).
 
     Returns
     -------
@@ -341,7 +344,8 @@ def cell_bounds(p: Factor, M: int | None = None, *, centres=None, radius=None,
     (True, 1.5, 1.5)
     """
     up, val = symbol_cell_bounds(p.c, M, centres=centres, radius=radius, lead=p.lead,
-                                 samples=samples)[2:]
+                                 samples=samples,
+                                 floor=None if floor is None else floor - p.tail)[2:]
     return up + p.tail, val
 
 

@@ -529,10 +529,12 @@ def _gram_matrix(P, errs, r):
     return (ends + r * r / 2 * top2) * (1 + 4 * u) + rounding
 
 
-def _cells(centres, radius, P, errs) -> tuple[_Cells, np.ndarray]:
+def _cells(centres, radius, P, errs, floor=None, B=None) -> tuple[_Cells, np.ndarray]:
     """The cells at ``centres`` from ``P, P', P''`` there, and ``sigma_max(P)``.
 
-    ``radius`` (and the ``errs``) may be one float for every cell: kept as it is.
+    ``radius`` (and the ``errs``) may be one float for every cell: kept as it is. With
+    ``floor`` and the derivative bounds ``B`` a ``1 x 1`` symbol's Gram model is formed only
+    in the cells whose linear bound exceeds ``floor`` (elsewhere ``+inf``: the linear one).
     """
     u = UNIT_ROUNDOFF
     P0, P1, P2 = P
@@ -540,7 +542,7 @@ def _cells(centres, radius, P, errs) -> tuple[_Cells, np.ndarray]:
     p, m = P0.shape[1:]
     r = radius if np.ndim(radius) == 0 else np.asarray(radius, dtype=float).ravel()
     if (p, m) == (1, 1):
-        return _cells_scalar(centres, float(r) if np.ndim(r) == 0 else r, P, errs)
+        return _cells_scalar(centres, float(r) if np.ndim(r) == 0 else r, P, errs, floor, B)
     svd = 1 + BLOCK_SVD_FACTOR * min(p, m) * EPS
     rr = np.broadcast_to(np.asarray(r, dtype=float), centres.shape)[:, None, None]
     s0 = sigma_max(P0)
@@ -551,7 +553,7 @@ def _cells(centres, radius, P, errs) -> tuple[_Cells, np.ndarray]:
     return _Cells(centres, r, gram, lin, _frob(P2) + e2), s0
 
 
-def _cells_scalar(centres, r, P, errs) -> tuple[_Cells, np.ndarray]:
+def _cells_scalar(centres, r, P, errs, floor=None, B=None) -> tuple[_Cells, np.ndarray]:
     """The ``1 x 1`` cells: ``|p|^2`` and its derivatives formed once, shared by both models."""
     u = UNIT_ROUNDOFF
     p0, p1, p2 = (X[:, 0, 0] for X in P)
@@ -560,7 +562,6 @@ def _cells_scalar(centres, r, P, errs) -> tuple[_Cells, np.ndarray]:
     f = x0 * x0 + y0 * y0                     # |p|^2
     g = x1 * x1 + y1 * y1                     # |p'|^2
     h1 = x0 * x1 + y0 * y1                    # Re(p conj p') = f'/2
-    h2 = x0 * x2 + y0 * y2                    # Re(p conj p'')
     a0, a2 = np.sqrt(f), np.sqrt(x2 * x2 + y2 * y2)        # within 2u (curv: 4u)
     # |p + d p'|^2 = f + d^2 g + 2 d h1 is convex in d: its maximum over |d| <= r is at the
     # end d = r sign(h1); all terms nonnegative (|fl(h1) - h1| <= 2u |p| |p'|, and 2 r |p|
@@ -570,8 +571,22 @@ def _cells_scalar(centres, r, P, errs) -> tuple[_Cells, np.ndarray]:
     # The bounds on |p|, |p'|, |p''| enter only the rounding terms: their maxima serve.
     b = (float(np.max(a0)) + np.max(e0), math.sqrt(float(np.max(g))) * (1 + 2 * u)
          + np.max(e1), float(np.max(a2)) + np.max(e2))
-    gram = _gram_scalar(f, 2.0 * h1, 2.0 * (g + h2), b, errs, r, 2.0 * ah1)
-    return _Cells(centres, r, gram, lin, a2 * (1 + 4 * u) + e2), a0
+    curv = a2 * (1 + 4 * u) + e2
+    if floor is None:
+        h2 = x0 * x2 + y0 * y2                # Re(p conj p'')
+        gram = _gram_scalar(f, 2.0 * h1, 2.0 * (g + h2), b, errs, r, 2.0 * ah1)
+        return _Cells(centres, r, gram, lin, curv), a0
+    # Only the cells whose linear bound (as _cell_bounds forms it) exceeds the floor.
+    rem = np.minimum(r * r / 2 * B[2], r * r / 2 * curv + r**3 / 6 * B[3])
+    sel = np.flatnonzero((lin + rem) * (1 + 2 * u) > floor)
+    gram = np.full(f.shape, np.inf)
+    if sel.size:
+        rs = r if np.ndim(r) == 0 else r[sel]
+        es = tuple(e if np.ndim(e) == 0 else e[sel] for e in errs)
+        h2 = x0[sel] * x2[sel] + y0[sel] * y2[sel]
+        gram[sel] = _gram_scalar(f[sel], 2.0 * h1[sel], 2.0 * (g[sel] + h2), b, es, rs,
+                                 2.0 * ah1[sel])
+    return _Cells(centres, r, gram, lin, curv), a0
 
 
 def _moments(H: np.ndarray, S_bar: float, lead: int = 0,
@@ -642,7 +657,8 @@ def _grid_size(n: int, p: int, m: int, max_grid: int, grid_size: int | None) -> 
 
 
 def symbol_cell_bounds(H, M: int | None = None, *, centres=None, radius=None,
-                       sup_bound: float | None = None, lead: int = 0, samples=None):
+                       sup_bound: float | None = None, lead: int = 0, samples=None,
+                       floor=None):
     """Per-cell rigorous bounds on ``sigma_max(P(w))`` over ``|w - centre| <= radius``.
 
     The cell model of :func:`symbol_sup_bound` exposed for consumers that combine several
@@ -675,6 +691,12 @@ def symbol_cell_bounds(H, M: int | None = None, *, centres=None, radius=None,
         per cell, on the Frobenius norm of the samples' errors), keyword-only; used instead
         of evaluating ``H`` (which then gives the derivative bounds only), e.g. samples
         combined from other symbols' samples.
+    floor : float or array_like, optional
+        A level (one, or one per cell), keyword-only: a ``1 x 1`` symbol's cells whose
+        linear-model bound is at most ``floor`` keep that bound (still rigorous), the second
+        model is formed only in the others. A consumer that needs the cells above a level
+        only (the largest, the undecided) saves most of the work; the maximum over the cells
+        is unchanged whenever some cell's bound exceeds ``floor``.
 
     Raises
     ------
@@ -717,10 +739,11 @@ def symbol_cell_bounds(H, M: int | None = None, *, centres=None, radius=None,
         centres = np.asarray(centres, dtype=float).ravel()
         if samples is None:
             samples = _direct_symbol(H, centres, lead)
-    cells, s0 = _cells(centres, radius, *samples)
     S_bar = l1 if sup_bound is None else min(l1, float(sup_bound))
+    B = _moments(H, S_bar, lead, F)
+    cells, s0 = _cells(centres, radius, *samples, floor=floor, B=B)
     return (cells.centres, np.broadcast_to(cells.radius, cells.centres.shape).copy(),
-            _cell_bounds(cells, _moments(H, S_bar, lead, F)), s0)
+            _cell_bounds(cells, B), s0)
 
 
 def symbol_sup_bound(H, *, grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRID,
