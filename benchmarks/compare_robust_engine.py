@@ -3,9 +3,10 @@
 Runs the same cases (robust conditions of stable and stabilized open-loop unstable plants
 with delays, a weight system, a weight table, parametric members, a sensor-gain interval,
 margins; per-cell factor bounds; the shipped bearing design's 72-member check when a
-``filter.json`` is given) in one subprocess per tree (``PYTHONPATH`` set to the tree), then
-prints, per case, both bounds, their relative difference (``new - old``; negative: the new
-bound is tighter) and the time ratio ``new / old``.
+``filter.json`` is given) in one subprocess per tree (``PYTHONPATH`` set to the tree; old
+and new alternately, three rounds, the best time of each case), then prints, per case, both
+bounds, their relative difference (``new - old``; negative: the new bound is tighter) and
+the time ratio ``new / old``.
 
 Run: ``python benchmarks/compare_robust_engine.py OLD_TREE NEW_TREE [filter.json]``, e.g.
 ``python benchmarks/compare_robust_engine.py /work/main . out/filter.json``.
@@ -14,6 +15,7 @@ Run: ``python benchmarks/compare_robust_engine.py OLD_TREE NEW_TREE [filter.json
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -103,12 +105,17 @@ def main() -> None:
         return
     old, new = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
     fj = sys.argv[3] if len(sys.argv) > 3 else None
-    res = {}
-    for tag, tree in (("old", old), ("new", new)):
-        env = dict(os.environ, PYTHONPATH=tree)
-        cmd = [sys.executable, os.path.abspath(__file__), "--child"] + ([fj] if fj else [])
-        res[tag] = json.loads(subprocess.run(cmd, env=env, cwd=tree, check=True,
-                                             capture_output=True, text=True).stdout)
+    res: dict = {"old": {}, "new": {}}
+    # Old and new alternately, three rounds, the best time of each case: a shared machine's
+    # load moves both alike.
+    for _ in range(3):
+        for tag, tree in (("old", old), ("new", new)):
+            env = dict(os.environ, PYTHONPATH=tree)
+            cmd = [sys.executable, os.path.abspath(__file__), "--child"] + ([fj] if fj else [])
+            got = json.loads(subprocess.run(cmd, env=env, cwd=tree, check=True,
+                                            capture_output=True, text=True).stdout)
+            for name, (v, t) in got.items():
+                res[tag][name] = (v, min(t, res[tag].get(name, (v, math.inf))[1]))
     worst_rel, t_old, t_new = -1e300, 0.0, 0.0
     print(f"{'case':44s} {'old bound':>18s} {'new bound':>18s} {'rel (new-old)':>14s} "
           f"{'t new/old':>9s}")

@@ -562,31 +562,37 @@ def _cells_scalar(centres, r, P, errs, floor=None, B=None) -> tuple[_Cells, np.n
     f = x0 * x0 + y0 * y0                     # |p|^2
     g = x1 * x1 + y1 * y1                     # |p'|^2
     h1 = x0 * x1 + y0 * y1                    # Re(p conj p') = f'/2
-    a0, a2 = np.sqrt(f), np.sqrt(x2 * x2 + y2 * y2)        # within 2u (curv: 4u)
+    a0 = np.sqrt(f)
     # |p + d p'|^2 = f + d^2 g + 2 d h1 is convex in d: its maximum over |d| <= r is at the
     # end d = r sign(h1); all terms nonnegative (|fl(h1) - h1| <= 2u |p| |p'|, and 2 r |p|
     # |p'| <= f + r^2 g), so the sum is within 7u relative and its root within 8u.
     ah1 = np.abs(h1)
     lin = np.sqrt(f + (r * r) * g + (2 * r) * ah1) * (1 + 8 * u) + (e0 + r * e1)
-    # The bounds on |p|, |p'|, |p''| enter only the rounding terms: their maxima serve.
-    b = (float(np.max(a0)) + np.max(e0), math.sqrt(float(np.max(g))) * (1 + 2 * u)
-         + np.max(e1), float(np.max(a2)) + np.max(e2))
-    curv = a2 * (1 + 4 * u) + e2
-    if floor is None:
-        h2 = x0 * x2 + y0 * y2                # Re(p conj p'')
-        gram = _gram_scalar(f, 2.0 * h1, 2.0 * (g + h2), b, errs, r, 2.0 * ah1)
-        return _Cells(centres, r, gram, lin, curv), a0
-    # Only the cells whose linear bound (as _cell_bounds forms it) exceeds the floor.
-    rem = np.minimum(r * r / 2 * B[2], r * r / 2 * curv + r**3 / 6 * B[3])
-    sel = np.flatnonzero((lin + rem) * (1 + 2 * u) > floor)
-    gram = np.full(f.shape, np.inf)
-    if sel.size:
+    if floor is not None:
+        # The remainder is at most r^2/2 B_2: a cell whose linear bound with it is at most
+        # the floor keeps that bound (curv = inf makes _cell_bounds take it; no Gram model).
+        sel = np.flatnonzero((lin + r * r / 2 * B[2]) * (1 + 2 * u) > floor)
+        if sel.size == 0:
+            none = np.full(lin.shape, np.inf)
+            return _Cells(centres, r, none, lin, none), a0
+        x0, y0, x2, y2, f, g, h1, ah1 = (z[sel] for z in (x0, y0, x2, y2, f, g, h1, ah1))
         rs = r if np.ndim(r) == 0 else r[sel]
-        es = tuple(e if np.ndim(e) == 0 else e[sel] for e in errs)
-        h2 = x0[sel] * x2[sel] + y0[sel] * y2[sel]
-        gram[sel] = _gram_scalar(f[sel], 2.0 * h1[sel], 2.0 * (g[sel] + h2), b, es, rs,
-                                 2.0 * ah1[sel])
-    return _Cells(centres, r, gram, lin, curv), a0
+        errs = tuple(e if np.ndim(e) == 0 else e[sel] for e in errs)
+        e2 = errs[2]
+    a2 = np.sqrt(x2 * x2 + y2 * y2)             # within 2u (curv: 4u)
+    # The bounds on |p|, |p'|, |p''| enter only the rounding terms: their maxima serve.
+    b = (float(np.max(a0)) + np.max(errs[0]),
+         (math.sqrt(float(np.max(g))) * (1 + 2 * u) if g.size else 0.0) + np.max(errs[1]),
+         (float(np.max(a2)) if a2.size else 0.0) + np.max(errs[2]))
+    curv = a2 * (1 + 4 * u) + e2
+    h2 = x0 * x2 + y0 * y2                      # Re(p conj p'')
+    gram = _gram_scalar(f, 2.0 * h1, 2.0 * (g + h2), b, errs, r if floor is None else rs,
+                        2.0 * ah1)
+    if floor is None:
+        return _Cells(centres, r, gram, lin, curv), a0
+    full_g, full_c = np.full(lin.shape, np.inf), np.full(lin.shape, np.inf)
+    full_g[sel], full_c[sel] = gram, curv
+    return _Cells(centres, r, full_g, lin, full_c), a0
 
 
 def _moments(H: np.ndarray, S_bar: float, lead: int = 0,
