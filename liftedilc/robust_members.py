@@ -23,14 +23,13 @@ Delta)`` around a cell centre ``k_c`` (``|Delta| <= delta``, the cell's half-wid
 
 so ``|G_k / G_c - 1| <= delta |1 - G_c| / (1 - delta |G_c|) =: W_c`` wherever ``delta |G_c| <
 1``. ``|G_c|`` and ``|1 - G_c|`` are bounded rigorously on every cell of an FFT grid
-(:func:`liftedilc.robust._cell_upper`); the table value at a grid point bounds ``W_c`` on
-both adjacent grid intervals. ``sup delta |G_c| < 1`` is also the small-gain proof that
-every gain of the cell keeps the loop stable (``1 + (k - 1) G`` has no zero on the unit
-circle while ``k`` moves through the cell from the centre, whose poles are checked), so an
-unstable member is found and named, never certified. A model weight ``W`` (around each
-member) combines as ``(1 + W_c)(1 + W) - 1``. Without a loop (``closed_loop=False``)
-``G_k = k G`` and ``W_c = delta``.
-"""
+(:func:`liftedilc.robust_factors.cell_bounds`, the package's one sup engine); the table
+value at a grid point bounds ``W_c`` on both adjacent grid intervals. ``sup delta |G_c| <
+1`` is also the small-gain proof that every gain of the cell keeps the loop stable (``1 + (k
+- 1) G`` has no zero on the unit circle while ``k`` moves through the cell from the centre,
+whose poles are checked), so an unstable member is found and named, never certified. A model
+weight ``W`` (around each member) combines as ``(1 + W_c)(1 + W) - 1``. Without a loop
+(``closed_loop=False``) ``G_k = k G`` and ``W_c = delta``. """
 
 from __future__ import annotations
 
@@ -43,7 +42,7 @@ import numpy as np
 from liftedilc.errors import ParameterError, SystemTypeError, UnstableLoopError
 from liftedilc.lifting import lift_siso
 from liftedilc.operators.statespace import Realization
-from liftedilc.robust_factors import _cell_upper, factor, one_minus
+from liftedilc.robust_factors import cell_bounds, factor, one_minus
 from liftedilc.uncertainty import (
     FRFData,
     InputDelay,
@@ -228,7 +227,7 @@ def _cells_of(sys, M: int):
     Mi = M
     while Mi < 2 * T.c.size:
         Mi *= 2
-    Tu, Su = _cell_upper(T, T.values(Mi), Mi), _cell_upper(S, S.values(Mi), Mi)
+    Tu, Su = cell_bounds(T, Mi)[0], cell_bounds(S, Mi)[0]
     step = Mi // M
     if step > 1:
         # A coarse cell is covered by the fine cells around its point.
@@ -255,7 +254,7 @@ def _weight_values(weight, om: np.ndarray, M: int) -> np.ndarray:
     Mi = M
     while Mi < 2 * wf.c.size:
         Mi *= 2
-    up = _cell_upper(wf, wf.values(Mi), Mi)
+    up = cell_bounds(wf, Mi)[0]
     return _pointwise(_coarsen(up, Mi // M) if Mi > M else up)
 
 

@@ -86,3 +86,19 @@ def test_combined_samples_bound_q_minus_gain_delay_p(name, gain, delay):
     assert f_up.max() <= dense.max() * (1 + 1e-3)
     assert f_grid.max() <= dense.max() * (1 + 1e-9)      # grid values: below the sup
     assert np.any(f_grid[cell] < dense)                  # and not a bound on their cells
+
+
+def test_a_floor_keeps_the_maximum_and_every_bound():
+    # floor=: the second model only where the linear bound exceeds it. The cells' bounds
+    # stay above the dense values, the maximum is the same, the cells at or below the
+    # floor are bounded by it.
+    f = factor(_resonant())
+    M = 1 << int(np.ceil(np.log2(2 * f.c.size)))
+    full = symbol_cell_bounds(f.c, M)[2]
+    level = 0.5 * float(full.max())
+    up = symbol_cell_bounds(f.c, M, floor=level)[2]
+    assert abs(up.max() - full.max()) <= 1e-14 * full.max()
+    assert np.all(up >= full * (1 - 1e-14))
+    assert np.all(up[up <= level] <= level) and np.any(up > full)
+    dense = np.abs(ct.frequency_response(_resonant(), W).complex.ravel())
+    assert np.all(up[_cell_of(M)] + f.tail >= dense)
