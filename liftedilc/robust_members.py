@@ -25,11 +25,12 @@ so ``|G_k / G_c - 1| <= delta |1 - G_c| / (1 - delta |G_c|) =: W_c`` wherever ``
 1``. ``|G_c|`` and ``|1 - G_c|`` are bounded rigorously on every cell of an FFT grid
 (:func:`liftedilc.robust_factors.cell_bounds`, the package's one sup engine); the table
 value at a grid point bounds ``W_c`` on both adjacent grid intervals. ``sup delta |G_c| <
-1`` is also the small-gain proof that every gain of the cell keeps the loop stable (``1 + (k
-- 1) G`` has no zero on the unit circle while ``k`` moves through the cell from the centre,
-whose poles are checked), so an unstable member is found and named, never certified. A model
-weight ``W`` (around each member) combines as ``(1 + W_c)(1 + W) - 1``. Without a loop
-(``closed_loop=False``) ``G_k = k G`` and ``W_c = delta``. """
+1`` is also the small-gain proof that every gain of the cell keeps the loop stable
+(``1 + (k - 1) G`` has no zero on the unit circle while ``k`` moves through the cell from
+the centre, whose poles are checked), so an unstable member is found and named, never
+certified. A model weight ``W`` (around each member) combines as ``(1 + W_c)(1 + W) - 1``.
+Without a loop (``closed_loop=False``) ``G_k = k G`` and ``W_c = delta``.
+"""
 
 from __future__ import annotations
 
