@@ -1,19 +1,29 @@
 """Benchmark: certify at small N (200..1000) against the raw dense SVD, in the same run.
 
-Maps (the plants of ``bench_structured_certify.py``: a 300 Hz resonance, ``zeta = 0.05``,
-dt = 1e-4 s): the causal ``T = I - 0.5 G`` of a first-order lag (1 ms; ``CausalToeplitz`` with its
-realization) and the Q-filtered input map ``T_u = Q (I - L
-G)`` of a zero-phase 100 Hz Butterworth ``Q`` with lead 3 (gains 0.6 and 0.03: ``||T_u||_2 =
-0.35`` and ``0.97``). Printed per map and N: ``certify(T)`` with default options, the raw
-dense SVD (``scipy.linalg.svdvals`` of ``T.to_dense()``; ``+dense``: with the
-densification), the ratio ``certify / (densify + SVD)`` (below 1: certify is faster), the
-certificate's own timings of its largest parts, the bracket and the verdict.
+Maps (dt = 1e-4 s):
 
-Run: ``python benchmarks/bench_small_n.py``.
+* ``causal SISO``: ``T = I - 0.5 G`` of a first-order lag (1 ms; ``CausalToeplitz`` with
+  its realization), ``||T||_2`` about 0.975;
+* ``causal 2x2``: ``T = I - 0.5 G W^-1`` on two first-order lags (1 and 2 ms) whose inputs
+  are mixed by ``W = [[1, 0.3], [0.2, 1]]`` (``CausalBlockToeplitz`` with its realization;
+  ``2 N`` rows, so N = 1000 is above the dense limit);
+* ``Q-filtered g``: the input map ``T_u = Q (I - L G)`` of ``bench_structured_certify.py``
+  (zero-phase 100 Hz Butterworth ``Q``, lead 3, a 300 Hz resonance with ``zeta = 0.05``;
+  learning gain ``g = 0.6``: ``||T_u||_2 = 0.35``, ``g = 0.03``: ``0.97``), ``N + 3`` rows.
+
+Printed per map and N: ``certify(T, store_inputs=False)`` with default options, the raw
+dense SVD (``scipy.linalg.svdvals`` of ``T.to_dense()``), ``+dense``: the SVD with the
+densification (what a user's own dense check costs), the ratios ``certify / SVD`` and
+``certify / (densify + SVD)`` (below 1: certify is faster), the certificate's bracket and
+verdict, the dense ``||T||_2`` and the certificate's largest parts. Each time is the best
+of ``--repeat`` runs (milliseconds on a shared machine), the SVD and certify interleaved.
+
+Run: ``python benchmarks/bench_small_n.py [--repeat 7]``.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -27,16 +37,43 @@ from liftedilc import certify, lift
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_structured_certify import DT, q_filtered_map  # noqa: E402
 
+#: The sizes of the table (samples per channel).
+SIZES = (200, 300, 500, 1000)
+
+#: Input mixing of the two-channel plant.
+MIX = np.array([[1.0, 0.3], [0.2, 1.0]])
+
 
 def causal_map(N: int):
-    """``I - 0.5 G`` of a first-order lag (1 ms): ``||T||_2`` about 0.5, monotonic."""
+    """``I - 0.5 G`` of a first-order lag (1 ms): ``||T||_2`` about 0.975, monotonic."""
     from liftedilc.operators import CausalToeplitz
 
     P = ct.c2d(ct.tf([1.0], [1e-3, 1.0]), DT)
     return CausalToeplitz.identity(N) - 0.5 * lift(P, N)
 
 
-def _best(f, repeat: int = 2) -> tuple[float, object]:
+def block_map(N: int):
+    """``I - 0.5 G W^-1`` on two mixed first-order lags: a causal 2 x 2 block map with its
+    realization (the static gain carries an empty one)."""
+    from liftedilc.operators import CausalBlockToeplitz
+    from liftedilc.operators.blockstatespace import BlockRealization
+
+    S = ct.append(ct.ss(ct.tf([1.0], [1e-3, 1.0])), ct.ss(ct.tf([1.0], [2e-3, 1.0])))
+    P = ct.c2d(ct.ss(S.A, S.B @ MIX, S.C, S.D @ MIX), DT)
+    G = lift(P, N).as_block()
+    L0 = 0.5 * np.linalg.inv(MIX)
+    static = BlockRealization(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), L0)
+    L = CausalBlockToeplitz(np.concatenate([L0[None], np.zeros((N - 1, 2, 2))]),
+                            realization=static)
+    return CausalBlockToeplitz.identity(N, 2) - G @ L
+
+
+MAPS = (("causal SISO", causal_map), ("causal 2x2", block_map),
+        ("Q-filtered 0.6", lambda N: q_filtered_map(N, 0.6)),
+        ("Q-filtered 0.03", lambda N: q_filtered_map(N, 0.03)))
+
+
+def _best(f, repeat: int) -> tuple[float, object]:
     best, out = np.inf, None
     for _ in range(repeat):
         t = time.perf_counter()
@@ -45,24 +82,39 @@ def _best(f, repeat: int = 2) -> tuple[float, object]:
     return best, out
 
 
+def measure(T, repeat: int) -> dict:
+    """Best-of-``repeat`` times of densify, SVD and certify (interleaved), and the results."""
+    t_den, t_svd, t_cert = np.inf, np.inf, np.inf
+    cert = s = None
+    for _ in range(repeat):
+        td, D = _best(T.to_dense, 1)
+        ts, s = _best(lambda D=D: sla.svdvals(D)[0], 1)
+        tc, cert = _best(lambda: certify(T, store_inputs=False), 1)
+        t_den, t_svd, t_cert = min(t_den, td), min(t_svd, ts), min(t_cert, tc)
+    return {"densify": t_den, "svd": t_svd, "certify": t_cert, "cert": cert, "norm": s}
+
+
 def main() -> None:
-    print(f"{'map':>16} {'N':>6} {'certify [s]':>11} {'SVD [s]':>8} {'+dense':>7} {'ratio':>6} "
-          f"{'lower':>9} {'upper':>9} {'verdict':>10}  largest parts of certify [s]")
-    rows = [("causal I - G L", causal_map)] + [
-        (f"Q-filtered {g:g}", (lambda N, g=g: q_filtered_map(N, g))) for g in (0.6, 0.03)]
-    for name, make in rows:
-        for N in (200, 500, 1000):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=7, help="best of this many runs")
+    args = parser.parse_args()
+    print(f"{'map':>16} {'N':>5} {'rows':>5} {'certify [ms]':>12} {'SVD [ms]':>9} "
+          f"{'+dense [ms]':>11} {'/SVD':>5} {'/+dense':>7} {'lower':>9} {'upper':>9} "
+          f"{'verdict':>10} {'dense ||T||':>11}  largest parts of certify [ms]")
+    for name, make in MAPS:
+        for N in SIZES:
             T = make(N)
-            t_den, D = _best(T.to_dense)
-            t_svd, s = _best(lambda D=D: sla.svdvals(D)[0])
-            t_cert, cert = _best(lambda T=T: certify(T, store_inputs=False))
+            r = measure(T, args.repeat if N < 1000 else max(2, args.repeat // 2))
+            cert = r["cert"]
             parts = sorted(((v, k) for k, v in cert.timings.items() if k != "total"),
-                           reverse=True)[:3]
-            print(f"{name:>16} {T.shape[0]:>6} {t_cert:>11.3f} {t_svd:>8.3f} "
-                  f"{t_den + t_svd:>7.3f} {t_cert / (t_den + t_svd):>6.2f} "
-                  f"{cert.lower:>9.6f} {cert.upper:>9.6f} "
-                  f"{cert.verdict:>10}  " + ", ".join(f"{k} {v:.3f}" for v, k in parts)
-                  + f"   (dense ||T||_2 = {s:.6f})")
+                           reverse=True)[:2]
+            dense = r["densify"] + r["svd"]
+            print(f"{name:>16} {N:>5} {T.shape[0]:>5} {1e3 * r['certify']:>12.1f} "
+                  f"{1e3 * r['svd']:>9.1f} {1e3 * dense:>11.1f} "
+                  f"{r['certify'] / r['svd']:>5.2f} {r['certify'] / dense:>7.2f} "
+                  f"{cert.lower:>9.6f} {cert.upper:>9.6f} {cert.verdict:>10} "
+                  f"{r['norm']:>11.6f}  "
+                  + ", ".join(f"{k} {1e3 * v:.1f}" for v, k in parts))
 
 
 if __name__ == "__main__":

@@ -59,7 +59,7 @@ def test_realization_that_only_nearly_matches_the_column():
 def test_a_sup_below_the_witness_is_refused():
     # The consistency check includes lower <= every-N supremum; verify rejects the forgery.
     cert = certify(CausalToeplitz(0.5 * 0.5 ** np.arange(40),
-                                  realization=realization(0.5, 1.0, 0.25, 0.5)))
+                                  realization=realization(0.5, 1.0, 0.25, 0.5)), sup=True)
     assert cert.sup is not None
     d = cert.to_dict()
     d["sup_bound"]["upper"] = cert.lower / 2

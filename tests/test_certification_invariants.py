@@ -105,7 +105,7 @@ def test_realization_that_does_not_describe_the_column_loses_the_every_N_claim()
     np.testing.assert_allclose(real.markov(N), col, rtol=1e-12, atol=1e-15)
     col[5] += 0.5
     T = CausalToeplitz(col, realization=real)
-    cert = certify(T)
+    cert = certify(T, evidence="all")      # (by default the dense bound alone decides)
     sigma = float(sla.svdvals(T.to_dense())[0])
     assert cert.lower <= sigma <= cert.upper
     assert cert.sup is None

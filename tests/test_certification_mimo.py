@@ -149,7 +149,7 @@ def test_witness_at_large_N_is_close_to_the_supremum(name, gap):
 @pytest.mark.parametrize("name", sorted(PLANTS))
 def test_N_independent_bound_from_the_block_realization(name):
     T = trial_map_with_realization(name, 100)
-    cert = certify(T)
+    cert = certify(T, sup=True)        # (at this N the dense bound decides the verdict)
     sup = cert.sup_bound
     assert sup is not None and sup["all_N"]
     # Above sigma_max of the impulse response (20000 taps, by hand) on a fine grid, and

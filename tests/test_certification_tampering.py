@@ -31,7 +31,9 @@ def _block_map(N):
 
 @pytest.fixture(scope="module")
 def honest():
-    return {"causal": certify(_causal_map()).to_dict(),
+    # "causal": every bound (evidence="all"), so that its frequency and N-independent
+    # sections are there to tamper with; "dense": the default (the dense bound decides).
+    return {"causal": certify(_causal_map(), evidence="all").to_dict(),
             "dense": certify(np.array([[0.5, 0.0], [3.0, 0.4]])).to_dict(),
             "long": certify(CausalToeplitz(np.r_[0.5, 10.0, np.zeros(3000)])).to_dict(),
             "block": certify(_block_map(100)).to_dict(),
@@ -88,6 +90,8 @@ TAMPERINGS = {
                                               lambda v: v * (1 - 1e-11)),
     "dense singular values": _tamper("dense", ["norm", "dense", "singular_values"],
                                      lambda v: {**v, "data": v["data"][::-1]}),
+    "dense engine": _tamper("dense", ["norm", "dense", "engine"], lambda v: "svd"),
+    "options.evidence": _tamper("dense", ["options", "evidence"], lambda v: "all"),
     "deleted witness": _tamper("long", ["witness"], lambda v: None),
     "deleted witness list entry": _tamper("long", ["witnesses"], lambda v: v[:-1]),
     "unknown top-level field": _add("causal", [], "approved_by", "the lab"),

@@ -371,8 +371,9 @@ def test_bad_input():
     with pytest.raises(NonFiniteError):
         certify(np.array([[np.nan]]))
     # Unstable realization: the certificate notes that no N-independent bound exists.
+    # (evidence="all": at this N the dense bound decides, and the default skips the sup.)
     cert = certify(CausalToeplitz(0.5 * 1.1 ** np.arange(8),
-                                  realization=realization(1.1, 1, 0.55, 0.5)))
+                                  realization=realization(1.1, 1, 0.55, 0.5)), evidence="all")
     assert cert.sup is None and any("no N-independent bound" in n for n in cert.notes)
 
 

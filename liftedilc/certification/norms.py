@@ -1,13 +1,26 @@
-"""``||T||_2`` by dense SVD (the reference, with a rounding allowance) and by Lanczos.
+"""``||T||_2`` by dense SVD or Gram eigenvalues (the reference, with a rounding allowance)
+and by Lanczos.
 
-*Dense*: ``scipy.linalg.svd`` (singular values only). The computed largest singular
-value ``s`` of a
-backward-stable SVD is the exact one of ``T + E`` with ``||E||_2 <= p(N) eps ||T||_2``
-(LAPACK Users' Guide, Sec. 4.9: ``p(N)`` a modestly growing function of N); by Weyl's
-inequality ``|s - sigma_max| <= ||E||_2``. We take ``p(N) = DENSE_SVD_FACTOR * N``
-(``dense_factor``), and since ``||T||_2 <= s + ||E||_2`` the allowance is ``p eps s / (1 -
-p eps)``: ``s + allowance`` is an upper bound, and a top right singular vector (inverse
-iteration on ``T^T T`` shifted to ``s^2``) a witness.
+*Dense SVD* (``engine="svd"``): ``scipy.linalg.svd`` (singular values only). The computed
+largest singular value ``s`` of a backward-stable SVD is the exact one of ``T + E`` with
+``||E||_2 <= p(N) eps ||T||_2`` (LAPACK Users' Guide, Sec. 4.9: ``p(N)`` a modestly growing
+function of N); by Weyl's inequality ``|s - sigma_max| <= ||E||_2``. We take ``p(N) =
+DENSE_SVD_FACTOR * N`` (``dense_factor``), and since ``||T||_2 <= s + ||E||_2`` the
+allowance is ``p eps s / (1 - p eps)``: ``s + allowance`` is an upper bound, and a top right
+singular vector (inverse iteration on ``T^T T`` shifted to ``s^2``) a witness.
+
+*Dense Gram eigenvalues* (``engine="gram"``, about half the time of the SVD: one BLAS-3
+product and a symmetric tridiagonalization instead of a bidiagonalization): ``G =
+fl(T^T T)`` differs from ``T^T T`` entrywise by at most ``gamma_N |T|^T |T|`` (Higham 2002,
+Sec. 3.5), so ``||G - T^T T||_2 <= gamma_N || |T| ||_2^2 <= gamma_N min(||T||_1
+||T||_inf, ||T||_F^2)``; the computed top eigenvalue ``lam`` of the symmetric ``G`` is
+within ``p(N) eps ||G||_2`` of the exact one (LAPACK Users' Guide, Sec. 4.7, the same
+``p(N)``). Hence ``||T||_2^2 <= lam + p eps max|lam_i| / (1 - p eps) + gamma_N min(...)``,
+and its square root (rounded up) is the upper bound; the witness is the same inverse
+iteration on ``G``. Its singular values are ``sqrt(max(lam_i, 0))``: accurate to about
+``N eps s_1^2 / s_i``, so the small ones are not resolved (the SVD resolves them to ``N eps
+s_1``). The relative allowance is ``p eps / 2 + gamma_N ||T||_1 ||T||_inf / (2 s_1^2)``:
+tighter than the SVD's ``p eps`` unless ``|T|`` is much larger than ``T`` in norm.
 
 *Lanczos*: an estimate, not a bound; its Ritz vector becomes a witness
 (:mod:`liftedilc.certification.witness`).
@@ -23,17 +36,24 @@ import scipy.fft
 import scipy.linalg as sla
 
 from liftedilc._validate import as_int, as_positive, as_vector
-from liftedilc.errors import ParameterError
+from liftedilc.errors import InvalidChoiceError, ParameterError
 
 from . import _operator as ops
 from .bounds import _choose_taps, frequency_bound
-from .tolerances import DENSE_SVD_FACTOR, EPS, LANCZOS_MAXITER, LANCZOS_RTOL, TAIL_RTOL
+from .tolerances import (
+    DENSE_SVD_FACTOR,
+    EPS,
+    LANCZOS_MAXITER,
+    LANCZOS_RTOL,
+    TAIL_RTOL,
+    UNIT_ROUNDOFF,
+)
 from .witness import sinusoid
 
 
 @dataclass(frozen=True)
 class DenseNorm:
-    """Dense SVD: computed ``value`` and the rigorous ``upper = value + tolerance``.
+    """Dense bound: computed ``value`` and the rigorous ``upper = value + tolerance``.
 
     Returned by :func:`norm_dense`.
 
@@ -44,11 +64,14 @@ class DenseNorm:
     upper : float
         ``value + tolerance``: a rigorous upper bound on ``||T||_2``.
     tolerance : float
-        The rounding allowance ``p eps value / (1 - p eps)`` (module notes).
+        The rounding allowance (``p eps value / (1 - p eps)`` for the SVD; module notes).
     vector : ndarray
         A top right singular vector, to rounding (a witness).
     singular_values : ndarray
-        All computed singular values, descending.
+        All computed singular values, descending (from the Gram eigenvalues for
+        ``engine="gram"``: the small ones not resolved, module notes).
+    engine : str
+        ``"svd"`` or ``"gram"`` (:data:`DENSE_ENGINES`).
 
     Examples
     --------
@@ -64,6 +87,7 @@ class DenseNorm:
     tolerance: float
     vector: np.ndarray = field(repr=False, compare=False)
     singular_values: np.ndarray = field(repr=False, compare=False)
+    engine: str = "svd"
 
 
 @dataclass(frozen=True)
@@ -97,8 +121,15 @@ class LanczosNorm:
 
 
 
-def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
-    """``||T||_2`` by dense SVD (the reference) with its rounding allowance (module notes).
+#: The dense engines of :func:`norm_dense`: the SVD, and the top eigenvalue of the Gram
+#: matrix ``T^T T`` (module notes).
+DENSE_ENGINES = ("svd", "gram")
+
+
+def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR, engine: str = "svd",
+               structured: float | None = None) -> DenseNorm:
+    """``||T||_2`` by a dense SVD or Gram eigenvalues (the reference) with its rounding
+    allowance (module notes).
 
     Parameters
     ----------
@@ -106,6 +137,13 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
         A square operator (formed densely: ``O(N^3)``).
     dense_factor : float
         ``p(N) = dense_factor N`` in the allowance (default ``DENSE_SVD_FACTOR``).
+    engine : {"svd", "gram"}
+        ``"svd"``: the singular values of ``T``; ``"gram"``: the eigenvalues of ``fl(T^T
+        T)`` (about half the time, the allowance of the module notes).
+    structured : float, optional
+        The operator's structured rounding allowance (``_operator.structured_allowance``:
+        a composite map's matvec rounding), when the caller has computed it; by default
+        computed here.
 
     Returns
     -------
@@ -118,6 +156,8 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
         If ``T`` is not an operator (or is complex).
     DimensionError
         If ``T`` is not square or is empty.
+    InvalidChoiceError
+        If ``engine`` is not one of :data:`DENSE_ENGINES`.
 
     Examples
     --------
@@ -126,26 +166,66 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
     >>> r = norm_dense(np.diag([3.0, 1.0]))
     >>> round(r.value, 12), r.upper > 3.0
     (3.0, True)
+    >>> g = norm_dense(np.diag([3.0, 1.0]), engine="gram")
+    >>> bool(3.0 <= g.upper < 3.0 + 1e-13), g.engine
+    (True, 'gram')
     """
+    if engine not in DENSE_ENGINES:
+        raise InvalidChoiceError(f"engine must be one of {DENSE_ENGINES}, got {engine!r}")
     op = ops.square_operator(T)
+    if structured is None:
+        structured = ops.structured_allowance(op)
     N = op.shape[0]
     A = op.to_dense()
     # Power-of-two scaling is exact; it keeps ||A||^2 inside the float range.
     e = ops.pow2_exponent(A)
     As = np.ldexp(A, -e) if e else A
-    # Singular values only (no U, V: a third of the cost of the full SVD, measured); the
-    # bound needs s_1 alone, the witness a vector with ||A v|| = s_1 (below).
-    s = sla.svd(As, compute_uv=False, lapack_driver="gesdd")
-    v = _top_right_vector(As, float(s[0]))
-    if e:
-        s = np.ldexp(s, e)
-    # ||E||_2 <= p eps ||A||_2 and ||A||_2 <= s_1 + ||E||_2  =>  ||E||_2 <= p eps s_1/(1 - p eps)
-    pe = dense_factor * N * EPS
-    tol = pe * float(s[0]) / (1 - pe)
+    if engine == "gram":
+        s, upper, G = _gram_bound(As, dense_factor)
+        v = _top_right_vector(As, float(s[0]), G)
+        if e:
+            s, upper = np.ldexp(s, e), math.ldexp(upper, e)
+        # Exact when s_1 <= upper <= 2 s_1 (Sterbenz); otherwise rounded up until s_1 +
+        # tol, the recorded bound, is at least upper again.
+        tol = upper - float(s[0])
+        while float(s[0]) + tol < upper:
+            tol = float(np.nextafter(tol, math.inf))
+    else:
+        # Singular values only (no U, V: a third of the cost of the full SVD, measured);
+        # the bound needs s_1 alone, the witness a vector with ||A v|| = s_1 (below).
+        s = sla.svd(As, compute_uv=False, lapack_driver="gesdd")
+        v = _top_right_vector(As, float(s[0]))
+        if e:
+            s = np.ldexp(s, e)
+        # ||E||_2 <= p eps ||A||_2 and ||A||_2 <= s_1 + ||E||_2
+        #   =>  ||E||_2 <= p eps s_1 / (1 - p eps)
+        pe = dense_factor * N * EPS
+        tol = pe * float(s[0]) / (1 - pe)
     # A composite map formed column by column carries its matvec rounding into A (absolute,
     # relative to its intermediate scale): ||A - T||_2 <= ||A - T||_F <= sqrt(N) per column.
-    tol += math.sqrt(N) * ops.structured_allowance(op) * (1 + 4 * EPS)
-    return DenseNorm(float(s[0]), float(s[0]) + tol, tol, v, s)
+    tol += math.sqrt(N) * structured * (1 + 4 * EPS)
+    return DenseNorm(float(s[0]), float(s[0]) + tol, tol, v, s, engine)
+
+
+def _gram_bound(As: np.ndarray, dense_factor: float) -> tuple[np.ndarray, float, np.ndarray]:
+    """Singular values from the eigenvalues of ``G = fl(A^T A)``, the rigorous upper bound
+    on ``||A||_2`` (module notes) and ``G`` (for the witness)."""
+    N = As.shape[0]
+    u = UNIT_ROUNDOFF
+    G = As.T @ As
+    lam = sla.eigvalsh(G, check_finite=False)           # ascending
+    top, big = float(lam[-1]), max(float(lam[-1]), -float(lam[0]), 0.0)
+    pe = dense_factor * N * EPS
+    gN = N * u / (1 - N * u)
+    absA = np.abs(As)
+    # ||A||_1 ||A||_inf >= || |A| ||_2^2, each column/row sum exact to gamma_N (relative).
+    prod = float(np.max(absA.sum(axis=0))) * float(np.max(absA.sum(axis=1))) \
+        * (1 + 5 * N * u)
+    # Products below the normal range round to absolute 2^-1074 each (N per entry).
+    gram_error = gN * prod + N * N * float(np.finfo(float).smallest_subnormal)
+    bound2 = (max(top, 0.0) + pe * big / (1 - pe) + gram_error) * (1 + 4 * u)
+    upper = math.sqrt(bound2) * (1 + 2 * u)
+    return np.sqrt(np.maximum(lam[::-1], 0.0)), upper, G
 
 
 #: Inverse-iteration steps for the dense witness vector (each converges by the ratio of
@@ -153,15 +233,16 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR) -> DenseNorm:
 DENSE_WITNESS_STEPS = 3
 
 
-def _top_right_vector(A: np.ndarray, s1: float) -> np.ndarray:
+def _top_right_vector(A: np.ndarray, s1: float, G: np.ndarray | None = None) -> np.ndarray:
     """A unit vector with ``||A v|| = s_1`` to rounding, without the SVD's vectors.
 
     Inverse iteration on ``A^T A - mu I`` with ``mu = s_1^2 (1 + 4 N eps)`` just above the
-    top eigenvalue: one Gram product and one LU (``O(N^3)`` in BLAS-3, a fraction of the
-    singular vectors of the SVD), each step converging by ``~ N eps / gap``. Any vector of
-    a cluster of top singular values is as good: it is only a witness, whose ``||A v||`` the
-    caller recomputes with rounding bounds. Krylov methods stall on such clusters (the
-    Toeplitz sections' top singular values crowd together as N grows).
+    top eigenvalue: one Gram product (``G``, when the caller has it; overwritten) and one
+    LU (``O(N^3)`` in BLAS-3, a fraction of the singular vectors of the SVD), each step
+    converging by ``~ N eps / gap``. Any vector of a cluster of top singular values is as
+    good: it is only a witness, whose ``||A v||`` the caller recomputes with rounding
+    bounds. Krylov methods stall on such clusters (the Toeplitz sections' top singular
+    values crowd together as N grows).
     """
     N = A.shape[0]
     if s1 == 0.0 or N == 1:
@@ -170,10 +251,11 @@ def _top_right_vector(A: np.ndarray, s1: float) -> np.ndarray:
         return v
     v = A[int(np.argmax(np.einsum("ij,ij->i", A, A)))].copy()   # a large row of A
     v /= np.linalg.norm(v)
-    G = A.T @ A
+    if G is None:
+        G = A.T @ A
     G[np.diag_indices(N)] -= s1 * s1 * (1 + 4 * N * EPS)
     with np.errstate(all="ignore"):
-        lu = sla.lu_factor(G, check_finite=False)
+        lu = sla.lu_factor(G, overwrite_a=True, check_finite=False)
         for _ in range(DENSE_WITNESS_STEPS):
             w = sla.lu_solve(lu, v, check_finite=False)
             nw = np.linalg.norm(w)
@@ -426,5 +508,6 @@ def peak_start_vector(T, omega: float) -> np.ndarray:
 
 
 
-__all__ = ["DENSE_WITNESS_STEPS", "DenseNorm", "LanczosNorm", "norm_dense", "norm_lanczos",
+__all__ = ["DENSE_ENGINES", "DENSE_WITNESS_STEPS", "DenseNorm", "LanczosNorm", "norm_dense",
+           "norm_lanczos",
            "peak_start_vector"]

@@ -61,8 +61,12 @@ from .witness import (
     block_sinusoid_witness,
     sinusoid,
     sinusoid_witness,
+    vector_witness,
     witness_from_vector,
 )
+
+#: The values of ``certify(..., evidence=...)``.
+EVIDENCE = ("decisive", "all")
 
 
 def decide(rho_lower: float | None, rho_upper: float | None, lower: float,
@@ -203,6 +207,7 @@ class _Evidence:
 
     op: object
     N: int
+    evidence: str = "all"
     uppers: list = field(default_factory=list)        # (bound, method)
     witnesses: list = field(default_factory=list)     # Witness, in the order found
     notes: list = field(default_factory=list)
@@ -240,16 +245,51 @@ def _tolerances(dense, lanczos, sup, dense_factor, tail_rtol, grid_rtol, max_gri
             "markov_rounding_factor": MARKOV_ROUNDING_FACTOR, "matvec_rtol": MATVEC_RTOL}
 
 
+#: What the certificate says of each dense engine: the upper bound's and the witness's
+#: method.
+_DENSE_METHODS = {
+    "svd": ("dense SVD + rounding allowance", "top right singular vector (dense SVD)"),
+    "gram": ("dense Gram eigenvalue + rounding allowance (T^T T formed: gamma_N ||T||_1 "
+             "||T||_inf added)",
+             "top right singular vector (dense Gram matrix, inverse iteration)")}
+
+
 def _add_dense(ev: _Evidence, dense_factor: float) -> None:
-    ev.dense = ev.timed("dense_svd", lambda: norm_dense(ev.op, dense_factor=dense_factor))
-    ev.uppers.append((ev.dense.upper, "dense SVD + rounding allowance"))
-    ev.witnesses.append(witness_from_vector(ev.op, ev.dense.vector,
-                                            method="top right singular vector (dense SVD)",
-                                            generator={"kind": "singular_vector"}))
+    """The dense bound and its witness: under ``evidence="decisive"`` the Gram eigenvalue
+    first (about half the SVD's time), the SVD only when that does not decide."""
+    if ev.evidence == "decisive":
+        _dense_by(ev, dense_factor, "gram")
+        if _dense_decides(ev):
+            return
+        # Within its allowance of 1: the SVD's (another rounding term) may still decide. It
+        # replaces the Gram bound and witness (one dense section, one dense witness).
+        del ev.uppers[-1], ev.witnesses[-1]
+        ev.notes.append("the dense Gram bound does not decide: the dense SVD was computed "
+                        "instead")
+    _dense_by(ev, dense_factor, "svd")
 
 
-def _add_frequency_bounds(ev: _Evidence, sup, tol: dict) -> None:
-    """The N-independent bound (from a stable realization) and the N-tap symbol bound."""
+def _dense_by(ev: _Evidence, dense_factor: float, engine: str) -> None:
+    t = time.perf_counter()
+    # A composite map's rounding allowance (its filters' taps): once for bound and witness.
+    structured = ops.structured_allowance(ev.op)
+    ev.dense = norm_dense(ev.op, dense_factor=dense_factor, engine=engine,
+                          structured=structured)
+    upper_method, witness_method = _DENSE_METHODS[engine]
+    ev.uppers.append((ev.dense.upper, upper_method))
+    ev.witnesses.append(vector_witness(ev.op, ev.dense.vector, witness_method,
+                                       {"kind": "singular_vector"}, structured))
+    ev.timings[f"dense_{engine}"] = time.perf_counter() - t
+
+
+def _dense_decides(ev: _Evidence) -> bool:
+    """The dense bracket alone settles the norm question (``upper < 1`` or ``lower > 1``)."""
+    return ev.dense.upper < 1.0 or ev.witnesses[-1].lower > 1.0
+
+
+def _add_frequency_bounds(ev: _Evidence, sup, tol: dict, finite: bool = True) -> None:
+    """The N-independent bound (from a stable realization) and, with ``finite``, the N-tap
+    symbol bound."""
     kw = {"tail_rtol": tol["tail_rtol"], "grid_rtol": tol["grid_rtol"],
           "max_grid": tol["max_grid"]}
     column = ops.causal_column(ev.op)
@@ -273,9 +313,10 @@ def _add_frequency_bounds(ev: _Evidence, sup, tol: dict) -> None:
     H = ops.block_column(ev.op)
     if H is not None:
         _add_block_sup(ev, H, sup, kw)
-        ev.freq = ev.timed("frequency_bound", lambda: block_frequency_bound(H, **kw))
-        ev.uppers.append((ev.freq.upper, "block frequency bound (N-tap matrix symbol)"))
-    if ops.scalar_toeplitz(ev.op):
+        if finite:
+            ev.freq = ev.timed("frequency_bound", lambda: block_frequency_bound(H, **kw))
+            ev.uppers.append((ev.freq.upper, "block frequency bound (N-tap matrix symbol)"))
+    if finite and ops.scalar_toeplitz(ev.op):
         def freq():
             shared = finite_from_sup(ev.op, ev.supb) if ev.supb is not None else None
             return shared if shared is not None else frequency_bound(ev.op, **kw)
@@ -458,12 +499,16 @@ def _radius(ev: _Evidence, lower: float, upper: float, dense_factor: float) -> S
 
 
 def _norm_section(ev: _Evidence, upper: float, upper_method: str, best: Witness | None) -> dict:
+    dense = None if ev.dense is None else {
+        "value": ev.dense.value, "upper": ev.dense.upper, "tolerance": ev.dense.tolerance,
+        "singular_values": ev.dense.singular_values}
+    if dense is not None and ev.evidence != "all":
+        # (Not in certificates of evidence="all": they keep the fields of before.)
+        dense["engine"] = ev.dense.engine
     return {"upper": upper, "upper_method": upper_method,
             "lower": best.lower if best is not None else 0.0,
             "lower_method": best.method if best else "none",
-            "dense": None if ev.dense is None else {
-                "value": ev.dense.value, "upper": ev.dense.upper,
-                "tolerance": ev.dense.tolerance, "singular_values": ev.dense.singular_values},
+            "dense": dense,
             "lanczos": None if ev.lanczos is None else {
                 "value": ev.lanczos.value, "iterations": ev.lanczos.iterations}}
 
@@ -485,7 +530,8 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
             grid_rtol: float = GRID_RTOL, max_grid: int = MAX_GRID,
             lanczos_rtol: float = LANCZOS_RTOL, lanczos_maxiter: int = LANCZOS_MAXITER,
             power_iterations: int = POWER_ITERATIONS, store_inputs: bool = True,
-            label: str = "", notes: Sequence[str] = ()) -> Certificate:
+            label: str = "", notes: Sequence[str] = (),
+            evidence: str = "decisive") -> Certificate:
     """Certify (or refute) monotonic convergence of ``e_k = T e_{k-1}``.
 
     Parameters
@@ -494,17 +540,20 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
         The trial map on one trial of N samples (anything
         :func:`~liftedilc.operators.as_operator` accepts).
     dense : bool or "auto"
-        Dense SVD (reference, with rounding allowance ``dense_factor N eps s_1``);
-        ``"auto"``: for dense arrays, and for other operators with ``N <=
+        Dense bound (the reference, with its rounding allowance, about ``dense_factor N
+        eps s_1``: :func:`~liftedilc.certification.norm_dense`) and its top singular vector
+        as a witness; ``"auto"``: for dense arrays, and for other operators with ``N <=
         DENSE_AUTO_MAX_N``.
     lanczos : bool or "auto"
         Lanczos Ritz vector (of ``J T`` for Toeplitz operators, of ``T^T T`` otherwise) as a
-        witness (``"auto"``: ``N <= LANCZOS_AUTO_MAX_N`` when no dense SVD is computed).
+        witness (``"auto"``: ``N <= LANCZOS_AUTO_MAX_N`` when no dense bound is computed).
     witness : bool
-        Windowed-sinusoid witness (Toeplitz operators).
+        Windowed-sinusoid witness (Toeplitz operators; at the peak of the N-tap frequency
+        bound, so not when ``evidence="decisive"`` skips that bound).
     sup : bool or "auto"
         N-independent bound from the operator's ``realization`` when it exists and is
-        stable (lower-triangular Toeplitz operators, single-channel or block).
+        stable (lower-triangular Toeplitz operators, single-channel or block); ``"auto"``
+        under ``evidence="decisive"``: only when no dense bound decides.
     dense_factor, tail_rtol, grid_rtol, max_grid, lanczos_rtol, lanczos_maxiter,
     power_iterations :
         Named tolerances (module constants give the defaults); recorded in the certificate.
@@ -515,6 +564,15 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     notes : sequence of str
         Extra notes from the caller (e.g. a report stage), stored after the certifier's
         own; a certificate is immutable once issued.
+    evidence : {"decisive", "all"}
+        ``"decisive"``: the dense bound is the top eigenvalue of the Gram matrix ``T^T T``
+        (about half the time of the SVD; the SVD too when that does not decide), and once
+        the dense bracket decides (upper bound below 1 or witness above 1) nothing else
+        is computed: no N-tap frequency bound, no sinusoid witness, and the N-independent
+        bound only with ``sup=True`` (a note says so). ``"all"``: the dense SVD and every
+        bound the other options allow (what certificates before this option hold: their
+        ``options`` have no ``evidence`` field). The verdict is the same either way; above
+        the dense limit the two are the same.
 
     Returns
     -------
@@ -524,7 +582,8 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     Raises
     ------
     InvalidChoiceError
-        For an option that is not True, False or "auto".
+        For an option that is not True, False or "auto", or an ``evidence`` that is not
+        "decisive" or "all".
     ParameterError
         For a tolerance out of range.
     SystemTypeError
@@ -535,7 +594,7 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
 
     Notes
     -----
-    The rigorous upper bound is the smallest of those computed (dense SVD plus allowance;
+    The rigorous upper bound is the smallest of those computed (dense bound plus allowance;
     the N-tap symbol bound for Toeplitz operators), the lower bound the largest witness.
     For a causal Toeplitz map the spectral radius ``|t0|`` is exact but nearly useless:
     ``t0 = 1 - h1 l0`` with ``h1 ~ Ts^3`` for the relative-degree-3 AMB, so ``rho`` is
@@ -562,22 +621,28 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
         # Recorded for block maps only: a single-channel certificate keeps the fields of
         # schema 1 (old certificates verify unchanged).
         tol["block_svd_factor"] = BLOCK_SVD_FACTOR
+    if evidence not in EVIDENCE:
+        raise InvalidChoiceError(f"evidence must be one of {EVIDENCE}, got {evidence!r}")
     extra = _caller_notes(notes)
-    ev = _gather(op, dense, lanczos, witness, sup, tol)
-    options = {"dense": dense, "lanczos": lanczos, "witness": witness, "sup": sup}
+    ev = _gather(_Evidence(op, op.shape[0], evidence), dense, lanczos, witness, sup, tol)
+    options = {"dense": dense, "lanczos": lanczos, "witness": witness, "sup": sup,
+               # Absent means "all" (certificates before the option): they verify unchanged.
+               **({} if evidence == "all" else {"evidence": evidence})}
     return check_consistency(_conclude(ev, tol, options, t_start, store_inputs, str(label),
                                        extra))
 
 
-def _gather(op, dense, lanczos, witness, sup, tol: dict) -> _Evidence:
+def _gather(ev: _Evidence, dense, lanczos, witness, sup, tol: dict) -> _Evidence:
     """Every bound and witness the options ask for."""
-    N = op.shape[0]
-    ev = _Evidence(op, N)
+    op, N = ev.op, ev.N
     use_dense = dense is True or (dense == "auto" and (ops.held_matrix(op) is not None
                                                        or N <= DENSE_AUTO_MAX_N))
     if use_dense:
         _add_dense(ev, tol["dense_factor"])
-    _add_frequency_bounds(ev, sup, tol)
+    if ev.evidence == "decisive" and ev.dense is not None and _dense_decides(ev):
+        _decided_by_dense(ev, sup, tol)
+    else:
+        _add_frequency_bounds(ev, sup, tol)
     # With a dense SVD (sharper, and cheap at that size) the structured bound adds nothing.
     decided = not use_dense and has_sections(op) and _add_section_bound(ev, tol, witness)
     # A structured bound below 1 decides the verdict: an auto Lanczos would only refine
@@ -591,6 +656,18 @@ def _gather(op, dense, lanczos, witness, sup, tol: dict) -> _Evidence:
             _add_dense(ev, tol["dense_factor"])
     _add_witnesses(ev, use_lanczos, witness, tol)
     return ev
+
+
+def _decided_by_dense(ev: _Evidence, sup, tol: dict) -> None:
+    """The dense bracket decides: only an asked-for N-independent bound is added."""
+    if sup is True:
+        _add_frequency_bounds(ev, sup, tol, finite=False)
+    if ops.scalar_toeplitz(ev.op) or ops.block_column(ev.op) is not None:
+        skipped = ("the N-tap frequency bound and the sinusoid witness" if sup is True else
+                   "the N-tap frequency bound, the sinusoid witness and the N-independent "
+                   "bound (sup=True computes it)")
+        ev.notes.append(f"the dense bound decides at this N: {skipped} were not computed "
+                        "(evidence='all' computes every bound)")
 
 
 def _add_section_bound(ev: _Evidence, tol: dict, witness: bool) -> bool:

@@ -302,7 +302,8 @@ def _recompute(cert: Certificate, op, acc: _Checks) -> Certificate:
                    lanczos_rtol=tol["lanczos_rtol"],
                    lanczos_maxiter=int(tol["lanczos_maxiter"]),
                    power_iterations=int(tol["power_iterations"]),
-                   store_inputs=bool(cert.operator.get("stored", False)), label=cert.label)
+                   store_inputs=bool(cert.operator.get("stored", False)), label=cert.label,
+                   evidence=opts.get("evidence", "all"))
 
 
 def _compare(cert: Certificate, new: Certificate, acc: _Checks, rtol: float) -> None:

@@ -159,8 +159,10 @@ def _conv_allowance(l1: float, l2: float, n_taps: int, N: int) -> float:
     return fft + direct
 
 
-def _ratio_and_allowance(op, v: np.ndarray) -> tuple[float, float]:
-    """``||T v|| / ||v||`` and its rounding allowance (per unit ``||v||``)."""
+def _ratio_and_allowance(op, v: np.ndarray, structured: float | None = None
+                         ) -> tuple[float, float]:
+    """``||T v|| / ||v||`` and its rounding allowance (per unit ``||v||``); ``structured``:
+    the operator's ``_operator.structured_allowance`` when the caller has it."""
     nv = ops.norm2(v)
     y = ops.matvec(op, v)
     ratio = ops.norm2(y) / nv
@@ -179,7 +181,9 @@ def _ratio_and_allowance(op, v: np.ndarray) -> tuple[float, float]:
         allow = gN * ops.norm2(matrix)
     else:
         # A composite map's rounding is relative to its intermediate scale, not to ||T v||.
-        allow = max(MATVEC_RTOL * ratio, ops.structured_allowance(op))
+        if structured is None:
+            structured = ops.structured_allowance(op)
+        allow = max(MATVEC_RTOL * ratio, structured)
     # Norm computations and the division: a few more roundings, relative.
     allow += 4 * N * UNIT_ROUNDOFF * ratio
     return ratio, allow
@@ -226,11 +230,17 @@ def witness_from_vector(T, v, *, method: str = "given vector",
     >>> bool(w.lower <= d.value <= d.upper), bool(d.value - w.lower < 1e-10)
     (True, True)
     """
-    op = ops.square_operator(T)
+    return vector_witness(ops.square_operator(T), v, method, generator)
+
+
+def vector_witness(op, v, method: str, generator: dict | None,
+                   structured: float | None = None) -> Witness:
+    """:func:`witness_from_vector` of a checked square operator (``structured``: its
+    ``_operator.structured_allowance``, when the caller has computed it)."""
     v = as_vector(v, "v", length=op.shape[0])
     if not np.any(v):
         raise ParameterError("witness vector v must not be zero")
-    ratio, allow = _ratio_and_allowance(op, v)
+    ratio, allow = _ratio_and_allowance(op, v, structured)
     gen = generator if generator is not None else {"kind": "vector"}
     return Witness(max(ratio - allow, 0.0), ratio, allow, method, gen, v / np.linalg.norm(v))
 

@@ -546,8 +546,10 @@ def certify_model(model: ScenarioModel) -> Certificate:
     if op.record_data() is None and op.shape[0] <= STORE_DENSE_MAX_N:
         T = op.to_dense()
         notes.append("matrix-free trial map made dense (stored for liftedilc verify)")
+    # Every bound (evidence="all"): the report states the N-independent bound too where
+    # the dense bound alone would decide.
     cert = certify(T, label=f"{sc.name}: {model.law.name}",
-                   notes=(f"scenario {sc.source}", *notes))
+                   notes=(f"scenario {sc.source}", *notes), evidence="all")
     if cert.verdict == "inconclusive":
         cert = cert.with_notes(_deciding_note(cert, op.shape[0]))
     return cert
