@@ -421,7 +421,8 @@ def certificate_rows(certificate: Certificate) -> list[list[str]]:
         ["spectral radius rho(T)", rho, sr.get("method", "")],
         ["sup_w |T(e^jw)| (every N)",
          _bound(c.sup) if c.sup is not None else "not computed",
-         "" if c.sup is not None else "no stable realization of T (see the notes)"],
+         "" if c.sup is not None else "no stable realization of T, or not needed for the "
+         "verdict (see the notes)"],
         ["frequency bound on ||T||_2", _bound(fb["upper"]) if fb else "not computed",
          fb.get("method", "") if fb else "not a Toeplitz operator, or not needed"],
     ]

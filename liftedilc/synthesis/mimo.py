@@ -553,7 +553,9 @@ def _certify_all(plants, Qd, taps, lead, N, target):
     for k, P in enumerate(plants):
         label = f"MIMO FIR design, plant {k}, N={N}"
         C = _shifted_symbol_map(P, Qd, taps, lead, N)
-        sym = certify(C, label=label if lead == 0 else label + ", Q (Z^lead - G L_c)")
+        # evidence="all": the N-independent bound even where the dense bound decides.
+        sym = certify(C, label=label if lead == 0 else label + ", Q (Z^lead - G L_c)",
+                      evidence="all")
         cert = sym if lead == 0 else certify(_lifted_map(P, Qd, taps, lead, N), label=label)
         if not float(cert.upper) < target:
             raise DesignCheckError(

@@ -738,12 +738,14 @@ def compare_p_type(speed: float = 0.0, *, params: RotorParameters = ROTOR_DEFAUL
     Qs = lift(q1, N, shift=0)
     eye1 = CausalBlockToeplitz.identity(N, 1)[0, 0]
     tag = f"Omega = {loop.speed:g} rad/s, kp = {kp:g}, Q {cutoff:g} Hz"
+    # evidence="all": the summary quotes the N-independent bounds (sup), also at an N
+    # where the dense bound alone decides.
     per_axis = tuple(certify(Qs @ (eye1 - G[i, i] * kp), store_inputs=False,
-                             label=f"axis {AXES[i]}: Q (I - kp G_ii), {tag}")
+                             label=f"axis {AXES[i]}: Q (I - kp G_ii), {tag}", evidence="all")
                      for i in range(p))
     Qb = lift(ct.append(*([q1] * p)), N, shift=0)
     Tb = Qb @ (CausalBlockToeplitz.identity(N, p) - G * kp)
-    coupled = certify(Tb, store_inputs=False,
+    coupled = certify(Tb, store_inputs=False, evidence="all",
                       label=f"decentralized Q-filtered P-type on the coupled rotor, {tag}")
     return CausalComparison(loop.speed, N, kp, float(cutoff), per_axis, coupled)
 
