@@ -103,10 +103,9 @@ def test_gram_bound_is_above_numpys_norm_of_random_matrices(N, scale, seed):
     d = norm_dense(A, engine="gram")
     assert d.upper >= s * (1 + 2 * EPS)
     assert abs(d.value - s) <= 1e-12 * s
-    sv = np.linalg.svd(A, compute_uv=False)
-    # The whole spectrum from the Gram eigenvalues: the large ones to rounding.
-    big = sv >= 1e-3 * s
-    assert np.allclose(d.singular_values[big], sv[big], rtol=1e-9, atol=0)
+    # Only s_1 is recorded (the Gram eigenvalues do not resolve the small ones).
+    assert d.singular_values.shape == (1,)
+    assert np.linalg.norm(A @ d.vector) >= s * (1 - 1e-12)
 
 
 def test_the_svd_decides_where_the_gram_bound_does_not():

@@ -103,17 +103,30 @@ def library_versions() -> dict[str, str]:
 
 @functools.lru_cache(maxsize=1)
 def _versions() -> dict[str, str]:
-    # importlib.metadata scans the installed distributions (tens of ms per certificate);
-    # the versions cannot change within a process.
+    # importlib.metadata scans the installed distributions; the versions cannot change
+    # within a process. The Version header is read from the metadata's header block
+    # directly: importlib's own parse (the email package) made the first certificate of a
+    # process 45 ms slower (measured), several dense SVDs at N = 200.
     import importlib.metadata as md
 
     out = {}
     for name in ("numpy", "scipy", "control", "cvxpy", "matplotlib", "liftedilc"):
         try:
-            out[name] = md.version(name)
+            out[name] = _header_version(md.distribution(name)) or md.version(name)
         except md.PackageNotFoundError:
             out[name] = "not installed"
     return out
+
+
+def _header_version(dist) -> str | None:
+    """The ``Version:`` header of a distribution's core metadata (``None`` if absent)."""
+    text = dist.read_text("METADATA") or dist.read_text("PKG-INFO") or ""
+    for line in text.splitlines():
+        if not line.strip():
+            break                          # the end of the headers
+        if line.startswith("Version:"):
+            return line.split(":", 1)[1].strip()
+    return None
 
 
 # -----------------------------------------------------------------------------------------

@@ -12,15 +12,17 @@ singular vector (inverse iteration on ``T^T T`` shifted to ``s^2``) a witness.
 *Dense Gram eigenvalues* (``engine="gram"``, about half the time of the SVD: one BLAS-3
 product and a symmetric tridiagonalization instead of a bidiagonalization): ``G =
 fl(T^T T)`` differs from ``T^T T`` entrywise by at most ``gamma_N |T|^T |T|`` (Higham 2002,
-Sec. 3.5), so ``||G - T^T T||_2 <= gamma_N || |T| ||_2^2 <= gamma_N min(||T||_1
-||T||_inf, ||T||_F^2)``; the computed top eigenvalue ``lam`` of the symmetric ``G`` is
-within ``p(N) eps ||G||_2`` of the exact one (LAPACK Users' Guide, Sec. 4.7, the same
-``p(N)``). Hence ``||T||_2^2 <= lam + p eps max|lam_i| / (1 - p eps) + gamma_N min(...)``,
-and its square root (rounded up) is the upper bound; the witness is the same inverse
-iteration on ``G``. Its singular values are ``sqrt(max(lam_i, 0))``: accurate to about
-``N eps s_1^2 / s_i``, so the small ones are not resolved (the SVD resolves them to ``N eps
-s_1``). The relative allowance is ``p eps / 2 + gamma_N ||T||_1 ||T||_inf / (2 s_1^2)``:
-tighter than the SVD's ``p eps`` unless ``|T|`` is much larger than ``T`` in norm.
+Sec. 3.5), so ``||G - T^T T||_2 <= gamma_N || |T| ||_2^2 <= gamma_N ||T||_1 ||T||_inf
+=: e_G``; the computed top eigenvalue ``lam`` of the symmetric ``G`` is within ``p(N) eps
+||G||_2`` of the exact one (LAPACK Users' Guide, Sec. 4.7, the same ``p(N)``), and
+``||G||_2 <= max(lam / (1 - p eps), e_G)`` (``T^T T`` is positive semidefinite, so no
+eigenvalue of ``G`` is below ``-e_G``). Hence ``||T||_2^2 <= lam + p eps ||G||_2 + e_G``,
+and its square root (rounded up) is
+the upper bound; the witness is the same inverse iteration on ``G``. Only ``s_1`` is
+recorded: as square roots of Gram eigenvalues the other singular values would be accurate
+only to ``N eps s_1^2 / s_i``. The relative allowance is ``p eps / 2 + gamma_N
+||T||_1 ||T||_inf / (2 s_1^2)``: tighter than the SVD's ``p eps`` unless ``|T|`` is much
+larger than ``T`` in norm.
 
 *Lanczos*: an estimate, not a bound; its Ritz vector becomes a witness
 (:mod:`liftedilc.certification.witness`).
@@ -68,8 +70,8 @@ class DenseNorm:
     vector : ndarray
         A top right singular vector, to rounding (a witness).
     singular_values : ndarray
-        All computed singular values, descending (from the Gram eigenvalues for
-        ``engine="gram"``: the small ones not resolved, module notes).
+        All computed singular values, descending (``engine="gram"``: the top one only,
+        module notes).
     engine : str
         ``"svd"`` or ``"gram"`` (:data:`DENSE_ENGINES`).
 
@@ -181,8 +183,7 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR, engine: str = "svd"
     e = ops.pow2_exponent(A)
     As = np.ldexp(A, -e) if e else A
     if engine == "gram":
-        s, upper, G = _gram_bound(As, dense_factor)
-        v = _top_right_vector(As, float(s[0]), G)
+        s, upper, v = _gram_bound(As, dense_factor)
         if e:
             s, upper = np.ldexp(s, e), math.ldexp(upper, e)
         # Exact when s_1 <= upper <= 2 s_1 (Sterbenz); otherwise rounded up until s_1 +
@@ -208,13 +209,14 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR, engine: str = "svd"
 
 
 def _gram_bound(As: np.ndarray, dense_factor: float) -> tuple[np.ndarray, float, np.ndarray]:
-    """Singular values from the eigenvalues of ``G = fl(A^T A)``, the rigorous upper bound
-    on ``||A||_2`` (module notes) and ``G`` (for the witness)."""
+    """``[s_1]`` from the top eigenvalue of ``G = fl(A^T A)``, the rigorous upper bound on
+    ``||A||_2`` (module notes) and a top eigenvector of ``G`` (the witness)."""
     N = As.shape[0]
     u = UNIT_ROUNDOFF
     G = As.T @ As
-    lam = sla.eigvalsh(G, check_finite=False)           # ascending
-    top, big = float(lam[-1]), max(float(lam[-1]), -float(lam[0]), 0.0)
+    # All eigenvalues (the standard route, as robust as the SVD's values): an index subset
+    # (dsyevr, il = iu = N) returns no eigenvalue at all for a fully degenerate G.
+    top = max(float(sla.eigvalsh(G, check_finite=False)[-1]), 0.0)
     pe = dense_factor * N * EPS
     gN = N * u / (1 - N * u)
     absA = np.abs(As)
@@ -223,9 +225,12 @@ def _gram_bound(As: np.ndarray, dense_factor: float) -> tuple[np.ndarray, float,
         * (1 + 5 * N * u)
     # Products below the normal range round to absolute 2^-1074 each (N per entry).
     gram_error = gN * prod + N * N * float(np.finfo(float).smallest_subnormal)
-    bound2 = (max(top, 0.0) + pe * big / (1 - pe) + gram_error) * (1 + 4 * u)
+    # ||G||_2 = max(lam_max, -lam_min) with lam_min >= -gram_error (A^T A is PSD) and
+    # lam_max <= top + pe ||G||_2.
+    norm_G = max(top / (1 - pe), gram_error)
+    bound2 = (top + pe * norm_G + gram_error) * (1 + 4 * u)
     upper = math.sqrt(bound2) * (1 + 2 * u)
-    return np.sqrt(np.maximum(lam[::-1], 0.0)), upper, G
+    return np.array([math.sqrt(top)]), upper, _top_right_vector(As, math.sqrt(top), G)
 
 
 #: Inverse-iteration steps for the dense witness vector (each converges by the ratio of
@@ -237,7 +242,7 @@ def _top_right_vector(A: np.ndarray, s1: float, G: np.ndarray | None = None) -> 
     """A unit vector with ``||A v|| = s_1`` to rounding, without the SVD's vectors.
 
     Inverse iteration on ``A^T A - mu I`` with ``mu = s_1^2 (1 + 4 N eps)`` just above the
-    top eigenvalue: one Gram product (``G``, when the caller has it; overwritten) and one
+    top eigenvalue: one Gram product (``G``, when the caller has it: overwritten) and one
     LU (``O(N^3)`` in BLAS-3, a fraction of the singular vectors of the SVD), each step
     converging by ``~ N eps / gap``. Any vector of a cluster of top singular values is as
     good: it is only a witness, whose ``||A v||`` the caller recomputes with rounding
@@ -249,10 +254,13 @@ def _top_right_vector(A: np.ndarray, s1: float, G: np.ndarray | None = None) -> 
         v = np.zeros(N)
         v[0] = 1.0
         return v
+    # To s_1 ~ 1 by a power of two (exact, the vector is the same): the LU's pivots are
+    # ~ N eps s_1^2, and at s_1 = 1e-70 two solves would overflow before converging.
+    k = math.frexp(s1)[1]
+    A, s1 = np.ldexp(A, -k), math.ldexp(s1, -k)
     v = A[int(np.argmax(np.einsum("ij,ij->i", A, A)))].copy()   # a large row of A
     v /= np.linalg.norm(v)
-    if G is None:
-        G = A.T @ A
+    G = A.T @ A if G is None else np.ldexp(G, -2 * k, out=G)
     G[np.diag_indices(N)] -= s1 * s1 * (1 + 4 * N * EPS)
     with np.errstate(all="ignore"):
         lu = sla.lu_factor(G, overwrite_a=True, check_finite=False)
