@@ -256,11 +256,16 @@ def _top_right_vector(A: np.ndarray, s1: float, G: np.ndarray | None = None) -> 
         return v
     # To s_1 ~ 1 by a power of two (exact, the vector is the same): the LU's pivots are
     # ~ N eps s_1^2, and at s_1 = 1e-70 two solves would overflow before converging.
-    k = math.frexp(s1)[1]
-    A, s1 = np.ldexp(A, -k), math.ldexp(s1, -k)
+    # (A product with 2^-k, not np.ldexp: the same numbers, a fraction of the time.)
+    k = math.frexp(s1)[1] if not 0.25 <= s1 <= 4.0 else 0
+    if k:
+        A, s1 = A * 2.0**-k, math.ldexp(s1, -k)
+        if G is not None:
+            G *= 2.0**(-2 * k)
     v = A[int(np.argmax(np.einsum("ij,ij->i", A, A)))].copy()   # a large row of A
     v /= np.linalg.norm(v)
-    G = A.T @ A if G is None else np.ldexp(G, -2 * k, out=G)
+    if G is None:
+        G = A.T @ A
     G[np.diag_indices(N)] -= s1 * s1 * (1 + 4 * N * EPS)
     with np.errstate(all="ignore"):
         lu = sla.lu_factor(G, overwrite_a=True, check_finite=False)
