@@ -456,7 +456,8 @@ def test_certificates_small_and_large_N():
     d = synthesize_learning_filter(third_order(), 12, 6, dt=DT, grid=256)
     small = certify_design(d, 100)
     big = certify_design(d, 5000)
-    assert small.per_plant[0].norm["upper_method"].startswith("dense SVD")
+    # (the dense bound: the Gram eigenvalue, or the SVD where that does not decide)
+    assert small.per_plant[0].norm["upper_method"].startswith("dense ")
     assert big.per_plant[0].norm["upper_method"].startswith("frequency bound")
     assert small.verdict == big.verdict == "monotonic"
     # T_100 is a compression of T_5000, and both are bounded by the symbol's sup.
