@@ -188,7 +188,10 @@ def analyze_scenario(scenario: Scenario, *, references=("step", "harmonic"),
         cert = next((c for T, c in certs if _same_operator(T, tm.T)), None)
         if cert is None:
             progress(f"{scenario.name}: certifying the {kind} trial map (N = {scenario.N})")
-            cert = certify(tm.T, label=f"{scenario.name}: trial map T ({kind})")
+            # Every bound (evidence="all"), as the generic scenario commands: the report
+            # states the N-independent bound where the dense bound alone would decide.
+            cert = certify(tm.T, label=f"{scenario.name}: trial map T ({kind})",
+                           evidence="all")
             certs.append((tm.T, cert))
         sa = SchemeAnalysis(kind, tm, cert)
         for ref in references:

@@ -117,7 +117,7 @@ def bearing_run_design(sf: ScenarioFile, *, progress=None) -> RunDesign:
                             "part on the setpoint has an offline trial loop here")
     say(f"{sc.name}: certifying the trial map (N = {sc.N})")
     # The certify command's call on the same map (apps.amb.analysis.analyze_scenario).
-    cert = certify(tm.T, label=f"{sc.name}: trial map T (classical)")
+    cert = certify(tm.T, label=f"{sc.name}: trial map T (classical)", evidence="all")
     # The map Q_L was designed on (presets._physical); the trial map's H is the same closed
     # loop by lifted algebra, equal to it to about 1e-12 relative (rounding).
     Gc = sc.inner_loop().maps(sc.N).y_setpoint
