@@ -472,12 +472,12 @@ def test_degenerate_parameters_and_forged_reports(tmp_path, certified):
     assert not (tmp_path / "r").exists()
 
 
-def test_synthesize_refuses_a_dense_window_it_cannot_certify(tmp_path, capsys):
+def test_synthesize_refuses_a_window_beyond_the_measured_range(tmp_path, capsys):
     scen = tmp_path / "w.toml"
-    scen.write_text(SYNTH + "certify_N = 10000\n")
+    scen.write_text(SYNTH + "certify_N = 200000\n")
     assert main(["synthesize", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert "certify_N = 10000 exceeds 4000" in err and not (tmp_path / "o").exists()
+    assert "certify_N = 200000 exceeds 100000" in err and not (tmp_path / "o").exists()
 
 
 def test_synthesis_without_an_accepted_candidate_writes_nothing(tmp_path, capsys):

@@ -54,7 +54,9 @@ of its energy in the last 100 samples, near 290 Hz; the same rows and columns re
 the same map cut from a 2200-sample window, give 0.86.) So with ``window_N`` a candidate is
 accepted only when :func:`liftedilc.certify` proves ``||T_u||_2 < 1`` at that ``N`` for the
 nominal plant and for the ``window_members`` members with the largest robust bound, each
-with every delay of the model (dense lifted maps, :func:`window_map`); otherwise the next
+with every delay of the model (structured maps, :func:`~liftedilc.laws.q_filtered.
+q_filtered_map`, which ``certify`` proves without a dense SVD at any ``N``; the dense
+:func:`window_map` is the reference the tests compare them with); otherwise the next
 candidate is tried. These certificates are the finite-window claim for those members only;
 the frequency condition is the robust claim.
 """
@@ -74,7 +76,7 @@ from liftedilc._validate import as_int, as_positive
 from liftedilc.certification import certify
 from liftedilc.errors import DesignCheckError, ParameterError, SolverFailedError
 from liftedilc.laws.filters import q_forward_filter
-from liftedilc.laws.q_filtered import QFilteredLaw
+from liftedilc.laws.q_filtered import QFilteredLaw, q_filtered_map
 from liftedilc.lifting import lift
 from liftedilc.operators.frequency import realization_frequency_response
 from liftedilc.robust import (
@@ -594,7 +596,7 @@ def window_map(taps, lead: int, F, g: np.ndarray, N: int, delay: int = 0) -> np.
 
     >>> import control as ct, numpy as np
     >>> from liftedilc import lift
-    >>> from liftedilc.laws.q_filtered import QFilteredLaw
+    >>> from liftedilc.laws.q_filtered import QFilteredLaw, q_filtered_map
     >>> from liftedilc.synthesis.robust_design import window_map, zero_phase_butterworth
     >>> G = ct.tf([0.5], [1, -0.5], 1e-3)
     >>> F, _ = zero_phase_butterworth(2, 100.0, dt=1e-3)
@@ -631,7 +633,7 @@ def _window_certificates(taps, lead, F, chk, window, fc) -> tuple[list, str]:
         g = real.markov(N + lead)
         for d in delays:
             lab = label if n_delay == 1 else f"{label}, delay {d}"
-            T = window_map(taps, lead, F, g, N, d)
+            T = q_filtered_map(taps, lead, F, g, N, delay=d)
             cert = certify(T, label=f"robust Q-filtered ILC, T_u at N = {N} "
                                     f"(Q cutoff {fc:g} Hz): {lab}", store_inputs=False)
             out.append((lab, cert))

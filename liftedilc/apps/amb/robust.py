@@ -1227,11 +1227,13 @@ def feedback_error(maps: BearingMaps, r: np.ndarray) -> np.ndarray:
 
 
 def certify_members(design, loops, *, N: int = 1000, ilc_delay: int = ILC_DELAY) -> list:
-    """Certificates of the finite-window map ``T_u = Q (I - L G_e)`` at ``N`` (dense SVD).
+    """Certificates of the finite-window map ``T_u = Q (I - L G_e)`` at ``N``.
 
     For every loop given and every ILC delay ``0..ilc_delay``; returns
     ``[(label, Certificate)]``. The maps are built by
-    :func:`liftedilc.synthesis.robust_design.window_map` (the law's ``T_u``, dense).
+    :func:`liftedilc.laws.q_filtered.q_filtered_map` (the law's ``T_u`` as a structured
+    operator: ``certify`` makes its own method choice, the dense SVD up to its dense limit,
+    the structured bound above it).
 
     Parameters
     ----------
@@ -1262,14 +1264,14 @@ def certify_members(design, loops, *, N: int = 1000, ilc_delay: int = ILC_DELAY)
     [('mass x1, R x1', 'monotonic'), ('mass x1, R x1, ILC delay 1', 'monotonic')]
     """
     from liftedilc.certification import certify
-    from liftedilc.synthesis.robust_design import window_map
+    from liftedilc.laws.q_filtered import q_filtered_map
 
     out = []
     nu = N + design.lead
     for lp in loops:
         g = np.asarray(lift(lp.setpoint_to_x, nu, shift=1).column, float)
         for d in range(ilc_delay + 1):
-            T = window_map(design.taps, design.lead, design.Q_forward, g, N, d)
+            T = q_filtered_map(design.taps, design.lead, design.Q_forward, g, N, delay=d)
             lab = lp.label + (f", ILC delay {d}" if d else "")
             out.append((lab, certify(T, label=f"robust Q-filtered ILC, T_u at N = {N}: {lab}",
                                      store_inputs=False)))

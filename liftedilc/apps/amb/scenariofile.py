@@ -39,7 +39,7 @@ defaults (see ``examples/scenario.toml`` for a commented copy)::
     max_gain = 30.0                     # max |L(e^jw)| (noise amplification)
     design_grid = 128                   # initial SOCP grid (refined automatically)
     certify_N = 1000                    # window of the finite-window certificates (at most
-                                        # 4000 for synthesize; omit: [trial] N)
+                                        # 1e5 for synthesize; omit: [trial] N)
     window_members = 2                  # worst members certified at certify_N per candidate
     robust_mass = [0.7, 1.8]            # relative mass range; omit: nominal
     robust_resistance = [0.8, 1.25]     # relative resistance range
@@ -390,8 +390,10 @@ def _numbers(value, where: str, length: int | None = None) -> tuple[float, ...]:
     return tuple(_number(v, where) for v in value)
 
 
-#: Largest window of the dense finite-window certificates (one dense SVD per member).
-MAX_CERTIFY_N = 4000
+#: Largest window of the finite-window certificates: structured maps, proven without a
+#: dense SVD (docs/theory/structured-maps.md); 1e5 is the longest window the structured
+#: bound is measured on (docs/performance.md).
+MAX_CERTIFY_N = 100_000
 
 
 def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:

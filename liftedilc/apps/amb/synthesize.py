@@ -456,9 +456,8 @@ def _robust_design(sf: ScenarioFile, progress):
     N = o.certify_N or sc.N
     if N > MAX_CERTIFY_N:
         raise ScenarioError(
-            f"{sf.source}: [synthesis] certify_N = {N} exceeds {MAX_CERTIFY_N}: the "
-            "finite-window certificates are dense SVDs of (N + lead) x (N + lead) maps; "
-            "certify at the trial length (omit certify_N) or below")
+            f"{sf.source}: [synthesis] certify_N = {N} exceeds {MAX_CERTIFY_N}, the "
+            "longest window the structured finite-window certificate is measured on")
     progress("uncertainty: nominal controller on the perturbed bearings (mass x R grid"
              + (f", amplifier {o.amplifier_hz:g} Hz" if o.amplifier_hz else "")
              + (f", loop delay {o.loop_delay}" if o.loop_delay else "")
@@ -494,10 +493,10 @@ def _robust_design(sf: ScenarioFile, progress):
 def _nominal_certificate(design, nominal, N: int, claims: list[str]):
     """``certificate.json``: ``||T_u||_2 < 1`` of the law on the nominal loop at ``N``."""
     from liftedilc.lifting import lift
-    from liftedilc.synthesis.robust_design import window_map
+    from liftedilc.laws.q_filtered import q_filtered_map
 
     g = np.asarray(lift(nominal.setpoint_to_x, N + design.lead, shift=1).column, float)
-    T = window_map(design.taps, design.lead, design.Q_forward, g, N)
+    T = q_filtered_map(design.taps, design.lead, design.Q_forward, g, N)
     return certify(T, label=f"nominal monotonic: T_u = Q (I - L G_e) of the robust "
                             f"Q-filtered law on the nominal loop at N = {N}", notes=claims)
 
