@@ -200,3 +200,40 @@ def test_shared_gain_cone_gives_the_optimum_of_one_cone_per_term():
     assert robust(l.value) <= margin * (1 + 1e-7)
     # the robust constraint is active (the test would see a dropped term)
     assert robust(taps) > margin * (1 - 1e-4)
+
+
+def test_working_set_socp_reaches_the_full_socps_optimum(monkeypatch):
+    """The SOCP on a growing working set of member points (robust_socp._solve_taps) against
+    the same SOCP with every point built (robust_socp._solve_on on all points): the same
+    objective, every dropped point feasible, and the robust constraint active."""
+    from liftedilc.synthesis import robust_socp as rs
+    from liftedilc.synthesis.solve import _StatsAccumulator
+
+    w = np.linspace(0.0, np.pi, 240)
+    z = np.exp(1j * w)
+    n_taps, lead, margin, max_gain = 10, 2, 0.97, 5.0
+    Gm = np.array([0.2 * k / (z - p) * z ** -d for k, p, d in
+                   ((1.0, 0.8, 0), (1.8, 0.75, 0), (0.5, 0.85, 0), (1.0, 0.8, 1))])
+    Wabs = np.zeros(Gm.shape)
+    Rabs = np.vstack([np.zeros(w.size), 0.05 * (1 + w), np.zeros(w.size), np.zeros(w.size)])
+    F = ct.tf(*sig.butter(2, 0.8), 1.0)
+    q = np.abs(F(z)) ** 2
+    band = w < 0.4
+    stats = _StatsAccumulator()
+    monkeypatch.setattr(rs, "WORKING_SET_MIN_POINTS", 0)
+    taps = rs._solve_taps(q, Gm, Wabs, w, band, n_taps, lead, margin, max_gain, {}, stats,
+                          Rabs)
+    E = np.exp(-1j * np.outer(w, np.arange(n_taps) - lead))
+    free = rs._implied_free(q, Gm, Wabs, Rabs, margin, max_gain)
+    full = rs._solve_on(q, Gm, Wabs, w, band, E, lead, margin, max_gain, {},
+                        _StatsAccumulator(), Rabs, None, False, free)
+
+    def objective(x):
+        return np.max(np.abs(q[band] * (1 - Gm[0][band] * (E[band] @ x))))
+
+    f = q * (np.abs(1 - Gm * (E @ taps)) + Rabs * np.abs(E @ taps))
+    assert len(stats.statuses) >= 2          # the working set grew at least once
+    assert objective(taps) == pytest.approx(objective(full), rel=1e-6)
+    assert f.max() <= margin * (1 + 1e-7) and f.max() > margin * (1 - 1e-4)
+    assert np.max(np.abs(E @ taps)) <= max_gain * (1 + 1e-7)
+    assert np.max(np.abs(taps - full)) <= 1e-4 * np.max(np.abs(full))

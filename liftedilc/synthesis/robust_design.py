@@ -780,7 +780,7 @@ def _exchange(ctx: _Context, fc: float, F, qf):
                                ctx.weights_on(omega, active), omega, band_mask, ctx.n_taps,
                                ctx.lead, ctx.margin, ctx.max_gain, ctx.options, ctx.stats,
                                ctx.weights_on(omega, active, radius) if has_r else None,
-                               frf if frf_active else None)
+                               frf if frf_active else None, start=taps)
         except SolverFailedError as exc:
             return TradeOffPoint(fc, False, math.inf, math.inf, math.inf,
                                  reason=f"SOCP: {exc}" + _last_added(active, plants, n_delay))

@@ -32,6 +32,20 @@ LIGHT_DAMPING_MIN = 1e-3
 #: (with the measured FRF, if any).
 DIAGNOSE_MEMBERS = 64
 
+#: A member's point joins the SOCP's working set when its ``f_m`` at the current taps is
+#: within this of the design margin (:func:`_solve_taps`); the points left out end with
+#: ``f_m <= margin - WORKING_SET_BAND``, strictly inactive.
+WORKING_SET_BAND = 0.1
+
+#: Solves on a growing working set before :func:`_solve_taps` builds every point.
+WORKING_SET_ROUNDS = 12
+
+#: Below this many member points (after the ones implied by ``|L| <= max_gain``) the SOCP
+#: is built on every point at once: it is fast, and it returns the point of the optimal
+#: face the full problem's interior-point path ends at (a working set ends at another one
+#: where the optimum is not unique, e.g. taps that only the Q-filtered band sees).
+WORKING_SET_MIN_POINTS = 4096
+
 
 # -----------------------------------------------------------------------------------------
 # grids
@@ -167,7 +181,26 @@ def _cones(l, E, q_abs, g, Wm, Rm, bound, max_gain, prune: float | None) -> list
     return cons
 
 
-def _shared_cones(l, E, q_abs, Gm, Wabs, Rabs, margin: float, max_gain) -> list:
+def _implied_free(q_abs, Gm, Wabs, Rabs, margin: float, max_gain) -> np.ndarray:
+    """Per member and point: whether the robust constraint is not implied by ``|L| <=
+    max_gain`` (and ``|Q|`` is not negligible), i.e. whether the SOCP needs its cone."""
+    keep = np.broadcast_to(q_abs > 1e-12 * q_abs.max(), Gm.shape)
+    if max_gain is None:
+        return keep.copy()
+    # Where |Q| (1 + |G_m| max_gain (1 + |W|) + r max_gain) <= margin the robust constraint
+    # is implied by |L| <= max_gain (imposed at every grid point).
+    return keep & (q_abs * (1 + np.abs(Gm) * max_gain * (1 + Wabs) + Rabs * max_gain) > margin)
+
+
+def _robust_values(q_abs, Gm, Wabs, Rabs, E, taps) -> np.ndarray:
+    """``f_m = |Q| (|1 - G_m L| + |W| |G_m L| + r |L|)`` per member and point of ``E``."""
+    Lw = E @ taps
+    GL = Gm * Lw
+    return q_abs * (np.abs(1 - GL) + Wabs * np.abs(GL) + Rabs * np.abs(Lw))
+
+
+def _shared_cones(l, E, q_abs, Gm, Wabs, Rabs, margin: float, max_gain,
+                  points: np.ndarray | None = None) -> list:
     """The members' cones ``|Q| (|1 - G_m L| + |W| |G_m L| + r |L|) <= margin`` on ``E``.
 
     ``|G_m L| = |g_m| |L|`` at each point, so both disk terms are ``(|W| |g_m| + r) |L|``:
@@ -178,14 +211,13 @@ def _shared_cones(l, E, q_abs, Gm, Wabs, Rabs, margin: float, max_gain) -> list:
     (:func:`_cones`; tests/test_robust_design.py), a third of the cones and a thirtieth of
     the variables: on the bearing's last SOCP (26 members, 1176 frequencies) 8.6 s of
     Clarabel instead of 27.5 s, the same optimum to 1e-11 and taps to 5e-7 (measured).
+    ``points``: per member the points whose cone is built (default: every point the
+    constraint ``|L| <= max_gain`` does not already imply, :func:`_implied_free`).
     """
     cons, disks, need = [], [], np.zeros(E.shape[0], dtype=bool)
-    for g, Wm, Rm in zip(Gm, Wabs, Rabs, strict=True):
-        keep = q_abs > 1e-12 * q_abs.max()
-        if max_gain is not None:
-            # Where |Q| (1 + |G_m| max_gain (1 + |W|)) <= margin the robust constraint is
-            # implied by |L| <= max_gain (imposed at every grid point): drop it.
-            keep &= q_abs * (1 + np.abs(g) * max_gain * (1 + Wm) + Rm * max_gain) > margin
+    if points is None:
+        points = _implied_free(q_abs, Gm, Wabs, Rabs, margin, max_gain)
+    for g, Wm, Rm, keep in zip(Gm, Wabs, Rabs, points, strict=True):
         if not keep.any():
             continue
         A = (g[:, None] * E)[keep]                                # G_m L = A l
@@ -216,31 +248,67 @@ def _shared_cones(l, E, q_abs, Gm, Wabs, Rabs, margin: float, max_gain) -> list:
 
 
 def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gain,
-                options, stats, Rabs=None, frf=None, diagnose: bool = False):
+                options, stats, Rabs=None, frf=None, diagnose: bool = False, start=None):
     """The taps of ``L`` for one Q (module docs); ``frf``: a measured FRF's points
     ``(omega, |Q|, g, W, radius)``, constrained like a member.
+
+    The members' cones are built on a working set of points only (an exchange over the
+    points of each member): the points where ``f_m`` at the taps ``start`` (the previous
+    round's design; ``None``: no point) is within :data:`WORKING_SET_BAND` of the margin;
+    after each solve every point of every member is evaluated, those within the band
+    join, and the SOCP is solved again until every point left out has ``f_m <= margin -
+    WORKING_SET_BAND``. The reduced problem is a relaxation of the full one whose optimum
+    satisfies every dropped constraint (strictly), so it is the full problem's optimum
+    (to the solver's accuracy; on the bearing's last round 26 members x 1176 points,
+    450 of 30576 member points built, taps 5e-8 of the largest apart from the full SOCP's,
+    2 solves of 0.5 s instead of one of 10 s). After :data:`WORKING_SET_ROUNDS` solves
+    without that, the full problem is solved; below :data:`WORKING_SET_MIN_POINTS` it is
+    solved at once.
 
     ``diagnose``: instead, minimize the largest ``f_m`` over the members and the FRF (no
     task-band objective) and return ``(taps, that minimum)``: no ``L`` of these taps
     does better on this grid, so a minimum above the margin refutes the candidate there.
     """
     E = np.exp(-1j * np.outer(omega, np.arange(n_taps) - lead))     # L(w) = E l
-    l = cp.Variable(n_taps)
+    Wabs = np.broadcast_to(Wabs, (len(Gm), omega.size))
+    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, (len(Gm), omega.size))
+    args = (q_abs, Gm, Wabs, omega, band_mask, E, lead, margin, max_gain, options, stats,
+            Rabs, frf, diagnose)
+    if diagnose:
+        return _solve_on(*args, None)
+    free = _implied_free(q_abs, Gm, Wabs, Rabs, margin, max_gain)
+    if np.count_nonzero(free) < WORKING_SET_MIN_POINTS:
+        return _solve_on(*args, free)
+    level = margin - WORKING_SET_BAND
+    work = (np.zeros(free.shape, dtype=bool) if start is None
+            else free & (_robust_values(q_abs, Gm, Wabs, Rabs, E, start) > level))
+    for _ in range(WORKING_SET_ROUNDS):
+        taps = _solve_on(*args, work)
+        new = free & ~work & (_robust_values(q_abs, Gm, Wabs, Rabs, E, taps) > level)
+        if not new.any():
+            return taps
+        work |= new
+    return _solve_on(*args, free)
+
+
+def _solve_on(q_abs, Gm, Wabs, omega, band_mask, E, lead, margin, max_gain, options, stats,
+              Rabs, frf, diagnose: bool, points):
+    """One SOCP of :func:`_solve_taps`, the members' cones at ``points`` (member x point;
+    ``None`` with ``diagnose``)."""
+    l = cp.Variable(E.shape[1])
     t = cp.Variable()
     # The diagnostic drops the points that cannot reach half the margin (for any L with
     # |L| <= max_gain): its optimum matters only above the margin.
     bound, prune = (t, 0.5 * margin) if diagnose else (margin, margin)
     cons = []
-    Wabs = np.broadcast_to(Wabs, (len(Gm), omega.size))
-    Rabs = np.broadcast_to(0.0 if Rabs is None else Rabs, (len(Gm), omega.size))
     if diagnose:
         for g, Wm, Rm in zip(Gm, Wabs, Rabs, strict=True):
             cons += _cones(l, E, q_abs, g, Wm, Rm, bound, max_gain, prune)
     else:
-        cons += _shared_cones(l, E, q_abs, Gm, Wabs, Rabs, margin, max_gain)
+        cons += _shared_cones(l, E, q_abs, Gm, Wabs, Rabs, margin, max_gain, points)
     if frf is not None:
         om_f, q_f, g_f, W_f, R_f = frf
-        E_f = np.exp(-1j * np.outer(om_f, np.arange(n_taps) - lead))
+        E_f = np.exp(-1j * np.outer(om_f, np.arange(E.shape[1]) - lead))
         cons += _cones(l, E_f, q_f, g_f, W_f, R_f, bound, max_gain, prune)
         if max_gain is not None:
             cons.append(cp.SOC(max_gain * np.ones(om_f.size),
