@@ -455,7 +455,8 @@ class RobustCheck:
 
 def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
                      grid_rtol: float = ROBUST_GRID_RTOL, max_grid: int = ROBUST_MAX_GRID,
-                     margins: bool = True, decide: bool = False) -> RobustCheck:
+                     margins: bool = True, decide: bool = False,
+                     members=None) -> RobustCheck:
     """Bound ``sup_w |Q| (|1 - G_m L| + |G_m L W|)`` over an uncertainty model.
 
     Parameters
@@ -493,6 +494,10 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     max_grid : int, optional
         Largest FFT grid (default :data:`ROBUST_MAX_GRID`; at the cap the bound is still a
         bound, only looser).
+    members : MemberSet, optional
+        :func:`liftedilc.robust_members.member_set` of ``plant`` and ``uncertainty`` (the
+        flexible-mode sets left out) when the caller has it already (a synthesis builds it
+        once for its SOCPs); built here otherwise.
 
     Returns
     -------
@@ -525,7 +530,8 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     if not isinstance(uncertainty, (list, tuple)):
         uncertainty = (uncertainty,)
     modes = [u for u in uncertainty if getattr(u, "kind", None) == "flexible_mode"]
-    ms = _members(plant, tuple(u for u in uncertainty if u not in modes), dt=dt)
+    ms = members if members is not None else _members(
+        plant, tuple(u for u in uncertainty if u not in modes), dt=dt)
     plants, delays, weight, frf, shift = ms
     qf = factor(Q, dt=dt)
     lf = factor(L, dt=dt)

@@ -170,3 +170,23 @@ def test_voltage_limit_projection_holds_in_the_sample_by_sample_run():
     # The voltages applied in the run (controller and plant stepped sample by sample).
     assert np.max(np.abs(held.voltage)) <= limit * (1 + 1e-6)
     assert free.projected == ()
+
+
+def test_dense_law_matrices_are_the_laws_own_update():
+    """noise_figures' dense Q and L (_dense_law) against the law's update applied to unit
+    vectors and its trial map applied to unit vectors (filter passes, no matrices)."""
+    from liftedilc.laws.q_filtered import QFilteredLaw
+    from liftedilc.operators import to_dense
+    from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+    n, lead = 40, 3
+    Qf, _ = zero_phase_butterworth(2, 2000.0, dt=1e-5)
+    taps = np.random.default_rng(3).standard_normal(7)
+    law = QFilteredLaw(taps, lead, n, Q=Qf, zero_phase=True)
+    maps = ar.bearing_maps(ar.bearing_loop(), n, lead)
+    Qd, Ld = ar._dense_law(law, n)
+    QL = np.column_stack([law.update(np.zeros(n + lead), e) for e in np.eye(n)])
+    assert np.allclose(Qd @ Ld, QL, rtol=0, atol=1e-13 * np.max(np.abs(QL)))
+    Tu = to_dense(law.trial_maps(maps.G).input)
+    assert np.allclose(Qd - Qd @ (Ld @ maps.Ge), Tu, rtol=0, atol=1e-13 * np.max(np.abs(Tu)))
+    assert ar._dense_law(object(), n) is None

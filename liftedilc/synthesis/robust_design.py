@@ -510,7 +510,7 @@ def synthesize_robust_filter(plant, *, dt: float, causal_taps: int, lead: int,
                    design_margin, max_gain, grid, band, max_refinements, options, stats,
                    accept, dense, window, timings, _frf_block(ms),
                    _notch_bands(notch_bands_hz, dt), as_positive(notch_depth, "notch_depth"),
-                   bool(auto_notch), say)
+                   bool(auto_notch), say, ms)
     for fc in (order if exhaustive else sorted(order, reverse=True)):
         design, point = _notched_candidate(ctx, fc)
         points.append(point)
@@ -672,6 +672,9 @@ class _Context:
     auto_notch: bool
     #: ``progress(message)`` before each step of a candidate.
     progress: Callable
+    #: The :func:`~liftedilc.robust_members.member_set` the rigorous check reuses (``None``
+    #: with flexible-mode sets, which it handles itself).
+    member_set: object = None
 
     def weights_on(self, w, idx=None, of=None) -> np.ndarray:
         """Per member (``idx``, default all) the disk ``W`` (or ``of``: the radii) on ``w``."""
@@ -794,7 +797,7 @@ def _exchange(ctx: _Context, fc: float, F, qf):
             ctx.progress(f"candidate Q {fc:g} Hz: rigorous robust check over "
                          f"{len(members)} members")
             chk = robust_condition(ctx.plant, qf, (taps, ctx.lead), ctx.uncertainty, dt=dt,
-                                   margins=False, decide=True)
+                                   margins=False, decide=True, members=ctx.member_set)
             if chk.frf is not None and chk.frf["max"] >= 1.0:
                 # Every measured point is a constraint of the SOCP: only rounding is left.
                 raise DesignCheckError(

@@ -658,14 +658,38 @@ def noise_figures(law, maps: BearingMaps, sigma: float = AMB_NOISE_SIGMA) -> Noi
     >>> round(rms["voltage (feedback only)"], 3), round(rms["voltage"], 3)
     (1.903, 1.904)
     """
-    Tu = law.trial_maps(maps.G).input
     nu = maps.G.shape[0]
-    B = _apply_law(law, maps.Se)
+    dense = _dense_law(law, maps.N)
+    if dense is None:
+        Tu, B = law.trial_maps(maps.G).input, _apply_law(law, maps.Se)
+    else:
+        # Q and L as matrices: three dense products instead of 2N + 1 filter passes
+        # (the same matrices to 1e-13 relative; measured on the bearing's window).
+        Qd, Ld = dense
+        Tu = Qd - Qd @ (Ld @ maps.Ge)
+        B = Qd @ (Ld @ maps.Se)
     Vn = -np.hstack([maps.V, np.zeros((nu, 1))])
     En = np.hstack([maps.Ge, np.zeros((maps.N, 1))])
     return stationary_noise(Tu, B, sigma, outputs={
         "voltage": (maps.V, Vn), "error": (-maps.Ge, En),
         "voltage (feedback only)": (np.zeros((nu, nu)), Vn)})
+
+
+def _dense_law(law, N: int):
+    """``(Q, L)`` of a single-channel Q-filtered FIR law as dense matrices on its window
+    (``L``: ``taps[j] = l_(j - lead)``, the input window ``lead`` samples before the error
+    window, as :func:`~liftedilc.synthesis.robust_design.window_map`), or ``None`` for a
+    law of another form."""
+    import scipy.linalg as sla
+
+    q = getattr(law, "q_operator", lambda: None)()
+    taps = np.asarray(getattr(law, "taps", np.zeros(0)), dtype=float)
+    if q is None or not hasattr(q, "to_dense") or taps.ndim != 1:
+        return None
+    nu = law.input_length
+    col = np.zeros(nu)
+    col[:min(taps.size, nu)] = taps[:nu]
+    return np.asarray(q.to_dense(), dtype=float), sla.toeplitz(col, np.zeros(N))
 
 
 def _apply_law(law, E: np.ndarray) -> np.ndarray:
