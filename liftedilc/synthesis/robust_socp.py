@@ -259,9 +259,13 @@ def _solve_taps(q_abs, Gm, Wabs, omega, band_mask, n_taps, lead, margin, max_gai
     join, and the SOCP is solved again until every point left out has ``f_m <= margin -
     WORKING_SET_BAND``. The reduced problem is a relaxation of the full one whose optimum
     satisfies every dropped constraint (strictly), so it is the full problem's optimum
-    (to the solver's accuracy; on the bearing's last round 26 members x 1176 points,
-    450 of 30576 member points built, taps 5e-8 of the largest apart from the full SOCP's,
-    2 solves of 0.5 s instead of one of 10 s). After :data:`WORKING_SET_ROUNDS` solves
+    (to the solver's accuracy; on the bearing's last round, 26 members x 1176 points,
+    1193 of 30576 member points built, two solves of 1.5 s of Clarabel instead of one of
+    ~10 s). Where the optimum is not unique (taps that only directions where ``|Q|`` is
+    tiny see) the point reached on the optimal face depends on the cones built, as it
+    depends on their order in the full problem: the bearing's taps move by 1.3e-6 of the
+    largest when the full problem lists its members in reverse, by 8e-8 with the working
+    set (measured; objective equal to 1e-9). After :data:`WORKING_SET_ROUNDS` solves
     without that, the full problem is solved; below :data:`WORKING_SET_MIN_POINTS` it is
     solved at once.
 
