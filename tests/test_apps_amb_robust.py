@@ -190,3 +190,20 @@ def test_dense_law_matrices_are_the_laws_own_update():
     Tu = to_dense(law.trial_maps(maps.G).input)
     assert np.allclose(Qd - Qd @ (Ld @ maps.Ge), Tu, rtol=0, atol=1e-13 * np.max(np.abs(Tu)))
     assert ar._dense_law(object(), n) is None
+
+
+def test_dense_fixed_point_is_the_laws_fixed_point():
+    """tracking_validation's dense fixed point (_fixed_point) against the law's own
+    (QFilteredLaw.fixed_point: its operator applied column by column)."""
+    from liftedilc.laws.q_filtered import QFilteredLaw
+    from liftedilc.synthesis.robust_design import zero_phase_butterworth
+
+    n, lead = 60, 4
+    Qf, _ = zero_phase_butterworth(2, 1500.0, dt=1e-5)
+    law = QFilteredLaw(0.2 * np.ones(6), lead, n, Q=Qf, zero_phase=True)
+    maps = ar.bearing_maps(ar.bearing_loop(), n, lead)
+    r_e = ar.feedback_error(maps, 1e-5 * np.sin(np.linspace(0.0, 6.0, n + 1)))
+    u0, e0 = law.fixed_point(maps.G, r_e)
+    u1, e1 = ar._fixed_point(law, maps, r_e)
+    assert np.allclose(u1, u0, rtol=0, atol=1e-10 * np.max(np.abs(u0)))
+    assert np.allclose(e1, e0, rtol=0, atol=1e-10 * np.max(np.abs(r_e)))

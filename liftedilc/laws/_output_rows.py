@@ -25,9 +25,28 @@ from liftedilc.operators.base import as_operator
 
 from .norm_optimal import _balanced
 
+#: ``id(operator) -> (operator, n, M, realization)`` of the last lifted output maps made
+#: dense: a constrained run projects onto the same maps every trial (the operator is held,
+#: so its id stays its own; ``M`` is read-only).
+_DENSE_CACHE: dict = {}
+_DENSE_CACHE_SIZE = 8
+
 
 def _output_map(output_map, n: int) -> tuple[np.ndarray, tuple | None]:
     """The dense map, and a balanced realization when it is a causal Toeplitz section."""
+    hit = _DENSE_CACHE.get(id(output_map))
+    if hit is not None and hit[0] is output_map and hit[1] == n:
+        return hit[2], hit[3]
+    M, real = _output_map_uncached(output_map, n)
+    if not isinstance(output_map, (np.ndarray, list, tuple)):
+        M.setflags(write=False)
+        if len(_DENSE_CACHE) >= _DENSE_CACHE_SIZE:
+            _DENSE_CACHE.pop(next(iter(_DENSE_CACHE)))
+        _DENSE_CACHE[id(output_map)] = (output_map, n, M, real)
+    return M, real
+
+
+def _output_map_uncached(output_map, n: int) -> tuple[np.ndarray, tuple | None]:
     real = None
     if isinstance(output_map, (list, tuple)):  # a rectangular map is an array
         try:

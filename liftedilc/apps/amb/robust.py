@@ -43,7 +43,12 @@ import numpy as np
 import scipy.signal as sig
 
 from liftedilc._validate import as_int, as_positive
-from liftedilc.errors import ParameterError, PhysicalLimitError, UnstableLoopError
+from liftedilc.errors import (
+    NumericalError,
+    ParameterError,
+    PhysicalLimitError,
+    UnstableLoopError,
+)
 from liftedilc.lifting import discretize, lift
 from liftedilc.loops import InnerLoop, inner_loop
 from liftedilc.noise import NoiseResult, stationary_noise
@@ -690,6 +695,22 @@ def _dense_law(law, N: int):
     col = np.zeros(nu)
     col[:min(taps.size, nu)] = taps[:nu]
     return np.asarray(q.to_dense(), dtype=float), sla.toeplitz(col, np.zeros(N))
+
+
+def _fixed_point(law, maps: BearingMaps, r_e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``law.fixed_point(maps.G, r_e)`` (the same dense solve and singularity check) with
+    ``T_u`` and ``Q L r_e`` from the dense matrices of :func:`_dense_law`."""
+    dense = _dense_law(law, maps.N)
+    if dense is None:
+        return law.fixed_point(maps.G, r_e)
+    Qd, Ld = dense
+    A = np.eye(Qd.shape[0]) - (Qd - Qd @ (Ld @ maps.Ge))
+    cond = np.linalg.cond(A)
+    if not np.isfinite(cond) or cond > 1 / np.finfo(float).eps:
+        raise NumericalError(f"I - T_u is singular to working precision (condition number "
+                             f"{cond:.3g}): the law has no unique fixed point")
+    u_inf = np.linalg.solve(A, Qd @ (Ld @ r_e))
+    return u_inf, r_e - maps.Ge @ u_inf
 
 
 def _apply_law(law, E: np.ndarray) -> np.ndarray:
@@ -1434,7 +1455,7 @@ def tracking_validation(design, *, N: int = 1000, amplitude: float = AMB_REFEREN
     r = paper_harmonic_reference(N, dt=loop.loop.dt, amplitude=amplitude)
     law = design.law(N)
     r_e = feedback_error(maps, r)
-    u_inf, e_inf = law.fixed_point(maps.G, r_e)
+    u_inf, e_inf = _fixed_point(law, maps, r_e)
     if noise_floor is None:
         noise_floor = noise_figures(law, maps, sigma).rms["error"]
     i_max = params.i0 if current_limit is None else current_limit
