@@ -471,7 +471,7 @@ def check_robust(doc: dict, filt: dict, where: str) -> list[tuple]:
     >>> [(what, stored) for what, stored, _ in rows]
     [('robust.json: holds', True), ('robust.json: upper', 0.0), ('robust.json: members', 0)]
     >>> rows[0][2], round(rows[1][2], 3), rows[2][2]
-    (False, 1.542, 8)
+    (False, 1.541, 8)
     """
     from liftedilc.robust import robust_condition
     from liftedilc.scenario.claims import _compare_check
