@@ -53,6 +53,7 @@ it exact algebra plus rigorous cell enclosures -- no lightly damped loop is ever
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -247,41 +248,209 @@ class ModeLoop:
 # -----------------------------------------------------------------------------------------
 # geometry: the largest distance over the image of a box under x -> 1/(x - c)
 # -----------------------------------------------------------------------------------------
-def _edge_max(s1: np.ndarray, s2: np.ndarray, ray: np.ndarray, t: np.ndarray,
-              raydir=1j) -> np.ndarray:
-    """``max |1/s - t|`` over the segment ``[s1, s2]`` (or the ray ``s1 + raydir [0, inf)``
-    where ``ray``), which does not contain 0.
+#: Tolerance of the test that the farthest point's preimage lies on an edge (it favours the
+#: larger value: a point within it counts as on the edge).
+_ON_EDGE_TOL = 1e-9
 
-    The line ``Re(s conj(n)) = d`` (``n`` a unit normal, ``d > 0``) maps to the circle
-    through 0 of centre ``conj(n)/(2d)``, radius ``1/(2d)``; the farthest point of the full
-    circle from ``t`` is on the arc iff its preimage lies on the segment (checked with a
-    tolerance that favours the larger value), else an end is the farthest.
+#: Magnitudes the plain arithmetic of :class:`_Edge` takes: with every point, pole and
+#: ``t`` below the upper and every distance from the pole (and edge length) above the lower,
+#: no square over- or underflows; otherwise a region is evaluated with ``hypot``.
+_PLAIN_RANGE = (1e-100, 1e100)
+
+
+def _norm(x, y, careful: bool):
+    return np.hypot(x, y) if careful else np.sqrt(x * x + y * y)
+
+
+def _inv(x, y, careful: bool):
+    """``1/(x + j y)`` as ``(re, im)``."""
+    if careful:
+        n = np.hypot(x, y)
+        return x / n / n, -y / n / n
+    s = x * x + y * y
+    return x / s, -y / s
+
+
+class _Edge:
+    """The segment ``[s1, s2]`` (or the ray ``s1 + direction [0, inf)``) in the coordinates
+    ``s = x - c``, as real arrays, with everything of :meth:`image_max` that does not depend
+    on the point ``t`` (computed once per loop: the loop's part and every ILC delay share
+    it).
+
+    The line ``Re(s conj(n)) = d`` (``n`` a unit normal, ``d >= 0``) maps under ``s -> 1/s``
+    to the circle through 0 of centre ``C = conj(n)/(2d)``, radius ``R = 1/(2d)``.
     """
-    direction = np.where(ray, raydir, s2 - s1)
-    n = -1j * direction / np.abs(direction)
-    d = (s1 * np.conj(n)).real
-    n = np.where(d < 0, -n, n)
-    d = np.abs(d)
-    e1 = np.abs(1.0 / s1 - t)
-    e2 = np.where(ray, np.abs(t), np.abs(1.0 / np.where(ray, 1.0, s2) - t))
-    ends = np.maximum(e1, e2)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        c = np.conj(n) / (2 * d)
-        R = 1 / (2 * d)
-        gap = c - t
-        dist = np.abs(gap)
-        far = c + R * np.where(dist > 0, gap / dist, 1.0)
-        full = dist + R
-        pre = 1.0 / far                      # the preimage of the farthest point
-        lam = ((pre - s1) * np.conj(direction)).real / np.abs(direction) ** 2
-    tol = 1e-9
-    # A bounded segment holds no preimage beyond its ends (rounding can put the preimage
-    # of the image point 0, x = inf, anywhere on the line).
-    near = np.abs(pre) <= 2 * (np.abs(s1) + np.abs(np.where(ray, s1, s2))) + 1e-300
-    on = np.where(ray, lam >= -tol, (lam >= -tol) & (lam <= 1 + tol) & near)
-    on |= ray & (np.abs(far) <= 1e-300)
-    on &= np.isfinite(full)
-    return np.where(on & (d > 0), np.maximum(full, ends), ends)
+
+    def __init__(self, s1r, s1i, s2=None, direction=None, careful: bool = False):
+        self.ray, self.careful = direction is not None, careful
+        dx, dy = direction if self.ray else (s2[0] - s1r, s2[1] - s1i)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            self.len = _norm(dx, dy, careful)
+            ux, uy = dx / self.len, dy / self.len           # n = -j u
+            d = s1r * uy - s1i * ux
+            d_abs = np.abs(d)
+            half = np.where(d < 0, -0.5, 0.5) / d_abs       # the sign makes d >= 0
+            self.cr, self.ci, self.R = uy * half, ux * half, 0.5 / d_abs
+            self.q1 = _inv(s1r, s1i, careful)               # 1/s1
+            if not self.ray:
+                self.q2 = _inv(*s2, careful)
+                self.lim = 2 * (_norm(s1r, s1i, careful) + _norm(*s2, careful)) + 1e-300
+            self.l0 = s1r * ux + s1i * uy                   # Re(s1 conj u)
+        self.u, self.s1 = (ux, uy), (s1r, s1i)
+        self.proper = d_abs > 0
+
+    def image_max(self, tr, ti) -> np.ndarray:
+        """``max |1/s - t|`` over the edge: the farthest point of the full circle from
+        ``t`` where its preimage lies on the edge, else the farther end."""
+        cf = self.careful
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            ends = _norm(self.q1[0] - tr, self.q1[1] - ti, cf)
+            ends = np.maximum(ends, _norm(tr, ti, cf) if self.ray else
+                              _norm(self.q2[0] - tr, self.q2[1] - ti, cf))
+            gr, gi = self.cr - tr, self.ci - ti
+            dist = _norm(gr, gi, cf)
+            k = np.where(dist > 0, self.R / dist, 0.0)
+            fr = self.cr + np.where(dist > 0, k * gr, self.R)
+            fi = self.ci + k * gi
+            full = dist + self.R
+            pr, pi = _inv(fr, fi, cf)                       # the preimage of the far point
+            lam = ((pr - self.s1[0]) * self.u[0] + (pi - self.s1[1]) * self.u[1]) / self.len
+            tol = _ON_EDGE_TOL
+            if self.ray:
+                on = (lam >= -tol) | (_norm(fr, fi, cf) <= 1e-300)
+            else:
+                # A bounded segment holds no preimage beyond its ends (rounding can put the
+                # preimage of the image point 0, x = inf, anywhere on the line).
+                on = (lam >= -tol) & (lam <= 1 + tol) & (_norm(pr, pi, cf) <= self.lim)
+            on &= np.isfinite(full) & self.proper
+        return np.where(on, np.maximum(full, ends), ends)
+
+    def distance(self) -> np.ndarray:
+        """Distance from 0 (``x = c``) to the edge."""
+        lam = np.maximum(-self.l0, 0.0) if self.ray else np.clip(-self.l0, 0.0, self.len)
+        with np.errstate(invalid="ignore"):
+            move = self.len > 0                             # a point: itself
+            return _norm(self.s1[0] + np.where(move, lam * self.u[0], 0.0),
+                         self.s1[1] + np.where(move, lam * self.u[1], 0.0), self.careful)
+
+
+def _cross(a, b):
+    return (np.conj(a) * b).imag
+
+
+class _Region:
+    """A convex region ``X`` per (row, frequency cell), by its edges (segments ``(p, q)``,
+    rays ``(p, None, direction)``, complex arrays) and an ``inside(c)`` test: ``max |1/(x -
+    c) - t|`` over ``X`` is the largest over its edges (``1/(x - c)`` is analytic on ``X``;
+    the image of ``x = inf`` is 0, an end of every ray), ``dist(c, X)`` the smallest."""
+
+    def __init__(self, edges, inside, sign: float = 1.0):
+        self.edges, self.inside, self.sign = edges, inside, sign
+        lo, hi = _PLAIN_RANGE
+        big = max(float(np.max(np.abs(e[0]), initial=0.0)) for e in edges)
+        lens = [np.abs(e[1] - e[0]) for e in edges if len(e) == 2]
+        self.tame = big <= hi and all(np.all((x == 0) | (x >= lo)) for x in lens)
+        self._d0 = None
+
+    def at(self, c) -> _RegionAt:
+        return _RegionAt(self, np.asarray(c, complex))
+
+    def distance_from_zero(self) -> np.ndarray:
+        if self._d0 is None:                      # the same for every loop: kept
+            self._d0 = self.at(0j).distance()
+        return self._d0
+
+
+class _RegionAt:
+    """A :class:`_Region` seen from the pole ``c``: the edges in ``s = x - c``, in plain
+    arithmetic where every magnitude lies in :data:`_PLAIN_RANGE` (``hypot`` otherwise)."""
+
+    def __init__(self, region: _Region, c):
+        self.region, self.c = region, c
+        lo, hi = _PLAIN_RANGE
+        self._build(not (region.tame and float(np.max(np.abs(c), initial=0.0)) <= hi))
+        if not self.careful and not (all(float(np.max(e.R, initial=0.0)) <= hi
+                                         for e in self.edges)
+                                     and float(np.min(self._dist, initial=hi)) >= lo):
+            self._build(True)
+
+    def _build(self, careful: bool) -> None:
+        cr, ci = self.c.real, self.c.imag
+        self.careful, self.edges = careful, []
+        for e in self.region.edges:
+            s1 = (e[0].real - cr, e[0].imag - ci)
+            self.edges.append(_Edge(*s1, direction=(e[2].real, e[2].imag), careful=careful)
+                              if len(e) == 3 else
+                              _Edge(*s1, (e[1].real - cr, e[1].imag - ci), careful=careful))
+        d = self.edges[0].distance()
+        for e in self.edges[1:]:
+            d = np.minimum(d, e.distance())
+        self._dist = np.where(self.region.inside(self.c), 0.0, d)
+
+    def image_max(self, t) -> np.ndarray:
+        t = np.asarray(t, complex)
+        if not self.careful and not float(np.max(np.abs(t), initial=0.0)) <= _PLAIN_RANGE[1]:
+            return _RegionAt.__new__(_RegionAt)._careful_copy(self).image_max(t)
+        tr, ti = t.real, t.imag
+        out = self.edges[0].image_max(tr, ti)
+        for e in self.edges[1:]:
+            out = np.maximum(out, e.image_max(tr, ti))
+        return out
+
+    def _careful_copy(self, other: _RegionAt) -> _RegionAt:
+        self.region, self.c = other.region, other.c
+        self._build(True)
+        return self
+
+    def distance(self) -> np.ndarray:
+        return self._dist
+
+
+def _box_region(xl, yl, xr, yr, yt, sign: float = 1.0) -> _Region:
+    """The region of :func:`region_image_max` (one kind of top for every element)."""
+    xl, yl, xr, yr, yt = np.broadcast_arrays(*(np.asarray(v, float) for v in (
+        xl, yl, xr, yr, yt)))
+    open_top = bool(np.isinf(yt).all())
+    if not open_top and np.isinf(yt).any():
+        raise ParameterError("a region is open above for every element or for none")
+    bl, br = xl + 1j * yl, xr + 1j * yr
+    up = np.full(bl.shape, 1j)
+    if open_top:
+        edges = [(bl, br), (bl, None, up), (br, None, up)]
+    else:
+        tl, tr = xl + 1j * yt, xr + 1j * yt
+        edges = [(bl, br), (bl, tl), (br, tr), (tl, tr)]
+    width = xr - xl
+
+    def inside(c):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            chord = np.where(width > 0, yl + (c.real - xl) * (yr - yl) / width,
+                             np.minimum(yl, yr))
+        return (c.real >= xl) & (c.real <= xr) & (c.imag >= chord) & (c.imag <= yt)
+    return _Region(edges, inside, sign)
+
+
+def _cone(a, b, dl, dr, sign: float = 1.0) -> _Region:
+    """The region of :func:`cone_image_max`."""
+    a, b, dl, dr = np.broadcast_arrays(*(np.asarray(v, complex) for v in (a, b, dl, dr)))
+
+    def inside(c):
+        # Left of a -> b, right of the left ray (outward), left of the right ray.
+        return ((_cross(b - a, c - a) >= 0) & (_cross(dl, c - a) <= 0)
+                & (_cross(dr, c - b) >= 0))
+    return _Region([(a, b), (a, None, dl), (b, None, dr)], inside, sign)
+
+
+def _per_top(f, *args) -> np.ndarray:
+    """``f`` on the elements open above (``yt = inf``, the fifth argument) and on the rest
+    apart: a region has one kind of top (:func:`_box_region`)."""
+    v = np.broadcast_arrays(*(np.asarray(x) for x in args))
+    out = np.empty(v[0].shape)
+    open_top = np.isinf(v[4])
+    for m in (open_top, ~open_top):
+        if m.any():
+            out[m] = f(m, [x[m] for x in v])
+    return out
 
 
 def region_image_max(xl, yl, xr, yr, yt, c, t) -> np.ndarray:
@@ -322,28 +491,8 @@ def region_image_max(xl, yl, xr, yr, yt, c, t) -> np.ndarray:
     >>> float(region_image_max(*v)[0])
     1.0
     """
-    xl, yl, xr, yr, yt, c, t = np.broadcast_arrays(*(np.asarray(v) for v in (
-        xl, yl, xr, yr, yt, c, t)))
-    open_top = np.isinf(yt)
-    ytf = np.where(open_top, np.maximum(yl, yr), yt)
-    bl, br = xl + 1j * yl - c, xr + 1j * yr - c
-    tl, tr = xl + 1j * ytf - c, xr + 1j * ytf - c
-    no = np.zeros(bl.shape, dtype=bool)
-    out = _edge_max(bl, br, no, t)
-    out = np.maximum(out, _edge_max(bl, tl, open_top, t))
-    out = np.maximum(out, _edge_max(br, tr, open_top, t))
-    top = _edge_max(tl, tr, no, t)
-    return np.where(open_top, out, np.maximum(out, top))
-
-
-def _segment_distance(s1, s2, ray, c, raydir=1j):
-    """Distance from ``c`` to the segment ``[s1, s2]`` (or the ray ``s1 + raydir [0, inf)``)."""
-    direction = np.where(ray, raydir, s2 - s1)
-    n2 = np.abs(direction) ** 2
-    lam = np.where(n2 > 0, ((c - s1) * np.conj(direction)).real / np.where(n2 > 0, n2, 1.0),
-                   0.0)
-    lam = np.where(ray, np.maximum(lam, 0.0), np.clip(lam, 0.0, 1.0))
-    return np.abs(c - (s1 + lam * direction))
+    return _per_top(lambda m, v: _box_region(*v[:5]).at(v[5]).image_max(v[6]),
+                    xl, yl, xr, yr, yt, c, t)
 
 
 def region_distance(xl, yl, xr, yr, yt, c) -> np.ndarray:
@@ -375,23 +524,8 @@ def region_distance(xl, yl, xr, yr, yt, c) -> np.ndarray:
     >>> region_distance(1.0, 0.0, 2.0, 0.0, 1.0, c).tolist()
     [1.0, 0.0, 1.0]
     """
-    open_top = np.isinf(yt)
-    ytf = np.where(open_top, np.maximum(yl, yr), yt)
-    bl, br = xl + 1j * yl, xr + 1j * yr
-    tl, tr = xl + 1j * ytf, xr + 1j * ytf
-    no = np.zeros(np.shape(bl), dtype=bool)
-    d = np.minimum(_segment_distance(bl, br, no, c), np.minimum(
-        _segment_distance(bl, tl, open_top, c), _segment_distance(br, tr, open_top, c)))
-    d = np.where(open_top, d, np.minimum(d, _segment_distance(tl, tr, no, c)))
-    width = xr - xl
-    with np.errstate(divide="ignore", invalid="ignore"):
-        chord = np.where(width > 0, yl + (c.real - xl) * (yr - yl) / width, np.minimum(yl, yr))
-    inside = (c.real >= xl) & (c.real <= xr) & (c.imag >= chord) & (c.imag <= yt)
-    return np.where(inside, 0.0, d)
-
-
-def _cross(a, b):
-    return (np.conj(a) * b).imag
+    return _per_top(lambda m, v: _box_region(*v[:5]).at(v[5]).distance(), xl, yl, xr, yr, yt,
+                    c)
 
 
 def cone_image_max(a, b, dl, dr, c, t) -> np.ndarray:
@@ -426,10 +560,7 @@ def cone_image_max(a, b, dl, dr, c, t) -> np.ndarray:
     >>> cone_image_max(a, b, up, up, np.array([0j]), np.array([0j])).tolist()
     [1.0]
     """
-    yes = np.ones(np.shape(a), dtype=bool)
-    out = _edge_max(a - c, b - c, ~yes, t)
-    out = np.maximum(out, _edge_max(a - c, a - c, yes, t, dl))
-    return np.maximum(out, _edge_max(b - c, b - c, yes, t, dr))
+    return _cone(a, b, dl, dr).at(c).image_max(t)
 
 
 def cone_distance(a, b, dl, dr, c) -> np.ndarray:
@@ -459,13 +590,7 @@ def cone_distance(a, b, dl, dr, c) -> np.ndarray:
     >>> cone_distance(a, b, up, up, np.array([1.5 + 5j])).tolist()
     [0.0]
     """
-    yes = np.ones(np.shape(a), dtype=bool)
-    d = np.minimum(_segment_distance(a, b, ~yes, c), np.minimum(
-        _segment_distance(a, a, yes, c, dl), _segment_distance(b, b, yes, c, dr)))
-    # Inside: left of a -> b, right of the left ray (outward), left of the right ray.
-    inside = ((_cross(b - a, c - a) >= 0) & (_cross(dl, c - a) <= 0)
-              & (_cross(dr, c - b) >= 0))
-    return np.where(inside, 0.0, d)
+    return _cone(a, b, dl, dr).at(c).distance()
 
 
 # -----------------------------------------------------------------------------------------
@@ -713,9 +838,9 @@ def _p_cells(mode: FlexibleMode, ratio: float) -> list:
     return list(zip(e[:-1], e[1:], strict=True))
 
 
-def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> tuple:
-    """``(image_max, distance, sign)`` of the region of ``x' = sign/eta`` over one ``f_n``
-    cell, one participation cell and each frequency cell.
+def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> _Region:
+    """The region of ``x' = sign/eta`` over one ``f_n`` cell, one participation cell and
+    each frequency cell.
 
     ``z = 1 - r^2 + 2 j zeta r`` with ``r = Omega / w_n`` in ``[r_lo, r_hi]`` (the frequency
     cell over the ``f_n`` cell) and ``zeta >= zeta_min``: every such ``z`` lies above the
@@ -735,7 +860,7 @@ def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> tuple:
     pa, pb = pcell
     sign = 1.0 if max(mode.participation) > 0 else -1.0
     if pa == 0:
-        return (*_cone_region(xl, yl, xr, yr, pb), sign)
+        return _cone_region(xl, yl, xr, yr, pb, sign)
     if pa == pb:
         xl, xr, yl, yr, yt = xl / pa, xr / pa, yl / pa, yr / pa, yt / pa
     else:
@@ -744,12 +869,10 @@ def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> tuple:
         xl, xr = np.where(xl >= 0, xl / pb, xl / pa), np.where(xr >= 0, xr / pa, xr / pb)
         yl = yr = ya
         yt = yt / pa
-    region = (xl, yl, xr, yr, yt)
-    return (lambda c, t: region_image_max(*region, c, t),
-            lambda c: region_distance(*region, c), sign)
+    return _box_region(xl, yl, xr, yr, yt, sign)
 
 
-def _cone_region(xl, yl, xr, yr, pb):
+def _cone_region(xl, yl, xr, yr, pb, sign: float) -> _Region:
     """A participation cell ``(0, pb]``: ``z/p`` for every ``p`` of it is exactly the union
     of the region scaled by ``lambda >= 1/pb``, which lies above the scaled chord (0 is below
     the chord's line: ``x_r y_l - x_l y_r = 2 zeta (r_hi - r_lo)(1 + r_hi r_lo) >= 0``) and
@@ -762,41 +885,31 @@ def _cone_region(xl, yl, xr, yr, pb):
     if np.any(xr * yl - xl * yr < 0):     # never for a mode cell (the identity above)
         raise ParameterError("participation cell reaching 0: the chord's line passes "
                              "above 0 (rounding?): split the participation interval")
-    return (lambda c, t: cone_image_max(a, b, dl, dr, c, t),
-            lambda c: cone_distance(a, b, dl, dr, c))
+    return _cone(a, b, dl, dr, sign)
 
 
-def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho,
-                cache: dict | None = None, key=None):
-    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``
-    (``cache``: the loop's part of each region under ``key``, kept across ILC delays)."""
-    region = _cell_region(box, pcell, mode, Om_lo, Om_hi)
-    if cache is None:
-        return _finish(*region, Ac, Bc, bc, rho)
-    if key not in cache:
-        cache[key] = _loop_part(*region, bc)
-    return _finish(*region, Ac, Bc, bc, rho, cache[key])
-
-
-def _loop_part(image_max, distance, sign, bc) -> tuple:
-    """``(c, dist(c, X), W)`` over a region of ``x' = sign/eta``: the loop's part of the
-    bound, the same for every ILC delay (computed once per region)."""
+def _loop_part(region: _Region, bc) -> tuple:
+    """``(region seen from c, dist(c, X), W)``, ``c = -sign beta_c``: the loop's part of
+    the bound over a region of ``x' = sign/eta``, the same for every ILC delay."""
     # 1/eta = sign x' (x' in the region); 1/(1/eta + beta) = sign / (x' - c), c = -sign beta.
-    c = -sign * bc
+    sign = region.sign
+    at = region.at(-sign * bc)
     small = np.abs(bc) < 1e-300
     bsafe = np.where(small, 1.0, bc)
     # W = max |w_c| = |beta| max |tau - 1/beta|, tau = 1/(1/eta + beta) = sign/(x' - c).
-    return c, distance(c), np.where(small, 1.0, np.abs(bc) * image_max(c, sign / bsafe))
+    return at, at.distance(), np.where(small, 1.0, np.abs(bc) * at.image_max(sign / bsafe))
 
 
-def _finish(image_max, distance, sign, Ac, Bc, bc, rho, loop_part=None):
-    """``Phi``, ``W``, ``m`` over a region of ``x' = sign/eta`` and the cell's bound."""
-    c, dist, W = loop_part or _loop_part(image_max, distance, sign, bc)
+def _finish(loop_part, Ac, Bc, bc, rho) -> tuple:
+    """The cell's bound and ``Delta`` over a region from its loop part (``Phi``, ``W``,
+    ``m``: module docs, step 5)."""
+    at, dist, W = loop_part
+    sign = at.region.sign
     kb = Bc * bc
     ksmall = np.abs(kb) < 1e-300
     ksafe = np.where(ksmall, 1.0, kb)
-    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * image_max(
-        c, sign * (Ac + Bc) / ksafe))
+    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * at.image_max(
+        sign * (Ac + Bc) / ksafe))
     rho_A, rho_B, rho_beta, rho_gamma = rho
     with np.errstate(divide="ignore"):
         m = np.where(dist > 0, 1.0 / dist, np.inf)
@@ -809,44 +922,85 @@ def _finish(image_max, distance, sign, Ac, Bc, bc, rho, loop_part=None):
     return up, delta
 
 
-#: Elements per stacked evaluation of the ``f_n`` cells (rows) x near frequency cells:
-#: one numpy call per block instead of one per ``f_n`` cell (speed only).
-MODE_BLOCK = 2**17
+#: Elements per evaluation block (``f_n`` cells as rows x near frequency cells, or a run of
+#: frequency cells of the whole band): small enough for the arrays of one block to stay in
+#: the cache (speed only; every block is a part of the same cover).
+MODE_BLOCK = 2**13
 
 
-def _over_cells(whole, boxes, pcells, near, run) -> tuple[list, np.ndarray]:
-    """Per frequency cell, the elementwise max over every mode of the arrays ``run(box,
-    pcell, sel, key)`` returns for the frequency cells ``sel`` (the ``f_n`` cells where
-    ``near``, one cell for the whole band elsewhere: either is a cover), and the index of
-    the ``f_n`` cell that gives the first array's max (-1: the whole band). The ``f_n``
-    cells are evaluated in blocks, one row each (``box`` entries as columns); ``key``
-    names the region for a cache."""
-    out = None
-    for pc in pcells:
-        r = run(whole, pc, slice(None), ("whole", pc))
-        out = list(r) if out is None else [np.maximum(x, y) for x, y in zip(out, r,
-                                                                               strict=True)]
-    cell_of = np.full(out[0].size, -1)
+@dataclass(frozen=True)
+class _ModeGrid:
+    """The frequency cells and the regions of every ``f_n`` and participation cell on one
+    grid: the same for every loop (kept by :func:`_mode_grid`)."""
+
+    om: np.ndarray
+    w: tuple                 # (w_lo, w_hi), rad/sample
+    Om: tuple                # (Omega_lo, Omega_hi), rad/s
+    idx: np.ndarray          # the near frequency cells (the f_n cells there)
+    boxes: list
+    pcells: list
+    whole: tuple
+    blocks: tuple            # (region, sel, first f_n row or -1 for the whole band)
+
+
+@functools.lru_cache(maxsize=4)
+def _mode_grid(mode: FlexibleMode, M: int, dt: float, cell_hz: float, p_ratio: float,
+               near_factor: float, block: int) -> _ModeGrid:
+    """The grid, the cells and their regions (module docs, step 3): frequencies within
+    ``near_factor`` of the band use the ``f_n`` cells, elsewhere one cell covers the band
+    (either partition is a cover)."""
+    h = math.pi / M
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    w_lo, w_hi = np.maximum(om - h, 0.0), np.minimum(om + h, math.pi)
+    Om_lo, Om_hi = w_lo / dt, w_hi / dt
+    near = (Om_hi >= 2 * math.pi * mode.band_hz[0] / near_factor) & (
+        Om_lo <= 2 * math.pi * mode.band_hz[1] * near_factor)
     idx = np.flatnonzero(near)
-    if idx.size == 0:
-        return out, cell_of
-    rows = max(1, MODE_BLOCK // idx.size)
-    sub, best = None, None
-    for j0 in range(0, len(boxes), rows):
+    boxes = _mode_boxes(mode, cell_hz)
+    pcells = _p_cells(mode, as_positive(p_ratio, "p_ratio"))
+    whole = (mode.band_hz[0], mode.band_hz[1], boxes[-1][2], boxes[0][3], boxes[-1][4],
+             boxes[0][5])
+    blocks = [(_cell_region(whole, pc, mode, Om_lo[s], Om_hi[s]), s, -1) for pc in pcells
+              for s in (slice(i, i + block) for i in range(0, om.size, block))]
+    rows = max(1, block // max(idx.size, 1))
+    for j0 in range(0, len(boxes) if idx.size else 0, rows):
         stack = tuple(np.array([b[k] for b in boxes[j0:j0 + rows]])[:, None]
                       for k in range(6))
-        for pc in pcells:
-            r = run(stack, pc, idx, ("near", j0, pc))
-            j = j0 + np.argmax(r[0], axis=0)
-            r = [x.max(axis=0) for x in r]
-            if sub is None:
-                sub, best = r, j
-                continue
-            best = np.where(r[0] > sub[0], j, best)
-            sub = [np.maximum(x, y) for x, y in zip(sub, r, strict=True)]
-    cell_of[idx] = best
-    for x, y in zip(out, sub, strict=True):
-        x[idx] = y
+        blocks += [(_cell_region(stack, pc, mode, Om_lo[idx], Om_hi[idx]), idx, j0)
+                   for pc in pcells]
+    return _ModeGrid(om, (w_lo, w_hi), (Om_lo, Om_hi), idx, boxes, pcells, whole,
+                     tuple(blocks))
+
+
+def _over_cells(g: _ModeGrid, run, track=(0,)) -> tuple[list, list]:
+    """Per frequency cell, the elementwise max over every mode of the arrays ``run(region,
+    sel)`` returns for the frequency cells ``sel`` (the ``f_n`` cells where near, one cell
+    for the whole band elsewhere: either is a cover), and for each array of ``track`` the
+    index of the ``f_n`` cell that gives its max (-1: the whole band). The ``f_n`` cells are
+    evaluated in blocks, one row each."""
+    out, sub, best = None, None, None
+    for region, sel, j0 in g.blocks:
+        r = run(region, sel)
+        if j0 < 0:
+            if out is None:
+                out = [np.full(g.om.size, -np.inf) for _ in r]
+            for x, y in zip(out, r, strict=True):
+                x[sel] = np.maximum(x[sel], y)
+            continue
+        j = [j0 + np.argmax(r[k], axis=0) for k in track]
+        r = [x.max(axis=0) for x in r]
+        if sub is None:
+            sub, best = r, j
+            continue
+        best = [np.where(r[k] > sub[k], jk, b) for k, jk, b in zip(track, j, best,
+                                                                    strict=True)]
+        sub = [np.maximum(x, y) for x, y in zip(sub, r, strict=True)]
+    cell_of = [np.full(g.om.size, -1) for _ in track]
+    if sub is not None:
+        for x, y in zip(out, sub, strict=True):
+            x[g.idx] = y
+        for x, y in zip(cell_of, best, strict=True):
+            x[g.idx] = y
     return out, cell_of
 
 
@@ -872,27 +1026,20 @@ def _checked(plant, loop_at, mode, dt, loop_delay, grid) -> tuple:
 
 def _mode_setup(num, den, vf: Factor, mode: FlexibleMode, M: int, dt: float, cell_hz,
                 p_ratio, aliases, deviation=None) -> tuple:
-    """The grid, the cells and ``beta_c``, ``rho_beta``, ``rho_gamma`` (module docs, steps
-    1, 2 and 5) of the loop whose setpoint-to-plant-input map is ``vf``."""
-    w_max = 2 * math.pi * mode.band_hz[1]
-    h = math.pi / M
-    om = 2 * math.pi * np.arange(M // 2 + 1) / M
-    w_lo, w_hi = np.maximum(om - h, 0.0), np.minimum(om + h, math.pi)
-    a0, rho_a0 = _a0_cells(num, den, om, h, dt)
-    eps = _alias_eps(num, den, w_lo, w_hi, dt, max(abs(x) for x in mode.participation),
-                     w_max, as_int(aliases, "aliases", minimum=1), deviation)
+    """The grid with its cells (:func:`_mode_grid`) and ``beta_c``, ``rho_beta``,
+    ``rho_gamma`` (module docs, steps 1, 2 and 5) of the loop whose setpoint-to-plant-input
+    map is ``vf``."""
+    g = _mode_grid(mode, M, dt, float(as_positive(cell_hz, "cell_hz")), float(p_ratio),
+                   MODE_NEAR, MODE_BLOCK)
+    a0, rho_a0 = _a0_cells(num, den, g.om, math.pi / M, dt)
+    eps = _alias_eps(num, den, *g.w, dt, max(abs(x) for x in mode.participation),
+                     2 * math.pi * mode.band_hz[1], as_int(aliases, "aliases", minimum=1),
+                     deviation)
     v_c, rho_v = _centre_radius(vf, M)
     beta_c = v_c * a0
     rho_beta = np.abs(v_c) * rho_a0 + rho_v * (np.abs(a0) + rho_a0)
     rho_gamma = (np.abs(v_c) + rho_v) * eps
-    Om_lo, Om_hi = w_lo / dt, w_hi / dt
-    near = (Om_hi >= 2 * math.pi * mode.band_hz[0] / MODE_NEAR) & (
-        Om_lo <= w_max * MODE_NEAR)
-    boxes = _mode_boxes(mode, cell_hz)
-    pcells = _p_cells(mode, as_positive(p_ratio, "p_ratio"))
-    whole = (mode.band_hz[0], mode.band_hz[1], boxes[-1][2], boxes[0][3], boxes[-1][4],
-             boxes[0][5])
-    return om, (Om_lo, Om_hi), near, boxes, pcells, whole, beta_c, rho_beta, rho_gamma
+    return g, beta_c, rho_beta, rho_gamma
 
 
 def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: float,
@@ -985,43 +1132,47 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     n = max(x.c.size for x in (tf, vf, qf, lf)) + qf.c.size + lf.c.size + r + ilc_delay
     while M < n:
         M *= 2
-    su = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio, aliases)
-    om, (Om_lo, Om_hi), near, boxes, pcells, whole = su[:6]
-    beta_c, rho_beta, rho_gamma = su[6:]
-    best = (-math.inf, 0.0, 0, mode.band_hz)
-    dmax, total, cache = 0.0, np.full(om.size, -math.inf), {}
+    g, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio,
+                                                 aliases)
+    parts = []
     for d in range(ilc_delay + 1):
         lr = Factor(lf.c, lf.lead + r, lf.tail).delayed(d)       # z^(r - d) L
         qc = multiply(qf, lr)
-        (A_c, rho_A), (B_c, rho_B) = (_centre_radius(x, M) for x in (_subtract(qf, qc),
-                                                                      multiply(qc, S0)))
-        rho = (rho_A, rho_B, rho_beta, rho_gamma)
+        parts.append(tuple(_centre_radius(x, M) for x in (_subtract(qf, qc),
+                                                          multiply(qc, S0))))
 
-        def run(box, pc, sel, key, A_c=A_c, B_c=B_c, rho=rho):
-            return _cell_bound(box, pc, mode, Om_lo[sel], Om_hi[sel], A_c[sel], B_c[sel],
-                               beta_c[sel], tuple(x[sel] for x in rho), cache, key)
-        (up, delta), cell_of = _over_cells(whole, boxes, pcells, near, run)
+    def run(region, sel):
+        # The loop's part once per region, then every ILC delay's (up, delta).
+        lp = _loop_part(region, beta_c[sel])
+        return [x for (A_c, rho_A), (B_c, rho_B) in parts for x in _finish(
+            lp, A_c[sel], B_c[sel], beta_c[sel], (rho_A[sel], rho_B[sel], rho_beta[sel],
+                                                  rho_gamma[sel]))]
+    out, cells = _over_cells(g, run, track=tuple(range(0, 2 * len(parts), 2)))
+    best = (-math.inf, 0.0, 0, mode.band_hz)
+    dmax, total = 0.0, np.full(g.om.size, -math.inf)
+    for d in range(ilc_delay + 1):
+        (up, delta), cell_of = out[2 * d:2 * d + 2], cells[d]
         if np.any(delta >= 1):
             i = int(np.argmax(delta))
             raise UnstableLoopError(
                 f"{label or 'mode set'}: no proof that every mode of {mode.band_hz} Hz keeps "
                 f"the loop stable (Delta reaches {delta[i]:.4g} near "
-                f"{om[i] / (2 * math.pi * dt):.6g} Hz, ILC delay {d}): 1 + L_o may vanish")
+                f"{g.om[i] / (2 * math.pi * dt):.6g} Hz, ILC delay {d}): 1 + L_o may vanish")
         i = int(np.argmax(up))
         dmax, total = max(dmax, float(delta.max())), np.maximum(total, up)
         if up[i] > best[0]:
-            cell = whole if cell_of[i] < 0 else boxes[cell_of[i]]
-            best = (float(up[i]), float(om[i]), d, (float(cell[0]), float(cell[1])))
-    return ModeCondition(best[0], best[1], best[2], best[3], 1.0 - dmax, M, len(boxes),
+            cell = g.whole if cell_of[i] < 0 else g.boxes[cell_of[i]]
+            best = (float(up[i]), float(g.om[i]), d, (float(cell[0]), float(cell[1])))
+    return ModeCondition(best[0], best[1], best[2], best[3], 1.0 - dmax, M, len(g.boxes),
                          time.perf_counter() - t0, label, total)
 
 
-def _gain(image_max, distance, sign, bc, rho_beta, rho_gamma):
+def _gain(region: _Region, bc, rho_beta, rho_gamma):
     """``W/(1 - Delta)`` (bounds ``|w|``), ``Delta``, ``max |eta|`` and ``(|beta_c| m +
     Delta)/(1 - Delta)`` (bounds ``|1 - w|``: ``w = w_c/(1 + delta)``, ``|1 - w_c| =
     |beta_c| / |1/eta + beta_c|``) over a region."""
-    c, dist, W = _loop_part(image_max, distance, sign, bc)
-    d0 = distance(np.zeros_like(c))
+    _, dist, W = _loop_part(region, bc)
+    d0 = region.distance_from_zero()
     with np.errstate(divide="ignore", invalid="ignore"):
         m = np.where(dist > 0, 1.0 / dist, np.inf)
         eta = np.where(d0 > 0, 1.0 / d0, np.inf)
@@ -1165,17 +1316,14 @@ def mode_loop_bounds(plant, loop_at: Callable, mode: FlexibleMode, *, dt: float,
         from liftedilc.parameter_box import deviation_variation, magnitude_cells
 
         rigid = magnitude_cells(vf, M) * deviation_variation(num, den, deviation, dt=dt, M=M)
-    su = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio, aliases, deviation)
-    om, (Om_lo, Om_hi), near, boxes, pcells, whole = su[:6]
-    beta_c, rho_beta, rho_gamma = su[6:]
-    kappa = _relative_variation(num, den, deviation, Om_lo, Om_hi)
+    g, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio,
+                                                 aliases, deviation)
+    om = g.om
+    kappa = _relative_variation(num, den, deviation, *g.Om)
     rb = rho_beta + (np.abs(beta_c) + rho_beta) * kappa
     rg = rho_gamma + rigid
-
-    def run(box, pc, sel, key):
-        return _gain(*_cell_region(box, pc, mode, Om_lo[sel], Om_hi[sel]), beta_c[sel],
-                     rb[sel], rg[sel])
-    (wbar, delta, eta, ubar), _ = _over_cells(whole, boxes, pcells, near, run)
+    (wbar, delta, eta, ubar), _ = _over_cells(
+        g, lambda region, sel: _gain(region, beta_c[sel], rb[sel], rg[sel]))
     if np.any(delta >= 1):
         i = int(np.argmax(delta))
         raise UnstableLoopError(
