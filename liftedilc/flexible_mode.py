@@ -64,6 +64,7 @@ import numpy as np
 
 from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import ParameterError, UnstableLoopError
+from liftedilc.parameter_box import _at_j
 from liftedilc.robust import _subtract
 from liftedilc.robust_factors import Factor, factor, multiply, one_minus
 from liftedilc.robust_members import _shifted
@@ -262,76 +263,92 @@ def _norm(x, y, careful: bool):
     return np.hypot(x, y) if careful else np.sqrt(x * x + y * y)
 
 
-def _inv(x, y, careful: bool):
-    """``1/(x + j y)`` as ``(re, im)``."""
-    if careful:
-        n = np.hypot(x, y)
-        return x / n / n, -y / n / n
-    s = x * x + y * y
-    return x / s, -y / s
+class _Point:
+    """A corner ``s = p - c`` of a region: its coordinates, ``|s|`` and ``1/s``."""
+
+    def __init__(self, sr, si, careful: bool):
+        self.s = (sr, si)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.abs = _norm(sr, si, careful)
+            if careful:
+                self.inv = (sr / self.abs / self.abs, -si / self.abs / self.abs)
+            else:
+                a2 = sr * sr + si * si
+                self.inv = (sr / a2, -si / a2)
 
 
 class _Edge:
-    """The segment ``[s1, s2]`` (or the ray ``s1 + direction [0, inf)``) in the coordinates
-    ``s = x - c``, as real arrays, with everything of :meth:`image_max` that does not depend
-    on the point ``t`` (computed once per loop: the loop's part and every ILC delay share
-    it).
+    """The segment ``[p1, p2]`` (or the ray ``p1 + direction [0, inf)``) in the coordinates
+    ``s = x - c`` (:class:`_Point` s, real arrays), with everything of :meth:`image_max`
+    that does not depend on the point ``t`` (computed once per loop: the loop's part and
+    every ILC delay share it).
 
     The line ``Re(s conj(n)) = d`` (``n`` a unit normal, ``d >= 0``) maps under ``s -> 1/s``
     to the circle through 0 of centre ``C = conj(n)/(2d)``, radius ``R = 1/(2d)``.
     """
 
-    def __init__(self, s1r, s1i, s2=None, direction=None, careful: bool = False):
-        self.ray, self.careful = direction is not None, careful
-        dx, dy = direction if self.ray else (s2[0] - s1r, s2[1] - s1i)
+    def __init__(self, p1: _Point, p2: _Point | None = None, direction=None,
+                 careful: bool = False):
+        self.ray, self.careful, self.p1, self.p2 = p2 is None, careful, p1, p2
+        (s1r, s1i) = p1.s
+        dx, dy = direction if self.ray else (p2.s[0] - s1r, p2.s[1] - s1i)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             self.len = _norm(dx, dy, careful)
             ux, uy = dx / self.len, dy / self.len           # n = -j u
             d = s1r * uy - s1i * ux
-            d_abs = np.abs(d)
-            half = np.where(d < 0, -0.5, 0.5) / d_abs       # the sign makes d >= 0
-            self.cr, self.ci, self.R = uy * half, ux * half, 0.5 / d_abs
-            self.q1 = _inv(s1r, s1i, careful)               # 1/s1
-            if not self.ray:
-                self.q2 = _inv(*s2, careful)
-                self.lim = 2 * (_norm(s1r, s1i, careful) + _norm(*s2, careful)) + 1e-300
+            half = np.where(d < 0, -0.5, 0.5) / np.abs(d)   # the sign makes d >= 0
+            self.cr, self.ci, self.R = uy * half, ux * half, np.abs(half)
             self.l0 = s1r * ux + s1i * uy                   # Re(s1 conj u)
-        self.u, self.s1 = (ux, uy), (s1r, s1i)
-        self.proper = d_abs > 0
+            # lam = Re((pre - s1) conj u) / |D|, the preimage's place on the edge.
+            self.lam = (ux / self.len, uy / self.len, self.l0 / self.len)
+            if not self.ray:
+                lim = 2 * (p1.abs + p2.abs) + 1e-300        # |1/far| <= lim
+                self.far_min = 1.0 / lim if careful else 1.0 / (lim * lim)
+        self.u = (ux, uy)
 
-    def image_max(self, tr, ti) -> np.ndarray:
-        """``max |1/s - t|`` over the edge: the farthest point of the full circle from
-        ``t`` where its preimage lies on the edge, else the farther end."""
-        cf = self.careful
+    def image_max(self, tr, ti, t_abs) -> np.ndarray:
+        """``max |1/s - t|`` over the edge (``t_abs = |t|``): the farthest point of the full
+        circle from ``t`` where its preimage lies on the edge, else the farther end."""
+        cf, (qr, qi) = self.careful, self.p1.inv
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            ends = _norm(self.q1[0] - tr, self.q1[1] - ti, cf)
-            ends = np.maximum(ends, _norm(tr, ti, cf) if self.ray else
-                              _norm(self.q2[0] - tr, self.q2[1] - ti, cf))
+            ends = _norm(qr - tr, qi - ti, cf)
+            if self.ray:
+                ends = np.maximum(ends, t_abs)              # x = inf maps to 0
+            else:
+                qr, qi = self.p2.inv
+                ends = np.maximum(ends, _norm(qr - tr, qi - ti, cf))
             gr, gi = self.cr - tr, self.ci - ti
             dist = _norm(gr, gi, cf)
-            k = np.where(dist > 0, self.R / dist, 0.0)
-            fr = self.cr + np.where(dist > 0, k * gr, self.R)
-            fi = self.ci + k * gi
+            # t at the centre (dist = 0): every point of the circle is as far as the ends.
+            k = self.R / dist
+            fr, fi = self.cr + k * gr, self.ci + k * gi     # the farthest point
             full = dist + self.R
-            pr, pi = _inv(fr, fi, cf)                       # the preimage of the far point
-            lam = ((pr - self.s1[0]) * self.u[0] + (pi - self.s1[1]) * self.u[1]) / self.len
+            if cf:
+                n = np.hypot(fr, fi)
+                pr, pi, size = fr / n / n, fi / n / n, n
+            else:
+                size = fr * fr + fi * fi
+                pr, pi = fr / size, fi / size               # the preimage is pr - j pi
+            a, b, c = self.lam
+            lam = pr * a - pi * b - c
             tol = _ON_EDGE_TOL
             if self.ray:
-                on = (lam >= -tol) | (_norm(fr, fi, cf) <= 1e-300)
+                on = (lam >= -tol) | (size <= (1e-300 if cf else 0.0))
             else:
                 # A bounded segment holds no preimage beyond its ends (rounding can put the
                 # preimage of the image point 0, x = inf, anywhere on the line).
-                on = (lam >= -tol) & (lam <= 1 + tol) & (_norm(pr, pi, cf) <= self.lim)
-            on &= np.isfinite(full) & self.proper
+                on = (lam >= -tol) & (lam <= 1 + tol) & (size >= self.far_min)
+            on &= np.isfinite(full)                         # d = 0: the ends
         return np.where(on, np.maximum(full, ends), ends)
 
     def distance(self) -> np.ndarray:
         """Distance from 0 (``x = c``) to the edge."""
         lam = np.maximum(-self.l0, 0.0) if self.ray else np.clip(-self.l0, 0.0, self.len)
+        (sr, si), (ux, uy) = self.p1.s, self.u
         with np.errstate(invalid="ignore"):
             move = self.len > 0                             # a point: itself
-            return _norm(self.s1[0] + np.where(move, lam * self.u[0], 0.0),
-                         self.s1[1] + np.where(move, lam * self.u[1], 0.0), self.careful)
+            return _norm(sr + np.where(move, lam * ux, 0.0), si + np.where(move, lam * uy, 0.0),
+                         self.careful)
 
 
 def _cross(a, b):
@@ -339,16 +356,17 @@ def _cross(a, b):
 
 
 class _Region:
-    """A convex region ``X`` per (row, frequency cell), by its edges (segments ``(p, q)``,
-    rays ``(p, None, direction)``, complex arrays) and an ``inside(c)`` test: ``max |1/(x -
-    c) - t|`` over ``X`` is the largest over its edges (``1/(x - c)`` is analytic on ``X``;
-    the image of ``x = inf`` is 0, an end of every ray), ``dist(c, X)`` the smallest."""
+    """A convex region ``X`` per (row, frequency cell), by its corners (complex arrays), its
+    edges (segments ``(i, j)`` between corners, rays ``(i, direction)``) and an ``inside(c)``
+    test: ``max |1/(x - c) - t|`` over ``X`` is the largest over its edges (``1/(x - c)`` is
+    analytic on ``X``; the image of ``x = inf`` is 0, an end of every ray), ``dist(c, X)``
+    the smallest."""
 
-    def __init__(self, edges, inside, sign: float = 1.0):
-        self.edges, self.inside, self.sign = edges, inside, sign
+    def __init__(self, points, edges, inside, sign: float = 1.0):
+        self.points, self.edges, self.inside, self.sign = points, edges, inside, sign
         lo, hi = _PLAIN_RANGE
-        big = max(float(np.max(np.abs(e[0]), initial=0.0)) for e in edges)
-        lens = [np.abs(e[1] - e[0]) for e in edges if len(e) == 2]
+        big = max(float(np.max(np.abs(p), initial=0.0)) for p in points)
+        lens = [np.abs(points[e[1]] - points[e[0]]) for e in edges if isinstance(e[1], int)]
         self.tame = big <= hi and all(np.all((x == 0) | (x >= lo)) for x in lens)
         self._d0 = None
 
@@ -365,23 +383,22 @@ class _RegionAt:
     """A :class:`_Region` seen from the pole ``c``: the edges in ``s = x - c``, in plain
     arithmetic where every magnitude lies in :data:`_PLAIN_RANGE` (``hypot`` otherwise)."""
 
-    def __init__(self, region: _Region, c):
+    def __init__(self, region: _Region, c, careful: bool = False):
         self.region, self.c = region, c
         lo, hi = _PLAIN_RANGE
-        self._build(not (region.tame and float(np.max(np.abs(c), initial=0.0)) <= hi))
-        if not self.careful and not (all(float(np.max(e.R, initial=0.0)) <= hi
-                                         for e in self.edges)
-                                     and float(np.min(self._dist, initial=hi)) >= lo):
+        careful = careful or not (region.tame and float(np.max(np.abs(c), initial=0.0)) <= hi)
+        self._build(careful)
+        if not careful and not (all(float(np.max(e.R, initial=0.0)) <= hi for e in self.edges)
+                                and float(np.min(self._dist, initial=hi)) >= lo):
             self._build(True)
 
     def _build(self, careful: bool) -> None:
         cr, ci = self.c.real, self.c.imag
-        self.careful, self.edges = careful, []
-        for e in self.region.edges:
-            s1 = (e[0].real - cr, e[0].imag - ci)
-            self.edges.append(_Edge(*s1, direction=(e[2].real, e[2].imag), careful=careful)
-                              if len(e) == 3 else
-                              _Edge(*s1, (e[1].real - cr, e[1].imag - ci), careful=careful))
+        pts = [_Point(p.real - cr, p.imag - ci, careful) for p in self.region.points]
+        self.careful = careful
+        self.edges = [_Edge(pts[e[0]], pts[e[1]], careful=careful) if isinstance(e[1], int)
+                      else _Edge(pts[e[0]], direction=(e[1].real, e[1].imag), careful=careful)
+                      for e in self.region.edges]
         d = self.edges[0].distance()
         for e in self.edges[1:]:
             d = np.minimum(d, e.distance())
@@ -389,18 +406,14 @@ class _RegionAt:
 
     def image_max(self, t) -> np.ndarray:
         t = np.asarray(t, complex)
-        if not self.careful and not float(np.max(np.abs(t), initial=0.0)) <= _PLAIN_RANGE[1]:
-            return _RegionAt.__new__(_RegionAt)._careful_copy(self).image_max(t)
+        t_abs = np.abs(t)
+        if not self.careful and not float(np.max(t_abs, initial=0.0)) <= _PLAIN_RANGE[1]:
+            return _RegionAt(self.region, self.c, careful=True).image_max(t)
         tr, ti = t.real, t.imag
-        out = self.edges[0].image_max(tr, ti)
+        out = self.edges[0].image_max(tr, ti, t_abs)
         for e in self.edges[1:]:
-            out = np.maximum(out, e.image_max(tr, ti))
+            out = np.maximum(out, e.image_max(tr, ti, t_abs))
         return out
-
-    def _careful_copy(self, other: _RegionAt) -> _RegionAt:
-        self.region, self.c = other.region, other.c
-        self._build(True)
-        return self
 
     def distance(self) -> np.ndarray:
         return self._dist
@@ -414,12 +427,10 @@ def _box_region(xl, yl, xr, yr, yt, sign: float = 1.0) -> _Region:
     if not open_top and np.isinf(yt).any():
         raise ParameterError("a region is open above for every element or for none")
     bl, br = xl + 1j * yl, xr + 1j * yr
-    up = np.full(bl.shape, 1j)
     if open_top:
-        edges = [(bl, br), (bl, None, up), (br, None, up)]
+        points, edges = [bl, br], [(0, 1), (0, 1j), (1, 1j)]
     else:
-        tl, tr = xl + 1j * yt, xr + 1j * yt
-        edges = [(bl, br), (bl, tl), (br, tr), (tl, tr)]
+        points, edges = [bl, br, xl + 1j * yt, xr + 1j * yt], [(0, 1), (0, 2), (1, 3), (2, 3)]
     width = xr - xl
 
     def inside(c):
@@ -427,7 +438,7 @@ def _box_region(xl, yl, xr, yr, yt, sign: float = 1.0) -> _Region:
             chord = np.where(width > 0, yl + (c.real - xl) * (yr - yl) / width,
                              np.minimum(yl, yr))
         return (c.real >= xl) & (c.real <= xr) & (c.imag >= chord) & (c.imag <= yt)
-    return _Region(edges, inside, sign)
+    return _Region(points, edges, inside, sign)
 
 
 def _cone(a, b, dl, dr, sign: float = 1.0) -> _Region:
@@ -438,7 +449,7 @@ def _cone(a, b, dl, dr, sign: float = 1.0) -> _Region:
         # Left of a -> b, right of the left ray (outward), left of the right ray.
         return ((_cross(b - a, c - a) >= 0) & (_cross(dl, c - a) <= 0)
                 & (_cross(dr, c - b) >= 0))
-    return _Region([(a, b), (a, None, dl), (b, None, dr)], inside, sign)
+    return _Region([a, b], [(0, 1), (0, dl), (1, dr)], inside, sign)
 
 
 def _per_top(f, *args) -> np.ndarray:
@@ -617,17 +628,16 @@ def _rational(plant) -> tuple[np.ndarray, np.ndarray]:
 
 def _interval_bounds(num, den, nu_lo, nu_hi):
     """Over ``nu in [nu_lo, nu_hi]``: ``|N(j nu)|`` up, ``|D(j nu)|`` low, ``|N'|``, ``|D'|``
-    up (coefficient sums times the interval's largest ``|nu|``), and the centre values."""
+    up (coefficient sums times the interval's largest ``|nu|``)."""
     mid, hw = 0.5 * (nu_lo + nu_hi), 0.5 * (nu_hi - nu_lo)
     numax = np.maximum(np.abs(nu_lo), np.abs(nu_hi))
     an, ad = np.abs(num), np.abs(den)
     dn1 = np.polyval(np.polyder(an), numax) if an.size > 1 else np.zeros_like(numax)
     dd1 = np.polyval(np.polyder(ad), numax)
-    n_c, d_c = np.polyval(num, 1j * mid), np.polyval(den, 1j * mid)
     rn, rd = 1e-12 * np.polyval(an, numax), 1e-12 * np.polyval(ad, numax)
-    n_up = np.abs(n_c) + hw * dn1 + rn
-    d_low = np.abs(d_c) - hw * dd1 - rd
-    return n_up, d_low, dn1, dd1, n_c / d_c
+    n_up = np.abs(_at_j(num, mid)) + hw * dn1 + rn
+    d_low = np.abs(_at_j(den, mid)) - hw * dd1 - rd
+    return n_up, d_low, dn1, dd1
 
 
 def _zoh_up(nu_lo, nu_hi, dt):
@@ -640,12 +650,12 @@ def _a0_cells(num, den, w_c, h, dt):
     """``A_0 = P(j Omega) Z`` at the grid points and its largest change over each cell."""
     om = w_c / dt
     hw = h / dt
-    n_up, d_low, dn1, dd1, _ = _interval_bounds(num, den, om - hw, om + hw)
+    n_up, d_low, dn1, dd1 = _interval_bounds(num, den, om - hw, om + hw)
     if np.any(d_low <= 0):
         raise ParameterError("the plant's denominator is not bounded away from 0 on a "
                              "frequency cell: raise the grid")
     z = np.where(w_c == 0, 1.0, (1 - np.exp(-1j * w_c)) / np.where(w_c == 0, 1.0, 1j * w_c))
-    a0 = np.polyval(num, 1j * om) / np.polyval(den, 1j * om) * z
+    a0 = _at_j(num, om) / _at_j(den, om) * z
     dP = dn1 / d_low + n_up * dd1 / d_low**2
     # |dZ/dw| <= 1/2 (Z = int_0^1 e^{-j w t} dt), |Z| <= 1.
     rho = hw * dP + (h / 2) * n_up / d_low
@@ -694,12 +704,12 @@ def _relative_variation(num, den, deviation, Om_lo, Om_hi) -> np.ndarray:
     ``P_x = N_x / D_x`` within the coefficient deviations of ``P = N / D``:
     ``(|N_x - N| |D| / |N| + |D_x - D|) / |D_x|``."""
     dn, dd = _deviation(num, den, deviation)
-    n_up, d_low, dn1, _, _ = _interval_bounds(num, den, Om_lo, Om_hi)
+    n_up, d_low, dn1, _ = _interval_bounds(num, den, Om_lo, Om_hi)
     numax = np.maximum(np.abs(Om_lo), np.abs(Om_hi))
     mid, hw = 0.5 * (Om_lo + Om_hi), 0.5 * (Om_hi - Om_lo)
-    n_low = np.abs(np.polyval(num, 1j * mid)) - hw * dn1 - 1e-12 * np.polyval(np.abs(num),
+    n_low = np.abs(_at_j(num, mid)) - hw * dn1 - 1e-12 * np.polyval(np.abs(num),
                                                                                numax)
-    d_up = (np.abs(np.polyval(den, 1j * mid)) + hw * np.polyval(np.polyder(np.abs(den)), numax)
+    d_up = (np.abs(_at_j(den, mid)) + hw * np.polyval(np.polyder(np.abs(den)), numax)
             + 1e-12 * np.polyval(np.abs(den), numax))
     dN, dD = np.polyval(dn, numax), np.polyval(dd, numax)
     dx_low = d_low - dD
@@ -1024,22 +1034,67 @@ def _checked(plant, loop_at, mode, dt, loop_delay, grid) -> tuple:
     return dt, loop_delay, M, (num, den), (T0, V0)
 
 
+#: Plants whose loop-independent parts were computed last (a bearing's point is proven with
+#: and without its loop delay: the same plant, another loop).
+_PLANT_MEMO: dict = {}
+_PLANT_MEMO_SIZE = 4
+
+
+def _plant_part(num, den, mode: FlexibleMode, g: _ModeGrid, M: int, dt: float, aliases,
+                deviation=None) -> dict:
+    """The plant's part of the bound on the grid ``g`` (no loop in it): ``A_0`` and its
+    radius, the aliases ``eps`` and, with a ``deviation``, ``kappa`` and the rigid
+    members' variation (each computed once per plant, kept for the next loop around it)."""
+    key = (num.tobytes(), den.tobytes(), None if deviation is None else tuple(
+        np.asarray(x, float).tobytes() for x in deviation), M, dt, mode, int(aliases))
+    hit = _PLANT_MEMO.get(key)
+    if hit is not None:
+        return hit
+    a0, rho_a0 = _a0_cells(num, den, g.om, math.pi / M, dt)
+    hit = {"a0": a0, "rho_a0": rho_a0,
+           "eps": _alias_eps(num, den, *g.w, dt, max(abs(x) for x in mode.participation),
+                             2 * math.pi * mode.band_hz[1],
+                             as_int(aliases, "aliases", minimum=1), deviation)}
+    if deviation is not None:
+        from liftedilc.parameter_box import deviation_variation
+
+        hit["kappa"] = _relative_variation(num, den, deviation, *g.Om)
+        hit["a"] = deviation_variation(num, den, deviation, dt=dt, M=M)
+    if len(_PLANT_MEMO) >= _PLANT_MEMO_SIZE:
+        _PLANT_MEMO.pop(next(iter(_PLANT_MEMO)))
+    _PLANT_MEMO[key] = hit
+    return hit
+
+
 def _mode_setup(num, den, vf: Factor, mode: FlexibleMode, M: int, dt: float, cell_hz,
                 p_ratio, aliases, deviation=None) -> tuple:
-    """The grid with its cells (:func:`_mode_grid`) and ``beta_c``, ``rho_beta``,
-    ``rho_gamma`` (module docs, steps 1, 2 and 5) of the loop whose setpoint-to-plant-input
-    map is ``vf``."""
+    """The grid with its cells (:func:`_mode_grid`), the plant's part (:func:`_plant_part`)
+    and ``beta_c``, ``rho_beta``, ``rho_gamma`` (module docs, steps 1, 2 and 5) of the loop
+    whose setpoint-to-plant-input map is ``vf``."""
     g = _mode_grid(mode, M, dt, float(as_positive(cell_hz, "cell_hz")), float(p_ratio),
                    MODE_NEAR, MODE_BLOCK)
-    a0, rho_a0 = _a0_cells(num, den, g.om, math.pi / M, dt)
-    eps = _alias_eps(num, den, *g.w, dt, max(abs(x) for x in mode.participation),
-                     2 * math.pi * mode.band_hz[1], as_int(aliases, "aliases", minimum=1),
-                     deviation)
+    pp = _plant_part(num, den, mode, g, M, dt, aliases, deviation)
+    a0, rho_a0 = pp["a0"], pp["rho_a0"]
     v_c, rho_v = _centre_radius(vf, M)
     beta_c = v_c * a0
     rho_beta = np.abs(v_c) * rho_a0 + rho_v * (np.abs(a0) + rho_a0)
-    rho_gamma = (np.abs(v_c) + rho_v) * eps
-    return g, beta_c, rho_beta, rho_gamma
+    rho_gamma = (np.abs(v_c) + rho_v) * pp["eps"]
+    return g, pp, beta_c, rho_beta, rho_gamma
+
+
+#: The law's part of the bound, ``Q (1 - z^{r-d} L)`` on the grid with its radius, and ``Q
+#: z^{r-d} L`` (no loop in them): kept for the next loop proven with the same law.
+_LAW_MEMO: dict = {}
+
+
+def _law_part(qf: Factor, lf: Factor, r: int, d: int, M: int) -> tuple:
+    key = tuple((x.c.tobytes(), x.lead, x.tail) for x in (qf, lf)) + (r, d, M)
+    if key not in _LAW_MEMO:
+        if len(_LAW_MEMO) >= 8:
+            _LAW_MEMO.pop(next(iter(_LAW_MEMO)))
+        qc = multiply(qf, Factor(lf.c, lf.lead + r, lf.tail).delayed(d))   # Q z^(r - d) L
+        _LAW_MEMO[key] = (qc, _centre_radius(_subtract(qf, qc), M))
+    return _LAW_MEMO[key]
 
 
 def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: float,
@@ -1132,14 +1187,12 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     n = max(x.c.size for x in (tf, vf, qf, lf)) + qf.c.size + lf.c.size + r + ilc_delay
     while M < n:
         M *= 2
-    g, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio,
-                                                 aliases)
+    g, _, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz,
+                                                    p_ratio, aliases)
     parts = []
     for d in range(ilc_delay + 1):
-        lr = Factor(lf.c, lf.lead + r, lf.tail).delayed(d)       # z^(r - d) L
-        qc = multiply(qf, lr)
-        parts.append(tuple(_centre_radius(x, M) for x in (_subtract(qf, qc),
-                                                          multiply(qc, S0))))
+        qc, a_part = _law_part(qf, lf, r, d, M)
+        parts.append((a_part, _centre_radius(multiply(qc, S0), M)))
 
     def run(region, sel):
         # The loop's part once per region, then every ILC delay's (up, delta).
@@ -1311,15 +1364,14 @@ def mode_loop_bounds(plant, loop_at: Callable, mode: FlexibleMode, *, dt: float,
     vf = factor(V0).delayed(loop_delay)
     if vf.c.size > M // 2:
         raise ParameterError(f"the loop has {vf.c.size} taps: raise the grid above {M}")
-    rigid = np.zeros(M // 2 + 1)
-    if deviation is not None:
-        from liftedilc.parameter_box import deviation_variation, magnitude_cells
-
-        rigid = magnitude_cells(vf, M) * deviation_variation(num, den, deviation, dt=dt, M=M)
-    g, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio,
-                                                 aliases, deviation)
+    g, pp, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz,
+                                                     p_ratio, aliases, deviation)
     om = g.om
-    kappa = _relative_variation(num, den, deviation, *g.Om)
+    rigid, kappa = np.zeros(om.size), _relative_variation(num, den, None, *g.Om)
+    if deviation is not None:
+        from liftedilc.parameter_box import magnitude_cells
+
+        rigid, kappa = magnitude_cells(vf, M) * pp["a"], pp["kappa"]
     rb = rho_beta + (np.abs(beta_c) + rho_beta) * kappa
     rg = rho_gamma + rigid
     (wbar, delta, eta, ubar), _ = _over_cells(

@@ -133,6 +133,17 @@ def _ranges(family: RationalFamily, lo, hi):
     return c, (nc, dc), (dn, dd), (an, ad), min(abs(x) for x in lead)
 
 
+def _at_j(coef: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    """``p(j nu)`` (coefficients highest power first) as two real Horner sums in ``nu^2``,
+    the even and the odd powers (a third of a complex Horner sum's work; its rounding is
+    within the ``BOX_ROUNDING`` allowance of ``sum |c_j| nu^j`` as well)."""
+    c = np.asarray(coef, float)
+    pw = np.arange(c.size - 1, -1, -1)
+    s = c * np.where(pw % 4 < 2, 1.0, -1.0)                # j^p = 1, j, -1, -j
+    x = nu * nu
+    return np.polyval(s[pw % 2 == 0], x) + 1j * (nu * np.polyval(s[pw % 2 == 1], x))
+
+
 def _poly_abs_sum(coef_abs: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """``sum_j |c_j| nu^j`` (coefficients highest power first) at ``nu >= 0``."""
     return np.polyval(coef_abs, nu)
@@ -285,14 +296,13 @@ def _variation_on(rng, w_lo: np.ndarray, w_hi: np.ndarray, dt: float, aliases: i
         numax = np.maximum(np.abs(a_lo), np.abs(a_hi))
         numin = np.where(a_lo * a_hi <= 0, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
         mid, hw = 0.5 * (a_lo + a_hi), 0.5 * (a_hi - a_lo)
-        s = 1j * mid
         rnd_d = BOX_ROUNDING * _poly_abs_sum(ad, numax)
-        d_mid = np.abs(np.polyval(dc, s))
+        d_mid = np.abs(_at_j(dc, mid))
         deriv = hw * _dpoly_abs_sum(acd, numax)
         d_low = d_mid - deriv - rnd_d
         if k == 0:
             crude |= deriv > CRUDE_FRACTION * d_mid
-        n_up = (np.abs(np.polyval(nc, s)) + hw * _dpoly_abs_sum(acn, numax)
+        n_up = (np.abs(_at_j(nc, mid)) + hw * _dpoly_abs_sum(acn, numax)
                 + BOX_ROUNDING * _poly_abs_sum(an, numax))
         dD, dN = _poly_abs_sum(dd, numax) + rnd_d, _poly_abs_sum(dn, numax)
         gap = d_low - dD
@@ -494,7 +504,7 @@ def _partials_on(rng, parts, w_lo, w_hi, dt: float, aliases: int):
         numin = np.where(a_lo * a_hi <= 0, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
         mid, hw = 0.5 * (a_lo + a_hi), 0.5 * (a_hi - a_lo)
         rnd_d = BOX_ROUNDING * _poly_abs_sum(ad, numax)
-        d_mid = np.abs(np.polyval(dc, 1j * mid))
+        d_mid = np.abs(_at_j(dc, mid))
         deriv = hw * _dpoly_abs_sum(np.abs(dc), numax)
         if k == 0:
             crude |= deriv > CRUDE_FRACTION * d_mid
@@ -504,7 +514,7 @@ def _partials_on(rng, parts, w_lo, w_hi, dt: float, aliases: int):
         N, Nj, Dj = (_poly_abs_sum(c, numax) * (1 + BOX_ROUNDING) for c in (an, anj, adj))
         # |N| also from the centre's value (keeps a resonant factor's cancellation; the
         # coefficient sum alone loses a factor ~1/zeta at a lightly damped pair).
-        N = np.minimum(N, np.abs(np.polyval(nc, 1j * mid)) + hw * _dpoly_abs_sum(
+        N = np.minimum(N, np.abs(_at_j(nc, mid)) + hw * _dpoly_abs_sum(
             np.abs(nc), numax) + _poly_abs_sum(dn, numax)
             + 2 * BOX_ROUNDING * _poly_abs_sum(an, numax))
         z_up = np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))

@@ -35,6 +35,7 @@ cells (python-control), finer than the grid.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import time
@@ -149,6 +150,7 @@ def _deviation(params, amp, lo, hi, ks) -> tuple[np.ndarray, np.ndarray, tuple]:
 
 
 def _loop_at(params, dt, fb, amp, delay, m, r, k) -> Callable:
+    @functools.lru_cache(maxsize=2)                  # the rigid loop is asked for twice
     def loop_at(mode):
         lp = bearing_loop(m, r, amp, delay, params=params, dt=dt, feedback=fb,
                           sensor_gain=k, mode=mode)
@@ -199,79 +201,106 @@ MODE_BOX_REFINE = 1.0
 MODE_BOX_DEPTH = 3
 
 
-def _option(Q, L, mode, edges, amp, delay, ctx, progress) -> tuple:
-    """One amplifier option and loop delay: ``(bound per FFT cell, worst, vertex max,
-    refused, counts)``; cells above :data:`MODE_BOX_REFINE` are split."""
+#: (mass, R) cells whose ZOH partials are kept (every sensor cell and loop delay of one
+#: amplifier option uses them; the cells are visited depth first, so few are live).
+_PARTIALS_KEPT = 32
+
+
+class _Option:
+    """One amplifier option and loop delay: its vertex bounds and the leaves found so far."""
+
+    def __init__(self, M: int, opt: str):
+        self.opt, self.U, self.refused, self.leaves, self.at_vertex = opt, {}, [], 0, False
+        self.total, self.best, self.worst = np.full(M // 2 + 1, -math.inf), -math.inf, ""
+
+    def result(self) -> tuple:
+        if self.at_vertex:                           # refused at a vertex: no cells
+            return None, "", -math.inf, self.refused, (len(self.U), 0)
+        vmax = max(float(u.max()) for u in self.U.values())
+        return self.total, self.worst, vmax, self.refused, (len(self.U), self.leaves)
+
+
+def _amplifier(Q, L, mode, edges, amp, delays, ctx, progress) -> list:
+    """One amplifier option with every loop delay in ``delays`` (in step: a point of the box
+    is the same plant for each, so its loop-independent parts are computed once):
+    per delay ``(bound per FFT cell, worst, vertex max, refused, counts)``; cells above
+    :data:`MODE_BOX_REFINE` are split."""
     params, dt, fb, M, ilc_delay, lag, shift, ql, refine, depth = ctx
     fam = bearing_family(params, amp)
-    opt = (f"amplifier {amp / 1e3:g} kHz" if amp else "no amplifier") + (
-        f", loop delay {delay}")
-    U, refused, t_last = {}, [], [time.perf_counter()]
+    ops = {d: _Option(M, (f"amplifier {amp / 1e3:g} kHz" if amp else "no amplifier")
+                      + f", loop delay {d}") for d in delays}
+    t_last, parts = [time.perf_counter()], {}
 
-    def tick(msg):
+    def tick(opt, msg):
         if progress and time.perf_counter() - t_last[0] > 5:
             progress(f"mode x box, {opt}: {msg}")
             t_last[0] = time.perf_counter()
 
-    def vertex(v):
-        if v not in U:
+    def vertex(d, v):
+        o = ops[d]
+        if v not in o.U:
             m, r, k = v
             chk = mode_condition(mode_plant(params, amp, m, r, k),
-                                 _loop_at(params, dt, fb, amp, delay, m, r, k), Q, L, mode,
-                                 dt=dt, loop_delay=delay, ilc_delay=ilc_delay, grid=M,
+                                 _loop_at(params, dt, fb, amp, d, m, r, k), Q, L, mode,
+                                 dt=dt, loop_delay=d, ilc_delay=ilc_delay, grid=M,
                                  shift=shift, label=f"vertex mass x{m:.4g}, R x{r:.4g}, "
-                                 f"sensor x{k:.4g}, {opt}")
+                                 f"sensor x{k:.4g}, {o.opt}")
             if chk.grid != M:
                 raise _Regrid(chk.grid)
-            U[v] = chk.cell_upper
-            tick(f"{len(U)} vertices proven in the mode")
-        return U[v]
+            o.U[v] = chk.cell_upper
+            tick(o.opt, f"{len(o.U)} vertices proven in the mode")
+        return o.U[v]
 
     # Keyed by value: a fixed parameter (lo == hi) has one vertex.
     for v in sorted(set(itertools.product(*(tuple(float(x) for x in e) for e in edges)))):
-        try:
-            vertex(v)
-        except UnstableLoopError as exc:
-            refused.append(str(exc))
-    if refused:
-        return None, "", -math.inf, refused, (len(U), 0)
+        for d in delays:
+            try:
+                vertex(d, v)
+            except UnstableLoopError as exc:
+                ops[d].refused.append(str(exc))
+    for o in ops.values():
+        o.at_vertex = bool(o.refused)
+    live = tuple(d for d in delays if not ops[d].refused)
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
     lagw = None if lag is None else lag_weight(np.minimum(om + math.pi / M, math.pi),
                                                lag, dt=dt)
-    best, worst, total, parts, leaves = -math.inf, "", np.full(M // 2 + 1, -math.inf), {}, 0
-    todo = [(tuple((float(e[q]), float(e[q + 1])) for e, q in zip(edges, idx, strict=True)), 0)
-            for idx in itertools.product(*(range(e.size - 1) for e in edges))]
+    todo = [(tuple((float(e[q]), float(e[q + 1])) for e, q in zip(edges, idx, strict=True)),
+             0, live) for idx in itertools.product(*(range(e.size - 1) for e in edges))]
     while todo:
-        box, level = todo.pop()
-        label = (f"cell mass [{box[0][0]:.4g}, {box[0][1]:.4g}], R [{box[1][0]:.4g}, "
-                 f"{box[1][1]:.4g}], sensor [{box[2][0]:.4g}, {box[2][1]:.4g}], {opt}")
-        try:
-            cell, vert, e2, share = _cell(box, fam, parts, vertex, mode, lagw, ctx, label, amp,
-                                          delay)
-        except UnstableLoopError as exc:
-            if level < depth:
-                todo += [(c, level + 1) for c in _split(box, (True, True, True))]
-            else:
-                refused.append(str(exc))
-            continue
-        # Split only where the interpolation term is what reaches the level (a vertex at
-        # or above it stays there in every sub-cell).
-        if level < depth and np.any((cell >= refine) & (vert < refine)):
-            which = tuple(x >= 0.1 for x in share)
-            todo += [(c, level + 1) for c in _split(box, which if any(which) else
-                                                     (True, False, True))]
-            tick(f"{label}: bound {cell.max():.4g}, split (level {level + 1})")
-            continue
-        leaves += 1
-        total = np.maximum(total, cell)
-        n = int(np.argmax(cell))
-        if cell[n] > best:
-            best = float(cell[n])
-            worst = (f"{label}, near {om[n] / (2 * math.pi * dt):.6g} Hz (vertices "
-                     f"{vert[n]:.6g} + interpolation {ql[n] * e2[n]:.4g})")
-        tick(f"{label}: so far sup <= {best:.6g}")
-    vmax = max(float(u.max()) for u in U.values())
-    return total, worst, vmax, refused, (len(U), leaves)
+        box, level, ds = todo.pop()
+        shared = _shared(box, fam, parts, ctx, amp)
+        split = {}
+        for d in ds:
+            o = ops[d]
+            label = (f"cell mass [{box[0][0]:.4g}, {box[0][1]:.4g}], R [{box[1][0]:.4g}, "
+                     f"{box[1][1]:.4g}], sensor [{box[2][0]:.4g}, {box[2][1]:.4g}], {o.opt}")
+            try:
+                cell, vert, e2, share = _cell(box, shared, lambda c, d=d: vertex(d, c), mode,
+                                              lagw, ctx, label, amp, d)
+            except UnstableLoopError as exc:
+                if level < depth:
+                    split.setdefault((True, True, True), []).append(d)
+                else:
+                    o.refused.append(str(exc))
+                continue
+            # Split only where the interpolation term is what reaches the level (a vertex at
+            # or above it stays there in every sub-cell).
+            if level < depth and np.any((cell >= refine) & (vert < refine)):
+                which = tuple(x >= 0.1 for x in share)
+                split.setdefault(which if any(which) else (True, False, True), []).append(d)
+                tick(o.opt, f"{label}: bound {cell.max():.4g}, split (level {level + 1})")
+                continue
+            o.leaves += 1
+            o.total = np.maximum(o.total, cell)
+            n = int(np.argmax(cell))
+            if cell[n] > o.best:
+                o.best = float(cell[n])
+                o.worst = (f"{label}, near {om[n] / (2 * math.pi * dt):.6g} Hz (vertices "
+                           f"{vert[n]:.6g} + interpolation {ql[n] * e2[n]:.4g})")
+            tick(o.opt, f"{label}: so far sup <= {o.best:.6g}")
+        for which, dw in split.items():
+            todo += [(c, level + 1, tuple(dw)) for c in _split(box, which)]
+    return [ops[d].result() for d in delays]
 
 
 def _split(box, which) -> list:
@@ -281,21 +310,32 @@ def _split(box, which) -> list:
     return list(itertools.product(*halves))
 
 
-def _cell(box, fam, parts, vertex, mode, lagw, ctx, label, amp, delay) -> tuple:
+def _shared(box, fam, parts, ctx, amp) -> tuple:
+    """What one cell's bound needs that no loop changes: the ZOH partials of its (mass, R)
+    cell (kept in ``parts`` for its other sensor cells), the coefficient deviations and the
+    centre plant."""
+    params, dt, M = ctx[0], ctx[1], ctx[3]
+    (m0, m1), (r0, r1), ks = box
+    key = ((m0, m1), (r0, r1))
+    if key not in parts:
+        if len(parts) >= _PARTIALS_KEPT:
+            parts.pop(next(iter(parts)))
+        parts[key] = tuple(zoh_partials(fam, (m0, r0), (m1, r1), j, dt=dt, M=M)
+                           for j in (0, 1))
+    return (parts[key], *_deviation(params, amp, (m0, r0), (m1, r1), ks))
+
+
+def _cell(box, shared, vertex, mode, lagw, ctx, label, amp, delay) -> tuple:
     """One cell's bound per FFT cell (module docs, step 2), the vertices' part, ``E_2`` and
     each parameter's share of it (to decide how to split)."""
     params, dt, fb, M, _, _, _, ql, _, _ = ctx
     (m0, m1), (r0, r1), ks = box
-    key = ((m0, m1), (r0, r1))
-    if key not in parts:
-        parts[key] = tuple(zoh_partials(fam, (m0, r0), (m1, r1), j, dt=dt, M=M)
-                           for j in (0, 1))
-    dn, dd, centre = _deviation(params, amp, (m0, r0), (m1, r1), ks)
+    part, dn, dd, centre = shared
     loop_at = _loop_at(params, dt, fb, amp, delay, 0.5 * (m0 + m1), 0.5 * (r0 + r1),
                        0.5 * sum(ks))
     b = mode_loop_bounds(centre, loop_at, mode, dt=dt, loop_delay=delay,
                          deviation=(dn, dd), grid=M, label=label)
-    terms = _cell_e2(box, parts[key], b, loop_at(None), mode, lagw, dt, M)
+    terms = _cell_e2(box, part, b, loop_at(None), mode, lagw, dt, M)
     e2 = sum(terms)
     vert = np.max([vertex(c) for c in itertools.product(*box)], axis=0)
     n = int(np.argmax(vert + ql * e2))            # each parameter's share where it matters
@@ -414,9 +454,10 @@ def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0,
     ctx = (*ctx, ql, *refining)
     best, worst, vmax, refused, nv, nc, opts = -math.inf, "", -math.inf, [], 0, 0, {}
     every = np.full(M // 2 + 1, -math.inf)
+    delays = (0,) if not loop_delay else (0, loop_delay)
     for a in ((None,) if amplifier_hz is None else (None, amplifier_hz)):
-        for d in ((0,) if not loop_delay else (0, loop_delay)):
-            total, w, vm, ref, (v, c) = _option(Q, L, mode, edges, a, d, ctx, progress)
+        for d, (total, w, vm, ref, (v, c)) in zip(delays, _amplifier(
+                Q, L, mode, edges, a, delays, ctx, progress), strict=True):
             nv, nc, refused, vmax = nv + v, nc + c, refused + ref, max(vmax, vm)
             key = (f"amplifier {a / 1e3:g} kHz" if a else "no amplifier") + f", loop delay {d}"
             opts[key] = math.inf if total is None else float(total.max())
