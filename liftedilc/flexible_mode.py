@@ -287,20 +287,16 @@ class _Edge:
     to the circle through 0 of centre ``C = conj(n)/(2d)``, radius ``R = 1/(2d)``.
     """
 
-    def __init__(self, p1: _Point, p2: _Point | None = None, direction=None,
-                 careful: bool = False):
+    def __init__(self, p1: _Point, p2: _Point | None, geo: tuple, careful: bool = False):
         self.ray, self.careful, self.p1, self.p2 = p2 is None, careful, p1, p2
-        (s1r, s1i) = p1.s
-        dx, dy = direction if self.ray else (p2.s[0] - s1r, p2.s[1] - s1i)
+        (s1r, s1i), (self.len, ux, uy, a, b) = p1.s, geo   # the direction: no c in it
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            self.len = _norm(dx, dy, careful)
-            ux, uy = dx / self.len, dy / self.len           # n = -j u
-            d = s1r * uy - s1i * ux
+            d = s1r * uy - s1i * ux                         # n = -j u
             half = np.where(d < 0, -0.5, 0.5) / np.abs(d)   # the sign makes d >= 0
             self.cr, self.ci, self.R = uy * half, ux * half, np.abs(half)
             self.l0 = s1r * ux + s1i * uy                   # Re(s1 conj u)
             # lam = Re((pre - s1) conj u) / |D|, the preimage's place on the edge.
-            self.lam = (ux / self.len, uy / self.len, self.l0 / self.len)
+            self.lam = (a, b, self.l0 / self.len)
             if not self.ray:
                 lim = 2 * (p1.abs + p2.abs) + 1e-300        # |1/far| <= lim
                 self.far_min = 1.0 / lim if careful else 1.0 / (lim * lim)
@@ -333,7 +329,8 @@ class _Edge:
             lam = pr * a - pi * b - c
             tol = _ON_EDGE_TOL
             if self.ray:
-                on = (lam >= -tol) | (size <= (1e-300 if cf else 0.0))
+                # lam is a length here: the tolerance is relative to the corner's distance.
+                on = (lam >= -tol * self.p1.abs) | (size <= (1e-300 if cf else 0.0))
             else:
                 # A bounded segment holds no preimage beyond its ends (rounding can put the
                 # preimage of the image point 0, x = inf, anywhere on the line).
@@ -355,6 +352,11 @@ def _cross(a, b):
     return (np.conj(a) * b).imag
 
 
+def _unit(z):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return z * (1.0 / np.abs(z))
+
+
 class _Region:
     """A convex region ``X`` per (row, frequency cell), by its corners (complex arrays), its
     edges (segments ``(i, j)`` between corners, rays ``(i, direction)``) and an ``inside(c)``
@@ -366,7 +368,15 @@ class _Region:
         self.points, self.edges, self.inside, self.sign = points, edges, inside, sign
         lo, hi = _PLAIN_RANGE
         big = max(float(np.max(np.abs(p), initial=0.0)) for p in points)
-        lens = [np.abs(points[e[1]] - points[e[0]]) for e in edges if isinstance(e[1], int)]
+        # Each edge's direction (no pole in it): length, unit vector, unit / length.
+        self.geo = []
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for e in edges:
+                D = points[e[1]] - points[e[0]] if isinstance(e[1], int) else e[1]
+                n = np.abs(D)
+                ux, uy = np.real(D) / n, np.imag(D) / n
+                self.geo.append((n, ux, uy, ux / n, uy / n))
+        lens = [g[0] for g, e in zip(self.geo, edges, strict=True) if isinstance(e[1], int)]
         self.tame = big <= hi and all(np.all((x == 0) | (x >= lo)) for x in lens)
         self._d0 = None
 
@@ -396,9 +406,9 @@ class _RegionAt:
         cr, ci = self.c.real, self.c.imag
         pts = [_Point(p.real - cr, p.imag - ci, careful) for p in self.region.points]
         self.careful = careful
-        self.edges = [_Edge(pts[e[0]], pts[e[1]], careful=careful) if isinstance(e[1], int)
-                      else _Edge(pts[e[0]], direction=(e[1].real, e[1].imag), careful=careful)
-                      for e in self.region.edges]
+        self.edges = [_Edge(pts[e[0]], pts[e[1]] if isinstance(e[1], int) else None, g,
+                            careful) for e, g in zip(self.region.edges, self.region.geo,
+                                                     strict=True)]
         d = self.edges[0].distance()
         for e in self.edges[1:]:
             d = np.minimum(d, e.distance())
@@ -435,7 +445,7 @@ def _box_region(xl, yl, xr, yr, yt, sign: float = 1.0) -> _Region:
 
     def inside(c):
         with np.errstate(divide="ignore", invalid="ignore"):
-            chord = np.where(width > 0, yl + (c.real - xl) * (yr - yl) / width,
+            chord = np.where(width > 0, yl + (c.real - xl) / width * (yr - yl),
                              np.minimum(yl, yr))
         return (c.real >= xl) & (c.real <= xr) & (c.imag >= chord) & (c.imag <= yt)
     return _Region(points, edges, inside, sign)
@@ -446,9 +456,11 @@ def _cone(a, b, dl, dr, sign: float = 1.0) -> _Region:
     a, b, dl, dr = np.broadcast_arrays(*(np.asarray(v, complex) for v in (a, b, dl, dr)))
 
     def inside(c):
-        # Left of a -> b, right of the left ray (outward), left of the right ray.
-        return ((_cross(b - a, c - a) >= 0) & (_cross(dl, c - a) <= 0)
-                & (_cross(dr, c - b) >= 0))
+        # Left of a -> b, right of the left ray (outward), left of the right ray; the
+        # differences from the corners as directions (no product underflows).
+        ca, cb = _unit(c - a), _unit(c - b)
+        return ((_cross(_unit(b - a), ca) >= 0) & (_cross(dl, ca) <= 0)
+                & (_cross(dr, cb) >= 0))
     return _Region([a, b], [(0, 1), (0, dl), (1, dr)], inside, sign)
 
 

@@ -17,6 +17,8 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 from sweeps import fir, freq, with_mode
 
 from liftedilc.apps.amb.mode_box import mode_box_proof
@@ -278,3 +280,64 @@ def test_robust_condition_takes_a_mode_set():
     g = np.exp(1j * w * _shifted(T0, None, DT)[1]) * freq(loops(mode.centre)[0], w)
     ref = max(float(np.max(np.abs(1 - np.exp(-1j * w * d) * g * 0.3))) for d in (0, 1))
     assert abs(member.grid_max - ref) <= 1e-9 * ref and member.grid_max <= member.upper
+
+
+# -----------------------------------------------------------------------------------------
+# the fast paths against the plain per-point computation
+# -----------------------------------------------------------------------------------------
+def test_the_proof_is_its_vertices_each_proven_alone():
+    """The loop delays of an amplifier option run in step and share each point's plant
+    parts (kept between loops); the vertex bound must be that of every vertex proven on its
+    own (:func:`mode_band_proof`: one loop, nothing kept), and the delay-0 option the same
+    with or without the loop delay beside it."""
+    from liftedilc.apps.amb.box import mode_band_proof
+    from liftedilc.flexible_mode import _LAW_MEMO, _PLANT_MEMO
+
+    _, qf, L = _shipped()
+    band, M = (1150.0, 1250.0), 2**14
+    kw = dict(mass=(0.95, 1.05), resistance=(1.0, 1.0), sensor=(0.975, 1.025),
+              cells=(1, 1, 1), amplifier_hz=None, lag_hz=None, ilc_delay=1, grid=M, depth=0)
+    both = mode_box_proof(qf, L, band, 0.005, (0.0, 0.04), loop_delay=1, **kw)
+    alone = mode_box_proof(qf, L, band, 0.005, (0.0, 0.04), loop_delay=0, **kw)
+    assert both.vertices == 8 and alone.vertices == 4
+    assert alone.options["no amplifier, loop delay 0"] == \
+        both.options["no amplifier, loop delay 0"]
+    each = []
+    for m, k, d in itertools.product((0.95, 1.05), (0.975, 1.025), (0, 1)):
+        _PLANT_MEMO.clear()
+        _LAW_MEMO.clear()
+        each.append(mode_band_proof(qf, L, band, 0.005, (0.0, 0.04), mass=m, sensor_gain=k,
+                                    loop_delay=d, ilc_delay=1, grid=M).upper)
+    assert abs(both.vertex_upper - max(each)) <= 1e-12 * max(each), (both.vertex_upper, each)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-2, 2), st.floats(0.01, 2), st.floats(0.05, 3), st.floats(0.01, 2),
+       st.floats(0.05, 5), st.complex_numbers(max_magnitude=4),
+       st.complex_numbers(max_magnitude=4), st.sampled_from([-600, -400, -8, 0, 8, 400, 600]))
+def test_region_arithmetic_plain_careful_and_scaled(xl, yl, width, yr, pb, c, t, e):
+    """The regions are evaluated in plain arithmetic (squares) where every magnitude is in
+    range and with ``hypot`` elsewhere: both agree, and a region scaled by ``2^e`` (exact in
+    floating point) gives ``max |1/(x - c) - t|`` scaled by ``2^-e`` whichever arithmetic
+    the scale asks for (the scale is the reference: the dense-point tests of
+    tests/test_mode_band.py check the unit scale)."""
+    from liftedilc.flexible_mode import _cone, _RegionAt
+
+    xr = xl + width
+    assume(xr * yl - xl * yr >= 0)
+    a, b = (xl + 1j * yl) / pb, (xr + 1j * yr) / pb
+    dl = 1j if xl >= 0 else a / abs(a)
+    dr = b / abs(b) if xr >= 0 else 1j
+    region = _cone(np.array([a]), np.array([b]), np.array([dl]), np.array([dr]))
+    plain, careful = (_RegionAt(region, np.array([c]), careful=f) for f in (False, True))
+    dist = float(careful.distance()[0])
+    assume(dist > 0.05)
+    up = float(careful.image_max(np.array([t]))[0])
+    assert abs(float(plain.image_max(np.array([t]))[0]) - up) <= 1e-12 * up
+    assert abs(float(plain.distance()[0]) - dist) <= 1e-12 * dist
+    s = 2.0**e
+    scaled = _cone(np.array([a * s]), np.array([b * s]), np.array([dl]), np.array([dr]))
+    at = scaled.at(np.array([c * s]))
+    assert at.careful or abs(e) < 400
+    assert abs(float(at.image_max(np.array([t / s]))[0]) * s - up) <= 1e-12 * up
+    assert abs(float(at.distance()[0]) / s - dist) <= 1e-12 * dist
