@@ -14,9 +14,10 @@ frontier. For comparison the same run proves the nominal loop alone
 
 Run: ``python benchmarks/bench_mode_box.py 0.01,0.02 [filter.json] [--cells 24,3,6]
 [--no-lag]`` (``--no-lag``: without the 20 kHz unmodelled-lag disk, to show its share)
-(2-4 min per participation on 2 idle cores with the acceptance's 12 x 3 x 3 cells: 832
-vertex proofs and 432 cells; finer cells shrink the interpolation term as their width
-squared and cost in proportion to the vertices).
+(about 110 s of CPU per participation with the acceptance's 12 x 3 x 3 cells -- 848
+vertex proofs and 437 cells at +1.5 % -- measured at load 4-5 on the shared 2-core
+machine, 4.7-6.5 min wall; docs/performance.md; finer cells shrink the interpolation term
+as their width squared and cost in proportion to the vertices).
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ def main() -> None:
     L = (d["taps"], d["lead"])
     frontier = None
     for p in parts:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         nominal = mode_band_proof(qf, L, BAND, ZETA, (0.0, p), ilc_delay=1, dt=DT,
                                   grid=2**16)
         res = mode_box_proof(qf, L, BAND, ZETA, (0.0, p), dt=DT, cells=cells, **lag,
@@ -66,7 +67,9 @@ def main() -> None:
             print(f"    {k}: {v:.6g}", flush=True)
         for r in res.refused[:3]:
             print(f"    refused: {r}", flush=True)
-        print(f"    wall {time.perf_counter() - t0:.0f} s", flush=True)
+        print(f"    wall {time.perf_counter() - t0:.0f} s, CPU {time.process_time() - c0:.0f} s "
+              "(the CPU time is what this process used: on a shared machine the wall time "
+              "also holds the other jobs' share)", flush=True)
     print("frontier: the box together with the mode proven up to participation "
           f"{'none of these' if frontier is None else f'{frontier:+.3f}'}")
 

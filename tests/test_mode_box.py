@@ -341,3 +341,22 @@ def test_region_arithmetic_plain_careful_and_scaled(xl, yl, width, yr, pb, c, t,
     assert at.careful or abs(e) < 400
     assert abs(float(at.image_max(np.array([t / s]))[0]) * s - up) <= 1e-12 * up
     assert abs(float(at.distance()[0]) / s - dist) <= 1e-12 * dist
+
+
+def test_the_plant_part_kept_between_loops_is_the_plant_part():
+    """Two loops around one plant (gains 2 and 3, with a gain deviation): the second call
+    reuses the plant's part of the first (``_PLANT_MEMO``); its bounds must be those of a
+    call with nothing kept."""
+    from liftedilc.flexible_mode import _PLANT_MEMO
+
+    M, mode, w0 = 2**14, FlexibleMode((2000.0, 2200.0), 0.05, (0.0, 0.1)), 2 * np.pi * 300.0
+    plant, dev = ct.tf([w0], [1, w0]), ([0.1 * w0], [0.0, 0.0])
+    loop = lambda K: lambda m: _first_order_loops(1.0, m, w0, K)       # noqa: E731
+    _PLANT_MEMO.clear()
+    mode_loop_bounds(plant, loop(2.0), mode, dt=DT, deviation=dev, grid=M)
+    kept = mode_loop_bounds(plant, loop(3.0), mode, dt=DT, deviation=dev, grid=M)
+    _PLANT_MEMO.clear()
+    fresh = mode_loop_bounds(plant, loop(3.0), mode, dt=DT, deviation=dev, grid=M)
+    for name in ("w_upper", "eta_upper", "one_minus_w_upper"):
+        assert np.array_equal(getattr(kept, name), getattr(fresh, name)), name
+    assert len(_PLANT_MEMO) == 1
