@@ -27,7 +27,7 @@ it exact algebra plus rigorous cell enclosures -- no lightly damped loop is ever
 3. **A frequency cell and a mode cell give a region.** ``1/H = z = 1 - r^2 + 2 j zeta r``
    (``r = Omega / w_n``): over a cell of ``f_n``, every ``zeta >= zeta_min`` and a
    frequency cell, ``z`` lies in a convex region above a chord of the curve ``zeta =
-   zeta_min`` (:func:`_cell_bound`), and ``1/eta = z/p`` in that region scaled (one ``p``),
+   zeta_min`` (:func:`_cell_region`), and ``1/eta = z/p`` in that region scaled (one ``p``),
    its bounding box (a cell of ``p``) or its cone (a cell ``(0, p_1]``): a region ``X``.
 4. **The supremum over the region is on its boundary.** With the slow factors frozen at the
    cell's grid point (``A_c``, ``B_c``, ``beta_c``), ``w_c = 1 - beta_c / (x + beta_c)`` is
@@ -482,7 +482,7 @@ def region_image_max(xl, yl, xr, yr, yt, c, t) -> np.ndarray:
     and below ``Im x = yt`` (``yt`` may be ``inf``), elementwise; ``c`` must lie outside.
 
     ``1/(x - c)`` is analytic on ``R``, so the maximum is on its edges (and at ``x = inf``,
-    the image 0, when ``yt = inf``), each mapped to a circle arc (:func:`_edge_max`). A box
+    the image 0, when ``yt = inf``), each mapped to a circle arc (:class:`_Edge`). A box
     is the case ``yl = yr``.
 
     Parameters
@@ -555,7 +555,7 @@ def cone_image_max(a, b, dl, dr, c, t) -> np.ndarray:
     """``max |1/(x - c) - t|`` over the convex region above the segment ``[a, b]``, bounded
     by the rays ``a + dl [0, inf)`` and ``b + dr [0, inf)`` (and ``x = inf``), elementwise.
 
-    The region of a participation cell reaching 0 (:func:`_cell_bound`).
+    The region of a participation cell reaching 0 (:func:`_cell_region`).
 
     Parameters
     ----------
@@ -853,7 +853,7 @@ def _p_cells(mode: FlexibleMode, ratio: float) -> list:
     """Geometric cells ``[p_j, p_j+1]`` of ``|p|`` with ``p_j+1 / p_j <= ratio``."""
     pa, pb = sorted(abs(x) for x in mode.participation)
     if pa == 0:
-        return [(0.0, pb)]        # one cell: its region is exact (:func:`_cell_bound`)
+        return [(0.0, pb)]        # one cell: its region is exact (:func:`_cell_region`)
     n = max(1, int(math.ceil(math.log(pb / pa) / math.log(ratio) - 1e-9)))
     e = np.geomspace(pa, pb, n + 1)
     e[0], e[-1] = pa, pb
