@@ -26,7 +26,7 @@ LAYERS = {
     "trialmap": 6, "simulate": 6, "noise": 6, "noreset": 6, "periodic": 6, "repetitive": 6,
     "certification": 7,
     "robust": 8, "robust_members": 8, "robust_factors": 8, "parameter_box": 8,
-    "flexible_mode": 8,
+    "flexible_mode": 8, "mode_regions": 8,
     "synthesis": 9,
     "reporting": 10,
     "scenario": 10.5,

@@ -91,6 +91,7 @@ COVERED_MODULES = [
     "liftedilc.synthesis.results",
     "liftedilc.certification.sections",
     "liftedilc.flexible_mode",
+    "liftedilc.mode_regions",
     "liftedilc.parameter_box",
     "liftedilc.robust_factors",
     "liftedilc.robust_members",

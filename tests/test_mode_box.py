@@ -321,7 +321,7 @@ def test_region_arithmetic_plain_careful_and_scaled(xl, yl, width, yr, pb, c, t,
     floating point) gives ``max |1/(x - c) - t|`` scaled by ``2^-e`` whichever arithmetic
     the scale asks for (the scale is the reference: the dense-point tests of
     tests/test_mode_band.py check the unit scale)."""
-    from liftedilc.flexible_mode import _cone, _RegionAt
+    from liftedilc.mode_regions import _cone, _RegionAt
 
     xr = xl + width
     assume(xr * yl - xl * yr >= 0)

@@ -1,0 +1,389 @@
+r"""The regions of a flexible-mode proof and the largest distance over their images.
+
+A region ``X`` of the complex plane (a box above a chord, or the cone of a participation
+cell reaching 0; ``docs/theory/parameter-boxes.md``, "A flexible mode over its band") is
+given by its corners and edges; :func:`region_image_max` and :func:`cone_image_max` bound
+``max |1/(x - c) - t|`` over ``X`` (``1/(x - c)`` is analytic on ``X``, so the maximum is on
+the edges, each mapped to a circle arc), :func:`region_distance` and
+:func:`cone_distance` give ``dist(c, X)``. :mod:`liftedilc.flexible_mode` evaluates them
+per (``f_n`` cell, frequency cell) for every loop; what does not depend on the loop is
+kept with the region, what does not depend on ``t`` is shared by every ``t`` of a loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from liftedilc.errors import ParameterError
+
+# -----------------------------------------------------------------------------------------
+# geometry: the largest distance over the image of a box under x -> 1/(x - c)
+# -----------------------------------------------------------------------------------------
+#: Tolerance of the test that the farthest point's preimage lies on an edge (it favours the
+#: larger value: a point within it counts as on the edge).
+_ON_EDGE_TOL = 1e-9
+
+#: Magnitudes the plain arithmetic of :class:`_Edge` takes: with every point, pole and
+#: ``t`` below the upper and every distance from the pole (and edge length) above the lower,
+#: no square over- or underflows; otherwise a region is evaluated with ``hypot``.
+_PLAIN_RANGE = (1e-100, 1e100)
+
+
+def _norm(x, y, careful: bool):
+    return np.hypot(x, y) if careful else np.sqrt(x * x + y * y)
+
+
+class _Point:
+    """A corner ``s = p - c`` of a region: its coordinates, ``|s|`` and ``1/s``."""
+
+    def __init__(self, sr, si, careful: bool):
+        self.s = (sr, si)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.abs = _norm(sr, si, careful)
+            if careful:
+                self.inv = (sr / self.abs / self.abs, -si / self.abs / self.abs)
+            else:
+                a2 = sr * sr + si * si
+                self.inv = (sr / a2, -si / a2)
+
+
+class _Edge:
+    """The segment ``[p1, p2]`` (or the ray ``p1 + direction [0, inf)``) in the coordinates
+    ``s = x - c`` (:class:`_Point` s, real arrays), with everything of :meth:`image_max`
+    that does not depend on the point ``t`` (computed once per loop: the loop's part and
+    every ILC delay share it).
+
+    The line ``Re(s conj(n)) = d`` (``n`` a unit normal, ``d >= 0``) maps under ``s -> 1/s``
+    to the circle through 0 of centre ``C = conj(n)/(2d)``, radius ``R = 1/(2d)``.
+    """
+
+    def __init__(self, p1: _Point, p2: _Point | None, geo: tuple, careful: bool = False):
+        self.ray, self.careful, self.p1, self.p2 = p2 is None, careful, p1, p2
+        (s1r, s1i), (self.len, ux, uy, a, b) = p1.s, geo   # the direction: no c in it
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            d = s1r * uy - s1i * ux                         # n = -j u
+            half = np.where(d < 0, -0.5, 0.5) / np.abs(d)   # the sign makes d >= 0
+            self.cr, self.ci, self.R = uy * half, ux * half, np.abs(half)
+            self.l0 = s1r * ux + s1i * uy                   # Re(s1 conj u)
+            # lam = Re((pre - s1) conj u) / |D|, the preimage's place on the edge.
+            self.lam = (a, b, self.l0 / self.len)
+            if not self.ray:
+                lim = 2 * (p1.abs + p2.abs) + 1e-300        # |1/far| <= lim
+                self.far_min = 1.0 / lim if careful else 1.0 / (lim * lim)
+        self.u = (ux, uy)
+
+    def image_max(self, tr, ti, t_abs) -> np.ndarray:
+        """``max |1/s - t|`` over the edge (``t_abs = |t|``): the farthest point of the full
+        circle from ``t`` where its preimage lies on the edge, else the farther end."""
+        cf, (qr, qi) = self.careful, self.p1.inv
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            ends = _norm(qr - tr, qi - ti, cf)
+            if self.ray:
+                ends = np.maximum(ends, t_abs)              # x = inf maps to 0
+            else:
+                qr, qi = self.p2.inv
+                ends = np.maximum(ends, _norm(qr - tr, qi - ti, cf))
+            gr, gi = self.cr - tr, self.ci - ti
+            dist = _norm(gr, gi, cf)
+            # t at the centre (dist = 0): every point of the circle is as far as the ends.
+            k = self.R / dist
+            fr, fi = self.cr + k * gr, self.ci + k * gi     # the farthest point
+            full = dist + self.R
+            if cf:
+                n = np.hypot(fr, fi)
+                pr, pi, size = fr / n / n, fi / n / n, n
+            else:
+                size = fr * fr + fi * fi
+                pr, pi = fr / size, fi / size               # the preimage is pr - j pi
+            a, b, c = self.lam
+            lam = pr * a - pi * b - c
+            tol = _ON_EDGE_TOL
+            if self.ray:
+                # lam is a length here: the tolerance is relative to the corner's distance.
+                on = (lam >= -tol * self.p1.abs) | (size <= (1e-300 if cf else 0.0))
+            else:
+                # A bounded segment holds no preimage beyond its ends (rounding can put the
+                # preimage of the image point 0, x = inf, anywhere on the line).
+                on = (lam >= -tol) & (lam <= 1 + tol) & (size >= self.far_min)
+            on &= np.isfinite(full)                         # d = 0: the ends
+        return np.where(on, np.maximum(full, ends), ends)
+
+    def distance(self) -> np.ndarray:
+        """Distance from 0 (``x = c``) to the edge."""
+        lam = np.maximum(-self.l0, 0.0) if self.ray else np.clip(-self.l0, 0.0, self.len)
+        (sr, si), (ux, uy) = self.p1.s, self.u
+        with np.errstate(invalid="ignore"):
+            move = self.len > 0                             # a point: itself
+            return _norm(sr + np.where(move, lam * ux, 0.0), si + np.where(move, lam * uy, 0.0),
+                         self.careful)
+
+
+def _cross(a, b):
+    return (np.conj(a) * b).imag
+
+
+def _unit(z):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return z * (1.0 / np.abs(z))
+
+
+class _Region:
+    """A convex region ``X`` per (row, frequency cell), by its corners (complex arrays), its
+    edges (segments ``(i, j)`` between corners, rays ``(i, direction)``) and an ``inside(c)``
+    test: ``max |1/(x - c) - t|`` over ``X`` is the largest over its edges (``1/(x - c)`` is
+    analytic on ``X``; the image of ``x = inf`` is 0, an end of every ray), ``dist(c, X)``
+    the smallest."""
+
+    def __init__(self, points, edges, inside, sign: float = 1.0):
+        self.points, self.edges, self.inside, self.sign = points, edges, inside, sign
+        lo, hi = _PLAIN_RANGE
+        big = max(float(np.max(np.abs(p), initial=0.0)) for p in points)
+        # Each edge's direction (no pole in it): length, unit vector, unit / length.
+        self.geo = []
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for e in edges:
+                D = points[e[1]] - points[e[0]] if isinstance(e[1], int) else e[1]
+                n = np.abs(D)
+                ux, uy = np.real(D) / n, np.imag(D) / n
+                self.geo.append((n, ux, uy, ux / n, uy / n))
+        lens = [g[0] for g, e in zip(self.geo, edges, strict=True) if isinstance(e[1], int)]
+        self.tame = big <= hi and all(np.all((x == 0) | (x >= lo)) for x in lens)
+        self._d0 = None
+
+    def at(self, c) -> _RegionAt:
+        return _RegionAt(self, np.asarray(c, complex))
+
+    def distance_from_zero(self) -> np.ndarray:
+        if self._d0 is None:                      # the same for every loop: kept
+            self._d0 = self.at(0j).distance()
+        return self._d0
+
+
+class _RegionAt:
+    """A :class:`_Region` seen from the pole ``c``: the edges in ``s = x - c``, in plain
+    arithmetic where every magnitude lies in :data:`_PLAIN_RANGE` (``hypot`` otherwise)."""
+
+    def __init__(self, region: _Region, c, careful: bool = False):
+        self.region, self.c = region, c
+        lo, hi = _PLAIN_RANGE
+        careful = careful or not (region.tame and float(np.max(np.abs(c), initial=0.0)) <= hi)
+        self._build(careful)
+        if not careful and not (all(float(np.max(e.R, initial=0.0)) <= hi for e in self.edges)
+                                and float(np.min(self._dist, initial=hi)) >= lo):
+            self._build(True)
+
+    def _build(self, careful: bool) -> None:
+        cr, ci = self.c.real, self.c.imag
+        pts = [_Point(p.real - cr, p.imag - ci, careful) for p in self.region.points]
+        self.careful = careful
+        self.edges = [_Edge(pts[e[0]], pts[e[1]] if isinstance(e[1], int) else None, g,
+                            careful) for e, g in zip(self.region.edges, self.region.geo,
+                                                     strict=True)]
+        d = self.edges[0].distance()
+        for e in self.edges[1:]:
+            d = np.minimum(d, e.distance())
+        self._dist = np.where(self.region.inside(self.c), 0.0, d)
+
+    def image_max(self, t) -> np.ndarray:
+        t = np.asarray(t, complex)
+        t_abs = np.abs(t)
+        if not self.careful and not float(np.max(t_abs, initial=0.0)) <= _PLAIN_RANGE[1]:
+            return _RegionAt(self.region, self.c, careful=True).image_max(t)
+        tr, ti = t.real, t.imag
+        out = self.edges[0].image_max(tr, ti, t_abs)
+        for e in self.edges[1:]:
+            out = np.maximum(out, e.image_max(tr, ti, t_abs))
+        return out
+
+    def distance(self) -> np.ndarray:
+        return self._dist
+
+
+def _box_region(xl, yl, xr, yr, yt, sign: float = 1.0) -> _Region:
+    """The region of :func:`region_image_max` (one kind of top for every element)."""
+    xl, yl, xr, yr, yt = np.broadcast_arrays(*(np.asarray(v, float) for v in (
+        xl, yl, xr, yr, yt)))
+    open_top = bool(np.isinf(yt).all())
+    if not open_top and np.isinf(yt).any():
+        raise ParameterError("a region is open above for every element or for none")
+    bl, br = xl + 1j * yl, xr + 1j * yr
+    if open_top:
+        points, edges = [bl, br], [(0, 1), (0, 1j), (1, 1j)]
+    else:
+        points, edges = [bl, br, xl + 1j * yt, xr + 1j * yt], [(0, 1), (0, 2), (1, 3), (2, 3)]
+    width = xr - xl
+
+    def inside(c):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            chord = np.where(width > 0, yl + (c.real - xl) / width * (yr - yl),
+                             np.minimum(yl, yr))
+        return (c.real >= xl) & (c.real <= xr) & (c.imag >= chord) & (c.imag <= yt)
+    return _Region(points, edges, inside, sign)
+
+
+def _cone(a, b, dl, dr, sign: float = 1.0) -> _Region:
+    """The region of :func:`cone_image_max`."""
+    a, b, dl, dr = np.broadcast_arrays(*(np.asarray(v, complex) for v in (a, b, dl, dr)))
+
+    def inside(c):
+        # Left of a -> b, right of the left ray (outward), left of the right ray; the
+        # differences from the corners as directions (no product underflows).
+        ca, cb = _unit(c - a), _unit(c - b)
+        return ((_cross(_unit(b - a), ca) >= 0) & (_cross(dl, ca) <= 0)
+                & (_cross(dr, cb) >= 0))
+    return _Region([a, b], [(0, 1), (0, dl), (1, dr)], inside, sign)
+
+
+def _per_top(f, *args) -> np.ndarray:
+    """``f`` on the elements open above (``yt = inf``, the fifth argument) and on the rest
+    apart: a region has one kind of top (:func:`_box_region`)."""
+    v = np.broadcast_arrays(*(np.asarray(x) for x in args))
+    out = np.empty(v[0].shape)
+    open_top = np.isinf(v[4])
+    for m in (open_top, ~open_top):
+        if m.any():
+            out[m] = f(m, [x[m] for x in v])
+    return out
+
+
+def region_image_max(xl, yl, xr, yr, yt, c, t) -> np.ndarray:
+    r"""``max |1/(x - c) - t|`` over the convex region ``R`` above the chord from ``xl + j
+    yl`` to ``xr + j yr`` (``xl <= xr``), between the verticals ``Re x = xl``, ``Re x = xr``
+    and below ``Im x = yt`` (``yt`` may be ``inf``), elementwise; ``c`` must lie outside.
+
+    ``1/(x - c)`` is analytic on ``R``, so the maximum is on its edges (and at ``x = inf``,
+    the image 0, when ``yt = inf``), each mapped to a circle arc (:class:`_Edge`). A box
+    is the case ``yl = yr``.
+
+    Parameters
+    ----------
+    xl, yl : array_like of float
+        Left end of the bottom chord, ``xl + j yl``.
+    xr, yr : array_like of float
+        Right end of the bottom chord, ``xr + j yr`` (``xr >= xl``).
+    yt : array_like of float
+        Top of the region (``inf``: open above).
+    c : array_like of complex
+        The pole of the map, outside the region.
+    t : array_like of complex
+        The point distances are measured from.
+
+    Returns
+    -------
+    ndarray of float
+        The maximum, elementwise over the broadcast arguments.
+
+    Examples
+    --------
+    The unit square ``[1, 2] x [0, 1]``, ``c = 0``: ``1/x`` is largest in modulus at ``x =
+    1``.
+
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import region_image_max
+    >>> v = [np.array([x]) for x in (1.0, 0.0, 2.0, 0.0, 1.0, 0.0, 0.0)]
+    >>> float(region_image_max(*v)[0])
+    1.0
+    """
+    return _per_top(lambda m, v: _box_region(*v[:5]).at(v[5]).image_max(v[6]),
+                    xl, yl, xr, yr, yt, c, t)
+
+
+def region_distance(xl, yl, xr, yr, yt, c) -> np.ndarray:
+    """Distance from ``c`` to the region of :func:`region_image_max` (0 inside).
+
+    Parameters
+    ----------
+    xl, yl : array_like of float
+        Left end of the bottom chord, ``xl + j yl``.
+    xr, yr : array_like of float
+        Right end of the bottom chord, ``xr + j yr`` (``xr >= xl``).
+    yt : array_like of float
+        Top of the region (``inf``: open above).
+    c : ndarray of complex
+        The points (an array: its ``.real`` and ``.imag`` are read).
+
+    Returns
+    -------
+    ndarray of float
+        The distance, elementwise; 0 for a point inside the region.
+
+    Examples
+    --------
+    The square ``[1, 2] x [0, 1]``: the origin is 1 away, its centre inside:
+
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import region_distance
+    >>> c = np.array([0j, 1.5 + 0.5j, 3.0 + 0j])
+    >>> region_distance(1.0, 0.0, 2.0, 0.0, 1.0, c).tolist()
+    [1.0, 0.0, 1.0]
+    """
+    return _per_top(lambda m, v: _box_region(*v[:5]).at(v[5]).distance(), xl, yl, xr, yr, yt,
+                    c)
+
+
+def cone_image_max(a, b, dl, dr, c, t) -> np.ndarray:
+    """``max |1/(x - c) - t|`` over the convex region above the segment ``[a, b]``, bounded
+    by the rays ``a + dl [0, inf)`` and ``b + dr [0, inf)`` (and ``x = inf``), elementwise.
+
+    The region of a participation cell reaching 0 (:func:`_cell_region`).
+
+    Parameters
+    ----------
+    a, b : array_like of complex
+        Ends of the bottom segment.
+    dl, dr : array_like of complex
+        Directions of the rays from ``a`` and from ``b``.
+    c : array_like of complex
+        The pole of the map, outside the region.
+    t : array_like of complex
+        The point distances are measured from.
+
+    Returns
+    -------
+    ndarray of float
+        The maximum, elementwise.
+
+    Examples
+    --------
+    The half-strip above ``[1, 2]``: ``|1/x|`` is largest at ``x = 1``:
+
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import cone_image_max
+    >>> a, b, up = np.array([1 + 0j]), np.array([2 + 0j]), np.array([1j])
+    >>> cone_image_max(a, b, up, up, np.array([0j]), np.array([0j])).tolist()
+    [1.0]
+    """
+    return _cone(a, b, dl, dr).at(c).image_max(t)
+
+
+def cone_distance(a, b, dl, dr, c) -> np.ndarray:
+    """Distance from ``c`` to the region of :func:`cone_image_max` (0 inside).
+
+    Parameters
+    ----------
+    a, b : array_like of complex
+        Ends of the bottom segment.
+    dl, dr : array_like of complex
+        Directions of the rays from ``a`` and from ``b``.
+    c : array_like of complex
+        The points.
+
+    Returns
+    -------
+    ndarray of float
+        The distance, elementwise; 0 for a point inside the region.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.flexible_mode import cone_distance
+    >>> a, b, up = np.array([1 + 0j]), np.array([2 + 0j]), np.array([1j])
+    >>> cone_distance(a, b, up, up, np.array([0j])).tolist()
+    [1.0]
+    >>> cone_distance(a, b, up, up, np.array([1.5 + 5j])).tolist()
+    [0.0]
+    """
+    return _cone(a, b, dl, dr).at(c).distance()
+
+
+__all__ = ["region_image_max", "region_distance", "cone_image_max", "cone_distance"]
