@@ -358,8 +358,7 @@ def _relative_variation(num, den, deviation, Om_lo, Om_hi) -> np.ndarray:
     n_up, d_low, dn1, _ = _interval_bounds(num, den, Om_lo, Om_hi)
     numax = np.maximum(np.abs(Om_lo), np.abs(Om_hi))
     mid, hw = 0.5 * (Om_lo + Om_hi), 0.5 * (Om_hi - Om_lo)
-    n_low = np.abs(_at_j(num, mid)) - hw * dn1 - 1e-12 * np.polyval(np.abs(num),
-                                                                               numax)
+    n_low = np.abs(_at_j(num, mid)) - hw * dn1 - 1e-12 * np.polyval(np.abs(num), numax)
     d_up = (np.abs(_at_j(den, mid)) + hw * np.polyval(np.polyder(np.abs(den)), numax)
             + 1e-12 * np.polyval(np.abs(den), numax))
     dN, dD = np.polyval(dn, numax), np.polyval(dd, numax)
