@@ -27,7 +27,7 @@ it exact algebra plus rigorous cell enclosures -- no lightly damped loop is ever
 3. **A frequency cell and a mode cell give a region.** ``1/H = z = 1 - r^2 + 2 j zeta r``
    (``r = Omega / w_n``): over a cell of ``f_n``, every ``zeta >= zeta_min`` and a
    frequency cell, ``z`` lies in a convex region above a chord of the curve ``zeta =
-   zeta_min`` (:func:`_cell_bound`), and ``1/eta = z/p`` in that region scaled (one ``p``),
+   zeta_min`` (:func:`_cell_region`), and ``1/eta = z/p`` in that region scaled (one ``p``),
    its bounding box (a cell of ``p``) or its cone (a cell ``(0, p_1]``): a region ``X``.
 4. **The supremum over the region is on its boundary.** With the slow factors frozen at the
    cell's grid point (``A_c``, ``B_c``, ``beta_c``), ``w_c = 1 - beta_c / (x + beta_c)`` is
@@ -53,6 +53,7 @@ it exact algebra plus rigorous cell enclosures -- no lightly damped loop is ever
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -63,6 +64,16 @@ import numpy as np
 
 from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import ParameterError, UnstableLoopError
+from liftedilc.mode_regions import (
+    _box_region,
+    _cone,
+    _Region,
+    cone_distance,
+    cone_image_max,
+    region_distance,
+    region_image_max,
+)
+from liftedilc.parameter_box import _at_j
 from liftedilc.robust import _subtract
 from liftedilc.robust_factors import Factor, factor, multiply, one_minus
 from liftedilc.robust_members import _shifted
@@ -245,230 +256,6 @@ class ModeLoop:
                            chk.upper, min(gmax, chk.upper), chk.omega_peak, chk.grid)
 
 # -----------------------------------------------------------------------------------------
-# geometry: the largest distance over the image of a box under x -> 1/(x - c)
-# -----------------------------------------------------------------------------------------
-def _edge_max(s1: np.ndarray, s2: np.ndarray, ray: np.ndarray, t: np.ndarray,
-              raydir=1j) -> np.ndarray:
-    """``max |1/s - t|`` over the segment ``[s1, s2]`` (or the ray ``s1 + raydir [0, inf)``
-    where ``ray``), which does not contain 0.
-
-    The line ``Re(s conj(n)) = d`` (``n`` a unit normal, ``d > 0``) maps to the circle
-    through 0 of centre ``conj(n)/(2d)``, radius ``1/(2d)``; the farthest point of the full
-    circle from ``t`` is on the arc iff its preimage lies on the segment (checked with a
-    tolerance that favours the larger value), else an end is the farthest.
-    """
-    direction = np.where(ray, raydir, s2 - s1)
-    n = -1j * direction / np.abs(direction)
-    d = (s1 * np.conj(n)).real
-    n = np.where(d < 0, -n, n)
-    d = np.abs(d)
-    e1 = np.abs(1.0 / s1 - t)
-    e2 = np.where(ray, np.abs(t), np.abs(1.0 / np.where(ray, 1.0, s2) - t))
-    ends = np.maximum(e1, e2)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        c = np.conj(n) / (2 * d)
-        R = 1 / (2 * d)
-        gap = c - t
-        dist = np.abs(gap)
-        far = c + R * np.where(dist > 0, gap / dist, 1.0)
-        full = dist + R
-        pre = 1.0 / far                      # the preimage of the farthest point
-        lam = ((pre - s1) * np.conj(direction)).real / np.abs(direction) ** 2
-    tol = 1e-9
-    # A bounded segment holds no preimage beyond its ends (rounding can put the preimage
-    # of the image point 0, x = inf, anywhere on the line).
-    near = np.abs(pre) <= 2 * (np.abs(s1) + np.abs(np.where(ray, s1, s2))) + 1e-300
-    on = np.where(ray, lam >= -tol, (lam >= -tol) & (lam <= 1 + tol) & near)
-    on |= ray & (np.abs(far) <= 1e-300)
-    on &= np.isfinite(full)
-    return np.where(on & (d > 0), np.maximum(full, ends), ends)
-
-
-def region_image_max(xl, yl, xr, yr, yt, c, t) -> np.ndarray:
-    r"""``max |1/(x - c) - t|`` over the convex region ``R`` above the chord from ``xl + j
-    yl`` to ``xr + j yr`` (``xl <= xr``), between the verticals ``Re x = xl``, ``Re x = xr``
-    and below ``Im x = yt`` (``yt`` may be ``inf``), elementwise; ``c`` must lie outside.
-
-    ``1/(x - c)`` is analytic on ``R``, so the maximum is on its edges (and at ``x = inf``,
-    the image 0, when ``yt = inf``), each mapped to a circle arc (:func:`_edge_max`). A box
-    is the case ``yl = yr``.
-
-    Parameters
-    ----------
-    xl, yl : array_like of float
-        Left end of the bottom chord, ``xl + j yl``.
-    xr, yr : array_like of float
-        Right end of the bottom chord, ``xr + j yr`` (``xr >= xl``).
-    yt : array_like of float
-        Top of the region (``inf``: open above).
-    c : array_like of complex
-        The pole of the map, outside the region.
-    t : array_like of complex
-        The point distances are measured from.
-
-    Returns
-    -------
-    ndarray of float
-        The maximum, elementwise over the broadcast arguments.
-
-    Examples
-    --------
-    The unit square ``[1, 2] x [0, 1]``, ``c = 0``: ``1/x`` is largest in modulus at ``x =
-    1``.
-
-    >>> import numpy as np
-    >>> from liftedilc.flexible_mode import region_image_max
-    >>> v = [np.array([x]) for x in (1.0, 0.0, 2.0, 0.0, 1.0, 0.0, 0.0)]
-    >>> float(region_image_max(*v)[0])
-    1.0
-    """
-    xl, yl, xr, yr, yt, c, t = np.broadcast_arrays(*(np.asarray(v) for v in (
-        xl, yl, xr, yr, yt, c, t)))
-    open_top = np.isinf(yt)
-    ytf = np.where(open_top, np.maximum(yl, yr), yt)
-    bl, br = xl + 1j * yl - c, xr + 1j * yr - c
-    tl, tr = xl + 1j * ytf - c, xr + 1j * ytf - c
-    no = np.zeros(bl.shape, dtype=bool)
-    out = _edge_max(bl, br, no, t)
-    out = np.maximum(out, _edge_max(bl, tl, open_top, t))
-    out = np.maximum(out, _edge_max(br, tr, open_top, t))
-    top = _edge_max(tl, tr, no, t)
-    return np.where(open_top, out, np.maximum(out, top))
-
-
-def _segment_distance(s1, s2, ray, c, raydir=1j):
-    """Distance from ``c`` to the segment ``[s1, s2]`` (or the ray ``s1 + raydir [0, inf)``)."""
-    direction = np.where(ray, raydir, s2 - s1)
-    n2 = np.abs(direction) ** 2
-    lam = np.where(n2 > 0, ((c - s1) * np.conj(direction)).real / np.where(n2 > 0, n2, 1.0),
-                   0.0)
-    lam = np.where(ray, np.maximum(lam, 0.0), np.clip(lam, 0.0, 1.0))
-    return np.abs(c - (s1 + lam * direction))
-
-
-def region_distance(xl, yl, xr, yr, yt, c) -> np.ndarray:
-    """Distance from ``c`` to the region of :func:`region_image_max` (0 inside).
-
-    Parameters
-    ----------
-    xl, yl : array_like of float
-        Left end of the bottom chord, ``xl + j yl``.
-    xr, yr : array_like of float
-        Right end of the bottom chord, ``xr + j yr`` (``xr >= xl``).
-    yt : array_like of float
-        Top of the region (``inf``: open above).
-    c : ndarray of complex
-        The points (an array: its ``.real`` and ``.imag`` are read).
-
-    Returns
-    -------
-    ndarray of float
-        The distance, elementwise; 0 for a point inside the region.
-
-    Examples
-    --------
-    The square ``[1, 2] x [0, 1]``: the origin is 1 away, its centre inside:
-
-    >>> import numpy as np
-    >>> from liftedilc.flexible_mode import region_distance
-    >>> c = np.array([0j, 1.5 + 0.5j, 3.0 + 0j])
-    >>> region_distance(1.0, 0.0, 2.0, 0.0, 1.0, c).tolist()
-    [1.0, 0.0, 1.0]
-    """
-    open_top = np.isinf(yt)
-    ytf = np.where(open_top, np.maximum(yl, yr), yt)
-    bl, br = xl + 1j * yl, xr + 1j * yr
-    tl, tr = xl + 1j * ytf, xr + 1j * ytf
-    no = np.zeros(np.shape(bl), dtype=bool)
-    d = np.minimum(_segment_distance(bl, br, no, c), np.minimum(
-        _segment_distance(bl, tl, open_top, c), _segment_distance(br, tr, open_top, c)))
-    d = np.where(open_top, d, np.minimum(d, _segment_distance(tl, tr, no, c)))
-    width = xr - xl
-    with np.errstate(divide="ignore", invalid="ignore"):
-        chord = np.where(width > 0, yl + (c.real - xl) * (yr - yl) / width, np.minimum(yl, yr))
-    inside = (c.real >= xl) & (c.real <= xr) & (c.imag >= chord) & (c.imag <= yt)
-    return np.where(inside, 0.0, d)
-
-
-def _cross(a, b):
-    return (np.conj(a) * b).imag
-
-
-def cone_image_max(a, b, dl, dr, c, t) -> np.ndarray:
-    """``max |1/(x - c) - t|`` over the convex region above the segment ``[a, b]``, bounded
-    by the rays ``a + dl [0, inf)`` and ``b + dr [0, inf)`` (and ``x = inf``), elementwise.
-
-    The region of a participation cell reaching 0 (:func:`_cell_bound`).
-
-    Parameters
-    ----------
-    a, b : array_like of complex
-        Ends of the bottom segment.
-    dl, dr : array_like of complex
-        Directions of the rays from ``a`` and from ``b``.
-    c : array_like of complex
-        The pole of the map, outside the region.
-    t : array_like of complex
-        The point distances are measured from.
-
-    Returns
-    -------
-    ndarray of float
-        The maximum, elementwise.
-
-    Examples
-    --------
-    The half-strip above ``[1, 2]``: ``|1/x|`` is largest at ``x = 1``:
-
-    >>> import numpy as np
-    >>> from liftedilc.flexible_mode import cone_image_max
-    >>> a, b, up = np.array([1 + 0j]), np.array([2 + 0j]), np.array([1j])
-    >>> cone_image_max(a, b, up, up, np.array([0j]), np.array([0j])).tolist()
-    [1.0]
-    """
-    yes = np.ones(np.shape(a), dtype=bool)
-    out = _edge_max(a - c, b - c, ~yes, t)
-    out = np.maximum(out, _edge_max(a - c, a - c, yes, t, dl))
-    return np.maximum(out, _edge_max(b - c, b - c, yes, t, dr))
-
-
-def cone_distance(a, b, dl, dr, c) -> np.ndarray:
-    """Distance from ``c`` to the region of :func:`cone_image_max` (0 inside).
-
-    Parameters
-    ----------
-    a, b : array_like of complex
-        Ends of the bottom segment.
-    dl, dr : array_like of complex
-        Directions of the rays from ``a`` and from ``b``.
-    c : array_like of complex
-        The points.
-
-    Returns
-    -------
-    ndarray of float
-        The distance, elementwise; 0 for a point inside the region.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from liftedilc.flexible_mode import cone_distance
-    >>> a, b, up = np.array([1 + 0j]), np.array([2 + 0j]), np.array([1j])
-    >>> cone_distance(a, b, up, up, np.array([0j])).tolist()
-    [1.0]
-    >>> cone_distance(a, b, up, up, np.array([1.5 + 5j])).tolist()
-    [0.0]
-    """
-    yes = np.ones(np.shape(a), dtype=bool)
-    d = np.minimum(_segment_distance(a, b, ~yes, c), np.minimum(
-        _segment_distance(a, a, yes, c, dl), _segment_distance(b, b, yes, c, dr)))
-    # Inside: left of a -> b, right of the left ray (outward), left of the right ray.
-    inside = ((_cross(b - a, c - a) >= 0) & (_cross(dl, c - a) <= 0)
-              & (_cross(dr, c - b) >= 0))
-    return np.where(inside, 0.0, d)
-
-
-# -----------------------------------------------------------------------------------------
 # the continuous plant on frequency intervals
 # -----------------------------------------------------------------------------------------
 def _rational(plant) -> tuple[np.ndarray, np.ndarray]:
@@ -492,17 +279,16 @@ def _rational(plant) -> tuple[np.ndarray, np.ndarray]:
 
 def _interval_bounds(num, den, nu_lo, nu_hi):
     """Over ``nu in [nu_lo, nu_hi]``: ``|N(j nu)|`` up, ``|D(j nu)|`` low, ``|N'|``, ``|D'|``
-    up (coefficient sums times the interval's largest ``|nu|``), and the centre values."""
+    up (coefficient sums times the interval's largest ``|nu|``)."""
     mid, hw = 0.5 * (nu_lo + nu_hi), 0.5 * (nu_hi - nu_lo)
     numax = np.maximum(np.abs(nu_lo), np.abs(nu_hi))
     an, ad = np.abs(num), np.abs(den)
     dn1 = np.polyval(np.polyder(an), numax) if an.size > 1 else np.zeros_like(numax)
     dd1 = np.polyval(np.polyder(ad), numax)
-    n_c, d_c = np.polyval(num, 1j * mid), np.polyval(den, 1j * mid)
     rn, rd = 1e-12 * np.polyval(an, numax), 1e-12 * np.polyval(ad, numax)
-    n_up = np.abs(n_c) + hw * dn1 + rn
-    d_low = np.abs(d_c) - hw * dd1 - rd
-    return n_up, d_low, dn1, dd1, n_c / d_c
+    n_up = np.abs(_at_j(num, mid)) + hw * dn1 + rn
+    d_low = np.abs(_at_j(den, mid)) - hw * dd1 - rd
+    return n_up, d_low, dn1, dd1
 
 
 def _zoh_up(nu_lo, nu_hi, dt):
@@ -515,12 +301,12 @@ def _a0_cells(num, den, w_c, h, dt):
     """``A_0 = P(j Omega) Z`` at the grid points and its largest change over each cell."""
     om = w_c / dt
     hw = h / dt
-    n_up, d_low, dn1, dd1, _ = _interval_bounds(num, den, om - hw, om + hw)
+    n_up, d_low, dn1, dd1 = _interval_bounds(num, den, om - hw, om + hw)
     if np.any(d_low <= 0):
         raise ParameterError("the plant's denominator is not bounded away from 0 on a "
                              "frequency cell: raise the grid")
     z = np.where(w_c == 0, 1.0, (1 - np.exp(-1j * w_c)) / np.where(w_c == 0, 1.0, 1j * w_c))
-    a0 = np.polyval(num, 1j * om) / np.polyval(den, 1j * om) * z
+    a0 = _at_j(num, om) / _at_j(den, om) * z
     dP = dn1 / d_low + n_up * dd1 / d_low**2
     # |dZ/dw| <= 1/2 (Z = int_0^1 e^{-j w t} dt), |Z| <= 1.
     rho = hw * dP + (h / 2) * n_up / d_low
@@ -569,12 +355,11 @@ def _relative_variation(num, den, deviation, Om_lo, Om_hi) -> np.ndarray:
     ``P_x = N_x / D_x`` within the coefficient deviations of ``P = N / D``:
     ``(|N_x - N| |D| / |N| + |D_x - D|) / |D_x|``."""
     dn, dd = _deviation(num, den, deviation)
-    n_up, d_low, dn1, _, _ = _interval_bounds(num, den, Om_lo, Om_hi)
+    n_up, d_low, dn1, _ = _interval_bounds(num, den, Om_lo, Om_hi)
     numax = np.maximum(np.abs(Om_lo), np.abs(Om_hi))
     mid, hw = 0.5 * (Om_lo + Om_hi), 0.5 * (Om_hi - Om_lo)
-    n_low = np.abs(np.polyval(num, 1j * mid)) - hw * dn1 - 1e-12 * np.polyval(np.abs(num),
-                                                                               numax)
-    d_up = (np.abs(np.polyval(den, 1j * mid)) + hw * np.polyval(np.polyder(np.abs(den)), numax)
+    n_low = np.abs(_at_j(num, mid)) - hw * dn1 - 1e-12 * np.polyval(np.abs(num), numax)
+    d_up = (np.abs(_at_j(den, mid)) + hw * np.polyval(np.polyder(np.abs(den)), numax)
             + 1e-12 * np.polyval(np.abs(den), numax))
     dN, dD = np.polyval(dn, numax), np.polyval(dd, numax)
     dx_low = d_low - dD
@@ -706,16 +491,16 @@ def _p_cells(mode: FlexibleMode, ratio: float) -> list:
     """Geometric cells ``[p_j, p_j+1]`` of ``|p|`` with ``p_j+1 / p_j <= ratio``."""
     pa, pb = sorted(abs(x) for x in mode.participation)
     if pa == 0:
-        return [(0.0, pb)]        # one cell: its region is exact (:func:`_cell_bound`)
+        return [(0.0, pb)]        # one cell: its region is exact (:func:`_cell_region`)
     n = max(1, int(math.ceil(math.log(pb / pa) / math.log(ratio) - 1e-9)))
     e = np.geomspace(pa, pb, n + 1)
     e[0], e[-1] = pa, pb
     return list(zip(e[:-1], e[1:], strict=True))
 
 
-def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> tuple:
-    """``(image_max, distance, sign)`` of the region of ``x' = sign/eta`` over one ``f_n``
-    cell, one participation cell and each frequency cell.
+def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> _Region:
+    """The region of ``x' = sign/eta`` over one ``f_n`` cell, one participation cell and
+    each frequency cell.
 
     ``z = 1 - r^2 + 2 j zeta r`` with ``r = Omega / w_n`` in ``[r_lo, r_hi]`` (the frequency
     cell over the ``f_n`` cell) and ``zeta >= zeta_min``: every such ``z`` lies above the
@@ -735,7 +520,7 @@ def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> tuple:
     pa, pb = pcell
     sign = 1.0 if max(mode.participation) > 0 else -1.0
     if pa == 0:
-        return (*_cone_region(xl, yl, xr, yr, pb), sign)
+        return _cone_region(xl, yl, xr, yr, pb, sign)
     if pa == pb:
         xl, xr, yl, yr, yt = xl / pa, xr / pa, yl / pa, yr / pa, yt / pa
     else:
@@ -744,12 +529,10 @@ def _cell_region(box, pcell, mode: FlexibleMode, Om_lo, Om_hi) -> tuple:
         xl, xr = np.where(xl >= 0, xl / pb, xl / pa), np.where(xr >= 0, xr / pa, xr / pb)
         yl = yr = ya
         yt = yt / pa
-    region = (xl, yl, xr, yr, yt)
-    return (lambda c, t: region_image_max(*region, c, t),
-            lambda c: region_distance(*region, c), sign)
+    return _box_region(xl, yl, xr, yr, yt, sign)
 
 
-def _cone_region(xl, yl, xr, yr, pb):
+def _cone_region(xl, yl, xr, yr, pb, sign: float) -> _Region:
     """A participation cell ``(0, pb]``: ``z/p`` for every ``p`` of it is exactly the union
     of the region scaled by ``lambda >= 1/pb``, which lies above the scaled chord (0 is below
     the chord's line: ``x_r y_l - x_l y_r = 2 zeta (r_hi - r_lo)(1 + r_hi r_lo) >= 0``) and
@@ -762,41 +545,31 @@ def _cone_region(xl, yl, xr, yr, pb):
     if np.any(xr * yl - xl * yr < 0):     # never for a mode cell (the identity above)
         raise ParameterError("participation cell reaching 0: the chord's line passes "
                              "above 0 (rounding?): split the participation interval")
-    return (lambda c, t: cone_image_max(a, b, dl, dr, c, t),
-            lambda c: cone_distance(a, b, dl, dr, c))
+    return _cone(a, b, dl, dr, sign)
 
 
-def _cell_bound(box, pcell, mode: FlexibleMode, Om_lo, Om_hi, Ac, Bc, bc, rho,
-                cache: dict | None = None, key=None):
-    """Per frequency cell: the bound of ``|A + B w|`` over one ``f_n`` cell and ``Delta``
-    (``cache``: the loop's part of each region under ``key``, kept across ILC delays)."""
-    region = _cell_region(box, pcell, mode, Om_lo, Om_hi)
-    if cache is None:
-        return _finish(*region, Ac, Bc, bc, rho)
-    if key not in cache:
-        cache[key] = _loop_part(*region, bc)
-    return _finish(*region, Ac, Bc, bc, rho, cache[key])
-
-
-def _loop_part(image_max, distance, sign, bc) -> tuple:
-    """``(c, dist(c, X), W)`` over a region of ``x' = sign/eta``: the loop's part of the
-    bound, the same for every ILC delay (computed once per region)."""
+def _loop_part(region: _Region, bc) -> tuple:
+    """``(region seen from c, dist(c, X), W)``, ``c = -sign beta_c``: the loop's part of
+    the bound over a region of ``x' = sign/eta``, the same for every ILC delay."""
     # 1/eta = sign x' (x' in the region); 1/(1/eta + beta) = sign / (x' - c), c = -sign beta.
-    c = -sign * bc
+    sign = region.sign
+    at = region.at(-sign * bc)
     small = np.abs(bc) < 1e-300
     bsafe = np.where(small, 1.0, bc)
     # W = max |w_c| = |beta| max |tau - 1/beta|, tau = 1/(1/eta + beta) = sign/(x' - c).
-    return c, distance(c), np.where(small, 1.0, np.abs(bc) * image_max(c, sign / bsafe))
+    return at, at.distance(), np.where(small, 1.0, np.abs(bc) * at.image_max(sign / bsafe))
 
 
-def _finish(image_max, distance, sign, Ac, Bc, bc, rho, loop_part=None):
-    """``Phi``, ``W``, ``m`` over a region of ``x' = sign/eta`` and the cell's bound."""
-    c, dist, W = loop_part or _loop_part(image_max, distance, sign, bc)
+def _finish(loop_part, Ac, Bc, bc, rho) -> tuple:
+    """The cell's bound and ``Delta`` over a region from its loop part (``Phi``, ``W``,
+    ``m``: module docs, step 5)."""
+    at, dist, W = loop_part
+    sign = at.region.sign
     kb = Bc * bc
     ksmall = np.abs(kb) < 1e-300
     ksafe = np.where(ksmall, 1.0, kb)
-    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * image_max(
-        c, sign * (Ac + Bc) / ksafe))
+    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * at.image_max(
+        sign * (Ac + Bc) / ksafe))
     rho_A, rho_B, rho_beta, rho_gamma = rho
     with np.errstate(divide="ignore"):
         m = np.where(dist > 0, 1.0 / dist, np.inf)
@@ -809,44 +582,85 @@ def _finish(image_max, distance, sign, Ac, Bc, bc, rho, loop_part=None):
     return up, delta
 
 
-#: Elements per stacked evaluation of the ``f_n`` cells (rows) x near frequency cells:
-#: one numpy call per block instead of one per ``f_n`` cell (speed only).
-MODE_BLOCK = 2**17
+#: Elements per evaluation block (``f_n`` cells as rows x near frequency cells, or a run of
+#: frequency cells of the whole band): small enough for the arrays of one block to stay in
+#: the cache (speed only; every block is a part of the same cover).
+MODE_BLOCK = 2**13
 
 
-def _over_cells(whole, boxes, pcells, near, run) -> tuple[list, np.ndarray]:
-    """Per frequency cell, the elementwise max over every mode of the arrays ``run(box,
-    pcell, sel, key)`` returns for the frequency cells ``sel`` (the ``f_n`` cells where
-    ``near``, one cell for the whole band elsewhere: either is a cover), and the index of
-    the ``f_n`` cell that gives the first array's max (-1: the whole band). The ``f_n``
-    cells are evaluated in blocks, one row each (``box`` entries as columns); ``key``
-    names the region for a cache."""
-    out = None
-    for pc in pcells:
-        r = run(whole, pc, slice(None), ("whole", pc))
-        out = list(r) if out is None else [np.maximum(x, y) for x, y in zip(out, r,
-                                                                               strict=True)]
-    cell_of = np.full(out[0].size, -1)
+@dataclass(frozen=True)
+class _ModeGrid:
+    """The frequency cells and the regions of every ``f_n`` and participation cell on one
+    grid: the same for every loop (kept by :func:`_mode_grid`)."""
+
+    om: np.ndarray
+    w: tuple                 # (w_lo, w_hi), rad/sample
+    Om: tuple                # (Omega_lo, Omega_hi), rad/s
+    idx: np.ndarray          # the near frequency cells (the f_n cells there)
+    boxes: list
+    pcells: list
+    whole: tuple
+    blocks: tuple            # (region, sel, first f_n row or -1 for the whole band)
+
+
+@functools.lru_cache(maxsize=4)
+def _mode_grid(mode: FlexibleMode, M: int, dt: float, cell_hz: float, p_ratio: float,
+               near_factor: float, block: int) -> _ModeGrid:
+    """The grid, the cells and their regions (module docs, step 3): frequencies within
+    ``near_factor`` of the band use the ``f_n`` cells, elsewhere one cell covers the band
+    (either partition is a cover)."""
+    h = math.pi / M
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    w_lo, w_hi = np.maximum(om - h, 0.0), np.minimum(om + h, math.pi)
+    Om_lo, Om_hi = w_lo / dt, w_hi / dt
+    near = (Om_hi >= 2 * math.pi * mode.band_hz[0] / near_factor) & (
+        Om_lo <= 2 * math.pi * mode.band_hz[1] * near_factor)
     idx = np.flatnonzero(near)
-    if idx.size == 0:
-        return out, cell_of
-    rows = max(1, MODE_BLOCK // idx.size)
-    sub, best = None, None
-    for j0 in range(0, len(boxes), rows):
+    boxes = _mode_boxes(mode, cell_hz)
+    pcells = _p_cells(mode, as_positive(p_ratio, "p_ratio"))
+    whole = (mode.band_hz[0], mode.band_hz[1], boxes[-1][2], boxes[0][3], boxes[-1][4],
+             boxes[0][5])
+    blocks = [(_cell_region(whole, pc, mode, Om_lo[s], Om_hi[s]), s, -1) for pc in pcells
+              for s in (slice(i, i + block) for i in range(0, om.size, block))]
+    rows = max(1, block // max(idx.size, 1))
+    for j0 in range(0, len(boxes) if idx.size else 0, rows):
         stack = tuple(np.array([b[k] for b in boxes[j0:j0 + rows]])[:, None]
                       for k in range(6))
-        for pc in pcells:
-            r = run(stack, pc, idx, ("near", j0, pc))
-            j = j0 + np.argmax(r[0], axis=0)
-            r = [x.max(axis=0) for x in r]
-            if sub is None:
-                sub, best = r, j
-                continue
-            best = np.where(r[0] > sub[0], j, best)
-            sub = [np.maximum(x, y) for x, y in zip(sub, r, strict=True)]
-    cell_of[idx] = best
-    for x, y in zip(out, sub, strict=True):
-        x[idx] = y
+        blocks += [(_cell_region(stack, pc, mode, Om_lo[idx], Om_hi[idx]), idx, j0)
+                   for pc in pcells]
+    return _ModeGrid(om, (w_lo, w_hi), (Om_lo, Om_hi), idx, boxes, pcells, whole,
+                     tuple(blocks))
+
+
+def _over_cells(g: _ModeGrid, run, track=(0,)) -> tuple[list, list]:
+    """Per frequency cell, the elementwise max over every mode of the arrays ``run(region,
+    sel)`` returns for the frequency cells ``sel`` (the ``f_n`` cells where near, one cell
+    for the whole band elsewhere: either is a cover), and for each array of ``track`` the
+    index of the ``f_n`` cell that gives its max (-1: the whole band). The ``f_n`` cells are
+    evaluated in blocks, one row each."""
+    out, sub, best = None, None, None
+    for region, sel, j0 in g.blocks:
+        r = run(region, sel)
+        if j0 < 0:
+            if out is None:
+                out = [np.full(g.om.size, -np.inf) for _ in r]
+            for x, y in zip(out, r, strict=True):
+                x[sel] = np.maximum(x[sel], y)
+            continue
+        j = [j0 + np.argmax(r[k], axis=0) for k in track]
+        r = [x.max(axis=0) for x in r]
+        if sub is None:
+            sub, best = r, j
+            continue
+        best = [np.where(r[k] > sub[k], jk, b) for k, jk, b in zip(track, j, best,
+                                                                    strict=True)]
+        sub = [np.maximum(x, y) for x, y in zip(sub, r, strict=True)]
+    cell_of = [np.full(g.om.size, -1) for _ in track]
+    if sub is not None:
+        for x, y in zip(out, sub, strict=True):
+            x[g.idx] = y
+        for x, y in zip(cell_of, best, strict=True):
+            x[g.idx] = y
     return out, cell_of
 
 
@@ -870,29 +684,67 @@ def _checked(plant, loop_at, mode, dt, loop_delay, grid) -> tuple:
     return dt, loop_delay, M, (num, den), (T0, V0)
 
 
+#: Plants whose loop-independent parts were computed last (a bearing's point is proven with
+#: and without its loop delay: the same plant, another loop).
+_PLANT_MEMO: dict = {}
+_PLANT_MEMO_SIZE = 4
+
+
+def _plant_part(num, den, mode: FlexibleMode, g: _ModeGrid, M: int, dt: float, aliases,
+                deviation=None) -> dict:
+    """The plant's part of the bound on the grid ``g`` (no loop in it): ``A_0`` and its
+    radius, the aliases ``eps`` and, with a ``deviation``, ``kappa`` and the rigid
+    members' variation (each computed once per plant, kept for the next loop around it)."""
+    key = (num.tobytes(), den.tobytes(), None if deviation is None else tuple(
+        np.asarray(x, float).tobytes() for x in deviation), M, dt, mode, int(aliases))
+    hit = _PLANT_MEMO.get(key)
+    if hit is not None:
+        return hit
+    a0, rho_a0 = _a0_cells(num, den, g.om, math.pi / M, dt)
+    hit = {"a0": a0, "rho_a0": rho_a0,
+           "eps": _alias_eps(num, den, *g.w, dt, max(abs(x) for x in mode.participation),
+                             2 * math.pi * mode.band_hz[1],
+                             as_int(aliases, "aliases", minimum=1), deviation)}
+    if deviation is not None:
+        from liftedilc.parameter_box import deviation_variation
+
+        hit["kappa"] = _relative_variation(num, den, deviation, *g.Om)
+        hit["a"] = deviation_variation(num, den, deviation, dt=dt, M=M)
+    if len(_PLANT_MEMO) >= _PLANT_MEMO_SIZE:
+        _PLANT_MEMO.pop(next(iter(_PLANT_MEMO)))
+    _PLANT_MEMO[key] = hit
+    return hit
+
+
 def _mode_setup(num, den, vf: Factor, mode: FlexibleMode, M: int, dt: float, cell_hz,
                 p_ratio, aliases, deviation=None) -> tuple:
-    """The grid, the cells and ``beta_c``, ``rho_beta``, ``rho_gamma`` (module docs, steps
-    1, 2 and 5) of the loop whose setpoint-to-plant-input map is ``vf``."""
-    w_max = 2 * math.pi * mode.band_hz[1]
-    h = math.pi / M
-    om = 2 * math.pi * np.arange(M // 2 + 1) / M
-    w_lo, w_hi = np.maximum(om - h, 0.0), np.minimum(om + h, math.pi)
-    a0, rho_a0 = _a0_cells(num, den, om, h, dt)
-    eps = _alias_eps(num, den, w_lo, w_hi, dt, max(abs(x) for x in mode.participation),
-                     w_max, as_int(aliases, "aliases", minimum=1), deviation)
+    """The grid with its cells (:func:`_mode_grid`), the plant's part (:func:`_plant_part`)
+    and ``beta_c``, ``rho_beta``, ``rho_gamma`` (module docs, steps 1, 2 and 5) of the loop
+    whose setpoint-to-plant-input map is ``vf``."""
+    g = _mode_grid(mode, M, dt, float(as_positive(cell_hz, "cell_hz")), float(p_ratio),
+                   MODE_NEAR, MODE_BLOCK)
+    pp = _plant_part(num, den, mode, g, M, dt, aliases, deviation)
+    a0, rho_a0 = pp["a0"], pp["rho_a0"]
     v_c, rho_v = _centre_radius(vf, M)
     beta_c = v_c * a0
     rho_beta = np.abs(v_c) * rho_a0 + rho_v * (np.abs(a0) + rho_a0)
-    rho_gamma = (np.abs(v_c) + rho_v) * eps
-    Om_lo, Om_hi = w_lo / dt, w_hi / dt
-    near = (Om_hi >= 2 * math.pi * mode.band_hz[0] / MODE_NEAR) & (
-        Om_lo <= w_max * MODE_NEAR)
-    boxes = _mode_boxes(mode, cell_hz)
-    pcells = _p_cells(mode, as_positive(p_ratio, "p_ratio"))
-    whole = (mode.band_hz[0], mode.band_hz[1], boxes[-1][2], boxes[0][3], boxes[-1][4],
-             boxes[0][5])
-    return om, (Om_lo, Om_hi), near, boxes, pcells, whole, beta_c, rho_beta, rho_gamma
+    rho_gamma = (np.abs(v_c) + rho_v) * pp["eps"]
+    return g, pp, beta_c, rho_beta, rho_gamma
+
+
+#: The law's part of the bound, ``Q (1 - z^{r-d} L)`` on the grid with its radius, and ``Q
+#: z^{r-d} L`` (no loop in them): kept for the next loop proven with the same law.
+_LAW_MEMO: dict = {}
+
+
+def _law_part(qf: Factor, lf: Factor, r: int, d: int, M: int) -> tuple:
+    key = tuple((x.c.tobytes(), x.lead, x.tail) for x in (qf, lf)) + (r, d, M)
+    if key not in _LAW_MEMO:
+        if len(_LAW_MEMO) >= 8:
+            _LAW_MEMO.pop(next(iter(_LAW_MEMO)))
+        qc = multiply(qf, Factor(lf.c, lf.lead + r, lf.tail).delayed(d))   # Q z^(r - d) L
+        _LAW_MEMO[key] = (qc, _centre_radius(_subtract(qf, qc), M))
+    return _LAW_MEMO[key]
 
 
 def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: float,
@@ -985,43 +837,45 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
     n = max(x.c.size for x in (tf, vf, qf, lf)) + qf.c.size + lf.c.size + r + ilc_delay
     while M < n:
         M *= 2
-    su = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio, aliases)
-    om, (Om_lo, Om_hi), near, boxes, pcells, whole = su[:6]
-    beta_c, rho_beta, rho_gamma = su[6:]
-    best = (-math.inf, 0.0, 0, mode.band_hz)
-    dmax, total, cache = 0.0, np.full(om.size, -math.inf), {}
+    g, _, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz,
+                                                    p_ratio, aliases)
+    parts = []
     for d in range(ilc_delay + 1):
-        lr = Factor(lf.c, lf.lead + r, lf.tail).delayed(d)       # z^(r - d) L
-        qc = multiply(qf, lr)
-        (A_c, rho_A), (B_c, rho_B) = (_centre_radius(x, M) for x in (_subtract(qf, qc),
-                                                                      multiply(qc, S0)))
-        rho = (rho_A, rho_B, rho_beta, rho_gamma)
+        qc, a_part = _law_part(qf, lf, r, d, M)
+        parts.append((a_part, _centre_radius(multiply(qc, S0), M)))
 
-        def run(box, pc, sel, key, A_c=A_c, B_c=B_c, rho=rho):
-            return _cell_bound(box, pc, mode, Om_lo[sel], Om_hi[sel], A_c[sel], B_c[sel],
-                               beta_c[sel], tuple(x[sel] for x in rho), cache, key)
-        (up, delta), cell_of = _over_cells(whole, boxes, pcells, near, run)
+    def run(region, sel):
+        # The loop's part once per region, then every ILC delay's (up, delta).
+        lp = _loop_part(region, beta_c[sel])
+        return [x for (A_c, rho_A), (B_c, rho_B) in parts for x in _finish(
+            lp, A_c[sel], B_c[sel], beta_c[sel], (rho_A[sel], rho_B[sel], rho_beta[sel],
+                                                  rho_gamma[sel]))]
+    out, cells = _over_cells(g, run, track=tuple(range(0, 2 * len(parts), 2)))
+    best = (-math.inf, 0.0, 0, mode.band_hz)
+    dmax, total = 0.0, np.full(g.om.size, -math.inf)
+    for d in range(ilc_delay + 1):
+        (up, delta), cell_of = out[2 * d:2 * d + 2], cells[d]
         if np.any(delta >= 1):
             i = int(np.argmax(delta))
             raise UnstableLoopError(
                 f"{label or 'mode set'}: no proof that every mode of {mode.band_hz} Hz keeps "
                 f"the loop stable (Delta reaches {delta[i]:.4g} near "
-                f"{om[i] / (2 * math.pi * dt):.6g} Hz, ILC delay {d}): 1 + L_o may vanish")
+                f"{g.om[i] / (2 * math.pi * dt):.6g} Hz, ILC delay {d}): 1 + L_o may vanish")
         i = int(np.argmax(up))
         dmax, total = max(dmax, float(delta.max())), np.maximum(total, up)
         if up[i] > best[0]:
-            cell = whole if cell_of[i] < 0 else boxes[cell_of[i]]
-            best = (float(up[i]), float(om[i]), d, (float(cell[0]), float(cell[1])))
-    return ModeCondition(best[0], best[1], best[2], best[3], 1.0 - dmax, M, len(boxes),
+            cell = g.whole if cell_of[i] < 0 else g.boxes[cell_of[i]]
+            best = (float(up[i]), float(g.om[i]), d, (float(cell[0]), float(cell[1])))
+    return ModeCondition(best[0], best[1], best[2], best[3], 1.0 - dmax, M, len(g.boxes),
                          time.perf_counter() - t0, label, total)
 
 
-def _gain(image_max, distance, sign, bc, rho_beta, rho_gamma):
+def _gain(region: _Region, bc, rho_beta, rho_gamma):
     """``W/(1 - Delta)`` (bounds ``|w|``), ``Delta``, ``max |eta|`` and ``(|beta_c| m +
     Delta)/(1 - Delta)`` (bounds ``|1 - w|``: ``w = w_c/(1 + delta)``, ``|1 - w_c| =
     |beta_c| / |1/eta + beta_c|``) over a region."""
-    c, dist, W = _loop_part(image_max, distance, sign, bc)
-    d0 = distance(np.zeros_like(c))
+    _, dist, W = _loop_part(region, bc)
+    d0 = region.distance_from_zero()
     with np.errstate(divide="ignore", invalid="ignore"):
         m = np.where(dist > 0, 1.0 / dist, np.inf)
         eta = np.where(d0 > 0, 1.0 / d0, np.inf)
@@ -1160,22 +1014,18 @@ def mode_loop_bounds(plant, loop_at: Callable, mode: FlexibleMode, *, dt: float,
     vf = factor(V0).delayed(loop_delay)
     if vf.c.size > M // 2:
         raise ParameterError(f"the loop has {vf.c.size} taps: raise the grid above {M}")
-    rigid = np.zeros(M // 2 + 1)
+    g, pp, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz,
+                                                     p_ratio, aliases, deviation)
+    om = g.om
+    rigid, kappa = np.zeros(om.size), _relative_variation(num, den, None, *g.Om)
     if deviation is not None:
-        from liftedilc.parameter_box import deviation_variation, magnitude_cells
+        from liftedilc.parameter_box import magnitude_cells
 
-        rigid = magnitude_cells(vf, M) * deviation_variation(num, den, deviation, dt=dt, M=M)
-    su = _mode_setup(num, den, vf, mode, M, dt, cell_hz, p_ratio, aliases, deviation)
-    om, (Om_lo, Om_hi), near, boxes, pcells, whole = su[:6]
-    beta_c, rho_beta, rho_gamma = su[6:]
-    kappa = _relative_variation(num, den, deviation, Om_lo, Om_hi)
+        rigid, kappa = magnitude_cells(vf, M) * pp["a"], pp["kappa"]
     rb = rho_beta + (np.abs(beta_c) + rho_beta) * kappa
     rg = rho_gamma + rigid
-
-    def run(box, pc, sel, key):
-        return _gain(*_cell_region(box, pc, mode, Om_lo[sel], Om_hi[sel]), beta_c[sel],
-                     rb[sel], rg[sel])
-    (wbar, delta, eta, ubar), _ = _over_cells(whole, boxes, pcells, near, run)
+    (wbar, delta, eta, ubar), _ = _over_cells(
+        g, lambda region, sel: _gain(region, beta_c[sel], rb[sel], rg[sel]))
     if np.any(delta >= 1):
         i = int(np.argmax(delta))
         raise UnstableLoopError(
