@@ -492,8 +492,8 @@ def _robust_design(sf: ScenarioFile, progress):
 
 def _nominal_certificate(design, nominal, N: int, claims: list[str]):
     """``certificate.json``: ``||T_u||_2 < 1`` of the law on the nominal loop at ``N``."""
-    from liftedilc.lifting import lift
     from liftedilc.laws.q_filtered import q_filtered_map
+    from liftedilc.lifting import lift
 
     g = np.asarray(lift(nominal.setpoint_to_x, N + design.lead, shift=1).column, float)
     T = q_filtered_map(design.taps, design.lead, design.Q_forward, g, N)
