@@ -55,8 +55,9 @@ the same map cut from a 2200-sample window, give 0.86.) So with ``window_N`` a c
 accepted only when :func:`liftedilc.certify` proves ``||T_u||_2 < 1`` at that ``N`` for the
 nominal plant and for the ``window_members`` members with the largest robust bound, each
 with every delay of the model (structured maps, :func:`~liftedilc.laws.q_filtered.
-q_filtered_map`, which ``certify`` proves without a dense SVD at any ``N``; the dense
-:func:`window_map` is the reference the tests compare them with); otherwise the next
+q_filtered_map`, which ``certify`` proves without a dense SVD at any ``N``; an
+inconclusive one up to ``WINDOW_DENSE_MAX_N`` input samples is decided by the dense SVD;
+the dense :func:`window_map` is the reference the tests compare them with); otherwise the next
 candidate is tried. These certificates are the finite-window claim for those members only;
 the frequency condition is the robust claim.
 """
@@ -129,6 +130,13 @@ MEMBERS_PER_ROUND = 3
 
 #: Members (besides the nominal plant) whose finite-window map is certified per candidate.
 WINDOW_MEMBERS = 2
+
+#: Input windows (``N + lead``) up to which an inconclusive finite-window certificate is
+#: decided by the dense SVD (``certify(T, dense=True)``, seconds at 4000): the structured
+#: bound is >= the symbol's supremum, which can exceed 1 on a short window whose exact
+#: norm is below it (measured: a 1.4 kHz bearing candidate at N = 1000, structured
+#: [0.908668, 1.00565], dense 0.908668). Longer windows keep the inconclusive verdict.
+WINDOW_DENSE_MAX_N = 4000
 
 
 def zero_phase_butterworth(order: int, cutoff_hz: float, *, dt: float, notches=()
@@ -634,8 +642,10 @@ def _window_certificates(taps, lead, F, chk, window, fc) -> tuple[list, str]:
         for d in delays:
             lab = label if n_delay == 1 else f"{label}, delay {d}"
             T = q_filtered_map(taps, lead, F, g, N, delay=d)
-            cert = certify(T, label=f"robust Q-filtered ILC, T_u at N = {N} "
-                                    f"(Q cutoff {fc:g} Hz): {lab}", store_inputs=False)
+            text = f"robust Q-filtered ILC, T_u at N = {N} (Q cutoff {fc:g} Hz): {lab}"
+            cert = certify(T, label=text, store_inputs=False)
+            if cert.verdict == "inconclusive" and T.shape[0] <= WINDOW_DENSE_MAX_N:
+                cert = certify(T, label=text, store_inputs=False, dense=True)
             out.append((lab, cert))
             if cert.verdict != "monotonic":
                 return out, (f"finite-window map at N = {N} not proven monotonic for {lab}: "
@@ -949,6 +959,6 @@ def _band_figures(member, F, taps, lead, band, dt) -> dict:
 
 
 __all__ = ["DESIGN_MARGIN", "MAX_REFINEMENTS", "DENSE_CHECK_POINTS", "MEMBERS_PER_ROUND",
-           "LIGHT_DAMPING_MIN", "WINDOW_MEMBERS", "window_map",
+           "LIGHT_DAMPING_MIN", "WINDOW_MEMBERS", "WINDOW_DENSE_MAX_N", "window_map",
            "zero_phase_butterworth", "TradeOffPoint", "RobustDesign",
            "synthesize_robust_filter"]
