@@ -45,7 +45,8 @@ import control as ct
 import numpy as np
 
 from liftedilc.errors import ParameterError, UnstableLoopError
-from liftedilc.robust_factors import _cell_upper, factor, one_minus
+from liftedilc.robust_factors import cell_bounds as _factor_cells
+from liftedilc.robust_factors import factor, one_minus
 from liftedilc.uncertainty import MultiplicativeWeight
 
 #: Alias terms ``|k| <= ALIAS_TERMS`` bounded one by one (the rest by their decay).
@@ -368,7 +369,7 @@ def magnitude_cells(system, M: int) -> np.ndarray:
     Mi = M
     while Mi < 2 * f.c.size:
         Mi *= 2
-    up = _cell_upper(f, f.values(Mi), Mi)
+    up = _factor_cells(f, Mi)[0]
     if Mi == M:
         return up
     step = Mi // M

@@ -48,7 +48,6 @@ from liftedilc.robust_factors import (  # noqa: F401  (re-exported: the public n
     ROBUST_ROUNDING_FACTOR,
     ROBUST_TAIL_RTOL,
     Factor,
-    _cell_upper,
     cell_bounds,
     factor,
     multiply,

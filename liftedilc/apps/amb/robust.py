@@ -54,7 +54,8 @@ from liftedilc.loops import InnerLoop, inner_loop
 from liftedilc.noise import NoiseResult, stationary_noise
 from liftedilc.operators.frequency import realization_frequency_response
 from liftedilc.operators.statespace import realization
-from liftedilc.robust import _cell_upper, factor, one_minus
+from liftedilc.robust import factor, one_minus
+from liftedilc.robust_factors import cell_bounds
 from liftedilc.uncertainty import InputDelay, MultiplicativeWeight, ParametricSet
 
 from .design import AMB_DT, AMBNonlinearPlant, amb_feedback
@@ -427,7 +428,7 @@ def closed_loop_weight(loops, *, lag_hz: float = UNMODELLED_LAG_HZ, dt: float = 
 
     On the FFT grid ``w_i = 2 pi i / M`` each cell ``|w - w_i| <= pi/M`` gets the bound
     with ``|S|``, ``|T|`` replaced by their rigorous cell upper bounds
-    (:func:`liftedilc.robust._cell_upper`) and ``w`` by its value at the cell's upper end;
+    (:func:`liftedilc.robust_factors.cell_bounds`) and ``w`` by its value at the cell's upper end;
     between two table points the weight takes the larger value, which covers both cells.
 
     Raises
@@ -470,8 +471,8 @@ def closed_loop_weight(loops, *, lag_hz: float = UNMODELLED_LAG_HZ, dt: float = 
         while Mi < 2 * T.c.size:
             Mi *= 2
         step = Mi // M
-        Tu = _cell_upper(T, T.values(Mi), Mi)
-        Su = _cell_upper(S, S.values(Mi), Mi)
+        Tu = cell_bounds(T, Mi)[0]
+        Su = cell_bounds(S, Mi)[0]
         # A coarse cell is the union of `step` fine cells around it: take their maximum.
         Tu, Su = (_coarsen(x, step) for x in (Tu, Su))
         tw = Tu * w_up
