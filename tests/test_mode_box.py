@@ -12,6 +12,7 @@ import dataclasses
 import itertools
 import json
 import math
+import time
 from pathlib import Path
 
 import control as ct
@@ -360,3 +361,37 @@ def test_the_plant_part_kept_between_loops_is_the_plant_part():
     for name in ("w_upper", "eta_upper", "one_minus_w_upper"):
         assert np.array_equal(getattr(kept, name), getattr(fresh, name)), name
     assert len(_PLANT_MEMO) == 1
+
+
+def test_the_amplifier_options_in_two_processes_give_the_serial_proof(monkeypatch):
+    # The forked run must be the same computation: every number bit for bit.
+    import liftedilc.apps.amb.mode_box as mb
+
+    _, qf = zero_phase_butterworth(4, 1000.0, dt=1e-5)
+    kw = dict(mass=(0.95, 1.05), resistance=(1.0, 1.0), sensor=(1.0, 1.0), cells=(1, 1, 1),
+              amplifier_hz=5000.0, loop_delay=0, lag_hz=None, grid=2**15, depth=0)
+    args = (qf, ([0.3], 0), (1100.0, 1300.0), 0.005, (0.0, 0.02))
+    assume_two = mb._parallel_options()
+    parallel = mode_box_proof(*args, **kw)
+    monkeypatch.setattr(mb, "MODE_BOX_PROCESSES", 1)
+    assert not mb._parallel_options()
+    serial = mode_box_proof(*args, **kw)
+    assert assume_two, "this machine cannot fork two workers: the test proves nothing"
+    assert parallel.upper == serial.upper and parallel.worst == serial.worst
+    assert parallel.options == serial.options and len(parallel.options) == 2
+    assert (parallel.vertices, parallel.cells) == (serial.vertices, serial.cells)
+    assert np.array_equal(parallel.cell_upper, serial.cell_upper)
+
+
+def test_a_forked_worker_returns_raises_a_regrid_or_gives_none():
+    import liftedilc.apps.amb.mode_box as mb
+
+    assert np.array_equal(mb._forked(lambda: np.arange(5.0))(), np.arange(5.0))
+    assert mb._forked(lambda: 1 / 0)() is None          # the caller recomputes: its error
+
+    def regrid():
+        raise mb._Regrid(2**17)
+    with pytest.raises(mb._Regrid) as exc:
+        mb._forked(regrid)()
+    assert exc.value.grid == 2**17
+    assert mb._forked(lambda: time.sleep(60))(cancel=True) is None

@@ -38,6 +38,8 @@ from __future__ import annotations
 import functools
 import itertools
 import math
+import multiprocessing
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -74,6 +76,62 @@ from .robust import (
 #: against ``zeta f_n`` = 5.5 Hz of the acceptance's mode; the vertex bounds move by < 0.5 %
 #: from ``2**16`` to ``2**17`` on the bearing's corners).
 MODE_BOX_GRID = 2**16
+
+
+#: Processes that prove the amplifier options of the box at once (the options share no
+#: work: each is its own plant family). 2 halves the wall time on two cores; 1 proves them
+#: one after the other. Only with the ``fork`` start method and at least two CPUs; the
+#: numbers are the same either way (the same code on the same inputs).
+MODE_BOX_PROCESSES = 2
+
+
+def _forked(fn: Callable) -> Callable:
+    """Start ``fn()`` in a forked process; return a function that waits for its result.
+
+    The result comes back pickled through a pipe. A ``_Regrid`` is re-raised; any other
+    failure of the worker (an exception, a killed process) gives ``None`` and the caller
+    computes the option itself, so an error surfaces with its own type and message.
+    ``result(cancel=True)`` stops a worker whose result is no longer wanted.
+    """
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+
+    def run():
+        try:
+            send.send(("ok", fn()))
+        except _Regrid as exc:
+            send.send(("regrid", exc.grid))
+        except BaseException:                      # noqa: BLE001 - reported by recomputing
+            send.send(("failed", None))
+        finally:
+            send.close()
+
+    proc = ctx.Process(target=run, daemon=True)
+    proc.start()
+    send.close()
+
+    def result(cancel: bool = False):
+        if cancel:                             # the caller failed first: stop the worker
+            proc.terminate()
+            proc.join()
+            recv.close()
+            return None
+        try:
+            kind, value = recv.recv()
+        except EOFError:
+            kind, value = "failed", None
+        finally:
+            recv.close()
+            proc.join()
+        if kind == "regrid":
+            raise _Regrid(value)
+        return value if kind == "ok" else None
+    return result
+
+
+def _parallel_options() -> bool:
+    return (MODE_BOX_PROCESSES > 1 and (os.cpu_count() or 1) > 1
+            and "fork" in multiprocessing.get_all_start_methods())
 
 
 @dataclass(frozen=True)
@@ -455,9 +513,22 @@ def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0,
     best, worst, vmax, refused, nv, nc, opts = -math.inf, "", -math.inf, [], 0, 0, {}
     every = np.full(M // 2 + 1, -math.inf)
     delays = (0,) if not loop_delay else (0, loop_delay)
-    for a in ((None,) if amplifier_hz is None else (None, amplifier_hz)):
-        for d, (total, w, vm, ref, (v, c)) in zip(delays, _amplifier(
-                Q, L, mode, edges, a, delays, ctx, progress), strict=True):
+    amps = (None,) if amplifier_hz is None else (None, amplifier_hz)
+    # The last option in a forked process while this one proves the first (with progress).
+    late = (_forked(lambda: _amplifier(Q, L, mode, edges, amps[-1], delays, ctx, None))
+            if len(amps) > 1 and _parallel_options() else None)
+    runs = {}
+    try:
+        for a in amps:
+            if a == amps[-1] and late is not None:
+                runs[a], late = late(), None
+            if runs.get(a) is None:
+                runs[a] = _amplifier(Q, L, mode, edges, a, delays, ctx, progress)
+    finally:
+        if late is not None:
+            late(cancel=True)
+    for a in amps:
+        for d, (total, w, vm, ref, (v, c)) in zip(delays, runs[a], strict=True):
             nv, nc, refused, vmax = nv + v, nc + c, refused + ref, max(vmax, vm)
             key = (f"amplifier {a / 1e3:g} kHz" if a else "no amplifier") + f", loop delay {d}"
             opts[key] = math.inf if total is None else float(total.max())
