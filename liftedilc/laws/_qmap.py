@@ -72,13 +72,21 @@ class QFilteredMap(BlockQFilteredMap):
             real = getattr(op, "realization", None)
             # A column that is its realization's impulse response bit for bit is not
             # stored (regenerated on reading): the record stays O(order^2) numbers.
-            if real is None or not np.array_equal(_markov(real, column.size), column):
+            if real is None or not self._is_impulse_response(prefix, real, column):
                 data[prefix + "column"] = column
             if real is not None:
                 for name in ("A", "B", "C"):
                     data[prefix + name] = np.asarray(getattr(real, name), float)
                 data[prefix + "D"] = np.asarray([float(real.D)])
         return data
+
+    def _is_impulse_response(self, prefix: str, real, column: np.ndarray) -> bool:
+        """``column`` is ``real``'s impulse response bit for bit (checked once per factor:
+        the map is immutable)."""
+        cache = self.__dict__.setdefault("_impulse_cache", {})
+        if prefix not in cache:
+            cache[prefix] = bool(np.array_equal(_markov(real, column.size), column))
+        return cache[prefix]
 
     def symbol_taps(self) -> np.ndarray:
         """Taps ``s_k``, ``k = -(n-1) .. n-1`` (index ``k + n - 1``), of ``s = q (1 - l g)``."""

@@ -35,6 +35,7 @@ from liftedilc.operators.block import CausalBlockToeplitz
 from liftedilc.operators.blockstatespace import BlockRealization
 from liftedilc.operators.sections import ForwardBackward
 from liftedilc.operators.statespace import block_markov_parameters
+from liftedilc.operators.toeplitz import CausalToeplitz
 
 #: The plant's taps are extended beyond the window (by its realization, up to this many
 #: times the window) for the symbol of the decomposition ``T_u = T_n(s) + E`` when its l1
@@ -49,6 +50,12 @@ SYMBOL_EXTENSION_RTOL = 1e-13
 #: summation, faster than an FFT for short filters); longer ones by FFT.
 DIRECT_BAND_TAPS = 64
 
+#: Scalar bands with fewer taps than this (and than the window) are summed by one loop
+#: over the taps, vectorized over the columns: the sums of ``np.convolve`` in its order
+#: (the last tap first; bit for bit where its dot product runs sequentially, below
+#: OpenBLAS's 16-term kernel), without a Python call per column.
+LOOP_BAND_TAPS = 16
+
 
 def block_band(taps: np.ndarray, lead: int, X: np.ndarray) -> np.ndarray:
     """``Y_t = sum_j taps[j] X_{t + lead - j}`` over ``n`` samples (zero outside).
@@ -61,8 +68,13 @@ def block_band(taps: np.ndarray, lead: int, X: np.ndarray) -> np.ndarray:
     if taps.shape[1:] == (1, 1):
         # One channel: a scalar convolution per column (direct for short filters).
         c, x = taps[:, 0, 0], Xr[:, 0, :]
-        full = (sig.fftconvolve(c[:, None], x, axes=0) if K > DIRECT_BAND_TAPS
-                else np.apply_along_axis(lambda col: np.convolve(c, col), 0, x))[:, None, :]
+        if K > DIRECT_BAND_TAPS:
+            full = sig.fftconvolve(c[:, None], x, axes=0)
+        elif K < min(LOOP_BAND_TAPS, n):
+            full = _band_loop(c, x)
+        else:
+            full = np.apply_along_axis(lambda col: np.convolve(c, col), 0, x)
+        full = full[:, None, :]
     else:
         Lf = scipy.fft.next_fast_len(n + K - 1, real=True)
         full = scipy.fft.irfft(scipy.fft.rfft(taps, Lf, axis=0)
@@ -74,6 +86,17 @@ def block_band(taps: np.ndarray, lead: int, X: np.ndarray) -> np.ndarray:
     if out.shape[0] < n:
         out = np.concatenate([out, np.zeros((n - out.shape[0],) + out.shape[1:])])
     return out.reshape((n, taps.shape[1]) + X.shape[2:])
+
+
+def _band_loop(c: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The full convolution of ``c`` (``K`` taps) with every column of ``x`` (``(n, r)``):
+    ``full[i] = sum_j c[j] x[i - j]``, each sum from ``j = K - 1`` down (``np.convolve``'s
+    order: the same ``K``-term sums, so the same rounding bound)."""
+    K, n = c.shape[0], x.shape[0]
+    full = np.zeros((n + K - 1,) + x.shape[1:])
+    for j in range(K - 1, -1, -1):
+        full[j:j + n] += c[j] * x
+    return full
 
 
 def block_band_t(taps: np.ndarray, lead: int, Z: np.ndarray) -> np.ndarray:
@@ -237,7 +260,19 @@ class BlockQFilteredMap(LinearOperator):
         return self._apply_t(np.asarray(x, dtype=float))
 
     def to_dense(self) -> np.ndarray:
-        return self._apply(np.eye(self.shape[0]))
+        """The ``n m x n m`` matrix: :meth:`matvec` of the identity, with the plant's
+        factor formed exactly (its Toeplitz matrix, entries placed, not pushed through the
+        FFT). The other factors round as in a matvec (the same ``L`` sums, the same ``Q``
+        computation), so every column is within the matvec allowance
+        (``_operator.structured_allowance``), whose FFT term for ``G`` it no longer uses."""
+        eye = np.eye(self.shape[0])
+        if not isinstance(self.G, (CausalToeplitz, CausalBlockToeplitz)):
+            return self._apply(eye)
+        y = np.array(self.G.to_dense(), dtype=float)
+        y[:self.lead * self.p] = 0.0
+        Y = y.reshape(self.n, self.p, -1)
+        z = eye - block_band(self._taps, self.lead, Y).reshape(eye.shape)
+        return np.asarray(self.Q.matvec(z), float)
 
     def record_data(self) -> dict:
         """What regenerates the map bit for bit (read by
@@ -274,7 +309,16 @@ class BlockQFilteredMap(LinearOperator):
         """``q_0 .. q_{count-1}`` (``m x m``): ``f`` on the window, or for zero phase the
         autocorrelation ``q_k = sum_u f_u^T f_{u+k}`` of the full (IIR) impulse response in
         closed form, ``q_k = D^T f_k + B^T W_o A^k B`` (``k >= 1``), ``q_0 = D^T D +
-        B^T W_o B`` with the observability Gramian ``W_o``."""
+        B^T W_o B`` with the observability Gramian ``W_o``. Computed once per ``count``
+        (the map is immutable): the returned array is shared, not to be written."""
+        cache = self.__dict__.setdefault("_filter_taps_cache", {})
+        if count not in cache:
+            cache[count] = self._filter_taps_fresh(count)
+            cache[count].flags.writeable = False
+        return cache[count]
+
+    def _filter_taps_fresh(self, count: int) -> np.ndarray:
+        """:meth:`_filter_taps` computed anew."""
         if not self.zero_phase:
             out = np.zeros((count, self.m, self.m))
             H = _markov_of(self.F)[:count]
@@ -375,8 +419,15 @@ class BlockQFilteredMap(LinearOperator):
 
     def tap_scale(self) -> float:
         """``||q||_1 (1 + ||l||_1 ||g||_1)`` with Frobenius block norms: bounds every
-        intermediate operator norm (for the rounding allowances)."""
-        q = self._filter_taps(self._q_count())
+        intermediate operator norm (for the rounding allowances). Computed once."""
+        cached = getattr(self, "_tap_scale_cache", None)
+        if cached is None:
+            cached = self._tap_scale_cache = self._tap_scale_of(
+                self._filter_taps(self._q_count()))
+        return cached
+
+    def _tap_scale_of(self, q: np.ndarray) -> float:
+        """:meth:`tap_scale` from the filter's taps ``q``."""
         return _block_l1(q) * (2 if self.zero_phase else 1) * (
             1 + _block_l1(self._taps) * _block_l1(self.plant_taps()))
 
@@ -385,7 +436,14 @@ class BlockQFilteredMap(LinearOperator):
         discrepancy of the closed-form ``q`` to its recomputation by another path (FFT
         autocorrelation of the impulse response, long enough for the tail to vanish in
         float64), times the gain of the rest of the product. Zero for a causal ``Q`` (its
-        taps are stored)."""
+        taps are stored). Computed once."""
+        cached = getattr(self, "_symbol_error_cache", None)
+        if cached is None:
+            cached = self._symbol_error_cache = self._symbol_error_fresh()
+        return cached
+
+    def _symbol_error_fresh(self) -> float:
+        """:meth:`symbol_error` computed anew (but for the cached filter taps)."""
         if not self.zero_phase:
             return 0.0
         J = self._q_count()
@@ -430,5 +488,5 @@ class BlockQFilteredMap(LinearOperator):
         return Qm[:, keep]
 
 
-__all__ = ["DIRECT_BAND_TAPS", "SYMBOL_EXTENSION_FACTOR", "SYMBOL_EXTENSION_RTOL",
+__all__ = ["DIRECT_BAND_TAPS", "LOOP_BAND_TAPS", "SYMBOL_EXTENSION_FACTOR", "SYMBOL_EXTENSION_RTOL",
            "BlockQFilteredMap", "block_band", "block_band_t", "block_from_record"]
