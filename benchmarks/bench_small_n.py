@@ -16,9 +16,13 @@ dense SVD (``scipy.linalg.svdvals`` of ``T.to_dense()``), ``+dense``: the SVD wi
 densification (what a user's own dense check costs), the ratios ``certify / SVD`` and
 ``certify / (densify + SVD)`` (below 1: certify is faster), the certificate's bracket and
 verdict, the dense ``||T||_2`` and the certificate's largest parts. Each time is the best
-of ``--repeat`` runs (milliseconds on a shared machine), the SVD and certify interleaved.
+of ``--repeat`` runs (milliseconds on a shared machine), the SVD and certify interleaved;
+every certify gets a freshly built map (built untimed), so that what a map computes once
+and keeps (its filter taps, ``tap_scale``) is charged to every run, as to a user's one
+certify of a new map.
 
-Run: ``python benchmarks/bench_small_n.py [--repeat 7]``.
+Run: ``python benchmarks/bench_small_n.py [--repeat 7] [--maps Q-filtered] [--sizes 200 300]``
+(``--maps``: the maps whose name starts with one of the given words).
 """
 
 from __future__ import annotations
@@ -82,14 +86,16 @@ def _best(f, repeat: int) -> tuple[float, object]:
     return best, out
 
 
-def measure(T, repeat: int) -> dict:
-    """Best-of-``repeat`` times of densify, SVD and certify (interleaved), and the results."""
+def measure(make, repeat: int) -> dict:
+    """Best-of-``repeat`` times of densify, SVD and certify (interleaved; ``make()`` builds
+    a fresh map for each, untimed), and the results."""
     t_den, t_svd, t_cert = np.inf, np.inf, np.inf
     cert = s = None
     for _ in range(repeat):
-        td, D = _best(T.to_dense, 1)
+        td, D = _best(make().to_dense, 1)
         ts, s = _best(lambda D=D: sla.svdvals(D)[0], 1)
-        tc, cert = _best(lambda: certify(T, store_inputs=False), 1)
+        T = make()
+        tc, cert = _best(lambda T=T: certify(T, store_inputs=False), 1)
         t_den, t_svd, t_cert = min(t_den, td), min(t_svd, ts), min(t_cert, tc)
     return {"densify": t_den, "svd": t_svd, "certify": t_cert, "cert": cert, "norm": s}
 
@@ -97,14 +103,21 @@ def measure(T, repeat: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7, help="best of this many runs")
+    parser.add_argument("--maps", nargs="*", default=None,
+                        help="only the maps whose name starts with one of these")
+    parser.add_argument("--sizes", nargs="*", type=int, default=list(SIZES),
+                        help="the sizes N (default: the table's)")
     args = parser.parse_args()
     print(f"{'map':>16} {'N':>5} {'rows':>5} {'certify [ms]':>12} {'SVD [ms]':>9} "
           f"{'+dense [ms]':>11} {'/SVD':>5} {'/+dense':>7} {'lower':>9} {'upper':>9} "
           f"{'verdict':>10} {'dense ||T||':>11}  largest parts of certify [ms]")
     for name, make in MAPS:
-        for N in SIZES:
+        if args.maps and not any(name.startswith(w) for w in args.maps):
+            continue
+        for N in args.sizes:
             T = make(N)
-            r = measure(T, args.repeat if N < 1000 else max(2, args.repeat // 2))
+            r = measure(lambda make=make, N=N: make(N),
+                        args.repeat if N < 1000 else max(2, args.repeat // 2))
             cert = r["cert"]
             parts = sorted(((v, k) for k, v in cert.timings.items() if k != "total"),
                            reverse=True)[:2]

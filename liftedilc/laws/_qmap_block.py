@@ -266,9 +266,13 @@ class BlockQFilteredMap(LinearOperator):
         computation), so every column is within the matvec allowance
         (``_operator.structured_allowance``), whose FFT term for ``G`` it no longer uses."""
         eye = np.eye(self.shape[0])
-        if not isinstance(self.G, (CausalToeplitz, CausalBlockToeplitz)):
+        if isinstance(self.G, CausalToeplitz):
+            # The same entries as G.to_dense(), placed by scipy (a fraction of its time).
+            y = sla.toeplitz(np.asarray(self.G.column, float), np.zeros(self.n))
+        elif isinstance(self.G, CausalBlockToeplitz):
+            y = np.array(self.G.to_dense(), dtype=float)
+        else:
             return self._apply(eye)
-        y = np.array(self.G.to_dense(), dtype=float)
         y[:self.lead * self.p] = 0.0
         Y = y.reshape(self.n, self.p, -1)
         z = eye - block_band(self._taps, self.lead, Y).reshape(eye.shape)

@@ -1,0 +1,187 @@
+"""The Q-filtered map's computed-once values and its dense matrix.
+
+``tap_scale``, the filter taps, ``symbol_error`` and the record are computed once per map
+(it is immutable): the kept values must equal a fresh computation. ``to_dense`` forms the
+plant factor exactly instead of pushing the identity through its FFT: it must equal an
+independent dense assembly (``scipy.linalg.toeplitz`` pieces in extended precision) and a
+time-domain run (``scipy.signal.lfilter``) within the matvec allowance per column that the
+dense certificate adds (``_operator.structured_allowance``).
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.signal as sig
+
+from liftedilc import lift
+from liftedilc.certification._operator import structured_allowance
+from liftedilc.laws._qmap_block import block_band
+from liftedilc.laws.q_filtered import QFilteredLaw
+
+DT = 1e-4
+LEAD = 3
+
+
+def _plant(stable: bool = True):
+    """A 300 Hz resonance (stable) or, open-loop unstable, a pole at 1.002 (the map is the
+    lifted operator of the trial; ILC acts on it whatever its stability)."""
+    if stable:
+        w = 2 * np.pi * 300.0
+        return ct.c2d(ct.tf([w * w], [1, 2 * 0.05 * w, w * w]), DT)
+    return ct.tf([0.02, 0.01], [1.0, -1.002], DT)
+
+
+def _taps(gain: float = 0.6) -> np.ndarray:
+    taps = np.zeros(LEAD + 2)
+    taps[LEAD - 1], taps[-1] = gain, 0.05 * gain / 0.6
+    return taps
+
+
+def _qmap(N: int, zero_phase: bool = True, stable: bool = True):
+    P = _plant(stable)
+    b, a = sig.butter(2, 100.0, fs=1 / DT)
+    law = QFilteredLaw(_taps(), LEAD, N, Q=ct.tf(b, a, DT), zero_phase=zero_phase)
+    return law.trial_maps(lift(P, N + LEAD)).input, P, (b, a)
+
+
+def _block_qmap(N: int, lead: int = 1):
+    mix = np.array([[1.0, 0.3], [0.2, 1.0]])
+    S = ct.append(ct.ss(ct.c2d(ct.tf([1.0], [1e-3, 1.0]), DT)),
+                  ct.ss(ct.c2d(ct.tf([1.0], [2e-3, 1.0]), DT)))
+    P = ct.ss(S.A, S.B @ mix, S.C, S.D @ mix, DT)
+    b, a = sig.butter(2, 300.0, fs=1 / DT)
+    Fq = ct.ss(ct.tf(b, a, DT))
+    taps = np.zeros((lead + 3, 2, 2))
+    taps[lead - 1], taps[-1] = 0.5 * np.linalg.inv(mix), 0.05 * np.eye(2)
+    law = QFilteredLaw(taps, lead, N, Q=ct.append(Fq, Fq), zero_phase=True)
+    return law.trial_maps(lift(P, N + lead)).input
+
+
+def _maps():
+    return [_qmap(30)[0], _qmap(30, zero_phase=False)[0], _qmap(30, stable=False)[0],
+            _block_qmap(20)]
+
+
+@pytest.mark.parametrize("k", range(4))
+def test_kept_values_equal_fresh_computations(k):
+    T = _maps()[k]
+    J = T._q_count()
+    q = T._filter_taps(J)
+    assert q is T._filter_taps(J)                     # kept, not recomputed
+    assert not q.flags.writeable
+    np.testing.assert_array_equal(q, T._filter_taps_fresh(J))
+    assert T.tap_scale() == T._tap_scale_of(T._filter_taps_fresh(J))
+    assert T.symbol_error() == T._symbol_error_fresh()
+    # A second, untouched map of the same law: the same record, the same scale.
+    U = _maps()[k]
+    first = T.record_data()
+    second = U.record_data()
+    assert first.keys() == second.keys()
+    for key in first:
+        np.testing.assert_array_equal(np.asarray(first[key]), np.asarray(second[key]))
+    assert T.record_data().keys() == first.keys()
+    assert U.tap_scale() == T.tap_scale()
+
+
+def test_record_check_matches_the_realization():
+    T, _, _ = _qmap(30)
+    data = T.record_data()
+    for prefix, op in (("", T.G), ("filter_", T.F)):
+        stored = not np.array_equal(np.asarray(op.realization.markov(op.N), float).ravel(),
+                                    np.asarray(op.column, float))
+        assert (prefix + "column" in data) == stored
+
+
+def _toeplitz(col: np.ndarray, dtype=np.longdouble) -> np.ndarray:
+    return sla.toeplitz(np.asarray(col, dtype), np.zeros(col.size, dtype))
+
+
+def _band_dense(taps: np.ndarray, lead: int, n: int, dtype=np.longdouble) -> np.ndarray:
+    """``L[t, s] = taps[t + lead - s]`` (zero outside the taps)."""
+    d = np.arange(n)[:, None] + lead - np.arange(n)[None, :]
+    ok = (d >= 0) & (d < taps.size)
+    return np.where(ok, np.asarray(taps, dtype)[np.clip(d, 0, taps.size - 1)], 0)
+
+
+@pytest.mark.parametrize("zero_phase,stable", [(True, True), (False, True), (True, False)])
+def test_to_dense_equals_a_dense_assembly_and_a_time_domain_run(zero_phase, stable):
+    T, P, (b, a) = _qmap(40, zero_phase, stable)
+    n = T.n
+    D = T.to_dense()
+    allowance = structured_allowance(T)
+    # Dense assembly in extended precision from the factors' columns.
+    G = _toeplitz(T.G.column)
+    G[:LEAD] = 0
+    F = _toeplitz(T.F.column)
+    Q = F.T @ F if zero_phase else F
+    ref = Q @ (np.eye(n, dtype=np.longdouble) - _band_dense(_taps(), LEAD, n) @ G)
+    err = np.sqrt(np.sum((D - ref).astype(float) ** 2, axis=0))
+    assert np.max(err) <= allowance, (np.max(err), allowance)
+    # Time domain: each column is a trial with an impulse input, simulated by lfilter.
+    num, den = np.asarray(P.num[0][0], float), np.asarray(P.den[0][0], float)
+    eye = np.eye(n)
+    y = sig.lfilter(num, den, eye, axis=0)
+    np.testing.assert_allclose(y[:, 0], T.G.column, rtol=0, atol=1e-12)
+    y[:LEAD] = 0
+    z = eye - _band_dense(_taps(), LEAD, n, float) @ y
+    u = sig.lfilter(b, a, z, axis=0)
+    if zero_phase:
+        u = sig.lfilter(b, a, u[::-1], axis=0)[::-1]
+    scale = np.max(np.abs(u))
+    np.testing.assert_allclose(D, u, rtol=0, atol=1e-12 * scale)
+
+
+def test_block_to_dense_equals_a_dense_assembly():
+    T = _block_qmap(20)
+    n, m = T.n, T.m
+    D = T.to_dense()
+
+    def blocks(H):
+        """Block lower-triangular ``n m x n m`` from ``(n, p, m)`` Markov blocks."""
+        p, q = H.shape[1:]
+        out = np.zeros((n * p, n * q), np.longdouble)
+        for t in range(n):
+            for s in range(t + 1):
+                out[t * p:(t + 1) * p, s * q:(s + 1) * q] = H[t - s]
+        return out
+
+    G = blocks(np.asarray(T.G.markov, float))
+    G[:T.lead * T.p] = 0
+    L = np.zeros((n * m, n * T.p), np.longdouble)
+    for t in range(n):
+        for s in range(n):
+            j = t + T.lead - s
+            if 0 <= j < T.taps.shape[0]:
+                L[t * m:(t + 1) * m, s * T.p:(s + 1) * T.p] = T.taps[j]
+    F = blocks(np.asarray(T.F.markov, float))
+    ref = F.T @ F @ (np.eye(n * m, dtype=np.longdouble) - L @ G)
+    err = np.sqrt(np.sum((D - ref).astype(float) ** 2, axis=0))
+    assert np.max(err) <= structured_allowance(T)
+
+
+def test_to_dense_within_the_allowance_of_the_identity_matvec():
+    """The former route (the matvec of the identity: the plant by FFT) and the new one are
+    two computations of the same matrix, each within the allowance per column."""
+    for T in _maps():
+        err = np.linalg.norm(T.to_dense() - T.matvec(np.eye(T.shape[0])), axis=0)
+        assert np.max(err) <= 2 * structured_allowance(T)
+
+
+@pytest.mark.parametrize("K,n", [(1, 7), (5, 40), (15, 30), (16, 40), (5, 3)])
+def test_short_scalar_bands_equal_numpy_convolve(K, n):
+    rng = np.random.default_rng(K * 100 + n)
+    taps = rng.standard_normal(K)
+    X = rng.standard_normal((n, 1, 6))
+    for lead in (0, 2, K + 1, -1):
+        out = block_band(taps[:, None, None], lead, X)
+        ref = np.zeros((n, 6))
+        for c in range(6):
+            full = np.convolve(taps, X[:, 0, c])
+            full = np.concatenate([np.zeros(max(-lead, 0)), full])[max(lead, 0):]
+            ref[:full.size if full.size < n else n, c] = full[:n]
+        # Both sum the same K products: within gamma_K of sum |taps| |x|.
+        bound = 2 * K * np.finfo(float).eps * np.sum(np.abs(taps)) * np.max(np.abs(X))
+        np.testing.assert_allclose(out[:, 0, :], ref, rtol=0, atol=bound)
