@@ -170,15 +170,17 @@ def test_to_dense_within_the_allowance_of_the_identity_matvec():
         assert np.max(err) <= 2 * structured_allowance(T)
 
 
-@pytest.mark.parametrize("K,n", [(1, 7), (5, 40), (15, 30), (16, 40), (5, 3)])
-def test_short_scalar_bands_equal_numpy_convolve(K, n):
+@pytest.mark.parametrize("K,n,cols", [(1, 7, 6), (5, 40, 6), (15, 30, 6), (16, 40, 6),
+                                      (5, 3, 6), (5, 300, 250), (7, 301, 1)])
+def test_short_scalar_bands_equal_numpy_convolve(K, n, cols):
+    """Also across the loop's blocks of rows (250 columns: blocks of 131 rows)."""
     rng = np.random.default_rng(K * 100 + n)
     taps = rng.standard_normal(K)
-    X = rng.standard_normal((n, 1, 6))
+    X = rng.standard_normal((n, 1, cols))
     for lead in (0, 2, K + 1, -1):
         out = block_band(taps[:, None, None], lead, X)
-        ref = np.zeros((n, 6))
-        for c in range(6):
+        ref = np.zeros((n, cols))
+        for c in range(cols):
             full = np.convolve(taps, X[:, 0, c])
             full = np.concatenate([np.zeros(max(-lead, 0)), full])[max(lead, 0):]
             ref[:full.size if full.size < n else n, c] = full[:n]

@@ -56,6 +56,10 @@ DIRECT_BAND_TAPS = 64
 #: OpenBLAS's 16-term kernel), without a Python call per column.
 LOOP_BAND_TAPS = 16
 
+#: Output entries per block of that loop (a block, ``8 x`` this many bytes, stays in cache
+#: while every tap adds into it: 0.82 ms against 2.1 ms per column at ``n = 503``).
+BAND_BLOCK_ENTRIES = 32768
+
 
 def block_band(taps: np.ndarray, lead: int, X: np.ndarray) -> np.ndarray:
     """``Y_t = sum_j taps[j] X_{t + lead - j}`` over ``n`` samples (zero outside).
@@ -91,11 +95,20 @@ def block_band(taps: np.ndarray, lead: int, X: np.ndarray) -> np.ndarray:
 def _band_loop(c: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The full convolution of ``c`` (``K`` taps) with every column of ``x`` (``(n, r)``):
     ``full[i] = sum_j c[j] x[i - j]``, each sum from ``j = K - 1`` down (``np.convolve``'s
-    order: the same ``K``-term sums, so the same rounding bound)."""
+    order: the same ``K``-term sums, so the same rounding bound). By blocks of
+    ``BAND_BLOCK_ENTRIES`` output entries: a block stays in cache over the ``K`` taps."""
     K, n = c.shape[0], x.shape[0]
     full = np.zeros((n + K - 1,) + x.shape[1:])
-    for j in range(K - 1, -1, -1):
-        full[j:j + n] += c[j] * x
+    rows = max(8, BAND_BLOCK_ENTRIES // max(1, x[0].size))
+    term = np.empty((rows,) + x.shape[1:])            # one buffer for every product
+    for i0 in range(0, n + K - 1, rows):
+        i1 = min(i0 + rows, n + K - 1)
+        for j in range(K - 1, -1, -1):
+            lo, hi = max(i0, j), min(i1, j + n)
+            if lo < hi:
+                t = term[:hi - lo]
+                np.multiply(c[j], x[lo - j:hi - j], out=t)
+                full[lo:hi] += t
     return full
 
 
@@ -492,5 +505,5 @@ class BlockQFilteredMap(LinearOperator):
         return Qm[:, keep]
 
 
-__all__ = ["DIRECT_BAND_TAPS", "LOOP_BAND_TAPS", "SYMBOL_EXTENSION_FACTOR", "SYMBOL_EXTENSION_RTOL",
+__all__ = ["BAND_BLOCK_ENTRIES", "DIRECT_BAND_TAPS", "LOOP_BAND_TAPS", "SYMBOL_EXTENSION_FACTOR", "SYMBOL_EXTENSION_RTOL",
            "BlockQFilteredMap", "block_band", "block_band_t", "block_from_record"]
