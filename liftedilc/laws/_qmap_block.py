@@ -505,5 +505,6 @@ class BlockQFilteredMap(LinearOperator):
         return Qm[:, keep]
 
 
-__all__ = ["BAND_BLOCK_ENTRIES", "DIRECT_BAND_TAPS", "LOOP_BAND_TAPS", "SYMBOL_EXTENSION_FACTOR", "SYMBOL_EXTENSION_RTOL",
-           "BlockQFilteredMap", "block_band", "block_band_t", "block_from_record"]
+__all__ = ["BAND_BLOCK_ENTRIES", "DIRECT_BAND_TAPS", "LOOP_BAND_TAPS",
+           "SYMBOL_EXTENSION_FACTOR", "SYMBOL_EXTENSION_RTOL", "BlockQFilteredMap", "block_band",
+           "block_band_t", "block_from_record"]
