@@ -1,8 +1,8 @@
 """The Q-filtered map's computed-once values and its dense matrix.
 
 ``tap_scale``, the filter taps, ``symbol_error`` and the record are computed once per map
-(it is immutable): the kept values must equal a fresh computation. ``to_dense`` forms the
-plant factor exactly instead of pushing the identity through its FFT: it must equal an
+(it is immutable): the kept values must equal a fresh computation. ``to_dense`` (the
+matvec of the identity, with the short learning band summed by blocks) must equal an
 independent dense assembly (``scipy.linalg.toeplitz`` pieces in extended precision) and a
 time-domain run (``scipy.signal.lfilter``) within the matvec allowance per column that the
 dense certificate adds (``_operator.structured_allowance``).
@@ -162,12 +162,11 @@ def test_block_to_dense_equals_a_dense_assembly():
     assert np.max(err) <= structured_allowance(T)
 
 
-def test_to_dense_within_the_allowance_of_the_identity_matvec():
-    """The former route (the matvec of the identity: the plant by FFT) and the new one are
-    two computations of the same matrix, each within the allowance per column."""
+def test_to_dense_is_the_identity_matvec_bit_for_bit():
+    """A certificate's dense bound is recomputed on verification to the last digits of
+    ``upper - s_1``: the dense matrix must be the matvec's, bit for bit."""
     for T in _maps():
-        err = np.linalg.norm(T.to_dense() - T.matvec(np.eye(T.shape[0])), axis=0)
-        assert np.max(err) <= 2 * structured_allowance(T)
+        np.testing.assert_array_equal(T.to_dense(), T.matvec(np.eye(T.shape[0])))
 
 
 @pytest.mark.parametrize("K,n,cols", [(1, 7, 6), (5, 40, 6), (15, 30, 6), (16, 40, 6),

@@ -35,7 +35,6 @@ from liftedilc.operators.block import CausalBlockToeplitz
 from liftedilc.operators.blockstatespace import BlockRealization
 from liftedilc.operators.sections import ForwardBackward
 from liftedilc.operators.statespace import block_markov_parameters
-from liftedilc.operators.toeplitz import CausalToeplitz
 
 #: The plant's taps are extended beyond the window (by its realization, up to this many
 #: times the window) for the symbol of the decomposition ``T_u = T_n(s) + E`` when its l1
@@ -273,23 +272,11 @@ class BlockQFilteredMap(LinearOperator):
         return self._apply_t(np.asarray(x, dtype=float))
 
     def to_dense(self) -> np.ndarray:
-        """The ``n m x n m`` matrix: :meth:`matvec` of the identity, with the plant's
-        factor formed exactly (its Toeplitz matrix, entries placed, not pushed through the
-        FFT). The other factors round as in a matvec (the same ``L`` sums, the same ``Q``
-        computation), so every column is within the matvec allowance
-        (``_operator.structured_allowance``), whose FFT term for ``G`` it no longer uses."""
-        eye = np.eye(self.shape[0])
-        if isinstance(self.G, CausalToeplitz):
-            # The same entries as G.to_dense(), placed by scipy (a fraction of its time).
-            y = sla.toeplitz(np.asarray(self.G.column, float), np.zeros(self.n))
-        elif isinstance(self.G, CausalBlockToeplitz):
-            y = np.array(self.G.to_dense(), dtype=float)
-        else:
-            return self._apply(eye)
-        y[:self.lead * self.p] = 0.0
-        Y = y.reshape(self.n, self.p, -1)
-        z = eye - block_band(self._taps, self.lead, Y).reshape(eye.shape)
-        return np.asarray(self.Q.matvec(z), float)
+        """The ``n m x n m`` matrix: :meth:`matvec` of the identity, bit for bit (a
+        certificate's dense bound is recomputed on verification to the last digits of
+        ``upper - s_1``: another route to the same matrix, even an exact plant factor,
+        moves them)."""
+        return self._apply(np.eye(self.shape[0]))
 
     def record_data(self) -> dict:
         """What regenerates the map bit for bit (read by
