@@ -186,3 +186,16 @@ def test_short_scalar_bands_equal_numpy_convolve(K, n, cols):
         # Both sum the same K products: within gamma_K of sum |taps| |x|.
         bound = 2 * K * np.finfo(float).eps * np.sum(np.abs(taps)) * np.max(np.abs(X))
         np.testing.assert_allclose(out[:, 0, :], ref, rtol=0, atol=bound)
+
+
+def test_band_loop_is_the_convolve_route_bit_for_bit(monkeypatch):
+    """Certificates made with the per-column ``np.convolve`` route re-verify: the blocked
+    loop sums the same products in the same order (sequential dot products below 16
+    terms)."""
+    import liftedilc.laws._qmap_block as qb
+
+    maps = _maps() + [_qmap(300)[0]]
+    new = [T.to_dense() for T in maps]
+    monkeypatch.setattr(qb, "LOOP_BAND_TAPS", 0)
+    for T, D in zip(maps, new):
+        np.testing.assert_array_equal(D, T.to_dense())
