@@ -197,5 +197,5 @@ def test_band_loop_is_the_convolve_route_bit_for_bit(monkeypatch):
     maps = _maps() + [_qmap(300)[0]]
     new = [T.to_dense() for T in maps]
     monkeypatch.setattr(qb, "LOOP_BAND_TAPS", 0)
-    for T, D in zip(maps, new):
+    for T, D in zip(maps, new, strict=True):
         np.testing.assert_array_equal(D, T.to_dense())
