@@ -19,7 +19,7 @@ verdict, the dense ``||T||_2`` and the certificate's largest parts. Each time is
 of ``--repeat`` runs (milliseconds on a shared machine), the SVD and certify interleaved;
 every certify gets a freshly built map (built untimed), so that what a map computes once
 and keeps (its filter taps, ``tap_scale``) is charged to every run, as to a user's one
-certify of a new map.
+certify of a new map (``--reuse``: the same map for every run, as before).
 
 Run: ``python benchmarks/bench_small_n.py [--repeat 7] [--maps Q-filtered] [--sizes 200 300]``
 (``--maps``: the maps whose name starts with one of the given words).
@@ -86,15 +86,16 @@ def _best(f, repeat: int) -> tuple[float, object]:
     return best, out
 
 
-def measure(make, repeat: int) -> dict:
+def measure(make, repeat: int, reuse: bool = False) -> dict:
     """Best-of-``repeat`` times of densify, SVD and certify (interleaved; ``make()`` builds
     a fresh map for each, untimed), and the results."""
     t_den, t_svd, t_cert = np.inf, np.inf, np.inf
     cert = s = None
+    T = make() if reuse else None
     for _ in range(repeat):
-        td, D = _best(make().to_dense, 1)
+        td, D = _best((T if reuse else make()).to_dense, 1)
         ts, s = _best(lambda D=D: sla.svdvals(D)[0], 1)
-        T = make()
+        T = T if reuse else make()
         tc, cert = _best(lambda T=T: certify(T, store_inputs=False), 1)
         t_den, t_svd, t_cert = min(t_den, td), min(t_svd, ts), min(t_cert, tc)
     return {"densify": t_den, "svd": t_svd, "certify": t_cert, "cert": cert, "norm": s}
@@ -107,6 +108,8 @@ def main() -> None:
                         help="only the maps whose name starts with one of these")
     parser.add_argument("--sizes", nargs="*", type=int, default=list(SIZES),
                         help="the sizes N (default: the table's)")
+    parser.add_argument("--reuse", action="store_true",
+                        help="certify the same map in every run (what it keeps is reused)")
     args = parser.parse_args()
     print(f"{'map':>16} {'N':>5} {'rows':>5} {'certify [ms]':>12} {'SVD [ms]':>9} "
           f"{'+dense [ms]':>11} {'/SVD':>5} {'/+dense':>7} {'lower':>9} {'upper':>9} "
@@ -117,7 +120,7 @@ def main() -> None:
         for N in args.sizes:
             T = make(N)
             r = measure(lambda make=make, N=N: make(N),
-                        args.repeat if N < 1000 else max(2, args.repeat // 2))
+                        args.repeat if N < 1000 else max(2, args.repeat // 2), args.reuse)
             cert = r["cert"]
             parts = sorted(((v, k) for k, v in cert.timings.items() if k != "total"),
                            reverse=True)[:2]
