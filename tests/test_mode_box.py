@@ -395,3 +395,17 @@ def test_a_forked_worker_returns_raises_a_regrid_or_gives_none():
         mb._forked(regrid)()
     assert exc.value.grid == 2**17
     assert mb._forked(lambda: time.sleep(60))(cancel=True) is None
+    t = time.monotonic()
+    assert mb._forked(lambda: time.sleep(60))(timeout=1.0) is None   # a stuck worker
+    assert time.monotonic() - t < 10
+
+
+def test_a_killed_worker_gives_none_not_an_error():
+    import os
+    import signal
+
+    import liftedilc.apps.amb.mode_box as mb
+
+    def die():
+        os.kill(os.getpid(), signal.SIGKILL)
+    assert mb._forked(die)() is None

@@ -489,3 +489,25 @@ def test_a_block_q_filtered_certificate_verifies_without_the_operator(tmp_path):
     enc["operator"]["data"] = _encode(data)
     path.write_text(json.dumps(enc))
     assert not verify_certificate(path).ok
+
+
+def test_a_rescaled_filter_realization_keeps_its_structured_bound():
+    # The same Q in a realization whose second state is scaled by 1e-8: the edge range must
+    # not lose a direction (before: the probe refused the bound, upper = inf above the
+    # dense limit). Reference: the dense norm of the same map.
+    from liftedilc.laws.q_filtered import q_filtered_map
+
+    dt, w = 1e-4, 2 * np.pi * 300
+    P = ct.c2d(ct.tf([w * w], [1, 2 * 0.05 * w, w * w]), dt)
+    b, a = sig.butter(2, 100, fs=1 / dt)
+    F0 = ct.ss(ct.tf(b, a, dt))
+    lead, N = 3, 1200
+    taps = np.zeros(lead + 2)
+    taps[lead - 1], taps[-1] = 0.6, 0.05
+    g = np.asarray(lift(P, N + lead).column, float)
+    Tm = np.diag([1.0, 1e-8])
+    F = ct.ss(np.linalg.solve(Tm, F0.A @ Tm), np.linalg.solve(Tm, F0.B), F0.C @ Tm, F0.D, dt)
+    bounds = [section_bound(q_filtered_map(taps, lead, f, g, N)).upper for f in (F0, F)]
+    dense = np.linalg.norm(q_filtered_map(taps, lead, F0, g, N).to_dense(), 2)
+    assert np.all(np.isfinite(bounds)) and min(bounds) >= dense
+    assert abs(bounds[1] - bounds[0]) <= 1e-6 * bounds[0]

@@ -488,7 +488,12 @@ class BlockQFilteredMap(LinearOperator):
         if M.shape[1] == 0:
             return M
         Qm, Rm = np.linalg.qr(M)
-        keep = np.abs(np.diag(Rm)) > 1e-14 * np.max(np.abs(np.diag(Rm)))
+        # A direction is dropped only when it is negligible both against the largest and
+        # against its own column: the first test alone depends on the scaling of the
+        # filter's state (a rescaled realization lost a real direction; the probe then
+        # refused the bound), extra directions only cost a little width.
+        r = np.abs(np.diag(Rm))
+        keep = (r > 1e-14 * np.max(r)) | (r > 1e-14 * np.linalg.norm(M, axis=0))
         return Qm[:, keep]
 
 

@@ -40,6 +40,7 @@ import itertools
 import math
 import multiprocessing
 import os
+import pickle
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -91,7 +92,8 @@ def _forked(fn: Callable) -> Callable:
     The result comes back pickled through a pipe. A ``_Regrid`` is re-raised; any other
     failure of the worker (an exception, a killed process) gives ``None`` and the caller
     computes the option itself, so an error surfaces with its own type and message.
-    ``result(cancel=True)`` stops a worker whose result is no longer wanted.
+    ``result(cancel=True)`` stops a worker whose result is no longer wanted;
+    ``result(timeout=T)`` gives up on (and stops) a worker still running ``T`` s later.
     """
     ctx = multiprocessing.get_context("fork")
     recv, send = ctx.Pipe(duplex=False)
@@ -110,18 +112,22 @@ def _forked(fn: Callable) -> Callable:
     proc.start()
     send.close()
 
-    def result(cancel: bool = False):
-        if cancel:                             # the caller failed first: stop the worker
-            proc.terminate()
-            proc.join()
-            recv.close()
-            return None
+    def result(cancel: bool = False, timeout: float | None = None):
+        kind, value, t0 = "failed", None, time.monotonic()
         try:
-            kind, value = recv.recv()
-        except EOFError:
+            # Poll, so a worker that died (or hangs past ``timeout``) does not block us.
+            while not cancel and not recv.poll(1.0):
+                if not proc.is_alive() or (timeout is not None
+                                           and time.monotonic() - t0 > timeout):
+                    cancel = True
+            if not cancel:
+                kind, value = recv.recv()
+        except (EOFError, OSError, pickle.UnpicklingError):   # died mid-message
             kind, value = "failed", None
         finally:
             recv.close()
+            if proc.is_alive() and kind == "failed":
+                proc.terminate()
             proc.join()
         if kind == "regrid":
             raise _Regrid(value)
@@ -517,11 +523,13 @@ def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0,
     # The last option in a forked process while this one proves the first (with progress).
     late = (_forked(lambda: _amplifier(Q, L, mode, edges, amps[-1], delays, ctx, None))
             if len(amps) > 1 and _parallel_options() else None)
-    runs = {}
+    runs, t_first = {}, time.perf_counter()
     try:
         for a in amps:
             if a == amps[-1] and late is not None:
-                runs[a], late = late(), None
+                # The same work as the first option: far longer means a stuck worker.
+                wait = 3 * (time.perf_counter() - t_first) + 60
+                runs[a], late = late(timeout=wait), None
             if runs.get(a) is None:
                 runs[a] = _amplifier(Q, L, mode, edges, a, delays, ctx, progress)
     finally:
