@@ -26,6 +26,7 @@ overwritten without ``--force``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -49,6 +50,27 @@ _EXIT_TEXT = """exit status:
   2  bad input: the scenario, a data file or the output folder (one-line message)
   3  synthesize: no design meets the stated uncertainty set and limits (the limiting
      member and frequency are named; nothing is written)"""
+
+
+#: Thread variables of the BLAS builds numpy may load (OpenBLAS, MKL, BLIS, OpenMP).
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
+                         "OMP_NUM_THREADS")
+
+
+def _one_blas_thread() -> None:
+    """One BLAS thread per process unless the user set one, before numpy loads.
+
+    The commands' work is many small matrices (a few dozen states, FFTs, 2x2 blocks), where
+    a threaded BLAS spends more on waking and joining its threads than on the arithmetic,
+    and the long proofs already use the cores with processes (``mode_box``): on the 2-core
+    machine of ``docs/performance.md`` two threads per process made a mode x box proof take
+    2.6x the CPU of one. Only before numpy is imported does the variable take effect, so a
+    process that already holds numpy (a test calling :func:`main`) is left as it is.
+    """
+    if "numpy" in sys.modules:
+        return
+    for var in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(var, "1")
 
 
 def amb_summary(N: int = 1000, *, dt: float = 1e-5) -> str:
@@ -752,6 +774,7 @@ def main(argv: list[str] | None = None) -> int:
     >>> main(["verify", "no-such-file.json"]) == EXIT_BAD_INPUT   # message on stderr
     True
     """
+    _one_blas_thread()
     parser = build_parser()
     args = parser.parse_args(argv)
     from liftedilc.scenario.claims import DesignNotVerified

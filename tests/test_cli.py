@@ -591,3 +591,28 @@ def test_a_scenario_command_parses_its_file_once_and_never_stale(tmp_path, monke
     assert main(["certify", str(scen), "--out", str(tmp_path / "b"), "--quiet"]) == 1
     assert len(calls) == 2 and "kp = 9.9" in calls[-1]
     assert "NOT PROVEN MONOTONIC" in capsys.readouterr().out
+
+
+_BLAS_PROBE = (
+    "import os, sys\n"
+    "from liftedilc.cli import BLAS_THREAD_VARIABLES, main\n"
+    "main(['summary'])\n"
+    "print('PROBE', [os.environ.get(v) for v in BLAS_THREAD_VARIABLES])\n")
+
+
+@pytest.mark.parametrize("preset, expected", [
+    ({}, ["1", "1", "1", "1"]),
+    # A user's own setting wins (only the unset ones become 1).
+    ({"OPENBLAS_NUM_THREADS": "2"}, ["2", "1", "1", "1"]),
+])
+def test_command_runs_blas_on_one_thread_unless_the_user_says(preset, expected):
+    import os
+
+    from liftedilc.cli import BLAS_THREAD_VARIABLES
+
+    env = {k: v for k, v in os.environ.items() if k not in BLAS_THREAD_VARIABLES}
+    proc = subprocess.run([sys.executable, "-c", _BLAS_PROBE], capture_output=True,
+                          text=True, env={**env, **preset}, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("PROBE"))
+    assert line == f"PROBE {expected}"
