@@ -514,7 +514,8 @@ def _cmd_verify_folder(args) -> int:
 
     folder = Path(args.certificate)
     # A run folder (liftedilc init) is checked with its recorded history.
-    result = verify_run(folder) if (folder / "run.json").is_file() else verify_folder(folder)
+    result = (verify_run(folder) if (folder / "run.json").is_file()
+              else verify_folder(folder, progress=_progress(args)))
     print(result.report())
     return EXIT_OK if result.ok else EXIT_NOT_PROVEN
 
@@ -733,6 +734,8 @@ def build_parser() -> argparse.ArgumentParser:
              "liftedilc verify my-run/certificate.json", _VERIFY_EXITS)
     v.add_argument("certificate", help="certificate file (JSON), or a result folder (every "
                    "claim file in it and the hashes that bind them)")
+    v.add_argument("--quiet", action="store_true",
+                   help="no progress messages (a folder prints one per file on stderr)")
     v.set_defaults(func=_cmd_verify)
     rp = _sub(sub, "report", "HTML report of a stored certificate",
               "Re-check a stored certificate and write its HTML report and figures.",

@@ -341,8 +341,12 @@ def test_bearing_folder_verifies_and_init_design_runs_the_certified_law(synthesi
     _, _, out = synthesized
     capsys.readouterr()
     assert main(["verify", str(out)]) == 0
-    printed = capsys.readouterr().out
+    cap = capsys.readouterr()
+    printed = cap.out
     assert "folder verified" in printed
+    # The minute of re-proving is never silent: a line per file on stderr.
+    for name in ("certificate.json", "filter.json", "robust.json", "compensation.json"):
+        assert f"verifying {name}" in cap.err, (name, cap.err)
     for name in ("certificate.json", "filter.json", "robust.json", "compensation.json"):
         assert name in printed, name
     assert main(["verify", str(out / "robust.json")]) == 0       # a claim: its folder

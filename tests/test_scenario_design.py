@@ -178,7 +178,13 @@ TAMPERINGS = {
 
 def test_verify_folder_honest_and_tampered(design, tmp_path, capsys):
     assert main(["verify", str(design)]) == 0
-    assert capsys.readouterr().out.startswith("folder verified")
+    cap = capsys.readouterr()
+    assert cap.out.startswith("folder verified")
+    # Each file's recomputation is announced on stderr (a bearing folder's takes a minute).
+    assert [x.split("] ", 1)[1].split(":")[0] for x in cap.err.splitlines()] == [
+        "verifying certificate.json", "verifying robust-check.json"], cap.err
+    assert main(["verify", str(design), "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
     # A single claim file is verified with the files it is bound to.
     for name in ("filter.json", "robust-check.json"):
         assert main(["verify", str(design / name)]) == 0

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -626,12 +627,13 @@ def register_checker(filename: str, schema: str, check) -> None:
 
 
 def _verify_application(folder: Path, filt: dict, schemas: dict,
-                        res: FolderVerification) -> None:
+                        res: FolderVerification, say: Callable[[str], None]) -> None:
     """An application's folder: its filter check, then each of its claim files."""
     app = filt.get("application")
     if app not in APPLICATIONS:
         res.problems.append(("filter.json: application", app, "no checker registered for it"))
         return
+    say(f"verifying filter.json: the {app} design's claims recomputed (its proofs too)")
     try:
         res.problems.extend(APPLICATIONS[app](filt, "filter.json"))
     except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
@@ -645,6 +647,7 @@ def _verify_application(folder: Path, filt: dict, schemas: dict,
         doc = _load_claim(folder / name, schema, res)
         if doc is None:
             continue
+        say(f"verifying {name}: recomputed from filter.json's law")
         if doc.get("binds", {}).get("filter.json") != filt["claim_sha256"]:
             res.problems.append((f"{name}: binds filter.json",
                                  doc.get("binds", {}).get("filter.json"), filt["claim_sha256"]))
@@ -677,7 +680,8 @@ def _load_claim(path: Path, schema: str, res: FolderVerification):
     return doc
 
 
-def verify_folder(folder: str | os.PathLike) -> FolderVerification:
+def verify_folder(folder: str | os.PathLike, *,
+                  progress: Callable[[str], None] | None = None) -> FolderVerification:
     """``liftedilc verify DIR``: every claim file recomputed, the bindings checked.
 
     Every ``certificate*.json`` is verified; a generic synthesis folder (``filter.json``)
@@ -690,6 +694,10 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
     ----------
     folder : path
         A result folder of ``certify`` or ``synthesize``.
+    progress : callable, optional
+        ``progress(message)`` before each file is recomputed (a bearing's ``filter.json``
+        re-proves its flexible mode with the box: a minute; the command's heartbeat repeats
+        the step while it runs).
 
     Returns
     -------
@@ -726,6 +734,7 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
     folder = Path(folder)
     if not folder.is_dir():
         raise CertificateError(f"{folder} is not a folder")
+    say = progress or (lambda m: None)
     res = FolderVerification(folder)
     certs = sorted(folder.glob("certificate*.json"))
     if not certs and not (folder / "filter.json").exists():
@@ -734,9 +743,10 @@ def verify_folder(folder: str | os.PathLike) -> FolderVerification:
     schemas = {p.name: _schema(p) for p in sorted(folder.glob("*.json"))
                if not p.name.startswith(("certificate", "."))}
     for p in certs:
+        say(f"verifying {p.name}: the certified map recomputed from its stored inputs")
         _verify_certificate_file(p, res, _claimed_map(folder, p, schemas))
     if schemas.get("filter.json") == FILTER_SCHEMA:
-        _verify_synthesis(folder, res, schemas)
+        _verify_synthesis(folder, res, schemas, say)
     elif schemas.get("robust-check.json") == SCENARIO_CHECK_SCHEMA:
         _verify_scenario_check(folder, res)
     from liftedilc.scenario.noreset import NORESET_CLAIM_SCHEMA, verify_noreset_claim
@@ -786,7 +796,8 @@ def _schema(path: Path) -> str | None:
     return doc.get("schema") if isinstance(doc, dict) else None
 
 
-def _verify_synthesis(folder: Path, res: FolderVerification, schemas: dict) -> None:
+def _verify_synthesis(folder: Path, res: FolderVerification, schemas: dict,
+                      say: Callable[[str], None]) -> None:
     filt = _load_claim(folder / "filter.json", FILTER_SCHEMA, res)
     if filt is None:
         return
@@ -801,7 +812,7 @@ def _verify_synthesis(folder: Path, res: FolderVerification, schemas: dict) -> N
                              cert.to_dict()["certificate_sha256"]))
     res.problems.extend(_check_law_map(filt, cert, "filter.json"))
     if "application" in filt:
-        _verify_application(folder, filt, schemas, res)
+        _verify_application(folder, filt, schemas, res, say)
         return
     if filt.get("law", {}).get("type") != "q-filtered":
         return                                   # a MIMO FIR design has no robust check
@@ -809,6 +820,7 @@ def _verify_synthesis(folder: Path, res: FolderVerification, schemas: dict) -> N
     if not rpath.exists():
         res.problems.append(("robust-check.json", "written by synthesize", "missing"))
         return
+    say("verifying robust-check.json: the robust condition recomputed from filter.json's law")
     robust = _load_claim(rpath, ROBUST_SCHEMA, res)
     if robust is None:
         return
@@ -925,7 +937,7 @@ def load_design(folder: str | os.PathLike, *, progress=None) -> DesignFolder:
         raise CertificateError(f"{folder} has no filter.json: not a liftedilc synthesize "
                                "folder")
     say(f"verifying the design folder {folder} (every claim recomputed)")
-    res = verify_folder(folder)
+    res = verify_folder(folder, progress=progress)
     if not res.ok:
         raise DesignNotVerified(f"the design folder {folder} does not verify: "
                                + "; ".join(f"{n}: {b}" for n, _, b in res.problems[:4]))
