@@ -383,6 +383,55 @@ def test_the_amplifier_options_in_two_processes_give_the_serial_proof(monkeypatc
     assert np.array_equal(parallel.cell_upper, serial.cell_upper)
 
 
+def test_the_proof_in_the_background_is_the_serial_proof(monkeypatch):
+    # Both options in workers while the caller goes on: the same numbers bit for bit; a
+    # worker that fails is proven by the caller (the serial proof, its progress printed).
+    import liftedilc.apps.amb.mode_box as mb
+
+    _, qf = zero_phase_butterworth(4, 1000.0, dt=1e-5)
+    kw = dict(mass=(0.95, 1.05), resistance=(1.0, 1.0), sensor=(1.0, 1.0), cells=(1, 1, 1),
+              amplifier_hz=5000.0, loop_delay=0, lag_hz=None, grid=2**15, depth=0)
+    args = (qf, ([0.3], 0), (1100.0, 1300.0), 0.005, (0.0, 0.02))
+    assert mb._parallel_options(), "this machine cannot fork two workers"
+    pending = mb.start_mode_box_proof(*args, **kw)
+    monkeypatch.setattr(mb, "MODE_BOX_PROCESSES", 1)
+    serial = mode_box_proof(*args, **kw)
+    background = pending()
+    for name in ("upper", "worst", "options", "vertices", "cells", "vertex_upper"):
+        assert getattr(background, name) == getattr(serial, name), name
+    assert np.array_equal(background.cell_upper, serial.cell_upper)
+    monkeypatch.setattr(mb, "MODE_BOX_PROCESSES", 2)
+    real = mb._forked
+    monkeypatch.setattr(mb, "_forked", lambda fn: real(lambda: 1 / 0))   # workers fail
+    said = []
+    redone = mb.start_mode_box_proof(*args, progress=said.append, **kw)()
+    assert redone.options == serial.options and redone.upper == serial.upper
+    with pytest.raises(TypeError, match="no_such_option"):
+        mb.start_mode_box_proof(*args, no_such_option=1, **kw)
+
+
+def test_a_background_proof_is_stopped_when_the_caller_fails(monkeypatch):
+    import liftedilc.apps.amb.mode_box as mb
+
+    started = []
+    real = mb._forked
+
+    def spy(fn):
+        started.append(real(lambda: time.sleep(60)))
+        return started[-1]
+    monkeypatch.setattr(mb, "_forked", spy)
+    _, qf = zero_phase_butterworth(4, 1000.0, dt=1e-5)
+    pending = mb.start_mode_box_proof(qf, ([0.3], 0), (1100.0, 1300.0), 0.005, 0.01,
+                                      amplifier_hz=5000.0, grid=2**15)
+    import multiprocessing
+
+    assert len(started) == 2 and len(multiprocessing.active_children()) >= 2
+    t = time.monotonic()
+    pending.cancel()
+    assert time.monotonic() - t < 10
+    assert multiprocessing.active_children() == []       # both workers stopped and joined
+
+
 def test_a_forked_worker_returns_raises_a_regrid_or_gives_none():
     import liftedilc.apps.amb.mode_box as mb
 

@@ -36,6 +36,7 @@ cells (python-control), finer than the grid.
 from __future__ import annotations
 
 import functools
+import inspect
 import itertools
 import math
 import multiprocessing
@@ -289,7 +290,7 @@ def _amplifier(Q, L, mode, edges, amp, delays, ctx, progress) -> list:
     is the same plant for each, so its loop-independent parts are computed once):
     per delay ``(bound per FFT cell, worst, vertex max, refused, counts)``; cells above
     :data:`MODE_BOX_REFINE` are split."""
-    params, dt, fb, M, ilc_delay, lag, shift, ql, refine, depth = ctx
+    params, dt, fb, M, ilc_delay, lag, shift, ql, refine, depth, cell_hz = ctx
     fam = bearing_family(params, amp)
     ops = {d: _Option(M, (f"amplifier {amp / 1e3:g} kHz" if amp else "no amplifier")
                       + f", loop delay {d}") for d in delays}
@@ -307,7 +308,8 @@ def _amplifier(Q, L, mode, edges, amp, delays, ctx, progress) -> list:
             chk = mode_condition(mode_plant(params, amp, m, r, k),
                                  _loop_at(params, dt, fb, amp, d, m, r, k), Q, L, mode,
                                  dt=dt, loop_delay=d, ilc_delay=ilc_delay, grid=M,
-                                 shift=shift, label=f"vertex mass x{m:.4g}, R x{r:.4g}, "
+                                 cell_hz=cell_hz, shift=shift,
+                                 label=f"vertex mass x{m:.4g}, R x{r:.4g}, "
                                  f"sensor x{k:.4g}, {o.opt}")
             if chk.grid != M:
                 raise _Regrid(chk.grid)
@@ -392,13 +394,13 @@ def _shared(box, fam, parts, ctx, amp) -> tuple:
 def _cell(box, shared, vertex, mode, lagw, ctx, label, amp, delay) -> tuple:
     """One cell's bound per FFT cell (module docs, step 2), the vertices' part, ``E_2`` and
     each parameter's share of it (to decide how to split)."""
-    params, dt, fb, M, _, _, _, ql, _, _ = ctx
+    params, dt, fb, M, _, _, _, ql, _, _, cell_hz = ctx
     (m0, m1), (r0, r1), ks = box
     part, dn, dd, centre = shared
     loop_at = _loop_at(params, dt, fb, amp, delay, 0.5 * (m0 + m1), 0.5 * (r0 + r1),
                        0.5 * sum(ks))
     b = mode_loop_bounds(centre, loop_at, mode, dt=dt, loop_delay=delay,
-                         deviation=(dn, dd), grid=M, label=label)
+                         deviation=(dn, dd), grid=M, cell_hz=cell_hz, label=label)
     terms = _cell_e2(box, part, b, loop_at(None), mode, lagw, dt, M)
     e2 = sum(terms)
     vert = np.max([vertex(c) for c in itertools.product(*box)], axis=0)
@@ -492,6 +494,137 @@ def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
     (False, 2, 1, 1.254, 'near 500.488 Hz (vertices 1.24883 + interpolation 0.005526)')
     """
     t0 = time.perf_counter()
+    M, args = _prepared(Q, L, band_hz, zeta, participation, mass, resistance, sensor, cells,
+                        amplifier_hz, loop_delay, lag_hz, ilc_delay, params, dt, feedback,
+                        grid, cell_hz, refine, depth)
+    while True:
+        try:
+            return _proof(*args(M), progress, t0)
+        except _Regrid as exc:           # every array lives on one grid: start again on it
+            M = exc.grid
+
+
+class Pending:
+    """A result being computed in the background: call it to wait for the result;
+    :meth:`cancel` stops the work when the result is no longer wanted (an error in the
+    caller meanwhile).
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.mode_box import Pending
+    >>> Pending(lambda: 42)()
+    42
+    """
+
+    def __init__(self, run: Callable, cancel: Callable[[], None] = lambda: None):
+        self._run, self._cancel = run, cancel
+
+    def __call__(self):
+        return self._run()
+
+    def cancel(self) -> None:
+        self._cancel()
+
+
+#: Longest wait [s] for a background option process before the caller proves the option
+#: itself (a worker that died is noticed at once; this bounds one that hangs).
+MODE_BOX_WAIT_S = 1800.0
+
+
+def start_mode_box_proof(Q, L, band_hz, zeta, participation, *,
+                         progress: Callable | None = None, **options) -> Pending:
+    """Start :func:`mode_box_proof` in the background; return the function that waits for it.
+
+    Every amplifier option is proven in its own forked process while the caller goes on
+    (``synthesize`` runs its validation meanwhile); ``finish()`` waits and returns the
+    same :class:`ModeBoxProof` as :func:`mode_box_proof` with the same arguments, bit for
+    bit (the same code on the same inputs). Without ``fork`` or a second CPU, or when a
+    worker fails, hangs past :data:`MODE_BOX_WAIT_S` or needs a finer grid, ``finish()``
+    proves it in the calling process (an error then surfaces with its own type).
+
+    Parameters
+    ----------
+    Q, L, band_hz, zeta, participation :
+        As :func:`mode_box_proof`.
+    progress : callable, optional
+        ``progress(message)`` of the proof when ``finish()`` runs it in this process (the
+        workers print nothing).
+    **options
+        The keyword arguments of :func:`mode_box_proof`.
+
+    Returns
+    -------
+    Pending
+        ``finish() -> ModeBoxProof``; ``finish.cancel()`` stops the workers.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.mode_box import mode_box_proof, start_mode_box_proof
+    >>> from liftedilc.synthesis.robust_design import zero_phase_butterworth
+    >>> _, qf = zero_phase_butterworth(4, 1000.0, dt=1e-5)
+    >>> kw = dict(mass=(0.95, 1.05), resistance=(1.0, 1.0), sensor=(1.0, 1.0),
+    ...           cells=(1, 1, 1), amplifier_hz=5000.0, loop_delay=0, lag_hz=None,
+    ...           grid=2**15, depth=0)
+    >>> finish = start_mode_box_proof(qf, ([0.3], 0), (1100.0, 1300.0), 0.005, (0.0, 0.02),
+    ...                               **kw)
+    >>> alone = mode_box_proof(qf, ([0.3], 0), (1100.0, 1300.0), 0.005, (0.0, 0.02), **kw)
+    >>> finish().options == alone.options
+    True
+    """
+    t0 = time.perf_counter()
+
+    def alone() -> ModeBoxProof:
+        return mode_box_proof(Q, L, band_hz, zeta, participation, progress=progress,
+                              **options)
+    if not _parallel_options():
+        return Pending(alone)
+    kw = {k: v for k, v in inspect.signature(mode_box_proof).parameters.items()
+          if v.kind is inspect.Parameter.KEYWORD_ONLY and k != "progress"}
+    unknown = set(options) - set(kw)
+    if unknown:
+        raise TypeError(f"start_mode_box_proof() got unexpected keyword argument(s) "
+                        f"{sorted(unknown)}")
+    kw = {k: options.get(k, v.default) for k, v in kw.items()}
+    M, args = _prepared(Q, L, band_hz, zeta, participation, **kw)
+    a = args(M)
+    amps = _options(a[4])
+    workers = {amp: _forked(functools.partial(_amplifier, *a[:3], a[3], amp, _delays(a[5]),
+                                              a[6], None)) for amp in amps}
+
+    def cancel() -> None:
+        while workers:
+            workers.popitem()[1](cancel=True)
+
+    def finish() -> ModeBoxProof:
+        runs, t_first = {}, None
+        try:
+            for amp in amps:
+                wait = (MODE_BOX_WAIT_S if t_first is None
+                        else 3 * (t_first - t0) + 60)     # the same work as the first
+                runs[amp] = workers.pop(amp)(timeout=wait)
+                t_first = t_first or time.perf_counter()
+        except _Regrid:
+            runs = {}
+        finally:
+            cancel()
+        if len(runs) < len(amps) or any(r is None for r in runs.values()):
+            return alone()
+        return _assembled(runs, amps, _delays(a[5]), a[2], t0)
+    return Pending(finish, cancel)
+
+
+def _options(amplifier_hz) -> tuple:
+    return (None,) if amplifier_hz is None else (None, amplifier_hz)
+
+
+def _delays(loop_delay) -> tuple:
+    return (0,) if not loop_delay else (0, loop_delay)
+
+
+def _prepared(Q, L, band_hz, zeta, participation, mass, resistance, sensor, cells,
+              amplifier_hz, loop_delay, lag_hz, ilc_delay, params, dt, feedback, grid,
+              cell_hz, refine, depth) -> tuple:
+    """``(grid, args(M))``: the checked inputs of :func:`_proof` on the FFT grid ``M``."""
     z = (float(zeta), math.inf) if np.ndim(zeta) == 0 else tuple(zeta)
     p = (float(participation),) * 2 if np.ndim(participation) == 0 else tuple(participation)
     mode = FlexibleMode(tuple(band_hz), z[0], p, z[1])
@@ -501,25 +634,17 @@ def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
              _edges(*sensor, ns, False))
     shift = _shifted(bearing_loop(params=params, dt=dt, feedback=fb).setpoint_to_x, None,
                      dt)[1]
-    M = int(grid)
-    while True:
-        try:
-            return _proof(Q, L, mode, edges, amplifier_hz, loop_delay,
-                          (params, dt, fb, M, ilc_delay, lag_hz, shift), progress, t0,
-                          (float(refine), as_int(depth, "depth", minimum=0)))
-        except _Regrid as exc:           # every array lives on one grid: start again on it
-            M = exc.grid
+    refining = (float(refine), as_int(depth, "depth", minimum=0))
+
+    def args(M: int) -> tuple:
+        ql = magnitude_cells(multiply(factor(Q, dt=dt), factor(L, dt=dt)), M)
+        ctx = (params, dt, fb, M, ilc_delay, lag_hz, shift, ql, *refining, float(cell_hz))
+        return Q, L, mode, edges, amplifier_hz, loop_delay, ctx
+    return int(grid), args
 
 
-def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0,
-           refining) -> ModeBoxProof:
-    params, dt, fb, M, ilc_delay, lag_hz, shift = ctx
-    ql = magnitude_cells(multiply(factor(Q, dt=dt), factor(L, dt=dt)), M)
-    ctx = (*ctx, ql, *refining)
-    best, worst, vmax, refused, nv, nc, opts = -math.inf, "", -math.inf, [], 0, 0, {}
-    every = np.full(M // 2 + 1, -math.inf)
-    delays = (0,) if not loop_delay else (0, loop_delay)
-    amps = (None,) if amplifier_hz is None else (None, amplifier_hz)
+def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0) -> ModeBoxProof:
+    delays, amps = _delays(loop_delay), _options(amplifier_hz)
     # The last option in a forked process while this one proves the first (with progress).
     late = (_forked(lambda: _amplifier(Q, L, mode, edges, amps[-1], delays, ctx, None))
             if len(amps) > 1 and _parallel_options() else None)
@@ -535,13 +660,20 @@ def _proof(Q, L, mode, edges, amplifier_hz, loop_delay, ctx, progress, t0,
     finally:
         if late is not None:
             late(cancel=True)
+    return _assembled(runs, amps, delays, mode, t0)
+
+
+def _assembled(runs, amps, delays, mode, t0) -> ModeBoxProof:
+    """The proof from each option's per-delay results (:func:`_amplifier`)."""
+    best, worst, vmax, refused, nv, nc, opts = -math.inf, "", -math.inf, [], 0, 0, {}
+    every = None
     for a in amps:
         for d, (total, w, vm, ref, (v, c)) in zip(delays, runs[a], strict=True):
             nv, nc, refused, vmax = nv + v, nc + c, refused + ref, max(vmax, vm)
             key = (f"amplifier {a / 1e3:g} kHz" if a else "no amplifier") + f", loop delay {d}"
             opts[key] = math.inf if total is None else float(total.max())
             if total is not None:
-                every = np.maximum(every, total)
+                every = total.copy() if every is None else np.maximum(every, total)
             if total is not None and total.max() > best:
                 best, worst = float(total.max()), w
     upper = math.inf if refused else best
@@ -581,31 +713,76 @@ def scenario_mode_proofs(o, sc, design, progress) -> dict | None:
     >>> print(scenario_mode_proofs(SimpleNamespace(mode_band_hz=None), None, None, print))
     None
     """
+    return start_scenario_mode_proofs(o, sc, design, progress, background=False)()
+
+
+def start_scenario_mode_proofs(o, sc, design, progress, *,
+                               background: bool = True) -> Pending:
+    """:func:`scenario_mode_proofs`, its proof with the box in the background.
+
+    The band at the nominal loop is proven at once (a fraction of a second); the proof
+    together with the box starts in worker processes (:func:`start_mode_box_proof`) and
+    the returned function waits for it: ``synthesize`` runs its validation meanwhile.
+
+    Parameters
+    ----------
+    o, sc, design, progress :
+        As :func:`scenario_mode_proofs`.
+    background : bool, optional
+        ``False``: nothing runs in the background (the proof runs when the returned
+        function is called).
+
+    Returns
+    -------
+    Pending
+        ``finish() -> dict or None``: the record of :func:`scenario_mode_proofs`;
+        ``finish.cancel()`` stops the background work.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from liftedilc.apps.amb.mode_box import start_scenario_mode_proofs
+    >>> finish = start_scenario_mode_proofs(SimpleNamespace(mode_band_hz=None), None, None,
+    ...                                     print)
+    >>> print(finish())
+    None
+    """
     from liftedilc.synthesis.robust_design import zero_phase_butterworth
 
     from .box import scenario_mode_proof
 
     rec = scenario_mode_proof(o, sc, design, progress)
     if rec is None or getattr(o, "mode_box_participation", None) is None:
-        return rec
+        return Pending(lambda: rec)
     _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, dt=design.dt)
     part = tuple(sorted((0.0, float(o.mode_box_participation))))
+    kw = dict(mass=o.robust_mass or (1.0, 1.0), resistance=o.robust_resistance or (1.0, 1.0),
+              sensor=o.robust_sensor, cells=o.box_cells, amplifier_hz=o.amplifier_hz,
+              loop_delay=o.loop_delay, lag_hz=o.lag_hz, ilc_delay=o.ilc_delay,
+              params=sc.params, dt=sc.dt, feedback=sc.feedback, progress=progress)
+    args = (qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta, part)
+    start = start_mode_box_proof if background else (
+        lambda *a, **k: Pending(functools.partial(mode_box_proof, *a, **k)))
+    where = (" in the background while the validation runs" if background
+             and _parallel_options() else "")
     progress(f"flexible mode together with the box: participation {part[0]:+g}.."
              f"{part[1]:+g}, {o.box_cells[0]} x {o.box_cells[1]} x {o.box_cells[2]} cells "
-             "(every vertex exactly in the mode, the cells by convexity; minutes)")
-    res = mode_box_proof(qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta, part,
-                         mass=o.robust_mass or (1.0, 1.0),
-                         resistance=o.robust_resistance or (1.0, 1.0),
-                         sensor=o.robust_sensor, cells=o.box_cells,
-                         amplifier_hz=o.amplifier_hz, loop_delay=o.loop_delay,
-                         lag_hz=o.lag_hz, ilc_delay=o.ilc_delay, params=sc.params, dt=sc.dt,
-                         feedback=sc.feedback, progress=progress)
-    rec["with_box"] = {**res.to_dict(), "participation": list(part)}
-    progress(f"flexible mode together with the box: {'proven' if res.holds else 'NOT proven'}"
-             f", sup f <= {res.upper:.6g} ({res.worst or res.refused[0]}; {res.vertices} "
-             f"vertices, {res.cells} cells, {res.seconds:.0f} s)")
-    return rec
+             f"(every vertex exactly in the mode, the cells by convexity{where})")
+    finish = start(*args, **kw)
+
+    def done() -> dict:
+        if where:
+            progress("flexible mode together with the box: waiting for its worker processes")
+        res = finish()
+        rec["with_box"] = {**res.to_dict(), "participation": list(part)}
+        progress("flexible mode together with the box: "
+                 f"{'proven' if res.holds else 'NOT proven'}, sup f <= {res.upper:.6g} "
+                 f"({res.worst or res.refused[0]}; {res.vertices} vertices, {res.cells} "
+                 f"cells, {res.seconds:.0f} s)")
+        return rec
+    return Pending(done, finish.cancel)
 
 
-__all__ = ["MODE_BOX_GRID", "MODE_BOX_REFINE", "MODE_BOX_DEPTH", "ModeBoxProof",
-           "mode_box_proof", "scenario_mode_proofs"]
+__all__ = ["MODE_BOX_GRID", "MODE_BOX_REFINE", "MODE_BOX_DEPTH", "MODE_BOX_WAIT_S",
+           "ModeBoxProof", "Pending", "mode_box_proof", "start_mode_box_proof",
+           "scenario_mode_proofs", "start_scenario_mode_proofs"]

@@ -449,7 +449,9 @@ def _read(path, out, force: bool, progress) -> ScenarioFile:
 
 
 def _robust_design(sf: ScenarioFile, progress):
-    """Joint Q/L synthesis over the scenario's uncertainty, accepted at the window ``N``."""
+    """Joint Q/L synthesis over the scenario's uncertainty, accepted at the window ``N``;
+    the flexible-mode proofs started (``finish_modes()`` waits for them and stores them in
+    the design's figures)."""
     from liftedilc.apps.amb.robust import design_robust_bearing
 
     sc, o = sf.scenario, sf.synthesis
@@ -480,14 +482,14 @@ def _robust_design(sf: ScenarioFile, progress):
         window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
         nominal=nominal, dt=sc.dt, uncertainty=unc, progress=progress)
     design.figures["unstable_mode_loops"] = unstable
-    from liftedilc.apps.amb.mode_box import scenario_mode_proofs
+    from liftedilc.apps.amb.mode_box import start_scenario_mode_proofs
 
-    mode = scenario_mode_proofs(o, sc, design, progress)
-    if mode is not None:
-        design.figures["mode_band_proof"] = mode
+    # The proof with the box runs in worker processes while the caller validates the design
+    # (noise, tracking, comparisons: none of them needs the proof).
+    pending = start_scenario_mode_proofs(o, sc, design, progress)
     if unc is not None:
         design.timings["uncertainty"] = t_box
-    return design, unc, nominal, N
+    return design, unc, nominal, N, pending
 
 
 def _nominal_certificate(design, nominal, N: int, claims: list[str]):
@@ -917,6 +919,36 @@ def _robust_files(sf: ScenarioFile, design, cert, N: int, comp: dict | None,
     return files
 
 
+def _validation(sf: ScenarioFile, out, force: bool, design, nominal, N: int,
+                progress) -> tuple:
+    """What ``synthesize`` checks of the design while its mode proof runs: the nominal
+    certificate, noise, nonlinear tracking, the comparison of laws and the compensation
+    gain (``(certificate, noise, tracking, comparison, compensation or None)``)."""
+    from liftedilc.apps.amb.robust import noise_validation, tracking_validation
+
+    sc, o = sf.scenario, sf.synthesis
+    refuse_existing(out, SYNTHESIS_OUTPUTS, force)
+    progress(f"certifying T_u on the nominal loop at N = {N}")
+    cert0 = _nominal_certificate(design, nominal, N, [])
+    progress(f"noise: lifted stationary covariance and {50} noisy trials")
+    noise = noise_validation(design, N=N, sigma=o.noise_sigma, loop=nominal)
+    progress(f"tracking: {sc.trials} trials on the nonlinear bearing with noise")
+    track = tracking_validation(design, N=N, amplitude=o.reference_amplitude,
+                                sigma=o.noise_sigma, trials=sc.trials,
+                                noise_floor=noise["lifted"]["error"], loop=nominal,
+                                params=sc.params, voltage_limit=o.voltage_limit,
+                                current_limit=o.current_limit, slew_limit=o.slew_limit)
+    # The comparison reads the certificate's verdict and bound, not its notes (the claims,
+    # which wait for the mode proofs).
+    comparison = robust_comparison(sc, design, nominal, amplitude=o.reference_amplitude,
+                                   sigma=o.noise_sigma, certificate=cert0, progress=progress)
+    comp = (compensation_comparison(
+        sc, o.compensation_taps, o.grid, sigma=o.noise_sigma,
+        noise_limit=o.compensation_noise_limit, gain_bound=o.compensation_gain_bound,
+        progress=progress) if o.compensation_taps else None)
+    return cert0, noise, track, comparison, comp
+
+
 def synthesize_scenario_file(path, out, *, force: bool = False,
                              progress: Callable[[str], None] = silent) -> list[Path]:
     """``liftedilc synthesize SCENARIO.toml --out DIR``: the robust Q-filtered design.
@@ -978,30 +1010,23 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     ['report.html']
     >>> files = synthesize_scenario_file("examples/scenario.toml", d / "new")  # doctest: +SKIP
     """
-    from liftedilc.apps.amb.robust import noise_validation, tracking_validation
-
     sf = _read(path, out, force, progress)
     sc, o = sf.scenario, sf.synthesis
-    design, unc, nominal, N = _robust_design(sf, progress)
-    refuse_existing(out, SYNTHESIS_OUTPUTS, force)
-    progress(f"certifying T_u on the nominal loop at N = {N}")
-    cert0 = _nominal_certificate(design, nominal, N, [])
+    design, unc, nominal, N, modes = _robust_design(sf, progress)
+    try:
+        cert0, noise, track, comparison, comp = _validation(sf, out, force, design, nominal, N,
+                                                            progress)
+        mode = modes()
+    except BaseException:
+        modes.cancel()                   # no result wanted: stop the background proof
+        raise
+    if mode is not None:
+        design.figures["mode_band_proof"] = mode
     claims = _claims(design, cert0, N, unc)
     cert = cert0.with_notes(*claims)
-    progress(f"noise: lifted stationary covariance and {50} noisy trials")
-    noise = noise_validation(design, N=N, sigma=o.noise_sigma, loop=nominal)
-    progress(f"tracking: {sc.trials} trials on the nonlinear bearing with noise")
-    track = tracking_validation(design, N=N, amplitude=o.reference_amplitude,
-                                sigma=o.noise_sigma, trials=sc.trials,
-                                noise_floor=noise["lifted"]["error"], loop=nominal,
-                                params=sc.params, voltage_limit=o.voltage_limit,
-                                current_limit=o.current_limit, slew_limit=o.slew_limit)
-    comparison = robust_comparison(sc, design, nominal, amplitude=o.reference_amplitude,
-                                   sigma=o.noise_sigma, certificate=cert, progress=progress)
-    comp = (compensation_comparison(
-        sc, o.compensation_taps, o.grid, sigma=o.noise_sigma,
-        noise_limit=o.compensation_noise_limit, gain_bound=o.compensation_gain_bound,
-        progress=progress) if o.compensation_taps else None)
+    for row in comparison.values():
+        if row["certificate"] is cert0:
+            row["certificate"] = cert
 
     report = Report(f"liftedilc synthesis report: {sf.name}")
     report.text(f"Scenario file: {sf.source}. Learning filter for ILC on the setpoint of the "
