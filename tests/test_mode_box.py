@@ -204,6 +204,11 @@ def test_scenario_mode_box_option_and_its_claim():
     rec = scenario_mode_proofs(o, sc, design, said.append)
     box = rec["with_box"]
     assert box["holds"] and box["participation"] == [0.0, 0.03] and box["vertices"] == 2
+    from liftedilc.apps.amb.mode_box import start_scenario_mode_proofs
+
+    bg = start_scenario_mode_proofs(o, sc, design, said.append)()["with_box"]   # a worker
+    assert {**bg, "seconds": 0} == {**box, "seconds": 0}
+    assert "waiting for its worker processes" in said[-2]
     assert box["vertex_upper"] <= box["upper"] < 1
     assert "together with the box: proven" in said[-1]
     design.figures["mode_band_proof"] = rec
