@@ -86,6 +86,33 @@ def test_a_cell_whose_loop_may_be_unstable_is_named():
         cell_bounds(lc.setpoint_to_x, lc.setpoint_to_voltage, a, delta_k=0.4, label="cell x")
 
 
+def test_box_proof_options_in_two_processes_are_the_serial_proof(monkeypatch):
+    # The amplifier option in a forked worker: the same members, disks bit for bit; a
+    # worker that fails is redone by the caller.
+    import liftedilc.apps.amb.box as bx
+    from liftedilc._forking import can_fork, forked
+
+    kw = dict(mass=(1.0, 1.1), resistance=(1.0, 1.0), sensor=(1.0, 1.0), cells=(1, 1, 1),
+              amplifier_hz=5000.0, loop_delay=1, lag_hz=20000.0, grid=M)
+    assert can_fork(bx.BOX_PROCESSES), "this machine cannot fork a worker"
+    calls, here, real = [], [], bx._option_radii
+    monkeypatch.setattr(bx, "forked", lambda fn: calls.append(fn) or forked(fn))
+    monkeypatch.setattr(bx, "_option_radii", lambda *a: here.append(a[1]) or real(*a))
+    two = box_cells(**kw)
+    assert here == [None]              # the amplifier option's disks came from the worker
+    monkeypatch.setattr(bx, "BOX_PROCESSES", 1)
+    one = box_cells(**kw)
+    monkeypatch.setattr(bx, "BOX_PROCESSES", 2)
+    monkeypatch.setattr(bx, "forked", lambda fn: calls.append(fn) or forked(lambda: 1 / 0))
+    redone = box_cells(**kw)
+    assert here == [None, None, 5000.0, None, 5000.0]
+    assert len(calls) == 2 and len(one) == 2 * 2 * 2
+    for other in (two, redone):
+        assert [m.label for m in other] == [m.label for m in one]
+        for a, b in zip(other, one, strict=True):
+            assert np.array_equal(a.radius.weight[1], b.radius.weight[1]), a.label
+
+
 @pytest.mark.slow
 def test_box_proof_bounds_a_sweep_finer_than_its_grid():
     # A small box: mass x1 .. x1.3 in 2 cells, sensor x1 .. x1.06 in 1 cell (R fixed).

@@ -25,6 +25,7 @@ and ``tests/test_mode_band.py`` check both against dense sweeps finer than their
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import time
@@ -32,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from liftedilc._forking import can_fork, forked
 from liftedilc._validate import as_int
 from liftedilc.errors import UnstableLoopError
 from liftedilc.flexible_mode import MODE_CELL_HZ, MODE_GRID
@@ -67,6 +69,10 @@ SENSOR_RANGE = (0.9, 1.1)
 #: filter (``6 x 2 x 2`` gives 2.29 for it: the interpolation disks shrink with the
 #: square of the cell width; ``docs/theory/parameter-boxes.md``).
 BOX_CELLS = (12, 3, 3)
+
+#: Processes of the box proof: the second amplifier option's disks in a forked worker
+#: (1: one after the other; the disks are the same either way).
+BOX_PROCESSES = 2
 
 
 @dataclass(frozen=True)
@@ -220,22 +226,49 @@ def box_cells(*, mass=MASS_RANGE, resistance=RESISTANCE_RANGE, sensor=SENSOR_RAN
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
     lag = None if lag_hz is None else lag_weight(np.minimum(om + math.pi / M, math.pi),
                                                  lag_hz, dt=dt)
+    kw = {"params": params, "dt": dt, "feedback": fb}
+    amps = (None,) if amplifier_hz is None else (None, amplifier_hz)
+    delays = (0,) if not loop_delay else (0, loop_delay)
+
+    def radii(a) -> list:
+        return _option_radii(edges, a, delays, lag, kw, M)
+    # The last amplifier option in a forked worker while this process does the first (the
+    # same code on the same inputs: the same disks bit for bit; a failed worker is redone
+    # here, so its error keeps its type). The loops are rebuilt here: they do not pickle.
+    late = forked(functools.partial(radii, amps[-1])) if len(amps) > 1 and can_fork(
+        BOX_PROCESSES) else None
     out = []
-    for a in ((None,) if amplifier_hz is None else (None, amplifier_hz)):
-        plant = _plant_cells(bearing_family(params, a), edges, dt, M)
-        for d in ((0,) if not loop_delay else (0, loop_delay)):
-            kw = {"params": params, "dt": dt, "feedback": fb}
-            radius = {}
-            for (i, j, l) in itertools.product(range(nm), range(nr), range(ns)):
-                r_cell = _cell_radius(edges, (i, j, l), plant[i, j], a, d, lag, kw)
-                for v in itertools.product((i, i + 1), (j, j + 1), (l, l + 1)):
-                    # Keyed by value: a degenerate interval (lo == hi) has one vertex.
-                    v = tuple(float(e[x]) for e, x in zip(edges, v, strict=True))
-                    radius[v] = r_cell if v not in radius else np.maximum(radius[v], r_cell)
-            for v, r in radius.items():
-                lp = bearing_loop(v[0], v[1], a, d, sensor_gain=v[2], **kw)
-                out.append(BoxMember(lp.label, lp, MultiplicativeWeight(
-                    (om, pointwise(r)), name=f"{lp.label}: box cells' disk")))
+    try:
+        for a in amps:
+            per_delay = late() if late is not None and a == amps[-1] else None
+            if a == amps[-1]:
+                late = None
+            for d, radius in zip(delays, per_delay or radii(a), strict=True):
+                for v, r in radius.items():
+                    lp = bearing_loop(v[0], v[1], a, d, sensor_gain=v[2], **kw)
+                    out.append(BoxMember(lp.label, lp, MultiplicativeWeight(
+                        (om, pointwise(r)), name=f"{lp.label}: box cells' disk")))
+    finally:
+        if late is not None:
+            late(cancel=True)
+    return out
+
+
+def _option_radii(edges, a, delays, lag, kw, M: int) -> list:
+    """Per loop delay, ``{vertex: disk radius}`` of one amplifier option (the largest of
+    its adjacent cells' ``E2 + lag``)."""
+    nm, nr, ns = (e.size - 1 for e in edges)
+    plant = _plant_cells(bearing_family(kw["params"], a), edges, kw["dt"], M)
+    out = []
+    for d in delays:
+        radius = {}
+        for (i, j, l) in itertools.product(range(nm), range(nr), range(ns)):
+            r_cell = _cell_radius(edges, (i, j, l), plant[i, j], a, d, lag, kw)
+            for v in itertools.product((i, i + 1), (j, j + 1), (l, l + 1)):
+                # Keyed by value: a degenerate interval (lo == hi) has one vertex.
+                v = tuple(float(e[x]) for e, x in zip(edges, v, strict=True))
+                radius[v] = r_cell if v not in radius else np.maximum(radius[v], r_cell)
+        out.append(radius)
     return out
 
 

@@ -39,15 +39,13 @@ import functools
 import inspect
 import itertools
 import math
-import multiprocessing
-import os
-import pickle
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from liftedilc._forking import can_fork, forked
 from liftedilc._validate import as_int
 from liftedilc.errors import UnstableLoopError
 from liftedilc.flexible_mode import (
@@ -88,57 +86,12 @@ MODE_BOX_PROCESSES = 2
 
 
 def _forked(fn: Callable) -> Callable:
-    """Start ``fn()`` in a forked process; return a function that waits for its result.
-
-    The result comes back pickled through a pipe. A ``_Regrid`` is re-raised; any other
-    failure of the worker (an exception, a killed process) gives ``None`` and the caller
-    computes the option itself, so an error surfaces with its own type and message.
-    ``result(cancel=True)`` stops a worker whose result is no longer wanted;
-    ``result(timeout=T)`` gives up on (and stops) a worker still running ``T`` s later.
-    """
-    ctx = multiprocessing.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
-
-    def run():
-        try:
-            send.send(("ok", fn()))
-        except _Regrid as exc:
-            send.send(("regrid", exc.grid))
-        except BaseException:                      # noqa: BLE001 - reported by recomputing
-            send.send(("failed", None))
-        finally:
-            send.close()
-
-    proc = ctx.Process(target=run, daemon=True)
-    proc.start()
-    send.close()
-
-    def result(cancel: bool = False, timeout: float | None = None):
-        kind, value, t0 = "failed", None, time.monotonic()
-        try:
-            # Poll, so a worker that died (or hangs past ``timeout``) does not block us.
-            while not cancel and not recv.poll(1.0):
-                if not proc.is_alive() or (timeout is not None
-                                           and time.monotonic() - t0 > timeout):
-                    cancel = True
-            if not cancel:
-                kind, value = recv.recv()
-        except (EOFError, OSError, pickle.UnpicklingError):   # died mid-message
-            kind, value = "failed", None
-        finally:
-            recv.close()
-            if proc.is_alive() and kind == "failed":
-                proc.terminate()
-            proc.join()
-        if kind == "regrid":
-            raise _Regrid(value)
-        return value if kind == "ok" else None
-    return result
+    """:func:`~liftedilc._forking.forked` with ``_Regrid`` raised again in the caller."""
+    return forked(fn, reraise=(_Regrid,))
 
 
 def _parallel_options() -> bool:
-    return (MODE_BOX_PROCESSES > 1 and (os.cpu_count() or 1) > 1
-            and "fork" in multiprocessing.get_all_start_methods())
+    return can_fork(MODE_BOX_PROCESSES)
 
 
 @dataclass(frozen=True)

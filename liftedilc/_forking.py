@@ -1,0 +1,86 @@
+"""One computation in a forked worker process, its result waited for with a timeout.
+
+The long proofs of the bearing (the box, the mode together with the box) are sums of
+independent parts (each amplifier option is its own plant family). On two cores a part in
+a forked worker halves the wall time; the numbers are the same bit for bit (the same code
+on the same inputs, copied by ``fork``). A worker that fails in any way gives ``None``, and
+the caller computes that part itself, so an error surfaces with its own type and message.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import pickle
+import time
+from collections.abc import Callable
+
+
+def can_fork(processes: int) -> bool:
+    """Whether ``processes`` > 1 workers can run at once here (``fork`` and two CPUs).
+
+    Examples
+    --------
+    >>> from liftedilc._forking import can_fork
+    >>> can_fork(1)
+    False
+    """
+    return (processes > 1 and (os.cpu_count() or 1) > 1
+            and "fork" in multiprocessing.get_all_start_methods())
+
+
+def forked(fn: Callable, reraise: tuple = ()) -> Callable:
+    """Start ``fn()`` in a forked process; return a function that waits for its result.
+
+    The result comes back pickled through a pipe. An exception of a type in ``reraise`` is
+    raised again in the caller; any other failure of the worker (an exception, a killed
+    process, a result that does not pickle) gives ``None``. ``result(cancel=True)`` stops a
+    worker whose result is no longer wanted; ``result(timeout=T)`` gives up on (and stops)
+    a worker still running ``T`` s later.
+
+    Examples
+    --------
+    >>> from liftedilc._forking import forked
+    >>> forked(lambda: 6 * 7)()
+    42
+    >>> print(forked(lambda: 1 / 0)())
+    None
+    """
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+
+    def run():
+        try:
+            send.send(("ok", fn()))
+        except reraise as exc:
+            send.send(("raise", exc))
+        except BaseException:                      # noqa: BLE001 - reported by recomputing
+            send.send(("failed", None))
+        finally:
+            send.close()
+
+    proc = ctx.Process(target=run, daemon=True)
+    proc.start()
+    send.close()
+
+    def result(cancel: bool = False, timeout: float | None = None):
+        kind, value, t0 = "failed", None, time.monotonic()
+        try:
+            # Poll, so a worker that died (or hangs past ``timeout``) does not block us.
+            while not cancel and not recv.poll(1.0):
+                if not proc.is_alive() or (timeout is not None
+                                           and time.monotonic() - t0 > timeout):
+                    cancel = True
+            if not cancel:
+                kind, value = recv.recv()
+        except (EOFError, OSError, pickle.UnpicklingError):   # died mid-message
+            kind, value = "failed", None
+        finally:
+            recv.close()
+            if proc.is_alive() and kind == "failed":
+                proc.terminate()
+            proc.join()
+        if kind == "raise":
+            raise value
+        return value if kind == "ok" else None
+    return result
