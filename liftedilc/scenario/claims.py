@@ -592,7 +592,11 @@ def register_application(name: str, check) -> None:
     name : str
         The ``application`` field of the filter claims it checks (e.g. ``"amb"``).
     check : callable
-        ``check(filter, where) -> list of (field, stored, recomputed)``.
+        ``check(filter, where) -> list of (field, stored, recomputed)``, or a callable that
+        returns that list: work the check left running in the background (``verify`` asks
+        for it after the application's other claim files; its ``cancel()``, if it has one,
+        is called when the verification stops early; ``background`` true: a line says that
+        ``verify`` waits for it).
 
     Examples
     --------
@@ -634,10 +638,33 @@ def _verify_application(folder: Path, filt: dict, schemas: dict,
         res.problems.append(("filter.json: application", app, "no checker registered for it"))
         return
     say(f"verifying filter.json: the {app} design's claims recomputed (its proofs too)")
+    later = None
     try:
-        res.problems.extend(APPLICATIONS[app](filt, "filter.json"))
+        got = APPLICATIONS[app](filt, "filter.json")
+        if callable(got):
+            later = got               # its long proofs run while the claim files are checked
+        else:
+            res.problems.extend(got)
     except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
         res.problems.append(("filter.json", "recomputable", f"cannot recompute: {exc}"))
+    at = len(res.problems)               # filter.json's problems stay listed before theirs
+    try:
+        _verify_claim_files(folder, filt, res, say)
+    except BaseException:
+        if later is not None and hasattr(later, "cancel"):
+            later.cancel()
+        raise
+    if later is not None:
+        if getattr(later, "background", False):
+            say("verifying filter.json: waiting for its proofs (worker processes)")
+        try:
+            res.problems[at:at] = later()
+        except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
+            res.problems.insert(at, ("filter.json", "recomputable", f"cannot recompute: {exc}"))
+
+
+def _verify_claim_files(folder: Path, filt: dict, res: FolderVerification, say) -> None:
+    """The application's claim files bound to ``filter.json`` (:func:`register_checker`)."""
     wrote = filt.get("claim_files", ["robust.json"])   # the claims synthesize wrote
     for schema, (name, check) in CHECKERS.items():
         if not (folder / name).exists():

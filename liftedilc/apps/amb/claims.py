@@ -287,18 +287,58 @@ def check_filter(filt: dict, where: str) -> list[tuple]:
     ...     print(exc)
     filter.json: the bearing scenario's text does not match its hash
     """
+    return start_check_filter(filt, where, background=False)()
+
+
+def start_check_filter(filt: dict, where: str, *, background: bool = True):
+    """:func:`check_filter` with its mode proof started in the background.
+
+    The impulse is compared at once; the mode proof with the box (a minute) runs in worker
+    processes while ``liftedilc verify`` checks the other claim files (the registered check
+    of the bearing's ``filter.json``).
+
+    Parameters
+    ----------
+    filt, where :
+        As :func:`check_filter`.
+    background : bool, optional
+        ``False``: the proof runs when the result is asked for.
+
+    Returns
+    -------
+    Pending
+        ``finish() -> list of tuple``: the problems of :func:`check_filter`;
+        ``finish.cancel()`` stops the background work.
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> from liftedilc.apps.amb.claims import bearing_section, start_check_filter
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> text = 'preset = "tang2019-physical"\\n[trial]\\nN = 200\\n'
+    >>> bearing = bearing_section(parse_scenario(tomllib.loads(text)), text)
+    >>> impulse = {"text": "t,h\\n0,0\\n"}
+    >>> start_check_filter({"bearing": bearing, "law": {"N": 200, "lead": 0},
+    ...                     "scenario": {"data": {"plant-impulse-nominal-loop.csv": impulse}}},
+    ...                    "filter.json")()
+    [('filter.json: nominal impulse', '1 samples', '201')]
+    """
+    from liftedilc.apps.amb.mode_box import Pending
+
     sf = _scenario(filt, where)
     law = filt["law"]
     mine = _nominal_impulse(sf, int(law["N"]), int(law["lead"]))
     rec = filt["scenario"]["data"][_IMPULSE]
     theirs = np.loadtxt(rec["text"].splitlines()[1:], delimiter=",", ndmin=2)[:, 1]
     if theirs.shape != mine.shape:
-        return [(f"{where}: nominal impulse", f"{theirs.size} samples", f"{mine.size}")]
+        out = [(f"{where}: nominal impulse", f"{theirs.size} samples", f"{mine.size}")]
+        return Pending(lambda: out)
     err = float(np.max(np.abs(theirs - mine)) / np.max(np.abs(mine)))
     if err > IMPULSE_RTOL:
-        return [(f"{where}: nominal impulse", "the bearing scenario's nominal loop",
-                 f"another plant (max relative difference {err:.3e})")]
-    return check_mode_proof(filt, sf, where)
+        out = [(f"{where}: nominal impulse", "the bearing scenario's nominal loop",
+                f"another plant (max relative difference {err:.3e})")]
+        return Pending(lambda: out)
+    return start_check_mode_proof(filt, sf, where, background=background)
 
 
 #: Relative tolerance of a recomputed mode proof's bound against the stored one (the same
@@ -340,13 +380,39 @@ def check_mode_proof(filt: dict, sf, where: str) -> list[tuple]:
     >>> check_mode_proof({"law": {}, "figures": {}}, sf, "filter.json")
     []
     """
+    return start_check_mode_proof(filt, sf, where, background=False)()
+
+
+def start_check_mode_proof(filt: dict, sf, where: str, *, background: bool = True):
+    """:func:`check_mode_proof`, the proof with the box started in worker processes.
+
+    Parameters
+    ----------
+    filt, sf, where :
+        As :func:`check_mode_proof`.
+    background : bool, optional
+        ``False``: the proof runs when the result is asked for.
+
+    Returns
+    -------
+    Pending
+        ``finish() -> list of tuple``: the problems of :func:`check_mode_proof`.
+
+    Examples
+    --------
+    >>> from liftedilc.apps.amb.claims import start_check_mode_proof
+    >>> from liftedilc.apps.amb.scenariofile import parse_scenario
+    >>> sf = parse_scenario({"preset": "tang2019-physical", "trial": {"N": 200}})
+    >>> start_check_mode_proof({"law": {}, "figures": {}}, sf, "filter.json")()
+    []
+    """
     from types import SimpleNamespace
 
-    from liftedilc.apps.amb.mode_box import scenario_mode_proofs
+    from liftedilc.apps.amb.mode_box import Pending, start_scenario_mode_proofs
 
     stored = (filt.get("figures") or {}).get("mode_band_proof")
     if stored is None:
-        return []
+        return Pending(lambda: [])
     law = filt["law"]
     design = SimpleNamespace(q_order=int(law["q_order"]), q_cutoff_hz=float(law["q_cutoff"]),
                              dt=float(law["dt"]), taps=np.asarray(law["taps"], float),
@@ -354,7 +420,13 @@ def check_mode_proof(filt: dict, sf, where: str) -> list[tuple]:
     o = sf.synthesis
     if "with_box" not in stored:
         o = dataclasses.replace(o, mode_box_participation=None)
-    mine = scenario_mode_proofs(o, sf.scenario, design, lambda m: None)
+    pending = start_scenario_mode_proofs(o, sf.scenario, design, lambda m: None,
+                                         background=background)
+    return Pending(lambda: _mode_problems(stored, pending(), where),
+                   pending.cancel if pending.background else None)
+
+
+def _mode_problems(stored: dict, mine: dict | None, where: str) -> list[tuple]:
     out = []
     for key, a, b in (("", stored, mine), (".with_box", stored.get("with_box"),
                                            (mine or {}).get("with_box"))):
@@ -543,14 +615,14 @@ def check_compensation(doc: dict, filt: dict, where: str) -> list[tuple]:
     return out
 
 
-register_application("amb", check_filter)
+register_application("amb", start_check_filter)
 register_checker("robust.json", ROBUST_SCHEMA, check_robust)
 register_checker("compensation.json", COMPENSATION_SCHEMA, check_compensation)
 
 __all__ = ["ROBUST_SCHEMA", "COMPENSATION_SCHEMA", "IMPULSE_RTOL", "bearing_claims", "MAP_TABLES",
            "init_bearing_design", "synthesis_loops",
-           "check_filter", "check_mode_proof", "MODE_PROOF_RTOL", "check_robust",
-           "check_compensation"]
+           "check_filter", "start_check_filter", "check_mode_proof", "start_check_mode_proof",
+           "MODE_PROOF_RTOL", "check_robust", "check_compensation"]
 
 
 #: The bearing tables that define the design's lifted map and uncertainty (``[report]``,

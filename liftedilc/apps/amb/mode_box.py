@@ -458,25 +458,31 @@ def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
 
 
 class Pending:
-    """A result being computed in the background: call it to wait for the result;
+    """A result that may be computed in the background: call it to wait for the result;
     :meth:`cancel` stops the work when the result is no longer wanted (an error in the
-    caller meanwhile).
+    caller meanwhile). ``background``: work runs elsewhere (``cancel`` given).
 
     Examples
     --------
     >>> from liftedilc.apps.amb.mode_box import Pending
-    >>> Pending(lambda: 42)()
-    42
+    >>> p = Pending(lambda: 42)
+    >>> p(), p.background
+    (42, False)
     """
 
-    def __init__(self, run: Callable, cancel: Callable[[], None] = lambda: None):
+    def __init__(self, run: Callable, cancel: Callable[[], None] | None = None):
         self._run, self._cancel = run, cancel
+
+    @property
+    def background(self) -> bool:
+        return self._cancel is not None
 
     def __call__(self):
         return self._run()
 
     def cancel(self) -> None:
-        self._cancel()
+        if self._cancel is not None:
+            self._cancel()
 
 
 #: Longest wait [s] for a background option process before the caller proves the option
@@ -733,7 +739,7 @@ def start_scenario_mode_proofs(o, sc, design, progress, *,
                  f"({res.worst or res.refused[0]}; {res.vertices} vertices, {res.cells} "
                  f"cells, {res.seconds:.0f} s)")
         return rec
-    return Pending(done, finish.cancel)
+    return Pending(done, finish.cancel if finish.background else None)
 
 
 __all__ = ["MODE_BOX_GRID", "MODE_BOX_REFINE", "MODE_BOX_DEPTH", "MODE_BOX_WAIT_S",
