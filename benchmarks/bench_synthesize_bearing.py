@@ -6,7 +6,10 @@ COMMIT | tar -x -C DIR``; the current tree always), ``--repeat`` times each, alt
 trees so that a change of machine load hits both alike. A step's time is the wall time from
 its progress line to the next one (the steps are the command's own progress lines, grouped
 below), so the table adds up to the command's total. The CPU time of the process per
-step is printed too: on a loaded machine it moves less than the wall time.
+step is printed too: on a loaded machine it moves less than the wall time. The worker
+processes' CPU (the proofs forked while the caller goes on) is counted once, in the total
+("CPU with workers"), not per step. Both trees run with one BLAS thread per process, as
+the ``liftedilc`` command does.
 
 Printed per tree: the per-step times (median over the repeats), the total, and the design
 (Q cutoff, taps, robust bound, nominal ||T_u||_2 bound) of the first run; then, per step,
@@ -73,10 +76,16 @@ def _inner(scenario: str) -> None:
     def progress(msg: str) -> None:
         events.append((time.perf_counter(), time.process_time(), msg))
 
+    import resource
+
+    def children() -> float:
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
     with tempfile.TemporaryDirectory() as out:
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0, c0, k0 = time.perf_counter(), time.process_time(), children()
         synthesize_scenario_file(scenario, Path(out) / "o", progress=progress)
-        t1, c1 = time.perf_counter(), time.process_time()
+        t1, c1, k1 = time.perf_counter(), time.process_time(), children()
         rec = json.loads((Path(out) / "o" / "filter.json").read_text())
     steps: dict[str, float] = {}
     cpu: dict[str, float] = {}
@@ -84,6 +93,7 @@ def _inner(scenario: str) -> None:
         steps[_step(msg)] = steps.get(_step(msg), 0.0) + tb - ta
         cpu[_step(msg)] = cpu.get(_step(msg), 0.0) + cb - ca
     print(json.dumps({"steps": steps, "cpu": cpu, "total": t1 - t0, "cpu_total": c1 - c0,
+                      "cpu_workers": c1 - c0 + k1 - k0,
                       "taps": rec["taps"],
                       "cutoff": rec["Q"]["cutoff_hz"],
                       "robust": rec["robust"]["upper"],
@@ -149,6 +159,9 @@ def main() -> None:
     for title, field, total in (("wall time", "steps", "total"),
                                 ("CPU time of the process", "cpu", "cpu_total")):
         _table(title, runs, names, field, total, args.repeat)
+    print("  CPU with workers      " + "".join(
+        f"{_median([o.get('cpu_workers', o['cpu_total']) for o in runs[n]]):>10.2f}"
+        for n in names))
     for n in names:
         o = runs[n][0]
         print(f"{n}: {len(o['taps'])} taps, robust bound {o['robust']:.9g}, "
