@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent / "liftedilc"
 
 #: Layer of each top-level module or subpackage (lower imports nothing higher).
 LAYERS = {
-    "errors": 0, "_validate": 0, "_version": 0, "outputs": 0, "jsonio": 0,
+    "errors": 0, "_validate": 0, "_version": 0, "outputs": 0, "jsonio": 0, "_forking": 0,
     "operators": 1,
     "lifting": 2,
     "laws": 3,

@@ -462,6 +462,13 @@ class Pending:
     :meth:`cancel` stops the work when the result is no longer wanted (an error in the
     caller meanwhile). ``background``: work runs elsewhere (``cancel`` given).
 
+    Parameters
+    ----------
+    run : callable
+        ``run()`` waits for (or computes) the result.
+    cancel : callable, optional
+        Stops the background work (``None``: nothing runs in the background).
+
     Examples
     --------
     >>> from liftedilc.apps.amb.mode_box import Pending
