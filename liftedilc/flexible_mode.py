@@ -73,7 +73,7 @@ from liftedilc.mode_regions import (
     region_distance,
     region_image_max,
 )
-from liftedilc.parameter_box import _at_j
+from liftedilc.parameter_box import _abs_at_j, _at_j, _horner
 from liftedilc.robust import _subtract
 from liftedilc.robust_factors import Factor, factor, multiply, one_minus
 from liftedilc.robust_members import _shifted
@@ -277,18 +277,42 @@ def _rational(plant) -> tuple[np.ndarray, np.ndarray]:
     return num, den
 
 
-def _interval_bounds(num, den, nu_lo, nu_hi):
-    """Over ``nu in [nu_lo, nu_hi]``: ``|N(j nu)|`` up, ``|D(j nu)|`` low, ``|N'|``, ``|D'|``
-    up (coefficient sums times the interval's largest ``|nu|``)."""
-    mid, hw = 0.5 * (nu_lo + nu_hi), 0.5 * (nu_hi - nu_lo)
-    numax = np.maximum(np.abs(nu_lo), np.abs(nu_hi))
-    an, ad = np.abs(num), np.abs(den)
-    dn1 = np.polyval(np.polyder(an), numax) if an.size > 1 else np.zeros_like(numax)
-    dd1 = np.polyval(np.polyder(ad), numax)
-    rn, rd = 1e-12 * np.polyval(an, numax), 1e-12 * np.polyval(ad, numax)
-    n_up = np.abs(_at_j(num, mid)) + hw * dn1 + rn
-    d_low = np.abs(_at_j(den, mid)) - hw * dd1 - rd
-    return n_up, d_low, dn1, dd1
+class _Span:
+    """Frequency intervals ``[nu_lo, nu_hi]`` (rad/s) and what :func:`_interval_bounds` forms
+    from them alone: the same for every plant, so kept with the grid (:func:`_grid_memo`)."""
+
+    def __init__(self, nu_lo: np.ndarray, nu_hi: np.ndarray):
+        self.mid, self.hw = 0.5 * (nu_lo + nu_hi), 0.5 * (nu_hi - nu_lo)
+        self.numax = np.maximum(np.abs(nu_lo), np.abs(nu_hi))
+        self.x = self.mid * self.mid
+        # The fast sums of :mod:`liftedilc.parameter_box` are np.polyval's at finite points.
+        self.finite = bool(np.all(np.isfinite(self.numax)) and np.all(np.isfinite(self.x)))
+
+    def sums(self, num, den) -> tuple:
+        """``|N(j mid)|``, ``|D(j mid)|``, ``sum j |n_j| numax^(j-1)`` and ``d`` likewise,
+        ``sum |n_j| numax^j`` and ``d`` likewise (``np.polyval``'s numbers)."""
+        an, ad, numax = np.abs(num), np.abs(den), self.numax
+        if self.finite:
+            poly, at_abs = _horner, (lambda c: _abs_at_j(c, self.mid, self.x))
+        else:
+            poly, at_abs = np.polyval, (lambda c: np.abs(_at_j(c, self.mid)))
+        dn1 = poly(np.polyder(an), numax) if an.size > 1 else np.zeros_like(numax)
+        return (at_abs(num), at_abs(den), dn1, poly(np.polyder(ad), numax), poly(an, numax),
+                poly(ad, numax))
+
+
+def _interval_bounds(num, den, span: _Span):
+    """Over ``nu in [nu_lo, nu_hi]`` (the intervals of ``span``): ``|N(j nu)|`` up,
+    ``|D(j nu)|`` low, ``|N'|``, ``|D'|`` up (coefficient sums times the interval's largest
+    ``|nu|``); and the sums they are made of (:meth:`_Span.sums`)."""
+    sums = span.sums(num, den)
+    n_abs, d_abs, dn1, dd1, pn, pd = sums
+    n_up = span.hw * dn1
+    n_up += n_abs                                      # |N| + hw dn1 (a sum commutes)
+    n_up += 1e-12 * pn
+    d_low = d_abs - span.hw * dd1
+    d_low -= 1e-12 * pd
+    return n_up, d_low, dn1, dd1, sums
 
 
 def _zoh_up(nu_lo, nu_hi, dt):
@@ -297,40 +321,72 @@ def _zoh_up(nu_lo, nu_hi, dt):
     return np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
 
 
-def _a0_cells(num, den, w_c, h, dt):
-    """``A_0 = P(j Omega) Z`` at the grid points and its largest change over each cell."""
+def _grid_memo(g, key, make: Callable):
+    """``make()`` once per grid ``g`` and ``key`` (what of the bound depends on the grid
+    alone: every plant of a run is bounded on it)."""
+    hit = g.memo.get(key)
+    if hit is None:
+        hit = g.memo[key] = make()
+    return hit
+
+
+def _a0_span(w_c, h, dt) -> tuple:
     om = w_c / dt
     hw = h / dt
-    n_up, d_low, dn1, dd1 = _interval_bounds(num, den, om - hw, om + hw)
+    z = np.where(w_c == 0, 1.0, (1 - np.exp(-1j * w_c)) / np.where(w_c == 0, 1.0, 1j * w_c))
+    return om, hw, _Span(om - hw, om + hw), z, om * om
+
+
+def _a0_cells(num, den, g, h, dt):
+    """``A_0 = P(j Omega) Z`` at the grid points and its largest change over each cell."""
+    om, hw, span, z, x = _grid_memo(g, ("a0", h, dt), lambda: _a0_span(g.om, h, dt))
+    n_up, d_low, dn1, dd1, _ = _interval_bounds(num, den, span)
     if np.any(d_low <= 0):
         raise ParameterError("the plant's denominator is not bounded away from 0 on a "
                              "frequency cell: raise the grid")
-    z = np.where(w_c == 0, 1.0, (1 - np.exp(-1j * w_c)) / np.where(w_c == 0, 1.0, 1j * w_c))
-    a0 = _at_j(num, om) / _at_j(den, om) * z
+    a0 = _at_j(num, om, x) / _at_j(den, om, x) * z
     dP = dn1 / d_low + n_up * dd1 / d_low**2
     # |dZ/dw| <= 1/2 (Z = int_0^1 e^{-j w t} dt), |Z| <= 1.
     rho = hw * dP + (h / 2) * n_up / d_low
     return a0, rho * (1 + MODE_ROUNDING) + 1e-12 * np.abs(a0)
 
 
-def _alias_eps(num, den, w_lo, w_hi, dt, p_abs: float, w_max: float, K: int,
-               deviation=None):
-    """``|eps| <= sum_{k != 0} sup |P(j nu_k) Z| |p| w_max^2 / (nu_k^2 - w_max^2)``; with
-    ``deviation = (dn, dd)`` (absolute coefficient deviations) over every plant within them."""
-    from liftedilc.parameter_box import _alias_tail
-
-    dn, dd = _deviation(num, den, deviation)
-    out = np.zeros(w_lo.size)
+def _alias_spans(w_lo, w_hi, dt, K: int, w_max: float) -> list:
+    """Per alias ``0 < |k| <= K``: its :class:`_Span`, ``|Z|`` bound and ``nu_min^2 -
+    w_max^2`` (``None`` where ``nu_min <= w_max``: the band reaches the alias)."""
+    out = []
     for k in [j for j in range(-K, K + 1) if j]:
         a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
         numin = np.minimum(np.abs(a_lo), np.abs(a_hi))
-        numax = np.maximum(np.abs(a_lo), np.abs(a_hi))
-        n_up, d_low, *_ = _interval_bounds(num, den, a_lo, a_hi)
-        n_up, d_low = n_up + np.polyval(dn, numax), d_low - np.polyval(dd, numax)
-        if np.any(d_low <= 0) or np.any(numin <= w_max):
+        gap = None if np.any(numin <= w_max) else numin**2 - w_max**2
+        out.append((_Span(a_lo, a_hi), _zoh_up(a_lo, a_hi, dt), gap))
+    return out
+
+
+def _alias_eps(num, den, g, dt, p_abs: float, w_max: float, K: int, deviation=None):
+    """``|eps| <= sum_{k != 0} sup |P(j nu_k) Z| |p| w_max^2 / (nu_k^2 - w_max^2)`` on the
+    cells ``g.w`` of the grid ``g``; with ``deviation = (dn, dd)`` (absolute coefficient
+    deviations) over every plant within them."""
+    from liftedilc.parameter_box import _alias_tail
+
+    dn, dd = _deviation(num, den, deviation)
+    spans = _grid_memo(g, ("alias", dt, K, w_max), lambda: _alias_spans(*g.w, dt, K, w_max))
+    out = np.zeros(g.w[0].size)
+    for span, zoh, gap in spans:
+        n_up, d_low, *_ = _interval_bounds(num, den, span)
+        # + / - np.polyval of zeros (no deviation) is + / - 0: the same numbers without it.
+        if np.any(dn):
+            n_up += _horner(dn, span.numax) if span.finite else np.polyval(dn, span.numax)
+        if np.any(dd):
+            d_low -= _horner(dd, span.numax) if span.finite else np.polyval(dd, span.numax)
+        if np.any(d_low <= 0) or gap is None:
             raise ParameterError("alias bound: the mode band reaches the sampling frequency")
-        out += n_up / d_low * _zoh_up(a_lo, a_hi, dt) * p_abs * w_max**2 / (numin**2
-                                                                            - w_max**2)
+        n_up /= d_low
+        n_up *= zoh
+        n_up *= p_abs
+        n_up *= w_max**2
+        n_up /= gap
+        out += n_up
     nuK = (2 * K + 1) * math.pi / dt
     an, ad = np.abs(num) + dn, np.abs(den) + dd
     tail = _alias_tail(an, ad, float(abs(den[0]) - dd[0]), dt, K)
@@ -350,18 +406,18 @@ def _deviation(num, den, deviation):
     return np.concatenate([np.zeros(num.size - dn.size), dn]), dd
 
 
-def _relative_variation(num, den, deviation, Om_lo, Om_hi) -> np.ndarray:
-    """``kappa >= |P_x(j Omega) / P(j Omega) - 1|`` over each frequency cell and every plant
-    ``P_x = N_x / D_x`` within the coefficient deviations of ``P = N / D``:
-    ``(|N_x - N| |D| / |N| + |D_x - D|) / |D_x|``."""
+def _relative_variation(num, den, deviation, g) -> np.ndarray:
+    """``kappa >= |P_x(j Omega) / P(j Omega) - 1|`` over each frequency cell ``g.Om`` of the
+    grid ``g`` and every plant ``P_x = N_x / D_x`` within the coefficient deviations of ``P =
+    N / D``: ``(|N_x - N| |D| / |N| + |D_x - D|) / |D_x|``."""
     dn, dd = _deviation(num, den, deviation)
-    n_up, d_low, dn1, _ = _interval_bounds(num, den, Om_lo, Om_hi)
-    numax = np.maximum(np.abs(Om_lo), np.abs(Om_hi))
-    mid, hw = 0.5 * (Om_lo + Om_hi), 0.5 * (Om_hi - Om_lo)
-    n_low = np.abs(_at_j(num, mid)) - hw * dn1 - 1e-12 * np.polyval(np.abs(num), numax)
-    d_up = (np.abs(_at_j(den, mid)) + hw * np.polyval(np.polyder(np.abs(den)), numax)
-            + 1e-12 * np.polyval(np.abs(den), numax))
-    dN, dD = np.polyval(dn, numax), np.polyval(dd, numax)
+    span = _grid_memo(g, ("Om",), lambda: _Span(*g.Om))
+    n_up, d_low, dn1, dd1, (n_abs, d_abs, _, _, pn, pd) = _interval_bounds(num, den, span)
+    numax, hw = span.numax, span.hw
+    n_low = n_abs - hw * dn1 - 1e-12 * pn
+    d_up = d_abs + hw * dd1 + 1e-12 * pd
+    poly = _horner if span.finite else np.polyval
+    dN, dD = poly(dn, numax), poly(dd, numax)
     dx_low = d_low - dD
     with np.errstate(divide="ignore", invalid="ignore"):
         kap = np.where((dx_low > 0) & (n_low > 0),
@@ -601,6 +657,8 @@ class _ModeGrid:
     pcells: list
     whole: tuple
     blocks: tuple            # (region, sel, first f_n row or -1 for the whole band)
+    #: What of the plant's part depends on the grid alone (:func:`_grid_memo`).
+    memo: dict = field(default_factory=dict, compare=False, repr=False)
 
 
 @functools.lru_cache(maxsize=4)
@@ -700,15 +758,15 @@ def _plant_part(num, den, mode: FlexibleMode, g: _ModeGrid, M: int, dt: float, a
     hit = _PLANT_MEMO.get(key)
     if hit is not None:
         return hit
-    a0, rho_a0 = _a0_cells(num, den, g.om, math.pi / M, dt)
+    a0, rho_a0 = _a0_cells(num, den, g, math.pi / M, dt)
     hit = {"a0": a0, "rho_a0": rho_a0,
-           "eps": _alias_eps(num, den, *g.w, dt, max(abs(x) for x in mode.participation),
+           "eps": _alias_eps(num, den, g, dt, max(abs(x) for x in mode.participation),
                              2 * math.pi * mode.band_hz[1],
                              as_int(aliases, "aliases", minimum=1), deviation)}
     if deviation is not None:
         from liftedilc.parameter_box import deviation_variation
 
-        hit["kappa"] = _relative_variation(num, den, deviation, *g.Om)
+        hit["kappa"] = _relative_variation(num, den, deviation, g)
         hit["a"] = deviation_variation(num, den, deviation, dt=dt, M=M)
     if len(_PLANT_MEMO) >= _PLANT_MEMO_SIZE:
         _PLANT_MEMO.pop(next(iter(_PLANT_MEMO)))
@@ -1017,11 +1075,12 @@ def mode_loop_bounds(plant, loop_at: Callable, mode: FlexibleMode, *, dt: float,
     g, pp, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz,
                                                      p_ratio, aliases, deviation)
     om = g.om
-    rigid, kappa = np.zeros(om.size), _relative_variation(num, den, None, *g.Om)
     if deviation is not None:
         from liftedilc.parameter_box import magnitude_cells
 
         rigid, kappa = magnitude_cells(vf, M) * pp["a"], pp["kappa"]
+    else:
+        rigid, kappa = np.zeros(om.size), _relative_variation(num, den, None, g)
     rb = rho_beta + (np.abs(beta_c) + rho_beta) * kappa
     rg = rho_gamma + rigid
     (wbar, delta, eta, ubar), _ = _over_cells(

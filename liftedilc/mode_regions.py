@@ -39,11 +39,13 @@ class _Point:
     def __init__(self, sr, si, careful: bool):
         self.s = (sr, si)
         with np.errstate(divide="ignore", invalid="ignore"):
-            self.abs = _norm(sr, si, careful)
             if careful:
+                self.abs = np.hypot(sr, si)
                 self.inv = (sr / self.abs / self.abs, -si / self.abs / self.abs)
             else:
-                a2 = sr * sr + si * si
+                a2 = sr * sr
+                a2 += si * si
+                self.abs = np.sqrt(a2)                  # _norm's sqrt(x * x + y * y)
                 self.inv = (sr / a2, -si / a2)
 
 
@@ -61,61 +63,106 @@ class _Edge:
         self.ray, self.careful, self.p1, self.p2 = p2 is None, careful, p1, p2
         (s1r, s1i), (self.len, ux, uy, a, b) = p1.s, geo   # the direction: no c in it
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            d = s1r * uy - s1i * ux                         # n = -j u
-            half = np.where(d < 0, -0.5, 0.5) / np.abs(d)   # the sign makes d >= 0
+            d = s1r * uy                                    # n = -j u
+            d -= s1i * ux
+            # C = conj(n)/(2d) is the same for (n, d) and (-n, -d): no sign to fix (and
+            # 0.5/d is -0.5/|d| exactly for d < 0); R = 1/(2|d|).
+            half = np.divide(0.5, d, out=d)
             self.cr, self.ci, self.R = uy * half, ux * half, np.abs(half)
-            self.l0 = s1r * ux + s1i * uy                   # Re(s1 conj u)
+            self.l0 = s1r * ux
+            self.l0 += s1i * uy                             # Re(s1 conj u)
             # lam = Re((pre - s1) conj u) / |D|, the preimage's place on the edge.
             self.lam = (a, b, self.l0 / self.len)
-            if not self.ray:
-                lim = 2 * (p1.abs + p2.abs) + 1e-300        # |1/far| <= lim
+            if self.ray:
+                self.lam_min = -_ON_EDGE_TOL * p1.abs
+            else:
+                lim = p1.abs + p2.abs
+                lim *= 2
+                lim += 1e-300                               # |1/far| <= lim
                 self.far_min = 1.0 / lim if careful else 1.0 / (lim * lim)
         self.u = (ux, uy)
 
-    def image_max(self, tr, ti, t_abs) -> np.ndarray:
-        """``max |1/s - t|`` over the edge (``t_abs = |t|``): the farthest point of the full
-        circle from ``t`` where its preimage lies on the edge, else the farther end."""
-        cf, (qr, qi) = self.careful, self.p1.inv
+    def raise_to(self, out: np.ndarray, tr, ti) -> None:
+        """Raise ``out`` (in place) to the farthest point of the full circle from ``t`` where
+        its preimage lies on the edge: with ``out`` at least the ends' distances this is
+        ``max |1/s - t|`` over the edge (:meth:`_RegionAt.image_max`)."""
+        if self.careful:
+            self._raise_careful(out, tr, ti)
+            return
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            ends = _norm(qr - tr, qi - ti, cf)
-            if self.ray:
-                ends = np.maximum(ends, t_abs)              # x = inf maps to 0
-            else:
-                qr, qi = self.p2.inv
-                ends = np.maximum(ends, _norm(qr - tr, qi - ti, cf))
-            gr, gi = self.cr - tr, self.ci - ti
-            dist = _norm(gr, gi, cf)
+            # The plain arithmetic in place: each step is the operation (and rounding) of
+            # ``sqrt(x * x + y * y)``, ``c + k g``, ... written out, into reused buffers.
+            gr = np.subtract(self.cr, tr)
+            gi = np.subtract(self.ci, ti)
+            full = np.multiply(gr, gr)
+            k = np.multiply(gi, gi)
+            full += k
+            np.sqrt(full, out=full)                         # dist
             # t at the centre (dist = 0): every point of the circle is as far as the ends.
+            np.divide(self.R, full, out=k)                  # k = R / dist
+            fr, fi = np.multiply(k, gr, out=gr), np.multiply(k, gi, out=gi)
+            fr += self.cr                                   # the farthest point
+            fi += self.ci
+            full += self.R                                  # dist + R
+            size = np.multiply(fr, fr, out=k)
+            size += fi * fi
+            pr, pi = np.divide(fr, size, out=fr), np.divide(fi, size, out=fi)
+            a, b, c = self.lam                              # the preimage is pr - j pi
+            lam = np.multiply(pr, a, out=pr)
+            lam -= np.multiply(pi, b, out=pi)
+            lam -= c
+            tol = _ON_EDGE_TOL
+            if self.ray:
+                # lam is a length here: the tolerance is relative to the corner's distance.
+                on = lam >= self.lam_min
+                on |= size <= 0.0
+            else:
+                # A bounded segment holds no preimage beyond its ends (rounding can put the
+                # preimage of the image point 0, x = inf, anywhere on the line).
+                on = lam >= -tol
+                on &= lam <= 1 + tol
+                on &= size >= self.far_min
+            # ``full`` is finite here (d = 0 would be R = inf: the plain arithmetic is only
+            # kept with every R and |t| <= 1e100, so no isfinite test is needed).
+            np.maximum(out, full, out=out, where=on)
+
+    def _raise_careful(self, out: np.ndarray, tr, ti) -> None:
+        """:meth:`raise_to` with ``hypot`` (no square over- or underflows)."""
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            gr, gi = self.cr - tr, self.ci - ti
+            dist = np.hypot(gr, gi)
             k = self.R / dist
             fr, fi = self.cr + k * gr, self.ci + k * gi     # the farthest point
             full = dist + self.R
-            if cf:
-                n = np.hypot(fr, fi)
-                pr, pi, size = fr / n / n, fi / n / n, n
-            else:
-                size = fr * fr + fi * fi
-                pr, pi = fr / size, fi / size               # the preimage is pr - j pi
+            n = np.hypot(fr, fi)
+            pr, pi = fr / n / n, fi / n / n
             a, b, c = self.lam
             lam = pr * a - pi * b - c
             tol = _ON_EDGE_TOL
             if self.ray:
-                # lam is a length here: the tolerance is relative to the corner's distance.
-                on = (lam >= -tol * self.p1.abs) | (size <= (1e-300 if cf else 0.0))
+                on = (lam >= self.lam_min) | (n <= 1e-300)
             else:
-                # A bounded segment holds no preimage beyond its ends (rounding can put the
-                # preimage of the image point 0, x = inf, anywhere on the line).
-                on = (lam >= -tol) & (lam <= 1 + tol) & (size >= self.far_min)
-            on &= np.isfinite(full)                         # d = 0: the ends
-        return np.where(on, np.maximum(full, ends), ends)
+                on = (lam >= -tol) & (lam <= 1 + tol) & (n >= self.far_min)
+            on &= np.isfinite(full)
+            np.maximum(out, full, out=out, where=on)
 
     def distance(self) -> np.ndarray:
         """Distance from 0 (``x = c``) to the edge."""
-        lam = np.maximum(-self.l0, 0.0) if self.ray else np.clip(-self.l0, 0.0, self.len)
+        lam = np.negative(self.l0)
+        if self.ray:
+            np.maximum(lam, 0.0, out=lam)
+        else:
+            np.clip(lam, 0.0, self.len, out=lam)
         (sr, si), (ux, uy) = self.p1.s, self.u
         with np.errstate(invalid="ignore"):
             move = self.len > 0                             # a point: itself
-            return _norm(sr + np.where(move, lam * ux, 0.0), si + np.where(move, lam * uy, 0.0),
-                         self.careful)
+            if np.all(move):                                # (np.where would keep every one)
+                x, y = lam * ux, lam * uy
+            else:
+                x, y = np.where(move, lam * ux, 0.0), np.where(move, lam * uy, 0.0)
+            x += sr
+            y += si
+            return _norm(x, y, self.careful)
 
 
 def _cross(a, b):
@@ -136,6 +183,9 @@ class _Region:
 
     def __init__(self, points, edges, inside, sign: float = 1.0):
         self.points, self.edges, self.inside, self.sign = points, edges, inside, sign
+        # The corners' real and imaginary parts, contiguous (read for every pole c).
+        self.parts = [(np.ascontiguousarray(p.real), np.ascontiguousarray(p.imag))
+                      for p in points]
         lo, hi = _PLAIN_RANGE
         big = max(float(np.max(np.abs(p), initial=0.0)) for p in points)
         # Each edge's direction (no pole in it): length, unit vector, unit / length.
@@ -174,8 +224,8 @@ class _RegionAt:
 
     def _build(self, careful: bool) -> None:
         cr, ci = self.c.real, self.c.imag
-        pts = [_Point(p.real - cr, p.imag - ci, careful) for p in self.region.points]
-        self.careful = careful
+        pts = [_Point(pr - cr, pi - ci, careful) for pr, pi in self.region.parts]
+        self.careful, self.points = careful, pts
         self.edges = [_Edge(pts[e[0]], pts[e[1]] if isinstance(e[1], int) else None, g,
                             careful) for e, g in zip(self.region.edges, self.region.geo,
                                                      strict=True)]
@@ -185,14 +235,34 @@ class _RegionAt:
         self._dist = np.where(self.region.inside(self.c), 0.0, d)
 
     def image_max(self, t) -> np.ndarray:
+        """``max |1/(x - c) - t|`` over the region: the largest over its edges, each the
+        farther of its ends or the farthest point of its arc (:meth:`_Edge.raise_to`). An
+        end is shared by two edges: every corner's distance (and ``|t|``, the image of ``x
+        = inf``, with a ray) is taken once, the arcs raise their maximum in place."""
         t = np.asarray(t, complex)
         t_abs = np.abs(t)
         if not self.careful and not float(np.max(t_abs, initial=0.0)) <= _PLAIN_RANGE[1]:
             return _RegionAt(self.region, self.c, careful=True).image_max(t)
         tr, ti = t.real, t.imag
-        out = self.edges[0].image_max(tr, ti, t_abs)
-        for e in self.edges[1:]:
-            out = np.maximum(out, e.image_max(tr, ti, t_abs))
+        cf = self.careful
+        out = None
+        with np.errstate(invalid="ignore", over="ignore"):
+            for p in self.points:
+                qr, qi = p.inv
+                if cf:
+                    e = np.hypot(qr - tr, qi - ti)
+                else:
+                    e = np.subtract(qr, tr)
+                    y = np.subtract(qi, ti)
+                    e *= e
+                    y *= y
+                    e += y
+                    np.sqrt(e, out=e)
+                out = e if out is None else np.maximum(out, e, out=out)
+            if any(e.ray for e in self.edges):
+                out = np.maximum(out, t_abs, out=out)           # x = inf maps to 0
+        for e in self.edges:
+            e.raise_to(out, tr, ti)
         return out
 
     def distance(self) -> np.ndarray:
@@ -224,13 +294,16 @@ def _box_region(xl, yl, xr, yr, yt, sign: float = 1.0) -> _Region:
 def _cone(a, b, dl, dr, sign: float = 1.0) -> _Region:
     """The region of :func:`cone_image_max`."""
     a, b, dl, dr = np.broadcast_arrays(*(np.asarray(v, complex) for v in (a, b, dl, dr)))
+    ab = _unit(b - a)                     # no c in it: once per region
 
     def inside(c):
         # Left of a -> b, right of the left ray (outward), left of the right ray; the
         # differences from the corners as directions (no product underflows).
         ca, cb = _unit(c - a), _unit(c - b)
-        return ((_cross(_unit(b - a), ca) >= 0) & (_cross(dl, ca) <= 0)
-                & (_cross(dr, cb) >= 0))
+        out = _cross(ab, ca) >= 0
+        out &= _cross(dl, ca) <= 0
+        out &= _cross(dr, cb) >= 0
+        return out
     return _Region([a, b], [(0, 1), (0, dl), (1, dr)], inside, sign)
 
 

@@ -36,6 +36,7 @@ frequency of each FFT cell. Two steps, both rigorous (``docs/theory/parameter-bo
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable
@@ -134,25 +135,90 @@ def _ranges(family: RationalFamily, lo, hi):
     return c, (nc, dc), (dn, dd), (an, ad), min(abs(x) for x in lead)
 
 
-def _at_j(coef: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """``p(j nu)`` (coefficients highest power first) as two real Horner sums in ``nu^2``,
-    the even and the odd powers (a third of a complex Horner sum's work; its rounding is
-    within the ``BOX_ROUNDING`` allowance of ``sum |c_j| nu^j`` as well)."""
+def _at_j(coef: np.ndarray, nu: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
+    """``p(j nu)`` (coefficients highest power first) as two real Horner sums in ``nu^2``
+    (``x``, if given), the even and the odd powers (a third of a complex Horner sum's work;
+    its rounding is within the ``BOX_ROUNDING`` allowance of ``sum |c_j| nu^j`` as well)."""
     c = np.asarray(coef, float)
     pw = np.arange(c.size - 1, -1, -1)
     s = c * np.where(pw % 4 < 2, 1.0, -1.0)                # j^p = 1, j, -1, -j
-    x = nu * nu
+    x = nu * nu if x is None else x
     return np.polyval(s[pw % 2 == 0], x) + 1j * (nu * np.polyval(s[pw % 2 == 1], x))
 
 
+def _horner(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``np.polyval(coef, x)`` bit for bit at a finite ``x``, with fewer passes.
+
+    ``np.polyval`` starts from ``y = 0`` and forms ``y * x + c_j`` for every coefficient: its
+    first step gives ``c_0`` exactly (a finite ``x``), so starting at ``c_0 x + c_1`` and
+    updating in place is the same sequence of roundings. A leading zero (whose sign the
+    first step may change) and the constants take ``np.polyval`` itself.
+    """
+    c = np.asarray(coef, float)
+    if c.size < 2 or c[0] == 0:
+        return np.polyval(c, x)
+    y = c[0] * x
+    y += c[1]
+    for v in c[2:]:
+        y *= x
+        y += v
+    return y
+
+
+def _abs_at_j(coef: np.ndarray, nu: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
+    """``np.abs(_at_j(coef, nu))`` bit for bit (``x = nu * nu`` if given), at a finite
+    ``nu``: the same even and odd Horner sums written into one complex array (no complex
+    products: ``E + 1j (nu O)`` is ``E + j (nu O)`` exactly, up to the sign of a zero part,
+    which ``abs`` ignores), and numpy's complex ``abs`` of it."""
+    c = np.asarray(coef, float)
+    pw = np.arange(c.size - 1, -1, -1)
+    s = c * np.where(pw % 4 < 2, 1.0, -1.0)                # j^p = 1, j, -1, -j
+    x = nu * nu if x is None else x
+    even, odd = s[pw % 2 == 0], s[pw % 2 == 1]
+    z = np.empty(np.shape(x), complex)
+    z.real = _horner(even, x) if even.size else 0.0
+    z.imag = nu * _horner(odd, x) if odd.size else 0.0
+    return np.abs(z)
+
+
 def _poly_abs_sum(coef_abs: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """``sum_j |c_j| nu^j`` (coefficients highest power first) at ``nu >= 0``."""
-    return np.polyval(coef_abs, nu)
+    """``sum_j |c_j| nu^j`` (coefficients highest power first) at ``nu >= 0`` (finite)."""
+    return _horner(coef_abs, nu)
 
 
 def _dpoly_abs_sum(coef_abs: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """``sum_j j |c_j| nu^(j-1)``: bounds ``|d/dnu p(j nu)|``."""
-    return np.polyval(np.polyder(coef_abs), nu) if coef_abs.size > 1 else np.zeros_like(nu)
+    return _horner(np.polyder(coef_abs), nu) if coef_abs.size > 1 else np.zeros_like(nu)
+
+
+class _AliasCells:
+    """The frequency intervals ``nu = (w + 2 pi k) / dt`` of cells ``[w_lo, w_hi]`` for every
+    alias ``|k| <= aliases`` and what of the bounds depends on them alone (no plant):
+    ``(k, numax, numin, mid, hw, mid^2, |Z| bound)`` per ``k``, each formed as the bound's
+    loop formed it. Kept per grid (:func:`_grid_cells`): every plant of a box is bounded on
+    the same cells."""
+
+    def __init__(self, w_lo: np.ndarray, w_hi: np.ndarray, dt: float, aliases: int):
+        self.terms = []
+        for k in range(-aliases, aliases + 1):
+            a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
+            numax = np.maximum(np.abs(a_lo), np.abs(a_hi))
+            numin = np.where(a_lo * a_hi <= 0, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
+            mid, hw = 0.5 * (a_lo + a_hi), 0.5 * (a_hi - a_lo)
+            z_up = np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
+            self.terms.append((k, numax, numin, mid, hw, mid * mid, z_up))
+        # The fast Horner sums are np.polyval's at finite points only.
+        self.finite = all(bool(np.all(np.isfinite(t[1])) and np.all(np.isfinite(t[5])))
+                          for t in self.terms)
+
+
+@functools.lru_cache(maxsize=2)
+def _grid_cells(M: int, dt: float, aliases: int) -> _AliasCells:
+    """The :class:`_AliasCells` of the FFT cells ``|w - w_i| <= pi/M`` (a few MB: two grids
+    kept)."""
+    h = math.pi / M
+    om = 2 * math.pi * np.arange(M // 2 + 1) / M
+    return _AliasCells(om - h, om + h, dt, aliases)
 
 
 def zoh_variation(family: RationalFamily, lo, hi, *, dt: float, M: int = BOX_GRID,
@@ -270,11 +336,12 @@ def deviation_variation(num, den, deviation, *, dt: float, M: int = BOX_GRID,
 def _variation_from(rng, dt: float, M: int, aliases: int, refine: int, what: str):
     h = math.pi / M
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
-    total, crude = _variation_on(rng, om - h, om + h, dt, aliases)
+    total, crude = _variation_on(rng, _grid_cells(M, float(dt), int(aliases)), dt)
     idx = np.flatnonzero(crude)
     if idx.size and refine > 1:
         t = (np.arange(refine + 1) / refine)[None, :] * 2 * h + (om[idx] - h)[:, None]
-        sub, _ = _variation_on(rng, t[:, :-1].ravel(), t[:, 1:].ravel(), dt, aliases)
+        sub, _ = _variation_on(rng, _AliasCells(t[:, :-1].ravel(), t[:, 1:].ravel(), dt,
+                                                aliases), dt)
         total[idx] = np.minimum(total[idx], sub.reshape(idx.size, refine).max(axis=1))
     if not np.all(np.isfinite(total)):
         i = int(np.argmax(~np.isfinite(total)))
@@ -284,34 +351,47 @@ def _variation_from(rng, dt: float, M: int, aliases: int, refine: int, what: str
     return total * (1 + 1e-9) + _alias_tail(rng[3][0], rng[3][1], rng[4], dt, aliases)
 
 
-def _variation_on(rng, w_lo: np.ndarray, w_hi: np.ndarray, dt: float, aliases: int):
-    """Per interval ``[w_lo, w_hi]`` (rad/sample): the alias terms ``|k| <= aliases`` of the
-    bound (``inf`` where ``|D_c|`` is not bounded away from the variation), and where the
-    frequency derivative term exceeds ``CRUDE_FRACTION`` of ``|D_c|`` (worth refining)."""
+def _variation_on(rng, cells: _AliasCells, dt: float):
+    """Per cell of ``cells`` (intervals of ``w``, rad/sample, with their alias terms): the
+    alias terms ``|k| <= aliases`` of the bound (``inf`` where ``|D_c|`` is not bounded away
+    from the variation), and where the frequency derivative term exceeds
+    ``CRUDE_FRACTION`` of ``|D_c|`` (worth refining)."""
     _, (nc, dc), (dn, dd), (an, ad), _ = rng
+    poly, dpoly, at_abs = _sums(cells)
     acn, acd = np.abs(nc), np.abs(dc)
-    total = np.zeros(w_lo.size)
-    crude = np.zeros(w_lo.size, dtype=bool)
-    for k in range(-aliases, aliases + 1):
-        a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
-        numax = np.maximum(np.abs(a_lo), np.abs(a_hi))
-        numin = np.where(a_lo * a_hi <= 0, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
-        mid, hw = 0.5 * (a_lo + a_hi), 0.5 * (a_hi - a_lo)
-        rnd_d = BOX_ROUNDING * _poly_abs_sum(ad, numax)
-        d_mid = np.abs(_at_j(dc, mid))
-        deriv = hw * _dpoly_abs_sum(acd, numax)
-        d_low = d_mid - deriv - rnd_d
+    n = cells.terms[0][1].size
+    total = np.zeros(n)
+    crude = np.zeros(n, dtype=bool)
+    for k, numax, _, mid, hw, x, z_up in cells.terms:
+        rnd_d = BOX_ROUNDING * poly(ad, numax)
+        d_mid = at_abs(dc, mid, x)
+        deriv = hw * dpoly(acd, numax)
+        d_low = d_mid - deriv
+        d_low -= rnd_d
         if k == 0:
             crude |= deriv > CRUDE_FRACTION * d_mid
-        n_up = (np.abs(_at_j(nc, mid)) + hw * _dpoly_abs_sum(acn, numax)
-                + BOX_ROUNDING * _poly_abs_sum(an, numax))
-        dD, dN = _poly_abs_sum(dd, numax) + rnd_d, _poly_abs_sum(dn, numax)
+        n_up = at_abs(nc, mid, x)
+        n_up += hw * dpoly(acn, numax)
+        n_up += BOX_ROUNDING * poly(an, numax)
+        dD, dN = poly(dd, numax) + rnd_d, poly(dn, numax)
         gap = d_low - dD
         with np.errstate(divide="ignore", invalid="ignore"):
             term = np.where(gap > 0, dN / gap + n_up * dD / (d_low * gap), np.inf)
-        z_up = np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
-        total += term * z_up
+        term *= z_up
+        total += term
     return total, crude
+
+
+def _sums(cells: _AliasCells) -> tuple:
+    """``(sum |c| nu^j, its derivative, |p(j nu)|)`` for the cells: the fast in-place forms
+    at finite frequencies, ``np.polyval`` and the complex ``p(j nu)`` otherwise (the same
+    numbers wherever both are defined: :func:`_horner`)."""
+    if cells.finite:
+        return _poly_abs_sum, _dpoly_abs_sum, _abs_at_j
+
+    def dpoly(c, nu):
+        return np.polyval(np.polyder(c), nu) if c.size > 1 else np.zeros_like(nu)
+    return np.polyval, dpoly, lambda c, nu, x: np.abs(_at_j(c, nu))
 
 
 def _alias_tail(an, ad, lead_min: float, dt: float, K: int) -> float:
@@ -474,54 +554,96 @@ def zoh_partials(family: RationalFamily, lo, hi, j: int, *, dt: float, M: int = 
     >>> bool(np.all(d1 >= np.abs(Pd(1.0001) - Pd(0.9999)) / 2e-4))
     True
     """
+    lo_t, hi_t = tuple(float(x) for x in lo), tuple(float(x) for x in hi)
+    # Every partial of the box at once: they share all of the bound but N_j and D_j (a
+    # caller asks for each parameter of the same cell in turn).
+    js = tuple(sorted({int(j)} | {i for i in range(len(lo_t)) if hi_t[i] > lo_t[i]}))
+    key = (family, lo_t, hi_t, float(dt), int(M), int(aliases))
+    try:
+        hit = _PARTIALS_MEMO.get(key)
+    except TypeError:                                # an unhashable family: no memo
+        key, hit = None, None
+    if hit is None or j not in hit:
+        hit = _partials_all(family, lo, hi, js, dt, M, aliases)
+        if key is not None:
+            if len(_PARTIALS_MEMO) >= _PARTIALS_MEMO_SIZE:
+                _PARTIALS_MEMO.pop(next(iter(_PARTIALS_MEMO)))
+            _PARTIALS_MEMO[key] = hit
+    out1, out2, parts, lead_min = hit[j]
+    if not (np.all(np.isfinite(out1)) and np.all(np.isfinite(out2))):
+        raise ParameterError(f"parameter cell [{lo}, {hi}] too large for the derivative "
+                             "bound (|D| not bounded away from 0): split it")
+    t1, t2 = _partials_tail(*parts, lead_min, dt, aliases)
+    return out1 * (1 + 1e-9) + t1, out2 * (1 + 1e-9) + t2
+
+
+#: The partials of the last boxes (every parameter's, :func:`zoh_partials`).
+_PARTIALS_MEMO: dict = {}
+_PARTIALS_MEMO_SIZE = 2
+
+
+def _partials_all(family: RationalFamily, lo, hi, js: tuple, dt: float, M: int,
+                  aliases: int) -> dict:
+    """Per parameter ``j`` of ``js``: the alias terms ``|k| <= aliases`` of both partials on
+    the FFT cells (crude cells refined), the coefficient ranges and the smallest leading
+    coefficient (for the tail)."""
     rng = _ranges(family, lo, hi)
-    parts = _partial_ranges(family, lo, hi, j)
+    parts = [_partial_ranges(family, lo, hi, j) for j in js]
+    an, ad = parts[0][:2]
+    if not all(np.array_equal(p[0], an) and np.array_equal(p[1], ad) for p in parts):
+        raise AssertionError("the coefficient ranges of N and D depend on the parameter")
+    jparts = [p[2:] for p in parts]
     h = math.pi / M
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
-    out1, out2, crude = _partials_on(rng, parts, om - h, om + h, dt, aliases)
+    outs, crude = _partials_on(rng, an, ad, jparts, _grid_cells(M, float(dt), int(aliases)))
     idx = np.flatnonzero(crude)
     if idx.size:
         sub = REFINE_SUBCELLS
         t = (np.arange(sub + 1) / sub)[None, :] * 2 * h + (om[idx] - h)[:, None]
-        s1, s2, _ = _partials_on(rng, parts, t[:, :-1].ravel(), t[:, 1:].ravel(), dt, aliases)
-        out1[idx] = np.minimum(out1[idx], s1.reshape(idx.size, sub).max(axis=1))
-        out2[idx] = np.minimum(out2[idx], s2.reshape(idx.size, sub).max(axis=1))
-    if not (np.all(np.isfinite(out1)) and np.all(np.isfinite(out2))):
-        raise ParameterError(f"parameter cell [{lo}, {hi}] too large for the derivative "
-                             "bound (|D| not bounded away from 0): split it")
-    t1, t2 = _partials_tail(*parts, rng[4], dt, aliases)
-    return out1 * (1 + 1e-9) + t1, out2 * (1 + 1e-9) + t2
+        subs, _ = _partials_on(rng, an, ad, jparts, _AliasCells(
+            t[:, :-1].ravel(), t[:, 1:].ravel(), dt, aliases))
+        for (out1, out2), (s1, s2) in zip(outs, subs, strict=True):
+            out1[idx] = np.minimum(out1[idx], s1.reshape(idx.size, sub).max(axis=1))
+            out2[idx] = np.minimum(out2[idx], s2.reshape(idx.size, sub).max(axis=1))
+    return {j: (o1, o2, p, rng[4]) for j, (o1, o2), p in zip(js, outs, parts, strict=True)}
 
 
-def _partials_on(rng, parts, w_lo, w_hi, dt: float, aliases: int):
-    """The alias terms of :func:`zoh_partials` on intervals ``[w_lo, w_hi]`` (rad/sample)."""
+def _partials_on(rng, an, ad, jparts, cells: _AliasCells):
+    """The alias terms of :func:`zoh_partials` on the cells (intervals of ``w``, rad/sample)
+    for every ``(N_j, D_j)`` coefficient range of ``jparts``: ``[(out1, out2), ...]`` and the
+    crude cells."""
     _, (nc, dc), (dn, dd), _, _ = rng
-    an, ad, anj, adj = parts
-    out1, out2 = np.zeros(w_lo.size), np.zeros(w_lo.size)
-    crude = np.zeros(w_lo.size, dtype=bool)
-    for k in range(-aliases, aliases + 1):
-        a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
-        numax = np.maximum(np.abs(a_lo), np.abs(a_hi))
-        numin = np.where(a_lo * a_hi <= 0, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
-        mid, hw = 0.5 * (a_lo + a_hi), 0.5 * (a_hi - a_lo)
-        rnd_d = BOX_ROUNDING * _poly_abs_sum(ad, numax)
-        d_mid = np.abs(_at_j(dc, mid))
-        deriv = hw * _dpoly_abs_sum(np.abs(dc), numax)
+    poly, dpoly, at_abs = _sums(cells)
+    n = cells.terms[0][1].size
+    outs = [(np.zeros(n), np.zeros(n)) for _ in jparts]
+    crude = np.zeros(n, dtype=bool)
+    acn, acd = np.abs(nc), np.abs(dc)
+    for k, numax, _, mid, hw, x, z_up in cells.terms:
+        rnd_d = BOX_ROUNDING * poly(ad, numax)
+        d_mid = at_abs(dc, mid, x)
+        deriv = hw * dpoly(acd, numax)
         if k == 0:
             crude |= deriv > CRUDE_FRACTION * d_mid
-        d_low = d_mid - deriv - 2 * rnd_d - _poly_abs_sum(dd, numax)
+        d_low = d_mid - deriv
+        d_low -= 2 * rnd_d
+        d_low -= poly(dd, numax)
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = np.where(d_low > 0, 1.0 / d_low, np.inf)
-        N, Nj, Dj = (_poly_abs_sum(c, numax) * (1 + BOX_ROUNDING) for c in (an, anj, adj))
+        pa = poly(an, numax)
+        N = pa * (1 + BOX_ROUNDING)
         # |N| also from the centre's value (keeps a resonant factor's cancellation; the
         # coefficient sum alone loses a factor ~1/zeta at a lightly damped pair).
-        N = np.minimum(N, np.abs(_at_j(nc, mid)) + hw * _dpoly_abs_sum(
-            np.abs(nc), numax) + _poly_abs_sum(dn, numax)
-            + 2 * BOX_ROUNDING * _poly_abs_sum(an, numax))
-        z_up = np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
-        out1 += z_up * (Nj * inv + N * Dj * inv**2)
-        out2 += z_up * (2 * N * Dj**2 * inv**3 + 2 * Nj * Dj * inv**2)
-    return out1, out2, crude
+        n_c = at_abs(nc, mid, x)
+        n_c += hw * dpoly(acn, numax)
+        n_c += poly(dn, numax)
+        n_c += 2 * BOX_ROUNDING * pa
+        N = np.minimum(N, n_c, out=N)
+        inv2, inv3, N2 = inv**2, inv**3, 2 * N
+        for (anj, adj), (out1, out2) in zip(jparts, outs, strict=True):
+            Nj, Dj = (poly(c, numax) * (1 + BOX_ROUNDING) for c in (anj, adj))
+            out1 += z_up * (Nj * inv + N * Dj * inv2)
+            out2 += z_up * (N2 * Dj**2 * inv3 + 2 * Nj * Dj * inv2)
+    return outs, crude
 
 
 def _partials_tail(an, ad, anj, adj, lead_min, dt, K):
