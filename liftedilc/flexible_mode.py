@@ -509,15 +509,26 @@ class ModeCondition:
 def _check_loop(num, den, T0, V0, loop_delay: int, dt: float) -> None:
     """``T_0 = P_d z^-delay V_0`` (a unity-feedback loop around this plant) at a few
     frequencies: a wiring check (wrong delay placement, another plant), not the proof."""
-    Pd = ct.c2d(ct.ss(ct.tf(num, den)), dt, "zoh")
     w = np.array([0.003, 0.03, 0.3, 1.0, 2.5])
-    p, t, v = (ct.frequency_response(s, w / dt).complex.ravel() for s in (Pd, T0, V0))
+    p = _sampled_response(num.tobytes(), den.tobytes(), float(dt))
+    t, v = (ct.frequency_response(s, w / dt).complex.ravel() for s in (T0, V0))
     err = np.abs(t - p * np.exp(-1j * w * loop_delay) * v)
     if np.any(err > LOOP_CHECK_RTOL * np.maximum(np.abs(t), 1e-3 * np.max(np.abs(t)))):
         i = int(np.argmax(err))
         raise ParameterError(
             f"the loop is not unity feedback around this plant with {loop_delay} sample(s) "
             f"of loop delay: |T_0 - P_d z^-d V_0| = {err[i]:.3g} at w = {w[i]:g} rad/sample")
+
+
+@functools.lru_cache(maxsize=8)
+def _sampled_response(num: bytes, den: bytes, dt: float) -> np.ndarray:
+    """The ZOH sample of ``num/den`` at the frequencies of :func:`_check_loop` (kept: a
+    plant is checked in the loops of each of its loop delays)."""
+    Pd = ct.c2d(ct.ss(ct.tf(np.frombuffer(num), np.frombuffer(den))), dt, "zoh")
+    w = np.array([0.003, 0.03, 0.3, 1.0, 2.5])
+    out = ct.frequency_response(Pd, w / dt).complex.ravel()
+    out.setflags(write=False)
+    return out
 
 
 def _anchor(loop_at: Callable, mode: FlexibleMode) -> None:
@@ -605,36 +616,64 @@ def _cone_region(xl, yl, xr, yr, pb, sign: float) -> _Region:
 
 
 def _loop_part(region: _Region, bc) -> tuple:
-    """``(region seen from c, dist(c, X), W)``, ``c = -sign beta_c``: the loop's part of
-    the bound over a region of ``x' = sign/eta``, the same for every ILC delay."""
+    """``(region seen from c, dist(c, X), W, m = 1/dist, |beta_c|)``, ``c = -sign beta_c``:
+    the loop's part of the bound over a region of ``x' = sign/eta``, the same for every ILC
+    delay."""
     # 1/eta = sign x' (x' in the region); 1/(1/eta + beta) = sign / (x' - c), c = -sign beta.
     sign = region.sign
-    at = region.at(-sign * bc)
-    small = np.abs(bc) < 1e-300
-    bsafe = np.where(small, 1.0, bc)
+    babs = np.abs(bc)
+    at = region.at(-sign * bc, c_abs=babs)     # |c| = |beta_c|: c is beta_c or its negative
+    small = babs < 1e-300
     # W = max |w_c| = |beta| max |tau - 1/beta|, tau = 1/(1/eta + beta) = sign/(x' - c).
-    return at, at.distance(), np.where(small, 1.0, np.abs(bc) * at.image_max(sign / bsafe))
-
-
-def _finish(loop_part, Ac, Bc, bc, rho) -> tuple:
-    """The cell's bound and ``Delta`` over a region from its loop part (``Phi``, ``W``,
-    ``m``: module docs, step 5)."""
-    at, dist, W = loop_part
-    sign = at.region.sign
-    kb = Bc * bc
-    ksmall = np.abs(kb) < 1e-300
-    ksafe = np.where(ksmall, 1.0, kb)
-    phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, np.abs(kb) * at.image_max(
-        sign * (Ac + Bc) / ksafe))
-    rho_A, rho_B, rho_beta, rho_gamma = rho
+    if small.any():
+        W = np.where(small, 1.0, babs * at.image_max(sign / np.where(small, 1.0, bc)))
+    else:                                      # (np.where would keep every element)
+        W = at.image_max(sign / bc)
+        W *= babs
+    dist = at.distance()
     with np.errstate(divide="ignore"):
         m = np.where(dist > 0, 1.0 / dist, np.inf)
+    return at, dist, W, m, babs
+
+
+def _delta_base(loop_part, rho_beta, rho_gamma) -> tuple:
+    """``Delta = rho_beta m + rho_gamma W`` of a region and what of it every ILC delay
+    shares (``Delta`` depends on the law only through the finiteness of ``Phi``)."""
+    W, m = loop_part[2], loop_part[3]
     with np.errstate(invalid="ignore"):
-        delta = rho_beta * m + rho_gamma * W
-        # Anything not finite (c on the region, an overflow) is no proof.
-        delta = np.where(np.isfinite(delta) & np.isfinite(phi), delta, np.inf)
-        up = phi + rho_A + (rho_B + np.abs(Bc) * delta) * W / (1 - delta)
-    up = np.where(delta < 1, up * (1 + MODE_ROUNDING), np.inf)
+        delta = rho_beta * m
+        delta += rho_gamma * W
+    return delta, np.isfinite(delta)
+
+
+def _finish(loop_part, base, Ac, Bc, bc, rho_A, rho_B) -> tuple:
+    """The cell's bound and ``Delta`` over a region from its loop part (``Phi``, ``W``,
+    ``m``: module docs, step 5) and :func:`_delta_base`."""
+    at, _, W, _, _ = loop_part
+    delta, fin = base
+    sign = at.region.sign
+    kb = Bc * bc
+    kabs = np.abs(kb)
+    ksmall = kabs < 1e-300
+    if ksmall.any():
+        phi = np.where(ksmall, np.abs(Ac) + np.abs(Bc) * W, kabs * at.image_max(
+            sign * (Ac + Bc) / np.where(ksmall, 1.0, kb)))
+    else:                                      # (np.where would keep every element)
+        phi = at.image_max(sign * (Ac + Bc) / kb)
+        phi *= kabs
+    # Anything not finite (c on the region, an overflow) is no proof.
+    fin = fin & np.isfinite(phi)
+    if not fin.all():
+        delta = np.where(fin, delta, np.inf)
+    with np.errstate(invalid="ignore"):
+        x = np.abs(Bc) * delta
+        x += rho_B
+        x *= W
+        x /= 1 - delta
+        up = phi + rho_A
+        up += x                                # phi + rho_A + (rho_B + |B_c| Delta) W/(1 - Delta)
+    up *= 1 + MODE_ROUNDING
+    up[~(delta < 1)] = np.inf
     return up, delta
 
 
@@ -745,7 +784,9 @@ def _checked(plant, loop_at, mode, dt, loop_delay, grid) -> tuple:
 #: Plants whose loop-independent parts were computed last (a bearing's point is proven with
 #: and without its loop delay: the same plant, another loop).
 _PLANT_MEMO: dict = {}
-_PLANT_MEMO_SIZE = 4
+#: (A vertex's plant is proven at each loop delay with the loops of the cells' new vertices
+#: and a cell's centre plant in between: 16 keep it, at about 1.3 MB each.)
+_PLANT_MEMO_SIZE = 16
 
 
 def _plant_part(num, den, mode: FlexibleMode, g: _ModeGrid, M: int, dt: float, aliases,
@@ -904,10 +945,11 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
 
     def run(region, sel):
         # The loop's part once per region, then every ILC delay's (up, delta).
-        lp = _loop_part(region, beta_c[sel])
+        bc = beta_c[sel]
+        lp = _loop_part(region, bc)
+        base = _delta_base(lp, rho_beta[sel], rho_gamma[sel])
         return [x for (A_c, rho_A), (B_c, rho_B) in parts for x in _finish(
-            lp, A_c[sel], B_c[sel], beta_c[sel], (rho_A[sel], rho_B[sel], rho_beta[sel],
-                                                  rho_gamma[sel]))]
+            lp, base, A_c[sel], B_c[sel], bc, rho_A[sel], rho_B[sel])]
     out, cells = _over_cells(g, run, track=tuple(range(0, 2 * len(parts), 2)))
     best = (-math.inf, 0.0, 0, mode.band_hz)
     dmax, total = 0.0, np.full(g.om.size, -math.inf)
@@ -932,18 +974,21 @@ def _gain(region: _Region, bc, rho_beta, rho_gamma):
     """``W/(1 - Delta)`` (bounds ``|w|``), ``Delta``, ``max |eta|`` and ``(|beta_c| m +
     Delta)/(1 - Delta)`` (bounds ``|1 - w|``: ``w = w_c/(1 + delta)``, ``|1 - w_c| =
     |beta_c| / |1/eta + beta_c|``) over a region."""
-    _, dist, W = _loop_part(region, bc)
-    d0 = region.distance_from_zero()
-    with np.errstate(divide="ignore", invalid="ignore"):
-        m = np.where(dist > 0, 1.0 / dist, np.inf)
-        eta = np.where(d0 > 0, 1.0 / d0, np.inf)
+    _, dist, W, m, babs = _loop_part(region, bc)
+    r = 1 + MODE_ROUNDING
+    eta = getattr(region, "_eta_up", None)
+    if eta is None:                            # the region's alone: kept with it
+        d0 = region.distance_from_zero()
+        with np.errstate(divide="ignore"):
+            eta = region._eta_up = np.where(d0 > 0, 1.0 / d0, np.inf) * r
+    with np.errstate(invalid="ignore"):
         delta = rho_beta * m + rho_gamma * W
         delta = np.where(np.isfinite(delta), delta, np.inf)
-        wbar = np.where(delta < 1, W / (1 - delta), np.inf)
-        ubar = np.where(delta < 1, (np.minimum(np.abs(bc) * m, 1 + W) + delta) / (1 - delta),
-                        np.inf)
-    r = 1 + MODE_ROUNDING
-    return wbar * r, delta, eta * r, ubar * r
+        ok = delta < 1
+        one = 1 - delta
+        wbar = np.where(ok, W / one, np.inf)
+        ubar = np.where(ok, (np.minimum(babs * m, 1 + W) + delta) / one, np.inf)
+    return wbar * r, delta, eta, ubar * r
 
 
 @dataclass(frozen=True)

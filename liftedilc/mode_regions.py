@@ -148,6 +148,18 @@ class _Edge:
 
     def distance(self) -> np.ndarray:
         """Distance from 0 (``x = c``) to the edge."""
+        x, y = self._nearest()
+        return _norm(x, y, self.careful)
+
+    def distance2(self) -> np.ndarray:
+        """The square ``x * x + y * y`` whose root is :meth:`distance` in plain arithmetic."""
+        x, y = self._nearest()
+        x *= x
+        x += y * y
+        return x
+
+    def _nearest(self) -> tuple:
+        """The edge's point nearest to 0, ``(x, y)``."""
         lam = np.negative(self.l0)
         if self.ray:
             np.maximum(lam, 0.0, out=lam)
@@ -162,7 +174,7 @@ class _Edge:
                 x, y = np.where(move, lam * ux, 0.0), np.where(move, lam * uy, 0.0)
             x += sr
             y += si
-            return _norm(x, y, self.careful)
+            return x, y
 
 
 def _cross(a, b):
@@ -200,8 +212,9 @@ class _Region:
         self.tame = big <= hi and all(np.all((x == 0) | (x >= lo)) for x in lens)
         self._d0 = None
 
-    def at(self, c) -> _RegionAt:
-        return _RegionAt(self, np.asarray(c, complex))
+    def at(self, c, c_abs=None) -> _RegionAt:
+        """The region seen from ``c`` (``c_abs``: ``|c|``, if known)."""
+        return _RegionAt(self, np.asarray(c, complex), c_abs=c_abs)
 
     def distance_from_zero(self) -> np.ndarray:
         if self._d0 is None:                      # the same for every loop: kept
@@ -213,10 +226,11 @@ class _RegionAt:
     """A :class:`_Region` seen from the pole ``c``: the edges in ``s = x - c``, in plain
     arithmetic where every magnitude lies in :data:`_PLAIN_RANGE` (``hypot`` otherwise)."""
 
-    def __init__(self, region: _Region, c, careful: bool = False):
+    def __init__(self, region: _Region, c, careful: bool = False, c_abs=None):
         self.region, self.c = region, c
         lo, hi = _PLAIN_RANGE
-        careful = careful or not (region.tame and float(np.max(np.abs(c), initial=0.0)) <= hi)
+        c_abs = np.abs(c) if c_abs is None else c_abs
+        careful = careful or not (region.tame and float(np.max(c_abs, initial=0.0)) <= hi)
         self._build(careful)
         if not careful and not (all(float(np.max(e.R, initial=0.0)) <= hi for e in self.edges)
                                 and float(np.min(self._dist, initial=hi)) >= lo):
@@ -229,9 +243,17 @@ class _RegionAt:
         self.edges = [_Edge(pts[e[0]], pts[e[1]] if isinstance(e[1], int) else None, g,
                             careful) for e, g in zip(self.region.edges, self.region.geo,
                                                      strict=True)]
-        d = self.edges[0].distance()
-        for e in self.edges[1:]:
-            d = np.minimum(d, e.distance())
+        if careful:
+            d = self.edges[0].distance()
+            for e in self.edges[1:]:
+                d = np.minimum(d, e.distance())
+        else:
+            # The least square, then its root (sqrt is monotone and correctly rounded: the
+            # same as the least root).
+            d = self.edges[0].distance2()
+            for e in self.edges[1:]:
+                np.minimum(d, e.distance2(), out=d)
+            np.sqrt(d, out=d)
         self._dist = np.where(self.region.inside(self.c), 0.0, d)
 
     def image_max(self, t) -> np.ndarray:
@@ -252,13 +274,16 @@ class _RegionAt:
                 if cf:
                     e = np.hypot(qr - tr, qi - ti)
                 else:
+                    # The squares (sqrt is monotone and correctly rounded: the root of the
+                    # largest is the largest root, bit for bit).
                     e = np.subtract(qr, tr)
                     y = np.subtract(qi, ti)
                     e *= e
                     y *= y
                     e += y
-                    np.sqrt(e, out=e)
                 out = e if out is None else np.maximum(out, e, out=out)
+            if not cf:
+                np.sqrt(out, out=out)
             if any(e.ray for e in self.edges):
                 out = np.maximum(out, t_abs, out=out)           # x = inf maps to 0
         for e in self.edges:

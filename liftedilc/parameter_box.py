@@ -446,6 +446,23 @@ def magnitude_cells(system, M: int) -> np.ndarray:
     """
     f = system if not isinstance(system, (ct.StateSpace, ct.TransferFunction)) \
         else factor(system)
+    key = (np.asarray(f.c).tobytes(), f.lead, float(f.tail), int(M))
+    hit = _MAGNITUDE_MEMO.get(key)
+    if hit is None:
+        hit = np.array(_magnitude_cells(f, M))        # a copy: kept read-only
+        hit.setflags(write=False)
+        if len(_MAGNITUDE_MEMO) >= 4:
+            _MAGNITUDE_MEMO.pop(next(iter(_MAGNITUDE_MEMO)))
+        _MAGNITUDE_MEMO[key] = hit
+    return hit.copy()
+
+
+#: The last factors' cell bounds (a cell's loop is bounded by :func:`magnitude_cells` in
+#: the mode proof and again for its interpolation terms, with the same taps at loop delay 0).
+_MAGNITUDE_MEMO: dict = {}
+
+
+def _magnitude_cells(f, M: int) -> np.ndarray:
     Mi = M
     while Mi < 2 * f.c.size:
         Mi *= 2
