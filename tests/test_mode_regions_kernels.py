@@ -65,6 +65,8 @@ def _ref_edge(pts, g, careful):
 
 
 def _ref_image_max(points, edges, c, t, careful):
+    # A point t beyond the plain range takes hypot (the previous version rebuilt the region).
+    careful = careful or not float(np.max(np.abs(t), initial=0.0)) <= 1e100
     pts, geo = _ref_geometry(points, edges, c, careful)
     tr, ti, t_abs = t.real, t.imag, np.abs(t)
     out = None
