@@ -287,6 +287,8 @@ class _Span:
         self.x = self.mid * self.mid
         # The fast sums of :mod:`liftedilc.parameter_box` are np.polyval's at finite points.
         self.finite = bool(np.all(np.isfinite(self.numax)) and np.all(np.isfinite(self.x)))
+        for v in (self.mid, self.hw, self.numax, self.x):  # shared by every plant: read only
+            v.setflags(write=False)
 
     def sums(self, num, den) -> tuple:
         """``|N(j mid)|``, ``|D(j mid)|``, ``sum j |n_j| numax^(j-1)`` and ``d`` likewise,
@@ -334,7 +336,10 @@ def _a0_span(w_c, h, dt) -> tuple:
     om = w_c / dt
     hw = h / dt
     z = np.where(w_c == 0, 1.0, (1 - np.exp(-1j * w_c)) / np.where(w_c == 0, 1.0, 1j * w_c))
-    return om, hw, _Span(om - hw, om + hw), z, om * om
+    x = om * om
+    for v in (om, z, x):                               # shared by every plant: read only
+        v.setflags(write=False)
+    return om, hw, _Span(om - hw, om + hw), z, x
 
 
 def _a0_cells(num, den, g, h, dt):
@@ -359,7 +364,11 @@ def _alias_spans(w_lo, w_hi, dt, K: int, w_max: float) -> list:
         a_lo, a_hi = (w_lo + 2 * math.pi * k) / dt, (w_hi + 2 * math.pi * k) / dt
         numin = np.minimum(np.abs(a_lo), np.abs(a_hi))
         gap = None if np.any(numin <= w_max) else numin**2 - w_max**2
-        out.append((_Span(a_lo, a_hi), _zoh_up(a_lo, a_hi, dt), gap))
+        zoh = _zoh_up(a_lo, a_hi, dt)
+        for v in (zoh, gap):                           # shared by every plant: read only
+            if v is not None:
+                v.setflags(write=False)
+        out.append((_Span(a_lo, a_hi), zoh, gap))
     return out
 
 

@@ -206,7 +206,10 @@ class _AliasCells:
             numin = np.where(a_lo * a_hi <= 0, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
             mid, hw = 0.5 * (a_lo + a_hi), 0.5 * (a_hi - a_lo)
             z_up = np.minimum(1.0, 2.0 / np.maximum(numin * dt, 1e-300))
-            self.terms.append((k, numax, numin, mid, hw, mid * mid, z_up))
+            term = (numax, numin, mid, hw, mid * mid, z_up)
+            for x in term:                               # shared by every plant: read only
+                x.setflags(write=False)
+            self.terms.append((k, *term))
         # The fast Horner sums are np.polyval's at finite points only.
         self.finite = all(bool(np.all(np.isfinite(t[1])) and np.all(np.isfinite(t[5])))
                           for t in self.terms)
@@ -573,19 +576,19 @@ def zoh_partials(family: RationalFamily, lo, hi, j: int, *, dt: float, M: int = 
     """
     lo_t, hi_t = tuple(float(x) for x in lo), tuple(float(x) for x in hi)
     # Every partial of the box at once: they share all of the bound but N_j and D_j (a
-    # caller asks for each parameter of the same cell in turn).
+    # caller asks for each parameter of the same cell in turn). The bound reads the family
+    # at the box's centre and vertices only: their coefficients are the key.
     js = tuple(sorted({int(j)} | {i for i in range(len(lo_t)) if hi_t[i] > lo_t[i]}))
-    key = (family, lo_t, hi_t, float(dt), int(M), int(aliases))
-    try:
-        hit = _PARTIALS_MEMO.get(key)
-    except TypeError:                                # an unhashable family: no memo
-        key, hit = None, None
+    pts = [tuple(0.5 * (a + b) for a, b in zip(lo_t, hi_t, strict=True)),
+           *itertools.product(*zip(lo_t, hi_t, strict=True))]
+    key = (tuple(x.tobytes() for v in pts for x in family.at(v)), lo_t, hi_t, float(dt),
+           int(M), int(aliases))
+    hit = _PARTIALS_MEMO.get(key)
     if hit is None or j not in hit:
         hit = _partials_all(family, lo, hi, js, dt, M, aliases)
-        if key is not None:
-            if len(_PARTIALS_MEMO) >= _PARTIALS_MEMO_SIZE:
-                _PARTIALS_MEMO.pop(next(iter(_PARTIALS_MEMO)))
-            _PARTIALS_MEMO[key] = hit
+        if len(_PARTIALS_MEMO) >= _PARTIALS_MEMO_SIZE:
+            _PARTIALS_MEMO.pop(next(iter(_PARTIALS_MEMO)))
+        _PARTIALS_MEMO[key] = hit
     out1, out2, parts, lead_min = hit[j]
     if not (np.all(np.isfinite(out1)) and np.all(np.isfinite(out2))):
         raise ParameterError(f"parameter cell [{lo}, {hi}] too large for the derivative "
