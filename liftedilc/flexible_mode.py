@@ -985,11 +985,12 @@ def _gain(region: _Region, bc, rho_beta, rho_gamma):
     |beta_c| / |1/eta + beta_c|``) over a region."""
     _, dist, W, m, babs = _loop_part(region, bc)
     r = 1 + MODE_ROUNDING
-    eta = getattr(region, "_eta_up", None)
+    eta = region.memo.get("eta_upper")
     if eta is None:                            # the region's alone: kept with it
         d0 = region.distance_from_zero()
         with np.errstate(divide="ignore"):
-            eta = region._eta_up = np.where(d0 > 0, 1.0 / d0, np.inf) * r
+            eta = region.memo["eta_upper"] = np.where(d0 > 0, 1.0 / d0, np.inf) * r
+        eta.setflags(write=False)
     with np.errstate(invalid="ignore"):
         delta = rho_beta * m + rho_gamma * W
         delta = np.where(np.isfinite(delta), delta, np.inf)

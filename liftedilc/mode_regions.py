@@ -51,7 +51,7 @@ class _Point:
 
 class _Edge:
     """The segment ``[p1, p2]`` (or the ray ``p1 + direction [0, inf)``) in the coordinates
-    ``s = x - c`` (:class:`_Point` s, real arrays), with everything of :meth:`image_max`
+    ``s = x - c`` (:class:`_Point` s, real arrays), with everything of :meth:`raise_to`
     that does not depend on the point ``t`` (computed once per loop: the loop's part and
     every ILC delay share it).
 
@@ -211,6 +211,8 @@ class _Region:
         lens = [g[0] for g, e in zip(self.geo, edges, strict=True) if isinstance(e[1], int)]
         self.tame = big <= hi and all(np.all((x == 0) | (x >= lo)) for x in lens)
         self._d0 = None
+        #: What a caller derives from the region alone (kept with it, read only).
+        self.memo: dict = {}
 
     def at(self, c, c_abs=None) -> _RegionAt:
         """The region seen from ``c`` (``c_abs``: ``|c|``, if known)."""
