@@ -55,7 +55,7 @@ from liftedilc.errors import (
 )
 from liftedilc.operators.block import CausalBlockToeplitz
 from liftedilc.operators.blockstatespace import BlockRealization, block_realization, shifted_block
-from liftedilc.operators.statespace import Realization, markov_parameters, realization, shifted
+from liftedilc.operators.statespace import Realization, realization, shifted
 from liftedilc.operators.toeplitz import CausalToeplitz
 
 #: Relative tolerance below which a Markov parameter counts as zero (see module docs).
@@ -759,8 +759,10 @@ def _lift_channels(sysd: ct.StateSpace, N: int, shift, markov_rtol: float,
     shift = int(shift)
     chans = [[shifted(c, shift) for c in row] for row in base]
     with np.errstate(over="ignore", invalid="ignore"):
-        H = np.stack([np.stack([markov_parameters(c.A, c.B, c.C, c.D, N) for c in row],
-                               axis=-1) for row in chans], axis=1)
+        # Realization.markov: the same numbers, kept by the realization (the record of a map
+        # that holds the column checks them again).
+        H = np.stack([np.stack([c.markov(N) for c in row], axis=-1) for row in chans],
+                     axis=1)
     if not np.all(np.isfinite(H)):
         first = int(np.flatnonzero(~np.all(np.isfinite(H), axis=(1, 2)))[0])
         raise NumericalError(

@@ -73,7 +73,10 @@ def test_kept_values_equal_fresh_computations(k):
     assert q is T._filter_taps(J)                     # kept, not recomputed
     assert not q.flags.writeable
     np.testing.assert_array_equal(q, T._filter_taps_fresh(J))
-    assert T.tap_scale() == T._tap_scale_of(T._filter_taps_fresh(J))
+    # tap_scale takes its l1 norms from Markov parameters by doubling: the sequential
+    # recursion's taps to rounding.
+    assert T.tap_scale() == pytest.approx(T._tap_scale_of(T._filter_taps_fresh(J)),
+                                          rel=1e-12)
     assert T.symbol_error() == T._symbol_error_fresh()
     # A second, untouched map of the same law: the same record, the same scale.
     U = _maps()[k]
@@ -84,6 +87,36 @@ def test_kept_values_equal_fresh_computations(k):
         np.testing.assert_array_equal(np.asarray(first[key]), np.asarray(second[key]))
     assert T.record_data().keys() == first.keys()
     assert U.tap_scale() == T.tap_scale()
+
+
+def _impulse(num, den, n: int) -> np.ndarray:
+    return sig.lfilter(num, den, np.r_[1.0, np.zeros(n - 1)])
+
+
+@pytest.mark.parametrize("N,zero_phase,stable,cutoff", [
+    (30, True, True, 100.0), (200, True, True, 100.0), (30, False, True, 100.0),
+    (30, True, False, 100.0), (300, True, True, 5.0), (1000, True, True, 100.0)])
+def test_tap_scale_equals_l1_norms_from_a_time_domain_run(N, zero_phase, stable, cutoff):
+    """``tap_scale = ||q||_1 (1 + ||l||_1 ||g||_1)`` (times 2 for zero phase) against the
+    filter's and the plant's impulse responses by ``scipy.signal.lfilter``: ``q`` the
+    autocorrelation of a response long enough for its tail to vanish in float64 (zero
+    phase) or the window's response (causal), ``g`` the plant's response over as many taps
+    as the map extends it (a 5 Hz filter: slowly decaying taps over thousands of samples)."""
+    P = _plant(stable)
+    b, a = sig.butter(2, cutoff, fs=1 / DT)
+    law = QFilteredLaw(_taps(), LEAD, N, Q=ct.tf(b, a, DT), zero_phase=zero_phase)
+    T = law.trial_maps(lift(P, N + LEAD)).input
+    J, M = T._q_count(), T.plant_taps().shape[0]
+    if zero_phase:
+        f = _impulse(b, a, 40 * J)
+        q = np.correlate(f, f, mode="full")[f.size - 1:f.size - 1 + J]
+    else:
+        q = _impulse(b, a, T.n)
+    num, den = np.asarray(P.num[0][0], float), np.asarray(P.den[0][0], float)
+    g = _impulse(num, den, M)          # the lifted column: h_1 h_2 ... (as below)
+    ref = np.sum(np.abs(q)) * (2 if zero_phase else 1) * (
+        1 + np.sum(np.abs(_taps())) * np.sum(np.abs(g)))
+    assert T.tap_scale() == pytest.approx(ref, rel=1e-10)
 
 
 def test_record_check_matches_the_realization():

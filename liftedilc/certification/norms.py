@@ -215,11 +215,20 @@ def _gram_bound(As: np.ndarray, dense_factor: float) -> tuple[np.ndarray, float,
     u = UNIT_ROUNDOFF
     G = As.T @ As
     # All eigenvalues (the standard route, as robust as the SVD's values): an index subset
-    # (dsyevr, il = iu = N) returns no eigenvalue at all for a fully degenerate G.
-    top = max(float(sla.eigvalsh(G, check_finite=False)[-1]), 0.0)
+    # (dsyevr, il = iu = N) returns no eigenvalue at all for a fully degenerate G. The
+    # tridiagonal route computes them bit for bit as scipy.linalg.eigvalsh does (a stored
+    # certificate's dense tolerance is re-checked to its last digits) and keeps the
+    # reduction for the witness.
+    top, v, intact = _gram_top(G, As)
+    top = max(top, 0.0)
+    if v is not None and top > 0.0 and not _reaches(As, v, math.sqrt(top)):
+        v = None
     pe = dense_factor * N * EPS
     gN = N * u / (1 - N * u)
-    absA = np.abs(As)
+    # |A| in the Gram matrix's memory once the reduction is done with it (the same numbers
+    # and layout as np.abs(As): the same sums).
+    reuse = not intact and As.flags.c_contiguous and G.flags.c_contiguous
+    absA = np.abs(As, out=G) if reuse else np.abs(As)
     # ||A||_1 ||A||_inf >= || |A| ||_2^2, each column/row sum exact to gamma_N (relative).
     prod = float(np.max(absA.sum(axis=0))) * float(np.max(absA.sum(axis=1))) \
         * (1 + 5 * N * u)
@@ -230,7 +239,82 @@ def _gram_bound(As: np.ndarray, dense_factor: float) -> tuple[np.ndarray, float,
     norm_G = max(top / (1 - pe), gram_error)
     bound2 = (top + pe * norm_G + gram_error) * (1 + 4 * u)
     upper = math.sqrt(bound2) * (1 + 2 * u)
-    return np.array([math.sqrt(top)]), upper, _top_right_vector(As, math.sqrt(top), G)
+    if v is None or top == 0.0:
+        # Inverse iteration on G (formed again where the reduction overwrote it).
+        v = _top_right_vector(As, math.sqrt(top), G if intact else None)
+    return np.array([math.sqrt(top)]), upper, v
+
+
+#: ``dsyevr`` scales a matrix whose largest entry lies outside ``[2^-485, 2^255.5]``
+#: (LAPACK's ``RMIN``, ``RMAX``) before its reduction: :func:`_gram_top` takes the
+#: tridiagonal route for matrices inside a narrower range only, where the eigenvalues are
+#: those of the unscaled reduction.
+_TRIDIAGONAL_RANGE = (2.0**-480, 2.0**250)
+
+
+def _gram_top(G: np.ndarray, As: np.ndarray) -> tuple[float, np.ndarray | None, bool]:
+    """``(lam, v, intact)``: the largest eigenvalue of the symmetric ``G`` exactly as
+    ``scipy.linalg.eigvalsh`` computes it, a unit eigenvector for it (``O(N^2)`` beyond
+    the values; None where the tridiagonal route does not apply or its solvers fail), and
+    whether ``G`` is unchanged (the route reduces it in place; ``G = fl(As^T As)`` is
+    formed again if a LAPACK call refuses it after that).
+
+    ``eigvalsh`` (LAPACK ``dsyevr``, all values, no vectors, lower triangle) reduces ``G``
+    to tridiagonal form by ``dsytrd`` in the workspace it leaves (its own query less ``5
+    N``: the block size of the reduction follows from it) and takes the values by
+    ``dsterf``: the same calls here give the same numbers (tested bit for bit). The
+    reduction ``G = Q T Q^T`` is then kept: the top eigenvector of ``T`` (``dstebz``,
+    ``dstein``: bisection and inverse iteration on the tridiagonal) back-transformed by
+    the reduction's reflectors (``dormqr``) instead of an ``O(N^3)`` LU of ``G``.
+    """
+    N = G.shape[0]
+    big = max(float(np.max(G)), -float(np.min(G))) if N else 0.0
+    try:
+        # eigvalsh's own workspace query (scipy's helper: the same rounding of it).
+        lwork = int(sla.lapack._compute_lwork(sla.get_lapack_funcs("syevr_lwork", (G,)),
+                                              n=N, lower=1)[0])
+    except (AttributeError, TypeError, ValueError, IndexError):
+        lwork = None
+    if N < 2 or lwork is None or not _TRIDIAGONAL_RANGE[0] < big < _TRIDIAGONAL_RANGE[1]:
+        return float(sla.eigvalsh(G, check_finite=False)[-1]), None, True
+    # The lower triangle in LAPACK's column-major layout, as eigvalsh passes it: for an
+    # exactly symmetric G (numpy forms A^T A by a symmetric rank-k update) G^T is that
+    # matrix without a copy, reduced in place.
+    Gf = G.T if G.flags.c_contiguous and np.array_equal(G, G.T) else np.asfortranarray(G)
+    c, d, e, tau, info = sla.lapack.dsytrd(Gf, lower=1, lwork=max(lwork - 5 * N, 1),
+                                           overwrite_a=1)
+    intact = not np.shares_memory(c, G)
+    w, info2 = sla.lapack.dsterf(d, e) if info == 0 else (None, -1)
+    if info2 != 0:
+        # (Not seen: the standard route on the Gram matrix, formed again if overwritten.)
+        return float(sla.eigvalsh(G if intact else As.T @ As, check_finite=False)[-1]), \
+            None, intact
+    top = float(w[-1])
+    m, wb, iblock, isplit, info = sla.lapack.dstebz(d, e, 2, 0.0, 0.0, N, N, 0.0, b"B")
+    if info != 0 or m != 1:
+        return top, None, intact
+    z, info = sla.lapack.dstein(d, e, wb[:1], iblock, isplit)
+    if info != 0:
+        return top, None, intact
+    y = np.array(z[:, 0])
+    # Q = diag(1, Q'), Q' in QR form: its reflectors start one row below the diagonal of
+    # the reduced matrix. The columns from row 1 on, read with the leading dimension N, are
+    # a contiguous N x (N - 1) column-major view (its last row, never read for N - 1 rows
+    # of y, is the next column's first entry): no copy for dormqr (one column: the
+    # unblocked dorm2r, lwork 1).
+    flat = c.reshape(-1, order="F")
+    refl = flat[1:1 + N * (N - 1)].reshape((N, N - 1), order="F")
+    qy, _, info = sla.lapack.dormqr(b"L", b"N", refl, tau, y[1:, None], 1)
+    if info != 0:
+        return top, None, intact
+    y[1:] = qy[:, 0]
+    return top, y / np.linalg.norm(y), intact
+
+
+def _reaches(A: np.ndarray, v: np.ndarray, s1: float) -> bool:
+    """``||A v|| >= s_1 (1 - 1e-12)`` for the unit ``v`` (a top vector to rounding; else the
+    witness is recomputed by inverse iteration on ``G``)."""
+    return bool(np.isfinite(v).all() and np.linalg.norm(A @ v) >= s1 * (1 - 1e-12))
 
 
 #: Inverse-iteration steps for the dense witness vector (each converges by the ratio of

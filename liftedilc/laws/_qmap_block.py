@@ -194,6 +194,63 @@ def _powers_reversed(A: np.ndarray, B: np.ndarray, n: int) -> np.ndarray:
     return out.reshape(n, m, order)[::-1].reshape(n * m, order).copy()
 
 
+def _balanced_powers(A: np.ndarray, B: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, X)``: ``Ab = diag(t)^-1 A diag(t)`` balanced (LAPACK ``dgebal``, scaling only:
+    the balancing of :func:`~liftedilc.operators.statespace.block_markov_parameters`) and
+    ``X[:, j m:(j + 1) m] = Ab^j diag(t)^-1 B`` for ``j < count``, by doubling
+    (``[X, Ab^(2^i) X]``): ``O(log count)`` array operations, not a Python step per
+    sample. Not bit for bit the sequential recursion: equal to rounding (``~ log2(count)
+    eps`` relative per power on a balanced stable ``A``; tested)."""
+    k, m = B.shape
+    Ab, _, _, t, info = sla.lapack.dgebal(A, scale=1, permute=0)
+    if info != 0 or not np.all(t > 0):
+        Ab, T = sla.matrix_balance(A, permute=False)
+        t = np.diag(T)
+    X = B / t[:, None]
+    P = Ab
+    with np.errstate(over="ignore", invalid="ignore"):
+        while X.shape[1] < count * m:
+            X = np.concatenate([X, P @ X], axis=1)
+            P = P @ P
+    return t, X[:, :count * m]
+
+
+def _markov_by_doubling(A, B, C, D, n: int) -> np.ndarray:
+    """``[D, C B, C A B, ...]`` (``(n, p, m)``) from :func:`_balanced_powers`: equal to
+    rounding to :func:`~liftedilc.operators.statespace.block_markov_parameters` (for
+    the l1 norms of :meth:`BlockQFilteredMap.tap_scale`)."""
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    D = np.atleast_2d(np.asarray(D, dtype=float))
+    p, m = D.shape
+    out = np.empty((n, p, m))
+    if n == 0:
+        return out
+    out[0] = D
+    k = A.shape[0] if A.ndim == 2 else 0
+    if n == 1:
+        return out
+    if k == 0:
+        out[1:] = 0.0
+        return out
+    t, X = _balanced_powers(A, np.asarray(B, dtype=float).reshape(k, m), n - 1)
+    Cb = np.asarray(C, dtype=float).reshape(p, k) * t[None, :]
+    with np.errstate(over="ignore", invalid="ignore"):
+        out[1:] = (Cb @ X).reshape(p, n - 1, m).transpose(1, 0, 2)
+    return out
+
+
+def _observability_gramian(A: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """``W = A^T W A + C^T C``: for small orders the Kronecker solve of scipy's direct
+    method without its wrappers, else ``scipy.linalg.solve_discrete_lyapunov``."""
+    k = A.shape[0]
+    Q = C.T @ C
+    if k > 8:
+        return sla.solve_discrete_lyapunov(A.T, Q)
+    a = A.T
+    lhs = np.eye(k * k) - (a[:, None, :, None] * a[None, :, None, :]).reshape(k * k, k * k)
+    return np.linalg.solve(lhs, Q.reshape(-1)).reshape(k, k)
+
+
 class BlockQFilteredMap(LinearOperator):
     """``T_u = Q (I - L P G)`` of :class:`~liftedilc.laws.q_filtered.QFilteredLaw` for any
     channel count (module docs), with :meth:`symbol_taps` and :meth:`edge_range`.
@@ -337,6 +394,27 @@ class BlockQFilteredMap(LinearOperator):
         q[0] = D.T @ D + B.T @ Wo @ B
         return q
 
+    def _filter_taps_by_doubling(self, count: int) -> np.ndarray:
+        """:meth:`_filter_taps_fresh` to rounding (for :meth:`tap_scale`): the same closed
+        form, ``f`` and ``B^T W_o A^k B`` from one run of :func:`_balanced_powers`."""
+        if not self.zero_phase:
+            return self._filter_taps_fresh(count)
+        A, B, C, D = self._forward_realization()
+        m = self.m
+        q = np.empty((count, m, m))
+        Wo = _observability_gramian(A, C)
+        q[0] = D.T @ D + B.T @ Wo @ B
+        if count > 1:
+            if A.shape[0] == 0:
+                q[1:] = 0.0
+                return q
+            t, X = _balanced_powers(A, B, count)                   # A^j B, j < count
+            f = (C * t[None, :]) @ X[:, :(count - 1) * m]         # f_k, k = 1 .. count-1
+            h = ((B.T @ Wo) * t[None, :]) @ X[:, m:]              # B^T W_o A^k B, k >= 1
+            blocks = (D.T @ f + h).reshape(m, count - 1, m).transpose(1, 0, 2)
+            q[1:] = blocks
+        return q
+
     def plant_taps(self) -> np.ndarray:
         """The plant's Laurent taps ``g_0 .. g_{M-1}``: the window's ``n`` exactly, then a
         choice (``T_u`` sees ``n`` taps only; every extension gives a valid decomposition
@@ -351,7 +429,7 @@ class BlockQFilteredMap(LinearOperator):
             cached = self._plant_taps_cache = self._extended_plant()
         return cached
 
-    def _extended_plant(self) -> np.ndarray:
+    def _extended_plant(self, markov=block_markov_parameters) -> np.ndarray:
         g = _markov_of(self.G)
         real = getattr(self.G, "realization", None)
         # Zero phase only: q = |f|^2 damps a resonance twice, so the longer taps lower
@@ -364,10 +442,9 @@ class BlockQFilteredMap(LinearOperator):
         k = A.shape[0]
         if k == 0 or not np.all(np.isfinite(A)) or np.max(np.abs(np.linalg.eigvals(A))) >= 1:
             return g
-        H = block_markov_parameters(A, np.asarray(real.B, float).reshape(k, m),
-                                    np.asarray(real.C, float).reshape(p, k),
-                                    np.asarray(real.D, float).reshape(p, m),
-                                    SYMBOL_EXTENSION_FACTOR * n)
+        H = markov(A, np.asarray(real.B, float).reshape(k, m),
+                   np.asarray(real.C, float).reshape(p, k), np.asarray(real.D, float).reshape(p, m),
+                   SYMBOL_EXTENSION_FACTOR * n)
         scale = float(np.max(np.abs(g))) if g.size else 0.0
         if not (np.all(np.isfinite(H)) and scale > 0
                 and np.max(np.abs(H[:n] - g)) <= 1e-9 * scale
@@ -423,17 +500,29 @@ class BlockQFilteredMap(LinearOperator):
 
     def tap_scale(self) -> float:
         """``||q||_1 (1 + ||l||_1 ||g||_1)`` with Frobenius block norms: bounds every
-        intermediate operator norm (for the rounding allowances). Computed once."""
+        intermediate operator norm (for the rounding allowances). Computed once.
+
+        The l1 norms of the taps of :meth:`_filter_taps` and :meth:`plant_taps` (the same
+        counts, the same extension rule), their Markov parameters by doubling
+        (:func:`_balanced_powers`): equal to rounding to :meth:`_tap_scale_of` those
+        taps (tested to ``1e-12``; the allowances carry a factor 100), without the
+        sequential recursions that a small-N certificate, which needs only this scale,
+        would otherwise run (the taps themselves are computed when the structured bound
+        asks for them)."""
         cached = getattr(self, "_tap_scale_cache", None)
         if cached is None:
-            cached = self._tap_scale_cache = self._tap_scale_of(
-                self._filter_taps(self._q_count()))
+            g = self._extended_plant(_markov_by_doubling)
+            count = self.n + g.shape[0] + self._taps.shape[0]          # _q_count()
+            q = self._filter_taps_by_doubling(count)
+            cached = self._tap_scale_cache = self._tap_scale_of(q, g)
         return cached
 
-    def _tap_scale_of(self, q: np.ndarray) -> float:
-        """:meth:`tap_scale` from the filter's taps ``q``."""
+    def _tap_scale_of(self, q: np.ndarray, g: np.ndarray | None = None) -> float:
+        """:meth:`tap_scale` from the filter's taps ``q`` and the plant's ``g`` (default
+        :meth:`plant_taps`)."""
+        g = self.plant_taps() if g is None else g
         return _block_l1(q) * (2 if self.zero_phase else 1) * (
-            1 + _block_l1(self._taps) * _block_l1(self.plant_taps()))
+            1 + _block_l1(self._taps) * _block_l1(g))
 
     def symbol_error(self) -> float:
         """An l1 estimate of the rounding in :meth:`symbol_taps`: twice the (Frobenius)

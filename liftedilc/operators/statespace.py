@@ -43,6 +43,9 @@ SOS_CHECK_SAMPLES = 256
 # product per block keeps the cost O(N n) without an O(N) Python loop.
 _MARKOV_BLOCK = 256
 
+#: Lengths whose Markov parameters a :class:`Realization` keeps (:meth:`Realization.markov`).
+MARKOV_MEMO_SIZE = 4
+
 #: Relative tolerance of the check that a realization reproduces the Markov parameters (or
 #: SISO column) it is attached to, over the first ``2 n + 2`` samples.
 BLOCK_REALIZATION_RTOL = 1e-8
@@ -99,8 +102,28 @@ class Realization:
         return int(self.A.shape[0])
 
     def markov(self, n: int) -> np.ndarray:
-        """The first ``n`` impulse-response samples ``[D, CB, CAB, ...]``."""
-        return markov_parameters(self.A, self.B, self.C, self.D, n)
+        """The first ``n`` impulse-response samples ``[D, CB, CAB, ...]`` (a new array).
+
+        Kept per length for this model (the last :data:`MARKOV_MEMO_SIZE` lengths, while
+        its matrices are unchanged): a lifted operator's column is its realization's
+        ``markov(N)``, and the record of a map that holds it asks the same numbers again
+        to check that its column is that impulse response bit for bit (an ``O(N)``
+        sequential recursion, most of a small certificate's own time otherwise).
+        """
+        key = tuple(np.asarray(x, dtype=float).tobytes() for x in (self.A, self.B, self.C,
+                                                                    self.D))
+        memo = self.__dict__.get("_markov_memo")
+        if memo is None or memo[0] != key:
+            memo = (key, {})
+            object.__setattr__(self, "_markov_memo", memo)
+        out = memo[1].get(n)
+        if out is None:
+            out = markov_parameters(self.A, self.B, self.C, self.D, n)
+            out.setflags(write=False)
+            memo[1][n] = out
+            while len(memo[1]) > MARKOV_MEMO_SIZE:
+                del memo[1][next(iter(memo[1]))]
+        return out.copy()
 
     def poles(self) -> np.ndarray:
         return np.linalg.eigvals(self.A) if self.order else np.zeros(0)
