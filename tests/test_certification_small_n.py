@@ -10,9 +10,14 @@ recursion run in the time domain with ``scipy.signal.dlsim``. Plants: a first-or
 a lightly damped resonance, and an open-loop unstable plant under a stabilizing loop.
 """
 
+import json
+import math
+from pathlib import Path
+
 import control as ct
 import numpy as np
 import pytest
+import scipy.linalg as sla
 import scipy.signal as sig
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
@@ -241,3 +246,97 @@ def test_explicit_choices_at_small_n():
         certify(T, evidence="some")
     with pytest.raises(ValueError, match="engine must be one of"):
         norm_dense(T, engine="qr")
+
+
+# -- the dense Gram route: the numbers of before, and nothing else once it decides --------
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.mark.parametrize("name", ["qfiltered", "causal", "block"])
+def test_gram_certificates_written_before_the_tridiagonal_route_verify(name):
+    """Written by liftedilc 89b804b (``scipy.linalg.eigvalsh`` of the Gram matrix, the
+    witness by an LU of it): a Q-filtered map at N = 200 (its fresh ``tap_scale`` was then
+    computed by the sequential recursions), a causal and a block map. Verification re-checks
+    the dense tolerance to ``VERIFY_RTOL``; the recomputed value, bound and tolerance are
+    the stored ones bit for bit, the tolerance to rounding (its structured part scales
+    with ``tap_scale``, now by doubling: 2e-15 relative)."""
+    path = DATA / f"certificate_gram_{name}.json"
+    v = verify_certificate(path)
+    assert v.ok, v.mismatches
+    stored = json.loads(path.read_text())["norm"]["dense"]
+    dense = v.recomputed.norm["dense"]
+    assert stored["engine"] == dense["engine"] == "gram"
+    for key in ("value", "upper"):
+        assert float(stored[key]) == dense[key]
+    assert dense["tolerance"] == pytest.approx(float(stored["tolerance"]), rel=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(N=st.integers(2, 260), scale=st.integers(-200, 200), seed=st.integers(0, 2**16),
+       kind=st.sampled_from(["random", "rank one", "clustered"]))
+def test_gram_value_is_eigvalsh_of_the_gram_matrix_bit_for_bit(N, scale, seed, kind):
+    """The tridiagonal route's value is ``sqrt(eigvalsh(A^T A)[-1])`` of scipy bit for bit
+    (what certificates before it store), and its witness reaches it to rounding."""
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((N, N))
+    if kind == "rank one":
+        A = np.outer(A[0], A[1])
+    elif kind == "clustered":
+        A = hadamard(1 << (N - 1).bit_length())[:N, :N] + 1e-13 * A
+    A = np.ldexp(A, scale)
+    d = norm_dense(A, engine="gram")
+    top = max(float(sla.eigvalsh(A.T @ A, check_finite=False)[-1]), 0.0)
+    assert d.value == math.sqrt(top)
+    assert d.upper >= float(np.linalg.norm(A, 2))
+    assert np.linalg.norm(A @ d.vector) >= d.value * (1 - 1e-12)
+
+
+def _fresh_q_map(N: int, gain: float):
+    P = _resonance(0.05)
+    b, a = sig.butter(2, 100.0, fs=1 / DT)
+    taps = np.zeros(5)
+    taps[2], taps[-1] = gain, 0.05 * gain / 0.6
+    law = QFilteredLaw(taps, 3, N, Q=ct.tf(b, a, DT), zero_phase=True)
+    return law.trial_maps(lift(P, N + 3)).input
+
+
+@pytest.mark.parametrize("gain", [0.6, 0.03])
+def test_a_deciding_dense_bracket_computes_nothing_structured(monkeypatch, gain):
+    """At N = 200 the dense Gram bracket decides a fresh Q-filtered map: no structured or
+    frequency bound, none of the map's symbol work (its taps, its extended plant, its
+    symbol error), no sequential Markov recursion (``tap_scale`` takes its l1 norms by
+    doubling, the record check the lifted column's own numbers) and no LU for the witness
+    (the tridiagonal reduction gives it). Counted by wrapping each entry point."""
+    import scipy.linalg
+
+    import liftedilc.certification.verdict as verdict
+    import liftedilc.laws._qmap_block as qb
+    import liftedilc.operators.statespace as ss
+
+    T = _fresh_q_map(200, gain)
+    ref = float(np.linalg.norm(T.to_dense(), 2))
+    T = _fresh_q_map(200, gain)
+    calls: list[str] = []
+
+    def counted(owner, name):
+        orig = getattr(owner, name)
+
+        def wrapper(*args, **kwargs):
+            calls.append(name)
+            return orig(*args, **kwargs)
+        monkeypatch.setattr(owner, name, wrapper)
+
+    for name in ("section_bound", "frequency_bound", "sup_bound", "block_frequency_bound",
+                 "block_sup_bound", "sinusoid_witness", "norm_lanczos"):
+        counted(verdict, name)
+    for name in ("symbol_taps", "symbol_laurent", "edge_range", "plant_taps",
+                 "_filter_taps", "symbol_error"):
+        counted(qb.BlockQFilteredMap, name)
+    counted(ss, "block_markov_parameters")
+    counted(qb, "block_markov_parameters")
+    counted(scipy.linalg, "lu_factor")           # norms.py calls it as sla.lu_factor
+    cert = certify(T)
+    assert calls == []
+    assert cert.verdict == "monotonic" and cert.norm["dense"]["engine"] == "gram"
+    assert cert.lower <= ref * (1 + 1e-12) and ref <= cert.upper
+    assert cert.frequency_bound is None and cert.sup_bound is None

@@ -234,7 +234,11 @@ SAFE_EXPONENT = 300
 
 def pow2_exponent(x: np.ndarray) -> int:
     """``e`` with ``max |x| 2^-e`` in ``[1/2, 1)`` when ``x`` needs scaling, else 0."""
-    m = float(np.max(np.abs(x))) if np.size(x) else 0.0
+    return pow2_exponent_of_max(float(np.max(np.abs(x))) if np.size(x) else 0.0)
+
+
+def pow2_exponent_of_max(m: float) -> int:
+    """:func:`pow2_exponent` from ``m = max |x|`` (when the caller has ``|x|``)."""
     if m == 0.0 or not math.isfinite(m) or 2.0**-SAFE_EXPONENT < m < 2.0**SAFE_EXPONENT:
         return 0
     return math.frexp(m)[1]

@@ -30,6 +30,7 @@ larger than ``T`` in norm.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -179,11 +180,14 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR, engine: str = "svd"
         structured = ops.structured_allowance(op)
     N = op.shape[0]
     A = op.to_dense()
-    # Power-of-two scaling is exact; it keeps ||A||^2 inside the float range.
-    e = ops.pow2_exponent(A)
+    # Power-of-two scaling is exact; it keeps ||A||^2 inside the float range. (The Gram
+    # bound needs |A| too: one pass, its memory then the Gram matrix's.)
+    absA = np.abs(A) if engine == "gram" else None
+    e = ops.pow2_exponent(A) if absA is None else \
+        ops.pow2_exponent_of_max(float(np.max(absA)) if absA.size else 0.0)
     As = np.ldexp(A, -e) if e else A
     if engine == "gram":
-        s, upper, v = _gram_bound(As, dense_factor)
+        s, upper, v = _gram_bound(As, dense_factor, np.abs(As) if e else absA)
         if e:
             s, upper = np.ldexp(s, e), math.ldexp(upper, e)
         # Exact when s_1 <= upper <= 2 s_1 (Sterbenz); otherwise rounded up until s_1 +
@@ -208,12 +212,24 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR, engine: str = "svd"
     return DenseNorm(float(s[0]), float(s[0]) + tol, tol, v, s, engine)
 
 
-def _gram_bound(As: np.ndarray, dense_factor: float) -> tuple[np.ndarray, float, np.ndarray]:
+def _gram_bound(As: np.ndarray, dense_factor: float, absA: np.ndarray | None = None
+                ) -> tuple[np.ndarray, float, np.ndarray]:
     """``[s_1]`` from the top eigenvalue of ``G = fl(A^T A)``, the rigorous upper bound on
-    ``||A||_2`` (module notes) and a top eigenvector of ``G`` (the witness)."""
+    ``||A||_2`` (module notes) and a top eigenvector of ``G`` (the witness). ``absA``:
+    ``|A|`` when the caller has it (its memory then holds ``G``)."""
     N = As.shape[0]
     u = UNIT_ROUNDOFF
-    G = As.T @ As
+    if absA is None:
+        absA = np.abs(As)
+    pe = dense_factor * N * EPS
+    gN = N * u / (1 - N * u)
+    # ||A||_1 ||A||_inf >= || |A| ||_2^2, each column/row sum exact to gamma_N (relative).
+    prod = float(np.max(absA.sum(axis=0))) * float(np.max(absA.sum(axis=1))) \
+        * (1 + 5 * N * u)
+    # Products below the normal range round to absolute 2^-1074 each (N per entry).
+    gram_error = gN * prod + N * N * float(np.finfo(float).smallest_subnormal)
+    # (numpy forms A^T A by a symmetric rank-k update, into |A|'s memory: the same numbers.)
+    G = np.matmul(As.T, As, out=absA) if absA.flags.c_contiguous else As.T @ As
     # All eigenvalues (the standard route, as robust as the SVD's values): an index subset
     # (dsyevr, il = iu = N) returns no eigenvalue at all for a fully degenerate G. The
     # tridiagonal route computes them bit for bit as scipy.linalg.eigvalsh does (a stored
@@ -221,19 +237,6 @@ def _gram_bound(As: np.ndarray, dense_factor: float) -> tuple[np.ndarray, float,
     # reduction for the witness.
     top, v, intact = _gram_top(G, As)
     top = max(top, 0.0)
-    if v is not None and top > 0.0 and not _reaches(As, v, math.sqrt(top)):
-        v = None
-    pe = dense_factor * N * EPS
-    gN = N * u / (1 - N * u)
-    # |A| in the Gram matrix's memory once the reduction is done with it (the same numbers
-    # and layout as np.abs(As): the same sums).
-    reuse = not intact and As.flags.c_contiguous and G.flags.c_contiguous
-    absA = np.abs(As, out=G) if reuse else np.abs(As)
-    # ||A||_1 ||A||_inf >= || |A| ||_2^2, each column/row sum exact to gamma_N (relative).
-    prod = float(np.max(absA.sum(axis=0))) * float(np.max(absA.sum(axis=1))) \
-        * (1 + 5 * N * u)
-    # Products below the normal range round to absolute 2^-1074 each (N per entry).
-    gram_error = gN * prod + N * N * float(np.finfo(float).smallest_subnormal)
     # ||G||_2 = max(lam_max, -lam_min) with lam_min >= -gram_error (A^T A is PSD) and
     # lam_max <= top + pe ||G||_2.
     norm_G = max(top / (1 - pe), gram_error)
@@ -252,6 +255,17 @@ def _gram_bound(As: np.ndarray, dense_factor: float) -> tuple[np.ndarray, float,
 _TRIDIAGONAL_RANGE = (2.0**-480, 2.0**250)
 
 
+@functools.lru_cache(maxsize=64)
+def _syevr_lwork(N: int) -> int | None:
+    """``eigvalsh``'s own workspace query for ``N x N`` float matrices (scipy's helper:
+    the same rounding of it); a function of ``N`` and the LAPACK library only."""
+    try:
+        return int(sla.lapack._compute_lwork(
+            sla.get_lapack_funcs("syevr_lwork", (np.zeros((1, 1)),)), n=N, lower=1)[0])
+    except (AttributeError, TypeError, ValueError, IndexError):
+        return None
+
+
 def _gram_top(G: np.ndarray, As: np.ndarray) -> tuple[float, np.ndarray | None, bool]:
     """``(lam, v, intact)``: the largest eigenvalue of the symmetric ``G`` exactly as
     ``scipy.linalg.eigvalsh`` computes it, a unit eigenvector for it (``O(N^2)`` beyond
@@ -263,24 +277,24 @@ def _gram_top(G: np.ndarray, As: np.ndarray) -> tuple[float, np.ndarray | None, 
     to tridiagonal form by ``dsytrd`` in the workspace it leaves (its own query less ``5
     N``: the block size of the reduction follows from it) and takes the values by
     ``dsterf``: the same calls here give the same numbers (tested bit for bit). The
-    reduction ``G = Q T Q^T`` is then kept: the top eigenvector of ``T`` (``dstebz``,
-    ``dstein``: bisection and inverse iteration on the tridiagonal) back-transformed by
-    the reduction's reflectors (``dormqr``) instead of an ``O(N^3)`` LU of ``G``.
+    reduction ``G = Q T Q^T`` is then kept: the top eigenvector of ``T`` (``dstein``:
+    inverse iteration on the tridiagonal) back-transformed by the reduction's reflectors
+    (``dormqr``) instead of an ``O(N^3)`` LU of ``G``.
     """
     N = G.shape[0]
-    big = max(float(np.max(G)), -float(np.min(G))) if N else 0.0
-    try:
-        # eigvalsh's own workspace query (scipy's helper: the same rounding of it).
-        lwork = int(sla.lapack._compute_lwork(sla.get_lapack_funcs("syevr_lwork", (G,)),
-                                              n=N, lower=1)[0])
-    except (AttributeError, TypeError, ValueError, IndexError):
-        lwork = None
+    # max |G_ij| is the largest diagonal entry (Cauchy-Schwarz, to rounding: the range
+    # below keeps a factor 2^5 from LAPACK's).
+    big = float(np.max(np.diagonal(G))) if N else 0.0
+    lwork = _syevr_lwork(N)
     if N < 2 or lwork is None or not _TRIDIAGONAL_RANGE[0] < big < _TRIDIAGONAL_RANGE[1]:
         return float(sla.eigvalsh(G, check_finite=False)[-1]), None, True
-    # The lower triangle in LAPACK's column-major layout, as eigvalsh passes it: for an
-    # exactly symmetric G (numpy forms A^T A by a symmetric rank-k update) G^T is that
-    # matrix without a copy, reduced in place.
-    Gf = G.T if G.flags.c_contiguous and np.array_equal(G, G.T) else np.asfortranarray(G)
+    # The lower triangle in LAPACK's column-major layout, as eigvalsh passes it. numpy
+    # forms A^T A by a symmetric rank-k update and copies its triangle: G is symmetric bit
+    # for bit, G^T is that matrix without a copy, reduced in place (a product that is not,
+    # seen on a row and a column, is copied).
+    sym = G.flags.c_contiguous and np.array_equal(G[-1], G[:, -1]) and \
+        np.array_equal(G[N // 2], G[:, N // 2])
+    Gf = G.T if sym else np.asfortranarray(G)
     c, d, e, tau, info = sla.lapack.dsytrd(Gf, lower=1, lwork=max(lwork - 5 * N, 1),
                                            overwrite_a=1)
     intact = not np.shares_memory(c, G)
@@ -290,13 +304,17 @@ def _gram_top(G: np.ndarray, As: np.ndarray) -> tuple[float, np.ndarray | None, 
         return float(sla.eigvalsh(G if intact else As.T @ As, check_finite=False)[-1]), \
             None, intact
     top = float(w[-1])
-    m, wb, iblock, isplit, info = sla.lapack.dstebz(d, e, 2, 0.0, 0.0, N, N, 0.0, b"B")
-    if info != 0 or m != 1:
-        return top, None, intact
-    z, info = sla.lapack.dstein(d, e, wb[:1], iblock, isplit)
-    if info != 0:
-        return top, None, intact
+    # Inverse iteration on T (one block: dstein perturbs a negligible coupling itself; the
+    # check below decides) at the computed eigenvalue.
+    z, info = sla.lapack.dstein(d, e, w[-1:], np.ones(N, dtype=np.int32),
+                                np.full(N, N, dtype=np.int32))
     y = np.array(z[:, 0])
+    ny = float(np.linalg.norm(y))
+    # A top vector to rounding (y^T T y >= top (1 - 1e-12)): it carries over to G (the
+    # reduction is orthogonal to rounding), else inverse iteration on G decides.
+    if info != 0 or not ny > 0.0 or not float(
+            y @ (d * y) + 2.0 * (y[1:] @ (e * y[:-1]))) >= top * (1 - 1e-12) * ny * ny:
+        return top, None, intact
     # Q = diag(1, Q'), Q' in QR form: its reflectors start one row below the diagonal of
     # the reduced matrix. The columns from row 1 on, read with the leading dimension N, are
     # a contiguous N x (N - 1) column-major view (its last row, never read for N - 1 rows
@@ -309,12 +327,6 @@ def _gram_top(G: np.ndarray, As: np.ndarray) -> tuple[float, np.ndarray | None, 
         return top, None, intact
     y[1:] = qy[:, 0]
     return top, y / np.linalg.norm(y), intact
-
-
-def _reaches(A: np.ndarray, v: np.ndarray, s1: float) -> bool:
-    """``||A v|| >= s_1 (1 - 1e-12)`` for the unit ``v`` (a top vector to rounding; else the
-    witness is recomputed by inverse iteration on ``G``)."""
-    return bool(np.isfinite(v).all() and np.linalg.norm(A @ v) >= s1 * (1 - 1e-12))
 
 
 #: Inverse-iteration steps for the dense witness vector (each converges by the ratio of

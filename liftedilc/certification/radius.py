@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,7 +46,10 @@ class SpectralRadius:
     exact: bool
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        # The fields are numbers, strings and None: a literal, not dataclasses.asdict's
+        # recursive deep copy (a tenth of a small certificate's own time, measured).
+        return {"value": self.value, "lower": self.lower, "upper": self.upper,
+                "method": self.method, "exact": self.exact}
 
 
 

@@ -206,13 +206,19 @@ def _balanced_powers(A: np.ndarray, B: np.ndarray, count: int) -> tuple[np.ndarr
     if info != 0 or not np.all(t > 0):
         Ab, T = sla.matrix_balance(A, permute=False)
         t = np.diag(T)
-    X = B / t[:, None]
-    P = Ab
+    cols = count * m
+    # Column-major: each doubling writes a contiguous block of columns in place.
+    X = np.empty((k, cols), order="F")
+    X[:, :m] = B / t[:, None]
+    P, j = Ab, m
     with np.errstate(over="ignore", invalid="ignore"):
-        while X.shape[1] < count * m:
-            X = np.concatenate([X, P @ X], axis=1)
-            P = P @ P
-    return t, X[:, :count * m]
+        while j < cols:
+            w = min(j, cols - j)
+            np.matmul(P, X[:, :w], out=X[:, j:j + w])
+            j += w
+            if j < cols:
+                P = P @ P
+    return t, X
 
 
 def _markov_by_doubling(A, B, C, D, n: int) -> np.ndarray:
