@@ -195,30 +195,30 @@ def _powers_reversed(A: np.ndarray, B: np.ndarray, n: int) -> np.ndarray:
 
 
 def _balanced_powers(A: np.ndarray, B: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(t, X)``: ``Ab = diag(t)^-1 A diag(t)`` balanced (LAPACK ``dgebal``, scaling only:
+    """``(t, Y)``: ``Ab = diag(t)^-1 A diag(t)`` balanced (LAPACK ``dgebal``, scaling only:
     the balancing of :func:`~liftedilc.operators.statespace.block_markov_parameters`) and
-    ``X[:, j m:(j + 1) m] = Ab^j diag(t)^-1 B`` for ``j < count``, by doubling
-    (``[X, Ab^(2^i) X]``): ``O(log count)`` array operations, not a Python step per
-    sample. Not bit for bit the sequential recursion: equal to rounding (``~ log2(count)
-    eps`` relative per power on a balanced stable ``A``; tested)."""
+    the rows ``Y[j m + c] = (Ab^j diag(t)^-1 B[:, c])^T`` for ``j < count``, by doubling
+    (``Y[j m:2 j m] = Y[:j m] (Ab^j)^T``, contiguous row blocks): ``O(log count)`` array
+    operations, not a Python step per sample. Not bit for bit the sequential recursion:
+    equal to rounding (``~ log2(count) eps`` relative per power on a balanced stable
+    ``A``; tested)."""
     k, m = B.shape
     Ab, _, _, t, info = sla.lapack.dgebal(A, scale=1, permute=0)
     if info != 0 or not np.all(t > 0):
         Ab, T = sla.matrix_balance(A, permute=False)
         t = np.diag(T)
-    cols = count * m
-    # Column-major: each doubling writes a contiguous block of columns in place.
-    X = np.empty((k, cols), order="F")
-    X[:, :m] = B / t[:, None]
-    P, j = Ab, m
+    rows = count * m
+    Y = np.empty((rows, k))
+    Y[:m] = (B / t[:, None]).T
+    PT, j = np.ascontiguousarray(Ab.T), m                  # (Ab^(j / m))^T
     with np.errstate(over="ignore", invalid="ignore"):
-        while j < cols:
-            w = min(j, cols - j)
-            np.matmul(P, X[:, :w], out=X[:, j:j + w])
+        while j < rows:
+            w = min(j, rows - j)
+            np.matmul(Y[:w], PT, out=Y[j:j + w])
             j += w
-            if j < cols:
-                P = P @ P
-    return t, X
+            if j < rows:
+                PT = PT @ PT
+    return t, Y
 
 
 def _markov_by_doubling(A, B, C, D, n: int) -> np.ndarray:
@@ -238,10 +238,10 @@ def _markov_by_doubling(A, B, C, D, n: int) -> np.ndarray:
     if k == 0:
         out[1:] = 0.0
         return out
-    t, X = _balanced_powers(A, np.asarray(B, dtype=float).reshape(k, m), n - 1)
+    t, Y = _balanced_powers(A, np.asarray(B, dtype=float).reshape(k, m), n - 1)
     Cb = np.asarray(C, dtype=float).reshape(p, k) * t[None, :]
     with np.errstate(over="ignore", invalid="ignore"):
-        out[1:] = (Cb @ X).reshape(p, n - 1, m).transpose(1, 0, 2)
+        out[1:] = (Y @ Cb.T).reshape(n - 1, m, p).transpose(0, 2, 1)
     return out
 
 
@@ -414,11 +414,11 @@ class BlockQFilteredMap(LinearOperator):
             if A.shape[0] == 0:
                 q[1:] = 0.0
                 return q
-            t, X = _balanced_powers(A, B, count)                   # A^j B, j < count
-            f = (C * t[None, :]) @ X[:, :(count - 1) * m]         # f_k, k = 1 .. count-1
-            h = ((B.T @ Wo) * t[None, :]) @ X[:, m:]              # B^T W_o A^k B, k >= 1
-            blocks = (D.T @ f + h).reshape(m, count - 1, m).transpose(1, 0, 2)
-            q[1:] = blocks
+            t, Y = _balanced_powers(A, B, count)                   # (A^j B)^T, j < count
+            f = Y[:(count - 1) * m] @ (C * t[None, :]).T          # f_k^T, k = 1 .. count-1
+            h = Y[m:] @ ((B.T @ Wo) * t[None, :]).T               # (B^T W_o A^k B)^T
+            ft = f.reshape(count - 1, m, m).transpose(0, 2, 1)    # f_k
+            q[1:] = _left(D.T, ft) + h.reshape(count - 1, m, m).transpose(0, 2, 1)
         return q
 
     def plant_taps(self) -> np.ndarray:
