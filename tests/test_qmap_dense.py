@@ -128,6 +128,34 @@ def test_record_check_matches_the_realization():
         assert (prefix + "column" in data) == stored
 
 
+def test_a_realization_keeps_its_markov_parameters_while_its_matrices_stay():
+    """``Realization.markov`` keeps its result per length (the record check of a lifted
+    column asks lift's numbers again): the same numbers as a time-domain run, a new array
+    each call, recomputed when a matrix changes in place, not pickled."""
+    import pickle
+
+    T, P, (b, a) = _qmap(30)
+    real, n = T.F.realization, T.F.N
+    first = real.markov(n)
+    np.testing.assert_allclose(first, _impulse(b, a, n), rtol=0, atol=1e-14)
+    assert np.array_equal(first, T.F.column)             # lift's column, bit for bit
+    first[:] = 0.0                                       # the caller's copy
+    again = real.markov(n)
+    assert np.array_equal(again, T.F.column) and again.flags.writeable
+    assert "_markov_memo" not in pickle.loads(pickle.dumps(real)).__dict__
+    A = real.A.copy()
+    real.A[...] = 0.5 * A
+    try:
+        halved = real.markov(n)
+        assert not np.array_equal(halved, T.F.column)
+        np.testing.assert_allclose(halved[2], 0.5 * T.F.column[2], rtol=1e-12)
+    finally:
+        real.A[...] = A
+    assert np.array_equal(real.markov(n), T.F.column)
+    # A lifted map's record keeps no column (both are their realizations' responses).
+    assert "column" not in T.record_data() and "filter_column" not in T.record_data()
+
+
 def _toeplitz(col: np.ndarray, dtype=np.longdouble) -> np.ndarray:
     return sla.toeplitz(np.asarray(col, dtype), np.zeros(col.size, dtype))
 

@@ -125,6 +125,10 @@ class Realization:
                 del memo[1][next(iter(memo[1]))]
         return out.copy()
 
+    def __getstate__(self) -> dict:
+        # Pickles and deep copies carry the model, not the kept Markov parameters.
+        return {k: v for k, v in self.__dict__.items() if k != "_markov_memo"}
+
     def poles(self) -> np.ndarray:
         return np.linalg.eigvals(self.A) if self.order else np.zeros(0)
 
