@@ -25,6 +25,7 @@ from scipy.linalg import hadamard
 
 from liftedilc import CausalToeplitz, certify, lift
 from liftedilc.certification import norm_dense, verify_certificate
+from liftedilc.certification.norms import _gram_bound
 from liftedilc.certification.tolerances import DENSE_SVD_FACTOR, EPS
 from liftedilc.laws import FIRLaw
 from liftedilc.laws.q_filtered import QFilteredLaw
@@ -273,10 +274,12 @@ def test_gram_certificates_written_before_the_tridiagonal_route_verify(name):
 
 @settings(max_examples=40, deadline=None)
 @given(N=st.integers(2, 260), scale=st.integers(-200, 200), seed=st.integers(0, 2**16),
-       kind=st.sampled_from(["random", "rank one", "clustered"]))
+       kind=st.sampled_from(["random", "rank one", "clustered", "row-reversed"]))
 def test_gram_value_is_eigvalsh_of_the_gram_matrix_bit_for_bit(N, scale, seed, kind):
     """The tridiagonal route's value is ``sqrt(eigvalsh(A^T A)[-1])`` of scipy bit for bit
-    (what certificates before it store), and its witness reaches it to rounding."""
+    (what certificates before it store), and its witness reaches it to rounding. A
+    row-reversed view (what the Q-filtered map's ``to_dense`` returns) makes numpy form a
+    general product, not symmetric in the last bits."""
     rng = np.random.default_rng(seed)
     A = rng.standard_normal((N, N))
     if kind == "rank one":
@@ -284,11 +287,19 @@ def test_gram_value_is_eigvalsh_of_the_gram_matrix_bit_for_bit(N, scale, seed, k
     elif kind == "clustered":
         A = hadamard(1 << (N - 1).bit_length())[:N, :N] + 1e-13 * A
     A = np.ldexp(A, scale)
-    d = norm_dense(A, engine="gram")
+    if kind == "row-reversed":
+        # (norm_dense takes a dense array in C order: the map's own layout goes to the
+        # Gram route directly.)
+        A = A[::-1]
+        value, upper, vector = _gram_bound(A, DENSE_SVD_FACTOR)
+        value = float(value[0])
+    else:
+        d = norm_dense(A, engine="gram")
+        value, upper, vector = d.value, d.upper, d.vector
     top = max(float(sla.eigvalsh(A.T @ A, check_finite=False)[-1]), 0.0)
-    assert d.value == math.sqrt(top)
-    assert d.upper >= float(np.linalg.norm(A, 2))
-    assert np.linalg.norm(A @ d.vector) >= d.value * (1 - 1e-12)
+    assert value == math.sqrt(top)
+    assert upper >= float(np.linalg.norm(A, 2))
+    assert np.linalg.norm(A @ vector) >= value * (1 - 1e-12)
 
 
 def _fresh_q_map(N: int, gain: float):

@@ -288,12 +288,13 @@ def _gram_top(G: np.ndarray, As: np.ndarray) -> tuple[float, np.ndarray | None, 
     lwork = _syevr_lwork(N)
     if N < 2 or lwork is None or not _TRIDIAGONAL_RANGE[0] < big < _TRIDIAGONAL_RANGE[1]:
         return float(sla.eigvalsh(G, check_finite=False)[-1]), None, True
-    # The lower triangle in LAPACK's column-major layout, as eigvalsh passes it. numpy
-    # forms A^T A by a symmetric rank-k update and copies its triangle: G is symmetric bit
-    # for bit, G^T is that matrix without a copy, reduced in place (a product that is not,
-    # seen on a row and a column, is copied).
+    # The lower triangle in LAPACK's column-major layout, as eigvalsh passes it. For a
+    # contiguous A numpy forms A^T A by a symmetric rank-k update and copies its triangle:
+    # then G^T is that matrix bit for bit, reduced in place without a copy. Otherwise (a
+    # general product, e.g. of a row-reversed A: not symmetric in the last bits, most
+    # often seen on a row and a column already) a column-major copy.
     sym = G.flags.c_contiguous and np.array_equal(G[-1], G[:, -1]) and \
-        np.array_equal(G[N // 2], G[:, N // 2])
+        np.array_equal(G[N // 2], G[:, N // 2]) and np.array_equal(G, G.T)
     Gf = G.T if sym else np.asfortranarray(G)
     c, d, e, tau, info = sla.lapack.dsytrd(Gf, lower=1, lwork=max(lwork - 5 * N, 1),
                                            overwrite_a=1)
