@@ -22,7 +22,9 @@ and keeps (its filter taps, ``tap_scale``) is charged to every run, as to a user
 certify of a new map (``--reuse``: the same map for every run, as before).
 
 Run: ``python benchmarks/bench_small_n.py [--repeat 7] [--maps Q-filtered] [--sizes 200 300]``
-(``--maps``: the maps whose name starts with one of the given words).
+(``--maps``: the maps whose name starts with one of the given words; ``--cpu``: process CPU
+time instead of wall time, steadier on a shared machine; with ``OPENBLAS_NUM_THREADS=1``
+the two agree).
 """
 
 from __future__ import annotations
@@ -77,12 +79,16 @@ MAPS = (("causal SISO", causal_map), ("causal 2x2", block_map),
         ("Q-filtered 0.03", lambda N: q_filtered_map(N, 0.03)))
 
 
+#: The clock of the table (``--cpu``: ``time.process_time``).
+CLOCK = time.perf_counter
+
+
 def _best(f, repeat: int) -> tuple[float, object]:
     best, out = np.inf, None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = CLOCK()
         out = f()
-        best = min(best, time.perf_counter() - t)
+        best = min(best, CLOCK() - t)
     return best, out
 
 
@@ -110,7 +116,11 @@ def main() -> None:
                         help="the sizes N (default: the table's)")
     parser.add_argument("--reuse", action="store_true",
                         help="certify the same map in every run (what it keeps is reused)")
+    parser.add_argument("--cpu", action="store_true",
+                        help="process CPU time instead of wall time (a shared machine)")
     args = parser.parse_args()
+    global CLOCK
+    CLOCK = time.process_time if args.cpu else time.perf_counter
     print(f"{'map':>16} {'N':>5} {'rows':>5} {'certify [ms]':>12} {'SVD [ms]':>9} "
           f"{'+dense [ms]':>11} {'/SVD':>5} {'/+dense':>7} {'lower':>9} {'upper':>9} "
           f"{'verdict':>10} {'dense ||T||':>11}  largest parts of certify [ms]")
