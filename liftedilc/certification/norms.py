@@ -228,7 +228,7 @@ def _gram_bound(As: np.ndarray, dense_factor: float, absA: np.ndarray | None = N
         * (1 + 5 * N * u)
     # Products below the normal range round to absolute 2^-1074 each (N per entry).
     gram_error = gN * prod + N * N * float(np.finfo(float).smallest_subnormal)
-    # (numpy forms A^T A by a symmetric rank-k update, into |A|'s memory: the same numbers.)
+    # The product of before, into |A|'s memory (the same numbers: tested bit for bit).
     G = np.matmul(As.T, As, out=absA) if absA.flags.c_contiguous else As.T @ As
     # All eigenvalues (the standard route, as robust as the SVD's values): an index subset
     # (dsyevr, il = iu = N) returns no eigenvalue at all for a fully degenerate G. The
@@ -267,7 +267,7 @@ def _syevr_lwork(N: int) -> int | None:
 
 
 def _gram_top(G: np.ndarray, As: np.ndarray) -> tuple[float, np.ndarray | None, bool]:
-    """``(lam, v, intact)``: the largest eigenvalue of the symmetric ``G`` exactly as
+    """``(lam, v, intact)``: the largest eigenvalue of ``G`` (its lower triangle) exactly as
     ``scipy.linalg.eigvalsh`` computes it, a unit eigenvector for it (``O(N^2)`` beyond
     the values; None where the tridiagonal route does not apply or its solvers fail), and
     whether ``G`` is unchanged (the route reduces it in place; ``G = fl(As^T As)`` is
@@ -305,8 +305,8 @@ def _gram_top(G: np.ndarray, As: np.ndarray) -> tuple[float, np.ndarray | None, 
         return float(sla.eigvalsh(G if intact else As.T @ As, check_finite=False)[-1]), \
             None, intact
     top = float(w[-1])
-    # Inverse iteration on T (one block: dstein perturbs a negligible coupling itself; the
-    # check below decides) at the computed eigenvalue.
+    # Inverse iteration on T at the computed eigenvalue, T taken as one block (no split
+    # points needed for one vector; the check below decides whether it is a top vector).
     z, info = sla.lapack.dstein(d, e, w[-1:], np.ones(N, dtype=np.int32),
                                 np.full(N, N, dtype=np.int32))
     y = np.array(z[:, 0])

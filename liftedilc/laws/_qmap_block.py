@@ -435,7 +435,11 @@ class BlockQFilteredMap(LinearOperator):
             cached = self._plant_taps_cache = self._extended_plant()
         return cached
 
-    def _extended_plant(self, markov=block_markov_parameters) -> np.ndarray:
+    def _extended_plant(self, markov=None) -> np.ndarray:
+        """:meth:`plant_taps` computed anew (``markov``: the Markov-parameter routine,
+        default :func:`~liftedilc.operators.statespace.block_markov_parameters`;
+        :func:`_markov_by_doubling` for :meth:`tap_scale`)."""
+        markov = block_markov_parameters if markov is None else markov
         g = _markov_of(self.G)
         real = getattr(self.G, "realization", None)
         # Zero phase only: q = |f|^2 damps a resonance twice, so the longer taps lower
