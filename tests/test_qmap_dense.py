@@ -73,7 +73,10 @@ def test_kept_values_equal_fresh_computations(k):
     assert q is T._filter_taps(J)                     # kept, not recomputed
     assert not q.flags.writeable
     np.testing.assert_array_equal(q, T._filter_taps_fresh(J))
-    assert T.tap_scale() == T._tap_scale_of(T._filter_taps_fresh(J))
+    # tap_scale takes its l1 norms from Markov parameters by doubling: the sequential
+    # recursion's taps to rounding.
+    assert T.tap_scale() == pytest.approx(T._tap_scale_of(T._filter_taps_fresh(J)),
+                                          rel=1e-12)
     assert T.symbol_error() == T._symbol_error_fresh()
     # A second, untouched map of the same law: the same record, the same scale.
     U = _maps()[k]
@@ -86,6 +89,36 @@ def test_kept_values_equal_fresh_computations(k):
     assert U.tap_scale() == T.tap_scale()
 
 
+def _impulse(num, den, n: int) -> np.ndarray:
+    return sig.lfilter(num, den, np.r_[1.0, np.zeros(n - 1)])
+
+
+@pytest.mark.parametrize("N,zero_phase,stable,cutoff", [
+    (30, True, True, 100.0), (200, True, True, 100.0), (30, False, True, 100.0),
+    (30, True, False, 100.0), (300, True, True, 5.0), (1000, True, True, 100.0)])
+def test_tap_scale_equals_l1_norms_from_a_time_domain_run(N, zero_phase, stable, cutoff):
+    """``tap_scale = ||q||_1 (1 + ||l||_1 ||g||_1)`` (times 2 for zero phase) against the
+    filter's and the plant's impulse responses by ``scipy.signal.lfilter``: ``q`` the
+    autocorrelation of a response long enough for its tail to vanish in float64 (zero
+    phase) or the window's response (causal), ``g`` the plant's response over as many taps
+    as the map extends it (a 5 Hz filter: slowly decaying taps over thousands of samples)."""
+    P = _plant(stable)
+    b, a = sig.butter(2, cutoff, fs=1 / DT)
+    law = QFilteredLaw(_taps(), LEAD, N, Q=ct.tf(b, a, DT), zero_phase=zero_phase)
+    T = law.trial_maps(lift(P, N + LEAD)).input
+    J, M = T._q_count(), T.plant_taps().shape[0]
+    if zero_phase:
+        f = _impulse(b, a, 40 * J)
+        q = np.correlate(f, f, mode="full")[f.size - 1:f.size - 1 + J]
+    else:
+        q = _impulse(b, a, T.n)
+    num, den = np.asarray(P.num[0][0], float), np.asarray(P.den[0][0], float)
+    g = _impulse(num, den, M)          # the lifted column: h_1 h_2 ... (as below)
+    ref = np.sum(np.abs(q)) * (2 if zero_phase else 1) * (
+        1 + np.sum(np.abs(_taps())) * np.sum(np.abs(g)))
+    assert T.tap_scale() == pytest.approx(ref, rel=1e-10)
+
+
 def test_record_check_matches_the_realization():
     T, _, _ = _qmap(30)
     data = T.record_data()
@@ -93,6 +126,34 @@ def test_record_check_matches_the_realization():
         stored = not np.array_equal(np.asarray(op.realization.markov(op.N), float).ravel(),
                                     np.asarray(op.column, float))
         assert (prefix + "column" in data) == stored
+
+
+def test_a_realization_keeps_its_markov_parameters_while_its_matrices_stay():
+    """``Realization.markov`` keeps its result per length (the record check of a lifted
+    column asks lift's numbers again): the same numbers as a time-domain run, a new array
+    each call, recomputed when a matrix changes in place, not pickled."""
+    import pickle
+
+    T, P, (b, a) = _qmap(30)
+    real, n = T.F.realization, T.F.N
+    first = real.markov(n)
+    np.testing.assert_allclose(first, _impulse(b, a, n), rtol=0, atol=1e-14)
+    assert np.array_equal(first, T.F.column)             # lift's column, bit for bit
+    first[:] = 0.0                                       # the caller's copy
+    again = real.markov(n)
+    assert np.array_equal(again, T.F.column) and again.flags.writeable
+    assert "_markov_memo" not in pickle.loads(pickle.dumps(real)).__dict__
+    A = real.A.copy()
+    real.A[...] = 0.5 * A
+    try:
+        halved = real.markov(n)
+        assert not np.array_equal(halved, T.F.column)
+        np.testing.assert_allclose(halved[2], 0.5 * T.F.column[2], rtol=1e-12)
+    finally:
+        real.A[...] = A
+    assert np.array_equal(real.markov(n), T.F.column)
+    # A lifted map's record keeps no column (both are their realizations' responses).
+    assert "column" not in T.record_data() and "filter_column" not in T.record_data()
 
 
 def _toeplitz(col: np.ndarray, dtype=np.longdouble) -> np.ndarray:
