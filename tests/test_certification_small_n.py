@@ -260,7 +260,7 @@ def test_gram_certificates_written_before_the_tridiagonal_route_verify(name):
     computed by the sequential recursions), a causal and a block map. Verification re-checks
     the dense tolerance to ``VERIFY_RTOL``; the recomputed value, bound and tolerance are
     the stored ones bit for bit, the tolerance to rounding (its structured part scales
-    with ``tap_scale``, now by doubling: 2e-15 relative)."""
+    with ``tap_scale``)."""
     path = DATA / f"certificate_gram_{name}.json"
     v = verify_certificate(path)
     assert v.ok, v.mismatches
@@ -270,6 +270,16 @@ def test_gram_certificates_written_before_the_tridiagonal_route_verify(name):
     for key in ("value", "upper"):
         assert float(stored[key]) == dense[key]
     assert dense["tolerance"] == pytest.approx(float(stored["tolerance"]), rel=1e-12)
+
+
+def test_the_shipped_bearing_certificate_of_before_verifies():
+    """``certificate.json`` of ``liftedilc synthesize examples/scenario.toml`` written by
+    89b804b (the structured bound of the nominal T_u at N = 1000, lead 5; the bearing's
+    loop needs its plant taps extended). A ``tap_scale`` by doubled Markov parameters
+    refused the extension there and moved the witness's allowance by 5.6e-6 relative:
+    this folder stopped verifying. Every stored number must recompute."""
+    v = verify_certificate(DATA / "certificate_bearing_v03.json")
+    assert v.ok, v.mismatches
 
 
 @settings(max_examples=40, deadline=None)
@@ -314,10 +324,12 @@ def _fresh_q_map(N: int, gain: float):
 @pytest.mark.parametrize("gain", [0.6, 0.03])
 def test_a_deciding_dense_bracket_computes_nothing_structured(monkeypatch, gain):
     """At N = 200 the dense Gram bracket decides a fresh Q-filtered map: no structured or
-    frequency bound, none of the map's symbol work (its taps, its extended plant, its
-    symbol error), no sequential Markov recursion (``tap_scale`` takes its l1 norms by
-    doubling, the record check the lifted column's own numbers) and no LU for the witness
-    (the tridiagonal reduction gives it). Counted by wrapping each entry point."""
+    frequency bound, none of the map's symbol work (its symbol taps, edge range, symbol
+    error) and no LU for the witness (the tridiagonal reduction gives it). ``tap_scale``
+    (the allowances' scale) is the one structured quantity computed: by the filter and
+    plant taps' own recursions, so that the certificates written before verify bit for
+    bit (its doubled-Markov version moved the bearing's witness allowance by 5.6e-6).
+    Counted by wrapping each entry point."""
     import scipy.linalg
 
     import liftedilc.certification.verdict as verdict
@@ -347,7 +359,8 @@ def test_a_deciding_dense_bracket_computes_nothing_structured(monkeypatch, gain)
     counted(qb, "block_markov_parameters")
     counted(scipy.linalg, "lu_factor")           # norms.py calls it as sla.lu_factor
     cert = certify(T)
-    assert calls == []
+    scale = {"plant_taps", "_filter_taps", "block_markov_parameters"}     # tap_scale's
+    assert [c for c in calls if c not in scale] == []
     assert cert.verdict == "monotonic" and cert.norm["dense"]["engine"] == "gram"
     assert cert.lower <= ref * (1 + 1e-12) and ref <= cert.upper
     assert cert.frequency_bound is None and cert.sup_bound is None

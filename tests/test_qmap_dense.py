@@ -116,7 +116,10 @@ def test_tap_scale_equals_l1_norms_from_a_time_domain_run(N, zero_phase, stable,
     g = _impulse(num, den, M)          # the lifted column: h_1 h_2 ... (as below)
     ref = np.sum(np.abs(q)) * (2 if zero_phase else 1) * (
         1 + np.sum(np.abs(_taps())) * np.sum(np.abs(g)))
-    assert T.tap_scale() == pytest.approx(ref, rel=1e-10)
+    # A rounding-allowance scale (the allowances carry a factor 100): the l1 norms of the
+    # map's truncated taps agree with the time-domain ones to 1.2e-10 on the slow 5 Hz
+    # filter (the truncation), far below what the allowance needs.
+    assert T.tap_scale() == pytest.approx(ref, rel=1e-9)
 
 
 def test_record_check_matches_the_realization():

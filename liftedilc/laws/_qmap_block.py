@@ -194,69 +194,6 @@ def _powers_reversed(A: np.ndarray, B: np.ndarray, n: int) -> np.ndarray:
     return out.reshape(n, m, order)[::-1].reshape(n * m, order).copy()
 
 
-def _balanced_powers(A: np.ndarray, B: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(t, Y)``: ``Ab = diag(t)^-1 A diag(t)`` balanced (LAPACK ``dgebal``, scaling only:
-    the balancing of :func:`~liftedilc.operators.statespace.block_markov_parameters`) and
-    the rows ``Y[j m + c] = (Ab^j diag(t)^-1 B[:, c])^T`` for ``j < count``, by doubling
-    (``Y[j m:2 j m] = Y[:j m] (Ab^j)^T``, contiguous row blocks): ``O(log count)`` array
-    operations, not a Python step per sample. Not bit for bit the sequential recursion:
-    equal to rounding (``~ log2(count) eps`` relative per power on a balanced stable
-    ``A``; tested)."""
-    k, m = B.shape
-    Ab, _, _, t, info = sla.lapack.dgebal(A, scale=1, permute=0)
-    if info != 0 or not np.all(t > 0):
-        Ab, T = sla.matrix_balance(A, permute=False)
-        t = np.diag(T)
-    rows = count * m
-    Y = np.empty((rows, k))
-    Y[:m] = (B / t[:, None]).T
-    PT, j = np.ascontiguousarray(Ab.T), m                  # (Ab^(j / m))^T
-    with np.errstate(over="ignore", invalid="ignore"):
-        while j < rows:
-            w = min(j, rows - j)
-            np.matmul(Y[:w], PT, out=Y[j:j + w])
-            j += w
-            if j < rows:
-                PT = PT @ PT
-    return t, Y
-
-
-def _markov_by_doubling(A, B, C, D, n: int) -> np.ndarray:
-    """``[D, C B, C A B, ...]`` (``(n, p, m)``) from :func:`_balanced_powers`: equal to
-    rounding to :func:`~liftedilc.operators.statespace.block_markov_parameters` (for
-    the l1 norms of :meth:`BlockQFilteredMap.tap_scale`)."""
-    A = np.atleast_2d(np.asarray(A, dtype=float))
-    D = np.atleast_2d(np.asarray(D, dtype=float))
-    p, m = D.shape
-    out = np.empty((n, p, m))
-    if n == 0:
-        return out
-    out[0] = D
-    k = A.shape[0] if A.ndim == 2 else 0
-    if n == 1:
-        return out
-    if k == 0:
-        out[1:] = 0.0
-        return out
-    t, Y = _balanced_powers(A, np.asarray(B, dtype=float).reshape(k, m), n - 1)
-    Cb = np.asarray(C, dtype=float).reshape(p, k) * t[None, :]
-    with np.errstate(over="ignore", invalid="ignore"):
-        out[1:] = (Y @ Cb.T).reshape(n - 1, m, p).transpose(0, 2, 1)
-    return out
-
-
-def _observability_gramian(A: np.ndarray, C: np.ndarray) -> np.ndarray:
-    """``W = A^T W A + C^T C``: for small orders the Kronecker solve of scipy's direct
-    method without its wrappers, else ``scipy.linalg.solve_discrete_lyapunov``."""
-    k = A.shape[0]
-    Q = C.T @ C
-    if k > 8:
-        return sla.solve_discrete_lyapunov(A.T, Q)
-    a = A.T
-    lhs = np.eye(k * k) - (a[:, None, :, None] * a[None, :, None, :]).reshape(k * k, k * k)
-    return np.linalg.solve(lhs, Q.reshape(-1)).reshape(k, k)
-
-
 class BlockQFilteredMap(LinearOperator):
     """``T_u = Q (I - L P G)`` of :class:`~liftedilc.laws.q_filtered.QFilteredLaw` for any
     channel count (module docs), with :meth:`symbol_taps` and :meth:`edge_range`.
@@ -400,27 +337,6 @@ class BlockQFilteredMap(LinearOperator):
         q[0] = D.T @ D + B.T @ Wo @ B
         return q
 
-    def _filter_taps_by_doubling(self, count: int) -> np.ndarray:
-        """:meth:`_filter_taps_fresh` to rounding (for :meth:`tap_scale`): the same closed
-        form, ``f`` and ``B^T W_o A^k B`` from one run of :func:`_balanced_powers`."""
-        if not self.zero_phase:
-            return self._filter_taps_fresh(count)
-        A, B, C, D = self._forward_realization()
-        m = self.m
-        q = np.empty((count, m, m))
-        Wo = _observability_gramian(A, C)
-        q[0] = D.T @ D + B.T @ Wo @ B
-        if count > 1:
-            if A.shape[0] == 0:
-                q[1:] = 0.0
-                return q
-            t, Y = _balanced_powers(A, B, count)                   # (A^j B)^T, j < count
-            f = Y[:(count - 1) * m] @ (C * t[None, :]).T          # f_k^T, k = 1 .. count-1
-            h = Y[m:] @ ((B.T @ Wo) * t[None, :]).T               # (B^T W_o A^k B)^T
-            ft = f.reshape(count - 1, m, m).transpose(0, 2, 1)    # f_k
-            q[1:] = _left(D.T, ft) + h.reshape(count - 1, m, m).transpose(0, 2, 1)
-        return q
-
     def plant_taps(self) -> np.ndarray:
         """The plant's Laurent taps ``g_0 .. g_{M-1}``: the window's ``n`` exactly, then a
         choice (``T_u`` sees ``n`` taps only; every extension gives a valid decomposition
@@ -435,11 +351,7 @@ class BlockQFilteredMap(LinearOperator):
             cached = self._plant_taps_cache = self._extended_plant()
         return cached
 
-    def _extended_plant(self, markov=None) -> np.ndarray:
-        """:meth:`plant_taps` computed anew (``markov``: the Markov-parameter routine,
-        default :func:`~liftedilc.operators.statespace.block_markov_parameters`;
-        :func:`_markov_by_doubling` for :meth:`tap_scale`)."""
-        markov = block_markov_parameters if markov is None else markov
+    def _extended_plant(self) -> np.ndarray:
         g = _markov_of(self.G)
         real = getattr(self.G, "realization", None)
         # Zero phase only: q = |f|^2 damps a resonance twice, so the longer taps lower
@@ -452,9 +364,10 @@ class BlockQFilteredMap(LinearOperator):
         k = A.shape[0]
         if k == 0 or not np.all(np.isfinite(A)) or np.max(np.abs(np.linalg.eigvals(A))) >= 1:
             return g
-        H = markov(A, np.asarray(real.B, float).reshape(k, m),
-                   np.asarray(real.C, float).reshape(p, k), np.asarray(real.D, float).reshape(p, m),
-                   SYMBOL_EXTENSION_FACTOR * n)
+        H = block_markov_parameters(A, np.asarray(real.B, float).reshape(k, m),
+                                    np.asarray(real.C, float).reshape(p, k),
+                                    np.asarray(real.D, float).reshape(p, m),
+                                    SYMBOL_EXTENSION_FACTOR * n)
         scale = float(np.max(np.abs(g))) if g.size else 0.0
         if not (np.all(np.isfinite(H)) and scale > 0
                 and np.max(np.abs(H[:n] - g)) <= 1e-9 * scale
@@ -510,29 +423,17 @@ class BlockQFilteredMap(LinearOperator):
 
     def tap_scale(self) -> float:
         """``||q||_1 (1 + ||l||_1 ||g||_1)`` with Frobenius block norms: bounds every
-        intermediate operator norm (for the rounding allowances). Computed once.
-
-        The l1 norms of the taps of :meth:`_filter_taps` and :meth:`plant_taps` (the same
-        counts, the same extension rule), their Markov parameters by doubling
-        (:func:`_balanced_powers`): equal to rounding to :meth:`_tap_scale_of` those
-        taps (tested to ``1e-12``; the allowances carry a factor 100), without the
-        sequential recursions that a small-N certificate, which needs only this scale,
-        would otherwise run (the taps themselves are computed when the structured bound
-        asks for them)."""
+        intermediate operator norm (for the rounding allowances). Computed once."""
         cached = getattr(self, "_tap_scale_cache", None)
         if cached is None:
-            g = self._extended_plant(_markov_by_doubling)
-            count = self.n + g.shape[0] + self._taps.shape[0]          # _q_count()
-            q = self._filter_taps_by_doubling(count)
-            cached = self._tap_scale_cache = self._tap_scale_of(q, g)
+            cached = self._tap_scale_cache = self._tap_scale_of(
+                self._filter_taps(self._q_count()))
         return cached
 
-    def _tap_scale_of(self, q: np.ndarray, g: np.ndarray | None = None) -> float:
-        """:meth:`tap_scale` from the filter's taps ``q`` and the plant's ``g`` (default
-        :meth:`plant_taps`)."""
-        g = self.plant_taps() if g is None else g
+    def _tap_scale_of(self, q: np.ndarray) -> float:
+        """:meth:`tap_scale` from the filter's taps ``q``."""
         return _block_l1(q) * (2 if self.zero_phase else 1) * (
-            1 + _block_l1(self._taps) * _block_l1(g))
+            1 + _block_l1(self._taps) * _block_l1(self.plant_taps()))
 
     def symbol_error(self) -> float:
         """An l1 estimate of the rounding in :meth:`symbol_taps`: twice the (Frobenius)
