@@ -12,6 +12,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import pickle
+import sys
 import time
 from collections.abc import Callable
 
@@ -25,7 +26,8 @@ def can_fork(processes: int) -> bool:
     >>> can_fork(1)
     False
     """
-    return (processes > 1 and (os.cpu_count() or 1) > 1
+    # Linux only: elsewhere (macOS) CPython deems fork with threads unsafe.
+    return (processes > 1 and (os.cpu_count() or 1) > 1 and sys.platform.startswith("linux")
             and "fork" in multiprocessing.get_all_start_methods())
 
 
@@ -58,6 +60,9 @@ def forked(fn: Callable, reraise: tuple = ()) -> Callable:
             send.send(("failed", None))
         finally:
             send.close()
+            # Leave at once: the normal exit flushes stdio, whose lock another thread of
+            # the parent (the progress heartbeat) may have held at the fork.
+            os._exit(0)
 
     proc = ctx.Process(target=run, daemon=True)
     proc.start()
@@ -79,7 +84,10 @@ def forked(fn: Callable, reraise: tuple = ()) -> Callable:
             recv.close()
             if proc.is_alive() and kind == "failed":
                 proc.terminate()
-            proc.join()
+            proc.join(10.0)
+            if proc.is_alive():                    # stuck on its way out: it has answered
+                proc.kill()
+                proc.join()
         if kind == "raise":
             raise value
         return value if kind == "ok" else None

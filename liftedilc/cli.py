@@ -58,7 +58,7 @@ BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_TH
 
 
 def _one_blas_thread() -> None:
-    """One BLAS thread per process unless the user set one, before numpy loads.
+    """One BLAS thread per process unless the user set a thread count, before numpy loads.
 
     The commands' work is many small matrices (a few dozen states, FFTs, 2x2 blocks), where
     a threaded BLAS spends more on waking and joining its threads than on the arithmetic,
@@ -67,10 +67,11 @@ def _one_blas_thread() -> None:
     2.6x the CPU of one. Only before numpy is imported does the variable take effect, so a
     process that already holds numpy (a test calling :func:`main`) is left as it is.
     """
-    if "numpy" in sys.modules:
+    # Any of them set is the user's choice (OpenBLAS reads its own before OMP's).
+    if "numpy" in sys.modules or any(v in os.environ for v in BLAS_THREAD_VARIABLES):
         return
     for var in BLAS_THREAD_VARIABLES:
-        os.environ.setdefault(var, "1")
+        os.environ[var] = "1"
 
 
 def amb_summary(N: int = 1000, *, dt: float = 1e-5) -> str:

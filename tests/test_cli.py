@@ -606,8 +606,9 @@ _BLAS_PROBE = (
 
 @pytest.mark.parametrize("preset, expected", [
     ({}, ["1", "1", "1", "1"]),
-    # A user's own setting wins (only the unset ones become 1).
-    ({"OPENBLAS_NUM_THREADS": "2"}, ["2", "1", "1", "1"]),
+    # A user's own setting wins, OpenMP's too (OpenBLAS would read a 1 of its own first).
+    ({"OPENBLAS_NUM_THREADS": "2"}, ["2", None, None, None]),
+    ({"OMP_NUM_THREADS": "2"}, [None, None, None, "2"]),
 ])
 def test_command_runs_blas_on_one_thread_unless_the_user_says(preset, expected):
     import os

@@ -401,16 +401,30 @@ def test_the_proof_in_the_background_is_the_serial_proof(monkeypatch):
     pending = mb.start_mode_box_proof(*args, **kw)
     monkeypatch.setattr(mb, "MODE_BOX_PROCESSES", 1)
     serial = mode_box_proof(*args, **kw)
-    background = pending()
+    import functools
+
+    real_proof = mb.mode_box_proof
+
+    def spy(*a, **k):                    # the same signature (start_ reads its options)
+        if redos is None:
+            pytest.fail("fell back to the caller's proof")
+        redos.append(k)
+        return real_proof(*a, **k)
+    redos = None
+    monkeypatch.setattr(mb, "mode_box_proof", functools.wraps(real_proof)(spy))
+    background = pending()                             # the workers' results, not a redo
     for name in ("upper", "worst", "options", "vertices", "cells", "vertex_upper"):
         assert getattr(background, name) == getattr(serial, name), name
     assert np.array_equal(background.cell_upper, serial.cell_upper)
     monkeypatch.setattr(mb, "MODE_BOX_PROCESSES", 2)
     real = mb._forked
     monkeypatch.setattr(mb, "_forked", lambda fn: real(lambda: 1 / 0))   # workers fail
-    said = []
-    redone = mb.start_mode_box_proof(*args, progress=said.append, **kw)()
+    redos = []
+    t = time.monotonic()
+    redone = mb.start_mode_box_proof(*args, **kw)()
     assert redone.options == serial.options and redone.upper == serial.upper
+    assert len(redos) == 1                   # proven again here, once
+    assert time.monotonic() - t < 60        # the first failure stops the wait at once
     with pytest.raises(TypeError, match="no_such_option"):
         mb.start_mode_box_proof(*args, no_such_option=1, **kw)
 

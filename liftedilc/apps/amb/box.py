@@ -237,10 +237,12 @@ def box_cells(*, mass=MASS_RANGE, resistance=RESISTANCE_RANGE, sensor=SENSOR_RAN
     # here, so its error keeps its type). The loops are rebuilt here: they do not pickle.
     late = forked(functools.partial(radii, amps[-1])) if len(amps) > 1 and can_fork(
         BOX_PROCESSES) else None
-    out = []
+    out, t_first = [], time.perf_counter()
     try:
         for a in amps:
-            per_delay = late() if late is not None and a == amps[-1] else None
+            # The same work as the first option: far longer means a stuck worker.
+            per_delay = (late(timeout=3 * (time.perf_counter() - t_first) + 60)
+                         if late is not None and a == amps[-1] else None)
             if a == amps[-1]:
                 late = None
             for d, radius in zip(delays, per_delay or radii(a), strict=True):

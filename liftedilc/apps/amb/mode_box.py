@@ -539,17 +539,17 @@ def start_mode_box_proof(Q, L, band_hz, zeta, participation, *,
     """
     t0 = time.perf_counter()
 
-    def alone() -> ModeBoxProof:
+    def alone(**finer) -> ModeBoxProof:
         return mode_box_proof(Q, L, band_hz, zeta, participation, progress=progress,
-                              **options)
-    if not _parallel_options():
-        return Pending(alone)
+                              **{**options, **finer})
     kw = {k: v for k, v in inspect.signature(mode_box_proof).parameters.items()
           if v.kind is inspect.Parameter.KEYWORD_ONLY and k != "progress"}
     unknown = set(options) - set(kw)
     if unknown:
         raise TypeError(f"start_mode_box_proof() got unexpected keyword argument(s) "
                         f"{sorted(unknown)}")
+    if not _parallel_options():
+        return Pending(alone)
     kw = {k: options.get(k, v.default) for k, v in kw.items()}
     M, args = _prepared(Q, L, band_hz, zeta, participation, **kw)
     a = args(M)
@@ -565,12 +565,16 @@ def start_mode_box_proof(Q, L, band_hz, zeta, participation, *,
         runs, t_first = {}, None
         try:
             for amp in amps:
+                if amp not in workers:                  # cancelled, or asked for twice
+                    break
                 wait = (MODE_BOX_WAIT_S if t_first is None
                         else 3 * (t_first - t0) + 60)     # the same work as the first
                 runs[amp] = workers.pop(amp)(timeout=wait)
+                if runs[amp] is None:
+                    break                  # proven again in this process: stop waiting
                 t_first = t_first or time.perf_counter()
-        except _Regrid:
-            runs = {}
+        except _Regrid as exc:
+            return alone(grid=exc.grid)    # on the grid the worker found it needs
         finally:
             cancel()
         if len(runs) < len(amps) or any(r is None for r in runs.values()):
