@@ -733,7 +733,7 @@ def start_scenario_mode_proofs(o, sc, design, progress, *,
     args = (qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta, part)
     start = start_mode_box_proof if background else (
         lambda *a, **k: Pending(functools.partial(mode_box_proof, *a, **k)))
-    where = (" in the background while the validation runs" if background
+    where = ("; in worker processes while the validation runs" if background
              and _parallel_options() else "")
     progress(f"flexible mode together with the box: participation {part[0]:+g}.."
              f"{part[1]:+g}, {o.box_cells[0]} x {o.box_cells[1]} x {o.box_cells[2]} cells "
