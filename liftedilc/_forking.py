@@ -92,3 +92,38 @@ def forked(fn: Callable, reraise: tuple = ()) -> Callable:
             raise value
         return value if kind == "ok" else None
     return result
+
+
+class Pending:
+    """A result that may be computed in the background: call it to wait for the result;
+    :meth:`cancel` stops the work when the result is no longer wanted (an error in the
+    caller meanwhile). ``background``: work runs elsewhere (``cancel`` given).
+
+    Parameters
+    ----------
+    run : callable
+        ``run()`` waits for (or computes) the result.
+    cancel : callable, optional
+        Stops the background work (``None``: nothing runs in the background).
+
+    Examples
+    --------
+    >>> from liftedilc._forking import Pending
+    >>> p = Pending(lambda: 42)
+    >>> p(), p.background
+    (42, False)
+    """
+
+    def __init__(self, run: Callable, cancel: Callable[[], None] | None = None):
+        self._run, self._cancel = run, cancel
+
+    @property
+    def background(self) -> bool:
+        return self._cancel is not None
+
+    def __call__(self):
+        return self._run()
+
+    def cancel(self) -> None:
+        if self._cancel is not None:
+            self._cancel()

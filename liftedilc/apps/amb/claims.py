@@ -323,7 +323,7 @@ def start_check_filter(filt: dict, where: str, *, background: bool = True):
     ...                    "filter.json")()
     [('filter.json: nominal impulse', '1 samples', '201')]
     """
-    from liftedilc.apps.amb.mode_box import Pending
+    from liftedilc._forking import Pending
 
     sf = _scenario(filt, where)
     law = filt["law"]
@@ -408,7 +408,8 @@ def start_check_mode_proof(filt: dict, sf, where: str, *, background: bool = Tru
     """
     from types import SimpleNamespace
 
-    from liftedilc.apps.amb.mode_box import Pending, start_scenario_mode_proofs
+    from liftedilc._forking import Pending
+    from liftedilc.apps.amb.mode_box import start_scenario_mode_proofs
 
     stored = (filt.get("figures") or {}).get("mode_band_proof")
     if stored is None:

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from liftedilc._forking import can_fork, forked
+from liftedilc._forking import Pending, can_fork, forked
 from liftedilc._validate import as_int
 from liftedilc.errors import UnstableLoopError
 from liftedilc.flexible_mode import (
@@ -457,41 +457,6 @@ def mode_box_proof(Q, L, band_hz, zeta, participation, *, mass=MASS_RANGE,
             M = exc.grid
 
 
-class Pending:
-    """A result that may be computed in the background: call it to wait for the result;
-    :meth:`cancel` stops the work when the result is no longer wanted (an error in the
-    caller meanwhile). ``background``: work runs elsewhere (``cancel`` given).
-
-    Parameters
-    ----------
-    run : callable
-        ``run()`` waits for (or computes) the result.
-    cancel : callable, optional
-        Stops the background work (``None``: nothing runs in the background).
-
-    Examples
-    --------
-    >>> from liftedilc.apps.amb.mode_box import Pending
-    >>> p = Pending(lambda: 42)
-    >>> p(), p.background
-    (42, False)
-    """
-
-    def __init__(self, run: Callable, cancel: Callable[[], None] | None = None):
-        self._run, self._cancel = run, cancel
-
-    @property
-    def background(self) -> bool:
-        return self._cancel is not None
-
-    def __call__(self):
-        return self._run()
-
-    def cancel(self) -> None:
-        if self._cancel is not None:
-            self._cancel()
-
-
 #: Longest wait [s] for a background option process before the caller proves the option
 #: itself (a worker that died is noticed at once; this bounds one that hangs).
 MODE_BOX_WAIT_S = 1800.0
@@ -754,5 +719,5 @@ def start_scenario_mode_proofs(o, sc, design, progress, *,
 
 
 __all__ = ["MODE_BOX_GRID", "MODE_BOX_REFINE", "MODE_BOX_DEPTH", "MODE_BOX_WAIT_S",
-           "ModeBoxProof", "Pending", "mode_box_proof", "start_mode_box_proof",
+           "ModeBoxProof", "mode_box_proof", "start_mode_box_proof",
            "scenario_mode_proofs", "start_scenario_mode_proofs"]
