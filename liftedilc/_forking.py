@@ -16,9 +16,21 @@ import sys
 import time
 from collections.abc import Callable
 
+#: The workers started by :func:`forked` (their results not yet collected).
+_LIVE: set = set()
+
+
+def _busy() -> int:
+    """Workers of this process still running."""
+    for proc in [p for p in _LIVE if not p.is_alive()]:
+        _LIVE.discard(proc)
+    return len(_LIVE)
+
 
 def can_fork(processes: int) -> bool:
-    """Whether ``processes`` > 1 workers can run at once here (``fork`` and two CPUs).
+    """Whether ``processes`` > 1 processes (this one and its workers) can run at once here:
+    ``fork``, and as many CPUs as they and the workers already running need (a check that
+    runs while two proofs are in workers on two cores proves its members itself).
 
     Examples
     --------
@@ -27,7 +39,8 @@ def can_fork(processes: int) -> bool:
     False
     """
     # Linux only: elsewhere (macOS) CPython deems fork with threads unsafe.
-    return (processes > 1 and (os.cpu_count() or 1) > 1 and sys.platform.startswith("linux")
+    return (processes > 1 and _busy() + processes <= (os.cpu_count() or 1)
+            and sys.platform.startswith("linux")
             and "fork" in multiprocessing.get_all_start_methods())
 
 
@@ -66,6 +79,7 @@ def forked(fn: Callable, reraise: tuple = ()) -> Callable:
 
     proc = ctx.Process(target=run, daemon=True)
     proc.start()
+    _LIVE.add(proc)
     send.close()
 
     def result(cancel: bool = False, timeout: float | None = None):
@@ -88,6 +102,7 @@ def forked(fn: Callable, reraise: tuple = ()) -> Callable:
             if proc.is_alive():                    # stuck on its way out: it has answered
                 proc.kill()
                 proc.join()
+            _LIVE.discard(proc)
         if kind == "raise":
             raise value
         return value if kind == "ok" else None

@@ -36,10 +36,12 @@ neighbour between table points).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from liftedilc._forking import can_fork, forked
 from liftedilc.certification.symbol import symbol_samples
 from liftedilc.robust_factors import (  # noqa: F401  (re-exported: the public names)
     _FACTOR_CACHE,
@@ -263,6 +265,14 @@ def _grid_for(factors, max_grid: int) -> int:
     return min(1 << max(10, int(math.ceil(math.log2(2 * n)))), max_grid)
 
 
+def _first_grid(q: Factor, P: Factor, w, max_grid: int, start: int) -> int:
+    """A member's first FFT grid: enough for its taps, at least ``start`` (the grid the
+    previous member began on: any grid gives a valid bound, and starting there skips the
+    coarser ones that would only be refined)."""
+    return min(max(_grid_for([q, P] + ([w] if isinstance(w, Factor) else []), max_grid),
+                   int(start)), max_grid)
+
+
 class _Refiner:
     """Bounds of ``f`` for any (gain, delay) of one member, grids doubled on demand."""
 
@@ -273,10 +283,7 @@ class _Refiner:
         self.radius, self.ql = radius, ql
         self.shared = shared
         self.P = multiply(q, multiply(g, lf))
-        # ``start``: the grid a similar member needed (any grid gives a valid bound; starting
-        # there skips the coarser ones that would only be refined).
-        self.M0 = min(max(_grid_for([q, self.P] + ([w] if isinstance(w, Factor) else []),
-                                    max_grid), int(start)), max_grid)
+        self.M0 = _first_grid(q, self.P, w, max_grid, start)
         for t in (w, radius):
             if isinstance(t, MultiplicativeWeight):
                 # A table asserts nothing finer than its points (the envelope steps there):
@@ -515,16 +522,9 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     lf = factor(L, dt=dt)
     wf = _weight_factor(weight)
     ql = multiply(qf, lf) if any(r is not None for r in ms.radii) else None
-    members, shared, start = [], {}, 0
-    for (label, p), w_m, r_m in zip(plants, ms.weights, ms.radii, strict=True):
-        ref = _Refiner(qf, factor(p, dt=dt), lf, wf if w_m is weight else _weight_factor(w_m),
-                       grid_rtol, max_grid, start=start, shared=shared, radius=r_m, ql=ql)
-        for d in delays:
-            lab = label if len(delays) == 1 else f"{label}, delay {d}"
-            members.append(ref.bound(lab, 1.0, d, decide=1.0 if decide else None))
-        # The last full FFT grid (local refinements go finer only where undecided).
-        start = min(ref.full_grids)
-    members += [u.member(Q, L, delays, shift, dt=dt) for u in modes]
+    rows = _Rows(qf, lf, weight, wf, ql, delays, dt, grid_rtol, max_grid,
+                 1.0 if decide else None, list(zip(plants, ms.weights, ms.radii, strict=True)))
+    members = rows.bounds() + [u.member(Q, L, delays, shift, dt=dt) for u in modes]
     worst = max(members, key=lambda m: m.upper)
     frf_res = _frf_values(frf, qf, lf, weight, wf, shift) if frf is not None else None
     method = (f"rigorous bound on {len(members)} exactly checked member(s) (Taylor cell "
@@ -538,6 +538,81 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
                                                            grid_rtol=grid_rtol,
                                                            max_grid=max_grid))
     return res
+
+
+#: Processes that bound the members of a large set at once (the caller one half, a forked
+#: worker the other; the numbers are the serial loop's bit for bit). 1: one after the other.
+ROBUST_PROCESSES = 2
+
+#: Exactly checked members (plants x delays) from which the set is split between two
+#: processes (below it the fork costs more than it saves).
+ROBUST_FORK_MEMBERS = 200
+
+
+@dataclass
+class _Rows:
+    """The plants of a member set and what bounds them (:func:`robust_condition`)."""
+
+    q: Factor
+    lf: Factor
+    weight: object
+    wf: object
+    ql: Factor | None
+    delays: tuple
+    dt: float | None
+    grid_rtol: float
+    max_grid: int
+    decide: float | None
+    rows: list
+
+    def _weight(self, w_m):
+        return self.wf if w_m is self.weight else _weight_factor(w_m)
+
+    def run(self, rows: list, start: int, shared: dict) -> tuple[list, int]:
+        """Every member of ``rows`` (each plant with every delay) bounded in order; the
+        grid the next plant starts on."""
+        out = []
+        for (label, p), w_m, r_m in rows:
+            ref = _Refiner(self.q, factor(p, dt=self.dt), self.lf, self._weight(w_m),
+                           self.grid_rtol, self.max_grid, start=start, shared=shared,
+                           radius=r_m, ql=self.ql)
+            for d in self.delays:
+                lab = label if len(self.delays) == 1 else f"{label}, delay {d}"
+                out.append(ref.bound(lab, 1.0, d, decide=self.decide))
+            # Its first full FFT grid (a member's grids only double from there).
+            start = min(ref.full_grids)
+        return out, start
+
+    def start_after(self, rows: list) -> int:
+        """The grid :meth:`run` reaches after ``rows`` without bounding them: a running
+        maximum of the members' first grids (:func:`_first_grid`)."""
+        start = 0
+        for (_, p), w_m, _ in rows:
+            P = multiply(self.q, multiply(factor(p, dt=self.dt), self.lf))
+            start = _first_grid(self.q, P, self._weight(w_m), self.max_grid, start)
+        return start
+
+    def bounds(self) -> list:
+        """Every member's bound, in order. A large set is split: the second half in a
+        forked worker, which first finds the grid the serial loop would start it on, so
+        that its bounds are the serial loop's; a worker that fails is redone here (an error
+        keeps its type)."""
+        rows, shared = self.rows, {}
+        half = len(rows) // 2
+        if len(rows) * len(self.delays) < ROBUST_FORK_MEMBERS or not can_fork(ROBUST_PROCESSES):
+            return self.run(rows, 0, shared)[0]
+        late = forked(lambda: self.run(rows[half:], self.start_after(rows[:half]), {})[0])
+        try:
+            t0 = time.perf_counter()
+            first, start = self.run(rows[:half], 0, shared)
+            # The same work as this half: far longer means a stuck worker.
+            rest, late = late(timeout=3 * (time.perf_counter() - t0) + 60), None
+        finally:
+            if late is not None:
+                late(cancel=True)
+        if rest is None:
+            rest = self.run(rows[half:], start, shared)[0]
+        return first + rest
 
 
 def _weight_factor(weight):
