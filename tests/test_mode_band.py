@@ -359,6 +359,7 @@ def test_scenario_mode_proof_record_and_claim():
     design.figures["mode_band_proof"] = rec
     said = _mode_claim(design)
     assert "proves ROBUST monotonic convergence" in said[0]
+    assert "ILC delay 0..1, at the nominal loop, without an unmodelled-lag disk" in said[0]
     # The combination with the box is not proven: the claim must say so, and that verify
     # does not recompute this record.
     assert "not claimed: the mode together with" in said[1]

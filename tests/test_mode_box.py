@@ -214,7 +214,8 @@ def test_scenario_mode_box_option_and_its_claim():
     design.figures["mode_band_proof"] = rec
     claim = _mode_claim(design)
     assert "mode_band_proof.with_box proves ROBUST" in claim[1]
-    assert "+0..+0.03 together with every bearing of the box" in claim[1]
+    assert "+0..+0.03 together with every bearing of the box, ILC delay 0..1" in claim[1]
+    assert "ILC delay 0..1, at the nominal loop, without an unmodelled-lag disk" in claim[0]
     del rec["with_box"]
     assert "not claimed: the mode together with" in _mode_claim(design)[1]
     with pytest.raises(ScenarioError, match=r"mode_box_participation = 0.04 needs mode_band"):
@@ -477,3 +478,26 @@ def test_a_killed_worker_gives_none_not_an_error():
     def die():
         os.kill(os.getpid(), signal.SIGKILL)
     assert mb._forked(die)() is None
+
+
+def test_robust_claim_says_which_members_carry_the_lag_disk():
+    """The lag disk is folded into the box's cover; a sampled mode member carries none (a
+    stable perturbation inside the 20 kHz disk takes the +10 % mode member above 1), so the
+    robust claim must not read as if every member had it."""
+    from types import SimpleNamespace
+
+    from liftedilc.apps.amb.synthesize import _claims
+
+    member = SimpleNamespace(label="mass x1.8", omega_peak=0.01)
+    design = SimpleNamespace(lead=5, dt=1e-5, window=[("nominal", SimpleNamespace(upper=0.7))],
+                             check=SimpleNamespace(upper=0.978, worst=member), figures={})
+    unc = [SimpleNamespace(name="input delay"),
+           SimpleNamespace(name="continuous box (grid vertices, interpolation disks)"),
+           SimpleNamespace(name="flexible rotor mode (sampled over its band)")]
+    cert = SimpleNamespace(upper=0.72)
+    robust = _claims(design, cert, 1000, unc, SimpleNamespace(lag_hz=20e3))[1]
+    assert "the 20000 Hz unmodelled-lag disk is part of the box members' disks only" in robust
+    assert "sampled flexible-mode members (nominal loop) carry no lag disk" in robust
+    robust = _claims(design, cert, 1000, unc[:2], SimpleNamespace(lag_hz=20e3))[1]
+    assert "part of the box members' disks;" in robust and "carry no lag disk" not in robust
+    assert "lag disk" not in _claims(design, cert, 1000, unc, SimpleNamespace(lag_hz=None))[1]

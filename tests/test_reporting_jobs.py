@@ -93,3 +93,30 @@ def test_progress_heartbeat_repeats_a_long_step():
     quiet("hidden")
     quiet.close()
     assert len(buf.getvalue()) == n
+
+
+def test_proven_text_of_a_q_filtered_map_claims_the_input_not_the_error():
+    """A Q-filtered law contracts ``u_k - u_inf`` (its map is T_u on the N + lead input
+    samples), not the error (its recursion does not close when Q is not 1): the paragraph
+    says so, and the bound it quotes brackets the dense norm (numpy)."""
+    import control as ct
+
+    from liftedilc import lift
+    from liftedilc.laws.q_filtered import q_filtered_map
+    from liftedilc.reporting.jobs import proven_text
+
+    N, lead = 120, 2
+    g = lift(ct.c2d(ct.tf([1.0], [0.01, 1.0]), 1e-3), N + lead).column
+    F = ct.c2d(ct.tf([1.0], [0.002, 1.0]), 1e-3)        # Q = F^T F
+    taps = np.zeros(lead + 1)
+    taps[lead] = 0.9
+    T = q_filtered_map(taps, lead, F, g, N)
+    cert = certify(T)
+    s = float(np.linalg.norm(T.to_dense(), 2))           # 0.738
+    assert cert.verdict == "monotonic" and cert.lower <= s <= cert.upper < 1
+    text = proven_text(cert)
+    assert "the input's distance to its converged value shrinks" in text
+    assert "error's 2-norm shrinks" not in text and f"N = {N + lead} input samples" in text
+    assert "error's 2-norm shrinks" in proven_text(cert, signal="error")
+    with pytest.raises(ValueError, match="signal must be 'error' or 'input', got 'x'"):
+        proven_text(cert, signal="x")

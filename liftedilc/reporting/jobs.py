@@ -32,7 +32,7 @@ from liftedilc.certification import (
     operator_from_record,
     verify_certificate,
 )
-from liftedilc.errors import CertificateError
+from liftedilc.errors import CertificateError, ParameterError
 from liftedilc.operators.base import as_operator
 from liftedilc.outputs import check_output_folder
 from liftedilc.reporting import plots
@@ -312,13 +312,24 @@ def _bound(x: float | None) -> str:
     return f"{x:.17g}" if float(text) == 1.0 and x != 1.0 else text
 
 
-def proven_text(certificate: Certificate) -> str:
+#: Operator kinds whose map is the input recursion ``u_(k+1) - u_inf = T_u (u_k - u_inf)``
+#: (a Q-filtered law: its error recursion does not close).
+_INPUT_MAPS = frozenset({"q_filtered_map"})
+
+
+def proven_text(certificate: Certificate, signal: str | None = None) -> str:
     """One paragraph: what the certificate proves about the trial map, and what it does not.
 
     Parameters
     ----------
     certificate : Certificate
         The certificate.
+    signal : {"error", "input"}, optional
+        What the map propagates from trial to trial: the error (``e_(k+1) = T e_k``) or,
+        for a Q-filtered law, the input's distance to its converged value (``u_(k+1) -
+        u_inf = T_u (u_k - u_inf)``; the error then converges to ``e_inf`` but need not
+        shrink at every trial). Default: ``"input"`` for a stored Q-filtered map, else
+        ``"error"``.
 
     Returns
     -------
@@ -335,13 +346,23 @@ def proven_text(certificate: Certificate) -> str:
     'Proven (N = 2)'
     """
     c = certificate
+    if signal is None:
+        signal = "input" if (c.operator or {}).get("kind") in _INPUT_MAPS else "error"
+    if signal not in ("error", "input"):
+        raise ParameterError(f"signal must be 'error' or 'input', got {signal!r}")
     lo, up, N = _bound(c.lower), _bound(c.upper), c.N
     rho_up = c.spectral_radius.get("upper")
     sup = c.sup
+    shrinks = ("the error's 2-norm shrinks by at least that factor from every trial to the "
+               "next (monotonic convergence)." if signal == "error" else
+               "the input's distance to its converged value shrinks by at least that factor "
+               "from every trial to the next (monotonic convergence of the input; the error "
+               "converges to its converged value e_inf = r - G u_inf, not necessarily "
+               "monotonically; with Q not 1, e_inf is not zero in general).")
+    if signal == "input":
+        N = f"{N} input samples"
     text = {
-        "monotonic": f"Proven (N = {N}): ||T||_2 <= {up} < 1, so the error's 2-norm shrinks "
-                     "by at least that factor from every trial to the next (monotonic "
-                     "convergence).",
+        "monotonic": f"Proven (N = {N}): ||T||_2 <= {up} < 1, so {shrinks}",
         "not monotonic": f"Proven (N = {N}): ||T||_2 >= {lo} > 1, so some error grows from "
                          "one trial to the next: the convergence is not monotonic.",
         "asymptotic only": f"Proven (N = {N}): the spectral radius is at most "

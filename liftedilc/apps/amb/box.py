@@ -624,7 +624,7 @@ def scenario_mode_proof(o, sc, design, progress) -> dict | None:
                           part, ilc_delay=o.ilc_delay, params=sc.params, dt=sc.dt,
                           feedback=sc.feedback)
     rec = {"band_hz": list(o.mode_band_hz), "zeta_min": o.mode_zeta,
-           "participation": list(part), "loop": "nominal",
+           "participation": list(part), "loop": "nominal", "ilc_delay": int(o.ilc_delay),
            "holds": res.holds, "upper": res.upper, "worst": res.worst,
            "refused": list(res.refused), "seconds": res.seconds}
     said = "proven" if res.holds else "NOT proven (bound >= 1)"

@@ -709,7 +709,8 @@ def start_scenario_mode_proofs(o, sc, design, progress, *,
         if where:
             progress("flexible mode together with the box: waiting for its worker processes")
         res = finish()
-        rec["with_box"] = {**res.to_dict(), "participation": list(part)}
+        rec["with_box"] = {**res.to_dict(), "participation": list(part),
+                           "ilc_delay": int(o.ilc_delay), "lag_disk_hz": o.lag_hz}
         progress("flexible mode together with the box: "
                  f"{'proven' if res.holds else 'NOT proven'}, sup f <= {res.upper:.6g} "
                  f"({res.worst or res.refused[0]}; {res.vertices} vertices, {res.cells} "

@@ -664,13 +664,21 @@ def _fmt(x, spec: str = ".4g") -> str:
     return format(x, spec)
 
 
-def _claims(design, cert, N: int, unc) -> list[str]:
+def _claims(design, cert, N: int, unc, o: SynthesisOptions | None = None) -> list[str]:
     """Which claim each certificate proves, in words (also the certificates' notes)."""
     names = "; ".join(getattr(u, "name", "") or type(u).__name__ for u in unc)
     boxed = any("continuous box" in getattr(u, "name", "") for u in unc)
     between = ("proven over the continuous box: every parameter value of every cell, by the "
                "grid vertices and their interpolation disks (docs/theory/parameter-boxes.md)"
                if boxed else "between parametric grid points nothing is proven")
+    lag = getattr(o, "lag_hz", None)
+    if boxed and lag:
+        # The lag disk is folded into the box's cover; a sampled mode member has no disk.
+        between += f"; the {lag:g} Hz unmodelled-lag disk is part of the box members' disks"
+        if any("flexible rotor mode" in getattr(u, "name", "") for u in unc):
+            between += (" only: the sampled flexible-mode members (nominal loop) carry no "
+                        "lag disk (the mode with the lag disk: mode_band_proof.with_box "
+                        "below, where claimed)")
     return [f"certificate.json proves NOMINAL monotonic convergence at N = {N}: ||T_u||_2 <= "
             f"{cert.upper:.6g} for the input-space trial map of u_(k+1) = Q (u_k + L e_k) on "
             f"the nominal loop (finite window, exact; the certificate's N = {N + design.lead} "
@@ -695,13 +703,20 @@ def _mode_claim(design) -> list[str]:
         return [f"the flexible mode band {band} is NOT proven: {m['refused'][0]}"]
     what = (f"a flexible mode anywhere in {band}, every damping >= {m['zeta_min']:g}, "
             f"every participation {m['participation'][0]:+g}..{m['participation'][1]:+g}, "
-            "every ILC delay, at the nominal loop")
+            f"{_ilc_delays(m)}, at the nominal loop, without an unmodelled-lag disk")
     if not m["holds"]:
         return [f"filter.json's mode_band_proof does NOT prove {what}: its bound is "
                 f"{m['upper']:.6g} >= 1 ({m['worst']})"]
     return [f"filter.json's mode_band_proof proves ROBUST monotonic convergence for {what}: "
             f"sup_w |Q| |1 - G L| <= {m['upper']:.6g} (limiting: {m['worst']}; "
             "docs/theory/parameter-boxes.md)"] + _mode_box_claim(m.get("with_box"))
+
+
+def _ilc_delays(rec: dict) -> str:
+    """The ILC delays a mode proof covers, in words (a record written before they were
+    recorded: the scenario's)."""
+    d = rec.get("ilc_delay")
+    return "the scenario's ILC delays" if d is None else f"ILC delay 0..{int(d)}"
 
 
 def _mode_box_claim(b) -> list[str]:
@@ -712,8 +727,11 @@ def _mode_box_claim(b) -> list[str]:
                 "is proven without the mode, the mode at the nominal loop; set [synthesis] "
                 "mode_box_participation to prove both at once, minutes; the frontier: "
                 "docs/theory/parameter-boxes.md); " + tail]
+    lag = b.get("lag_disk_hz")
     what = (f"the mode with every participation {b['participation'][0]:+g}.."
-            f"{b['participation'][1]:+g} together with every bearing of the box")
+            f"{b['participation'][1]:+g} together with every bearing of the box"
+            + (f" and the {lag:g} Hz unmodelled-lag disk" if lag else "")
+            + f", {_ilc_delays(b)}")
     if not b["holds"]:
         why = b["refused"][0] if b["refused"] else f"bound {b['upper']:.6g} >= 1, {b['worst']}"
         return [f"  NOT proven: {what} ({why}); {tail}"]
@@ -1022,7 +1040,7 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
         raise
     if mode is not None:
         design.figures["mode_band_proof"] = mode
-    claims = _claims(design, cert0, N, unc)
+    claims = _claims(design, cert0, N, unc, sf.synthesis)
     cert = cert0.with_notes(*claims)
     for row in comparison.values():
         if row["certificate"] is cert0:
