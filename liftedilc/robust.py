@@ -649,8 +649,11 @@ def compute_margins(plant, Q, L, *, dt: float | None = None,
 
     * ``delay_margin``: the largest ``d`` such that ``sup |Q (1 - G z^-k L)| < 1`` is proven
       for every ``k = 0..d`` (``-1``: not even the nominal plant; capped at ``max_delay``);
-    * ``gain_margin``: ``[k_lo, k_hi]``, the interval around 1 of plant gains ``k`` for which
-      ``sup |Q (1 - k G L)| < 1`` is proven (bisection to 1e-4 relative; each test rigorous);
+    * ``gain_margin``: ``[k_lo, k_hi]``, an interval around 1 of plant gains ``k`` for which
+      ``sup |Q (1 - k G L)| < 1`` is proven (bisection to 1e-4 relative; each test rigorous;
+      the ends are proven gains, and so is every gain between them: the supremum is convex
+      in ``k``). Where every gain passes, the end is the last one tried (``2^-20`` below,
+      ``2^20`` above): ``k = 0`` itself never passes where ``|Q| = 1``;
     * ``robust_margin``: ``1 - sup |Q (1 - G L)|`` (upper bound), the distance to the
       boundary of monotonic convergence.
 
@@ -674,8 +677,8 @@ def compute_margins(plant, Q, L, *, dt: float | None = None,
     -------
     dict
         ``robust_margin``, ``nominal_upper`` (the bound of ``sup |Q (1 - G L)|``),
-        ``delay_margin`` (int) and ``gain_margin`` (``[k_lo, k_hi]``, ``0.0`` or ``inf`` at
-        an end that passes at every gain tried; ``None`` when the nominal plant fails).
+        ``delay_margin`` (int) and ``gain_margin`` (``[k_lo, k_hi]``, proven gains; ``None``
+        when the nominal plant fails).
 
     Raises
     ------
@@ -695,8 +698,8 @@ def compute_margins(plant, Q, L, *, dt: float | None = None,
     >>> m = compute_margins(ct.tf([0.5], [1, -0.5], 1.0), 1.0, ([0.5], 0))
     >>> round(m["robust_margin"], 4), m["delay_margin"]
     (0.1667, 0)
-    >>> [round(k, 3) for k in m["gain_margin"]]
-    [0.0, 4.0]
+    >>> [float(f"{k:.4g}") for k in m["gain_margin"]]   # proven: 2^-20 .. 4 (1 - 1e-4)
+    [9.537e-07, 4.0]
     """
     qf, lf = factor(Q, dt=dt), factor(L, dt=dt)
     g = factor(_shifted(plant, None, dt)[0])
@@ -724,8 +727,8 @@ def compute_margins(plant, Q, L, *, dt: float | None = None,
     lo = 0.5
     while lo > 1e-6 and passes(lo):
         lo /= 2
-    out["gain_margin"] = [0.0 if passes(lo) else _bisect(passes, 1.0, lo),
-                          math.inf if passes(hi) else _bisect(passes, 1.0, hi)]
+    out["gain_margin"] = [lo if passes(lo) else _bisect(passes, 1.0, lo),
+                          hi if passes(hi) else _bisect(passes, 1.0, hi)]
     return out
 
 

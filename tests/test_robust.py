@@ -99,8 +99,9 @@ def test_margins_match_a_brute_force_search():
     assert m["delay_margin"] == d_ref
     lo, hi = m["gain_margin"]
     # Any positive gain below the upper edge converges here (1 - k G L is a contraction
-    # for small k > 0 because Re(G L) > 0 everywhere), so the lower edge is 0.
-    assert lo == 0.0 and sup(1e-3) < 1
+    # for small k > 0 because Re(G L) > 0 everywhere), but k = 0 does not (|1 - 0| = 1):
+    # the lower end is the smallest gain tried, 2^-20, and it passes.
+    assert lo == 2.0**-20 and sup(lo) < 1 and sup(0.0) == 1
     assert sup(hi * 0.999) < 1          # inside: converges
     assert sup(hi * 1.01) >= 1          # just outside: does not
     assert_allclose(m["robust_margin"], 1 - sup(), atol=1e-4)

@@ -740,13 +740,16 @@ def _mode_box_claim(b) -> list[str]:
             f"{b['vertices']} vertices exactly in the mode, {b['cells']} cells); {tail}"]
 
 
-def _add_robust_design(report: Report, design, N: int) -> None:
+def _add_robust_design(report: Report, design, N: int, max_gain: float | None = None
+                       ) -> None:
     report.heading("Design: robust Q-filtered ILC u_(k+1) = Q (u_k + L e_k)")
     s, t = design.stats, design.timings
     report.table(["quantity", "value"], [
         ["L", f"{design.taps.size} taps, lead {design.lead} (pre-actuated window: the input "
               f"starts {design.lead} samples before the error); max_w |L(e^jw)| = "
-              f"{_max_gain(design):.4g}"],
+              f"{_max_gain(design):.4g}"
+              + (f" (max_gain = {max_gain:g} is a constraint on the SOCP's frequencies, "
+                 "not between them)" if max_gain else "")],
         ["Q", f"zero-phase Butterworth |F|^2, order {design.q_order}, cutoff "
               f"{design.q_cutoff_hz:g} Hz (forward-backward filtering, zero initial state)"],
         ["solver", f"{s.solver}, status {s.status}, {s.rounds} solves"],
@@ -791,7 +794,8 @@ def _add_claims(report: Report, design, cert, N: int, claims: list[str]) -> None
         ["worst member", f"{w.label} near {w.omega_peak / (2 * np.pi * design.dt):.5g} Hz"],
         ["members checked", str(len(design.check.members))],
         ["delay margin [samples] (nominal)", str(m["delay_margin"])],
-        ["gain margin (plant gain interval, nominal)", _fmt(m["gain_margin"])],
+        ["gain margin (plant gains proven, nominal: the ends and every gain between)",
+         _fmt(m["gain_margin"])],
         ["robust margin 1 - sup|Q (1 - G L)| (nominal)", f"{m['robust_margin']:.4g}"],
         ["distance of the robust bound to 1 (all members)", f"{1 - design.check.upper:.4g}"]])
     if m["delay_margin"] < 1 or design.check.upper > 0.995:
@@ -1050,7 +1054,7 @@ def synthesize_scenario_file(path, out, *, force: bool = False,
     report.text(f"Scenario file: {sf.source}. Learning filter for ILC on the setpoint of the "
                 f"stabilized loop ({sc.description}).")
     _add_claims(report, design, cert, N, claims)
-    _add_robust_design(report, design, N)
+    _add_robust_design(report, design, N, sf.synthesis.max_gain)
     report.figure("tradeoff", design.plot(), "Learning bandwidth vs converged error of the "
                   "candidates tried (x: rejected).")
     _add_validation(report, noise, track, o)
