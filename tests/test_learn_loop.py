@@ -120,6 +120,12 @@ def test_grossly_wrong_plant_fires_the_alarm(run_dir, tmp_path, capsys):
     other = _csv(tmp_path / "other.csv", _reference(), "m")
     assert main(["learn", str(run_dir), "--error", str(other)]) == 2
     assert "was withheld" in capsys.readouterr().err
+    # The same error file again, without the release: the message names the release (there
+    # is no next input to run first).
+    assert main(["learn", str(run_dir), "--error", str(e_file)]) == 2
+    err = capsys.readouterr().err
+    assert "was withheld; release it with" in err and "--accept-mismatch" in err
+    assert "run the next trial" not in err
     flagged = [t["alarm"] for t in open_run(run_dir).trials]
     assert flagged[0] is False and flagged[-1] is True
     # Released explicitly, with the same error file: the input the law computed appears.

@@ -120,3 +120,25 @@ def test_proven_text_of_a_q_filtered_map_claims_the_input_not_the_error():
     assert "error's 2-norm shrinks" in proven_text(cert, signal="error")
     with pytest.raises(ValueError, match="signal must be 'error' or 'input', got 'x'"):
         proven_text(cert, signal="x")
+
+
+def test_progress_heartbeat_is_on_time():
+    """The repeat comes at the heartbeat, not on the next poll after it: a step begun
+    between two polls (here 0.27 s after the start, polls every 0.5 s) is repeated 2.5 s
+    later, where waking only on the polls would print it 2.73 s later."""
+    import io
+    import time
+
+    from liftedilc.reporting.jobs import Progress
+
+    buf = io.StringIO()
+    p = Progress(stream=buf, heartbeat=2.5)
+    time.sleep(0.27)
+    p("a long step")
+    time.sleep(3.0)
+    p.close()
+    lines = buf.getvalue().splitlines()
+    stamps = [float(ln[1:ln.index(" s]")]) for ln in lines]
+    assert "... still a long step" in lines[1]
+    # The stamps are rounded to 0.1 s: 2.5 s apart shows as at most 2.6.
+    assert stamps[1] - stamps[0] <= 2.6

@@ -106,12 +106,17 @@ class Progress:
             self._print(message)
 
     def _beat(self) -> None:
-        while not self._stop.wait(min(1.0, self.heartbeat / 5)):
+        wait = min(1.0, self.heartbeat / 5)
+        while not self._stop.wait(wait):
             with self._lock:
                 now = time.perf_counter()
-                if self._step is not None and now - self._last >= self.heartbeat:
+                # A few ms early rather than late: the wake-up itself takes time.
+                if self._step is not None and now - self._last >= self.heartbeat - 0.02:
                     self._print(f"... still {self._step} ({now - self._step_t:.0f} s in "
                                 "this step)")
+                # Wake at the deadline, not on the next whole second after it.
+                wait = min(1.0, max(0.005, self._last + self.heartbeat - 0.02
+                                    - time.perf_counter()))
 
     def close(self) -> None:
         """Stop the heartbeat (idempotent)."""

@@ -977,12 +977,14 @@ def learn(folder: str | os.PathLike, error: str | os.PathLike,
                     what="error", channels=run.get("outputs", 1))
     e_hash = _sha(e.tobytes())
     if state.trials and state.trials[-1]["error_sha256"] == e_hash:
-        if _withheld(folder, state) and accept_mismatch:
+        withheld = _withheld(folder, state)
+        if withheld and accept_mismatch:
             return _release(folder, state)
         if state.recovered:
             return dict(state.trials[-1], duplicate=True)
-        raise RunError(f"{error} holds the same error as trial {len(state.trials) - 1}; run "
-                       f"the next trial with {_input_name(len(state.trials))} first")
+        if not withheld:        # else: no next input to run, the release is the way on
+            raise RunError(f"{error} holds the same error as trial {len(state.trials) - 1}; "
+                           f"run the next trial with {_input_name(len(state.trials))} first")
     if _withheld(folder, state):
         k = len(state.trials) - 1
         raise RunError(f"trial {k} fired the MODEL MISMATCH alarm and its next input "
