@@ -334,12 +334,21 @@ def tradeoff_lines(files) -> list[str]:
         rows.append([f"{t['cutoff_hz']:g}", "yes" if t["feasible"] else "no",
                      num(t["robust_upper"], _bound), num(t["band_rate"], "{:.4g}".format),
                      num(t["converged_error"], "{:.4g}".format),
-                     "<- chosen" if t["cutoff_hz"] == chosen else t.get("reason", "")[:50]])
+                     "<- chosen" if t["cutoff_hz"] == chosen else _short(t.get("reason", ""))])
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
     return ["candidates (Q cutoff; robust bound sup_w |Q|(|1 - G L| + ...), per-frequency "
             "rate and converged error in the band):"] + [
         "  " + "  ".join(c.rjust(w) for c, w in zip(r[:5], widths, strict=True))
         + (f"  {r[5]}" if r[5] else "") for r in rows]
+
+
+def _short(text: str, width: int = 72) -> str:
+    """``text`` cut at a word before ``width`` characters, marked (the whole reason is in
+    filter.json and the report)."""
+    if len(text) <= width:
+        return text
+    cut = text.rfind(" ", 0, width - 4)
+    return text[:cut if cut > 0 else width - 4].rstrip(" ,;:") + " ..."
 
 
 def design_lines(files) -> list[str]:

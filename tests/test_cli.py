@@ -621,3 +621,13 @@ def test_command_runs_blas_on_one_thread_unless_the_user_says(preset, expected):
     assert proc.returncode == 0, proc.stderr
     line = next(x for x in proc.stdout.splitlines() if x.startswith("PROBE"))
     assert line == f"PROBE {expected}"
+
+
+def test_candidate_reasons_are_cut_at_a_word():
+    from liftedilc.cli import _short
+
+    reason = "SOCP: the solver CLARABEL returned status 'infeasible' (the constraints clash)"
+    short = _short(reason)
+    assert short.endswith(" ...") and len(short) <= 72
+    assert reason.startswith(short[:-4]) and reason[len(short) - 4] == " "
+    assert "'infeasible'" in short and _short("fine") == "fine"
