@@ -685,9 +685,10 @@ def _claims(design, cert, N: int, unc, o: SynthesisOptions | None = None) -> lis
             "is the input window, N + lead samples)",
             f"robust.json proves ROBUST monotonic convergence of the symbol: sup_w |Q| (|1 - "
             f"G_m L| + |G_m L W|) <= {design.check.upper:.6g} < 1 for every member of the "
-            f"uncertainty model ({names}); {between}; the limiting member is "
+            f"uncertainty model ({names}); {between}; the bound peaks at "
             f"{design.check.worst.label} near "
-            f"{design.check.worst.omega_peak / (2 * np.pi * design.dt):.5g} Hz",
+            f"{design.check.worst.omega_peak / (2 * np.pi * design.dt):.5g} Hz (the "
+            "proof's peak, disks included: the member's exact factor there may be lower)",
             f"filter.json lists the finite-window certificates at N = {N} of the sampled "
             f"members ({len(design.window)} maps, worst "
             f"{max(c.upper for _, c in design.window):.6g})"] + _mode_claim(design)
