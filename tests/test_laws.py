@@ -3,6 +3,7 @@
 import control as ct
 import numpy as np
 import pytest
+import scipy.linalg as sla
 import scipy.signal as sig
 from numpy.testing import assert_allclose
 
@@ -190,3 +191,33 @@ def test_riccati_sweep_with_frozen_gains_matches_the_dense_solve(plant, dt, weig
     ref = np.linalg.solve(we * Gd.T @ Gd + (wdu + wu) * np.eye(N), we * Gd.T @ e - wu * u)
     du = riccati_sweep(G, e, u, we=we, wdu=wdu, wu=wu)
     assert_allclose(du, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("wu", [0.0, 1e-14])
+def test_norm_optimal_error_map_of_an_ill_conditioned_plant(wu):
+    """A small wdu against a lifted plant with a tiny singular value: ``we G G^T + wdu I``
+    has condition ~1e14, and forming the error map by a solve (or as ``I - G L_e``) was 0.2 %
+    off, outside the certificate's bracket. Reference: ``||T||_2 = wdu / (we s_min^2 + wdu +
+    wu)`` (``T = wdu (we G G^T + (wdu + wu) I)^-1``), with ``s_min`` of ``G`` as
+    ``1 / ||G^-1||_2``, ``G^-1`` (lower-triangular Toeplitz) by forward substitution in long
+    double: independent of the law's construction."""
+    from liftedilc import certify
+
+    # 1/(s^2 - 900) (a levitated mass) in a filtered PD loop, N = 500, dt = 0.5 ms.
+    P = ct.tf([1.0], [1, 0, -900.0])
+    K = ct.tf([188.15017717296786, 16525.0], [0.0007957747154594767, 1])
+    loop = ct.feedback(ct.c2d(P * K, 5e-4), 1)
+    N, wdu = 500, 1e-14
+    G = lift(loop, N)
+    g = np.asarray(G.column, dtype=np.longdouble)
+    c = np.zeros(N, dtype=np.longdouble)
+    c[0] = 1 / g[0]
+    for n in range(1, N):
+        c[n] = -np.dot(g[1:n + 1], c[n - 1::-1]) / g[0]
+    Ginv = sla.toeplitz(c.astype(float), np.zeros(N))
+    s_min = 1 / np.linalg.norm(Ginv, 2)
+    true = wdu / (s_min**2 + wdu + wu)
+    law = NormOptimalLaw(G, we=1.0, wdu=wdu, wu=wu)
+    cert = certify(law.trial_maps(G).error)
+    assert cert.lower <= true * (1 + 1e-9) and true * (1 - 1e-9) <= cert.upper
+    assert_allclose(cert.upper, true, rtol=1e-9)

@@ -202,15 +202,18 @@ class NormOptimalLaw:
         Gd = _dense(G)
         L_u, L_e = self.operators(model)
         Tu = L_u - L_e @ Gd
+        own = not self.matrix_weights and (model is G or np.array_equal(_dense(model), Gd))
         if self._wu_zero():
-            return LawMaps(error=np.eye(N) - Gd @ L_e, input=Tu, exact=True, incremental=True)
+            Te = _error_by_svd(Gd, self.we, self.wdu, self.wdu) if own else None
+            return LawMaps(error=np.eye(N) - Gd @ L_e if Te is None else Te, input=Tu,
+                           exact=True, incremental=True)
         if Gd.shape[0] != Gd.shape[1]:
             return LawMaps(error=None, input=Tu, exact=True, incremental=False)
-        if self.matrix_weights:
-            Te = _similar(Gd, Tu)
-        elif model is G or np.array_equal(_dense(model), Gd):
-            Te = self.wdu * _spd_solve(self.we * Gd @ Gd.T + (self.wdu + self.wu) * np.eye(N),
-                                       np.eye(N), "we G G^T + (wdu + wu) I")
+        if own:
+            Te = _error_by_svd(Gd, self.we, self.wdu, self.wdu + self.wu)
+            if Te is None:
+                Te = self.wdu * _spd_solve(self.we * Gd @ Gd.T + (self.wdu + self.wu)
+                                           * np.eye(N), np.eye(N), "we G G^T + (wdu + wu) I")
         else:
             Te = _similar(Gd, Tu)
         return LawMaps(error=Te, input=Tu, exact=True, incremental=False)
@@ -401,6 +404,31 @@ def _cho_factor(M: np.ndarray, what: str):
             f"{float(np.max(np.abs(M))):.3e} against the input weight): the lifted plant grows "
             "too fast over the trial (an unstable plant). Apply norm-optimal ILC to the "
             "stabilized loop, or use method='riccati' on a realized plant") from exc
+
+
+#: ``(we ||G||^2 + w) / w`` from which the error map is formed from the SVD of ``G``
+#: instead of by a solve: the solve (and the cancellation in ``I - G L_e``) errs by about
+#: that ratio times ``eps`` relative to ``||T||`` (``1e14`` gave 0.2 %, a certificate's
+#: bracket missed the law's norm); the SVD's singular values enter unsquared.
+NORM_OPTIMAL_SVD_COND = 1e6
+
+
+def _error_by_svd(Gd: np.ndarray, we: float, wdu: float, w: float) -> np.ndarray | None:
+    """``wdu (we G G^T + w I)^-1`` as ``U diag(wdu / (we s^2 + w)) U^T`` from the SVD of
+    ``G`` when ``w`` is small against ``we ||G||^2`` (:data:`NORM_OPTIMAL_SVD_COND`), else
+    ``None`` (the caller's solve is as accurate and cheaper). With ``w = wdu`` it is the
+    error map ``I - G L_e`` of a ``wu = 0`` law (push-through identity), formed without
+    the cancellation of ``I - G L_e``."""
+    # A cheap bound first (||G||_2^2 <= ||G||_1 ||G||_inf), the SVD's own s_max then.
+    g1 = float(np.max(np.abs(Gd).sum(axis=0))) * float(np.max(np.abs(Gd).sum(axis=1)))
+    if (we * g1 + w) / w < NORM_OPTIMAL_SVD_COND:
+        return None
+    U, sv, _ = sla.svd(Gd, full_matrices=True, lapack_driver="gesdd")
+    s2 = np.zeros(U.shape[0])
+    s2[:sv.size] = sv**2
+    if (we * s2.max() + w) / w < NORM_OPTIMAL_SVD_COND:
+        return None
+    return (U * (wdu / (we * s2 + w))) @ U.T
 
 
 def _growth(M: np.ndarray) -> str:
