@@ -336,10 +336,16 @@ def tradeoff_lines(files) -> list[str]:
                      num(t["converged_error"], "{:.4g}".format),
                      "<- chosen" if t["cutoff_hz"] == chosen else _short(t.get("reason", ""))])
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
+    worse = [t for t in points if t["cutoff_hz"] == chosen and t.get("feasible")
+             and (t.get("converged_error") or 0) > 1]
     return ["candidates (Q cutoff; robust bound sup_w |Q|(|1 - G L| + ...), per-frequency "
             "rate and converged error in the band):"] + [
         "  " + "  ".join(c.rjust(w) for c, w in zip(r[:5], widths, strict=True))
-        + (f"  {r[5]}" if r[5] else "") for r in rows]
+        + (f"  {r[5]}" if r[5] else "") for r in rows] + [
+        f"warning: the chosen design's converged error reaches {t['converged_error']:.4g}x "
+        "the reference somewhere in the task band (max |1 - Q| / |1 - Q (1 - G L)| > 1): "
+        "there the learned input makes the error larger than no learning; a wider Q, "
+        "more taps or a narrower band_hz may help" for t in worse]
 
 
 def _short(text: str, width: int = 72) -> str:

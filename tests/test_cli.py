@@ -631,3 +631,19 @@ def test_candidate_reasons_are_cut_at_a_word():
     assert short.endswith(" ...") and len(short) <= 72
     assert reason.startswith(short[:-4]) and reason[len(short) - 4] == " "
     assert "'infeasible'" in short and _short("fine") == "fine"
+
+
+def test_chosen_design_worse_than_no_learning_is_warned(tmp_path):
+    """A chosen candidate whose converged error exceeds the reference in the band (1.024)
+    gets a warning line; one below 1 does not."""
+    from liftedilc.cli import tradeoff_lines
+
+    def lines(conv):
+        rec = {"Q": {"cutoff_hz": 10.0}, "tradeoff": [
+            {"cutoff_hz": 10.0, "feasible": True, "robust_upper": 0.97, "band_rate": 0.97,
+             "converged_error": conv}]}
+        (tmp_path / "filter.json").write_text(json.dumps(rec))
+        return tradeoff_lines([tmp_path / "filter.json"])
+    assert any(ln.startswith("warning: the chosen design's converged error reaches 1.024x")
+               for ln in lines(1.024))
+    assert not any("warning" in ln for ln in lines(0.5))

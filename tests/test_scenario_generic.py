@@ -232,3 +232,35 @@ def test_errors_name_the_table_and_key_and_unstable_plants_warn(tmp_path, capsys
     scen.write_text(base + "[plant]\nnum = [1.0]\nden = [1.0, 1.0]\n")
     main(["certify", str(scen), "--out", str(tmp_path / "c"), "--quiet"])
     assert "warning" not in capsys.readouterr().err
+
+
+def test_inconclusive_structured_bound_is_decided_densely_up_to_the_shared_limit():
+    """A flexure stage (30 Hz mode, a slow closed-loop pole |z| = 0.99923) with a
+    synthesized Q-filtered law: at N + lead = 1003 the structured bound (1.027) straddles 1,
+    the dense norm (numpy, 0.96928) does not. certify_model decides it as synthesize's
+    acceptance does (DENSE_DECIDE_MAX_N), so certify and synthesize agree."""
+    from liftedilc.certification import certify
+    from liftedilc.certification.tolerances import DENSE_DECIDE_MAX_N
+    from liftedilc.scenario.build import build_model, certify_model
+    from liftedilc.scenario.schema import parse_generic
+
+    A = [[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0],
+         [-13843.525281307227, 11843.525281307227, -1.7566370614359172, 1.2566370614359172],
+         [23687.050562614455, -23687.050562614455, 2.5132741228718345, -2.5132741228718345]]
+    taps = [1.475188707102887, -0.30028355267716966, -0.25000932732952585,
+            -0.20768143778535608, -0.17538544504699058, -0.14950520761433697,
+            -0.1273823913645496, -0.10634612577183265, -0.08337635631847791,
+            -0.06147643714869532, 0.13890822907297598]
+    model = build_model(parse_generic({
+        "plant": {"A": A, "B": [[0.0], [0.0], [1.0], [0.0]], "C": [[0.0, 1.0, 0.0, 0.0]]},
+        "loop": {"num": [2.5, 500.0], "den": [1e-3, 1.0]},
+        "law": {"type": "q-filtered", "taps": taps, "lead": 3, "q_cutoff": 10.0,
+                "q_order": 2, "zero_phase": True},
+        "trial": {"N": 1000, "dt": 1e-3}}))
+    dense = float(np.linalg.norm(np.asarray(model.T.to_dense()), 2))
+    assert 0.9692 < dense < 0.9694 and model.T.shape[0] <= DENSE_DECIDE_MAX_N
+    alone = certify(model.T, evidence="all")
+    assert alone.verdict == "inconclusive" and alone.upper > 1
+    cert = certify_model(model)
+    assert cert.verdict == "monotonic" and cert.lower <= dense <= cert.upper < 1
+    assert any("the dense SVD decides it" in n for n in cert.notes)

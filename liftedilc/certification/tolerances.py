@@ -69,6 +69,13 @@ BORDERLINE_RTOL = 1e-9
 #: ``p`` channels, since the SVD's cost is that of the ``N p x N p`` matrix).
 DENSE_AUTO_MAX_N = 1000
 
+#: An inconclusive structured or frequency bound is decided by the dense SVD up to this N
+#: (rows) where a command certifies a design (``synthesize``'s acceptance and the
+#: certificate it writes, ``certify`` and ``init`` of a scenario): seconds at 4000, and a
+#: structured bound can exceed 1 on a short window whose exact norm is below it (the
+#: symbol's ripple). Longer maps keep the inconclusive verdict, with a note on what decides.
+DENSE_DECIDE_MAX_N = 4000
+
 #: ``lanczos="auto"`` runs Lanczos on ``T^T T`` up to this N (rows: ``N p`` for a block map).
 LANCZOS_AUTO_MAX_N = 20000
 

@@ -18,7 +18,7 @@ import control as ct
 import numpy as np
 
 from liftedilc.certification import Certificate, certify
-from liftedilc.certification.tolerances import DENSE_AUTO_MAX_N
+from liftedilc.certification.tolerances import DENSE_AUTO_MAX_N, DENSE_DECIDE_MAX_N
 from liftedilc.errors import DimensionError, LiftedILCError, ScenarioError
 from liftedilc.laws import (
     ArimotoLaw,
@@ -548,8 +548,14 @@ def certify_model(model: ScenarioModel) -> Certificate:
         notes.append("matrix-free trial map made dense (stored for liftedilc verify)")
     # Every bound (evidence="all"): the report states the N-independent bound too where
     # the dense bound alone would decide.
-    cert = certify(T, label=f"{sc.name}: {model.law.name}",
-                   notes=(f"scenario {sc.source}", *notes), evidence="all")
+    label, notes = f"{sc.name}: {model.law.name}", (f"scenario {sc.source}", *notes)
+    cert = certify(T, label=label, notes=notes, evidence="all")
+    if (cert.verdict == "inconclusive" and cert.norm.get("dense") is None
+            and op.shape[0] <= DENSE_DECIDE_MAX_N):
+        # As synthesize's acceptance decides it: the same map, the dense bound added.
+        cert = certify(T, label=label, evidence="all", dense=True, notes=(
+            *notes, f"the structured/frequency bound was inconclusive: the dense SVD "
+            f"decides it (N = {op.shape[0]} <= DENSE_DECIDE_MAX_N = {DENSE_DECIDE_MAX_N})"))
     if cert.verdict == "inconclusive":
         cert = cert.with_notes(_deciding_note(cert, op.shape[0]))
     return cert

@@ -75,6 +75,7 @@ import numpy as np
 
 from liftedilc._validate import as_int, as_positive
 from liftedilc.certification import certify
+from liftedilc.certification.tolerances import DENSE_DECIDE_MAX_N
 from liftedilc.errors import DesignCheckError, ParameterError, SolverFailedError
 from liftedilc.laws.filters import q_forward_filter
 from liftedilc.laws.q_filtered import QFilteredLaw, q_filtered_map
@@ -132,11 +133,10 @@ MEMBERS_PER_ROUND = 3
 WINDOW_MEMBERS = 2
 
 #: Input windows (``N + lead``) up to which an inconclusive finite-window certificate is
-#: decided by the dense SVD (``certify(T, dense=True)``, seconds at 4000): the structured
-#: bound is >= the symbol's supremum, which can exceed 1 on a short window whose exact
-#: norm is below it (measured: a 1.4 kHz bearing candidate at N = 1000, structured
-#: [0.908668, 1.00565], dense 0.908668). Longer windows keep the inconclusive verdict.
-WINDOW_DENSE_MAX_N = 4000
+#: decided by the dense SVD (``certify(T, dense=True)``): the package's one limit,
+#: :data:`~liftedilc.certification.tolerances.DENSE_DECIDE_MAX_N` (measured: a 1.4 kHz
+#: bearing candidate at N = 1000, structured [0.908668, 1.00565], dense 0.908668).
+WINDOW_DENSE_MAX_N = DENSE_DECIDE_MAX_N
 
 
 def zero_phase_butterworth(order: int, cutoff_hz: float, *, dt: float, notches=()
