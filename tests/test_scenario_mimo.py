@@ -377,3 +377,25 @@ def test_siso_is_the_1x1_case_of_the_one_builder(tmp_path):
                              "D": [[0.0], [0.0]]})
     with pytest.raises(DimensionError, match="controller is 2 x 1.*needs a 1 x 1"):
         _build(bad, tmp_path)
+
+
+def test_mimo_synthesize_without_a_feasible_design_exits_3(tmp_path, capsys):
+    """One sample of unknown delay on a 2 x 2 plant: at Nyquist G L is real-valued, and
+    |1 - x| < 1 and |1 + x| < 1 cannot both hold, so no filter reaches sigma_max < 1 (the
+    best is 1, at w = pi). That is 'no design' (exit 3, as SISO), not bad input; nothing is
+    written, and the message names no Q (the MIMO design has none)."""
+    scen = tmp_path / "m.toml"
+    scen.write_text("\n".join([
+        'schema = 1', 'name = "coupled 2x2"',
+        '[plant]', 'A = [[-2.0, 1.0], [0.5, -3.0]]', 'B = [[1.0, 0.4], [0.3, 1.0]]',
+        'C = [[1.0, 0.0], [0.0, 1.0]]',
+        '[law]', 'type = "p"', 'kp = [[2.0, -2.0], [-1.0, 3.0]]',
+        '[reference]', 'type = "step"', 'amplitude = [1.0, 0.5]', 'start = [0.5, 1.0]',
+        '[trial]', 'N = 400', 'dt = 0.01',
+        '[synthesis]', 'causal_taps = 6', 'lead = 1', 'max_gain = 30.0',
+        '[uncertainty]', 'delay = 1', '']))
+    rc = main(["synthesize", str(scen), "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 3 and "liftedilc: no design:" in err
+    assert "sigma_max(I - G L) < 1: the best is 1 at w = 3.14159" in err
+    assert not (tmp_path / "o").exists()

@@ -397,6 +397,9 @@ def _mimo_design(sc: GenericScenario, progress):
             design = synthesize_mimo_filter(disc, settings["causal_taps"], settings["lead"],
                                             N=sc.N, gain_bound=settings["gain_bound"],
                                             delay=settings["delay"])
+    except DesignCheckError as exc:
+        # No design meets the stated set: its own exit status (3), as the SISO synthesis.
+        raise DesignCheckError(f"{sc.source}: {' '.join(str(exc).split())}") from exc
     except (LiftedILCError, ValueError, ArithmeticError) as exc:
         raise ScenarioError(f"{sc.source}: synthesis: {' '.join(str(exc).split())}") from exc
     for w in caught:

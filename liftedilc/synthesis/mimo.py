@@ -622,10 +622,12 @@ def _robust_fields(plants, Qd, Wd, taps, sups, N, target, checked, points, messa
     return dict(robust_objective=checked, robust_sup_bound=rsup, robust_proven=rsup < target)
 
 
-def _check_target(rob, check, target, m, p, lead, causal_taps, gain_bound, nominal):
+def _check_target(rob, check, target, m, p, lead, causal_taps, gain_bound, nominal,
+                  with_q: bool = True):
     if float(rob.max()) < target:
         return
-    what = "sigma_max(Q (I - G L))" if nominal else "of the robust condition"
+    what = (("sigma_max(Q (I - G L))" if with_q else "sigma_max(I - G L)") if nominal
+            else "of the robust condition")
     raise DesignCheckError(
         f"no {m} x {p} FIR filter with lead={lead}, causal_taps={causal_taps}"
         + ("" if gain_bound is None else f" and sigma_max(L) <= {gain_bound:g}")
@@ -780,7 +782,8 @@ def synthesize_mimo_filter(
     taps, (vals, rob), gains, design_obj, omega, messages = _refined_design(
         prepared, Qd, causal_taps, lead, omega, check, gain_bound, refine_rounds, options,
         stats, Wd)
-    _check_target(rob, check, target, m, p, lead, causal_taps, gain_bound, Wd is None)
+    _check_target(rob, check, target, m, p, lead, causal_taps, gain_bound, Wd is None,
+                  Q is not None)
     certs, sups = _certify_all(prepared, Qd, taps, lead, N, target)
     robust = {} if Wd is None else _robust_fields(prepared, Qd, Wd, taps, sups, N, target,
                                                   float(rob.max()), check.size, messages)
