@@ -613,8 +613,16 @@ def _sub(sub, name: str, help_: str, description: str, example: str, exits: str)
                           formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
+def _folder(value: str) -> str:
+    """An output folder argument: not empty (``--out ""`` would write into the current
+    folder without saying so)."""
+    if not value.strip():
+        raise argparse.ArgumentTypeError("an empty folder name: give the folder to write")
+    return value
+
+
 def _outputs(sp, default=None):
-    sp.add_argument("--out", default=default, required=default is None,
+    sp.add_argument("--out", default=default, required=default is None, type=_folder,
                     help="output folder" + (f" (default {default})" if default else ""))
     sp.add_argument("--force", action="store_true", help="replace existing results")
     sp.add_argument("--quiet", action="store_true", help="no progress messages")
@@ -680,7 +688,7 @@ def _add_trial_commands(sub) -> None:
              "error [m].",
              "liftedilc init examples/two_mass_stage.toml --out RUN", _INIT_EXITS)
     i.add_argument("scenario", help="scenario file (TOML): generic, or a bearing preset file")
-    i.add_argument("--out", required=True, help="run folder (must not exist)")
+    i.add_argument("--out", required=True, type=_folder, help="run folder (must not exist)")
     i.add_argument("--start", choices=("zero", "reference"), default="zero",
                    help="u_0: zeros (default; with a [loop] trial 0 runs with a zero "
                         "setpoint, e_0 = r) or the reference (trial 0 is the loop tracking r)")

@@ -647,3 +647,12 @@ def test_chosen_design_worse_than_no_learning_is_warned(tmp_path):
     assert any(ln.startswith("warning: the chosen design's converged error reaches 1.024x")
                for ln in lines(1.024))
     assert not any("warning" in ln for ln in lines(0.5))
+
+
+def test_empty_out_folder_is_refused(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(["certify", "examples/scenario.toml", "--out", ""])
+    assert exc.value.code == 2
+    assert "--out: an empty folder name" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

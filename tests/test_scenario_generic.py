@@ -264,3 +264,18 @@ def test_inconclusive_structured_bound_is_decided_densely_up_to_the_shared_limit
     cert = certify_model(model)
     assert cert.verdict == "monotonic" and cert.lower <= dense <= cert.upper < 1
     assert any("the dense SVD decides it" in n for n in cert.notes)
+
+
+def test_harmonic_reference_above_nyquist_is_refused(tmp_path, capsys):
+    from liftedilc.cli import main
+
+    scen = tmp_path / "s.toml"
+    scen.write_text("\n".join([
+        "schema = 1", "[plant]", "num = [1.0]", "den = [0.01, 1.0]",
+        "[law]", 'type = "p"', "kp = 0.5",
+        "[reference]", 'type = "harmonic"', "amplitude = 1.0", "frequency = 1500.0",
+        "[trial]", "N = 200", "dt = 5e-4", ""]))
+    assert main(["certify", str(scen), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "[reference] frequency = 1500 Hz is at or above the Nyquist frequency" in err
+    assert "1000 Hz" in err and not (tmp_path / "o").exists()

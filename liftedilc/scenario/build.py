@@ -413,6 +413,13 @@ def reference(sc: GenericScenario, shift: int, p: int = 1) -> np.ndarray:
     amp = channel_values(ref["amplitude"], p, "amplitude", sc)
     if ref["type"] == "harmonic":
         f = channel_values(ref["frequency"], p, "frequency", sc)
+        nyquist = 0.5 / sc.dt
+        if np.any(f >= nyquist):
+            # Sampled at dt it would be an alias of a lower frequency, not this reference.
+            raise ScenarioError(f"{sc.source}: [reference] frequency = "
+                                f"{float(np.max(f)):g} Hz is at or above the Nyquist "
+                                f"frequency 1/(2 dt) = {nyquist:g} Hz of [trial] dt = "
+                                f"{sc.dt:g} s")
         return (amp * np.sin(2 * np.pi * f * t)).ravel()
     start = channel_values(ref["start"], p, "start", sc)
     return (amp * (t >= start)).ravel()

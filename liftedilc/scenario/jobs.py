@@ -20,7 +20,7 @@ from liftedilc.certification import Certificate
 from liftedilc.operators import as_operator
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
-from liftedilc.reporting.jobs import add_certificate_figures, refuse_existing, silent
+from liftedilc.reporting.jobs import _bound, add_certificate_figures, refuse_existing, silent
 from liftedilc.scenario.build import (
     ScenarioModel,
     build_model,
@@ -130,7 +130,7 @@ def _report(model: ScenarioModel, cert: Certificate, check, why: str,
     rep.preformatted(cert.summary())
     if check is not None:
         rep.text(("Frequency check holds" if check.holds else "Frequency check FAILS")
-                 + f": sup_w |Q|(|1 - G L| + ...) <= {check.upper:.6g} over "
+                 + f": sup_w |Q|(|1 - G L| + ...) <= {_bound(check.upper)} over "
                  f"{len(check.members)} member(s)"
                  + ("" if check.frf is None else
                     f"; at the {check.frf['points']} measured FRF frequencies (no claim "

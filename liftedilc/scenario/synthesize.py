@@ -43,7 +43,7 @@ from liftedilc.laws import input_length
 from liftedilc.lifting import lift
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
-from liftedilc.reporting.jobs import add_certificate_figures, refuse_existing, silent
+from liftedilc.reporting.jobs import _bound, add_certificate_figures, refuse_existing, silent
 from liftedilc.scenario.build import (
     ScenarioModel,
     certify_model,
@@ -267,7 +267,7 @@ def _report(model: ScenarioModel, design, settings: dict, cert) -> Report:
              css_class="verdict-ok" if cert.monotonic else "verdict-bad")
     rep.preformatted(cert.summary())
     rep.text(("Robust check holds" if check.holds else "Robust check FAILS")
-             + f": sup_w |Q|(|1 - G L| + ...) <= {check.upper:.6g}",
+             + f": sup_w |Q|(|1 - G L| + ...) <= {_bound(check.upper)}",
              css_class="verdict-ok" if check.holds else "verdict-bad")
     box = box_summary(sc, check)
     if box is not None:

@@ -80,7 +80,8 @@ def _solve(prob: cp.Problem, stats: _StatsAccumulator, options: dict, *variables
         return
     hint = ""
     if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        hint = " (the constraints admit no filter: relax tap_bounds or gain_bound)"
+        hint = (" (the constraints admit no filter: relax tap_bounds or gain_bound; in a "
+                "scenario file [synthesis] max_gain, causal_taps or lead)")
     raise SolverFailedError(f"the solver {SOLVER} returned status {status!r}{hint}")
 
 
