@@ -261,16 +261,22 @@ def _subtract(a: Factor, b: Factor) -> Factor:
 
 def _grid_for(factors, max_grid: int) -> int:
     """The starting grid: a power of two, at least 2 points per tap (refined if needed)."""
-    n = max(f.c.size for f in factors)
+    return _grid_of_taps(max(f.c.size for f in factors), max_grid)
+
+
+def _grid_of_taps(n: int, max_grid: int) -> int:
+    """:func:`_grid_for` of factors whose longest has ``n`` taps."""
     return min(1 << max(10, int(math.ceil(math.log2(2 * n)))), max_grid)
 
 
-def _first_grid(q: Factor, P: Factor, w, max_grid: int, start: int) -> int:
+def _first_grid(q: Factor, P: Factor | int, w, max_grid: int, start: int) -> int:
     """A member's first FFT grid: enough for its taps, at least ``start`` (the grid the
     previous member began on: any grid gives a valid bound, and starting there skips the
-    coarser ones that would only be refined)."""
-    return min(max(_grid_for([q, P] + ([w] if isinstance(w, Factor) else []), max_grid),
-                   int(start)), max_grid)
+    coarser ones that would only be refined). ``P``: the factor ``q g l``, or its number
+    of taps (what the grid depends on)."""
+    n = max(q.c.size, P if isinstance(P, int) else P.c.size,
+            w.c.size if isinstance(w, Factor) else 0)
+    return min(max(_grid_of_taps(n, max_grid), int(start)), max_grid)
 
 
 class _Refiner:
@@ -548,6 +554,13 @@ ROBUST_PROCESSES = 2
 #: processes (below it the fork costs more than it saves).
 ROBUST_FORK_MEMBERS = 200
 
+#: Share of the plants the caller bounds (the first ones); the worker the rest. Not half:
+#: later members start on the running maximum of the grids, so they cost more, and the
+#: worker first rebuilds the first plants' factors to find its start grid. Measured on the
+#: bearing's 884 plants (1768 members): 0.5 gave 4.0 s here against 1.2 + 6.5 s there,
+#: 0.7 6.8 s against 2.4 + 5.9 s.
+ROBUST_SPLIT = 0.75
+
 
 @dataclass
 class _Rows:
@@ -588,17 +601,18 @@ class _Rows:
         maximum of the members' first grids (:func:`_first_grid`)."""
         start = 0
         for (_, p), w_m, _ in rows:
-            P = multiply(self.q, multiply(factor(p, dt=self.dt), self.lf))
-            start = _first_grid(self.q, P, self._weight(w_m), self.max_grid, start)
+            # The product's taps without the product: convolutions add lengths minus one.
+            n = self.q.c.size + factor(p, dt=self.dt).c.size + self.lf.c.size - 2
+            start = _first_grid(self.q, n, self._weight(w_m), self.max_grid, start)
         return start
 
     def bounds(self) -> list:
-        """Every member's bound, in order. A large set is split: the second half in a
-        forked worker, which first finds the grid the serial loop would start it on, so
-        that its bounds are the serial loop's; a worker that fails is redone here (an error
-        keeps its type)."""
+        """Every member's bound, in order. A large set is split (:data:`ROBUST_SPLIT`): the
+        last plants in a forked worker, which first finds the grid the serial loop would
+        start them on, so that its bounds are the serial loop's; a worker that fails is
+        redone here (an error keeps its type)."""
         rows, shared = self.rows, {}
-        half = len(rows) // 2
+        half = min(max(int(ROBUST_SPLIT * len(rows)), 1), len(rows) - 1)
         if len(rows) * len(self.delays) < ROBUST_FORK_MEMBERS or not can_fork(ROBUST_PROCESSES):
             return self.run(rows, 0, shared)[0]
         late = forked(lambda: self.run(rows[half:], self.start_after(rows[:half]), {})[0])

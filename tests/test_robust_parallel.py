@@ -22,7 +22,7 @@ from liftedilc.uncertainty import InputDelay, ParametricSet
 
 pytestmark = pytest.mark.skipif(not can_fork(2), reason="needs fork and two CPUs")
 
-#: First-order lags (1 - p)/(z - p): the slow pole in the first half needs a fine grid,
+#: First-order lags (1 - p)/(z - p): the slow pole among the first plants needs a fine grid,
 #: which every later member then starts on.
 POLES = (0.5, 0.9, 0.995, 0.6, 0.7, 0.8, 0.55, 0.65)
 L = ([0.5], 0)
@@ -76,9 +76,9 @@ def test_the_start_grid_matters(monkeypatch):
     monkeypatch.setattr(rb._Rows, "run", run)
     serial = rb.robust_condition(nominal, 1.0, L, unc, margins=False)
     rows = captured["rows"]
-    half = len(rows.rows) // 2
+    half = int(rb.ROBUST_SPLIT * len(rows.rows))
     fresh, _ = real_run(rows, rows.rows[half:], 0, {})
-    late = serial.members[len(fresh):]
+    late = serial.members[-len(fresh):]
     assert [m.grid_size for m in fresh] != [m.grid_size for m in late]
     assert rows.start_after(rows.rows[:half]) > 0
     again, _ = real_run(rows, rows.rows[half:], rows.start_after(rows.rows[:half]), {})
