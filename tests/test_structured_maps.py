@@ -346,13 +346,21 @@ def test_scenario_certificates_use_certify_s_choice_and_say_what_decides():
     assert cert.norm["dense"] is not None                       # N + lead = 302 <= 1000
     dense = np.linalg.norm(model.T.to_dense(), 2)
     assert cert.lower <= dense <= cert.upper
-    # A matrix-free map above the dense limit with no structure: no upper bound.
-    n = 1200
-    op = LinearOperator((n, n), matvec=lambda x: 0.5 * np.ravel(x),
-                        rmatvec=lambda x: 0.5 * np.ravel(x), dtype=float)
-    odd = certify_model(dataclasses.replace(model, T=op))
+    # A matrix-free map with no structure above the auto limit: no upper bound of its own,
+    # so the dense SVD decides it up to DENSE_DECIDE_MAX_N (||0.5 I|| = 0.5), and above
+    # that a note names the dense check that would.
+    from liftedilc.certification.tolerances import DENSE_DECIDE_MAX_N
+
+    def half(n):
+        return LinearOperator((n, n), matvec=lambda x: 0.5 * np.ravel(x),
+                              rmatvec=lambda x: 0.5 * np.ravel(x), dtype=float)
+    decided = certify_model(dataclasses.replace(model, T=half(1200)))
+    assert decided.verdict == "monotonic" and decided.lower <= 0.5 <= decided.upper
+    assert any("the dense SVD decides it (N = 1200" in n for n in decided.notes)
+    n = DENSE_DECIDE_MAX_N + 1
+    odd = certify_model(dataclasses.replace(model, T=half(n)))
     assert odd.verdict == "inconclusive"
-    assert "decisive: the dense SVD of the 1200 x 1200 map" in odd.notes[-1]
+    assert f"decisive: the dense SVD of the {n} x {n} map" in odd.notes[-1]
 
 
 # -- block (MIMO) Q-filtered maps ---------------------------------------------------------
