@@ -408,21 +408,39 @@ def _polish(fams: list[_Family], u: np.ndarray, x: np.ndarray) -> np.ndarray:
     rows active at ``x`` (within :data:`POLISH_ACTIVE_RTOL` of their bound) held as
     equalities, ``min |y - u|`` has the closed form ``y = u - A^T lam``; ``y`` replaces ``x``
     when it is feasible and ``lam`` has the KKT signs (>= 0 on upper, <= 0 on lower bounds),
-    which makes ``y`` the projection to rounding. Otherwise ``x`` is kept.
+    which makes ``y`` the projection to rounding. A row near its bound whose multiplier has
+    the wrong sign is not active at the optimum (degenerate: the solver's point lies within
+    the tolerance of it): it is released, the most wrong first, up to
+    :data:`POLISH_RELEASES` times, and ``y`` recomputed; the KKT conditions are checked on
+    the rows kept and feasibility on all of them, so a ``y`` accepted is the projection.
+    Otherwise ``x`` is kept.
     """
     act = _active_rows(fams, x)
     if act is None:
         return x
     A, b, sg = act
-    y, lam = _min_norm_step(A, A @ u - b)
-    y = u - y
-    if np.linalg.norm(A @ y - b) > POLISH_ACTIVE_RTOL * max(np.linalg.norm(b), 1.0):
-        return x  # the active rows are inconsistent as equalities: keep the solver's point
-    if np.any(sg * lam < -POLISH_ACTIVE_RTOL * max(np.max(np.abs(lam)), 1e-300)):
+    for _ in range(POLISH_RELEASES + 1):
+        y, lam = _min_norm_step(A, A @ u - b)
+        y = u - y
+        if np.linalg.norm(A @ y - b) > POLISH_ACTIVE_RTOL * max(np.linalg.norm(b), 1.0):
+            return x  # the active rows are inconsistent as equalities: the solver's point
+        wrong = sg * lam < -POLISH_ACTIVE_RTOL * max(np.max(np.abs(lam)), 1e-300)
+        if not np.any(wrong):
+            break
+        keep = np.arange(b.size) != int(np.argmin(sg * lam))
+        if not np.any(keep):
+            return x
+        A, b, sg = A[keep], b[keep], sg[keep]
+    else:
         return x
     if max(f.violation(y) for f in fams) > 1e-3 * PROJECTION_FEASIBILITY_RTOL:
         return x  # rounding only is accepted: a real violation means a wrong active set
     return y
+
+
+#: Rows with a wrong-signed multiplier that the polish releases before it gives up
+#: (:func:`_polish`).
+POLISH_RELEASES = 8
 
 
 def _min_norm_step(A: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
