@@ -19,6 +19,9 @@ from collections.abc import Callable
 #: The workers started by :func:`forked` (their results not yet collected).
 _LIVE: set = set()
 
+#: Whether this process is a worker of :func:`forked` (then it forks no workers).
+_IN_WORKER = [False]
+
 
 def _busy() -> int:
     """Workers of this process still running."""
@@ -28,9 +31,11 @@ def _busy() -> int:
 
 
 def can_fork(processes: int) -> bool:
-    """Whether ``processes`` > 1 processes (this one and its workers) can run at once here:
-    ``fork``, and as many CPUs as they and the workers already running need (a check that
-    runs while two proofs are in workers on two cores proves its members itself).
+    """Whether ``processes`` > 1 processes (this one and its new workers) can run here:
+    ``fork``, not inside a worker, and as many CPUs as the new ones and the workers already
+    running need (a check that runs while two proofs are in workers on two cores proves its
+    members itself). The caller may go on working beside its workers (the mode proofs
+    with ``synthesize``'s validation): the count is of the processes started, not a cap.
 
     Examples
     --------
@@ -39,7 +44,8 @@ def can_fork(processes: int) -> bool:
     False
     """
     # Linux only: elsewhere (macOS) CPython deems fork with threads unsafe.
-    return (processes > 1 and _busy() + processes <= (os.cpu_count() or 1)
+    return (processes > 1 and not _IN_WORKER[0]
+            and _busy() + processes <= (os.cpu_count() or 1)
             and sys.platform.startswith("linux")
             and "fork" in multiprocessing.get_all_start_methods())
 
@@ -65,6 +71,10 @@ def forked(fn: Callable, reraise: tuple = ()) -> Callable:
     recv, send = ctx.Pipe(duplex=False)
 
     def run():
+        # The parent's workers are not this process's children (is_alive() refuses them),
+        # and a worker forks none of its own: the CPUs are already the parent's to share.
+        _LIVE.clear()
+        _IN_WORKER[0] = True
         try:
             send.send(("ok", fn()))
         except reraise as exc:

@@ -613,7 +613,8 @@ class _Rows:
         redone here (an error keeps its type)."""
         rows, shared = self.rows, {}
         half = min(max(int(ROBUST_SPLIT * len(rows)), 1), len(rows) - 1)
-        if len(rows) * len(self.delays) < ROBUST_FORK_MEMBERS or not can_fork(ROBUST_PROCESSES):
+        if (len(rows) < 2 or len(rows) * len(self.delays) < ROBUST_FORK_MEMBERS
+                or not can_fork(ROBUST_PROCESSES)):
             return self.run(rows, 0, shared)[0]
         late = forked(lambda: self.run(rows[half:], self.start_after(rows[:half]), {})[0])
         try:

@@ -471,3 +471,21 @@ def test_one_by_one_block_fir_law_is_the_siso_law_and_records_are_json():
     for law in laws:
         json.dumps(law.record())
         assert law.name
+
+
+def test_matrix_fir_error_rows_rmatvec_against_dense():
+    """``FIRLaw.error_rows`` of matrix taps with lead: its rmatvec (a 1-d vector, as the
+    certification's matrix-free paths call it) is the transpose of its dense rows (it
+    passed a 1-d array to an rmatmat that needs 2-d: 'expected 2-d ndarray')."""
+    from liftedilc.laws.fir import FIRLaw
+
+    N, lead = 6, 1
+    P = _plant("stable")
+    taps = np.random.default_rng(3).standard_normal((lead + 3, 2, 2))
+    law = FIRLaw(taps, lead, N)
+    G = lift(P, N + lead)
+    rows = law.error_rows(G)
+    dense = rows.matmat(np.eye(rows.shape[1]))
+    y = np.random.default_rng(4).standard_normal(rows.shape[0])
+    assert_allclose(rows.rmatvec(y), dense.T @ y, atol=1e-12)
+    assert rows.rmatvec(y).shape == (rows.shape[1],)

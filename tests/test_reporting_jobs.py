@@ -142,3 +142,46 @@ def test_progress_heartbeat_is_on_time():
     assert "... still a long step" in lines[1]
     # The stamps are rounded to 0.1 s: 2.5 s apart shows as at most 2.6.
     assert stamps[1] - stamps[0] <= 2.6
+
+
+def test_proven_text_of_an_input_map_that_fails_names_the_input():
+    """A refuted input map: what grows is the input's distance to u_inf, not 'some error'."""
+    import control as ct
+
+    from liftedilc import lift
+    from liftedilc.laws.q_filtered import q_filtered_map
+    from liftedilc.reporting.jobs import proven_text
+
+    N, lead = 120, 2
+    g = lift(ct.c2d(ct.tf([1.0], [0.01, 1.0]), 1e-3), N + lead).column
+    F = ct.c2d(ct.tf([1.0], [0.002, 1.0]), 1e-3)
+    taps = np.zeros(lead + 1)
+    taps[0] = 40.0                                   # far too much learning
+    T = q_filtered_map(taps, lead, F, g, N)
+    cert = certify(T)
+    assert np.linalg.norm(T.to_dense(), 2) > 1 and cert.verdict != "monotonic"
+    text = proven_text(cert)
+    assert "input's distance to its converged value" in text and "some error" not in text
+
+
+def test_progress_heartbeat_polls_before_the_first_step(monkeypatch):
+    """No step yet: the heartbeat thread polls (every heartbeat/5, at most 1 s), it does
+    not spin on the 5 ms floor of its deadline wait."""
+    import io
+    import threading
+    import time
+
+    from liftedilc.reporting.jobs import Progress
+
+    waits = []
+    real = threading.Event.wait
+
+    def counted(self, timeout=None):
+        waits.append(timeout)
+        return real(self, timeout)
+    monkeypatch.setattr(threading.Event, "wait", counted)
+    p = Progress(stream=io.StringIO(), heartbeat=0.25)
+    time.sleep(0.6)
+    p.close()
+    timed = [w for w in waits if w is not None]        # the thread's start waits untimed
+    assert len(timed) <= 0.6 / 0.05 + 3 and min(timed) >= 0.05 - 1e-9

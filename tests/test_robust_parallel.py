@@ -132,3 +132,23 @@ def test_no_split_while_other_workers_hold_the_cpus(monkeypatch):
         done = [s() for s in sleepers]
     assert calls == [] and res.upper > 1.0
     assert done == [1] * len(sleepers) and can_fork(2)
+
+
+def test_a_worker_forks_no_workers_of_its_own():
+    """Inside a worker the parent's live workers are not its children: can_fork says no,
+    and does not raise (is_alive() refuses a sibling)."""
+    from liftedilc._forking import forked
+
+    first = forked(lambda: can_fork(2))
+    second = forked(lambda: can_fork(2))
+    assert first() is False and second() is False and can_fork(2)
+
+
+def test_one_plant_is_not_split(monkeypatch):
+    """One plant with many delays: nothing to split between processes (the caller would
+    bound nothing and the worker everything)."""
+    monkeypatch.setattr(rb, "ROBUST_FORK_MEMBERS", 1)
+    monkeypatch.setattr(rb, "forked", lambda fn: pytest.fail("forked a single plant"))
+    res = rb.robust_condition(ct.tf([0.5], [1, -0.5], 1.0), 1.0, L, [InputDelay(3)],
+                              margins=False)
+    assert len(res.members) == 4

@@ -263,7 +263,7 @@ def test_inconclusive_structured_bound_is_decided_densely_up_to_the_shared_limit
     assert alone.verdict == "inconclusive" and alone.upper > 1
     cert = certify_model(model)
     assert cert.verdict == "monotonic" and cert.lower <= dense <= cert.upper < 1
-    assert any("the dense SVD decides it" in n for n in cert.notes)
+    assert any("the dense SVD was computed" in n for n in cert.notes)
 
 
 def test_harmonic_reference_above_nyquist_is_refused(tmp_path, capsys):

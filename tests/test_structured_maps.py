@@ -356,7 +356,7 @@ def test_scenario_certificates_use_certify_s_choice_and_say_what_decides():
                               rmatvec=lambda x: 0.5 * np.ravel(x), dtype=float)
     decided = certify_model(dataclasses.replace(model, T=half(1200)))
     assert decided.verdict == "monotonic" and decided.lower <= 0.5 <= decided.upper
-    assert any("the dense SVD decides it (N = 1200" in n for n in decided.notes)
+    assert any("the dense SVD was computed (N = 1200" in n for n in decided.notes)
     n = DENSE_DECIDE_MAX_N + 1
     odd = certify_model(dataclasses.replace(model, T=half(n)))
     assert odd.verdict == "inconclusive"

@@ -169,7 +169,7 @@ class FIRLaw:
             return Gl.rmatmat(np.concatenate([np.zeros((lead * p,) + Y.shape[1:]), Y]))
         # Matrix taps: block products take whole blocks of columns at once.
         return LinearOperator(shape, matvec=lambda x: Gl.matvec(np.ravel(x))[lead * p:],
-                              rmatvec=lambda y: rmatmat(np.ravel(y)),
+                              rmatvec=lambda y: rmatmat(np.reshape(y, (-1, 1)))[:, 0],
                               matmat=lambda X: Gl.matmat(X)[lead * p:], rmatmat=rmatmat,
                               dtype=float)
 

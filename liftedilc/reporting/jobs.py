@@ -106,7 +106,8 @@ class Progress:
             self._print(message)
 
     def _beat(self) -> None:
-        wait = min(1.0, self.heartbeat / 5)
+        poll = min(1.0, self.heartbeat / 5)
+        wait = poll
         while not self._stop.wait(wait):
             with self._lock:
                 now = time.perf_counter()
@@ -114,9 +115,9 @@ class Progress:
                 if self._step is not None and now - self._last >= self.heartbeat - 0.02:
                     self._print(f"... still {self._step} ({now - self._step_t:.0f} s in "
                                 "this step)")
-                # Wake at the deadline, not on the next whole second after it.
-                wait = min(1.0, max(0.005, self._last + self.heartbeat - 0.02
-                                    - time.perf_counter()))
+                # Wake at the deadline, not on the next poll after it (no step yet: poll).
+                wait = poll if self._step is None else min(poll, max(
+                    0.005, self._last + self.heartbeat - 0.02 - time.perf_counter()))
 
     def close(self) -> None:
         """Stop the heartbeat (idempotent)."""
@@ -364,18 +365,20 @@ def proven_text(certificate: Certificate, signal: str | None = None) -> str:
                "from every trial to the next (monotonic convergence of the input; the error "
                "converges to its converged value e_inf = r - G u_inf, not necessarily "
                "monotonically; with Q not 1, e_inf is not zero in general).")
+    # What the map propagates: the error itself, or the input's distance to u_inf.
+    what = "error" if signal == "error" else "input's distance to its converged value"
     if signal == "input":
         N = f"{N} input samples"
     text = {
         "monotonic": f"Proven (N = {N}): ||T||_2 <= {up} < 1, so {shrinks}",
-        "not monotonic": f"Proven (N = {N}): ||T||_2 >= {lo} > 1, so some error grows from "
+        "not monotonic": f"Proven (N = {N}): ||T||_2 >= {lo} > 1, so some {what} grows from "
                          "one trial to the next: the convergence is not monotonic.",
         "asymptotic only": f"Proven (N = {N}): the spectral radius is at most "
-                           f"{_bound(rho_up)} < 1, so the error converges as the trials go "
+                           f"{_bound(rho_up)} < 1, so the {what} converges as the trials go "
                            f"on, but ||T||_2 >= {lo} > 1: not monotonically (it can grow "
                            "first, possibly by a large factor).",
         "divergent": f"Proven (N = {N}): the spectral radius exceeds 1 (||T||_2 >= {lo}): "
-                     "the error grows without bound from trial to trial.",
+                     f"the {what} grows without bound from trial to trial.",
         "inconclusive": f"Not proven either way (N = {N}): {lo} <= ||T||_2 <= {up} straddle "
                         "1, so monotonic convergence can be neither proven nor refuted in "
                         "floating point.",

@@ -561,8 +561,8 @@ def certify_model(model: ScenarioModel) -> Certificate:
             and op.shape[0] <= DENSE_DECIDE_MAX_N):
         # As synthesize's acceptance decides it: the same map, the dense bound added.
         cert = certify(T, label=label, evidence="all", dense=True, notes=(
-            *notes, f"the structured/frequency bound was inconclusive: the dense SVD "
-            f"decides it (N = {op.shape[0]} <= DENSE_DECIDE_MAX_N = {DENSE_DECIDE_MAX_N})"))
+            *notes, f"the structured/frequency bound was inconclusive: the dense SVD was "
+            f"computed (N = {op.shape[0]} <= DENSE_DECIDE_MAX_N = {DENSE_DECIDE_MAX_N})"))
     if cert.verdict == "inconclusive":
         cert = cert.with_notes(_deciding_note(cert, op.shape[0]))
     return cert

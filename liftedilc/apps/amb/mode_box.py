@@ -527,7 +527,7 @@ def start_mode_box_proof(Q, L, band_hz, zeta, participation, *,
             workers.popitem()[1](cancel=True)
 
     def finish() -> ModeBoxProof:
-        runs, t_first = {}, None
+        runs, t_first, regrid = {}, None, None
         try:
             for amp in amps:
                 if amp not in workers:                  # cancelled, or asked for twice
@@ -539,9 +539,13 @@ def start_mode_box_proof(Q, L, band_hz, zeta, participation, *,
                     break                  # proven again in this process: stop waiting
                 t_first = t_first or time.perf_counter()
         except _Regrid as exc:
-            return alone(grid=exc.grid)    # on the grid the worker found it needs
+            regrid = exc.grid              # on the grid the worker found it needs
         finally:
+            # Before any redo: a worker left running would hold a CPU (and the redo's own
+            # workers would not start).
             cancel()
+        if regrid is not None:
+            return alone(grid=regrid)
         if len(runs) < len(amps) or any(r is None for r in runs.values()):
             return alone()
         return _assembled(runs, amps, _delays(a[5]), a[2], t0)
