@@ -336,9 +336,11 @@ def _impulse_matrix(sys, n):
 
 @settings(max_examples=12, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.booleans())
-# A degenerate optimum (found by a CI run): a row near its bound with a wrong-signed
-# multiplier made the polish keep the solver's point, 1.8e-7 off the projection.
+# Degenerate optima (found by CI runs): a row near its bound with a wrong-signed
+# multiplier made the polish keep the solver's point, 1.8e-7 off the projection (1053), or
+# hold the row with a multiplier of -4e-6, 1.3e-6 off (24388002).
 @example(1053, False)
+@example(24388002, False)
 def test_output_rate_and_shared_recursion_match_slsqp_and_kkt(seed, unstable):
     """outputs=: limits on y and on a second output v of the same loop (one shared state
     recursion), and on v's rate from v(-1) = previous (the recursion's rows differenced),

@@ -424,7 +424,7 @@ def _polish(fams: list[_Family], u: np.ndarray, x: np.ndarray) -> np.ndarray:
         y = u - y
         if np.linalg.norm(A @ y - b) > POLISH_ACTIVE_RTOL * max(np.linalg.norm(b), 1.0):
             return x  # the active rows are inconsistent as equalities: the solver's point
-        wrong = sg * lam < -POLISH_ACTIVE_RTOL * max(np.max(np.abs(lam)), 1e-300)
+        wrong = sg * lam < -POLISH_LAMBDA_RTOL * max(np.max(np.abs(lam)), 1e-300)
         if not np.any(wrong):
             break
         keep = np.arange(b.size) != int(np.argmin(sg * lam))
@@ -441,6 +441,11 @@ def _polish(fams: list[_Family], u: np.ndarray, x: np.ndarray) -> np.ndarray:
 #: Rows with a wrong-signed multiplier that the polish releases before it gives up
 #: (:func:`_polish`).
 POLISH_RELEASES = 8
+
+#: A multiplier below ``-POLISH_LAMBDA_RTOL max |lam|`` has the wrong sign (rounding
+#: only above it): a row held at its bound with a multiplier of -4e-6 (relative) put the
+#: polished point 1.3e-6 off the projection.
+POLISH_LAMBDA_RTOL = 1e-9
 
 
 def _min_norm_step(A: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
