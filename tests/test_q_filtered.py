@@ -145,3 +145,39 @@ def test_public_zero_phase_q_filter_is_the_operator_the_law_runs():
 def _fir_dense():
     from liftedilc.laws import FIRLaw
     return FIRLaw(TAPS, LEAD, N).to_dense()
+
+
+@pytest.mark.parametrize("zero_phase", [True, False])
+def test_q_given_as_q_filters_operator_is_certified_as_the_structured_map(zero_phase):
+    """``QFilteredLaw(..., q_filter((2, fc), N + lead, dt=dt, zero_phase=...))`` (the
+    documented operator form) is the same map as the filter given as a system, and is
+    proven by the structured bound above the dense limit (it was a bare composition:
+    upper = inf at N + lead = 2002). Reference: ``Q (I - L G_e)`` multiplied out in numpy
+    from the law's dense pieces."""
+    import scipy.signal as sig
+
+    from liftedilc import QFilteredLaw, certify, lift, q_filter
+    from liftedilc.laws._qmap import QFilteredMap
+
+    dt, N, lead, fc = 5e-4, 2000, 2, 50.0
+    P = ct.tf([1.0], [1, 0, -900.0])                  # unstable, in a PD loop
+    K = ct.tf([188.15017717296786, 16525.0], [0.0007957747154594767, 1])
+    cl = ct.feedback(ct.c2d(P * K, dt), 1)
+    G = lift(cl, N + lead)
+    Q = q_filter((2, fc), N + lead, dt=dt, zero_phase=zero_phase)
+    law = QFilteredLaw([0.6], lead, N, Q)
+    Tu = law.trial_maps(G).input
+    assert isinstance(Tu, QFilteredMap)
+    b, a = sig.butter(2, fc, fs=1 / dt)
+    same = QFilteredLaw([0.6], lead, N, ct.tf(b, a, dt), zero_phase=zero_phase)
+    n = N + lead
+    Qd = Q.to_dense()
+    Ge = law._error_rows(G).matmat(np.eye(n))
+    Ld = law._fir.operator().matmat(np.eye(N))
+    ref = Qd @ (np.eye(n) - Ld @ Ge)
+    np.testing.assert_allclose(Tu.to_dense(), ref, atol=1e-12 * np.abs(ref).max())
+    np.testing.assert_allclose(same.trial_maps(G).input.to_dense(), ref,
+                               atol=1e-9 * np.abs(ref).max())
+    cert = certify(Tu, store_inputs=False)
+    s = float(np.linalg.norm(ref, 2))
+    assert cert.upper < np.inf and cert.lower <= s * (1 + 1e-9) and s <= cert.upper

@@ -59,6 +59,16 @@ from .base import LawMaps
 from .fir import FIRLaw
 
 
+def _lifted_filter(q) -> bool:
+    """A Q given as an operator that is a lifted filter with what the structured map needs
+    (:func:`~liftedilc.laws.filters.q_filter`'s): a causal Toeplitz ``F``, or ``F^T F``
+    whose ``F`` has a realization (its trial-end term is then of low rank)."""
+    if isinstance(q, ForwardBackward):
+        return isinstance(q.forward, (CausalToeplitz, CausalBlockToeplitz)) and getattr(
+            q.forward, "realization", None) is not None
+    return isinstance(q, (CausalToeplitz, CausalBlockToeplitz))
+
+
 def _q_operator(Q, n_in: int, dt: float | None, zero_phase: bool, m: int = 1):
     """``Q`` on the input window (``n_in`` samples, ``m`` channels), and its description."""
     if Q is None:
@@ -193,7 +203,8 @@ class QFilteredLaw:
         """The map as a :class:`~liftedilc.laws._qmap.QFilteredMap` (single channel) or a
         :class:`~liftedilc.laws._qmap_block.BlockQFilteredMap` (several channels): ``Q``
         a filter, ``G`` (block) causal Toeplitz; else None (lazy composition)."""
-        if self._q_desc["kind"] not in ("causal", "zero-phase"):
+        if self._q_desc["kind"] not in ("causal", "zero-phase") and not _lifted_filter(
+                self._q):
             return None
         if self._fir.channels == (1, 1):
             Gc = as_causal(G)
