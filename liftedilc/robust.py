@@ -546,8 +546,9 @@ def robust_condition(plant, Q, L, uncertainty=(), *, dt: float | None = None,
     return res
 
 
-#: Processes that bound the members of a large set at once (the caller one half, a forked
-#: worker the other; the numbers are the serial loop's bit for bit). 1: one after the other.
+#: Processes that bound the members of a large set at once (the caller the first plants, a
+#: forked worker the rest, :data:`ROBUST_SPLIT`; the numbers are the serial loop's bit for
+#: bit). 1: one after the other.
 ROBUST_PROCESSES = 2
 
 #: Exactly checked members (plants x delays) from which the set is split between two
@@ -557,8 +558,8 @@ ROBUST_FORK_MEMBERS = 200
 #: Share of the plants the caller bounds (the first ones); the worker the rest. Not half:
 #: later members start on the running maximum of the grids, so they cost more, and the
 #: worker first rebuilds the first plants' factors to find its start grid. Measured on the
-#: bearing's 884 plants (1768 members): 0.5 gave 4.0 s here against 1.2 + 6.5 s there,
-#: 0.7 6.8 s against 2.4 + 5.9 s.
+#: bearing's 884 plants (1768 members; serial 10.6 s): 0.5 gave 4.0 s here against 1.2 +
+#: 6.5 s there; 0.75 gives 6.2 s against 1.1 + 4.3 s.
 ROBUST_SPLIT = 0.75
 
 
@@ -620,7 +621,8 @@ class _Rows:
         try:
             t0 = time.perf_counter()
             first, start = self.run(rows[:half], 0, shared)
-            # The same work as this half: far longer means a stuck worker.
+            # About the work of this part (the split balances them): far longer means a
+            # stuck worker.
             rest, late = late(timeout=3 * (time.perf_counter() - t0) + 60), None
         finally:
             if late is not None:
