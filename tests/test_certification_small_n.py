@@ -260,7 +260,9 @@ def test_gram_certificates_written_before_the_tridiagonal_route_verify(name):
     computed by the sequential recursions), a causal and a block map. Verification re-checks
     the dense tolerance to ``VERIFY_RTOL``; the recomputed value, bound and tolerance are
     the stored ones bit for bit, the tolerance to rounding (its structured part scales
-    with ``tap_scale``)."""
+    with ``tap_scale``: they record no ``composite_route``, and verification takes the
+    ``"taps"`` scale of before for them; the window scale would move the Q-filtered
+    map's tolerance by a factor of about 2)."""
     path = DATA / f"certificate_gram_{name}.json"
     v = verify_certificate(path)
     assert v.ok, v.mismatches
@@ -325,11 +327,9 @@ def _fresh_q_map(N: int, gain: float):
 def test_a_deciding_dense_bracket_computes_nothing_structured(monkeypatch, gain):
     """At N = 200 the dense Gram bracket decides a fresh Q-filtered map: no structured or
     frequency bound, none of the map's symbol work (its symbol taps, edge range, symbol
-    error) and no LU for the witness (the tridiagonal reduction gives it). ``tap_scale``
-    (the allowances' scale) is the one structured quantity computed: by the filter and
-    plant taps' own recursions, so that the certificates written before verify bit for
-    bit (its doubled-Markov version moved the bearing's witness allowance by 5.6e-6).
-    Counted by wrapping each entry point."""
+    error), no LU for the witness (the tridiagonal reduction gives it) and no
+    ``tap_scale``: the allowances take the window scale (``window_scale``, recorded as
+    ``composite_route``). Counted by wrapping each entry point."""
     import scipy.linalg
 
     import liftedilc.certification.verdict as verdict
@@ -359,8 +359,37 @@ def test_a_deciding_dense_bracket_computes_nothing_structured(monkeypatch, gain)
     counted(qb, "block_markov_parameters")
     counted(scipy.linalg, "lu_factor")           # norms.py calls it as sla.lu_factor
     cert = certify(T)
-    scale = {"plant_taps", "_filter_taps", "block_markov_parameters"}     # tap_scale's
-    assert [c for c in calls if c not in scale] == []
+    # The allowance's scale is the window's (its taps' l1 norms): not even the filter's
+    # closed-form taps or the plant's extension (tap_scale's work) are computed.
+    assert calls == []
+    assert cert.tolerances["composite_route"] == "window"
     assert cert.verdict == "monotonic" and cert.norm["dense"]["engine"] == "gram"
     assert cert.lower <= ref * (1 + 1e-12) and ref <= cert.upper
     assert cert.frequency_bound is None and cert.sup_bound is None
+
+
+def test_the_composite_route_is_recorded_and_verification_takes_the_recorded_one():
+    """A new certificate of a Q-filtered map records ``composite_route = "window"`` and
+    verifies. The same certificate with the field removed and its hash recomputed claims
+    the scale of before (``tap_scale``): verification recomputes with that scale and the
+    dense tolerance disagrees (so verification does read the field). A value that is no
+    scale is one clear error."""
+    from liftedilc.certification.certificate import content_hash
+    from liftedilc.errors import CertificateError
+
+    T = _fresh_q_map(200, 0.6)
+    cert = certify(T)
+    assert cert.tolerances["composite_route"] == "window"
+    assert verify_certificate(cert).ok
+    d = cert.to_dict()
+    del d["tolerances"]["composite_route"]
+    d["certificate_sha256"] = content_hash(d)
+    names = [m[0] for m in verify_certificate(d).mismatches]
+    assert "norm.dense.tolerance" in names
+    d = cert.to_dict()
+    d["tolerances"]["composite_route"] = "fast"
+    d["certificate_sha256"] = content_hash(d)
+    with pytest.raises(CertificateError, match="composite_route = 'fast' is not one of"):
+        verify_certificate(d)
+    # A map without a composite matvec records nothing (its certificates are unchanged).
+    assert "composite_route" not in certify(np.eye(3)).tolerances

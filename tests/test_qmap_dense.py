@@ -2,7 +2,8 @@
 
 ``tap_scale``, the filter taps, ``symbol_error`` and the record are computed once per map
 (it is immutable): the kept values must equal a fresh computation. ``to_dense`` (the
-matvec of the identity, with the short learning band summed by blocks) must equal an
+matvec of the identity, with the short learning band summed by blocks) and
+``to_dense_sections`` (the plant's section from its column) must equal an
 independent dense assembly (``scipy.linalg.toeplitz`` pieces in extended precision) and a
 time-domain run (``scipy.signal.lfilter``) within the matvec allowance per column that the
 dense certificate adds (``_operator.structured_allowance``).
@@ -15,6 +16,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 import scipy.signal as sig
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from liftedilc import lift
 from liftedilc.certification._operator import structured_allowance
@@ -184,6 +187,11 @@ def test_to_dense_equals_a_dense_assembly_and_a_time_domain_run(zero_phase, stab
     ref = Q @ (np.eye(n, dtype=np.longdouble) - _band_dense(_taps(), LEAD, n) @ G)
     err = np.sqrt(np.sum((D - ref).astype(float) ** 2, axis=0))
     assert np.max(err) <= allowance, (np.max(err), allowance)
+    # The dense bound's matrix of new certificates (the plant's section from its column):
+    # within the same allowance per column.
+    S = T.to_dense_sections()
+    err = np.sqrt(np.sum((S - ref).astype(float) ** 2, axis=0))
+    assert np.max(err) <= allowance, (np.max(err), allowance)
     # Time domain: each column is a trial with an impulse input, simulated by lfilter.
     num, den = np.asarray(P.num[0][0], float), np.asarray(P.den[0][0], float)
     eye = np.eye(n)
@@ -263,3 +271,66 @@ def test_band_loop_is_the_convolve_route_bit_for_bit(monkeypatch):
     monkeypatch.setattr(qb, "LOOP_BAND_TAPS", 0)
     for T, D in zip(maps, new, strict=True):
         np.testing.assert_array_equal(D, T.to_dense())
+
+
+# -- the window scale of the matvec allowance (certificates since the field) ---------------
+def _section_norms(T) -> tuple[float, float, float]:
+    """Spectral norms of the window's sections, dense: ``||F_n||``, ``||L||``, ``||P G_n||``
+    (numpy, no library code)."""
+    n = T.n
+    F = sla.toeplitz(T.F.column, np.zeros(n))
+    G = sla.toeplitz(T.G.column, np.zeros(n))
+    G[:T.lead] = 0
+    L = _band_dense(np.asarray(T.taps, float), T.lead, n, float)
+    return tuple(float(np.linalg.norm(M, 2)) for M in (F, L, G))
+
+
+@settings(max_examples=40, deadline=None)
+@given(N=st.integers(8, 120), lead=st.integers(0, 4), zero_phase=st.booleans(),
+       stable=st.booleans(), cutoff=st.sampled_from([5.0, 100.0, 1000.0]),
+       gain=st.sampled_from([1e-3, 0.6, 5.0]), seed=st.integers(0, 2**16))
+def test_window_scale_bounds_the_stages_and_the_matvec_rounding(N, lead, zero_phase, stable,
+                                                                cutoff, gain, seed):
+    """``window_scale`` is at least the product of the sections' spectral norms that the
+    matvec's stages see (dense numpy), and one matvec and one transposed matvec of a random
+    vector are within the allowance it gives of an extended-precision product of the dense
+    sections (``scipy.linalg.toeplitz`` pieces in ``longdouble``), stable and open-loop
+    unstable plants, both Q kinds, leads 0-4, learning gains from 1e-3 to 5."""
+    rng = np.random.default_rng(seed)
+    P = _plant(stable)
+    b, a = sig.butter(2, cutoff, fs=1 / DT)
+    taps = gain * rng.standard_normal(lead + 2)
+    law = QFilteredLaw(taps, lead, N, Q=ct.tf(b, a, DT), zero_phase=zero_phase)
+    T = law.trial_maps(lift(P, N + lead)).input
+    f, ln, g = _section_norms(T)
+    k = 2 if zero_phase else 1
+    assert T.window_scale() >= f ** k * (1 + ln * g) * (1 - 1e-12)
+    n = T.n
+    G = _toeplitz(T.G.column)
+    G[:lead] = 0
+    F = _toeplitz(T.F.column)
+    Q = F.T @ F if zero_phase else F
+    ref = Q @ (np.eye(n, dtype=np.longdouble) - _band_dense(taps, lead, n) @ G)
+    x = rng.standard_normal(n)
+    allowance = structured_allowance(T) * np.linalg.norm(x)
+    err = np.linalg.norm((T.matvec(x) - ref @ x.astype(np.longdouble)).astype(float))
+    err_t = np.linalg.norm((T.rmatvec(x) - ref.T @ x.astype(np.longdouble)).astype(float))
+    assert max(err, err_t) <= allowance, (err, err_t, allowance)
+    # The dense matrix of the "window" route, column by column (unit columns).
+    cols = np.sqrt(np.sum((T.to_dense_sections() - ref).astype(float) ** 2, axis=0))
+    assert np.max(cols) <= structured_allowance(T), (np.max(cols), structured_allowance(T))
+
+
+def test_window_scale_needs_no_filter_recursion_or_plant_extension(monkeypatch):
+    """The window scale is read from the taps the map holds: the filter's closed-form taps,
+    the extended plant and every Markov recursion stay untouched (they are what made the
+    dense certificate of a fresh map at N = 200 cost 1.5 times the dense SVD)."""
+    import liftedilc.laws._qmap_block as qb
+
+    T, _, _ = _qmap(200)
+    for name in ("plant_taps", "_filter_taps", "_forward_realization"):
+        monkeypatch.setattr(qb.BlockQFilteredMap, name,
+                            lambda *a, _n=name, **k: pytest.fail(f"{_n} called"))
+    monkeypatch.setattr(qb, "block_markov_parameters",
+                        lambda *a, **k: pytest.fail("block_markov_parameters called"))
+    assert structured_allowance(T) > 0

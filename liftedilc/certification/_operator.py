@@ -8,6 +8,8 @@ Every routine of :mod:`liftedilc.certification` takes its operator through
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 
 import numpy as np
@@ -47,15 +49,69 @@ def square_operator(T) -> LiftedOperator:
     return op
 
 
+#: How a composite map's (a Q-filtered law's ``Q (I - L P G)``) dense matrix and matvec
+#: rounding allowance are computed. ``"window"``, for new certificates: the dense matrix
+#: with the plant's section formed from its column (exact; ``to_dense_sections()``) and the
+#: allowance's scale from the window's taps (``window_scale()``: their l1 norms).
+#: ``"taps"``, for the certificates written before (they record no ``composite_route``):
+#: the matvec of the identity (``to_dense()``) and ``tap_scale()`` (the whole symbol's: the
+#: filter's closed-form taps and the extended plant). Both allowances bound every
+#: intermediate norm of the window's matvec; verification recomputes with the recorded
+#: route (:func:`composite_route`), because a dense tolerance ``upper - s_1`` is compared to
+#: ``VERIFY_RTOL`` and one ulp of ``s_1`` can be 1e-6 of it.
+COMPOSITE_ROUTES = ("window", "taps")
+
+_COMPOSITE_ROUTE: contextvars.ContextVar[str] = contextvars.ContextVar(
+    "composite_route", default="window")
+
+
+@contextlib.contextmanager
+def composite_route(route: str):
+    """Compute a composite map's dense matrix and allowance by ``route`` (one of
+    :data:`COMPOSITE_ROUTES`) inside the block (verification of a certificate written with
+    it)."""
+    if route not in COMPOSITE_ROUTES:
+        raise ParameterError(f"composite_route must be one of {COMPOSITE_ROUTES}, got "
+                             f"{route!r}")
+    token = _COMPOSITE_ROUTE.set(route)
+    try:
+        yield
+    finally:
+        _COMPOSITE_ROUTE.reset(token)
+
+
+def recorded_composite_route(op) -> str | None:
+    """The route a new certificate of ``op`` records (``None``: ``op`` is no composite map
+    with a window route, or the ``"taps"`` route of the certificates before the field is in
+    force; those record nothing)."""
+    inner = getattr(op, "op", op)
+    if _COMPOSITE_ROUTE.get() == "window" and callable(getattr(inner, "window_scale", None)):
+        return "window"
+    return None
+
+
+def dense_matrix(op) -> np.ndarray:
+    """The dense matrix of ``op`` that the dense bound takes: ``to_dense_sections()`` for a
+    composite map on the ``"window"`` route (:data:`COMPOSITE_ROUTES`), else
+    ``to_dense()``."""
+    inner = getattr(op, "op", op)
+    if recorded_composite_route(inner) == "window" and callable(
+            getattr(inner, "to_dense_sections", None)):
+        return inner.to_dense_sections()
+    return op.to_dense()
+
+
 def structured_allowance(op) -> float:
     """Rounding of one computed matvec of a structured composite map, per unit ``||x||``.
 
-    A map that composes filters (``Q (I - L G)``, with ``tap_scale()``) forms ``T x`` from
-    intermediate vectors of size up to ``tap_scale() ||x||``: where ``I - L G`` nearly
-    cancels (an exact-inverse design, ``||T|| ~ 1e-10``), its rounding is relative to that
-    scale, not to ``||T x||``. The allowance of ``docs/theory/structured-maps.md``:
-    ``SECTION_ROUNDING_FACTOR (log2 n + taps + 2) eps S``. Zero for other operators (their
-    matvec allowances are stated where they are used).
+    A map that composes filters (``Q (I - L G)``, with ``window_scale()`` or
+    ``tap_scale()``) forms ``T x`` from intermediate vectors of size up to ``S ||x||``:
+    where ``I - L G`` nearly cancels (an exact-inverse design, ``||T|| ~ 1e-10``), its
+    rounding is relative to that scale, not to ``||T x||``. The allowance of
+    ``docs/theory/structured-maps.md``: ``SECTION_ROUNDING_FACTOR (log2 n + taps + 2) eps
+    S``, ``S`` by the route (:data:`COMPOSITE_ROUTES`: ``window_scale()`` unless a
+    verification asks for the route of before). Zero for other operators (their matvec
+    allowances are stated where they are used).
     """
     from .tolerances import SECTION_ROUNDING_FACTOR
 
@@ -63,6 +119,8 @@ def structured_allowance(op) -> float:
     scale = getattr(inner, "tap_scale", None)
     if not callable(scale):
         return 0.0
+    if recorded_composite_route(inner) == "window":
+        scale = inner.window_scale
     n = int(inner.shape[0])
     taps = int(np.shape(getattr(inner, "taps", ()))[0]) if hasattr(inner, "taps") else 0
     return SECTION_ROUNDING_FACTOR * (math.log2(2 * n + 2) + taps + 2) * \

@@ -179,7 +179,7 @@ def norm_dense(T, *, dense_factor: float = DENSE_SVD_FACTOR, engine: str = "svd"
     if structured is None:
         structured = ops.structured_allowance(op)
     N = op.shape[0]
-    A = op.to_dense()
+    A = ops.dense_matrix(op)
     # Power-of-two scaling is exact; it keeps ||A||^2 inside the float range. (The Gram
     # bound needs |A| too: one pass, its memory then the Gram matrix's.)
     absA = np.abs(A) if engine == "gram" else None

@@ -621,6 +621,12 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
         # Recorded for block maps only: a single-channel certificate keeps the fields of
         # schema 1 (old certificates verify unchanged).
         tol["block_svd_factor"] = BLOCK_SVD_FACTOR
+    route = ops.recorded_composite_route(op)
+    if route is not None:
+        # Recorded only where it applies (a composite map's dense matrix and matvec
+        # allowance): certificates without it were computed by the "taps" route and verify
+        # by it.
+        tol["composite_route"] = route
     if evidence not in EVIDENCE:
         raise InvalidChoiceError(f"evidence must be one of {EVIDENCE}, got {evidence!r}")
     extra = _caller_notes(notes)

@@ -14,6 +14,7 @@ import numpy as np
 from liftedilc.errors import CertificateError
 from liftedilc.operators.base import as_operator
 
+from ._operator import COMPOSITE_ROUTES, composite_route
 from .certificate import (
     SCHEMA_1,
     VERIFY_RTOL,
@@ -556,6 +557,17 @@ def _check_every_field(enc: dict, new: Certificate, acc: _Checks, rtol: float) -
 
 def _verify(enc: dict, operator, rtol: float) -> Verification:
     cert = Certificate.from_dict(enc)
+    # A composite map's dense matrix and allowance are recomputed by the route they were
+    # written with (none recorded: the "taps" route of the certificates before the field).
+    route = cert.tolerances.get("composite_route", "taps")
+    if route not in COMPOSITE_ROUTES:
+        raise CertificateError(f"corrupted certificate: tolerances.composite_route = "
+                               f"{route!r} is not one of {COMPOSITE_ROUTES}")
+    with composite_route(route):
+        return _verify_by_route(enc, cert, operator, rtol)
+
+
+def _verify_by_route(enc: dict, cert: Certificate, operator, rtol: float) -> Verification:
     op = as_operator(operator_from_record(cert.operator) if operator is None else operator)
     acc = _Checks()
     _check_hashes(enc, cert, op, acc)

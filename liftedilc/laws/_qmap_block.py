@@ -278,6 +278,21 @@ class BlockQFilteredMap(LinearOperator):
         moves them)."""
         return self._apply(np.eye(self.shape[0]))
 
+    def to_dense_sections(self) -> np.ndarray:
+        """The ``n m x n m`` matrix with the plant's section formed from its column
+        (``G.to_dense()``: the taps exactly, where :meth:`to_dense`'s FFT matvec of the
+        identity leaves ``~eps ||g||`` in every entry), then the learning band and ``Q`` as
+        :meth:`matvec` applies them. The dense bound of new certificates (the ``"window"``
+        route of ``certification._operator``): ~1.5 ms less than :meth:`to_dense` at ``n =
+        203``, and within the same allowance of the exact map (its plant stage rounds not
+        at all)."""
+        y = np.array(self.G.to_dense(), dtype=float)
+        y[:self.lead * self.p] = 0.0
+        cols = y.shape[1]
+        Y = y.reshape(self.n, self.p, cols)
+        z = np.eye(cols) - block_band(self._taps, self.lead, Y).reshape(cols, cols)
+        return np.asarray(self.Q.matvec(z), float)
+
     def record_data(self) -> dict:
         """What regenerates the map bit for bit (read by
         :func:`~liftedilc.laws._qmap.q_filtered_from_record`): the learning taps and lead,
@@ -428,6 +443,31 @@ class BlockQFilteredMap(LinearOperator):
         if cached is None:
             cached = self._tap_scale_cache = self._tap_scale_of(
                 self._filter_taps(self._q_count()))
+        return cached
+
+    def window_scale(self) -> float:
+        """``c ||f_n||_1^k (1 + ||l||_1 ||g_n||_1)`` with the window's own taps (``n`` of the
+        plant and of the forward filter ``F``; ``k = c = 2`` for zero phase, else ``k = c =
+        1``; Frobenius block norms): the scale of the matvec's rounding on the window, as
+        :meth:`tap_scale` is for the whole symbol.
+
+        :meth:`matvec` forms ``G x``, ``L P G x``, ``z = x - L P G x``, ``F z`` and ``F^T F
+        z`` from sections ``T_n(h)`` of exactly these taps, with ``||T_n(h)||_2 <=
+        sum_{k<n} ||h_k||`` (Young). Each stage rounds relative to its taps' norm times its
+        input, and the later stages carry that on with their norms: the ``G`` stage gives
+        ``||l|| ||g|| ||f||^k``, the band ``||l|| ||g|| ||f||^k``, the subtraction ``(1 +
+        ||l|| ||g||) ||f||^k``, each ``F`` stage ``||f||^k (1 + ||l|| ||g||)`` (two for zero
+        phase: ``c``), all per unit ``||x||`` and inside this product (:meth:`rmatvec`: the
+        same stages transposed, the same norms). ``O(n)`` from the taps the map holds: no
+        filter recursion, Gramian or plant extension (what makes :meth:`tap_scale` cost
+        more than the dense bound it serves at ``n = 200``). Computed once."""
+        cached = getattr(self, "_window_scale_cache", None)
+        if cached is None:
+            f = _block_l1(_markov_of(self.F)[:self.n])
+            g = _block_l1(_markov_of(self.G)[:self.n])
+            k = 2 if self.zero_phase else 1
+            cached = self._window_scale_cache = float(
+                k * f ** k * (1 + _block_l1(self._taps) * g))
         return cached
 
     def _tap_scale_of(self, q: np.ndarray) -> float:
