@@ -12,6 +12,7 @@ import dataclasses
 import itertools
 import json
 import math
+import re
 import time
 from pathlib import Path
 
@@ -501,3 +502,37 @@ def test_robust_claim_says_which_members_carry_the_lag_disk():
     robust = _claims(design, cert, 1000, unc[:2], SimpleNamespace(lag_hz=20e3))[1]
     assert "part of the box members' disks;" in robust and "carry no lag disk" not in robust
     assert "lag disk" not in _claims(design, cert, 1000, unc, SimpleNamespace(lag_hz=None))[1]
+
+
+def test_mode_box_tuning_keys_parse_and_bad_input_is_one_error():
+    """``[synthesis] mode_box_cells / mode_box_refine / mode_box_depth`` reach the options
+    (absent: the rigid box's cells, refine 1.0 and depth 3, what folders written before the
+    keys were proven with); without ``mode_box_participation`` or out of range, one error
+    naming the key and the value."""
+    from liftedilc.apps.amb.mode_box import MODE_BOX_DEPTH, MODE_BOX_REFINE
+    from liftedilc.apps.amb.scenariofile import ScenarioError, parse_scenario
+
+    base = {"mode_box_participation": 0.015, "mode_band_hz": [1100, 1300],
+            "robust_sensor": [0.9, 1.1]}
+
+    def parse(**syn):
+        return parse_scenario({"preset": "tang2019-physical",
+                               "synthesis": {**base, **syn}}).synthesis
+
+    o = parse()
+    assert (o.mode_box_cells, o.mode_box_refine, o.mode_box_depth) == (
+        None, MODE_BOX_REFINE, MODE_BOX_DEPTH) == (None, 1.0, 3)
+    o = parse(mode_box_cells=[4, 1, 1], mode_box_refine=0.99, mode_box_depth=8)
+    assert (o.mode_box_cells, o.mode_box_refine, o.mode_box_depth) == ((4, 1, 1), 0.99, 8)
+    with pytest.raises(ScenarioError, match=r"mode_box_cells, mode_box_depth tune the proof.*"
+                                            r"need mode_box_participation"):
+        parse_scenario({"preset": "tang2019-physical", "synthesis": {
+            "mode_box_cells": [4, 1, 1], "mode_box_depth": 2}})
+    for key, value, said in (("mode_box_cells", [4, 1.5, 1], "must be an integer, got 1.5"),
+                             ("mode_box_cells", [4, 1], "must be a list of 3 numbers"),
+                             ("mode_box_cells", [4, 0, 1], "must be > 0, got 0"),
+                             ("mode_box_refine", 0, "must be > 0, got 0"),
+                             ("mode_box_depth", 11, "must be an integer in 0..10, got 11"),
+                             ("mode_box_depth", 2.5, "must be an integer in 0..10, got 2.5")):
+        with pytest.raises(ScenarioError, match=re.escape(f"[synthesis] {key} {said}")):
+            parse(**{key: value})

@@ -695,18 +695,25 @@ def start_scenario_mode_proofs(o, sc, design, progress, *,
         return Pending(lambda: rec)
     _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, dt=design.dt)
     part = tuple(sorted((0.0, float(o.mode_box_participation))))
+    # Scenarios without the tuning keys (and folders written before them) are proven on the
+    # rigid box's cells with the refinement of before.
+    cells = tuple(getattr(o, "mode_box_cells", None) or o.box_cells)
+    refine = float(getattr(o, "mode_box_refine", MODE_BOX_REFINE))
+    depth = int(getattr(o, "mode_box_depth", MODE_BOX_DEPTH))
     kw = dict(mass=o.robust_mass or (1.0, 1.0), resistance=o.robust_resistance or (1.0, 1.0),
-              sensor=o.robust_sensor, cells=o.box_cells, amplifier_hz=o.amplifier_hz,
+              sensor=o.robust_sensor, cells=cells, amplifier_hz=o.amplifier_hz,
               loop_delay=o.loop_delay, lag_hz=o.lag_hz, ilc_delay=o.ilc_delay,
-              params=sc.params, dt=sc.dt, feedback=sc.feedback, progress=progress)
+              params=sc.params, dt=sc.dt, feedback=sc.feedback, refine=refine, depth=depth,
+              progress=progress)
     args = (qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta, part)
     start = start_mode_box_proof if background else (
         lambda *a, **k: Pending(functools.partial(mode_box_proof, *a, **k)))
     where = ("; in worker processes while the validation runs" if background
              and _parallel_options() else "")
     progress(f"flexible mode together with the box: participation {part[0]:+g}.."
-             f"{part[1]:+g}, {o.box_cells[0]} x {o.box_cells[1]} x {o.box_cells[2]} cells "
-             f"(every vertex exactly in the mode, the cells by convexity{where})")
+             f"{part[1]:+g}, from {cells[0]} x {cells[1]} x {cells[2]} cells, split where the "
+             f"bound reaches {refine:g} (at most {depth} times; every vertex exactly in the "
+             f"mode, the cells by convexity{where})")
     finish = start(*args, **kw)
 
     def done() -> dict:
@@ -714,7 +721,8 @@ def start_scenario_mode_proofs(o, sc, design, progress, *,
             progress("flexible mode together with the box: waiting for its worker processes")
         res = finish()
         rec["with_box"] = {**res.to_dict(), "participation": list(part),
-                           "ilc_delay": int(o.ilc_delay), "lag_disk_hz": o.lag_hz}
+                           "ilc_delay": int(o.ilc_delay), "lag_disk_hz": o.lag_hz,
+                           "start_cells": list(cells), "refine": refine, "depth": depth}
         progress("flexible mode together with the box: "
                  f"{'proven' if res.holds else 'NOT proven'}, sup f <= {res.upper:.6g} "
                  f"({res.worst or res.refused[0]}; {res.vertices} vertices, {res.cells} "

@@ -94,6 +94,7 @@ _TABLES = {
                   "loop_delay", "ilc_delay", "lag_hz", "compensation_noise_limit",
                   "robust_sensor", "box_cells", "mode_band_hz", "mode_zeta",
                   "mode_participation", "mode_step_hz", "mode_box_participation", "mode_corners",
+                  "mode_box_cells", "mode_box_refine", "mode_box_depth",
                   "compensation_gain_bound"},
     "limits": {"voltage", "noise_voltage_rms", "current", "slew"},
     "noise": {"sigma"},
@@ -167,6 +168,12 @@ class SynthesisOptions:
         With it (and ``robust_sensor``), every participation from 0 to this value is proven
         **together with** the whole box (:func:`~liftedilc.apps.amb.mode_box.mode_box_proof`;
         minutes, not seconds); ``None``: not asked.
+    mode_box_cells : (int, int, int) or None
+        The cells that proof starts from (``None``: ``box_cells``).
+    mode_box_refine, mode_box_depth : float, int
+        Its cells whose bound reaches ``mode_box_refine`` are split, at most
+        ``mode_box_depth`` times (defaults 1.0 and 3, what folders written before these keys
+        were proven with).
     noise_sigma : float
         ``[noise] sigma``: white sensor noise, m rms.
     reference_amplitude : float
@@ -229,6 +236,15 @@ class SynthesisOptions:
     mode_box_participation: float | None = None
     #: Sample the mode at the box's corners too (a design for the mode with the box).
     mode_corners: bool = False
+    #: The cells the proof of the mode with the box starts from (``None``: ``box_cells``),
+    #: and its refinement: cells whose bound reaches ``mode_box_refine`` are split in the
+    #: parameters that dominate their interpolation term, at most ``mode_box_depth`` times
+    #: (:func:`~liftedilc.apps.amb.mode_box.mode_box_proof`). A coarse start refined where
+    #: the bound needs it proves the shipped design with about half the vertex proofs of
+    #: the uniform 12 x 3 x 3 grid (docs/performance.md).
+    mode_box_cells: tuple[int, int, int] | None = None
+    mode_box_refine: float = 1.0
+    mode_box_depth: int = 3
 
     def mode_kwargs(self, params, feedback) -> dict | None:
         """:func:`~liftedilc.apps.amb.box.mode_scan` arguments (``None``: no mode band)."""
@@ -390,14 +406,32 @@ def _numbers(value, where: str, length: int | None = None) -> tuple[float, ...]:
     return tuple(_number(v, where) for v in value)
 
 
+#: Largest ``[synthesis] mode_box_depth``: every level may double the cells (and their new
+#: vertex proofs) where the bound stays above ``mode_box_refine``.
+MODE_BOX_MAX_DEPTH = 10
+
 #: Largest window of the finite-window certificates: structured maps, proven without a
 #: dense SVD (docs/theory/structured-maps.md); 1e5 is the longest window the structured
 #: bound is measured on (docs/performance.md).
 MAX_CERTIFY_N = 100_000
 
 
+def _cells(value, what: str) -> tuple[int, int, int]:
+    """Cells of the box per parameter: three positive integers."""
+    return tuple(int(_number(v, what, integer=True)) for v in _numbers(value, what, 3))
+
+
 def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
     d = SynthesisOptions()
+    tuning = sorted({"mode_box_cells", "mode_box_refine", "mode_box_depth"} & set(syn))
+    if tuning and "mode_box_participation" not in syn:
+        raise ScenarioError(f"[synthesis] {', '.join(tuning)} tune the proof of the mode with "
+                            "the box: they need mode_box_participation")
+    if "mode_box_depth" in syn and not (isinstance(syn["mode_box_depth"], int)
+                                        and 0 <= syn["mode_box_depth"] <= MODE_BOX_MAX_DEPTH):
+        # Each level may double the cells where the bound stays high.
+        raise ScenarioError(f"[synthesis] mode_box_depth must be an integer in 0.."
+                            f"{MODE_BOX_MAX_DEPTH}, got {syn['mode_box_depth']!r}")
     if "mode_box_participation" in syn and not {"mode_band_hz", "robust_sensor"} <= set(syn):
         raise ScenarioError("[synthesis] mode_box_participation = "
                             f"{syn['mode_box_participation']!r} needs mode_band_hz (the mode) "
@@ -459,11 +493,14 @@ def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
         mode_box_participation=(None if "mode_box_participation" not in syn else _signed(
             syn["mode_box_participation"], "[synthesis] mode_box_participation")),
         mode_corners=_flag(syn.get("mode_corners", False), "[synthesis] mode_corners"),
+        mode_box_cells=(None if "mode_box_cells" not in syn else _cells(
+            syn["mode_box_cells"], "[synthesis] mode_box_cells")),
+        mode_box_refine=num("mode_box_refine"),
+        mode_box_depth=num("mode_box_depth", integer=True, positive=False),
         robust_sensor=(None if "robust_sensor" not in syn
                        else _range(syn["robust_sensor"], "[synthesis] robust_sensor")),
-        box_cells=(d.box_cells if "box_cells" not in syn else tuple(
-            int(_number(v, "[synthesis] box_cells")) for v in _numbers(
-                syn["box_cells"], "[synthesis] box_cells", 3))),
+        box_cells=(d.box_cells if "box_cells" not in syn else _cells(
+            syn["box_cells"], "[synthesis] box_cells")),
         noise_voltage_limit=_number(lim.get("noise_voltage_rms", d.noise_voltage_limit),
                                     "[limits] noise_voltage_rms"),
         noise_sigma=_number(noise.get("sigma", d.noise_sigma), "[noise] sigma"),
