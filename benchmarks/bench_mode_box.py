@@ -13,7 +13,10 @@ frontier. For comparison the same run proves the nominal loop alone
 (:func:`liftedilc.apps.amb.box.mode_band_proof`).
 
 Run: ``python benchmarks/bench_mode_box.py 0.01,0.02 [filter.json] [--cells 24,3,6]
-[--no-lag]`` (``--no-lag``: without the 20 kHz unmodelled-lag disk, to show its share)
+[--refine 0.99] [--depth 8] [--no-lag]`` (``--refine``, ``--depth``: split the cells whose
+bound reaches ``refine``, at most ``depth`` times, as ``[synthesis] mode_box_refine`` and
+``mode_box_depth``: the shipped scenario's ``--cells 4,1,1 --refine 0.99 --depth 8``;
+``--no-lag``: without the 20 kHz unmodelled-lag disk, to show its share)
 (about 110 s of CPU per participation with the acceptance's 12 x 3 x 3 cells -- 848
 vertex proofs and 437 cells at +1.5 % -- measured at load 4-5 on the shared 2-core
 machine, 4.7-6.5 min wall; docs/performance.md; finer cells shrink the interpolation term
@@ -44,6 +47,12 @@ def main() -> None:
         i = args.index("--cells")
         cells = tuple(int(x) for x in args[i + 1].split(","))
         del args[i:i + 2]
+    split = {}
+    for flag, key, kind in (("--refine", "refine", float), ("--depth", "depth", int)):
+        if flag in args:
+            i = args.index(flag)
+            split[key] = kind(args[i + 1])
+            del args[i:i + 2]
     parts = [float(x) for x in (args[0] if args else "0.04").split(",")]
     d = _design(args[1] if len(args) > 1 else None)
     _, qf = zero_phase_butterworth(d["q_order"], d["q_cutoff_hz"], dt=DT)
@@ -53,12 +62,13 @@ def main() -> None:
         t0, c0 = time.perf_counter(), time.process_time()
         nominal = mode_band_proof(qf, L, BAND, ZETA, (0.0, p), ilc_delay=1, dt=DT,
                                   grid=2**16)
-        res = mode_box_proof(qf, L, BAND, ZETA, (0.0, p), dt=DT, cells=cells, **lag,
+        res = mode_box_proof(qf, L, BAND, ZETA, (0.0, p), dt=DT, cells=cells, **lag, **split,
                              progress=lambda m: print("  ", m, flush=True))
         if res.holds:
             frontier = p
         said = "PROVEN" if res.holds else "NOT proven"
-        what = f"cells {cells}" + (", no lag disk" if lag else "")
+        what = f"cells {cells}" + (", no lag disk" if lag else "") + "".join(
+            f", {k} {v:g}" for k, v in split.items())
         print(f"{what}, participation 0..{p:+.3f}: box x mode {said}"
               f", sup f <= {res.upper:.6g} (vertices {res.vertex_upper:.6g}); "
               f"{res.vertices} vertices, {res.cells} cells, {res.seconds:.0f} s; nominal loop "
