@@ -218,7 +218,7 @@ def verdict_lines(files) -> tuple[list[str], bool]:
     """
     from liftedilc.certification import Certificate
 
-    lines, ok, n = [], True, 0
+    lines, ok, n, noreset = [], True, 0, False
     for p in files:
         p = Path(p)
         if p.name.startswith("robust") and p.suffix == ".json":   # robust-check, robust
@@ -226,7 +226,8 @@ def verdict_lines(files) -> tuple[list[str], bool]:
             lines.append(line)
             continue
         if p.name == "noreset-certificate.json":          # [trial] reset = false
-            ok, line = _noreset_line(p, ok)
+            ok, line, counted = _noreset_line(p, ok)
+            noreset = noreset or counted
             lines.append(line)
             continue
         if not (p.name.startswith("certificate") and p.suffix == ".json"):
@@ -239,22 +240,47 @@ def verdict_lines(files) -> tuple[list[str], bool]:
                      + _rounded_text(cert.reason))
     if n == 0:
         return ["  no certificate was written"], False
-    head = ("verdict: MONOTONIC -- every certified trial map has ||T||_2 < 1"
-            if ok else "verdict: NOT PROVEN MONOTONIC -- at least one certified trial map "
-                       "is not proven to have ||T||_2 < 1")
+    if noreset:
+        # What a no-reset certificate proves is a contraction of a weighted norm of the
+        # carried state and the error (or input), not ||T||_2 < 1 nor ||e_k|| decreasing.
+        head = ("verdict: MONOTONIC -- every certified reset trial map has ||T||_2 < 1 and "
+                "the no-reset map (trials back to back) contracts in its weighted norm, "
+                "||M||_W < 1 (a norm of the carried state and the signal, not ||e_k||_2 "
+                "trial by trial)" if ok else
+                "verdict: NOT PROVEN MONOTONIC -- at least one certified map is not proven "
+                "to contract (||T||_2 < 1 for a reset map, ||M||_W < 1 for the no-reset map)")
+    else:
+        head = ("verdict: MONOTONIC -- every certified trial map has ||T||_2 < 1"
+                if ok else "verdict: NOT PROVEN MONOTONIC -- at least one certified trial "
+                           "map is not proven to have ||T||_2 < 1")
     return [head, *lines], ok
 
 
-def _noreset_line(path: Path, ok: bool) -> tuple[bool, str]:
-    """The verdict line of a no-reset certificate (the model it proves named)."""
+def _noreset_line(path: Path, ok: bool) -> tuple[bool, str, bool]:
+    """The verdict line of a no-reset certificate (the model it proves named, and its proof:
+    ``||M||_W <= b < 1`` for a contraction, ``rho(M) >= ...`` for divergence; an upper bound
+    at or above 1 is printed as what it is, no proof). Counts for the exit status unless the
+    scenario declares a machine that resets (then it is for information)."""
     import json
 
     from liftedilc.certification.certificate import _decode
 
     rec = _decode(json.loads(path.read_text(encoding="utf-8")), path.name)
-    return ok and rec["verdict"] == "monotonic", (
-        f"  {path.name}: {rec['verdict']} ({rec['model']} model) -- ||M||_W <= "
-        f"{_bound(rec['bound'])}; reset map ||T||_2 <= {_bound(rec['reset']['upper'])}")
+    counted = rec.get("declared_model", rec["model"]) != "reset"
+    verdict = rec["verdict"]
+    if verdict == "monotonic":
+        proof = (f"||M||_W <= {_bound(rec['bound'])} < 1 (a contraction in the weighted "
+                 "norm of the carried state and the signal)")
+    elif verdict == "divergent" and rec.get("rho_lower") is not None:
+        proof = f"rho(M) >= {_bound(rec['rho_lower'])} > 1 (proven)"
+    else:
+        proof = (f"not proven: ||M||_W <= {_bound(rec['bound'])} is not below 1"
+                 + ("" if verdict == "inconclusive" else f"; {_rounded_text(rec['reason'])}"))
+    note = "" if counted else (" [for information: the scenario declares reset = true; the "
+                               "exit status follows the reset certificate]")
+    line = (f"  {path.name}: {verdict} ({rec['model']} model) -- {proof}; reset map "
+            f"||T||_2 <= {_bound(rec['reset']['upper'])}{note}")
+    return (ok and verdict == "monotonic") if counted else ok, line, counted
 
 
 def _robust_line(path: Path, ok: bool) -> tuple[bool, str]:
@@ -468,8 +494,22 @@ def _cmd_init(args) -> int:
     if run.get("channel"):
         print(f"signals: {run['channel']}")
     upper = _bound(run["upper"])
-    print(f"verdict: {run['verdict']} -- {space}-space trial map ||T||_2 <= {upper} "
-          "(certificate.json)")
+    nr = run.get("noreset")
+    if nr is None:
+        print(f"verdict: {run['verdict']} -- {space}-space trial map ||T||_2 <= {upper} "
+              "(certificate.json)")
+    else:
+        # The declared machine does not reset: its verdict is the no-reset map's, and the
+        # reset map's ||T||_2 is only for comparison (it says nothing back to back).
+        proof = (f"rho(M) >= {_bound(nr['rho_lower'])} > 1" if nr.get("rho_lower") is not
+                 None else f"||M||_W <= {_bound(nr['bound'])}"
+                 + (" < 1 (a contraction in the weighted norm of the carried state and the "
+                    f"{space})" if nr["verdict"] == "monotonic" else ", not below 1"))
+        print(f"verdict: {nr['verdict']} ({nr['model']} model, trials back to back) -- "
+              f"{proof}; reset map for comparison: ||T||_2 <= {upper} (certificate.json)")
+        print("learn: no per-trial prediction and no mismatch alarm for a machine that "
+              "does not reset (the carried state is not measured: nothing proven bounds "
+              "||e_k|| by ||e_k-1||)")
     print(f"first input: {Path(args.out) / 'u_0.csv'} ({run['n_in']} samples, "
           f"{run['input_unit']}); after the trial: liftedilc learn {args.out} --error e_0.csv")
     return EXIT_OK
@@ -505,6 +545,10 @@ def _cmd_verify(args) -> int:
 
     if Path(args.certificate).is_dir():
         return _cmd_verify_folder(args)
+    from liftedilc.scenario.noreset import NORESET_CLAIM_SCHEMA
+
+    if _schema_of(args.certificate) == NORESET_CLAIM_SCHEMA:
+        return _verify_noreset_file(Path(args.certificate))
     if (_schema_of(args.certificate) or "").startswith("liftedilc.claims."):
         # A claim is checked with the files it is bound to: its folder.
         args.certificate = str(Path(args.certificate).resolve().parent)
@@ -521,6 +565,22 @@ def _cmd_verify(args) -> int:
         return EXIT_NOT_PROVEN
     print(result.report())
     return EXIT_OK if result else EXIT_NOT_PROVEN
+
+
+def _verify_noreset_file(path: Path) -> int:
+    """``liftedilc verify noreset-certificate.json``: recomputed from its embedded scenario
+    (the same check as the folder form; the claim carries everything it needs)."""
+    from liftedilc.scenario.noreset import verify_noreset_claim
+
+    problems = verify_noreset_claim(path)
+    if problems:
+        print(f"certificate does NOT verify: {path}")
+        for name, stored, new in problems:
+            print(f"  {name}: stored {stored!r}, recomputed {new!r}")
+        return EXIT_NOT_PROVEN
+    print(f"certificate verified: {path}: the no-reset claim recomputed from its embedded "
+          "scenario (verdict, bounds and converged error agree)")
+    return EXIT_OK
 
 
 def _cmd_verify_folder(args) -> int:
@@ -593,8 +653,16 @@ def _add_export_command(sub) -> None:
 
 
 def _cmd_report(args) -> int:
+    from liftedilc.errors import CertificateError
     from liftedilc.reporting.jobs import report_from_certificate
+    from liftedilc.scenario.noreset import NORESET_CLAIM_SCHEMA
 
+    if _schema_of(args.certificate) == NORESET_CLAIM_SCHEMA:
+        raise CertificateError(
+            f"{args.certificate} is a no-reset claim ({NORESET_CLAIM_SCHEMA}), not a trial-map "
+            "certificate: its report is the report.html that liftedilc certify wrote next to "
+            "it; liftedilc verify FILE re-checks it; liftedilc report takes a "
+            "certificate.json")
     files = report_from_certificate(args.certificate, args.out, force=args.force)
     _print_written(files, args.out)
     return EXIT_OK
@@ -804,9 +872,24 @@ def main(argv: list[str] | None = None) -> int:
     _one_blas_thread()
     parser = build_parser()
     args = parser.parse_args(argv)
+    import warnings
+
+    from liftedilc.errors import LiftedILCWarning
     from liftedilc.scenario.claims import DesignNotVerified
 
+    default_show = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        # A toolkit warning is the user's to read: one line, as the other warnings the
+        # commands print, not Python's file name, line number and source line.
+        if isinstance(category, type) and issubclass(category, LiftedILCWarning):
+            print(f"liftedilc: warning: {_one_line(Exception(str(message)))}",
+                  file=sys.stderr)
+        else:
+            default_show(message, category, filename, lineno, file, line)
+
     try:
+        warnings.showwarning = show
         return int(args.func(args) or 0)
     except DesignCheckError as exc:
         # Not bad input: the stated set admits no design (a separate status, documented).
@@ -822,6 +905,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"liftedilc: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     finally:
+        warnings.showwarning = default_show
         while _PROGRESS:
             _PROGRESS.pop().close()
 

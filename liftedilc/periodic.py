@@ -30,7 +30,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from liftedilc._validate import as_int, as_positive
-from liftedilc.errors import DimensionError, NonFiniteError, NotTrialPeriodicWarning
+from liftedilc.errors import (
+    DimensionError,
+    NonFiniteError,
+    NotTrialPeriodicWarning,
+    ParameterError,
+)
 from liftedilc.noreset import NoResetModel, simulate_noreset
 
 #: A drift per trial below this (rad, after wrapping to (-pi, pi]) counts as synchronized:
@@ -147,8 +152,9 @@ class ConvergedError:
     >>> c = converged_error(m, PeriodicDisturbance(1.0, 2 * math.pi / 15), trials=60)
     >>> print(c.describe())
     not synchronized: the disturbance phase moves by 2.094 rad (0.3333 revolution) per
-    trial; 15 samples per period; converged rms error 0.5897 with learning vs 0.3036
-    feedback only (gain 1.942)
+    trial; 15 samples per period; the disturbance alone (r = 0): converged rms error 0.5897
+    with learning vs 0.3036 without learning (u = 0) (gain 1.942) (mean over the last 10
+    of 60 trials back to back; both runs start from rest)
     """
 
     learning: np.ndarray
@@ -159,18 +165,91 @@ class ConvergedError:
     theta: float
     synchronized: bool
     samples_per_period: float
+    #: Whether the run included a nonzero reference (else: the disturbance alone, r = 0).
+    reference: bool = False
+    #: ``"rest"`` (both runs from a zero state) or ``"feedback"`` (both from the feedback
+    #: loop's periodic steady state under the disturbance: the run without learning is
+    #: settled from its first trial, exactly).
+    start: str = "rest"
+    #: Trials run after trial 0, and the tail averaged.
+    trials: int = 0
+    tail: int = 0
+
+    def signals(self) -> str:
+        """What the rms values are of: the reference and the disturbance, or ``r = 0``."""
+        return ("reference and disturbance" if self.reference
+                else "the disturbance alone (r = 0)")
 
     def describe(self) -> str:
         state = "synchronized" if self.synchronized else (
             f"not synchronized: the disturbance phase moves by {self.theta:.4g} rad "
             f"({self.theta / (2 * math.pi):.4g} revolution) per trial")
-        return (f"{state}; {self.samples_per_period:.6g} samples per period; converged rms "
-                f"error {self.converged:.4g} with learning vs {self.feedback_only:.4g} "
-                f"feedback only (gain {self.gain:.4g})")
+        how = "" if not self.trials else (
+            f" (mean over the last {self.tail} of {self.trials} trials back to back"
+            + ("; both runs start in the feedback loop's periodic steady state, so the run "
+               "without learning is settled" if self.start == "feedback" else
+               "; both runs start from rest") + ")")
+        return (f"{state}; {self.samples_per_period:.6g} samples per period; {self.signals()}:"
+                f" converged rms error {self.converged:.4g} with learning vs "
+                f"{self.feedback_only:.4g} without learning (u = 0) (gain {self.gain:.4g})"
+                + how)
+
+
+def feedback_steady_state(model: NoResetModel, disturbance: PeriodicDisturbance
+                          ) -> np.ndarray:
+    """The loop state at the start of trial 0 in the periodic steady state without learning.
+
+    With ``u = 0`` the state obeys ``x_{k+1} = Phi x_k + Gamma_w w_k`` and the disturbance
+    of trial ``k`` is ``w_k = Im(W e^{j theta k})`` (``W`` the complex trial signal,
+    ``theta = omega n_in dt``); its steady state is ``x_k = Im(X e^{j theta k})`` with
+    ``X = (e^{j theta} I - Phi)^{-1} Gamma_w W`` (``Phi`` is stable: the loop is).
+
+    Parameters
+    ----------
+    model : NoResetModel
+        The back-to-back model.
+    disturbance : PeriodicDisturbance
+        The machine-periodic exogenous input.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        ``x_0 = Im(X)``.
+
+    Examples
+    --------
+    >>> import control as ct, math, numpy as np
+    >>> from liftedilc import p_type
+    >>> from liftedilc.laws import ArimotoLaw
+    >>> from liftedilc.noreset import noreset_model, simulate_noreset
+    >>> from liftedilc.periodic import PeriodicDisturbance, feedback_steady_state
+    >>> loop = ct.ss([[0.5]], [[1.0, 0.5]], [[0.5]], [[0, 0]], 1.0)   # inputs [u, w]
+    >>> m = noreset_model(loop, ArimotoLaw(p_type(1.0, 20)))
+    >>> d = PeriodicDisturbance(1.0, 2 * math.pi / 15)
+    >>> x0 = feedback_steady_state(m, d)
+    >>> h = simulate_noreset(m, None, lambda k: d.trial(k, 20, dt=1.0, q=1), 3, x0=x0,
+    ...                      learn=False)
+    >>> bool(np.allclose(h.states[3], feedback_steady_state(m, d.__class__(
+    ...     1.0, d.omega, d.omega * 60.0))))         # trial 3 starts at phase 3 * 20 omega
+    True
+    """
+    q = model.Bw.shape[1]
+    if model.n == 0 or q == 0:
+        return np.zeros(model.n)
+    # Im(W): the trial as given; Re(W): the same with a quarter period of phase lead.
+    w_im = disturbance.trial(0, model.n_in, dt=model.dt, q=q)
+    w_re = type(disturbance)(disturbance.amplitude, disturbance.omega,
+                             disturbance.phase + math.pi / 2, disturbance.channel).trial(
+        0, model.n_in, dt=model.dt, q=q)
+    g = model.Gamma_w @ (w_re.ravel() + 1j * w_im.ravel())
+    z = np.exp(1j * disturbance.omega * model.n_in * model.dt)
+    X = np.linalg.solve(z * np.eye(model.n) - model.Phi, g)
+    return np.asarray(X.imag, float)
 
 
 def converged_error(model: NoResetModel, disturbance: PeriodicDisturbance, *,
-                    trials: int = 100, tail: int = 10, r=None) -> ConvergedError:
+                    trials: int = 100, tail: int = 10, r=None,
+                    start: str = "rest") -> ConvergedError:
     """Trials back to back under ``disturbance``, with and without learning (module docs).
 
     The steady state is reached when the transient ``M^k z_0`` has died out: for a map
@@ -189,6 +268,10 @@ def converged_error(model: NoResetModel, disturbance: PeriodicDisturbance, *,
         Trials averaged at the end (at most ``trials``).
     r : array_like (N,) or None
         Reference on the error window (zero by default).
+    start : {"rest", "feedback"}
+        Where both runs start: from a zero state, or in the feedback loop's periodic
+        steady state under the disturbance (:func:`feedback_steady_state`; the run without
+        learning is then settled from trial 0, and the learning transient is the map's).
 
     Returns
     -------
@@ -223,17 +306,22 @@ def converged_error(model: NoResetModel, disturbance: PeriodicDisturbance, *,
     """
     K = as_int(trials, "trials", minimum=1)
     tail = min(as_int(tail, "tail", minimum=1), K)
+    if start not in ("rest", "feedback"):
+        raise ParameterError(f"start must be 'rest' or 'feedback', got {start!r}")
     q = model.Bw.shape[1]
 
     def w(k):
         return disturbance.trial(k, model.n_in, dt=model.dt, q=q)
-    learn = simulate_noreset(model, r, w, K).rms()
-    fb = simulate_noreset(model, r, w, K, learn=False).rms()
+    x0 = feedback_steady_state(model, disturbance) if start == "feedback" else None
+    learn = simulate_noreset(model, r, w, K, x0=x0).rms()
+    fb = simulate_noreset(model, r, w, K, x0=x0, learn=False).rms()
     conv, base = float(np.mean(learn[-tail:])), float(np.mean(fb[-tail:]))
+    with_r = r is not None and bool(np.any(np.asarray(r, float) != 0))
     return ConvergedError(learn, fb, conv, base, conv / base if base > 0 else math.inf,
                           disturbance.drift(model.n_in, dt=model.dt),
                           disturbance.trial_periodic(model.n_in, dt=model.dt),
-                          disturbance.samples_per_period(dt=model.dt))
+                          disturbance.samples_per_period(dt=model.dt), reference=with_r,
+                          start=start, trials=K, tail=tail)
 
 
 def check_trial_periodic(disturbance: PeriodicDisturbance, n_in: int, *, dt: float,
@@ -290,10 +378,10 @@ def check_trial_periodic(disturbance: PeriodicDisturbance, n_in: int, *, dt: flo
            f"periods and of samples (one period is {spp:.6g} samples)")
     if result is not None:
         msg += (f"; expected gain of learning on it: {result.gain:.4g} (converged rms "
-                f"{result.converged:.4g} vs {result.feedback_only:.4g} feedback only)")
+                f"{result.converged:.4g} vs {result.feedback_only:.4g} without learning)")
     warnings.warn(msg, NotTrialPeriodicWarning, stacklevel=stacklevel)
     return False
 
 
 __all__ = ["PERIODIC_PHASE_TOL", "PeriodicDisturbance", "ConvergedError", "converged_error",
-           "check_trial_periodic"]
+           "feedback_steady_state", "check_trial_periodic"]

@@ -45,7 +45,7 @@ import numpy as np
 from scipy.sparse.linalg import LinearOperator
 
 from liftedilc._validate import as_int, as_vector
-from liftedilc.errors import DimensionError, ParameterError, SystemTypeError
+from liftedilc.errors import DimensionError, NonFiniteError, ParameterError, SystemTypeError
 from liftedilc.lifting import lift
 from liftedilc.loops import check_stable
 from liftedilc.noreset import _loop_matrices, _powers_rows, _reach_columns
@@ -336,7 +336,11 @@ def simulate_repetitive_time_domain(loop, taps, lead: int, N: int, samples: int,
     Raises
     ------
     SystemTypeError, ParameterError, DimensionError
-        As in :func:`repetitive_model` (the loop, ``Q``, ``samples < 1``).
+        As in :func:`repetitive_model` (the loop, ``Q``); ``samples`` or ``N`` below 1,
+        ``lead`` negative or not below ``len(taps)``, ``N < lead``, or ``exogenous`` not of
+        shape ``(samples, q)``.
+    NonFiniteError
+        For non-finite exogenous values.
 
     Examples
     --------
@@ -352,7 +356,27 @@ def simulate_repetitive_time_domain(loop, taps, lead: int, N: int, samples: int,
     taps = as_vector(taps, "taps")
     Aq, Bq, Cq, Dq = _filter_matrices(Q, dt)
     n_t = as_int(samples, "samples", minimum=1)
-    w = np.zeros((n_t, Bw.shape[1])) if exogenous is None else np.asarray(exogenous, float)
+    lead = as_int(lead, "lead", minimum=0)
+    N = as_int(N, "N", minimum=1)
+    if lead >= taps.size:
+        raise ParameterError(f"lead = {lead} needs more than {lead} taps (got {taps.size}): "
+                             "taps[lead] is the tap at the current sample")
+    if N < lead:
+        # A tap l_{-m} with m > N would need e(t - N + m), a sample after t: it cannot run.
+        raise DimensionError(f"the period N = {N} must be at least lead = {lead}: the law "
+                             "reads the error lead samples ahead in the previous period")
+    q_w = Bw.shape[1]
+    if exogenous is None:
+        w = np.zeros((n_t, q_w))
+    else:
+        w = np.asarray(exogenous, float)
+        if w.ndim == 1 and q_w == 1:
+            w = w[:, None]
+        if w.shape != (n_t, q_w):
+            raise DimensionError(f"exogenous must have shape ({n_t}, {q_w}) (samples x "
+                                 f"exogenous inputs of the loop), got {w.shape}")
+        if not np.all(np.isfinite(w)):
+            raise NonFiniteError("exogenous has non-finite values")
     x, q = np.zeros(A.shape[0]), np.zeros(Aq.shape[0])
     u, e = np.zeros(n_t), np.zeros(n_t)
     for t in range(n_t):

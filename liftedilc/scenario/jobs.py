@@ -148,14 +148,30 @@ def _report(model: ScenarioModel, cert: Certificate, check, why: str,
     mimo = model.reference.size > sc.N
     # A MIMO report draws its frequency axis in Hz (the SISO report keeps rad/sample).
     add_certificate_figures(rep, model.T, cert, dt=sc.dt if mimo else None)
-    en, un = nominal_trials(model, sc.trials)
-    bound = None
-    if model.space == "error" and np.isfinite(cert.upper):
-        bound = {"||T||^k ||e_0||": en[0] * cert.upper ** np.arange(en.size)}
-    rep.figure("error_norms", plots.plot_error_norms(
-        {"design model": en}, bounds=bound, title=f"{sc.name}: nominal trials",
-        ylabel=f"||e_k||_2 [{out_u}]"),
-        f"Error norm per trial on the design model (u_0 = 0, input in {in_u}).")
+    from liftedilc.scenario.noreset import back_to_back_norms
+    from liftedilc.scenario.noreset_keys import noreset_options
+
+    opts = noreset_options(sc.raw, sc.source)
+    if not opts.reset:
+        # The declared machine does not reset: its trials are back to back (the state
+        # carried over); trials from rest would show another machine. No ||T||^k envelope:
+        # nothing proven bounds ||e_k|| by ||e_0|| there.
+        en, start = back_to_back_norms(model, opts, sc.trials)
+        rep.figure("error_norms", plots.plot_error_norms(
+            {"design model, back to back": en}, title=f"{sc.name}: trials back to back",
+            ylabel=f"||e_k||_2 [{out_u}]"),
+            f"Error norm per trial on the design model, trials back to back (no reset: the "
+            f"loop's state carried over; {start}; u_0 = 0, input in {in_u}). The reset "
+            "map's ||T||_2^k envelope does not hold back to back and is not drawn.")
+    else:
+        en, un = nominal_trials(model, sc.trials)
+        bound = None
+        if model.space == "error" and np.isfinite(cert.upper):
+            bound = {"||T||^k ||e_0||": en[0] * cert.upper ** np.arange(en.size)}
+        rep.figure("error_norms", plots.plot_error_norms(
+            {"design model": en}, bounds=bound, title=f"{sc.name}: nominal trials",
+            ylabel=f"||e_k||_2 [{out_u}]"),
+            f"Error norm per trial on the design model (u_0 = 0, input in {in_u}).")
     if mimo:
         _channel_figure(rep, model, sc.trials, model.reference.size // sc.N)
     add_scenario_table(rep, sc.raw, sc.units)

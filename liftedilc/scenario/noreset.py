@@ -25,6 +25,7 @@ same; the run's prediction then rests on this certificate.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import control as ct
@@ -35,8 +36,8 @@ from liftedilc.certification.noreset import NoResetCertificate, certify_noreset
 from liftedilc.certification.sections import has_sections
 from liftedilc.errors import LiftedILCError, NotTrialPeriodicWarning, ScenarioError
 from liftedilc.laws.base import input_length
-from liftedilc.noreset import noreset_model
-from liftedilc.periodic import check_trial_periodic, converged_error
+from liftedilc.noreset import noreset_model, simulate_noreset
+from liftedilc.periodic import check_trial_periodic, converged_error, feedback_steady_state
 from liftedilc.scenario.noreset_keys import DISTURBANCE_KEYS, NoResetOptions, noreset_options
 
 #: Largest trial whose matrix-free reset map is made dense for its certificates (maps
@@ -171,30 +172,175 @@ def noreset_outputs(model, progress=lambda s: None) -> tuple[list[str], dict[str
     return lines, {"noreset-certificate.json": seal(NORESET_CLAIM_SCHEMA, body)}
 
 
+def noreset_certificate(model, opts: NoResetOptions):
+    """``(no-reset model, its certificate)`` of a scenario (the loop with its disturbance).
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario.
+    opts : NoResetOptions
+        Its ``[trial] reset`` and ``[disturbance]``.
+
+    Returns
+    -------
+    NoResetModel, NoResetCertificate
+        The back-to-back model and the verdict on its joint map ``M``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5},
+    ...                     "trial": {"N": 20, "dt": 0.01, "reset": False}})
+    >>> _, cert = noreset_certificate(build_model(sc), noreset_options(sc.raw))
+    >>> cert.verdict, cert.model
+    ('monotonic', 'no reset')
+    """
+    m = noreset_model(disturbance_loop(model, opts), model.law)
+    return m, certify_noreset(m, T_dense=_dense_reset_map(m))
+
+
+def back_to_back_norms(model, opts: NoResetOptions, trials: int) -> tuple[np.ndarray, str]:
+    """``||e_k||_2`` for ``k = 0..trials`` back to back on the design model (``u_0 = 0``).
+
+    The declared machine of a ``reset = false`` scenario: the loop's state is carried from
+    trial to trial; trial 0 starts from rest, or, with a ``[disturbance]``, in the feedback
+    loop's periodic steady state under it (the machine running before learning starts).
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario.
+    opts : NoResetOptions
+        Its ``[trial] reset`` and ``[disturbance]``.
+    trials : int
+        Learning trials after trial 0.
+
+    Returns
+    -------
+    norms : ndarray, shape (trials + 1,)
+        The error norm per trial (output unit).
+    start : str
+        Where trial 0 starts, in words (for the figure's caption).
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5},
+    ...                     "reference": {"type": "step", "amplitude": 1.0, "start": 0.0},
+    ...                     "trial": {"N": 20, "dt": 0.01, "reset": False}})
+    >>> norms, start = back_to_back_norms(build_model(sc), noreset_options(sc.raw), 3)
+    >>> norms.shape, start
+    ((4,), 'trial 0 from rest')
+    """
+    m = noreset_model(disturbance_loop(model, opts), model.law)
+    d = opts.disturbance
+    q = m.Bw.shape[1]
+    x0 = None if d is None else feedback_steady_state(m, d)
+    w = None if d is None else (lambda k: d.trial(k, m.n_in, dt=m.dt, q=q))
+    hist = simulate_noreset(m, np.asarray(model.reference, float), w, trials, x0=x0)
+    return hist.norms(), ("trial 0 from rest" if d is None else "trial 0 in the feedback "
+                          "loop's periodic steady state under the [disturbance]")
+
+
+#: Trials of the converged-error runs: at least this many, more when the proven bound ``b``
+#: needs them for the transient ``b^K`` to fall below :data:`CONVERGED_SETTLE`.
+CONVERGED_TRIALS = 60
+CONVERGED_TRIALS_MAX = 2000
+CONVERGED_SETTLE = 1e-8
+CONVERGED_TAIL = 5
+
+
+def converged_trials(bound: float) -> int:
+    """Trials for the converged error: ``b^K <= CONVERGED_SETTLE`` (at least 60, at most 2000).
+
+    Parameters
+    ----------
+    bound : float
+        The proven ``||M||_W`` (below 1), or anything else (then the minimum).
+
+    Returns
+    -------
+    int
+        The trials to run after trial 0.
+
+    Examples
+    --------
+    >>> converged_trials(0.7), converged_trials(0.95), converged_trials(float("inf"))
+    (60, 360, 60)
+    """
+    if not 0.0 < bound < 1.0:
+        return CONVERGED_TRIALS
+    need = math.ceil(math.log(CONVERGED_SETTLE) / math.log(bound))
+    return int(min(max(CONVERGED_TRIALS, need), CONVERGED_TRIALS_MAX))
+
+
+def _claim_text(cert: NoResetCertificate) -> str:
+    """What the no-reset verdict proves, in words (never an upper bound above 1 as proof)."""
+    if cert.verdict == "monotonic":
+        return (f"{cert.reason}: a contraction of the weighted norm of the carried state and "
+                f"the {cert.space}, not of ||e_k||_2 itself (the error may grow from one "
+                "trial to the next before it converges); rho(M) <= "
+                f"{cert.bound:.6g}")
+    return cert.reason
+
+
 def _noreset_record(model, opts: NoResetOptions, progress) -> tuple[list[str], dict]:
     """The report lines and the certificate record of the no-reset part."""
     progress("building the no-reset model (trials back to back)")
-    m = noreset_model(disturbance_loop(model, opts), model.law)
     progress("certifying the no-reset map")
-    cert: NoResetCertificate = certify_noreset(m, T_dense=_dense_reset_map(m))
-    lines = [f"Model proven: {'reset' if opts.reset else 'no reset'} (trials of "
-             f"{input_length(model.law)} samples back to back, the loop's state carried "
-             f"over). No-reset map: {cert.verdict} ({cert.reason}); reset map for "
+    m, cert = noreset_certificate(model, opts)
+    n_in = input_length(model.law)
+    if opts.reset:
+        head = ("Declared model: reset ([trial] reset = true): the verdict and the exit "
+                "status follow the reset certificate (certificate.json). The [disturbance] "
+                "is periodic in machine time, which only trials back to back describe: the "
+                f"no-reset map below (trials of {n_in} samples back to back, the loop's "
+                "state carried over) is for information and does not count; set [trial] "
+                "reset = false if the machine runs back to back.")
+    else:
+        head = (f"Model proven: no reset (trials of {n_in} samples back to back, the loop's "
+                "state carried over).")
+    lines = [f"{head} No-reset map: {cert.verdict} ({_claim_text(cert)}); reset map for "
              f"comparison: {cert.reset.verdict}, ||T||_2 <= {cert.reset.upper:.6g}."]
     rec = cert.to_dict()
+    rec["declared_model"] = "reset" if opts.reset else "no reset"
     if opts.disturbance is not None:
-        res = converged_error(m, opts.disturbance, trials=60, tail=5)
+        K = converged_trials(cert.bound if cert.monotonic else math.inf)
+        res = converged_error(m, opts.disturbance, trials=K, tail=CONVERGED_TAIL,
+                              r=np.asarray(model.reference, float), start="feedback")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", NotTrialPeriodicWarning)
             periodic = check_trial_periodic(opts.disturbance, m.n_in, dt=m.dt, result=res)
         for c in caught:
             warnings.warn(str(c.message), NotTrialPeriodicWarning, stacklevel=3)
             lines.append(f"WARNING: {c.message}")
-        lines.append(f"Periodic disturbance: {res.describe()}.")
+        conv, gain = res.converged, res.gain
+        if cert.verdict == "divergent":
+            # A proven divergent map has no converged error: whatever trial K reached is
+            # not one, and printing it as "converged" would contradict the proof.
+            conv = gain = None
+            lines.append(f"Periodic disturbance ({res.signals()}): learning diverges "
+                         f"({cert.reason.split(' (')[0]}, proven): no converged error; "
+                         f"without learning (u = 0) the rms error is "
+                         f"{res.feedback_only:.4g} (the feedback loop's periodic steady "
+                         "state).")
+        elif cert.monotonic:
+            lines.append(f"Periodic disturbance: {res.describe()}.")
+        else:
+            lines.append(f"Periodic disturbance: {res.describe()}; convergence of the "
+                         f"no-reset map is not proven ({cert.verdict}): the value with "
+                         f"learning is the one after {K} trials, not a proven limit.")
         rec["disturbance"] = {"trial_periodic": periodic, "theta": res.theta,
                               "samples_per_period": res.samples_per_period,
-                              "converged_rms": res.converged,
-                              "feedback_only_rms": res.feedback_only, "gain": res.gain}
+                              "converged_rms": conv,
+                              "feedback_only_rms": res.feedback_only, "gain": gain,
+                              "reference": res.reference, "trials": K,
+                              "start": res.start}
     return lines, rec
 
 
@@ -253,6 +399,10 @@ def verify_noreset_claim(path) -> list[tuple]:
     for key in ("verdict", "model", "space"):
         if doc.get(key) != rec.get(key):
             out.append((f"{name}: {key}", doc.get(key), rec.get(key)))
+    # Written since the declared model decides whether the verdict counts; a file without
+    # it (older) counts, the stricter reading.
+    if "declared_model" in doc and doc["declared_model"] != rec["declared_model"]:
+        out.append((f"{name}: declared_model", doc["declared_model"], rec["declared_model"]))
     for where, a, b in (("bound", doc.get("bound"), rec.get("bound")),
                         ("reset.upper", doc.get("reset", {}).get("upper"),
                          rec["reset"]["upper"])):
@@ -263,7 +413,7 @@ def verify_noreset_claim(path) -> list[tuple]:
     elif "disturbance" in rec:
         for key, b in rec["disturbance"].items():
             a = doc["disturbance"].get(key)
-            same = a == b if isinstance(b, bool) or b is None else (
+            same = a == b if isinstance(b, (bool, str)) or b is None else (
                 isinstance(a, (int, float)) and abs(a - b) <= NORESET_VERIFY_RTOL * abs(b))
             if not same:
                 out.append((f"{name}: disturbance.{key}", a, b))
@@ -280,6 +430,8 @@ def _bound_ok(stored, recomputed) -> bool:
             and stored >= recomputed * (1 - 1e-12))
 
 
-__all__ = ["DISTURBANCE_KEYS", "NORESET_DENSE_MAX_N", "NORESET_CLAIM_SCHEMA",
+__all__ = ["DISTURBANCE_KEYS", "NORESET_DENSE_MAX_N", "noreset_certificate",
+           "back_to_back_norms",
+           "converged_trials", "NORESET_CLAIM_SCHEMA",
            "NORESET_VERIFY_RTOL", "NoResetOptions", "noreset_options", "disturbance_loop",
            "noreset_outputs", "verify_noreset_claim"]

@@ -72,7 +72,9 @@ def noreset_options(raw: dict, source: str = "<dict>") -> NoResetOptions:
     ScenarioError
         For a non-boolean ``reset``, an unknown key, a type other than ``periodic``, both
         or neither of ``rpm`` and ``frequency``, a missing ``amplitude``, a ``B`` that is
-        not a column, or a value that is not a finite number.
+        not a column or is given for a plant that is not state space, a frequency at or
+        above the Nyquist frequency of ``[trial] dt``, or a value that is not a finite
+        number.
 
     Examples
     --------
@@ -116,6 +118,21 @@ def noreset_options(raw: dict, source: str = "<dict>") -> NoResetOptions:
             isinstance(r, list) and len(r) == 1 for r in B)):
         raise ScenarioError(f"{source}: [disturbance] B = {B!r}: must be a column "
                             "[[b1], [b2], ...] (one row per plant state)")
+    plant = raw.get("plant") if isinstance(raw.get("plant"), dict) else {}
+    if B is not None and "A" not in plant:
+        # A transfer function (or zeros/poles/gain) plant's states are the realization the
+        # toolkit chooses, not physical ones: a column over them names nothing.
+        raise ScenarioError(f"{source}: [disturbance] B needs a state-space [plant] (A, B, "
+                            "C): the states of a num/den or zeros/poles/gain plant are an "
+                            "internal realization, so a column over them is meaningless "
+                            "(remove B: the disturbance then enters with the plant input)")
+    dt = trial.get("dt")
+    if isinstance(dt, (int, float)) and not isinstance(dt, bool) and dt > 0 \
+            and omega * dt >= math.pi:
+        raise ScenarioError(f"{source}: [disturbance] at {omega / (2 * math.pi):g} Hz is at or "
+                            f"above the Nyquist frequency {0.5 / dt:g} Hz of [trial] dt = "
+                            f"{dt:g} s: sampled, it aliases to another frequency (give the "
+                            "frequency the samples see, below Nyquist)")
     d = PeriodicDisturbance(_num(t["amplitude"], "[disturbance] amplitude", source), omega,
                             _num(t.get("phase", 0.0), "[disturbance] phase", source), 0)
     return NoResetOptions(reset, d, None if B is None else

@@ -17,7 +17,7 @@ import numpy as np
 
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
-from liftedilc.scenario.trials import open_run, replace_atomically
+from liftedilc.scenario.trials import declares_noreset, open_run, replace_atomically
 
 
 def _fmt(x) -> str:
@@ -73,6 +73,23 @@ def status_rows(state) -> list[list[str]]:
     return rows
 
 
+def _certified(run: dict) -> str:
+    """What is certified for the run's declared model, in words."""
+    reset = (f"certified ||T||_2 <= {run['upper']:.6g} ({run['verdict']}, {run['space']} "
+             "space)")
+    if not declares_noreset(run):
+        return reset
+    nr = run.get("noreset") or {}
+    proof = "" if "verdict" in nr else " (not recorded by this run's init)"
+    if "verdict" in nr:
+        proof = (f": {nr['verdict']}, rho(M) >= {nr['rho_lower']:.6g}"
+                 if nr.get("rho_lower") is not None
+                 else f": {nr['verdict']}, ||M||_W <= {nr['bound']:.6g} (weighted norm of the "
+                      "carried state and the signal)")
+    return (f"no reset model{proof}; no per-trial prediction (the carried state is not "
+            f"measured); reset map for comparison {reset}")
+
+
 def status_text(state) -> str:
     """The table ``status`` prints.
 
@@ -119,8 +136,7 @@ def status_text(state) -> str:
         "||e_k||_2" if run["space"] == "error" else "||u_k+1 - u_k||_2")
     unit = run["output_unit"] if run["space"] == "error" else run["input_unit"]
     head = [f"run {state.folder}: {run['name']}, N = {run['N']}, {len(state.trials)} trial(s)"
-            f" recorded; certified ||T||_2 <= {run['upper']:.6g} ({run['verdict']}, "
-            f"{run['space']} space)"]
+            f" recorded; {_certified(run)}"]
     if not state.trials:
         return head[0] + "\n  no trial recorded yet: liftedilc learn RUN --error e_0.csv"
     cols = ["k", f"||e_k||_2 [{run['output_unit']}]", f"{what} [{unit}]",
@@ -174,8 +190,7 @@ def status_page(state) -> Report:
     run = state.run
     rep = Report(f"liftedilc run status: {run['name']}")
     rep.text(f"Run folder {state.folder}; N = {run['N']} samples at dt = {run['dt']:g} s; "
-             f"certified ||T||_2 <= {run['upper']:.6g} ({run['verdict']}, {run['space']}-space "
-             "trial map).")
+             f"{_certified(run)}.")
     if not state.trials:
         rep.text("No trial recorded yet.")
         return rep
@@ -189,11 +204,14 @@ def status_page(state) -> Report:
         what = f"||u_k+1 - u_k||_2 [{run['input_unit']}]"
         series[what] = q
     k = np.arange(q.size)
-    bounds = {f"certified bound of {what.split(' [')[0]}: ||T||^k x first": q[0]
-              * run["upper"] ** k}
+    # No reset: nothing proven bounds the measured norms trial by trial (no envelope).
+    bounds = None if declares_noreset(run) else {
+        f"certified bound of {what.split(' [')[0]}: ||T||^k x first": q[0] * run["upper"] ** k}
     rep.figure("status", plots.plot_error_norms(
         series, bounds=bounds, title=f"{run['name']}: measured history",
         ylabel="norm per trial"),
+        "Measured history (no reset: no certified envelope, the carried state is not "
+        "measured)." if bounds is None else
         "Measured history against the certified envelope ||T||_2^k times the first value "
         "(the certified quantity; measurement noise not included).")
     alarms = [t["k"] for t in state.trials if t["alarm"]]

@@ -318,6 +318,9 @@ source, tolerance, sigma, u_max, du_max, channel, origin, law_record
     inputs: int = 1
     #: The first input ``u_0`` (``None``: zeros); see :func:`reference_start`.
     u0: tuple | None = None
+    #: ``[trial] reset = false``: the no-reset certificate's verdict, bound and reason
+    #: (:func:`noreset_summary`); ``learn`` then makes no per-trial prediction.
+    noreset: dict | None = None
 
     @property
     def n_in(self) -> int:
@@ -407,8 +410,83 @@ def init_run(scenario: str | os.PathLike, out: str | os.PathLike, *, progress=No
         channel=_generic_channel(sc) + ("" if (p, m) == (1, 1) else
                                         f"; {m} input and {p} error channels, one CSV column "
                                         f"each (u_1 .. u_{m}, e_1 .. e_{p})"),
-        u0=reference_start(sc, model) if start == "reference" else None)
+        u0=reference_start(sc, model) if start == "reference" else None,
+        noreset=noreset_summary(model, say))
     return _write_run(design, Path(out), check_rebuild=False)
+
+
+def noreset_summary(model, progress=None) -> dict | None:
+    """The no-reset certificate of a ``[trial] reset = false`` scenario, for ``run.json``.
+
+    A machine that does not reset carries its state from trial to trial: the reset map's
+    ``||T||_2`` does not bound ``||e_k|| / ||e_k-1||`` there, so the run records what is
+    proven for the declared model (the joint map ``M`` of carried state and error or
+    input, :func:`~liftedilc.certification.noreset.certify_noreset`).
+
+    Parameters
+    ----------
+    model : ScenarioModel
+        The built scenario.
+    progress : callable, optional
+        Called with one message per step.
+
+    Returns
+    -------
+    dict or None
+        ``model``, ``verdict``, ``bound`` (``||M||_W``), ``rho_lower`` and ``reason``;
+        ``None`` for a scenario that resets.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.schema import parse_generic
+    >>> from liftedilc.scenario.build import build_model
+    >>> from liftedilc.scenario.trials import noreset_summary
+    >>> sc = parse_generic({"plant": {"num": [1.0], "den": [1.0, -0.5], "dt": 0.01},
+    ...                     "law": {"type": "p", "kp": 0.5},
+    ...                     "trial": {"N": 20, "dt": 0.01, "reset": False}})
+    >>> s = noreset_summary(build_model(sc))
+    >>> s["model"], s["verdict"]
+    ('no reset', 'monotonic')
+    """
+    from liftedilc.scenario.noreset import noreset_certificate
+    from liftedilc.scenario.noreset_keys import noreset_options
+
+    sc = model.scenario
+    opts = noreset_options(sc.raw, sc.source)
+    if opts.reset:
+        return None
+    (progress or (lambda m: None))("certifying the no-reset map (trials back to back)")
+    _, cert = noreset_certificate(model, opts)
+    return {"model": cert.model, "verdict": cert.verdict, "bound": cert.bound,
+            "rho_lower": cert.rho_lower, "reason": cert.reason}
+
+
+def declares_noreset(run: dict) -> bool:
+    """Whether a run's scenario declares a machine that does not reset (``reset = false``).
+
+    Read from the stored scenario, so a run written before ``run.json`` recorded its
+    ``noreset`` summary is recognized too.
+
+    Parameters
+    ----------
+    run : dict
+        ``run.json``'s body.
+
+    Returns
+    -------
+    bool
+        True for ``[trial] reset = false``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.trials import declares_noreset
+    >>> declares_noreset({"scenario_data": {"trial": {"N": 5, "reset": False}}})
+    True
+    >>> declares_noreset({"scenario_data": {"trial": {"N": 5}}})
+    False
+    """
+    trial = (run.get("scenario_data") or {}).get("trial") or {}
+    return isinstance(trial, dict) and trial.get("reset", True) is False
 
 
 def reference_start(sc, model) -> tuple:
@@ -581,6 +659,8 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
         run["origin"] = roundtrip(design.origin, default=repr)
     if design.u0 is not None:
         run["u0"] = [float(v) for v in design.u0]
+    if design.noreset is not None:
+        run["noreset"] = roundtrip(design.noreset, default=repr)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
     try:
@@ -871,9 +951,13 @@ def _prediction(state: RunState, e: np.ndarray, du: np.ndarray) -> dict:
         what = "||u_k+1 - u_k||_2"
         first = state.trials[0]["du_norm"] if state.trials else measured
         cumulative = first * U ** len(state.trials)
-    if prev is None:
+    if prev is None or declares_noreset(run):
+        # No reset: the no-reset certificate contracts a weighted norm of (carried state,
+        # error or input); the state is not measured, so no bound on this trial's norm
+        # from the previous one is proven, and no alarm is raised from one.
         return {"quantity": what, "measured": measured, "bound": None, "allowed": None,
-                "cumulative": None, "alarm": False}
+                "cumulative": None, "alarm": False,
+                **({"no_reset": True} if declares_noreset(run) else {})}
     bound = U * prev
     allowed = bound * (1.0 + tol) + slack
     return {"quantity": what, "measured": measured, "bound": bound, "allowed": allowed,
@@ -1067,7 +1151,17 @@ def trial_text(rec: dict, run: dict, folder: Path) -> str:
     if rec.get("duplicate"):
         head += " (already recorded before an interruption; nothing new was computed)"
     lines = [head]
-    if p["bound"] is None:
+    if p.get("no_reset"):
+        nr = run.get("noreset") or {}
+        proven = (f" (the no-reset certificate: {nr['verdict']}, ||M||_W <= "
+                  f"{nr['bound']:.6g} in a weighted norm of the carried state and "
+                  f"{'the error' if run['space'] == 'error' else 'the input'})"
+                  if "verdict" in nr else "")
+        lines.append(f"  {p['quantity']} = {p['measured']:.6g} {unit}: no per-trial "
+                     "prediction and no mismatch alarm: the machine does not reset "
+                     f"([trial] reset = false){proven}; the carried state is not measured, "
+                     "so nothing proven bounds ||e_k|| by ||e_k-1||")
+    elif p["bound"] is None:
         lines.append(f"  {p['quantity']} = {p['measured']:.6g} {unit}: first trial, the "
                      "prediction starts with the next one")
     else:
