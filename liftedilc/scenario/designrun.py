@@ -24,6 +24,7 @@ from liftedilc.scenario.trials import (
     _channels,
     _generic_channel,
     _write_run,
+    noreset_summary,
     reference_start,
     refuse_existing_run,
 )
@@ -184,7 +185,8 @@ def run_certified_law(sc, folder, design, out, scenario, *, progress=None,
         + f"; law from {design} (filter.json {filt_hash[:12]})",
         origin={"design": str(Path(design).resolve()), "filter_sha256": filt_hash,
                 "certificate_sha256": cert.to_dict()["certificate_sha256"]},
-        u0=reference_start(sc, model) if start == "reference" else None)
+        u0=reference_start(sc, model) if start == "reference" else None,
+        noreset=noreset_summary(model, say))
     say("writing the run folder and checking that its stored scenario rebuilds the law")
     return _write_run(run_design, Path(out), check_rebuild=True)
 
