@@ -43,6 +43,13 @@ certified ``U >= ||T||_2``; for a Q-filtered law the input increments obey
 adds at most about ``3 sigma sqrt(N)`` per trial (a 3-sigma allowance, not a proof); the
 alarm fires when the measured value exceeds ``U * previous * (1 + tolerance)`` plus that
 allowance: the model the certificate is about is not the machine.
+
+A scenario with ``[trial] reset = false`` (a machine that does not reset) gets **no**
+per-trial prediction and no alarm: ``init`` certifies its no-reset map and records the
+verdict (``run.json`` ``noreset``), but ``||M||_W < 1`` contracts a weighted norm of the
+carried state and the error (or input); the state is not measured, and ``||e_k||`` may grow
+from one trial to the next while the map converges. The reset map's ``||T||_2`` says nothing
+about trials back to back, so no prediction is made from it.
 """
 
 from __future__ import annotations
