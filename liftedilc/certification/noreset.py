@@ -272,7 +272,11 @@ class NoResetCertificate:
                 "reset": {"verdict": self.reset.verdict, "upper": self.reset.upper,
                           "lower": self.reset.lower,
                           "upper_method": self.reset.norm["upper_method"],
-                          "certificate_sha256": self.reset.to_dict()["certificate_sha256"]},
+                          "certificate_sha256": self.reset.to_dict()["certificate_sha256"],
+                          # How a composite reset map's bound was computed (absent: the
+                          # route before the field; verification recomputes by it).
+                          **({"composite_route": self.reset.tolerances["composite_route"]}
+                             if "composite_route" in self.reset.tolerances else {})},
                 "time_weighted_reset": None if self.scaled_reset is None else {
                     "label": self.scaled_reset.label, "upper": self.scaled_reset.upper,
                     "lower": self.scaled_reset.lower,

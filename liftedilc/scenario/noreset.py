@@ -289,8 +289,18 @@ def _claim_text(cert: NoResetCertificate) -> str:
     return cert.reason
 
 
-def _noreset_record(model, opts: NoResetOptions, progress) -> tuple[list[str], dict]:
-    """The report lines and the certificate record of the no-reset part."""
+#: How a no-reset claim written before the converged error included the reference and
+#: started from the feedback loop's steady state computed it (its ``disturbance`` record has
+#: no ``start`` field): 60 trials from rest, the disturbance alone, the last 5 averaged.
+#: Verification recomputes such a file the same way, so that it still verifies.
+LEGACY_CONVERGED = {"trials": 60, "tail": 5}
+
+
+def _noreset_record(model, opts: NoResetOptions, progress, *, legacy: bool = False
+                    ) -> tuple[list[str], dict]:
+    """The report lines and the certificate record of the no-reset part (``legacy``: the
+    disturbance's converged error as :data:`LEGACY_CONVERGED`, for verifying older
+    files)."""
     progress("building the no-reset model (trials back to back)")
     progress("certifying the no-reset map")
     m, cert = noreset_certificate(model, opts)
@@ -309,7 +319,15 @@ def _noreset_record(model, opts: NoResetOptions, progress) -> tuple[list[str], d
              f"comparison: {cert.reset.verdict}, ||T||_2 <= {cert.reset.upper:.6g}."]
     rec = cert.to_dict()
     rec["declared_model"] = "reset" if opts.reset else "no reset"
-    if opts.disturbance is not None:
+    if opts.disturbance is not None and legacy:
+        res = converged_error(m, opts.disturbance, **LEGACY_CONVERGED)
+        rec["disturbance"] = {
+            "trial_periodic": check_trial_periodic(opts.disturbance, m.n_in, dt=m.dt,
+                                                   result=res),
+            "theta": res.theta, "samples_per_period": res.samples_per_period,
+            "converged_rms": res.converged, "feedback_only_rms": res.feedback_only,
+            "gain": res.gain}
+    elif opts.disturbance is not None:
         K = converged_trials(cert.bound if cert.monotonic else math.inf)
         res = converged_error(m, opts.disturbance, trials=K, tail=CONVERGED_TAIL,
                               r=np.asarray(model.reference, float), start="feedback")
@@ -380,6 +398,7 @@ def verify_noreset_claim(path) -> list[tuple]:
     """
     from pathlib import Path
 
+    from liftedilc.certification._operator import COMPOSITE_ROUTES, composite_route
     from liftedilc.scenario.build import build_model
     from liftedilc.scenario.claimfile import read_claim_text, scenario_from_section
 
@@ -389,10 +408,16 @@ def verify_noreset_claim(path) -> list[tuple]:
         raw = read_claim_text(path.read_text(encoding="utf-8"), name, NORESET_CLAIM_SCHEMA)
         sc = scenario_from_section(raw["scenario"], name)
         doc = _decode({k: v for k, v in raw.items() if k != "scenario"}, name)
-        with warnings.catch_warnings():
+        legacy = "start" not in (doc.get("disturbance") or {"start": None})
+        # The reset map's bound by the route it was written with (a file without the field:
+        # the route of the certificates before it).
+        route = (doc.get("reset") or {}).get("composite_route", "taps")
+        if route not in COMPOSITE_ROUTES:
+            return [(f"{name}: reset.composite_route", route, f"one of {COMPOSITE_ROUTES}")]
+        with warnings.catch_warnings(), composite_route(route):
             warnings.simplefilter("ignore", NotTrialPeriodicWarning)
             _, rec = _noreset_record(build_model(sc), noreset_options(sc.raw, sc.source),
-                                     lambda s: None)
+                                     lambda s: None, legacy=legacy)
     except (LiftedILCError, KeyError, TypeError, ValueError, OSError) as exc:
         return [(name, "recomputable", f"cannot recompute: {exc}")]
     out = []
