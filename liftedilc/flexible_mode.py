@@ -73,7 +73,7 @@ from liftedilc.mode_regions import (
     region_distance,
     region_image_max,
 )
-from liftedilc.parameter_box import _abs_at_j, _at_j, _horner
+from liftedilc.parameter_box import _abs_at_j, _at_j, _constant_abs, _horner
 from liftedilc.robust import _subtract
 from liftedilc.robust_factors import Factor, factor, multiply, one_minus
 from liftedilc.robust_members import _shifted
@@ -270,16 +270,33 @@ def _rational(plant) -> tuple[np.ndarray, np.ndarray]:
     den = np.trim_zeros(den, "f")
     if num.size == 0 or den.size <= num.size:
         raise ParameterError("the plant must be strictly proper (deg num < deg den)")
-    poles = np.roots(den)
-    if poles.size and np.min(np.abs(poles.real)) <= 1e-12 * max(1.0, np.max(np.abs(poles))):
+    if _imaginary_pole(den.tobytes()):
         raise ParameterError("the plant has a pole on the imaginary axis: the alias sum and "
                              "the stability argument need none")
     return num, den
 
 
+@functools.lru_cache(maxsize=16)
+def _imaginary_pole(den: bytes) -> bool:
+    """Whether the denominator (its float64 bytes) has a root on the imaginary axis (kept:
+    the plants of one (mass, R) point differ in the numerator only, and each is checked
+    once per loop)."""
+    poles = np.roots(np.frombuffer(den))
+    return bool(poles.size and np.min(np.abs(poles.real))
+                <= 1e-12 * max(1.0, np.max(np.abs(poles))))
+
+
+#: Denominators whose part of the interval sums each :class:`_Span` keeps. The bearing's
+#: sensor gain scales only the numerator (``k N / D``): the vertices of one (mass, R) point
+#: (every sensor gain, each loop delay) and the centres of its sensor cells share ``D``,
+#: and they are proven one after the other (a few live at a time).
+_DEN_KEPT = 4
+
+
 class _Span:
     """Frequency intervals ``[nu_lo, nu_hi]`` (rad/s) and what :func:`_interval_bounds` forms
-    from them alone: the same for every plant, so kept with the grid (:func:`_grid_memo`)."""
+    from them alone: the same for every plant, so kept with the grid (:func:`_grid_memo`);
+    and per denominator (:meth:`den_part`) what it forms from the denominator alone."""
 
     def __init__(self, nu_lo: np.ndarray, nu_hi: np.ndarray):
         self.mid, self.hw = 0.5 * (nu_lo + nu_hi), 0.5 * (nu_hi - nu_lo)
@@ -289,18 +306,51 @@ class _Span:
         self.finite = bool(np.all(np.isfinite(self.numax)) and np.all(np.isfinite(self.x)))
         for v in (self.mid, self.hw, self.numax, self.x):  # shared by every plant: read only
             v.setflags(write=False)
+        self._den: dict = {}
+
+    def den_part(self, den: np.ndarray) -> dict:
+        """The arrays kept for the denominator ``den`` (keyed by its exact bytes; the last
+        :data:`_DEN_KEPT` denominators asked for), filled by the callers: each entry is the
+        same function of the same inputs as it would compute, so the same numbers."""
+        key = np.asarray(den, float).tobytes()
+        hit = self._den.pop(key, None)
+        if hit is None:
+            hit = {}
+            if len(self._den) >= _DEN_KEPT:
+                self._den.pop(next(iter(self._den)))
+        self._den[key] = hit                   # the most recent last
+        return hit
 
     def sums(self, num, den) -> tuple:
         """``|N(j mid)|``, ``|D(j mid)|``, ``sum j |n_j| numax^(j-1)`` and ``d`` likewise,
-        ``sum |n_j| numax^j`` and ``d`` likewise (``np.polyval``'s numbers)."""
-        an, ad, numax = np.abs(num), np.abs(den), self.numax
+        ``sum |n_j| numax^j`` and ``d`` likewise (``np.polyval``'s numbers; the
+        denominator's read only, kept by :meth:`den_part`)."""
+        an, numax = np.abs(num), self.numax
         if self.finite:
             poly, at_abs = _horner, (lambda c: _abs_at_j(c, self.mid, self.x))
         else:
             poly, at_abs = np.polyval, (lambda c: np.abs(_at_j(c, self.mid)))
         dn1 = poly(np.polyder(an), numax) if an.size > 1 else np.zeros_like(numax)
-        return (at_abs(num), at_abs(den), dn1, poly(np.polyder(ad), numax), poly(an, numax),
-                poly(ad, numax))
+        if self.finite and an.size == 1:
+            # A constant numerator (the bearing's): its sums are the constant, exactly.
+            n_abs, pn = _constant_abs(an[0], numax), _constant_abs(an[0], numax)
+        else:
+            n_abs, pn = at_abs(num), poly(an, numax)
+        kept = self.den_part(den)
+        d = kept.get("sums")
+        if d is None:
+            ad = np.abs(den)
+            d = kept["sums"] = _frozen(at_abs(den), poly(np.polyder(ad), numax),
+                                       poly(ad, numax))
+        return n_abs, d[0], dn1, d[1], pn, d[2]
+
+
+def _frozen(*arrays) -> tuple:
+    """The arrays, read only (kept and shared: a caller that wrote into one would change
+    another's numbers)."""
+    for v in arrays:
+        v.setflags(write=False)
+    return arrays
 
 
 def _interval_bounds(num, den, span: _Span):
@@ -312,9 +362,13 @@ def _interval_bounds(num, den, span: _Span):
     n_up = span.hw * dn1
     n_up += n_abs                                      # |N| + hw dn1 (a sum commutes)
     n_up += 1e-12 * pn
-    d_low = d_abs - span.hw * dd1
-    d_low -= 1e-12 * pd
-    return n_up, d_low, dn1, dd1, sums
+    kept = span.den_part(den)
+    d_low = kept.get("d_low")
+    if d_low is None:
+        d_low = d_abs - span.hw * dd1
+        d_low -= 1e-12 * pd
+        kept["d_low"], = _frozen(d_low)
+    return n_up, d_low.copy(), dn1, dd1, sums          # (a caller lowers its copy further)
 
 
 def _zoh_up(nu_lo, nu_hi, dt):
@@ -349,8 +403,12 @@ def _a0_cells(num, den, g, h, dt):
     if np.any(d_low <= 0):
         raise ParameterError("the plant's denominator is not bounded away from 0 on a "
                              "frequency cell: raise the grid")
-    a0 = _at_j(num, om, x) / _at_j(den, om, x) * z
-    dP = dn1 / d_low + n_up * dd1 / d_low**2
+    kept = span.den_part(den)
+    if "a0" not in kept:                               # the denominator's part, kept
+        kept["a0"] = _frozen(_at_j(den, om, x), d_low**2)
+    d_at, d_low2 = kept["a0"]
+    a0 = _at_j(num, om, x) / d_at * z
+    dP = dn1 / d_low + n_up * dd1 / d_low2
     # |dZ/dw| <= 1/2 (Z = int_0^1 e^{-j w t} dt), |Z| <= 1.
     rho = hw * dP + (h / 2) * n_up / d_low
     return a0, rho * (1 + MODE_ROUNDING) + 1e-12 * np.abs(a0)
@@ -947,10 +1005,16 @@ def mode_condition(plant, loop_at: Callable, Q, L, mode: FlexibleMode, *, dt: fl
         M *= 2
     g, _, beta_c, rho_beta, rho_gamma = _mode_setup(num, den, vf, mode, M, dt, cell_hz,
                                                     p_ratio, aliases)
-    parts = []
+    parts, products = [], {}
     for d in range(ilc_delay + 1):
         qc, a_part = _law_part(qf, lf, r, d, M)
-        parts.append((a_part, _centre_radius(multiply(qc, S0), M)))
+        # Q z^(r-d) L S_0: a delay moves only the lead (the taps and the tail of a product
+        # do not depend on the leads), so the convolution of one delay serves the others.
+        key = (qc.c.tobytes(), qc.tail)
+        if key not in products:
+            products[key] = multiply(qc, S0)
+        qs = products[key]
+        parts.append((a_part, _centre_radius(Factor(qs.c, qc.lead + S0.lead, qs.tail), M)))
 
     def run(region, sel):
         # The loop's part once per region, then every ILC delay's (up, delta).

@@ -181,6 +181,14 @@ def _abs_at_j(coef: np.ndarray, nu: np.ndarray, x: np.ndarray | None = None) -> 
     return np.abs(z)
 
 
+def _constant_abs(c: float, x: np.ndarray) -> np.ndarray:
+    """``|c|`` at every point of ``x``: what :func:`_abs_at_j` and :func:`_horner` give for
+    the constant polynomial ``[c]`` at finite points, bit for bit (``np.polyval``'s ``0 x +
+    c`` is ``c`` at a finite ``x >= 0``, and ``|c + 0j| = hypot(c, 0) = |c|`` exactly;
+    the ``+0`` of ``c = 0`` is ``|c|``'s too), without their passes over the array."""
+    return np.full(np.shape(x), abs(float(c)))
+
+
 def _poly_abs_sum(coef_abs: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """``sum_j |c_j| nu^j`` (coefficients highest power first) at ``nu >= 0`` (finite)."""
     return _horner(coef_abs, nu)
@@ -213,6 +221,8 @@ class _AliasCells:
         # The fast Horner sums are np.polyval's at finite points only.
         self.finite = all(bool(np.all(np.isfinite(t[1])) and np.all(np.isfinite(t[5])))
                           for t in self.terms)
+        #: Per denominator range, what :func:`_variation_on` forms from it alone.
+        self.den: dict = {}
 
 
 @functools.lru_cache(maxsize=2)
@@ -337,14 +347,12 @@ def deviation_variation(num, den, deviation, *, dt: float, M: int = BOX_GRID,
 
 
 def _variation_from(rng, dt: float, M: int, aliases: int, refine: int, what: str):
-    h = math.pi / M
     om = 2 * math.pi * np.arange(M // 2 + 1) / M
     total, crude = _variation_on(rng, _grid_cells(M, float(dt), int(aliases)), dt)
     idx = np.flatnonzero(crude)
     if idx.size and refine > 1:
-        t = (np.arange(refine + 1) / refine)[None, :] * 2 * h + (om[idx] - h)[:, None]
-        sub, _ = _variation_on(rng, _AliasCells(t[:, :-1].ravel(), t[:, 1:].ravel(), dt,
-                                                aliases), dt)
+        sub, _ = _variation_on(rng, _refined_cells(idx, M, float(dt), int(aliases),
+                                                   int(refine)), dt)
         total[idx] = np.minimum(total[idx], sub.reshape(idx.size, refine).max(axis=1))
     if not np.all(np.isfinite(total)):
         i = int(np.argmax(~np.isfinite(total)))
@@ -354,6 +362,68 @@ def _variation_from(rng, dt: float, M: int, aliases: int, refine: int, what: str
     return total * (1 + 1e-9) + _alias_tail(rng[3][0], rng[3][1], rng[4], dt, aliases)
 
 
+#: The sub-cells of :func:`_variation_from` kept (the crude cells are the denominator's
+#: alone: the plants of one (mass, R) cell, every sensor cell, share them).
+_REFINED: dict = {}
+
+
+def _refined_cells(idx: np.ndarray, M: int, dt: float, aliases: int, refine: int
+                   ) -> _AliasCells:
+    """The :class:`_AliasCells` of ``refine`` sub-cells of each FFT cell ``idx`` (kept by
+    the exact cells: the same object, so its denominator parts are found again)."""
+    key = (idx.tobytes(), M, dt, aliases, refine)
+    hit = _REFINED.pop(key, None)
+    if hit is None:
+        h = math.pi / M
+        om = 2 * math.pi * np.arange(M // 2 + 1) / M
+        t = (np.arange(refine + 1) / refine)[None, :] * 2 * h + (om[idx] - h)[:, None]
+        hit = _AliasCells(t[:, :-1].ravel(), t[:, 1:].ravel(), dt, aliases)
+        if len(_REFINED) >= _DEN_KEPT:
+            _REFINED.pop(next(iter(_REFINED)))
+    _REFINED[key] = hit                                # the most recent last
+    return hit
+
+
+#: Denominator ranges whose part of :func:`_variation_on` each cell set keeps (the sensor
+#: gain scales only the numerator: the centres of one (mass, R) cell's sensor cells share
+#: the denominator and its deviation, and they are bounded one after the other).
+_DEN_KEPT = 4
+
+
+def _den_terms(cells: _AliasCells, dc, dd, ad) -> tuple:
+    """Per alias term of ``cells``, what of :func:`_variation_on`'s bound the denominator
+    range forms alone, ``(dD, gap, d_low gap, gap > 0)``, and the crude cells; kept with
+    the cells for the last :data:`_DEN_KEPT` ranges (each the same operations on the same
+    inputs as the bound's loop forms them: the same numbers)."""
+    key = tuple(np.asarray(v, float).tobytes() for v in (dc, dd, ad))
+    hit = cells.den.pop(key, None)
+    if hit is None:
+        poly, dpoly, at_abs = _sums(cells)
+        acd = np.abs(dc)
+        crude = np.zeros(cells.terms[0][1].size, dtype=bool)
+        terms = []
+        for k, numax, _, mid, hw, x, _ in cells.terms:
+            rnd_d = BOX_ROUNDING * poly(ad, numax)
+            d_mid = at_abs(dc, mid, x)
+            deriv = hw * dpoly(acd, numax)
+            d_low = d_mid - deriv
+            d_low -= rnd_d
+            if k == 0:
+                crude |= deriv > CRUDE_FRACTION * d_mid
+            dD = poly(dd, numax) + rnd_d
+            gap = d_low - dD
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dlg = d_low * gap
+            terms.append((dD, gap, dlg, gap > 0))
+        for v in (crude, *(x for t in terms for x in t)):    # shared: read only
+            v.setflags(write=False)
+        hit = (tuple(terms), crude)
+        if len(cells.den) >= _DEN_KEPT:
+            cells.den.pop(next(iter(cells.den)))
+    cells.den[key] = hit                               # the most recent last
+    return hit
+
+
 def _variation_on(rng, cells: _AliasCells, dt: float):
     """Per cell of ``cells`` (intervals of ``w``, rad/sample, with their alias terms): the
     alias terms ``|k| <= aliases`` of the bound (``inf`` where ``|D_c|`` is not bounded away
@@ -361,28 +431,23 @@ def _variation_on(rng, cells: _AliasCells, dt: float):
     ``CRUDE_FRACTION`` of ``|D_c|`` (worth refining)."""
     _, (nc, dc), (dn, dd), (an, ad), _ = rng
     poly, dpoly, at_abs = _sums(cells)
-    acn, acd = np.abs(nc), np.abs(dc)
-    n = cells.terms[0][1].size
-    total = np.zeros(n)
-    crude = np.zeros(n, dtype=bool)
-    for k, numax, _, mid, hw, x, z_up in cells.terms:
-        rnd_d = BOX_ROUNDING * poly(ad, numax)
-        d_mid = at_abs(dc, mid, x)
-        deriv = hw * dpoly(acd, numax)
-        d_low = d_mid - deriv
-        d_low -= rnd_d
-        if k == 0:
-            crude |= deriv > CRUDE_FRACTION * d_mid
-        n_up = at_abs(nc, mid, x)
+    acn = np.abs(nc)
+    den_terms, crude = _den_terms(cells, dc, dd, ad)
+    total = np.zeros(cells.terms[0][1].size)
+    # A constant numerator (the bearing's): its sums are constants (:func:`_constant_abs`;
+    # ``an``, ``dn`` are magnitudes, ``numax >= 0``).
+    const = cells.finite and nc.size == 1
+    for (_, numax, _, mid, hw, x, z_up), (dD, gap, dlg, pos) in zip(cells.terms, den_terms,
+                                                                    strict=True):
+        n_up = _constant_abs(nc[0], x) if const else at_abs(nc, mid, x)
         n_up += hw * dpoly(acn, numax)
-        n_up += BOX_ROUNDING * poly(an, numax)
-        dD, dN = poly(dd, numax) + rnd_d, poly(dn, numax)
-        gap = d_low - dD
+        n_up += BOX_ROUNDING * (_constant_abs(an[0], numax) if const else poly(an, numax))
+        dN = _constant_abs(dn[0], numax) if const else poly(dn, numax)
         with np.errstate(divide="ignore", invalid="ignore"):
-            term = np.where(gap > 0, dN / gap + n_up * dD / (d_low * gap), np.inf)
+            term = np.where(pos, dN / gap + n_up * dD / dlg, np.inf)
         term *= z_up
         total += term
-    return total, crude
+    return total, crude.copy()
 
 
 def _sums(cells: _AliasCells) -> tuple:
