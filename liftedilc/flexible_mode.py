@@ -289,7 +289,7 @@ def _imaginary_pole(den: bytes) -> bool:
 #: Denominators whose part of the interval sums each :class:`_Span` keeps. The bearing's
 #: sensor gain scales only the numerator (``k N / D``): the vertices of one (mass, R) point
 #: (every sensor gain, each loop delay) and the centres of its sensor cells share ``D``,
-#: and they are proven one after the other (a few live at a time).
+#: and they are proven one after the other (a few live at a time). 0 keeps none.
 _DEN_KEPT = 4
 
 
@@ -312,11 +312,13 @@ class _Span:
         """The arrays kept for the denominator ``den`` (keyed by its exact bytes; the last
         :data:`_DEN_KEPT` denominators asked for), filled by the callers: each entry is the
         same function of the same inputs as it would compute, so the same numbers."""
+        if _DEN_KEPT <= 0:                     # none kept: every caller computes its own
+            return {}
         key = np.asarray(den, float).tobytes()
         hit = self._den.pop(key, None)
         if hit is None:
             hit = {}
-            if len(self._den) >= _DEN_KEPT:
+            while len(self._den) >= _DEN_KEPT:
                 self._den.pop(next(iter(self._den)))
         self._den[key] = hit                   # the most recent last
         return hit

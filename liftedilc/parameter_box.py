@@ -378,15 +378,17 @@ def _refined_cells(idx: np.ndarray, M: int, dt: float, aliases: int, refine: int
         om = 2 * math.pi * np.arange(M // 2 + 1) / M
         t = (np.arange(refine + 1) / refine)[None, :] * 2 * h + (om[idx] - h)[:, None]
         hit = _AliasCells(t[:, :-1].ravel(), t[:, 1:].ravel(), dt, aliases)
-        if len(_REFINED) >= _DEN_KEPT:
+        while _REFINED and len(_REFINED) >= _DEN_KEPT:
             _REFINED.pop(next(iter(_REFINED)))
-    _REFINED[key] = hit                                # the most recent last
+    if _DEN_KEPT > 0:
+        _REFINED[key] = hit                            # the most recent last
     return hit
 
 
 #: Denominator ranges whose part of :func:`_variation_on` each cell set keeps (the sensor
 #: gain scales only the numerator: the centres of one (mass, R) cell's sensor cells share
-#: the denominator and its deviation, and they are bounded one after the other).
+#: the denominator and its deviation, and they are bounded one after the other; 0 keeps
+#: none).
 _DEN_KEPT = 4
 
 
@@ -418,9 +420,10 @@ def _den_terms(cells: _AliasCells, dc, dd, ad) -> tuple:
         for v in (crude, *(x for t in terms for x in t)):    # shared: read only
             v.setflags(write=False)
         hit = (tuple(terms), crude)
-        if len(cells.den) >= _DEN_KEPT:
+        while cells.den and len(cells.den) >= _DEN_KEPT:
             cells.den.pop(next(iter(cells.den)))
-    cells.den[key] = hit                               # the most recent last
+    if _DEN_KEPT > 0:
+        cells.den[key] = hit                           # the most recent last
     return hit
 
 
