@@ -34,6 +34,7 @@ by sample (linear or nonlinear bearing, noise, the law implemented with
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -308,20 +309,13 @@ def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float
     dt = as_positive(dt, "dt")
     loop_delay = as_int(loop_delay, "loop_delay", minimum=0)
     fb = amb_feedback(params, dt=dt) if feedback is None else feedback
-    p = dataclasses.replace(params, mass=params.mass * as_positive(mass, "mass"),
-                            resistance=params.resistance * as_positive(resistance,
-                                                                       "resistance"))
-    P = amb_linear_model(p) if mode is None else flexible_plant(p, mode)
-    if sensor_gain != 1.0:
-        P = ct.ss(P.A, P.B, as_positive(sensor_gain, "sensor_gain") * np.asarray(P.C), P.D)
-    if amplifier_hz is not None:
-        wa = 2 * math.pi * as_positive(amplifier_hz, "amplifier_hz")
-        amp = ct.ss([[-wa]], [[wa, 0.0]], [[1.0], [0.0]], [[0.0, 0.0], [0.0, 1.0]])
-        P = P * amp
-    Pd = discretize(P, dt=dt)
+    Pd = _sampled_bearing(
+        params, as_positive(mass, "mass"), as_positive(resistance, "resistance"),
+        1.0 if sensor_gain == 1.0 else as_positive(sensor_gain, "sensor_gain"),
+        None if amplifier_hz is None else as_positive(amplifier_hz, "amplifier_hz"),
+        None if mode is None else tuple(mode), dt)
     if loop_delay:
-        z = ct.ss(ct.tf([1.0], [1.0] + [0.0] * loop_delay, dt))
-        Pd = Pd * ct.append(z, ct.ss([], [], [], [[1.0]], dt))
+        Pd = Pd * _delay_block(loop_delay, dt)
     label = _label(mass, resistance, amplifier_hz, loop_delay, sensor_gain, mode)
     try:
         loop = inner_loop(Pd, fb.discrete if hasattr(fb, "discrete") else fb, dt=dt)
@@ -330,6 +324,32 @@ def bearing_loop(mass: float = 1.0, resistance: float = 1.0, amplifier_hz: float
                                 "not certified on it") from exc
     return BearingLoop(label, float(mass), float(resistance), amplifier_hz, loop_delay, loop,
                        float(sensor_gain), mode)
+
+
+@functools.lru_cache(maxsize=8)
+def _sampled_bearing(params: AMBParameters, mass: float, resistance: float, sensor_gain,
+                     amplifier_hz, mode, dt: float) -> ct.StateSpace:
+    """The ZOH-sampled bearing of :func:`bearing_loop` before its loop delay (kept: a point
+    of a box is closed with each loop delay, the same plant each time; the arguments
+    checked by the caller)."""
+    p = dataclasses.replace(params, mass=params.mass * mass,
+                            resistance=params.resistance * resistance)
+    P = amb_linear_model(p) if mode is None else flexible_plant(p, mode)
+    if sensor_gain != 1.0:
+        P = ct.ss(P.A, P.B, sensor_gain * np.asarray(P.C), P.D)
+    if amplifier_hz is not None:
+        wa = 2 * math.pi * amplifier_hz
+        amp = ct.ss([[-wa]], [[wa, 0.0]], [[1.0], [0.0]], [[0.0, 0.0], [0.0, 1.0]])
+        P = P * amp
+    return discretize(P, dt=dt)
+
+
+@functools.lru_cache(maxsize=4)
+def _delay_block(loop_delay: int, dt: float) -> ct.StateSpace:
+    """``z^-d`` on the voltage input, 1 on the force (the same for every member: built
+    once, most of a loop's construction otherwise)."""
+    z = ct.ss(ct.tf([1.0], [1.0] + [0.0] * loop_delay, dt))
+    return ct.append(z, ct.ss([], [], [], [[1.0]], dt))
 
 
 def bearing_members(*, masses=(MASS_RANGE[0], 1.0, MASS_RANGE[1]),
