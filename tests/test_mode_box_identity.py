@@ -1,15 +1,16 @@
 """The mode x box proof's kept intermediate results give the numbers computed afresh, bit
 for bit.
 
-The proof keeps what its plants share (:mod:`liftedilc.flexible_mode` and
+The proof keeps what its plants share (:mod:`liftedilc.flexible_mode`,
 :mod:`liftedilc.parameter_box`: the denominator's part of the interval sums, of ``A_0`` and
 of the deviation bound, kept per denominator, since the sensor gain scales only the
-numerator; the imaginary-pole check per denominator; one convolution for every ILC delay)
-and evaluates a constant numerator's sums as the constant. The references here compute
-every such part afresh (nothing kept: ``_DEN_KEPT = 0``, the uncached pole check) or by the
-general code path (the Horner sums), so a kept entry found under a wrong key (another
-mass's denominator, a numerator in a denominator's entry) or a shortcut that rounds
-differently makes them fail.
+numerator; the imaginary-pole check per denominator; one convolution for every ILC delay;
+:mod:`liftedilc.apps.amb.robust`: the sampled bearing across loop delays, the loop-delay
+block) and evaluates a constant numerator's sums as the constant. The references here
+compute every such part afresh (nothing kept: ``_DEN_KEPT = 0``, the uncached functions)
+or by the general code path (the Horner sums), so a kept entry found under a wrong key
+(another mass's denominator, another sensor gain's plant, a numerator in a denominator's
+entry) or a shortcut that rounds differently makes them fail.
 """
 
 import math
@@ -17,6 +18,7 @@ import math
 import numpy as np
 import pytest
 
+import liftedilc.apps.amb.robust as robust
 import liftedilc.flexible_mode as fm
 import liftedilc.parameter_box as pb
 from liftedilc.apps.amb.mode_box import mode_box_proof
@@ -47,7 +49,8 @@ def _fields(res) -> dict:
 def _fresh():
     for memo in (_PLANT_MEMO, _LAW_MEMO, pb._REFINED):
         memo.clear()
-    fm._imaginary_pole.cache_clear()
+    for kept in (fm._imaginary_pole, robust._sampled_bearing, robust._delay_block):
+        kept.cache_clear()
 
 
 def _assert_same(a: dict, b: dict) -> None:
@@ -73,6 +76,8 @@ def test_the_kept_parts_give_the_proof_computed_afresh(monkeypatch):
     monkeypatch.setattr(fm, "_DEN_KEPT", 0)
     monkeypatch.setattr(pb, "_DEN_KEPT", 0)
     monkeypatch.setattr(fm, "_imaginary_pole", fm._imaginary_pole.__wrapped__)
+    for name in ("_sampled_bearing", "_delay_block"):           # every loop built afresh
+        monkeypatch.setattr(robust, name, getattr(robust, name).__wrapped__)
     afresh = _fields(mode_box_proof(*args, **BOX))
     assert not pb._REFINED
     _assert_same(kept, afresh)
