@@ -25,14 +25,19 @@ as their width squared and cost in proportion to the vertices).
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
-from bench_mode_frontier import _design  # the same design source (run from benchmarks/)
+# One BLAS thread, as `liftedilc synthesize` runs the proof: OpenBLAS's idle second thread
+# triples the CPU time of these small products at identical bits (measured).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from liftedilc.apps.amb.box import mode_band_proof
-from liftedilc.apps.amb.mode_box import mode_box_proof
-from liftedilc.synthesis.robust_design import zero_phase_butterworth
+from bench_mode_frontier import _design  # noqa: E402  (the same design source)
+
+from liftedilc.apps.amb.box import mode_band_proof  # noqa: E402
+from liftedilc.apps.amb.mode_box import mode_box_proof  # noqa: E402
+from liftedilc.synthesis.robust_design import zero_phase_butterworth  # noqa: E402
 
 DT = 1e-5
 BAND, ZETA = (1100.0, 1300.0), 0.005
