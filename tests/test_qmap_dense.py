@@ -334,3 +334,55 @@ def test_window_scale_needs_no_filter_recursion_or_plant_extension(monkeypatch):
     monkeypatch.setattr(qb, "block_markov_parameters",
                         lambda *a, **k: pytest.fail("block_markov_parameters called"))
     assert structured_allowance(T) > 0
+
+
+def _conv_ld(h: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """First ``len(x)`` samples of ``h * x`` in extended precision (numpy's direct sums)."""
+    return np.convolve(np.asarray(h, np.longdouble), np.asarray(x, np.longdouble))[:x.size]
+
+
+@pytest.mark.parametrize("zero_phase", [False, True])
+def test_matvec_above_the_recursion_length_stays_within_the_allowance(zero_phase):
+    """From ``RECURSION_MIN_N`` samples the operators' own ``"auto"`` matvec runs a
+    second-order-section recursion whose rounding is not bounded by ``eps ||h||_1``: on two
+    real 1.6 Hz poles (dt = 1e-4) its plant stage alone is off by ~3e-10 against ~3e-16 by
+    convolution. The map applies its sections by convolution at every n, so one matvec
+    and one transposed matvec at n = 4201 stay within the allowance of an
+    extended-precision run of the stages (``numpy.convolve`` on ``longdouble``; a reviewer
+    measured 4x the allowance before)."""
+    from liftedilc.operators.convolution import RECURSION_MIN_N
+
+    P = ct.c2d(ct.tf([(2 * np.pi * 1.6) ** 2], np.polymul([1, 2 * np.pi * 1.6],
+                                                          [1, 2 * np.pi * 1.6])), DT)
+    b, a = sig.butter(2, 2.0, fs=1 / DT)
+    taps, lead, N = np.array([0.5, 0.05]), 1, 4200
+    T = QFilteredLaw(taps, lead, N, Q=ct.tf(b, a, DT), zero_phase=zero_phase).trial_maps(
+        lift(P, N + lead)).input
+    n = T.n
+    assert n >= RECURSION_MIN_N and T.G.realization is not None
+    g, f = np.asarray(T.G.column), np.asarray(T.F.column)
+    x = np.random.default_rng(5).standard_normal(n)
+    # The stages in extended precision: y = P G x, z = x - L y, u = F z (then F^T u).
+    y = _conv_ld(g, x)
+    y[:lead] = 0
+    z = np.asarray(x, np.longdouble) - _band_dense(taps, lead, n) @ y
+    u = _conv_ld(f, z)
+    if zero_phase:
+        u = _conv_ld(f, u[::-1])[::-1]
+    allowance = structured_allowance(T) * np.linalg.norm(x)
+    err = float(np.linalg.norm((T.matvec(x) - u).astype(float)))
+    assert err <= allowance, (err, allowance)
+    # The transposed map's stages: a = Q^T x, b = L^T a (rows before the window zeroed),
+    # T^T x = a - G^T b.
+    # (Q^T = F^T for a causal Q, Q^T = F^T F = Q for zero phase.)
+    a_ = _conv_ld(f, x) if zero_phase else np.asarray(x, np.longdouble)
+    a_ = _conv_ld(f, a_[::-1])[::-1]
+    bb = _band_dense(taps, lead, n).T @ a_
+    bb[:lead] = 0
+    ref_t = a_ - _conv_ld(g, bb[::-1])[::-1]
+    err_t = float(np.linalg.norm((T.rmatvec(x) - ref_t).astype(float)))
+    assert err_t <= allowance, (err_t, allowance)
+    # Not vacuous: the recursion route of the plant stage rounds far above its convolution.
+    stage = float(np.linalg.norm((T.G.matvec(x) - _conv_ld(g, x)).astype(float)))
+    assert stage > 1e3 * float(np.linalg.norm(
+        (T.G.matvec(x, method="convolution") - _conv_ld(g, x)).astype(float)))

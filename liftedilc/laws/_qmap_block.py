@@ -152,6 +152,15 @@ def _block_conv(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                            axis=0)[:a.shape[0] + b.shape[0] - 1]
 
 
+#: How the map applies its sections: their taps' convolution at every ``n`` (the rounding
+#: that :meth:`BlockQFilteredMap.window_scale` and :meth:`BlockQFilteredMap.tap_scale`
+#: bound). The operators' own ``"auto"`` runs a second-order-section recursion from
+#: ``RECURSION_MIN_N`` samples, whose rounding grows as the poles approach the unit circle
+#: and is not bounded by ``eps ||h||_1``: a slow plant at ``n = 4202`` rounded 4x (a 3 Hz
+#: mode with ``zeta = 0.001``: 67x) above the allowance, against 1e-5 of it by convolution.
+_SECTIONS = "convolution"
+
+
 def _markov_of(op) -> np.ndarray:
     """``(n, p, m)`` Markov blocks of a causal operator (a single-channel one is ``1 x 1``)."""
     if hasattr(op, "markov"):
@@ -240,18 +249,18 @@ class BlockQFilteredMap(LinearOperator):
 
     # -- matvecs: the law's own computation, column by column ---------------------------
     def _apply(self, x: np.ndarray) -> np.ndarray:
-        y = np.array(self.G.matvec(x), dtype=float)
+        y = np.array(self.G.matvec(x, method=_SECTIONS), dtype=float)
         y[:self.lead * self.p] = 0.0
         Y = y.reshape((self.n, self.p) + x.shape[1:])
         z = x - block_band(self._taps, self.lead, Y).reshape(x.shape)
-        return np.asarray(self.Q.matvec(z), float)
+        return np.asarray(self.Q.matvec(z, method=_SECTIONS), float)
 
     def _apply_t(self, z: np.ndarray) -> np.ndarray:
-        a = np.asarray(self.Q.rmatvec(z), dtype=float)
+        a = np.asarray(self.Q.rmatvec(z, method=_SECTIONS), dtype=float)
         A = a.reshape((self.n, self.m) + z.shape[1:])
         b = block_band_t(self._taps, self.lead, A).reshape((self.n * self.p,) + z.shape[1:])
         b[:self.lead * self.p] = 0.0
-        return a - np.asarray(self.G.rmatvec(b), dtype=float)
+        return a - np.asarray(self.G.rmatvec(b, method=_SECTIONS), dtype=float)
 
     def _matvec(self, x):
         return self._apply(np.asarray(x, float).reshape(-1))
@@ -291,7 +300,7 @@ class BlockQFilteredMap(LinearOperator):
         cols = y.shape[1]
         Y = y.reshape(self.n, self.p, cols)
         z = np.eye(cols) - block_band(self._taps, self.lead, Y).reshape(cols, cols)
-        return np.asarray(self.Q.matvec(z), float)
+        return np.asarray(self.Q.matvec(z, method=_SECTIONS), float)
 
     def record_data(self) -> dict:
         """What regenerates the map bit for bit (read by
@@ -520,7 +529,8 @@ class BlockQFilteredMap(LinearOperator):
                 ok = j < taps.shape[0]
                 for c in range(p):
                     ell[t[ok], :, i * p + c] = taps[j[ok], :, c]
-            cols.append(np.asarray(self.Q.matvec(ell.reshape(n * m, lead * p)), float))
+            cols.append(np.asarray(self.Q.matvec(ell.reshape(n * m, lead * p),
+                                                 method=_SECTIONS), float))
         if not cols:
             return np.zeros((n * m, 0))
         M = np.concatenate(cols, axis=1)

@@ -87,13 +87,15 @@ class ForwardBackward:
     def dtype(self):
         return np.dtype(float)
 
-    def matvec(self, x) -> np.ndarray:
-        """``F^T (F x)`` for ``x`` of shape ``(n,)`` or ``(n, k)``."""
-        return np.asarray(self.forward.rmatvec(self.forward.matvec(x)), dtype=float)
+    def matvec(self, x, *, method: str = "auto") -> np.ndarray:
+        """``F^T (F x)`` for ``x`` of shape ``(n,)`` or ``(n, k)`` (``method``: as ``F``'s
+        matvec takes it)."""
+        f = self.forward
+        return np.asarray(f.rmatvec(f.matvec(x, method=method), method=method), dtype=float)
 
-    def rmatvec(self, x) -> np.ndarray:
+    def rmatvec(self, x, *, method: str = "auto") -> np.ndarray:
         """``Q^T x = Q x`` (``F^T F`` is symmetric)."""
-        return self.matvec(x)
+        return self.matvec(x, method=method)
 
     def to_dense(self) -> np.ndarray:
         F = np.asarray(self.forward.to_dense(), dtype=float)
