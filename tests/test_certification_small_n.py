@@ -389,7 +389,40 @@ def test_the_composite_route_is_recorded_and_verification_takes_the_recorded_one
     d = cert.to_dict()
     d["tolerances"]["composite_route"] = "fast"
     d["certificate_sha256"] = content_hash(d)
-    with pytest.raises(CertificateError, match="composite_route = 'fast' is not one of"):
+    with pytest.raises(CertificateError, match="composite_route = 'fast': certificates "
+                                               "record 'window' or nothing"):
+        verify_certificate(d)
+    # The route before the field is its absence: written out, it is refused the same way.
+    d["tolerances"]["composite_route"] = "taps"
+    d["certificate_sha256"] = content_hash(d)
+    with pytest.raises(CertificateError, match="composite_route = 'taps'"):
         verify_certificate(d)
     # A map without a composite matvec records nothing (its certificates are unchanged).
     assert "composite_route" not in certify(np.eye(3)).tolerances
+
+
+def test_an_exact_inverse_certificate_of_before_verifies():
+    """``T = Q (I - L P G) = 0`` exactly (plant 0.5/(z - 0.5), taps [2, -1], lead 0, a
+    causal Q; written by liftedilc 9c337f1): its witness ratio ``||T v|| / ||v||`` is
+    rounding (4.2e-17) and its recomputation another rounding (5.6e-17), both far inside
+    the witness's allowance (1.2e-12): the same number. A ratio edited beyond the
+    allowance is still a mismatch."""
+    from liftedilc.certification.certificate import content_hash
+
+    path = DATA / "certificate_exact_inverse_before.json"
+    d = json.loads(path.read_text())
+    assert d["witness"]["ratio"] < d["witness"]["allowance"]
+    v = verify_certificate(path)
+    assert v.ok, v.mismatches
+    # The rule is used: the stored vector replayed gives another rounding-level ratio.
+    from liftedilc.certification.certificate import Certificate, operator_from_record
+    from liftedilc.certification.witness import rebuild_witness
+
+    cert = Certificate.from_dict(d)
+    rw = rebuild_witness(operator_from_record(cert.operator), dict(d["witness"]["generator"]),
+                         cert.witness["vector"])
+    assert rw.ratio != d["witness"]["ratio"] and rw.ratio < rw.allowance
+    d["witness"]["ratio"] = 10 * d["witness"]["allowance"]
+    d["certificate_sha256"] = content_hash(d)
+    names = [m[0] for m in verify_certificate(d).mismatches]
+    assert "witness.ratio" in names

@@ -524,6 +524,9 @@ def test_mode_box_tuning_keys_parse_and_bad_input_is_one_error():
         None, MODE_BOX_REFINE, MODE_BOX_DEPTH) == (None, 1.0, 3)
     o = parse(mode_box_cells=[4, 1, 1], mode_box_refine=0.99, mode_box_depth=8)
     assert (o.mode_box_cells, o.mode_box_refine, o.mode_box_depth) == ((4, 1, 1), 0.99, 8)
+    # Integer-valued numbers are integers, as for every other integer key.
+    o = parse(mode_box_cells=[4.0, 1, 1], mode_box_depth=3.0)
+    assert (o.mode_box_cells, o.mode_box_depth) == ((4, 1, 1), 3)
     with pytest.raises(ScenarioError, match=r"mode_box_cells, mode_box_depth tune the proof.*"
                                             r"need mode_box_participation"):
         parse_scenario({"preset": "tang2019-physical", "synthesis": {
@@ -533,6 +536,9 @@ def test_mode_box_tuning_keys_parse_and_bad_input_is_one_error():
                              ("mode_box_cells", [4, 0, 1], "must be > 0, got 0"),
                              ("mode_box_refine", 0, "must be > 0, got 0"),
                              ("mode_box_depth", 11, "must be an integer in 0..10, got 11"),
-                             ("mode_box_depth", 2.5, "must be an integer in 0..10, got 2.5")):
+                             ("mode_box_depth", 2.5, "must be an integer, got 2.5"),
+                             ("mode_box_cells", [10**9, 1, 1], "= [1000000000, 1, 1] asks for "
+                              "1000000000 cells (each with its vertex proofs): at most 20000"),
+                             ("box_cells", [200, 20, 20], "= [200, 20, 20] asks for 80000")):
         with pytest.raises(ScenarioError, match=re.escape(f"[synthesis] {key} {said}")):
             parse(**{key: value})

@@ -351,8 +351,13 @@ def _replay(name: str, w: Mapping, op, vector, acc: _Checks, rtol: float):
     ok = _close(lower, rw.lower, rtol) and float(lower) <= rw.lower * (1 + _REPLAY_SLACK)
     acc.check(f"{name}.lower", ok, lower, rw.lower)
     for key in ("ratio", "allowance"):
-        acc.check(f"{name}.{key}", _close(w.get(key), getattr(rw, key), rtol), w.get(key),
-                  getattr(rw, key))
+        same = _close(w.get(key), getattr(rw, key), rtol)
+        if key == "ratio" and not same:
+            # Within the witness's allowance a ratio is rounding (_ratio_within_allowance).
+            same = _ratio_within_allowance(("witness.ratio",), {"witness": w},
+                                           {"witness": {"ratio": rw.ratio,
+                                                        "allowance": rw.allowance}})
+        acc.check(f"{name}.{key}", same, w.get(key), getattr(rw, key))
     if vector is None:
         # A replayed generator must be the one the witness was built from: same fields.
         out: list = []
@@ -540,11 +545,33 @@ def _same_text(a: str, b: str, rtol: float) -> bool:
     return all(_close(float(x), float(y), rtol) for x, y in zip(na, nb, strict=True))
 
 
+_WITNESS_RATIO = re.compile(r"^(witness|witnesses\[(\d+)\])\.ratio$")
+
+
+def _ratio_within_allowance(mismatch: tuple, enc: dict, new: dict) -> bool:
+    """A witness's ratio ``||T v|| / ||v||`` that differs from its recomputation by no more
+    than the witness's own allowance is the same number: below the allowance it is rounding
+    (an exact-inverse map, ``T = 0``: 4.2e-17 stored, 5.6e-17 recomputed, allowance 1.2e-12)
+    and proves nothing either way (its lower bound is 0)."""
+    hit = _WITNESS_RATIO.match(str(mismatch[0]))
+    if hit is None:
+        return False
+    try:
+        i = hit.group(2)
+        a, b = ((d["witness"] if i is None else d["witnesses"][int(i)]) for d in (enc, new))
+        allowance = max(float(a["allowance"]), float(b["allowance"]))
+        return abs(float(a["ratio"]) - float(b["ratio"])) <= allowance
+    except (KeyError, IndexError, TypeError, ValueError):
+        return False
+
+
 def _check_every_field(enc: dict, new: Certificate, acc: _Checks, rtol: float) -> None:
     """Every field with a meaning is recomputed; unknown fields are rejected."""
     out: list = []
-    _same("", enc, new.to_dict(), rtol, out)
+    new_dict = new.to_dict()
+    _same("", enc, new_dict, rtol, out)
     out = _other_engine_details(enc, new, out)
+    out = [m for m in out if not _ratio_within_allowance(m, enc, new_dict)]
     stored_notes = list(enc.get("notes") or [])
     own = list(new.notes)
     if len(stored_notes) < len(own) or not all(
@@ -560,9 +587,11 @@ def _verify(enc: dict, operator, rtol: float) -> Verification:
     # A composite map's dense matrix and allowance are recomputed by the route they were
     # written with (none recorded: the "taps" route of the certificates before the field).
     route = cert.tolerances.get("composite_route", "taps")
-    if route not in COMPOSITE_ROUTES:
+    if "composite_route" in cert.tolerances and route != COMPOSITE_ROUTES[0]:
+        # Only the window route is written; the route before it is the field's absence.
         raise CertificateError(f"corrupted certificate: tolerances.composite_route = "
-                               f"{route!r} is not one of {COMPOSITE_ROUTES}")
+                               f"{route!r}: certificates record {COMPOSITE_ROUTES[0]!r} "
+                               "or nothing")
     with composite_route(route):
         return _verify_by_route(enc, cert, operator, rtol)
 

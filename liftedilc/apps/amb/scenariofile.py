@@ -406,6 +406,11 @@ def _numbers(value, where: str, length: int | None = None) -> tuple[float, ...]:
     return tuple(_number(v, where) for v in value)
 
 
+#: Most cells of ``[synthesis] box_cells`` or ``mode_box_cells`` (their product): every cell
+#: costs its vertices' loop proofs, tens of milliseconds each (the shipped 12 x 3 x 3 box
+#: has 108; this is about an hour of proofs).
+MAX_BOX_CELLS = 20_000
+
 #: Largest ``[synthesis] mode_box_depth``: every level may double the cells (and their new
 #: vertex proofs) where the bound stays above ``mode_box_refine``.
 MODE_BOX_MAX_DEPTH = 10
@@ -417,8 +422,13 @@ MAX_CERTIFY_N = 100_000
 
 
 def _cells(value, what: str) -> tuple[int, int, int]:
-    """Cells of the box per parameter: three positive integers."""
-    return tuple(int(_number(v, what, integer=True)) for v in _numbers(value, what, 3))
+    """Cells of the box per parameter: three positive integers, at most
+    :data:`MAX_BOX_CELLS` cells in all."""
+    cells = tuple(int(_number(v, what, integer=True)) for v in _numbers(value, what, 3))
+    if math.prod(cells) > MAX_BOX_CELLS:
+        raise ScenarioError(f"{what} = {list(cells)} asks for {math.prod(cells)} cells (each "
+                            f"with its vertex proofs): at most {MAX_BOX_CELLS}")
+    return cells
 
 
 def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
@@ -427,8 +437,9 @@ def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
     if tuning and "mode_box_participation" not in syn:
         raise ScenarioError(f"[synthesis] {', '.join(tuning)} tune the proof of the mode with "
                             "the box: they need mode_box_participation")
-    if "mode_box_depth" in syn and not (isinstance(syn["mode_box_depth"], int)
-                                        and 0 <= syn["mode_box_depth"] <= MODE_BOX_MAX_DEPTH):
+    if "mode_box_depth" in syn and not 0 <= _number(
+            syn["mode_box_depth"], "[synthesis] mode_box_depth", integer=True,
+            positive=False) <= MODE_BOX_MAX_DEPTH:
         # Each level may double the cells where the bound stays high.
         raise ScenarioError(f"[synthesis] mode_box_depth must be an integer in 0.."
                             f"{MODE_BOX_MAX_DEPTH}, got {syn['mode_box_depth']!r}")
