@@ -431,8 +431,9 @@ def _cells(value, what: str) -> tuple[int, int, int]:
     return cells
 
 
-def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
-    d = SynthesisOptions()
+def _check_mode_box_keys(syn: dict) -> None:
+    """The keys that tune the proof of the mode with the box need that proof, and a depth
+    within :data:`MODE_BOX_MAX_DEPTH`."""
     tuning = sorted({"mode_box_cells", "mode_box_refine", "mode_box_depth"} & set(syn))
     if tuning and "mode_box_participation" not in syn:
         raise ScenarioError(f"[synthesis] {', '.join(tuning)} tune the proof of the mode with "
@@ -443,6 +444,11 @@ def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
         # Each level may double the cells where the bound stays high.
         raise ScenarioError(f"[synthesis] mode_box_depth must be an integer in 0.."
                             f"{MODE_BOX_MAX_DEPTH}, got {syn['mode_box_depth']!r}")
+
+
+def _synthesis_options(syn: dict, tables: dict) -> SynthesisOptions:
+    d = SynthesisOptions()
+    _check_mode_box_keys(syn)
     if "mode_box_participation" in syn and not {"mode_band_hz", "robust_sensor"} <= set(syn):
         raise ScenarioError("[synthesis] mode_box_participation = "
                             f"{syn['mode_box_participation']!r} needs mode_band_hz (the mode) "
