@@ -186,9 +186,12 @@ class ConvergedError:
             f"({self.theta / (2 * math.pi):.4g} revolution) per trial")
         how = "" if not self.trials else (
             f" (mean over the last {self.tail} of {self.trials} trials back to back"
-            + ("; both runs start in the feedback loop's periodic steady state, so the run "
-               "without learning is settled" if self.start == "feedback" else
-               "; both runs start from rest") + ")")
+            # (That steady state is the disturbance's: with a reference the run without
+            # learning still settles its trial-periodic part, at the loop's own rate.)
+            + (("; both runs start in the feedback loop's periodic steady state under the "
+                "disturbance" + ("" if self.reference else
+                                 ", so the run without learning is settled"))
+               if self.start == "feedback" else "; both runs start from rest") + ")")
         return (f"{state}; {self.samples_per_period:.6g} samples per period; {self.signals()}:"
                 f" converged rms error {self.converged:.4g} with learning vs "
                 f"{self.feedback_only:.4g} without learning (u = 0) (gain {self.gain:.4g})"
