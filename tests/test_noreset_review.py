@@ -189,6 +189,17 @@ def test_learn_makes_no_reset_prediction_back_to_back(tmp_path):
     assert norms[2] > 1.5 * norms[1]
     assert norms[2] > run["upper"] * norms[1] * (1 + run["tolerance"])
     assert main(["status", str(tmp_path / "run")]) == 0
+    # verify RUN recomputes the recorded no-reset verdict; an edited one is named.
+    from liftedilc.scenario.claims import FolderVerification
+    from liftedilc.scenario.runcheck import _recompute_noreset, verify_run
+
+    res = verify_run(tmp_path / "run")
+    assert res.ok and "run.json's no-reset verdict" in res.checked, res.problems
+    for key, value in (("bound", 0.5 * run["noreset"]["bound"]), ("verdict", "divergent")):
+        edited = FolderVerification(tmp_path / "run")
+        _recompute_noreset(tmp_path / "run", {**run, "noreset": {**run["noreset"],
+                                                                 key: value}}, edited)
+        assert [p[0] for p in edited.problems] == [f"run.json: noreset.{key}"]
 
 
 # -- item 3: the report's figure is back to back -------------------------------------------

@@ -8,7 +8,10 @@ regenerated from the stored scenario reproducing the fingerprint recorded at ini
 every recorded trial is recomputed: ``u_k+1 = law.update(u_k, e_k)`` projected onto the
 run's ``[limits]`` as ``learn`` does, equal to the recorded one (relative
 :data:`HISTORY_RTOL`), and ``u_k+1.csv`` holding it (unless it was withheld after an
-alarm and not released).
+alarm and not released). A run of a machine that does not reset (``[trial] reset =
+false``) records its no-reset verdict (``run.json`` ``noreset``): it is recomputed from the
+stored scenario (verdict and model equal, the bound and ``rho_lower`` to
+``NORESET_VERIFY_RTOL``, the bound never below the recomputed one).
 """
 
 from __future__ import annotations
@@ -99,8 +102,46 @@ def verify_run(folder: str | os.PathLike) -> FolderVerification:
         have = cert.to_dict()["certificate_sha256"]
         if want is not None and want != have:
             res.problems.append(("run.json: origin.certificate_sha256", want, have))
+    _recompute_noreset(folder, state.run, res)
     _recompute_history(folder, state, res)
     return res
+
+
+def _recompute_noreset(folder: Path, run: dict, res: FolderVerification) -> None:
+    """``run.json``'s ``noreset`` summary against :func:`noreset_summary` of the stored
+    scenario (none recorded: nothing to check; runs before the field have none)."""
+    stored = run.get("noreset")
+    if stored is None:
+        return
+    from liftedilc.scenario.build import build_model
+    from liftedilc.scenario.noreset import _bound_ok
+    from liftedilc.scenario.schema import parse_generic
+    from liftedilc.scenario.trials import noreset_summary
+
+    try:
+        sc = parse_generic(run["scenario_data"], source=str(folder / "run.json"),
+                           base=folder / "data")
+        mine = noreset_summary(build_model(sc))
+    except (LiftedILCError, KeyError, TypeError, ValueError) as exc:
+        res.problems.append(("run.json: noreset", "recomputable", f"cannot: {exc}"))
+        return
+    if mine is None or not isinstance(stored, dict):
+        res.problems.append(("run.json: noreset", "the no-reset verdict of a reset = false "
+                             "scenario", "none" if mine is None else stored))
+        return
+    for key in ("model", "verdict"):
+        if stored.get(key) != mine[key]:
+            res.problems.append((f"run.json: noreset.{key}", stored.get(key), mine[key]))
+    for key in ("bound", "rho_lower"):
+        a, b = stored.get(key), mine[key]
+        if a is None or b is None:
+            ok = a is None and b is None                   # no lower bound computed
+        else:
+            ok = _bound_ok(a, b) if key == "bound" else (
+                isinstance(a, (int, float)) and _bound_ok(b, a))   # a lower bound: one-sided
+        if not ok:
+            res.problems.append((f"run.json: noreset.{key}", a, b))
+    res.checked.append("run.json's no-reset verdict")
 
 
 def _recompute_history(folder: Path, state, res: FolderVerification) -> None:
