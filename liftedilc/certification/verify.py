@@ -353,10 +353,7 @@ def _replay(name: str, w: Mapping, op, vector, acc: _Checks, rtol: float):
     for key in ("ratio", "allowance"):
         same = _close(w.get(key), getattr(rw, key), rtol)
         if key == "ratio" and not same:
-            # Within the witness's allowance a ratio is rounding (_ratio_within_allowance).
-            same = _ratio_within_allowance(("witness.ratio",), {"witness": w},
-                                           {"witness": {"ratio": rw.ratio,
-                                                        "allowance": rw.allowance}})
+            same = _ratios_agree(w, {"ratio": rw.ratio, "allowance": rw.allowance})
         acc.check(f"{name}.{key}", same, w.get(key), getattr(rw, key))
     if vector is None:
         # A replayed generator must be the one the witness was built from: same fields.
@@ -556,12 +553,20 @@ def _ratio_within_allowance(mismatch: tuple, enc: dict, new: dict) -> bool:
     hit = _WITNESS_RATIO.match(str(mismatch[0]))
     if hit is None:
         return False
+    i = hit.group(2)
     try:
-        i = hit.group(2)
         a, b = ((d["witness"] if i is None else d["witnesses"][int(i)]) for d in (enc, new))
+    except (KeyError, IndexError, TypeError):
+        return False
+    return _ratios_agree(a, b)
+
+
+def _ratios_agree(a: Mapping, b: Mapping) -> bool:
+    """Two witnesses' ratios within the larger of their allowances of each other."""
+    try:
         allowance = max(float(a["allowance"]), float(b["allowance"]))
         return abs(float(a["ratio"]) - float(b["ratio"])) <= allowance
-    except (KeyError, IndexError, TypeError, ValueError):
+    except (KeyError, TypeError, ValueError):
         return False
 
 
