@@ -29,6 +29,9 @@ from liftedilc.errors import DuplicateKeyError
 NONFINITE_KEY = "__float__"
 #: The values that key may hold.
 NONFINITE_VALUES = ("nan", "inf", "-inf")
+#: Element types of a list that :func:`jsonable` passes through when all are finite
+#: (``bool`` is not among them: it is written as ``true``/``false``, never tested here).
+_PLAIN_NUMBERS = frozenset({float, int})
 
 
 def encode_float(x: float) -> float | dict:
@@ -89,8 +92,14 @@ def jsonable(obj: Any, *, default: Callable[[Any], Any] | None = None) -> Any:
     if isinstance(obj, Mapping):
         return {str(k): jsonable(v, default=default) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
+        # A flat list of finite floats is already JSON: tested in C (map), since a
+        # per-element call took ~2.7 s of the bearing's synthesis for ~4 MB of claims.
+        if set(map(type, obj)) <= _PLAIN_NUMBERS and all(map(math.isfinite, obj)):
+            return list(obj)
         return [jsonable(v, default=default) for v in obj]
     if isinstance(obj, np.ndarray):
+        if obj.dtype.kind in "iu" or (obj.dtype.kind == "f" and np.isfinite(obj).all()):
+            return obj.tolist()
         return jsonable(obj.tolist(), default=default)
     if obj is None or isinstance(obj, str):
         return obj

@@ -69,6 +69,39 @@ def test_finite_data_is_written_byte_for_byte_as_the_json_module_does(value):
     assert dumps(value, indent=1) == json.dumps(value, sort_keys=True, indent=1)
 
 
+def _reference(obj):
+    """The policy element by element, independently of jsonio's fast paths."""
+    if isinstance(obj, np.ndarray):
+        return _reference(obj.tolist())
+    if isinstance(obj, (list, tuple)):
+        return [_reference(v) for v in obj]
+    if isinstance(obj, dict):
+        return {str(k): _reference(v) for k, v in obj.items()}
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return {"__float__": "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")}
+    if isinstance(obj, complex):
+        return [_reference(obj.real), _reference(obj.imag)]
+    return obj
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(floats, max_size=6), st.integers(1, 3),
+       st.sampled_from(["f8", "f4", "i8", "u1", "?", "c16"]), st.booleans())
+def test_arrays_and_flat_lists_follow_the_policy_element_by_element(xs, rows, dtype, as_list):
+    # The fast paths (a finite float array's tolist, a flat list of finite numbers passed
+    # through) must give what converting every element gives.
+    a = np.array(xs * rows, dtype=float)
+    if dtype in ("i8", "u1", "?"):
+        a = np.nan_to_num(a, nan=0.0, posinf=1.0, neginf=-1.0) % 200
+    with np.errstate(over="ignore"):  # float32 of a large float is inf: a case wanted
+        a = a.astype(dtype).reshape(rows, -1) if a.size else a.astype(dtype)
+    obj = a.tolist() if as_list else a
+    got = jsonable({"a": obj})
+    assert _same(got, {"a": _reference(obj)})
+    assert all(type(v) in (float, int, bool, list, dict)
+               for v in np.ravel(np.array(got["a"], dtype=object)))
+
+
 def test_the_non_finite_policy():
     text = dumps({"upper": float("inf"), "rho": float("nan"), "low": -math.inf})
     assert "Infinity" not in text and "NaN" not in text
