@@ -7,6 +7,7 @@ the active rows) for the general QP, and a trial loop whose plant output comes f
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 
 import control as ct
@@ -65,14 +66,30 @@ def test_box_only_is_clipping(seed, n):
     assert res.status == ("clipped" if res.active else "inactive")
 
 
+@contextlib.contextmanager
+def _route(route: str):
+    """``"qp"``: the active-set iteration declines, so the QP and its polish solve."""
+    g = project_input.__globals__
+    saved = g["_active_set"]
+    if route == "qp":
+        g["_active_set"] = lambda fams, u: None
+    try:
+        yield
+    finally:
+        g["_active_set"] = saved
+
+
 @SETTINGS
-@given(st.integers(0, 2**32 - 1), st.integers(2, 6))
-def test_general_projection_matches_slsqp_and_kkt(seed, n):
+@given(st.integers(0, 2**32 - 1), st.integers(2, 6), st.sampled_from(["active-set", "qp"]))
+def test_general_projection_matches_slsqp_and_kkt(seed, n, route):
     u, limits, _ = _problem(seed, n)
     G, h = _rows(limits, n)
     assume(np.any(G @ u > h))
-    x, active = project_input(u, **limits)
+    with _route(route):
+        res = project_input(u, **limits)
+    x, active = res
     assert active
+    assert route == "qp" or res.status in ("active-set", "optimal", "optimal_inaccurate")
     # Feasibility to the documented tolerance (absolute here: the limits are O(1)).
     assert np.max(G @ x - h) <= 1e-6
     # KKT: u - x = G_A^T lam with lam >= 0 on the active rows only.
@@ -132,6 +149,11 @@ def test_infeasible_limits_name_the_limit_and_sample():
 
 
 def test_solution_violating_the_limits_is_a_numerical_error(monkeypatch):
+    # Whichever route returns the point, the limits are re-checked after it.
+    monkeypatch.setitem(project_input.__globals__, "_active_set", lambda fams, u: u)
+    with pytest.raises(NumericalError, match="violates the rate limit"):
+        project_input([0.0, 3.0], rate_max=1.0)
+    monkeypatch.setitem(project_input.__globals__, "_active_set", lambda fams, u: None)
     monkeypatch.setitem(project_input.__globals__, "_qp", lambda fams, u, s: (u, "optimal"))
     with pytest.raises(NumericalError, match="violates the rate limit"):
         project_input([0.0, 3.0], rate_max=1.0)
@@ -335,13 +357,15 @@ def _impulse_matrix(sys, n):
 
 
 @settings(max_examples=12, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.booleans())
+@given(st.integers(0, 2**32 - 1), st.booleans(), st.sampled_from(["active-set", "qp"]))
 # Degenerate optima (found by CI runs): a row near its bound with a wrong-signed
 # multiplier made the polish keep the solver's point, 1.8e-7 off the projection (1053), or
 # hold the row with a multiplier of -4e-6, 1.3e-6 off (24388002).
-@example(1053, False)
-@example(24388002, False)
-def test_output_rate_and_shared_recursion_match_slsqp_and_kkt(seed, unstable):
+@example(1053, False, "qp")
+@example(24388002, False, "qp")
+@example(1053, False, "active-set")
+@example(24388002, False, "active-set")
+def test_output_rate_and_shared_recursion_match_slsqp_and_kkt(seed, unstable, route):
     """outputs=: limits on y and on a second output v of the same loop (one shared state
     recursion), and on v's rate from v(-1) = previous (the recursion's rows differenced),
     against SLSQP and a KKT check on dense rows from python-control's impulse responses."""
@@ -368,7 +392,9 @@ def test_output_rate_and_shared_recursion_match_slsqp_and_kkt(seed, unstable):
     h = np.concatenate([ymax - yoff, ymax + yoff, vmax - voff, vmax + voff, rmax - d0,
                         rmax + d0])
     assume(np.any(G @ u > h))
-    res = project_input(u, outputs=outputs)
+    with _route(route):
+        res = project_input(u, outputs=outputs)
+    assert res.status == "active-set" or route == "qp" or res.status.startswith("optimal")
     assert res.active and np.max(G @ res.u - h) <= 1e-7 * max(ymax, vmax)
     act = G @ res.u - h >= -1e-7 * max(ymax, vmax)
     lam, resid = nnls(G[act].T, u - res.u)
@@ -397,3 +423,38 @@ def test_output_rate_first_step_free_and_bad_entries():
     with pytest.raises(ParameterError, match=r"outputs\[0\] limit alone is infeasible"):
         project_input(np.zeros(2), outputs=[{"map": np.array([[1.0, 0], [1.0, 0]]),
                                              "offset": [0, 3.0], "max": 1.0}])
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_a_few_active_limits_are_solved_by_the_active_set_iteration(seed, unstable):
+    """The bearing's case: a proposal near the limits, which it exceeds at a few samples
+    (output, output rate). The active-set iteration must solve it (not fall back to the QP)
+    and give the projection: KKT by NNLS on dense rows from python-control's impulse
+    responses, and SLSQP."""
+    rng = np.random.default_rng(seed)
+    n = 60
+    cl = _loop(rng, unstable)
+    Y, V = _impulse_matrix(cl[0, 0], n), _impulse_matrix(cl[1, 0], n)
+    x0 = np.sin(np.arange(n) * rng.uniform(0.05, 0.3)) + 0.1 * rng.normal(size=n)
+    u = x0 + 0.05 * rng.normal(size=n)
+    ymax = np.max(np.abs(Y @ u)) * rng.uniform(0.9, 0.99)
+    rmax = np.max(np.abs(np.diff(V @ u, prepend=0.0))) * rng.uniform(0.9, 0.99)
+    outputs = [{"map": lift(cl[0, 0], n, shift=0), "max": ymax},
+               {"map": lift(cl[1, 0], n, shift=0), "rate_max": rmax, "previous": 0.0}]
+    D = np.eye(n) - np.eye(n, k=-1)
+    G = np.vstack([Y, -Y, D @ V, -D @ V])
+    h = np.concatenate([np.full(2 * n, ymax), np.full(2 * n, rmax)])
+    res = project_input(u, outputs=outputs)
+    assert res.status == "active-set"
+    scale = max(ymax, rmax)
+    assert np.max(G @ res.u - h) <= 1e-9 * scale
+    act = G @ res.u - h >= -1e-9 * scale
+    lam, resid = nnls(G[act].T, u - res.u)
+    assert resid <= 1e-9 * max(1.0, np.linalg.norm(u - res.u))
+    ref = minimize(lambda x: 0.5 * np.sum((x - u) ** 2), res.u, jac=lambda x: x - u,
+                   constraints=[{"type": "ineq", "fun": lambda x: h - G @ x,
+                                 "jac": lambda x: -G}], method="SLSQP",
+                   options={"ftol": 1e-15, "maxiter": 500})
+    assume(ref.success and np.max(G @ ref.x - h) <= 1e-9 * scale)
+    np.testing.assert_allclose(res.u, ref.x, atol=1e-8 * max(1.0, np.abs(u).max()))

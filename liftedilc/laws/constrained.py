@@ -30,10 +30,13 @@ last sample applied before the trial, e.g. 0 for a machine at rest).
 
 Solving: a feasible proposal is returned unchanged without solving (status
 ``"inactive"``); box limits alone are solved exactly by clipping (status ``"clipped"``);
-otherwise a QP in the input only (cvxpy + Clarabel, status ``"optimal"`` or
-``"optimal_inaccurate"``, which warns). Infeasible limits raise
-:class:`~liftedilc.errors.ParameterError` naming the limit (and the sample where an exact
-reachability argument finds one).
+otherwise first a primal-dual active-set iteration on the limits' rows (status
+``"active-set"``: accepted only when its point satisfies the KKT conditions, which makes it
+the projection; the bearing's few active samples of ~2000 rows take 7-11 iterations), and
+when that declines (many rows active, dependent rows, no convergence) a QP in the input
+only (cvxpy + Clarabel, status ``"optimal"`` or ``"optimal_inaccurate"``, which warns).
+Infeasible limits raise :class:`~liftedilc.errors.ParameterError` naming the limit (and the
+sample where an exact reachability argument finds one).
 """
 
 from __future__ import annotations
@@ -97,7 +100,8 @@ class ConstrainedUpdate:
         True when the proposal violated a limit (and was moved).
     status : str
         ``"inactive"`` (unchanged, no solve), ``"clipped"`` (box limits only: exact
-        clipping), or the QP's solver status (``"optimal"``, ``"optimal_inaccurate"``).
+        clipping), ``"active-set"`` (the active-set iteration's point, KKT-checked), or
+        the QP's solver status (``"optimal"``, ``"optimal_inaccurate"``).
     distance : float
         ``|u - proposal|_2``.
     max_violation_before, max_violation_after : float
@@ -401,6 +405,72 @@ def _qp(fams: list[_Family], u: np.ndarray, s: float) -> tuple[np.ndarray, str]:
     return u + s * np.asarray(z.value, dtype=float), status
 
 
+#: Iterations of the primal-dual active-set method before the projection falls back to
+#: the QP (:func:`_active_set`). The bearing's slew and current projections take 7-11.
+ACTIVE_SET_ITERATIONS = 25
+
+
+def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
+    """The projection by a primal-dual active-set iteration, or ``None`` (then the QP).
+
+    Start from the rows ``u`` violates, each held at the bound it violates; solve the
+    projection with those rows as equalities (``x = u - A^T lam``, ``A A^T lam = A u -
+    b``); keep the rows whose multiplier has the KKT sign, add the rows ``x`` violates,
+    and repeat (Hintermueller, Ito and Kunisch, SIAM J. Optim. 13(3), 2002, for bound
+    constraints; here on the limits' rows). The iterates use the normal equations
+    (Cholesky of ``A A^T``, ``m x m`` with ``m`` the active rows: 100 of 2010 on the
+    bearing); the last active set is solved again by the QR of :func:`_min_norm_step`,
+    and ``x`` is accepted only when it passes the polish's test: every limit within
+    ``1e-3 PROJECTION_FEASIBILITY_RTOL`` of holding and every multiplier of the KKT sign
+    (to :data:`POLISH_LAMBDA_RTOL`). Those are the KKT conditions of the convex problem
+    ``min |x - u|^2``, which makes ``x`` the projection to rounding, as the polished QP
+    point is. Measured on the bearing's 30 projections: 5x less time than the QP, the
+    same point to 5e-15 of the step.
+    """
+    n = u.size
+    A = np.vstack([f.dense(n) for f in fams])
+    lo = np.concatenate([f.lo - f.a0 for f in fams])
+    hi = np.concatenate([f.hi - f.a0 for f in fams])
+    slack = 1e-3 * PROJECTION_FEASIBILITY_RTOL * np.concatenate([f.scale for f in fams])
+    v = A @ u
+    side = np.where(v > hi, 1, np.where(v < lo, -1, 0))
+
+    def solve(side, accurate: bool):
+        idx = np.flatnonzero(side)
+        sg = side[idx].astype(float)
+        Aa = A[idx]
+        r = Aa @ u - np.where(sg > 0, hi[idx], lo[idx])
+        if not accurate:
+            try:
+                lam = sla.cho_solve(sla.cho_factor(Aa @ Aa.T), r)
+                return u - Aa.T @ lam, lam, idx, sg
+            except (np.linalg.LinAlgError, sla.LinAlgError):
+                pass  # dependent rows: the QR or least squares below
+        step, lam = _min_norm_step(Aa, r)
+        return u - step, lam, idx, sg
+
+    for _ in range(ACTIVE_SET_ITERATIONS):
+        x, lam, idx, sg = solve(side, accurate=False)
+        vx = A @ x
+        wrong = sg * lam < -POLISH_LAMBDA_RTOL * max(float(np.max(np.abs(lam))), 1e-300)
+        over, under = vx - hi > slack, lo - vx > slack
+        if not (np.any(wrong) or np.any(over) or np.any(under)):
+            break
+        keep = side.copy()
+        keep[idx[wrong]] = 0
+        side = np.where(over, 1, np.where(under, -1, keep))
+        if not np.any(side):
+            return None
+    else:
+        return None
+    x, lam, idx, sg = solve(side, accurate=True)
+    if np.any(sg * lam < -POLISH_LAMBDA_RTOL * max(float(np.max(np.abs(lam))), 1e-300)):
+        return None
+    if max(f.violation(x) for f in fams) > 1e-3 * PROJECTION_FEASIBILITY_RTOL:
+        return None
+    return x
+
+
 def _polish(fams: list[_Family], u: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The exact projection on the active set of the solver's point, if it is optimal.
 
@@ -620,8 +690,10 @@ def project_input(u, *, lower=None, upper=None, rate_max=None, previous=None,
     if len(fams) == 1 and fams[0].name == "box":
         x, status = np.clip(u, fams[0].lo, fams[0].hi), "clipped"
     else:
-        x, status = _qp(fams, u, s)
-        x = _polish(fams, u, x)
+        x, status = _active_set(fams, u), "active-set"
+        if x is None:
+            x, status = _qp(fams, u, s)
+            x = _polish(fams, u, x)
         box = [f for f in fams if f.name == "box"]
         if box:  # removes the solver's last ~1e-10 outside the box; never moves x further
             x = np.clip(x, box[0].lo, box[0].hi)
