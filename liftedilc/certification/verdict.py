@@ -216,6 +216,7 @@ class _Evidence:
     lanczos: LanczosNorm | None = None
     freq: FrequencyBound | None = None
     supb: FrequencyBound | None = None
+    exact: object = None                              # certify(..., exact_norm=...)
 
     def timed(self, name: str, fn):
         t = time.perf_counter()
@@ -498,19 +499,54 @@ def _radius(ev: _Evidence, lower: float, upper: float, dense_factor: float) -> S
     return spectral_radius(ev.op, dense_factor=dense_factor, norm_bounds=(lower, upper))
 
 
-def _norm_section(ev: _Evidence, upper: float, upper_method: str, best: Witness | None) -> dict:
+def _norm_section(ev: _Evidence, upper: float, upper_method: str, lower: float,
+                  lower_method: str, store: bool) -> dict:
     dense = None if ev.dense is None else {
         "value": ev.dense.value, "upper": ev.dense.upper, "tolerance": ev.dense.tolerance,
         "singular_values": ev.dense.singular_values}
     if dense is not None and ev.evidence != "all":
         # (Not in certificates of evidence="all": they keep the fields of before.)
         dense["engine"] = ev.dense.engine
-    return {"upper": upper, "upper_method": upper_method,
-            "lower": best.lower if best is not None else 0.0,
-            "lower_method": best.method if best else "none",
-            "dense": dense,
-            "lanczos": None if ev.lanczos is None else {
-                "value": ev.lanczos.value, "iterations": ev.lanczos.iterations}}
+    out = {"upper": upper, "upper_method": upper_method, "lower": lower,
+           "lower_method": lower_method, "dense": dense,
+           "lanczos": None if ev.lanczos is None else {
+               "value": ev.lanczos.value, "iterations": ev.lanczos.iterations}}
+    if ev.exact is not None:
+        # Only with exact_norm=: certificates without the field are of the matrix alone.
+        out["exact_map"] = ev.exact.record(store=store)
+    return out
+
+
+def _with_exact_map(ev: _Evidence, upper: float, upper_method: str, lower: float,
+                    lower_method: str) -> tuple[float, str, float, str]:
+    """The bracket widened to hold the exact map's proven norm enclosure too.
+
+    ``[lower, upper]`` bounds the norm of the formed matrix; the exact map it was formed
+    for (``exact_norm=``) differs from it by the construction error, which is in no
+    allowance of the matrix's bounds: the hull of the two brackets holds both norms.
+    """
+    ex = ev.exact
+    what = f"exact-map enclosure: {ex.method}"
+    if ex.upper > upper:
+        upper, upper_method = float(ex.upper), what
+    if ex.lower < lower:
+        lower, lower_method = float(ex.lower), what
+    ev.notes.append(
+        f"the bracket holds ||T||_2 of the formed matrix and of the exact map it was formed "
+        f"for, proven in [{ex.lower!r}, {ex.upper!r}] (norm.exact_map): the matrix's "
+        "construction error is in no allowance of its own bounds")
+    return upper, upper_method, lower, lower_method
+
+
+def _radius_with_exact_map(rho: SpectralRadius, ex) -> SpectralRadius:
+    """``rho``'s enclosure widened to the exact map's: it is symmetric, so its ``rho`` is
+    its norm, in ``[ex.lower, ex.upper]``."""
+    lo = None if rho.lower is None else min(float(rho.lower), float(ex.lower))
+    hi = None if rho.upper is None else max(float(rho.upper), float(ex.upper))
+    if (lo, hi) == (rho.lower, rho.upper):
+        return rho
+    return SpectralRadius(rho.value, lo, hi, rho.method + "; enclosure widened to the exact "
+                          "map's (symmetric: rho = ||T||_2, norm.exact_map)", rho.exact)
 
 
 def _closing_notes(ev: _Evidence, verdict: str, lower: float, upper: float) -> None:
@@ -531,7 +567,7 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
             lanczos_rtol: float = LANCZOS_RTOL, lanczos_maxiter: int = LANCZOS_MAXITER,
             power_iterations: int = POWER_ITERATIONS, store_inputs: bool = True,
             label: str = "", notes: Sequence[str] = (),
-            evidence: str = "decisive") -> Certificate:
+            evidence: str = "decisive", exact_norm=None) -> Certificate:
     """Certify (or refute) monotonic convergence of ``e_k = T e_{k-1}``.
 
     Parameters
@@ -573,6 +609,14 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
         bound the other options allow (what certificates before this option hold: their
         ``options`` have no ``evidence`` field). The verdict is the same either way; above
         the dense limit the two are the same.
+    exact_norm : NormEnclosure, optional
+        When ``T`` is a formed (rounded) matrix of an exact map whose norm has a proven
+        enclosure (:func:`liftedilc.laws.norm_optimal.norm_enclosure`, what
+        :meth:`NormOptimalLaw.certify <liftedilc.laws.norm_optimal.NormOptimalLaw.certify>`
+        passes): the bracket and the spectral-radius enclosure are widened to contain it
+        (the map is symmetric: ``rho = ||T||_2``), so they hold the norm of the matrix and
+        of the exact map; stored as ``norm.exact_map`` (its absence: the matrix alone,
+        as before the option).
 
     Returns
     -------
@@ -630,7 +674,8 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     if evidence not in EVIDENCE:
         raise InvalidChoiceError(f"evidence must be one of {EVIDENCE}, got {evidence!r}")
     extra = _caller_notes(notes)
-    ev = _gather(_Evidence(op, op.shape[0], evidence), dense, lanczos, witness, sup, tol)
+    ev = _gather(_Evidence(op, op.shape[0], evidence, exact=exact_norm), dense, lanczos,
+                 witness, sup, tol)
     options = {"dense": dense, "lanczos": lanczos, "witness": witness, "sup": sup,
                # Absent means "all" (certificates before the option): they verify unchanged.
                **({} if evidence == "all" else {"evidence": evidence})}
@@ -711,8 +756,14 @@ def _conclude(ev: _Evidence, tol: dict, options: dict, t_start: float, store_inp
         ev.notes.append("no rigorous upper bound: pass dense=True (or a Toeplitz operator)")
     best = max(ev.witnesses, key=lambda w: w.lower) if ev.witnesses else None
     lower = best.lower if best is not None else 0.0
+    lower_method = best.method if best else "none"
     _withdraw_refuted_sup(ev, lower)
+    if ev.exact is not None:
+        upper, upper_method, lower, lower_method = _with_exact_map(
+            ev, upper, upper_method, lower, lower_method)
     rho = ev.timed("spectral_radius", lambda: _radius(ev, lower, upper, tol["dense_factor"]))
+    if ev.exact is not None:
+        rho = _radius_with_exact_map(rho, ev.exact)
     verdict, reason = decide(rho.lower, rho.upper, lower, upper)
     _closing_notes(ev, verdict, lower, upper)
     ev.timings["total"] = time.perf_counter() - t_start
@@ -728,7 +779,7 @@ def _conclude(ev: _Evidence, tol: dict, options: dict, t_start: float, store_inp
         verdict=verdict, reason=reason, N=int(ev.op.N), kind=ev.op.kind,
         blocks=tuple(int(b) for b in ev.op.blocks),
         operator=operator_record(ev.op, store=store_inputs), spectral_radius=rho.to_dict(),
-        norm=_norm_section(ev, upper, upper_method, best),
+        norm=_norm_section(ev, upper, upper_method, lower, lower_method, store_inputs),
         frequency_bound=None if ev.freq is None else ev.freq.to_dict(),
         sup_bound=None if ev.supb is None else ev.supb.to_dict(),
         witness=None if best is None else best.to_dict(),

@@ -296,6 +296,12 @@ def _recompute(cert: Certificate, op, acc: _Checks) -> Certificate:
             acc.mismatches.append((f"tolerances.{key} (below the library's {floor:g})",
                                    tol[key], floor))
     dense_factor = max(float(tol["dense_factor"]), SAFETY_FLOORS["dense_factor"])
+    exact = cert.norm.get("exact_map")
+    if exact is not None:
+        # The exact map's enclosure is recomputed from its stored plant and weights.
+        from liftedilc.laws.norm_optimal import norm_enclosure_from_record
+
+        exact = norm_enclosure_from_record(exact)
     return certify(op, dense=opts.get("dense", "auto"), lanczos=opts.get("lanczos", "auto"),
                    witness=opts.get("witness", True), sup=opts.get("sup", "auto"),
                    dense_factor=dense_factor, tail_rtol=tol["tail_rtol"],
@@ -304,7 +310,7 @@ def _recompute(cert: Certificate, op, acc: _Checks) -> Certificate:
                    lanczos_maxiter=int(tol["lanczos_maxiter"]),
                    power_iterations=int(tol["power_iterations"]),
                    store_inputs=bool(cert.operator.get("stored", False)), label=cert.label,
-                   evidence=opts.get("evidence", "all"))
+                   evidence=opts.get("evidence", "all"), exact_norm=exact)
 
 
 def _compare(cert: Certificate, new: Certificate, acc: _Checks, rtol: float) -> None:
@@ -426,6 +432,10 @@ def _check_lower(cert: Certificate, new: Certificate, best: float, acc: _Checks,
     on it): what the evidence in the file and the recomputation prove together.
     """
     stored, method = cert.norm.get("lower"), cert.norm.get("lower_method")
+    exact = new.norm.get("exact_map")
+    if exact is not None:
+        # A witness bounds the formed matrix's norm only: not above the exact map's lower.
+        best = min(best, float(exact["lower"]))
     candidates = [(new.lower, new.norm.get("lower_method"))]
     if cert.witness is not None and best >= new.lower:
         candidates.append((best, cert.witness.get("method")))
@@ -468,8 +478,10 @@ def _other_engine_details(enc: Mapping, new: Certificate, out: list) -> list:
 #: the recomputed (proven) one, a lower bound only if it is at most the recomputed one.
 _UPPER = frozenset({"norm.upper", "frequency_bound.upper", "frequency_bound.poly_upper",
                     "sup_bound.upper", "sup_bound.poly_upper", "spectral_radius.upper",
-                    "norm.dense.upper"})
-_LOWER = frozenset({"norm.lower", "witness.lower", "spectral_radius.lower"})
+                    "norm.dense.upper", "norm.exact_map.upper",
+                    "norm.exact_map.s_min_upper"})
+_LOWER = frozenset({"norm.lower", "witness.lower", "spectral_radius.lower",
+                    "norm.exact_map.lower", "norm.exact_map.s_min_lower"})
 
 
 def _same(path: str, a, b, rtol: float, out: list) -> None:
