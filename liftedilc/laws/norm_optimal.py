@@ -42,6 +42,7 @@ scalar formulas. The error map of a ``wu != 0`` law is ``G T_u G^-1`` (a triangu
 
 from __future__ import annotations
 
+import math
 import numbers
 from dataclasses import KW_ONLY, dataclass, field, replace
 
@@ -191,6 +192,15 @@ class NormOptimalLaw:
             When the dense closed form cannot be factorized (see :meth:`operators`), or the
             error map ``G T_u G^-1`` of a ``wu > 0`` law on another plant overflows.
         """
+        return self._trial_maps(G)
+
+    def _own(self, G, model, Gd: np.ndarray) -> bool:
+        """Scalar weights and the law's model is ``G``: the maps have closed forms in the
+        singular values of ``G`` (what :func:`norm_enclosure` bounds)."""
+        return not self.matrix_weights and (model is G or np.array_equal(_dense(model), Gd))
+
+    def _trial_maps(self, G, svd: tuple | None = None) -> LawMaps:
+        """:meth:`trial_maps`, with the SVD of ``G`` when the caller has it."""
         model = G if self.G is None else self.G
         N = shape_of(model)[0]
         if blocks_of(model) == (1, 1):
@@ -202,21 +212,124 @@ class NormOptimalLaw:
         Gd = _dense(G)
         L_u, L_e = self.operators(model)
         Tu = L_u - L_e @ Gd
-        own = not self.matrix_weights and (model is G or np.array_equal(_dense(model), Gd))
+        own = self._own(G, model, Gd)
         if self._wu_zero():
-            Te = _error_by_svd(Gd, self.we, self.wdu, self.wdu) if own else None
+            Te = _error_by_svd(Gd, self.we, self.wdu, self.wdu, svd) if own else None
             return LawMaps(error=np.eye(N) - Gd @ L_e if Te is None else Te, input=Tu,
                            exact=True, incremental=True)
         if Gd.shape[0] != Gd.shape[1]:
             return LawMaps(error=None, input=Tu, exact=True, incremental=False)
         if own:
-            Te = _error_by_svd(Gd, self.we, self.wdu, self.wdu + self.wu)
+            Te = _error_by_svd(Gd, self.we, self.wdu, self.wdu + self.wu, svd)
             if Te is None:
                 Te = self.wdu * _spd_solve(self.we * Gd @ Gd.T + (self.wdu + self.wu)
                                            * np.eye(N), np.eye(N), "we G G^T + (wdu + wu) I")
         else:
             Te = _similar(Gd, Tu)
         return LawMaps(error=Te, input=Tu, exact=True, incremental=False)
+
+    # -- certificates of the exact maps --------------------------------------------------
+    def norm_enclosure(self, G=None, *, space: str = "error") -> NormEnclosure | None:
+        """Rigorous enclosure of ``||T||_2`` of the law's exact map on ``G`` (or ``None``).
+
+        :func:`norm_enclosure` of the plant with the law's weights, when the map has the
+        closed form it bounds: scalar weights and the law's model is ``G`` (the bound
+        plant, or ``G`` when unbound). ``None`` otherwise (matrix weights, or a model
+        other than ``G``): no bound on the formed matrix's construction error is proven.
+
+        Parameters
+        ----------
+        G : operator, optional
+            The lifted plant (default: the bound plant).
+        space : {"error", "input"}
+            Which trial map: ``T_e`` (``LawMaps.error``) or ``T_u`` (``LawMaps.input``).
+
+        Returns
+        -------
+        NormEnclosure or None
+
+        Examples
+        --------
+        >>> import control as ct
+        >>> from liftedilc import NormOptimalLaw, lift
+        >>> G = lift(ct.tf([1], [1, -0.9], 1.0), 30)
+        >>> enc = NormOptimalLaw(G, we=1.0, wdu=0.1).norm_enclosure()
+        >>> bool(enc.upper - enc.lower < 1e-9)
+        True
+        >>> NormOptimalLaw(G, we=1.0, wdu=0.1).norm_enclosure(G * 2.0) is None
+        True
+        """
+        check_choice(space, "space", NORM_SPACES)
+        G = self._plant(G)
+        model = G if self.G is None else self.G
+        if not self._own(G, model, _dense(G)):
+            return None
+        return norm_enclosure(G, we=self.we, wdu=self.wdu, wu=self.wu, space=space)
+
+    def certify(self, G=None, *, space: str = "error", **options):
+        """Certificate of the law's trial map whose bracket holds the *exact* map's norm.
+
+        :func:`~liftedilc.certification.certify` of the formed matrix (``trial_maps(G)``,
+        bit for bit) with ``exact_norm=`` the :func:`norm_enclosure` of the exact map: the
+        bracket ``[lower, upper]`` then holds ``||T||_2`` of the matrix and of the map the
+        law defines (the matrix's construction error, about ``sqrt(cond) eps`` relative by
+        the SVD and more by the solve, is in no allowance of the matrix's own bracket).
+        Where no enclosure is proven (matrix weights, a model other than ``G``) the
+        certificate is of the matrix and a note says so.
+
+        Parameters
+        ----------
+        G : operator, optional
+            The lifted plant (default: the bound plant).
+        space : {"error", "input"}
+            ``T_e`` or ``T_u``.
+        **options
+            Keywords of :func:`~liftedilc.certification.certify`.
+
+        Returns
+        -------
+        Certificate
+
+        Raises
+        ------
+        InvalidChoiceError
+            For another ``space``.
+        SystemTypeError
+            When the error map is not defined (``wu > 0`` on a non-square block plant).
+
+        Examples
+        --------
+        >>> import control as ct
+        >>> from liftedilc import NormOptimalLaw, lift
+        >>> G = lift(ct.tf([1], [1, -0.9], 1.0), 40)
+        >>> cert = NormOptimalLaw(G, we=1.0, wdu=1e-2).certify()
+        >>> cert.verdict, cert.norm["exact_map"]["kind"]
+        ('monotonic', 'norm_optimal')
+        """
+        from liftedilc.certification import certify
+
+        check_choice(space, "space", NORM_SPACES)
+        G = self._plant(G)
+        model = G if self.G is None else self.G
+        Gd = _dense(G)
+        own = self._own(G, model, Gd)
+        # One SVD for the map (when it is formed from it) and for the enclosure.
+        svd = _svd(Gd) if own else None
+        maps = self._trial_maps(G, svd)
+        T = maps.error if space == "error" else maps.input
+        if T is None:
+            raise SystemTypeError("the error map of a wu > 0 law is not defined on a "
+                                  "non-square plant: certify space='input'")
+        if not own:
+            why = ("matrix weights" if self.matrix_weights
+                   else "the law's model is not the plant G")
+            notes = (f"the bracket is of the formed matrix only: no enclosure of the "
+                     f"law's exact map is proven ({why}: no closed form in the singular "
+                     f"values of G), so the matrix's construction error is in no "
+                     f"allowance", *options.pop("notes", ()))
+            return certify(T, notes=notes, **options)
+        enc = norm_enclosure(G, we=self.we, wdu=self.wdu, wu=self.wu, space=space, svd=svd)
+        return certify(T, exact_norm=enc, **options)
 
     # -- closed form ---------------------------------------------------------------------
     def _M(self, Gd: np.ndarray) -> np.ndarray:
@@ -247,7 +360,8 @@ class NormOptimalLaw:
             L_u = np.eye(n) - sla.cho_solve(cf, _kron_eye(np.asarray(self.wu, float), n))
             return L_u, L_e
         L_e = sla.cho_solve(cf, self.we * Gd.T)
-        L_u = np.eye(Gd.shape[0]) - self.wu * sla.cho_solve(cf, np.eye(Gd.shape[0]))
+        n = Gd.shape[1]                # the input space: columns (a block plant N p x N m)
+        L_u = np.eye(n) - self.wu * sla.cho_solve(cf, np.eye(n))
         return L_u, L_e
 
     def learning_matrix(self, G=None) -> np.ndarray:
@@ -413,22 +527,289 @@ def _cho_factor(M: np.ndarray, what: str):
 NORM_OPTIMAL_SVD_COND = 1e6
 
 
-def _error_by_svd(Gd: np.ndarray, we: float, wdu: float, w: float) -> np.ndarray | None:
+def _svd(Gd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``U, s, V^T`` of ``G`` (full matrices, ``gesdd``): the one SVD of the error map and
+    of its norm enclosure (:func:`norm_enclosure`), so that both see the same factors."""
+    try:
+        return sla.svd(Gd, full_matrices=True, lapack_driver="gesdd")
+    except (np.linalg.LinAlgError, sla.LinAlgError):
+        # gesdd fails to converge on rare matrices; the QR-iteration driver does not.
+        return sla.svd(Gd, full_matrices=True, lapack_driver="gesvd")
+
+
+def _error_by_svd(Gd: np.ndarray, we: float, wdu: float, w: float,
+                  svd: tuple | None = None) -> np.ndarray | None:
     """``wdu (we G G^T + w I)^-1`` as ``U diag(wdu / (we s^2 + w)) U^T`` from the SVD of
     ``G`` when ``w`` is small against ``we ||G||^2`` (:data:`NORM_OPTIMAL_SVD_COND`), else
     ``None`` (the caller's solve is as accurate and cheaper). With ``w = wdu`` it is the
     error map ``I - G L_e`` of a ``wu = 0`` law (push-through identity), formed without
-    the cancellation of ``I - G L_e``."""
+    the cancellation of ``I - G L_e``. ``svd``: :func:`_svd` of ``Gd`` when the caller
+    has it (the same factors, so the same matrix bit for bit)."""
     # A cheap bound first (||G||_2^2 <= ||G||_1 ||G||_inf), the SVD's own s_max then.
     g1 = float(np.max(np.abs(Gd).sum(axis=0))) * float(np.max(np.abs(Gd).sum(axis=1)))
     if (we * g1 + w) / w < NORM_OPTIMAL_SVD_COND:
         return None
-    U, sv, _ = sla.svd(Gd, full_matrices=True, lapack_driver="gesdd")
+    U, sv, _ = _svd(Gd) if svd is None else svd
     s2 = np.zeros(U.shape[0])
     s2[:sv.size] = sv**2
     if (we * s2.max() + w) / w < NORM_OPTIMAL_SVD_COND:
         return None
     return (U * (wdu / (we * s2 + w))) @ U.T
+
+
+#: The trial maps :func:`norm_enclosure` bounds: ``T_e`` and ``T_u``.
+NORM_SPACES = ("error", "input")
+
+_U = 2.0**-53                      # unit roundoff of float64
+#: Relative slack on every scalar formula of the enclosure: covers the roundings of a
+#: chain of up to ~60 floating-point operations (each errs by at most ``u`` relative).
+_SLACK = 128 * _U
+
+
+def _gamma(n: int) -> float:
+    """``gamma_n = n u / (1 - n u)``: a sum of ``n`` products errs by at most ``gamma_n``
+    times the sum of their moduli (Higham, Accuracy and Stability, Lemma 3.1, any order)."""
+    return n * _U / (1 - n * _U)
+
+
+def _fro_up(X: np.ndarray) -> float:
+    """An upper bound on ``||X||_F`` from its computed value: the sum of ``n`` squares errs
+    by ``gamma_n`` relative, the square root by ``u``; underflow of a square by at most the
+    smallest subnormal each (``sqrt(n) 2^-537`` after the root)."""
+    n = int(X.size)
+    return float(np.linalg.norm(X)) * (1 + _gamma(n + 2)) + math.sqrt(n) * 2.0**-537
+
+
+@dataclass(frozen=True)
+class NormEnclosure:
+    """A rigorous enclosure of ``||T||_2`` of a norm-optimal law's exact trial map.
+
+    Returned by :func:`norm_enclosure`; :func:`~liftedilc.certification.certify` widens a
+    certificate's bracket to contain it (``exact_norm=``) and stores :meth:`record`.
+
+    Parameters
+    ----------
+    lower, upper : float
+        ``f(s_hi) <= ||T||_2 <= f(s_lo)``, ``f(s) = wdu / (we s^2 + wdu + wu)``.
+    s_min : tuple of float
+        ``(s_lo, s_hi)``: the proven enclosure of ``s_min(G)`` over the map's dimension.
+    svd_min : float
+        The computed smallest singular value (0 when ``G`` has fewer columns, resp. rows,
+        than the map's dimension: then ``s_min = 0`` exactly).
+    residual : float
+        Proven bound on ``||G - U S V^T||_2`` (the SVD's backward error, with the rounding
+        of computing it).
+    orthogonality : tuple of float
+        Proven bounds on ``||U^T U - I||_2`` and ``||V^T V - I||_2``.
+    space : str
+        ``"error"`` (``T_e``) or ``"input"`` (``T_u``).
+    we, wdu, wu : float
+        The law's weights.
+    plant : object
+        The lifted plant ``G`` (for the certificate's record and its verification).
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.norm_optimal import norm_enclosure
+    >>> enc = norm_enclosure(lift(ct.tf([1], [1, -0.5], 1.0), 20), we=1.0, wdu=1.0)
+    >>> bool(0 < enc.lower <= enc.upper < 1), enc.space
+    (True, 'error')
+    """
+
+    lower: float
+    upper: float
+    s_min: tuple
+    svd_min: float
+    residual: float
+    orthogonality: tuple
+    space: str
+    we: float
+    wdu: float
+    wu: float
+    plant: object = field(repr=False, compare=False)
+
+    @property
+    def method(self) -> str:
+        """What the enclosure rests on (stored and printed with the certificate)."""
+        T = "T_e = wdu (we G G^T + w I)^-1" if self.space == "error" else \
+            "T_u = wdu (we G^T G + w I)^-1"
+        return (f"norm-optimal exact map {T}, w = wdu + wu: ||T||_2 = f(s_min(G)), "
+                f"f(s) = wdu / (we s^2 + w), s_min(G) in [{self.s_min[0]:.12g}, "
+                f"{self.s_min[1]:.12g}] by Weyl on the SVD of G (backward error <= "
+                f"{self.residual:.3g}, orthogonality loss <= {max(self.orthogonality):.3g}, "
+                "rounding of both bounded by gamma_n)")
+
+    def record(self, *, store: bool = True) -> dict:
+        """The certificate's ``norm.exact_map`` section (what verification recomputes).
+
+        Parameters
+        ----------
+        store : bool
+            Store the plant's data (else only its hash: verification then cannot
+            recompute the enclosure).
+
+        Returns
+        -------
+        dict
+            ``kind`` (``"norm_optimal"``), ``space``, the weights, ``plant`` (an operator
+            record), ``lower``, ``upper`` and the terms they rest on, ``method``.
+
+        Examples
+        --------
+        >>> import control as ct
+        >>> from liftedilc import lift
+        >>> from liftedilc.laws.norm_optimal import norm_enclosure
+        >>> rec = norm_enclosure(lift(ct.tf([1], [1, -0.5], 1.0), 20), we=1.0,
+        ...                      wdu=1.0).record()
+        >>> rec["kind"], rec["plant"]["kind"], rec["lower"] <= rec["upper"]
+        ('norm_optimal', 'causal_toeplitz', True)
+        """
+        from liftedilc.certification.certificate import operator_record
+
+        return {"kind": "norm_optimal", "space": self.space, "we": float(self.we),
+                "wdu": float(self.wdu), "wu": float(self.wu),
+                "plant": operator_record(self.plant, store=store),
+                "lower": self.lower, "upper": self.upper,
+                "s_min_lower": self.s_min[0], "s_min_upper": self.s_min[1],
+                "svd_min": self.svd_min, "residual": self.residual,
+                "orthogonality_u": self.orthogonality[0],
+                "orthogonality_v": self.orthogonality[1], "method": self.method}
+
+
+def norm_enclosure(G, *, we: float, wdu: float, wu: float = 0.0, space: str = "error",
+                   svd: tuple | None = None) -> NormEnclosure:
+    """Proven ``[lower, upper]`` on ``||T||_2`` of a norm-optimal law's exact trial map.
+
+    With scalar weights and the law's model ``G``, both trial maps are functions of the
+    singular values of ``G``: ``T_e = wdu (we G G^T + w I)^-1`` (``w = wdu + wu``; for
+    ``wu = 0`` this is ``I - G L_e``) and ``T_u = L_u - L_e G = wdu (we G^T G + w I)^-1``,
+    so ``||T||_2 = f(s_min)``, ``f(s) = wdu / (we s^2 + w)`` (decreasing), ``s_min`` over
+    the map's dimension (rows of ``G`` for ``T_e``, columns for ``T_u``; zero when ``G``
+    has fewer columns, resp. rows). From the computed SVD ``G ~ U S V^T``:
+
+    * Weyl: ``|s_i(G) - s_i(U S V^T)| <= r``, ``r`` a proven bound on ``||G - U S V^T||_2``
+      (the computed residual's Frobenius norm plus ``gamma_k ||U S||_F ||V||_F`` for the
+      rounding of forming it);
+    * ``s_i(U S V^T)`` lies in ``s_i(S) [sqrt((1 - e_U)(1 - e_V)), sqrt((1 + e_U)(1 +
+      e_V))]``, ``e_U >= ||U^T U - I||_2`` likewise proven (``s_min(U)^2 =
+      lambda_min(U^T U)``);
+
+    so ``s_min(G)`` is in ``[s_lo, s_hi]`` and ``||T||_2`` in ``[f(s_hi), f(s_lo)]``. The
+    SVD's error enters ``s`` absolutely (``r ~ N^1.5 eps ||G||``), unsquared: near ``f =
+    1`` (``we s_min^2 << wdu``) the width is about ``2 we s_min r / wdu``. Cost: the SVD of
+    ``G`` (unless given) and three ``N x N`` matrix products.
+
+    Parameters
+    ----------
+    G : operator or ndarray
+        The lifted plant (a block plant ``N p x N m`` too).
+    we, wdu, wu : float
+        Scalar weights of :class:`NormOptimalLaw`.
+    space : {"error", "input"}
+        ``T_e`` or ``T_u``.
+    svd : tuple, optional
+        ``(U, s, V^T)`` of ``G`` (full matrices) when the caller has it; any factors are
+        fine: the bound is a posteriori.
+
+    Returns
+    -------
+    NormEnclosure
+
+    Raises
+    ------
+    ParameterError
+        For a weight out of range (``we > 0``, ``wdu, wu >= 0``, ``wdu + wu > 0``).
+    InvalidChoiceError
+        For another ``space``.
+    NumericalError
+        For a plant with non-finite entries.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np
+    >>> from liftedilc import lift
+    >>> from liftedilc.laws.norm_optimal import norm_enclosure
+    >>> G = lift(ct.tf([1], [1, -0.9], 1.0), 30)
+    >>> enc = norm_enclosure(G, we=1.0, wdu=0.1)
+    >>> s = np.linalg.svd(G.to_dense(), compute_uv=False).min()
+    >>> bool(enc.lower <= 0.1 / (s**2 + 0.1) <= enc.upper), bool(enc.upper - enc.lower < 1e-9)
+    (True, True)
+    """
+    check_choice(space, "space", NORM_SPACES)
+    if not all(_is_number(w) for w in (we, wdu, wu)):
+        raise ParameterError("norm_enclosure takes scalar weights (matrix weights have no "
+                             "closed form in the singular values of G)")
+    we = _weight(we, "we", allow_zero=False)
+    wdu = _weight(wdu, "wdu")
+    wu = _weight(wu, "wu")
+    if wdu + wu == 0:
+        raise ParameterError("wdu + wu must be > 0 (the law's own condition)")
+    Gd = _dense(G)
+    rows, cols = Gd.shape
+    dim = rows if space == "error" else cols
+    w = wdu + wu
+    # f(0) = wdu / w exactly: 1 for wu = 0 (wdu / wdu); else the rounded quotient, widened.
+    cap = 1.0 if wu == 0 else (wdu / w) * (1 + _SLACK)
+    k = min(rows, cols)
+    U, sv, Vt = _svd(Gd) if svd is None else svd
+    # Backward error: R = G - U S V^T formed as fl(G - fl(fl(U S) V^T)).
+    P = U[:, :k] * sv[:k]
+    Vk = Vt[:k]
+    R = Gd - P @ Vk
+    pv = _fro_up(P) * _fro_up(Vk)
+    r = (_fro_up(R) / (1 - _U) + (_gamma(k) + _U / (1 - _U)) * pv) * (1 + _SLACK)
+    # Orthogonality: ||U^T U - I||_2 <= ||fl(U^T U) - I||_F + gamma_n ||U||_F^2.
+    e_u = _orth_loss(U, U.T @ U)
+    e_v = _orth_loss(Vt.T, Vt @ Vt.T)
+    if dim > k:
+        # G G^T (resp. G^T G) is singular: s_min = 0 over the map's dimension, exactly.
+        s_min_c, s_lo, s_hi = 0.0, 0.0, 0.0
+    else:
+        s_min_c = float(np.min(sv[:k]))
+        shrink = math.sqrt(max(0.0, 1 - e_u) * max(0.0, 1 - e_v))
+        grow = math.sqrt((1 + e_u) * (1 + e_v))
+        s_lo = max(0.0, s_min_c * shrink * (1 - _SLACK) - r)
+        s_hi = (s_min_c * grow + r) * (1 + _SLACK)
+    with np.errstate(over="ignore"):
+        lower = max(0.0, float(wdu / (we * s_hi * s_hi + w)) * (1 - _SLACK))
+        upper = min(cap, float(wdu / (we * s_lo * s_lo + w)) * (1 + _SLACK))
+    if dim > k and wu == 0:
+        lower = upper = 1.0
+    return NormEnclosure(lower=lower, upper=upper, s_min=(s_lo, s_hi), svd_min=s_min_c,
+                         residual=r, orthogonality=(e_u, e_v), space=space, we=we, wdu=wdu,
+                         wu=wu, plant=G)
+
+
+def _orth_loss(Q: np.ndarray, QtQ: np.ndarray) -> float:
+    """A proven bound on ``||Q^T Q - I||_2`` from the computed ``fl(Q^T Q)``: its entries
+    err by ``gamma_n (|Q|^T |Q|)_ij`` and ``|| |Q|^T |Q| ||_F <= ||Q||_F^2``; the
+    subtraction of ``I`` by ``u`` relative."""
+    n = Q.shape[0]
+    E = QtQ - np.eye(QtQ.shape[0])
+    return (_fro_up(E) / (1 - _U) + _gamma(n) * _fro_up(Q) ** 2) * (1 + _SLACK)
+
+
+def norm_enclosure_from_record(rec) -> NormEnclosure:
+    """Recompute the enclosure of a certificate's ``norm.exact_map`` section (verification).
+
+    Raises
+    ------
+    CertificateError
+        When the section is not a norm-optimal enclosure, or its plant is not stored.
+    """
+    from liftedilc.certification.certificate import operator_from_record
+    from liftedilc.errors import CertificateError
+
+    if rec.get("kind") != "norm_optimal":
+        raise CertificateError(f"unknown exact_map kind {rec.get('kind')!r} in certificate")
+    plant = rec.get("plant") or {}
+    if plant.get("data") is None:
+        raise CertificateError("the certificate's norm-optimal enclosure (norm.exact_map) "
+                               "does not store its plant: it cannot be recomputed")
+    G = operator_from_record(plant)
+    return norm_enclosure(G, we=rec["we"], wdu=rec["wdu"], wu=rec["wu"], space=rec["space"])
 
 
 def _growth(M: np.ndarray) -> str:
@@ -735,5 +1116,5 @@ def _backward_drive(e, u, a_e, a_u, r):
 
 
 __all__ = ["NORM_OPTIMAL_DENSE_MAX_N", "RICCATI_CONVERGED_RTOL", "RICCATI_TAIL_RTOL",
-           "NORM_OPTIMAL_METHODS",
+           "NORM_OPTIMAL_METHODS", "NORM_SPACES", "NormEnclosure", "norm_enclosure",
            "NormOptimalLaw", "riccati_sweep"]
