@@ -36,6 +36,7 @@ from hypothesis import strategies as st
 
 from liftedilc import NormOptimalLaw, lift
 from liftedilc.certification import certify, operator_record, verify_certificate
+from liftedilc.errors import DimensionError
 from liftedilc.operators.base import DenseOperator
 
 LD = np.longdouble
@@ -287,6 +288,13 @@ def test_a_certificate_without_the_field_is_of_the_matrix_as_before():
     assert "exact_map" not in cert.norm and verify_certificate(cert.to_json())
 
 
+def test_an_enclosure_of_another_map_size_is_refused():
+    G, _, _ = _plant("slow first order")
+    enc = NormOptimalLaw(G, we=1.0, wdu=1.0).norm_enclosure()
+    with pytest.raises(DimensionError):
+        certify(np.eye(10) * 0.5, exact_norm=enc)
+
+
 def test_unproven_maps_say_so():
     G, _, _ = _plant("slow first order")
     other = _slow(150) * 1.01
@@ -294,3 +302,7 @@ def test_unproven_maps_say_so():
     assert "exact_map" not in cert.norm
     assert any("no enclosure of the law's exact map is proven" in n for n in cert.notes)
     assert NormOptimalLaw(G, we=1.0, wdu=1.0).norm_enclosure(other) is None
+    matrix = NormOptimalLaw(G, we=[[2.0]], wdu=[[1.0]])       # weight matrices
+    cert = matrix.certify()
+    assert "exact_map" not in cert.norm and matrix.norm_enclosure() is None
+    assert any("(matrix weights:" in n for n in cert.notes)

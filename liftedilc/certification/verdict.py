@@ -21,6 +21,7 @@ import numpy as np
 from liftedilc._validate import as_int, as_positive
 from liftedilc.errors import (
     CertificateError,
+    DimensionError,
     InvalidChoiceError,
     NumericalError,
     SystemTypeError,
@@ -633,6 +634,8 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     SystemTypeError
         For ``sup=True`` on an operator without a realization, or ``notes`` that are not a
         sequence of strings.
+    DimensionError
+        For an ``exact_norm`` of a map with another number of rows than ``T``.
     CertificateError
         If the computed bounds contradict each other (a bug; never issued).
 
@@ -674,6 +677,9 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     if evidence not in EVIDENCE:
         raise InvalidChoiceError(f"evidence must be one of {EVIDENCE}, got {evidence!r}")
     extra = _caller_notes(notes)
+    if exact_norm is not None and int(exact_norm.dimension) != op.shape[0]:
+        raise DimensionError(f"exact_norm bounds a {exact_norm.dimension}-row map, T has "
+                             f"{op.shape[0]} rows")
     ev = _gather(_Evidence(op, op.shape[0], evidence, exact=exact_norm), dense, lanczos,
                  witness, sup, tol)
     options = {"dense": dense, "lanczos": lanczos, "witness": witness, "sup": sup,

@@ -631,6 +631,11 @@ class NormEnclosure:
     plant: object = field(repr=False, compare=False)
 
     @property
+    def dimension(self) -> int:
+        """Rows of the map bounded: ``G``'s rows for ``T_e``, its columns for ``T_u``."""
+        return int(shape_of(self.plant)[0 if self.space == "error" else 1])
+
+    @property
     def method(self) -> str:
         """What the enclosure rests on (stored and printed with the certificate)."""
         T = "T_e = wdu (we G G^T + w I)^-1" if self.space == "error" else \
