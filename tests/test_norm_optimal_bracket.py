@@ -4,7 +4,7 @@ The error map of a ``wu = 0`` law is ``T_e = wdu (we G G^T + wdu I)^-1``, so ``|
 f(s_min(G))`` with ``f(s) = wdu / (we s^2 + wdu)`` (``T_u`` the same over the columns; ``wu
 > 0``: ``w = wdu + wu`` in the denominator). The formed matrix errs by its construction
 (the solve, the cancellation of ``I - G L_e``, the SVD): a bracket of the matrix alone
-missed the exact norm (cases below). ``NormOptimalLaw.certify`` widens it by a proven
+missed the exact norm (cases below). ``certify_norm_optimal`` widens it by a proven
 enclosure of ``f(s_min(G))``.
 
 Independent reference: ``s_min(G)`` in long double (64-bit mantissa, ``eps_ld = 1.08e-19``,
@@ -35,7 +35,12 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from liftedilc import NormOptimalLaw, lift
-from liftedilc.certification import certify, operator_record, verify_certificate
+from liftedilc.certification import (
+    certify,
+    certify_norm_optimal,
+    operator_record,
+    verify_certificate,
+)
 from liftedilc.errors import DimensionError
 from liftedilc.operators.base import DenseOperator
 
@@ -174,7 +179,7 @@ def test_error_map_bracket_holds_the_exact_norm(name, ratio):
     G, Gd, (s, delta) = _plant(name)
     law = NormOptimalLaw(G, we=ratio, wdu=1.0)
     lo, hi = _exact_interval(s, delta, ratio, 1.0, 0.0)
-    cert = law.certify()
+    cert = certify_norm_optimal(law)
     assert _contains(cert, lo, hi), (cert.lower, cert.upper, lo, hi)
     # The matrix certified is the law's map bit for bit (the operator hash is of its data).
     assert cert.operator["sha256"] == operator_record(law.trial_maps(G).error)["sha256"]
@@ -192,12 +197,12 @@ def test_input_map_and_wu_maps_hold_the_exact_norm(name, ratio, wu):
     law = NormOptimalLaw(G, we=ratio, wdu=1.0, wu=wu)
     lo, hi = _exact_interval(s, delta, ratio, 1.0, wu)
     for space in ("error", "input"):
-        cert = law.certify(space=space)
+        cert = certify_norm_optimal(law, space=space)
         assert _contains(cert, lo, hi), (space, cert.lower, cert.upper, lo, hi)
 
 
 # (plant, N, we ||G||^2 / wdu) where the matrix's own bracket (certify of
-# trial_maps(G).error, the only certificate before NormOptimalLaw.certify) excludes the
+# trial_maps(G).error, the only certificate before certify_norm_optimal) excludes the
 # exact norm: the solve route (we ||G||^2 / wdu < NORM_OPTIMAL_SVD_COND) errs by ~cond eps
 # against an allowance of 10 N eps. The first claims ||T_e|| <= 0.694111741420599 while
 # the exact norm is above 0.69411174142153: "upper < 1: monotonic" on an upper bound the
@@ -217,7 +222,7 @@ def test_the_matrix_bracket_alone_excludes_the_exact_norm_and_the_new_one_holds_
     old = certify(law.trial_maps(G).error)          # the certificate of before
     assert _excludes(old, lo, hi), (old.lower, old.upper, lo, hi)
     assert "exact_map" not in old.norm
-    new = law.certify()
+    new = certify_norm_optimal(law)
     assert _contains(new, lo, hi)
     assert new.verdict == old.verdict == "monotonic"
 
@@ -229,7 +234,7 @@ def test_integrator_over_a_long_trial_against_the_closed_form(N, ratio):
     law = NormOptimalLaw(DenseOperator(Gd), we=ratio, wdu=1.0)
     lo, hi = _exact_interval(s, delta, ratio, 1.0, 0.0)
     for space in ("error", "input"):
-        assert _contains(law.certify(space=space), lo, hi)
+        assert _contains(certify_norm_optimal(law, space=space), lo, hi)
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -244,7 +249,7 @@ def test_random_plants_and_weights(pole, zero, N, log_ratio, wu, space):
     s, delta = _smin_ld(Gd)
     ratio = 10.0**log_ratio
     lo, hi = _exact_interval(s, delta, ratio, 1.0, wu)
-    cert = NormOptimalLaw(G, we=ratio, wdu=1.0, wu=wu).certify(space=space)
+    cert = certify_norm_optimal(NormOptimalLaw(G, we=ratio, wdu=1.0, wu=wu), space=space)
     assert _contains(cert, lo, hi), (cert.lower, cert.upper, lo, hi)
     assert cert.spectral_radius["upper"] is None or cert.spectral_radius["upper"] >= lo
 
@@ -258,7 +263,7 @@ def test_exact_zero_singular_value_is_never_monotonic():
     for i in range(N):
         Gd[i, : 2 * (i + 1)] = rng.standard_normal(2 * (i + 1))
     G = DenseOperator(Gd, blocks=(1, 2))
-    cert = NormOptimalLaw(G, we=1e4, wdu=1.0).certify(space="input")
+    cert = certify_norm_optimal(NormOptimalLaw(G, we=1e4, wdu=1.0), space="input")
     assert cert.lower <= 1.0 <= cert.upper and cert.verdict != "monotonic"
     assert cert.norm["exact_map"]["lower"] == cert.norm["exact_map"]["upper"] == 1.0
     enc = NormOptimalLaw(G, we=1e4, wdu=1.0, wu=0.25).norm_enclosure(space="input")
@@ -271,7 +276,7 @@ def test_exact_zero_singular_value_is_never_monotonic():
 
 def test_the_certificate_verifies_and_a_tampered_enclosure_does_not():
     G, _, _ = _plant("sampling zero near -1")
-    cert = NormOptimalLaw(G, we=10.0, wdu=1.0).certify()
+    cert = certify_norm_optimal(NormOptimalLaw(G, we=10.0, wdu=1.0))
     assert verify_certificate(cert.to_json())
     assert any("exact map" in n for n in cert.notes)
     d = cert.to_dict()
@@ -298,11 +303,11 @@ def test_an_enclosure_of_another_map_size_is_refused():
 def test_unproven_maps_say_so():
     G, _, _ = _plant("slow first order")
     other = _slow(150) * 1.01
-    cert = NormOptimalLaw(G, we=1.0, wdu=1.0).certify(other)
+    cert = certify_norm_optimal(NormOptimalLaw(G, we=1.0, wdu=1.0), other)
     assert "exact_map" not in cert.norm
     assert any("no enclosure of the law's exact map is proven" in n for n in cert.notes)
     assert NormOptimalLaw(G, we=1.0, wdu=1.0).norm_enclosure(other) is None
     matrix = NormOptimalLaw(G, we=[[2.0]], wdu=[[1.0]])       # weight matrices
-    cert = matrix.certify()
+    cert = certify_norm_optimal(matrix)
     assert "exact_map" not in cert.norm and matrix.norm_enclosure() is None
     assert any("(matrix weights:" in n for n in cert.notes)

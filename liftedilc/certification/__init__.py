@@ -55,6 +55,7 @@ from .certificate import (
     operator_from_record,
     operator_record,
 )
+from .norm_optimal import certify_norm_optimal
 from .norms import DenseNorm, LanczosNorm, norm_dense, norm_lanczos, peak_start_vector
 from .radius import SpectralRadius, spectral_radius
 from .sections import SectionBound, section_bound
@@ -72,6 +73,7 @@ from .witness import (
 )
 
 __all__ = [
+    "certify_norm_optimal",
     "SectionBound", "section_bound",
     "VERDICTS", "SpectralRadius", "FrequencyBound", "Witness", "DenseNorm", "LanczosNorm",
     "UltimateBounds", "spectral_radius", "norm_dense", "norm_lanczos", "bernstein_grid_bound",

@@ -35,6 +35,7 @@ from .blocks import block_frequency_bound, block_norms, block_sup_bound, vector_
 from .bounds import FrequencyBound, finite_from_sup, frequency_bound, refine_peak, sup_bound
 from .certificate import Certificate, library_versions, operator_record
 from .conditioning import with_conditioning
+from .exact_map import exact_map_record
 from .norms import DenseNorm, LanczosNorm, norm_dense, norm_lanczos, peak_start_vector
 from .radius import SpectralRadius, spectral_radius
 from .sections import has_sections, section_bound
@@ -514,7 +515,7 @@ def _norm_section(ev: _Evidence, upper: float, upper_method: str, lower: float,
                "value": ev.lanczos.value, "iterations": ev.lanczos.iterations}}
     if ev.exact is not None:
         # Only with exact_norm=: certificates without the field are of the matrix alone.
-        out["exact_map"] = ev.exact.record(store=store)
+        out["exact_map"] = exact_map_record(ev.exact, store=store)
     return out
 
 
@@ -613,7 +614,7 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
     exact_norm : NormEnclosure, optional
         When ``T`` is a formed (rounded) matrix of an exact map whose norm has a proven
         enclosure (:func:`liftedilc.laws.norm_optimal.norm_enclosure`, what
-        :meth:`NormOptimalLaw.certify <liftedilc.laws.norm_optimal.NormOptimalLaw.certify>`
+        :func:`~liftedilc.certification.norm_optimal.certify_norm_optimal`
         passes): the bracket and the spectral-radius enclosure are widened to contain it
         (the map is symmetric: ``rho = ||T||_2``), so they hold the norm of the matrix and
         of the exact map; stored as ``norm.exact_map`` (its absence: the matrix alone,

@@ -299,9 +299,9 @@ def _recompute(cert: Certificate, op, acc: _Checks) -> Certificate:
     exact = cert.norm.get("exact_map")
     if exact is not None:
         # The exact map's enclosure is recomputed from its stored plant and weights.
-        from liftedilc.laws.norm_optimal import norm_enclosure_from_record
+        from .exact_map import enclosure_from_record
 
-        exact = norm_enclosure_from_record(exact)
+        exact = enclosure_from_record(exact)
     return certify(op, dense=opts.get("dense", "auto"), lanczos=opts.get("lanczos", "auto"),
                    witness=opts.get("witness", True), sup=opts.get("sup", "auto"),
                    dense_factor=dense_factor, tail_rtol=tol["tail_rtol"],

@@ -266,16 +266,11 @@ class NormOptimalLaw:
             return None
         return norm_enclosure(G, we=self.we, wdu=self.wdu, wu=self.wu, space=space)
 
-    def certify(self, G=None, *, space: str = "error", **options):
-        """Certificate of the law's trial map whose bracket holds the *exact* map's norm.
+    def map_with_enclosure(self, G=None, *, space: str = "error") -> tuple:
+        """The trial map as :meth:`trial_maps` forms it and the enclosure of the exact one.
 
-        :func:`~liftedilc.certification.certify` of the formed matrix (``trial_maps(G)``,
-        bit for bit) with ``exact_norm=`` the :func:`norm_enclosure` of the exact map: the
-        bracket ``[lower, upper]`` then holds ``||T||_2`` of the matrix and of the map the
-        law defines (the matrix's construction error, about ``sqrt(cond) eps`` relative by
-        the SVD and more by the solve, is in no allowance of the matrix's own bracket).
-        Where no enclosure is proven (matrix weights, a model other than ``G``) the
-        certificate is of the matrix and a note says so.
+        One SVD of ``G`` serves both (when the map is formed from it).
+        :func:`liftedilc.certification.certify_norm_optimal` certifies the pair.
 
         Parameters
         ----------
@@ -283,12 +278,15 @@ class NormOptimalLaw:
             The lifted plant (default: the bound plant).
         space : {"error", "input"}
             ``T_e`` or ``T_u``.
-        **options
-            Keywords of :func:`~liftedilc.certification.certify`.
 
         Returns
         -------
-        Certificate
+        T : ndarray
+            The formed map, bit for bit ``trial_maps(G).error`` (or ``.input``).
+        enclosure : NormEnclosure or None
+            :func:`norm_enclosure` of the exact map; ``None`` where none is proven.
+        why : str
+            Why there is none (``""`` with an enclosure).
 
         Raises
         ------
@@ -302,18 +300,15 @@ class NormOptimalLaw:
         >>> import control as ct
         >>> from liftedilc import NormOptimalLaw, lift
         >>> G = lift(ct.tf([1], [1, -0.9], 1.0), 40)
-        >>> cert = NormOptimalLaw(G, we=1.0, wdu=1e-2).certify()
-        >>> cert.verdict, cert.norm["exact_map"]["kind"]
-        ('monotonic', 'norm_optimal')
+        >>> T, enc, why = NormOptimalLaw(G, we=1.0, wdu=1e-2).map_with_enclosure()
+        >>> T.shape, bool(enc.lower <= enc.upper < 1), why
+        ((40, 40), True, '')
         """
-        from liftedilc.certification import certify
-
         check_choice(space, "space", NORM_SPACES)
         G = self._plant(G)
         model = G if self.G is None else self.G
         Gd = _dense(G)
         own = self._own(G, model, Gd)
-        # One SVD for the map (when it is formed from it) and for the enclosure.
         svd = _svd(Gd) if own else None
         maps = self._trial_maps(G, svd)
         T = maps.error if space == "error" else maps.input
@@ -321,15 +316,10 @@ class NormOptimalLaw:
             raise SystemTypeError("the error map of a wu > 0 law is not defined on a "
                                   "non-square plant: certify space='input'")
         if not own:
-            why = ("matrix weights" if self.matrix_weights
-                   else "the law's model is not the plant G")
-            notes = (f"the bracket is of the formed matrix only: no enclosure of the "
-                     f"law's exact map is proven ({why}: no closed form in the singular "
-                     f"values of G), so the matrix's construction error is in no "
-                     f"allowance", *options.pop("notes", ()))
-            return certify(T, notes=notes, **options)
-        enc = norm_enclosure(G, we=self.we, wdu=self.wdu, wu=self.wu, space=space, svd=svd)
-        return certify(T, exact_norm=enc, **options)
+            return T, None, ("matrix weights" if self.matrix_weights
+                             else "the law's model is not the plant G")
+        return T, norm_enclosure(G, we=self.we, wdu=self.wdu, wu=self.wu, space=space,
+                                 svd=svd), ""
 
     # -- closed form ---------------------------------------------------------------------
     def _M(self, Gd: np.ndarray) -> np.ndarray:
@@ -585,7 +575,8 @@ class NormEnclosure:
     """A rigorous enclosure of ``||T||_2`` of a norm-optimal law's exact trial map.
 
     Returned by :func:`norm_enclosure`; :func:`~liftedilc.certification.certify` widens a
-    certificate's bracket to contain it (``exact_norm=``) and stores :meth:`record`.
+    certificate's bracket to contain it (``exact_norm=``) and stores its record
+    (:func:`liftedilc.certification.exact_map.exact_map_record`).
 
     Parameters
     ----------
@@ -645,42 +636,6 @@ class NormEnclosure:
                 f"{self.s_min[1]:.12g}] by Weyl on the SVD of G (backward error <= "
                 f"{self.residual:.3g}, orthogonality loss <= {max(self.orthogonality):.3g}, "
                 "rounding of both bounded by gamma_n)")
-
-    def record(self, *, store: bool = True) -> dict:
-        """The certificate's ``norm.exact_map`` section (what verification recomputes).
-
-        Parameters
-        ----------
-        store : bool
-            Store the plant's data (else only its hash: verification then cannot
-            recompute the enclosure).
-
-        Returns
-        -------
-        dict
-            ``kind`` (``"norm_optimal"``), ``space``, the weights, ``plant`` (an operator
-            record), ``lower``, ``upper`` and the terms they rest on, ``method``.
-
-        Examples
-        --------
-        >>> import control as ct
-        >>> from liftedilc import lift
-        >>> from liftedilc.laws.norm_optimal import norm_enclosure
-        >>> rec = norm_enclosure(lift(ct.tf([1], [1, -0.5], 1.0), 20), we=1.0,
-        ...                      wdu=1.0).record()
-        >>> rec["kind"], rec["plant"]["kind"], rec["lower"] <= rec["upper"]
-        ('norm_optimal', 'causal_toeplitz', True)
-        """
-        from liftedilc.certification.certificate import operator_record
-
-        return {"kind": "norm_optimal", "space": self.space, "we": float(self.we),
-                "wdu": float(self.wdu), "wu": float(self.wu),
-                "plant": operator_record(self.plant, store=store),
-                "lower": self.lower, "upper": self.upper,
-                "s_min_lower": self.s_min[0], "s_min_upper": self.s_min[1],
-                "svd_min": self.svd_min, "residual": self.residual,
-                "orthogonality_u": self.orthogonality[0],
-                "orthogonality_v": self.orthogonality[1], "method": self.method}
 
 
 def norm_enclosure(G, *, we: float, wdu: float, wu: float = 0.0, space: str = "error",
@@ -794,27 +749,6 @@ def _orth_loss(Q: np.ndarray, QtQ: np.ndarray) -> float:
     n = Q.shape[0]
     E = QtQ - np.eye(QtQ.shape[0])
     return (_fro_up(E) / (1 - _U) + _gamma(n) * _fro_up(Q) ** 2) * (1 + _SLACK)
-
-
-def norm_enclosure_from_record(rec) -> NormEnclosure:
-    """Recompute the enclosure of a certificate's ``norm.exact_map`` section (verification).
-
-    Raises
-    ------
-    CertificateError
-        When the section is not a norm-optimal enclosure, or its plant is not stored.
-    """
-    from liftedilc.certification.certificate import operator_from_record
-    from liftedilc.errors import CertificateError
-
-    if rec.get("kind") != "norm_optimal":
-        raise CertificateError(f"unknown exact_map kind {rec.get('kind')!r} in certificate")
-    plant = rec.get("plant") or {}
-    if plant.get("data") is None:
-        raise CertificateError("the certificate's norm-optimal enclosure (norm.exact_map) "
-                               "does not store its plant: it cannot be recomputed")
-    G = operator_from_record(plant)
-    return norm_enclosure(G, we=rec["we"], wdu=rec["wdu"], wu=rec["wu"], space=rec["space"])
 
 
 def _growth(M: np.ndarray) -> str:

@@ -555,12 +555,20 @@ def certify_model(model: ScenarioModel) -> Certificate:
         notes.append("matrix-free trial map made dense (stored for liftedilc verify)")
     # Every bound (evidence="all"): the report states the N-independent bound too where
     # the dense bound alone would decide.
+    # A norm-optimal law's map is a formed matrix: its certificate must hold the exact
+    # map's norm too (certify_norm_optimal), where an enclosure of it is proven.
+    exact = (model.law.norm_enclosure(model.G, space=model.space)
+             if isinstance(model.law, NormOptimalLaw) else None)
+    if isinstance(model.law, NormOptimalLaw) and exact is None:
+        notes.append("the bracket is of the formed matrix only: no enclosure of the "
+                     "norm-optimal law's exact map is proven (matrix weights), so the "
+                     "matrix's construction error is in no allowance")
     label, notes = f"{sc.name}: {model.law.name}", (f"scenario {sc.source}", *notes)
-    cert = certify(T, label=label, notes=notes, evidence="all")
+    cert = certify(T, label=label, notes=notes, evidence="all", exact_norm=exact)
     if (cert.verdict == "inconclusive" and cert.norm.get("dense") is None
             and op.shape[0] <= DENSE_DECIDE_MAX_N):
         # As synthesize's acceptance decides it: the same map, the dense bound added.
-        cert = certify(T, label=label, evidence="all", dense=True, notes=(
+        cert = certify(T, label=label, evidence="all", dense=True, exact_norm=exact, notes=(
             *notes, f"the structured/frequency bound was inconclusive: the dense SVD was "
             f"computed (N = {op.shape[0]} <= DENSE_DECIDE_MAX_N = {DENSE_DECIDE_MAX_N})"))
     if cert.verdict == "inconclusive":
