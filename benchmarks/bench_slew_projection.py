@@ -9,7 +9,9 @@ current and slew peak at ~146 V, ~5.3 A and ~5.0 V/sample. Timed, best of ``--re
   rows ``(1 - z^-1) V`` in :func:`~liftedilc.laws.project_input`; with several limits each
   in turn, then the exact projection onto the stacked dense maps when one still fails);
 * ``after``: :meth:`LimitSet.project` (one QP, the voltage, its slew and the current as
-  outputs of one state recursion).
+  outputs of one state recursion), and since the active-set iteration of
+  :func:`~liftedilc.laws.project_input` that iteration first: its time against the QP
+  route in the same run, and the two points' distance relative to the step.
 
 Checked: both feasible, and their distance to the exact projection by dense rows (every
 map stacked and scaled to one bound, one QP; for the slew alone that is ``before``),
@@ -43,6 +45,7 @@ import scipy.signal as sig
 from liftedilc.apps.amb import limits as lm
 from liftedilc.apps.amb import robust as ar
 from liftedilc.apps.amb.signals import paper_harmonic_reference
+from liftedilc.laws import constrained
 from liftedilc.laws.constrained import project_input
 from liftedilc.lifting import lift
 
@@ -101,9 +104,21 @@ def _dense_exact(ls, u):
     return project_input(u, output_map=M, output_offset=off, output_max=1.0).u
 
 
+def _qp_route(ls, u):
+    """:meth:`LimitSet.project` with the active-set iteration declining: the QP and its
+    polish, as before the iteration was added."""
+    saved = constrained._active_set
+    constrained._active_set = lambda fams, u: None
+    try:
+        return ls.project(u)
+    finally:
+        constrained._active_set = saved
+
+
 def _compare(loop, rho, u, repeat, v_max=None, i_max=None, slew=None):
     ls = lm.LimitSet(loop, rho, v_max, i_max, slew)
     t_new, x_new = _best(lambda: ls.project(u), repeat)
+    t_qp, x_qp = _best(lambda: _qp_route(ls, u), repeat)
     t_old, x_old = _best(lambda: _previous_projection(loop, rho, u, v_max, i_max, slew),
                          repeat)
     t_ref, x_ref = (t_old, x_old) if len(ls.dense) == 1 else _best(
@@ -117,6 +132,10 @@ def _compare(loop, rho, u, repeat, v_max=None, i_max=None, slew=None):
           f"{not ls.exceeded(x_old)}, after {not ls.exceeded(x_new)}; |x - u| before "
           f"{np.linalg.norm(x_old - u):.9e}, after {np.linalg.norm(x_new - u):.9e}, dense "
           f"{step:.9e}")
+    status = project_input(u, outputs=ls.outputs).status
+    print(f"    active-set iteration against the QP route: {t_qp:.3f} s / {t_new:.3f} s = "
+          f"{t_qp / t_new:.1f}x (status {status!r}), |x - x_qp| / |x_qp - u| = "
+          f"{np.linalg.norm(x_new - x_qp) / np.linalg.norm(x_qp - u):.2e}")
 
 
 def _shipped(path, fractions):

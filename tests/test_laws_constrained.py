@@ -458,3 +458,28 @@ def test_a_few_active_limits_are_solved_by_the_active_set_iteration(seed, unstab
                    options={"ftol": 1e-15, "maxiter": 500})
     assume(ref.success and np.max(G @ ref.x - h) <= 1e-9 * scale)
     np.testing.assert_allclose(res.u, ref.x, atol=1e-8 * max(1.0, np.abs(u).max()))
+
+
+def test_many_active_rows_go_to_the_qp_at_once(monkeypatch):
+    """A slew-like limit active at most samples: the active-set iteration's cost grows as
+    the cube of the active rows (26 s on the bearing's slew before this guard, against
+    0.25 s for the QP), so it declines before factorizing anything; the QP still gives the
+    projection (checked by the KKT conditions with NNLS)."""
+    import liftedilc.laws.constrained as cmod
+
+    rng = np.random.default_rng(5)
+    n = 40
+    u = np.cumsum(rng.choice([-1.0, 1.0], n))          # steps of 1 at every sample
+    calls = []
+    real = cmod.sla.cho_factor
+    monkeypatch.setattr(cmod.sla, "cho_factor", lambda *a, **k: calls.append(1) or real(*a, **k))
+    fams, _ = cmod._families(u, None, None, 0.3, None, None, None, None)
+    assert cmod._active_set(fams, u) is None and not calls
+    res = project_input(u, rate_max=0.3)
+    assert res.status.startswith("optimal")
+    D = (np.eye(n) - np.eye(n, k=-1))[1:]
+    G, h = np.vstack([D, -D]), np.full(2 * (n - 1), 0.3)
+    assert np.max(G @ res.u - h) <= 1e-8
+    act = G @ res.u - h >= -1e-8
+    lam, resid = nnls(G[act].T, u - res.u)
+    assert resid <= 1e-8 * max(1.0, np.linalg.norm(u - res.u))

@@ -409,6 +409,14 @@ def _qp(fams: list[_Family], u: np.ndarray, s: float) -> tuple[np.ndarray, str]:
 #: the QP (:func:`_active_set`). The bearing's slew and current projections take 7-11.
 ACTIVE_SET_ITERATIONS = 25
 
+#: The active-set iteration declines (to the QP) as soon as more rows than this fraction
+#: of the input's samples are active, or the active rows are dependent: its cost grows as
+#: the cube of the active rows, the QP's does not. Measured on the bearing's window (1005
+#: samples): 24-126 rows active under voltage and current limits (0.13 s against 0.17 s
+#: for the QP); ~1000 under a slew limit, where iterating to the decline took 26 s
+#: against the QP's 0.25 s.
+ACTIVE_SET_MAX_FRACTION = 0.25
+
 
 def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
     """The projection by a primal-dual active-set iteration, or ``None`` (then the QP).
@@ -419,13 +427,14 @@ def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
     and repeat (Hintermueller, Ito and Kunisch, SIAM J. Optim. 13(3), 2002, for bound
     constraints; here on the limits' rows). The iterates use the normal equations
     (Cholesky of ``A A^T``, ``m x m`` with ``m`` the active rows: 100 of 2010 on the
-    bearing); the last active set is solved again by the QR of :func:`_min_norm_step`,
-    and ``x`` is accepted only when it passes the polish's test: every limit within
-    ``1e-3 PROJECTION_FEASIBILITY_RTOL`` of holding and every multiplier of the KKT sign
-    (to :data:`POLISH_LAMBDA_RTOL`). Those are the KKT conditions of the convex problem
-    ``min |x - u|^2``, which makes ``x`` the projection to rounding, as the polished QP
-    point is. Measured on the bearing's 30 projections: 5x less time than the QP, the
-    same point to 5e-15 of the step.
+    bearing; more than :data:`ACTIVE_SET_MAX_FRACTION` of the samples active, or dependent
+    rows, and it declines at once); the last active set is solved again by the QR of
+    :func:`_min_norm_step`, and ``x`` is accepted only when it passes the polish's test:
+    every limit within ``1e-3 PROJECTION_FEASIBILITY_RTOL`` of holding and every
+    multiplier of the KKT sign (to :data:`POLISH_LAMBDA_RTOL`). Those are the KKT
+    conditions of the convex problem ``min |x - u|^2``, which makes ``x`` the projection to
+    rounding, as the polished QP point is. Measured on the bearing's 30 projections of a
+    synthesis: 10x less time than the QP, the same point to 3e-14 of the step.
     """
     n = u.size
     A = np.vstack([f.dense(n) for f in fams])
@@ -440,17 +449,23 @@ def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
         sg = side[idx].astype(float)
         Aa = A[idx]
         r = Aa @ u - np.where(sg > 0, hi[idx], lo[idx])
-        if not accurate:
-            try:
-                lam = sla.cho_solve(sla.cho_factor(Aa @ Aa.T), r)
-                return u - Aa.T @ lam, lam, idx, sg
-            except (np.linalg.LinAlgError, sla.LinAlgError):
-                pass  # dependent rows: the QR or least squares below
-        step, lam = _min_norm_step(Aa, r)
-        return u - step, lam, idx, sg
+        if accurate:
+            step, lam = _min_norm_step(Aa, r)
+            return u - step, lam, idx, sg
+        try:
+            lam = sla.cho_solve(sla.cho_factor(Aa @ Aa.T), r)
+        except (np.linalg.LinAlgError, sla.LinAlgError):
+            return None  # dependent rows (a degenerate vertex): the QP's case
+        return u - Aa.T @ lam, lam, idx, sg
 
+    most = ACTIVE_SET_MAX_FRACTION * n
     for _ in range(ACTIVE_SET_ITERATIONS):
-        x, lam, idx, sg = solve(side, accurate=False)
+        if np.count_nonzero(side) > most:
+            return None
+        got = solve(side, accurate=False)
+        if got is None:
+            return None
+        x, lam, idx, sg = got
         vx = A @ x
         wrong = sg * lam < -POLISH_LAMBDA_RTOL * max(float(np.max(np.abs(lam))), 1e-300)
         over, under = vx - hi > slack, lo - vx > slack
