@@ -57,5 +57,8 @@ def test_certify_records_and_verifies_the_exact_norm_enclosure(tmp_path: Path):
     assert exact["lower"] <= norm * (1 + 1e-12) and norm * (1 - 1e-12) <= exact["upper"]
     assert cert["norm"]["lower"] <= exact["lower"] and exact["upper"] <= cert["norm"]["upper"]
     assert cert["norm"]["upper"] < 1
+    # The report shows the exact map's enclosure next to the bracket.
+    html = (tmp_path / "out" / "report.html").read_text()
+    assert "exact map (norm_optimal): ||T||_2 in [" in html
     ver = _run("verify", "out/certificate.json", cwd=tmp_path)
     assert ver.returncode == 0, ver.stdout + ver.stderr

@@ -690,6 +690,12 @@ class Certificate:
                  f"||T||_2 <= {_digits(self.upper)}  [{self.norm['upper_method']}]",
                  f"||T||_2 >= {_digits(self.lower)}  [{self.norm['lower_method']}]",
                  f"spectral radius = {_digits(self.rho)}  [{self.spectral_radius['method']}]"]
+        exact = self.norm.get("exact_map")
+        if exact is not None:
+            # The bracket above is the hull of the formed matrix's and the exact map's.
+            lines.append(f"exact map ({exact.get('kind', '?')}): ||T||_2 in "
+                         f"[{_digits(exact['lower'])}, {_digits(exact['upper'])}]  "
+                         "[closed form in the singular values of G, norm.exact_map]")
         if self.sup is not None:
             what = ("|T(e^jw)|" if tuple(self.blocks) == (1, 1)
                     else "sigma_max(T(e^jw))")
