@@ -62,3 +62,17 @@ def test_certify_records_and_verifies_the_exact_norm_enclosure(tmp_path: Path):
     assert "exact map (norm_optimal): ||T||_2 in [" in html
     ver = _run("verify", "out/certificate.json", cwd=tmp_path)
     assert ver.returncode == 0, ver.stdout + ver.stderr
+
+
+def test_a_norm_at_one_within_rounding_names_the_weights_that_decide(tmp_path: Path):
+    # A relative-degree-2 plant at 1 kHz: s_min(G) ~ 5e-10, ||T_e|| = 1 - 2.5e-13, below
+    # the dense SVD's rounding allowance: inconclusive, exit 1; what decides is the
+    # weights' ratio (no learning gain or Q in this law).
+    (tmp_path / "s.toml").write_text(
+        'name = "lightly damped mass"\n[plant]\nnum = [1.0]\nden = [1.0, 0.4, 400.0]\n'
+        '[trial]\nN = 400\ndt = 0.001\n[law]\ntype = "norm-optimal"\nwe = 1.0\nwdu = 1e-6\n')
+    res = _run("certify", "s.toml", "--out", "out", cwd=tmp_path)
+    assert res.returncode == 1 and "inconclusive" in res.stdout
+    cert = json.loads((tmp_path / "out" / "certificate.json").read_text())
+    assert "a larger we / wdu" in cert["notes"][-1]
+    assert cert["norm"]["lower"] < 1 < cert["norm"]["upper"]

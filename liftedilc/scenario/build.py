@@ -572,15 +572,21 @@ def certify_model(model: ScenarioModel) -> Certificate:
             *notes, f"the structured/frequency bound was inconclusive: the dense SVD was "
             f"computed (N = {op.shape[0]} <= DENSE_DECIDE_MAX_N = {DENSE_DECIDE_MAX_N})"))
     if cert.verdict == "inconclusive":
-        cert = cert.with_notes(_deciding_note(cert, op.shape[0]))
+        cert = cert.with_notes(_deciding_note(cert, op.shape[0],
+                                              isinstance(model.law, NormOptimalLaw)))
     return cert
 
 
-def _deciding_note(cert: Certificate, N: int) -> str:
+def _deciding_note(cert: Certificate, N: int, norm_optimal: bool = False) -> str:
     """What would decide an inconclusive certificate of a scenario."""
     norm = cert.norm
     why = (f"inconclusive: the witness {norm['lower']:.6g} and the rigorous upper bound "
            f"{norm['upper']:.6g} ({norm['upper_method']}) straddle 1")
+    if norm.get("dense") is not None and norm_optimal:
+        # ||T_e|| = wdu / (we s_min(G)^2 + wdu): only the weights' ratio moves it from 1.
+        return (why + "; the dense SVD was computed, so the norm is 1 to within rounding: "
+                "we s_min(G)^2 is below the rounding of wdu; a larger we / wdu (or wu > 0, "
+                "certified in the input space) decides")
     if norm.get("dense") is not None:
         return (why + "; the dense SVD was computed, so the norm is 1 to within rounding: "
                 "a design with more margin (smaller learning gain, lower Q cutoff) decides")
