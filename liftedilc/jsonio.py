@@ -94,11 +94,13 @@ def jsonable(obj: Any, *, default: Callable[[Any], Any] | None = None) -> Any:
     if isinstance(obj, (list, tuple)):
         # A flat list of finite floats is already JSON: tested in C (map), since a
         # per-element call took ~2.7 s of the bearing's synthesis for ~4 MB of claims.
-        if set(map(type, obj)) <= _PLAIN_NUMBERS and all(map(math.isfinite, obj)):
+        if set(map(type, obj)) <= _PLAIN_NUMBERS and _all_finite(obj):
             return list(obj)
         return [jsonable(v, default=default) for v in obj]
     if isinstance(obj, np.ndarray):
-        if obj.dtype.kind in "iu" or (obj.dtype.kind == "f" and np.isfinite(obj).all()):
+        # (float128's tolist keeps numpy scalars: element by element, as before)
+        if obj.dtype.kind in "iu" or (obj.dtype.kind == "f" and obj.dtype.itemsize <= 8
+                                      and np.isfinite(obj).all()):
             return obj.tolist()
         return jsonable(obj.tolist(), default=default)
     if obj is None or isinstance(obj, str):
@@ -114,6 +116,15 @@ def jsonable(obj: Any, *, default: Callable[[Any], Any] | None = None) -> Any:
     if default is None:
         raise TypeError(f"cannot write a {type(obj).__name__} as JSON")
     return jsonable(default(obj), default=default)
+
+
+def _all_finite(values) -> bool:
+    """Every number finite; an int too large for a float is written as it is (False:
+    the element-by-element path)."""
+    try:
+        return all(map(math.isfinite, values))
+    except OverflowError:
+        return False
 
 
 def dumps(obj: Any, *, indent: int | None = 1, canonical: bool = False,

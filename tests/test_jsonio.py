@@ -102,6 +102,14 @@ def test_arrays_and_flat_lists_follow_the_policy_element_by_element(xs, rows, dt
                for v in np.ravel(np.array(got["a"], dtype=object)))
 
 
+def test_what_the_fast_paths_must_leave_to_the_element_by_element_path():
+    # Found by a review: long-double arrays (tolist keeps numpy scalars) and ints beyond a
+    # float's range (math.isfinite overflows) were written before the fast paths.
+    assert dumps({"a": np.array([0.1, 1.0], np.longdouble)}, canonical=True) == \
+        '{"a":[0.1,1.0]}'
+    assert dumps([10**400, 1.5], canonical=True) == "[" + str(10**400) + ",1.5]"
+
+
 def test_the_non_finite_policy():
     text = dumps({"upper": float("inf"), "rho": float("nan"), "low": -math.inf})
     assert "Infinity" not in text and "NaN" not in text

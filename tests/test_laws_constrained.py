@@ -483,3 +483,30 @@ def test_many_active_rows_go_to_the_qp_at_once(monkeypatch):
     act = G @ res.u - h >= -1e-8
     lam, resid = nnls(G[act].T, u - res.u)
     assert resid <= 1e-8 * max(1.0, np.linalg.norm(u - res.u))
+
+
+@pytest.mark.parametrize("k", [1e-9, 1.0, 1e9])
+def test_the_projection_does_not_depend_on_a_limit_s_units(k):
+    """Found by a review: the multipliers' sign test compared with the largest multiplier,
+    which scales as 1/k with a limit written in other units (map and max times k, the same
+    set), so a row whose multiplier had the wrong sign was kept and a point that is not the
+    projection accepted. By hand: the projection of (1.5, 5) onto x0 + x1 <= 1 is
+    (1.5, 5) - 2.75 (1, 1) = (-1.25, 2.25), where x0 <= 1 holds, so that row is released."""
+    n = 40
+    u = np.zeros(n)
+    u[:2] = 1.5, 5.0
+    row = np.zeros((1, n))
+    row[0, :2] = k
+    res = project_input(u, upper=np.r_[1.0, np.full(n - 1, np.inf)],
+                        output_map=row, output_offset=[0.0], output_max=k)
+    np.testing.assert_allclose(res.u[:2], [-1.25, 2.25], rtol=1e-8)
+    np.testing.assert_array_equal(res.u[2:], 0.0)
+
+
+def test_a_violation_at_rounding_level_only_is_still_projected():
+    """Found by a review: the stacked rows round otherwise than each limit's own value, so
+    the active-set iteration saw no violated row and raised a bare ValueError; the QP
+    returns the (already feasible to rounding) input."""
+    res = project_input([0.749, 0.749], rate_max=0.034, previous=0.715)
+    assert res.max_violation_after <= 1e-12
+    np.testing.assert_allclose(res.u, [0.749, 0.749], atol=1e-12)

@@ -431,18 +431,33 @@ def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
     rows, and it declines at once); the last active set is solved again by the QR of
     :func:`_min_norm_step`, and ``x`` is accepted only when it passes the polish's test:
     every limit within ``1e-3 PROJECTION_FEASIBILITY_RTOL`` of holding and every
-    multiplier of the KKT sign (to :data:`POLISH_LAMBDA_RTOL`). Those are the KKT
+    multiplier (of the rows scaled to unit norm) of the KKT sign to
+    :data:`POLISH_LAMBDA_RTOL` of the step ``|u - x|``. Those are the KKT
     conditions of the convex problem ``min |x - u|^2``, which makes ``x`` the projection to
     rounding, as the polished QP point is. Measured on the bearing's 30 projections of a
     synthesis: 10x less time than the QP, the same point to 3e-14 of the step.
     """
     n = u.size
     A = np.vstack([f.dense(n) for f in fams])
-    lo = np.concatenate([f.lo - f.a0 for f in fams])
-    hi = np.concatenate([f.hi - f.a0 for f in fams])
-    slack = 1e-3 * PROJECTION_FEASIBILITY_RTOL * np.concatenate([f.scale for f in fams])
+    # Unit rows: a multiplier is then a length along its row's normal, comparable with
+    # the step |u - x| whatever the limit's units (a row scaled by 1e-9 made a multiplier
+    # of the wrong sign look like rounding against the others, and a point that was not
+    # the projection pass).
+    w = np.linalg.norm(A, axis=1)
+    w = np.where(w > 0, 1.0 / np.where(w > 0, w, 1.0), 1.0)
+    A *= w[:, None]
+    lo = np.concatenate([f.lo - f.a0 for f in fams]) * w
+    hi = np.concatenate([f.hi - f.a0 for f in fams]) * w
+    slack = 1e-3 * PROJECTION_FEASIBILITY_RTOL * np.concatenate([f.scale for f in fams]) * w
     v = A @ u
     side = np.where(v > hi, 1, np.where(v < lo, -1, 0))
+    if not np.any(side):
+        # u violates a limit only at rounding level (the stacked rows round otherwise
+        # than each family's own value): the QP's case.
+        return None
+
+    def wrong_sign(sg, lam, x):
+        return sg * lam < -POLISH_LAMBDA_RTOL * max(float(np.linalg.norm(u - x)), 1e-300)
 
     def solve(side, accurate: bool):
         idx = np.flatnonzero(side)
@@ -467,7 +482,7 @@ def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
             return None
         x, lam, idx, sg = got
         vx = A @ x
-        wrong = sg * lam < -POLISH_LAMBDA_RTOL * max(float(np.max(np.abs(lam))), 1e-300)
+        wrong = wrong_sign(sg, lam, x)
         over, under = vx - hi > slack, lo - vx > slack
         if not (np.any(wrong) or np.any(over) or np.any(under)):
             break
@@ -479,7 +494,7 @@ def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
     else:
         return None
     x, lam, idx, sg = solve(side, accurate=True)
-    if np.any(sg * lam < -POLISH_LAMBDA_RTOL * max(float(np.max(np.abs(lam))), 1e-300)):
+    if np.any(wrong_sign(sg, lam, x)):
         return None
     if max(f.violation(x) for f in fams) > 1e-3 * PROJECTION_FEASIBILITY_RTOL:
         return None

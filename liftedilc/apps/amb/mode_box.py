@@ -708,7 +708,7 @@ def start_scenario_mode_proofs(o, sc, design, progress, *,
     args = (qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta, part)
     start = start_mode_box_proof if background else (
         lambda *a, **k: Pending(functools.partial(mode_box_proof, *a, **k)))
-    where = ("; in worker processes beside the rest of the synthesis" if background
+    where = ("; in worker processes while the validation runs" if background
              and _parallel_options() else "")
     progress(f"flexible mode together with the box: participation {part[0]:+g}.."
              f"{part[1]:+g}, from {cells[0]} x {cells[1]} x {cells[2]} cells, split where the "
@@ -731,64 +731,6 @@ def start_scenario_mode_proofs(o, sc, design, progress, *,
     return Pending(done, finish.cancel if finish.background else None)
 
 
-class ModeProofsOnAccept:
-    """:func:`start_scenario_mode_proofs` started for each candidate a synthesis accepts.
-
-    Passed as ``on_accept`` to :func:`~liftedilc.apps.amb.robust.design_robust_bearing`:
-    the proof with the box starts as soon as a candidate passes the robust check, so its
-    worker processes run beside the candidate's finite-window certificates and the
-    validation. A later candidate means the earlier one was rejected: its proof is
-    cancelled. :meth:`of` gives the proof of the design finally returned (started anew if
-    it is not the law last accepted).
-
-    Parameters
-    ----------
-    o, sc, progress :
-        As :func:`scenario_mode_proofs`.
-
-    Examples
-    --------
-    >>> from types import SimpleNamespace
-    >>> from liftedilc.apps.amb.mode_box import ModeProofsOnAccept
-    >>> modes = ModeProofsOnAccept(SimpleNamespace(mode_band_hz=None), None, print)
-    >>> law = SimpleNamespace(q_order=4, q_cutoff_hz=1e3, dt=1e-5, lead=5, taps=[0.1])
-    >>> modes(law)
-    >>> print(modes.of(law)())
-    None
-    """
-
-    def __init__(self, o, sc, progress: Callable[[str], None]):
-        self._args, self._started = (o, sc, progress), []
-
-    def __call__(self, candidate) -> None:
-        self.cancel()
-        self._started.append((candidate, start_scenario_mode_proofs(*self._args[:2],
-                                                                    candidate,
-                                                                    self._args[2])))
-
-    def cancel(self) -> None:
-        """Stop every proof started (an error in the synthesis)."""
-        while self._started:
-            self._started.pop()[1].cancel()
-
-    def of(self, design) -> Pending:
-        """The pending proof of ``design``: the one started, when it is that law."""
-        if self._started:
-            candidate, pending = self._started.pop()
-            if _same_law(candidate, design):
-                return pending
-            pending.cancel()
-        return start_scenario_mode_proofs(self._args[0], self._args[1], design,
-                                          self._args[2])
-
-
-def _same_law(a, b) -> bool:
-    """Whether two designs are the one law the mode proofs read (Q's order, cutoff and
-    sample time, the taps, the lead)."""
-    return ((a.q_order, a.q_cutoff_hz, a.dt, a.lead) == (b.q_order, b.q_cutoff_hz, b.dt, b.lead)
-            and np.array_equal(np.asarray(a.taps), np.asarray(b.taps)))
-
-
 __all__ = ["MODE_BOX_GRID", "MODE_BOX_REFINE", "MODE_BOX_DEPTH", "MODE_BOX_WAIT_S",
            "ModeBoxProof", "mode_box_proof", "start_mode_box_proof",
-           "scenario_mode_proofs", "start_scenario_mode_proofs", "ModeProofsOnAccept"]
+           "scenario_mode_proofs", "start_scenario_mode_proofs"]

@@ -37,7 +37,6 @@ import dataclasses
 import functools
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import control as ct
@@ -1132,19 +1131,6 @@ def noise_accept(loop: BearingLoop, *, sigma: float = AMB_NOISE_SIGMA,
     return accept
 
 
-def _announced(accept: Callable, on_accept: Callable | None) -> Callable:
-    """``accept`` that also calls ``on_accept(design)`` for each candidate it accepts."""
-    if on_accept is None:
-        return accept
-
-    def announced(design):
-        ok, figures, reason = accept(design)
-        if ok:
-            on_accept(design)
-        return ok, figures, reason
-    return announced
-
-
 def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
                           lead: int = ROBUST_LEAD, q_cutoffs_hz=ROBUST_Q_CUTOFFS_HZ,
                           band_hz=ROBUST_BAND_HZ, max_gain: float = ROBUST_MAX_GAIN,
@@ -1153,8 +1139,7 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
                           lag_hz: float | None = UNMODELLED_LAG_HZ, grid: int = ROBUST_GRID,
                           window_N: int | None = ROBUST_WINDOW_N, window_members: int = 2,
                           ilc_delay: int = ILC_DELAY, nominal: BearingLoop | None = None,
-                          dt: float = AMB_DT, uncertainty=None, progress=None,
-                          on_accept: Callable | None = None):
+                          dt: float = AMB_DT, uncertainty=None, progress=None):
     """Joint Q/L synthesis on the nominal closed loop, robust over the bearing's uncertainty.
 
     Candidates are tried from the widest cutoff down, and the first accepted one is
@@ -1204,10 +1189,6 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
         A prebuilt uncertainty model.
     progress : callable, optional
         Called with a message per step.
-    on_accept : callable, optional
-        ``on_accept(design)`` for each candidate whose robust condition and noise estimate
-        pass, before its finite-window certificates (``synthesize`` starts the flexible-mode
-        proof there; a later candidate means the earlier one was rejected).
 
     Returns
     -------
@@ -1245,8 +1226,7 @@ def design_robust_bearing(*, loops=None, causal_taps: int = ROBUST_CAUSAL_TAPS,
         nominal.setpoint_to_x, dt=dt, causal_taps=causal_taps, lead=lead,
         q_cutoffs_hz=q_cutoffs_hz, band_hz=band_hz, uncertainty=unc, q_order=q_order,
         max_gain=max_gain, grid=grid, window_N=window_N, window_members=window_members,
-        exhaustive=False, accept=_announced(noise_accept(nominal, sigma=sigma,
-                                                         limit=noise_limit), on_accept),
+        exhaustive=False, accept=noise_accept(nominal, sigma=sigma, limit=noise_limit),
         progress=progress, **extra)
     design.timings["uncertainty"] = t_unc
     return design, unc, loops

@@ -475,23 +475,18 @@ def _robust_design(sf: ScenarioFile, progress):
              f"(widest first), L {o.causal_taps} + {o.lead} lead taps, "
              + (f"{len(loops) + 1} loops" if unc is None else "the box's vertex loops")
              + f" x {o.ilc_delay + 1} delays; accepted at N = {N}")
-    from liftedilc.apps.amb.mode_box import ModeProofsOnAccept
-
-    # The proof with the box starts when a candidate passes the robust check and runs in
-    # worker processes beside the rest of the synthesis.
-    modes = ModeProofsOnAccept(o, sc, progress)
-    try:
-        design, unc, loops = design_robust_bearing(
-            loops=loops, causal_taps=o.causal_taps, lead=o.lead, q_cutoffs_hz=o.q_cutoffs_hz,
-            band_hz=o.band_hz, max_gain=o.max_gain, q_order=o.q_order, sigma=o.noise_sigma,
-            noise_limit=o.noise_voltage_limit, lag_hz=o.lag_hz, grid=o.design_grid,
-            window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
-            nominal=nominal, dt=sc.dt, uncertainty=unc, progress=progress, on_accept=modes)
-    except BaseException:
-        modes.cancel()
-        raise
+    design, unc, loops = design_robust_bearing(
+        loops=loops, causal_taps=o.causal_taps, lead=o.lead, q_cutoffs_hz=o.q_cutoffs_hz,
+        band_hz=o.band_hz, max_gain=o.max_gain, q_order=o.q_order, sigma=o.noise_sigma,
+        noise_limit=o.noise_voltage_limit, lag_hz=o.lag_hz, grid=o.design_grid,
+        window_N=N, window_members=o.window_members, ilc_delay=o.ilc_delay,
+        nominal=nominal, dt=sc.dt, uncertainty=unc, progress=progress)
     design.figures["unstable_mode_loops"] = unstable
-    pending = modes.of(design)
+    from liftedilc.apps.amb.mode_box import start_scenario_mode_proofs
+
+    # The proof with the box runs in worker processes while the caller validates the design
+    # (noise, tracking, comparisons: none of them needs the proof).
+    pending = start_scenario_mode_proofs(o, sc, design, progress)
     if unc is not None:
         design.timings["uncertainty"] = t_box
     return design, unc, nominal, N, pending
