@@ -510,3 +510,14 @@ def test_a_violation_at_rounding_level_only_is_still_projected():
     res = project_input([0.749, 0.749], rate_max=0.034, previous=0.715)
     assert res.max_violation_after <= 1e-12
     np.testing.assert_allclose(res.u, [0.749, 0.749], atol=1e-12)
+
+
+def test_a_one_sample_input_with_a_rate_limit():
+    """Found by a review: cvxpy's diff refuses one sample, so a one-sample input with a
+    rate limit raised cvxpy's "Must have k >= 0". By hand: from previous = 0 the sample can
+    move 0.5; without previous there is no step to limit, only the box."""
+    assert project_input([2.0], upper=1.0, rate_max=0.5, previous=0.0).u.tolist() == [0.5]
+    assert project_input([2.0], upper=1.0, rate_max=0.5).u.tolist() == [1.0]
+    one = lift(ct.ss([[0.5]], [[1.0]], [[1.0]], [[1.0]], 1.0), 1, shift=0)   # y(0) = u(0)
+    res = project_input([2.0], outputs=[{"map": one, "rate_max": 0.5, "previous": 0.0}])
+    np.testing.assert_allclose(res.u, [0.5], rtol=1e-9)

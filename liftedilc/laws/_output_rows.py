@@ -100,6 +100,9 @@ def differenced(y, kind: str | None):
     if isinstance(y, np.ndarray):
         d = np.diff(y, axis=0)
         return np.concatenate([y[:1], d]) if kind == "diff0" else d
+    if y.size == 1:
+        # cvxpy's diff refuses a single sample: its first difference has no entries.
+        return y[:1] if kind == "diff0" else None
     return cp.hstack([y[:1], cp.diff(y)]) if kind == "diff0" else cp.diff(y)
 
 

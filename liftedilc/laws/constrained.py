@@ -342,13 +342,18 @@ def _rows(fam: _Family, z, u: np.ndarray, s: float, states: dict | None = None) 
     if fam.A is None:
         expr = cp.multiply(s / fam.scale, z)
     elif isinstance(fam.A, str):
-        d = cp.diff(z) if fam.A == "diff" else cp.hstack([z[:1], cp.diff(z)])
+        d = differenced(z, fam.A)
+        if d is None:                      # one sample and no previous: no rate rows
+            return []
         expr = cp.multiply(s / fam.scale, d)
     elif fam.real is not None:
         # The rate rows are the difference of the recursion's output (measured exact on
         # the bearing, where a realization of the differenced map failed: _output_rows).
         cons, Mz = state_expr(fam.real, z, z.size, states)
-        expr = cp.multiply(s / fam.scale, differenced(Mz, fam.diff))
+        d = differenced(Mz, fam.diff)
+        if d is None:
+            return cons
+        expr = cp.multiply(s / fam.scale, d)
     else:
         expr = ((s / fam.scale)[:, None] * fam.dense(z.size)) @ z
     return cons + _bounded(expr, lo, hi)

@@ -617,7 +617,9 @@ def scenario_mode_proof(o, sc, design, progress) -> dict | None:
         return None
     from liftedilc.synthesis.robust_design import zero_phase_butterworth
 
-    _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, dt=design.dt)
+    # The law's own Q: with its notches, if it has any (the bearing's designs have none).
+    _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, dt=design.dt,
+                                   notches=tuple(getattr(design, "q_notches", ())))
     # Every participation from 0 to the stated one (one cell: its region is exact).
     part = tuple(sorted((0.0, float(o.mode_participation))))
     res = mode_band_proof(qf, (design.taps, design.lead), o.mode_band_hz, o.mode_zeta,

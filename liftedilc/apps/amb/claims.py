@@ -553,7 +553,8 @@ def check_robust(doc: dict, filt: dict, where: str) -> list[tuple]:
     sf = _scenario(filt, "filter.json")
     law = filt["law"]
     nominal, unc = _uncertainty(sf)
-    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], dt=law["dt"])
+    _, qf = zero_phase_butterworth(law["q_order"], law["q_cutoff"], dt=law["dt"],
+                                   notches=[tuple(n) for n in law.get("q_notches", ())])
     chk = robust_condition(nominal.setpoint_to_x, qf,
                            (np.asarray(law["taps"], float), int(law["lead"])), unc,
                            dt=law["dt"], margins=False,

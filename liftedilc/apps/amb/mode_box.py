@@ -693,7 +693,8 @@ def start_scenario_mode_proofs(o, sc, design, progress, *,
     rec = scenario_mode_proof(o, sc, design, progress)
     if rec is None or getattr(o, "mode_box_participation", None) is None:
         return Pending(lambda: rec)
-    _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, dt=design.dt)
+    _, qf = zero_phase_butterworth(design.q_order, design.q_cutoff_hz, dt=design.dt,
+                                   notches=tuple(getattr(design, "q_notches", ())))
     part = tuple(sorted((0.0, float(o.mode_box_participation))))
     # Scenarios without the tuning keys (and folders written before them) are proven on the
     # rigid box's cells with the refinement of before.
