@@ -291,7 +291,10 @@ def _compute_realization_factor(real: Realization, tail_rtol: float, max_taps: i
             tail = realization_tail_bound(real, n)
         except UnstableLoopError as exc:
             raise UnstableLoopError(f"robust condition: {exc}") from exc
-        if tail <= tail_rtol * max(float(np.sum(np.abs(c))), 1e-300) or n >= max_taps:
+        # An infinite tail bound stays infinite at every n (its contraction test
+        # overflowed): more taps would not make it finite.
+        if (tail <= tail_rtol * max(float(np.sum(np.abs(c))), 1e-300) or n >= max_taps
+                or math.isinf(tail)):
             break
         n = min(2 * n, max_taps)
     # Rounding of the Markov parameters themselves: the same allowance as the certificates'

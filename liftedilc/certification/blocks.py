@@ -325,7 +325,8 @@ def block_realization_tail_bound(real, n: int, *, max_k0: int = 2**30) -> float:
     Returns
     -------
     float
-        ``TAIL_SAFETY`` times the analytic bound (0 for a static gain).
+        ``TAIL_SAFETY`` times the analytic bound (0 for a static gain; ``inf`` when the
+        powers of ``A`` overflow before they contract: no finite bound is computable).
 
     Raises
     ------
@@ -363,7 +364,13 @@ def block_realization_tail_bound(real, n: int, *, max_k0: int = 2**30) -> float:
             raise UnstableLoopError(
                 f"||A^k||_2 stays above 1/2 up to k = {k0}: spectral radius {rho:.12g} too "
                 "close to 1 for a tail bound")
-        Q, k0 = Q @ Q, 2 * k0
+        with np.errstate(over="ignore", invalid="ignore"):
+            Q, k0 = Q @ Q, 2 * k0
+        if not np.all(np.isfinite(Q)):
+            # The powers' transient leaves the floating-point range before they contract
+            # (an ill-conditioned realization: a 6th-order filter's companion form with its
+            # poles near z = 1): no finite bound is computable, and inf is a true one.
+            return math.inf
         powers.append(Q)
     q = float(np.linalg.norm(Q, 2))
     X = np.linalg.matrix_power(Ab, n - 1) @ Bb

@@ -312,17 +312,57 @@ def q_forward_filter(order: int, cutoff_hz: float, notches=(), *, dt: float
     >>> F.dt, len(F.poles()), round(float(abs(F(np.exp(2j * np.pi * 600.0 * 1e-4)))), 12)
     (0.0001, 4, 0.0)
     """
+    (b, a), *rest = _sections(order, cutoff_hz, notches, dt)
+    for bn, an in rest:
+        b, a = np.convolve(b, bn), np.convolve(a, an)
+    return ct.tf(b, a, dt)
+
+
+def q_forward_sections(order: int, cutoff_hz: float, notches=(), *, dt: float
+                       ) -> list[ct.TransferFunction]:
+    """The sections whose product is :func:`q_forward_filter`: the low-pass, then each notch.
+
+    A realization of the product's one transfer function is ill-conditioned when the
+    poles crowd near ``z = 1`` (a notch at 600 Hz sampled at 100 kHz: the 6th-order
+    polynomial's realization overflowed in its tail bound); each section alone is not.
+
+    Parameters
+    ----------
+    order, cutoff_hz, notches, dt :
+        As :func:`q_forward_filter`.
+
+    Returns
+    -------
+    list of control.TransferFunction
+        The Butterworth low-pass, then one second-order notch per entry of ``notches``.
+
+    Raises
+    ------
+    ParameterError, DimensionError
+        As :func:`q_forward_filter`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.laws.filters import q_forward_filter, q_forward_sections
+    >>> parts = q_forward_sections(2, 1000.0, [(600.0, 50.0)], dt=1e-4)
+    >>> z = np.exp(2j * np.pi * 300.0 * 1e-4)
+    >>> len(parts), bool(np.isclose(parts[0](z) * parts[1](z),
+    ...                             q_forward_filter(2, 1000.0, [(600.0, 50.0)], dt=1e-4)(z)))
+    (2, True)
+    """
+    return [ct.tf(b, a, dt) for b, a in _sections(order, cutoff_hz, notches, dt)]
+
+
+def _sections(order, cutoff_hz, notches, dt) -> list[tuple[np.ndarray, np.ndarray]]:
     order = as_int(order, "order", minimum=1)
     dt = as_positive(dt, "dt")
     fc = as_positive(cutoff_hz, "cutoff_hz")
     if fc >= 0.5 / dt:
         raise ParameterError(f"cutoff_hz must be below the Nyquist frequency {0.5 / dt:g}, "
                              f"got {fc:g}")
-    b, a = sig.butter(order, fc, fs=1.0 / dt)
-    for f0, bw in _notch_list(notches):
-        bn, an = notch_section(f0, bw, dt=dt)
-        b, a = np.convolve(b, bn), np.convolve(a, an)
-    return ct.tf(b, a, dt)
+    return [sig.butter(order, fc, fs=1.0 / dt),
+            *(notch_section(f0, bw, dt=dt) for f0, bw in _notch_list(notches))]
 
 
 def q_filter(system, N: int, *, dt: float | None = None, zero_phase: bool = False,

@@ -77,7 +77,7 @@ from liftedilc._validate import as_int, as_positive
 from liftedilc.certification import certify
 from liftedilc.certification.tolerances import DENSE_DECIDE_MAX_N
 from liftedilc.errors import DesignCheckError, ParameterError, SolverFailedError
-from liftedilc.laws.filters import q_forward_filter
+from liftedilc.laws.filters import q_forward_filter, q_forward_sections
 from liftedilc.laws.q_filtered import QFilteredLaw, q_filtered_map
 from liftedilc.lifting import lift
 from liftedilc.operators.frequency import realization_frequency_response
@@ -183,9 +183,28 @@ def zero_phase_butterworth(order: int, cutoff_hz: float, *, dt: float, notches=(
     """
     # q_forward_filter checks the cutoff against the Nyquist frequency (one check).
     F = q_forward_filter(as_int(order, "q_order", minimum=1), cutoff_hz, notches, dt=dt)
-    f = factor(F)
+    f = factor(F) if not notches else _sectioned_factor(F, order, cutoff_hz, notches, dt)
     rev = Factor(f.c[::-1].copy(), f.c.size - 1, f.tail)
     return F, multiply(f, rev)
+
+
+def _sectioned_factor(F, order, cutoff_hz, notches, dt) -> Factor:
+    """``F``'s factor; from its sections when the one realization's expansion fails.
+
+    The product's realization crowds its poles near ``z = 1`` at high sampling rates (a
+    notch at 100 kHz: 2**21 taps and a tail bound that overflowed to NaN), while each
+    section's is well-conditioned; their factors' product (:func:`multiply`: coefficients
+    convolved, tails and rounding combined) bounds the same filter. Where the direct
+    expansion works it is kept, bit for bit as before.
+    """
+    f = factor(F)
+    if math.isfinite(f.tail) and f.c.size < 2**20:
+        return f
+    parts = [factor(s) for s in q_forward_sections(order, cutoff_hz, notches, dt=dt)]
+    out = parts[0]
+    for p in parts[1:]:
+        out = multiply(out, p)
+    return out
 
 
 @dataclass(frozen=True)
