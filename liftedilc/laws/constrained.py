@@ -33,7 +33,7 @@ Solving: a feasible proposal is returned unchanged without solving (status
 otherwise first a primal-dual active-set iteration on the limits' rows (status
 ``"active-set"``: accepted only when its point satisfies the KKT conditions, which makes it
 the projection; the bearing's few active samples of ~2000 rows take 7-11 iterations), and
-when that declines (many rows active, dependent rows, no convergence) a QP in the input
+when that declines (many rows active, no convergence, a wrong final point) a QP in the input
 only (cvxpy + Clarabel, status ``"optimal"`` or ``"optimal_inaccurate"``, which warns).
 Infeasible limits raise :class:`~liftedilc.errors.ParameterError` naming the limit (and the
 sample where an exact reachability argument finds one).
@@ -422,6 +422,11 @@ ACTIVE_SET_ITERATIONS = 25
 #: against the QP's 0.25 s.
 ACTIVE_SET_MAX_FRACTION = 0.25
 
+#: ... but never fewer than this many rows (a small problem's rows cost nothing, and an
+#: iterate may violate more rows than the solution holds active: 16 of 60 samples, 8 at
+#: the solution, in a case that settles in three iterations).
+ACTIVE_SET_MIN_ROWS = 64
+
 
 def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
     """The projection by a primal-dual active-set iteration, or ``None`` (then the QP).
@@ -430,17 +435,19 @@ def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
     projection with those rows as equalities (``x = u - A^T lam``, ``A A^T lam = A u -
     b``); keep the rows whose multiplier has the KKT sign, add the rows ``x`` violates,
     and repeat (Hintermueller, Ito and Kunisch, SIAM J. Optim. 13(3), 2002, for bound
-    constraints; here on the limits' rows). The iterates use the normal equations
-    (Cholesky of ``A A^T``, ``m x m`` with ``m`` the active rows: 100 of 2010 on the
-    bearing; more than :data:`ACTIVE_SET_MAX_FRACTION` of the samples active, or dependent
-    rows, and it declines at once); the last active set is solved again by the QR of
-    :func:`_min_norm_step`, and ``x`` is accepted only when it passes the polish's test:
-    every limit within ``1e-3 PROJECTION_FEASIBILITY_RTOL`` of holding and every
-    multiplier (of the rows scaled to unit norm) of the KKT sign to
-    :data:`POLISH_LAMBDA_RTOL` of the step ``|u - x|``. Those are the KKT
-    conditions of the convex problem ``min |x - u|^2``, which makes ``x`` the projection to
-    rounding, as the polished QP point is. Measured on the bearing's 30 projections of a
-    synthesis: 10x less time than the QP, the same point to 3e-14 of the step.
+    constraints; here on the limits' rows, each scaled to unit norm). When an active set
+    comes back (the full exchange cycles), one row changes per iteration from there: the
+    most wrong-signed one out, else the most violated one in. The iterates use
+    the normal equations (Cholesky of ``A A^T``, ``m x m`` with ``m`` the active rows: 100
+    of 2010 on the bearing; nearly dependent rows by the QR of :func:`_min_norm_step`);
+    with more than :data:`ACTIVE_SET_MAX_FRACTION` of the samples active it declines at
+    once. The last active set is solved again by the QR, and ``x`` is accepted only when
+    it passes the polish's test: every limit within ``1e-3 PROJECTION_FEASIBILITY_RTOL`` of
+    holding, and every multiplier of the KKT sign to :data:`POLISH_LAMBDA_RTOL` of the step
+    ``|u - x|``. Those are the KKT conditions of the convex problem ``min |x - u|^2``,
+    which makes ``x`` the projection to rounding, as the polished QP point is. Measured on
+    the bearing's 30 projections of a synthesis: 5x less time than the QP, the same point
+    to 1.2e-13 of the step.
     """
     n = u.size
     A = np.vstack([f.dense(n) for f in fams])
@@ -474,26 +481,45 @@ def _active_set(fams: list[_Family], u: np.ndarray) -> np.ndarray | None:
             return u - step, lam, idx, sg
         try:
             lam = sla.cho_solve(sla.cho_factor(Aa @ Aa.T), r)
+            x = u - Aa.T @ lam
+            # The normal equations square the rows' condition: where their point misses
+            # its own rows, the QR below (a row held active and reported violated at
+            # every iteration kept the iteration from ending).
+            if np.all(np.abs(Aa @ (u - x) - r) <= slack[idx]):
+                return x, lam, idx, sg
         except (np.linalg.LinAlgError, sla.LinAlgError):
-            return None  # dependent rows (a degenerate vertex): the QP's case
-        return u - Aa.T @ lam, lam, idx, sg
+            pass
+        # Nearly dependent rows (a limit and its rate at one sample): the QR, or least
+        # squares, of _min_norm_step; the final test decides whether the point is right.
+        step, lam = _min_norm_step(Aa, r)
+        return u - step, lam, idx, sg
 
-    most = ACTIVE_SET_MAX_FRACTION * n
+    most = max(ACTIVE_SET_MAX_FRACTION * n, ACTIVE_SET_MIN_ROWS)
+    seen, single = set(), False
     for _ in range(ACTIVE_SET_ITERATIONS):
         if np.count_nonzero(side) > most:
             return None
-        got = solve(side, accurate=False)
-        if got is None:
-            return None
-        x, lam, idx, sg = got
+        x, lam, idx, sg = solve(side, accurate=False)
         vx = A @ x
         wrong = wrong_sign(sg, lam, x)
         over, under = vx - hi > slack, lo - vx > slack
         if not (np.any(wrong) or np.any(over) or np.any(under)):
             break
-        keep = side.copy()
-        keep[idx[wrong]] = 0
-        side = np.where(over, 1, np.where(under, -1, keep))
+        if np.any(over[idx] | under[idx]):
+            return None       # the rows held active are inconsistent: the QP's case
+        if side.tobytes() in seen:
+            single = True     # the full exchange cycles: one row per iteration from here
+        seen.add(side.tobytes())
+        side = side.copy()
+        if single and np.any(wrong):
+            side[idx[int(np.argmin(sg * lam))]] = 0        # the most wrong-signed row out
+        elif single:
+            excess = np.maximum(vx - hi, lo - vx) / np.maximum(slack, 1e-300)
+            k = int(np.argmax(excess))                     # the most violated row in
+            side[k] = 1 if vx[k] > hi[k] else -1
+        else:
+            side[idx[wrong]] = 0
+            side = np.where(over, 1, np.where(under, -1, side))
         if not np.any(side):
             return None
     else:
@@ -590,23 +616,37 @@ def _polish_qp(fams: list[_Family], H: np.ndarray, g: np.ndarray, x: np.ndarray)
     """``min x^T H x / 2 - g^T x`` on the active set of ``x`` (KKT system), if optimal.
 
     As :func:`_polish` for a general convex quadratic: the equality-constrained optimum
-    replaces the solver's point when it is feasible and its multipliers have the KKT signs.
+    replaces the solver's point when it is feasible and its multipliers have the KKT signs
+    (a row with a wrong-signed multiplier released first, up to :data:`POLISH_RELEASES`).
     """
     act = _active_rows(fams, x)
     if act is None:
         return x
     A, b, sg = act
-    n, m = x.size, b.size
-    K = np.block([[H, A.T], [A, np.zeros((m, m))]])
-    try:
-        sol = np.linalg.solve(K, np.concatenate([g, b]))
-    except np.linalg.LinAlgError:  # dependent active rows: keep the solver's point
-        return x
-    y, lam = sol[:n], sol[n:]
-    if np.linalg.norm(K @ sol - np.concatenate([g, b])) > POLISH_ACTIVE_RTOL * max(
-            np.linalg.norm(g) + np.linalg.norm(b), 1e-300):
-        return x
-    if np.any(sg * lam < -POLISH_ACTIVE_RTOL * max(np.max(np.abs(lam)), 1e-300)):
+    n = x.size
+    # As _polish: a row near its bound whose multiplier has the wrong sign (beyond
+    # POLISH_LAMBDA_RTOL) is released, the most wrong first. The test was at
+    # POLISH_ACTIVE_RTOL: a multiplier of -2.6e-5 (relative) passed and held a row that is
+    # not active at the optimum, 3.6e-5 off it (found by a CI run, seed 12960372).
+    for _ in range(POLISH_RELEASES + 1):
+        m = b.size
+        K = np.block([[H, A.T], [A, np.zeros((m, m))]])
+        rhs = np.concatenate([g, b])
+        try:
+            sol = np.linalg.solve(K, rhs)
+        except np.linalg.LinAlgError:  # dependent active rows: keep the solver's point
+            return x
+        y, lam = sol[:n], sol[n:]
+        if np.linalg.norm(K @ sol - rhs) > POLISH_ACTIVE_RTOL * max(
+                np.linalg.norm(g) + np.linalg.norm(b), 1e-300):
+            return x
+        wrong = sg * lam < -POLISH_LAMBDA_RTOL * max(float(np.max(np.abs(lam), initial=0.0)),
+                                                     1e-300)
+        if not np.any(wrong):
+            break
+        keep = np.arange(m) != int(np.argmin(sg * lam))
+        A, b, sg = A[keep], b[keep], sg[keep]
+    else:
         return x
     if max(f.violation(y) for f in fams) > 1e-3 * PROJECTION_FEASIBILITY_RTOL:
         return x
