@@ -22,7 +22,11 @@ from liftedilc._validate import as_int, as_vector
 from liftedilc.certification.symbol import fft_error, symbol_cell_bounds
 from liftedilc.errors import ParameterError, SystemTypeError, UnstableLoopError
 from liftedilc.lifting import discretize
-from liftedilc.operators.statespace import Realization, realization
+from liftedilc.operators.statespace import (
+    Realization,
+    current_markov_policy,
+    realization,
+)
 
 EPS = float(np.finfo(float).eps)
 
@@ -36,6 +40,11 @@ ROBUST_ROUNDING_FACTOR = 10.0
 #: Rounding allowance of Markov parameters from a realization (per tap and state), as for
 #: the certificates' N-independent bound.
 ROBUST_MARKOV_ROUNDING_FACTOR = 8.0
+
+#: Samples of a factor's Markov parameters recomputed in long double to check their
+#: rounding allowance (the discrepancy is scaled to the rest): a synthesis expands a
+#: thousand members' loops, and the whole length cost 5 s of the bearing's.
+ROBUST_MARKOV_CHECK_SAMPLES = 1024
 
 
 # -----------------------------------------------------------------------------------------
@@ -255,7 +264,7 @@ def _realization_factor(real: Realization, tail_rtol: float, max_taps: int) -> F
     if real.order == 0:
         return Factor(np.array([real.D]), 0, 0.0)
     key = (tuple(np.asarray(m, float).tobytes() for m in (real.A, real.B, real.C)),
-           float(real.D), float(tail_rtol), int(max_taps))
+           float(real.D), float(tail_rtol), int(max_taps), current_markov_policy())
     hit = _FACTOR_CACHE.get(key)
     if hit is None:
         hit = _compute_realization_factor(real, tail_rtol, max_taps)
@@ -298,8 +307,17 @@ def _compute_realization_factor(real: Realization, tail_rtol: float, max_taps: i
             break
         n = min(2 * n, max_taps)
     # Rounding of the Markov parameters themselves: the same allowance as the certificates'
-    # N-independent bound (see docs/theory/convergence.md).
+    # N-independent bound (see docs/theory/convergence.md), and, as there, twice the
+    # discrepancy to a long-double recomputation when that is larger. The formula's
+    # n * order * eps does not hold for poles crowded near z = 1 (a double pole at 0.996:
+    # 2.7e-11 against 1.1e-12; a 4th-order Butterworth at 100 kHz by matrix powers: 5.4e-7
+    # against 1.9e-11). Claim files written before the check (markov_policy "blocks")
+    # recompute without it.
     allow = ROBUST_MARKOV_ROUNDING_FACTOR * n * max(real.order, 1) * EPS * float(np.sum(np.abs(c)))
+    if current_markov_policy() == "checked":
+        from liftedilc.certification.blocks import markov_rounding_check
+        allow = max(allow, markov_rounding_check(real.as_block(), c.reshape(n, 1, 1), allow,
+                                                 max_samples=ROBUST_MARKOV_CHECK_SAMPLES))
     return Factor(c, 0, tail + allow)
 
 

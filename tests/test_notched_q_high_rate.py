@@ -32,10 +32,9 @@ def test_a_notched_q_at_100_khz_has_a_finite_tail_and_its_filter_s_magnitude():
     w = 2 * np.pi * np.arange(M // 2 + 1) / M
     ref = np.abs(sig.freqz(num, den, worN=w)[1]) ** 2
     got = Q.values(M)
-    # Not to Q.tail: the realization of the 4th-order low-pass at 100 kHz (python-control's
-    # tf2ss) already moves |Q| at DC by 7.0e-7 from the exact value of its polynomials
-    # (0.9999993020 against 0.9999999999, by exact rational arithmetic), with or without
-    # a notch; that conversion error is in no allowance (a known gap, docs/tolerances.md).
+    # Not to Q.tail: the factor is formed from the sections, whose product differs from
+    # the convolved polynomial by 2.4e-7 at DC (what is left of the gap of
+    # docs/tolerances.md; without a notch the factor meets its polynomial, below).
     assert np.max(np.abs(got - ref)) <= 2e-6
     # DC exactly (the polynomials at z = 1 in rational arithmetic: freqz's own cancellation
     # there is 2.3e-7). It is 1 - 2.4e-7, not 1: the rounding of convolving the sections'
@@ -55,3 +54,19 @@ def test_an_overflowing_contraction_test_gives_an_infinite_not_a_nan_tail():
         warnings.simplefilter("error")
         bound = block_realization_tail_bound(realization(s.A, s.B, s.C, s.D), 100)
     assert bound == math.inf
+
+
+def test_the_low_pass_q_at_100_khz_meets_its_polynomials_within_its_tail():
+    """The 4th-order 1 kHz Butterworth at 100 kHz, no notch (the bearing's Q): its factor
+    was 7.0e-7 off at DC (the expansion by matrix powers, tests/test_markov_route.py) with
+    a tail of 6.4e-11. Reference: the polynomials' DC in rational arithmetic, and freqz."""
+    dt, M = 1e-5, 1 << 16
+    F, Q = zero_phase_butterworth(4, 1000.0, dt=dt)
+    num, den = (np.ravel(a) for a in (F.num[0][0], F.den[0][0]))
+    dc = float((sum(map(Fraction, num.tolist())) / sum(map(Fraction, den.tolist()))) ** 2)
+    got = Q.values(M)
+    assert abs(got[0] - dc) <= Q.tail < 1e-10
+    w = 2 * np.pi * np.arange(1, M // 2 + 1) / M
+    ref = np.abs(sig.freqz(num, den, worN=w)[1]) ** 2
+    # freqz's own cancellation near DC is ~1e-10 here: the tail plus that.
+    assert np.max(np.abs(got[1:] - ref)) <= Q.tail + 1e-9

@@ -34,6 +34,7 @@ import scipy.linalg as sla
 
 from liftedilc._validate import as_int
 from liftedilc.errors import NumericalError, UnstableLoopError
+from liftedilc.operators.statespace import markov_route
 
 from . import _operator as ops
 from .symbol import FrequencyBound, _direct_symbol, block_norms, symbol_sup_bound
@@ -405,19 +406,36 @@ def _row_norm_sum(C: np.ndarray, powers: list, k0: int) -> float:
     return W
 
 
-def _block_markov_check(real, H: np.ndarray, allowance: float) -> float:
-    """Twice the l1 (Frobenius) discrepancy of ``H`` to a long-double recomputation by
-    doubling ``[X, A^(2^j) X]`` (another rounding path; as ``bounds._markov_check``)."""
+def markov_rounding_check(real, H: np.ndarray, allowance: float, *,
+                          max_samples: int | None = None) -> float:
+    """Twice the l1 (Frobenius) discrepancy of ``H`` to a long-double recomputation.
+
+    By doubling ``[X, A^(2^j) X]`` (another rounding path; as ``bounds._markov_check``),
+    or, for a model whose powers are ill-conditioned (:func:`markov_route` "single
+    steps", as ``H`` was computed), by single steps in long double: a doubled power would
+    carry the very amplification that route avoids (1.2e-8 against the 1e-13 of the
+    single steps, a 4th-order Butterworth at 100 kHz). At most ``max_samples`` samples are
+    recomputed (default: as many as ``MARKOV_CHECK_MAX_OPS`` allows); the discrepancy is
+    scaled by ``n / kmax`` for the rest, an estimate as the whole check is."""
     n, p, m = H.shape
     order = real.order
     if order == 0 or n < 2:
         return 0.0
     kmax = int(min(n, max(2, MARKOV_CHECK_MAX_OPS // (order * order * m))))
+    if max_samples is not None:
+        kmax = max(2, min(kmax, int(max_samples)))
     extended = np.finfo(np.longdouble).eps < EPS
     dt = np.longdouble if extended else float
+    steps = markov_route(real.A, real.B) != "blocks"
     with np.errstate(all="ignore"):
         A = np.asarray(real.A, float).astype(dt)
         X = np.asarray(real.B, float).astype(dt)[None]          # (1, order, m)
+        if steps:
+            X = np.empty((kmax - 1, order, m), dtype=dt)
+            x = np.asarray(real.B, float).astype(dt).reshape(order, m)
+            for k in range(kmax - 1):
+                X[k] = x
+                x = A @ x
         P = A
         while X.shape[0] < kmax - 1:
             X = np.concatenate([X, np.einsum("ab,kbc->kac", P, X)])
@@ -504,7 +522,7 @@ def block_sup_bound(real, *, tail_rtol: float = TAIL_RTOL, grid_rtol: float = GR
     H = H[:m]
     b = matrix_symbol_bound(H, grid_rtol=grid_rtol, max_grid=max_grid)
     allow = MARKOV_ROUNDING_FACTOR * n * max(real.order, 1) * EPS * float(np.sum(block_norms(H)))
-    allow = max(allow, _block_markov_check(real, H, allow))
+    allow = max(allow, markov_rounding_check(real, H, allow))
     upper = b.poly_upper + tail_total + allow
     return FrequencyBound(upper, b.poly_upper, b.grid_max, b.omega_peak, m, b.grid_size,
                           tail_total + allow, b.remainder, b.rounding, True,

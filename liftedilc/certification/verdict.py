@@ -28,7 +28,7 @@ from liftedilc.errors import (
     UnstableLoopError,
 )
 from liftedilc.operators.blockstatespace import BLOCK_REALIZATION_RTOL
-from liftedilc.operators.statespace import Realization
+from liftedilc.operators.statespace import Realization, current_markov_policy
 
 from . import _operator as ops
 from .blocks import block_frequency_bound, block_norms, block_sup_bound, vector_sinusoid
@@ -675,6 +675,10 @@ def certify(T, *, dense: bool | str = "auto", lanczos: bool | str = "auto",
         # allowance): certificates without it were computed by the "taps" route and verify
         # by it.
         tol["composite_route"] = route
+    if current_markov_policy() == "checked":
+        # The Markov parameters' route (operators.statespace.markov_route): certificates
+        # without the field were computed by the block recursion alone and verify by it.
+        tol["markov_policy"] = "checked"
     if evidence not in EVIDENCE:
         raise InvalidChoiceError(f"evidence must be one of {EVIDENCE}, got {evidence!r}")
     extra = _caller_notes(notes)

@@ -13,6 +13,7 @@ import numpy as np
 
 from liftedilc.errors import CertificateError
 from liftedilc.operators.base import as_operator
+from liftedilc.operators.statespace import MARKOV_POLICIES, markov_policy
 
 from ._operator import COMPOSITE_ROUTES, composite_route
 from .certificate import (
@@ -609,7 +610,11 @@ def _verify(enc: dict, operator, rtol: float) -> Verification:
         raise CertificateError(f"corrupted certificate: tolerances.composite_route = "
                                f"{route!r}: certificates record {COMPOSITE_ROUTES[0]!r} "
                                "or nothing")
-    with composite_route(route):
+    policy = cert.tolerances.get("markov_policy", "blocks")
+    if policy not in MARKOV_POLICIES:
+        raise CertificateError(f"corrupted certificate: tolerances.markov_policy = "
+                               f"{policy!r}: certificates record 'checked' or nothing")
+    with composite_route(route), markov_policy(policy):
         return _verify_by_route(enc, cert, operator, rtol)
 
 

@@ -13,7 +13,7 @@ from .frequency import (
     frequency_response,
     realization_frequency_response,
 )
-from .statespace import Realization, markov_parameters, realization, sos_filter
+from .statespace import Realization, markov_parameters, markov_route, realization, sos_filter
 from .toeplitz import (
     INVERSE_GROWTH_THRESHOLD,
     RECURSION_MIN_N,
@@ -25,7 +25,7 @@ from .toeplitz import (
 
 __all__ = ["LiftedOperator", "DenseOperator", "MatrixFreeOperator", "as_operator",
            "fir_frequency_response", "fir_response_grid", "frequency_response",
-           "realization_frequency_response", "Realization", "markov_parameters",
+           "realization_frequency_response", "Realization", "markov_parameters", "markov_route",
            "realization", "sos_filter", "INVERSE_GROWTH_THRESHOLD", "RECURSION_MIN_N",
            "CausalToeplitz", "Toeplitz", "aslinearoperator", "to_dense",
            "CausalBlockToeplitz", "block_convolve", "BlockRealization",

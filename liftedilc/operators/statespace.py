@@ -20,6 +20,9 @@ Numerics:
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +30,13 @@ import scipy.linalg as sla
 import scipy.signal as sig
 
 from liftedilc._validate import check_finite
-from liftedilc.errors import DimensionError, NotSISOError, SingularMarkovError, SystemTypeError
+from liftedilc.errors import (
+    DimensionError,
+    NotSISOError,
+    ParameterError,
+    SingularMarkovError,
+    SystemTypeError,
+)
 
 #: Relative tolerance of the check that a second-order-section filter reproduces the
 #: Markov parameters of its state-space model. A cascade recursion with poles clustered
@@ -42,6 +51,27 @@ SOS_CHECK_SAMPLES = 256
 # Markov parameters are produced in blocks of this many samples: one small matrix
 # product per block keeps the cost O(N n) without an O(N) Python loop.
 _MARKOV_BLOCK = 256
+
+#: Relative tolerance of the test that decides whether the block recursion of
+#: :func:`block_markov_parameters` may be used: the state after one block, ``A^b B`` by the
+#: block's matrix power, against the same state by ``b`` single steps. A non-normal ``A``
+#: (a companion form with its poles crowded near ``z = 1``: a 4th-order 1 kHz Butterworth
+#: at 100 kHz) loses ``eps |A|^b / |A^b|`` in the power; there the two differ by 1e-4
+#: relative and the blocks were 5.4e-7 off in l1 (the single steps: 2.8e-12), while a
+#: well-conditioned model agrees to 1e-12.
+MARKOV_BLOCK_RTOL = 1e-10
+
+#: Models whose block test has been made (:func:`markov_route`), newest last.
+_ROUTES: dict = {}
+_ROUTES_SIZE = 512
+
+#: How :func:`block_markov_parameters` chooses its route: ``"checked"`` (the block test
+#: above decides; what new results are computed by) or ``"blocks"`` (always the block
+#: recursion: how every result before the test was computed, so that ``verify`` can
+#: recompute a certificate or claim file written then, :func:`markov_policy`).
+MARKOV_POLICIES = ("checked", "blocks")
+_MARKOV_POLICY: contextvars.ContextVar[str] = contextvars.ContextVar("markov_policy",
+                                                                    default="checked")
 
 #: Lengths whose Markov parameters a :class:`Realization` keeps (:meth:`Realization.markov`).
 MARKOV_MEMO_SIZE = 4
@@ -111,7 +141,8 @@ class Realization:
         sequential recursion, most of a small certificate's own time otherwise).
         """
         key = tuple(np.asarray(x, dtype=float).tobytes() for x in (self.A, self.B, self.C,
-                                                                    self.D))
+                                                                    self.D)) + (
+            _MARKOV_POLICY.get(),)
         memo = self.__dict__.get("_markov_memo")
         if memo is None or memo[0] != key:
             memo = (key, {})
@@ -451,7 +482,11 @@ def block_markov_parameters(A, B, C, D, n: int) -> np.ndarray:
     """First ``n`` Markov parameters ``[D, CB, CAB, ...]``, shape ``(n, p, m)``.
 
     Computed after diagonal balancing of ``A`` (an exact similarity), ``256`` samples per
-    matrix product.
+    matrix product, unless that block's matrix power disagrees with ``256`` single steps
+    by more than :data:`MARKOV_BLOCK_RTOL` (a non-normal ``A``, e.g. a companion form whose
+    poles crowd near ``z = 1``): then every sample is a single step ``x <- A x``, whose
+    rounding is propagated by the model itself rather than amplified by the power
+    (:func:`markov_route` says which was taken).
 
     Parameters
     ----------
@@ -507,6 +542,17 @@ def block_markov_parameters(A, B, C, D, n: int) -> np.ndarray:
             X[:, k, :] = x
             x = Ab @ x
         Am = np.linalg.matrix_power(Ab, blk)
+        key = _route_key(A, B)
+        route = "blocks" if _MARKOV_POLICY.get() == "blocks" else _ROUTES.get(key)
+        if route is None and blk == _MARKOV_BLOCK:
+            route = "blocks" if _block_agrees(Am @ Bb, x) else "single steps"
+            _remember_route(key, route)
+        if route == "single steps" and n - 1 > blk:
+            for k in range(blk + 1, n):
+                out[k] = Cb @ x
+                x = Ab @ x
+            out[1:blk + 1] = np.einsum("pk,kbm->bpm", Cb, X)
+            return out
         Xf = X.reshape(order, blk * m)
         row = Cb.copy()
         pos = 1
@@ -516,6 +562,128 @@ def block_markov_parameters(A, B, C, D, n: int) -> np.ndarray:
             row = row @ Am
             pos += take
     return out
+
+
+def _route_key(A, B) -> tuple:
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
+    return A.shape, B.shape, A.tobytes(), B.tobytes()
+
+
+def _remember_route(key: tuple, route: str) -> None:
+    if len(_ROUTES) >= _ROUTES_SIZE:
+        _ROUTES.pop(next(iter(_ROUTES)))
+    _ROUTES[key] = route
+
+
+def _block_agrees(by_power: np.ndarray, by_steps: np.ndarray) -> bool:
+    scale = float(np.max(np.abs(by_steps))) if by_steps.size else 0.0
+    if not np.all(np.isfinite(by_power)) or not math.isfinite(scale):
+        return False
+    return float(np.max(np.abs(by_power - by_steps))) <= MARKOV_BLOCK_RTOL * scale
+
+
+def markov_route(A, B) -> str:
+    """How :func:`block_markov_parameters` computes the model ``(A, B)``'s Markov parameters.
+
+    ``"blocks"`` (one matrix product per 256 samples) when the block's matrix power agrees
+    with 256 single steps to :data:`MARKOV_BLOCK_RTOL`, else ``"single steps"`` (the
+    power is ill-conditioned: a non-normal ``A``). The test is made once per model and
+    remembered.
+
+    Parameters
+    ----------
+    A : array_like, shape (k, k)
+        State matrix.
+    B : array_like, shape (k, m)
+        Input matrix.
+
+    Returns
+    -------
+    str
+        ``"blocks"`` or ``"single steps"``.
+
+    Examples
+    --------
+    A 4th-order 1 kHz Butterworth at 100 kHz, as a companion form, is ill-conditioned; at
+    10 kHz it is not:
+
+    >>> import scipy.signal as sig
+    >>> from liftedilc.operators.statespace import markov_route
+    >>> [markov_route(*sig.tf2ss(*sig.butter(4, 1000.0, fs=fs))[:2]) for fs in (1e5, 1e4)]
+    ['single steps', 'blocks']
+    """
+    A = np.asarray(A, dtype=float)
+    order = A.shape[0] if A.ndim == 2 else 0
+    if order == 0 or _MARKOV_POLICY.get() == "blocks":
+        return "blocks"
+    key = _route_key(A, B)
+    route = _ROUTES.get(key)
+    if route is None:
+        m = int(np.size(B)) // order
+        block_markov_parameters(A, np.reshape(B, (order, m)), np.zeros((1, order)),
+                                np.zeros((1, m)), _MARKOV_BLOCK + 1)
+        route = _ROUTES.get(key, "blocks")
+    return route
+
+
+@contextlib.contextmanager
+def markov_policy(policy: str):
+    """Compute Markov parameters inside the block by ``policy`` (one of
+    :data:`MARKOV_POLICIES`): ``"blocks"`` recomputes what was written before the block
+    test existed (``verify`` of an older certificate or claim file).
+
+    Parameters
+    ----------
+    policy : str
+        ``"checked"`` (the block test decides, the default outside any block) or
+        ``"blocks"`` (always the block recursion).
+
+    Returns
+    -------
+    contextlib.AbstractContextManager
+        Restores the previous policy on exit.
+
+    Raises
+    ------
+    ParameterError
+        ``policy`` not in :data:`MARKOV_POLICIES`.
+
+    Examples
+    --------
+    >>> import scipy.signal as sig
+    >>> from liftedilc.operators.statespace import markov_policy, markov_route
+    >>> A, B = sig.tf2ss(*sig.butter(4, 1000.0, fs=1e5))[:2]
+    >>> with markov_policy("blocks"):
+    ...     markov_route(A, B)
+    'blocks'
+    """
+    if policy not in MARKOV_POLICIES:
+        raise ParameterError(f"markov policy must be one of {MARKOV_POLICIES}, got {policy!r}")
+    token = _MARKOV_POLICY.set(policy)
+    try:
+        yield
+    finally:
+        _MARKOV_POLICY.reset(token)
+
+
+def current_markov_policy() -> str:
+    """The policy in force (:func:`markov_policy`; ``"checked"`` outside any block).
+
+    Returns
+    -------
+    str
+        One of :data:`MARKOV_POLICIES`.
+
+    Examples
+    --------
+    >>> from liftedilc.operators.statespace import current_markov_policy, markov_policy
+    >>> with markov_policy("blocks"):
+    ...     inside = current_markov_policy()
+    >>> inside, current_markov_policy()
+    ('blocks', 'checked')
+    """
+    return _MARKOV_POLICY.get()
 
 
 def shifted_block(real: BlockRealization, r: int) -> BlockRealization:

@@ -40,6 +40,7 @@ import numpy as np
 
 from liftedilc.certification.certificate import Certificate
 from liftedilc.errors import CertificateError, LiftedILCError
+from liftedilc.operators.statespace import markov_policy
 from liftedilc.scenario.claimfile import (  # noqa: F401  (re-exported: the claim primitives)
     claim_hash,
     file_sha256,
@@ -769,6 +770,26 @@ def verify_folder(folder: str | os.PathLike, *,
                                "liftedilc result folder")
     schemas = {p.name: _schema(p) for p in sorted(folder.glob("*.json"))
                if not p.name.startswith(("certificate", "."))}
+    # The folder's claims are recomputed by the Markov-parameter route they were written
+    # with: its certificates record it (none recorded: the block recursion of the folders
+    # before the route's test, operators.statespace.markov_policy).
+    with markov_policy(_folder_markov_policy(certs)):
+        return _verify_folder_files(folder, res, certs, schemas, say)
+
+
+def _folder_markov_policy(certs: list[Path]) -> str:
+    for p in certs:
+        try:
+            tol = json.loads(p.read_text()).get("tolerances", {})
+        except (OSError, ValueError, AttributeError):
+            continue                      # the certificate's own check names the file
+        if isinstance(tol, dict) and tol.get("markov_policy") == "checked":
+            return "checked"
+    return "blocks"
+
+
+def _verify_folder_files(folder: Path, res: FolderVerification, certs: list[Path],
+                         schemas: dict, say) -> FolderVerification:
     for p in certs:
         say(f"verifying {p.name}: the certified map recomputed from its stored inputs")
         _verify_certificate_file(p, res, _claimed_map(folder, p, schemas))

@@ -1,0 +1,190 @@
+"""Markov parameters of ill-conditioned realizations (operators/statespace.py).
+
+``block_markov_parameters`` advanced 256 samples per matrix power. For a non-normal ``A``
+(a companion form whose poles crowd near ``z = 1``: a 4th-order Butterworth at 100 kHz)
+the power's rounding is amplified: the taps were 5.4e-7 off in l1 while every allowance
+claimed ~1e-11. Such models now take single steps; the allowance of a robust factor is
+checked in long double on that route.
+
+Reference: the impulse response of the same realization by its recursion in 60-digit
+decimal arithmetic (Python's ``decimal``, exact to ~1e-50 for these lengths), i.e. the
+exact response of the stored floating-point matrices.
+"""
+
+from __future__ import annotations
+
+from decimal import Decimal, getcontext
+from fractions import Fraction
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.signal as sig
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from liftedilc.errors import ParameterError
+from liftedilc.operators.statespace import (
+    MARKOV_POLICIES,
+    block_markov_parameters,
+    markov_policy,
+    markov_route,
+    realization,
+)
+from liftedilc.robust_factors import EPS, ROBUST_MARKOV_ROUNDING_FACTOR, factor
+
+
+def _decimal_markov(A, B, C, D, n: int, digits: int = 60) -> np.ndarray:
+    """``[D, CB, CAB, ...]`` of the float matrices, in ``digits``-digit decimals."""
+    getcontext().prec = digits
+    A = [[Decimal(float(a)) for a in row] for row in np.atleast_2d(A)]
+    x = [Decimal(float(b)) for b in np.ravel(B)]
+    c = [Decimal(float(v)) for v in np.ravel(C)]
+    out = [float(np.ravel(D)[0])]
+    k = len(x)
+    for _ in range(n - 1):
+        out.append(float(sum(ci * xi for ci, xi in zip(c, x, strict=True))))
+        x = [sum(A[i][j] * x[j] for j in range(k)) for i in range(k)]
+    return np.array(out)
+
+
+def _companion(num, den):
+    A, B, C, D = sig.tf2ss(num, den)
+    return A, B, C, D
+
+
+def _resonance(zeta: float, hz: float = 1e3, dt: float = 1e-5) -> np.ndarray:
+    s = 2 * np.pi * hz * (-zeta + 1j * np.sqrt(1 - zeta**2))
+    return np.real(np.poly(np.exp(np.array([s, np.conj(s)]) * dt)))
+
+
+# (system, expected route): companion forms of filters and plants at 100 kHz and 10 kHz.
+# The lightly damped resonance (zeta = 0.001) and the triple pole are the "numerics"
+# cases; an open-loop unstable plant appears through its stabilized loop below.
+CASES = {
+    "butterworth 4, 1 kHz at 100 kHz": (sig.butter(4, 1000.0, fs=1e5), "single steps"),
+    "butterworth 4, 700 Hz at 100 kHz": (sig.butter(4, 700.0, fs=1e5), "single steps"),
+    "butterworth 4, 1 kHz at 10 kHz": (sig.butter(4, 1000.0, fs=1e4), "blocks"),
+    "butterworth 2, 1 kHz at 100 kHz": (sig.butter(2, 1000.0, fs=1e5), "blocks"),
+    "triple pole at 0.995": (([0.0, 0.0, 0.0, 1.25e-7], np.poly([0.995] * 3)), None),
+    "resonance zeta 0.001 at 1 kHz, 100 kHz": (([0.0, 1e-3, 0.0], _resonance(0.001)), None),
+}
+
+
+def _factor_error(A, B, C, D, max_taps: int, digits: int = 60) -> tuple[float, float]:
+    """The robust factor's l1 error against the exact response, and its claimed tail."""
+    f = factor(realization(A, B, C, float(np.ravel(D)[0])), max_taps=max_taps)
+    ref = _decimal_markov(A, B, C, D, f.c.size, digits)
+    return float(np.sum(np.abs(f.c - ref))), float(f.tail)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_a_factor_s_tail_covers_its_taps_error_against_the_exact_response(name):
+    """``Factor.tail`` bounds everything not kept exactly: the truncation and the rounding
+    of the kept taps. Checked against the exact response of the same matrices."""
+    (num, den), route = CASES[name]
+    A, B, C, D = _companion(num, den)
+    if route is not None:
+        assert markov_route(A, B) == route
+    err, tail = _factor_error(A, B, C, D, max_taps=2048)
+    assert err <= tail, (name, err, tail)
+
+
+def test_the_block_recursion_alone_was_far_outside_its_allowance():
+    # What every result before the route's test was computed by: markov_policy("blocks")
+    # reproduces it (verify of older folders), and it is the defect this file pins.
+    A, B, C, D = _companion(*sig.butter(4, 1000.0, fs=1e5))
+    n = 2048
+    ref = _decimal_markov(A, B, C, D, n)
+    with markov_policy("blocks"):
+        old = block_markov_parameters(A, B, C, D, n)[:, 0, 0]
+        assert markov_route(A, B) == "blocks"
+    new = block_markov_parameters(A, B, C, D, n)[:, 0, 0]
+    allow = ROBUST_MARKOV_ROUNDING_FACTOR * n * 4 * EPS * float(np.sum(np.abs(ref)))
+    assert np.sum(np.abs(old - ref)) > 1e3 * allow      # 5.4e-7 against 1.9e-11
+    assert np.sum(np.abs(new - ref)) < allow            # 2.8e-12
+    # DC of the taps against the exact DC of the polynomials (1 - 4.2e-11): the known gap
+    # of docs/tolerances.md (7e-7 at DC) is closed.
+    num, den = sig.butter(4, 1000.0, fs=1e5)
+    dc = float(sum(map(Fraction, num.tolist())) / sum(map(Fraction, den.tolist())))
+    f = factor(realization(A, B, C, float(np.ravel(D)[0])))
+    assert abs(float(np.sum(f.c)) - dc) <= f.tail < 1e-9
+
+
+def test_a_stabilized_open_loop_unstable_plant_s_factor_covers_its_error():
+    # An unstable pole at 1.002 (an AMB-like negative stiffness at 100 kHz) closed by a
+    # PD-like controller: a general (not companion) realization from python-control. Its
+    # taps by blocks are 4.3e-11 off, the n order eps formula allows 1.4e-12: the
+    # long-double check covers it.
+    G = ct.tf([0.0, 1e-6, 1e-6], np.poly([1.002, 0.998]), 1e-5)
+    K = ct.tf([2000.0, -1990.0], [1.0, 0.0], 1e-5)
+    loop = ct.ss(ct.feedback(G, K))
+    assert np.max(np.abs(np.linalg.eigvals(loop.A))) < 1
+    err, tail = _factor_error(loop.A, loop.B, loop.C, loop.D, max_taps=2048)
+    assert err <= tail
+
+
+@settings(max_examples=25, deadline=None)
+@given(order=st.integers(2, 5), radius=st.floats(0.95, 0.995), spread=st.floats(0.0, 0.02),
+       seed=st.integers(0, 2**16))
+def test_clustered_poles_a_factor_s_tail_covers_its_error(order, radius, spread, seed):
+    """Random real poles crowded at ``radius`` (companion form), whichever route is taken."""
+    rng = np.random.default_rng(seed)
+    poles = radius - spread * rng.random(order)
+    assume(np.all(np.abs(poles) < 1))
+    den = np.poly(poles)
+    num = np.r_[0.0, rng.standard_normal(order)] * np.prod(1 - poles)
+    A, B, C, D = _companion(num, den)
+    err, tail = _factor_error(A, B, C, D, max_taps=1024, digits=50)
+    assert err <= tail
+
+
+def test_a_mimo_model_takes_the_same_route_as_its_columns():
+    # Two inputs: the 100 kHz Butterworth's companion A with B = [b, 2 b]. The route is a
+    # property of (A, B); each column meets the exact response to 1e-10 in l1 (by blocks:
+    # 5.4e-7).
+    A, B, C, D = _companion(*sig.butter(4, 1000.0, fs=1e5))
+    B2 = np.hstack([B, 2 * B])
+    H = block_markov_parameters(A, B2, C, np.zeros((1, 2)), 700)
+    assert markov_route(A, B2) == "single steps"
+    ref = _decimal_markov(A, B, C, np.zeros(1), 700)
+    assert np.sum(np.abs(H[:, 0, 0] - ref)) < 1e-10
+    assert np.sum(np.abs(H[:, 0, 1] - 2 * ref)) < 2e-10
+
+
+def test_an_unknown_policy_is_one_clear_error():
+    with pytest.raises(ParameterError, match="markov policy must be one of"):
+        with markov_policy("fast"):
+            pass
+    assert MARKOV_POLICIES == ("checked", "blocks")
+
+
+def _q_filtered_certificate():
+    # The bearing's Q (4th-order 1 kHz Butterworth at 100 kHz, its F by single steps) on
+    # a lightly damped plant: a Q-filtered map whose certificate stores its inputs.
+    from liftedilc import certify, q_filter
+    from liftedilc.operators import CausalToeplitz
+
+    N = 300
+    F = q_filter((4, 1000.0), N, dt=1e-5)
+    G = CausalToeplitz(block_markov_parameters(*_companion([0.0, 1e-3, 0.0],
+                                                            _resonance(0.001)), N)[:, 0, 0])
+    T = F.to_dense() @ (np.eye(N) - 0.5 * G.to_dense())
+    return certify(T, store_inputs=True)
+
+
+def test_a_new_certificate_records_its_markov_policy_and_verify_checks_it():
+    from liftedilc.certification.certificate import content_hash
+    from liftedilc.certification.verify import verify_certificate
+    from liftedilc.errors import CertificateError
+
+    cert = _q_filtered_certificate()
+    enc = cert.to_dict()
+    assert enc["tolerances"]["markov_policy"] == "checked"
+    assert verify_certificate(enc).ok
+    enc["tolerances"]["markov_policy"] = "fast"
+    enc["certificate_sha256"] = content_hash(enc)       # a consistent forgery
+    with pytest.raises(CertificateError, match="markov_policy = 'fast'"):
+        verify_certificate(enc)
+    with markov_policy("blocks"):                        # as written before the field
+        assert "markov_policy" not in _q_filtered_certificate().to_dict()["tolerances"]
