@@ -188,3 +188,24 @@ def test_a_new_certificate_records_its_markov_policy_and_verify_checks_it():
         verify_certificate(enc)
     with markov_policy("blocks"):                        # as written before the field
         assert "markov_policy" not in _q_filtered_certificate().to_dict()["tolerances"]
+
+
+def test_the_exported_sections_run_like_the_lifted_law_at_100_khz():
+    # `liftedilc export` writes F as second-order sections (scipy's tf2sos) for a
+    # controller; its procedure must be the certified lifted law. At the bearing's
+    # 100 kHz with its Q (order 4, 1 kHz) they differed by 7.1e-7 (relative) while the
+    # lifted F was expanded by matrix powers; now by 2e-10 (the sections' own rounding).
+    import control as ct
+
+    from liftedilc.laws.q_filtered import QFilteredLaw
+    from liftedilc.scenario.export import apply_exported, law_sos
+
+    b, a = sig.butter(4, 1000.0, fs=1e5)
+    rng = np.random.default_rng(5)
+    N, lead = 1000, 5
+    taps = rng.standard_normal(45)
+    u, e = rng.standard_normal(N + lead), rng.standard_normal(N)
+    lifted = QFilteredLaw(taps, lead, N, Q=ct.tf(b, a, 1e-5), zero_phase=True)
+    ref = np.asarray(lifted.update(u, e))
+    got = apply_exported(taps, lead, law_sos({"q_num": list(b), "q_den": list(a)}), u, e)
+    assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
