@@ -41,11 +41,6 @@ ROBUST_ROUNDING_FACTOR = 10.0
 #: the certificates' N-independent bound.
 ROBUST_MARKOV_ROUNDING_FACTOR = 8.0
 
-#: Samples of a factor's Markov parameters recomputed in long double to check their
-#: rounding allowance (the discrepancy is scaled to the rest): a synthesis expands a
-#: thousand members' loops, and the whole length cost 5 s of the bearing's.
-ROBUST_MARKOV_CHECK_SAMPLES = 1024
-
 
 # -----------------------------------------------------------------------------------------
 # factors: trigonometric polynomials with an l1 tail
@@ -316,8 +311,7 @@ def _compute_realization_factor(real: Realization, tail_rtol: float, max_taps: i
     allow = ROBUST_MARKOV_ROUNDING_FACTOR * n * max(real.order, 1) * EPS * float(np.sum(np.abs(c)))
     if current_markov_policy() == "checked":
         from liftedilc.certification.blocks import markov_rounding_check
-        allow = max(allow, markov_rounding_check(real.as_block(), c.reshape(n, 1, 1), allow,
-                                                 max_samples=ROBUST_MARKOV_CHECK_SAMPLES))
+        allow = max(allow, markov_rounding_check(real.as_block(), c.reshape(n, 1, 1), allow))
     return Factor(c, 0, tail + allow)
 
 

@@ -209,3 +209,32 @@ def test_the_exported_sections_run_like_the_lifted_law_at_100_khz():
     ref = np.asarray(lifted.update(u, e))
     got = apply_exported(taps, lead, law_sos({"q_num": list(b), "q_den": list(a)}), u, e)
     assert np.max(np.abs(got - ref)) <= 1e-9 * np.max(np.abs(ref))
+
+
+def test_a_long_expansion_by_blocks_is_covered_by_its_factor_s_tail():
+    """A 2nd-order 15 Hz Butterworth at 100 kHz passes the block test (one block is good
+    to 1e-11) but its 65536 taps by blocks are 3.0e-9 off in l1: the error grows along
+    the blocks. A check of the first 1024 samples scaled to the rest claimed 1.8e-9
+    (review H66); the check over every sample covers it."""
+    A, B, C, D = _companion(*sig.butter(2, 15.0, fs=1e5))
+    assert markov_route(A, B) == "blocks"
+    err, tail = _factor_error(A, B, C, D, max_taps=2**20, digits=40)
+    assert 1e-9 < err <= tail
+
+
+def test_one_large_input_does_not_hide_an_ill_conditioned_one():
+    # The 100 kHz Butterworth's companion form plus a second input driving a 0.999 state
+    # at 1e7 times the scale (review H66): the block test was made on the largest entry
+    # of all columns and took blocks, 5.4e-7 off on channel (1, 1).
+    import scipy.linalg as sla
+
+    Ac, Bc, Cc, _ = _companion(*sig.butter(4, 1000.0, fs=1e5))
+    A = sla.block_diag(Ac, [[0.999]])
+    B = np.zeros((5, 2))
+    B[:4, 0], B[4, 1] = Bc[:, 0], 1e7
+    C = np.zeros((2, 5))
+    C[0, :4], C[1, 4] = Cc[0], 1e-3
+    H = block_markov_parameters(A, B, C, np.zeros((2, 2)), 1024)
+    ref = _decimal_markov(Ac, Bc, Cc, np.zeros(1), 1024)
+    assert markov_route(A, B) == "single steps"
+    assert np.sum(np.abs(H[:, 0, 0] - ref)) < 1e-10

@@ -34,7 +34,7 @@ import scipy.linalg as sla
 
 from liftedilc._validate import as_int
 from liftedilc.errors import NumericalError, UnstableLoopError
-from liftedilc.operators.statespace import markov_route
+from liftedilc.operators.statespace import current_markov_policy, markov_parameters_extended
 
 from . import _operator as ops
 from .symbol import FrequencyBound, _direct_symbol, block_norms, symbol_sup_bound
@@ -406,36 +406,38 @@ def _row_norm_sum(C: np.ndarray, powers: list, k0: int) -> float:
     return W
 
 
-def markov_rounding_check(real, H: np.ndarray, allowance: float, *,
-                          max_samples: int | None = None) -> float:
+def markov_rounding_check(real, H: np.ndarray, allowance: float) -> float:
     """Twice the l1 (Frobenius) discrepancy of ``H`` to a long-double recomputation.
 
-    By doubling ``[X, A^(2^j) X]`` (another rounding path; as ``bounds._markov_check``),
-    or, for a model whose powers are ill-conditioned (:func:`markov_route` "single
-    steps", as ``H`` was computed), by single steps in long double: a doubled power would
-    carry the very amplification that route avoids (1.2e-8 against the 1e-13 of the
-    single steps, a 4th-order Butterworth at 100 kHz). At most ``max_samples`` samples are
-    recomputed (default: as many as ``MARKOV_CHECK_MAX_OPS`` allows); the discrepancy is
-    scaled by ``n / kmax`` for the rest, an estimate as the whole check is."""
+    By the route ``H`` was computed by (:func:`markov_route`: 256-sample blocks or single
+    steps), in long double, over every sample
+    (:func:`~liftedilc.operators.statespace.markov_parameters_extended`): the same
+    amplification of the rounding, a unit roundoff 2048 times smaller, so the discrepancy
+    is the float64 error to 0.05 % (an estimate: the long-double error is taken to be at
+    most the float64 one, not proven). A recomputation of a prefix scaled to the rest
+    underestimated an error that grows along the blocks: 86 times for a double pole at
+    0.9998 over 2**18 taps.
+
+    Certificates written before the block test (``markov_policy("blocks")``) recompute
+    it as they were written: by doubling ``[X, A^(2^j) X]`` on at most
+    ``MARKOV_CHECK_MAX_OPS / (order^2 m)`` samples, scaled by ``n / kmax``."""
     n, p, m = H.shape
     order = real.order
     if order == 0 or n < 2:
         return 0.0
-    kmax = int(min(n, max(2, MARKOV_CHECK_MAX_OPS // (order * order * m))))
-    if max_samples is not None:
-        kmax = max(2, min(kmax, int(max_samples)))
     extended = np.finfo(np.longdouble).eps < EPS
+    if current_markov_policy() == "checked":
+        with np.errstate(all="ignore"):
+            Hx = markov_parameters_extended(real.A, real.B, real.C, real.D, n)
+            diff = np.asarray(H, float).astype(Hx.dtype) - Hx
+            d = float(np.sum(np.sqrt(np.sum(diff * diff, axis=(1, 2))))) * (
+                1 + 2 * (n + 1) * EPS)
+        return _checked(d, allowance, extended)
+    kmax = int(min(n, max(2, MARKOV_CHECK_MAX_OPS // (order * order * m))))
     dt = np.longdouble if extended else float
-    steps = markov_route(real.A, real.B) != "blocks"
     with np.errstate(all="ignore"):
         A = np.asarray(real.A, float).astype(dt)
         X = np.asarray(real.B, float).astype(dt)[None]          # (1, order, m)
-        if steps:
-            X = np.empty((kmax - 1, order, m), dtype=dt)
-            x = np.asarray(real.B, float).astype(dt).reshape(order, m)
-            for k in range(kmax - 1):
-                X[k] = x
-                x = A @ x
         P = A
         while X.shape[0] < kmax - 1:
             X = np.concatenate([X, np.einsum("ab,kbc->kac", P, X)])
@@ -445,9 +447,14 @@ def markov_rounding_check(real, H: np.ndarray, allowance: float, *,
         Hx[1:] = np.einsum("ab,kbc->kac", np.asarray(real.C, float).astype(dt), X[:kmax - 1])
         diff = H[:kmax].astype(dt) - Hx
         d = float(np.sum(np.sqrt(np.sum(diff * diff, axis=(1, 2))))) * (1 + 2 * (kmax + 1) * EPS)
+    if math.isfinite(d):
+        d *= n / kmax
+    return _checked(d, allowance, extended)
+
+
+def _checked(d: float, allowance: float, extended: bool) -> float:
     if not math.isfinite(d):
         raise NumericalError("the Markov parameters overflow in the extended-precision check")
-    d *= n / kmax
     if not extended and 2 * d > allowance:
         raise NumericalError(
             f"the block Markov parameters computed two ways differ by {d:.3e}, more than "

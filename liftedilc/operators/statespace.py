@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -516,10 +515,16 @@ def block_markov_parameters(A, B, C, D, n: int) -> np.ndarray:
     ((3, 2, 2), array([[0.5, 1. ],
            [1.5, 3. ]]))
     """
+    return _markov_parameters(A, B, C, D, n, dtype=float, route=None)
+
+
+def _markov_parameters(A, B, C, D, n: int, *, dtype, route: str | None) -> np.ndarray:
+    """:func:`block_markov_parameters` in ``dtype`` (float, or long double for a check),
+    by ``route`` (``None``: the block test decides, as for new results)."""
     A = np.asarray(A, dtype=float)
     D = np.atleast_2d(np.asarray(D, dtype=float))
     p, m = D.shape
-    out = np.empty((n, p, m))
+    out = np.empty((n, p, m), dtype=dtype)
     if n == 0:
         return out
     out[0] = D
@@ -529,24 +534,27 @@ def block_markov_parameters(A, B, C, D, n: int) -> np.ndarray:
     if order == 0:
         out[1:] = 0.0
         return out
-    # Balancing is a diagonal similarity: the Markov parameters are unchanged exactly.
+    # Balancing is a diagonal similarity by powers of two: the Markov parameters are
+    # unchanged exactly, in either precision.
     Ab, T = sla.matrix_balance(A, permute=False)
     t = np.diag(T)
-    Bb = np.asarray(B, dtype=float).reshape(order, m) / t[:, None]
-    Cb = np.asarray(C, dtype=float).reshape(p, order) * t[None, :]
+    Bb = (np.asarray(B, dtype=float).reshape(order, m) / t[:, None]).astype(dtype)
+    Cb = (np.asarray(C, dtype=float).reshape(p, order) * t[None, :]).astype(dtype)
+    Ab = Ab.astype(dtype)
     blk = min(_MARKOV_BLOCK, n - 1)
-    X = np.empty((order, blk, m))
+    X = np.empty((order, blk, m), dtype=dtype)
     x = Bb.copy()
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(blk):
             X[:, k, :] = x
             x = Ab @ x
         Am = np.linalg.matrix_power(Ab, blk)
-        key = _route_key(A, B)
-        route = "blocks" if _MARKOV_POLICY.get() == "blocks" else _ROUTES.get(key)
-        if route is None and blk == _MARKOV_BLOCK:
-            route = "blocks" if _block_agrees(Am @ Bb, x) else "single steps"
-            _remember_route(key, route)
+        if route is None:
+            key = _route_key(A, B)
+            route = "blocks" if _MARKOV_POLICY.get() == "blocks" else _ROUTES.get(key)
+            if route is None and blk == _MARKOV_BLOCK:
+                route = "blocks" if _block_agrees(Am @ Bb, x, X) else "single steps"
+                _remember_route(key, route)
         if route == "single steps" and n - 1 > blk:
             for k in range(blk + 1, n):
                 out[k] = Cb @ x
@@ -564,6 +572,34 @@ def block_markov_parameters(A, B, C, D, n: int) -> np.ndarray:
     return out
 
 
+def markov_parameters_extended(A, B, C, D, n: int) -> np.ndarray:
+    """The Markov parameters of :func:`block_markov_parameters`, by its route, in long double.
+
+    The same operations in a 64-bit mantissa: their difference to the float64 result
+    estimates its rounding (the amplification of either route is the same, the unit
+    roundoff 2048 times smaller). Float64 where the platform has no extended precision.
+
+    Parameters
+    ----------
+    A, B, C, D, n :
+        As :func:`block_markov_parameters`.
+
+    Returns
+    -------
+    numpy.ndarray of numpy.longdouble, shape (n, p, m)
+        ``[D, C B, C A B, ...]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liftedilc.operators.statespace import markov_parameters_extended
+    >>> H = markov_parameters_extended([[0.5]], [[1.0]], [[1.0]], [[0.0]], 3)
+    >>> H.dtype == np.longdouble, H[:, 0, 0].astype(float).tolist()
+    (True, [0.0, 1.0, 0.5])
+    """
+    return _markov_parameters(A, B, C, D, n, dtype=np.longdouble, route=markov_route(A, B))
+
+
 def _route_key(A, B) -> tuple:
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
@@ -576,11 +612,14 @@ def _remember_route(key: tuple, route: str) -> None:
     _ROUTES[key] = route
 
 
-def _block_agrees(by_power: np.ndarray, by_steps: np.ndarray) -> bool:
-    scale = float(np.max(np.abs(by_steps))) if by_steps.size else 0.0
-    if not np.all(np.isfinite(by_power)) or not math.isfinite(scale):
+def _block_agrees(by_power: np.ndarray, by_steps: np.ndarray, first: np.ndarray) -> bool:
+    # Each state of each input column on its own scale (its largest value over the first
+    # block, ``first``): one large input, or one large subsystem, must not hide an
+    # ill-conditioned one.
+    if not (np.all(np.isfinite(by_power)) and np.all(np.isfinite(by_steps))):
         return False
-    return float(np.max(np.abs(by_power - by_steps))) <= MARKOV_BLOCK_RTOL * scale
+    scale = np.maximum(np.max(np.abs(first), axis=1), np.abs(by_steps))
+    return bool(np.all(np.abs(by_power - by_steps) <= MARKOV_BLOCK_RTOL * scale))
 
 
 def markov_route(A, B) -> str:
