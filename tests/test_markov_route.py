@@ -182,10 +182,11 @@ def test_a_new_certificate_records_its_markov_policy_and_verify_checks_it():
     enc = cert.to_dict()
     assert enc["tolerances"]["markov_policy"] == "checked"
     assert verify_certificate(enc).ok
-    enc["tolerances"]["markov_policy"] = "fast"
-    enc["certificate_sha256"] = content_hash(enc)       # a consistent forgery
-    with pytest.raises(CertificateError, match="markov_policy = 'fast'"):
-        verify_certificate(enc)
+    for forged in ("fast", "blocks"):      # "blocks" is the field's absence, never written
+        enc["tolerances"]["markov_policy"] = forged
+        enc["certificate_sha256"] = content_hash(enc)       # a consistent forgery
+        with pytest.raises(CertificateError, match=f"markov_policy = '{forged}'"):
+            verify_certificate(enc)
     with markov_policy("blocks"):                        # as written before the field
         assert "markov_policy" not in _q_filtered_certificate().to_dict()["tolerances"]
 
@@ -238,3 +239,67 @@ def test_one_large_input_does_not_hide_an_ill_conditioned_one():
     ref = _decimal_markov(Ac, Bc, Cc, np.zeros(1), 1024)
     assert markov_route(A, B) == "single steps"
     assert np.sum(np.abs(H[:, 0, 0] - ref)) < 1e-10
+
+
+# -- folders written before the policy field (review H66) ----------------------------------
+def _bw_scenario(tmp_path, *, reset: bool = True) -> object:
+    b, a = sig.butter(4, 1000.0, fs=1e5)     # its companion form takes single steps
+    path = tmp_path / "bw.toml"
+    path.write_text(f"""
+[plant]
+num = {b.tolist()}
+den = {a.tolist()}
+dt = 1e-5
+[law]
+type = "p"
+kp = 0.5
+[trial]
+N = 600
+dt = 1e-5
+{"" if reset else "reset = false"}
+""")
+    return path
+
+
+def test_a_run_made_before_the_field_is_verified_and_continued_by_its_policy(tmp_path):
+    from liftedilc.scenario.data import write_signal
+    from liftedilc.scenario.runcheck import verify_run
+    from liftedilc.scenario.trials import init_run, learn, run_markov_policy
+
+    path = _bw_scenario(tmp_path)
+    e = np.sin(np.arange(600) * 0.01)
+    (tmp_path / "e_0.csv").write_text(write_signal(1e-5, dt=1e-5, values=e.tolist(),
+                                                   name="e", unit="1"))
+    (tmp_path / "e_1.csv").write_text(write_signal(1e-5, dt=1e-5, values=(0.5 * e).tolist(),
+                                                   name="e", unit="1"))
+    with markov_policy("blocks"):             # how init wrote it before the field
+        init_run(path, tmp_path / "old")
+        learn(tmp_path / "old", tmp_path / "e_0.csv")
+    assert run_markov_policy(tmp_path / "old") == "blocks"
+    # The regenerated law differs between the policies (the fingerprint check of open_run
+    # failed on this folder before); under the folder's own policy it verifies and goes on.
+    assert verify_run(tmp_path / "old").ok
+    learn(tmp_path / "old", tmp_path / "e_1.csv", accept_mismatch=True)
+    assert verify_run(tmp_path / "old").ok
+    init_run(path, tmp_path / "new")
+    assert run_markov_policy(tmp_path / "new") == "checked"
+    assert verify_run(tmp_path / "new").ok
+
+
+def test_a_noreset_claim_records_its_policy_and_an_older_one_still_verifies(tmp_path):
+    import json
+
+    from liftedilc.scenario.build import build_model
+    from liftedilc.scenario.noreset import noreset_outputs, verify_noreset_claim
+    from liftedilc.scenario.schema import load_generic
+
+    sc = load_generic(_bw_scenario(tmp_path, reset=False))
+    for policy in ("blocks", "checked"):
+        with markov_policy(policy):
+            _, files = noreset_outputs(build_model(sc))
+        p = tmp_path / policy / "noreset-certificate.json"
+        p.parent.mkdir()
+        p.write_text(files["noreset-certificate.json"])
+        recorded = json.loads(p.read_text())["reset"].get("markov_policy")
+        assert recorded == (None if policy == "blocks" else "checked")
+        assert verify_noreset_claim(p) == [], policy

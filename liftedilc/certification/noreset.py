@@ -276,7 +276,11 @@ class NoResetCertificate:
                           # How a composite reset map's bound was computed (absent: the
                           # route before the field; verification recomputes by it).
                           **({"composite_route": self.reset.tolerances["composite_route"]}
-                             if "composite_route" in self.reset.tolerances else {})},
+                             if "composite_route" in self.reset.tolerances else {}),
+                          # Likewise the Markov parameters' policy (absent: the block
+                          # recursion alone, operators.statespace.markov_policy).
+                          **({"markov_policy": self.reset.tolerances["markov_policy"]}
+                             if "markov_policy" in self.reset.tolerances else {})},
                 "time_weighted_reset": None if self.scaled_reset is None else {
                     "label": self.scaled_reset.label, "upper": self.scaled_reset.upper,
                     "lower": self.scaled_reset.lower,

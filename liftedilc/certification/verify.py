@@ -611,7 +611,8 @@ def _verify(enc: dict, operator, rtol: float) -> Verification:
                                f"{route!r}: certificates record {COMPOSITE_ROUTES[0]!r} "
                                "or nothing")
     policy = cert.tolerances.get("markov_policy", "blocks")
-    if policy not in MARKOV_POLICIES:
+    if "markov_policy" in cert.tolerances and policy != MARKOV_POLICIES[0]:
+        # Only the checked policy is written; the block recursion is the field's absence.
         raise CertificateError(f"corrupted certificate: tolerances.markov_policy = "
                                f"{policy!r}: certificates record 'checked' or nothing")
     with composite_route(route), markov_policy(policy):
@@ -622,6 +623,14 @@ def _verify_by_route(enc: dict, cert: Certificate, operator, rtol: float) -> Ver
     op = as_operator(operator_from_record(cert.operator) if operator is None else operator)
     acc = _Checks()
     _check_hashes(enc, cert, op, acc)
+    if (operator is not None and "markov_policy" not in cert.tolerances
+            and any(m[0] == "operator.sha256" for m in acc.mismatches)):
+        # A given operator was built by the caller, under the policy in force there.
+        acc.mismatches.append((
+            "operator (given)", "its Markov parameters by the block recursion (this "
+            "certificate has no tolerances.markov_policy: written before the field)",
+            "if it was built by the current default (markov_policy 'checked'), rebuild it "
+            "inside liftedilc.operators.statespace.markov_policy('blocks')"))
     _check_stored_logic(cert, acc)
     new = _recompute(cert, op, acc)
     if cert.schema == SCHEMA_1:

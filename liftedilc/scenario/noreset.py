@@ -399,6 +399,7 @@ def verify_noreset_claim(path) -> list[tuple]:
     from pathlib import Path
 
     from liftedilc.certification._operator import COMPOSITE_ROUTES, composite_route
+    from liftedilc.operators.statespace import markov_policy
     from liftedilc.scenario.build import build_model
     from liftedilc.scenario.claimfile import read_claim_text, scenario_from_section
 
@@ -414,7 +415,11 @@ def verify_noreset_claim(path) -> list[tuple]:
         route = (doc.get("reset") or {}).get("composite_route", "taps")
         if route not in COMPOSITE_ROUTES:
             return [(f"{name}: reset.composite_route", route, f"one of {COMPOSITE_ROUTES}")]
-        with warnings.catch_warnings(), composite_route(route):
+        # And by the Markov parameters' policy it was written with (none: the blocks).
+        policy = (doc.get("reset") or {}).get("markov_policy", "blocks")
+        if "markov_policy" in (doc.get("reset") or {}) and policy != "checked":
+            return [(f"{name}: reset.markov_policy", policy, "'checked' or absent")]
+        with warnings.catch_warnings(), composite_route(route), markov_policy(policy):
             warnings.simplefilter("ignore", NotTrialPeriodicWarning)
             _, rec = _noreset_record(build_model(sc), noreset_options(sc.raw, sc.source),
                                      lambda s: None, legacy=legacy)

@@ -23,13 +23,14 @@ import numpy as np
 
 from liftedilc.errors import LiftedILCError
 from liftedilc.scenario.claims import FolderVerification, _verify_certificate_file
-from liftedilc.scenario.trials import _input_name, _journal, _limited, open_run
+from liftedilc.scenario.trials import _input_name, _journal, _limited, by_run_policy, open_run
 
 #: Relative agreement of a recomputed input with the recorded one (the same law on the
 #: same data; another BLAS rounds the matvecs differently).
 HISTORY_RTOL = 1e-9
 
 
+@by_run_policy
 def verify_run(folder: str | os.PathLike) -> FolderVerification:
     """Verify a run folder (module docs); every problem named.
 

@@ -17,7 +17,12 @@ import numpy as np
 
 from liftedilc.reporting import plots
 from liftedilc.reporting.html import Report
-from liftedilc.scenario.trials import declares_noreset, open_run, replace_atomically
+from liftedilc.scenario.trials import (
+    by_run_policy,
+    declares_noreset,
+    open_run,
+    replace_atomically,
+)
 
 
 def _fmt(x) -> str:
@@ -221,6 +226,7 @@ def status_page(state) -> Report:
     return rep
 
 
+@by_run_policy
 def run_status(folder: str | os.PathLike) -> tuple[str, Path, bool]:
     """``(table, status.html path, any alarm)`` of the run folder ``folder``.
 

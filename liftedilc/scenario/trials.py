@@ -54,6 +54,7 @@ about trials back to back, so no prediction is made from it.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -68,6 +69,7 @@ from liftedilc.errors import ScenarioError
 from liftedilc.jsonio import decode_floats, dumps, roundtrip, strict_loads
 from liftedilc.laws import input_length, project_input
 from liftedilc.operators import as_operator
+from liftedilc.operators.statespace import current_markov_policy, markov_policy
 from liftedilc.outputs import current_umask
 from liftedilc.scenario.build import build_model, certify_model
 from liftedilc.scenario.claims import portable_scenario
@@ -662,6 +664,10 @@ def _write_run(design: RunDesign, out: Path, *, check_rebuild: bool) -> dict:
            "fingerprint": _fingerprint(design.G, design.law, design.n_in * m, N * p)}
     if (p, m) != (1, 1):
         run.update(outputs=p, inputs=m)
+    if current_markov_policy() == "checked":
+        # How the law's Markov parameters were computed (operators.statespace.markov_route);
+        # runs without the field were made by the block recursion alone and reopen by it.
+        run["markov_policy"] = "checked"
     if design.origin is not None:
         run["origin"] = roundtrip(design.origin, default=repr)
     if design.u0 is not None:
@@ -813,6 +819,47 @@ class RunState:
                 return np.asarray(self.run["u0"], float)
             return np.zeros(self.run["n_in"] * self.run.get("inputs", 1))
         return np.asarray(self.trials[-1]["u_next"], float)
+
+
+def run_markov_policy(folder: str | os.PathLike) -> str:
+    """The Markov-parameter policy a run folder was made with (``run.json``).
+
+    ``"checked"`` when recorded, else ``"blocks"``: a run made before the field had its
+    law computed by the block recursion alone, and is reopened, continued and verified
+    by it (:func:`~liftedilc.operators.statespace.markov_policy`).
+
+    Parameters
+    ----------
+    folder : path
+        A run folder (``liftedilc init``); one without a readable ``run.json`` gives
+        ``"blocks"`` (opening it reports the problem).
+
+    Returns
+    -------
+    str
+        ``"checked"`` or ``"blocks"``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from liftedilc.scenario.trials import run_markov_policy
+    >>> run_markov_policy(tempfile.mkdtemp())
+    'blocks'
+    """
+    try:
+        run = _unseal(Path(folder) / "run.json")
+    except RunError:
+        return "blocks"
+    return "checked" if run.get("markov_policy") == "checked" else "blocks"
+
+
+def by_run_policy(fn):
+    """Run ``fn(folder, ...)`` under the folder's :func:`run_markov_policy`."""
+    @functools.wraps(fn)
+    def wrapper(folder, *args, **kwargs):
+        with markov_policy(run_markov_policy(folder)):
+            return fn(folder, *args, **kwargs)
+    return wrapper
 
 
 def _journal(folder: Path) -> list[dict]:
@@ -990,6 +1037,7 @@ def _limited(u_next: np.ndarray, run: dict) -> tuple[np.ndarray, dict]:
                                       "distance": float(res.distance)}
 
 
+@by_run_policy
 def learn(folder: str | os.PathLike, error: str | os.PathLike,
           input_file: str | os.PathLike | None = None, *,
           accept_mismatch: bool = False) -> dict:
