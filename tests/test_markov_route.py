@@ -303,3 +303,56 @@ def test_a_noreset_claim_records_its_policy_and_an_older_one_still_verifies(tmp_
         recorded = json.loads(p.read_text())["reset"].get("markov_policy")
         assert recorded == (None if policy == "blocks" else "checked")
         assert verify_noreset_claim(p) == [], policy
+
+
+def test_init_from_a_design_written_before_the_field_runs_the_certified_map(tmp_path):
+    """``init --design`` of a folder whose certificate predates ``markov_policy`` rebuilds
+    the law by the block recursion, as the certificate was computed, and records no
+    policy (review H67: it rebuilt it by the new route, 1.8e-8 from the certified map,
+    and nothing noticed)."""
+    import json
+
+    from liftedilc.certification.verify import verify_certificate
+    from liftedilc.cli import main
+    from liftedilc.scenario.build import _certified_map, build_model
+    from liftedilc.scenario.runcheck import verify_run
+    from liftedilc.scenario.schema import parse_generic
+    from liftedilc.scenario.trials import run_markov_policy
+
+    b, a = sig.butter(2, 5000.0, fs=1e5)
+    (tmp_path / "g.toml").write_text(f"""
+[plant]
+num = {b.tolist()}
+den = {a.tolist()}
+dt = 1e-5
+[law]
+type = "q-filtered"
+taps = [0.8]
+lead = 0
+q_order = 4
+q_cutoff = 1000.0
+zero_phase = true
+[trial]
+N = 600
+dt = 1e-5
+[synthesis]
+causal_taps = 8
+lead = 2
+q_cutoffs_hz = [1000.0]
+q_order = 4
+""")
+    with markov_policy("blocks"):
+        assert main(["synthesize", str(tmp_path / "g.toml"), "--out", str(tmp_path / "d"),
+                     "--quiet"]) == 0
+    assert "markov_policy" not in json.loads(
+        (tmp_path / "d" / "certificate.json").read_text())["tolerances"]
+    assert main(["init", str(tmp_path / "g.toml"), "--design", str(tmp_path / "d"),
+                 "--out", str(tmp_path / "run"), "--quiet"]) == 0
+    assert run_markov_policy(tmp_path / "run") == "blocks"
+    body = json.loads((tmp_path / "run" / "run.json").read_text())["body"]
+    sc = parse_generic(body["scenario_data"], source="run.json", base=tmp_path / "run" / "data")
+    with markov_policy("blocks"):
+        model = build_model(sc)
+        _, T, _ = _certified_map(model.law, model.G)
+        assert verify_certificate(tmp_path / "run" / "certificate.json", operator=T).ok
+    assert verify_run(tmp_path / "run").ok

@@ -413,7 +413,8 @@ def markov_rounding_check(real, H: np.ndarray, allowance: float) -> float:
     steps), in long double, over every sample
     (:func:`~liftedilc.operators.statespace.markov_parameters_extended`): the same
     amplification of the rounding, a unit roundoff 2048 times smaller, so the discrepancy
-    is the float64 error to 0.05 % (an estimate: the long-double error is taken to be at
+    is the float64 error to a few tenths of a percent (measured: the long-double error was
+    1/500 to 1/740 of the float64 one; an estimate: the long-double error is taken to be at
     most the float64 one, not proven). A recomputation of a prefix scaled to the rest
     underestimated an error that grows along the blocks: 86 times for a double pole at
     0.9998 over 2**18 taps.
@@ -426,6 +427,9 @@ def markov_rounding_check(real, H: np.ndarray, allowance: float) -> float:
     if order == 0 or n < 2:
         return 0.0
     extended = np.finfo(np.longdouble).eps < EPS
+    if not np.all(np.isfinite(H)):
+        raise NumericalError("the Markov parameters overflow in float64 (a fast-growing "
+                             "transient of A): no rounding allowance can be formed")
     if current_markov_policy() == "checked":
         with np.errstate(all="ignore"):
             Hx = markov_parameters_extended(real.A, real.B, real.C, real.D, n)

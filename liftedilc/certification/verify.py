@@ -623,14 +623,19 @@ def _verify_by_route(enc: dict, cert: Certificate, operator, rtol: float) -> Ver
     op = as_operator(operator_from_record(cert.operator) if operator is None else operator)
     acc = _Checks()
     _check_hashes(enc, cert, op, acc)
-    if (operator is not None and "markov_policy" not in cert.tolerances
-            and any(m[0] == "operator.sha256" for m in acc.mismatches)):
+    if operator is not None and any(m[0] == "operator.sha256" for m in acc.mismatches):
         # A given operator was built by the caller, under the policy in force there.
-        acc.mismatches.append((
-            "operator (given)", "its Markov parameters by the block recursion (this "
-            "certificate has no tolerances.markov_policy: written before the field)",
-            "if it was built by the current default (markov_policy 'checked'), rebuild it "
-            "inside liftedilc.operators.statespace.markov_policy('blocks')"))
+        if "markov_policy" not in cert.tolerances:
+            acc.mismatches.append((
+                "operator (given)", "its Markov parameters by the block recursion (this "
+                "certificate has no tolerances.markov_policy: written before the field)",
+                "if it was built by the current default (markov_policy 'checked'), rebuild "
+                "it inside liftedilc.operators.statespace.markov_policy('blocks')"))
+        else:
+            acc.mismatches.append((
+                "operator (given)", "its Markov parameters by markov_policy 'checked' (the "
+                "default)", "if it was built inside markov_policy('blocks'), rebuild it "
+                "outside"))
     _check_stored_logic(cert, acc)
     new = _recompute(cert, op, acc)
     if cert.schema == SCHEMA_1:

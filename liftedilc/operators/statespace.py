@@ -535,7 +535,8 @@ def _markov_parameters(A, B, C, D, n: int, *, dtype, route: str | None) -> np.nd
         out[1:] = 0.0
         return out
     # Balancing is a diagonal similarity by powers of two: the Markov parameters are
-    # unchanged exactly, in either precision.
+    # unchanged exactly, in either precision, unless a scaled entry of B or C under- or
+    # overflows in float64 (scalings beyond 2**900).
     Ab, T = sla.matrix_balance(A, permute=False)
     t = np.diag(T)
     Bb = (np.asarray(B, dtype=float).reshape(order, m) / t[:, None]).astype(dtype)

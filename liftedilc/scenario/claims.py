@@ -773,11 +773,32 @@ def verify_folder(folder: str | os.PathLike, *,
     # The folder's claims are recomputed by the Markov-parameter route they were written
     # with: its certificates record it (none recorded: the block recursion of the folders
     # before the route's test, operators.statespace.markov_policy).
-    with markov_policy(_folder_markov_policy(certs)):
+    with markov_policy(folder_markov_policy(certs)):
         return _verify_folder_files(folder, res, certs, schemas, say)
 
 
-def _folder_markov_policy(certs: list[Path]) -> str:
+def folder_markov_policy(certs: list[Path]) -> str:
+    """The Markov-parameter policy of a result folder's certificates ``certs``.
+
+    ``"checked"`` when one records ``tolerances.markov_policy`` (only this version writes
+    it), else ``"blocks"`` (:func:`~liftedilc.operators.statespace.markov_policy`).
+
+    Parameters
+    ----------
+    certs : list of Path
+        The folder's ``certificate*.json`` files.
+
+    Returns
+    -------
+    str
+        ``"checked"`` or ``"blocks"``.
+
+    Examples
+    --------
+    >>> from liftedilc.scenario.claims import folder_markov_policy
+    >>> folder_markov_policy([])
+    'blocks'
+    """
     for p in certs:
         try:
             tol = json.loads(p.read_text()).get("tolerances", {})

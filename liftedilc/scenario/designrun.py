@@ -9,9 +9,11 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from liftedilc.operators.statespace import markov_policy
 from liftedilc.scenario.build import build_model
 from liftedilc.scenario.claims import (
     DesignNotVerified,
+    folder_markov_policy,
     law_table,
     load_design,
     portable_scenario,
@@ -167,6 +169,16 @@ def run_certified_law(sc, folder, design, out, scenario, *, progress=None,
     >>> "run_certified_law" in init_from_design.__code__.co_names
     True
     """
+    # The law is rebuilt by the Markov-parameter policy its certificate was computed by
+    # (a folder written before the field: the block recursion), so that the run applies
+    # the map the certificate certifies; the run records that policy.
+    with markov_policy(folder_markov_policy(sorted(Path(design).glob("certificate*.json")))):
+        return _run_certified_law(sc, folder, design, out, scenario, progress=progress,
+                                  start=start, sigma=sigma, channel=channel)
+
+
+def _run_certified_law(sc, folder, design, out, scenario, *, progress, start, sigma,
+                       channel) -> dict:
     say = progress or (lambda m: None)
     say(f"building the certified law on the lifted plant (N = {sc.N})")
     model = build_model(sc)
