@@ -356,3 +356,18 @@ q_order = 4
         _, T, _ = _certified_map(model.law, model.G)
         assert verify_certificate(tmp_path / "run" / "certificate.json", operator=T).ok
     assert verify_run(tmp_path / "run").ok
+
+
+def test_an_extended_single_step_expansion_equals_a_fresh_one_bit_for_bit():
+    # A tail bound's search doubles its length; the single steps continue the last
+    # expansion of the same model instead of repeating it.
+    import liftedilc.operators.statespace as ss
+
+    A, B, C, D = _companion(*sig.butter(4, 1000.0, fs=1e5))
+    fresh = {}
+    for n in (300, 1000, 5000):
+        ss._STEPS.clear()
+        fresh[n] = block_markov_parameters(A, B, C, D, n)
+    ss._STEPS.clear()
+    for n in (1000, 300, 5000, 1000):
+        assert np.array_equal(block_markov_parameters(A, B, C, D, n), fresh[n]), n

@@ -64,6 +64,10 @@ MARKOV_BLOCK_RTOL = 1e-10
 _ROUTES: dict = {}
 _ROUTES_SIZE = 512
 
+#: The last single-step expansions (their Markov parameters and final state), newest last.
+_STEPS: dict = {}
+_STEPS_SIZE = 4
+
 #: How :func:`block_markov_parameters` chooses its route: ``"checked"`` (the block test
 #: above decides; what new results are computed by) or ``"blocks"`` (always the block
 #: recursion: how every result before the test was computed, so that ``verify`` can
@@ -557,10 +561,26 @@ def _markov_parameters(A, B, C, D, n: int, *, dtype, route: str | None) -> np.nd
                 route = "blocks" if _block_agrees(Am @ Bb, x, X) else "single steps"
                 _remember_route(key, route)
         if route == "single steps" and n - 1 > blk:
-            for k in range(blk + 1, n):
+            # Kept per model: a caller doubling its length (a tail bound's search) extends
+            # the last expansion instead of repeating it, the same numbers bit for bit.
+            skey = (_route_key(A, B), np.asarray(C, float).tobytes(), D.tobytes(), p, m,
+                    np.dtype(dtype).str)
+            hit = _STEPS.pop(skey, None)
+            if hit is not None and hit[0].shape[0] >= n:
+                _STEPS[skey] = hit
+                return hit[0][:n].copy()
+            if hit is not None:
+                k0, x = hit[0].shape[0], hit[1].copy()
+                out[:k0] = hit[0]
+            else:
+                k0 = blk + 1
+                out[1:blk + 1] = np.einsum("pk,kbm->bpm", Cb, X)
+            for k in range(k0, n):
                 out[k] = Cb @ x
                 x = Ab @ x
-            out[1:blk + 1] = np.einsum("pk,kbm->bpm", Cb, X)
+            _STEPS[skey] = (out.copy(), x)
+            while len(_STEPS) > _STEPS_SIZE:
+                _STEPS.pop(next(iter(_STEPS)))
             return out
         Xf = X.reshape(order, blk * m)
         row = Cb.copy()
