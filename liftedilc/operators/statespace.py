@@ -67,6 +67,7 @@ _ROUTES_SIZE = 512
 #: The last single-step expansions (their Markov parameters and final state), newest last.
 _STEPS: dict = {}
 _STEPS_SIZE = 4
+_STEPS_MAX_BYTES = 32 * 2**20
 
 #: How :func:`block_markov_parameters` chooses its route: ``"checked"`` (the block test
 #: above decides; what new results are computed by) or ``"blocks"`` (always the block
@@ -578,7 +579,8 @@ def _markov_parameters(A, B, C, D, n: int, *, dtype, route: str | None) -> np.nd
             for k in range(k0, n):
                 out[k] = Cb @ x
                 x = Ab @ x
-            _STEPS[skey] = (out.copy(), x)
+            if out.nbytes <= _STEPS_MAX_BYTES:
+                _STEPS[skey] = (out.copy(), x)
             while len(_STEPS) > _STEPS_SIZE:
                 _STEPS.pop(next(iter(_STEPS)))
             return out
