@@ -264,7 +264,7 @@ dt = 1e-5
 def test_a_run_made_before_the_field_is_verified_and_continued_by_its_policy(tmp_path):
     from liftedilc.scenario.data import write_signal
     from liftedilc.scenario.runcheck import verify_run
-    from liftedilc.scenario.trials import init_run, learn, run_markov_policy
+    from liftedilc.scenario.trials import init_run, learn, open_run, run_markov_policy
 
     path = _bw_scenario(tmp_path)
     e = np.sin(np.arange(600) * 0.01)
@@ -276,6 +276,7 @@ def test_a_run_made_before_the_field_is_verified_and_continued_by_its_policy(tmp
         init_run(path, tmp_path / "old")
         learn(tmp_path / "old", tmp_path / "e_0.csv")
     assert run_markov_policy(tmp_path / "old") == "blocks"
+    open_run(tmp_path / "old", repair=False)   # the public API too (review H68)
     # The regenerated law differs between the policies (the fingerprint check of open_run
     # failed on this folder before); under the folder's own policy it verifies and goes on.
     assert verify_run(tmp_path / "old").ok
@@ -371,3 +372,20 @@ def test_an_extended_single_step_expansion_equals_a_fresh_one_bit_for_bit():
     ss._STEPS.clear()
     for n in (1000, 300, 5000, 1000):
         assert np.array_equal(block_markov_parameters(A, B, C, D, n), fresh[n]), n
+
+
+def test_a_given_operator_s_mismatch_names_the_policy_only_when_it_can_explain_it():
+    # Review H68: the hint also appeared for another law and for a dense matrix.
+    import control as ct
+
+    from liftedilc import lift
+    from liftedilc.certification import certify
+    from liftedilc.certification.verify import verify_certificate
+
+    G = ct.ss(*sig.tf2ss(*sig.butter(4, 1000.0, fs=1e5)), 1e-5)
+    with markov_policy("blocks"):                 # as written before the field
+        old = certify(lift(G, 600)).to_dict()
+    hints = lambda v: [m for m in v.mismatches if m[0] == "operator (given)"]  # noqa: E731
+    assert len(hints(verify_certificate(old, operator=lift(G, 600)))) == 1
+    assert hints(verify_certificate(old, operator=lift(0.5 * G, 600))) == []
+    assert hints(verify_certificate(old, operator=lift(G, 600).to_dense())) == []

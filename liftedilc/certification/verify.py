@@ -623,19 +623,6 @@ def _verify_by_route(enc: dict, cert: Certificate, operator, rtol: float) -> Ver
     op = as_operator(operator_from_record(cert.operator) if operator is None else operator)
     acc = _Checks()
     _check_hashes(enc, cert, op, acc)
-    if operator is not None and any(m[0] == "operator.sha256" for m in acc.mismatches):
-        # A given operator was built by the caller, under the policy in force there.
-        if "markov_policy" not in cert.tolerances:
-            acc.mismatches.append((
-                "operator (given)", "its Markov parameters by the block recursion (this "
-                "certificate has no tolerances.markov_policy: written before the field)",
-                "if it was built by the current default (markov_policy 'checked'), rebuild "
-                "it inside liftedilc.operators.statespace.markov_policy('blocks')"))
-        else:
-            acc.mismatches.append((
-                "operator (given)", "its Markov parameters by markov_policy 'checked' (the "
-                "default)", "if it was built inside markov_policy('blocks'), rebuild it "
-                "outside"))
     _check_stored_logic(cert, acc)
     new = _recompute(cert, op, acc)
     if cert.schema == SCHEMA_1:
@@ -648,7 +635,34 @@ def _verify_by_route(enc: dict, cert: Certificate, operator, rtol: float) -> Ver
     new = _check_lower(cert, new, best, acc, rtol)
     _compare(cert, new, acc, rtol)
     _check_every_field(enc, new, acc, rtol)
+    _policy_hint(cert, operator, new, acc)
     return Verification(not acc.mismatches, acc.checked, acc.mismatches, new)
+
+
+#: How close the recomputed upper bound must be to the stored one for a given operator's
+#: hash mismatch to be explained by the Markov policy: the policies moved the bearing's
+#: structured bound by 0.6 % (another route of the bound), another law moves it by more.
+POLICY_HINT_RTOL = 0.05
+
+
+def _policy_hint(cert: Certificate, operator, new: Certificate, acc: _Checks) -> None:
+    """A line naming the Markov policy when a caller-given operator is the certified map
+    but for its Markov parameters' route: the same kind, a bound that moved by rounding."""
+    names = {m[0] for m in acc.mismatches}
+    if (operator is None or "operator.sha256" not in names or "operator.kind" in names
+            or not math.isfinite(cert.upper) or not math.isfinite(new.upper)
+            or abs(new.upper - cert.upper) > POLICY_HINT_RTOL * abs(cert.upper)):
+        return
+    if "markov_policy" not in cert.tolerances:
+        acc.mismatches.append((
+            "operator (given)", "its Markov parameters by the block recursion (this "
+            "certificate has no tolerances.markov_policy: written before the field)",
+            "if it was built by the current default (markov_policy 'checked'), rebuild it "
+            "inside liftedilc.operators.statespace.markov_policy('blocks')"))
+    else:
+        acc.mismatches.append((
+            "operator (given)", "its Markov parameters by markov_policy 'checked' (the "
+            "default)", "if it was built inside markov_policy('blocks'), rebuild it outside"))
 
 
 __all__ = ["Verification", "verify_certificate"]

@@ -866,6 +866,7 @@ def _journal(folder: Path) -> list[dict]:
     return _unseal(folder / "journal.json")["trials"]
 
 
+@by_run_policy
 def open_run(folder: str | os.PathLike, *, repair: bool = True) -> RunState:
     """Check a run folder and load it; roll forward a trial written before a crash.
 
